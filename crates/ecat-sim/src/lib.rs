@@ -1,0 +1,5 @@
+//! # ecat-sim
+//!
+//! A frame-level EtherCAT SubDevice emulator of the iaac arm: seven CiA 402 drives in cyclic
+//! synchronous position mode and a six-axis force/torque sensor, coupled through a simulated
+//! 7-DOF SRS arm touching a surface.

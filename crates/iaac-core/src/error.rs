@@ -1,0 +1,91 @@
+//! The crate's error type and the parameter checks every constructor shares.
+
+/// Everything that can go wrong in iaac-core. Constructors refuse bad parameters up front, so a
+/// value of any type in this crate is always valid to `step`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter is NaN or infinite.
+    #[error("parameter `{parameter}` must be finite, got {value}")]
+    NotFinite {
+        /// Name of the parameter, as the API spells it.
+        parameter: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A parameter is finite but outside its valid range.
+    #[error("parameter `{parameter}` = {value} is out of range; allowed: {allowed}")]
+    OutOfRange {
+        /// Name of the parameter, as the API spells it.
+        parameter: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The valid range, in words (for example `m > 0`).
+        allowed: &'static str,
+    },
+    /// Two parameters that are valid alone cannot be used together.
+    #[error("parameter `{parameter}` conflicts with `{other}`: {reason}")]
+    Conflict {
+        /// The parameter that was refused.
+        parameter: &'static str,
+        /// The parameter it conflicts with.
+        other: &'static str,
+        /// Why they cannot go together.
+        reason: &'static str,
+    },
+    /// An axis index outside 0..6.
+    #[error("axis {axis} does not exist; allowed: 0 to 5")]
+    Axis {
+        /// The index that was asked for.
+        axis: usize,
+    },
+}
+
+/// Refuses a non-finite `value`.
+pub(crate) fn finite(parameter: &'static str, value: f64) -> crate::Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::NotFinite { parameter, value })
+    }
+}
+
+/// Refuses a value that is not finite or not strictly positive.
+pub(crate) fn positive(parameter: &'static str, value: f64) -> crate::Result<f64> {
+    let value = finite(parameter, value)?;
+    if value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::OutOfRange { parameter, value, allowed: "a value > 0" })
+    }
+}
+
+/// Refuses a value that is not finite or negative.
+pub(crate) fn non_negative(parameter: &'static str, value: f64) -> crate::Result<f64> {
+    let value = finite(parameter, value)?;
+    if value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::OutOfRange { parameter, value, allowed: "a value >= 0" })
+    }
+}
+
+/// Refuses an axis index outside 0..6.
+pub(crate) fn axis(axis: usize) -> crate::Result<usize> {
+    if axis < 6 { Ok(axis) } else { Err(Error::Axis { axis }) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_name_the_parameter_and_the_range() {
+        let e = positive("m", -1.0).unwrap_err();
+        assert_eq!(e.to_string(), "parameter `m` = -1 is out of range; allowed: a value > 0");
+        let e = non_negative("ki", f64::NAN).unwrap_err();
+        assert!(matches!(e, Error::NotFinite { parameter: "ki", .. }));
+        assert!(non_negative("b", 0.0).is_ok());
+        assert!(axis(6).is_err());
+    }
+}

@@ -1,0 +1,20 @@
+//! # iaac-core
+//!
+//! The control law of *integral adaptive admittance control* (IAAC) and the models around it:
+//! the admittance law by eq. (13)/(14) of the paper in two realizations, the traditional
+//! adaptive-admittance baselines (1)–(6), FIR and first-order filters, a unilateral spring
+//! environment with surface profiles and seeded noise, kinematics of the 7-DOF SRS arm, and a
+//! closed-loop simulator of the paper's section 4 loop.
+//!
+//! Nothing here does I/O and nothing allocates per sample: every `step` works on fixed-size
+//! `nalgebra` types or scalars, with all buffers sized at construction.
+
+pub mod error;
+
+pub use error::Error;
+
+/// The six Cartesian axes (x, y, z, rx, ry, rz) as a fixed-size vector.
+pub type Vector6 = nalgebra::SVector<f64, 6>;
+
+/// Result with the crate's [`Error`].
+pub type Result<T, E = Error> = core::result::Result<T, E>;
