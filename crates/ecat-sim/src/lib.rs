@@ -3,3 +3,6 @@
 //! A frame-level EtherCAT SubDevice emulator of the iaac arm: seven CiA 402 drives in cyclic
 //! synchronous position mode and a six-axis force/torque sensor, coupled through a simulated
 //! 7-DOF SRS arm touching a surface.
+
+pub mod device;
+pub mod world;

@@ -9,9 +9,18 @@
 //! Nothing here does I/O and nothing allocates per sample: every `step` works on fixed-size
 //! `nalgebra` types or scalars, with all buffers sized at construction.
 
+pub mod admittance;
+pub mod baselines;
+pub mod environment;
 pub mod error;
+pub mod filter;
+pub mod kinematics;
+pub mod law;
+pub mod profile;
+pub mod sim;
 
 pub use error::Error;
+pub use law::{AxisLaw, SixAxisLaw};
 
 /// The six Cartesian axes (x, y, z, rx, ry, rz) as a fixed-size vector.
 pub type Vector6 = nalgebra::SVector<f64, 6>;

@@ -1,0 +1,56 @@
+//! The contract between an emulated ESC (registers, SyncManagers, FMMUs, AL state machine) and
+//! the application behind it (the drive's or the sensor's firmware): what the ESC asks of the
+//! application and when.
+
+use crate::world::World;
+
+/// The AL (application layer) states of an EtherCAT SubDevice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum AlState {
+    /// INIT (1).
+    Init,
+    /// PRE-OPERATIONAL (2): mailbox running.
+    PreOp,
+    /// BOOTSTRAP (3).
+    Bootstrap,
+    /// SAFE-OPERATIONAL (4): inputs valid, outputs in a safe state.
+    SafeOp,
+    /// OPERATIONAL (8): inputs and outputs valid.
+    Op,
+}
+
+/// What an application behind an ESC provides. The ESC calls these from the frame path; none of
+/// them may block.
+pub trait Application {
+    /// Lengths in bytes of the process data the application currently maps:
+    /// (outputs = RxPDO written by the MainDevice into SM2, inputs = TxPDO read from SM3).
+    fn process_data_len(&self) -> (usize, usize);
+
+    /// A complete mailbox message the MainDevice wrote into SM0 (6-byte mailbox header + body).
+    /// Replies are queued by the application and fetched with [`Application::next_mailbox_reply`].
+    fn mailbox_write(&mut self, message: &[u8], world: &mut World);
+
+    /// The next queued mailbox reply (6-byte header + body) to put into SM1, if any. The ESC
+    /// copies it into SM1 and calls [`Application::mailbox_reply_taken`] once the MainDevice has
+    /// read it.
+    fn next_mailbox_reply(&self) -> Option<&[u8]>;
+
+    /// The reply returned by `next_mailbox_reply` has been read out of SM1.
+    fn mailbox_reply_taken(&mut self);
+
+    /// The MainDevice asks for an AL state change; return `Err(al_status_code)` to refuse it
+    /// (for example 0x001D invalid output configuration).
+    fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16>;
+
+    /// The MainDevice has written new outputs (the RxPDO image) in SAFE-OP or OP.
+    fn write_outputs(&mut self, outputs: &[u8], state: AlState, world: &mut World);
+
+    /// Fill the inputs (the TxPDO image) the MainDevice is about to read.
+    fn read_inputs(&mut self, inputs: &mut [u8], world: &World);
+
+    /// The SyncManager watchdog expired: outputs must fall to their safe values.
+    fn watchdog_expired(&mut self, world: &mut World);
+
+    /// Advance the device's own dynamics to `now_ns` (the emulator's clock, real or virtual).
+    fn advance(&mut self, now_ns: u64, world: &mut World);
+}
