@@ -3,6 +3,9 @@
 
 use pyo3::prelude::*;
 
+mod convert;
+mod errors;
+
 /// The native module `iaac._core`.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -1,0 +1,117 @@
+//! Conversions of Python arguments to the fixed-size types of iaac-core, with the checks that turn
+//! bad input into a clear exception instead of a panic.
+
+use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyFloat, PyInt};
+
+use crate::errors::{type_error, value_error};
+
+/// Names of the six Cartesian axes, in order.
+pub const AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "an object".into())
+}
+
+/// A real number (int or float, not bool), finite.
+pub fn scalar(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if obj.is_instance_of::<PyBool>() {
+        return Err(type_error(parameter, "a number", "bool"));
+    }
+    let value: f64 = if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
+        obj.extract()?
+    } else if let Ok(v) = obj.call_method0("__float__").and_then(|f| f.extract::<f64>()) {
+        v
+    } else {
+        return Err(type_error(parameter, "a number", &type_name(obj)));
+    };
+    if !value.is_finite() {
+        return Err(value_error(parameter, format!("must be finite, got {value}")));
+    }
+    Ok(value)
+}
+
+/// A number applied to all six axes, or a sequence of six numbers (x, y, z, rx, ry, rz).
+pub fn per_axis(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 6]> {
+    if let Ok(v) = scalar(parameter, obj) {
+        return Ok([v; 6]);
+    }
+    if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(type_error(parameter, "a number or a sequence of six numbers", &type_name(obj)));
+    }
+    let values = vector(parameter, obj)?;
+    if values.len() != 6 {
+        return Err(value_error(
+            parameter,
+            format!("must have 6 values (one per axis x, y, z, rx, ry, rz), got {}", values.len()),
+        ));
+    }
+    let mut out = [0.0; 6];
+    out.copy_from_slice(&values);
+    Ok(out)
+}
+
+/// Like [`per_axis`], with `None` allowed (returned as `None`).
+pub fn per_axis_opt(parameter: &str, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<[f64; 6]>> {
+    match obj {
+        None => Ok(None),
+        Some(o) if o.is_none() => Ok(None),
+        Some(o) => per_axis(parameter, o).map(Some),
+    }
+}
+
+/// A one-dimensional array-like of finite numbers.
+pub fn vector(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let array: PyArrayLike1<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
+        type_error(parameter, "a one-dimensional sequence of numbers", &type_name(obj))
+    })?;
+    let view = array.as_array();
+    if let Some((i, v)) = view.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(value_error(parameter, format!("element {i} must be finite, got {v}")));
+    }
+    Ok(view.to_vec())
+}
+
+/// A vector of six finite numbers.
+pub fn vector6(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<iaac_core::Vector6> {
+    let v = vector(parameter, obj)?;
+    if v.len() != 6 {
+        return Err(value_error(parameter, format!("must have shape (6,), got ({},)", v.len())));
+    }
+    Ok(iaac_core::Vector6::from_column_slice(&v))
+}
+
+/// An (N, `cols`) array-like of finite numbers, as a row-major `Vec` and its row count.
+pub fn matrix(parameter: &str, obj: &Bound<'_, PyAny>, cols: usize) -> PyResult<(Vec<f64>, usize)> {
+    let array: PyArrayLike2<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
+        type_error(parameter, &format!("a two-dimensional array of shape (N, {cols})"), &type_name(obj))
+    })?;
+    let shape = array.shape();
+    if shape[1] != cols {
+        return Err(value_error(
+            parameter,
+            format!("must have shape (N, {cols}), got ({}, {})", shape[0], shape[1]),
+        ));
+    }
+    let view = array.as_array();
+    let mut out = Vec::with_capacity(shape[0] * cols);
+    for (i, row) in view.rows().into_iter().enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(value_error(parameter, format!("element [{i}, {j}] must be finite, got {v}")));
+            }
+            out.push(*v);
+        }
+    }
+    Ok((out, shape[0]))
+}
+
+/// An axis index 0..6.
+pub fn axis(parameter: &str, axis: i64) -> PyResult<usize> {
+    if (0..6).contains(&axis) {
+        Ok(axis as usize)
+    } else {
+        Err(value_error(parameter, format!("= {axis} is out of range; allowed: 0 to 5 (x, y, z, rx, ry, rz)")))
+    }
+}
