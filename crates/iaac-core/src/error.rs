@@ -33,6 +33,16 @@ pub enum Error {
         /// Why they cannot go together.
         reason: &'static str,
     },
+    /// Two buffers that must have the same length do not.
+    #[error("buffer `{parameter}` has length {got}; expected {expected}")]
+    Length {
+        /// Name of the buffer, as the API spells it.
+        parameter: &'static str,
+        /// The length it must have.
+        expected: usize,
+        /// The length it has.
+        got: usize,
+    },
     /// An axis index outside 0..6.
     #[error("axis {axis} does not exist; allowed: 0 to 5")]
     Axis {

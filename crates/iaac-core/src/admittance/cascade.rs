@@ -1,0 +1,157 @@
+//! The two-stage realization: trapezoidal integrator → saturation with anti-windup →
+//! second-order Tustin admittance.
+
+use super::params::{AxisParams, PLAIN_NAMES, ParamNames, check_dt};
+use super::section::Section;
+use crate::AxisLaw;
+
+/// The default realization of the law (9)/(10), in the order of the paper's Figure 3:
+///
+/// 1. z(n) = z(n−1) + T/2 (ki ef(n) + ki ef(n−1)): trapezoidal (Tustin) integral of ki·ef. The
+///    integrand is ki·ef, not ef, so a change of ki leaves z — and u — continuous (bumpless).
+/// 2. u(n) = ef(n) + z(n), saturated to |u| ≤ u_max (eq. (10)).
+/// 3. m ëx + b ėx + k ex = sat(u) by the trapezoidal rule on the physical states ex, ėx, which
+///    is the Tustin map of 1/(m s² + b s + k); a change of m, b, k keeps ex and ėx (bumpless).
+///
+/// Without saturation this is the same law as eq. (14) in exact arithmetic (the product of the
+/// two Tustin maps is (13)); in float64 it stays within ~1e-12 of an extended-precision
+/// evaluation of the law over an hour at 1 kHz with k = 0, where (14) drifts (see
+/// `examples/accuracy.rs`).
+///
+/// **Anti-windup** (conditional integration plus clamping): when the candidate u would be beyond
+/// u_max and the integrator step pushes it further out, the integrator holds its value; and z is
+/// always kept in [−u_max, u_max], so the integral never stores more than the saturation can
+/// pass. After a long saturated episode the stored integral is at most what holds u at the
+/// bound, so the command reverses as soon as ef does (no windup delay, no impact spike from a
+/// wound-up integrator).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cascade {
+    params: AxisParams,
+    dt: f64,
+    /// Half period T/2.
+    h: f64,
+    /// Saturation bound, +∞ without saturation.
+    bound: f64,
+    section: Section,
+    /// Integral state z(n−1) = ki ∫ ef.
+    z: f64,
+    /// Integrand ki·ef(n−1).
+    w_prev: f64,
+    /// Last (saturated) input of the admittance.
+    u: f64,
+    /// Whether the last u was clipped.
+    saturated: bool,
+}
+
+impl Cascade {
+    /// The cascade at rest; refuses invalid parameters and `dt` ≤ 0.
+    pub fn new(params: AxisParams, dt: f64) -> crate::Result<Self> {
+        Self::new_as(params, dt, &PLAIN_NAMES)
+    }
+
+    pub(crate) fn new_as(params: AxisParams, dt: f64, names: &ParamNames) -> crate::Result<Self> {
+        let dt = check_dt(dt)?;
+        params.validate_as(names)?;
+        Ok(Self {
+            params,
+            dt,
+            h: 0.5 * dt,
+            bound: params.bound(),
+            section: Section::new(params.m, params.b, params.k, dt),
+            z: 0.0,
+            w_prev: 0.0,
+            u: 0.0,
+            saturated: false,
+        })
+    }
+
+    /// New parameters between samples, bumpless: ex, ėx and the integral z are kept (a lower
+    /// u_max clamps z into the new bound, which moves u but not ex). Refuses invalid parameters.
+    pub fn set_params(&mut self, params: AxisParams) -> crate::Result<()> {
+        self.set_params_as(params, &PLAIN_NAMES)
+    }
+
+    pub(crate) fn set_params_as(
+        &mut self,
+        params: AxisParams,
+        names: &ParamNames,
+    ) -> crate::Result<()> {
+        params.validate_as(names)?;
+        self.params = params;
+        self.bound = params.bound();
+        self.section.set(params.m, params.b, params.k);
+        self.z = clip(self.z, self.bound);
+        Ok(())
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> AxisParams {
+        self.params
+    }
+
+    /// The sample period.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The last input of the admittance stage, sat(ef + z) (for telemetry).
+    pub fn u(&self) -> f64 {
+        self.u
+    }
+
+    /// The integral state z = ki ∫ ef after the last sample.
+    pub fn integral(&self) -> f64 {
+        self.z
+    }
+
+    /// Whether the last sample was clipped by u_max.
+    pub fn saturated(&self) -> bool {
+        self.saturated
+    }
+
+    /// The velocity ėx after the last sample.
+    pub fn velocity(&self) -> f64 {
+        self.section.v()
+    }
+}
+
+/// Clamps to [−bound, bound], letting NaN through (so a bad input stays visible).
+#[inline(always)]
+fn clip(u: f64, bound: f64) -> f64 {
+    if u > bound {
+        bound
+    } else if u < -bound {
+        -bound
+    } else {
+        u
+    }
+}
+
+impl AxisLaw for Cascade {
+    #[inline(always)]
+    fn step(&mut self, ef: f64) -> f64 {
+        let bound = self.bound;
+        let w = self.params.ki * ef;
+        let dz = self.h * (w + self.w_prev);
+        let z_try = self.z + dz;
+        let u_try = ef + z_try;
+        // Conditional integration: hold z when the step would drive u further past the bound.
+        let winds = u_try.abs() > bound && dz * u_try > 0.0;
+        let z = if winds { self.z } else { clip(z_try, bound) };
+        let u_raw = ef + z;
+        let u = clip(u_raw, bound);
+        self.z = z;
+        self.w_prev = w;
+        self.u = u;
+        self.saturated = u_raw.abs() > bound;
+        self.section.step(u)
+    }
+
+    fn reset(&mut self) {
+        self.section.reset();
+        self.z = 0.0;
+        self.w_prev = 0.0;
+        self.u = 0.0;
+        self.saturated = false;
+    }
+}

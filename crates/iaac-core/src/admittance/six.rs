@@ -1,0 +1,201 @@
+//! The six-axis law (x, y, z, rx, ry, rz) with diagonal parameters.
+
+use super::cascade::Cascade;
+use super::coefficients::Coefficients;
+use super::direct::DirectForm;
+use super::params::{AxisParams, ParamNames, check_dt};
+use crate::error::{Error, axis as check_axis};
+use crate::{AxisLaw, SixAxisLaw, Vector6};
+
+/// Which realization of the single-axis law runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Realization {
+    /// Integrator → saturation with anti-windup → second-order Tustin admittance ([`Cascade`]).
+    /// Accurate in float64 and able to saturate; the default.
+    #[default]
+    Cascade,
+    /// Eq. (14) verbatim ([`DirectForm`]); no saturation.
+    Direct,
+}
+
+/// Field names per axis, so that an error says which axis was refused (`"rz.ki"`).
+const AXIS_NAMES: [ParamNames; 6] = [
+    ["x.m", "x.b", "x.k", "x.ki", "x.u_max"],
+    ["y.m", "y.b", "y.k", "y.ki", "y.u_max"],
+    ["z.m", "z.b", "z.k", "z.ki", "z.u_max"],
+    ["rx.m", "rx.b", "rx.k", "rx.ki", "rx.u_max"],
+    ["ry.m", "ry.b", "ry.k", "ry.ki", "ry.u_max"],
+    ["rz.m", "rz.b", "rz.k", "rz.ki", "rz.u_max"],
+];
+
+#[derive(Debug, Clone, PartialEq)]
+enum Bank {
+    Cascade([Cascade; 6]),
+    Direct([DirectForm; 6]),
+}
+
+/// IAAC on six independent axes, eq. (9) with diagonal M, B, K, Ki, on fixed-size types.
+///
+/// `step` maps the force error Ef = F − Fd (task frame) to the pose correction Ex = Xr − Xd.
+/// Axes can be disabled (a disabled axis outputs 0 and is held at rest) and re-parameterized
+/// between samples without a jump in Ex.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntegralAdmittance {
+    bank: Bank,
+    enabled: [bool; 6],
+    dt: f64,
+}
+
+impl IntegralAdmittance {
+    /// Six axes with their own parameters, at rest and all enabled. Refuses `dt` ≤ 0, any
+    /// invalid parameter (named per axis, e.g. `z.ki`) and `u_max` with [`Realization::Direct`].
+    pub fn new(params: [AxisParams; 6], dt: f64, realization: Realization) -> crate::Result<Self> {
+        let dt = check_dt(dt)?;
+        let bank = match realization {
+            Realization::Cascade => Bank::Cascade(try_array(|i| {
+                Cascade::new_as(params[i], dt, &AXIS_NAMES[i])
+            })?),
+            Realization::Direct => Bank::Direct(try_array(|i| {
+                DirectForm::new_as(params[i], dt, &AXIS_NAMES[i])
+            })?),
+        };
+        Ok(Self { bank, enabled: [true; 6], dt })
+    }
+
+    /// The same parameters on all six axes.
+    pub fn uniform(params: AxisParams, dt: f64, realization: Realization) -> crate::Result<Self> {
+        Self::new([params; 6], dt, realization)
+    }
+
+    /// One sample in place: ex(n) from ef(n). Disabled axes write 0.
+    #[inline]
+    pub fn step_mut(&mut self, ef: &Vector6, ex: &mut Vector6) {
+        match &mut self.bank {
+            Bank::Cascade(axes) => step_bank(axes, &self.enabled, ef, ex),
+            Bank::Direct(axes) => step_bank(axes, &self.enabled, ef, ex),
+        }
+    }
+
+    /// Runs a whole record through the law, sample by sample, from the current state.
+    /// Refuses slices of different lengths.
+    pub fn filter_mut(&mut self, ef: &[Vector6], ex: &mut [Vector6]) -> crate::Result<()> {
+        if ef.len() != ex.len() {
+            return Err(Error::Length { parameter: "ex", expected: ef.len(), got: ex.len() });
+        }
+        for (e, x) in ef.iter().zip(ex.iter_mut()) {
+            self.step_mut(e, x);
+        }
+        Ok(())
+    }
+
+    /// Enables or disables one axis. Disabling resets that axis to rest; it then outputs 0 until
+    /// re-enabled, when it starts from rest (ex continues from 0, so there is no jump).
+    pub fn set_enabled(&mut self, axis: usize, enabled: bool) -> crate::Result<()> {
+        let axis = check_axis(axis)?;
+        if !enabled {
+            match &mut self.bank {
+                Bank::Cascade(axes) => axes[axis].reset(),
+                Bank::Direct(axes) => axes[axis].reset(),
+            }
+        }
+        self.enabled[axis] = enabled;
+        Ok(())
+    }
+
+    /// Whether each axis is enabled.
+    pub fn enabled(&self) -> [bool; 6] {
+        self.enabled
+    }
+
+    /// New parameters for one axis, between samples and bumpless: the cascade keeps ex, ėx and
+    /// the integral; the direct form keeps its histories. Refuses invalid parameters and
+    /// `u_max` with the direct form; on refusal nothing changes.
+    pub fn set_params(&mut self, axis: usize, params: AxisParams) -> crate::Result<()> {
+        let axis = check_axis(axis)?;
+        let names = &AXIS_NAMES[axis];
+        match &mut self.bank {
+            Bank::Cascade(axes) => axes[axis].set_params_as(params, names),
+            Bank::Direct(axes) => axes[axis].set_params_as(params, names),
+        }
+    }
+
+    /// The parameters of one axis.
+    pub fn params(&self, axis: usize) -> crate::Result<AxisParams> {
+        let axis = check_axis(axis)?;
+        Ok(match &self.bank {
+            Bank::Cascade(axes) => axes[axis].params(),
+            Bank::Direct(axes) => axes[axis].params(),
+        })
+    }
+
+    /// The coefficients (13) of one axis (the same law in either realization).
+    pub fn coefficients(&self, axis: usize) -> crate::Result<Coefficients> {
+        Coefficients::of(&self.params(axis)?, self.dt)
+    }
+
+    /// The sample period T.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The realization that runs.
+    pub fn realization(&self) -> Realization {
+        match self.bank {
+            Bank::Cascade(_) => Realization::Cascade,
+            Bank::Direct(_) => Realization::Direct,
+        }
+    }
+
+    /// Per axis, the last input sat(ef + z) of the admittance stage (cascade only; the direct
+    /// form has no such signal).
+    pub fn u(&self) -> Option<Vector6> {
+        match &self.bank {
+            Bank::Cascade(axes) => Some(Vector6::from_fn(|i, _| axes[i].u())),
+            Bank::Direct(_) => None,
+        }
+    }
+
+    /// Per axis, the integral state z = ki ∫ ef (cascade only).
+    pub fn integral(&self) -> Option<Vector6> {
+        match &self.bank {
+            Bank::Cascade(axes) => Some(Vector6::from_fn(|i, _| axes[i].integral())),
+            Bank::Direct(_) => None,
+        }
+    }
+
+    /// Per axis, whether the last sample was clipped by u_max (always false for the direct form).
+    pub fn saturated(&self) -> [bool; 6] {
+        match &self.bank {
+            Bank::Cascade(axes) => core::array::from_fn(|i| axes[i].saturated()),
+            Bank::Direct(_) => [false; 6],
+        }
+    }
+}
+
+impl SixAxisLaw for IntegralAdmittance {
+    #[inline]
+    fn step(&mut self, ef: &Vector6) -> Vector6 {
+        let mut ex = Vector6::zeros();
+        self.step_mut(ef, &mut ex);
+        ex
+    }
+
+    fn reset(&mut self) {
+        match &mut self.bank {
+            Bank::Cascade(axes) => axes.iter_mut().for_each(AxisLaw::reset),
+            Bank::Direct(axes) => axes.iter_mut().for_each(AxisLaw::reset),
+        }
+    }
+}
+
+#[inline(always)]
+fn step_bank<L: AxisLaw>(axes: &mut [L; 6], enabled: &[bool; 6], ef: &Vector6, ex: &mut Vector6) {
+    for i in 0..6 {
+        ex[i] = if enabled[i] { axes[i].step(ef[i]) } else { 0.0 };
+    }
+}
+
+/// Builds six values, stopping at the first error.
+pub(crate) fn try_array<T>(mut f: impl FnMut(usize) -> crate::Result<T>) -> crate::Result<[T; 6]> {
+    Ok([f(0)?, f(1)?, f(2)?, f(3)?, f(4)?, f(5)?])
+}
