@@ -14,6 +14,12 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "an object".into())
 }
 
+/// Whether `obj` is a real number (int, float or anything with `__float__`, but not bool).
+fn is_number(obj: &Bound<'_, PyAny>) -> bool {
+    !obj.is_instance_of::<PyBool>()
+        && (obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() || obj.hasattr("__float__").unwrap_or(false))
+}
+
 /// A real number (int or float, not bool), finite.
 pub fn scalar(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     if obj.is_instance_of::<PyBool>() {
@@ -34,8 +40,8 @@ pub fn scalar(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
 
 /// A number applied to all six axes, or a sequence of six numbers (x, y, z, rx, ry, rz).
 pub fn per_axis(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 6]> {
-    if let Ok(v) = scalar(parameter, obj) {
-        return Ok([v; 6]);
+    if is_number(obj) {
+        return Ok([scalar(parameter, obj)?; 6]);
     }
     if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<pyo3::types::PyString>() {
         return Err(type_error(parameter, "a number or a sequence of six numbers", &type_name(obj)));
@@ -114,4 +120,51 @@ pub fn axis(parameter: &str, axis: i64) -> PyResult<usize> {
     } else {
         Err(value_error(parameter, format!("= {axis} is out of range; allowed: 0 to 5 (x, y, z, rx, ry, rz)")))
     }
+}
+
+/// An (N, 6) array-like of finite numbers as N six-vectors (rows).
+pub fn rows6(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<iaac_core::Vector6>> {
+    let array: PyArrayLike2<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
+        type_error(parameter, "a two-dimensional array of shape (N, 6)", &type_name(obj))
+    })?;
+    let shape = array.shape();
+    if shape[1] != 6 {
+        return Err(value_error(parameter, format!("must have shape (N, 6), got ({}, {})", shape[0], shape[1])));
+    }
+    let view = array.as_array();
+    let mut out = Vec::with_capacity(shape[0]);
+    for (i, row) in view.rows().into_iter().enumerate() {
+        let mut v = iaac_core::Vector6::zeros();
+        for (j, x) in row.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(value_error(parameter, format!("element [{i}, {j}] must be finite, got {x}")));
+            }
+            v[j] = *x;
+        }
+        out.push(v);
+    }
+    Ok(out)
+}
+
+/// N six-vectors as a new (N, 6) float64 array.
+pub fn rows6_to_py<'py>(py: Python<'py>, rows: &[iaac_core::Vector6]) -> Bound<'py, numpy::PyArray2<f64>> {
+    let mut flat = Vec::with_capacity(rows.len() * 6);
+    for r in rows {
+        flat.extend_from_slice(r.as_slice());
+    }
+    flat_to_py(py, flat, 6)
+}
+
+/// A row-major buffer of `cols` columns as a new (N, cols) float64 array, without copying.
+pub fn flat_to_py(py: Python<'_>, flat: Vec<f64>, cols: usize) -> Bound<'_, numpy::PyArray2<f64>> {
+    use numpy::IntoPyArray;
+    let n = flat.len() / cols;
+    numpy::ndarray::Array2::from_shape_vec((n, cols), flat)
+        .expect("buffer length is a multiple of the column count")
+        .into_pyarray(py)
+}
+
+/// A six-vector as a new (6,) float64 array.
+pub fn vector6_to_py<'py>(py: Python<'py>, v: &iaac_core::Vector6) -> Bound<'py, numpy::PyArray1<f64>> {
+    numpy::PyArray1::from_slice(py, v.as_slice())
 }

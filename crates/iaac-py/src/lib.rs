@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+mod admittance;
 mod convert;
 mod errors;
 
@@ -10,5 +11,6 @@ mod errors;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<admittance::PyIntegralAdmittance>()?;
     Ok(())
 }
