@@ -1,0 +1,6 @@
+"""Makes the test helpers beside this file importable (``from reference import ...``)."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
