@@ -9,6 +9,18 @@ use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use twofloat::TwoFloat;
 
+/// 1/a to double-double accuracy by one Newton step from the float64 reciprocal.
+///
+/// Not `TwoFloat`'s own division: twofloat 0.8.4 forms the residual 1 − a·(1/a) without a fused
+/// multiply-add, which leaves its quotient only about float64-accurate (measured: the two
+/// evaluations below then disagree by ~1e-11 after 4000 samples).
+pub fn recip(a: TwoFloat) -> TwoFloat {
+    let r0 = 1.0 / a.hi();
+    // e = 1 − a r0, exact enough in double-double since a r0 ≈ 1.
+    let e = TwoFloat::from(1.0) - a * r0;
+    TwoFloat::from(r0) + e * r0
+}
+
 /// Seeded white noise, uniform in [−1, 1).
 pub struct WhiteNoise(Xoshiro256PlusPlus);
 
@@ -32,6 +44,8 @@ pub struct DirectRef {
     b: [TwoFloat; 4],
     a: [TwoFloat; 4],
     half_t2: TwoFloat,
+    /// 1/a0.
+    inv_a0: TwoFloat,
     ef: [TwoFloat; 3],
     ex: [TwoFloat; 3],
 }
@@ -46,10 +60,12 @@ impl DirectRef {
         let m4 = TwoFloat::from(m) * 4.0;
         let m12 = TwoFloat::from(m) * 12.0;
         let two = TwoFloat::from(2.0);
+        let a = [m4 + bt2 + kt2, -m12 - bt2 + kt2, m12 - bt2 - kt2, -m4 + bt2 - kt2];
         Self {
             b: [two + tki, two + tki * 3.0, tki * 3.0 - two, tki - two],
-            a: [m4 + bt2 + kt2, -m12 - bt2 + kt2, m12 - bt2 - kt2, -m4 + bt2 - kt2],
+            a,
             half_t2: tt * tt * 0.5,
+            inv_a0: recip(a[0]),
             ef: [TwoFloat::from(0.0); 3],
             ex: [TwoFloat::from(0.0); 3],
         }
@@ -60,7 +76,7 @@ impl DirectRef {
         let e = TwoFloat::from(ef);
         let fwd = self.b[0] * e + self.b[1] * self.ef[0] + self.b[2] * self.ef[1] + self.b[3] * self.ef[2];
         let back = self.a[1] * self.ex[0] + self.a[2] * self.ex[1] + self.a[3] * self.ex[2];
-        let ex = (self.half_t2 * fwd - back) / self.a[0];
+        let ex = (self.half_t2 * fwd - back) * self.inv_a0;
         self.ef = [e, self.ef[0], self.ef[1]];
         self.ex = [ex, self.ex[0], self.ex[1]];
         ex
@@ -71,10 +87,11 @@ impl DirectRef {
 /// m ẍ + b ẋ + k x = u.
 pub struct CascadeRef {
     h: TwoFloat,
-    m: TwoFloat,
     b: TwoFloat,
     k: TwoFloat,
     ki: TwoFloat,
+    /// h / (m + h b + h² k).
+    g: TwoFloat,
     z: TwoFloat,
     ef_prev: TwoFloat,
     u_prev: TwoFloat,
@@ -86,9 +103,10 @@ impl CascadeRef {
     /// At rest, for m, b, k, ki and period t.
     pub fn new(m: f64, b: f64, k: f64, ki: f64, t: f64) -> Self {
         let zero = TwoFloat::from(0.0);
+        let h = TwoFloat::from(t) * 0.5;
         Self {
-            h: TwoFloat::from(t) * 0.5,
-            m: m.into(),
+            h,
+            g: h * recip(h * b + h * h * k + m),
             b: b.into(),
             k: k.into(),
             ki: ki.into(),
@@ -108,8 +126,7 @@ impl CascadeRef {
         self.ef_prev = e;
         let u = e + self.z;
         // (m + h b + h² k) Δv = h (u + u_prev − 2 b v − 2 k (x + h v))
-        let dv = h * (u + self.u_prev - self.b * self.v * 2.0 - self.k * (self.x + h * self.v) * 2.0)
-            / (self.m + h * self.b + h * h * self.k);
+        let dv = self.g * (u + self.u_prev - self.b * self.v * 2.0 - self.k * (self.x + h * self.v) * 2.0);
         let v_new = self.v + dv;
         self.x += h * (self.v + v_new);
         self.v = v_new;
@@ -128,6 +145,13 @@ pub struct RelErr {
 impl RelErr {
     /// Adds one sample.
     pub fn add(&mut self, value: f64, reference: TwoFloat) {
+        let d = f64::from(reference - value).abs();
+        self.err = self.err.max(d);
+        self.scale = self.scale.max(f64::from(reference).abs());
+    }
+
+    /// Adds one sample of another extended-precision evaluation.
+    pub fn add_wide(&mut self, value: TwoFloat, reference: TwoFloat) {
         let d = f64::from(reference - value).abs();
         self.err = self.err.max(d);
         self.scale = self.scale.max(f64::from(reference).abs());
