@@ -18,12 +18,12 @@ use crate::AxisLaw;
 /// evaluation of the law over an hour at 1 kHz with k = 0, where (14) drifts (see
 /// `examples/accuracy.rs`).
 ///
-/// **Anti-windup** (conditional integration plus clamping): when the candidate u would be beyond
-/// u_max and the integrator step pushes it further out, the integrator holds its value; and z is
-/// always kept in [−u_max, u_max], so the integral never stores more than the saturation can
-/// pass. After a long saturated episode the stored integral is at most what holds u at the
-/// bound, so the command reverses as soon as ef does (no windup delay, no impact spike from a
-/// wound-up integrator).
+/// **Anti-windup** (conditional integration plus clamping): when the integrator step would drive
+/// u beyond u_max, z integrates only up to the value that puts u on the bound (z = ±u_max − ef)
+/// — or holds, if it is already past it because ef alone is large; and z is always kept in
+/// [−u_max, u_max], so the integral never stores more than the saturation can pass. After a long
+/// saturated episode the stored integral is exactly what holds u at the bound, so the command
+/// reverses as soon as ef does (no windup delay, no impact spike from a wound-up integrator).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cascade {
     params: AxisParams,
@@ -104,7 +104,8 @@ impl Cascade {
         self.z
     }
 
-    /// Whether the last sample was clipped by u_max.
+    /// Whether u_max was active in the last sample: u was clipped or the integration was
+    /// limited by the anti-windup.
     pub fn saturated(&self) -> bool {
         self.saturated
     }
@@ -132,18 +133,25 @@ impl AxisLaw for Cascade {
     fn step(&mut self, ef: f64) -> f64 {
         let bound = self.bound;
         let w = self.params.ki * ef;
-        let dz = self.h * (w + self.w_prev);
-        let z_try = self.z + dz;
+        let z_old = self.z;
+        let z_try = z_old + self.h * (w + self.w_prev);
         let u_try = ef + z_try;
-        // Conditional integration: hold z when the step would drive u further past the bound.
-        let winds = u_try.abs() > bound && dz * u_try > 0.0;
-        let z = if winds { self.z } else { clip(z_try, bound) };
+        // Conditional integration: a step that would drive u past the bound integrates only up
+        // to the bound (z = ±u_max − ef) and never unwinds z on account of a large ef alone.
+        let (z, winds) = if u_try > bound && z_try > z_old {
+            (z_old.max(bound - ef), true)
+        } else if u_try < -bound && z_try < z_old {
+            (z_old.min(-bound - ef), true)
+        } else {
+            (z_try, false)
+        };
+        let z = clip(z, bound);
         let u_raw = ef + z;
         let u = clip(u_raw, bound);
         self.z = z;
         self.w_prev = w;
         self.u = u;
-        self.saturated = u_raw.abs() > bound;
+        self.saturated = winds || u != u_raw;
         self.section.step(u)
     }
 
