@@ -6,7 +6,13 @@ use iaac_core::{SixAxisLaw, Vector6};
 use std::hint::black_box;
 
 fn params() -> AxisParams {
-    AxisParams { m: 1.0, b: 300.0, k: 0.0, ki: 20.0, u_max: None }
+    AxisParams {
+        m: 1.0,
+        b: 300.0,
+        k: 0.0,
+        ki: 20.0,
+        u_max: None,
+    }
 }
 
 fn input(n: usize) -> Vector6 {
@@ -15,7 +21,10 @@ fn input(n: usize) -> Vector6 {
 }
 
 fn step(c: &mut Criterion) {
-    let sat = AxisParams { u_max: Some(50.0), ..params() };
+    let sat = AxisParams {
+        u_max: Some(50.0),
+        ..params()
+    };
     let cases = [
         ("step/cascade", params(), Realization::Cascade),
         ("step/cascade_saturating", sat, Realization::Cascade),
@@ -39,12 +48,16 @@ fn batch(c: &mut Criterion) {
     let mut ex = vec![Vector6::zeros(); ef.len()];
     let mut group = c.benchmark_group("filter_100k");
     group.throughput(Throughput::Elements(ef.len() as u64));
-    for (name, r) in [("cascade", Realization::Cascade), ("direct", Realization::Direct)] {
+    for (name, r) in [
+        ("cascade", Realization::Cascade),
+        ("direct", Realization::Direct),
+    ] {
         let mut law = IntegralAdmittance::uniform(params(), 1e-3, r).expect("valid parameters");
         group.bench_function(name, |bch| {
             bch.iter(|| {
                 law.reset();
-                law.filter_mut(black_box(&ef), &mut ex).expect("equal lengths");
+                law.filter_mut(black_box(&ef), &mut ex)
+                    .expect("equal lengths");
                 black_box(ex[ef.len() - 1])
             })
         });

@@ -24,9 +24,14 @@ fn main() -> Result<(), iaac_core::Error> {
     let (mut e_direct, mut e_cascade, mut e_refs) =
         (RelErr::default(), RelErr::default(), RelErr::default());
     let checkpoints = [4.0, 30.0, 300.0, 3600.0];
-    println!("m = {m}, b = {b}, k = {k}, ki = {ki}, T = {dt} s, white noise in [-1, 1) N, seed 0x1AAC");
+    println!(
+        "m = {m}, b = {b}, k = {k}, ki = {ki}, T = {dt} s, white noise in [-1, 1) N, seed 0x1AAC"
+    );
     println!("max |ex - ref| / max |ref|, ref = eq. (14) in double-double");
-    println!("{:>8} {:>14} {:>14} {:>22}", "t [s]", "direct (14)", "cascade", "ref: cascade vs (14)");
+    println!(
+        "{:>8} {:>14} {:>14} {:>22}",
+        "t [s]", "direct (14)", "cascade", "ref: cascade vs (14)"
+    );
     let mut n = 0u64;
     for &t_end in &checkpoints {
         let n_end = (t_end / dt).round() as u64;

@@ -52,7 +52,13 @@ impl Coefficients {
         for (i, v) in num.iter().chain(den.iter()).enumerate() {
             crate::error::finite(if i < 4 { "num" } else { "den" }, *v)?;
         }
-        Ok(Self { b: bn, a, num, den, dt: t })
+        Ok(Self {
+            b: bn,
+            a,
+            num,
+            den,
+            dt: t,
+        })
     }
 
     /// The paper's b0..b3 of eq. (13) (before the factor T²/(2 a0)).

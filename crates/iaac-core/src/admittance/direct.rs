@@ -34,7 +34,12 @@ impl DirectForm {
         params.validate_as(names)?;
         refuse_u_max(names[4], &params)?;
         let coeffs = Coefficients::of(&params, dt)?;
-        Ok(Self { params, coeffs, ef: [0.0; 3], ex: [0.0; 3] })
+        Ok(Self {
+            params,
+            coeffs,
+            ef: [0.0; 3],
+            ex: [0.0; 3],
+        })
     }
 
     /// New parameters between samples. The histories are kept, so the output continues from
@@ -79,7 +84,8 @@ impl AxisLaw for DirectForm {
         let d = self.coeffs.den();
         let [e1, e2, e3] = self.ef;
         let [x1, x2, x3] = self.ex;
-        let ex = (n[0] * ef + n[1] * e1 + n[2] * e2 + n[3] * e3) - (d[1] * x1 + d[2] * x2 + d[3] * x3);
+        let ex =
+            (n[0] * ef + n[1] * e1 + n[2] * e2 + n[3] * e3) - (d[1] * x1 + d[2] * x2 + d[3] * x3);
         self.ef = [ef, e1, e2];
         self.ex = [ex, x1, x2];
         ex

@@ -34,14 +34,23 @@ pub(crate) const PLAIN_NAMES: ParamNames = ["m", "b", "k", "ki", "u_max"];
 impl AxisParams {
     /// A validated parameter set without saturation.
     pub fn new(m: f64, b: f64, k: f64, ki: f64) -> crate::Result<Self> {
-        let p = Self { m, b, k, ki, u_max: None };
+        let p = Self {
+            m,
+            b,
+            k,
+            ki,
+            u_max: None,
+        };
         p.validate()?;
         Ok(p)
     }
 
     /// The same parameters with the saturation bound u_max (> 0) of eq. (10).
     pub fn with_u_max(self, u_max: f64) -> crate::Result<Self> {
-        let p = Self { u_max: Some(u_max), ..self };
+        let p = Self {
+            u_max: Some(u_max),
+            ..self
+        };
         p.validate()?;
         Ok(p)
     }

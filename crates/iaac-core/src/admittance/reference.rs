@@ -60,7 +60,12 @@ impl DirectRef {
         let m4 = TwoFloat::from(m) * 4.0;
         let m12 = TwoFloat::from(m) * 12.0;
         let two = TwoFloat::from(2.0);
-        let a = [m4 + bt2 + kt2, -m12 - bt2 + kt2, m12 - bt2 - kt2, -m4 + bt2 - kt2];
+        let a = [
+            m4 + bt2 + kt2,
+            -m12 - bt2 + kt2,
+            m12 - bt2 - kt2,
+            -m4 + bt2 - kt2,
+        ];
         Self {
             b: [two + tki, two + tki * 3.0, tki * 3.0 - two, tki - two],
             a,
@@ -74,7 +79,10 @@ impl DirectRef {
     /// One sample.
     pub fn step(&mut self, ef: f64) -> TwoFloat {
         let e = TwoFloat::from(ef);
-        let fwd = self.b[0] * e + self.b[1] * self.ef[0] + self.b[2] * self.ef[1] + self.b[3] * self.ef[2];
+        let fwd = self.b[0] * e
+            + self.b[1] * self.ef[0]
+            + self.b[2] * self.ef[1]
+            + self.b[3] * self.ef[2];
         let back = self.a[1] * self.ex[0] + self.a[2] * self.ex[1] + self.a[3] * self.ex[2];
         let ex = (self.half_t2 * fwd - back) * self.inv_a0;
         self.ef = [e, self.ef[0], self.ef[1]];
@@ -126,7 +134,8 @@ impl CascadeRef {
         self.ef_prev = e;
         let u = e + self.z;
         // (m + h b + h² k) Δv = h (u + u_prev − 2 b v − 2 k (x + h v))
-        let dv = self.g * (u + self.u_prev - self.b * self.v * 2.0 - self.k * (self.x + h * self.v) * 2.0);
+        let dv = self.g
+            * (u + self.u_prev - self.b * self.v * 2.0 - self.k * (self.x + h * self.v) * 2.0);
         let v_new = self.v + dv;
         self.x += h * (self.v + v_new);
         self.v = v_new;

@@ -25,7 +25,15 @@ pub(crate) struct Section {
 impl Section {
     /// A section at rest; the caller has validated m > 0, b ≥ 0, k ≥ 0, dt > 0.
     pub(crate) fn new(m: f64, b: f64, k: f64, dt: f64) -> Self {
-        let mut s = Self { h: 0.5 * dt, b: 0.0, k: 0.0, g: 0.0, x: 0.0, v: 0.0, u_prev: 0.0 };
+        let mut s = Self {
+            h: 0.5 * dt,
+            b: 0.0,
+            k: 0.0,
+            g: 0.0,
+            x: 0.0,
+            v: 0.0,
+            u_prev: 0.0,
+        };
         s.set(m, b, k);
         s
     }
@@ -50,11 +58,6 @@ impl Section {
         self.x = x + h * (v + v_new);
         self.v = v_new;
         self.u_prev = u;
-        self.x
-    }
-
-    /// Position x(n−1) (the last output).
-    pub(crate) fn x(&self) -> f64 {
         self.x
     }
 
@@ -92,8 +95,8 @@ mod tests {
             s.step(3.0);
         }
         assert!((s.v() - 3.0 / 300.0).abs() < 1e-14);
-        let x0 = s.x();
-        s.step(3.0);
-        assert!((s.x() - x0 - 1e-3 * 0.01).abs() < 1e-15);
+        let x0 = s.step(3.0);
+        let x1 = s.step(3.0);
+        assert!((x1 - x0 - 1e-3 * 0.01).abs() < 1e-15);
     }
 }

@@ -28,6 +28,9 @@ const AXIS_NAMES: [ParamNames; 6] = [
     ["rz.m", "rz.b", "rz.k", "rz.ki", "rz.u_max"],
 ];
 
+// Both variants are a few hundred bytes held inline on purpose: the bank is built once and
+// stepped every cycle, and a Box would add an indirection to the hot path.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 enum Bank {
     Cascade([Cascade; 6]),
@@ -59,7 +62,11 @@ impl IntegralAdmittance {
                 DirectForm::new_as(params[i], dt, &AXIS_NAMES[i])
             })?),
         };
-        Ok(Self { bank, enabled: [true; 6], dt })
+        Ok(Self {
+            bank,
+            enabled: [true; 6],
+            dt,
+        })
     }
 
     /// The same parameters on all six axes.
@@ -80,7 +87,11 @@ impl IntegralAdmittance {
     /// Refuses slices of different lengths.
     pub fn filter_mut(&mut self, ef: &[Vector6], ex: &mut [Vector6]) -> crate::Result<()> {
         if ef.len() != ex.len() {
-            return Err(Error::Length { parameter: "ex", expected: ef.len(), got: ex.len() });
+            return Err(Error::Length {
+                parameter: "ex",
+                expected: ef.len(),
+                got: ex.len(),
+            });
         }
         for (e, x) in ef.iter().zip(ex.iter_mut()) {
             self.step_mut(e, x);

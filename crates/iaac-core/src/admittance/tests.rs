@@ -7,7 +7,13 @@ use crate::{AxisLaw, Error, SixAxisLaw, Vector6};
 use proptest::prelude::*;
 
 fn p(m: f64, b: f64, k: f64, ki: f64) -> AxisParams {
-    AxisParams { m, b, k, ki, u_max: None }
+    AxisParams {
+        m,
+        b,
+        k,
+        ki,
+        u_max: None,
+    }
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -23,23 +29,63 @@ fn coefficients_match_scipy_cont2discrete_bilinear() {
     let cases: [((f64, f64, f64, f64, f64), [f64; 4], [f64; 4]); 4] = [
         (
             (1.0, 200.0, 1000.0, 5.0, 1e-3),
-            [2.277891388846598e-07, 2.2892524453865803e-07, -2.2551692957506475e-07, -2.2665303278657234e-07],
-            [1.0, -2.8173142467620993, 2.635537377868666, -0.8182231311065666],
+            [
+                2.277891388846598e-07,
+                2.2892524453865803e-07,
+                -2.2551692957506475e-07,
+                -2.2665303278657234e-07,
+            ],
+            [
+                1.0,
+                -2.8173142467620993,
+                2.635537377868666,
+                -0.8182231311065666,
+            ],
         ),
         (
             (1.0, 300.0, 0.0, 20.0, 1e-3),
-            [2.1956521734090018e-07, 2.2391304277391555e-07, -2.1086956403237878e-07, -2.152173920189071e-07],
-            [1.0, -2.739130434782609, 2.4782608695652177, -0.7391304347826088],
+            [
+                2.1956521734090018e-07,
+                2.2391304277391555e-07,
+                -2.1086956403237878e-07,
+                -2.152173920189071e-07,
+            ],
+            [
+                1.0,
+                -2.739130434782609,
+                2.4782608695652177,
+                -0.7391304347826088,
+            ],
         ),
         (
             (0.4, 60.0, 0.0, 0.5, 1e-3),
-            [5.815406977083271e-07, 5.818313946193143e-07, -5.80959301110795e-07, -5.812500004642729e-07],
-            [1.0, -2.8604651162790695, 2.7209302325581395, -0.8604651162790697],
+            [
+                5.815406977083271e-07,
+                5.818313946193143e-07,
+                -5.80959301110795e-07,
+                -5.812500004642729e-07,
+            ],
+            [
+                1.0,
+                -2.8604651162790695,
+                2.7209302325581395,
+                -0.8604651162790697,
+            ],
         ),
         (
             (2.5, 37.0, 410.0, 3.3, 4e-3),
-            [1.563261946557759e-06, 1.5837617062253173e-06, -1.522262428110821e-06, -1.5427621868902008e-06],
-            [1.0, -2.9399916137348385, 2.882530167259399, -0.9425385535245607],
+            [
+                1.563261946557759e-06,
+                1.5837617062253173e-06,
+                -1.522262428110821e-06,
+                -1.5427621868902008e-06,
+            ],
+            [
+                1.0,
+                -2.9399916137348385,
+                2.882530167259399,
+                -0.9425385535245607,
+            ],
         ),
     ];
     for ((m, b, k, ki, dt), num, den) in cases {
@@ -47,8 +93,18 @@ fn coefficients_match_scipy_cont2discrete_bilinear() {
         for i in 0..4 {
             // scipy's own numerator is only ~1e-8 relative accurate (it goes through a state
             // space and back), hence the absolute comparison; the exact test is below.
-            assert!((c.num()[i] - num[i]).abs() < 1e-12, "num[{i}] {} vs {}", c.num()[i], num[i]);
-            assert!((c.den()[i] - den[i]).abs() < 1e-12, "den[{i}] {} vs {}", c.den()[i], den[i]);
+            assert!(
+                (c.num()[i] - num[i]).abs() < 1e-12,
+                "num[{i}] {} vs {}",
+                c.num()[i],
+                num[i]
+            );
+            assert!(
+                (c.den()[i] - den[i]).abs() < 1e-12,
+                "den[{i}] {} vs {}",
+                c.den()[i],
+                den[i]
+            );
         }
         assert_eq!(c.den()[0], 1.0);
         assert_eq!(c.dt(), dt);
@@ -62,30 +118,80 @@ fn coefficients_are_the_exact_rational_values_rounded() {
     let cases: [((f64, f64, f64, f64, f64), [f64; 4], [f64; 4]); 4] = [
         (
             (1.0, 200.0, 1000.0, 5.0, 1e-3),
-            [2.2778913883208364e-07, 2.289252442626676e-07, -2.2551692797091572e-07, -2.2665303340149968e-07],
-            [1.0, -2.8173142467620997, 2.6355373778686664, -0.8182231311065666],
+            [
+                2.2778913883208364e-07,
+                2.289252442626676e-07,
+                -2.2551692797091572e-07,
+                -2.2665303340149968e-07,
+            ],
+            [
+                1.0,
+                -2.8173142467620997,
+                2.6355373778686664,
+                -0.8182231311065666,
+            ],
         ),
         (
             (1.0, 300.0, 0.0, 20.0, 1e-3),
-            [2.1956521739130435e-07, 2.2391304347826087e-07, -2.1086956521739132e-07, -2.1521739130434783e-07],
-            [1.0, -2.739130434782609, 2.4782608695652173, -0.7391304347826086],
+            [
+                2.1956521739130435e-07,
+                2.2391304347826087e-07,
+                -2.1086956521739132e-07,
+                -2.1521739130434783e-07,
+            ],
+            [
+                1.0,
+                -2.739130434782609,
+                2.4782608695652173,
+                -0.7391304347826086,
+            ],
         ),
         (
             (0.4, 60.0, 0.0, 0.5, 1e-3),
-            [5.815406976744186e-07, 5.818313953488372e-07, -5.809593023255814e-07, -5.812499999999999e-07],
-            [1.0, -2.86046511627907, 2.7209302325581395, -0.8604651162790697],
+            [
+                5.815406976744186e-07,
+                5.818313953488372e-07,
+                -5.809593023255814e-07,
+                -5.812499999999999e-07,
+            ],
+            [
+                1.0,
+                -2.86046511627907,
+                2.7209302325581395,
+                -0.8604651162790697,
+            ],
         ),
         (
             (2.5, 37.0, 410.0, 3.3, 4e-3),
-            [1.5632619465453246e-06, 1.5837617058284544e-06, -1.5222624279790655e-06, -1.542762187262195e-06],
-            [1.0, -2.9399916137348385, 2.8825301672593997, -0.9425385535245608],
+            [
+                1.5632619465453246e-06,
+                1.5837617058284544e-06,
+                -1.5222624279790655e-06,
+                -1.542762187262195e-06,
+            ],
+            [
+                1.0,
+                -2.9399916137348385,
+                2.8825301672593997,
+                -0.9425385535245608,
+            ],
         ),
     ];
     for ((m, b, k, ki, dt), num, den) in cases {
         let c = Coefficients::tustin(m, b, k, ki, dt).unwrap();
         for i in 0..4 {
-            assert!(rel(c.num()[i], num[i]) < 1e-15, "num[{i}] {} vs {}", c.num()[i], num[i]);
-            assert!(rel(c.den()[i], den[i]) < 1e-15, "den[{i}] {} vs {}", c.den()[i], den[i]);
+            assert!(
+                rel(c.num()[i], num[i]) < 1e-15,
+                "num[{i}] {} vs {}",
+                c.num()[i],
+                num[i]
+            );
+            assert!(
+                rel(c.den()[i], den[i]) < 1e-15,
+                "den[{i}] {} vs {}",
+                c.den()[i],
+                den[i]
+            );
         }
     }
 }
@@ -95,7 +201,12 @@ fn raw_coefficients_are_the_printed_closed_form() {
     // m = 1, b = 200, k = 1000, ki = 5, T = 1 ms by hand from (13).
     let c = Coefficients::tustin(1.0, 200.0, 1000.0, 5.0, 1e-3).unwrap();
     let b = [2.005, 2.015, -1.985, -1.995];
-    let a = [4.0 + 0.4 + 0.001, -12.0 - 0.4 + 0.001, 12.0 - 0.4 - 0.001, -4.0 + 0.4 - 0.001];
+    let a = [
+        4.0 + 0.4 + 0.001,
+        -12.0 - 0.4 + 0.001,
+        12.0 - 0.4 - 0.001,
+        -4.0 + 0.4 - 0.001,
+    ];
     for i in 0..4 {
         assert!((c.b()[i] - b[i]).abs() < 1e-14, "b{i}");
         assert!((c.a()[i] - a[i]).abs() < 1e-13, "a{i}");
@@ -175,7 +286,12 @@ fn cascade_matches_extended_precision_over_30_s_where_direct_form_drifts() {
     assert!(er.get() < 1e-20, "references disagree: {:e}", er.get());
     assert!(ec.get() < 1e-10, "cascade relative error {:e}", ec.get());
     // The fused direct form is visibly worse (measured 6.1e-8): the trap is real.
-    assert!(ed.get() > 1e3 * ec.get(), "direct {:e}, cascade {:e}", ed.get(), ec.get());
+    assert!(
+        ed.get() > 1e3 * ec.get(),
+        "direct {:e}, cascade {:e}",
+        ed.get(),
+        ec.get()
+    );
 }
 
 // ---------------------------------------------------------------- saturation, anti-windup
@@ -228,7 +344,11 @@ fn recovers_at_once_after_a_windup_episode() {
     }
     assert!(law.saturated());
     // The integral holds exactly what keeps u on the bound.
-    assert!((law.integral() - (u_max - c)).abs() < 1e-12, "z = {}", law.integral());
+    assert!(
+        (law.integral() - (u_max - c)).abs() < 1e-12,
+        "z = {}",
+        law.integral()
+    );
     assert!((law.u() - u_max).abs() < 1e-12);
     law.step(-c);
     assert!(law.u() < 0.0, "u = {} after reversal", law.u());
@@ -264,7 +384,8 @@ fn a_lower_u_max_clamps_the_stored_integral() {
     assert!(law.integral() > 19.0);
     let x = law.step(1.0);
     let mut unchanged = law.clone();
-    law.set_params(law.params().with_u_max(5.0).unwrap()).unwrap();
+    law.set_params(law.params().with_u_max(5.0).unwrap())
+        .unwrap();
     assert!(law.integral() <= 5.0);
     let x2 = law.step(1.0);
     assert!(law.u() <= 5.0 && law.saturated());
@@ -330,7 +451,10 @@ fn uniform_puts_one_parameter_set_on_every_axis() {
     assert_eq!(law.dt(), 1e-3);
     for i in 0..6 {
         assert_eq!(law.params(i).unwrap(), q);
-        assert_eq!(law.coefficients(i).unwrap(), Coefficients::tustin(1.0, 300.0, 0.0, 20.0, 1e-3).unwrap());
+        assert_eq!(
+            law.coefficients(i).unwrap(),
+            Coefficients::tustin(1.0, 300.0, 0.0, 20.0, 1e-3).unwrap()
+        );
     }
 }
 
@@ -397,10 +521,7 @@ fn jump_across_change(
     let e = Vector6::repeat(ef(2000));
     let changed = law.step(&e);
     let kept = unchanged.step(&e);
-    (
-        (changed[3] - last[3]).abs(),
-        (kept[3] - last[3]).abs(),
-    )
+    ((changed[3] - last[3]).abs(), (kept[3] - last[3]).abs())
 }
 
 /// Increments |ex(n+1) − ex(n)| at the two samples before a change of axis 3 at sample 2000,
@@ -443,11 +564,14 @@ proptest! {
 fn rebuilding_the_law_is_not_bumpless() {
     // The counterexample the criterion above must catch: new parameters by a fresh law.
     let ef = |n: usize| 2.0 + (n as f64 * 0.01).sin();
-    let mut law = IntegralAdmittance::uniform(p(1.0, 200.0, 1000.0, 5.0), 1e-3, Realization::Cascade).unwrap();
+    let mut law =
+        IntegralAdmittance::uniform(p(1.0, 200.0, 1000.0, 5.0), 1e-3, Realization::Cascade)
+            .unwrap();
     let mut ex = Vec::new();
     for n in 0..2003 {
         if n == 2000 {
-            law = IntegralAdmittance::uniform(p(1.0, 300.0, 0.0, 20.0), 1e-3, Realization::Cascade).unwrap();
+            law = IntegralAdmittance::uniform(p(1.0, 300.0, 0.0, 20.0), 1e-3, Realization::Cascade)
+                .unwrap();
         }
         ex.push(law.step(&Vector6::repeat(ef(n)))[3]);
     }
@@ -479,7 +603,9 @@ fn the_paper_parameter_switch_is_bumpless_in_the_cascade() {
     // Switching from the Fig. 5 set (k = 1000, ki = 5) to the force-tracking set (k = 0,
     // b = 300, ki = 20) mid-contact.
     let ef = |n: usize| 2.0 + (n as f64 * 0.01).sin();
-    let mut law = IntegralAdmittance::uniform(p(1.0, 200.0, 1000.0, 5.0), 1e-3, Realization::Cascade).unwrap();
+    let mut law =
+        IntegralAdmittance::uniform(p(1.0, 200.0, 1000.0, 5.0), 1e-3, Realization::Cascade)
+            .unwrap();
     let d = increments_around_change(&mut law, p(1.0, 300.0, 0.0, 20.0), ef);
     assert!(d[3] <= d[2].max(d[4]), "{d:?}");
     // More damping alone: the increment across the change is no larger than without it.
@@ -500,16 +626,58 @@ fn every_bad_parameter_is_refused_by_name() {
     let bad: [(AxisParams, &str); 12] = [
         (AxisParams { m: 0.0, ..good }, "m"),
         (AxisParams { m: -1.0, ..good }, "m"),
-        (AxisParams { m: f64::NAN, ..good }, "m"),
+        (
+            AxisParams {
+                m: f64::NAN,
+                ..good
+            },
+            "m",
+        ),
         (AxisParams { b: -1e-9, ..good }, "b"),
-        (AxisParams { b: f64::INFINITY, ..good }, "b"),
+        (
+            AxisParams {
+                b: f64::INFINITY,
+                ..good
+            },
+            "b",
+        ),
         (AxisParams { k: -1.0, ..good }, "k"),
-        (AxisParams { k: f64::NAN, ..good }, "k"),
+        (
+            AxisParams {
+                k: f64::NAN,
+                ..good
+            },
+            "k",
+        ),
         (AxisParams { ki: -0.5, ..good }, "ki"),
-        (AxisParams { ki: f64::NEG_INFINITY, ..good }, "ki"),
-        (AxisParams { u_max: Some(0.0), ..good }, "u_max"),
-        (AxisParams { u_max: Some(-3.0), ..good }, "u_max"),
-        (AxisParams { u_max: Some(f64::NAN), ..good }, "u_max"),
+        (
+            AxisParams {
+                ki: f64::NEG_INFINITY,
+                ..good
+            },
+            "ki",
+        ),
+        (
+            AxisParams {
+                u_max: Some(0.0),
+                ..good
+            },
+            "u_max",
+        ),
+        (
+            AxisParams {
+                u_max: Some(-3.0),
+                ..good
+            },
+            "u_max",
+        ),
+        (
+            AxisParams {
+                u_max: Some(f64::NAN),
+                ..good
+            },
+            "u_max",
+        ),
     ];
     let name_of = |e: &Error| match e {
         Error::NotFinite { parameter, .. } | Error::OutOfRange { parameter, .. } => *parameter,
@@ -520,8 +688,14 @@ fn every_bad_parameter_is_refused_by_name() {
         assert_eq!(name_of(&Cascade::new(q, 1e-3).unwrap_err()), name);
         if name != "u_max" {
             assert_eq!(name_of(&DirectForm::new(q, 1e-3).unwrap_err()), name);
-            assert_eq!(name_of(&Coefficients::from_params(&q, 1e-3).unwrap_err()), name);
-            assert_eq!(name_of(&Coefficients::tustin(q.m, q.b, q.k, q.ki, 1e-3).unwrap_err()), name);
+            assert_eq!(
+                name_of(&Coefficients::from_params(&q, 1e-3).unwrap_err()),
+                name
+            );
+            assert_eq!(
+                name_of(&Coefficients::tustin(q.m, q.b, q.k, q.ki, 1e-3).unwrap_err()),
+                name
+            );
         }
         // Six axes: the error names the axis.
         let mut six = [good; 6];
@@ -540,12 +714,18 @@ fn every_bad_parameter_is_refused_by_name() {
         let e = Cascade::new(good, dt).unwrap_err();
         assert_eq!(name_of(&e), "dt");
         assert_eq!(name_of(&DirectForm::new(good, dt).unwrap_err()), "dt");
-        assert_eq!(name_of(&Coefficients::tustin(1.0, 300.0, 0.0, 20.0, dt).unwrap_err()), "dt");
+        assert_eq!(
+            name_of(&Coefficients::tustin(1.0, 300.0, 0.0, 20.0, dt).unwrap_err()),
+            "dt"
+        );
         let e = IntegralAdmittance::uniform(good, dt, Realization::Cascade).unwrap_err();
         assert_eq!(name_of(&e), "dt");
     }
     let e = Cascade::new(AxisParams { m: -2.0, ..good }, 1e-3).unwrap_err();
-    assert_eq!(e.to_string(), "parameter `m` = -2 is out of range; allowed: a value > 0");
+    assert_eq!(
+        e.to_string(),
+        "parameter `m` = -2 is out of range; allowed: a value > 0"
+    );
     assert!(AxisParams::new(1.0, -1.0, 0.0, 0.0).is_err());
     assert!(good.with_u_max(-1.0).is_err());
 }
@@ -554,7 +734,9 @@ fn every_bad_parameter_is_refused_by_name() {
 fn saturation_with_the_direct_form_is_a_conflict() {
     let q = p(1.0, 300.0, 0.0, 20.0).with_u_max(10.0).unwrap();
     let conflict = |e: Error, name: &str| match e {
-        Error::Conflict { parameter, other, .. } => {
+        Error::Conflict {
+            parameter, other, ..
+        } => {
             assert_eq!(parameter, name);
             assert_eq!(other, "realization");
         }
@@ -563,7 +745,10 @@ fn saturation_with_the_direct_form_is_a_conflict() {
     conflict(DirectForm::new(q, 1e-3).unwrap_err(), "u_max");
     let mut six = [p(1.0, 300.0, 0.0, 20.0); 6];
     six[1] = q;
-    conflict(IntegralAdmittance::new(six, 1e-3, Realization::Direct).unwrap_err(), "y.u_max");
+    conflict(
+        IntegralAdmittance::new(six, 1e-3, Realization::Direct).unwrap_err(),
+        "y.u_max",
+    );
     let mut law = IntegralAdmittance::uniform(six[0], 1e-3, Realization::Direct).unwrap();
     conflict(law.set_params(0, q).unwrap_err(), "x.u_max");
     let mut single = DirectForm::new(six[0], 1e-3).unwrap();
@@ -571,19 +756,30 @@ fn saturation_with_the_direct_form_is_a_conflict() {
     // The cascade takes it.
     assert!(IntegralAdmittance::new(six, 1e-3, Realization::Cascade).is_ok());
     let msg = DirectForm::new(q, 1e-3).unwrap_err().to_string();
-    assert!(msg.starts_with("parameter `u_max` conflicts with `realization`"), "{msg}");
+    assert!(
+        msg.starts_with("parameter `u_max` conflicts with `realization`"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn bad_axes_and_buffer_lengths_are_refused() {
-    let mut law = IntegralAdmittance::uniform(p(1.0, 300.0, 0.0, 20.0), 1e-3, Realization::Cascade).unwrap();
+    let mut law =
+        IntegralAdmittance::uniform(p(1.0, 300.0, 0.0, 20.0), 1e-3, Realization::Cascade).unwrap();
     assert_eq!(law.params(6), Err(Error::Axis { axis: 6 }));
     assert_eq!(law.coefficients(9).unwrap_err(), Error::Axis { axis: 9 });
     assert!(law.set_params(6, p(1.0, 1.0, 1.0, 1.0)).is_err());
     let ef = vec![Vector6::zeros(); 10];
     let mut ex = vec![Vector6::zeros(); 9];
     let e = law.filter_mut(&ef, &mut ex).unwrap_err();
-    assert_eq!(e, Error::Length { parameter: "ex", expected: 10, got: 9 });
+    assert_eq!(
+        e,
+        Error::Length {
+            parameter: "ex",
+            expected: 10,
+            got: 9
+        }
+    );
     assert_eq!(e.to_string(), "buffer `ex` has length 9; expected 10");
 }
 

@@ -39,7 +39,13 @@ impl ClassicalAdmittance {
         let b = non_negative("b", b)?;
         let k = non_negative("k", k)?;
         let dt = check_dt(dt)?;
-        Ok(Self { section: Section::new(m, b, k, dt), m, b, k, dt })
+        Ok(Self {
+            section: Section::new(m, b, k, dt),
+            m,
+            b,
+            k,
+            dt,
+        })
     }
 
     /// Virtual inertia m.
@@ -123,7 +129,12 @@ impl Compensation {
             Reading::ContinuousLimit => dt,
         };
         // Ω(i+1) = Ω(i) + η (fd − f)/weight = Ω(i) − η ef/weight.
-        Self { weight, gain: -eta * per_sample / weight, order: options.order, omega: 0.0 }
+        Self {
+            weight,
+            gain: -eta * per_sample / weight,
+            order: options.order,
+            omega: 0.0,
+        }
     }
 
     /// The admittance input ef − weight·Ω for this sample, updating Ω in the chosen order.
@@ -306,7 +317,9 @@ impl<L: AxisLaw> SixAxis<L> {
 
     /// Builds axis i with `make(i)`, stopping at the first error.
     pub fn try_from_fn(make: impl FnMut(usize) -> crate::Result<L>) -> crate::Result<Self> {
-        Ok(Self { axes: try_array(make)? })
+        Ok(Self {
+            axes: try_array(make)?,
+        })
     }
 
     /// One sample in place.
@@ -331,7 +344,9 @@ impl<L: AxisLaw> SixAxis<L> {
 impl<L: AxisLaw + Clone> SixAxis<L> {
     /// The same law on all six axes.
     pub fn uniform(law: L) -> Self {
-        Self { axes: core::array::from_fn(|_| law.clone()) }
+        Self {
+            axes: core::array::from_fn(|_| law.clone()),
+        }
     }
 }
 

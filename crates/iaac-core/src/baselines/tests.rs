@@ -23,7 +23,7 @@ fn closed_loop(law: &mut impl AxisLaw, xe: f64, fd: f64, samples: usize) -> Vec<
     for _ in 0..samples {
         let ef = KE * (xe - x) - fd;
         errors.push(ef);
-        if !(ef.abs() < 1e9) {
+        if blown_up(ef) {
             break;
         }
         x = law.step(ef);
@@ -31,8 +31,13 @@ fn closed_loop(law: &mut impl AxisLaw, xe: f64, fd: f64, samples: usize) -> Vec<
     errors
 }
 
+/// A force error that has left any physical range (or is NaN).
+fn blown_up(ef: f64) -> bool {
+    !ef.is_finite() || ef.abs() >= 1e9
+}
+
 fn diverges(errors: &[f64]) -> bool {
-    errors.last().is_none_or(|e| !(e.abs() < 1e9))
+    errors.last().is_none_or(|&e| blown_up(e))
 }
 
 fn tail_max(errors: &[f64], from: usize) -> f64 {
@@ -44,7 +49,10 @@ fn the_stated_bound_at_the_section_4_parameters_is_0_13() {
     let v = AdaptiveVelocity::new(0.4, 60.0, 0.5, T, AdaptiveOptions::default()).unwrap();
     assert!((v.eta_bound() - 0.06 / 0.46).abs() < 1e-15);
     assert!((v.eta_bound() - 0.13).abs() < 0.001, "{}", v.eta_bound());
-    assert!(v.eta() > v.eta_bound(), "Fig. 8's η = 0.5 is outside the bound");
+    assert!(
+        v.eta() > v.eta_bound(),
+        "Fig. 8's η = 0.5 is outside the bound"
+    );
     let p = AdaptivePosition::new(0.4, 60.0, 100.0, 0.5, T, AdaptiveOptions::default()).unwrap();
     assert_eq!(p.eta_bound(), v.eta_bound());
 }
@@ -54,22 +62,35 @@ fn literal_eta_0_5_diverges_and_the_continuous_limit_converges() {
     // Section 4's traditional (velocity form) set: m = 0.4, b = 60, k = 0, η = 0.5; contact
     // starts 1 mm deep (27 N) with fd = 10 N.
     for order in [UpdateOrder::BeforeUse, UpdateOrder::AfterUse] {
-        let mut literal = AdaptiveVelocity::new(0.4, 60.0, 0.5, T, opts(Reading::Literal, order)).unwrap();
+        let mut literal =
+            AdaptiveVelocity::new(0.4, 60.0, 0.5, T, opts(Reading::Literal, order)).unwrap();
         let e = closed_loop(&mut literal, 1e-3, 10.0, 5000);
-        assert!(diverges(&e), "literal η = 0.5 ({order:?}) did not diverge: last {:?}", e.last());
+        assert!(
+            diverges(&e),
+            "literal η = 0.5 ({order:?}) did not diverge: last {:?}",
+            e.last()
+        );
         assert!(e.len() < 2000, "diverged only after {} samples", e.len());
 
         let mut limit =
-            AdaptiveVelocity::new(0.4, 60.0, 0.5, T, opts(Reading::ContinuousLimit, order)).unwrap();
+            AdaptiveVelocity::new(0.4, 60.0, 0.5, T, opts(Reading::ContinuousLimit, order))
+                .unwrap();
         // Its slow integral pole is near s = −η = −0.5/s: 20 s take it below a millinewton.
         let e = closed_loop(&mut limit, 1e-3, 10.0, 20_000);
         assert!(!diverges(&e));
-        let mut fresh = AdaptiveVelocity::new(0.4, 60.0, 0.5, T, opts(Reading::ContinuousLimit, order)).unwrap();
+        let mut fresh =
+            AdaptiveVelocity::new(0.4, 60.0, 0.5, T, opts(Reading::ContinuousLimit, order))
+                .unwrap();
         assert!(stable(&mut fresh, KE));
-        assert!(tail_max(&e, 19_000) < 1e-3, "continuous limit ({order:?}) left {}", tail_max(&e, 19_000));
+        assert!(
+            tail_max(&e, 19_000) < 1e-3,
+            "continuous limit ({order:?}) left {}",
+            tail_max(&e, 19_000)
+        );
     }
     // The position form with the Fig. 5 admittance behaves the same way.
-    let mut literal = AdaptivePosition::new(1.0, 200.0, 1000.0, 0.5, T, AdaptiveOptions::default()).unwrap();
+    let mut literal =
+        AdaptivePosition::new(1.0, 200.0, 1000.0, 0.5, T, AdaptiveOptions::default()).unwrap();
     assert!(diverges(&closed_loop(&mut literal, 1e-3, 10.0, 5000)));
     let options = opts(Reading::ContinuousLimit, UpdateOrder::BeforeUse);
     let mut limit = AdaptivePosition::new(1.0, 200.0, 1000.0, 0.5, T, options).unwrap();
@@ -85,7 +106,7 @@ fn stable(law: &mut impl AxisLaw, ke: f64) -> bool {
     let (mut early, mut late) = (0.0f64, 0.0f64);
     for n in 0..11_000 {
         let ef = ke * (1e-3 - x) - 0.5 * ke * 1e-3;
-        if !(ef.abs() < 1e9) {
+        if blown_up(ef) {
             return false;
         }
         if (5000..6000).contains(&n) {
@@ -101,7 +122,8 @@ fn stable(law: &mut impl AxisLaw, ke: f64) -> bool {
 /// The largest literal η for which the velocity-form loop is stable, by bisection.
 fn stable_limit(order: UpdateOrder, ke: f64) -> f64 {
     let stable_at = |eta: f64| {
-        let mut law = AdaptiveVelocity::new(0.4, 60.0, eta, T, opts(Reading::Literal, order)).unwrap();
+        let mut law =
+            AdaptiveVelocity::new(0.4, 60.0, eta, T, opts(Reading::Literal, order)).unwrap();
         stable(&mut law, ke)
     };
     let (mut lo, mut hi) = (1e-4, 2.0);
@@ -120,7 +142,9 @@ fn the_stable_limit_depends_on_the_update_order() {
     for ke in [270.0, 2_700.0, 27_000.0] {
         let before = stable_limit(UpdateOrder::BeforeUse, ke);
         let after = stable_limit(UpdateOrder::AfterUse, ke);
-        eprintln!("ke {ke}: stable literal η < {before:.4} (before use), {after:.4} (after use); stated 0.1304");
+        eprintln!(
+            "ke {ke}: stable literal η < {before:.4} (before use), {after:.4} (after use); stated 0.1304"
+        );
         limits.push((before, after));
     }
     for &(before, after) in &limits {
@@ -190,18 +214,54 @@ fn bad_parameters_are_refused_by_name() {
         other => panic!("unexpected {other:?}"),
     };
     let o = AdaptiveOptions::default();
-    assert_eq!(name(ClassicalAdmittance::new(0.0, 1.0, 1.0, T).unwrap_err()), "m");
-    assert_eq!(name(ClassicalAdmittance::new(1.0, -1.0, 1.0, T).unwrap_err()), "b");
-    assert_eq!(name(ClassicalAdmittance::new(1.0, 1.0, f64::NAN, T).unwrap_err()), "k");
-    assert_eq!(name(ClassicalAdmittance::new(1.0, 1.0, 1.0, 0.0).unwrap_err()), "dt");
-    assert_eq!(name(AdaptivePosition::new(1.0, 1.0, 0.0, 0.1, T, o).unwrap_err()), "k");
-    assert_eq!(name(AdaptivePosition::new(1.0, 1.0, 1.0, -0.1, T, o).unwrap_err()), "eta");
-    assert_eq!(name(AdaptivePosition::new(-1.0, 1.0, 1.0, 0.1, T, o).unwrap_err()), "m");
-    assert_eq!(name(AdaptivePosition::new(1.0, 1.0, 1.0, 0.1, f64::INFINITY, o).unwrap_err()), "dt");
-    assert_eq!(name(AdaptiveVelocity::new(1.0, 0.0, 0.1, T, o).unwrap_err()), "b");
-    assert_eq!(name(AdaptiveVelocity::new(1.0, 1.0, f64::NAN, T, o).unwrap_err()), "eta");
-    assert_eq!(name(AdaptiveVelocity::new(0.0, 1.0, 0.1, T, o).unwrap_err()), "m");
-    assert_eq!(name(AdaptiveVelocity::new(1.0, 1.0, 0.1, -T, o).unwrap_err()), "dt");
+    assert_eq!(
+        name(ClassicalAdmittance::new(0.0, 1.0, 1.0, T).unwrap_err()),
+        "m"
+    );
+    assert_eq!(
+        name(ClassicalAdmittance::new(1.0, -1.0, 1.0, T).unwrap_err()),
+        "b"
+    );
+    assert_eq!(
+        name(ClassicalAdmittance::new(1.0, 1.0, f64::NAN, T).unwrap_err()),
+        "k"
+    );
+    assert_eq!(
+        name(ClassicalAdmittance::new(1.0, 1.0, 1.0, 0.0).unwrap_err()),
+        "dt"
+    );
+    assert_eq!(
+        name(AdaptivePosition::new(1.0, 1.0, 0.0, 0.1, T, o).unwrap_err()),
+        "k"
+    );
+    assert_eq!(
+        name(AdaptivePosition::new(1.0, 1.0, 1.0, -0.1, T, o).unwrap_err()),
+        "eta"
+    );
+    assert_eq!(
+        name(AdaptivePosition::new(-1.0, 1.0, 1.0, 0.1, T, o).unwrap_err()),
+        "m"
+    );
+    assert_eq!(
+        name(AdaptivePosition::new(1.0, 1.0, 1.0, 0.1, f64::INFINITY, o).unwrap_err()),
+        "dt"
+    );
+    assert_eq!(
+        name(AdaptiveVelocity::new(1.0, 0.0, 0.1, T, o).unwrap_err()),
+        "b"
+    );
+    assert_eq!(
+        name(AdaptiveVelocity::new(1.0, 1.0, f64::NAN, T, o).unwrap_err()),
+        "eta"
+    );
+    assert_eq!(
+        name(AdaptiveVelocity::new(0.0, 1.0, 0.1, T, o).unwrap_err()),
+        "m"
+    );
+    assert_eq!(
+        name(AdaptiveVelocity::new(1.0, 1.0, 0.1, -T, o).unwrap_err()),
+        "dt"
+    );
 }
 
 #[test]
@@ -225,7 +285,8 @@ fn reset_returns_every_baseline_to_rest() {
 fn six_axis_wrapper_runs_each_axis_independently() {
     let o = opts(Reading::ContinuousLimit, UpdateOrder::AfterUse);
     let mut six =
-        SixAxis::try_from_fn(|i| AdaptiveVelocity::new(0.4, 60.0 + 10.0 * i as f64, 0.5, T, o)).unwrap();
+        SixAxis::try_from_fn(|i| AdaptiveVelocity::new(0.4, 60.0 + 10.0 * i as f64, 0.5, T, o))
+            .unwrap();
     let mut singles: Vec<_> = (0..6)
         .map(|i| AdaptiveVelocity::new(0.4, 60.0 + 10.0 * i as f64, 0.5, T, o).unwrap())
         .collect();
@@ -245,7 +306,7 @@ fn six_axis_wrapper_runs_each_axis_independently() {
     assert_eq!(six.axis(0).unwrap().options(), o);
     let uniform = SixAxis::uniform(ClassicalAdmittance::new(1.0, 1.0, 1.0, T).unwrap());
     assert_eq!(uniform.axis(5).unwrap().k(), 1.0);
-    let e = SixAxis::try_from_fn(|i| ClassicalAdmittance::new(1.0, 1.0, 1.0 - i as f64, T)).unwrap_err();
+    let e = SixAxis::try_from_fn(|i| ClassicalAdmittance::new(1.0, 1.0, 1.0 - i as f64, T))
+        .unwrap_err();
     assert!(matches!(e, Error::OutOfRange { parameter: "k", .. }));
 }
-
