@@ -28,15 +28,17 @@ use crate::AxisLaw;
 pub struct Cascade {
     params: AxisParams,
     dt: f64,
-    /// Half period T/2.
-    h: f64,
+    /// (T/2)·ki: the trapezoid's weight of one sample of ef.
+    h_ki: f64,
     /// Saturation bound, +∞ without saturation.
     bound: f64,
+    /// Whether a bound is set (skips the anti-windup logic when not).
+    limited: bool,
     section: Section,
     /// Integral state z(n−1) = ki ∫ ef.
     z: f64,
-    /// Integrand ki·ef(n−1).
-    w_prev: f64,
+    /// Half-trapezoid (T/2)·ki·ef(n−1) of the previous sample, with the ki of that sample.
+    half_prev: f64,
     /// Last (saturated) input of the admittance.
     u: f64,
     /// Whether the last u was clipped.
@@ -55,11 +57,12 @@ impl Cascade {
         Ok(Self {
             params,
             dt,
-            h: 0.5 * dt,
+            h_ki: 0.5 * dt * params.ki,
             bound: params.bound(),
+            limited: params.u_max.is_some(),
             section: Section::new(params.m, params.b, params.k, dt),
             z: 0.0,
-            w_prev: 0.0,
+            half_prev: 0.0,
             u: 0.0,
             saturated: false,
         })
@@ -78,7 +81,10 @@ impl Cascade {
     ) -> crate::Result<()> {
         params.validate_as(names)?;
         self.params = params;
+        self.h_ki = 0.5 * self.dt * params.ki;
         self.bound = params.bound();
+        self.limited = params.u_max.is_some();
+        self.saturated &= self.limited;
         self.section.set(params.m, params.b, params.k);
         self.z = clip(self.z, self.bound);
         Ok(())
@@ -131,11 +137,25 @@ fn clip(u: f64, bound: f64) -> f64 {
 impl AxisLaw for Cascade {
     #[inline(always)]
     fn step(&mut self, ef: f64) -> f64 {
-        let bound = self.bound;
-        let w = self.params.ki * ef;
+        let half = self.h_ki * ef;
         let z_old = self.z;
-        let z_try = z_old + self.h * (w + self.w_prev);
+        // z(n) = z(n−1) + T/2 (ki ef(n) + ki ef(n−1)), each half with its own sample's ki.
+        let z_try = z_old + (half + self.half_prev);
+        self.half_prev = half;
+        if !self.limited {
+            self.z = z_try;
+            self.u = ef + z_try;
+            return self.section.step(self.u);
+        }
+        let bound = self.bound;
         let u_try = ef + z_try;
+        if u_try.abs() <= bound && z_try.abs() <= bound {
+            // Inside the bound (the usual case): the linear law.
+            self.z = z_try;
+            self.u = u_try;
+            self.saturated = false;
+            return self.section.step(u_try);
+        }
         // Conditional integration: a step that would drive u past the bound integrates only up
         // to the bound (z = ±u_max − ef) and never unwinds z on account of a large ef alone.
         let (z, winds) = if u_try > bound && z_try > z_old {
@@ -149,7 +169,6 @@ impl AxisLaw for Cascade {
         let u_raw = ef + z;
         let u = clip(u_raw, bound);
         self.z = z;
-        self.w_prev = w;
         self.u = u;
         self.saturated = winds || u != u_raw;
         self.section.step(u)
@@ -158,7 +177,7 @@ impl AxisLaw for Cascade {
     fn reset(&mut self) {
         self.section.reset();
         self.z = 0.0;
-        self.w_prev = 0.0;
+        self.half_prev = 0.0;
         self.u = 0.0;
         self.saturated = false;
     }

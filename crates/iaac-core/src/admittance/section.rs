@@ -2,22 +2,24 @@
 //! physical states (position, velocity): the building block of the cascade and of the baselines.
 
 /// m ẍ + b ẋ + k x = u integrated by the trapezoidal rule, which is the Tustin map of
-/// 1/(m s² + b s + k). The states are the physical x and ẋ, so new m, b, k take effect without a
-/// jump in x (bumpless) and the realization has no root clustering at z = 1 beyond the plant's own.
+/// 1/(m s² + b s + k). The states are the physical x and ẋ (held as p = (T/2)·ẋ, the half-period
+/// displacement, which saves a multiplication per sample), so new m, b, k take effect without a
+/// jump in x (bumpless), and x is a pure accumulation: the realization adds no root clustering
+/// at z = 1 beyond the plant's own, which is what keeps it accurate with k = 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Section {
-    /// Half period T/2.
+    /// Half period h = T/2.
     h: f64,
-    /// Virtual damping b.
-    b: f64,
-    /// Virtual stiffness k.
-    k: f64,
-    /// h / (m + h b + h² k): the gain of the velocity increment.
-    g: f64,
+    /// Pole of p: (m − h b − h² k) / (m + h b + h² k).
+    a_p: f64,
+    /// Gain of the input sum: h² / (m + h b + h² k).
+    g_u: f64,
+    /// Gain of the position: 2 h² k / (m + h b + h² k).
+    g_x: f64,
     /// Position state x(n−1).
     x: f64,
-    /// Velocity state ẋ(n−1).
-    v: f64,
+    /// Scaled velocity state p(n−1) = h ẋ(n−1).
+    p: f64,
     /// Input u(n−1).
     u_prev: f64,
 }
@@ -25,15 +27,7 @@ pub(crate) struct Section {
 impl Section {
     /// A section at rest; the caller has validated m > 0, b ≥ 0, k ≥ 0, dt > 0.
     pub(crate) fn new(m: f64, b: f64, k: f64, dt: f64) -> Self {
-        let mut s = Self {
-            h: 0.5 * dt,
-            b: 0.0,
-            k: 0.0,
-            g: 0.0,
-            x: 0.0,
-            v: 0.0,
-            u_prev: 0.0,
-        };
+        let mut s = Self { h: 0.5 * dt, a_p: 0.0, g_u: 0.0, g_x: 0.0, x: 0.0, p: 0.0, u_prev: 0.0 };
         s.set(m, b, k);
         s
     }
@@ -41,35 +35,37 @@ impl Section {
     /// New m, b, k between samples; x, ẋ and the last input are kept (bumpless).
     pub(crate) fn set(&mut self, m: f64, b: f64, k: f64) {
         let h = self.h;
-        self.b = b;
-        self.k = k;
-        self.g = h / (m + h * b + h * h * k);
+        let h2k = h * h * k;
+        let den = m + h * b + h2k;
+        self.a_p = (m - h * b - h2k) / den;
+        self.g_u = h * h / den;
+        self.g_x = 2.0 * h2k / den;
     }
 
     /// One trapezoidal step with input u(n); returns x(n).
     ///
     /// From m (v(n) − v(n−1)) = h [u(n) + u(n−1) − b (v(n) + v(n−1)) − k (x(n) + x(n−1))] and
-    /// x(n) = x(n−1) + h (v(n) + v(n−1)), solved for the increment of v.
+    /// x(n) = x(n−1) + h (v(n) + v(n−1)), solved for v(n) and written in p = h v:
+    /// p(n) = a_p p(n−1) + g_u (u(n) + u(n−1)) − g_x x(n−1),  x(n) = x(n−1) + (p(n−1) + p(n)).
     #[inline(always)]
     pub(crate) fn step(&mut self, u: f64) -> f64 {
-        let (h, v, x) = (self.h, self.v, self.x);
-        let dv = self.g * ((u + self.u_prev) - 2.0 * (self.b * v + self.k * (x + h * v)));
-        let v_new = v + dv;
-        self.x = x + h * (v + v_new);
-        self.v = v_new;
+        let (p, x) = (self.p, self.x);
+        let p_new = self.a_p * p + self.g_u * (u + self.u_prev) - self.g_x * x;
+        self.x = x + (p + p_new);
+        self.p = p_new;
         self.u_prev = u;
         self.x
     }
 
     /// Velocity ẋ(n−1).
     pub(crate) fn v(&self) -> f64 {
-        self.v
+        self.p / self.h
     }
 
     /// Back to rest.
     pub(crate) fn reset(&mut self) {
         self.x = 0.0;
-        self.v = 0.0;
+        self.p = 0.0;
         self.u_prev = 0.0;
     }
 }
