@@ -27,7 +27,15 @@ pub(crate) struct Section {
 impl Section {
     /// A section at rest; the caller has validated m > 0, b ≥ 0, k ≥ 0, dt > 0.
     pub(crate) fn new(m: f64, b: f64, k: f64, dt: f64) -> Self {
-        let mut s = Self { h: 0.5 * dt, a_p: 0.0, g_u: 0.0, g_x: 0.0, x: 0.0, p: 0.0, u_prev: 0.0 };
+        let mut s = Self {
+            h: 0.5 * dt,
+            a_p: 0.0,
+            g_u: 0.0,
+            g_x: 0.0,
+            x: 0.0,
+            p: 0.0,
+            u_prev: 0.0,
+        };
         s.set(m, b, k);
         s
     }

@@ -119,8 +119,9 @@ impl IntegralAdmittance {
     }
 
     /// New parameters for one axis, between samples and bumpless: the cascade keeps ex, ėx and
-    /// the integral; the direct form keeps its histories. Refuses invalid parameters and
-    /// `u_max` with the direct form; on refusal nothing changes.
+    /// the integral (a lower u_max clamps the integral into it); the direct form keeps its ef and
+    /// ex histories, so ex continues without a jump. Refuses invalid parameters and `u_max` with
+    /// the direct form; on refusal nothing changes.
     pub fn set_params(&mut self, axis: usize, params: AxisParams) -> crate::Result<()> {
         let axis = check_axis(axis)?;
         let names = &AXIS_NAMES[axis];
@@ -191,6 +192,7 @@ impl SixAxisLaw for IntegralAdmittance {
         ex
     }
 
+    /// All axes back to rest; which axes are enabled is kept.
     fn reset(&mut self) {
         match &mut self.bank {
             Bank::Cascade(axes) => axes.iter_mut().for_each(AxisLaw::reset),

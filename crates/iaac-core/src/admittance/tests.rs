@@ -599,15 +599,19 @@ fn a_change_of_ki_moves_neither_ex_nor_u() {
 }
 
 #[test]
-fn the_paper_parameter_switch_is_bumpless_in_the_cascade() {
+fn the_paper_parameter_switch_is_bumpless() {
     // Switching from the Fig. 5 set (k = 1000, ki = 5) to the force-tracking set (k = 0,
-    // b = 300, ki = 20) mid-contact.
+    // b = 300, ki = 20) mid-contact, and back. The direct form continues from its ex history,
+    // so it shows no spike either (its implied integral and velocity are reinterpreted).
     let ef = |n: usize| 2.0 + (n as f64 * 0.01).sin();
-    let mut law =
-        IntegralAdmittance::uniform(p(1.0, 200.0, 1000.0, 5.0), 1e-3, Realization::Cascade)
-            .unwrap();
-    let d = increments_around_change(&mut law, p(1.0, 300.0, 0.0, 20.0), ef);
-    assert!(d[3] <= d[2].max(d[4]), "{d:?}");
+    let (fig5, track) = (p(1.0, 200.0, 1000.0, 5.0), p(1.0, 300.0, 0.0, 20.0));
+    for r in [Realization::Cascade, Realization::Direct] {
+        for (before, after) in [(fig5, track), (track, fig5)] {
+            let mut law = IntegralAdmittance::uniform(before, 1e-3, r).unwrap();
+            let d = increments_around_change(&mut law, after, ef);
+            assert!(d[3] <= d[2].max(d[4]), "{r:?}: {d:?}");
+        }
+    }
     // More damping alone: the increment across the change is no larger than without it.
     let (changed, kept) = jump_across_change(
         Realization::Cascade,
