@@ -28,6 +28,9 @@ const AXIS_NAMES: [ParamNames; 6] = [
     ["rz.m", "rz.b", "rz.k", "rz.ki", "rz.u_max"],
 ];
 
+// Both variants are a few hundred bytes held inline on purpose: the bank is built once and
+// stepped every cycle, and a Box would add an indirection to the hot path.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 enum Bank {
     Cascade([Cascade; 6]),
@@ -59,7 +62,11 @@ impl IntegralAdmittance {
                 DirectForm::new_as(params[i], dt, &AXIS_NAMES[i])
             })?),
         };
-        Ok(Self { bank, enabled: [true; 6], dt })
+        Ok(Self {
+            bank,
+            enabled: [true; 6],
+            dt,
+        })
     }
 
     /// The same parameters on all six axes.
@@ -80,7 +87,11 @@ impl IntegralAdmittance {
     /// Refuses slices of different lengths.
     pub fn filter_mut(&mut self, ef: &[Vector6], ex: &mut [Vector6]) -> crate::Result<()> {
         if ef.len() != ex.len() {
-            return Err(Error::Length { parameter: "ex", expected: ef.len(), got: ex.len() });
+            return Err(Error::Length {
+                parameter: "ex",
+                expected: ef.len(),
+                got: ex.len(),
+            });
         }
         for (e, x) in ef.iter().zip(ex.iter_mut()) {
             self.step_mut(e, x);
@@ -108,8 +119,9 @@ impl IntegralAdmittance {
     }
 
     /// New parameters for one axis, between samples and bumpless: the cascade keeps ex, ėx and
-    /// the integral; the direct form keeps its histories. Refuses invalid parameters and
-    /// `u_max` with the direct form; on refusal nothing changes.
+    /// the integral (a lower u_max clamps the integral into it); the direct form keeps its ef and
+    /// ex histories, so ex continues without a jump. Refuses invalid parameters and `u_max` with
+    /// the direct form; on refusal nothing changes.
     pub fn set_params(&mut self, axis: usize, params: AxisParams) -> crate::Result<()> {
         let axis = check_axis(axis)?;
         let names = &AXIS_NAMES[axis];
@@ -180,6 +192,7 @@ impl SixAxisLaw for IntegralAdmittance {
         ex
     }
 
+    /// All axes back to rest; which axes are enabled is kept.
     fn reset(&mut self) {
         match &mut self.bank {
             Bank::Cascade(axes) => axes.iter_mut().for_each(AxisLaw::reset),
