@@ -39,6 +39,34 @@ pub enum Error {
         /// The index that was asked for.
         axis: usize,
     },
+    /// A pose outside the arm's workspace: its wrist centre is too far from (or too close to)
+    /// the shoulder centre for any elbow angle.
+    #[error(
+        "target out of reach: its wrist centre lies {distance} m from the shoulder; reachable: {min} m to {max} m"
+    )]
+    Unreachable {
+        /// Shoulder-centre to wrist-centre distance the target asks for, in metres.
+        distance: f64,
+        /// The smallest reachable distance, in metres.
+        min: f64,
+        /// The largest reachable distance, in metres.
+        max: f64,
+    },
+    /// A pose inside the workspace that no arm angle and no branch reaches within the joint
+    /// limits.
+    #[error(
+        "no arm angle keeps every joint within its limits; joint {joint} would need {value} rad (allowed: {lower} to {upper})"
+    )]
+    JointLimits {
+        /// The joint (1 to 7) that blocks the solution at the requested or current arm angle.
+        joint: usize,
+        /// The angle that joint would need there, in radians.
+        value: f64,
+        /// Its lower limit, in radians.
+        lower: f64,
+        /// Its upper limit, in radians.
+        upper: f64,
+    },
 }
 
 /// Refuses a non-finite `value`.

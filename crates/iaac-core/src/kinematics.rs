@@ -1,1 +1,857 @@
-//! Placeholder: filled in by its own change before anything lands.
+//! Kinematics of the paper's 7-DOF SRS arm: forward kinematics, the geometric Jacobian and an
+//! analytic inverse kinematics that resolves the redundancy with the arm angle ψ.
+//!
+//! # Geometry
+//!
+//! The paper (section 2, Table 1) gives a 7-DOF SRS arm (spherical shoulder, revolute elbow,
+//! spherical wrist) with an 800 mm operating range and no link lengths. This module uses the
+//! KUKA iiwa / DLR LWR layout, joint axes alternating z, y, z, y, z, y, z:
+//!
+//! | joint | axis (in the frame of the link before it) | sits at            | default limit |
+//! |-------|-------------------------------------------|--------------------|---------------|
+//! | 1     | z (vertical, the base axis)               | base               | ±170°         |
+//! | 2     | y                                         | shoulder centre    | ±120°         |
+//! | 3     | z (along the upper arm)                   | shoulder centre    | ±170°         |
+//! | 4     | y (the elbow)                             | elbow              | ±120°         |
+//! | 5     | z (along the forearm)                     | elbow              | ±170°         |
+//! | 6     | y                                         | wrist centre       | ±120°         |
+//! | 7     | z (the flange axis)                       | wrist centre       | ±175°         |
+//!
+//! with the lengths of [`SrsGeometry::default`]: base → shoulder centre d_bs = 0.20 m (not part
+//! of the reach), shoulder → elbow d_se = 0.33 m, elbow → wrist centre d_ew = 0.33 m, wrist
+//! centre → flange d_wf = 0.14 m, so the flange reaches 0.33 + 0.33 + 0.14 = 0.80 m from the
+//! shoulder centre. The chain is
+//!
+//! ```text
+//! T(q) = Rz(q1) Tz(d_bs) Ry(q2) Rz(q3) Tz(d_se) Ry(q4) Rz(q5) Tz(d_ew) Ry(q6) Rz(q7) Tz(d_wf) · tool
+//! ```
+//!
+//! The zero pose stands straight up. The pitch joints 2, 4, 6 turn about parallel y axes in the
+//! same sense, so at the paper's experiment pose q = [0, 60, 0, 60, 0, 60, 0]° (section 5) their
+//! rotations add to 180° about y: the flange z axis points along −z of the base, pressing down,
+//! with the flange 0.572 m in front of the base axis and 0.06 m above the base plane.
+//!
+//! Joint angles are in radians, `q[0]` is joint 1. Positions are in metres in the base frame.
+//! The Jacobian is the geometric one, rows (vx, vy, vz, ωx, ωy, ωz) of the TCP in the base
+//! frame, matching the axis order of [`crate::Vector6`].
+//!
+//! # The arm angle
+//!
+//! With the wrist centre fixed by the target, the elbow can still swing on a circle about the
+//! shoulder → wrist line. Following Shimizu et al. (2008), the arm angle ψ is the rotation of
+//! the actual shoulder–elbow–wrist plane, about the unit vector u from the shoulder centre to
+//! the wrist centre, away from a reference plane: the plane the arm takes with q3 = 0 and the
+//! same elbow angle q4 (which contains the base z axis). The shoulder orientation is then
+//! `R03(ψ) = Rot(u, ψ) · R03°`, linear in (sin ψ, cos ψ), and so is the wrist orientation
+//! `R47(ψ) = Ry(q4)ᵀ R03(ψ)ᵀ R07`; joints 1–3 and 5–7 are read from them as z-y-z Euler angles.
+//! For one ψ there are 8 solutions (elbow, shoulder and wrist branches: the signs of sin q4,
+//! sin q2, sin q6).
+//!
+//! The reference plane is undefined when the wrist centre lies on the joint-1 axis (directly
+//! above or below the shoulder); there the reference falls back to the base x-z plane. The arm
+//! angle is therefore discontinuous across that axis, a property of any arm-angle
+//! parameterization, not of this implementation.
+//!
+//! # Choosing a solution
+//!
+//! [`SrsArm::inverse`] keeps the arm angle of the current joints when some branch reaches the
+//! target there within the limits, and returns the solution nearest to the current joints (the
+//! sum of squared joint travels). Otherwise it keeps the current branch and moves ψ to the
+//! nearest arm angle at which that branch satisfies every limit (a 1° scan outward in both
+//! directions, then bisection to 1e-12 rad onto the limit boundary), and only if the current
+//! branch has no feasible ψ at all does it look in the other branches. Each joint angle is
+//! placed at the representative (modulo 2π) nearest to the current value; a solution whose
+//! joints all move by less than half a turn is preferred to one that would need a joint to wrap
+//! round (which the limits normally forbid anyway), so a small pose change gives a small joint
+//! change. The analytic answer is polished by up to two damped Newton steps on the Jacobian when
+//! its residual exceeds 1e-12 (m or rad), and clamped into the limits.
+//!
+//! Singular cases never produce NaN: a stretched elbow (q4 = 0) gives sin q4 = 0 and both elbow
+//! branches coincide; a shoulder or wrist with its two z axes aligned (sin q2 = 0 or
+//! sin q6 = 0) keeps joint 1 (or 5) at its current value and puts the whole rotation about the
+//! common axis on joint 3 (or 7). Targets outside the workspace are refused with
+//! [`Error::Unreachable`], targets that no arm angle reaches within the limits with
+//! [`Error::JointLimits`].
+//!
+//! Nothing here allocates: every quantity is a fixed-size `nalgebra` type on the stack.
+
+use core::f64::consts::{PI, TAU};
+
+use nalgebra::{
+    Isometry3, Matrix3, Matrix6, Point3, Rotation3, SMatrix, SVector, Translation3,
+    UnitQuaternion, Vector3,
+};
+
+use crate::error::{Error, finite, non_negative, positive};
+use crate::{Result, Vector6};
+
+/// Joint angles q1…q7 in radians; index 0 is joint 1.
+pub type Joints = SVector<f64, 7>;
+
+/// Geometric Jacobian of the TCP in the base frame: rows (vx, vy, vz, ωx, ωy, ωz), one column
+/// per joint.
+pub type Jacobian = SMatrix<f64, 6, 7>;
+
+/// The joint pose of the paper's experiments (section 5), in degrees.
+pub const PAPER_POSE_DEG: [f64; 7] = [0.0, 60.0, 0.0, 60.0, 0.0, 60.0, 0.0];
+
+/// The joint pose of the paper's experiments, q = [0, 60, 0, 60, 0, 60, 0]°, in radians.
+pub fn paper_pose() -> Joints {
+    Joints::from_fn(|i, _| PAPER_POSE_DEG[i].to_radians())
+}
+
+/// Slack on the joint limits for rounding: a solution this close outside is clamped in.
+const LIMIT_TOL: f64 = 1e-10;
+/// Below this |sin| of the middle z-y-z angle, the first angle is taken from the current joints.
+const ZYZ_EPS: f64 = 1e-12;
+/// Below this distance (m) of the wrist centre from the joint-1 axis, the reference plane of the
+/// arm angle falls back to the base x-z plane.
+const REF_EPS: f64 = 1e-12;
+/// Shortest shoulder → wrist distance (m) accepted: at zero the arm-angle circle is undefined.
+const MIN_REACH: f64 = 1e-9;
+/// Slack on the elbow cosine for rounding at the workspace boundary.
+const REACH_TOL: f64 = 1e-12;
+/// Steps of the arm-angle scan over a full turn (1° each).
+const SCAN_STEPS: usize = 360;
+/// Bisection steps onto a limit boundary: 1° / 2^36 ≈ 2.5e-13 rad.
+const BISECTIONS: usize = 36;
+/// Residual (m, rad) above which the analytic solution is polished by Newton steps.
+const REFINE_TOL: f64 = 1e-12;
+/// Newton steps at most.
+const REFINE_ITERS: usize = 2;
+/// Damping of the Newton step, so that a singular Jacobian still gives a finite step.
+const DAMPING: f64 = 1e-9;
+
+const LOWER_NAMES: [&str; 7] =
+    ["lower[0]", "lower[1]", "lower[2]", "lower[3]", "lower[4]", "lower[5]", "lower[6]"];
+const UPPER_NAMES: [&str; 7] =
+    ["upper[0]", "upper[1]", "upper[2]", "upper[3]", "upper[4]", "upper[5]", "upper[6]"];
+const HALF_NAMES: [&str; 7] = [
+    "half_range[0]",
+    "half_range[1]",
+    "half_range[2]",
+    "half_range[3]",
+    "half_range[4]",
+    "half_range[5]",
+    "half_range[6]",
+];
+
+/// Link lengths of the SRS arm and the tool (flange → TCP) transform. See the module docs for
+/// the frame conventions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SrsGeometry {
+    d_bs: f64,
+    d_se: f64,
+    d_ew: f64,
+    d_wf: f64,
+    tool: Isometry3<f64>,
+    tool_r: Matrix3<f64>,
+    tool_p: Vector3<f64>,
+}
+
+impl SrsGeometry {
+    /// Default base → shoulder-centre height, m.
+    pub const PAPER_BASE_TO_SHOULDER: f64 = 0.20;
+    /// Default shoulder-centre → elbow length, m.
+    pub const PAPER_SHOULDER_TO_ELBOW: f64 = 0.33;
+    /// Default elbow → wrist-centre length, m.
+    pub const PAPER_ELBOW_TO_WRIST: f64 = 0.33;
+    /// Default wrist-centre → flange length, m.
+    pub const PAPER_WRIST_TO_FLANGE: f64 = 0.14;
+
+    /// An SRS geometry with no tool (TCP = flange). `base_to_shoulder` and `wrist_to_flange`
+    /// must be ≥ 0, `shoulder_to_elbow` and `elbow_to_wrist` > 0, all in metres.
+    pub fn new(
+        base_to_shoulder: f64,
+        shoulder_to_elbow: f64,
+        elbow_to_wrist: f64,
+        wrist_to_flange: f64,
+    ) -> Result<Self> {
+        Ok(Self {
+            d_bs: non_negative("base_to_shoulder", base_to_shoulder)?,
+            d_se: positive("shoulder_to_elbow", shoulder_to_elbow)?,
+            d_ew: positive("elbow_to_wrist", elbow_to_wrist)?,
+            d_wf: non_negative("wrist_to_flange", wrist_to_flange)?,
+            tool: Isometry3::identity(),
+            tool_r: Matrix3::identity(),
+            tool_p: Vector3::zeros(),
+        })
+    }
+
+    /// The same geometry with a tool: `tool` is the TCP pose in the flange frame. Its
+    /// translation must be finite and its rotation a finite unit quaternion.
+    pub fn with_tool(self, tool: Isometry3<f64>) -> Result<Self> {
+        for &v in tool.translation.vector.iter() {
+            finite("tool.translation", v)?;
+        }
+        for &v in tool.rotation.coords.iter() {
+            finite("tool.rotation", v)?;
+        }
+        let norm = tool.rotation.coords.norm();
+        if (norm - 1.0).abs() > 1e-9 {
+            return Err(Error::OutOfRange {
+                parameter: "tool.rotation",
+                value: norm,
+                allowed: "a unit quaternion (norm 1)",
+            });
+        }
+        Ok(Self {
+            tool,
+            tool_r: tool.rotation.to_rotation_matrix().into_inner(),
+            tool_p: tool.translation.vector,
+            ..self
+        })
+    }
+
+    /// Base → shoulder-centre height d_bs, m.
+    pub fn base_to_shoulder(&self) -> f64 {
+        self.d_bs
+    }
+
+    /// Shoulder-centre → elbow length d_se, m.
+    pub fn shoulder_to_elbow(&self) -> f64 {
+        self.d_se
+    }
+
+    /// Elbow → wrist-centre length d_ew, m.
+    pub fn elbow_to_wrist(&self) -> f64 {
+        self.d_ew
+    }
+
+    /// Wrist-centre → flange length d_wf, m.
+    pub fn wrist_to_flange(&self) -> f64 {
+        self.d_wf
+    }
+
+    /// The TCP pose in the flange frame.
+    pub fn tool(&self) -> &Isometry3<f64> {
+        &self.tool
+    }
+
+    /// Reach of the flange from the shoulder centre, d_se + d_ew + d_wf, m (0.80 m by default).
+    pub fn reach(&self) -> f64 {
+        self.d_se + self.d_ew + self.d_wf
+    }
+}
+
+impl Default for SrsGeometry {
+    /// The documented paper arm: 0.20 / 0.33 / 0.33 / 0.14 m, no tool.
+    fn default() -> Self {
+        Self::new(
+            Self::PAPER_BASE_TO_SHOULDER,
+            Self::PAPER_SHOULDER_TO_ELBOW,
+            Self::PAPER_ELBOW_TO_WRIST,
+            Self::PAPER_WRIST_TO_FLANGE,
+        )
+        .expect("the paper geometry is valid")
+    }
+}
+
+/// Lower and upper joint limits in radians.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    lower: Joints,
+    upper: Joints,
+}
+
+impl JointLimits {
+    /// Default half ranges, degrees: ±170, ±120, ±170, ±120, ±170, ±120, ±175.
+    pub const PAPER_HALF_RANGE_DEG: [f64; 7] = [170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 175.0];
+
+    /// Limits `lower[i] < upper[i]`, each finite and within −2π…2π (a joint may turn more than
+    /// a full revolution in total, up to two).
+    pub fn new(lower: Joints, upper: Joints) -> Result<Self> {
+        for i in 0..7 {
+            let lo = finite(LOWER_NAMES[i], lower[i])?;
+            let hi = finite(UPPER_NAMES[i], upper[i])?;
+            for (name, v) in [(LOWER_NAMES[i], lo), (UPPER_NAMES[i], hi)] {
+                if v.abs() > TAU {
+                    return Err(Error::OutOfRange {
+                        parameter: name,
+                        value: v,
+                        allowed: "-2π <= value <= 2π rad",
+                    });
+                }
+            }
+            if hi <= lo {
+                return Err(Error::Conflict {
+                    parameter: UPPER_NAMES[i],
+                    other: LOWER_NAMES[i],
+                    reason: "the upper limit must exceed the lower limit",
+                });
+            }
+        }
+        Ok(Self { lower, upper })
+    }
+
+    /// Symmetric limits ±`half_range[i]`, each in 0 < h ≤ 2π rad.
+    pub fn symmetric(half_range: Joints) -> Result<Self> {
+        for i in 0..7 {
+            let h = positive(HALF_NAMES[i], half_range[i])?;
+            if h > TAU {
+                return Err(Error::OutOfRange {
+                    parameter: HALF_NAMES[i],
+                    value: h,
+                    allowed: "0 < value <= 2π rad",
+                });
+            }
+        }
+        Self::new(-half_range, half_range)
+    }
+
+    /// Lower limits, rad.
+    pub fn lower(&self) -> &Joints {
+        &self.lower
+    }
+
+    /// Upper limits, rad.
+    pub fn upper(&self) -> &Joints {
+        &self.upper
+    }
+
+    /// Whether every joint of `q` is within its limits (inclusive).
+    pub fn contains(&self, q: &Joints) -> bool {
+        (0..7).all(|i| q[i] >= self.lower[i] && q[i] <= self.upper[i])
+    }
+
+    /// `q` with every joint clamped into its limits.
+    pub fn clamp(&self, q: &Joints) -> Joints {
+        Joints::from_fn(|i, _| q[i].clamp(self.lower[i], self.upper[i]))
+    }
+}
+
+impl Default for JointLimits {
+    /// The documented paper arm: ±170°, ±120°, ±170°, ±120°, ±170°, ±120°, ±175°.
+    fn default() -> Self {
+        Self::symmetric(Joints::from_fn(|i, _| Self::PAPER_HALF_RANGE_DEG[i].to_radians()))
+            .expect("the paper limits are valid")
+    }
+}
+
+/// The 7-DOF SRS arm: geometry and joint limits, with forward and inverse kinematics.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SrsArm {
+    geometry: SrsGeometry,
+    limits: JointLimits,
+}
+
+/// Rotations and joint-centre positions along the chain for one q.
+#[derive(Clone, Copy)]
+struct Chain {
+    /// `r[i]`: orientation of the link after joint i+1 in the base frame.
+    r: [Matrix3<f64>; 7],
+    p_s: Vector3<f64>,
+    p_e: Vector3<f64>,
+    p_w: Vector3<f64>,
+    p_f: Vector3<f64>,
+}
+
+/// One elbow branch of a prepared target: the elbow angle and the (sin ψ, cos ψ, 1)
+/// coefficients of the shoulder and wrist orientations.
+#[derive(Clone, Copy)]
+struct Elbow {
+    q4: f64,
+    a_s: Matrix3<f64>,
+    b_s: Matrix3<f64>,
+    c_s: Matrix3<f64>,
+    a_w: Matrix3<f64>,
+    b_w: Matrix3<f64>,
+    c_w: Matrix3<f64>,
+}
+
+/// A target, reduced to what every arm angle needs.
+#[derive(Clone, Copy)]
+struct Prepared {
+    r_t: Matrix3<f64>,
+    p_t: Vector3<f64>,
+    elbows: [Elbow; 2],
+}
+
+/// Which of the 8 solutions at one ψ: index 0 is the + sign of sin q4 / sin q2 / sin q6.
+#[derive(Clone, Copy, PartialEq, Debug)]
+struct Branch {
+    elbow: usize,
+    shoulder: usize,
+    wrist: usize,
+}
+
+const SIGNS: [f64; 2] = [1.0, -1.0];
+
+#[inline]
+fn rz(a: f64) -> Matrix3<f64> {
+    let (s, c) = a.sin_cos();
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+#[inline]
+fn ry(a: f64) -> Matrix3<f64> {
+    let (s, c) = a.sin_cos();
+    Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
+}
+
+/// z-y-z Euler angles (a, b, c) with R = Rz(a) Ry(b) Rz(c), on the branch with sign(sin b) =
+/// `sigma`. When sin b vanishes, `a` is taken as `prefer_a` and c carries the whole rotation
+/// about the common axis. `c` is read from Ry(b)ᵀ Rz(a)ᵀ R, so R is reproduced to rounding even
+/// when `a` is ill-conditioned (near the singularity).
+#[inline]
+fn zyz(r: &Matrix3<f64>, sigma: f64, prefer_a: f64) -> [f64; 3] {
+    let h = r[(0, 2)].hypot(r[(1, 2)]);
+    let b = (sigma * h).atan2(r[(2, 2)]);
+    let a = if h > ZYZ_EPS { (sigma * r[(1, 2)]).atan2(sigma * r[(0, 2)]) } else { prefer_a };
+    let (sa, ca) = a.sin_cos();
+    let (sb, cb) = b.sin_cos();
+    let m00 = cb * (ca * r[(0, 0)] + sa * r[(1, 0)]) - sb * r[(2, 0)];
+    let m10 = -sa * r[(0, 0)] + ca * r[(1, 0)];
+    [a, b, m10.atan2(m00)]
+}
+
+/// Places `raw` (an angle modulo 2π) in `lo..=hi`: the representative nearest `current`. With
+/// `strict`, only the representative nearest `current` overall is allowed (no wrapping round);
+/// otherwise any representative within the limits. Values within `LIMIT_TOL` outside are
+/// clamped in.
+#[inline]
+fn place(raw: f64, current: f64, lo: f64, hi: f64, strict: bool) -> Option<f64> {
+    let near = raw + TAU * ((current - raw) / TAU).round();
+    if near >= lo - LIMIT_TOL && near <= hi + LIMIT_TOL {
+        return Some(near.clamp(lo, hi));
+    }
+    if strict {
+        return None;
+    }
+    let mut best: Option<f64> = None;
+    for k in [-2.0, -1.0, 1.0, 2.0] {
+        let v = near + k * TAU;
+        if v >= lo - LIMIT_TOL
+            && v <= hi + LIMIT_TOL
+            && best.is_none_or(|b| (v - current).abs() < (b - current).abs())
+        {
+            best = Some(v.clamp(lo, hi));
+        }
+    }
+    best
+}
+
+/// Angle wrapped into (−π, π].
+#[inline]
+fn wrap(a: f64) -> f64 {
+    let w = a - TAU * (a / TAU).round();
+    if w <= -PI { w + TAU } else { w }
+}
+
+/// Rotation vector (axis · angle) of a rotation matrix, accurate for small angles (which is
+/// where the Newton polish uses it).
+#[inline]
+fn rotation_vector(m: &Matrix3<f64>) -> Vector3<f64> {
+    let w = 0.5
+        * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]);
+    let s = w.norm();
+    if s == 0.0 {
+        return w;
+    }
+    let angle = s.atan2(0.5 * (m.trace() - 1.0));
+    w * (angle / s)
+}
+
+impl SrsArm {
+    /// An arm from a geometry and joint limits (both validated at their construction).
+    pub fn new(geometry: SrsGeometry, limits: JointLimits) -> Self {
+        Self { geometry, limits }
+    }
+
+    /// The link lengths and the tool.
+    pub fn geometry(&self) -> &SrsGeometry {
+        &self.geometry
+    }
+
+    /// The joint limits.
+    pub fn limits(&self) -> &JointLimits {
+        &self.limits
+    }
+
+    fn chain(&self, q: &Joints) -> Chain {
+        let g = &self.geometry;
+        let r0 = rz(q[0]);
+        let r1 = r0 * ry(q[1]);
+        let r2 = r1 * rz(q[2]);
+        let r3 = r2 * ry(q[3]);
+        let r4 = r3 * rz(q[4]);
+        let r5 = r4 * ry(q[5]);
+        let r6 = r5 * rz(q[6]);
+        let p_s = Vector3::new(0.0, 0.0, g.d_bs);
+        let p_e = p_s + r2.column(2) * g.d_se;
+        let p_w = p_e + r3.column(2) * g.d_ew;
+        let p_f = p_w + r6.column(2) * g.d_wf;
+        Chain { r: [r0, r1, r2, r3, r4, r5, r6], p_s, p_e, p_w, p_f }
+    }
+
+    /// TCP rotation and position of a chain.
+    #[inline]
+    fn tcp(&self, ch: &Chain) -> (Matrix3<f64>, Vector3<f64>) {
+        let r7 = &ch.r[6];
+        (r7 * self.geometry.tool_r, ch.p_f + r7 * self.geometry.tool_p)
+    }
+
+    /// Forward kinematics: the TCP pose (flange · tool) in the base frame.
+    pub fn forward(&self, q: &Joints) -> Isometry3<f64> {
+        let (r, p) = self.tcp(&self.chain(q));
+        Isometry3::from_parts(
+            Translation3::from(p),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
+        )
+    }
+
+    /// The flange pose in the base frame (the TCP without the tool).
+    pub fn flange(&self, q: &Joints) -> Isometry3<f64> {
+        let ch = self.chain(q);
+        Isometry3::from_parts(
+            Translation3::from(ch.p_f),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(ch.r[6])),
+        )
+    }
+
+    /// The shoulder centre (intersection of joints 1–3), fixed at (0, 0, d_bs).
+    pub fn shoulder(&self) -> Point3<f64> {
+        Point3::new(0.0, 0.0, self.geometry.d_bs)
+    }
+
+    /// The elbow centre (on the joint-4 axis) for joints `q`.
+    pub fn elbow(&self, q: &Joints) -> Point3<f64> {
+        Point3::from(self.chain(q).p_e)
+    }
+
+    /// The wrist centre (intersection of joints 5–7) for joints `q`.
+    pub fn wrist_centre(&self, q: &Joints) -> Point3<f64> {
+        Point3::from(self.chain(q).p_w)
+    }
+
+    /// The geometric Jacobian of the TCP: `[v; ω] = J(q) q̇`, base frame.
+    pub fn jacobian(&self, q: &Joints) -> Jacobian {
+        let mut j = Jacobian::zeros();
+        self.jacobian_mut(q, &mut j);
+        j
+    }
+
+    /// [`Self::jacobian`] written into `jac`.
+    pub fn jacobian_mut(&self, q: &Joints, jac: &mut Jacobian) {
+        let ch = self.chain(q);
+        let (_, p_t) = self.tcp(&ch);
+        let r = &ch.r;
+        // Joint i+1 turns about the z (odd joints) or y (even joints) axis of the link before
+        // it; joint 1's link before is the base.
+        let axes: [Vector3<f64>; 7] = [
+            Vector3::z(),
+            r[0].column(1).into(),
+            r[1].column(2).into(),
+            r[2].column(1).into(),
+            r[3].column(2).into(),
+            r[4].column(1).into(),
+            r[5].column(2).into(),
+        ];
+        let points = [ch.p_s, ch.p_s, ch.p_s, ch.p_e, ch.p_e, ch.p_w, ch.p_w];
+        for i in 0..7 {
+            let lin = axes[i].cross(&(p_t - points[i]));
+            jac.fixed_view_mut::<3, 1>(0, i).copy_from(&lin);
+            jac.fixed_view_mut::<3, 1>(3, i).copy_from(&axes[i]);
+        }
+    }
+
+    /// The reference shoulder orientation R03° (q3 = 0) that puts the wrist centre at `x_sw`
+    /// from the shoulder with elbow angle `q4`.
+    fn reference(&self, x_sw: &Vector3<f64>, q4: f64) -> Matrix3<f64> {
+        let g = &self.geometry;
+        let (s4, c4) = q4.sin_cos();
+        let (vx, vz) = (g.d_ew * s4, g.d_se + g.d_ew * c4);
+        let rho = x_sw.x.hypot(x_sw.y);
+        let (q1, horizontal) =
+            if rho > REF_EPS { (x_sw.y.atan2(x_sw.x), rho) } else { (0.0, x_sw.x) };
+        let q2 = horizontal.atan2(x_sw.z) - vx.atan2(vz);
+        rz(q1) * ry(q2)
+    }
+
+    /// The arm angle ψ of joints `q`, rad in (−π, π]: the rotation of the shoulder–elbow–wrist
+    /// plane about the shoulder → wrist line away from the q3 = 0 reference plane (see the
+    /// module docs). 0 when the wrist centre sits on the shoulder centre, where it is undefined.
+    pub fn arm_angle(&self, q: &Joints) -> f64 {
+        let ch = self.chain(q);
+        let x_sw = ch.p_w - ch.p_s;
+        let l = x_sw.norm();
+        if l < MIN_REACH {
+            return 0.0;
+        }
+        let u = x_sw / l;
+        // R03 = Rot(u, ψ) R03°: read ψ off Rot(u, ψ) = R03 R03°ᵀ.
+        let rot = ch.r[2] * self.reference(&x_sw, q[3]).transpose();
+        let w = Vector3::new(
+            rot[(2, 1)] - rot[(1, 2)],
+            rot[(0, 2)] - rot[(2, 0)],
+            rot[(1, 0)] - rot[(0, 1)],
+        );
+        (0.5 * u.dot(&w)).atan2(0.5 * (rot.trace() - 1.0))
+    }
+
+    fn prepare(&self, target: &Isometry3<f64>) -> Result<Prepared> {
+        for &v in target.translation.vector.iter() {
+            finite("target.translation", v)?;
+        }
+        for &v in target.rotation.coords.iter() {
+            finite("target.rotation", v)?;
+        }
+        let g = &self.geometry;
+        let r_t = target.rotation.to_rotation_matrix().into_inner();
+        let p_t = target.translation.vector;
+        let r07 = r_t * g.tool_r.transpose();
+        let p_f = p_t - r07 * g.tool_p;
+        let p_w = p_f - r07.column(2) * g.d_wf;
+        let x_sw = p_w - Vector3::new(0.0, 0.0, g.d_bs);
+        let l = x_sw.norm();
+        let c4 = (l * l - g.d_se * g.d_se - g.d_ew * g.d_ew) / (2.0 * g.d_se * g.d_ew);
+        if l < MIN_REACH || !(-1.0 - REACH_TOL..=1.0 + REACH_TOL).contains(&c4) {
+            return Err(Error::Unreachable {
+                distance: l,
+                min: (g.d_se - g.d_ew).abs().max(MIN_REACH),
+                max: g.d_se + g.d_ew,
+            });
+        }
+        let c4 = c4.clamp(-1.0, 1.0);
+        let s4 = ((1.0 - c4) * (1.0 + c4)).sqrt();
+        let u = x_sw / l;
+        let k = u.cross_matrix();
+        let kk = k * k;
+        let uu = u * u.transpose();
+        let elbow = |sigma: f64| {
+            let q4 = (sigma * s4).atan2(c4);
+            let r0 = self.reference(&x_sw, q4);
+            // Rot(u, ψ) = uuᵀ + sin ψ [u]× − cos ψ [u]×²  (Rodrigues, with uuᵀ = I + [u]×²).
+            let a_s = k * r0;
+            let b_s = -(kk * r0);
+            let c_s = uu * r0;
+            let ry4t = ry(q4).transpose();
+            Elbow {
+                q4,
+                a_w: ry4t * a_s.transpose() * r07,
+                b_w: ry4t * b_s.transpose() * r07,
+                c_w: ry4t * c_s.transpose() * r07,
+                a_s,
+                b_s,
+                c_s,
+            }
+        };
+        Ok(Prepared { r_t, p_t, elbows: [elbow(1.0), elbow(-1.0)] })
+    }
+
+    /// The best solution at arm angle `psi`, over all branches or only `only`, with the squared
+    /// joint travel from `current`.
+    fn best_at(
+        &self,
+        p: &Prepared,
+        psi: f64,
+        current: &Joints,
+        strict: bool,
+        only: Option<Branch>,
+    ) -> Option<(Joints, f64)> {
+        let (lo, hi) = (&self.limits.lower, &self.limits.upper);
+        let (s, c) = psi.sin_cos();
+        let mut best: Option<(Joints, f64)> = None;
+        for (e, el) in p.elbows.iter().enumerate() {
+            if only.is_some_and(|b| b.elbow != e) {
+                continue;
+            }
+            let Some(q4) = place(el.q4, current[3], lo[3], hi[3], strict) else { continue };
+            let r03 = el.a_s * s + el.b_s * c + el.c_s;
+            let r47 = el.a_w * s + el.b_w * c + el.c_w;
+            // The shoulder (joints 1–3) and wrist (5–7) choices are independent, and so are
+            // their contributions to the travel: pick the best of each.
+            let side = |r: &Matrix3<f64>, first: usize, pick: Option<usize>| {
+                let mut out: Option<([f64; 3], f64)> = None;
+                for (b, &sigma) in SIGNS.iter().enumerate() {
+                    if pick.is_some_and(|k| k != b) {
+                        continue;
+                    }
+                    let raw = zyz(r, sigma, current[first]);
+                    let mut v = [0.0; 3];
+                    let mut d = 0.0;
+                    let mut ok = true;
+                    for j in 0..3 {
+                        let i = first + j;
+                        match place(raw[j], current[i], lo[i], hi[i], strict) {
+                            Some(x) => {
+                                v[j] = x;
+                                d += (x - current[i]) * (x - current[i]);
+                            }
+                            None => {
+                                ok = false;
+                                break;
+                            }
+                        }
+                    }
+                    if ok && out.is_none_or(|(_, od)| d < od) {
+                        out = Some((v, d));
+                    }
+                }
+                out
+            };
+            let Some((sh, ds)) = side(&r03, 0, only.map(|b| b.shoulder)) else { continue };
+            let Some((wr, dw)) = side(&r47, 4, only.map(|b| b.wrist)) else { continue };
+            let d = ds + dw + (q4 - current[3]) * (q4 - current[3]);
+            if best.is_none_or(|(_, bd)| d < bd) {
+                best = Some((Joints::from([sh[0], sh[1], sh[2], q4, wr[0], wr[1], wr[2]]), d));
+            }
+        }
+        best
+    }
+
+    /// The arm angle nearest `psi_c` (within a full turn) at which `only` (or any branch) has a
+    /// solution, when `psi_c` itself has none. Scans in 1° steps both ways, then bisects onto
+    /// the limit boundary from the feasible side.
+    fn nearest_feasible_psi(
+        &self,
+        p: &Prepared,
+        psi_c: f64,
+        current: &Joints,
+        strict: bool,
+        only: Option<Branch>,
+    ) -> Option<f64> {
+        let h = TAU / SCAN_STEPS as f64;
+        let ok = |psi: f64| self.best_at(p, psi, current, strict, only).is_some();
+        for k in 1..=SCAN_STEPS / 2 {
+            let mut found: Option<f64> = None;
+            for dir in SIGNS {
+                let psi = psi_c + dir * k as f64 * h;
+                if !ok(psi) {
+                    continue;
+                }
+                let (mut bad, mut good) = (psi - dir * h, psi);
+                for _ in 0..BISECTIONS {
+                    let mid = 0.5 * (bad + good);
+                    if ok(mid) {
+                        good = mid;
+                    } else {
+                        bad = mid;
+                    }
+                }
+                if found.is_none_or(|f| (good - psi_c).abs() < (f - psi_c).abs()) {
+                    found = Some(good);
+                }
+            }
+            if found.is_some() {
+                return found;
+            }
+        }
+        None
+    }
+
+    /// The branch `q` sits on (sign of sin q4, sin q2, sin q6; zero counts as +).
+    fn branch_of(q: &Joints) -> Branch {
+        let b = |x: f64| usize::from(x.sin() < 0.0);
+        Branch { elbow: b(q[3]), shoulder: b(q[1]), wrist: b(q[5]) }
+    }
+
+    /// Damped Newton steps on the pose residual, then a clamp into the limits.
+    fn refine(&self, p: &Prepared, q: &mut Joints) {
+        for _ in 0..REFINE_ITERS {
+            let (r, pos) = self.tcp(&self.chain(q));
+            let ep = p.p_t - pos;
+            let er = rotation_vector(&(p.r_t * r.transpose()));
+            if ep.amax() <= REFINE_TOL && er.amax() <= REFINE_TOL {
+                return;
+            }
+            let j = self.jacobian(q);
+            let e = Vector6::new(ep.x, ep.y, ep.z, er.x, er.y, er.z);
+            let jjt = j * j.transpose() + Matrix6::identity() * (DAMPING * DAMPING);
+            let Some(chol) = jjt.cholesky() else { return };
+            *q += j.transpose() * chol.solve(&e);
+            *q = self.limits.clamp(q);
+        }
+    }
+
+    /// Why nothing was found at `psi`: the joint furthest outside its limits on the current
+    /// branch there.
+    fn diagnose(&self, p: &Prepared, psi: f64, current: &Joints) -> Error {
+        let (lo, hi) = (&self.limits.lower, &self.limits.upper);
+        let br = Self::branch_of(current);
+        let el = &p.elbows[br.elbow];
+        let (s, c) = psi.sin_cos();
+        let sh = zyz(&(el.a_s * s + el.b_s * c + el.c_s), SIGNS[br.shoulder], current[0]);
+        let wr = zyz(&(el.a_w * s + el.b_w * c + el.c_w), SIGNS[br.wrist], current[4]);
+        let raw = [sh[0], sh[1], sh[2], el.q4, wr[0], wr[1], wr[2]];
+        let mut worst = (3, 0.0, el.q4);
+        for (i, &r) in raw.iter().enumerate() {
+            let v = r + TAU * ((current[i] - r) / TAU).round();
+            let over = (lo[i] - v).max(v - hi[i]);
+            if over > worst.1 {
+                worst = (i, over, v);
+            }
+        }
+        let i = worst.0;
+        Error::JointLimits { joint: i + 1, value: worst.2, lower: lo[i], upper: hi[i] }
+    }
+
+    fn check_current(current: &Joints) -> Result<()> {
+        for &v in current.iter() {
+            finite("current", v)?;
+        }
+        Ok(())
+    }
+
+    /// Inverse kinematics of a full TCP pose, resolving the redundancy from the current joints:
+    /// keeps their arm angle when feasible (otherwise the nearest feasible arm angle on their
+    /// branch, otherwise on any branch) and returns the solution nearest to them within the
+    /// limits. FK of the result reproduces `target` to rounding (≤ 1e-12 m / rad after the
+    /// Newton polish). See the module docs for the rules.
+    ///
+    /// # Errors
+    /// [`Error::NotFinite`] for a non-finite target or current joint, [`Error::Unreachable`]
+    /// when the wrist centre of `target` is out of reach, [`Error::JointLimits`] when no arm
+    /// angle in any branch satisfies the joint limits.
+    pub fn inverse(&self, target: &Isometry3<f64>, current: &Joints) -> Result<Joints> {
+        Self::check_current(current)?;
+        let p = self.prepare(target)?;
+        let psi = self.arm_angle(current);
+        self.solve(&p, psi, current, true)
+    }
+
+    /// Inverse kinematics at a given arm angle `psi` (rad): the solution nearest `current`
+    /// among the branches at that ψ that satisfy the joint limits.
+    ///
+    /// # Errors
+    /// As [`Self::inverse`]; [`Error::JointLimits`] when no branch at `psi` satisfies the limits.
+    pub fn inverse_with_arm_angle(
+        &self,
+        target: &Isometry3<f64>,
+        psi: f64,
+        current: &Joints,
+    ) -> Result<Joints> {
+        finite("psi", psi)?;
+        Self::check_current(current)?;
+        let p = self.prepare(target)?;
+        self.solve(&p, psi, current, false)
+    }
+
+    fn solve(&self, p: &Prepared, psi: f64, current: &Joints, search: bool) -> Result<Joints> {
+        let (lo, hi) = (self.limits.lower[3], self.limits.upper[3]);
+        if p.elbows.iter().all(|e| place(e.q4, current[3], lo, hi, false).is_none()) {
+            let e = p.elbows[Self::branch_of(current).elbow].q4;
+            return Err(Error::JointLimits { joint: 4, value: e, lower: lo, upper: hi });
+        }
+        // Tracking first (no joint wraps round), then any representative within the limits.
+        for strict in [true, false] {
+            let found = self.best_at(p, psi, current, strict, None).or_else(|| {
+                if !search {
+                    return None;
+                }
+                let own = Self::branch_of(current);
+                let psi_own = self.nearest_feasible_psi(p, psi, current, strict, Some(own));
+                if let Some(psi) = psi_own {
+                    return self.best_at(p, psi, current, strict, Some(own));
+                }
+                let psi_any = self.nearest_feasible_psi(p, psi, current, strict, None)?;
+                self.best_at(p, psi_any, current, strict, None)
+            });
+            if let Some((mut q, _)) = found {
+                self.refine(p, &mut q);
+                return Ok(q);
+            }
+        }
+        Err(self.diagnose(p, wrap(psi), current))
+    }
+}
