@@ -7,8 +7,6 @@ use pyo3::types::{PyBool, PyFloat, PyInt};
 
 use crate::errors::{type_error, value_error};
 
-/// Names of the six Cartesian axes, in order.
-pub const AXES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
     obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "an object".into())

@@ -4,13 +4,19 @@
 use pyo3::prelude::*;
 
 mod admittance;
+mod baselines;
 mod convert;
 mod errors;
+mod kinematics;
 
 /// The native module `iaac._core`.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<admittance::PyIntegralAdmittance>()?;
+    m.add_class::<baselines::PyClassicalAdmittance>()?;
+    m.add_class::<baselines::PyAdaptivePosition>()?;
+    m.add_class::<baselines::PyAdaptiveVelocity>()?;
+    m.add_class::<kinematics::PySrsArm>()?;
     Ok(())
 }
