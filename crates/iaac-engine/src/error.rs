@@ -1,0 +1,140 @@
+//! The crate's error type and the parameter checks its constructors share.
+
+use std::fmt;
+
+/// Everything that can go wrong in iaac-engine. Constructors refuse bad parameters up front;
+/// operating-system calls that are refused come back with the call's name and its `errno`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter is NaN or infinite.
+    #[error("parameter `{parameter}` must be finite, got {value}")]
+    NotFinite {
+        /// Name of the parameter, as the API spells it.
+        parameter: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A parameter is outside its valid range.
+    #[error("parameter `{parameter}` = {value} is out of range; allowed: {allowed}")]
+    OutOfRange {
+        /// Name of the parameter, as the API spells it.
+        parameter: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The valid range, in words (for example `1 to 99`).
+        allowed: &'static str,
+    },
+    /// Two parameters that are valid alone cannot be used together.
+    #[error("parameter `{parameter}` conflicts with `{other}`: {reason}")]
+    Conflict {
+        /// The parameter that was refused.
+        parameter: &'static str,
+        /// The parameter it conflicts with.
+        other: &'static str,
+        /// Why they cannot go together.
+        reason: &'static str,
+    },
+    /// The operating system refused a call because the process lacks the privilege for it.
+    #[error("{call} not permitted: {} (errno {errno}); {hint}", OsText(*errno))]
+    NotPermitted {
+        /// The system call, as named in its man page.
+        call: &'static str,
+        /// The `errno` it returned.
+        errno: i32,
+        /// What grants the privilege.
+        hint: &'static str,
+    },
+    /// The operating system refused a call for another reason.
+    #[error("{call} failed: {} (errno {errno})", OsText(*errno))]
+    Os {
+        /// The system call, as named in its man page.
+        call: &'static str,
+        /// The `errno` it returned.
+        errno: i32,
+    },
+}
+
+/// Renders an errno as the system's message, without allocating a `String` in the error value.
+struct OsText(i32);
+
+impl fmt::Display for OsText {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // std's message ends with " (os error N)"; we print the errno ourselves.
+        let text = std::io::Error::from_raw_os_error(self.0).to_string();
+        let text = text.split(" (os error").next().unwrap_or(&text);
+        let mut chars = text.chars();
+        // Lowercase the first letter so the message reads as one sentence with our prefix.
+        if let Some(first) = chars.next() {
+            for c in first.to_lowercase() {
+                fmt::Write::write_char(f, c)?;
+            }
+        }
+        f.write_str(chars.as_str())
+    }
+}
+
+/// The `errno` of the last failed call on this thread.
+pub(crate) fn last_errno() -> i32 {
+    std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
+}
+
+/// Refuses a non-finite `value`.
+pub(crate) fn finite(parameter: &'static str, value: f64) -> crate::Result<f64> {
+    if value.is_finite() { Ok(value) } else { Err(Error::NotFinite { parameter, value }) }
+}
+
+/// Refuses a value that is not finite or not strictly positive.
+pub(crate) fn positive(parameter: &'static str, value: f64) -> crate::Result<f64> {
+    let value = finite(parameter, value)?;
+    if value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::OutOfRange { parameter, value, allowed: "a value > 0" })
+    }
+}
+
+/// Refuses an integer outside `lo..=hi`; `allowed` spells the range for the message.
+pub(crate) fn in_range_u64(
+    parameter: &'static str,
+    value: u64,
+    lo: u64,
+    hi: u64,
+    allowed: &'static str,
+) -> crate::Result<u64> {
+    if (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        // Values here are counts and nanoseconds far below 2^53, so f64 shows them exactly.
+        Err(Error::OutOfRange { parameter, value: value as f64, allowed })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_name_the_parameter_and_the_range() {
+        let e = positive("force_limit", -1.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "parameter `force_limit` = -1 is out of range; allowed: a value > 0"
+        );
+        assert!(matches!(finite("x", f64::NAN), Err(Error::NotFinite { parameter: "x", .. })));
+        let e = in_range_u64("priority", 100, 1, 99, "1 to 99").unwrap_err();
+        assert_eq!(e.to_string(), "parameter `priority` = 100 is out of range; allowed: 1 to 99");
+        assert_eq!(in_range_u64("n", 5, 1, 9, "1 to 9"), Ok(5));
+    }
+
+    #[test]
+    fn os_errors_name_the_call_and_the_errno() {
+        let e = Error::NotPermitted { call: "sched_setscheduler", errno: libc::EPERM, hint: "h" };
+        assert_eq!(
+            e.to_string(),
+            "sched_setscheduler not permitted: operation not permitted (errno 1); h"
+        );
+        let e = Error::Os { call: "mlockall", errno: libc::ENOMEM };
+        assert_eq!(e.to_string(), "mlockall failed: cannot allocate memory (errno 12)");
+    }
+}

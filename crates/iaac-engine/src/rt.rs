@@ -1,0 +1,337 @@
+//! Real-time setup of the calling thread: `SCHED_FIFO` priority, CPU affinity, locked memory.
+//!
+//! All of this is optional and called once, before the cycle starts, from the thread that will
+//! run it. Every refusal by the kernel comes back as a typed error with the call's name and
+//! `errno` — [`Error::NotPermitted`] with a hint about the missing privilege when it is `EPERM` —
+//! never as a panic, so a supervisor can report it and decide to run without.
+
+use crate::error::{Error, last_errno};
+
+/// Lowest `SCHED_FIFO` priority accepted.
+pub const MIN_FIFO_PRIORITY: i32 = 1;
+/// Highest `SCHED_FIFO` priority accepted.
+pub const MAX_FIFO_PRIORITY: i32 = 99;
+
+/// Hint for a refused scheduler change.
+const SCHED_HINT: &str =
+    "needs CAP_SYS_NICE or an RLIMIT_RTPRIO (ulimit -r) at least the requested priority";
+/// Hint for a refused memory lock.
+const MLOCK_HINT: &str = "needs CAP_IPC_LOCK or an RLIMIT_MEMLOCK (ulimit -l) large enough";
+
+/// The scheduling policy of a thread, as far as the engine cares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Policy {
+    /// `SCHED_OTHER` (the normal time-sharing policy).
+    Other,
+    /// `SCHED_FIFO` with this priority (1–99).
+    Fifo(i32),
+    /// `SCHED_RR` with this priority.
+    RoundRobin(i32),
+    /// Any other policy (`SCHED_BATCH`, `SCHED_IDLE`, `SCHED_DEADLINE`), by its number.
+    OtherPolicy(i32),
+}
+
+/// Real-time options for the cycle thread; the default asks for nothing.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RtOptions {
+    /// `SCHED_FIFO` priority (1–99), or `None` to keep the current policy.
+    pub fifo_priority: Option<i32>,
+    /// CPUs to pin the thread to, or `None` to keep the current affinity.
+    pub cpus: Option<Vec<usize>>,
+    /// Lock all current and future memory of the process (`mlockall`), then pre-fault this
+    /// many bytes of stack so the cycle takes no page fault on it.
+    pub lock_memory: Option<usize>,
+}
+
+/// Maps an errno from `call` to the crate's error.
+fn os_error(call: &'static str, errno: i32, hint: &'static str) -> Error {
+    if errno == libc::EPERM {
+        Error::NotPermitted { call, errno, hint }
+    } else {
+        Error::Os { call, errno }
+    }
+}
+
+/// Checks a `SCHED_FIFO` priority without applying it.
+///
+/// # Errors
+/// [`Error::OutOfRange`] naming `fifo_priority` outside 1 to 99.
+pub fn check_fifo_priority(priority: i32) -> crate::Result<i32> {
+    if (MIN_FIFO_PRIORITY..=MAX_FIFO_PRIORITY).contains(&priority) {
+        Ok(priority)
+    } else {
+        Err(Error::OutOfRange {
+            parameter: "fifo_priority",
+            value: f64::from(priority),
+            allowed: "1 to 99",
+        })
+    }
+}
+
+/// Switches the calling thread to `SCHED_FIFO` at `priority`.
+///
+/// # Errors
+/// [`Error::OutOfRange`] for a priority outside 1 to 99 (checked before any system call);
+/// [`Error::NotPermitted`] naming `pthread_setschedparam` when the process lacks the privilege.
+pub fn set_fifo_priority(priority: i32) -> crate::Result<()> {
+    let priority = check_fifo_priority(priority)?;
+    set_policy(libc::SCHED_FIFO, priority)
+}
+
+/// Returns the calling thread to `SCHED_OTHER` (priority 0).
+///
+/// # Errors
+/// [`Error::Os`] naming `pthread_setschedparam` if the kernel refuses.
+pub fn set_normal_scheduling() -> crate::Result<()> {
+    set_policy(libc::SCHED_OTHER, 0)
+}
+
+fn set_policy(policy: libc::c_int, priority: i32) -> crate::Result<()> {
+    let param = libc::sched_param { sched_priority: priority };
+    // SAFETY: pthread_self() is the calling thread, `param` is a valid sched_param. The call
+    // returns the error number rather than setting errno.
+    let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), policy, &param) };
+    if rc == 0 { Ok(()) } else { Err(os_error("pthread_setschedparam", rc, SCHED_HINT)) }
+}
+
+/// The calling thread's scheduling policy and priority.
+///
+/// # Errors
+/// [`Error::Os`] naming `pthread_getschedparam` if the kernel refuses.
+pub fn current_policy() -> crate::Result<Policy> {
+    let mut policy: libc::c_int = 0;
+    let mut param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: both out-pointers are valid and writable.
+    let rc = unsafe { libc::pthread_getschedparam(libc::pthread_self(), &mut policy, &mut param) };
+    if rc != 0 {
+        return Err(Error::Os { call: "pthread_getschedparam", errno: rc });
+    }
+    Ok(match policy {
+        libc::SCHED_OTHER => Policy::Other,
+        libc::SCHED_FIFO => Policy::Fifo(param.sched_priority),
+        libc::SCHED_RR => Policy::RoundRobin(param.sched_priority),
+        other => Policy::OtherPolicy(other),
+    })
+}
+
+/// The number of CPUs a `cpu_set_t` can name.
+fn cpu_setsize() -> usize {
+    libc::CPU_SETSIZE as usize
+}
+
+/// Pins the calling thread to the given CPUs.
+///
+/// # Errors
+/// [`Error::OutOfRange`] naming `cpus` when the list is empty or names a CPU beyond
+/// `CPU_SETSIZE`; [`Error::Os`] naming `sched_setaffinity` when the kernel refuses (`EINVAL`:
+/// none of the CPUs is online or allowed), [`Error::NotPermitted`] on `EPERM`.
+pub fn set_affinity(cpus: &[usize]) -> crate::Result<()> {
+    if cpus.is_empty() {
+        return Err(Error::OutOfRange {
+            parameter: "cpus",
+            value: 0.0,
+            allowed: "a non-empty list of CPU numbers",
+        });
+    }
+    // SAFETY: cpu_set_t is a plain bit array; all-zero is the empty set.
+    let mut set: libc::cpu_set_t = unsafe { core::mem::zeroed() };
+    for &cpu in cpus {
+        if cpu >= cpu_setsize() {
+            return Err(Error::OutOfRange {
+                parameter: "cpus",
+                value: cpu as f64,
+                allowed: "CPU numbers below CPU_SETSIZE (1024)",
+            });
+        }
+        // SAFETY: `cpu` < CPU_SETSIZE, checked above.
+        unsafe { libc::CPU_SET(cpu, &mut set) };
+    }
+    // SAFETY: pid 0 is the calling thread; `set` is a valid cpu_set_t of the size passed.
+    let rc = unsafe { libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(os_error("sched_setaffinity", last_errno(), SCHED_HINT))
+    }
+}
+
+/// The CPUs the calling thread may run on, ascending.
+///
+/// # Errors
+/// [`Error::Os`] naming `sched_getaffinity` if the kernel refuses.
+pub fn affinity() -> crate::Result<Vec<usize>> {
+    // SAFETY: all-zero is a valid (empty) cpu_set_t.
+    let mut set: libc::cpu_set_t = unsafe { core::mem::zeroed() };
+    // SAFETY: pid 0 is the calling thread; `set` is writable and of the size passed.
+    let rc =
+        unsafe { libc::sched_getaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &mut set) };
+    if rc != 0 {
+        return Err(Error::Os { call: "sched_getaffinity", errno: last_errno() });
+    }
+    // SAFETY: every index is below CPU_SETSIZE.
+    Ok((0..cpu_setsize()).filter(|&cpu| unsafe { libc::CPU_ISSET(cpu, &set) }).collect())
+}
+
+/// Locks all current and future pages of the process in RAM (`mlockall(MCL_CURRENT |
+/// MCL_FUTURE)`), so the cycle never waits on a page-in, then touches `prefault_stack` bytes of
+/// the calling thread's stack so those pages are resident too.
+///
+/// # Errors
+/// [`Error::NotPermitted`] naming `mlockall` for `EPERM` and for `ENOMEM` (the process is over
+/// its `RLIMIT_MEMLOCK`, which is a missing privilege too); [`Error::Os`] for anything else.
+pub fn lock_memory(prefault_stack: usize) -> crate::Result<()> {
+    // SAFETY: plain system call with flag arguments.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+        let errno = last_errno();
+        return Err(if errno == libc::ENOMEM {
+            Error::NotPermitted { call: "mlockall", errno, hint: MLOCK_HINT }
+        } else {
+            os_error("mlockall", errno, MLOCK_HINT)
+        });
+    }
+    prefault(prefault_stack);
+    Ok(())
+}
+
+/// Touches `bytes` of stack in 4 KiB steps (at most 1 MiB, well inside a default 8 MiB stack).
+#[inline(never)]
+fn prefault(bytes: usize) {
+    const STEP: usize = 4096;
+    const MAX: usize = 1 << 20;
+    let pages = bytes.min(MAX) / STEP;
+    // Recursion by fixed frames keeps this free of allocation and of variable-length arrays.
+    fn touch(pages: usize) {
+        let mut frame = [0u8; STEP];
+        // black_box keeps the write (and so the page fault) from being optimized away.
+        std::hint::black_box(&mut frame)[0] = 1;
+        if pages > 1 {
+            touch(pages - 1);
+        }
+        std::hint::black_box(&frame);
+    }
+    if pages > 0 {
+        touch(pages);
+    }
+}
+
+/// Undoes [`lock_memory`].
+///
+/// # Errors
+/// [`Error::Os`] naming `munlockall` if the kernel refuses.
+pub fn unlock_memory() -> crate::Result<()> {
+    // SAFETY: plain system call.
+    if unsafe { libc::munlockall() } == 0 {
+        Ok(())
+    } else {
+        Err(Error::Os { call: "munlockall", errno: last_errno() })
+    }
+}
+
+/// Applies `options` to the calling thread, in the order memory lock → affinity → priority
+/// (so the thread is already on its CPU when it becomes real-time). Stops at the first refusal.
+///
+/// # Errors
+/// The first error of [`lock_memory`], [`set_affinity`] or [`set_fifo_priority`]; the priority
+/// is validated before anything is applied.
+pub fn apply(options: &RtOptions) -> crate::Result<()> {
+    if let Some(p) = options.fifo_priority {
+        check_fifo_priority(p)?;
+    }
+    if let Some(bytes) = options.lock_memory {
+        lock_memory(bytes)?;
+    }
+    if let Some(cpus) = &options.cpus {
+        set_affinity(cpus)?;
+    }
+    if let Some(p) = options.fifo_priority {
+        set_fifo_priority(p)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Each test changes only a thread it spawned, so the test harness's threads are untouched.
+
+    #[test]
+    fn affinity_to_cpu_0_reads_back() {
+        std::thread::spawn(|| {
+            set_affinity(&[0]).unwrap();
+            assert_eq!(affinity().unwrap(), vec![0]);
+        })
+        .join()
+        .unwrap();
+    }
+
+    #[test]
+    fn bad_cpu_lists_are_refused_by_name() {
+        std::thread::spawn(|| {
+            let before = affinity().unwrap();
+            assert!(matches!(set_affinity(&[]), Err(Error::OutOfRange { parameter: "cpus", .. })));
+            let e = set_affinity(&[5000]).unwrap_err();
+            assert!(matches!(e, Error::OutOfRange { parameter: "cpus", value: 5000.0, .. }));
+            // A CPU that exists in the mask type but not on this machine: the kernel says EINVAL.
+            let e = set_affinity(&[1023]).unwrap_err();
+            assert_eq!(e, Error::Os { call: "sched_setaffinity", errno: libc::EINVAL });
+            assert_eq!(affinity().unwrap(), before, "a refused call changes nothing");
+        })
+        .join()
+        .unwrap();
+    }
+
+    #[test]
+    fn priorities_0_and_100_are_refused_before_any_system_call() {
+        for bad in [0, 100, -1] {
+            let e = set_fifo_priority(bad).unwrap_err();
+            assert!(
+                matches!(e, Error::OutOfRange { parameter: "fifo_priority", .. }),
+                "{bad}: {e}"
+            );
+            assert!(e.to_string().contains("allowed: 1 to 99"));
+        }
+        // `apply` validates before touching anything, so no memory gets locked here.
+        let opts = RtOptions { fifo_priority: Some(0), lock_memory: Some(0), cpus: None };
+        assert!(matches!(apply(&opts), Err(Error::OutOfRange { .. })));
+    }
+
+    #[test]
+    fn fifo_priority_is_applied_or_refused_with_errno() {
+        std::thread::spawn(|| {
+            match set_fifo_priority(10) {
+                Ok(()) => {
+                    assert_eq!(current_policy().unwrap(), Policy::Fifo(10));
+                    set_normal_scheduling().unwrap();
+                    assert_eq!(current_policy().unwrap(), Policy::Other);
+                }
+                // Without CAP_SYS_NICE: a named refusal carrying EPERM, never a panic.
+                Err(Error::NotPermitted { call, errno, .. }) => {
+                    assert_eq!((call, errno), ("pthread_setschedparam", libc::EPERM));
+                    assert_eq!(current_policy().unwrap(), Policy::Other);
+                }
+                Err(e) => panic!("unexpected error {e}"),
+            }
+        })
+        .join()
+        .unwrap();
+    }
+
+    #[test]
+    fn eperm_maps_to_not_permitted_and_others_to_os() {
+        assert!(matches!(
+            os_error("x", libc::EPERM, "h"),
+            Error::NotPermitted { call: "x", errno: 1, hint: "h" }
+        ));
+        assert_eq!(os_error("x", libc::EINVAL, "h"), Error::Os { call: "x", errno: libc::EINVAL });
+    }
+
+    #[test]
+    fn memory_lock_succeeds_or_names_the_refusal() {
+        match lock_memory(64 * 1024) {
+            Ok(()) => unlock_memory().unwrap(),
+            Err(Error::NotPermitted { call: "mlockall", .. }) => {}
+            Err(e) => panic!("unexpected error {e}"),
+        }
+    }
+}

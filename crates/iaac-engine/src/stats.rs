@@ -1,0 +1,341 @@
+//! Cycle statistics, kept by the cycle without allocation: count, period min/mean/max, a
+//! fixed-bin wake-up jitter histogram with percentiles, overruns, lost frames and working-counter
+//! errors, and a `Copy` [`StatsSnapshot`] for the supervisor.
+//!
+//! Recording a cycle is O(1) (a handful of integer updates). Percentiles walk the histogram, so
+//! [`CycleStats::snapshot`] is O(bins) ≈ 1000 additions: take it at the publishing rate (say
+//! every 100 ms), not necessarily every cycle.
+
+use crate::clock::Tick;
+
+/// Width of one jitter bin, ns (1 µs).
+pub const JITTER_BIN_NS: u64 = 1_000;
+/// Number of regular jitter bins; they cover 0 to 1 ms, and one overflow bin holds the rest.
+pub const JITTER_BINS: usize = 1_000;
+
+/// Histogram of `|wake − deadline|` in 1 µs bins from 0 to 1 ms, plus an overflow bin, with the
+/// exact maximum beside it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct JitterHistogram {
+    /// `bins[i]` counts samples in `[i µs, (i+1) µs)`; `bins[JITTER_BINS]` counts ≥ 1 ms.
+    bins: [u64; JITTER_BINS + 1],
+    count: u64,
+    max_ns: u64,
+}
+
+impl Default for JitterHistogram {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl JitterHistogram {
+    /// An empty histogram.
+    pub const fn new() -> Self {
+        Self { bins: [0; JITTER_BINS + 1], count: 0, max_ns: 0 }
+    }
+
+    /// Adds one sample, ns.
+    #[inline]
+    pub fn record(&mut self, jitter_ns: u64) {
+        let bin = ((jitter_ns / JITTER_BIN_NS) as usize).min(JITTER_BINS);
+        self.bins[bin] += 1;
+        self.count += 1;
+        self.max_ns = self.max_ns.max(jitter_ns);
+    }
+
+    /// Number of samples.
+    pub const fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The largest sample, ns (0 when empty).
+    pub const fn max_ns(&self) -> u64 {
+        self.max_ns
+    }
+
+    /// Samples at 1 ms or more.
+    pub const fn overflow(&self) -> u64 {
+        self.bins[JITTER_BINS]
+    }
+
+    /// The counts per bin; index `JITTER_BINS` is the overflow bin.
+    pub const fn bins(&self) -> &[u64; JITTER_BINS + 1] {
+        &self.bins
+    }
+
+    /// The `q`-quantile (`q` in 0..=1, clamped) by nearest rank, ns, or `None` when empty or
+    /// `q` is NaN.
+    ///
+    /// The histogram knows a sample only to its bin, so this returns the bin's upper edge,
+    /// capped at the exact maximum: an upper bound at most 1 µs above the true quantile below
+    /// 1 ms, the maximum itself in the overflow bin. It is monotone in `q` and
+    /// `quantile_ns(1.0) == max_ns()`.
+    pub fn quantile_ns(&self, q: f64) -> Option<u64> {
+        if self.count == 0 || q.is_nan() {
+            return None;
+        }
+        let q = q.clamp(0.0, 1.0);
+        // Nearest rank: the smallest sample with at least ceil(q·n) samples at or below it.
+        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
+        let mut seen = 0u64;
+        for (i, &n) in self.bins.iter().enumerate() {
+            seen += n;
+            if seen >= rank {
+                let edge = if i == JITTER_BINS { u64::MAX } else { (i as u64 + 1) * JITTER_BIN_NS };
+                return Some(edge.min(self.max_ns));
+            }
+        }
+        Some(self.max_ns)
+    }
+}
+
+/// Statistics of a run of cycles.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CycleStats {
+    nominal_period_ns: u64,
+    cycles: u64,
+    last_wake_ns: Option<u64>,
+    period_min_ns: u64,
+    period_max_ns: u64,
+    period_sum_ns: u64,
+    periods: u64,
+    jitter: JitterHistogram,
+    missed_deadlines: u64,
+    overrun_events: u64,
+    lost_frames: u64,
+    wkc_errors: u64,
+}
+
+/// A point-in-time summary of [`CycleStats`], small and `Copy`, for the supervisor.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
+pub struct StatsSnapshot {
+    /// The configured period, ns.
+    pub nominal_period_ns: u64,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Shortest wake-to-wake interval, ns (0 before two cycles).
+    pub period_min_ns: u64,
+    /// Mean wake-to-wake interval, ns (0 before two cycles).
+    pub period_mean_ns: f64,
+    /// Longest wake-to-wake interval, ns (0 before two cycles).
+    pub period_max_ns: u64,
+    /// Median wake-up jitter, ns (bin upper edge; see [`JitterHistogram::quantile_ns`]).
+    pub jitter_p50_ns: u64,
+    /// 99th percentile of the jitter, ns.
+    pub jitter_p99_ns: u64,
+    /// 99.9th percentile of the jitter, ns.
+    pub jitter_p999_ns: u64,
+    /// Largest jitter, ns (exact).
+    pub jitter_max_ns: u64,
+    /// Jitter samples at 1 ms or more.
+    pub jitter_overflow: u64,
+    /// Deadlines missed (skipped by the overrun policy), in total.
+    pub missed_deadlines: u64,
+    /// Cycles that found their deadline already passed (each may have missed several).
+    pub overrun_events: u64,
+    /// Frames that did not come back.
+    pub lost_frames: u64,
+    /// Frames that came back with a wrong working counter.
+    pub wkc_errors: u64,
+}
+
+impl CycleStats {
+    /// Empty statistics for a clock of `nominal_period_ns`.
+    pub const fn new(nominal_period_ns: u64) -> Self {
+        Self {
+            nominal_period_ns,
+            cycles: 0,
+            last_wake_ns: None,
+            period_min_ns: u64::MAX,
+            period_max_ns: 0,
+            period_sum_ns: 0,
+            periods: 0,
+            jitter: JitterHistogram::new(),
+            missed_deadlines: 0,
+            overrun_events: 0,
+            lost_frames: 0,
+            wkc_errors: 0,
+        }
+    }
+
+    /// Records one cycle's tick: its period (from the previous wake), jitter and overruns. O(1).
+    #[inline]
+    pub fn record(&mut self, tick: &Tick) {
+        self.cycles += 1;
+        if let Some(last) = self.last_wake_ns {
+            let period = tick.wake_ns.saturating_sub(last);
+            self.period_min_ns = self.period_min_ns.min(period);
+            self.period_max_ns = self.period_max_ns.max(period);
+            self.period_sum_ns = self.period_sum_ns.saturating_add(period);
+            self.periods += 1;
+        }
+        self.last_wake_ns = Some(tick.wake_ns);
+        self.jitter.record(tick.jitter_ns());
+        if tick.missed > 0 {
+            self.missed_deadlines += tick.missed;
+            self.overrun_events += 1;
+        }
+    }
+
+    /// Counts a frame that did not come back.
+    #[inline]
+    pub fn record_lost_frame(&mut self) {
+        self.lost_frames += 1;
+    }
+
+    /// Counts a frame whose working counter was not the expected one.
+    #[inline]
+    pub fn record_wkc_error(&mut self) {
+        self.wkc_errors += 1;
+    }
+
+    /// Cycles recorded.
+    pub const fn cycles(&self) -> u64 {
+        self.cycles
+    }
+
+    /// The jitter histogram.
+    pub const fn jitter(&self) -> &JitterHistogram {
+        &self.jitter
+    }
+
+    /// Starts over (for example after the bring-up, so warm-up cycles do not count).
+    pub fn reset(&mut self) {
+        *self = Self::new(self.nominal_period_ns);
+    }
+
+    /// The summary, percentiles included. O(bins); allocates nothing.
+    pub fn snapshot(&self) -> StatsSnapshot {
+        let (min, mean, max) = if self.periods == 0 {
+            (0, 0.0, 0)
+        } else {
+            (
+                self.period_min_ns,
+                self.period_sum_ns as f64 / self.periods as f64,
+                self.period_max_ns,
+            )
+        };
+        let q = |p| self.jitter.quantile_ns(p).unwrap_or(0);
+        StatsSnapshot {
+            nominal_period_ns: self.nominal_period_ns,
+            cycles: self.cycles,
+            period_min_ns: min,
+            period_mean_ns: mean,
+            period_max_ns: max,
+            jitter_p50_ns: q(0.5),
+            jitter_p99_ns: q(0.99),
+            jitter_p999_ns: q(0.999),
+            jitter_max_ns: self.jitter.max_ns(),
+            jitter_overflow: self.jitter.overflow(),
+            missed_deadlines: self.missed_deadlines,
+            overrun_events: self.overrun_events,
+            lost_frames: self.lost_frames,
+            wkc_errors: self.wkc_errors,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::clock::{CycleClock, Period, VirtualClock};
+    use proptest::prelude::*;
+
+    fn tick(cycle: u64, period: u64, jitter: u64, missed: u64) -> Tick {
+        Tick { cycle, deadline_ns: cycle * period, wake_ns: cycle * period + jitter, missed }
+    }
+
+    #[test]
+    fn empty_stats_report_zeros() {
+        let s = CycleStats::new(1_000_000).snapshot();
+        assert_eq!(s, StatsSnapshot { nominal_period_ns: 1_000_000, ..Default::default() });
+        assert_eq!(JitterHistogram::new().quantile_ns(0.5), None);
+    }
+
+    #[test]
+    fn periods_jitter_and_overruns_are_counted() {
+        let mut s = CycleStats::new(1000_000);
+        s.record(&tick(1, 1_000_000, 5_000, 0));
+        s.record(&tick(2, 1_000_000, 2_000, 0)); // period 997 µs
+        s.record(&tick(5, 1_000_000, 1_500_000, 2)); // 2 missed; period 4.498 ms; jitter 1.5 ms
+        s.record_lost_frame();
+        s.record_wkc_error();
+        s.record_wkc_error();
+        let snap = s.snapshot();
+        assert_eq!(snap.cycles, 3);
+        assert_eq!(snap.period_min_ns, 997_000);
+        assert_eq!(snap.period_max_ns, 4_498_000);
+        assert_eq!(snap.period_mean_ns, (997_000.0 + 4_498_000.0) / 2.0);
+        assert_eq!((snap.missed_deadlines, snap.overrun_events), (2, 1));
+        assert_eq!((snap.lost_frames, snap.wkc_errors), (1, 2));
+        assert_eq!(snap.jitter_max_ns, 1_500_000);
+        assert_eq!(snap.jitter_overflow, 1);
+        // Nearest rank over {2 µs, 5 µs, 1.5 ms}: median in the [5, 6) µs bin.
+        assert_eq!(snap.jitter_p50_ns, 6_000);
+        assert_eq!(snap.jitter_p99_ns, 1_500_000);
+        s.reset();
+        assert_eq!(s.snapshot().cycles, 0);
+    }
+
+    #[test]
+    fn virtual_clock_run_has_exact_periods_and_zero_jitter() {
+        let p = Period::from_hz(8000.0).unwrap();
+        let mut c = VirtualClock::new(p);
+        let mut s = CycleStats::new(p.as_nanos());
+        for _ in 0..1000 {
+            s.record(&c.wait());
+        }
+        let snap = s.snapshot();
+        assert_eq!((snap.period_min_ns, snap.period_max_ns), (125_000, 125_000));
+        assert_eq!(snap.period_mean_ns, 125_000.0);
+        assert_eq!((snap.jitter_p999_ns, snap.jitter_max_ns, snap.missed_deadlines), (0, 0, 0));
+    }
+
+    #[test]
+    fn percentiles_of_a_known_distribution() {
+        let mut h = JitterHistogram::new();
+        // 1000 samples: 0.5 µs, 1.5 µs, ..., 999.5 µs — one per bin.
+        for i in 0..1000u64 {
+            h.record(i * 1000 + 500);
+        }
+        assert_eq!(h.quantile_ns(0.5), Some(500_000)); // 500th sample, bin 499 → edge 500 µs
+        assert_eq!(h.quantile_ns(0.99), Some(990_000));
+        assert_eq!(h.quantile_ns(0.999), Some(999_000));
+        assert_eq!(h.quantile_ns(1.0), Some(999_500)); // capped at the exact maximum
+        assert_eq!(h.quantile_ns(0.0), Some(1_000)); // smallest sample's bin
+    }
+
+    proptest! {
+        #[test]
+        fn percentiles_are_monotone_bounded_and_tight(
+            samples in prop::collection::vec(0u64..2_000_000, 1..400),
+            qs in prop::collection::vec(0.0f64..=1.0, 2..10),
+        ) {
+            let mut h = JitterHistogram::new();
+            for &x in &samples { h.record(x); }
+            let mut sorted = samples.clone();
+            sorted.sort_unstable();
+            let mut qs = qs;
+            qs.sort_by(f64::total_cmp);
+            let mut last = 0;
+            for &q in &qs {
+                let p = h.quantile_ns(q).unwrap();
+                prop_assert!(p >= last, "not monotone at q = {}", q);
+                last = p;
+                prop_assert!(p <= h.max_ns());
+                // Exact nearest-rank quantile.
+                let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+                let exact = sorted[rank - 1];
+                prop_assert!(p >= exact, "p {} below the exact {}", p, exact);
+                if exact < 1_000_000 {
+                    prop_assert!(p - exact <= JITTER_BIN_NS, "p {} too far above {}", p, exact);
+                }
+            }
+            prop_assert_eq!(h.quantile_ns(1.0), Some(*sorted.last().unwrap()));
+            prop_assert_eq!(h.count(), samples.len() as u64);
+            prop_assert_eq!(h.bins().iter().sum::<u64>(), samples.len() as u64);
+        }
+    }
+}
