@@ -35,6 +35,14 @@ pub enum Error {
         /// Why they cannot go together.
         reason: &'static str,
     },
+    /// A ring between the cycle and the supervisor is full; nothing was queued.
+    #[error("the {ring} ring is full ({capacity} items); nothing was queued")]
+    RingFull {
+        /// Which ring (`command` or `telemetry`).
+        ring: &'static str,
+        /// Its capacity.
+        capacity: usize,
+    },
     /// The operating system refused a call because the process lacks the privilege for it.
     #[error("{call} not permitted: {} (errno {errno}); {hint}", OsText(*errno))]
     NotPermitted {

@@ -35,6 +35,7 @@
 
 pub mod clock;
 pub mod error;
+pub mod ring;
 pub mod rt;
 pub mod stats;
 
