@@ -33,6 +33,7 @@
 //!   `sched_setaffinity` and `mlockall`, which std does not expose.
 //! - **thiserror** derives the typed error, as in iaac-core.
 
+pub mod cia402;
 pub mod clock;
 pub mod error;
 pub mod ring;

@@ -1,0 +1,584 @@
+//! CiA 402 drive enabling, MainDevice side: decode a statusword into the power state, and drive
+//! the controlword through shutdown (0x06) → switch on (0x07) → enable operation (0x0F), with
+//! fault reset (a rising edge of bit 7) when the drive is in fault, quick stop (0x02) and disable
+//! (0x00), each with a per-drive timeout counted in cycles.
+//!
+//! The states and transitions are those of the CiA 402 (IEC 61800-7-201) power state machine;
+//! the statusword masks below are the standard ones, so bits that do not take part in the
+//! state (voltage enabled, warning, remote, target reached, following error, …) never change the
+//! decoded state.
+
+use core::fmt;
+
+use crate::error::Error;
+
+/// Controlword commands (object 0x6040).
+pub mod controlword {
+    /// Shutdown: switch on disabled / switched on / operation enabled → ready to switch on.
+    pub const SHUTDOWN: u16 = 0x0006;
+    /// Switch on: ready to switch on → switched on.
+    pub const SWITCH_ON: u16 = 0x0007;
+    /// Disable operation: operation enabled → switched on (the same bits as switch on).
+    pub const DISABLE_OPERATION: u16 = 0x0007;
+    /// Enable operation: switched on → operation enabled.
+    pub const ENABLE_OPERATION: u16 = 0x000F;
+    /// Disable voltage: any powered state → switch on disabled.
+    pub const DISABLE_VOLTAGE: u16 = 0x0000;
+    /// Quick stop: operation enabled → quick stop active; ready/switched on → switch on disabled.
+    pub const QUICK_STOP: u16 = 0x0002;
+    /// Fault reset: acts on the rising edge of this bit (bit 7).
+    pub const FAULT_RESET: u16 = 0x0080;
+}
+
+/// Statusword bits (object 0x6041).
+pub mod statusword {
+    /// Ready to switch on.
+    pub const READY_TO_SWITCH_ON: u16 = 1 << 0;
+    /// Switched on.
+    pub const SWITCHED_ON: u16 = 1 << 1;
+    /// Operation enabled.
+    pub const OPERATION_ENABLED: u16 = 1 << 2;
+    /// Fault.
+    pub const FAULT: u16 = 1 << 3;
+    /// Voltage enabled.
+    pub const VOLTAGE_ENABLED: u16 = 1 << 4;
+    /// Quick stop (active low: 0 while a quick stop is under way).
+    pub const QUICK_STOP: u16 = 1 << 5;
+    /// Switch on disabled.
+    pub const SWITCH_ON_DISABLED: u16 = 1 << 6;
+    /// Warning.
+    pub const WARNING: u16 = 1 << 7;
+    /// Remote (the controlword is in effect).
+    pub const REMOTE: u16 = 1 << 9;
+    /// Target reached.
+    pub const TARGET_REACHED: u16 = 1 << 10;
+    /// Internal limit active.
+    pub const INTERNAL_LIMIT: u16 = 1 << 11;
+    /// In cyclic synchronous position mode: following error (bit 13).
+    pub const FOLLOWING_ERROR: u16 = 1 << 13;
+}
+
+/// The power state of a CiA 402 drive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PowerState {
+    /// Initializing; moves to switch on disabled by itself.
+    NotReadyToSwitchOn,
+    /// Powered down, waiting for shutdown.
+    SwitchOnDisabled,
+    /// Ready to switch on.
+    ReadyToSwitchOn,
+    /// Switched on, no torque.
+    SwitchedOn,
+    /// Enabled: follows the setpoints.
+    OperationEnabled,
+    /// Decelerating (or holding) after a quick stop.
+    QuickStopActive,
+    /// Reacting to a fault; moves to fault by itself.
+    FaultReactionActive,
+    /// Fault; needs a fault reset.
+    Fault,
+    /// A bit pattern that is no state of the machine (the statusword is kept).
+    Unknown(u16),
+}
+
+impl PowerState {
+    /// Decodes a statusword by the standard masks: `x0xx 0000` not ready to switch on,
+    /// `x1xx 0000` switch on disabled, `x01x 0001` ready to switch on, `x01x 0011` switched on,
+    /// `x01x 0111` operation enabled, `x00x 0111` quick stop active, `x0xx 1111` fault reaction
+    /// active, `x0xx 1000` fault.
+    pub const fn from_statusword(sw: u16) -> Self {
+        match (sw & 0x4F, sw & 0x6F) {
+            (0x00, _) => Self::NotReadyToSwitchOn,
+            (0x40, _) => Self::SwitchOnDisabled,
+            (_, 0x21) => Self::ReadyToSwitchOn,
+            (_, 0x23) => Self::SwitchedOn,
+            (_, 0x27) => Self::OperationEnabled,
+            (_, 0x07) => Self::QuickStopActive,
+            (0x0F, _) => Self::FaultReactionActive,
+            (0x08, _) => Self::Fault,
+            _ => Self::Unknown(sw),
+        }
+    }
+
+    /// Fault or fault reaction active.
+    pub const fn is_fault(self) -> bool {
+        matches!(self, Self::Fault | Self::FaultReactionActive)
+    }
+
+    /// The drive produces no torque in this state (nothing it could be commanded to do moves
+    /// the axis): not ready, switch on disabled, ready to switch on, switched on, fault.
+    pub const fn is_torque_off(self) -> bool {
+        matches!(
+            self,
+            Self::NotReadyToSwitchOn
+                | Self::SwitchOnDisabled
+                | Self::ReadyToSwitchOn
+                | Self::SwitchedOn
+                | Self::Fault
+        )
+    }
+}
+
+impl fmt::Display for PowerState {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NotReadyToSwitchOn => f.write_str("not ready to switch on"),
+            Self::SwitchOnDisabled => f.write_str("switch on disabled"),
+            Self::ReadyToSwitchOn => f.write_str("ready to switch on"),
+            Self::SwitchedOn => f.write_str("switched on"),
+            Self::OperationEnabled => f.write_str("operation enabled"),
+            Self::QuickStopActive => f.write_str("quick stop active"),
+            Self::FaultReactionActive => f.write_str("fault reaction active"),
+            Self::Fault => f.write_str("fault"),
+            Self::Unknown(sw) => write!(f, "unknown state (statusword 0x{sw:04x})"),
+        }
+    }
+}
+
+/// What the enabler is asked to bring the drive to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Goal {
+    /// Operation enabled, resetting a fault on the way if there is one.
+    Enable,
+    /// Switch on disabled (disable voltage): no torque. A drive in fault counts as reached.
+    Disable,
+    /// Quick stop: the drive decelerates on its quick-stop ramp and ends without torque.
+    QuickStop,
+}
+
+/// Where the enabler stands with its goal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress {
+    /// On the way.
+    Pending,
+    /// The goal state is reached (and held).
+    Done,
+    /// The goal was not reached within the timeout; the sequence keeps going, the caller
+    /// decides (typically a disable or a quick stop of every drive).
+    TimedOut,
+    /// The goal was reached, then the drive left it by itself (a fault, a drive-side disable).
+    /// There is no automatic recovery — a drive that faults in operation is not reset behind the
+    /// safety monitor's back: the enabler holds disable voltage until a new goal is set.
+    Dropped,
+}
+
+/// One cycle's output of a [`DriveEnabler`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EnableStep {
+    /// The controlword to send this cycle.
+    pub controlword: u16,
+    /// The drive's power state as decoded from its statusword.
+    pub state: PowerState,
+    /// Progress with the goal.
+    pub progress: Progress,
+}
+
+/// Cycles the fault-reset bit is held high before it is dropped for one cycle to make a new
+/// rising edge (drives need a few milliseconds to act on a reset).
+pub const FAULT_RESET_HOLD_CYCLES: u32 = 16;
+
+/// Drives one CiA 402 drive toward a [`Goal`], one controlword per cycle. Allocation-free and
+/// branch-only: meant to run in the cycle for each drive.
+#[derive(Debug, Clone)]
+pub struct DriveEnabler {
+    goal: Goal,
+    timeout_cycles: u32,
+    elapsed: u32,
+    reached: bool,
+    last_controlword: u16,
+    reset_high: u32,
+    fault_resets: u32,
+}
+
+impl DriveEnabler {
+    /// An enabler whose goals time out after `timeout_cycles` cycles (e.g. 2000 at 1 kHz for
+    /// 2 s). It starts with the goal [`Goal::Disable`].
+    ///
+    /// # Errors
+    /// [`Error::OutOfRange`] naming `timeout_cycles` if it is 0.
+    pub fn new(timeout_cycles: u32) -> crate::Result<Self> {
+        if timeout_cycles == 0 {
+            return Err(Error::OutOfRange {
+                parameter: "timeout_cycles",
+                value: 0.0,
+                allowed: "at least 1 cycle",
+            });
+        }
+        Ok(Self {
+            goal: Goal::Disable,
+            timeout_cycles,
+            elapsed: 0,
+            reached: false,
+            last_controlword: controlword::DISABLE_VOLTAGE,
+            reset_high: 0,
+            fault_resets: 0,
+        })
+    }
+
+    /// Sets a new goal and restarts its timeout (also after a [`Progress::Dropped`]).
+    pub fn set_goal(&mut self, goal: Goal) {
+        self.goal = goal;
+        self.elapsed = 0;
+        self.reached = false;
+        self.reset_high = 0;
+    }
+
+    /// The current goal.
+    pub const fn goal(&self) -> Goal {
+        self.goal
+    }
+
+    /// Cycles spent on the current goal so far (stops counting once it is reached).
+    pub const fn elapsed_cycles(&self) -> u32 {
+        self.elapsed
+    }
+
+    /// Fault resets issued (rising edges of bit 7) since construction.
+    pub const fn fault_resets(&self) -> u32 {
+        self.fault_resets
+    }
+
+    /// The controlword sent last.
+    pub const fn last_controlword(&self) -> u16 {
+        self.last_controlword
+    }
+
+    /// Whether `state` is where `goal` wants the drive.
+    const fn is_reached(goal: Goal, state: PowerState) -> bool {
+        use PowerState as S;
+        match goal {
+            Goal::Enable => matches!(state, S::OperationEnabled),
+            Goal::Disable => matches!(state, S::SwitchOnDisabled | S::NotReadyToSwitchOn | S::Fault),
+            Goal::QuickStop => matches!(
+                state,
+                S::QuickStopActive | S::SwitchOnDisabled | S::NotReadyToSwitchOn | S::Fault
+            ),
+        }
+    }
+
+    /// The fault-reset pattern: a rising edge of bit 7, held, then dropped for a cycle so a
+    /// drive that did not react gets a fresh edge.
+    fn fault_reset(&mut self) -> u16 {
+        if self.last_controlword & controlword::FAULT_RESET == 0 {
+            self.reset_high = 1;
+            self.fault_resets += 1;
+            controlword::FAULT_RESET
+        } else if self.reset_high < FAULT_RESET_HOLD_CYCLES {
+            self.reset_high += 1;
+            controlword::FAULT_RESET
+        } else {
+            self.reset_high = 0;
+            controlword::DISABLE_VOLTAGE
+        }
+    }
+
+    /// The controlword toward `goal` from `state`.
+    fn command(&mut self, state: PowerState) -> u16 {
+        use PowerState as S;
+        use controlword as C;
+        match self.goal {
+            Goal::Enable => match state {
+                S::SwitchOnDisabled => C::SHUTDOWN,
+                S::ReadyToSwitchOn => C::SWITCH_ON,
+                S::SwitchedOn | S::OperationEnabled => C::ENABLE_OPERATION,
+                S::Fault => self.fault_reset(),
+                // Leave quick stop through switch on disabled (transition 12), then start over.
+                // Not ready and fault reaction move on by themselves; an unknown pattern gets
+                // the safe command.
+                S::QuickStopActive | S::NotReadyToSwitchOn | S::FaultReactionActive | S::Unknown(_) => {
+                    C::DISABLE_VOLTAGE
+                }
+            },
+            Goal::Disable => C::DISABLE_VOLTAGE,
+            Goal::QuickStop => match state {
+                S::OperationEnabled
+                | S::QuickStopActive
+                | S::ReadyToSwitchOn
+                | S::SwitchedOn
+                | S::SwitchOnDisabled => C::QUICK_STOP,
+                S::NotReadyToSwitchOn | S::FaultReactionActive | S::Fault | S::Unknown(_) => {
+                    C::DISABLE_VOLTAGE
+                }
+            },
+        }
+    }
+
+    /// One cycle: decodes `statusword` and returns the controlword to send with the progress.
+    pub fn step(&mut self, statusword: u16) -> EnableStep {
+        let state = PowerState::from_statusword(statusword);
+        let at_goal = Self::is_reached(self.goal, state);
+        let (controlword, progress) = if self.reached && !at_goal {
+            (controlword::DISABLE_VOLTAGE, Progress::Dropped)
+        } else {
+            let cw = self.command(state);
+            if at_goal {
+                self.reached = true;
+                (cw, Progress::Done)
+            } else {
+                self.elapsed = self.elapsed.saturating_add(1);
+                let p = if self.elapsed > self.timeout_cycles {
+                    Progress::TimedOut
+                } else {
+                    Progress::Pending
+                };
+                (cw, p)
+            }
+        };
+        self.last_controlword = controlword;
+        EnableStep { controlword, state, progress }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use PowerState as S;
+    use proptest::prelude::*;
+
+    /// Canonical statuswords of each state.
+    const STATES: [(S, u16); 8] = [
+        (S::NotReadyToSwitchOn, 0x0000),
+        (S::SwitchOnDisabled, 0x0040),
+        (S::ReadyToSwitchOn, 0x0021),
+        (S::SwitchedOn, 0x0023),
+        (S::OperationEnabled, 0x0027),
+        (S::QuickStopActive, 0x0007),
+        (S::FaultReactionActive, 0x000F),
+        (S::Fault, 0x0008),
+    ];
+
+    /// Bits outside the state masks: voltage enabled, warning, remote, target reached,
+    /// internal limit, following error, manufacturer bits.
+    const OTHER_BITS: u16 = 0x10 | 0x80 | 0x100 | 0x200 | 0x400 | 0x800 | 0x1000 | 0x2000 | 0xC000;
+
+    #[test]
+    fn every_state_decodes_whatever_the_other_bits() {
+        for (state, sw) in STATES {
+            assert_eq!(S::from_statusword(sw), state, "0x{sw:04x}");
+            // The quick-stop bit is part of the mask only where the standard says so.
+            let free = if matches!(
+                state,
+                S::ReadyToSwitchOn | S::SwitchedOn | S::OperationEnabled | S::QuickStopActive
+            ) {
+                OTHER_BITS
+            } else {
+                OTHER_BITS | statusword::QUICK_STOP
+            };
+            for extra in [free, free & 0x00FF, free & 0xFF00, statusword::VOLTAGE_ENABLED] {
+                assert_eq!(S::from_statusword(sw | (extra & free)), state, "0x{:04x}", sw | extra);
+            }
+        }
+        // Patterns outside the machine.
+        assert_eq!(S::from_statusword(0x0001), S::Unknown(0x0001));
+        assert_eq!(S::from_statusword(0x0041), S::Unknown(0x0041));
+        assert_eq!(S::Unknown(0x41).to_string(), "unknown state (statusword 0x0041)");
+        assert_eq!(S::QuickStopActive.to_string(), "quick stop active");
+        assert!(S::Fault.is_fault() && S::FaultReactionActive.is_fault() && !S::SwitchedOn.is_fault());
+        assert!(S::SwitchedOn.is_torque_off() && !S::OperationEnabled.is_torque_off());
+        assert!(!S::QuickStopActive.is_torque_off());
+    }
+
+    #[test]
+    fn controlword_table_for_every_state_and_goal() {
+        use controlword as C;
+        let expect = |goal, state| match (goal, state) {
+            (Goal::Enable, S::SwitchOnDisabled) => C::SHUTDOWN,
+            (Goal::Enable, S::ReadyToSwitchOn) => C::SWITCH_ON,
+            (Goal::Enable, S::SwitchedOn | S::OperationEnabled) => C::ENABLE_OPERATION,
+            (Goal::Enable, S::Fault) => C::FAULT_RESET,
+            (Goal::Enable, _) => C::DISABLE_VOLTAGE,
+            (Goal::Disable, _) => C::DISABLE_VOLTAGE,
+            (Goal::QuickStop, S::NotReadyToSwitchOn | S::FaultReactionActive | S::Fault) => {
+                C::DISABLE_VOLTAGE
+            }
+            (Goal::QuickStop, _) => C::QUICK_STOP,
+        };
+        for goal in [Goal::Enable, Goal::Disable, Goal::QuickStop] {
+            for (state, sw) in STATES {
+                let mut e = DriveEnabler::new(100).unwrap();
+                e.set_goal(goal);
+                let step = e.step(sw);
+                assert_eq!(step.state, state);
+                assert_eq!(step.controlword, expect(goal, state), "{goal:?} from {state}");
+                let done = DriveEnabler::is_reached(goal, state);
+                assert_eq!(step.progress == Progress::Done, done, "{goal:?} from {state}");
+            }
+        }
+        let mut e = DriveEnabler::new(10).unwrap();
+        e.set_goal(Goal::Enable);
+        assert_eq!(e.step(0x0001).controlword, C::DISABLE_VOLTAGE, "unknown pattern: safe command");
+    }
+
+    #[test]
+    fn zero_timeout_is_refused() {
+        let e = DriveEnabler::new(0).unwrap_err();
+        assert!(matches!(e, Error::OutOfRange { parameter: "timeout_cycles", .. }));
+    }
+
+    #[test]
+    fn a_stuck_drive_times_out_after_exactly_the_configured_cycles() {
+        let mut e = DriveEnabler::new(5).unwrap();
+        e.set_goal(Goal::Enable);
+        for _ in 0..5 {
+            assert_eq!(e.step(0x0000).progress, Progress::Pending);
+        }
+        assert_eq!(e.step(0x0000).progress, Progress::TimedOut);
+        assert_eq!(e.step(0x0040).progress, Progress::TimedOut, "sticky until a new goal");
+        e.set_goal(Goal::Enable);
+        assert_eq!(e.step(0x0040).progress, Progress::Pending);
+        assert_eq!(e.elapsed_cycles(), 1);
+    }
+
+    #[test]
+    fn fault_reset_is_a_rising_edge_held_then_renewed() {
+        let mut e = DriveEnabler::new(1000).unwrap();
+        e.set_goal(Goal::Enable);
+        // Previous controlword had bit 7 clear, so the first cycle in fault is the edge.
+        let mut cws = Vec::new();
+        for _ in 0..(2 * FAULT_RESET_HOLD_CYCLES + 2) {
+            cws.push(e.step(0x0008).controlword);
+        }
+        let hold = FAULT_RESET_HOLD_CYCLES as usize;
+        assert!(cws[..hold].iter().all(|&c| c == controlword::FAULT_RESET));
+        assert_eq!(cws[hold], controlword::DISABLE_VOLTAGE, "dropped to make a new edge");
+        assert_eq!(cws[hold + 1], controlword::FAULT_RESET);
+        assert_eq!(e.fault_resets(), 2);
+    }
+
+    #[test]
+    fn a_fault_after_enabling_is_not_reset_behind_the_monitors_back() {
+        let mut e = DriveEnabler::new(100).unwrap();
+        e.set_goal(Goal::Enable);
+        assert_eq!(e.step(0x0027).progress, Progress::Done);
+        for sw in [0x000F, 0x0008, 0x0008, 0x0040] {
+            let s = e.step(sw);
+            assert_eq!((s.controlword, s.progress), (controlword::DISABLE_VOLTAGE, Progress::Dropped));
+        }
+        assert_eq!(e.fault_resets(), 0);
+        e.set_goal(Goal::Enable);
+        assert_eq!(e.step(0x0040).controlword, controlword::SHUTDOWN);
+    }
+
+    /// A CiA 402 drive as the standard describes its device side, with a response delay.
+    #[derive(Debug, Clone)]
+    struct ModelDrive {
+        state: S,
+        last_cw: u16,
+        delay: u32,
+        pending: u32,
+        /// Quick stop active goes on to switch on disabled by itself (quick stop option 1/2).
+        qs_auto_disable: bool,
+        /// A rising edge of bit 7 was seen in fault; the reset completes after the delay.
+        reset_latched: bool,
+    }
+
+    impl ModelDrive {
+        fn statusword(&self) -> u16 {
+            // Voltage enabled and remote set, as on a real powered drive.
+            STATES.iter().find(|(s, _)| *s == self.state).unwrap().1 | 0x0210
+        }
+        /// The state the drive would go to under `cw` (None: stays).
+        fn target(&self, cw: u16) -> Option<S> {
+            match self.state {
+                S::NotReadyToSwitchOn => Some(S::SwitchOnDisabled),
+                S::FaultReactionActive => Some(S::Fault),
+                S::Fault => self.reset_latched.then_some(S::SwitchOnDisabled),
+                _ if cw & 0x80 != 0 => None,
+                S::SwitchOnDisabled => (cw & 0x07 == 0x06).then_some(S::ReadyToSwitchOn),
+                S::ReadyToSwitchOn => match cw & 0x0F {
+                    c if c & 0x02 == 0 || c & 0x06 == 0x02 => Some(S::SwitchOnDisabled),
+                    0x07 => Some(S::SwitchedOn),
+                    _ => None,
+                },
+                S::SwitchedOn => match cw & 0x0F {
+                    c if c & 0x02 == 0 || c & 0x06 == 0x02 => Some(S::SwitchOnDisabled),
+                    0x06 | 0x0E => Some(S::ReadyToSwitchOn),
+                    0x0F => Some(S::OperationEnabled),
+                    _ => None,
+                },
+                S::OperationEnabled => match cw & 0x0F {
+                    c if c & 0x02 == 0 => Some(S::SwitchOnDisabled),
+                    c if c & 0x06 == 0x02 => Some(S::QuickStopActive),
+                    0x06 | 0x0E => Some(S::ReadyToSwitchOn),
+                    0x07 => Some(S::SwitchedOn),
+                    _ => None,
+                },
+                S::QuickStopActive => match cw & 0x0F {
+                    c if c & 0x02 == 0 => Some(S::SwitchOnDisabled),
+                    _ if self.qs_auto_disable => Some(S::SwitchOnDisabled),
+                    _ => None,
+                },
+                S::Unknown(_) => None,
+            }
+        }
+        fn apply(&mut self, cw: u16) {
+            if self.state == S::Fault && cw & 0x80 != 0 && self.last_cw & 0x80 == 0 {
+                self.reset_latched = true;
+            }
+            match self.target(cw) {
+                Some(next) if self.pending >= self.delay => {
+                    self.state = next;
+                    self.reset_latched = false;
+                    self.pending = 0;
+                }
+                Some(_) => self.pending += 1,
+                None => self.pending = 0,
+            }
+            self.last_cw = cw;
+        }
+    }
+
+    fn run(goal: Goal, drive: &mut ModelDrive, cycles: u32) -> (Progress, u32) {
+        let mut e = DriveEnabler::new(cycles).unwrap();
+        e.set_goal(goal);
+        for n in 1..=cycles + 1 {
+            let step = e.step(drive.statusword());
+            if step.progress != Progress::Pending {
+                return (step.progress, n);
+            }
+            drive.apply(step.controlword);
+        }
+        (Progress::Pending, cycles)
+    }
+
+    proptest! {
+        /// From every state, with any response delay, each goal is reached through legal
+        /// transitions well within the timeout — fault resets included (the model only resets
+        /// on a rising edge of bit 7).
+        #[test]
+        fn every_goal_is_reached_from_every_state(
+            start in 0usize..8, delay in 0u32..6, qs_auto in any::<bool>(), goal in 0usize..3,
+        ) {
+            let goal = [Goal::Enable, Goal::Disable, Goal::QuickStop][goal];
+            let mut drive = ModelDrive {
+                state: STATES[start].0, last_cw: 0, delay, pending: 0, qs_auto_disable: qs_auto, reset_latched: false,
+            };
+            let (progress, cycles) = run(goal, &mut drive, 200);
+            prop_assert_eq!(progress, Progress::Done);
+            prop_assert!(DriveEnabler::is_reached(goal, drive.state));
+            // At most six transitions (fault reaction → fault → … → operation enabled).
+            prop_assert!(cycles <= 6 * (delay + 1) + 2, "{} cycles", cycles);
+        }
+    }
+
+    #[test]
+    fn enabling_from_switch_on_disabled_sends_the_standard_sequence() {
+        let mut drive = ModelDrive {
+            state: S::SwitchOnDisabled, last_cw: 0, delay: 0, pending: 0, qs_auto_disable: false,
+            reset_latched: false,
+        };
+        let mut e = DriveEnabler::new(10).unwrap();
+        e.set_goal(Goal::Enable);
+        let mut sent = Vec::new();
+        loop {
+            let s = e.step(drive.statusword());
+            if s.progress == Progress::Done {
+                break;
+            }
+            sent.push(s.controlword);
+            drive.apply(s.controlword);
+        }
+        assert_eq!(sent, vec![0x06, 0x07, 0x0F]);
+        assert_eq!(e.last_controlword(), 0x0F, "enable operation is held once done");
+    }
+}
