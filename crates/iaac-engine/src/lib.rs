@@ -38,6 +38,7 @@ pub mod clock;
 pub mod error;
 pub mod ring;
 pub mod rt;
+pub mod safety;
 pub mod stats;
 
 pub use error::Error;

@@ -40,7 +40,7 @@ pub struct TelemetrySample {
     pub busy_ns: u64,
     /// Deadlines skipped just before this cycle ([`crate::clock::Tick::missed`]).
     pub missed: u32,
-    /// Fault and warning bits of this cycle (`safety::FaultFlags`).
+    /// Fault and warning bits of this cycle ([`crate::safety::FaultFlags`]).
     pub faults: u32,
     /// Measured joint positions, rad.
     pub q: [f64; JOINTS],
