@@ -248,7 +248,10 @@ impl DriveEnabler {
         use PowerState as S;
         match goal {
             Goal::Enable => matches!(state, S::OperationEnabled),
-            Goal::Disable => matches!(state, S::SwitchOnDisabled | S::NotReadyToSwitchOn | S::Fault),
+            Goal::Disable => matches!(
+                state,
+                S::SwitchOnDisabled | S::NotReadyToSwitchOn | S::Fault
+            ),
             Goal::QuickStop => matches!(
                 state,
                 S::QuickStopActive | S::SwitchOnDisabled | S::NotReadyToSwitchOn | S::Fault
@@ -285,9 +288,10 @@ impl DriveEnabler {
                 // Leave quick stop through switch on disabled (transition 12), then start over.
                 // Not ready and fault reaction move on by themselves; an unknown pattern gets
                 // the safe command.
-                S::QuickStopActive | S::NotReadyToSwitchOn | S::FaultReactionActive | S::Unknown(_) => {
-                    C::DISABLE_VOLTAGE
-                }
+                S::QuickStopActive
+                | S::NotReadyToSwitchOn
+                | S::FaultReactionActive
+                | S::Unknown(_) => C::DISABLE_VOLTAGE,
             },
             Goal::Disable => C::DISABLE_VOLTAGE,
             Goal::QuickStop => match state {
@@ -325,7 +329,11 @@ impl DriveEnabler {
             }
         };
         self.last_controlword = controlword;
-        EnableStep { controlword, state, progress }
+        EnableStep {
+            controlword,
+            state,
+            progress,
+        }
     }
 }
 
@@ -364,16 +372,31 @@ mod tests {
             } else {
                 OTHER_BITS | statusword::QUICK_STOP
             };
-            for extra in [free, free & 0x00FF, free & 0xFF00, statusword::VOLTAGE_ENABLED] {
-                assert_eq!(S::from_statusword(sw | (extra & free)), state, "0x{:04x}", sw | extra);
+            for extra in [
+                free,
+                free & 0x00FF,
+                free & 0xFF00,
+                statusword::VOLTAGE_ENABLED,
+            ] {
+                assert_eq!(
+                    S::from_statusword(sw | (extra & free)),
+                    state,
+                    "0x{:04x}",
+                    sw | extra
+                );
             }
         }
         // Patterns outside the machine.
         assert_eq!(S::from_statusword(0x0001), S::Unknown(0x0001));
         assert_eq!(S::from_statusword(0x0041), S::Unknown(0x0041));
-        assert_eq!(S::Unknown(0x41).to_string(), "unknown state (statusword 0x0041)");
+        assert_eq!(
+            S::Unknown(0x41).to_string(),
+            "unknown state (statusword 0x0041)"
+        );
         assert_eq!(S::QuickStopActive.to_string(), "quick stop active");
-        assert!(S::Fault.is_fault() && S::FaultReactionActive.is_fault() && !S::SwitchedOn.is_fault());
+        assert!(
+            S::Fault.is_fault() && S::FaultReactionActive.is_fault() && !S::SwitchedOn.is_fault()
+        );
         assert!(S::SwitchedOn.is_torque_off() && !S::OperationEnabled.is_torque_off());
         assert!(!S::QuickStopActive.is_torque_off());
     }
@@ -399,20 +422,38 @@ mod tests {
                 e.set_goal(goal);
                 let step = e.step(sw);
                 assert_eq!(step.state, state);
-                assert_eq!(step.controlword, expect(goal, state), "{goal:?} from {state}");
+                assert_eq!(
+                    step.controlword,
+                    expect(goal, state),
+                    "{goal:?} from {state}"
+                );
                 let done = DriveEnabler::is_reached(goal, state);
-                assert_eq!(step.progress == Progress::Done, done, "{goal:?} from {state}");
+                assert_eq!(
+                    step.progress == Progress::Done,
+                    done,
+                    "{goal:?} from {state}"
+                );
             }
         }
         let mut e = DriveEnabler::new(10).unwrap();
         e.set_goal(Goal::Enable);
-        assert_eq!(e.step(0x0001).controlword, C::DISABLE_VOLTAGE, "unknown pattern: safe command");
+        assert_eq!(
+            e.step(0x0001).controlword,
+            C::DISABLE_VOLTAGE,
+            "unknown pattern: safe command"
+        );
     }
 
     #[test]
     fn zero_timeout_is_refused() {
         let e = DriveEnabler::new(0).unwrap_err();
-        assert!(matches!(e, Error::OutOfRange { parameter: "timeout_cycles", .. }));
+        assert!(matches!(
+            e,
+            Error::OutOfRange {
+                parameter: "timeout_cycles",
+                ..
+            }
+        ));
     }
 
     #[test]
@@ -423,7 +464,11 @@ mod tests {
             assert_eq!(e.step(0x0000).progress, Progress::Pending);
         }
         assert_eq!(e.step(0x0000).progress, Progress::TimedOut);
-        assert_eq!(e.step(0x0040).progress, Progress::TimedOut, "sticky until a new goal");
+        assert_eq!(
+            e.step(0x0040).progress,
+            Progress::TimedOut,
+            "sticky until a new goal"
+        );
         e.set_goal(Goal::Enable);
         assert_eq!(e.step(0x0040).progress, Progress::Pending);
         assert_eq!(e.elapsed_cycles(), 1);
@@ -440,7 +485,11 @@ mod tests {
         }
         let hold = FAULT_RESET_HOLD_CYCLES as usize;
         assert!(cws[..hold].iter().all(|&c| c == controlword::FAULT_RESET));
-        assert_eq!(cws[hold], controlword::DISABLE_VOLTAGE, "dropped to make a new edge");
+        assert_eq!(
+            cws[hold],
+            controlword::DISABLE_VOLTAGE,
+            "dropped to make a new edge"
+        );
         assert_eq!(cws[hold + 1], controlword::FAULT_RESET);
         assert_eq!(e.fault_resets(), 2);
     }
@@ -452,7 +501,10 @@ mod tests {
         assert_eq!(e.step(0x0027).progress, Progress::Done);
         for sw in [0x000F, 0x0008, 0x0008, 0x0040] {
             let s = e.step(sw);
-            assert_eq!((s.controlword, s.progress), (controlword::DISABLE_VOLTAGE, Progress::Dropped));
+            assert_eq!(
+                (s.controlword, s.progress),
+                (controlword::DISABLE_VOLTAGE, Progress::Dropped)
+            );
         }
         assert_eq!(e.fault_resets(), 0);
         e.set_goal(Goal::Enable);
@@ -564,7 +616,11 @@ mod tests {
     #[test]
     fn enabling_from_switch_on_disabled_sends_the_standard_sequence() {
         let mut drive = ModelDrive {
-            state: S::SwitchOnDisabled, last_cw: 0, delay: 0, pending: 0, qs_auto_disable: false,
+            state: S::SwitchOnDisabled,
+            last_cw: 0,
+            delay: 0,
+            pending: 0,
+            qs_auto_disable: false,
             reset_latched: false,
         };
         let mut e = DriveEnabler::new(10).unwrap();
@@ -579,6 +635,10 @@ mod tests {
             drive.apply(s.controlword);
         }
         assert_eq!(sent, vec![0x06, 0x07, 0x0F]);
-        assert_eq!(e.last_controlword(), 0x0F, "enable operation is held once done");
+        assert_eq!(
+            e.last_controlword(),
+            0x0F,
+            "enable operation is held once done"
+        );
     }
 }

@@ -135,7 +135,10 @@ pub const fn next_deadline(next: u64, now_ns: u64, period: Period) -> (u64, u64)
 /// Reads `CLOCK_MONOTONIC` in nanoseconds (the same time base a second force source stamps its
 /// samples with; see the ring module's latest-value slot).
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux, so the
     // call cannot fail (and if it did, `ts` stays zero rather than being garbage).
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
@@ -158,13 +161,23 @@ impl MonotonicClock {
     /// # Errors
     /// [`Error::Os`] naming `clock_gettime` if `CLOCK_MONOTONIC` cannot be read.
     pub fn new(period: Period) -> crate::Result<Self> {
-        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
         // SAFETY: `ts` is a valid, writable timespec.
         if unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) } != 0 {
-            return Err(Error::Os { call: "clock_gettime", errno: last_errno() });
+            return Err(Error::Os {
+                call: "clock_gettime",
+                errno: last_errno(),
+            });
         }
         let start_ns = ts.tv_sec as u64 * NANOS_PER_SEC + ts.tv_nsec as u64;
-        Ok(Self { period, start_ns, next: 1 })
+        Ok(Self {
+            period,
+            start_ns,
+            next: 1,
+        })
     }
 
     /// `CLOCK_MONOTONIC` at the clock's start, ns: add it to a tick's times for absolute ones.
@@ -212,7 +225,12 @@ impl CycleClock for MonotonicClock {
         Self::sleep_until(self.start_ns + deadline_ns);
         let wake_ns = self.now_ns();
         self.next = cycle + 1;
-        Tick { cycle, deadline_ns, wake_ns, missed }
+        Tick {
+            cycle,
+            deadline_ns,
+            wake_ns,
+            missed,
+        }
     }
 
     fn now_ns(&self) -> u64 {
@@ -236,7 +254,11 @@ pub struct VirtualClock {
 impl VirtualClock {
     /// A clock at time 0 whose first deadline is one period ahead.
     pub const fn new(period: Period) -> Self {
-        Self { period, now_ns: 0, next: 1 }
+        Self {
+            period,
+            now_ns: 0,
+            next: 1,
+        }
     }
 
     /// Advances virtual time by `ns` within the current cycle, as if the cycle's work took that
@@ -256,7 +278,12 @@ impl CycleClock for VirtualClock {
         let deadline_ns = cycle * self.period.as_nanos();
         self.now_ns = deadline_ns;
         self.next = cycle + 1;
-        Tick { cycle, deadline_ns, wake_ns: deadline_ns, missed }
+        Tick {
+            cycle,
+            deadline_ns,
+            wake_ns: deadline_ns,
+            missed,
+        }
     }
 
     fn now_ns(&self) -> u64 {
@@ -278,11 +305,23 @@ mod tests {
         assert_eq!(Period::from_hz(3000.0).unwrap().as_nanos(), 333_333);
         for bad in [0.0, 0.5, 20_001.0, -1000.0] {
             let e = Period::from_hz(bad).unwrap_err();
-            assert!(matches!(e, Error::OutOfRange { parameter: "rate_hz", .. }), "{e}");
+            assert!(
+                matches!(
+                    e,
+                    Error::OutOfRange {
+                        parameter: "rate_hz",
+                        ..
+                    }
+                ),
+                "{e}"
+            );
         }
         assert!(matches!(
             Period::from_hz(f64::NAN),
-            Err(Error::NotFinite { parameter: "rate_hz", .. })
+            Err(Error::NotFinite {
+                parameter: "rate_hz",
+                ..
+            })
         ));
         assert!(Period::from_nanos(49_999).is_err());
         assert!(Period::from_nanos(NANOS_PER_SEC + 1).is_err());
@@ -298,7 +337,15 @@ mod tests {
         let mut c = VirtualClock::new(p);
         for n in 1..=10_000u64 {
             let t = c.wait();
-            assert_eq!(t, Tick { cycle: n, deadline_ns: n * 125_000, wake_ns: n * 125_000, missed: 0 });
+            assert_eq!(
+                t,
+                Tick {
+                    cycle: n,
+                    deadline_ns: n * 125_000,
+                    wake_ns: n * 125_000,
+                    missed: 0
+                }
+            );
             assert_eq!(c.now_ns(), n * 125_000);
         }
     }

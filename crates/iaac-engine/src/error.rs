@@ -89,7 +89,11 @@ pub(crate) fn last_errno() -> i32 {
 
 /// Refuses a non-finite `value`.
 pub(crate) fn finite(parameter: &'static str, value: f64) -> crate::Result<f64> {
-    if value.is_finite() { Ok(value) } else { Err(Error::NotFinite { parameter, value }) }
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Error::NotFinite { parameter, value })
+    }
 }
 
 /// Refuses a value that is not finite or not strictly positive.
@@ -98,7 +102,11 @@ pub(crate) fn positive(parameter: &'static str, value: f64) -> crate::Result<f64
     if value > 0.0 {
         Ok(value)
     } else {
-        Err(Error::OutOfRange { parameter, value, allowed: "a value > 0" })
+        Err(Error::OutOfRange {
+            parameter,
+            value,
+            allowed: "a value > 0",
+        })
     }
 }
 
@@ -114,7 +122,11 @@ pub(crate) fn in_range_u64(
         Ok(value)
     } else {
         // Values here are counts and nanoseconds far below 2^53, so f64 shows them exactly.
-        Err(Error::OutOfRange { parameter, value: value as f64, allowed })
+        Err(Error::OutOfRange {
+            parameter,
+            value: value as f64,
+            allowed,
+        })
     }
 }
 
@@ -129,20 +141,36 @@ mod tests {
             e.to_string(),
             "parameter `force_limit` = -1 is out of range; allowed: a value > 0"
         );
-        assert!(matches!(finite("x", f64::NAN), Err(Error::NotFinite { parameter: "x", .. })));
+        assert!(matches!(
+            finite("x", f64::NAN),
+            Err(Error::NotFinite { parameter: "x", .. })
+        ));
         let e = in_range_u64("priority", 100, 1, 99, "1 to 99").unwrap_err();
-        assert_eq!(e.to_string(), "parameter `priority` = 100 is out of range; allowed: 1 to 99");
+        assert_eq!(
+            e.to_string(),
+            "parameter `priority` = 100 is out of range; allowed: 1 to 99"
+        );
         assert_eq!(in_range_u64("n", 5, 1, 9, "1 to 9"), Ok(5));
     }
 
     #[test]
     fn os_errors_name_the_call_and_the_errno() {
-        let e = Error::NotPermitted { call: "sched_setscheduler", errno: libc::EPERM, hint: "h" };
+        let e = Error::NotPermitted {
+            call: "sched_setscheduler",
+            errno: libc::EPERM,
+            hint: "h",
+        };
         assert_eq!(
             e.to_string(),
             "sched_setscheduler not permitted: operation not permitted (errno 1); h"
         );
-        let e = Error::Os { call: "mlockall", errno: libc::ENOMEM };
-        assert_eq!(e.to_string(), "mlockall failed: cannot allocate memory (errno 12)");
+        let e = Error::Os {
+            call: "mlockall",
+            errno: libc::ENOMEM,
+        };
+        assert_eq!(
+            e.to_string(),
+            "mlockall failed: cannot allocate memory (errno 12)"
+        );
     }
 }

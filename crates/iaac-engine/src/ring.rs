@@ -71,7 +71,11 @@ pub fn telemetry_ring(capacity: usize) -> crate::Result<(TelemetryProducer, Tele
     let (tx, rx) = rtrb::RingBuffer::new(capacity);
     let dropped = Arc::new(AtomicU64::new(0));
     Ok((
-        TelemetryProducer { tx, dropped: 0, shared: Arc::clone(&dropped) },
+        TelemetryProducer {
+            tx,
+            dropped: 0,
+            shared: Arc::clone(&dropped),
+        },
         TelemetryConsumer { rx, dropped },
     ))
 }
@@ -352,7 +356,11 @@ impl<T> Stamped<T> {
     /// Age of the value at `now_ns`, ns (0 when stamped in the future); `None` if nothing was
     /// published.
     pub const fn age_ns(&self, now_ns: u64) -> Option<u64> {
-        if self.seq == 0 { None } else { Some(now_ns.saturating_sub(self.time_ns)) }
+        if self.seq == 0 {
+            None
+        } else {
+            Some(now_ns.saturating_sub(self.time_ns))
+        }
     }
 }
 
@@ -384,7 +392,11 @@ impl<T: Copy + Send> LatestWriter<T> {
     /// Publishes `value` acquired at `time_ns`; returns its sequence number.
     pub fn publish(&mut self, time_ns: u64, value: T) -> u64 {
         self.seq += 1;
-        self.input.write(Stamped { seq: self.seq, time_ns, value });
+        self.input.write(Stamped {
+            seq: self.seq,
+            time_ns,
+            value,
+        });
         self.seq
     }
 }
@@ -411,7 +423,12 @@ mod tests {
     use std::collections::VecDeque;
 
     fn sample(cycle: u64) -> TelemetrySample {
-        TelemetrySample { cycle, time_ns: cycle * 1000, q: [cycle as f64; 7], ..Default::default() }
+        TelemetrySample {
+            cycle,
+            time_ns: cycle * 1000,
+            q: [cycle as f64; 7],
+            ..Default::default()
+        }
     }
 
     #[test]
@@ -430,7 +447,10 @@ mod tests {
     fn capacities_are_validated() {
         assert!(matches!(
             telemetry_ring(0),
-            Err(Error::OutOfRange { parameter: "capacity", .. })
+            Err(Error::OutOfRange {
+                parameter: "capacity",
+                ..
+            })
         ));
         assert!(command_ring(MAX_CAPACITY + 1).is_err());
         let (p, _c) = telemetry_ring(16).unwrap();
@@ -447,7 +467,10 @@ mod tests {
         // The queued ones are the first four, untouched.
         let mut out = Vec::new();
         assert_eq!(c.drain_into(&mut out, 100), 4);
-        assert_eq!(out.iter().map(|s| s.cycle).collect::<Vec<_>>(), vec![0, 1, 2, 3]);
+        assert_eq!(
+            out.iter().map(|s| s.cycle).collect::<Vec<_>>(),
+            vec![0, 1, 2, 3]
+        );
         assert!(c.is_empty());
         assert!(p.push(&sample(10)));
         assert_eq!(c.pop().unwrap(), sample(10));
@@ -528,35 +551,104 @@ mod tests {
     }
 
     fn gains() -> AxisGains {
-        AxisGains { m: 1.0, b: 300.0, k: 0.0, ki: 20.0, u_max: f64::INFINITY }
+        AxisGains {
+            m: 1.0,
+            b: 300.0,
+            k: 0.0,
+            ki: 20.0,
+            u_max: f64::INFINITY,
+        }
     }
 
     #[test]
     fn commands_arrive_in_order_and_invalid_ones_are_refused_unqueued() {
         let (mut tx, mut rx) = command_ring(4).unwrap();
-        tx.send(Command::SetForce { fd: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0] }).unwrap();
-        tx.send(Command::SetGains { axis: 2, gains: gains() }).unwrap();
+        tx.send(Command::SetForce {
+            fd: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
+        })
+        .unwrap();
+        tx.send(Command::SetGains {
+            axis: 2,
+            gains: gains(),
+        })
+        .unwrap();
         let bad = [
-            (Command::SetForce { fd: [0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0] }, "fd[1]"),
-            (Command::SetGains { axis: 6, gains: gains() }, "axis"),
-            (Command::SetGains { axis: 0, gains: AxisGains { m: 0.0, ..gains() } }, "m"),
-            (Command::SetGains { axis: 0, gains: AxisGains { b: -1.0, ..gains() } }, "b"),
-            (Command::SetGains { axis: 0, gains: AxisGains { k: -1.0, ..gains() } }, "k"),
-            (Command::SetGains { axis: 0, gains: AxisGains { ki: f64::INFINITY, ..gains() } }, "ki"),
-            (Command::SetGains { axis: 0, gains: AxisGains { u_max: 0.0, ..gains() } }, "u_max"),
+            (
+                Command::SetForce {
+                    fd: [0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0],
+                },
+                "fd[1]",
+            ),
+            (
+                Command::SetGains {
+                    axis: 6,
+                    gains: gains(),
+                },
+                "axis",
+            ),
+            (
+                Command::SetGains {
+                    axis: 0,
+                    gains: AxisGains { m: 0.0, ..gains() },
+                },
+                "m",
+            ),
+            (
+                Command::SetGains {
+                    axis: 0,
+                    gains: AxisGains { b: -1.0, ..gains() },
+                },
+                "b",
+            ),
+            (
+                Command::SetGains {
+                    axis: 0,
+                    gains: AxisGains { k: -1.0, ..gains() },
+                },
+                "k",
+            ),
+            (
+                Command::SetGains {
+                    axis: 0,
+                    gains: AxisGains {
+                        ki: f64::INFINITY,
+                        ..gains()
+                    },
+                },
+                "ki",
+            ),
+            (
+                Command::SetGains {
+                    axis: 0,
+                    gains: AxisGains {
+                        u_max: 0.0,
+                        ..gains()
+                    },
+                },
+                "u_max",
+            ),
         ];
         for (cmd, field) in bad {
             let e = tx.send(cmd).unwrap_err();
-            assert!(e.to_string().contains(&format!("`{field}`")), "{field}: {e}");
+            assert!(
+                e.to_string().contains(&format!("`{field}`")),
+                "{field}: {e}"
+            );
         }
         tx.send(Command::Heartbeat { seq: 7 }).unwrap();
         tx.send(Command::Start).unwrap();
         assert_eq!(
             tx.send(Command::Stop).unwrap_err(),
-            Error::RingFull { ring: "command", capacity: 4 }
+            Error::RingFull {
+                ring: "command",
+                capacity: 4
+            }
         );
         assert!(matches!(rx.try_recv(), Some(Command::SetForce { fd }) if fd[2] == 5.0));
-        assert!(matches!(rx.try_recv(), Some(Command::SetGains { axis: 2, .. })));
+        assert!(matches!(
+            rx.try_recv(),
+            Some(Command::SetGains { axis: 2, .. })
+        ));
         assert_eq!(rx.try_recv(), Some(Command::Heartbeat { seq: 7 }));
         assert_eq!(rx.try_recv(), Some(Command::Start));
         assert_eq!(rx.try_recv(), None);
@@ -574,13 +666,20 @@ mod tests {
         let (mut w, mut r) = latest_slot::<ForceSample>();
         let s = r.latest();
         assert_eq!((s.seq, s.age_ns(1_000)), (0, None));
-        let f = |z| ForceSample { wrench: [0.0, 0.0, z, 0.0, 0.0, 0.0], status: 0 };
+        let f = |z| ForceSample {
+            wrench: [0.0, 0.0, z, 0.0, 0.0, 0.0],
+            status: 0,
+        };
         assert_eq!(w.publish(1_000, f(1.0)), 1);
         assert_eq!(w.publish(2_000, f(2.0)), 2);
         let s = r.latest();
         assert_eq!((s.seq, s.time_ns, s.value), (2, 2_000, f(2.0)));
         assert_eq!(s.age_ns(5_000), Some(3_000));
-        assert_eq!(s.age_ns(1_500), Some(0), "a stamp ahead of the reader's clock is age 0");
+        assert_eq!(
+            s.age_ns(1_500),
+            Some(0),
+            "a stamp ahead of the reader's clock is age 0"
+        );
         // Reading again without a new publication gives the same value (it does not go away).
         assert_eq!(r.latest().seq, 2);
     }
@@ -592,7 +691,13 @@ mod tests {
         let writer = std::thread::spawn(move || {
             for i in 1..=N {
                 let v = i as f64;
-                w.publish(i * 10, ForceSample { wrench: [v; 6], status: i as u32 });
+                w.publish(
+                    i * 10,
+                    ForceSample {
+                        wrench: [v; 6],
+                        status: i as u32,
+                    },
+                );
             }
         });
         let mut last = 0;

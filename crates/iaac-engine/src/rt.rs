@@ -87,11 +87,17 @@ pub fn set_normal_scheduling() -> crate::Result<()> {
 }
 
 fn set_policy(policy: libc::c_int, priority: i32) -> crate::Result<()> {
-    let param = libc::sched_param { sched_priority: priority };
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
     // SAFETY: pthread_self() is the calling thread, `param` is a valid sched_param. The call
     // returns the error number rather than setting errno.
     let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), policy, &param) };
-    if rc == 0 { Ok(()) } else { Err(os_error("pthread_setschedparam", rc, SCHED_HINT)) }
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(os_error("pthread_setschedparam", rc, SCHED_HINT))
+    }
 }
 
 /// The calling thread's scheduling policy and priority.
@@ -104,7 +110,10 @@ pub fn current_policy() -> crate::Result<Policy> {
     // SAFETY: both out-pointers are valid and writable.
     let rc = unsafe { libc::pthread_getschedparam(libc::pthread_self(), &mut policy, &mut param) };
     if rc != 0 {
-        return Err(Error::Os { call: "pthread_getschedparam", errno: rc });
+        return Err(Error::Os {
+            call: "pthread_getschedparam",
+            errno: rc,
+        });
     }
     Ok(match policy {
         libc::SCHED_OTHER => Policy::Other,
@@ -166,10 +175,15 @@ pub fn affinity() -> crate::Result<Vec<usize>> {
     let rc =
         unsafe { libc::sched_getaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &mut set) };
     if rc != 0 {
-        return Err(Error::Os { call: "sched_getaffinity", errno: last_errno() });
+        return Err(Error::Os {
+            call: "sched_getaffinity",
+            errno: last_errno(),
+        });
     }
     // SAFETY: every index is below CPU_SETSIZE.
-    Ok((0..cpu_setsize()).filter(|&cpu| unsafe { libc::CPU_ISSET(cpu, &set) }).collect())
+    Ok((0..cpu_setsize())
+        .filter(|&cpu| unsafe { libc::CPU_ISSET(cpu, &set) })
+        .collect())
 }
 
 /// Locks all current and future pages of the process in RAM (`mlockall(MCL_CURRENT |
@@ -184,7 +198,11 @@ pub fn lock_memory(prefault_stack: usize) -> crate::Result<()> {
     if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
         let errno = last_errno();
         return Err(if errno == libc::ENOMEM {
-            Error::NotPermitted { call: "mlockall", errno, hint: MLOCK_HINT }
+            Error::NotPermitted {
+                call: "mlockall",
+                errno,
+                hint: MLOCK_HINT,
+            }
         } else {
             os_error("mlockall", errno, MLOCK_HINT)
         });
@@ -223,7 +241,10 @@ pub fn unlock_memory() -> crate::Result<()> {
     if unsafe { libc::munlockall() } == 0 {
         Ok(())
     } else {
-        Err(Error::Os { call: "munlockall", errno: last_errno() })
+        Err(Error::Os {
+            call: "munlockall",
+            errno: last_errno(),
+        })
     }
 }
 
@@ -269,13 +290,36 @@ mod tests {
     fn bad_cpu_lists_are_refused_by_name() {
         std::thread::spawn(|| {
             let before = affinity().unwrap();
-            assert!(matches!(set_affinity(&[]), Err(Error::OutOfRange { parameter: "cpus", .. })));
+            assert!(matches!(
+                set_affinity(&[]),
+                Err(Error::OutOfRange {
+                    parameter: "cpus",
+                    ..
+                })
+            ));
             let e = set_affinity(&[5000]).unwrap_err();
-            assert!(matches!(e, Error::OutOfRange { parameter: "cpus", value: 5000.0, .. }));
+            assert!(matches!(
+                e,
+                Error::OutOfRange {
+                    parameter: "cpus",
+                    value: 5000.0,
+                    ..
+                }
+            ));
             // A CPU that exists in the mask type but not on this machine: the kernel says EINVAL.
             let e = set_affinity(&[1023]).unwrap_err();
-            assert_eq!(e, Error::Os { call: "sched_setaffinity", errno: libc::EINVAL });
-            assert_eq!(affinity().unwrap(), before, "a refused call changes nothing");
+            assert_eq!(
+                e,
+                Error::Os {
+                    call: "sched_setaffinity",
+                    errno: libc::EINVAL
+                }
+            );
+            assert_eq!(
+                affinity().unwrap(),
+                before,
+                "a refused call changes nothing"
+            );
         })
         .join()
         .unwrap();
@@ -286,13 +330,23 @@ mod tests {
         for bad in [0, 100, -1] {
             let e = set_fifo_priority(bad).unwrap_err();
             assert!(
-                matches!(e, Error::OutOfRange { parameter: "fifo_priority", .. }),
+                matches!(
+                    e,
+                    Error::OutOfRange {
+                        parameter: "fifo_priority",
+                        ..
+                    }
+                ),
                 "{bad}: {e}"
             );
             assert!(e.to_string().contains("allowed: 1 to 99"));
         }
         // `apply` validates before touching anything, so no memory gets locked here.
-        let opts = RtOptions { fifo_priority: Some(0), lock_memory: Some(0), cpus: None };
+        let opts = RtOptions {
+            fifo_priority: Some(0),
+            lock_memory: Some(0),
+            cpus: None,
+        };
         assert!(matches!(apply(&opts), Err(Error::OutOfRange { .. })));
     }
 
@@ -321,16 +375,28 @@ mod tests {
     fn eperm_maps_to_not_permitted_and_others_to_os() {
         assert!(matches!(
             os_error("x", libc::EPERM, "h"),
-            Error::NotPermitted { call: "x", errno: 1, hint: "h" }
+            Error::NotPermitted {
+                call: "x",
+                errno: 1,
+                hint: "h"
+            }
         ));
-        assert_eq!(os_error("x", libc::EINVAL, "h"), Error::Os { call: "x", errno: libc::EINVAL });
+        assert_eq!(
+            os_error("x", libc::EINVAL, "h"),
+            Error::Os {
+                call: "x",
+                errno: libc::EINVAL
+            }
+        );
     }
 
     #[test]
     fn memory_lock_succeeds_or_names_the_refusal() {
         match lock_memory(64 * 1024) {
             Ok(()) => unlock_memory().unwrap(),
-            Err(Error::NotPermitted { call: "mlockall", .. }) => {}
+            Err(Error::NotPermitted {
+                call: "mlockall", ..
+            }) => {}
             Err(e) => panic!("unexpected error {e}"),
         }
     }

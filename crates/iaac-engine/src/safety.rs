@@ -315,16 +315,31 @@ fn axis_unit(axis: u8) -> &'static str {
 impl fmt::Display for Reason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
-            Self::FramesLost { consecutive, tolerated } => {
-                write!(f, "{consecutive} frames lost in a row (tolerated: {tolerated})")
+            Self::FramesLost {
+                consecutive,
+                tolerated,
+            } => {
+                write!(
+                    f,
+                    "{consecutive} frames lost in a row (tolerated: {tolerated})"
+                )
             }
-            Self::WorkingCounter { consecutive, tolerated, wkc, expected } => write!(
+            Self::WorkingCounter {
+                consecutive,
+                tolerated,
+                wkc,
+                expected,
+            } => write!(
                 f,
                 "working counter {wkc} instead of {expected}, {consecutive} cycles in a row \
                  (tolerated: {tolerated})"
             ),
             Self::DriveFault { joint, statusword } => {
-                write!(f, "drive of {} in fault (statusword 0x{statusword:04x})", Joint(joint))
+                write!(
+                    f,
+                    "drive of {} in fault (statusword 0x{statusword:04x})",
+                    Joint(joint)
+                )
             }
             Self::DriveDisabled { joint, statusword } => write!(
                 f,
@@ -358,10 +373,20 @@ impl fmt::Display for Reason {
                 u = axis_unit(axis)
             ),
             Self::SensorStuck { cycles } => {
-                write!(f, "force sensor stuck: identical readings for {cycles} samples")
+                write!(
+                    f,
+                    "force sensor stuck: identical readings for {cycles} samples"
+                )
             }
-            Self::SourceStale { age_ns: u64::MAX, limit_ns } => {
-                write!(f, "second force source has no sample yet (limit {})", Ms(limit_ns))
+            Self::SourceStale {
+                age_ns: u64::MAX,
+                limit_ns,
+            } => {
+                write!(
+                    f,
+                    "second force source has no sample yet (limit {})",
+                    Ms(limit_ns)
+                )
             }
             Self::SourceStale { age_ns, limit_ns } => write!(
                 f,
@@ -374,7 +399,12 @@ impl fmt::Display for Reason {
                 "following error on {} (statusword 0x{statusword:04x})",
                 Joint(joint)
             ),
-            Self::JointLimit { joint, value, lower, upper } => write!(
+            Self::JointLimit {
+                joint,
+                value,
+                lower,
+                upper,
+            } => write!(
                 f,
                 "{} at {} rad, outside its limits [{}, {}] rad",
                 Joint(joint),
@@ -543,7 +573,13 @@ impl SafetyConfig {
             }
         }
         if let Some(n) = self.stuck_samples {
-            crate::error::in_range_u64("stuck_samples", u64::from(n), 2, u64::from(u32::MAX), "at least 2")?;
+            crate::error::in_range_u64(
+                "stuck_samples",
+                u64::from(n),
+                2,
+                u64::from(u32::MAX),
+                "at least 2",
+            )?;
         }
         if let Some(ns) = self.watchdog_ns {
             crate::error::in_range_u64("watchdog_ns", ns, 1, u64::MAX, "a value > 0 ns")?;
@@ -674,36 +710,67 @@ impl SafetyMonitor {
                 let joint = j as u8;
                 let state = PowerState::from_statusword(sw);
                 if state.is_fault() {
-                    consider(&mut best, &mut flags, Reason::DriveFault { joint, statusword: sw });
+                    consider(
+                        &mut best,
+                        &mut flags,
+                        Reason::DriveFault {
+                            joint,
+                            statusword: sw,
+                        },
+                    );
                 } else if input.expect_enabled && state != PowerState::OperationEnabled {
-                    let r = Reason::DriveDisabled { joint, statusword: sw };
+                    let r = Reason::DriveDisabled {
+                        joint,
+                        statusword: sw,
+                    };
                     consider(&mut best, &mut flags, r);
                 }
                 if state == PowerState::OperationEnabled && sw & statusword::FOLLOWING_ERROR != 0 {
-                    let r = Reason::FollowingError { joint, statusword: sw };
+                    let r = Reason::FollowingError {
+                        joint,
+                        statusword: sw,
+                    };
                     consider(&mut best, &mut flags, r);
                 }
             }
 
             // The force sensor.
             if input.sensor_status != 0 {
-                let r = Reason::SensorStatus { status: input.sensor_status };
+                let r = Reason::SensorStatus {
+                    status: input.sensor_status,
+                };
                 consider(&mut best, &mut flags, r);
             }
             for i in 0..6 {
                 let axis = i as u8;
                 let raw = input.wrench_raw[i];
                 if !raw.is_finite() {
-                    consider(&mut best, &mut flags, Reason::SensorNotFinite { axis, value: raw });
+                    consider(
+                        &mut best,
+                        &mut flags,
+                        Reason::SensorNotFinite { axis, value: raw },
+                    );
                 } else if raw.abs() > cfg.sensor_range[i] {
-                    let r = Reason::SensorRange { axis, value: raw, range: cfg.sensor_range[i] };
+                    let r = Reason::SensorRange {
+                        axis,
+                        value: raw,
+                        range: cfg.sensor_range[i],
+                    };
                     consider(&mut best, &mut flags, r);
                 }
                 let w = input.wrench[i];
                 if !w.is_finite() {
-                    consider(&mut best, &mut flags, Reason::SensorNotFinite { axis, value: w });
+                    consider(
+                        &mut best,
+                        &mut flags,
+                        Reason::SensorNotFinite { axis, value: w },
+                    );
                 } else if w.abs() > cfg.force_limit[i] {
-                    let r = Reason::ForceLimit { axis, value: w, limit: cfg.force_limit[i] };
+                    let r = Reason::ForceLimit {
+                        axis,
+                        value: w,
+                        limit: cfg.force_limit[i],
+                    };
                     consider(&mut best, &mut flags, r);
                 }
             }
@@ -721,7 +788,9 @@ impl SafetyMonitor {
             if let Some(n) = cfg.stuck_samples
                 && self.identical_in_row >= n
             {
-                let r = Reason::SensorStuck { cycles: self.identical_in_row };
+                let r = Reason::SensorStuck {
+                    cycles: self.identical_in_row,
+                };
                 consider(&mut best, &mut flags, r);
             }
 
@@ -729,7 +798,12 @@ impl SafetyMonitor {
             for j in 0..JOINTS {
                 let (q, lo, hi) = (input.q[j], cfg.joint_lower[j], cfg.joint_upper[j]);
                 if !(q >= lo && q <= hi) {
-                    let r = Reason::JointLimit { joint: j as u8, value: q, lower: lo, upper: hi };
+                    let r = Reason::JointLimit {
+                        joint: j as u8,
+                        value: q,
+                        lower: lo,
+                        upper: hi,
+                    };
                     consider(&mut best, &mut flags, r);
                 }
             }
@@ -739,17 +813,27 @@ impl SafetyMonitor {
         if let (Some(limit_ns), Some(age_ns)) = (cfg.source_max_age_ns, input.source_age_ns)
             && age_ns > limit_ns
         {
-            consider(&mut best, &mut flags, Reason::SourceStale { age_ns, limit_ns });
+            consider(
+                &mut best,
+                &mut flags,
+                Reason::SourceStale { age_ns, limit_ns },
+            );
         }
         if let Some(limit_ns) = cfg.watchdog_ns
             && input.heartbeat_age_ns > limit_ns
         {
-            let r = Reason::Watchdog { age_ns: input.heartbeat_age_ns, limit_ns };
+            let r = Reason::Watchdog {
+                age_ns: input.heartbeat_age_ns,
+                limit_ns,
+            };
             consider(&mut best, &mut flags, r);
         }
 
         if let Some(reason) = best {
-            let stop = Stop { reason, reaction: reason.reaction() };
+            let stop = Stop {
+                reason,
+                reaction: reason.reaction(),
+            };
             if self.first.is_none() {
                 self.first = Some(stop);
             }
@@ -827,9 +911,14 @@ mod tests {
         }
     }
 
+    /// A change to a configuration, for table-driven tests.
+    type ConfigEdit = fn(&mut SafetyConfig);
+    /// A change to one cycle's inputs, for table-driven tests.
+    type InputEdit = fn(&mut SafetyInputs);
+
     #[test]
     fn configuration_errors_name_the_element() {
-        let cases: [(fn(&mut SafetyConfig), &str); 8] = [
+        let cases: [(ConfigEdit, &str); 8] = [
             (|c| c.force_limit[2] = 0.0, "force_limit[2]"),
             (|c| c.force_limit[4] = f64::NAN, "force_limit[4]"),
             (|c| c.sensor_range[1] = 10.0, "sensor_range[1]"),
@@ -855,7 +944,10 @@ mod tests {
     #[test]
     fn lost_frames_are_tolerated_up_to_the_consecutive_count_then_a_controlled_stop() {
         let mut m = monitor();
-        let lost = SafetyInputs { bus: BusStatus::FrameLost, ..good(0) };
+        let lost = SafetyInputs {
+            bus: BusStatus::FrameLost,
+            ..good(0)
+        };
         // Three in a row tolerated, interrupted by a good frame: the count starts over.
         for _ in 0..3 {
             assert!(m.check(&lost).is_ok());
@@ -867,8 +959,17 @@ mod tests {
         }
         let s = stop_of(m.check(&lost));
         assert_eq!(s.reaction, Reaction::ControlledStop);
-        assert_eq!(s.reason, Reason::FramesLost { consecutive: 4, tolerated: 3 });
-        assert_eq!(s.to_string(), "controlled stop: 4 frames lost in a row (tolerated: 3)");
+        assert_eq!(
+            s.reason,
+            Reason::FramesLost {
+                consecutive: 4,
+                tolerated: 3
+            }
+        );
+        assert_eq!(
+            s.to_string(),
+            "controlled stop: 4 frames lost in a row (tolerated: 3)"
+        );
         // Latched: good cycles do not undo it.
         assert_eq!(m.check(&good(2)), Verdict::Stop(s));
         assert!(m.flags().contains(FaultFlags::STOPPED));
@@ -879,7 +980,13 @@ mod tests {
     #[test]
     fn wkc_errors_are_counted_apart_and_name_the_counter() {
         let mut m = monitor();
-        let bad = SafetyInputs { bus: BusStatus::WkcError { wkc: 13, expected: 15 }, ..good(0) };
+        let bad = SafetyInputs {
+            bus: BusStatus::WkcError {
+                wkc: 13,
+                expected: 15,
+            },
+            ..good(0)
+        };
         assert!(m.check(&bad).is_ok());
         assert!(m.check(&bad).is_ok());
         let s = stop_of(m.check(&bad));
@@ -893,7 +1000,10 @@ mod tests {
     #[test]
     fn data_of_a_lost_frame_is_not_judged() {
         let mut m = monitor();
-        let mut lost = SafetyInputs { bus: BusStatus::FrameLost, ..good(0) };
+        let mut lost = SafetyInputs {
+            bus: BusStatus::FrameLost,
+            ..good(0)
+        };
         lost.wrench_raw[2] = f64::NAN;
         lost.statuswords[0] = 0x0008;
         lost.q[0] = 9.0;
@@ -910,8 +1020,17 @@ mod tests {
         i.statuswords[3] = 0x0218; // fault, voltage enabled, remote
         let s = stop_of(m.check(&i));
         assert_eq!(s.reaction, Reaction::QuickStop);
-        assert_eq!(s.reason, Reason::DriveFault { joint: 3, statusword: 0x0218 });
-        assert_eq!(s.reason.to_string(), "drive of joint 4 (q[3]) in fault (statusword 0x0218)");
+        assert_eq!(
+            s.reason,
+            Reason::DriveFault {
+                joint: 3,
+                statusword: 0x0218
+            }
+        );
+        assert_eq!(
+            s.reason.to_string(),
+            "drive of joint 4 (q[3]) in fault (statusword 0x0218)"
+        );
         let mut m = monitor();
         i.statuswords[3] = 0x021F; // fault reaction active
         assert_eq!(stop_of(m.check(&i)).reaction, Reaction::QuickStop);
@@ -922,36 +1041,56 @@ mod tests {
         let mut i = good(0);
         i.statuswords[6] = 0x0250; // switch on disabled
         let s = stop_of(monitor().check(&i));
-        assert_eq!((s.reaction, s.reason.flag()), (Reaction::QuickStop, FaultFlags::DRIVE_DISABLED));
+        assert_eq!(
+            (s.reaction, s.reason.flag()),
+            (Reaction::QuickStop, FaultFlags::DRIVE_DISABLED)
+        );
         assert_eq!(
             s.reason.to_string(),
             "drive of joint 7 (q[6]) left operation enabled: switch on disabled (statusword 0x0250)"
         );
         i.expect_enabled = false;
-        assert!(monitor().check(&i).is_ok(), "during bring-up a disabled drive is fine");
+        assert!(
+            monitor().check(&i).is_ok(),
+            "during bring-up a disabled drive is fine"
+        );
     }
 
     #[test]
     fn sensor_faults_retract_and_stop() {
-        let cases: [(fn(&mut SafetyInputs), Reason, &str); 6] = [
+        let cases: [(InputEdit, Reason, &str); 6] = [
             (
                 |i| i.wrench_raw[2] = f64::NAN,
-                Reason::SensorNotFinite { axis: 2, value: f64::NAN },
+                Reason::SensorNotFinite {
+                    axis: 2,
+                    value: f64::NAN,
+                },
                 "force sensor reading fz is not finite: nan",
             ),
             (
                 |i| i.wrench_raw[4] = -20.5,
-                Reason::SensorRange { axis: 4, value: -20.5, range: 20.0 },
+                Reason::SensorRange {
+                    axis: 4,
+                    value: -20.5,
+                    range: 20.0,
+                },
                 "force sensor over range on ty: -20.500 N·m, range ±20.000 N·m",
             ),
             (
                 |i| i.wrench[2] = 61.25,
-                Reason::ForceLimit { axis: 2, value: 61.25, limit: 50.0 },
+                Reason::ForceLimit {
+                    axis: 2,
+                    value: 61.25,
+                    limit: 50.0,
+                },
                 "force over its limit on fz: 61.250 N, limit ±50.000 N",
             ),
             (
                 |i| i.wrench[0] = f64::INFINITY,
-                Reason::SensorNotFinite { axis: 0, value: f64::INFINITY },
+                Reason::SensorNotFinite {
+                    axis: 0,
+                    value: f64::INFINITY,
+                },
                 "force sensor reading fx is not finite: inf",
             ),
             (
@@ -961,7 +1100,10 @@ mod tests {
             ),
             (
                 |i| i.source_age_ns = Some(7_500_000),
-                Reason::SourceStale { age_ns: 7_500_000, limit_ns: 5_000_000 },
+                Reason::SourceStale {
+                    age_ns: 7_500_000,
+                    limit_ns: 5_000_000,
+                },
                 "second force source stale: newest sample 7.5 ms old (limit 5.0 ms)",
             ),
         ];
@@ -993,14 +1135,20 @@ mod tests {
             assert!(m.check(&same).is_ok());
         }
         // Repeats of a slower source that are not fresh do not count.
-        let stale_repeat = SafetyInputs { wrench_fresh: false, ..same };
+        let stale_repeat = SafetyInputs {
+            wrench_fresh: false,
+            ..same
+        };
         for _ in 0..100 {
             assert!(m.check(&stale_repeat).is_ok());
         }
         let s = stop_of(m.check(&same));
         assert_eq!(s.reason, Reason::SensorStuck { cycles: 10 });
         assert_eq!(s.reaction, Reaction::RetractAndStop);
-        assert_eq!(s.reason.to_string(), "force sensor stuck: identical readings for 10 samples");
+        assert_eq!(
+            s.reason.to_string(),
+            "force sensor stuck: identical readings for 10 samples"
+        );
         // Disabled check: never stuck.
         let mut c = config();
         c.stuck_samples = None;
@@ -1015,8 +1163,14 @@ mod tests {
         let mut i = good(0);
         i.statuswords[1] = ENABLED | statusword::FOLLOWING_ERROR;
         let s = stop_of(monitor().check(&i));
-        assert_eq!((s.reaction, s.reason.flag()), (Reaction::ControlledStop, FaultFlags::FOLLOWING_ERROR));
-        assert_eq!(s.reason.to_string(), "following error on joint 2 (q[1]) (statusword 0x2237)");
+        assert_eq!(
+            (s.reaction, s.reason.flag()),
+            (Reaction::ControlledStop, FaultFlags::FOLLOWING_ERROR)
+        );
+        assert_eq!(
+            s.reason.to_string(),
+            "following error on joint 2 (q[1]) (statusword 0x2237)"
+        );
         // Bit 13 of a drive that is not enabled means nothing.
         i.statuswords[1] = 0x2250;
         i.expect_enabled = false;
@@ -1031,7 +1185,10 @@ mod tests {
             "joint 5 (q[4]) at 2.9000 rad, outside its limits [-2.8000, 2.8000] rad"
         );
         i.q[4] = f64::NAN;
-        assert_eq!(stop_of(monitor().check(&i)).reason.flag(), FaultFlags::JOINT_LIMIT);
+        assert_eq!(
+            stop_of(monitor().check(&i)).reason.flag(),
+            FaultFlags::JOINT_LIMIT
+        );
         i.q[4] = 2.8;
         assert!(monitor().check(&i).is_ok(), "the limit itself is allowed");
 
@@ -1039,7 +1196,10 @@ mod tests {
         i.heartbeat_age_ns = 250_000_000;
         let s = stop_of(monitor().check(&i));
         assert_eq!(s.reaction, Reaction::ControlledStop);
-        assert_eq!(s.reason.to_string(), "supervisor silent for 250.0 ms (watchdog 200.0 ms)");
+        assert_eq!(
+            s.reason.to_string(),
+            "supervisor silent for 250.0 ms (watchdog 200.0 ms)"
+        );
         i.heartbeat_age_ns = 200_000_000;
         assert!(monitor().check(&i).is_ok());
     }
@@ -1071,7 +1231,12 @@ mod tests {
             let mut i = good(n);
             match kind {
                 0 => i.bus = BusStatus::FrameLost,
-                1 => i.bus = BusStatus::WkcError { wkc: 1, expected: 2 },
+                1 => {
+                    i.bus = BusStatus::WkcError {
+                        wkc: 1,
+                        expected: 2,
+                    }
+                }
                 2 => i.wrench[1] = 60.0,
                 3 => i.statuswords[0] = 0x0008,
                 4 => i.q[2] = -3.0,

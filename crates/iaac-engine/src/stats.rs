@@ -32,7 +32,11 @@ impl Default for JitterHistogram {
 impl JitterHistogram {
     /// An empty histogram.
     pub const fn new() -> Self {
-        Self { bins: [0; JITTER_BINS + 1], count: 0, max_ns: 0 }
+        Self {
+            bins: [0; JITTER_BINS + 1],
+            count: 0,
+            max_ns: 0,
+        }
     }
 
     /// Adds one sample, ns.
@@ -82,7 +86,11 @@ impl JitterHistogram {
         for (i, &n) in self.bins.iter().enumerate() {
             seen += n;
             if seen >= rank {
-                let edge = if i == JITTER_BINS { u64::MAX } else { (i as u64 + 1) * JITTER_BIN_NS };
+                let edge = if i == JITTER_BINS {
+                    u64::MAX
+                } else {
+                    (i as u64 + 1) * JITTER_BIN_NS
+                };
                 return Some(edge.min(self.max_ns));
             }
         }
@@ -244,19 +252,30 @@ mod tests {
     use proptest::prelude::*;
 
     fn tick(cycle: u64, period: u64, jitter: u64, missed: u64) -> Tick {
-        Tick { cycle, deadline_ns: cycle * period, wake_ns: cycle * period + jitter, missed }
+        Tick {
+            cycle,
+            deadline_ns: cycle * period,
+            wake_ns: cycle * period + jitter,
+            missed,
+        }
     }
 
     #[test]
     fn empty_stats_report_zeros() {
         let s = CycleStats::new(1_000_000).snapshot();
-        assert_eq!(s, StatsSnapshot { nominal_period_ns: 1_000_000, ..Default::default() });
+        assert_eq!(
+            s,
+            StatsSnapshot {
+                nominal_period_ns: 1_000_000,
+                ..Default::default()
+            }
+        );
         assert_eq!(JitterHistogram::new().quantile_ns(0.5), None);
     }
 
     #[test]
     fn periods_jitter_and_overruns_are_counted() {
-        let mut s = CycleStats::new(1000_000);
+        let mut s = CycleStats::new(1_000_000);
         s.record(&tick(1, 1_000_000, 5_000, 0));
         s.record(&tick(2, 1_000_000, 2_000, 0)); // period 997 µs
         s.record(&tick(5, 1_000_000, 1_500_000, 2)); // 2 missed; period 4.498 ms; jitter 1.5 ms
@@ -290,7 +309,14 @@ mod tests {
         let snap = s.snapshot();
         assert_eq!((snap.period_min_ns, snap.period_max_ns), (125_000, 125_000));
         assert_eq!(snap.period_mean_ns, 125_000.0);
-        assert_eq!((snap.jitter_p999_ns, snap.jitter_max_ns, snap.missed_deadlines), (0, 0, 0));
+        assert_eq!(
+            (
+                snap.jitter_p999_ns,
+                snap.jitter_max_ns,
+                snap.missed_deadlines
+            ),
+            (0, 0, 0)
+        );
     }
 
     #[test]
