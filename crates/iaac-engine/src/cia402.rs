@@ -162,6 +162,25 @@ pub enum Progress {
     Dropped,
 }
 
+impl Progress {
+    /// The progress of a group of drives (the arm's seven): the worst of theirs, in the order
+    /// dropped > timed out > pending > done; done only when every drive is (and for an empty
+    /// group).
+    pub fn combine(steps: &[EnableStep]) -> Self {
+        let rank = |p: Self| match p {
+            Self::Done => 0,
+            Self::Pending => 1,
+            Self::TimedOut => 2,
+            Self::Dropped => 3,
+        };
+        steps
+            .iter()
+            .map(|s| s.progress)
+            .max_by_key(|&p| rank(p))
+            .unwrap_or(Self::Done)
+    }
+}
+
 /// One cycle's output of a [`DriveEnabler`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EnableStep {
@@ -441,6 +460,30 @@ mod tests {
             e.step(0x0001).controlword,
             C::DISABLE_VOLTAGE,
             "unknown pattern: safe command"
+        );
+    }
+
+    #[test]
+    fn a_group_is_as_far_as_its_slowest_drive() {
+        let step = |progress| EnableStep {
+            controlword: 0,
+            state: S::SwitchedOn,
+            progress,
+        };
+        use Progress as P;
+        assert_eq!(Progress::combine(&[]), P::Done);
+        assert_eq!(Progress::combine(&[step(P::Done); 7]), P::Done);
+        assert_eq!(
+            Progress::combine(&[step(P::Done), step(P::Pending)]),
+            P::Pending
+        );
+        assert_eq!(
+            Progress::combine(&[step(P::TimedOut), step(P::Pending), step(P::Done)]),
+            P::TimedOut
+        );
+        assert_eq!(
+            Progress::combine(&[step(P::TimedOut), step(P::Dropped)]),
+            P::Dropped
         );
     }
 

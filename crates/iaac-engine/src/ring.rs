@@ -62,6 +62,88 @@ pub struct TelemetrySample {
     pub statuswords: [u16; 8],
 }
 
+/// One field of [`TelemetrySample`] as a NumPy structured dtype describes it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldLayout {
+    /// Field name, as in the struct.
+    pub name: &'static str,
+    /// NumPy type string of one element (`<u8`, `<u4`, `<f8`, `<u2`: little-endian).
+    pub dtype: &'static str,
+    /// Elements (1 for a scalar).
+    pub count: usize,
+    /// Byte offset in the struct.
+    pub offset: usize,
+}
+
+impl TelemetrySample {
+    /// Size of one sample, bytes (no padding).
+    pub const SIZE: usize = core::mem::size_of::<Self>();
+
+    /// The field layout, in order, so the bindings build the NumPy dtype from the struct
+    /// itself instead of a second hand-kept copy. Offsets come from `offset_of!`.
+    pub const LAYOUT: [FieldLayout; 15] = {
+        use core::mem::offset_of;
+        macro_rules! f {
+            ($name:ident, $dtype:literal, $count:expr) => {
+                FieldLayout {
+                    name: stringify!($name),
+                    dtype: $dtype,
+                    count: $count,
+                    offset: offset_of!(TelemetrySample, $name),
+                }
+            };
+        }
+        [
+            f!(cycle, "<u8", 1),
+            f!(time_ns, "<u8", 1),
+            f!(wake_ns, "<u8", 1),
+            f!(busy_ns, "<u8", 1),
+            f!(missed, "<u4", 1),
+            f!(faults, "<u4", 1),
+            f!(q, "<f8", JOINTS),
+            f!(q_cmd, "<f8", JOINTS),
+            f!(wrench_raw, "<f8", 6),
+            f!(wrench_filtered, "<f8", 6),
+            f!(fd, "<f8", 6),
+            f!(ex, "<f8", 6),
+            f!(xd, "<f8", 6),
+            f!(xr, "<f8", 6),
+            f!(statuswords, "<u2", 8),
+        ]
+    };
+
+    /// The sample's bytes, in memory order (little-endian on every target this runs on), for
+    /// handing a block to NumPy or a recorder without a per-field copy.
+    pub fn as_bytes(&self) -> &[u8; Self::SIZE] {
+        // SAFETY: TelemetrySample is repr(C), made of u64/u32/f64/u16 fields only, and has no
+        // padding (asserted at compile time below), so all SIZE bytes are initialized; the
+        // returned reference borrows `self`, and u8 has alignment 1.
+        unsafe { &*(self as *const Self).cast::<[u8; Self::SIZE]>() }
+    }
+}
+
+// No padding: the fields' sizes add up to the struct's size.
+const _: () = {
+    let mut sum = 0;
+    let mut i = 0;
+    while i < TelemetrySample::LAYOUT.len() {
+        let f = TelemetrySample::LAYOUT[i];
+        let elem = match f.dtype.as_bytes()[2] {
+            b'8' => 8,
+            b'4' => 4,
+            _ => 2,
+        };
+        sum += elem * f.count;
+        i += 1;
+    }
+    assert!(sum == TelemetrySample::SIZE, "TelemetrySample has padding");
+    // The dtypes say little-endian ("<"), which is what `as_bytes` gives only there.
+    assert!(
+        cfg!(target_endian = "little"),
+        "the telemetry layout assumes little-endian"
+    );
+};
+
 /// Creates the telemetry ring with room for `capacity` samples.
 ///
 /// # Errors
@@ -441,6 +523,22 @@ mod tests {
         assert_eq!(offset_of!(TelemetrySample, wrench_raw), 152);
         assert_eq!(offset_of!(TelemetrySample, xr), 392);
         assert_eq!(offset_of!(TelemetrySample, statuswords), 440);
+        // The descriptor is contiguous and in order: each field starts where the last ended.
+        let mut end = 0;
+        for f in TelemetrySample::LAYOUT {
+            assert_eq!(f.offset, end, "{}", f.name);
+            let elem: usize = f.dtype[2..].parse().unwrap();
+            end += elem * f.count;
+        }
+        assert_eq!(end, TelemetrySample::SIZE);
+        let s = TelemetrySample {
+            cycle: 0x0102,
+            statuswords: [0, 0, 0, 0, 0, 0, 0, 0xBEEF],
+            ..Default::default()
+        };
+        let b = s.as_bytes();
+        assert_eq!((b[0], b[1]), (0x02, 0x01));
+        assert_eq!((b[454], b[455]), (0xEF, 0xBE));
     }
 
     #[test]
