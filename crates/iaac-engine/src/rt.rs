@@ -41,6 +41,8 @@ pub struct RtOptions {
     /// Lock all current and future memory of the process (`mlockall`), then pre-fault this
     /// many bytes of stack so the cycle takes no page fault on it.
     pub lock_memory: Option<usize>,
+    /// Timer slack of the thread, ns (see [`set_timer_slack_ns`]), or `None` to keep it.
+    pub timer_slack_ns: Option<u64>,
 }
 
 /// Maps an errno from `call` to the crate's error.
@@ -248,21 +250,78 @@ pub fn unlock_memory() -> crate::Result<()> {
     }
 }
 
-/// Applies `options` to the calling thread, in the order memory lock → affinity → priority
-/// (so the thread is already on its CPU when it becomes real-time). Stops at the first refusal.
+/// Sets the calling thread's timer slack (`prctl(PR_SET_TIMERSLACK)`), the time by which the
+/// kernel may delay its timer wake-ups to batch them. A `SCHED_OTHER` thread has 50 µs by
+/// default, which shows up one for one as wake-up jitter; 1 ns asks for none. (Real-time
+/// threads ignore the slack.) No privilege is needed.
+///
+/// # Errors
+/// [`Error::OutOfRange`] naming `timer_slack_ns` for 0 (which would mean "back to the default");
+/// [`Error::Os`] naming `prctl` if the kernel refuses.
+pub fn set_timer_slack_ns(ns: u64) -> crate::Result<()> {
+    check_timer_slack(ns)?;
+    // SAFETY: PR_SET_TIMERSLACK takes the slack as an unsigned long; the rest are unused.
+    let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, ns as libc::c_ulong, 0, 0, 0) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(Error::Os {
+            call: "prctl",
+            errno: last_errno(),
+        })
+    }
+}
+
+fn check_timer_slack(ns: u64) -> crate::Result<u64> {
+    crate::error::in_range_u64(
+        "timer_slack_ns",
+        ns,
+        1,
+        u64::from(u32::MAX),
+        "1 to 4294967295 ns",
+    )
+}
+
+/// The calling thread's timer slack, ns.
+///
+/// # Errors
+/// [`Error::Os`] naming `prctl` if the kernel refuses.
+pub fn timer_slack_ns() -> crate::Result<u64> {
+    // SAFETY: PR_GET_TIMERSLACK takes no arguments and returns the slack.
+    let rc = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK, 0, 0, 0, 0) };
+    if rc >= 0 {
+        Ok(rc as u64)
+    } else {
+        Err(Error::Os {
+            call: "prctl",
+            errno: last_errno(),
+        })
+    }
+}
+
+/// Applies `options` to the calling thread, in the order memory lock → affinity → timer slack →
+/// priority (so the thread is already on its CPU when it becomes real-time). Stops at the first
+/// refusal.
 ///
 /// # Errors
 /// The first error of [`lock_memory`], [`set_affinity`] or [`set_fifo_priority`]; the priority
 /// is validated before anything is applied.
 pub fn apply(options: &RtOptions) -> crate::Result<()> {
+    // Everything that can be refused without asking the kernel is refused before any change.
     if let Some(p) = options.fifo_priority {
         check_fifo_priority(p)?;
+    }
+    if let Some(ns) = options.timer_slack_ns {
+        check_timer_slack(ns)?;
     }
     if let Some(bytes) = options.lock_memory {
         lock_memory(bytes)?;
     }
     if let Some(cpus) = &options.cpus {
         set_affinity(cpus)?;
+    }
+    if let Some(ns) = options.timer_slack_ns {
+        set_timer_slack_ns(ns)?;
     }
     if let Some(p) = options.fifo_priority {
         set_fifo_priority(p)?;
@@ -345,7 +404,7 @@ mod tests {
         let opts = RtOptions {
             fifo_priority: Some(0),
             lock_memory: Some(0),
-            cpus: None,
+            ..RtOptions::default()
         };
         assert!(matches!(apply(&opts), Err(Error::OutOfRange { .. })));
     }
@@ -366,6 +425,26 @@ mod tests {
                 }
                 Err(e) => panic!("unexpected error {e}"),
             }
+        })
+        .join()
+        .unwrap();
+    }
+
+    #[test]
+    fn timer_slack_is_set_and_read_back() {
+        std::thread::spawn(|| {
+            set_timer_slack_ns(1).unwrap();
+            assert_eq!(timer_slack_ns().unwrap(), 1);
+            set_timer_slack_ns(50_000).unwrap();
+            assert_eq!(timer_slack_ns().unwrap(), 50_000);
+            let e = set_timer_slack_ns(0).unwrap_err();
+            assert!(matches!(
+                e,
+                Error::OutOfRange {
+                    parameter: "timer_slack_ns",
+                    ..
+                }
+            ));
         })
         .join()
         .unwrap();
