@@ -198,6 +198,10 @@ pub const FAULT_RESET_HOLD_CYCLES: u32 = 16;
 
 /// Drives one CiA 402 drive toward a [`Goal`], one controlword per cycle. Allocation-free and
 /// branch-only: meant to run in the cycle for each drive.
+///
+/// In cyclic synchronous position mode the caller must send the drive's actual position as its
+/// target (0x607A ← 0x6064) on every cycle until the step reports [`Progress::Done`] for
+/// [`Goal::Enable`]: a drive enabled onto a stale target jumps to it.
 #[derive(Debug, Clone)]
 pub struct DriveEnabler {
     goal: Goal,

@@ -5,13 +5,87 @@
 //!
 //! - [`clock`]: the cycle clock — real time on `CLOCK_MONOTONIC`, sleeping to absolute deadlines,
 //!   with overrun detection, and a virtual lock-step clock for deterministic runs;
-//! - [`rt`]: `SCHED_FIFO` priority, CPU affinity and `mlockall` for the calling thread;
+//! - [`rt`]: `SCHED_FIFO` priority, CPU affinity, timer slack and `mlockall` for the calling
+//!   thread;
 //! - [`stats`]: cycle statistics (period, jitter histogram, percentiles, overruns, lost frames,
 //!   working-counter errors) without allocation per cycle;
 //! - [`ring`]: the telemetry ring and the command ring between the cycle and the supervisor, and
 //!   the latest-value slot for a second force source;
 //! - [`safety`]: the safety monitor as pure per-cycle logic, from the cycle's inputs to a verdict;
 //! - [`cia402`]: enabling CiA 402 drives from their statuswords (MainDevice side).
+//!
+//! ## How they fit together
+//!
+//! A sketch of one cycle on the virtual clock, without the bus (which the composition adds):
+//!
+//! ```
+//! use iaac_engine::cia402::{DriveEnabler, Goal, Progress};
+//! use iaac_engine::clock::{CycleClock, Period, VirtualClock};
+//! use iaac_engine::ring::{Command, TelemetrySample, command_ring, latest_slot, telemetry_ring};
+//! use iaac_engine::safety::{BusStatus, SafetyConfig, SafetyInputs, SafetyMonitor, Verdict};
+//! use iaac_engine::stats::{CycleStats, StatsSnapshot};
+//!
+//! let period = Period::from_hz(1000.0)?;
+//! let mut clock = VirtualClock::new(period);
+//! let mut stats = CycleStats::new(period.as_nanos());
+//! let (mut telemetry, mut drain) = telemetry_ring(4096)?;
+//! let (mut send, mut commands) = command_ring(64)?;
+//! let (mut publish_stats, mut read_stats) = latest_slot::<StatsSnapshot>();
+//! let mut monitor = SafetyMonitor::new(SafetyConfig {
+//!     max_lost_frames: 3,
+//!     max_wkc_errors: 3,
+//!     force_limit: [50.0, 50.0, 50.0, 5.0, 5.0, 5.0],
+//!     sensor_range: [500.0, 500.0, 500.0, 20.0, 20.0, 20.0],
+//!     stuck_samples: None,
+//!     joint_lower: [-2.8; 7],
+//!     joint_upper: [2.8; 7],
+//!     watchdog_ns: Some(200_000_000),
+//!     source_max_age_ns: None,
+//! })?;
+//! let mut drives: [DriveEnabler; 7] = std::array::from_fn(|_| DriveEnabler::new(2000).unwrap());
+//! drives.iter_mut().for_each(|d| d.set_goal(Goal::Enable));
+//!
+//! send.send(Command::Heartbeat { seq: 1 })?; // the supervisor side
+//! let mut last_heartbeat_ns = 0;
+//! for _ in 0..100 {
+//!     let tick = clock.wait();
+//!     stats.record(&tick);
+//!     while let Some(command) = commands.try_recv() {
+//!         if let Command::Heartbeat { .. } = command {
+//!             last_heartbeat_ns = tick.deadline_ns;
+//!         }
+//!     }
+//!     // ... exchange process data: here every drive answers "switch on disabled" ...
+//!     let statuswords = [0x0250u16; 7];
+//!     let steps = std::array::from_fn::<_, 7, _>(|j| drives[j].step(statuswords[j]));
+//!     assert_eq!(Progress::combine(&steps), Progress::Pending);
+//!     let verdict = monitor.check(&SafetyInputs {
+//!         bus: BusStatus::Ok,
+//!         statuswords,
+//!         expect_enabled: false, // still enabling
+//!         q: [0.0; 7],
+//!         wrench_raw: [0.0; 6],
+//!         wrench_fresh: true,
+//!         wrench: [0.0; 6],
+//!         sensor_status: 0,
+//!         heartbeat_age_ns: tick.deadline_ns - last_heartbeat_ns,
+//!         source_age_ns: None,
+//!     });
+//!     assert_eq!(verdict, Verdict::Ok);
+//!     telemetry.push(&TelemetrySample {
+//!         cycle: tick.cycle,
+//!         time_ns: tick.deadline_ns,
+//!         faults: monitor.flags().bits(),
+//!         ..Default::default()
+//!     });
+//!     if tick.cycle % 50 == 0 {
+//!         publish_stats.publish(tick.deadline_ns, stats.snapshot());
+//!     }
+//! }
+//! assert_eq!(drain.len(), 100);
+//! assert_eq!(read_stats.latest().value.cycles, 100);
+//! # Ok::<(), iaac_engine::Error>(())
+//! ```
 //!
 //! Nothing on a per-cycle path here allocates, locks, logs, blocks (apart from the clock's sleep to
 //! its deadline, which is the point of it) or panics.
