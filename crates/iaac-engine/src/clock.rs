@@ -387,7 +387,6 @@ mod tests {
     fn monotonic_clock_sleeps_to_absolute_deadlines_without_drift() {
         let p = Period::from_hz(1000.0).unwrap();
         let mut c = MonotonicClock::new(p).unwrap();
-        let t0 = monotonic_ns();
         let mut last_cycle = 0;
         let mut missed = 0;
         for _ in 0..50 {
@@ -400,9 +399,9 @@ mod tests {
             last_cycle = t.cycle;
             missed += t.missed;
         }
-        // Cycle n's wake is at least start + n·T, so 50+ cycles take at least 50 ms.
-        assert!(monotonic_ns() - t0 >= (50 + missed) * 1_000_000 - 1_000_000);
-        assert!(c.start_monotonic_ns() <= t0);
+        // Cycle n's wake is at least start + n·T, so the run lasted at least (50 + missed) T.
+        assert!(monotonic_ns() - c.start_monotonic_ns() >= (50 + missed) * 1_000_000);
+        assert_eq!(last_cycle, 50 + missed);
     }
 
     #[test]
