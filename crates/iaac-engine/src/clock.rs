@@ -385,23 +385,26 @@ mod tests {
 
     #[test]
     fn monotonic_clock_sleeps_to_absolute_deadlines_without_drift() {
-        let p = Period::from_hz(1000.0).unwrap();
-        let mut c = MonotonicClock::new(p).unwrap();
-        let mut last_cycle = 0;
-        let mut missed = 0;
-        for _ in 0..50 {
-            let t = c.wait();
-            // Deadlines are start + n·T exactly, never derived from the previous wake.
-            assert_eq!(t.deadline_ns, t.cycle * 1_000_000);
-            // An absolute sleep never wakes before its deadline.
-            assert!(t.wake_ns >= t.deadline_ns, "{t:?}");
-            assert_eq!(t.cycle, last_cycle + 1 + t.missed);
-            last_cycle = t.cycle;
-            missed += t.missed;
+        for (rate, n) in [(1000.0, 50u64), (8000.0, 400)] {
+            let p = Period::from_hz(rate).unwrap();
+            let t = p.as_nanos();
+            let mut c = MonotonicClock::new(p).unwrap();
+            let mut last_cycle = 0;
+            let mut missed = 0;
+            for _ in 0..n {
+                let tick = c.wait();
+                // Deadlines are start + n·T exactly, never derived from the previous wake.
+                assert_eq!(tick.deadline_ns, tick.cycle * t);
+                // An absolute sleep never wakes before its deadline.
+                assert!(tick.wake_ns >= tick.deadline_ns, "{tick:?}");
+                assert_eq!(tick.cycle, last_cycle + 1 + tick.missed);
+                last_cycle = tick.cycle;
+                missed += tick.missed;
+            }
+            // Cycle k's wake is at least start + k·T, so the run lasted at least (n + missed) T.
+            assert!(monotonic_ns() - c.start_monotonic_ns() >= (n + missed) * t);
+            assert_eq!(last_cycle, n + missed);
         }
-        // Cycle n's wake is at least start + n·T, so the run lasted at least (50 + missed) T.
-        assert!(monotonic_ns() - c.start_monotonic_ns() >= (50 + missed) * 1_000_000);
-        assert_eq!(last_cycle, 50 + missed);
     }
 
     #[test]
