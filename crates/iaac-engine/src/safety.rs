@@ -196,7 +196,7 @@ pub enum Reason {
     /// The sensor repeated the bit-identical reading for too many fresh samples.
     SensorStuck {
         /// Consecutive identical fresh readings.
-        cycles: u32,
+        samples: u32,
     },
     /// The second force source's newest sample is too old (or there is none).
     SourceStale {
@@ -372,10 +372,10 @@ impl fmt::Display for Reason {
                 Num(limit, 3),
                 u = axis_unit(axis)
             ),
-            Self::SensorStuck { cycles } => {
+            Self::SensorStuck { samples } => {
                 write!(
                     f,
-                    "force sensor stuck: identical readings for {cycles} samples"
+                    "force sensor stuck: identical readings for {samples} samples"
                 )
             }
             Self::SourceStale {
@@ -789,7 +789,7 @@ impl SafetyMonitor {
                 && self.identical_in_row >= n
             {
                 let r = Reason::SensorStuck {
-                    cycles: self.identical_in_row,
+                    samples: self.identical_in_row,
                 };
                 consider(&mut best, &mut flags, r);
             }
@@ -1143,7 +1143,7 @@ mod tests {
             assert!(m.check(&stale_repeat).is_ok());
         }
         let s = stop_of(m.check(&same));
-        assert_eq!(s.reason, Reason::SensorStuck { cycles: 10 });
+        assert_eq!(s.reason, Reason::SensorStuck { samples: 10 });
         assert_eq!(s.reaction, Reaction::RetractAndStop);
         assert_eq!(
             s.reason.to_string(),
