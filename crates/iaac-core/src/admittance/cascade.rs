@@ -165,12 +165,12 @@ impl AxisLaw for Cascade {
         } else {
             (z_try, false)
         };
-        let z = clip(z, bound);
-        let u_raw = ef + z;
+        let z_lim = clip(z, bound);
+        let u_raw = ef + z_lim;
         let u = clip(u_raw, bound);
-        self.z = z;
+        self.z = z_lim;
         self.u = u;
-        self.saturated = winds || u != u_raw;
+        self.saturated = winds || z_lim != z || u != u_raw;
         self.section.step(u)
     }
 

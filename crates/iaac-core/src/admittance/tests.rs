@@ -375,6 +375,39 @@ fn recovers_at_once_after_a_windup_episode() {
     assert!(free.u() > 900.0 && free.velocity() > 0.0);
 }
 
+/// Samples until u < 0 after `episode` samples of ef = +c and then ef = −c.
+fn samples_to_reverse(params: AxisParams, c: f64, episode: usize) -> usize {
+    let mut law = Cascade::new(params, 1e-3).unwrap();
+    for _ in 0..episode {
+        law.step(c);
+    }
+    (1..=200_000)
+        .find(|_| {
+            law.step(-c);
+            law.u() < 0.0
+        })
+        .unwrap_or(usize::MAX)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn recovery_after_windup_is_bounded_and_independent_of_its_length(
+        u_max in 1.0f64..50.0, frac in 0.1f64..2.0, ki in 2.0f64..50.0, k in 0.0f64..1000.0,
+    ) {
+        let c = frac * u_max;
+        let params = p(1.0, 300.0, k, ki).with_u_max(u_max).unwrap();
+        // Both episodes last beyond the time the integral needs to reach the bound.
+        let to_bound = ((u_max - c).max(0.0) / (ki * c) / 1e-3).ceil() as usize;
+        let short = samples_to_reverse(params, c, to_bound + 500);
+        let long = samples_to_reverse(params, c, 5 * to_bound + 5_000);
+        // The integral stores at most u_max − c, which −c unwinds at ki·c per second.
+        let bound = ((u_max - 2.0 * c).max(0.0) / (ki * c) / 1e-3).ceil() as usize + 2;
+        prop_assert!(long <= bound, "{long} samples, bound {bound}");
+        prop_assert_eq!(short, long);
+    }
+}
+
 #[test]
 fn a_lower_u_max_clamps_the_stored_integral() {
     let mut law = Cascade::new(p(1.0, 300.0, 0.0, 20.0), 1e-3).unwrap();
