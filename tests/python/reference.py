@@ -1,54 +1,65 @@
 """Extended-precision references the tests compare the Rust core against.
 
-``numpy.longdouble`` is the x87 80-bit format on x86-64 (64-bit mantissa, eps ≈ 1.1e-19), about
-2,000 times finer than float64: enough to measure a float64 realization's error down to 1e-13.
+mpmath at 40 significant digits evaluates the law itself, so rounding in the reference is ~1e-40
+— far below the 1e-10 the core is held to. (numpy.longdouble, 64-bit mantissa, is not enough: with
+k = 0 the direct form's double pole at z = 1 amplifies even its rounding to ~1e-10 within a few
+thousand samples when the damping is light.)
 """
 
 from __future__ import annotations
 
+import mpmath
 import numpy as np
 
-LD = np.longdouble
+_CTX = mpmath.MPContext()
+_CTX.dps = 40
 
 
-def coefficients_ld(m: float, b: float, k: float, ki: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. (13) in extended precision: (num, den) normalized so that den[0] = 1."""
-    m, b, k, ki, t = (LD(v) for v in (m, b, k, ki, dt))
-    b_ = np.array([2 + t * ki, 2 + 3 * t * ki, 3 * t * ki - 2, t * ki - 2], dtype=LD)
-    a_ = np.array(
-        [
-            4 * m + 2 * b * t + k * t * t,
-            -12 * m - 2 * b * t + k * t * t,
-            12 * m - 2 * b * t - k * t * t,
-            -4 * m + 2 * b * t - k * t * t,
-        ],
-        dtype=LD,
-    )
-    return b_ * (t * t / (2 * a_[0])), a_ / a_[0]
+def coefficients_mp(m: float, b: float, k: float, ki: float, dt: float) -> tuple[list, list]:
+    """Eq. (13) in 40-digit arithmetic: (num, den) normalized so that den[0] = 1."""
+    mpf = _CTX.mpf
+    m, b, k, ki, t = (mpf(v) for v in (m, b, k, ki, dt))
+    b_ = [2 + t * ki, 2 + 3 * t * ki, 3 * t * ki - 2, t * ki - 2]
+    a_ = [
+        4 * m + 2 * b * t + k * t * t,
+        -12 * m - 2 * b * t + k * t * t,
+        12 * m - 2 * b * t - k * t * t,
+        -4 * m + 2 * b * t - k * t * t,
+    ]
+    gain = t * t / (2 * a_[0])
+    return [gain * v for v in b_], [v / a_[0] for v in a_]
 
 
-def iaac_response_ld(ef: np.ndarray, m: float, b: float, k: float, ki: float, dt: float) -> np.ndarray:
-    """The response of eq. (14) to ``ef`` (one axis), evaluated in extended precision."""
-    num, den = coefficients_ld(m, b, k, ki, dt)
-    x = np.asarray(ef, dtype=LD)
-    y = np.zeros(x.shape[0], dtype=LD)
-    e1 = e2 = e3 = LD(0)
-    y1 = y2 = y3 = LD(0)
+def coefficients_ref(m: float, b: float, k: float, ki: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (13) computed in 40 digits and rounded once to float64."""
+    num, den = coefficients_mp(m, b, k, ki, dt)
+    return np.array([float(v) for v in num]), np.array([float(v) for v in den])
+
+
+def iaac_response_ref(ef: np.ndarray, m: float, b: float, k: float, ki: float, dt: float) -> list:
+    """The exact response of the law (13)/(14) to ``ef`` (one axis), in 40-digit arithmetic."""
+    num, den = coefficients_mp(m, b, k, ki, dt)
     b0, b1, b2, b3 = num
     _, a1, a2, a3 = den
-    for n in range(x.shape[0]):
-        e0 = x[n]
-        yn = b0 * e0 + b1 * e1 + b2 * e2 + b3 * e3 - a1 * y1 - a2 * y2 - a3 * y3
+    zero = _CTX.mpf(0)
+    e1 = e2 = e3 = y1 = y2 = y3 = zero
+    out = []
+    for v in np.asarray(ef, dtype=float).tolist():
+        e0 = _CTX.mpf(v)
+        y = b0 * e0 + b1 * e1 + b2 * e2 + b3 * e3 - a1 * y1 - a2 * y2 - a3 * y3
         e3, e2, e1 = e2, e1, e0
-        y3, y2, y1 = y2, y1, yn
-        y[n] = yn
-    return y
+        y3, y2, y1 = y2, y1, y
+        out.append(y)
+    return out
 
 
-def relative_error(actual: np.ndarray, reference: np.ndarray) -> float:
+def relative_error(actual: np.ndarray, reference: list) -> float:
     """max |actual − reference| / max |reference| (the figure DESIGN.md §2.8 quotes)."""
-    ref = np.asarray(reference, dtype=LD)
-    scale = np.max(np.abs(ref))
-    if scale == 0:
-        return float(np.max(np.abs(np.asarray(actual, dtype=LD))))
-    return float(np.max(np.abs(np.asarray(actual, dtype=LD) - ref)) / scale)
+    scale = max(abs(r) for r in reference)
+    worst = max(abs(_CTX.mpf(float(a)) - r) for a, r in zip(np.asarray(actual).tolist(), reference))
+    return float(worst / scale) if scale else float(worst)
+
+
+def to_float(reference: list) -> np.ndarray:
+    """The reference rounded to float64."""
+    return np.array([float(r) for r in reference])

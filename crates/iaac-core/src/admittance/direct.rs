@@ -1,6 +1,7 @@
 //! Eq. (14) verbatim: the fused third-order direct form.
 
 use super::coefficients::Coefficients;
+use super::dot2::{Split, dot2};
 use super::params::{AxisParams, PLAIN_NAMES, ParamNames, check_dt, refuse_u_max};
 use crate::AxisLaw;
 
@@ -8,6 +9,12 @@ use crate::AxisLaw;
 /// ef(n−1..n−3) and ex(n−1..n−3):
 ///
 /// ex(n) = Σ_{i=0..3} num_i ef(n−i) − Σ_{i=1..3} den_i ex(n−i), num = T²/(2 a0)·b, den = a/a0.
+///
+/// The seven products are summed with a compensated dot product ([`dot2`]): the only rounding
+/// left in a sample is that of the stored coefficients (13) and one rounding of ex(n). That makes
+/// it at least as accurate as `scipy.signal.lfilter` on the same coefficients, whose transposed
+/// form rounds several times per sample; what remains — the coefficients' own rounding — is the
+/// trap below, and no evaluation order removes it.
 ///
 /// Kept as an option for comparison with the paper. It is fragile in float64: with k = 0 its two
 /// poles at z = 1 are perturbed by coefficient rounding and the response drifts from the exact
@@ -17,10 +24,17 @@ use crate::AxisLaw;
 pub struct DirectForm {
     params: AxisParams,
     coeffs: Coefficients,
-    /// ef(n−1), ef(n−2), ef(n−3).
-    ef: [f64; 3],
-    /// ex(n−1), ex(n−2), ex(n−3).
-    ex: [f64; 3],
+    /// num_0..3 and −den_1..3, split once for [`dot2`].
+    weights: [Split; 7],
+    /// ef(n), ef(n−1), ef(n−2), ef(n−3), ex(n−1), ex(n−2), ex(n−3), split as they arrive; slot
+    /// 0 is written with the new sample at each step.
+    history: [Split; 7],
+}
+
+/// The coefficients of (14) in the order of the history: num_0..3, then −den_1..3.
+fn weights(c: &Coefficients) -> [Split; 7] {
+    let (n, d) = (c.num(), c.den());
+    [n[0], n[1], n[2], n[3], -d[1], -d[2], -d[3]].map(Split::new)
 }
 
 impl DirectForm {
@@ -34,12 +48,7 @@ impl DirectForm {
         params.validate_as(names)?;
         refuse_u_max(names[4], &params)?;
         let coeffs = Coefficients::of(&params, dt)?;
-        Ok(Self {
-            params,
-            coeffs,
-            ef: [0.0; 3],
-            ex: [0.0; 3],
-        })
+        Ok(Self { params, coeffs, weights: weights(&coeffs), history: [Split::default(); 7] })
     }
 
     /// New parameters between samples. The histories are kept, so the output continues from
@@ -56,6 +65,7 @@ impl DirectForm {
         params.validate_as(names)?;
         refuse_u_max(names[4], &params)?;
         self.coeffs = Coefficients::of(&params, self.coeffs.dt())?;
+        self.weights = weights(&self.coeffs);
         self.params = params;
         Ok(())
     }
@@ -80,19 +90,17 @@ impl AxisLaw for DirectForm {
     /// Eq. (14).
     #[inline(always)]
     fn step(&mut self, ef: f64) -> f64 {
-        let n = self.coeffs.num();
-        let d = self.coeffs.den();
-        let [e1, e2, e3] = self.ef;
-        let [x1, x2, x3] = self.ex;
-        let ex =
-            (n[0] * ef + n[1] * e1 + n[2] * e2 + n[3] * e3) - (d[1] * x1 + d[2] * x2 + d[3] * x3);
-        self.ef = [ef, e1, e2];
-        self.ex = [ex, x1, x2];
+        let h = &mut self.history;
+        h[0] = Split::new(ef);
+        let ex = dot2(&self.weights, h);
+        // Shift: ef(n−1..n−3) ← ef(n..n−2), ex(n−1..n−3) ← ex(n..n−2).
+        h.copy_within(4..6, 5);
+        h[4] = Split::new(ex);
+        h.copy_within(0..3, 1);
         ex
     }
 
     fn reset(&mut self) {
-        self.ef = [0.0; 3];
-        self.ex = [0.0; 3];
+        self.history = [Split::default(); 7];
     }
 }

@@ -14,6 +14,7 @@
 mod cascade;
 mod coefficients;
 mod direct;
+mod dot2;
 mod params;
 mod section;
 mod six;
