@@ -58,7 +58,7 @@
 //! target there within the limits, and returns the solution nearest to the current joints (the
 //! sum of squared joint travels). Otherwise it keeps the current branch and moves ψ to the
 //! nearest arm angle at which that branch satisfies every limit (a 1° scan outward in both
-//! directions, then bisection to 1e-12 rad onto the limit boundary), and only if the current
+//! directions, then regula falsi onto the limit boundary to 1e-12 rad), and only if the current
 //! branch has no feasible ψ at all does it look in the other branches. Each joint angle is
 //! placed at the representative (modulo 2π) nearest to the current value; a solution whose
 //! joints all move by less than half a turn is preferred to one that would need a joint to wrap
@@ -78,8 +78,8 @@
 use core::f64::consts::{PI, TAU};
 
 use nalgebra::{
-    Isometry3, Matrix3, Matrix6, Point3, Rotation3, SMatrix, SVector, Translation3,
-    UnitQuaternion, Vector3,
+    Isometry3, Matrix3, Matrix6, Point3, Rotation3, SMatrix, SVector, Translation3, UnitQuaternion,
+    Vector3,
 };
 
 use crate::error::{Error, finite, non_negative, positive};
@@ -115,8 +115,10 @@ const MIN_REACH: f64 = 1e-9;
 const REACH_TOL: f64 = 1e-12;
 /// Steps of the arm-angle scan over a full turn (1° each).
 const SCAN_STEPS: usize = 360;
-/// Bisection steps onto a limit boundary: 1° / 2^36 ≈ 2.5e-13 rad.
-const BISECTIONS: usize = 36;
+/// Evaluations at most when homing onto a limit boundary (bisection alone would need 36).
+const BOUNDARY_ITERS: usize = 60;
+/// Bracket width or joint margin (rad) at which the boundary search stops.
+const BOUNDARY_TOL: f64 = 1e-12;
 /// Residual (m, rad) above which the analytic solution is polished by Newton steps.
 const REFINE_TOL: f64 = 1e-12;
 /// Newton steps at most.
@@ -438,6 +440,55 @@ fn place(raw: f64, current: f64, lo: f64, hi: f64, strict: bool) -> Option<f64> 
     best
 }
 
+/// Signed distance (rad) of `raw`, placed as [`place`] would, inside `lo..=hi`; negative
+/// outside. Without `strict`, the best representative within two turns.
+#[inline]
+fn joint_margin(raw: f64, current: f64, lo: f64, hi: f64, strict: bool) -> f64 {
+    let near = raw + TAU * ((current - raw) / TAU).round();
+    let m = |v: f64| (v - lo).min(hi - v);
+    if strict {
+        m(near)
+    } else {
+        [-2.0, -1.0, 0.0, 1.0, 2.0]
+            .iter()
+            .map(|k| m(near + k * TAU))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+/// A point on the feasible side (g ≥ 0) of the boundary between `a` (g(a) = `fa` < 0) and
+/// `b` (g(b) = `fb` ≥ 0): regula falsi with the Illinois halving, falling back to bisection
+/// when the secant leaves the bracket; at most `BOUNDARY_ITERS` evaluations.
+fn boundary(g: &impl Fn(f64) -> f64, mut a: f64, mut fa: f64, mut b: f64, mut fb: f64) -> f64 {
+    let mut side = 0i8;
+    for _ in 0..BOUNDARY_ITERS {
+        if (b - a).abs() <= BOUNDARY_TOL || fb <= BOUNDARY_TOL {
+            break;
+        }
+        let mut x = (a * fb - b * fa) / (fb - fa);
+        if !(x > a.min(b) && x < a.max(b)) {
+            x = 0.5 * (a + b);
+        }
+        let fx = g(x);
+        if fx >= 0.0 {
+            b = x;
+            fb = fx;
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        } else {
+            a = x;
+            fa = fx;
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    b
+}
+
 /// Angle wrapped into (−π, π].
 #[inline]
 fn wrap(a: f64) -> f64 {
@@ -449,8 +500,7 @@ fn wrap(a: f64) -> f64 {
 /// where the Newton polish uses it).
 #[inline]
 fn rotation_vector(m: &Matrix3<f64>) -> Vector3<f64> {
-    let w = 0.5
-        * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]);
+    let w = 0.5 * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]);
     let s = w.norm();
     if s == 0.0 {
         return w;
@@ -663,7 +713,9 @@ impl SrsArm {
             if only.elbow.is_some_and(|b| b != e) {
                 continue;
             }
-            let Some(q4) = place(el.q4, current[3], lo[3], hi[3], strict) else { continue };
+            let Some(q4) = place(el.q4, current[3], lo[3], hi[3], strict) else {
+                continue;
+            };
             let r03 = el.a_s * s + el.b_s * c + el.c_s;
             let r47 = el.a_w * s + el.b_w * c + el.c_w;
             // The shoulder (joints 1–3) and wrist (5–7) choices are independent, and so are
@@ -697,8 +749,12 @@ impl SrsArm {
                 }
                 out
             };
-            let Some((sh, ds)) = side(&r03, 0, only.shoulder) else { continue };
-            let Some((wr, dw)) = side(&r47, 4, only.wrist) else { continue };
+            let Some((sh, ds)) = side(&r03, 0, only.shoulder) else {
+                continue;
+            };
+            let Some((wr, dw)) = side(&r47, 4, only.wrist) else {
+                continue;
+            };
             let d = ds + dw + (q4 - current[3]) * (q4 - current[3]);
             if best.is_none_or(|(_, bd)| d < bd) {
                 best = Some((Joints::from([sh[0], sh[1], sh[2], q4, wr[0], wr[1], wr[2]]), d));
@@ -707,9 +763,54 @@ impl SrsArm {
         best
     }
 
+    /// How far inside its limits (rad; negative outside) the tightest joint is at `psi`, on
+    /// the best branch of `only`: ≥ 0 exactly when [`Self::best_at`] finds a solution there
+    /// without clamping. Continuous in ψ wherever the solution is, which the boundary search
+    /// relies on.
+    fn margin_at(
+        &self,
+        p: &Prepared,
+        psi: f64,
+        current: &Joints,
+        strict: bool,
+        only: &Branch,
+    ) -> f64 {
+        let (lo, hi) = (&self.limits.lower, &self.limits.upper);
+        let (s, c) = psi.sin_cos();
+        let mut best = f64::NEG_INFINITY;
+        for (e, el) in p.elbows.iter().enumerate() {
+            if only.elbow.is_some_and(|b| b != e) {
+                continue;
+            }
+            let m4 = joint_margin(el.q4, current[3], lo[3], hi[3], strict);
+            let side = |r: &Matrix3<f64>, first: usize, pick: Option<usize>| {
+                let mut out = f64::NEG_INFINITY;
+                for (b, &sigma) in SIGNS.iter().enumerate() {
+                    if pick.is_some_and(|k| k != b) {
+                        continue;
+                    }
+                    let raw = zyz(r, sigma, current[first]);
+                    let m = (0..3)
+                        .map(|j| {
+                            let i = first + j;
+                            joint_margin(raw[j], current[i], lo[i], hi[i], strict)
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    out = out.max(m);
+                }
+                out
+            };
+            let ms = side(&(el.a_s * s + el.b_s * c + el.c_s), 0, only.shoulder);
+            let mw = side(&(el.a_w * s + el.b_w * c + el.c_w), 4, only.wrist);
+            best = best.max(m4.min(ms).min(mw));
+        }
+        best
+    }
+
     /// The arm angle nearest `psi_c` (within a full turn) at which a branch of `only` has a
-    /// solution, when `psi_c` itself has none. Scans in 1° steps both ways, then bisects onto
-    /// the limit boundary from the feasible side.
+    /// solution, when `psi_c` itself has none. Scans in 1° steps both ways, then finds the
+    /// limit boundary inside the bracket by regula falsi (Illinois variant) on the joint
+    /// margin, ending on the feasible side within 1e-12 rad or 1e-12 rad of margin.
     fn nearest_feasible_psi(
         &self,
         p: &Prepared,
@@ -719,23 +820,19 @@ impl SrsArm {
         only: &Branch,
     ) -> Option<f64> {
         let h = TAU / SCAN_STEPS as f64;
-        let ok = |psi: f64| self.best_at(p, psi, current, strict, only).is_some();
+        let g = |psi: f64| self.margin_at(p, psi, current, strict, only);
+        let mut previous = [g(psi_c); 2];
         for k in 1..=SCAN_STEPS / 2 {
             let mut found: Option<f64> = None;
-            for dir in SIGNS {
+            for (d, dir) in SIGNS.into_iter().enumerate() {
                 let psi = psi_c + dir * k as f64 * h;
-                if !ok(psi) {
+                let fb = g(psi);
+                let fa = previous[d];
+                previous[d] = fb;
+                if fb < 0.0 {
                     continue;
                 }
-                let (mut bad, mut good) = (psi - dir * h, psi);
-                for _ in 0..BISECTIONS {
-                    let mid = 0.5 * (bad + good);
-                    if ok(mid) {
-                        good = mid;
-                    } else {
-                        bad = mid;
-                    }
-                }
+                let good = boundary(&g, psi - dir * h, fa, psi, fb);
                 if found.is_none_or(|f| (good - psi_c).abs() < (f - psi_c).abs()) {
                     found = Some(good);
                 }
@@ -781,7 +878,8 @@ impl SrsArm {
         let br = Self::branch_of(current);
         let el = &p.elbows[br.elbow.unwrap_or(0)];
         let (s, c) = psi.sin_cos();
-        let sh = zyz(&(el.a_s * s + el.b_s * c + el.c_s), SIGNS[br.shoulder.unwrap_or(0)], current[0]);
+        let sh =
+            zyz(&(el.a_s * s + el.b_s * c + el.c_s), SIGNS[br.shoulder.unwrap_or(0)], current[0]);
         let wr = zyz(&(el.a_w * s + el.b_w * c + el.c_w), SIGNS[br.wrist.unwrap_or(0)], current[4]);
         let raw = [sh[0], sh[1], sh[2], el.q4, wr[0], wr[1], wr[2]];
         let mut worst = (3, 0.0, el.q4);
@@ -993,7 +1091,10 @@ mod tests {
         let mut h = Joints::repeat(1.0);
         h[6] = 7.0;
         let e = JointLimits::symmetric(h).unwrap_err();
-        assert_eq!(e.to_string(), "parameter `half_range[6]` = 7 is out of range; allowed: 0 < value <= 2π rad");
+        assert_eq!(
+            e.to_string(),
+            "parameter `half_range[6]` = 7 is out of range; allowed: 0 < value <= 2π rad"
+        );
         h[6] = 0.0;
         assert!(matches!(
             JointLimits::symmetric(h).unwrap_err(),
@@ -1073,7 +1174,10 @@ mod tests {
         for k in 1..100 {
             let p = psi + (1.0 - psi) * k as f64 / 100.0;
             if let Ok(qq) = arm.inverse_with_arm_angle(&target, p, &start) {
-                assert!(SrsArm::branch_of(&qq) != SrsArm::branch_of(&start), "psi {p} was feasible");
+                assert!(
+                    SrsArm::branch_of(&qq) != SrsArm::branch_of(&start),
+                    "psi {p} was feasible"
+                );
             }
         }
     }
@@ -1124,7 +1228,7 @@ mod tests {
     fn singular_poses_give_finite_exact_solutions() {
         let arm = SrsArm::default();
         let cases = [
-            Joints::zeros(),                              // stretched, wrist on the joint-1 axis
+            Joints::zeros(),                             // stretched, wrist on the joint-1 axis
             deg([30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),   // same, joint 1 turned
             deg([0.0, 0.0, 40.0, 90.0, 0.0, 0.0, 20.0]), // shoulder aligned (q2 = 0)
             deg([10.0, 45.0, 0.0, 0.0, 30.0, 0.0, 0.0]), // stretched elbow, aligned wrist
