@@ -44,6 +44,21 @@ fn kinematics(c: &mut Criterion) {
     c.bench_function("inverse (riding a joint limit)", |b| {
         b.iter(|| tight.inverse(black_box(&next), black_box(&riding)))
     });
+
+    // A target that no arm angle reaches within the limits (every joint but the elbow limited
+    // to ±30°): the worst case, scanning every branch over a full turn, tracking and then
+    // wrapping, before refusing.
+    let mut half = Joints::repeat(30f64.to_radians());
+    half[3] = 120f64.to_radians();
+    let boxed = SrsArm::new(
+        *arm.geometry(),
+        iaac_core::kinematics::JointLimits::symmetric(half).expect("valid limits"),
+    );
+    let paper = arm.forward(&q);
+    assert!(boxed.inverse(&paper, &Joints::zeros()).is_err(), "the bench target must be refused");
+    c.bench_function("inverse (refused by the limits)", |b| {
+        b.iter(|| boxed.inverse(black_box(&paper), black_box(&Joints::zeros())))
+    });
 }
 
 criterion_group!(benches, kinematics);

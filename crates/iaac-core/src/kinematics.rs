@@ -398,20 +398,23 @@ fn ry(a: f64) -> Matrix3<f64> {
     Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
 }
 
-/// z-y-z Euler angles (a, b, c) with R = Rz(a) Ry(b) Rz(c), on the branch with sign(sin b) =
-/// `sigma`. When sin b vanishes, `a` is taken as `prefer_a` and c carries the whole rotation
-/// about the common axis. `c` is read from Ry(b)ᵀ Rz(a)ᵀ R, so R is reproduced to rounding even
-/// when `a` is ill-conditioned (near the singularity).
+/// Both z-y-z Euler readings (a, b, c) of R = Rz(a) Ry(b) Rz(c): index 0 with sin b ≥ 0,
+/// index 1 with sin b ≤ 0, which is (a + π, −b, c + π) since Rz(π) Ry(−b) Rz(π) = Ry(b). When
+/// sin b vanishes, `a` is taken as `prefer_a` and c carries the whole rotation about the common
+/// axis (both readings then coincide). `c` is read from Ry(b)ᵀ Rz(a)ᵀ R, so R is reproduced to
+/// rounding even when `a` is ill-conditioned (near the singularity).
 #[inline]
-fn zyz(r: &Matrix3<f64>, sigma: f64, prefer_a: f64) -> [f64; 3] {
+fn zyz(r: &Matrix3<f64>, prefer_a: f64) -> [[f64; 3]; 2] {
     let h = r[(0, 2)].hypot(r[(1, 2)]);
-    let b = (sigma * h).atan2(r[(2, 2)]);
-    let a = if h > ZYZ_EPS { (sigma * r[(1, 2)]).atan2(sigma * r[(0, 2)]) } else { prefer_a };
+    let b = h.atan2(r[(2, 2)]);
+    let regular = h > ZYZ_EPS;
+    let a = if regular { r[(1, 2)].atan2(r[(0, 2)]) } else { prefer_a };
     let (sa, ca) = a.sin_cos();
     let (sb, cb) = b.sin_cos();
     let m00 = cb * (ca * r[(0, 0)] + sa * r[(1, 0)]) - sb * r[(2, 0)];
     let m10 = -sa * r[(0, 0)] + ca * r[(1, 0)];
-    [a, b, m10.atan2(m00)]
+    let c = m10.atan2(m00);
+    if regular { [[a, b, c], [a + PI, -b, c + PI]] } else { [[a, b, c], [a, -b, c]] }
 }
 
 /// Places `raw` (an angle modulo 2π) in `lo..=hi`: the representative nearest `current`. With
@@ -487,6 +490,13 @@ fn boundary(g: &impl Fn(f64) -> f64, mut a: f64, mut fa: f64, mut b: f64, mut fb
         }
     }
     b
+}
+
+/// The four search classes in priority order: (strict, branch set) — tracking on the current
+/// branch, tracking on any branch, wrapping allowed on the current branch, on any branch.
+#[inline]
+fn classes(own: &Branch) -> [(bool, &Branch); 4] {
+    [(true, own), (true, &Branch::ANY), (false, own), (false, &Branch::ANY)]
 }
 
 /// Angle wrapped into (−π, π].
@@ -653,6 +663,14 @@ impl SrsArm {
         for &v in target.rotation.coords.iter() {
             finite("target.rotation", v)?;
         }
+        let norm = target.rotation.coords.norm_squared();
+        if (norm - 1.0).abs() > 1e-9 {
+            return Err(Error::OutOfRange {
+                parameter: "target.rotation",
+                value: norm.sqrt(),
+                allowed: "a unit quaternion (norm 1)",
+            });
+        }
         let g = &self.geometry;
         let r_t = target.rotation.to_rotation_matrix().into_inner();
         let p_t = target.translation.vector;
@@ -722,11 +740,11 @@ impl SrsArm {
             // their contributions to the travel: pick the best of each.
             let side = |r: &Matrix3<f64>, first: usize, pick: Option<usize>| {
                 let mut out: Option<([f64; 3], f64)> = None;
-                for (b, &sigma) in SIGNS.iter().enumerate() {
+                let pair = zyz(r, current[first]);
+                for (b, raw) in pair.iter().enumerate() {
                     if pick.is_some_and(|k| k != b) {
                         continue;
                     }
-                    let raw = zyz(r, sigma, current[first]);
                     let mut v = [0.0; 3];
                     let mut d = 0.0;
                     let mut ok = true;
@@ -764,84 +782,125 @@ impl SrsArm {
     }
 
     /// How far inside its limits (rad; negative outside) the tightest joint is at `psi`, on
-    /// the best branch of `only`: ≥ 0 exactly when [`Self::best_at`] finds a solution there
-    /// without clamping. Continuous in ψ wherever the solution is, which the boundary search
-    /// relies on.
-    fn margin_at(
+    /// the best branch, for each search class in priority order (see [`classes`]): ≥ 0 exactly
+    /// when [`Self::best_at`] finds a solution of that class there without clamping. One pass
+    /// shares the z-y-z readings of all four classes. Continuous in ψ wherever the solution
+    /// is, which the boundary search relies on.
+    ///
+    /// With `all` false only class 0 (tracking on the current branch) is computed, on that
+    /// branch's elbow only; the other entries are −∞.
+    fn margins_at(
         &self,
         p: &Prepared,
         psi: f64,
         current: &Joints,
-        strict: bool,
-        only: &Branch,
-    ) -> f64 {
+        own: &Branch,
+        all: bool,
+    ) -> [f64; 4] {
         let (lo, hi) = (&self.limits.lower, &self.limits.upper);
         let (s, c) = psi.sin_cos();
-        let mut best = f64::NEG_INFINITY;
+        let mut out = [f64::NEG_INFINITY; 4];
+        // m[sigma][mode] per side; mode 0 strict, 1 relaxed.
+        let side = |r: &Matrix3<f64>, first: usize| {
+            let mut m = [[f64::INFINITY; 2]; 2];
+            for (b, raw) in zyz(r, current[first]).iter().enumerate() {
+                for (j, &x) in raw.iter().enumerate() {
+                    let i = first + j;
+                    for (mode, strict) in [true, false].into_iter().enumerate() {
+                        m[b][mode] =
+                            m[b][mode].min(joint_margin(x, current[i], lo[i], hi[i], strict));
+                    }
+                }
+            }
+            m
+        };
         for (e, el) in p.elbows.iter().enumerate() {
-            if only.elbow.is_some_and(|b| b != e) {
+            if !all && own.elbow.is_some_and(|b| b != e) {
                 continue;
             }
-            let m4 = joint_margin(el.q4, current[3], lo[3], hi[3], strict);
-            let side = |r: &Matrix3<f64>, first: usize, pick: Option<usize>| {
-                let mut out = f64::NEG_INFINITY;
-                for (b, &sigma) in SIGNS.iter().enumerate() {
-                    if pick.is_some_and(|k| k != b) {
-                        continue;
-                    }
-                    let raw = zyz(r, sigma, current[first]);
-                    let m = (0..3)
-                        .map(|j| {
-                            let i = first + j;
-                            joint_margin(raw[j], current[i], lo[i], hi[i], strict)
-                        })
-                        .fold(f64::INFINITY, f64::min);
-                    out = out.max(m);
+            let m4 = [
+                joint_margin(el.q4, current[3], lo[3], hi[3], true),
+                joint_margin(el.q4, current[3], lo[3], hi[3], false),
+            ];
+            let ms = side(&(el.a_s * s + el.b_s * c + el.c_s), 0);
+            let mw = side(&(el.a_w * s + el.b_w * c + el.c_w), 4);
+            for (class, (strict, only)) in classes(own).into_iter().enumerate() {
+                if (!all && class > 0) || only.elbow.is_some_and(|b| b != e) {
+                    continue;
                 }
-                out
-            };
-            let ms = side(&(el.a_s * s + el.b_s * c + el.c_s), 0, only.shoulder);
-            let mw = side(&(el.a_w * s + el.b_w * c + el.c_w), 4, only.wrist);
-            best = best.max(m4.min(ms).min(mw));
+                let mode = usize::from(!strict);
+                let best = |m: &[[f64; 2]; 2], pick: Option<usize>| {
+                    (0..2)
+                        .filter(|&b| pick.is_none_or(|k| k == b))
+                        .map(|b| m[b][mode])
+                        .fold(f64::NEG_INFINITY, f64::max)
+                };
+                let v = m4[mode].min(best(&ms, only.shoulder)).min(best(&mw, only.wrist));
+                out[class] = out[class].max(v);
+            }
         }
-        best
+        out
     }
 
-    /// The arm angle nearest `psi_c` (within a full turn) at which a branch of `only` has a
-    /// solution, when `psi_c` itself has none. Scans in 1° steps both ways, then finds the
-    /// limit boundary inside the bracket by regula falsi (Illinois variant) on the joint
-    /// margin, ending on the feasible side within 1e-12 rad or 1e-12 rad of margin.
-    fn nearest_feasible_psi(
+    /// The arm angle and class to solve at when `psi_c` has no tracking solution on the
+    /// current branch. First scans the current branch alone in 1° steps both ways over a full
+    /// turn; only if it is nowhere feasible, scans all four classes (see [`classes`]) and takes
+    /// the first in priority order that is feasible at `psi_c` or somewhere on the scan. For a
+    /// scan hit it finds the limit boundary inside the bracket by regula falsi (Illinois
+    /// variant) on that class's margin, ending on the feasible side within 1e-12 rad or 1e-12
+    /// rad of margin.
+    fn search(
         &self,
         p: &Prepared,
         psi_c: f64,
         current: &Joints,
-        strict: bool,
-        only: &Branch,
-    ) -> Option<f64> {
+        own: &Branch,
+    ) -> Option<(f64, usize)> {
         let h = TAU / SCAN_STEPS as f64;
-        let g = |psi: f64| self.margin_at(p, psi, current, strict, only);
-        let mut previous = [g(psi_c); 2];
-        for k in 1..=SCAN_STEPS / 2 {
-            let mut found: Option<f64> = None;
-            for (d, dir) in SIGNS.into_iter().enumerate() {
-                let psi = psi_c + dir * k as f64 * h;
-                let fb = g(psi);
-                let fa = previous[d];
-                previous[d] = fb;
-                if fb < 0.0 {
-                    continue;
+        // first[class]: the scan step at which the class first turned feasible.
+        let scan = |all: bool| {
+            let mut first: [Option<usize>; 4] = [None; 4];
+            for k in 1..=SCAN_STEPS / 2 {
+                for dir in SIGNS {
+                    let m = self.margins_at(p, psi_c + dir * k as f64 * h, current, own, all);
+                    for c in 0..4 {
+                        if first[c].is_none() && m[c] >= 0.0 {
+                            first[c] = Some(k);
+                        }
+                    }
                 }
-                let good = boundary(&g, psi - dir * h, fa, psi, fb);
-                if found.is_none_or(|f| (good - psi_c).abs() < (f - psi_c).abs()) {
-                    found = Some(good);
+                if first[0].is_some() {
+                    break;
                 }
             }
-            if found.is_some() {
-                return found;
+            first
+        };
+        let mut first = scan(false);
+        let mut at_c = [f64::NEG_INFINITY; 4];
+        if first[0].is_none() {
+            at_c = self.margins_at(p, psi_c, current, own, true);
+            first = scan(true);
+        }
+        let class = (0..4).find(|&c| at_c[c] >= 0.0 || first[c].is_some())?;
+        if at_c[class] >= 0.0 {
+            return Some((psi_c, class));
+        }
+        let k = first[class]? as f64;
+        let all = class > 0;
+        let g = |psi: f64| self.margins_at(p, psi, current, own, all)[class];
+        let mut found: Option<f64> = None;
+        for dir in SIGNS {
+            let (a, b) = (psi_c + dir * (k - 1.0) * h, psi_c + dir * k * h);
+            let (fa, fb) = (g(a), g(b));
+            if fb < 0.0 || fa >= 0.0 {
+                continue;
+            }
+            let good = boundary(&g, a, fa, b, fb);
+            if found.is_none_or(|f| (good - psi_c).abs() < (f - psi_c).abs()) {
+                found = Some(good);
             }
         }
-        None
+        found.map(|psi| (psi, class))
     }
 
     /// The branch `q` sits on (sign of sin q4, sin q2, sin q6; both where it vanishes).
@@ -878,9 +937,8 @@ impl SrsArm {
         let br = Self::branch_of(current);
         let el = &p.elbows[br.elbow.unwrap_or(0)];
         let (s, c) = psi.sin_cos();
-        let sh =
-            zyz(&(el.a_s * s + el.b_s * c + el.c_s), SIGNS[br.shoulder.unwrap_or(0)], current[0]);
-        let wr = zyz(&(el.a_w * s + el.b_w * c + el.c_w), SIGNS[br.wrist.unwrap_or(0)], current[4]);
+        let sh = zyz(&(el.a_s * s + el.b_s * c + el.c_s), current[0])[br.shoulder.unwrap_or(0)];
+        let wr = zyz(&(el.a_w * s + el.b_w * c + el.c_w), current[4])[br.wrist.unwrap_or(0)];
         let raw = [sh[0], sh[1], sh[2], el.q4, wr[0], wr[1], wr[2]];
         let mut worst = (3, 0.0, el.q4);
         for (i, &r) in raw.iter().enumerate() {
@@ -946,24 +1004,20 @@ impl SrsArm {
         // the current branch first, at the requested ψ, then (when searching) at the nearest
         // feasible ψ; then the same over every branch.
         let own = Self::branch_of(current);
-        for strict in [true, false] {
-            let mut found = None;
-            for only in [&own, &Branch::ANY] {
-                found = self.best_at(p, psi, current, strict, only).or_else(|| {
-                    if !search {
-                        return None;
-                    }
-                    let psi = self.nearest_feasible_psi(p, psi, current, strict, only)?;
-                    self.best_at(p, psi, current, strict, only)
-                });
-                if found.is_some() {
-                    break;
-                }
-            }
-            if let Some((mut q, _)) = found {
-                self.refine(p, &mut q);
-                return Ok(q);
-            }
+        let found = if search {
+            self.best_at(p, psi, current, true, &own).or_else(|| {
+                let (psi, class) = self.search(p, psi, current, &own)?;
+                let (strict, only) = classes(&own)[class];
+                self.best_at(p, psi, current, strict, only)
+            })
+        } else {
+            classes(&own)
+                .into_iter()
+                .find_map(|(strict, only)| self.best_at(p, psi, current, strict, only))
+        };
+        if let Some((mut q, _)) = found {
+            self.refine(p, &mut q);
+            return Ok(q);
         }
         Err(self.diagnose(p, wrap(psi), current))
     }
@@ -1121,6 +1175,39 @@ mod tests {
     }
 
     #[test]
+    fn pressing_and_following_a_curved_surface_at_1khz_is_smooth() {
+        // The paper's tasks: from the section-5 pose, press 20 mm down along z, then follow a
+        // surface rising and falling ±10 mm while moving 100 mm along −x (section 4), in 1 ms
+        // steps of at most 0.1 mm. The arm stays on one branch at one arm angle and no joint
+        // moves by more than 2 mrad per step.
+        let arm = arm_with_tool();
+        let q0 = paper_pose();
+        let start = arm.forward(&q0);
+        let psi0 = arm.arm_angle(&q0);
+        let mut q = q0;
+        let mut worst: f64 = 0.0;
+        for k in 1..=3000 {
+            let t = k as f64 * 1e-3;
+            let (x, z) = if t <= 1.0 {
+                (0.0, -0.02 * t)
+            } else {
+                let s = (t - 1.0) / 2.0;
+                (-0.1 * s, -0.02 + 0.01 * (TAU * s * 2.0).sin())
+            };
+            let target = Isometry3::translation(x, 0.0, z) * start;
+            let next = arm.inverse(&target, &q).unwrap();
+            let (dp, dr) = pose_err(&arm.forward(&next), &target);
+            assert!(dp < 1e-12 && dr < 1e-12, "step {k}: {dp} {dr}");
+            assert!((arm.arm_angle(&next) - psi0).abs() < 1e-9);
+            assert_eq!(SrsArm::branch_of(&next), SrsArm::branch_of(&q0));
+            worst = worst.max((next - q).amax());
+            q = next;
+        }
+        println!("worst step {worst}");
+        assert!(worst < 2e-3, "largest joint step {worst} rad");
+    }
+
+    #[test]
     fn inverse_keeps_the_current_arm_angle() {
         let arm = arm_with_tool();
         let q0 = deg([20.0, 50.0, -30.0, 70.0, 40.0, -60.0, 10.0]);
@@ -1207,6 +1294,14 @@ mod tests {
         assert!(e.to_string().starts_with("no arm angle keeps every joint within its limits"));
         let e = tight.inverse_with_arm_angle(&target, 0.0, &Joints::zeros()).unwrap_err();
         assert!(matches!(e, Error::JointLimits { .. }));
+        let skewed = Isometry3::from_parts(
+            Translation3::new(0.5, 0.0, 0.2),
+            UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.0, 0.0, 1.5, 0.0)),
+        );
+        assert!(matches!(
+            arm.inverse(&skewed, &paper_pose()),
+            Err(Error::OutOfRange { parameter: "target.rotation", .. })
+        ));
         let nan = Isometry3::translation(f64::NAN, 0.0, 0.5);
         assert!(matches!(
             arm.inverse(&nan, &paper_pose()),
