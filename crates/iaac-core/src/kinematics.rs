@@ -54,17 +54,31 @@
 //!
 //! # Choosing a solution
 //!
-//! [`SrsArm::inverse`] keeps the arm angle of the current joints when some branch reaches the
-//! target there within the limits, and returns the solution nearest to the current joints (the
-//! sum of squared joint travels). Otherwise it keeps the current branch and moves ψ to the
-//! nearest arm angle at which that branch satisfies every limit (a 1° scan outward in both
-//! directions, then regula falsi onto the limit boundary to 1e-12 rad), and only if the current
-//! branch has no feasible ψ at all does it look in the other branches. Each joint angle is
-//! placed at the representative (modulo 2π) nearest to the current value; a solution whose
-//! joints all move by less than half a turn is preferred to one that would need a joint to wrap
-//! round (which the limits normally forbid anyway), so a small pose change gives a small joint
-//! change. The analytic answer is polished by up to two damped Newton steps on the Jacobian when
-//! its residual exceeds 1e-12 (m or rad), and clamped into the limits.
+//! [`SrsArm::inverse`] resolves the redundancy from the current joints, in this order:
+//!
+//! 1. the current branch at the current arm angle (the everyday case: one analytic solve);
+//! 2. the current branch at the nearest arm angle where it satisfies every limit: a 1° scan
+//!    outward in both directions over a full turn, then regula falsi onto the limit boundary
+//!    (to 1e-12 rad), so an arm pushed against a limit slides along it by self-motion;
+//! 3. any branch at the current arm angle, then any branch at the nearest feasible arm angle;
+//!    among branches, the solution nearest the current joints (sum of squared travels).
+//!
+//! Each joint angle is placed at the representative (modulo 2π) nearest its current value, so
+//! a joint whose range exceeds a turn follows its current value across ±π. Steps 1–3 first
+//! require every joint to move by less than half a turn (no wrapping round); only if that fails
+//! everywhere are the other representatives within the limits allowed. Holding ψ makes the
+//! solution a function of the pose along a path (repeatable, no drift), and a small pose change
+//! gives a small joint change except where the path runs into a dead end of the current branch
+//! (no ψ left that satisfies the limits) or passes a singularity.
+//!
+//! The analytic answer is exact to rounding (measured worst 6e-16 m, 1.2e-15 rad over 10⁵
+//! random poses); it is polished by up to two damped Newton steps on the Jacobian if its
+//! residual ever exceeds 1e-12 (m or rad), and clamped into the limits.
+//!
+//! Cost (no allocation on any path): one analytic solve takes about ten z-y-z readings and
+//! trigonometric calls, ~1 µs; sliding along a limit ~10 evaluations more; refusing a target
+//! that no ψ reaches scans every branch over a full turn, ~0.2–0.5 ms (see
+//! `benches/kinematics.rs`).
 //!
 //! Singular cases never produce NaN: a stretched elbow (q4 = 0) gives sin q4 = 0 and both elbow
 //! branches coincide; a shoulder or wrist with its two z axes aligned (sin q2 = 0 or
@@ -959,16 +973,17 @@ impl SrsArm {
         Ok(())
     }
 
-    /// Inverse kinematics of a full TCP pose, resolving the redundancy from the current joints:
-    /// keeps their arm angle when feasible (otherwise the nearest feasible arm angle on their
-    /// branch, otherwise on any branch) and returns the solution nearest to them within the
-    /// limits. FK of the result reproduces `target` to rounding (≤ 1e-12 m / rad after the
-    /// Newton polish). See the module docs for the rules.
+    /// Inverse kinematics of a full TCP pose, resolving the redundancy from the current joints
+    /// (which may lie outside the limits; the result never does): keeps their arm angle and
+    /// branch when feasible, otherwise the nearest feasible arm angle on their branch,
+    /// otherwise the nearest solution on any branch. FK of the result reproduces `target` to
+    /// rounding (≤ 1e-12 m / rad after the Newton polish). See the module docs for the rules.
     ///
     /// # Errors
-    /// [`Error::NotFinite`] for a non-finite target or current joint, [`Error::Unreachable`]
-    /// when the wrist centre of `target` is out of reach, [`Error::JointLimits`] when no arm
-    /// angle in any branch satisfies the joint limits.
+    /// [`Error::NotFinite`] for a non-finite target or current joint, [`Error::OutOfRange`] for
+    /// a target rotation that is not a unit quaternion, [`Error::Unreachable`] when the wrist
+    /// centre of `target` is out of reach, [`Error::JointLimits`] when no arm angle in any
+    /// branch satisfies the joint limits.
     pub fn inverse(&self, target: &Isometry3<f64>, current: &Joints) -> Result<Joints> {
         Self::check_current(current)?;
         let p = self.prepare(target)?;
