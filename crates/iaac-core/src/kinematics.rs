@@ -513,6 +513,26 @@ fn classes(own: &Branch) -> [(bool, &Branch); 4] {
     [(true, own), (true, &Branch::ANY), (false, own), (false, &Branch::ANY)]
 }
 
+/// Whether a pitch joint (2 or 6), read on branch `sigma` as ±acos x with x(ψ) = a sin ψ +
+/// b cos ψ + c (the (2, 2) entry of R03 or R47), can meet `lo..=hi` at some arm angle. The
+/// range of x over ψ is c ± hypot(a, b), so this is exact and cheap. A certificate only when
+/// the limits lie within −π…π (otherwise other representatives could fit): then `true`.
+/// Deliberately generous at the edges, so it never refuses a feasible target.
+#[inline]
+fn pitch_possible(a: f64, b: f64, c: f64, lo: f64, hi: f64, sigma: f64) -> bool {
+    const SLACK: f64 = 1e-9;
+    if lo < -PI || hi > PI {
+        return true;
+    }
+    let r = a.hypot(b);
+    let (x_lo, x_hi) = ((c - r).clamp(-1.0, 1.0), (c + r).clamp(-1.0, 1.0));
+    // |q| available over ψ, and |q| the limits allow on this branch.
+    let (have_lo, have_hi) = (x_hi.acos(), x_lo.acos());
+    let (need_lo, need_hi) =
+        if sigma > 0.0 { (lo.max(0.0), hi.min(PI)) } else { ((-hi).max(0.0), (-lo).min(PI)) };
+    need_lo <= need_hi + SLACK && have_lo <= need_hi + SLACK && have_hi >= need_lo - SLACK
+}
+
 /// Angle wrapped into (−π, π].
 #[inline]
 fn wrap(a: f64) -> f64 {
@@ -863,6 +883,9 @@ impl SrsArm {
     /// scan hit it finds the limit boundary inside the bracket by regula falsi (Illinois
     /// variant) on that class's margin, ending on the feasible side within 1e-12 rad or 1e-12
     /// rad of margin.
+    ///
+    /// Branches that [`Self::possible`] rules out are not scanned: a target no branch can
+    /// reach returns at once.
     fn search(
         &self,
         p: &Prepared,
@@ -870,6 +893,18 @@ impl SrsArm {
         current: &Joints,
         own: &Branch,
     ) -> Option<(f64, usize)> {
+        let possible = self.possible(p);
+        let any = |b: &Branch| {
+            (0..2).any(|e| {
+                b.elbow.is_none_or(|x| x == e)
+                    && (0..2).any(|k| b.shoulder.is_none_or(|x| x == k) && possible[e][0][k])
+                    && (0..2).any(|k| b.wrist.is_none_or(|x| x == k) && possible[e][1][k])
+            })
+        };
+        if !any(&Branch::ANY) {
+            return None;
+        }
+        let own_possible = any(own);
         let h = TAU / SCAN_STEPS as f64;
         // first[class]: the scan step at which the class first turned feasible.
         let scan = |all: bool| {
@@ -889,7 +924,7 @@ impl SrsArm {
             }
             first
         };
-        let mut first = scan(false);
+        let mut first = if own_possible { scan(false) } else { [None; 4] };
         let mut at_c = [f64::NEG_INFINITY; 4];
         if first[0].is_none() {
             at_c = self.margins_at(p, psi_c, current, own, true);
@@ -915,6 +950,26 @@ impl SrsArm {
             }
         }
         found.map(|psi| (psi, class))
+    }
+
+    /// `possible[elbow][side][sign]`: whether the elbow can be placed within its limits and the
+    /// pitch joint of that side (0: joint 2, 1: joint 6) on that branch sign can meet its limits
+    /// at some arm angle ([`pitch_possible`]).
+    fn possible(&self, p: &Prepared) -> [[[bool; 2]; 2]; 2] {
+        let (lo, hi) = (&self.limits.lower, &self.limits.upper);
+        let mut out = [[[false; 2]; 2]; 2];
+        for (e, el) in p.elbows.iter().enumerate() {
+            if joint_margin(el.q4, el.q4, lo[3], hi[3], false) < -LIMIT_TOL {
+                continue;
+            }
+            for (k, &sigma) in SIGNS.iter().enumerate() {
+                let (a, b, c) = (el.a_s[(2, 2)], el.b_s[(2, 2)], el.c_s[(2, 2)]);
+                out[e][0][k] = pitch_possible(a, b, c, lo[1], hi[1], sigma);
+                let (a, b, c) = (el.a_w[(2, 2)], el.b_w[(2, 2)], el.c_w[(2, 2)]);
+                out[e][1][k] = pitch_possible(a, b, c, lo[5], hi[5], sigma);
+            }
+        }
+        out
     }
 
     /// The branch `q` sits on (sign of sin q4, sin q2, sin q6; both where it vanishes).
@@ -1522,6 +1577,40 @@ mod tests {
                     }
                 }
                 q = next;
+            }
+        }
+
+        #[test]
+        fn the_pitch_certificate_never_rules_out_a_feasible_branch(
+            p in prop::array::uniform3(-0.7f64..0.7),
+            r in prop::array::uniform3(-3.2f64..3.2),
+            half in prop::array::uniform2(0.2f64..2.5),
+        ) {
+            let mut h = Joints::from_fn(|i, _| JointLimits::PAPER_HALF_RANGE_DEG[i].to_radians());
+            h[1] = half[0];
+            h[5] = half[1];
+            let arm = SrsArm::new(SrsGeometry::default(), JointLimits::symmetric(h).unwrap());
+            let target = Isometry3::new(Vector3::from(p) + Vector3::new(0.0, 0.0, 0.2), Vector3::from(r));
+            let Ok(prep) = arm.prepare(&target) else { return Ok(()) };
+            let possible = arm.possible(&prep);
+            for (e, el) in prep.elbows.iter().enumerate() {
+                if el.q4.abs() > h[3] {
+                    prop_assert!(!possible[e][0][0] && !possible[e][1][0]);
+                    continue;
+                }
+                for k in 0..3600 {
+                    let (s, c) = (TAU * k as f64 / 3600.0).sin_cos();
+                    let sh = zyz(&(el.a_s * s + el.b_s * c + el.c_s), 0.0);
+                    let wr = zyz(&(el.a_w * s + el.b_w * c + el.c_w), 0.0);
+                    for b in 0..2 {
+                        if sh[b][1].abs() <= h[1] {
+                            prop_assert!(possible[e][0][b], "shoulder e{} b{} feasible at k{}", e, b, k);
+                        }
+                        if wr[b][1].abs() <= h[5] {
+                            prop_assert!(possible[e][1][b], "wrist e{} b{} feasible at k{}", e, b, k);
+                        }
+                    }
+                }
             }
         }
 
