@@ -75,10 +75,13 @@
 //! random poses); it is polished by up to two damped Newton steps on the Jacobian if its
 //! residual ever exceeds 1e-12 (m or rad), and clamped into the limits.
 //!
-//! Cost (no allocation on any path): one analytic solve takes about ten z-y-z readings and
-//! trigonometric calls, ~1 µs; sliding along a limit ~10 evaluations more; refusing a target
-//! that no ψ reaches scans every branch over a full turn, ~0.2–0.5 ms (see
-//! `benches/kinematics.rs`).
+//! Cost (no allocation on any path; see `benches/kinematics.rs`): one analytic solve, ~1 µs;
+//! sliding along a limit, ~10 evaluations of one branch more (a few µs). Off the tracking path
+//! it grows: a current pose far from the target (its ψ infeasible) scans until the nearest
+//! feasible ψ, tens of µs; a target that no ψ reaches is refused in microseconds when an
+//! analytic bound on the pitch joints 2 and 6 (their cosines are sinusoids in ψ) rules out
+//! every branch, and otherwise after a full-turn scan of every branch, ~0.2–0.5 ms. An engine
+//! should treat a refusal as a fault rather than retry it every cycle.
 //!
 //! Singular cases never produce NaN: a stretched elbow (q4 = 0) gives sin q4 = 0 and both elbow
 //! branches coincide; a shoulder or wrist with its two z axes aligned (sin q2 = 0 or
