@@ -56,8 +56,26 @@ fn kinematics(c: &mut Criterion) {
     );
     let paper = arm.forward(&q);
     assert!(boxed.inverse(&paper, &Joints::zeros()).is_err(), "the bench target must be refused");
-    c.bench_function("inverse (refused by the limits)", |b| {
+    c.bench_function("inverse (refused by the pitch bound)", |b| {
         b.iter(|| boxed.inverse(black_box(&paper), black_box(&Joints::zeros())))
+    });
+
+    // A target the pitch bound cannot rule out (joint 1 limited to ±5°, the target turned 90°
+    // about the base axis): refused only after scanning every branch over a full turn.
+    let mut half = Joints::from_fn(|i, _| {
+        iaac_core::kinematics::JointLimits::PAPER_HALF_RANGE_DEG[i].to_radians()
+    });
+    half[0] = 5f64.to_radians();
+    let pinned = SrsArm::new(
+        *arm.geometry(),
+        iaac_core::kinematics::JointLimits::symmetric(half).expect("valid limits"),
+    );
+    let mut turned = q;
+    turned[0] = 90f64.to_radians();
+    let side = arm.forward(&turned);
+    assert!(pinned.inverse(&side, &q).is_err(), "the bench target must be refused");
+    c.bench_function("inverse (refused after a full scan)", |b| {
+        b.iter(|| pinned.inverse(black_box(&side), black_box(&q)))
     });
 }
 
