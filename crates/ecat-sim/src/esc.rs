@@ -306,7 +306,7 @@ impl Esc {
         let Some(n) = self.tx_mailbox_sm() else { return };
         let Some(reply) = ctx.app.next_mailbox_reply() else { return };
         let s = self.sms[n];
-        let len = reply.len().min(usize::from(s.len));
+        let len = reply.len().min(s.area_len());
         let start = usize::from(s.start);
         self.mem[start..start + len].copy_from_slice(&reply[..len]);
         self.mem[start + len..s.end()].fill(0);
@@ -396,7 +396,7 @@ impl Esc {
                 (Mode::Mailbox, Direction::Write) => {
                     let start = usize::from(s.start);
                     let declared = usize::from(u16_at(&self.mem[..], start)) + 6;
-                    let mlen = declared.min(usize::from(s.len));
+                    let mlen = declared.min(s.area_len());
                     ctx.app.mailbox_write(&self.mem[start..start + mlen], ctx.world);
                     // The application consumed the message at once: SM0 is free again.
                     self.set_sm_status(n, false);
@@ -474,7 +474,7 @@ impl Esc {
         let s = self.sms[n];
         if !self.tx.last.is_empty() && s.enabled() {
             let start = usize::from(s.start);
-            let l = self.tx.last.len().min(usize::from(s.len));
+            let l = self.tx.last.len().min(s.area_len());
             self.mem[start..start + l].copy_from_slice(&self.tx.last[..l]);
             // An application reply already in SM1 stays queued in the application (it was
             // not taken) and is loaded again after the repeated message has been read.
@@ -508,8 +508,8 @@ impl Esc {
             }
             (AlState::PreOp, AlState::SafeOp) => {
                 let (outs, ins) = ctx.app.process_data_len();
-                sm::check_process_data(&self.sms, Direction::Write, outs).map_err(|()| al::code::INVALID_OUTPUT_CONFIG)?;
-                sm::check_process_data(&self.sms, Direction::Read, ins).map_err(|()| al::code::INVALID_INPUT_CONFIG)?;
+                sm::check_process_data(&self.sms, Direction::Write, outs).map_err(|_| al::code::INVALID_OUTPUT_CONFIG)?;
+                sm::check_process_data(&self.sms, Direction::Read, ins).map_err(|_| al::code::INVALID_INPUT_CONFIG)?;
                 Ok(())
             }
             _ => Ok(()),

@@ -114,11 +114,11 @@ impl FaultInjector {
     /// header) according to the plan.
     pub fn after(&mut self, now: u64, payload: &mut [u8]) {
         let forced = self.plan.events.iter().any(|e| e.kind == FaultKind::WkcError && e.active(now));
-        if forced || chance(&mut self.rng, self.plan.wkc_error_rate) {
-            if let Some(at) = first_wkc_offset(payload) {
-                let w = u16::from_le_bytes([payload[at], payload[at + 1]]).wrapping_add(1);
-                payload[at..at + 2].copy_from_slice(&w.to_le_bytes());
-            }
+        if (forced || chance(&mut self.rng, self.plan.wkc_error_rate))
+            && let Some(at) = first_wkc_offset(payload)
+        {
+            let w = u16::from_le_bytes([payload[at], payload[at + 1]]).wrapping_add(1);
+            payload[at..at + 2].copy_from_slice(&w.to_le_bytes());
         }
         if chance(&mut self.rng, self.plan.corrupt_rate) && payload.len() > 12 {
             // Flip one bit of the first datagram's data or working counter.

@@ -18,4 +18,5 @@ pub mod link;
 pub mod pcap;
 pub mod sm;
 pub mod subdevice;
+pub mod testdev;
 pub mod world;

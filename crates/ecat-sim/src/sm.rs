@@ -98,9 +98,14 @@ impl SmConfig {
         self.control & CONTROL_WATCHDOG != 0
     }
 
-    /// First address past the area.
+    /// First address past the area (clamped to the 64 KiB address space).
     pub fn end(&self) -> usize {
-        usize::from(self.start) + usize::from(self.len)
+        (usize::from(self.start) + usize::from(self.len)).min(0x1_0000)
+    }
+
+    /// Length of the area inside the address space.
+    pub fn area_len(&self) -> usize {
+        self.end() - usize::from(self.start)
     }
 
     /// Whether `[addr, addr+len)` overlaps this SyncManager's area.
@@ -115,8 +120,11 @@ impl SmConfig {
 
     /// Whether `[addr, addr+len)` contains the area's last byte (the buffer-complete trigger).
     pub fn touches_last(&self, addr: usize, len: usize) -> bool {
+        if !self.enabled() {
+            return false;
+        }
         let last = self.end() - 1;
-        self.enabled() && addr <= last && last < addr + len
+        addr <= last && last < addr + len
     }
 }
 
@@ -137,14 +145,18 @@ pub fn check_mailbox(sm0: &SmConfig, sm1: &SmConfig) -> bool {
     ok0 && ok1 && sm0.len >= 8 && sm1.len >= 8 && !sm0.overlaps(usize::from(sm1.start), usize::from(sm1.len))
 }
 
+/// The process-data SyncManagers do not match what the application maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PdMismatch;
+
 /// Check that exactly one enabled buffered SyncManager of `direction` has `len` bytes (or none
 /// is needed when `len` is 0). Returns the index of that SyncManager.
-pub fn check_process_data(sms: &[SmConfig; SM_COUNT], direction: Direction, len: usize) -> Result<Option<usize>, ()> {
+pub fn check_process_data(sms: &[SmConfig; SM_COUNT], direction: Direction, len: usize) -> Result<Option<usize>, PdMismatch> {
     let mut found = None;
     for (i, sm) in sms.iter().enumerate() {
         if sm.enabled() && sm.mode() == Mode::Buffered && sm.direction() == direction {
             if found.is_some() {
-                return Err(());
+                return Err(PdMismatch);
             }
             found = Some(i);
         }
@@ -152,7 +164,7 @@ pub fn check_process_data(sms: &[SmConfig; SM_COUNT], direction: Direction, len:
     match (found, len) {
         (None, 0) => Ok(None),
         (Some(i), l) if usize::from(sms[i].len) == l => Ok(Some(i)),
-        _ => Err(()),
+        _ => Err(PdMismatch),
     }
 }
 
