@@ -1,0 +1,123 @@
+//! ethercrab 0.7.1 as the MainDevice against the emulated line, over the in-process link:
+//! discovery (names and identities from the SII), DC static sync, PRE-OP → SAFE-OP → OP, and
+//! cyclic process data with the expected working counter and the devices' echo of the outputs.
+
+use std::future::Future;
+use std::pin::pin;
+use std::sync::OnceLock;
+use std::task::{Context, Poll, Waker};
+use std::time::{Duration, Instant};
+
+use ecat_sim::bus::{Bus, Outcome};
+use ecat_sim::clock::RealClock;
+use ecat_sim::esc::EscConfig;
+use ecat_sim::subdevice::SubDevice;
+use ecat_sim::testdev::{IoDevice, IoSpec, build_sii};
+use ecat_sim::world::World;
+use ethercrab::{MainDevice, MainDeviceConfig, PduRx, PduStorage, PduTx, Timeouts};
+
+const MAX_SUBDEVICES: usize = 8;
+const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
+const MAX_FRAMES: usize = 16;
+const PDI_LEN: usize = 64;
+
+static PDU_STORAGE: PduStorage<MAX_FRAMES, MAX_PDU_DATA> = PduStorage::new();
+
+fn now_ns() -> u64 {
+    static START: OnceLock<Instant> = OnceLock::new();
+    START.get_or_init(Instant::now).elapsed().as_nanos() as u64
+}
+
+/// Poll `fut` to completion, serving every frame ethercrab puts out through `bus` in between
+/// (the reply goes to `rx` after `send_blocking` has returned, as the PDU loop requires).
+fn run<F: Future>(fut: F, bus: &mut Bus, tx: &mut PduTx<'_>, rx: &mut PduRx<'_>, frames: &mut u64) -> F::Output {
+    let mut fut = pin!(fut);
+    let mut cx = Context::from_waker(Waker::noop());
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut buf = Vec::with_capacity(1600);
+    loop {
+        if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
+            return v;
+        }
+        while let Some(frame) = tx.next_sendable_frame() {
+            buf.clear();
+            frame
+                .send_blocking(|bytes| {
+                    buf.extend_from_slice(bytes);
+                    Ok(bytes.len())
+                })
+                .expect("send");
+            *frames += 1;
+            if bus.process(&mut buf) == Outcome::Reply {
+                rx.receive_frame(&buf).expect("receive");
+            }
+        }
+        assert!(Instant::now() < deadline, "ethercrab did not finish within 60 s");
+    }
+}
+
+fn specs() -> Vec<(IoSpec, bool)> {
+    vec![
+        (IoSpec { serial: 1, ..IoSpec::new("IO 2/2 DC", 2, 2) }, true),
+        (IoSpec { serial: 2, product_code: 0x1002, ..IoSpec::new("IO 2/2", 2, 2) }, false),
+        (IoSpec { serial: 3, product_code: 0x1003, ..IoSpec::new("IN 4", 0, 4) }, false),
+        (IoSpec { serial: 4, product_code: 0x1004, ..IoSpec::new("OUT 1", 1, 0) }, false),
+    ]
+}
+
+#[test]
+fn ethercrab_reaches_op_and_exchanges_process_data() {
+    let devices: Vec<SubDevice> = specs()
+        .iter()
+        .enumerate()
+        .map(|(i, (s, dc))| {
+            let cfg = EscConfig { dc: *dc, dc_local_base_ns: 123_456_789 * i as u64, ..EscConfig::new(build_sii(s)) };
+            SubDevice::new(cfg, Box::new(IoDevice::new(s)))
+        })
+        .collect();
+    let mut bus = Bus::new(devices, World::default(), Box::new(RealClock::new()));
+
+    let (mut tx, mut rx, pdu_loop) = PDU_STORAGE.try_split().expect("split once");
+    // Default configuration: 10,000 DC static-sync FRMWs because device 0 advertises DC.
+    let maindevice = MainDevice::new(pdu_loop, Timeouts::default(), MainDeviceConfig::default());
+    let mut frames = 0u64;
+
+    let group = run(maindevice.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now_ns), &mut bus, &mut tx, &mut rx, &mut frames)
+        .expect("init");
+    assert_eq!(group.len(), 4);
+    let want = specs();
+    for (sd, (spec, _)) in group.iter(&maindevice).zip(want.iter()) {
+        assert_eq!(sd.name(), spec.name);
+        let id = sd.identity();
+        assert_eq!((id.vendor_id, id.product_id, id.revision, id.serial), (spec.vendor_id, spec.product_code, spec.revision, spec.serial));
+    }
+    assert!(frames > 10_000, "DC static sync ran its FRMWs ({frames} frames)");
+
+    let group = run(group.into_op(&maindevice), &mut bus, &mut tx, &mut rx, &mut frames).expect("into OP");
+    for d in bus.devices() {
+        assert_eq!(d.al_state(), ecat_sim::device::AlState::Op);
+    }
+    // WKC per LRW: 3 for each device with inputs and outputs, 1 for inputs only, 2 for outputs only.
+    let expected_wkc = 3 + 3 + 1 + 2;
+    for cycle in 0..500u32 {
+        for (k, sd) in group.iter(&maindevice).enumerate() {
+            let mut o = sd.outputs_raw_mut();
+            for (j, b) in o.iter_mut().enumerate() {
+                *b = (cycle as u8).wrapping_add((10 * k + j) as u8);
+            }
+        }
+        let r = run(group.tx_rx(&maindevice), &mut bus, &mut tx, &mut rx, &mut frames).expect("tx_rx");
+        assert_eq!(r.working_counter, expected_wkc, "cycle {cycle}");
+        // The IO devices' inputs are their outputs plus one, within the same LRW.
+        for (k, sd) in group.iter(&maindevice).enumerate().take(2) {
+            let i = sd.inputs_raw();
+            for j in 0..2 {
+                assert_eq!(i[j], (cycle as u8).wrapping_add((10 * k + j) as u8).wrapping_add(1));
+            }
+        }
+    }
+    // The inputs-only device counts its reads.
+    let sd = group.iter(&maindevice).nth(2).unwrap();
+    let count = u32::from_le_bytes(sd.inputs_raw()[..4].try_into().unwrap());
+    assert!(count >= 500, "input reads counted: {count}");
+}
