@@ -7,6 +7,7 @@
 pub mod al;
 pub mod bus;
 pub mod clock;
+pub mod config;
 pub mod dc;
 pub mod device;
 pub mod eeprom;
