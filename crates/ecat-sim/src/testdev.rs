@@ -220,6 +220,8 @@ fn coe_answer(request: &[u8]) -> Option<Vec<u8>> {
     let mut r = vec![0u8; 16];
     r[0..2].copy_from_slice(&10u16.to_le_bytes());
     r[5] = 3 | counter;
+    // CoE service 3 (SDO response) for the upload reply; an abort travels as service 2 (SDO
+    // request), as ETG.1000.6 has it — SOEM parses a service-3 abort as a normal response.
     r[6..8].copy_from_slice(&(3u16 << 12).to_le_bytes());
     r[9..11].copy_from_slice(&index.to_le_bytes());
     r[11] = sub;
@@ -227,6 +229,7 @@ fn coe_answer(request: &[u8]) -> Option<Vec<u8>> {
         r[8] = 0x43;
         r[12..16].copy_from_slice(&0x0000_1389u32.to_le_bytes());
     } else {
+        r[6..8].copy_from_slice(&(2u16 << 12).to_le_bytes());
         r[8] = 0x80;
         r[12..16].copy_from_slice(&0x0602_0000u32.to_le_bytes());
     }
@@ -333,5 +336,6 @@ mod tests {
         req[9] = 0x01;
         let a = coe_answer(&req).unwrap();
         assert_eq!(a[8], 0x80);
+        assert_eq!(a[7] >> 4, 2, "abort as SDO request service");
     }
 }

@@ -1,0 +1,210 @@
+"""SOEM (pysoem 1.1.13) as an independent MainDevice against the standalone emulator.
+
+A network namespace holds one end of a veth pair and runs ``ecat-sim --iface``; pysoem opens the
+other end. Needs root (network namespaces, raw sockets). Skipped only outside CI when namespaces
+cannot be made; with ``CI=true`` a missing prerequisite fails the test.
+
+Until the arm's devices (CiA 402 drives, F/T sensor) land from the application branch, the line is
+made of the emulator's reference devices (``kind = "io"``), configured by the binary's TOML file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+pysoem = pytest.importorskip("pysoem")
+
+REPO = Path(__file__).resolve().parents[2]
+IN_CI = os.environ.get("CI", "").lower() == "true"
+
+
+def _unavailable(reason: str) -> None:
+    if IN_CI:
+        pytest.fail(f"CI=true but {reason}")
+    pytest.skip(reason)
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(args, check=False, capture_output=True, text=True)
+
+
+def _binary() -> Path:
+    env_bin = os.environ.get("ECAT_SIM_BIN")
+    if env_bin:
+        return Path(env_bin)
+    cargo = shutil.which("cargo")
+    if cargo is None:
+        _unavailable("cargo is not on PATH")
+    build = subprocess.run(
+        [cargo, "build", "-p", "ecat-sim", "--bin", "ecat-sim", "--message-format=json"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    for line in build.stdout.splitlines():
+        msg = json.loads(line)
+        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and msg["target"]["name"] == "ecat-sim":
+            return Path(msg["executable"])
+    raise AssertionError("cargo did not report the ecat-sim executable")
+
+
+@pytest.fixture(scope="module")
+def veth():
+    """A namespace with one veth end (for the emulator); the other end stays here (for SOEM)."""
+    if os.geteuid() != 0:
+        _unavailable("not root: cannot create network namespaces")
+    if shutil.which("ip") is None:
+        _unavailable("iproute2 (ip) is not installed")
+    tag = uuid.uuid4().hex[:6]
+    ns, host, peer = f"ecsim{tag}", f"ecm{tag}", f"ecs{tag}"
+    r = _run("ip", "netns", "add", ns)
+    if r.returncode != 0:
+        _unavailable(f"ip netns add failed: {r.stderr.strip()}")
+    try:
+        for cmd in (
+            ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
+            ("ip", "link", "set", peer, "netns", ns),
+            ("ip", "link", "set", host, "up"),
+            ("ip", "netns", "exec", ns, "ip", "link", "set", peer, "up"),
+        ):
+            r = _run(*cmd)
+            if r.returncode != 0:
+                _unavailable(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
+        yield ns, host, peer
+    finally:
+        _run("ip", "link", "del", host)
+        _run("ip", "netns", "del", ns)
+
+
+class Emulator:
+    def __init__(self, ns: str, iface: str, config: Path, pcap: Path) -> None:
+        self.proc = subprocess.Popen(
+            ["ip", "netns", "exec", ns, str(_binary()), "--iface", iface, "--config", str(config), "--pcap", str(pcap)],
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        # The binary announces itself once its socket is bound.
+        line = self.proc.stderr.readline()
+        assert "SubDevices on interface" in line, line
+
+    def stop(self) -> str:
+        self.proc.send_signal(signal.SIGTERM)
+        _, err = self.proc.communicate(timeout=10)
+        assert self.proc.returncode == 0, err
+        return err
+
+
+LINE = """
+[[device]]
+kind = "io"
+name = "IO 2/2 DC"
+product_code = 0x1002
+outputs = 2
+inputs = 2
+dc = true
+serial = 1
+
+[[device]]
+kind = "io"
+name = "IO 2/2"
+outputs = 2
+inputs = 2
+count = 3
+serial = 2
+
+[[device]]
+kind = "io"
+name = "IN 4"
+product_code = 0x1003
+inputs = 4
+count = 3
+serial = 10
+
+[[device]]
+kind = "io"
+name = "OUT 1"
+product_code = 0x1004
+outputs = 1
+serial = 20
+"""
+
+
+def test_soem_finds_maps_reaches_op_and_cycles(veth, tmp_path):
+    ns, host, peer = veth
+    cfg = tmp_path / "line.toml"
+    cfg.write_text(LINE)
+    pcap = tmp_path / "bringup.pcap"
+    emu = Emulator(ns, peer, cfg, pcap)
+    master = pysoem.Master()
+    try:
+        master.open(host)
+        assert master.config_init() == 8
+        names = [s.name for s in master.slaves]
+        assert names == ["IO 2/2 DC"] + ["IO 2/2"] * 3 + ["IN 4"] * 3 + ["OUT 1"]
+        assert [s.man for s in master.slaves] == [0xAAC] * 8
+        # SOEM caches SII by identity: devices differing in SII need their own product code.
+        assert [s.id for s in master.slaves] == [0x1002] + [0x1001] * 3 + [0x1003] * 3 + [0x1004]
+        master.config_map()
+        assert master.config_dc()
+        assert master.state_check(pysoem.SAFEOP_STATE, 50_000) == pysoem.SAFEOP_STATE
+        # 2 per device with outputs (5) + 1 per device with inputs (7).
+        assert master.expected_wkc == 2 * 5 + 7
+        master.send_processdata()
+        master.receive_processdata(2000)
+        master.state = pysoem.OP_STATE
+        master.write_state()
+        bad = 0
+        for cycle in range(10_000):
+            for k in range(4):
+                master.slaves[k].output = bytes([(cycle + k) & 0xFF, (cycle * 3) & 0xFF])
+            master.send_processdata()
+            wkc = master.receive_processdata(2000)
+            if cycle == 200:
+                assert master.state_check(pysoem.OP_STATE, 50_000) == pysoem.OP_STATE
+            if cycle > 200 and wkc != master.expected_wkc:
+                bad += 1
+        assert bad == 0
+        # Inputs are the outputs + 1, within the same LRW.
+        for k in range(4):
+            want = bytes([(9_999 + k + 1) & 0xFF, (9_999 * 3 + 1) & 0xFF])
+            assert master.slaves[k].input == want
+        master.state = pysoem.INIT_STATE
+        master.write_state()
+    finally:
+        master.close()
+        log = emu.stop()
+    assert "0 dropped" in log, log
+    assert pcap.stat().st_size > 10_000 * 2 * 60
+
+
+def test_soem_sdo_upload_and_abort_over_the_mailbox(veth, tmp_path):
+    ns, host, peer = veth
+    cfg = tmp_path / "mbx.toml"
+    cfg.write_text('[[device]]\nkind = "io"\nname = "IO MBX"\noutputs = 2\ninputs = 2\nmailbox = 128\n')
+    emu = Emulator(ns, peer, cfg, tmp_path / "mbx.pcap")
+    master = pysoem.Master()
+    try:
+        master.open(host)
+        assert master.config_init() == 1
+        dev = master.slaves[0]
+        assert dev.state_check(pysoem.PREOP_STATE, 50_000) == pysoem.PREOP_STATE
+        assert int.from_bytes(dev.sdo_read(0x1000, 0), "little") == 0x1389
+        with pytest.raises(pysoem.SdoError) as err:
+            dev.sdo_read(0x1018, 1)
+        assert err.value.abort_code == 0x06020000
+        # The mailbox keeps working after an abort.
+        for _ in range(20):
+            assert int.from_bytes(dev.sdo_read(0x1000, 0), "little") == 0x1389
+    finally:
+        master.close()
+        emu.stop()
