@@ -208,3 +208,43 @@ def test_soem_sdo_upload_and_abort_over_the_mailbox(veth, tmp_path):
     finally:
         master.close()
         emu.stop()
+
+
+def _tshark_problems(pcap: Path) -> tuple[int, int]:
+    """(frames tshark decodes as EtherCAT, frames flagged malformed or with expert errors)."""
+    tshark = shutil.which("tshark")
+    assert tshark is not None
+    def count(filt: str) -> int:
+        r = subprocess.run([tshark, "-r", str(pcap), "-Y", filt], check=True, capture_output=True, text=True)
+        return len([ln for ln in r.stdout.splitlines() if ln.strip()])
+    return count("ecat"), count("_ws.malformed || _ws.expert.severity >= error")
+
+
+def test_bring_up_pcap_decodes_in_tshark_without_malformed_frames(veth, tmp_path):
+    if shutil.which("tshark") is None:
+        _unavailable("tshark is not installed (apt-get install tshark)")
+    ns, host, peer = veth
+    cfg = tmp_path / "line.toml"
+    cfg.write_text(LINE)
+    pcap = tmp_path / "bringup.pcap"
+    emu = Emulator(ns, peer, cfg, pcap)
+    master = pysoem.Master()
+    try:
+        master.open(host)
+        assert master.config_init() == 8
+        master.config_map()
+        master.config_dc()
+        master.state_check(pysoem.SAFEOP_STATE, 50_000)
+        master.state = pysoem.OP_STATE
+        master.write_state()
+        for _ in range(200):
+            master.send_processdata()
+            master.receive_processdata(2000)
+        assert master.state_check(pysoem.OP_STATE, 50_000) == pysoem.OP_STATE
+    finally:
+        master.close()
+        log = emu.stop()
+    ecat, bad = _tshark_problems(pcap)
+    frames = int(log.split("frames received")[0].split()[-1])
+    assert ecat == 2 * frames, (ecat, frames)
+    assert bad == 0

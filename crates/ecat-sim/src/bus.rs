@@ -326,6 +326,21 @@ mod tests {
     }
 
     #[test]
+    fn armw_reads_at_the_addressed_device_and_writes_everywhere_else() {
+        let (mut bus, _) = io_bus(3);
+        assign_stations(&mut bus);
+        fpwr(&mut bus, 0x1002, 0x0F80, &[0xAB, 0xCD]);
+        // Position 1 (ADP -1) reads into the datagram; device 0 (before it) writes the incoming
+        // data, device 2 (after it) writes what position 1 read.
+        let (addr, d, w) = one(&mut bus, Command::Armw, 0xFFFF, 0x0F80, &[0x11, 0x22]);
+        assert_eq!((d, w), (vec![0xAB, 0xCD], 3));
+        assert_eq!(addr as u16, 2);
+        assert_eq!(fprd(&mut bus, 0x1001, 0x0F80, 2).0, vec![0x11, 0x22]);
+        assert_eq!(fprd(&mut bus, 0x1002, 0x0F80, 2).0, vec![0xAB, 0xCD]);
+        assert_eq!(fprd(&mut bus, 0x1003, 0x0F80, 2).0, vec![0xAB, 0xCD]);
+    }
+
+    #[test]
     fn read_write_commands_exchange_and_count_three() {
         let (mut bus, _) = io_bus(2);
         assign_stations(&mut bus);
@@ -515,6 +530,16 @@ mod tests {
         assert_eq!((r[1].1.clone(), r[1].2), (vec![9, 9], 0));
         assert_eq!((r[2].1.clone(), r[2].2), (vec![0x11], 1));
         assert_eq!((r[3].1.clone(), r[3].2), (vec![7], 0));
+    }
+
+    #[test]
+    fn a_mailbox_at_the_end_of_the_address_space_does_not_panic() {
+        // Found by the long fuzz run: SM0 configured at 0xFFFF, one byte long.
+        let (mut bus, _) = io_bus(1);
+        assign_stations(&mut bus);
+        fpwr(&mut bus, 0x1001, 0x0800, &sm_regs(0xFFFF, 4, 0x26, 1));
+        assert_eq!(fpwr(&mut bus, 0x1001, 0xFFFF, &[1]), 1);
+        assert_eq!(fpwr(&mut bus, 0x1001, 0xFFFE, &[1, 2, 3, 4]), 1);
     }
 
     #[test]

@@ -114,8 +114,11 @@ impl core::fmt::Debug for Esc {
     }
 }
 
+/// Little-endian u16 at `at`; bytes past the end of the address space read as 0 (an SM may
+/// start at 0xFFFF).
 fn u16_at(mem: &[u8], at: usize) -> u16 {
-    u16::from_le_bytes([mem[at], mem[at + 1]])
+    let b = |i: usize| mem.get(i).copied().unwrap_or(0);
+    u16::from_le_bytes([b(at), b(at + 1)])
 }
 
 /// Whether the MainDevice may change the byte at `addr` (read-only registers keep their value).

@@ -48,3 +48,48 @@ pub fn serve<W: io::Write>(bus: &mut Bus, socket: &UdpSocket, stop: &StopFlag, m
     }
     Ok(stats)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::frame::{Command, FrameBuilder, datagrams};
+
+    #[test]
+    fn serves_ethercat_over_udp_until_stopped() {
+        let sock = bind("127.0.0.1:0").unwrap();
+        let addr = sock.local_addr().unwrap();
+        let stop = StopFlag::new();
+        let server = {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                // The bus lives on the serving thread (applications need not be Send).
+                let (mut bus, _) = Config::default().build_bus();
+                let mut pcap = PcapWriter::new(Vec::new()).unwrap();
+                let stats = serve(&mut bus, &sock, &stop, Some(&mut pcap)).unwrap();
+                (stats, pcap.into_inner().len())
+            })
+        };
+        let client = UdpSocket::bind("127.0.0.1:0").unwrap();
+        client.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        let req = FrameBuilder::udp().physical(Command::Brd, 9, 0, 0x0000, &[0; 2]).build();
+        let mut buf = [0u8; 1600];
+        for _ in 0..3 {
+            client.send_to(&req, addr).unwrap();
+            let (n, _) = client.recv_from(&mut buf).unwrap();
+            let d = datagrams(&buf[..n]).next().unwrap();
+            assert_eq!((d.index, d.wkc, d.data), (9, 3, &[0x11u8, 0x02][..]));
+        }
+        // A malformed payload gets no answer; the next good one does.
+        client.send_to(&[0x01, 0x10, 0xFF], addr).unwrap();
+        client.send_to(&req, addr).unwrap();
+        let (n, _) = client.recv_from(&mut buf).unwrap();
+        assert_eq!(datagrams(&buf[..n]).next().unwrap().wkc, 3);
+        stop.stop();
+        let (stats, pcap_len) = server.join().unwrap();
+        assert_eq!((stats.received, stats.replied, stats.dropped), (5, 4, 1));
+        // Global header; per record 16 bytes + a 14-byte synthetic Ethernet header + payload:
+        // 4 good requests and their 4 replies, and the 3-byte malformed request.
+        assert_eq!(pcap_len, 24 + 8 * (16 + 14 + req.len()) + (16 + 14 + 3));
+    }
+}
