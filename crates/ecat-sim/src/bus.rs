@@ -632,6 +632,7 @@ mod tests {
         assert_eq!(one(&mut bus, Command::Brd, 0, 0x0130, &[0; 2]).2, 3);
         assert_eq!(bus.devices()[1].al_state(), AlState::Init);
         assert_eq!(bus.devices()[1].esc().station_address(), 0);
+        assert_eq!(bus.devices()[1].esc().mem()[0x0130], 1);
         assert_eq!(bus.devices()[2].esc().station_address(), 0x1003);
     }
 

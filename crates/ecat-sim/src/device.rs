@@ -53,4 +53,9 @@ pub trait Application {
 
     /// Advance the device's own dynamics to `now_ns` (the emulator's clock, real or virtual).
     fn advance(&mut self, now_ns: u64, world: &mut World);
+
+    /// The SubDevice lost power and is booting again (its ESC is back in INIT with station
+    /// address 0): drop queued mailbox replies and volatile state. The default keeps everything,
+    /// for applications with nothing volatile.
+    fn power_on(&mut self) {}
 }

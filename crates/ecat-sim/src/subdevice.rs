@@ -60,6 +60,7 @@ impl SubDevice {
 
     /// The device loses power and comes back: INIT, station address 0, registers reset.
     pub fn power_cycle(&mut self) {
+        self.app.power_on();
         self.esc.power_on();
     }
 

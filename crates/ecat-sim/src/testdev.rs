@@ -289,6 +289,12 @@ impl Application for IoDevice {
     }
 
     fn advance(&mut self, _now_ns: u64, _world: &mut World) {}
+
+    fn power_on(&mut self) {
+        self.outputs.fill(0);
+        self.mailbox.clear();
+        self.reads = 0;
+    }
 }
 
 #[cfg(test)]

@@ -60,7 +60,7 @@ fn data(rng: &mut Xoshiro256PlusPlus, len: usize) -> Vec<u8> {
 }
 
 fn random_frame(rng: &mut Xoshiro256PlusPlus) -> (Vec<u8>, bool) {
-    let ethernet = rng.next_u32() % 8 != 0;
+    let ethernet = !rng.next_u32().is_multiple_of(8);
     let mut fb = if ethernet { FrameBuilder::ethernet() } else { FrameBuilder::udp() };
     let n = 1 + rng.next_u32() % 5;
     let mut total = 0;
@@ -75,7 +75,7 @@ fn random_frame(rng: &mut Xoshiro256PlusPlus) -> (Vec<u8>, bool) {
         let len = len.min(1400usize.saturating_sub(total));
         total += len + 12;
         let address = if Command::from_u8(cmd).is_some_and(Command::is_logical) {
-            rng.next_u32() % 0x40 | 0x0001_0000
+            (rng.next_u32() % 0x40) | 0x0001_0000
         } else {
             let adp = match rng.next_u32() % 3 {
                 0 => (rng.next_u32() % 4) as u16,
