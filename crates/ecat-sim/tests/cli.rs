@@ -1,0 +1,65 @@
+//! The standalone binary: argument and configuration errors, and serving over UDP until SIGTERM.
+
+use std::io::{BufRead, BufReader};
+use std::net::UdpSocket;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use ecat_sim::frame::{self, FrameBuilder};
+
+const BIN: &str = env!("CARGO_BIN_EXE_ecat-sim");
+
+#[test]
+fn bad_arguments_and_configs_exit_2_with_a_message() {
+    let out = Command::new(BIN).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--iface or --udp"));
+    let out = Command::new(BIN).args(["--udp", "127.0.0.1:0", "--bogus"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let dir = std::env::temp_dir().join(format!("ecat-sim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("bad.toml");
+    std::fs::write(&cfg, "[[device]]\nkind = \"io\"\ninputs = 9999\n").unwrap();
+    let out = Command::new(BIN).args(["--udp", "127.0.0.1:0", "--config"]).arg(&cfg).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("device[0].inputs"), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn serves_udp_and_stops_on_sigterm() {
+    let dir = std::env::temp_dir().join(format!("ecat-sim-udp-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let pcap = dir.join("udp.pcap");
+    let mut child = Command::new(BIN)
+        .args(["--udp", "127.0.0.1:0", "--pcap"])
+        .arg(&pcap)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    err.read_line(&mut line).unwrap();
+    // "ecat-sim: 3 SubDevices on UDP 127.0.0.1:PORT"
+    let addr = line.trim().rsplit(' ').next().unwrap().to_owned();
+    assert!(line.contains("3 SubDevices"), "{line}");
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let req = FrameBuilder::udp().physical(frame::Command::Brd, 3, 0, 0x0130, &[0; 2]).build();
+    let mut buf = [0u8; 1500];
+    for _ in 0..10 {
+        sock.send_to(&req, &addr).unwrap();
+        let (n, _) = sock.recv_from(&mut buf).unwrap();
+        let d = frame::datagrams(&buf[..n]).next().unwrap();
+        assert_eq!((d.wkc, d.data), (3, &[1u8, 0][..]));
+    }
+    // SAFETY: kill(2) on our own child's pid.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let status = child.wait().unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    assert!(status.success(), "{rest}");
+    assert!(rest.contains("10 frames received, 10 replied, 0 dropped"), "{rest}");
+    let len = std::fs::metadata(&pcap).unwrap().len() as usize;
+    assert_eq!(len, 24 + 20 * (16 + 14 + req.len()));
+    let _ = std::fs::remove_dir_all(&dir);
+}
