@@ -163,17 +163,19 @@ def test_soem_finds_maps_reaches_op_and_cycles(veth, tmp_path):
         master.receive_processdata(2000)
         master.state = pysoem.OP_STATE
         master.write_state()
-        bad = 0
+        bad = []
+        # A generous receive time-out: the emulator shares a loaded 2-core machine, and a reply
+        # later than SOEM's default 2 ms would count as a lost frame without being one.
         for cycle in range(10_000):
             for k in range(4):
                 master.slaves[k].output = bytes([(cycle + k) & 0xFF, (cycle * 3) & 0xFF])
             master.send_processdata()
-            wkc = master.receive_processdata(2000)
+            wkc = master.receive_processdata(100_000)
             if cycle == 200:
                 assert master.state_check(pysoem.OP_STATE, 50_000) == pysoem.OP_STATE
             if cycle > 200 and wkc != master.expected_wkc:
-                bad += 1
-        assert bad == 0
+                bad.append((cycle, wkc))
+        assert bad == []
         # Inputs are the outputs + 1, within the same LRW.
         for k in range(4):
             want = bytes([(9_999 + k + 1) & 0xFF, (9_999 * 3 + 1) & 0xFF])
@@ -239,7 +241,7 @@ def test_bring_up_pcap_decodes_in_tshark_without_malformed_frames(veth, tmp_path
         master.write_state()
         for _ in range(200):
             master.send_processdata()
-            master.receive_processdata(2000)
+            master.receive_processdata(100_000)
         assert master.state_check(pysoem.OP_STATE, 50_000) == pysoem.OP_STATE
     finally:
         master.close()

@@ -101,10 +101,14 @@ fn main() -> ExitCode {
     };
     let n = bus.devices().len();
     let result = match &args.link {
-        Link::Iface(iface) => {
-            eprintln!("ecat-sim: {n} SubDevices on interface {iface}");
-            link::raw::serve(&mut bus, iface, &stop, pcap.as_mut())
-        }
+        Link::Iface(iface) => match link::raw::bind(iface) {
+            Ok(sock) => {
+                // Announced once the socket is bound: from here on no frame is missed.
+                eprintln!("ecat-sim: {n} SubDevices on interface {iface}");
+                link::raw::serve(&mut bus, &sock, &stop, pcap.as_mut())
+            }
+            Err(e) => Err(e),
+        },
         Link::Udp(addr) => match link::udp::bind(addr.as_str()) {
             Ok(sock) => {
                 eprintln!("ecat-sim: {n} SubDevices on UDP {}", sock.local_addr().map(|a| a.to_string()).unwrap_or_default());

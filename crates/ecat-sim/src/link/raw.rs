@@ -87,9 +87,13 @@ impl RawSocket {
     }
 }
 
-/// Serve `bus` on `iface` until `stop` is raised, recording to `pcap` if given.
-pub fn serve<W: io::Write>(bus: &mut Bus, iface: &str, stop: &StopFlag, mut pcap: Option<&mut PcapWriter<W>>) -> io::Result<LinkStats> {
-    let sock = RawSocket::open(iface, Duration::from_millis(100))?;
+/// Open `iface` for serving (100 ms receive time-out so the loop sees its stop flag).
+pub fn bind(iface: &str) -> io::Result<RawSocket> {
+    RawSocket::open(iface, Duration::from_millis(100))
+}
+
+/// Serve `bus` on `sock` until `stop` is raised, recording to `pcap` if given.
+pub fn serve<W: io::Write>(bus: &mut Bus, sock: &RawSocket, stop: &StopFlag, mut pcap: Option<&mut PcapWriter<W>>) -> io::Result<LinkStats> {
     let mut buf = vec![0u8; MAX_FRAME_LEN + 64];
     let mut stats = LinkStats::default();
     while !stop.is_stopped() {
