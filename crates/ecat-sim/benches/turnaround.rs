@@ -15,22 +15,41 @@ use ecat_sim::world::World;
 use std::hint::black_box;
 
 fn send(bus: &mut Bus, cmd: Command, adp: u16, ado: u16, data: &[u8]) {
-    let mut f = FrameBuilder::ethernet().physical(cmd, 0, adp, ado, data).build();
+    let mut f = FrameBuilder::ethernet()
+        .physical(cmd, 0, adp, ado, data)
+        .build();
     assert_eq!(bus.process(&mut f), Outcome::Reply);
 }
 
 /// Eight devices in OP, outputs of all devices first in the logical image, then inputs.
 fn line() -> (Bus, usize) {
-    let mut specs: Vec<IoSpec> = (0..7).map(|i| IoSpec { serial: i, ..IoSpec::new("drive", 8, 12) }).collect();
-    specs.push(IoSpec { product_code: 0x2000, ..IoSpec::new("ft", 4, 28) });
-    let devs = specs.iter().map(|s| SubDevice::new(EscConfig::new(build_sii(s)), Box::new(IoDevice::new(s)))).collect();
+    let mut specs: Vec<IoSpec> = (0..7)
+        .map(|i| IoSpec {
+            serial: i,
+            ..IoSpec::new("drive", 8, 12)
+        })
+        .collect();
+    specs.push(IoSpec {
+        product_code: 0x2000,
+        ..IoSpec::new("ft", 4, 28)
+    });
+    let devs = specs
+        .iter()
+        .map(|s| SubDevice::new(EscConfig::new(build_sii(s)), Box::new(IoDevice::new(s))))
+        .collect();
     let mut bus = Bus::new(devs, World::default(), Box::new(VirtualClock::new()));
     let outs: usize = specs.iter().map(|s| s.outputs).sum();
     let ins: usize = specs.iter().map(|s| s.inputs).sum();
     let (mut o, mut i) = (0u32, outs as u32);
     for (k, s) in specs.iter().enumerate() {
         let st = 0x1001 + k as u16;
-        send(&mut bus, Command::Apwr, (k as u16).wrapping_neg(), 0x0010, &st.to_le_bytes());
+        send(
+            &mut bus,
+            Command::Apwr,
+            (k as u16).wrapping_neg(),
+            0x0010,
+            &st.to_le_bytes(),
+        );
         send(&mut bus, Command::Fpwr, st, 0x0120, &[2, 0]);
         let mut sm = [0u8; 16];
         sm[0..2].copy_from_slice(&0x1000u16.to_le_bytes());
@@ -52,8 +71,20 @@ fn line() -> (Bus, usize) {
             r[12] = 1;
             r
         };
-        send(&mut bus, Command::Fpwr, st, 0x0600, &fmmu(o, s.outputs, 0x1000, 2));
-        send(&mut bus, Command::Fpwr, st, 0x0610, &fmmu(i, s.inputs, 0x1100, 1));
+        send(
+            &mut bus,
+            Command::Fpwr,
+            st,
+            0x0600,
+            &fmmu(o, s.outputs, 0x1000, 2),
+        );
+        send(
+            &mut bus,
+            Command::Fpwr,
+            st,
+            0x0610,
+            &fmmu(i, s.inputs, 0x1100, 1),
+        );
         o += s.outputs as u32;
         i += s.inputs as u32;
         send(&mut bus, Command::Fpwr, st, 0x0120, &[4, 0]);
@@ -65,7 +96,9 @@ fn line() -> (Bus, usize) {
 
 fn bench(c: &mut Criterion) {
     let (mut bus, image) = line();
-    let template = FrameBuilder::ethernet().logical(Command::Lrw, 1, 0, &vec![0x55; image]).build();
+    let template = FrameBuilder::ethernet()
+        .logical(Command::Lrw, 1, 0, &vec![0x55; image])
+        .build();
     let mut f = template.clone();
     assert_eq!(bus.process(&mut f), Outcome::Reply);
     let wkc = u16::from_le_bytes([f[f.len() - 2], f[f.len() - 1]]);
@@ -76,7 +109,9 @@ fn bench(c: &mut Criterion) {
             black_box(bus.process(black_box(&mut f)))
         })
     });
-    let brd = FrameBuilder::ethernet().physical(Command::Brd, 1, 0, 0x0130, &[0; 2]).build();
+    let brd = FrameBuilder::ethernet()
+        .physical(Command::Brd, 1, 0, 0x0130, &[0; 2])
+        .build();
     let mut g = brd.clone();
     c.bench_function("brd_al_status_8_subdevices", |b| {
         b.iter(|| {

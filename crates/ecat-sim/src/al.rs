@@ -92,7 +92,12 @@ pub struct AlMachine {
 
 impl Default for AlMachine {
     fn default() -> Self {
-        Self { state: AlState::Init, error: false, status_code: 0, bootstrap_supported: false }
+        Self {
+            state: AlState::Init,
+            error: false,
+            status_code: 0,
+            bootstrap_supported: false,
+        }
     }
 }
 
@@ -131,7 +136,11 @@ impl AlMachine {
             (AlState::Op, AlState::SafeOp) => true,
             _ => false,
         };
-        if allowed { Decision::Go(to) } else { Decision::Refuse(code::INVALID_STATE_CHANGE) }
+        if allowed {
+            Decision::Go(to)
+        } else {
+            Decision::Refuse(code::INVALID_STATE_CHANGE)
+        }
     }
 
     /// Record a refused transition: the state stays, error flag and code are set.
@@ -158,7 +167,10 @@ mod tests {
     use super::*;
 
     fn at(state: AlState) -> AlMachine {
-        AlMachine { state, ..AlMachine::default() }
+        AlMachine {
+            state,
+            ..AlMachine::default()
+        }
     }
 
     #[test]
@@ -174,12 +186,30 @@ mod tests {
 
     #[test]
     fn skipping_states_and_unknown_states_are_refused() {
-        assert_eq!(at(AlState::Init).decide(4), Decision::Refuse(code::INVALID_STATE_CHANGE));
-        assert_eq!(at(AlState::Init).decide(8), Decision::Refuse(code::INVALID_STATE_CHANGE));
-        assert_eq!(at(AlState::PreOp).decide(8), Decision::Refuse(code::INVALID_STATE_CHANGE));
-        assert_eq!(at(AlState::Init).decide(5), Decision::Refuse(code::UNKNOWN_STATE));
-        assert_eq!(at(AlState::Init).decide(3), Decision::Refuse(code::BOOTSTRAP_NOT_SUPPORTED));
-        assert_eq!(at(AlState::PreOp).decide(3), Decision::Refuse(code::INVALID_STATE_CHANGE));
+        assert_eq!(
+            at(AlState::Init).decide(4),
+            Decision::Refuse(code::INVALID_STATE_CHANGE)
+        );
+        assert_eq!(
+            at(AlState::Init).decide(8),
+            Decision::Refuse(code::INVALID_STATE_CHANGE)
+        );
+        assert_eq!(
+            at(AlState::PreOp).decide(8),
+            Decision::Refuse(code::INVALID_STATE_CHANGE)
+        );
+        assert_eq!(
+            at(AlState::Init).decide(5),
+            Decision::Refuse(code::UNKNOWN_STATE)
+        );
+        assert_eq!(
+            at(AlState::Init).decide(3),
+            Decision::Refuse(code::BOOTSTRAP_NOT_SUPPORTED)
+        );
+        assert_eq!(
+            at(AlState::PreOp).decide(3),
+            Decision::Refuse(code::INVALID_STATE_CHANGE)
+        );
     }
 
     #[test]
@@ -199,7 +229,13 @@ mod tests {
 
     #[test]
     fn codes_round_trip() {
-        for s in [AlState::Init, AlState::PreOp, AlState::Bootstrap, AlState::SafeOp, AlState::Op] {
+        for s in [
+            AlState::Init,
+            AlState::PreOp,
+            AlState::Bootstrap,
+            AlState::SafeOp,
+            AlState::Op,
+        ] {
             assert_eq!(AlState::from_code(s.code()), Some(s));
         }
     }

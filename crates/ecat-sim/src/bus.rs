@@ -35,14 +35,24 @@ pub struct Bus {
 
 impl core::fmt::Debug for Bus {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Bus").field("devices", &self.devices.len()).field("frames", &self.frames).finish_non_exhaustive()
+        f.debug_struct("Bus")
+            .field("devices", &self.devices.len())
+            .field("frames", &self.frames)
+            .finish_non_exhaustive()
     }
 }
 
 impl Bus {
     /// A line of `devices` (position 0 next to the MainDevice) sharing `world`, timed by `clock`.
     pub fn new(devices: Vec<SubDevice>, world: World, clock: Box<dyn Clock>) -> Self {
-        let mut bus = Self { reachable: devices.len(), devices, world, clock, faults: None, frames: 0 };
+        let mut bus = Self {
+            reachable: devices.len(),
+            devices,
+            world,
+            clock,
+            faults: None,
+            frames: 0,
+        };
         bus.set_line_end(bus.reachable);
         bus
     }
@@ -142,7 +152,10 @@ impl Bus {
             dev.advance(now, &mut self.world);
             let i64_ = i as u64;
             let p0 = dev.esc().local_time(now + i64_ * HOP_NS);
-            let p1 = (i + 1 < n).then(|| dev.esc().local_time(now + (2 * n as u64 - 2 - i64_) * HOP_NS));
+            let p1 = (i + 1 < n).then(|| {
+                dev.esc()
+                    .local_time(now + (2 * n as u64 - 2 - i64_) * HOP_NS)
+            });
             dev.begin_frame([Some(p0), p1, None, None]);
             process_datagrams(dev, body, &mut self.world);
         }
@@ -171,7 +184,10 @@ fn process_datagrams(dev: &mut SubDevice, body: &mut [u8], world: &mut World) {
         if let Some(command) = Command::from_u8(dg[0]) {
             let (head, data_wkc) = dg.split_at_mut(DATAGRAM_HEADER_LEN);
             let (data, wkc_bytes) = data_wkc.split_at_mut(len);
-            let mut header = DatagramHeader { command, address: u32::from_le_bytes([head[2], head[3], head[4], head[5]]) };
+            let mut header = DatagramHeader {
+                command,
+                address: u32::from_le_bytes([head[2], head[3], head[4], head[5]]),
+            };
             let mut wkc = u16::from_le_bytes([wkc_bytes[0], wkc_bytes[1]]);
             dev.process(&mut header, data, &mut wkc, world);
             head[2..6].copy_from_slice(&header.address.to_le_bytes());
@@ -194,18 +210,34 @@ mod tests {
     use crate::testdev::{IoDevice, IoSpec, build_sii};
 
     fn device(spec: &IoSpec, dc: bool, base: u64) -> SubDevice {
-        let cfg = EscConfig { dc, dc_local_base_ns: base, ..EscConfig::new(build_sii(spec)) };
+        let cfg = EscConfig {
+            dc,
+            dc_local_base_ns: base,
+            ..EscConfig::new(build_sii(spec))
+        };
         SubDevice::new(cfg, Box::new(IoDevice::new(spec)))
     }
 
     fn bus_with(specs: &[IoSpec], dc: bool) -> (Bus, VirtualClock) {
         let clock = VirtualClock::new();
-        let devs = specs.iter().enumerate().map(|(i, s)| device(s, dc, 1_000_000 * i as u64 + 777)).collect();
-        (Bus::new(devs, World::default(), Box::new(clock.clone())), clock)
+        let devs = specs
+            .iter()
+            .enumerate()
+            .map(|(i, s)| device(s, dc, 1_000_000 * i as u64 + 777))
+            .collect();
+        (
+            Bus::new(devs, World::default(), Box::new(clock.clone())),
+            clock,
+        )
     }
 
     fn io_bus(n: usize) -> (Bus, VirtualClock) {
-        let specs: Vec<IoSpec> = (0..n).map(|i| IoSpec { serial: i as u32, ..IoSpec::new("IO", 2, 2) }).collect();
+        let specs: Vec<IoSpec> = (0..n)
+            .map(|i| IoSpec {
+                serial: i as u32,
+                ..IoSpec::new("IO", 2, 2)
+            })
+            .collect();
         bus_with(&specs, false)
     }
 
@@ -214,11 +246,17 @@ mod tests {
         let mut f = fb.build();
         assert_eq!(bus.process(&mut f), Outcome::Reply);
         assert_eq!(f[6] & 0x02, 0x02, "source MAC marked");
-        datagrams(&f[14..]).map(|d| (d.address, d.data.to_vec(), d.wkc)).collect()
+        datagrams(&f[14..])
+            .map(|d| (d.address, d.data.to_vec(), d.wkc))
+            .collect()
     }
 
     fn one(bus: &mut Bus, cmd: Command, adp: u16, ado: u16, data: &[u8]) -> (u32, Vec<u8>, u16) {
-        xfer(bus, FrameBuilder::ethernet().physical(cmd, 1, adp, ado, data)).remove(0)
+        xfer(
+            bus,
+            FrameBuilder::ethernet().physical(cmd, 1, adp, ado, data),
+        )
+        .remove(0)
     }
 
     fn fpwr(bus: &mut Bus, st: u16, ado: u16, data: &[u8]) -> u16 {
@@ -233,7 +271,13 @@ mod tests {
     fn assign_stations(bus: &mut Bus) {
         for i in 0..bus.devices().len() {
             let adp = (i as u16).wrapping_neg();
-            let (_, _, w) = one(bus, Command::Apwr, adp, 0x0010, &(0x1001 + i as u16).to_le_bytes());
+            let (_, _, w) = one(
+                bus,
+                Command::Apwr,
+                adp,
+                0x0010,
+                &(0x1001 + i as u16).to_le_bytes(),
+            );
             assert_eq!(w, 1);
         }
     }
@@ -247,7 +291,15 @@ mod tests {
         r
     }
 
-    fn fmmu_regs(logical: u32, len: u16, start_bit: u8, stop_bit: u8, phys: u16, phys_bit: u8, kind: u8) -> [u8; 16] {
+    fn fmmu_regs(
+        logical: u32,
+        len: u16,
+        start_bit: u8,
+        stop_bit: u8,
+        phys: u16,
+        phys_bit: u8,
+        kind: u8,
+    ) -> [u8; 16] {
         let mut r = [0u8; 16];
         r[0..4].copy_from_slice(&logical.to_le_bytes());
         r[4..6].copy_from_slice(&len.to_le_bytes());
@@ -319,7 +371,10 @@ mod tests {
         assign_stations(&mut bus);
         // Each device holds a different station address: BRD ORs them.
         let (_, d, _) = one(&mut bus, Command::Brd, 0, 0x0010, &[0; 2]);
-        assert_eq!(u16::from_le_bytes([d[0], d[1]]), 0x1001 | 0x1002 | 0x1003 | 0x1004);
+        assert_eq!(
+            u16::from_le_bytes([d[0], d[1]]),
+            0x1001 | 0x1002 | 0x1003 | 0x1004
+        );
         assert_eq!(one(&mut bus, Command::Bwr, 0, 0x0980, &[0]).2, 4);
         let (_, _, w) = one(&mut bus, Command::Brw, 0, 0x0F80, &[0x5A]);
         assert_eq!(w, 12);
@@ -372,7 +427,11 @@ mod tests {
         let last = u16::from_le_bytes([d[0], d[1]]);
         assert_eq!(first & 0x00F0, 0x0030, "ports 0 and 1 have link");
         assert_eq!(last & 0x00F0, 0x0010, "only port 0 has link");
-        assert_eq!(last & 0x0400, 0x0400, "port 1 loop closed on the last device");
+        assert_eq!(
+            last & 0x0400,
+            0x0400,
+            "port 1 loop closed on the last device"
+        );
     }
 
     #[test]
@@ -402,13 +461,23 @@ mod tests {
 
     #[test]
     fn eeprom_reads_identity_and_refuses_unenabled_writes() {
-        let spec = IoSpec { serial: 0xCAFE_F00D, ..IoSpec::new("IO", 2, 2) };
+        let spec = IoSpec {
+            serial: 0xCAFE_F00D,
+            ..IoSpec::new("IO", 2, 2)
+        };
         let (mut bus, _) = bus_with(&[spec], false);
         assign_stations(&mut bus);
         let (d, _) = fprd(&mut bus, 0x1001, 0x0502, 2);
-        assert_eq!(u16::from_le_bytes([d[0], d[1]]) & 0x0040, 0x0040, "8-byte reads advertised");
+        assert_eq!(
+            u16::from_le_bytes([d[0], d[1]]) & 0x0040,
+            0x0040,
+            "8-byte reads advertised"
+        );
         // Read words 0x0C.. (revision, serial) as SOEM does: command + address in one write.
-        assert_eq!(fpwr(&mut bus, 0x1001, 0x0502, &[0x00, 0x01, 0x0C, 0, 0, 0]), 1);
+        assert_eq!(
+            fpwr(&mut bus, 0x1001, 0x0502, &[0x00, 0x01, 0x0C, 0, 0, 0]),
+            1
+        );
         let (d, _) = fprd(&mut bus, 0x1001, 0x0508, 8);
         assert_eq!(u32::from_le_bytes(d[0..4].try_into().unwrap()), 1);
         assert_eq!(u32::from_le_bytes(d[4..8].try_into().unwrap()), 0xCAFE_F00D);
@@ -424,7 +493,10 @@ mod tests {
 
     #[test]
     fn mailbox_handshake_full_flag_and_repeat() {
-        let spec = IoSpec { mailbox: 128, ..IoSpec::new("IO+MBX", 2, 2) };
+        let spec = IoSpec {
+            mailbox: 128,
+            ..IoSpec::new("IO+MBX", 2, 2)
+        };
         let (mut bus, _) = bus_with(&[spec], false);
         assign_stations(&mut bus);
         // PRE-OP refused until the mailbox SMs are configured.
@@ -468,22 +540,50 @@ mod tests {
             let (mut bus, _) = io_bus(2);
             assign_stations(&mut bus);
             // SOEM style: outputs of all devices, then inputs; ethercrab style: the reverse.
-            let (o, i) = if inputs_first { (0x10004, 0x10000) } else { (0x10000, 0x10004) };
+            let (o, i) = if inputs_first {
+                (0x10004, 0x10000)
+            } else {
+                (0x10000, 0x10004)
+            };
             to_op(&mut bus, 0x1001, o, i);
             to_op(&mut bus, 0x1002, o + 2, i + 2);
             let mut image = [0u8; 8];
             let ob = (o - 0x10000) as usize;
             image[ob..ob + 4].copy_from_slice(&[10, 20, 30, 40]);
-            let r = xfer(&mut bus, FrameBuilder::ethernet().logical(Command::Lrw, 5, 0x10000, &image)).remove(0);
+            let r = xfer(
+                &mut bus,
+                FrameBuilder::ethernet().logical(Command::Lrw, 5, 0x10000, &image),
+            )
+            .remove(0);
             assert_eq!(r.2, 6, "2 × outputs + inputs");
             let ib = (i - 0x10000) as usize;
             assert_eq!(&r.1[ib..ib + 4], &[11, 21, 31, 41]);
             assert_eq!(&r.1[ob..ob + 4], &[10, 20, 30, 40]);
             // LRD counts 1 per device, LWR 1 per device.
-            assert_eq!(xfer(&mut bus, FrameBuilder::ethernet().logical(Command::Lrd, 6, 0x10000, &[0; 8])).remove(0).2, 2);
-            assert_eq!(xfer(&mut bus, FrameBuilder::ethernet().logical(Command::Lwr, 7, 0x10000, &[0; 8])).remove(0).2, 2);
+            assert_eq!(
+                xfer(
+                    &mut bus,
+                    FrameBuilder::ethernet().logical(Command::Lrd, 6, 0x10000, &[0; 8])
+                )
+                .remove(0)
+                .2,
+                2
+            );
+            assert_eq!(
+                xfer(
+                    &mut bus,
+                    FrameBuilder::ethernet().logical(Command::Lwr, 7, 0x10000, &[0; 8])
+                )
+                .remove(0)
+                .2,
+                2
+            );
             // A logical datagram covering only part of the image: only device 0's part maps.
-            let r = xfer(&mut bus, FrameBuilder::ethernet().logical(Command::Lrd, 8, i, &[0; 2])).remove(0);
+            let r = xfer(
+                &mut bus,
+                FrameBuilder::ethernet().logical(Command::Lrd, 8, i, &[0; 2]),
+            )
+            .remove(0);
             assert_eq!(r.2, 1);
         }
     }
@@ -501,12 +601,26 @@ mod tests {
             fpwr(&mut bus, st, 0x0800, &sms);
             // Device k owns logical bits 4k..4k+3 of byte 0x2000 for outputs and of 0x2001 for inputs.
             let (b0, b1) = (4 * k as u8, 4 * k as u8 + 3);
-            fpwr(&mut bus, st, 0x0600, &fmmu_regs(0x2000, 1, b0, b1, 0x1000, 0, 2));
-            fpwr(&mut bus, st, 0x0610, &fmmu_regs(0x2001, 1, b0, b1, 0x1100, 0, 1));
+            fpwr(
+                &mut bus,
+                st,
+                0x0600,
+                &fmmu_regs(0x2000, 1, b0, b1, 0x1000, 0, 2),
+            );
+            fpwr(
+                &mut bus,
+                st,
+                0x0610,
+                &fmmu_regs(0x2001, 1, b0, b1, 0x1100, 0, 1),
+            );
             request(&mut bus, st, 4);
             assert_eq!(request(&mut bus, st, 8), (8, 0));
         }
-        let r = xfer(&mut bus, FrameBuilder::ethernet().logical(Command::Lrw, 1, 0x2000, &[0x52, 0x00])).remove(0);
+        let r = xfer(
+            &mut bus,
+            FrameBuilder::ethernet().logical(Command::Lrw, 1, 0x2000, &[0x52, 0x00]),
+        )
+        .remove(0);
         assert_eq!(r.2, 6);
         // Device A got 0x2 (low nibble), B got 0x5; their inputs are outputs + 1.
         assert_eq!(bus.devices()[0].esc().mem()[0x1000] & 0x0F, 0x2);
@@ -545,7 +659,9 @@ mod tests {
     #[test]
     fn malformed_frames_are_dropped() {
         let (mut bus, _) = io_bus(1);
-        let mut f = FrameBuilder::ethernet().physical(Command::Brd, 1, 0, 0, &[0; 4]).build();
+        let mut f = FrameBuilder::ethernet()
+            .physical(Command::Brd, 1, 0, 0, &[0; 4])
+            .build();
         f[14] = 0xFF;
         f[15] = 0x17;
         assert!(matches!(bus.process(&mut f), Outcome::Malformed(_)));
@@ -557,12 +673,19 @@ mod tests {
         let (mut bus, clock) = io_bus(1);
         assign_stations(&mut bus);
         to_op(&mut bus, 0x1001, 0x10000, 0x10002);
-        let r = xfer(&mut bus, FrameBuilder::ethernet().logical(Command::Lrw, 1, 0x10000, &[5, 6, 0, 0])).remove(0);
+        let r = xfer(
+            &mut bus,
+            FrameBuilder::ethernet().logical(Command::Lrw, 1, 0x10000, &[5, 6, 0, 0]),
+        )
+        .remove(0);
         assert_eq!((r.1[2], r.1[3], r.2), (6, 7, 3));
         // 90 ms of process data at 1 ms keeps the device in OP.
         for _ in 0..90 {
             clock.advance(1_000_000);
-            xfer(&mut bus, FrameBuilder::ethernet().logical(Command::Lrw, 1, 0x10000, &[5, 6, 0, 0]));
+            xfer(
+                &mut bus,
+                FrameBuilder::ethernet().logical(Command::Lrw, 1, 0x10000, &[5, 6, 0, 0]),
+            );
         }
         assert_eq!(bus.devices()[0].al_state(), AlState::Op);
         // Then nothing for 101 ms (default watchdog: divider 2498, time 1000 → 100 ms).
@@ -573,7 +696,11 @@ mod tests {
         assert_eq!((d[0], u16::from_le_bytes([d[4], d[5]])), (0x14, 0x001B));
         assert_eq!(fprd(&mut bus, 0x1001, 0x0440, 1).0[0] & 1, 0);
         // Outputs fell to their safe value: the inputs (outputs + 1) show it.
-        let r = xfer(&mut bus, FrameBuilder::ethernet().logical(Command::Lrd, 1, 0x10002, &[0, 0])).remove(0);
+        let r = xfer(
+            &mut bus,
+            FrameBuilder::ethernet().logical(Command::Lrd, 1, 0x10002, &[0, 0]),
+        )
+        .remove(0);
         assert_eq!(r.1, vec![1, 1]);
         // A shorter watchdog time (0x0420 = 10 → 10 ms) after acknowledging.
         fpwr(&mut bus, 0x1001, 0x0420, &10u16.to_le_bytes());
@@ -596,9 +723,17 @@ mod tests {
         let p0 = u32::from_le_bytes(d[0..4].try_into().unwrap());
         let p1 = u32::from_le_bytes(d[4..8].try_into().unwrap());
         assert!(p1 > p0, "the frame comes back to port 1 after port 0");
-        assert_eq!(p1 - p0, 2 * 2 * HOP_NS as u32, "two devices downstream, there and back");
+        assert_eq!(
+            p1 - p0,
+            2 * 2 * HOP_NS as u32,
+            "two devices downstream, there and back"
+        );
         let (d, _) = fprd(&mut bus, 0x1003, 0x0900, 8);
-        assert_eq!(u32::from_le_bytes(d[4..8].try_into().unwrap()), 0, "port 1 closed on the last device");
+        assert_eq!(
+            u32::from_le_bytes(d[4..8].try_into().unwrap()),
+            0,
+            "port 1 closed on the last device"
+        );
         // FRMW on the system time: the reference reads, the two others write: WKC 3.
         let (_, d, w) = one(&mut bus, Command::Frmw, 0x1001, 0x0910, &[0; 8]);
         assert_eq!(w, 3);
@@ -608,7 +743,10 @@ mod tests {
         fpwr(&mut bus, 0x1002, 0x0920, &1_000u64.to_le_bytes());
         let (d, _) = fprd(&mut bus, 0x1002, 0x0910, 8);
         let corr = bus.devices()[1].esc().dc().correction_ns;
-        assert!(corr < 0, "the drift compensation pulled device 1 towards the reference");
+        assert!(
+            corr < 0,
+            "the drift compensation pulled device 1 towards the reference"
+        );
         let want = (5_000_000i64 + 1_000_777 + 1_000 + HOP_NS as i64 + corr) as u64;
         assert_eq!(u64::from_le_bytes(d.try_into().unwrap()), want);
     }
@@ -618,7 +756,11 @@ mod tests {
         use crate::fault::{FaultEvent, FaultKind, FaultPlan};
         let (bus, clock) = io_bus(3);
         let plan = FaultPlan {
-            events: vec![FaultEvent { at_ns: 10_000_000, duration_ns: 5_000_000, kind: FaultKind::PowerLoss { device: 1 } }],
+            events: vec![FaultEvent {
+                at_ns: 10_000_000,
+                duration_ns: 5_000_000,
+                kind: FaultKind::PowerLoss { device: 1 },
+            }],
             ..FaultPlan::default()
         };
         let mut bus = bus.with_faults(plan);
@@ -627,7 +769,11 @@ mod tests {
         clock.set(11_000_000);
         assert_eq!(one(&mut bus, Command::Brd, 0, 0x0130, &[0; 2]).2, 1);
         let (_, d, _) = one(&mut bus, Command::Aprd, 0, 0x0110, &[0; 2]);
-        assert_eq!(u16::from_le_bytes([d[0], d[1]]) & 0x00F0, 0x0010, "device 0 is now last");
+        assert_eq!(
+            u16::from_le_bytes([d[0], d[1]]) & 0x00F0,
+            0x0010,
+            "device 0 is now last"
+        );
         clock.set(16_000_000);
         assert_eq!(one(&mut bus, Command::Brd, 0, 0x0130, &[0; 2]).2, 3);
         assert_eq!(bus.devices()[1].al_state(), AlState::Init);
@@ -641,12 +787,18 @@ mod tests {
         use crate::fault::{FaultEvent, FaultKind, FaultPlan};
         let (bus, clock) = io_bus(1);
         let plan = FaultPlan {
-            events: vec![FaultEvent { at_ns: 1_000, duration_ns: 1_000, kind: FaultKind::LinkDown }],
+            events: vec![FaultEvent {
+                at_ns: 1_000,
+                duration_ns: 1_000,
+                kind: FaultKind::LinkDown,
+            }],
             ..FaultPlan::default()
         };
         let mut bus = bus.with_faults(plan);
         clock.set(1_500);
-        let mut f = FrameBuilder::ethernet().physical(Command::Brd, 0, 0, 0, &[0; 2]).build();
+        let mut f = FrameBuilder::ethernet()
+            .physical(Command::Brd, 0, 0, 0, &[0; 2])
+            .build();
         assert_eq!(bus.process(&mut f), Outcome::Lost);
         clock.set(2_000);
         assert_eq!(bus.process(&mut f), Outcome::Reply);
@@ -657,7 +809,13 @@ mod tests {
         use proptest::prelude::*;
 
         fn configured_bus() -> Bus {
-            let specs = [IoSpec { mailbox: 64, ..IoSpec::new("M", 2, 2) }, IoSpec::new("IO", 2, 2)];
+            let specs = [
+                IoSpec {
+                    mailbox: 64,
+                    ..IoSpec::new("M", 2, 2)
+                },
+                IoSpec::new("IO", 2, 2),
+            ];
             let (mut bus, _) = bus_with(&specs, true);
             assign_stations(&mut bus);
             bus
@@ -666,7 +824,12 @@ mod tests {
         fn valid_frame(cmds: &[(u8, u16, u16, usize)]) -> Vec<u8> {
             let mut fb = FrameBuilder::ethernet();
             for (k, &(c, adp, ado, len)) in cmds.iter().enumerate() {
-                fb = fb.raw(c, k as u8, u32::from(adp) | (u32::from(ado) << 16), &vec![0xA5; len]);
+                fb = fb.raw(
+                    c,
+                    k as u8,
+                    u32::from(adp) | (u32::from(ado) << 16),
+                    &vec![0xA5; len],
+                );
             }
             fb.build()
         }

@@ -20,7 +20,9 @@ pub struct RealClock {
 impl RealClock {
     /// A clock reading 0 now.
     pub fn new() -> Self {
-        Self { start: Instant::now() }
+        Self {
+            start: Instant::now(),
+        }
     }
 }
 

@@ -223,18 +223,34 @@ impl Default for Config {
         Self {
             clock: ClockKind::Real,
             eeprom_read_bytes: 8,
-            device: vec![io("IO 2/2", 0x1001, 1, 2, 2, true), io("IN 4", 0x1003, 2, 0, 4, false), io("OUT 1", 0x1004, 3, 1, 0, false)],
+            device: vec![
+                io("IO 2/2", 0x1001, 1, 2, 2, true),
+                io("IN 4", 0x1003, 2, 0, 4, false),
+                io("OUT 1", 0x1004, 3, 1, 0, false),
+            ],
             faults: FaultsConfig::default(),
         }
     }
 }
 
 fn invalid(key: String, value: impl core::fmt::Display, expected: &'static str) -> ConfigError {
-    ConfigError::Invalid { key, value: value.to_string(), expected }
+    ConfigError::Invalid {
+        key,
+        value: value.to_string(),
+        expected,
+    }
 }
 
 fn rate(key: &str, v: f64) -> Result<f64, ConfigError> {
-    if v.is_finite() && (0.0..=1.0).contains(&v) { Ok(v) } else { Err(invalid(format!("faults.{key}"), v, "a probability in [0, 1]")) }
+    if v.is_finite() && (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(invalid(
+            format!("faults.{key}"),
+            v,
+            "a probability in [0, 1]",
+        ))
+    }
 }
 
 impl Config {
@@ -247,7 +263,10 @@ impl Config {
 
     /// Read, parse and validate a file.
     pub fn from_file(path: &str) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io { path: path.to_owned(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })?;
         Self::from_toml(&text)
     }
 
@@ -259,7 +278,11 @@ impl Config {
     /// Check every value against its valid range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if self.eeprom_read_bytes != 4 && self.eeprom_read_bytes != 8 {
-            return Err(invalid("eeprom_read_bytes".into(), self.eeprom_read_bytes, "4 or 8"));
+            return Err(invalid(
+                "eeprom_read_bytes".into(),
+                self.eeprom_read_bytes,
+                "4 or 8",
+            ));
         }
         if self.device.is_empty() {
             return Err(invalid("device".into(), "[]", "at least one [[device]]"));
@@ -281,7 +304,11 @@ impl Config {
                 return Err(invalid(k("inputs"), d.inputs, "0 to 256 bytes"));
             }
             if d.mailbox != 0 && !(32..=1024).contains(&d.mailbox) {
-                return Err(invalid(k("mailbox"), d.mailbox, "0 (none) or 32 to 1024 bytes"));
+                return Err(invalid(
+                    k("mailbox"),
+                    d.mailbox,
+                    "0 (none) or 32 to 1024 bytes",
+                ));
             }
         }
         rate("drop_rate", self.faults.drop_rate)?;
@@ -294,11 +321,27 @@ impl Config {
                 return Err(invalid(k("at_s"), e.at_s, "a finite time >= 0 s"));
             }
             if !e.duration_s.is_finite() || e.duration_s < 0.0 {
-                return Err(invalid(k("duration_s"), e.duration_s, "a finite duration >= 0 s"));
+                return Err(invalid(
+                    k("duration_s"),
+                    e.duration_s,
+                    "a finite duration >= 0 s",
+                ));
             }
             match (e.kind, e.device) {
-                (EventKind::PowerLoss, None) => return Err(invalid(k("device"), "missing", "a device position for power_loss")),
-                (EventKind::PowerLoss, Some(d)) if d >= n => return Err(invalid(k("device"), d, "a position below the number of devices")),
+                (EventKind::PowerLoss, None) => {
+                    return Err(invalid(
+                        k("device"),
+                        "missing",
+                        "a device position for power_loss",
+                    ));
+                }
+                (EventKind::PowerLoss, Some(d)) if d >= n => {
+                    return Err(invalid(
+                        k("device"),
+                        d,
+                        "a position below the number of devices",
+                    ));
+                }
                 _ => {}
             }
         }
@@ -323,7 +366,9 @@ impl Config {
                     kind: match e.kind {
                         EventKind::LinkDown => FaultKind::LinkDown,
                         EventKind::WkcError => FaultKind::WkcError,
-                        EventKind::PowerLoss => FaultKind::PowerLoss { device: e.device.unwrap_or(0) },
+                        EventKind::PowerLoss => FaultKind::PowerLoss {
+                            device: e.device.unwrap_or(0),
+                        },
                     },
                 })
                 .collect(),
@@ -336,7 +381,10 @@ impl Config {
         for d in &self.device {
             for r in 0..d.count {
                 let spec = IoSpec {
-                    name: d.name.clone().unwrap_or_else(|| format!("IO {}/{}", d.outputs, d.inputs)),
+                    name: d
+                        .name
+                        .clone()
+                        .unwrap_or_else(|| format!("IO {}/{}", d.outputs, d.inputs)),
                     vendor_id: d.vendor_id,
                     product_code: d.product_code,
                     revision: d.revision,
@@ -413,16 +461,28 @@ mod tests {
         let (bus, clock) = c.build_bus();
         assert!(clock.is_some());
         assert_eq!(bus.devices().len(), 4);
-        assert_eq!(bus.devices()[2].esc().eeprom().word(14), 12, "serials count up");
+        assert_eq!(
+            bus.devices()[2].esc().eeprom().word(14),
+            12,
+            "serials count up"
+        );
         let p = c.fault_plan();
-        assert_eq!(p.events[0], FaultEvent { at_ns: 1_500_000_000, duration_ns: 250_000_000, kind: FaultKind::PowerLoss { device: 3 } });
+        assert_eq!(
+            p.events[0],
+            FaultEvent {
+                at_ns: 1_500_000_000,
+                duration_ns: 250_000_000,
+                kind: FaultKind::PowerLoss { device: 3 }
+            }
+        );
     }
 
     #[test]
     fn errors_name_the_key() {
         let e = Config::from_toml("[[device]]\nkind = \"io\"\noutputs = 999\n").unwrap_err();
         assert!(e.to_string().contains("device[0].outputs"), "{e}");
-        let e = Config::from_toml("[[device]]\nkind = \"io\"\n[faults]\ndrop_rate = 1.5\n").unwrap_err();
+        let e = Config::from_toml("[[device]]\nkind = \"io\"\n[faults]\ndrop_rate = 1.5\n")
+            .unwrap_err();
         assert!(e.to_string().contains("faults.drop_rate"), "{e}");
         let e = Config::from_toml("[[device]]\nkind = \"io\"\n[[faults.event]]\nkind = \"power_loss\"\nat_s = 0\nduration_s = 1\n").unwrap_err();
         assert!(e.to_string().contains("faults.event[0].device"), "{e}");
@@ -430,9 +490,13 @@ mod tests {
         assert!(e.to_string().contains("bogus"), "{e}");
         let e = Config::from_toml("[[device]]\nkind = \"drive9\"\n").unwrap_err();
         assert!(e.to_string().contains("drive9"), "{e}");
-        let e = Config::from_toml("eeprom_read_bytes = 6\n[[device]]\nkind = \"io\"\n").unwrap_err();
+        let e =
+            Config::from_toml("eeprom_read_bytes = 6\n[[device]]\nkind = \"io\"\n").unwrap_err();
         assert!(e.to_string().contains("eeprom_read_bytes"), "{e}");
-        assert!(matches!(Config::from_file("/nonexistent/x.toml"), Err(ConfigError::Io { .. })));
+        assert!(matches!(
+            Config::from_file("/nonexistent/x.toml"),
+            Err(ConfigError::Io { .. })
+        ));
     }
 
     #[test]

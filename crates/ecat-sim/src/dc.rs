@@ -42,7 +42,9 @@ impl Dc {
 
     /// The system time (0x0910) at local time `local`.
     pub fn system_time(&self, mem: &[u8], local: u64) -> u64 {
-        local.wrapping_add(get_u64(mem, SYSTEM_TIME_OFFSET)).wrapping_add(self.correction_ns as u64)
+        local
+            .wrapping_add(get_u64(mem, SYSTEM_TIME_OFFSET))
+            .wrapping_add(self.correction_ns as u64)
     }
 
     /// Refresh 0x0910 before it is read.
@@ -67,10 +69,17 @@ impl Dc {
     /// the delay with the own system time, store the difference (0x092C, sign in bit 31: set when
     /// the local copy is ahead) and correct part of it, as the ESC's control loop does.
     pub fn system_time_written(&mut self, mem: &mut [u8], local: u64, len: usize) {
-        let delay = u64::from(u32::from_le_bytes([mem[0x0928], mem[0x0929], mem[0x092A], mem[0x092B]]));
+        let delay = u64::from(u32::from_le_bytes([
+            mem[0x0928],
+            mem[0x0929],
+            mem[0x092A],
+            mem[0x092B],
+        ]));
         let own = self.system_time(mem, local);
         let diff: i64 = if len >= 8 {
-            get_u64(mem, SYSTEM_TIME).wrapping_add(delay).wrapping_sub(own) as i64
+            get_u64(mem, SYSTEM_TIME)
+                .wrapping_add(delay)
+                .wrapping_sub(own) as i64
         } else {
             let rx = u32::from_le_bytes([mem[0x0910], mem[0x0911], mem[0x0912], mem[0x0913]]);
             i64::from(rx.wrapping_add(delay as u32).wrapping_sub(own as u32) as i32)
@@ -90,7 +99,10 @@ mod tests {
     #[test]
     fn system_time_is_local_plus_offset_and_latch_stores_ports() {
         let mut mem = vec![0u8; 0x1000];
-        let dc = Dc { local_base_ns: 1_000, correction_ns: 0 };
+        let dc = Dc {
+            local_base_ns: 1_000,
+            correction_ns: 0,
+        };
         mem[SYSTEM_TIME_OFFSET..SYSTEM_TIME_OFFSET + 8].copy_from_slice(&500u64.to_le_bytes());
         assert_eq!(dc.system_time(&mem, dc.local(10)), 1_510);
         dc.latch(&mut mem, [Some(0x1_0000_0010), Some(0x20), None, None]);
@@ -101,7 +113,10 @@ mod tests {
     #[test]
     fn drift_compensation_converges() {
         let mut mem = vec![0u8; 0x1000];
-        let mut dc = Dc { local_base_ns: 0, correction_ns: 0 };
+        let mut dc = Dc {
+            local_base_ns: 0,
+            correction_ns: 0,
+        };
         for _ in 0..60 {
             mem[SYSTEM_TIME..SYSTEM_TIME + 8].copy_from_slice(&1_000_000u64.to_le_bytes());
             dc.system_time_written(&mut mem, 0, 8);

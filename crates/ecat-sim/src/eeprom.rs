@@ -28,7 +28,11 @@ pub struct Eeprom {
 impl Eeprom {
     /// An EEPROM holding `words`, delivering 8 bytes per read when `read_8` (else 4).
     pub fn new(words: Vec<u16>, read_8: bool) -> Self {
-        Self { words, read_8, errors: 0 }
+        Self {
+            words,
+            read_8,
+            errors: 0,
+        }
     }
 
     /// The content.
@@ -123,7 +127,10 @@ mod tests {
         r[9] = 0x12;
         e.control_written(&mut r);
         assert_eq!(e.words()[1], 0);
-        assert_eq!(u16::from_le_bytes([r[2], r[3]]) & ERR_WRITE_ENABLE, ERR_WRITE_ENABLE);
+        assert_eq!(
+            u16::from_le_bytes([r[2], r[3]]) & ERR_WRITE_ENABLE,
+            ERR_WRITE_ENABLE
+        );
         let mut r = regs_with(0x0201, 1);
         r[8] = 0x34;
         r[9] = 0x12;

@@ -60,7 +60,12 @@ pub struct EscConfig {
 impl EscConfig {
     /// An ESC with this SII content, 8-byte EEPROM reads, no DC.
     pub fn new(eeprom: Vec<u16>) -> Self {
-        Self { eeprom, eeprom_read_8: true, dc: false, dc_local_base_ns: 0 }
+        Self {
+            eeprom,
+            eeprom_read_8: true,
+            dc: false,
+            dc_local_base_ns: 0,
+        }
     }
 }
 
@@ -148,9 +153,15 @@ impl Esc {
     /// An ESC at power-on (INIT, station address 0, registers at their reset values).
     pub fn new(config: EscConfig) -> Self {
         let eeprom = Eeprom::new(config.eeprom.clone(), config.eeprom_read_8);
-        let dc = Dc { local_base_ns: config.dc_local_base_ns, correction_ns: 0 };
+        let dc = Dc {
+            local_base_ns: config.dc_local_base_ns,
+            correction_ns: 0,
+        };
         let mut esc = Self {
-            mem: vec![0u8; MEM_SIZE].into_boxed_slice().try_into().expect("MEM_SIZE bytes"),
+            mem: vec![0u8; MEM_SIZE]
+                .into_boxed_slice()
+                .try_into()
+                .expect("MEM_SIZE bytes"),
             config,
             al: AlMachine::default(),
             eeprom,
@@ -186,7 +197,9 @@ impl Esc {
         m[WATCHDOG_TIME_PDI..WATCHDOG_TIME_PDI + 2].copy_from_slice(&1000u16.to_le_bytes());
         m[WATCHDOG_TIME_PD..WATCHDOG_TIME_PD + 2].copy_from_slice(&1000u16.to_le_bytes());
         self.eeprom = Eeprom::new(self.eeprom.words().to_vec(), self.config.eeprom_read_8);
-        self.eeprom.reset_regs(&mut self.mem[eeprom::EEPROM_BASE..eeprom::EEPROM_BASE + eeprom::EEPROM_REGS]);
+        self.eeprom.reset_regs(
+            &mut self.mem[eeprom::EEPROM_BASE..eeprom::EEPROM_BASE + eeprom::EEPROM_REGS],
+        );
         // The alias (SII word 4) and the mailbox layout (words 0x18–0x1B) load from the EEPROM.
         let alias = self.eeprom.word(4);
         self.mem[STATION_ALIAS..STATION_ALIAS + 2].copy_from_slice(&alias.to_le_bytes());
@@ -285,7 +298,8 @@ impl Esc {
     fn update_al_regs(&mut self) {
         self.mem[AL_STATUS] = self.al.status_byte();
         self.mem[AL_STATUS + 1] = 0;
-        self.mem[AL_STATUS_CODE..AL_STATUS_CODE + 2].copy_from_slice(&self.al.status_code.to_le_bytes());
+        self.mem[AL_STATUS_CODE..AL_STATUS_CODE + 2]
+            .copy_from_slice(&self.al.status_code.to_le_bytes());
     }
 
     fn set_sm_status(&mut self, n: usize, full: bool) {
@@ -298,7 +312,9 @@ impl Esc {
     }
 
     fn tx_mailbox_sm(&self) -> Option<usize> {
-        self.sms.iter().position(|s| s.enabled() && s.mode() == Mode::Mailbox && s.direction() == Direction::Read)
+        self.sms.iter().position(|s| {
+            s.enabled() && s.mode() == Mode::Mailbox && s.direction() == Direction::Read
+        })
     }
 
     /// Put the application's next reply into SM1 if the SyncManager is free.
@@ -306,8 +322,12 @@ impl Esc {
         if self.tx.full {
             return;
         }
-        let Some(n) = self.tx_mailbox_sm() else { return };
-        let Some(reply) = ctx.app.next_mailbox_reply() else { return };
+        let Some(n) = self.tx_mailbox_sm() else {
+            return;
+        };
+        let Some(reply) = ctx.app.next_mailbox_reply() else {
+            return;
+        };
         let s = self.sms[n];
         let len = reply.len().min(s.area_len());
         let start = usize::from(s.start);
@@ -327,7 +347,8 @@ impl Esc {
             return true;
         }
         if self.config.dc && overlaps(addr, len, dc::SYSTEM_TIME, dc::SYSTEM_TIME + 8) {
-            self.dc.refresh_system_time(&mut self.mem[..], self.now_local);
+            self.dc
+                .refresh_system_time(&mut self.mem[..], self.now_local);
         }
         let state = self.al.state;
         for n in 0..SM_COUNT {
@@ -339,7 +360,8 @@ impl Esc {
                 (Mode::Mailbox, Direction::Read) if !self.tx.full => return false,
                 (Mode::Buffered, Direction::Read) if s.touches_first(addr, len) => {
                     if matches!(state, AlState::SafeOp | AlState::Op) {
-                        ctx.app.read_inputs(&mut self.mem[usize::from(s.start)..s.end()], ctx.world);
+                        ctx.app
+                            .read_inputs(&mut self.mem[usize::from(s.start)..s.end()], ctx.world);
                     }
                 }
                 _ => {}
@@ -348,12 +370,18 @@ impl Esc {
         out[..len].copy_from_slice(&self.mem[addr..addr + len]);
         for n in 0..SM_COUNT {
             let s = self.sms[n];
-            if s.mode() == Mode::Mailbox && s.direction() == Direction::Read && s.touches_last(addr, len) && self.tx.full {
+            if s.mode() == Mode::Mailbox
+                && s.direction() == Direction::Read
+                && s.touches_last(addr, len)
+                && self.tx.full
+            {
                 self.tx.full = false;
                 self.set_sm_status(n, false);
                 if self.tx.from_app {
                     self.tx.last.clear();
-                    self.tx.last.extend_from_slice(&self.mem[usize::from(s.start)..s.end()]);
+                    self.tx
+                        .last
+                        .extend_from_slice(&self.mem[usize::from(s.start)..s.end()]);
                     self.tx.from_app = false;
                     ctx.app.mailbox_reply_taken();
                 }
@@ -373,7 +401,10 @@ impl Esc {
         }
         for n in 0..SM_COUNT {
             let s = self.sms[n];
-            if s.overlaps(addr, len) && s.mode() == Mode::Mailbox && s.direction() == Direction::Write {
+            if s.overlaps(addr, len)
+                && s.mode() == Mode::Mailbox
+                && s.direction() == Direction::Write
+            {
                 let at = SM_BASE + n * SM_STRIDE + 5;
                 if self.mem[at] & sm::STATUS_MAILBOX_FULL != 0 {
                     return false;
@@ -400,7 +431,8 @@ impl Esc {
                     let start = usize::from(s.start);
                     let declared = usize::from(u16_at(&self.mem[..], start)) + 6;
                     let mlen = declared.min(s.area_len());
-                    ctx.app.mailbox_write(&self.mem[start..start + mlen], ctx.world);
+                    ctx.app
+                        .mailbox_write(&self.mem[start..start + mlen], ctx.world);
                     // The application consumed the message at once: SM0 is free again.
                     self.set_sm_status(n, false);
                     self.load_reply(ctx);
@@ -408,7 +440,11 @@ impl Esc {
                 (Mode::Buffered, Direction::Write) => {
                     let state = self.al.state;
                     if matches!(state, AlState::SafeOp | AlState::Op) {
-                        ctx.app.write_outputs(&self.mem[usize::from(s.start)..s.end()], state, ctx.world);
+                        ctx.app.write_outputs(
+                            &self.mem[usize::from(s.start)..s.end()],
+                            state,
+                            ctx.world,
+                        );
                     }
                     self.last_output_ns = self.now_local;
                     self.mem[WATCHDOG_STATUS_PD] |= 1;
@@ -424,7 +460,9 @@ impl Esc {
             self.al_control_written(ctx);
         }
         if overlaps(addr, len, 0x0502, 0x0504) {
-            self.eeprom.control_written(&mut self.mem[eeprom::EEPROM_BASE..eeprom::EEPROM_BASE + eeprom::EEPROM_REGS]);
+            self.eeprom.control_written(
+                &mut self.mem[eeprom::EEPROM_BASE..eeprom::EEPROM_BASE + eeprom::EEPROM_REGS],
+            );
         }
         if overlaps(addr, len, FMMU_BASE, FMMU_BASE + FMMU_COUNT * FMMU_STRIDE) {
             for n in 0..FMMU_COUNT {
@@ -451,12 +489,18 @@ impl Esc {
             self.load_reply(ctx);
         }
         if self.config.dc {
-            if overlaps(addr, len, dc::RECEIVE_TIME_PORT0, dc::RECEIVE_TIME_PORT0 + 4) {
+            if overlaps(
+                addr,
+                len,
+                dc::RECEIVE_TIME_PORT0,
+                dc::RECEIVE_TIME_PORT0 + 4,
+            ) {
                 self.dc.latch(&mut self.mem[..], self.frame_times);
             }
             if overlaps(addr, len, dc::SYSTEM_TIME, dc::SYSTEM_TIME + 8) {
                 let n = (addr + len).min(dc::SYSTEM_TIME + 8) - addr.max(dc::SYSTEM_TIME);
-                self.dc.system_time_written(&mut self.mem[..], self.now_local, n);
+                self.dc
+                    .system_time_written(&mut self.mem[..], self.now_local, n);
             }
         }
     }
@@ -507,12 +551,18 @@ impl Esc {
     fn check_target(&self, from: AlState, to: AlState, ctx: &mut Ctx<'_>) -> Result<(), u16> {
         match (from, to) {
             (AlState::Init, AlState::PreOp) if self.has_mailbox => {
-                if sm::check_mailbox(&self.sms[0], &self.sms[1]) { Ok(()) } else { Err(al::code::INVALID_MAILBOX_CONFIG) }
+                if sm::check_mailbox(&self.sms[0], &self.sms[1]) {
+                    Ok(())
+                } else {
+                    Err(al::code::INVALID_MAILBOX_CONFIG)
+                }
             }
             (AlState::PreOp, AlState::SafeOp) => {
                 let (outs, ins) = ctx.app.process_data_len();
-                sm::check_process_data(&self.sms, Direction::Write, outs).map_err(|_| al::code::INVALID_OUTPUT_CONFIG)?;
-                sm::check_process_data(&self.sms, Direction::Read, ins).map_err(|_| al::code::INVALID_INPUT_CONFIG)?;
+                sm::check_process_data(&self.sms, Direction::Write, outs)
+                    .map_err(|_| al::code::INVALID_OUTPUT_CONFIG)?;
+                sm::check_process_data(&self.sms, Direction::Read, ins)
+                    .map_err(|_| al::code::INVALID_INPUT_CONFIG)?;
                 Ok(())
             }
             _ => Ok(()),
@@ -551,11 +601,16 @@ impl Esc {
         ) else {
             return;
         };
-        let watched = self
-            .sms
-            .iter()
-            .any(|s| s.enabled() && s.mode() == Mode::Buffered && s.direction() == Direction::Write && s.watchdog());
-        if watched && self.al.state == AlState::Op && local.saturating_sub(self.last_output_ns) > period {
+        let watched = self.sms.iter().any(|s| {
+            s.enabled()
+                && s.mode() == Mode::Buffered
+                && s.direction() == Direction::Write
+                && s.watchdog()
+        });
+        if watched
+            && self.al.state == AlState::Op
+            && local.saturating_sub(self.last_output_ns) > period
+        {
             ctx.app.watchdog_expired(ctx.world);
             self.mem[WATCHDOG_STATUS_PD] &= !1;
             self.mem[WATCHDOG_COUNTER_PD] = self.mem[WATCHDOG_COUNTER_PD].saturating_add(1);

@@ -78,7 +78,11 @@ impl FaultInjector {
     /// An injector for `devices` SubDevices.
     pub fn new(plan: FaultPlan, devices: usize) -> Self {
         let rng = Xoshiro256PlusPlus::seed_from_u64(plan.seed);
-        Self { plan, rng, unpowered: vec![false; devices] }
+        Self {
+            plan,
+            rng,
+            unpowered: vec![false; devices],
+        }
     }
 
     /// The plan.
@@ -91,11 +95,9 @@ impl FaultInjector {
     pub fn before(&mut self, now: u64, mut power_restored: impl FnMut(usize)) -> Verdict {
         let mut link_down = false;
         for dev in 0..self.unpowered.len() {
-            let off = self
-                .plan
-                .events
-                .iter()
-                .any(|e| matches!(e.kind, FaultKind::PowerLoss { device } if device == dev) && e.active(now));
+            let off = self.plan.events.iter().any(|e| {
+                matches!(e.kind, FaultKind::PowerLoss { device } if device == dev) && e.active(now)
+            });
             if self.unpowered[dev] && !off {
                 power_restored(dev);
             }
@@ -107,13 +109,20 @@ impl FaultInjector {
             }
         }
         let drop = link_down || chance(&mut self.rng, self.plan.drop_rate);
-        Verdict { drop, line_ends_at: self.unpowered.iter().position(|&u| u) }
+        Verdict {
+            drop,
+            line_ends_at: self.unpowered.iter().position(|&u| u),
+        }
     }
 
     /// Damage a returned EtherCAT payload (datagram chain of `body_len` bytes after the 2-byte
     /// header) according to the plan.
     pub fn after(&mut self, now: u64, payload: &mut [u8]) {
-        let forced = self.plan.events.iter().any(|e| e.kind == FaultKind::WkcError && e.active(now));
+        let forced = self
+            .plan
+            .events
+            .iter()
+            .any(|e| e.kind == FaultKind::WkcError && e.active(now));
         if (forced || chance(&mut self.rng, self.plan.wkc_error_rate))
             && let Some(at) = first_wkc_offset(payload)
         {
@@ -145,7 +154,11 @@ mod tests {
 
     #[test]
     fn drop_rate_is_seeded_and_close_to_the_rate() {
-        let plan = FaultPlan { seed: 7, drop_rate: 0.25, ..FaultPlan::default() };
+        let plan = FaultPlan {
+            seed: 7,
+            drop_rate: 0.25,
+            ..FaultPlan::default()
+        };
         let mut a = FaultInjector::new(plan.clone(), 1);
         let mut b = FaultInjector::new(plan, 1);
         let da: Vec<bool> = (0..4000).map(|t| a.before(t, |_| {}).drop).collect();
@@ -159,8 +172,16 @@ mod tests {
     fn scheduled_link_down_and_power_loss() {
         let plan = FaultPlan {
             events: vec![
-                FaultEvent { at_ns: 100, duration_ns: 50, kind: FaultKind::LinkDown },
-                FaultEvent { at_ns: 200, duration_ns: 100, kind: FaultKind::PowerLoss { device: 1 } },
+                FaultEvent {
+                    at_ns: 100,
+                    duration_ns: 50,
+                    kind: FaultKind::LinkDown,
+                },
+                FaultEvent {
+                    at_ns: 200,
+                    duration_ns: 100,
+                    kind: FaultKind::PowerLoss { device: 1 },
+                },
             ],
             ..FaultPlan::default()
         };
@@ -177,11 +198,17 @@ mod tests {
     #[test]
     fn forced_wkc_error_changes_first_wkc() {
         let plan = FaultPlan {
-            events: vec![FaultEvent { at_ns: 0, duration_ns: 10, kind: FaultKind::WkcError }],
+            events: vec![FaultEvent {
+                at_ns: 0,
+                duration_ns: 10,
+                kind: FaultKind::WkcError,
+            }],
             ..FaultPlan::default()
         };
         let mut f = FaultInjector::new(plan, 1);
-        let mut p = crate::frame::FrameBuilder::udp().physical(crate::frame::Command::Brd, 0, 0, 0, &[0; 2]).build();
+        let mut p = crate::frame::FrameBuilder::udp()
+            .physical(crate::frame::Command::Brd, 0, 0, 0, &[0; 2])
+            .build();
         f.after(5, &mut p);
         assert_eq!(crate::frame::datagrams(&p).next().unwrap().wkc, 1);
     }

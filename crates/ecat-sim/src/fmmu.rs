@@ -92,7 +92,9 @@ impl Fmmu {
             return None;
         }
         let lb0 = u64::from(self.logical_start) * 8 + u64::from(self.start_bit);
-        let lb1 = (u64::from(self.logical_start) + u64::from(self.len) - 1) * 8 + u64::from(self.stop_bit) + 1;
+        let lb1 = (u64::from(self.logical_start) + u64::from(self.len) - 1) * 8
+            + u64::from(self.stop_bit)
+            + 1;
         if lb1 <= lb0 {
             return None;
         }
@@ -109,7 +111,11 @@ impl Fmmu {
         if bits == 0 {
             return None;
         }
-        Some(Span { dgram_bit: (lo - d0) as usize, phys_bit: phys_bit as usize, bits: bits as usize })
+        Some(Span {
+            dgram_bit: (lo - d0) as usize,
+            phys_bit: phys_bit as usize,
+            bits: bits as usize,
+        })
     }
 }
 
@@ -140,17 +146,47 @@ mod tests {
     use proptest::prelude::*;
 
     fn byte_fmmu(logical: u32, len: u16, phys: u16, kind: u8) -> Fmmu {
-        Fmmu { logical_start: logical, len, start_bit: 0, stop_bit: 7, phys_start: phys, phys_start_bit: 0, kind, active: true }
+        Fmmu {
+            logical_start: logical,
+            len,
+            start_bit: 0,
+            stop_bit: 7,
+            phys_start: phys,
+            phys_start_bit: 0,
+            kind,
+            active: true,
+        }
     }
 
     #[test]
     fn byte_mapping_spans() {
         let f = byte_fmmu(0x100, 4, 0x1100, 2);
-        assert_eq!(f.span(0x100, 4), Some(Span { dgram_bit: 0, phys_bit: 0x1100 * 8, bits: 32 }));
+        assert_eq!(
+            f.span(0x100, 4),
+            Some(Span {
+                dgram_bit: 0,
+                phys_bit: 0x1100 * 8,
+                bits: 32
+            })
+        );
         // Datagram starting before and ending inside the area.
-        assert_eq!(f.span(0xFE, 4), Some(Span { dgram_bit: 16, phys_bit: 0x1100 * 8, bits: 16 }));
+        assert_eq!(
+            f.span(0xFE, 4),
+            Some(Span {
+                dgram_bit: 16,
+                phys_bit: 0x1100 * 8,
+                bits: 16
+            })
+        );
         // Datagram starting inside the area.
-        assert_eq!(f.span(0x102, 8), Some(Span { dgram_bit: 0, phys_bit: 0x1102 * 8, bits: 16 }));
+        assert_eq!(
+            f.span(0x102, 8),
+            Some(Span {
+                dgram_bit: 0,
+                phys_bit: 0x1102 * 8,
+                bits: 16
+            })
+        );
         assert_eq!(f.span(0x104, 8), None);
         assert_eq!(f.span(0xF0, 0x10), None);
         let inactive = Fmmu { active: false, ..f };
@@ -160,9 +196,25 @@ mod tests {
     #[test]
     fn bit_mapping() {
         // Logical bits 0x10.2 ..= 0x10.5 → physical 0x0F00.4 ..
-        let f = Fmmu { logical_start: 0x10, len: 1, start_bit: 2, stop_bit: 5, phys_start: 0x0F00, phys_start_bit: 4, kind: 1, active: true };
+        let f = Fmmu {
+            logical_start: 0x10,
+            len: 1,
+            start_bit: 2,
+            stop_bit: 5,
+            phys_start: 0x0F00,
+            phys_start_bit: 4,
+            kind: 1,
+            active: true,
+        };
         let s = f.span(0x10, 1).unwrap();
-        assert_eq!(s, Span { dgram_bit: 2, phys_bit: 0x0F00 * 8 + 4, bits: 4 });
+        assert_eq!(
+            s,
+            Span {
+                dgram_bit: 2,
+                phys_bit: 0x0F00 * 8 + 4,
+                bits: 4
+            }
+        );
         assert_eq!(s.phys_bytes(), (0x0F00, 1));
         let mut dst = [0xFFu8; 1];
         copy_bits(&[0b0000_0000], 0, &mut dst, 2, 4);

@@ -151,10 +151,16 @@ pub enum FrameError {
 /// A single VLAN tag in front of the EtherType is tolerated.
 pub fn ethercat_offset(frame: &[u8]) -> Result<usize, FrameError> {
     if frame.len() > MAX_FRAME_LEN + 4 {
-        return Err(FrameError::TooLong { len: frame.len(), max: MAX_FRAME_LEN + 4 });
+        return Err(FrameError::TooLong {
+            len: frame.len(),
+            max: MAX_FRAME_LEN + 4,
+        });
     }
     if frame.len() < ETH_HEADER_LEN + ECAT_HEADER_LEN {
-        return Err(FrameError::TooShort { len: frame.len(), need: ETH_HEADER_LEN + ECAT_HEADER_LEN });
+        return Err(FrameError::TooShort {
+            len: frame.len(),
+            need: ETH_HEADER_LEN + ECAT_HEADER_LEN,
+        });
     }
     let mut ethertype = u16::from_be_bytes([frame[12], frame[13]]);
     let mut offset = ETH_HEADER_LEN;
@@ -187,7 +193,10 @@ pub fn mark_source_mac(frame: &mut [u8]) {
 /// the datagram chain (the EtherCAT header's length field). Every datagram must lie within it.
 pub fn validate(payload: &[u8]) -> Result<usize, FrameError> {
     if payload.len() < ECAT_HEADER_LEN {
-        return Err(FrameError::TooShort { len: payload.len(), need: ECAT_HEADER_LEN });
+        return Err(FrameError::TooShort {
+            len: payload.len(),
+            need: ECAT_HEADER_LEN,
+        });
     }
     let header = u16::from_le_bytes([payload[0], payload[1]]);
     let declared = usize::from(header & 0x07FF);
@@ -197,7 +206,10 @@ pub fn validate(payload: &[u8]) -> Result<usize, FrameError> {
     }
     let available = payload.len() - ECAT_HEADER_LEN;
     if declared > available {
-        return Err(FrameError::LengthMismatch { declared, available });
+        return Err(FrameError::LengthMismatch {
+            declared,
+            available,
+        });
     }
     let body = &payload[ECAT_HEADER_LEN..ECAT_HEADER_LEN + declared];
     let mut offset = 0;
@@ -207,13 +219,17 @@ pub fn validate(payload: &[u8]) -> Result<usize, FrameError> {
             if count == 0 && offset == 0 {
                 return Err(FrameError::Empty);
             }
-            return Err(FrameError::DatagramOverrun { offset: offset + ECAT_HEADER_LEN });
+            return Err(FrameError::DatagramOverrun {
+                offset: offset + ECAT_HEADER_LEN,
+            });
         }
         let word = u16::from_le_bytes([body[offset + 6], body[offset + 7]]);
         let len = usize::from(word & 0x07FF);
         let end = offset + DATAGRAM_HEADER_LEN + len + WKC_LEN;
         if end > body.len() {
-            return Err(FrameError::DatagramOverrun { offset: offset + ECAT_HEADER_LEN });
+            return Err(FrameError::DatagramOverrun {
+                offset: offset + ECAT_HEADER_LEN,
+            });
         }
         count += 1;
         offset = end;
@@ -260,7 +276,11 @@ pub fn datagrams(payload: &[u8]) -> Datagrams<'_> {
         Ok(len) => &payload[ECAT_HEADER_LEN..ECAT_HEADER_LEN + len],
         Err(_) => &[],
     };
-    Datagrams { body, offset: 0, done: body.is_empty() }
+    Datagrams {
+        body,
+        offset: 0,
+        done: body.is_empty(),
+    }
 }
 
 /// Iterator returned by [`datagrams`].
@@ -325,17 +345,30 @@ impl FrameBuilder {
         buf.extend_from_slice(&MASTER_MAC);
         buf.extend_from_slice(&ETHERTYPE_ETHERCAT.to_be_bytes());
         buf.extend_from_slice(&[0, 0]);
-        Self { buf, last_len_word: None, ethernet: true }
+        Self {
+            buf,
+            last_len_word: None,
+            ethernet: true,
+        }
     }
 
     /// A bare EtherCAT payload (as carried by UDP).
     pub fn udp() -> Self {
-        Self { buf: vec![0, 0], last_len_word: None, ethernet: false }
+        Self {
+            buf: vec![0, 0],
+            last_len_word: None,
+            ethernet: false,
+        }
     }
 
     /// Append a physical-address datagram (`adp`, `ado`) with `data` and working counter 0.
     pub fn physical(self, command: Command, index: u8, adp: u16, ado: u16, data: &[u8]) -> Self {
-        self.raw(command as u8, index, u32::from(adp) | (u32::from(ado) << 16), data)
+        self.raw(
+            command as u8,
+            index,
+            u32::from(adp) | (u32::from(ado) << 16),
+            data,
+        )
     }
 
     /// Append a logical-address datagram.
@@ -354,7 +387,8 @@ impl FrameBuilder {
         self.buf.push(index);
         self.buf.extend_from_slice(&address.to_le_bytes());
         self.last_len_word = Some(self.buf.len());
-        self.buf.extend_from_slice(&(data.len() as u16).to_le_bytes());
+        self.buf
+            .extend_from_slice(&(data.len() as u16).to_le_bytes());
         self.buf.extend_from_slice(&[0, 0]);
         self.buf.extend_from_slice(data);
         self.buf.extend_from_slice(&[0, 0]);
@@ -400,7 +434,10 @@ mod tests {
         let off = ethercat_offset(&f).unwrap();
         assert_eq!(off, ETH_HEADER_LEN);
         let p = &f[off..];
-        assert_eq!(validate(p).unwrap(), 2 * (DATAGRAM_HEADER_LEN + WKC_LEN) + 5);
+        assert_eq!(
+            validate(p).unwrap(),
+            2 * (DATAGRAM_HEADER_LEN + WKC_LEN) + 5
+        );
         let d: Vec<_> = datagrams(p).collect();
         assert_eq!(d.len(), 2);
         assert_eq!(d[0].command, Command::Aprd as u8);
@@ -411,32 +448,63 @@ mod tests {
 
     #[test]
     fn validation_rejects_inconsistent_lengths() {
-        let mut f = FrameBuilder::udp().physical(Command::Brd, 0, 0, 0, &[0; 4]).build();
+        let mut f = FrameBuilder::udp()
+            .physical(Command::Brd, 0, 0, 0, &[0; 4])
+            .build();
         assert!(validate(&f).is_ok());
         // Data length larger than the frame.
         f[2 + 6] = 0x40;
-        assert!(matches!(validate(&f), Err(FrameError::DatagramOverrun { .. })));
-        let mut g = FrameBuilder::udp().physical(Command::Brd, 0, 0, 0, &[0; 4]).build();
+        assert!(matches!(
+            validate(&f),
+            Err(FrameError::DatagramOverrun { .. })
+        ));
+        let mut g = FrameBuilder::udp()
+            .physical(Command::Brd, 0, 0, 0, &[0; 4])
+            .build();
         g[0] = 0xFF; // declared length past the end
-        assert!(matches!(validate(&g), Err(FrameError::LengthMismatch { .. })));
-        let mut h = FrameBuilder::udp().physical(Command::Brd, 0, 0, 0, &[0; 4]).build();
+        assert!(matches!(
+            validate(&g),
+            Err(FrameError::LengthMismatch { .. })
+        ));
+        let mut h = FrameBuilder::udp()
+            .physical(Command::Brd, 0, 0, 0, &[0; 4])
+            .build();
         h[1] = 0x20; // type 2
-        assert!(matches!(validate(&h), Err(FrameError::UnsupportedType { kind: 2 })));
+        assert!(matches!(
+            validate(&h),
+            Err(FrameError::UnsupportedType { kind: 2 })
+        ));
         // "More" bit set on the last datagram: the next one is missing.
-        let mut m = FrameBuilder::udp().physical(Command::Brd, 0, 0, 0, &[0; 4]).build();
+        let mut m = FrameBuilder::udp()
+            .physical(Command::Brd, 0, 0, 0, &[0; 4])
+            .build();
         m[2 + 7] |= 0x80;
-        assert!(matches!(validate(&m), Err(FrameError::DatagramOverrun { .. })));
+        assert!(matches!(
+            validate(&m),
+            Err(FrameError::DatagramOverrun { .. })
+        ));
         assert!(matches!(validate(&[0x00, 0x10]), Err(FrameError::Empty)));
     }
 
     #[test]
     fn ethernet_header_checks() {
-        let mut f = FrameBuilder::ethernet().physical(Command::Brd, 0, 0, 0, &[0; 2]).build();
+        let mut f = FrameBuilder::ethernet()
+            .physical(Command::Brd, 0, 0, 0, &[0; 2])
+            .build();
         f[12] = 0x08;
         f[13] = 0x00;
-        assert_eq!(ethercat_offset(&f), Err(FrameError::NotEtherCat { ethertype: 0x0800 }));
-        assert!(matches!(ethercat_offset(&f[..10]), Err(FrameError::TooShort { .. })));
-        assert!(matches!(ethercat_offset(&[0u8; 2000]), Err(FrameError::TooLong { .. })));
+        assert_eq!(
+            ethercat_offset(&f),
+            Err(FrameError::NotEtherCat { ethertype: 0x0800 })
+        );
+        assert!(matches!(
+            ethercat_offset(&f[..10]),
+            Err(FrameError::TooShort { .. })
+        ));
+        assert!(matches!(
+            ethercat_offset(&[0u8; 2000]),
+            Err(FrameError::TooLong { .. })
+        ));
         let mut g = FrameBuilder::ethernet().build();
         mark_source_mac(&mut g);
         assert_eq!(g[6], 0x03);

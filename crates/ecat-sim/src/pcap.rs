@@ -31,7 +31,9 @@ impl<W: Write> PcapWriter<W> {
 
     /// Record an Ethernet frame, time-stamped with the wall clock.
     pub fn write_ethernet(&mut self, frame: &[u8]) -> io::Result<()> {
-        let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
+        let now = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .unwrap_or_default();
         self.write_record(now.as_secs() as u32, now.subsec_micros(), &[], frame)
     }
 
@@ -44,7 +46,9 @@ impl<W: Write> PcapWriter<W> {
             hdr[6] |= 0x02;
         }
         hdr[12..14].copy_from_slice(&ETHERTYPE_ETHERCAT.to_be_bytes());
-        let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
+        let now = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .unwrap_or_default();
         self.write_record(now.as_secs() as u32, now.subsec_micros(), &hdr, payload)
     }
 
@@ -84,7 +88,10 @@ mod tests {
         // First record: 16-byte header + 3 bytes.
         assert_eq!(u32::from_le_bytes(b[32..36].try_into().unwrap()), 3);
         let second = 24 + 16 + 3;
-        assert_eq!(u32::from_le_bytes(b[second + 8..second + 12].try_into().unwrap()), 16);
+        assert_eq!(
+            u32::from_le_bytes(b[second + 8..second + 12].try_into().unwrap()),
+            16
+        );
         assert_eq!(b[second + 16 + 6], 0x03);
         assert_eq!(&b[second + 16 + 12..second + 16 + 14], &[0x88, 0xA4]);
     }

@@ -142,7 +142,10 @@ pub struct MailboxLayout {
 pub fn check_mailbox(sm0: &SmConfig, sm1: &SmConfig) -> bool {
     let ok0 = sm0.enabled() && sm0.mode() == Mode::Mailbox && sm0.direction() == Direction::Write;
     let ok1 = sm1.enabled() && sm1.mode() == Mode::Mailbox && sm1.direction() == Direction::Read;
-    ok0 && ok1 && sm0.len >= 8 && sm1.len >= 8 && !sm0.overlaps(usize::from(sm1.start), usize::from(sm1.len))
+    ok0 && ok1
+        && sm0.len >= 8
+        && sm1.len >= 8
+        && !sm0.overlaps(usize::from(sm1.start), usize::from(sm1.len))
 }
 
 /// The process-data SyncManagers do not match what the application maps.
@@ -151,7 +154,11 @@ pub struct PdMismatch;
 
 /// Check that exactly one enabled buffered SyncManager of `direction` has `len` bytes (or none
 /// is needed when `len` is 0). Returns the index of that SyncManager.
-pub fn check_process_data(sms: &[SmConfig; SM_COUNT], direction: Direction, len: usize) -> Result<Option<usize>, PdMismatch> {
+pub fn check_process_data(
+    sms: &[SmConfig; SM_COUNT],
+    direction: Direction,
+    len: usize,
+) -> Result<Option<usize>, PdMismatch> {
     let mut found = None;
     for (i, sm) in sms.iter().enumerate() {
         if sm.enabled() && sm.mode() == Mode::Buffered && sm.direction() == direction {
@@ -183,7 +190,12 @@ mod tests {
     use super::*;
 
     fn sm(start: u16, len: u16, control: u8, activate: u8) -> SmConfig {
-        SmConfig { start, len, control, activate }
+        SmConfig {
+            start,
+            len,
+            control,
+            activate,
+        }
     }
 
     #[test]
@@ -200,10 +212,22 @@ mod tests {
 
     #[test]
     fn mailbox_check() {
-        assert!(check_mailbox(&sm(0x1000, 128, 0x26, 1), &sm(0x1080, 128, 0x22, 1)));
-        assert!(!check_mailbox(&sm(0x1000, 128, 0x26, 0), &sm(0x1080, 128, 0x22, 1)));
-        assert!(!check_mailbox(&sm(0x1000, 128, 0x22, 1), &sm(0x1080, 128, 0x22, 1)));
-        assert!(!check_mailbox(&sm(0x1000, 128, 0x26, 1), &sm(0x1040, 128, 0x22, 1)));
+        assert!(check_mailbox(
+            &sm(0x1000, 128, 0x26, 1),
+            &sm(0x1080, 128, 0x22, 1)
+        ));
+        assert!(!check_mailbox(
+            &sm(0x1000, 128, 0x26, 0),
+            &sm(0x1080, 128, 0x22, 1)
+        ));
+        assert!(!check_mailbox(
+            &sm(0x1000, 128, 0x22, 1),
+            &sm(0x1080, 128, 0x22, 1)
+        ));
+        assert!(!check_mailbox(
+            &sm(0x1000, 128, 0x26, 1),
+            &sm(0x1040, 128, 0x22, 1)
+        ));
     }
 
     #[test]

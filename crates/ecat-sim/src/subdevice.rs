@@ -19,7 +19,9 @@ pub struct SubDevice {
 
 impl core::fmt::Debug for SubDevice {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("SubDevice").field("esc", &self.esc).finish_non_exhaustive()
+        f.debug_struct("SubDevice")
+            .field("esc", &self.esc)
+            .finish_non_exhaustive()
     }
 }
 
@@ -35,7 +37,11 @@ pub struct DatagramHeader {
 impl SubDevice {
     /// A SubDevice at power-on.
     pub fn new(config: EscConfig, app: Box<dyn Application>) -> Self {
-        Self { esc: Esc::new(config), app, scratch: Box::new([0u8; MAX_DATAGRAM_DATA + 1]) }
+        Self {
+            esc: Esc::new(config),
+            app,
+            scratch: Box::new([0u8; MAX_DATAGRAM_DATA + 1]),
+        }
     }
 
     /// The ESC.
@@ -66,7 +72,10 @@ impl SubDevice {
 
     /// Advance the application and the SM watchdog to bus time `bus_ns`.
     pub fn advance(&mut self, bus_ns: u64, world: &mut World) {
-        let mut ctx = Ctx { app: &mut *self.app, world };
+        let mut ctx = Ctx {
+            app: &mut *self.app,
+            world,
+        };
         self.esc.advance(bus_ns, &mut ctx);
     }
 
@@ -77,9 +86,18 @@ impl SubDevice {
 
     /// Process one datagram passing through: may change the address field (auto-increment),
     /// the data and the working counter.
-    pub fn process(&mut self, header: &mut DatagramHeader, data: &mut [u8], wkc: &mut u16, world: &mut World) {
+    pub fn process(
+        &mut self,
+        header: &mut DatagramHeader,
+        data: &mut [u8],
+        wkc: &mut u16,
+        world: &mut World,
+    ) {
         use Command::*;
-        let mut ctx = Ctx { app: &mut *self.app, world };
+        let mut ctx = Ctx {
+            app: &mut *self.app,
+            world,
+        };
         let adp = header.address as u16;
         let ado = (header.address >> 16) as u16;
         let esc = &mut self.esc;
@@ -104,13 +122,23 @@ impl SubDevice {
                 header.address = (header.address & 0xFFFF_0000) | u32::from(adp.wrapping_add(1));
                 add = physical(esc, header.command, true, ado, data, scratch, &mut ctx);
             }
-            Lrd | Lwr | Lrw => add = logical(esc, header.command, header.address, data, scratch, &mut ctx),
+            Lrd | Lwr | Lrw => {
+                add = logical(esc, header.command, header.address, data, scratch, &mut ctx)
+            }
         }
         *wkc = wkc.wrapping_add(add);
     }
 }
 
-fn physical(esc: &mut Esc, cmd: Command, addressed: bool, ado: u16, data: &mut [u8], scratch: &mut [u8], ctx: &mut Ctx<'_>) -> u16 {
+fn physical(
+    esc: &mut Esc,
+    cmd: Command,
+    addressed: bool,
+    ado: u16,
+    data: &mut [u8],
+    scratch: &mut [u8],
+    ctx: &mut Ctx<'_>,
+) -> u16 {
     use Command::*;
     let scratch = &mut scratch[..data.len()];
     match cmd {
@@ -155,14 +183,23 @@ fn physical(esc: &mut Esc, cmd: Command, addressed: bool, ado: u16, data: &mut [
     }
 }
 
-fn logical(esc: &mut Esc, cmd: Command, address: u32, data: &mut [u8], scratch: &mut [u8], ctx: &mut Ctx<'_>) -> u16 {
+fn logical(
+    esc: &mut Esc,
+    cmd: Command,
+    address: u32,
+    data: &mut [u8],
+    scratch: &mut [u8],
+    ctx: &mut Ctx<'_>,
+) -> u16 {
     let fmmus = *esc.fmmus();
     let mut read_hit = false;
     let mut write_hit = false;
     // Writes first (they use the data as it arrived), then reads replace their bits.
     if matches!(cmd, Command::Lwr | Command::Lrw) {
         for f in fmmus.iter().filter(|f| f.writes()) {
-            let Some(s) = f.span(address, data.len()) else { continue };
+            let Some(s) = f.span(address, data.len()) else {
+                continue;
+            };
             let (first, n) = s.phys_bytes();
             if s.byte_aligned() {
                 let d0 = s.dgram_bit / 8;
@@ -177,7 +214,9 @@ fn logical(esc: &mut Esc, cmd: Command, address: u32, data: &mut [u8], scratch: 
     }
     if matches!(cmd, Command::Lrd | Command::Lrw) {
         for f in fmmus.iter().filter(|f| f.reads()) {
-            let Some(s) = f.span(address, data.len()) else { continue };
+            let Some(s) = f.span(address, data.len()) else {
+                continue;
+            };
             let (first, n) = s.phys_bytes();
             if s.byte_aligned() {
                 let d0 = s.dgram_bit / 8;

@@ -55,7 +55,11 @@ pub fn sii_checksum(words: &[u16]) -> u16 {
         for b in w.to_le_bytes() {
             crc ^= b;
             for _ in 0..8 {
-                crc = if crc & 0x80 != 0 { (crc << 1) ^ 0x07 } else { crc << 1 };
+                crc = if crc & 0x80 != 0 {
+                    (crc << 1) ^ 0x07
+                } else {
+                    crc << 1
+                };
             }
         }
     }
@@ -96,7 +100,15 @@ fn pdo(index: u16, sm: u8, entry_index: u16, n: usize) -> Vec<u8> {
 pub fn build_sii(spec: &IoSpec) -> Vec<u16> {
     let mut w = vec![0u16; 0x40];
     w[0] = 0x0C80; // PDI control: none (ESC-only), as for a simple device
-    for (i, v) in [spec.vendor_id, spec.product_code, spec.revision, spec.serial].iter().enumerate() {
+    for (i, v) in [
+        spec.vendor_id,
+        spec.product_code,
+        spec.revision,
+        spec.serial,
+    ]
+    .iter()
+    .enumerate()
+    {
         w[8 + 2 * i] = *v as u16;
         w[9 + 2 * i] = (*v >> 16) as u16;
     }
@@ -303,11 +315,18 @@ mod tests {
 
     #[test]
     fn sii_layout() {
-        let spec = IoSpec { serial: 0x1234_5678, mailbox: 128, ..IoSpec::new("IO 2/2", 2, 2) };
+        let spec = IoSpec {
+            serial: 0x1234_5678,
+            mailbox: 128,
+            ..IoSpec::new("IO 2/2", 2, 2)
+        };
         let w = build_sii(&spec);
         assert_eq!((w[8], w[9]), (0x0AAC, 0));
         assert_eq!((w[14], w[15]), (0x5678, 0x1234));
-        assert_eq!((w[0x18], w[0x19], w[0x1A], w[0x1B], w[0x1C]), (0x1000, 128, 0x1080, 128, 4));
+        assert_eq!(
+            (w[0x18], w[0x19], w[0x1A], w[0x1B], w[0x1C]),
+            (0x1000, 128, 0x1080, 128, 4)
+        );
         assert_eq!(w[7], sii_checksum(&w));
         assert_eq!(w[0x40], 10);
         assert_eq!(*w.last().unwrap(), 0xFFFF);

@@ -14,15 +14,26 @@ fn bad_arguments_and_configs_exit_2_with_a_message() {
     let out = Command::new(BIN).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--iface or --udp"));
-    let out = Command::new(BIN).args(["--udp", "127.0.0.1:0", "--bogus"]).output().unwrap();
+    let out = Command::new(BIN)
+        .args(["--udp", "127.0.0.1:0", "--bogus"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let dir = std::env::temp_dir().join(format!("ecat-sim-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = dir.join("bad.toml");
     std::fs::write(&cfg, "[[device]]\nkind = \"io\"\ninputs = 9999\n").unwrap();
-    let out = Command::new(BIN).args(["--udp", "127.0.0.1:0", "--config"]).arg(&cfg).output().unwrap();
+    let out = Command::new(BIN)
+        .args(["--udp", "127.0.0.1:0", "--config"])
+        .arg(&cfg)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("device[0].inputs"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("device[0].inputs"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
@@ -44,7 +55,9 @@ fn serves_udp_and_stops_on_sigterm() {
     assert!(line.contains("3 SubDevices"), "{line}");
     let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
     sock.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
-    let req = FrameBuilder::udp().physical(frame::Command::Brd, 3, 0, 0x0130, &[0; 2]).build();
+    let req = FrameBuilder::udp()
+        .physical(frame::Command::Brd, 3, 0, 0x0130, &[0; 2])
+        .build();
     let mut buf = [0u8; 1500];
     for _ in 0..10 {
         sock.send_to(&req, &addr).unwrap();
@@ -58,7 +71,10 @@ fn serves_udp_and_stops_on_sigterm() {
     let mut rest = String::new();
     std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
     assert!(status.success(), "{rest}");
-    assert!(rest.contains("10 frames received, 10 replied, 0 dropped"), "{rest}");
+    assert!(
+        rest.contains("10 frames received, 10 replied, 0 dropped"),
+        "{rest}"
+    );
     let len = std::fs::metadata(&pcap).unwrap().len() as usize;
     assert_eq!(len, 24 + 20 * (16 + 14 + req.len()));
     let _ = std::fs::remove_dir_all(&dir);

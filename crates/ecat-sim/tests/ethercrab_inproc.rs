@@ -30,7 +30,13 @@ fn now_ns() -> u64 {
 
 /// Poll `fut` to completion, serving every frame ethercrab puts out through `bus` in between
 /// (the reply goes to `rx` after `send_blocking` has returned, as the PDU loop requires).
-fn run<F: Future>(fut: F, bus: &mut Bus, tx: &mut PduTx<'_>, rx: &mut PduRx<'_>, frames: &mut u64) -> F::Output {
+fn run<F: Future>(
+    fut: F,
+    bus: &mut Bus,
+    tx: &mut PduTx<'_>,
+    rx: &mut PduRx<'_>,
+    frames: &mut u64,
+) -> F::Output {
     let mut fut = pin!(fut);
     let mut cx = Context::from_waker(Waker::noop());
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -52,16 +58,46 @@ fn run<F: Future>(fut: F, bus: &mut Bus, tx: &mut PduTx<'_>, rx: &mut PduRx<'_>,
                 rx.receive_frame(&buf).expect("receive");
             }
         }
-        assert!(Instant::now() < deadline, "ethercrab did not finish within 60 s");
+        assert!(
+            Instant::now() < deadline,
+            "ethercrab did not finish within 60 s"
+        );
     }
 }
 
 fn specs() -> Vec<(IoSpec, bool)> {
     vec![
-        (IoSpec { serial: 1, ..IoSpec::new("IO 2/2 DC", 2, 2) }, true),
-        (IoSpec { serial: 2, product_code: 0x1002, ..IoSpec::new("IO 2/2", 2, 2) }, false),
-        (IoSpec { serial: 3, product_code: 0x1003, ..IoSpec::new("IN 4", 0, 4) }, false),
-        (IoSpec { serial: 4, product_code: 0x1004, ..IoSpec::new("OUT 1", 1, 0) }, false),
+        (
+            IoSpec {
+                serial: 1,
+                ..IoSpec::new("IO 2/2 DC", 2, 2)
+            },
+            true,
+        ),
+        (
+            IoSpec {
+                serial: 2,
+                product_code: 0x1002,
+                ..IoSpec::new("IO 2/2", 2, 2)
+            },
+            false,
+        ),
+        (
+            IoSpec {
+                serial: 3,
+                product_code: 0x1003,
+                ..IoSpec::new("IN 4", 0, 4)
+            },
+            false,
+        ),
+        (
+            IoSpec {
+                serial: 4,
+                product_code: 0x1004,
+                ..IoSpec::new("OUT 1", 1, 0)
+            },
+            false,
+        ),
     ]
 }
 
@@ -71,7 +107,11 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
         .iter()
         .enumerate()
         .map(|(i, (s, dc))| {
-            let cfg = EscConfig { dc: *dc, dc_local_base_ns: 123_456_789 * i as u64, ..EscConfig::new(build_sii(s)) };
+            let cfg = EscConfig {
+                dc: *dc,
+                dc_local_base_ns: 123_456_789 * i as u64,
+                ..EscConfig::new(build_sii(s))
+            };
             SubDevice::new(cfg, Box::new(IoDevice::new(s)))
         })
         .collect();
@@ -82,18 +122,42 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
     let maindevice = MainDevice::new(pdu_loop, Timeouts::default(), MainDeviceConfig::default());
     let mut frames = 0u64;
 
-    let group = run(maindevice.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now_ns), &mut bus, &mut tx, &mut rx, &mut frames)
-        .expect("init");
+    let group = run(
+        maindevice.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now_ns),
+        &mut bus,
+        &mut tx,
+        &mut rx,
+        &mut frames,
+    )
+    .expect("init");
     assert_eq!(group.len(), 4);
     let want = specs();
     for (sd, (spec, _)) in group.iter(&maindevice).zip(want.iter()) {
         assert_eq!(sd.name(), spec.name);
         let id = sd.identity();
-        assert_eq!((id.vendor_id, id.product_id, id.revision, id.serial), (spec.vendor_id, spec.product_code, spec.revision, spec.serial));
+        assert_eq!(
+            (id.vendor_id, id.product_id, id.revision, id.serial),
+            (
+                spec.vendor_id,
+                spec.product_code,
+                spec.revision,
+                spec.serial
+            )
+        );
     }
-    assert!(frames > 10_000, "DC static sync ran its FRMWs ({frames} frames)");
+    assert!(
+        frames > 10_000,
+        "DC static sync ran its FRMWs ({frames} frames)"
+    );
 
-    let group = run(group.into_op(&maindevice), &mut bus, &mut tx, &mut rx, &mut frames).expect("into OP");
+    let group = run(
+        group.into_op(&maindevice),
+        &mut bus,
+        &mut tx,
+        &mut rx,
+        &mut frames,
+    )
+    .expect("into OP");
     for d in bus.devices() {
         assert_eq!(d.al_state(), ecat_sim::device::AlState::Op);
     }
@@ -106,13 +170,25 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
                 *b = (cycle as u8).wrapping_add((10 * k + j) as u8);
             }
         }
-        let r = run(group.tx_rx(&maindevice), &mut bus, &mut tx, &mut rx, &mut frames).expect("tx_rx");
+        let r = run(
+            group.tx_rx(&maindevice),
+            &mut bus,
+            &mut tx,
+            &mut rx,
+            &mut frames,
+        )
+        .expect("tx_rx");
         assert_eq!(r.working_counter, expected_wkc, "cycle {cycle}");
         // The IO devices' inputs are their outputs plus one, within the same LRW.
         for (k, sd) in group.iter(&maindevice).enumerate().take(2) {
             let i = sd.inputs_raw();
             for j in 0..2 {
-                assert_eq!(i[j], (cycle as u8).wrapping_add((10 * k + j) as u8).wrapping_add(1));
+                assert_eq!(
+                    i[j],
+                    (cycle as u8)
+                        .wrapping_add((10 * k + j) as u8)
+                        .wrapping_add(1)
+                );
             }
         }
     }

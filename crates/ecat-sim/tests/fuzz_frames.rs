@@ -22,20 +22,37 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 fn line(clock: &VirtualClock) -> Bus {
     let specs = [
-        (IoSpec { mailbox: 128, ..IoSpec::new("MBX", 2, 2) }, true),
+        (
+            IoSpec {
+                mailbox: 128,
+                ..IoSpec::new("MBX", 2, 2)
+            },
+            true,
+        ),
         (IoSpec::new("IO", 4, 4), false),
         (IoSpec::new("IN", 0, 3), true),
     ];
     let devs = specs
         .iter()
-        .map(|(s, dc)| SubDevice::new(EscConfig { dc: *dc, ..EscConfig::new(build_sii(s)) }, Box::new(IoDevice::new(s))))
+        .map(|(s, dc)| {
+            SubDevice::new(
+                EscConfig {
+                    dc: *dc,
+                    ..EscConfig::new(build_sii(s))
+                },
+                Box::new(IoDevice::new(s)),
+            )
+        })
         .collect();
     Bus::new(devs, World::default(), Box::new(clock.clone()))
 }
 
 /// Addresses worth hitting: registers with side effects, SM areas, anywhere.
 fn ado(rng: &mut Xoshiro256PlusPlus) -> u16 {
-    const HOT: [u16; 14] = [0x0010, 0x0120, 0x0130, 0x0502, 0x0508, 0x0600, 0x0800, 0x0808, 0x0810, 0x0900, 0x0910, 0x0920, 0x1000, 0x1080];
+    const HOT: [u16; 14] = [
+        0x0010, 0x0120, 0x0130, 0x0502, 0x0508, 0x0600, 0x0800, 0x0808, 0x0810, 0x0900, 0x0910,
+        0x0920, 0x1000, 0x1080,
+    ];
     match rng.next_u32() % 4 {
         0 => HOT[(rng.next_u32() as usize) % HOT.len()].wrapping_add((rng.next_u32() % 24) as u16),
         1 => 0x1000 + (rng.next_u32() % 0x400) as u16,
@@ -50,7 +67,9 @@ fn data(rng: &mut Xoshiro256PlusPlus, len: usize) -> Vec<u8> {
         // Plausible register values: small numbers, AL states, SM configs.
         0 => {
             for b in d.iter_mut() {
-                *b = [0u8, 1, 2, 4, 8, 0x10, 0x14, 0x18, 0x22, 0x26, 0x64, 0x20, 0x80][(rng.next_u32() % 13) as usize];
+                *b = [
+                    0u8, 1, 2, 4, 8, 0x10, 0x14, 0x18, 0x22, 0x26, 0x64, 0x20, 0x80,
+                ][(rng.next_u32() % 13) as usize];
             }
         }
         1 => rng.fill_bytes(&mut d),
@@ -61,7 +80,11 @@ fn data(rng: &mut Xoshiro256PlusPlus, len: usize) -> Vec<u8> {
 
 fn random_frame(rng: &mut Xoshiro256PlusPlus) -> (Vec<u8>, bool) {
     let ethernet = !rng.next_u32().is_multiple_of(8);
-    let mut fb = if ethernet { FrameBuilder::ethernet() } else { FrameBuilder::udp() };
+    let mut fb = if ethernet {
+        FrameBuilder::ethernet()
+    } else {
+        FrameBuilder::udp()
+    };
     let n = 1 + rng.next_u32() % 5;
     let mut total = 0;
     for k in 0..n {
@@ -139,10 +162,18 @@ fn fuzz(frames: u64, seed: u64) -> (u64, u64) {
             mutate(&mut rng, &mut f);
         }
         let before = f.len();
-        let out = if ethernet { bus.process(&mut f) } else { bus.process_ecat(&mut f) };
+        let out = if ethernet {
+            bus.process(&mut f)
+        } else {
+            bus.process_ecat(&mut f)
+        };
         assert_eq!(f.len(), before);
         if intact {
-            assert_eq!(out, Outcome::Reply, "frame {i}: consistent frames are answered");
+            assert_eq!(
+                out,
+                Outcome::Reply,
+                "frame {i}: consistent frames are answered"
+            );
         }
         match out {
             Outcome::Reply => replies += 1,
@@ -158,16 +189,28 @@ fn fuzz(frames: u64, seed: u64) -> (u64, u64) {
 #[test]
 fn fuzz_fast() {
     let (r, d) = fuzz(20_000, 1);
-    assert!(r > 5_000 && d > 1_000, "both paths exercised: {r} replies, {d} dropped");
+    assert!(
+        r > 5_000 && d > 1_000,
+        "both paths exercised: {r} replies, {d} dropped"
+    );
 }
 
 #[test]
 #[ignore = "long run: ≥ 1,000,000 frames, use --release"]
 fn fuzz_million() {
-    let frames = std::env::var("FUZZ_FRAMES").ok().and_then(|v| v.parse().ok()).unwrap_or(1_000_000);
-    let seed = std::env::var("FUZZ_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(0x1AAC);
+    let frames = std::env::var("FUZZ_FRAMES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1_000_000);
+    let seed = std::env::var("FUZZ_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0x1AAC);
     let t = std::time::Instant::now();
     let (r, d) = fuzz(frames, seed);
-    println!("fuzz: {frames} frames (seed {seed}): {r} answered, {d} dropped, {:.1} s", t.elapsed().as_secs_f64());
+    println!(
+        "fuzz: {frames} frames (seed {seed}): {r} answered, {d} dropped, {:.1} s",
+        t.elapsed().as_secs_f64()
+    );
     assert_eq!(r + d, frames);
 }

@@ -37,7 +37,10 @@ fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
     let (mut link, mut config, mut pcap) = (None, None, None);
     while let Some(a) = it.next() {
-        let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value\n{USAGE}"));
+        let mut val = |name: &str| {
+            it.next()
+                .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
+        };
         match a.as_str() {
             "--iface" => link = Some(Link::Iface(val("--iface")?)),
             "--udp" => link = Some(Link::Udp(val("--udp")?)),
@@ -70,7 +73,9 @@ fn main() -> ExitCode {
         None => Config::default(),
     };
     if config.clock != ecat_sim::config::ClockKind::Real {
-        eprintln!("ecat-sim: config key `clock` = virtual: the standalone binary serves in real time only");
+        eprintln!(
+            "ecat-sim: config key `clock` = virtual: the standalone binary serves in real time only"
+        );
         return ExitCode::from(2);
     }
     let (mut bus, _) = config.build_bus();
@@ -111,7 +116,10 @@ fn main() -> ExitCode {
         },
         Link::Udp(addr) => match link::udp::bind(addr.as_str()) {
             Ok(sock) => {
-                eprintln!("ecat-sim: {n} SubDevices on UDP {}", sock.local_addr().map(|a| a.to_string()).unwrap_or_default());
+                eprintln!(
+                    "ecat-sim: {n} SubDevices on UDP {}",
+                    sock.local_addr().map(|a| a.to_string()).unwrap_or_default()
+                );
                 link::udp::serve(&mut bus, &sock, &stop, pcap.as_mut())
             }
             Err(e) => Err(e),
@@ -121,7 +129,10 @@ fn main() -> ExitCode {
     let _ = watcher.join();
     match result {
         Ok(stats) => {
-            eprintln!("ecat-sim: stopped: {} frames received, {} replied, {} dropped", stats.received, stats.replied, stats.dropped);
+            eprintln!(
+                "ecat-sim: stopped: {} frames received, {} replied, {} dropped",
+                stats.received, stats.replied, stats.dropped
+            );
             ExitCode::SUCCESS
         }
         Err(e) => {

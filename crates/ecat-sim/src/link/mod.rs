@@ -6,8 +6,8 @@
 pub mod raw;
 pub mod udp;
 
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A flag that stops a serving link (set it from a signal handler or another thread).
 #[derive(Debug, Clone, Default)]

@@ -18,22 +18,33 @@ pub struct RawSocket {
 }
 
 fn cvt(r: libc::c_int) -> io::Result<libc::c_int> {
-    if r < 0 { Err(io::Error::last_os_error()) } else { Ok(r) }
+    if r < 0 {
+        Err(io::Error::last_os_error())
+    } else {
+        Ok(r)
+    }
 }
 
 impl RawSocket {
     /// Open and bind to `iface` (needs CAP_NET_RAW). Receives time out after `timeout` so a
     /// serving loop can check its stop flag.
     pub fn open(iface: &str, timeout: Duration) -> io::Result<Self> {
-        let name = std::ffi::CString::new(iface).map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "interface name contains NUL"))?;
+        let name = std::ffi::CString::new(iface).map_err(|_| {
+            io::Error::new(io::ErrorKind::InvalidInput, "interface name contains NUL")
+        })?;
         // SAFETY: if_nametoindex reads a NUL-terminated string we own.
         let index = unsafe { libc::if_nametoindex(name.as_ptr()) };
         if index == 0 {
-            return Err(io::Error::new(io::ErrorKind::NotFound, format!("no interface named {iface}")));
+            return Err(io::Error::new(
+                io::ErrorKind::NotFound,
+                format!("no interface named {iface}"),
+            ));
         }
         let proto = ETHERTYPE_ETHERCAT.to_be();
         // SAFETY: plain socket(2) call; the result is checked.
-        let raw = cvt(unsafe { libc::socket(libc::AF_PACKET, libc::SOCK_RAW, libc::c_int::from(proto)) })?;
+        let raw = cvt(unsafe {
+            libc::socket(libc::AF_PACKET, libc::SOCK_RAW, libc::c_int::from(proto))
+        })?;
         // SAFETY: `raw` is a fresh descriptor we own.
         let fd = unsafe { OwnedFd::from_raw_fd(raw) };
         // SAFETY: sockaddr_ll is plain old data; zeroed is a valid value.
@@ -43,12 +54,25 @@ impl RawSocket {
         addr.sll_ifindex = index as i32;
         // SAFETY: addr is a valid sockaddr_ll of the length passed.
         cvt(unsafe {
-            libc::bind(fd.as_raw_fd(), (&raw const addr).cast(), std::mem::size_of::<libc::sockaddr_ll>() as u32)
+            libc::bind(
+                fd.as_raw_fd(),
+                (&raw const addr).cast(),
+                std::mem::size_of::<libc::sockaddr_ll>() as u32,
+            )
         })?;
-        let tv = libc::timeval { tv_sec: timeout.as_secs() as _, tv_usec: timeout.subsec_micros() as _ };
+        let tv = libc::timeval {
+            tv_sec: timeout.as_secs() as _,
+            tv_usec: timeout.subsec_micros() as _,
+        };
         // SAFETY: tv is a valid timeval of the length passed.
         cvt(unsafe {
-            libc::setsockopt(fd.as_raw_fd(), libc::SOL_SOCKET, libc::SO_RCVTIMEO, (&raw const tv).cast(), std::mem::size_of::<libc::timeval>() as u32)
+            libc::setsockopt(
+                fd.as_raw_fd(),
+                libc::SOL_SOCKET,
+                libc::SO_RCVTIMEO,
+                (&raw const tv).cast(),
+                std::mem::size_of::<libc::timeval>() as u32,
+            )
         })?;
         Ok(Self { fd })
     }
@@ -62,7 +86,14 @@ impl RawSocket {
             let mut len = std::mem::size_of::<libc::sockaddr_ll>() as libc::socklen_t;
             // SAFETY: buf and from are valid for the lengths given.
             let n = unsafe {
-                libc::recvfrom(self.fd.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len(), 0, (&raw mut from).cast(), &mut len)
+                libc::recvfrom(
+                    self.fd.as_raw_fd(),
+                    buf.as_mut_ptr().cast(),
+                    buf.len(),
+                    0,
+                    (&raw mut from).cast(),
+                    &mut len,
+                )
             };
             if n < 0 {
                 let e = io::Error::last_os_error();
@@ -83,7 +114,11 @@ impl RawSocket {
     pub fn send(&self, frame: &[u8]) -> io::Result<()> {
         // SAFETY: frame is valid for its length.
         let n = unsafe { libc::send(self.fd.as_raw_fd(), frame.as_ptr().cast(), frame.len(), 0) };
-        if n < 0 { Err(io::Error::last_os_error()) } else { Ok(()) }
+        if n < 0 {
+            Err(io::Error::last_os_error())
+        } else {
+            Ok(())
+        }
     }
 }
 
@@ -93,11 +128,18 @@ pub fn bind(iface: &str) -> io::Result<RawSocket> {
 }
 
 /// Serve `bus` on `sock` until `stop` is raised, recording to `pcap` if given.
-pub fn serve<W: io::Write>(bus: &mut Bus, sock: &RawSocket, stop: &StopFlag, mut pcap: Option<&mut PcapWriter<W>>) -> io::Result<LinkStats> {
+pub fn serve<W: io::Write>(
+    bus: &mut Bus,
+    sock: &RawSocket,
+    stop: &StopFlag,
+    mut pcap: Option<&mut PcapWriter<W>>,
+) -> io::Result<LinkStats> {
     let mut buf = vec![0u8; MAX_FRAME_LEN + 64];
     let mut stats = LinkStats::default();
     while !stop.is_stopped() {
-        let Some(n) = sock.recv(&mut buf)? else { continue };
+        let Some(n) = sock.recv(&mut buf)? else {
+            continue;
+        };
         let frame = &mut buf[..n];
         // Frames already marked by an ESC (source MAC bit 1) are replies, not requests.
         if frame.len() >= 12 && frame[6] & 0x02 != 0 {

@@ -18,13 +18,27 @@ pub fn bind(addr: impl ToSocketAddrs) -> io::Result<UdpSocket> {
 }
 
 /// Serve `bus` on `socket` until `stop` is raised, recording to `pcap` if given.
-pub fn serve<W: io::Write>(bus: &mut Bus, socket: &UdpSocket, stop: &StopFlag, mut pcap: Option<&mut PcapWriter<W>>) -> io::Result<LinkStats> {
+pub fn serve<W: io::Write>(
+    bus: &mut Bus,
+    socket: &UdpSocket,
+    stop: &StopFlag,
+    mut pcap: Option<&mut PcapWriter<W>>,
+) -> io::Result<LinkStats> {
     let mut buf = vec![0u8; MAX_FRAME_LEN];
     let mut stats = LinkStats::default();
     while !stop.is_stopped() {
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(x) => x,
-            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut | io::ErrorKind::Interrupted) => continue,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock
+                        | io::ErrorKind::TimedOut
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                continue;
+            }
             Err(e) => return Err(e),
         };
         stats.received += 1;
@@ -71,8 +85,12 @@ mod tests {
             })
         };
         let client = UdpSocket::bind("127.0.0.1:0").unwrap();
-        client.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
-        let req = FrameBuilder::udp().physical(Command::Brd, 9, 0, 0x0000, &[0; 2]).build();
+        client
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let req = FrameBuilder::udp()
+            .physical(Command::Brd, 9, 0, 0x0000, &[0; 2])
+            .build();
         let mut buf = [0u8; 1600];
         for _ in 0..3 {
             client.send_to(&req, addr).unwrap();
