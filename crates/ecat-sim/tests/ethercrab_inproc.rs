@@ -1,6 +1,7 @@
 //! ethercrab 0.7.1 as the MainDevice against the emulated line, over the in-process link:
 //! discovery (names and identities from the SII), DC static sync, PRE-OP → SAFE-OP → OP, and
-//! cyclic process data with the expected working counter and the devices' echo of the outputs.
+//! cyclic process data with the expected working counter and the devices' echo of the outputs,
+//! then the SM watchdog, all on the virtual lock-step clock (50 µs of bus time per frame).
 
 use std::future::Future;
 use std::pin::pin;
@@ -9,7 +10,7 @@ use std::task::{Context, Poll, Waker};
 use std::time::{Duration, Instant};
 
 use ecat_sim::bus::{Bus, Outcome};
-use ecat_sim::clock::RealClock;
+use ecat_sim::clock::VirtualClock;
 use ecat_sim::esc::EscConfig;
 use ecat_sim::subdevice::SubDevice;
 use ecat_sim::testdev::{IoDevice, IoSpec, build_sii};
@@ -28,10 +29,14 @@ fn now_ns() -> u64 {
     START.get_or_init(Instant::now).elapsed().as_nanos() as u64
 }
 
+/// Bus time that passes per frame served: the bus runs on the virtual lock-step clock.
+const FRAME_NS: u64 = 50_000;
+
 /// Poll `fut` to completion, serving every frame ethercrab puts out through `bus` in between
 /// (the reply goes to `rx` after `send_blocking` has returned, as the PDU loop requires).
 fn run<F: Future>(
     fut: F,
+    clock: &VirtualClock,
     bus: &mut Bus,
     tx: &mut PduTx<'_>,
     rx: &mut PduRx<'_>,
@@ -54,6 +59,7 @@ fn run<F: Future>(
                 })
                 .expect("send");
             *frames += 1;
+            clock.advance(FRAME_NS);
             if bus.process(&mut buf) == Outcome::Reply {
                 rx.receive_frame(&buf).expect("receive");
             }
@@ -115,7 +121,8 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
             SubDevice::new(cfg, Box::new(IoDevice::new(s)))
         })
         .collect();
-    let mut bus = Bus::new(devices, World::default(), Box::new(RealClock::new()));
+    let clock = VirtualClock::new();
+    let mut bus = Bus::new(devices, World::default(), Box::new(clock.clone()));
 
     let (mut tx, mut rx, pdu_loop) = PDU_STORAGE.try_split().expect("split once");
     // Default configuration: 10,000 DC static-sync FRMWs because device 0 advertises DC.
@@ -124,6 +131,7 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
 
     let group = run(
         maindevice.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now_ns),
+        &clock,
         &mut bus,
         &mut tx,
         &mut rx,
@@ -152,6 +160,7 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
 
     let group = run(
         group.into_op(&maindevice),
+        &clock,
         &mut bus,
         &mut tx,
         &mut rx,
@@ -172,6 +181,7 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
         }
         let r = run(
             group.tx_rx(&maindevice),
+            &clock,
             &mut bus,
             &mut tx,
             &mut rx,
@@ -196,4 +206,23 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
     let sd = group.iter(&maindevice).nth(2).unwrap();
     let count = u32::from_le_bytes(sd.inputs_raw()[..4].try_into().unwrap());
     assert!(count >= 500, "input reads counted: {count}");
+
+    // Process data stops for 200 ms of bus time: the SM watchdog (100 ms by default) of every
+    // device with outputs expires and it drops to SAFE-OP; the inputs-only device stays in OP.
+    clock.advance(200_000_000);
+    bus.tick();
+    let r = run(
+        group.tx_rx(&maindevice),
+        &clock,
+        &mut bus,
+        &mut tx,
+        &mut rx,
+        &mut frames,
+    )
+    .expect("tx_rx after the watchdog");
+    use ethercrab::SubDeviceState::{Op, SafeOp};
+    assert_eq!(r.subdevice_states.as_slice(), &[SafeOp, SafeOp, Op, SafeOp]);
+    for k in [0, 1, 3] {
+        assert_eq!(bus.devices()[k].esc().al().status_code, 0x001B);
+    }
 }
