@@ -1,0 +1,113 @@
+//! EtherCAT over UDP (ETG.1000.4 §5.3, port 34980): each datagram's payload is an EtherCAT
+//! header and datagram chain; the reply goes back to the sender.
+
+use std::io;
+use std::net::{ToSocketAddrs, UdpSocket};
+use std::time::Duration;
+
+use crate::bus::{Bus, Outcome};
+use crate::frame::MAX_FRAME_LEN;
+use crate::link::{LinkStats, StopFlag};
+use crate::pcap::PcapWriter;
+
+/// Bind a UDP socket at `addr` for serving (100 ms receive time-out so the loop sees `stop`).
+pub fn bind(addr: impl ToSocketAddrs) -> io::Result<UdpSocket> {
+    let s = UdpSocket::bind(addr)?;
+    s.set_read_timeout(Some(Duration::from_millis(100)))?;
+    Ok(s)
+}
+
+/// Serve `bus` on `socket` until `stop` is raised, recording to `pcap` if given.
+pub fn serve<W: io::Write>(
+    bus: &mut Bus,
+    socket: &UdpSocket,
+    stop: &StopFlag,
+    mut pcap: Option<&mut PcapWriter<W>>,
+) -> io::Result<LinkStats> {
+    let mut buf = vec![0u8; MAX_FRAME_LEN];
+    let mut stats = LinkStats::default();
+    while !stop.is_stopped() {
+        let (n, from) = match socket.recv_from(&mut buf) {
+            Ok(x) => x,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock
+                        | io::ErrorKind::TimedOut
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        stats.received += 1;
+        let payload = &mut buf[..n];
+        if let Some(p) = pcap.as_deref_mut() {
+            p.write_ecat_payload(payload, false)?;
+        }
+        match bus.process_ecat(payload) {
+            Outcome::Reply => {
+                if let Some(p) = pcap.as_deref_mut() {
+                    p.write_ecat_payload(payload, true)?;
+                }
+                socket.send_to(payload, from)?;
+                stats.replied += 1;
+            }
+            Outcome::Malformed(_) | Outcome::Lost => stats.dropped += 1,
+        }
+    }
+    if let Some(p) = pcap {
+        p.flush()?;
+    }
+    Ok(stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+    use crate::frame::{Command, FrameBuilder, datagrams};
+
+    #[test]
+    fn serves_ethercat_over_udp_until_stopped() {
+        let sock = bind("127.0.0.1:0").unwrap();
+        let addr = sock.local_addr().unwrap();
+        let stop = StopFlag::new();
+        let server = {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                // The bus lives on the serving thread (applications need not be Send).
+                let (mut bus, _) = Config::default().build_bus();
+                let mut pcap = PcapWriter::new(Vec::new()).unwrap();
+                let stats = serve(&mut bus, &sock, &stop, Some(&mut pcap)).unwrap();
+                (stats, pcap.into_inner().len())
+            })
+        };
+        let client = UdpSocket::bind("127.0.0.1:0").unwrap();
+        client
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let req = FrameBuilder::udp()
+            .physical(Command::Brd, 9, 0, 0x0000, &[0; 2])
+            .build();
+        let mut buf = [0u8; 1600];
+        for _ in 0..3 {
+            client.send_to(&req, addr).unwrap();
+            let (n, _) = client.recv_from(&mut buf).unwrap();
+            let d = datagrams(&buf[..n]).next().unwrap();
+            assert_eq!((d.index, d.wkc, d.data), (9, 3, &[0x11u8, 0x02][..]));
+        }
+        // A malformed payload gets no answer; the next good one does.
+        client.send_to(&[0x01, 0x10, 0xFF], addr).unwrap();
+        client.send_to(&req, addr).unwrap();
+        let (n, _) = client.recv_from(&mut buf).unwrap();
+        assert_eq!(datagrams(&buf[..n]).next().unwrap().wkc, 3);
+        stop.stop();
+        let (stats, pcap_len) = server.join().unwrap();
+        assert_eq!((stats.received, stats.replied, stats.dropped), (5, 4, 1));
+        // Global header; per record 16 bytes + a 14-byte synthetic Ethernet header + payload:
+        // 4 good requests and their 4 replies, and the 3-byte malformed request.
+        assert_eq!(pcap_len, 24 + 8 * (16 + 14 + req.len()) + (16 + 14 + 3));
+    }
+}
