@@ -93,7 +93,7 @@ fn resolve_steps(length: Length, dt: f64) -> crate::Result<usize> {
         Length::Duration(d) => {
             let d = positive("duration", d)?;
             let n = (d / dt).round();
-            if n < 1.0 || n > 1e10 {
+            if !(1.0..=1e10).contains(&n) {
                 return Err(Error::OutOfRange {
                     parameter: "duration",
                     value: d,

@@ -1,0 +1,119 @@
+//! One 30 s simulation at 1 kHz (30 000 samples) of the paper's section 4 scenario, with no
+//! filter, a 31-tap FIR and a first-order low-pass; the six-axis loop for comparison.
+//!
+//! The law is a bench-local integral + first-order admittance (the IAAC law lives in
+//! `admittance`, written in parallel): a handful of flops per sample, as IAAC's cascade is.
+use criterion::{Criterion, criterion_group, criterion_main};
+use iaac_core::environment::Contact;
+use iaac_core::filter::{FirLowPass, Window};
+use iaac_core::profile::Profile;
+use iaac_core::sim::{
+    FilterSpec, Scenario, Scenario6, Trace, Trace6, simulate_into, simulate6_into,
+};
+use iaac_core::{AxisLaw, SixAxisLaw, Vector6};
+use std::hint::black_box;
+
+/// u = ∫ki·ef (trapezoidal), then b·ẋ = u + ef by backward Euler: ex += T/b · (ef + u).
+struct PiAdmittance {
+    t: f64,
+    ki: f64,
+    b: f64,
+    integral: f64,
+    last: f64,
+    ex: f64,
+}
+
+impl AxisLaw for PiAdmittance {
+    fn step(&mut self, ef: f64) -> f64 {
+        self.integral += 0.5 * self.t * self.ki * (ef + self.last);
+        self.last = ef;
+        self.ex += self.t / self.b * (ef + self.integral);
+        self.ex
+    }
+    fn reset(&mut self) {
+        (self.integral, self.last, self.ex) = (0.0, 0.0, 0.0);
+    }
+}
+
+struct PiAdmittance6([PiAdmittance; 6]);
+
+impl SixAxisLaw for PiAdmittance6 {
+    fn step(&mut self, ef: &Vector6) -> Vector6 {
+        Vector6::from_fn(|i, _| self.0[i].step(ef[i]))
+    }
+    fn reset(&mut self) {
+        self.0.iter_mut().for_each(AxisLaw::reset);
+    }
+}
+
+fn law() -> PiAdmittance {
+    PiAdmittance {
+        t: 1e-3,
+        ki: 20.0,
+        b: 300.0,
+        integral: 0.0,
+        last: 0.0,
+        ex: 0.0,
+    }
+}
+
+/// The paper's Fig. 7: surface fixed for 10 s, then a ±10 mm sinusoid; the force loads by a
+/// quintic to 10 N over the first 5 s; ±0.2 N noise.
+fn paper(filter: FilterSpec) -> Scenario {
+    let xe = Profile::piecewise([
+        (0.0, Profile::constant(0.0).unwrap()),
+        (10.0, Profile::sinusoid(0.0, 0.01, 0.2, 0.0).unwrap()),
+    ])
+    .unwrap();
+    Scenario::builder()
+        .dt(1e-3)
+        .duration(30.0)
+        .ke(27_000.0)
+        .contact(Contact::Unilateral)
+        .surface(xe)
+        .desired_position(Profile::constant(0.0).unwrap())
+        .desired_force(Profile::quintic(0.0, 5.0, 0.0, 10.0).unwrap())
+        .noise(0.2, 1)
+        .filter(filter)
+        .build()
+        .unwrap()
+}
+
+fn sim(c: &mut Criterion) {
+    let mut g = c.benchmark_group("sim_30s_1khz");
+    let fir = FirLowPass::design(30.0, 1000.0, 31, Window::Hamming).unwrap();
+    for (name, spec) in [
+        ("unfiltered", FilterSpec::None),
+        ("fir31", FilterSpec::Fir(fir.clone())),
+        ("first_order", FilterSpec::FirstOrder { cutoff_hz: 30.0 }),
+    ] {
+        let s = paper(spec);
+        let mut l = law();
+        let mut trace = Trace::default();
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                simulate_into(&mut l, black_box(&s), &mut trace);
+                black_box(trace.f[29_999])
+            })
+        });
+    }
+    let s6 = Scenario6::builder()
+        .duration(30.0)
+        .desired_force(2, Profile::quintic(0.0, 5.0, 0.0, 10.0).unwrap())
+        .noise(Vector6::repeat(0.2), 1)
+        .filter(FilterSpec::Fir(fir))
+        .build()
+        .unwrap();
+    let mut l6 = PiAdmittance6(core::array::from_fn(|_| law()));
+    let mut trace6 = Trace6::default();
+    g.bench_function("six_axis_fir31", |b| {
+        b.iter(|| {
+            simulate6_into(&mut l6, black_box(&s6), &mut trace6);
+            black_box(trace6.f[6 * 29_999 + 2])
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, sim);
+criterion_main!(benches);
