@@ -155,23 +155,23 @@ fn check_lengths(input: usize, output: usize) -> crate::Result<()> {
     }
 }
 
-/// Dot product with four independent accumulators, so that the compiler can keep several
-/// multiply-adds in flight (a single running sum serializes on the add latency). The streaming
-/// and the batch paths both call this on a full, oldest-first window, so they round alike.
+/// Dot product with eight independent accumulators, so that the compiler can keep several
+/// multiply-adds in flight (a single running sum serializes on the add latency) and pack them
+/// into SIMD registers. The streaming and the batch paths both call this on a full, oldest-first
+/// window, so they round alike.
 #[inline]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 4];
-    let (ca, ra) = a.as_chunks::<4>();
-    let (cb, rb) = b.as_chunks::<4>();
+    let mut acc = [0.0f64; 8];
+    let (ca, ra) = a.as_chunks::<8>();
+    let (cb, rb) = b.as_chunks::<8>();
     for (x, y) in ca.iter().zip(cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
     }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
     for (x, y) in ra.iter().zip(rb) {
         s += x * y;
     }

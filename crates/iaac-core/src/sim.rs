@@ -323,11 +323,11 @@ impl Trace {
             &mut self.ex,
         ]
     }
-    /// Sizes every array to `n` (reusing capacity: no allocation once a trace has held `n`).
-    fn resize(&mut self, n: usize) {
+    /// Empties every array and reserves room for `n` samples.
+    fn clear_reserve(&mut self, n: usize) {
         for a in self.arrays_mut() {
             a.clear();
-            a.resize(n, 0.0);
+            a.reserve_exact(n);
         }
     }
 }
@@ -359,38 +359,11 @@ pub fn simulate_into<L: AxisLaw + ?Sized>(law: &mut L, scenario: &Scenario, trac
 
 fn run<L: AxisLaw + ?Sized, F: Filter>(law: &mut L, s: &Scenario, mut filter: F, tr: &mut Trace) {
     let n = s.steps;
-    tr.resize(n);
+    // Empty the arrays and make room for n samples (no allocation when a reused trace already
+    // has the capacity); the loop pushes, so nothing is written twice.
+    tr.clear_reserve(n);
     law.reset();
     let mut noise = UniformNoise::new(s.noise_amplitude, s.seed).expect("validated");
-    let Trace {
-        t,
-        xe,
-        xd,
-        xr,
-        x,
-        f,
-        f_measured,
-        f_filtered,
-        fd,
-        ef,
-        ex,
-    } = tr;
-    // Reslice to exactly n so that the indexing below needs no bounds checks.
-    let (t, xe, xd, xr, x) = (
-        &mut t[..n],
-        &mut xe[..n],
-        &mut xd[..n],
-        &mut xr[..n],
-        &mut x[..n],
-    );
-    let (f, fm, ff, fd, ef, ex) = (
-        &mut f[..n],
-        &mut f_measured[..n],
-        &mut f_filtered[..n],
-        &mut fd[..n],
-        &mut ef[..n],
-        &mut ex[..n],
-    );
     let mut position = s.x0;
     for i in 0..n {
         let time = i as f64 * s.dt;
@@ -403,17 +376,17 @@ fn run<L: AxisLaw + ?Sized, F: Filter>(law: &mut L, s: &Scenario, mut filter: F,
         let error = filtered - force_desired;
         let correction = law.step(error);
         let command = desired + correction;
-        t[i] = time;
-        xe[i] = surface;
-        xd[i] = desired;
-        x[i] = position;
-        f[i] = force;
-        fm[i] = measured;
-        ff[i] = filtered;
-        fd[i] = force_desired;
-        ef[i] = error;
-        ex[i] = correction;
-        xr[i] = command;
+        tr.t.push(time);
+        tr.xe.push(surface);
+        tr.xd.push(desired);
+        tr.x.push(position);
+        tr.f.push(force);
+        tr.f_measured.push(measured);
+        tr.f_filtered.push(filtered);
+        tr.fd.push(force_desired);
+        tr.ef.push(error);
+        tr.ex.push(correction);
+        tr.xr.push(command);
         // Ideal tracking, one sample late: the command sent now is where the tool is next.
         position = command;
     }
