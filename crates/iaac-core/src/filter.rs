@@ -1147,6 +1147,31 @@ mod tests {
     }
 
     #[test]
+    fn slice_processing_of_the_six_channel_and_first_order_filters_continues_the_stream() {
+        let d = FirLowPass::design(60.0, 1000.0, 17, Window::Blackman).unwrap();
+        let x: Vec<Vector6> = (0..100)
+            .map(|n| Vector6::from_fn(|i, _| ((n * 7 + i * 3) % 11) as f64))
+            .collect();
+        let mut streamed = d.filter6();
+        let expect: Vec<Vector6> = x.iter().map(|v| streamed.step(v)).collect();
+        let mut batch = d.filter6();
+        let mut got = vec![Vector6::zeros(); 100];
+        batch.process(&x[..37], &mut got[..37]).unwrap();
+        batch.process(&x[37..], &mut got[37..]).unwrap();
+        assert_eq!(got, expect);
+        assert!(batch.process(&x, &mut got[1..]).is_err());
+
+        let mut lp = FirstOrderLowPass::new(10.0, 1000.0).unwrap();
+        let xs: Vec<f64> = (0..50).map(|n| n as f64).collect();
+        let expect: Vec<f64> = xs.iter().map(|&v| lp.step(v)).collect();
+        let mut lp2 = FirstOrderLowPass::new(10.0, 1000.0).unwrap();
+        let mut out = vec![0.0; 50];
+        lp2.process(&xs[..20], &mut out[..20]).unwrap();
+        lp2.process(&xs[20..], &mut out[20..]).unwrap();
+        assert_eq!(out, expect);
+    }
+
+    #[test]
     fn six_channels_are_independent_and_match_the_single_channel() {
         let d = FirLowPass::design(60.0, 1000.0, 33, Window::Hamming).unwrap();
         let mut f6 = d.filter6();

@@ -376,6 +376,27 @@ mod tests {
     }
 
     #[test]
+    fn a_nested_piece_shows_what_is_active_at_its_local_time_zero() {
+        // Inner pieces at local −2 s and +1 s: placed at 10 s, the −2 s piece covers 10–11 s and
+        // nothing shows from before 10 s.
+        let inner = Profile::piecewise([
+            (-2.0, Profile::ramp(0.0, 0.0, 1.0).unwrap()),
+            (1.0, Profile::constant(7.0).unwrap()),
+        ])
+        .unwrap();
+        let outer = Profile::piecewise([
+            (0.0, Profile::constant(-1.0).unwrap()),
+            (10.0, inner.clone()),
+        ])
+        .unwrap();
+        assert_eq!(outer.eval(9.5), -1.0);
+        assert_eq!(outer.eval(10.0), inner.eval(0.0)); // the ramp at its local 2 s: 2.0
+        assert_eq!(outer.eval(10.0), 2.0);
+        assert_eq!(outer.eval(10.5), 2.5);
+        assert_eq!(outer.eval(11.0), 7.0);
+    }
+
+    #[test]
     fn construction_refuses_bad_input_by_name() {
         assert!(matches!(
             Profile::constant(f64::NAN).unwrap_err(),

@@ -862,6 +862,31 @@ mod tests {
     }
 
     #[test]
+    fn an_approach_from_free_space_makes_contact_and_settles_at_fd() {
+        // xd 5 mm above a unilateral surface, fd = 5 N: in free space ef = −fd, so the integrator
+        // moves the tool down at T·ki·fd per sample until it touches, then the contact loop
+        // (pole 1 − T·ki·ke = 0.46) settles. The force never goes negative on the way.
+        let (ke, g, fd) = (27_000.0, 2e-5, 5.0);
+        let s = Scenario::builder()
+            .ke(ke)
+            .desired_position(c(0.005))
+            .desired_force(c(fd))
+            .duration(0.5)
+            .build()
+            .unwrap();
+        let tr = simulate(&mut Integrator { gain: g, ex: 0.0 }, &s);
+        let contact = tr.f.iter().position(|&f| f > 0.0).unwrap();
+        // −0.005 m of correction at 1e-4 m per sample: 50 samples to reach the surface.
+        assert!((49..=52).contains(&contact), "{contact}");
+        assert!(tr.f[..contact].iter().all(|&f| f == 0.0));
+        assert!(tr.f.iter().all(|&f| f >= 0.0));
+        assert!((tr.f[499] - fd).abs() < 1e-9);
+        // Overshoot on impact is bounded: the integrator carries no wound-up force state.
+        let peak = tr.f.iter().copied().fold(0.0, f64::max);
+        assert!(peak < 2.0 * fd, "{peak}");
+    }
+
+    #[test]
     fn same_seed_same_trace() {
         let fir = FirLowPass::design(30.0, 1000.0, 31, Window::Hamming).unwrap();
         let build = |seed| {
