@@ -16,6 +16,41 @@
 //! command sent at n−1 (DESIGN §2.4). The loop is generic over the law and the filter, so each
 //! combination is monomorphized; the trace arrays are sized once before the loop and nothing is
 //! allocated inside it.
+//!
+//! The paper's section 4 scenario (Fig. 7), with any [`AxisLaw`] (here a pure integrator
+//! ex += T·ki·ef with T·ki·ke = 0.027, slow enough for the FIR's 15-sample delay):
+//!
+//! ```
+//! use iaac_core::AxisLaw;
+//! use iaac_core::filter::{FirLowPass, Window};
+//! use iaac_core::profile::Profile;
+//! use iaac_core::sim::{FilterSpec, Scenario, simulate};
+//!
+//! # struct Integrator(f64);
+//! # impl AxisLaw for Integrator {
+//! #     fn step(&mut self, ef: f64) -> f64 { self.0 += 1e-6 * ef; self.0 }
+//! #     fn reset(&mut self) { self.0 = 0.0; }
+//! # }
+//! // The surface: fixed for 10 s, then ±10 mm at 0.2 Hz (a jump in curvature at 10 s).
+//! let surface = Profile::piecewise([
+//!     (0.0, Profile::constant(0.0)?),
+//!     (10.0, Profile::sinusoid(0.0, 0.01, 0.2, 0.0)?),
+//! ])?;
+//! let scenario = Scenario::builder()
+//!     .dt(1e-3)
+//!     .duration(30.0)
+//!     .ke(27_000.0) // unilateral by default
+//!     .surface(surface)
+//!     .desired_force(Profile::quintic(0.0, 5.0, 0.0, 10.0)?) // smooth loading to 10 N
+//!     .noise(0.2, 1) // ±0.2 N
+//!     .filter(FilterSpec::Fir(FirLowPass::design(30.0, 1000.0, 31, Window::Hamming)?))
+//!     .build()?;
+//! let trace = simulate(&mut Integrator(0.0), &scenario);
+//! assert_eq!(trace.len(), 30_000);
+//! assert!(trace.f.iter().all(|&f| f >= 0.0));
+//! assert!(trace.ef[9_900].abs() < 0.2); // settled at 10 N on the flat part
+//! # Ok::<(), iaac_core::Error>(())
+//! ```
 
 use crate::Vector6;
 use crate::environment::{Contact, Spring, Spring6, UniformNoise, UniformNoise6};
@@ -50,6 +85,16 @@ enum ResolvedFilter {
 }
 
 impl ResolvedFilter {
+    fn spec(&self) -> FilterSpec {
+        match self {
+            ResolvedFilter::None => FilterSpec::None,
+            ResolvedFilter::Fir(d) => FilterSpec::Fir(d.clone()),
+            ResolvedFilter::FirstOrder { cutoff_hz, .. } => FilterSpec::FirstOrder {
+                cutoff_hz: *cutoff_hz,
+            },
+        }
+    }
+
     fn resolve(spec: &FilterSpec, dt: f64) -> crate::Result<Self> {
         let fs = 1.0 / dt;
         Ok(match spec {
@@ -268,6 +313,22 @@ impl Scenario {
     /// The noise half-width and seed.
     pub fn noise(&self) -> (f64, u64) {
         (self.noise_amplitude, self.seed)
+    }
+    /// The surface height profile xe(t).
+    pub fn surface(&self) -> &Profile {
+        &self.xe
+    }
+    /// The desired position profile xd(t).
+    pub fn desired_position(&self) -> &Profile {
+        &self.xd
+    }
+    /// The desired force profile fd(t).
+    pub fn desired_force(&self) -> &Profile {
+        &self.fd
+    }
+    /// The force filter.
+    pub fn filter(&self) -> FilterSpec {
+        self.filter.spec()
     }
 }
 
@@ -563,6 +624,30 @@ impl Scenario6 {
     /// The environment springs.
     pub fn spring(&self) -> Spring6 {
         self.spring
+    }
+    /// The initial positions x(0).
+    pub fn initial_position(&self) -> Vector6 {
+        self.x0
+    }
+    /// The per-axis noise half-widths and the seed.
+    pub fn noise(&self) -> (Vector6, u64) {
+        (self.noise_amplitude, self.seed)
+    }
+    /// The surface profile of each axis.
+    pub fn surface(&self) -> &[Profile; 6] {
+        &self.xe
+    }
+    /// The desired-position profile of each axis.
+    pub fn desired_position(&self) -> &[Profile; 6] {
+        &self.xd
+    }
+    /// The desired-force profile of each axis.
+    pub fn desired_force(&self) -> &[Profile; 6] {
+        &self.fd
+    }
+    /// The force filter (the same on each axis).
+    pub fn filter(&self) -> FilterSpec {
+        self.filter.spec()
     }
 }
 
@@ -884,6 +969,34 @@ mod tests {
         // Overshoot on impact is bounded: the integrator carries no wound-up force state.
         let peak = tr.f.iter().copied().fold(0.0, f64::max);
         assert!(peak < 2.0 * fd, "{peak}");
+    }
+
+    #[test]
+    fn the_delayed_discrete_loop_is_stable_only_below_its_pole_bound() {
+        // With the one-sample delay, the integrator loop's pole is 1 − T·ki·ke: stable for
+        // T·ki·ke < 2, divergent (alternating sign) above, whatever the continuous loop says.
+        let ke = 27_000.0;
+        let run = |loop_gain: f64| {
+            let s = Scenario::builder()
+                .ke(ke)
+                .contact(Contact::Bilateral)
+                .desired_force(c(1.0))
+                .steps(400)
+                .build()
+                .unwrap();
+            simulate(
+                &mut Integrator {
+                    gain: loop_gain / ke,
+                    ex: 0.0,
+                },
+                &s,
+            )
+        };
+        let stable = run(1.9);
+        assert!((stable.f[399] - 1.0).abs() < 1e-6);
+        let unstable = run(2.1);
+        assert!(unstable.f[399].abs() > 1e6);
+        assert!(unstable.ef[398] * unstable.ef[399] < 0.0); // the pole at z ≈ −1.1
     }
 
     #[test]
