@@ -787,6 +787,7 @@ fn run6<L: SixAxisLaw + ?Sized, F: Filter6>(
 mod tests {
     use super::*;
     use crate::filter::Window;
+    use proptest::prelude::*;
 
     /// The test law: a pure integrator ex(n) = ex(n−1) + T·ki·ef(n). With f = ke(xe − x) and the
     /// one-sample delay, the force obeys f(n+1) − fd = (1 − T·ki·ke)(f(n) − fd).
@@ -1263,5 +1264,35 @@ mod tests {
             assert!(noise[5].abs() <= 0.3);
         }
         assert!(a.f.iter().all(|&f| f >= 0.0)); // unilateral by default
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn any_unilateral_run_never_pulls_and_keeps_the_delay(
+            ke in 100.0f64..100_000.0,
+            loop_gain in 0.01f64..3.0, // T·ki·ke, stable below 2 and not above
+            amplitude in 0.0f64..0.02,
+            frequency in 0.0f64..5.0,
+            fd0 in -20.0f64..20.0,
+            noise in 0.0f64..1.0,
+            seed in any::<u64>(),
+        ) {
+            let s = Scenario::builder()
+                .ke(ke)
+                .surface(Profile::sinusoid(0.0, amplitude, frequency, 0.0).unwrap())
+                .desired_force(Profile::sinusoid(fd0, 5.0, 0.3, 0.0).unwrap())
+                .noise(noise, seed)
+                .steps(300)
+                .build()
+                .unwrap();
+            let tr = simulate(&mut Integrator { gain: loop_gain / ke, ex: 0.0 }, &s);
+            prop_assert_eq!(tr.len(), 300);
+            prop_assert!(tr.f.iter().all(|&f| f >= 0.0));
+            for n in 1..300 {
+                prop_assert_eq!(tr.x[n].to_bits(), tr.xr[n - 1].to_bits());
+                prop_assert!((tr.f_measured[n] - tr.f[n]).abs() <= noise);
+            }
+        }
     }
 }
