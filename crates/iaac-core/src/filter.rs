@@ -260,7 +260,7 @@ impl FirLowPass {
     /// Designs a `taps`-long low-pass with its −6 dB point at `cutoff_hz`, sampled at
     /// `sample_rate_hz`, tapered by `window`.
     ///
-    /// The taps are h[n] = 2fc/fs · sinc(2fc/fs · (n − (taps−1)/2)) · w[n], then divided by their
+    /// The taps are h\[n\] = 2fc/fs · sinc(2fc/fs · (n − (taps−1)/2)) · w\[n\], then divided by their
     /// sum so that the DC gain is one (a constant force passes unchanged), and moved by a few
     /// 1e-16 so that they sum to exactly 1.0 (see the tests for the grid where that was checked). They are computed
     /// for one half and mirrored, so they are exactly symmetric: linear phase, a group delay of
@@ -393,7 +393,7 @@ impl FirLowPass {
         Ok((order.ceil() as usize + 1).max(3))
     }
 
-    /// The taps h[0..taps], h[0] applying to the newest sample. They sum to 1.0.
+    /// The taps h\[0..taps\], h\[0\] applying to the newest sample. They sum to 1.0.
     pub fn taps(&self) -> &[f64] {
         &self.taps
     }
@@ -449,7 +449,7 @@ impl FirLowPass {
         (self.taps.len() - 1) as f64 / 2.0
     }
 
-    /// The magnitude of the frequency response at `freq_hz`: |Σ h[n] e^(−jωn)|, ω = 2π f / fs.
+    /// The magnitude of the frequency response at `freq_hz`: |Σ h\[n\] e^(−jωn)|, ω = 2π f / fs.
     pub fn gain_at(&self, freq_hz: f64) -> f64 {
         let w = 2.0 * core::f64::consts::PI * freq_hz / self.sample_rate_hz;
         let (mut re, mut im) = (0.0, 0.0);
@@ -510,7 +510,7 @@ impl Filter6 for Passthrough {
     fn reset(&mut self) {}
 }
 
-/// A streaming single-channel FIR filter: y(n) = Σ h[k] x(n − k).
+/// A streaming single-channel FIR filter: y(n) = Σ h\[k\] x(n − k).
 ///
 /// The past inputs live in a ring buffer of twice the tap count, each sample written at two
 /// places, so that the last `taps` inputs are always one contiguous oldest-first slice and the
@@ -526,7 +526,7 @@ pub struct FirFilter {
 }
 
 impl FirFilter {
-    /// A streaming filter with arbitrary taps h[0..], h[0] applying to the newest sample.
+    /// A streaming filter with arbitrary taps h\[0..\], h\[0\] applying to the newest sample.
     ///
     /// # Errors
     /// No taps, or a non-finite tap.
@@ -629,7 +629,7 @@ pub struct FirFilter6 {
 }
 
 impl FirFilter6 {
-    /// A six-channel filter with arbitrary taps h[0..], h[0] applying to the newest sample.
+    /// A six-channel filter with arbitrary taps h\[0..\], h\[0\] applying to the newest sample.
     ///
     /// # Errors
     /// No taps, or a non-finite tap.
