@@ -53,6 +53,87 @@ pub enum Error {
         /// What grants the privilege.
         hint: &'static str,
     },
+    /// Bring-up found fewer (or more) SubDevices than the configuration expects.
+    #[error("bus has {found} subdevices, expected {expected} (seven drives and the F/T sensor)")]
+    DeviceCount {
+        /// SubDevices found on the line.
+        found: usize,
+        /// SubDevices expected.
+        expected: usize,
+    },
+    /// A SubDevice at a line position does not carry the expected identity.
+    #[error(
+        "subdevice {position} (`{name}`) has vendor {vendor:#010x} product {product:#010x}, expected {role} with vendor {expected_vendor:#010x} product {expected_product:#010x}"
+    )]
+    WrongIdentity {
+        /// Position on the line, 0-based.
+        position: usize,
+        /// Its name from the SII.
+        name: String,
+        /// What it should have been (`drive 3`, `force/torque sensor`).
+        role: String,
+        /// Vendor id read.
+        vendor: u32,
+        /// Product code read.
+        product: u32,
+        /// Vendor id expected.
+        expected_vendor: u32,
+        /// Product code expected.
+        expected_product: u32,
+    },
+    /// An SDO transfer to a SubDevice failed (abort or mailbox error).
+    #[error("sdo {access} {index:#06x}:{sub} on {device} failed: {detail}")]
+    Sdo {
+        /// The device (`drive 3`, `force/torque sensor`).
+        device: String,
+        /// `read` or `write`.
+        access: &'static str,
+        /// Object index.
+        index: u16,
+        /// Subindex.
+        sub: u8,
+        /// What ethercrab reported (the abort code for an abort).
+        detail: String,
+    },
+    /// A SubDevice's value, read by SDO, is unusable.
+    #[error("{device}: {what} = {value} is unusable; expected {allowed}")]
+    BadDeviceValue {
+        /// The device.
+        device: String,
+        /// The object or mapping entry, in words.
+        what: String,
+        /// The value read.
+        value: i64,
+        /// What would have been usable.
+        allowed: &'static str,
+    },
+    /// The bus did not reach a state within its time-out.
+    #[error("bus did not reach {state} within {waited_ms} ms: {detail}")]
+    StateTimeout {
+        /// The state asked for (`PRE-OP`, `SAFE-OP`, `OP`).
+        state: &'static str,
+        /// How long it was given, ms.
+        waited_ms: u64,
+        /// Which devices stayed behind, or ethercrab's error.
+        detail: String,
+    },
+    /// The MainDevice failed during bring-up or shutdown (link error, time-out of a frame).
+    #[error("ethercat {during} failed: {detail}")]
+    Bus {
+        /// The step (`discovery`, `safe-op`, …).
+        during: &'static str,
+        /// What ethercrab reported.
+        detail: String,
+    },
+    /// The engine thread could not be started or ended abnormally.
+    #[error("engine thread: {detail}")]
+    Thread {
+        /// What happened.
+        detail: String,
+    },
+    /// A control-core parameter was refused (gains, filter, kinematics, profile).
+    #[error("{0}")]
+    Core(#[from] iaac_core::Error),
     /// The operating system refused a call for another reason.
     #[error("{call} failed: {} (errno {errno})", OsText(*errno))]
     Os {

@@ -107,13 +107,18 @@
 //!   `sched_setaffinity` and `mlockall`, which std does not expose.
 //! - **thiserror** derives the typed error, as in iaac-core.
 
+pub mod bringup;
+pub mod bus;
 pub mod cia402;
+pub mod cycle;
 pub mod clock;
 pub mod error;
+pub mod pdi;
 pub mod ring;
 pub mod rt;
 pub mod safety;
 pub mod stats;
+pub mod task;
 
 pub use error::Error;
 

@@ -1,0 +1,464 @@
+//! Bring-up of the arm's bus to OP with ethercrab as the MainDevice.
+//!
+//! 1. Discovery ([`MainDevice::init_single_group`]): every SubDevice to PRE-OP.
+//! 2. Identity ([`check_identities`]): the line must hold the configured number of drives
+//!    (vendor/product from [`BusConfig`]) and one F/T sensor; anything else is refused by
+//!    position, name and identity.
+//! 3. PRE-OP configuration by SDO ([`configure_pre_op`]): each drive gets CSP (0x6060 = 8) and
+//!    the interpolation period (0x60C2:01 value, :02 power of ten, equal to the cycle period); the
+//!    PDO mapping is read back from every device (0x1C12/0x1C13, then 0x16xx/0x1Axx — the same
+//!    objects ethercrab reads to lay the image out), and so are the scales: position counts per
+//!    output turn from 0x608F and 0x6091, the sensor's counts per N and per N·m from 0x2001/0x2002.
+//! 4. SAFE-OP (ethercrab maps the process image), checked against the mapping read in 3.
+//! 5. OP with `request_into_op` and a `tx_rx` loop sending valid outputs (controlword 0, target
+//!    = actual position, CSP) until every device reports OP (drives refuse OP on invalid outputs).
+//!
+//! Every failure is a typed [`Error`] naming the device and the value.
+
+use std::time::Duration;
+
+use ethercrab::subdevice_group::{Op, PreOp};
+use ethercrab::{DefaultLock, MainDevice, SubDeviceGroup, SubDeviceState};
+
+use crate::Error;
+use crate::bus::{CycleOutcome, Driver};
+use crate::pdi::{DriveLayout, Mapping, PdoEntry, Scales, SensorLayout};
+
+/// Largest number of SubDevices the engine's group holds.
+pub const MAX_SUBDEVICES: usize = 16;
+/// Size of the group's process image, bytes.
+pub const PDI_LEN: usize = 512;
+
+/// The group in PRE-OP, as discovery leaves it.
+pub type PreOpGroup = SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, PreOp>;
+/// The group in OP.
+pub type OpGroup = SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, Op>;
+
+/// Vendor id of the iaac arm's devices (ecat-sim's identities).
+pub const IAAC_VENDOR: u32 = 0x000A_1AAC;
+/// Product code of the iaac joint drive.
+pub const IAAC_DRIVE_PRODUCT: u32 = 0x0000_0402;
+/// Product code of the iaac F/T sensor.
+pub const IAAC_FT_PRODUCT: u32 = 0x0000_0006;
+
+/// What the bus must hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BusConfig {
+    /// Vendor id of the drives.
+    pub drive_vendor: u32,
+    /// Product code of the drives.
+    pub drive_product: u32,
+    /// Vendor id of the F/T sensor.
+    pub sensor_vendor: u32,
+    /// Product code of the F/T sensor.
+    pub sensor_product: u32,
+    /// Real-time budget for each of discovery, PRE-OP configuration and SAFE-OP, ms.
+    pub step_timeout_ms: u64,
+    /// Cycles of valid outputs allowed for every device to reach OP.
+    pub op_timeout_cycles: u32,
+}
+
+impl Default for BusConfig {
+    /// The iaac arm (seven drives then the sensor, identities as ecat-sim defines them), 10 s per
+    /// step, 5000 cycles to OP.
+    fn default() -> Self {
+        Self {
+            drive_vendor: IAAC_VENDOR,
+            drive_product: IAAC_DRIVE_PRODUCT,
+            sensor_vendor: IAAC_VENDOR,
+            sensor_product: IAAC_FT_PRODUCT,
+            step_timeout_ms: 10_000,
+            op_timeout_cycles: 5_000,
+        }
+    }
+}
+
+/// The bus after bring-up: where each device sits and how to read it.
+#[derive(Debug, Clone)]
+pub struct BusLayout {
+    /// Group index of each joint's drive, joint 0 first.
+    pub drive_index: [usize; crate::JOINTS],
+    /// Group index of the F/T sensor.
+    pub sensor_index: usize,
+    /// Each joint's image layout.
+    pub drives: [DriveLayout; crate::JOINTS],
+    /// The sensor's image layout.
+    pub sensor: SensorLayout,
+    /// Unit scales read by SDO.
+    pub scales: Scales,
+    /// The working counter of a healthy cycle: 3 per device with inputs and outputs, 1 per
+    /// device with inputs only (ethercrab's `tx_rx` does not check it; the cycle does).
+    pub expected_wkc: u16,
+    /// The interpolation period written to 0x60C2 (value, power of ten).
+    pub interpolation: (u8, i8),
+}
+
+fn bus_error(during: &'static str, e: ethercrab::error::Error) -> Error {
+    Error::Bus {
+        during,
+        detail: e.to_string(),
+    }
+}
+
+fn stalled(state: &'static str, ms: u64) -> Error {
+    Error::StateTimeout {
+        state,
+        waited_ms: ms,
+        detail: "the step did not complete".into(),
+    }
+}
+
+/// The 0x60C2 encoding (value × 10^index s) of `period_ns`, the coarsest exact one.
+///
+/// # Errors
+/// [`Error::OutOfRange`] naming `period_ns` when no value 1–255 with index −3 to −6 is exact.
+pub fn interpolation_period(period_ns: u64) -> crate::Result<(u8, i8)> {
+    for index in [-3i8, -4, -5, -6] {
+        let unit = 10u64.pow((9 + i32::from(index)) as u32);
+        if period_ns % unit == 0 && (1..=255).contains(&(period_ns / unit)) {
+            return Ok(((period_ns / unit) as u8, index));
+        }
+    }
+    Err(Error::OutOfRange {
+        parameter: "period_ns",
+        value: period_ns as f64,
+        allowed: "a period that 0x60C2 can express exactly (1-255 × 10^-3..10^-6 s)",
+    })
+}
+
+/// Discovery: every SubDevice to PRE-OP.
+///
+/// # Errors
+/// [`Error::Bus`] (discovery failed) or [`Error::StateTimeout`].
+pub fn discover(driver: &mut Driver<'_>, md: &MainDevice<'_>, config: &BusConfig) -> crate::Result<PreOpGroup> {
+    let now = crate::clock::monotonic_ns;
+    driver
+        .block_on(
+            md.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now),
+            Duration::from_millis(config.step_timeout_ms),
+        )
+        .map_err(|_| stalled("PRE-OP", config.step_timeout_ms))?
+        .map_err(|e| bus_error("discovery", e))
+}
+
+/// The role a device must have, for messages.
+fn role_name(joint: Option<usize>) -> String {
+    joint.map_or_else(|| "force/torque sensor".into(), |j| format!("drive {}", j + 1))
+}
+
+/// Checks the identities: `JOINTS` drives then the sensor, in line order. Returns the group
+/// index of each drive and of the sensor.
+///
+/// # Errors
+/// [`Error::DeviceCount`] or [`Error::WrongIdentity`] naming the position and what was found.
+pub fn check_identities(
+    group: &PreOpGroup,
+    md: &MainDevice<'_>,
+    config: &BusConfig,
+) -> crate::Result<([usize; crate::JOINTS], usize)> {
+    let expected = crate::JOINTS + 1;
+    if group.len() != expected {
+        return Err(Error::DeviceCount {
+            found: group.len(),
+            expected,
+        });
+    }
+    let mut drives = [0; crate::JOINTS];
+    for (i, sd) in group.iter(md).enumerate() {
+        let id = sd.identity();
+        let joint = (i < crate::JOINTS).then_some(i);
+        let (v, p) = if joint.is_some() {
+            (config.drive_vendor, config.drive_product)
+        } else {
+            (config.sensor_vendor, config.sensor_product)
+        };
+        if id.vendor_id != v || id.product_id != p {
+            return Err(Error::WrongIdentity {
+                position: i,
+                name: sd.name().to_string(),
+                role: role_name(joint),
+                vendor: id.vendor_id,
+                product: id.product_id,
+                expected_vendor: v,
+                expected_product: p,
+            });
+        }
+        if let Some(j) = joint {
+            drives[j] = i;
+        }
+    }
+    Ok((drives, crate::JOINTS))
+}
+
+/// Reads `index:sub` as `T`, naming the device on failure.
+async fn read<T>(sd: &ethercrab::SubDeviceRef<'_, &ethercrab::SubDevice>, device: &str, index: u16, sub: u8) -> crate::Result<T>
+where
+    T: ethercrab::EtherCrabWireReadSized,
+{
+    sd.sdo_read::<T>(index, sub).await.map_err(|e| Error::Sdo {
+        device: device.to_string(),
+        access: "read",
+        index,
+        sub,
+        detail: e.to_string(),
+    })
+}
+
+/// Writes `value` to `index:sub`, naming the device on failure.
+async fn write<T>(
+    sd: &ethercrab::SubDeviceRef<'_, &ethercrab::SubDevice>,
+    device: &str,
+    index: u16,
+    sub: u8,
+    value: T,
+) -> crate::Result<()>
+where
+    T: ethercrab::EtherCrabWireWrite,
+{
+    sd.sdo_write(index, sub, value).await.map_err(|e| Error::Sdo {
+        device: device.to_string(),
+        access: "write",
+        index,
+        sub,
+        detail: e.to_string(),
+    })
+}
+
+/// Reads a device's PDO mapping: for SM2 and SM3 the assignment (0x1C12/0x1C13; an object the
+/// device does not have is skipped), then each assigned PDO's entries. 0x16xx are outputs,
+/// 0x1Axx inputs.
+async fn read_mapping(sd: &ethercrab::SubDeviceRef<'_, &ethercrab::SubDevice>, device: &str) -> crate::Result<Mapping> {
+    let mut mapping = Mapping::default();
+    for assign in [0x1C12u16, 0x1C13] {
+        let Ok(count) = sd.sdo_read::<u8>(assign, 0).await else {
+            continue;
+        };
+        for k in 1..=count {
+            let pdo: u16 = read(sd, device, assign, k).await?;
+            let n: u8 = read(sd, device, pdo, 0).await?;
+            let list = match pdo {
+                0x1600..=0x17FF => &mut mapping.outputs,
+                0x1A00..=0x1BFF => &mut mapping.inputs,
+                other => {
+                    return Err(Error::BadDeviceValue {
+                        device: device.to_string(),
+                        what: format!("PDO assigned in {assign:#06x}:{k}"),
+                        value: i64::from(other),
+                        allowed: "0x1600-0x17ff or 0x1a00-0x1bff",
+                    });
+                }
+            };
+            for j in 1..=n {
+                let raw: u32 = read(sd, device, pdo, j).await?;
+                list.push(PdoEntry::from_raw(raw));
+            }
+        }
+    }
+    Ok(mapping)
+}
+
+/// What PRE-OP configuration learned.
+#[derive(Debug, Clone)]
+pub struct PreOpInfo {
+    /// Each joint's layout.
+    pub drives: [DriveLayout; crate::JOINTS],
+    /// The sensor's layout.
+    pub sensor: SensorLayout,
+    /// The scales.
+    pub scales: Scales,
+    /// The interpolation period written.
+    pub interpolation: (u8, i8),
+}
+
+fn positive_u32(device: &str, what: &str, v: u32) -> crate::Result<f64> {
+    if v == 0 {
+        return Err(Error::BadDeviceValue {
+            device: device.to_string(),
+            what: what.to_string(),
+            value: 0,
+            allowed: "a value > 0",
+        });
+    }
+    Ok(f64::from(v))
+}
+
+/// PRE-OP configuration of every device by SDO (step 3 of the module docs).
+///
+/// # Errors
+/// [`Error::Sdo`] (an abort or mailbox failure, naming the device, object and abort),
+/// [`Error::BadDeviceValue`] (a mapping without a required object, a zero scale).
+pub async fn configure_pre_op(
+    group: &PreOpGroup,
+    md: &MainDevice<'_>,
+    drive_index: &[usize; crate::JOINTS],
+    sensor_index: usize,
+    period_ns: u64,
+) -> crate::Result<PreOpInfo> {
+    let interpolation = interpolation_period(period_ns)?;
+    let mut drives = Vec::with_capacity(crate::JOINTS);
+    let mut counts_per_rad = [0.0; crate::JOINTS];
+    for (j, &i) in drive_index.iter().enumerate() {
+        let name = role_name(Some(j));
+        let sd = group.subdevice(md, i).map_err(|e| bus_error("pre-op configuration", e))?;
+        write(&sd, &name, 0x6060, 0, crate::pdi::MODE_CSP).await?;
+        let mode: i8 = read(&sd, &name, 0x6060, 0).await?;
+        if mode != crate::pdi::MODE_CSP {
+            return Err(Error::BadDeviceValue {
+                device: name,
+                what: "modes of operation 0x6060 after writing CSP".into(),
+                value: i64::from(mode),
+                allowed: "8 (cyclic synchronous position)",
+            });
+        }
+        write(&sd, &name, 0x60C2, 1, interpolation.0).await?;
+        write(&sd, &name, 0x60C2, 2, interpolation.1).await?;
+        let increments: u32 = read(&sd, &name, 0x608F, 1).await?;
+        let enc_revs: u32 = read(&sd, &name, 0x608F, 2).await?;
+        let motor_revs: u32 = read(&sd, &name, 0x6091, 1).await?;
+        let shaft_revs: u32 = read(&sd, &name, 0x6091, 2).await?;
+        // Increments per motor turn × motor turns per shaft turn = counts per output turn.
+        let per_turn = positive_u32(&name, "0x608f:01 encoder increments", increments)?
+            / positive_u32(&name, "0x608f:02 motor revolutions", enc_revs)?
+            * positive_u32(&name, "0x6091:01 motor revolutions", motor_revs)?
+            / positive_u32(&name, "0x6091:02 shaft revolutions", shaft_revs)?;
+        counts_per_rad[j] = per_turn / std::f64::consts::TAU;
+        let mapping = read_mapping(&sd, &name).await?;
+        drives.push(DriveLayout::from_mapping(&name, &mapping)?);
+    }
+    let name = role_name(None);
+    let sd = group.subdevice(md, sensor_index).map_err(|e| bus_error("pre-op configuration", e))?;
+    let per_n: u32 = read(&sd, &name, 0x2001, 0).await?;
+    let per_nm: u32 = read(&sd, &name, 0x2002, 0).await?;
+    let mapping = read_mapping(&sd, &name).await?;
+    let sensor = SensorLayout::from_mapping(&name, &mapping)?;
+    let drives: [DriveLayout; crate::JOINTS] = drives.try_into().map_err(|_| Error::Thread {
+        detail: "internal: drive layouts".into(),
+    })?;
+    Ok(PreOpInfo {
+        drives,
+        sensor,
+        scales: Scales {
+            counts_per_rad,
+            counts_per_newton: positive_u32(&name, "0x2001 counts per N", per_n)?,
+            counts_per_newton_metre: positive_u32(&name, "0x2002 counts per N·m", per_nm)?,
+        },
+        interpolation,
+    })
+}
+
+/// Brings the bus from discovery to OP (steps 1–5 of the module docs). `period_ns` is the
+/// cycle period (written as the interpolation period; each OP-wait cycle advances the link's
+/// time by it).
+///
+/// # Errors
+/// Any of the typed bring-up errors; the bus is left where it stopped (the caller drops it).
+pub fn bring_up(
+    driver: &mut Driver<'_>,
+    md: &MainDevice<'_>,
+    config: &BusConfig,
+    period_ns: u64,
+) -> crate::Result<(OpGroup, BusLayout)> {
+    let budget = Duration::from_millis(config.step_timeout_ms);
+    let group = discover(driver, md, config)?;
+    let (drive_index, sensor_index) = check_identities(&group, md, config)?;
+    let info = driver
+        .block_on(configure_pre_op(&group, md, &drive_index, sensor_index, period_ns), budget)
+        .map_err(|_| stalled("PRE-OP", config.step_timeout_ms))??;
+    let group = driver
+        .block_on(group.into_safe_op(md), budget)
+        .map_err(|_| stalled("SAFE-OP", config.step_timeout_ms))?
+        .map_err(|e| Error::StateTimeout {
+            state: "SAFE-OP",
+            waited_ms: config.step_timeout_ms,
+            detail: e.to_string(),
+        })?;
+    // The image ethercrab laid out must be the one the mapping describes.
+    let mut expected_wkc = 0u16;
+    for (j, &i) in drive_index.iter().enumerate() {
+        let sd = group.subdevice(md, i).map_err(|e| bus_error("safe-op", e))?;
+        let (ilen, olen) = (sd.inputs_raw().len(), sd.outputs_raw().len());
+        let l = &info.drives[j];
+        if ilen != l.inputs_len || olen != l.outputs_len {
+            return Err(Error::BadDeviceValue {
+                device: role_name(Some(j)),
+                what: format!("process image {ilen} in / {olen} out bytes for a mapping of {} / {}", l.inputs_len, l.outputs_len),
+                value: ilen as i64,
+                allowed: "the image the PDO mapping describes",
+            });
+        }
+        expected_wkc += 3;
+    }
+    {
+        let sd = group.subdevice(md, sensor_index).map_err(|e| bus_error("safe-op", e))?;
+        let ilen = sd.inputs_raw().len();
+        if ilen != info.sensor.inputs_len {
+            return Err(Error::BadDeviceValue {
+                device: role_name(None),
+                what: format!("input image of {ilen} bytes for a mapping of {}", info.sensor.inputs_len),
+                value: ilen as i64,
+                allowed: "the image the PDO mapping describes",
+            });
+        }
+        expected_wkc += if sd.outputs_raw().is_empty() { 1 } else { 3 };
+    }
+    let group = driver
+        .block_on(group.request_into_op(md), budget)
+        .map_err(|_| stalled("OP", config.step_timeout_ms))?
+        .map_err(|e| bus_error("request OP", e))?;
+    let layout = BusLayout {
+        drive_index,
+        sensor_index,
+        drives: info.drives,
+        sensor: info.sensor,
+        scales: info.scales,
+        expected_wkc,
+        interpolation: info.interpolation,
+    };
+    // Valid outputs until all are in OP: drives disabled, target = actual position.
+    let mut last = String::from("no reply");
+    for _ in 0..config.op_timeout_cycles {
+        for (j, &i) in layout.drive_index.iter().enumerate() {
+            let sd = group.subdevice(md, i).map_err(|e| bus_error("OP", e))?;
+            let actual = layout.drives[j].decode(&sd.inputs_raw()).position;
+            layout.drives[j].encode(&mut sd.outputs_raw_mut(), 0, actual);
+        }
+        driver.advance(period_ns);
+        match driver.cycle(group.tx_rx(md)) {
+            CycleOutcome::Done(Ok(r)) if r.all_op() => return Ok((group, layout)),
+            CycleOutcome::Done(Ok(r)) => {
+                // Name the devices that stay behind, by line position.
+                let behind: Vec<String> = r
+                    .subdevice_states
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| **s != SubDeviceState::Op)
+                    .map(|(i, s)| format!("{i} in {s:?}"))
+                    .collect();
+                last = format!("devices behind: {}", behind.join(", "));
+            }
+            CycleOutcome::Done(Err(e)) => last = e.to_string(),
+            CycleOutcome::Lost => last = "frame lost".into(),
+        }
+    }
+    Err(Error::StateTimeout {
+        state: "OP",
+        waited_ms: u64::from(config.op_timeout_cycles) * period_ns / 1_000_000,
+        detail: last,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_interpolation_period_is_the_coarsest_exact_encoding() {
+        assert_eq!(interpolation_period(1_000_000), Ok((1, -3)));
+        assert_eq!(interpolation_period(2_000_000), Ok((2, -3)));
+        assert_eq!(interpolation_period(500_000), Ok((5, -4)));
+        assert_eq!(interpolation_period(250_000), Ok((25, -5)));
+        assert_eq!(interpolation_period(125_000), Ok((125, -6)));
+        let e = interpolation_period(333_333).unwrap_err();
+        assert!(e.to_string().contains("period_ns"), "{e}");
+    }
+}

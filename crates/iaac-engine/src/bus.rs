@@ -1,0 +1,236 @@
+//! How the engine reaches the bus: a [`FrameLink`] that answers a frame synchronously (the
+//! in-process emulator, composed by whoever owns both crates), driven by [`LinkDriver`] on the
+//! cycle thread; or a Linux raw socket served by ethercrab's own `tx_rx_task` on a helper
+//! thread ([`Transport::RawSocket`]).
+//!
+//! # The in-process executor
+//! ethercrab's futures only build frames and wait for their replies; something else must take
+//! the sendable frames out of [`PduTx`] and hand replies to [`PduRx`]. [`LinkDriver`] does that
+//! between polls, on the calling thread, with a no-op waker: poll the future, pass every
+//! sendable frame through the link (the reply is handed to `PduRx` only after `send_blocking`
+//! has returned — inside the closure the frame is not yet marked sent), poll again. Everything
+//! happens in program order, so a run is deterministic and works with a virtual clock.
+//!
+//! - [`LinkDriver::block_on`] runs a bring-up future to completion (many frames, ethercrab's own
+//!   time-outs on real time).
+//! - [`LinkDriver::cycle`] runs one cyclic `tx_rx` lock-step: its frame goes through the link
+//!   once; if the link loses it, the future is dropped (ethercrab releases the frame slot on
+//!   drop) and the cycle reports a lost frame at once instead of waiting for the PDU time-out.
+//!
+//! Frames are copied into a fixed buffer owned by the driver, so an exchange allocates nothing.
+//! ethercrab registers each frame's PDU time-out with async-io's timer reactor: a push onto a
+//! preallocated lock-free queue and an eventfd write per frame; the reactor's own thread does
+//! the bookkeeping.
+
+use std::future::Future;
+use std::pin::pin;
+use std::task::{Context, Poll, Waker};
+use std::time::{Duration, Instant};
+
+use ethercrab::{PduRx, PduTx};
+
+/// Largest Ethernet frame the driver passes through (standard MTU plus header, no FCS).
+pub const MAX_FRAME: usize = 1536;
+
+/// A link that answers an EtherCAT frame synchronously, in place.
+pub trait FrameLink: Send {
+    /// Passes `frame` (a whole Ethernet frame) along the line. On `true` the buffer holds the
+    /// reply (same length); on `false` the frame was lost.
+    fn exchange(&mut self, frame: &mut [u8]) -> bool;
+
+    /// Time passes on the link's side: `ns` of bus time (a virtual clock advances by it; a link
+    /// on real time ignores it). The engine calls it once per cycle with the period, and per
+    /// frame during bring-up.
+    fn advance(&mut self, ns: u64) {
+        let _ = ns;
+    }
+}
+
+/// Where the bus is.
+pub enum Transport {
+    /// A synchronous link on the cycle thread (the emulator in-process).
+    InProcess(Box<dyn FrameLink>),
+    /// A Linux network interface (raw socket, needs `CAP_NET_RAW`), served by
+    /// `ethercrab::std::tx_rx_task` on a helper thread.
+    RawSocket {
+        /// Interface name, e.g. `eth0`.
+        interface: String,
+    },
+}
+
+impl std::fmt::Debug for Transport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::InProcess(_) => f.write_str("InProcess"),
+            Self::RawSocket { interface } => write!(f, "RawSocket({interface})"),
+        }
+    }
+}
+
+/// A future that did not finish within its real-time budget.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Stalled;
+
+/// What one lock-step exchange gave.
+#[derive(Debug)]
+pub enum CycleOutcome<T> {
+    /// The future completed.
+    Done(T),
+    /// The link lost a frame; the future was dropped.
+    Lost,
+}
+
+/// How the cycle thread waits for ethercrab: polling the link itself, or parked while the raw
+/// socket task answers.
+pub enum Driver<'sto> {
+    /// In-process link.
+    Link(LinkDriver<'sto>),
+    /// Raw socket served by a helper thread.
+    Parked,
+}
+
+impl Driver<'_> {
+    /// Runs a bring-up or shutdown future to completion within `budget` of real time.
+    ///
+    /// # Errors
+    /// [`Stalled`] when it did not complete in time.
+    pub fn block_on<F: Future>(&mut self, fut: F, budget: Duration) -> Result<F::Output, Stalled> {
+        match self {
+            Self::Link(l) => l.block_on(fut, budget),
+            Self::Parked => Ok(futures_lite::future::block_on(fut)),
+        }
+    }
+
+    /// Runs one cyclic exchange.
+    pub fn cycle<F: Future>(&mut self, fut: F) -> CycleOutcome<F::Output> {
+        match self {
+            Self::Link(l) => l.cycle(fut),
+            Self::Parked => CycleOutcome::Done(futures_lite::future::block_on(fut)),
+        }
+    }
+
+    /// Advances the link's time (no-op on a raw socket).
+    pub fn advance(&mut self, ns: u64) {
+        if let Self::Link(l) = self {
+            l.link.advance(ns);
+        }
+    }
+}
+
+/// Drives ethercrab's futures through a [`FrameLink`] on the calling thread.
+pub struct LinkDriver<'sto> {
+    tx: PduTx<'sto>,
+    rx: PduRx<'sto>,
+    link: Box<dyn FrameLink>,
+    buf: [u8; MAX_FRAME],
+    frame_ns: u64,
+    frames: u64,
+    lost: u64,
+}
+
+impl<'sto> LinkDriver<'sto> {
+    /// A driver over `link`; during [`block_on`](Self::block_on) each frame advances the link's
+    /// time by `frame_ns`.
+    pub fn new(tx: PduTx<'sto>, rx: PduRx<'sto>, link: Box<dyn FrameLink>, frame_ns: u64) -> Self {
+        Self {
+            tx,
+            rx,
+            link,
+            buf: [0; MAX_FRAME],
+            frame_ns,
+            frames: 0,
+            lost: 0,
+        }
+    }
+
+    /// Frames passed through the link so far.
+    pub const fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// Frames the link lost so far.
+    pub const fn lost(&self) -> u64 {
+        self.lost
+    }
+
+    /// The link (for a composer that wants it back).
+    pub fn link_mut(&mut self) -> &mut dyn FrameLink {
+        self.link.as_mut()
+    }
+
+    /// Passes every sendable frame through the link. Returns (frames sent, frames answered).
+    fn serve(&mut self, advance_ns: u64) -> (u32, u32) {
+        let (mut sent, mut answered) = (0, 0);
+        while let Some(frame) = self.tx.next_sendable_frame() {
+            let buf = &mut self.buf;
+            let mut len = 0;
+            let ok = frame
+                .send_blocking(|bytes| {
+                    // A frame longer than the buffer cannot come from a PduStorage sized for
+                    // one MTU; it is reported as lost rather than truncated.
+                    if bytes.len() <= buf.len() {
+                        buf[..bytes.len()].copy_from_slice(bytes);
+                        len = bytes.len();
+                    }
+                    Ok(bytes.len())
+                })
+                .is_ok();
+            sent += 1;
+            self.frames += 1;
+            if advance_ns > 0 {
+                self.link.advance(advance_ns);
+            }
+            // The frame is marked sent now; only now may its reply be handed over.
+            if ok && len > 0 && self.link.exchange(&mut self.buf[..len]) && self.rx.receive_frame(&self.buf[..len]).is_ok()
+            {
+                answered += 1;
+            } else {
+                self.lost += 1;
+            }
+        }
+        (sent, answered)
+    }
+
+    /// Polls `fut` to completion, serving frames between polls, within `budget` of real time.
+    ///
+    /// # Errors
+    /// [`Stalled`] when the budget ran out (the future is dropped).
+    pub fn block_on<F: Future>(&mut self, fut: F, budget: Duration) -> Result<F::Output, Stalled> {
+        let mut fut = pin!(fut);
+        let mut cx = Context::from_waker(Waker::noop());
+        let deadline = Instant::now() + budget;
+        loop {
+            if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
+                return Ok(v);
+            }
+            let (sent, _) = self.serve(self.frame_ns);
+            if sent == 0 {
+                // ethercrab waits on one of its timers (a state poll interval or a time-out):
+                // let real time pass, and bus time with it.
+                self.link.advance(self.frame_ns);
+                std::thread::yield_now();
+            }
+            if Instant::now() > deadline {
+                return Err(Stalled);
+            }
+        }
+    }
+
+    /// One lock-step exchange: polls `fut`, passes its frames through the link, polls again,
+    /// until it completes or a frame is lost. Allocation-free.
+    pub fn cycle<F: Future>(&mut self, fut: F) -> CycleOutcome<F::Output> {
+        let mut fut = pin!(fut);
+        let mut cx = Context::from_waker(Waker::noop());
+        loop {
+            if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
+                return CycleOutcome::Done(v);
+            }
+            let (sent, answered) = self.serve(0);
+            if sent == 0 || answered < sent {
+                // Nothing left to send and not complete, or a reply missing: the frame is lost
+                // for this cycle. Dropping the future releases its frame slot.
+                return CycleOutcome::Lost;
+            }
+        }
+    }
+}
