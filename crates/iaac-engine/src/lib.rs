@@ -112,6 +112,7 @@ pub mod bus;
 pub mod cia402;
 pub mod cycle;
 pub mod clock;
+pub mod engine;
 pub mod error;
 pub mod pdi;
 pub mod ring;

@@ -1,0 +1,409 @@
+//! The engine: the control cycle on its own thread, from bring-up to a bus left in INIT.
+//!
+//! [`Engine::start`] validates the configuration (before anything touches the bus), spawns the
+//! cycle thread and returns the supervisor's handle: the command ring in, the telemetry ring and
+//! the latest statistics out, and [`Engine::join`] for the [`RunReport`] (final statistics, the
+//! stop reason, per-phase force errors, how the bus was left).
+//!
+//! On the thread: real-time options ([`crate::rt`]) if configured → ethercrab's PDU storage,
+//! on the thread's stack (so several engines can run in one process) → bring-up to OP
+//! ([`crate::bringup`]) → the cycle loop → after the controller finished (drives disabled), the
+//! bus is taken OP → SAFE-OP → PRE-OP → INIT.
+//!
+//! The loop, per cycle: wait for the deadline (MonotonicClock: absolute deadlines in real time;
+//! VirtualClock: lock-step, as fast as the machine goes, the link's time advancing one period per
+//! cycle) → commands out of the ring → exchange (the outputs computed last cycle go out: the
+//! one-sample delay of DESIGN §2.4) → working-counter check → decode → [`Controller::step`] →
+//! encode → telemetry into the ring. The supervisor heartbeat feeds the safety monitor's watchdog.
+//! If the supervisor's handle is dropped, the engine shuts down as if told to.
+
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
+
+use crate::bringup::{BusConfig, BusLayout, OpGroup, bring_up};
+use crate::bus::{CycleOutcome, Driver, LinkDriver, Transport};
+use crate::cia402::Progress;
+use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
+use crate::cycle::{Controller, CycleConfig, CycleInputs, PhaseStats, StopRecord};
+use crate::ring::{
+    Command, CommandReceiver, CommandSender, LatestReader, LatestWriter, TelemetryConsumer, TelemetryProducer,
+    command_ring, latest_slot, telemetry_ring,
+};
+use crate::rt::RtOptions;
+use crate::safety::BusStatus;
+use crate::stats::{CycleStats, StatsSnapshot};
+use crate::task::Task;
+use crate::{Error, JOINTS};
+
+/// Frames ethercrab's PDU storage holds.
+const MAX_FRAMES: usize = 16;
+/// Bytes of one frame's PDU data (fits a standard MTU).
+const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
+
+/// Which clock paces the cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClockMode {
+    /// Real time on `CLOCK_MONOTONIC`, sleeping to absolute deadlines.
+    RealTime,
+    /// Lock-step virtual time: deterministic, as fast as possible.
+    Virtual,
+}
+
+/// Everything the engine needs, as plain Rust (the Python supervisor builds it from TOML).
+#[derive(Debug, Clone)]
+pub struct EngineConfig {
+    /// The cycle (period, arm, gains, filter, sensor, limits, safety).
+    pub cycle: CycleConfig,
+    /// The task.
+    pub task: Task,
+    /// The expected bus.
+    pub bus: BusConfig,
+    /// The clock.
+    pub clock: ClockMode,
+    /// Real-time options for the cycle thread (`None`: leave it as spawned).
+    pub rt: Option<RtOptions>,
+    /// Telemetry ring capacity, samples.
+    pub telemetry_capacity: usize,
+    /// Command ring capacity.
+    pub command_capacity: usize,
+    /// Stop (as a shutdown) after this many cycles; `None` for no bound.
+    pub max_cycles: Option<u64>,
+    /// Link time per frame during bring-up, ns (a virtual-clock link advances by it).
+    pub bringup_frame_ns: u64,
+    /// Statistics are published every this many cycles (≥ 1).
+    pub stats_every: u64,
+}
+
+impl EngineConfig {
+    /// Checks the whole configuration.
+    ///
+    /// # Errors
+    /// The first refused parameter, by name.
+    pub fn validate(&self) -> crate::Result<()> {
+        self.cycle.validate()?;
+        crate::bringup::interpolation_period(self.cycle.period_ns)?;
+        let rate = 1e9 / self.cycle.period_ns as f64;
+        if rate > 8_000.0 + 1e-6 {
+            return Err(Error::OutOfRange {
+                parameter: "rate_hz",
+                value: rate,
+                allowed: "1 to 8000 Hz",
+            });
+        }
+        crate::error::in_range_u64("stats_every", self.stats_every, 1, u64::MAX, "at least 1")?;
+        if self.bus.op_timeout_cycles == 0 {
+            return Err(Error::OutOfRange {
+                parameter: "bus.op_timeout_cycles",
+                value: 0.0,
+                allowed: "at least 1 cycle",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// How the bus was left.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BusFinal {
+    /// Every device in INIT.
+    Init,
+    /// The way down failed at this step; the devices' SM watchdogs make their outputs safe.
+    Failed {
+        /// The state that was not reached.
+        state: &'static str,
+        /// What ethercrab reported.
+        detail: String,
+    },
+}
+
+/// The outcome of a run.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// Why and how the cycle stopped (`None` only if it ran out of cycles without a stop).
+    pub stop: Option<StopRecord>,
+    /// How the drives' final disable went.
+    pub disable: Option<Progress>,
+    /// Cycle statistics.
+    pub stats: StatsSnapshot,
+    /// Force-error statistics per task phase.
+    pub phases: Vec<PhaseStats>,
+    /// Bus time of the detected contact, ns since the first cycle.
+    pub contact_ns: Option<u64>,
+    /// The tare (sensor frame, N and N·m).
+    pub bias: [f64; 6],
+    /// Telemetry samples dropped because the ring was full.
+    pub telemetry_dropped: u64,
+    /// Inverse-kinematics failures.
+    pub ik_failures: u64,
+    /// The working counter a healthy cycle returns.
+    pub expected_wkc: u16,
+    /// The interpolation period written to the drives (value, power of ten).
+    pub interpolation: (u8, i8),
+    /// How the bus was left.
+    pub bus_final: BusFinal,
+}
+
+/// The supervisor's handle on a running engine.
+pub struct Engine {
+    commands: CommandSender,
+    telemetry: TelemetryConsumer,
+    stats: LatestReader<StatsSnapshot>,
+    thread: Option<JoinHandle<crate::Result<RunReport>>>,
+}
+
+struct Rings {
+    telemetry: TelemetryProducer,
+    commands: CommandReceiver,
+    stats: LatestWriter<StatsSnapshot>,
+}
+
+impl Engine {
+    /// Validates `config` and starts the cycle thread on `transport`.
+    ///
+    /// # Errors
+    /// A refused configuration (nothing was started), or [`Error::Thread`] if the thread could
+    /// not be spawned.
+    pub fn start(config: EngineConfig, transport: Transport) -> crate::Result<Self> {
+        config.validate()?;
+        let (tele_tx, tele_rx) = telemetry_ring(config.telemetry_capacity)?;
+        let (cmd_tx, cmd_rx) = command_ring(config.command_capacity)?;
+        let (stats_w, stats_r) = latest_slot::<StatsSnapshot>();
+        let rings = Rings {
+            telemetry: tele_tx,
+            commands: cmd_rx,
+            stats: stats_w,
+        };
+        let thread = std::thread::Builder::new()
+            .name("iaac-cycle".into())
+            .spawn(move || run(config, transport, rings))
+            .map_err(|e| Error::Thread { detail: e.to_string() })?;
+        Ok(Self {
+            commands: cmd_tx,
+            telemetry: tele_rx,
+            stats: stats_r,
+            thread: Some(thread),
+        })
+    }
+
+    /// Sends a command (validated here, so the cycle only sees well-formed ones).
+    ///
+    /// # Errors
+    /// The command's own check, or [`Error::RingFull`].
+    pub fn send(&mut self, command: Command) -> crate::Result<()> {
+        command.check()?;
+        self.commands.send(command)
+    }
+
+    /// The telemetry ring's consumer end.
+    pub fn telemetry(&mut self) -> &mut TelemetryConsumer {
+        &mut self.telemetry
+    }
+
+    /// The newest published statistics.
+    pub fn stats(&mut self) -> StatsSnapshot {
+        self.stats.latest().value
+    }
+
+    /// Whether the cycle thread has ended.
+    pub fn is_finished(&self) -> bool {
+        self.thread.as_ref().is_none_or(JoinHandle::is_finished)
+    }
+
+    /// Waits for the cycle thread and returns its report, with the telemetry ring (still holding
+    /// what was not drained).
+    ///
+    /// # Errors
+    /// What stopped the engine before its cycle ran (bring-up, configuration), or
+    /// [`Error::Thread`] if the thread panicked.
+    pub fn join(mut self) -> crate::Result<(RunReport, TelemetryConsumer)> {
+        let thread = self.thread.take().ok_or_else(|| Error::Thread { detail: "already joined".into() })?;
+        let report = thread
+            .join()
+            .map_err(|_| Error::Thread { detail: "the cycle thread panicked".into() })??;
+        Ok((report, self.telemetry))
+    }
+}
+
+fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Result<RunReport> {
+    if let Some(rt) = &config.rt {
+        crate::rt::apply(rt)?;
+    }
+    let storage = PduStorage::<MAX_FRAMES, MAX_PDU_DATA>::new();
+    let (tx, rx, pdu_loop) = storage.try_split().map_err(|()| Error::Thread {
+        detail: "PDU storage already split".into(),
+    })?;
+    let timeouts = Timeouts {
+        state_transition: Duration::from_millis(config.bus.step_timeout_ms.min(5_000)),
+        ..Timeouts::default()
+    };
+    // No DC: the emulated drives run on the cycle's frames (CSP with the interpolation period).
+    let md_config = MainDeviceConfig {
+        dc_static_sync_iterations: 0,
+        ..MainDeviceConfig::default()
+    };
+    let md = MainDevice::new(pdu_loop, timeouts, md_config);
+    match transport {
+        Transport::InProcess(link) => {
+            let mut driver = Driver::Link(LinkDriver::new(tx, rx, link, config.bringup_frame_ns));
+            session(&mut driver, &md, config, rings)
+        }
+        Transport::RawSocket { interface } => {
+            let task = ethercrab::std::tx_rx_task(&interface, tx, rx).map_err(|e| Error::Bus {
+                during: "opening the network interface",
+                detail: format!("{interface}: {e}"),
+            })?;
+            std::thread::scope(|s| {
+                let io = s.spawn(move || futures_lite::future::block_on(task));
+                let mut driver = Driver::Parked;
+                let result = session(&mut driver, &md, config, rings);
+                // SAFETY: the group lived inside `session` and is gone; no frame is in flight
+                // (every future was driven to completion or dropped). This only stops the
+                // raw-socket task so the scope can end.
+                let _ = unsafe { md.release_all() };
+                let _ = io.join();
+                result
+            })
+        }
+    }
+}
+
+enum Clock {
+    Real(MonotonicClock),
+    Virtual(VirtualClock),
+}
+
+impl Clock {
+    fn wait(&mut self) -> crate::clock::Tick {
+        match self {
+            Self::Real(c) => c.wait(),
+            Self::Virtual(c) => c.wait(),
+        }
+    }
+}
+
+fn session(driver: &mut Driver<'_>, md: &MainDevice<'_>, config: EngineConfig, mut rings: Rings) -> crate::Result<RunReport> {
+    let period = Period::from_nanos(config.cycle.period_ns)?;
+    let period_ns = period.as_nanos();
+    let (group, layout) = bring_up(driver, md, &config.bus, period_ns)?;
+    let mut ctl = Controller::new(config.cycle.clone(), layout.scales, config.task.clone())?;
+    let mut clock = match config.clock {
+        ClockMode::RealTime => Clock::Real(MonotonicClock::new(period)?),
+        ClockMode::Virtual => Clock::Virtual(VirtualClock::new(period)),
+    };
+    let mut stats = CycleStats::new(period_ns);
+    let mut inputs = CycleInputs::default();
+    let mut start_ns = None;
+    let mut shutdown_sent = false;
+    let mut cycles = 0u64;
+    loop {
+        let tick = clock.wait();
+        let t0 = monotonic_ns();
+        stats.record(&tick);
+        let start = *start_ns.get_or_insert(tick.deadline_ns);
+        let now = tick.deadline_ns - start;
+        // Commands: the controller sees them at the start of the cycle.
+        while let Some(c) = rings.commands.try_recv() {
+            ctl.command(c);
+        }
+        let bound = config.max_cycles.is_some_and(|m| cycles >= m);
+        if (rings.commands.is_abandoned() || bound) && !shutdown_sent {
+            ctl.command(Command::Shutdown);
+            shutdown_sent = true;
+        }
+        // Lock-step: the link's time moves one period per cycle (no-op on real links).
+        driver.advance(period_ns);
+        inputs.bus = exchange(driver, md, &group, &layout, &mut stats);
+        if inputs.bus == BusStatus::Ok {
+            decode(md, &group, &layout, &mut inputs);
+        }
+        let result = ctl.step(now, tick.cycle, &inputs);
+        encode(md, &group, &layout, &result.outputs);
+        let mut sample = result.sample;
+        sample.wake_ns = tick.wake_ns.saturating_sub(start);
+        sample.missed = tick.missed.min(u64::from(u32::MAX)) as u32;
+        sample.busy_ns = monotonic_ns().saturating_sub(t0);
+        rings.telemetry.push(&sample);
+        cycles += 1;
+        if cycles % config.stats_every == 0 {
+            rings.stats.publish(now, stats.snapshot());
+        }
+        if ctl.finished() {
+            break;
+        }
+    }
+    rings.stats.publish(0, stats.snapshot());
+    let bus_final = bring_down(driver, md, group, &config.bus);
+    Ok(RunReport {
+        stop: ctl.stop_record(),
+        disable: ctl.disable_result(),
+        stats: stats.snapshot(),
+        phases: ctl.phase_stats().to_vec(),
+        contact_ns: ctl.contact_ns(),
+        bias: ctl.bias(),
+        telemetry_dropped: rings.telemetry.dropped(),
+        ik_failures: ctl.ik_failures(),
+        expected_wkc: layout.expected_wkc,
+        interpolation: layout.interpolation,
+        bus_final,
+    })
+}
+
+/// One exchange and its working-counter check.
+fn exchange(driver: &mut Driver<'_>, md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, stats: &mut CycleStats) -> BusStatus {
+    match driver.cycle(group.tx_rx(md)) {
+        CycleOutcome::Done(Ok(r)) if r.working_counter == layout.expected_wkc => BusStatus::Ok,
+        CycleOutcome::Done(Ok(r)) => {
+            stats.record_wkc_error();
+            BusStatus::WkcError {
+                wkc: r.working_counter,
+                expected: layout.expected_wkc,
+            }
+        }
+        CycleOutcome::Done(Err(_)) | CycleOutcome::Lost => {
+            stats.record_lost_frame();
+            BusStatus::FrameLost
+        }
+    }
+}
+
+fn decode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, inputs: &mut CycleInputs) {
+    for j in 0..JOINTS {
+        if let Ok(sd) = group.subdevice(md, layout.drive_index[j]) {
+            inputs.drives[j] = layout.drives[j].decode(&sd.inputs_raw());
+        }
+    }
+    if let Ok(sd) = group.subdevice(md, layout.sensor_index) {
+        inputs.sensor = layout.sensor.decode(&sd.inputs_raw());
+    }
+}
+
+fn encode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, outputs: &crate::cycle::CycleOutputs) {
+    for j in 0..JOINTS {
+        if let Ok(sd) = group.subdevice(md, layout.drive_index[j]) {
+            layout.drives[j].encode(&mut sd.outputs_raw_mut(), outputs.controlword[j], outputs.target[j]);
+        }
+    }
+}
+
+/// OP → SAFE-OP → PRE-OP → INIT, each within the bus step budget.
+fn bring_down(driver: &mut Driver<'_>, md: &MainDevice<'_>, group: OpGroup, bus: &BusConfig) -> BusFinal {
+    let budget = Duration::from_millis(bus.step_timeout_ms);
+    let fail = |state: &'static str, detail: String| BusFinal::Failed { state, detail };
+    let group = match driver.block_on(group.into_safe_op(md), budget) {
+        Ok(Ok(g)) => g,
+        Ok(Err(e)) => return fail("SAFE-OP", e.to_string()),
+        Err(_) => return fail("SAFE-OP", "stalled".into()),
+    };
+    let group = match driver.block_on(group.into_pre_op(md), budget) {
+        Ok(Ok(g)) => g,
+        Ok(Err(e)) => return fail("PRE-OP", e.to_string()),
+        Err(_) => return fail("PRE-OP", "stalled".into()),
+    };
+    match driver.block_on(group.into_init(md), budget) {
+        Ok(Ok(_)) => BusFinal::Init,
+        Ok(Err(e)) => fail("INIT", e.to_string()),
+        Err(_) => fail("INIT", "stalled".into()),
+    }
+}
