@@ -32,8 +32,9 @@ use ethercrab::{PduRx, PduTx};
 /// Largest Ethernet frame the driver passes through (standard MTU plus header, no FCS).
 pub const MAX_FRAME: usize = 1536;
 
-/// A link that answers an EtherCAT frame synchronously, in place.
-pub trait FrameLink: Send {
+/// A link that answers an EtherCAT frame synchronously, in place. It lives on the cycle thread
+/// (built there by a [`LinkFactory`]), so it need not be `Send`.
+pub trait FrameLink {
     /// Passes `frame` (a whole Ethernet frame) along the line. On `true` the buffer holds the
     /// reply (same length); on `false` the frame was lost.
     fn exchange(&mut self, frame: &mut [u8]) -> bool;
@@ -46,10 +47,14 @@ pub trait FrameLink: Send {
     }
 }
 
+/// Builds the in-process link on the cycle thread (an emulator need not be `Send`).
+pub type LinkFactory = Box<dyn FnOnce() -> Box<dyn FrameLink> + Send>;
+
 /// Where the bus is.
 pub enum Transport {
-    /// A synchronous link on the cycle thread (the emulator in-process).
-    InProcess(Box<dyn FrameLink>),
+    /// A synchronous link on the cycle thread (the emulator in-process), built there by the
+    /// factory.
+    InProcess(LinkFactory),
     /// A Linux network interface (raw socket, needs `CAP_NET_RAW`), served by
     /// `ethercrab::std::tx_rx_task` on a helper thread.
     RawSocket {

@@ -245,7 +245,8 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
     };
     let md = MainDevice::new(pdu_loop, timeouts, md_config);
     match transport {
-        Transport::InProcess(link) => {
+        Transport::InProcess(make) => {
+            let link = make();
             let mut driver = Driver::Link(LinkDriver::new(tx, rx, link, config.bringup_frame_ns));
             session(&mut driver, &md, config, rings)
         }
@@ -350,8 +351,9 @@ fn session(driver: &mut Driver<'_>, md: &MainDevice<'_>, config: EngineConfig, m
     })
 }
 
-/// One exchange and its working-counter check.
-fn exchange(driver: &mut Driver<'_>, md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, stats: &mut CycleStats) -> BusStatus {
+/// One exchange and its working-counter check (a lost frame or a wrong working counter is
+/// counted in `stats`). Allocation-free on an in-process link.
+pub fn exchange(driver: &mut Driver<'_>, md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, stats: &mut CycleStats) -> BusStatus {
     match driver.cycle(group.tx_rx(md)) {
         CycleOutcome::Done(Ok(r)) if r.working_counter == layout.expected_wkc => BusStatus::Ok,
         CycleOutcome::Done(Ok(r)) => {
@@ -368,7 +370,8 @@ fn exchange(driver: &mut Driver<'_>, md: &MainDevice<'_>, group: &OpGroup, layou
     }
 }
 
-fn decode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, inputs: &mut CycleInputs) {
+/// Decodes every device's inputs into `inputs` (called only after a good exchange).
+pub fn decode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, inputs: &mut CycleInputs) {
     for j in 0..JOINTS {
         if let Ok(sd) = group.subdevice(md, layout.drive_index[j]) {
             inputs.drives[j] = layout.drives[j].decode(&sd.inputs_raw());
@@ -379,7 +382,8 @@ fn decode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, inputs: &mut
     }
 }
 
-fn encode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, outputs: &crate::cycle::CycleOutputs) {
+/// Encodes the controller's outputs into the drives' images for the next exchange.
+pub fn encode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, outputs: &crate::cycle::CycleOutputs) {
     for j in 0..JOINTS {
         if let Ok(sd) = group.subdevice(md, layout.drive_index[j]) {
             layout.drives[j].encode(&mut sd.outputs_raw_mut(), outputs.controlword[j], outputs.target[j]);
