@@ -688,6 +688,8 @@ impl Controller {
         }
         let worst = worst(&progress);
 
+        // A mode left in this cycle still gets this cycle's reference (the last retract step).
+        let mode_before = self.mode;
         match self.mode {
             Mode::Enabling => {
                 // Targets follow the actual positions until every drive is enabled.
@@ -777,7 +779,8 @@ impl Controller {
             let ef = self.wrench_f - self.fd;
             self.law.step_mut(&ef, &mut self.ex);
         }
-        if matches!(self.mode, Mode::Running | Mode::ControlledStop | Mode::Retracting | Mode::Ready | Mode::Taring) {
+        let tracking = |m: Mode| matches!(m, Mode::Running | Mode::ControlledStop | Mode::Retracting | Mode::Ready | Mode::Taring);
+        if tracking(self.mode) || (tracking(mode_before) && self.mode == Mode::Disabling) {
             self.xr = self.xd + self.ex;
             self.track();
         }

@@ -1,0 +1,102 @@
+//! Bring-up of the emulated arm to OP through ethercrab, in-process, on the virtual clock.
+
+mod common;
+
+use common::{Sim, config, drain};
+use ecat_sim::device::AlState;
+use iaac_core::profile::Profile;
+use iaac_engine::Error;
+use iaac_engine::cia402::Progress;
+use iaac_engine::cycle::StopReason;
+use iaac_engine::engine::{BusFinal, Engine};
+use iaac_engine::safety::Reaction;
+use iaac_engine::task::{Phase, Task};
+
+fn hold_task() -> Task {
+    Task::new(vec![Phase::Hold { fd: Profile::constant(0.0).unwrap(), duration: 10.0 }], 2).unwrap()
+}
+
+#[test]
+fn the_arm_reaches_op_enables_tares_and_comes_down_to_init() {
+    let mut cfg = config(hold_task());
+    cfg.cycle.autostart = false; // enable, tare, then wait for Start that never comes
+    cfg.max_cycles = Some(600);
+    let (transport, end) = Sim::default().transport();
+    let engine = Engine::start(cfg, transport).unwrap();
+    let (report, mut tele) = engine.join().unwrap();
+    let samples = drain(&mut tele);
+    let end = end.recv().unwrap();
+
+    // Seven drives with inputs and outputs (3 each) and the sensor with inputs only (1).
+    assert_eq!(report.expected_wkc, 7 * 3 + 1);
+    assert_eq!(report.interpolation, (1, -3), "1 ms = 1 × 10^-3 s in 0x60C2");
+    assert_eq!(report.stats.lost_frames, 0);
+    assert_eq!(report.stats.wkc_errors, 0);
+    // The cycle bound ends the run as a shutdown: controlled stop, drives disabled, bus in INIT.
+    let stop = report.stop.expect("a stop is recorded");
+    assert_eq!(stop.reason, StopReason::Shutdown);
+    assert_eq!(stop.reaction, Reaction::ControlledStop);
+    assert_eq!(report.disable, Some(Progress::Done));
+    assert_eq!(report.bus_final, BusFinal::Init);
+    assert!(end.al.iter().all(|s| *s == AlState::Init), "{:?}", end.al);
+    // Every drive was in operation enabled at some point, and ends disabled.
+    let enabled_at = samples
+        .iter()
+        .position(|s| s.statuswords[..7].iter().all(|w| w & 0x6F == 0x27))
+        .expect("all drives enabled");
+    assert!(enabled_at < 100, "enabled after {enabled_at} cycles");
+    let last = samples.last().unwrap();
+    assert!(last.statuswords[..7].iter().all(|w| w & 0x4F == 0x40), "{:x?}", last.statuswords);
+    // The arm held still until the stop: commands equal the start pose. (The stop then
+    // retracts 10 mm, which moves the joints.)
+    let q0 = common::q0();
+    let stopped = iaac_engine::safety::FaultFlags::STOPPED.bits();
+    let stop_at = samples.iter().position(|s| s.faults & stopped != 0).expect("stop flagged");
+    assert!(stop_at > enabled_at);
+    for s in &samples[enabled_at..stop_at] {
+        for j in 0..7 {
+            assert!((s.q_cmd[j] - q0[j]).abs() < 1e-4, "joint {j} moved: {}", s.q_cmd[j]);
+        }
+    }
+    // The tare averaged the free-space reading: no bias configured, noise ±0.2 N → |mean| small.
+    // The retract went up: the reference's z rose by the retract distance.
+    let dz = last.xr[2] - samples[stop_at].xr[2];
+    assert!((dz - 0.01).abs() < 1e-6, "retracted {dz} m");
+    assert!(report.bias[..3].iter().all(|b| b.abs() < 0.05), "{:?}", report.bias);
+}
+
+#[test]
+fn a_bus_without_the_sensor_is_refused_by_count() {
+    let (transport, _end) = Sim { without_sensor: true, ..Sim::default() }.transport();
+    let engine = Engine::start(config(hold_task()), transport).unwrap();
+    let err = engine.join().unwrap_err();
+    assert_eq!(err, Error::DeviceCount { found: 7, expected: 8 });
+}
+
+#[test]
+fn a_sensor_where_a_drive_belongs_is_refused_by_identity() {
+    let (transport, _end) = Sim { sensor_first: true, ..Sim::default() }.transport();
+    let engine = Engine::start(config(hold_task()), transport).unwrap();
+    match engine.join().unwrap_err() {
+        Error::WrongIdentity { position, product, expected_product, role, .. } => {
+            assert_eq!((position, product, expected_product), (0, 0x6, 0x402));
+            assert_eq!(role, "drive 1");
+        }
+        other => panic!("{other}"),
+    }
+}
+
+#[test]
+fn configuration_is_refused_before_the_bus_is_touched() {
+    let mut cfg = config(hold_task());
+    cfg.cycle.period_ns = 333_333; // not expressible in 0x60C2
+    let (transport, end) = Sim::default().transport();
+    let err = Engine::start(cfg, transport).err().expect("refused");
+    assert!(err.to_string().contains("period_ns"), "{err}");
+    assert!(end.try_recv().is_err(), "the emulator was never built");
+    let mut cfg = config(hold_task());
+    cfg.cycle.sensor.sign = 0.5;
+    let (transport, _) = Sim::default().transport();
+    let err = Engine::start(cfg, transport).err().expect("refused");
+    assert!(err.to_string().contains("sensor.sign"), "{err}");
+}

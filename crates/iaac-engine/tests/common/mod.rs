@@ -1,0 +1,295 @@
+//! Composition of the engine with the emulated arm for the tests: ecat-sim's bus behind the
+//! engine's `FrameLink`, on ecat-sim's virtual clock, with application faults scheduled in bus
+//! time. (The engine itself never depends on ecat-sim; only its tests do.)
+
+#![allow(dead_code)]
+
+use std::sync::mpsc;
+
+use ecat_sim::bus::{Bus, Outcome};
+use ecat_sim::clock::VirtualClock;
+use ecat_sim::device::{AlState, Application};
+use ecat_sim::devices::{AppFault, ArmDevice, arm_devices};
+use ecat_sim::esc::EscConfig;
+use ecat_sim::fault::FaultPlan;
+use ecat_sim::ft_sensor::FtParams;
+use ecat_sim::subdevice::SubDevice;
+use ecat_sim::world::{Plane, Scene, SurfaceModel, World, paper_arm};
+use iaac_core::admittance::{AxisParams, Realization};
+use iaac_core::kinematics::{JointLimits, PAPER_POSE_DEG, SrsArm, SrsGeometry};
+use iaac_engine::bringup::BusConfig;
+use iaac_engine::bus::{FrameLink, Transport};
+use iaac_engine::cycle::{CycleConfig, FilterConfig, SensorConfig, StopConfig};
+use iaac_engine::engine::{ClockMode, EngineConfig};
+use iaac_engine::safety::SafetyConfig;
+use iaac_engine::task::Task;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+/// Tool length of the probe, m.
+pub const TOOL: f64 = 0.05;
+/// Contact stiffness of the surface, N/m (the paper's ke).
+pub const KE: f64 = 27_000.0;
+
+/// The paper's joint pose, rad.
+pub fn q0() -> [f64; 7] {
+    PAPER_POSE_DEG.map(f64::to_radians)
+}
+
+/// The engine's model of the arm: the same geometry and probe as the emulated one.
+pub fn arm() -> SrsArm {
+    let g = SrsGeometry::default()
+        .with_tool(Isometry3::from_parts(Translation3::new(0.0, 0.0, TOOL), UnitQuaternion::identity()))
+        .unwrap();
+    SrsArm::new(g, JointLimits::default())
+}
+
+/// Tool tip at the paper pose (base frame).
+pub fn tip0() -> nalgebra::Vector3<f64> {
+    let q = iaac_core::kinematics::Joints::from_column_slice(&q0());
+    arm().forward(&q).translation.vector
+}
+
+/// A sinusoidal ridge along x: h = z0 + a sin(2π (x − x0) / wavelength).
+#[derive(Debug, Clone, Copy)]
+pub struct Wave {
+    pub z0: f64,
+    pub x0: f64,
+    pub a: f64,
+    pub wavelength: f64,
+}
+
+impl SurfaceModel for Wave {
+    fn height(&self, x: f64, _y: f64) -> f64 {
+        self.z0 + self.a * (std::f64::consts::TAU * (x - self.x0) / self.wavelength).sin()
+    }
+    fn gradient(&self, x: f64, _y: f64) -> (f64, f64) {
+        let k = std::f64::consts::TAU / self.wavelength;
+        (self.a * k * (k * (x - self.x0)).cos(), 0.0)
+    }
+}
+
+/// An application fault to inject at a bus time.
+#[derive(Debug, Clone, Copy)]
+pub struct Scheduled {
+    /// Line position of the device (0–6 drives, 7 sensor).
+    pub device: usize,
+    /// Bus time, ns.
+    pub at_ns: u64,
+    /// The fault.
+    pub fault: AppFault,
+}
+
+/// An arm device that injects its scheduled faults when bus time reaches them.
+struct Faulty {
+    inner: ArmDevice,
+    pending: Vec<(u64, AppFault)>,
+}
+
+impl Application for Faulty {
+    fn process_data_len(&self) -> (usize, usize) {
+        self.inner.process_data_len()
+    }
+    fn mailbox_write(&mut self, message: &[u8], world: &mut World) {
+        self.inner.mailbox_write(message, world)
+    }
+    fn next_mailbox_reply(&self) -> Option<&[u8]> {
+        self.inner.next_mailbox_reply()
+    }
+    fn mailbox_reply_taken(&mut self) {
+        self.inner.mailbox_reply_taken()
+    }
+    fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {
+        self.inner.request_state(from, to)
+    }
+    fn write_outputs(&mut self, outputs: &[u8], state: AlState, world: &mut World) {
+        self.inner.write_outputs(outputs, state, world)
+    }
+    fn read_inputs(&mut self, inputs: &mut [u8], world: &World) {
+        self.inner.read_inputs(inputs, world)
+    }
+    fn watchdog_expired(&mut self, world: &mut World) {
+        self.inner.watchdog_expired(world)
+    }
+    fn advance(&mut self, now_ns: u64, world: &mut World) {
+        while let Some(&(at, fault)) = self.pending.first() {
+            if at > now_ns {
+                break;
+            }
+            self.inner.inject(fault);
+            self.pending.remove(0);
+        }
+        self.inner.advance(now_ns, world)
+    }
+    fn power_on(&mut self) {
+        self.inner.power_on()
+    }
+}
+
+/// What the emulator looked like when the engine let go of the link.
+#[derive(Debug, Clone)]
+pub struct SimEnd {
+    /// AL state of each device.
+    pub al: Vec<AlState>,
+    /// Frames the bus processed.
+    pub frames: u64,
+    /// Final joint positions of the world, rad.
+    pub q: [f64; 7],
+}
+
+/// The emulated bus behind the engine's link trait.
+pub struct SimLink {
+    bus: Bus,
+    clock: VirtualClock,
+    end: mpsc::Sender<SimEnd>,
+}
+
+impl FrameLink for SimLink {
+    fn exchange(&mut self, frame: &mut [u8]) -> bool {
+        self.bus.process(frame) == Outcome::Reply
+    }
+    fn advance(&mut self, ns: u64) {
+        self.clock.advance(ns);
+        self.bus.tick();
+    }
+}
+
+impl Drop for SimLink {
+    fn drop(&mut self) {
+        let _ = self.end.send(SimEnd {
+            al: self.bus.devices().iter().map(SubDevice::al_state).collect(),
+            frames: self.bus.frames(),
+            q: *self.bus.world().joints(),
+        });
+    }
+}
+
+/// The scene and faults of a test run.
+pub struct Sim {
+    /// The surface (default: a level plane 3 mm under the tip).
+    pub surface: Box<dyn SurfaceModel>,
+    /// The sensor.
+    pub ft: FtParams,
+    /// Link faults.
+    pub plan: Option<FaultPlan>,
+    /// Application faults.
+    pub faults: Vec<Scheduled>,
+    /// Drop the sensor from the line (a wrong bus).
+    pub without_sensor: bool,
+    /// Put the sensor first (a wrong order).
+    pub sensor_first: bool,
+}
+
+impl Default for Sim {
+    fn default() -> Self {
+        Self {
+            surface: Box::new(Plane::level(tip0().z - 0.003).unwrap()),
+            ft: FtParams::default(),
+            plan: None,
+            faults: Vec::new(),
+            without_sensor: false,
+            sensor_first: false,
+        }
+    }
+}
+
+impl Sim {
+    /// The transport (building the emulator on the cycle thread) and the receiver of its end
+    /// state.
+    pub fn transport(self) -> (Transport, mpsc::Receiver<SimEnd>) {
+        let (tx, rx) = mpsc::channel();
+        let make = move || -> Box<dyn FrameLink> {
+            let q0 = q0();
+            let scene = Scene::new(Box::new(paper_arm(TOOL).unwrap()), self.surface, KE).unwrap();
+            let world = World::new(scene, q0);
+            let mut devices: Vec<(usize, ArmDevice)> = arm_devices(q0, self.ft).unwrap().into_iter().enumerate().collect();
+            if self.without_sensor {
+                devices.pop();
+            }
+            if self.sensor_first {
+                let s = devices.pop().unwrap();
+                devices.insert(0, s);
+            }
+            let subs: Vec<SubDevice> = devices
+                .into_iter()
+                .map(|(position, d)| {
+                    let mut pending: Vec<(u64, AppFault)> = self
+                        .faults
+                        .iter()
+                        .filter(|f| f.device == position)
+                        .map(|f| (f.at_ns, f.fault))
+                        .collect();
+                    pending.sort_by_key(|p| p.0);
+                    SubDevice::new(EscConfig::new(d.sii()), Box::new(Faulty { inner: d, pending }))
+                })
+                .collect();
+            let clock = VirtualClock::new();
+            let mut bus = Bus::new(subs, world, Box::new(clock.clone()));
+            if let Some(plan) = self.plan {
+                bus = bus.with_faults(plan);
+            }
+            Box::new(SimLink { bus, clock, end: tx })
+        };
+        (Transport::InProcess(Box::new(make)), rx)
+    }
+}
+
+/// The paper's section 5 gains on z: m = 1, b = 300, k = 0, ki = 5, u_max 20 N.
+pub fn paper_gains() -> AxisParams {
+    AxisParams::new(1.0, 300.0, 0.0, 5.0).unwrap().with_u_max(20.0).unwrap()
+}
+
+/// Safety limits for the tests.
+pub fn safety() -> SafetyConfig {
+    let limits = JointLimits::default();
+    SafetyConfig {
+        max_lost_frames: 3,
+        max_wkc_errors: 3,
+        force_limit: [40.0, 40.0, 40.0, 5.0, 5.0, 5.0],
+        sensor_range: [500.0, 500.0, 500.0, 50.0, 50.0, 50.0],
+        stuck_samples: Some(50),
+        joint_lower: (*limits.lower()).into(),
+        joint_upper: (*limits.upper()).into(),
+        watchdog_ns: None,
+        source_max_age_ns: None,
+    }
+}
+
+/// The engine configuration of the tests: 1 kHz, virtual clock, IAAC on z.
+pub fn config(task: Task) -> EngineConfig {
+    let mut axes = [None; 6];
+    axes[2] = Some(paper_gains());
+    EngineConfig {
+        cycle: CycleConfig {
+            period_ns: 1_000_000,
+            arm: arm(),
+            axes,
+            realization: Realization::Cascade,
+            filter: FilterConfig::FirstOrder { cutoff_hz: 30.0 },
+            sensor: SensorConfig::default(),
+            joint_speed_limit: [1.0; 7],
+            stop: StopConfig::default(),
+            safety: safety(),
+            enable_timeout_cycles: 2000,
+            ik_failures_tolerated: 10,
+            autostart: true,
+        },
+        task,
+        bus: BusConfig::default(),
+        clock: ClockMode::Virtual,
+        rt: None,
+        telemetry_capacity: 1 << 15,
+        command_capacity: 64,
+        max_cycles: Some(20_000),
+        bringup_frame_ns: 50_000,
+        stats_every: 100,
+    }
+}
+
+/// Every sample left in the ring.
+pub fn drain(rx: &mut iaac_engine::ring::TelemetryConsumer) -> Vec<iaac_engine::ring::TelemetrySample> {
+    let mut v = Vec::new();
+    while let Some(s) = rx.pop() {
+        v.push(s);
+    }
+    v
+}
