@@ -42,7 +42,7 @@ pub const IAAC_DRIVE_PRODUCT: u32 = 0x0000_0402;
 pub const IAAC_FT_PRODUCT: u32 = 0x0000_0006;
 
 /// What the bus must hold.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy)]
 pub struct BusConfig {
     /// Vendor id of the drives.
     pub drive_vendor: u32,
@@ -56,6 +56,11 @@ pub struct BusConfig {
     pub step_timeout_ms: u64,
     /// Cycles of valid outputs allowed for every device to reach OP.
     pub op_timeout_cycles: u32,
+    /// ethercrab's time-outs; `None` picks them by transport: ethercrab's defaults on a network
+    /// card; on an in-process link, seconds for everything that waits on a reply (a reply there is
+    /// immediate, so a time-out only ever measures the host's scheduling, and a 10 ms EEPROM
+    /// time-out flakes on a loaded 2-core machine).
+    pub timeouts: Option<ethercrab::Timeouts>,
 }
 
 impl Default for BusConfig {
@@ -69,6 +74,7 @@ impl Default for BusConfig {
             sensor_product: IAAC_FT_PRODUCT,
             step_timeout_ms: 10_000,
             op_timeout_cycles: 5_000,
+            timeouts: None,
         }
     }
 }

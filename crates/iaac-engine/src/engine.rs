@@ -234,10 +234,21 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
     let (tx, rx, pdu_loop) = storage.try_split().map_err(|()| Error::Thread {
         detail: "PDU storage already split".into(),
     })?;
-    let timeouts = Timeouts {
-        state_transition: Duration::from_millis(config.bus.step_timeout_ms.min(5_000)),
-        ..Timeouts::default()
-    };
+    let state_transition = Duration::from_millis(config.bus.step_timeout_ms.min(5_000));
+    let timeouts = config.bus.timeouts.unwrap_or(match transport {
+        Transport::InProcess(_) => Timeouts {
+            state_transition,
+            pdu: Duration::from_secs(1),
+            eeprom: Duration::from_secs(1),
+            wait_loop_delay: Duration::ZERO,
+            mailbox_echo: Duration::from_secs(1),
+            mailbox_response: Duration::from_secs(5),
+        },
+        Transport::RawSocket { .. } => Timeouts {
+            state_transition,
+            ..Timeouts::default()
+        },
+    });
     // No DC: the emulated drives run on the cycle's frames (CSP with the interpolation period).
     let md_config = MainDeviceConfig {
         dc_static_sync_iterations: 0,
