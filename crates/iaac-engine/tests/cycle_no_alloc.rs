@@ -1,0 +1,118 @@
+//! The control cycle makes no heap allocation: ethercrab's `tx_rx` through the lock-step link
+//! driver, the working-counter check, decode, the controller (safety, kinematics, filter, IAAC,
+//! inverse kinematics, task), encode and the telemetry push — from enabling through tare,
+//! approach, contact and the force-controlled hold.
+//!
+//! A counting global allocator tallies allocations of the calling thread; the emulator behind
+//! the link is not the engine, so counting pauses while a frame is inside it.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::time::Duration;
+
+use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
+use iaac_engine::bringup::{BusConfig, bring_up};
+use iaac_engine::bus::{Driver, FrameLink, LinkDriver, Transport};
+use iaac_engine::cycle::{Controller, CycleInputs, Mode};
+use iaac_engine::engine::{decode, encode, exchange};
+use iaac_engine::ring::telemetry_ring;
+use iaac_engine::safety::BusStatus;
+use iaac_engine::stats::CycleStats;
+use iaac_engine::task::Task;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+    static PAUSED: Cell<bool> = const { Cell::new(false) };
+}
+
+struct Counting;
+
+fn count() {
+    let _ = PAUSED.try_with(|p| {
+        if !p.get() {
+            let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+        }
+    });
+}
+
+// SAFETY: defers every operation to the system allocator; only counts on the side.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as ours.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as ours.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: same contract as ours.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// The emulator with allocation counting paused while it handles a frame.
+struct Paused(Box<dyn FrameLink>);
+
+impl FrameLink for Paused {
+    fn exchange(&mut self, frame: &mut [u8]) -> bool {
+        PAUSED.with(|p| p.set(true));
+        let ok = self.0.exchange(frame);
+        PAUSED.with(|p| p.set(false));
+        ok
+    }
+    fn advance(&mut self, ns: u64) {
+        PAUSED.with(|p| p.set(true));
+        self.0.advance(ns);
+        PAUSED.with(|p| p.set(false));
+    }
+}
+
+#[test]
+fn the_cycle_does_not_allocate() {
+    let cfg = common::config(Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap());
+    let (Transport::InProcess(make), _end) = common::Sim::default().transport() else { unreachable!() };
+    let storage = PduStorage::<16, { PduStorage::element_size(1100) }>::new();
+    let (tx, rx, pdu_loop) = storage.try_split().unwrap();
+    let timeouts = Timeouts { eeprom: Duration::from_secs(1), mailbox_response: Duration::from_secs(5), ..Timeouts::default() };
+    let md = MainDevice::new(pdu_loop, timeouts, MainDeviceConfig { dc_static_sync_iterations: 0, ..MainDeviceConfig::default() });
+    let mut driver = Driver::Link(LinkDriver::new(tx, rx, Box::new(Paused(make())), 50_000));
+    let (group, layout) = bring_up(&mut driver, &md, &BusConfig::default(), 1_000_000).unwrap();
+    let mut ctl = Controller::new(cfg.cycle.clone(), layout.scales, cfg.task.clone()).unwrap();
+    let mut stats = CycleStats::new(1_000_000);
+    let (mut telemetry, mut drain) = telemetry_ring(1 << 14).unwrap();
+    let mut inputs = CycleInputs::default();
+    let mut cycle = 0u64;
+    let mut one = |ctl: &mut Controller| {
+        driver.advance(1_000_000);
+        inputs.bus = exchange(&mut driver, &md, &group, &layout, &mut stats);
+        assert_eq!(inputs.bus, BusStatus::Ok);
+        decode(&md, &group, &layout, &mut inputs);
+        let r = ctl.step(cycle * 1_000_000, cycle, &inputs);
+        encode(&md, &group, &layout, &r.outputs);
+        telemetry.push(&r.sample);
+        cycle += 1;
+    };
+    // Warm-up: first uses (async-io's reactor, thread-locals) happen once.
+    for _ in 0..50 {
+        one(&mut ctl);
+    }
+    let before = ALLOCATIONS.with(Cell::get);
+    for _ in 0..2500 {
+        one(&mut ctl);
+    }
+    let made = ALLOCATIONS.with(Cell::get) - before;
+    assert_eq!(made, 0, "allocations in 2500 cycles");
+    // The counted cycles covered the whole force-controlled path.
+    assert_eq!(ctl.mode(), Mode::Running);
+    assert!(ctl.contact_ns().is_some(), "contact made within the counted cycles");
+    assert!(drain.len() >= 2500);
+    drain.pop();
+}
