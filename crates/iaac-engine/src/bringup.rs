@@ -121,7 +121,7 @@ fn stalled(state: &'static str, ms: u64) -> Error {
 pub fn interpolation_period(period_ns: u64) -> crate::Result<(u8, i8)> {
     for index in [-3i8, -4, -5, -6] {
         let unit = 10u64.pow((9 + i32::from(index)) as u32);
-        if period_ns % unit == 0 && (1..=255).contains(&(period_ns / unit)) {
+        if period_ns.is_multiple_of(unit) && (1..=255).contains(&(period_ns / unit)) {
             return Ok(((period_ns / unit) as u8, index));
         }
     }

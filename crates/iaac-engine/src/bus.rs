@@ -87,6 +87,9 @@ pub enum CycleOutcome<T> {
 
 /// How the cycle thread waits for ethercrab: polling the link itself, or parked while the raw
 /// socket task answers.
+// The link variant holds its frame buffer inline on purpose: one driver per engine, on the
+// cycle thread's stack, and no indirection per frame.
+#[allow(clippy::large_enum_variant)]
 pub enum Driver<'sto> {
     /// In-process link.
     Link(LinkDriver<'sto>),

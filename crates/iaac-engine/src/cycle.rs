@@ -579,10 +579,8 @@ impl Controller {
 
     /// Decides a stop unless a stop at least as severe is already under way.
     fn begin_stop(&mut self, reason: StopReason, reaction: Reaction, retract_after: bool) {
-        if let Some(s) = self.stop {
-            if reaction <= s.reaction {
-                return;
-            }
+        if self.stop.is_some_and(|s| reaction <= s.reaction) {
+            return;
         }
         if matches!(self.mode, Mode::Disabling | Mode::Finished) && reaction != Reaction::QuickStop {
             return;
@@ -638,11 +636,10 @@ impl Controller {
         self.now_ns = now_ns;
         let fresh = inputs.bus == BusStatus::Ok;
         let axis = self.task.task().force_axis();
-        let mut statuswords = [0u16; JOINTS];
-        for j in 0..JOINTS {
-            statuswords[j] = inputs.drives[j].statusword;
-            if fresh {
-                self.q[j] = self.scales.joint_rad(j, inputs.drives[j].position);
+        let statuswords: [u16; JOINTS] = core::array::from_fn(|j| inputs.drives[j].statusword);
+        if fresh {
+            for (j, d) in inputs.drives.iter().enumerate() {
+                self.q[j] = self.scales.joint_rad(j, d.position);
             }
         }
         if fresh {
@@ -786,14 +783,14 @@ impl Controller {
         }
         // Otherwise (quick stop, disabling, finished) the last command is held.
 
-        let mut target = [0i32; JOINTS];
-        for j in 0..JOINTS {
-            target[j] = if self.mode == Mode::Enabling || (self.mode == Mode::Disabling && !self.enabled_once) {
+        let follow_actual = self.mode == Mode::Enabling || (self.mode == Mode::Disabling && !self.enabled_once);
+        let target: [i32; JOINTS] = core::array::from_fn(|j| {
+            if follow_actual {
                 inputs.drives[j].position
             } else {
                 self.scales.joint_counts(j, self.q_cmd[j])
-            };
-        }
+            }
+        });
 
         let mut faults = self.monitor.flags();
         if self.stop.is_some() {

@@ -338,7 +338,7 @@ fn session(driver: &mut Driver<'_>, md: &MainDevice<'_>, config: EngineConfig, m
         sample.busy_ns = monotonic_ns().saturating_sub(t0);
         rings.telemetry.push(&sample);
         cycles += 1;
-        if cycles % config.stats_every == 0 {
+        if cycles.is_multiple_of(config.stats_every) {
             rings.stats.publish(now, stats.snapshot());
         }
         if ctl.finished() {

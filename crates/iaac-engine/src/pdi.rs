@@ -52,7 +52,7 @@ impl Mapping {
         let mut bit = 0usize;
         for e in entries {
             if e.index == index && e.sub == sub {
-                return (bit % 8 == 0 && e.bits % 8 == 0).then_some((bit / 8, usize::from(e.bits) / 8));
+                return (bit.is_multiple_of(8) && e.bits.is_multiple_of(8)).then_some((bit / 8, usize::from(e.bits) / 8));
             }
             bit += usize::from(e.bits);
         }
@@ -404,8 +404,8 @@ mod tests {
             counts_per_newton: 1.0,
             counts_per_newton_metre: 1.0,
         };
-        let c = s.joint_counts(3, 1.047_197_551);
-        assert_eq!(c, (1.047_197_551 * per).round() as i32);
-        assert!((s.joint_rad(3, c) - 1.047_197_551).abs() < 1.0 / per);
+        let c = s.joint_counts(3, -1.234_5);
+        assert_eq!(c, (-1.234_5 * per).round() as i32);
+        assert!((s.joint_rad(3, c) - -1.234_5).abs() < 1.0 / per);
     }
 }

@@ -54,8 +54,8 @@ fn the_arm_reaches_op_enables_tares_and_comes_down_to_init() {
     let stop_at = samples.iter().position(|s| s.faults & stopped != 0).expect("stop flagged");
     assert!(stop_at > enabled_at);
     for s in &samples[enabled_at..stop_at] {
-        for j in 0..7 {
-            assert!((s.q_cmd[j] - q0[j]).abs() < 1e-4, "joint {j} moved: {}", s.q_cmd[j]);
+        for (j, (q, q0)) in s.q_cmd.iter().zip(q0).enumerate() {
+            assert!((q - q0).abs() < 1e-4, "joint {j} moved: {q}");
         }
     }
     // The tare averaged the free-space reading: no bias configured, noise ±0.2 N → |mean| small.
