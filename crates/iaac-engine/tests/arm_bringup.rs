@@ -100,3 +100,47 @@ fn configuration_is_refused_before_the_bus_is_touched() {
     let err = Engine::start(cfg, transport).err().expect("refused");
     assert!(err.to_string().contains("sensor.sign"), "{err}");
 }
+
+#[test]
+fn runs_on_the_monotonic_clock_at_1_khz() {
+    let mut cfg = config(hold_task());
+    cfg.clock = iaac_engine::engine::ClockMode::RealTime;
+    cfg.cycle.autostart = false;
+    cfg.cycle.stop.force_ramp_s = 0.05;
+    cfg.cycle.stop.retract_distance = 0.001;
+    cfg.cycle.sensor.tare_samples = 20;
+    cfg.max_cycles = Some(300);
+    let (transport, _end) = Sim::default().transport();
+    let t0 = std::time::Instant::now();
+    let (report, _) = Engine::start(cfg, transport).unwrap().join().unwrap();
+    let wall = t0.elapsed().as_secs_f64();
+    let s = report.stats;
+    eprintln!("{s:?} wall {wall:.3} s");
+    assert_eq!(report.stop.unwrap().reason, StopReason::Shutdown);
+    assert_eq!(report.bus_final, BusFinal::Init);
+    // 300 cycles, 50 ms ramp, 50 ms retract and the disable: about 0.4 s at 1 kHz.
+    assert!(s.cycles >= 400 && s.cycles < 500, "{}", s.cycles);
+    // Absolute deadlines: the mean period is the nominal one however late single wakes are.
+    assert!((s.period_mean_ns - 1e6).abs() < 2e4, "{}", s.period_mean_ns);
+    assert!(wall > s.cycles as f64 * 1e-3 * 0.95, "real time passed: {wall}");
+}
+
+#[test]
+fn brings_up_and_holds_at_8_khz() {
+    let mut cfg = config(hold_task());
+    cfg.cycle.period_ns = 125_000;
+    cfg.cycle.autostart = false;
+    cfg.cycle.sensor.tare_samples = 400;
+    cfg.max_cycles = Some(2000);
+    let (transport, _end) = Sim::default().transport();
+    let (report, _) = Engine::start(cfg.clone(), transport).unwrap().join().unwrap();
+    assert_eq!(report.interpolation, (125, -6), "125 µs = 125 × 10^-6 s in 0x60C2");
+    assert_eq!(report.stop.unwrap().reason, StopReason::Shutdown);
+    assert_eq!((report.stats.lost_frames, report.stats.wkc_errors), (0, 0));
+    assert_eq!(report.bus_final, BusFinal::Init);
+    // Above 8 kHz is refused.
+    cfg.cycle.period_ns = 100_000;
+    let (transport, _) = Sim::default().transport();
+    let err = Engine::start(cfg, transport).err().unwrap();
+    assert!(err.to_string().contains("rate_hz"), "{err}");
+}
