@@ -1,7 +1,25 @@
 //! # iaac-engine
 //!
-//! The runtime pieces of the iaac real-time engine, each standing alone so that the bus bring-up
-//! (ethercrab MainDevice) and the composition of the cycle can be built on top of them:
+//! The iaac real-time engine: ethercrab as the EtherCAT MainDevice, the bus brought up to OP,
+//! and integral adaptive admittance control of the 7-DOF arm in a cycle on its own thread.
+//!
+//! The engine proper:
+//!
+//! - [`bus`]: how the engine reaches the bus — a [`bus::FrameLink`] answering frames in-process
+//!   (the emulator, plugged in by whoever composes the crates; the engine never depends on it),
+//!   driven lock-step on the cycle thread, or a Linux raw socket served by ethercrab's
+//!   `tx_rx_task`;
+//! - [`bringup`]: discovery, identities, CSP and the interpolation period by SDO in PRE-OP, the
+//!   PDO mapping and unit scales read by CoE, SAFE-OP, OP with valid outputs;
+//! - [`pdi`]: the process images laid out from that mapping, decoded and encoded per cycle;
+//! - [`task`]: a task as phases (approach until contact, hold a force, move along a line);
+//! - [`cycle`]: one control cycle as a [`cycle::Controller`] — safety, kinematics, wrench to the
+//!   task frame, filter, IAAC, inverse kinematics with limits, CSP targets, telemetry, and the
+//!   stop reactions;
+//! - [`engine`]: [`engine::Engine`], the thread that owns it all, with its configuration and
+//!   [`engine::RunReport`].
+//!
+//! The runtime pieces they stand on, each usable alone:
 //!
 //! - [`clock`]: the cycle clock — real time on `CLOCK_MONOTONIC`, sleeping to absolute deadlines,
 //!   with overrun detection, and a virtual lock-step clock for deterministic runs;
@@ -14,7 +32,7 @@
 //! - [`safety`]: the safety monitor as pure per-cycle logic, from the cycle's inputs to a verdict;
 //! - [`cia402`]: enabling CiA 402 drives from their statuswords (MainDevice side).
 //!
-//! ## How they fit together
+//! ## How the runtime pieces fit together
 //!
 //! A sketch of one cycle on the virtual clock, without the bus (which the composition adds):
 //!
@@ -106,6 +124,11 @@
 //! - **libc** gives `clock_gettime`/`clock_nanosleep` with `TIMER_ABSTIME`, `sched_setscheduler`,
 //!   `sched_setaffinity` and `mlockall`, which std does not expose.
 //! - **thiserror** derives the typed error, as in iaac-core.
+//! - **ethercrab** (0.7.1) is the MainDevice (DESIGN §4); **futures-lite** (already in the tree
+//!   through ethercrab's async-io) gives the parking `block_on` the cycle thread uses when a raw
+//!   socket task, not the cycle itself, answers the frames.
+//! - **iaac-core** and **nalgebra**: the law, filters, profiles and kinematics, on fixed-size
+//!   types.
 
 pub mod bringup;
 pub mod bus;
