@@ -244,8 +244,11 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
             mailbox_echo: Duration::from_secs(1),
             mailbox_response: Duration::from_secs(5),
         },
+        // On a network card a reply takes tens of µs; a PDU time-out under the period makes a
+        // lost cyclic frame cost one cycle, not ethercrab's default 30 ms.
         Transport::RawSocket { .. } => Timeouts {
             state_transition,
+            pdu: Duration::from_nanos((config.cycle.period_ns * 3 / 4).max(100_000)),
             ..Timeouts::default()
         },
     });

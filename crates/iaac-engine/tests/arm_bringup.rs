@@ -144,3 +144,4 @@ fn brings_up_and_holds_at_8_khz() {
     let err = Engine::start(cfg, transport).err().unwrap();
     assert!(err.to_string().contains("rate_hz"), "{err}");
 }
+
