@@ -1,10 +1,40 @@
 """iaac: integral adaptive admittance force control for EtherCAT robot arms.
 
 The control law and the models run in the Rust core (``iaac._core``, private); this package is
-the public API. Offline analysis (Routh bound, transfer functions, discrete poles, step metrics)
-lives in :mod:`iaac.analysis`.
+the public API:
+
+- :class:`IntegralAdmittance` — the paper's law, eq. (9)–(14), on six axes;
+- :class:`ClassicalAdmittance`, :class:`AdaptivePosition`, :class:`AdaptiveVelocity` — the
+  traditional laws (1)–(6) the paper compares with;
+- :class:`FirFilter`, :class:`FirstOrderLowPass` — force filters;
+- :class:`Profile` — xd(t), fd(t) and surface profiles; :class:`SrsArm` — 7-DOF kinematics;
+- :func:`simulate` — the section 4 closed loop, returning a :class:`SimResult`;
+- :mod:`iaac.analysis` — Routh bound, transfer functions, discrete delayed poles, step metrics.
 """
 
-from iaac._core import IntegralAdmittance, __version__
+from iaac._core import (
+    AdaptivePosition,
+    AdaptiveVelocity,
+    ClassicalAdmittance,
+    FirFilter,
+    FirstOrderLowPass,
+    IntegralAdmittance,
+    Profile,
+    SrsArm,
+    __version__,
+)
+from iaac.sim import SimResult, simulate
 
-__all__ = ["IntegralAdmittance", "__version__"]
+__all__ = [
+    "AdaptivePosition",
+    "AdaptiveVelocity",
+    "ClassicalAdmittance",
+    "FirFilter",
+    "FirstOrderLowPass",
+    "IntegralAdmittance",
+    "Profile",
+    "SimResult",
+    "SrsArm",
+    "__version__",
+    "simulate",
+]

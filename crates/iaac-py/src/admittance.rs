@@ -34,7 +34,7 @@ pub fn axis_params(m: [f64; 6], b: [f64; 6], k: [f64; 6], ki: [f64; 6], u_max: O
 /// Integral adaptive admittance control on six axes (x, y, z, rx, ry, rz), eq. (9)–(14).
 #[pyclass(name = "IntegralAdmittance", module = "iaac._core")]
 pub struct PyIntegralAdmittance {
-    inner: IntegralAdmittance,
+    pub(crate) inner: IntegralAdmittance,
 }
 
 impl PyIntegralAdmittance {

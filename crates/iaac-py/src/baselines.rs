@@ -58,7 +58,7 @@ fn filter_law<'py, L: AxisLaw + Send>(law: &mut SixAxis<L>, py: Python<'py>, ef:
 /// Classical admittance m ëx + b ėx + k ex = ef on six axes (no integral: a steady-state error).
 #[pyclass(name = "ClassicalAdmittance", module = "iaac._core")]
 pub struct PyClassicalAdmittance {
-    inner: SixAxis<ClassicalAdmittance>,
+    pub(crate) inner: SixAxis<ClassicalAdmittance>,
 }
 
 #[pymethods]
@@ -118,7 +118,7 @@ fn per_axis_of<'py, L: AxisLaw + Adaptive>(py: Python<'py>, law: &SixAxis<L>, f:
 /// Traditional adaptive admittance, compensation in the position term, eqs. (1)–(2).
 #[pyclass(name = "AdaptivePosition", module = "iaac._core")]
 pub struct PyAdaptivePosition {
-    inner: SixAxis<AdaptivePosition>,
+    pub(crate) inner: SixAxis<AdaptivePosition>,
 }
 
 #[pymethods]
@@ -171,7 +171,7 @@ impl PyAdaptivePosition {
 /// Traditional adaptive admittance, compensation in the velocity term, eqs. (4)–(5).
 #[pyclass(name = "AdaptiveVelocity", module = "iaac._core")]
 pub struct PyAdaptiveVelocity {
-    inner: SixAxis<AdaptiveVelocity>,
+    pub(crate) inner: SixAxis<AdaptiveVelocity>,
 }
 
 #[pymethods]

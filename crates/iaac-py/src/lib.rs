@@ -7,7 +7,10 @@ mod admittance;
 mod baselines;
 mod convert;
 mod errors;
+mod filter;
 mod kinematics;
+mod profile;
+mod sim;
 
 /// The native module `iaac._core`.
 #[pymodule]
@@ -18,5 +21,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<baselines::PyAdaptivePosition>()?;
     m.add_class::<baselines::PyAdaptiveVelocity>()?;
     m.add_class::<kinematics::PySrsArm>()?;
+    m.add_class::<filter::PyFirFilter>()?;
+    m.add_class::<filter::PyFirstOrderLowPass>()?;
+    m.add_class::<profile::PyProfile>()?;
+    m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     Ok(())
 }
