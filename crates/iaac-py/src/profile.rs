@@ -96,6 +96,9 @@ pub fn profiles6(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<[Profile; 
         let p = profile_arg(parameter, obj)?;
         return Ok(std::array::from_fn(|_| p.clone()));
     }
+    if obj.is_instance_of::<pyo3::types::PyString>() {
+        return Err(type_error(parameter, "a number, an iaac.Profile or a sequence of six of them", "str"));
+    }
     let items: Vec<Bound<'_, PyAny>> = obj
         .try_iter()
         .map_err(|_| type_error(parameter, "a number, an iaac.Profile or a sequence of six of them", &obj.get_type().name().map(|n| n.to_string()).unwrap_or_default()))?
