@@ -74,3 +74,163 @@ class IntegralAdmittance:
     @property
     def saturated(self) -> list[bool]:
         """Which axes were saturated at the last step."""
+
+class _SixAxisLaw:
+    def step(self, force_error: ArrayLike) -> Vec:
+        """One sample: force error (6,) → correction (6,)."""
+    def filter(self, force_error: ArrayLike) -> Vec:
+        """(N, 6) force errors → (N, 6) corrections, continuing from the current state."""
+    def reset(self) -> None:
+        """Returns every axis to rest."""
+
+class ClassicalAdmittance(_SixAxisLaw):
+    """Classical admittance m ëx + b ėx + k ex = ef on six axes (no integral: a steady error)."""
+
+    def __init__(self, m: PerAxis, b: PerAxis, k: PerAxis, dt: float) -> None: ...
+
+class _Adaptive(_SixAxisLaw):
+    @property
+    def eta_bound(self) -> Vec:
+        """The paper's stated bound on η per axis, T b / (T b + m), eq. (3)/(6)."""
+    @property
+    def omega(self) -> Vec:
+        """The compensation term Ω per axis."""
+
+class AdaptivePosition(_Adaptive):
+    """Traditional adaptive admittance, Ω in the position term, eqs. (1)–(2) (k > 0).
+
+    ``reading="literal"``: (2) as printed, no T (an integral gain of η/T); ``"continuous"``: the
+    limit (7), an integral gain of η. ``update``: Ω updated ``"before"`` or ``"after"`` its use.
+    """
+
+    def __init__(
+        self,
+        m: PerAxis,
+        b: PerAxis,
+        k: PerAxis,
+        eta: PerAxis,
+        dt: float,
+        reading: Literal["literal", "continuous"] = "literal",
+        update: Literal["before", "after"] = "before",
+    ) -> None: ...
+
+class AdaptiveVelocity(_Adaptive):
+    """Traditional adaptive admittance, Ω in the velocity term, eqs. (4)–(5) (b > 0)."""
+
+    def __init__(
+        self,
+        m: PerAxis,
+        b: PerAxis,
+        eta: PerAxis,
+        dt: float,
+        reading: Literal["literal", "continuous"] = "literal",
+        update: Literal["before", "after"] = "before",
+    ) -> None: ...
+
+class Profile:
+    """A function of time for xd(t), fd(t) or the surface height xe(t)."""
+
+    @staticmethod
+    def constant(value: float) -> Profile: ...
+    @staticmethod
+    def step(at: float, before: float, after: float) -> Profile: ...
+    @staticmethod
+    def ramp(t0: float, v0: float, slope: float) -> Profile: ...
+    @staticmethod
+    def sinusoid(offset: float, amplitude: float, frequency_hz: float, phase: float = 0.0) -> Profile: ...
+    @staticmethod
+    def quintic(t0: float, t1: float, v0: float, v1: float) -> Profile: ...
+    @staticmethod
+    def piecewise(pieces: Sequence[tuple[float, Profile]]) -> Profile: ...
+    def eval(self, t: float) -> float: ...
+    def __call__(self, t: float) -> float: ...
+    def sample(self, t0: float, dt: float, n: int) -> Vec: ...
+
+class FirFilter:
+    """A windowed-sinc FIR low-pass on six channels: unit DC gain, linear phase."""
+
+    def __init__(
+        self,
+        cutoff_hz: float,
+        sample_rate_hz: float,
+        taps: int,
+        window: Literal["hamming", "blackman", "hann", "rectangular", "kaiser"] = "hamming",
+        attenuation_db: float | None = None,
+    ) -> None: ...
+    @property
+    def taps(self) -> Vec: ...
+    @property
+    def cutoff_hz(self) -> float: ...
+    @property
+    def sample_rate_hz(self) -> float: ...
+    @property
+    def window(self) -> str: ...
+    @property
+    def stopband_attenuation_db(self) -> float: ...
+    @property
+    def stopband_edge_hz(self) -> float: ...
+    @property
+    def transition_width_hz(self) -> float: ...
+    @property
+    def group_delay_samples(self) -> float: ...
+    def gain(self, freq_hz: ArrayLike) -> Vec: ...
+    def step(self, x: ArrayLike) -> Vec: ...
+    def filter(self, x: ArrayLike) -> Vec: ...
+    def reset(self) -> None: ...
+
+class FirstOrderLowPass:
+    """y += α(x − y), α = 1 − exp(−2π fc/fs), on six channels."""
+
+    def __init__(self, cutoff_hz: float, sample_rate_hz: float) -> None: ...
+    @property
+    def cutoff_hz(self) -> float: ...
+    @property
+    def sample_rate_hz(self) -> float: ...
+    def step(self, x: ArrayLike) -> Vec: ...
+    def filter(self, x: ArrayLike) -> Vec: ...
+    def reset(self) -> None: ...
+
+class SrsArm:
+    """Kinematics of the 7-DOF SRS arm; poses are 4×4 homogeneous matrices, joints (7,) rad."""
+
+    def __init__(
+        self,
+        base_to_shoulder: float = 0.20,
+        shoulder_to_elbow: float = 0.33,
+        elbow_to_wrist: float = 0.33,
+        wrist_to_flange: float = 0.14,
+        lower: ArrayLike | None = None,
+        upper: ArrayLike | None = None,
+        tool: ArrayLike | None = None,
+    ) -> None: ...
+    def forward(self, q: ArrayLike) -> Vec: ...
+    def inverse(self, target: ArrayLike, current: ArrayLike) -> Vec: ...
+    def inverse_with_arm_angle(self, target: ArrayLike, psi: float, current: ArrayLike) -> Vec: ...
+    def arm_angle(self, q: ArrayLike) -> float: ...
+    def jacobian(self, q: ArrayLike) -> Vec: ...
+    def elbow(self, q: ArrayLike) -> Vec: ...
+    def wrist_centre(self, q: ArrayLike) -> Vec: ...
+    @property
+    def limits(self) -> tuple[Vec, Vec]: ...
+    @property
+    def reach(self) -> float: ...
+    @staticmethod
+    def paper_pose() -> Vec: ...
+
+def simulate(
+    law: IntegralAdmittance | ClassicalAdmittance | AdaptivePosition | AdaptiveVelocity,
+    *,
+    dt: float = 1e-3,
+    duration: float | None = None,
+    steps: int | None = None,
+    ke: object = None,
+    contact: str = "unilateral",
+    surface: object = None,
+    desired_position: object = None,
+    desired_force: object = None,
+    noise: object = None,
+    seed: int = 0,
+    filter: FirFilter | FirstOrderLowPass | None = None,
+    initial_position: object = None,
+    axis: int | None = None,
+) -> dict[str, Vec]: ...
