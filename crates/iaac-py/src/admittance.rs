@@ -4,7 +4,7 @@ use iaac_core::admittance::{AxisParams, IntegralAdmittance, Realization};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
-use crate::convert::{self, per_axis, per_axis_opt, rows6, rows6_to_py, vector6, vector6_to_py};
+use crate::convert::{self, batch6, per_axis, per_axis_opt, vector6, vector6_to_py};
 use crate::errors::{IntoPyResult, value_error};
 
 /// Parses the realization's name.
@@ -90,11 +90,10 @@ impl PyIntegralAdmittance {
 
     /// A whole (N, 6) force-error record → (N, 6) corrections, continuing from the current state.
     fn filter<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let ef = rows6("force_error", force_error)?;
-        let mut ex = vec![iaac_core::Vector6::zeros(); ef.len()];
         let inner = &mut self.inner;
-        py.detach(|| inner.filter_mut(&ef, &mut ex)).py()?;
-        Ok(rows6_to_py(py, &ex))
+        batch6(py, "force_error", force_error, |ef, ex| {
+            inner.filter_mut(ef, ex).expect("batch6 sizes the output to the input")
+        })
     }
 
     /// (num, den) of eq. (13) for one axis, normalized so that den[0] = 1.

@@ -9,7 +9,7 @@ use iaac_core::{AxisLaw, SixAxisLaw, Vector6};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
-use crate::convert::{per_axis, rows6, rows6_to_py, scalar, vector6, vector6_to_py};
+use crate::convert::{batch6, per_axis, scalar, vector6, vector6_to_py};
 use crate::errors::{IntoPyResult, value_error};
 
 fn options(reading: &str, update: &str) -> PyResult<AdaptiveOptions> {
@@ -45,14 +45,11 @@ fn step_law<'py, L: AxisLaw>(law: &mut SixAxis<L>, py: Python<'py>, ef: &Bound<'
 }
 
 fn filter_law<'py, L: AxisLaw + Send>(law: &mut SixAxis<L>, py: Python<'py>, ef: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let ef = rows6("force_error", ef)?;
-    let mut ex = vec![Vector6::zeros(); ef.len()];
-    py.detach(|| {
+    batch6(py, "force_error", ef, |ef, ex| {
         for (e, x) in ef.iter().zip(ex.iter_mut()) {
             law.step_mut(e, x);
         }
-    });
-    Ok(rows6_to_py(py, &ex))
+    })
 }
 
 /// Classical admittance m ëx + b ėx + k ex = ef on six axes (no integral: a steady-state error).

@@ -1,7 +1,7 @@
 //! Conversions of Python arguments to the fixed-size types of iaac-core, with the checks that turn
 //! bad input into a clear exception instead of a panic.
 
-use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLike2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyFloat, PyInt};
 
@@ -120,37 +120,41 @@ pub fn axis(parameter: &str, axis: i64) -> PyResult<usize> {
     }
 }
 
-/// An (N, 6) array-like of finite numbers as N six-vectors (rows).
-pub fn rows6(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<iaac_core::Vector6>> {
+/// Runs a batch over an (N, 6) array-like of finite numbers: `run(input_rows, output_rows)` gets
+/// the input viewed as N six-vectors (without a copy when it is already a C-contiguous float64
+/// array) and a fresh (N, 6) output to fill, with the GIL released. Returns the output array.
+pub fn batch6<'py, F>(py: Python<'py>, parameter: &str, obj: &Bound<'py, PyAny>, run: F) -> PyResult<Bound<'py, numpy::PyArray2<f64>>>
+where
+    F: FnOnce(&[iaac_core::Vector6], &mut [iaac_core::Vector6]) + Send,
+{
     let array: PyArrayLike2<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
         type_error(parameter, "a two-dimensional array of shape (N, 6)", &type_name(obj))
     })?;
     let shape = array.shape();
+    let n = shape[0];
     if shape[1] != 6 {
-        return Err(value_error(parameter, format!("must have shape (N, 6), got ({}, {})", shape[0], shape[1])));
+        return Err(value_error(parameter, format!("must have shape (N, 6), got ({n}, {})", shape[1])));
     }
-    let view = array.as_array();
-    let mut out = Vec::with_capacity(shape[0]);
-    for (i, row) in view.rows().into_iter().enumerate() {
-        let mut v = iaac_core::Vector6::zeros();
-        for (j, x) in row.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(value_error(parameter, format!("element [{i}, {j}] must be finite, got {x}")));
-            }
-            v[j] = *x;
+    let copied;
+    let flat: &[f64] = match array.as_slice() {
+        Ok(s) => s,
+        Err(_) => {
+            copied = array.as_array().iter().copied().collect::<Vec<f64>>();
+            &copied
         }
-        out.push(v);
+    };
+    if let Some(k) = flat.iter().position(|v| !v.is_finite()) {
+        return Err(value_error(parameter, format!("element [{}, {}] must be finite, got {}", k / 6, k % 6, flat[k])));
+    }
+    let out = numpy::PyArray2::<f64>::zeros(py, [n, 6], false);
+    {
+        // SAFETY: `out` was just created here and is not shared with anyone else yet.
+        let out_flat = unsafe { out.as_slice_mut() }.expect("a new array is contiguous");
+        let input: &[iaac_core::Vector6] = bytemuck::cast_slice(flat);
+        let output: &mut [iaac_core::Vector6] = bytemuck::cast_slice_mut(out_flat);
+        py.detach(|| run(input, output));
     }
     Ok(out)
-}
-
-/// N six-vectors as a new (N, 6) float64 array.
-pub fn rows6_to_py<'py>(py: Python<'py>, rows: &[iaac_core::Vector6]) -> Bound<'py, numpy::PyArray2<f64>> {
-    let mut flat = Vec::with_capacity(rows.len() * 6);
-    for r in rows {
-        flat.extend_from_slice(r.as_slice());
-    }
-    flat_to_py(py, flat, 6)
 }
 
 /// A row-major buffer of `cols` columns as a new (N, cols) float64 array, without copying.

@@ -1,11 +1,10 @@
 //! `iaac._core.FirFilter` and `FirstOrderLowPass`: the force filters, on six channels.
 
 use iaac_core::filter::{Filter6, FirFilter6, FirLowPass, FirstOrderLowPass6, Window};
-use iaac_core::Vector6;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 
-use crate::convert::{rows6, rows6_to_py, vector, vector6, vector6_to_py};
+use crate::convert::{batch6, vector, vector6, vector6_to_py};
 use crate::errors::{IntoPyResult, value_error};
 
 fn window(name: &str, attenuation_db: Option<f64>) -> PyResult<Window> {
@@ -40,14 +39,11 @@ fn window_name(w: Window) -> &'static str {
 
 /// Runs a six-channel filter over (N, 6) rows with the GIL released.
 fn filter_rows<'py, F: Filter6 + Send>(f: &mut F, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let rows = rows6("x", x)?;
-    let mut out = vec![Vector6::zeros(); rows.len()];
-    py.detach(|| {
-        for (i, o) in rows.iter().zip(out.iter_mut()) {
+    batch6(py, "x", x, |input, output| {
+        for (i, o) in input.iter().zip(output.iter_mut()) {
             *o = f.step(i);
         }
-    });
-    Ok(rows6_to_py(py, &out))
+    })
 }
 
 /// A windowed-sinc FIR low-pass (unit DC gain, linear phase) on six channels.
