@@ -1,0 +1,890 @@
+"""Linear analysis of one IAAC force axis: transfer functions, stability, step metrics, margins.
+
+Everything here is per Cartesian axis (the six axes are independent, the gains diagonal) and follows
+the checked math of DESIGN §1, equation numbers being the paper's:
+
+* admittance law ``H(s) = Ex/Ef = (s + ki) / (s (m s² + b s + k))`` (12);
+* spring contact ``f = ke (xe − x)`` with ideal position tracking ``x = xr`` (15) closing the loop
+  through the loop gain ``L(s) = ke H(s)``;
+* closed loops ``F/Fd = ke (s + ki) / D(s)`` (17) and ``F/N = ke s (m s² + b s + k) / D(s)`` (18,
+  typo corrected), ``D(s) = m s³ + b s² + (k + ke) s + ki ke`` (19);
+* Routh: stable iff ``0 < ki < b (k + ke) / (m ke)`` (21).
+
+The sampled loop is the one a real controller runs (DESIGN §2.4): the admittance is discretized
+with the Tustin (bilinear) rule, and the force measured at sample ``n`` results from the command sent
+``delay`` samples earlier, ``f(n) = ke (xe − xr(n − delay))``. Its loop gain is
+``L(z) = ke z^−delay H(z)`` and its closed loop ``F/Fd = L / (1 + L)``. With ``delay = 0`` Tustin maps
+the continuous closed loop exactly (stable iff the Routh condition holds); with ``delay = 1`` the
+admissible ``ki`` shrinks, which is why stability must be judged on this loop.
+
+The module is pure Python on numpy, scipy and python-control and does not use the native core, so
+that it can cross-check it. Every function validates its parameters and raises ``ValueError`` (bad
+value) or ``TypeError`` (not a real number) naming the parameter, the value and the allowed range.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import control
+import numpy as np
+import scipy.signal
+from numpy.typing import NDArray
+
+__all__ = [
+    "Analysis",
+    "Margins",
+    "SlowResponseError",
+    "StepMetrics",
+    "admittance_tf",
+    "analyze",
+    "continuous_poles",
+    "continuous_stable",
+    "discrete_admittance_tf",
+    "discrete_force_tf",
+    "discrete_ki_bound",
+    "discrete_loop_tf",
+    "discrete_poles",
+    "discrete_stable",
+    "disturbance_tf",
+    "force_tf",
+    "loop_tf",
+    "margins",
+    "routh_bound",
+    "step_metrics",
+]
+
+#: Largest measurement delay accepted, in samples. The characteristic polynomial has degree
+#: ``3 + delay``; beyond a hundred its roots are no longer computed reliably in float64.
+MAX_DELAY = 100
+
+# Scan ratio of ``discrete_ki_bound``: the stable interval (0, ki*) is located on a geometric grid of
+# this ratio before bisection, so an unstable window narrower than it could be stepped over.
+_KI_SCAN_RATIO = 2.0 ** 0.125
+# The scan starts this far below the continuous Routh bound (or below 1/dt when that bound is 0).
+_KI_SCAN_START = 1e-6
+# Upper end of the scan, relative to its start; with delay >= 1 the loop always destabilizes long
+# before (as ki -> inf, ``delay`` closed-loop poles go to infinity).
+_KI_SCAN_SPAN = 1e15
+
+
+# Step-response horizon, in time constants of the slowest closed-loop mode (e^-10 ≈ 5e-5 of that
+# mode's residue is left), and the sampling of continuous responses, per fastest time constant.
+_STEP_HORIZON_TIME_CONSTANTS = 10.0
+_STEP_SAMPLES_PER_FAST_TIME_CONSTANT = 50.0
+# python-control steps continuous responses in a Python loop: keep them short.
+_STEP_MIN_CONTINUOUS_SAMPLES = 1_000
+_STEP_MAX_CONTINUOUS_SAMPLES = 20_000
+
+
+# --------------------------------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------------------------------
+
+
+def _real(name: str, value: object) -> float:
+    """Return ``value`` as a float, or raise TypeError when it is not a real number."""
+    # bool is an int subclass; a flag passed as a gain is a bug, not a 0/1 gain.
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {value!r} of type {type(value).__name__}")
+    return float(value)
+
+
+def _positive(name: str, value: object) -> float:
+    """Validate a parameter whose allowed range is (0, inf)."""
+    x = _real(name, value)
+    if not (math.isfinite(x) and x > 0.0):
+        raise ValueError(f"{name} = {value!r} is out of range: {name} must be finite and > 0, "
+                         f"allowed range (0, inf)")
+    return x
+
+
+def _non_negative(name: str, value: object) -> float:
+    """Validate a parameter whose allowed range is [0, inf)."""
+    x = _real(name, value)
+    if not (math.isfinite(x) and x >= 0.0):
+        raise ValueError(f"{name} = {value!r} is out of range: {name} must be finite and >= 0, "
+                         f"allowed range [0, inf)")
+    return x
+
+
+def _delay(value: object) -> int:
+    """Validate the measurement delay, an integer number of samples in [0, MAX_DELAY]."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"delay must be an integer number of samples, got {value!r} "
+                        f"of type {type(value).__name__}")
+    d = int(value)
+    if not 0 <= d <= MAX_DELAY:
+        raise ValueError(f"delay = {value!r} is out of range: delay must be an integer in "
+                         f"[0, {MAX_DELAY}] samples")
+    return d
+
+
+def _axis(m: object, b: object, k: object) -> tuple[float, float, float]:
+    """Validate the admittance parameters m > 0, b >= 0, k >= 0."""
+    return _positive("m", m), _non_negative("b", b), _non_negative("k", k)
+
+
+# --------------------------------------------------------------------------------------------------
+# Continuous loop
+# --------------------------------------------------------------------------------------------------
+
+
+def routh_bound(m: float, b: float, k: float, ke: float) -> float:
+    """Upper end of the stable integral gains of the continuous loop, eq. (21).
+
+    The continuous closed loop is stable iff ``0 < ki < b (k + ke) / (m ke)``; for a stiff
+    environment (``ke >> k``) the bound tends to ``b / m`` (22). It is necessary but not sufficient
+    for the sampled loop with its measurement delay: see :func:`discrete_ki_bound`.
+
+    Args:
+        m: virtual mass (kg), > 0.
+        b: virtual damping (N s/m), >= 0.
+        k: virtual stiffness (N/m), >= 0.
+        ke: contact stiffness of environment and arm (N/m), > 0.
+
+    Returns:
+        The bound ``b (k + ke) / (m ke)`` in 1/s (0 when b = 0: no ki stabilizes the loop).
+    """
+    m, b, k = _axis(m, b, k)
+    ke = _positive("ke", ke)
+    return b * (k + ke) / (m * ke)
+
+
+def admittance_tf(m: float, b: float, k: float, ki: float) -> control.TransferFunction:
+    """The admittance law ``H(s) = Ex/Ef = (s + ki) / (s (m s² + b s + k))``, eq. (12).
+
+    Input is the force error ``ef = f − fd`` (N), output the position correction ``ex = xr − xd``
+    (m). The ``s`` of the integral action is kept in the denominator even when ``ki = 0`` (no
+    cancellation), so the state dimension does not depend on the gain.
+
+    Args:
+        m: virtual mass (kg), > 0.
+        b: virtual damping (N s/m), >= 0.
+        k: virtual stiffness (N/m), >= 0.
+        ki: integral gain of the force error (1/s), >= 0.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    return control.tf([1.0, ki], [m, b, k, 0.0])
+
+
+def loop_tf(m: float, b: float, k: float, ki: float, ke: float) -> control.TransferFunction:
+    """Continuous loop gain ``L(s) = ke H(s)`` (negative feedback), from eqs. (12) and (15).
+
+    ``F/Fd = L / (1 + L)``; its margins are those of :func:`margins` with ``dt = None``.
+    Parameter ranges as in :func:`force_tf`.
+    """
+    h = admittance_tf(m, b, k, ki)
+    ke = _positive("ke", ke)
+    return control.tf(ke * _num(h), _den(h))
+
+
+def _char_poly(m: float, b: float, k: float, ki: float, ke: float) -> NDArray[np.float64]:
+    """Coefficients of ``D(s) = m s³ + b s² + (k + ke) s + ki ke``, eq. (19), highest power first."""
+    return np.array([m, b, k + ke, ki * ke])
+
+
+def force_tf(m: float, b: float, k: float, ki: float, ke: float) -> control.TransferFunction:
+    """Continuous closed loop from desired to contact force, ``F/Fd = ke (s + ki) / D(s)``, eq. (17).
+
+    Its DC gain is 1 for every ki > 0: constant force set-points are tracked without error.
+
+    Args:
+        m: virtual mass (kg), > 0.
+        b: virtual damping (N s/m), >= 0.
+        k: virtual stiffness (N/m), >= 0.
+        ki: integral gain (1/s), >= 0.
+        ke: contact stiffness (N/m), > 0.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    return control.tf([ke, ke * ki], _char_poly(m, b, k, ki, ke))
+
+
+def disturbance_tf(m: float, b: float, k: float, ki: float, ke: float) -> control.TransferFunction:
+    """Continuous closed loop from the surface disturbance to the force, eq. (18), typo corrected.
+
+    ``F/N = ke s (m s² + b s + k) / D(s)`` with ``N = xe − xd``, the offset of the environment from
+    the planned path. The paper prints the numerator as ``ke s (m s² + k s + k)``; the derivation
+    from (12) and (15) gives ``m s² + b s + k`` (DESIGN §2.1), which is what this returns.
+    ``F/N(0) = 0``: a constant offset is rejected. A ramp ``N = v t`` leaves a steady error
+    ``v k / ki`` (0 for k = 0), a slow sinusoid of amplitude A and frequency ω ≪ ki (k = 0) about
+    ``A b ω² / ki``. Parameter ranges as in :func:`force_tf`.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    return control.tf([ke * m, ke * b, ke * k, 0.0], _char_poly(m, b, k, ki, ke))
+
+
+def _sort_continuous(poles: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """Order poles most critical first: decreasing real part, then decreasing imaginary part."""
+    return poles[np.lexsort((-poles.imag, -poles.real))]
+
+
+def continuous_poles(m: float, b: float, k: float, ki: float, ke: float) -> NDArray[np.complex128]:
+    """Poles of the continuous closed loop, the roots of ``D(s)`` (19).
+
+    Returns:
+        Three complex poles, most critical (largest real part) first.
+        Parameter ranges as in :func:`force_tf`.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    poles = np.roots(_char_poly(m, b, k, ki, ke)).astype(np.complex128)
+    # np.roots drops trailing zero coefficients (ki = 0); the root at s = 0 belongs to D(s).
+    poles = np.concatenate([poles, np.zeros(3 - poles.size, dtype=np.complex128)])
+    return _sort_continuous(poles)
+
+
+def continuous_stable(m: float, b: float, k: float, ki: float, ke: float) -> bool:
+    """Whether the continuous closed loop is asymptotically stable (every pole has Re < 0).
+
+    Decided from the computed poles, not from (21), so that it checks the Routh bound. ``ki = 0``
+    leaves the integrator's pole at s = 0 exactly, which is not asymptotically stable.
+    Parameter ranges as in :func:`force_tf`.
+    """
+    poles = continuous_poles(m, b, k, ki, ke)
+    return bool(np.max(poles.real) < 0.0)
+
+
+# --------------------------------------------------------------------------------------------------
+# Sampled loop with measurement delay
+# --------------------------------------------------------------------------------------------------
+
+
+def _num(sys: control.TransferFunction) -> NDArray[np.float64]:
+    """Numerator coefficients of a SISO transfer function, highest power first."""
+    return np.atleast_1d(np.asarray(sys.num[0][0], dtype=np.float64))
+
+
+def _den(sys: control.TransferFunction) -> NDArray[np.float64]:
+    """Denominator coefficients of a SISO transfer function, highest power first."""
+    return np.atleast_1d(np.asarray(sys.den[0][0], dtype=np.float64))
+
+
+def _tustin(num_s: NDArray[np.float64], den_s: NDArray[np.float64],
+            dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Tustin discretization by exact substitution ``s = (2/dt) (z − 1)/(z + 1)``.
+
+    Returns ``(num_z, den_z)`` with ``den_z[0] = 1``. Each power ``s^i`` of an order-n rational
+    function becomes ``(2/dt)^i (z − 1)^i (z + 1)^(n − i)``, so every coefficient is a short sum of
+    terms computed to rounding. ``scipy.signal.cont2discrete`` (behind ``control.sample_system``)
+    goes through a state-space realization and back and, for the admittance (12) at dt = 1 ms, loses
+    about 1e-8 relative accuracy in the numerator; this route agrees with the paper's closed-form
+    coefficients (13) to rounding (tested), and with ``control.sample_system`` to that 1e-8.
+    """
+    n = den_s.size - 1
+    q = 2.0 / dt
+    zm1 = np.array([1.0, -1.0])
+    zp1 = np.array([1.0, 1.0])
+
+    def substitute(coeffs: NDArray[np.float64]) -> NDArray[np.float64]:
+        out = np.zeros(n + 1)
+        degree = coeffs.size - 1
+        for j, c in enumerate(coeffs):
+            i = degree - j  # power of s carried by this coefficient
+            if c == 0.0:
+                continue
+            term = np.array([c * q**i])
+            for _ in range(i):
+                term = np.polymul(term, zm1)
+            for _ in range(n - i):
+                term = np.polymul(term, zp1)
+            out += term
+        return out
+
+    num_z = substitute(num_s)
+    den_z = substitute(den_s)
+    return num_z / den_z[0], den_z / den_z[0]
+
+
+def _discrete_admittance_coeffs(m: float, b: float, k: float, ki: float,
+                                dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Tustin coefficients of H(z), unvalidated (callers validate)."""
+    return _tustin(np.array([1.0, ki]), np.array([m, b, k, 0.0]), dt)
+
+
+def _discrete_char_poly(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                        delay: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Numerator ``ke Nh(z)`` and characteristic polynomial ``z^delay Dh(z) + ke Nh(z)``.
+
+    ``H(z) = Nh/Dh``; the closed loop ``F/Fd = ke z^-d H / (1 + ke z^-d H)`` multiplied through by
+    ``z^d Dh`` gives these polynomials (degrees 3 and 3 + delay), without any cancellation.
+    """
+    nh, dh = _discrete_admittance_coeffs(m, b, k, ki, dt)
+    num = ke * nh
+    den = np.polyadd(np.concatenate([dh, np.zeros(delay)]), num)
+    return num, den
+
+
+def discrete_admittance_tf(m: float, b: float, k: float, ki: float,
+                           dt: float) -> control.TransferFunction:
+    """The controller ``H(z)``: Tustin discretization of (12) with period dt, eqs. (13)-(14).
+
+    Equal to the paper's ``T²/2 · (b0 z³ + b1 z² + b2 z + b3) / (a0 z³ + a1 z² + a2 z + a3)`` (13)
+    and to ``control.sample_system(admittance_tf(...), dt, method="tustin")`` (see ``_tustin`` for
+    why the coefficients are formed by exact substitution rather than by that call).
+
+    Args:
+        m: virtual mass (kg), > 0.
+        b: virtual damping (N s/m), >= 0.
+        k: virtual stiffness (N/m), >= 0.
+        ki: integral gain (1/s), >= 0.
+        dt: control period (s), > 0.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    dt = _positive("dt", dt)
+    nh, dh = _discrete_admittance_coeffs(m, b, k, ki, dt)
+    return control.tf(nh, dh, dt)
+
+
+def discrete_loop_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                     delay: int = 1) -> control.TransferFunction:
+    """Sampled loop gain ``L(z) = ke z^−delay H(z)`` (negative feedback), DESIGN §2.4.
+
+    ``f(n) = ke (xe − xr(n − delay))``: the force read at sample n answers the command sent
+    ``delay`` samples before. Parameter ranges as in :func:`discrete_force_tf`.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    nh, dh = _discrete_admittance_coeffs(m, b, k, ki, dt)
+    return control.tf(ke * nh, np.concatenate([dh, np.zeros(delay)]), dt)
+
+
+def discrete_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                      delay: int = 1) -> control.TransferFunction:
+    """Sampled closed loop from desired to measured force, with the measurement delay.
+
+    ``F/Fd = ke Nh(z) / (z^delay Dh(z) + ke Nh(z))`` where ``H(z) = Nh/Dh`` is the Tustin admittance
+    (:func:`discrete_admittance_tf`) and the plant is ``f(n) = ke (xe − x(n))``, ``x(n) =
+    xr(n − delay)``. Its DC gain is 1 (H has its integrator pole at z = 1).
+
+    Args:
+        m: virtual mass (kg), > 0.
+        b: virtual damping (N s/m), >= 0.
+        k: virtual stiffness (N/m), >= 0.
+        ki: integral gain (1/s), >= 0.
+        ke: contact stiffness (N/m), > 0.
+        dt: control period (s), > 0.
+        delay: measurement delay in samples, integer in [0, MAX_DELAY]; 1 for a real loop, 0 gives
+            the Tustin image of the continuous closed loop.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    num, den = _discrete_char_poly(m, b, k, ki, ke, dt, delay)
+    return control.tf(num, den, dt)
+
+
+def _sort_discrete(poles: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """Order poles most critical first: decreasing modulus, then decreasing imaginary part."""
+    return poles[np.lexsort((-poles.imag, -np.abs(poles)))]
+
+
+def _discrete_poles_unchecked(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                              delay: int) -> NDArray[np.complex128]:
+    _, den = _discrete_char_poly(m, b, k, ki, ke, dt, delay)
+    return np.roots(den).astype(np.complex128)
+
+
+def discrete_poles(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                   delay: int = 1) -> NDArray[np.complex128]:
+    """Poles of the sampled closed loop, the roots of ``z^delay Dh(z) + ke Nh(z)``.
+
+    Returns:
+        ``3 + delay`` complex poles, most critical (largest modulus) first.
+        Parameter ranges as in :func:`discrete_force_tf`.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    return _sort_discrete(_discrete_poles_unchecked(m, b, k, ki, ke, dt, delay))
+
+
+def _discrete_stable_unchecked(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                               delay: int) -> bool:
+    if ki == 0.0:
+        # The integrator mode sits exactly on z = 1 (Nh and Dh share the factor z − 1); rounding
+        # could put the computed root on either side of the circle.
+        return False
+    return bool(np.max(np.abs(_discrete_poles_unchecked(m, b, k, ki, ke, dt, delay))) < 1.0)
+
+
+def discrete_stable(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                    delay: int = 1) -> bool:
+    """Whether the sampled loop with its measurement delay is stable: max |pole| < 1.
+
+    ``ki = 0`` is reported unstable: the integrator's mode is then exactly on the unit circle.
+    Parameter ranges as in :func:`discrete_force_tf`.
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    return _discrete_stable_unchecked(m, b, k, ki, ke, dt, delay)
+
+
+def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay: int = 1,
+                      rtol: float = 1e-9) -> float:
+    """Largest integral gain for which the sampled, delayed loop is stable.
+
+    The result is the upper end ``ki*`` of the stable interval ``(0, ki*)`` that starts at
+    ``ki = 0+`` (near 0 the integrator's pole sits just inside z = 1 when the rest of the loop is
+    stable). It is located in two stages:
+
+    1. a geometric scan of ratio 2^(1/8) from 1e-6 times the Routh bound (21) (or 1e-6/dt when that
+       bound is 0) upwards, stopping at the first unstable gain;
+    2. bisection between the last stable and the first unstable gain on the test max |pole| < 1.
+
+    Tolerance: the returned gain is stable and a gain at most ``rtol`` (relative) above it is
+    unstable, i.e. the true boundary lies in ``[result, result (1 + rtol)]``, up to the rounding
+    of the pole radius (about 1e-13 here). An unstable window narrower than one scan step would go
+    unseen. With ``delay = 0`` the result equals the Routh bound (Tustin maps the left half plane
+    onto the unit disc); with ``delay >= 1`` it is below it.
+
+    Args:
+        m: virtual mass (kg), > 0.
+        b: virtual damping (N s/m), >= 0.
+        k: virtual stiffness (N/m), >= 0.
+        ke: contact stiffness (N/m), > 0.
+        dt: control period (s), > 0.
+        delay: measurement delay in samples, integer in [0, MAX_DELAY].
+        rtol: relative tolerance of the bisection, in [1e-15, 0.1].
+
+    Returns:
+        ``ki*`` in 1/s, or 0.0 when the loop is unstable even for the smallest scanned gain (for
+        instance b = 0, or a contact too stiff for the sampled admittance); ``math.inf`` when no
+        gain up to 1e15 times the scan start destabilizes it.
+    """
+    m, b, k = _axis(m, b, k)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    rtol = _real("rtol", rtol)
+    if not (math.isfinite(rtol) and 1e-15 <= rtol <= 0.1):
+        raise ValueError(f"rtol = {rtol!r} is out of range: allowed range [1e-15, 0.1]")
+
+    def stable(ki: float) -> bool:
+        return _discrete_stable_unchecked(m, b, k, ki, ke, dt, delay)
+
+    bound = b * (k + ke) / (m * ke)
+    start = _KI_SCAN_START * (bound if bound > 0.0 else 1.0 / dt)
+    if not stable(start):
+        return 0.0
+    lo = start
+    hi = lo * _KI_SCAN_RATIO
+    while stable(hi):
+        lo = hi
+        hi = lo * _KI_SCAN_RATIO
+        if hi > start * _KI_SCAN_SPAN:
+            return math.inf
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if stable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+# --------------------------------------------------------------------------------------------------
+# Step metrics and margins
+# --------------------------------------------------------------------------------------------------
+
+
+def _to_float(x: Any) -> float:
+    return float(np.real_if_close(np.asarray(x)).real)
+
+
+def _json_number(x: float) -> float | None:
+    """A float for JSON: NaN and infinities (not representable in JSON) become None."""
+    return x if math.isfinite(x) else None
+
+
+@dataclass(frozen=True, slots=True)
+class StepMetrics:
+    """Metrics of the unit step response of a closed loop (a unit force step for F/Fd).
+
+    All fields are NaN when the system is not asymptotically stable (no steady state exists).
+
+    Attributes:
+        rise_time: time from 10 % to 90 % of the final value (s).
+        overshoot: peak above the final value, in percent of it.
+        settling_time: time after which the response stays within 2 % of the final value (s).
+        steady_state_error: ``1 − dcgain``: the relative force error left once settled.
+    """
+
+    rise_time: float
+    overshoot: float
+    settling_time: float
+    steady_state_error: float
+
+    def to_dict(self) -> dict[str, float | None]:
+        """JSON-ready dict; NaN (unstable system) becomes None."""
+        return {
+            "rise_time": _json_number(self.rise_time),
+            "overshoot": _json_number(self.overshoot),
+            "settling_time": _json_number(self.settling_time),
+            "steady_state_error": _json_number(self.steady_state_error),
+        }
+
+
+def _siso_lti(name: str, sys: object) -> control.TransferFunction:
+    if not isinstance(sys, (control.TransferFunction, control.StateSpace)):
+        raise TypeError(f"{name} must be a control.TransferFunction or control.StateSpace, "
+                        f"got {type(sys).__name__}")
+    if not sys.issiso():
+        raise ValueError(f"{name} must be single-input single-output, got "
+                         f"{sys.ninputs} inputs and {sys.noutputs} outputs")
+    return control.tf(sys) if isinstance(sys, control.StateSpace) else sys
+
+
+class SlowResponseError(ValueError):
+    """A stable system settles too slowly for its step response to be simulated and measured."""
+
+
+def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
+                 settling_threshold: float = 0.02,
+                 max_samples: int = 5_000_000) -> StepMetrics:
+    """Rise time, overshoot, settling time and steady-state error of the unit step response.
+
+    Works for continuous and discrete systems; the metrics come from ``control.step_info``, the
+    steady-state error is ``1 − control.dcgain(sys)``. The time vector is chosen here rather than by
+    python-control, which caps discrete responses at 5000 samples (5 s at 1 kHz, too short for a
+    slow integrator): it spans 10 time constants of the slowest pole (e^-10 ≈ 5e-5 of that mode is
+    left, far inside the settling band).
+
+    * Continuous: python-control simulates the response (exactly at its samples) on 1000 to 20000
+      uniform samples, 50 per fastest time constant when that fits; the time metrics are resolved
+      to one sample.
+    * Discrete: the response at the system's own period is computed with
+      ``scipy.signal.lfilter`` (python-control steps discrete responses in a Python loop, too slow
+      for millions of samples) and handed to ``control.step_info`` as data.
+
+    Args:
+        sys: SISO ``control.TransferFunction`` or ``control.StateSpace``, continuous or discrete.
+        settling_threshold: settling band as a fraction of the final value, in (0, 1).
+        max_samples: largest discrete response length, integer >= 100.
+
+    Returns:
+        The metrics; all NaN when the system is not asymptotically stable.
+
+    Raises:
+        SlowResponseError: (a ValueError) a discrete system needs more than ``max_samples`` samples
+            to settle.
+    """
+    tf = _siso_lti("sys", sys)
+    thr = _real("settling_threshold", settling_threshold)
+    if not (0.0 < thr < 1.0):
+        raise ValueError(f"settling_threshold = {settling_threshold!r} is out of range: "
+                         f"allowed range (0, 1)")
+    if isinstance(max_samples, bool) or not isinstance(max_samples, numbers.Integral):
+        raise TypeError(f"max_samples must be an integer, got {max_samples!r} "
+                        f"of type {type(max_samples).__name__}")
+    if max_samples < 100:
+        raise ValueError(f"max_samples = {max_samples!r} is out of range: allowed range >= 100")
+
+    nan = math.nan
+    num, den = _num(tf), _den(tf)
+    poles = np.roots(den).astype(np.complex128)
+    if tf.isdtime(strict=True):
+        dt = float(tf.dt)
+        radius = np.abs(poles)
+        if poles.size and np.max(radius) >= 1.0:
+            return StepMetrics(nan, nan, nan, nan)
+        # Decay rate (1/s) of each mode; poles at z = 0 (pure delays) die in finitely many samples.
+        nonzero = radius[radius > 0.0]
+        slowest = float(np.min(-np.log(nonzero)) / dt) if nonzero.size else 1.0 / dt
+        n = max(int(math.ceil(_STEP_HORIZON_TIME_CONSTANTS / (slowest * dt))) + 1, 20)
+        if n > max_samples:
+            raise SlowResponseError(
+                f"the step response settles too slowly to measure: the slowest pole (time "
+                f"constant {1.0 / slowest:.3g} s) needs {n} samples of {dt:g} s, more than "
+                f"max_samples = {max_samples}")
+        # lfilter reads coefficients as powers of z^-1: pad the numerator to the denominator's
+        # length so that a relative degree r keeps its r-sample delay.
+        padded = np.concatenate([np.zeros(den.size - num.size), num])
+        response = scipy.signal.lfilter(padded, den, np.ones(n))
+        dc = _to_float(control.dcgain(tf))
+        info = control.step_info(response, timepts=np.arange(n) * dt, final_output=dc,
+                                 SettlingTimeThreshold=thr)
+    else:
+        if poles.size and np.max(poles.real) >= 0.0:
+            return StepMetrics(nan, nan, nan, nan)
+        if poles.size:
+            slowest = float(np.min(-poles.real))
+            fastest = float(np.max(np.abs(poles)))
+        else:
+            slowest = fastest = 1.0
+        t_final = _STEP_HORIZON_TIME_CONSTANTS / slowest
+        n = int(math.ceil(t_final * fastest * _STEP_SAMPLES_PER_FAST_TIME_CONSTANT)) + 1
+        n = min(max(n, _STEP_MIN_CONTINUOUS_SAMPLES), _STEP_MAX_CONTINUOUS_SAMPLES)
+        dc = _to_float(control.dcgain(tf))
+        info = control.step_info(tf, timepts=np.linspace(0.0, t_final, n),
+                                 SettlingTimeThreshold=thr)
+    return StepMetrics(
+        rise_time=float(info["RiseTime"]),
+        overshoot=float(info["Overshoot"]),
+        settling_time=float(info["SettlingTime"]),
+        steady_state_error=1.0 - dc,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class Margins:
+    """Stability margins of a loop gain L (negative feedback), from ``control.stability_margins``.
+
+    Attributes:
+        gain_margin: factor by which L (equivalently ke) can grow before instability;
+            ``inf`` when the phase never crosses −180°. < 1 means the closed loop is unstable.
+        phase_margin: phase margin in degrees at the gain crossover; ``inf`` without crossover.
+        stability_margin: smallest distance of the Nyquist curve from −1.
+        phase_crossover: frequency where the gain margin is taken (rad/s); NaN if none.
+        gain_crossover: frequency where the phase margin is taken (rad/s); NaN if none.
+    """
+
+    gain_margin: float
+    phase_margin: float
+    stability_margin: float
+    phase_crossover: float
+    gain_crossover: float
+
+    def to_dict(self) -> dict[str, float | None]:
+        """JSON-ready dict; ``inf`` (no crossover) and NaN (no frequency) become None."""
+        return {
+            "gain_margin": _json_number(self.gain_margin),
+            "phase_margin": _json_number(self.phase_margin),
+            "stability_margin": _json_number(self.stability_margin),
+            "phase_crossover": _json_number(self.phase_crossover),
+            "gain_crossover": _json_number(self.gain_crossover),
+        }
+
+
+def _to_w_plane(coeffs: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    """Multiply a polynomial ``P(z)`` of degree <= n by ``(1 − p)^n`` at ``z = (1 + p)/(1 − p)``.
+
+    The bilinear map sends the unit circle ``z = e^{jωT}`` onto the imaginary axis ``p = jν`` with
+    ``ν = tan(ωT/2)``, so a sampled loop becomes a continuous-time rational function of p with the
+    same frequency response, in a frequency unit (2/T) that keeps the coefficients of order one.
+    """
+    out = np.zeros(n + 1)
+    degree = coeffs.size - 1
+    for j, c in enumerate(coeffs):
+        i = degree - j  # power of z carried by this coefficient
+        term = np.array([c])
+        for _ in range(i):
+            term = np.polymul(term, [1.0, 1.0])
+        for _ in range(n - i):
+            term = np.polymul(term, [-1.0, 1.0])
+        out[n + 1 - term.size:] += term
+    return out
+
+
+def _margins_of(result: Sequence[Any]) -> Margins:
+    gm, pm, sm, wpc, wgc, _ = (float(np.asarray(x).real) for x in result)
+    return Margins(gain_margin=gm, phase_margin=pm, stability_margin=sm,
+                   phase_crossover=wpc, gain_crossover=wgc)
+
+
+def margins(m: float, b: float, k: float, ki: float, ke: float, dt: float | None = None,
+            delay: int = 1) -> Margins:
+    """Gain and phase margins of the loop gain, continuous or sampled with delay.
+
+    With ``dt = None`` the continuous loop ``L(s) = ke H(s)`` goes to ``control.stability_margins``
+    (its exact polynomial method). With a period, the sampled loop ``L(z) = ke z^−delay H(z)`` is
+    first mapped to the w-plane, ``z = (1 + p)/(1 − p)`` (``p = j tan(ωT/2)`` on the unit circle),
+    and that continuous-time image goes to the same polynomial method; crossover frequencies are
+    mapped back with ``ω = (2/T) atan(ν)``. Margins are invariant under the map. Why not hand the
+    discrete loop to ``stability_margins`` directly: its discrete polynomial method flags this
+    low-gain loop as numerically doubtful (a UserWarning) and accepts unit-circle roots with a
+    tolerance, eps^(1/n), loose enough to admit spurious crossings near z = 1; its fallback, an
+    interpolated FRD, is 300 times slower. The w-plane result agrees with a dense FRD to 1e-11.
+
+    Args:
+        m: virtual mass (kg), > 0.
+        b: virtual damping (N s/m), >= 0.
+        k: virtual stiffness (N/m), >= 0.
+        ki: integral gain (1/s), >= 0.
+        ke: contact stiffness (N/m), > 0.
+        dt: control period (s), > 0, or None for the continuous loop.
+        delay: measurement delay in samples, integer in [0, MAX_DELAY] (ignored when dt is None).
+    """
+    if dt is None:
+        lc = loop_tf(m, b, k, ki, ke)
+        if ki == 0.0:
+            # (s + 0)/s cancels exactly; left in, the response at ω = 0 is 0/0 (a NaN and a
+            # RuntimeWarning inside stability_margins). The frequency response for ω > 0 is that of
+            # the reduced loop ke / (m s² + b s + k).
+            lc = control.tf([lc.num[0][0][0]], [m, b, k])
+        return _margins_of(control.stability_margins(lc))
+    lz = discrete_loop_tf(m, b, k, ki, ke, dt, delay)
+    num, den = _num(lz), _den(lz)
+    if ki == 0.0:
+        # Same exact cancellation in the sampled loop: Tustin's (z − 1) in numerator and
+        # denominator; keep the reduced ke z^-delay Tustin{1 / (m s² + b s + k)}.
+        nh, dh = _tustin(np.array([1.0]), np.array([float(m), float(b), float(k)]), float(lz.dt))
+        num, den = float(ke) * nh, np.concatenate([dh, np.zeros(int(delay))])
+    n = den.size - 1
+    lp = control.tf(_to_w_plane(num, n), _to_w_plane(den, n))
+    gm, pm, sm, nu_pc, nu_gc, _ = control.stability_margins(lp)
+    scale = 2.0 / float(lz.dt)
+    return _margins_of((gm, pm, sm, scale * np.arctan(nu_pc), scale * np.arctan(nu_gc), 0.0))
+
+
+# --------------------------------------------------------------------------------------------------
+# Whole analysis
+# --------------------------------------------------------------------------------------------------
+
+
+def _pole_list(poles: tuple[complex, ...]) -> list[list[float]]:
+    return [[p.real, p.imag] for p in poles]
+
+
+@dataclass(frozen=True, slots=True)
+class Analysis:
+    """Everything :func:`analyze` finds about one axis.
+
+    Attributes:
+        m, b, k, ki, ke, dt, delay: the analyzed parameters.
+        routh_bound: continuous bound on ki, eq. (21) (1/s).
+        discrete_ki_bound: bound on ki of the sampled loop with its delay (1/s).
+        continuous_stable: the continuous loop (17) is stable.
+        discrete_stable: the sampled loop with its measurement delay is stable.
+        continuous_poles: poles of (17), most critical first (1/s).
+        discrete_poles: poles of the sampled closed loop, largest modulus first.
+        discrete_pole_radius: the largest pole modulus of the sampled loop (< 1: stable).
+        continuous_step: unit force-step metrics of the continuous loop.
+        discrete_step: unit force-step metrics of the sampled loop.
+        continuous_margins: margins of ``ke H(s)``.
+        discrete_margins: margins of ``ke z^−delay H(z)``.
+        notes: why a result is missing, e.g. step metrics of a loop that settles too slowly to
+            simulate (its metrics are then NaN).
+    """
+
+    m: float
+    b: float
+    k: float
+    ki: float
+    ke: float
+    dt: float
+    delay: int
+    routh_bound: float
+    discrete_ki_bound: float
+    continuous_stable: bool
+    discrete_stable: bool
+    continuous_poles: tuple[complex, ...]
+    discrete_poles: tuple[complex, ...]
+    discrete_pole_radius: float
+    continuous_step: StepMetrics
+    discrete_step: StepMetrics
+    continuous_margins: Margins
+    discrete_margins: Margins
+    notes: tuple[str, ...] = ()
+
+    @property
+    def stable(self) -> bool:
+        """Both the continuous and the sampled delayed loop are stable."""
+        return self.continuous_stable and self.discrete_stable
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready nested dict (``json.dumps(..., allow_nan=False)`` accepts it).
+
+        Poles are ``[re, im]`` pairs; non-finite numbers (NaN metrics of an unstable loop, infinite
+        margins) become None.
+        """
+        return {
+            "parameters": {"m": self.m, "b": self.b, "k": self.k, "ki": self.ki, "ke": self.ke,
+                           "dt": self.dt, "delay": self.delay},
+            "routh_bound": _json_number(self.routh_bound),
+            "discrete_ki_bound": _json_number(self.discrete_ki_bound),
+            "stable": self.stable,
+            "continuous": {
+                "stable": self.continuous_stable,
+                "poles": _pole_list(self.continuous_poles),
+                "step": self.continuous_step.to_dict(),
+                "margins": self.continuous_margins.to_dict(),
+            },
+            "discrete": {
+                "stable": self.discrete_stable,
+                "poles": _pole_list(self.discrete_poles),
+                "pole_radius": self.discrete_pole_radius,
+                "step": self.discrete_step.to_dict(),
+                "margins": self.discrete_margins.to_dict(),
+            },
+            "notes": list(self.notes),
+        }
+
+
+def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+            delay: int = 1) -> Analysis:
+    """Analyze one axis: Routh bound, stability and poles of the continuous and the sampled delayed
+    loop, unit force-step metrics, margins and the sampled loop's ki bound.
+
+    Args:
+        m: virtual mass (kg), > 0.
+        b: virtual damping (N s/m), >= 0.
+        k: virtual stiffness (N/m), >= 0.
+        ki: integral gain (1/s), >= 0.
+        ke: contact stiffness (N/m), > 0.
+        dt: control period (s), > 0.
+        delay: measurement delay in samples, integer in [0, MAX_DELAY].
+
+    A stable sampled loop that settles too slowly for its step response to be simulated (more than
+    5e6 samples, see :func:`step_metrics`) gets NaN step metrics and a line in ``notes``.
+
+    Raises:
+        ValueError: a parameter is out of range (the message names it).
+        TypeError: a parameter is not a real number (delay: not an integer).
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    cpoles = continuous_poles(m, b, k, ki, ke)
+    dpoles = discrete_poles(m, b, k, ki, ke, dt, delay)
+    c_stable = continuous_stable(m, b, k, ki, ke)
+    d_stable = discrete_stable(m, b, k, ki, ke, dt, delay)
+    # An unstable loop has no steady state; skipping the simulation also keeps a rounding-level
+    # "stable" verdict on a marginal pole (ki = 0) from asking for an endless step response.
+    nan_step = StepMetrics(math.nan, math.nan, math.nan, math.nan)
+    notes: list[str] = []
+    c_step = step_metrics(force_tf(m, b, k, ki, ke)) if c_stable else nan_step
+    d_step = nan_step
+    if d_stable:
+        try:
+            d_step = step_metrics(discrete_force_tf(m, b, k, ki, ke, dt, delay))
+        except SlowResponseError as exc:
+            notes.append(f"discrete step metrics not measured: {exc}")
+    return Analysis(
+        m=m, b=b, k=k, ki=ki, ke=ke, dt=dt, delay=delay,
+        routh_bound=routh_bound(m, b, k, ke),
+        discrete_ki_bound=discrete_ki_bound(m, b, k, ke, dt, delay),
+        continuous_stable=c_stable,
+        discrete_stable=d_stable,
+        continuous_poles=tuple(complex(p) for p in cpoles),
+        discrete_poles=tuple(complex(p) for p in dpoles),
+        discrete_pole_radius=float(np.max(np.abs(dpoles))),
+        continuous_step=c_step,
+        discrete_step=d_step,
+        continuous_margins=margins(m, b, k, ki, ke),
+        discrete_margins=margins(m, b, k, ki, ke, dt, delay),
+        notes=tuple(notes),
+    )
