@@ -395,15 +395,62 @@ def _sort_discrete(poles: NDArray[np.complex128]) -> NDArray[np.complex128]:
     return poles[np.lexsort((-poles.imag, -np.abs(poles)))]
 
 
+def _p_plane_loop(m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int,
+                  reduced: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The sampled loop gain ``ke z^-delay H(z)`` in the bilinear variable ``p = (z − 1)/(z + 1)``.
+
+    Tustin is the substitution ``s = p / h`` with ``h = dt/2``, and ``z^-1 = (1 − p)/(1 + p)``, so
+    with ``H = N/D``::
+
+        L(p) = ke (1 − p)^d N(p/h) / ((1 + p)^d D(p/h))
+
+    is exact, and computed here from m, b, k, ki, ke without going through z-coefficients. Scaled
+    by ``h³`` the coefficients are (m, b h, k h², ke h², ke ki h³): no cancellation, none of the
+    ill-conditioning of the z-polynomial, whose roots crowd around z = 1 when dt is small against
+    the loop's time scales. ``|z| < 1`` iff ``Re p < 0``; on the unit circle ``p = j tan(ω dt/2)``.
+    ``reduced`` cancels the exact ``p/p`` of ``ki = 0`` (integrator against the zero at −ki).
+
+    Returns:
+        ``(num_p, den_p)``, highest power first; the characteristic polynomial is their sum.
+    """
+    h = 0.5 * dt
+    lead = np.array([1.0])
+    lag = np.array([1.0])
+    for _ in range(delay):
+        lead = np.polymul(lead, [1.0, 1.0])
+        lag = np.polymul(lag, [-1.0, 1.0])
+    if reduced:
+        num = ke * h * h * lag
+        den = np.polymul(lead, [m, b * h, k * h * h])
+    else:
+        num = ke * h * h * np.polymul(lag, [1.0, ki * h])
+        den = np.polymul(lead, [m, b * h, k * h * h, 0.0])
+    return num, den
+
+
+def _discrete_p_roots(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                      delay: int) -> NDArray[np.complex128]:
+    """Closed-loop poles in the p-plane (``3 + delay`` of them), see :func:`_p_plane_loop`."""
+    num, den = _p_plane_loop(m, b, k, ki, ke, dt, delay)
+    roots = np.roots(np.polyadd(den, num)).astype(np.complex128)
+    # np.roots drops trailing zero coefficients: with ki = 0 the root p = 0 (z = 1) is exact.
+    return np.concatenate([roots, np.zeros(3 + delay - roots.size, dtype=np.complex128)])
+
+
 def _discrete_poles_unchecked(m: float, b: float, k: float, ki: float, ke: float, dt: float,
                               delay: int) -> NDArray[np.complex128]:
-    _, den = _discrete_char_poly(m, b, k, ki, ke, dt, delay)
-    return np.roots(den).astype(np.complex128)
+    p = _discrete_p_roots(m, b, k, ki, ke, dt, delay)
+    return (1.0 + p) / (1.0 - p)
 
 
 def discrete_poles(m: float, b: float, k: float, ki: float, ke: float, dt: float,
                    delay: int = 1) -> NDArray[np.complex128]:
     """Poles of the sampled closed loop, the roots of ``z^delay Dh(z) + ke Nh(z)``.
+
+    They are computed in the bilinear variable ``p = (z − 1)/(z + 1)`` and mapped back with
+    ``z = (1 + p)/(1 − p)``: the p-polynomial is formed from the gains without cancellation and stays
+    well conditioned at small dt, where the roots of the z-polynomial, all crowding around z = 1,
+    are sensitive to the rounding of its coefficients (see ``_p_plane_loop``).
 
     Returns:
         ``3 + delay`` complex poles, most critical (largest modulus) first.
@@ -420,17 +467,18 @@ def discrete_poles(m: float, b: float, k: float, ki: float, ke: float, dt: float
 def _discrete_stable_unchecked(m: float, b: float, k: float, ki: float, ke: float, dt: float,
                                delay: int) -> bool:
     if ki == 0.0:
-        # The integrator mode sits exactly on z = 1 (Nh and Dh share the factor z − 1); rounding
-        # could put the computed root on either side of the circle.
+        # The integrator's mode sits exactly on z = 1 (p = 0): not asymptotically stable.
         return False
-    return bool(np.max(np.abs(_discrete_poles_unchecked(m, b, k, ki, ke, dt, delay))) < 1.0)
+    # |z| < 1 iff Re p < 0; deciding on p avoids the rounding of 1 − |z| near z = 1.
+    return bool(np.max(_discrete_p_roots(m, b, k, ki, ke, dt, delay).real) < 0.0)
 
 
 def discrete_stable(m: float, b: float, k: float, ki: float, ke: float, dt: float,
                     delay: int = 1) -> bool:
     """Whether the sampled loop with its measurement delay is stable: max |pole| < 1.
 
-    ``ki = 0`` is reported unstable: the integrator's mode is then exactly on the unit circle.
+    Decided on the bilinear image of the poles (``|z| < 1`` iff ``Re p < 0``, see
+    :func:`discrete_poles`). ``ki = 0`` is reported unstable: the integrator's mode is then exactly on the unit circle.
     Parameter ranges as in :func:`discrete_force_tf`.
     """
     m, b, k = _axis(m, b, k)
@@ -677,26 +725,6 @@ class Margins:
         }
 
 
-def _to_w_plane(coeffs: NDArray[np.float64], n: int) -> NDArray[np.float64]:
-    """Multiply a polynomial ``P(z)`` of degree <= n by ``(1 − p)^n`` at ``z = (1 + p)/(1 − p)``.
-
-    The bilinear map sends the unit circle ``z = e^{jωT}`` onto the imaginary axis ``p = jν`` with
-    ``ν = tan(ωT/2)``, so a sampled loop becomes a continuous-time rational function of p with the
-    same frequency response, in a frequency unit (2/T) that keeps the coefficients of order one.
-    """
-    out = np.zeros(n + 1)
-    degree = coeffs.size - 1
-    for j, c in enumerate(coeffs):
-        i = degree - j  # power of z carried by this coefficient
-        term = np.array([c])
-        for _ in range(i):
-            term = np.polymul(term, [1.0, 1.0])
-        for _ in range(n - i):
-            term = np.polymul(term, [-1.0, 1.0])
-        out[n + 1 - term.size:] += term
-    return out
-
-
 def _margins_of(result: Sequence[Any]) -> Margins:
     gm, pm, sm, wpc, wgc, _ = (float(np.asarray(x).real) for x in result)
     return Margins(gain_margin=gm, phase_margin=pm, stability_margin=sm,
@@ -709,13 +737,18 @@ def margins(m: float, b: float, k: float, ki: float, ke: float, dt: float | None
 
     With ``dt = None`` the continuous loop ``L(s) = ke H(s)`` goes to ``control.stability_margins``
     (its exact polynomial method). With a period, the sampled loop ``L(z) = ke z^−delay H(z)`` is
-    first mapped to the w-plane, ``z = (1 + p)/(1 − p)`` (``p = j tan(ωT/2)`` on the unit circle),
-    and that continuous-time image goes to the same polynomial method; crossover frequencies are
-    mapped back with ``ω = (2/T) atan(ν)``. Margins are invariant under the map. Why not hand the
-    discrete loop to ``stability_margins`` directly: its discrete polynomial method flags this
-    low-gain loop as numerically doubtful (a UserWarning) and accepts unit-circle roots with a
-    tolerance, eps^(1/n), loose enough to admit spurious crossings near z = 1; its fallback, an
-    interpolated FRD, is 300 times slower. The w-plane result agrees with a dense FRD to 1e-11.
+    taken in the bilinear variable ``p = (z − 1)/(z + 1)`` (``p = j tan(ω dt/2)`` on the unit
+    circle, see ``_p_plane_loop``) and that continuous-time image goes to the same polynomial
+    method; crossover frequencies are mapped back with ``ω = (2/dt) atan(ν)``. Margins are
+    invariant under the map. Why not hand the discrete loop to ``stability_margins`` directly: its
+    discrete polynomial method flags this low-gain loop as numerically doubtful (a UserWarning) and
+    accepts unit-circle roots with a tolerance, eps^(1/n), loose enough to admit spurious crossings
+    near z = 1; its fallback, an interpolated FRD, is 300 times slower. The p-plane result agrees
+    with a dense FRD of the z-domain loop to 1e-10 (tested).
+
+    With ``ki = 0`` the exact cancellation of the integrator against the zero at −ki is made
+    before the call: left in, the response at ω = 0 is 0/0 (a NaN and a RuntimeWarning inside
+    ``stability_margins``).
 
     Args:
         m: virtual mass (kg), > 0.
@@ -729,23 +762,18 @@ def margins(m: float, b: float, k: float, ki: float, ke: float, dt: float | None
     if dt is None:
         lc = loop_tf(m, b, k, ki, ke)
         if ki == 0.0:
-            # (s + 0)/s cancels exactly; left in, the response at ω = 0 is 0/0 (a NaN and a
-            # RuntimeWarning inside stability_margins). The frequency response for ω > 0 is that of
-            # the reduced loop ke / (m s² + b s + k).
-            lc = control.tf([lc.num[0][0][0]], [m, b, k])
+            lc = control.tf([float(ke)], [float(m), float(b), float(k)])
         return _margins_of(control.stability_margins(lc))
-    lz = discrete_loop_tf(m, b, k, ki, ke, dt, delay)
-    num, den = _num(lz), _den(lz)
-    if ki == 0.0:
-        # Same exact cancellation in the sampled loop: Tustin's (z − 1) in numerator and
-        # denominator; keep the reduced ke z^-delay Tustin{1 / (m s² + b s + k)}.
-        nh, dh = _tustin(np.array([1.0]), np.array([float(m), float(b), float(k)]), float(lz.dt))
-        num, den = float(ke) * nh, np.concatenate([dh, np.zeros(int(delay))])
-    n = den.size - 1
-    lp = control.tf(_to_w_plane(num, n), _to_w_plane(den, n))
-    gm, pm, sm, nu_pc, nu_gc, _ = control.stability_margins(lp)
-    scale = 2.0 / float(lz.dt)
-    return _margins_of((gm, pm, sm, scale * np.arctan(nu_pc), scale * np.arctan(nu_gc), 0.0))
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    # The exact p/p of ki = 0 is cancelled for the reason given above.
+    num, den = _p_plane_loop(m, b, k, ki, ke, dt, delay, reduced=ki == 0.0)
+    gm, pm, sm, nu_pc, nu_gc, _ = control.stability_margins(control.tf(num, den))
+    # p = j ν on the unit circle with ν = tan(ω dt/2)
+    return _margins_of((gm, pm, sm, 2.0 / dt * np.arctan(nu_pc), 2.0 / dt * np.arctan(nu_gc), 0.0))
 
 
 # --------------------------------------------------------------------------------------------------
