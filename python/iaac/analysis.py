@@ -4,18 +4,24 @@ Everything here is per Cartesian axis (the six axes are independent, the gains d
 the checked math of DESIGN §1, equation numbers being the paper's:
 
 * admittance law ``H(s) = Ex/Ef = (s + ki) / (s (m s² + b s + k))`` (12);
-* spring contact ``f = ke (xe − x)`` with ideal position tracking ``x = xr`` (15) closing the loop
+* spring contact ``f = ke (xe - x)`` with ideal position tracking ``x = xr`` (15) closing the loop
   through the loop gain ``L(s) = ke H(s)``;
 * closed loops ``F/Fd = ke (s + ki) / D(s)`` (17) and ``F/N = ke s (m s² + b s + k) / D(s)`` (18,
   typo corrected), ``D(s) = m s³ + b s² + (k + ke) s + ki ke`` (19);
 * Routh: stable iff ``0 < ki < b (k + ke) / (m ke)`` (21).
 
 The sampled loop is the one a real controller runs (DESIGN §2.4): the admittance is discretized
-with the Tustin (bilinear) rule, and the force measured at sample ``n`` results from the command sent
-``delay`` samples earlier, ``f(n) = ke (xe − xr(n − delay))``. Its loop gain is
-``L(z) = ke z^−delay H(z)`` and its closed loop ``F/Fd = L / (1 + L)``. With ``delay = 0`` Tustin maps
-the continuous closed loop exactly (stable iff the Routh condition holds); with ``delay = 1`` the
-admissible ``ki`` shrinks, which is why stability must be judged on this loop.
+with the Tustin (bilinear) rule, and the force measured at sample ``n`` results from the command
+sent ``delay`` samples earlier, ``f(n) = ke (xe - xr(n - delay))``. Its loop gain is
+``L(z) = ke z^-delay H(z)`` and its closed loop ``F/Fd = L / (1 + L)``. With ``delay = 0`` Tustin
+maps the continuous closed loop exactly (stable iff the Routh condition holds); with ``delay = 1``
+the admissible ``ki`` shrinks, which is why stability must be judged on this loop.
+
+Numerics: the z-domain transfer functions are returned for simulation and inspection, but poles,
+stability, the ki bound and the margins of the sampled loop are computed in the bilinear variable
+``p = (z - 1)/(z + 1)``, where the loop is formed from the gains without cancellation (see
+``_p_plane_loop``). At small dt the z-polynomial's roots crowd around z = 1 and are sensitive to
+the rounding of its coefficients (a lightly damped loop at dt = 10 µs was misjudged that way).
 
 The module is pure Python on numpy, scipy and python-control and does not use the native core, so
 that it can cross-check it. Every function validates its parameters and raises ``ValueError`` (bad
@@ -56,19 +62,20 @@ __all__ = [
     "margins",
     "routh_bound",
     "step_metrics",
+    "validate_parameters",
 ]
 
 #: Largest measurement delay accepted, in samples. The characteristic polynomial has degree
 #: ``3 + delay``; beyond a hundred its roots are no longer computed reliably in float64.
 MAX_DELAY = 100
 
-# Scan ratio of ``discrete_ki_bound``: the stable interval (0, ki*) is located on a geometric grid of
-# this ratio before bisection, so an unstable window narrower than it could be stepped over.
+# Scan ratio of ``discrete_ki_bound``: the stable interval (0, ki*) is located on a geometric grid
+# of this ratio before bisection, so an unstable window narrower than it could be stepped over.
 _KI_SCAN_RATIO = 2.0 ** 0.125
 # The scan starts this far below the continuous Routh bound (or below 1/dt when that bound is 0).
 _KI_SCAN_START = 1e-6
 # Upper end of the scan, relative to its start; with delay >= 1 the loop always destabilizes long
-# before (as ki -> inf, ``delay`` closed-loop poles go to infinity).
+# before (as ki -> inf, ``delay`` closed-loop poles in z go to infinity).
 _KI_SCAN_SPAN = 1e15
 
 
@@ -90,7 +97,8 @@ def _real(name: str, value: object) -> float:
     """Return ``value`` as a float, or raise TypeError when it is not a real number."""
     # bool is an int subclass; a flag passed as a gain is a bug, not a 0/1 gain.
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number, got {value!r} of type {type(value).__name__}")
+        raise TypeError(f"{name} must be a real number, got {value!r} "
+                        f"of type {type(value).__name__}")
     return float(value)
 
 
@@ -98,7 +106,7 @@ def _positive(name: str, value: object) -> float:
     """Validate a parameter whose allowed range is (0, inf)."""
     x = _real(name, value)
     if not (math.isfinite(x) and x > 0.0):
-        raise ValueError(f"{name} = {value!r} is out of range: {name} must be finite and > 0, "
+        raise ValueError(f"{name} = {x!r} is out of range: {name} must be finite and > 0, "
                          f"allowed range (0, inf)")
     return x
 
@@ -107,7 +115,7 @@ def _non_negative(name: str, value: object) -> float:
     """Validate a parameter whose allowed range is [0, inf)."""
     x = _real(name, value)
     if not (math.isfinite(x) and x >= 0.0):
-        raise ValueError(f"{name} = {value!r} is out of range: {name} must be finite and >= 0, "
+        raise ValueError(f"{name} = {x!r} is out of range: {name} must be finite and >= 0, "
                          f"allowed range [0, inf)")
     return x
 
@@ -127,6 +135,23 @@ def _delay(value: object) -> int:
 def _axis(m: object, b: object, k: object) -> tuple[float, float, float]:
     """Validate the admittance parameters m > 0, b >= 0, k >= 0."""
     return _positive("m", m), _non_negative("b", b), _non_negative("k", k)
+
+
+def validate_parameters(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                        delay: int = 1) -> None:
+    """Check the parameters of :func:`analyze` without analyzing.
+
+    Raises:
+        ValueError: a value is out of range: m, ke, dt must be finite and > 0, b, k, ki finite
+            and >= 0, delay an integer in [0, MAX_DELAY]. The message names the parameter, the value
+            and the allowed range.
+        TypeError: a parameter is not a real number (delay: not an integer).
+    """
+    _axis(m, b, k)
+    _non_negative("ki", ki)
+    _positive("ke", ke)
+    _positive("dt", dt)
+    _delay(delay)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -158,7 +183,7 @@ def routh_bound(m: float, b: float, k: float, ke: float) -> float:
 def admittance_tf(m: float, b: float, k: float, ki: float) -> control.TransferFunction:
     """The admittance law ``H(s) = Ex/Ef = (s + ki) / (s (m s² + b s + k))``, eq. (12).
 
-    Input is the force error ``ef = f − fd`` (N), output the position correction ``ex = xr − xd``
+    Input is the force error ``ef = f - fd`` (N), output the position correction ``ex = xr - xd``
     (m). The ``s`` of the integral action is kept in the denominator even when ``ki = 0`` (no
     cancellation), so the state dimension does not depend on the gain.
 
@@ -185,12 +210,12 @@ def loop_tf(m: float, b: float, k: float, ki: float, ke: float) -> control.Trans
 
 
 def _char_poly(m: float, b: float, k: float, ki: float, ke: float) -> NDArray[np.float64]:
-    """Coefficients of ``D(s) = m s³ + b s² + (k + ke) s + ki ke``, eq. (19), highest power first."""
+    """Coefficients of ``D(s) = m s³ + b s² + (k + ke) s + ki ke`` (19), highest power first."""
     return np.array([m, b, k + ke, ki * ke])
 
 
 def force_tf(m: float, b: float, k: float, ki: float, ke: float) -> control.TransferFunction:
-    """Continuous closed loop from desired to contact force, ``F/Fd = ke (s + ki) / D(s)``, eq. (17).
+    """Continuous closed loop from desired to contact force, ``F/Fd = ke (s + ki) / D(s)`` (17).
 
     Its DC gain is 1 for every ki > 0: constant force set-points are tracked without error.
 
@@ -210,7 +235,7 @@ def force_tf(m: float, b: float, k: float, ki: float, ke: float) -> control.Tran
 def disturbance_tf(m: float, b: float, k: float, ki: float, ke: float) -> control.TransferFunction:
     """Continuous closed loop from the surface disturbance to the force, eq. (18), typo corrected.
 
-    ``F/N = ke s (m s² + b s + k) / D(s)`` with ``N = xe − xd``, the offset of the environment from
+    ``F/N = ke s (m s² + b s + k) / D(s)`` with ``N = xe - xd``, the offset of the environment from
     the planned path. The paper prints the numerator as ``ke s (m s² + k s + k)``; the derivation
     from (12) and (15) gives ``m s² + b s + k`` (DESIGN §2.1), which is what this returns.
     ``F/N(0) = 0``: a constant offset is rejected. A ramp ``N = v t`` leaves a steady error
@@ -272,10 +297,10 @@ def _den(sys: control.TransferFunction) -> NDArray[np.float64]:
 
 def _tustin(num_s: NDArray[np.float64], den_s: NDArray[np.float64],
             dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Tustin discretization by exact substitution ``s = (2/dt) (z − 1)/(z + 1)``.
+    """Tustin discretization by exact substitution ``s = (2/dt) (z - 1)/(z + 1)``.
 
     Returns ``(num_z, den_z)`` with ``den_z[0] = 1``. Each power ``s^i`` of an order-n rational
-    function becomes ``(2/dt)^i (z − 1)^i (z + 1)^(n − i)``, so every coefficient is a short sum of
+    function becomes ``(2/dt)^i (z - 1)^i (z + 1)^(n - i)``, so every coefficient is a short sum of
     terms computed to rounding. ``scipy.signal.cont2discrete`` (behind ``control.sample_system``)
     goes through a state-space realization and back and, for the admittance (12) at dt = 1 ms, loses
     about 1e-8 relative accuracy in the numerator; this route agrees with the paper's closed-form
@@ -349,9 +374,9 @@ def discrete_admittance_tf(m: float, b: float, k: float, ki: float,
 
 def discrete_loop_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
                      delay: int = 1) -> control.TransferFunction:
-    """Sampled loop gain ``L(z) = ke z^−delay H(z)`` (negative feedback), DESIGN §2.4.
+    """Sampled loop gain ``L(z) = ke z^-delay H(z)`` (negative feedback), DESIGN §2.4.
 
-    ``f(n) = ke (xe − xr(n − delay))``: the force read at sample n answers the command sent
+    ``f(n) = ke (xe - xr(n - delay))``: the force read at sample n answers the command sent
     ``delay`` samples before. Parameter ranges as in :func:`discrete_force_tf`.
     """
     m, b, k = _axis(m, b, k)
@@ -368,8 +393,8 @@ def discrete_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: fl
     """Sampled closed loop from desired to measured force, with the measurement delay.
 
     ``F/Fd = ke Nh(z) / (z^delay Dh(z) + ke Nh(z))`` where ``H(z) = Nh/Dh`` is the Tustin admittance
-    (:func:`discrete_admittance_tf`) and the plant is ``f(n) = ke (xe − x(n))``, ``x(n) =
-    xr(n − delay)``. Its DC gain is 1 (H has its integrator pole at z = 1).
+    (:func:`discrete_admittance_tf`) and the plant is ``f(n) = ke (xe - x(n))``, ``x(n) =
+    xr(n - delay)``. Its DC gain is 1 (H has its integrator pole at z = 1).
 
     Args:
         m: virtual mass (kg), > 0.
@@ -397,18 +422,18 @@ def _sort_discrete(poles: NDArray[np.complex128]) -> NDArray[np.complex128]:
 
 def _p_plane_loop(m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int,
                   reduced: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The sampled loop gain ``ke z^-delay H(z)`` in the bilinear variable ``p = (z − 1)/(z + 1)``.
+    """The sampled loop gain ``ke z^-delay H(z)`` in the bilinear variable ``p = (z - 1)/(z + 1)``.
 
-    Tustin is the substitution ``s = p / h`` with ``h = dt/2``, and ``z^-1 = (1 − p)/(1 + p)``, so
+    Tustin is the substitution ``s = p / h`` with ``h = dt/2``, and ``z^-1 = (1 - p)/(1 + p)``, so
     with ``H = N/D``::
 
-        L(p) = ke (1 − p)^d N(p/h) / ((1 + p)^d D(p/h))
+        L(p) = ke (1 - p)^d N(p/h) / ((1 + p)^d D(p/h))
 
     is exact, and computed here from m, b, k, ki, ke without going through z-coefficients. Scaled
     by ``h³`` the coefficients are (m, b h, k h², ke h², ke ki h³): no cancellation, none of the
     ill-conditioning of the z-polynomial, whose roots crowd around z = 1 when dt is small against
     the loop's time scales. ``|z| < 1`` iff ``Re p < 0``; on the unit circle ``p = j tan(ω dt/2)``.
-    ``reduced`` cancels the exact ``p/p`` of ``ki = 0`` (integrator against the zero at −ki).
+    ``reduced`` cancels the exact ``p/p`` of ``ki = 0`` (integrator against the zero at -ki).
 
     Returns:
         ``(num_p, den_p)``, highest power first; the characteristic polynomial is their sum.
@@ -447,9 +472,9 @@ def discrete_poles(m: float, b: float, k: float, ki: float, ke: float, dt: float
                    delay: int = 1) -> NDArray[np.complex128]:
     """Poles of the sampled closed loop, the roots of ``z^delay Dh(z) + ke Nh(z)``.
 
-    They are computed in the bilinear variable ``p = (z − 1)/(z + 1)`` and mapped back with
-    ``z = (1 + p)/(1 − p)``: the p-polynomial is formed from the gains without cancellation and stays
-    well conditioned at small dt, where the roots of the z-polynomial, all crowding around z = 1,
+    They are computed in the bilinear variable ``p = (z - 1)/(z + 1)`` and mapped back with
+    ``z = (1 + p)/(1 - p)``: the p-polynomial is formed from the gains without cancellation and
+    stays well conditioned at small dt, where the roots of the z-polynomial, crowding around z = 1,
     are sensitive to the rounding of its coefficients (see ``_p_plane_loop``).
 
     Returns:
@@ -469,7 +494,7 @@ def _discrete_stable_unchecked(m: float, b: float, k: float, ki: float, ke: floa
     if ki == 0.0:
         # The integrator's mode sits exactly on z = 1 (p = 0): not asymptotically stable.
         return False
-    # |z| < 1 iff Re p < 0; deciding on p avoids the rounding of 1 − |z| near z = 1.
+    # |z| < 1 iff Re p < 0; deciding on p avoids the rounding of 1 - |z| near z = 1.
     return bool(np.max(_discrete_p_roots(m, b, k, ki, ke, dt, delay).real) < 0.0)
 
 
@@ -478,7 +503,8 @@ def discrete_stable(m: float, b: float, k: float, ki: float, ke: float, dt: floa
     """Whether the sampled loop with its measurement delay is stable: max |pole| < 1.
 
     Decided on the bilinear image of the poles (``|z| < 1`` iff ``Re p < 0``, see
-    :func:`discrete_poles`). ``ki = 0`` is reported unstable: the integrator's mode is then exactly on the unit circle.
+    :func:`discrete_poles`). ``ki = 0`` is reported unstable: the integrator's mode is then exactly
+    on the unit circle.
     Parameter ranges as in :func:`discrete_force_tf`.
     """
     m, b, k = _axis(m, b, k)
@@ -499,12 +525,13 @@ def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay:
 
     1. a geometric scan of ratio 2^(1/8) from 1e-6 times the Routh bound (21) (or 1e-6/dt when that
        bound is 0) upwards, stopping at the first unstable gain;
-    2. bisection between the last stable and the first unstable gain on the test max |pole| < 1.
+    2. bisection between the last stable and the first unstable gain, on the verdict of
+       :func:`discrete_stable` (max |pole| < 1, decided in the p-plane).
 
-    Tolerance: the returned gain is stable and a gain at most ``rtol`` (relative) above it is
-    unstable, i.e. the true boundary lies in ``[result, result (1 + rtol)]``, up to the rounding
-    of the pole radius (about 1e-13 here). An unstable window narrower than one scan step would go
-    unseen. With ``delay = 0`` the result equals the Routh bound (Tustin maps the left half plane
+    Tolerance: the returned gain is judged stable and one at most ``rtol`` (relative) above it
+    unstable, i.e. the boundary lies in ``[result, result (1 + rtol)]`` up to the rounding of the
+    computed poles (at the Fig. 5 baseline with delay 0 the result matches the Routh bound to
+    3e-11). An unstable window narrower than one scan step would go unseen. With ``delay = 0`` the result equals the Routh bound (Tustin maps the left half plane
     onto the unit disc); with ``delay >= 1`` it is below it.
 
     Args:
@@ -576,7 +603,7 @@ class StepMetrics:
         rise_time: time from 10 % to 90 % of the final value (s).
         overshoot: peak above the final value, in percent of it.
         settling_time: time after which the response stays within 2 % of the final value (s).
-        steady_state_error: ``1 − dcgain``: the relative force error left once settled.
+        steady_state_error: ``1 - dcgain``: the relative force error left once settled.
     """
 
     rise_time: float
@@ -614,7 +641,7 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
     """Rise time, overshoot, settling time and steady-state error of the unit step response.
 
     Works for continuous and discrete systems; the metrics come from ``control.step_info``, the
-    steady-state error is ``1 − control.dcgain(sys)``. The time vector is chosen here rather than by
+    steady-state error is ``1 - control.dcgain(sys)``. The time vector is chosen here rather than by
     python-control, which caps discrete responses at 5000 samples (5 s at 1 kHz, too short for a
     slow integrator): it spans 10 time constants of the slowest pole (e^-10 ≈ 5e-5 of that mode is
     left, far inside the settling band).
@@ -660,7 +687,7 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
         # Decay rate (1/s) of each mode; poles at z = 0 (pure delays) die in finitely many samples.
         nonzero = radius[radius > 0.0]
         slowest = float(np.min(-np.log(nonzero)) / dt) if nonzero.size else 1.0 / dt
-        n = max(int(math.ceil(_STEP_HORIZON_TIME_CONSTANTS / (slowest * dt))) + 1, 20)
+        n = max(math.ceil(_STEP_HORIZON_TIME_CONSTANTS / (slowest * dt)) + 1, 20)
         if n > max_samples:
             raise SlowResponseError(
                 f"the step response settles too slowly to measure: the slowest pole (time "
@@ -682,7 +709,7 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
         else:
             slowest = fastest = 1.0
         t_final = _STEP_HORIZON_TIME_CONSTANTS / slowest
-        n = int(math.ceil(t_final * fastest * _STEP_SAMPLES_PER_FAST_TIME_CONSTANT)) + 1
+        n = math.ceil(t_final * fastest * _STEP_SAMPLES_PER_FAST_TIME_CONSTANT) + 1
         n = min(max(n, _STEP_MIN_CONTINUOUS_SAMPLES), _STEP_MAX_CONTINUOUS_SAMPLES)
         dc = _to_float(control.dcgain(tf))
         info = control.step_info(tf, timepts=np.linspace(0.0, t_final, n),
@@ -701,9 +728,9 @@ class Margins:
 
     Attributes:
         gain_margin: factor by which L (equivalently ke) can grow before instability;
-            ``inf`` when the phase never crosses −180°. < 1 means the closed loop is unstable.
+            ``inf`` when the phase never crosses -180°. < 1 means the closed loop is unstable.
         phase_margin: phase margin in degrees at the gain crossover; ``inf`` without crossover.
-        stability_margin: smallest distance of the Nyquist curve from −1.
+        stability_margin: smallest distance of the Nyquist curve from -1.
         phase_crossover: frequency where the gain margin is taken (rad/s); NaN if none.
         gain_crossover: frequency where the phase margin is taken (rad/s); NaN if none.
     """
@@ -736,8 +763,8 @@ def margins(m: float, b: float, k: float, ki: float, ke: float, dt: float | None
     """Gain and phase margins of the loop gain, continuous or sampled with delay.
 
     With ``dt = None`` the continuous loop ``L(s) = ke H(s)`` goes to ``control.stability_margins``
-    (its exact polynomial method). With a period, the sampled loop ``L(z) = ke z^−delay H(z)`` is
-    taken in the bilinear variable ``p = (z − 1)/(z + 1)`` (``p = j tan(ω dt/2)`` on the unit
+    (its exact polynomial method). With a period, the sampled loop ``L(z) = ke z^-delay H(z)`` is
+    taken in the bilinear variable ``p = (z - 1)/(z + 1)`` (``p = j tan(ω dt/2)`` on the unit
     circle, see ``_p_plane_loop``) and that continuous-time image goes to the same polynomial
     method; crossover frequencies are mapped back with ``ω = (2/dt) atan(ν)``. Margins are
     invariant under the map. Why not hand the discrete loop to ``stability_margins`` directly: its
@@ -746,7 +773,7 @@ def margins(m: float, b: float, k: float, ki: float, ke: float, dt: float | None
     near z = 1; its fallback, an interpolated FRD, is 300 times slower. The p-plane result agrees
     with a dense FRD of the z-domain loop to 1e-10 (tested).
 
-    With ``ki = 0`` the exact cancellation of the integrator against the zero at −ki is made
+    With ``ki = 0`` the exact cancellation of the integrator against the zero at -ki is made
     before the call: left in, the response at ω = 0 is 0/0 (a NaN and a RuntimeWarning inside
     ``stability_margins``).
 
@@ -801,7 +828,7 @@ class Analysis:
         continuous_step: unit force-step metrics of the continuous loop.
         discrete_step: unit force-step metrics of the sampled loop.
         continuous_margins: margins of ``ke H(s)``.
-        discrete_margins: margins of ``ke z^−delay H(z)``.
+        discrete_margins: margins of ``ke z^-delay H(z)``.
         notes: why a result is missing, e.g. step metrics of a loop that settles too slowly to
             simulate (its metrics are then NaN).
     """

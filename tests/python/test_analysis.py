@@ -19,7 +19,6 @@ import pytest
 import scipy.signal
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-
 from iaac import analysis as an
 
 # Fig. 5 baseline of the paper.
@@ -80,7 +79,7 @@ def test_admittance_tf_is_eq_12() -> None:
        w=st.floats(1e-2, 1e4))
 def test_closed_loops_follow_from_the_loop_gain(m: float, b: float, k: float, ki: float,
                                                 ke: float, w: float) -> None:
-    # F = ke (N − ex), ex = H (F − Fd)  ⇒  F/Fd = L/(1+L), F/N = ke/(1+L), L = ke H. The second
+    # F = ke (N - ex), ex = H (F - Fd)  ⇒  F/Fd = L/(1+L), F/N = ke/(1+L), L = ke H. The second
     # identity is what fixes the typo of (18): its numerator must be ke s (m s² + b s + k).
     s = 1j * w
     loop = at(an.loop_tf(m, b, k, ki, ke), s)
@@ -161,7 +160,7 @@ def test_continuous_poles_are_roots_of_d_and_sorted_most_critical_first() -> Non
     d = np.array([1.0, 200.0, 28000.0, 5.0 * 27000.0])
     np.testing.assert_allclose(np.polyval(d, poles), 0.0, atol=1e-6)
     assert list(poles.real) == sorted(poles.real, reverse=True)
-    # slow integrator pole near −ki ke / (k + ke), then the admittance pair
+    # slow integrator pole near -ki ke / (k + ke), then the admittance pair
     assert poles[0].real == pytest.approx(-4.9952, rel=1e-4)
 
 
@@ -195,9 +194,9 @@ def test_tustin_admittance_matches_control_sample_system() -> None:
 
 def simulate_eq14_loop(m: float, b: float, k: float, ki: float, ke: float, t: float,
                        n: int) -> np.ndarray:
-    """Force of the real loop for a unit force step: (14) in a plain loop, f(n) = −ke ex(n−1).
+    """Force of the real loop for a unit force step: (14) in a plain loop, f(n) = -ke ex(n-1).
 
-    xd = xe = 0, so the force is ke (xe − xr(n−1)) = −ke ex(n−1) (a positive ex retracts).
+    xd = xe = 0, so the force is ke (xe - xr(n-1)) = -ke ex(n-1) (a positive ex retracts).
     """
     bb = np.array([2 + t * ki, 2 + 3 * t * ki, 3 * t * ki - 2, t * ki - 2])
     aa = np.array([4 * m + 2 * b * t + k * t * t, -12 * m - 2 * b * t + k * t * t,
@@ -420,8 +419,8 @@ def test_step_metrics_validates_its_arguments() -> None:
 def test_continuous_gain_margin_is_the_critical_contact_stiffness(m: float, b: float, k: float,
                                                                   ke: float,
                                                                   excess: float) -> None:
-    # Scaling L by g is scaling ke. Routh: unstable iff ke (m ki − b) > b k, so for m ki > b the
-    # critical stiffness is b k / (m ki − b) and the gain margin is that over ke.
+    # Scaling L by g is scaling ke. Routh: unstable iff ke (m ki - b) > b k, so for m ki > b the
+    # critical stiffness is b k / (m ki - b) and the gain margin is that over ke.
     ki = b / m * (1 + excess)
     margins = an.margins(m, b, k, ki, ke)
     assert margins.gain_margin == pytest.approx(b * k / (m * ki - b) / ke, rel=1e-6)
@@ -450,13 +449,13 @@ def test_discrete_margins_put_a_pole_on_the_unit_circle(m: float, b: float, k: f
     margins = an.margins(m, b, k, ki, ke, dt, delay)
     assume(math.isfinite(margins.gain_margin))
     assert margins.gain_margin > 1.0  # stable loop
-    # ke × gain margin puts a closed-loop pole on the circle at the phase-crossover frequency
+    # ke x gain margin puts a closed-loop pole on the circle at the phase-crossover frequency
     poles = an.discrete_poles(m, b, k, ki, ke * margins.gain_margin, dt, delay)
     assert np.max(np.abs(poles)) == pytest.approx(1.0, abs=1e-9)
     crit = poles[np.argmin(np.abs(np.abs(poles) - 1.0))]
     assert abs(np.angle(crit)) / dt == pytest.approx(margins.phase_crossover, rel=1e-6)
-    # |L| = 1 at the gain crossover, with the phase margin to −180°. L(e^{jωdt}) is evaluated as
-    # ke e^{−jωd·dt} H(s) at the Tustin image s = j (2/dt) tan(ω dt/2) of the frequency: the
+    # |L| = 1 at the gain crossover, with the phase margin to -180°. L(e^{jωdt}) is evaluated as
+    # ke e^{-jωd·dt} H(s) at the Tustin image s = j (2/dt) tan(ω dt/2) of the frequency: the
     # z-coefficients of discrete_loop_tf lose up to ~1e-9 here (ω dt down to 1e-3).
     w = margins.gain_crossover
     loop = (ke * np.exp(-1j * w * dt * delay)
@@ -593,7 +592,7 @@ def test_bad_values_are_rejected_naming_parameter_value_and_range(fn: str, name:
 
 @pytest.mark.parametrize("value", ["1.0", None, True, [1.0], 1 + 2j])
 def test_non_numbers_are_type_errors(value: object) -> None:
-    with pytest.raises(TypeError, match="^m must be a real number"):
+    with pytest.raises(TypeError, match=r"^m must be a real number"):
         an.force_tf(value, 200.0, 1000.0, 5.0, 27000.0)  # type: ignore[arg-type]
 
 
@@ -605,7 +604,7 @@ def test_numpy_scalars_and_ints_are_accepted() -> None:
 @pytest.mark.parametrize(("delay", "error"), [(-1, ValueError), (101, ValueError),
                                               (1.0, TypeError), (True, TypeError)])
 def test_delay_must_be_a_sample_count(delay: object, error: type[Exception]) -> None:
-    with pytest.raises(error, match="^delay"):
+    with pytest.raises(error, match=r"^delay"):
         an.discrete_poles(**FIG5, dt=DT, delay=delay)  # type: ignore[arg-type]
 
 
