@@ -531,8 +531,9 @@ def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay:
     Tolerance: the returned gain is judged stable and one at most ``rtol`` (relative) above it
     unstable, i.e. the boundary lies in ``[result, result (1 + rtol)]`` up to the rounding of the
     computed poles (at the Fig. 5 baseline with delay 0 the result matches the Routh bound to
-    3e-11). An unstable window narrower than one scan step would go unseen. With ``delay = 0`` the result equals the Routh bound (Tustin maps the left half plane
-    onto the unit disc); with ``delay >= 1`` it is below it.
+    3e-11). An unstable window narrower than one scan step would go unseen. With ``delay = 0``
+    the result equals the Routh bound (Tustin maps the left half plane onto the unit disc); with
+    ``delay >= 1`` it is below it.
 
     Args:
         m: virtual mass (kg), > 0.

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Callable
 from typing import Any
 
 import control
@@ -22,7 +23,7 @@ from hypothesis import strategies as st
 from iaac import analysis as an
 
 # Fig. 5 baseline of the paper.
-FIG5 = {"m": 1.0, "b": 200.0, "k": 1000.0, "ki": 5.0, "ke": 27000.0}
+FIG5: dict[str, Any] = {"m": 1.0, "b": 200.0, "k": 1000.0, "ki": 5.0, "ke": 27000.0}
 DT = 1e-3
 
 # Hypothesis is derandomized: the examples are the same on every run (fixed seeds).
@@ -235,6 +236,9 @@ def test_discrete_force_tf_equals_control_feedback_of_the_loop(delay: int) -> No
     poles = an.discrete_poles(**FIG5, dt=DT, delay=delay)
     assert poles.size == 3 + delay
     assert list(np.abs(poles)) == sorted(np.abs(poles), reverse=True)
+    # computed in the p-plane, they are the roots of the z-domain denominator
+    np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(np.roots(den)),
+                               rtol=0, atol=1e-10)
 
 
 @PROPS
@@ -319,6 +323,15 @@ def test_discrete_bound_is_a_stability_boundary(m: float, b: float, k: float, ke
     assert not an.discrete_stable(m, b, k, bound * (1 + 2e-9), ke, dt)
     assert an.discrete_stable(m, b, k, bound * 0.5, ke, dt)
     assert bound <= an.routh_bound(m, b, k, ke) * (1 + 1e-9)
+
+
+def test_too_stiff_a_contact_has_no_stable_ki_at_1khz() -> None:
+    # ke = 1e6 against b = 200: the admittance loop alone crosses over near ke/b = 5000 rad/s,
+    # beyond Nyquist (3142 rad/s); the continuous Routh bound (200.2) says nothing of it.
+    assert an.routh_bound(1.0, 200.0, 1000.0, 1e6) == pytest.approx(200.2)
+    assert an.discrete_ki_bound(1.0, 200.0, 1000.0, 1e6, DT) == 0.0
+    assert not an.discrete_stable(1.0, 200.0, 1000.0, 1e-3, 1e6, DT)
+    assert an.continuous_stable(1.0, 200.0, 1000.0, 1e-3, 1e6)
 
 
 def test_discrete_bound_is_zero_without_damping() -> None:
@@ -553,7 +566,7 @@ BAD: list[tuple[str, float, str]] = [
     ("dt", 0.0, "(0, inf)"), ("dt", -1e-3, "(0, inf)"), ("dt", math.nan, "(0, inf)"),
 ]
 
-FUNCTIONS = {
+FUNCTIONS: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
     "routh_bound": (an.routh_bound, ("m", "b", "k", "ke")),
     "admittance_tf": (an.admittance_tf, ("m", "b", "k", "ki")),
     "loop_tf": (an.loop_tf, ("m", "b", "k", "ki", "ke")),
@@ -597,8 +610,8 @@ def test_non_numbers_are_type_errors(value: object) -> None:
 
 
 def test_numpy_scalars_and_ints_are_accepted() -> None:
-    assert an.routh_bound(np.float64(1.0), np.int64(200), 1000, np.float32(27000.0)) == \
-        pytest.approx(207.4074, rel=1e-6)
+    args: tuple[Any, ...] = (np.float64(1.0), np.int64(200), 1000, np.float32(27000.0))
+    assert an.routh_bound(*args) == pytest.approx(207.4074, rel=1e-6)
 
 
 @pytest.mark.parametrize(("delay", "error"), [(-1, ValueError), (101, ValueError),
