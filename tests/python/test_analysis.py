@@ -543,6 +543,17 @@ def test_analyze_unstable_discrete_loop() -> None:
     assert data["discrete"]["step"]["overshoot"] is None
 
 
+def test_analyze_without_integral_action() -> None:
+    # ki = 0: the integrator's pole stays at s = 0 / z = 1, neither loop is asymptotically stable
+    # (the force would keep the steady error k/(k + ke)); margins are those of ke/(m s² + b s + k).
+    result = an.analyze(1.0, 200.0, 1000.0, 0.0, 27000.0, DT)
+    assert not result.continuous_stable and not result.discrete_stable
+    assert result.discrete_pole_radius == 1.0
+    assert math.isnan(result.continuous_step.rise_time)
+    assert result.continuous_margins.phase_margin > 0.0
+    json.dumps(result.to_dict(), allow_nan=False)
+
+
 def test_analyze_notes_a_step_response_too_slow_to_simulate() -> None:
     # b/ke = 30 s: the stable loop needs 6e6 samples of 0.1 ms to settle.
     result = an.analyze(1.0, 3000.0, 0.0, 5.0, 100.0, 1e-4)
