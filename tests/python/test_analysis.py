@@ -27,7 +27,7 @@ FIG5: dict[str, Any] = {"m": 1.0, "b": 200.0, "k": 1000.0, "ki": 5.0, "ke": 2700
 DT = 1e-3
 
 # Hypothesis is derandomized: the examples are the same on every run (fixed seeds).
-PROPS = settings(max_examples=60, deadline=None, derandomize=True)
+PROPS = settings(max_examples=150, deadline=None, derandomize=True)
 
 masses = st.floats(0.1, 10.0)
 dampings = st.floats(1.0, 3000.0)
@@ -65,8 +65,10 @@ def test_routh_bound_of_the_fig5_baseline() -> None:
 @PROPS
 @given(m=masses, b=dampings, k=st.floats(0.0, 10.0))
 def test_routh_bound_tends_to_b_over_m_for_a_stiff_contact(m: float, b: float, k: float) -> None:
-    # eq. (22): ke >> k
-    assert an.routh_bound(m, b, k, 1e9) == pytest.approx(b / m, rel=1e-8)
+    # eq. (22): ke >> k; the bound exceeds b/m by the factor 1 + k/ke <= 1 + 1e-8
+    bound = an.routh_bound(m, b, k, 1e9)
+    assert bound == pytest.approx(b / m * (1 + k / 1e9), rel=1e-14)
+    assert b / m * (1 - 1e-15) <= bound <= b / m * (1 + 1.01e-8)
 
 
 def test_admittance_tf_is_eq_12() -> None:
