@@ -65,9 +65,10 @@ __all__ = [
     "validate_parameters",
 ]
 
-#: Largest measurement delay accepted, in samples. The characteristic polynomial has degree
-#: ``3 + delay``; beyond a hundred its roots are no longer computed reliably in float64.
-MAX_DELAY = 100
+#: Largest measurement delay accepted, in samples. The loop's polynomials have degree ``3 + delay``
+#: and the margins' crossing polynomials twice that: beyond about 30 samples python-control's
+#: polynomial method overflows. Twenty samples (20 ms at 1 kHz) covers any EtherCAT loop.
+MAX_DELAY = 20
 
 # Scan ratio of ``discrete_ki_bound``: the stable interval (0, ki*) is located on a geometric grid
 # of this ratio before bisection, so an unstable window narrower than it could be stepped over.
@@ -729,7 +730,8 @@ class Margins:
 
     Attributes:
         gain_margin: factor by which L (equivalently ke) can grow before instability;
-            ``inf`` when the phase never crosses -180°. < 1 means the closed loop is unstable.
+            ``inf`` when the phase never crosses -180° (which alone does not mean stable: with
+            k = 0 and ki > b/m the phase stays below -180°; check the stability verdicts).
         phase_margin: phase margin in degrees at the gain crossover; ``inf`` without crossover.
         stability_margin: smallest distance of the Nyquist curve from -1.
         phase_crossover: frequency where the gain margin is taken (rad/s); NaN if none.

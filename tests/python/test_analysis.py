@@ -627,7 +627,17 @@ def test_numpy_scalars_and_ints_are_accepted() -> None:
     assert an.routh_bound(*args) == pytest.approx(207.4074, rel=1e-6)
 
 
-@pytest.mark.parametrize(("delay", "error"), [(-1, ValueError), (101, ValueError),
+def test_longest_delay_is_analyzed_consistently() -> None:
+    result = an.analyze(1.0, 300.0, 0.0, 20.0, 27000.0, DT, delay=an.MAX_DELAY)
+    assert len(result.discrete_poles) == 3 + an.MAX_DELAY
+    assert not result.discrete_stable  # 20 ms of delay: gain margin 0.54
+    assert result.discrete_margins.gain_margin == pytest.approx(0.5416, abs=1e-4)
+    poles = an.discrete_poles(1.0, 300.0, 0.0, 20.0, 27000.0 * result.discrete_margins.gain_margin,
+                              DT, an.MAX_DELAY)
+    assert np.max(np.abs(poles)) == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize(("delay", "error"), [(-1, ValueError), (21, ValueError),
                                               (1.0, TypeError), (True, TypeError)])
 def test_delay_must_be_a_sample_count(delay: object, error: type[Exception]) -> None:
     with pytest.raises(error, match=r"^delay"):
