@@ -4,5 +4,7 @@
 //! synchronous position mode and a six-axis force/torque sensor, coupled through a simulated
 //! 7-DOF SRS arm touching a surface.
 
+pub mod app_error;
 pub mod device;
+pub mod sii;
 pub mod world;
