@@ -5,6 +5,9 @@
 //! 7-DOF SRS arm touching a surface.
 
 pub mod app_error;
+pub mod coe;
 pub mod device;
+pub mod mailbox;
+pub mod od;
 pub mod sii;
 pub mod world;

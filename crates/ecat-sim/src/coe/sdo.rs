@@ -1,0 +1,534 @@
+//! The SDO server (ETG.1000.6 §5.6.2): upload and download, expedited, normal and segmented, with
+//! the abort codes of CiA 301 / ETG.1000.6 Table 41.
+//!
+//! The server works on the CoE part of a mailbox message (CoE header + SDO) and writes the CoE
+//! part of the reply; [`crate::mailbox`] wraps it. It holds at most one transfer in progress, as
+//! an SDO server does, in buffers sized at construction.
+
+use super::{CoeHeader, CoeService, abort};
+use crate::device::AlState;
+use crate::od::ObjectDictionary;
+
+/// Bytes of CoE header + SDO header (command, index, subindex, 4 data/size bytes).
+const SDO_HEADER: usize = CoeHeader::LEN + 8;
+/// Bytes before the data of a segment: CoE header + command byte.
+const SEGMENT_HEADER: usize = CoeHeader::LEN + 1;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Transfer {
+    Idle,
+    /// A segmented download: bytes received so far in `buf[..got]`, `size` expected.
+    Download { index: u16, sub: u8, size: usize, got: usize, toggle: bool },
+    /// A segmented upload: `buf[..size]` is the value, `sent` bytes are out.
+    Upload { index: u16, sub: u8, size: usize, sent: usize, toggle: bool },
+}
+
+/// What handling one request produced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// A reply of this many bytes (CoE header included) has been written.
+    Reply(usize),
+    /// A download of this object has completed (the reply is written, of the given length):
+    /// the device should pick up the new value.
+    Written {
+        /// Object index.
+        index: u16,
+        /// Subindex.
+        sub: u8,
+        /// Reply length.
+        len: usize,
+    },
+    /// Nothing to reply (the client aborted its transfer).
+    Silent,
+}
+
+/// An SDO server for one device.
+#[derive(Debug, Clone)]
+pub struct SdoServer {
+    transfer: Transfer,
+    buf: Vec<u8>,
+}
+
+impl SdoServer {
+    /// A server whose segmented transfers hold up to `max_object` bytes (the largest object the
+    /// dictionary has or accepts).
+    pub fn new(max_object: usize) -> Self {
+        SdoServer { transfer: Transfer::Idle, buf: vec![0; max_object] }
+    }
+
+    /// Whether a segmented transfer is in progress (no CoE Emergency may be queued then).
+    pub fn busy(&self) -> bool {
+        self.transfer != Transfer::Idle
+    }
+
+    /// Drops any transfer in progress (mailbox reset, AL state back to INIT).
+    pub fn reset(&mut self) {
+        self.transfer = Transfer::Idle;
+    }
+
+    /// Handles the CoE part `req` of a request in AL state `state`, writing the CoE part of the
+    /// reply into `reply` (at least 16 bytes; its length bounds how much an upload carries).
+    pub fn handle(&mut self, od: &mut ObjectDictionary, state: AlState, req: &[u8], reply: &mut [u8]) -> Outcome {
+        let Some(h) = CoeHeader::parse(req) else {
+            return Outcome::Silent;
+        };
+        if h.service != CoeService::SdoRequest {
+            return Outcome::Silent;
+        }
+        let Some(&cmd) = req.get(2) else {
+            return Outcome::Silent;
+        };
+        // Index and subindex, when the command carries them (segments do not).
+        let (index, sub) = if req.len() >= 6 { (u16::from_le_bytes([req[3], req[4]]), req[5]) } else { (0, 0) };
+        match cmd >> 5 {
+            1 => self.download_initiate(od, state, cmd, index, sub, req, reply),
+            0 => self.download_segment(od, state, cmd, req, reply),
+            2 => self.upload_initiate(od, cmd, index, sub, req, reply),
+            3 => self.upload_segment(cmd, reply),
+            4 => {
+                self.transfer = Transfer::Idle;
+                Outcome::Silent
+            }
+            _ => {
+                self.transfer = Transfer::Idle;
+                abort_reply(reply, index, sub, abort::INVALID_COMMAND)
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn download_initiate(
+        &mut self,
+        od: &mut ObjectDictionary,
+        state: AlState,
+        cmd: u8,
+        index: u16,
+        sub: u8,
+        req: &[u8],
+        reply: &mut [u8],
+    ) -> Outcome {
+        self.transfer = Transfer::Idle;
+        if cmd & 0x10 != 0 {
+            return abort_reply(reply, index, sub, abort::UNSUPPORTED_ACCESS);
+        }
+        if req.len() < SDO_HEADER {
+            return abort_reply(reply, index, sub, abort::LENGTH_TOO_LOW);
+        }
+        let expedited = cmd & 0x02 != 0;
+        let size_given = cmd & 0x01 != 0;
+        if expedited {
+            let size = if size_given {
+                4 - usize::from((cmd >> 2) & 0x03)
+            } else {
+                // No size: the object's own length decides, up to the 4 bytes carried.
+                match od.sdo_read(index, sub) {
+                    Ok(b) => b.len().min(4),
+                    Err(abort::WRITE_ONLY) => 4,
+                    Err(code) => return abort_reply(reply, index, sub, code),
+                }
+            };
+            return match od.sdo_write(index, sub, &req[6..6 + size], state) {
+                Ok(()) => download_ok(reply, index, sub),
+                Err(code) => abort_reply(reply, index, sub, code),
+            };
+        }
+        if !size_given {
+            return abort_reply(reply, index, sub, abort::INVALID_COMMAND);
+        }
+        let size = u32::from_le_bytes([req[6], req[7], req[8], req[9]]) as usize;
+        // Refuse up front what cannot succeed, before any segment is taken.
+        if let Err(code) = od.sdo_read(index, sub)
+            && code != abort::WRITE_ONLY
+        {
+            return abort_reply(reply, index, sub, code);
+        }
+        if size > self.buf.len() {
+            return abort_reply(reply, index, sub, abort::LENGTH_TOO_HIGH);
+        }
+        let data = &req[SDO_HEADER..];
+        if data.len() >= size {
+            return match od.sdo_write(index, sub, &data[..size], state) {
+                Ok(()) => download_ok(reply, index, sub),
+                Err(code) => abort_reply(reply, index, sub, code),
+            };
+        }
+        self.buf[..data.len()].copy_from_slice(data);
+        self.transfer = Transfer::Download { index, sub, size, got: data.len(), toggle: false };
+        let len = initiate_download_response(reply, index, sub);
+        Outcome::Reply(len)
+    }
+
+    fn download_segment(&mut self, od: &mut ObjectDictionary, state: AlState, cmd: u8, req: &[u8], reply: &mut [u8]) -> Outcome {
+        let Transfer::Download { index, sub, size, got, toggle } = self.transfer else {
+            return abort_reply(reply, 0, 0, abort::INVALID_COMMAND);
+        };
+        let t = cmd & 0x10 != 0;
+        if t != toggle {
+            self.transfer = Transfer::Idle;
+            return abort_reply(reply, index, sub, abort::TOGGLE_BIT);
+        }
+        let payload = req.len().saturating_sub(SEGMENT_HEADER);
+        // A minimal 7-byte segment says in `n` how many of its bytes are unused; a longer one is
+        // all data (the mailbox length bounds it).
+        let n = if payload == 7 { usize::from((cmd >> 1) & 0x07) } else { 0 };
+        let seg = &req[SEGMENT_HEADER..SEGMENT_HEADER + payload - n.min(payload)];
+        let last = cmd & 0x01 != 0;
+        if got + seg.len() > size {
+            // More data than the initiate request announced.
+            self.transfer = Transfer::Idle;
+            return abort_reply(reply, index, sub, abort::LENGTH_MISMATCH);
+        }
+        self.buf[got..got + seg.len()].copy_from_slice(seg);
+        let got = got + seg.len();
+        reply[..2].copy_from_slice(&sdo_response_header());
+        reply[2] = 0x20 | if t { 0x10 } else { 0 };
+        reply[3..10].fill(0);
+        if !last {
+            self.transfer = Transfer::Download { index, sub, size, got, toggle: !toggle };
+            return Outcome::Reply(10);
+        }
+        self.transfer = Transfer::Idle;
+        if got != size {
+            // The last segment came before the announced size was reached.
+            return abort_reply(reply, index, sub, abort::LENGTH_MISMATCH);
+        }
+        match od.sdo_write(index, sub, &self.buf[..size], state) {
+            Ok(()) => Outcome::Written { index, sub, len: 10 },
+            Err(code) => abort_reply(reply, index, sub, code),
+        }
+    }
+
+    fn upload_initiate(&mut self, od: &ObjectDictionary, cmd: u8, index: u16, sub: u8, req: &[u8], reply: &mut [u8]) -> Outcome {
+        self.transfer = Transfer::Idle;
+        if req.len() < 6 {
+            return abort_reply(reply, index, sub, abort::LENGTH_TOO_LOW);
+        }
+        if cmd & 0x10 != 0 {
+            return abort_reply(reply, index, sub, abort::UNSUPPORTED_ACCESS);
+        }
+        let data = match od.sdo_read(index, sub) {
+            Ok(d) => d,
+            Err(code) => return abort_reply(reply, index, sub, code),
+        };
+        reply[..2].copy_from_slice(&sdo_response_header());
+        reply[3..5].copy_from_slice(&index.to_le_bytes());
+        reply[5] = sub;
+        if !data.is_empty() && data.len() <= 4 {
+            // Expedited: size indicated, n = unused bytes of the 4.
+            reply[2] = 0x43 | (((4 - data.len()) as u8) << 2);
+            reply[6..10].fill(0);
+            reply[6..6 + data.len()].copy_from_slice(data);
+            return Outcome::Reply(10);
+        }
+        reply[2] = 0x41;
+        reply[6..10].copy_from_slice(&(data.len() as u32).to_le_bytes());
+        let room = reply.len() - SDO_HEADER;
+        if data.len() <= room {
+            reply[SDO_HEADER..SDO_HEADER + data.len()].copy_from_slice(data);
+            return Outcome::Reply(SDO_HEADER + data.len());
+        }
+        if data.len() > self.buf.len() {
+            return abort_reply(reply, index, sub, abort::OUT_OF_MEMORY);
+        }
+        // Normal upload of what fits, the rest by upload segments.
+        reply[SDO_HEADER..].copy_from_slice(&data[..room]);
+        self.buf[..data.len()].copy_from_slice(data);
+        self.transfer = Transfer::Upload { index, sub, size: data.len(), sent: room, toggle: false };
+        Outcome::Reply(reply.len())
+    }
+
+    fn upload_segment(&mut self, cmd: u8, reply: &mut [u8]) -> Outcome {
+        let Transfer::Upload { index, sub, size, sent, toggle } = self.transfer else {
+            return abort_reply(reply, 0, 0, abort::INVALID_COMMAND);
+        };
+        let t = cmd & 0x10 != 0;
+        if t != toggle {
+            self.transfer = Transfer::Idle;
+            return abort_reply(reply, index, sub, abort::TOGGLE_BIT);
+        }
+        let room = reply.len() - SEGMENT_HEADER;
+        let chunk = (size - sent).min(room);
+        let last = sent + chunk == size;
+        reply[..2].copy_from_slice(&sdo_response_header());
+        reply[SEGMENT_HEADER..SEGMENT_HEADER + chunk].copy_from_slice(&self.buf[sent..sent + chunk]);
+        // Segments are at least 7 data bytes; `n` counts the padding of a short last one.
+        let (padded, n) = if chunk < 7 { (7, 7 - chunk) } else { (chunk, 0) };
+        reply[SEGMENT_HEADER + chunk..SEGMENT_HEADER + padded].fill(0);
+        reply[2] = (if t { 0x10 } else { 0 }) | ((n as u8) << 1) | u8::from(last);
+        self.transfer = if last {
+            Transfer::Idle
+        } else {
+            Transfer::Upload { index, sub, size, sent: sent + chunk, toggle: !toggle }
+        };
+        Outcome::Reply(SEGMENT_HEADER + padded)
+    }
+}
+
+fn sdo_response_header() -> [u8; 2] {
+    CoeHeader { number: 0, service: CoeService::SdoResponse }.to_bytes()
+}
+
+fn initiate_download_response(reply: &mut [u8], index: u16, sub: u8) -> usize {
+    reply[..2].copy_from_slice(&sdo_response_header());
+    reply[2] = 0x60;
+    reply[3..5].copy_from_slice(&index.to_le_bytes());
+    reply[5] = sub;
+    reply[6..10].fill(0);
+    10
+}
+
+fn download_ok(reply: &mut [u8], index: u16, sub: u8) -> Outcome {
+    let len = initiate_download_response(reply, index, sub);
+    Outcome::Written { index, sub, len }
+}
+
+/// Writes an SDO abort transfer reply.
+pub fn abort_reply(reply: &mut [u8], index: u16, sub: u8, code: u32) -> Outcome {
+    reply[..2].copy_from_slice(&sdo_response_header());
+    reply[2] = 0x80;
+    reply[3..5].copy_from_slice(&index.to_le_bytes());
+    reply[5] = sub;
+    reply[6..10].copy_from_slice(&code.to_le_bytes());
+    Outcome::Reply(10)
+}
+
+#[cfg(test)]
+pub(crate) mod client {
+    //! A minimal SDO client for the tests, written from the specification independently of the
+    //! server: it builds requests and decodes replies.
+
+    /// An upload initiate request.
+    pub fn upload(index: u16, sub: u8) -> Vec<u8> {
+        let i = index.to_le_bytes();
+        vec![0x00, 0x20, 0x40, i[0], i[1], sub, 0, 0, 0, 0]
+    }
+
+    /// An expedited download with size indicated.
+    pub fn download_expedited(index: u16, sub: u8, data: &[u8]) -> Vec<u8> {
+        assert!(data.len() <= 4 && !data.is_empty());
+        let i = index.to_le_bytes();
+        let mut v = vec![0x00, 0x20, 0x23 | (((4 - data.len()) as u8) << 2), i[0], i[1], sub, 0, 0, 0, 0];
+        v[6..6 + data.len()].copy_from_slice(data);
+        v
+    }
+
+    /// A normal download initiate carrying `first` of `size` bytes.
+    pub fn download_normal(index: u16, sub: u8, size: usize, first: &[u8]) -> Vec<u8> {
+        let i = index.to_le_bytes();
+        let s = (size as u32).to_le_bytes();
+        let mut v = vec![0x00, 0x20, 0x21, i[0], i[1], sub, s[0], s[1], s[2], s[3]];
+        v.extend_from_slice(first);
+        v
+    }
+
+    /// A download segment.
+    pub fn download_segment(toggle: bool, last: bool, data: &[u8]) -> Vec<u8> {
+        let mut d = data.to_vec();
+        let n = if d.len() < 7 { 7 - d.len() } else { 0 };
+        d.resize(d.len().max(7), 0);
+        let mut v = vec![0x00, 0x20, (u8::from(toggle) << 4) | ((n as u8) << 1) | u8::from(last)];
+        v.extend_from_slice(&d);
+        v
+    }
+
+    /// An upload segment request.
+    pub fn upload_segment(toggle: bool) -> Vec<u8> {
+        vec![0x00, 0x20, 0x60 | (u8::from(toggle) << 4), 0, 0, 0, 0, 0, 0, 0]
+    }
+
+    /// The abort code of a reply, if it is an abort.
+    pub fn abort_code(r: &[u8]) -> Option<u32> {
+        (r[2] == 0x80).then(|| u32::from_le_bytes([r[6], r[7], r[8], r[9]]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::client::*;
+    use super::*;
+    use crate::od::{Access, DataType, Entry, PdoMapping};
+    use proptest::prelude::*;
+
+    fn od() -> ObjectDictionary {
+        let mut od = ObjectDictionary::new();
+        od.insert(Entry::new(0x1000, 0, "device type", DataType::U32, Access::ReadOnly, 0x0002_0192)).unwrap();
+        od.insert(Entry::string(0x1008, 0, "name", "IAAC-FT6 force/torque sensor with a long name for segments"))
+            .unwrap();
+        od.insert(Entry::new(0x6040, 0, "controlword", DataType::U16, Access::ReadWrite, 0).mappable(PdoMapping::Rx))
+            .unwrap();
+        od.insert(Entry::new(0x6060, 0, "mode", DataType::I8, Access::ReadWrite, 8)).unwrap();
+        od.insert(Entry::new(0x2001, 0, "cmd", DataType::U8, Access::WriteOnly, 0)).unwrap();
+        let mut big = Entry::string(0x2002, 0, "scratch", &"\0".repeat(200));
+        big.access = Access::ReadWrite;
+        od.insert(big).unwrap();
+        od
+    }
+
+    fn run(s: &mut SdoServer, od: &mut ObjectDictionary, req: &[u8], room: usize) -> Vec<u8> {
+        let mut reply = vec![0u8; room];
+        match s.handle(od, AlState::PreOp, req, &mut reply) {
+            Outcome::Reply(n) | Outcome::Written { len: n, .. } => reply[..n].to_vec(),
+            Outcome::Silent => Vec::new(),
+        }
+    }
+
+    /// A full upload from the client side: initiate, then segments while needed.
+    fn upload_all(s: &mut SdoServer, od: &mut ObjectDictionary, index: u16, sub: u8, room: usize) -> Result<Vec<u8>, u32> {
+        let r = run(s, od, &upload(index, sub), room);
+        if let Some(code) = abort_code(&r) {
+            return Err(code);
+        }
+        assert_eq!(u16::from_le_bytes([r[0], r[1]]) >> 12, 3, "SDO response service");
+        if r[2] & 0x02 != 0 {
+            let n = usize::from((r[2] >> 2) & 3);
+            return Ok(r[6..10 - n].to_vec());
+        }
+        let size = u32::from_le_bytes([r[6], r[7], r[8], r[9]]) as usize;
+        let mut data = r[10..].to_vec();
+        let mut toggle = false;
+        while data.len() < size {
+            let r = run(s, od, &upload_segment(toggle), room);
+            if let Some(code) = abort_code(&r) {
+                return Err(code);
+            }
+            assert_eq!(r[2] & 0x10 != 0, toggle);
+            let seg = &r[3..];
+            let n = if seg.len() == 7 { usize::from((r[2] >> 1) & 7) } else { 0 };
+            data.extend_from_slice(&seg[..seg.len() - n]);
+            if r[2] & 1 != 0 {
+                break;
+            }
+            toggle = !toggle;
+        }
+        Ok(data)
+    }
+
+    #[test]
+    fn expedited_upload_and_download_round_trip() {
+        let (mut s, mut od) = (SdoServer::new(256), od());
+        assert_eq!(upload_all(&mut s, &mut od, 0x1000, 0, 122), Ok(0x0002_0192u32.to_le_bytes().to_vec()));
+        let r = run(&mut s, &mut od, &download_expedited(0x6040, 0, &[0x0F, 0x00]), 122);
+        assert_eq!(&r[2..6], &[0x60, 0x40, 0x60, 0x00]);
+        assert_eq!(upload_all(&mut s, &mut od, 0x6040, 0, 122), Ok(vec![0x0F, 0x00]));
+        // Expedited without a size indication takes the object's length.
+        let req = vec![0x00, 0x20, 0x22, 0x60, 0x60, 0x00, 0xFF, 0, 0, 0];
+        let r = run(&mut s, &mut od, &req, 122);
+        assert_eq!(r[2], 0x60);
+        assert_eq!(upload_all(&mut s, &mut od, 0x6060, 0, 122), Ok(vec![0xFF]));
+    }
+
+    #[test]
+    fn normal_upload_when_it_fits_and_segmented_when_it_does_not() {
+        let (mut s, mut od) = (SdoServer::new(256), od());
+        let name = b"IAAC-FT6 force/torque sensor with a long name for segments".to_vec();
+        // 122 bytes of room (128-byte mailbox): a normal upload in one reply.
+        let r = run(&mut s, &mut od, &upload(0x1008, 0), 122);
+        assert_eq!(r[2], 0x41);
+        assert!(!s.busy());
+        assert_eq!(upload_all(&mut s, &mut od, 0x1008, 0, 122), Ok(name.clone()));
+        // A 32-byte mailbox forces segments: 16 bytes in the first reply, 23 per segment.
+        assert_eq!(upload_all(&mut s, &mut od, 0x1008, 0, 26), Ok(name.clone()));
+        assert!(!s.busy());
+        // And a 7-byte-segment worst case.
+        assert_eq!(upload_all(&mut s, &mut od, 0x1008, 0, 10 + 1), Ok(name));
+    }
+
+    #[test]
+    fn normal_and_segmented_download_round_trip() {
+        let (mut s, mut od) = (SdoServer::new(256), od());
+        let value: Vec<u8> = (0..150u8).collect();
+        // Normal download, all data in the initiate request.
+        let r = run(&mut s, &mut od, &download_normal(0x2002, 0, 20, &value[..20]), 122);
+        assert_eq!(r[2], 0x60);
+        assert_eq!(upload_all(&mut s, &mut od, 0x2002, 0, 122), Ok(value[..20].to_vec()));
+        // Segmented: 10 bytes in the initiate, then 7-byte segments and a short last one.
+        let r = run(&mut s, &mut od, &download_normal(0x2002, 0, 150, &value[..10]), 122);
+        assert_eq!(r[2], 0x60);
+        assert!(s.busy());
+        let mut at = 10;
+        let mut toggle = false;
+        while at < 150 {
+            let n = (150 - at).min(if at < 100 { 7 } else { 30 });
+            let last = at + n == 150;
+            let r = run(&mut s, &mut od, &download_segment(toggle, last, &value[at..at + n]), 122);
+            assert_eq!(r[2], 0x20 | (u8::from(toggle) << 4), "segment response echoes the toggle");
+            at += n;
+            toggle = !toggle;
+        }
+        assert!(!s.busy());
+        assert_eq!(upload_all(&mut s, &mut od, 0x2002, 0, 122), Ok(value));
+    }
+
+    #[test]
+    fn every_abort_code() {
+        let (mut s, mut od) = (SdoServer::new(256), od());
+        let code = |s: &mut SdoServer, od: &mut ObjectDictionary, req: Vec<u8>| abort_code(&run(s, od, &req, 122));
+        assert_eq!(code(&mut s, &mut od, upload(0x1234, 0)), Some(abort::NO_OBJECT));
+        assert_eq!(code(&mut s, &mut od, upload(0x1000, 5)), Some(abort::NO_SUBINDEX));
+        assert_eq!(code(&mut s, &mut od, upload(0x2001, 0)), Some(abort::WRITE_ONLY));
+        assert_eq!(code(&mut s, &mut od, download_expedited(0x1000, 0, &[1, 2, 3, 4])), Some(abort::READ_ONLY));
+        assert_eq!(code(&mut s, &mut od, download_expedited(0x6040, 0, &[1, 2, 3, 4])), Some(abort::LENGTH_TOO_HIGH));
+        assert_eq!(code(&mut s, &mut od, download_expedited(0x6040, 0, &[1])), Some(abort::LENGTH_TOO_LOW));
+        assert_eq!(code(&mut s, &mut od, download_normal(0x2002, 0, 300, &[0; 4])), Some(abort::LENGTH_TOO_HIGH));
+        // A normal download of a numeric object with the wrong size is refused on completion.
+        assert_eq!(code(&mut s, &mut od, download_normal(0x6040, 0, 3, &[0; 3])), Some(abort::LENGTH_TOO_HIGH));
+        // Unknown command specifier (5 = block upload, 6 = block download, 7 reserved).
+        assert_eq!(code(&mut s, &mut od, vec![0x00, 0x20, 0xE0, 0, 0x10, 0, 0, 0, 0, 0]), Some(abort::INVALID_COMMAND));
+        assert_eq!(code(&mut s, &mut od, vec![0x00, 0x20, 0xC0, 0, 0x10, 0, 0, 0, 0, 0]), Some(abort::INVALID_COMMAND));
+        // A segment with no transfer in progress.
+        assert_eq!(code(&mut s, &mut od, upload_segment(false)), Some(abort::INVALID_COMMAND));
+        assert_eq!(code(&mut s, &mut od, download_segment(false, true, &[1])), Some(abort::INVALID_COMMAND));
+        // Toggle errors on both directions.
+        run(&mut s, &mut od, &download_normal(0x2002, 0, 30, &[1; 5]), 122);
+        assert_eq!(code(&mut s, &mut od, download_segment(true, false, &[1; 7])), Some(abort::TOGGLE_BIT));
+        assert!(!s.busy(), "a toggle error ends the transfer");
+        run(&mut s, &mut od, &upload(0x1008, 0), 26);
+        assert!(s.busy());
+        assert_eq!(code(&mut s, &mut od, upload_segment(true)), Some(abort::TOGGLE_BIT));
+        // Complete access is refused explicitly.
+        assert_eq!(code(&mut s, &mut od, vec![0x00, 0x20, 0x50, 0x00, 0x10, 0, 0, 0, 0, 0]), Some(abort::UNSUPPORTED_ACCESS));
+        // A client abort silently ends a transfer.
+        run(&mut s, &mut od, &upload(0x1008, 0), 26);
+        assert!(run(&mut s, &mut od, &[0x00, 0x20, 0x80, 0x08, 0x10, 0, 0, 0, 0, 0], 26).is_empty());
+        assert!(!s.busy());
+        // Segmented downloads whose segments do not add up to the announced size: too little
+        // when the last segment comes, too much in a segment.
+        run(&mut s, &mut od, &download_normal(0x2002, 0, 30, &[1; 5]), 122);
+        assert_eq!(code(&mut s, &mut od, download_segment(false, true, &[1; 7])), Some(abort::LENGTH_MISMATCH));
+        run(&mut s, &mut od, &download_normal(0x2002, 0, 8, &[1; 5]), 122);
+        assert_eq!(code(&mut s, &mut od, download_segment(false, true, &[1; 7])), Some(abort::LENGTH_MISMATCH));
+        assert!(!s.busy());
+    }
+
+    proptest! {
+        /// Whatever bytes arrive, the server replies within the buffer and never panics.
+        #[test]
+        fn arbitrary_requests_never_panic(req in proptest::collection::vec(any::<u8>(), 0..140), room in 16usize..130) {
+            let (mut s, mut od) = (SdoServer::new(256), od());
+            let mut reply = vec![0u8; room];
+            let mut req = req;
+            if req.len() >= 2 { req[1] = (req[1] & 0x0F) | 0x20; }
+            match s.handle(&mut od, AlState::PreOp, &req, &mut reply) {
+                Outcome::Reply(n) | Outcome::Written { len: n, .. } => prop_assert!(n <= room),
+                Outcome::Silent => {}
+            }
+        }
+
+        /// Any value of the scratch object survives a segmented download and upload.
+        #[test]
+        fn segmented_round_trip(value in proptest::collection::vec(any::<u8>(), 5..200), room in 17usize..122) {
+            let (mut s, mut od) = (SdoServer::new(256), od());
+            run(&mut s, &mut od, &download_normal(0x2002, 0, value.len(), &value[..5]), 122);
+            let mut at = 5;
+            let mut toggle = false;
+            while at < value.len() {
+                let n = (value.len() - at).min(13);
+                let r = run(&mut s, &mut od, &download_segment(toggle, at + n == value.len(), &value[at..at + n]), 122);
+                prop_assert_eq!(abort_code(&r), None);
+                at += n;
+                toggle = !toggle;
+            }
+            prop_assert_eq!(upload_all(&mut s, &mut od, 0x2002, 0, room), Ok(value));
+        }
+    }
+}

@@ -1,0 +1,615 @@
+//! The CoE object dictionary of a device: typed entries with access rights and PDO-mappable
+//! flags, the SDO-side read/write checks (which return the SDO abort code of a refusal), and the
+//! process-data images compiled from the PDO assignment (0x1C12/0x1C13) and mapping objects
+//! (0x16xx/0x1Axx, each entry `index << 16 | sub << 8 | bits`).
+//!
+//! Every entry owns a fixed byte buffer sized at construction: reads, writes and PDO packing copy
+//! bytes and never allocate. The device models keep their live values here (the drive writes its
+//! statusword and position each cycle, reads its controlword) so SDO and PDO see one truth.
+
+use crate::app_error::AppError;
+use crate::coe::abort;
+use crate::device::AlState;
+
+/// CoE basic data types (ETG.1000.6 Table 63 codes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DataType {
+    /// BOOLEAN (0x0001), one byte on SDO.
+    Bool,
+    /// INTEGER8 (0x0002).
+    I8,
+    /// INTEGER16 (0x0003).
+    I16,
+    /// INTEGER32 (0x0004).
+    I32,
+    /// UNSIGNED8 (0x0005).
+    U8,
+    /// UNSIGNED16 (0x0006).
+    U16,
+    /// UNSIGNED32 (0x0007).
+    U32,
+    /// REAL32 (0x0008).
+    F32,
+    /// VISIBLE_STRING (0x0009) with a maximum length in bytes.
+    String(usize),
+}
+
+impl DataType {
+    /// The type code.
+    pub fn code(self) -> u16 {
+        match self {
+            DataType::Bool => 1,
+            DataType::I8 => 2,
+            DataType::I16 => 3,
+            DataType::I32 => 4,
+            DataType::U8 => 5,
+            DataType::U16 => 6,
+            DataType::U32 => 7,
+            DataType::F32 => 8,
+            DataType::String(_) => 9,
+        }
+    }
+
+    /// Size in bytes (the maximum for strings).
+    pub fn size(self) -> usize {
+        match self {
+            DataType::Bool | DataType::I8 | DataType::U8 => 1,
+            DataType::I16 | DataType::U16 => 2,
+            DataType::I32 | DataType::U32 | DataType::F32 => 4,
+            DataType::String(n) => n,
+        }
+    }
+
+    fn signed(self) -> bool {
+        matches!(self, DataType::I8 | DataType::I16 | DataType::I32)
+    }
+}
+
+/// Access rights of an entry over SDO.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Access {
+    /// Read only.
+    ReadOnly,
+    /// Read and write in every state.
+    ReadWrite,
+    /// Read in every state, write only in PRE-OP (PDO assignment and mapping).
+    ReadWritePreOp,
+    /// Write only (commands).
+    WriteOnly,
+}
+
+/// Whether an entry can be mapped into a PDO, and in which direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PdoMapping {
+    /// Not mappable.
+    No,
+    /// Mappable into an RxPDO (MainDevice → SubDevice).
+    Rx,
+    /// Mappable into a TxPDO (SubDevice → MainDevice).
+    Tx,
+}
+
+/// One entry (object index and subindex) of the dictionary.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Entry {
+    /// Object index.
+    pub index: u16,
+    /// Subindex.
+    pub sub: u8,
+    /// Name, for documentation and debugging.
+    pub name: &'static str,
+    /// Data type.
+    pub data_type: DataType,
+    /// SDO access.
+    pub access: Access,
+    /// PDO mappability.
+    pub pdo: PdoMapping,
+    /// Accepted range of a numeric value written by SDO (inclusive), if restricted.
+    pub range: Option<(i64, i64)>,
+    data: Box<[u8]>,
+    len: usize,
+}
+
+impl Entry {
+    /// A numeric entry with its initial value (interpreted in the entry's type, two's complement
+    /// for the signed ones; REAL32 entries take the bits of an `f32`).
+    pub fn new(index: u16, sub: u8, name: &'static str, data_type: DataType, access: Access, value: i64) -> Self {
+        let size = data_type.size();
+        let bytes = value.to_le_bytes();
+        Entry {
+            index,
+            sub,
+            name,
+            data_type,
+            access,
+            pdo: PdoMapping::No,
+            range: None,
+            data: bytes[..size.min(8)].to_vec().into_boxed_slice(),
+            len: size,
+        }
+    }
+
+    /// A read-only VISIBLE_STRING entry.
+    pub fn string(index: u16, sub: u8, name: &'static str, value: &str) -> Self {
+        Entry {
+            index,
+            sub,
+            name,
+            data_type: DataType::String(value.len()),
+            access: Access::ReadOnly,
+            pdo: PdoMapping::No,
+            range: None,
+            data: value.as_bytes().to_vec().into_boxed_slice(),
+            len: value.len(),
+        }
+    }
+
+    /// A REAL32 entry.
+    pub fn real32(index: u16, sub: u8, name: &'static str, access: Access, value: f32) -> Self {
+        Entry::new(index, sub, name, DataType::F32, access, i64::from(value.to_bits()))
+    }
+
+    /// Marks the entry PDO-mappable in a direction.
+    pub fn mappable(mut self, pdo: PdoMapping) -> Self {
+        self.pdo = pdo;
+        self
+    }
+
+    /// Restricts values written by SDO to `min..=max`.
+    pub fn with_range(mut self, min: i64, max: i64) -> Self {
+        self.range = Some((min, max));
+        self
+    }
+
+    /// The current bytes (little-endian).
+    pub fn bytes(&self) -> &[u8] {
+        &self.data[..self.len]
+    }
+}
+
+/// Where an entry lives in the dictionary: a stable handle for per-cycle access without lookup.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Slot(usize);
+
+/// One mapped entry of a compiled PDO image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Mapped {
+    slot: Slot,
+    offset: usize,
+    len: usize,
+}
+
+/// A process-data image compiled from an SM's PDO assignment: which entry goes where.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct PdoImage {
+    mapped: Vec<Mapped>,
+    len: usize,
+}
+
+impl PdoImage {
+    /// Length of the image in bytes.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the image is empty (nothing assigned).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The (index, subindex, byte offset, byte length) of every mapped entry, in image order.
+    pub fn layout<'a>(&'a self, od: &'a ObjectDictionary) -> impl Iterator<Item = (u16, u8, usize, usize)> + 'a {
+        self.mapped.iter().map(|m| {
+            let e = &od.entries[m.slot.0];
+            (e.index, e.sub, m.offset, m.len)
+        })
+    }
+
+    /// Copies the mapped entries into `image` (a TxPDO going to the MainDevice). Copies only as
+    /// much as fits when `image` is shorter than the compiled length.
+    pub fn pack(&self, od: &ObjectDictionary, image: &mut [u8]) {
+        for m in &self.mapped {
+            if m.offset + m.len <= image.len() {
+                image[m.offset..m.offset + m.len].copy_from_slice(&od.entries[m.slot.0].data[..m.len]);
+            }
+        }
+    }
+
+    /// Copies `image` (an RxPDO from the MainDevice) into the mapped entries.
+    pub fn unpack(&self, od: &mut ObjectDictionary, image: &[u8]) {
+        for m in &self.mapped {
+            if m.offset + m.len <= image.len() {
+                od.entries[m.slot.0].data[..m.len].copy_from_slice(&image[m.offset..m.offset + m.len]);
+            }
+        }
+    }
+}
+
+/// The longest process-data image a PDO assignment may build, in bytes (what the emulated ESC's
+/// process RAM offers one SyncManager).
+pub const MAX_PDO_BYTES: usize = 64;
+
+/// A device's object dictionary, entries sorted by (index, subindex).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ObjectDictionary {
+    entries: Vec<Entry>,
+}
+
+/// The result of an SDO-side lookup that failed, as an abort code.
+pub type AbortCode = u32;
+
+impl ObjectDictionary {
+    /// An empty dictionary.
+    pub fn new() -> Self {
+        ObjectDictionary::default()
+    }
+
+    /// Adds an entry; refuses a duplicate (index, subindex).
+    pub fn insert(&mut self, entry: Entry) -> Result<(), AppError> {
+        match self.entries.binary_search_by_key(&(entry.index, entry.sub), |e| (e.index, e.sub)) {
+            Ok(_) => Err(AppError::DuplicateObject { index: entry.index, sub: entry.sub }),
+            Err(at) => {
+                self.entries.insert(at, entry);
+                Ok(())
+            }
+        }
+    }
+
+    /// Adds a RECORD/ARRAY object: subindex 0 (UNSIGNED8, the number of subentries, read-only
+    /// unless `sub0_access` says otherwise) and the given subentries numbered from 1.
+    pub fn insert_record(&mut self, index: u16, name: &'static str, sub0_access: Access, subs: Vec<Entry>) -> Result<(), AppError> {
+        let n = subs.len() as i64;
+        self.insert(Entry::new(index, 0, name, DataType::U8, sub0_access, n).with_range(0, n))?;
+        for (i, mut e) in subs.into_iter().enumerate() {
+            e.index = index;
+            e.sub = (i + 1) as u8;
+            self.insert(e)?;
+        }
+        Ok(())
+    }
+
+    /// The handle of an entry. Handles stay valid as long as no entry is inserted afterwards;
+    /// devices take them once the dictionary is complete.
+    pub fn slot(&self, index: u16, sub: u8) -> Result<Slot, AppError> {
+        self.entries
+            .binary_search_by_key(&(index, sub), |e| (e.index, e.sub))
+            .map(Slot)
+            .map_err(|_| AppError::NoSuchObject { index, sub })
+    }
+
+    /// The entry behind a handle.
+    pub fn entry(&self, slot: Slot) -> &Entry {
+        &self.entries[slot.0]
+    }
+
+    /// All entries in (index, subindex) order.
+    pub fn entries(&self) -> &[Entry] {
+        &self.entries
+    }
+
+    /// The value of a numeric entry, sign-extended from its type.
+    pub fn value(&self, slot: Slot) -> i64 {
+        let e = &self.entries[slot.0];
+        let mut b = [0u8; 8];
+        let n = e.len.min(8);
+        b[..n].copy_from_slice(&e.data[..n]);
+        let v = i64::from_le_bytes(b);
+        if e.data_type.signed() {
+            let shift = 64 - 8 * n as u32;
+            (v << shift) >> shift
+        } else {
+            v
+        }
+    }
+
+    /// Sets a numeric entry (truncated to its size), bypassing access rights: the device side.
+    pub fn set_value(&mut self, slot: Slot, value: i64) {
+        let e = &mut self.entries[slot.0];
+        let n = e.len.min(8);
+        e.data[..n].copy_from_slice(&value.to_le_bytes()[..n]);
+    }
+
+    /// The value of a REAL32 entry.
+    pub fn real32(&self, slot: Slot) -> f32 {
+        f32::from_bits(self.value(slot) as u32)
+    }
+
+    /// Sets a REAL32 entry.
+    pub fn set_real32(&mut self, slot: Slot, value: f32) {
+        self.set_value(slot, i64::from(value.to_bits()));
+    }
+
+    fn find(&self, index: u16, sub: u8) -> Result<usize, AbortCode> {
+        match self.entries.binary_search_by_key(&(index, sub), |e| (e.index, e.sub)) {
+            Ok(i) => Ok(i),
+            Err(i) => {
+                let index_exists = self.entries.get(i).is_some_and(|e| e.index == index)
+                    || (i > 0 && self.entries[i - 1].index == index);
+                Err(if index_exists { abort::NO_SUBINDEX } else { abort::NO_OBJECT })
+            }
+        }
+    }
+
+    /// An SDO upload: the entry's bytes, or the abort code (0x06020000 no object, 0x06090011 no
+    /// subindex, 0x06010001 write-only).
+    pub fn sdo_read(&self, index: u16, sub: u8) -> Result<&[u8], AbortCode> {
+        let e = &self.entries[self.find(index, sub)?];
+        if e.access == Access::WriteOnly {
+            return Err(abort::WRITE_ONLY);
+        }
+        Ok(e.bytes())
+    }
+
+    /// An SDO download in AL state `state`: checks existence, access, length (0x06070010 for a
+    /// numeric entry given the wrong length, 0x06070012/13 when too long/short), range
+    /// (0x06090030), the mapping rules (subindex 0 must be 0 before subentries change; a mapping
+    /// or assignment is validated when its subindex 0 is set) and stores the value.
+    pub fn sdo_write(&mut self, index: u16, sub: u8, data: &[u8], state: AlState) -> Result<(), AbortCode> {
+        let i = self.find(index, sub)?;
+        let e = &self.entries[i];
+        match e.access {
+            Access::ReadOnly => return Err(abort::READ_ONLY),
+            Access::ReadWritePreOp if state != AlState::PreOp => return Err(abort::DEVICE_STATE),
+            _ => {}
+        }
+        match e.data_type {
+            DataType::String(max) => {
+                if data.len() > max {
+                    return Err(abort::LENGTH_TOO_HIGH);
+                }
+            }
+            t => {
+                // Say which way the length is off; the generic 0x06070010 is for transfers whose
+                // segments disagree with their announced size (the SDO server's business).
+                if data.len() > t.size() {
+                    return Err(abort::LENGTH_TOO_HIGH);
+                }
+                if data.len() < t.size() {
+                    return Err(abort::LENGTH_TOO_LOW);
+                }
+            }
+        }
+        let is_pdo_object = matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF | 0x1C12 | 0x1C13);
+        if is_pdo_object && sub > 0 {
+            let sub0 = self.entries[self.find(index, 0)?].data[0];
+            if sub0 != 0 {
+                return Err(abort::SUB0_MUST_BE_ZERO);
+            }
+        }
+        let mut raw = [0u8; 8];
+        let n = data.len().min(8);
+        raw[..n].copy_from_slice(&data[..n]);
+        let e = &self.entries[i];
+        if let (Some((lo, hi)), false) = (e.range, matches!(e.data_type, DataType::String(_))) {
+            let v = i64::from_le_bytes(raw);
+            let v = if e.data_type.signed() {
+                let shift = 64 - 8 * n as u32;
+                (v << shift) >> shift
+            } else {
+                v
+            };
+            if v < lo || v > hi {
+                return Err(abort::VALUE_RANGE);
+            }
+        }
+        if is_pdo_object && sub == 0 && data[0] > 0 {
+            self.check_pdo_object(index, data[0])?;
+        }
+        let e = &mut self.entries[i];
+        e.data[..data.len()].copy_from_slice(data);
+        // Numeric lengths were checked equal above; a string takes the length written.
+        e.len = data.len();
+        Ok(())
+    }
+
+    /// Validates a mapping (0x16xx/0x1Axx) or assignment (0x1C12/0x1C13) about to be activated
+    /// with `count` entries.
+    fn check_pdo_object(&self, index: u16, count: u8) -> Result<(), AbortCode> {
+        if index == 0x1C12 || index == 0x1C13 {
+            let want = if index == 0x1C12 { PdoMapping::Rx } else { PdoMapping::Tx };
+            let mut total = 0;
+            for s in 1..=count {
+                let pdo = self.value(Slot(self.find(index, s)?)) as u16;
+                let dir_ok = match want {
+                    PdoMapping::Rx => (0x1600..=0x17FF).contains(&pdo),
+                    _ => (0x1A00..=0x1BFF).contains(&pdo),
+                };
+                if !dir_ok || self.find(pdo, 0).is_err() {
+                    return Err(abort::VALUE_RANGE);
+                }
+                total += self.mapping_len(pdo)?;
+            }
+            if total > MAX_PDO_BYTES {
+                return Err(abort::PDO_TOO_LONG);
+            }
+            return Ok(());
+        }
+        let want = if index < 0x1A00 { PdoMapping::Rx } else { PdoMapping::Tx };
+        let mut total = 0;
+        for s in 1..=count {
+            let raw = self.value(Slot(self.find(index, s)?)) as u32;
+            total += self.check_mapping_entry(raw, want)?;
+        }
+        if total > MAX_PDO_BYTES {
+            return Err(abort::PDO_TOO_LONG);
+        }
+        Ok(())
+    }
+
+    /// Checks one mapping entry; returns its length in bytes.
+    fn check_mapping_entry(&self, raw: u32, want: PdoMapping) -> Result<usize, AbortCode> {
+        let (index, sub, bits) = ((raw >> 16) as u16, (raw >> 8) as u8, (raw & 0xFF) as usize);
+        let e = self.find(index, sub).map(|i| &self.entries[i]).map_err(|_| abort::CANNOT_MAP)?;
+        if e.pdo != want || bits != 8 * e.data_type.size() {
+            return Err(abort::CANNOT_MAP);
+        }
+        Ok(bits / 8)
+    }
+
+    fn mapping_len(&self, pdo: u16) -> Result<usize, AbortCode> {
+        let want = if pdo < 0x1A00 { PdoMapping::Rx } else { PdoMapping::Tx };
+        let n = self.entries[self.find(pdo, 0)?].data[0];
+        let mut total = 0;
+        for s in 1..=n {
+            total += self.check_mapping_entry(self.value(Slot(self.find(pdo, s)?)) as u32, want)?;
+        }
+        Ok(total)
+    }
+
+    /// Compiles the image of an SM's PDO assignment object (0x1C12 for the outputs, 0x1C13 for
+    /// the inputs): the assigned PDOs in order, each one's mapped entries in order.
+    pub fn compile_pdo(&self, assign_index: u16) -> Result<PdoImage, AbortCode> {
+        let want = if assign_index == 0x1C12 { PdoMapping::Rx } else { PdoMapping::Tx };
+        let mut image = PdoImage::default();
+        let n = self.entries[self.find(assign_index, 0)?].data[0];
+        for s in 1..=n {
+            let pdo = self.value(Slot(self.find(assign_index, s)?)) as u16;
+            let m = self.entries[self.find(pdo, 0)?].data[0];
+            for ms in 1..=m {
+                let raw = self.value(Slot(self.find(pdo, ms)?)) as u32;
+                let len = self.check_mapping_entry(raw, want)?;
+                let slot = Slot(self.find((raw >> 16) as u16, (raw >> 8) as u8)?);
+                image.mapped.push(Mapped { slot, offset: image.len, len });
+                image.len += len;
+            }
+        }
+        if image.len > MAX_PDO_BYTES {
+            return Err(abort::PDO_TOO_LONG);
+        }
+        Ok(image)
+    }
+}
+
+/// The mapping-entry value of an object: `index << 16 | sub << 8 | bits`.
+pub fn mapping_entry(index: u16, sub: u8, bits: u8) -> i64 {
+    i64::from((u32::from(index) << 16) | (u32::from(sub) << 8) | u32::from(bits))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn od() -> ObjectDictionary {
+        let mut od = ObjectDictionary::new();
+        od.insert(Entry::new(0x1000, 0, "device type", DataType::U32, Access::ReadOnly, 0x0002_0192)).unwrap();
+        od.insert(Entry::string(0x1008, 0, "name", "IAAC-JD7 joint drive")).unwrap();
+        od.insert(Entry::new(0x6040, 0, "controlword", DataType::U16, Access::ReadWrite, 0).mappable(PdoMapping::Rx))
+            .unwrap();
+        od.insert(Entry::new(0x607A, 0, "target", DataType::I32, Access::ReadWrite, 0).mappable(PdoMapping::Rx))
+            .unwrap();
+        od.insert(Entry::new(0x6041, 0, "statusword", DataType::U16, Access::ReadOnly, 0x0250).mappable(PdoMapping::Tx))
+            .unwrap();
+        od.insert(Entry::new(0x6064, 0, "position", DataType::I32, Access::ReadOnly, -5).mappable(PdoMapping::Tx))
+            .unwrap();
+        od.insert(Entry::new(0x6060, 0, "mode", DataType::I8, Access::ReadWrite, 8).with_range(0, 8)).unwrap();
+        od.insert(Entry::new(0x2000, 0, "cmd", DataType::U8, Access::WriteOnly, 0)).unwrap();
+        od.insert_record(
+            0x1600,
+            "rxpdo",
+            Access::ReadWritePreOp,
+            vec![
+                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, mapping_entry(0x6040, 0, 16)),
+                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, mapping_entry(0x607A, 0, 32)),
+                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, 0),
+            ],
+        )
+        .unwrap();
+        od.insert_record(
+            0x1A00,
+            "txpdo",
+            Access::ReadWritePreOp,
+            vec![
+                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, mapping_entry(0x6041, 0, 16)),
+                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, mapping_entry(0x6064, 0, 32)),
+            ],
+        )
+        .unwrap();
+        od.insert_record(0x1C12, "rx assign", Access::ReadWritePreOp, vec![Entry::new(0, 0, "a", DataType::U16, Access::ReadWritePreOp, 0x1600)])
+            .unwrap();
+        od.insert_record(0x1C13, "tx assign", Access::ReadWritePreOp, vec![Entry::new(0, 0, "a", DataType::U16, Access::ReadWritePreOp, 0x1A00)])
+            .unwrap();
+        // 0x1600 has capacity 3 but maps 2.
+        let s = od.slot(0x1600, 0).unwrap();
+        od.set_value(s, 2);
+        od
+    }
+
+    #[test]
+    fn reads_return_bytes_and_abort_codes() {
+        let od = od();
+        assert_eq!(od.sdo_read(0x1000, 0).unwrap(), 0x0002_0192u32.to_le_bytes());
+        assert_eq!(od.sdo_read(0x1008, 0).unwrap(), b"IAAC-JD7 joint drive");
+        assert_eq!(od.sdo_read(0x1234, 0), Err(abort::NO_OBJECT));
+        assert_eq!(od.sdo_read(0x1000, 1), Err(abort::NO_SUBINDEX));
+        assert_eq!(od.sdo_read(0x1600, 9), Err(abort::NO_SUBINDEX));
+        assert_eq!(od.sdo_read(0x2000, 0), Err(abort::WRITE_ONLY));
+        assert_eq!(od.value(od.slot(0x6064, 0).unwrap()), -5, "signed values sign-extend");
+    }
+
+    #[test]
+    fn writes_check_access_length_range_and_state() {
+        let mut od = od();
+        let op = AlState::Op;
+        assert_eq!(od.sdo_write(0x6041, 0, &[0, 0], op), Err(abort::READ_ONLY));
+        assert_eq!(od.sdo_write(0x6040, 0, &[1, 2, 3], op), Err(abort::LENGTH_TOO_HIGH));
+        assert_eq!(od.sdo_write(0x6040, 0, &[1], op), Err(abort::LENGTH_TOO_LOW));
+        assert_eq!(od.sdo_write(0x6060, 0, &[9], op), Err(abort::VALUE_RANGE));
+        assert_eq!(od.sdo_write(0x6060, 0, &[0xFF], op), Err(abort::VALUE_RANGE), "-1 is below 0");
+        assert_eq!(od.sdo_write(0x1008, 0, b"x", op), Err(abort::READ_ONLY));
+        assert_eq!(od.sdo_write(0x1600, 0, &[0], op), Err(abort::DEVICE_STATE));
+        od.sdo_write(0x6040, 0, &0x000Fu16.to_le_bytes(), op).unwrap();
+        assert_eq!(od.value(od.slot(0x6040, 0).unwrap()), 0x000F);
+        od.sdo_write(0x2000, 0, &[1], op).unwrap();
+    }
+
+    #[test]
+    fn mapping_changes_need_sub0_zero_and_are_validated_on_activation() {
+        let mut od = od();
+        let pre = AlState::PreOp;
+        let e = |v: i64| (v as u32).to_le_bytes();
+        assert_eq!(od.sdo_write(0x1600, 3, &e(0), pre), Err(abort::SUB0_MUST_BE_ZERO));
+        od.sdo_write(0x1600, 0, &[0], pre).unwrap();
+        // A TxPDO object cannot go into an RxPDO, nor a wrong bit length.
+        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6041, 0, 16)), pre).unwrap();
+        assert_eq!(od.sdo_write(0x1600, 0, &[3], pre), Err(abort::CANNOT_MAP));
+        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6040, 0, 8)), pre).unwrap();
+        assert_eq!(od.sdo_write(0x1600, 0, &[3], pre), Err(abort::CANNOT_MAP));
+        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6040, 0, 16)), pre).unwrap();
+        od.sdo_write(0x1600, 0, &[3], pre).unwrap();
+        assert_eq!(od.compile_pdo(0x1C12).unwrap().len(), 8);
+        // Assigning a TxPDO to the outputs is refused.
+        od.sdo_write(0x1C12, 0, &[0], pre).unwrap();
+        od.sdo_write(0x1C12, 1, &0x1A00u16.to_le_bytes(), pre).unwrap();
+        assert_eq!(od.sdo_write(0x1C12, 0, &[1], pre), Err(abort::VALUE_RANGE));
+    }
+
+    #[test]
+    fn pdo_images_follow_the_mapping() {
+        let mut od = od();
+        let tx = od.compile_pdo(0x1C13).unwrap();
+        assert_eq!(tx.len(), 6);
+        let layout: Vec<_> = tx.layout(&od).collect();
+        assert_eq!(layout, vec![(0x6041, 0, 0, 2), (0x6064, 0, 2, 4)]);
+        let mut img = [0u8; 6];
+        tx.pack(&od, &mut img);
+        assert_eq!(img, [0x50, 0x02, 0xFB, 0xFF, 0xFF, 0xFF]);
+        let rx = od.compile_pdo(0x1C12).unwrap();
+        rx.unpack(&mut od, &[0x0F, 0x00, 0x10, 0x27, 0, 0]);
+        assert_eq!(od.value(od.slot(0x6040, 0).unwrap()), 0x000F);
+        assert_eq!(od.value(od.slot(0x607A, 0).unwrap()), 10_000);
+        // A short image packs what fits and never panics.
+        let mut short = [0u8; 3];
+        tx.pack(&od, &mut short);
+        assert_eq!(short, [0x50, 0x02, 0]);
+    }
+
+    #[test]
+    fn duplicates_are_refused_and_missing_slots_named() {
+        let mut od = od();
+        assert_eq!(
+            od.insert(Entry::new(0x1000, 0, "again", DataType::U32, Access::ReadOnly, 0)),
+            Err(AppError::DuplicateObject { index: 0x1000, sub: 0 })
+        );
+        assert_eq!(od.slot(0x7000, 1), Err(AppError::NoSuchObject { index: 0x7000, sub: 1 }));
+    }
+}
