@@ -5,6 +5,7 @@
 //! 7-DOF SRS arm touching a surface.
 
 pub mod app_error;
+pub mod cia402;
 pub mod coe;
 pub mod device;
 pub mod mailbox;
