@@ -765,7 +765,7 @@ mod tests {
             let p0 = d.position_actual();
             run(&mut d, &mut t, 100, |_| 0);
             assert_eq!(d.state(), end, "option {option}");
-            assert_eq!(d.velocity_actual().abs() < 200, true);
+            assert!(d.velocity_actual().abs() < 200);
             // It stopped by ramping, not by jumping back to the (ignored) target 0.
             assert!(d.position_actual() > p0);
             if option == 6 {

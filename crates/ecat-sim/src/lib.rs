@@ -8,6 +8,7 @@ pub mod app_error;
 pub mod cia402;
 pub mod coe;
 pub mod device;
+pub mod devices;
 pub mod ft_sensor;
 pub mod mailbox;
 pub mod od;

@@ -106,6 +106,8 @@ pub struct Entry {
     pub pdo: PdoMapping,
     /// Accepted range of a numeric value written by SDO (inclusive), if restricted.
     pub range: Option<(i64, i64)>,
+    /// The only values an SDO write may store, if restricted (e.g. the supported modes).
+    pub allowed: Option<&'static [i64]>,
     data: Box<[u8]>,
     len: usize,
 }
@@ -124,6 +126,7 @@ impl Entry {
             access,
             pdo: PdoMapping::No,
             range: None,
+            allowed: None,
             data: bytes[..size.min(8)].to_vec().into_boxed_slice(),
             len: size,
         }
@@ -139,6 +142,7 @@ impl Entry {
             access: Access::ReadOnly,
             pdo: PdoMapping::No,
             range: None,
+            allowed: None,
             data: value.as_bytes().to_vec().into_boxed_slice(),
             len: value.len(),
         }
@@ -158,6 +162,12 @@ impl Entry {
     /// Restricts values written by SDO to `min..=max`.
     pub fn with_range(mut self, min: i64, max: i64) -> Self {
         self.range = Some((min, max));
+        self
+    }
+
+    /// Restricts values written by SDO to the listed ones.
+    pub fn with_values(mut self, allowed: &'static [i64]) -> Self {
+        self.allowed = Some(allowed);
         self
     }
 
@@ -233,6 +243,9 @@ pub const MAX_PDO_BYTES: usize = 64;
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ObjectDictionary {
     entries: Vec<Entry>,
+    /// Which direction each PDO assignment object (0x1C10 + SM index) carries; by default
+    /// 0x1C12 the RxPDOs and 0x1C13 the TxPDOs, as for a device with SM2 outputs, SM3 inputs.
+    assignments: Vec<(u16, PdoMapping)>,
 }
 
 /// The result of an SDO-side lookup that failed, as an abort code.
@@ -242,6 +255,25 @@ impl ObjectDictionary {
     /// An empty dictionary.
     pub fn new() -> Self {
         ObjectDictionary::default()
+    }
+
+    /// Declares that assignment object `index` (0x1C10 + SM index) lists PDOs of direction `dir`
+    /// — for a device whose inputs are on SM2, 0x1C12 lists TxPDOs.
+    pub fn set_assignment_direction(&mut self, index: u16, dir: PdoMapping) {
+        self.assignments.retain(|(i, _)| *i != index);
+        self.assignments.push((index, dir));
+    }
+
+    /// The direction of the PDOs assignment object `index` lists, `None` if it is not one.
+    pub fn assignment_direction(&self, index: u16) -> Option<PdoMapping> {
+        if let Some((_, d)) = self.assignments.iter().find(|(i, _)| *i == index) {
+            return Some(*d);
+        }
+        match index {
+            0x1C12 => Some(PdoMapping::Rx),
+            0x1C13 => Some(PdoMapping::Tx),
+            _ => None,
+        }
     }
 
     /// Adds an entry; refuses a duplicate (index, subindex).
@@ -369,7 +401,8 @@ impl ObjectDictionary {
                 }
             }
         }
-        let is_pdo_object = matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF | 0x1C12 | 0x1C13);
+        let is_pdo_object =
+            matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF) || self.assignment_direction(index).is_some();
         if is_pdo_object && sub > 0 {
             let sub0 = self.entries[self.find(index, 0)?].data[0];
             if sub0 != 0 {
@@ -380,7 +413,7 @@ impl ObjectDictionary {
         let n = data.len().min(8);
         raw[..n].copy_from_slice(&data[..n]);
         let e = &self.entries[i];
-        if let (Some((lo, hi)), false) = (e.range, matches!(e.data_type, DataType::String(_))) {
+        if !matches!(e.data_type, DataType::String(_)) {
             let v = i64::from_le_bytes(raw);
             let v = if e.data_type.signed() {
                 let shift = 64 - 8 * n as u32;
@@ -388,7 +421,9 @@ impl ObjectDictionary {
             } else {
                 v
             };
-            if v < lo || v > hi {
+            let in_range = e.range.is_none_or(|(lo, hi)| (lo..=hi).contains(&v));
+            let allowed = e.allowed.is_none_or(|set| set.contains(&v));
+            if !in_range || !allowed {
                 return Err(abort::VALUE_RANGE);
             }
         }
@@ -405,8 +440,7 @@ impl ObjectDictionary {
     /// Validates a mapping (0x16xx/0x1Axx) or assignment (0x1C12/0x1C13) about to be activated
     /// with `count` entries.
     fn check_pdo_object(&self, index: u16, count: u8) -> Result<(), AbortCode> {
-        if index == 0x1C12 || index == 0x1C13 {
-            let want = if index == 0x1C12 { PdoMapping::Rx } else { PdoMapping::Tx };
+        if let Some(want) = self.assignment_direction(index) {
             let mut total = 0;
             for s in 1..=count {
                 let pdo = self.value(Slot(self.find(index, s)?)) as u16;
@@ -456,10 +490,11 @@ impl ObjectDictionary {
         Ok(total)
     }
 
-    /// Compiles the image of an SM's PDO assignment object (0x1C12 for the outputs, 0x1C13 for
-    /// the inputs): the assigned PDOs in order, each one's mapped entries in order.
+    /// Compiles the image of an SM's PDO assignment object (0x1C10 + SM index; by default 0x1C12
+    /// for the outputs, 0x1C13 for the inputs): the assigned PDOs in order, each one's mapped
+    /// entries in order.
     pub fn compile_pdo(&self, assign_index: u16) -> Result<PdoImage, AbortCode> {
-        let want = if assign_index == 0x1C12 { PdoMapping::Rx } else { PdoMapping::Tx };
+        let want = self.assignment_direction(assign_index).ok_or(abort::NO_OBJECT)?;
         let mut image = PdoImage::default();
         let n = self.entries[self.find(assign_index, 0)?].data[0];
         for s in 1..=n {
@@ -502,6 +537,7 @@ mod tests {
         od.insert(Entry::new(0x6064, 0, "position", DataType::I32, Access::ReadOnly, -5).mappable(PdoMapping::Tx))
             .unwrap();
         od.insert(Entry::new(0x6060, 0, "mode", DataType::I8, Access::ReadWrite, 8).with_range(0, 8)).unwrap();
+        od.insert(Entry::new(0x6061, 0, "modes", DataType::I8, Access::ReadWrite, 8).with_values(&[0, 8])).unwrap();
         od.insert(Entry::new(0x2000, 0, "cmd", DataType::U8, Access::WriteOnly, 0)).unwrap();
         od.insert_record(
             0x1600,
@@ -557,6 +593,8 @@ mod tests {
         assert_eq!(od.sdo_write(0x6060, 0, &[0xFF], op), Err(abort::VALUE_RANGE), "-1 is below 0");
         assert_eq!(od.sdo_write(0x1008, 0, b"x", op), Err(abort::READ_ONLY));
         assert_eq!(od.sdo_write(0x1600, 0, &[0], op), Err(abort::DEVICE_STATE));
+        assert_eq!(od.sdo_write(0x6061, 0, &[1], op), Err(abort::VALUE_RANGE), "not an allowed value");
+        od.sdo_write(0x6061, 0, &[0], op).unwrap();
         od.sdo_write(0x6040, 0, &0x000Fu16.to_le_bytes(), op).unwrap();
         assert_eq!(od.value(od.slot(0x6040, 0).unwrap()), 0x000F);
         od.sdo_write(0x2000, 0, &[1], op).unwrap();
@@ -601,6 +639,19 @@ mod tests {
         let mut short = [0u8; 3];
         tx.pack(&od, &mut short);
         assert_eq!(short, [0x50, 0x02, 0]);
+    }
+
+    #[test]
+    fn an_inputs_only_device_assigns_txpdos_through_0x1c12() {
+        let mut od = od();
+        od.set_assignment_direction(0x1C12, PdoMapping::Tx);
+        let pre = AlState::PreOp;
+        od.sdo_write(0x1C12, 0, &[0], pre).unwrap();
+        assert_eq!(od.sdo_write(0x1C12, 0, &[1], pre), Err(abort::VALUE_RANGE), "0x1600 is an RxPDO");
+        od.sdo_write(0x1C12, 1, &0x1A00u16.to_le_bytes(), pre).unwrap();
+        od.sdo_write(0x1C12, 0, &[1], pre).unwrap();
+        assert_eq!(od.compile_pdo(0x1C12).unwrap().len(), 6);
+        assert_eq!(od.compile_pdo(0x1C14), Err(abort::NO_OBJECT));
     }
 
     #[test]

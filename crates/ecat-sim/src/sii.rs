@@ -354,6 +354,9 @@ pub(crate) mod reader {
     //! image the way a MainDevice would.
     use super::*;
 
+    /// A PDO as read back: (index, SM, entries as (index, subindex, bits)).
+    pub type PdoBack = (u16, u8, Vec<(u16, u8, u8)>);
+
     /// What the tests read back from an image.
     #[derive(Debug, Default)]
     pub struct Parsed {
@@ -373,13 +376,13 @@ pub(crate) mod reader {
         /// (start, len, control, enable, type)
         pub sms: Vec<(u16, u16, u8, u8, u8)>,
         /// (index, sm, entries (index, sub, bits))
-        pub tx: Vec<(u16, u8, Vec<(u16, u8, u8)>)>,
-        pub rx: Vec<(u16, u8, Vec<(u16, u8, u8)>)>,
+        pub tx: Vec<PdoBack>,
+        pub rx: Vec<PdoBack>,
         pub categories: Vec<u16>,
         pub ended: bool,
     }
 
-    fn pdos(d: &[u8]) -> Vec<(u16, u8, Vec<(u16, u8, u8)>)> {
+    fn pdos(d: &[u8]) -> Vec<PdoBack> {
         let mut out = Vec::new();
         let mut i = 0;
         while i + 8 <= d.len() {
