@@ -1,17 +1,127 @@
-//! The simulated world shared by all SubDevices of the bus: the seven joint positions the drives
-//! set, and the contact wrench the F/T sensor reads.
+//! The simulated world shared by all SubDevices of the bus: the arm the seven drives move, the
+//! surface its tool touches, and the contact wrench the F/T sensor reads.
+//!
+//! The interface is narrow on purpose: joint positions in ([`World::set_joint`], called by the
+//! drives), contact wrench out ([`World::sensor_wrench`] for the sensor, [`World::joint_torque`]
+//! for the drives). The arm and the surface are models behind two traits, so the kinematics and
+//! the surface profiles of iaac-core plug in without the emulator knowing their internals.
+//!
+//! # Contact
+//! World frame = the arm's base frame, z up. The tool tip (the arm's TCP) touches the surface
+//! `z = h(x, y)` when it is below it: with penetration `d = h(x, y) − z_tip > 0` and the unit
+//! surface normal `n` (pointing up, out of the surface), the surface pushes the tool with
+//! `F = ke · d · n_z · n` (the penetration measured along the normal). The contact is unilateral
+//! (DESIGN §2.7): no penetration, no force — the surface never pulls.
+//!
+//! # The sensor frame
+//! The F/T sensor sits at the flange and its frame is the flange frame. It reads the wrench the
+//! environment applies to the tool, moved to the flange origin and expressed in the flange frame:
+//! `f_s = Rᵀ F`, `t_s = Rᵀ ((p_tip − p_flange) × F)`. With the flange z axis pointing at the
+//! surface (the paper's pose), pressing reads negative along the sensor z, as in the paper's
+//! experiments (DESIGN §2.6). The joints feel `τ = Jᵀ [F; 0]` (J the TCP Jacobian).
+//!
+//! The world holds no random state: given the same joint sequence it gives the same wrenches, so
+//! the whole bus is deterministic under the sensor's noise seed.
 
 use iaac_core::Vector6;
+use nalgebra::{Isometry3, SMatrix, Vector3};
+
+use crate::app_error::{AppError, positive};
+
+/// Geometric Jacobian of the TCP in the base frame, rows (vx, vy, vz, ωx, ωy, ωz).
+pub type Jacobian = SMatrix<f64, 6, 7>;
+
+/// The kinematics of the arm, as the world needs them.
+pub trait ArmModel: std::fmt::Debug + Send {
+    /// The flange pose (the sensor frame) in the base frame.
+    fn flange(&self, q: &[f64; 7]) -> Isometry3<f64>;
+    /// The TCP (tool tip) pose in the base frame.
+    fn tcp(&self, q: &[f64; 7]) -> Isometry3<f64>;
+    /// The geometric Jacobian of the TCP, written into `jac`.
+    fn jacobian_mut(&self, q: &[f64; 7], jac: &mut Jacobian);
+}
+
+/// A surface under the tool, as height over the base x-y plane.
+pub trait SurfaceModel: std::fmt::Debug + Send {
+    /// Height of the surface at (x, y), m.
+    fn height(&self, x: f64, y: f64) -> f64;
+    /// Gradient (∂h/∂x, ∂h/∂y) at (x, y).
+    fn gradient(&self, x: f64, y: f64) -> (f64, f64);
+}
+
+/// A plane `h(x, y) = z0 + sx·x + sy·y`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    /// Height at the base axis, m.
+    pub z0: f64,
+    /// Slope along x.
+    pub sx: f64,
+    /// Slope along y.
+    pub sy: f64,
+}
+
+impl Plane {
+    /// A plane; refuses non-finite values.
+    pub fn new(z0: f64, sx: f64, sy: f64) -> Result<Self, AppError> {
+        crate::app_error::finite("z0", z0)?;
+        crate::app_error::finite("sx", sx)?;
+        crate::app_error::finite("sy", sy)?;
+        Ok(Plane { z0, sx, sy })
+    }
+
+    /// A level plane at height `z0`.
+    pub fn level(z0: f64) -> Result<Self, AppError> {
+        Self::new(z0, 0.0, 0.0)
+    }
+}
+
+impl SurfaceModel for Plane {
+    fn height(&self, x: f64, y: f64) -> f64 {
+        self.z0 + self.sx * x + self.sy * y
+    }
+
+    fn gradient(&self, _x: f64, _y: f64) -> (f64, f64) {
+        (self.sx, self.sy)
+    }
+}
+
+/// The arm, the surface and the contact stiffness.
+#[derive(Debug)]
+pub struct Scene {
+    arm: Box<dyn ArmModel>,
+    surface: Box<dyn SurfaceModel>,
+    ke: f64,
+}
+
+impl Scene {
+    /// A scene with contact stiffness `ke` N/m (> 0).
+    pub fn new(arm: Box<dyn ArmModel>, surface: Box<dyn SurfaceModel>, ke: f64) -> Result<Self, AppError> {
+        positive("ke", ke)?;
+        Ok(Scene { arm, surface, ke })
+    }
+}
 
 /// The simulated world shared by all SubDevices of the bus.
 #[derive(Debug, Default)]
 pub struct World {
     joints: [f64; 7],
-    joint_torques: [f64; 7],
+    scene: Option<Scene>,
+    dirty: bool,
     sensor_wrench: Vector6,
+    contact_force: Vector3<f64>,
+    penetration: f64,
+    joint_torques: [f64; 7],
+    jac: Jacobian,
 }
 
 impl World {
+    /// A world with a scene and the arm at `q0`.
+    pub fn new(scene: Scene, q0: [f64; 7]) -> Self {
+        let mut w = World { joints: q0, scene: Some(scene), dirty: true, ..World::default() };
+        w.update();
+        w
+    }
+
     /// Joint `j`'s position, rad (0 for an index past 6).
     pub fn joint(&self, j: usize) -> f64 {
         self.joints.get(j).copied().unwrap_or(0.0)
@@ -26,18 +136,161 @@ impl World {
     pub fn set_joint(&mut self, j: usize, q: f64) {
         if let Some(slot) = self.joints.get_mut(j)
             && q.is_finite()
+            && *slot != q
         {
             *slot = q;
+            self.dirty = true;
         }
     }
 
-    /// The torque the contact applies at joint `j`'s output, N·m.
+    /// Recomputes the contact for the present joints (done lazily by the readers).
+    pub fn update(&mut self) {
+        if !self.dirty {
+            return;
+        }
+        self.dirty = false;
+        let Some(scene) = &self.scene else {
+            return;
+        };
+        let tcp = scene.arm.tcp(&self.joints);
+        let flange = scene.arm.flange(&self.joints);
+        let tip = tcp.translation.vector;
+        let d = scene.surface.height(tip.x, tip.y) - tip.z;
+        let (gx, gy) = scene.surface.gradient(tip.x, tip.y);
+        let n = Vector3::new(-gx, -gy, 1.0).normalize();
+        // Unilateral: no force unless the tip is inside the surface.
+        let f = if d > 0.0 && d.is_finite() { n * (scene.ke * d * n.z) } else { Vector3::zeros() };
+        self.penetration = d.max(0.0);
+        self.contact_force = f;
+        let r_t = flange.rotation.to_rotation_matrix().transpose();
+        let arm = tip - flange.translation.vector;
+        let fs = r_t * f;
+        let ts = r_t * arm.cross(&f);
+        self.sensor_wrench = Vector6::new(fs.x, fs.y, fs.z, ts.x, ts.y, ts.z);
+        scene.arm.jacobian_mut(&self.joints, &mut self.jac);
+        let w = Vector6::new(f.x, f.y, f.z, 0.0, 0.0, 0.0);
+        let tau = self.jac.transpose() * w;
+        for (i, t) in tau.iter().enumerate() {
+            self.joint_torques[i] = *t;
+        }
+    }
+
+    /// The torque the contact applies at joint `j`'s output, N·m, for the joints as last
+    /// updated.
     pub fn joint_torque(&self, j: usize) -> f64 {
         self.joint_torques.get(j).copied().unwrap_or(0.0)
     }
 
     /// The wrench the F/T sensor feels, in its own frame [Fx Fy Fz Tx Ty Tz].
     pub fn sensor_wrench(&mut self) -> Vector6 {
+        self.update();
         self.sensor_wrench
+    }
+
+    /// The force the surface applies to the tool, base frame, N.
+    pub fn contact_force(&mut self) -> Vector3<f64> {
+        self.update();
+        self.contact_force
+    }
+
+    /// How deep the tool tip is in the surface, m (0 out of contact).
+    pub fn penetration(&mut self) -> f64 {
+        self.update();
+        self.penetration
+    }
+
+    /// The TCP pose, if the world has an arm.
+    pub fn tcp(&self) -> Option<Isometry3<f64>> {
+        self.scene.as_ref().map(|s| s.arm.tcp(&self.joints))
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    /// A Cartesian test arm: joints 0..3 are the flange x, y, z; the flange points down
+    /// (rotated π about x) and the tool reaches `tool` below it.
+    #[derive(Debug)]
+    pub struct Gantry {
+        pub tool: f64,
+    }
+
+    impl ArmModel for Gantry {
+        fn flange(&self, q: &[f64; 7]) -> Isometry3<f64> {
+            Isometry3::from_parts(
+                Translation3::new(q[0], q[1], q[2]),
+                UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+            )
+        }
+        fn tcp(&self, q: &[f64; 7]) -> Isometry3<f64> {
+            self.flange(q) * Translation3::new(0.0, 0.0, self.tool)
+        }
+        fn jacobian_mut(&self, _q: &[f64; 7], jac: &mut Jacobian) {
+            jac.fill(0.0);
+            for i in 0..3 {
+                jac[(i, i)] = 1.0;
+            }
+        }
+    }
+
+    fn world(surface: Plane, z: f64) -> World {
+        let scene = Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(surface), 27_000.0).unwrap();
+        World::new(scene, [0.2, 0.0, z, 0.0, 0.0, 0.0, 0.0])
+    }
+
+    #[test]
+    fn pressing_reads_negative_along_sensor_z() {
+        // Tool tip at z = 0.4 − 0.1 = 0.3; surface at 0.301: 1 mm in.
+        let mut w = world(Plane::level(0.301).unwrap(), 0.4);
+        let s = w.sensor_wrench();
+        assert!((s[2] + 27.0).abs() < 1e-9, "{s}");
+        assert!(s[0].abs() < 1e-12 && s[1].abs() < 1e-12);
+        assert!(s.fixed_rows::<3>(3).norm() < 1e-12, "a force along the tool axis has no moment");
+        assert!((w.contact_force().z - 27.0).abs() < 1e-9, "the surface pushes up");
+        assert!((w.penetration() - 0.001).abs() < 1e-12);
+        // The gantry's z joint feels the push up.
+        assert!((w.joint_torque(2) - 27.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn contact_is_unilateral() {
+        let mut w = world(Plane::level(0.29).unwrap(), 0.4);
+        assert_eq!(w.sensor_wrench(), Vector6::zeros());
+        assert_eq!(w.joint_torque(2), 0.0);
+        // Moving down into it, then out again.
+        w.set_joint(2, 0.38);
+        assert!(w.sensor_wrench()[2] < 0.0);
+        w.set_joint(2, 0.5);
+        assert_eq!(w.sensor_wrench(), Vector6::zeros(), "never pulls");
+    }
+
+    #[test]
+    fn sloped_surface_gives_lateral_force_and_moment_in_the_sensor_frame() {
+        // h = 0.29 + 0.1 x = 0.31 under the tip (x = 0.2): 10 mm in; the normal tilts to −x.
+        let mut w = world(Plane::new(0.29, 0.1, 0.0).unwrap(), 0.4);
+        let s = w.sensor_wrench();
+        let f = w.contact_force();
+        assert!(f.x < 0.0 && f.z > 0.0);
+        assert!((f.x / f.z + 0.1).abs() < 1e-12, "force along the normal");
+        // Flange rotated π about x: sensor x = base x, sensor z = −base z.
+        assert!((s[0] - f.x).abs() < 1e-9 && (s[2] + f.z).abs() < 1e-9);
+        // Moment about the flange of a force at the tip 0.1 m down: r × F, r = (0, 0, −0.1) base.
+        let m = Vector3::new(0.0, 0.0, -0.1).cross(&f);
+        assert!((s[4] - (-m.y)).abs() < 1e-9, "sensor y = −base y: {s} vs {m}");
+        assert!(Plane::new(f64::NAN, 0.0, 0.0).is_err());
+        assert!(Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(Plane::level(0.0).unwrap()), 0.0).is_err());
+    }
+
+    #[test]
+    fn a_world_without_a_scene_feels_nothing() {
+        let mut w = World::default();
+        w.set_joint(1, 0.5);
+        w.set_joint(9, 1.0);
+        w.set_joint(2, f64::NAN);
+        assert_eq!(w.joints(), &[0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(w.sensor_wrench(), Vector6::zeros());
+        assert!(w.tcp().is_none());
     }
 }
