@@ -1160,6 +1160,99 @@ mod tests {
         assert_ne!(status & crate::ft_sensor::status::INVALID, 0);
     }
 
+    /// The whole bus behind the ESCs: seven drives and the sensor, joints 0..3 of a gantry test
+    /// arm with its tool tip at 0.3 m over a level surface at 0.299 m; joint 2 (z) is driven 3 mm
+    /// down in CSP.
+    /// Returns the sensor's input images, one per 1 ms cycle.
+    fn press(seed: u64) -> Vec<[u8; 28]> {
+        use crate::world::tests::Gantry;
+        use crate::world::{Plane, Scene};
+        let q0 = [0.2, 0.0, 0.4, 0.0, 0.0, 0.0, 0.0];
+        let scene = Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(Plane::level(0.299).unwrap()), 27_000.0).unwrap();
+        let mut world = World::new(scene, q0);
+        let mut drives: Vec<Drive> = (0..7).map(|j| Drive::new(j, q0[j]).unwrap()).collect();
+        let mut ft = ForceTorqueSensor::new(FtParams { seed, ..FtParams::default() }).unwrap();
+        for d in drives.iter_mut() {
+            to_op(d);
+        }
+        to_op(&mut ft);
+        let k = f64::from(COUNTS_PER_REV) / std::f64::consts::TAU;
+        let start = drives[2].model().position_actual();
+        let mut images = Vec::new();
+        for cycle in 0..1500u64 {
+            let t = cycle * 1_000_000;
+            for d in drives.iter_mut() {
+                let p = if d.joint() == 2 {
+                    // 3 mm over 300 ms, starting at 100 ms.
+                    start - ((cycle.saturating_sub(100).min(300) as f64) * 1e-5 * k).round() as i32
+                } else {
+                    d.model().target()
+                };
+                let word = match cycle {
+                    0 => cw::SHUTDOWN,
+                    1 => cw::SWITCH_ON_CMD,
+                    _ => cw::ENABLE_OPERATION_CMD,
+                };
+                d.write_outputs(&outputs(word, p, 8), AlState::Op, &mut world);
+                d.advance(t, &mut world);
+            }
+            ft.advance(t, &mut world);
+            let mut img = [0u8; 28];
+            ft.read_inputs(&mut img, &world);
+            images.push(img);
+        }
+        images
+    }
+
+    fn fz(img: &[u8; 28]) -> f64 {
+        f64::from(i32::from_le_bytes(img[8..12].try_into().unwrap())) / 1000.0
+    }
+
+    #[test]
+    fn driving_the_arm_into_the_surface_changes_the_reading_with_the_right_sign() {
+        let images = press(3);
+        // Free space before the move: noise only.
+        assert!(fz(&images[50]).abs() <= 0.2 + 1e-3);
+        // 2 mm in (3 mm down from 1 mm above), pressing reads negative. The position servo (P
+        // velocity loop, no integrator) yields under the load like a spring of stiffness
+        // J·Kv·Kp in series with the surface, so the force is ke·ks/(ke + ks) · 2 mm.
+        let p = JointParams::of_joint(2).unwrap();
+        let ks = p.output_inertia() * p.velocity_gain * p.position_gain;
+        let want = -27_000.0 * ks / (27_000.0 + ks) * 0.002;
+        let end = fz(&images[1499]);
+        assert!((end - want).abs() < 0.3, "{end} vs {want}");
+        // The sample counter runs.
+        let c = |i: &[u8; 28]| u16::from_le_bytes([i[26], i[27]]);
+        assert_eq!(c(&images[1499]).wrapping_sub(c(&images[499])), 1000);
+    }
+
+    #[test]
+    fn the_bus_is_deterministic_under_a_seed() {
+        let a = press(11);
+        assert_eq!(a, press(11));
+        assert_ne!(a, press(12), "the noise follows the seed");
+    }
+
+    proptest::proptest! {
+        /// Whatever a MainDevice writes into SM0, the devices never panic and every reply fits SM1.
+        #[test]
+        fn arbitrary_mailbox_messages_never_panic(msgs in proptest::collection::vec(proptest::collection::vec(proptest::prelude::any::<u8>(), 0..140), 1..8)) {
+            let mut world = World::default();
+            let mut d = Drive::new(0, 0.0).unwrap();
+            let mut s = ForceTorqueSensor::new(FtParams::default()).unwrap();
+            d.request_state(AlState::Init, AlState::PreOp).unwrap();
+            for m in &msgs {
+                for app in [&mut d as &mut dyn Application, &mut s] {
+                    app.mailbox_write(m, &mut world);
+                    while let Some(r) = app.next_mailbox_reply() {
+                        proptest::prop_assert!(r.len() <= usize::from(MAILBOX_SIZE));
+                        app.mailbox_reply_taken();
+                    }
+                }
+            }
+        }
+    }
+
     /// A small helper for wrenches in tests.
     struct Vector6Ext;
     impl Vector6Ext {
