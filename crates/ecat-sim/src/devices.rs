@@ -819,6 +819,113 @@ impl Application for ForceTorqueSensor {
     }
 }
 
+/// An application-level fault the ESC side's fault scheduler can inject.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AppFault {
+    /// A drive faults with this error code (0x603F; 0 → generic 0x1000).
+    DriveFault {
+        /// The CiA 402 error code.
+        code: u16,
+    },
+    /// A drive's encoder reads `offset` counts off for `duration_ns`.
+    EncoderGlitch {
+        /// Counts added to the reading.
+        offset: i32,
+        /// How long, ns.
+        duration_ns: u64,
+    },
+    /// The F/T sensor shows this fault ([`FtFault::None`] heals it).
+    Sensor(FtFault),
+}
+
+/// One SubDevice of the arm's bus: a drive or the sensor.
+#[derive(Debug, Clone)]
+pub enum ArmDevice {
+    /// A joint drive.
+    Drive(Drive),
+    /// The F/T sensor.
+    Sensor(ForceTorqueSensor),
+}
+
+impl ArmDevice {
+    /// The SII EEPROM words of this device.
+    pub fn sii(&self) -> Vec<u16> {
+        match self {
+            ArmDevice::Drive(_) => drive_sii(),
+            ArmDevice::Sensor(_) => ft_sii(),
+        }
+    }
+
+    /// Injects `fault`; false when it does not apply to this device (a sensor fault on a drive,
+    /// a drive fault on the sensor).
+    pub fn inject(&mut self, fault: AppFault) -> bool {
+        match (self, fault) {
+            (ArmDevice::Drive(d), AppFault::DriveFault { code }) => d.inject_fault(code),
+            (ArmDevice::Drive(d), AppFault::EncoderGlitch { offset, duration_ns }) => {
+                d.inject_encoder_glitch(offset, duration_ns)
+            }
+            (ArmDevice::Sensor(s), AppFault::Sensor(f)) => s.inject(f),
+            _ => return false,
+        }
+        true
+    }
+
+    fn app(&self) -> &dyn Application {
+        match self {
+            ArmDevice::Drive(d) => d,
+            ArmDevice::Sensor(s) => s,
+        }
+    }
+
+    fn app_mut(&mut self) -> &mut dyn Application {
+        match self {
+            ArmDevice::Drive(d) => d,
+            ArmDevice::Sensor(s) => s,
+        }
+    }
+}
+
+impl Application for ArmDevice {
+    fn process_data_len(&self) -> (usize, usize) {
+        self.app().process_data_len()
+    }
+    fn mailbox_write(&mut self, message: &[u8], world: &mut World) {
+        self.app_mut().mailbox_write(message, world)
+    }
+    fn next_mailbox_reply(&self) -> Option<&[u8]> {
+        self.app().next_mailbox_reply()
+    }
+    fn mailbox_reply_taken(&mut self) {
+        self.app_mut().mailbox_reply_taken()
+    }
+    fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {
+        self.app_mut().request_state(from, to)
+    }
+    fn write_outputs(&mut self, outputs: &[u8], state: AlState, world: &mut World) {
+        self.app_mut().write_outputs(outputs, state, world)
+    }
+    fn read_inputs(&mut self, inputs: &mut [u8], world: &World) {
+        self.app_mut().read_inputs(inputs, world)
+    }
+    fn watchdog_expired(&mut self, world: &mut World) {
+        self.app_mut().watchdog_expired(world)
+    }
+    fn advance(&mut self, now_ns: u64, world: &mut World) {
+        self.app_mut().advance(now_ns, world)
+    }
+}
+
+/// The arm's bus in line order: the seven drives (joints 0..6, at `q0`), then the F/T sensor at
+/// the end of the line.
+pub fn arm_devices(q0: [f64; 7], ft: FtParams) -> Result<Vec<ArmDevice>, AppError> {
+    let mut v = Vec::with_capacity(8);
+    for (j, q) in q0.iter().enumerate() {
+        v.push(ArmDevice::Drive(Drive::new(j, *q)?));
+    }
+    v.push(ArmDevice::Sensor(ForceTorqueSensor::new(ft)?));
+    Ok(v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -928,6 +1035,53 @@ mod tests {
         assert_eq!(p.fmmu[..2], [2, 3]);
         let s = ForceTorqueSensor::new(FtParams::default()).unwrap();
         assert_eq!(s.process_data_len(), (0, 28));
+    }
+
+    #[test]
+    fn images_keep_to_the_bits_strict_decoders_accept() {
+        // ethercrab aborts init on undefined bits (DESIGN §4); SOEM would use complete access
+        // if CoE details bit 0x20 were set.
+        for w in [drive_sii(), ft_sii()] {
+            let p = reader::parse(&w);
+            let g = &p.general;
+            assert_eq!(g[11] & !0x1F, 0, "General flags");
+            assert_eq!(g[5] & !0x1F, 0, "CoE details, complete access clear");
+            assert_ne!(g[5] & COE_ENABLE_SDO, 0);
+            assert!(g[6] <= 1 && g[7] <= 1, "FoE/EoE are booleans");
+            assert_eq!(p.protocols & !0x3F, 0);
+            for sm in &p.sms {
+                assert_eq!(sm.3 & !0x0F, 0, "SM enable");
+                assert!((1..=4).contains(&sm.4), "SM type");
+            }
+            assert!(p.fmmu.iter().all(|&f| f <= 3 || f == 0xFF));
+            let name = &p.strings[usize::from(g[2]) - 1];
+            assert!(name.len() <= 64 && name.starts_with("IAAC-"), "the order index names the device");
+            assert_eq!(g[2], g[3]);
+            // Mailboxes as the SMs say, and big enough that no upload needs segments.
+            assert_eq!(p.rx_mbx, (p.sms[0].0, p.sms[0].1));
+            assert_eq!(p.tx_mbx, (p.sms[1].0, p.sms[1].1));
+            assert_eq!(p.tx_mbx.1, 128);
+        }
+    }
+
+    #[test]
+    fn every_readable_object_uploads_in_one_reply() {
+        let mut world = World::default();
+        let mut c = Client { counter: 0 };
+        let mut d = Drive::new(2, 0.0).unwrap();
+        let mut s = ForceTorqueSensor::new(FtParams::default()).unwrap();
+        let keys = |od: &ObjectDictionary| {
+            od.entries().iter().filter(|e| e.access != Access::WriteOnly).map(|e| (e.index, e.sub)).collect::<Vec<_>>()
+        };
+        let (kd, ks) = (keys(d.od()), keys(s.od()));
+        assert!(kd.len() > 60 && ks.len() > 50);
+        for (index, sub) in kd {
+            // `read` asserts the reply is expedited or a complete normal upload.
+            c.read(&mut d, &mut world, index, sub).unwrap();
+        }
+        for (index, sub) in ks {
+            c.read(&mut s, &mut world, index, sub).unwrap();
+        }
     }
 
     #[test]
@@ -1251,6 +1405,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_arm_bus_has_eight_devices_and_routes_faults() {
+        let mut bus = arm_devices([0.0; 7], FtParams::default()).unwrap();
+        assert_eq!(bus.len(), 8);
+        assert!(bus[..7].iter().all(|d| d.sii() == drive_sii()));
+        assert_eq!(bus[7].sii(), ft_sii());
+        assert_eq!(bus[0].process_data_len(), (7, 15));
+        assert_eq!(bus[7].process_data_len(), (0, 28));
+        assert!(bus[4].inject(AppFault::DriveFault { code: 0x7500 }));
+        assert!(!bus[4].inject(AppFault::Sensor(FtFault::NanLike)));
+        assert!(bus[7].inject(AppFault::Sensor(FtFault::Saturated)));
+        assert!(!bus[7].inject(AppFault::EncoderGlitch { offset: 1, duration_ns: 1 }));
+        let ArmDevice::Drive(d) = &bus[4] else { panic!() };
+        assert_eq!(d.model().error_code(), 0x7500);
+        let ArmDevice::Sensor(s) = &bus[7] else { panic!() };
+        assert_eq!(s.model().fault(), FtFault::Saturated);
+        fn is_send<T: Send>() {}
+        is_send::<ArmDevice>();
+        is_send::<World>();
     }
 
     /// A small helper for wrenches in tests.
