@@ -843,8 +843,8 @@ pub enum AppFault {
 pub enum ArmDevice {
     /// A joint drive.
     Drive(Drive),
-    /// The F/T sensor.
-    Sensor(ForceTorqueSensor),
+    /// The F/T sensor (boxed: its OD is twice a drive's).
+    Sensor(Box<ForceTorqueSensor>),
 }
 
 impl ArmDevice {
@@ -873,14 +873,14 @@ impl ArmDevice {
     fn app(&self) -> &dyn Application {
         match self {
             ArmDevice::Drive(d) => d,
-            ArmDevice::Sensor(s) => s,
+            ArmDevice::Sensor(s) => s.as_ref(),
         }
     }
 
     fn app_mut(&mut self) -> &mut dyn Application {
         match self {
             ArmDevice::Drive(d) => d,
-            ArmDevice::Sensor(s) => s,
+            ArmDevice::Sensor(s) => s.as_mut(),
         }
     }
 }
@@ -922,7 +922,7 @@ pub fn arm_devices(q0: [f64; 7], ft: FtParams) -> Result<Vec<ArmDevice>, AppErro
     for (j, q) in q0.iter().enumerate() {
         v.push(ArmDevice::Drive(Drive::new(j, *q)?));
     }
-    v.push(ArmDevice::Sensor(ForceTorqueSensor::new(ft)?));
+    v.push(ArmDevice::Sensor(Box::new(ForceTorqueSensor::new(ft)?)));
     Ok(v)
 }
 
