@@ -3,9 +3,14 @@
 
 use pyo3::prelude::*;
 
+mod admittance;
+mod convert;
+mod errors;
+
 /// The native module `iaac._core`.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<admittance::PyIntegralAdmittance>()?;
     Ok(())
 }
