@@ -841,9 +841,9 @@ pub enum AppFault {
 /// One SubDevice of the arm's bus: a drive or the sensor.
 #[derive(Debug, Clone)]
 pub enum ArmDevice {
-    /// A joint drive.
-    Drive(Drive),
-    /// The F/T sensor (boxed: its OD is twice a drive's).
+    /// A joint drive (boxed, like the sensor: both carry their OD handles inline).
+    Drive(Box<Drive>),
+    /// The F/T sensor.
     Sensor(Box<ForceTorqueSensor>),
 }
 
@@ -872,14 +872,14 @@ impl ArmDevice {
 
     fn app(&self) -> &dyn Application {
         match self {
-            ArmDevice::Drive(d) => d,
+            ArmDevice::Drive(d) => d.as_ref(),
             ArmDevice::Sensor(s) => s.as_ref(),
         }
     }
 
     fn app_mut(&mut self) -> &mut dyn Application {
         match self {
-            ArmDevice::Drive(d) => d,
+            ArmDevice::Drive(d) => d.as_mut(),
             ArmDevice::Sensor(s) => s.as_mut(),
         }
     }
@@ -920,7 +920,7 @@ impl Application for ArmDevice {
 pub fn arm_devices(q0: [f64; 7], ft: FtParams) -> Result<Vec<ArmDevice>, AppError> {
     let mut v = Vec::with_capacity(8);
     for (j, q) in q0.iter().enumerate() {
-        v.push(ArmDevice::Drive(Drive::new(j, *q)?));
+        v.push(ArmDevice::Drive(Box::new(Drive::new(j, *q)?)));
     }
     v.push(ArmDevice::Sensor(Box::new(ForceTorqueSensor::new(ft)?)));
     Ok(v)
@@ -1426,6 +1426,63 @@ mod tests {
         fn is_send<T: Send>() {}
         is_send::<ArmDevice>();
         is_send::<World>();
+    }
+
+    #[test]
+    fn the_paper_arm_driven_into_the_surface_by_its_elbow_reads_the_contact() {
+        use crate::world::{ArmModel, Jacobian, Plane, Scene, paper_arm};
+        let arm = paper_arm(0.05).unwrap();
+        let mut q0 = [0.0; 7];
+        for (i, d) in iaac_core::kinematics::PAPER_POSE_DEG.iter().enumerate() {
+            q0[i] = d.to_radians();
+        }
+        let tip = arm.tcp(&q0).translation.vector;
+        let mut jac = Jacobian::zeros();
+        ArmModel::jacobian_mut(&arm, &q0, &mut jac);
+        // The elbow move that lowers the tip by 3 mm (to first order).
+        let dq = -0.003 / jac[(2, 3)];
+        let scene = Scene::new(Box::new(arm), Box::new(Plane::level(tip.z - 0.001).unwrap()), 27_000.0).unwrap();
+        let mut world = World::new(scene, q0);
+        let mut bus = arm_devices(q0, FtParams { seed: 5, ..FtParams::default() }).unwrap();
+        for d in bus.iter_mut() {
+            to_op(d);
+        }
+        let k = f64::from(COUNTS_PER_REV) / std::f64::consts::TAU;
+        let mut fz_counts = 0;
+        for cycle in 0..1500u64 {
+            let t = cycle * 1_000_000;
+            for dev in bus.iter_mut() {
+                if let ArmDevice::Drive(d) = dev {
+                    let j = d.joint();
+                    let ramp = (cycle.saturating_sub(100).min(400) as f64) / 400.0;
+                    let q = q0[j] + if j == 3 { dq * ramp } else { 0.0 };
+                    let word = match cycle {
+                        0 => cw::SHUTDOWN,
+                        1 => cw::SWITCH_ON_CMD,
+                        _ => cw::ENABLE_OPERATION_CMD,
+                    };
+                    d.write_outputs(&outputs(word, (q * k).round() as i32, 8), AlState::Op, &mut world);
+                }
+                dev.advance(t, &mut world);
+            }
+            let mut img = [0u8; 28];
+            bus[7].read_inputs(&mut img, &world);
+            fz_counts = i32::from_le_bytes(img[8..12].try_into().unwrap());
+            if cycle == 90 {
+                assert!(fz_counts.abs() <= 200, "free space: {fz_counts}");
+            }
+        }
+        let fz = f64::from(fz_counts) / 1000.0;
+        let felt = 27_000.0 * world.penetration();
+        // Pressing reads negative; the reading is the contact the world computes (± noise); the
+        // joints are stiff enough that most of the 2 mm commanded goes into the surface.
+        assert!(fz < -40.0, "{fz}");
+        assert!((fz + felt).abs() < 0.3, "{fz} vs {felt}");
+        assert!(felt < 54.5);
+        for dev in &bus[..7] {
+            let ArmDevice::Drive(d) = dev else { unreachable!() };
+            assert_eq!(d.model().state(), PowerState::OperationEnabled, "no following error");
+        }
     }
 
     /// A small helper for wrenches in tests.

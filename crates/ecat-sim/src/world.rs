@@ -24,7 +24,8 @@
 //! the whole bus is deterministic under the sensor's noise seed.
 
 use iaac_core::Vector6;
-use nalgebra::{Isometry3, SMatrix, Vector3};
+use iaac_core::kinematics::{JointLimits, Joints, SrsArm, SrsGeometry};
+use nalgebra::{Isometry3, SMatrix, Translation3, Vector3};
 
 use crate::app_error::{AppError, positive};
 
@@ -39,6 +40,33 @@ pub trait ArmModel: std::fmt::Debug + Send {
     fn tcp(&self, q: &[f64; 7]) -> Isometry3<f64>;
     /// The geometric Jacobian of the TCP, written into `jac`.
     fn jacobian_mut(&self, q: &[f64; 7], jac: &mut Jacobian);
+}
+
+/// The iaac arm: iaac-core's 7-DOF SRS kinematics (geometry and frames documented there; the
+/// flange frame is the sensor frame, the TCP the tool tip).
+impl ArmModel for SrsArm {
+    fn flange(&self, q: &[f64; 7]) -> Isometry3<f64> {
+        SrsArm::flange(self, &Joints::from_column_slice(q))
+    }
+
+    fn tcp(&self, q: &[f64; 7]) -> Isometry3<f64> {
+        SrsArm::forward(self, &Joints::from_column_slice(q))
+    }
+
+    fn jacobian_mut(&self, q: &[f64; 7], jac: &mut Jacobian) {
+        SrsArm::jacobian_mut(self, &Joints::from_column_slice(q), jac);
+    }
+}
+
+/// The paper's arm (iaac-core's default SRS geometry, 800 mm reach, default joint limits) with a
+/// straight probe of `tool_length` m along the flange z axis.
+pub fn paper_arm(tool_length: f64) -> Result<SrsArm, AppError> {
+    crate::app_error::non_negative("tool_length", tool_length)?;
+    let geometry = SrsGeometry::default().with_tool(Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, tool_length),
+        nalgebra::UnitQuaternion::identity(),
+    ))?;
+    Ok(SrsArm::new(geometry, JointLimits::default()))
 }
 
 /// A surface under the tool, as height over the base x-y plane.
@@ -281,6 +309,32 @@ pub(crate) mod tests {
         assert!((s[4] - (-m.y)).abs() < 1e-9, "sensor y = −base y: {s} vs {m}");
         assert!(Plane::new(f64::NAN, 0.0, 0.0).is_err());
         assert!(Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(Plane::level(0.0).unwrap()), 0.0).is_err());
+    }
+
+    fn paper_pose() -> [f64; 7] {
+        let mut q = [0.0; 7];
+        for (i, d) in iaac_core::kinematics::PAPER_POSE_DEG.iter().enumerate() {
+            q[i] = d.to_radians();
+        }
+        q
+    }
+
+    #[test]
+    fn the_paper_arm_pressing_down_reads_negative_sensor_z() {
+        let arm = paper_arm(0.05).unwrap();
+        let q = paper_pose();
+        let tip = ArmModel::tcp(&arm, &q).translation.vector;
+        // The kinematics put the flange 0.06 m up, pointing down: the probe tip is 0.01 m up.
+        assert!((tip.z - 0.01).abs() < 1e-9, "{tip}");
+        let scene = Scene::new(Box::new(arm), Box::new(Plane::level(tip.z + 0.001).unwrap()), 27_000.0).unwrap();
+        let mut w = World::new(scene, q);
+        let s = w.sensor_wrench();
+        assert!((s[2] + 27.0).abs() < 1e-6, "{s}");
+        assert!(s[0].abs() < 1e-6 && s[1].abs() < 1e-6 && s.fixed_rows::<3>(3).norm() < 1e-6);
+        // Joint 2 (index 1) carries the push at the tip's lever from the shoulder axis.
+        let lever = tip.x;
+        assert!((w.joint_torque(1).abs() - 27.0 * lever).abs() < 1e-6, "{} vs {}", w.joint_torque(1), 27.0 * lever);
+        assert!(paper_arm(-0.1).is_err());
     }
 
     #[test]
