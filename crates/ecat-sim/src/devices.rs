@@ -1485,6 +1485,83 @@ mod tests {
         }
     }
 
+    mod alloc_count {
+        //! A counting global allocator for this test binary: counts the allocations of the
+        //! thread that switched counting on, so parallel tests do not disturb it.
+        use std::alloc::{GlobalAlloc, Layout, System};
+        use std::cell::Cell;
+
+        pub struct Counting;
+
+        thread_local! {
+            static ON: Cell<bool> = const { Cell::new(false) };
+            static COUNT: Cell<u64> = const { Cell::new(0) };
+        }
+
+        // SAFETY: defers to the system allocator; the counters are thread-local Cells with const
+        // initialisers, which never allocate.
+        unsafe impl GlobalAlloc for Counting {
+            unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+                if ON.with(Cell::get) {
+                    COUNT.with(|c| c.set(c.get() + 1));
+                }
+                // SAFETY: same contract as ours.
+                unsafe { System.alloc(layout) }
+            }
+            unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+                // SAFETY: same contract as ours.
+                unsafe { System.dealloc(ptr, layout) }
+            }
+        }
+
+        #[global_allocator]
+        static GLOBAL: Counting = Counting;
+
+        /// Allocations made by `f` on this thread.
+        pub fn count(f: impl FnOnce()) -> u64 {
+            COUNT.with(|c| c.set(0));
+            ON.with(|o| o.set(true));
+            f();
+            ON.with(|o| o.set(false));
+            COUNT.with(Cell::get)
+        }
+    }
+
+    #[test]
+    fn the_cyclic_path_and_the_sdo_server_do_not_allocate() {
+        use crate::world::{Plane, Scene, paper_arm};
+        let q0 = [0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0];
+        let scene = Scene::new(Box::new(paper_arm(0.05).unwrap()), Box::new(Plane::level(0.0).unwrap()), 27_000.0).unwrap();
+        let mut world = World::new(scene, q0);
+        let mut bus = arm_devices(q0, FtParams::default()).unwrap();
+        for d in bus.iter_mut() {
+            to_op(d);
+        }
+        let mut out = outputs(cw::SHUTDOWN, 0, 8);
+        let mut inp = [0u8; 28];
+        let req = mbx(1, &client::upload(0x6064, 0));
+        let req2 = mbx(2, &client::download_expedited(0x6065, 0, &5000u32.to_le_bytes()));
+        let n = alloc_count::count(|| {
+            for cycle in 0..200u64 {
+                for (i, dev) in bus.iter_mut().enumerate() {
+                    if i < 7 {
+                        out[..2].copy_from_slice(&cw::ENABLE_OPERATION_CMD.to_le_bytes());
+                        dev.write_outputs(&out, AlState::Op, &mut world);
+                    }
+                    dev.advance(cycle * 1_000_000, &mut world);
+                    let len = dev.process_data_len().1;
+                    dev.read_inputs(&mut inp[..len], &world);
+                }
+                let m = if cycle % 2 == 0 { &req } else { &req2 };
+                bus[3].mailbox_write(m, &mut world);
+                bus[3].mailbox_reply_taken();
+            }
+        });
+        assert_eq!(n, 0, "allocations in 200 cycles of the whole bus");
+        // The counter does count.
+        assert_eq!(alloc_count::count(|| drop(std::hint::black_box(vec![1u8; 10]))), 1);
+    }
+
     /// A small helper for wrenches in tests.
     struct Vector6Ext;
     impl Vector6Ext {
