@@ -630,6 +630,7 @@ struct FtSlots {
     counts_per_newton_metre: Slot,
     bias_command: Slot,
     tare: [Slot; 6],
+    tare_active: Slot,
     error_register: Slot,
 }
 
@@ -655,6 +656,7 @@ impl ForceTorqueSensor {
             counts_per_newton_metre: od.slot(0x2002, 0)?,
             bias_command: od.slot(0x2010, 0)?,
             tare: [od.slot(0x2011, 1)?; 6],
+            tare_active: od.slot(0x2012, 0)?,
             error_register: od.slot(0x1001, 0)?,
         };
         for i in 0..6 {
@@ -689,6 +691,7 @@ impl ForceTorqueSensor {
         od.insert(Entry::new(0x2001, 0, "counts per N", U32, rw, i64::from(p.counts_per_newton)).with_range(1, 1_000_000))?;
         od.insert(Entry::new(0x2002, 0, "counts per N·m", U32, rw, i64::from(p.counts_per_newton_metre)).with_range(1, 1_000_000))?;
         od.insert(Entry::new(0x2010, 0, "bias command (1 tare, 0 clear)", U8, Access::WriteOnly, 0).with_range(0, 1))?;
+        od.insert(Entry::new(0x2012, 0, "tare active", U8, ro, 0))?;
         od.insert_record(
             0x2011,
             "tare value",
@@ -736,6 +739,7 @@ impl ForceTorqueSensor {
         }
         od.set_value(s.status, i64::from(m.status()));
         od.set_value(s.counter, i64::from(m.counter()));
+        od.set_value(s.tare_active, i64::from(m.tared()));
         od.set_value(s.error_register, i64::from(m.status() & crate::ft_sensor::status::ERROR != 0));
     }
 
@@ -1289,7 +1293,8 @@ mod tests {
         s.advance(1_000_000, &mut world);
         let (ch, status, counter) = read(&mut s, &world);
         assert_eq!(ch[2], 0);
-        assert_ne!(status & crate::ft_sensor::status::TARED, 0);
+        assert_eq!(status, 0, "a tared sensor is healthy");
+        assert_eq!(c.read(&mut s, &mut world, 0x2012, 0).unwrap(), [1], "tare active");
         assert_eq!(counter, 2);
         assert_eq!(c.read(&mut s, &mut world, 0x2010, 0), Err(abort::WRITE_ONLY));
         assert_eq!(c.read(&mut s, &mut world, 0x2011, 3).unwrap(), 2.5f32.to_bits().to_le_bytes());

@@ -15,7 +15,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::app_error::{AppError, non_negative, positive};
 
-/// Status word bits.
+/// Status word bits. A healthy sensor reports 0 (the engine treats any other value as a sensor
+/// error), so the status carries faults only; whether a tare is active is in [`FtSensorModel::tared`].
 pub mod status {
     /// A channel is beyond the rated range (the reading is clamped to full scale).
     pub const OVER_RANGE: u16 = 1 << 0;
@@ -23,8 +24,6 @@ pub mod status {
     pub const INVALID: u16 = 1 << 1;
     /// The gauges are saturated (every channel pinned at ±0x7FFFFFFF).
     pub const SATURATED: u16 = 1 << 2;
-    /// A tare (bias) is being subtracted.
-    pub const TARED: u16 = 1 << 4;
     /// Summary: any fault bit above is set.
     pub const ERROR: u16 = 1 << 15;
 }
@@ -202,6 +201,11 @@ impl FtSensorModel {
         self.tared = false;
     }
 
+    /// Whether a tare is being subtracted.
+    pub fn tared(&self) -> bool {
+        self.tared
+    }
+
     /// The tare being subtracted, N and N·m.
     pub fn tare_value(&self) -> &Vector6 {
         &self.tare
@@ -307,9 +311,6 @@ impl FtSensorModel {
                 self.status = st;
             }
         }
-        if self.tared {
-            self.status |= status::TARED;
-        }
         self.counter = self.counter.wrapping_add(1);
     }
 
@@ -371,7 +372,7 @@ mod tests {
     }
 
     #[test]
-    fn tare_removes_bias_and_sets_the_status_bit() {
+    fn tare_removes_bias_and_leaves_the_status_clean() {
         let p = FtParams { bias: Vector6::new(3.0, 0.0, -7.0, 0.1, 0.0, 0.0), ..FtParams::default() };
         let mut s = FtSensorModel::new(p).unwrap();
         s.sample(&Vector6::zeros());
@@ -385,10 +386,11 @@ mod tests {
         // What remains is noise: two uniform draws of ±0.2 N (the tared sample's and this one's).
         assert!(worst <= 0.4 + 1e-3, "{worst}");
         assert!(worst > 0.1, "noise is there");
-        assert_ne!(s.status() & status::TARED, 0);
+        assert!(s.tared());
+        assert_eq!(s.status(), 0, "a tare is no fault");
         s.clear_tare();
         s.sample(&Vector6::zeros());
-        assert_eq!(s.status() & status::TARED, 0);
+        assert!(!s.tared());
     }
 
     #[test]
