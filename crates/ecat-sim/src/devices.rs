@@ -292,6 +292,17 @@ impl CoeEndpoint {
             b[..len].copy_from_slice(&scratch[..len]);
             len
         });
+        if let Some((index, _)) = written
+            && (matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF) || self.od.assignment_direction(index).is_some())
+        {
+            // Keep the images in step with the mapping, so process_data_len already answers
+            // for the new mapping when the ESC checks the SM lengths before SAFE-OP. A mapping
+            // caught half-edited maps nothing until it is complete again.
+            if self.compile().is_err() {
+                self.outputs = PdoImage::default();
+                self.inputs = PdoImage::default();
+            }
+        }
         written
     }
 
@@ -1158,7 +1169,10 @@ mod tests {
         c.write(&mut d, &mut world, 0x1A00, 2, &(mapping_entry(0x6041, 0, 16) as u32).to_le_bytes()).unwrap();
         assert_eq!(c.write(&mut d, &mut world, 0x1A00, 3, &(mapping_entry(0x6040, 0, 16) as u32).to_le_bytes()), Ok(()));
         assert_eq!(c.write(&mut d, &mut world, 0x1A00, 0, &[3]), Err(abort::CANNOT_MAP), "controlword is not a TxPDO object");
+        assert_eq!(d.process_data_len(), (7, 0), "nothing mapped while sub 0 is 0");
         c.write(&mut d, &mut world, 0x1A00, 0, &[2]).unwrap();
+        // The new length shows before SAFE-OP is asked for (the ESC checks the SMs against it).
+        assert_eq!(d.process_data_len(), (7, 6));
         d.request_state(AlState::PreOp, AlState::SafeOp).unwrap();
         assert_eq!(d.process_data_len(), (7, 6));
         let mut img = [0u8; 6];
