@@ -565,7 +565,10 @@ impl Cia402Drive {
         w
     }
 
-    /// Advances the drive and its joint to `now_ns`.
+    /// Advances the drive and its joint to `now_ns`. The dynamics run on a fixed grid of
+    /// [`SUBSTEP_NS`] steps from the first call, whatever the call pattern: a time short of the
+    /// next grid point waits for a later call, so a busy-polling link costs nothing and the
+    /// trajectory does not depend on how often the ESC calls.
     pub fn advance(&mut self, now_ns: u64) {
         if !self.started {
             self.started = true;
@@ -576,13 +579,15 @@ impl Cia402Drive {
         if now_ns <= self.now {
             return;
         }
-        let end = self.now + (now_ns - self.now).min(MAX_ADVANCE_NS);
-        while self.now < end {
-            let dt_ns = (end - self.now).min(SUBSTEP_NS);
-            self.substep(dt_ns);
-            self.now += dt_ns;
+        // A clock leap is integrated only up to MAX_ADVANCE_NS; the grid moves on past it.
+        if now_ns - self.now > MAX_ADVANCE_NS {
+            let skip = (now_ns - self.now - MAX_ADVANCE_NS) / SUBSTEP_NS * SUBSTEP_NS;
+            self.now += skip;
         }
-        self.now = now_ns;
+        while self.now + SUBSTEP_NS <= now_ns {
+            self.substep(SUBSTEP_NS);
+            self.now += SUBSTEP_NS;
+        }
     }
 
     fn substep(&mut self, dt_ns: u64) {
@@ -897,6 +902,33 @@ mod tests {
         assert!(d.position_actual() >= 49_990);
         run(&mut d, &mut t, 40, |_| 0);
         assert_eq!(d.error_code(), ERROR_FOLLOWING, "the loop chased the false reading");
+    }
+
+    #[test]
+    fn the_trajectory_does_not_depend_on_how_often_advance_is_called() {
+        let mut a = drive(1);
+        let mut b = drive(1);
+        for d in [&mut a, &mut b] {
+            d.advance(0);
+            enable(d);
+        }
+        for ms in 0..200u64 {
+            let target = (ms * 150) as i32;
+            a.set_target(target);
+            b.set_target(target);
+            a.advance((ms + 1) * MS);
+            // b is polled every 7 µs, as a busy in-process link would.
+            let mut t = ms * MS;
+            while t < (ms + 1) * MS {
+                t = (t + 7_000).min((ms + 1) * MS);
+                b.advance(t);
+            }
+            assert_eq!(a.joint_position().to_bits(), b.joint_position().to_bits(), "ms {ms}");
+        }
+        // A leap of the clock is bounded, and the drive keeps working after it.
+        a.advance(3_600_000_000_000);
+        a.advance(3_600_001_000_000);
+        assert_eq!(a.state(), PowerState::OperationEnabled);
     }
 
     #[test]

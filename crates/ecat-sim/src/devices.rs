@@ -829,8 +829,11 @@ impl Application for ForceTorqueSensor {
     }
 
     fn advance(&mut self, now_ns: u64, world: &mut World) {
-        let w = world.sensor_wrench();
-        self.model.advance(now_ns, &w);
+        // The contact is computed only when a sample is due.
+        if self.model.due(now_ns) {
+            let w = world.sensor_wrench();
+            self.model.advance(now_ns, &w);
+        }
     }
 }
 

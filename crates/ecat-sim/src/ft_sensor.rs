@@ -314,6 +314,11 @@ impl FtSensorModel {
         self.counter = self.counter.wrapping_add(1);
     }
 
+    /// Whether a sample is due at `now_ns` (so a caller can skip computing the wrench).
+    pub fn due(&self, now_ns: u64) -> bool {
+        !self.started || self.next_sample_ns <= now_ns
+    }
+
     /// Takes the samples due up to `now_ns`, all of the wrench `w` (the world as it is now).
     pub fn advance(&mut self, now_ns: u64, w: &Vector6) {
         if !self.started {
@@ -465,8 +470,10 @@ mod tests {
         let w = Vector6::new(0.0, 0.0, -1.0, 0.0, 0.0, 0.0);
         s.advance(5_000_000, &w);
         assert_eq!(s.counter(), 1);
+        assert!(!s.due(5_999_999));
         s.advance(5_999_999, &w);
         assert_eq!(s.counter(), 1);
+        assert!(s.due(6_000_000));
         s.advance(6_000_000, &w);
         assert_eq!(s.counter(), 2);
         s.advance(16_000_000, &w);
