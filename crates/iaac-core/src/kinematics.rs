@@ -54,17 +54,34 @@
 //!
 //! # Choosing a solution
 //!
-//! [`SrsArm::inverse`] keeps the arm angle of the current joints when some branch reaches the
-//! target there within the limits, and returns the solution nearest to the current joints (the
-//! sum of squared joint travels). Otherwise it keeps the current branch and moves ψ to the
-//! nearest arm angle at which that branch satisfies every limit (a 1° scan outward in both
-//! directions, then bisection to 1e-12 rad onto the limit boundary), and only if the current
-//! branch has no feasible ψ at all does it look in the other branches. Each joint angle is
-//! placed at the representative (modulo 2π) nearest to the current value; a solution whose
-//! joints all move by less than half a turn is preferred to one that would need a joint to wrap
-//! round (which the limits normally forbid anyway), so a small pose change gives a small joint
-//! change. The analytic answer is polished by up to two damped Newton steps on the Jacobian when
-//! its residual exceeds 1e-12 (m or rad), and clamped into the limits.
+//! [`SrsArm::inverse`] resolves the redundancy from the current joints, in this order:
+//!
+//! 1. the current branch at the current arm angle (the everyday case: one analytic solve);
+//! 2. the current branch at the nearest arm angle where it satisfies every limit: a 1° scan
+//!    outward in both directions over a full turn, then regula falsi onto the limit boundary
+//!    (to 1e-12 rad), so an arm pushed against a limit slides along it by self-motion;
+//! 3. any branch at the current arm angle, then any branch at the nearest feasible arm angle;
+//!    among branches, the solution nearest the current joints (sum of squared travels).
+//!
+//! Each joint angle is placed at the representative (modulo 2π) nearest its current value, so
+//! a joint whose range exceeds a turn follows its current value across ±π. Steps 1–3 first
+//! require every joint to move by less than half a turn (no wrapping round); only if that fails
+//! everywhere are the other representatives within the limits allowed. Holding ψ makes the
+//! solution a function of the pose along a path (repeatable, no drift), and a small pose change
+//! gives a small joint change except where the path runs into a dead end of the current branch
+//! (no ψ left that satisfies the limits) or passes a singularity.
+//!
+//! The analytic answer is exact to rounding (measured worst 6e-16 m, 1.2e-15 rad over 10⁵
+//! random poses); it is polished by up to two damped Newton steps on the Jacobian if its
+//! residual ever exceeds 1e-12 (m or rad), and clamped into the limits.
+//!
+//! Cost (no allocation on any path; see `benches/kinematics.rs`): one analytic solve, ~1 µs;
+//! sliding along a limit, ~10 evaluations of one branch more (a few µs). Off the tracking path
+//! it grows: a current pose far from the target (its ψ infeasible) scans until the nearest
+//! feasible ψ, tens of µs; a target that no ψ reaches is refused in microseconds when an
+//! analytic bound on the pitch joints 2 and 6 (their cosines are sinusoids in ψ) rules out
+//! every branch, and otherwise after a full-turn scan of every branch, ~0.2–0.5 ms. An engine
+//! should treat a refusal as a fault rather than retry it every cycle.
 //!
 //! Singular cases never produce NaN: a stretched elbow (q4 = 0) gives sin q4 = 0 and both elbow
 //! branches coincide; a shoulder or wrist with its two z axes aligned (sin q2 = 0 or
@@ -78,8 +95,8 @@
 use core::f64::consts::{PI, TAU};
 
 use nalgebra::{
-    Isometry3, Matrix3, Matrix6, Point3, Rotation3, SMatrix, SVector, Translation3,
-    UnitQuaternion, Vector3,
+    Isometry3, Matrix3, Matrix6, Point3, Rotation3, SMatrix, SVector, Translation3, UnitQuaternion,
+    Vector3,
 };
 
 use crate::error::{Error, finite, non_negative, positive};
@@ -115,8 +132,10 @@ const MIN_REACH: f64 = 1e-9;
 const REACH_TOL: f64 = 1e-12;
 /// Steps of the arm-angle scan over a full turn (1° each).
 const SCAN_STEPS: usize = 360;
-/// Bisection steps onto a limit boundary: 1° / 2^36 ≈ 2.5e-13 rad.
-const BISECTIONS: usize = 36;
+/// Evaluations at most when homing onto a limit boundary (bisection alone would need 36).
+const BOUNDARY_ITERS: usize = 60;
+/// Bracket width or joint margin (rad) at which the boundary search stops.
+const BOUNDARY_TOL: f64 = 1e-12;
 /// Residual (m, rad) above which the analytic solution is polished by Newton steps.
 const REFINE_TOL: f64 = 1e-12;
 /// Newton steps at most.
@@ -396,20 +415,23 @@ fn ry(a: f64) -> Matrix3<f64> {
     Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
 }
 
-/// z-y-z Euler angles (a, b, c) with R = Rz(a) Ry(b) Rz(c), on the branch with sign(sin b) =
-/// `sigma`. When sin b vanishes, `a` is taken as `prefer_a` and c carries the whole rotation
-/// about the common axis. `c` is read from Ry(b)ᵀ Rz(a)ᵀ R, so R is reproduced to rounding even
-/// when `a` is ill-conditioned (near the singularity).
+/// Both z-y-z Euler readings (a, b, c) of R = Rz(a) Ry(b) Rz(c): index 0 with sin b ≥ 0,
+/// index 1 with sin b ≤ 0, which is (a + π, −b, c + π) since Rz(π) Ry(−b) Rz(π) = Ry(b). When
+/// sin b vanishes, `a` is taken as `prefer_a` and c carries the whole rotation about the common
+/// axis (both readings then coincide). `c` is read from Ry(b)ᵀ Rz(a)ᵀ R, so R is reproduced to
+/// rounding even when `a` is ill-conditioned (near the singularity).
 #[inline]
-fn zyz(r: &Matrix3<f64>, sigma: f64, prefer_a: f64) -> [f64; 3] {
+fn zyz(r: &Matrix3<f64>, prefer_a: f64) -> [[f64; 3]; 2] {
     let h = r[(0, 2)].hypot(r[(1, 2)]);
-    let b = (sigma * h).atan2(r[(2, 2)]);
-    let a = if h > ZYZ_EPS { (sigma * r[(1, 2)]).atan2(sigma * r[(0, 2)]) } else { prefer_a };
+    let b = h.atan2(r[(2, 2)]);
+    let regular = h > ZYZ_EPS;
+    let a = if regular { r[(1, 2)].atan2(r[(0, 2)]) } else { prefer_a };
     let (sa, ca) = a.sin_cos();
     let (sb, cb) = b.sin_cos();
     let m00 = cb * (ca * r[(0, 0)] + sa * r[(1, 0)]) - sb * r[(2, 0)];
     let m10 = -sa * r[(0, 0)] + ca * r[(1, 0)];
-    [a, b, m10.atan2(m00)]
+    let c = m10.atan2(m00);
+    if regular { [[a, b, c], [a + PI, -b, c + PI]] } else { [[a, b, c], [a, -b, c]] }
 }
 
 /// Places `raw` (an angle modulo 2π) in `lo..=hi`: the representative nearest `current`. With
@@ -438,6 +460,82 @@ fn place(raw: f64, current: f64, lo: f64, hi: f64, strict: bool) -> Option<f64> 
     best
 }
 
+/// Signed distance (rad) of `raw`, placed as [`place`] would, inside `lo..=hi`; negative
+/// outside. Without `strict`, the best representative within two turns.
+#[inline]
+fn joint_margin(raw: f64, current: f64, lo: f64, hi: f64, strict: bool) -> f64 {
+    let near = raw + TAU * ((current - raw) / TAU).round();
+    let m = |v: f64| (v - lo).min(hi - v);
+    if strict {
+        m(near)
+    } else {
+        [-2.0, -1.0, 0.0, 1.0, 2.0]
+            .iter()
+            .map(|k| m(near + k * TAU))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+}
+
+/// A point on the feasible side (g ≥ 0) of the boundary between `a` (g(a) = `fa` < 0) and
+/// `b` (g(b) = `fb` ≥ 0): regula falsi with the Illinois halving, falling back to bisection
+/// when the secant leaves the bracket; at most `BOUNDARY_ITERS` evaluations.
+fn boundary(g: &impl Fn(f64) -> f64, mut a: f64, mut fa: f64, mut b: f64, mut fb: f64) -> f64 {
+    let mut side = 0i8;
+    for _ in 0..BOUNDARY_ITERS {
+        if (b - a).abs() <= BOUNDARY_TOL || fb <= BOUNDARY_TOL {
+            break;
+        }
+        let mut x = (a * fb - b * fa) / (fb - fa);
+        if !(x > a.min(b) && x < a.max(b)) {
+            x = 0.5 * (a + b);
+        }
+        let fx = g(x);
+        if fx >= 0.0 {
+            b = x;
+            fb = fx;
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        } else {
+            a = x;
+            fa = fx;
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    b
+}
+
+/// The four search classes in priority order: (strict, branch set) — tracking on the current
+/// branch, tracking on any branch, wrapping allowed on the current branch, on any branch.
+#[inline]
+fn classes(own: &Branch) -> [(bool, &Branch); 4] {
+    [(true, own), (true, &Branch::ANY), (false, own), (false, &Branch::ANY)]
+}
+
+/// Whether a pitch joint (2 or 6), read on branch `sigma` as ±acos x with x(ψ) = a sin ψ +
+/// b cos ψ + c (the (2, 2) entry of R03 or R47), can meet `lo..=hi` at some arm angle. The
+/// range of x over ψ is c ± hypot(a, b), so this is exact and cheap. A certificate only when
+/// the limits lie within −π…π (otherwise other representatives could fit): then `true`.
+/// Deliberately generous at the edges, so it never refuses a feasible target.
+#[inline]
+fn pitch_possible(a: f64, b: f64, c: f64, lo: f64, hi: f64, sigma: f64) -> bool {
+    const SLACK: f64 = 1e-9;
+    if lo < -PI || hi > PI {
+        return true;
+    }
+    let r = a.hypot(b);
+    let (x_lo, x_hi) = ((c - r).clamp(-1.0, 1.0), (c + r).clamp(-1.0, 1.0));
+    // |q| available over ψ, and |q| the limits allow on this branch.
+    let (have_lo, have_hi) = (x_hi.acos(), x_lo.acos());
+    let (need_lo, need_hi) =
+        if sigma > 0.0 { (lo.max(0.0), hi.min(PI)) } else { ((-hi).max(0.0), (-lo).min(PI)) };
+    need_lo <= need_hi + SLACK && have_lo <= need_hi + SLACK && have_hi >= need_lo - SLACK
+}
+
 /// Angle wrapped into (−π, π].
 #[inline]
 fn wrap(a: f64) -> f64 {
@@ -449,8 +547,7 @@ fn wrap(a: f64) -> f64 {
 /// where the Newton polish uses it).
 #[inline]
 fn rotation_vector(m: &Matrix3<f64>) -> Vector3<f64> {
-    let w = 0.5
-        * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]);
+    let w = 0.5 * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]);
     let s = w.norm();
     if s == 0.0 {
         return w;
@@ -603,6 +700,14 @@ impl SrsArm {
         for &v in target.rotation.coords.iter() {
             finite("target.rotation", v)?;
         }
+        let norm = target.rotation.coords.norm_squared();
+        if (norm - 1.0).abs() > 1e-9 {
+            return Err(Error::OutOfRange {
+                parameter: "target.rotation",
+                value: norm.sqrt(),
+                allowed: "a unit quaternion (norm 1)",
+            });
+        }
         let g = &self.geometry;
         let r_t = target.rotation.to_rotation_matrix().into_inner();
         let p_t = target.translation.vector;
@@ -663,18 +768,20 @@ impl SrsArm {
             if only.elbow.is_some_and(|b| b != e) {
                 continue;
             }
-            let Some(q4) = place(el.q4, current[3], lo[3], hi[3], strict) else { continue };
+            let Some(q4) = place(el.q4, current[3], lo[3], hi[3], strict) else {
+                continue;
+            };
             let r03 = el.a_s * s + el.b_s * c + el.c_s;
             let r47 = el.a_w * s + el.b_w * c + el.c_w;
             // The shoulder (joints 1–3) and wrist (5–7) choices are independent, and so are
             // their contributions to the travel: pick the best of each.
             let side = |r: &Matrix3<f64>, first: usize, pick: Option<usize>| {
                 let mut out: Option<([f64; 3], f64)> = None;
-                for (b, &sigma) in SIGNS.iter().enumerate() {
+                let pair = zyz(r, current[first]);
+                for (b, raw) in pair.iter().enumerate() {
                     if pick.is_some_and(|k| k != b) {
                         continue;
                     }
-                    let raw = zyz(r, sigma, current[first]);
                     let mut v = [0.0; 3];
                     let mut d = 0.0;
                     let mut ok = true;
@@ -697,8 +804,12 @@ impl SrsArm {
                 }
                 out
             };
-            let Some((sh, ds)) = side(&r03, 0, only.shoulder) else { continue };
-            let Some((wr, dw)) = side(&r47, 4, only.wrist) else { continue };
+            let Some((sh, ds)) = side(&r03, 0, only.shoulder) else {
+                continue;
+            };
+            let Some((wr, dw)) = side(&r47, 4, only.wrist) else {
+                continue;
+            };
             let d = ds + dw + (q4 - current[3]) * (q4 - current[3]);
             if best.is_none_or(|(_, bd)| d < bd) {
                 best = Some((Joints::from([sh[0], sh[1], sh[2], q4, wr[0], wr[1], wr[2]]), d));
@@ -707,44 +818,161 @@ impl SrsArm {
         best
     }
 
-    /// The arm angle nearest `psi_c` (within a full turn) at which a branch of `only` has a
-    /// solution, when `psi_c` itself has none. Scans in 1° steps both ways, then bisects onto
-    /// the limit boundary from the feasible side.
-    fn nearest_feasible_psi(
+    /// How far inside its limits (rad; negative outside) the tightest joint is at `psi`, on
+    /// the best branch, for each search class in priority order (see [`classes`]): ≥ 0 exactly
+    /// when [`Self::best_at`] finds a solution of that class there without clamping. One pass
+    /// shares the z-y-z readings of all four classes. Continuous in ψ wherever the solution
+    /// is, which the boundary search relies on.
+    ///
+    /// With `all` false only class 0 (tracking on the current branch) is computed, on that
+    /// branch's elbow only; the other entries are −∞.
+    fn margins_at(
+        &self,
+        p: &Prepared,
+        psi: f64,
+        current: &Joints,
+        own: &Branch,
+        all: bool,
+    ) -> [f64; 4] {
+        let (lo, hi) = (&self.limits.lower, &self.limits.upper);
+        let (s, c) = psi.sin_cos();
+        let mut out = [f64::NEG_INFINITY; 4];
+        // m[sigma][mode] per side; mode 0 strict, 1 relaxed.
+        let side = |r: &Matrix3<f64>, first: usize| {
+            let mut m = [[f64::INFINITY; 2]; 2];
+            for (b, raw) in zyz(r, current[first]).iter().enumerate() {
+                for (j, &x) in raw.iter().enumerate() {
+                    let i = first + j;
+                    for (mode, strict) in [true, false].into_iter().enumerate() {
+                        m[b][mode] =
+                            m[b][mode].min(joint_margin(x, current[i], lo[i], hi[i], strict));
+                    }
+                }
+            }
+            m
+        };
+        for (e, el) in p.elbows.iter().enumerate() {
+            if !all && own.elbow.is_some_and(|b| b != e) {
+                continue;
+            }
+            let m4 = [
+                joint_margin(el.q4, current[3], lo[3], hi[3], true),
+                joint_margin(el.q4, current[3], lo[3], hi[3], false),
+            ];
+            let ms = side(&(el.a_s * s + el.b_s * c + el.c_s), 0);
+            let mw = side(&(el.a_w * s + el.b_w * c + el.c_w), 4);
+            for (class, (strict, only)) in classes(own).into_iter().enumerate() {
+                if (!all && class > 0) || only.elbow.is_some_and(|b| b != e) {
+                    continue;
+                }
+                let mode = usize::from(!strict);
+                let best = |m: &[[f64; 2]; 2], pick: Option<usize>| {
+                    (0..2)
+                        .filter(|&b| pick.is_none_or(|k| k == b))
+                        .map(|b| m[b][mode])
+                        .fold(f64::NEG_INFINITY, f64::max)
+                };
+                let v = m4[mode].min(best(&ms, only.shoulder)).min(best(&mw, only.wrist));
+                out[class] = out[class].max(v);
+            }
+        }
+        out
+    }
+
+    /// The arm angle and class to solve at when `psi_c` has no tracking solution on the
+    /// current branch. First scans the current branch alone in 1° steps both ways over a full
+    /// turn; only if it is nowhere feasible, scans all four classes (see [`classes`]) and takes
+    /// the first in priority order that is feasible at `psi_c` or somewhere on the scan. For a
+    /// scan hit it finds the limit boundary inside the bracket by regula falsi (Illinois
+    /// variant) on that class's margin, ending on the feasible side within 1e-12 rad or 1e-12
+    /// rad of margin.
+    ///
+    /// Branches that [`Self::possible`] rules out are not scanned: a target no branch can
+    /// reach returns at once.
+    fn search(
         &self,
         p: &Prepared,
         psi_c: f64,
         current: &Joints,
-        strict: bool,
-        only: &Branch,
-    ) -> Option<f64> {
+        own: &Branch,
+    ) -> Option<(f64, usize)> {
+        let possible = self.possible(p);
+        let any = |b: &Branch| {
+            (0..2).any(|e| {
+                b.elbow.is_none_or(|x| x == e)
+                    && (0..2).any(|k| b.shoulder.is_none_or(|x| x == k) && possible[e][0][k])
+                    && (0..2).any(|k| b.wrist.is_none_or(|x| x == k) && possible[e][1][k])
+            })
+        };
+        if !any(&Branch::ANY) {
+            return None;
+        }
+        let own_possible = any(own);
         let h = TAU / SCAN_STEPS as f64;
-        let ok = |psi: f64| self.best_at(p, psi, current, strict, only).is_some();
-        for k in 1..=SCAN_STEPS / 2 {
-            let mut found: Option<f64> = None;
-            for dir in SIGNS {
-                let psi = psi_c + dir * k as f64 * h;
-                if !ok(psi) {
-                    continue;
-                }
-                let (mut bad, mut good) = (psi - dir * h, psi);
-                for _ in 0..BISECTIONS {
-                    let mid = 0.5 * (bad + good);
-                    if ok(mid) {
-                        good = mid;
-                    } else {
-                        bad = mid;
+        // first[class]: the scan step at which the class first turned feasible.
+        let scan = |all: bool| {
+            let mut first: [Option<usize>; 4] = [None; 4];
+            for k in 1..=SCAN_STEPS / 2 {
+                for dir in SIGNS {
+                    let m = self.margins_at(p, psi_c + dir * k as f64 * h, current, own, all);
+                    for c in 0..4 {
+                        if first[c].is_none() && m[c] >= 0.0 {
+                            first[c] = Some(k);
+                        }
                     }
                 }
-                if found.is_none_or(|f| (good - psi_c).abs() < (f - psi_c).abs()) {
-                    found = Some(good);
+                if first[0].is_some() {
+                    break;
                 }
             }
-            if found.is_some() {
-                return found;
+            first
+        };
+        let mut first = if own_possible { scan(false) } else { [None; 4] };
+        let mut at_c = [f64::NEG_INFINITY; 4];
+        if first[0].is_none() {
+            at_c = self.margins_at(p, psi_c, current, own, true);
+            first = scan(true);
+        }
+        let class = (0..4).find(|&c| at_c[c] >= 0.0 || first[c].is_some())?;
+        if at_c[class] >= 0.0 {
+            return Some((psi_c, class));
+        }
+        let k = first[class]? as f64;
+        let all = class > 0;
+        let g = |psi: f64| self.margins_at(p, psi, current, own, all)[class];
+        let mut found: Option<f64> = None;
+        for dir in SIGNS {
+            let (a, b) = (psi_c + dir * (k - 1.0) * h, psi_c + dir * k * h);
+            let (fa, fb) = (g(a), g(b));
+            if fb < 0.0 || fa >= 0.0 {
+                continue;
+            }
+            let good = boundary(&g, a, fa, b, fb);
+            if found.is_none_or(|f| (good - psi_c).abs() < (f - psi_c).abs()) {
+                found = Some(good);
             }
         }
-        None
+        found.map(|psi| (psi, class))
+    }
+
+    /// `possible[elbow][side][sign]`: whether the elbow can be placed within its limits and the
+    /// pitch joint of that side (0: joint 2, 1: joint 6) on that branch sign can meet its limits
+    /// at some arm angle ([`pitch_possible`]).
+    fn possible(&self, p: &Prepared) -> [[[bool; 2]; 2]; 2] {
+        let (lo, hi) = (&self.limits.lower, &self.limits.upper);
+        let mut out = [[[false; 2]; 2]; 2];
+        for (e, el) in p.elbows.iter().enumerate() {
+            if joint_margin(el.q4, el.q4, lo[3], hi[3], false) < -LIMIT_TOL {
+                continue;
+            }
+            for (k, &sigma) in SIGNS.iter().enumerate() {
+                let (a, b, c) = (el.a_s[(2, 2)], el.b_s[(2, 2)], el.c_s[(2, 2)]);
+                out[e][0][k] = pitch_possible(a, b, c, lo[1], hi[1], sigma);
+                let (a, b, c) = (el.a_w[(2, 2)], el.b_w[(2, 2)], el.c_w[(2, 2)]);
+                out[e][1][k] = pitch_possible(a, b, c, lo[5], hi[5], sigma);
+            }
+        }
+        out
     }
 
     /// The branch `q` sits on (sign of sin q4, sin q2, sin q6; both where it vanishes).
@@ -781,8 +1009,8 @@ impl SrsArm {
         let br = Self::branch_of(current);
         let el = &p.elbows[br.elbow.unwrap_or(0)];
         let (s, c) = psi.sin_cos();
-        let sh = zyz(&(el.a_s * s + el.b_s * c + el.c_s), SIGNS[br.shoulder.unwrap_or(0)], current[0]);
-        let wr = zyz(&(el.a_w * s + el.b_w * c + el.c_w), SIGNS[br.wrist.unwrap_or(0)], current[4]);
+        let sh = zyz(&(el.a_s * s + el.b_s * c + el.c_s), current[0])[br.shoulder.unwrap_or(0)];
+        let wr = zyz(&(el.a_w * s + el.b_w * c + el.c_w), current[4])[br.wrist.unwrap_or(0)];
         let raw = [sh[0], sh[1], sh[2], el.q4, wr[0], wr[1], wr[2]];
         let mut worst = (3, 0.0, el.q4);
         for (i, &r) in raw.iter().enumerate() {
@@ -803,16 +1031,17 @@ impl SrsArm {
         Ok(())
     }
 
-    /// Inverse kinematics of a full TCP pose, resolving the redundancy from the current joints:
-    /// keeps their arm angle when feasible (otherwise the nearest feasible arm angle on their
-    /// branch, otherwise on any branch) and returns the solution nearest to them within the
-    /// limits. FK of the result reproduces `target` to rounding (≤ 1e-12 m / rad after the
-    /// Newton polish). See the module docs for the rules.
+    /// Inverse kinematics of a full TCP pose, resolving the redundancy from the current joints
+    /// (which may lie outside the limits; the result never does): keeps their arm angle and
+    /// branch when feasible, otherwise the nearest feasible arm angle on their branch,
+    /// otherwise the nearest solution on any branch. FK of the result reproduces `target` to
+    /// rounding (≤ 1e-12 m / rad after the Newton polish). See the module docs for the rules.
     ///
     /// # Errors
-    /// [`Error::NotFinite`] for a non-finite target or current joint, [`Error::Unreachable`]
-    /// when the wrist centre of `target` is out of reach, [`Error::JointLimits`] when no arm
-    /// angle in any branch satisfies the joint limits.
+    /// [`Error::NotFinite`] for a non-finite target or current joint, [`Error::OutOfRange`] for
+    /// a target rotation that is not a unit quaternion, [`Error::Unreachable`] when the wrist
+    /// centre of `target` is out of reach, [`Error::JointLimits`] when no arm angle in any
+    /// branch satisfies the joint limits.
     pub fn inverse(&self, target: &Isometry3<f64>, current: &Joints) -> Result<Joints> {
         Self::check_current(current)?;
         let p = self.prepare(target)?;
@@ -848,24 +1077,20 @@ impl SrsArm {
         // the current branch first, at the requested ψ, then (when searching) at the nearest
         // feasible ψ; then the same over every branch.
         let own = Self::branch_of(current);
-        for strict in [true, false] {
-            let mut found = None;
-            for only in [&own, &Branch::ANY] {
-                found = self.best_at(p, psi, current, strict, only).or_else(|| {
-                    if !search {
-                        return None;
-                    }
-                    let psi = self.nearest_feasible_psi(p, psi, current, strict, only)?;
-                    self.best_at(p, psi, current, strict, only)
-                });
-                if found.is_some() {
-                    break;
-                }
-            }
-            if let Some((mut q, _)) = found {
-                self.refine(p, &mut q);
-                return Ok(q);
-            }
+        let found = if search {
+            self.best_at(p, psi, current, true, &own).or_else(|| {
+                let (psi, class) = self.search(p, psi, current, &own)?;
+                let (strict, only) = classes(&own)[class];
+                self.best_at(p, psi, current, strict, only)
+            })
+        } else {
+            classes(&own)
+                .into_iter()
+                .find_map(|(strict, only)| self.best_at(p, psi, current, strict, only))
+        };
+        if let Some((mut q, _)) = found {
+            self.refine(p, &mut q);
+            return Ok(q);
         }
         Err(self.diagnose(p, wrap(psi), current))
     }
@@ -993,7 +1218,10 @@ mod tests {
         let mut h = Joints::repeat(1.0);
         h[6] = 7.0;
         let e = JointLimits::symmetric(h).unwrap_err();
-        assert_eq!(e.to_string(), "parameter `half_range[6]` = 7 is out of range; allowed: 0 < value <= 2π rad");
+        assert_eq!(
+            e.to_string(),
+            "parameter `half_range[6]` = 7 is out of range; allowed: 0 < value <= 2π rad"
+        );
         h[6] = 0.0;
         assert!(matches!(
             JointLimits::symmetric(h).unwrap_err(),
@@ -1017,6 +1245,39 @@ mod tests {
         let (dp, dr) = pose_err(&arm.forward(&q), &target);
         assert!(dp < 1e-12 && dr < 1e-12);
         assert!((q - q0).amax() < 0.2, "{q}");
+    }
+
+    #[test]
+    fn pressing_and_following_a_curved_surface_at_1khz_is_smooth() {
+        // The paper's tasks: from the section-5 pose, press 20 mm down along z, then follow a
+        // surface rising and falling ±10 mm while moving 100 mm along −x (section 4), in 1 ms
+        // steps of at most 0.1 mm. The arm stays on one branch at one arm angle and no joint
+        // moves by more than 2 mrad per step.
+        let arm = arm_with_tool();
+        let q0 = paper_pose();
+        let start = arm.forward(&q0);
+        let psi0 = arm.arm_angle(&q0);
+        let mut q = q0;
+        let mut worst: f64 = 0.0;
+        for k in 1..=3000 {
+            let t = k as f64 * 1e-3;
+            let (x, z) = if t <= 1.0 {
+                (0.0, -0.02 * t)
+            } else {
+                let s = (t - 1.0) / 2.0;
+                (-0.1 * s, -0.02 + 0.01 * (TAU * s * 2.0).sin())
+            };
+            let target = Isometry3::translation(x, 0.0, z) * start;
+            let next = arm.inverse(&target, &q).unwrap();
+            let (dp, dr) = pose_err(&arm.forward(&next), &target);
+            assert!(dp < 1e-12 && dr < 1e-12, "step {k}: {dp} {dr}");
+            assert!((arm.arm_angle(&next) - psi0).abs() < 1e-9);
+            assert_eq!(SrsArm::branch_of(&next), SrsArm::branch_of(&q0));
+            worst = worst.max((next - q).amax());
+            q = next;
+        }
+        println!("worst step {worst}");
+        assert!(worst < 2e-3, "largest joint step {worst} rad");
     }
 
     #[test]
@@ -1073,7 +1334,10 @@ mod tests {
         for k in 1..100 {
             let p = psi + (1.0 - psi) * k as f64 / 100.0;
             if let Ok(qq) = arm.inverse_with_arm_angle(&target, p, &start) {
-                assert!(SrsArm::branch_of(&qq) != SrsArm::branch_of(&start), "psi {p} was feasible");
+                assert!(
+                    SrsArm::branch_of(&qq) != SrsArm::branch_of(&start),
+                    "psi {p} was feasible"
+                );
             }
         }
     }
@@ -1103,6 +1367,14 @@ mod tests {
         assert!(e.to_string().starts_with("no arm angle keeps every joint within its limits"));
         let e = tight.inverse_with_arm_angle(&target, 0.0, &Joints::zeros()).unwrap_err();
         assert!(matches!(e, Error::JointLimits { .. }));
+        let skewed = Isometry3::from_parts(
+            Translation3::new(0.5, 0.0, 0.2),
+            UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(0.0, 0.0, 1.5, 0.0)),
+        );
+        assert!(matches!(
+            arm.inverse(&skewed, &paper_pose()),
+            Err(Error::OutOfRange { parameter: "target.rotation", .. })
+        ));
         let nan = Isometry3::translation(f64::NAN, 0.0, 0.5);
         assert!(matches!(
             arm.inverse(&nan, &paper_pose()),
@@ -1124,7 +1396,7 @@ mod tests {
     fn singular_poses_give_finite_exact_solutions() {
         let arm = SrsArm::default();
         let cases = [
-            Joints::zeros(),                              // stretched, wrist on the joint-1 axis
+            Joints::zeros(),                             // stretched, wrist on the joint-1 axis
             deg([30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),   // same, joint 1 turned
             deg([0.0, 0.0, 40.0, 90.0, 0.0, 0.0, 20.0]), // shoulder aligned (q2 = 0)
             deg([10.0, 45.0, 0.0, 0.0, 30.0, 0.0, 0.0]), // stretched elbow, aligned wrist
@@ -1308,6 +1580,40 @@ mod tests {
                     }
                 }
                 q = next;
+            }
+        }
+
+        #[test]
+        fn the_pitch_certificate_never_rules_out_a_feasible_branch(
+            p in prop::array::uniform3(-0.7f64..0.7),
+            r in prop::array::uniform3(-3.2f64..3.2),
+            half in prop::array::uniform2(0.2f64..2.5),
+        ) {
+            let mut h = Joints::from_fn(|i, _| JointLimits::PAPER_HALF_RANGE_DEG[i].to_radians());
+            h[1] = half[0];
+            h[5] = half[1];
+            let arm = SrsArm::new(SrsGeometry::default(), JointLimits::symmetric(h).unwrap());
+            let target = Isometry3::new(Vector3::from(p) + Vector3::new(0.0, 0.0, 0.2), Vector3::from(r));
+            let Ok(prep) = arm.prepare(&target) else { return Ok(()) };
+            let possible = arm.possible(&prep);
+            for (e, el) in prep.elbows.iter().enumerate() {
+                if el.q4.abs() > h[3] {
+                    prop_assert!(!possible[e][0][0] && !possible[e][1][0]);
+                    continue;
+                }
+                for k in 0..3600 {
+                    let (s, c) = (TAU * k as f64 / 3600.0).sin_cos();
+                    let sh = zyz(&(el.a_s * s + el.b_s * c + el.c_s), 0.0);
+                    let wr = zyz(&(el.a_w * s + el.b_w * c + el.c_w), 0.0);
+                    for b in 0..2 {
+                        if sh[b][1].abs() <= h[1] {
+                            prop_assert!(possible[e][0][b], "shoulder e{} b{} feasible at k{}", e, b, k);
+                        }
+                        if wr[b][1].abs() <= h[5] {
+                            prop_assert!(possible[e][1][b], "wrist e{} b{} feasible at k{}", e, b, k);
+                        }
+                    }
+                }
             }
         }
 

@@ -4,13 +4,26 @@
 use pyo3::prelude::*;
 
 mod admittance;
+mod baselines;
 mod convert;
 mod errors;
+mod filter;
+mod kinematics;
+mod profile;
+mod sim;
 
 /// The native module `iaac._core`.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<admittance::PyIntegralAdmittance>()?;
+    m.add_class::<baselines::PyClassicalAdmittance>()?;
+    m.add_class::<baselines::PyAdaptivePosition>()?;
+    m.add_class::<baselines::PyAdaptiveVelocity>()?;
+    m.add_class::<kinematics::PySrsArm>()?;
+    m.add_class::<filter::PyFirFilter>()?;
+    m.add_class::<filter::PyFirstOrderLowPass>()?;
+    m.add_class::<profile::PyProfile>()?;
+    m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     Ok(())
 }
