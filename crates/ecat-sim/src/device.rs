@@ -58,4 +58,12 @@ pub trait Application {
     /// address 0): drop queued mailbox replies and volatile state. The default keeps everything,
     /// for applications with nothing volatile.
     fn power_on(&mut self) {}
+
+    /// An application-level fault the fault scheduler asks for (a drive faulting, an encoder
+    /// glitch, the F/T sensor stuck, NaN-like, saturated or over range). Returns whether this
+    /// application has such a fault; by default it has none.
+    fn inject_fault(&mut self, fault: crate::devices::AppFault) -> bool {
+        let _ = fault;
+        false
+    }
 }

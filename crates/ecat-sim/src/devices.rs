@@ -628,6 +628,24 @@ impl Application for Drive {
         self.model.advance(now_ns);
         world.set_joint(self.joint, self.model.joint_position());
     }
+
+    fn power_on(&mut self) {
+        // A reboot: settings written by SDO, the mapping, the power state and any fault are
+        // volatile; the joint stays where the brake held it (the encoder is absolute).
+        let q = self.model.joint_position();
+        if let Ok(fresh) = Drive::with_params(self.joint, *self.model.params(), DriveSettings::default(), q) {
+            *self = fresh;
+        }
+    }
+
+    fn inject_fault(&mut self, fault: AppFault) -> bool {
+        match fault {
+            AppFault::DriveFault { code } => Drive::inject_fault(self, code),
+            AppFault::EncoderGlitch { offset, duration_ns } => self.inject_encoder_glitch(offset, duration_ns),
+            AppFault::Sensor(_) => return false,
+        }
+        true
+    }
 }
 
 /// The OD handles the sensor touches every cycle.
@@ -835,6 +853,22 @@ impl Application for ForceTorqueSensor {
             self.model.advance(now_ns, &w);
         }
     }
+
+    fn power_on(&mut self) {
+        // A reboot: tare, calibration and scale written by SDO are volatile; the noise stream
+        // restarts from the seed, so a power cycle is reproducible too.
+        if let Ok(fresh) = ForceTorqueSensor::new(*self.model.params()) {
+            *self = fresh;
+        }
+    }
+
+    fn inject_fault(&mut self, fault: AppFault) -> bool {
+        match fault {
+            AppFault::Sensor(f) => self.inject(f),
+            _ => return false,
+        }
+        true
+    }
 }
 
 /// An application-level fault the ESC side's fault scheduler can inject.
@@ -877,15 +911,7 @@ impl ArmDevice {
     /// Injects `fault`; false when it does not apply to this device (a sensor fault on a drive,
     /// a drive fault on the sensor).
     pub fn inject(&mut self, fault: AppFault) -> bool {
-        match (self, fault) {
-            (ArmDevice::Drive(d), AppFault::DriveFault { code }) => d.inject_fault(code),
-            (ArmDevice::Drive(d), AppFault::EncoderGlitch { offset, duration_ns }) => {
-                d.inject_encoder_glitch(offset, duration_ns)
-            }
-            (ArmDevice::Sensor(s), AppFault::Sensor(f)) => s.inject(f),
-            _ => return false,
-        }
-        true
+        self.app_mut().inject_fault(fault)
     }
 
     fn app(&self) -> &dyn Application {
@@ -930,6 +956,12 @@ impl Application for ArmDevice {
     }
     fn advance(&mut self, now_ns: u64, world: &mut World) {
         self.app_mut().advance(now_ns, world)
+    }
+    fn power_on(&mut self) {
+        self.app_mut().power_on()
+    }
+    fn inject_fault(&mut self, fault: AppFault) -> bool {
+        self.app_mut().inject_fault(fault)
     }
 }
 
@@ -1445,6 +1477,19 @@ mod tests {
         assert_eq!(d.model().error_code(), 0x7500);
         let ArmDevice::Sensor(s) = &bus[7] else { panic!() };
         assert_eq!(s.model().fault(), FtFault::Saturated);
+        // The same hook through the trait object the ESC holds.
+        let app: &mut dyn Application = &mut bus[2];
+        assert!(app.inject_fault(AppFault::EncoderGlitch { offset: 77, duration_ns: 1_000_000 }));
+        let ArmDevice::Drive(d) = &bus[2] else { panic!() };
+        assert_eq!(d.model().position_actual(), 77);
+        // Power loss: the drive reboots clean (no fault, switch on disabled), joint unmoved.
+        bus[4].power_on();
+        let ArmDevice::Drive(d) = &bus[4] else { panic!() };
+        assert_eq!((d.model().error_code(), d.al_state()), (0, AlState::Init));
+        assert_eq!(d.model().state(), PowerState::SwitchOnDisabled);
+        bus[7].power_on();
+        let ArmDevice::Sensor(s) = &bus[7] else { panic!() };
+        assert_eq!(s.model().fault(), FtFault::None);
         fn is_send<T: Send>() {}
         is_send::<ArmDevice>();
         is_send::<World>();
