@@ -51,7 +51,11 @@ pub(crate) fn positive(parameter: &'static str, value: f64) -> Result<f64, AppEr
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(AppError::OutOfRange { parameter, value, allowed: "a finite value > 0" })
+        Err(AppError::OutOfRange {
+            parameter,
+            value,
+            allowed: "a finite value > 0",
+        })
     }
 }
 
@@ -60,7 +64,11 @@ pub(crate) fn non_negative(parameter: &'static str, value: f64) -> Result<f64, A
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
-        Err(AppError::OutOfRange { parameter, value, allowed: "a finite value >= 0" })
+        Err(AppError::OutOfRange {
+            parameter,
+            value,
+            allowed: "a finite value >= 0",
+        })
     }
 }
 
@@ -69,6 +77,10 @@ pub(crate) fn finite(parameter: &'static str, value: f64) -> Result<f64, AppErro
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(AppError::OutOfRange { parameter, value, allowed: "a finite value" })
+        Err(AppError::OutOfRange {
+            parameter,
+            value,
+            allowed: "a finite value",
+        })
     }
 }

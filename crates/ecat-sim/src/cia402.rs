@@ -114,11 +114,15 @@ impl PowerState {
             PowerState::NotReadyToSwitchOn => 0,
             PowerState::SwitchOnDisabled => SWITCH_ON_DISABLED,
             PowerState::ReadyToSwitchOn => READY_TO_SWITCH_ON | QUICK_STOP | VOLTAGE_ENABLED,
-            PowerState::SwitchedOn => READY_TO_SWITCH_ON | SWITCHED_ON | QUICK_STOP | VOLTAGE_ENABLED,
+            PowerState::SwitchedOn => {
+                READY_TO_SWITCH_ON | SWITCHED_ON | QUICK_STOP | VOLTAGE_ENABLED
+            }
             PowerState::OperationEnabled => {
                 READY_TO_SWITCH_ON | SWITCHED_ON | OPERATION_ENABLED | QUICK_STOP | VOLTAGE_ENABLED
             }
-            PowerState::QuickStopActive => READY_TO_SWITCH_ON | SWITCHED_ON | OPERATION_ENABLED | VOLTAGE_ENABLED,
+            PowerState::QuickStopActive => {
+                READY_TO_SWITCH_ON | SWITCHED_ON | OPERATION_ENABLED | VOLTAGE_ENABLED
+            }
             PowerState::FaultReactionActive => {
                 READY_TO_SWITCH_ON | SWITCHED_ON | OPERATION_ENABLED | FAULT | VOLTAGE_ENABLED
             }
@@ -130,7 +134,9 @@ impl PowerState {
     pub fn torque_on(self) -> bool {
         matches!(
             self,
-            PowerState::OperationEnabled | PowerState::QuickStopActive | PowerState::FaultReactionActive
+            PowerState::OperationEnabled
+                | PowerState::QuickStopActive
+                | PowerState::FaultReactionActive
         )
     }
 }
@@ -187,7 +193,11 @@ impl JointParams {
         match j {
             0..=3 => Ok(Self::shoulder_elbow(LINK[j])),
             4..=6 => Ok(Self::wrist(LINK[j])),
-            _ => Err(AppError::OutOfRange { parameter: "joint", value: j as f64, allowed: "0 to 6" }),
+            _ => Err(AppError::OutOfRange {
+                parameter: "joint",
+                value: j as f64,
+                allowed: "0 to 6",
+            }),
         }
     }
 
@@ -196,7 +206,10 @@ impl JointParams {
         positive("gear_ratio", self.gear_ratio)?;
         non_negative("motor_inertia", self.motor_inertia)?;
         non_negative("link_inertia", self.link_inertia)?;
-        positive("motor_inertia + link_inertia", self.motor_inertia + self.link_inertia)?;
+        positive(
+            "motor_inertia + link_inertia",
+            self.motor_inertia + self.link_inertia,
+        )?;
         non_negative("viscous", self.viscous)?;
         positive("rated_torque", self.rated_torque)?;
         positive("position_gain", self.position_gain)?;
@@ -413,15 +426,15 @@ impl Cia402Drive {
             SwitchOnDisabled if shutdown => ReadyToSwitchOn, // 2
             SwitchOnDisabled => SwitchOnDisabled,
             ReadyToSwitchOn if !voltage || quick_stop => SwitchOnDisabled, // 7
-            ReadyToSwitchOn if switch_on => SwitchedOn,                   // 3
+            ReadyToSwitchOn if switch_on => SwitchedOn,                    // 3
             ReadyToSwitchOn => ReadyToSwitchOn,
             SwitchedOn if !voltage || quick_stop => SwitchOnDisabled, // 10
-            SwitchedOn if shutdown => ReadyToSwitchOn,               // 6
-            SwitchedOn if enable => OperationEnabled,                // 4
+            SwitchedOn if shutdown => ReadyToSwitchOn,                // 6
+            SwitchedOn if enable => OperationEnabled,                 // 4
             SwitchedOn => SwitchedOn,
-            OperationEnabled if !voltage => SwitchOnDisabled,  // 9
+            OperationEnabled if !voltage => SwitchOnDisabled, // 9
             OperationEnabled if quick_stop => QuickStopActive, // 11
-            OperationEnabled if shutdown => ReadyToSwitchOn,   // 8
+            OperationEnabled if shutdown => ReadyToSwitchOn,  // 8
             OperationEnabled if switch_on && !enable => SwitchedOn, // 5
             OperationEnabled => OperationEnabled,
             QuickStopActive if !voltage => SwitchOnDisabled, // 12
@@ -492,13 +505,20 @@ impl Cia402Drive {
 
     fn clamp_to_limits(&self, counts: i32) -> i32 {
         let (lo, hi) = self.settings.position_limits;
-        if lo < hi { counts.clamp(lo, hi) } else { counts }
+        if lo < hi {
+            counts.clamp(lo, hi)
+        } else {
+            counts
+        }
     }
 
     /// Puts the drive in fault with `code` (0x603F) — a drive fault injected from outside, or the
     /// drive's own detection. The fault reaction brings the joint to a stop first.
     pub fn inject_fault(&mut self, code: u16) {
-        if matches!(self.state, PowerState::Fault | PowerState::FaultReactionActive) {
+        if matches!(
+            self.state,
+            PowerState::Fault | PowerState::FaultReactionActive
+        ) {
             return;
         }
         self.error_code = if code == 0 { ERROR_GENERIC } else { code };
@@ -512,7 +532,10 @@ impl Cia402Drive {
     /// Adds `offset` counts to the encoder reading for `duration_ns`: what the loop and the
     /// MainDevice see, not where the joint is.
     pub fn inject_encoder_glitch(&mut self, offset: i32, duration_ns: u64) {
-        self.glitch = Some(Glitch { offset, remaining_ns: duration_ns });
+        self.glitch = Some(Glitch {
+            offset,
+            remaining_ns: duration_ns,
+        });
     }
 
     /// The error code (0x603F).
@@ -527,7 +550,8 @@ impl Cia402Drive {
 
     /// Position actual value (0x6064), counts: the encoder reading.
     pub fn position_actual(&self) -> i32 {
-        self.encoder_counts_f64().clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
+        self.encoder_counts_f64()
+            .clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
     }
 
     /// Velocity actual value (0x606C), counts/s.
@@ -538,7 +562,9 @@ impl Cia402Drive {
     /// Torque actual value (0x6077), per mille of the rated motor torque.
     pub fn torque_actual(&self) -> i16 {
         let motor = self.torque / self.params.gear_ratio;
-        (motor / self.params.rated_torque * 1000.0).round().clamp(-32768.0, 32767.0) as i16
+        (motor / self.params.rated_torque * 1000.0)
+            .round()
+            .clamp(-32768.0, 32767.0) as i16
     }
 
     /// Position demand value (0x6062), counts.
@@ -595,7 +621,8 @@ impl Cia402Drive {
         let k = f64::from(COUNTS_PER_REV) / TAU; // counts per rad
         let n = self.params.gear_ratio;
         let v_max = f64::from(self.settings.max_motor_speed_rpm) * TAU / 60.0 / n; // rad/s at output
-        let tau_max = self.params.rated_torque * n * f64::from(self.settings.max_torque_permille) / 1000.0;
+        let tau_max =
+            self.params.rated_torque * n * f64::from(self.settings.max_torque_permille) / 1000.0;
         let j = self.params.output_inertia();
         let measured = self.encoder_counts_f64();
         let mut limited = false;
@@ -608,7 +635,11 @@ impl Cia402Drive {
                     let elapsed = self.now.saturating_sub(self.seg_t0);
                     let frac = (elapsed as f64 / t_int as f64).min(1.0);
                     let d = self.seg_start + (self.seg_end - self.seg_start) * frac;
-                    let v = if elapsed < t_int { (self.seg_end - self.seg_start) / (t_int as f64 * 1e-9) } else { 0.0 };
+                    let v = if elapsed < t_int {
+                        (self.seg_end - self.seg_start) / (t_int as f64 * 1e-9)
+                    } else {
+                        0.0
+                    };
                     (v / k, d)
                 } else {
                     (0.0, self.demand)
@@ -627,7 +658,11 @@ impl Cia402Drive {
                 // Ramp the velocity down at the quick stop deceleration and hold where it stops.
                 let dec = f64::from(self.settings.quick_stop_deceleration.max(1)) / k;
                 let v = self.stop_velocity / k;
-                let v_new = if v.abs() <= dec * dt { 0.0 } else { v - dec * dt * v.signum() };
+                let v_new = if v.abs() <= dec * dt {
+                    0.0
+                } else {
+                    v - dec * dt * v.signum()
+                };
                 self.stop_velocity = v_new * k;
                 self.demand += v_new * k * dt;
                 let v_des = v_new + self.params.position_gain * (self.demand - measured) / k;
@@ -665,9 +700,13 @@ impl Cia402Drive {
         // Following error (0x6065/0x6066) in operation enabled.
         if self.state == PowerState::OperationEnabled {
             let err = (self.demand - self.encoder_counts_f64()).abs();
-            if self.settings.following_error_window != u32::MAX && err > f64::from(self.settings.following_error_window) {
+            if self.settings.following_error_window != u32::MAX
+                && err > f64::from(self.settings.following_error_window)
+            {
                 self.following_ns += dt_ns;
-                if self.following_ns > u64::from(self.settings.following_error_timeout_ms) * 1_000_000 {
+                if self.following_ns
+                    > u64::from(self.settings.following_error_timeout_ms) * 1_000_000
+                {
                     self.following_error = true;
                     self.inject_fault(ERROR_FOLLOWING);
                 }
@@ -696,7 +735,12 @@ mod tests {
     const MS: u64 = 1_000_000;
 
     fn drive(j: usize) -> Cia402Drive {
-        Cia402Drive::new(JointParams::of_joint(j).unwrap(), DriveSettings::default(), 0.0).unwrap()
+        Cia402Drive::new(
+            JointParams::of_joint(j).unwrap(),
+            DriveSettings::default(),
+            0.0,
+        )
+        .unwrap()
     }
 
     fn enable(d: &mut Cia402Drive) {
@@ -755,9 +799,15 @@ mod tests {
 
     #[test]
     fn quick_stop_decelerates_then_follows_the_option_code() {
-        for (option, end) in [(2, PowerState::SwitchOnDisabled), (6, PowerState::QuickStopActive)] {
+        for (option, end) in [
+            (2, PowerState::SwitchOnDisabled),
+            (6, PowerState::QuickStopActive),
+        ] {
             let mut d = drive(2);
-            d.set_settings(DriveSettings { quick_stop_option: option, ..DriveSettings::default() });
+            d.set_settings(DriveSettings {
+                quick_stop_option: option,
+                ..DriveSettings::default()
+            });
             let mut t = 0;
             d.advance(t);
             enable(&mut d);
@@ -766,7 +816,11 @@ mod tests {
             assert!(d.velocity_actual() > 50_000);
             d.set_controlword(cw::QUICK_STOP_CMD | cw::SWITCH_ON | cw::ENABLE_OPERATION);
             assert_eq!(d.state(), PowerState::QuickStopActive);
-            assert_eq!(d.statusword() & 0x006F, 0x0007, "quick stop active: bit 5 clear");
+            assert_eq!(
+                d.statusword() & 0x006F,
+                0x0007,
+                "quick stop active: bit 5 clear"
+            );
             let p0 = d.position_actual();
             run(&mut d, &mut t, 100, |_| 0);
             assert_eq!(d.state(), end, "option {option}");
@@ -802,7 +856,11 @@ mod tests {
         assert_eq!(d.error_code(), 0);
         // Fault again while the reset bit stays high: no edge, no reset.
         d.inject_fault(0);
-        assert_eq!(d.state(), PowerState::Fault, "not enabled: straight to fault");
+        assert_eq!(
+            d.state(),
+            PowerState::Fault,
+            "not enabled: straight to fault"
+        );
         assert_eq!(d.error_code(), ERROR_GENERIC);
         d.set_controlword(cw::FAULT_RESET);
         assert_eq!(d.state(), PowerState::Fault);
@@ -831,7 +889,10 @@ mod tests {
             }
             // Measured 44 counts (0.5 mrad) for both joints: velocity feed-forward keeps the lag
             // well inside one interpolation period's motion (330 counts at peak speed).
-            assert!(worst < 100, "joint {j}: worst tracking error {worst} counts");
+            assert!(
+                worst < 100,
+                "joint {j}: worst tracking error {worst} counts"
+            );
             assert_eq!(d.state(), PowerState::OperationEnabled);
             assert_ne!(d.statusword() & sw::FOLLOWS_COMMAND, 0);
         }
@@ -840,7 +901,10 @@ mod tests {
     #[test]
     fn velocity_and_torque_limits_bound_a_large_step() {
         let mut d = drive(0);
-        d.set_settings(DriveSettings { following_error_window: u32::MAX, ..DriveSettings::default() });
+        d.set_settings(DriveSettings {
+            following_error_window: u32::MAX,
+            ..DriveSettings::default()
+        });
         let mut t = 0;
         d.advance(t);
         enable(&mut d);
@@ -853,9 +917,18 @@ mod tests {
             peak_tq = peak_tq.max(d.torque_actual().abs());
         }
         let v_max = 3000.0 / 60.0 / 100.0 * f64::from(COUNTS_PER_REV); // counts/s at the output
-        assert!(f64::from(peak_v) <= v_max * 1.02, "peak {peak_v} vs limit {v_max}");
-        assert!(f64::from(peak_v) > v_max * 0.9, "the move runs at the limit");
-        assert!(peak_tq <= 3000, "torque limited to 300 % of rated: {peak_tq}");
+        assert!(
+            f64::from(peak_v) <= v_max * 1.02,
+            "peak {peak_v} vs limit {v_max}"
+        );
+        assert!(
+            f64::from(peak_v) > v_max * 0.9,
+            "the move runs at the limit"
+        );
+        assert!(
+            peak_tq <= 3000,
+            "torque limited to 300 % of rated: {peak_tq}"
+        );
         assert_eq!(peak_tq, 3000, "the step saturates the torque");
         assert!((d.position_actual() - step).abs() < 5);
         assert_ne!(d.statusword() & sw::TARGET_REACHED, 0);
@@ -864,14 +937,25 @@ mod tests {
     #[test]
     fn software_limits_clamp_the_target() {
         let mut d = drive(3);
-        d.set_settings(DriveSettings { position_limits: (-1000, 20_000), ..DriveSettings::default() });
+        d.set_settings(DriveSettings {
+            position_limits: (-1000, 20_000),
+            ..DriveSettings::default()
+        });
         let mut t = 0;
         d.advance(t);
         enable(&mut d);
         run(&mut d, &mut t, 300, |ms| (ms as i32 * 200).min(40_000));
-        assert!((d.position_actual() - 20_000).abs() < 5, "{}", d.position_actual());
+        assert!(
+            (d.position_actual() - 20_000).abs() < 5,
+            "{}",
+            d.position_actual()
+        );
         assert_ne!(d.statusword() & sw::INTERNAL_LIMIT, 0);
-        assert_eq!(d.state(), PowerState::OperationEnabled, "a clamped target is no following error");
+        assert_eq!(
+            d.state(),
+            PowerState::OperationEnabled,
+            "a clamped target is no following error"
+        );
     }
 
     #[test]
@@ -883,7 +967,10 @@ mod tests {
         // A jump the speed limit cannot follow: the error exceeds the window past the timeout.
         run(&mut d, &mut t, 50, |_| 200_000);
         assert_eq!(d.error_code(), ERROR_FOLLOWING);
-        assert!(matches!(d.state(), PowerState::Fault | PowerState::FaultReactionActive));
+        assert!(matches!(
+            d.state(),
+            PowerState::Fault | PowerState::FaultReactionActive
+        ));
         assert_ne!(d.statusword() & sw::FOLLOWING_ERROR, 0);
         run(&mut d, &mut t, 50, |_| 0);
         assert_eq!(d.state(), PowerState::Fault);
@@ -901,7 +988,11 @@ mod tests {
         d.inject_encoder_glitch(50_000, 30 * MS);
         assert!(d.position_actual() >= 49_990);
         run(&mut d, &mut t, 40, |_| 0);
-        assert_eq!(d.error_code(), ERROR_FOLLOWING, "the loop chased the false reading");
+        assert_eq!(
+            d.error_code(),
+            ERROR_FOLLOWING,
+            "the loop chased the false reading"
+        );
     }
 
     #[test]
@@ -923,7 +1014,11 @@ mod tests {
                 t = (t + 7_000).min((ms + 1) * MS);
                 b.advance(t);
             }
-            assert_eq!(a.joint_position().to_bits(), b.joint_position().to_bits(), "ms {ms}");
+            assert_eq!(
+                a.joint_position().to_bits(),
+                b.joint_position().to_bits(),
+                "ms {ms}"
+            );
         }
         // A leap of the clock is bounded, and the drive keeps working after it.
         a.advance(3_600_000_000_000);
@@ -942,7 +1037,17 @@ mod tests {
         d.set_controlword(cw::ENABLE_OPERATION_CMD);
         run(&mut d, &mut t, 100, |_| 50_000);
         assert!(d.position_actual().abs() < 3, "mode 0 holds position");
-        assert!(Cia402Drive::new(JointParams { gear_ratio: 0.0, ..JointParams::of_joint(0).unwrap() }, DriveSettings::default(), 0.0).is_err());
+        assert!(
+            Cia402Drive::new(
+                JointParams {
+                    gear_ratio: 0.0,
+                    ..JointParams::of_joint(0).unwrap()
+                },
+                DriveSettings::default(),
+                0.0
+            )
+            .is_err()
+        );
         assert!(JointParams::of_joint(7).is_err());
     }
 }

@@ -32,10 +32,12 @@ use crate::coe::{CoeHeader, CoeService};
 use crate::device::{AlState, Application};
 use crate::ft_sensor::{FtFault, FtParams, FtSensorModel};
 use crate::mailbox::{Accepted, Mailbox, MailboxType, error_detail};
-use crate::od::{Access, DataType, Entry, ObjectDictionary, PdoImage, PdoMapping, Slot, mapping_entry};
+use crate::od::{
+    Access, DataType, Entry, ObjectDictionary, PdoImage, PdoMapping, Slot, mapping_entry,
+};
 use crate::sii::{
-    COE_ENABLE_PDO_ASSIGN, COE_ENABLE_PDO_CONFIG, COE_ENABLE_SDO, FmmuUsage, MBX_PROTO_COE, SiiImage, SiiPdo,
-    SiiPdoEntry, SiiSyncManager, SmKind,
+    COE_ENABLE_PDO_ASSIGN, COE_ENABLE_PDO_CONFIG, COE_ENABLE_SDO, FmmuUsage, MBX_PROTO_COE,
+    SiiImage, SiiPdo, SiiPdoEntry, SiiSyncManager, SmKind,
 };
 use crate::world::World;
 
@@ -75,8 +77,11 @@ pub const AL_INVALID_INPUT_CONFIG: u16 = 0x001E;
 /// (CiA 402 "communication: life guard error or heartbeat error").
 pub const ERROR_COMMUNICATION: u16 = 0x8130;
 
-const DRIVE_RX: [(u16, u8, DataType); 3] =
-    [(0x6040, 0, DataType::U16), (0x607A, 0, DataType::I32), (0x6060, 0, DataType::I8)];
+const DRIVE_RX: [(u16, u8, DataType); 3] = [
+    (0x6040, 0, DataType::U16),
+    (0x607A, 0, DataType::I32),
+    (0x6060, 0, DataType::I8),
+];
 const DRIVE_TX: [(u16, u8, DataType); 6] = [
     (0x6041, 0, DataType::U16),
     (0x6064, 0, DataType::I32),
@@ -102,14 +107,27 @@ fn bytes_of(map: &[(u16, u8, DataType)]) -> u16 {
 
 fn sii_entries(map: &[(u16, u8, DataType)]) -> Vec<SiiPdoEntry> {
     map.iter()
-        .map(|&(index, sub, t)| SiiPdoEntry { index, sub, data_type: t.code() as u8, bits: (8 * t.size()) as u8 })
+        .map(|&(index, sub, t)| SiiPdoEntry {
+            index,
+            sub,
+            data_type: t.code() as u8,
+            bits: (8 * t.size()) as u8,
+        })
         .collect()
 }
 
 fn mbx_sms() -> Vec<SiiSyncManager> {
     vec![
-        SiiSyncManager { start: MBX_OUT_START, len: MAILBOX_SIZE, kind: SmKind::MailboxOut },
-        SiiSyncManager { start: MBX_IN_START, len: MAILBOX_SIZE, kind: SmKind::MailboxIn },
+        SiiSyncManager {
+            start: MBX_OUT_START,
+            len: MAILBOX_SIZE,
+            kind: SmKind::MailboxOut,
+        },
+        SiiSyncManager {
+            start: MBX_IN_START,
+            len: MAILBOX_SIZE,
+            kind: SmKind::MailboxIn,
+        },
     ]
 }
 
@@ -136,11 +154,31 @@ fn base_image(product: u32, name: &str) -> SiiImage {
 /// The SII image every drive carries.
 pub fn drive_sii() -> Vec<u16> {
     let mut i = base_image(DRIVE_PRODUCT, DRIVE_NAME);
-    i.sync_managers.push(SiiSyncManager { start: PD_FIRST_START, len: bytes_of(&DRIVE_RX), kind: SmKind::Outputs });
-    i.sync_managers.push(SiiSyncManager { start: PD_SECOND_START, len: bytes_of(&DRIVE_TX), kind: SmKind::Inputs });
-    i.fmmus = vec![FmmuUsage::Outputs, FmmuUsage::Inputs, FmmuUsage::SyncManagerStatus];
-    i.rx_pdos = vec![SiiPdo { index: 0x1600, sm: 2, entries: sii_entries(&DRIVE_RX) }];
-    i.tx_pdos = vec![SiiPdo { index: 0x1A00, sm: 3, entries: sii_entries(&DRIVE_TX) }];
+    i.sync_managers.push(SiiSyncManager {
+        start: PD_FIRST_START,
+        len: bytes_of(&DRIVE_RX),
+        kind: SmKind::Outputs,
+    });
+    i.sync_managers.push(SiiSyncManager {
+        start: PD_SECOND_START,
+        len: bytes_of(&DRIVE_TX),
+        kind: SmKind::Inputs,
+    });
+    i.fmmus = vec![
+        FmmuUsage::Outputs,
+        FmmuUsage::Inputs,
+        FmmuUsage::SyncManagerStatus,
+    ];
+    i.rx_pdos = vec![SiiPdo {
+        index: 0x1600,
+        sm: 2,
+        entries: sii_entries(&DRIVE_RX),
+    }];
+    i.tx_pdos = vec![SiiPdo {
+        index: 0x1A00,
+        sm: 3,
+        entries: sii_entries(&DRIVE_TX),
+    }];
     // The image is a constant of the build: a failure is a programming error caught by tests.
     i.build().expect("the drive SII image is valid")
 }
@@ -148,9 +186,17 @@ pub fn drive_sii() -> Vec<u16> {
 /// The SII image of the F/T sensor.
 pub fn ft_sii() -> Vec<u16> {
     let mut i = base_image(FT_PRODUCT, FT_NAME);
-    i.sync_managers.push(SiiSyncManager { start: PD_FIRST_START, len: bytes_of(&FT_TX), kind: SmKind::Inputs });
+    i.sync_managers.push(SiiSyncManager {
+        start: PD_FIRST_START,
+        len: bytes_of(&FT_TX),
+        kind: SmKind::Inputs,
+    });
     i.fmmus = vec![FmmuUsage::Inputs, FmmuUsage::SyncManagerStatus];
-    i.tx_pdos = vec![SiiPdo { index: 0x1A00, sm: 2, entries: sii_entries(&FT_TX) }];
+    i.tx_pdos = vec![SiiPdo {
+        index: 0x1A00,
+        sm: 2,
+        entries: sii_entries(&FT_TX),
+    }];
     i.build().expect("the F/T SII image is valid")
 }
 
@@ -163,11 +209,30 @@ fn communication_objects(
     sm_types: &[u8],
 ) -> Result<(), AppError> {
     let ro = Access::ReadOnly;
-    od.insert(Entry::new(0x1000, 0, "device type", DataType::U32, ro, i64::from(device_type)))?;
-    od.insert(Entry::new(0x1001, 0, "error register", DataType::U8, ro, 0).mappable(PdoMapping::Tx))?;
+    od.insert(Entry::new(
+        0x1000,
+        0,
+        "device type",
+        DataType::U32,
+        ro,
+        i64::from(device_type),
+    ))?;
+    od.insert(
+        Entry::new(0x1001, 0, "error register", DataType::U8, ro, 0).mappable(PdoMapping::Tx),
+    )?;
     od.insert(Entry::string(0x1008, 0, "manufacturer device name", name))?;
-    od.insert(Entry::string(0x1009, 0, "manufacturer hardware version", "1.0"))?;
-    od.insert(Entry::string(0x100A, 0, "manufacturer software version", env!("CARGO_PKG_VERSION")))?;
+    od.insert(Entry::string(
+        0x1009,
+        0,
+        "manufacturer hardware version",
+        "1.0",
+    ))?;
+    od.insert(Entry::string(
+        0x100A,
+        0,
+        "manufacturer software version",
+        env!("CARGO_PKG_VERSION"),
+    ))?;
     od.insert_record(
         0x1018,
         "identity",
@@ -184,17 +249,34 @@ fn communication_objects(
         0x1C00,
         "sync manager communication type",
         ro,
-        sm_types.iter().map(|&t| Entry::new(0, 0, "sm type", DataType::U8, ro, i64::from(t))).collect(),
+        sm_types
+            .iter()
+            .map(|&t| Entry::new(0, 0, "sm type", DataType::U8, ro, i64::from(t)))
+            .collect(),
     )?;
     Ok(())
 }
 
 /// A PDO mapping object with room for 8 entries, `map` active.
-fn mapping_object(od: &mut ObjectDictionary, index: u16, name: &'static str, map: &[(u16, u8, DataType)]) -> Result<(), AppError> {
+fn mapping_object(
+    od: &mut ObjectDictionary,
+    index: u16,
+    name: &'static str,
+    map: &[(u16, u8, DataType)],
+) -> Result<(), AppError> {
     let rw = Access::ReadWritePreOp;
     let mut subs: Vec<Entry> = map
         .iter()
-        .map(|&(i, s, t)| Entry::new(0, 0, "mapping entry", DataType::U32, rw, mapping_entry(i, s, (8 * t.size()) as u8)))
+        .map(|&(i, s, t)| {
+            Entry::new(
+                0,
+                0,
+                "mapping entry",
+                DataType::U32,
+                rw,
+                mapping_entry(i, s, (8 * t.size()) as u8),
+            )
+        })
         .collect();
     while subs.len() < 8 {
         subs.push(Entry::new(0, 0, "mapping entry", DataType::U32, rw, 0));
@@ -207,7 +289,19 @@ fn mapping_object(od: &mut ObjectDictionary, index: u16, name: &'static str, map
 
 fn assignment_object(od: &mut ObjectDictionary, index: u16, pdo: u16) -> Result<(), AppError> {
     let rw = Access::ReadWritePreOp;
-    od.insert_record(index, "sync manager PDO assignment", rw, vec![Entry::new(0, 0, "assigned PDO", DataType::U16, rw, i64::from(pdo))])
+    od.insert_record(
+        index,
+        "sync manager PDO assignment",
+        rw,
+        vec![Entry::new(
+            0,
+            0,
+            "assigned PDO",
+            DataType::U16,
+            rw,
+            i64::from(pdo),
+        )],
+    )
 }
 
 /// The CoE side shared by both devices: OD, SDO server, mailbox, AL state and PDO images.
@@ -226,8 +320,17 @@ struct CoeEndpoint {
 }
 
 impl CoeEndpoint {
-    fn new(od: ObjectDictionary, out_assign: Option<u16>, in_assign: u16) -> Result<Self, AppError> {
-        let largest = od.entries().iter().map(|e| e.data_type.size()).max().unwrap_or(4);
+    fn new(
+        od: ObjectDictionary,
+        out_assign: Option<u16>,
+        in_assign: u16,
+    ) -> Result<Self, AppError> {
+        let largest = od
+            .entries()
+            .iter()
+            .map(|e| e.data_type.size())
+            .max()
+            .unwrap_or(4);
         let mut ep = CoeEndpoint {
             od,
             sdo: SdoServer::new(largest.max(64)),
@@ -250,10 +353,16 @@ impl CoeEndpoint {
     /// Rebuilds the PDO images from the OD; the AL status code of a bad configuration.
     fn compile(&mut self) -> Result<(), u16> {
         let outputs = match self.out_assign {
-            Some(a) => self.od.compile_pdo(a).map_err(|_| AL_INVALID_OUTPUT_CONFIG)?,
+            Some(a) => self
+                .od
+                .compile_pdo(a)
+                .map_err(|_| AL_INVALID_OUTPUT_CONFIG)?,
             None => PdoImage::default(),
         };
-        let inputs = self.od.compile_pdo(self.in_assign).map_err(|_| AL_INVALID_INPUT_CONFIG)?;
+        let inputs = self
+            .od
+            .compile_pdo(self.in_assign)
+            .map_err(|_| AL_INVALID_INPUT_CONFIG)?;
         self.outputs = outputs;
         self.inputs = inputs;
         Ok(())
@@ -281,7 +390,9 @@ impl CoeEndpoint {
             Some(_) => {}
         }
         let room = self.mailbox.max_body();
-        let outcome = self.sdo.handle(&mut self.od, self.state, body, &mut self.scratch[..room]);
+        let outcome = self
+            .sdo
+            .handle(&mut self.od, self.state, body, &mut self.scratch[..room]);
         let (len, written) = match outcome {
             Outcome::Reply(n) => (n, None),
             Outcome::Written { index, sub, len } => (len, Some((index, sub))),
@@ -293,7 +404,8 @@ impl CoeEndpoint {
             len
         });
         if let Some((index, _)) = written
-            && (matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF) || self.od.assignment_direction(index).is_some())
+            && (matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF)
+                || self.od.assignment_direction(index).is_some())
         {
             // Keep the images in step with the mapping, so process_data_len already answers
             // for the new mapping when the ESC checks the SM lengths before SAFE-OP. A mapping
@@ -369,13 +481,27 @@ impl Drive {
     /// The drive of joint `joint` (0..7) with the documented joint parameters, the joint at
     /// `q0` rad.
     pub fn new(joint: usize, q0: f64) -> Result<Self, AppError> {
-        Self::with_params(joint, JointParams::of_joint(joint)?, DriveSettings::default(), q0)
+        Self::with_params(
+            joint,
+            JointParams::of_joint(joint)?,
+            DriveSettings::default(),
+            q0,
+        )
     }
 
     /// A drive with explicit parameters.
-    pub fn with_params(joint: usize, params: JointParams, settings: DriveSettings, q0: f64) -> Result<Self, AppError> {
+    pub fn with_params(
+        joint: usize,
+        params: JointParams,
+        settings: DriveSettings,
+        q0: f64,
+    ) -> Result<Self, AppError> {
         if joint > 6 {
-            return Err(AppError::OutOfRange { parameter: "joint", value: joint as f64, allowed: "0 to 6" });
+            return Err(AppError::OutOfRange {
+                parameter: "joint",
+                value: joint as f64,
+                allowed: "0 to 6",
+            });
         }
         let model = Cia402Drive::new(params, settings, q0)?;
         let od = Self::dictionary(joint, &params, &settings)?;
@@ -405,17 +531,33 @@ impl Drive {
             following_actual: od.slot(0x60F4, 0)?,
         };
         let ep = CoeEndpoint::new(od, Some(0x1C12), 0x1C13)?;
-        let mut d = Drive { joint, model, ep, slots };
-        d.ep.od.set_value(d.slots.target, i64::from(d.model.position_actual()));
+        let mut d = Drive {
+            joint,
+            model,
+            ep,
+            slots,
+        };
+        d.ep.od
+            .set_value(d.slots.target, i64::from(d.model.position_actual()));
         d.model.set_target(d.model.position_actual());
         d.push_live();
         Ok(d)
     }
 
-    fn dictionary(joint: usize, p: &JointParams, s: &DriveSettings) -> Result<ObjectDictionary, AppError> {
+    fn dictionary(
+        joint: usize,
+        p: &JointParams,
+        s: &DriveSettings,
+    ) -> Result<ObjectDictionary, AppError> {
         let mut od = ObjectDictionary::new();
         // Device type: CiA 402 profile (0x0192), servo drive (type 0x0002).
-        communication_objects(&mut od, 0x0002_0192, DRIVE_NAME, DRIVE_PRODUCT, &[1, 2, 3, 4])?;
+        communication_objects(
+            &mut od,
+            0x0002_0192,
+            DRIVE_NAME,
+            DRIVE_PRODUCT,
+            &[1, 2, 3, 4],
+        )?;
         mapping_object(&mut od, 0x1600, "RxPDO 1 mapping", &DRIVE_RX)?;
         mapping_object(&mut od, 0x1A00, "TxPDO 1 mapping", &DRIVE_TX)?;
         assignment_object(&mut od, 0x1C12, 0x1600)?;
@@ -426,38 +568,148 @@ impl Drive {
         od.insert(Entry::new(0x603F, 0, "error code", U16, ro, 0).mappable(PdoMapping::Tx))?;
         od.insert(Entry::new(0x6040, 0, "controlword", U16, rw, 0).mappable(PdoMapping::Rx))?;
         od.insert(Entry::new(0x6041, 0, "statusword", U16, ro, 0).mappable(PdoMapping::Tx))?;
-        od.insert(Entry::new(0x605A, 0, "quick stop option code", I16, rw, i64::from(s.quick_stop_option)).with_values(&[1, 2, 5, 6]))?;
-        od.insert(Entry::new(0x6060, 0, "modes of operation", I8, rw, 0).mappable(PdoMapping::Rx).with_values(&[0, 8]))?;
-        od.insert(Entry::new(0x6061, 0, "modes of operation display", I8, ro, 0).mappable(PdoMapping::Tx))?;
-        od.insert(Entry::new(0x6062, 0, "position demand value", I32, ro, 0).mappable(PdoMapping::Tx))?;
-        od.insert(Entry::new(0x6064, 0, "position actual value", I32, ro, 0).mappable(PdoMapping::Tx))?;
-        od.insert(Entry::new(0x6065, 0, "following error window", U32, rw, i64::from(s.following_error_window)))?;
-        od.insert(Entry::new(0x6066, 0, "following error time out", U16, rw, i64::from(s.following_error_timeout_ms)))?;
-        od.insert(Entry::new(0x6067, 0, "position window", U32, rw, i64::from(s.position_window)))?;
-        od.insert(Entry::new(0x606C, 0, "velocity actual value", I32, ro, 0).mappable(PdoMapping::Tx))?;
-        od.insert(Entry::new(0x6072, 0, "max torque", U16, rw, i64::from(s.max_torque_permille)).with_range(0, 3000))?;
-        od.insert(Entry::new(0x6076, 0, "motor rated torque", U32, ro, (p.rated_torque * 1000.0).round() as i64))?;
-        od.insert(Entry::new(0x6077, 0, "torque actual value", I16, ro, 0).mappable(PdoMapping::Tx))?;
+        od.insert(
+            Entry::new(
+                0x605A,
+                0,
+                "quick stop option code",
+                I16,
+                rw,
+                i64::from(s.quick_stop_option),
+            )
+            .with_values(&[1, 2, 5, 6]),
+        )?;
+        od.insert(
+            Entry::new(0x6060, 0, "modes of operation", I8, rw, 0)
+                .mappable(PdoMapping::Rx)
+                .with_values(&[0, 8]),
+        )?;
+        od.insert(
+            Entry::new(0x6061, 0, "modes of operation display", I8, ro, 0).mappable(PdoMapping::Tx),
+        )?;
+        od.insert(
+            Entry::new(0x6062, 0, "position demand value", I32, ro, 0).mappable(PdoMapping::Tx),
+        )?;
+        od.insert(
+            Entry::new(0x6064, 0, "position actual value", I32, ro, 0).mappable(PdoMapping::Tx),
+        )?;
+        od.insert(Entry::new(
+            0x6065,
+            0,
+            "following error window",
+            U32,
+            rw,
+            i64::from(s.following_error_window),
+        ))?;
+        od.insert(Entry::new(
+            0x6066,
+            0,
+            "following error time out",
+            U16,
+            rw,
+            i64::from(s.following_error_timeout_ms),
+        ))?;
+        od.insert(Entry::new(
+            0x6067,
+            0,
+            "position window",
+            U32,
+            rw,
+            i64::from(s.position_window),
+        ))?;
+        od.insert(
+            Entry::new(0x606C, 0, "velocity actual value", I32, ro, 0).mappable(PdoMapping::Tx),
+        )?;
+        od.insert(
+            Entry::new(
+                0x6072,
+                0,
+                "max torque",
+                U16,
+                rw,
+                i64::from(s.max_torque_permille),
+            )
+            .with_range(0, 3000),
+        )?;
+        od.insert(Entry::new(
+            0x6076,
+            0,
+            "motor rated torque",
+            U32,
+            ro,
+            (p.rated_torque * 1000.0).round() as i64,
+        ))?;
+        od.insert(
+            Entry::new(0x6077, 0, "torque actual value", I16, ro, 0).mappable(PdoMapping::Tx),
+        )?;
         od.insert(Entry::new(0x607A, 0, "target position", I32, rw, 0).mappable(PdoMapping::Rx))?;
         od.insert_record(
             0x607D,
             "software position limit",
             ro,
             vec![
-                Entry::new(0, 0, "min position limit", I32, rw, i64::from(s.position_limits.0)),
-                Entry::new(0, 0, "max position limit", I32, rw, i64::from(s.position_limits.1)),
+                Entry::new(
+                    0,
+                    0,
+                    "min position limit",
+                    I32,
+                    rw,
+                    i64::from(s.position_limits.0),
+                ),
+                Entry::new(
+                    0,
+                    0,
+                    "max position limit",
+                    I32,
+                    rw,
+                    i64::from(s.position_limits.1),
+                ),
             ],
         )?;
-        od.insert(Entry::new(0x6080, 0, "max motor speed", U32, rw, i64::from(s.max_motor_speed_rpm)).with_range(1, 3000))?;
-        od.insert(Entry::new(0x6085, 0, "quick stop deceleration", U32, rw, i64::from(s.quick_stop_deceleration)).with_range(1, i64::from(u32::MAX)))?;
+        od.insert(
+            Entry::new(
+                0x6080,
+                0,
+                "max motor speed",
+                U32,
+                rw,
+                i64::from(s.max_motor_speed_rpm),
+            )
+            .with_range(1, 3000),
+        )?;
+        od.insert(
+            Entry::new(
+                0x6085,
+                0,
+                "quick stop deceleration",
+                U32,
+                rw,
+                i64::from(s.quick_stop_deceleration),
+            )
+            .with_range(1, i64::from(u32::MAX)),
+        )?;
         // Encoder increments per motor revolutions: 2^19 counts per output turn = N motor turns.
         od.insert_record(
             0x608F,
             "position encoder resolution",
             ro,
             vec![
-                Entry::new(0, 0, "encoder increments", U32, ro, i64::from(COUNTS_PER_REV)),
-                Entry::new(0, 0, "motor revolutions", U32, ro, p.gear_ratio.round() as i64),
+                Entry::new(
+                    0,
+                    0,
+                    "encoder increments",
+                    U32,
+                    ro,
+                    i64::from(COUNTS_PER_REV),
+                ),
+                Entry::new(
+                    0,
+                    0,
+                    "motor revolutions",
+                    U32,
+                    ro,
+                    p.gear_ratio.round() as i64,
+                ),
             ],
         )?;
         od.insert_record(
@@ -465,7 +717,14 @@ impl Drive {
             "gear ratio",
             ro,
             vec![
-                Entry::new(0, 0, "motor revolutions", U32, ro, p.gear_ratio.round() as i64),
+                Entry::new(
+                    0,
+                    0,
+                    "motor revolutions",
+                    U32,
+                    ro,
+                    p.gear_ratio.round() as i64,
+                ),
                 Entry::new(0, 0, "shaft revolutions", U32, ro, 1),
             ],
         )?;
@@ -474,12 +733,38 @@ impl Drive {
             "interpolation time period",
             ro,
             vec![
-                Entry::new(0, 0, "interpolation time period value", U8, rw, i64::from(s.interpolation_period.0)).with_range(1, 255),
-                Entry::new(0, 0, "interpolation time index", I8, rw, i64::from(s.interpolation_period.1)).with_range(-6, -1),
+                Entry::new(
+                    0,
+                    0,
+                    "interpolation time period value",
+                    U8,
+                    rw,
+                    i64::from(s.interpolation_period.0),
+                )
+                .with_range(1, 255),
+                Entry::new(
+                    0,
+                    0,
+                    "interpolation time index",
+                    I8,
+                    rw,
+                    i64::from(s.interpolation_period.1),
+                )
+                .with_range(-6, -1),
             ],
         )?;
-        od.insert(Entry::new(0x60F4, 0, "following error actual value", I32, ro, 0).mappable(PdoMapping::Tx))?;
-        od.insert(Entry::new(0x6502, 0, "supported drive modes", U32, ro, 1 << (MODE_CSP - 1)))?;
+        od.insert(
+            Entry::new(0x60F4, 0, "following error actual value", I32, ro, 0)
+                .mappable(PdoMapping::Tx),
+        )?;
+        od.insert(Entry::new(
+            0x6502,
+            0,
+            "supported drive modes",
+            U32,
+            ro,
+            1 << (MODE_CSP - 1),
+        ))?;
         Ok(od)
     }
 
@@ -526,7 +811,10 @@ impl Drive {
         od.set_value(s.position_demand, i64::from(m.position_demand()));
         od.set_value(s.velocity_actual, i64::from(m.velocity_actual()));
         od.set_value(s.torque_actual, i64::from(m.torque_actual()));
-        od.set_value(s.following_actual, i64::from(m.position_demand()) - i64::from(m.position_actual()));
+        od.set_value(
+            s.following_actual,
+            i64::from(m.position_demand()) - i64::from(m.position_actual()),
+        );
     }
 
     /// OD → model: the commands (controlword, target, mode).
@@ -553,7 +841,10 @@ impl Drive {
             position_limits: (od.value(s.limit_min) as i32, od.value(s.limit_max) as i32),
             max_motor_speed_rpm: od.value(s.max_speed) as u32,
             max_torque_permille: od.value(s.max_torque) as u16,
-            interpolation_period: (od.value(s.interp_value) as u8, od.value(s.interp_index) as i8),
+            interpolation_period: (
+                od.value(s.interp_value) as u8,
+                od.value(s.interp_index) as i8,
+            ),
             quick_stop_option: od.value(s.quick_stop_option) as i16,
             quick_stop_deceleration: od.value(s.quick_stop_decel) as u32,
             position_window: od.value(s.position_window) as u32,
@@ -581,7 +872,9 @@ impl Application for Drive {
         if let Some((index, _)) = self.ep.serve(message) {
             match index {
                 0x6040 | 0x6060 | 0x607A => self.pull_commands(),
-                0x6065 | 0x6066 | 0x6067 | 0x605A | 0x6072 | 0x607D | 0x6080 | 0x6085 | 0x60C2 => self.pull_settings(),
+                0x6065 | 0x6066 | 0x6067 | 0x605A | 0x6072 | 0x607D | 0x6080 | 0x6085 | 0x60C2 => {
+                    self.pull_settings()
+                }
                 _ => {}
             }
             self.push_live();
@@ -598,7 +891,9 @@ impl Application for Drive {
 
     fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {
         self.ep.request_state(from, to)?;
-        if matches!(to, AlState::Init | AlState::PreOp) && matches!(from, AlState::SafeOp | AlState::Op) {
+        if matches!(to, AlState::Init | AlState::PreOp)
+            && matches!(from, AlState::SafeOp | AlState::Op)
+        {
             // Leaving the process-data states: the outputs are no longer valid.
             self.safe_outputs();
         }
@@ -624,7 +919,8 @@ impl Application for Drive {
     }
 
     fn advance(&mut self, now_ns: u64, world: &mut World) {
-        self.model.set_external_torque(world.joint_torque(self.joint));
+        self.model
+            .set_external_torque(world.joint_torque(self.joint));
         self.model.advance(now_ns);
         world.set_joint(self.joint, self.model.joint_position());
     }
@@ -633,7 +929,12 @@ impl Application for Drive {
         // A reboot: settings written by SDO, the mapping, the power state and any fault are
         // volatile; the joint stays where the brake held it (the encoder is absolute).
         let q = self.model.joint_position();
-        if let Ok(fresh) = Drive::with_params(self.joint, *self.model.params(), DriveSettings::default(), q) {
+        if let Ok(fresh) = Drive::with_params(
+            self.joint,
+            *self.model.params(),
+            DriveSettings::default(),
+            q,
+        ) {
             *self = fresh;
         }
     }
@@ -641,7 +942,10 @@ impl Application for Drive {
     fn inject_fault(&mut self, fault: AppFault) -> bool {
         match fault {
             AppFault::DriveFault { code } => Drive::inject_fault(self, code),
-            AppFault::EncoderGlitch { offset, duration_ns } => self.inject_encoder_glitch(offset, duration_ns),
+            AppFault::EncoderGlitch {
+                offset,
+                duration_ns,
+            } => self.inject_encoder_glitch(offset, duration_ns),
             AppFault::Sensor(_) => return false,
         }
         true
@@ -713,27 +1017,79 @@ impl ForceTorqueSensor {
         let mut cal = Vec::new();
         for r in 0..6 {
             for c in 0..6 {
-                cal.push(Entry::real32(0, 0, "calibration coefficient", rw, if r == c { 1.0 } else { 0.0 }));
+                cal.push(Entry::real32(
+                    0,
+                    0,
+                    "calibration coefficient",
+                    rw,
+                    if r == c { 1.0 } else { 0.0 },
+                ));
             }
         }
         od.insert_record(0x2000, "calibration matrix (row-major)", ro, cal)?;
-        od.insert(Entry::new(0x2001, 0, "counts per N", U32, rw, i64::from(p.counts_per_newton)).with_range(1, 1_000_000))?;
-        od.insert(Entry::new(0x2002, 0, "counts per N·m", U32, rw, i64::from(p.counts_per_newton_metre)).with_range(1, 1_000_000))?;
-        od.insert(Entry::new(0x2010, 0, "bias command (1 tare, 0 clear)", U8, Access::WriteOnly, 0).with_range(0, 1))?;
+        od.insert(
+            Entry::new(
+                0x2001,
+                0,
+                "counts per N",
+                U32,
+                rw,
+                i64::from(p.counts_per_newton),
+            )
+            .with_range(1, 1_000_000),
+        )?;
+        od.insert(
+            Entry::new(
+                0x2002,
+                0,
+                "counts per N·m",
+                U32,
+                rw,
+                i64::from(p.counts_per_newton_metre),
+            )
+            .with_range(1, 1_000_000),
+        )?;
+        od.insert(
+            Entry::new(
+                0x2010,
+                0,
+                "bias command (1 tare, 0 clear)",
+                U8,
+                Access::WriteOnly,
+                0,
+            )
+            .with_range(0, 1),
+        )?;
         od.insert(Entry::new(0x2012, 0, "tare active", U8, ro, 0))?;
         od.insert_record(
             0x2011,
             "tare value",
             ro,
-            (0..6).map(|_| Entry::real32(0, 0, "tare", ro, 0.0)).collect(),
+            (0..6)
+                .map(|_| Entry::real32(0, 0, "tare", ro, 0.0))
+                .collect(),
         )?;
-        od.insert(Entry::real32(0x2020, 0, "rated force range, N", ro, p.force_range as f32))?;
-        od.insert(Entry::real32(0x2021, 0, "rated torque range, N·m", ro, p.torque_range as f32))?;
+        od.insert(Entry::real32(
+            0x2020,
+            0,
+            "rated force range, N",
+            ro,
+            p.force_range as f32,
+        ))?;
+        od.insert(Entry::real32(
+            0x2021,
+            0,
+            "rated torque range, N·m",
+            ro,
+            p.torque_range as f32,
+        ))?;
         od.insert_record(
             0x6000,
             "wrench (Fx Fy Fz Tx Ty Tz), counts",
             ro,
-            (0..6).map(|_| Entry::new(0, 0, "channel", I32, ro, 0).mappable(PdoMapping::Tx)).collect(),
+            (0..6)
+                .map(|_| Entry::new(0, 0, "channel", I32, ro, 0).mappable(PdoMapping::Tx))
+                .collect(),
         )?;
         od.insert(Entry::new(0x6010, 0, "status", U16, ro, 0).mappable(PdoMapping::Tx))?;
         od.insert(Entry::new(0x6020, 0, "sample counter", U16, ro, 0).mappable(PdoMapping::Tx))?;
@@ -769,7 +1125,10 @@ impl ForceTorqueSensor {
         od.set_value(s.status, i64::from(m.status()));
         od.set_value(s.counter, i64::from(m.counter()));
         od.set_value(s.tare_active, i64::from(m.tared()));
-        od.set_value(s.error_register, i64::from(m.status() & crate::ft_sensor::status::ERROR != 0));
+        od.set_value(
+            s.error_register,
+            i64::from(m.status() & crate::ft_sensor::status::ERROR != 0),
+        );
     }
 
     fn apply_write(&mut self, index: u16) {
@@ -783,7 +1142,9 @@ impl ForceTorqueSensor {
                     // A non-finite coefficient: keep the old matrix and show it back.
                     let old = *self.model.calibration();
                     for i in 0..36 {
-                        self.ep.od.set_real32(self.slots.calibration[i], old[(i / 6, i % 6)] as f32);
+                        self.ep
+                            .od
+                            .set_real32(self.slots.calibration[i], old[(i / 6, i % 6)] as f32);
                     }
                 }
             }
@@ -792,8 +1153,13 @@ impl ForceTorqueSensor {
                 let nm = self.ep.od.value(self.slots.counts_per_newton_metre) as u32;
                 if self.model.set_scale(n, nm).is_err() {
                     let p = *self.model.params();
-                    self.ep.od.set_value(self.slots.counts_per_newton, i64::from(p.counts_per_newton));
-                    self.ep.od.set_value(self.slots.counts_per_newton_metre, i64::from(p.counts_per_newton_metre));
+                    self.ep
+                        .od
+                        .set_value(self.slots.counts_per_newton, i64::from(p.counts_per_newton));
+                    self.ep.od.set_value(
+                        self.slots.counts_per_newton_metre,
+                        i64::from(p.counts_per_newton_metre),
+                    );
                 }
             }
             0x2010 => {
@@ -979,11 +1345,11 @@ pub fn arm_devices(q0: [f64; 7], ft: FtParams) -> Result<Vec<ArmDevice>, AppErro
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cia402::PowerState;
     use crate::cia402::cw;
     use crate::coe::abort;
     use crate::coe::sdo::client;
     use crate::mailbox::MailboxHeader;
-    use crate::cia402::PowerState;
     use crate::sii::reader;
 
     fn drive_enabled(d: &Drive) -> bool {
@@ -992,9 +1358,16 @@ mod tests {
 
     /// Wraps a CoE body in a mailbox header with `counter`.
     fn mbx(counter: u8, coe: &[u8]) -> Vec<u8> {
-        let mut v = MailboxHeader { length: coe.len() as u16, address: 0, channel: 0, priority: 0, kind: MailboxType::CoE, counter }
-            .to_bytes()
-            .to_vec();
+        let mut v = MailboxHeader {
+            length: coe.len() as u16,
+            address: 0,
+            channel: 0,
+            priority: 0,
+            kind: MailboxType::CoE,
+            counter,
+        }
+        .to_bytes()
+        .to_vec();
         v.extend_from_slice(coe);
         // The rest of SM0 is padding.
         v.resize(usize::from(MAILBOX_SIZE), 0);
@@ -1007,12 +1380,21 @@ mod tests {
 
     impl Client {
         fn next(&mut self) -> u8 {
-            self.counter = if self.counter >= 7 { 1 } else { self.counter + 1 };
+            self.counter = if self.counter >= 7 {
+                1
+            } else {
+                self.counter + 1
+            };
             self.counter
         }
 
         /// One SDO exchange through the Application interface; the CoE part of the reply.
-        fn exchange(&mut self, app: &mut dyn Application, world: &mut World, req: &[u8]) -> Vec<u8> {
+        fn exchange(
+            &mut self,
+            app: &mut dyn Application,
+            world: &mut World,
+            req: &[u8],
+        ) -> Vec<u8> {
             let c = self.next();
             app.mailbox_write(&mbx(c, req), world);
             let r = app.next_mailbox_reply().expect("a reply").to_vec();
@@ -1023,7 +1405,13 @@ mod tests {
             r[6..6 + usize::from(h.length)].to_vec()
         }
 
-        fn read(&mut self, app: &mut dyn Application, world: &mut World, index: u16, sub: u8) -> Result<Vec<u8>, u32> {
+        fn read(
+            &mut self,
+            app: &mut dyn Application,
+            world: &mut World,
+            index: u16,
+            sub: u8,
+        ) -> Result<Vec<u8>, u32> {
             let r = self.exchange(app, world, &client::upload(index, sub));
             if let Some(code) = client::abort_code(&r) {
                 return Err(code);
@@ -1032,11 +1420,22 @@ mod tests {
                 return Ok(r[6..10 - usize::from((r[2] >> 2) & 3)].to_vec());
             }
             let n = u32::from_le_bytes([r[6], r[7], r[8], r[9]]) as usize;
-            assert_eq!(r.len(), 10 + n, "no upload a master makes here needs segments");
+            assert_eq!(
+                r.len(),
+                10 + n,
+                "no upload a master makes here needs segments"
+            );
             Ok(r[10..].to_vec())
         }
 
-        fn write(&mut self, app: &mut dyn Application, world: &mut World, index: u16, sub: u8, data: &[u8]) -> Result<(), u32> {
+        fn write(
+            &mut self,
+            app: &mut dyn Application,
+            world: &mut World,
+            index: u16,
+            sub: u8,
+            data: &[u8],
+        ) -> Result<(), u32> {
             let r = self.exchange(app, world, &client::download_expedited(index, sub, data));
             client::abort_code(&r).map_or(Ok(()), Err)
         }
@@ -1053,10 +1452,16 @@ mod tests {
         let w = drive_sii();
         let p = reader::parse(&w);
         assert!(p.checksum_ok);
-        assert_eq!((p.vendor, p.product, p.revision, p.serial), (VENDOR_ID, DRIVE_PRODUCT, REVISION, 0));
+        assert_eq!(
+            (p.vendor, p.product, p.revision, p.serial),
+            (VENDOR_ID, DRIVE_PRODUCT, REVISION, 0)
+        );
         assert_eq!(p.strings[0], DRIVE_NAME);
         assert_eq!(p.protocols, MBX_PROTO_COE);
-        assert_eq!(p.sms.iter().map(|s| s.4).collect::<Vec<_>>(), vec![1, 2, 3, 4]);
+        assert_eq!(
+            p.sms.iter().map(|s| s.4).collect::<Vec<_>>(),
+            vec![1, 2, 3, 4]
+        );
         assert_eq!(p.sms[2].1, 7);
         assert_eq!(p.sms[3].1, 15);
         assert_eq!(p.rx[0].2.iter().map(|e| e.2 as u32).sum::<u32>(), 56);
@@ -1105,7 +1510,10 @@ mod tests {
             }
             assert!(p.fmmu.iter().all(|&f| f <= 3 || f == 0xFF));
             let name = &p.strings[usize::from(g[2]) - 1];
-            assert!(name.len() <= 64 && name.starts_with("IAAC-"), "the order index names the device");
+            assert!(
+                name.len() <= 64 && name.starts_with("IAAC-"),
+                "the order index names the device"
+            );
             assert_eq!(g[2], g[3]);
             // Mailboxes as the SMs say, and big enough that no upload needs segments.
             assert_eq!(p.rx_mbx, (p.sms[0].0, p.sms[0].1));
@@ -1121,7 +1529,11 @@ mod tests {
         let mut d = Drive::new(2, 0.0).unwrap();
         let mut s = ForceTorqueSensor::new(FtParams::default()).unwrap();
         let keys = |od: &ObjectDictionary| {
-            od.entries().iter().filter(|e| e.access != Access::WriteOnly).map(|e| (e.index, e.sub)).collect::<Vec<_>>()
+            od.entries()
+                .iter()
+                .filter(|e| e.access != Access::WriteOnly)
+                .map(|e| (e.index, e.sub))
+                .collect::<Vec<_>>()
         };
         let (kd, ks) = (keys(d.od()), keys(s.od()));
         assert!(kd.len() > 60 && ks.len() > 50);
@@ -1141,14 +1553,28 @@ mod tests {
         d.request_state(AlState::Init, AlState::PreOp).unwrap();
         let mut c = Client { counter: 0 };
         let u32v = |b: Vec<u8>| u32::from_le_bytes(b.try_into().unwrap());
-        assert_eq!(u32v(c.read(&mut d, &mut world, 0x1018, 1).unwrap()), VENDOR_ID);
-        assert_eq!(u32v(c.read(&mut d, &mut world, 0x1018, 2).unwrap()), DRIVE_PRODUCT);
-        assert_eq!(u32v(c.read(&mut d, &mut world, 0x1000, 0).unwrap()), 0x0002_0192);
-        assert_eq!(c.read(&mut d, &mut world, 0x1008, 0).unwrap(), DRIVE_NAME.as_bytes());
+        assert_eq!(
+            u32v(c.read(&mut d, &mut world, 0x1018, 1).unwrap()),
+            VENDOR_ID
+        );
+        assert_eq!(
+            u32v(c.read(&mut d, &mut world, 0x1018, 2).unwrap()),
+            DRIVE_PRODUCT
+        );
+        assert_eq!(
+            u32v(c.read(&mut d, &mut world, 0x1000, 0).unwrap()),
+            0x0002_0192
+        );
+        assert_eq!(
+            c.read(&mut d, &mut world, 0x1008, 0).unwrap(),
+            DRIVE_NAME.as_bytes()
+        );
         // SOEM: 0x1C00 first, subindex 0 > 2.
         let n = c.read(&mut d, &mut world, 0x1C00, 0).unwrap()[0];
         assert!(n > 2);
-        let types: Vec<u8> = (1..=n).map(|s| c.read(&mut d, &mut world, 0x1C00, s).unwrap()[0]).collect();
+        let types: Vec<u8> = (1..=n)
+            .map(|s| c.read(&mut d, &mut world, 0x1C00, s).unwrap()[0])
+            .collect();
         assert_eq!(types, vec![1, 2, 3, 4]);
         // ethercrab: 0x1C12/0x1C13 then the mapping entries, all expedited.
         let mut bits = 0;
@@ -1156,7 +1582,12 @@ mod tests {
             let k = c.read(&mut d, &mut world, assign, 0).unwrap();
             assert_eq!(k.len(), 1);
             for s in 1..=k[0] {
-                let pdo = u16::from_le_bytes(c.read(&mut d, &mut world, assign, s).unwrap().try_into().unwrap());
+                let pdo = u16::from_le_bytes(
+                    c.read(&mut d, &mut world, assign, s)
+                        .unwrap()
+                        .try_into()
+                        .unwrap(),
+                );
                 let m = c.read(&mut d, &mut world, pdo, 0).unwrap()[0];
                 for e in 1..=m {
                     bits += u32v(c.read(&mut d, &mut world, pdo, e).unwrap()) & 0xFF;
@@ -1164,16 +1595,44 @@ mod tests {
             }
         }
         assert_eq!(bits, 8 * (7 + 15));
-        assert_eq!(c.read(&mut d, &mut world, 0x6091, 1).unwrap(), 100u32.to_le_bytes(), "gear ratio 100:1");
-        assert_eq!(c.read(&mut d, &mut world, 0x608F, 1).unwrap(), (1u32 << 19).to_le_bytes());
-        assert_eq!(c.read(&mut d, &mut world, 0x6502, 0).unwrap(), 0x80u32.to_le_bytes());
-        assert_eq!(c.read(&mut d, &mut world, 0x60C2, 2).unwrap(), [0xFD], "1 ms = 1·10^-3 s");
+        assert_eq!(
+            c.read(&mut d, &mut world, 0x6091, 1).unwrap(),
+            100u32.to_le_bytes(),
+            "gear ratio 100:1"
+        );
+        assert_eq!(
+            c.read(&mut d, &mut world, 0x608F, 1).unwrap(),
+            (1u32 << 19).to_le_bytes()
+        );
+        assert_eq!(
+            c.read(&mut d, &mut world, 0x6502, 0).unwrap(),
+            0x80u32.to_le_bytes()
+        );
+        assert_eq!(
+            c.read(&mut d, &mut world, 0x60C2, 2).unwrap(),
+            [0xFD],
+            "1 ms = 1·10^-3 s"
+        );
         assert_eq!(c.read(&mut d, &mut world, 0x1234, 0), Err(abort::NO_OBJECT));
-        assert_eq!(c.read(&mut d, &mut world, 0x6041, 1), Err(abort::NO_SUBINDEX));
-        assert_eq!(c.write(&mut d, &mut world, 0x6041, 0, &[0, 0]), Err(abort::READ_ONLY));
-        assert_eq!(c.write(&mut d, &mut world, 0x6060, 0, &[1]), Err(abort::VALUE_RANGE), "only CSP");
+        assert_eq!(
+            c.read(&mut d, &mut world, 0x6041, 1),
+            Err(abort::NO_SUBINDEX)
+        );
+        assert_eq!(
+            c.write(&mut d, &mut world, 0x6041, 0, &[0, 0]),
+            Err(abort::READ_ONLY)
+        );
+        assert_eq!(
+            c.write(&mut d, &mut world, 0x6060, 0, &[1]),
+            Err(abort::VALUE_RANGE),
+            "only CSP"
+        );
         let wrist = Drive::new(5, 0.0).unwrap();
-        assert_eq!(wrist.od().value(wrist.od().slot(0x6091, 1).unwrap()), 50, "wrist 50:1");
+        assert_eq!(
+            wrist.od().value(wrist.od().slot(0x6091, 1).unwrap()),
+            50,
+            "wrist 50:1"
+        );
     }
 
     #[test]
@@ -1184,12 +1643,18 @@ mod tests {
         d.mailbox_write(&m, &mut world);
         let r = d.next_mailbox_reply().unwrap();
         assert_eq!(MailboxHeader::parse(r).unwrap().kind, MailboxType::Error);
-        assert_eq!(u16::from_le_bytes([r[8], r[9]]), error_detail::SERVICE_NOT_SUPPORTED);
+        assert_eq!(
+            u16::from_le_bytes([r[8], r[9]]),
+            error_detail::SERVICE_NOT_SUPPORTED
+        );
         d.mailbox_reply_taken();
         m[5] = 0x24; // FoE, counter 2
         d.mailbox_write(&m, &mut world);
         let r = d.next_mailbox_reply().unwrap();
-        assert_eq!(u16::from_le_bytes([r[8], r[9]]), error_detail::UNSUPPORTED_PROTOCOL);
+        assert_eq!(
+            u16::from_le_bytes([r[8], r[9]]),
+            error_detail::UNSUPPORTED_PROTOCOL
+        );
     }
 
     #[test]
@@ -1200,11 +1665,42 @@ mod tests {
         let mut c = Client { counter: 0 };
         // Map only statusword and position actual.
         c.write(&mut d, &mut world, 0x1A00, 0, &[0]).unwrap();
-        c.write(&mut d, &mut world, 0x1A00, 1, &(mapping_entry(0x6064, 0, 32) as u32).to_le_bytes()).unwrap();
-        c.write(&mut d, &mut world, 0x1A00, 2, &(mapping_entry(0x6041, 0, 16) as u32).to_le_bytes()).unwrap();
-        assert_eq!(c.write(&mut d, &mut world, 0x1A00, 3, &(mapping_entry(0x6040, 0, 16) as u32).to_le_bytes()), Ok(()));
-        assert_eq!(c.write(&mut d, &mut world, 0x1A00, 0, &[3]), Err(abort::CANNOT_MAP), "controlword is not a TxPDO object");
-        assert_eq!(d.process_data_len(), (7, 0), "nothing mapped while sub 0 is 0");
+        c.write(
+            &mut d,
+            &mut world,
+            0x1A00,
+            1,
+            &(mapping_entry(0x6064, 0, 32) as u32).to_le_bytes(),
+        )
+        .unwrap();
+        c.write(
+            &mut d,
+            &mut world,
+            0x1A00,
+            2,
+            &(mapping_entry(0x6041, 0, 16) as u32).to_le_bytes(),
+        )
+        .unwrap();
+        assert_eq!(
+            c.write(
+                &mut d,
+                &mut world,
+                0x1A00,
+                3,
+                &(mapping_entry(0x6040, 0, 16) as u32).to_le_bytes()
+            ),
+            Ok(())
+        );
+        assert_eq!(
+            c.write(&mut d, &mut world, 0x1A00, 0, &[3]),
+            Err(abort::CANNOT_MAP),
+            "controlword is not a TxPDO object"
+        );
+        assert_eq!(
+            d.process_data_len(),
+            (7, 0),
+            "nothing mapped while sub 0 is 0"
+        );
         c.write(&mut d, &mut world, 0x1A00, 0, &[2]).unwrap();
         // The new length shows before SAFE-OP is asked for (the ESC checks the SMs against it).
         assert_eq!(d.process_data_len(), (7, 6));
@@ -1215,9 +1711,18 @@ mod tests {
         assert_eq!(i32::from_le_bytes(img[..4].try_into().unwrap()), 0);
         assert_eq!(u16::from_le_bytes([img[4], img[5]]) & 0x004F, 0x0040);
         // Writes to the mapping are refused outside PRE-OP.
-        assert_eq!(c.write(&mut d, &mut world, 0x1A00, 0, &[0]), Err(abort::DEVICE_STATE));
-        assert_eq!(d.request_state(AlState::SafeOp, AlState::Bootstrap), Err(AL_BOOTSTRAP_NOT_SUPPORTED));
-        assert_eq!(d.request_state(AlState::Init, AlState::Op), Err(AL_INVALID_STATE_CHANGE));
+        assert_eq!(
+            c.write(&mut d, &mut world, 0x1A00, 0, &[0]),
+            Err(abort::DEVICE_STATE)
+        );
+        assert_eq!(
+            d.request_state(AlState::SafeOp, AlState::Bootstrap),
+            Err(AL_BOOTSTRAP_NOT_SUPPORTED)
+        );
+        assert_eq!(
+            d.request_state(AlState::Init, AlState::Op),
+            Err(AL_INVALID_STATE_CHANGE)
+        );
     }
 
     fn outputs(word: u16, target: i32, mode: i8) -> [u8; 7] {
@@ -1256,7 +1761,10 @@ mod tests {
         let mut t = 0u64;
         d.advance(t, &mut world);
         let p0 = inputs(&mut d, &world).position;
-        assert_eq!(p0, (0.1 * f64::from(COUNTS_PER_REV) / std::f64::consts::TAU).round() as i32);
+        assert_eq!(
+            p0,
+            (0.1 * f64::from(COUNTS_PER_REV) / std::f64::consts::TAU).round() as i32
+        );
         // Outputs in SAFE-OP are not obeyed.
         d.write_outputs(&outputs(cw::SHUTDOWN, p0, 8), AlState::SafeOp, &mut world);
         assert_eq!(inputs(&mut d, &world).status & 0x004F, 0x0040);
@@ -1271,7 +1779,11 @@ mod tests {
         // Ramp 10 000 counts over 500 ms.
         for k in 0..1000 {
             let target = p0 + (k.min(500) * 20);
-            d.write_outputs(&outputs(cw::ENABLE_OPERATION_CMD, target, 8), AlState::Op, &mut world);
+            d.write_outputs(
+                &outputs(cw::ENABLE_OPERATION_CMD, target, 8),
+                AlState::Op,
+                &mut world,
+            );
             t += 1_000_000;
             d.advance(t, &mut world);
         }
@@ -1280,7 +1792,9 @@ mod tests {
         assert!(i.velocity.abs() < 100);
         assert_eq!(i.error, 0);
         let q = world.joint(3);
-        assert!((q - (0.1 + 10_000.0 * std::f64::consts::TAU / f64::from(COUNTS_PER_REV))).abs() < 1e-4);
+        assert!(
+            (q - (0.1 + 10_000.0 * std::f64::consts::TAU / f64::from(COUNTS_PER_REV))).abs() < 1e-4
+        );
         assert!(drive_enabled(&d));
     }
 
@@ -1323,7 +1837,12 @@ mod tests {
     #[test]
     fn ft_sensor_reads_by_pdo_and_tares_and_scales_by_sdo() {
         let mut world = World::default();
-        let params = FtParams { bias: Vector6Ext::z(2.5), force_noise: 0.0, torque_noise: 0.0, ..FtParams::default() };
+        let params = FtParams {
+            bias: Vector6Ext::z(2.5),
+            force_noise: 0.0,
+            torque_noise: 0.0,
+            ..FtParams::default()
+        };
         let mut s = ForceTorqueSensor::new(params).unwrap();
         to_op(&mut s);
         s.request_state(AlState::Op, AlState::PreOp).unwrap();
@@ -1332,8 +1851,14 @@ mod tests {
         let read = |s: &mut ForceTorqueSensor, world: &World| {
             let mut i = [0u8; 28];
             s.read_inputs(&mut i, world);
-            let ch: Vec<i32> = (0..6).map(|k| i32::from_le_bytes(i[4 * k..4 * k + 4].try_into().unwrap())).collect();
-            (ch, u16::from_le_bytes([i[24], i[25]]), u16::from_le_bytes([i[26], i[27]]))
+            let ch: Vec<i32> = (0..6)
+                .map(|k| i32::from_le_bytes(i[4 * k..4 * k + 4].try_into().unwrap()))
+                .collect();
+            (
+                ch,
+                u16::from_le_bytes([i[24], i[25]]),
+                u16::from_le_bytes([i[26], i[27]]),
+            )
         };
         let (ch, status, counter) = read(&mut s, &world);
         assert_eq!(ch[2], 2500, "bias shows");
@@ -1343,23 +1868,47 @@ mod tests {
         let (ch, status, counter) = read(&mut s, &world);
         assert_eq!(ch[2], 0);
         assert_eq!(status, 0, "a tared sensor is healthy");
-        assert_eq!(c.read(&mut s, &mut world, 0x2012, 0).unwrap(), [1], "tare active");
+        assert_eq!(
+            c.read(&mut s, &mut world, 0x2012, 0).unwrap(),
+            [1],
+            "tare active"
+        );
         assert_eq!(counter, 2);
-        assert_eq!(c.read(&mut s, &mut world, 0x2010, 0), Err(abort::WRITE_ONLY));
-        assert_eq!(c.read(&mut s, &mut world, 0x2011, 3).unwrap(), 2.5f32.to_bits().to_le_bytes());
+        assert_eq!(
+            c.read(&mut s, &mut world, 0x2010, 0),
+            Err(abort::WRITE_ONLY)
+        );
+        assert_eq!(
+            c.read(&mut s, &mut world, 0x2011, 3).unwrap(),
+            2.5f32.to_bits().to_le_bytes()
+        );
         c.write(&mut s, &mut world, 0x2010, 0, &[0]).unwrap();
-        c.write(&mut s, &mut world, 0x2001, 0, &10_000u32.to_le_bytes()).unwrap();
+        c.write(&mut s, &mut world, 0x2001, 0, &10_000u32.to_le_bytes())
+            .unwrap();
         s.advance(2_000_000, &mut world);
         assert_eq!(read(&mut s, &world).0[2], 25_000);
         // The calibration matrix: invert z.
-        c.write(&mut s, &mut world, 0x2000, 15, &(-1.0f32).to_bits().to_le_bytes()).unwrap();
+        c.write(
+            &mut s,
+            &mut world,
+            0x2000,
+            15,
+            &(-1.0f32).to_bits().to_le_bytes(),
+        )
+        .unwrap();
         s.advance(3_000_000, &mut world);
         assert_eq!(read(&mut s, &world).0[2], -25_000);
         // 0x1C00 lists three SMs, the third inputs; 0x1C12 assigns the TxPDO.
         assert_eq!(c.read(&mut s, &mut world, 0x1C00, 0).unwrap(), [3]);
         assert_eq!(c.read(&mut s, &mut world, 0x1C00, 3).unwrap(), [4]);
-        assert_eq!(c.read(&mut s, &mut world, 0x1C12, 1).unwrap(), 0x1A00u16.to_le_bytes());
-        assert_eq!(c.read(&mut s, &mut world, 0x1008, 0).unwrap(), FT_NAME.as_bytes());
+        assert_eq!(
+            c.read(&mut s, &mut world, 0x1C12, 1).unwrap(),
+            0x1A00u16.to_le_bytes()
+        );
+        assert_eq!(
+            c.read(&mut s, &mut world, 0x1008, 0).unwrap(),
+            FT_NAME.as_bytes()
+        );
         // Fault hooks.
         s.inject(FtFault::NanLike);
         s.advance(4_000_000, &mut world);
@@ -1376,10 +1925,19 @@ mod tests {
         use crate::world::tests::Gantry;
         use crate::world::{Plane, Scene};
         let q0 = [0.2, 0.0, 0.4, 0.0, 0.0, 0.0, 0.0];
-        let scene = Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(Plane::level(0.299).unwrap()), 27_000.0).unwrap();
+        let scene = Scene::new(
+            Box::new(Gantry { tool: 0.1 }),
+            Box::new(Plane::level(0.299).unwrap()),
+            27_000.0,
+        )
+        .unwrap();
         let mut world = World::new(scene, q0);
         let mut drives: Vec<Drive> = (0..7).map(|j| Drive::new(j, q0[j]).unwrap()).collect();
-        let mut ft = ForceTorqueSensor::new(FtParams { seed, ..FtParams::default() }).unwrap();
+        let mut ft = ForceTorqueSensor::new(FtParams {
+            seed,
+            ..FtParams::default()
+        })
+        .unwrap();
         for d in drives.iter_mut() {
             to_op(d);
         }
@@ -1472,23 +2030,39 @@ mod tests {
         assert!(bus[4].inject(AppFault::DriveFault { code: 0x7500 }));
         assert!(!bus[4].inject(AppFault::Sensor(FtFault::NanLike)));
         assert!(bus[7].inject(AppFault::Sensor(FtFault::Saturated)));
-        assert!(!bus[7].inject(AppFault::EncoderGlitch { offset: 1, duration_ns: 1 }));
-        let ArmDevice::Drive(d) = &bus[4] else { panic!() };
+        assert!(!bus[7].inject(AppFault::EncoderGlitch {
+            offset: 1,
+            duration_ns: 1
+        }));
+        let ArmDevice::Drive(d) = &bus[4] else {
+            panic!()
+        };
         assert_eq!(d.model().error_code(), 0x7500);
-        let ArmDevice::Sensor(s) = &bus[7] else { panic!() };
+        let ArmDevice::Sensor(s) = &bus[7] else {
+            panic!()
+        };
         assert_eq!(s.model().fault(), FtFault::Saturated);
         // The same hook through the trait object the ESC holds.
         let app: &mut dyn Application = &mut bus[2];
-        assert!(app.inject_fault(AppFault::EncoderGlitch { offset: 77, duration_ns: 1_000_000 }));
-        let ArmDevice::Drive(d) = &bus[2] else { panic!() };
+        assert!(app.inject_fault(AppFault::EncoderGlitch {
+            offset: 77,
+            duration_ns: 1_000_000
+        }));
+        let ArmDevice::Drive(d) = &bus[2] else {
+            panic!()
+        };
         assert_eq!(d.model().position_actual(), 77);
         // Power loss: the drive reboots clean (no fault, switch on disabled), joint unmoved.
         bus[4].power_on();
-        let ArmDevice::Drive(d) = &bus[4] else { panic!() };
+        let ArmDevice::Drive(d) = &bus[4] else {
+            panic!()
+        };
         assert_eq!((d.model().error_code(), d.al_state()), (0, AlState::Init));
         assert_eq!(d.model().state(), PowerState::SwitchOnDisabled);
         bus[7].power_on();
-        let ArmDevice::Sensor(s) = &bus[7] else { panic!() };
+        let ArmDevice::Sensor(s) = &bus[7] else {
+            panic!()
+        };
         assert_eq!(s.model().fault(), FtFault::None);
         fn is_send<T: Send>() {}
         is_send::<ArmDevice>();
@@ -1508,9 +2082,21 @@ mod tests {
         ArmModel::jacobian_mut(&arm, &q0, &mut jac);
         // The elbow move that lowers the tip by 3 mm (to first order).
         let dq = -0.003 / jac[(2, 3)];
-        let scene = Scene::new(Box::new(arm), Box::new(Plane::level(tip.z - 0.001).unwrap()), 27_000.0).unwrap();
+        let scene = Scene::new(
+            Box::new(arm),
+            Box::new(Plane::level(tip.z - 0.001).unwrap()),
+            27_000.0,
+        )
+        .unwrap();
         let mut world = World::new(scene, q0);
-        let mut bus = arm_devices(q0, FtParams { seed: 5, ..FtParams::default() }).unwrap();
+        let mut bus = arm_devices(
+            q0,
+            FtParams {
+                seed: 5,
+                ..FtParams::default()
+            },
+        )
+        .unwrap();
         for d in bus.iter_mut() {
             to_op(d);
         }
@@ -1528,7 +2114,11 @@ mod tests {
                         1 => cw::SWITCH_ON_CMD,
                         _ => cw::ENABLE_OPERATION_CMD,
                     };
-                    d.write_outputs(&outputs(word, (q * k).round() as i32, 8), AlState::Op, &mut world);
+                    d.write_outputs(
+                        &outputs(word, (q * k).round() as i32, 8),
+                        AlState::Op,
+                        &mut world,
+                    );
                 }
                 dev.advance(t, &mut world);
             }
@@ -1547,8 +2137,14 @@ mod tests {
         assert!((fz + felt).abs() < 0.3, "{fz} vs {felt}");
         assert!(felt < 54.5);
         for dev in &bus[..7] {
-            let ArmDevice::Drive(d) = dev else { unreachable!() };
-            assert_eq!(d.model().state(), PowerState::OperationEnabled, "no following error");
+            let ArmDevice::Drive(d) = dev else {
+                unreachable!()
+            };
+            assert_eq!(
+                d.model().state(),
+                PowerState::OperationEnabled,
+                "no following error"
+            );
         }
     }
 
@@ -1598,7 +2194,12 @@ mod tests {
     fn the_cyclic_path_and_the_sdo_server_do_not_allocate() {
         use crate::world::{Plane, Scene, paper_arm};
         let q0 = [0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0];
-        let scene = Scene::new(Box::new(paper_arm(0.05).unwrap()), Box::new(Plane::level(0.0).unwrap()), 27_000.0).unwrap();
+        let scene = Scene::new(
+            Box::new(paper_arm(0.05).unwrap()),
+            Box::new(Plane::level(0.0).unwrap()),
+            27_000.0,
+        )
+        .unwrap();
         let mut world = World::new(scene, q0);
         let mut bus = arm_devices(q0, FtParams::default()).unwrap();
         for d in bus.iter_mut() {
@@ -1607,7 +2208,10 @@ mod tests {
         let mut out = outputs(cw::SHUTDOWN, 0, 8);
         let mut inp = [0u8; 28];
         let req = mbx(1, &client::upload(0x6064, 0));
-        let req2 = mbx(2, &client::download_expedited(0x6065, 0, &5000u32.to_le_bytes()));
+        let req2 = mbx(
+            2,
+            &client::download_expedited(0x6065, 0, &5000u32.to_le_bytes()),
+        );
         let n = alloc_count::count(|| {
             for cycle in 0..200u64 {
                 for (i, dev) in bus.iter_mut().enumerate() {
@@ -1626,7 +2230,10 @@ mod tests {
         });
         assert_eq!(n, 0, "allocations in 200 cycles of the whole bus");
         // The counter does count.
-        assert_eq!(alloc_count::count(|| drop(std::hint::black_box(vec![1u8; 10]))), 1);
+        assert_eq!(
+            alloc_count::count(|| drop(std::hint::black_box(vec![1u8; 10]))),
+            1
+        );
     }
 
     /// A small helper for wrenches in tests.

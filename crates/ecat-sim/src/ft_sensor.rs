@@ -96,7 +96,10 @@ impl FtParams {
     /// Checks every parameter.
     pub fn validate(&self) -> Result<(), AppError> {
         positive("counts_per_newton", f64::from(self.counts_per_newton))?;
-        positive("counts_per_newton_metre", f64::from(self.counts_per_newton_metre))?;
+        positive(
+            "counts_per_newton_metre",
+            f64::from(self.counts_per_newton_metre),
+        )?;
         positive("force_range", self.force_range)?;
         positive("torque_range", self.torque_range)?;
         non_negative("force_noise", self.force_noise)?;
@@ -182,8 +185,16 @@ impl FtSensorModel {
 
     /// Sets counts per N and per N·m (objects 0x2001/0x2002); refuses 0 and a full scale that
     /// would not fit 32 bits.
-    pub fn set_scale(&mut self, counts_per_newton: u32, counts_per_newton_metre: u32) -> Result<(), AppError> {
-        let p = FtParams { counts_per_newton, counts_per_newton_metre, ..self.params };
+    pub fn set_scale(
+        &mut self,
+        counts_per_newton: u32,
+        counts_per_newton_metre: u32,
+    ) -> Result<(), AppError> {
+        let p = FtParams {
+            counts_per_newton,
+            counts_per_newton_metre,
+            ..self.params
+        };
         p.validate()?;
         self.params = p;
         Ok(())
@@ -246,11 +257,19 @@ impl FtSensorModel {
     }
 
     fn scale(&self, channel: usize) -> u32 {
-        if channel < 3 { self.params.counts_per_newton } else { self.params.counts_per_newton_metre }
+        if channel < 3 {
+            self.params.counts_per_newton
+        } else {
+            self.params.counts_per_newton_metre
+        }
     }
 
     fn range(&self, channel: usize) -> f64 {
-        if channel < 3 { self.params.force_range } else { self.params.torque_range }
+        if channel < 3 {
+            self.params.force_range
+        } else {
+            self.params.torque_range
+        }
     }
 
     fn uniform(&mut self) -> f64 {
@@ -262,7 +281,11 @@ impl FtSensorModel {
     pub fn sample(&mut self, w: &Vector6) {
         let mut noisy = *w + self.params.bias;
         for i in 0..6 {
-            let amp = if i < 3 { self.params.force_noise } else { self.params.torque_noise };
+            let amp = if i < 3 {
+                self.params.force_noise
+            } else {
+                self.params.torque_noise
+            };
             noisy[i] += amp * self.uniform();
         }
         self.untared = self.calibration * noisy;
@@ -279,7 +302,11 @@ impl FtSensorModel {
             }
             FtFault::Saturated => {
                 for i in 0..6 {
-                    self.counts[i] = if self.untared[i] < 0.0 { -i32::MAX } else { i32::MAX };
+                    self.counts[i] = if self.untared[i] < 0.0 {
+                        -i32::MAX
+                    } else {
+                        i32::MAX
+                    };
                 }
                 self.status = status::SATURATED | status::ERROR;
             }
@@ -345,7 +372,11 @@ mod tests {
     use super::*;
 
     fn quiet() -> FtParams {
-        FtParams { force_noise: 0.0, torque_noise: 0.0, ..FtParams::default() }
+        FtParams {
+            force_noise: 0.0,
+            torque_noise: 0.0,
+            ..FtParams::default()
+        }
     }
 
     #[test]
@@ -360,7 +391,10 @@ mod tests {
         assert_eq!(s.counts()[0], 10_000);
         assert_eq!(s.counts()[3], 10_000);
         assert!(s.set_scale(0, 1).is_err());
-        assert!(s.set_scale(10_000_000, 1).is_err(), "500 N · 1e7 counts/N overflows i32");
+        assert!(
+            s.set_scale(10_000_000, 1).is_err(),
+            "500 N · 1e7 counts/N overflows i32"
+        );
     }
 
     #[test]
@@ -378,10 +412,16 @@ mod tests {
 
     #[test]
     fn tare_removes_bias_and_leaves_the_status_clean() {
-        let p = FtParams { bias: Vector6::new(3.0, 0.0, -7.0, 0.1, 0.0, 0.0), ..FtParams::default() };
+        let p = FtParams {
+            bias: Vector6::new(3.0, 0.0, -7.0, 0.1, 0.0, 0.0),
+            ..FtParams::default()
+        };
         let mut s = FtSensorModel::new(p).unwrap();
         s.sample(&Vector6::zeros());
-        assert!((s.reading()[2] + 7.0).abs() < 0.21, "bias shows before tare");
+        assert!(
+            (s.reading()[2] + 7.0).abs() < 0.21,
+            "bias shows before tare"
+        );
         s.tare();
         let mut worst: f64 = 0.0;
         for _ in 0..1000 {
@@ -401,7 +441,11 @@ mod tests {
     #[test]
     fn noise_is_uniform_within_bounds_and_deterministic_under_a_seed() {
         let run = |seed| {
-            let mut s = FtSensorModel::new(FtParams { seed, ..FtParams::default() }).unwrap();
+            let mut s = FtSensorModel::new(FtParams {
+                seed,
+                ..FtParams::default()
+            })
+            .unwrap();
             (0..2000)
                 .map(|_| {
                     s.sample(&Vector6::new(0.0, 0.0, -5.0, 0.0, 0.0, 0.0));
@@ -427,12 +471,16 @@ mod tests {
         let w = Vector6::new(10.0, -10.0, -20.0, 1.0, -1.0, 0.5);
         s.sample(&w);
         let before = s.counts();
-        s.inject(FtFault::Stuck { counter_frozen: false });
+        s.inject(FtFault::Stuck {
+            counter_frozen: false,
+        });
         s.sample(&(w * 2.0));
         assert_eq!(s.counts(), before);
         assert_eq!(s.status(), 0, "a stuck sensor does not say so");
         assert_eq!(s.counter(), 2);
-        s.inject(FtFault::Stuck { counter_frozen: true });
+        s.inject(FtFault::Stuck {
+            counter_frozen: true,
+        });
         s.sample(&w);
         assert_eq!(s.counter(), 2);
         s.inject(FtFault::NanLike);
@@ -441,7 +489,17 @@ mod tests {
         assert_eq!(s.status(), status::INVALID | status::ERROR);
         s.inject(FtFault::Saturated);
         s.sample(&w);
-        assert_eq!(s.counts(), [i32::MAX, -i32::MAX, -i32::MAX, i32::MAX, -i32::MAX, i32::MAX]);
+        assert_eq!(
+            s.counts(),
+            [
+                i32::MAX,
+                -i32::MAX,
+                -i32::MAX,
+                i32::MAX,
+                -i32::MAX,
+                i32::MAX
+            ]
+        );
         assert_ne!(s.status() & status::SATURATED, 0);
         s.inject(FtFault::OverRange);
         s.sample(&w);
@@ -478,6 +536,12 @@ mod tests {
         assert_eq!(s.counter(), 2);
         s.advance(16_000_000, &w);
         assert_eq!(s.counter(), 12);
-        assert!(FtSensorModel::new(FtParams { force_range: -1.0, ..FtParams::default() }).is_err());
+        assert!(
+            FtSensorModel::new(FtParams {
+                force_range: -1.0,
+                ..FtParams::default()
+            })
+            .is_err()
+        );
     }
 }

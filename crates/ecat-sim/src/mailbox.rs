@@ -213,7 +213,11 @@ impl Mailbox {
         let buf = &mut self.bufs[at];
         let body = fill(&mut buf[MailboxHeader::LEN..]).min(self.size - MailboxHeader::LEN);
         // Reply counters run 1..=7 independently of the requests'.
-        self.reply_counter = if self.reply_counter >= 7 { 1 } else { self.reply_counter + 1 };
+        self.reply_counter = if self.reply_counter >= 7 {
+            1
+        } else {
+            self.reply_counter + 1
+        };
         let h = MailboxHeader {
             length: body as u16,
             address: 0,
@@ -270,10 +274,24 @@ mod tests {
 
     #[test]
     fn header_round_trips_bit_for_bit() {
-        let h = MailboxHeader { length: 10, address: 0, channel: 0, priority: 0, kind: MailboxType::CoE, counter: 3 };
+        let h = MailboxHeader {
+            length: 10,
+            address: 0,
+            channel: 0,
+            priority: 0,
+            kind: MailboxType::CoE,
+            counter: 3,
+        };
         assert_eq!(h.to_bytes(), [10, 0, 0, 0, 0, 0x33]);
         assert_eq!(MailboxHeader::parse(&h.to_bytes()), Some(h));
-        let h = MailboxHeader { length: 0xFFFF, address: 0x1001, channel: 0x3F, priority: 3, kind: MailboxType::VoE, counter: 7 };
+        let h = MailboxHeader {
+            length: 0xFFFF,
+            address: 0x1001,
+            channel: 0x3F,
+            priority: 3,
+            kind: MailboxType::VoE,
+            counter: 7,
+        };
         assert_eq!(MailboxHeader::parse(&h.to_bytes()), Some(h));
         assert_eq!(MailboxHeader::parse(&[1, 2, 3]), None);
     }
@@ -282,9 +300,16 @@ mod tests {
     fn repeated_counter_is_a_repeat_and_replies_count_1_to_7() {
         let mut m = Mailbox::new(128);
         let msg = |c: u8| {
-            let mut v = MailboxHeader { length: 2, address: 0, channel: 0, priority: 0, kind: MailboxType::CoE, counter: c }
-                .to_bytes()
-                .to_vec();
+            let mut v = MailboxHeader {
+                length: 2,
+                address: 0,
+                channel: 0,
+                priority: 0,
+                kind: MailboxType::CoE,
+                counter: c,
+            }
+            .to_bytes()
+            .to_vec();
             v.extend_from_slice(&[0xAA, 0xBB, 0xCC]); // one byte of SM padding past `length`
             v
         };
@@ -313,11 +338,36 @@ mod tests {
     #[test]
     fn bad_headers_queue_mailbox_errors() {
         let mut m = Mailbox::new(128);
-        assert_eq!(m.accept(&[1, 2]), Accepted::Refused(error_detail::SIZE_TOO_SHORT));
-        let long = MailboxHeader { length: 50, address: 0, channel: 0, priority: 0, kind: MailboxType::CoE, counter: 1 }.to_bytes();
-        assert_eq!(m.accept(&long), Accepted::Refused(error_detail::INVALID_SIZE));
-        let chan = MailboxHeader { length: 0, address: 0, channel: 1, priority: 0, kind: MailboxType::CoE, counter: 1 }.to_bytes();
-        assert_eq!(m.accept(&chan), Accepted::Refused(error_detail::INVALID_CHANNEL));
+        assert_eq!(
+            m.accept(&[1, 2]),
+            Accepted::Refused(error_detail::SIZE_TOO_SHORT)
+        );
+        let long = MailboxHeader {
+            length: 50,
+            address: 0,
+            channel: 0,
+            priority: 0,
+            kind: MailboxType::CoE,
+            counter: 1,
+        }
+        .to_bytes();
+        assert_eq!(
+            m.accept(&long),
+            Accepted::Refused(error_detail::INVALID_SIZE)
+        );
+        let chan = MailboxHeader {
+            length: 0,
+            address: 0,
+            channel: 1,
+            priority: 0,
+            kind: MailboxType::CoE,
+            counter: 1,
+        }
+        .to_bytes();
+        assert_eq!(
+            m.accept(&chan),
+            Accepted::Refused(error_detail::INVALID_CHANNEL)
+        );
         assert_eq!(m.queued(), 3);
         let r = m.front().unwrap();
         assert_eq!(MailboxHeader::parse(r).unwrap().kind, MailboxType::Error);

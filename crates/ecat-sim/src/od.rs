@@ -115,7 +115,14 @@ pub struct Entry {
 impl Entry {
     /// A numeric entry with its initial value (interpreted in the entry's type, two's complement
     /// for the signed ones; REAL32 entries take the bits of an `f32`).
-    pub fn new(index: u16, sub: u8, name: &'static str, data_type: DataType, access: Access, value: i64) -> Self {
+    pub fn new(
+        index: u16,
+        sub: u8,
+        name: &'static str,
+        data_type: DataType,
+        access: Access,
+        value: i64,
+    ) -> Self {
         let size = data_type.size();
         let bytes = value.to_le_bytes();
         Entry {
@@ -150,7 +157,14 @@ impl Entry {
 
     /// A REAL32 entry.
     pub fn real32(index: u16, sub: u8, name: &'static str, access: Access, value: f32) -> Self {
-        Entry::new(index, sub, name, DataType::F32, access, i64::from(value.to_bits()))
+        Entry::new(
+            index,
+            sub,
+            name,
+            DataType::F32,
+            access,
+            i64::from(value.to_bits()),
+        )
     }
 
     /// Marks the entry PDO-mappable in a direction.
@@ -208,7 +222,10 @@ impl PdoImage {
     }
 
     /// The (index, subindex, byte offset, byte length) of every mapped entry, in image order.
-    pub fn layout<'a>(&'a self, od: &'a ObjectDictionary) -> impl Iterator<Item = (u16, u8, usize, usize)> + 'a {
+    pub fn layout<'a>(
+        &'a self,
+        od: &'a ObjectDictionary,
+    ) -> impl Iterator<Item = (u16, u8, usize, usize)> + 'a {
         self.mapped.iter().map(|m| {
             let e = &od.entries[m.slot.0];
             (e.index, e.sub, m.offset, m.len)
@@ -220,7 +237,8 @@ impl PdoImage {
     pub fn pack(&self, od: &ObjectDictionary, image: &mut [u8]) {
         for m in &self.mapped {
             if m.offset + m.len <= image.len() {
-                image[m.offset..m.offset + m.len].copy_from_slice(&od.entries[m.slot.0].data[..m.len]);
+                image[m.offset..m.offset + m.len]
+                    .copy_from_slice(&od.entries[m.slot.0].data[..m.len]);
             }
         }
     }
@@ -229,7 +247,8 @@ impl PdoImage {
     pub fn unpack(&self, od: &mut ObjectDictionary, image: &[u8]) {
         for m in &self.mapped {
             if m.offset + m.len <= image.len() {
-                od.entries[m.slot.0].data[..m.len].copy_from_slice(&image[m.offset..m.offset + m.len]);
+                od.entries[m.slot.0].data[..m.len]
+                    .copy_from_slice(&image[m.offset..m.offset + m.len]);
             }
         }
     }
@@ -278,8 +297,14 @@ impl ObjectDictionary {
 
     /// Adds an entry; refuses a duplicate (index, subindex).
     pub fn insert(&mut self, entry: Entry) -> Result<(), AppError> {
-        match self.entries.binary_search_by_key(&(entry.index, entry.sub), |e| (e.index, e.sub)) {
-            Ok(_) => Err(AppError::DuplicateObject { index: entry.index, sub: entry.sub }),
+        match self
+            .entries
+            .binary_search_by_key(&(entry.index, entry.sub), |e| (e.index, e.sub))
+        {
+            Ok(_) => Err(AppError::DuplicateObject {
+                index: entry.index,
+                sub: entry.sub,
+            }),
             Err(at) => {
                 self.entries.insert(at, entry);
                 Ok(())
@@ -289,7 +314,13 @@ impl ObjectDictionary {
 
     /// Adds a RECORD/ARRAY object: subindex 0 (UNSIGNED8, the number of subentries, read-only
     /// unless `sub0_access` says otherwise) and the given subentries numbered from 1.
-    pub fn insert_record(&mut self, index: u16, name: &'static str, sub0_access: Access, subs: Vec<Entry>) -> Result<(), AppError> {
+    pub fn insert_record(
+        &mut self,
+        index: u16,
+        name: &'static str,
+        sub0_access: Access,
+        subs: Vec<Entry>,
+    ) -> Result<(), AppError> {
         let n = subs.len() as i64;
         self.insert(Entry::new(index, 0, name, DataType::U8, sub0_access, n).with_range(0, n))?;
         for (i, mut e) in subs.into_iter().enumerate() {
@@ -352,12 +383,19 @@ impl ObjectDictionary {
     }
 
     fn find(&self, index: u16, sub: u8) -> Result<usize, AbortCode> {
-        match self.entries.binary_search_by_key(&(index, sub), |e| (e.index, e.sub)) {
+        match self
+            .entries
+            .binary_search_by_key(&(index, sub), |e| (e.index, e.sub))
+        {
             Ok(i) => Ok(i),
             Err(i) => {
                 let index_exists = self.entries.get(i).is_some_and(|e| e.index == index)
                     || (i > 0 && self.entries[i - 1].index == index);
-                Err(if index_exists { abort::NO_SUBINDEX } else { abort::NO_OBJECT })
+                Err(if index_exists {
+                    abort::NO_SUBINDEX
+                } else {
+                    abort::NO_OBJECT
+                })
             }
         }
     }
@@ -376,7 +414,13 @@ impl ObjectDictionary {
     /// numeric entry given the wrong length, 0x06070012/13 when too long/short), range
     /// (0x06090030), the mapping rules (subindex 0 must be 0 before subentries change; a mapping
     /// or assignment is validated when its subindex 0 is set) and stores the value.
-    pub fn sdo_write(&mut self, index: u16, sub: u8, data: &[u8], state: AlState) -> Result<(), AbortCode> {
+    pub fn sdo_write(
+        &mut self,
+        index: u16,
+        sub: u8,
+        data: &[u8],
+        state: AlState,
+    ) -> Result<(), AbortCode> {
         let i = self.find(index, sub)?;
         let e = &self.entries[i];
         match e.access {
@@ -401,8 +445,8 @@ impl ObjectDictionary {
                 }
             }
         }
-        let is_pdo_object =
-            matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF) || self.assignment_direction(index).is_some();
+        let is_pdo_object = matches!(index, 0x1600..=0x17FF | 0x1A00..=0x1BFF)
+            || self.assignment_direction(index).is_some();
         if is_pdo_object && sub > 0 {
             let sub0 = self.entries[self.find(index, 0)?].data[0];
             if sub0 != 0 {
@@ -458,7 +502,11 @@ impl ObjectDictionary {
             }
             return Ok(());
         }
-        let want = if index < 0x1A00 { PdoMapping::Rx } else { PdoMapping::Tx };
+        let want = if index < 0x1A00 {
+            PdoMapping::Rx
+        } else {
+            PdoMapping::Tx
+        };
         let mut total = 0;
         for s in 1..=count {
             let raw = self.value(Slot(self.find(index, s)?)) as u32;
@@ -473,7 +521,10 @@ impl ObjectDictionary {
     /// Checks one mapping entry; returns its length in bytes.
     fn check_mapping_entry(&self, raw: u32, want: PdoMapping) -> Result<usize, AbortCode> {
         let (index, sub, bits) = ((raw >> 16) as u16, (raw >> 8) as u8, (raw & 0xFF) as usize);
-        let e = self.find(index, sub).map(|i| &self.entries[i]).map_err(|_| abort::CANNOT_MAP)?;
+        let e = self
+            .find(index, sub)
+            .map(|i| &self.entries[i])
+            .map_err(|_| abort::CANNOT_MAP)?;
         if e.pdo != want || bits != 8 * e.data_type.size() {
             return Err(abort::CANNOT_MAP);
         }
@@ -481,7 +532,11 @@ impl ObjectDictionary {
     }
 
     fn mapping_len(&self, pdo: u16) -> Result<usize, AbortCode> {
-        let want = if pdo < 0x1A00 { PdoMapping::Rx } else { PdoMapping::Tx };
+        let want = if pdo < 0x1A00 {
+            PdoMapping::Rx
+        } else {
+            PdoMapping::Tx
+        };
         let n = self.entries[self.find(pdo, 0)?].data[0];
         let mut total = 0;
         for s in 1..=n {
@@ -494,7 +549,9 @@ impl ObjectDictionary {
     /// for the outputs, 0x1C13 for the inputs): the assigned PDOs in order, each one's mapped
     /// entries in order.
     pub fn compile_pdo(&self, assign_index: u16) -> Result<PdoImage, AbortCode> {
-        let want = self.assignment_direction(assign_index).ok_or(abort::NO_OBJECT)?;
+        let want = self
+            .assignment_direction(assign_index)
+            .ok_or(abort::NO_OBJECT)?;
         let mut image = PdoImage::default();
         let n = self.entries[self.find(assign_index, 0)?].data[0];
         for s in 1..=n {
@@ -504,7 +561,11 @@ impl ObjectDictionary {
                 let raw = self.value(Slot(self.find(pdo, ms)?)) as u32;
                 let len = self.check_mapping_entry(raw, want)?;
                 let slot = Slot(self.find((raw >> 16) as u16, (raw >> 8) as u8)?);
-                image.mapped.push(Mapped { slot, offset: image.len, len });
+                image.mapped.push(Mapped {
+                    slot,
+                    offset: image.len,
+                    len,
+                });
                 image.len += len;
             }
         }
@@ -526,26 +587,89 @@ mod tests {
 
     fn od() -> ObjectDictionary {
         let mut od = ObjectDictionary::new();
-        od.insert(Entry::new(0x1000, 0, "device type", DataType::U32, Access::ReadOnly, 0x0002_0192)).unwrap();
-        od.insert(Entry::string(0x1008, 0, "name", "IAAC-JD7 joint drive")).unwrap();
-        od.insert(Entry::new(0x6040, 0, "controlword", DataType::U16, Access::ReadWrite, 0).mappable(PdoMapping::Rx))
+        od.insert(Entry::new(
+            0x1000,
+            0,
+            "device type",
+            DataType::U32,
+            Access::ReadOnly,
+            0x0002_0192,
+        ))
+        .unwrap();
+        od.insert(Entry::string(0x1008, 0, "name", "IAAC-JD7 joint drive"))
             .unwrap();
-        od.insert(Entry::new(0x607A, 0, "target", DataType::I32, Access::ReadWrite, 0).mappable(PdoMapping::Rx))
-            .unwrap();
-        od.insert(Entry::new(0x6041, 0, "statusword", DataType::U16, Access::ReadOnly, 0x0250).mappable(PdoMapping::Tx))
-            .unwrap();
-        od.insert(Entry::new(0x6064, 0, "position", DataType::I32, Access::ReadOnly, -5).mappable(PdoMapping::Tx))
-            .unwrap();
-        od.insert(Entry::new(0x6060, 0, "mode", DataType::I8, Access::ReadWrite, 8).with_range(0, 8)).unwrap();
-        od.insert(Entry::new(0x6061, 0, "modes", DataType::I8, Access::ReadWrite, 8).with_values(&[0, 8])).unwrap();
-        od.insert(Entry::new(0x2000, 0, "cmd", DataType::U8, Access::WriteOnly, 0)).unwrap();
+        od.insert(
+            Entry::new(
+                0x6040,
+                0,
+                "controlword",
+                DataType::U16,
+                Access::ReadWrite,
+                0,
+            )
+            .mappable(PdoMapping::Rx),
+        )
+        .unwrap();
+        od.insert(
+            Entry::new(0x607A, 0, "target", DataType::I32, Access::ReadWrite, 0)
+                .mappable(PdoMapping::Rx),
+        )
+        .unwrap();
+        od.insert(
+            Entry::new(
+                0x6041,
+                0,
+                "statusword",
+                DataType::U16,
+                Access::ReadOnly,
+                0x0250,
+            )
+            .mappable(PdoMapping::Tx),
+        )
+        .unwrap();
+        od.insert(
+            Entry::new(0x6064, 0, "position", DataType::I32, Access::ReadOnly, -5)
+                .mappable(PdoMapping::Tx),
+        )
+        .unwrap();
+        od.insert(
+            Entry::new(0x6060, 0, "mode", DataType::I8, Access::ReadWrite, 8).with_range(0, 8),
+        )
+        .unwrap();
+        od.insert(
+            Entry::new(0x6061, 0, "modes", DataType::I8, Access::ReadWrite, 8).with_values(&[0, 8]),
+        )
+        .unwrap();
+        od.insert(Entry::new(
+            0x2000,
+            0,
+            "cmd",
+            DataType::U8,
+            Access::WriteOnly,
+            0,
+        ))
+        .unwrap();
         od.insert_record(
             0x1600,
             "rxpdo",
             Access::ReadWritePreOp,
             vec![
-                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, mapping_entry(0x6040, 0, 16)),
-                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, mapping_entry(0x607A, 0, 32)),
+                Entry::new(
+                    0,
+                    0,
+                    "e",
+                    DataType::U32,
+                    Access::ReadWritePreOp,
+                    mapping_entry(0x6040, 0, 16),
+                ),
+                Entry::new(
+                    0,
+                    0,
+                    "e",
+                    DataType::U32,
+                    Access::ReadWritePreOp,
+                    mapping_entry(0x607A, 0, 32),
+                ),
                 Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, 0),
             ],
         )
@@ -555,15 +679,53 @@ mod tests {
             "txpdo",
             Access::ReadWritePreOp,
             vec![
-                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, mapping_entry(0x6041, 0, 16)),
-                Entry::new(0, 0, "e", DataType::U32, Access::ReadWritePreOp, mapping_entry(0x6064, 0, 32)),
+                Entry::new(
+                    0,
+                    0,
+                    "e",
+                    DataType::U32,
+                    Access::ReadWritePreOp,
+                    mapping_entry(0x6041, 0, 16),
+                ),
+                Entry::new(
+                    0,
+                    0,
+                    "e",
+                    DataType::U32,
+                    Access::ReadWritePreOp,
+                    mapping_entry(0x6064, 0, 32),
+                ),
             ],
         )
         .unwrap();
-        od.insert_record(0x1C12, "rx assign", Access::ReadWritePreOp, vec![Entry::new(0, 0, "a", DataType::U16, Access::ReadWritePreOp, 0x1600)])
-            .unwrap();
-        od.insert_record(0x1C13, "tx assign", Access::ReadWritePreOp, vec![Entry::new(0, 0, "a", DataType::U16, Access::ReadWritePreOp, 0x1A00)])
-            .unwrap();
+        od.insert_record(
+            0x1C12,
+            "rx assign",
+            Access::ReadWritePreOp,
+            vec![Entry::new(
+                0,
+                0,
+                "a",
+                DataType::U16,
+                Access::ReadWritePreOp,
+                0x1600,
+            )],
+        )
+        .unwrap();
+        od.insert_record(
+            0x1C13,
+            "tx assign",
+            Access::ReadWritePreOp,
+            vec![Entry::new(
+                0,
+                0,
+                "a",
+                DataType::U16,
+                Access::ReadWritePreOp,
+                0x1A00,
+            )],
+        )
+        .unwrap();
         // 0x1600 has capacity 3 but maps 2.
         let s = od.slot(0x1600, 0).unwrap();
         od.set_value(s, 2);
@@ -573,13 +735,20 @@ mod tests {
     #[test]
     fn reads_return_bytes_and_abort_codes() {
         let od = od();
-        assert_eq!(od.sdo_read(0x1000, 0).unwrap(), 0x0002_0192u32.to_le_bytes());
+        assert_eq!(
+            od.sdo_read(0x1000, 0).unwrap(),
+            0x0002_0192u32.to_le_bytes()
+        );
         assert_eq!(od.sdo_read(0x1008, 0).unwrap(), b"IAAC-JD7 joint drive");
         assert_eq!(od.sdo_read(0x1234, 0), Err(abort::NO_OBJECT));
         assert_eq!(od.sdo_read(0x1000, 1), Err(abort::NO_SUBINDEX));
         assert_eq!(od.sdo_read(0x1600, 9), Err(abort::NO_SUBINDEX));
         assert_eq!(od.sdo_read(0x2000, 0), Err(abort::WRITE_ONLY));
-        assert_eq!(od.value(od.slot(0x6064, 0).unwrap()), -5, "signed values sign-extend");
+        assert_eq!(
+            od.value(od.slot(0x6064, 0).unwrap()),
+            -5,
+            "signed values sign-extend"
+        );
     }
 
     #[test]
@@ -587,15 +756,30 @@ mod tests {
         let mut od = od();
         let op = AlState::Op;
         assert_eq!(od.sdo_write(0x6041, 0, &[0, 0], op), Err(abort::READ_ONLY));
-        assert_eq!(od.sdo_write(0x6040, 0, &[1, 2, 3], op), Err(abort::LENGTH_TOO_HIGH));
-        assert_eq!(od.sdo_write(0x6040, 0, &[1], op), Err(abort::LENGTH_TOO_LOW));
+        assert_eq!(
+            od.sdo_write(0x6040, 0, &[1, 2, 3], op),
+            Err(abort::LENGTH_TOO_HIGH)
+        );
+        assert_eq!(
+            od.sdo_write(0x6040, 0, &[1], op),
+            Err(abort::LENGTH_TOO_LOW)
+        );
         assert_eq!(od.sdo_write(0x6060, 0, &[9], op), Err(abort::VALUE_RANGE));
-        assert_eq!(od.sdo_write(0x6060, 0, &[0xFF], op), Err(abort::VALUE_RANGE), "-1 is below 0");
+        assert_eq!(
+            od.sdo_write(0x6060, 0, &[0xFF], op),
+            Err(abort::VALUE_RANGE),
+            "-1 is below 0"
+        );
         assert_eq!(od.sdo_write(0x1008, 0, b"x", op), Err(abort::READ_ONLY));
         assert_eq!(od.sdo_write(0x1600, 0, &[0], op), Err(abort::DEVICE_STATE));
-        assert_eq!(od.sdo_write(0x6061, 0, &[1], op), Err(abort::VALUE_RANGE), "not an allowed value");
+        assert_eq!(
+            od.sdo_write(0x6061, 0, &[1], op),
+            Err(abort::VALUE_RANGE),
+            "not an allowed value"
+        );
         od.sdo_write(0x6061, 0, &[0], op).unwrap();
-        od.sdo_write(0x6040, 0, &0x000Fu16.to_le_bytes(), op).unwrap();
+        od.sdo_write(0x6040, 0, &0x000Fu16.to_le_bytes(), op)
+            .unwrap();
         assert_eq!(od.value(od.slot(0x6040, 0).unwrap()), 0x000F);
         od.sdo_write(0x2000, 0, &[1], op).unwrap();
     }
@@ -605,19 +789,26 @@ mod tests {
         let mut od = od();
         let pre = AlState::PreOp;
         let e = |v: i64| (v as u32).to_le_bytes();
-        assert_eq!(od.sdo_write(0x1600, 3, &e(0), pre), Err(abort::SUB0_MUST_BE_ZERO));
+        assert_eq!(
+            od.sdo_write(0x1600, 3, &e(0), pre),
+            Err(abort::SUB0_MUST_BE_ZERO)
+        );
         od.sdo_write(0x1600, 0, &[0], pre).unwrap();
         // A TxPDO object cannot go into an RxPDO, nor a wrong bit length.
-        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6041, 0, 16)), pre).unwrap();
+        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6041, 0, 16)), pre)
+            .unwrap();
         assert_eq!(od.sdo_write(0x1600, 0, &[3], pre), Err(abort::CANNOT_MAP));
-        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6040, 0, 8)), pre).unwrap();
+        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6040, 0, 8)), pre)
+            .unwrap();
         assert_eq!(od.sdo_write(0x1600, 0, &[3], pre), Err(abort::CANNOT_MAP));
-        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6040, 0, 16)), pre).unwrap();
+        od.sdo_write(0x1600, 3, &e(mapping_entry(0x6040, 0, 16)), pre)
+            .unwrap();
         od.sdo_write(0x1600, 0, &[3], pre).unwrap();
         assert_eq!(od.compile_pdo(0x1C12).unwrap().len(), 8);
         // Assigning a TxPDO to the outputs is refused.
         od.sdo_write(0x1C12, 0, &[0], pre).unwrap();
-        od.sdo_write(0x1C12, 1, &0x1A00u16.to_le_bytes(), pre).unwrap();
+        od.sdo_write(0x1C12, 1, &0x1A00u16.to_le_bytes(), pre)
+            .unwrap();
         assert_eq!(od.sdo_write(0x1C12, 0, &[1], pre), Err(abort::VALUE_RANGE));
     }
 
@@ -647,8 +838,13 @@ mod tests {
         od.set_assignment_direction(0x1C12, PdoMapping::Tx);
         let pre = AlState::PreOp;
         od.sdo_write(0x1C12, 0, &[0], pre).unwrap();
-        assert_eq!(od.sdo_write(0x1C12, 0, &[1], pre), Err(abort::VALUE_RANGE), "0x1600 is an RxPDO");
-        od.sdo_write(0x1C12, 1, &0x1A00u16.to_le_bytes(), pre).unwrap();
+        assert_eq!(
+            od.sdo_write(0x1C12, 0, &[1], pre),
+            Err(abort::VALUE_RANGE),
+            "0x1600 is an RxPDO"
+        );
+        od.sdo_write(0x1C12, 1, &0x1A00u16.to_le_bytes(), pre)
+            .unwrap();
         od.sdo_write(0x1C12, 0, &[1], pre).unwrap();
         assert_eq!(od.compile_pdo(0x1C12).unwrap().len(), 6);
         assert_eq!(od.compile_pdo(0x1C14), Err(abort::NO_OBJECT));
@@ -658,9 +854,25 @@ mod tests {
     fn duplicates_are_refused_and_missing_slots_named() {
         let mut od = od();
         assert_eq!(
-            od.insert(Entry::new(0x1000, 0, "again", DataType::U32, Access::ReadOnly, 0)),
-            Err(AppError::DuplicateObject { index: 0x1000, sub: 0 })
+            od.insert(Entry::new(
+                0x1000,
+                0,
+                "again",
+                DataType::U32,
+                Access::ReadOnly,
+                0
+            )),
+            Err(AppError::DuplicateObject {
+                index: 0x1000,
+                sub: 0
+            })
         );
-        assert_eq!(od.slot(0x7000, 1), Err(AppError::NoSuchObject { index: 0x7000, sub: 1 }));
+        assert_eq!(
+            od.slot(0x7000, 1),
+            Err(AppError::NoSuchObject {
+                index: 0x7000,
+                sub: 1
+            })
+        );
     }
 }

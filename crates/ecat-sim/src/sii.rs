@@ -49,7 +49,11 @@ pub fn crc8(bytes: &[u8]) -> u8 {
     for &b in bytes {
         crc ^= b;
         for _ in 0..8 {
-            crc = if crc & 0x80 != 0 { (crc << 1) ^ 0x07 } else { crc << 1 };
+            crc = if crc & 0x80 != 0 {
+                (crc << 1) ^ 0x07
+            } else {
+                crc << 1
+            };
         }
     }
     crc
@@ -431,7 +435,8 @@ pub(crate) mod reader {
                     let mut i = 1;
                     for _ in 0..data[0] {
                         let l = usize::from(data[i]);
-                        p.strings.push(String::from_utf8(data[i + 1..i + 1 + l].to_vec()).unwrap());
+                        p.strings
+                            .push(String::from_utf8(data[i + 1..i + 1 + l].to_vec()).unwrap());
                         i += 1 + l;
                     }
                 }
@@ -476,26 +481,66 @@ mod tests {
             group: "IAAC".into(),
             coe_details: COE_ENABLE_SDO | COE_ENABLE_PDO_ASSIGN | COE_ENABLE_PDO_CONFIG,
             sync_managers: vec![
-                SiiSyncManager { start: 0x1000, len: 128, kind: SmKind::MailboxOut },
-                SiiSyncManager { start: 0x1080, len: 128, kind: SmKind::MailboxIn },
-                SiiSyncManager { start: 0x1100, len: 6, kind: SmKind::Outputs },
-                SiiSyncManager { start: 0x1180, len: 6, kind: SmKind::Inputs },
+                SiiSyncManager {
+                    start: 0x1000,
+                    len: 128,
+                    kind: SmKind::MailboxOut,
+                },
+                SiiSyncManager {
+                    start: 0x1080,
+                    len: 128,
+                    kind: SmKind::MailboxIn,
+                },
+                SiiSyncManager {
+                    start: 0x1100,
+                    len: 6,
+                    kind: SmKind::Outputs,
+                },
+                SiiSyncManager {
+                    start: 0x1180,
+                    len: 6,
+                    kind: SmKind::Inputs,
+                },
             ],
-            fmmus: vec![FmmuUsage::Outputs, FmmuUsage::Inputs, FmmuUsage::SyncManagerStatus],
+            fmmus: vec![
+                FmmuUsage::Outputs,
+                FmmuUsage::Inputs,
+                FmmuUsage::SyncManagerStatus,
+            ],
             tx_pdos: vec![SiiPdo {
                 index: 0x1A00,
                 sm: 3,
                 entries: vec![
-                    SiiPdoEntry { index: 0x6041, sub: 0, data_type: 6, bits: 16 },
-                    SiiPdoEntry { index: 0x6064, sub: 0, data_type: 4, bits: 32 },
+                    SiiPdoEntry {
+                        index: 0x6041,
+                        sub: 0,
+                        data_type: 6,
+                        bits: 16,
+                    },
+                    SiiPdoEntry {
+                        index: 0x6064,
+                        sub: 0,
+                        data_type: 4,
+                        bits: 32,
+                    },
                 ],
             }],
             rx_pdos: vec![SiiPdo {
                 index: 0x1600,
                 sm: 2,
                 entries: vec![
-                    SiiPdoEntry { index: 0x6040, sub: 0, data_type: 6, bits: 16 },
-                    SiiPdoEntry { index: 0x607A, sub: 0, data_type: 4, bits: 32 },
+                    SiiPdoEntry {
+                        index: 0x6040,
+                        sub: 0,
+                        data_type: 6,
+                        bits: 16,
+                    },
+                    SiiPdoEntry {
+                        index: 0x607A,
+                        sub: 0,
+                        data_type: 4,
+                        bits: 32,
+                    },
                 ],
             }],
         }
@@ -511,7 +556,11 @@ mod tests {
         let data = [0x01u8, 0x0E, 0x03, 0x44, 0x0A, 0, 0, 0, 0, 0, 0, 0, 0, 0];
         let mut with = data.to_vec();
         with.push(crc8(&data));
-        assert_eq!(crc8(&with), 0, "a non-reflected CRC without final XOR has residue 0");
+        assert_eq!(
+            crc8(&with),
+            0,
+            "a non-reflected CRC without final XOR has residue 0"
+        );
     }
 
     #[test]
@@ -519,7 +568,10 @@ mod tests {
         let w = image().build().unwrap();
         let p = reader::parse(&w);
         assert!(p.checksum_ok);
-        assert_eq!((p.vendor, p.product, p.revision, p.serial), (0x000A_1AAC, 0x402, 1, 7));
+        assert_eq!(
+            (p.vendor, p.product, p.revision, p.serial),
+            (0x000A_1AAC, 0x402, 1, 7)
+        );
         assert_eq!(p.rx_mbx, (0x1000, 128));
         assert_eq!(p.tx_mbx, (0x1080, 128));
         assert_eq!(p.protocols, MBX_PROTO_COE);
@@ -528,9 +580,19 @@ mod tests {
         assert!(p.ended);
         assert_eq!(
             p.categories,
-            vec![CAT_STRINGS, CAT_GENERAL, CAT_FMMU, CAT_SYNCM, CAT_TXPDO, CAT_RXPDO]
+            vec![
+                CAT_STRINGS,
+                CAT_GENERAL,
+                CAT_FMMU,
+                CAT_SYNCM,
+                CAT_TXPDO,
+                CAT_RXPDO
+            ]
         );
-        assert_eq!(p.strings, vec!["IAAC-JD7 joint drive".to_string(), "IAAC".to_string()]);
+        assert_eq!(
+            p.strings,
+            vec!["IAAC-JD7 joint drive".to_string(), "IAAC".to_string()]
+        );
         assert_eq!(p.general.len(), 32);
         // Order and name index both name string 1; CoE details without complete access.
         assert_eq!((p.general[2], p.general[3]), (1, 1));
@@ -539,8 +601,14 @@ mod tests {
         assert_eq!(p.sms.len(), 4);
         assert_eq!(p.sms[2], (0x1100, 6, 0x64, 1, 3));
         assert_eq!(p.sms[3].4, 4);
-        assert_eq!(p.tx, vec![(0x1A00, 3, vec![(0x6041, 0, 16), (0x6064, 0, 32)])]);
-        assert_eq!(p.rx, vec![(0x1600, 2, vec![(0x6040, 0, 16), (0x607A, 0, 32)])]);
+        assert_eq!(
+            p.tx,
+            vec![(0x1A00, 3, vec![(0x6041, 0, 16), (0x6064, 0, 32)])]
+        );
+        assert_eq!(
+            p.rx,
+            vec![(0x1600, 2, vec![(0x6040, 0, 16), (0x607A, 0, 32)])]
+        );
     }
 
     #[test]
@@ -559,18 +627,42 @@ mod tests {
     fn refusals_name_the_parameter() {
         let mut i = image();
         i.name = "x".repeat(65);
-        assert!(matches!(i.build(), Err(AppError::InvalidText { parameter: "name", .. })));
+        assert!(matches!(
+            i.build(),
+            Err(AppError::InvalidText {
+                parameter: "name",
+                ..
+            })
+        ));
         let mut i = image();
         i.coe_details |= 0x20;
-        assert!(matches!(i.build(), Err(AppError::OutOfRange { parameter: "coe_details", .. })));
+        assert!(matches!(
+            i.build(),
+            Err(AppError::OutOfRange {
+                parameter: "coe_details",
+                ..
+            })
+        ));
         let mut i = image();
         i.mailbox_protocols = 0x0040;
         assert!(i.build().is_err());
         let mut i = image();
         i.rx_pdos[0].sm = 3; // an inputs SM
-        assert!(matches!(i.build(), Err(AppError::OutOfRange { parameter: "rx_pdos", .. })));
+        assert!(matches!(
+            i.build(),
+            Err(AppError::OutOfRange {
+                parameter: "rx_pdos",
+                ..
+            })
+        ));
         let mut i = image();
         i.eeprom_kbit = 1; // 64 words cannot hold header + categories
-        assert!(matches!(i.build(), Err(AppError::OutOfRange { parameter: "eeprom_kbit", .. })));
+        assert!(matches!(
+            i.build(),
+            Err(AppError::OutOfRange {
+                parameter: "eeprom_kbit",
+                ..
+            })
+        ));
     }
 }

@@ -123,7 +123,11 @@ pub struct Scene {
 
 impl Scene {
     /// A scene with contact stiffness `ke` N/m (> 0).
-    pub fn new(arm: Box<dyn ArmModel>, surface: Box<dyn SurfaceModel>, ke: f64) -> Result<Self, AppError> {
+    pub fn new(
+        arm: Box<dyn ArmModel>,
+        surface: Box<dyn SurfaceModel>,
+        ke: f64,
+    ) -> Result<Self, AppError> {
         positive("ke", ke)?;
         Ok(Scene { arm, surface, ke })
     }
@@ -145,7 +149,12 @@ pub struct World {
 impl World {
     /// A world with a scene and the arm at `q0`.
     pub fn new(scene: Scene, q0: [f64; 7]) -> Self {
-        let mut w = World { joints: q0, scene: Some(scene), dirty: true, ..World::default() };
+        let mut w = World {
+            joints: q0,
+            scene: Some(scene),
+            dirty: true,
+            ..World::default()
+        };
         w.update();
         w
     }
@@ -187,7 +196,11 @@ impl World {
         let (gx, gy) = scene.surface.gradient(tip.x, tip.y);
         let n = Vector3::new(-gx, -gy, 1.0).normalize();
         // Unilateral: no force unless the tip is inside the surface.
-        let f = if d > 0.0 && d.is_finite() { n * (scene.ke * d * n.z) } else { Vector3::zeros() };
+        let f = if d > 0.0 && d.is_finite() {
+            n * (scene.ke * d * n.z)
+        } else {
+            Vector3::zeros()
+        };
         self.penetration = d.max(0.0);
         self.contact_force = f;
         let r_t = flange.rotation.to_rotation_matrix().transpose();
@@ -264,7 +277,8 @@ pub(crate) mod tests {
     }
 
     fn world(surface: Plane, z: f64) -> World {
-        let scene = Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(surface), 27_000.0).unwrap();
+        let scene =
+            Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(surface), 27_000.0).unwrap();
         World::new(scene, [0.2, 0.0, z, 0.0, 0.0, 0.0, 0.0])
     }
 
@@ -275,8 +289,14 @@ pub(crate) mod tests {
         let s = w.sensor_wrench();
         assert!((s[2] + 27.0).abs() < 1e-9, "{s}");
         assert!(s[0].abs() < 1e-12 && s[1].abs() < 1e-12);
-        assert!(s.fixed_rows::<3>(3).norm() < 1e-12, "a force along the tool axis has no moment");
-        assert!((w.contact_force().z - 27.0).abs() < 1e-9, "the surface pushes up");
+        assert!(
+            s.fixed_rows::<3>(3).norm() < 1e-12,
+            "a force along the tool axis has no moment"
+        );
+        assert!(
+            (w.contact_force().z - 27.0).abs() < 1e-9,
+            "the surface pushes up"
+        );
         assert!((w.penetration() - 0.001).abs() < 1e-12);
         // The gantry's z joint feels the push up.
         assert!((w.joint_torque(2) - 27.0).abs() < 1e-9);
@@ -306,9 +326,19 @@ pub(crate) mod tests {
         assert!((s[0] - f.x).abs() < 1e-9 && (s[2] + f.z).abs() < 1e-9);
         // Moment about the flange of a force at the tip 0.1 m down: r × F, r = (0, 0, −0.1) base.
         let m = Vector3::new(0.0, 0.0, -0.1).cross(&f);
-        assert!((s[4] - (-m.y)).abs() < 1e-9, "sensor y = −base y: {s} vs {m}");
+        assert!(
+            (s[4] - (-m.y)).abs() < 1e-9,
+            "sensor y = −base y: {s} vs {m}"
+        );
         assert!(Plane::new(f64::NAN, 0.0, 0.0).is_err());
-        assert!(Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(Plane::level(0.0).unwrap()), 0.0).is_err());
+        assert!(
+            Scene::new(
+                Box::new(Gantry { tool: 0.1 }),
+                Box::new(Plane::level(0.0).unwrap()),
+                0.0
+            )
+            .is_err()
+        );
     }
 
     fn paper_pose() -> [f64; 7] {
@@ -326,14 +356,24 @@ pub(crate) mod tests {
         let tip = ArmModel::tcp(&arm, &q).translation.vector;
         // The kinematics put the flange 0.06 m up, pointing down: the probe tip is 0.01 m up.
         assert!((tip.z - 0.01).abs() < 1e-9, "{tip}");
-        let scene = Scene::new(Box::new(arm), Box::new(Plane::level(tip.z + 0.001).unwrap()), 27_000.0).unwrap();
+        let scene = Scene::new(
+            Box::new(arm),
+            Box::new(Plane::level(tip.z + 0.001).unwrap()),
+            27_000.0,
+        )
+        .unwrap();
         let mut w = World::new(scene, q);
         let s = w.sensor_wrench();
         assert!((s[2] + 27.0).abs() < 1e-6, "{s}");
         assert!(s[0].abs() < 1e-6 && s[1].abs() < 1e-6 && s.fixed_rows::<3>(3).norm() < 1e-6);
         // Joint 2 (index 1) carries the push at the tip's lever from the shoulder axis.
         let lever = tip.x;
-        assert!((w.joint_torque(1).abs() - 27.0 * lever).abs() < 1e-6, "{} vs {}", w.joint_torque(1), 27.0 * lever);
+        assert!(
+            (w.joint_torque(1).abs() - 27.0 * lever).abs() < 1e-6,
+            "{} vs {}",
+            w.joint_torque(1),
+            27.0 * lever
+        );
         assert!(paper_arm(-0.1).is_err());
     }
 

@@ -75,7 +75,10 @@ impl CoeHeader {
     /// Parses the first two bytes; `None` if fewer are given.
     pub fn parse(bytes: &[u8]) -> Option<Self> {
         let raw = u16::from_le_bytes([*bytes.first()?, *bytes.get(1)?]);
-        Some(CoeHeader { number: raw & 0x01FF, service: CoeService::from_code((raw >> 12) as u8) })
+        Some(CoeHeader {
+            number: raw & 0x01FF,
+            service: CoeService::from_code((raw >> 12) as u8),
+        })
     }
 
     /// The two bytes of the header.
@@ -130,10 +133,19 @@ mod tests {
 
     #[test]
     fn coe_header_round_trips_and_places_the_service_in_the_top_nibble() {
-        let h = CoeHeader { number: 0, service: CoeService::SdoRequest };
+        let h = CoeHeader {
+            number: 0,
+            service: CoeService::SdoRequest,
+        };
         assert_eq!(h.to_bytes(), [0x00, 0x20]);
-        assert_eq!(CoeHeader::parse(&[0x00, 0x30]).unwrap().service, CoeService::SdoResponse);
-        let h = CoeHeader { number: 0x1FF, service: CoeService::Emergency };
+        assert_eq!(
+            CoeHeader::parse(&[0x00, 0x30]).unwrap().service,
+            CoeService::SdoResponse
+        );
+        let h = CoeHeader {
+            number: 0x1FF,
+            service: CoeService::Emergency,
+        };
         assert_eq!(CoeHeader::parse(&h.to_bytes()), Some(h));
         assert_eq!(CoeHeader::parse(&[0x00]), None);
         assert_eq!(CoeService::from_code(0xC), CoeService::Other(0xC));

@@ -18,9 +18,21 @@ const SEGMENT_HEADER: usize = CoeHeader::LEN + 1;
 enum Transfer {
     Idle,
     /// A segmented download: bytes received so far in `buf[..got]`, `size` expected.
-    Download { index: u16, sub: u8, size: usize, got: usize, toggle: bool },
+    Download {
+        index: u16,
+        sub: u8,
+        size: usize,
+        got: usize,
+        toggle: bool,
+    },
     /// A segmented upload: `buf[..size]` is the value, `sent` bytes are out.
-    Upload { index: u16, sub: u8, size: usize, sent: usize, toggle: bool },
+    Upload {
+        index: u16,
+        sub: u8,
+        size: usize,
+        sent: usize,
+        toggle: bool,
+    },
 }
 
 /// What handling one request produced.
@@ -53,7 +65,10 @@ impl SdoServer {
     /// A server whose segmented transfers hold up to `max_object` bytes (the largest object the
     /// dictionary has or accepts).
     pub fn new(max_object: usize) -> Self {
-        SdoServer { transfer: Transfer::Idle, buf: vec![0; max_object] }
+        SdoServer {
+            transfer: Transfer::Idle,
+            buf: vec![0; max_object],
+        }
     }
 
     /// Whether a segmented transfer is in progress (no CoE Emergency may be queued then).
@@ -68,7 +83,13 @@ impl SdoServer {
 
     /// Handles the CoE part `req` of a request in AL state `state`, writing the CoE part of the
     /// reply into `reply` (at least 16 bytes; its length bounds how much an upload carries).
-    pub fn handle(&mut self, od: &mut ObjectDictionary, state: AlState, req: &[u8], reply: &mut [u8]) -> Outcome {
+    pub fn handle(
+        &mut self,
+        od: &mut ObjectDictionary,
+        state: AlState,
+        req: &[u8],
+        reply: &mut [u8],
+    ) -> Outcome {
         let Some(h) = CoeHeader::parse(req) else {
             return Outcome::Silent;
         };
@@ -79,7 +100,11 @@ impl SdoServer {
             return Outcome::Silent;
         };
         // Index and subindex, when the command carries them (segments do not).
-        let (index, sub) = if req.len() >= 6 { (u16::from_le_bytes([req[3], req[4]]), req[5]) } else { (0, 0) };
+        let (index, sub) = if req.len() >= 6 {
+            (u16::from_le_bytes([req[3], req[4]]), req[5])
+        } else {
+            (0, 0)
+        };
         match cmd >> 5 {
             1 => self.download_initiate(od, state, cmd, index, sub, req, reply),
             0 => self.download_segment(od, state, cmd, req, reply),
@@ -153,13 +178,33 @@ impl SdoServer {
             };
         }
         self.buf[..data.len()].copy_from_slice(data);
-        self.transfer = Transfer::Download { index, sub, size, got: data.len(), toggle: false };
+        self.transfer = Transfer::Download {
+            index,
+            sub,
+            size,
+            got: data.len(),
+            toggle: false,
+        };
         let len = initiate_download_response(reply, index, sub);
         Outcome::Reply(len)
     }
 
-    fn download_segment(&mut self, od: &mut ObjectDictionary, state: AlState, cmd: u8, req: &[u8], reply: &mut [u8]) -> Outcome {
-        let Transfer::Download { index, sub, size, got, toggle } = self.transfer else {
+    fn download_segment(
+        &mut self,
+        od: &mut ObjectDictionary,
+        state: AlState,
+        cmd: u8,
+        req: &[u8],
+        reply: &mut [u8],
+    ) -> Outcome {
+        let Transfer::Download {
+            index,
+            sub,
+            size,
+            got,
+            toggle,
+        } = self.transfer
+        else {
             return abort_reply(reply, 0, 0, abort::INVALID_COMMAND);
         };
         let t = cmd & 0x10 != 0;
@@ -170,7 +215,11 @@ impl SdoServer {
         let payload = req.len().saturating_sub(SEGMENT_HEADER);
         // A minimal 7-byte segment says in `n` how many of its bytes are unused; a longer one is
         // all data (the mailbox length bounds it).
-        let n = if payload == 7 { usize::from((cmd >> 1) & 0x07) } else { 0 };
+        let n = if payload == 7 {
+            usize::from((cmd >> 1) & 0x07)
+        } else {
+            0
+        };
         let seg = &req[SEGMENT_HEADER..SEGMENT_HEADER + payload - n.min(payload)];
         let last = cmd & 0x01 != 0;
         if got + seg.len() > size {
@@ -184,7 +233,13 @@ impl SdoServer {
         reply[2] = 0x20 | if t { 0x10 } else { 0 };
         reply[3..10].fill(0);
         if !last {
-            self.transfer = Transfer::Download { index, sub, size, got, toggle: !toggle };
+            self.transfer = Transfer::Download {
+                index,
+                sub,
+                size,
+                got,
+                toggle: !toggle,
+            };
             return Outcome::Reply(10);
         }
         self.transfer = Transfer::Idle;
@@ -193,12 +248,24 @@ impl SdoServer {
             return abort_reply(reply, index, sub, abort::LENGTH_MISMATCH);
         }
         match od.sdo_write(index, sub, &self.buf[..size], state) {
-            Ok(()) => Outcome::Written { index, sub, len: 10 },
+            Ok(()) => Outcome::Written {
+                index,
+                sub,
+                len: 10,
+            },
             Err(code) => abort_reply(reply, index, sub, code),
         }
     }
 
-    fn upload_initiate(&mut self, od: &ObjectDictionary, cmd: u8, index: u16, sub: u8, req: &[u8], reply: &mut [u8]) -> Outcome {
+    fn upload_initiate(
+        &mut self,
+        od: &ObjectDictionary,
+        cmd: u8,
+        index: u16,
+        sub: u8,
+        req: &[u8],
+        reply: &mut [u8],
+    ) -> Outcome {
         self.transfer = Transfer::Idle;
         if req.len() < 6 {
             return abort_reply(reply, index, sub, abort::LENGTH_TOO_LOW);
@@ -233,12 +300,25 @@ impl SdoServer {
         // Normal upload of what fits, the rest by upload segments.
         reply[SDO_HEADER..].copy_from_slice(&data[..room]);
         self.buf[..data.len()].copy_from_slice(data);
-        self.transfer = Transfer::Upload { index, sub, size: data.len(), sent: room, toggle: false };
+        self.transfer = Transfer::Upload {
+            index,
+            sub,
+            size: data.len(),
+            sent: room,
+            toggle: false,
+        };
         Outcome::Reply(reply.len())
     }
 
     fn upload_segment(&mut self, cmd: u8, reply: &mut [u8]) -> Outcome {
-        let Transfer::Upload { index, sub, size, sent, toggle } = self.transfer else {
+        let Transfer::Upload {
+            index,
+            sub,
+            size,
+            sent,
+            toggle,
+        } = self.transfer
+        else {
             return abort_reply(reply, 0, 0, abort::INVALID_COMMAND);
         };
         let t = cmd & 0x10 != 0;
@@ -250,22 +330,37 @@ impl SdoServer {
         let chunk = (size - sent).min(room);
         let last = sent + chunk == size;
         reply[..2].copy_from_slice(&sdo_response_header());
-        reply[SEGMENT_HEADER..SEGMENT_HEADER + chunk].copy_from_slice(&self.buf[sent..sent + chunk]);
+        reply[SEGMENT_HEADER..SEGMENT_HEADER + chunk]
+            .copy_from_slice(&self.buf[sent..sent + chunk]);
         // Segments are at least 7 data bytes; `n` counts the padding of a short last one.
-        let (padded, n) = if chunk < 7 { (7, 7 - chunk) } else { (chunk, 0) };
+        let (padded, n) = if chunk < 7 {
+            (7, 7 - chunk)
+        } else {
+            (chunk, 0)
+        };
         reply[SEGMENT_HEADER + chunk..SEGMENT_HEADER + padded].fill(0);
         reply[2] = (if t { 0x10 } else { 0 }) | ((n as u8) << 1) | u8::from(last);
         self.transfer = if last {
             Transfer::Idle
         } else {
-            Transfer::Upload { index, sub, size, sent: sent + chunk, toggle: !toggle }
+            Transfer::Upload {
+                index,
+                sub,
+                size,
+                sent: sent + chunk,
+                toggle: !toggle,
+            }
         };
         Outcome::Reply(SEGMENT_HEADER + padded)
     }
 }
 
 fn sdo_response_header() -> [u8; 2] {
-    CoeHeader { number: 0, service: CoeService::SdoResponse }.to_bytes()
+    CoeHeader {
+        number: 0,
+        service: CoeService::SdoResponse,
+    }
+    .to_bytes()
 }
 
 fn initiate_download_response(reply: &mut [u8], index: u16, sub: u8) -> usize {
@@ -307,7 +402,18 @@ pub(crate) mod client {
     pub fn download_expedited(index: u16, sub: u8, data: &[u8]) -> Vec<u8> {
         assert!(data.len() <= 4 && !data.is_empty());
         let i = index.to_le_bytes();
-        let mut v = vec![0x00, 0x20, 0x23 | (((4 - data.len()) as u8) << 2), i[0], i[1], sub, 0, 0, 0, 0];
+        let mut v = vec![
+            0x00,
+            0x20,
+            0x23 | (((4 - data.len()) as u8) << 2),
+            i[0],
+            i[1],
+            sub,
+            0,
+            0,
+            0,
+            0,
+        ];
         v[6..6 + data.len()].copy_from_slice(data);
         v
     }
@@ -326,14 +432,29 @@ pub(crate) mod client {
         let mut d = data.to_vec();
         let n = if d.len() < 7 { 7 - d.len() } else { 0 };
         d.resize(d.len().max(7), 0);
-        let mut v = vec![0x00, 0x20, (u8::from(toggle) << 4) | ((n as u8) << 1) | u8::from(last)];
+        let mut v = vec![
+            0x00,
+            0x20,
+            (u8::from(toggle) << 4) | ((n as u8) << 1) | u8::from(last),
+        ];
         v.extend_from_slice(&d);
         v
     }
 
     /// An upload segment request.
     pub fn upload_segment(toggle: bool) -> Vec<u8> {
-        vec![0x00, 0x20, 0x60 | (u8::from(toggle) << 4), 0, 0, 0, 0, 0, 0, 0]
+        vec![
+            0x00,
+            0x20,
+            0x60 | (u8::from(toggle) << 4),
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        ]
     }
 
     /// The abort code of a reply, if it is an abort.
@@ -351,13 +472,52 @@ mod tests {
 
     fn od() -> ObjectDictionary {
         let mut od = ObjectDictionary::new();
-        od.insert(Entry::new(0x1000, 0, "device type", DataType::U32, Access::ReadOnly, 0x0002_0192)).unwrap();
-        od.insert(Entry::string(0x1008, 0, "name", "IAAC-FT6 force/torque sensor with a long name for segments"))
-            .unwrap();
-        od.insert(Entry::new(0x6040, 0, "controlword", DataType::U16, Access::ReadWrite, 0).mappable(PdoMapping::Rx))
-            .unwrap();
-        od.insert(Entry::new(0x6060, 0, "mode", DataType::I8, Access::ReadWrite, 8)).unwrap();
-        od.insert(Entry::new(0x2001, 0, "cmd", DataType::U8, Access::WriteOnly, 0)).unwrap();
+        od.insert(Entry::new(
+            0x1000,
+            0,
+            "device type",
+            DataType::U32,
+            Access::ReadOnly,
+            0x0002_0192,
+        ))
+        .unwrap();
+        od.insert(Entry::string(
+            0x1008,
+            0,
+            "name",
+            "IAAC-FT6 force/torque sensor with a long name for segments",
+        ))
+        .unwrap();
+        od.insert(
+            Entry::new(
+                0x6040,
+                0,
+                "controlword",
+                DataType::U16,
+                Access::ReadWrite,
+                0,
+            )
+            .mappable(PdoMapping::Rx),
+        )
+        .unwrap();
+        od.insert(Entry::new(
+            0x6060,
+            0,
+            "mode",
+            DataType::I8,
+            Access::ReadWrite,
+            8,
+        ))
+        .unwrap();
+        od.insert(Entry::new(
+            0x2001,
+            0,
+            "cmd",
+            DataType::U8,
+            Access::WriteOnly,
+            0,
+        ))
+        .unwrap();
         let mut big = Entry::string(0x2002, 0, "scratch", &"\0".repeat(200));
         big.access = Access::ReadWrite;
         od.insert(big).unwrap();
@@ -373,12 +533,22 @@ mod tests {
     }
 
     /// A full upload from the client side: initiate, then segments while needed.
-    fn upload_all(s: &mut SdoServer, od: &mut ObjectDictionary, index: u16, sub: u8, room: usize) -> Result<Vec<u8>, u32> {
+    fn upload_all(
+        s: &mut SdoServer,
+        od: &mut ObjectDictionary,
+        index: u16,
+        sub: u8,
+        room: usize,
+    ) -> Result<Vec<u8>, u32> {
         let r = run(s, od, &upload(index, sub), room);
         if let Some(code) = abort_code(&r) {
             return Err(code);
         }
-        assert_eq!(u16::from_le_bytes([r[0], r[1]]) >> 12, 3, "SDO response service");
+        assert_eq!(
+            u16::from_le_bytes([r[0], r[1]]) >> 12,
+            3,
+            "SDO response service"
+        );
         if r[2] & 0x02 != 0 {
             let n = usize::from((r[2] >> 2) & 3);
             return Ok(r[6..10 - n].to_vec());
@@ -393,7 +563,11 @@ mod tests {
             }
             assert_eq!(r[2] & 0x10 != 0, toggle);
             let seg = &r[3..];
-            let n = if seg.len() == 7 { usize::from((r[2] >> 1) & 7) } else { 0 };
+            let n = if seg.len() == 7 {
+                usize::from((r[2] >> 1) & 7)
+            } else {
+                0
+            };
             data.extend_from_slice(&seg[..seg.len() - n]);
             if r[2] & 1 != 0 {
                 break;
@@ -406,10 +580,21 @@ mod tests {
     #[test]
     fn expedited_upload_and_download_round_trip() {
         let (mut s, mut od) = (SdoServer::new(256), od());
-        assert_eq!(upload_all(&mut s, &mut od, 0x1000, 0, 122), Ok(0x0002_0192u32.to_le_bytes().to_vec()));
-        let r = run(&mut s, &mut od, &download_expedited(0x6040, 0, &[0x0F, 0x00]), 122);
+        assert_eq!(
+            upload_all(&mut s, &mut od, 0x1000, 0, 122),
+            Ok(0x0002_0192u32.to_le_bytes().to_vec())
+        );
+        let r = run(
+            &mut s,
+            &mut od,
+            &download_expedited(0x6040, 0, &[0x0F, 0x00]),
+            122,
+        );
         assert_eq!(&r[2..6], &[0x60, 0x40, 0x60, 0x00]);
-        assert_eq!(upload_all(&mut s, &mut od, 0x6040, 0, 122), Ok(vec![0x0F, 0x00]));
+        assert_eq!(
+            upload_all(&mut s, &mut od, 0x6040, 0, 122),
+            Ok(vec![0x0F, 0x00])
+        );
         // Expedited without a size indication takes the object's length.
         let req = vec![0x00, 0x20, 0x22, 0x60, 0x60, 0x00, 0xFF, 0, 0, 0];
         let r = run(&mut s, &mut od, &req, 122);
@@ -425,7 +610,10 @@ mod tests {
         let r = run(&mut s, &mut od, &upload(0x1008, 0), 122);
         assert_eq!(r[2], 0x41);
         assert!(!s.busy());
-        assert_eq!(upload_all(&mut s, &mut od, 0x1008, 0, 122), Ok(name.clone()));
+        assert_eq!(
+            upload_all(&mut s, &mut od, 0x1008, 0, 122),
+            Ok(name.clone())
+        );
         // A 32-byte mailbox forces segments: 16 bytes in the first reply, 23 per segment.
         assert_eq!(upload_all(&mut s, &mut od, 0x1008, 0, 26), Ok(name.clone()));
         assert!(!s.busy());
@@ -438,11 +626,24 @@ mod tests {
         let (mut s, mut od) = (SdoServer::new(256), od());
         let value: Vec<u8> = (0..150u8).collect();
         // Normal download, all data in the initiate request.
-        let r = run(&mut s, &mut od, &download_normal(0x2002, 0, 20, &value[..20]), 122);
+        let r = run(
+            &mut s,
+            &mut od,
+            &download_normal(0x2002, 0, 20, &value[..20]),
+            122,
+        );
         assert_eq!(r[2], 0x60);
-        assert_eq!(upload_all(&mut s, &mut od, 0x2002, 0, 122), Ok(value[..20].to_vec()));
+        assert_eq!(
+            upload_all(&mut s, &mut od, 0x2002, 0, 122),
+            Ok(value[..20].to_vec())
+        );
         // Segmented: 10 bytes in the initiate, then 7-byte segments and a short last one.
-        let r = run(&mut s, &mut od, &download_normal(0x2002, 0, 150, &value[..10]), 122);
+        let r = run(
+            &mut s,
+            &mut od,
+            &download_normal(0x2002, 0, 150, &value[..10]),
+            122,
+        );
         assert_eq!(r[2], 0x60);
         assert!(s.busy());
         let mut at = 10;
@@ -450,8 +651,17 @@ mod tests {
         while at < 150 {
             let n = (150 - at).min(if at < 100 { 7 } else { 30 });
             let last = at + n == 150;
-            let r = run(&mut s, &mut od, &download_segment(toggle, last, &value[at..at + n]), 122);
-            assert_eq!(r[2], 0x20 | (u8::from(toggle) << 4), "segment response echoes the toggle");
+            let r = run(
+                &mut s,
+                &mut od,
+                &download_segment(toggle, last, &value[at..at + n]),
+                122,
+            );
+            assert_eq!(
+                r[2],
+                0x20 | (u8::from(toggle) << 4),
+                "segment response echoes the toggle"
+            );
             at += n;
             toggle = !toggle;
         }
@@ -462,41 +672,137 @@ mod tests {
     #[test]
     fn every_abort_code() {
         let (mut s, mut od) = (SdoServer::new(256), od());
-        let code = |s: &mut SdoServer, od: &mut ObjectDictionary, req: Vec<u8>| abort_code(&run(s, od, &req, 122));
-        assert_eq!(code(&mut s, &mut od, upload(0x1234, 0)), Some(abort::NO_OBJECT));
-        assert_eq!(code(&mut s, &mut od, upload(0x1000, 5)), Some(abort::NO_SUBINDEX));
-        assert_eq!(code(&mut s, &mut od, upload(0x2001, 0)), Some(abort::WRITE_ONLY));
-        assert_eq!(code(&mut s, &mut od, download_expedited(0x1000, 0, &[1, 2, 3, 4])), Some(abort::READ_ONLY));
-        assert_eq!(code(&mut s, &mut od, download_expedited(0x6040, 0, &[1, 2, 3, 4])), Some(abort::LENGTH_TOO_HIGH));
-        assert_eq!(code(&mut s, &mut od, download_expedited(0x6040, 0, &[1])), Some(abort::LENGTH_TOO_LOW));
-        assert_eq!(code(&mut s, &mut od, download_normal(0x2002, 0, 300, &[0; 4])), Some(abort::LENGTH_TOO_HIGH));
+        let code = |s: &mut SdoServer, od: &mut ObjectDictionary, req: Vec<u8>| {
+            abort_code(&run(s, od, &req, 122))
+        };
+        assert_eq!(
+            code(&mut s, &mut od, upload(0x1234, 0)),
+            Some(abort::NO_OBJECT)
+        );
+        assert_eq!(
+            code(&mut s, &mut od, upload(0x1000, 5)),
+            Some(abort::NO_SUBINDEX)
+        );
+        assert_eq!(
+            code(&mut s, &mut od, upload(0x2001, 0)),
+            Some(abort::WRITE_ONLY)
+        );
+        assert_eq!(
+            code(
+                &mut s,
+                &mut od,
+                download_expedited(0x1000, 0, &[1, 2, 3, 4])
+            ),
+            Some(abort::READ_ONLY)
+        );
+        assert_eq!(
+            code(
+                &mut s,
+                &mut od,
+                download_expedited(0x6040, 0, &[1, 2, 3, 4])
+            ),
+            Some(abort::LENGTH_TOO_HIGH)
+        );
+        assert_eq!(
+            code(&mut s, &mut od, download_expedited(0x6040, 0, &[1])),
+            Some(abort::LENGTH_TOO_LOW)
+        );
+        assert_eq!(
+            code(&mut s, &mut od, download_normal(0x2002, 0, 300, &[0; 4])),
+            Some(abort::LENGTH_TOO_HIGH)
+        );
         // A normal download of a numeric object with the wrong size is refused on completion.
-        assert_eq!(code(&mut s, &mut od, download_normal(0x6040, 0, 3, &[0; 3])), Some(abort::LENGTH_TOO_HIGH));
+        assert_eq!(
+            code(&mut s, &mut od, download_normal(0x6040, 0, 3, &[0; 3])),
+            Some(abort::LENGTH_TOO_HIGH)
+        );
         // Unknown command specifier (5 = block upload, 6 = block download, 7 reserved).
-        assert_eq!(code(&mut s, &mut od, vec![0x00, 0x20, 0xE0, 0, 0x10, 0, 0, 0, 0, 0]), Some(abort::INVALID_COMMAND));
-        assert_eq!(code(&mut s, &mut od, vec![0x00, 0x20, 0xC0, 0, 0x10, 0, 0, 0, 0, 0]), Some(abort::INVALID_COMMAND));
+        assert_eq!(
+            code(
+                &mut s,
+                &mut od,
+                vec![0x00, 0x20, 0xE0, 0, 0x10, 0, 0, 0, 0, 0]
+            ),
+            Some(abort::INVALID_COMMAND)
+        );
+        assert_eq!(
+            code(
+                &mut s,
+                &mut od,
+                vec![0x00, 0x20, 0xC0, 0, 0x10, 0, 0, 0, 0, 0]
+            ),
+            Some(abort::INVALID_COMMAND)
+        );
         // A segment with no transfer in progress.
-        assert_eq!(code(&mut s, &mut od, upload_segment(false)), Some(abort::INVALID_COMMAND));
-        assert_eq!(code(&mut s, &mut od, download_segment(false, true, &[1])), Some(abort::INVALID_COMMAND));
+        assert_eq!(
+            code(&mut s, &mut od, upload_segment(false)),
+            Some(abort::INVALID_COMMAND)
+        );
+        assert_eq!(
+            code(&mut s, &mut od, download_segment(false, true, &[1])),
+            Some(abort::INVALID_COMMAND)
+        );
         // Toggle errors on both directions.
-        run(&mut s, &mut od, &download_normal(0x2002, 0, 30, &[1; 5]), 122);
-        assert_eq!(code(&mut s, &mut od, download_segment(true, false, &[1; 7])), Some(abort::TOGGLE_BIT));
+        run(
+            &mut s,
+            &mut od,
+            &download_normal(0x2002, 0, 30, &[1; 5]),
+            122,
+        );
+        assert_eq!(
+            code(&mut s, &mut od, download_segment(true, false, &[1; 7])),
+            Some(abort::TOGGLE_BIT)
+        );
         assert!(!s.busy(), "a toggle error ends the transfer");
         run(&mut s, &mut od, &upload(0x1008, 0), 26);
         assert!(s.busy());
-        assert_eq!(code(&mut s, &mut od, upload_segment(true)), Some(abort::TOGGLE_BIT));
+        assert_eq!(
+            code(&mut s, &mut od, upload_segment(true)),
+            Some(abort::TOGGLE_BIT)
+        );
         // Complete access is refused explicitly.
-        assert_eq!(code(&mut s, &mut od, vec![0x00, 0x20, 0x50, 0x00, 0x10, 0, 0, 0, 0, 0]), Some(abort::UNSUPPORTED_ACCESS));
+        assert_eq!(
+            code(
+                &mut s,
+                &mut od,
+                vec![0x00, 0x20, 0x50, 0x00, 0x10, 0, 0, 0, 0, 0]
+            ),
+            Some(abort::UNSUPPORTED_ACCESS)
+        );
         // A client abort silently ends a transfer.
         run(&mut s, &mut od, &upload(0x1008, 0), 26);
-        assert!(run(&mut s, &mut od, &[0x00, 0x20, 0x80, 0x08, 0x10, 0, 0, 0, 0, 0], 26).is_empty());
+        assert!(
+            run(
+                &mut s,
+                &mut od,
+                &[0x00, 0x20, 0x80, 0x08, 0x10, 0, 0, 0, 0, 0],
+                26
+            )
+            .is_empty()
+        );
         assert!(!s.busy());
         // Segmented downloads whose segments do not add up to the announced size: too little
         // when the last segment comes, too much in a segment.
-        run(&mut s, &mut od, &download_normal(0x2002, 0, 30, &[1; 5]), 122);
-        assert_eq!(code(&mut s, &mut od, download_segment(false, true, &[1; 7])), Some(abort::LENGTH_MISMATCH));
-        run(&mut s, &mut od, &download_normal(0x2002, 0, 8, &[1; 5]), 122);
-        assert_eq!(code(&mut s, &mut od, download_segment(false, true, &[1; 7])), Some(abort::LENGTH_MISMATCH));
+        run(
+            &mut s,
+            &mut od,
+            &download_normal(0x2002, 0, 30, &[1; 5]),
+            122,
+        );
+        assert_eq!(
+            code(&mut s, &mut od, download_segment(false, true, &[1; 7])),
+            Some(abort::LENGTH_MISMATCH)
+        );
+        run(
+            &mut s,
+            &mut od,
+            &download_normal(0x2002, 0, 8, &[1; 5]),
+            122,
+        );
+        assert_eq!(
+            code(&mut s, &mut od, download_segment(false, true, &[1; 7])),
+            Some(abort::LENGTH_MISMATCH)
+        );
         assert!(!s.busy());
     }
 
