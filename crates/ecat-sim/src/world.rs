@@ -24,7 +24,9 @@
 //! the whole bus is deterministic under the sensor's noise seed.
 
 use iaac_core::Vector6;
+use iaac_core::environment::{Contact, Spring};
 use iaac_core::kinematics::{JointLimits, Joints, SrsArm, SrsGeometry};
+use iaac_core::profile::Profile;
 use nalgebra::{Isometry3, SMatrix, Translation3, Vector3};
 
 use crate::app_error::{AppError, positive};
@@ -113,23 +115,84 @@ impl SurfaceModel for Plane {
     }
 }
 
-/// The arm, the surface and the contact stiffness.
+/// A surface whose height follows an iaac-core [`Profile`] along one horizontal direction:
+/// `h(x, y) = profile(s)` with `s = ((x, y) − origin) · direction` the distance along it in
+/// metres (the profile's time axis read as distance). The paper's section 4 surface — flat, then
+/// a sinusoid — crossed at constant speed v is `profile(t)` with t = s / v.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProfileSurface {
+    profile: Profile,
+    origin: (f64, f64),
+    direction: (f64, f64),
+}
+
+impl ProfileSurface {
+    /// The step of the central difference that gives the slope, m.
+    const DS: f64 = 1e-6;
+
+    /// A profile surface; `direction` is normalised and must not be zero.
+    pub fn new(
+        profile: Profile,
+        origin: (f64, f64),
+        direction: (f64, f64),
+    ) -> Result<Self, AppError> {
+        for v in [origin.0, origin.1, direction.0, direction.1] {
+            crate::app_error::finite("origin/direction", v)?;
+        }
+        let n = direction.0.hypot(direction.1);
+        positive("|direction|", n)?;
+        Ok(ProfileSurface {
+            profile,
+            origin,
+            direction: (direction.0 / n, direction.1 / n),
+        })
+    }
+
+    fn s(&self, x: f64, y: f64) -> f64 {
+        (x - self.origin.0) * self.direction.0 + (y - self.origin.1) * self.direction.1
+    }
+}
+
+impl SurfaceModel for ProfileSurface {
+    fn height(&self, x: f64, y: f64) -> f64 {
+        self.profile.eval(self.s(x, y))
+    }
+
+    fn gradient(&self, x: f64, y: f64) -> (f64, f64) {
+        let s = self.s(x, y);
+        let d =
+            (self.profile.eval(s + Self::DS) - self.profile.eval(s - Self::DS)) / (2.0 * Self::DS);
+        (d * self.direction.0, d * self.direction.1)
+    }
+}
+
+/// The arm, the surface and the contact spring.
 #[derive(Debug)]
 pub struct Scene {
     arm: Box<dyn ArmModel>,
     surface: Box<dyn SurfaceModel>,
-    ke: f64,
+    spring: Spring,
 }
 
 impl Scene {
-    /// A scene with contact stiffness `ke` N/m (> 0).
+    /// A scene with contact stiffness `ke` N/m (> 0): iaac-core's unilateral spring.
     pub fn new(
         arm: Box<dyn ArmModel>,
         surface: Box<dyn SurfaceModel>,
         ke: f64,
     ) -> Result<Self, AppError> {
         positive("ke", ke)?;
-        Ok(Scene { arm, surface, ke })
+        let spring = Spring::new(ke, Contact::Unilateral)?;
+        Ok(Scene {
+            arm,
+            surface,
+            spring,
+        })
+    }
+
+    /// The contact stiffness, N/m.
+    pub fn ke(&self) -> f64 {
+        self.spring.ke()
     }
 }
 
@@ -192,12 +255,15 @@ impl World {
         let tcp = scene.arm.tcp(&self.joints);
         let flange = scene.arm.flange(&self.joints);
         let tip = tcp.translation.vector;
-        let d = scene.surface.height(tip.x, tip.y) - tip.z;
+        let h = scene.surface.height(tip.x, tip.y);
+        let d = h - tip.z;
         let (gx, gy) = scene.surface.gradient(tip.x, tip.y);
         let n = Vector3::new(-gx, -gy, 1.0).normalize();
-        // Unilateral: no force unless the tip is inside the surface.
-        let f = if d > 0.0 && d.is_finite() {
-            n * (scene.ke * d * n.z)
+        // The unilateral spring gives ke·max(0, h − z): no force unless the tip is inside. The
+        // penetration along the normal is d·n_z, and the push is along the normal.
+        let push = scene.spring.force(h, tip.z);
+        let f = if push.is_finite() && n.iter().all(|c| c.is_finite()) {
+            n * (push * n.z)
         } else {
             Vector3::zeros()
         };
@@ -375,6 +441,29 @@ pub(crate) mod tests {
             27.0 * lever
         );
         assert!(paper_arm(-0.1).is_err());
+    }
+
+    #[test]
+    fn a_profile_surface_follows_the_profile_along_its_direction() {
+        // A sinusoidal bump of 2 mm amplitude and 0.1 m wavelength along +x from x = 0.
+        let p = Profile::sinusoid(0.3, 0.002, 10.0, 0.0).unwrap();
+        let surf = ProfileSurface::new(p, (0.0, 0.0), (2.0, 0.0)).unwrap();
+        assert!(
+            (surf.height(0.025, 5.0) - 0.302).abs() < 1e-12,
+            "crest a quarter wave in; y does not matter"
+        );
+        let (gx, gy) = surf.gradient(0.0, 0.0);
+        // dh/dx = A·2π·f = 0.002·2π·10 at the zero crossing.
+        assert!((gx - 0.002 * std::f64::consts::TAU * 10.0).abs() < 1e-6 && gy == 0.0);
+        assert!(
+            ProfileSurface::new(Profile::constant(0.0).unwrap(), (0.0, 0.0), (0.0, 0.0)).is_err()
+        );
+        // In the world: the tip 1 mm under the crest feels ke·1 mm straight up.
+        let scene = Scene::new(Box::new(Gantry { tool: 0.1 }), Box::new(surf), 27_000.0).unwrap();
+        assert_eq!(scene.ke(), 27_000.0);
+        let mut w = World::new(scene, [0.025, 0.0, 0.401, 0.0, 0.0, 0.0, 0.0]);
+        let f = w.contact_force();
+        assert!((f.z - 27.0).abs() < 1e-6 && f.x.abs() < 1e-4, "{f}");
     }
 
     #[test]
