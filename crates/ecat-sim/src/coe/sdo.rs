@@ -377,9 +377,18 @@ fn download_ok(reply: &mut [u8], index: u16, sub: u8) -> Outcome {
     Outcome::Written { index, sub, len }
 }
 
-/// Writes an SDO abort transfer reply.
+/// Writes an SDO abort transfer. ETG.1000.6 §5.6.2.7 defines "Abort SDO Transfer" as an SDO
+/// *request* in either direction, so it goes out with CoE service 2, not 3: SOEM recognises an
+/// abort only that way (with service 3 it parses it as an upload response and fails), and
+/// ethercrab looks at the command specifier 0x80 whatever the service.
 pub fn abort_reply(reply: &mut [u8], index: u16, sub: u8, code: u32) -> Outcome {
-    reply[..2].copy_from_slice(&sdo_response_header());
+    reply[..2].copy_from_slice(
+        &CoeHeader {
+            number: 0,
+            service: CoeService::SdoRequest,
+        }
+        .to_bytes(),
+    );
     reply[2] = 0x80;
     reply[3..5].copy_from_slice(&index.to_le_bytes());
     reply[5] = sub;
@@ -667,6 +676,17 @@ mod tests {
         }
         assert!(!s.busy());
         assert_eq!(upload_all(&mut s, &mut od, 0x2002, 0, 122), Ok(value));
+    }
+
+    #[test]
+    fn aborts_go_out_as_sdo_requests() {
+        let (mut s, mut od) = (SdoServer::new(256), od());
+        let r = run(&mut s, &mut od, &upload(0x1234, 0), 122);
+        assert_eq!(
+            CoeHeader::parse(&r).unwrap().service,
+            CoeService::SdoRequest
+        );
+        assert_eq!(&r[2..10], &[0x80, 0x34, 0x12, 0x00, 0x00, 0x00, 0x02, 0x06]);
     }
 
     #[test]
