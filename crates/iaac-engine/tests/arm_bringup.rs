@@ -112,17 +112,24 @@ fn runs_on_the_monotonic_clock_at_1_khz() {
     cfg.max_cycles = Some(300);
     let (transport, _end) = Sim::default().transport();
     let t0 = std::time::Instant::now();
-    let (report, _) = Engine::start(cfg, transport).unwrap().join().unwrap();
+    let (report, mut tele) = Engine::start(cfg, transport).unwrap().join().unwrap();
     let wall = t0.elapsed().as_secs_f64();
+    let samples = drain(&mut tele);
     let s = report.stats;
     eprintln!("{s:?} wall {wall:.3} s");
     assert_eq!(report.stop.unwrap().reason, StopReason::Shutdown);
     assert_eq!(report.bus_final, BusFinal::Init);
-    // 300 cycles, 50 ms ramp, 50 ms retract and the disable: about 0.4 s at 1 kHz.
+    // 300 cycles, 50 ms ramp, 50 ms retract and the disable: about 400 cycles.
     assert!(s.cycles >= 400 && s.cycles < 500, "{}", s.cycles);
-    // Absolute deadlines: the mean period is the nominal one however late single wakes are.
-    assert!((s.period_mean_ns - 1e6).abs() < 2e4, "{}", s.period_mean_ns);
-    assert!(wall > s.cycles as f64 * 1e-3 * 0.95, "real time passed: {wall}");
+    // Absolute deadlines on the 1 ms grid: a late wake skips deadlines (counted) and never
+    // shifts the grid; each cycle woke at or after its deadline.
+    for w in samples.windows(2) {
+        assert_eq!(w[1].time_ns - w[0].time_ns, 1_000_000 * (1 + u64::from(w[1].missed)));
+    }
+    assert!(samples.iter().all(|x| x.wake_ns >= x.time_ns));
+    let span = (samples.last().unwrap().time_ns - samples[0].time_ns) as f64 * 1e-9;
+    assert!(wall >= span, "real time passed: wall {wall} s, cycles spanned {span} s");
+    assert_eq!(s.cycles, samples.len() as u64, "one telemetry sample per cycle");
 }
 
 #[test]
