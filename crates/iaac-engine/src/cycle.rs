@@ -930,7 +930,7 @@ mod tests {
         let limits = JointLimits::default();
         CycleConfig {
             period_ns: 1_000_000,
-            arm: SrsArm::new(SrsGeometry::default(), limits.clone()),
+            arm: SrsArm::new(SrsGeometry::default(), limits),
             axes,
             realization: Realization::Cascade,
             filter: FilterConfig::None,
