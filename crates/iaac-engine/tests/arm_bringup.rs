@@ -152,3 +152,15 @@ fn brings_up_and_holds_at_8_khz() {
     assert!(err.to_string().contains("rate_hz"), "{err}");
 }
 
+
+#[test]
+fn a_missing_network_interface_is_a_named_bus_error() {
+    let transport = iaac_engine::bus::Transport::RawSocket { interface: "iaac-none0".into() };
+    match Engine::start(config(hold_task()), transport).unwrap().join().unwrap_err() {
+        Error::Bus { during, detail } => {
+            assert_eq!(during, "opening the network interface");
+            assert!(detail.starts_with("iaac-none0: "), "{detail}");
+        }
+        other => panic!("{other}"),
+    }
+}

@@ -75,6 +75,11 @@ fn the_paper_task_holds_5_n_over_the_curved_surface_without_an_impact_spike() {
     let span = z.iter().cloned().fold(f64::MIN, f64::max) - z.iter().cloned().fold(f64::MAX, f64::min);
     eprintln!("xr z span over the move {:.4} mm", span * 1e3);
     assert!((span - 0.004).abs() < 0.001, "z span {span}");
+    // Cycle cost (the cycle's own busy time, exchange with the emulator included).
+    let mut busy: Vec<u64> = samples.iter().map(|s| s.busy_ns).collect();
+    busy.sort_unstable();
+    let pct = |q: f64| busy[((busy.len() - 1) as f64 * q) as usize];
+    eprintln!("busy ns: p50 {} p99 {} max {}", pct(0.5), pct(0.99), busy.last().unwrap());
     // After the task: force ramped down, tool lifted off.
     let last = samples.last().unwrap();
     assert!(last.wrench_filtered[2].abs() < 0.3, "{}", last.wrench_filtered[2]);
