@@ -234,3 +234,21 @@ def simulate(
     initial_position: object = None,
     axis: int | None = None,
 ) -> dict[str, Vec]: ...
+
+def accuracy_drift(
+    *,
+    m: float,
+    b: float,
+    k: float,
+    ki: float,
+    dt: float,
+    checkpoints: Sequence[float],
+    seed: int = 0x1AAC,
+    noise: float = 1.0,
+    ke: float | None = None,
+    fd: float = 5.0,
+) -> dict[str, list[float] | float]:
+    """Relative drift max|ex − ref|/max|ref| of the direct form (14) and of the cascade against
+    (14) in double-double, at each checkpoint (s); open loop (white-noise force error ±noise) or,
+    with ``ke``, closed through a spring with the one-sample delay (fd plus noise ±noise).
+    Keys: t, direct, cascade, reference_cross, scale."""
