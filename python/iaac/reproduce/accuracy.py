@@ -31,6 +31,11 @@ CHECKPOINTS_QUICK = (4.0, 30.0, 120.0)
 CASCADE_LIMIT = 1e-10
 
 
+def steps(quick: bool) -> int:
+    """How many times :func:`run` calls its ``advance`` (for the progress bar)."""
+    return 2
+
+
 def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any]:
     """Both cases; draws ``accuracy.png``."""
     checkpoints = list(CHECKPOINTS_QUICK if quick else CHECKPOINTS_FULL)

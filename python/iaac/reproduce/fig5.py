@@ -73,6 +73,11 @@ def _metrics(m: analysis.StepMetrics) -> dict[str, float]:
             "steady_state_error": m.steady_state_error}
 
 
+def steps(quick: bool) -> int:
+    """How many times :func:`run` calls its ``advance`` (for the progress bar)."""
+    return sum(len(v) for v in SWEEPS.values()) + 1
+
+
 def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any]:
     """Run the study, draw ``fig5.png``; return the JSON-ready results (see module docstring)."""
     duration = 5.0

@@ -177,6 +177,11 @@ def _phases(r: iaac.SimResult) -> dict[str, Any]:
     return out
 
 
+def steps(quick: bool) -> int:
+    """How many times :func:`run` calls its ``advance`` (for the progress bar)."""
+    return 10
+
+
 def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any]:
     """Run the section 4 scenarios; draw ``section4.png``."""
     advance("section 4: filter choice")
@@ -243,25 +248,43 @@ def _draw(axes: Any, tr: dict[str, iaac.SimResult]) -> None:
     ax.set_title("(a) scenario (Fig. 7) and IAAC force")
     ax.legend(fontsize=8)
     for ax, keys, title in (
-            (axes[0, 1], ("iaac_clean", "traditional_continuous_clean"),
-             "(b) force error, no noise (Figs. 8–9)"),
-            (axes[1, 0], ("iaac_noise_filtered", "traditional_continuous_noise_stable_filter",
-                          "iaac_noise_fir31"), "(c) force error with ±0.2 N noise and filters")):
+            (axes[0, 1], ("traditional_continuous_clean", "iaac_clean"),
+             "(b) force error f − fd, no noise (Figs. 8–9)"),
+            (axes[1, 0], ("traditional_continuous_noise_stable_filter", "iaac_noise_filtered"),
+             "(c) f − fd with ±0.2 N noise, stable filters")):
         for key in keys:
             r = tr[key]
-            ax.plot(r.t, r.f - r.fd, lw=0.7, label=key.replace("_", " "))
-        ax.axhspan(-PAPER_BAND, PAPER_BAND, color="grey", alpha=0.2, label="paper ±0.1 N")
+            ax.plot(r.t, r.f - r.fd, lw=0.7, label=runs_label(key))
+        ax.axhspan(-PAPER_BAND, PAPER_BAND, color="grey", alpha=0.3, label="paper ±0.1 N")
         ax.set_ylim(-2.0, 2.0)
         ax.set_title(title)
         ax.legend(fontsize=7)
-    r = tr["traditional_literal_clean"]
     ax = axes[1, 1]
-    e = np.abs(r.f - r.fd)
-    ax.semilogy(r.t, np.where(e > 0, e, np.nan), "C3-", lw=0.7)
-    ax.set_title("(d) traditional (5) read literally, η = 0.5: |f − fd| (N)")
+    for key, color in (("traditional_literal_clean", "C3"), ("iaac_noise_fir31", "C2"),
+                       ("traditional_continuous_noise_filtered", "C1")):
+        r = tr[key]
+        e = np.abs(r.f - r.fd)
+        ax.semilogy(r.t, np.where(e > 0, e, np.nan), color=color, lw=0.6, label=runs_label(key))
+    ax.set_title("(d) unstable loops: |f − fd| (N)")
+    ax.legend(fontsize=7)
     for ax in axes.flat:
         ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
+
+
+def runs_label(key: str) -> str:
+    """Legend text of a run key."""
+    return {
+        "iaac_clean": "IAAC",
+        "iaac_noise_unfiltered": "IAAC, noise, no filter",
+        "iaac_noise_filtered": f"IAAC, noise, low-pass {CHOSEN_CUTOFF_HZ:g} Hz",
+        "iaac_noise_fir31": "IAAC, noise, FIR 31 taps",
+        "traditional_continuous_clean": "traditional (7)",
+        "traditional_continuous_noise_filtered":
+            f"traditional (7), noise, low-pass {CHOSEN_CUTOFF_HZ:g} Hz",
+        "traditional_continuous_noise_stable_filter": "traditional (7), noise, low-pass (stable)",
+        "traditional_literal_clean": "traditional (5) literal, η = 0.5",
+    }[key]
 
 
 def claims(r: dict[str, Any]) -> list[Claim]:

@@ -79,6 +79,11 @@ def largest_stable_eta(form: str, m: float, b: float, k: float, ke: float, updat
     return lo, hi
 
 
+def steps(quick: bool) -> int:
+    """How many times :func:`run` calls its ``advance`` (for the progress bar)."""
+    return len(GAIN_SETS) * len(PERIODS) + len(ETA_CASES) * len(ETA_KE) * 2 + 1
+
+
 def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any]:
     """Map the ki bounds, bisect the η bounds, draw ``stability.png``."""
     ke_grid = np.geomspace(1e3, 1e6, 7 if quick else 25)

@@ -1,0 +1,60 @@
+"""``iaac reproduce``: rerun the paper's claims and write report.md, figures and results.json."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from iaac._cli import EXIT_OK, InputError
+
+_DESCRIPTION = """\
+Reproduce the paper with iaac: the parameter study of Fig. 5, the stability bounds, the
+section 4 simulation and the calculation accuracy of (14). Writes report.md (its top table:
+paper claim | our measurement | holds or not | why), PNG figures and results.json into DIR.
+Section 5 on the full daemon stack is marked pending until the daemon exists.
+
+The full run takes well under five minutes; --quick shortens the long runs (for tests).
+Exit status: 0 when the report was written, 2 on bad input."""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``reproduce`` subcommand to an ``argparse`` subparsers object."""
+    parser = subparsers.add_parser(
+        "reproduce", help="rerun the paper's claims, write a report",
+        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=Path, default=Path("reproduction"), metavar="DIR",
+                        help="output directory (default: ./reproduction)")
+    parser.add_argument("--quick", action="store_true",
+                        help="shorter runs (accuracy over 120 s, coarser grids)")
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the reproduction with a progress bar on stderr; print where the report is."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from iaac.reproduce import reproduce, total_steps
+
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out = {str(out)!r} exists and is not a directory")
+    console = Console(file=sys.stderr)
+    with Progress(TextColumn("[bold]reproduce[/bold]"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), TextColumn("{task.description}"),
+                  console=console, transient=False) as progress:
+        task = progress.add_task("starting", total=total_steps(args.quick))
+
+        def advance(what: str) -> None:
+            progress.update(task, advance=1, description=what)
+
+        results = reproduce(out, quick=args.quick, advance=advance)
+    claims = results["claims"]
+    held = sum(c["holds"] is True for c in claims)
+    failed = sum(c["holds"] is False for c in claims)
+    pending = sum(c["holds"] is None for c in claims)
+    print(f"report: {out / 'report.md'} ({len(claims)} claims: {held} hold, {failed} do not, "
+          f"{pending} pending; {results['elapsed_s']:.0f} s)")
+    return EXIT_OK

@@ -1,0 +1,205 @@
+"""The report writer of ``iaac reproduce``: report.md and results.json from the parts' results."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from iaac.reproduce import accuracy, fig5, section4, stability
+from iaac.reproduce._common import PENDING_DAEMON, Claim
+
+#: Version of the results.json layout; bump it when a key changes meaning or disappears.
+SCHEMA_VERSION = 1
+
+#: Top-level keys of results.json (tests check them).
+RESULT_KEYS = ("schema_version", "generator", "iaac_version", "quick", "elapsed_s", "claims",
+               "fig5", "stability", "section4", "section5", "accuracy", "figures")
+
+
+def section5_pending() -> dict[str, Any]:
+    """Item 6's place in the results until the daemon exists: a status, never a number."""
+    return {
+        "status": PENDING_DAEMON,
+        "experiments": [
+            {"id": "section5.fixed_point", "paper_band_n": 0.8,
+             "setup": "fd = −10 + 10 cos(0.4πt), m 1, b 300, k 0, FIR filter, pose "
+                      "[0, 60, 0, 60, 0, 60, 0]°", "measured": None},
+            {"id": "section5.curved_surface", "paper_band_n": 0.8,
+             "setup": "unknown curved surface, fd = 5 N, m 1, b 300, k 0, ki 5, FIR filter",
+             "measured": None},
+        ],
+    }
+
+
+def section5_claims() -> list[Claim]:
+    """The two rows of item 6, marked pending."""
+    return [
+        Claim(id="section5.fixed_point", item=6,
+              claim="fixed-point tracking of fd = −10 + 10 cos(0.4πt) with the FIR filter "
+                    "within ±0.8 N (Fig. 10)",
+              measurement=PENDING_DAEMON, holds=None,
+              why="runs on the full stack (daemon against the emulated arm, virtual clock)"),
+        Claim(id="section5.curved_surface", item=6,
+              claim="the unknown curved surface at 5 N with ki = 5 within ±0.8 N (Fig. 13)",
+              measurement=PENDING_DAEMON, holds=None,
+              why="runs on the full stack (daemon against the emulated arm, virtual clock)"),
+    ]
+
+
+def jsonable(x: Any) -> Any:
+    """Recursively convert to JSON types: numpy scalars and arrays, tuples; NaN/inf → None."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return [jsonable(v) for v in x.tolist()]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+def _verdict(holds: bool | None) -> str:
+    return {True: "**holds**", False: "**does not hold**", None: "pending"}[holds]
+
+
+def _claims_table(claims: list[Claim]) -> str:
+    lines = ["| # | paper claim | our measurement | holds | why |", "|---|---|---|---|---|"]
+    for c in claims:
+        cells = [str(c.item), c.claim, c.measurement, _verdict(c.holds), c.why]
+        lines.append("| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |")
+    return "\n".join(lines)
+
+
+def write(out: Path, results: dict[str, Any], claims: list[Claim]) -> None:
+    """Write ``out/results.json`` and ``out/report.md``."""
+    (out / "results.json").write_text(
+        json.dumps(jsonable(results), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    (out / "report.md").write_text(_markdown(results, claims), encoding="utf-8")
+
+
+def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
+    f5, st, s4, acc = r["fig5"], r["stability"], r["section4"], r["accuracy"]
+    ch = s4["choices"]
+    held = sum(c.holds is True for c in claims)
+    failed = sum(c.holds is False for c in claims)
+    pending = sum(c.holds is None for c in claims)
+    parts = [
+        "# The paper, reproduced with iaac",
+        "",
+        f"Integral adaptive admittance control (IAAC), rerun claim by claim with iaac "
+        f"{r['iaac_version']} ({'quick run' if r['quick'] else 'full run'}, "
+        f"{r['elapsed_s']:.0f} s). Equation numbers are the paper's; DESIGN.md §1–2 hold the "
+        f"checked math and the traps. Every number below is measured by this run; "
+        f"results.json holds them all. {held} claims hold, {failed} do not, {pending} pending.",
+        "",
+        "## Claims",
+        "",
+        _claims_table(claims),
+        "",
+        "## Choices the paper leaves open (DESIGN §2.9)",
+        "",
+        f"- Control period T = {ch['dt'] * 1e3:g} ms (1 kHz) everywhere, with the one-sample "
+        f"measurement delay of a real loop (f(n) answers the command of n−1), ideal position "
+        f"tracking x = xr.",
+        f"- Section 4 surface: fixed for {ch['jump_at_s']:g} s, then "
+        f"{ch['surface_amplitude_m'] * 1e3:g} mm · sin(2π · {ch['surface_frequency_hz']:g} Hz · t)"
+        f" (\"±10 mm\"); contact ke = {ch['ke']:g} N/m, {ch['contact']} (it never lets go here).",
+        f"- Force: {ch['force_profile']} ({ch['force_n']:g} N).",
+        f"- Noise uniform ±{ch['noise_n']:g} N on the measured force (seed {ch['seed']}); filter: "
+        f"{ch['filter']} (see section 4 for why; a 31-tap FIR at 1 kHz destabilizes ki = 20).",
+        "- The traditional law of Fig. 8 is run in the continuous-limit reading (7) (Ω̇ = η ef, "
+        "an integral gain η); read literally (5) it diverges, shown alongside.",
+        "- Fig. 5 sweeps: the paper gives no curve values; each parameter takes five values "
+        "around the baseline (table below).",
+        "",
+        "## 3. Parameter study (Fig. 5)",
+        "",
+        f"Baseline m = 1, b = 200, k = 1000, ki = 5, ke = 27000 N/m; unit force step. Solid: the "
+        f"simulated loop (iaac.simulate, bilateral spring, T = 1 ms, one-sample delay); dashed: "
+        f"the continuous F/Fd (17). Metrics from python-control's step_info (rise 10–90 %, "
+        f"settling 2 %) for the continuous loop, the delayed discrete loop and the simulation.",
+        "",
+        f"![Fig. 5]({f5['figure']})",
+        "",
+        fig5.table(f5),
+        "",
+        "Where the continuous analysis and the delayed discrete loop differ:",
+        "",
+        *[f"- {n}" for n in fig5.differences(f5)],
+        "",
+        "Trend verdicts per method (continuous / delayed discrete / simulated):",
+        "",
+        *[f"- {v['trend']}: " + " / ".join(
+            "yes" if v["methods"][m]["holds"] else "no" for m in fig5.METHODS)
+          for v in f5["verdicts"]],
+        "",
+        "## 4. Stability",
+        "",
+        "Routh bound (21) against the largest stable ki of the Tustin loop with the one-sample "
+        "delay (iaac.analysis.discrete_ki_bound), over ke, at T = 1 ms and 0.25 ms. Where a "
+        "curve stops, no ki > 0 is stable: the admittance itself cannot hold that contact with "
+        "the delay.",
+        "",
+        f"![stability]({st['figure']})",
+        "",
+        stability.table(st),
+        "",
+        f"η: the traditional laws read literally (Ω updated once per sample, no T), bisection "
+        f"({st['eta_bisection_steps']} steps) on simulated divergence of a 1 N force step over "
+        f"{st['eta_criterion_seconds']:g} s (the envelope of |f − fd| over the last tenth larger "
+        f"than over the tenth before the middle). The stated bound Tb/(Tb + m) does not depend "
+        f"on ke; the true limit does, and on the update order.",
+        "",
+        "## 5. Section 4: simulation (Figs. 7–9)",
+        "",
+        "IAAC m = 1, b = 300, k = 0, ki = 20 against the traditional velocity form m = 0.4, "
+        "b = 60, k = 0, η = 0.5. Force error e = f − fd of the true contact force, per phase: "
+        "fixed position 0–10 s, recovery after the curvature jump 10–20 s (peak; settling: "
+        "until |e| stays within 110 % of the steady band, and within ±0.1 N), sinusoidal surface "
+        "20–30 s (steady band). The last column is the band of the filtered measured signal.",
+        "",
+        f"![section 4]({s4['figure']})",
+        "",
+        "Filters, checked on the exact sampled loop (filter transfer function included; "
+        "pole radius < 1 is stable), and for the FIRs with discrete_ki_bound at the equivalent "
+        "delay 1 + group delay:",
+        "",
+        section4.table(s4),
+        "",
+        f"Analytic prediction of the steady band, A·|F/N(jω)| (18, typo corrected): IAAC "
+        f"{s4['prediction']['iaac']:.5f} N (A b ω²/ki = {s4['prediction']['iaac_approx']:.5f} N),"
+        f" traditional (continuous reading, an integral gain η) "
+        f"{s4['prediction']['traditional']:.4f} N.",
+        "",
+        "## 6. Section 5 on the full stack (Figs. 10 and 13)",
+        "",
+        f"**{PENDING_DAEMON}.** Fixed-point tracking of fd = −10 + 10 cos(0.4πt) with the FIR "
+        f"filter (paper: ±0.8 N) and the unknown curved surface at 5 N with ki = 5 (paper: "
+        f"±0.8 N) run the daemon against the emulated arm on the virtual clock; no number is "
+        f"reported until they do.",
+        "",
+        "## 7. Calculation accuracy of (14)",
+        "",
+        f"m = 1, b = 300, k = 0, ki = 20, T = 1 ms; drift max|ex − ref| / max|ref| against (14) "
+        f"evaluated in double-double, over {acc['duration_s']:g} s. Open loop: white-noise force "
+        f"error ±1 N. Closed loop: spring ke = {acc['ke_closed_loop']:g} N/m, one-sample delay, "
+        f"fd = 5 N, ±1 N noise on the measured force, the reference running the same loop in "
+        f"double-double (its force error rounded to float64 as it enters the law, which bounds "
+        f"the yardstick's exactness in closed loop at ~1e-17).",
+        "",
+        f"![accuracy]({acc['figure']})",
+        "",
+        accuracy.table(acc),
+        "",
+    ]
+    return "\n".join(parts)
