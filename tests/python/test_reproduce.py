@@ -1,0 +1,269 @@
+"""Tests of ``iaac reproduce``: the results.json schema, the report, and the paper's claims that
+must hold, asserted on one ``--quick`` run through the command line (module fixture)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import iaac
+from iaac import analysis
+from iaac.cli import SUBCOMMANDS, main
+from iaac.reproduce import PARTS, total_steps
+from iaac.reproduce import accuracy, fig5, report, section4, stability
+from iaac.reproduce._common import PENDING_DAEMON, monotone
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """One ``iaac reproduce --quick`` run: its directory, exit status, stderr and results."""
+    out = tmp_path_factory.mktemp("reproduce")
+    err, std = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(std):
+        status = main(["reproduce", "--out", str(out), "--quick"])
+    text = (out / "results.json").read_text(encoding="utf-8")
+
+    def no_constants(name: str) -> None:
+        raise AssertionError(f"results.json holds the non-JSON constant {name}")
+
+    return {"out": out, "status": status, "stderr": err.getvalue(), "stdout": std.getvalue(),
+            "results": json.loads(text, parse_constant=no_constants)}
+
+
+def claim(results: dict[str, Any], cid: str) -> dict[str, Any]:
+    (row,) = [c for c in results["claims"] if c["id"] == cid]
+    return row
+
+
+# --- the command and its files ----------------------------------------------------------------
+
+
+def test_reproduce_is_a_subcommand() -> None:
+    assert "reproduce" in SUBCOMMANDS
+
+
+def test_quick_run_exits_0_and_names_the_report(quick: dict[str, Any]) -> None:
+    assert quick["status"] == 0
+    assert str(quick["out"] / "report.md") in quick["stdout"]
+
+
+def test_progress_bar_reaches_its_total(quick: dict[str, Any]) -> None:
+    n = total_steps(True)
+    assert f"{n}/{n}" in quick["stderr"]
+
+
+def test_out_must_be_a_directory(tmp_path: Path) -> None:
+    f = tmp_path / "file"
+    f.write_text("x")
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["reproduce", "--out", str(f), "--quick"]) == 2
+    assert "--out" in err.getvalue()
+
+
+def test_figures_are_png_files(quick: dict[str, Any]) -> None:
+    figures = quick["results"]["figures"]
+    assert sorted(figures) == ["accuracy.png", "fig5.png", "section4.png", "stability.png"]
+    for name in figures:
+        assert (quick["out"] / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# --- results.json schema ------------------------------------------------------------------------
+
+
+def test_results_top_level_keys(quick: dict[str, Any]) -> None:
+    r = quick["results"]
+    assert tuple(r) == report.RESULT_KEYS
+    assert r["schema_version"] == report.SCHEMA_VERSION
+    assert r["quick"] is True
+    assert r["iaac_version"] == iaac.__version__
+    assert r["elapsed_s"] > 0
+
+
+def test_claim_rows(quick: dict[str, Any]) -> None:
+    claims = quick["results"]["claims"]
+    ids = [c["id"] for c in claims]
+    assert len(ids) == len(set(ids))
+    for c in claims:
+        assert set(c) == {"id", "item", "claim", "measurement", "holds", "why"}
+        assert c["holds"] in (True, False, None)
+        assert c["claim"] and c["measurement"] and c["why"]
+    # one or more rows for every numbered claim of the issue, in item order
+    items = [c["item"] for c in claims]
+    assert sorted(set(items)) == [3, 4, 5, 6, 7]
+    assert items == sorted(items)
+    # every trend of the paper's text has its row
+    assert {f"fig5.{p}.{m}" for p, m, _, _ in fig5.TRENDS} <= set(ids)
+
+
+def test_section5_is_pending_without_numbers(quick: dict[str, Any]) -> None:
+    r = quick["results"]
+    assert r["section5"]["status"] == PENDING_DAEMON
+    assert all(e["measured"] is None for e in r["section5"]["experiments"])
+    rows = [c for c in r["claims"] if c["item"] == 6]
+    assert len(rows) == 2
+    assert all(c["holds"] is None and c["measurement"] == PENDING_DAEMON for c in rows)
+    # only item 6 is pending: everything else has a measured verdict
+    assert all(c["holds"] is not None for c in r["claims"] if c["item"] != 6)
+
+
+def test_fig5_schema(quick: dict[str, Any]) -> None:
+    f = quick["results"]["fig5"]
+    assert f["baseline"] == fig5.BASELINE
+    for name, values in fig5.SWEEPS.items():
+        assert len(values) >= 4
+        assert [c["value"] for c in f["cases"][name]] == list(values)
+        for c in f["cases"][name]:
+            for method in fig5.METHODS:
+                assert set(c[method]) == {"rise_time", "overshoot", "settling_time",
+                                          "steady_state_error"}
+
+
+def test_report_has_the_claims_table_first(quick: dict[str, Any]) -> None:
+    text = (quick["out"] / "report.md").read_text(encoding="utf-8")
+    table = text.index("| # | paper claim | our measurement | holds | why |")
+    assert table < text.index("## 3. Parameter study")
+    for c in quick["results"]["claims"]:
+        assert c["claim"].replace("|", "\\|") in text
+    for name in quick["results"]["figures"]:
+        assert f"]({name})" in text
+    assert PENDING_DAEMON in text
+
+
+# --- claims that must hold ----------------------------------------------------------------------
+
+
+def test_no_steady_state_error(quick: dict[str, Any]) -> None:
+    f = quick["results"]["fig5"]
+    for cases in f["cases"].values():
+        for c in cases:
+            assert abs(c["simulated"]["steady_state_error"]) < 1e-3
+            assert abs(c["continuous"]["steady_state_error"]) < 1e-12
+    s4 = quick["results"]["section4"]["runs"]["iaac_clean"]["true"]
+    assert s4["fixed_band"] < 1e-3
+    assert claim(quick["results"], "section4.no_steady_error")["holds"] is True
+
+
+def test_routh_bound_value(quick: dict[str, Any]) -> None:
+    st = quick["results"]["stability"]
+    assert st["baseline"]["routh_bound"] == pytest.approx(200.0 * 28_000.0 / 27_000.0, rel=1e-12)
+    # without the delay the sampled loop's bound is the Routh bound; with it, always below
+    for c in st["curves"]:
+        assert c["delay0_at_27000"] == pytest.approx(c["routh_at_27000"], rel=1e-6)
+        for ys in c["discrete"].values():
+            assert all(y < r for y, r in zip(ys, c["routh"], strict=True))
+    assert claim(quick["results"], "stability.routh")["holds"] is True
+    assert claim(quick["results"], "stability.routh_sampled")["holds"] is False
+
+
+def test_literal_eta_0_5_diverges(quick: dict[str, Any]) -> None:
+    st = quick["results"]["stability"]
+    assert st["fig8_eta_0_5_literal_diverges"] == {"before": True, "after": True}
+    run = quick["results"]["section4"]["runs"]["traditional_literal_clean"]
+    assert run["first_time_error_over_10x_force"] is not None
+    for e in st["eta"]:
+        assert e["largest_stable"] < e["smallest_diverging"] < 0.5
+
+
+def test_eta_bisection_brackets_the_boundary() -> None:
+    lo, hi = stability.largest_stable_eta("velocity", 0.4, 60.0, 0.0, 27_000.0, "before", 6)
+    law = lambda eta: iaac.AdaptiveVelocity(0.4, 60.0, eta, 1e-3, reading="literal")  # noqa: E731
+    assert not stability.diverges(law(lo), 27_000.0)
+    assert stability.diverges(law(hi), 27_000.0)
+    assert hi - lo == pytest.approx(2.0 ** -6)
+
+
+def test_cascade_accuracy(quick: dict[str, Any]) -> None:
+    acc = quick["results"]["accuracy"]
+    for case in acc["cases"].values():
+        assert max(case["cascade"]) <= 1e-10
+        assert max(case["reference_cross"]) < 1e-15
+    # the direct form (14) drifts in open loop (double pole at z = 1), and keeps growing
+    direct = acc["cases"]["open_loop"]["direct"]
+    assert direct[-1] > 1e-8 and direct == sorted(direct)
+    assert claim(quick["results"], "accuracy.open_loop")["holds"] is False
+
+
+def test_trend_verdicts_that_hold(quick: dict[str, Any]) -> None:
+    verdicts = {(v["parameter"], v["metric"]): v["methods"]
+                for v in quick["results"]["fig5"]["verdicts"]}
+    # every trend the paper states shows in the simulated delayed loop
+    for key, methods in verdicts.items():
+        assert methods["simulated"]["holds"], key
+    # and in the delayed discrete analysis, which the simulation reproduces
+    for p, m, _, _ in fig5.TRENDS:
+        assert verdicts[(p, m)]["discrete"]["holds"]
+    # the continuous analysis shows the overshoot trends of ki and ke
+    assert verdicts[("ki", "overshoot")]["continuous"]["holds"]
+    assert verdicts[("ke", "overshoot")]["continuous"]["holds"]
+
+
+def test_simulation_matches_the_delayed_discrete_analysis(quick: dict[str, Any]) -> None:
+    for cases in quick["results"]["fig5"]["cases"].values():
+        for c in cases:
+            assert c["simulated"]["overshoot"] == pytest.approx(c["discrete"]["overshoot"],
+                                                                abs=1e-6)
+
+
+def test_section4_band_matches_the_analytic_prediction(quick: dict[str, Any]) -> None:
+    s4 = quick["results"]["section4"]
+    clean = s4["runs"]["iaac_clean"]["true"]["sinusoid_band"]
+    w = 2 * math.pi * section4.FREQUENCY_HZ
+    approx = section4.AMPLITUDE * section4.IAAC["b"] * w * w / section4.IAAC["ki"]
+    assert clean == pytest.approx(s4["prediction"]["iaac"], rel=0.02)
+    assert s4["prediction"]["iaac"] == pytest.approx(approx, rel=0.01)
+    assert clean < section4.PAPER_BAND
+    trad = s4["runs"]["traditional_continuous_clean"]["true"]["sinusoid_band"]
+    assert trad == pytest.approx(s4["prediction"]["traditional"], rel=0.02)
+    assert trad > 2 * clean
+
+
+def test_section4_recovery_is_fast_and_filters_behave(quick: dict[str, Any]) -> None:
+    runs = quick["results"]["section4"]["runs"]
+    assert runs["iaac_clean"]["true"]["recovery_settling_to_paper_band"] < 0.5
+    # the 31-tap FIR destabilizes ki = 20, the 20 Hz first-order low-pass does not
+    assert runs["iaac_noise_fir31"]["true"]["sinusoid_band"] > 1.0
+    assert runs["iaac_noise_filtered"]["true"]["sinusoid_band"] < 0.3
+    filters = {f["filter"]: f for f in quick["results"]["section4"]["filters"]}
+    assert filters["FIR 31 taps 20 Hz"]["iaac_pole_radius"] > 1.0
+    assert filters["FIR 31 taps 20 Hz"]["ki_bound_at_equivalent_delay"] == 0.0
+    assert filters["first-order low-pass 20 Hz"]["iaac_pole_radius"] < 1.0
+
+
+# --- helpers -------------------------------------------------------------------------------------
+
+
+def test_pole_radius_without_filter_is_the_delayed_loop() -> None:
+    r = section4.loop_pole_radius(1.0, 300.0, 0.0, 20.0, 27_000.0, 1e-3, None)
+    poles = analysis.discrete_poles(1.0, 300.0, 0.0, 20.0, 27_000.0, 1e-3, 1)
+    assert r == pytest.approx(float(np.max(np.abs(poles))), rel=1e-9)
+
+
+def test_monotone() -> None:
+    assert monotone([1.0, 2.0, 2.0, 3.0], increasing=True)
+    assert not monotone([1.0, 3.0, 2.0], increasing=True)
+    assert monotone([3.0, 2.0, 1.0], increasing=False)
+    assert not monotone([1.0, 1.0], increasing=True)
+    assert not monotone([1.0, math.nan, 2.0], increasing=True)
+
+
+def test_jsonable() -> None:
+    data = {"a": np.float64(math.nan), "b": (1, np.int64(2)), "c": np.array([1.5, math.inf]),
+            "d": np.bool_(True)}
+    assert report.jsonable(data) == {"a": None, "b": [1, 2], "c": [1.5, None], "d": True}
+
+
+def test_part_steps_match_their_advance_calls(tmp_path: Path) -> None:
+    # the cheap parts, run directly: each calls advance exactly steps(quick) times
+    for mod in (section4, accuracy):
+        calls: list[str] = []
+        mod.run(tmp_path, True, calls.append)
+        assert len(calls) == mod.steps(True), mod.__name__
+    assert {key for key, _ in PARTS} == {"fig5", "stability", "section4", "accuracy"}
