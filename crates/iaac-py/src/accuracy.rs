@@ -51,6 +51,9 @@ impl<S: FnMut(f64) -> TwoFloat> LoopRef<S> {
     }
 }
 
+/// Drift per checkpoint of the direct form, the cascade and the yardstick, and max |ref|.
+type Drift = (Vec<f64>, Vec<f64>, Vec<f64>, f64);
+
 /// Relative drift `max |ex − ref| / max |ref|` of the direct form (14) and of the cascade, with
 /// `ref` eq. (14) in double-double, at each checkpoint (s) of one run at period `dt`.
 ///
@@ -93,7 +96,10 @@ pub fn accuracy_drift<'py>(
         last = t;
     }
     if !(noise.is_finite() && noise >= 0.0) {
-        return Err(value_error("noise", format!("= {noise} must be finite and >= 0")));
+        return Err(value_error(
+            "noise",
+            format!("= {noise} must be finite and >= 0"),
+        ));
     }
     if !fd.is_finite() {
         return Err(value_error("fd", format!("= {fd} must be finite")));
@@ -103,12 +109,15 @@ pub fn accuracy_drift<'py>(
     {
         return Err(value_error("ke", format!("= {ke} must be finite and > 0")));
     }
-    let ends: Vec<u64> = checkpoints.iter().map(|t| (t / dt).round() as u64).collect();
-    let (direct_err, cascade_err, cross_err, scale) = py.detach(|| {
+    let ends: Vec<u64> = checkpoints
+        .iter()
+        .map(|t| (t / dt).round() as u64)
+        .collect();
+    let (direct_err, cascade_err, cross_err, scale): Drift = py.detach(|| {
         let mut e_direct = RelErr::default();
         let mut e_cascade = RelErr::default();
         let mut e_cross = RelErr::default();
-        let mut out = (Vec::new(), Vec::new(), Vec::new(), 0.0);
+        let mut out: Drift = (Vec::new(), Vec::new(), Vec::new(), 0.0);
         let mut w = WhiteNoise::new(seed);
         let mut n = 0u64;
         let mut direct_ref = DirectRef::new(m, b, k, ki, dt);
@@ -132,11 +141,23 @@ pub fn accuracy_drift<'py>(
                 }
             }
             Some(ke) => {
-                let mut direct = Loop64 { law: direct, xr: 0.0 };
-                let mut cascade = Loop64 { law: cascade, xr: 0.0 };
+                let mut direct = Loop64 {
+                    law: direct,
+                    xr: 0.0,
+                };
+                let mut cascade = Loop64 {
+                    law: cascade,
+                    xr: 0.0,
+                };
                 let zero = TwoFloat::from(0.0);
-                let mut reference = LoopRef { step: |e| direct_ref.step(e), xr: zero };
-                let mut cross = LoopRef { step: |e| cascade_ref.step(e), xr: zero };
+                let mut reference = LoopRef {
+                    step: |e| direct_ref.step(e),
+                    xr: zero,
+                };
+                let mut cross = LoopRef {
+                    step: |e| cascade_ref.step(e),
+                    xr: zero,
+                };
                 for &end in &ends {
                     while n < end {
                         let wn = noise * w.sample();

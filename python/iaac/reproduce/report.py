@@ -113,7 +113,8 @@ def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
         f"tracking x = xr.",
         f"- Section 4 surface: fixed for {ch['jump_at_s']:g} s, then "
         f"{ch['surface_amplitude_m'] * 1e3:g} mm · sin(2π · {ch['surface_frequency_hz']:g} Hz · t)"
-        f" (\"±10 mm\"); contact ke = {ch['ke']:g} N/m, {ch['contact']} (it never lets go here).",
+        f" (\"±10 mm\"); contact ke = {ch['ke']:g} N/m, {ch['contact']} (the surface cannot "
+        f"pull: noisy runs lift off briefly early in the loading, unstable runs bounce off).",
         f"- Force: {ch['force_profile']} ({ch['force_n']:g} N).",
         f"- Noise uniform ±{ch['noise_n']:g} N on the measured force (seed {ch['seed']}); filter: "
         f"{ch['filter']} (see section 4 for why; a 31-tap FIR at 1 kHz destabilizes ki = 20).",

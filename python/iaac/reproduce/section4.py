@@ -3,8 +3,9 @@
 The choices the paper leaves open (DESIGN §2.9), stated here and in the report:
 
 * control period T = 1 ms (1 kHz, the engine's cycle); contact stiffness ke = 27 000 N/m,
-  unilateral (the surface cannot pull; the force never leaves compression here, so a bilateral
-  spring would give the same run), ideal position tracking with the one-sample delay;
+  unilateral (the surface cannot pull: the noisy runs lift off briefly while fd is still below
+  the noise early in the loading, and the unstable runs bounce off; elsewhere a bilateral spring
+  would give the same run), ideal position tracking with the one-sample delay;
 * surface xe(t): fixed (0) for 10 s, then 10 mm · sin(2π · 0.1 Hz · t) — "±10 mm", with the
   curvature jump at 10 s (the slope jumps from 0 to A·ω = 6.3 mm/s there);
 * desired force: a quintic from 0 to 5 N over 0–10 s, then constant 5 N;
