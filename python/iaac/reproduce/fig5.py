@@ -165,7 +165,11 @@ def _explain(name: str, metric: str, holds: bool) -> str:
     """Why a trend comes out as it does, from the closed loop's structure (DESIGN §1)."""
     if name == "k" and metric == "rise_time":
         return ("; k scales the slow pole near −ki·ke/(k+ke), whose share k/(k+ke) of the step "
-                "is small, so k shows mainly in the settling time")
+                "is small, so k shows mainly in the settling time (the sampled rise times are "
+                "resolved to one period, 1 ms)")
+    if metric == "rise_time":
+        return ("; the sampled rise times are resolved to one period (1 ms): equal neighbours "
+                "count as no reversal")
     if name == "ke" and metric == "overshoot" and not holds:
         return "; the integral's share of the response shrinks as ke grows (its zero at −ki)"
     return ""

@@ -205,6 +205,10 @@ def claims(r: dict[str, Any]) -> list[Claim]:
     return rows
 
 
+def _bound(ki: float) -> str:
+    return "none stable" if ki == 0.0 else f"{ki:.4g}"
+
+
 def table(r: dict[str, Any]) -> str:
     """Markdown tables: ki bounds at a few ke, η bisection results."""
     lines = ["| gains | ke (N/m) | Routh (21) | delayed, T = 1 ms | delayed, T = 0.25 ms |",
@@ -212,8 +216,9 @@ def table(r: dict[str, Any]) -> str:
     idx = sorted({0, len(r["ke"]) // 3, 2 * len(r["ke"]) // 3, len(r["ke"]) - 1})
     for c in r["curves"]:
         for i in idx:
+            d1, d2 = (c["discrete"][dt][i] for dt in ("0.001", "0.00025"))
             lines.append(f"| {c['label']} | {r['ke'][i]:.3g} | {c['routh'][i]:.4g} | "
-                         f"{c['discrete']['0.001'][i]:.4g} | {c['discrete']['0.00025'][i]:.4g} |")
+                         f"{_bound(d1)} | {_bound(d2)} |")
     lines += ["", "| law | ke (N/m) | update | stated bound Tb/(Tb+m) | largest stable η | "
               "smallest diverging η | stated bound stable |", "|---|---|---|---|---|---|---|"]
     for e in r["eta"]:
