@@ -267,3 +267,38 @@ def test_part_steps_match_their_advance_calls(tmp_path: Path) -> None:
         mod.run(tmp_path, True, calls.append)
         assert len(calls) == mod.steps(True), mod.__name__
     assert {key for key, _ in PARTS} == {"fig5", "stability", "section4", "accuracy"}
+
+
+# --- the accuracy binding ------------------------------------------------------------------------
+
+SECTION4 = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 20.0, "dt": 1e-3}
+
+
+def test_accuracy_drift_open_loop_matches_the_core_example() -> None:
+    # the same seed, input and yardstick as `cargo run -p iaac-core --example accuracy`
+    r = iaac._core.accuracy_drift(**SECTION4, checkpoints=[4.0, 30.0])
+    assert r["t"] == [4.0, 30.0]
+    assert 1e-10 < r["direct"][0] < 1e-9 < r["direct"][1]
+    assert max(r["cascade"]) < 1e-13
+    assert r["scale"] > 0.1
+
+
+def test_accuracy_drift_closed_loop_is_bounded() -> None:
+    r = iaac._core.accuracy_drift(**SECTION4, checkpoints=[1.0, 8.0], ke=27_000.0)
+    # x settles near −fd/ke = −1.9e-4 m; the loop keeps (14)'s rounding from accumulating
+    assert r["scale"] == pytest.approx(5.0 / 27_000.0, rel=0.5)
+    assert r["direct"][1] < 1e-11 and max(r["cascade"]) < 1e-14
+
+
+@pytest.mark.parametrize("bad", [
+    {"checkpoints": []},
+    {"checkpoints": [2.0, 1.0]},
+    {"checkpoints": [math.nan]},
+    {"checkpoints": [1.0], "noise": -1.0},
+    {"checkpoints": [1.0], "ke": 0.0},
+    {"checkpoints": [1.0], "fd": math.inf},
+    {"checkpoints": [1.0], "m": 0.0},
+])
+def test_accuracy_drift_rejects_bad_input(bad: dict[str, Any]) -> None:
+    with pytest.raises(ValueError):
+        iaac._core.accuracy_drift(**{**SECTION4, **bad})
