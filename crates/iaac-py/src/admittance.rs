@@ -31,6 +31,9 @@ pub fn axis_params(m: [f64; 6], b: [f64; 6], k: [f64; 6], ki: [f64; 6], u_max: O
     std::array::from_fn(|i| AxisParams { m: m[i], b: b[i], k: k[i], ki: ki[i], u_max: u_max.map(|u| u[i]) })
 }
 
+/// (num, den) coefficient arrays.
+type NumDen<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// Integral adaptive admittance control on six axes (x, y, z, rx, ry, rz), eq. (9)–(14).
 #[pyclass(name = "IntegralAdmittance", module = "iaac._core")]
 pub struct PyIntegralAdmittance {
@@ -98,7 +101,7 @@ impl PyIntegralAdmittance {
 
     /// (num, den) of eq. (13) for one axis, normalized so that den[0] = 1.
     #[pyo3(signature = (axis = 0))]
-    fn coefficients<'py>(&self, py: Python<'py>, axis: i64) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn coefficients<'py>(&self, py: Python<'py>, axis: i64) -> PyResult<NumDen<'py>> {
         let c = self.inner.coefficients(convert::axis("axis", axis)?).py()?;
         Ok((PyArray1::from_slice(py, &c.num()), PyArray1::from_slice(py, &c.den())))
     }
