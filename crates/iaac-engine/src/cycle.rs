@@ -541,6 +541,11 @@ impl Controller {
         self.bias.into()
     }
 
+    /// The law (its gains, state and saturation flags).
+    pub const fn law(&self) -> &IntegralAdmittance {
+        &self.law
+    }
+
     /// Inverse-kinematics failures so far.
     pub const fn ik_failures(&self) -> u64 {
         self.ik_failures_total
@@ -1045,6 +1050,34 @@ mod tests {
         assert!(c.stop_record().is_none(), "three lost frames are tolerated");
         c.step(23_000_000, 23, &lost);
         assert!(matches!(c.stop_record().unwrap().reason, StopReason::Safety(Reason::FramesLost { .. })));
+    }
+
+    #[test]
+    fn pause_freezes_the_task_and_start_resumes_it() {
+        let mut c = Controller::new(config(), scales(), task()).unwrap();
+        let mut n = 0;
+        while c.mode() != Mode::Running || n < 40 {
+            c.step(n * 1_000_000, n, &inputs([0; 6]));
+            n += 1;
+        }
+        c.command(Command::Pause);
+        let z = c.step(n * 1_000_000, n, &inputs([0; 6])).sample.xd[2];
+        for k in 1..=50 {
+            let r = c.step((n + k) * 1_000_000, n + k, &inputs([0; 6]));
+            assert_eq!(r.sample.xd[2], z, "paused");
+        }
+        c.command(Command::Start);
+        let r = c.step((n + 51) * 1_000_000, n + 51, &inputs([0; 6]));
+        assert!((z - r.sample.xd[2] - 1e-5).abs() < 1e-12, "resumed at 10 mm/s");
+    }
+
+    #[test]
+    fn gains_set_by_command_reach_the_law() {
+        let mut c = Controller::new(config(), scales(), task()).unwrap();
+        let gains = crate::ring::AxisGains { m: 2.0, b: 250.0, k: 0.0, ki: 3.0, u_max: f64::INFINITY };
+        c.command(Command::SetGains { axis: 2, gains });
+        let p = c.law().params(2).unwrap();
+        assert_eq!((p.m, p.b, p.k, p.ki, p.u_max), (2.0, 250.0, 0.0, 3.0, None));
     }
 
     #[test]

@@ -396,6 +396,51 @@ mod tests {
         assert_eq!(w[5], 0.03);
     }
 
+    use proptest::strategy::Strategy as _;
+
+    proptest::proptest! {
+        /// Whatever order the drive maps its objects in (with padding between them), the
+        /// layout computed from the mapping puts each value back where it was encoded.
+        #[test]
+        fn any_mapping_order_round_trips(
+            order in proptest::sample::subsequence((0..6usize).collect::<Vec<_>>(), 6).prop_shuffle(),
+            pad in 0u8..3,
+            sw in proptest::num::u16::ANY,
+            pos in proptest::num::i32::ANY,
+            vel in proptest::num::i32::ANY,
+            cw in proptest::num::u16::ANY,
+            target in proptest::num::i32::ANY,
+        ) {
+            let inputs_all = [e(0x6041, 0, 16), e(0x6064, 0, 32), e(0x606C, 0, 32), e(0x6077, 0, 16), e(0x6061, 0, 8), e(0x603F, 0, 16)];
+            let mut inputs: Vec<PdoEntry> = Vec::new();
+            for &i in &order {
+                for _ in 0..pad {
+                    inputs.push(e(0, 0, 8)); // a byte of padding
+                }
+                inputs.push(inputs_all[i]);
+            }
+            let outputs = if pad % 2 == 0 {
+                vec![e(0x6040, 0, 16), e(0x607A, 0, 32), e(0x6060, 0, 8)]
+            } else {
+                vec![e(0x6060, 0, 8), e(0x607A, 0, 32), e(0x6040, 0, 16)]
+            };
+            let l = DriveLayout::from_mapping("d", &Mapping { outputs, inputs }).unwrap();
+            // Build an input image by hand at the computed offsets and decode it.
+            let mut img = vec![0u8; l.inputs_len];
+            img[l.statusword..l.statusword + 2].copy_from_slice(&sw.to_le_bytes());
+            img[l.position..l.position + 4].copy_from_slice(&pos.to_le_bytes());
+            let v = l.velocity.unwrap();
+            img[v..v + 4].copy_from_slice(&vel.to_le_bytes());
+            let d = l.decode(&img);
+            proptest::prop_assert_eq!((d.statusword, d.position, d.velocity), (sw, pos, vel));
+            let mut out = vec![0u8; l.outputs_len];
+            l.encode(&mut out, cw, target);
+            proptest::prop_assert_eq!(u16::from_le_bytes([out[l.controlword], out[l.controlword + 1]]), cw);
+            proptest::prop_assert_eq!(i32::from_le_bytes(out[l.target..l.target + 4].try_into().unwrap()), target);
+            proptest::prop_assert_eq!(out[l.mode.unwrap()] as i8, MODE_CSP);
+        }
+    }
+
     #[test]
     fn joint_counts_round_trip() {
         let per = f64::from(1u32 << 19) / std::f64::consts::TAU;
