@@ -6,6 +6,11 @@
 //! selected axes (ef = f − fd, eq. (9)–(11)) → xr = xd(t) + ex → inverse kinematics from the
 //! current joint command, then joint limits and a per-joint rate limit → CSP targets.
 //!
+//! The inverse kinematics is seeded with the last joint *command*, not the measured joints: the
+//! measurement lags the command by the drives' interpolation and carries encoder noise (and, under
+//! fault injection, glitches), while the command is the continuous path the drives follow; the
+//! measured joints feed the forward kinematics (the flange rotation for the wrench) and safety.
+//!
 //! # Lifecycle ([`Mode`])
 //! enabling (CiA 402, targets = actual positions) → taring (hold, average N raw samples) →
 //! ready (hold; waits for `Start` unless autostart) → running (the [`TaskRunner`]) → stopping →

@@ -52,6 +52,13 @@ pub enum ClockMode {
 }
 
 /// Everything the engine needs, as plain Rust (the Python supervisor builds it from TOML).
+///
+/// Times the cycle judges (the supervisor watchdog, the stop ramps, the task's profiles) run on
+/// the cycle's clock: on [`ClockMode::Virtual`] that is virtual time, which runs much faster
+/// than the supervisor's, so a watchdog there only makes sense for a supervisor that is silent
+/// on purpose (the tests) — leave `safety.watchdog_ns` at `None` for virtual runs driven by a
+/// real-time supervisor. The stuck-sensor count (`safety.stuck_samples`) is in cycles; at rates
+/// above the sensor's own it must exceed the number of cycles each sample is repeated.
 #[derive(Debug, Clone)]
 pub struct EngineConfig {
     /// The cycle (period, arm, gains, filter, sensor, limits, safety).
