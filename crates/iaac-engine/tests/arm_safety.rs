@@ -261,3 +261,38 @@ fn a_force_set_by_the_supervisor_replaces_the_profile() {
     assert!((f - 3.0).abs() < 0.15, "held {f} N");
     assert!(samples[i - 1].fd[2] == 3.0);
 }
+
+#[test]
+fn a_joint_past_its_limit_gives_a_controlled_stop() {
+    // The approach flexes joint 2 (index 1) beyond the paper pose; put its limit just ahead.
+    let mut cfg = config(task());
+    let q1 = common::q0()[1];
+    cfg.cycle.safety.joint_upper[1] = q1 + 0.001;
+    cfg.cycle.safety.joint_lower[1] = q1 - 0.001;
+    let (report, _) = run_with(cfg, Sim::default());
+    match report.stop.unwrap().reason {
+        StopReason::Safety(Reason::JointLimit { joint: 1, value, lower, upper }) => {
+            assert!(value > upper || value < lower, "{value}")
+        }
+        other => panic!("{other}"),
+    }
+    assert_eq!(report.stop.unwrap().reaction, Reaction::ControlledStop);
+    assert_eq!(report.bus_final, BusFinal::Init);
+}
+
+#[test]
+fn a_dropped_supervisor_handle_shuts_the_engine_down_cleanly() {
+    let hold = Task::new(
+        vec![iaac_engine::task::Phase::Hold { fd: Profile::constant(0.0).unwrap(), duration: 1e6 }],
+        2,
+    )
+    .unwrap();
+    let mut cfg = config(hold);
+    cfg.max_cycles = None;
+    let (transport, end) = Sim::default().transport();
+    let engine = Engine::start(cfg, transport).unwrap();
+    drop(engine);
+    // The emulator is handed back only after the engine took the bus down.
+    let end = end.recv_timeout(std::time::Duration::from_secs(60)).expect("engine ended");
+    assert!(end.al.iter().all(|s| *s == ecat_sim::device::AlState::Init), "{:?}", end.al);
+}
