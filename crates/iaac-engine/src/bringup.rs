@@ -136,7 +136,11 @@ pub fn interpolation_period(period_ns: u64) -> crate::Result<(u8, i8)> {
 ///
 /// # Errors
 /// [`Error::Bus`] (discovery failed) or [`Error::StateTimeout`].
-pub fn discover(driver: &mut Driver<'_>, md: &MainDevice<'_>, config: &BusConfig) -> crate::Result<PreOpGroup> {
+pub fn discover(
+    driver: &mut Driver<'_>,
+    md: &MainDevice<'_>,
+    config: &BusConfig,
+) -> crate::Result<PreOpGroup> {
     let now = crate::clock::monotonic_ns;
     driver
         .block_on(
@@ -149,7 +153,10 @@ pub fn discover(driver: &mut Driver<'_>, md: &MainDevice<'_>, config: &BusConfig
 
 /// The role a device must have, for messages.
 fn role_name(joint: Option<usize>) -> String {
-    joint.map_or_else(|| "force/torque sensor".into(), |j| format!("drive {}", j + 1))
+    joint.map_or_else(
+        || "force/torque sensor".into(),
+        |j| format!("drive {}", j + 1),
+    )
 }
 
 /// Checks the identities: `JOINTS` drives then the sensor, in line order. Returns the group
@@ -197,7 +204,12 @@ pub fn check_identities(
 }
 
 /// Reads `index:sub` as `T`, naming the device on failure.
-async fn read<T>(sd: &ethercrab::SubDeviceRef<'_, &ethercrab::SubDevice>, device: &str, index: u16, sub: u8) -> crate::Result<T>
+async fn read<T>(
+    sd: &ethercrab::SubDeviceRef<'_, &ethercrab::SubDevice>,
+    device: &str,
+    index: u16,
+    sub: u8,
+) -> crate::Result<T>
 where
     T: ethercrab::EtherCrabWireReadSized,
 {
@@ -221,19 +233,24 @@ async fn write<T>(
 where
     T: ethercrab::EtherCrabWireWrite,
 {
-    sd.sdo_write(index, sub, value).await.map_err(|e| Error::Sdo {
-        device: device.to_string(),
-        access: "write",
-        index,
-        sub,
-        detail: e.to_string(),
-    })
+    sd.sdo_write(index, sub, value)
+        .await
+        .map_err(|e| Error::Sdo {
+            device: device.to_string(),
+            access: "write",
+            index,
+            sub,
+            detail: e.to_string(),
+        })
 }
 
 /// Reads a device's PDO mapping: for SM2 and SM3 the assignment (0x1C12/0x1C13; an object the
 /// device does not have is skipped), then each assigned PDO's entries. 0x16xx are outputs,
 /// 0x1Axx inputs.
-async fn read_mapping(sd: &ethercrab::SubDeviceRef<'_, &ethercrab::SubDevice>, device: &str) -> crate::Result<Mapping> {
+async fn read_mapping(
+    sd: &ethercrab::SubDeviceRef<'_, &ethercrab::SubDevice>,
+    device: &str,
+) -> crate::Result<Mapping> {
     let mut mapping = Mapping::default();
     for assign in [0x1C12u16, 0x1C13] {
         let Ok(count) = sd.sdo_read::<u8>(assign, 0).await else {
@@ -305,7 +322,9 @@ pub async fn configure_pre_op(
     let mut counts_per_rad = [0.0; crate::JOINTS];
     for (j, &i) in drive_index.iter().enumerate() {
         let name = role_name(Some(j));
-        let sd = group.subdevice(md, i).map_err(|e| bus_error("pre-op configuration", e))?;
+        let sd = group
+            .subdevice(md, i)
+            .map_err(|e| bus_error("pre-op configuration", e))?;
         write(&sd, &name, 0x6060, 0, crate::pdi::MODE_CSP).await?;
         let mode: i8 = read(&sd, &name, 0x6060, 0).await?;
         if mode != crate::pdi::MODE_CSP {
@@ -332,7 +351,9 @@ pub async fn configure_pre_op(
         drives.push(DriveLayout::from_mapping(&name, &mapping)?);
     }
     let name = role_name(None);
-    let sd = group.subdevice(md, sensor_index).map_err(|e| bus_error("pre-op configuration", e))?;
+    let sd = group
+        .subdevice(md, sensor_index)
+        .map_err(|e| bus_error("pre-op configuration", e))?;
     let per_n: u32 = read(&sd, &name, 0x2001, 0).await?;
     let per_nm: u32 = read(&sd, &name, 0x2002, 0).await?;
     let mapping = read_mapping(&sd, &name).await?;
@@ -368,7 +389,10 @@ pub fn bring_up(
     let group = discover(driver, md, config)?;
     let (drive_index, sensor_index) = check_identities(&group, md, config)?;
     let info = driver
-        .block_on(configure_pre_op(&group, md, &drive_index, sensor_index, period_ns), budget)
+        .block_on(
+            configure_pre_op(&group, md, &drive_index, sensor_index, period_ns),
+            budget,
+        )
         .map_err(|_| stalled("PRE-OP", config.step_timeout_ms))??;
     let group = driver
         .block_on(group.into_safe_op(md), budget)
@@ -381,13 +405,18 @@ pub fn bring_up(
     // The image ethercrab laid out must be the one the mapping describes.
     let mut expected_wkc = 0u16;
     for (j, &i) in drive_index.iter().enumerate() {
-        let sd = group.subdevice(md, i).map_err(|e| bus_error("safe-op", e))?;
+        let sd = group
+            .subdevice(md, i)
+            .map_err(|e| bus_error("safe-op", e))?;
         let (ilen, olen) = (sd.inputs_raw().len(), sd.outputs_raw().len());
         let l = &info.drives[j];
         if ilen != l.inputs_len || olen != l.outputs_len {
             return Err(Error::BadDeviceValue {
                 device: role_name(Some(j)),
-                what: format!("process image {ilen} in / {olen} out bytes for a mapping of {} / {}", l.inputs_len, l.outputs_len),
+                what: format!(
+                    "process image {ilen} in / {olen} out bytes for a mapping of {} / {}",
+                    l.inputs_len, l.outputs_len
+                ),
                 value: ilen as i64,
                 allowed: "the image the PDO mapping describes",
             });
@@ -395,12 +424,17 @@ pub fn bring_up(
         expected_wkc += 3;
     }
     {
-        let sd = group.subdevice(md, sensor_index).map_err(|e| bus_error("safe-op", e))?;
+        let sd = group
+            .subdevice(md, sensor_index)
+            .map_err(|e| bus_error("safe-op", e))?;
         let ilen = sd.inputs_raw().len();
         if ilen != info.sensor.inputs_len {
             return Err(Error::BadDeviceValue {
                 device: role_name(None),
-                what: format!("input image of {ilen} bytes for a mapping of {}", info.sensor.inputs_len),
+                what: format!(
+                    "input image of {ilen} bytes for a mapping of {}",
+                    info.sensor.inputs_len
+                ),
                 value: ilen as i64,
                 allowed: "the image the PDO mapping describes",
             });

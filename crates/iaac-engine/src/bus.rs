@@ -189,7 +189,10 @@ impl<'sto> LinkDriver<'sto> {
                 self.link.advance(advance_ns);
             }
             // The frame is marked sent now; only now may its reply be handed over.
-            if ok && len > 0 && self.link.exchange(&mut self.buf[..len]) && self.rx.receive_frame(&self.buf[..len]).is_ok()
+            if ok
+                && len > 0
+                && self.link.exchange(&mut self.buf[..len])
+                && self.rx.receive_frame(&self.buf[..len]).is_ok()
             {
                 answered += 1;
             } else {

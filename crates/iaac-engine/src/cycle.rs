@@ -34,13 +34,15 @@ use iaac_core::kinematics::{Joints, SrsArm};
 use iaac_core::law::SixAxisLaw;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
+use crate::Error;
 use crate::JOINTS;
 use crate::cia402::{DriveEnabler, Goal, Progress};
 use crate::pdi::{DriveInputs, Scales, SensorInputs};
 use crate::ring::{Command, TelemetrySample};
-use crate::safety::{BusStatus, FaultFlags, Reaction, Reason, SafetyConfig, SafetyInputs, SafetyMonitor, Verdict};
+use crate::safety::{
+    BusStatus, FaultFlags, Reaction, Reason, SafetyConfig, SafetyInputs, SafetyMonitor, Verdict,
+};
 use crate::task::{Task, TaskFailure, TaskRunner, TaskStep};
-use crate::Error;
 
 /// The force filter between the task-frame wrench and the law.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -175,8 +177,12 @@ impl core::fmt::Display for StopReason {
             Self::Commanded => f.write_str("stop commanded by the supervisor"),
             Self::Shutdown => f.write_str("shutdown commanded by the supervisor"),
             Self::Safety(r) => write!(f, "safety: {r}"),
-            Self::EnableTimeout { joint } => write!(f, "drive {} did not enable in time", joint + 1),
-            Self::IkFailed { cycles } => write!(f, "inverse kinematics failed {cycles} cycles in a row"),
+            Self::EnableTimeout { joint } => {
+                write!(f, "drive {} did not enable in time", joint + 1)
+            }
+            Self::IkFailed { cycles } => {
+                write!(f, "inverse kinematics failed {cycles} cycles in a row")
+            }
             Self::Task(TaskFailure::NoContact { phase, distance }) => {
                 write!(f, "no contact in phase {phase} after {distance:.4} m")
             }
@@ -240,12 +246,20 @@ pub struct PhaseStats {
 impl PhaseStats {
     /// Mean error, N.
     pub fn mean(&self) -> f64 {
-        if self.cycles == 0 { 0.0 } else { self.sum / self.cycles as f64 }
+        if self.cycles == 0 {
+            0.0
+        } else {
+            self.sum / self.cycles as f64
+        }
     }
 
     /// RMS error, N.
     pub fn rms(&self) -> f64 {
-        if self.cycles == 0 { 0.0 } else { (self.sum_sq / self.cycles as f64).sqrt() }
+        if self.cycles == 0 {
+            0.0
+        } else {
+            (self.sum_sq / self.cycles as f64).sqrt()
+        }
     }
 
     fn add(&mut self, error: f64, force: f64, raw: f64) {
@@ -307,7 +321,10 @@ impl Filter {
 
 fn positive(parameter: &'static str, v: f64) -> crate::Result<f64> {
     if !v.is_finite() {
-        Err(Error::NotFinite { parameter, value: v })
+        Err(Error::NotFinite {
+            parameter,
+            value: v,
+        })
     } else if v <= 0.0 {
         Err(Error::OutOfRange {
             parameter,
@@ -347,7 +364,10 @@ impl CycleConfig {
             });
         }
         let r = self.sensor.rotation;
-        if !r.iter().all(|v| v.is_finite()) || (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-6 || r.determinant() < 0.0 {
+        if !r.iter().all(|v| v.is_finite())
+            || (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-6
+            || r.determinant() < 0.0
+        {
             return Err(Error::OutOfRange {
                 parameter: "sensor.rotation",
                 value: r.determinant(),
@@ -390,10 +410,14 @@ impl CycleConfig {
         let rate = 1e9 / self.period_ns as f64;
         Ok(match self.filter {
             FilterConfig::None => Filter::None,
-            FilterConfig::FirstOrder { cutoff_hz } => Filter::First(FirstOrderLowPass6::new(cutoff_hz, rate)?),
-            FilterConfig::Fir { cutoff_hz, taps, window } => {
-                Filter::Fir(FirLowPass::design(cutoff_hz, rate, taps, window)?.filter6())
+            FilterConfig::FirstOrder { cutoff_hz } => {
+                Filter::First(FirstOrderLowPass6::new(cutoff_hz, rate)?)
             }
+            FilterConfig::Fir {
+                cutoff_hz,
+                taps,
+                window,
+            } => Filter::Fir(FirLowPass::design(cutoff_hz, rate, taps, window)?.filter6()),
         })
     }
 }
@@ -461,7 +485,15 @@ impl Controller {
     pub fn new(config: CycleConfig, scales: Scales, task: Task) -> crate::Result<Self> {
         config.validate()?;
         let dt = config.period_ns as f64 * 1e-9;
-        let params = config.axes.map(|a| a.unwrap_or(AxisParams { m: 1.0, b: 1.0, k: 0.0, ki: 0.0, u_max: None }));
+        let params = config.axes.map(|a| {
+            a.unwrap_or(AxisParams {
+                m: 1.0,
+                b: 1.0,
+                k: 0.0,
+                ki: 0.0,
+                u_max: None,
+            })
+        });
         let mut law = IntegralAdmittance::new(params, dt, config.realization)?;
         for (i, a) in config.axes.iter().enumerate() {
             law.set_enabled(i, a.is_some())?;
@@ -571,7 +603,9 @@ impl Controller {
             }
             Command::Pause => self.paused = true,
             Command::Stop => self.begin_stop(StopReason::Commanded, Reaction::ControlledStop, true),
-            Command::Shutdown => self.begin_stop(StopReason::Shutdown, Reaction::ControlledStop, true),
+            Command::Shutdown => {
+                self.begin_stop(StopReason::Shutdown, Reaction::ControlledStop, true)
+            }
             Command::SetForce { fd } => self.fd_override = Some(fd),
             Command::SetGains { axis, gains } => {
                 let params = AxisParams {
@@ -592,7 +626,8 @@ impl Controller {
         if self.stop.is_some_and(|s| reaction <= s.reaction) {
             return;
         }
-        if matches!(self.mode, Mode::Disabling | Mode::Finished) && reaction != Reaction::QuickStop {
+        if matches!(self.mode, Mode::Disabling | Mode::Finished) && reaction != Reaction::QuickStop
+        {
             return;
         }
         // Keep the first reason; escalate the reaction.
@@ -617,14 +652,18 @@ impl Controller {
             Reaction::RetractAndStop => self.mode = Mode::Retracting,
             Reaction::QuickStop => {
                 self.mode = Mode::QuickStopping;
-                self.drives.iter_mut().for_each(|d| d.set_goal(Goal::QuickStop));
+                self.drives
+                    .iter_mut()
+                    .for_each(|d| d.set_goal(Goal::QuickStop));
             }
         }
     }
 
     fn enter_disabling(&mut self) {
         self.mode = Mode::Disabling;
-        self.drives.iter_mut().for_each(|d| d.set_goal(Goal::Disable));
+        self.drives
+            .iter_mut()
+            .for_each(|d| d.set_goal(Goal::Disable));
     }
 
     /// The task-frame wrench of a sensor-frame reading at the flange rotation `r_flange`.
@@ -713,8 +752,15 @@ impl Controller {
                         self.last_heartbeat_ns = now_ns;
                     }
                     Progress::TimedOut | Progress::Dropped => {
-                        let joint = progress.iter().position(|p| *p != Progress::Done).unwrap_or(0) as u8;
-                        self.begin_stop(StopReason::EnableTimeout { joint }, Reaction::ControlledStop, false);
+                        let joint = progress
+                            .iter()
+                            .position(|p| *p != Progress::Done)
+                            .unwrap_or(0) as u8;
+                        self.begin_stop(
+                            StopReason::EnableTimeout { joint },
+                            Reaction::ControlledStop,
+                            false,
+                        );
                         self.enter_disabling();
                     }
                     Progress::Pending => {}
@@ -753,7 +799,8 @@ impl Controller {
             }
             Mode::Retracting => {
                 self.law_on = false;
-                let step = (self.config.stop.retract_speed * self.dt).min(self.config.stop.retract_distance - self.retracted);
+                let step = (self.config.stop.retract_speed * self.dt)
+                    .min(self.config.stop.retract_distance - self.retracted);
                 self.retracted += step;
                 // Away from the surface: positive along the force axis (a positive ex retracts).
                 self.xd[axis] += step;
@@ -763,17 +810,27 @@ impl Controller {
             }
             Mode::QuickStopping => {
                 self.law_on = false;
-                if matches!(worst, Progress::Done | Progress::TimedOut) 
-                    || self.drives.iter().any(|d| d.elapsed_cycles() >= self.config.stop.drive_timeout_cycles)
+                if matches!(worst, Progress::Done | Progress::TimedOut)
+                    || self
+                        .drives
+                        .iter()
+                        .any(|d| d.elapsed_cycles() >= self.config.stop.drive_timeout_cycles)
                 {
                     self.enter_disabling();
                 }
             }
             Mode::Disabling => {
                 self.law_on = false;
-                let timed_out = self.drives.iter().any(|d| d.elapsed_cycles() >= self.config.stop.drive_timeout_cycles);
+                let timed_out = self
+                    .drives
+                    .iter()
+                    .any(|d| d.elapsed_cycles() >= self.config.stop.drive_timeout_cycles);
                 if worst == Progress::Done || timed_out {
-                    self.disable_result = Some(if worst == Progress::Done { Progress::Done } else { Progress::TimedOut });
+                    self.disable_result = Some(if worst == Progress::Done {
+                        Progress::Done
+                    } else {
+                        Progress::TimedOut
+                    });
                     self.mode = Mode::Finished;
                 }
             }
@@ -781,19 +838,30 @@ impl Controller {
         }
 
         // The law, on the selected axes, while force control is on and the reading is trusted.
-        let law_active = self.law_on && wrench_ok && matches!(self.mode, Mode::Running | Mode::ControlledStop);
+        let law_active =
+            self.law_on && wrench_ok && matches!(self.mode, Mode::Running | Mode::ControlledStop);
         if law_active {
             let ef = self.wrench_f - self.fd;
             self.law.step_mut(&ef, &mut self.ex);
         }
-        let tracking = |m: Mode| matches!(m, Mode::Running | Mode::ControlledStop | Mode::Retracting | Mode::Ready | Mode::Taring);
+        let tracking = |m: Mode| {
+            matches!(
+                m,
+                Mode::Running
+                    | Mode::ControlledStop
+                    | Mode::Retracting
+                    | Mode::Ready
+                    | Mode::Taring
+            )
+        };
         if tracking(self.mode) || (tracking(mode_before) && self.mode == Mode::Disabling) {
             self.xr = self.xd + self.ex;
             self.track();
         }
         // Otherwise (quick stop, disabling, finished) the last command is held.
 
-        let follow_actual = self.mode == Mode::Enabling || (self.mode == Mode::Disabling && !self.enabled_once);
+        let follow_actual =
+            self.mode == Mode::Enabling || (self.mode == Mode::Disabling && !self.enabled_once);
         let target: [i32; JOINTS] = core::array::from_fn(|j| {
             if follow_actual {
                 inputs.drives[j].position
@@ -825,20 +893,35 @@ impl Controller {
             ..Default::default()
         };
         StepResult {
-            outputs: CycleOutputs { controlword, target },
+            outputs: CycleOutputs {
+                controlword,
+                target,
+            },
             sample,
         }
     }
 
     fn finish_tare(&mut self) {
-        self.filter.reset_to(&self.to_task(&self.wrench_raw, &self.config.arm.flange(&self.q).rotation.to_rotation_matrix()));
+        self.filter.reset_to(
+            &self.to_task(
+                &self.wrench_raw,
+                &self
+                    .config
+                    .arm
+                    .flange(&self.q)
+                    .rotation
+                    .to_rotation_matrix(),
+            ),
+        );
         self.mode = Mode::Ready;
     }
 
     fn run_task(&mut self, axis: usize) {
         let force = self.wrench_f[axis];
         let dt = if self.paused { 0.0 } else { self.dt };
-        let step = self.task.step(dt, force, [self.xr[0], self.xr[1], self.xr[2]]);
+        let step = self
+            .task
+            .step(dt, force, [self.xr[0], self.xr[1], self.xr[2]]);
         let setpoint = match step {
             TaskStep::Run(s) => s,
             TaskStep::Contact(s) => {
@@ -900,7 +983,11 @@ impl Controller {
                 self.ik_failures_total += 1;
                 if self.ik_failures > self.config.ik_failures_tolerated {
                     let cycles = self.ik_failures;
-                    self.begin_stop(StopReason::IkFailed { cycles }, Reaction::ControlledStop, false);
+                    self.begin_stop(
+                        StopReason::IkFailed { cycles },
+                        Reaction::ControlledStop,
+                        false,
+                    );
                 }
             }
         }
@@ -924,7 +1011,11 @@ mod tests {
     use crate::cia402::statusword as sw;
     use iaac_core::kinematics::{JointLimits, SrsGeometry, paper_pose};
 
-    const ENABLED: u16 = sw::READY_TO_SWITCH_ON | sw::SWITCHED_ON | sw::OPERATION_ENABLED | sw::VOLTAGE_ENABLED | sw::QUICK_STOP;
+    const ENABLED: u16 = sw::READY_TO_SWITCH_ON
+        | sw::SWITCHED_ON
+        | sw::OPERATION_ENABLED
+        | sw::VOLTAGE_ENABLED
+        | sw::QUICK_STOP;
 
     fn scales() -> Scales {
         Scales {
@@ -936,7 +1027,12 @@ mod tests {
 
     fn config() -> CycleConfig {
         let mut axes = [None; 6];
-        axes[2] = Some(AxisParams::new(1.0, 300.0, 0.0, 5.0).unwrap().with_u_max(20.0).unwrap());
+        axes[2] = Some(
+            AxisParams::new(1.0, 300.0, 0.0, 5.0)
+                .unwrap()
+                .with_u_max(20.0)
+                .unwrap(),
+        );
         let limits = JointLimits::default();
         CycleConfig {
             period_ns: 1_000_000,
@@ -944,7 +1040,10 @@ mod tests {
             axes,
             realization: Realization::Cascade,
             filter: FilterConfig::None,
-            sensor: SensorConfig { tare_samples: 10, ..SensorConfig::default() },
+            sensor: SensorConfig {
+                tare_samples: 10,
+                ..SensorConfig::default()
+            },
             joint_speed_limit: [1.0; JOINTS],
             stop: StopConfig::default(),
             safety: SafetyConfig {
@@ -974,8 +1073,16 @@ mod tests {
         let q = paper_pose();
         CycleInputs {
             bus: BusStatus::Ok,
-            drives: core::array::from_fn(|j| DriveInputs { statusword: ENABLED, position: s.joint_counts(j, q[j]), ..Default::default() }),
-            sensor: SensorInputs { counts, status: 0, counter: 0 },
+            drives: core::array::from_fn(|j| DriveInputs {
+                statusword: ENABLED,
+                position: s.joint_counts(j, q[j]),
+                ..Default::default()
+            }),
+            sensor: SensorInputs {
+                counts,
+                status: 0,
+                counter: 0,
+            },
         }
     }
 
@@ -992,20 +1099,40 @@ mod tests {
         // One cycle to see the drives enabled, ten tare samples, one to start.
         assert_eq!(n, 12);
         let want = [0.12, -0.04, 2.5, 0.005, 0.0, -0.007];
-        assert!(c.bias().iter().zip(want).all(|(b, w)| (b - w).abs() < 1e-12), "{:?}", c.bias());
+        assert!(
+            c.bias()
+                .iter()
+                .zip(want)
+                .all(|(b, w)| (b - w).abs() < 1e-12),
+            "{:?}",
+            c.bias()
+        );
         // After the tare the same reading is zero force, in any frame.
         let r = c.step(n * 1_000_000, n, &inputs(bias));
-        assert!(r.sample.wrench_filtered.iter().all(|v| v.abs() < 1e-12), "{:?}", r.sample.wrench_filtered);
+        assert!(
+            r.sample.wrench_filtered.iter().all(|v| v.abs() < 1e-12),
+            "{:?}",
+            r.sample.wrench_filtered
+        );
         // The approach moves the reference down at 10 mm/s with the law off.
         let z0 = r.sample.xr[2];
         let mut last = r;
         for k in 1..=100 {
             last = c.step((n + k) * 1_000_000, n + k, &inputs(bias));
         }
-        assert!((z0 - last.sample.xr[2] - 0.001).abs() < 1e-9, "{}", z0 - last.sample.xr[2]);
+        assert!(
+            (z0 - last.sample.xr[2] - 0.001).abs() < 1e-9,
+            "{}",
+            z0 - last.sample.xr[2]
+        );
         assert_eq!(last.sample.ex, [0.0; 6]);
         // Every drive gets enable operation and a target that follows the reference.
-        assert!(last.outputs.controlword.iter().all(|w| *w == crate::cia402::controlword::ENABLE_OPERATION));
+        assert!(
+            last.outputs
+                .controlword
+                .iter()
+                .all(|w| *w == crate::cia402::controlword::ENABLE_OPERATION)
+        );
     }
 
     #[test]
@@ -1029,15 +1156,27 @@ mod tests {
         }
         c.command(Command::Stop);
         assert_eq!(c.mode(), Mode::ControlledStop);
-        c.begin_stop(StopReason::IkFailed { cycles: 9 }, Reaction::QuickStop, false);
+        c.begin_stop(
+            StopReason::IkFailed { cycles: 9 },
+            Reaction::QuickStop,
+            false,
+        );
         let s = c.stop_record().unwrap();
-        assert_eq!((s.reason, s.reaction), (StopReason::Commanded, Reaction::QuickStop));
+        assert_eq!(
+            (s.reason, s.reaction),
+            (StopReason::Commanded, Reaction::QuickStop)
+        );
         assert_eq!(c.mode(), Mode::QuickStopping);
         // A milder one does not undo it.
         c.begin_stop(StopReason::Completed, Reaction::ControlledStop, true);
         assert_eq!(c.mode(), Mode::QuickStopping);
         let r = c.step(30_000_000, 30, &inputs([0; 6]));
-        assert!(r.outputs.controlword.iter().all(|w| *w == crate::cia402::controlword::QUICK_STOP));
+        assert!(
+            r.outputs
+                .controlword
+                .iter()
+                .all(|w| *w == crate::cia402::controlword::QUICK_STOP)
+        );
     }
 
     #[test]
@@ -1050,11 +1189,17 @@ mod tests {
         lost.bus = BusStatus::FrameLost;
         for n in 20..23 {
             let r = c.step(n * 1_000_000, n, &lost);
-            assert_eq!(r.sample.wrench_raw[2], -1.0, "stale data of a lost frame is not used");
+            assert_eq!(
+                r.sample.wrench_raw[2], -1.0,
+                "stale data of a lost frame is not used"
+            );
         }
         assert!(c.stop_record().is_none(), "three lost frames are tolerated");
         c.step(23_000_000, 23, &lost);
-        assert!(matches!(c.stop_record().unwrap().reason, StopReason::Safety(Reason::FramesLost { .. })));
+        assert!(matches!(
+            c.stop_record().unwrap().reason,
+            StopReason::Safety(Reason::FramesLost { .. })
+        ));
     }
 
     #[test]
@@ -1073,13 +1218,22 @@ mod tests {
         }
         c.command(Command::Start);
         let r = c.step((n + 51) * 1_000_000, n + 51, &inputs([0; 6]));
-        assert!((z - r.sample.xd[2] - 1e-5).abs() < 1e-12, "resumed at 10 mm/s");
+        assert!(
+            (z - r.sample.xd[2] - 1e-5).abs() < 1e-12,
+            "resumed at 10 mm/s"
+        );
     }
 
     #[test]
     fn gains_set_by_command_reach_the_law() {
         let mut c = Controller::new(config(), scales(), task()).unwrap();
-        let gains = crate::ring::AxisGains { m: 2.0, b: 250.0, k: 0.0, ki: 3.0, u_max: f64::INFINITY };
+        let gains = crate::ring::AxisGains {
+            m: 2.0,
+            b: 250.0,
+            k: 0.0,
+            ki: 3.0,
+            u_max: f64::INFINITY,
+        };
         c.command(Command::SetGains { axis: 2, gains });
         let p = c.law().params(2).unwrap();
         assert_eq!((p.m, p.b, p.k, p.ki, p.u_max), (2.0, 250.0, 0.0, 3.0, None));
@@ -1089,10 +1243,20 @@ mod tests {
     fn configuration_errors_name_the_parameter() {
         let mut cfg = config();
         cfg.joint_speed_limit[4] = 0.0;
-        assert!(cfg.validate().unwrap_err().to_string().contains("joint_speed_limit"));
+        assert!(
+            cfg.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("joint_speed_limit")
+        );
         let mut cfg = config();
         cfg.sensor.rotation[(0, 0)] = 2.0;
-        assert!(cfg.validate().unwrap_err().to_string().contains("sensor.rotation"));
+        assert!(
+            cfg.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("sensor.rotation")
+        );
         let mut cfg = config();
         cfg.realization = Realization::Direct;
         assert!(cfg.validate().unwrap_err().to_string().contains("u_max"));
@@ -1101,6 +1265,11 @@ mod tests {
         assert!(cfg.validate().is_err(), "cutoff above Nyquist");
         let mut cfg = config();
         cfg.stop.retract_distance = -1.0;
-        assert!(cfg.validate().unwrap_err().to_string().contains("stop.retract_distance"));
+        assert!(
+            cfg.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("stop.retract_distance")
+        );
     }
 }

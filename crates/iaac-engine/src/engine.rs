@@ -28,8 +28,8 @@ use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
 use crate::cycle::{Controller, CycleConfig, CycleInputs, PhaseStats, StopRecord};
 use crate::ring::{
-    Command, CommandReceiver, CommandSender, LatestReader, LatestWriter, TelemetryConsumer, TelemetryProducer,
-    command_ring, latest_slot, telemetry_ring,
+    Command, CommandReceiver, CommandSender, LatestReader, LatestWriter, TelemetryConsumer,
+    TelemetryProducer, command_ring, latest_slot, telemetry_ring,
 };
 use crate::rt::RtOptions;
 use crate::safety::BusStatus;
@@ -185,7 +185,9 @@ impl Engine {
         let thread = std::thread::Builder::new()
             .name("iaac-cycle".into())
             .spawn(move || run(config, transport, rings))
-            .map_err(|e| Error::Thread { detail: e.to_string() })?;
+            .map_err(|e| Error::Thread {
+                detail: e.to_string(),
+            })?;
         Ok(Self {
             commands: cmd_tx,
             telemetry: tele_rx,
@@ -225,10 +227,12 @@ impl Engine {
     /// What stopped the engine before its cycle ran (bring-up, configuration), or
     /// [`Error::Thread`] if the thread panicked.
     pub fn join(mut self) -> crate::Result<(RunReport, TelemetryConsumer)> {
-        let thread = self.thread.take().ok_or_else(|| Error::Thread { detail: "already joined".into() })?;
-        let report = thread
-            .join()
-            .map_err(|_| Error::Thread { detail: "the cycle thread panicked".into() })??;
+        let thread = self.thread.take().ok_or_else(|| Error::Thread {
+            detail: "already joined".into(),
+        })?;
+        let report = thread.join().map_err(|_| Error::Thread {
+            detail: "the cycle thread panicked".into(),
+        })??;
         Ok((report, self.telemetry))
     }
 }
@@ -305,7 +309,12 @@ impl Clock {
     }
 }
 
-fn session(driver: &mut Driver<'_>, md: &MainDevice<'_>, config: EngineConfig, mut rings: Rings) -> crate::Result<RunReport> {
+fn session(
+    driver: &mut Driver<'_>,
+    md: &MainDevice<'_>,
+    config: EngineConfig,
+    mut rings: Rings,
+) -> crate::Result<RunReport> {
     let period = Period::from_nanos(config.cycle.period_ns)?;
     let period_ns = period.as_nanos();
     let (group, layout) = bring_up(driver, md, &config.bus, period_ns)?;
@@ -374,7 +383,13 @@ fn session(driver: &mut Driver<'_>, md: &MainDevice<'_>, config: EngineConfig, m
 
 /// One exchange and its working-counter check (a lost frame or a wrong working counter is
 /// counted in `stats`). Allocation-free on an in-process link.
-pub fn exchange(driver: &mut Driver<'_>, md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, stats: &mut CycleStats) -> BusStatus {
+pub fn exchange(
+    driver: &mut Driver<'_>,
+    md: &MainDevice<'_>,
+    group: &OpGroup,
+    layout: &BusLayout,
+    stats: &mut CycleStats,
+) -> BusStatus {
     match driver.cycle(group.tx_rx(md)) {
         CycleOutcome::Done(Ok(r)) if r.working_counter == layout.expected_wkc => BusStatus::Ok,
         CycleOutcome::Done(Ok(r)) => {
@@ -404,16 +419,30 @@ pub fn decode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, inputs: 
 }
 
 /// Encodes the controller's outputs into the drives' images for the next exchange.
-pub fn encode(md: &MainDevice<'_>, group: &OpGroup, layout: &BusLayout, outputs: &crate::cycle::CycleOutputs) {
+pub fn encode(
+    md: &MainDevice<'_>,
+    group: &OpGroup,
+    layout: &BusLayout,
+    outputs: &crate::cycle::CycleOutputs,
+) {
     for j in 0..JOINTS {
         if let Ok(sd) = group.subdevice(md, layout.drive_index[j]) {
-            layout.drives[j].encode(&mut sd.outputs_raw_mut(), outputs.controlword[j], outputs.target[j]);
+            layout.drives[j].encode(
+                &mut sd.outputs_raw_mut(),
+                outputs.controlword[j],
+                outputs.target[j],
+            );
         }
     }
 }
 
 /// OP → SAFE-OP → PRE-OP → INIT, each within the bus step budget.
-fn bring_down(driver: &mut Driver<'_>, md: &MainDevice<'_>, group: OpGroup, bus: &BusConfig) -> BusFinal {
+fn bring_down(
+    driver: &mut Driver<'_>,
+    md: &MainDevice<'_>,
+    group: OpGroup,
+    bus: &BusConfig,
+) -> BusFinal {
     let budget = Duration::from_millis(bus.step_timeout_ms);
     let fail = |state: &'static str, detail: String| BusFinal::Failed { state, detail };
     let group = match driver.block_on(group.into_safe_op(md), budget) {

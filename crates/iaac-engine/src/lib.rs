@@ -133,8 +133,8 @@
 pub mod bringup;
 pub mod bus;
 pub mod cia402;
-pub mod cycle;
 pub mod clock;
+pub mod cycle;
 pub mod engine;
 pub mod error;
 pub mod pdi;

@@ -52,7 +52,8 @@ impl Mapping {
         let mut bit = 0usize;
         for e in entries {
             if e.index == index && e.sub == sub {
-                return (bit.is_multiple_of(8) && e.bits.is_multiple_of(8)).then_some((bit / 8, usize::from(e.bits) / 8));
+                return (bit.is_multiple_of(8) && e.bits.is_multiple_of(8))
+                    .then_some((bit / 8, usize::from(e.bits) / 8));
             }
             bit += usize::from(e.bits);
         }
@@ -61,7 +62,11 @@ impl Mapping {
 
     /// Total length of `entries` in bytes (rounded up).
     fn bytes(entries: &[PdoEntry]) -> usize {
-        entries.iter().map(|e| usize::from(e.bits)).sum::<usize>().div_ceil(8)
+        entries
+            .iter()
+            .map(|e| usize::from(e.bits))
+            .sum::<usize>()
+            .div_ceil(8)
     }
 }
 
@@ -210,8 +215,12 @@ impl DriveLayout {
         DriveInputs {
             statusword: u16::from_le_bytes(read(inputs, self.statusword)),
             position: i32::from_le_bytes(read(inputs, self.position)),
-            velocity: self.velocity.map_or(0, |o| i32::from_le_bytes(read(inputs, o))),
-            torque: self.torque.map_or(0, |o| i16::from_le_bytes(read(inputs, o))),
+            velocity: self
+                .velocity
+                .map_or(0, |o| i32::from_le_bytes(read(inputs, o))),
+            torque: self
+                .torque
+                .map_or(0, |o| i16::from_le_bytes(read(inputs, o))),
         }
     }
 
@@ -243,7 +252,9 @@ impl SensorLayout {
         SensorInputs {
             counts: self.counts.map(|o| i32::from_le_bytes(read(inputs, o))),
             status: u16::from_le_bytes(read(inputs, self.status)),
-            counter: self.counter.map_or(0, |o| u16::from_le_bytes(read(inputs, o))),
+            counter: self
+                .counter
+                .map_or(0, |o| u16::from_le_bytes(read(inputs, o))),
         }
     }
 }
@@ -323,7 +334,10 @@ mod tests {
     #[test]
     fn drive_offsets_follow_the_mapping_order() {
         let l = DriveLayout::from_mapping("drive 1", &drive_mapping()).unwrap();
-        assert_eq!((l.statusword, l.position, l.velocity, l.torque), (0, 2, Some(6), Some(10)));
+        assert_eq!(
+            (l.statusword, l.position, l.velocity, l.torque),
+            (0, 2, Some(6), Some(10))
+        );
         assert_eq!((l.controlword, l.target, l.mode), (0, 2, Some(6)));
         assert_eq!((l.inputs_len, l.outputs_len), (15, 7));
         // A remapped drive (target first, padding before the statusword) moves the offsets.
@@ -332,7 +346,10 @@ mod tests {
             inputs: vec![e(0, 0, 8), e(0x6064, 0, 32), e(0x6041, 0, 16)],
         };
         let l = DriveLayout::from_mapping("drive 1", &m).unwrap();
-        assert_eq!((l.statusword, l.position, l.controlword, l.target, l.mode), (5, 1, 4, 0, None));
+        assert_eq!(
+            (l.statusword, l.position, l.controlword, l.target, l.mode),
+            (5, 1, 4, 0, None)
+        );
     }
 
     #[test]
@@ -346,7 +363,10 @@ mod tests {
             outputs: vec![e(0x6040, 0, 16), e(0x607A, 0, 32)],
             inputs: vec![e(0x2000, 1, 4), e(0x6041, 0, 16), e(0x6064, 0, 32)],
         };
-        assert!(DriveLayout::from_mapping("d", &m).is_err(), "statusword off a byte boundary");
+        assert!(
+            DriveLayout::from_mapping("d", &m).is_err(),
+            "statusword off a byte boundary"
+        );
     }
 
     #[test]
@@ -361,7 +381,15 @@ mod tests {
         inp[6..10].copy_from_slice(&77i32.to_le_bytes());
         inp[10..12].copy_from_slice(&(-3i16).to_le_bytes());
         let d = l.decode(&inp);
-        assert_eq!(d, DriveInputs { statusword: 0x1237, position: -5, velocity: 77, torque: -3 });
+        assert_eq!(
+            d,
+            DriveInputs {
+                statusword: 0x1237,
+                position: -5,
+                velocity: 77,
+                torque: -3
+            }
+        );
         // A short image decodes as zeros instead of panicking.
         assert_eq!(l.decode(&inp[..4]).position, 0);
     }

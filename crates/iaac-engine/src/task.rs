@@ -77,7 +77,10 @@ fn check_positive(parameter: &'static str, v: f64) -> crate::Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else if !v.is_finite() {
-        Err(Error::NotFinite { parameter, value: v })
+        Err(Error::NotFinite {
+            parameter,
+            value: v,
+        })
     } else {
         Err(Error::OutOfRange {
             parameter,
@@ -154,7 +157,12 @@ impl Task {
     ///
     /// # Errors
     /// As [`Task::new`].
-    pub fn paper_surface(force: f64, approach_speed: f64, distance: f64, move_duration: f64) -> crate::Result<Self> {
+    pub fn paper_surface(
+        force: f64,
+        approach_speed: f64,
+        distance: f64,
+        move_duration: f64,
+    ) -> crate::Result<Self> {
         let contact = 1.0;
         let ramp = Profile::piecewise([
             (0.0, Profile::quintic(0.0, 1.0, contact, force)?),
@@ -168,7 +176,10 @@ impl Task {
                     contact_force: contact,
                     max_distance: 0.05,
                 },
-                Phase::Hold { fd: ramp, duration: 2.0 },
+                Phase::Hold {
+                    fd: ramp,
+                    duration: 2.0,
+                },
                 Phase::Move {
                     displacement: [distance, 0.0, 0.0],
                     fd: Profile::constant(force)?,
@@ -266,9 +277,15 @@ impl TaskRunner {
 
     fn setpoint(&self) -> Setpoint {
         let (xd, fd, admittance) = match &self.task.phases[self.phase] {
-            Phase::Approach { direction, speed, .. } => {
+            Phase::Approach {
+                direction, speed, ..
+            } => {
                 let s = speed * self.t;
-                (core::array::from_fn(|i| self.origin[i] + direction[i] * s), 0.0, false)
+                (
+                    core::array::from_fn(|i| self.origin[i] + direction[i] * s),
+                    0.0,
+                    false,
+                )
             }
             Phase::Hold { fd, .. } => (self.origin, fd.eval(self.t), true),
             Phase::Move {
@@ -349,7 +366,10 @@ mod tests {
     use super::*;
 
     fn runner() -> TaskRunner {
-        TaskRunner::new(Task::paper_surface(5.0, 0.01, 0.1, 2.0).unwrap(), [0.5, 0.0, 0.3])
+        TaskRunner::new(
+            Task::paper_surface(5.0, 0.01, 0.1, 2.0).unwrap(),
+            [0.5, 0.0, 0.3],
+        )
     }
 
     #[test]
@@ -418,7 +438,9 @@ mod tests {
             }
         }
         match failed {
-            Some(TaskFailure::NoContact { phase: 0, distance }) => assert!((distance - 0.05).abs() < 2e-5),
+            Some(TaskFailure::NoContact { phase: 0, distance }) => {
+                assert!((distance - 0.05).abs() < 2e-5)
+            }
             other => panic!("{other:?}"),
         }
     }
@@ -427,14 +449,35 @@ mod tests {
     fn bad_tasks_are_refused_by_name() {
         let e = Task::new(vec![], 2).unwrap_err();
         assert!(e.to_string().contains("phases"));
-        let e = Task::new(vec![Phase::Hold { fd: Profile::constant(1.0).unwrap(), duration: 0.0 }], 2).unwrap_err();
+        let e = Task::new(
+            vec![Phase::Hold {
+                fd: Profile::constant(1.0).unwrap(),
+                duration: 0.0,
+            }],
+            2,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("hold.duration"), "{e}");
         let e = Task::new(
-            vec![Phase::Approach { direction: [0.0; 3], speed: 0.01, contact_force: 1.0, max_distance: 0.1 }],
+            vec![Phase::Approach {
+                direction: [0.0; 3],
+                speed: 0.01,
+                contact_force: 1.0,
+                max_distance: 0.1,
+            }],
             2,
         )
         .unwrap_err();
         assert!(e.to_string().contains("direction"), "{e}");
-        assert!(Task::new(vec![Phase::Hold { fd: Profile::constant(1.0).unwrap(), duration: 1.0 }], 3).is_err());
+        assert!(
+            Task::new(
+                vec![Phase::Hold {
+                    fd: Profile::constant(1.0).unwrap(),
+                    duration: 1.0
+                }],
+                3
+            )
+            .is_err()
+        );
     }
 }

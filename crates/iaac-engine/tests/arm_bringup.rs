@@ -13,7 +13,14 @@ use iaac_engine::safety::Reaction;
 use iaac_engine::task::{Phase, Task};
 
 fn hold_task() -> Task {
-    Task::new(vec![Phase::Hold { fd: Profile::constant(0.0).unwrap(), duration: 10.0 }], 2).unwrap()
+    Task::new(
+        vec![Phase::Hold {
+            fd: Profile::constant(0.0).unwrap(),
+            duration: 10.0,
+        }],
+        2,
+    )
+    .unwrap()
 }
 
 #[test]
@@ -29,7 +36,11 @@ fn the_arm_reaches_op_enables_tares_and_comes_down_to_init() {
 
     // Seven drives with inputs and outputs (3 each) and the sensor with inputs only (1).
     assert_eq!(report.expected_wkc, 7 * 3 + 1);
-    assert_eq!(report.interpolation, (1, -3), "1 ms = 1 × 10^-3 s in 0x60C2");
+    assert_eq!(
+        report.interpolation,
+        (1, -3),
+        "1 ms = 1 × 10^-3 s in 0x60C2"
+    );
     assert_eq!(report.stats.lost_frames, 0);
     assert_eq!(report.stats.wkc_errors, 0);
     // The cycle bound ends the run as a shutdown: controlled stop, drives disabled, bus in INIT.
@@ -46,12 +57,19 @@ fn the_arm_reaches_op_enables_tares_and_comes_down_to_init() {
         .expect("all drives enabled");
     assert!(enabled_at < 100, "enabled after {enabled_at} cycles");
     let last = samples.last().unwrap();
-    assert!(last.statuswords[..7].iter().all(|w| w & 0x4F == 0x40), "{:x?}", last.statuswords);
+    assert!(
+        last.statuswords[..7].iter().all(|w| w & 0x4F == 0x40),
+        "{:x?}",
+        last.statuswords
+    );
     // The arm held still until the stop: commands equal the start pose. (The stop then
     // retracts 10 mm, which moves the joints.)
     let q0 = common::q0();
     let stopped = iaac_engine::safety::FaultFlags::STOPPED.bits();
-    let stop_at = samples.iter().position(|s| s.faults & stopped != 0).expect("stop flagged");
+    let stop_at = samples
+        .iter()
+        .position(|s| s.faults & stopped != 0)
+        .expect("stop flagged");
     assert!(stop_at > enabled_at);
     for s in &samples[enabled_at..stop_at] {
         for (j, (q, q0)) in s.q_cmd.iter().zip(q0).enumerate() {
@@ -62,23 +80,47 @@ fn the_arm_reaches_op_enables_tares_and_comes_down_to_init() {
     // The retract went up: the reference's z rose by the retract distance.
     let dz = last.xr[2] - samples[stop_at].xr[2];
     assert!((dz - 0.01).abs() < 1e-6, "retracted {dz} m");
-    assert!(report.bias[..3].iter().all(|b| b.abs() < 0.05), "{:?}", report.bias);
+    assert!(
+        report.bias[..3].iter().all(|b| b.abs() < 0.05),
+        "{:?}",
+        report.bias
+    );
 }
 
 #[test]
 fn a_bus_without_the_sensor_is_refused_by_count() {
-    let (transport, _end) = Sim { without_sensor: true, ..Sim::default() }.transport();
+    let (transport, _end) = Sim {
+        without_sensor: true,
+        ..Sim::default()
+    }
+    .transport();
     let engine = Engine::start(config(hold_task()), transport).unwrap();
     let err = engine.join().unwrap_err();
-    assert_eq!(err, Error::DeviceCount { found: 7, expected: 8 });
+    assert_eq!(
+        err,
+        Error::DeviceCount {
+            found: 7,
+            expected: 8
+        }
+    );
 }
 
 #[test]
 fn a_sensor_where_a_drive_belongs_is_refused_by_identity() {
-    let (transport, _end) = Sim { sensor_first: true, ..Sim::default() }.transport();
+    let (transport, _end) = Sim {
+        sensor_first: true,
+        ..Sim::default()
+    }
+    .transport();
     let engine = Engine::start(config(hold_task()), transport).unwrap();
     match engine.join().unwrap_err() {
-        Error::WrongIdentity { position, product, expected_product, role, .. } => {
+        Error::WrongIdentity {
+            position,
+            product,
+            expected_product,
+            role,
+            ..
+        } => {
             assert_eq!((position, product, expected_product), (0, 0x6, 0x402));
             assert_eq!(role, "drive 1");
         }
@@ -124,12 +166,22 @@ fn runs_on_the_monotonic_clock_at_1_khz() {
     // Absolute deadlines on the 1 ms grid: a late wake skips deadlines (counted) and never
     // shifts the grid; each cycle woke at or after its deadline.
     for w in samples.windows(2) {
-        assert_eq!(w[1].time_ns - w[0].time_ns, 1_000_000 * (1 + u64::from(w[1].missed)));
+        assert_eq!(
+            w[1].time_ns - w[0].time_ns,
+            1_000_000 * (1 + u64::from(w[1].missed))
+        );
     }
     assert!(samples.iter().all(|x| x.wake_ns >= x.time_ns));
     let span = (samples.last().unwrap().time_ns - samples[0].time_ns) as f64 * 1e-9;
-    assert!(wall >= span, "real time passed: wall {wall} s, cycles spanned {span} s");
-    assert_eq!(s.cycles, samples.len() as u64, "one telemetry sample per cycle");
+    assert!(
+        wall >= span,
+        "real time passed: wall {wall} s, cycles spanned {span} s"
+    );
+    assert_eq!(
+        s.cycles,
+        samples.len() as u64,
+        "one telemetry sample per cycle"
+    );
 }
 
 #[test]
@@ -140,8 +192,15 @@ fn brings_up_and_holds_at_8_khz() {
     cfg.cycle.sensor.tare_samples = 400;
     cfg.max_cycles = Some(2000);
     let (transport, _end) = Sim::default().transport();
-    let (report, _) = Engine::start(cfg.clone(), transport).unwrap().join().unwrap();
-    assert_eq!(report.interpolation, (125, -6), "125 µs = 125 × 10^-6 s in 0x60C2");
+    let (report, _) = Engine::start(cfg.clone(), transport)
+        .unwrap()
+        .join()
+        .unwrap();
+    assert_eq!(
+        report.interpolation,
+        (125, -6),
+        "125 µs = 125 × 10^-6 s in 0x60C2"
+    );
     assert_eq!(report.stop.unwrap().reason, StopReason::Shutdown);
     assert_eq!((report.stats.lost_frames, report.stats.wkc_errors), (0, 0));
     assert_eq!(report.bus_final, BusFinal::Init);
@@ -152,11 +211,16 @@ fn brings_up_and_holds_at_8_khz() {
     assert!(err.to_string().contains("rate_hz"), "{err}");
 }
 
-
 #[test]
 fn a_missing_network_interface_is_a_named_bus_error() {
-    let transport = iaac_engine::bus::Transport::RawSocket { interface: "iaac-none0".into() };
-    match Engine::start(config(hold_task()), transport).unwrap().join().unwrap_err() {
+    let transport = iaac_engine::bus::Transport::RawSocket {
+        interface: "iaac-none0".into(),
+    };
+    match Engine::start(config(hold_task()), transport)
+        .unwrap()
+        .join()
+        .unwrap_err()
+    {
         Error::Bus { during, detail } => {
             assert_eq!(during, "opening the network interface");
             assert!(detail.starts_with("iaac-none0: "), "{detail}");

@@ -38,7 +38,11 @@ fn run(sim: Sim) -> (RunReport, Vec<TelemetrySample>) {
 fn link_fault(kind: FaultKind, duration_ns: u64) -> Sim {
     Sim {
         plan: Some(FaultPlan {
-            events: vec![FaultEvent { at_ns: FAULT_AT, duration_ns, kind }],
+            events: vec![FaultEvent {
+                at_ns: FAULT_AT,
+                duration_ns,
+                kind,
+            }],
             ..FaultPlan::default()
         }),
         ..Sim::default()
@@ -47,7 +51,11 @@ fn link_fault(kind: FaultKind, duration_ns: u64) -> Sim {
 
 fn app_fault(device: usize, fault: AppFault) -> Sim {
     Sim {
-        faults: vec![Scheduled { device, at_ns: FAULT_AT, fault }],
+        faults: vec![Scheduled {
+            device,
+            at_ns: FAULT_AT,
+            fault,
+        }],
         ..Sim::default()
     }
 }
@@ -67,7 +75,11 @@ fn assert_retracted(samples: &[TelemetrySample]) {
     let last = samples.last().unwrap();
     let rise = last.xr[2] - samples[i].xr[2];
     assert!((rise - 0.01).abs() < 1e-4, "retracted {rise} m");
-    assert!(last.wrench_filtered[2].abs() < 0.3, "force left {}", last.wrench_filtered[2]);
+    assert!(
+        last.wrench_filtered[2].abs() < 0.3,
+        "force left {}",
+        last.wrench_filtered[2]
+    );
     // The law was frozen: ex did not move after the stop.
     assert_eq!(last.ex, samples[i].ex);
 }
@@ -76,9 +88,19 @@ fn assert_retracted(samples: &[TelemetrySample]) {
 fn frames_lost_beyond_the_tolerated_count_give_a_controlled_stop() {
     let (report, samples) = run(link_fault(FaultKind::LinkDown, 20_000_000));
     let stop = report.stop.unwrap();
-    assert_eq!(stop.reason, StopReason::Safety(Reason::FramesLost { consecutive: 4, tolerated: 3 }));
+    assert_eq!(
+        stop.reason,
+        StopReason::Safety(Reason::FramesLost {
+            consecutive: 4,
+            tolerated: 3
+        })
+    );
     assert_eq!(stop.reaction, Reaction::ControlledStop);
-    assert!(report.stats.lost_frames >= 4, "{}", report.stats.lost_frames);
+    assert!(
+        report.stats.lost_frames >= 4,
+        "{}",
+        report.stats.lost_frames
+    );
     // The link came back: the stop ramped fd down, lifted off, disabled, and the bus went down.
     assert_eq!(report.disable, Some(Progress::Done));
     assert_eq!(report.bus_final, BusFinal::Init);
@@ -89,14 +111,22 @@ fn frames_lost_beyond_the_tolerated_count_give_a_controlled_stop() {
     assert!((499..=501).contains(&ramp_end), "{ramp_end}");
     let last = samples.last().unwrap();
     assert_eq!(last.fd[2], 0.0);
-    assert!(last.wrench_filtered[2].abs() < 0.5, "{}", last.wrench_filtered[2]);
+    assert!(
+        last.wrench_filtered[2].abs() < 0.5,
+        "{}",
+        last.wrench_filtered[2]
+    );
 }
 
 #[test]
 fn frames_lost_within_the_tolerated_count_are_ridden_through() {
     let (report, _) = run(link_fault(FaultKind::LinkDown, 2_500_000));
     assert_eq!(report.stop.unwrap().reason, StopReason::Completed);
-    assert!((2..=3).contains(&report.stats.lost_frames), "{}", report.stats.lost_frames);
+    assert!(
+        (2..=3).contains(&report.stats.lost_frames),
+        "{}",
+        report.stats.lost_frames
+    );
 }
 
 #[test]
@@ -104,7 +134,12 @@ fn working_counter_errors_beyond_the_tolerated_count_give_a_controlled_stop() {
     let (report, _) = run(link_fault(FaultKind::WkcError, 10_000_000));
     let stop = report.stop.unwrap();
     match stop.reason {
-        StopReason::Safety(Reason::WorkingCounter { consecutive: 4, tolerated: 3, expected: 22, wkc }) => {
+        StopReason::Safety(Reason::WorkingCounter {
+            consecutive: 4,
+            tolerated: 3,
+            expected: 22,
+            wkc,
+        }) => {
             assert_ne!(wkc, 22)
         }
         other => panic!("{other}"),
@@ -119,7 +154,10 @@ fn a_drive_fault_quick_stops_the_others() {
     let (report, samples) = run(app_fault(3, AppFault::DriveFault { code: 0x1000 }));
     let stop = report.stop.unwrap();
     match stop.reason {
-        StopReason::Safety(Reason::DriveFault { joint: 3, statusword }) => assert_ne!(statusword & 0x08, 0),
+        StopReason::Safety(Reason::DriveFault {
+            joint: 3,
+            statusword,
+        }) => assert_ne!(statusword & 0x08, 0),
         other => panic!("{other}"),
     }
     assert_eq!(stop.reaction, Reaction::QuickStop);
@@ -145,7 +183,11 @@ fn force_over_its_limit_retracts_and_stops() {
     let (report, samples) = run_with(cfg, Sim::default());
     let stop = report.stop.unwrap();
     match stop.reason {
-        StopReason::Safety(Reason::ForceLimit { axis: 2, value, limit }) => {
+        StopReason::Safety(Reason::ForceLimit {
+            axis: 2,
+            value,
+            limit,
+        }) => {
             assert!(value > 4.0 && limit == 4.0, "{value}")
         }
         other => panic!("{other}"),
@@ -160,13 +202,19 @@ fn a_nan_reading_retracts_and_stops() {
     let (report, samples) = run(app_fault(7, AppFault::Sensor(FtFault::NanLike)));
     let stop = report.stop.unwrap();
     assert!(
-        matches!(stop.reason, StopReason::Safety(Reason::SensorStatus { .. } | Reason::SensorNotFinite { .. })),
+        matches!(
+            stop.reason,
+            StopReason::Safety(Reason::SensorStatus { .. } | Reason::SensorNotFinite { .. })
+        ),
         "{}",
         stop.reason
     );
     assert_eq!(stop.reaction, Reaction::RetractAndStop);
     let i = stop_index(&samples);
-    assert!(samples[i].wrench_raw.iter().any(|v| v.is_nan()), "the invalid pattern decodes as NaN");
+    assert!(
+        samples[i].wrench_raw.iter().any(|v| v.is_nan()),
+        "the invalid pattern decodes as NaN"
+    );
     // The law never saw the NaN.
     assert!(samples.iter().all(|s| s.ex.iter().all(|v| v.is_finite())));
     assert!(samples.iter().all(|s| s.xr.iter().all(|v| v.is_finite())));
@@ -176,9 +224,17 @@ fn a_nan_reading_retracts_and_stops() {
 
 #[test]
 fn a_stuck_sensor_retracts_and_stops() {
-    let (report, samples) = run(app_fault(7, AppFault::Sensor(FtFault::Stuck { counter_frozen: false })));
+    let (report, samples) = run(app_fault(
+        7,
+        AppFault::Sensor(FtFault::Stuck {
+            counter_frozen: false,
+        }),
+    ));
     let stop = report.stop.unwrap();
-    assert_eq!(stop.reason, StopReason::Safety(Reason::SensorStuck { samples: 50 }));
+    assert_eq!(
+        stop.reason,
+        StopReason::Safety(Reason::SensorStuck { samples: 50 })
+    );
     assert_eq!(stop.reaction, Reaction::RetractAndStop);
     // The stuck reading still says "in contact", so the force cannot show the retract; the
     // reference does.
@@ -195,7 +251,11 @@ fn a_sensor_over_range_retracts_and_stops() {
     assert!(
         matches!(
             stop.reason,
-            StopReason::Safety(Reason::SensorStatus { .. } | Reason::SensorRange { .. } | Reason::ForceLimit { .. })
+            StopReason::Safety(
+                Reason::SensorStatus { .. }
+                    | Reason::SensorRange { .. }
+                    | Reason::ForceLimit { .. }
+            )
         ),
         "{}",
         stop.reason
@@ -214,13 +274,19 @@ fn a_silent_supervisor_gives_a_controlled_stop() {
     match stop.reason {
         StopReason::Safety(Reason::Watchdog { age_ns, limit_ns }) => {
             assert_eq!(limit_ns, 300_000_000);
-            assert!(age_ns > limit_ns && age_ns <= limit_ns + 1_000_000, "{age_ns}");
+            assert!(
+                age_ns > limit_ns && age_ns <= limit_ns + 1_000_000,
+                "{age_ns}"
+            );
         }
         other => panic!("{other}"),
     }
     assert_eq!(stop.reaction, Reaction::ControlledStop);
     // The watchdog runs from the moment the drives are enabled.
-    let enabled = samples.iter().position(|s| s.statuswords[..7].iter().all(|w| w & 0x6F == 0x27)).unwrap();
+    let enabled = samples
+        .iter()
+        .position(|s| s.statuswords[..7].iter().all(|w| w & 0x6F == 0x27))
+        .unwrap();
     let stopped = stop_index(&samples);
     let waited = samples[stopped].time_ns - samples[enabled].time_ns;
     assert!((300_000_000..=303_000_000).contains(&waited), "{waited}");
@@ -242,22 +308,42 @@ fn a_stop_command_before_enabling_disables_at_once() {
 fn a_force_set_by_the_supervisor_replaces_the_profile() {
     let hold = Task::new(
         vec![
-            iaac_engine::task::Phase::Approach { direction: [0.0, 0.0, -1.0], speed: 0.01, contact_force: 1.0, max_distance: 0.05 },
-            iaac_engine::task::Phase::Hold { fd: Profile::constant(5.0).unwrap(), duration: 1.5 },
+            iaac_engine::task::Phase::Approach {
+                direction: [0.0, 0.0, -1.0],
+                speed: 0.01,
+                contact_force: 1.0,
+                max_distance: 0.05,
+            },
+            iaac_engine::task::Phase::Hold {
+                fd: Profile::constant(5.0).unwrap(),
+                duration: 1.5,
+            },
         ],
         2,
     )
     .unwrap();
     let (transport, _end) = Sim::default().transport();
     let mut engine = Engine::start(config(hold), transport).unwrap();
-    engine.send(Command::SetForce { fd: [0.0, 0.0, 3.0, 0.0, 0.0, 0.0] }).unwrap();
+    engine
+        .send(Command::SetForce {
+            fd: [0.0, 0.0, 3.0, 0.0, 0.0, 0.0],
+        })
+        .unwrap();
     // A malformed command is refused on the sending side and never reaches the cycle.
-    assert!(engine.send(Command::SetForce { fd: [f64::NAN; 6] }).is_err());
+    assert!(
+        engine
+            .send(Command::SetForce { fd: [f64::NAN; 6] })
+            .is_err()
+    );
     let (report, mut tele) = engine.join().unwrap();
     let samples = drain(&mut tele);
     assert_eq!(report.stop.unwrap().reason, StopReason::Completed);
     let i = stop_index(&samples);
-    let f: f64 = samples[i - 200..i].iter().map(|s| s.wrench_filtered[2]).sum::<f64>() / 200.0;
+    let f: f64 = samples[i - 200..i]
+        .iter()
+        .map(|s| s.wrench_filtered[2])
+        .sum::<f64>()
+        / 200.0;
     assert!((f - 3.0).abs() < 0.15, "held {f} N");
     assert!(samples[i - 1].fd[2] == 3.0);
 }
@@ -271,7 +357,12 @@ fn a_joint_past_its_limit_gives_a_controlled_stop() {
     cfg.cycle.safety.joint_lower[1] = q1 - 0.001;
     let (report, _) = run_with(cfg, Sim::default());
     match report.stop.unwrap().reason {
-        StopReason::Safety(Reason::JointLimit { joint: 1, value, lower, upper }) => {
+        StopReason::Safety(Reason::JointLimit {
+            joint: 1,
+            value,
+            lower,
+            upper,
+        }) => {
             assert!(value > upper || value < lower, "{value}")
         }
         other => panic!("{other}"),
@@ -283,7 +374,10 @@ fn a_joint_past_its_limit_gives_a_controlled_stop() {
 #[test]
 fn a_dropped_supervisor_handle_shuts_the_engine_down_cleanly() {
     let hold = Task::new(
-        vec![iaac_engine::task::Phase::Hold { fd: Profile::constant(0.0).unwrap(), duration: 1e6 }],
+        vec![iaac_engine::task::Phase::Hold {
+            fd: Profile::constant(0.0).unwrap(),
+            duration: 1e6,
+        }],
         2,
     )
     .unwrap();
@@ -293,6 +387,12 @@ fn a_dropped_supervisor_handle_shuts_the_engine_down_cleanly() {
     let engine = Engine::start(cfg, transport).unwrap();
     drop(engine);
     // The emulator is handed back only after the engine took the bus down.
-    let end = end.recv_timeout(std::time::Duration::from_secs(60)).expect("engine ended");
-    assert!(end.al.iter().all(|s| *s == ecat_sim::device::AlState::Init), "{:?}", end.al);
+    let end = end
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("engine ended");
+    assert!(
+        end.al.iter().all(|s| *s == ecat_sim::device::AlState::Init),
+        "{:?}",
+        end.al
+    );
 }

@@ -15,7 +15,12 @@ use iaac_engine::task::Task;
 /// from crest to trough.
 fn wave() -> Wave {
     let tip = tip0();
-    Wave { z0: tip.z - 0.003, x0: tip.x - 0.05, a: 0.002, wavelength: 0.2 }
+    Wave {
+        z0: tip.z - 0.003,
+        x0: tip.x - 0.05,
+        a: 0.002,
+        wavelength: 0.2,
+    }
 }
 
 /// Approach at 10 mm/s, 5 N, 100 mm along −x in 4 s (quintic: peak speed 47 mm/s).
@@ -32,7 +37,13 @@ fn run(task: Task, sim: Sim) -> (iaac_engine::engine::RunReport, Vec<TelemetrySa
 
 #[test]
 fn the_paper_task_holds_5_n_over_the_curved_surface_without_an_impact_spike() {
-    let (report, samples) = run(paper_task(), Sim { surface: Box::new(wave()), ..Sim::default() });
+    let (report, samples) = run(
+        paper_task(),
+        Sim {
+            surface: Box::new(wave()),
+            ..Sim::default()
+        },
+    );
     let stop = report.stop.unwrap();
     assert_eq!(stop.reason, StopReason::Completed, "{}", stop.reason);
     assert_eq!(report.disable, Some(Progress::Done));
@@ -40,7 +51,9 @@ fn the_paper_task_holds_5_n_over_the_curved_surface_without_an_impact_spike() {
     assert_eq!((report.stats.lost_frames, report.stats.wkc_errors), (0, 0));
     assert_eq!(report.ik_failures, 0);
 
-    let [approach, hold, mv] = report.phases[..] else { panic!("{:?}", report.phases) };
+    let [approach, hold, mv] = report.phases[..] else {
+        panic!("{:?}", report.phases)
+    };
     eprintln!("approach {approach:?}\nhold {hold:?}\nmove {mv:?}");
     // The approach ends on contact: 3 mm at 10 mm/s ≈ 0.3 s after the start of the task.
     let contact = report.contact_ns.expect("contact detected");
@@ -49,10 +62,19 @@ fn the_paper_task_holds_5_n_over_the_curved_surface_without_an_impact_spike() {
     // phase, raw (unfiltered) included.
     let peak_raw = approach.max_force_raw.max(hold.max_force_raw);
     eprintln!("peak raw force approach+hold {peak_raw:.3} N");
-    assert!(approach.max_force < 2.0, "approach peak {:.3} N", approach.max_force);
+    assert!(
+        approach.max_force < 2.0,
+        "approach peak {:.3} N",
+        approach.max_force
+    );
     assert!(peak_raw < 6.5, "hold peak raw {peak_raw:.3} N");
     // The 5 N phase over the curved surface: the paper reports ±0.8 N.
-    eprintln!("move: mean {:.4} N, rms {:.4} N, max |e| {:.4} N", mv.mean(), mv.rms(), mv.max_abs);
+    eprintln!(
+        "move: mean {:.4} N, rms {:.4} N, max |e| {:.4} N",
+        mv.mean(),
+        mv.rms(),
+        mv.max_abs
+    );
     assert!(mv.cycles >= 3_999, "{}", mv.cycles);
     // Measured: max |e| 0.29 N, RMS 0.12 N. The analytic prediction for a sinusoid crossed at
     // the peak speed v = 47 mm/s (k = 0, DESIGN §1): A b ω² / ki with ω = 2π v / λ gives
@@ -71,18 +93,31 @@ fn the_paper_task_holds_5_n_over_the_curved_surface_without_an_impact_spike() {
     // The tool followed the surface: z of the reference spans about the ridge's 4 mm.
     let contact_i = samples.iter().position(|s| s.time_ns >= contact).unwrap();
     let move_from = contact_i + 2000;
-    let z: Vec<f64> = samples[move_from..move_from + 4000].iter().map(|s| s.xr[2]).collect();
-    let span = z.iter().cloned().fold(f64::MIN, f64::max) - z.iter().cloned().fold(f64::MAX, f64::min);
+    let z: Vec<f64> = samples[move_from..move_from + 4000]
+        .iter()
+        .map(|s| s.xr[2])
+        .collect();
+    let span =
+        z.iter().cloned().fold(f64::MIN, f64::max) - z.iter().cloned().fold(f64::MAX, f64::min);
     eprintln!("xr z span over the move {:.4} mm", span * 1e3);
     assert!((span - 0.004).abs() < 0.001, "z span {span}");
     // Cycle cost (the cycle's own busy time, exchange with the emulator included).
     let mut busy: Vec<u64> = samples.iter().map(|s| s.busy_ns).collect();
     busy.sort_unstable();
     let pct = |q: f64| busy[((busy.len() - 1) as f64 * q) as usize];
-    eprintln!("busy ns: p50 {} p99 {} max {}", pct(0.5), pct(0.99), busy.last().unwrap());
+    eprintln!(
+        "busy ns: p50 {} p99 {} max {}",
+        pct(0.5),
+        pct(0.99),
+        busy.last().unwrap()
+    );
     // After the task: force ramped down, tool lifted off.
     let last = samples.last().unwrap();
-    assert!(last.wrench_filtered[2].abs() < 0.3, "{}", last.wrench_filtered[2]);
+    assert!(
+        last.wrench_filtered[2].abs() < 0.3,
+        "{}",
+        last.wrench_filtered[2]
+    );
 }
 
 #[test]

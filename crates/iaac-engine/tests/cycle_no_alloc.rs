@@ -78,11 +78,24 @@ impl FrameLink for Paused {
 #[test]
 fn the_cycle_does_not_allocate() {
     let cfg = common::config(Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap());
-    let (Transport::InProcess(make), _end) = common::Sim::default().transport() else { unreachable!() };
+    let (Transport::InProcess(make), _end) = common::Sim::default().transport() else {
+        unreachable!()
+    };
     let storage = PduStorage::<16, { PduStorage::element_size(1100) }>::new();
     let (tx, rx, pdu_loop) = storage.try_split().unwrap();
-    let timeouts = Timeouts { eeprom: Duration::from_secs(1), mailbox_response: Duration::from_secs(5), ..Timeouts::default() };
-    let md = MainDevice::new(pdu_loop, timeouts, MainDeviceConfig { dc_static_sync_iterations: 0, ..MainDeviceConfig::default() });
+    let timeouts = Timeouts {
+        eeprom: Duration::from_secs(1),
+        mailbox_response: Duration::from_secs(5),
+        ..Timeouts::default()
+    };
+    let md = MainDevice::new(
+        pdu_loop,
+        timeouts,
+        MainDeviceConfig {
+            dc_static_sync_iterations: 0,
+            ..MainDeviceConfig::default()
+        },
+    );
     let mut driver = Driver::Link(LinkDriver::new(tx, rx, Box::new(Paused(make())), 50_000));
     let (group, layout) = bring_up(&mut driver, &md, &BusConfig::default(), 1_000_000).unwrap();
     let mut ctl = Controller::new(cfg.cycle.clone(), layout.scales, cfg.task.clone()).unwrap();
@@ -112,7 +125,10 @@ fn the_cycle_does_not_allocate() {
     assert_eq!(made, 0, "allocations in 2500 cycles");
     // The counted cycles covered the whole force-controlled path.
     assert_eq!(ctl.mode(), Mode::Running);
-    assert!(ctl.contact_ns().is_some(), "contact made within the counted cycles");
+    assert!(
+        ctl.contact_ns().is_some(),
+        "contact made within the counted cycles"
+    );
     assert!(drain.len() >= 2500);
     drain.pop();
 }

@@ -38,7 +38,10 @@ pub fn q0() -> [f64; 7] {
 /// The engine's model of the arm: the same geometry and probe as the emulated one.
 pub fn arm() -> SrsArm {
     let g = SrsGeometry::default()
-        .with_tool(Isometry3::from_parts(Translation3::new(0.0, 0.0, TOOL), UnitQuaternion::identity()))
+        .with_tool(Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, TOOL),
+            UnitQuaternion::identity(),
+        ))
         .unwrap();
     SrsArm::new(g, JointLimits::default())
 }
@@ -201,7 +204,11 @@ impl Sim {
             let q0 = q0();
             let scene = Scene::new(Box::new(paper_arm(TOOL).unwrap()), self.surface, KE).unwrap();
             let world = World::new(scene, q0);
-            let mut devices: Vec<(usize, ArmDevice)> = arm_devices(q0, self.ft).unwrap().into_iter().enumerate().collect();
+            let mut devices: Vec<(usize, ArmDevice)> = arm_devices(q0, self.ft)
+                .unwrap()
+                .into_iter()
+                .enumerate()
+                .collect();
             if self.without_sensor {
                 devices.pop();
             }
@@ -219,7 +226,10 @@ impl Sim {
                         .map(|f| (f.at_ns, f.fault))
                         .collect();
                     pending.sort_by_key(|p| p.0);
-                    SubDevice::new(EscConfig::new(d.sii()), Box::new(Faulty { inner: d, pending }))
+                    SubDevice::new(
+                        EscConfig::new(d.sii()),
+                        Box::new(Faulty { inner: d, pending }),
+                    )
                 })
                 .collect();
             let clock = VirtualClock::new();
@@ -227,7 +237,11 @@ impl Sim {
             if let Some(plan) = self.plan {
                 bus = bus.with_faults(plan);
             }
-            Box::new(SimLink { bus, clock, end: tx })
+            Box::new(SimLink {
+                bus,
+                clock,
+                end: tx,
+            })
         };
         (Transport::InProcess(Box::new(make)), rx)
     }
@@ -235,7 +249,10 @@ impl Sim {
 
 /// The paper's section 5 gains on z: m = 1, b = 300, k = 0, ki = 5, u_max 20 N.
 pub fn paper_gains() -> AxisParams {
-    AxisParams::new(1.0, 300.0, 0.0, 5.0).unwrap().with_u_max(20.0).unwrap()
+    AxisParams::new(1.0, 300.0, 0.0, 5.0)
+        .unwrap()
+        .with_u_max(20.0)
+        .unwrap()
 }
 
 /// Safety limits for the tests.
@@ -286,7 +303,9 @@ pub fn config(task: Task) -> EngineConfig {
 }
 
 /// Every sample left in the ring.
-pub fn drain(rx: &mut iaac_engine::ring::TelemetryConsumer) -> Vec<iaac_engine::ring::TelemetrySample> {
+pub fn drain(
+    rx: &mut iaac_engine::ring::TelemetryConsumer,
+) -> Vec<iaac_engine::ring::TelemetrySample> {
     let mut v = Vec::new();
     while let Some(s) = rx.pop() {
         v.push(s);
