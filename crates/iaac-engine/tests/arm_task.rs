@@ -143,3 +143,36 @@ fn same_seed_same_telemetry() {
     let (_, c) = run(task(), sim);
     assert!(a.iter().zip(&c).any(|(x, y)| x.wrench_raw != y.wrench_raw));
 }
+
+#[test]
+fn the_paper_task_also_holds_its_band_with_the_fir_filter() {
+    // The paper filters its sensor with an FIR. A 15-tap Hamming low-pass at 60 Hz delays the
+    // force by 7 samples (7 ms) and holds the band (measured: max |e| 0.35 N, RMS 0.13 N). A
+    // 31-tap one at 30 Hz (15 ms) does not: with m = 1, b = 300 on 27 kN/m the closed loop's
+    // poles sit near −150 ± 67j rad/s and 15 ms of delay makes it oscillate (measured: max |e|
+    // 5.9 N, RMS 3.1 N) — the filter's delay belongs in the stability check.
+    let mut cfg = config(paper_task());
+    cfg.cycle.filter = iaac_engine::cycle::FilterConfig::Fir {
+        cutoff_hz: 60.0,
+        taps: 15,
+        window: iaac_core::filter::Window::Hamming,
+    };
+    let (transport, _end) = Sim {
+        surface: Box::new(wave()),
+        ..Sim::default()
+    }
+    .transport();
+    let (report, _) = Engine::start(cfg, transport).unwrap().join().unwrap();
+    assert_eq!(report.stop.unwrap().reason, StopReason::Completed);
+    let [approach, _, mv] = report.phases[..] else {
+        panic!()
+    };
+    eprintln!(
+        "fir: approach peak {:.3} N, move max |e| {:.3} N rms {:.3} N",
+        approach.max_force_raw,
+        mv.max_abs,
+        mv.rms()
+    );
+    assert!(mv.max_abs < 0.5, "{}", mv.max_abs);
+    assert!(approach.max_force < 2.0);
+}
