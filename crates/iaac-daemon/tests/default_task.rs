@@ -1,0 +1,81 @@
+//! The paper's default task (RunConfig::paper_default) on the emulated arm, virtual clock:
+//! completes, holds the 5 N band the engine's own test asserts, and leaves the bus in INIT.
+
+use ecat_sim::device::AlState;
+use iaac_daemon::RunConfig;
+use iaac_daemon::run::start;
+use iaac_engine::cia402::Progress;
+use iaac_engine::cycle::StopReason;
+use iaac_engine::engine::BusFinal;
+use iaac_engine::safety::Reason;
+
+#[test]
+fn the_default_task_completes_in_the_5_n_band() {
+    let run = start(&RunConfig::paper_default()).unwrap();
+    let mut done = run.join().unwrap();
+    let r = &done.report;
+    let stop = r.stop.unwrap();
+    assert_eq!(stop.reason, StopReason::Completed, "{}", stop.reason);
+    assert_eq!(r.disable, Some(Progress::Done));
+    assert_eq!(r.bus_final, BusFinal::Init);
+    assert_eq!((r.stats.lost_frames, r.stats.wkc_errors), (0, 0));
+    let [approach, _hold, mv] = r.phases[..] else {
+        panic!("{:?}", r.phases)
+    };
+    eprintln!(
+        "move: mean {:.4} N rms {:.4} N max |e| {:.4} N; approach peak {:.3} N",
+        mv.mean(),
+        mv.rms(),
+        mv.max_abs,
+        approach.max_force
+    );
+    assert!(mv.cycles >= 3_999, "{}", mv.cycles);
+    assert!(mv.max_abs < 0.5, "move max |f - fd| {:.3} N", mv.max_abs);
+    assert!(mv.rms() < 0.2, "move rms {:.3} N", mv.rms());
+    assert!(mv.mean().abs() < 0.05, "move mean {:.3} N", mv.mean());
+    assert!(approach.max_force < 2.0, "{}", approach.max_force);
+    // The emulator reports its end: every device back in INIT, frames exchanged.
+    let emu = done.emulator.as_ref().expect("emulator end state");
+    assert_eq!(emu.al.len(), 8);
+    assert!(emu.al.iter().all(|s| *s == AlState::Init), "{:?}", emu.al);
+    assert!(emu.frames > 6_000, "{}", emu.frames);
+    // Every cycle's sample is in the ring (capacity 32768 > the run's cycles).
+    assert_eq!(r.telemetry_dropped, 0);
+    assert_eq!(done.telemetry.len() as u64, r.stats.cycles);
+}
+
+#[test]
+fn a_scheduled_sensor_fault_from_the_config_stops_the_run() {
+    let mut c = RunConfig::paper_default();
+    c.emulator = serde_json::from_str::<iaac_daemon::emulated::EmulatorConfig>(
+        r#"{"faults": {"app": [{"device": 7, "at_s": 1.5, "fault": {"kind": "sensor_nan"}}]}}"#,
+    )
+    .unwrap();
+    let done = start(&c).unwrap().join().unwrap();
+    let stop = done.report.stop.unwrap();
+    assert!(
+        matches!(stop.reason, StopReason::Safety(Reason::SensorNotFinite { .. } | Reason::SensorStatus { .. })),
+        "{}",
+        stop.reason
+    );
+    assert_eq!(done.report.bus_final, BusFinal::Init);
+}
+
+#[test]
+fn a_flat_surface_and_the_realtime_clock_also_run() {
+    // Real time on the emulator: a short hold over a flat surface 3 mm down.
+    let c = RunConfig::from_json(
+        r#"{"clock": "realtime",
+            "emulator": {"surface": {"kind": "flat", "gap": 0.003}},
+            "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
+                     {"kind": "hold", "duration": 0.3, "fd": 3}]}"#,
+    )
+    .unwrap();
+    let done = start(&c).unwrap().join().unwrap();
+    let stop = done.report.stop.unwrap();
+    assert_eq!(stop.reason, StopReason::Completed, "{}", stop.reason);
+    let hold = done.report.phases[1];
+    eprintln!("realtime hold: mean {:.3} max |e| {:.3}", hold.mean(), hold.max_abs);
+    assert!(done.report.contact_ns.is_some());
+    assert!(hold.cycles >= 299);
+}
