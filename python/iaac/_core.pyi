@@ -1,7 +1,7 @@
 """Type stubs of the private native module ``iaac._core``. Use the public API in ``iaac``."""
 
 from collections.abc import Sequence
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -252,3 +252,47 @@ def accuracy_drift(
     (14) in double-double, at each checkpoint (s); open loop (white-noise force error ±noise) or,
     with ``ke``, closed through a spring with the one-sample delay (fd plus noise ±noise).
     Keys: t, direct, cascade, reference_cross, scale."""
+
+# --- the engine (crates/iaac-py/src/engine.rs) ---------------------------------------------------
+
+#: NumPy structured dtype of one telemetry sample, built from the engine's
+#: ``TelemetrySample::LAYOUT`` (cycle, time_ns, wake_ns, busy_ns, missed, faults, q, q_cmd,
+#: wrench_raw, wrench_filtered, fd, ex, xd, xr, statuswords).
+TELEMETRY_DTYPE: np.dtype[np.void]
+
+class Engine:
+    """The real-time engine of one run, configured by a ``RunConfig`` as JSON (schema: the
+    iaac-daemon crate docs; every key optional, defaults = ``default_run_config()``).
+    ``ValueError`` naming the key for a refused configuration; nothing starts until ``start()``."""
+
+    def __init__(self, config_json: str) -> None: ...
+    def start(self) -> None:
+        """Starts the cycle thread (bring-up, then the cycle); GIL released. ``RuntimeError`` if
+        already started or the engine refuses to start."""
+    def send(self, command: dict[str, Any]) -> None:
+        """Queues a command: ``{"command": "set_force", "fd": [6 floats]}``, ``{"command":
+        "set_gains", "axis": 0-5, "m", "b", "k", "ki", "u_max": float | None}``, ``start``,
+        ``pause``, ``stop``, ``{"command": "heartbeat", "seq": int}``, ``shutdown``.
+        ``ValueError`` naming the field for a malformed one (nothing sent); ``RuntimeError`` if
+        the engine is not running or the command ring is full."""
+    def drain(self, max: int | None = None) -> NDArray[np.void]:
+        """Up to ``max`` queued telemetry samples (all if None), oldest first, as a structured
+        ``numpy.ndarray`` of ``TELEMETRY_DTYPE``; empty when none. Never blocks; works after
+        ``join()`` for what was left."""
+    def stats(self) -> dict[str, float | int]:
+        """The newest cycle statistics: nominal_period_ns, cycles, period_min/mean/max_ns,
+        jitter_p50/p99/p999/max_ns, jitter_overflow, missed_deadlines, overrun_events,
+        lost_frames, wkc_errors."""
+    @property
+    def finished(self) -> bool:
+        """Whether the cycle thread has ended."""
+    def join(self) -> dict[str, Any]:
+        """Waits for the cycle thread (GIL released; other threads may drain meanwhile) and
+        returns the run report: ``stop`` {kind, message, reaction, at_ns, phase} or None,
+        ``disable``, ``stats``, ``phases`` [{cycles, mean, rms, max_abs, max_force,
+        max_force_raw}], ``contact_ns``, ``bias``, ``telemetry_dropped``, ``ik_failures``,
+        ``expected_wkc``, ``interpolation``, ``bus_final`` {state, failed, detail, emulator}."""
+
+def default_run_config() -> str:
+    """The paper's unknown-surface task on the emulated arm, virtual clock, as ``RunConfig``
+    JSON."""

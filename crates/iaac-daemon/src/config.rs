@@ -136,13 +136,13 @@ impl ArmSpec {
     /// A non-finite angle, or one outside the limits, by key.
     pub fn initial_rad(&self) -> Result<[f64; 7]> {
         let mut q = [0.0; 7];
-        for j in 0..7 {
+        for (j, qj) in q.iter_mut().enumerate() {
             let key = format!("arm.initial_deg[{j}]");
             let d = finite(&key, self.initial_deg[j])?;
             if d < self.lower_deg[j] || d > self.upper_deg[j] {
                 return Err(invalid(key, d, "a pose within arm.lower_deg .. arm.upper_deg"));
             }
-            q[j] = d.to_radians();
+            *qj = d.to_radians();
         }
         Ok(q)
     }
@@ -672,7 +672,7 @@ impl RunConfig {
             return Err(invalid("rate_hz", rate, "1 to 8000 Hz"));
         }
         let period_ns = (1e9 / rate).round() as u64;
-        if period_ns % 1000 != 0 {
+        if !period_ns.is_multiple_of(1000) {
             return Err(invalid(
                 "rate_hz",
                 rate,
@@ -714,7 +714,7 @@ impl RunConfig {
         }
         let cycle = CycleConfig {
             period_ns,
-            arm: arm.clone(),
+            arm,
             axes,
             realization: match self.controller.realization {
                 RealizationSpec::Cascade => Realization::Cascade,

@@ -12,7 +12,7 @@ use iaac_engine::safety::Reason;
 #[test]
 fn the_default_task_completes_in_the_5_n_band() {
     let run = start(&RunConfig::paper_default()).unwrap();
-    let mut done = run.join().unwrap();
+    let done = run.join().unwrap();
     let r = &done.report;
     let stop = r.stop.unwrap();
     assert_eq!(stop.reason, StopReason::Completed, "{}", stop.reason);

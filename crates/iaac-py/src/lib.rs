@@ -7,6 +7,7 @@ mod accuracy;
 mod admittance;
 mod baselines;
 mod convert;
+mod engine;
 mod errors;
 mod filter;
 mod kinematics;
@@ -27,5 +28,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<profile::PyProfile>()?;
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
+    engine::register(m)?;
     Ok(())
 }

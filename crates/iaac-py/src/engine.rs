@@ -1,0 +1,456 @@
+//! `iaac._core.Engine`: the real-time engine (crates/iaac-engine) on the transport a
+//! `RunConfig` (crates/iaac-daemon, JSON) names, and `default_run_config()`.
+//!
+//! The GIL is released around every call that can block or take time: start and join. The
+//! state's lock is never held while the GIL is released (a thread holding the GIL may be
+//! waiting for the lock), so `join` waits for the cycle thread by polling with the lock and the
+//! GIL both released, and another Python thread can keep draining telemetry meanwhile. The telemetry dtype is built from `TelemetrySample::LAYOUT`, so the
+//! struct stays the one description of a sample.
+
+use std::sync::Mutex;
+
+use iaac_daemon::RunConfig;
+use iaac_daemon::run::{Finished, Run, start};
+use iaac_engine::cycle::{PhaseStats, StopReason, StopRecord};
+use iaac_engine::engine::BusFinal;
+use iaac_engine::ring::{AxisGains, Command, TelemetryConsumer, TelemetrySample};
+use iaac_engine::safety::Reaction;
+use iaac_engine::stats::StatsSnapshot;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyByteArray, PyDict, PyList};
+
+enum State {
+    /// Validated, not started.
+    Configured(Box<RunConfig>),
+    /// The cycle thread runs (or ran and was not joined).
+    Running(Box<Run>),
+    /// Joined: the report (as built for Python) and what was left in the ring.
+    Joined {
+        report: Py<PyDict>,
+        telemetry: TelemetryConsumer,
+    },
+    /// Between states, while a start or join runs without the lock.
+    Busy,
+    /// A start or join failed; nothing left to do.
+    Failed,
+}
+
+/// The engine of one run.
+#[pyclass(name = "Engine", module = "iaac._core")]
+pub struct PyEngine {
+    state: Mutex<State>,
+}
+
+fn config_error(e: iaac_daemon::Error) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn locked<'a>(m: &'a Mutex<State>) -> std::sync::MutexGuard<'a, State> {
+    // A panic while holding the lock leaves a state that is still whole.
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The NumPy dtype of a telemetry sample, from the layout.
+fn telemetry_dtype(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+    let np = py.import("numpy")?;
+    let names = PyList::empty(py);
+    let formats = PyList::empty(py);
+    let offsets = PyList::empty(py);
+    for f in TelemetrySample::LAYOUT {
+        names.append(f.name)?;
+        if f.count == 1 {
+            formats.append(f.dtype)?;
+        } else {
+            formats.append((f.dtype, (f.count,)))?;
+        }
+        offsets.append(f.offset)?;
+    }
+    let spec = PyDict::new(py);
+    spec.set_item("names", names)?;
+    spec.set_item("formats", formats)?;
+    spec.set_item("offsets", offsets)?;
+    spec.set_item("itemsize", TelemetrySample::SIZE)?;
+    np.getattr("dtype")?.call1((spec,))
+}
+
+fn samples_to_array<'py>(
+    py: Python<'py>,
+    samples: &[TelemetrySample],
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut bytes = Vec::with_capacity(samples.len() * TelemetrySample::SIZE);
+    for s in samples {
+        bytes.extend_from_slice(s.as_bytes());
+    }
+    // A bytearray owns the memory and is writable, so the array is an ordinary writable one.
+    let buf = PyByteArray::new(py, &bytes);
+    let np = py.import("numpy")?;
+    np.getattr("frombuffer")?
+        .call1((buf, telemetry_dtype(py)?))
+}
+
+fn drain_all(telemetry: &mut TelemetryConsumer, max: usize) -> Vec<TelemetrySample> {
+    let mut out = Vec::with_capacity(telemetry.len().min(max));
+    telemetry.drain_into(&mut out, max);
+    out
+}
+
+fn stats_dict<'py>(py: Python<'py>, s: &StatsSnapshot) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("nominal_period_ns", s.nominal_period_ns)?;
+    d.set_item("cycles", s.cycles)?;
+    d.set_item("period_min_ns", s.period_min_ns)?;
+    d.set_item("period_mean_ns", s.period_mean_ns)?;
+    d.set_item("period_max_ns", s.period_max_ns)?;
+    d.set_item("jitter_p50_ns", s.jitter_p50_ns)?;
+    d.set_item("jitter_p99_ns", s.jitter_p99_ns)?;
+    d.set_item("jitter_p999_ns", s.jitter_p999_ns)?;
+    d.set_item("jitter_max_ns", s.jitter_max_ns)?;
+    d.set_item("jitter_overflow", s.jitter_overflow)?;
+    d.set_item("missed_deadlines", s.missed_deadlines)?;
+    d.set_item("overrun_events", s.overrun_events)?;
+    d.set_item("lost_frames", s.lost_frames)?;
+    d.set_item("wkc_errors", s.wkc_errors)?;
+    Ok(d)
+}
+
+const fn stop_kind(r: &StopReason) -> &'static str {
+    match r {
+        StopReason::Completed => "completed",
+        StopReason::Commanded => "commanded",
+        StopReason::Shutdown => "shutdown",
+        StopReason::Safety(_) => "safety",
+        StopReason::EnableTimeout { .. } => "enable_timeout",
+        StopReason::IkFailed { .. } => "ik_failed",
+        StopReason::Task(_) => "task",
+    }
+}
+
+const fn reaction_name(r: Reaction) -> &'static str {
+    match r {
+        Reaction::ControlledStop => "controlled",
+        Reaction::RetractAndStop => "retract",
+        Reaction::QuickStop => "quick_stop",
+    }
+}
+
+fn stop_dict<'py>(py: Python<'py>, s: &StopRecord) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("kind", stop_kind(&s.reason))?;
+    d.set_item("message", s.reason.to_string())?;
+    d.set_item("reaction", reaction_name(s.reaction))?;
+    d.set_item("at_ns", s.at_ns)?;
+    d.set_item("phase", s.phase)?;
+    Ok(d)
+}
+
+fn phase_dict<'py>(py: Python<'py>, p: &PhaseStats) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("cycles", p.cycles)?;
+    d.set_item("mean", p.mean())?;
+    d.set_item("rms", p.rms())?;
+    d.set_item("max_abs", p.max_abs)?;
+    d.set_item("max_force", p.max_force)?;
+    d.set_item("max_force_raw", p.max_force_raw)?;
+    Ok(d)
+}
+
+fn report_dict<'py>(py: Python<'py>, f: &Finished) -> PyResult<Bound<'py, PyDict>> {
+    let r = &f.report;
+    let d = PyDict::new(py);
+    match &r.stop {
+        Some(s) => d.set_item("stop", stop_dict(py, s)?)?,
+        None => d.set_item("stop", py.None())?,
+    }
+    d.set_item(
+        "disable",
+        r.disable.map(|p| format!("{p:?}").to_lowercase()),
+    )?;
+    d.set_item("stats", stats_dict(py, &r.stats)?)?;
+    let phases = PyList::empty(py);
+    for p in &r.phases {
+        phases.append(phase_dict(py, p)?)?;
+    }
+    d.set_item("phases", phases)?;
+    d.set_item("contact_ns", r.contact_ns)?;
+    d.set_item("bias", r.bias.to_vec())?;
+    d.set_item("telemetry_dropped", r.telemetry_dropped)?;
+    d.set_item("ik_failures", r.ik_failures)?;
+    d.set_item("expected_wkc", r.expected_wkc)?;
+    d.set_item("interpolation", (r.interpolation.0, r.interpolation.1))?;
+    let bus = PyDict::new(py);
+    match &r.bus_final {
+        BusFinal::Init => {
+            bus.set_item("state", "init")?;
+            bus.set_item("failed", py.None())?;
+            bus.set_item("detail", py.None())?;
+        }
+        BusFinal::Failed { state, detail } => {
+            bus.set_item("state", "failed")?;
+            bus.set_item("failed", *state)?;
+            bus.set_item("detail", detail.as_str())?;
+        }
+    }
+    match &f.emulator {
+        Some(e) => {
+            let emu = PyDict::new(py);
+            emu.set_item(
+                "al",
+                e.al.iter()
+                    .map(|s| format!("{s:?}").to_lowercase())
+                    .collect::<Vec<_>>(),
+            )?;
+            emu.set_item("frames", e.frames)?;
+            emu.set_item("q", e.q.to_vec())?;
+            emu.set_item("time_ns", e.time_ns)?;
+            bus.set_item("emulator", emu)?;
+        }
+        None => bus.set_item("emulator", py.None())?,
+    }
+    d.set_item("bus_final", bus)?;
+    Ok(d)
+}
+
+fn float6(d: &Bound<'_, PyDict>, key: &str) -> PyResult<[f64; 6]> {
+    let v = d
+        .get_item(key)?
+        .ok_or_else(|| PyValueError::new_err(format!("command: `{key}` is missing")))?;
+    let v: Vec<f64> = v
+        .extract()
+        .map_err(|_| PyValueError::new_err(format!("command: `{key}` must be 6 numbers")))?;
+    v.try_into()
+        .map_err(|v: Vec<f64>| PyValueError::new_err(format!("command: `{key}` must have 6 numbers, got {}", v.len())))
+}
+
+fn number(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
+    let v = d
+        .get_item(key)?
+        .ok_or_else(|| PyValueError::new_err(format!("command: `{key}` is missing")))?;
+    if v.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(PyValueError::new_err(format!("command: `{key}` must be a number")));
+    }
+    v.extract()
+        .map_err(|_| PyValueError::new_err(format!("command: `{key}` must be a number")))
+}
+
+/// A command from its dict: `{"command": name, ...fields}`; unknown keys refused.
+fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
+    let name: String = d
+        .get_item("command")?
+        .ok_or_else(|| PyValueError::new_err("command: `command` is missing (set_force, set_gains, start, pause, stop, heartbeat, shutdown)"))?
+        .extract()
+        .map_err(|_| PyValueError::new_err("command: `command` must be a string"))?;
+    let (command, keys): (Command, &[&str]) = match name.as_str() {
+        "set_force" => (Command::SetForce { fd: float6(d, "fd")? }, &["fd"]),
+        "set_gains" => {
+            let axis: i64 = d
+                .get_item("axis")?
+                .ok_or_else(|| PyValueError::new_err("command: `axis` is missing"))?
+                .extract()
+                .map_err(|_| PyValueError::new_err("command: `axis` must be an integer 0 to 5"))?;
+            if !(0..6).contains(&axis) {
+                return Err(PyValueError::new_err(format!(
+                    "command: `axis` = {axis}: allowed 0 to 5"
+                )));
+            }
+            let u_max = match d.get_item("u_max")? {
+                None => f64::INFINITY,
+                Some(v) if v.is_none() => f64::INFINITY,
+                Some(_) => number(d, "u_max")?,
+            };
+            (
+                Command::SetGains {
+                    axis: axis as u8,
+                    gains: AxisGains {
+                        m: number(d, "m")?,
+                        b: number(d, "b")?,
+                        k: number(d, "k")?,
+                        ki: number(d, "ki")?,
+                        u_max,
+                    },
+                },
+                &["axis", "m", "b", "k", "ki", "u_max"],
+            )
+        }
+        "start" => (Command::Start, &[]),
+        "pause" => (Command::Pause, &[]),
+        "stop" => (Command::Stop, &[]),
+        "shutdown" => (Command::Shutdown, &[]),
+        "heartbeat" => {
+            let seq: u64 = match d.get_item("seq")? {
+                None => 0,
+                Some(v) => v
+                    .extract()
+                    .map_err(|_| PyValueError::new_err("command: `seq` must be an integer >= 0"))?,
+            };
+            (Command::Heartbeat { seq }, &["seq"])
+        }
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "command: `command` = {other:?}: allowed set_force, set_gains, start, pause, stop, heartbeat, shutdown"
+            )));
+        }
+    };
+    for k in d.keys() {
+        let k: String = k.extract()?;
+        if k != "command" && !keys.contains(&k.as_str()) {
+            return Err(PyValueError::new_err(format!(
+                "command: unknown key `{k}` for {name}"
+            )));
+        }
+    }
+    command
+        .check()
+        .map_err(|e| PyValueError::new_err(format!("command: {e}")))?;
+    Ok(command)
+}
+
+#[pymethods]
+impl PyEngine {
+    /// Validates the run configuration (JSON); nothing starts yet.
+    #[new]
+    fn new(config_json: &str) -> PyResult<Self> {
+        let config = RunConfig::from_json(config_json).map_err(config_error)?;
+        // Everything the engine would refuse is refused here, by key.
+        config.engine_parts().map_err(config_error)?;
+        Ok(Self {
+            state: Mutex::new(State::Configured(Box::new(config))),
+        })
+    }
+
+    /// Starts the cycle thread (bring-up, then the cycle).
+    fn start(&self, py: Python<'_>) -> PyResult<()> {
+        let config = {
+            let mut st = locked(&self.state);
+            match std::mem::replace(&mut *st, State::Busy) {
+                State::Configured(c) => c,
+                other => {
+                    *st = other;
+                    return Err(PyRuntimeError::new_err("engine: already started"));
+                }
+            }
+        };
+        let result = py.detach(move || start(&config));
+        let mut st = locked(&self.state);
+        match result {
+            Ok(run) => {
+                *st = State::Running(Box::new(run));
+                Ok(())
+            }
+            Err(e) => {
+                *st = State::Failed;
+                Err(PyRuntimeError::new_err(e.to_string()))
+            }
+        }
+    }
+
+    /// Sends a command dict (`{"command": "set_force", "fd": [...]}`, …). A malformed one
+    /// raises ValueError and nothing is sent.
+    fn send(&self, command: &Bound<'_, PyDict>) -> PyResult<()> {
+        let c = parse_command(command)?;
+        let mut st = locked(&self.state);
+        match &mut *st {
+            State::Running(run) => run
+                .engine
+                .send(c)
+                .map_err(|e| PyRuntimeError::new_err(format!("engine: {e}"))),
+            _ => Err(PyRuntimeError::new_err("engine: not running")),
+        }
+    }
+
+    /// Moves up to `max` queued telemetry samples (all if None) out, oldest first, as a NumPy
+    /// structured array (dtype from `TelemetrySample::LAYOUT`). Never blocks.
+    #[pyo3(signature = (max=None))]
+    fn drain<'py>(&self, py: Python<'py>, max: Option<usize>) -> PyResult<Bound<'py, PyAny>> {
+        let max = max.unwrap_or(usize::MAX);
+        let mut st = locked(&self.state);
+        let samples = match &mut *st {
+            // A copy out of the ring: short, so it runs with the GIL (see the module docs).
+            State::Running(run) => drain_all(run.engine.telemetry(), max),
+            State::Joined { telemetry, .. } => drain_all(telemetry, max),
+            _ => Vec::new(),
+        };
+        drop(st);
+        samples_to_array(py, &samples)
+    }
+
+    /// The newest cycle statistics.
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mut st = locked(&self.state);
+        match &mut *st {
+            State::Running(run) => stats_dict(py, &run.engine.stats()),
+            State::Joined { report, .. } => report
+                .bind(py)
+                .get_item("stats")?
+                .ok_or_else(|| PyRuntimeError::new_err("report without stats"))?
+                .cast_into::<PyDict>()
+                .map_err(|e| PyRuntimeError::new_err(e.to_string())),
+            _ => stats_dict(py, &StatsSnapshot::default()),
+        }
+    }
+
+    /// Whether the cycle thread has ended.
+    #[getter]
+    fn finished(&self) -> bool {
+        match &*locked(&self.state) {
+            State::Running(run) => run.engine.is_finished(),
+            State::Configured(_) | State::Busy => false,
+            State::Joined { .. } | State::Failed => true,
+        }
+    }
+
+    /// Waits for the cycle thread (GIL released) and returns the run report as a dict. The
+    /// telemetry not yet drained stays available to `drain()`, and other threads may drain
+    /// while this waits. A signal (Ctrl-C) interrupts the wait, not the engine.
+    fn join<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let run = loop {
+            {
+                let mut st = locked(&self.state);
+                match &*st {
+                    State::Running(run) if run.engine.is_finished() => {
+                        if let State::Running(run) = std::mem::replace(&mut *st, State::Busy) {
+                            break run;
+                        }
+                    }
+                    State::Running(_) | State::Busy => {}
+                    State::Joined { report, .. } => return Ok(report.bind(py).clone()),
+                    State::Configured(_) | State::Failed => {
+                        return Err(PyRuntimeError::new_err("engine: not started"));
+                    }
+                }
+            }
+            py.check_signals()?;
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(2)));
+        };
+        let result = py.detach(move || run.join());
+        let mut st = locked(&self.state);
+        match result {
+            Ok(finished) => {
+                let d = report_dict(py, &finished)?;
+                *st = State::Joined {
+                    report: d.clone().unbind(),
+                    telemetry: finished.telemetry,
+                };
+                Ok(d)
+            }
+            Err(e) => {
+                *st = State::Failed;
+                Err(PyRuntimeError::new_err(e.to_string()))
+            }
+        }
+    }
+}
+
+/// The paper's default run (RunConfig::paper_default) as JSON.
+#[pyfunction]
+pub fn default_run_config() -> String {
+    RunConfig::paper_default().to_json()
+}
+
+/// Registers the engine's class and functions.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyEngine>()?;
+    m.add_function(wrap_pyfunction!(default_run_config, m)?)?;
+    m.add("TELEMETRY_DTYPE", telemetry_dtype(m.py())?)?;
+    Ok(())
+}

@@ -1,0 +1,158 @@
+"""The real-time engine from Python (iaac._core.Engine): the paper's default task on the
+emulated arm in virtual clock, drained while it runs; refused configurations and commands; the
+telemetry dtype against the engine's layout."""
+
+from __future__ import annotations
+
+import json
+import threading
+
+import numpy as np
+import pytest
+
+from iaac import _core
+
+LAYOUT_FIELDS = ("cycle", "time_ns", "wake_ns", "busy_ns", "missed", "faults", "q", "q_cmd",
+                 "wrench_raw", "wrench_filtered", "fd", "ex", "xd", "xr", "statuswords")
+
+
+def _config(**overrides: object) -> str:
+    c = json.loads(_core.default_run_config())
+    c.update(overrides)
+    return json.dumps(c)
+
+
+def test_the_default_task_runs_from_python_drained_while_it_runs():
+    engine = _core.Engine(_core.default_run_config())
+    assert not engine.finished
+    engine.start()
+    chunks = []
+    # Drain from a second thread while the main thread waits in join (GIL released there).
+    stop = threading.Event()
+
+    def drainer() -> None:
+        while not stop.is_set():
+            chunk = engine.drain()
+            if len(chunk):
+                chunks.append(chunk)
+            stop.wait(0.005)
+
+    t = threading.Thread(target=drainer)
+    t.start()
+    report = engine.join()
+    stop.set()
+    t.join()
+    assert engine.finished
+    chunks.append(engine.drain())  # what was left after the drainer's last pass
+    samples = np.concatenate(chunks)
+    assert report["stop"]["kind"] == "completed", report["stop"]
+    assert report["stop"]["message"] == "task completed"
+    assert report["bus_final"]["state"] == "init"
+    assert report["bus_final"]["emulator"]["al"] == ["init"] * 8
+    assert report["telemetry_dropped"] == 0
+    # Every cycle is there, once, in order.
+    assert len(samples) == report["stats"]["cycles"]
+    assert np.all(np.diff(samples["cycle"].astype(np.int64)) == 1)
+    approach, _hold, move = report["phases"]
+    # The engine's own test band for the 5 N phase over the curved surface.
+    assert move["cycles"] >= 3999
+    assert move["max_abs"] < 0.5, move
+    assert move["rms"] < 0.2, move
+    assert abs(move["mean"]) < 0.05, move
+    assert approach["max_force"] < 2.0
+    # The telemetry agrees: during the move fd = 5 N on z and the filtered force tracks it.
+    pressing = samples[samples["fd"][:, 2] == 5.0]
+    assert len(pressing) > 4000
+    err = pressing["wrench_filtered"][:, 2] - 5.0  # task frame: positive when pressing
+    assert np.sqrt(np.mean(err[-4000:] ** 2)) < 0.25
+    assert report["stats"]["lost_frames"] == 0
+    # Join again returns the same report; drain after the end is empty.
+    assert engine.join()["stats"]["cycles"] == report["stats"]["cycles"]
+    assert len(engine.drain()) == 0
+
+
+def test_drain_honours_max_and_stats_count_cycles():
+    engine = _core.Engine(_config(max_cycles=1500))
+    engine.start()
+    report = engine.join()
+    assert report["stop"]["kind"] == "shutdown"
+    first = engine.drain(max=100)
+    assert len(first) == 100
+    rest = engine.drain()
+    assert len(first) + len(rest) == report["stats"]["cycles"]
+    assert first["cycle"][-1] + 1 == rest["cycle"][0]
+    assert engine.stats()["cycles"] == report["stats"]["cycles"]
+
+
+def test_commands_reach_the_cycle_and_a_stop_is_commanded():
+    # Without autostart the engine holds after the tare until "start"; "stop" then ends it.
+    engine = _core.Engine(_config(autostart=False, max_cycles=200_000))
+    engine.start()
+    engine.send({"command": "heartbeat", "seq": 1})
+    engine.send({"command": "set_gains", "axis": 2, "m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0,
+                 "u_max": None})
+    engine.send({"command": "stop"})
+    report = engine.join()
+    assert report["stop"]["kind"] == "commanded", report["stop"]
+    assert report["stats"]["cycles"] < 200_000
+
+
+def test_the_telemetry_dtype_has_the_fields_of_the_layout():
+    dt = _core.TELEMETRY_DTYPE
+    assert dt.names == LAYOUT_FIELDS
+    assert dt.itemsize == 456
+    assert dt["q"].shape == (7,) and dt["q"].base == np.dtype("<f8")
+    assert dt["wrench_raw"].shape == (6,)
+    assert dt["statuswords"].shape == (8,) and dt["statuswords"].base == np.dtype("<u2")
+    assert dt["cycle"] == np.dtype("<u8") and dt["faults"] == np.dtype("<u4")
+    engine = _core.Engine(_core.default_run_config())
+    assert engine.drain().dtype == dt  # empty, before the start
+    assert len(engine.drain()) == 0
+
+
+@pytest.mark.parametrize(("config", "key"), [
+    ('{"rate": 1000}', "rate"),
+    ('{"controller": {"ki": [0, 0, -1, 0, 0, 0]}}', "controller.ki[2]"),
+    ('{"controller": {"filter": {"kind": "fir", "cutoff_hz": 50, "taps": 14, "window": "hann"}}}',
+     "controller.filter.taps"),
+    ('{"emulator": {"surface": {"kind": "flat", "gap": 0.003, "tilt": 1}}}', "emulator.surface.tilt"),
+    ('{"task": []}', "task"),
+    ('{"clock": "fast"}', "clock"),
+    ('not json', "."),
+])
+def test_bad_configs_are_refused_by_key(config: str, key: str):
+    with pytest.raises(ValueError, match=f"config key `{key}`"):
+        _core.Engine(config)
+
+
+@pytest.mark.parametrize(("command", "needle"), [
+    ({"command": "set_force", "fd": [0, 0, float("nan"), 0, 0, 0]}, "fd[2]"),
+    ({"command": "set_force", "fd": [0, 0, 5]}, "`fd` must have 6"),
+    ({"command": "set_gains", "axis": 7, "m": 1, "b": 1, "k": 0, "ki": 0}, "`axis` = 7"),
+    ({"command": "set_gains", "axis": 2, "m": -1, "b": 1, "k": 0, "ki": 0}, "m"),
+    ({"command": "set_gains", "axis": 2, "m": 1, "b": 1, "k": 0}, "`ki` is missing"),
+    ({"command": "warp"}, '"warp"'),
+    ({"command": "stop", "now": True}, "unknown key `now`"),
+    ({"fd": [0] * 6}, "`command` is missing"),
+])
+def test_bad_commands_are_refused_by_name_and_nothing_is_sent(command: dict, needle: str):
+    engine = _core.Engine(_config(max_cycles=600))
+    engine.start()
+    with pytest.raises(ValueError, match=None) as info:
+        engine.send(command)
+    assert needle in str(info.value)
+    report = engine.join()
+    # Nothing reached the cycle: the run ended on its cycle bound, not on a command.
+    assert report["stop"]["kind"] == "shutdown"
+
+
+def test_send_before_start_and_double_start_are_errors():
+    engine = _core.Engine(_config(max_cycles=300))
+    with pytest.raises(RuntimeError, match="not running"):
+        engine.send({"command": "start"})
+    with pytest.raises(RuntimeError, match="not started"):
+        engine.join()
+    engine.start()
+    with pytest.raises(RuntimeError, match="already started"):
+        engine.start()
+    engine.join()
