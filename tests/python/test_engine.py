@@ -5,6 +5,7 @@ telemetry dtype against the engine's layout."""
 from __future__ import annotations
 
 import json
+import re
 import threading
 
 import numpy as np
@@ -121,7 +122,7 @@ def test_the_telemetry_dtype_has_the_fields_of_the_layout():
     ('not json', "."),
 ])
 def test_bad_configs_are_refused_by_key(config: str, key: str):
-    with pytest.raises(ValueError, match=f"config key `{key}`"):
+    with pytest.raises(ValueError, match=re.escape(f"config key `{key}`")):
         _core.Engine(config)
 
 
@@ -138,7 +139,7 @@ def test_bad_configs_are_refused_by_key(config: str, key: str):
 def test_bad_commands_are_refused_by_name_and_nothing_is_sent(command: dict, needle: str):
     engine = _core.Engine(_config(max_cycles=600))
     engine.start()
-    with pytest.raises(ValueError, match=None) as info:
+    with pytest.raises(ValueError) as info:
         engine.send(command)
     assert needle in str(info.value)
     report = engine.join()
