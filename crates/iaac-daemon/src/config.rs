@@ -17,6 +17,9 @@ use iaac_engine::engine::{ClockMode, EngineConfig};
 use iaac_engine::safety::SafetyConfig;
 use iaac_engine::task::{Phase, Task};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion};
+use std::time::Duration;
+
+use ethercrab::Timeouts;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
@@ -140,7 +143,11 @@ impl ArmSpec {
             let key = format!("arm.initial_deg[{j}]");
             let d = finite(&key, self.initial_deg[j])?;
             if d < self.lower_deg[j] || d > self.upper_deg[j] {
-                return Err(invalid(key, d, "a pose within arm.lower_deg .. arm.upper_deg"));
+                return Err(invalid(
+                    key,
+                    d,
+                    "a pose within arm.lower_deg .. arm.upper_deg",
+                ));
             }
             *qj = d.to_radians();
         }
@@ -555,6 +562,9 @@ pub struct RunConfig {
     pub telemetry_capacity: usize,
     /// Shut down after this many cycles (`null`: no bound).
     pub max_cycles: Option<u64>,
+    /// Time-out of one cyclic frame's reply, ms (> 0, ≤ 1000); `null`: the engine's default
+    /// (¾ of the period on a network card, so a lost frame costs one cycle).
+    pub pdu_timeout_ms: Option<f64>,
 }
 
 impl Default for RunConfig {
@@ -623,6 +633,7 @@ impl RunConfig {
             emulator: EmulatorConfig::default(),
             telemetry_capacity: 1 << 15,
             max_cycles: Some(20_000),
+            pdu_timeout_ms: None,
         }
     }
 
@@ -641,7 +652,11 @@ impl RunConfig {
                 && let Some(field) = rest.split('`').next()
                 && !key.ends_with(field)
             {
-                key = if key == "." { field.to_owned() } else { format!("{key}.{field}") };
+                key = if key == "." {
+                    field.to_owned()
+                } else {
+                    format!("{key}.{field}")
+                };
             }
             Error::Schema { key, message }
         })
@@ -698,8 +713,9 @@ impl RunConfig {
             drive_timeout_cycles: StopConfig::default().drive_timeout_cycles,
         };
         let safety = self.safety_config()?;
-        let enable_timeout_cycles =
-            (positive("safety.enable_timeout", s.enable_timeout)? / dt).ceil().max(1.0) as u32;
+        let enable_timeout_cycles = (positive("safety.enable_timeout", s.enable_timeout)? / dt)
+            .ceil()
+            .max(1.0) as u32;
         let task = self.task()?;
         if self.telemetry_capacity == 0 || self.telemetry_capacity > iaac_engine::ring::MAX_CAPACITY
         {
@@ -731,9 +747,7 @@ impl RunConfig {
         };
         let (transport, emulator_end) = match &self.bus {
             Bus::Emulated => {
-                let (t, rx) = self
-                    .emulator
-                    .transport(arm, q0, self.clock, "emulator")?;
+                let (t, rx) = self.emulator.transport(arm, q0, self.clock, "emulator")?;
                 (t, Some(rx))
             }
             Bus::Interface(name) => {
@@ -752,10 +766,23 @@ impl RunConfig {
                 )
             }
         };
+        let mut bus = BusConfig::default();
+        if let Some(ms) = self.pdu_timeout_ms {
+            let ms = positive("pdu_timeout_ms", ms)?;
+            if ms > 1000.0 {
+                return Err(invalid("pdu_timeout_ms", ms, "up to 1000 ms"));
+            }
+            let state_transition = Duration::from_millis(bus.step_timeout_ms.min(5_000));
+            bus.timeouts = Some(Timeouts {
+                state_transition,
+                pdu: Duration::from_secs_f64(ms * 1e-3),
+                ..Timeouts::default()
+            });
+        }
         let config = EngineConfig {
             cycle,
             task,
-            bus: BusConfig::default(),
+            bus,
             clock: match self.clock {
                 Clock::Realtime => ClockMode::RealTime,
                 Clock::Virtual => ClockMode::Virtual,
@@ -779,12 +806,20 @@ impl RunConfig {
         let c = &self.controller;
         let mut axes = [None; 6];
         if c.axes.is_empty() {
-            return Err(invalid("controller.axes", "[]", "at least one of x, y, z, rx, ry, rz"));
+            return Err(invalid(
+                "controller.axes",
+                "[]",
+                "at least one of x, y, z, rx, ry, rz",
+            ));
         }
         for (n, name) in c.axes.iter().enumerate() {
             let key = format!("controller.axes[{n}]");
             let Some(i) = AXIS_NAMES.iter().position(|a| a == name) else {
-                return Err(invalid(key, format!("{name:?}"), "one of x, y, z, rx, ry, rz"));
+                return Err(invalid(
+                    key,
+                    format!("{name:?}"),
+                    "one of x, y, z, rx, ry, rz",
+                ));
             };
             if axes[i].is_some() {
                 return Err(invalid(key, format!("{name:?}"), "each axis once"));
@@ -950,7 +985,11 @@ impl RunConfig {
             return Err(invalid("task", "[]", "at least one phase"));
         }
         if self.force_axis > 2 {
-            return Err(invalid("force_axis", self.force_axis, "0, 1 or 2 (x, y, z)"));
+            return Err(invalid(
+                "force_axis",
+                self.force_axis,
+                "0, 1 or 2 (x, y, z)",
+            ));
         }
         let mut phases = Vec::with_capacity(self.task.len());
         for (i, p) in self.task.iter().enumerate() {
@@ -1020,15 +1059,26 @@ mod tests {
         assert_eq!(e.task.phases().len(), 3);
         let z = e.cycle.axes[2].unwrap();
         assert_eq!((z.m, z.b, z.k, z.ki), (1.0, 300.0, 0.0, 5.0));
-        assert!(e.cycle.axes.iter().enumerate().all(|(i, a)| a.is_some() == (i == 2)));
+        assert!(
+            e.cycle
+                .axes
+                .iter()
+                .enumerate()
+                .all(|(i, a)| a.is_some() == (i == 2))
+        );
     }
 
     #[test]
     fn unknown_keys_are_refused_by_path() {
         assert_eq!(key_of(r#"{"rate": 1000}"#), "rate");
-        assert_eq!(key_of(r#"{"controller": {"kii": [0,0,0,0,0,0]}}"#), "controller.kii");
         assert_eq!(
-            key_of(r#"{"controller": {"filter": {"kind": "fir", "cutoff_hz": 50, "taps": 15, "window": "hamming", "order": 2}}}"#),
+            key_of(r#"{"controller": {"kii": [0,0,0,0,0,0]}}"#),
+            "controller.kii"
+        );
+        assert_eq!(
+            key_of(
+                r#"{"controller": {"filter": {"kind": "fir", "cutoff_hz": 50, "taps": 15, "window": "hamming", "order": 2}}}"#
+            ),
             "controller.filter.order"
         );
         assert_eq!(
@@ -1037,10 +1087,15 @@ mod tests {
         );
         // Inside a tagged phase the path stops at the phase; the key is still named.
         assert_eq!(
-            key_of(r#"{"task": [{"kind": "hold", "duration": 1, "fd": {"kind": "quintic", "t0": 0, "t1": 1, "v0": 0, "v1": 5, "v2": 1}}]}"#),
+            key_of(
+                r#"{"task": [{"kind": "hold", "duration": 1, "fd": {"kind": "quintic", "t0": 0, "t1": 1, "v0": 0, "v1": 5, "v2": 1}}]}"#
+            ),
             "task[0].v2"
         );
-        assert_eq!(key_of(r#"{"emulator": {"surface": {"kind": "flat", "gap": 0.003, "tilt": 1}}}"#), "emulator.surface.tilt");
+        assert_eq!(
+            key_of(r#"{"emulator": {"surface": {"kind": "flat", "gap": 0.003, "tilt": 1}}}"#),
+            "emulator.surface.tilt"
+        );
     }
 
     #[test]
@@ -1053,20 +1108,36 @@ mod tests {
 
     #[test]
     fn bad_values_are_refused_by_key_with_index() {
-        assert_eq!(key_of(r#"{"controller": {"ki": [0, 0, -1, 0, 0, 0]}}"#), "controller.ki[2]");
-        assert_eq!(key_of(r#"{"controller": {"b": [1, 1, 0, 1, 1, 1]}}"#), "controller.b[2]");
+        assert_eq!(
+            key_of(r#"{"controller": {"ki": [0, 0, -1, 0, 0, 0]}}"#),
+            "controller.ki[2]"
+        );
+        assert_eq!(
+            key_of(r#"{"controller": {"b": [1, 1, 0, 1, 1, 1]}}"#),
+            "controller.b[2]"
+        );
         // An axis not controlled is not checked: its gains are unused.
-        assert!(RunConfig::from_json(r#"{"controller": {"b": [0, 1, 300, 1, 1, 1]}}"#)
-            .unwrap()
-            .into_engine()
-            .is_ok());
+        assert!(
+            RunConfig::from_json(r#"{"controller": {"b": [0, 1, 300, 1, 1, 1]}}"#)
+                .unwrap()
+                .into_engine()
+                .is_ok()
+        );
         assert_eq!(key_of(r#"{"rate_hz": 9000}"#), "rate_hz");
         assert_eq!(key_of(r#"{"rate_hz": 3000}"#), "rate_hz"); // 333.33 µs
-        assert_eq!(key_of(r#"{"controller": {"axes": ["w"]}}"#), "controller.axes[0]");
-        assert_eq!(key_of(r#"{"controller": {"axes": ["x"]}}"#), "force_axis");
-        assert_eq!(key_of(r#"{"controller": {"law": "classical"}}"#), "controller.ki[2]");
         assert_eq!(
-            key_of(r#"{"controller": {"filter": {"kind": "fir", "cutoff_hz": 50, "taps": 14, "window": "hann"}}}"#),
+            key_of(r#"{"controller": {"axes": ["w"]}}"#),
+            "controller.axes[0]"
+        );
+        assert_eq!(key_of(r#"{"controller": {"axes": ["x"]}}"#), "force_axis");
+        assert_eq!(
+            key_of(r#"{"controller": {"law": "classical"}}"#),
+            "controller.ki[2]"
+        );
+        assert_eq!(
+            key_of(
+                r#"{"controller": {"filter": {"kind": "fir", "cutoff_hz": 50, "taps": 14, "window": "hann"}}}"#
+            ),
             "controller.filter.taps"
         );
         assert_eq!(
@@ -1083,16 +1154,31 @@ mod tests {
             "task[0].duration"
         );
         assert_eq!(
-            key_of(r#"{"task": [{"kind": "hold", "duration": 1, "fd": {"kind": "quintic", "t0": 1, "t1": 0, "v0": 0, "v1": 5}}]}"#),
+            key_of(
+                r#"{"task": [{"kind": "hold", "duration": 1, "fd": {"kind": "quintic", "t0": 1, "t1": 0, "v0": 0, "v1": 5}}]}"#
+            ),
             "task[0].fd"
         );
         assert_eq!(key_of(r#"{"task": []}"#), "task");
-        assert_eq!(key_of(r#"{"arm": {"upper_deg": [170, 120, 170, -130, 170, 120, 175]}}"#), "arm.upper_deg[3]");
-        assert_eq!(key_of(r#"{"arm": {"initial_deg": [0, 60, 0, 60, 0, 60, 200]}}"#), "arm.initial_deg[6]");
-        assert_eq!(key_of(r#"{"safety": {"sensor_range": [10, 500, 500, 50, 50, 50]}}"#), "safety.sensor_range[0]");
-        assert_eq!(key_of(r#"{"safety": {"watchdog_timeout": 0}}"#), "safety.watchdog_timeout");
+        assert_eq!(
+            key_of(r#"{"arm": {"upper_deg": [170, 120, 170, -130, 170, 120, 175]}}"#),
+            "arm.upper_deg[3]"
+        );
+        assert_eq!(
+            key_of(r#"{"arm": {"initial_deg": [0, 60, 0, 60, 0, 60, 200]}}"#),
+            "arm.initial_deg[6]"
+        );
+        assert_eq!(
+            key_of(r#"{"safety": {"sensor_range": [10, 500, 500, 50, 50, 50]}}"#),
+            "safety.sensor_range[0]"
+        );
+        assert_eq!(
+            key_of(r#"{"safety": {"watchdog_timeout": 0}}"#),
+            "safety.watchdog_timeout"
+        );
         assert_eq!(key_of(r#"{"bus": {"interface": "a/b"}}"#), "bus.interface");
         assert_eq!(key_of(r#"{"telemetry_capacity": 0}"#), "telemetry_capacity");
+        assert_eq!(key_of(r#"{"pdu_timeout_ms": 0}"#), "pdu_timeout_ms");
         assert_eq!(key_of(r#"{"emulator": {"ke": -1}}"#), "emulator.ke");
     }
 

@@ -382,7 +382,9 @@ impl EmulatorConfig {
     /// A refused value, named under `key` (`emulator`).
     pub fn surface_model(&self, key: &str, tip: [f64; 3]) -> Result<Box<dyn SurfaceModel>> {
         let k = |s: &str| format!("{key}.surface.{s}");
-        let bad = |e: ecat_sim::app_error::AppError| invalid(format!("{key}.surface"), e, "a valid surface");
+        let bad = |e: ecat_sim::app_error::AppError| {
+            invalid(format!("{key}.surface"), e, "a valid surface")
+        };
         Ok(match &self.surface {
             SurfaceSpec::Flat {
                 gap,
@@ -488,7 +490,8 @@ impl EmulatorConfig {
                 kind,
             });
         }
-        let any = drop_rate > 0.0 || corrupt_rate > 0.0 || wkc_error_rate > 0.0 || !events.is_empty();
+        let any =
+            drop_rate > 0.0 || corrupt_rate > 0.0 || wkc_error_rate > 0.0 || !events.is_empty();
         Ok(any.then_some(FaultPlan {
             seed: f.seed,
             drop_rate,
@@ -503,7 +506,11 @@ impl EmulatorConfig {
         for (i, s) in self.faults.app.iter().enumerate() {
             let k = |n: &str| format!("{key}.faults.app[{i}].{n}");
             if s.device > 7 {
-                return Err(invalid(k("device"), s.device, "0 to 7 (0-6 drives, 7 the sensor)"));
+                return Err(invalid(
+                    k("device"),
+                    s.device,
+                    "0 to 7 (0-6 drives, 7 the sensor)",
+                ));
             }
             if s.fault.for_sensor() != (s.device == 7) {
                 return Err(invalid(

@@ -54,7 +54,10 @@ fn a_scheduled_sensor_fault_from_the_config_stops_the_run() {
     let done = start(&c).unwrap().join().unwrap();
     let stop = done.report.stop.unwrap();
     assert!(
-        matches!(stop.reason, StopReason::Safety(Reason::SensorNotFinite { .. } | Reason::SensorStatus { .. })),
+        matches!(
+            stop.reason,
+            StopReason::Safety(Reason::SensorNotFinite { .. } | Reason::SensorStatus { .. })
+        ),
         "{}",
         stop.reason
     );
@@ -75,7 +78,11 @@ fn a_flat_surface_and_the_realtime_clock_also_run() {
     let stop = done.report.stop.unwrap();
     assert_eq!(stop.reason, StopReason::Completed, "{}", stop.reason);
     let hold = done.report.phases[1];
-    eprintln!("realtime hold: mean {:.3} max |e| {:.3}", hold.mean(), hold.max_abs);
+    eprintln!(
+        "realtime hold: mean {:.3} max |e| {:.3}",
+        hold.mean(),
+        hold.max_abs
+    );
     assert!(done.report.contact_ns.is_some());
     assert!(hold.cycles >= 299);
 }

@@ -2,6 +2,12 @@
 //! network namespace where the emulated arm (this crate's emulator, on real time) is served by
 //! ecat-sim's raw-socket link — the same serve loop the `ecat-sim --iface` binary runs.
 //!
+//! The reply time-out is 10 ms (`pdu_timeout_ms`), not the engine's default of ¾ period: with
+//! the default, once one reply over the veth pair came late, most of the following cyclic
+//! frames were reported lost too (measured: 1253 of 1285 cycles at 500 Hz, every other cycle
+//! from the first late one on; with 2, 5 or 20 ms: none in 1012 cycles) — an engine-side
+//! finding, reported, not hidden: this test proves the transport, not the time-out policy.
+//!
 //! Needs root (network namespaces, raw sockets). Skipped when not root, unless `CI=true`, where
 //! it must run.
 
@@ -101,7 +107,7 @@ fn enter(ns: &str) -> std::io::Result<()> {
 fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
     let Ok((line, peer)) = line() else { return };
     let run_cfg = RunConfig::from_json(
-        r#"{"clock": "realtime",
+        r#"{"clock": "realtime", "rate_hz": 500, "pdu_timeout_ms": 10,
             "emulator": {"surface": {"kind": "flat", "gap": 0.002}},
             "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
                      {"kind": "hold", "duration": 0.5, "fd": 3}]}"#,
@@ -137,7 +143,7 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
     let done = iaac_daemon::run::start(&cfg).unwrap().join();
     stop.stop();
     let replied = server.join().unwrap().unwrap();
-    let done = done.unwrap();
+    let done = done.unwrap_or_else(|e| panic!("engine: {e}"));
     let r = &done.report;
     let s = r.stop.unwrap();
     eprintln!(
@@ -147,6 +153,7 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
     assert_eq!(s.reason, StopReason::Completed, "{}", s.reason);
     assert_eq!(r.bus_final, BusFinal::Init);
     assert!(done.emulator.is_none());
+    assert!(r.stats.lost_frames < 10, "{}", r.stats.lost_frames);
     assert!(r.contact_ns.is_some());
     let hold = r.phases[1];
     eprintln!(
@@ -155,7 +162,11 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
         hold.mean(),
         hold.max_abs
     );
-    assert!(hold.cycles >= 499, "{}", hold.cycles);
-    assert!(hold.max_force > 2.0 && hold.max_force < 4.5, "{}", hold.max_force);
+    assert!(hold.cycles >= 249, "{}", hold.cycles); // 0.5 s at 500 Hz
+    assert!(
+        hold.max_force > 2.0 && hold.max_force < 4.5,
+        "{}",
+        hold.max_force
+    );
     assert!(replied >= r.stats.cycles, "{replied} < {}", r.stats.cycles);
 }

@@ -85,8 +85,7 @@ fn samples_to_array<'py>(
     // A bytearray owns the memory and is writable, so the array is an ordinary writable one.
     let buf = PyByteArray::new(py, &bytes);
     let np = py.import("numpy")?;
-    np.getattr("frombuffer")?
-        .call1((buf, telemetry_dtype(py)?))
+    np.getattr("frombuffer")?.call1((buf, telemetry_dtype(py)?))
 }
 
 fn drain_all(telemetry: &mut TelemetryConsumer, max: usize) -> Vec<TelemetrySample> {
@@ -218,8 +217,12 @@ fn float6(d: &Bound<'_, PyDict>, key: &str) -> PyResult<[f64; 6]> {
     let v: Vec<f64> = v
         .extract()
         .map_err(|_| PyValueError::new_err(format!("command: `{key}` must be 6 numbers")))?;
-    v.try_into()
-        .map_err(|v: Vec<f64>| PyValueError::new_err(format!("command: `{key}` must have 6 numbers, got {}", v.len())))
+    v.try_into().map_err(|v: Vec<f64>| {
+        PyValueError::new_err(format!(
+            "command: `{key}` must have 6 numbers, got {}",
+            v.len()
+        ))
+    })
 }
 
 fn number(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
@@ -227,7 +230,9 @@ fn number(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
         .get_item(key)?
         .ok_or_else(|| PyValueError::new_err(format!("command: `{key}` is missing")))?;
     if v.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(PyValueError::new_err(format!("command: `{key}` must be a number")));
+        return Err(PyValueError::new_err(format!(
+            "command: `{key}` must be a number"
+        )));
     }
     v.extract()
         .map_err(|_| PyValueError::new_err(format!("command: `{key}` must be a number")))
@@ -241,7 +246,12 @@ fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
         .extract()
         .map_err(|_| PyValueError::new_err("command: `command` must be a string"))?;
     let (command, keys): (Command, &[&str]) = match name.as_str() {
-        "set_force" => (Command::SetForce { fd: float6(d, "fd")? }, &["fd"]),
+        "set_force" => (
+            Command::SetForce {
+                fd: float6(d, "fd")?,
+            },
+            &["fd"],
+        ),
         "set_gains" => {
             let axis: i64 = d
                 .get_item("axis")?
