@@ -66,22 +66,56 @@ impl PyClassicalAdmittance {
         let inner = SixAxis::try_from_fn(|i| ClassicalAdmittance::new(m[i], b[i], k[i], dt)).py()?;
         Ok(Self { inner })
     }
-
-    /// One sample: force error (6,) → correction (6,).
-    fn step<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        step_law(&mut self.inner, py, force_error)
-    }
-
-    /// (N, 6) force errors → (N, 6) corrections.
-    fn filter<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        filter_law(&mut self.inner, py, force_error)
-    }
-
-    /// Returns every axis to rest.
-    fn reset(&mut self) {
-        self.inner.reset();
-    }
 }
+
+/// step, filter and reset of a six-axis law class (its field `inner: SixAxis<_>`).
+macro_rules! six_axis_law_methods {
+    ($class:ty) => {
+        #[pymethods]
+        impl $class {
+            /// One sample: force error (6,) → correction (6,).
+            fn step<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                step_law(&mut self.inner, py, force_error)
+            }
+
+            /// (N, 6) force errors → (N, 6) corrections, continuing from the current state.
+            fn filter<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+                filter_law(&mut self.inner, py, force_error)
+            }
+
+            /// Returns every axis to rest.
+            fn reset(&mut self) {
+                self.inner.reset();
+            }
+        }
+    };
+}
+
+/// eta_bound and omega of an adaptive law class.
+macro_rules! adaptive_methods {
+    ($class:ty) => {
+        six_axis_law_methods!($class);
+
+        #[pymethods]
+        impl $class {
+            /// The paper's stated bound on η per axis: T b / (T b + m), eq. (3)/(6).
+            #[getter]
+            fn eta_bound<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                per_axis_of(py, &self.inner, Adaptive::eta_bound)
+            }
+
+            /// The compensation term Ω per axis.
+            #[getter]
+            fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                per_axis_of(py, &self.inner, Adaptive::omega)
+            }
+        }
+    };
+}
+
+six_axis_law_methods!(PyClassicalAdmittance);
+adaptive_methods!(PyAdaptivePosition);
+adaptive_methods!(PyAdaptiveVelocity);
 
 /// The per-axis bound (3)/(6) and Ω of a six-axis adaptive law.
 trait Adaptive {
@@ -136,33 +170,6 @@ impl PyAdaptivePosition {
         let inner = SixAxis::try_from_fn(|i| AdaptivePosition::new(m[i], b[i], k[i], eta[i], dt, opts)).py()?;
         Ok(Self { inner })
     }
-
-    /// One sample: force error (6,) → correction (6,).
-    fn step<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        step_law(&mut self.inner, py, force_error)
-    }
-
-    /// (N, 6) force errors → (N, 6) corrections.
-    fn filter<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        filter_law(&mut self.inner, py, force_error)
-    }
-
-    /// Returns every axis to rest (Ω = 0).
-    fn reset(&mut self) {
-        self.inner.reset();
-    }
-
-    /// The paper's stated bound on η per axis: T b / (T b + m), eq. (3)/(6).
-    #[getter]
-    fn eta_bound<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        per_axis_of(py, &self.inner, Adaptive::eta_bound)
-    }
-
-    /// The compensation term Ω per axis.
-    #[getter]
-    fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        per_axis_of(py, &self.inner, Adaptive::omega)
-    }
 }
 
 /// Traditional adaptive admittance, compensation in the velocity term, eqs. (4)–(5).
@@ -187,32 +194,5 @@ impl PyAdaptiveVelocity {
         let (dt, opts) = (scalar("dt", dt)?, options(reading, update)?);
         let inner = SixAxis::try_from_fn(|i| AdaptiveVelocity::new(m[i], b[i], eta[i], dt, opts)).py()?;
         Ok(Self { inner })
-    }
-
-    /// One sample: force error (6,) → correction (6,).
-    fn step<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        step_law(&mut self.inner, py, force_error)
-    }
-
-    /// (N, 6) force errors → (N, 6) corrections.
-    fn filter<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        filter_law(&mut self.inner, py, force_error)
-    }
-
-    /// Returns every axis to rest (Ω = 0).
-    fn reset(&mut self) {
-        self.inner.reset();
-    }
-
-    /// The paper's stated bound on η per axis: T b / (T b + m), eq. (3)/(6).
-    #[getter]
-    fn eta_bound<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        per_axis_of(py, &self.inner, Adaptive::eta_bound)
-    }
-
-    /// The compensation term Ω per axis.
-    #[getter]
-    fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        per_axis_of(py, &self.inner, Adaptive::omega)
     }
 }

@@ -46,6 +46,33 @@ fn filter_rows<'py, F: Filter6 + Send>(f: &mut F, py: Python<'py>, x: &Bound<'py
     })
 }
 
+/// step, filter and reset of a six-channel filter class (its field `state: impl Filter6`).
+macro_rules! six_channel_filter_methods {
+    ($class:ty) => {
+        #[pymethods]
+        impl $class {
+            /// One sample on six channels: (6,) → (6,).
+            fn step<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                let x = vector6("x", x)?;
+                Ok(vector6_to_py(py, &self.state.step(&x)))
+            }
+
+            /// (N, 6) → (N, 6), continuing from the current state.
+            fn filter<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+                filter_rows(&mut self.state, py, x)
+            }
+
+            /// Returns the filter to rest.
+            fn reset(&mut self) {
+                self.state.reset();
+            }
+        }
+    };
+}
+
+six_channel_filter_methods!(PyFirFilter);
+six_channel_filter_methods!(PyFirstOrderLowPass);
+
 /// A windowed-sinc FIR low-pass (unit DC gain, linear phase) on six channels.
 #[pyclass(name = "FirFilter", module = "iaac._core")]
 pub struct PyFirFilter {
@@ -117,21 +144,6 @@ impl PyFirFilter {
         Ok(PyArray1::from_vec(py, f.iter().map(|&f| self.design.gain_at(f)).collect()))
     }
 
-    /// One sample on six channels: (6,) → (6,).
-    fn step<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x = vector6("x", x)?;
-        Ok(vector6_to_py(py, &self.state.step(&x)))
-    }
-
-    /// (N, 6) → (N, 6), continuing from the current state.
-    fn filter<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        filter_rows(&mut self.state, py, x)
-    }
-
-    /// Clears the delay line.
-    fn reset(&mut self) {
-        self.state.reset();
-    }
 
     fn __repr__(&self) -> String {
         format!(
@@ -170,19 +182,4 @@ impl PyFirstOrderLowPass {
         self.sample_rate_hz
     }
 
-    /// One sample on six channels: (6,) → (6,).
-    fn step<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x = vector6("x", x)?;
-        Ok(vector6_to_py(py, &self.state.step(&x)))
-    }
-
-    /// (N, 6) → (N, 6), continuing from the current state.
-    fn filter<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        filter_rows(&mut self.state, py, x)
-    }
-
-    /// Returns the output to 0.
-    fn reset(&mut self) {
-        self.state.reset();
-    }
 }
