@@ -43,6 +43,12 @@ pub enum Error {
         /// The length it has.
         got: usize,
     },
+    /// A buffer that must hold at least one element is empty.
+    #[error("buffer `{parameter}` is empty; it needs at least one element")]
+    Empty {
+        /// Name of the buffer, as the API spells it.
+        parameter: &'static str,
+    },
     /// An axis index outside 0..6.
     #[error("axis {axis} does not exist; allowed: 0 to 5")]
     Axis {

@@ -3,12 +3,14 @@
 //! The control law of *integral adaptive admittance control* (IAAC) and the models around it:
 //! the admittance law by eq. (13)/(14) of the paper in two realizations, the traditional
 //! adaptive-admittance baselines (1)–(6), FIR and first-order filters, a unilateral spring
-//! environment with surface profiles and seeded noise, kinematics of the 7-DOF SRS arm, and a
-//! closed-loop simulator of the paper's section 4 loop.
+//! environment with surface profiles and seeded noise, kinematics of the 7-DOF SRS arm, a
+//! closed-loop simulator of the paper's section 4 loop, and an extended-precision (double-double)
+//! reference of the law that measures the float64 drift of its realizations.
 //!
 //! Nothing here does I/O and nothing allocates per sample: every `step` works on fixed-size
 //! `nalgebra` types or scalars, with all buffers sized at construction.
 
+pub mod accuracy;
 pub mod admittance;
 pub mod baselines;
 pub mod environment;

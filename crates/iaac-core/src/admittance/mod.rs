@@ -20,8 +20,6 @@ mod section;
 mod six;
 
 #[cfg(test)]
-mod reference;
-#[cfg(test)]
 mod tests;
 
 pub use cascade::Cascade;

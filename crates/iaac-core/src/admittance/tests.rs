@@ -1,8 +1,8 @@
 //! Tests of the admittance module: coefficients, agreement and accuracy of the realizations,
 //! saturation and anti-windup, bumpless changes, reset, enable, refusals.
 
-use super::reference::{CascadeRef, DirectRef, RelErr, WhiteNoise};
 use super::*;
+use crate::accuracy::{CascadeRef, DirectRef, RelErr, WhiteNoise};
 use crate::{AxisLaw, Error, SixAxisLaw, Vector6};
 use proptest::prelude::*;
 
@@ -271,8 +271,8 @@ fn cascade_matches_extended_precision_over_30_s_where_direct_form_drifts() {
     let (m, b, k, ki, dt) = (1.0, 300.0, 0.0, 20.0, 1e-3);
     let mut direct = DirectForm::new(p(m, b, k, ki), dt).unwrap();
     let mut cascade = Cascade::new(p(m, b, k, ki), dt).unwrap();
-    let mut reference = DirectRef::new(m, b, k, ki, dt);
-    let mut cross = CascadeRef::new(m, b, k, ki, dt);
+    let mut reference = DirectRef::new(p(m, b, k, ki), dt).unwrap();
+    let mut cross = CascadeRef::new(p(m, b, k, ki), dt).unwrap();
     let mut noise = WhiteNoise::new(0x1AAC);
     let (mut ed, mut ec, mut er) = (RelErr::default(), RelErr::default(), RelErr::default());
     for _ in 0..30_000 {
