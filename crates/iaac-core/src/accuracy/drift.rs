@@ -140,8 +140,8 @@ fn measure(
 /// checkpoints that are not finite, > 0 and strictly increasing, a `noise` that is not finite
 /// and ≥ 0, a non-finite `fd`, and a `ke` that is not finite and > 0.
 ///
-/// Cost: five evaluations of the law per sample, two of them in double-double; an hour at 1 kHz
-/// takes about a second in a release build. Allocates only the output.
+/// Cost: four evaluations of the law per sample, two of them in double-double; an hour at 1 kHz
+/// takes 1 to 2 s in a release build (measured 1.7 s). Allocates only the output.
 pub fn drift(
     params: AxisParams,
     dt: f64,
