@@ -10,7 +10,7 @@ use crate::AxisLaw;
 ///
 /// ex(n) = Σ_{i=0..3} num_i ef(n−i) − Σ_{i=1..3} den_i ex(n−i), num = T²/(2 a0)·b, den = a/a0.
 ///
-/// The seven products are summed with a compensated dot product ([`dot2`]): the only rounding
+/// The seven products are summed with a compensated dot product (Dot2; see the private module `dot2`): the only rounding
 /// left in a sample is that of the stored coefficients (13) and one rounding of ex(n). That makes
 /// it at least as accurate as `scipy.signal.lfilter` on the same coefficients, whose transposed
 /// form rounds several times per sample; what remains — the coefficients' own rounding — is the
