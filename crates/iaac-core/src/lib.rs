@@ -18,6 +18,7 @@ pub mod kinematics;
 pub mod law;
 pub mod profile;
 pub mod sim;
+pub mod sweep;
 
 pub use error::Error;
 pub use law::{AxisLaw, SixAxisLaw};
