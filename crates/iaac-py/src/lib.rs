@@ -11,6 +11,7 @@ mod filter;
 mod kinematics;
 mod profile;
 mod sim;
+mod sweep;
 
 /// The native module `iaac._core`.
 #[pymodule]
@@ -25,5 +26,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<filter::PyFirstOrderLowPass>()?;
     m.add_class::<profile::PyProfile>()?;
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
     Ok(())
 }
