@@ -111,13 +111,13 @@ def run(spec: Spec, out: Path, *, client: Any = None,
     done = finished_batches(out) & set(range(n_batches))
     todo = [i for i in range(n_batches) if i not in done]
     size = _batch_sizes(spec, n_batches)
-    reused = sum(size[i] for i in done)
+    reused = int(sum(int(size[i]) for i in done))
     computed = 0
     if progress:
         progress(reused, spec.n_points)
     for batch, table in _execute(spec, todo, client, max_in_flight):
         _write_part(table, out / "parts" / _PART.format(batch))
-        computed += table.num_rows
+        computed += int(table.num_rows)
         if progress:
             progress(reused + computed, spec.n_points)
     return RunStats(spec.n_points, computed, reused, time.perf_counter() - t0)

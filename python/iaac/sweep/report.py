@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -161,13 +162,13 @@ def _boundaries(spec: Spec, ax: Any, m: MapSpec, xs: NDArray, ys: NDArray) -> No
     if other not in ("m", "b", "k", "ke", "dt"):
         return
     lo, hi = (xs[0], xs[-1]) if m.x == other else (ys[0], ys[-1])
-    grid = np.geomspace(lo, hi, 60) if lo > 0 else np.linspace(lo, hi, 60)
+    grid = np.geomspace(lo, hi, 40) if lo > 0 else np.linspace(lo, hi, 40)
     routh, discrete = [], []
     for g in grid:
         p = {**fixed, other: float(g)}
-        routh.append(analysis.routh_bound(p["m"], p["b"], p["k"], p["ke"]))
-        discrete.append(analysis.discrete_ki_bound(p["m"], p["b"], p["k"], p["ke"], p["dt"],
-                                                   delay=1))
+        args = (p["m"], p["b"], p["k"], p["ke"])
+        routh.append(analysis.routh_bound(*args))
+        discrete.append(_ki_bound(*args, p["dt"]))
     for values, style, label in ((routh, "w--", "Routh bound (21)"),
                                  (discrete, "k-", "sampled loop, 1-sample delay")):
         if m.y == "ki":
@@ -177,6 +178,14 @@ def _boundaries(spec: Spec, ax: Any, m: MapSpec, xs: NDArray, ys: NDArray) -> No
     ax.set_xlim(_edges(xs)[[0, -1]])
     ax.set_ylim(_edges(ys)[[0, -1]])
     ax.legend(loc="best", fontsize=8)
+
+
+@functools.lru_cache(maxsize=4096)
+def _ki_bound(m: float, b: float, k: float, ke: float, dt: float) -> float:
+    """The sampled loop's ki bound with one sample of delay (cached: every map draws it)."""
+    from iaac import analysis
+
+    return analysis.discrete_ki_bound(m, b, k, ke, dt, delay=1, rtol=1e-6)
 
 
 def default_maps(spec: Spec) -> list[MapSpec]:

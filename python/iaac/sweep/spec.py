@@ -264,6 +264,10 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
             template[k] = v
         else:
             template[k] = _number(f"scenario.{k}", v)
+    if scenario == "force_step" and "surface_start" not in overrides:
+        template["surface_start"] = template["duration"]  # a still surface: no track window
+        if "hold_start" not in overrides:
+            template["hold_start"] = 0.5 * template["duration"]
     if "surface_start" in overrides and "hold_start" not in overrides:
         template["hold_start"] = 0.5 * template["surface_start"]
     for k in ("duration", "force", "divergence_force", "surface_start"):
