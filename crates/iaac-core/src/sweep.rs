@@ -361,25 +361,36 @@ pub fn metrics(template: &Template, trace: &Trace) -> Metrics {
     let y = &f[..step_end];
     let t = &trace.t[..step_end];
 
-    // python-control step_info, with final value `target` > 0 (so sgnInf = +1).
-    let first_at_or_above = |level: f64| y.iter().position(|&v| v - level >= 0.0);
-    let rise_time = match (
-        first_at_or_above(0.1 * target),
-        first_at_or_above(0.9 * target),
-    ) {
+    // python-control step_info, with final value `target` > 0 (so sgnInf = +1), in one pass:
+    // first sample at or above 10 % and 90 %, last sample outside the settling band, peak.
+    let thr = template.settling_threshold;
+    let (lo_level, hi_level) = (0.1 * target, 0.9 * target);
+    let (mut lo, mut hi, mut last_out) = (None, None, None);
+    let mut peak_force = f64::NEG_INFINITY;
+    for (i, &v) in y.iter().enumerate() {
+        if lo.is_none() && v - lo_level >= 0.0 {
+            lo = Some(i);
+        }
+        if hi.is_none() && v - hi_level >= 0.0 {
+            hi = Some(i);
+        }
+        // A NaN sample counts as outside the band (numpy's comparison would call it inside;
+        // a run with NaN is diverged and its settling time meaningless).
+        let inside = (v / target - 1.0).abs() < thr;
+        if !inside {
+            last_out = Some(i);
+        }
+        peak_force = peak_force.max(v);
+    }
+    let rise_time = match (lo, hi) {
         (Some(lo), Some(hi)) => t[hi] - t[lo],
         _ => f64::NAN,
     };
-    let thr = template.settling_threshold;
-    // A NaN sample is "outside" (as numpy's comparison is False, it would be inside there; here
-    // a run with NaN is diverged and its settling time meaningless).
-    let outside = |v: f64| !((v / target - 1.0).abs() < thr);
-    let settling_time = match y.iter().rposition(|&v| outside(v)) {
+    let settling_time = match last_out {
         None => t[0],
         Some(i) if i + 1 < y.len() => t[i + 1],
         Some(_) => f64::NAN,
     };
-    let peak_force = y.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let overshoot = if peak_force > target {
         100.0 * (peak_force - target) / target
     } else {
@@ -399,7 +410,8 @@ pub fn metrics(template: &Template, trace: &Trace) -> Metrics {
     let last = n - (n / 10).max(1);
     let (final_max_error, _) = band(&f[last..], &fd[last..]);
     let finite_run = trace.f.iter().chain(&trace.ex).all(|v| v.is_finite());
-    let diverged = !finite_run || !(final_max_error <= template.divergence_force);
+    let within = final_max_error <= template.divergence_force; // false for NaN
+    let diverged = !finite_run || !within;
     Metrics {
         rise_time,
         overshoot,
@@ -595,5 +607,39 @@ mod tests {
                 .to_string()
                 .contains("surface_start")
         );
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+        /// A point's metrics do not depend on its batch or its place in it (what lets a
+        /// distributed or resumed sweep equal a serial one), and the step metrics keep their
+        /// order: 10 % is reached no later than 90 %, the peak is at least the final mean.
+        #[test]
+        fn metrics_are_independent_of_the_batch(
+            ki in 0.0..400.0f64, b in 20.0..400.0f64, ke in 1e3..2e5f64, noise in 0.0..0.5f64,
+            seed in 0u64..1000, gap in 0.0..0.001f64,
+        ) {
+            let t = Template { duration: 0.6, surface_start: 0.4, hold_start: 0.2, gap,
+                               ..Template::section4() };
+            let mut p = point();
+            (p.ki, p.b, p.ke, p.noise, p.seed) = (ki, b, ke, noise, seed);
+            let mut q = p;
+            q.ki = 0.5 * ki;
+            let ab = run_batch(&t, &[p, q]);
+            let ba = run_batch(&t, &[q, p]);
+            let bits = |m: &Metrics| [m.rise_time, m.overshoot, m.settling_time,
+                m.steady_state_error, m.peak_force, m.contact_time, m.hold_max_error,
+                m.hold_rms_error, m.track_max_error, m.track_rms_error, m.final_max_error]
+                .map(f64::to_bits);
+            let (a0, a1) = (ab[0].clone().unwrap(), ab[1].clone().unwrap());
+            let (b0, b1) = (ba[0].clone().unwrap(), ba[1].clone().unwrap());
+            proptest::prop_assert_eq!(bits(&a0), bits(&b1));
+            proptest::prop_assert_eq!(bits(&a1), bits(&b0));
+            proptest::prop_assert_eq!(a0.diverged, b1.diverged);
+            if a0.rise_time.is_finite() {
+                proptest::prop_assert!(a0.rise_time >= 0.0);
+                proptest::prop_assert!(a0.peak_force >= 0.9 * t.force);
+            }
+        }
     }
 }
