@@ -7,6 +7,8 @@ what a sweep gets, not the bare simulator. The cluster is started and warmed up 
 
 Usage: ``python benches/python/bench_sweep.py [--points N] [--batch B] [--repeat R] [--json F]``.
 Figures are the best of R repetitions (the machine is shared: note its load, printed here too).
+Besides wall-clock rates it reports simulations per CPU-minute (process CPU time of the batches),
+which is what "per core-minute" means on a machine whose cores are shared with other work.
 """
 
 from __future__ import annotations
@@ -29,27 +31,31 @@ ki = {{ start = 1.0, stop = 200.0, num = {points}, scale = "log" }}
 """
 
 
-def serial(spec: sweep.Spec) -> float:
-    """Simulations per second, one process."""
+def timed_batch(spec: sweep.Spec, batch: int) -> tuple[int, float]:
+    """Run one batch; return its row count and the CPU time it took in its process."""
+    c = time.process_time()
+    rows = run_batch(spec, batch).num_rows
+    return rows, time.process_time() - c
+
+
+def serial(spec: sweep.Spec) -> tuple[float, float]:
+    """Simulations per wall second and per CPU second, one process."""
     n_batches = -(-spec.n_points // spec.batch_size)
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), 0.0
     for i in range(n_batches):
-        run_batch(spec, i)
-    return spec.n_points / (time.perf_counter() - t)
+        cpu += timed_batch(spec, i)[1]
+    return spec.n_points / (time.perf_counter() - t), spec.n_points / cpu
 
 
-def cluster(spec: sweep.Spec, client: object) -> float:
-    """Simulations per second on the client's workers (results gathered to the driver)."""
-    from dask.distributed import wait
-
+def cluster(spec: sweep.Spec, client: object) -> tuple[float, float]:
+    """Simulations per wall second on the client's workers (results gathered to the driver)
+    and per CPU second of the workers."""
     n_batches = -(-spec.n_points // spec.batch_size)
     t = time.perf_counter()
-    futures = [client.submit(run_batch, spec, i, pure=False)  # type: ignore[attr-defined]
+    futures = [client.submit(timed_batch, spec, i, pure=False)  # type: ignore[attr-defined]
                for i in range(n_batches)]
-    wait(futures)
-    for f in futures:
-        f.result()
-    return spec.n_points / (time.perf_counter() - t)
+    cpu = sum(f.result()[1] for f in futures)
+    return spec.n_points / (time.perf_counter() - t), spec.n_points / cpu
 
 
 def main() -> None:
@@ -64,7 +70,8 @@ def main() -> None:
 
     load_before = os.getloadavg()
     run_batch(spec, 0)  # warm-up: imports, first allocation
-    s = max(serial(spec) for _ in range(args.repeat))
+    s_runs = [serial(spec) for _ in range(args.repeat)]
+    s, s_cpu = max(r[0] for r in s_runs), max(r[1] for r in s_runs)
 
     from dask.distributed import Client, LocalCluster
 
@@ -72,15 +79,17 @@ def main() -> None:
                       dashboard_address=None, silence_logs=40) as lc, Client(lc) as client:
         client.run(lambda: __import__("iaac.sweep.execute"))
         cluster(spec, client)  # warm-up
-        c = max(cluster(spec, client) for _ in range(args.repeat))
+        c_runs = [cluster(spec, client) for _ in range(args.repeat)]
+        c, c_cpu = max(r[0] for r in c_runs), max(r[1] for r in c_runs)
     load_after = os.getloadavg()
     result = {
         "scenario": "section4, 30 s at 1 kHz, first-order filter, noise 0.2 N",
         "points": spec.n_points, "batch_size": spec.batch_size, "repeat": args.repeat,
         "serial_per_s": round(s, 1), "cluster2_per_s": round(c, 1),
         "scaling_2_workers": round(c / s, 3),
-        "per_core_minute_serial": round(60 * s),
-        "per_core_minute_cluster2": round(60 * c / 2),
+        "per_core_minute_serial_wall": round(60 * s),
+        "per_cpu_minute_serial": round(60 * s_cpu),
+        "per_cpu_minute_cluster2_workers": round(60 * c_cpu),
         "cpus": os.cpu_count(), "loadavg_before": load_before, "loadavg_after": load_after,
     }
     for k, v in result.items():

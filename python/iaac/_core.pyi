@@ -234,3 +234,21 @@ def simulate(
     initial_position: object = None,
     axis: int | None = None,
 ) -> dict[str, Vec]: ...
+
+def sweep_batch(
+    points: dict[str, Vec],
+    *,
+    duration: float = 30.0,
+    force: float = 10.0,
+    load_time: float = 0.0,
+    hold_start: float = 5.0,
+    surface_start: float = 10.0,
+    gap: float = 0.0,
+    contact: str = "unilateral",
+    filter: str = "first_order",
+    fir_taps: int = 31,
+    fir_window: str = "hamming",
+    fir_attenuation_db: float = 60.0,
+    divergence_force: float = 5.0,
+    settling_threshold: float = 0.02,
+) -> dict[str, Vec | list[str | None]]: ...
