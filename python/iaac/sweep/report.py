@@ -107,6 +107,9 @@ def heatmap(spec: Spec, table: pa.Table, m: MapSpec, path: Path) -> bool:
     if len(xs) < 2 or len(ys) < 2 or len(xs) * len(ys) > 250_000:
         return False
     v = _col(table, m.value).astype(float)
+    if m.value != "simulated_stable":
+        # A performance map is over the stable points; cells with none stay blank (grey).
+        v = np.where(_col(table, "simulated_stable"), v, np.nan)
     xi, yi = np.searchsorted(xs, x), np.searchsorted(ys, y)
     good = np.isfinite(x) & np.isfinite(y) & np.isfinite(v)
     total = np.zeros((len(ys), len(xs)))
@@ -116,10 +119,19 @@ def heatmap(spec: Spec, table: pa.Table, m: MapSpec, path: Path) -> bool:
     with np.errstate(invalid="ignore"):
         grid = total / count
     fig, ax = plt.subplots(figsize=(7, 5))
-    mesh = ax.pcolormesh(_edges(xs), _edges(ys), grid, shading="flat",
+    ax.set_facecolor("0.85")
+    norm = None
+    finite = grid[np.isfinite(grid)]
+    if m.value != "simulated_stable" and finite.size and finite.min() > 0 \
+            and finite.max() / finite.min() > 100:
+        from matplotlib.colors import LogNorm
+        norm = LogNorm(finite.min(), finite.max())
+    mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(grid), shading="flat",
+                         norm=norm,
                          cmap="RdYlGn" if m.value == "simulated_stable" else "viridis")
     fig.colorbar(mesh, ax=ax, label=("fraction stable (simulated)"
-                                     if m.value == "simulated_stable" else m.value))
+                                     if m.value == "simulated_stable"
+                                     else f"{m.value} (stable points; grey: none)"))
     for axis_name, setter, values in ((m.x, ax.set_xscale, xs), (m.y, ax.set_yscale, ys)):
         if values[0] > 0 and values[-1] / values[0] > 20:
             setter("log")
@@ -169,7 +181,7 @@ def _boundaries(spec: Spec, ax: Any, m: MapSpec, xs: NDArray, ys: NDArray) -> No
         args = (p["m"], p["b"], p["k"], p["ke"])
         routh.append(analysis.routh_bound(*args))
         discrete.append(_ki_bound(*args, p["dt"]))
-    for values, style, label in ((routh, "w--", "Routh bound (21)"),
+    for values, style, label in ((routh, "C1--", "Routh bound (21)"),
                                  (discrete, "k-", "sampled loop, 1-sample delay")):
         if m.y == "ki":
             ax.plot(grid, values, style, lw=1.6, label=label)
