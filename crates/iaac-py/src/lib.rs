@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+mod accuracy;
 mod admittance;
 mod baselines;
 mod convert;
@@ -26,6 +27,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<filter::PyFirstOrderLowPass>()?;
     m.add_class::<profile::PyProfile>()?;
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
+    m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
     Ok(())
 }
