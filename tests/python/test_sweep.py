@@ -121,6 +121,17 @@ def test_cli_refuses_a_bad_spec_before_running(tmp_path: Path,
     assert not out.exists()
 
 
+def test_cli_refuses_a_huge_sweep_without_force(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    spec = tmp_path / "huge.toml"
+    spec.write_text("[parameters]\nki = { start = 1, stop = 100, num = 20000 }\n"
+                    "ke = { start = 1e3, stop = 1e5, num = 20000 }\n")
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "`parameters`" in err and "4e+08 points" in err and "--force" in err
+    assert not (tmp_path / "o").exists()
+
+
 def test_cli_example_prints_a_spec_that_parses(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["sweep", "--example"]) == 0
     text = capsys.readouterr().out

@@ -87,7 +87,10 @@ def _client(args: argparse.Namespace) -> tuple[Any, Any]:
     from dask.distributed import Client, LocalCluster
 
     if args.scheduler:
-        return Client(args.scheduler, timeout="30s"), None
+        try:
+            return Client(args.scheduler, timeout="30s"), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"--scheduler {args.scheduler}: cannot connect: {exc}") from exc
     n = args.workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=40)
