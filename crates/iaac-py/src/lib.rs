@@ -12,6 +12,7 @@ mod filter;
 mod kinematics;
 mod profile;
 mod sim;
+mod sweep;
 
 /// The native module `iaac._core`.
 #[pymodule]
@@ -27,5 +28,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<profile::PyProfile>()?;
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
     Ok(())
 }
