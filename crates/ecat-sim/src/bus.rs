@@ -4,7 +4,7 @@
 //! [`Bus::process`] turns a frame into its reply in place.
 
 use crate::clock::Clock;
-use crate::fault::{FaultInjector, FaultPlan};
+use crate::fault::{Action, FaultInjector, FaultPlan};
 use crate::frame::{self, Command, DATAGRAM_HEADER_LEN, ECAT_HEADER_LEN, FrameError, WKC_LEN};
 use crate::subdevice::{DatagramHeader, SubDevice};
 use crate::world::World;
@@ -129,8 +129,19 @@ impl Bus {
         let now = self.clock.now_ns();
         let mut line_end = self.devices.len();
         if let Some(f) = self.faults.as_mut() {
-            let devices = &mut self.devices;
-            let v = f.before(now, |d| devices[d].power_cycle());
+            let (devices, world) = (&mut self.devices, &mut self.world);
+            let v = f.before(now, |a| match a {
+                Action::PowerRestored(d) => devices[d].power_cycle(),
+                Action::App { device, fault } => {
+                    // The configuration checks that the fault fits the device; an unfit one is
+                    // ignored, as the application reports. The device is brought to `now`
+                    // first, so a fault with a duration starts now, not at its last frame.
+                    if let Some(d) = devices.get_mut(device) {
+                        d.advance(now, world);
+                        let _ = d.app_mut().inject_fault(fault);
+                    }
+                }
+            });
             line_end = v.line_ends_at.unwrap_or(devices.len());
             if v.drop {
                 if line_end != self.reachable {

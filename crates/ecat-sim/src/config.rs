@@ -1,42 +1,58 @@
 //! Emulator configuration in TOML, validated, with errors that name the offending key.
 //!
+//! Every key is optional; an empty file (or no file) is the arm of the paper: seven CiA 402
+//! drives and the F/T sensor at the paper's pose, over a level surface 1 mm under the probe.
+//! The full reference of the keys, with units, is `docs/ecat-sim.md` at the repository root.
+//!
 //! ```toml
 //! clock = "real"              # "real" or "virtual"
 //! eeprom_read_bytes = 8       # 4 or 8
 //!
-//! [[device]]                  # in line order; repeat with `count`
-//! kind = "io"                 # reference digital-IO device (inputs = outputs + 1)
+//! [[device]]                  # in line order; default: one `kind = "arm"`
+//! kind = "arm"                # the seven drives + the F/T sensor (8 SubDevices), at most once
+//!
+//! [[device]]
+//! kind = "io"                 # reference digital-IO device (crate::testdev)
 //! name = "IO 2/2"
-//! vendor_id = 0xAAC
-//! product_code = 0x1001
-//! revision = 1
-//! serial = 1                  # incremented for each repeated device
 //! outputs = 2
 //! inputs = 2
-//! mailbox = 0                 # mailbox size in bytes, 0 = none
-//! dc = false
-//! count = 1
+//!
+//! [world]                     # used by the arm
+//! pose_deg = [0, 60, 0, 60, 0, 60, 0]
+//! tool_length_m = 0.05
+//! ke = 27000.0                # contact stiffness, N/m
+//! [world.surface]             # heights relative to the probe tip at the start pose
+//! kind = "plane"
+//! height_m = -0.001
+//!
+//! [sensor]                    # the F/T sensor (ft_sensor::FtParams)
+//! force_noise = 0.2
+//! seed = 1
 //!
 //! [faults]
 //! seed = 1
 //! drop_rate = 0.0
-//! corrupt_rate = 0.0
-//! wkc_error_rate = 0.0
 //! [[faults.event]]
-//! kind = "link_down"          # "link_down", "power_loss" (needs device), "wkc_error"
+//! kind = "drive_fault"        # see EventKind
 //! at_s = 1.0
-//! duration_s = 0.5
+//! device = 3
 //! ```
 
+use iaac_core::Vector6;
+use iaac_core::kinematics::PAPER_POSE_DEG;
+use iaac_core::profile::Profile;
 use serde::Deserialize;
 
+use crate::app_error::AppError;
 use crate::bus::Bus;
 use crate::clock::{Clock, RealClock, VirtualClock};
+use crate::devices::{AppFault, arm_devices};
 use crate::esc::EscConfig;
 use crate::fault::{FaultEvent, FaultKind, FaultPlan};
+use crate::ft_sensor::{FtFault, FtParams};
 use crate::subdevice::SubDevice;
 use crate::testdev::{IoDevice, IoSpec, build_sii};
-use crate::world::World;
+use crate::world::{Plane, ProfileSurface, Scene, SurfaceModel, World, paper_arm};
 
 /// A configuration error naming the key, the value and what was expected.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -54,6 +70,14 @@ pub enum ConfigError {
         /// The valid range.
         expected: &'static str,
     },
+    /// A model (arm, surface, sensor) refused the values under this key.
+    #[error("config key `{key}`: {message}")]
+    Model {
+        /// Dotted key, e.g. `world.surface.profile`.
+        key: String,
+        /// The model's own error, naming its parameter.
+        message: String,
+    },
     /// The file could not be read.
     #[error("config file {path}: {message}")]
     Io {
@@ -62,6 +86,16 @@ pub enum ConfigError {
         /// The OS error.
         message: String,
     },
+}
+
+impl ConfigError {
+    /// The dotted key the error is about, when it names one.
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            ConfigError::Invalid { key, .. } | ConfigError::Model { key, .. } => Some(key),
+            ConfigError::Parse(_) | ConfigError::Io { .. } => None,
+        }
+    }
 }
 
 /// Which clock the bus runs on.
@@ -79,63 +113,319 @@ pub enum ClockKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DeviceKind {
+    /// The arm: the seven CiA 402 joint drives (joints 0..6) then the F/T sensor, eight
+    /// SubDevices sharing the `[world]`.
+    Arm,
     /// The reference digital-IO device of [`crate::testdev`].
     Io,
 }
 
-fn one() -> usize {
-    1
-}
-fn default_vendor() -> u32 {
-    0x0AAC
-}
-fn default_product() -> u32 {
-    0x1001
-}
 fn default_read_bytes() -> u8 {
     8
 }
 
-/// One `[[device]]` entry.
+/// One `[[device]]` entry. The identity and size keys belong to `kind = "io"`; the arm's
+/// devices have fixed identities (DEVICES.md) and refuse them.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DeviceConfig {
     /// Device kind.
     pub kind: DeviceKind,
-    /// Name in the SII.
+    /// Name in the SII (io; default `IO {outputs}/{inputs}`).
     #[serde(default)]
     pub name: Option<String>,
-    /// Vendor ID.
-    #[serde(default = "default_vendor")]
-    pub vendor_id: u32,
-    /// Product code.
-    #[serde(default = "default_product")]
-    pub product_code: u32,
-    /// Revision.
-    #[serde(default = "one_u32")]
-    pub revision: u32,
-    /// Serial number of the first of `count` devices.
+    /// Vendor ID (io; default 0xAAC).
     #[serde(default)]
-    pub serial: u32,
-    /// Output bytes.
+    pub vendor_id: Option<u32>,
+    /// Product code (io; default 0x1001).
     #[serde(default)]
-    pub outputs: usize,
-    /// Input bytes.
+    pub product_code: Option<u32>,
+    /// Revision (io; default 1).
     #[serde(default)]
-    pub inputs: usize,
-    /// Mailbox size (0 = none).
+    pub revision: Option<u32>,
+    /// Serial number of the first of `count` devices (io; default 0).
     #[serde(default)]
-    pub mailbox: u16,
-    /// Advertise distributed clocks.
+    pub serial: Option<u32>,
+    /// Output bytes (io; default 0).
     #[serde(default)]
-    pub dc: bool,
-    /// How many identical devices (serials counting up).
-    #[serde(default = "one")]
-    pub count: usize,
+    pub outputs: Option<usize>,
+    /// Input bytes (io; default 0).
+    #[serde(default)]
+    pub inputs: Option<usize>,
+    /// Mailbox size, 0 = none (io; default 0).
+    #[serde(default)]
+    pub mailbox: Option<u16>,
+    /// Advertise distributed clocks (io; default false).
+    #[serde(default)]
+    pub dc: Option<bool>,
+    /// How many identical devices, serials counting up (io; default 1; the arm: 1 only).
+    #[serde(default)]
+    pub count: Option<usize>,
 }
 
-fn one_u32() -> u32 {
-    1
+impl DeviceConfig {
+    fn count(&self) -> usize {
+        match self.kind {
+            DeviceKind::Arm => 8 * self.count.unwrap_or(1),
+            DeviceKind::Io => self.count.unwrap_or(1),
+        }
+    }
+
+    fn io(name: &str, product_code: u32, serial: u32, outputs: usize, inputs: usize) -> Self {
+        DeviceConfig {
+            kind: DeviceKind::Io,
+            name: Some(name.to_owned()),
+            vendor_id: None,
+            product_code: Some(product_code),
+            revision: None,
+            serial: Some(serial),
+            outputs: Some(outputs),
+            inputs: Some(inputs),
+            mailbox: None,
+            dc: None,
+            count: None,
+        }
+    }
+
+    fn arm() -> Self {
+        DeviceConfig {
+            kind: DeviceKind::Arm,
+            name: None,
+            vendor_id: None,
+            product_code: None,
+            revision: None,
+            serial: None,
+            outputs: None,
+            inputs: None,
+            mailbox: None,
+            dc: None,
+            count: None,
+        }
+    }
+}
+
+/// A height profile along a direction, read from TOML: iaac-core's [`Profile`] with its time
+/// axis read as distance in metres (so `frequency_hz` is cycles per metre, `at`/`t0`/`t1` are
+/// distances). Heights are metres relative to the probe tip at the start pose.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ProfileConfig {
+    /// A constant height.
+    Constant {
+        /// Height, m.
+        value: f64,
+    },
+    /// `before` until distance `at`, then `after`.
+    Step {
+        /// Distance of the step, m.
+        at: f64,
+        /// Height before, m.
+        before: f64,
+        /// Height after, m.
+        after: f64,
+    },
+    /// `v0` until `t0`, then rising by `slope` (m per m).
+    Ramp {
+        /// Start of the ramp, m.
+        t0: f64,
+        /// Height before it, m.
+        v0: f64,
+        /// Slope, m/m.
+        slope: f64,
+    },
+    /// `offset + amplitude·sin(2π·frequency_hz·s + phase_rad)`.
+    Sinusoid {
+        /// Mean height, m.
+        offset: f64,
+        /// Amplitude, m.
+        amplitude: f64,
+        /// Spatial frequency, cycles per metre.
+        frequency_hz: f64,
+        /// Phase, rad.
+        #[serde(default)]
+        phase_rad: f64,
+    },
+    /// A quintic (smooth) transition from `v0` at `t0` to `v1` at `t1`.
+    Quintic {
+        /// Start, m.
+        t0: f64,
+        /// End, m.
+        t1: f64,
+        /// Height before, m.
+        v0: f64,
+        /// Height after, m.
+        v1: f64,
+    },
+    /// Pieces, each from its start distance on (local distance 0 at its start).
+    Piecewise {
+        /// The pieces, starts strictly increasing.
+        pieces: Vec<PieceConfig>,
+    },
+}
+
+/// One piece of a piecewise profile.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PieceConfig {
+    /// Start distance of the piece, m.
+    pub from: f64,
+    /// Its profile.
+    pub profile: ProfileConfig,
+}
+
+impl ProfileConfig {
+    /// The iaac-core profile.
+    pub fn build(&self) -> iaac_core::Result<Profile> {
+        match self {
+            ProfileConfig::Constant { value } => Profile::constant(*value),
+            ProfileConfig::Step { at, before, after } => Profile::step(*at, *before, *after),
+            ProfileConfig::Ramp { t0, v0, slope } => Profile::ramp(*t0, *v0, *slope),
+            ProfileConfig::Sinusoid {
+                offset,
+                amplitude,
+                frequency_hz,
+                phase_rad,
+            } => Profile::sinusoid(*offset, *amplitude, *frequency_hz, *phase_rad),
+            ProfileConfig::Quintic { t0, t1, v0, v1 } => Profile::quintic(*t0, *t1, *v0, *v1),
+            ProfileConfig::Piecewise { pieces } => {
+                let mut built = Vec::with_capacity(pieces.len());
+                for p in pieces {
+                    built.push((p.from, p.profile.build()?));
+                }
+                Profile::piecewise(built)
+            }
+        }
+    }
+}
+
+fn default_height() -> f64 {
+    -0.001
+}
+fn default_direction() -> [f64; 2] {
+    [1.0, 0.0]
+}
+
+/// The `[world.surface]` table. Heights are relative to the probe tip at the start pose (so the
+/// default, a level plane at −1 mm, sits 1 mm under the probe), in the arm's base frame, z up.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SurfaceConfig {
+    /// A plane through (tip x, tip y, tip z + `height_m`) with slopes `slope_x`, `slope_y`.
+    Plane {
+        /// Height under the tip, m (negative: below the probe).
+        #[serde(default = "default_height")]
+        height_m: f64,
+        /// ∂h/∂x.
+        #[serde(default)]
+        slope_x: f64,
+        /// ∂h/∂y.
+        #[serde(default)]
+        slope_y: f64,
+    },
+    /// `h = tip z + profile(s)`, `s` the distance from `origin_m` along `direction`.
+    Profile {
+        /// The height profile.
+        profile: ProfileConfig,
+        /// Where s = 0, base-frame (x, y) in m; default: the tip at the start pose.
+        #[serde(default)]
+        origin_m: Option<[f64; 2]>,
+        /// Horizontal direction of s (normalised; not zero).
+        #[serde(default = "default_direction")]
+        direction: [f64; 2],
+    },
+}
+
+impl Default for SurfaceConfig {
+    fn default() -> Self {
+        SurfaceConfig::Plane {
+            height_m: default_height(),
+            slope_x: 0.0,
+            slope_y: 0.0,
+        }
+    }
+}
+
+fn default_pose() -> [f64; 7] {
+    PAPER_POSE_DEG
+}
+fn default_tool() -> f64 {
+    0.05
+}
+fn default_ke() -> f64 {
+    27_000.0
+}
+
+/// The `[world]` table: the arm's start pose, its probe and the surface it touches.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldConfig {
+    /// Start joint positions, degrees (the paper's pose by default).
+    #[serde(default = "default_pose")]
+    pub pose_deg: [f64; 7],
+    /// Straight probe along the flange z axis, m.
+    #[serde(default = "default_tool")]
+    pub tool_length_m: f64,
+    /// Contact stiffness, N/m (the paper's 27000 by default).
+    #[serde(default = "default_ke")]
+    pub ke: f64,
+    /// The surface.
+    #[serde(default)]
+    pub surface: SurfaceConfig,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        WorldConfig {
+            pose_deg: default_pose(),
+            tool_length_m: default_tool(),
+            ke: default_ke(),
+            surface: SurfaceConfig::default(),
+        }
+    }
+}
+
+/// The `[sensor]` table: the F/T sensor's [`FtParams`] (same names; defaults as there).
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Counts per N (0x2001).
+    pub counts_per_newton: Option<u32>,
+    /// Counts per N·m (0x2002).
+    pub counts_per_newton_metre: Option<u32>,
+    /// Rated force range, ± N.
+    pub force_range: Option<f64>,
+    /// Rated torque range, ± N·m.
+    pub torque_range: Option<f64>,
+    /// Uniform noise half-width on the forces, N.
+    pub force_noise: Option<f64>,
+    /// Uniform noise half-width on the torques, N·m.
+    pub torque_noise: Option<f64>,
+    /// Zero offset per channel (fx, fy, fz N, tx, ty, tz N·m).
+    pub bias: Option<[f64; 6]>,
+    /// Sample period, ns.
+    pub sample_period_ns: Option<u64>,
+    /// Noise seed.
+    pub seed: Option<u64>,
+}
+
+impl SensorConfig {
+    /// The sensor parameters (not yet validated).
+    pub fn params(&self) -> FtParams {
+        let d = FtParams::default();
+        FtParams {
+            counts_per_newton: self.counts_per_newton.unwrap_or(d.counts_per_newton),
+            counts_per_newton_metre: self
+                .counts_per_newton_metre
+                .unwrap_or(d.counts_per_newton_metre),
+            force_range: self.force_range.unwrap_or(d.force_range),
+            torque_range: self.torque_range.unwrap_or(d.torque_range),
+            force_noise: self.force_noise.unwrap_or(d.force_noise),
+            torque_noise: self.torque_noise.unwrap_or(d.torque_noise),
+            bias: self.bias.map_or(d.bias, |b| Vector6::from_column_slice(&b)),
+            sample_period_ns: self.sample_period_ns.unwrap_or(d.sample_period_ns),
+            seed: self.seed.unwrap_or(d.seed),
+        }
+    }
 }
 
 /// The `[faults]` table.
@@ -163,12 +453,39 @@ pub struct FaultsConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
-    /// Link down.
+    /// Link down for `duration_s`.
     LinkDown,
-    /// A device loses power.
+    /// Device `device` without power for `duration_s` (back in INIT).
     PowerLoss,
-    /// Wrong working counters.
+    /// Wrong working counters for `duration_s`.
     WkcError,
+    /// Drive `device` faults with `code` (default 0x1000) until a fault reset.
+    DriveFault,
+    /// Drive `device`'s encoder reads `offset_counts` off for `duration_s`.
+    EncoderGlitch,
+    /// The F/T sensor's readings freeze (`counter_frozen`: the sample counter too).
+    FtStuck,
+    /// The F/T sensor reads the NaN-like pattern 0x80000000.
+    FtNan,
+    /// The F/T sensor's channels are pinned at ±0x7FFFFFFF.
+    FtSaturated,
+    /// The F/T sensor reports overload (± full scale).
+    FtOverRange,
+    /// The F/T sensor is healthy again.
+    FtHeal,
+}
+
+impl EventKind {
+    fn is_sensor(self) -> bool {
+        matches!(
+            self,
+            EventKind::FtStuck
+                | EventKind::FtNan
+                | EventKind::FtSaturated
+                | EventKind::FtOverRange
+                | EventKind::FtHeal
+        )
+    }
 }
 
 /// One `[[faults.event]]`.
@@ -179,11 +496,34 @@ pub struct EventConfig {
     pub kind: EventKind,
     /// Start, seconds of bus time.
     pub at_s: f64,
-    /// Duration, seconds.
-    pub duration_s: f64,
-    /// Device position (power_loss).
+    /// Duration, seconds (link_down, power_loss, wkc_error, encoder_glitch: required; F/T
+    /// faults: optional, healed after it; drive_fault, ft_heal: refused).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Device position in the line (power_loss, drive_fault, encoder_glitch: required; F/T
+    /// faults: default the arm's sensor; link_down, wkc_error: refused).
     #[serde(default)]
     pub device: Option<usize>,
+    /// drive_fault: the CiA 402 error code shown in 0x603F (default 0x1000).
+    #[serde(default)]
+    pub code: Option<u16>,
+    /// encoder_glitch: counts added to the position reading (not 0).
+    #[serde(default)]
+    pub offset_counts: Option<i32>,
+    /// ft_stuck: whether the sample counter stops as well (default false).
+    #[serde(default)]
+    pub counter_frozen: Option<bool>,
+}
+
+/// What sits at one position of the line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    /// A reference IO device.
+    Io,
+    /// The arm's drive of this joint.
+    Drive(usize),
+    /// The arm's F/T sensor.
+    Sensor,
 }
 
 /// The whole configuration.
@@ -196,38 +536,29 @@ pub struct Config {
     /// EEPROM read size, 4 or 8.
     #[serde(default = "default_read_bytes")]
     pub eeprom_read_bytes: u8,
-    /// The line.
+    /// The line (empty in the file: the arm).
     #[serde(default)]
     pub device: Vec<DeviceConfig>,
+    /// The arm's world.
+    #[serde(default)]
+    pub world: WorldConfig,
+    /// The arm's F/T sensor.
+    #[serde(default)]
+    pub sensor: SensorConfig,
     /// Faults.
     #[serde(default)]
     pub faults: FaultsConfig,
 }
 
 impl Default for Config {
-    /// Three reference devices: IO 2/2 with DC, inputs-only 4 bytes, outputs-only 1 byte.
+    /// The arm (eight SubDevices) in the default world, no faults.
     fn default() -> Self {
-        let io = |name: &str, product_code, serial, outputs, inputs, dc| DeviceConfig {
-            kind: DeviceKind::Io,
-            name: Some(name.to_owned()),
-            vendor_id: default_vendor(),
-            product_code,
-            revision: 1,
-            serial,
-            outputs,
-            inputs,
-            mailbox: 0,
-            dc,
-            count: 1,
-        };
         Self {
             clock: ClockKind::Real,
             eeprom_read_bytes: 8,
-            device: vec![
-                io("IO 2/2", 0x1001, 1, 2, 2, true),
-                io("IN 4", 0x1003, 2, 0, 4, false),
-                io("OUT 1", 0x1004, 3, 1, 0, false),
-            ],
+            device: vec![DeviceConfig::arm()],
+            world: WorldConfig::default(),
+            sensor: SensorConfig::default(),
             faults: FaultsConfig::default(),
         }
     }
@@ -238,6 +569,13 @@ fn invalid(key: String, value: impl core::fmt::Display, expected: &'static str) 
         key,
         value: value.to_string(),
         expected,
+    }
+}
+
+fn model(key: &str, e: impl core::fmt::Display) -> ConfigError {
+    ConfigError::Model {
+        key: key.to_owned(),
+        message: e.to_string(),
     }
 }
 
@@ -253,10 +591,56 @@ fn rate(key: &str, v: f64) -> Result<f64, ConfigError> {
     }
 }
 
+/// The sensor's refusal names its parameter, which is the key under `[sensor]`.
+fn sensor_error(e: AppError) -> ConfigError {
+    match &e {
+        AppError::OutOfRange { parameter, .. } => {
+            // "force_range * counts_per_newton" names two keys; point at the first.
+            let key = parameter.split(' ').next().unwrap_or(parameter);
+            model(&format!("sensor.{key}"), &e)
+        }
+        _ => model("sensor", &e),
+    }
+}
+
+/// Lifts the surface heights by the tip's start height (keys are relative to the tip).
+#[derive(Debug)]
+struct Raised<S> {
+    surface: S,
+    dz: f64,
+}
+
+impl<S: SurfaceModel> SurfaceModel for Raised<S> {
+    fn height(&self, x: f64, y: f64) -> f64 {
+        self.surface.height(x, y) + self.dz
+    }
+    fn gradient(&self, x: f64, y: f64) -> (f64, f64) {
+        self.surface.gradient(x, y)
+    }
+}
+
 impl Config {
+    /// The old default line of reference devices: IO 2/2 with DC, inputs-only 4 bytes,
+    /// outputs-only 1 byte (`kind = "io"`, for tests of the ESC side).
+    pub fn reference_io() -> Self {
+        let mut first = DeviceConfig::io("IO 2/2", 0x1001, 1, 2, 2);
+        first.dc = Some(true);
+        Self {
+            device: vec![
+                first,
+                DeviceConfig::io("IN 4", 0x1003, 2, 0, 4),
+                DeviceConfig::io("OUT 1", 0x1004, 3, 1, 0),
+            ],
+            ..Self::default()
+        }
+    }
+
     /// Parse and validate TOML text.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let c: Config = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let mut c: Config = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        if c.device.is_empty() {
+            c.device.push(DeviceConfig::arm());
+        }
         c.validate()?;
         Ok(c)
     }
@@ -272,10 +656,30 @@ impl Config {
 
     /// Number of devices on the line.
     pub fn device_count(&self) -> usize {
-        self.device.iter().map(|d| d.count).sum()
+        self.device.iter().map(DeviceConfig::count).sum()
     }
 
-    /// Check every value against its valid range.
+    /// What sits at each position of the line.
+    pub fn layout(&self) -> Vec<Slot> {
+        let mut out = Vec::new();
+        for d in &self.device {
+            match d.kind {
+                DeviceKind::Arm => {
+                    out.extend((0..7).map(Slot::Drive));
+                    out.push(Slot::Sensor);
+                }
+                DeviceKind::Io => out.extend((0..d.count()).map(|_| Slot::Io)),
+            }
+        }
+        out
+    }
+
+    fn has_arm(&self) -> bool {
+        self.device.iter().any(|d| d.kind == DeviceKind::Arm)
+    }
+
+    /// Check every value against its valid range (and build the arm's models once, so that
+    /// [`Config::build_bus`] cannot fail on a validated configuration).
     pub fn validate(&self) -> Result<(), ConfigError> {
         if self.eeprom_read_bytes != 4 && self.eeprom_read_bytes != 8 {
             return Err(invalid(
@@ -287,129 +691,382 @@ impl Config {
         if self.device.is_empty() {
             return Err(invalid("device".into(), "[]", "at least one [[device]]"));
         }
+        let mut arms = 0;
         for (i, d) in self.device.iter().enumerate() {
             let k = |f: &str| format!("device[{i}].{f}");
-            if d.count == 0 || d.count > 64 {
-                return Err(invalid(k("count"), d.count, "1 to 64"));
+            match d.kind {
+                DeviceKind::Arm => {
+                    arms += 1;
+                    if arms > 1 {
+                        return Err(invalid(k("kind"), "\"arm\"", "at most one arm on the line"));
+                    }
+                    let io_keys = [
+                        ("name", d.name.is_some()),
+                        ("vendor_id", d.vendor_id.is_some()),
+                        ("product_code", d.product_code.is_some()),
+                        ("revision", d.revision.is_some()),
+                        ("serial", d.serial.is_some()),
+                        ("outputs", d.outputs.is_some()),
+                        ("inputs", d.inputs.is_some()),
+                        ("mailbox", d.mailbox.is_some()),
+                        ("dc", d.dc.is_some()),
+                    ];
+                    if let Some((key, _)) = io_keys.iter().find(|(_, set)| *set) {
+                        return Err(invalid(
+                            k(key),
+                            "set",
+                            "absent for kind = \"arm\" (its devices have fixed identities)",
+                        ));
+                    }
+                    if let Some(c) = d.count
+                        && c != 1
+                    {
+                        return Err(invalid(k("count"), c, "1 for kind = \"arm\""));
+                    }
+                }
+                DeviceKind::Io => {
+                    let count = d.count.unwrap_or(1);
+                    if count == 0 || count > 64 {
+                        return Err(invalid(k("count"), count, "1 to 64"));
+                    }
+                    if let Some(n) = &d.name
+                        && (n.is_empty() || n.len() > 64)
+                    {
+                        return Err(invalid(k("name"), format!("{n:?}"), "1 to 64 bytes"));
+                    }
+                    let outputs = d.outputs.unwrap_or(0);
+                    if outputs > 256 {
+                        return Err(invalid(k("outputs"), outputs, "0 to 256 bytes"));
+                    }
+                    let inputs = d.inputs.unwrap_or(0);
+                    if inputs > 256 {
+                        return Err(invalid(k("inputs"), inputs, "0 to 256 bytes"));
+                    }
+                    let mailbox = d.mailbox.unwrap_or(0);
+                    if mailbox != 0 && !(32..=1024).contains(&mailbox) {
+                        return Err(invalid(
+                            k("mailbox"),
+                            mailbox,
+                            "0 (none) or 32 to 1024 bytes",
+                        ));
+                    }
+                }
             }
-            if let Some(n) = &d.name
-                && (n.is_empty() || n.len() > 64)
-            {
-                return Err(invalid(k("name"), format!("{n:?}"), "1 to 64 bytes"));
-            }
-            if d.outputs > 256 {
-                return Err(invalid(k("outputs"), d.outputs, "0 to 256 bytes"));
-            }
-            if d.inputs > 256 {
-                return Err(invalid(k("inputs"), d.inputs, "0 to 256 bytes"));
-            }
-            if d.mailbox != 0 && !(32..=1024).contains(&d.mailbox) {
-                return Err(invalid(
-                    k("mailbox"),
-                    d.mailbox,
-                    "0 (none) or 32 to 1024 bytes",
-                ));
-            }
+        }
+        if self.device_count() > 255 {
+            return Err(invalid(
+                "device".into(),
+                self.device_count(),
+                "at most 255 SubDevices in all",
+            ));
+        }
+        if self.has_arm() {
+            self.world_model()?;
+            self.sensor.params().validate().map_err(sensor_error)?;
+            self.arm_q0()?;
         }
         rate("drop_rate", self.faults.drop_rate)?;
         rate("corrupt_rate", self.faults.corrupt_rate)?;
         rate("wkc_error_rate", self.faults.wkc_error_rate)?;
-        let n = self.device_count();
+        let layout = self.layout();
         for (i, e) in self.faults.event.iter().enumerate() {
-            let k = |f: &str| format!("faults.event[{i}].{f}");
-            if !e.at_s.is_finite() || e.at_s < 0.0 {
-                return Err(invalid(k("at_s"), e.at_s, "a finite time >= 0 s"));
+            self.validate_event(i, e, &layout)?;
+        }
+        Ok(())
+    }
+
+    fn validate_event(&self, i: usize, e: &EventConfig, layout: &[Slot]) -> Result<(), ConfigError> {
+        use EventKind::*;
+        let k = |f: &str| format!("faults.event[{i}].{f}");
+        if !e.at_s.is_finite() || e.at_s < 0.0 {
+            return Err(invalid(k("at_s"), e.at_s, "a finite time >= 0 s"));
+        }
+        if let Some(d) = e.duration_s
+            && (!d.is_finite() || d < 0.0)
+        {
+            return Err(invalid(k("duration_s"), d, "a finite duration >= 0 s"));
+        }
+        let duration_rule = match e.kind {
+            LinkDown | PowerLoss | WkcError | EncoderGlitch => Some(true),
+            DriveFault | FtHeal => Some(false),
+            FtStuck | FtNan | FtSaturated | FtOverRange => None,
+        };
+        match (duration_rule, e.duration_s) {
+            (Some(true), None) => {
+                return Err(invalid(k("duration_s"), "missing", "a duration for this kind"));
             }
-            if !e.duration_s.is_finite() || e.duration_s < 0.0 {
+            (Some(false), Some(d)) => {
                 return Err(invalid(
                     k("duration_s"),
-                    e.duration_s,
-                    "a finite duration >= 0 s",
+                    d,
+                    "absent (drive_fault latches until a fault reset; ft_heal is instant)",
                 ));
             }
-            match (e.kind, e.device) {
-                (EventKind::PowerLoss, None) => {
+            _ => {}
+        }
+        if e.code.is_some() && e.kind != DriveFault {
+            return Err(invalid(k("code"), "set", "only with kind = \"drive_fault\""));
+        }
+        if e.offset_counts.is_some() && e.kind != EncoderGlitch {
+            return Err(invalid(
+                k("offset_counts"),
+                "set",
+                "only with kind = \"encoder_glitch\"",
+            ));
+        }
+        if e.counter_frozen.is_some() && e.kind != FtStuck {
+            return Err(invalid(
+                k("counter_frozen"),
+                "set",
+                "only with kind = \"ft_stuck\"",
+            ));
+        }
+        if let Some(d) = e.device
+            && d >= layout.len()
+        {
+            return Err(invalid(
+                k("device"),
+                d,
+                "a position below the number of devices",
+            ));
+        }
+        match e.kind {
+            LinkDown | WkcError => {
+                if let Some(d) = e.device {
+                    return Err(invalid(k("device"), d, "absent: the fault hits the link"));
+                }
+            }
+            PowerLoss => {
+                if e.device.is_none() {
                     return Err(invalid(
                         k("device"),
                         "missing",
                         "a device position for power_loss",
                     ));
                 }
-                (EventKind::PowerLoss, Some(d)) if d >= n => {
-                    return Err(invalid(
-                        k("device"),
-                        d,
-                        "a position below the number of devices",
-                    ));
+            }
+            DriveFault | EncoderGlitch => match e.device {
+                None => {
+                    return Err(invalid(k("device"), "missing", "the position of a drive"));
+                }
+                Some(d) if !matches!(layout[d], Slot::Drive(_)) => {
+                    return Err(invalid(k("device"), d, "the position of a drive"));
                 }
                 _ => {}
+            },
+            _ => {
+                debug_assert!(e.kind.is_sensor());
+                match e.device {
+                    None if !layout.contains(&Slot::Sensor) => {
+                        return Err(invalid(
+                            k("device"),
+                            "missing",
+                            "an F/T sensor on the line (kind = \"arm\")",
+                        ));
+                    }
+                    Some(d) if layout[d] != Slot::Sensor => {
+                        return Err(invalid(k("device"), d, "the position of the F/T sensor"));
+                    }
+                    _ => {}
+                }
             }
+        }
+        if e.kind == EncoderGlitch && e.offset_counts.unwrap_or(0) == 0 {
+            return Err(invalid(
+                k("offset_counts"),
+                e.offset_counts.map_or("missing".into(), |o| o.to_string()),
+                "a non-zero count offset",
+            ));
         }
         Ok(())
     }
 
-    /// The fault plan.
+    fn arm_q0(&self) -> Result<[f64; 7], ConfigError> {
+        let mut q0 = [0.0; 7];
+        for (j, (q, d)) in q0.iter_mut().zip(self.world.pose_deg).enumerate() {
+            if !d.is_finite() {
+                return Err(invalid(format!("world.pose_deg[{j}]"), d, "a finite angle"));
+            }
+            *q = d.to_radians();
+        }
+        arm_devices(q0, self.sensor.params()).map_err(|e| model("world.pose_deg", e))?;
+        Ok(q0)
+    }
+
+    /// The arm's world: the paper's arm with the configured probe, at the start pose, over the
+    /// configured surface.
+    pub fn world_model(&self) -> Result<World, ConfigError> {
+        let w = &self.world;
+        let mut q0 = [0.0; 7];
+        for (j, (q, d)) in q0.iter_mut().zip(w.pose_deg).enumerate() {
+            if !d.is_finite() {
+                return Err(invalid(format!("world.pose_deg[{j}]"), d, "a finite angle"));
+            }
+            *q = d.to_radians();
+        }
+        let arm = paper_arm(w.tool_length_m).map_err(|e| model("world.tool_length_m", e))?;
+        let tip = crate::world::ArmModel::tcp(&arm, &q0).translation.vector;
+        let surface: Box<dyn SurfaceModel> = match &w.surface {
+            SurfaceConfig::Plane {
+                height_m,
+                slope_x,
+                slope_y,
+            } => {
+                for (key, v) in [("height_m", height_m), ("slope_x", slope_x), ("slope_y", slope_y)]
+                {
+                    if !v.is_finite() {
+                        return Err(invalid(format!("world.surface.{key}"), v, "a finite number"));
+                    }
+                }
+                let z0 = tip.z + height_m - slope_x * tip.x - slope_y * tip.y;
+                Box::new(
+                    Plane::new(z0, *slope_x, *slope_y).map_err(|e| model("world.surface", e))?,
+                )
+            }
+            SurfaceConfig::Profile {
+                profile,
+                origin_m,
+                direction,
+            } => {
+                let p = profile
+                    .build()
+                    .map_err(|e| model("world.surface.profile", e))?;
+                let origin = origin_m.unwrap_or([tip.x, tip.y]);
+                if origin.iter().any(|v| !v.is_finite()) {
+                    return Err(invalid(
+                        "world.surface.origin_m".into(),
+                        format!("{origin:?}"),
+                        "finite coordinates",
+                    ));
+                }
+                let s = ProfileSurface::new(p, (origin[0], origin[1]), (direction[0], direction[1]))
+                    .map_err(|e| model("world.surface.direction", e))?;
+                Box::new(Raised {
+                    surface: s,
+                    dz: tip.z,
+                })
+            }
+        };
+        let scene = Scene::new(Box::new(arm), surface, w.ke).map_err(|e| model("world.ke", e))?;
+        Ok(World::new(scene, q0))
+    }
+
+    /// The fault plan (times in ns of bus time; an F/T fault with a duration is followed by
+    /// its heal).
     pub fn fault_plan(&self) -> FaultPlan {
         let s = |t: f64| (t * 1e9) as u64;
+        let layout = self.layout();
+        let sensor = layout.iter().position(|&l| l == Slot::Sensor).unwrap_or(0);
+        let mut events = Vec::new();
+        for e in &self.faults.event {
+            let at_ns = s(e.at_s);
+            let duration_ns = s(e.duration_s.unwrap_or(0.0));
+            let app = |device, fault| FaultKind::App { device, fault };
+            let dev = e.device.unwrap_or(sensor);
+            let ft = |f| app(dev, AppFault::Sensor(f));
+            let kind = match e.kind {
+                EventKind::LinkDown => FaultKind::LinkDown,
+                EventKind::WkcError => FaultKind::WkcError,
+                EventKind::PowerLoss => FaultKind::PowerLoss { device: dev },
+                EventKind::DriveFault => app(
+                    dev,
+                    AppFault::DriveFault {
+                        code: e.code.unwrap_or(0x1000),
+                    },
+                ),
+                EventKind::EncoderGlitch => app(
+                    dev,
+                    AppFault::EncoderGlitch {
+                        offset: e.offset_counts.unwrap_or(0),
+                        duration_ns,
+                    },
+                ),
+                EventKind::FtStuck => ft(FtFault::Stuck {
+                    counter_frozen: e.counter_frozen.unwrap_or(false),
+                }),
+                EventKind::FtNan => ft(FtFault::NanLike),
+                EventKind::FtSaturated => ft(FtFault::Saturated),
+                EventKind::FtOverRange => ft(FtFault::OverRange),
+                EventKind::FtHeal => ft(FtFault::None),
+            };
+            events.push(FaultEvent {
+                at_ns,
+                duration_ns,
+                kind,
+            });
+            if e.kind.is_sensor() && e.kind != EventKind::FtHeal && e.duration_s.is_some() {
+                events.push(FaultEvent {
+                    at_ns: at_ns.saturating_add(duration_ns),
+                    duration_ns: 0,
+                    kind: ft(FtFault::None),
+                });
+            }
+        }
         FaultPlan {
             seed: self.faults.seed,
             drop_rate: self.faults.drop_rate,
             corrupt_rate: self.faults.corrupt_rate,
             wkc_error_rate: self.faults.wkc_error_rate,
-            events: self
-                .faults
-                .event
-                .iter()
-                .map(|e| FaultEvent {
-                    at_ns: s(e.at_s),
-                    duration_ns: s(e.duration_s),
-                    kind: match e.kind {
-                        EventKind::LinkDown => FaultKind::LinkDown,
-                        EventKind::WkcError => FaultKind::WkcError,
-                        EventKind::PowerLoss => FaultKind::PowerLoss {
-                            device: e.device.unwrap_or(0),
-                        },
-                    },
-                })
-                .collect(),
+            events,
         }
     }
 
     /// The SubDevices of the line.
-    pub fn devices(&self) -> Vec<SubDevice> {
+    ///
+    /// # Errors
+    /// Only on a configuration that [`Config::validate`] refuses.
+    pub fn devices(&self) -> Result<Vec<SubDevice>, ConfigError> {
         let mut out = Vec::new();
+        let read_8 = self.eeprom_read_bytes == 8;
         for d in &self.device {
-            for r in 0..d.count {
-                let spec = IoSpec {
-                    name: d
-                        .name
-                        .clone()
-                        .unwrap_or_else(|| format!("IO {}/{}", d.outputs, d.inputs)),
-                    vendor_id: d.vendor_id,
-                    product_code: d.product_code,
-                    revision: d.revision,
-                    serial: d.serial.wrapping_add(r as u32),
-                    outputs: d.outputs,
-                    inputs: d.inputs,
-                    mailbox: d.mailbox,
-                };
-                let pos = out.len() as u64;
-                let cfg = EscConfig {
-                    eeprom: build_sii(&spec),
-                    eeprom_read_8: self.eeprom_read_bytes == 8,
-                    dc: d.dc,
-                    dc_local_base_ns: 1_000_003 * pos,
-                };
-                match d.kind {
-                    DeviceKind::Io => out.push(SubDevice::new(cfg, Box::new(IoDevice::new(&spec)))),
+            match d.kind {
+                DeviceKind::Arm => {
+                    for dev in arm_devices(self.arm_q0()?, self.sensor.params())
+                        .map_err(|e| model("world.pose_deg", e))?
+                    {
+                        let cfg = EscConfig {
+                            eeprom_read_8: read_8,
+                            ..EscConfig::new(dev.sii())
+                        };
+                        out.push(SubDevice::new(cfg, Box::new(dev)));
+                    }
+                }
+                DeviceKind::Io => {
+                    let (outputs, inputs) = (d.outputs.unwrap_or(0), d.inputs.unwrap_or(0));
+                    for r in 0..d.count() {
+                        let spec = IoSpec {
+                            name: d
+                                .name
+                                .clone()
+                                .unwrap_or_else(|| format!("IO {outputs}/{inputs}")),
+                            vendor_id: d.vendor_id.unwrap_or(0x0AAC),
+                            product_code: d.product_code.unwrap_or(0x1001),
+                            revision: d.revision.unwrap_or(1),
+                            serial: d.serial.unwrap_or(0).wrapping_add(r as u32),
+                            outputs,
+                            inputs,
+                            mailbox: d.mailbox.unwrap_or(0),
+                        };
+                        let pos = out.len() as u64;
+                        let cfg = EscConfig {
+                            eeprom: build_sii(&spec),
+                            eeprom_read_8: read_8,
+                            dc: d.dc.unwrap_or(false),
+                            dc_local_base_ns: 1_000_003 * pos,
+                        };
+                        out.push(SubDevice::new(cfg, Box::new(IoDevice::new(&spec))));
+                    }
                 }
             }
         }
-        out
+        Ok(out)
     }
 
     /// Build the bus. With a virtual clock, the returned handle advances it.
-    pub fn build_bus(&self) -> (Bus, Option<VirtualClock>) {
+    ///
+    /// # Errors
+    /// Only on a configuration that [`Config::validate`] refuses.
+    pub fn build_bus(&self) -> Result<(Bus, Option<VirtualClock>), ConfigError> {
         let (clock, handle): (Box<dyn Clock>, _) = match self.clock {
             ClockKind::Real => (Box::new(RealClock::new()), None),
             ClockKind::Virtual => {
@@ -417,92 +1074,19 @@ impl Config {
                 (Box::new(v.clone()), Some(v))
             }
         };
+        let world = if self.has_arm() {
+            self.world_model()?
+        } else {
+            World::default()
+        };
         let plan = self.fault_plan();
-        let mut bus = Bus::new(self.devices(), World::default(), clock);
+        let mut bus = Bus::new(self.devices()?, world, clock);
         if plan != FaultPlan::default() {
             bus = bus.with_faults(plan);
         }
-        (bus, handle)
+        Ok((bus, handle))
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn parses_a_full_file() {
-        let c = Config::from_toml(
-            r#"
-            clock = "virtual"
-            [[device]]
-            kind = "io"
-            outputs = 2
-            inputs = 2
-            count = 3
-            serial = 10
-            [[device]]
-            kind = "io"
-            name = "IN"
-            inputs = 4
-            dc = true
-            [faults]
-            seed = 3
-            drop_rate = 0.01
-            [[faults.event]]
-            kind = "power_loss"
-            device = 3
-            at_s = 1.5
-            duration_s = 0.25
-            "#,
-        )
-        .unwrap();
-        assert_eq!(c.device_count(), 4);
-        let (bus, clock) = c.build_bus();
-        assert!(clock.is_some());
-        assert_eq!(bus.devices().len(), 4);
-        assert_eq!(
-            bus.devices()[2].esc().eeprom().word(14),
-            12,
-            "serials count up"
-        );
-        let p = c.fault_plan();
-        assert_eq!(
-            p.events[0],
-            FaultEvent {
-                at_ns: 1_500_000_000,
-                duration_ns: 250_000_000,
-                kind: FaultKind::PowerLoss { device: 3 }
-            }
-        );
-    }
-
-    #[test]
-    fn errors_name_the_key() {
-        let e = Config::from_toml("[[device]]\nkind = \"io\"\noutputs = 999\n").unwrap_err();
-        assert!(e.to_string().contains("device[0].outputs"), "{e}");
-        let e = Config::from_toml("[[device]]\nkind = \"io\"\n[faults]\ndrop_rate = 1.5\n")
-            .unwrap_err();
-        assert!(e.to_string().contains("faults.drop_rate"), "{e}");
-        let e = Config::from_toml("[[device]]\nkind = \"io\"\n[[faults.event]]\nkind = \"power_loss\"\nat_s = 0\nduration_s = 1\n").unwrap_err();
-        assert!(e.to_string().contains("faults.event[0].device"), "{e}");
-        let e = Config::from_toml("[[device]]\nkind = \"io\"\nbogus = 1\n").unwrap_err();
-        assert!(e.to_string().contains("bogus"), "{e}");
-        let e = Config::from_toml("[[device]]\nkind = \"drive9\"\n").unwrap_err();
-        assert!(e.to_string().contains("drive9"), "{e}");
-        let e =
-            Config::from_toml("eeprom_read_bytes = 6\n[[device]]\nkind = \"io\"\n").unwrap_err();
-        assert!(e.to_string().contains("eeprom_read_bytes"), "{e}");
-        assert!(matches!(
-            Config::from_file("/nonexistent/x.toml"),
-            Err(ConfigError::Io { .. })
-        ));
-    }
-
-    #[test]
-    fn default_is_valid() {
-        let c = Config::default();
-        c.validate().unwrap();
-        assert_eq!(c.device_count(), 3);
-    }
-}
+mod tests;

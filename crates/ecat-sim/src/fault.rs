@@ -1,10 +1,14 @@
-//! Link-level fault injection, seeded and scriptable over time: random frame drops and
+//! Fault injection, seeded and scriptable over time. Link level: random frame drops and
 //! corruption, forced working-counter errors, the link down for a period, and a SubDevice
 //! losing power (the line ends before it while it is off; it comes back in INIT with station
-//! address 0, as after a real power loss).
+//! address 0, as after a real power loss). Application level: at a scheduled time an
+//! [`AppFault`] (a drive faulting, an encoder glitch, the F/T sensor stuck, NaN-like, saturated
+//! or over range, or healed) is handed to one device's [`Application::inject_fault`](crate::device::Application::inject_fault).
 
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::devices::AppFault;
 
 /// A scheduled fault.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,6 +22,27 @@ pub enum FaultKind {
     },
     /// Every frame during the event gets a wrong working counter on its first datagram.
     WkcError,
+    /// At `at_ns` (once; the duration is not used) device `device` gets an application fault.
+    App {
+        /// Position of the device in the line.
+        device: usize,
+        /// The fault handed to its application.
+        fault: AppFault,
+    },
+}
+
+/// What the injector asks of the line before a frame enters it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Action {
+    /// The device at this position has power again: reboot it (INIT, station address 0).
+    PowerRestored(usize),
+    /// Hand `fault` to the application of the device at `device`.
+    App {
+        /// Position of the device in the line.
+        device: usize,
+        /// The fault.
+        fault: AppFault,
+    },
 }
 
 /// A fault active from `at_ns` for `duration_ns` of bus time.
@@ -68,6 +93,8 @@ pub struct FaultInjector {
     rng: Xoshiro256PlusPlus,
     /// Devices currently without power.
     unpowered: Vec<bool>,
+    /// Per event: an application fault already delivered.
+    fired: Vec<bool>,
 }
 
 fn chance(rng: &mut Xoshiro256PlusPlus, p: f64) -> bool {
@@ -78,10 +105,12 @@ impl FaultInjector {
     /// An injector for `devices` SubDevices.
     pub fn new(plan: FaultPlan, devices: usize) -> Self {
         let rng = Xoshiro256PlusPlus::seed_from_u64(plan.seed);
+        let fired = vec![false; plan.events.len()];
         Self {
             plan,
             rng,
             unpowered: vec![false; devices],
+            fired,
         }
     }
 
@@ -90,18 +119,28 @@ impl FaultInjector {
         &self.plan
     }
 
-    /// Decide the fate of a frame at bus time `now`. `power_restored` receives the positions
-    /// of devices whose power came back since the last frame (the caller resets them).
-    pub fn before(&mut self, now: u64, mut power_restored: impl FnMut(usize)) -> Verdict {
+    /// Decide the fate of a frame at bus time `now`. `act` receives what the line must do
+    /// first: devices whose power came back since the last frame (the caller reboots them), and
+    /// the application faults that fell due, in the plan's order.
+    pub fn before(&mut self, now: u64, mut act: impl FnMut(Action)) -> Verdict {
         let mut link_down = false;
         for dev in 0..self.unpowered.len() {
             let off = self.plan.events.iter().any(|e| {
                 matches!(e.kind, FaultKind::PowerLoss { device } if device == dev) && e.active(now)
             });
             if self.unpowered[dev] && !off {
-                power_restored(dev);
+                act(Action::PowerRestored(dev));
             }
             self.unpowered[dev] = off;
+        }
+        for (e, fired) in self.plan.events.iter().zip(self.fired.iter_mut()) {
+            if let FaultKind::App { device, fault } = e.kind
+                && !*fired
+                && now >= e.at_ns
+            {
+                *fired = true;
+                act(Action::App { device, fault });
+            }
         }
         for e in &self.plan.events {
             if e.kind == FaultKind::LinkDown && e.active(now) {
@@ -191,8 +230,55 @@ mod tests {
         assert!(!f.before(150, |_| {}).drop);
         assert_eq!(f.before(250, |_| {}).line_ends_at, Some(1));
         let mut restored = Vec::new();
-        assert_eq!(f.before(300, |d| restored.push(d)).line_ends_at, None);
-        assert_eq!(restored, vec![1]);
+        assert_eq!(f.before(300, |a| restored.push(a)).line_ends_at, None);
+        assert_eq!(restored, vec![Action::PowerRestored(1)]);
+    }
+
+    #[test]
+    fn application_faults_are_delivered_once_when_due_in_plan_order() {
+        use crate::ft_sensor::FtFault;
+        let ev = |at_ns, device, fault| FaultEvent {
+            at_ns,
+            duration_ns: 0,
+            kind: FaultKind::App { device, fault },
+        };
+        let plan = FaultPlan {
+            events: vec![
+                ev(100, 7, AppFault::Sensor(FtFault::NanLike)),
+                ev(100, 2, AppFault::DriveFault { code: 0x7500 }),
+                ev(300, 7, AppFault::Sensor(FtFault::None)),
+            ],
+            ..FaultPlan::default()
+        };
+        let mut f = FaultInjector::new(plan, 8);
+        let mut seen = Vec::new();
+        f.before(99, |a| seen.push(a));
+        assert!(seen.is_empty());
+        // A late frame still delivers what fell due meanwhile, once.
+        f.before(150, |a| seen.push(a));
+        f.before(200, |a| seen.push(a));
+        assert_eq!(
+            seen,
+            vec![
+                Action::App {
+                    device: 7,
+                    fault: AppFault::Sensor(FtFault::NanLike)
+                },
+                Action::App {
+                    device: 2,
+                    fault: AppFault::DriveFault { code: 0x7500 }
+                },
+            ]
+        );
+        seen.clear();
+        f.before(1000, |a| seen.push(a));
+        assert_eq!(
+            seen,
+            vec![Action::App {
+                device: 7,
+                fault: AppFault::Sensor(FtFault::None)
+            }]
+        );
     }
 
     #[test]

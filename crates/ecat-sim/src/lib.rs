@@ -24,6 +24,7 @@ pub mod link;
 pub mod mailbox;
 pub mod od;
 pub mod pcap;
+pub mod server;
 pub mod sii;
 pub mod sm;
 pub mod subdevice;

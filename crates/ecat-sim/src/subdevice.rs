@@ -59,6 +59,11 @@ impl SubDevice {
         &*self.app
     }
 
+    /// The application, mutable (for set-up and application-level fault injection).
+    pub fn app_mut(&mut self) -> &mut dyn Application {
+        &mut *self.app
+    }
+
     /// The current AL state.
     pub fn al_state(&self) -> AlState {
         self.esc.al_state()

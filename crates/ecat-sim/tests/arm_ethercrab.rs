@@ -88,7 +88,14 @@ fn ethercrab_brings_the_arm_to_op_enables_csp_and_reads_the_contact() {
     let clock = VirtualClock::new();
     let mut bus = Bus::new(devs, world, Box::new(clock.clone()));
     let (mut tx, mut rx, pdu_loop) = PDU_STORAGE.try_split().expect("split once");
-    let maindevice = MainDevice::new(pdu_loop, Timeouts::default(), MainDeviceConfig::default());
+    // ethercrab's time-outs run on the host clock: generous ones keep a loaded CI host (two
+    // cores shared with builds) from timing out an EEPROM read that the emulator answers at once.
+    let timeouts = Timeouts {
+        eeprom: std::time::Duration::from_millis(500),
+        pdu: std::time::Duration::from_millis(500),
+        ..Timeouts::default()
+    };
+    let maindevice = MainDevice::new(pdu_loop, timeouts, MainDeviceConfig::default());
     let group = run(
         maindevice.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now_ns),
         &mut bus,

@@ -50,9 +50,9 @@ fn serves_udp_and_stops_on_sigterm() {
     let mut err = BufReader::new(child.stderr.take().unwrap());
     let mut line = String::new();
     err.read_line(&mut line).unwrap();
-    // "ecat-sim: 3 SubDevices on UDP 127.0.0.1:PORT"
+    // "ecat-sim: 8 SubDevices on UDP 127.0.0.1:PORT" — the arm by default.
     let addr = line.trim().rsplit(' ').next().unwrap().to_owned();
-    assert!(line.contains("3 SubDevices"), "{line}");
+    assert!(line.contains("8 SubDevices"), "{line}");
     let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
     sock.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
     let req = FrameBuilder::udp()
@@ -63,7 +63,7 @@ fn serves_udp_and_stops_on_sigterm() {
         sock.send_to(&req, &addr).unwrap();
         let (n, _) = sock.recv_from(&mut buf).unwrap();
         let d = frame::datagrams(&buf[..n]).next().unwrap();
-        assert_eq!((d.wkc, d.data), (3, &[1u8, 0][..]));
+        assert_eq!((d.wkc, d.data), (8, &[1u8, 0][..]));
     }
     // SAFETY: kill(2) on our own child's pid.
     assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
@@ -72,7 +72,7 @@ fn serves_udp_and_stops_on_sigterm() {
     std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
     assert!(status.success(), "{rest}");
     assert!(
-        rest.contains("10 frames received, 10 replied, 0 dropped"),
+        rest.contains("10 frames received, 10 replied, 0 malformed, 0 lost"),
         "{rest}"
     );
     let len = std::fs::metadata(&pcap).unwrap().len() as usize;

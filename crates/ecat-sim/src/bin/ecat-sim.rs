@@ -2,17 +2,16 @@
 //!
 //! `ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE]`
 //!
-//! Serves the configured line (default: three reference devices, see `ecat_sim::config`) on a
-//! raw Ethernet interface or on a UDP address until SIGINT or SIGTERM, from this native thread.
+//! Serves the configured line (default: the arm — seven CiA 402 drives and the F/T sensor, see
+//! `ecat_sim::config` and docs/ecat-sim.md) on a raw Ethernet interface or on a UDP address until
+//! SIGINT or SIGTERM. Exit 0 on a clean stop, 2 on bad arguments or configuration, 1 on an I/O
+//! error while serving.
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ecat_sim::config::Config;
-use ecat_sim::link::{self, StopFlag};
-use ecat_sim::pcap::PcapWriter;
+use ecat_sim::server::{Endpoint, Server, StartError};
 
 static SIGNALLED: AtomicBool = AtomicBool::new(false);
 
@@ -22,13 +21,8 @@ extern "C" fn on_signal(_sig: libc::c_int) {
 
 const USAGE: &str = "usage: ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE]";
 
-enum Link {
-    Iface(String),
-    Udp(String),
-}
-
 struct Args {
-    link: Link,
+    link: Endpoint,
     config: Option<String>,
     pcap: Option<String>,
 }
@@ -42,8 +36,8 @@ fn parse_args() -> Result<Args, String> {
                 .ok_or_else(|| format!("{name} needs a value\n{USAGE}"))
         };
         match a.as_str() {
-            "--iface" => link = Some(Link::Iface(val("--iface")?)),
-            "--udp" => link = Some(Link::Udp(val("--udp")?)),
+            "--iface" => link = Some(Endpoint::Iface(val("--iface")?)),
+            "--udp" => link = Some(Endpoint::Udp(val("--udp")?)),
             "--config" => config = Some(val("--config")?),
             "--pcap" => pcap = Some(val("--pcap")?),
             "-h" | "--help" => return Err(USAGE.to_owned()),
@@ -72,66 +66,40 @@ fn main() -> ExitCode {
         },
         None => Config::default(),
     };
-    if config.clock != ecat_sim::config::ClockKind::Real {
-        eprintln!(
-            "ecat-sim: config key `clock` = virtual: the standalone binary serves in real time only"
-        );
-        return ExitCode::from(2);
-    }
-    let (mut bus, _) = config.build_bus();
-    let mut pcap = match &args.pcap {
-        Some(path) => match File::create(path).and_then(|f| PcapWriter::new(BufWriter::new(f))) {
-            Ok(p) => Some(p),
-            Err(e) => {
-                eprintln!("ecat-sim: pcap file {path}: {e}");
-                return ExitCode::from(2);
-            }
-        },
-        None => None,
-    };
     // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
     unsafe {
         libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
         libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
     }
-    let stop = StopFlag::new();
-    let watcher = {
-        let stop = stop.clone();
-        std::thread::spawn(move || {
-            while !SIGNALLED.load(Ordering::SeqCst) {
-                std::thread::park_timeout(std::time::Duration::from_millis(50));
-            }
-            stop.stop();
-        })
+    let mut server = match Server::start(config, &args.link, args.pcap.map(Into::into)) {
+        Ok(s) => s,
+        Err(e @ StartError::Config(_)) => {
+            eprintln!("ecat-sim: {e}");
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            eprintln!("ecat-sim: {e}");
+            return ExitCode::FAILURE;
+        }
     };
-    let n = bus.devices().len();
-    let result = match &args.link {
-        Link::Iface(iface) => match link::raw::bind(iface) {
-            Ok(sock) => {
-                // Announced once the socket is bound: from here on no frame is missed.
-                eprintln!("ecat-sim: {n} SubDevices on interface {iface}");
-                link::raw::serve(&mut bus, &sock, &stop, pcap.as_mut())
+    // Announced once the socket is bound: from here on no frame is missed.
+    let n = server.devices();
+    match server.udp_addr() {
+        Some(a) => eprintln!("ecat-sim: {n} SubDevices on UDP {a}"),
+        None => {
+            if let Endpoint::Iface(i) = &args.link {
+                eprintln!("ecat-sim: {n} SubDevices on interface {i}");
             }
-            Err(e) => Err(e),
-        },
-        Link::Udp(addr) => match link::udp::bind(addr.as_str()) {
-            Ok(sock) => {
-                eprintln!(
-                    "ecat-sim: {n} SubDevices on UDP {}",
-                    sock.local_addr().map(|a| a.to_string()).unwrap_or_default()
-                );
-                link::udp::serve(&mut bus, &sock, &stop, pcap.as_mut())
-            }
-            Err(e) => Err(e),
-        },
-    };
-    SIGNALLED.store(true, Ordering::SeqCst);
-    let _ = watcher.join();
-    match result {
+        }
+    }
+    while !SIGNALLED.load(Ordering::SeqCst) && server.is_running() {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    match server.stop() {
         Ok(stats) => {
             eprintln!(
-                "ecat-sim: stopped: {} frames received, {} replied, {} dropped",
-                stats.received, stats.replied, stats.dropped
+                "ecat-sim: stopped: {} frames received, {} replied, {} malformed, {} lost",
+                stats.received, stats.replied, stats.malformed, stats.lost
             );
             ExitCode::SUCCESS
         }

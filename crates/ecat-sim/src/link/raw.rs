@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use crate::bus::{Bus, Outcome};
 use crate::frame::{ETHERTYPE_ETHERCAT, MAX_FRAME_LEN};
-use crate::link::{LinkStats, StopFlag};
+use crate::link::{LinkCounters, LinkStats, StopFlag};
 use crate::pcap::PcapWriter;
 
 /// An AF_PACKET socket for EtherCAT frames on one interface.
@@ -132,10 +132,22 @@ pub fn serve<W: io::Write>(
     bus: &mut Bus,
     sock: &RawSocket,
     stop: &StopFlag,
-    mut pcap: Option<&mut PcapWriter<W>>,
+    pcap: Option<&mut PcapWriter<W>>,
 ) -> io::Result<LinkStats> {
+    let counters = LinkCounters::new();
+    serve_counted(bus, sock, stop, pcap, &counters)?;
+    Ok(counters.snapshot())
+}
+
+/// [`serve`], counting into `counters` as it goes (another thread may read them).
+pub fn serve_counted<W: io::Write>(
+    bus: &mut Bus,
+    sock: &RawSocket,
+    stop: &StopFlag,
+    mut pcap: Option<&mut PcapWriter<W>>,
+    counters: &LinkCounters,
+) -> io::Result<()> {
     let mut buf = vec![0u8; MAX_FRAME_LEN + 64];
-    let mut stats = LinkStats::default();
     while !stop.is_stopped() {
         let Some(n) = sock.recv(&mut buf)? else {
             continue;
@@ -145,23 +157,21 @@ pub fn serve<W: io::Write>(
         if frame.len() >= 12 && frame[6] & 0x02 != 0 {
             continue;
         }
-        stats.received += 1;
+        counters.count(None);
         if let Some(p) = pcap.as_deref_mut() {
             p.write_ethernet(frame)?;
         }
-        match bus.process(frame) {
-            Outcome::Reply => {
-                if let Some(p) = pcap.as_deref_mut() {
-                    p.write_ethernet(frame)?;
-                }
-                sock.send(frame)?;
-                stats.replied += 1;
+        let outcome = bus.process(frame);
+        if outcome == Outcome::Reply {
+            if let Some(p) = pcap.as_deref_mut() {
+                p.write_ethernet(frame)?;
             }
-            Outcome::Malformed(_) | Outcome::Lost => stats.dropped += 1,
+            sock.send(frame)?;
         }
+        counters.count(Some(outcome));
     }
     if let Some(p) = pcap {
         p.flush()?;
     }
-    Ok(stats)
+    Ok(())
 }

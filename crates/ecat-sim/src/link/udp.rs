@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use crate::bus::{Bus, Outcome};
 use crate::frame::MAX_FRAME_LEN;
-use crate::link::{LinkStats, StopFlag};
+use crate::link::{LinkCounters, LinkStats, StopFlag};
 use crate::pcap::PcapWriter;
 
 /// Bind a UDP socket at `addr` for serving (100 ms receive time-out so the loop sees `stop`).
@@ -22,10 +22,22 @@ pub fn serve<W: io::Write>(
     bus: &mut Bus,
     socket: &UdpSocket,
     stop: &StopFlag,
-    mut pcap: Option<&mut PcapWriter<W>>,
+    pcap: Option<&mut PcapWriter<W>>,
 ) -> io::Result<LinkStats> {
+    let counters = LinkCounters::new();
+    serve_counted(bus, socket, stop, pcap, &counters)?;
+    Ok(counters.snapshot())
+}
+
+/// [`serve`], counting into `counters` as it goes (another thread may read them).
+pub fn serve_counted<W: io::Write>(
+    bus: &mut Bus,
+    socket: &UdpSocket,
+    stop: &StopFlag,
+    mut pcap: Option<&mut PcapWriter<W>>,
+    counters: &LinkCounters,
+) -> io::Result<()> {
     let mut buf = vec![0u8; MAX_FRAME_LEN];
-    let mut stats = LinkStats::default();
     while !stop.is_stopped() {
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(x) => x,
@@ -41,26 +53,24 @@ pub fn serve<W: io::Write>(
             }
             Err(e) => return Err(e),
         };
-        stats.received += 1;
+        counters.count(None);
         let payload = &mut buf[..n];
         if let Some(p) = pcap.as_deref_mut() {
             p.write_ecat_payload(payload, false)?;
         }
-        match bus.process_ecat(payload) {
-            Outcome::Reply => {
-                if let Some(p) = pcap.as_deref_mut() {
-                    p.write_ecat_payload(payload, true)?;
-                }
-                socket.send_to(payload, from)?;
-                stats.replied += 1;
+        let outcome = bus.process_ecat(payload);
+        if outcome == Outcome::Reply {
+            if let Some(p) = pcap.as_deref_mut() {
+                p.write_ecat_payload(payload, true)?;
             }
-            Outcome::Malformed(_) | Outcome::Lost => stats.dropped += 1,
+            socket.send_to(payload, from)?;
         }
+        counters.count(Some(outcome));
     }
     if let Some(p) = pcap {
         p.flush()?;
     }
-    Ok(stats)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -78,7 +88,7 @@ mod tests {
             let stop = stop.clone();
             std::thread::spawn(move || {
                 // The bus lives on the serving thread (applications need not be Send).
-                let (mut bus, _) = Config::default().build_bus();
+                let (mut bus, _) = Config::reference_io().build_bus().unwrap();
                 let mut pcap = PcapWriter::new(Vec::new()).unwrap();
                 let stats = serve(&mut bus, &sock, &stop, Some(&mut pcap)).unwrap();
                 (stats, pcap.into_inner().len())
@@ -105,7 +115,7 @@ mod tests {
         assert_eq!(datagrams(&buf[..n]).next().unwrap().wkc, 3);
         stop.stop();
         let (stats, pcap_len) = server.join().unwrap();
-        assert_eq!((stats.received, stats.replied, stats.dropped), (5, 4, 1));
+        assert_eq!((stats.received, stats.replied, stats.malformed, stats.lost), (5, 4, 1, 0));
         // Global header; per record 16 bytes + a 14-byte synthetic Ethernet header + payload:
         // 4 good requests and their 4 replies, and the 3-byte malformed request.
         assert_eq!(pcap_len, 24 + 8 * (16 + 14 + req.len()) + (16 + 14 + 3));
