@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 mod admittance;
 mod baselines;
 mod convert;
+mod emulator;
 mod errors;
 mod filter;
 mod kinematics;
@@ -25,5 +26,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<filter::PyFirstOrderLowPass>()?;
     m.add_class::<profile::PyProfile>()?;
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
+    m.add_class::<emulator::PyEmulator>()?;
     Ok(())
 }

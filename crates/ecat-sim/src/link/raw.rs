@@ -162,13 +162,14 @@ pub fn serve_counted<W: io::Write>(
             p.write_ethernet(frame)?;
         }
         let outcome = bus.process(frame);
+        // Counted before the reply leaves, so a MainDevice that has its reply sees it counted.
+        counters.count(Some(outcome));
         if outcome == Outcome::Reply {
             if let Some(p) = pcap.as_deref_mut() {
                 p.write_ethernet(frame)?;
             }
             sock.send(frame)?;
         }
-        counters.count(Some(outcome));
     }
     if let Some(p) = pcap {
         p.flush()?;

@@ -59,13 +59,14 @@ pub fn serve_counted<W: io::Write>(
             p.write_ecat_payload(payload, false)?;
         }
         let outcome = bus.process_ecat(payload);
+        // Counted before the reply leaves, so a MainDevice that has its reply sees it counted.
+        counters.count(Some(outcome));
         if outcome == Outcome::Reply {
             if let Some(p) = pcap.as_deref_mut() {
                 p.write_ecat_payload(payload, true)?;
             }
             socket.send_to(payload, from)?;
         }
-        counters.count(Some(outcome));
     }
     if let Some(p) = pcap {
         p.flush()?;

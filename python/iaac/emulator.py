@@ -1,0 +1,102 @@
+"""The emulated EtherCAT line (ecat-sim) as a Python handle.
+
+:class:`Emulator` serves the arm of the paper — seven CiA 402 drives and the six-axis F/T
+sensor, over a surface — or any line a TOML configuration describes (``docs/ecat-sim.md``), on a
+raw Linux interface or on EtherCAT over UDP (port 34980). Frames are answered by a native thread
+that never takes the GIL, so a MainDevice in the same process that holds the GIL while it waits
+(pysoem's ``config_init``) is still served::
+
+    with Emulator(udp="127.0.0.1:34980") as emu:
+        ...                      # point a master at it
+        print(emu.stats())       # Stats(frames_in=..., frames_out=..., malformed=0, lost=0)
+
+Configuration errors raise :class:`ValueError` naming the key (``world.ke``,
+``faults.event[2].device``, ...); an interface or address that cannot be opened raises
+:class:`OSError` from :meth:`Emulator.start`.
+"""
+
+from __future__ import annotations
+
+from types import TracebackType
+from typing import NamedTuple
+
+from iaac import _core
+
+
+class Stats(NamedTuple):
+    """Frame counters of a serving emulator."""
+
+    #: EtherCAT frames received (requests; the emulator's own replies are not counted).
+    frames_in: int
+    #: Replies sent.
+    frames_out: int
+    #: Frames refused as malformed (no reply, as from a real ESC).
+    malformed: int
+    #: Frames lost to injected faults (``drop_rate``, ``link_down``).
+    lost: int
+
+
+class Emulator:
+    """An emulated EtherCAT line served on one endpoint.
+
+    Args:
+        iface: serve raw Ethernet (EtherType 0x88A4) on this interface (needs CAP_NET_RAW).
+        udp: serve EtherCAT over UDP on ``host:port`` (port 0 picks a free one).
+        config: path of a TOML configuration; ``config_text``: the TOML itself; neither: the arm.
+        pcap: record every frame in and out to this pcap file.
+
+    Exactly one of ``iface`` and ``udp``. The configuration is validated here.
+    """
+
+    def __init__(
+        self,
+        *,
+        iface: str | None = None,
+        udp: str | None = None,
+        config: str | None = None,
+        config_text: str | None = None,
+        pcap: str | None = None,
+    ) -> None:
+        self._inner = _core.Emulator(
+            iface=iface, udp=udp, config=None if config is None else str(config),
+            config_text=config_text, pcap=None if pcap is None else str(pcap))
+
+    def start(self) -> Emulator:
+        """Bind the endpoint and start serving; returns self."""
+        self._inner.start()
+        return self
+
+    def stop(self) -> Stats:
+        """Stop serving (within 100 ms), flush the pcap; the final counters. Idempotent."""
+        return Stats(**self._inner.stop())
+
+    def stats(self) -> Stats:
+        """The counters so far (of the last run once stopped)."""
+        return Stats(**self._inner.stats())
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block (GIL released, signals handled every 50 ms) until serving ends or ``timeout``
+        seconds pass; whether it has ended. SIGINT raises :class:`KeyboardInterrupt` here."""
+        return self._inner.wait(timeout)
+
+    @property
+    def running(self) -> bool:
+        """Whether the line is being served."""
+        return self._inner.running
+
+    @property
+    def udp_address(self) -> str | None:
+        """``host:port`` actually bound when serving on UDP, else None."""
+        return self._inner.udp_address
+
+    @property
+    def devices(self) -> int:
+        """Number of SubDevices on the line."""
+        return self._inner.devices
+
+    def __enter__(self) -> Emulator:
+        return self.start()
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.stop()
