@@ -4,8 +4,10 @@ A network namespace holds one end of a veth pair and runs ``ecat-sim --iface``; 
 other end. Needs root (network namespaces, raw sockets). Skipped only outside CI when namespaces
 cannot be made; with ``CI=true`` a missing prerequisite fails the test.
 
-Until the arm's devices (CiA 402 drives, F/T sensor) land from the application branch, the line is
-made of the emulator's reference devices (``kind = "io"``), configured by the binary's TOML file.
+The line here is made of the emulator's reference devices (``kind = "io"``, configured by the
+binary's TOML file): they have no mailbox, so SOEM maps them from the SII PDO categories and
+brings up distributed clocks — paths the arm (test_ecat_sim_arm_soem.py, CoE mapping) does not
+take.
 """
 
 from __future__ import annotations
@@ -185,7 +187,7 @@ def test_soem_finds_maps_reaches_op_and_cycles(veth, tmp_path):
     finally:
         master.close()
         log = emu.stop()
-    assert "0 dropped" in log, log
+    assert "0 malformed, 0 lost" in log, log
     assert pcap.stat().st_size > 10_000 * 2 * 60
 
 
