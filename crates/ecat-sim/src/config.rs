@@ -775,7 +775,12 @@ impl Config {
         Ok(())
     }
 
-    fn validate_event(&self, i: usize, e: &EventConfig, layout: &[Slot]) -> Result<(), ConfigError> {
+    fn validate_event(
+        &self,
+        i: usize,
+        e: &EventConfig,
+        layout: &[Slot],
+    ) -> Result<(), ConfigError> {
         use EventKind::*;
         let k = |f: &str| format!("faults.event[{i}].{f}");
         if !e.at_s.is_finite() || e.at_s < 0.0 {
@@ -793,7 +798,11 @@ impl Config {
         };
         match (duration_rule, e.duration_s) {
             (Some(true), None) => {
-                return Err(invalid(k("duration_s"), "missing", "a duration for this kind"));
+                return Err(invalid(
+                    k("duration_s"),
+                    "missing",
+                    "a duration for this kind",
+                ));
             }
             (Some(false), Some(d)) => {
                 return Err(invalid(
@@ -805,7 +814,11 @@ impl Config {
             _ => {}
         }
         if e.code.is_some() && e.kind != DriveFault {
-            return Err(invalid(k("code"), "set", "only with kind = \"drive_fault\""));
+            return Err(invalid(
+                k("code"),
+                "set",
+                "only with kind = \"drive_fault\"",
+            ));
         }
         if e.offset_counts.is_some() && e.kind != EncoderGlitch {
             return Err(invalid(
@@ -912,16 +925,21 @@ impl Config {
                 slope_x,
                 slope_y,
             } => {
-                for (key, v) in [("height_m", height_m), ("slope_x", slope_x), ("slope_y", slope_y)]
-                {
+                for (key, v) in [
+                    ("height_m", height_m),
+                    ("slope_x", slope_x),
+                    ("slope_y", slope_y),
+                ] {
                     if !v.is_finite() {
-                        return Err(invalid(format!("world.surface.{key}"), v, "a finite number"));
+                        return Err(invalid(
+                            format!("world.surface.{key}"),
+                            v,
+                            "a finite number",
+                        ));
                     }
                 }
                 let z0 = tip.z + height_m - slope_x * tip.x - slope_y * tip.y;
-                Box::new(
-                    Plane::new(z0, *slope_x, *slope_y).map_err(|e| model("world.surface", e))?,
-                )
+                Box::new(Plane::new(z0, *slope_x, *slope_y).map_err(|e| model("world.surface", e))?)
             }
             SurfaceConfig::Profile {
                 profile,
@@ -939,8 +957,9 @@ impl Config {
                         "finite coordinates",
                     ));
                 }
-                let s = ProfileSurface::new(p, (origin[0], origin[1]), (direction[0], direction[1]))
-                    .map_err(|e| model("world.surface.direction", e))?;
+                let s =
+                    ProfileSurface::new(p, (origin[0], origin[1]), (direction[0], direction[1]))
+                        .map_err(|e| model("world.surface.direction", e))?;
                 Box::new(Raised {
                     surface: s,
                     dz: tip.z,

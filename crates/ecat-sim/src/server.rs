@@ -189,12 +189,18 @@ mod tests {
 
     #[test]
     fn serves_the_arm_over_udp_counts_and_stops() {
-        let mut s = Server::start(Config::default(), &Endpoint::Udp("127.0.0.1:0".into()), None)
-            .unwrap();
+        let mut s = Server::start(
+            Config::default(),
+            &Endpoint::Udp("127.0.0.1:0".into()),
+            None,
+        )
+        .unwrap();
         assert_eq!(s.devices(), 8);
         assert!(s.is_running());
         let client = UdpSocket::bind("127.0.0.1:0").unwrap();
-        client.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        client
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
         let req = FrameBuilder::udp()
             .physical(Command::Brd, 4, 0, 0x0130, &[0; 2])
             .build();
@@ -229,8 +235,8 @@ mod tests {
         c.faults.drop_rate = 2.0;
         let e = Server::start(c, &Endpoint::Udp("127.0.0.1:0".into()), None).unwrap_err();
         assert!(e.to_string().contains("faults.drop_rate"), "{e}");
-        let e = Server::start(Config::default(), &Endpoint::Udp("nonsense".into()), None)
-            .unwrap_err();
+        let e =
+            Server::start(Config::default(), &Endpoint::Udp("nonsense".into()), None).unwrap_err();
         assert!(matches!(e, StartError::Bind { .. }), "{e}");
         let e = Server::start(
             Config::default(),

@@ -145,7 +145,10 @@ impl PyEmulator {
     fn wait(&self, py: Python<'_>, timeout: Option<f64>) -> PyResult<bool> {
         let deadline = match timeout {
             Some(t) if !(t.is_finite() && t >= 0.0) => {
-                return Err(value_error("timeout", format!("{t}: expected a finite time >= 0 s")));
+                return Err(value_error(
+                    "timeout",
+                    format!("{t}: expected a finite time >= 0 s"),
+                ));
             }
             Some(t) => Some(Instant::now() + Duration::from_secs_f64(t)),
             None => None,

@@ -62,8 +62,15 @@ fn the_default_and_an_empty_file_are_the_arm_over_a_surface_1_mm_under_the_probe
         assert!(clock.is_none());
         assert_eq!(bus.devices().len(), 8);
         let drive = crate::devices::drive_sii();
-        assert!(bus.devices()[..7].iter().all(|d| d.esc().eeprom().words() == drive));
-        assert_eq!(bus.devices()[7].esc().eeprom().words(), crate::devices::ft_sii());
+        assert!(
+            bus.devices()[..7]
+                .iter()
+                .all(|d| d.esc().eeprom().words() == drive)
+        );
+        assert_eq!(
+            bus.devices()[7].esc().eeprom().words(),
+            crate::devices::ft_sii()
+        );
         // Free at the start pose; 1 mm down touches.
         assert_eq!(bus.world_mut().penetration(), 0.0);
         let tcp = bus.world().tcp().unwrap().translation.vector;
@@ -83,7 +90,11 @@ fn world_keys_set_the_pose_the_stiffness_and_the_surface() {
     .unwrap();
     let mut w = c.world_model().unwrap();
     assert!((w.penetration() - 0.002).abs() < 1e-12);
-    assert!((w.contact_force().z - 20.0).abs() < 1e-9, "{}", w.contact_force());
+    assert!(
+        (w.contact_force().z - 20.0).abs() < 1e-9,
+        "{}",
+        w.contact_force()
+    );
     // A profile surface: a step up of 3 mm at 0 m along x — the tip sits on the step (s = 0).
     let c = Config::from_toml(
         r#"
@@ -97,7 +108,11 @@ fn world_keys_set_the_pose_the_stiffness_and_the_surface() {
     )
     .unwrap();
     let mut w = c.world_model().unwrap();
-    assert!((w.penetration() - 0.003).abs() < 1e-9, "{}", w.penetration());
+    assert!(
+        (w.penetration() - 0.003).abs() < 1e-9,
+        "{}",
+        w.penetration()
+    );
     // A different pose moves the arm.
     let c = Config::from_toml("[world]\npose_deg = [0, 50, 0, 70, 0, 60, 0]\n").unwrap();
     let (bus, _) = c.build_bus().unwrap();
@@ -111,7 +126,10 @@ fn err(text: &str) -> ConfigError {
 #[test]
 fn errors_name_the_key() {
     let cases: &[(&str, &str)] = &[
-        ("[[device]]\nkind = \"io\"\noutputs = 999\n", "device[0].outputs"),
+        (
+            "[[device]]\nkind = \"io\"\noutputs = 999\n",
+            "device[0].outputs",
+        ),
         ("[faults]\ndrop_rate = 1.5\n", "faults.drop_rate"),
         (
             "[[faults.event]]\nkind = \"power_loss\"\nat_s = 0\nduration_s = 1\n",
@@ -120,8 +138,14 @@ fn errors_name_the_key() {
         ("[[device]]\nkind = \"io\"\nbogus = 1\n", "bogus"),
         ("[[device]]\nkind = \"drive9\"\n", "drive9"),
         ("eeprom_read_bytes = 6\n", "eeprom_read_bytes"),
-        ("[[device]]\nkind = \"arm\"\noutputs = 2\n", "device[0].outputs"),
-        ("[[device]]\nkind = \"arm\"\n[[device]]\nkind = \"arm\"\n", "device[1].kind"),
+        (
+            "[[device]]\nkind = \"arm\"\noutputs = 2\n",
+            "device[0].outputs",
+        ),
+        (
+            "[[device]]\nkind = \"arm\"\n[[device]]\nkind = \"arm\"\n",
+            "device[1].kind",
+        ),
         ("[world]\nke = -1.0\n", "world.ke"),
         ("[world]\ntool_length_m = -0.1\n", "world.tool_length_m"),
         ("[world]\npose_deg = [0, 60, 0, 60, 0, 60]\n", "pose_deg"),
@@ -137,8 +161,14 @@ fn errors_name_the_key() {
             "world.surface.direction",
         ),
         ("[sensor]\nforce_noise = -1.0\n", "sensor.force_noise"),
-        ("[sensor]\ncounts_per_newton = 0\n", "sensor.counts_per_newton"),
-        ("[sensor]\ncounts_per_newton = 10000000\n", "sensor.force_range"),
+        (
+            "[sensor]\ncounts_per_newton = 0\n",
+            "sensor.counts_per_newton",
+        ),
+        (
+            "[sensor]\ncounts_per_newton = 10000000\n",
+            "sensor.force_range",
+        ),
         (
             "[[faults.event]]\nkind = \"drive_fault\"\nat_s = 1\ndevice = 7\n",
             "faults.event[0].device",
@@ -256,7 +286,7 @@ fn scheduled_application_faults_reach_the_drives_and_the_sensor_over_time() {
     let fz = |b: &[u8]| i32::from_le_bytes([b[8], b[9], b[10], b[11]]);
     let st = |b: &[u8]| u16::from_le_bytes([b[24], b[25]]);
     // A 1 kHz MainDevice: one frame per millisecond of bus time.
-    let mut run = |bus: &mut Bus, ms: u64| {
+    let run = |bus: &mut Bus, ms: u64| {
         for _ in 0..ms {
             clock.advance(1_000_000);
             brd(bus);
@@ -274,7 +304,10 @@ fn scheduled_application_faults_reach_the_drives_and_the_sensor_over_time() {
     assert_eq!(st(&inputs(&mut bus, 7)), 0);
     run(&mut bus, 6); // t = 22 ms: the sample after the fault shows it
     let s = inputs(&mut bus, 7);
-    assert_eq!((fz(&s), st(&s) & status::INVALID), (INVALID_COUNTS, status::INVALID));
+    assert_eq!(
+        (fz(&s), st(&s) & status::INVALID),
+        (INVALID_COUNTS, status::INVALID)
+    );
     run(&mut bus, 10); // t = 32 ms
     let s = inputs(&mut bus, 7);
     assert_eq!((fz(&s), st(&s)), (0, 0), "healed after its duration");
@@ -295,7 +328,13 @@ fn a_power_loss_of_an_arm_device_brings_it_back_in_init() {
     let clock = clock.unwrap();
     // Station address 0x1005 written to device 5 by auto-increment.
     let mut f = FrameBuilder::udp()
-        .physical(Command::Apwr, 1, 0u16.wrapping_sub(5), 0x0010, &0x1005u16.to_le_bytes())
+        .physical(
+            Command::Apwr,
+            1,
+            0u16.wrapping_sub(5),
+            0x0010,
+            &0x1005u16.to_le_bytes(),
+        )
         .build();
     assert_eq!(bus.process_ecat(&mut f), crate::bus::Outcome::Reply);
     let addr = |bus: &Bus| bus.devices()[5].esc().station_address();

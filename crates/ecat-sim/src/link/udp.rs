@@ -116,7 +116,10 @@ mod tests {
         assert_eq!(datagrams(&buf[..n]).next().unwrap().wkc, 3);
         stop.stop();
         let (stats, pcap_len) = server.join().unwrap();
-        assert_eq!((stats.received, stats.replied, stats.malformed, stats.lost), (5, 4, 1, 0));
+        assert_eq!(
+            (stats.received, stats.replied, stats.malformed, stats.lost),
+            (5, 4, 1, 0)
+        );
         // Global header; per record 16 bytes + a 14-byte synthetic Ethernet header + payload:
         // 4 good requests and their 4 replies, and the 3-byte malformed request.
         assert_eq!(pcap_len, 24 + 8 * (16 + 14 + req.len()) + (16 + 14 + 3));
