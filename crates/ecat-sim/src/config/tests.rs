@@ -345,3 +345,29 @@ fn a_power_loss_of_an_arm_device_brings_it_back_in_init() {
     brd(&mut bus);
     assert_eq!(addr(&bus), 0, "rebooted");
 }
+
+#[test]
+fn every_toml_example_of_the_documentation_is_valid() {
+    let doc = include_str!("../../../../docs/ecat-sim.md");
+    let blocks: Vec<&str> = doc
+        .split("```toml\n")
+        .skip(1)
+        .map(|b| b.split("```").next().unwrap())
+        .collect();
+    assert!(blocks.len() >= 2);
+    for b in blocks {
+        let c = Config::from_toml(b).unwrap_or_else(|e| panic!("{e}\n{b}"));
+        c.build_bus().unwrap();
+    }
+    // The module doc's example too.
+    let module = include_str!("../config.rs");
+    let example: String = module
+        .lines()
+        .take_while(|l| l.starts_with("//!"))
+        .skip_while(|l| !l.contains("```toml"))
+        .skip(1)
+        .take_while(|l| !l.contains("```"))
+        .map(|l| format!("{}\n", l.trim_start_matches("//!").trim_start()))
+        .collect();
+    Config::from_toml(&example).unwrap_or_else(|e| panic!("{e}\n{example}"));
+}
