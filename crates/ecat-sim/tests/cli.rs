@@ -34,6 +34,15 @@ fn bad_arguments_and_configs_exit_2_with_a_message() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The arm's keys are named too.
+    std::fs::write(&cfg, "[world]\nke = -1.0\n").unwrap();
+    let out = Command::new(BIN)
+        .args(["--udp", "127.0.0.1:0", "--config"])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("world.ke"));
 }
 
 #[test]
