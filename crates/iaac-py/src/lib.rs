@@ -7,6 +7,7 @@ mod accuracy;
 mod admittance;
 mod baselines;
 mod convert;
+mod emulator;
 mod errors;
 mod filter;
 mod kinematics;
@@ -29,5 +30,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
+    m.add_class::<emulator::PyEmulator>()?;
     Ok(())
 }
