@@ -144,6 +144,8 @@ class _Table:
         if unknown:
             name = unknown[0]
             near = difflib.get_close_matches(name, sorted(self.seen), n=1, cutoff=0.6)
+            if not near:  # a truncated key: `flush` for `flush_period`
+                near = [k for k in sorted(self.seen) if k.startswith(name) or name.startswith(k)]
             hint = f"; did you mean {near[0]!r}?" if near else ""
             known = ", ".join(sorted(self.seen)) or "none"
             raise ConfigError(self.key(name), self.data[name], f"one of the known keys ({known})",
@@ -167,7 +169,7 @@ def _ranged(key: str, value: object, lo: float | None = None, hi: float | None =
           and (hi is None or (x < hi if hi_open else x <= hi)))
     if not ok:
         left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
+        right = ")" if hi_open or hi is None else "]"
         lo_s = "-inf" if lo is None else f"{lo:g}"
         hi_s = "inf" if hi is None else f"{hi:g}"
         raise ConfigError(key, value, f"{left}{lo_s}, {hi_s}{right}")
@@ -664,7 +666,7 @@ def _read_cycle(t: _Table) -> CycleConfig:
     d = CycleConfig()
     rate = _ranged(t.key("rate_hz"), t.raw("rate_hz", d.rate_hz), MIN_RATE_HZ, MAX_RATE_HZ)
     period = 1e9 / rate
-    if abs(period - round(period)) > 1e-6 * period:
+    if abs(period - round(period)) > 1e-3:
         raise ConfigError(t.key("rate_hz"), rate, "a rate whose period is a whole number of ns "
                           f"in [{MIN_RATE_HZ:g}, {MAX_RATE_HZ:g}] Hz")
     clock = _choice(t.key("clock"), t.raw("clock", d.clock), ("realtime", "virtual"))
