@@ -20,6 +20,7 @@ Units are SI (m, s, N, N·m, rad) except where a key says otherwise (``*_deg``, 
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 import numbers
 import tomllib
@@ -269,9 +270,14 @@ class ProfileSpec:
             return Profile.quintic(p["t0"], p["t1"], p["v0"], p["v1"])
         return Profile.piecewise([(start, spec.build()) for start, spec in self.pieces])
 
+    @functools.cached_property
+    def _profile(self) -> Any:
+        # Built once per spec (a frozen dataclass keeps cached_property in its __dict__).
+        return self.build()
+
     def eval(self, t: float) -> float:
         """fd(t) or xd(t) at phase time ``t``, s."""
-        return float(self.build().eval(t))
+        return float(self._profile.eval(t))
 
     def to_dict(self) -> dict[str, Any]:
         """The spec as a TOML/JSON table (what :func:`parse_profile` reads back)."""

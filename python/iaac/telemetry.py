@@ -137,7 +137,8 @@ class TelemetryWriter:
         self.flush_period = float(flush_period)
         self._clock = clock
         self._t0 = time.time_ns() if start_unix_ns is None else int(start_unix_ns)
-        self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 — closed in finish()
+        # A large buffer: the flush schedule, not the buffer size, decides when data reaches the OS.
+        self._file: IO[bytes] = open(self.path, "wb", buffering=1 << 20)  # noqa: SIM115
         self._writer = Writer(self._file, use_chunking=False, compression=CompressionType.NONE)
         self._writer.start(profile="", library="iaac")
         self._channels: dict[str, int] = {}
@@ -190,7 +191,9 @@ class TelemetryWriter:
             cid = self._channels["telemetry"]
             names = self._names
             add = self._writer.add_message
-            for row in samples.tolist():
+            # Column by column: a structured row's tolist() leaves vector fields as arrays.
+            columns = [samples[name].tolist() for name in names]
+            for row in zip(*columns, strict=True):
                 rec = dict(zip(names, row, strict=True))
                 t = self._t0 + int(rec["time_ns"])
                 self._seq += 1
