@@ -60,16 +60,20 @@ class FakeEngine:
 
     ``pace``: run cycles in real time (sleeping to each block of deadlines) instead of lock-step;
     a virtual-clock run is as fast as it goes. ``autostart``: start the task without a Start.
+    ``watchdog``: stop when no heartbeat came for the watchdog time (wall clock); off for tests
+    that drive the fake without a supervisor.
     """
 
     def __init__(self, config: Config, *, inject: Inject | None = None, pace: bool | None = None,
-                 autostart: bool = True, block: int = 10, start_error: str | None = None) -> None:
+                 autostart: bool = True, block: int = 10, start_error: str | None = None,
+                 watchdog: bool = True) -> None:
         self.config = config
         self.inject = inject or Inject()
         self.pace = config.cycle.clock == "realtime" if pace is None else pace
         self.autostart = autostart
         self.block = block
         self.start_error = start_error
+        self.watchdog = watchdog
         self.dt = config.cycle.dt
         c = config.controller
         self.axis = next(a for a in c.axes if a < 3)
@@ -222,7 +226,7 @@ class FakeEngine:
                     pending_stop = {"kind": "safety", "reaction": "retract",
                                     "message": f"force {('fx', 'fy', 'fz')[a]} = {raw[a]:.1f} N "
                                                f"over its limit {limit[a]:g} N"}
-                elif (time.monotonic() - last_beat_wall) * 1e9 > watchdog_ns:
+                elif self.watchdog and (time.monotonic() - last_beat_wall) * 1e9 > watchdog_ns:
                     faults |= WATCHDOG_BIT
                     pending_stop = {"kind": "safety", "reaction": "controlled",
                                     "message": "safety: supervisor heartbeat too old"}

@@ -171,7 +171,7 @@ def test_a_writer_killed_with_sigkill_loses_at_most_its_last_second(
 def test_load_of_the_fake_engines_closed_loop_and_plot(tmp_path: Path) -> None:
     cfg = config.default().with_overrides(
         cycle=config.CycleConfig(1000.0, "virtual", 0.0))
-    fake = FakeEngine(cfg)
+    fake = FakeEngine(cfg, watchdog=False)
     path = tmp_path / "run.mcap"
     w = TelemetryWriter(path, config=cfg.to_dict())
     fake.start()

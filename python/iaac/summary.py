@@ -1,0 +1,289 @@
+"""The run summary, from the telemetry: force error per task phase, cycle statistics, the stop.
+
+:func:`summarize` takes a :class:`iaac.telemetry.Recording` (or a file path); a
+:class:`SummaryAccumulator` builds the same thing block by block while a run is drained, keeping
+only the columns it needs. The result, a :class:`Summary`, renders as a rich table
+(:func:`render`) and as JSON (:meth:`Summary.to_dict`, the ``--summary FILE`` of ``iaac run``).
+
+Definitions (per sample, on the force axes, filtered force ``f`` against ``fd``):
+
+- force error ``e = f − fd``: mean, RMS, max |e| per phase and force axis, by the phase index
+  of each sample; samples before the first phase (enabling, tare: index −1) and from the stop's
+  decision on (the ramp-down and retract) belong to no phase;
+- cycles: count (samples recorded), gaps (cycle numbers missing from the record: samples dropped
+  or lost before the file), overruns (cycles that woke after one or more deadlines had passed,
+  ``missed > 0``) and missed deadlines (their sum), lost frames and working-counter errors (cycles
+  with those fault bits);
+- period: differences of consecutive wake times (ns), its percentiles; jitter: wake time minus
+  deadline (``wake_ns − time_ns``, the cycle's lateness), its percentiles.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from iaac.telemetry import Recording
+
+__all__ = [
+    "PERCENTILES",
+    "CycleStats",
+    "PhaseError",
+    "Summary",
+    "SummaryAccumulator",
+    "render",
+    "summarize",
+    "write_json",
+]
+
+#: Percentiles reported for period and jitter.
+PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.9)
+_AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
+_FRAME_LOST = 1 << 0
+_WKC_ERROR = 1 << 1
+
+
+@dataclass(frozen=True)
+class PhaseError:
+    """Force-error statistics of one phase on one force axis (N or N·m)."""
+
+    phase: int
+    name: str
+    axis: str
+    samples: int
+    mean: float
+    rms: float
+    max_abs: float
+    duration: float
+
+
+@dataclass(frozen=True)
+class CycleStats:
+    """Cycle statistics (times in µs)."""
+
+    count: int
+    gaps: int
+    overruns: int
+    missed_deadlines: int
+    lost_frames: int
+    wkc_errors: int
+    period_mean_us: float
+    period_min_us: float
+    period_max_us: float
+    period_percentiles_us: dict[str, float]
+    jitter_max_us: float
+    jitter_percentiles_us: dict[str, float]
+
+
+@dataclass(frozen=True)
+class Summary:
+    """What a run did: per-phase force error, cycle statistics, the stop, the files."""
+
+    phases: tuple[PhaseError, ...]
+    cycles: CycleStats
+    stop: dict[str, Any] | None
+    duration: float
+    files: dict[str, str] = field(default_factory=dict)
+    exit_status: int | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The summary as JSON data (NaN → None)."""
+        def num(x: Any) -> Any:
+            if isinstance(x, float) and not math.isfinite(x):
+                return None
+            if isinstance(x, dict):
+                return {k: num(v) for k, v in x.items()}
+            return x
+
+        return {
+            "phases": [{k: num(v) for k, v in p.__dict__.items()} for p in self.phases],
+            "cycles": {k: num(v) for k, v in self.cycles.__dict__.items()},
+            "stop": self.stop,
+            "duration_s": num(self.duration),
+            "files": dict(self.files),
+            "exit_status": self.exit_status,
+        }
+
+
+def _pct_key(p: float) -> str:
+    return f"p{p:g}"
+
+
+def _percentiles(x: NDArray[np.float64]) -> dict[str, float]:
+    if x.size == 0:
+        return {_pct_key(p): math.nan for p in PERCENTILES}
+    values = np.percentile(x, PERCENTILES)
+    return {_pct_key(p): float(v) for p, v in zip(PERCENTILES, values, strict=True)}
+
+
+class SummaryAccumulator:
+    """Builds a :class:`Summary` from blocks of samples as they are drained.
+
+    Args:
+        force_axes: indices (0–5) of the force-controlled axes.
+        phase_names: names of the task phases, by index.
+    """
+
+    def __init__(self, force_axes: Sequence[int], phase_names: Sequence[str]) -> None:
+        self.force_axes = tuple(int(a) for a in force_axes)
+        self.phase_names = list(phase_names)
+        self._cols: dict[str, list[NDArray[Any]]] = {
+            k: [] for k in ("cycle", "time_ns", "wake_ns", "missed", "faults", "phase",
+                            "error")}
+
+    def add(self, samples: NDArray[np.void], phase: NDArray[np.int64]) -> None:
+        """Adds a block; ``phase`` is each sample's phase index (−1 before the first)."""
+        if samples.size == 0:
+            return
+        c = self._cols
+        for name in ("cycle", "time_ns", "wake_ns", "missed", "faults"):
+            c[name].append(np.asarray(samples[name]).astype(np.int64))
+        c["phase"].append(np.asarray(phase, dtype=np.int64))
+        f = samples["wrench_filtered"][:, self.force_axes]
+        fd = samples["fd"][:, self.force_axes]
+        c["error"].append(np.asarray(f - fd, dtype=np.float64))
+
+    def _col(self, name: str) -> NDArray[Any]:
+        parts = self._cols[name]
+        if not parts:
+            return np.zeros((0, len(self.force_axes))) if name == "error" else np.zeros(
+                0, dtype=np.int64)
+        return np.concatenate(parts)
+
+    def result(self, stop: dict[str, Any] | None = None, files: dict[str, str] | None = None,
+               exit_status: int | None = None) -> Summary:
+        """The summary of everything added so far."""
+        cycle, t, wake = self._col("cycle"), self._col("time_ns"), self._col("wake_ns")
+        missed, faults = self._col("missed"), self._col("faults")
+        phase, error = self._col("phase"), self._col("error")
+        stop_at = None if stop is None else stop.get("at_ns")
+        phases = []
+        for p in sorted(set(phase.tolist())):
+            if p < 0:
+                continue
+            sel = phase == p
+            if stop_at is not None:
+                # The stop's ramp-down is not the phase's tracking.
+                sel &= t < int(stop_at)
+            n = int(sel.sum())
+            if n == 0:
+                continue
+            name = self.phase_names[p] if p < len(self.phase_names) else str(p)
+            span = (t[sel][-1] - t[sel][0]) * 1e-9 if n > 1 else 0.0
+            for j, a in enumerate(self.force_axes):
+                e = error[sel, j]
+                e = e[np.isfinite(e)]
+                phases.append(PhaseError(
+                    p, name, _AXES[a], n, float(e.mean()) if e.size else math.nan,
+                    float(np.sqrt(np.mean(e * e))) if e.size else math.nan,
+                    float(np.abs(e).max()) if e.size else math.nan, float(span)))
+        period = np.diff(wake).astype(np.float64) * 1e-3
+        jitter = (wake - t).astype(np.float64) * 1e-3
+        gaps = int(np.sum(np.maximum(np.diff(cycle) - 1, 0))) if cycle.size > 1 else 0
+        cycles = CycleStats(
+            count=int(cycle.size), gaps=gaps,
+            overruns=int(np.count_nonzero(missed > 0)),
+            missed_deadlines=int(missed.sum()),
+            lost_frames=int(np.count_nonzero(faults & _FRAME_LOST)),
+            wkc_errors=int(np.count_nonzero(faults & _WKC_ERROR)),
+            period_mean_us=float(period.mean()) if period.size else math.nan,
+            period_min_us=float(period.min()) if period.size else math.nan,
+            period_max_us=float(period.max()) if period.size else math.nan,
+            period_percentiles_us=_percentiles(period),
+            jitter_max_us=float(jitter.max()) if jitter.size else math.nan,
+            jitter_percentiles_us=_percentiles(jitter))
+        duration = float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0
+        return Summary(tuple(phases), cycles, stop, duration, dict(files or {}), exit_status)
+
+
+def _phase_names(rec: Recording) -> list[str]:
+    try:
+        return [str(p["kind"]) for p in rec.config["task"]["phases"]]  # type: ignore[index]
+    except (TypeError, KeyError):
+        return [p.get("name", str(p["phase"])) for p in sorted(rec.phases,
+                                                               key=lambda r: r["phase"])]
+
+
+def _force_axes(rec: Recording) -> list[int]:
+    try:
+        return [int(a) for a in rec.config["controller"]["axes"]]  # type: ignore[index]
+    except (TypeError, KeyError, ValueError):
+        return [2]
+
+
+def summarize(data: str | Path | Recording, force_axes: Sequence[int] | None = None,
+              stop: dict[str, Any] | None = None) -> Summary:
+    """The summary of a recording (or a telemetry file). Force axes and phase names come from
+    the recorded configuration unless given; the stop from the file's stop record."""
+    from iaac import telemetry
+
+    rec = data if isinstance(data, telemetry.Recording) else telemetry.load(data)
+    acc = SummaryAccumulator(_force_axes(rec) if force_axes is None else force_axes,
+                             _phase_names(rec))
+    acc.add(rec.samples, rec.phase_index())
+    if stop is None and rec.stop is not None:
+        stop = rec.stop.get("stop")
+    exit_status = None if rec.stop is None else rec.stop.get("exit_status")
+    return acc.result(stop, exit_status=exit_status)
+
+
+def write_json(summary: Summary, path: str | Path) -> Path:
+    """Writes the summary as JSON (indented) and returns the path."""
+    out = Path(path)
+    out.write_text(json.dumps(summary.to_dict(), indent=2, allow_nan=False) + "\n",
+                   encoding="utf-8")
+    return out
+
+
+def _f(x: float, fmt: str = ".3f") -> str:
+    return "—" if not math.isfinite(x) else f"{x:{fmt}}"
+
+
+def render(summary: Summary, console: Console | None = None) -> None:
+    """Prints the summary as rich tables."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = console or Console(highlight=False)
+    t = Table(title="force error per phase (f − fd)", header_style="bold")
+    for col in ("phase", "axis", "samples", "duration", "mean", "RMS", "max |e|"):
+        t.add_column(col, justify="left" if col in ("phase", "axis") else "right")
+    for p in summary.phases:
+        t.add_row(f"{p.phase} {p.name}", p.axis, str(p.samples), f"{p.duration:.2f} s",
+                  _f(p.mean, "+.4f"), _f(p.rms, ".4f"), _f(p.max_abs, ".4f"))
+    console.print(t)
+    c = summary.cycles
+    ct = Table(title="cycles", header_style="bold", show_header=False)
+    ct.add_column("")
+    ct.add_column("", justify="right")
+    ct.add_row("cycles", f"{c.count} ({summary.duration:.3f} s)")
+    ct.add_row("overruns (missed deadlines)", f"{c.overruns} ({c.missed_deadlines})")
+    ct.add_row("lost frames / WKC errors", f"{c.lost_frames} / {c.wkc_errors}")
+    ct.add_row("samples missing from the record", str(c.gaps))
+    ct.add_row("period mean [min, max]",
+               f"{_f(c.period_mean_us, '.2f')} µs [{_f(c.period_min_us, '.1f')}, "
+               f"{_f(c.period_max_us, '.1f')}]")
+    ct.add_row("period " + " / ".join(c.period_percentiles_us),
+               " / ".join(_f(v, ".1f") for v in c.period_percentiles_us.values()) + " µs")
+    ct.add_row("jitter " + " / ".join(c.jitter_percentiles_us) + " / max",
+               " / ".join(_f(v, ".1f") for v in c.jitter_percentiles_us.values())
+               + f" / {_f(c.jitter_max_us, '.1f')} µs")
+    console.print(ct)
+    stop = summary.stop
+    if stop is None:
+        console.print("stop: [bold red]none recorded[/bold red]")
+    else:
+        console.print(f"stop: {stop.get('kind')} — {stop.get('message')}"
+                      + (f" (reaction: {stop['reaction']})" if stop.get("reaction") else ""))
+    for what, path in summary.files.items():
+        console.print(f"{what}: {path}")

@@ -1,0 +1,101 @@
+"""Tests of iaac.summary: per-phase force error, cycle statistics, JSON and the table."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fake_engine import SAMPLE_DTYPE, FakeEngine
+from iaac import config, summary, telemetry
+from rich.console import Console
+
+
+def block(n: int, period_ns: int = 1_000_000) -> np.ndarray:
+    s = np.zeros(n, dtype=SAMPLE_DTYPE)
+    s["cycle"] = np.arange(n)
+    s["time_ns"] = s["cycle"] * period_ns
+    s["wake_ns"] = s["time_ns"] + 10_000  # 10 µs late
+    return s
+
+
+def test_phase_errors_match_direct_computation() -> None:
+    s = block(3000)
+    rng = np.random.default_rng(3)
+    e = rng.normal(0.1, 0.3, 3000)
+    s["fd"][:, 2] = 5.0
+    s["wrench_filtered"][:, 2] = 5.0 + e
+    phase = np.repeat([-1, 0, 1], 1000)
+    acc = summary.SummaryAccumulator([2], ["hold", "move"])
+    acc.add(s[:1700], phase[:1700])  # blocks need not align with phases
+    acc.add(s[1700:], phase[1700:])
+    r = acc.result(stop={"kind": "completed", "message": "task completed", "at_ns": 2_500_000_000})
+    assert [(p.phase, p.name, p.axis) for p in r.phases] == [(0, "hold", "fz"), (1, "move", "fz")]
+    hold, move = r.phases
+    assert hold.samples == 1000
+    assert hold.mean == pytest.approx(e[1000:2000].mean(), rel=1e-12)
+    assert hold.rms == pytest.approx(math.sqrt(np.mean(e[1000:2000] ** 2)), rel=1e-12)
+    assert hold.max_abs == pytest.approx(np.abs(e[1000:2000]).max())
+    # The samples from the stop decision (2.5 s) on are not the move's tracking.
+    assert move.samples == 500
+    assert move.max_abs == pytest.approx(np.abs(e[2000:2500]).max())
+    assert hold.duration == pytest.approx(0.999)
+
+
+def test_cycle_statistics() -> None:
+    s = block(1000)
+    s["wake_ns"][500] += 2_500_000  # woke 2.5 ms late: an overrun, 2 deadlines missed
+    s["missed"][500] = 2
+    s["faults"][[10, 11, 12]] = 1  # lost frames
+    s["faults"][20] = 2  # a WKC error
+    s = np.delete(s, [700, 701])  # two samples dropped
+    acc = summary.SummaryAccumulator([2], ["hold"])
+    acc.add(s, np.zeros(s.size, dtype=np.int64))
+    c = acc.result().cycles
+    assert (c.count, c.gaps, c.overruns, c.missed_deadlines) == (998, 2, 1, 2)
+    assert (c.lost_frames, c.wkc_errors) == (3, 1)
+    assert c.jitter_percentiles_us["p50"] == pytest.approx(10.0)
+    assert c.jitter_max_us == pytest.approx(2510.0)
+    assert c.period_percentiles_us["p50"] == pytest.approx(1000.0)
+    assert c.period_max_us == pytest.approx(3500.0)  # across the late cycle
+    assert set(c.period_percentiles_us) == {"p50", "p90", "p99", "p99.9"}
+
+
+def test_empty_run_has_no_phases_and_nan_free_json(tmp_path: Path) -> None:
+    r = summary.SummaryAccumulator([2], []).result(stop=None)
+    d = r.to_dict()
+    assert d["phases"] == [] and d["cycles"]["count"] == 0
+    assert d["cycles"]["period_mean_us"] is None
+    json.dumps(d, allow_nan=False)
+    out = summary.write_json(r, tmp_path / "s.json")
+    assert json.loads(out.read_text())["stop"] is None
+
+
+def test_summarize_a_recorded_fake_run_and_render(tmp_path: Path) -> None:
+    cfg = config.default().with_overrides(cycle=config.CycleConfig(1000.0, "virtual", 0.0))
+    fake = FakeEngine(cfg, watchdog=False)
+    path = tmp_path / "run.mcap"
+    w = telemetry.TelemetryWriter(path, config=cfg.to_dict())
+    fake.start()
+    assert fake.join(timeout=120)
+    s = fake.drain()
+    w.write(s)
+    stop = fake.stop_reason()
+    w.finish(stop=stop, exit_status=0)
+    rec = telemetry.load(path)
+    # Without phase records every sample is "before the first phase": no phase rows.
+    assert summary.summarize(rec).phases == ()
+    rec.phases = [{"phase": 1, "name": "hold", "start_ns": 2_000_000_000},
+                  {"phase": 2, "name": "move", "start_ns": 3_000_000_000}]
+    r = summary.summarize(rec)
+    assert [p.name for p in r.phases] == ["hold", "move"]
+    move = r.phases[1]
+    assert move.max_abs < 0.8, "the paper's ±0.8 N band on the curved surface"
+    assert r.stop is not None and r.stop["kind"] == "completed" and r.exit_status == 0
+    console = Console(record=True, width=120)
+    summary.render(r, console)
+    text = console.export_text()
+    assert "force error per phase" in text and "2 move" in text and "task completed" in text
+    assert "jitter" in text
