@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from iaac._cli import EXIT_USAGE, InputError
 
 #: Subcommand modules under ``iaac._cli``, in the order ``iaac --help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("analyze", "config")
+SUBCOMMANDS: tuple[str, ...] = ("analyze", "config", "run", "ctl")
 
 
 def build_parser() -> argparse.ArgumentParser:

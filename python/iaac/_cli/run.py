@@ -1,0 +1,98 @@
+"""``iaac run``: run the force-control daemon (see :mod:`iaac.supervisor`)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+from iaac._cli import InputError
+
+_DESCRIPTION = """\
+Run integral adaptive admittance force control on an EtherCAT arm: bring the bus up (the emulated
+arm in-process by default, a network card with --iface), enable the drives, run the task of the
+configuration (by default the embedded one: the paper's unknown-surface task — approach, then 5 N
+while moving along a line over a curved surface), with live status on a terminal, the control API
+on a Unix socket (`iaac ctl`), telemetry to an MCAP file and a summary at the end. SIGINT or
+SIGTERM stops cleanly: force ramped down, retract, drives disabled, bus down, telemetry flushed.
+
+Exit status: 0 done, 1 the engine is not available, 2 bad configuration or usage, 3 stopped by a
+fault."""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``run`` subcommand to an ``argparse`` subparsers object."""
+    parser = subparsers.add_parser(
+        "run", help="run the force-control daemon", description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", metavar="FILE",
+                        help="configuration file (TOML; default: the embedded one, "
+                             "`iaac config --default`)")
+    parser.add_argument("--iface", metavar="IFACE",
+                        help='bus: "emulated" or a network interface (overrides bus.interface)')
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="stop after S seconds of bus time (0: when the task ends)")
+    parser.add_argument("--rate", type=float, metavar="HZ",
+                        help="cycle rate, 1 to 8000 Hz (overrides cycle.rate_hz)")
+    parser.add_argument("--telemetry", metavar="FILE",
+                        help='MCAP telemetry file ("" for none; overrides telemetry.file)')
+    parser.add_argument("--summary", metavar="FILE", help="also write the summary as JSON")
+    parser.add_argument("--socket", metavar="PATH",
+                        help='control API socket ("" for none; overrides api.socket)')
+    parser.add_argument("--clock", choices=("realtime", "virtual"),
+                        help="cycle clock (overrides cycle.clock)")
+    parser.set_defaults(handler=run)
+
+
+def load_config(args: argparse.Namespace) -> Any:
+    """The validated configuration: the file (or the default) with the options applied over its
+    keys, validated as one. Raises :class:`InputError` naming the option or the key."""
+    import tomllib
+    from pathlib import Path
+
+    from iaac import config
+
+    source = args.config or "(default)"
+    try:
+        text = Path(args.config).read_text(encoding="utf-8") if args.config else (
+            config.DEFAULT_TOML)
+        data = tomllib.loads(text)
+    except OSError as exc:
+        raise InputError(f"--config = {args.config!r}: cannot read it: "
+                         f"{exc.strerror or exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{source}: invalid TOML: {exc}") from exc
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= 0):
+        raise InputError(f"--duration = {args.duration:g} is out of range; allowed: >= 0 s")
+    overrides = {
+        "--iface": ("bus", "interface", args.iface),
+        "--rate": ("cycle", "rate_hz", args.rate),
+        "--clock": ("cycle", "clock", args.clock),
+        "--duration": ("cycle", "duration", args.duration),
+        "--telemetry": ("telemetry", "file", args.telemetry),
+        "--socket": ("api", "socket", args.socket),
+    }
+    by_key = {}
+    for option, (section, key, value) in overrides.items():
+        if value is not None:
+            if not isinstance(data.setdefault(section, {}), dict):
+                raise InputError(f"{source}: {section} is not a table")
+            data[section][key] = value
+            by_key[f"{section}.{key}"] = (option, value)
+    try:
+        return config.from_dict(data)
+    except config.ConfigError as exc:
+        if exc.key in by_key:
+            option, value = by_key[exc.key]
+            raise InputError(f"{option} = {value!r} is invalid; allowed: {exc.allowed}") from exc
+        raise InputError(f"{source}: {exc}") from exc
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, then supervise the engine; the exit status."""
+    from iaac import supervisor
+
+    cfg = load_config(args)
+    options = supervisor.RunOptions(summary=args.summary)
+    return supervisor.run(cfg, options)
+

@@ -1,0 +1,449 @@
+"""The control API: JSON lines over a local Unix-domain socket (see docs/api.md).
+
+Each request is one JSON object on one line; each gets one reply line, ``{"ok": true, ...}`` or
+``{"ok": false, "error": {"code": ..., "message": ...}}`` whose message names the field. A
+malformed or out-of-range request changes nothing: every field is validated (gains against the
+same rules as the configuration file, the sampled-loop stability check included) before anything
+is sent to the engine.
+
+- :func:`dispatch` maps one request to a reply against a :class:`ControlTarget` (the supervisor);
+- :class:`ControlServer` serves it on a socket (mode 0600) from a thread, with a clean shutdown;
+- :func:`request` is the client (``iaac ctl``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import socket
+import socketserver
+import stat
+import threading
+from collections.abc import Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Protocol
+
+from iaac import config as cfg
+from iaac.engine import EngineError
+
+__all__ = [
+    "COMMANDS",
+    "ERROR_CODES",
+    "MAX_LINE",
+    "ApiError",
+    "ControlServer",
+    "ControlTarget",
+    "dispatch",
+    "request",
+]
+
+#: Commands of the protocol.
+COMMANDS: tuple[str, ...] = ("status", "set_force", "set_gains", "start", "pause", "stop",
+                             "shutdown")
+#: Error codes a reply may carry.
+ERROR_CODES: tuple[str, ...] = ("bad_json", "bad_request", "unknown_command", "invalid_value",
+                                "unstable_gains", "engine_error", "internal_error")
+#: Longest request line accepted, bytes.
+MAX_LINE = 65536
+
+_GAIN_KEYS = ("m", "b", "k", "ki", "u_max")
+
+
+class ApiError(Exception):
+    """A refused request: ``code`` (one of :data:`ERROR_CODES`) and the message."""
+
+    def __init__(self, code: str, message: str) -> None:
+        self.code = code
+        super().__init__(message)
+
+
+class ControlTarget(Protocol):
+    """What the API acts on (the supervisor). Methods are called only with validated values."""
+
+    def status(self) -> dict[str, Any]:
+        """A JSON-able status snapshot."""
+
+    def controller(self) -> cfg.ControllerConfig:
+        """The gains in force now."""
+
+    def rate_hz(self) -> float:
+        """The cycle rate."""
+
+    def force_limit(self) -> tuple[float, ...]:
+        """|fd| limits per axis (the safety force limits)."""
+
+    def current_fd(self) -> tuple[float, ...]:
+        """The desired wrench commanded now."""
+
+    def set_force(self, fd: tuple[float, ...] | None, profile: cfg.ProfileSpec | None,
+                  axis: int) -> None:
+        """A constant wrench, or a profile fd(t) on ``axis`` from now on."""
+
+    def set_gains(self, controller: cfg.ControllerConfig, axis: int) -> None:
+        """Apply ``controller``'s gains of ``axis`` (bumpless, in the engine)."""
+
+    def start(self) -> None:
+        """Start or resume the task."""
+
+    def pause(self) -> None:
+        """Pause the task."""
+
+    def stop(self) -> None:
+        """Stop the task (ramp down, retract)."""
+
+    def shutdown(self) -> None:
+        """Stop and shut the daemon down."""
+
+
+def _axis(value: object, force_axes: tuple[int, ...], field: str = "axis") -> int:
+    if not isinstance(value, str) or value not in cfg.AXIS_NAMES:
+        raise ApiError("invalid_value", f"{field} = {value!r} is invalid; allowed: one of "
+                       + ", ".join(cfg.AXIS_NAMES))
+    a = cfg.AXIS_NAMES.index(value)
+    if a not in force_axes:
+        raise ApiError("invalid_value", f"{field} = {value!r} is not a force-controlled axis; "
+                       "allowed: " + ", ".join(cfg.AXIS_NAMES[i] for i in force_axes))
+    return a
+
+
+def _number(field: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ApiError("invalid_value", f"{field} = {value!r} is invalid; allowed: a number")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ApiError("invalid_value", f"{field} = {value!r} is invalid; allowed: a finite "
+                       "number")
+    return x
+
+
+def _check_keys(req: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
+    extra = sorted(set(req) - set(allowed) - {"cmd", "id"})
+    if extra:
+        raise ApiError("bad_request", f"unknown field {extra[0]!r} for {req['cmd']!r}; "
+                       "allowed: " + ", ".join(allowed or ("none",)))
+
+
+def _set_force(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
+    _check_keys(req, ("value", "profile", "axis"))
+    controller = target.controller()
+    limit = target.force_limit()
+    has_value, has_profile = "value" in req, "profile" in req
+    if has_value == has_profile:
+        raise ApiError("bad_request", "set_force needs exactly one of `value` (a number, or six "
+                       "for fx … tz) and `profile`")
+    first = controller.axes[0]
+    axis = first if "axis" not in req else _axis(req["axis"], controller.axes)
+    if has_value:
+        value = req["value"]
+        if isinstance(value, list):
+            if "axis" in req:
+                raise ApiError("bad_request", "`axis` goes with a single `value`, not six")
+            if len(value) != 6:
+                raise ApiError("invalid_value", f"value has {len(value)} components; allowed: "
+                               "a number or six (fx, fy, fz, tx, ty, tz)")
+            fd = tuple(_number(f"value[{i}]", v) for i, v in enumerate(value))
+        else:
+            v = _number("value", value)
+            fd_list = list(target.current_fd())
+            fd_list[axis] = v
+            fd = tuple(fd_list)
+        for i, v in enumerate(fd):
+            if abs(v) > limit[i]:
+                field = "value" if not isinstance(value, list) else f"value[{i}]"
+                raise ApiError("invalid_value", f"{field} = {v:g} is out of range; allowed: "
+                               f"|fd| <= {limit[i]:g} (safety.force_limit[{i}])")
+        target.set_force(fd, None, axis)
+        return {"fd": list(fd)}
+    try:
+        spec = cfg.parse_profile("profile", req["profile"])
+    except cfg.ConfigError as exc:
+        raise ApiError("invalid_value", str(exc)) from exc
+    # The profile must stay inside the force limit.
+    peak = _profile_peak(spec)
+    if peak > limit[axis]:
+        raise ApiError("invalid_value", f"profile reaches |fd| = {peak:g}; allowed: |fd| <= "
+                       f"{limit[axis]:g} (safety.force_limit[{axis}])")
+    target.set_force(None, spec, axis)
+    return {"profile": spec.to_dict(), "axis": cfg.AXIS_NAMES[axis]}
+
+
+def _profile_peak(spec: cfg.ProfileSpec) -> float:
+    """Largest |value| of a profile over its first hour, sampled every 10 ms (a ramp that
+    leaves the limit within the hour is refused)."""
+    import numpy as np
+
+    values = spec.build().sample(0.0, 0.01, 360_000)
+    return float(np.max(np.abs(values)))
+
+
+def _set_gains(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
+    _check_keys(req, ("axis", *_GAIN_KEYS))
+    controller = target.controller()
+    if "axis" not in req:
+        raise ApiError("bad_request", "set_gains needs `axis` (one of "
+                       + ", ".join(cfg.AXIS_NAMES[i] for i in controller.axes) + ")")
+    axis = _axis(req["axis"], controller.axes)
+    given = {k: req[k] for k in _GAIN_KEYS if k in req}
+    if not given:
+        raise ApiError("bad_request", "set_gains needs at least one of " + ", ".join(_GAIN_KEYS))
+    if controller.law == "classical" and "ki" in given:
+        raise ApiError("invalid_value", "ki is not a gain of law = 'classical'")
+    if controller.realization == "direct" and "u_max" in given and given["u_max"] != "inf":
+        raise ApiError("invalid_value", "u_max: realization = 'direct' cannot saturate")
+    for k, v in given.items():
+        if isinstance(v, list):
+            raise ApiError("invalid_value", f"{k} = {v!r} is invalid; allowed: one number "
+                           "(set_gains sets one axis)")
+    try:
+        parsed = cfg.parse_gains("", given, controller)
+    except cfg.ConfigError as exc:
+        raise ApiError("invalid_value", str(exc)) from exc
+    changes = {}
+    for k in _GAIN_KEYS:
+        values = list(getattr(controller, k))
+        if k in given:
+            values[axis] = parsed[k][axis]
+        changes[k] = tuple(values)
+    new = replace(controller, **changes)
+    try:
+        err = cfg.stability_error(new, target.rate_hz(), prefix="")
+    except cfg.ConfigError as exc:
+        raise ApiError("invalid_value", str(exc)) from exc
+    if err is not None:
+        raise ApiError("unstable_gains", str(err))
+    target.set_gains(new, axis)
+    gains = {k: getattr(new, k)[axis] for k in _GAIN_KEYS}
+    out: dict[str, Any] = {"axis": cfg.AXIS_NAMES[axis],
+                           "gains": {k: ("inf" if math.isinf(v) else v) for k, v in gains.items()}}
+    if new.law == "iaac":
+        (s,) = [s for s in cfg.check_stability(new, target.rate_hz()) if s.axis == axis]
+        out["ki_bound"] = s.ki_bound
+        out["stable"] = s.stable
+    return out
+
+
+def _simple(name: str) -> Any:
+    def run(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
+        _check_keys(req, ())
+        getattr(target, name)()
+        return {}
+    return run
+
+
+def _status(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
+    _check_keys(req, ())
+    return {"status": target.status()}
+
+
+_HANDLERS = {
+    "status": _status,
+    "set_force": _set_force,
+    "set_gains": _set_gains,
+    "start": _simple("start"),
+    "pause": _simple("pause"),
+    "stop": _simple("stop"),
+    "shutdown": _simple("shutdown"),
+}
+
+
+def _error(code: str, message: str, rid: object = None) -> dict[str, Any]:
+    out: dict[str, Any] = {"ok": False, "error": {"code": code, "message": message}}
+    if rid is not None:
+        out["id"] = rid
+    return out
+
+
+def dispatch(line: str | bytes, target: ControlTarget) -> dict[str, Any]:
+    """The reply to one request line (never raises)."""
+    try:
+        req = json.loads(line)
+    except (ValueError, UnicodeDecodeError) as exc:
+        return _error("bad_json", f"the request is not JSON: {exc}")
+    if not isinstance(req, dict):
+        return _error("bad_request", "the request must be a JSON object with a `cmd`")
+    rid = req.get("id")
+    cmd = req.get("cmd")
+    if not isinstance(cmd, str):
+        return _error("bad_request", "cmd is missing; allowed: " + ", ".join(COMMANDS), rid)
+    handler = _HANDLERS.get(cmd)
+    if handler is None:
+        import difflib
+
+        near = difflib.get_close_matches(cmd, COMMANDS, n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        return _error("unknown_command", f"cmd = {cmd!r} is unknown{hint}; allowed: "
+                      + ", ".join(COMMANDS), rid)
+    try:
+        body = handler(req, target)
+    except ApiError as exc:
+        return _error(exc.code, str(exc), rid)
+    except EngineError as exc:
+        return _error("engine_error", str(exc), rid)
+    except ValueError as exc:  # a command's own check (iaac.engine)
+        return _error("invalid_value", str(exc), rid)
+    except Exception as exc:  # noqa: BLE001 — a reply, not a dead connection
+        return _error("internal_error", f"{type(exc).__name__}: {exc}", rid)
+    out = {"ok": True, **body}
+    if rid is not None:
+        out["id"] = rid
+    return out
+
+
+def _encode(reply: Mapping[str, Any]) -> bytes:
+    def fix(x: Any) -> Any:
+        if isinstance(x, float) and not math.isfinite(x):
+            return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+        if isinstance(x, dict):
+            return {k: fix(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [fix(v) for v in x]
+        return x
+    return json.dumps(fix(reply), allow_nan=False).encode() + b"\n"
+
+
+class _Handler(socketserver.StreamRequestHandler):
+    server: _Server
+
+    def handle(self) -> None:
+        self.server.track(self.connection, True)
+        try:
+            while True:
+                line = self.rfile.readline(MAX_LINE + 1)
+                if not line:
+                    return
+                if len(line) > MAX_LINE and not line.endswith(b"\n"):
+                    self.wfile.write(_encode(_error("bad_request", f"request longer than "
+                                                    f"{MAX_LINE} bytes")))
+                    return
+                if not line.strip():
+                    continue
+                reply = dispatch(line, self.server.target)
+                if self.server.on_request is not None:
+                    self.server.on_request(line, reply)
+                self.wfile.write(_encode(reply))
+                self.wfile.flush()
+        except (BrokenPipeError, ConnectionResetError, OSError):
+            return
+        finally:
+            self.server.track(self.connection, False)
+
+
+class _Server(socketserver.ThreadingMixIn, socketserver.UnixStreamServer):
+    daemon_threads = True
+    target: ControlTarget
+    on_request: Any = None
+
+    def __init__(self, path: str) -> None:
+        self._conns: set[socket.socket] = set()
+        self._conns_lock = threading.Lock()
+        super().__init__(path, _Handler, bind_and_activate=False)
+
+    def server_bind(self) -> None:
+        # Created 0600 from the start (umask), not chmod-ed after a window.
+        old = os.umask(0o177)
+        try:
+            super().server_bind()
+        finally:
+            os.umask(old)
+        os.chmod(self.server_address, 0o600)  # type: ignore[arg-type]
+
+    def track(self, conn: socket.socket, add: bool) -> None:
+        with self._conns_lock:
+            (self._conns.add if add else self._conns.discard)(conn)
+
+    def close_connections(self) -> None:
+        with self._conns_lock:
+            conns = list(self._conns)
+        for c in conns:
+            with contextlib.suppress(OSError):
+                c.shutdown(socket.SHUT_RDWR)
+
+
+def _clear_stale(path: str) -> None:
+    """Removes a socket file nobody serves on; refuses a live one or a non-socket."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    if not stat.S_ISSOCK(st.st_mode):
+        raise OSError(f"{path} exists and is not a socket; refusing to replace it")
+    probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        probe.settimeout(1.0)
+        probe.connect(path)
+    except (ConnectionRefusedError, FileNotFoundError):
+        os.unlink(path)
+        return
+    except OSError:
+        os.unlink(path)
+        return
+    finally:
+        probe.close()
+    raise OSError(f"another iaac daemon is serving on {path}")
+
+
+class ControlServer:
+    """Serves the API on a Unix socket from a thread.
+
+    Args:
+        path: the socket path (a stale socket there is replaced; a live one is refused).
+        target: what the requests act on.
+        on_request: called with (line, reply) after each request (e.g. to log it).
+    """
+
+    def __init__(self, path: str | Path, target: ControlTarget,
+                 on_request: Any = None) -> None:
+        self.path = str(path)
+        _clear_stale(self.path)
+        self._server = _Server(self.path)
+        self._server.target = target
+        self._server.on_request = on_request
+        try:
+            self._server.server_bind()
+            self._server.server_activate()
+        except BaseException:
+            self._server.server_close()
+            raise
+        self._thread = threading.Thread(target=self._server.serve_forever,
+                                        kwargs={"poll_interval": 0.1},
+                                        name="iaac-api", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Stops serving, closes open connections and removes the socket file."""
+        self._server.shutdown()
+        self._server.close_connections()
+        self._server.server_close()
+        self._thread.join(timeout=5.0)
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.path)
+
+    def __enter__(self) -> ControlServer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def request(path: str | Path, message: Mapping[str, Any], timeout: float = 5.0
+            ) -> dict[str, Any]:
+    """Sends one request and returns the reply (the client side of ``iaac ctl``).
+
+    Raises:
+        OSError: nobody serves on ``path`` (or the connection failed).
+    """
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        s.settimeout(timeout)
+        s.connect(str(path))
+        s.sendall(json.dumps(message, allow_nan=False).encode() + b"\n")
+        buf = b""
+        while not buf.endswith(b"\n"):
+            chunk = s.recv(65536)
+            if not chunk:
+                raise OSError("the daemon closed the connection without a reply")
+            buf += chunk
+    reply: dict[str, Any] = json.loads(buf)
+    return reply
