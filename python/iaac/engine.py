@@ -19,8 +19,10 @@ Contract of an :class:`EngineHandle`:
   ``wrench_filtered``, ``fd``, ``ex``, ``xd``, ``xr``, ``statuswords``; more are carried along).
   An empty array when nothing is queued; never blocks.
 - ``status()`` a snapshot dict (keys in :data:`STATUS_KEYS`: ``mode``, ``phase`` (index or
-  None), ``phase_start_ns`` (bus time the phase began), ``time_ns``, ``cycles``, ``overruns``,
-  ``lost_frames``, ``wkc_errors``, ``faults`` (bits), ``telemetry_dropped``, ``finished``).
+  None), ``phase_starts_ns`` (the bus time each phase so far began, in order: a phase shorter
+  than the supervisor's polling period is still recorded exactly), ``time_ns``, ``cycles``,
+  ``overruns``, ``lost_frames``, ``wkc_errors``, ``faults`` (bits), ``telemetry_dropped``,
+  ``finished``).
 - ``stop_reason()`` None while running, then a dict: ``kind`` (one of :data:`STOP_KINDS`),
   ``message``, ``reaction`` (``"controlled"``, ``"retract"``, ``"quick_stop"`` or None),
   ``at_ns``, ``phase``.
@@ -62,7 +64,7 @@ __all__ = [
 
 #: Keys of an :meth:`EngineHandle.status` snapshot.
 STATUS_KEYS: tuple[str, ...] = (
-    "mode", "phase", "phase_start_ns", "time_ns", "cycles", "overruns", "lost_frames",
+    "mode", "phase", "phase_starts_ns", "time_ns", "cycles", "overruns", "lost_frames",
     "wkc_errors", "faults", "telemetry_dropped", "finished")
 
 #: Kinds of stop; the first three are not faults.

@@ -253,16 +253,15 @@ class Supervisor:
             samples = self.engine.drain()
             status = dict(self.engine.status())
         self._last_status = status
-        phase = status.get("phase")
-        if isinstance(phase, int) and (not self._phase_starts
-                                       or self._phase_starts[-1][1] != phase):
-            start = int(status.get("phase_start_ns") or 0)
-            self._phase_starts.append((start, phase))
+        for phase, start in enumerate(status.get("phase_starts_ns") or ()):
+            if phase < len(self._phase_starts):
+                continue
+            self._phase_starts.append((int(start), phase))
             if self._writer is not None:
-                name = (self._phase_names[phase] if 0 <= phase < len(self._phase_names)
+                name = (self._phase_names[phase] if phase < len(self._phase_names)
                         else str(phase))
                 with self._lock:
-                    self._writer.phase(phase, name, start)
+                    self._writer.phase(phase, name, int(start))
         if samples.size:
             if self._writer is not None:
                 with self._lock:

@@ -174,6 +174,7 @@ class FakeEngine:
         retract_from = 0.0
         pending_stop: dict[str, Any] | None = None
         block: list[tuple[Any, ...]] = []
+        starts: list[int] = []
         n = 0
         overruns = 0
         lost = 0
@@ -288,6 +289,8 @@ class FakeEngine:
                 fd[:] = 0.0
                 if d >= cfg.safety.retract_distance:
                     mode = "finished"
+            if phase >= len(starts):
+                starts.append(round(phase_t0 * 1e9))
             if use_law:
                 ef = np.zeros(6)
                 ef[a] = f[a] - fd[a]
@@ -309,7 +312,7 @@ class FakeEngine:
                     self._queue.append(arr)
                     self._status.update(
                         mode=mode, phase=phase if phase >= 0 else None,
-                        phase_start_ns=round(phase_t0 * 1e9) if phase >= 0 else None,
+                        phase_starts_ns=list(starts),
                         time_ns=t_ns, cycles=n, overruns=overruns, lost_frames=lost,
                         faults=faults)
                 if self.pace:

@@ -1,0 +1,70 @@
+"""Helpers for tests that run the supervisor against the fake engine."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fake_engine import FakeEngine
+from iaac import config, supervisor
+from rich.console import Console
+
+
+def paper_config(clock: str = "virtual", **cycle: Any) -> config.Config:
+    """The embedded default on the given clock."""
+    base = config.default()
+    return base.with_overrides(cycle=config.CycleConfig(
+        cycle.get("rate_hz", 1000.0), clock, cycle.get("duration", 0.0)))  # type: ignore[arg-type]
+
+
+def wait_for(predicate: Callable[[], bool], timeout: float = 30.0, what: str = "condition"
+             ) -> None:
+    """Polls ``predicate`` until true, with a bounded timeout (not a sleep standing in for a
+    synchronisation: it returns as soon as the condition holds)."""
+    deadline = time.monotonic() + timeout
+    tick = threading.Event()
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        tick.wait(0.01)
+
+
+@dataclass
+class Running:
+    sup: supervisor.Supervisor
+    fake: FakeEngine
+    socket: str
+    thread: threading.Thread
+    result: list[int]
+    console: Console
+
+
+@contextmanager
+def running(tmp_path: Path, cfg: config.Config | None = None, **fake_args: Any
+            ) -> Iterator[Running]:
+    """A supervisor on a real-time paced fake engine, on a thread, serving the API."""
+    cfg = cfg or paper_config("realtime")
+    fake = FakeEngine(cfg, **fake_args)
+    sock = str(tmp_path / "api.sock")
+    console = Console(record=True, width=120, force_terminal=False)
+    sup = supervisor.Supervisor(cfg, fake, supervisor.RunOptions(
+        telemetry=str(tmp_path / "run.mcap"), summary=str(tmp_path / "summary.json"),
+        socket=sock, live=False, signals=False), console)
+    result: list[int] = []
+    thread = threading.Thread(target=lambda: result.append(sup.run()), daemon=True)
+    thread.start()
+    try:
+        wait_for(lambda: Path(sock).exists(), 30, "the API socket")
+        yield Running(sup, fake, sock, thread, result, console)
+    finally:
+        if thread.is_alive():
+            try:
+                sup.shutdown()
+            except Exception:  # noqa: BLE001, S110 — it may have ended meanwhile
+                pass
+            thread.join(timeout=60)

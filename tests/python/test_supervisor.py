@@ -1,0 +1,260 @@
+"""Tests of iaac.supervisor and ``iaac run``: the default task on the fake engine in virtual
+clock, faults, a missing engine, the duration, SIGTERM in a subprocess, the live status."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fake_engine import FakeEngine, Inject
+from iaac import api, engine, supervisor, telemetry
+from iaac.cli import main
+from iaac.supervisor import RunOptions, Supervisor
+from rich.console import Console
+from supervised import paper_config, running, wait_for
+
+
+def options(tmp_path: Path, **kw: object) -> RunOptions:
+    base = dict(telemetry=str(tmp_path / "run.mcap"), summary=str(tmp_path / "summary.json"),
+                socket="", live=False, signals=False)
+    base.update(kw)
+    return RunOptions(**base)  # type: ignore[arg-type]
+
+
+def quiet() -> Console:
+    return Console(record=True, width=120)
+
+
+def test_default_task_in_virtual_clock_completes_with_telemetry_summary_and_plot(
+        tmp_path: Path) -> None:
+    cfg = paper_config("virtual")
+    fake = FakeEngine(cfg)
+    console = quiet()
+    status = Supervisor(cfg, fake, options(tmp_path), console).run()
+    assert status == supervisor.EXIT_DONE
+    rec = telemetry.load(tmp_path / "run.mcap")
+    assert rec.complete
+    assert rec.samples.size == fake.status()["cycles"], "every cycle recorded"
+    np.testing.assert_array_equal(rec["cycle"], np.arange(rec.samples.size))
+    assert [p["name"] for p in rec.phases] == ["approach", "hold", "move"]
+    assert rec.stop is not None and rec.stop["exit_status"] == 0
+    assert rec.stop["stop"]["kind"] == "completed"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    names = [p["name"] for p in summary["phases"]]
+    assert names == ["approach", "hold", "move"]
+    move = summary["phases"][2]
+    assert move["axis"] == "fz" and move["samples"] > 9000
+    assert move["max_abs"] < 0.8 and abs(move["mean"]) < 0.05
+    assert summary["cycles"]["count"] == rec.samples.size
+    assert summary["cycles"]["overruns"] == 0 and summary["stop"]["kind"] == "completed"
+    assert set(summary["files"]) == {"telemetry", "plot", "summary"}
+    assert Path(summary["files"]["plot"]).read_bytes()[:4] == b"\x89PNG"
+    # Heartbeats went to the engine, in order.
+    beats = [c.seq for c in fake.commands_seen if isinstance(c, engine.Heartbeat)]
+    assert beats and beats == sorted(beats)
+    text = console.export_text()
+    assert "force error per phase" in text and "task completed" in text
+
+
+def test_a_fault_stop_exits_3_and_is_recorded(tmp_path: Path) -> None:
+    cfg = paper_config("virtual")
+    fake = FakeEngine(cfg, inject=Inject(force_spike_at=5.0, force_spike=80.0))
+    status = Supervisor(cfg, fake, options(tmp_path), quiet()).run()
+    assert status == supervisor.EXIT_FAULT
+    rec = telemetry.load(tmp_path / "run.mcap")
+    assert rec.complete and rec.stop is not None
+    assert rec.stop["stop"]["kind"] == "safety" and rec.stop["exit_status"] == 3
+    assert "over its limit" in rec.stop["stop"]["message"]
+    assert (rec["faults"] & (1 << 7)).any()
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["exit_status"] == 3 and summary["stop"]["reaction"] == "retract"
+
+
+def test_lost_frames_and_overruns_reach_the_summary(tmp_path: Path) -> None:
+    cfg = paper_config("virtual")
+    fake = FakeEngine(cfg, inject=Inject(lost_frames=(100, 101, 5000), late_at=8.0,
+                                         late_ns=1_500_000))
+    assert Supervisor(cfg, fake, options(tmp_path), quiet()).run() == 0
+    c = json.loads((tmp_path / "summary.json").read_text())["cycles"]
+    assert c["lost_frames"] == 3 and c["overruns"] > 0
+    assert c["jitter_max_us"] == pytest.approx(1500.0)
+
+
+def test_an_engine_that_does_not_start_exits_3_with_a_stop_record(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cfg = paper_config("virtual")
+    fake = FakeEngine(cfg, start_error="bring-up: no SubDevice answered on eth9")
+    assert Supervisor(cfg, fake, options(tmp_path), quiet()).run() == supervisor.EXIT_FAULT
+    assert "no SubDevice answered" in capsys.readouterr().err
+    rec = telemetry.load(tmp_path / "run.mcap")
+    assert rec.complete and rec.stop["stop"]["kind"] == "error"  # type: ignore[index]
+
+
+def test_run_without_the_engine_binding_fails_clearly_and_starts_nothing(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from iaac import _core
+
+    assert not hasattr(_core, "Engine"), "the binding landed: replace this test by a real run"
+    tele = tmp_path / "t.mcap"
+    status = main(["run", "--telemetry", str(tele), "--socket", str(tmp_path / "s.sock"),
+                   "--clock", "virtual"])
+    assert status == supervisor.EXIT_CANNOT_RUN
+    err = capsys.readouterr().err
+    assert "engine binding is missing" in err
+    assert not tele.exists() and not (tmp_path / "s.sock").exists()
+
+
+@pytest.mark.parametrize(("argv", "named"), [
+    (["--rate", "0.5"], "--rate"),
+    (["--rate", "20000"], "--rate"),
+    (["--iface", "a b"], "--iface"),
+    (["--duration", "-2"], "--duration"),
+    (["--duration", "nan"], "--duration"),
+    (["--config", "/nonexistent.toml"], "--config"),
+    (["--socket", "/" + "x" * 200], "--socket"),
+])
+def test_run_refuses_bad_options_with_exit_2_naming_them(
+        argv: list[str], named: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", *argv]) == 2
+    assert named in capsys.readouterr().err
+
+
+def test_run_refuses_a_bad_config_file_naming_the_key(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from iaac import config
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(config.DEFAULT_TOML.replace("ki = 5.0", "ki = 400.0"))
+    assert main(["run", "--config", str(bad)]) == 2
+    assert "controller.ki[2] = 400" in capsys.readouterr().err
+    assert main(["run", "--clock", "sometimes"]) == 2  # argparse's own
+
+
+def test_run_options_override_the_file(tmp_path: Path) -> None:
+    import argparse
+
+    from iaac._cli.run import load_config
+
+    args = argparse.Namespace(config=None, iface="eth1", duration=3.0, rate=4000.0,
+                              telemetry="", socket="", clock="virtual")
+    cfg = load_config(args)
+    assert (cfg.bus.interface, cfg.cycle.duration, cfg.cycle.rate_hz) == ("eth1", 3.0, 4000.0)
+    assert cfg.telemetry.file == "" and cfg.api.socket_path() is None
+    assert cfg.cycle.clock == "virtual"
+
+
+def test_the_duration_stops_a_realtime_run(tmp_path: Path) -> None:
+    cfg = paper_config("realtime", duration=0.3)
+    fake = FakeEngine(cfg)
+    assert Supervisor(cfg, fake, options(tmp_path), quiet()).run() == 0
+    rec = telemetry.load(tmp_path / "run.mcap")
+    assert rec.stop["stop"]["kind"] == "commanded"  # type: ignore[index]
+    assert any(e["kind"] == "stop" and e["source"] == "duration" for e in rec.events)
+    # Stopped at 0.3 s of bus time, then the ramp and the retract.
+    assert rec.stop["stop"]["at_ns"] == pytest.approx(0.3e9, abs=0.1e9)  # type: ignore[index]
+
+
+def test_heartbeats_keep_the_watchdog_fed(tmp_path: Path) -> None:
+    # 1.2 s of real time with a 0.5 s watchdog: only the heartbeats keep it from tripping.
+    cfg = paper_config("realtime", duration=1.2)
+    fake = FakeEngine(cfg, watchdog=True)
+    assert Supervisor(cfg, fake, options(tmp_path), quiet()).run() == 0
+    assert fake.stop_reason()["kind"] == "commanded"  # type: ignore[index]
+
+
+def test_the_fake_watchdog_trips_without_a_supervisor() -> None:
+    # The counterpart of the test above: the fake's watchdog is real.
+    cfg = paper_config("realtime")
+    fake = FakeEngine(cfg)
+    fake.start()
+    assert fake.join(timeout=30)
+    assert "heartbeat" in fake.stop_reason()["message"]  # type: ignore[index]
+
+
+SIGTERM_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {tests!r})
+    from fake_engine import FakeEngine
+    from supervised import paper_config
+    from iaac import supervisor
+    cfg = paper_config("realtime")
+    opts = supervisor.RunOptions(telemetry={tele!r}, summary={summ!r}, socket={sock!r},
+                                 live=False, signals=True)
+    sys.exit(supervisor.Supervisor(cfg, FakeEngine(cfg), opts).run())
+""")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_stops_cleanly_with_complete_telemetry(tmp_path: Path, signum: int) -> None:
+    tele, summ, sock = tmp_path / "run.mcap", tmp_path / "s.json", str(tmp_path / "api.sock")
+    script = SIGTERM_SCRIPT.format(tests=str(Path(__file__).parent), tele=str(tele),
+                                   summ=str(summ), sock=sock)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        def in_contact() -> bool:
+            if proc.poll() is not None:
+                raise AssertionError(proc.communicate())
+            try:
+                st = api.request(sock, {"cmd": "status"}, timeout=2)["status"]
+            except OSError:
+                return False
+            return (st.get("phase") or 0) >= 1
+        wait_for(in_contact, 60, "contact")
+        os.kill(proc.pid, signum)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert signal.Signals(signum).name in out
+    rec = telemetry.load(tele)
+    assert rec.complete, "flushed and closed"
+    assert rec.stop["stop"]["kind"] == "shutdown"  # type: ignore[index]
+    assert any(e["kind"] == "signal" for e in rec.events)
+    np.testing.assert_array_equal(rec["cycle"], np.arange(rec.samples.size))
+    # The force was ramped down and the tool retracted: the last samples press with nothing.
+    assert abs(rec["fd"][-1, 2]) < 1e-9 and rec["wrench_filtered"][-1, 2] < 0.5
+    assert rec["faults"][-1] & (1 << 31), "the stop is latched in the last sample"
+    assert not Path(sock).exists(), "the API socket is removed"
+    assert json.loads(summ.read_text())["stop"]["kind"] == "shutdown"
+
+
+def test_live_status_draws_on_a_terminal_and_stays_off_otherwise(tmp_path: Path) -> None:
+    from iaac.status import LiveStatus
+
+    cfg = paper_config("virtual")
+    term = Console(record=True, width=100, force_terminal=True)
+    sup = Supervisor(cfg, FakeEngine(cfg), options(tmp_path, live=None), term)
+    assert sup.run() == 0
+    text = term.export_text()
+    assert "phase" in text and "fz" in text and "overruns" in text
+    pipe = Console(record=True, width=100, force_terminal=False)
+    with LiveStatus([2], ["hold"], pipe) as live:
+        live.update({"mode": "running", "phase": 0, "time_ns": 1}, None)
+        assert not live.enabled and live.updates == 0
+    assert pipe.export_text() == ""
+
+
+def test_status_table_shows_forces_errors_and_faults() -> None:
+    from fake_engine import SAMPLE_DTYPE
+    from iaac.status import status_table
+
+    s = np.zeros(1, dtype=SAMPLE_DTYPE)[0]
+    s["wrench_filtered"][2] = 5.25
+    s["fd"][2] = 5.0
+    c = Console(record=True, width=100)
+    c.print(status_table({"mode": "running", "phase": 2, "time_ns": 3_500_000_000,
+                          "cycles": 3500, "overruns": 1, "faults": (1 << 0) | (1 << 7)},
+                         s, [2], ["approach", "hold", "move"]))
+    text = c.export_text()
+    assert "2 move" in text and "3.500 s" in text and "+0.2500" in text
+    assert "frame_lost, force_limit" in text
