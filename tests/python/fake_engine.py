@@ -198,7 +198,7 @@ class FakeEngine:
                     for name in ("m", "b", "k", "ki"):
                         v = getattr(self.law, name).copy()
                         v[c.axis] = getattr(c, name)
-                        setattr(self.law, name, v)
+                        setattr(self.law, name, v.tolist())
                 elif isinstance(c, eng.Start):
                     paused = False
                     if mode == "ready":
