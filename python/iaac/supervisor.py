@@ -10,8 +10,9 @@ samples and flushes the telemetry → the summary (table; JSON with ``--summary`
 telemetry) → the exit status: 0 done, 3 stopped by a fault (2, bad configuration or usage, is
 decided before a supervisor exists; 1 when the engine cannot be had at all).
 
-Every call into the engine goes through one lock: the engine handle is used from the drain
-thread, the main thread and the API thread.
+Every call into the engine goes through one lock (the handle is used from the drain thread, the
+main thread and the API thread), and every call into the telemetry writer through another, so that
+encoding a large block of samples never holds up a heartbeat.
 """
 
 from __future__ import annotations
@@ -93,7 +94,8 @@ class Supervisor:
         self.engine = engine
         self.options = options or RunOptions()
         self.console = console or Console(file=sys.stdout, highlight=False)
-        self._lock = threading.RLock()
+        self._lock = threading.RLock()  # engine calls
+        self._wlock = threading.RLock()  # telemetry writer calls (long: never under _lock)
         self._wake = threading.Event()
         self._drain_stop = threading.Event()
         self._controller = config.controller
@@ -139,9 +141,10 @@ class Supervisor:
 
     def _event(self, kind: str, **fields: Any) -> None:
         w = self._writer
-        if w is not None and not w.closed:
-            with self._lock:
-                w.event(kind, **fields)
+        if w is not None:
+            with self._wlock:
+                if not w.closed:
+                    w.event(kind, **fields)
 
     # ---- ControlTarget (the API) ---------------------------------------------------------------
 
@@ -260,17 +263,17 @@ class Supervisor:
             if self._writer is not None:
                 name = (self._phase_names[phase] if phase < len(self._phase_names)
                         else str(phase))
-                with self._lock:
+                with self._wlock:
                     self._writer.phase(phase, name, int(start))
         if samples.size:
             if self._writer is not None:
-                with self._lock:
+                with self._wlock:
                     self._writer.write(samples)
             self._acc.add(samples, self._phase_of(samples))
             self.samples += int(samples.size)
             self._last_sample = samples[-1].copy()
         elif self._writer is not None:
-            with self._lock:
+            with self._wlock:
                 self._writer.maybe_flush()
         live.update(status, self._last_sample)
         return int(samples.size)
@@ -339,9 +342,18 @@ class Supervisor:
                     drain = threading.Thread(target=self._drain_loop, args=(live,),
                                              name="iaac-drain", daemon=True)
                     drain.start()
-                    finished = self._main_loop()
-                    self._drain_stop.set()
-                    drain.join()
+                    try:
+                        finished = self._main_loop()
+                    except BaseException:
+                        # A supervisor bug must not leave the arm running: stop the engine
+                        # (its watchdog would, later) and wait for it before re-raising.
+                        with contextlib.suppress(Exception):
+                            self._send(eng.Shutdown())
+                            self.engine.join(self.options.stop_timeout)
+                        raise
+                    finally:
+                        self._drain_stop.set()
+                        drain.join()
             if server is not None:
                 server.close()
                 server = None
