@@ -366,10 +366,16 @@ def load(path: str | Path) -> Recording:
         layout = next(iter(sample_schema_of.values()))["x-numpy-dtype"]
         dtype = np.dtype([(n, t) if c == 0 else (n, t, (c,)) for n, t, c in layout])
         samples = np.zeros(len(rows), dtype=dtype)
-        for name, _, count in layout:
-            col = [_unjson(r[name]) for r in rows]
-            if col:
-                samples[name] = np.asarray(col).reshape((len(rows),) + ((count,) if count else ()))
+        shape = (len(rows),)
+        for name, typ, count in layout:
+            if not rows:
+                break
+            col = [r[name] for r in rows]
+            try:
+                values = np.asarray(col, dtype=typ)
+            except (ValueError, TypeError):  # "nan"/"inf" strings of a non-finite reading
+                values = np.asarray([_unjson(v) for v in col], dtype=typ)
+            samples[name] = values.reshape(shape + ((count,) if count else ()))
         rec.samples = samples
     return rec
 

@@ -228,3 +228,67 @@ def test_stale_socket_is_replaced_and_a_live_one_refused(tmp_path: Path) -> None
     regular.write_text("x")
     with pytest.raises(OSError, match="not a socket"):
         api.ControlServer(str(regular), _Target())  # type: ignore[arg-type]
+
+
+class _Recorder:
+    """A ControlTarget that records every mutating call (for the property below)."""
+
+    def __init__(self) -> None:
+        from iaac import config
+
+        self.cfg = config.default()
+        self.calls: list[str] = []
+
+    def status(self) -> dict[str, Any]:
+        return {"mode": "running"}
+
+    def controller(self) -> Any:
+        return self.cfg.controller
+
+    def rate_hz(self) -> float:
+        return self.cfg.cycle.rate_hz
+
+    def force_limit(self) -> tuple[float, ...]:
+        return self.cfg.safety.force_limit
+
+    def current_fd(self) -> tuple[float, ...]:
+        return (0.0,) * 6
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ("set_force", "set_gains", "start", "pause", "stop", "shutdown"):
+            return lambda *a: self.calls.append(name)
+        raise AttributeError(name)
+
+
+def _requests() -> Any:
+    import hypothesis.strategies as st
+
+    scalars = (st.none() | st.booleans() | st.integers()
+               | st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=8))
+    values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=7)
+                          | st.dictionaries(st.text(max_size=6), inner, max_size=5),
+                          max_leaves=12)
+    fields = st.sampled_from(["value", "profile", "axis", "m", "b", "k", "ki", "u_max", "id",
+                              "x"])
+    return st.tuples(st.sampled_from([*api.COMMANDS, "nope"]),
+                     st.dictionaries(fields, values, max_size=4)).map(
+        lambda t: {**t[1], "cmd": t[0]})
+
+
+def test_dispatch_never_raises_and_refusals_touch_nothing() -> None:
+    from hypothesis import given, settings
+
+    @settings(max_examples=150, deadline=None, derandomize=True)
+    @given(_requests())
+    def check(req: dict[str, Any]) -> None:
+        target = _Recorder()
+        reply = api.dispatch(json.dumps(req), target)  # type: ignore[arg-type]
+        assert json.loads(api._encode(reply))["ok"] is reply["ok"]
+        if not reply["ok"]:
+            assert reply["error"]["code"] in api.ERROR_CODES
+            assert reply["error"]["message"]
+            assert target.calls == [], (req, reply)
+        else:
+            assert len(target.calls) <= 1
+
+    check()
