@@ -33,6 +33,7 @@ from typing import Any, Literal
 __all__ = [
     "AXIS_NAMES",
     "DEFAULT_TOML",
+    "MAX_FLUSH_PERIOD",
     "MAX_RATE_HZ",
     "MIN_RATE_HZ",
     "ApiConfig",
@@ -76,6 +77,10 @@ MAX_RATE_HZ = 8000.0
 LAWS: tuple[str, ...] = ("iaac", "classical")
 #: FIR windows the core designs with.
 WINDOWS: tuple[str, ...] = ("hamming", "blackman", "hann", "rectangular", "kaiser")
+#: Longest telemetry flush period, s. A killed run loses what was not flushed: up to one flush
+#: period, plus the supervisor's drain period (20 ms) twice (a flush is checked at each drain, and
+#: the samples still in the engine's ring). 0.9 s keeps that under the promised second.
+MAX_FLUSH_PERIOD = 0.9
 #: Largest FIR length accepted.
 MAX_TAPS = 1023
 JOINTS = 7
@@ -554,8 +559,8 @@ class SafetyConfig:
 
 @dataclass(frozen=True)
 class TelemetryConfig:
-    """Telemetry: the MCAP file (empty: none), how often it is flushed (s, ≤ 1 so a killed run
-    loses at most its last second), and whether a PNG of force tracking is written beside it."""
+    """Telemetry: the MCAP file (empty: none), how often it is flushed (s, at most
+    :data:`MAX_FLUSH_PERIOD`), and whether a PNG of force tracking is written beside it."""
 
     file: str = "iaac-run.mcap"
     flush_period: float = 0.5
@@ -898,7 +903,7 @@ def _read_telemetry(t: _Table) -> TelemetryConfig:
     tc = TelemetryConfig(
         file=file,
         flush_period=_ranged(t.key("flush_period"), t.raw("flush_period", d.flush_period),
-                             0.01, 1.0),
+                             0.01, MAX_FLUSH_PERIOD),
         png=_bool(t.key("png"), t.raw("png", d.png)))
     t.done()
     return tc

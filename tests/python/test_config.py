@@ -86,7 +86,7 @@ def test_defaults_fill_missing_sections() -> None:
     ("safety.sensor_range", 10.0, "safety.sensor_range[0]", ">= force_limit[0] = 50"),
     ("safety.max_lost_frames", -1, "safety.max_lost_frames", "[0, 1000]"),
     ("safety.watchdog_timeout", 0.05, "api.heartbeat_period", "half of safety.watchdog"),
-    ("telemetry.flush_period", 2.0, "telemetry.flush_period", "[0.01, 1]"),
+    ("telemetry.flush_period", 0.95, "telemetry.flush_period", "[0.01, 0.9]"),
     ("task.phases[0].speed", 0.0, "task.phases[0].speed", "(0, 0.25]"),
     ("task.phases[1].fd", {"kind": "quintic", "t0": 1, "t1": 1, "v0": 0, "v1": 5},
      "task.phases[1].fd.t1", "a time > t0 = 1"),

@@ -258,3 +258,44 @@ def test_status_table_shows_forces_errors_and_faults() -> None:
     text = c.export_text()
     assert "2 move" in text and "3.500 s" in text and "+0.2500" in text
     assert "frame_lost, force_limit" in text
+
+
+def test_a_supervisor_killed_with_sigkill_loses_at_most_its_last_second(tmp_path: Path) -> None:
+    import time
+
+    tele, summ, sock = tmp_path / "run.mcap", tmp_path / "s.json", str(tmp_path / "api.sock")
+    script = SIGTERM_SCRIPT.format(tests=str(Path(__file__).parent), tele=str(tele),
+                                   summ=str(summ), sock=sock)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        last: dict[str, object] = {}
+
+        def long_enough() -> bool:
+            if proc.poll() is not None:
+                raise AssertionError(proc.communicate())
+            try:
+                last.update(api.request(sock, {"cmd": "status"}, timeout=2)["status"])
+            except OSError:
+                return False
+            return int(last.get("time_ns") or 0) >= 2_500_000_000
+        wait_for(long_enough, 60, "2.5 s of run")
+        asked = time.monotonic()
+        st = api.request(sock, {"cmd": "status"}, timeout=2)["status"]
+        os.kill(proc.pid, signal.SIGKILL)
+        killed = time.monotonic()
+        proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == -signal.SIGKILL
+    rec = telemetry.load(tele)
+    assert not rec.complete and rec.samples.size > 0
+    np.testing.assert_array_equal(rec["cycle"], np.arange(rec.samples.size))
+    # The engine paces bus time no faster than wall time: by the kill it had produced at most
+    # the status' time plus the wall time since that status was asked for.
+    produced_ns = int(st["time_ns"]) + (killed - asked) * 1e9
+    lost_s = (produced_ns - int(rec["time_ns"][-1])) * 1e-9
+    assert lost_s <= 1.0, lost_s
+    assert [p["name"] for p in rec.phases][:2] == ["approach", "hold"]
