@@ -253,6 +253,46 @@ def accuracy_drift(
     with ``ke``, closed through a spring with the one-sample delay (fd plus noise ±noise).
     Keys: t, direct, cascade, reference_cross, scale."""
 
+def sweep_batch(
+    points: dict[str, Vec],
+    *,
+    duration: float = 30.0,
+    force: float = 10.0,
+    load_time: float = 0.0,
+    hold_start: float = 5.0,
+    surface_start: float = 10.0,
+    gap: float = 0.0,
+    contact: str = "unilateral",
+    filter: str = "first_order",
+    fir_taps: int = 31,
+    fir_window: str = "hamming",
+    fir_attenuation_db: float = 60.0,
+    divergence_force: float = 5.0,
+    settling_threshold: float = 0.02,
+) -> dict[str, Vec | list[str | None]]: ...
+
+class Emulator:
+    """The ecat-sim EtherCAT emulator (default: the arm, 7 CiA 402 drives + F/T sensor)."""
+
+    def __init__(
+        self,
+        *,
+        iface: str | None = None,
+        udp: str | None = None,
+        config: str | None = None,
+        config_text: str | None = None,
+        pcap: str | None = None,
+    ) -> None: ...
+    def start(self) -> None: ...
+    def stop(self) -> dict[str, int]: ...
+    def stats(self) -> dict[str, int]: ...
+    def wait(self, timeout: float | None = None) -> bool: ...
+    @property
+    def running(self) -> bool: ...
+    @property
+    def udp_address(self) -> str | None: ...
+    @property
+    def devices(self) -> int: ...
 # --- the engine (crates/iaac-py/src/engine.rs) ---------------------------------------------------
 
 #: NumPy structured dtype of one telemetry sample, built from the engine's

@@ -7,12 +7,14 @@ mod accuracy;
 mod admittance;
 mod baselines;
 mod convert;
+mod emulator;
 mod engine;
 mod errors;
 mod filter;
 mod kinematics;
 mod profile;
 mod sim;
+mod sweep;
 
 /// The native module `iaac._core`.
 #[pymodule]
@@ -28,6 +30,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<profile::PyProfile>()?;
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
+    m.add_class::<emulator::PyEmulator>()?;
     engine::register(m)?;
     Ok(())
 }
