@@ -696,7 +696,8 @@ impl RunConfig {
         }
         let dt = period_ns as f64 * 1e-9;
         let arm = self.arm.build()?;
-        let q0 = self.arm.initial_rad()?;
+        // The initial pose within the limits (the emulator starts there).
+        self.arm.initial_rad()?;
         let axes = self.axes()?;
         let filter = self.filter(rate)?;
         let sensor = self.sensor()?;
@@ -747,7 +748,7 @@ impl RunConfig {
         };
         let (transport, emulator_end) = match &self.bus {
             Bus::Emulated => {
-                let (t, rx) = self.emulator.transport(arm, q0, self.clock, "emulator")?;
+                let (t, rx) = self.emulator.transport(&self.arm, self.clock)?;
                 (t, Some(rx))
             }
             Bus::Interface(name) => {

@@ -1,33 +1,33 @@
 //! The emulated arm behind the engine's [`FrameLink`]: ecat-sim's bus of seven CiA 402 drives
-//! and the F/T sensor, the world at the configured pose with the configured tool, surface,
-//! contact stiffness and sensor, and application faults scheduled in bus time.
+//! and the F/T sensor, built from ecat-sim's own configuration ([`ecat_sim::config::Config`]:
+//! the world at the configured pose, probe, surface and contact stiffness, the sensor's noise,
+//! bias and seed, and the scheduled link and application faults). This module only maps the
+//! run configuration's `emulator` section (and the arm's pose and tool) onto it, and names
+//! ecat-sim's refusals by the run configuration's keys.
 //!
-//! Clocks: on [`Clock::Virtual`] the bus runs on ecat-sim's [`VirtualClock`], which the engine
+//! Clocks: on [`Clock::Virtual`] the bus runs on ecat-sim's virtual clock, which the engine
 //! advances by one period per cycle (and by the bring-up frame time per bring-up frame), so a
-//! run is deterministic; on [`Clock::Realtime`] it runs on ecat-sim's [`RealClock`] and each
-//! exchange advances it by the real time elapsed.
+//! run is deterministic; on [`Clock::Realtime`] it runs on real time and each exchange brings
+//! the emulator up to the real time elapsed.
 //!
-//! ecat-sim's own TOML configuration does not describe the arm on `main` yet (branch `ecat` is
-//! adding it), so the emulator's parameters live in [`EmulatorConfig`] here.
+//! The emulated arm is the paper's SRS geometry (ecat-sim's `paper_arm`) with the configured
+//! probe length; `arm.*` lengths other than the paper's change the engine's model only.
 
 use std::sync::mpsc;
 
 use ecat_sim::bus::{Bus, Outcome};
-use ecat_sim::clock::{Clock as SimClock, RealClock, VirtualClock};
-use ecat_sim::device::{AlState, Application};
-use ecat_sim::devices::{AppFault, ArmDevice, arm_devices};
-use ecat_sim::esc::EscConfig;
-use ecat_sim::fault::{FaultEvent, FaultKind, FaultPlan};
-use ecat_sim::ft_sensor::{FtFault, FtParams};
+use ecat_sim::clock::VirtualClock;
+use ecat_sim::config::{
+    ClockKind, Config as SimConfig, ConfigError, EventConfig, EventKind, FaultsConfig, PieceConfig,
+    ProfileConfig, SensorConfig as SimSensor, SurfaceConfig, WorldConfig,
+};
+use ecat_sim::device::AlState;
 use ecat_sim::subdevice::SubDevice;
-use ecat_sim::world::{ArmModel, Plane, ProfileSurface, Scene, SurfaceModel, World};
-use iaac_core::kinematics::SrsArm;
-use iaac_core::profile::Profile;
 use iaac_engine::bus::{FrameLink, Transport};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Clock, ProfileSpec};
-use crate::error::{Result, finite, invalid, non_negative, positive};
+use crate::config::{ArmSpec, Clock, ProfileSpec};
+use crate::error::{Error, Result, finite, invalid, non_negative, positive};
 
 /// The surface under the probe. Heights are relative to the probe tip at the initial pose;
 /// `s` is the distance along `direction` from the tip's (x, y).
@@ -58,11 +58,10 @@ pub enum SurfaceSpec {
         #[serde(default = "x_direction")]
         direction: [f64; 2],
     },
-    /// `h(s) = −gap + profile(s)`: an iaac-core profile with its time axis read as distance.
+    /// `h(s) = profile(s)`: an iaac-core profile with its time axis read as distance (m over
+    /// m; negative is below the tip).
     Profile {
-        /// Depth under the tip where the profile is 0, m.
-        gap: f64,
-        /// The profile, m over m.
+        /// The profile.
         profile: ProfileSpec,
         /// Horizontal direction along which `s` runs.
         #[serde(default = "x_direction")]
@@ -74,104 +73,55 @@ fn x_direction() -> [f64; 2] {
     [1.0, 0.0]
 }
 
-/// A link fault in bus time.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum LinkEvent {
-    /// No frame passes.
-    LinkDown {
-        /// Start, s of bus time.
-        at_s: f64,
-        /// Duration, s.
-        duration_s: f64,
-    },
-    /// Every frame gets a wrong working counter.
-    WkcError {
-        /// Start, s.
-        at_s: f64,
-        /// Duration, s.
-        duration_s: f64,
-    },
-    /// A device (line position) loses power.
-    PowerLoss {
-        /// Line position (0–6 drives, 7 sensor).
-        device: usize,
-        /// Start, s.
-        at_s: f64,
-        /// Duration, s.
-        duration_s: f64,
-    },
-}
-
-/// An application fault.
+/// Kinds of scheduled events (ecat-sim's `[[faults.event]]` kinds).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum AppFaultSpec {
-    /// A drive faults (CiA 402 error code; 0 → generic).
-    DriveFault {
-        /// Error code (0x603F).
-        #[serde(default)]
-        code: u16,
-    },
-    /// A drive's encoder reads `offset` counts off for `duration_ms`.
-    EncoderGlitch {
-        /// Counts added.
-        offset: i32,
-        /// How long, ms.
-        duration_ms: u64,
-    },
+#[serde(rename_all = "snake_case")]
+pub enum EventKindSpec {
+    /// Link down for `duration_s`.
+    LinkDown,
+    /// Device `device` without power for `duration_s`.
+    PowerLoss,
+    /// Wrong working counters for `duration_s`.
+    WkcError,
+    /// Drive `device` faults with `code`.
+    DriveFault,
+    /// Drive `device`'s encoder reads `offset_counts` off for `duration_s`.
+    EncoderGlitch,
     /// The sensor's readings freeze.
-    SensorStuck {
-        /// Whether its sample counter stops too.
-        #[serde(default)]
-        counter_frozen: bool,
-    },
+    FtStuck,
     /// The sensor reads the NaN-like pattern.
-    SensorNan,
-    /// The sensor saturates.
-    SensorSaturated,
+    FtNan,
+    /// The sensor's channels saturate.
+    FtSaturated,
     /// The sensor reports overload.
-    SensorOverRange,
+    FtOverRange,
     /// The sensor heals.
-    SensorHealthy,
+    FtHeal,
 }
 
-impl AppFaultSpec {
-    fn fault(self) -> AppFault {
-        match self {
-            Self::DriveFault { code } => AppFault::DriveFault { code },
-            Self::EncoderGlitch {
-                offset,
-                duration_ms,
-            } => AppFault::EncoderGlitch {
-                offset,
-                duration_ns: duration_ms.saturating_mul(1_000_000),
-            },
-            Self::SensorStuck { counter_frozen } => {
-                AppFault::Sensor(FtFault::Stuck { counter_frozen })
-            }
-            Self::SensorNan => AppFault::Sensor(FtFault::NanLike),
-            Self::SensorSaturated => AppFault::Sensor(FtFault::Saturated),
-            Self::SensorOverRange => AppFault::Sensor(FtFault::OverRange),
-            Self::SensorHealthy => AppFault::Sensor(FtFault::None),
-        }
-    }
-
-    const fn for_sensor(self) -> bool {
-        !matches!(self, Self::DriveFault { .. } | Self::EncoderGlitch { .. })
-    }
-}
-
-/// An application fault at a bus time.
+/// One scheduled fault, in bus time (ecat-sim checks which keys each kind takes).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ScheduledFault {
-    /// Line position (0–6 drives, 7 sensor).
-    pub device: usize,
-    /// Bus time, s.
+pub struct EventSpec {
+    /// What happens.
+    pub kind: EventKindSpec,
+    /// Start, s of bus time.
     pub at_s: f64,
-    /// The fault.
-    pub fault: AppFaultSpec,
+    /// Duration, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
+    /// Line position (0–6 drives, 7 the sensor).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub device: Option<usize>,
+    /// drive_fault: the CiA 402 error code.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub code: Option<u16>,
+    /// encoder_glitch: counts added.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_counts: Option<i32>,
+    /// ft_stuck: whether the sample counter stops too.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub counter_frozen: Option<bool>,
 }
 
 /// Link and application faults.
@@ -186,10 +136,8 @@ pub struct FaultSpec {
     pub corrupt_rate: f64,
     /// Probability a frame's working counter is wrong.
     pub wkc_error_rate: f64,
-    /// Scheduled link faults.
-    pub events: Vec<LinkEvent>,
-    /// Scheduled application faults.
-    pub app: Vec<ScheduledFault>,
+    /// Scheduled faults.
+    pub event: Vec<EventSpec>,
 }
 
 /// The emulated arm's world and sensor.
@@ -233,74 +181,6 @@ impl Default for EmulatorConfig {
     }
 }
 
-/// A surface moved down by a constant.
-#[derive(Debug)]
-struct Shifted<S> {
-    inner: S,
-    dz: f64,
-}
-
-impl<S: SurfaceModel> SurfaceModel for Shifted<S> {
-    fn height(&self, x: f64, y: f64) -> f64 {
-        self.inner.height(x, y) + self.dz
-    }
-    fn gradient(&self, x: f64, y: f64) -> (f64, f64) {
-        self.inner.gradient(x, y)
-    }
-}
-
-/// An arm device that injects its scheduled faults when bus time reaches them.
-struct Faulty {
-    inner: ArmDevice,
-    /// (bus time ns, fault), sorted by time.
-    pending: Vec<(u64, AppFault)>,
-    next: usize,
-}
-
-impl Application for Faulty {
-    fn process_data_len(&self) -> (usize, usize) {
-        self.inner.process_data_len()
-    }
-    fn mailbox_write(&mut self, message: &[u8], world: &mut World) {
-        self.inner.mailbox_write(message, world)
-    }
-    fn next_mailbox_reply(&self) -> Option<&[u8]> {
-        self.inner.next_mailbox_reply()
-    }
-    fn mailbox_reply_taken(&mut self) {
-        self.inner.mailbox_reply_taken()
-    }
-    fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {
-        self.inner.request_state(from, to)
-    }
-    fn write_outputs(&mut self, outputs: &[u8], state: AlState, world: &mut World) {
-        self.inner.write_outputs(outputs, state, world)
-    }
-    fn read_inputs(&mut self, inputs: &mut [u8], world: &World) {
-        self.inner.read_inputs(inputs, world)
-    }
-    fn watchdog_expired(&mut self, world: &mut World) {
-        self.inner.watchdog_expired(world)
-    }
-    fn advance(&mut self, now_ns: u64, world: &mut World) {
-        // An index, not a removal: nothing moves or frees per cycle.
-        while let Some(&(at, fault)) = self.pending.get(self.next) {
-            if at > now_ns {
-                break;
-            }
-            self.inner.inject(fault);
-            self.next += 1;
-        }
-        self.inner.advance(now_ns, world)
-    }
-    fn power_on(&mut self) {
-        self.inner.power_on()
-    }
-    fn inject_fault(&mut self, fault: AppFault) -> bool {
-        self.inner.inject(fault)
-    }
-}
-
 /// What the emulator looked like when the engine let go of the link.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EmulatedEnd {
@@ -316,32 +196,44 @@ pub struct EmulatedEnd {
 
 /// The emulated bus behind the engine's [`FrameLink`].
 pub struct EmulatedLink {
-    bus: Bus,
+    bus: Option<Bus>,
     /// The virtual clock's handle (`None` on real time).
     clock: Option<VirtualClock>,
     end: Option<mpsc::Sender<EmulatedEnd>>,
 }
 
 impl EmulatedLink {
-    /// The bus (for inspection).
-    pub fn bus(&self) -> &Bus {
-        &self.bus
+    /// The bus (for inspection); `None` if it could not be built.
+    pub fn bus(&self) -> Option<&Bus> {
+        self.bus.as_ref()
     }
 
     /// The emulator's state now.
     pub fn end_state(&self) -> EmulatedEnd {
-        EmulatedEnd {
-            al: self.bus.devices().iter().map(SubDevice::al_state).collect(),
-            frames: self.bus.frames(),
-            q: *self.bus.world().joints(),
-            time_ns: self.bus.now_ns(),
+        match &self.bus {
+            Some(bus) => EmulatedEnd {
+                al: bus.devices().iter().map(SubDevice::al_state).collect(),
+                frames: bus.frames(),
+                q: *bus.world().joints(),
+                time_ns: bus.now_ns(),
+            },
+            None => EmulatedEnd {
+                al: Vec::new(),
+                frames: 0,
+                q: [0.0; 7],
+                time_ns: 0,
+            },
         }
     }
 }
 
 impl FrameLink for EmulatedLink {
     fn exchange(&mut self, frame: &mut [u8]) -> bool {
-        self.bus.process(frame) == Outcome::Reply
+        // No bus (its construction failed after validation, which validation rules out): every
+        // frame is lost and the engine's bring-up reports the bus missing.
+        self.bus
+            .as_mut()
+            .is_some_and(|b| b.process(frame) == Outcome::Reply)
     }
 
     fn advance(&mut self, ns: u64) {
@@ -350,7 +242,9 @@ impl FrameLink for EmulatedLink {
         if let Some(c) = &self.clock {
             c.advance(ns);
         }
-        self.bus.tick();
+        if let Some(b) = &mut self.bus {
+            b.tick();
+        }
     }
 }
 
@@ -362,270 +256,225 @@ impl Drop for EmulatedLink {
     }
 }
 
-fn seconds_ns(key: &str, s: f64) -> Result<u64> {
-    Ok((non_negative(key, s)? * 1e9).round() as u64)
+impl From<&ProfileSpec> for ProfileConfig {
+    fn from(p: &ProfileSpec) -> Self {
+        match p {
+            ProfileSpec::Constant { value } => Self::Constant { value: *value },
+            ProfileSpec::Step { at, before, after } => Self::Step {
+                at: *at,
+                before: *before,
+                after: *after,
+            },
+            ProfileSpec::Ramp { t0, v0, slope } => Self::Ramp {
+                t0: *t0,
+                v0: *v0,
+                slope: *slope,
+            },
+            ProfileSpec::Sinusoid {
+                offset,
+                amplitude,
+                frequency_hz,
+                phase_rad,
+            } => Self::Sinusoid {
+                offset: *offset,
+                amplitude: *amplitude,
+                frequency_hz: *frequency_hz,
+                phase_rad: *phase_rad,
+            },
+            ProfileSpec::Quintic { t0, t1, v0, v1 } => Self::Quintic {
+                t0: *t0,
+                t1: *t1,
+                v0: *v0,
+                v1: *v1,
+            },
+            ProfileSpec::Piecewise { pieces } => Self::Piecewise {
+                pieces: pieces
+                    .iter()
+                    .map(|(from, p)| PieceConfig {
+                        from: *from,
+                        profile: p.into(),
+                    })
+                    .collect(),
+            },
+        }
+    }
 }
 
-fn direction(key: &str, d: [f64; 2]) -> Result<(f64, f64)> {
-    finite(&format!("{key}[0]"), d[0])?;
-    finite(&format!("{key}[1]"), d[1])?;
-    if d[0] == 0.0 && d[1] == 0.0 {
-        return Err(invalid(key, "[0, 0]", "a non-zero horizontal direction"));
+const fn event_kind(k: EventKindSpec) -> EventKind {
+    match k {
+        EventKindSpec::LinkDown => EventKind::LinkDown,
+        EventKindSpec::PowerLoss => EventKind::PowerLoss,
+        EventKindSpec::WkcError => EventKind::WkcError,
+        EventKindSpec::DriveFault => EventKind::DriveFault,
+        EventKindSpec::EncoderGlitch => EventKind::EncoderGlitch,
+        EventKindSpec::FtStuck => EventKind::FtStuck,
+        EventKindSpec::FtNan => EventKind::FtNan,
+        EventKindSpec::FtSaturated => EventKind::FtSaturated,
+        EventKindSpec::FtOverRange => EventKind::FtOverRange,
+        EventKindSpec::FtHeal => EventKind::FtHeal,
     }
-    Ok((d[0], d[1]))
+}
+
+/// ecat-sim's key → the run configuration's key.
+fn run_key(sim_key: &str) -> String {
+    for (from, to) in [
+        ("world.pose_deg", "arm.initial_deg"),
+        ("world.tool_length_m", "arm.tool"),
+        ("world.surface", "emulator.surface"),
+        ("world.", "emulator."),
+        ("sensor.", "emulator."),
+        ("faults.", "emulator.faults."),
+    ] {
+        if let Some(rest) = sim_key.strip_prefix(from) {
+            return format!("{to}{rest}");
+        }
+    }
+    format!("emulator.{sim_key}")
+}
+
+fn sim_error(e: ConfigError) -> Error {
+    match e {
+        ConfigError::Invalid {
+            key,
+            value,
+            expected,
+        } => Error::Invalid {
+            key: run_key(&key),
+            value,
+            allowed: expected.to_owned(),
+        },
+        ConfigError::Model { key, message } => Error::Invalid {
+            key: run_key(&key),
+            value: message,
+            allowed: "what the emulator accepts".to_owned(),
+        },
+        other => invalid("emulator", other, "a valid emulator configuration"),
+    }
 }
 
 impl EmulatorConfig {
-    /// The surface model for a probe tip at `tip` (base frame) at the initial pose.
+    /// ecat-sim's configuration of this emulator: the arm line (seven drives and the sensor)
+    /// at `arm`'s initial pose with its probe, on `clock`.
     ///
     /// # Errors
-    /// A refused value, named under `key` (`emulator`).
-    pub fn surface_model(&self, key: &str, tip: [f64; 3]) -> Result<Box<dyn SurfaceModel>> {
-        let k = |s: &str| format!("{key}.surface.{s}");
-        let bad = |e: ecat_sim::app_error::AppError| {
-            invalid(format!("{key}.surface"), e, "a valid surface")
-        };
-        Ok(match &self.surface {
+    /// A refused value, by the run configuration's key.
+    pub fn sim_config(&self, arm: &ArmSpec, clock: Clock) -> Result<SimConfig> {
+        let surface = match &self.surface {
             SurfaceSpec::Flat {
                 gap,
                 slope_x,
                 slope_y,
-            } => {
-                let gap = finite(&k("gap"), *gap)?;
-                let sx = finite(&k("slope_x"), *slope_x)?;
-                let sy = finite(&k("slope_y"), *slope_y)?;
-                // Through (tip.x, tip.y, tip.z − gap).
-                let z0 = tip[2] - gap - sx * tip[0] - sy * tip[1];
-                Box::new(Plane::new(z0, sx, sy).map_err(bad)?)
-            }
+            } => SurfaceConfig::Plane {
+                height_m: -finite("emulator.surface.gap", *gap)?,
+                slope_x: *slope_x,
+                slope_y: *slope_y,
+            },
             SurfaceSpec::Curved {
                 gap,
                 amplitude,
                 wavelength,
-                direction: d,
+                direction,
             } => {
-                let gap = finite(&k("gap"), *gap)?;
-                let a = non_negative(&k("amplitude"), *amplitude)?;
-                let l = positive(&k("wavelength"), *wavelength)?;
-                let d = direction(&k("direction"), *d)?;
+                let gap = finite("emulator.surface.gap", *gap)?;
+                let a = non_negative("emulator.surface.amplitude", *amplitude)?;
+                let l = positive("emulator.surface.wavelength", *wavelength)?;
                 // cos = sin(· + π/2): the crest at s = 0, under the tip.
-                let profile = Profile::sinusoid(0.0, a, 1.0 / l, core::f64::consts::FRAC_PI_2)
-                    .map_err(|e| invalid(k("wavelength"), e, "a valid ridge"))?;
-                Box::new(Shifted {
-                    inner: ProfileSurface::new(profile, (tip[0], tip[1]), d).map_err(bad)?,
-                    dz: tip[2] - gap,
-                })
-            }
-            SurfaceSpec::Profile {
-                gap,
-                profile,
-                direction: d,
-            } => {
-                let gap = finite(&k("gap"), *gap)?;
-                let d = direction(&k("direction"), *d)?;
-                let p = profile.build(&k("profile"))?;
-                Box::new(Shifted {
-                    inner: ProfileSurface::new(p, (tip[0], tip[1]), d).map_err(bad)?,
-                    dz: tip[2] - gap,
-                })
-            }
-        })
-    }
-
-    /// The sensor's parameters.
-    ///
-    /// # Errors
-    /// A refused value, named under `key`.
-    pub fn ft_params(&self, key: &str, period_ns: Option<u64>) -> Result<FtParams> {
-        let mut ft = FtParams {
-            force_noise: non_negative(&format!("{key}.force_noise"), self.force_noise)?,
-            torque_noise: non_negative(&format!("{key}.torque_noise"), self.torque_noise)?,
-            seed: self.seed,
-            ..FtParams::default()
-        };
-        for i in 0..6 {
-            ft.bias[i] = finite(&format!("{key}.bias[{i}]"), self.bias[i])?;
-        }
-        if let Some(p) = period_ns {
-            ft.sample_period_ns = p;
-        }
-        ft.validate()
-            .map_err(|e| invalid(key, e, "valid sensor parameters"))?;
-        Ok(ft)
-    }
-
-    fn fault_plan(&self, key: &str) -> Result<Option<FaultPlan>> {
-        let f = &self.faults;
-        let rate = |name: &str, v: f64| -> Result<f64> {
-            let k = format!("{key}.faults.{name}");
-            if (0.0..=1.0).contains(&v) {
-                Ok(v)
-            } else {
-                Err(invalid(k, v, "a probability from 0 to 1"))
-            }
-        };
-        let drop_rate = rate("drop_rate", f.drop_rate)?;
-        let corrupt_rate = rate("corrupt_rate", f.corrupt_rate)?;
-        let wkc_error_rate = rate("wkc_error_rate", f.wkc_error_rate)?;
-        let mut events = Vec::with_capacity(f.events.len());
-        for (i, e) in f.events.iter().enumerate() {
-            let k = |s: &str| format!("{key}.faults.events[{i}].{s}");
-            let (at_s, duration_s, kind) = match *e {
-                LinkEvent::LinkDown { at_s, duration_s } => (at_s, duration_s, FaultKind::LinkDown),
-                LinkEvent::WkcError { at_s, duration_s } => (at_s, duration_s, FaultKind::WkcError),
-                LinkEvent::PowerLoss {
-                    device,
-                    at_s,
-                    duration_s,
-                } => {
-                    if device > 7 {
-                        return Err(invalid(k("device"), device, "0 to 7 (line position)"));
-                    }
-                    (at_s, duration_s, FaultKind::PowerLoss { device })
+                SurfaceConfig::Profile {
+                    profile: ProfileConfig::Sinusoid {
+                        offset: -gap,
+                        amplitude: a,
+                        frequency_hz: 1.0 / l,
+                        phase_rad: core::f64::consts::FRAC_PI_2,
+                    },
+                    origin_m: None,
+                    direction: *direction,
                 }
-            };
-            events.push(FaultEvent {
-                at_ns: seconds_ns(&k("at_s"), at_s)?,
-                duration_ns: seconds_ns(&k("duration_s"), duration_s)?,
-                kind,
-            });
-        }
-        let any =
-            drop_rate > 0.0 || corrupt_rate > 0.0 || wkc_error_rate > 0.0 || !events.is_empty();
-        Ok(any.then_some(FaultPlan {
-            seed: f.seed,
-            drop_rate,
-            corrupt_rate,
-            wkc_error_rate,
-            events,
-        }))
+            }
+            SurfaceSpec::Profile { profile, direction } => SurfaceConfig::Profile {
+                profile: profile.into(),
+                origin_m: None,
+                direction: *direction,
+            },
+        };
+        let config = SimConfig {
+            clock: match clock {
+                Clock::Virtual => ClockKind::Virtual,
+                Clock::Realtime => ClockKind::Real,
+            },
+            world: WorldConfig {
+                pose_deg: arm.initial_deg,
+                tool_length_m: arm.tool,
+                ke: self.ke,
+                surface,
+            },
+            sensor: SimSensor {
+                force_noise: Some(self.force_noise),
+                torque_noise: Some(self.torque_noise),
+                bias: Some(self.bias),
+                seed: Some(self.seed),
+                ..SimSensor::default()
+            },
+            faults: FaultsConfig {
+                seed: self.faults.seed,
+                drop_rate: self.faults.drop_rate,
+                corrupt_rate: self.faults.corrupt_rate,
+                wkc_error_rate: self.faults.wkc_error_rate,
+                event: self
+                    .faults
+                    .event
+                    .iter()
+                    .map(|e| EventConfig {
+                        kind: event_kind(e.kind),
+                        at_s: e.at_s,
+                        duration_s: e.duration_s,
+                        device: e.device,
+                        code: e.code,
+                        offset_counts: e.offset_counts,
+                        counter_frozen: e.counter_frozen,
+                    })
+                    .collect(),
+            },
+            ..SimConfig::default()
+        };
+        config.validate().map_err(sim_error)?;
+        // The world is built once here so a surface or stiffness the models refuse is named
+        // before the engine starts.
+        config.world_model().map_err(sim_error)?;
+        Ok(config)
     }
 
-    fn app_faults(&self, key: &str) -> Result<[Vec<(u64, AppFault)>; 8]> {
-        let mut per: [Vec<(u64, AppFault)>; 8] = Default::default();
-        for (i, s) in self.faults.app.iter().enumerate() {
-            let k = |n: &str| format!("{key}.faults.app[{i}].{n}");
-            if s.device > 7 {
-                return Err(invalid(
-                    k("device"),
-                    s.device,
-                    "0 to 7 (0-6 drives, 7 the sensor)",
-                ));
-            }
-            if s.fault.for_sensor() != (s.device == 7) {
-                return Err(invalid(
-                    k("fault"),
-                    format!("{:?}", s.fault),
-                    "a drive fault on devices 0-6, a sensor fault on device 7",
-                ));
-            }
-            per[s.device].push((seconds_ns(&k("at_s"), s.at_s)?, s.fault.fault()));
-        }
-        for v in &mut per {
-            v.sort_by_key(|p| p.0);
-        }
-        Ok(per)
-    }
-
-    /// Builds the emulated bus: the arm `arm` at `q0` (rad), this world and sensor, the
-    /// scheduled faults; on a virtual clock (returned) or on real time.
+    /// Builds the emulated bus (on a virtual clock, returned, or on real time).
     ///
     /// # Errors
-    /// A refused value, named under `key`.
-    pub fn build_bus(
-        &self,
-        key: &str,
-        arm: SrsArm,
-        q0: [f64; 7],
-        clock: Clock,
-    ) -> Result<(Bus, Option<VirtualClock>)> {
-        Ok(self.parts(key, arm, q0)?.assemble(clock))
+    /// A refused value, by the run configuration's key.
+    pub fn build_bus(&self, arm: &ArmSpec, clock: Clock) -> Result<(Bus, Option<VirtualClock>)> {
+        self.sim_config(arm, clock)?.build_bus().map_err(sim_error)
     }
 
-    /// Everything the bus is made of, validated.
-    fn parts(&self, key: &str, arm: SrsArm, q0: [f64; 7]) -> Result<Parts> {
-        let ke = positive(&format!("{key}.ke"), self.ke)?;
-        let tip = ArmModel::tcp(&arm, &q0).translation.vector;
-        let surface = self.surface_model(key, [tip.x, tip.y, tip.z])?;
-        let ft = self.ft_params(key, None)?;
-        let plan = self.fault_plan(key)?;
-        let faults = self.app_faults(key)?;
-        let scene = Scene::new(Box::new(arm), surface, ke)
-            .map_err(|e| invalid(format!("{key}.ke"), e, "a finite number > 0"))?;
-        let devices = arm_devices(q0, ft)
-            .map_err(|e| invalid(key, e, "valid sensor parameters"))?
-            .into_iter()
-            .zip(faults)
-            .collect();
-        Ok(Parts {
-            world: World::new(scene, q0),
-            devices,
-            plan,
-        })
-    }
-
-    /// The engine's in-process transport on this emulator (the bus is assembled on the cycle
+    /// The engine's in-process transport on this emulator (the bus is built on the cycle
     /// thread), and the receiver of its end state. Everything is validated here, before the
     /// engine starts.
     ///
     /// # Errors
-    /// A refused value, named under `key`.
+    /// A refused value, by the run configuration's key.
     pub fn transport(
         &self,
-        arm: SrsArm,
-        q0: [f64; 7],
+        arm: &ArmSpec,
         clock: Clock,
-        key: &str,
     ) -> Result<(Transport, mpsc::Receiver<EmulatedEnd>)> {
-        let parts = self.parts(key, arm, q0)?;
+        let config = self.sim_config(arm, clock)?;
         let (tx, rx) = mpsc::channel();
         let make = move || -> Box<dyn FrameLink> {
-            let (bus, vclock) = parts.assemble(clock);
+            let (bus, clock) = match config.build_bus() {
+                Ok((b, c)) => (Some(b), c),
+                Err(_) => (None, None),
+            };
             Box::new(EmulatedLink {
                 bus,
-                clock: vclock,
+                clock,
                 end: Some(tx),
             })
         };
         Ok((Transport::InProcess(Box::new(make)), rx))
-    }
-}
-
-/// The validated pieces of the emulated bus.
-struct Parts {
-    world: World,
-    /// Line order: the seven drives, then the sensor, each with its scheduled faults.
-    devices: Vec<(ArmDevice, Vec<(u64, AppFault)>)>,
-    plan: Option<FaultPlan>,
-}
-
-impl Parts {
-    fn assemble(self, clock: Clock) -> (Bus, Option<VirtualClock>) {
-        let subs: Vec<SubDevice> = self
-            .devices
-            .into_iter()
-            .map(|(d, pending)| {
-                SubDevice::new(
-                    EscConfig::new(d.sii()),
-                    Box::new(Faulty {
-                        inner: d,
-                        pending,
-                        next: 0,
-                    }),
-                )
-            })
-            .collect();
-        let (sim_clock, handle): (Box<dyn SimClock>, _) = match clock {
-            Clock::Virtual => {
-                let c = VirtualClock::new();
-                (Box::new(c.clone()), Some(c))
-            }
-            Clock::Realtime => (Box::new(RealClock::new()), None),
-        };
-        let mut bus = Bus::new(subs, self.world, sim_clock);
-        if let Some(plan) = self.plan {
-            bus = bus.with_faults(plan);
-        }
-        (bus, handle)
     }
 }

@@ -8,9 +8,9 @@
 //!   path; [`RunConfig::into_engine`] gives the engine's `EngineConfig` and `Transport`;
 //!   [`RunConfig::paper_default`] is the paper's unknown-surface task.
 //! - [`emulated`]: the emulated arm behind the engine's `FrameLink` — ecat-sim's seven drives
-//!   and F/T sensor, the world at the configured pose, tool, surface, ke, sensor noise, bias and
-//!   seed, scheduled link and application faults — on a virtual clock (`clock = "virtual"`) or
-//!   on real time.
+//!   and F/T sensor built from ecat-sim's own configuration (the world at the configured pose,
+//!   tool, surface, ke; sensor noise, bias and seed; scheduled link and application faults),
+//!   on a virtual clock (`clock = "virtual"`) or on real time.
 //! - [`run`]: [`run::start`] — the engine started on the configured transport.
 //!
 //! The engine never depends on the emulator (DESIGN §3); this crate is where they meet, and the
@@ -73,23 +73,21 @@
 //!     "force_ramp_time": 0.5, "retract_distance": 0.01, "retract_speed": 0.02,
 //!     "enable_timeout": 2.0, "ik_failures_tolerated": 10
 //!   },
-//!   "emulator": {                   // only with "bus": "emulated"
+//!   "emulator": {                   // only with "bus": "emulated"; mapped onto ecat-sim's config
 //!     "surface": {"kind": "curved", "gap": 0.003, "amplitude": 0.002, "wavelength": 0.2,
 //!                 "direction": [1, 0]},
 //!       // | {"kind": "flat", "gap": 0.003, "slope_x": 0, "slope_y": 0}
-//!       // | {"kind": "profile", "gap": 0.003, "profile": <profile>, "direction": [1, 0]}
-//!       //   heights relative to the probe tip at the initial pose; s runs along direction
+//!       // | {"kind": "profile", "profile": <profile>, "direction": [1, 0]}
+//!       //   heights relative to the probe tip at the initial pose (negative: below it);
+//!       //   s runs along direction from the tip; a profile's time axis is read as distance
 //!     "ke": 27000.0, "force_noise": 0.2, "torque_noise": 0.02,
 //!     "bias": [0,0,0,0,0,0], "seed": 1,
 //!     "faults": {
 //!       "seed": 0, "drop_rate": 0.0, "corrupt_rate": 0.0, "wkc_error_rate": 0.0,
-//!       "events": [],   // {"kind": "link_down" | "wkc_error", "at_s", "duration_s"}
-//!                       // | {"kind": "power_loss", "device": 0-7, "at_s", "duration_s"}
-//!       "app": []       // {"device": 0-7, "at_s", "fault": {"kind": "drive_fault", "code"}
-//!                       //  | {"kind": "encoder_glitch", "offset", "duration_ms"}
-//!                       //  | {"kind": "sensor_stuck", "counter_frozen"} | {"kind": "sensor_nan"}
-//!                       //  | {"kind": "sensor_saturated"} | {"kind": "sensor_over_range"}
-//!                       //  | {"kind": "sensor_healthy"}}
+//!       "event": []     // ecat-sim's [[faults.event]]: {"kind", "at_s", "duration_s",
+//!                       //  "device", "code", "offset_counts", "counter_frozen"}, kind one of
+//!                       //  link_down, power_loss, wkc_error, drive_fault, encoder_glitch,
+//!                       //  ft_stuck, ft_nan, ft_saturated, ft_over_range, ft_heal
 //!     }
 //!   },
 //!   "telemetry_capacity": 32768,    // samples in the ring (1 to 2^22)

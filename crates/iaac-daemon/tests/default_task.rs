@@ -48,7 +48,7 @@ fn the_default_task_completes_in_the_5_n_band() {
 fn a_scheduled_sensor_fault_from_the_config_stops_the_run() {
     let mut c = RunConfig::paper_default();
     c.emulator = serde_json::from_str::<iaac_daemon::emulated::EmulatorConfig>(
-        r#"{"faults": {"app": [{"device": 7, "at_s": 1.5, "fault": {"kind": "sensor_nan"}}]}}"#,
+        r#"{"faults": {"event": [{"kind": "ft_nan", "at_s": 1.5}]}}"#,
     )
     .unwrap();
     let done = start(&c).unwrap().join().unwrap();
