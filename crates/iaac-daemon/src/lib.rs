@@ -100,7 +100,8 @@
 //! `sinusoid {offset, amplitude, frequency_hz, phase_rad}`, `quintic {t0, t1, v0, v1}` or
 //! `piecewise {pieces: [[start, profile], …]}` (iaac-core's `Profile`).
 //!
-//! Errors name the key path: `config key `controller.ki[2]` = -1: allowed a finite number >= 0`.
+//! Errors name the key path, e.g.
+//! ``config key `controller.ki[2]` = -1: allowed a finite number >= 0``.
 //! Inside a tagged object (a phase, a profile, a filter, a surface) an unknown key is named
 //! under the nearest path serde can see (`task[0].v2` for a key of `task[0].fd`).
 //!
