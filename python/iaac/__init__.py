@@ -8,6 +8,7 @@ the public API:
   traditional laws (1)–(6) the paper compares with;
 - :class:`FirFilter`, :class:`FirstOrderLowPass` — force filters;
 - :class:`Profile` — xd(t), fd(t) and surface profiles; :class:`SrsArm` — 7-DOF kinematics;
+- :class:`Spring`, :class:`UniformNoise` — the environment of eq. (15) and the sensor noise;
 - :func:`simulate` — the section 4 closed loop, returning a :class:`SimResult`;
 - :mod:`iaac.analysis` — Routh bound, transfer functions, discrete delayed poles, step metrics.
 """
@@ -20,7 +21,9 @@ from iaac._core import (
     FirstOrderLowPass,
     IntegralAdmittance,
     Profile,
+    Spring,
     SrsArm,
+    UniformNoise,
     __version__,
 )
 from iaac.sim import SimResult, simulate
@@ -34,7 +37,9 @@ __all__ = [
     "IntegralAdmittance",
     "Profile",
     "SimResult",
+    "Spring",
     "SrsArm",
+    "UniformNoise",
     "__version__",
     "simulate",
 ]

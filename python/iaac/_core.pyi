@@ -190,6 +190,26 @@ class FirstOrderLowPass:
     def filter(self, x: ArrayLike) -> Vec: ...
     def reset(self) -> None: ...
 
+class Spring:
+    """Six springs f = ke·max(0, xe − x) (unilateral) or ke·(xe − x) (bilateral), eq. (15)."""
+
+    def __init__(self, ke: PerAxis, contact: Literal["unilateral", "bilateral"] = "unilateral") -> None: ...
+    def force(self, xe: ArrayLike, x: ArrayLike) -> Vec:
+        """The contact force (6,), positive in compression."""
+    @property
+    def ke(self) -> Vec: ...
+    @property
+    def contact(self) -> str: ...
+
+class UniformNoise:
+    """Uniform noise on [−a, a) per axis, deterministic for a seed."""
+
+    def __init__(self, amplitude: PerAxis, seed: int = 0) -> None: ...
+    def sample(self, n: int) -> Vec:
+        """The next n samples of all six axes, (n, 6)."""
+    @property
+    def amplitude(self) -> Vec: ...
+
 class SrsArm:
     """Kinematics of the 7-DOF SRS arm; poses are 4×4 homogeneous matrices, joints (7,) rad."""
 

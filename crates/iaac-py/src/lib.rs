@@ -8,6 +8,7 @@ mod admittance;
 mod baselines;
 mod convert;
 mod emulator;
+mod environment;
 mod errors;
 mod filter;
 mod kinematics;
@@ -27,6 +28,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<filter::PyFirFilter>()?;
     m.add_class::<filter::PyFirstOrderLowPass>()?;
     m.add_class::<profile::PyProfile>()?;
+    m.add_class::<environment::PySpring>()?;
+    m.add_class::<environment::PyUniformNoise>()?;
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;

@@ -2,7 +2,6 @@
 //! the one-sample measurement delay, on one axis or six.
 
 use iaac_core::admittance::{Cascade, DirectForm, Realization};
-use iaac_core::environment::Contact;
 use iaac_core::sim::{FilterSpec, Scenario, Scenario6, simulate, simulate6};
 use iaac_core::{AxisLaw, SixAxisLaw, Vector6};
 use numpy::PyArray1;
@@ -78,17 +77,6 @@ fn filter_spec(filter: Option<&Bound<'_, PyAny>>) -> PyResult<FilterSpec> {
     Err(type_error("filter", "None, an iaac.FirFilter or an iaac.FirstOrderLowPass", &f.get_type().name()?.to_string()))
 }
 
-fn contact(name: &str) -> PyResult<Contact> {
-    match name {
-        "unilateral" => Ok(Contact::Unilateral),
-        "bilateral" => Ok(Contact::Bilateral),
-        other => Err(value_error(
-            "contact",
-            format!("= {other:?} is not known; allowed: \"unilateral\" (default: the surface never pulls) or \"bilateral\" (the paper's linear spring)"),
-        )),
-    }
-}
-
 /// Steps from `duration` (s) or `steps`, never both.
 fn length(duration: Option<f64>, steps: Option<i64>) -> PyResult<Option<Length>> {
     match (duration, steps) {
@@ -135,7 +123,7 @@ pub fn simulate_py<'py>(
     initial_position: Option<&Bound<'py, PyAny>>,
     axis: Option<i64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let contact = self::contact(contact)?;
+    let contact = crate::environment::contact(contact)?;
     let filter = filter_spec(filter)?;
     let length = length(duration, steps)?;
     let seed = self::seed(seed)?;
