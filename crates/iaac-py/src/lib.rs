@@ -9,6 +9,7 @@ mod baselines;
 mod convert;
 mod emulator;
 mod engine;
+mod environment;
 mod errors;
 mod filter;
 mod kinematics;
@@ -28,6 +29,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<filter::PyFirFilter>()?;
     m.add_class::<filter::PyFirstOrderLowPass>()?;
     m.add_class::<profile::PyProfile>()?;
+    m.add_class::<environment::PySpring>()?;
+    m.add_class::<environment::PyUniformNoise>()?;
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
