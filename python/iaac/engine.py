@@ -50,6 +50,7 @@ __all__ = [
     "EngineError",
     "EngineHandle",
     "EngineUnavailable",
+    "NativeEngine",
     "Heartbeat",
     "Pause",
     "SetForce",
@@ -197,21 +198,269 @@ class EngineHandle(Protocol):
         """Wait for the cycle thread to end."""
 
 
+def _command_dict(command: Command) -> dict[str, Any]:
+    """A command dataclass as the binding's ``{"command": name, ...}`` dict."""
+    if isinstance(command, SetForce):
+        return {"command": "set_force", "fd": list(command.fd)}
+    if isinstance(command, SetGains):
+        d: dict[str, Any] = {"command": "set_gains", "axis": command.axis, "m": command.m,
+                             "b": command.b, "k": command.k, "ki": command.ki}
+        if math.isfinite(command.u_max):
+            d["u_max"] = command.u_max
+        return d
+    if isinstance(command, Heartbeat):
+        return {"command": "heartbeat", "seq": int(command.seq)}
+    names = {Start: "start", Pause: "pause", Stop: "stop", Shutdown: "shutdown"}
+    for cls, name in names.items():
+        if isinstance(command, cls):
+            return {"command": name}
+    raise TypeError(f"not an engine command: {command!r}")
+
+
+#: The ``stopped`` fault bit (FaultFlags): the cycle is in a stop.
+_STOPPED_BIT = 1 << 31
+
+
+class _PhaseTracker:
+    """Phase boundaries read from the telemetry (the samples carry no phase index).
+
+    The engine's task runner is deterministic in what the samples show: before the task (the
+    bring-up and the tare) xd is set once and stays, fd is 0; an approach ends at contact, when the law comes
+    on (``ex`` or ``fd`` on the force axis leave 0); a hold or a move lasts its duration in
+    whole cycles. A phase starts at the first sample that shows it; no phase starts after the
+    stop bit is set."""
+
+    def __init__(self, run: dict[str, Any]) -> None:
+        self._phases = run["task"]
+        self._axis = int(run["force_axis"])
+        self._period_ns = round(1e9 / float(run["rate_hz"]))
+        self._carry: Any = None
+        self.phase: int | None = None
+        self.starts: list[int] = []
+        self._end_ns: int | None = None
+        self._stopped = False
+
+    def _begin(self, phase: int, at_ns: int) -> None:
+        self.phase = phase
+        if phase >= len(self._phases):
+            return
+        self.starts.append(at_ns)
+        p = self._phases[phase]
+        if p["kind"] == "approach":
+            self._end_ns = None
+        else:
+            self._end_ns = at_ns + round(float(p["duration"]) * 1e9 / self._period_ns) * \
+                self._period_ns
+
+    def _task_start(self, rest: NDArray[np.void], stop_at: int) -> int | None:
+        """Index in ``rest`` of the task's first sample (negative: one already fed), and the
+        phase begun; None when it has not started. The bring-up sets xd once (the measured
+        pose) and the tare keeps it; the task's first phase shows as xd changing on two
+        cycles running (an approach or a move) or the law coming on (fd or ex on the force
+        axis leaving 0)."""
+        import numpy as np
+
+        a = self._axis
+        prev = self._carry
+        xd = rest["xd"] if prev is None else np.concatenate([prev["xd"], rest["xd"]])
+        t = rest["time_ns"] if prev is None else np.concatenate([prev["time_ns"],
+                                                                 rest["time_ns"]])
+        off = 0 if prev is None else prev.size
+        ch = np.any(np.diff(xd, axis=0) != 0.0, axis=1)
+        both = np.flatnonzero(ch[:-1] & ch[1:])
+        cand = [int(both[0]) + 1 - off] if both.size else []
+        on = np.flatnonzero((rest["ex"][:, a] != 0.0) | (rest["fd"][:, a] != 0.0))
+        if on.size:
+            cand.append(int(on[0]))
+        self._carry = rest[-2:].copy()
+        if not cand or min(cand) >= stop_at:
+            return None
+        j = min(cand)
+        self._begin(0, int(t[j + off]))
+        return j
+
+    def feed(self, samples: NDArray[np.void]) -> None:
+        import numpy as np
+
+        if not samples.size or self._stopped:
+            return
+        a = self._axis
+        i = 0
+        n = samples.size
+        while i < n and not self._stopped:
+            rest = samples[i:]
+            stop = np.flatnonzero(rest["faults"].astype(np.uint64) & _STOPPED_BIT)
+            stop_at = int(stop[0]) if stop.size else rest.size
+            if self.phase is None:
+                j = self._task_start(rest, stop_at)
+                if j is None:
+                    break
+                i += max(j, 0) + 1
+                continue
+            if self.phase >= len(self._phases):
+                break
+            if self._end_ns is None:  # an approach: until the law comes on
+                on = np.flatnonzero((rest["ex"][:, a] != 0.0) | (rest["fd"][:, a] != 0.0))
+                if not on.size or int(on[0]) >= stop_at:
+                    break
+                j = int(on[0])
+                self._begin(self.phase + 1, int(rest["time_ns"][j]))
+            else:
+                past = np.flatnonzero(rest["time_ns"].astype(np.int64) >= self._end_ns)
+                if not past.size or int(past[0]) >= stop_at:
+                    break
+                j = int(past[0])
+                self._begin(self.phase + 1, self._end_ns)
+            i += j + 1
+        if samples["faults"][-1] & _STOPPED_BIT:
+            self._stopped = True
+
+
+class NativeEngine:
+    """:class:`EngineHandle` on ``iaac._core.Engine`` (the real engine, crates/iaac-engine).
+
+    Built from a validated configuration through :func:`iaac.run_config.to_run_config`. Commands
+    become the binding's dicts; ``status()`` is made of the binding's ``stats()`` and what the
+    drained telemetry showed (time, faults, the phase boundaries — see :class:`_PhaseTracker`);
+    ``stop_reason()`` is the stop record of the run report (``join()`` of the binding), its kind
+    one of :data:`STOP_KINDS` (anything else is ``"error"``); ``join(timeout)`` polls
+    ``finished`` with a bounded wait (each wait releases the GIL), then collects the report.
+
+    Raises:
+        ConfigError: (from the constructor) a value the engine cannot run, by TOML key.
+        ValueError: the engine refused the RunConfig (its key path in the message).
+    """
+
+    #: Seconds between two looks at ``finished`` while joining.
+    POLL_S = 0.002
+
+    def __init__(self, config: Config) -> None:
+        import json
+        import threading
+
+        from iaac import _core
+        from iaac.run_config import to_run_config
+
+        engine = getattr(_core, "Engine", None)
+        if engine is None:
+            raise EngineUnavailable(
+                "the engine binding is missing: this build's native module iaac._core has no "
+                "Engine, so `iaac run` cannot drive a bus; nothing was started")
+        self.run_config = to_run_config(config)
+        self._engine = engine(json.dumps(self.run_config))
+        self._tracker = _PhaseTracker(self.run_config)
+        self._time_ns = 0
+        self._faults = 0
+        self._report: dict[str, Any] | None = None
+        self._lock = threading.Lock()
+        self._idle = threading.Event()
+
+    @property
+    def report(self) -> dict[str, Any] | None:
+        """The binding's run report once joined (per-phase stats, bus_final, …), else None."""
+        return self._report
+
+    def start(self) -> None:
+        """Start the cycle thread; :class:`EngineError` when bring-up fails."""
+        try:
+            self._engine.start()
+        except RuntimeError as exc:
+            raise EngineError(str(exc)) from exc
+
+    def send(self, command: Command) -> None:
+        """Queue a command; ``ValueError`` for a bad value, :class:`EngineError` when the ring is
+        full or the cycle is gone."""
+        try:
+            self._engine.send(_command_dict(command))
+        except RuntimeError as exc:
+            raise EngineError(str(exc)) from exc
+
+    def drain(self) -> NDArray[np.void]:
+        """Every queued telemetry sample, oldest first."""
+        samples = self._engine.drain()
+        if samples.size:
+            with self._lock:
+                self._tracker.feed(samples)
+                self._time_ns = int(samples["time_ns"][-1])
+                self._faults = int(samples["faults"][-1])
+        return samples
+
+    def status(self) -> dict[str, Any]:
+        """A snapshot (keys :data:`STATUS_KEYS`)."""
+        stats = self._engine.stats()
+        finished = bool(self._engine.finished)
+        with self._lock:
+            phase = self._tracker.phase
+            starts = list(self._tracker.starts)
+            time_ns, faults = self._time_ns, self._faults
+        if finished:
+            mode = "finished"
+        elif faults & _STOPPED_BIT:
+            mode = "stopping"
+        elif phase is None:
+            mode = "enabling"
+        else:
+            mode = "running"
+        n = len(self.run_config["task"])
+        report = self._report
+        return {
+            "mode": mode,
+            "phase": phase if phase is not None and phase < n else None,
+            "phase_starts_ns": starts,
+            "time_ns": time_ns,
+            "cycles": int(stats["cycles"]),
+            "overruns": int(stats["overrun_events"]),
+            "lost_frames": int(stats["lost_frames"]),
+            "wkc_errors": int(stats["wkc_errors"]),
+            "faults": faults,
+            "telemetry_dropped": int(report["telemetry_dropped"]) if report else 0,
+            "finished": finished,
+        }
+
+    def _collect(self) -> None:
+        if self._report is None:
+            self._report = dict(self._engine.join())
+
+    def stop_reason(self) -> dict[str, Any] | None:
+        """None while running, then the report's stop record."""
+        if not self._engine.finished:
+            return None
+        self._collect()
+        assert self._report is not None
+        stop = self._report.get("stop")
+        if stop is None:
+            return {"kind": "error", "message": "the engine ended without a stop record",
+                    "reaction": None, "at_ns": None, "phase": None}
+        out = dict(stop)
+        if out.get("kind") not in STOP_KINDS:
+            out["kind"] = "error"
+        n = len(self.run_config["task"])
+        if isinstance(out.get("phase"), int) and out["phase"] >= n:
+            out["phase"] = None
+        return out
+
+    def join(self, timeout: float | None = None) -> bool:
+        """Wait at most ``timeout`` s (None: without bound) for the cycle thread; True once it
+        has ended (the report is collected then)."""
+        import time
+
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self._engine.finished:
+            if deadline is not None and time.monotonic() >= deadline:
+                return False
+            self._idle.wait(self.POLL_S)
+        self._collect()
+        return True
+
+
 def open_engine(config: Config) -> EngineHandle:
-    """The native engine for ``config``: ``iaac._core.Engine`` built from ``config.to_dict()``.
+    """The native engine for ``config``: a :class:`NativeEngine` on ``iaac._core.Engine``.
 
     This is the single place the binding is plugged in.
 
     Raises:
-        EngineUnavailable: the native module has no ``Engine`` (the binding is not built yet).
+        EngineUnavailable: the native module has no ``Engine``.
+        ValueError: the configuration asks for what the engine cannot do (a ConfigError naming
+            the TOML key, or the engine's refusal naming its RunConfig key).
     """
-    from iaac import _core
-
-    engine = getattr(_core, "Engine", None)
-    if engine is None:
-        raise EngineUnavailable(
-            "the engine binding is missing: this build's native module iaac._core has no "
-            "Engine (crates/iaac-py does not bind crates/iaac-engine yet), so `iaac run` cannot "
-            "drive a bus; the configuration was validated and nothing was started")
-    handle: EngineHandle = engine(config.to_dict())
-    return handle
+    return NativeEngine(config)

@@ -1,5 +1,5 @@
 """Tests of iaac.supervisor and ``iaac run``: the default task on the fake engine in virtual
-clock, faults, a missing engine, the duration, SIGTERM in a subprocess, the live status."""
+clock, faults, a build without the engine binding, the duration, SIGTERM in a subprocess, the live status."""
 
 from __future__ import annotations
 
@@ -97,11 +97,14 @@ def test_an_engine_that_does_not_start_exits_3_with_a_stop_record(
     assert rec.complete and rec.stop["stop"]["kind"] == "error"  # type: ignore[index]
 
 
-def test_run_without_the_engine_binding_fails_clearly_and_starts_nothing(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_build_without_the_engine_binding_fails_clearly_and_starts_nothing(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+        ) -> None:
+    # The real runs are in test_run_native.py; this is the path of a native module without
+    # the binding (exit 1, nothing opened).
     from iaac import _core
 
-    assert not hasattr(_core, "Engine"), "the binding landed: replace this test by a real run"
+    monkeypatch.delattr(_core, "Engine")
     tele = tmp_path / "t.mcap"
     status = main(["run", "--telemetry", str(tele), "--socket", str(tmp_path / "s.sock"),
                    "--clock", "virtual"])

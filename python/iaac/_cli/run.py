@@ -79,8 +79,13 @@ def load_config(args: argparse.Namespace) -> Any:
                 raise InputError(f"{source}: {section} is not a table")
             data[section][key] = value
             by_key[f"{section}.{key}"] = (option, value)
+    from iaac.run_config import to_run_config
+
     try:
-        return config.from_dict(data)
+        validated = config.from_dict(data)
+        # What the engine cannot do is refused here too, by key, before anything starts.
+        to_run_config(validated)
+        return validated
     except config.ConfigError as exc:
         if exc.key in by_key:
             option, value = by_key[exc.key]

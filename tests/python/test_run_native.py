@@ -1,0 +1,189 @@
+"""``iaac run`` on the real engine (iaac._core.Engine through iaac.engine.NativeEngine): the
+TOML → RunConfig mapping, the default task end to end in virtual clock, a fault stop, SIGTERM
+during a real-time run. Each run is a subprocess, as a user runs it."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from iaac import api, config, engine, telemetry
+from iaac.run_config import to_run_config, to_run_config_json
+from supervised import wait_for
+
+ENV = {**os.environ, "COLUMNS": "120"}
+
+
+def iaac_run(*argv: str, timeout: float = 240) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "iaac", "run", *argv], capture_output=True,
+                          text=True, timeout=timeout, env=ENV, check=False)
+
+
+# ---- the mapping ---------------------------------------------------------------------------
+
+
+def test_the_default_configuration_maps_onto_a_run_config_the_engine_accepts() -> None:
+    from iaac import _core
+
+    c = config.default()
+    run = to_run_config(c)
+    _core.Engine(to_run_config_json(c))  # the engine's own validation, by key path
+    assert run["rate_hz"] == 1000.0 and run["bus"] == "emulated" and run["force_axis"] == 2
+    assert run["controller"]["axes"] == ["z"] and run["controller"]["u_max"] == 50.0
+    assert run["controller"]["filter"] == {"kind": "fir", "cutoff_hz": 50.0, "taps": 15,
+                                           "window": "hamming"}
+    assert [p["kind"] for p in run["task"]] == ["approach", "hold", "move"]
+    move = run["task"][2]
+    assert move["line"] == pytest.approx([-0.1, 0.0, 0.0])
+    assert move["duration"] == pytest.approx(10.0) and move["fd"] == 5.0
+    assert run["task"][1]["fd"] == {"kind": "quintic", "t0": 0.0, "t1": 1.0, "v0": 0.0,
+                                    "v1": 5.0}
+    # The TOML's sine ridge, given as the same function (the engine's `curved` is a cosine).
+    surf = run["emulator"]["surface"]
+    assert surf["kind"] == "profile" and surf["profile"]["offset"] == -0.003
+    assert surf["profile"]["frequency_hz"] == pytest.approx(1 / 0.2)
+    assert run["safety"]["watchdog_timeout"] == 0.5  # realtime: the supervisor feeds it
+    assert run["max_cycles"] is None  # duration 0: the task's end
+
+
+def test_virtual_clock_duration_and_infinite_u_max_are_mapped() -> None:
+    c = config.loads(config.DEFAULT_TOML.replace('clock = "realtime"', 'clock = "virtual"')
+                     .replace("duration = 0.0", "duration = 1.5")
+                     .replace("u_max = 50.0", 'u_max = "inf"'))
+    run = to_run_config(c)
+    assert run["max_cycles"] == 1500 and run["controller"]["u_max"] is None
+    assert run["safety"]["watchdog_timeout"] is None, "virtual time outruns wall-clock beats"
+    assert run["telemetry_capacity"] >= 1500
+
+
+def test_a_calibration_scale_is_refused_by_key() -> None:
+    c = config.loads(config.DEFAULT_TOML.replace("scale = 1.0", "scale = 2.0"))
+    with pytest.raises(config.ConfigError) as err:
+        to_run_config(c)
+    assert err.value.key == "sensor.scale[0]"
+
+
+def test_different_u_max_on_the_controlled_axes_is_refused_by_key() -> None:
+    # The engine has one saturation for every controlled axis.
+    c = config.loads(config.DEFAULT_TOML.replace('axes = ["z"]', 'axes = ["x", "z"]')
+                     .replace("u_max = 50.0", "u_max = [20.0, 50.0, 50.0, 50.0, 50.0, 50.0]"))
+    with pytest.raises(config.ConfigError) as err:
+        to_run_config(c)
+    assert err.value.key == "controller.u_max"
+
+
+def test_iaac_run_refuses_an_unmappable_configuration_with_exit_2(tmp_path: Path) -> None:
+    bad = tmp_path / "scaled.toml"
+    bad.write_text(config.DEFAULT_TOML.replace("scale = 1.0", "scale = 2.0"))
+    tele = tmp_path / "t.mcap"
+    r = iaac_run("--config", str(bad), "--telemetry", str(tele), "--socket", "",
+                 timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert "sensor.scale[0]" in r.stderr and not tele.exists()
+
+
+def test_commands_become_the_bindings_dicts() -> None:
+    from iaac.engine import _command_dict
+
+    assert _command_dict(engine.SetForce((0, 0, 5, 0, 0, 0))) == {
+        "command": "set_force", "fd": [0.0, 0.0, 5.0, 0.0, 0.0, 0.0]}
+    assert _command_dict(engine.SetGains(2, 1.0, 300.0, 0.0, 5.0)) == {
+        "command": "set_gains", "axis": 2, "m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0}
+    assert _command_dict(engine.SetGains(2, 1.0, 300.0, 0.0, 5.0, 20.0))["u_max"] == 20.0
+    assert _command_dict(engine.Heartbeat(7)) == {"command": "heartbeat", "seq": 7}
+    for cmd, name in ((engine.Start(), "start"), (engine.Pause(), "pause"),
+                      (engine.Stop(), "stop"), (engine.Shutdown(), "shutdown")):
+        assert _command_dict(cmd) == {"command": name}
+
+
+# ---- real runs -----------------------------------------------------------------------------
+
+
+def test_the_default_task_runs_end_to_end_in_virtual_clock(tmp_path: Path) -> None:
+    tele, summ = tmp_path / "run.mcap", tmp_path / "summary.json"
+    r = iaac_run("--clock", "virtual", "--duration", "0", "--telemetry", str(tele),
+                 "--summary", str(summ), "--socket", "")
+    assert r.returncode == 0, r.stderr
+    assert "task completed" in r.stdout
+    rec = telemetry.load(tele)
+    assert rec.complete and rec.stop is not None and rec.stop["exit_status"] == 0
+    assert rec.stop["stop"]["kind"] == "completed"
+    np.testing.assert_array_equal(np.diff(rec["cycle"].astype(np.int64)), 1)
+    assert [p["name"] for p in rec.phases] == ["approach", "hold", "move"]
+    s = json.loads(summ.read_text())
+    assert [p["name"] for p in s["phases"]] == ["approach", "hold", "move"]
+    move = s["phases"][2]  # 5 N while moving 100 mm over the ridge
+    assert move["axis"] == "fz" and move["samples"] > 9000
+    assert move["max_abs"] < 0.8, move
+    assert s["cycles"]["count"] == rec.samples.size and s["stop"]["kind"] == "completed"
+    # The 5 N phase in the raw samples: fd = 5, the filtered force within 0.8 N of it.
+    t0 = next(p["start_ns"] for p in rec.phases if p["name"] == "move")
+    in_move = (rec["time_ns"] >= t0) & (rec["fd"][:, 2] == 5.0)
+    assert in_move.sum() > 9000
+    assert np.max(np.abs(rec["wrench_filtered"][in_move, 2] - 5.0)) < 0.8
+
+
+def test_a_force_limit_below_the_task_force_stops_with_exit_3(tmp_path: Path) -> None:
+    cfg = tmp_path / "limited.toml"
+    cfg.write_text(config.DEFAULT_TOML.replace(
+        "force_limit = [50.0, 50.0, 50.0, 5.0, 5.0, 5.0]",
+        "force_limit = [50.0, 50.0, 3.0, 5.0, 5.0, 5.0]"))
+    tele, summ = tmp_path / "run.mcap", tmp_path / "summary.json"
+    r = iaac_run("--config", str(cfg), "--clock", "virtual", "--telemetry", str(tele),
+                 "--summary", str(summ), "--socket", "")
+    assert r.returncode == 3, r.stderr
+    rec = telemetry.load(tele)
+    assert rec.complete and rec.stop is not None and rec.stop["exit_status"] == 3
+    stop = rec.stop["stop"]
+    assert stop["kind"] == "safety" and stop["reaction"] == "retract"
+    assert (rec["faults"] & (1 << 7)).any(), "the force_limit bit"
+    s = json.loads(summ.read_text())
+    assert s["exit_status"] == 3 and s["stop"]["kind"] == "safety"
+    # It tripped while loading toward 5 N, near the 3 N limit.
+    assert math.isclose(float(np.max(rec["wrench_filtered"][:, 2])), 3.0, abs_tol=1.0)
+
+
+def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path: Path) -> None:
+    tele, summ, sock = tmp_path / "run.mcap", tmp_path / "s.json", str(tmp_path / "api.sock")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "iaac", "run", "--clock", "realtime", "--telemetry", str(tele),
+         "--summary", str(summ), "--socket", sock],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    try:
+        def in_contact() -> bool:
+            if proc.poll() is not None:
+                raise AssertionError(proc.communicate())
+            try:
+                st = api.request(sock, {"cmd": "status"}, timeout=2)["status"]
+            except OSError:
+                return False
+            return (st.get("phase") or 0) >= 1
+        wait_for(in_contact, 60, "contact")
+        os.kill(proc.pid, signal.SIGTERM)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert "SIGTERM" in out
+    rec = telemetry.load(tele)
+    assert rec.complete, "flushed and closed"
+    assert rec.stop is not None and rec.stop["stop"]["kind"] == "shutdown"
+    assert any(e["kind"] == "signal" for e in rec.events)
+    # Every cycle recorded: the cycle index moves by one plus the deadlines skipped before it
+    # (a 2-core machine in real time skips some), never by a dropped sample.
+    np.testing.assert_array_equal(np.diff(rec["cycle"].astype(np.int64)),
+                                  1 + rec["missed"][1:].astype(np.int64))
+    # Ramped down and retracted: the last samples ask for nothing and press with nothing.
+    assert abs(rec["fd"][-1, 2]) < 1e-9 and rec["wrench_filtered"][-1, 2] < 0.5
+    assert rec["faults"][-1] & (1 << 31), "the stop is latched in the last sample"
+    assert not Path(sock).exists()
+    assert json.loads(summ.read_text())["stop"]["kind"] == "shutdown"
