@@ -50,7 +50,7 @@ def test_default_is_the_papers_unknown_surface_task() -> None:
     hold, move = cfg.task.phases[1], cfg.task.phases[2]
     assert hold.fd.eval(hold.duration) == pytest.approx(5.0)
     assert move.fd.eval(0.0) == 5.0 and move.fd.eval(5.0) == 5.0
-    assert move.displacement == (0.1, 0.0, 0.0) and move.duration == pytest.approx(10.0)
+    assert move.displacement == (-0.1, 0.0, 0.0) and move.duration == pytest.approx(10.0)
     assert cfg.bus.world.amplitude > 0.0, "the surface is curved"
     assert cfg.arm.initial_deg == (0.0, 60.0, 0.0, 60.0, 0.0, 60.0, 0.0)
     # The FIR's 7 samples of delay are in the stability check: 1 + 7.
