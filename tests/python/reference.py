@@ -63,3 +63,21 @@ def relative_error(actual: np.ndarray, reference: list) -> float:
 def to_float(reference: list) -> np.ndarray:
     """The reference rounded to float64."""
     return np.array([float(r) for r in reference])
+
+
+def filter_response_ref(ef: np.ndarray, num: np.ndarray, den: np.ndarray) -> list:
+    """The exact response of the difference equation with these (float64) coefficients: what
+    any float64 evaluation of them is trying to compute. Its distance to the law's exact response
+    is the coefficients' own rounding; a realization's distance to it is its arithmetic's."""
+    b = [_CTX.mpf(float(v)) for v in num]
+    a = [_CTX.mpf(float(v)) for v in den]
+    zero = _CTX.mpf(0)
+    e1 = e2 = e3 = y1 = y2 = y3 = zero
+    out = []
+    for v in np.asarray(ef, dtype=float).tolist():
+        e0 = _CTX.mpf(v)
+        y = (b[0] * e0 + b[1] * e1 + b[2] * e2 + b[3] * e3 - a[1] * y1 - a[2] * y2 - a[3] * y3) / a[0]
+        e3, e2, e1 = e2, e1, e0
+        y3, y2, y1 = y2, y1, y
+        out.append(y)
+    return out

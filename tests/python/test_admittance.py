@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import iaac
-from reference import coefficients_ref, iaac_response_ref, relative_error, to_float
+from reference import coefficients_ref, filter_response_ref, iaac_response_ref, relative_error, to_float
 
 # Parameter ranges a user of the paper's law meets: m in kg, b in N·s/m, k in N/m, ki in 1/s.
 ms = st.floats(0.05, 20.0)
@@ -51,11 +51,21 @@ def test_coefficients_of_each_axis_and_bad_axis():
 
 
 def direct_and_lfilter_errors(m, b, k, ki, ef, dt=1e-3):
-    """Relative errors of the direct form (14) and of scipy's lfilter against the exact law."""
+    """Errors of the direct form (14) and of scipy's lfilter on the same coefficients: against
+    the exact law (total error) and against the exact response of the rounded coefficients (the
+    arithmetic's own error, the part an implementation controls)."""
     ref = iaac_response_ref(ef, m, b, k, ki, dt)
     law = iaac.IntegralAdmittance(m, b, k, ki, dt, realization="direct")
     num, den = law.coefficients()
-    return relative_error(single_axis(law, ef), ref), relative_error(scipy.signal.lfilter(num, den, ef), ref), ref
+    direct, lfilt = single_axis(law, ef), scipy.signal.lfilter(num, den, ef)
+    exact_rounded = filter_response_ref(ef, num, den)
+    return {
+        "ref": ref,
+        "direct": relative_error(direct, ref),
+        "lfilter": relative_error(lfilt, ref),
+        "direct_arith": relative_error(direct, exact_rounded),
+        "lfilter_arith": relative_error(lfilt, exact_rounded),
+    }
 
 
 @settings(max_examples=25, deadline=None)
@@ -65,26 +75,30 @@ def test_cascade_matches_extended_precision_and_direct_is_as_accurate_as_lfilter
     direct form (14) is as accurate as scipy.signal.lfilter, the same direct form."""
     dt = 1e-3
     ef = np.random.default_rng(seed).uniform(-1.0, 1.0, 1500)
-    err_direct, err_lfilter, ref = direct_and_lfilter_errors(m, b, k, ki, ef, dt)
+    e = direct_and_lfilter_errors(m, b, k, ki, ef, dt)
     cascade = single_axis(iaac.IntegralAdmittance(m, b, k, ki, dt), ef)
-    assert relative_error(cascade, ref) < 1e-10
-    # Both run the same rounded coefficients (13), whose rounding is the error neither removes;
-    # lfilter's extra per-sample rounding can cancel part of it by chance, so one case may favour
-    # it by a little (measured up to 1.74× over 150 random cases), never by much.
-    assert err_direct <= 2.0 * err_lfilter + 1e-15
+    assert relative_error(cascade, e["ref"]) < 1e-10
+    # Both run the same rounded coefficients (13), whose rounding neither removes. Of the
+    # arithmetic error on top, ours is usually far smaller (median 0.16× lfilter's, see below);
+    # a single lightly damped case can still favour lfilter's rounding path (measured up to 3.0×
+    # over 60 random cases), never by more.
+    assert e["direct_arith"] <= 4.0 * e["lfilter_arith"] + 1e-15
 
 
-def test_direct_form_is_at_least_as_accurate_as_lfilter_on_average():
-    """Over 40 seeded random parameter sets the direct form's error is no larger than lfilter's
-    on average (measured mean ratio 0.92: its compensated dot product rounds once per sample)."""
+def test_direct_form_is_at_least_as_accurate_as_lfilter_over_many_cases():
+    """Over 40 seeded random parameter sets: the direct form's arithmetic error is well below
+    lfilter's (median ratio ≤ 0.5; measured 0.16: its compensated dot product rounds once per
+    sample), and its total error against the exact law no larger on average (measured 0.92)."""
     rng = np.random.default_rng(20261214)
-    ratios = []
+    arith, total = [], []
     for _ in range(40):
         m, b, ki = rng.uniform(0.05, 20.0), rng.uniform(1.0, 2000.0), rng.uniform(0.0, 50.0)
         k = float(rng.choice([0.0, 10.0, 1000.0]))
-        err_direct, err_lfilter, _ = direct_and_lfilter_errors(m, b, k, ki, rng.uniform(-1, 1, 1000))
-        ratios.append(err_direct / err_lfilter)
-    assert float(np.mean(ratios)) <= 1.0
+        e = direct_and_lfilter_errors(m, b, k, ki, rng.uniform(-1, 1, 1000))
+        arith.append(e["direct_arith"] / e["lfilter_arith"])
+        total.append(e["direct"] / e["lfilter"])
+    assert float(np.median(arith)) <= 0.5
+    assert float(np.mean(total)) <= 1.0
 
 
 @settings(max_examples=30, deadline=None)
