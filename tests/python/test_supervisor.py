@@ -233,7 +233,8 @@ def test_live_status_draws_on_a_terminal_and_stays_off_otherwise(tmp_path: Path)
 
     cfg = paper_config("virtual")
     term = Console(record=True, width=100, force_terminal=True)
-    sup = Supervisor(cfg, FakeEngine(cfg), options(tmp_path, live=None), term)
+    # The display is under test, not the watchdog: a loaded machine may starve the heartbeat.
+    sup = Supervisor(cfg, FakeEngine(cfg, watchdog=False), options(tmp_path, live=None), term)
     assert sup.run() == 0
     text = term.export_text()
     assert "phase" in text and "fz" in text and "overruns" in text
