@@ -207,11 +207,15 @@ def open_engine(config: Config) -> EngineHandle:
     """
     from iaac import _core
 
-    engine = getattr(_core, "Engine", None)
-    if engine is None:
+    if getattr(_core, "Engine", None) is None:
         raise EngineUnavailable(
             "the engine binding is missing: this build's native module iaac._core has no "
-            "Engine (crates/iaac-py does not bind crates/iaac-engine yet), so `iaac run` cannot "
-            "drive a bus; the configuration was validated and nothing was started")
-    handle: EngineHandle = engine(config.to_dict())
-    return handle
+            "Engine, so `iaac run` cannot drive a bus; the configuration was validated and "
+            "nothing was started")
+    # iaac._core.Engine takes the daemon's RunConfig JSON (crates/iaac-daemon) and offers
+    # start/send/drain/stats/join; the mapping of this configuration onto RunConfig and the
+    # EngineHandle adapter around it are not written yet, so nothing is started.
+    raise EngineUnavailable(
+        "the engine adapter is missing: iaac._core.Engine exists, but the mapping of this "
+        "configuration onto its RunConfig is not written yet, so `iaac run` cannot drive a bus; "
+        "the configuration was validated and nothing was started")
