@@ -225,10 +225,10 @@ class _PhaseTracker:
     """Phase boundaries read from the telemetry (the samples carry no phase index).
 
     The engine's task runner is deterministic in what the samples show: before the task (the
-    bring-up and the tare) xd is set once and stays, fd is 0; an approach ends at contact, when the law comes
-    on (``ex`` or ``fd`` on the force axis leave 0); a hold or a move lasts its duration in
-    whole cycles. A phase starts at the first sample that shows it; no phase starts after the
-    stop bit is set."""
+    bring-up and the tare) xd is set once and stays, fd is 0; an approach ends at contact, when
+    the law comes on (``ex`` or ``fd`` on the force axis leave 0); a hold or a move lasts its
+    duration in whole cycles, plus one. A phase starts at the first sample that shows it; no
+    phase starts after the stop bit is set."""
 
     def __init__(self, run: dict[str, Any]) -> None:
         self._phases = run["task"]
@@ -249,8 +249,10 @@ class _PhaseTracker:
         if p["kind"] == "approach":
             self._end_ns = None
         else:
-            self._end_ns = at_ns + round(float(p["duration"]) * 1e9 / self._period_ns) * \
-                self._period_ns
+            # The engine's timed phase runs duration / period + 1 cycles: the cycle whose
+            # phase time reaches the duration is still the phase's.
+            cycles = round(float(p["duration"]) * 1e9 / self._period_ns) + 1
+            self._end_ns = at_ns + cycles * self._period_ns
 
     def _task_start(self, rest: NDArray[np.void], stop_at: int) -> int | None:
         """Index in ``rest`` of the task's first sample (negative: one already fed), and the

@@ -187,3 +187,29 @@ def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path:
     assert rec["faults"][-1] & (1 << 31), "the stop is latched in the last sample"
     assert not Path(sock).exists()
     assert json.loads(summ.read_text())["stop"]["kind"] == "shutdown"
+
+
+def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
+    # The samples carry no phase index: the adapter reads the boundaries from the telemetry.
+    # They must split the run exactly as the engine's own per-phase statistics do.
+    c = config.loads(config.DEFAULT_TOML.replace('clock = "realtime"', 'clock = "virtual"'))
+    e = engine.open_engine(c)
+    assert isinstance(e, engine.NativeEngine) and isinstance(e, engine.EngineHandle)
+    e.start()
+    chunks = []
+    while not e.join(0.05):
+        chunks.append(e.drain())
+    chunks.append(e.drain())
+    samples = np.concatenate(chunks)
+    st = e.status()
+    assert st["finished"] and st["mode"] == "finished" and set(st) == set(engine.STATUS_KEYS)
+    assert st["cycles"] == samples.size and st["telemetry_dropped"] == 0
+    stop = e.stop_reason()
+    # The report's stop record, its phase (3: after the last one) given as None.
+    assert stop == {**e.report["stop"], "phase": None} and stop["kind"] == "completed"
+    starts = st["phase_starts_ns"]
+    counted = [p["cycles"] for p in e.report["phases"]]
+    assert len(starts) == 3
+    t = samples["time_ns"]
+    assert [int(((t >= a) & (t < b)).sum()) for a, b in zip(starts, starts[1:])] == counted[:2]
+    assert int((t >= starts[2]).sum()) >= counted[2]  # the move, then the stop's cycles
