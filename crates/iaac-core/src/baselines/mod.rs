@@ -159,11 +159,11 @@ fn stated_bound(m: f64, b: f64, dt: f64) -> f64 {
     dt * b / (dt * b + m)
 }
 
-/// Traditional adaptive admittance, compensation in the position term, eqs. (1)–(2):
-/// m ëx + b ėx + k (ex + Ω) = ef, Ω(i+1) = Ω(i) + η (fd(i+1) − f(i+1)) / k.
-/// Ω is divided by k, so k > 0 is required.
+/// The state and parameters both traditional adaptive laws share: a Tustin section fed with the
+/// compensated force error. The two public laws differ only in what they validate, the section's
+/// stiffness and Ω's weight.
 #[derive(Debug, Clone, PartialEq)]
-pub struct AdaptivePosition {
+struct Adaptive {
     section: Section,
     comp: Compensation,
     m: f64,
@@ -171,6 +171,52 @@ pub struct AdaptivePosition {
     eta: f64,
     dt: f64,
     options: AdaptiveOptions,
+}
+
+impl Adaptive {
+    /// From validated m, b, η, dt: a section of stiffness `k` and Ω weighted by `weight`.
+    fn new(
+        m: f64,
+        b: f64,
+        k: f64,
+        weight: f64,
+        eta: f64,
+        dt: f64,
+        options: AdaptiveOptions,
+    ) -> Self {
+        Self {
+            section: Section::new(m, b, k, dt),
+            comp: Compensation::new(weight, eta, dt, options),
+            m,
+            b,
+            eta,
+            dt,
+            options,
+        }
+    }
+
+    fn eta_bound(&self) -> f64 {
+        stated_bound(self.m, self.b, self.dt)
+    }
+
+    #[inline]
+    fn step(&mut self, ef: f64) -> f64 {
+        let u = self.comp.input(ef);
+        self.section.step(u)
+    }
+
+    fn reset(&mut self) {
+        self.section.reset();
+        self.comp.omega = 0.0;
+    }
+}
+
+/// Traditional adaptive admittance, compensation in the position term, eqs. (1)–(2):
+/// m ëx + b ėx + k (ex + Ω) = ef, Ω(i+1) = Ω(i) + η (fd(i+1) − f(i+1)) / k.
+/// Ω is divided by k, so k > 0 is required.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdaptivePosition {
+    core: Adaptive,
 }
 
 impl AdaptivePosition {
@@ -191,47 +237,39 @@ impl AdaptivePosition {
         let eta = non_negative("eta", eta)?;
         let dt = check_dt(dt)?;
         Ok(Self {
-            section: Section::new(m, b, k, dt),
-            comp: Compensation::new(k, eta, dt, options),
-            m,
-            b,
-            eta,
-            dt,
-            options,
+            core: Adaptive::new(m, b, k, k, eta, dt, options),
         })
     }
 
     /// The paper's bound (3): T b / (T b + m).
     pub fn eta_bound(&self) -> f64 {
-        stated_bound(self.m, self.b, self.dt)
+        self.core.eta_bound()
     }
 
     /// The update coefficient η.
     pub fn eta(&self) -> f64 {
-        self.eta
+        self.core.eta
     }
 
     /// The compensation Ω after the last sample (a position offset).
     pub fn omega(&self) -> f64 {
-        self.comp.omega
+        self.core.comp.omega
     }
 
     /// The options it runs with.
     pub fn options(&self) -> AdaptiveOptions {
-        self.options
+        self.core.options
     }
 }
 
 impl AxisLaw for AdaptivePosition {
     #[inline]
     fn step(&mut self, ef: f64) -> f64 {
-        let u = self.comp.input(ef);
-        self.section.step(u)
+        self.core.step(ef)
     }
 
     fn reset(&mut self) {
-        self.section.reset();
-        self.comp.omega = 0.0;
+        self.core.reset();
     }
 }
 
@@ -240,13 +278,7 @@ impl AxisLaw for AdaptivePosition {
 /// Ω is divided by b, so b > 0 is required; (4) has no stiffness term.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AdaptiveVelocity {
-    section: Section,
-    comp: Compensation,
-    m: f64,
-    b: f64,
-    eta: f64,
-    dt: f64,
-    options: AdaptiveOptions,
+    core: Adaptive,
 }
 
 impl AdaptiveVelocity {
@@ -258,47 +290,39 @@ impl AdaptiveVelocity {
         let eta = non_negative("eta", eta)?;
         let dt = check_dt(dt)?;
         Ok(Self {
-            section: Section::new(m, b, 0.0, dt),
-            comp: Compensation::new(b, eta, dt, options),
-            m,
-            b,
-            eta,
-            dt,
-            options,
+            core: Adaptive::new(m, b, 0.0, b, eta, dt, options),
         })
     }
 
     /// The paper's bound (6): T b / (T b + m).
     pub fn eta_bound(&self) -> f64 {
-        stated_bound(self.m, self.b, self.dt)
+        self.core.eta_bound()
     }
 
     /// The update coefficient η.
     pub fn eta(&self) -> f64 {
-        self.eta
+        self.core.eta
     }
 
     /// The compensation Ω after the last sample (a velocity offset).
     pub fn omega(&self) -> f64 {
-        self.comp.omega
+        self.core.comp.omega
     }
 
     /// The options it runs with.
     pub fn options(&self) -> AdaptiveOptions {
-        self.options
+        self.core.options
     }
 }
 
 impl AxisLaw for AdaptiveVelocity {
     #[inline]
     fn step(&mut self, ef: f64) -> f64 {
-        let u = self.comp.input(ef);
-        self.section.step(u)
+        self.core.step(ef)
     }
 
     fn reset(&mut self) {
-        self.section.reset();
-        self.comp.omega = 0.0;
+        self.core.reset();
     }
 }
 
