@@ -369,12 +369,14 @@ impl Trace {
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
     }
-    fn arrays_mut(&mut self) -> [&mut Vec<f64>; 11] {
+}
+
+impl Columns for Trace {
+    fn columns_mut(&mut self) -> [&mut Vec<f64>; 11] {
         [
             &mut self.t,
             &mut self.xe,
             &mut self.xd,
-            &mut self.xr,
             &mut self.x,
             &mut self.f,
             &mut self.f_measured,
@@ -382,14 +384,8 @@ impl Trace {
             &mut self.fd,
             &mut self.ef,
             &mut self.ex,
+            &mut self.xr,
         ]
-    }
-    /// Empties every array and reserves room for `n` samples.
-    fn clear_reserve(&mut self, n: usize) {
-        for a in self.arrays_mut() {
-            a.clear();
-            a.reserve_exact(n);
-        }
     }
 }
 
@@ -419,35 +415,172 @@ pub fn simulate_into<L: AxisLaw + ?Sized>(law: &mut L, scenario: &Scenario, trac
 }
 
 fn run<L: AxisLaw + ?Sized, F: Filter>(law: &mut L, s: &Scenario, mut filter: F, tr: &mut Trace) {
-    let n = s.steps;
+    law.reset();
+    run_loop(s, tr, |m| filter.step(*m), |e| law.step(*e));
+}
+
+/// A sample's value on every axis of the loop: one f64, or a [`Vector6`] (row-major in a
+/// [`Trace6`]). Private: it only lets [`run_loop`] write both traces.
+trait Row: Copy + core::ops::Add<Output = Self> + core::ops::Sub<Output = Self> {
+    /// Values per sample.
+    const WIDTH: usize;
+    /// Appends the value to a trace array (within its reserved capacity).
+    fn push_to(&self, array: &mut Vec<f64>);
+}
+
+impl Row for f64 {
+    const WIDTH: usize = 1;
+    #[inline(always)]
+    fn push_to(&self, array: &mut Vec<f64>) {
+        array.push(*self);
+    }
+}
+
+impl Row for Vector6 {
+    const WIDTH: usize = 6;
+    #[inline(always)]
+    fn push_to(&self, array: &mut Vec<f64>) {
+        array.extend_from_slice(self.as_slice());
+    }
+}
+
+/// A trace's arrays, in the order [`run_loop`] writes them: t, xe, xd, x, f, f_measured,
+/// f_filtered, fd, ef, ex, xr.
+trait Columns {
+    fn columns_mut(&mut self) -> [&mut Vec<f64>; 11];
+}
+
+/// What the loop needs from a scenario, single-axis or six-axis.
+trait Plant {
+    type Value: Row;
+    type Noise;
+    fn steps(&self) -> usize;
+    fn dt(&self) -> f64;
+    fn x0(&self) -> Self::Value;
+    fn noise_source(&self) -> Self::Noise;
+    fn sample(noise: &mut Self::Noise) -> Self::Value;
+    /// (xe, xd, fd) at time t.
+    fn references(&self, time: f64) -> (Self::Value, Self::Value, Self::Value);
+    fn force(&self, surface: &Self::Value, position: &Self::Value) -> Self::Value;
+}
+
+impl Plant for Scenario {
+    type Value = f64;
+    type Noise = UniformNoise;
+    fn steps(&self) -> usize {
+        self.steps
+    }
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+    fn x0(&self) -> f64 {
+        self.x0
+    }
+    fn noise_source(&self) -> UniformNoise {
+        UniformNoise::new(self.noise_amplitude, self.seed).expect("validated")
+    }
+    #[inline(always)]
+    fn sample(noise: &mut UniformNoise) -> f64 {
+        noise.sample()
+    }
+    #[inline(always)]
+    fn references(&self, time: f64) -> (f64, f64, f64) {
+        (self.xe.eval(time), self.xd.eval(time), self.fd.eval(time))
+    }
+    #[inline(always)]
+    fn force(&self, surface: &f64, position: &f64) -> f64 {
+        self.spring.force(*surface, *position)
+    }
+}
+
+impl Plant for Scenario6 {
+    type Value = Vector6;
+    type Noise = UniformNoise6;
+    fn steps(&self) -> usize {
+        self.steps
+    }
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+    fn x0(&self) -> Vector6 {
+        self.x0
+    }
+    fn noise_source(&self) -> UniformNoise6 {
+        UniformNoise6::new(self.noise_amplitude, self.seed).expect("validated")
+    }
+    #[inline(always)]
+    fn sample(noise: &mut UniformNoise6) -> Vector6 {
+        noise.sample()
+    }
+    #[inline(always)]
+    fn references(&self, time: f64) -> (Vector6, Vector6, Vector6) {
+        (
+            Vector6::from_fn(|a, _| self.xe[a].eval(time)),
+            Vector6::from_fn(|a, _| self.xd[a].eval(time)),
+            Vector6::from_fn(|a, _| self.fd[a].eval(time)),
+        )
+    }
+    #[inline(always)]
+    fn force(&self, surface: &Vector6, position: &Vector6) -> Vector6 {
+        self.spring.force(surface, position)
+    }
+}
+
+/// The section 4 loop (see the module docs), once for both scenario kinds; `filter` and `law`
+/// are closures over the concrete filter and law, so each combination is monomorphized and the
+/// loop has no dynamic dispatch. The caller resets the law.
+#[inline(always)]
+fn run_loop<P: Plant, T: Columns>(
+    s: &P,
+    tr: &mut T,
+    mut filter: impl FnMut(&P::Value) -> P::Value,
+    mut law: impl FnMut(&P::Value) -> P::Value,
+) {
+    let n = s.steps();
+    let dt = s.dt();
+    let width = P::Value::WIDTH;
+    let [t, xe, xd, x, f, f_measured, f_filtered, fd, ef, ex, xr] = tr.columns_mut();
     // Empty the arrays and make room for n samples (no allocation when a reused trace already
     // has the capacity); the loop pushes, so nothing is written twice.
-    tr.clear_reserve(n);
-    law.reset();
-    let mut noise = UniformNoise::new(s.noise_amplitude, s.seed).expect("validated");
-    let mut position = s.x0;
+    t.clear();
+    t.reserve_exact(n);
+    for a in [
+        &mut *xe,
+        &mut *xd,
+        &mut *x,
+        &mut *f,
+        &mut *f_measured,
+        &mut *f_filtered,
+        &mut *fd,
+        &mut *ef,
+        &mut *ex,
+        &mut *xr,
+    ] {
+        a.clear();
+        a.reserve_exact(width * n);
+    }
+    let mut noise = s.noise_source();
+    let mut position = s.x0();
     for i in 0..n {
-        let time = i as f64 * s.dt;
-        let surface = s.xe.eval(time);
-        let desired = s.xd.eval(time);
-        let force_desired = s.fd.eval(time);
-        let force = s.spring.force(surface, position);
-        let measured = force + noise.sample();
-        let filtered = filter.step(measured);
+        let time = i as f64 * dt;
+        let (surface, desired, force_desired) = s.references(time);
+        let force = s.force(&surface, &position);
+        let measured = force + P::sample(&mut noise);
+        let filtered = filter(&measured);
         let error = filtered - force_desired;
-        let correction = law.step(error);
+        let correction = law(&error);
         let command = desired + correction;
-        tr.t.push(time);
-        tr.xe.push(surface);
-        tr.xd.push(desired);
-        tr.x.push(position);
-        tr.f.push(force);
-        tr.f_measured.push(measured);
-        tr.f_filtered.push(filtered);
-        tr.fd.push(force_desired);
-        tr.ef.push(error);
-        tr.ex.push(correction);
-        tr.xr.push(command);
+        t.push(time);
+        surface.push_to(xe);
+        desired.push_to(xd);
+        position.push_to(x);
+        force.push_to(f);
+        measured.push_to(f_measured);
+        filtered.push_to(f_filtered);
+        force_desired.push_to(fd);
+        error.push_to(ef);
+        correction.push_to(ex);
+        command.push_to(xr);
         // Ideal tracking, one sample late: the command sent now is where the tool is next.
         position = command;
     }
@@ -695,13 +828,14 @@ impl Trace6 {
     pub fn row(array: &[f64], n: usize) -> Vector6 {
         Vector6::from_column_slice(&array[6 * n..6 * n + 6])
     }
-    fn resize(&mut self, n: usize) {
-        self.t.clear();
-        self.t.resize(n, 0.0);
-        for a in [
+}
+
+impl Columns for Trace6 {
+    fn columns_mut(&mut self) -> [&mut Vec<f64>; 11] {
+        [
+            &mut self.t,
             &mut self.xe,
             &mut self.xd,
-            &mut self.xr,
             &mut self.x,
             &mut self.f,
             &mut self.f_measured,
@@ -709,10 +843,8 @@ impl Trace6 {
             &mut self.fd,
             &mut self.ef,
             &mut self.ex,
-        ] {
-            a.clear();
-            a.resize(6 * n, 0.0);
-        }
+            &mut self.xr,
+        ]
     }
 }
 
@@ -749,38 +881,8 @@ fn run6<L: SixAxisLaw + ?Sized, F: Filter6>(
     mut filter: F,
     tr: &mut Trace6,
 ) {
-    let n = s.steps;
-    tr.resize(n);
     law.reset();
-    let mut noise = UniformNoise6::new(s.noise_amplitude, s.seed).expect("validated");
-    let put = |a: &mut Vec<f64>, i: usize, v: &Vector6| {
-        a[6 * i..6 * i + 6].copy_from_slice(v.as_slice());
-    };
-    let mut position = s.x0;
-    for i in 0..n {
-        let time = i as f64 * s.dt;
-        let surface = Vector6::from_fn(|a, _| s.xe[a].eval(time));
-        let desired = Vector6::from_fn(|a, _| s.xd[a].eval(time));
-        let force_desired = Vector6::from_fn(|a, _| s.fd[a].eval(time));
-        let force = s.spring.force(&surface, &position);
-        let measured = force + noise.sample();
-        let filtered = filter.step(&measured);
-        let error = filtered - force_desired;
-        let correction = law.step(&error);
-        let command = desired + correction;
-        tr.t[i] = time;
-        put(&mut tr.xe, i, &surface);
-        put(&mut tr.xd, i, &desired);
-        put(&mut tr.x, i, &position);
-        put(&mut tr.f, i, &force);
-        put(&mut tr.f_measured, i, &measured);
-        put(&mut tr.f_filtered, i, &filtered);
-        put(&mut tr.fd, i, &force_desired);
-        put(&mut tr.ef, i, &error);
-        put(&mut tr.ex, i, &correction);
-        put(&mut tr.xr, i, &command);
-        position = command;
-    }
+    run_loop(s, tr, |m| filter.step(m), |e| law.step(e));
 }
 
 #[cfg(test)]
