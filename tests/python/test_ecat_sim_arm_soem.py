@@ -15,32 +15,20 @@ outside CI.
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import struct
 import subprocess
 import sys
-import uuid
 from pathlib import Path
 
 import pytest
+from netns import local_veth, namespaced_veth, tshark_lines
 
 pysoem = pytest.importorskip("pysoem")
 
-IN_CI = os.environ.get("CI", "").lower() == "true"
 VENDOR, DRIVE, FT = 0x000A1AAC, 0x402, 0x6
 COUNTS_PER_RAD = 2**19 / (2 * 3.141592653589793)
 CYCLES = 10_000
-
-
-def _unavailable(reason: str) -> None:
-    if IN_CI:
-        pytest.fail(f"CI=true but {reason}")
-    pytest.skip(reason)
-
-
-def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(args, check=False, capture_output=True, text=True)
 
 
 class _Served:
@@ -68,42 +56,16 @@ class _Served:
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
     """The arm's bus served by ``iaac sim`` in a namespace; yields (host interface, server)."""
-    if os.geteuid() != 0:
-        _unavailable("not root: cannot create network namespaces")
-    if shutil.which("ip") is None:
-        _unavailable("iproute2 (ip) is not installed")
-    tag = uuid.uuid4().hex[:6]
-    ns, host, peer = f"ecarm{tag}", f"eam{tag}", f"eas{tag}"
-    if _run("ip", "netns", "add", ns).returncode != 0:
-        _unavailable("ip netns add failed")
-    server = None
-    try:
-        for cmd in (
-            ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
-            ("ip", "link", "set", peer, "netns", ns),
-            ("ip", "link", "set", host, "up"),
-            ("ip", "netns", "exec", ns, "ip", "link", "set", peer, "up"),
-        ):
-            r = _run(*cmd)
-            if r.returncode != 0:
-                _unavailable(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
-        server = _Served(ns, peer, tmp_path_factory.mktemp("arm") / "arm.pcap")
-        yield host, server
-    finally:
-        if server is not None and server.proc.poll() is None:
-            server.proc.kill()
-            server.proc.communicate(timeout=10)
-        _run("ip", "link", "del", host)
-        _run("ip", "netns", "del", ns)
-
-
-def _tshark(pcap: Path, *args: str) -> list[str]:
-    """tshark's output lines for the pcap (one per frame shown)."""
-    tshark = shutil.which("tshark")
-    if tshark is None:
-        _unavailable("tshark is not installed (apt-get install tshark)")
-    r = subprocess.run([tshark, "-r", str(pcap), *args], check=True, capture_output=True, text=True)
-    return [ln for ln in r.stdout.splitlines() if ln.strip()]
+    with namespaced_veth("ecarm", "eam", "eas") as (ns, host, peer):
+        server = None
+        try:
+            server = _Served(ns, peer, tmp_path_factory.mktemp("arm") / "arm.pcap")
+            yield host, server
+        finally:
+            # Stop the server before the namespace and its interface go away.
+            if server is not None and server.proc.poll() is None:
+                server.proc.kill()
+                server.proc.communicate(timeout=10)
 
 
 def test_soem_brings_the_arm_to_op_cycles_enables_csp_reads_the_contact_and_the_pcap_decodes(served):
@@ -179,30 +141,17 @@ def test_soem_brings_the_arm_to_op_cycles_enables_csp_reads_the_contact_and_the_
     assert "0 malformed, 0 lost" in log, log
     frames_in = int(log.split(" frames in")[0].split()[-1])
     assert frames_in > CYCLES
-    protocols = _tshark(server.pcap, "-T", "fields", "-e", "frame.protocols")
+    protocols = tshark_lines(server.pcap, "-T", "fields", "-e", "frame.protocols")
     assert len(protocols) == 2 * frames_in, "every request and every reply is in the pcap"
     assert all(":ecat" in p for p in protocols), "tshark's EtherCAT dissector decodes every frame"
-    assert _tshark(server.pcap, "-Y", "_ws.malformed || _ws.expert.severity >= error") == []
+    assert tshark_lines(server.pcap, "-Y", "_ws.malformed || _ws.expert.severity >= error") == []
 
 
 @pytest.fixture
 def veth_pair():
     """Both ends of a veth pair in this namespace: (master end, emulator end)."""
-    if os.geteuid() != 0:
-        _unavailable("not root: cannot create veth pairs")
-    if shutil.which("ip") is None:
-        _unavailable("iproute2 (ip) is not installed")
-    tag = uuid.uuid4().hex[:6]
-    host, peer = f"eim{tag}", f"eis{tag}"
-    try:
-        for cmd in (("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
-                    ("ip", "link", "set", host, "up"), ("ip", "link", "set", peer, "up")):
-            r = _run(*cmd)
-            if r.returncode != 0:
-                _unavailable(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
-        yield host, peer
-    finally:
-        _run("ip", "link", "del", host)
+    with local_veth("eim", "eis") as ends:
+        yield ends
 
 
 def test_the_in_process_handle_answers_soem_while_it_holds_the_gil(veth_pair):

@@ -12,86 +12,28 @@ take.
 
 from __future__ import annotations
 
-import json
-import os
 import shutil
 import signal
 import subprocess
-import time
-import uuid
 from pathlib import Path
 
 import pytest
+from netns import ecat_sim_binary, namespaced_veth, tshark_lines, unavailable
 
 pysoem = pytest.importorskip("pysoem")
-
-REPO = Path(__file__).resolve().parents[2]
-IN_CI = os.environ.get("CI", "").lower() == "true"
-
-
-def _unavailable(reason: str) -> None:
-    if IN_CI:
-        pytest.fail(f"CI=true but {reason}")
-    pytest.skip(reason)
-
-
-def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(args, check=False, capture_output=True, text=True)
-
-
-def _binary() -> Path:
-    env_bin = os.environ.get("ECAT_SIM_BIN")
-    if env_bin:
-        return Path(env_bin)
-    cargo = shutil.which("cargo")
-    if cargo is None:
-        _unavailable("cargo is not on PATH")
-    build = subprocess.run(
-        [cargo, "build", "-p", "ecat-sim", "--bin", "ecat-sim", "--message-format=json"],
-        cwd=REPO,
-        check=True,
-        capture_output=True,
-        text=True,
-    )
-    for line in build.stdout.splitlines():
-        msg = json.loads(line)
-        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and msg["target"]["name"] == "ecat-sim":
-            return Path(msg["executable"])
-    raise AssertionError("cargo did not report the ecat-sim executable")
 
 
 @pytest.fixture(scope="module")
 def veth():
     """A namespace with one veth end (for the emulator); the other end stays here (for SOEM)."""
-    if os.geteuid() != 0:
-        _unavailable("not root: cannot create network namespaces")
-    if shutil.which("ip") is None:
-        _unavailable("iproute2 (ip) is not installed")
-    tag = uuid.uuid4().hex[:6]
-    ns, host, peer = f"ecsim{tag}", f"ecm{tag}", f"ecs{tag}"
-    r = _run("ip", "netns", "add", ns)
-    if r.returncode != 0:
-        _unavailable(f"ip netns add failed: {r.stderr.strip()}")
-    try:
-        for cmd in (
-            ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
-            ("ip", "link", "set", peer, "netns", ns),
-            ("ip", "link", "set", host, "up"),
-            ("ip", "netns", "exec", ns, "ip", "link", "set", peer, "up"),
-        ):
-            r = _run(*cmd)
-            if r.returncode != 0:
-                _unavailable(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
-        yield ns, host, peer
-    finally:
-        _run("ip", "link", "del", host)
-        _run("ip", "netns", "del", ns)
+    with namespaced_veth("ecsim", "ecm", "ecs") as names:
+        yield names
 
 
 class Emulator:
     def __init__(self, ns: str, iface: str, config: Path, pcap: Path) -> None:
         self.proc = subprocess.Popen(
-            ["ip", "netns", "exec", ns, str(_binary()), "--iface", iface, "--config", str(config), "--pcap", str(pcap)],
+            ["ip", "netns", "exec", ns, str(ecat_sim_binary()), "--iface", iface, "--config", str(config), "--pcap", str(pcap)],
             stderr=subprocess.PIPE,
             text=True,
         )
@@ -216,17 +158,14 @@ def test_soem_sdo_upload_and_abort_over_the_mailbox(veth, tmp_path):
 
 def _tshark_problems(pcap: Path) -> tuple[int, int]:
     """(frames tshark decodes as EtherCAT, frames flagged malformed or with expert errors)."""
-    tshark = shutil.which("tshark")
-    assert tshark is not None
     def count(filt: str) -> int:
-        r = subprocess.run([tshark, "-r", str(pcap), "-Y", filt], check=True, capture_output=True, text=True)
-        return len([ln for ln in r.stdout.splitlines() if ln.strip()])
+        return len(tshark_lines(pcap, "-Y", filt))
     return count("ecat"), count("_ws.malformed || _ws.expert.severity >= error")
 
 
 def test_bring_up_pcap_decodes_in_tshark_without_malformed_frames(veth, tmp_path):
     if shutil.which("tshark") is None:
-        _unavailable("tshark is not installed (apt-get install tshark)")
+        unavailable("tshark is not installed (apt-get install tshark)")
     ns, host, peer = veth
     cfg = tmp_path / "line.toml"
     cfg.write_text(LINE)

@@ -1,0 +1,118 @@
+"""Network-namespace and veth helpers for the tests that run a MainDevice against the emulator.
+
+They need root and iproute2. Outside CI a missing prerequisite skips the test; with ``CI=true`` it
+fails it, so CI never passes by skipping (``unavailable``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+IN_CI = os.environ.get("CI", "").lower() == "true"
+
+
+def unavailable(reason: str) -> None:
+    """Skip for a missing prerequisite, or fail under ``CI=true``."""
+    if IN_CI:
+        pytest.fail(f"CI=true but {reason}")
+    pytest.skip(reason)
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    """Runs a command without raising; the caller reads returncode and stderr."""
+    return subprocess.run(args, check=False, capture_output=True, text=True)
+
+
+def _require_root_and_ip(what: str) -> None:
+    if os.geteuid() != 0:
+        unavailable(f"not root: cannot create {what}")
+    if shutil.which("ip") is None:
+        unavailable("iproute2 (ip) is not installed")
+
+
+def _run_all(cmds) -> None:
+    for cmd in cmds:
+        r = run(*cmd)
+        if r.returncode != 0:
+            unavailable(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
+
+
+@contextmanager
+def namespaced_veth(ns_prefix: str, host_prefix: str, peer_prefix: str) -> Iterator[tuple[str, str, str]]:
+    """A new namespace holding one end of a new veth pair, both ends up; yields (namespace, host
+    end, namespaced end) and deletes both on exit. Names get a random tag so runs don't collide."""
+    _require_root_and_ip("network namespaces")
+    tag = uuid.uuid4().hex[:6]
+    ns, host, peer = f"{ns_prefix}{tag}", f"{host_prefix}{tag}", f"{peer_prefix}{tag}"
+    r = run("ip", "netns", "add", ns)
+    if r.returncode != 0:
+        unavailable(f"ip netns add failed: {r.stderr.strip()}")
+    try:
+        _run_all((
+            ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
+            ("ip", "link", "set", peer, "netns", ns),
+            ("ip", "link", "set", host, "up"),
+            ("ip", "netns", "exec", ns, "ip", "link", "set", peer, "up"),
+        ))
+        yield ns, host, peer
+    finally:
+        run("ip", "link", "del", host)
+        run("ip", "netns", "del", ns)
+
+
+@contextmanager
+def local_veth(host_prefix: str, peer_prefix: str) -> Iterator[tuple[str, str]]:
+    """A new veth pair with both ends up in this namespace; yields (host end, peer end)."""
+    _require_root_and_ip("veth pairs")
+    tag = uuid.uuid4().hex[:6]
+    host, peer = f"{host_prefix}{tag}", f"{peer_prefix}{tag}"
+    try:
+        _run_all((
+            ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
+            ("ip", "link", "set", host, "up"),
+            ("ip", "link", "set", peer, "up"),
+        ))
+        yield host, peer
+    finally:
+        run("ip", "link", "del", host)
+
+
+def ecat_sim_binary() -> Path:
+    """The ``ecat-sim`` executable: ``$ECAT_SIM_BIN``, else built by cargo (debug profile)."""
+    env_bin = os.environ.get("ECAT_SIM_BIN")
+    if env_bin:
+        return Path(env_bin)
+    cargo = shutil.which("cargo")
+    if cargo is None:
+        unavailable("cargo is not on PATH")
+    build = subprocess.run(
+        [cargo, "build", "-p", "ecat-sim", "--bin", "ecat-sim", "--message-format=json"],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    for line in build.stdout.splitlines():
+        msg = json.loads(line)
+        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and msg["target"]["name"] == "ecat-sim":
+            return Path(msg["executable"])
+    raise AssertionError("cargo did not report the ecat-sim executable")
+
+
+def tshark_lines(pcap: Path, *args: str) -> list[str]:
+    """tshark's non-blank output lines for the pcap (one per frame shown)."""
+    tshark = shutil.which("tshark")
+    if tshark is None:
+        unavailable("tshark is not installed (apt-get install tshark)")
+    r = subprocess.run([tshark, "-r", str(pcap), *args], check=True, capture_output=True, text=True)
+    return [ln for ln in r.stdout.splitlines() if ln.strip()]
