@@ -152,10 +152,7 @@ impl SdoServer {
                     Err(code) => return abort_reply(reply, index, sub, code),
                 }
             };
-            return match od.sdo_write(index, sub, &req[6..6 + size], state) {
-                Ok(()) => download_ok(reply, index, sub),
-                Err(code) => abort_reply(reply, index, sub, code),
-            };
+            return write_whole(od, index, sub, &req[6..6 + size], state, reply);
         }
         if !size_given {
             return abort_reply(reply, index, sub, abort::INVALID_COMMAND);
@@ -172,10 +169,7 @@ impl SdoServer {
         }
         let data = &req[SDO_HEADER..];
         if data.len() >= size {
-            return match od.sdo_write(index, sub, &data[..size], state) {
-                Ok(()) => download_ok(reply, index, sub),
-                Err(code) => abort_reply(reply, index, sub, code),
-            };
+            return write_whole(od, index, sub, &data[..size], state, reply);
         }
         self.buf[..data.len()].copy_from_slice(data);
         self.transfer = Transfer::Download {
@@ -207,11 +201,10 @@ impl SdoServer {
         else {
             return abort_reply(reply, 0, 0, abort::INVALID_COMMAND);
         };
-        let t = cmd & 0x10 != 0;
-        if t != toggle {
-            self.transfer = Transfer::Idle;
-            return abort_reply(reply, index, sub, abort::TOGGLE_BIT);
-        }
+        let t = match self.check_toggle(cmd, toggle, index, sub, reply) {
+            Ok(t) => t,
+            Err(aborted) => return aborted,
+        };
         let payload = req.len().saturating_sub(SEGMENT_HEADER);
         // A minimal 7-byte segment says in `n` how many of its bytes are unused; a longer one is
         // all data (the mailbox length bounds it).
@@ -310,6 +303,24 @@ impl SdoServer {
         Outcome::Reply(reply.len())
     }
 
+    /// The toggle bit of a segment request (bit 4 of `cmd`) if it is the one the transfer
+    /// expects; otherwise the transfer ends and the abort reply is the error.
+    fn check_toggle(
+        &mut self,
+        cmd: u8,
+        expected: bool,
+        index: u16,
+        sub: u8,
+        reply: &mut [u8],
+    ) -> Result<bool, Outcome> {
+        let t = cmd & 0x10 != 0;
+        if t != expected {
+            self.transfer = Transfer::Idle;
+            return Err(abort_reply(reply, index, sub, abort::TOGGLE_BIT));
+        }
+        Ok(t)
+    }
+
     fn upload_segment(&mut self, cmd: u8, reply: &mut [u8]) -> Outcome {
         let Transfer::Upload {
             index,
@@ -321,11 +332,10 @@ impl SdoServer {
         else {
             return abort_reply(reply, 0, 0, abort::INVALID_COMMAND);
         };
-        let t = cmd & 0x10 != 0;
-        if t != toggle {
-            self.transfer = Transfer::Idle;
-            return abort_reply(reply, index, sub, abort::TOGGLE_BIT);
-        }
+        let t = match self.check_toggle(cmd, toggle, index, sub, reply) {
+            Ok(t) => t,
+            Err(aborted) => return aborted,
+        };
         let room = reply.len() - SEGMENT_HEADER;
         let chunk = (size - sent).min(room);
         let last = sent + chunk == size;
@@ -370,6 +380,22 @@ fn initiate_download_response(reply: &mut [u8], index: u16, sub: u8) -> usize {
     reply[5] = sub;
     reply[6..10].fill(0);
     10
+}
+
+/// Writes a download carried whole by its initiate request: the initiate response, or the
+/// object dictionary's abort.
+fn write_whole(
+    od: &mut ObjectDictionary,
+    index: u16,
+    sub: u8,
+    data: &[u8],
+    state: AlState,
+    reply: &mut [u8],
+) -> Outcome {
+    match od.sdo_write(index, sub, data, state) {
+        Ok(()) => download_ok(reply, index, sub),
+        Err(code) => abort_reply(reply, index, sub, code),
+    }
 }
 
 fn download_ok(reply: &mut [u8], index: u16, sub: u8) -> Outcome {
