@@ -40,8 +40,9 @@ def test_coefficients_equal_scipy_bilinear(m, b, k, ki, dt):
     # T²/8m); the closed form (13) in extended precision pins our coefficients much tighter.
     rnum, rden = coefficients_ref(m, b, k, ki, dt)
     np.testing.assert_allclose(num, rnum, rtol=1e-14, atol=0)
-    # den = a_i/a0 with a_i summed from m, bT, kT²: a few roundings of values up to 3 in size.
-    np.testing.assert_allclose(den, rden, rtol=4e-15, atol=0)
+    # den = a_i/a0, each a_i a sum of terms up to 12m/a0 ≈ 3 in size that may cancel: a few
+    # roundings of that size, absolute.
+    np.testing.assert_allclose(den, rden, rtol=0, atol=4e-15)
 
 
 def test_coefficients_of_each_axis_and_bad_axis():
