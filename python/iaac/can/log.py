@@ -1,0 +1,49 @@
+"""The sensor's traffic in a python-can log file, beside the telemetry.
+
+:func:`open_log` is python-can's own writer for the file's format — Vector ASC (``.asc``, text)
+or BLF (``.blf``, binary) — a :class:`can.Listener` that goes on the reader's Notifier next to
+the :class:`~iaac.can.reader.SensorReader`, so it records every frame the reader was given, bad
+ones included, with the bus's timestamps. The file opens in CANalyzer, SavvyCAN, asammdf and
+python-can's own tools: ``python -m can.player FILE`` puts the traffic back on a bus,
+``python -m can.logconvert`` converts it, :class:`can.LogReader` reads it; :func:`replay` runs it
+through a fresh reader (what the run's reader made of it, again).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import can
+
+from iaac.can.layout import FrameLayout
+from iaac.can.reader import ReaderStats, SensorReader, Sink
+
+__all__ = ["LOG_SUFFIXES", "open_log", "replay"]
+
+#: File suffixes of the formats written (python-can picks the writer by the suffix).
+LOG_SUFFIXES: tuple[str, ...] = (".asc", ".blf")
+
+
+def open_log(path: str | Path) -> can.Listener:
+    """python-can's writer for ``path`` (ASC or BLF, by the suffix), created or truncated.
+
+    Raises:
+        ValueError: another suffix (naming it and the allowed ones).
+        OSError: the file cannot be created.
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix not in LOG_SUFFIXES:
+        raise ValueError(f"log = {str(path)!r} has suffix {suffix!r}; allowed: "
+                         + ", ".join(LOG_SUFFIXES))
+    return can.Logger(str(path))
+
+
+def replay(path: str | Path, sink: Sink, layout: FrameLayout | None = None,
+           max_bad_frames: int = 3) -> ReaderStats:
+    """Feeds every frame of the log, in order, to a new :class:`SensorReader` on ``sink``
+    (stamps: the log's own times, s); the reader's counters at the end."""
+    reader = SensorReader(sink, layout, max_bad_frames, clock=float)
+    with can.LogReader(str(path)) as log:
+        for msg in log:
+            reader.on_message_received(msg)
+    return reader.stats()

@@ -1,0 +1,135 @@
+"""The CAN force source of a run: the bus, its Notifier with the reader and the logger, and — with
+the emulated arm — the sensor emulator in-process.
+
+:class:`CanForceSource` is what the supervisor starts before the engine and stops after it::
+
+    src = CanForceSource(config.force_sensor, sink=engine.publish_force,
+                         world=engine, log="run.asc")   # world: only with the emulated arm
+    src.start()
+    ...                                                 # the run
+    src.stop()
+    src.summary()                                       # frames, bad frames by kind, the log
+
+The reader's bus is opened with ``can.Bus(interface, channel, bitrate)``; the emulator, when
+there is one, opens a second bus on the same interface and channel (python-can's ``virtual``
+interface connects the buses of one process that share a channel name).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any
+
+import can
+
+from iaac.can.emulator import EmulatorStats, Fault, SensorEmulator, WorldSource
+from iaac.can.layout import FrameLayout
+from iaac.can.log import open_log
+from iaac.can.reader import SensorReader, Sink
+
+__all__ = ["CanForceSource", "CanSourceError", "open_bus"]
+
+
+class CanSourceError(RuntimeError):
+    """The CAN bus (or the log file) could not be opened; the message names the key."""
+
+
+def open_bus(interface: str, channel: str | int, bitrate: int) -> can.BusABC:
+    """``can.Bus(interface=..., channel=..., bitrate=...)``.
+
+    Raises:
+        CanSourceError: python-can could not open it (the interface's driver is missing, the
+            channel does not exist, …), naming the interface and channel.
+    """
+    try:
+        return can.Bus(interface=interface, channel=channel, bitrate=bitrate)
+    except (can.CanError, OSError, ImportError, ValueError) as exc:
+        raise CanSourceError(
+            f"force_sensor.interface = {interface!r}, channel = {channel!r}: python-can could "
+            f"not open the bus: {exc}") from exc
+
+
+class CanForceSource:
+    """The reader (and logger, and emulator) of one run.
+
+    Args:
+        config: the run's ``force_sensor`` table (:class:`iaac.config.ForceSensorConfig`).
+        sink: ``publish_force(wrench, stamp, seq, status)``.
+        world: an object with ``world_wrench()`` (the engine on the emulated arm, the ``iaac
+            sim`` emulator): an emulator sends its force; None: a real sensor on the bus.
+        log: the ASC/BLF file to record the traffic in (None: none).
+    """
+
+    def __init__(self, config: Any, sink: Sink, world: Any | None = None,
+                 log: str | None = None) -> None:
+        self.config = config
+        self.layout = FrameLayout(config.base_id)
+        self.reader = SensorReader(sink, self.layout, config.max_bad_frames)
+        self._world = world
+        self.log = log
+        self.emulator: SensorEmulator | None = None
+        self._buses: list[can.BusABC] = []
+        self._notifier: can.Notifier | None = None
+        self._log_writer: can.Listener | None = None
+
+    def start(self) -> CanForceSource:
+        """Open the bus(es) and the log, start the Notifier, then the emulator; returns self.
+
+        Raises:
+            CanSourceError: nothing is left open then.
+        """
+        c = self.config
+        try:
+            bus = open_bus(c.interface, c.channel, c.bitrate)
+            self._buses.append(bus)
+            listeners: list[can.Listener] = [self.reader]
+            if self.log:
+                try:
+                    self._log_writer = open_log(self.log)
+                except (OSError, ValueError) as exc:
+                    raise CanSourceError(f"force_sensor.log = {self.log!r}: {exc}") from exc
+                listeners.append(self._log_writer)
+            if self._world is not None:
+                sensor_bus = open_bus(c.interface, c.channel, c.bitrate)
+                self._buses.append(sensor_bus)
+                faults = [Fault(f.kind, f.at, f.count) for f in c.faults]
+                self.emulator = SensorEmulator(sensor_bus, WorldSource(self._world), self.layout,
+                                               c.rate_hz, c.noise, c.seed, faults)
+            # Listeners in this order: the sample is published before the frame is logged.
+            self._notifier = can.Notifier(bus, listeners, timeout=0.05)
+            if self.emulator is not None:
+                self.emulator.start()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def stop(self) -> None:
+        """Stop the emulator, the Notifier (which closes the log) and the buses. Idempotent."""
+        if self.emulator is not None:
+            self.emulator.stop()
+        if self._notifier is not None:
+            self._notifier.stop()
+            self._notifier = None
+        elif self._log_writer is not None:
+            self._log_writer.stop()
+        self._log_writer = None
+        while self._buses:
+            with contextlib.suppress(Exception):
+                self._buses.pop().shutdown()
+
+    def emulator_stats(self) -> EmulatorStats | None:
+        """The emulator's counters (None without one)."""
+        return None if self.emulator is None else self.emulator.stats
+
+    def summary(self) -> dict[str, Any]:
+        """What the run's CAN side did (the summary's ``force_sensor``, less the ages)."""
+        c = self.config
+        out: dict[str, Any] = {
+            "source": "can", "interface": c.interface, "channel": c.channel,
+            "base_id": f"0x{c.base_id:03X}", "reader": self.reader.stats().to_dict(),
+            "errors": list(self.reader.errors), "log": self.log}
+        e = self.emulator_stats()
+        if e is not None:
+            out["emulator"] = dict(e.__dict__)
+        return out
