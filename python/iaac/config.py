@@ -47,12 +47,14 @@ __all__ = [
     "CycleConfig",
     "EmulatedWorld",
     "FilterConfig",
+    "ForceSensorConfig",
     "HoldPhase",
     "MovePhase",
     "Phase",
     "ProfileSpec",
     "SafetyConfig",
     "SensorConfig",
+    "SensorFault",
     "TaskConfig",
     "TelemetryConfig",
     "check_stability",
@@ -417,6 +419,63 @@ class SensorConfig:
     tare_samples: int = 200
 
 
+#: Kinds of fault the embedded CAN sensor emulator injects (iaac.can.emulator.FAULT_KINDS).
+CAN_FAULT_KINDS: tuple[str, ...] = ("drop", "stale", "garble", "bus_off")
+#: Log formats of the CAN traffic (python-can's writers, by the file's suffix).
+CAN_LOG_SUFFIXES: tuple[str, ...] = (".asc", ".blf")
+#: Bits of one classic CAN data frame of 8 bytes with an 11-bit identifier, worst-case bit
+#: stuffing included (98 stuffable bits: at most 24 stuff bits; 13 fixed bits after the CRC).
+CAN_FRAME_BITS = 135
+#: Bus load the emulated sensor may take (two frames per sample).
+CAN_MAX_LOAD = 0.8
+
+
+@dataclass(frozen=True)
+class SensorFault:
+    """A fault the embedded CAN sensor emulator injects ``at`` s after it started, for ``count``
+    frames (``drop``, ``garble``) or samples (``stale``); ``bus_off`` for good."""
+
+    kind: str
+    at: float
+    count: int = 1
+
+
+@dataclass(frozen=True)
+class ForceSensorConfig:
+    """Where the F/T reading comes from (``force_sensor``; docs/can.md): the F/T SubDevice on
+    the EtherCAT bus (``source = "ethercat"``) or a CAN sensor read by the supervisor with
+    python-can (``"can"``: ``interface``, ``channel``, ``bitrate``, the frames at ``base_id``
+    and ``base_id + 1``). A sample older than ``max_age`` s in the cycle is a sensor fault, and so
+    are more than ``max_bad_frames`` bad frames in a row. ``log``: the traffic in ASC or BLF
+    (``"auto"``: beside the telemetry file, same name, ``.asc``; ``""``: none). With the emulated
+    arm an emulated CAN sensor runs in-process: ``rate_hz``, ``noise`` (uniform, ± N on the
+    forces), ``seed``, scripted ``faults``."""
+
+    source: Literal["ethercat", "can"] = "ethercat"
+    interface: str = "virtual"
+    channel: str | int = "iaac-ft"
+    bitrate: int = 1_000_000
+    base_id: int = 0x1A0
+    max_age: float = 0.02
+    max_bad_frames: int = 3
+    log: str = "auto"
+    rate_hz: float = 1000.0
+    noise: float = 0.0
+    seed: int = 0
+    faults: tuple[SensorFault, ...] = ()
+
+    @property
+    def can(self) -> bool:
+        """Whether the force comes over CAN."""
+        return self.source == "can"
+
+    def log_path(self, telemetry: str | None) -> str | None:
+        """The CAN log file for a run whose telemetry file is ``telemetry`` (None: no log)."""
+        if self.log != "auto":
+            return self.log or None
+        return str(Path(telemetry).with_suffix(".asc")) if telemetry else None
+
+
 @dataclass(frozen=True)
 class FilterConfig:
     """The force filter: ``none``, ``fir`` (windowed-sinc, cutoff_hz, taps, window) or
@@ -604,6 +663,7 @@ class Config:
     cycle: CycleConfig = field(default_factory=CycleConfig)
     arm: ArmConfig = field(default_factory=ArmConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    force_sensor: ForceSensorConfig = field(default_factory=ForceSensorConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
@@ -740,6 +800,76 @@ def _read_sensor(t: _Table) -> SensorConfig:
     tare = _integer(t.key("tare_samples"), t.raw("tare_samples", d.tare_samples), 0, 1_000_000)
     t.done()
     return SensorConfig(rot, sign_v, bias, scale, tare)
+
+
+def _can_interface(key: str, value: object) -> str:
+    from can.interfaces import VALID_INTERFACES  # python-can's names, plug-ins included
+
+    return _choice(key, value, sorted(VALID_INTERFACES))
+
+
+def _read_sensor_fault(t: _Table) -> SensorFault:
+    f = SensorFault(_choice(t.key("kind"), t.raw("kind"), CAN_FAULT_KINDS),
+                    _ranged(t.key("at"), t.raw("at"), 0.0, 86_400.0),
+                    _integer(t.key("count"), t.raw("count", 1), 1, 10_000_000))
+    t.done()
+    return f
+
+
+def _read_force_sensor(t: _Table, emulated: bool) -> ForceSensorConfig:
+    d = ForceSensorConfig()
+    source = _choice(t.key("source"), t.raw("source", d.source), ("ethercat", "can"))
+    interface = t.raw("interface", d.interface)
+    interface = _can_interface(t.key("interface"), interface) if source == "can" else (
+        _string(t.key("interface"), interface))
+    channel = t.raw("channel", d.channel)
+    if isinstance(channel, bool) or not (isinstance(channel, str) and channel
+                                         or isinstance(channel, int) and channel >= 0):
+        raise ConfigError(t.key("channel"), channel, 'the interface\'s channel: a non-empty '
+                          'string ("can0", "PCAN_USBBUS1", a multicast group) or an integer >= 0')
+    bitrate = _integer(t.key("bitrate"), t.raw("bitrate", d.bitrate), 10_000, 1_000_000)
+    log = t.raw("log", d.log)
+    if not isinstance(log, str) or log not in ("auto", "") and (
+            Path(log).suffix.lower() not in CAN_LOG_SUFFIXES):
+        raise ConfigError(t.key("log"), log, '"auto", "" (none) or a file ending in '
+                          + " or ".join(CAN_LOG_SUFFIXES) + " (python-can's ASC or BLF)")
+    raw_faults = t.raw("faults", [])
+    if isinstance(raw_faults, str) or not isinstance(raw_faults, Sequence):
+        raise ConfigError(t.key("faults"), raw_faults,
+                          "an array of tables ([[force_sensor.faults]] kind, at, count)")
+    fs = ForceSensorConfig(
+        source=source,  # type: ignore[arg-type]
+        interface=interface, channel=channel, bitrate=bitrate,
+        base_id=_integer(t.key("base_id"), t.raw("base_id", d.base_id), 0, 0x7FE),
+        max_age=_ranged(t.key("max_age"), t.raw("max_age", d.max_age), 0.0, 1.0, lo_open=True),
+        max_bad_frames=_integer(t.key("max_bad_frames"),
+                                t.raw("max_bad_frames", d.max_bad_frames), 0, 1000),
+        log=log,
+        rate_hz=_ranged(t.key("rate_hz"), t.raw("rate_hz", d.rate_hz), 0.0, 4000.0,
+                        lo_open=True),
+        noise=_ranged(t.key("noise"), t.raw("noise", d.noise), 0.0, 100.0),
+        seed=_integer(t.key("seed"), t.raw("seed", d.seed), 0, 2**63 - 1),
+        faults=tuple(_read_sensor_fault(_Table(f, f"{t.key('faults')}[{i}]"))
+                     for i, f in enumerate(raw_faults)))
+    t.done()
+    if fs.can and fs.interface == "virtual" and not emulated:
+        raise ConfigError(t.key("interface"), "virtual", "an interface that reaches the sensor "
+                          '("socketcan", "pcan", "kvaser", "udp_multicast", …): python-can\'s '
+                          '"virtual" bus exists only inside this process, where only the emulated '
+                          'arm (bus.interface = "emulated") has a sensor')
+    if fs.can and emulated:
+        # The emulated sensor's traffic must fit the bus, and its period the age limit.
+        most = CAN_MAX_LOAD * fs.bitrate / (2 * CAN_FRAME_BITS)
+        if fs.rate_hz > most:
+            raise ConfigError(t.key("rate_hz"), fs.rate_hz,
+                              f"(0, {most:.0f}] Hz at bitrate = {fs.bitrate}: two frames of up "
+                              f"to {CAN_FRAME_BITS} bits per sample, at most "
+                              f"{CAN_MAX_LOAD:.0%} bus load")
+        if fs.max_age < 2.0 / fs.rate_hz:
+            raise ConfigError(t.key("max_age"), fs.max_age,
+                              f"[{2.0 / fs.rate_hz:g}, 1] s: at least two periods of the "
+                              f"emulated sensor (rate_hz = {fs.rate_hz:g})")
+    return fs
 
 
 def _read_filter(t: _Table, rate_hz: float) -> FilterConfig:
@@ -1037,6 +1167,10 @@ def _cross_checks(c: Config) -> None:
                           f"safety.watchdog_timeout = {c.safety.watchdog_timeout:g} s")
     if not c.task.phases:
         raise ConfigError("task.phases", [], "at least one phase")
+    if c.force_sensor.can and c.cycle.clock == "virtual":
+        raise ConfigError("force_sensor.source", "can",
+                          '"ethercat" with cycle.clock = "virtual" (a CAN sensor runs on its own '
+                          'clock and cannot be judged against simulated time; use "realtime")')
     force_axis_candidates = [a for a in c.controller.axes if a < 3]
     for i, p in enumerate(c.task.phases):
         if isinstance(p, ApproachPhase) and not force_axis_candidates:
@@ -1048,7 +1182,8 @@ def _cross_checks(c: Config) -> None:
         raise err
 
 
-_SECTIONS = ("bus", "cycle", "arm", "sensor", "controller", "task", "safety", "telemetry", "api")
+_SECTIONS = ("bus", "cycle", "arm", "sensor", "force_sensor", "controller", "task", "safety",
+             "telemetry", "api")
 
 
 def from_dict(data: Mapping[str, Any]) -> Config:
@@ -1059,13 +1194,15 @@ def from_dict(data: Mapping[str, Any]) -> Config:
     cycle = _read_cycle(top.sub("cycle"))
     arm = _read_arm(top.sub("arm"))
     sensor = _read_sensor(top.sub("sensor"))
+    force_sensor = _read_force_sensor(top.sub("force_sensor"), bus.emulated)
     controller = _read_controller(top.sub("controller"), cycle.rate_hz)
     task = _read_task(top.sub("task", required=True))
     safety = _read_safety(top.sub("safety"))
     telemetry = _read_telemetry(top.sub("telemetry"))
     api = _read_api(top.sub("api"))
     top.done()
-    config = Config(bus, cycle, arm, sensor, controller, task, safety, telemetry, api)
+    config = Config(bus, cycle, arm, sensor, force_sensor, controller, task, safety,
+                    telemetry, api)
     _cross_checks(config)
     return config
 
