@@ -317,7 +317,8 @@ class Emulator:
 
 #: NumPy structured dtype of one telemetry sample, built from the engine's
 #: ``TelemetrySample::LAYOUT`` (cycle, time_ns, wake_ns, busy_ns, missed, faults, q, q_cmd,
-#: wrench_raw, wrench_filtered, fd, ex, xd, xr, statuswords).
+#: wrench_raw, wrench_filtered, fd, ex, xd, xr, statuswords, force_age_ns — the age of the
+#: external force sample used in the cycle, ns, 2**64 - 1 when none or the EtherCAT sensor).
 TELEMETRY_DTYPE: np.dtype[np.void]
 
 class Engine:
@@ -339,6 +340,22 @@ class Engine:
         """Up to ``max`` queued telemetry samples (all if None), oldest first, as a structured
         ``numpy.ndarray`` of ``TELEMETRY_DTYPE``; empty when none. Never blocks; works after
         ``join()`` for what was left."""
+    def publish_force(
+        self, wrench: ArrayLike, stamp: float, seq: int, status: int = 0
+    ) -> None:
+        """Publishes a sample of the external force source (``force_source = {"kind":
+        "external", "max_age_s": …}``): ``wrench`` 6 numbers, N and N·m, sensor frame (NaN/inf
+        passed on so the cycle's rule trips); ``stamp`` seconds on CLOCK_MONOTONIC
+        (``time.monotonic()``) when measured/received; ``seq`` the source's counter (0 to
+        2**64 - 1; a sample is new to the cycle only when it moved); ``status`` 0 valid, else the
+        sensor-status fault (0 to 2**32 - 1). Wait-free for the cycle, callable from any thread,
+        before ``start()`` too. ``ValueError`` naming the argument (``wrench``, ``stamp``,
+        ``seq``, ``status``, or ``force_source`` when the engine reads the EtherCAT sensor);
+        ``TypeError`` when ``wrench`` is not a sequence of numbers."""
+    def world_wrench(self) -> tuple[float, NDArray[np.float64]] | None:
+        """The emulated world's newest contact wrench (F/T sensor frame, N and N·m,
+        noise-free) as ``(stamp, wrench)`` with ``stamp`` in seconds on CLOCK_MONOTONIC; None on
+        a network interface, before the emulator first stepped, and after ``join()``."""
     def stats(self) -> dict[str, float | int]:
         """The newest cycle statistics: nominal_period_ns, cycles, period_min/mean/max_ns,
         jitter_p50/p99/p999/max_ns, jitter_overflow, missed_deadlines, overrun_events,

@@ -377,6 +377,16 @@ class NativeEngine:
         except RuntimeError as exc:
             raise EngineError(str(exc)) from exc
 
+    def publish_force(self, wrench: Any, stamp: float, seq: int, status: int = 0) -> None:
+        """Hand one sample of the external force source to the cycle (see
+        ``iaac._core.Engine.publish_force``); ``ValueError`` naming the argument."""
+        self._engine.publish_force(wrench, stamp, seq, status)
+
+    def world_wrench(self) -> tuple[float, NDArray[np.float64]] | None:
+        """The emulated world's newest contact wrench (sensor frame) with its CLOCK_MONOTONIC
+        stamp, s; None on a network interface."""
+        return self._engine.world_wrench()
+
     def drain(self) -> NDArray[np.void]:
         """Every queued telemetry sample, oldest first."""
         samples = self._engine.drain()

@@ -31,10 +31,12 @@ SAMPLE_DTYPE = np.dtype([
     ("q", "<f8", (7,)), ("q_cmd", "<f8", (7,)),
     ("wrench_raw", "<f8", (6,)), ("wrench_filtered", "<f8", (6,)), ("fd", "<f8", (6,)),
     ("ex", "<f8", (6,)), ("xd", "<f8", (6,)), ("xr", "<f8", (6,)),
-    ("statuswords", "<u2", (8,)),
+    ("statuswords", "<u2", (8,)), ("force_age_ns", "<u8"),
 ])
-assert SAMPLE_DTYPE.itemsize == 456, "the engine's sample is 456 bytes"
+assert SAMPLE_DTYPE.itemsize == 464, "the engine's sample is 464 bytes"
 
+#: force_age_ns of a sample without an external force source (the EtherCAT sensor).
+NO_FORCE_AGE = 2**64 - 1
 FORCE_LIMIT_BIT = 1 << 7
 WATCHDOG_BIT = 1 << 12
 FRAME_LOST_BIT = 1 << 0
@@ -301,7 +303,8 @@ class FakeEngine:
             wake = t_ns + late
             q = np.deg2rad(np.array(cfg.arm.initial_deg))
             block.append((n, t_ns, wake, 20_000, missed, faults, q, q, raw, f, fd.copy(),
-                          ex.copy(), xd.copy(), xr.copy(), [0x1237] * 7 + [0]))
+                          ex.copy(), xd.copy(), xr.copy(), [0x1237] * 7 + [0],
+                          NO_FORCE_AGE))
             x_prev_cmd = xr.copy()
             n += 1
             done = mode == "finished"

@@ -12,7 +12,7 @@ use iaac_core::kinematics::{JointLimits, Joints, SrsArm, SrsGeometry};
 use iaac_core::profile::Profile;
 use iaac_engine::bringup::BusConfig;
 use iaac_engine::bus::Transport;
-use iaac_engine::cycle::{CycleConfig, FilterConfig, SensorConfig, StopConfig};
+use iaac_engine::cycle::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
 use iaac_engine::engine::{ClockMode, EngineConfig};
 use iaac_engine::safety::SafetyConfig;
 use iaac_engine::task::{Phase, Task};
@@ -23,7 +23,7 @@ use ethercrab::Timeouts;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
-use crate::emulated::{EmulatedEnd, EmulatorConfig};
+use crate::emulated::{EmulatedEnd, EmulatorConfig, WorldReader};
 use crate::error::{Error, Result, finite, invalid, non_negative, positive};
 
 /// Task-frame axis names, in the order of the six-vectors.
@@ -180,6 +180,23 @@ impl Default for SensorSpec {
             tare_samples: 200,
         }
     }
+}
+
+/// Where the force of the law comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ForceSourceSpec {
+    /// The EtherCAT F/T SubDevice's process data (the default).
+    #[default]
+    Ethercat,
+    /// Samples published by the supervisor (`Engine.publish_force`, e.g. from the CAN sensor
+    /// thread), stamped on `CLOCK_MONOTONIC`; the `sensor` calibration applies to them as to
+    /// the EtherCAT sensor. Real-time clock only.
+    External {
+        /// Oldest sample the cycle uses, s (> 0): an older one (or none) is a stale-source
+        /// fault, retract and stop.
+        max_age_s: f64,
+    },
 }
 
 /// The force-control law.
@@ -546,6 +563,8 @@ pub struct RunConfig {
     pub arm: ArmSpec,
     /// F/T sensor mounting and calibration.
     pub sensor: SensorSpec,
+    /// Where the force comes from (the EtherCAT sensor unless `external`).
+    pub force_source: ForceSourceSpec,
     /// The controller.
     pub controller: ControllerSpec,
     /// The force axis of the task (0 = x, 1 = y, 2 = z).
@@ -574,7 +593,8 @@ impl Default for RunConfig {
 }
 
 /// The engine's configuration, its transport, and (emulated bus only) the channel on which the
-/// emulator reports its final state when the engine lets go of it.
+/// emulator reports its final state when the engine lets go of it, and the reading end of the
+/// emulated world's contact wrench.
 pub struct EngineParts {
     /// The engine's configuration.
     pub config: EngineConfig,
@@ -582,6 +602,8 @@ pub struct EngineParts {
     pub transport: Transport,
     /// The emulator's end state (`None` on a network interface).
     pub emulator_end: Option<std::sync::mpsc::Receiver<EmulatedEnd>>,
+    /// The emulated world's newest contact wrench (`None` on a network interface).
+    pub world: Option<WorldReader>,
 }
 
 impl RunConfig {
@@ -596,6 +618,7 @@ impl RunConfig {
             bus: Bus::Emulated,
             arm: ArmSpec::default(),
             sensor: SensorSpec::default(),
+            force_source: ForceSourceSpec::Ethercat,
             controller: ControllerSpec::default(),
             force_axis: 2,
             task: vec![
@@ -706,6 +729,7 @@ impl RunConfig {
             joint_speed_limit[j] =
                 positive(&format!("arm.joint_speed_limit_deg_s[{j}]"), *v)?.to_radians();
         }
+        let force_source = self.force_source()?;
         let s = &self.safety;
         let stop = StopConfig {
             force_ramp_s: positive("safety.force_ramp_time", s.force_ramp_time)?,
@@ -713,7 +737,11 @@ impl RunConfig {
             retract_speed: positive("safety.retract_speed", s.retract_speed)?,
             drive_timeout_cycles: StopConfig::default().drive_timeout_cycles,
         };
-        let safety = self.safety_config()?;
+        let mut safety = self.safety_config()?;
+        if let ForceSourceSpec::External { max_age_s } = self.force_source {
+            // Checked by force_source(); at least 1 ns.
+            safety.source_max_age_ns = Some(((max_age_s * 1e9).round() as u64).max(1));
+        }
         let enable_timeout_cycles = (positive("safety.enable_timeout", s.enable_timeout)? / dt)
             .ceil()
             .max(1.0) as u32;
@@ -739,6 +767,7 @@ impl RunConfig {
             },
             filter,
             sensor,
+            force_source,
             joint_speed_limit,
             stop,
             safety,
@@ -746,10 +775,10 @@ impl RunConfig {
             ik_failures_tolerated: s.ik_failures_tolerated,
             autostart: self.autostart,
         };
-        let (transport, emulator_end) = match &self.bus {
+        let (transport, emulator_end, world) = match &self.bus {
             Bus::Emulated => {
-                let (t, rx) = self.emulator.transport(&self.arm, self.clock)?;
-                (t, Some(rx))
+                let (t, rx, world) = self.emulator.transport(&self.arm, self.clock)?;
+                (t, Some(rx), Some(world))
             }
             Bus::Interface(name) => {
                 if name.is_empty() || name.len() > 15 || name.contains(['/', ' ']) {
@@ -763,6 +792,7 @@ impl RunConfig {
                     Transport::RawSocket {
                         interface: name.clone(),
                     },
+                    None,
                     None,
                 )
             }
@@ -800,7 +830,29 @@ impl RunConfig {
             config,
             transport,
             emulator_end,
+            world,
         })
+    }
+
+    fn force_source(&self) -> Result<ForceSource> {
+        match self.force_source {
+            ForceSourceSpec::Ethercat => Ok(ForceSource::EtherCat),
+            ForceSourceSpec::External { max_age_s } => {
+                if self.clock == Clock::Virtual {
+                    return Err(invalid(
+                        "force_source.kind",
+                        "\"external\"",
+                        "\"ethercat\" with clock = \"virtual\" (an asynchronous source \
+                         cannot be judged against simulated time; use clock = \"realtime\")",
+                    ));
+                }
+                let age = positive("force_source.max_age_s", max_age_s)?;
+                if age > 10.0 {
+                    return Err(invalid("force_source.max_age_s", age, "at most 10 s"));
+                }
+                Ok(ForceSource::External)
+            }
+        }
     }
 
     fn axes(&self) -> Result<[Option<AxisParams>; 6]> {
@@ -1181,6 +1233,46 @@ mod tests {
         assert_eq!(key_of(r#"{"telemetry_capacity": 0}"#), "telemetry_capacity");
         assert_eq!(key_of(r#"{"pdu_timeout_ms": 0}"#), "pdu_timeout_ms");
         assert_eq!(key_of(r#"{"emulator": {"ke": -1}}"#), "emulator.ke");
+    }
+
+    #[test]
+    fn an_external_force_source_maps_to_the_engine_and_needs_the_real_time_clock() {
+        let c = RunConfig::from_json(
+            r#"{"clock": "realtime", "force_source": {"kind": "external", "max_age_s": 0.02}}"#,
+        )
+        .unwrap();
+        let (e, _) = c.into_engine().unwrap();
+        assert_eq!(e.cycle.force_source, ForceSource::External);
+        assert_eq!(e.cycle.safety.source_max_age_ns, Some(20_000_000));
+        // It round-trips, and absent is the EtherCAT sensor.
+        assert_eq!(RunConfig::from_json(&c.to_json()).unwrap(), c);
+        let (e, _) = RunConfig::from_json(r#"{"force_source": {"kind": "ethercat"}}"#)
+            .unwrap()
+            .into_engine()
+            .unwrap();
+        assert_eq!(e.cycle.force_source, ForceSource::EtherCat);
+        assert_eq!(e.cycle.safety.source_max_age_ns, None);
+        // Refusals name the key.
+        let err = RunConfig::from_json(r#"{"force_source": {"kind": "external", "max_age_s": 0.02}}"#)
+            .unwrap()
+            .into_engine()
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(err.contains("`force_source.kind`") && err.contains("virtual"), "{err}");
+        assert_eq!(
+            key_of(r#"{"clock": "realtime", "force_source": {"kind": "external", "max_age_s": 0}}"#),
+            "force_source.max_age_s"
+        );
+        assert_eq!(
+            key_of(r#"{"clock": "realtime", "force_source": {"kind": "external"}}"#),
+            "force_source"
+        );
+        assert_eq!(key_of(r#"{"force_source": {"kind": "can"}}"#), "force_source");
+        assert_eq!(
+            key_of(r#"{"force_source": {"kind": "ethercat", "max_age_s": 1}}"#),
+            "force_source.max_age_s"
+        );
     }
 
     #[test]

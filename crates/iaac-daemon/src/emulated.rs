@@ -24,6 +24,8 @@ use ecat_sim::config::{
 use ecat_sim::device::AlState;
 use ecat_sim::subdevice::SubDevice;
 use iaac_engine::bus::{FrameLink, Transport};
+use iaac_engine::clock::monotonic_ns;
+use iaac_engine::ring::{LatestReader, LatestWriter, latest_slot};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ArmSpec, Clock, ProfileSpec};
@@ -194,12 +196,18 @@ pub struct EmulatedEnd {
     pub time_ns: u64,
 }
 
+/// The reading end of the emulated world's contact wrench: the noise-free wrench the F/T
+/// sensor feels (sensor frame, N and N·m), stamped on `CLOCK_MONOTONIC` when the emulator
+/// stepped. A CAN sensor emulator publishes it as its measurement.
+pub type WorldReader = LatestReader<[f64; 6]>;
+
 /// The emulated bus behind the engine's [`FrameLink`].
 pub struct EmulatedLink {
     bus: Option<Bus>,
     /// The virtual clock's handle (`None` on real time).
     clock: Option<VirtualClock>,
     end: Option<mpsc::Sender<EmulatedEnd>>,
+    world: LatestWriter<[f64; 6]>,
 }
 
 impl EmulatedLink {
@@ -231,9 +239,12 @@ impl FrameLink for EmulatedLink {
     fn exchange(&mut self, frame: &mut [u8]) -> bool {
         // No bus (its construction failed after validation, which validation rules out): every
         // frame is lost and the engine's bring-up reports the bus missing.
-        self.bus
+        let replied = self
+            .bus
             .as_mut()
-            .is_some_and(|b| b.process(frame) == Outcome::Reply)
+            .is_some_and(|b| b.process(frame) == Outcome::Reply);
+        self.publish_world();
+        replied
     }
 
     fn advance(&mut self, ns: u64) {
@@ -244,6 +255,18 @@ impl FrameLink for EmulatedLink {
         }
         if let Some(b) = &mut self.bus {
             b.tick();
+        }
+        self.publish_world();
+    }
+}
+
+impl EmulatedLink {
+    /// The world's contact wrench as the drives left it, into the slot (wait-free; the world
+    /// computes it lazily and caches it, the sensor reads the same value).
+    fn publish_world(&mut self) {
+        if let Some(b) = &mut self.bus {
+            let w: [f64; 6] = b.world_mut().sensor_wrench().into();
+            self.world.publish(monotonic_ns(), w);
         }
     }
 }
@@ -452,8 +475,8 @@ impl EmulatorConfig {
     }
 
     /// The engine's in-process transport on this emulator (the bus is built on the cycle
-    /// thread), and the receiver of its end state. Everything is validated here, before the
-    /// engine starts.
+    /// thread), the receiver of its end state and the reading end of its world's contact
+    /// wrench. Everything is validated here, before the engine starts.
     ///
     /// # Errors
     /// A refused value, by the run configuration's key.
@@ -461,9 +484,10 @@ impl EmulatorConfig {
         &self,
         arm: &ArmSpec,
         clock: Clock,
-    ) -> Result<(Transport, mpsc::Receiver<EmulatedEnd>)> {
+    ) -> Result<(Transport, mpsc::Receiver<EmulatedEnd>, WorldReader)> {
         let config = self.sim_config(arm, clock)?;
         let (tx, rx) = mpsc::channel();
+        let (world, world_reader) = latest_slot::<[f64; 6]>();
         let make = move || -> Box<dyn FrameLink> {
             let (bus, clock) = match config.build_bus() {
                 Ok((b, c)) => (Some(b), c),
@@ -473,8 +497,9 @@ impl EmulatorConfig {
                 bus,
                 clock,
                 end: Some(tx),
+                world,
             })
         };
-        Ok((Transport::InProcess(Box::new(make)), rx))
+        Ok((Transport::InProcess(Box::new(make)), rx, world_reader))
     }
 }

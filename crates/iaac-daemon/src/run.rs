@@ -3,17 +3,19 @@
 use std::sync::mpsc;
 
 use iaac_engine::engine::{Engine, RunReport};
-use iaac_engine::ring::TelemetryConsumer;
+use iaac_engine::ring::{ForceSample, LatestReader, Stamped, TelemetryConsumer};
 
 use crate::config::RunConfig;
-use crate::emulated::EmulatedEnd;
+use crate::emulated::{EmulatedEnd, WorldReader};
 use crate::error::Result;
 
-/// A running engine, with the emulator's end-state channel when the bus is emulated.
+/// A running engine, with the emulator's end-state channel and world wrench when the bus is
+/// emulated.
 pub struct Run {
     /// The engine's handle: commands in, telemetry and statistics out.
     pub engine: Engine,
     emulator_end: Option<mpsc::Receiver<EmulatedEnd>>,
+    world: Option<WorldReader>,
 }
 
 /// What a finished run left.
@@ -31,15 +33,40 @@ pub struct Finished {
 /// # Errors
 /// A refused configuration (by key), or the engine's refusal to start.
 pub fn start(config: &RunConfig) -> Result<Run> {
+    start_inner(config, None)
+}
+
+/// As [`start`], for `force_source = external`: the cycle reads its force from `source` (the
+/// reading end of the slot whose writer the supervisor publishes into).
+///
+/// # Errors
+/// As [`start`]; the engine refuses a configuration that is not `external`.
+pub fn start_with_source(config: &RunConfig, source: LatestReader<ForceSample>) -> Result<Run> {
+    start_inner(config, Some(source))
+}
+
+fn start_inner(config: &RunConfig, source: Option<LatestReader<ForceSample>>) -> Result<Run> {
     let parts = config.engine_parts()?;
-    let engine = Engine::start(parts.config, parts.transport)?;
+    let engine = match source {
+        None => Engine::start(parts.config, parts.transport)?,
+        Some(s) => Engine::start_with_source(parts.config, parts.transport, s)?,
+    };
     Ok(Run {
         engine,
         emulator_end: parts.emulator_end,
+        world: parts.world,
     })
 }
 
 impl Run {
+    /// The emulated world's newest contact wrench (sensor frame, N and N·m, noise-free) with
+    /// its `CLOCK_MONOTONIC` stamp; `None` on a network interface or before the emulator first
+    /// stepped.
+    pub fn world_wrench(&mut self) -> Option<Stamped<[f64; 6]>> {
+        let s = self.world.as_mut()?.latest();
+        (s.seq > 0).then_some(s)
+    }
+
     /// Waits for the engine to finish.
     ///
     /// # Errors

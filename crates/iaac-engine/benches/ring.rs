@@ -20,7 +20,7 @@ fn rings(c: &mut Criterion) {
         q: [0.5; 7],
         ..Default::default()
     };
-    c.bench_function("telemetry push + pop (456-byte sample)", |b| {
+    c.bench_function("telemetry push + pop (464-byte sample)", |b| {
         b.iter(|| {
             tx.push(black_box(&sample));
             black_box(rx.pop())
@@ -41,6 +41,7 @@ fn rings(c: &mut Criterion) {
     let (mut w, mut r) = latest_slot::<ForceSample>();
     let f = ForceSample {
         wrench: [0.0, 0.0, 5.0, 0.0, 0.0, 0.0],
+        counter: 0,
         status: 0,
     };
     let mut t = 0u64;

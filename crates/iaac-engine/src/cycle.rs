@@ -38,7 +38,7 @@ use crate::Error;
 use crate::JOINTS;
 use crate::cia402::{DriveEnabler, Goal, Progress};
 use crate::pdi::{DriveInputs, Scales, SensorInputs};
-use crate::ring::{Command, TelemetrySample};
+use crate::ring::{Command, ForceSample, TelemetrySample};
 use crate::safety::{
     BusStatus, FaultFlags, Reaction, Reason, SafetyConfig, SafetyInputs, SafetyMonitor, Verdict,
 };
@@ -91,6 +91,42 @@ impl Default for SensorConfig {
     }
 }
 
+/// Where the wrench of the law comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ForceSource {
+    /// The EtherCAT F/T SubDevice's process data, every cycle.
+    #[default]
+    EtherCat,
+    /// A second source (the CAN sensor of issue 6) through the engine's latest-value slot
+    /// ([`crate::ring::latest_slot`]); its samples arrive at their own rate and are judged by
+    /// their age against [`SafetyConfig::source_max_age_ns`], which must be set.
+    External,
+}
+
+/// The newest sample of an external force source as the engine hands it to the cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExternalInput {
+    /// Publications so far (the slot's sequence number; 0: nothing yet).
+    pub publications: u64,
+    /// When the sample was measured, ns on `CLOCK_MONOTONIC`.
+    pub stamp_ns: u64,
+    /// When this cycle woke, ns on `CLOCK_MONOTONIC` (the sample's age is measured to it).
+    pub wake_ns: u64,
+    /// The sample.
+    pub sample: ForceSample,
+}
+
+impl Default for ExternalInput {
+    fn default() -> Self {
+        Self {
+            publications: 0,
+            stamp_ns: 0,
+            wake_ns: 0,
+            sample: ForceSample::default(),
+        }
+    }
+}
+
 /// How stops are carried out.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StopConfig {
@@ -129,8 +165,10 @@ pub struct CycleConfig {
     pub realization: Realization,
     /// The force filter.
     pub filter: FilterConfig,
-    /// The sensor's mounting and calibration.
+    /// The sensor's mounting and calibration (applies to the external source too).
     pub sensor: SensorConfig,
+    /// Where the wrench comes from.
+    pub force_source: ForceSource,
     /// Per-joint speed limit of the command, rad/s (> 0).
     pub joint_speed_limit: [f64; JOINTS],
     /// Stops.
@@ -284,6 +322,8 @@ pub struct CycleInputs {
     pub drives: [DriveInputs; JOINTS],
     /// The F/T sensor.
     pub sensor: SensorInputs,
+    /// The external force source's newest sample (read only with [`ForceSource::External`]).
+    pub external: ExternalInput,
 }
 
 /// One cycle's outputs to the drives.
@@ -402,6 +442,23 @@ impl CycleConfig {
             }
         }
         self.safety.validate()?;
+        match (self.force_source, self.safety.source_max_age_ns) {
+            (ForceSource::External, None) => {
+                return Err(Error::Conflict {
+                    parameter: "safety.source_max_age_ns",
+                    other: "force_source",
+                    reason: "an external force source needs a maximum sample age",
+                });
+            }
+            (ForceSource::EtherCat, Some(_)) => {
+                return Err(Error::Conflict {
+                    parameter: "safety.source_max_age_ns",
+                    other: "force_source",
+                    reason: "a sample age is judged only for an external force source",
+                });
+            }
+            _ => {}
+        }
         self.build_filter()?;
         Ok(())
     }
@@ -453,6 +510,9 @@ pub struct Controller {
     wrench_raw: Vector6,
     wrench: Vector6,
     wrench_f: Vector6,
+    // External source: the counter of the last sample taken and when it was measured.
+    ext_counter: Option<u64>,
+    ext_stamp_ns: u64,
     // Stops.
     stop: Option<StopRecord>,
     stop_t: f64,
@@ -531,6 +591,8 @@ impl Controller {
             wrench_raw: Vector6::zeros(),
             wrench: Vector6::zeros(),
             wrench_f: Vector6::zeros(),
+            ext_counter: None,
+            ext_stamp_ns: 0,
             stop: None,
             stop_t: 0.0,
             fd_at_stop: Vector6::zeros(),
@@ -691,15 +753,12 @@ impl Controller {
                 self.q[j] = self.scales.joint_rad(j, d.position);
             }
         }
-        if fresh {
-            let w = self.scales.wrench(&inputs.sensor.counts);
-            self.wrench_raw = Vector6::from_column_slice(&w);
-        }
+        let reading = self.read_force(fresh, inputs);
         // Forward kinematics of the measured joints: the flange rotation for the wrench.
         let flange = self.config.arm.flange(&self.q);
         self.wrench = self.to_task(&self.wrench_raw, &flange.rotation.to_rotation_matrix());
         let wrench_ok = self.wrench.iter().all(|v| v.is_finite());
-        if wrench_ok && fresh {
+        if wrench_ok && reading.available {
             self.wrench_f = self.filter.step(&self.wrench);
         }
 
@@ -714,11 +773,11 @@ impl Controller {
             expect_enabled: enabled,
             q: self.q.into(),
             wrench_raw: self.wrench_raw.into(),
-            wrench_fresh: true,
+            wrench_fresh: reading.new,
             wrench: self.wrench.into(),
-            sensor_status: u32::from(inputs.sensor.status),
+            sensor_status: reading.status,
             heartbeat_age_ns: now_ns.saturating_sub(self.last_heartbeat_ns),
-            source_age_ns: None,
+            source_age_ns: reading.age_ns,
         });
         if let Verdict::Stop(s) = verdict {
             self.begin_stop(StopReason::Safety(s.reason), s.reaction, false);
@@ -769,7 +828,7 @@ impl Controller {
             Mode::Taring => {
                 if self.config.sensor.tare_samples == 0 {
                     self.finish_tare();
-                } else if fresh && self.wrench_raw.iter().all(|v| v.is_finite()) {
+                } else if reading.new && self.wrench_raw.iter().all(|v| v.is_finite()) {
                     self.tare_sum += self.wrench_raw;
                     self.tare_n += 1;
                     if self.tare_n >= self.config.sensor.tare_samples {
@@ -890,6 +949,7 @@ impl Controller {
             xd: self.xd.into(),
             xr: self.xr.into(),
             statuswords: sw8,
+            force_age_ns: reading.age_ns.unwrap_or(u64::MAX),
             ..Default::default()
         };
         StepResult {
@@ -898,6 +958,50 @@ impl Controller {
                 target,
             },
             sample,
+        }
+    }
+
+    /// Takes this cycle's raw reading into `wrench_raw`: the EtherCAT sensor's PDO when the
+    /// frame came back (`bus_fresh`), or the external source's sample when its counter moved
+    /// (a repeated counter is old data: the wrench is kept and the age keeps growing from the
+    /// last new sample's stamp, so a source that repeats itself goes stale).
+    fn read_force(&mut self, bus_fresh: bool, inputs: &CycleInputs) -> Reading {
+        match self.config.force_source {
+            ForceSource::EtherCat => {
+                if bus_fresh {
+                    let w = self.scales.wrench(&inputs.sensor.counts);
+                    self.wrench_raw = Vector6::from_column_slice(&w);
+                }
+                Reading {
+                    available: bus_fresh,
+                    new: bus_fresh,
+                    status: u32::from(inputs.sensor.status),
+                    age_ns: None,
+                }
+            }
+            ForceSource::External => {
+                let e = &inputs.external;
+                let new = e.publications > 0 && self.ext_counter != Some(e.sample.counter);
+                if new {
+                    self.ext_counter = Some(e.sample.counter);
+                    self.ext_stamp_ns = e.stamp_ns;
+                    self.wrench_raw = Vector6::from_column_slice(&e.sample.wrench);
+                }
+                let available = self.ext_counter.is_some();
+                Reading {
+                    // Held between samples: the filter runs at the cycle rate on a
+                    // zero-order hold of the source.
+                    available,
+                    new,
+                    // An error report is never old news: the newest sample's status counts.
+                    status: if e.publications > 0 { e.sample.status } else { 0 },
+                    age_ns: Some(if available {
+                        e.wake_ns.saturating_sub(self.ext_stamp_ns)
+                    } else {
+                        u64::MAX
+                    }),
+                }
+            }
         }
     }
 
@@ -994,6 +1098,19 @@ impl Controller {
     }
 }
 
+/// This cycle's raw reading, as [`Controller::read_force`] took it.
+#[derive(Clone, Copy)]
+struct Reading {
+    /// A reading exists (the filter steps on it).
+    available: bool,
+    /// It is new this cycle (it counts toward the tare and the stuck check).
+    new: bool,
+    /// The source's status (0 valid).
+    status: u32,
+    /// The external sample's age, ns (`u64::MAX`: none yet); `None` for the EtherCAT sensor.
+    age_ns: Option<u64>,
+}
+
 /// The worst progress of the drives (dropped > timed out > pending > done).
 fn worst(p: &[Progress; JOINTS]) -> Progress {
     let rank = |p: &Progress| match p {
@@ -1044,6 +1161,7 @@ mod tests {
                 tare_samples: 10,
                 ..SensorConfig::default()
             },
+            force_source: ForceSource::EtherCat,
             joint_speed_limit: [1.0; JOINTS],
             stop: StopConfig::default(),
             safety: SafetyConfig {
@@ -1083,6 +1201,7 @@ mod tests {
                 status: 0,
                 counter: 0,
             },
+            external: ExternalInput::default(),
         }
     }
 

@@ -26,10 +26,12 @@ use crate::bringup::{BusConfig, BusLayout, OpGroup, bring_up};
 use crate::bus::{CycleOutcome, Driver, LinkDriver, Transport};
 use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
-use crate::cycle::{Controller, CycleConfig, CycleInputs, PhaseStats, StopRecord};
+use crate::cycle::{
+    Controller, CycleConfig, CycleInputs, ExternalInput, ForceSource, PhaseStats, StopRecord,
+};
 use crate::ring::{
-    Command, CommandReceiver, CommandSender, LatestReader, LatestWriter, TelemetryConsumer,
-    TelemetryProducer, command_ring, latest_slot, telemetry_ring,
+    Command, CommandReceiver, CommandSender, ForceSample, LatestReader, LatestWriter,
+    TelemetryConsumer, TelemetryProducer, command_ring, latest_slot, telemetry_ring,
 };
 use crate::rt::RtOptions;
 use crate::safety::BusStatus;
@@ -107,6 +109,13 @@ impl EngineConfig {
                 allowed: "at least 1 cycle",
             });
         }
+        if self.cycle.force_source == ForceSource::External && self.clock == ClockMode::Virtual {
+            return Err(Error::Conflict {
+                parameter: "force_source",
+                other: "clock",
+                reason: "an external source's sample age cannot be judged against virtual time",
+            });
+        }
         Ok(())
     }
 }
@@ -164,16 +173,53 @@ struct Rings {
     telemetry: TelemetryProducer,
     commands: CommandReceiver,
     stats: LatestWriter<StatsSnapshot>,
+    force: Option<LatestReader<ForceSample>>,
 }
 
 impl Engine {
-    /// Validates `config` and starts the cycle thread on `transport`.
+    /// Validates `config` and starts the cycle thread on `transport`, with the force from the
+    /// EtherCAT sensor.
     ///
     /// # Errors
-    /// A refused configuration (nothing was started), or [`Error::Thread`] if the thread could
+    /// A refused configuration (nothing was started; [`ForceSource::External`] is refused
+    /// here, it needs [`Engine::start_with_source`]), or [`Error::Thread`] if the thread could
     /// not be spawned.
     pub fn start(config: EngineConfig, transport: Transport) -> crate::Result<Self> {
+        Self::spawn(config, transport, None)
+    }
+
+    /// As [`Engine::start`], with the force from an external source: the cycle reads the
+    /// newest sample of `source` (the reading end of a [`latest_slot`] whose writer the
+    /// source's thread keeps; stamps on `CLOCK_MONOTONIC`) every cycle.
+    ///
+    /// # Errors
+    /// As [`Engine::start`]; a configuration without [`ForceSource::External`] is refused.
+    pub fn start_with_source(
+        config: EngineConfig,
+        transport: Transport,
+        source: LatestReader<ForceSample>,
+    ) -> crate::Result<Self> {
+        Self::spawn(config, transport, Some(source))
+    }
+
+    fn spawn(
+        config: EngineConfig,
+        transport: Transport,
+        force: Option<LatestReader<ForceSample>>,
+    ) -> crate::Result<Self> {
         config.validate()?;
+        let external = config.cycle.force_source == ForceSource::External;
+        if external != force.is_some() {
+            return Err(Error::Conflict {
+                parameter: "force_source",
+                other: "source",
+                reason: if external {
+                    "an external force source needs its slot (Engine::start_with_source)"
+                } else {
+                    "a source slot is read only with force_source = external"
+                },
+            });
+        }
         let (tele_tx, tele_rx) = telemetry_ring(config.telemetry_capacity)?;
         let (cmd_tx, cmd_rx) = command_ring(config.command_capacity)?;
         let (stats_w, stats_r) = latest_slot::<StatsSnapshot>();
@@ -181,6 +227,7 @@ impl Engine {
             telemetry: tele_tx,
             commands: cmd_rx,
             stats: stats_w,
+            force,
         };
         let thread = std::thread::Builder::new()
             .name("iaac-cycle".into())
@@ -323,6 +370,12 @@ fn session(
         ClockMode::RealTime => Clock::Real(MonotonicClock::new(period)?),
         ClockMode::Virtual => Clock::Virtual(VirtualClock::new(period)),
     };
+    // Ticks are relative to the clock's start; an external sample is stamped on
+    // CLOCK_MONOTONIC (an external source runs on the real-time clock only, see validate).
+    let clock_origin_ns = match &clock {
+        Clock::Real(c) => c.start_monotonic_ns(),
+        Clock::Virtual(_) => 0,
+    };
     let mut stats = CycleStats::new(period_ns);
     let mut inputs = CycleInputs::default();
     let mut start_ns = None;
@@ -334,6 +387,15 @@ fn session(
         stats.record(&tick);
         let start = *start_ns.get_or_insert(tick.deadline_ns);
         let now = tick.deadline_ns - start;
+        if let Some(force) = &mut rings.force {
+            let s = force.latest();
+            inputs.external = ExternalInput {
+                publications: s.seq,
+                stamp_ns: s.time_ns,
+                wake_ns: clock_origin_ns + tick.wake_ns,
+                sample: s.value,
+            };
+        }
         // Commands: the controller sees them at the start of the cycle.
         while let Some(c) = rings.commands.try_recv() {
             ctl.command(c);

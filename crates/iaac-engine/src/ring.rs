@@ -24,7 +24,7 @@ use crate::error::Error;
 /// Largest ring capacity accepted (2^22 items; a telemetry ring that size is ≈ 1.9 GB).
 pub const MAX_CAPACITY: usize = 1 << 22;
 
-/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (456 bytes), so the
+/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (464 bytes), so the
 /// supervisor can view a block of samples as a NumPy structured array with the same field
 /// order. Cartesian vectors are in the task frame, ordered x, y, z, rx, ry, rz (forces fx … tz).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -60,6 +60,9 @@ pub struct TelemetrySample {
     pub xr: [f64; 6],
     /// Statuswords: the seven drives, then the F/T sensor's status.
     pub statuswords: [u16; 8],
+    /// Age of the external force sample used this cycle (cycle wake − its stamp), ns;
+    /// `u64::MAX` when there is none (the EtherCAT sensor, or nothing published yet).
+    pub force_age_ns: u64,
 }
 
 /// One field of [`TelemetrySample`] as a NumPy structured dtype describes it.
@@ -81,7 +84,7 @@ impl TelemetrySample {
 
     /// The field layout, in order, so the bindings build the NumPy dtype from the struct
     /// itself instead of a second hand-kept copy. Offsets come from `offset_of!`.
-    pub const LAYOUT: [FieldLayout; 15] = {
+    pub const LAYOUT: [FieldLayout; 16] = {
         use core::mem::offset_of;
         macro_rules! f {
             ($name:ident, $dtype:literal, $count:expr) => {
@@ -109,6 +112,7 @@ impl TelemetrySample {
             f!(xd, "<f8", 6),
             f!(xr, "<f8", 6),
             f!(statuswords, "<u2", 8),
+            f!(force_age_ns, "<u8", 1),
         ]
     };
 
@@ -452,6 +456,9 @@ impl<T> Stamped<T> {
 pub struct ForceSample {
     /// Wrench, N and N·m, in the sensor frame, as the source delivers it.
     pub wrench: [f64; 6],
+    /// The source's own sample counter (for the CAN sensor the frame's sequence counter; it
+    /// may wrap). The cycle takes a sample as new only when this moved.
+    pub counter: u64,
     /// The source's own status (for the CAN sensor its status byte; 0 = valid).
     pub status: u32,
 }
@@ -515,7 +522,7 @@ mod tests {
 
     #[test]
     fn telemetry_sample_has_no_padding_and_a_fixed_layout() {
-        assert_eq!(size_of::<TelemetrySample>(), 456);
+        assert_eq!(size_of::<TelemetrySample>(), 464);
         assert_eq!(offset_of!(TelemetrySample, missed), 32);
         assert_eq!(offset_of!(TelemetrySample, faults), 36);
         assert_eq!(offset_of!(TelemetrySample, q), 40);
@@ -523,6 +530,7 @@ mod tests {
         assert_eq!(offset_of!(TelemetrySample, wrench_raw), 152);
         assert_eq!(offset_of!(TelemetrySample, xr), 392);
         assert_eq!(offset_of!(TelemetrySample, statuswords), 440);
+        assert_eq!(offset_of!(TelemetrySample, force_age_ns), 456);
         // The descriptor is contiguous and in order: each field starts where the last ended.
         let mut end = 0;
         for f in TelemetrySample::LAYOUT {
@@ -766,6 +774,7 @@ mod tests {
         assert_eq!((s.seq, s.age_ns(1_000)), (0, None));
         let f = |z| ForceSample {
             wrench: [0.0, 0.0, z, 0.0, 0.0, 0.0],
+            counter: 0,
             status: 0,
         };
         assert_eq!(w.publish(1_000, f(1.0)), 1);
@@ -793,6 +802,7 @@ mod tests {
                     i * 10,
                     ForceSample {
                         wrench: [v; 6],
+                        counter: i,
                         status: i as u32,
                     },
                 );
@@ -807,6 +817,7 @@ mod tests {
                 assert_eq!(s.time_ns, s.seq * 10);
                 assert_eq!(s.value.wrench, [s.seq as f64; 6]);
                 assert_eq!(u64::from(s.value.status), s.seq);
+                assert_eq!(s.value.counter, s.seq);
             }
             last = s.seq;
             last

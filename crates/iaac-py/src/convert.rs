@@ -65,24 +65,32 @@ pub fn per_axis_opt(parameter: &str, obj: Option<&Bound<'_, PyAny>>) -> PyResult
     }
 }
 
-/// A one-dimensional array-like of finite numbers.
-pub fn vector(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+/// A one-dimensional array-like of numbers, non-finite ones included.
+pub fn numbers(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
     let array: PyArrayLike1<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
         type_error(parameter, "a one-dimensional sequence of numbers", &type_name(obj))
     })?;
-    let view = array.as_array();
-    if let Some((i, v)) = view.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(value_error(parameter, format!("element {i} must be finite, got {v}")));
+    Ok(array.as_array().to_vec())
+}
+
+/// A one-dimensional array-like of finite numbers.
+pub fn vector(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let v = numbers(parameter, obj)?;
+    if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(value_error(parameter, format!("element {i} must be finite, got {x}")));
     }
-    Ok(view.to_vec())
+    Ok(v)
+}
+
+/// Six numbers out of `v`, or an error naming `parameter` with the length found.
+pub fn six(parameter: &str, v: &[f64]) -> PyResult<[f64; 6]> {
+    v.try_into()
+        .map_err(|_| value_error(parameter, format!("must have shape (6,), got ({},)", v.len())))
 }
 
 /// A vector of six finite numbers.
 pub fn vector6(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<iaac_core::Vector6> {
-    let v = vector(parameter, obj)?;
-    if v.len() != 6 {
-        return Err(value_error(parameter, format!("must have shape (6,), got ({},)", v.len())));
-    }
+    let v = six(parameter, &vector(parameter, obj)?)?;
     Ok(iaac_core::Vector6::from_column_slice(&v))
 }
 

@@ -10,19 +10,26 @@
 use std::sync::Mutex;
 
 use iaac_daemon::RunConfig;
-use iaac_daemon::run::{Finished, Run, start};
-use iaac_engine::cycle::{PhaseStats, StopReason, StopRecord};
+use iaac_daemon::run::{Finished, Run, start, start_with_source};
+use iaac_engine::cycle::{ForceSource, PhaseStats, StopReason, StopRecord};
 use iaac_engine::engine::BusFinal;
-use iaac_engine::ring::{AxisGains, Command, TelemetryConsumer, TelemetrySample};
+use iaac_engine::ring::{
+    AxisGains, Command, ForceSample, LatestReader, LatestWriter, TelemetryConsumer,
+    TelemetrySample, latest_slot,
+};
 use iaac_engine::safety::Reaction;
 use iaac_engine::stats::StatsSnapshot;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict, PyList};
 
+use crate::convert::{numbers, six};
+use crate::errors::value_error;
+
 enum State {
-    /// Validated, not started.
-    Configured(Box<RunConfig>),
+    /// Validated, not started; with the reading end of the external force slot
+    /// (`force_source = external` only).
+    Configured(Box<RunConfig>, Option<LatestReader<ForceSample>>),
     /// The cycle thread runs (or ran and was not joined).
     Running(Box<Run>),
     /// Joined: the report (as built for Python) and what was left in the ring.
@@ -40,6 +47,11 @@ enum State {
 #[pyclass(name = "Engine", module = "iaac._core")]
 pub struct PyEngine {
     state: Mutex<State>,
+    /// The writing end of the external force slot (`force_source = external` only). Its lock
+    /// is taken only by Python threads calling `publish_force`, with the GIL held and never
+    /// released inside, so it is never contended; the cycle reads the slot's other end
+    /// wait-free and never sees this lock.
+    force: Option<Mutex<LatestWriter<ForceSample>>>,
 }
 
 fn config_error(e: iaac_daemon::Error) -> PyErr {
@@ -238,6 +250,36 @@ fn number(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
         .map_err(|_| PyValueError::new_err(format!("command: `{key}` must be a number")))
 }
 
+/// A time in seconds (a finite number >= 0, not a bool) as ns.
+fn seconds_ns(parameter: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
+    let t: f64 = if v.is_instance_of::<pyo3::types::PyBool>() {
+        f64::NAN
+    } else {
+        v.extract().map_err(|_| {
+            value_error(parameter, "must be a number of seconds (time.monotonic())")
+        })?
+    };
+    if !(t.is_finite() && t >= 0.0 && t < 1.8e10) {
+        return Err(value_error(
+            parameter,
+            format!("= {t}: allowed a finite time >= 0 s on CLOCK_MONOTONIC (time.monotonic())"),
+        ));
+    }
+    Ok((t * 1e9).round() as u64)
+}
+
+/// An integer 0 to `max` (not a bool), or an error naming `parameter`.
+fn integer(parameter: &str, v: &Bound<'_, PyAny>, max: u64, allowed: &str) -> PyResult<u64> {
+    let bad = || value_error(parameter, format!("= {v}: allowed {allowed}"));
+    if v.is_instance_of::<pyo3::types::PyBool>() || !v.is_instance_of::<pyo3::types::PyInt>() {
+        return Err(bad());
+    }
+    match v.extract::<u64>() {
+        Ok(n) if n <= max => Ok(n),
+        _ => Err(bad()),
+    }
+}
+
 /// A command from its dict: `{"command": name, ...fields}`; unknown keys refused.
 fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
     let name: String = d
@@ -322,25 +364,95 @@ impl PyEngine {
     fn new(config_json: &str) -> PyResult<Self> {
         let config = RunConfig::from_json(config_json).map_err(config_error)?;
         // Everything the engine would refuse is refused here, by key.
-        config.engine_parts().map_err(config_error)?;
+        let parts = config.engine_parts().map_err(config_error)?;
+        // The slot exists from now on, so a sensor thread may publish before `start` (the
+        // cycle judges the newest sample's age from its first cycle).
+        let (force, source) = if parts.config.cycle.force_source == ForceSource::External {
+            let (w, r) = latest_slot::<ForceSample>();
+            (Some(Mutex::new(w)), Some(r))
+        } else {
+            (None, None)
+        };
         Ok(Self {
-            state: Mutex::new(State::Configured(Box::new(config))),
+            state: Mutex::new(State::Configured(Box::new(config), source)),
+            force,
         })
+    }
+
+    /// Publishes one sample of the external force source: `wrench` (6 numbers, N and N·m,
+    /// sensor frame; NaN and inf are passed on, so the cycle's rule trips), `stamp` (seconds on
+    /// CLOCK_MONOTONIC, `time.monotonic()`, when it was measured or received), `seq` (the
+    /// source's counter; the cycle takes a sample as new only when it moved) and `status`
+    /// (0 valid). Wait-free for the cycle; any Python thread may call it, before or during the
+    /// run.
+    #[pyo3(signature = (wrench, stamp, seq, status = None))]
+    fn publish_force(
+        &self,
+        wrench: &Bound<'_, PyAny>,
+        stamp: &Bound<'_, PyAny>,
+        seq: &Bound<'_, PyAny>,
+        status: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let Some(writer) = &self.force else {
+            return Err(value_error(
+                "force_source",
+                "publish_force needs force_source = {\"kind\": \"external\", ...}; this engine \
+                 reads the EtherCAT sensor",
+            ));
+        };
+        let wrench = six("wrench", &numbers("wrench", wrench)?)?;
+        let stamp = seconds_ns("stamp", stamp)?;
+        let counter = integer("seq", seq, u64::MAX, "an integer 0 to 2**64 - 1")?;
+        let status = match status {
+            None => 0,
+            Some(v) => integer("status", v, u64::from(u32::MAX), "an integer 0 to 2**32 - 1")?,
+        } as u32;
+        writer
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .publish(
+                stamp,
+                ForceSample {
+                    wrench,
+                    counter,
+                    status,
+                },
+            );
+        Ok(())
+    }
+
+    /// The emulated world's newest contact wrench (F/T sensor frame, N and N·m, noise-free)
+    /// as `(stamp, wrench)`, stamp in seconds on CLOCK_MONOTONIC; None on a network
+    /// interface, before the emulator first stepped and after the join.
+    fn world_wrench<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Option<(f64, Bound<'py, numpy::PyArray1<f64>>)>> {
+        let mut st = locked(&self.state);
+        let State::Running(run) = &mut *st else {
+            return Ok(None);
+        };
+        Ok(run
+            .world_wrench()
+            .map(|s| (s.time_ns as f64 * 1e-9, numpy::PyArray1::from_slice(py, &s.value))))
     }
 
     /// Starts the cycle thread (bring-up, then the cycle).
     fn start(&self, py: Python<'_>) -> PyResult<()> {
-        let config = {
+        let (config, source) = {
             let mut st = locked(&self.state);
             match std::mem::replace(&mut *st, State::Busy) {
-                State::Configured(c) => c,
+                State::Configured(c, s) => (c, s),
                 other => {
                     *st = other;
                     return Err(PyRuntimeError::new_err("engine: already started"));
                 }
             }
         };
-        let result = py.detach(move || start(&config));
+        let result = py.detach(move || match source {
+            None => start(&config),
+            Some(s) => start_with_source(&config, s),
+        });
         let mut st = locked(&self.state);
         match result {
             Ok(run) => {
@@ -404,7 +516,7 @@ impl PyEngine {
     fn finished(&self) -> bool {
         match &*locked(&self.state) {
             State::Running(run) => run.engine.is_finished(),
-            State::Configured(_) | State::Busy => false,
+            State::Configured(..) | State::Busy => false,
             State::Joined { .. } | State::Failed => true,
         }
     }
@@ -424,7 +536,7 @@ impl PyEngine {
                     }
                     State::Running(_) | State::Busy => {}
                     State::Joined { report, .. } => return Ok(report.bind(py).clone()),
-                    State::Configured(_) | State::Failed => {
+                    State::Configured(..) | State::Failed => {
                         return Err(PyRuntimeError::new_err("engine: not started"));
                     }
                 }

@@ -19,7 +19,7 @@ use iaac_core::admittance::{AxisParams, Realization};
 use iaac_core::kinematics::{JointLimits, PAPER_POSE_DEG, SrsArm, SrsGeometry};
 use iaac_engine::bringup::BusConfig;
 use iaac_engine::bus::{FrameLink, Transport};
-use iaac_engine::cycle::{CycleConfig, FilterConfig, SensorConfig, StopConfig};
+use iaac_engine::cycle::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
 use iaac_engine::engine::{ClockMode, EngineConfig};
 use iaac_engine::safety::SafetyConfig;
 use iaac_engine::task::Task;
@@ -283,6 +283,7 @@ pub fn config(task: Task) -> EngineConfig {
             realization: Realization::Cascade,
             filter: FilterConfig::FirstOrder { cutoff_hz: 30.0 },
             sensor: SensorConfig::default(),
+            force_source: ForceSource::EtherCat,
             joint_speed_limit: [1.0; 7],
             stop: StopConfig::default(),
             safety: safety(),
