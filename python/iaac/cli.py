@@ -1,7 +1,7 @@
 """The ``iaac`` command line: an argparse dispatcher over one small module per subcommand.
 
-Subcommands live in :mod:`iaac._cli` (``iaac._cli.<name>`` with a ``register(subparsers)``
-function); list a new one in :data:`SUBCOMMANDS`. Exit status: what the subcommand returns, 2 for
+Subcommands live in :mod:`iaac._cli` (``iaac._cli.<name>``, a dash in the name an underscore
+in the module's, with a ``register(subparsers)`` function); list a new one in :data:`SUBCOMMANDS`. Exit status: what the subcommand returns, 2 for
 usage errors (argparse's own and :class:`iaac._cli.InputError`), with the message on stderr.
 """
 
@@ -15,7 +15,8 @@ from collections.abc import Sequence
 from iaac._cli import EXIT_USAGE, InputError
 
 #: Subcommand modules under ``iaac._cli``, in the order ``iaac --help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("run", "config", "ctl", "analyze", "sim", "reproduce", "sweep")
+SUBCOMMANDS: tuple[str, ...] = ("run", "config", "ctl", "analyze", "sim", "sim-can", "reproduce",
+                               "sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -24,7 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="iaac", description="Integral adaptive admittance force control for EtherCAT arms.")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in SUBCOMMANDS:
-        importlib.import_module(f"iaac._cli.{name}").register(subparsers)
+        importlib.import_module(f"iaac._cli.{name.replace('-', '_')}").register(subparsers)
     return parser
 
 

@@ -18,9 +18,13 @@ Configuration errors raise :class:`ValueError` naming the key (``world.ke``,
 from __future__ import annotations
 
 from types import TracebackType
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from iaac import _core
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
 
 
 class Stats(NamedTuple):
@@ -78,6 +82,12 @@ class Emulator:
         """Block (GIL released, signals handled every 50 ms) until serving ends or ``timeout``
         seconds pass; whether it has ended. SIGINT raises :class:`KeyboardInterrupt` here."""
         return self._inner.wait(timeout)
+
+    def world_wrench(self) -> tuple[float, NDArray[np.float64]] | None:
+        """The emulated world's newest contact wrench (F/T sensor frame, N and N·m, noise-free)
+        as ``(stamp, wrench)``, stamp in s on CLOCK_MONOTONIC; None before the world first
+        stepped (what ``iaac sim-can --iface`` sends as the CAN sensor's reading)."""
+        return self._inner.world_wrench()
 
     @property
     def running(self) -> bool:

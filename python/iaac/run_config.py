@@ -21,6 +21,9 @@ The mapping, TOML key → RunConfig key:
 - ``arm.*`` → ``arm.*`` (same keys).
 - ``sensor.rotation``, ``sign``, ``bias``, ``tare_samples`` → ``sensor.*``; ``sensor.scale``
   must be 1 on every channel (the engine has no scale: refused otherwise).
+- ``force_sensor.source``: ``"ethercat"`` → ``force_source = {"kind": "ethercat"}``; ``"can"``
+  → ``{"kind": "external", "max_age_s": force_sensor.max_age}`` (the supervisor's CAN reader
+  publishes the samples, :mod:`iaac.can`); the other ``force_sensor`` keys are the supervisor's.
 - ``controller.law``, ``realization``, ``m``, ``b``, ``k``, ``ki`` → the same keys (``ki`` sent
   as 0 with ``law = "classical"``, which has no integral); ``controller.axes`` (indices) → axis
   names; ``controller.u_max`` (per axis) → one ``u_max``: the controlled axes must agree (refused
@@ -160,6 +163,8 @@ def to_run_config(c: cfg.Config) -> dict[str, Any]:
             "bias": list(c.sensor.bias),
             "tare_samples": c.sensor.tare_samples,
         },
+        "force_source": ({"kind": "external", "max_age_s": c.force_sensor.max_age}
+                         if c.force_sensor.can else {"kind": "ethercat"}),
         "controller": {
             "law": ctl.law,
             "axes": [cfg.AXIS_NAMES[a] for a in ctl.axes],

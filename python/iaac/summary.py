@@ -15,7 +15,10 @@ Definitions (per sample, on the force axes, filtered force ``f`` against ``fd``)
   ``missed > 0``) and missed deadlines (their sum), lost frames and working-counter errors (cycles
   with those fault bits);
 - period: differences of consecutive wake times (ns), its percentiles; jitter: wake time minus
-  deadline (``wake_ns − time_ns``, the cycle's lateness), its percentiles.
+  deadline (``wake_ns − time_ns``, the cycle's lateness), its percentiles;
+- force sensor (a run on the CAN source, :mod:`iaac.can`): the reader's frames and bad frames by
+  kind, and the age of the sample each cycle used (``force_age_ns``: frame timestamp to the
+  cycle), its percentiles.
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ __all__ = [
 PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.9)
 _AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 _FRAME_LOST = 1 << 0
+#: ``force_age_ns`` of a cycle that used no external sample.
+_NO_AGE = 2**64 - 1
 _WKC_ERROR = 1 << 1
 
 
@@ -95,6 +100,8 @@ class Summary:
     duration: float
     files: dict[str, str] = field(default_factory=dict)
     exit_status: int | None = None
+    #: The CAN force source's report (reader counters, ``age_us`` percentiles), else None.
+    force_sensor: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
@@ -105,7 +112,7 @@ class Summary:
                 return {k: num(v) for k, v in x.items()}
             return x
 
-        return {
+        out = {
             "phases": [{k: num(v) for k, v in p.__dict__.items()} for p in self.phases],
             "cycles": {k: num(v) for k, v in self.cycles.__dict__.items()},
             "stop": self.stop,
@@ -113,6 +120,9 @@ class Summary:
             "files": dict(self.files),
             "exit_status": self.exit_status,
         }
+        if self.force_sensor is not None:
+            out["force_sensor"] = num(self.force_sensor)
+        return out
 
 
 def _pct_key(p: float) -> str:
@@ -139,7 +149,7 @@ class SummaryAccumulator:
         self.phase_names = list(phase_names)
         self._cols: dict[str, list[NDArray[Any]]] = {
             k: [] for k in ("cycle", "time_ns", "wake_ns", "missed", "faults", "phase",
-                            "error")}
+                            "error", "age")}
 
     def add(self, samples: NDArray[np.void], phase: NDArray[np.int64]) -> None:
         """Adds a block; ``phase`` is each sample's phase index (−1 before the first)."""
@@ -152,6 +162,21 @@ class SummaryAccumulator:
         f = samples["wrench_filtered"][:, self.force_axes]
         fd = samples["fd"][:, self.force_axes]
         c["error"].append(np.asarray(f - fd, dtype=np.float64))
+        if "force_age_ns" in (samples.dtype.names or ()):
+            age = np.asarray(samples["force_age_ns"])
+            c["age"].append(age[age != _NO_AGE].astype(np.float64))
+
+    def force_age_us(self) -> dict[str, float]:
+        """Percentiles (p50, p99) and max of the external force sample's age at use, µs."""
+        parts = self._cols["age"]
+        age = np.concatenate(parts) * 1e-3 if parts else np.zeros(0)
+        pct = {_pct_key(p): math.nan for p in (50.0, 99.0)}
+        if age.size:
+            pct = {_pct_key(p): float(v) for p, v in zip((50.0, 99.0),
+                                                          np.percentile(age, (50.0, 99.0)),
+                                                          strict=True)}
+        return {**pct, "max": float(age.max()) if age.size else math.nan,
+                "samples": int(age.size)}
 
     def _col(self, name: str) -> NDArray[Any]:
         parts = self._cols[name]
@@ -161,8 +186,10 @@ class SummaryAccumulator:
         return np.concatenate(parts)
 
     def result(self, stop: dict[str, Any] | None = None, files: dict[str, str] | None = None,
-               exit_status: int | None = None) -> Summary:
-        """The summary of everything added so far."""
+               exit_status: int | None = None,
+               force_sensor: dict[str, Any] | None = None) -> Summary:
+        """The summary of everything added so far (``force_sensor``: the CAN source's report,
+        carried as it is)."""
         cycle, t, wake = self._col("cycle"), self._col("time_ns"), self._col("wake_ns")
         missed, faults = self._col("missed"), self._col("faults")
         phase, error = self._col("phase"), self._col("error")
@@ -203,7 +230,8 @@ class SummaryAccumulator:
             jitter_max_us=float(jitter.max()) if jitter.size else math.nan,
             jitter_percentiles_us=_percentiles(jitter))
         duration = float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0
-        return Summary(tuple(phases), cycles, stop, duration, dict(files or {}), exit_status)
+        return Summary(tuple(phases), cycles, stop, duration, dict(files or {}), exit_status,
+                       force_sensor)
 
 
 def _phase_names(rec: Recording) -> list[str]:
@@ -279,6 +307,8 @@ def render(summary: Summary, console: Console | None = None) -> None:
                " / ".join(_f(v, ".1f") for v in c.jitter_percentiles_us.values())
                + f" / {_f(c.jitter_max_us, '.1f')} µs")
     console.print(ct)
+    if summary.force_sensor is not None:
+        _render_force_sensor(summary.force_sensor, console)
     stop = summary.stop
     if stop is None:
         console.print("stop: [bold red]none recorded[/bold red]")
@@ -287,3 +317,28 @@ def render(summary: Summary, console: Console | None = None) -> None:
                       + (f" (reaction: {stop['reaction']})" if stop.get("reaction") else ""))
     for what, path in summary.files.items():
         console.print(f"{what}: {path}")
+
+
+def _render_force_sensor(fs: dict[str, Any], console: Console) -> None:
+    from rich.table import Table
+
+    t = Table(title=f"force sensor ({fs.get('source')}: {fs.get('interface')} "
+                    f"{fs.get('channel')}, {fs.get('base_id')})",
+              header_style="bold", show_header=False)
+    t.add_column("")
+    t.add_column("", justify="right")
+    r = fs.get("reader") or {}
+    t.add_row("frames / samples", f"{r.get('frames', 0)} / {r.get('samples', 0)}")
+    bad = {k: v for k, v in (r.get("bad") or {}).items() if v}
+    t.add_row("bad frames", f"{r.get('bad_total', 0)}"
+              + (" (" + ", ".join(f"{k} {v}" for k, v in bad.items()) + ")" if bad else ""))
+    if r.get("link_fault"):
+        t.add_row("link fault", f"latched ({r.get('link_fault_kind')})")
+    age = fs.get("age_us") or {}
+    t.add_row("sample age at use p50 / p99 / max",
+              " / ".join(_f(float(age.get(k, math.nan)), ".0f") for k in ("p50", "p99", "max"))
+              + " µs")
+    errors = {k: v for k, v in (r.get("errors") or {}).items() if v}
+    if errors:
+        t.add_row("reader errors", ", ".join(f"{k} {v}" for k, v in errors.items()))
+    console.print(t)

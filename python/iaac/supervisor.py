@@ -1,18 +1,22 @@
 """The supervisor: the lifecycle of a run around an :class:`iaac.engine.EngineHandle`.
 
 validate the configuration (before this class: :mod:`iaac.config`) → open the telemetry file →
+with ``force_sensor.source = "can"``, start the CAN source (:class:`iaac.can.CanForceSource`:
+the bus, its Notifier with the reader and the log, the emulated sensor on the emulated arm) →
 start the engine → on a thread, drain its telemetry into the MCAP writer (and the summary, the
 live status, the phase records) → on the main thread, feed the engine's watchdog with heartbeats,
 stream a force profile if one was set, watch the duration → serve the control API on its own
 thread → on SIGINT/SIGTERM a clean stop: ``Shutdown`` to the engine, which ramps the force down,
 retracts, disables the drives and takes the bus down; the supervisor waits for it, drains the last
-samples and flushes the telemetry → the summary (table; JSON with ``--summary``; PNG beside the
+samples and flushes the telemetry → the CAN source stops → the summary (table; JSON with ``--summary``; PNG beside the
 telemetry) → the exit status: 0 done, 3 stopped by a fault (2, bad configuration or usage, is
 decided before a supervisor exists; 1 when the engine cannot be had at all).
 
 Every call into the engine goes through one lock (the handle is used from the drain thread, the
 main thread and the API thread), and every call into the telemetry writer through another, so that
-encoding a large block of samples never holds up a heartbeat.
+encoding a large block of samples never holds up a heartbeat. The CAN reader's
+``publish_force`` and the emulated sensor's ``world_wrench`` bypass that lock: both are wait-free
+in the binding, and a sample must not wait behind a drain.
 """
 
 from __future__ import annotations
@@ -112,6 +116,9 @@ class Supervisor:
         self._stop_sent = False
         self._writer: TelemetryWriter | None = None
         self._drain_error: BaseException | None = None
+        self._can: Any = None  # iaac.can.CanForceSource with force_sensor.source = "can"
+        self._can_bad_seen = 0
+        self._can_fault_told = False
         self.summary: Summary | None = None
         self.files: dict[str, str] = {}
         #: Samples drained so far.
@@ -322,6 +329,8 @@ class Supervisor:
         server = None
         try:
             with self._signals():
+                if not self._start_can():
+                    return EXIT_FAULT
                 try:
                     with self._lock:
                         self.engine.start()
@@ -354,11 +363,13 @@ class Supervisor:
                     finally:
                         self._drain_stop.set()
                         drain.join()
+                        self._stop_can()
             if server is not None:
                 server.close()
                 server = None
             return self._finish(finished)
         finally:
+            self._stop_can()
             if server is not None:
                 server.close()
             if self._writer is not None and not self._writer.closed:
@@ -380,6 +391,7 @@ class Supervisor:
             seq += 1
             with contextlib.suppress(eng.EngineError):
                 self._send(eng.Heartbeat(seq))
+            self._watch_can()
             if self._signal is not None and not self._shutdown_requested:
                 name = signal.Signals(self._signal).name
                 self._event("signal", signal=name)
@@ -420,8 +432,12 @@ class Supervisor:
             self.files["plot"] = str(Path(self._writer.path).with_suffix(".png"))
         if self.options.summary:
             self.files["summary"] = self.options.summary
+        force_sensor = None
+        if self._can is not None:
+            self._watch_can()
+            force_sensor = {**self._can.summary(), "age_us": self._acc.force_age_us()}
         summary = self._acc.result(stop, {k: v for k, v in self.files.items() if k != "socket"},
-                                   status)
+                                   status, force_sensor)
         self.summary = summary
         if self._writer is not None:
             self._writer.finish(stop=stop, summary=summary.to_dict(), exit_status=status)
@@ -433,6 +449,52 @@ class Supervisor:
             write_json(summary, self.options.summary)
         render(summary, self.console)
         return status
+
+    # ---- the CAN force source ------------------------------------------------------------------
+
+    def _start_can(self) -> bool:
+        """Starts the CAN source (before the engine, so that samples flow when the cycle
+        begins); False (reported) when it cannot be."""
+        fs = self.config.force_sensor
+        if not fs.can:
+            return True
+        from iaac.can import CanForceSource, CanSourceError
+
+        publish = getattr(self.engine, "publish_force", None)
+        if publish is None:
+            self._fail('force_sensor.source = "can" needs an engine that takes published '
+                       "samples (publish_force); this one does not")
+            return False
+        log = fs.log_path(self._telemetry_path())
+        world = self.engine if self.config.bus.emulated else None
+        try:
+            self._can = CanForceSource(fs, publish, world, log).start()
+        except CanSourceError as exc:
+            self._fail(str(exc))
+            return False
+        if log:
+            self.files["can_log"] = log
+        return True
+
+    def _stop_can(self) -> None:
+        if self._can is not None:
+            self._can.stop()
+
+    def _watch_can(self) -> None:
+        """Bad frames reach the telemetry's events as they are counted; a latched link fault is
+        said once."""
+        if self._can is None:
+            return
+        st = self._can.reader.stats()
+        if st.bad_total != self._can_bad_seen:
+            self._can_bad_seen = st.bad_total
+            self._event("can_bad_frames", bad={k: v for k, v in st.bad.items() if v},
+                        frames=st.frames, link_fault=st.link_fault)
+        if st.link_fault and not self._can_fault_told:
+            self._can_fault_told = True
+            self.console.print(
+                f"iaac run: CAN force sensor: more than {self.config.force_sensor.max_bad_frames}"
+                f" bad frames in a row (the last: {st.link_fault_kind}): sensor fault")
 
     def _fail(self, message: str) -> None:
         print(f"iaac run: {message}", file=sys.stderr)

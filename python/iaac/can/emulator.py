@@ -238,13 +238,15 @@ class SensorEmulator:
             while self._script and self._script[0].at <= now - t0:
                 f = self._script.pop(0)
                 self.inject(f.kind, f.count)
-            self._sample()
+            self.step()
             nxt = math.floor((now - t0) / period) + 1
             if nxt > k + 1:
                 self.stats.overruns += nxt - k - 1
             k = max(k + 1, nxt)
 
-    def _sample(self) -> None:
+    def step(self) -> None:
+        """Send one sample now, faults applied (the thread does every period; a test or a
+        caller with its own clock may call it without :meth:`start`)."""
         with self._lock:
             if self._bus_off:
                 return
