@@ -456,7 +456,7 @@ class ForceSensorConfig:
     channel: str | int = "iaac-ft"
     bitrate: int = 1_000_000
     base_id: int = 0x1A0
-    max_age: float = 0.02
+    max_age: float = 0.05
     max_bad_frames: int = 3
     log: str = "auto"
     rate_hz: float = 1000.0

@@ -13,11 +13,17 @@ the emulated arm — the sensor emulator in-process.
 The reader's bus is opened with ``can.Bus(interface, channel, bitrate)``; the emulator, when
 there is one, opens a second bus on the same interface and channel (python-can's ``virtual``
 interface connects the buses of one process that share a channel name).
+
+While it runs, the interpreter's thread switch interval is lowered to :data:`SWITCH_INTERVAL`
+(from 5 ms): the reader and the emulator are Python threads, and a thread that holds the GIL —
+the supervisor's drain encoding telemetry — would otherwise keep a frame waiting up to 5 ms,
+which is the sample's age in the cycle.
 """
 
 from __future__ import annotations
 
 import contextlib
+import sys
 from typing import Any
 
 import can
@@ -27,7 +33,10 @@ from iaac.can.layout import FrameLayout
 from iaac.can.log import open_log
 from iaac.can.reader import SensorReader, Sink
 
-__all__ = ["CanForceSource", "CanSourceError", "open_bus"]
+__all__ = ["SWITCH_INTERVAL", "CanForceSource", "CanSourceError", "open_bus"]
+
+#: The interpreter's thread switch interval while a CAN source runs, s.
+SWITCH_INTERVAL = 0.0005
 
 
 class CanSourceError(RuntimeError):
@@ -71,6 +80,7 @@ class CanForceSource:
         self._buses: list[can.BusABC] = []
         self._notifier: can.Notifier | None = None
         self._log_writer: can.Listener | None = None
+        self._switch: float | None = None  # the interval to restore
 
     def start(self) -> CanForceSource:
         """Open the bus(es) and the log, start the Notifier, then the emulator; returns self.
@@ -95,6 +105,8 @@ class CanForceSource:
                 faults = [Fault(f.kind, f.at, f.count) for f in c.faults]
                 self.emulator = SensorEmulator(sensor_bus, WorldSource(self._world), self.layout,
                                                c.rate_hz, c.noise, c.seed, faults)
+            self._switch = sys.getswitchinterval()
+            sys.setswitchinterval(min(self._switch, SWITCH_INTERVAL))
             # Listeners in this order: the sample is published before the frame is logged.
             self._notifier = can.Notifier(bus, listeners, timeout=0.05)
             if self.emulator is not None:
@@ -117,6 +129,9 @@ class CanForceSource:
         while self._buses:
             with contextlib.suppress(Exception):
                 self._buses.pop().shutdown()
+        if self._switch is not None:
+            sys.setswitchinterval(self._switch)
+            self._switch = None
 
     def emulator_stats(self) -> EmulatorStats | None:
         """The emulator's counters (None without one)."""
