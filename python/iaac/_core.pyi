@@ -311,6 +311,11 @@ class Emulator:
     def running(self) -> bool: ...
     @property
     def udp_address(self) -> str | None: ...
+    def world_wrench(self) -> tuple[float, NDArray[np.float64]] | None:
+        """The emulated world's newest contact wrench (F/T sensor frame, N and N·m,
+        noise-free) as ``(stamp, wrench)``, stamp in seconds on CLOCK_MONOTONIC, written each
+        time a frame moved the world; None before the first frame (the last one after
+        ``stop()``)."""
     @property
     def devices(self) -> int: ...
 # --- the engine (crates/iaac-py/src/engine.rs) ---------------------------------------------------

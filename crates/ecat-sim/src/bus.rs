@@ -23,6 +23,11 @@ pub enum Outcome {
     Lost,
 }
 
+/// Called with the world each time the devices have moved it: after every frame the line
+/// processed and every [`Bus::tick`] (see [`Bus::observe`]). It runs on the bus's thread, inside
+/// the frame's turnaround, so it must be short and must not block.
+pub type Observer = Box<dyn FnMut(&mut World) + Send>;
+
 /// A line of emulated SubDevices.
 pub struct Bus {
     devices: Vec<SubDevice>,
@@ -31,6 +36,7 @@ pub struct Bus {
     faults: Option<FaultInjector>,
     reachable: usize,
     frames: u64,
+    observer: Option<Observer>,
 }
 
 impl core::fmt::Debug for Bus {
@@ -52,6 +58,7 @@ impl Bus {
             clock,
             faults: None,
             frames: 0,
+            observer: None,
         };
         bus.set_line_end(bus.reachable);
         bus
@@ -61,6 +68,18 @@ impl Bus {
     pub fn with_faults(mut self, plan: FaultPlan) -> Self {
         self.faults = Some(FaultInjector::new(plan, self.devices.len()));
         self
+    }
+
+    /// Let `observer` see the world after every processed frame and every tick (for a reader
+    /// of the world's state outside the bus, e.g. a second sensor emulated beside it).
+    pub fn observe(&mut self, observer: Observer) {
+        self.observer = Some(observer);
+    }
+
+    fn notify(&mut self) {
+        if let Some(o) = &mut self.observer {
+            o(&mut self.world);
+        }
     }
 
     /// The devices, in line order.
@@ -107,6 +126,7 @@ impl Bus {
         for d in self.devices.iter_mut().take(self.reachable) {
             d.advance(now, &mut self.world);
         }
+        self.notify();
     }
 
     /// Process an Ethernet frame in place. On [`Outcome::Reply`] the buffer holds the reply
@@ -173,6 +193,7 @@ impl Bus {
         if let Some(f) = self.faults.as_mut() {
             f.after(now, payload);
         }
+        self.notify();
         Outcome::Reply
     }
 }

@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::thread::JoinHandle;
 
+use crate::bus::Observer;
 use crate::config::{ClockKind, Config, ConfigError};
 use crate::link::{self, LinkCounters, LinkStats, StopFlag};
 use crate::pcap::PcapWriter;
@@ -70,6 +71,16 @@ impl Server {
         endpoint: &Endpoint,
         pcap: Option<PathBuf>,
     ) -> Result<Server, StartError> {
+        Self::start_observed(config, endpoint, pcap, None)
+    }
+
+    /// As [`Server::start`], with `observer` installed on the bus ([`crate::bus::Bus::observe`]).
+    pub fn start_observed(
+        config: Config,
+        endpoint: &Endpoint,
+        pcap: Option<PathBuf>,
+        observer: Option<Observer>,
+    ) -> Result<Server, StartError> {
         config.validate()?;
         if config.clock != ClockKind::Real {
             return Err(ConfigError::Invalid {
@@ -112,7 +123,7 @@ impl Server {
             let (stop, counters) = (stop.clone(), Arc::clone(&counters));
             std::thread::Builder::new()
                 .name("ecat-sim".into())
-                .spawn(move || serve(config, socket, pcap, &stop, &counters))
+                .spawn(move || serve(config, socket, pcap, &stop, &counters, observer))
                 .map_err(|source| StartError::Bind {
                     endpoint: "a serving thread".into(),
                     source,
@@ -172,8 +183,12 @@ fn serve(
     mut pcap: Option<PcapWriter<BufWriter<File>>>,
     stop: &StopFlag,
     counters: &LinkCounters,
+    observer: Option<Observer>,
 ) -> io::Result<()> {
     let (mut bus, _) = config.build_bus().map_err(io::Error::other)?;
+    if let Some(o) = observer {
+        bus.observe(o);
+    }
     match &socket {
         Socket::Raw(s) => link::raw::serve_counted(&mut bus, s, stop, pcap.as_mut(), counters),
         Socket::Udp(s) => link::udp::serve_counted(&mut bus, s, stop, pcap.as_mut(), counters),

@@ -183,12 +183,12 @@ impl Default for SensorSpec {
 }
 
 /// Where the force of the law comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ForceSourceSpec {
-    /// The EtherCAT F/T SubDevice's process data (the default).
-    #[default]
-    Ethercat,
+    /// The EtherCAT F/T SubDevice's process data (the default). A struct variant without
+    /// fields, so that a key given with it is refused (serde ignores keys of a unit variant).
+    Ethercat {},
     /// Samples published by the supervisor (`Engine.publish_force`, e.g. from the CAN sensor
     /// thread), stamped on `CLOCK_MONOTONIC`; the `sensor` calibration applies to them as to
     /// the EtherCAT sensor. Real-time clock only.
@@ -197,6 +197,12 @@ pub enum ForceSourceSpec {
         /// fault, retract and stop.
         max_age_s: f64,
     },
+}
+
+impl Default for ForceSourceSpec {
+    fn default() -> Self {
+        Self::Ethercat {}
+    }
 }
 
 /// The force-control law.
@@ -618,7 +624,7 @@ impl RunConfig {
             bus: Bus::Emulated,
             arm: ArmSpec::default(),
             sensor: SensorSpec::default(),
-            force_source: ForceSourceSpec::Ethercat,
+            force_source: ForceSourceSpec::Ethercat {},
             controller: ControllerSpec::default(),
             force_axis: 2,
             task: vec![
@@ -836,7 +842,7 @@ impl RunConfig {
 
     fn force_source(&self) -> Result<ForceSource> {
         match self.force_source {
-            ForceSourceSpec::Ethercat => Ok(ForceSource::EtherCat),
+            ForceSourceSpec::Ethercat {} => Ok(ForceSource::EtherCat),
             ForceSourceSpec::External { max_age_s } => {
                 if self.clock == Clock::Virtual {
                     return Err(invalid(
@@ -1268,7 +1274,10 @@ mod tests {
             key_of(r#"{"clock": "realtime", "force_source": {"kind": "external"}}"#),
             "force_source"
         );
-        assert_eq!(key_of(r#"{"force_source": {"kind": "can"}}"#), "force_source");
+        assert_eq!(
+            key_of(r#"{"force_source": {"kind": "can"}}"#),
+            "force_source.kind"
+        );
         assert_eq!(
             key_of(r#"{"force_source": {"kind": "ethercat", "max_age_s": 1}}"#),
             "force_source.max_age_s"

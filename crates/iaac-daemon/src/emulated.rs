@@ -15,7 +15,7 @@
 
 use std::sync::mpsc;
 
-use ecat_sim::bus::{Bus, Outcome};
+use ecat_sim::bus::{Bus, Observer, Outcome};
 use ecat_sim::clock::VirtualClock;
 use ecat_sim::config::{
     ClockKind, Config as SimConfig, ConfigError, EventConfig, EventKind, FaultsConfig, PieceConfig,
@@ -25,7 +25,7 @@ use ecat_sim::device::AlState;
 use ecat_sim::subdevice::SubDevice;
 use iaac_engine::bus::{FrameLink, Transport};
 use iaac_engine::clock::monotonic_ns;
-use iaac_engine::ring::{LatestReader, LatestWriter, latest_slot};
+use iaac_engine::ring::{LatestReader, latest_slot};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ArmSpec, Clock, ProfileSpec};
@@ -201,13 +201,25 @@ pub struct EmulatedEnd {
 /// stepped. A CAN sensor emulator publishes it as its measurement.
 pub type WorldReader = LatestReader<[f64; 6]>;
 
+/// A world slot: the observer that publishes into it from the bus (install it with
+/// [`Bus::observe`]) and its reading end.
+pub fn world_slot() -> (Observer, WorldReader) {
+    let (mut w, r) = latest_slot::<[f64; 6]>();
+    // Wait-free: the world computes the wrench lazily and caches it (the sensor reads the same
+    // value), the slot write is one atomic swap.
+    let observer = move |world: &mut ecat_sim::world::World| {
+        let wrench: [f64; 6] = world.sensor_wrench().into();
+        w.publish(monotonic_ns(), wrench);
+    };
+    (Box::new(observer), r)
+}
+
 /// The emulated bus behind the engine's [`FrameLink`].
 pub struct EmulatedLink {
     bus: Option<Bus>,
     /// The virtual clock's handle (`None` on real time).
     clock: Option<VirtualClock>,
     end: Option<mpsc::Sender<EmulatedEnd>>,
-    world: LatestWriter<[f64; 6]>,
 }
 
 impl EmulatedLink {
@@ -239,12 +251,9 @@ impl FrameLink for EmulatedLink {
     fn exchange(&mut self, frame: &mut [u8]) -> bool {
         // No bus (its construction failed after validation, which validation rules out): every
         // frame is lost and the engine's bring-up reports the bus missing.
-        let replied = self
-            .bus
+        self.bus
             .as_mut()
-            .is_some_and(|b| b.process(frame) == Outcome::Reply);
-        self.publish_world();
-        replied
+            .is_some_and(|b| b.process(frame) == Outcome::Reply)
     }
 
     fn advance(&mut self, ns: u64) {
@@ -255,18 +264,6 @@ impl FrameLink for EmulatedLink {
         }
         if let Some(b) = &mut self.bus {
             b.tick();
-        }
-        self.publish_world();
-    }
-}
-
-impl EmulatedLink {
-    /// The world's contact wrench as the drives left it, into the slot (wait-free; the world
-    /// computes it lazily and caches it, the sensor reads the same value).
-    fn publish_world(&mut self) {
-        if let Some(b) = &mut self.bus {
-            let w: [f64; 6] = b.world_mut().sensor_wrench().into();
-            self.world.publish(monotonic_ns(), w);
         }
     }
 }
@@ -487,17 +484,19 @@ impl EmulatorConfig {
     ) -> Result<(Transport, mpsc::Receiver<EmulatedEnd>, WorldReader)> {
         let config = self.sim_config(arm, clock)?;
         let (tx, rx) = mpsc::channel();
-        let (world, world_reader) = latest_slot::<[f64; 6]>();
+        let (observer, world_reader) = world_slot();
         let make = move || -> Box<dyn FrameLink> {
             let (bus, clock) = match config.build_bus() {
-                Ok((b, c)) => (Some(b), c),
+                Ok((mut b, c)) => {
+                    b.observe(observer);
+                    (Some(b), c)
+                }
                 Err(_) => (None, None),
             };
             Box::new(EmulatedLink {
                 bus,
                 clock,
                 end: Some(tx),
-                world,
             })
         };
         Ok((Transport::InProcess(Box::new(make)), rx, world_reader))

@@ -42,6 +42,11 @@
 //!     "bias": [0,0,0,0,0,0],        // used when tare_samples = 0
 //!     "tare_samples": 200
 //!   },
+//!   "force_source": {"kind": "ethercat"},
+//!     // | {"kind": "external", "max_age_s": 0.02}: the force comes from Engine.publish_force
+//!     //   (the CAN sensor thread), stamped on CLOCK_MONOTONIC; a sample older than max_age_s
+//!     //   (or none) is a stale-source fault (retract and stop); the sensor calibration
+//!     //   above applies to it; clock = "realtime" only
 //!   "controller": {
 //!     "law": "iaac",                // "iaac" | "classical" (every ki must be 0)
 //!     "axes": ["z"],                // force-controlled task axes

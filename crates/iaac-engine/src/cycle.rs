@@ -1123,6 +1123,9 @@ fn worst(p: &[Progress; JOINTS]) -> Progress {
 }
 
 #[cfg(test)]
+mod external_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::cia402::statusword as sw;
@@ -1134,7 +1137,7 @@ mod tests {
         | sw::VOLTAGE_ENABLED
         | sw::QUICK_STOP;
 
-    fn scales() -> Scales {
+    pub(super) fn scales() -> Scales {
         Scales {
             counts_per_rad: [f64::from(1u32 << 19) / std::f64::consts::TAU; JOINTS],
             counts_per_newton: 1000.0,
@@ -1142,7 +1145,7 @@ mod tests {
         }
     }
 
-    fn config() -> CycleConfig {
+    pub(super) fn config() -> CycleConfig {
         let mut axes = [None; 6];
         axes[2] = Some(
             AxisParams::new(1.0, 300.0, 0.0, 5.0)
@@ -1181,12 +1184,12 @@ mod tests {
         }
     }
 
-    fn task() -> Task {
+    pub(super) fn task() -> Task {
         Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap()
     }
 
     /// Inputs of an enabled arm at the paper pose reading `counts` on the sensor.
-    fn inputs(counts: [i32; 6]) -> CycleInputs {
+    pub(super) fn inputs(counts: [i32; 6]) -> CycleInputs {
         let s = scales();
         let q = paper_pose();
         CycleInputs {

@@ -174,6 +174,14 @@ pub fn flat_to_py(py: Python<'_>, flat: Vec<f64>, cols: usize) -> Bound<'_, nump
         .into_pyarray(py)
 }
 
+/// A stamped wrench of the emulated world as Python's `(stamp_s, (6,) array)`.
+pub fn stamped_wrench_to_py<'py>(
+    py: Python<'py>,
+    s: &iaac_engine::ring::Stamped<[f64; 6]>,
+) -> (f64, Bound<'py, numpy::PyArray1<f64>>) {
+    (s.time_ns as f64 * 1e-9, numpy::PyArray1::from_slice(py, &s.value))
+}
+
 /// A six-vector as a new (6,) float64 array.
 pub fn vector6_to_py<'py>(py: Python<'py>, v: &iaac_core::Vector6) -> Bound<'py, numpy::PyArray1<f64>> {
     numpy::PyArray1::from_slice(py, v.as_slice())

@@ -9,10 +9,12 @@ use std::time::{Duration, Instant};
 use ecat_sim::config::Config;
 use ecat_sim::link::LinkStats;
 use ecat_sim::server::{Endpoint, Server, StartError};
+use iaac_daemon::emulated::{WorldReader, world_slot};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::convert::stamped_wrench_to_py;
 use crate::errors::value_error;
 
 /// How often a blocked `wait` re-takes the GIL to let Python handle signals.
@@ -27,6 +29,8 @@ pub struct PyEmulator {
     server: Mutex<Option<Server>>,
     /// Counters of the last stopped run (a stopped server is dropped).
     last: Mutex<LinkStats>,
+    /// The world's contact wrench, published by the serving thread (of the last run).
+    world: Mutex<Option<WorldReader>>,
 }
 
 fn stats_dict<'py>(py: Python<'py>, s: LinkStats) -> PyResult<Bound<'py, PyDict>> {
@@ -93,6 +97,7 @@ impl PyEmulator {
             pcap,
             server: Mutex::new(None),
             last: Mutex::new(LinkStats::default()),
+            world: Mutex::new(None),
         })
     }
 
@@ -104,17 +109,33 @@ impl PyEmulator {
         if guard.as_ref().is_some_and(Server::is_running) {
             return Err(PyRuntimeError::new_err("the emulator is already running"));
         }
-        let server = Server::start(
+        let (observer, world) = world_slot();
+        let server = Server::start_observed(
             self.config.clone(),
             &self.endpoint,
             self.pcap.clone().map(Into::into),
+            Some(observer),
         )
         .map_err(|e| match e {
             StartError::Config(c) => config_error(c),
             other => PyOSError::new_err(other.to_string()),
         })?;
         *guard = Some(server);
+        *self.world.lock().unwrap_or_else(|p| p.into_inner()) = Some(world);
         Ok(())
+    }
+
+    /// The emulated world's newest contact wrench (F/T sensor frame, N and N·m, noise-free)
+    /// as `(stamp, wrench)`, stamp in seconds on CLOCK_MONOTONIC, written by the serving thread
+    /// each time a frame moved the world; None before the first frame of the first run (the
+    /// last one after `stop`).
+    fn world_wrench<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Option<(f64, Bound<'py, numpy::PyArray1<f64>>)> {
+        let mut world = self.world.lock().unwrap_or_else(|p| p.into_inner());
+        let s = world.as_mut()?.latest();
+        (s.seq > 0).then(|| stamped_wrench_to_py(py, &s))
     }
 
     /// Stop serving (within 100 ms), flush the pcap, and return the final counters. Raises

@@ -23,7 +23,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict, PyList};
 
-use crate::convert::{numbers, six};
+use crate::convert::{numbers, six, stamped_wrench_to_py};
 use crate::errors::value_error;
 
 enum State {
@@ -432,9 +432,7 @@ impl PyEngine {
         let State::Running(run) = &mut *st else {
             return Ok(None);
         };
-        Ok(run
-            .world_wrench()
-            .map(|s| (s.time_ns as f64 * 1e-9, numpy::PyArray1::from_slice(py, &s.value))))
+        Ok(run.world_wrench().map(|s| stamped_wrench_to_py(py, &s)))
     }
 
     /// Starts the cycle thread (bring-up, then the cycle).
