@@ -360,10 +360,13 @@ class EmulatedWorld:
 @dataclass(frozen=True)
 class BusConfig:
     """Where the EtherCAT bus is: ``interface = "emulated"`` (the in-process emulated arm) or a
-    network interface name (raw socket)."""
+    network interface name (raw socket); ``pdu_timeout``: how long a frame's reply is waited
+    for, s (0: the engine's default, ¾ of the cycle period; a longer one keeps one late reply on
+    a busy machine from costing the cycles after it)."""
 
     interface: str = "emulated"
     world: EmulatedWorld = field(default_factory=EmulatedWorld)
+    pdu_timeout: float = 0.0
 
     @property
     def emulated(self) -> bool:
@@ -727,10 +730,11 @@ def _read_bus(t: _Table) -> BusConfig:
         seed=_integer(w.key("seed"), w.raw("seed", dw.seed), 0, 2**63 - 1),
     )
     w.done()
+    pdu_timeout = _ranged(t.key("pdu_timeout"), t.raw("pdu_timeout", d.pdu_timeout), 0.0, 1.0)
     if not iface.replace("-", "").replace("_", "").replace(".", "").replace("@", "").isalnum():
         raise ConfigError(t.key("interface"), iface, '"emulated" or a network interface name')
     t.done()
-    return BusConfig(iface, world)
+    return BusConfig(iface, world, pdu_timeout)
 
 
 def _read_cycle(t: _Table) -> CycleConfig:

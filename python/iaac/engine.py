@@ -431,7 +431,14 @@ class NativeEngine:
 
     def _collect(self) -> None:
         if self._report is None:
-            self._report = dict(self._engine.join())
+            try:
+                self._report = dict(self._engine.join())
+            except RuntimeError as exc:
+                # The cycle never ran: bring-up failed on the bus (discovery, a state change,
+                # a reply time-out). A stop record, not a traceback: the run exits 3.
+                self._report = {"stop": {"kind": "error", "message": str(exc), "reaction": None,
+                                         "at_ns": None, "phase": None},
+                                "telemetry_dropped": 0}
 
     def stop_reason(self) -> dict[str, Any] | None:
         """None while running, then the report's stop record."""

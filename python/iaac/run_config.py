@@ -11,7 +11,8 @@ The mapping, TOML key → RunConfig key:
   ``max_cycles = ceil(duration × rate)`` (the engine shuts down cleanly at the bound, so a
   virtual-clock run stops at the same bus time as a real-time one; the supervisor also sends a
   stop at that time), 0 → ``max_cycles = null`` (the run ends with the task).
-- ``bus.interface`` → ``bus``: ``"emulated"`` or ``{"interface": name}``.
+- ``bus.interface`` → ``bus``: ``"emulated"`` or ``{"interface": name}``; ``bus.pdu_timeout``
+  (s, > 0) → ``pdu_timeout_ms``, 0 → absent (the engine's ¾ period).
 - ``bus.world`` → ``emulator``: ``ke`` → ``ke``, ``noise`` → ``force_noise`` (torques
   noiseless: ``torque_noise = 0``), ``seed`` → ``seed``; the surface ``h(x) = −gap + amplitude
   sin(2π x / wavelength)`` → ``surface = {"kind": "profile", "profile": sinusoid(offset −gap,
@@ -197,6 +198,7 @@ def to_run_config(c: cfg.Config) -> dict[str, Any]:
             "seed": w.seed,
         },
         "telemetry_capacity": capacity,
+        **({"pdu_timeout_ms": c.bus.pdu_timeout * 1e3} if c.bus.pdu_timeout > 0 else {}),
         "max_cycles": math.ceil(c.cycle.duration * rate - 1e-9) if c.cycle.duration > 0 else None,
     }
 

@@ -228,10 +228,11 @@ class SensorEmulator:
         t0 = self.started_at or time.monotonic()
         k = 0
         while True:
-            deadline = t0 + k * period
-            wait = deadline - time.monotonic()
-            if wait > 0 and self._stop.wait(wait):
-                return
+            wait = t0 + k * period - time.monotonic()
+            if wait > 0:
+                # clock_nanosleep: on a busy machine it wakes closer to the deadline than a
+                # timed wait on the stop event does. A stop is seen within a period.
+                time.sleep(wait)
             if self._stop.is_set():
                 return
             now = time.monotonic()
