@@ -8,9 +8,10 @@ live status, the phase records) → on the main thread, feed the engine's watchd
 stream a force profile if one was set, watch the duration → serve the control API on its own
 thread → on SIGINT/SIGTERM a clean stop: ``Shutdown`` to the engine, which ramps the force down,
 retracts, disables the drives and takes the bus down; the supervisor waits for it, drains the last
-samples and flushes the telemetry → the CAN source stops → the summary (table; JSON with ``--summary``; PNG beside the
-telemetry) → the exit status: 0 done, 3 stopped by a fault (2, bad configuration or usage, is
-decided before a supervisor exists; 1 when the engine cannot be had at all).
+samples and flushes the telemetry → the CAN source stops → the summary (table; JSON with
+``--summary``; PNG beside the telemetry) → the exit status: 0 done, 3 stopped by a fault (2, bad
+configuration or usage, is decided before a supervisor exists; 1 when the engine cannot be had
+at all).
 
 Every call into the engine goes through one lock (the handle is used from the drain thread, the
 main thread and the API thread), and every call into the telemetry writer through another, so that

@@ -20,7 +20,8 @@ Bad frames in a row (no good sample between them; a gap counts its missing sampl
 :data:`~iaac.can.layout.STATUS_LINK_FAULT` set, the first one at once (the last good wrench, or
 zeros, with the bad frame's stamp), so the cycle stops on its sensor-status fault even if no good
 frame ever follows. The reader never raises into the Notifier's thread: an exception of its own or
-of the sink is counted (``internal``, ``sink``) with its message kept in :attr:`SensorReader.errors`.
+of the sink is counted (``internal``, ``sink``) with its message kept in
+:attr:`SensorReader.errors`.
 """
 
 from __future__ import annotations
