@@ -87,6 +87,32 @@ def local_veth(host_prefix: str, peer_prefix: str) -> Iterator[tuple[str, str]]:
         run("ip", "link", "del", host)
 
 
+@contextmanager
+def multicast_namespace(ns_prefix: str, veth_prefix: str) -> Iterator[tuple[str, str, str]]:
+    """A new namespace whose loopback carries IPv4 multicast (a route sends 224.0.0.0/4 there, so
+    python-can's udp_multicast stays inside it) and holds both ends of a new veth pair, up;
+    yields (namespace, one end, the other end) and deletes all of it on exit."""
+    _require_root_and_ip("network namespaces")
+    tag = uuid.uuid4().hex[:6]
+    ns, a, b = f"{ns_prefix}{tag}", f"{veth_prefix}a{tag}", f"{veth_prefix}b{tag}"
+    r = run("ip", "netns", "add", ns)
+    if r.returncode != 0:
+        unavailable(f"ip netns add failed: {r.stderr.strip()}")
+    try:
+        _run_all((
+            ("ip", "netns", "exec", ns, "ip", "link", "set", "lo", "up"),
+            ("ip", "netns", "exec", ns, "ip", "route", "add", "224.0.0.0/4", "dev", "lo"),
+            ("ip", "link", "add", a, "type", "veth", "peer", "name", b),
+            ("ip", "link", "set", a, "netns", ns),
+            ("ip", "link", "set", b, "netns", ns),
+            ("ip", "netns", "exec", ns, "ip", "link", "set", a, "up"),
+            ("ip", "netns", "exec", ns, "ip", "link", "set", b, "up"),
+        ))
+        yield ns, a, b
+    finally:
+        run("ip", "netns", "del", ns)  # the veth pair goes with it
+
+
 def ecat_sim_binary() -> Path:
     """The ``ecat-sim`` executable: ``$ECAT_SIM_BIN``, else built by cargo (debug profile)."""
     env_bin = os.environ.get("ECAT_SIM_BIN")

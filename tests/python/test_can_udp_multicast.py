@@ -17,45 +17,14 @@ import os
 import signal
 import subprocess
 import sys
-import uuid
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 from iaac import config
-from netns import run, unavailable
+from netns import multicast_namespace
 
 ENV = {**os.environ, "COLUMNS": "120", "PYTHONUNBUFFERED": "1"}
 MOVE = ("line = { from = [0.0, 0.0, 0.0], to = [-0.1, 0.0, 0.0] }",
         "line = { from = [0.0, 0.0, 0.0], to = [-0.02, 0.0, 0.0] }")
-
-
-@contextmanager
-def namespace_with_veth() -> Iterator[tuple[str, str, str]]:
-    """A new namespace with multicast on its loopback and both ends of a new veth pair; yields
-    (namespace, the engine's end, the emulator's end)."""
-    if os.geteuid() != 0:
-        unavailable("not root: cannot create network namespaces")
-    tag = uuid.uuid4().hex[:6]
-    ns, a, b = f"iacan{tag}", f"ica{tag}", f"icb{tag}"
-    r = run("ip", "netns", "add", ns)
-    if r.returncode != 0:
-        unavailable(f"ip netns add failed: {r.stderr.strip()}")
-    try:
-        for cmd in (("ip", "netns", "exec", ns, "ip", "link", "set", "lo", "up"),
-                    ("ip", "netns", "exec", ns, "ip", "route", "add", "224.0.0.0/4", "dev",
-                     "lo"),
-                    ("ip", "link", "add", a, "type", "veth", "peer", "name", b),
-                    ("ip", "link", "set", a, "netns", ns),
-                    ("ip", "link", "set", b, "netns", ns),
-                    ("ip", "netns", "exec", ns, "ip", "link", "set", a, "up"),
-                    ("ip", "netns", "exec", ns, "ip", "link", "set", b, "up")):
-            r = run(*cmd)
-            if r.returncode != 0:
-                unavailable(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
-        yield ns, a, b
-    finally:
-        run("ip", "netns", "del", ns)  # takes the veth pair with it
 
 
 def run_toml(source: str) -> str:
@@ -86,7 +55,7 @@ def move(summary: dict) -> dict:
 
 
 def test_the_task_over_a_veth_pair_reads_the_force_over_udp_multicast(tmp_path: Path) -> None:
-    with namespace_with_veth() as (ns, engine_end, emulator_end):
+    with multicast_namespace("iacan", "ic") as (ns, engine_end, emulator_end):
         sim = subprocess.Popen(
             ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim-can", "--iface",
              emulator_end, "--interface", "udp_multicast"],
