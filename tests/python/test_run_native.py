@@ -213,3 +213,22 @@ def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
     t = samples["time_ns"]
     assert [int(((t >= a) & (t < b)).sum()) for a, b in zip(starts, starts[1:])] == counted[:2]
     assert int((t >= starts[2]).sum()) >= counted[2]  # the move, then the stop's cycles
+
+
+def test_a_bus_with_nothing_on_it_ends_with_exit_3_and_a_stop_record(tmp_path: Path) -> None:
+    # The bring-up fails inside the engine (discovery times out): a stop record, no traceback.
+    from netns import multicast_namespace
+
+    cfg = tmp_path / "short.toml"
+    cfg.write_text(config.DEFAULT_TOML.replace("pdu_timeout = 0.0 ", "pdu_timeout = 0.005 "))
+    tele = tmp_path / "run.mcap"
+    with multicast_namespace("iaempty", "ie") as (ns, end, _):
+        r = subprocess.run(["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "run",
+                            "--iface", end, "--config", str(cfg), "--telemetry", str(tele),
+                            "--socket", ""],
+                           capture_output=True, text=True, timeout=120, env=ENV, check=False)
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr and "discovery failed" in r.stdout
+    rec = telemetry.load(tele)
+    assert rec.stop is not None and rec.stop["stop"]["kind"] == "error"
+    assert "discovery failed" in rec.stop["stop"]["message"]
