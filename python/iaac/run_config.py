@@ -31,8 +31,7 @@ The mapping, TOML key → RunConfig key:
   none: the engine's task needs one).
 - ``task.phases`` → ``task``: approach {direction, speed, contact_force, timeout}; hold {fd,
   duration}; move {line = end − start, duration = length / speed, fd}. Profiles: a constant as a
-  number, ``sinusoid.phase`` → ``phase_rad``, piecewise ``{start, profile}`` → ``[start,
-  profile]``.
+  number, ``sinusoid.phase`` → ``phase_rad``, piecewise ``{start, profile}`` as it is.
 - ``safety.force_limit``, ``sensor_range``, ``max_lost_frames``, ``max_wkc_errors``,
   ``joint_limit_margin_deg``, ``stuck_samples``, ``force_ramp_time``, ``retract_distance``,
   ``retract_speed`` → ``safety.*``; ``safety.watchdog_timeout`` → ``safety.watchdog_timeout`` on
@@ -63,7 +62,7 @@ def _profile(p: cfg.ProfileSpec) -> Any:
     if p.kind == "constant":
         return dict(p.params)["value"]
     if p.kind == "piecewise":
-        return {"kind": "piecewise", "pieces": [[s, _profile(spec)] for s, spec in p.pieces]}
+        return {"kind": "piecewise", "pieces": [{"start": s, "profile": _profile(spec)} for s, spec in p.pieces]}
     params = dict(p.params)
     if p.kind == "sinusoid":
         params["phase_rad"] = params.pop("phase", 0.0)

@@ -40,7 +40,7 @@
 
 use iaac_core::Vector6;
 use iaac_core::kinematics::PAPER_POSE_DEG;
-use iaac_core::profile::Profile;
+use iaac_core::profile::ProfileSpec;
 use serde::Deserialize;
 
 use crate::app_error::AppError;
@@ -204,100 +204,6 @@ impl DeviceConfig {
     }
 }
 
-/// A height profile along a direction, read from TOML: iaac-core's [`Profile`] with its time
-/// axis read as distance in metres (so `frequency_hz` is cycles per metre, `at`/`t0`/`t1` are
-/// distances). Heights are metres relative to the probe tip at the start pose.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ProfileConfig {
-    /// A constant height.
-    Constant {
-        /// Height, m.
-        value: f64,
-    },
-    /// `before` until distance `at`, then `after`.
-    Step {
-        /// Distance of the step, m.
-        at: f64,
-        /// Height before, m.
-        before: f64,
-        /// Height after, m.
-        after: f64,
-    },
-    /// `v0` until `t0`, then rising by `slope` (m per m).
-    Ramp {
-        /// Start of the ramp, m.
-        t0: f64,
-        /// Height before it, m.
-        v0: f64,
-        /// Slope, m/m.
-        slope: f64,
-    },
-    /// `offset + amplitude·sin(2π·frequency_hz·s + phase_rad)`.
-    Sinusoid {
-        /// Mean height, m.
-        offset: f64,
-        /// Amplitude, m.
-        amplitude: f64,
-        /// Spatial frequency, cycles per metre.
-        frequency_hz: f64,
-        /// Phase, rad.
-        #[serde(default)]
-        phase_rad: f64,
-    },
-    /// A quintic (smooth) transition from `v0` at `t0` to `v1` at `t1`.
-    Quintic {
-        /// Start, m.
-        t0: f64,
-        /// End, m.
-        t1: f64,
-        /// Height before, m.
-        v0: f64,
-        /// Height after, m.
-        v1: f64,
-    },
-    /// Pieces, each from its start distance on (local distance 0 at its start).
-    Piecewise {
-        /// The pieces, starts strictly increasing.
-        pieces: Vec<PieceConfig>,
-    },
-}
-
-/// One piece of a piecewise profile.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PieceConfig {
-    /// Start distance of the piece, m.
-    pub from: f64,
-    /// Its profile.
-    pub profile: ProfileConfig,
-}
-
-impl ProfileConfig {
-    /// The iaac-core profile.
-    pub fn build(&self) -> iaac_core::Result<Profile> {
-        match self {
-            ProfileConfig::Constant { value } => Profile::constant(*value),
-            ProfileConfig::Step { at, before, after } => Profile::step(*at, *before, *after),
-            ProfileConfig::Ramp { t0, v0, slope } => Profile::ramp(*t0, *v0, *slope),
-            ProfileConfig::Sinusoid {
-                offset,
-                amplitude,
-                frequency_hz,
-                phase_rad,
-            } => Profile::sinusoid(*offset, *amplitude, *frequency_hz, *phase_rad),
-            ProfileConfig::Quintic { t0, t1, v0, v1 } => Profile::quintic(*t0, *t1, *v0, *v1),
-            ProfileConfig::Piecewise { pieces } => {
-                let mut built = Vec::with_capacity(pieces.len());
-                for p in pieces {
-                    built.push((p.from, p.profile.build()?));
-                }
-                Profile::piecewise(built)
-            }
-        }
-    }
-}
-
 fn default_height() -> f64 {
     -0.001
 }
@@ -324,8 +230,11 @@ pub enum SurfaceConfig {
     },
     /// `h = tip z + profile(s)`, `s` the distance from `origin_m` along `direction`.
     Profile {
-        /// The height profile.
-        profile: ProfileConfig,
+        /// The height profile: iaac-core's profile description with its axis read as distance
+        /// (`frequency_hz` is cycles per metre, `at`/`t0`/`t1` are metres); heights in metres
+        /// relative to the probe tip at the start pose (a bare number is a constant height).
+        #[serde(deserialize_with = "iaac_core::profile::spec::number_or_spec")]
+        profile: ProfileSpec,
         /// Where s = 0, base-frame (x, y) in m; default: the tip at the start pose.
         #[serde(default)]
         origin_m: Option<[f64; 2]>,

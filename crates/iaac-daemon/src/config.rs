@@ -9,7 +9,7 @@
 use iaac_core::admittance::{AxisParams, Realization};
 use iaac_core::filter::Window;
 use iaac_core::kinematics::{JointLimits, Joints, SrsArm, SrsGeometry};
-use iaac_core::profile::Profile;
+use iaac_core::profile::{PieceSpec, Profile, ProfileSpec};
 use iaac_engine::bringup::BusConfig;
 use iaac_engine::bus::Transport;
 use iaac_engine::cycle::{CycleConfig, FilterConfig, SensorConfig, StopConfig};
@@ -20,7 +20,6 @@ use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion};
 use std::time::Duration;
 
 use ethercrab::Timeouts;
-use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
 use crate::emulated::{EmulatedEnd, EmulatorConfig};
@@ -279,174 +278,9 @@ impl Default for ControllerSpec {
     }
 }
 
-/// An iaac-core [`Profile`] as JSON: a bare number is a constant, an object names its kind.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum ProfileSpec {
-    /// `value` at all times.
-    Constant {
-        /// The value.
-        value: f64,
-    },
-    /// `before` until `at`, `after` from then on.
-    Step {
-        /// Time of the step, s.
-        at: f64,
-        /// Value before.
-        before: f64,
-        /// Value after.
-        after: f64,
-    },
-    /// `v0` until `t0`, then rising by `slope` per second.
-    Ramp {
-        /// Start, s.
-        t0: f64,
-        /// Value at the start.
-        v0: f64,
-        /// Slope per second.
-        slope: f64,
-    },
-    /// `offset + amplitude sin(2π frequency_hz t + phase_rad)`.
-    Sinusoid {
-        /// Offset.
-        offset: f64,
-        /// Amplitude.
-        amplitude: f64,
-        /// Frequency, Hz (≥ 0).
-        frequency_hz: f64,
-        /// Phase, rad.
-        #[serde(default)]
-        phase_rad: f64,
-    },
-    /// Quintic transition from `v0` at `t0` to `v1` at `t1`.
-    Quintic {
-        /// Start, s.
-        t0: f64,
-        /// End, s (> t0).
-        t1: f64,
-        /// Value before.
-        v0: f64,
-        /// Value after.
-        v1: f64,
-    },
-    /// Pieces `[start_time, profile]`, start times increasing from 0.
-    Piecewise {
-        /// The pieces.
-        pieces: Vec<(f64, ProfileSpec)>,
-    },
-}
-
-/// The tagged object form, deserialized strictly.
-#[derive(Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-enum ProfileObject {
-    Constant {
-        value: f64,
-    },
-    Step {
-        at: f64,
-        before: f64,
-        after: f64,
-    },
-    Ramp {
-        t0: f64,
-        v0: f64,
-        slope: f64,
-    },
-    Sinusoid {
-        offset: f64,
-        amplitude: f64,
-        frequency_hz: f64,
-        #[serde(default)]
-        phase_rad: f64,
-    },
-    Quintic {
-        t0: f64,
-        t1: f64,
-        v0: f64,
-        v1: f64,
-    },
-    Piecewise {
-        pieces: Vec<(f64, ProfileSpec)>,
-    },
-}
-
-impl From<ProfileObject> for ProfileSpec {
-    fn from(o: ProfileObject) -> Self {
-        match o {
-            ProfileObject::Constant { value } => Self::Constant { value },
-            ProfileObject::Step { at, before, after } => Self::Step { at, before, after },
-            ProfileObject::Ramp { t0, v0, slope } => Self::Ramp { t0, v0, slope },
-            ProfileObject::Sinusoid {
-                offset,
-                amplitude,
-                frequency_hz,
-                phase_rad,
-            } => Self::Sinusoid {
-                offset,
-                amplitude,
-                frequency_hz,
-                phase_rad,
-            },
-            ProfileObject::Quintic { t0, t1, v0, v1 } => Self::Quintic { t0, t1, v0, v1 },
-            ProfileObject::Piecewise { pieces } => Self::Piecewise { pieces },
-        }
-    }
-}
-
-impl<'de> Deserialize<'de> for ProfileSpec {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl<'de> Visitor<'de> for V {
-            type Value = ProfileSpec;
-            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str("a number (a constant) or a profile object with a `kind`")
-            }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<ProfileSpec, E> {
-                Ok(ProfileSpec::Constant { value: v })
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<ProfileSpec, E> {
-                Ok(ProfileSpec::Constant { value: v as f64 })
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<ProfileSpec, E> {
-                Ok(ProfileSpec::Constant { value: v as f64 })
-            }
-            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<ProfileSpec, A::Error> {
-                ProfileObject::deserialize(de::value::MapAccessDeserializer::new(map))
-                    .map(ProfileSpec::from)
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
-
-impl ProfileSpec {
-    /// The iaac-core profile.
-    ///
-    /// # Errors
-    /// A parameter iaac-core refuses, named under `key`.
-    pub fn build(&self, key: &str) -> Result<Profile> {
-        let wrap = |e: iaac_core::Error| invalid(key, e, "a valid profile");
-        match self {
-            Self::Constant { value } => Profile::constant(*value).map_err(wrap),
-            Self::Step { at, before, after } => Profile::step(*at, *before, *after).map_err(wrap),
-            Self::Ramp { t0, v0, slope } => Profile::ramp(*t0, *v0, *slope).map_err(wrap),
-            Self::Sinusoid {
-                offset,
-                amplitude,
-                frequency_hz,
-                phase_rad,
-            } => Profile::sinusoid(*offset, *amplitude, *frequency_hz, *phase_rad).map_err(wrap),
-            Self::Quintic { t0, t1, v0, v1 } => Profile::quintic(*t0, *t1, *v0, *v1).map_err(wrap),
-            Self::Piecewise { pieces } => {
-                let mut built = Vec::with_capacity(pieces.len());
-                for (i, (t, p)) in pieces.iter().enumerate() {
-                    built.push((*t, p.build(&format!("{key}.pieces[{i}]"))?));
-                }
-                Profile::piecewise(built).map_err(wrap)
-            }
-        }
-    }
+/// Builds a profile description, naming `key` in a refusal.
+fn build_profile(spec: &ProfileSpec, key: &str) -> Result<Profile> {
+    spec.build().map_err(|e| invalid(key, e, "a valid profile"))
 }
 
 /// One task phase.
@@ -466,7 +300,8 @@ pub enum PhaseSpec {
     },
     /// Hold the pose, track `fd`.
     Hold {
-        /// fd(t) on the force axis, N (phase time).
+        /// fd(t) on the force axis, N (phase time); a bare number is a constant.
+        #[serde(deserialize_with = "iaac_core::profile::spec::number_or_spec")]
         fd: ProfileSpec,
         /// Duration, s (> 0).
         duration: f64,
@@ -477,7 +312,8 @@ pub enum PhaseSpec {
         line: [f64; 3],
         /// Duration, s (> 0).
         duration: f64,
-        /// fd(t) on the force axis, N.
+        /// fd(t) on the force axis, N; a bare number is a constant.
+        #[serde(deserialize_with = "iaac_core::profile::spec::number_or_spec")]
         fd: ProfileSpec,
     },
 }
@@ -608,16 +444,19 @@ impl RunConfig {
                 PhaseSpec::Hold {
                     fd: ProfileSpec::Piecewise {
                         pieces: vec![
-                            (
-                                0.0,
-                                ProfileSpec::Quintic {
+                            PieceSpec {
+                                from: 0.0,
+                                profile: ProfileSpec::Quintic {
                                     t0: 0.0,
                                     t1: 1.0,
                                     v0: 1.0,
                                     v1: 5.0,
                                 },
-                            ),
-                            (1.0, ProfileSpec::Constant { value: 5.0 }),
+                            },
+                            PieceSpec {
+                                from: 1.0,
+                                profile: ProfileSpec::Constant { value: 5.0 },
+                            },
                         ],
                     },
                     duration: 2.0,
@@ -1018,7 +857,7 @@ impl RunConfig {
                     }
                 }
                 PhaseSpec::Hold { fd, duration } => Phase::Hold {
-                    fd: fd.build(&key("fd"))?,
+                    fd: build_profile(fd, &key("fd"))?,
                     duration: positive(&key("duration"), *duration)?,
                 },
                 PhaseSpec::Move { line, duration, fd } => {
@@ -1027,7 +866,7 @@ impl RunConfig {
                     }
                     Phase::Move {
                         displacement: *line,
-                        fd: fd.build(&key("fd"))?,
+                        fd: build_profile(fd, &key("fd"))?,
                         duration: positive(&key("duration"), *duration)?,
                     }
                 }
@@ -1218,5 +1057,32 @@ mod tests {
             }
             p => panic!("{p:?}"),
         }
+    }
+
+    #[test]
+    fn a_piecewise_profile_reads_start_and_profile_and_refuses_unknown_keys() {
+        let c = RunConfig::from_json(
+            r#"{"task": [{"kind": "hold", "duration": 2, "fd": {"kind": "piecewise", "pieces": [
+                  {"start": 0, "profile": {"kind": "quintic", "t0": 0, "t1": 1, "v0": 0, "v1": 5}},
+                  {"start": 1, "profile": 5}]}}]}"#,
+        )
+        .unwrap();
+        let (e, _) = c.into_engine().unwrap();
+        match &e.task.phases()[0] {
+            Phase::Hold { fd, .. } => {
+                assert_eq!(fd.eval(0.0), 0.0);
+                assert!((fd.eval(0.5) - 2.5).abs() < 1e-12);
+                assert_eq!(fd.eval(1.5), 5.0);
+            }
+            p => panic!("{p:?}"),
+        }
+        let err = RunConfig::from_json(
+            r#"{"task": [{"kind": "hold", "duration": 2, "fd": {"kind": "step", "at": 1, "before": 0, "after": 5, "slope": 1}}]}"#,
+        )
+        .unwrap_err()
+        .to_string();
+        // The phase is an internally tagged enum (buffered by serde), so the path ends at the
+        // phase; the message names the unknown key and what is allowed.
+        assert!(err.contains("task[0]") && err.contains("`slope`"), "{err}");
     }
 }

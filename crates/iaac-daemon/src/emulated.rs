@@ -18,16 +18,17 @@ use std::sync::mpsc;
 use ecat_sim::bus::{Bus, Outcome};
 use ecat_sim::clock::VirtualClock;
 use ecat_sim::config::{
-    ClockKind, Config as SimConfig, ConfigError, EventConfig, EventKind, FaultsConfig, PieceConfig,
-    ProfileConfig, SensorConfig as SimSensor, SurfaceConfig, WorldConfig,
+    ClockKind, Config as SimConfig, ConfigError, EventConfig, EventKind, FaultsConfig,
+    SensorConfig as SimSensor, SurfaceConfig, WorldConfig,
 };
 use ecat_sim::device::AlState;
 use ecat_sim::subdevice::SubDevice;
 use iaac_engine::bus::{FrameLink, Transport};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ArmSpec, Clock, ProfileSpec};
+use crate::config::{ArmSpec, Clock};
 use crate::error::{Error, Result, finite, invalid, non_negative, positive};
+use iaac_core::profile::ProfileSpec;
 
 /// The surface under the probe. Heights are relative to the probe tip at the initial pose;
 /// `s` is the distance along `direction` from the tip's (x, y).
@@ -61,7 +62,8 @@ pub enum SurfaceSpec {
     /// `h(s) = profile(s)`: an iaac-core profile with its time axis read as distance (m over
     /// m; negative is below the tip).
     Profile {
-        /// The profile.
+        /// The profile (a bare number is a constant height).
+        #[serde(deserialize_with = "iaac_core::profile::spec::number_or_spec")]
         profile: ProfileSpec,
         /// Horizontal direction along which `s` runs.
         #[serde(default = "x_direction")]
@@ -256,50 +258,6 @@ impl Drop for EmulatedLink {
     }
 }
 
-impl From<&ProfileSpec> for ProfileConfig {
-    fn from(p: &ProfileSpec) -> Self {
-        match p {
-            ProfileSpec::Constant { value } => Self::Constant { value: *value },
-            ProfileSpec::Step { at, before, after } => Self::Step {
-                at: *at,
-                before: *before,
-                after: *after,
-            },
-            ProfileSpec::Ramp { t0, v0, slope } => Self::Ramp {
-                t0: *t0,
-                v0: *v0,
-                slope: *slope,
-            },
-            ProfileSpec::Sinusoid {
-                offset,
-                amplitude,
-                frequency_hz,
-                phase_rad,
-            } => Self::Sinusoid {
-                offset: *offset,
-                amplitude: *amplitude,
-                frequency_hz: *frequency_hz,
-                phase_rad: *phase_rad,
-            },
-            ProfileSpec::Quintic { t0, t1, v0, v1 } => Self::Quintic {
-                t0: *t0,
-                t1: *t1,
-                v0: *v0,
-                v1: *v1,
-            },
-            ProfileSpec::Piecewise { pieces } => Self::Piecewise {
-                pieces: pieces
-                    .iter()
-                    .map(|(from, p)| PieceConfig {
-                        from: *from,
-                        profile: p.into(),
-                    })
-                    .collect(),
-            },
-        }
-    }
-}
-
 const fn event_kind(k: EventKindSpec) -> EventKind {
     match k {
         EventKindSpec::LinkDown => EventKind::LinkDown,
@@ -380,7 +338,7 @@ impl EmulatorConfig {
                 let l = positive("emulator.surface.wavelength", *wavelength)?;
                 // cos = sin(· + π/2): the crest at s = 0, under the tip.
                 SurfaceConfig::Profile {
-                    profile: ProfileConfig::Sinusoid {
+                    profile: ProfileSpec::Sinusoid {
                         offset: -gap,
                         amplitude: a,
                         frequency_hz: 1.0 / l,
@@ -391,7 +349,7 @@ impl EmulatorConfig {
                 }
             }
             SurfaceSpec::Profile { profile, direction } => SurfaceConfig::Profile {
-                profile: profile.into(),
+                profile: profile.clone(),
                 origin_m: None,
                 direction: *direction,
             },

@@ -59,8 +59,8 @@
 //!      "timeout": 5.0},             // s without contact → a task fault (speed × timeout of travel)
 //!     {"kind": "hold", "duration": 2.0,
 //!      "fd": {"kind": "piecewise", "pieces": [
-//!        [0.0, {"kind": "quintic", "t0": 0, "t1": 1, "v0": 1, "v1": 5}],
-//!        [1.0, 5.0]]}},
+//!        {"start": 0.0, "profile": {"kind": "quintic", "t0": 0, "t1": 1, "v0": 1, "v1": 5}},
+//!        {"start": 1.0, "profile": 5.0}]}},
 //!     {"kind": "move", "line": [-0.1, 0, 0], "duration": 4.0, "fd": 5.0}
 //!   ],
 //!   "autostart": true,              // false: wait for a "start" command after the tare
@@ -98,7 +98,8 @@
 //! A profile (`fd`, the profile surface) is a number (a constant) or an object of kind
 //! `constant {value}`, `step {at, before, after}`, `ramp {t0, v0, slope}`,
 //! `sinusoid {offset, amplitude, frequency_hz, phase_rad}`, `quintic {t0, t1, v0, v1}` or
-//! `piecewise {pieces: [[start, profile], …]}` (iaac-core's `Profile`).
+//! `piecewise {pieces: [{start, profile}, …]}` (iaac-core's `ProfileSpec`, the same description
+//! the emulator's TOML reads; `from` is accepted for `start`).
 //!
 //! Errors name the key path, e.g.
 //! ``config key `controller.ki[2]` = -1: allowed a finite number >= 0``.

@@ -10,6 +10,11 @@
 
 use crate::error::{Error, finite, non_negative};
 
+#[cfg(feature = "serde")]
+pub mod spec;
+#[cfg(feature = "serde")]
+pub use spec::{PieceSpec, ProfileSpec};
+
 /// One analytic piece of a profile, in its own local time τ.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Shape {
