@@ -62,7 +62,8 @@ def _profile(p: cfg.ProfileSpec) -> Any:
     if p.kind == "constant":
         return dict(p.params)["value"]
     if p.kind == "piecewise":
-        return {"kind": "piecewise", "pieces": [{"start": s, "profile": _profile(spec)} for s, spec in p.pieces]}
+        return {"kind": "piecewise",
+                "pieces": [{"start": s, "profile": _profile(spec)} for s, spec in p.pieces]}
     params = dict(p.params)
     if p.kind == "sinusoid":
         params["phase_rad"] = params.pop("phase", 0.0)

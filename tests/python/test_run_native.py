@@ -53,6 +53,19 @@ def test_the_default_configuration_maps_onto_a_run_config_the_engine_accepts() -
     assert run["max_cycles"] is None  # duration 0: the task's end
 
 
+def test_a_piecewise_fd_maps_onto_the_engines_profile_description() -> None:
+    from iaac import _core
+
+    toml = config.DEFAULT_TOML.replace(
+        'fd = { kind = "quintic", t0 = 0.0, t1 = 1.0, v0 = 0.0, v1 = 5.0 }',
+        'fd = { kind = "piecewise", pieces = [{ start = 0.0, profile = { kind = "quintic", '
+        't0 = 0.0, t1 = 1.0, v0 = 0.0, v1 = 5.0 } }, { start = 1.0, profile = 5.0 }] }')
+    c = config.loads(toml)
+    hold = to_run_config(c)["task"][1]
+    assert hold["fd"]["pieces"][1] == {"start": 1.0, "profile": 5.0}
+    _core.Engine(to_run_config_json(c))  # the engine reads the same description
+
+
 def test_virtual_clock_duration_and_infinite_u_max_are_mapped() -> None:
     c = config.loads(config.DEFAULT_TOML.replace('clock = "realtime"', 'clock = "virtual"')
                      .replace("duration = 0.0", "duration = 1.5")
