@@ -358,8 +358,9 @@ pub struct FaultsConfig {
     pub event: Vec<EventConfig>,
 }
 
-/// Kinds of scheduled events.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+/// Kinds of scheduled events (also what the daemon's JSON run configuration writes for the
+/// emulated arm's faults, hence `Serialize`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
     /// Link down for `duration_s`.

@@ -75,38 +75,12 @@ fn x_direction() -> [f64; 2] {
     [1.0, 0.0]
 }
 
-/// Kinds of scheduled events (ecat-sim's `[[faults.event]]` kinds).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EventKindSpec {
-    /// Link down for `duration_s`.
-    LinkDown,
-    /// Device `device` without power for `duration_s`.
-    PowerLoss,
-    /// Wrong working counters for `duration_s`.
-    WkcError,
-    /// Drive `device` faults with `code`.
-    DriveFault,
-    /// Drive `device`'s encoder reads `offset_counts` off for `duration_s`.
-    EncoderGlitch,
-    /// The sensor's readings freeze.
-    FtStuck,
-    /// The sensor reads the NaN-like pattern.
-    FtNan,
-    /// The sensor's channels saturate.
-    FtSaturated,
-    /// The sensor reports overload.
-    FtOverRange,
-    /// The sensor heals.
-    FtHeal,
-}
-
 /// One scheduled fault, in bus time (ecat-sim checks which keys each kind takes).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EventSpec {
     /// What happens.
-    pub kind: EventKindSpec,
+    pub kind: EventKind,
     /// Start, s of bus time.
     pub at_s: f64,
     /// Duration, s.
@@ -258,21 +232,6 @@ impl Drop for EmulatedLink {
     }
 }
 
-const fn event_kind(k: EventKindSpec) -> EventKind {
-    match k {
-        EventKindSpec::LinkDown => EventKind::LinkDown,
-        EventKindSpec::PowerLoss => EventKind::PowerLoss,
-        EventKindSpec::WkcError => EventKind::WkcError,
-        EventKindSpec::DriveFault => EventKind::DriveFault,
-        EventKindSpec::EncoderGlitch => EventKind::EncoderGlitch,
-        EventKindSpec::FtStuck => EventKind::FtStuck,
-        EventKindSpec::FtNan => EventKind::FtNan,
-        EventKindSpec::FtSaturated => EventKind::FtSaturated,
-        EventKindSpec::FtOverRange => EventKind::FtOverRange,
-        EventKindSpec::FtHeal => EventKind::FtHeal,
-    }
-}
-
 /// ecat-sim's key → the run configuration's key.
 fn run_key(sim_key: &str) -> String {
     for (from, to) in [
@@ -382,7 +341,7 @@ impl EmulatorConfig {
                     .event
                     .iter()
                     .map(|e| EventConfig {
-                        kind: event_kind(e.kind),
+                        kind: e.kind,
                         at_s: e.at_s,
                         duration_s: e.duration_s,
                         device: e.device,
