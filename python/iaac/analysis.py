@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import control
@@ -590,6 +590,11 @@ def _to_float(x: Any) -> float:
     return float(np.real_if_close(np.asarray(x)).real)
 
 
+def _json_fields(obj: Any) -> dict[str, float | None]:
+    """A dataclass of floats as a JSON-ready dict (see `_json_number`)."""
+    return {f.name: _json_number(getattr(obj, f.name)) for f in fields(obj)}
+
+
 def _json_number(x: float) -> float | None:
     """A float for JSON: NaN and infinities (not representable in JSON) become None."""
     return x if math.isfinite(x) else None
@@ -615,12 +620,7 @@ class StepMetrics:
 
     def to_dict(self) -> dict[str, float | None]:
         """JSON-ready dict; NaN (unstable system) becomes None."""
-        return {
-            "rise_time": _json_number(self.rise_time),
-            "overshoot": _json_number(self.overshoot),
-            "settling_time": _json_number(self.settling_time),
-            "steady_state_error": _json_number(self.steady_state_error),
-        }
+        return _json_fields(self)
 
 
 def _siso_lti(name: str, sys: object) -> control.TransferFunction:
@@ -746,13 +746,7 @@ class Margins:
 
     def to_dict(self) -> dict[str, float | None]:
         """JSON-ready dict; ``inf`` (no crossover) and NaN (no frequency) become None."""
-        return {
-            "gain_margin": _json_number(self.gain_margin),
-            "phase_margin": _json_number(self.phase_margin),
-            "stability_margin": _json_number(self.stability_margin),
-            "phase_crossover": _json_number(self.phase_crossover),
-            "gain_crossover": _json_number(self.gain_crossover),
-        }
+        return _json_fields(self)
 
 
 def _margins_of(result: Sequence[Any]) -> Margins:
