@@ -422,7 +422,7 @@ class SensorConfig:
     tare_samples: int = 200
 
 
-#: Kinds of fault the embedded CAN sensor emulator injects (iaac.can.emulator.FAULT_KINDS).
+#: Kinds of fault the CAN sensor emulator injects (iaac.can.emulator.FAULT_KINDS is this).
 CAN_FAULT_KINDS: tuple[str, ...] = ("drop", "stale", "garble", "bus_off")
 #: Log formats of the CAN traffic (python-can's writers, by the file's suffix).
 CAN_LOG_SUFFIXES: tuple[str, ...] = (".asc", ".blf")

@@ -47,16 +47,23 @@ def _run_all(cmds) -> None:
             unavailable(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
 
 
+def _new_namespace(prefix: str) -> tuple[str, str]:
+    """Adds a namespace named prefix + a random tag (runs don't collide); (name, tag)."""
+    _require_root_and_ip("network namespaces")
+    tag = uuid.uuid4().hex[:6]
+    ns = f"{prefix}{tag}"
+    r = run("ip", "netns", "add", ns)
+    if r.returncode != 0:
+        unavailable(f"ip netns add failed: {r.stderr.strip()}")
+    return ns, tag
+
+
 @contextmanager
 def namespaced_veth(ns_prefix: str, host_prefix: str, peer_prefix: str) -> Iterator[tuple[str, str, str]]:
     """A new namespace holding one end of a new veth pair, both ends up; yields (namespace, host
     end, namespaced end) and deletes both on exit. Names get a random tag so runs don't collide."""
-    _require_root_and_ip("network namespaces")
-    tag = uuid.uuid4().hex[:6]
-    ns, host, peer = f"{ns_prefix}{tag}", f"{host_prefix}{tag}", f"{peer_prefix}{tag}"
-    r = run("ip", "netns", "add", ns)
-    if r.returncode != 0:
-        unavailable(f"ip netns add failed: {r.stderr.strip()}")
+    ns, tag = _new_namespace(ns_prefix)
+    host, peer = f"{host_prefix}{tag}", f"{peer_prefix}{tag}"
     try:
         _run_all((
             ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
@@ -92,12 +99,8 @@ def multicast_namespace(ns_prefix: str, veth_prefix: str) -> Iterator[tuple[str,
     """A new namespace whose loopback carries IPv4 multicast (a route sends 224.0.0.0/4 there, so
     python-can's udp_multicast stays inside it) and holds both ends of a new veth pair, up;
     yields (namespace, one end, the other end) and deletes all of it on exit."""
-    _require_root_and_ip("network namespaces")
-    tag = uuid.uuid4().hex[:6]
-    ns, a, b = f"{ns_prefix}{tag}", f"{veth_prefix}a{tag}", f"{veth_prefix}b{tag}"
-    r = run("ip", "netns", "add", ns)
-    if r.returncode != 0:
-        unavailable(f"ip netns add failed: {r.stderr.strip()}")
+    ns, tag = _new_namespace(ns_prefix)
+    a, b = f"{veth_prefix}a{tag}", f"{veth_prefix}b{tag}"
     try:
         _run_all((
             ("ip", "netns", "exec", ns, "ip", "link", "set", "lo", "up"),

@@ -34,6 +34,7 @@ from typing import Any
 import can
 
 from iaac.can.codec import encode_sample
+from iaac.config import CAN_FAULT_KINDS
 from iaac.can.layout import COUNTER_MODULO, FrameLayout
 
 __all__ = [
@@ -46,8 +47,8 @@ __all__ = [
     "parse_fault",
 ]
 
-#: Kinds of injected fault.
-FAULT_KINDS: tuple[str, ...] = ("drop", "stale", "garble", "bus_off")
+#: Kinds of injected fault (the configuration's ``force_sensor.faults`` kinds).
+FAULT_KINDS: tuple[str, ...] = CAN_FAULT_KINDS
 #: ``source() -> (time_s, wrench) | None``.
 Source = Callable[[], "tuple[float, Sequence[float]] | None"]
 

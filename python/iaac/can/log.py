@@ -17,11 +17,12 @@ import can
 
 from iaac.can.layout import FrameLayout
 from iaac.can.reader import ReaderStats, SensorReader, Sink
+from iaac.config import CAN_LOG_SUFFIXES
 
 __all__ = ["LOG_SUFFIXES", "open_log", "replay"]
 
 #: File suffixes of the formats written (python-can picks the writer by the suffix).
-LOG_SUFFIXES: tuple[str, ...] = (".asc", ".blf")
+LOG_SUFFIXES: tuple[str, ...] = CAN_LOG_SUFFIXES
 
 
 def open_log(path: str | Path) -> can.Listener:

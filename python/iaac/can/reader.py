@@ -154,11 +154,14 @@ class SensorReader(can.Listener):
     def _error(self, kind: str, exc: BaseException) -> None:
         try:
             with self._lock:
-                self._stats.errors[kind] += 1
-                self.errors.append(f"{kind}: {type(exc).__name__}: {exc}")
-                del self.errors[:-_KEEP_ERRORS]
+                self._note(kind, exc)
         except Exception:  # noqa: BLE001, S110 — the last resort must not raise either
             pass
+
+    def _note(self, kind: str, exc: BaseException) -> None:
+        self._stats.errors[kind] += 1
+        self.errors.append(f"{kind}: {type(exc).__name__}: {exc}")
+        del self.errors[:-_KEEP_ERRORS]
 
     def _bad(self, kind: str, stamp: float | None, count: int = 1) -> None:
         self._stats.bad[kind] += count
@@ -210,9 +213,7 @@ class SensorReader(can.Listener):
         try:
             self._sink(wrench, stamp, self._seq, status)
         except Exception as exc:  # noqa: BLE001 — e.g. the engine gone at the end of a run
-            self._stats.errors["sink"] += 1
-            self.errors.append(f"sink: {type(exc).__name__}: {exc}")
-            del self.errors[:-_KEEP_ERRORS]
+            self._note("sink", exc)
             return
         self._stats.samples += 1
         self._stats.last_latency = time.monotonic() - stamp
