@@ -61,10 +61,12 @@ def test_the_default_task_on_the_can_source_tracks_5_n_as_well_as_on_ethercat(
     assert fs["source"] == "can" and fs["interface"] == "virtual" and fs["base_id"] == "0x1A0"
     reader = fs["reader"]
     assert reader["bad_total"] == 0 and not reader["link_fault"], fs
-    assert reader["frames"] == 2 * reader["samples"] and reader["samples"] > 5000
-    assert fs["emulator"]["samples"] >= reader["samples"]
+    # Every sample sent arrived (the last one or two may be in flight when the run stops).
+    assert reader["frames"] == 2 * reader["samples"]
+    assert 0 <= fs["emulator"]["samples"] - reader["samples"] <= 2, fs
     age = fs["age_us"]
-    assert 0 < age["p50"] < 5000 and age["p99"] < 50_000 and age["samples"] > 5000, age
+    assert age["samples"] == can_["cycles"]["count"], "every cycle used a CAN sample"
+    assert 0 < age["p50"] < 5000 and age["p99"] < 50_000, age
     assert "force sensor (can: virtual iaac-ft, 0x1A0)" in r_c.stdout
     rec = telemetry.load(tele)
     used = rec["force_age_ns"] != np.iinfo(np.uint64).max
