@@ -1259,15 +1259,21 @@ mod tests {
         assert_eq!(e.cycle.force_source, ForceSource::EtherCat);
         assert_eq!(e.cycle.safety.source_max_age_ns, None);
         // Refusals name the key.
-        let err = RunConfig::from_json(r#"{"force_source": {"kind": "external", "max_age_s": 0.02}}"#)
-            .unwrap()
-            .into_engine()
-            .err()
-            .unwrap()
-            .to_string();
-        assert!(err.contains("`force_source.kind`") && err.contains("virtual"), "{err}");
+        let err =
+            RunConfig::from_json(r#"{"force_source": {"kind": "external", "max_age_s": 0.02}}"#)
+                .unwrap()
+                .into_engine()
+                .err()
+                .unwrap()
+                .to_string();
+        assert!(
+            err.contains("`force_source.kind`") && err.contains("virtual"),
+            "{err}"
+        );
         assert_eq!(
-            key_of(r#"{"clock": "realtime", "force_source": {"kind": "external", "max_age_s": 0}}"#),
+            key_of(
+                r#"{"clock": "realtime", "force_source": {"kind": "external", "max_age_s": 0}}"#
+            ),
             "force_source.max_age_s"
         );
         assert_eq!(

@@ -104,7 +104,7 @@ pub enum ForceSource {
 }
 
 /// The newest sample of an external force source as the engine hands it to the cycle.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ExternalInput {
     /// Publications so far (the slot's sequence number; 0: nothing yet).
     pub publications: u64,
@@ -114,17 +114,6 @@ pub struct ExternalInput {
     pub wake_ns: u64,
     /// The sample.
     pub sample: ForceSample,
-}
-
-impl Default for ExternalInput {
-    fn default() -> Self {
-        Self {
-            publications: 0,
-            stamp_ns: 0,
-            wake_ns: 0,
-            sample: ForceSample::default(),
-        }
-    }
 }
 
 /// How stops are carried out.
@@ -994,7 +983,11 @@ impl Controller {
                     available,
                     new,
                     // An error report is never old news: the newest sample's status counts.
-                    status: if e.publications > 0 { e.sample.status } else { 0 },
+                    status: if e.publications > 0 {
+                        e.sample.status
+                    } else {
+                        0
+                    },
                     age_ns: Some(if available {
                         e.wake_ns.saturating_sub(self.ext_stamp_ns)
                     } else {

@@ -1,4 +1,5 @@
-//! The control cycle makes no heap allocation: ethercrab's `tx_rx` through the lock-step link
+//! The control cycle makes no heap allocation, on the EtherCAT sensor and on an external force
+//! source: ethercrab's `tx_rx` through the lock-step link
 //! driver, the working-counter check, decode, the controller (safety, kinematics, filter, IAAC,
 //! inverse kinematics, task), encode and the telemetry push — from enabling through tare,
 //! approach, contact and the force-controlled hold.
@@ -15,9 +16,9 @@ use std::time::Duration;
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 use iaac_engine::bringup::{BusConfig, bring_up};
 use iaac_engine::bus::{Driver, FrameLink, LinkDriver, Transport};
-use iaac_engine::cycle::{Controller, CycleInputs, Mode};
+use iaac_engine::cycle::{Controller, CycleInputs, ExternalInput, ForceSource, Mode};
 use iaac_engine::engine::{decode, encode, exchange};
-use iaac_engine::ring::telemetry_ring;
+use iaac_engine::ring::{ForceSample, latest_slot, telemetry_ring};
 use iaac_engine::safety::BusStatus;
 use iaac_engine::stats::CycleStats;
 use iaac_engine::task::Task;
@@ -77,7 +78,25 @@ impl FrameLink for Paused {
 
 #[test]
 fn the_cycle_does_not_allocate() {
-    let cfg = common::config(Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap());
+    counted_cycles(ForceSource::EtherCat);
+}
+
+/// The same with the force from an external source: the slot's read every cycle (and, on the
+/// source's side, its publication — wait-free too) included in the count.
+#[test]
+fn the_cycle_on_an_external_source_does_not_allocate() {
+    counted_cycles(ForceSource::External);
+}
+
+/// 2500 counted cycles through contact and the force-controlled hold on `source`; the
+/// external source publishes what the EtherCAT sensor read, so both runs make contact.
+fn counted_cycles(source: ForceSource) {
+    let mut cfg = common::config(Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap());
+    cfg.cycle.force_source = source;
+    if source == ForceSource::External {
+        cfg.cycle.safety.source_max_age_ns = Some(5_000_000);
+    }
+    let (mut publish, mut slot) = latest_slot::<ForceSample>();
     let (Transport::InProcess(make), _end) = common::Sim::default().transport() else {
         unreachable!()
     };
@@ -108,6 +127,23 @@ fn the_cycle_does_not_allocate() {
         inputs.bus = exchange(&mut driver, &md, &group, &layout, &mut stats);
         assert_eq!(inputs.bus, BusStatus::Ok);
         decode(&md, &group, &layout, &mut inputs);
+        // CLOCK_MONOTONIC of this cycle's wake, on a test clock starting at 1 s.
+        let wake_ns = 1_000_000_000 + cycle * 1_000_000;
+        publish.publish(
+            wake_ns,
+            ForceSample {
+                wrench: layout.scales.wrench(&inputs.sensor.counts),
+                counter: cycle,
+                status: 0,
+            },
+        );
+        let s = slot.latest();
+        inputs.external = ExternalInput {
+            publications: s.seq,
+            stamp_ns: s.time_ns,
+            wake_ns,
+            sample: s.value,
+        };
         let r = ctl.step(cycle * 1_000_000, cycle, &inputs);
         encode(&md, &group, &layout, &r.outputs);
         telemetry.push(&r.sample);
@@ -129,6 +165,7 @@ fn the_cycle_does_not_allocate() {
         ctl.contact_ns().is_some(),
         "contact made within the counted cycles"
     );
+    assert!(ctl.stop_record().is_none(), "{:?}", ctl.stop_record());
     assert!(drain.len() >= 2500);
     drain.pop();
 }

@@ -255,11 +255,11 @@ fn seconds_ns(parameter: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
     let t: f64 = if v.is_instance_of::<pyo3::types::PyBool>() {
         f64::NAN
     } else {
-        v.extract().map_err(|_| {
-            value_error(parameter, "must be a number of seconds (time.monotonic())")
-        })?
+        v.extract()
+            .map_err(|_| value_error(parameter, "must be a number of seconds (time.monotonic())"))?
     };
-    if !(t.is_finite() && t >= 0.0 && t < 1.8e10) {
+    // Up to ≈ 570 years of uptime: the stamp fits u64 ns.
+    if !(0.0..1.8e10).contains(&t) {
         return Err(value_error(
             parameter,
             format!("= {t}: allowed a finite time >= 0 s on CLOCK_MONOTONIC (time.monotonic())"),
@@ -405,7 +405,12 @@ impl PyEngine {
         let counter = integer("seq", seq, u64::MAX, "an integer 0 to 2**64 - 1")?;
         let status = match status {
             None => 0,
-            Some(v) => integer("status", v, u64::from(u32::MAX), "an integer 0 to 2**32 - 1")?,
+            Some(v) => integer(
+                "status",
+                v,
+                u64::from(u32::MAX),
+                "an integer 0 to 2**32 - 1",
+            )?,
         } as u32;
         writer
             .lock()

@@ -66,7 +66,11 @@ fn the_external_sample_drives_the_law_exactly_as_the_ethercat_sensor_would() {
         assert_eq!(b.sample.q_cmd, a.sample.q_cmd, "cycle {n}");
         assert_eq!(b.sample.ex, a.sample.ex, "cycle {n}");
         assert_eq!(b.outputs, a.outputs, "cycle {n}");
-        assert_eq!(a.sample.force_age_ns, u64::MAX, "no age for the EtherCAT sensor");
+        assert_eq!(
+            a.sample.force_age_ns,
+            u64::MAX,
+            "no age for the EtherCAT sensor"
+        );
         assert_eq!(b.sample.force_age_ns, 0, "stamped at the wake");
         contact |= ext.contact_ns().is_some();
         moved |= b.sample.ex[2] != 0.0;
@@ -149,9 +153,13 @@ fn no_sample_at_all_is_stale_from_the_first_cycle() {
 
 #[test]
 fn a_bad_status_or_a_non_finite_sample_is_a_sensor_fault() {
-    let cases: [(fn(&mut ForceSample), u32); 3] = [
+    type Spoil = fn(&mut ForceSample);
+    let cases: [(Spoil, u32); 3] = [
         (|s| s.status = 0x41, FaultFlags::SENSOR_STATUS.bits()),
-        (|s| s.wrench[1] = f64::NAN, FaultFlags::SENSOR_NOT_FINITE.bits()),
+        (
+            |s| s.wrench[1] = f64::NAN,
+            FaultFlags::SENSOR_NOT_FINITE.bits(),
+        ),
         (
             |s| s.wrench[4] = f64::INFINITY,
             FaultFlags::SENSOR_NOT_FINITE.bits(),
@@ -231,7 +239,10 @@ fn the_source_and_its_age_limit_go_together() {
     let mut cfg = external_config();
     cfg.safety.source_max_age_ns = None;
     let e = cfg.validate().unwrap_err().to_string();
-    assert!(e.contains("safety.source_max_age_ns") && e.contains("force_source"), "{e}");
+    assert!(
+        e.contains("safety.source_max_age_ns") && e.contains("force_source"),
+        "{e}"
+    );
     let mut cfg = config();
     cfg.safety.source_max_age_ns = Some(MAX_AGE);
     assert!(cfg.validate().is_err());
