@@ -20,6 +20,9 @@ from __future__ import annotations
 from types import TracebackType
 from typing import NamedTuple
 
+import numpy as np
+from numpy.typing import NDArray
+
 from iaac import _core
 
 
@@ -93,6 +96,14 @@ class Emulator:
     def devices(self) -> int:
         """Number of SubDevices on the line."""
         return self._inner.devices
+
+    def world_wrench(self) -> tuple[float, NDArray[np.float64]] | None:
+        """The emulated world's newest contact wrench (F/T sensor frame, N and N·m,
+        noise-free) as ``(stamp, wrench)``, ``stamp`` in seconds on CLOCK_MONOTONIC
+        (``time.monotonic()``), written each time a frame moved the world; None before the
+        first frame (the last one after :meth:`stop`). What a CAN sensor emulated beside the
+        line publishes as its measurement."""
+        return self._inner.world_wrench()
 
     def __enter__(self) -> Emulator:
         return self.start()

@@ -28,6 +28,8 @@ def samples(n: int, start: int = 0, period_ns: int = 1_000_000) -> np.ndarray:
     s["wrench_filtered"][:, 2] = np.sin(s["cycle"] * 1e-3)
     s["fd"][:, 2] = 5.0
     s["statuswords"] = 0x1237
+    s["force_age_ns"] = 2**64 - 1  # no external sample: the largest integer round-trips
+    s["force_age_ns"][1::2] = s["cycle"][1::2] * 1000
     return s
 
 
