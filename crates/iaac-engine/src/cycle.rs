@@ -6,6 +6,16 @@
 //! selected axes (ef = f − fd, eq. (9)–(11)) → xr = xd(t) + ex → inverse kinematics from the
 //! current joint command, then joint limits and a per-joint rate limit → CSP targets.
 //!
+//! # The force source ([`ForceSource`])
+//! The raw wrench comes from the EtherCAT F/T sensor's PDO, or from an external source (the CAN
+//! sensor of issue 6) whose newest sample the engine reads from the latest-value slot every
+//! cycle ([`CycleInputs::external`]). An external sample is new when its counter moved; only new
+//! samples are tared and counted toward a stuck sensor, and the filter runs every cycle on the
+//! held value (a zero-order hold at the cycle rate). Its age — the cycle's wake minus the stamp
+//! of the last *new* sample, so a source repeating its counter ages too — goes to the safety
+//! monitor's stale-source rule; its status and NaN/range readings to the sensor rules. The
+//! calibration (rotation, sign, bias, tare) applies to both sources alike.
+//!
 //! The inverse kinematics is seeded with the last joint *command*, not the measured joints: the
 //! measurement lags the command by the drives' interpolation and carries encoder noise (and, under
 //! fault injection, glitches), while the command is the continuous path the drives follow; the
