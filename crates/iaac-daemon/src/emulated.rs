@@ -18,8 +18,8 @@ use std::sync::mpsc;
 use ecat_sim::bus::{Bus, Observer, Outcome};
 use ecat_sim::clock::VirtualClock;
 use ecat_sim::config::{
-    ClockKind, Config as SimConfig, ConfigError, EventConfig, EventKind, FaultsConfig, PieceConfig,
-    ProfileConfig, SensorConfig as SimSensor, SurfaceConfig, WorldConfig,
+    ClockKind, Config as SimConfig, ConfigError, EventConfig, EventKind, FaultsConfig,
+    SensorConfig as SimSensor, SurfaceConfig, WorldConfig,
 };
 use ecat_sim::device::AlState;
 use ecat_sim::subdevice::SubDevice;
@@ -28,8 +28,9 @@ use iaac_engine::clock::monotonic_ns;
 use iaac_engine::ring::{LatestReader, latest_slot};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ArmSpec, Clock, ProfileSpec};
+use crate::config::{ArmSpec, Clock};
 use crate::error::{Error, Result, finite, invalid, non_negative, positive};
+use iaac_core::profile::ProfileSpec;
 
 /// The surface under the probe. Heights are relative to the probe tip at the initial pose;
 /// `s` is the distance along `direction` from the tip's (x, y).
@@ -63,7 +64,8 @@ pub enum SurfaceSpec {
     /// `h(s) = profile(s)`: an iaac-core profile with its time axis read as distance (m over
     /// m; negative is below the tip).
     Profile {
-        /// The profile.
+        /// The profile (a bare number is a constant height).
+        #[serde(deserialize_with = "iaac_core::profile::spec::number_or_spec")]
         profile: ProfileSpec,
         /// Horizontal direction along which `s` runs.
         #[serde(default = "x_direction")]
@@ -75,38 +77,12 @@ fn x_direction() -> [f64; 2] {
     [1.0, 0.0]
 }
 
-/// Kinds of scheduled events (ecat-sim's `[[faults.event]]` kinds).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EventKindSpec {
-    /// Link down for `duration_s`.
-    LinkDown,
-    /// Device `device` without power for `duration_s`.
-    PowerLoss,
-    /// Wrong working counters for `duration_s`.
-    WkcError,
-    /// Drive `device` faults with `code`.
-    DriveFault,
-    /// Drive `device`'s encoder reads `offset_counts` off for `duration_s`.
-    EncoderGlitch,
-    /// The sensor's readings freeze.
-    FtStuck,
-    /// The sensor reads the NaN-like pattern.
-    FtNan,
-    /// The sensor's channels saturate.
-    FtSaturated,
-    /// The sensor reports overload.
-    FtOverRange,
-    /// The sensor heals.
-    FtHeal,
-}
-
 /// One scheduled fault, in bus time (ecat-sim checks which keys each kind takes).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EventSpec {
     /// What happens.
-    pub kind: EventKindSpec,
+    pub kind: EventKind,
     /// Start, s of bus time.
     pub at_s: f64,
     /// Duration, s.
@@ -276,65 +252,6 @@ impl Drop for EmulatedLink {
     }
 }
 
-impl From<&ProfileSpec> for ProfileConfig {
-    fn from(p: &ProfileSpec) -> Self {
-        match p {
-            ProfileSpec::Constant { value } => Self::Constant { value: *value },
-            ProfileSpec::Step { at, before, after } => Self::Step {
-                at: *at,
-                before: *before,
-                after: *after,
-            },
-            ProfileSpec::Ramp { t0, v0, slope } => Self::Ramp {
-                t0: *t0,
-                v0: *v0,
-                slope: *slope,
-            },
-            ProfileSpec::Sinusoid {
-                offset,
-                amplitude,
-                frequency_hz,
-                phase_rad,
-            } => Self::Sinusoid {
-                offset: *offset,
-                amplitude: *amplitude,
-                frequency_hz: *frequency_hz,
-                phase_rad: *phase_rad,
-            },
-            ProfileSpec::Quintic { t0, t1, v0, v1 } => Self::Quintic {
-                t0: *t0,
-                t1: *t1,
-                v0: *v0,
-                v1: *v1,
-            },
-            ProfileSpec::Piecewise { pieces } => Self::Piecewise {
-                pieces: pieces
-                    .iter()
-                    .map(|(from, p)| PieceConfig {
-                        from: *from,
-                        profile: p.into(),
-                    })
-                    .collect(),
-            },
-        }
-    }
-}
-
-const fn event_kind(k: EventKindSpec) -> EventKind {
-    match k {
-        EventKindSpec::LinkDown => EventKind::LinkDown,
-        EventKindSpec::PowerLoss => EventKind::PowerLoss,
-        EventKindSpec::WkcError => EventKind::WkcError,
-        EventKindSpec::DriveFault => EventKind::DriveFault,
-        EventKindSpec::EncoderGlitch => EventKind::EncoderGlitch,
-        EventKindSpec::FtStuck => EventKind::FtStuck,
-        EventKindSpec::FtNan => EventKind::FtNan,
-        EventKindSpec::FtSaturated => EventKind::FtSaturated,
-        EventKindSpec::FtOverRange => EventKind::FtOverRange,
-        EventKindSpec::FtHeal => EventKind::FtHeal,
-    }
-}
-
 /// ecat-sim's key → the run configuration's key.
 fn run_key(sim_key: &str) -> String {
     for (from, to) in [
@@ -400,7 +317,7 @@ impl EmulatorConfig {
                 let l = positive("emulator.surface.wavelength", *wavelength)?;
                 // cos = sin(· + π/2): the crest at s = 0, under the tip.
                 SurfaceConfig::Profile {
-                    profile: ProfileConfig::Sinusoid {
+                    profile: ProfileSpec::Sinusoid {
                         offset: -gap,
                         amplitude: a,
                         frequency_hz: 1.0 / l,
@@ -411,7 +328,7 @@ impl EmulatorConfig {
                 }
             }
             SurfaceSpec::Profile { profile, direction } => SurfaceConfig::Profile {
-                profile: profile.into(),
+                profile: profile.clone(),
                 origin_m: None,
                 direction: *direction,
             },
@@ -444,7 +361,7 @@ impl EmulatorConfig {
                     .event
                     .iter()
                     .map(|e| EventConfig {
-                        kind: event_kind(e.kind),
+                        kind: e.kind,
                         at_s: e.at_s,
                         duration_s: e.duration_s,
                         device: e.device,
