@@ -77,6 +77,9 @@ def test_wrench_of_the_wrong_kind_is_a_type_error_and_non_finite_values_pass():
     # NaN and inf are the cycle's to judge (its NaN rule), not refused here.
     engine.publish_force([math.nan, math.inf, 0, 0, 0, 0], time.monotonic(), 2, 0)
     engine.publish_force(np.zeros(6), time.monotonic(), 2**64 - 1, status=2**32 - 1)
+    # A counter and status taken out of a NumPy array are integers too.
+    engine.publish_force((0, 0, -1, 0, 0, 0), np.float64(time.monotonic()), np.uint8(255),
+                         np.int64(0))
 
 
 def test_an_engine_on_the_ethercat_sensor_refuses_published_samples():

@@ -7,8 +7,9 @@ use ecat_sim::device::AlState;
 use iaac_core::profile::Profile;
 use iaac_engine::Error;
 use iaac_engine::cia402::Progress;
-use iaac_engine::cycle::StopReason;
-use iaac_engine::engine::{BusFinal, Engine};
+use iaac_engine::cycle::{ForceSource, StopReason};
+use iaac_engine::engine::{BusFinal, ClockMode, Engine};
+use iaac_engine::ring::{ForceSample, latest_slot};
 use iaac_engine::safety::Reaction;
 use iaac_engine::task::{Phase, Task};
 
@@ -141,6 +142,35 @@ fn configuration_is_refused_before_the_bus_is_touched() {
     let (transport, _) = Sim::default().transport();
     let err = Engine::start(cfg, transport).err().expect("refused");
     assert!(err.to_string().contains("sensor.sign"), "{err}");
+}
+
+#[test]
+fn an_external_force_source_needs_its_slot_and_the_real_time_clock() {
+    let external = || {
+        let mut cfg = config(hold_task());
+        cfg.clock = ClockMode::RealTime;
+        cfg.cycle.force_source = ForceSource::External;
+        cfg.cycle.safety.source_max_age_ns = Some(20_000_000);
+        cfg
+    };
+    let refused = |r: iaac_engine::Result<Engine>, what: &str| {
+        let err = r.err().expect("refused").to_string();
+        assert!(err.contains("force_source"), "{what}: {err}");
+    };
+    let (transport, _) = Sim::default().transport();
+    refused(Engine::start(external(), transport), "no slot");
+    let (transport, _) = Sim::default().transport();
+    let (_w, r) = latest_slot::<ForceSample>();
+    refused(
+        Engine::start_with_source(config(hold_task()), transport, r),
+        "a slot for the EtherCAT sensor",
+    );
+    let mut cfg = external();
+    cfg.clock = ClockMode::Virtual;
+    let (transport, end) = Sim::default().transport();
+    let (_w, r) = latest_slot::<ForceSample>();
+    refused(Engine::start_with_source(cfg, transport, r), "virtual clock");
+    assert!(end.try_recv().is_err(), "the emulator was never built");
 }
 
 #[test]

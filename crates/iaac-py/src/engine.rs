@@ -268,10 +268,11 @@ fn seconds_ns(parameter: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
     Ok((t * 1e9).round() as u64)
 }
 
-/// An integer 0 to `max` (not a bool), or an error naming `parameter`.
+/// An integer 0 to `max` (a Python or NumPy integer, anything with `__index__`; not a bool, not
+/// a float), or an error naming `parameter`.
 fn integer(parameter: &str, v: &Bound<'_, PyAny>, max: u64, allowed: &str) -> PyResult<u64> {
     let bad = || value_error(parameter, format!("= {v}: allowed {allowed}"));
-    if v.is_instance_of::<pyo3::types::PyBool>() || !v.is_instance_of::<pyo3::types::PyInt>() {
+    if v.is_instance_of::<pyo3::types::PyBool>() {
         return Err(bad());
     }
     match v.extract::<u64>() {
