@@ -6,6 +6,16 @@
 //! selected axes (ef = f − fd, eq. (9)–(11)) → xr = xd(t) + ex → inverse kinematics from the
 //! current joint command, then joint limits and a per-joint rate limit → CSP targets.
 //!
+//! # The force source ([`ForceSource`])
+//! The raw wrench comes from the EtherCAT F/T sensor's PDO, or from an external source (the CAN
+//! sensor of issue 6) whose newest sample the engine reads from the latest-value slot every
+//! cycle ([`CycleInputs::external`]). An external sample is new when its counter moved; only new
+//! samples are tared and counted toward a stuck sensor, and the filter runs every cycle on the
+//! held value (a zero-order hold at the cycle rate). Its age — the cycle's wake minus the stamp
+//! of the last *new* sample, so a source repeating its counter ages too — goes to the safety
+//! monitor's stale-source rule; its status and NaN/range readings to the sensor rules. The
+//! calibration (rotation, sign, bias, tare) applies to both sources alike.
+//!
 //! The inverse kinematics is seeded with the last joint *command*, not the measured joints: the
 //! measurement lags the command by the drives' interpolation and carries encoder noise (and, under
 //! fault injection, glitches), while the command is the continuous path the drives follow; the
@@ -104,7 +114,7 @@ pub enum ForceSource {
 }
 
 /// The newest sample of an external force source as the engine hands it to the cycle.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ExternalInput {
     /// Publications so far (the slot's sequence number; 0: nothing yet).
     pub publications: u64,
@@ -114,17 +124,6 @@ pub struct ExternalInput {
     pub wake_ns: u64,
     /// The sample.
     pub sample: ForceSample,
-}
-
-impl Default for ExternalInput {
-    fn default() -> Self {
-        Self {
-            publications: 0,
-            stamp_ns: 0,
-            wake_ns: 0,
-            sample: ForceSample::default(),
-        }
-    }
 }
 
 /// How stops are carried out.
@@ -994,7 +993,11 @@ impl Controller {
                     available,
                     new,
                     // An error report is never old news: the newest sample's status counts.
-                    status: if e.publications > 0 { e.sample.status } else { 0 },
+                    status: if e.publications > 0 {
+                        e.sample.status
+                    } else {
+                        0
+                    },
                     age_ns: Some(if available {
                         e.wake_ns.saturating_sub(self.ext_stamp_ns)
                     } else {

@@ -255,11 +255,11 @@ fn seconds_ns(parameter: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
     let t: f64 = if v.is_instance_of::<pyo3::types::PyBool>() {
         f64::NAN
     } else {
-        v.extract().map_err(|_| {
-            value_error(parameter, "must be a number of seconds (time.monotonic())")
-        })?
+        v.extract()
+            .map_err(|_| value_error(parameter, "must be a number of seconds (time.monotonic())"))?
     };
-    if !(t.is_finite() && t >= 0.0 && t < 1.8e10) {
+    // Up to ≈ 570 years of uptime: the stamp fits u64 ns.
+    if !(0.0..1.8e10).contains(&t) {
         return Err(value_error(
             parameter,
             format!("= {t}: allowed a finite time >= 0 s on CLOCK_MONOTONIC (time.monotonic())"),
@@ -268,10 +268,11 @@ fn seconds_ns(parameter: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
     Ok((t * 1e9).round() as u64)
 }
 
-/// An integer 0 to `max` (not a bool), or an error naming `parameter`.
+/// An integer 0 to `max` (a Python or NumPy integer, anything with `__index__`; not a bool, not
+/// a float), or an error naming `parameter`.
 fn integer(parameter: &str, v: &Bound<'_, PyAny>, max: u64, allowed: &str) -> PyResult<u64> {
     let bad = || value_error(parameter, format!("= {v}: allowed {allowed}"));
-    if v.is_instance_of::<pyo3::types::PyBool>() || !v.is_instance_of::<pyo3::types::PyInt>() {
+    if v.is_instance_of::<pyo3::types::PyBool>() {
         return Err(bad());
     }
     match v.extract::<u64>() {
@@ -405,7 +406,12 @@ impl PyEngine {
         let counter = integer("seq", seq, u64::MAX, "an integer 0 to 2**64 - 1")?;
         let status = match status {
             None => 0,
-            Some(v) => integer("status", v, u64::from(u32::MAX), "an integer 0 to 2**32 - 1")?,
+            Some(v) => integer(
+                "status",
+                v,
+                u64::from(u32::MAX),
+                "an integer 0 to 2**32 - 1",
+            )?,
         } as u32;
         writer
             .lock()
