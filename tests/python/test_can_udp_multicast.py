@@ -5,8 +5,11 @@ the sensor's CAN frames) — and the same task on the EtherCAT sensor of that ar
 
 Both processes run in one new network namespace: EtherCAT goes over the veth pair, the multicast
 over the namespace's loopback (a route sends 224.0.0.0/4 there), so no frame leaves the
-namespace. The runs use a 20 ms reply time-out and 20 lost frames tolerated (real time on a
-shared 2-core machine; crates/iaac-daemon/tests/veth.rs says why not the ¾-period default).
+namespace. The runs use a 50 ms reply time-out and 20 lost frames tolerated (real time on a
+shared 2-core machine; crates/iaac-daemon/tests/veth.rs says why not the ¾-period default),
+and a 0.2 s age limit: a stall of the whole machine (measured: the cycle 60 ms late) would
+otherwise end the run that proves the transport (the age rule has its own tests,
+test_can_run.py).
 Needs root; skipped only outside CI.
 """
 
@@ -29,8 +32,9 @@ MOVE = ("line = { from = [0.0, 0.0, 0.0], to = [-0.1, 0.0, 0.0] }",
 
 def run_toml(source: str) -> str:
     text = (config.DEFAULT_TOML.replace(*MOVE)
-            .replace("pdu_timeout = 0.0 ", "pdu_timeout = 0.02 ")
-            .replace("max_lost_frames = 3 ", "max_lost_frames = 20 "))
+            .replace("pdu_timeout = 0.0 ", "pdu_timeout = 0.05 ")
+            .replace("max_lost_frames = 3 ", "max_lost_frames = 20 ")
+            .replace("max_age = 0.05", "max_age = 0.2"))
     if source == "can":
         text = (text.replace('source = "ethercat"', 'source = "can"')
                 .replace('interface = "virtual"', 'interface = "udp_multicast"')
