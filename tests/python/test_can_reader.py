@@ -339,3 +339,26 @@ def test_a_log_of_another_format_is_refused() -> None:
     with pytest.raises(ValueError, match=r"suffix '.txt'; allowed: .asc, .blf"):
         open_log("x.txt")
 
+
+
+def test_the_can_threads_priority_is_raised_where_allowed() -> None:
+    import os
+    import threading
+
+    from iaac.can.priority import NICE, favour_this_thread
+
+    seen: list = []
+
+    def body() -> None:
+        ok = favour_this_thread()
+        seen.append((ok, os.getpriority(os.PRIO_PROCESS, threading.get_native_id())))
+
+    t = threading.Thread(target=body)
+    t.start()
+    t.join()
+    ok, nice = seen[0]
+    assert ok == (os.geteuid() == 0)
+    if ok:
+        assert nice == NICE
+    # Only that thread: this one keeps its own.
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) != NICE or not ok

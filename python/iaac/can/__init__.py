@@ -6,7 +6,8 @@
   cycle (``Engine.publish_force``);
 - :mod:`iaac.can.emulator` — :class:`SensorEmulator`, the emulated sensor (``iaac sim-can``);
 - :mod:`iaac.can.log` — the traffic in ASC/BLF, python-can's own writer; :func:`replay`;
-- :mod:`iaac.can.source` — :class:`CanForceSource`, all of it for one run of the supervisor.
+- :mod:`iaac.can.source` — :class:`CanForceSource`, all of it for one run of the supervisor;
+- :mod:`iaac.can.priority` — the CAN threads' CPU priority.
 
 docs/can.md documents the layout and how to use a real adapter.
 """

@@ -36,6 +36,7 @@ import can
 from iaac.can.codec import encode_sample
 from iaac.config import CAN_FAULT_KINDS
 from iaac.can.layout import COUNTER_MODULO, FrameLayout
+from iaac.can.priority import favour_this_thread
 
 __all__ = [
     "FAULT_KINDS",
@@ -225,6 +226,7 @@ class SensorEmulator:
     # ---- the thread ------------------------------------------------------------------------
 
     def _run(self) -> None:
+        favour_this_thread()  # a late sample is an old sample
         period = 1.0 / self.rate_hz
         t0 = self.started_at or time.monotonic()
         k = 0

@@ -36,6 +36,7 @@ import can
 
 from iaac.can.codec import FRAME_ERRORS, Frame, FrameError, decode
 from iaac.can.layout import COUNTER_MODULO, FORCE, STATUS_LINK_FAULT, FrameLayout
+from iaac.can.priority import favour_this_thread
 
 __all__ = ["BAD_KINDS", "ERROR_KINDS", "ReaderStats", "SensorReader", "Sink", "to_monotonic"]
 
@@ -100,14 +101,18 @@ class SensorReader(can.Listener):
         max_bad_frames: bad frames in a row tolerated; one more latches the link fault.
         clock: frame timestamp → CLOCK_MONOTONIC seconds (:func:`to_monotonic`; a replay passes
             its own).
+        favour_thread: raise the priority of the thread that delivers the first frame (the
+            Notifier's; :func:`iaac.can.priority.favour_this_thread`).
     """
 
     def __init__(self, sink: Sink, layout: FrameLayout | None = None, max_bad_frames: int = 3,
-                 clock: Callable[[float], float] = to_monotonic) -> None:
+                 clock: Callable[[float], float] = to_monotonic,
+                 favour_thread: bool = False) -> None:
         self._sink = sink
         self.layout = layout or FrameLayout()
         self.max_bad_frames = int(max_bad_frames)
         self._clock = clock
+        self._favour = favour_thread
         self._lock = threading.Lock()  # stats snapshots vs the Notifier thread; never the cycle
         self._stats = ReaderStats()
         self._pending: tuple[Frame, float] | None = None  # a force frame waiting for its torques
@@ -124,6 +129,9 @@ class SensorReader(can.Listener):
     def on_message_received(self, msg: can.Message) -> None:
         """One frame from the bus. Never raises."""
         try:
+            if self._favour:
+                self._favour = False
+                favour_this_thread()
             with self._lock:
                 self._stats.frames += 1
                 self._frame(msg)

@@ -17,7 +17,8 @@ interface connects the buses of one process that share a channel name).
 While it runs, the interpreter's thread switch interval is lowered to :data:`SWITCH_INTERVAL`
 (from 5 ms): the reader and the emulator are Python threads, and a thread that holds the GIL —
 the supervisor's drain encoding telemetry — would otherwise keep a frame waiting up to 5 ms,
-which is the sample's age in the cycle.
+which is the sample's age in the cycle. For the same reason the Notifier's and the emulated
+sensor's threads run at a raised priority where that is allowed (:mod:`iaac.can.priority`).
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ class CanForceSource:
                  log: str | None = None) -> None:
         self.config = config
         self.layout = FrameLayout(config.base_id)
-        self.reader = SensorReader(sink, self.layout, config.max_bad_frames)
+        self.reader = SensorReader(sink, self.layout, config.max_bad_frames, favour_thread=True)
         self._world = world
         self.log = log
         self.emulator: SensorEmulator | None = None
