@@ -2,13 +2,11 @@
 //! network namespace where the emulated arm (this crate's emulator, on real time) is served by
 //! ecat-sim's raw-socket link — the same serve loop the `ecat-sim --iface` binary runs.
 //!
-//! The reply time-out is 50 ms (`pdu_timeout_ms`) and 20 lost frames in a row are tolerated,
-//! so a descheduled emulator thread on a loaded 2-core machine costs frames, not the run; not
-//! the engine's default time-out of ¾ period: with
-//! the default, once one reply over the veth pair came late, most of the following cyclic
-//! frames were reported lost too (measured: 1253 of 1285 cycles at 500 Hz, every other cycle
-//! from the first late one on; with 2, 5 or 20 ms: none in 1012 cycles) — an engine-side
-//! finding, reported, not hidden: this test proves the transport, not the time-out policy.
+//! The engine waits for a cyclic reply its default time, ¾ of the period; 20 lost frames in a
+//! row are tolerated, so a descheduled emulator thread on a loaded 2-core machine costs frames,
+//! not the run. The second test holds back one reply until the next frame arrives: that late
+//! reply must cost one cycle, not the rest of the run (as it did over ethercrab's own raw-socket
+//! task, which stopped at the first reply it could not match: 1253 of 1285 cycles lost).
 //!
 //! Needs root (network namespaces, raw sockets). Skipped when not root, unless `CI=true`, where
 //! it must run.
@@ -16,6 +14,7 @@
 use std::process::Command;
 use std::time::Duration;
 
+use ecat_sim::bus::Outcome;
 use ecat_sim::link::{self, StopFlag};
 use iaac_daemon::RunConfig;
 use iaac_daemon::config::{Bus, Clock};
@@ -69,7 +68,10 @@ fn line() -> Result<(Line, String), String> {
     if unsafe { libc::geteuid() } != 0 {
         unavailable("not root: cannot create network namespaces".into())?;
     }
-    let tag = format!("{:x}", std::process::id() & 0xffff);
+    // Unique per line: the tests of this file run in parallel in one process.
+    static LINES: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let n = LINES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tag = format!("{:x}{n}", std::process::id() & 0xffff);
     let ns = format!("iaacd{tag}");
     let host = format!("iah{tag}");
     let peer = format!("iap{tag}");
@@ -109,7 +111,7 @@ fn enter(ns: &str) -> std::io::Result<()> {
 fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
     let Ok((line, peer)) = line() else { return };
     let run_cfg = RunConfig::from_json(
-        r#"{"clock": "realtime", "rate_hz": 500, "pdu_timeout_ms": 50,
+        r#"{"clock": "realtime", "rate_hz": 500,
             "safety": {"max_lost_frames": 20},
             "emulator": {"surface": {"kind": "flat", "gap": 0.002}},
             "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
@@ -177,4 +179,94 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
         hold.max_force
     );
     assert!(replied >= r.stats.cycles, "{replied} < {}", r.stats.cycles);
+}
+
+/// The LRW frame (the cyclic exchange's command) whose reply the server holds back.
+const LATE_LRW: u64 = 300;
+
+#[test]
+fn one_late_reply_costs_one_cycle() {
+    let Ok((line, peer)) = line() else { return };
+    let run_cfg = RunConfig::from_json(
+        r#"{"clock": "realtime", "rate_hz": 500,
+            "safety": {"max_lost_frames": 3},
+            "emulator": {"surface": {"kind": "flat", "gap": 0.002}},
+            "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
+                     {"kind": "hold", "duration": 0.5, "fd": 3}]}"#,
+    )
+    .unwrap();
+    let emu = run_cfg.emulator.clone();
+    let arm = run_cfg.arm.clone();
+    let stop = StopFlag::new();
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    // The emulator served by hand: like link::raw::serve, except that the reply to LRW frame
+    // number LATE_LRW is sent only when the next frame has come in, just before that frame's
+    // own reply — a late reply, two periods after its frame.
+    let server = {
+        let stop = stop.clone();
+        let ns = line.ns.clone();
+        std::thread::spawn(move || -> Result<u64, String> {
+            enter(&ns).map_err(|e| format!("setns: {e}"))?;
+            let (mut bus, _) = emu
+                .build_bus(&arm, Clock::Realtime)
+                .map_err(|e| e.to_string())?;
+            let sock = link::raw::bind(&peer).map_err(|e| format!("bind {peer}: {e}"))?;
+            let _ = ready_tx.send(());
+            let mut buf = vec![0u8; 2048];
+            let (mut lrw, mut held, mut late) = (0u64, None::<Vec<u8>>, 0u64);
+            while !stop.is_stopped() {
+                let Some(n) = sock.recv(&mut buf).map_err(|e| e.to_string())? else {
+                    continue;
+                };
+                let frame = &mut buf[..n];
+                if frame.len() < 18 || frame[6] & 0x02 != 0 {
+                    continue; // a reply seen on the wire, not a request
+                }
+                let is_lrw = frame[16] == 0x0C;
+                if bus.process(frame) != Outcome::Reply {
+                    continue;
+                }
+                if let Some(old) = held.take() {
+                    sock.send(&old).map_err(|e| e.to_string())?;
+                    late += 1;
+                }
+                if is_lrw {
+                    lrw += 1;
+                    if lrw == LATE_LRW {
+                        held = Some(frame.to_vec());
+                        continue;
+                    }
+                }
+                sock.send(frame).map_err(|e| e.to_string())?;
+            }
+            Ok(late)
+        })
+    };
+    if ready_rx.recv_timeout(Duration::from_secs(10)).is_err() {
+        let e = server.join().unwrap().unwrap_err();
+        panic!("the emulator did not come up: {e}");
+    }
+    let mut cfg = run_cfg;
+    cfg.bus = Bus::Interface(line.host.clone());
+    let done = iaac_daemon::run::start(&cfg).unwrap().join();
+    stop.stop();
+    let late = server.join().unwrap().unwrap();
+    let done = done.unwrap_or_else(|e| panic!("engine: {e}"));
+    let r = &done.report;
+    let s = r.stop.unwrap();
+    eprintln!(
+        "late reply: {} cycles, {} lost frames, {} late replies sent; stop: {}",
+        r.stats.cycles, r.stats.lost_frames, late, s.reason
+    );
+    assert_eq!(late, 1, "the run ended before the held reply went out");
+    assert_eq!(s.reason, StopReason::Completed, "{}", s.reason);
+    // The held frame is lost (its reply came two periods late); the frames after it are not.
+    // One more is tolerated for the host's scheduling (real time on 2 shared cores).
+    assert!(
+        (1..=2).contains(&r.stats.lost_frames),
+        "{} lost in {} cycles",
+        r.stats.lost_frames,
+        r.stats.cycles
+    );
+    assert!(r.stats.cycles > LATE_LRW, "{}", r.stats.cycles);
 }

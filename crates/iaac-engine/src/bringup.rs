@@ -21,7 +21,7 @@ use ethercrab::subdevice_group::{Op, PreOp};
 use ethercrab::{DefaultLock, MainDevice, SubDeviceGroup, SubDeviceState};
 
 use crate::Error;
-use crate::bus::{CycleOutcome, Driver};
+use crate::bus::{CycleOutcome, LinkDriver};
 use crate::pdi::{DriveLayout, Mapping, PdoEntry, Scales, SensorLayout};
 
 /// Largest number of SubDevices the engine's group holds.
@@ -137,7 +137,7 @@ pub fn interpolation_period(period_ns: u64) -> crate::Result<(u8, i8)> {
 /// # Errors
 /// [`Error::Bus`] (discovery failed) or [`Error::StateTimeout`].
 pub fn discover(
-    driver: &mut Driver<'_>,
+    driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
     config: &BusConfig,
 ) -> crate::Result<PreOpGroup> {
@@ -380,7 +380,7 @@ pub async fn configure_pre_op(
 /// # Errors
 /// Any of the typed bring-up errors; the bus is left where it stopped (the caller drops it).
 pub fn bring_up(
-    driver: &mut Driver<'_>,
+    driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
     config: &BusConfig,
     period_ns: u64,

@@ -1,9 +1,8 @@
-//! How the engine reaches the bus: a [`FrameLink`] that answers a frame synchronously (the
-//! in-process emulator, composed by whoever owns both crates), driven by [`LinkDriver`] on the
-//! cycle thread; or a Linux raw socket served by ethercrab's own `tx_rx_task` on a helper
-//! thread ([`Transport::RawSocket`]).
+//! How the engine reaches the bus: a [`FrameLink`] that answers a frame synchronously, driven by
+//! [`LinkDriver`] on the cycle thread — the in-process emulator (composed by whoever owns both
+//! crates), or a network card ([`Transport::RawSocket`], a [`crate::rawlink::RawLink`]).
 //!
-//! # The in-process executor
+//! # The executor
 //! ethercrab's futures only build frames and wait for their replies; something else must take
 //! the sendable frames out of [`PduTx`] and hand replies to [`PduRx`]. [`LinkDriver`] does that
 //! between polls, on the calling thread, with a no-op waker: poll the future, pass every
@@ -45,6 +44,13 @@ pub trait FrameLink {
     fn advance(&mut self, ns: u64) {
         let _ = ns;
     }
+
+    /// The engine tells the link when the cyclic exchange begins (`true`, after bring-up) and
+    /// ends (`false`, before the way down): a network link then waits for a reply only up to
+    /// its cyclic time-out, so a late reply costs one cycle.
+    fn set_cyclic(&mut self, cyclic: bool) {
+        let _ = cyclic;
+    }
 }
 
 /// Builds the in-process link on the cycle thread (an emulator need not be `Send`).
@@ -55,8 +61,8 @@ pub enum Transport {
     /// A synchronous link on the cycle thread (the emulator in-process), built there by the
     /// factory.
     InProcess(LinkFactory),
-    /// A Linux network interface (raw socket, needs `CAP_NET_RAW`), served by
-    /// `ethercrab::std::tx_rx_task` on a helper thread.
+    /// A Linux network interface (raw socket, needs `CAP_NET_RAW`): a [`crate::rawlink::RawLink`]
+    /// on the cycle thread.
     RawSocket {
         /// Interface name, e.g. `eth0`.
         interface: String,
@@ -83,46 +89,6 @@ pub enum CycleOutcome<T> {
     Done(T),
     /// The link lost a frame; the future was dropped.
     Lost,
-}
-
-/// How the cycle thread waits for ethercrab: polling the link itself, or parked while the raw
-/// socket task answers.
-// The link variant holds its frame buffer inline on purpose: one driver per engine, on the
-// cycle thread's stack, and no indirection per frame.
-#[allow(clippy::large_enum_variant)]
-pub enum Driver<'sto> {
-    /// In-process link.
-    Link(LinkDriver<'sto>),
-    /// Raw socket served by a helper thread.
-    Parked,
-}
-
-impl Driver<'_> {
-    /// Runs a bring-up or shutdown future to completion within `budget` of real time.
-    ///
-    /// # Errors
-    /// [`Stalled`] when it did not complete in time.
-    pub fn block_on<F: Future>(&mut self, fut: F, budget: Duration) -> Result<F::Output, Stalled> {
-        match self {
-            Self::Link(l) => l.block_on(fut, budget),
-            Self::Parked => Ok(futures_lite::future::block_on(fut)),
-        }
-    }
-
-    /// Runs one cyclic exchange.
-    pub fn cycle<F: Future>(&mut self, fut: F) -> CycleOutcome<F::Output> {
-        match self {
-            Self::Link(l) => l.cycle(fut),
-            Self::Parked => CycleOutcome::Done(futures_lite::future::block_on(fut)),
-        }
-    }
-
-    /// Advances the link's time (no-op on a raw socket).
-    pub fn advance(&mut self, ns: u64) {
-        if let Self::Link(l) = self {
-            l.link.advance(ns);
-        }
-    }
 }
 
 /// Drives ethercrab's futures through a [`FrameLink`] on the calling thread.
@@ -164,6 +130,16 @@ impl<'sto> LinkDriver<'sto> {
     /// The link (for a composer that wants it back).
     pub fn link_mut(&mut self) -> &mut dyn FrameLink {
         self.link.as_mut()
+    }
+
+    /// Advances the link's time by `ns` (a no-op on a real link).
+    pub fn advance(&mut self, ns: u64) {
+        self.link.advance(ns);
+    }
+
+    /// Tells the link whether the cyclic exchange runs ([`FrameLink::set_cyclic`]).
+    pub fn set_cyclic(&mut self, cyclic: bool) {
+        self.link.set_cyclic(cyclic);
     }
 
     /// Passes every sendable frame through the link. Returns (frames sent, frames answered).

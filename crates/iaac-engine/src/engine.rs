@@ -23,7 +23,8 @@ use std::time::Duration;
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 
 use crate::bringup::{BusConfig, BusLayout, OpGroup, bring_up};
-use crate::bus::{CycleOutcome, Driver, LinkDriver, Transport};
+use crate::bus::{CycleOutcome, FrameLink, LinkDriver, Transport};
+use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
 use crate::cycle::{Controller, CycleConfig, CycleInputs, PhaseStats, StopRecord};
@@ -246,6 +247,12 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         detail: "PDU storage already split".into(),
     })?;
     let state_transition = Duration::from_millis(config.bus.step_timeout_ms.min(5_000));
+    // A raw socket waits for a cyclic reply up to the configured PDU time-out, else ¾ of the
+    // period (so a lost frame costs one cycle); bring-up frames up to ethercrab's PDU time-out.
+    let cyclic_reply = config.bus.timeouts.map_or(
+        Duration::from_nanos((config.cycle.period_ns * 3 / 4).max(100_000)),
+        |t| t.pdu,
+    );
     let timeouts = config.bus.timeouts.unwrap_or(match transport {
         Transport::InProcess(_) => Timeouts {
             state_transition,
@@ -255,11 +262,8 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
             mailbox_echo: Duration::from_secs(1),
             mailbox_response: Duration::from_secs(5),
         },
-        // On a network card a reply takes tens of µs; a PDU time-out under the period makes a
-        // lost cyclic frame cost one cycle, not ethercrab's default 30 ms.
         Transport::RawSocket { .. } => Timeouts {
             state_transition,
-            pdu: Duration::from_nanos((config.cycle.period_ns * 3 / 4).max(100_000)),
             ..Timeouts::default()
         },
     });
@@ -269,30 +273,21 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         ..MainDeviceConfig::default()
     };
     let md = MainDevice::new(pdu_loop, timeouts, md_config);
-    match transport {
-        Transport::InProcess(make) => {
-            let link = make();
-            let mut driver = Driver::Link(LinkDriver::new(tx, rx, link, config.bringup_frame_ns));
-            session(&mut driver, &md, config, rings)
-        }
+    let link: Box<dyn FrameLink> = match transport {
+        Transport::InProcess(make) => make(),
         Transport::RawSocket { interface } => {
-            let task = ethercrab::std::tx_rx_task(&interface, tx, rx).map_err(|e| Error::Bus {
+            let reply = ReplyTimeouts {
+                bringup: timeouts.pdu,
+                cyclic: cyclic_reply,
+            };
+            Box::new(RawLink::open(&interface, reply).map_err(|e| Error::Bus {
                 during: "opening the network interface",
                 detail: format!("{interface}: {e}"),
-            })?;
-            std::thread::scope(|s| {
-                let io = s.spawn(move || futures_lite::future::block_on(task));
-                let mut driver = Driver::Parked;
-                let result = session(&mut driver, &md, config, rings);
-                // SAFETY: the group lived inside `session` and is gone; no frame is in flight
-                // (every future was driven to completion or dropped). This only stops the
-                // raw-socket task so the scope can end.
-                let _ = unsafe { md.release_all() };
-                let _ = io.join();
-                result
-            })
+            })?)
         }
-    }
+    };
+    let mut driver = LinkDriver::new(tx, rx, link, config.bringup_frame_ns);
+    session(&mut driver, &md, config, rings)
 }
 
 enum Clock {
@@ -310,7 +305,7 @@ impl Clock {
 }
 
 fn session(
-    driver: &mut Driver<'_>,
+    driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
     config: EngineConfig,
     mut rings: Rings,
@@ -319,6 +314,7 @@ fn session(
     let period_ns = period.as_nanos();
     let (group, layout) = bring_up(driver, md, &config.bus, period_ns)?;
     let mut ctl = Controller::new(config.cycle.clone(), layout.scales, config.task.clone())?;
+    driver.set_cyclic(true);
     let mut clock = match config.clock {
         ClockMode::RealTime => Clock::Real(MonotonicClock::new(period)?),
         ClockMode::Virtual => Clock::Virtual(VirtualClock::new(period)),
@@ -365,6 +361,7 @@ fn session(
         }
     }
     rings.stats.publish(0, stats.snapshot());
+    driver.set_cyclic(false);
     let bus_final = bring_down(driver, md, group, &config.bus);
     Ok(RunReport {
         stop: ctl.stop_record(),
@@ -384,7 +381,7 @@ fn session(
 /// One exchange and its working-counter check (a lost frame or a wrong working counter is
 /// counted in `stats`). Allocation-free on an in-process link.
 pub fn exchange(
-    driver: &mut Driver<'_>,
+    driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
     group: &OpGroup,
     layout: &BusLayout,
@@ -438,7 +435,7 @@ pub fn encode(
 
 /// OP → SAFE-OP → PRE-OP → INIT, each within the bus step budget.
 fn bring_down(
-    driver: &mut Driver<'_>,
+    driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
     group: OpGroup,
     bus: &BusConfig,

@@ -7,8 +7,8 @@
 //!
 //! - [`bus`]: how the engine reaches the bus — a [`bus::FrameLink`] answering frames in-process
 //!   (the emulator, plugged in by whoever composes the crates; the engine never depends on it),
-//!   driven lock-step on the cycle thread, or a Linux raw socket served by ethercrab's
-//!   `tx_rx_task`;
+//!   driven lock-step on the cycle thread, or a Linux raw socket ([`rawlink`]) driven the same
+//!   way;
 //! - [`bringup`]: discovery, identities, CSP and the interpolation period by SDO in PRE-OP, the
 //!   PDO mapping and unit scales read by CoE, SAFE-OP, OP with valid outputs;
 //! - [`pdi`]: the process images laid out from that mapping, decoded and encoded per cycle;
@@ -138,6 +138,7 @@ pub mod cycle;
 pub mod engine;
 pub mod error;
 pub mod pdi;
+pub mod rawlink;
 pub mod ring;
 pub mod rt;
 pub mod safety;

@@ -14,7 +14,7 @@ use std::time::Duration;
 
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 use iaac_engine::bringup::{BusConfig, bring_up};
-use iaac_engine::bus::{Driver, FrameLink, LinkDriver, Transport};
+use iaac_engine::bus::{FrameLink, LinkDriver, Transport};
 use iaac_engine::cycle::{Controller, CycleInputs, Mode};
 use iaac_engine::engine::{decode, encode, exchange};
 use iaac_engine::ring::telemetry_ring;
@@ -96,7 +96,7 @@ fn the_cycle_does_not_allocate() {
             ..MainDeviceConfig::default()
         },
     );
-    let mut driver = Driver::Link(LinkDriver::new(tx, rx, Box::new(Paused(make())), 50_000));
+    let mut driver = LinkDriver::new(tx, rx, Box::new(Paused(make())), 50_000);
     let (group, layout) = bring_up(&mut driver, &md, &BusConfig::default(), 1_000_000).unwrap();
     let mut ctl = Controller::new(cfg.cycle.clone(), layout.scales, cfg.task.clone()).unwrap();
     let mut stats = CycleStats::new(1_000_000);

@@ -1,0 +1,259 @@
+//! A network card as a [`FrameLink`]: an `AF_PACKET` raw socket bound to EtherType 0x88A4 on one
+//! interface, exchanging one frame at a time on the cycle thread.
+//!
+//! # Why not ethercrab's `tx_rx_task`
+//! ethercrab's own raw-socket task ends (returns an error) on the first received frame it
+//! cannot match to a frame in flight. A reply that arrives after its PDU time-out is exactly
+//! that: the time-out released the frame slot, so the late reply is unmatched, the task stops,
+//! and every later cyclic frame is queued but never sent — each one then "lost" at its time-out.
+//! One late reply over a veth pair cost the rest of the run (measured: 1253 of 1285 cycles).
+//!
+//! Here a reply is taken only if it answers the frame just sent (same length, same first PDU
+//! command and index — ethercrab gives every PDU a fresh index); anything else on the wire (a
+//! late reply to an earlier frame, another protocol's traffic the filter let through) is
+//! dropped and counted in [`RawLink::stale`]. So a late reply costs its own cycle only.
+//!
+//! Exchanging synchronously on the cycle thread also takes the helper thread, its async
+//! reactor and a cross-thread wake-up per frame out of the cycle's latency.
+//!
+//! The wait for a reply is `ppoll(2)` with a nanosecond time-out (the cycle's reply budget at
+//! 8 kHz is under 100 µs). Nothing here allocates after [`RawLink::open`].
+
+use std::io;
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::time::Duration;
+
+use crate::bus::{FrameLink, MAX_FRAME};
+use crate::clock::monotonic_ns;
+
+/// EtherCAT's EtherType.
+const ETHERTYPE_ETHERCAT: u16 = 0x88A4;
+/// Offset of the first PDU's command byte (Ethernet header 14 + EtherCAT header 2).
+const FIRST_PDU_COMMAND: usize = 16;
+/// Offset of the first PDU's index byte.
+const FIRST_PDU_INDEX: usize = 17;
+
+/// How long the link waits for a reply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReplyTimeouts {
+    /// During bring-up and shutdown (mailbox and EEPROM traffic; a slow reply costs time, not
+    /// a cycle).
+    pub bringup: Duration,
+    /// During the cyclic exchange (under the period, so a lost reply costs one cycle).
+    pub cyclic: Duration,
+}
+
+/// An `AF_PACKET` socket on one interface, answering frames synchronously.
+#[derive(Debug)]
+pub struct RawLink {
+    fd: OwnedFd,
+    timeouts: ReplyTimeouts,
+    cyclic: bool,
+    buf: [u8; MAX_FRAME],
+    stale: u64,
+    timed_out: u64,
+}
+
+fn cvt(r: libc::c_int) -> io::Result<libc::c_int> {
+    if r < 0 {
+        Err(io::Error::last_os_error())
+    } else {
+        Ok(r)
+    }
+}
+
+impl RawLink {
+    /// Opens and binds a raw socket on `interface` (needs `CAP_NET_RAW`).
+    ///
+    /// # Errors
+    /// No such interface, or the socket could not be opened or bound (permissions).
+    pub fn open(interface: &str, timeouts: ReplyTimeouts) -> io::Result<Self> {
+        let name = std::ffi::CString::new(interface).map_err(|_| {
+            io::Error::new(io::ErrorKind::InvalidInput, "interface name contains NUL")
+        })?;
+        // SAFETY: if_nametoindex reads a NUL-terminated string we own.
+        let index = unsafe { libc::if_nametoindex(name.as_ptr()) };
+        if index == 0 {
+            return Err(io::Error::new(
+                io::ErrorKind::NotFound,
+                "no such network interface",
+            ));
+        }
+        let proto = ETHERTYPE_ETHERCAT.to_be();
+        // SAFETY: plain socket(2) call; the result is checked.
+        let raw = cvt(unsafe {
+            libc::socket(
+                libc::AF_PACKET,
+                libc::SOCK_RAW | libc::SOCK_NONBLOCK | libc::SOCK_CLOEXEC,
+                libc::c_int::from(proto),
+            )
+        })?;
+        // SAFETY: `raw` is a fresh descriptor we own.
+        let fd = unsafe { OwnedFd::from_raw_fd(raw) };
+        // SAFETY: sockaddr_ll is plain old data; zeroed is a valid value.
+        let mut addr: libc::sockaddr_ll = unsafe { std::mem::zeroed() };
+        addr.sll_family = libc::AF_PACKET as u16;
+        addr.sll_protocol = proto;
+        addr.sll_ifindex = index as i32;
+        // SAFETY: addr is a valid sockaddr_ll of the length passed.
+        cvt(unsafe {
+            libc::bind(
+                fd.as_raw_fd(),
+                (&raw const addr).cast(),
+                std::mem::size_of::<libc::sockaddr_ll>() as u32,
+            )
+        })?;
+        Ok(Self {
+            fd,
+            timeouts,
+            cyclic: false,
+            buf: [0; MAX_FRAME],
+            stale: 0,
+            timed_out: 0,
+        })
+    }
+
+    /// Frames received that answered no frame in flight (late replies), so far.
+    pub const fn stale(&self) -> u64 {
+        self.stale
+    }
+
+    /// Frames whose reply did not come within the time-out, so far.
+    pub const fn timed_out(&self) -> u64 {
+        self.timed_out
+    }
+
+    /// Waits until the socket is readable or `deadline_ns` (monotonic) passes; `false` on
+    /// time-out.
+    fn wait_readable(&self, deadline_ns: u64) -> bool {
+        loop {
+            let now = monotonic_ns();
+            if now >= deadline_ns {
+                return false;
+            }
+            let left = deadline_ns - now;
+            let ts = libc::timespec {
+                tv_sec: (left / 1_000_000_000) as _,
+                tv_nsec: (left % 1_000_000_000) as _,
+            };
+            let mut pfd = libc::pollfd {
+                fd: self.fd.as_raw_fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            };
+            // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+            let r = unsafe { libc::ppoll(&raw mut pfd, 1, &raw const ts, std::ptr::null()) };
+            if r > 0 {
+                return true;
+            }
+            // r == 0: time-out (checked against the deadline above); r < 0: EINTR, retry.
+        }
+    }
+
+    /// Receives one incoming frame (not one we sent) into the scratch buffer; its length, or
+    /// `None` when nothing is queued.
+    fn recv(&mut self) -> Option<usize> {
+        loop {
+            // SAFETY: zeroed sockaddr_ll is valid.
+            let mut from: libc::sockaddr_ll = unsafe { std::mem::zeroed() };
+            let mut len = std::mem::size_of::<libc::sockaddr_ll>() as libc::socklen_t;
+            // SAFETY: buf and from are valid for the lengths given.
+            let n = unsafe {
+                libc::recvfrom(
+                    self.fd.as_raw_fd(),
+                    self.buf.as_mut_ptr().cast(),
+                    self.buf.len(),
+                    libc::MSG_DONTWAIT,
+                    (&raw mut from).cast(),
+                    &mut len,
+                )
+            };
+            if n < 0 {
+                // EAGAIN: nothing queued; EINTR: the next poll decides; any other error counts
+                // as no reply (the frame is reported lost, the safety monitor judges the rest).
+                return None;
+            }
+            if from.sll_pkttype == libc::PACKET_OUTGOING {
+                continue;
+            }
+            return Some(n as usize);
+        }
+    }
+}
+
+/// Whether `reply` answers `sent`: same length, EtherCAT, same first PDU command and index.
+fn answers(sent: &[u8], reply: &[u8]) -> bool {
+    reply.len() == sent.len()
+        && reply.len() > FIRST_PDU_INDEX
+        && reply[12..14] == ETHERTYPE_ETHERCAT.to_be_bytes()
+        && reply[FIRST_PDU_COMMAND] == sent[FIRST_PDU_COMMAND]
+        && reply[FIRST_PDU_INDEX] == sent[FIRST_PDU_INDEX]
+}
+
+impl FrameLink for RawLink {
+    fn exchange(&mut self, frame: &mut [u8]) -> bool {
+        // SAFETY: frame is valid for its length.
+        let n = unsafe { libc::send(self.fd.as_raw_fd(), frame.as_ptr().cast(), frame.len(), 0) };
+        if n < 0 || n as usize != frame.len() {
+            return false;
+        }
+        let timeout = if self.cyclic {
+            self.timeouts.cyclic
+        } else {
+            self.timeouts.bringup
+        };
+        let deadline = monotonic_ns().saturating_add(timeout.as_nanos() as u64);
+        loop {
+            while let Some(len) = self.recv() {
+                if answers(frame, &self.buf[..len]) {
+                    frame.copy_from_slice(&self.buf[..len]);
+                    return true;
+                }
+                self.stale += 1;
+            }
+            if !self.wait_readable(deadline) {
+                self.timed_out += 1;
+                return false;
+            }
+        }
+    }
+
+    fn set_cyclic(&mut self, cyclic: bool) {
+        self.cyclic = cyclic;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(command: u8, index: u8, len: usize) -> Vec<u8> {
+        let mut f = vec![0u8; len];
+        f[12..14].copy_from_slice(&ETHERTYPE_ETHERCAT.to_be_bytes());
+        f[FIRST_PDU_COMMAND] = command;
+        f[FIRST_PDU_INDEX] = index;
+        f
+    }
+
+    #[test]
+    fn a_reply_answers_only_the_frame_with_its_pdu_index_command_and_length() {
+        let sent = frame(0x0C, 7, 60);
+        assert!(answers(&sent, &frame(0x0C, 7, 60)));
+        assert!(!answers(&sent, &frame(0x0C, 6, 60)), "a late reply to the previous frame");
+        assert!(!answers(&sent, &frame(0x04, 7, 60)), "another command");
+        assert!(!answers(&sent, &frame(0x0C, 7, 64)), "another length");
+        let mut other = frame(0x0C, 7, 60);
+        other[12..14].copy_from_slice(&0x0800u16.to_be_bytes());
+        assert!(!answers(&sent, &other), "not EtherCAT");
+    }
+
+    #[test]
+    fn a_missing_interface_is_not_found() {
+        let timeouts = ReplyTimeouts {
+            bringup: Duration::from_millis(1),
+            cyclic: Duration::from_millis(1),
+        };
+        let err = RawLink::open("iaac-none0", timeouts).unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::NotFound);
+    }
+}
