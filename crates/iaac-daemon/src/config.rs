@@ -14,6 +14,7 @@ use iaac_engine::bringup::BusConfig;
 use iaac_engine::bus::Transport;
 use iaac_engine::cycle::{CycleConfig, FilterConfig, SensorConfig, StopConfig};
 use iaac_engine::engine::{ClockMode, EngineConfig};
+use iaac_engine::rt::{MAX_FIFO_PRIORITY, MIN_FIFO_PRIORITY, RtOptions};
 use iaac_engine::safety::SafetyConfig;
 use iaac_engine::task::{Phase, Task};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion};
@@ -532,6 +533,67 @@ impl Default for SafetySpec {
     }
 }
 
+/// Real-time options of the cycle thread; each off when left out.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RtSpec {
+    /// `SCHED_FIFO` priority of the cycle thread, 1 to 99 (`null`: the normal scheduler).
+    pub fifo_priority: Option<i32>,
+    /// CPUs the cycle thread is pinned to (`null`: wherever the scheduler puts it).
+    pub cpus: Option<Vec<usize>>,
+    /// Lock the process's memory (`mlockall`) and prefault the cycle thread's stack.
+    pub lock_memory: bool,
+    /// Timer slack of the cycle thread, ns (`null`: the kernel's 50 µs default).
+    pub timer_slack_ns: Option<u64>,
+}
+
+/// Stack the cycle thread prefaults when memory is locked (far more than one cycle touches).
+const PREFAULT_STACK: usize = 512 * 1024;
+
+impl RtSpec {
+    fn build(&self) -> Result<Option<RtOptions>> {
+        if let Some(p) = self.fifo_priority
+            && !(MIN_FIFO_PRIORITY..=MAX_FIFO_PRIORITY).contains(&p)
+        {
+            return Err(invalid("rt.fifo_priority", p, "1 to 99 (or null: off)"));
+        }
+        if let Some(cpus) = &self.cpus {
+            if cpus.is_empty() {
+                return Err(invalid(
+                    "rt.cpus",
+                    "[]",
+                    "a non-empty list of CPU numbers (or null: off)",
+                ));
+            }
+            if let Some((n, &cpu)) = cpus.iter().enumerate().find(|(_, c)| **c >= 1024) {
+                return Err(invalid(
+                    format!("rt.cpus[{n}]"),
+                    cpu,
+                    "a CPU number below 1024",
+                ));
+            }
+        }
+        if let Some(ns) = self.timer_slack_ns
+            && !(1..=u64::from(u32::MAX)).contains(&ns)
+        {
+            return Err(invalid(
+                "rt.timer_slack_ns",
+                ns,
+                "1 to 4294967295 ns (or null: off)",
+            ));
+        }
+        if *self == Self::default() {
+            return Ok(None);
+        }
+        Ok(Some(RtOptions {
+            fifo_priority: self.fifo_priority,
+            cpus: self.cpus.clone(),
+            lock_memory: self.lock_memory.then_some(PREFAULT_STACK),
+            timer_slack_ns: self.timer_slack_ns,
+        }))
+    }
+}
+
 /// One run of the daemon. See the crate documentation for the JSON schema.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -565,6 +627,8 @@ pub struct RunConfig {
     /// Time-out of one cyclic frame's reply, ms (> 0, ≤ 1000); `null`: the engine's default
     /// (¾ of the period on a network card, so a lost frame costs one cycle).
     pub pdu_timeout_ms: Option<f64>,
+    /// Real-time options of the cycle thread.
+    pub rt: RtSpec,
 }
 
 impl Default for RunConfig {
@@ -634,6 +698,7 @@ impl RunConfig {
             telemetry_capacity: 1 << 15,
             max_cycles: Some(20_000),
             pdu_timeout_ms: None,
+            rt: RtSpec::default(),
         }
     }
 
@@ -788,7 +853,7 @@ impl RunConfig {
                 Clock::Realtime => ClockMode::RealTime,
                 Clock::Virtual => ClockMode::Virtual,
             },
-            rt: None,
+            rt: self.rt.build()?,
             telemetry_capacity: self.telemetry_capacity,
             command_capacity: 64,
             max_cycles: self.max_cycles,
@@ -1181,6 +1246,30 @@ mod tests {
         assert_eq!(key_of(r#"{"telemetry_capacity": 0}"#), "telemetry_capacity");
         assert_eq!(key_of(r#"{"pdu_timeout_ms": 0}"#), "pdu_timeout_ms");
         assert_eq!(key_of(r#"{"emulator": {"ke": -1}}"#), "emulator.ke");
+        assert_eq!(
+            key_of(r#"{"rt": {"fifo_priority": 0}}"#),
+            "rt.fifo_priority"
+        );
+        assert_eq!(key_of(r#"{"rt": {"cpus": []}}"#), "rt.cpus");
+        assert_eq!(key_of(r#"{"rt": {"cpus": [0, 4096]}}"#), "rt.cpus[1]");
+        assert_eq!(
+            key_of(r#"{"rt": {"timer_slack_ns": 0}}"#),
+            "rt.timer_slack_ns"
+        );
+        assert_eq!(key_of(r#"{"rt": {"priority": 80}}"#), "rt.priority");
+    }
+
+    #[test]
+    fn real_time_options_reach_the_engine_and_are_off_by_default() {
+        let (c, _) = RunConfig::default().into_engine().unwrap();
+        assert_eq!(c.rt, None);
+        let json = r#"{"rt": {"fifo_priority": 80, "cpus": [1], "lock_memory": true, "timer_slack_ns": 1}}"#;
+        let (c, _) = RunConfig::from_json(json).unwrap().into_engine().unwrap();
+        let rt = c.rt.unwrap();
+        assert_eq!(rt.fifo_priority, Some(80));
+        assert_eq!(rt.cpus, Some(vec![1]));
+        assert_eq!(rt.lock_memory, Some(PREFAULT_STACK));
+        assert_eq!(rt.timer_slack_ns, Some(1));
     }
 
     #[test]

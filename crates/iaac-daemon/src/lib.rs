@@ -91,7 +91,15 @@
 //!     }
 //!   },
 //!   "telemetry_capacity": 32768,    // samples in the ring (1 to 2^22)
-//!   "max_cycles": 20000             // shut down after this many cycles; null: no bound
+//!   "max_cycles": 20000,            // shut down after this many cycles; null: no bound
+//!   "pdu_timeout_ms": null,         // reply time-out, ms; null: ¾ period in the cycle (ethercrab's
+//!                                   //  30 ms in bring-up) on a network card
+//!   "rt": {                         // the cycle thread; every key off when left out
+//!     "fifo_priority": null,        // SCHED_FIFO 1 to 99 (root or CAP_SYS_NICE)
+//!     "cpus": null,                 // e.g. [1]: pinned there
+//!     "lock_memory": false,         // mlockall + prefaulted stack
+//!     "timer_slack_ns": null        // e.g. 1: wake at the deadline, not up to 50 µs after
+//!   }
 //! }
 //! ```
 //!

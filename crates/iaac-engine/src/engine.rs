@@ -24,10 +24,10 @@ use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 
 use crate::bringup::{BusConfig, BusLayout, OpGroup, bring_up};
 use crate::bus::{CycleOutcome, FrameLink, LinkDriver, Transport};
-use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
 use crate::cycle::{Controller, CycleConfig, CycleInputs, PhaseStats, StopRecord};
+use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::ring::{
     Command, CommandReceiver, CommandSender, LatestReader, LatestWriter, TelemetryConsumer,
     TelemetryProducer, command_ring, latest_slot, telemetry_ring,

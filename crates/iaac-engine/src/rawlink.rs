@@ -239,7 +239,10 @@ mod tests {
     fn a_reply_answers_only_the_frame_with_its_pdu_index_command_and_length() {
         let sent = frame(0x0C, 7, 60);
         assert!(answers(&sent, &frame(0x0C, 7, 60)));
-        assert!(!answers(&sent, &frame(0x0C, 6, 60)), "a late reply to the previous frame");
+        assert!(
+            !answers(&sent, &frame(0x0C, 6, 60)),
+            "a late reply to the previous frame"
+        );
         assert!(!answers(&sent, &frame(0x04, 7, 60)), "another command");
         assert!(!answers(&sent, &frame(0x0C, 7, 64)), "another length");
         let mut other = frame(0x0C, 7, 60);
