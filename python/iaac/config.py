@@ -372,11 +372,17 @@ class BusConfig:
 @dataclass(frozen=True)
 class CycleConfig:
     """The cycle: ``rate_hz`` in [1, 8000] with a whole number of nanoseconds per period, the clock
-    (``realtime`` or ``virtual`` lock-step), an optional duration bound (s, 0 for none)."""
+    (``realtime`` or ``virtual`` lock-step), an optional duration bound (s, 0 for none), and the
+    cycle thread's real-time options: ``fifo_priority`` (SCHED_FIFO 1 to 99, 0 for the normal
+    scheduler), ``cpus`` (pinned to these CPUs, empty for anywhere), ``lock_memory``
+    (``mlockall``)."""
 
     rate_hz: float = 1000.0
     clock: Literal["realtime", "virtual"] = "realtime"
     duration: float = 0.0
+    fifo_priority: int = 0
+    cpus: tuple[int, ...] = ()
+    lock_memory: bool = False
 
     @property
     def dt(self) -> float:
@@ -682,8 +688,14 @@ def _read_cycle(t: _Table) -> CycleConfig:
                           f"in [{MIN_RATE_HZ:g}, {MAX_RATE_HZ:g}] Hz")
     clock = _choice(t.key("clock"), t.raw("clock", d.clock), ("realtime", "virtual"))
     duration = _non_negative(t.key("duration"), t.raw("duration", d.duration))
+    fifo = _integer(t.key("fifo_priority"), t.raw("fifo_priority", d.fifo_priority), 0, 99)
+    cpus = t.raw("cpus", list(d.cpus))
+    if isinstance(cpus, str) or not isinstance(cpus, Sequence):
+        raise ConfigError(t.key("cpus"), cpus, "a list of CPU numbers (empty: any CPU)")
+    cpus = tuple(_integer(f"{t.key('cpus')}[{i}]", c, 0, 1023) for i, c in enumerate(cpus))
+    lock = _bool(t.key("lock_memory"), t.raw("lock_memory", d.lock_memory))
     t.done()
-    return CycleConfig(rate, clock, duration)  # type: ignore[arg-type]
+    return CycleConfig(rate, clock, duration, fifo, cpus, lock)  # type: ignore[arg-type]
 
 
 def _read_arm(t: _Table) -> ArmConfig:

@@ -11,6 +11,8 @@ The mapping, TOML key → RunConfig key:
   ``max_cycles = ceil(duration × rate)`` (the engine shuts down cleanly at the bound, so a
   virtual-clock run stops at the same bus time as a real-time one; the supervisor also sends a
   stop at that time), 0 → ``max_cycles = null`` (the run ends with the task).
+- ``cycle.fifo_priority`` (0 → ``null``), ``cycle.cpus`` (empty → ``null``),
+  ``cycle.lock_memory`` → ``rt.*``.
 - ``bus.interface`` → ``bus``: ``"emulated"`` or ``{"interface": name}``.
 - ``bus.world`` → ``emulator``: ``ke`` → ``ke``, ``noise`` → ``force_noise`` (torques
   noiseless: ``torque_noise = 0``), ``seed`` → ``seed``; the surface ``h(x) = −gap + amplitude
@@ -193,6 +195,11 @@ def to_run_config(c: cfg.Config) -> dict[str, Any]:
         },
         "telemetry_capacity": capacity,
         "max_cycles": math.ceil(c.cycle.duration * rate - 1e-9) if c.cycle.duration > 0 else None,
+        "rt": {
+            "fifo_priority": c.cycle.fifo_priority or None,
+            "cpus": list(c.cycle.cpus) or None,
+            "lock_memory": c.cycle.lock_memory,
+        },
     }
 
 

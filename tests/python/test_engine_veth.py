@@ -2,24 +2,27 @@
 arm served by ``iaac sim --iface`` (ecat-sim's default line: the paper's pose, a level surface
 1 mm under the probe, real time) at the other end of a veth pair inside a network namespace.
 
-The engine runs at 500 Hz with a 50 ms reply time-out and 20 lost frames tolerated in a row
-(real time on a shared 2-core machine; see crates/iaac-daemon/tests/veth.rs for why not the
-engine's ¾-period default). Needs root; skipped only outside CI (with CI=true it must run).
+The binding test runs the engine at 500 Hz with a 50 ms reply time-out; the ``iaac run`` test
+runs the product command at 1 kHz with the engine's default (¾ period), both with 20 lost
+frames tolerated in a row (real time on a shared 2-core machine). Needs root; skipped only
+outside CI (with CI=true it must run).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
 import sys
 import uuid
+from pathlib import Path
 
 import pytest
 
-from iaac import _core
+from iaac import _core, config, telemetry
 
 IN_CI = os.environ.get("CI", "").lower() == "true"
 
@@ -105,6 +108,58 @@ def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     assert any((s & 0x6F) == 0x27 for s in samples["statuswords"][:, 0])
     assert samples["wrench_filtered"][:, 2].max() > 2.0
     # The server is still healthy and stops cleanly.
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+
+
+def _short_task_toml() -> str:
+    """The default file at 1 kHz with a short task: approach the served line's surface (1 mm
+    under the probe), load 3 N smoothly, hold it; no move, no PNG."""
+    text = config.DEFAULT_TOML.replace("max_lost_frames = 3 ", "max_lost_frames = 20 ")
+    text = text.replace("png = true", "png = false")
+    phases = """
+[[task.phases]]
+kind = "approach"
+direction = [0.0, 0.0, -1.0]
+speed = 0.01
+contact_force = 1.0
+timeout = 1.0
+
+[[task.phases]]
+kind = "hold"
+duration = 1.5
+fd = { kind = "quintic", t0 = 0.0, t1 = 0.5, v0 = 1.0, v1 = 3.0 }
+"""
+    text = re.sub(r"\[\[task\.phases\]\].*?(?=\n\[safety\])", phases.strip() + "\n",
+                  text, flags=re.S)
+    config.loads(text)  # valid before it is used
+    return text
+
+
+def test_iaac_run_runs_a_task_over_a_veth_pair(served, tmp_path: Path):
+    host, proc = served
+    cfg, tele, summ = tmp_path / "veth.toml", tmp_path / "veth.mcap", tmp_path / "veth.json"
+    cfg.write_text(_short_task_toml())  # the bus comes from --iface
+    r = subprocess.run(
+        [sys.executable, "-m", "iaac", "run", "--config", str(cfg), "--iface", host,
+         "--clock", "realtime", "--telemetry", str(tele), "--summary", str(summ), "--socket", ""],
+        capture_output=True, text=True, timeout=120, check=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    s = json.loads(summ.read_text())
+    assert s["exit_status"] == 0 and s["stop"]["kind"] == "completed", s["stop"]
+    assert [p["name"] for p in s["phases"]] == ["approach", "hold"]
+    hold = s["phases"][1]
+    assert hold["axis"] == "fz" and hold["samples"] >= 1500, hold  # 1.5 s at 1 kHz
+    assert abs(hold["mean"]) < 0.2 and hold["max_abs"] < 1.0, hold
+    cycles = s["cycles"]
+    assert cycles["count"] > 1500 and cycles["lost_frames"] * 50 < cycles["count"], cycles
+    # The telemetry, read back: every cycle, the drives enabled, 3 N reached on the sensor.
+    rec = telemetry.load(tele)
+    assert rec.complete and rec.samples.size == cycles["count"]
+    assert rec.stop is not None and rec.stop["exit_status"] == 0
+    assert any((w & 0x6F) == 0x27 for w in rec["statuswords"][:, 0])
+    assert 2.5 < float(rec["wrench_filtered"][:, 2].max()) < 4.0
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err

@@ -16,8 +16,11 @@
 //! Exchanging synchronously on the cycle thread also takes the helper thread, its async
 //! reactor and a cross-thread wake-up per frame out of the cycle's latency.
 //!
-//! The wait for a reply is `ppoll(2)` with a nanosecond time-out (the cycle's reply budget at
-//! 8 kHz is under 100 µs). Nothing here allocates after [`RawLink::open`].
+//! In the cycle the reply is awaited by spinning on a non-blocking receive until it comes or the
+//! time-out passes (as SOEM does): it comes within tens of µs, and a thread put to sleep would
+//! add its wake-up latency to every cycle — on a loaded machine, enough to miss the ¾-period
+//! time-out at 8 kHz. During bring-up the thread sleeps in `ppoll(2)` instead. Nothing here
+//! allocates after [`RawLink::open`].
 
 use std::io;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
@@ -211,7 +214,13 @@ impl FrameLink for RawLink {
                 }
                 self.stale += 1;
             }
-            if !self.wait_readable(deadline) {
+            let waiting = if self.cyclic {
+                std::hint::spin_loop();
+                monotonic_ns() < deadline
+            } else {
+                self.wait_readable(deadline)
+            };
+            if !waiting {
                 self.timed_out += 1;
                 return false;
             }

@@ -1,0 +1,345 @@
+"""Sustained rate and jitter of the daemon's cycle in real time, beside a pysoem loop.
+
+Benchmark, not a test (issue 4). In one run, against one emulator:
+
+- **daemon, veth**: ``iaac._core.Engine`` (the engine ``iaac run`` starts) on a raw socket at one
+  end of a veth pair; ``iaac sim --iface`` serves the emulated arm at the other end, inside a
+  network namespace — the real path of a network card. At 1, 4 and 8 kHz for ``--duration`` s
+  each: a hold of 0 N in free space (the whole cycle runs: IAAC, inverse kinematics, CSP
+  targets, telemetry), counting overruns (cycles woken a period or more late), lost frames,
+  period (min/mean/max) and wake-up jitter (p50/p99/max; |wake - deadline|).
+- **daemon, emulated**: the same on the in-process emulated arm (no network in the cycle).
+- **pysoem, veth**: a Python loop driving SOEM (pysoem) through the same veth pair against the
+  same emulator: the same process-data exchange (seven CSP drives' controlword and target
+  encoded, statuswords, positions and the F/T reading decoded, the working counter checked),
+  sleeping to absolute deadlines like the engine. Its sustainable rate is the highest rate of
+  a ladder (250 Hz … 8 kHz) it keeps for the duration without an overrun or a lost frame.
+- **free-running exchange rate** of both over veth: the daemon on its virtual clock (no
+  sleeping: a cycle starts when the last ended), pysoem with no sleep.
+
+Both masters get the same real-time treatment (``--fifo`` SCHED_FIFO priority, pinned to
+``--cpu``); the emulator server runs at FIFO priority ``--fifo - 10`` on the other CPU. Needs root
+(namespaces, raw sockets, SCHED_FIFO) and pysoem.
+
+    python benches/python/bench_rate.py                     # 60 s per measurement
+    python benches/python/bench_rate.py --duration 5 --json rate.json
+
+Prints a table; ``--json FILE`` also writes every number.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import struct
+import subprocess
+import sys
+import time
+import uuid
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+
+from iaac import _core
+
+RATES = (1000, 4000, 8000)
+LADDER = (250, 500, 1000, 2000, 4000, 8000)
+COUNTS_PER_RAD = 2**19 / (2 * 3.141592653589793)
+CSP = 8
+
+
+@dataclass
+class Result:
+    """One measurement."""
+
+    what: str
+    rate_hz: float
+    cycles: int
+    wall_s: float
+    overruns: int
+    lost_frames: int
+    period_min_us: float
+    period_mean_us: float
+    period_max_us: float
+    jitter_p50_us: float
+    jitter_p99_us: float
+    jitter_max_us: float
+    stop: str
+
+    @property
+    def clean(self) -> bool:
+        return self.overruns == 0 and self.lost_frames == 0
+
+
+def _ip(*args: str) -> None:
+    r = subprocess.run(["ip", *args], capture_output=True, text=True, check=False)
+    if r.returncode != 0:
+        sys.exit(f"bench_rate: ip {' '.join(args)} failed: {r.stderr.strip()}")
+
+
+@contextmanager
+def served_line(server_cpu: int, server_fifo: int):
+    """A namespace holding one end of a veth pair, ``iaac sim --iface`` serving there (pinned,
+    SCHED_FIFO); yields the host end."""
+    tag = uuid.uuid4().hex[:6]
+    ns, host, peer = f"iabr{tag}", f"ibh{tag}", f"ibp{tag}"
+    _ip("netns", "add", ns)
+    proc = None
+    try:
+        _ip("link", "add", host, "type", "veth", "peer", "name", peer)
+        _ip("link", "set", peer, "netns", ns)
+        _ip("link", "set", host, "up")
+        _ip("-n", ns, "link", "set", peer, "up")
+        proc = subprocess.Popen(
+            ["ip", "netns", "exec", ns, "taskset", "-c", str(server_cpu), "chrt", "-f",
+             str(server_fifo), sys.executable, "-m", "iaac", "sim", "--iface", peer],
+            stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+        assert proc.stderr is not None
+        first = proc.stderr.readline()
+        if "SubDevices on interface" not in first:
+            sys.exit(f"bench_rate: iaac sim did not come up: {first}{proc.stderr.read()}")
+        yield host
+    finally:
+        if proc is not None and proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.communicate()
+        subprocess.run(["ip", "link", "del", host], capture_output=True, check=False)
+        subprocess.run(["ip", "netns", "del", ns], capture_output=True, check=False)
+
+
+def _daemon_config(bus, clock: str, rate: float, duration: float, cpu: int, fifo: int) -> str:
+    config = json.loads(_core.default_run_config())
+    config.update({
+        "bus": bus,
+        "clock": clock,
+        "rate_hz": rate,
+        # A hold of 0 N in free space: every part of the cycle runs, nothing touches the world,
+        # so one measurement leaves the arm as the next one finds it.
+        "task": [{"kind": "hold", "fd": 0.0, "duration": duration}],
+        "max_cycles": None,
+        # Counted, not stopped on: the benchmark wants the count over the whole duration.
+        "safety": {**config["safety"], "max_lost_frames": 1000, "stuck_samples": 0},
+        "telemetry_capacity": 1 << 16,
+        "rt": {"fifo_priority": fifo, "cpus": [cpu], "lock_memory": True, "timer_slack_ns": 1},
+    })
+    return json.dumps(config)
+
+
+def daemon(what: str, bus, clock: str, rate: float, duration: float, cpu: int, fifo: int) -> Result:
+    """One engine run; the supervisor side drains telemetry every 20 ms as ``iaac run`` does."""
+    engine = _core.Engine(_daemon_config(bus, clock, rate, duration, cpu, fifo))
+    engine.start()
+    first = None
+    while not engine.finished:
+        time.sleep(0.02)
+        engine.drain()
+        if first is None and engine.stats()["cycles"] > 0:
+            first = (time.monotonic(), engine.stats()["cycles"])
+    end = time.monotonic()
+    report = engine.join()
+    s = report["stats"]
+    t0, c0 = first if first is not None else (end, 0)
+    wall = end - t0
+    return Result(
+        what=what, rate_hz=(s["cycles"] - c0) / wall if clock == "virtual" else rate,
+        cycles=s["cycles"], wall_s=wall,
+        overruns=s["overrun_events"] if clock == "realtime" else 0,
+        lost_frames=s["lost_frames"],
+        period_min_us=s["period_min_ns"] / 1e3, period_mean_us=s["period_mean_ns"] / 1e3,
+        period_max_us=s["period_max_ns"] / 1e3,
+        jitter_p50_us=s["jitter_p50_ns"] / 1e3, jitter_p99_us=s["jitter_p99_ns"] / 1e3,
+        jitter_max_us=s["jitter_max_ns"] / 1e3,
+        stop=report["stop"]["kind"] if report["stop"] else "none")
+
+
+@contextmanager
+def real_time(cpu: int, fifo: int):
+    """The calling thread pinned to ``cpu`` at SCHED_FIFO ``fifo`` (what the engine's ``rt``
+    options do for its cycle thread), restored on exit."""
+    affinity, policy = os.sched_getaffinity(0), os.sched_getscheduler(0)
+    param = os.sched_getparam(0)
+    os.sched_setaffinity(0, {cpu})
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo))
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, policy, param)
+        os.sched_setaffinity(0, affinity)
+
+
+class SoemMaster:
+    """pysoem at OP on the served arm, drives enabled in CSP, holding their positions."""
+
+    def __init__(self, iface: str) -> None:
+        import pysoem
+
+        self.pysoem = pysoem
+        self.m = pysoem.Master()
+        self.m.open(iface)
+        if self.m.config_init() != 8:
+            sys.exit("bench_rate: pysoem did not find the 8 SubDevices")
+        self.m.config_map()
+        self.m.state_check(pysoem.SAFEOP_STATE, 50_000)
+        self.drives, self.sensor = self.m.slaves[:7], self.m.slaves[7]
+        self.hold = [struct.unpack_from("<i", bytes(s.input), 2)[0] for s in self.drives]
+        self.m.state = pysoem.OP_STATE
+        self.m.write_state()
+        for _ in range(1000):
+            self.exchange(0x06, 100_000)
+            if self.m.state_check(pysoem.OP_STATE, 1000) == pysoem.OP_STATE:
+                break
+        for word in (0x06,) * 10 + (0x07,) * 10 + (0x0F,) * 10:
+            self.exchange(word, 100_000)
+
+    def exchange(self, controlword: int, timeout_us: int) -> bool:
+        """One cycle's process data: outputs encoded, sent, received, inputs decoded; whether
+        the working counter was the expected one."""
+        for drive, target in zip(self.drives, self.hold):
+            drive.output = struct.pack("<Hib", controlword, target, CSP)
+        self.m.send_processdata()
+        ok = self.m.receive_processdata(timeout_us) == self.m.expected_wkc
+        self.status = [struct.unpack_from("<Hi", bytes(d.input), 0) for d in self.drives]
+        self.wrench = struct.unpack_from("<6i", bytes(self.sensor.input), 0)
+        return ok
+
+    def close(self) -> None:
+        self.m.state = self.pysoem.INIT_STATE
+        self.m.write_state()
+        self.m.close()
+
+
+def _percentile(sorted_values: list[int], q: float) -> float:
+    return float(sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))])
+
+
+def soem(master: SoemMaster, rate: float | None, duration: float) -> Result:
+    """The pysoem loop at ``rate`` (absolute deadlines on CLOCK_MONOTONIC), or free-running."""
+    clock = time.CLOCK_MONOTONIC
+    period = int(1e9 / rate) if rate else 0
+    # Reply time-out: ¾ period, as the engine's on a network card (free-running: SOEM's 2 ms).
+    timeout_us = max(period * 3 // 4000, 1) if rate else 2000
+    jitters, wakes = [], []
+    overruns = lost = cycles = 0
+    start = time.clock_gettime_ns(clock)
+    deadline, end = start + period, start + int(duration * 1e9)
+    while True:
+        if period:
+            now = time.clock_gettime_ns(clock)
+            if now < deadline:
+                time.sleep((deadline - now) / 1e9)
+            wake = time.clock_gettime_ns(clock)
+            jitters.append(abs(wake - deadline))
+            missed = (wake - deadline) // period
+            if missed > 0:
+                overruns += 1
+                deadline += missed * period
+        else:
+            wake = time.clock_gettime_ns(clock)
+        wakes.append(wake)
+        if wake >= end:
+            break
+        if not master.exchange(0x0F, timeout_us):
+            lost += 1
+        cycles += 1
+        deadline += period
+    wall = (wakes[-1] - start) / 1e9
+    periods = sorted(b - a for a, b in zip(wakes, wakes[1:])) or [0]
+    jitters.sort()
+    return Result(
+        what="pysoem, veth", rate_hz=rate if rate else cycles / wall, cycles=cycles, wall_s=wall,
+        overruns=overruns, lost_frames=lost,
+        period_min_us=periods[0] / 1e3, period_mean_us=sum(periods) / len(periods) / 1e3,
+        period_max_us=periods[-1] / 1e3,
+        jitter_p50_us=_percentile(jitters, 0.5) / 1e3 if jitters else 0.0,
+        jitter_p99_us=_percentile(jitters, 0.99) / 1e3 if jitters else 0.0,
+        jitter_max_us=jitters[-1] / 1e3 if jitters else 0.0, stop="completed")
+
+
+def _table(results: list[Result]) -> str:
+    head = (f"{'what':<28}{'rate Hz':>9}{'cycles':>9}{'overrun':>8}{'lost':>6}"
+            f"{'period min/mean/max µs':>25}{'jitter p50/p99/max µs':>24}  stop")
+    rows = [head, "-" * len(head)]
+    for r in results:
+        period = f"{r.period_min_us:.0f}/{r.period_mean_us:.1f}/{r.period_max_us:.0f}"
+        jitter = f"{r.jitter_p50_us:.0f}/{r.jitter_p99_us:.0f}/{r.jitter_max_us:.0f}"
+        rows.append(f"{r.what:<28}{r.rate_hz:>9.0f}{r.cycles:>9}{r.overruns:>8}{r.lost_frames:>6}"
+                    f"{period:>25}{jitter:>24}  {r.stop}")
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--duration", type=float, default=60.0, help="s per measurement (default 60)")
+    p.add_argument("--free-duration", type=float, default=10.0,
+                   help="s of each free-running measurement (default 10)")
+    p.add_argument("--cpu", type=int, default=1, help="CPU of the masters (default 1)")
+    p.add_argument("--server-cpu", type=int, default=0, help="CPU of the emulator (default 0)")
+    p.add_argument("--fifo", type=int, default=80, help="SCHED_FIFO priority of the masters")
+    p.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    a = p.parse_args(argv)
+    if os.geteuid() != 0:
+        sys.exit("bench_rate: needs root (network namespaces, raw sockets, SCHED_FIFO)")
+    load = os.getloadavg()
+    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} CPUs; "
+          f"{a.duration:g} s per measurement", flush=True)
+    results: list[Result] = []
+
+    def done(r: Result) -> None:
+        results.append(r)
+        print(_table([r]).splitlines()[-1], flush=True)
+
+    with served_line(a.server_cpu, a.fifo - 10) as host:
+        for rate in RATES:
+            done(daemon("daemon, veth", {"interface": host}, "realtime", rate, a.duration,
+                        a.cpu, a.fifo))
+        for rate in RATES:
+            done(daemon("daemon, emulated in-process", "emulated", "realtime", rate, a.duration,
+                        a.cpu, a.fifo))
+        done(daemon("daemon, veth, free-running", {"interface": host}, "virtual", 8000,
+                    a.free_duration, a.cpu, a.fifo))
+        master = SoemMaster(host)
+        try:
+            with real_time(a.cpu, a.fifo):
+                for rate in LADDER:
+                    done(soem(master, rate, a.duration))
+                free = soem(master, None, a.free_duration)
+                free.what = "pysoem, veth, free-running"
+                done(free)
+        finally:
+            master.close()
+    sustained = [r.rate_hz for r in results if r.what == "pysoem, veth" and r.clean]
+    pysoem_rate = max(sustained, default=0.0)
+    daemon_rate = max((r.rate_hz for r in results if r.what == "daemon, veth" and r.clean),
+                      default=0.0)
+    free = {r.what: r.rate_hz for r in results if "free-running" in r.what}
+    summary = {
+        "load_average": load,
+        "duration_s": a.duration,
+        "daemon_sustained_hz": daemon_rate,
+        "pysoem_sustained_hz": pysoem_rate,
+        "sustained_ratio": daemon_rate / pysoem_rate if pysoem_rate else None,
+        "daemon_free_hz": free["daemon, veth, free-running"],
+        "pysoem_free_hz": free["pysoem, veth, free-running"],
+        "free_ratio": free["daemon, veth, free-running"] / free["pysoem, veth, free-running"],
+    }
+    print()
+    print(_table(results))
+    print()
+    ratio = f"{summary['sustained_ratio']:.1f}×" if summary["sustained_ratio"] else "n/a"
+    print(f"sustained without overrun or loss over veth: daemon {daemon_rate:.0f} Hz, pysoem "
+          f"{pysoem_rate:.0f} Hz ({ratio}); free-running exchange: daemon "
+          f"{summary['daemon_free_hz']:.0f}/s, pysoem {summary['pysoem_free_hz']:.0f}/s "
+          f"({summary['free_ratio']:.1f}×)")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"summary": summary, "results": [asdict(r) for r in results]}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
