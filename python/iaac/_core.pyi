@@ -317,7 +317,7 @@ class Emulator:
 
 #: NumPy structured dtype of one telemetry sample, built from the engine's
 #: ``TelemetrySample::LAYOUT`` (cycle, time_ns, wake_ns, busy_ns, missed, faults, q, q_cmd,
-#: wrench_raw, wrench_filtered, fd, ex, xd, xr, statuswords).
+#: wrench_raw, wrench_filtered, fd, ex, xd, xr, statuswords, phase).
 TELEMETRY_DTYPE: np.dtype[np.void]
 
 class Engine:

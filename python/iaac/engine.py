@@ -16,7 +16,8 @@ Contract of an :class:`EngineHandle`:
 - ``drain()`` moves every queued telemetry sample out, oldest first, as a NumPy structured array
   whose dtype is the engine's ``TelemetrySample::LAYOUT`` (fields ``cycle``, ``time_ns``,
   ``wake_ns``, ``busy_ns``, ``missed``, ``faults``, ``q``, ``q_cmd``, ``wrench_raw``,
-  ``wrench_filtered``, ``fd``, ``ex``, ``xd``, ``xr``, ``statuswords``; more are carried along).
+  ``wrench_filtered``, ``fd``, ``ex``, ``xd``, ``xr``, ``statuswords``, ``phase``; more are
+  carried along).
   An empty array when nothing is queued; never blocks.
 - ``status()`` a snapshot dict (keys in :data:`STATUS_KEYS`: ``mode``, ``phase`` (index or
   None), ``phase_starts_ns`` (the bus time each phase so far began, in order: a phase shorter
@@ -222,100 +223,29 @@ _STOPPED_BIT = 1 << 31
 
 
 class _PhaseTracker:
-    """Phase boundaries read from the telemetry (the samples carry no phase index).
-
-    The engine's task runner is deterministic in what the samples show: before the task (the
-    bring-up and the tare) xd is set once and stays, fd is 0; an approach ends at contact, when
-    the law comes on (``ex`` or ``fd`` on the force axis leave 0); a hold or a move lasts its
-    duration in whole cycles, plus one. A phase starts at the first sample that shows it; no
-    phase starts after the stop bit is set."""
+    """The task's phase and each phase's start, from the samples' ``phase`` field (the engine
+    writes the phase of every cycle: −1 before the task, the number of phases once it
+    completed; a stop keeps the phase it interrupted)."""
 
     def __init__(self, run: dict[str, Any]) -> None:
-        self._phases = run["task"]
-        self._axis = int(run["force_axis"])
-        self._period_ns = round(1e9 / float(run["rate_hz"]))
-        self._carry: Any = None
+        self._count = len(run["task"])
         self.phase: int | None = None
         self.starts: list[int] = []
-        self._end_ns: int | None = None
-        self._stopped = False
-
-    def _begin(self, phase: int, at_ns: int) -> None:
-        self.phase = phase
-        if phase >= len(self._phases):
-            return
-        self.starts.append(at_ns)
-        p = self._phases[phase]
-        if p["kind"] == "approach":
-            self._end_ns = None
-        else:
-            # The engine's timed phase runs duration / period + 1 cycles: the cycle whose
-            # phase time reaches the duration is still the phase's.
-            cycles = round(float(p["duration"]) * 1e9 / self._period_ns) + 1
-            self._end_ns = at_ns + cycles * self._period_ns
-
-    def _task_start(self, rest: NDArray[np.void], stop_at: int) -> int | None:
-        """Index in ``rest`` of the task's first sample (negative: one already fed), and the
-        phase begun; None when it has not started. The bring-up sets xd once (the measured
-        pose) and the tare keeps it; the task's first phase shows as xd changing on two
-        cycles running (an approach or a move) or the law coming on (fd or ex on the force
-        axis leaving 0)."""
-        import numpy as np
-
-        a = self._axis
-        prev = self._carry
-        xd = rest["xd"] if prev is None else np.concatenate([prev["xd"], rest["xd"]])
-        t = rest["time_ns"] if prev is None else np.concatenate([prev["time_ns"],
-                                                                 rest["time_ns"]])
-        off = 0 if prev is None else prev.size
-        ch = np.any(np.diff(xd, axis=0) != 0.0, axis=1)
-        both = np.flatnonzero(ch[:-1] & ch[1:])
-        cand = [int(both[0]) + 1 - off] if both.size else []
-        on = np.flatnonzero((rest["ex"][:, a] != 0.0) | (rest["fd"][:, a] != 0.0))
-        if on.size:
-            cand.append(int(on[0]))
-        self._carry = rest[-2:].copy()
-        if not cand or min(cand) >= stop_at:
-            return None
-        j = min(cand)
-        self._begin(0, int(t[j + off]))
-        return j
 
     def feed(self, samples: NDArray[np.void]) -> None:
         import numpy as np
 
-        if not samples.size or self._stopped:
+        if not samples.size:
             return
-        a = self._axis
-        i = 0
-        n = samples.size
-        while i < n and not self._stopped:
-            rest = samples[i:]
-            stop = np.flatnonzero(rest["faults"].astype(np.uint64) & _STOPPED_BIT)
-            stop_at = int(stop[0]) if stop.size else rest.size
-            if self.phase is None:
-                j = self._task_start(rest, stop_at)
-                if j is None:
-                    break
-                i += max(j, 0) + 1
-                continue
-            if self.phase >= len(self._phases):
+        phase = samples["phase"].astype(np.int64)
+        # A phase starts at its first sample; phases only move forward.
+        for p in range(len(self.starts), self._count):
+            first = np.flatnonzero(phase >= p)
+            if not first.size:
                 break
-            if self._end_ns is None:  # an approach: until the law comes on
-                on = np.flatnonzero((rest["ex"][:, a] != 0.0) | (rest["fd"][:, a] != 0.0))
-                if not on.size or int(on[0]) >= stop_at:
-                    break
-                j = int(on[0])
-                self._begin(self.phase + 1, int(rest["time_ns"][j]))
-            else:
-                past = np.flatnonzero(rest["time_ns"].astype(np.int64) >= self._end_ns)
-                if not past.size or int(past[0]) >= stop_at:
-                    break
-                j = int(past[0])
-                self._begin(self.phase + 1, self._end_ns)
-            i += j + 1
-        if samples["faults"][-1] & _STOPPED_BIT:
-            self._stopped = True
+            self.starts.append(int(samples["time_ns"][first[0]]))
+        last = int(phase[-1])
+        self.phase = None if last < 0 else last
 
 
 class NativeEngine:

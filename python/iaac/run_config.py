@@ -54,7 +54,7 @@ from typing import Any
 
 from iaac import config as cfg
 
-__all__ = ["MAX_TELEMETRY_CAPACITY", "to_run_config", "to_run_config_json"]
+__all__ = ["MAX_TELEMETRY_CAPACITY", "check_with_engine", "to_run_config", "to_run_config_json"]
 
 #: The engine's largest telemetry ring, samples.
 MAX_TELEMETRY_CAPACITY = 1 << 22
@@ -206,3 +206,18 @@ def to_run_config(c: cfg.Config) -> dict[str, Any]:
 def to_run_config_json(c: cfg.Config) -> str:
     """:func:`to_run_config` as JSON text (what ``iaac._core.Engine`` takes)."""
     return json.dumps(to_run_config(c))
+
+
+def check_with_engine(c: cfg.Config) -> None:
+    """The engine's own refusals of ``c``, without starting anything: the RunConfig is built and
+    handed to the binding's validation (``iaac._core.Engine`` checks it in its constructor and
+    starts nothing until ``start()``).
+
+    Raises:
+        ConfigError: what the mapping refuses, by TOML key.
+        ValueError: what the engine refuses, by RunConfig key path (e.g. a rate whose period is
+            not a whole number of µs, which the drives' interpolation period needs).
+    """
+    from iaac import _core
+
+    _core.Engine(to_run_config_json(c))

@@ -8,8 +8,9 @@ only the columns it needs. The result, a :class:`Summary`, renders as a rich tab
 Definitions (per sample, on the force axes, filtered force ``f`` against ``fd``):
 
 - force error ``e = f − fd``: mean, RMS, max |e| per phase and force axis, by the phase index
-  of each sample; samples before the first phase (enabling, tare: index −1) and from the stop's
-  decision on (the ramp-down and retract) belong to no phase;
+  of each sample (the engine's ``phase`` field); samples before the first phase (enabling, tare:
+  index −1), after the task completed (index = number of phases) and from the stop's decision
+  on (the ramp-down and retract) belong to no phase;
 - cycles: count (samples recorded), gaps (cycle numbers missing from the record: samples dropped
   or lost before the file), overruns (cycles that woke after one or more deadlines had passed,
   ``missed > 0``) and missed deadlines (their sum), lost frames and working-counter errors (cycles
@@ -169,8 +170,8 @@ class SummaryAccumulator:
         stop_at = None if stop is None else stop.get("at_ns")
         phases = []
         for p in sorted(set(phase.tolist())):
-            if p < 0:
-                continue
+            if p < 0 or p >= len(self.phase_names):
+                continue  # before the task, or after it completed
             sel = phase == p
             if stop_at is not None:
                 # The stop's ramp-down is not the phase's tracking.

@@ -5,7 +5,7 @@ mcap readers and in Foxglove: JSON messages (``message_encoding = "json"``) with
 each (``schema encoding = "jsonschema"``). Channels:
 
 - ``/iaac/telemetry``: one message per cycle, the sample's fields (``time_ns``, ``q``,
-  ``wrench_filtered``, ``fd``, …), log time = the run's start (Unix ns) + the sample's bus time;
+  ``wrench_filtered``, ``fd``, …, ``phase``: the task phase index of the cycle), log time = the run's start (Unix ns) + the sample's bus time;
 - ``/iaac/config``: the run's configuration, once, first;
 - ``/iaac/phase``: a task phase began (``phase``, ``name``, ``start_ns`` in bus time);
 - ``/iaac/event``: what the supervisor did (API commands, signals), with a ``kind``;

@@ -31,9 +31,9 @@ SAMPLE_DTYPE = np.dtype([
     ("q", "<f8", (7,)), ("q_cmd", "<f8", (7,)),
     ("wrench_raw", "<f8", (6,)), ("wrench_filtered", "<f8", (6,)), ("fd", "<f8", (6,)),
     ("ex", "<f8", (6,)), ("xd", "<f8", (6,)), ("xr", "<f8", (6,)),
-    ("statuswords", "<u2", (8,)),
+    ("statuswords", "<u2", (8,)), ("phase", "<i8"),
 ])
-assert SAMPLE_DTYPE.itemsize == 456, "the engine's sample is 456 bytes"
+assert SAMPLE_DTYPE.itemsize == 464, "the engine's sample is 464 bytes"
 
 FORCE_LIMIT_BIT = 1 << 7
 WATCHDOG_BIT = 1 << 12
@@ -166,6 +166,7 @@ class FakeEngine:
         fd_override: NDArray[np.float64] | None = None
         mode = "enabling"
         phase = -1
+        completed = False  # the sample's phase is then len(phases), as the engine's
         phase_t0 = 0.0
         phase_x0 = np.zeros(6)
         paused = False
@@ -274,6 +275,7 @@ class FakeEngine:
                     elif tp >= duration and pending_stop is None:
                         pending_stop = {"kind": "completed", "message": "task completed",
                                         "reaction": "controlled"}
+                        completed = True
                 if fd_override is not None and use_law:
                     fd = fd_override.copy()
             elif mode == "controlled_stop":
@@ -301,7 +303,8 @@ class FakeEngine:
             wake = t_ns + late
             q = np.deg2rad(np.array(cfg.arm.initial_deg))
             block.append((n, t_ns, wake, 20_000, missed, faults, q, q, raw, f, fd.copy(),
-                          ex.copy(), xd.copy(), xr.copy(), [0x1237] * 7 + [0]))
+                          ex.copy(), xd.copy(), xr.copy(), [0x1237] * 7 + [0],
+                          len(phases) if completed else phase))
             x_prev_cmd = xr.copy()
             n += 1
             done = mode == "finished"

@@ -252,3 +252,32 @@ def test_cli_prints_the_default_and_checks_files(
     err = capsys.readouterr().err
     assert "controller.ki[2] = 500" in err and "allow_unstable" in err
     assert main(["config"]) == 2  # one of --default / --check is required
+
+
+def test_cli_check_applies_the_engines_refusals_too(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # 6400 Hz: 156 250 ns, a whole number of ns (the TOML check passes) but not of µs, which the
+    # drives' interpolation period needs: only the engine's RunConfig check refuses it.
+    text = config.DEFAULT_TOML.replace("rate_hz = 1000.0", "rate_hz = 6400.0")
+    assert config.loads(text).cycle.rate_hz == 6400.0
+    odd = tmp_path / "odd.toml"
+    odd.write_text(text)
+    assert main(["config", "--check", str(odd)]) == 2
+    err = capsys.readouterr().err
+    assert "refused by the engine" in err and "rate_hz" in err and "6400" in err, err
+    assert "microseconds" in err and "Traceback" not in err
+    # A real-time option the engine checks, not the TOML reader: pinned to CPUs is fine, and so
+    # is the priority range; the RunConfig carries them.
+    fifo = tmp_path / "fifo.toml"
+    fifo.write_text(config.DEFAULT_TOML.replace("fifo_priority = 0", "fifo_priority = 80")
+                    .replace("cpus = []", "cpus = [1]"))
+    assert main(["config", "--check", str(fifo)]) == 0
+    from iaac.run_config import to_run_config
+
+    rt = to_run_config(config.load(fifo))["rt"]
+    assert rt == {"fifo_priority": 80, "cpus": [1], "lock_memory": False}
+    capsys.readouterr()
+    bad = tmp_path / "cpus.toml"
+    bad.write_text(config.DEFAULT_TOML.replace("cpus = []", "cpus = [1, -1]"))
+    assert main(["config", "--check", str(bad)]) == 2
+    assert "cycle.cpus[1] = -1" in capsys.readouterr().err

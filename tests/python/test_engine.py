@@ -14,7 +14,7 @@ import pytest
 from iaac import _core
 
 LAYOUT_FIELDS = ("cycle", "time_ns", "wake_ns", "busy_ns", "missed", "faults", "q", "q_cmd",
-                 "wrench_raw", "wrench_filtered", "fd", "ex", "xd", "xr", "statuswords")
+                 "wrench_raw", "wrench_filtered", "fd", "ex", "xd", "xr", "statuswords", "phase")
 
 
 def _config(**overrides: object) -> str:
@@ -101,7 +101,8 @@ def test_commands_reach_the_cycle_and_a_stop_is_commanded():
 def test_the_telemetry_dtype_has_the_fields_of_the_layout():
     dt = _core.TELEMETRY_DTYPE
     assert dt.names == LAYOUT_FIELDS
-    assert dt.itemsize == 456
+    assert dt.itemsize == 464
+    assert dt["phase"] == np.dtype("<i8")
     assert dt["q"].shape == (7,) and dt["q"].base == np.dtype("<f8")
     assert dt["wrench_raw"].shape == (6,)
     assert dt["statuswords"].shape == (8,) and dt["statuswords"].base == np.dtype("<u2")

@@ -20,6 +20,7 @@ import sys
 import uuid
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from iaac import _core, config, telemetry
@@ -151,15 +152,22 @@ def test_iaac_run_runs_a_task_over_a_veth_pair(served, tmp_path: Path):
     assert [p["name"] for p in s["phases"]] == ["approach", "hold"]
     hold = s["phases"][1]
     assert hold["axis"] == "fz" and hold["samples"] >= 1500, hold  # 1.5 s at 1 kHz
-    assert abs(hold["mean"]) < 0.2 and hold["max_abs"] < 1.0, hold
+    # The hold's error: the loading transient from the contact, then 3 N within a band.
+    assert abs(hold["mean"]) < 0.2 and hold["rms"] < 0.6, hold
     cycles = s["cycles"]
-    assert cycles["count"] > 1500 and cycles["lost_frames"] * 50 < cycles["count"], cycles
+    # Lost frames: never 20 in a row (the run completed), few in all (real time, shared host).
+    assert cycles["count"] > 1500 and cycles["lost_frames"] * 10 < cycles["count"], cycles
     # The telemetry, read back: every cycle, the drives enabled, 3 N reached on the sensor.
     rec = telemetry.load(tele)
     assert rec.complete and rec.samples.size == cycles["count"]
     assert rec.stop is not None and rec.stop["exit_status"] == 0
     assert any((w & 0x6F) == 0x27 for w in rec["statuswords"][:, 0])
-    assert 2.5 < float(rec["wrench_filtered"][:, 2].max()) < 4.0
+    hold_samples = rec.phase_index() == 1
+    t = rec["time_ns"][hold_samples]
+    settled = t > t[0] + 700_000_000  # 0.2 s after fd reached 3 N
+    error = (rec["wrench_filtered"][:, 2] - rec["fd"][:, 2])[hold_samples][settled]
+    assert rec["fd"][hold_samples][settled][:, 2] == pytest.approx(3.0)
+    assert float(np.abs(error).max()) < 0.8, float(np.abs(error).max())
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err

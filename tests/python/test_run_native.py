@@ -190,8 +190,8 @@ def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path:
 
 
 def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
-    # The samples carry no phase index: the adapter reads the boundaries from the telemetry.
-    # They must split the run exactly as the engine's own per-phase statistics do.
+    # The adapter reads the boundaries from the samples' phase index. They must split the run
+    # exactly as the engine's own per-phase statistics do.
     c = config.loads(config.DEFAULT_TOML.replace('clock = "realtime"', 'clock = "virtual"'))
     e = engine.open_engine(c)
     assert isinstance(e, engine.NativeEngine) and isinstance(e, engine.EngineHandle)
@@ -213,3 +213,5 @@ def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
     t = samples["time_ns"]
     assert [int(((t >= a) & (t < b)).sum()) for a, b in zip(starts, starts[1:])] == counted[:2]
     assert int((t >= starts[2]).sum()) >= counted[2]  # the move, then the stop's cycles
+    assert int((samples["phase"] == 2).sum()) == counted[2]
+    assert samples["phase"][0] == -1 and samples["phase"][-1] == 3, "after the task: 3"

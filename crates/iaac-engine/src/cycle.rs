@@ -435,6 +435,8 @@ pub struct Controller {
     mode: Mode,
     enabled_once: bool,
     started: bool,
+    /// The telemetry's phase index (see [`TelemetrySample::phase`]).
+    sample_phase: i64,
     paused: bool,
     // Pose state.
     q: Joints,
@@ -515,6 +517,7 @@ impl Controller {
             mode: Mode::Enabling,
             enabled_once: false,
             started: config.autostart,
+            sample_phase: -1,
             paused: false,
             q: Joints::zeros(),
             q_cmd: Joints::zeros(),
@@ -890,6 +893,7 @@ impl Controller {
             xd: self.xd.into(),
             xr: self.xr.into(),
             statuswords: sw8,
+            phase: self.sample_phase,
             ..Default::default()
         };
         StepResult {
@@ -932,6 +936,7 @@ impl Controller {
                 s
             }
             TaskStep::Done => {
+                self.sample_phase = self.task.task().phases().len() as i64;
                 self.begin_stop(StopReason::Completed, Reaction::ControlledStop, true);
                 return;
             }
@@ -940,6 +945,7 @@ impl Controller {
                 return;
             }
         };
+        self.sample_phase = setpoint.phase as i64;
         self.xd[0] = setpoint.xd[0];
         self.xd[1] = setpoint.xd[1];
         self.xd[2] = setpoint.xd[2];
@@ -1133,6 +1139,28 @@ mod tests {
                 .iter()
                 .all(|w| *w == crate::cia402::controlword::ENABLE_OPERATION)
         );
+    }
+
+    #[test]
+    fn each_sample_carries_the_task_phase_of_its_cycle() {
+        let mut c = Controller::new(config(), scales(), task()).unwrap();
+        let mut n = 0;
+        while c.mode() != Mode::Running {
+            assert_eq!(c.step(n * 1_000_000, n, &inputs([0; 6])).sample.phase, -1);
+            n += 1;
+        }
+        // The approach, until the sensor reads the contact force (2 N > 1 N; pressing reads
+        // negative on this sensor), then the hold from the cycle of contact on — the cycle the
+        // per-phase statistics count in the hold too.
+        for _ in 0..5 {
+            assert_eq!(c.step(n * 1_000_000, n, &inputs([0; 6])).sample.phase, 0);
+            n += 1;
+        }
+        let contact = inputs([0, 0, -2000, 0, 0, 0]);
+        let phases: Vec<i64> = (0..5)
+            .map(|k| c.step((n + k) * 1_000_000, n + k, &contact).sample.phase)
+            .collect();
+        assert_eq!(phases, [1; 5]);
     }
 
     #[test]

@@ -16,11 +16,12 @@
 //! Exchanging synchronously on the cycle thread also takes the helper thread, its async
 //! reactor and a cross-thread wake-up per frame out of the cycle's latency.
 //!
-//! In the cycle the reply is awaited by spinning on a non-blocking receive until it comes or the
-//! time-out passes (as SOEM does): it comes within tens of µs, and a thread put to sleep would
-//! add its wake-up latency to every cycle — on a loaded machine, enough to miss the ¾-period
-//! time-out at 8 kHz. During bring-up the thread sleeps in `ppoll(2)` instead. Nothing here
-//! allocates after [`RawLink::open`].
+//! In the cycle the reply is first awaited by spinning on a non-blocking receive, for at most
+//! [`SPIN_NS`] (as SOEM does for the whole wait): a reply comes within tens of µs, and a thread
+//! put to sleep adds its wake-up latency to every cycle. Past that the thread sleeps in
+//! `ppoll(2)` until the time-out, so a slow far end does not cost a CPU that it may itself need
+//! (a 2-core machine without real-time priorities). During bring-up it sleeps at once. Nothing
+//! here allocates after [`RawLink::open`].
 
 use std::io;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
@@ -35,6 +36,9 @@ const ETHERTYPE_ETHERCAT: u16 = 0x88A4;
 const FIRST_PDU_COMMAND: usize = 16;
 /// Offset of the first PDU's index byte.
 const FIRST_PDU_INDEX: usize = 17;
+
+/// Longest spin for a cyclic reply before the thread sleeps, ns.
+pub const SPIN_NS: u64 = 50_000;
 
 /// How long the link waits for a reply.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -205,7 +209,13 @@ impl FrameLink for RawLink {
         } else {
             self.timeouts.bringup
         };
-        let deadline = monotonic_ns().saturating_add(timeout.as_nanos() as u64);
+        let sent_ns = monotonic_ns();
+        let deadline = sent_ns.saturating_add(timeout.as_nanos() as u64);
+        let spin_until = if self.cyclic {
+            sent_ns.saturating_add(SPIN_NS).min(deadline)
+        } else {
+            sent_ns
+        };
         loop {
             while let Some(len) = self.recv() {
                 if answers(frame, &self.buf[..len]) {
@@ -214,9 +224,9 @@ impl FrameLink for RawLink {
                 }
                 self.stale += 1;
             }
-            let waiting = if self.cyclic {
+            let waiting = if monotonic_ns() < spin_until {
                 std::hint::spin_loop();
-                monotonic_ns() < deadline
+                true
             } else {
                 self.wait_readable(deadline)
             };

@@ -24,7 +24,7 @@ use crate::error::Error;
 /// Largest ring capacity accepted (2^22 items; a telemetry ring that size is ≈ 1.9 GB).
 pub const MAX_CAPACITY: usize = 1 << 22;
 
-/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (456 bytes), so the
+/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (464 bytes), so the
 /// supervisor can view a block of samples as a NumPy structured array with the same field
 /// order. Cartesian vectors are in the task frame, ordered x, y, z, rx, ry, rz (forces fx … tz).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -60,6 +60,9 @@ pub struct TelemetrySample {
     pub xr: [f64; 6],
     /// Statuswords: the seven drives, then the F/T sensor's status.
     pub statuswords: [u16; 8],
+    /// Task phase of the cycle: −1 before the task started, then the running phase's index; the
+    /// number of phases once the task completed; a stop keeps the phase it interrupted.
+    pub phase: i64,
 }
 
 /// One field of [`TelemetrySample`] as a NumPy structured dtype describes it.
@@ -81,7 +84,7 @@ impl TelemetrySample {
 
     /// The field layout, in order, so the bindings build the NumPy dtype from the struct
     /// itself instead of a second hand-kept copy. Offsets come from `offset_of!`.
-    pub const LAYOUT: [FieldLayout; 15] = {
+    pub const LAYOUT: [FieldLayout; 16] = {
         use core::mem::offset_of;
         macro_rules! f {
             ($name:ident, $dtype:literal, $count:expr) => {
@@ -109,13 +112,14 @@ impl TelemetrySample {
             f!(xd, "<f8", 6),
             f!(xr, "<f8", 6),
             f!(statuswords, "<u2", 8),
+            f!(phase, "<i8", 1),
         ]
     };
 
     /// The sample's bytes, in memory order (little-endian on every target this runs on), for
     /// handing a block to NumPy or a recorder without a per-field copy.
     pub fn as_bytes(&self) -> &[u8; Self::SIZE] {
-        // SAFETY: TelemetrySample is repr(C), made of u64/u32/f64/u16 fields only, and has no
+        // SAFETY: TelemetrySample is repr(C), made of u64/i64/u32/f64/u16 fields only, and has no
         // padding (asserted at compile time below), so all SIZE bytes are initialized; the
         // returned reference borrows `self`, and u8 has alignment 1.
         unsafe { &*(self as *const Self).cast::<[u8; Self::SIZE]>() }
@@ -515,7 +519,7 @@ mod tests {
 
     #[test]
     fn telemetry_sample_has_no_padding_and_a_fixed_layout() {
-        assert_eq!(size_of::<TelemetrySample>(), 456);
+        assert_eq!(size_of::<TelemetrySample>(), 464);
         assert_eq!(offset_of!(TelemetrySample, missed), 32);
         assert_eq!(offset_of!(TelemetrySample, faults), 36);
         assert_eq!(offset_of!(TelemetrySample, q), 40);
@@ -523,6 +527,7 @@ mod tests {
         assert_eq!(offset_of!(TelemetrySample, wrench_raw), 152);
         assert_eq!(offset_of!(TelemetrySample, xr), 392);
         assert_eq!(offset_of!(TelemetrySample, statuswords), 440);
+        assert_eq!(offset_of!(TelemetrySample, phase), 456);
         // The descriptor is contiguous and in order: each field starts where the last ended.
         let mut end = 0;
         for f in TelemetrySample::LAYOUT {
