@@ -284,6 +284,7 @@ class NativeEngine:
         self._time_ns = 0
         self._faults = 0
         self._report: dict[str, Any] | None = None
+        self._failure: EngineError | None = None
         self._lock = threading.Lock()
         self._idle = threading.Event()
 
@@ -350,8 +351,16 @@ class NativeEngine:
         }
 
     def _collect(self) -> None:
+        """The report, once; :class:`EngineError` (every time) when the engine ended without a
+        run — bring-up failed (no interface, no reply, wrong devices), nothing moved."""
+        if self._failure is not None:
+            raise self._failure
         if self._report is None:
-            self._report = dict(self._engine.join())
+            try:
+                self._report = dict(self._engine.join())
+            except RuntimeError as exc:
+                self._failure = EngineError(str(exc))
+                raise self._failure from exc
 
     def stop_reason(self) -> dict[str, Any] | None:
         """None while running, then the report's stop record."""
@@ -373,7 +382,8 @@ class NativeEngine:
 
     def join(self, timeout: float | None = None) -> bool:
         """Wait at most ``timeout`` s (None: without bound) for the cycle thread; True once it
-        has ended (the report is collected then)."""
+        has ended (the report is collected then). :class:`EngineError` when it ended without a
+        run (bring-up failed)."""
         import time
 
         deadline = None if timeout is None else time.monotonic() + timeout

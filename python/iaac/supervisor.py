@@ -344,6 +344,11 @@ class Supervisor:
                     drain.start()
                     try:
                         finished = self._main_loop()
+                    except eng.EngineError as exc:
+                        # The engine ended without a run (bring-up failed): nothing moved,
+                        # nothing to stop; the reason goes to stderr and the telemetry file.
+                        self._fail(str(exc))
+                        return EXIT_FAULT
                     except BaseException:
                         # A supervisor bug must not leave the arm running: stop the engine
                         # (its watchdog would, later) and wait for it before re-raising.

@@ -2,9 +2,10 @@
 arm served by ``iaac sim --iface`` (ecat-sim's default line: the paper's pose, a level surface
 1 mm under the probe, real time) at the other end of a veth pair inside a network namespace.
 
-The binding test runs the engine at 500 Hz with a 50 ms reply time-out; the ``iaac run`` test
-runs the product command at 1 kHz with the engine's default (¾ period), both with 20 lost
-frames tolerated in a row (real time on a shared 2-core machine). Needs root; skipped only
+The binding test runs the engine at 500 Hz with a 50 ms reply time-out and 20 lost frames
+tolerated in a row; the ``iaac run`` test
+runs the product command at 1 kHz with the engine's default (¾ period) and 50 (real time on a
+shared 2-core machine). Needs root; skipped only
 outside CI (with CI=true it must run).
 """
 
@@ -146,8 +147,8 @@ def test_iaac_run_runs_a_task_over_a_veth_pair(served, tmp_path: Path):
         [sys.executable, "-m", "iaac", "run", "--config", str(cfg), "--iface", host,
          "--clock", "realtime", "--telemetry", str(tele), "--summary", str(summ), "--socket", ""],
         capture_output=True, text=True, timeout=120, check=False)
-    assert r.returncode == 0, r.stdout + r.stderr
-    s = json.loads(summ.read_text())
+    s = json.loads(summ.read_text()) if summ.exists() else None
+    assert r.returncode == 0, (s or {}).get("stop", r.stdout + r.stderr)
     assert s["exit_status"] == 0 and s["stop"]["kind"] == "completed", s["stop"]
     assert [p["name"] for p in s["phases"]] == ["approach", "hold"]
     hold = s["phases"][1]

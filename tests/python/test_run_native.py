@@ -89,6 +89,19 @@ def test_iaac_run_refuses_an_unmappable_configuration_with_exit_2(tmp_path: Path
     assert "sensor.scale[0]" in r.stderr and not tele.exists()
 
 
+def test_a_bus_that_does_not_come_up_is_one_line_and_exit_3(tmp_path: Path) -> None:
+    tele = tmp_path / "t.mcap"
+    r = iaac_run("--iface", "iaac-none0", "--clock", "realtime", "--telemetry", str(tele),
+                 "--socket", "", timeout=60)
+    assert r.returncode == 3, r.stderr
+    assert "Traceback" not in r.stderr
+    assert ("iaac run: engine: ethercat opening the network interface failed: iaac-none0: "
+            "no such network interface") in r.stderr, r.stderr
+    rec = telemetry.load(tele)  # closed, with the reason
+    assert rec.complete and rec.samples.size == 0
+    assert rec.stop is not None and "iaac-none0" in rec.stop["stop"]["message"]
+
+
 def test_commands_become_the_bindings_dicts() -> None:
     from iaac.engine import _command_dict
 

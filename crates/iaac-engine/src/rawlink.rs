@@ -188,10 +188,13 @@ impl RawLink {
     }
 }
 
-/// Whether `reply` answers `sent`: same length, EtherCAT, same first PDU command and index.
+/// Whether `reply` answers `sent`: same length, EtherCAT, another source MAC (the first
+/// SubDevice sets the locally-administered bit; an unchanged one is our own frame looped back,
+/// as on `lo` or a switch mirroring it), same first PDU command and index.
 fn answers(sent: &[u8], reply: &[u8]) -> bool {
     reply.len() == sent.len()
         && reply.len() > FIRST_PDU_INDEX
+        && reply[6..12] != sent[6..12]
         && reply[12..14] == ETHERTYPE_ETHERCAT.to_be_bytes()
         && reply[FIRST_PDU_COMMAND] == sent[FIRST_PDU_COMMAND]
         && reply[FIRST_PDU_INDEX] == sent[FIRST_PDU_INDEX]
@@ -248,6 +251,7 @@ mod tests {
 
     fn frame(command: u8, index: u8, len: usize) -> Vec<u8> {
         let mut f = vec![0u8; len];
+        f[6..12].copy_from_slice(&[0x10; 6]);
         f[12..14].copy_from_slice(&ETHERTYPE_ETHERCAT.to_be_bytes());
         f[FIRST_PDU_COMMAND] = command;
         f[FIRST_PDU_INDEX] = index;
@@ -257,7 +261,13 @@ mod tests {
     #[test]
     fn a_reply_answers_only_the_frame_with_its_pdu_index_command_and_length() {
         let sent = frame(0x0C, 7, 60);
-        assert!(answers(&sent, &frame(0x0C, 7, 60)));
+        let reply = |command, index, len| {
+            let mut r = frame(command, index, len);
+            r[6] |= 0x02; // the first SubDevice marks the source MAC
+            r
+        };
+        assert!(answers(&sent, &reply(0x0C, 7, 60)));
+        assert!(!answers(&sent, &sent.clone()), "our own frame looped back");
         assert!(
             !answers(&sent, &frame(0x0C, 6, 60)),
             "a late reply to the previous frame"
