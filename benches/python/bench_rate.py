@@ -69,7 +69,7 @@ class Result:
 
     @property
     def clean(self) -> bool:
-        return self.overruns == 0 and self.lost_frames == 0
+        return self.overruns == 0 and self.lost_frames == 0 and self.stop == "completed"
 
 
 def _ip(*args: str) -> None:
@@ -154,7 +154,9 @@ def daemon(what: str, bus, clock: str, rate: float, duration: float, cpu: int, f
         period_max_us=s["period_max_ns"] / 1e3,
         jitter_p50_us=s["jitter_p50_ns"] / 1e3, jitter_p99_us=s["jitter_p99_ns"] / 1e3,
         jitter_max_us=s["jitter_max_ns"] / 1e3,
-        stop=report["stop"]["kind"] if report["stop"] else "none")
+        stop=(f"{report['stop']['kind']}: {report['stop']['message']}" if report["stop"]
+              and report["stop"]["kind"] != "completed" else
+              report["stop"]["kind"] if report["stop"] else "none"))
 
 
 @contextmanager
@@ -186,6 +188,9 @@ class SoemMaster:
         self.m.config_map()
         self.m.state_check(pysoem.SAFEOP_STATE, 50_000)
         self.drives, self.sensor = self.m.slaves[:7], self.m.slaves[7]
+        self.m.send_processdata()
+        self.m.receive_processdata(100_000)
+        # Hold where the joints are (read from a cycle's inputs, before any target is sent).
         self.hold = [struct.unpack_from("<i", bytes(s.input), 2)[0] for s in self.drives]
         self.m.state = pysoem.OP_STATE
         self.m.write_state()
@@ -208,6 +213,9 @@ class SoemMaster:
         return ok
 
     def close(self) -> None:
+        # Drives disabled (controlword 0: disable voltage) before INIT, as the engine leaves them.
+        for _ in range(20):
+            self.exchange(0x00, 100_000)
         self.m.state = self.pysoem.INIT_STATE
         self.m.write_state()
         self.m.close()
@@ -260,6 +268,16 @@ def soem(master: SoemMaster, rate: float | None, duration: float) -> Result:
         jitter_max_us=jitters[-1] / 1e3 if jitters else 0.0, stop="completed")
 
 
+def soem_run(host: str, rate: float | None, duration: float, cpu: int, fifo: int) -> Result:
+    """pysoem brought up on ``host``, one measurement, the bus back to INIT."""
+    master = SoemMaster(host)
+    try:
+        with real_time(cpu, fifo):
+            return soem(master, rate, duration)
+    finally:
+        master.close()
+
+
 def _table(results: list[Result]) -> str:
     head = (f"{'what':<28}{'rate Hz':>9}{'cycles':>9}{'overrun':>8}{'lost':>6}"
             f"{'period min/mean/max µs':>25}{'jitter p50/p99/max µs':>24}  stop")
@@ -294,24 +312,21 @@ def main(argv: list[str] | None = None) -> int:
         print(_table([r]).splitlines()[-1], flush=True)
 
     with served_line(a.server_cpu, a.fifo - 10) as host:
+        # The daemon first: after the pysoem loop a drive of the emulated arm is left in fault,
+        # and the engine's safety monitor stops at the first cycle on a faulted drive.
         for rate in RATES:
             done(daemon("daemon, veth", {"interface": host}, "realtime", rate, a.duration,
                         a.cpu, a.fifo))
-        for rate in RATES:
-            done(daemon("daemon, emulated in-process", "emulated", "realtime", rate, a.duration,
-                        a.cpu, a.fifo))
         done(daemon("daemon, veth, free-running", {"interface": host}, "virtual", 8000,
                     a.free_duration, a.cpu, a.fifo))
-        master = SoemMaster(host)
-        try:
-            with real_time(a.cpu, a.fifo):
-                for rate in LADDER:
-                    done(soem(master, rate, a.duration))
-                free = soem(master, None, a.free_duration)
-                free.what = "pysoem, veth, free-running"
-                done(free)
-        finally:
-            master.close()
+        for rate in LADDER:
+            done(soem_run(host, rate, a.duration, a.cpu, a.fifo))
+        free = soem_run(host, None, a.free_duration, a.cpu, a.fifo)
+        free.what = "pysoem, veth, free-running"
+        done(free)
+    for rate in RATES:
+        done(daemon("daemon, emulated in-process", "emulated", "realtime", rate, a.duration,
+                    a.cpu, a.fifo))
     sustained = [r.rate_hz for r in results if r.what == "pysoem, veth" and r.clean]
     pysoem_rate = max(sustained, default=0.0)
     daemon_rate = max((r.rate_hz for r in results if r.what == "daemon, veth" and r.clean),
