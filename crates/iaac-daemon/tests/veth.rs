@@ -107,18 +107,17 @@ fn enter(ns: &str) -> std::io::Result<()> {
     Ok(())
 }
 
-#[test]
-fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
-    let Ok((line, peer)) = line() else { return };
-    let run_cfg = RunConfig::from_json(
-        r#"{"clock": "realtime", "rate_hz": 500,
-            "safety": {"max_lost_frames": 20},
-            "emulator": {"surface": {"kind": "flat", "gap": 0.002}},
-            "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
-                     {"kind": "hold", "duration": 0.5, "fd": 3}]}"#,
-    )
-    .unwrap();
-    // The emulator, on real time, in the namespace.
+/// What a serve loop gets: the emulated bus, its socket in the namespace, the stop flag.
+type ServeFn = fn(&mut ecat_sim::bus::Bus, &link::raw::RawSocket, &StopFlag) -> Result<u64, String>;
+
+/// Runs `json` (a RunConfig) on the host end of a fresh line while `serve` answers in the
+/// namespace with the configured emulator on real time; the run and what `serve` returned.
+/// `None` when the line cannot be made here (skipped).
+fn run_served(json: &str, serve: ServeFn) -> Option<(iaac_daemon::run::Finished, u64)> {
+    let Ok((line, peer)) = line() else {
+        return None;
+    };
+    let run_cfg = RunConfig::from_json(json).unwrap();
     let emu = run_cfg.emulator.clone();
     let arm = run_cfg.arm.clone();
     let stop = StopFlag::new();
@@ -133,9 +132,7 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
                 .map_err(|e| e.to_string())?;
             let sock = link::raw::bind(&peer).map_err(|e| format!("bind {peer}: {e}"))?;
             let _ = ready_tx.send(());
-            let stats = link::raw::serve::<std::io::Sink>(&mut bus, &sock, &stop, None)
-                .map_err(|e| e.to_string())?;
-            Ok(stats.replied)
+            serve(&mut bus, &sock, &stop)
         })
     };
     if ready_rx.recv_timeout(Duration::from_secs(10)).is_err() {
@@ -146,8 +143,27 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
     cfg.bus = Bus::Interface(line.host.clone());
     let done = iaac_daemon::run::start(&cfg).unwrap().join();
     stop.stop();
-    let replied = server.join().unwrap().unwrap();
-    let done = done.unwrap_or_else(|e| panic!("engine: {e}"));
+    let served = server.join().unwrap().unwrap();
+    Some((done.unwrap_or_else(|e| panic!("engine: {e}")), served))
+}
+
+/// The approach onto a level surface 2 mm under the probe, then a 3 N hold, at 500 Hz.
+const SHORT_TASK: &str = r#""clock": "realtime", "rate_hz": 500,
+    "emulator": {"surface": {"kind": "flat", "gap": 0.002}},
+    "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
+             {"kind": "hold", "duration": 0.5, "fd": 3}]"#;
+
+#[test]
+fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
+    let json = format!(r#"{{{SHORT_TASK}, "safety": {{"max_lost_frames": 20}}}}"#);
+    let serve: ServeFn = |bus, sock, stop| {
+        let stats =
+            link::raw::serve::<std::io::Sink>(bus, sock, stop, None).map_err(|e| e.to_string())?;
+        Ok(stats.replied)
+    };
+    let Some((done, replied)) = run_served(&json, serve) else {
+        return;
+    };
     let r = &done.report;
     let s = r.stop.unwrap();
     eprintln!(
@@ -186,72 +202,43 @@ const LATE_LRW: u64 = 300;
 
 #[test]
 fn one_late_reply_costs_one_cycle() {
-    let Ok((line, peer)) = line() else { return };
-    let run_cfg = RunConfig::from_json(
-        r#"{"clock": "realtime", "rate_hz": 500,
-            "safety": {"max_lost_frames": 3},
-            "emulator": {"surface": {"kind": "flat", "gap": 0.002}},
-            "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
-                     {"kind": "hold", "duration": 0.5, "fd": 3}]}"#,
-    )
-    .unwrap();
-    let emu = run_cfg.emulator.clone();
-    let arm = run_cfg.arm.clone();
-    let stop = StopFlag::new();
-    let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+    let json = format!(r#"{{{SHORT_TASK}, "safety": {{"max_lost_frames": 3}}}}"#);
     // The emulator served by hand: like link::raw::serve, except that the reply to LRW frame
     // number LATE_LRW is sent only when the next frame has come in, just before that frame's
     // own reply — a late reply, two periods after its frame.
-    let server = {
-        let stop = stop.clone();
-        let ns = line.ns.clone();
-        std::thread::spawn(move || -> Result<u64, String> {
-            enter(&ns).map_err(|e| format!("setns: {e}"))?;
-            let (mut bus, _) = emu
-                .build_bus(&arm, Clock::Realtime)
-                .map_err(|e| e.to_string())?;
-            let sock = link::raw::bind(&peer).map_err(|e| format!("bind {peer}: {e}"))?;
-            let _ = ready_tx.send(());
-            let mut buf = vec![0u8; 2048];
-            let (mut lrw, mut held, mut late) = (0u64, None::<Vec<u8>>, 0u64);
-            while !stop.is_stopped() {
-                let Some(n) = sock.recv(&mut buf).map_err(|e| e.to_string())? else {
-                    continue;
-                };
-                let frame = &mut buf[..n];
-                if frame.len() < 18 || frame[6] & 0x02 != 0 {
-                    continue; // a reply seen on the wire, not a request
-                }
-                let is_lrw = frame[16] == 0x0C;
-                if bus.process(frame) != Outcome::Reply {
-                    continue;
-                }
-                if let Some(old) = held.take() {
-                    sock.send(&old).map_err(|e| e.to_string())?;
-                    late += 1;
-                }
-                if is_lrw {
-                    lrw += 1;
-                    if lrw == LATE_LRW {
-                        held = Some(frame.to_vec());
-                        continue;
-                    }
-                }
-                sock.send(frame).map_err(|e| e.to_string())?;
+    let serve: ServeFn = |bus, sock, stop| {
+        let mut buf = vec![0u8; 2048];
+        let (mut lrw, mut held, mut late) = (0u64, None::<Vec<u8>>, 0u64);
+        while !stop.is_stopped() {
+            let Some(n) = sock.recv(&mut buf).map_err(|e| e.to_string())? else {
+                continue;
+            };
+            let frame = &mut buf[..n];
+            if frame.len() < 18 || frame[6] & 0x02 != 0 {
+                continue; // a reply seen on the wire, not a request
             }
-            Ok(late)
-        })
+            let is_lrw = frame[16] == 0x0C;
+            if bus.process(frame) != Outcome::Reply {
+                continue;
+            }
+            if let Some(old) = held.take() {
+                sock.send(&old).map_err(|e| e.to_string())?;
+                late += 1;
+            }
+            if is_lrw {
+                lrw += 1;
+                if lrw == LATE_LRW {
+                    held = Some(frame.to_vec());
+                    continue;
+                }
+            }
+            sock.send(frame).map_err(|e| e.to_string())?;
+        }
+        Ok(late)
     };
-    if ready_rx.recv_timeout(Duration::from_secs(10)).is_err() {
-        let e = server.join().unwrap().unwrap_err();
-        panic!("the emulator did not come up: {e}");
-    }
-    let mut cfg = run_cfg;
-    cfg.bus = Bus::Interface(line.host.clone());
-    let done = iaac_daemon::run::start(&cfg).unwrap().join();
-    stop.stop();
-    let late = server.join().unwrap().unwrap();
-    let done = done.unwrap_or_else(|e| panic!("engine: {e}"));
+    let Some((done, late)) = run_served(&json, serve) else {
+        return;
+    };
     let r = &done.report;
     let s = r.stop.unwrap();
     eprintln!(
