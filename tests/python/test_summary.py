@@ -85,13 +85,13 @@ def test_summarize_a_recorded_fake_run_and_render(tmp_path: Path) -> None:
     stop = fake.stop_reason()
     w.finish(stop=stop, exit_status=0)
     rec = telemetry.load(path)
-    # Without phase records every sample is "before the first phase": no phase rows.
-    assert summary.summarize(rec).phases == ()
-    rec.phases = [{"phase": 1, "name": "hold", "start_ns": 2_000_000_000},
-                  {"phase": 2, "name": "move", "start_ns": 3_000_000_000}]
+    # The phases are the samples' own index: the three of the task, each counted up to the
+    # completion (after it the index is 3, no phase).
     r = summary.summarize(rec)
-    assert [p.name for p in r.phases] == ["hold", "move"]
-    move = r.phases[1]
+    assert [p.name for p in r.phases] == ["approach", "hold", "move"]
+    assert [p.samples for p in r.phases] == [int((s["phase"] == k).sum()) for k in range(3)]
+    assert (s["phase"][-1], s["phase"][0]) == (3, -1)
+    move = r.phases[2]
     assert move.max_abs < 0.8, "the paper's ±0.8 N band on the curved surface"
     assert r.stop is not None and r.stop["kind"] == "completed" and r.exit_status == 0
     console = Console(record=True, width=120)

@@ -36,6 +36,7 @@ def test_round_trip_keeps_every_field_bit_exact(tmp_path: Path) -> None:
     data = samples(2500)
     data["wrench_raw"][7, 1] = np.nan  # a faulty reading is recorded too
     data["ex"][3] = [1e-300, -0.0, 1.0 / 3.0, 2.0**-60, 1e300, 7.0]
+    data["phase"] = np.where(data["time_ns"] < 1_200_000_000, 0, 1)
     cfg = config.default().to_dict()
     with TelemetryWriter(path, config=cfg) as w:
         w.phase(0, "approach", 0)
@@ -52,6 +53,10 @@ def test_round_trip_keeps_every_field_bit_exact(tmp_path: Path) -> None:
     assert [p["name"] for p in rec.phases] == ["approach", "hold"]
     assert rec.events[0]["command"] == "set_force"
     assert rec.stop is not None and rec.stop["samples"] == 2500
+    # The phase index is the samples' own field; a recording without it (an older file) gets it
+    # from the phase records.
+    np.testing.assert_array_equal(rec.phase_index(), data["phase"])
+    rec.samples = rec.samples[[n for n in SAMPLE_DTYPE.names if n != "phase"]]
     ph = rec.phase_index()
     assert (ph[:1200] == 0).all() and (ph[1200:] == 1).all()
     arrays = rec.as_arrays()
