@@ -460,8 +460,9 @@ pub struct RunConfig {
     pub telemetry_capacity: usize,
     /// Shut down after this many cycles (`null`: no bound).
     pub max_cycles: Option<u64>,
-    /// Time-out of one cyclic frame's reply, ms (> 0, ≤ 1000); `null`: the engine's default
-    /// (¾ of the period on a network card, so a lost frame costs one cycle).
+    /// Time-out of a frame's reply, ms (> 0, ≤ 1000), in the cycle and in bring-up; `null`: the
+    /// engine's default on a network card — ¾ of the period in the cycle (a lost frame costs one
+    /// cycle), ethercrab's 30 ms in bring-up.
     pub pdu_timeout_ms: Option<f64>,
     /// Real-time options of the cycle thread.
     pub rt: RtSpec,
