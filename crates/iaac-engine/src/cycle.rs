@@ -6,6 +6,16 @@
 //! selected axes (ef = f − fd, eq. (9)–(11)) → xr = xd(t) + ex → inverse kinematics from the
 //! current joint command, then joint limits and a per-joint rate limit → CSP targets.
 //!
+//! # The force source ([`ForceSource`])
+//! The raw wrench comes from the EtherCAT F/T sensor's PDO, or from an external source (the CAN
+//! sensor of issue 6) whose newest sample the engine reads from the latest-value slot every
+//! cycle ([`CycleInputs::external`]). An external sample is new when its counter moved; only new
+//! samples are tared and counted toward a stuck sensor, and the filter runs every cycle on the
+//! held value (a zero-order hold at the cycle rate). Its age — the cycle's wake minus the stamp
+//! of the last *new* sample, so a source repeating its counter ages too — goes to the safety
+//! monitor's stale-source rule; its status and NaN/range readings to the sensor rules. The
+//! calibration (rotation, sign, bias, tare) applies to both sources alike.
+//!
 //! The inverse kinematics is seeded with the last joint *command*, not the measured joints: the
 //! measurement lags the command by the drives' interpolation and carries encoder noise (and, under
 //! fault injection, glitches), while the command is the continuous path the drives follow; the
@@ -38,7 +48,7 @@ use crate::Error;
 use crate::JOINTS;
 use crate::cia402::{DriveEnabler, Goal, Progress};
 use crate::pdi::{DriveInputs, Scales, SensorInputs};
-use crate::ring::{Command, TelemetrySample};
+use crate::ring::{Command, ForceSample, TelemetrySample};
 use crate::safety::{
     BusStatus, FaultFlags, Reaction, Reason, SafetyConfig, SafetyInputs, SafetyMonitor, Verdict,
 };
@@ -91,6 +101,31 @@ impl Default for SensorConfig {
     }
 }
 
+/// Where the wrench of the law comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ForceSource {
+    /// The EtherCAT F/T SubDevice's process data, every cycle.
+    #[default]
+    EtherCat,
+    /// A second source (the CAN sensor of issue 6) through the engine's latest-value slot
+    /// ([`crate::ring::latest_slot`]); its samples arrive at their own rate and are judged by
+    /// their age against [`SafetyConfig::source_max_age_ns`], which must be set.
+    External,
+}
+
+/// The newest sample of an external force source as the engine hands it to the cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ExternalInput {
+    /// Publications so far (the slot's sequence number; 0: nothing yet).
+    pub publications: u64,
+    /// When the sample was measured, ns on `CLOCK_MONOTONIC`.
+    pub stamp_ns: u64,
+    /// When this cycle woke, ns on `CLOCK_MONOTONIC` (the sample's age is measured to it).
+    pub wake_ns: u64,
+    /// The sample.
+    pub sample: ForceSample,
+}
+
 /// How stops are carried out.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StopConfig {
@@ -129,8 +164,10 @@ pub struct CycleConfig {
     pub realization: Realization,
     /// The force filter.
     pub filter: FilterConfig,
-    /// The sensor's mounting and calibration.
+    /// The sensor's mounting and calibration (applies to the external source too).
     pub sensor: SensorConfig,
+    /// Where the wrench comes from.
+    pub force_source: ForceSource,
     /// Per-joint speed limit of the command, rad/s (> 0).
     pub joint_speed_limit: [f64; JOINTS],
     /// Stops.
@@ -284,6 +321,8 @@ pub struct CycleInputs {
     pub drives: [DriveInputs; JOINTS],
     /// The F/T sensor.
     pub sensor: SensorInputs,
+    /// The external force source's newest sample (read only with [`ForceSource::External`]).
+    pub external: ExternalInput,
 }
 
 /// One cycle's outputs to the drives.
@@ -402,6 +441,23 @@ impl CycleConfig {
             }
         }
         self.safety.validate()?;
+        match (self.force_source, self.safety.source_max_age_ns) {
+            (ForceSource::External, None) => {
+                return Err(Error::Conflict {
+                    parameter: "safety.source_max_age_ns",
+                    other: "force_source",
+                    reason: "an external force source needs a maximum sample age",
+                });
+            }
+            (ForceSource::EtherCat, Some(_)) => {
+                return Err(Error::Conflict {
+                    parameter: "safety.source_max_age_ns",
+                    other: "force_source",
+                    reason: "a sample age is judged only for an external force source",
+                });
+            }
+            _ => {}
+        }
         self.build_filter()?;
         Ok(())
     }
@@ -455,6 +511,9 @@ pub struct Controller {
     wrench_raw: Vector6,
     wrench: Vector6,
     wrench_f: Vector6,
+    // External source: the counter of the last sample taken and when it was measured.
+    ext_counter: Option<u64>,
+    ext_stamp_ns: u64,
     // Stops.
     stop: Option<StopRecord>,
     stop_t: f64,
@@ -534,6 +593,8 @@ impl Controller {
             wrench_raw: Vector6::zeros(),
             wrench: Vector6::zeros(),
             wrench_f: Vector6::zeros(),
+            ext_counter: None,
+            ext_stamp_ns: 0,
             stop: None,
             stop_t: 0.0,
             fd_at_stop: Vector6::zeros(),
@@ -694,15 +755,12 @@ impl Controller {
                 self.q[j] = self.scales.joint_rad(j, d.position);
             }
         }
-        if fresh {
-            let w = self.scales.wrench(&inputs.sensor.counts);
-            self.wrench_raw = Vector6::from_column_slice(&w);
-        }
+        let reading = self.read_force(fresh, inputs);
         // Forward kinematics of the measured joints: the flange rotation for the wrench.
         let flange = self.config.arm.flange(&self.q);
         self.wrench = self.to_task(&self.wrench_raw, &flange.rotation.to_rotation_matrix());
         let wrench_ok = self.wrench.iter().all(|v| v.is_finite());
-        if wrench_ok && fresh {
+        if wrench_ok && reading.available {
             self.wrench_f = self.filter.step(&self.wrench);
         }
 
@@ -717,11 +775,11 @@ impl Controller {
             expect_enabled: enabled,
             q: self.q.into(),
             wrench_raw: self.wrench_raw.into(),
-            wrench_fresh: true,
+            wrench_fresh: reading.new,
             wrench: self.wrench.into(),
-            sensor_status: u32::from(inputs.sensor.status),
+            sensor_status: reading.status,
             heartbeat_age_ns: now_ns.saturating_sub(self.last_heartbeat_ns),
-            source_age_ns: None,
+            source_age_ns: reading.age_ns,
         });
         if let Verdict::Stop(s) = verdict {
             self.begin_stop(StopReason::Safety(s.reason), s.reaction, false);
@@ -772,7 +830,7 @@ impl Controller {
             Mode::Taring => {
                 if self.config.sensor.tare_samples == 0 {
                     self.finish_tare();
-                } else if fresh && self.wrench_raw.iter().all(|v| v.is_finite()) {
+                } else if reading.new && self.wrench_raw.iter().all(|v| v.is_finite()) {
                     self.tare_sum += self.wrench_raw;
                     self.tare_n += 1;
                     if self.tare_n >= self.config.sensor.tare_samples {
@@ -893,6 +951,7 @@ impl Controller {
             xd: self.xd.into(),
             xr: self.xr.into(),
             statuswords: sw8,
+            force_age_ns: reading.age_ns.unwrap_or(u64::MAX),
             phase: self.sample_phase,
             ..Default::default()
         };
@@ -902,6 +961,54 @@ impl Controller {
                 target,
             },
             sample,
+        }
+    }
+
+    /// Takes this cycle's raw reading into `wrench_raw`: the EtherCAT sensor's PDO when the
+    /// frame came back (`bus_fresh`), or the external source's sample when its counter moved
+    /// (a repeated counter is old data: the wrench is kept and the age keeps growing from the
+    /// last new sample's stamp, so a source that repeats itself goes stale).
+    fn read_force(&mut self, bus_fresh: bool, inputs: &CycleInputs) -> Reading {
+        match self.config.force_source {
+            ForceSource::EtherCat => {
+                if bus_fresh {
+                    let w = self.scales.wrench(&inputs.sensor.counts);
+                    self.wrench_raw = Vector6::from_column_slice(&w);
+                }
+                Reading {
+                    available: bus_fresh,
+                    new: bus_fresh,
+                    status: u32::from(inputs.sensor.status),
+                    age_ns: None,
+                }
+            }
+            ForceSource::External => {
+                let e = &inputs.external;
+                let new = e.publications > 0 && self.ext_counter != Some(e.sample.counter);
+                if new {
+                    self.ext_counter = Some(e.sample.counter);
+                    self.ext_stamp_ns = e.stamp_ns;
+                    self.wrench_raw = Vector6::from_column_slice(&e.sample.wrench);
+                }
+                let available = self.ext_counter.is_some();
+                Reading {
+                    // Held between samples: the filter runs at the cycle rate on a
+                    // zero-order hold of the source.
+                    available,
+                    new,
+                    // An error report is never old news: the newest sample's status counts.
+                    status: if e.publications > 0 {
+                        e.sample.status
+                    } else {
+                        0
+                    },
+                    age_ns: Some(if available {
+                        e.wake_ns.saturating_sub(self.ext_stamp_ns)
+                    } else {
+                        u64::MAX
+                    }),
+                }
+            }
         }
     }
 
@@ -1000,6 +1107,19 @@ impl Controller {
     }
 }
 
+/// This cycle's raw reading, as [`Controller::read_force`] took it.
+#[derive(Clone, Copy)]
+struct Reading {
+    /// A reading exists (the filter steps on it).
+    available: bool,
+    /// It is new this cycle (it counts toward the tare and the stuck check).
+    new: bool,
+    /// The source's status (0 valid).
+    status: u32,
+    /// The external sample's age, ns (`u64::MAX`: none yet); `None` for the EtherCAT sensor.
+    age_ns: Option<u64>,
+}
+
 /// The worst progress of the drives (dropped > timed out > pending > done).
 fn worst(p: &[Progress; JOINTS]) -> Progress {
     let rank = |p: &Progress| match p {
@@ -1010,6 +1130,9 @@ fn worst(p: &[Progress; JOINTS]) -> Progress {
     };
     *p.iter().max_by_key(|p| rank(p)).unwrap_or(&Progress::Done)
 }
+
+#[cfg(test)]
+mod external_tests;
 
 #[cfg(test)]
 mod tests {
@@ -1023,7 +1146,7 @@ mod tests {
         | sw::VOLTAGE_ENABLED
         | sw::QUICK_STOP;
 
-    fn scales() -> Scales {
+    pub(super) fn scales() -> Scales {
         Scales {
             counts_per_rad: [f64::from(1u32 << 19) / std::f64::consts::TAU; JOINTS],
             counts_per_newton: 1000.0,
@@ -1031,7 +1154,7 @@ mod tests {
         }
     }
 
-    fn config() -> CycleConfig {
+    pub(super) fn config() -> CycleConfig {
         let mut axes = [None; 6];
         axes[2] = Some(
             AxisParams::new(1.0, 300.0, 0.0, 5.0)
@@ -1050,6 +1173,7 @@ mod tests {
                 tare_samples: 10,
                 ..SensorConfig::default()
             },
+            force_source: ForceSource::EtherCat,
             joint_speed_limit: [1.0; JOINTS],
             stop: StopConfig::default(),
             safety: SafetyConfig {
@@ -1069,12 +1193,12 @@ mod tests {
         }
     }
 
-    fn task() -> Task {
+    pub(super) fn task() -> Task {
         Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap()
     }
 
     /// Inputs of an enabled arm at the paper pose reading `counts` on the sensor.
-    fn inputs(counts: [i32; 6]) -> CycleInputs {
+    pub(super) fn inputs(counts: [i32; 6]) -> CycleInputs {
         let s = scales();
         let q = paper_pose();
         CycleInputs {
@@ -1089,6 +1213,7 @@ mod tests {
                 status: 0,
                 counter: 0,
             },
+            external: ExternalInput::default(),
         }
     }
 
