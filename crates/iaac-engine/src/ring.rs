@@ -535,7 +535,7 @@ mod tests {
         assert_eq!(offset_of!(TelemetrySample, xr), 392);
         assert_eq!(offset_of!(TelemetrySample, statuswords), 440);
         assert_eq!(offset_of!(TelemetrySample, force_age_ns), 456);
-        assert_eq!(offset_of!(TelemetrySample, phase), 456);
+        assert_eq!(offset_of!(TelemetrySample, phase), 464);
         // The descriptor is contiguous and in order: each field starts where the last ended.
         let mut end = 0;
         for f in TelemetrySample::LAYOUT {
