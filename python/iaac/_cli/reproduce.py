@@ -11,9 +11,9 @@ from iaac._cli import EXIT_OK, InputError
 
 _DESCRIPTION = """\
 Reproduce the paper with iaac: the parameter study of Fig. 5, the stability bounds, the
-section 4 simulation and the calculation accuracy of (14). Writes report.md (its top table:
-paper claim | our measurement | holds or not | why), PNG figures and results.json into DIR.
-Section 5 on the full daemon stack is marked pending until the daemon exists.
+section 4 simulation, the section 5 experiments on the full stack (the engine against the
+emulated arm, virtual clock) and the calculation accuracy of (14). Writes report.md (its top
+table: paper claim | our measurement | holds or not | why), PNG figures and results.json into DIR.
 
 The full run takes well under five minutes; --quick shortens the long runs (for tests).
 Exit status: 0 when the report was written, 2 on bad input."""
@@ -27,7 +27,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--out", type=Path, default=Path("reproduction"), metavar="DIR",
                         help="output directory (default: ./reproduction)")
     parser.add_argument("--quick", action="store_true",
-                        help="shorter runs (accuracy over 120 s, coarser grids)")
+                        help="shorter runs (accuracy over 120 s, coarser grids, 3 fixed-point periods)")
     parser.set_defaults(handler=run)
 
 
@@ -54,7 +54,6 @@ def run(args: argparse.Namespace) -> int:
     claims = results["claims"]
     held = sum(c["holds"] is True for c in claims)
     failed = sum(c["holds"] is False for c in claims)
-    pending = sum(c["holds"] is None for c in claims)
-    print(f"report: {out / 'report.md'} ({len(claims)} claims: {held} hold, {failed} do not, "
-          f"{pending} pending; {results['elapsed_s']:.0f} s)")
+    print(f"report: {out / 'report.md'} ({len(claims)} claims: {held} hold, {failed} do not; "
+          f"{results['elapsed_s']:.0f} s)")
     return EXIT_OK

@@ -2,8 +2,9 @@
 
 One module per part: :mod:`~iaac.reproduce.fig5` (item 3, the parameter study),
 :mod:`~iaac.reproduce.stability` (item 4), :mod:`~iaac.reproduce.section4` (item 5, the
-simulation), :mod:`~iaac.reproduce.accuracy` (item 7) and :mod:`~iaac.reproduce.report` (the
-writer). Item 6 (section 5 on the full daemon stack) is marked pending until the daemon exists.
+simulation), :mod:`~iaac.reproduce.section5` (item 6, the experiments on the full stack: the
+engine against the emulated arm), :mod:`~iaac.reproduce.accuracy` (item 7) and
+:mod:`~iaac.reproduce.report` (the writer).
 
 :func:`reproduce` runs them all and writes ``report.md``, PNG figures and ``results.json``.
 """
@@ -16,14 +17,14 @@ from pathlib import Path
 from typing import Any
 
 from iaac import __version__
-from iaac.reproduce import accuracy, fig5, report, section4, stability
+from iaac.reproduce import accuracy, fig5, report, section4, section5, stability
 from iaac.reproduce._common import Claim, no_progress
 
 __all__ = ["PARTS", "reproduce", "total_steps"]
 
 #: The parts in report order: (results key, module).
 PARTS = (("fig5", fig5), ("stability", stability), ("section4", section4),
-         ("accuracy", accuracy))
+         ("section5", section5), ("accuracy", accuracy))
 
 
 def total_steps(quick: bool) -> int:
@@ -38,7 +39,8 @@ def reproduce(out: Path, quick: bool = False,
     Args:
         out: output directory (created if missing).
         quick: shorter runs where length matters (accuracy over 120 s instead of an hour, a
-            coarser ke grid, fewer bisection steps) — for the test suite.
+            coarser ke grid, fewer bisection steps, 3 periods of the fixed-point cosine instead
+            of 10) — for the test suite.
         advance: called once per step with what is being done (see :func:`total_steps`).
 
     Returns:
@@ -53,7 +55,7 @@ def reproduce(out: Path, quick: bool = False,
     claims += fig5.claims(results["fig5"])
     claims += stability.claims(results["stability"])
     claims += section4.claims(results["section4"])
-    claims += report.section5_claims()
+    claims += section5.claims(results["section5"])
     claims += accuracy.claims(results["accuracy"])
     claims.sort(key=lambda c: c.item)
     advance("writing report")
@@ -64,10 +66,10 @@ def reproduce(out: Path, quick: bool = False,
         "quick": quick,
         "elapsed_s": time.perf_counter() - start,
         "claims": [c.to_dict() for c in claims],
-        **{key: results[key] for key in ("fig5", "stability", "section4")},
-        "section5": report.section5_pending(),
-        "accuracy": results["accuracy"],
-        "figures": [results[key]["figure"] for key, _ in PARTS],
+        **{key: results[key] for key, _ in PARTS},
+        # one figure per part, or a part's list of them
+        "figures": [name for key, _ in PARTS
+                    for name in results[key].get("figures") or [results[key]["figure"]]],
     }
     report.write(out, full, claims)
     return full

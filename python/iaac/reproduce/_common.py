@@ -14,9 +14,6 @@ import numpy as np
 #: engine's default cycle; the paper gives none for section 4, DESIGN §2.9).
 DT = 1e-3
 
-#: Status of item 6 until the daemon exists (issue 4). Never replaced by a made-up number.
-PENDING_DAEMON = "pending: needs the daemon (issue 4)"
-
 #: Called by a part after each unit of work, with a short description of what it is doing.
 Advance = Callable[[str], None]
 
@@ -54,7 +51,7 @@ class Claim:
         item: the issue's item number (3–7) the claim belongs to.
         claim: what the paper states.
         measurement: what iaac measured, with numbers.
-        holds: True/False, or None when not measured (pending) or not a yes/no question.
+        holds: True/False, or None when the row is not a yes/no question.
         why: the reason it holds or not, or what the measurement depends on.
     """
 

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from iaac.reproduce import accuracy, fig5, section4, stability
-from iaac.reproduce._common import PENDING_DAEMON, Claim
+from iaac.reproduce import accuracy, fig5, section4, section5, stability
+from iaac.reproduce._common import Claim
 
 #: Version of the results.json layout; bump it when a key changes meaning or disappears.
 SCHEMA_VERSION = 1
@@ -18,36 +18,6 @@ SCHEMA_VERSION = 1
 #: Top-level keys of results.json (tests check them).
 RESULT_KEYS = ("schema_version", "generator", "iaac_version", "quick", "elapsed_s", "claims",
                "fig5", "stability", "section4", "section5", "accuracy", "figures")
-
-
-def section5_pending() -> dict[str, Any]:
-    """Item 6's place in the results until the daemon exists: a status, never a number."""
-    return {
-        "status": PENDING_DAEMON,
-        "experiments": [
-            {"id": "section5.fixed_point", "paper_band_n": 0.8,
-             "setup": "fd = −10 + 10 cos(0.4πt), m 1, b 300, k 0, FIR filter, pose "
-                      "[0, 60, 0, 60, 0, 60, 0]°", "measured": None},
-            {"id": "section5.curved_surface", "paper_band_n": 0.8,
-             "setup": "unknown curved surface, fd = 5 N, m 1, b 300, k 0, ki 5, FIR filter",
-             "measured": None},
-        ],
-    }
-
-
-def section5_claims() -> list[Claim]:
-    """The two rows of item 6, marked pending."""
-    return [
-        Claim(id="section5.fixed_point", item=6,
-              claim="fixed-point tracking of fd = −10 + 10 cos(0.4πt) with the FIR filter "
-                    "within ±0.8 N (Fig. 10)",
-              measurement=PENDING_DAEMON, holds=None,
-              why="runs on the full stack (daemon against the emulated arm, virtual clock)"),
-        Claim(id="section5.curved_surface", item=6,
-              claim="the unknown curved surface at 5 N with ki = 5 within ±0.8 N (Fig. 13)",
-              measurement=PENDING_DAEMON, holds=None,
-              why="runs on the full stack (daemon against the emulated arm, virtual clock)"),
-    ]
 
 
 def jsonable(x: Any) -> Any:
@@ -69,7 +39,7 @@ def jsonable(x: Any) -> Any:
 
 
 def _verdict(holds: bool | None) -> str:
-    return {True: "**holds**", False: "**does not hold**", None: "pending"}[holds]
+    return {True: "**holds**", False: "**does not hold**", None: "not a yes/no"}[holds]
 
 
 def _claims_table(claims: list[Claim]) -> str:
@@ -88,11 +58,11 @@ def write(out: Path, results: dict[str, Any], claims: list[Claim]) -> None:
 
 
 def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
-    f5, st, s4, acc = r["fig5"], r["stability"], r["section4"], r["accuracy"]
+    f5, st, s4, s5, acc = (r["fig5"], r["stability"], r["section4"], r["section5"],
+                           r["accuracy"])
     ch = s4["choices"]
     held = sum(c.holds is True for c in claims)
     failed = sum(c.holds is False for c in claims)
-    pending = sum(c.holds is None for c in claims)
     parts = [
         "# The paper, reproduced with iaac",
         "",
@@ -100,7 +70,7 @@ def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
         f"{r['iaac_version']} ({'quick run' if r['quick'] else 'full run'}, "
         f"{r['elapsed_s']:.0f} s). Equation numbers are the paper's; DESIGN.md §1–2 hold the "
         f"checked math and the traps. Every number below is measured by this run; "
-        f"results.json holds them all. {held} claims hold, {failed} do not, {pending} pending.",
+        f"results.json holds them all. {held} claims hold, {failed} do not.",
         "",
         "## Claims",
         "",
@@ -122,6 +92,11 @@ def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
         "an integral gain η); read literally (5) it diverges, shown alongside.",
         "- Fig. 5 sweeps: the paper gives no curve values; each parameter takes five values "
         "around the baseline (table below).",
+        f"- Section 5: ki = {s5['gains']['ki']:g} for both experiments (the paper gives ki only "
+        f"for the curved surface); the FIR is the default configuration's "
+        f"({s5['fir']['taps']} taps, {s5['fir']['cutoff_hz']:g} Hz, {s5['fir']['window']}); "
+        f"sensor noise ±{s5['noise_n']:g} N; the paper's fd = −10 + 10 cos(0.4πt) is read in "
+        f"the task frame as 10 − 10 cos(0.4πt) (section 6 below).",
         "",
         "## 3. Parameter study (Fig. 5)",
         "",
@@ -182,12 +157,9 @@ def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
         f" traditional (continuous reading, an integral gain η) "
         f"{s4['prediction']['traditional']:.4f} N.",
         "",
-        "## 6. Section 5 on the full stack (Figs. 10 and 13)",
+        "## 6. Section 5 on the full stack (Figs. 10–13)",
         "",
-        f"**{PENDING_DAEMON}.** Fixed-point tracking of fd = −10 + 10 cos(0.4πt) with the FIR "
-        f"filter (paper: ±0.8 N) and the unknown curved surface at 5 N with ki = 5 (paper: "
-        f"±0.8 N) run the daemon against the emulated arm on the virtual clock; no number is "
-        f"reported until they do.",
+        *section5_text(s5),
         "",
         "## 7. Calculation accuracy of (14)",
         "",
@@ -204,3 +176,50 @@ def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
         "",
     ]
     return "\n".join(parts)
+
+
+def section5_text(s5: dict[str, Any]) -> list[str]:
+    """Section 6 of the report: the stack, the choices, the table and the two figures."""
+    fir, fx, cs = s5["fir"], s5["fixed_point"], s5["curved_surface"]
+    qu = s5["position_quantum"]
+    return [
+        f"Every run is `iaac run`'s path without its recorder: the TOML configuration (the "
+        f"embedded default with a few keys changed) → {s5['stack']}, at "
+        f"{s5['rate_hz']:g} Hz. Gains m = {s5['gains']['m']:g}, b = {s5['gains']['b']:g}, "
+        f"k = {s5['gains']['k']:g}, ki = {s5['gains']['ki']:g} ({s5['gains']['realization']}, "
+        f"u_max = {s5['gains']['u_max']:g} N).",
+        "",
+        f"- FIR in the loop: {fir['taps']} taps, cutoff {fir['cutoff_hz']:g} Hz, "
+        f"{fir['window']} window (stop band from {fir['stopband_edge_hz']:.0f} Hz, "
+        f"{fir['stopband_attenuation_db']:.0f} dB), linear phase: "
+        f"{fir['group_delay_samples']:g} samples = {fir['group_delay_ms']:g} ms of delay; the "
+        f"configuration's stability check runs the loop with {fir['loop_delay_samples']} samples "
+        f"of delay (this and the one-sample measurement delay).",
+        f"- Sign (DESIGN §2.6): the law's f is the task-frame force, positive in compression. "
+        f"The emulated sensor reads pressing as negative along its z (the flange points down), "
+        f"as the paper's does; the configuration maps it to the task frame. The paper's "
+        f"fd = {fx['setup']['fd_paper']} is a sensor-frame value, so the task-frame fd is "
+        f"{fx['setup']['fd_task_frame']}: pressing from 0 to 20 N, period 5 s.",
+        f"- Noise uniform ±{s5['noise_n']:g} N on each force channel (seed {s5['seed']}); each "
+        f"experiment also runs with the noise off, where the sensor reads the contact force "
+        f"itself (to 1 mN): that run's error is the loop's own.",
+        f"- Fixed point: {fx['setup']['surface']}, the default approach (5 mm/s, the law on at "
+        f"1 N), then {fx['setup']['periods']} periods of fd holding xd. The approach meets the "
+        f"surface at 1 N while fd(0) = 0: the first {fx['setup']['transient_s']:g} s of the "
+        f"hold are the initial transient, left out of the band.",
+        f"- Curved surface: the default task unchanged — approach, a quintic loading to "
+        f"{cs['setup']['fd_n']:g} N in 1 s held 2 s, then {cs['setup']['move_mm']:.0f} mm along "
+        f"x in {cs['setup']['move_s']:.0f} s over the {cs['setup']['surface']}, which the law "
+        f"does not know.",
+        f"- The emulated arm is not rigid and not continuous: the drives yield under load (the "
+        f"contact stiffness it presents is {s5['ke_effective']:.0f} N/m against the surface's "
+        f"{s5['ke']:g} N/m) and position in whole encoder counts ({qu['counts_per_rev']:.0f} "
+        f"per revolution: {qu['tip_step_um']:.2f} µm of tip height, {qu['force_n']:.3f} N of "
+        f"contact force per count of the shoulder).",
+        "",
+        section5.table(s5),
+        "",
+        f"![section 5, fixed point]({fx['figure']})",
+        "",
+        f"![section 5, curved surface]({cs['figure']})",
+    ]

@@ -1,0 +1,544 @@
+"""Item 6: the experiments of section 5 (Figs. 10–13) on the full stack.
+
+Each run is what ``iaac run`` does with a configuration: the TOML keys (the embedded
+``default.toml`` with a few of its keys changed) validated by :mod:`iaac.config` (the sampled-loop
+stability check included), mapped by :mod:`iaac.run_config` onto the engine's RunConfig, run by
+the Rust engine through :class:`iaac.engine.NativeEngine` (``iaac._core.Engine``) against the
+in-process emulated arm (ecat-sim: seven CiA 402 drives and the F/T sensor on an emulated
+EtherCAT bus, the world of the arm and a unilateral contact) on the virtual clock. Only the
+supervisor's heartbeat and MCAP recording are left out: the telemetry is drained from the
+engine directly (the samples the supervisor would record).
+
+Choices the paper leaves open, stated in the report:
+
+* the force law: the paper's m = 1, b = 300, k = 0; ki = 5 for both experiments (section 5 gives
+  ki only for the curved surface; the fixed-point experiment uses the same);
+* the FIR filter in the loop: the default configuration's (15 taps, 50 Hz cutoff, Hamming, 7
+  samples of delay at 1 kHz, which the stability check adds to the loop's one-sample delay) —
+  the paper names an FIR without its design;
+* sensor noise: uniform ±0.2 N per force channel (the section 4 noise model), seed 1;
+* sign: the law's ``f`` is the task-frame force, positive in compression (DESIGN §2.6). The
+  emulated sensor, like the paper's, reads pressing as negative along its z axis (the flange
+  points down); the configuration (rotation, sign) maps it to the task frame. The paper's
+  ``fd = −10 + 10 cos(0.4πt)`` is in that sensor frame, so the task-frame ``fd`` is its negative,
+  ``10 − 10 cos(0.4πt)``: pressing from 0 to 20 N with a 5 s period.
+
+Fixed point: the probe approaches a flat surface 3 mm below it (5 mm/s, the law off until 1 N),
+then holds ``xd`` while fd follows the cosine from its start. The approach meets the surface at
+the 1 N contact threshold while fd(0) = 0: the first second of the hold is the initial
+transient, left out of the band. Curved surface: the embedded default task unchanged (approach,
+a quintic loading to 5 N held 2 s, then 100 mm along x over a 5 mm ridge of 200 mm wavelength at
+5 N).
+
+Measured per phase, on the force axis z: the error of the FIR-filtered measured force (the law's
+own ``f``, what the paper plots) ``f − fd``, its maximum and RMS; the same of the unfiltered
+measurement (the task-frame force before the filter); and, from a second run of the same
+configuration with the noise off (where the sensor reads the contact force exactly), the error
+of the contact force itself. The noise-free errors are compared with the analytic responses,
+``F/Fd − 1`` (17) for the fixed point and ``F/N`` (18, typo corrected) to the ridge seen along
+the path, with the contact stiffness the emulated arm really presents (the drives yield under
+load: fitted from the noise-free fixed-point run).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from iaac import analysis, config, engine
+from iaac.reproduce._common import Advance, Claim, figure, fmt, no_progress, number
+
+#: The paper's error band for both experiments, N.
+PAPER_BAND = 0.8
+#: The fixed-point desired force in the task frame, N (the paper's −10 + 10 cos(0.4πt) negated).
+FD_OFFSET, FD_AMPLITUDE, FD_FREQUENCY_HZ = 10.0, 10.0, 0.2
+#: Periods of the fixed-point cosine (full run, quick run).
+PERIODS_FULL, PERIODS_QUICK = 10, 3
+#: Start of the fixed-point band, s of the hold: the initial transient before it.
+TRANSIENT_S = 1.0
+#: Ends of the curved-surface loading (the default hold's quintic), s of the hold.
+LOADING_S = 1.0
+#: The force axis (z) in the six-vectors.
+Z = 2
+
+
+@dataclass(frozen=True)
+class Run:
+    """One engine run: its configuration, the drained telemetry and what the engine reported."""
+
+    config: config.Config
+    samples: np.ndarray
+    phase_starts_s: list[float]
+    stop: dict[str, Any]
+    bias: list[float]
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times, s of bus time."""
+        return self.samples["time_ns"].astype(np.float64) * 1e-9
+
+    @functools.cached_property
+    def arm(self) -> Any:
+        """The configured arm's kinematics, the probe as its tool (as the engine builds it)."""
+        from iaac import SrsArm
+
+        a = self.config.arm
+        tool = np.eye(4)
+        tool[2, 3] = a.tool
+        return SrsArm(a.base_to_shoulder, a.shoulder_to_elbow, a.elbow_to_wrist,
+                      a.wrist_to_flange, tool=tool)
+
+    @functools.cached_property
+    def force(self) -> np.ndarray:
+        """The task-frame force before the filter, N (x, y, z per sample): the engine's own
+        transform ``sign · R_flange · R_sensor · (raw − bias)``, the flange rotation from the
+        measured joints. With the noise off it is the contact force (to the sensor's 1 mN)."""
+        rs = np.asarray(self.config.sensor.rotation) * self.config.sensor.sign
+        d = self.samples["wrench_raw"][:, :3] - np.asarray(self.bias[:3])
+        return np.array([self.arm.forward(q)[:3, :3] @ rs @ v
+                         for q, v in zip(self.samples["q"], d, strict=True)])
+
+    def phase(self, i: int) -> tuple[float, float]:
+        """Start and end (bus time, s) of task phase ``i`` (the last ends at the stop)."""
+        starts = self.phase_starts_s
+        end = starts[i + 1] if i + 1 < len(starts) else float(self.stop["at_ns"]) * 1e-9
+        return starts[i], end
+
+
+def _base(noise: float) -> dict[str, Any]:
+    """The embedded default configuration on the virtual clock with ``noise`` N sensor noise."""
+    d = tomllib.loads(config.DEFAULT_TOML)
+    d["cycle"]["clock"] = "virtual"
+    d["bus"]["world"]["noise"] = noise
+    d["telemetry"]["png"] = False
+    return d
+
+
+def fixed_point_config(periods: int, noise: float) -> config.Config:
+    """A flat surface, the default approach, then a hold of ``periods`` cosine periods."""
+    d = _base(noise)
+    d["bus"]["world"]["amplitude"] = 0.0
+    approach = d["task"]["phases"][0]
+    # 10 − 10 cos(ωt) = 10 + 10 sin(ωt − π/2)
+    fd = {"kind": "sinusoid", "offset": FD_OFFSET, "amplitude": FD_AMPLITUDE,
+          "frequency_hz": FD_FREQUENCY_HZ, "phase": -math.pi / 2.0}
+    d["task"]["phases"] = [approach, {"kind": "hold", "duration": periods / FD_FREQUENCY_HZ,
+                                      "fd": fd}]
+    return config.from_dict(d)
+
+
+def curved_surface_config(noise: float) -> config.Config:
+    """The embedded default task (the paper's unknown curved surface), virtual clock."""
+    return config.from_dict(_base(noise))
+
+
+def run_engine(c: config.Config) -> Run:
+    """Run ``c`` on the native engine to its end; every telemetry sample, the phases, the stop."""
+    e = engine.open_engine(c)
+    assert isinstance(e, engine.NativeEngine)
+    e.start()
+    chunks = []
+    while not e.join(0.05):
+        chunks.append(e.drain())
+    chunks.append(e.drain())
+    stop = e.stop_reason()
+    report = e.report or {}
+    return Run(c, np.concatenate(chunks), [ns * 1e-9 for ns in e.status()["phase_starts_ns"]],
+               stop or {"kind": "error", "at_ns": None}, list(report.get("bias", [0.0] * 6)))
+
+
+def band(t: np.ndarray, e: np.ndarray, a: float, b: float) -> dict[str, Any]:
+    """max |e|, RMS and mean of ``e`` over a ≤ t < b."""
+    s = (t >= a) & (t < b)
+    if not s.any():
+        return {"max_abs": None, "rms": None, "mean": None, "samples": 0}
+    x = e[s]
+    return {"max_abs": number(np.max(np.abs(x))), "rms": number(np.sqrt(np.mean(x * x))),
+            "mean": number(np.mean(x)), "samples": int(s.sum())}
+
+
+def _errors(noisy: Run, clean: Run) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """(t, e) of the three error signals: filtered, unfiltered (noisy run), contact (clean run)."""
+    fd = noisy.samples["fd"][:, Z]
+    return {
+        "filtered": (noisy.t, noisy.samples["wrench_filtered"][:, Z] - fd),
+        "unfiltered": (noisy.t, noisy.force[:, Z] - fd),
+        # no noise: the sensor reads the contact force (to its 1 mN resolution)
+        "contact": (clean.t, clean.force[:, Z] - clean.samples["fd"][:, Z]),
+    }
+
+
+def _bands(errors: dict[str, tuple[np.ndarray, np.ndarray]],
+           windows: dict[str, tuple[float, float]]) -> dict[str, dict[str, Any]]:
+    """Per window (phase), per signal: the band."""
+    return {w: {sig: band(t, e, a, b) for sig, (t, e) in errors.items()}
+            for w, (a, b) in windows.items()}
+
+
+def effective_stiffness(r: Run) -> float:
+    """The contact stiffness the arm presents, N/m: the slope of the contact force against the
+    commanded tip height xr_z over the samples in contact (the drives yield under load, so it is
+    below the surface's ke)."""
+    f = r.force[:, Z]
+    s = f > 1.0
+    slope = np.polyfit(r.samples["xr"][s, Z], f[s], 1)[0]
+    return float(-slope)
+
+
+def position_quantum(r: Run, ke: float) -> dict[str, float]:
+    """The contact force one encoder count moves, N: the drives' position resolution (the
+    smallest step of the measured joints), through the largest z lever of the TCP Jacobian at
+    the hold's mean pose, times the stiffness the arm presents."""
+    q = r.samples["q"][r.t >= r.phase(1)[0]]
+    d = np.abs(np.diff(q, axis=0))
+    step = float(np.min(d[d > 0.0]))
+    lever = float(np.max(np.abs(np.asarray(r.arm.jacobian(q.mean(axis=0)))[Z])))
+    return {"encoder_step_rad": step, "counts_per_rev": 2.0 * math.pi / step,
+            "tip_step_um": 1e6 * lever * step, "force_n": ke * lever * step}
+
+
+def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float) -> np.ndarray:
+    """Noise-free fixed-point error predicted by (17): the response of F/Fd − 1 to fd, from the
+    hold's start (fd(0) = 0 with zero slope; the contact's transient excluded)."""
+    import control
+
+    ctl = c.controller
+    sys = analysis.force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke) - 1
+    s = t >= a
+    tt = t[s] - a
+    fd = FD_OFFSET - FD_AMPLITUDE * np.cos(2.0 * math.pi * FD_FREQUENCY_HZ * tt)
+    y = control.forced_response(sys, tt, fd).outputs
+    out = np.full(t.shape, math.nan)
+    out[s] = y
+    return out
+
+
+def _prediction_ridge(r: Run, ke: float, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """Noise-free move-phase error predicted by (18): F/N driven by the ridge height under the
+    desired path, n(t) = h(xd_x(t)) (relative to its value at the move's start)."""
+    import control
+
+    ctl, w = r.config.controller, r.config.bus.world
+    s = (r.t >= a) & (r.t < b)
+    tt = r.t[s] - a
+    # the surface's s = 0 is the tip's x at the start pose, where the move starts
+    x = r.samples["xd"][s, 0] - r.samples["xd"][s, 0][0]
+    h = w.amplitude * np.sin(2.0 * math.pi * x / w.wavelength)
+    sys = analysis.disturbance_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke)
+    y = control.forced_response(sys, tt, h - h[0]).outputs
+    return r.t[s], y
+
+
+def fir_description(c: config.Config) -> dict[str, Any]:
+    """The FIR in the loop: design, delay, attenuation."""
+    f = c.controller.filter
+    fir = f.build(c.cycle.rate_hz)
+    return {"kind": f.kind, "taps": f.taps, "cutoff_hz": f.cutoff_hz, "window": f.window,
+            "group_delay_samples": f.group_delay_samples(c.cycle.rate_hz),
+            "group_delay_ms": 1e3 * f.group_delay_samples(c.cycle.rate_hz) / c.cycle.rate_hz,
+            "stopband_edge_hz": fir.stopband_edge_hz,
+            "stopband_attenuation_db": fir.stopband_attenuation_db,
+            "loop_delay_samples": c.controller.loop_delay_samples(c.cycle.rate_hz)}
+
+
+def steps(quick: bool) -> int:
+    """How many times :func:`run` calls its ``advance`` (for the progress bar)."""
+    return 5
+
+
+def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any]:
+    """Both experiments, each with and without noise; draws the two figures."""
+    periods = PERIODS_QUICK if quick else PERIODS_FULL
+    advance(f"section 5: fixed point, {periods} periods, ±0.2 N noise (engine, virtual clock)")
+    fp_noisy = run_engine(fixed_point_config(periods, 0.2))
+    advance("section 5: fixed point without noise")
+    fp_clean = run_engine(fixed_point_config(periods, 0.0))
+    advance("section 5: curved surface, ±0.2 N noise (the default task)")
+    cs_noisy = run_engine(curved_surface_config(0.2))
+    advance("section 5: curved surface without noise")
+    cs_clean = run_engine(curved_surface_config(0.0))
+
+    ke_eff = effective_stiffness(fp_clean)
+    quantum = position_quantum(fp_clean, ke_eff)
+    fixed = _fixed_results(fp_noisy, fp_clean, ke_eff)
+    surface = _surface_results(cs_noisy, cs_clean, ke_eff)
+    advance("section 5: figures")
+    figs = [
+        figure(out / "section5_fixed_point.png",
+               lambda axes: _draw_fixed(axes, fp_noisy, fp_clean, fixed), nrows=2,
+               size=(11.0, 7.0)),
+        figure(out / "section5_curved_surface.png",
+               lambda axes: _draw_surface(axes, cs_noisy, cs_clean, surface), nrows=2, ncols=2,
+               size=(13.0, 8.0)),
+    ]
+    fixed["figure"], surface["figure"] = figs
+    c = fp_noisy.config
+    ctl = c.controller
+    return {
+        "stack": "iaac.config → iaac.run_config → iaac.engine.NativeEngine (iaac._core.Engine) "
+                 "→ emulated EtherCAT bus (ecat-sim: 7 CiA 402 drives, F/T sensor, world), "
+                 "virtual clock",
+        "rate_hz": c.cycle.rate_hz,
+        "gains": {"m": ctl.m[Z], "b": ctl.b[Z], "k": ctl.k[Z], "ki": ctl.ki[Z],
+                  "u_max": ctl.u_max[Z], "realization": ctl.realization},
+        "fir": fir_description(c),
+        "noise_n": c.bus.world.noise, "seed": c.bus.world.seed, "ke": c.bus.world.ke,
+        "ke_effective": ke_eff,
+        "position_quantum": quantum,
+        # the noise-free errors against the loop's prediction plus two encoder steps
+        "within_two_steps": bool(
+            fixed["bands"]["tracking"]["contact"]["max_abs"]
+            <= fixed["prediction"]["max_abs"] + 2 * quantum["force_n"]
+            and surface["bands"]["move"]["contact"]["max_abs"]
+            <= surface["prediction"]["move_max_abs"] + 2 * quantum["force_n"]),
+        "sign": "task frame, positive in compression; the paper's sensor-frame fd is negated",
+        "fixed_point": fixed, "curved_surface": surface, "paper_band_n": PAPER_BAND,
+        "figures": figs,
+    }
+
+
+def _stop(r: Run) -> dict[str, Any]:
+    return {"kind": r.stop.get("kind"), "message": r.stop.get("message")}
+
+
+def _fixed_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
+    a, b = noisy.phase(1)
+    ca, cb = clean.phase(1)
+    errors = _errors(noisy, clean)
+    # each run's own hold window (the clean run meets the surface at its own time)
+    windows = {"transient": (a, a + TRANSIENT_S), "tracking": (a + TRANSIENT_S, b)}
+    bands = _bands(errors, windows)
+    t, e = errors["contact"]
+    bands["transient"]["contact"] = band(t, e, ca, ca + TRANSIENT_S)
+    bands["tracking"]["contact"] = band(t, e, ca + TRANSIENT_S, cb)
+    pred = _prediction_fixed(clean.config, ke_eff, t, ca)
+    s = (t >= ca + TRANSIENT_S) & (t < cb)
+    p = clean.config.task.phases[1]
+    return {
+        "setup": {"surface": "flat, 3 mm below the probe", "fd_task_frame": "10 − 10 cos(0.4πt)",
+                  "fd_paper": "−10 + 10 cos(0.4πt)", "periods": round(p.duration * FD_FREQUENCY_HZ),
+                  "hold_s": p.duration, "transient_s": TRANSIENT_S},
+        "phases_s": {"noisy": [a, b], "clean": [ca, cb]},
+        "bands": bands,
+        "prediction": {"max_abs": number(np.nanmax(np.abs(pred[s]))),
+                       "model": "F/Fd − 1 (17) with ke_effective, driven by fd"},
+        "contact_lost_fraction": number(np.mean(clean.samples["wrench_filtered"][s, Z] <= 0.0)),
+        "stops": {"noisy": _stop(noisy), "clean": _stop(clean)},
+    }
+
+
+def _surface_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
+    errors = _errors(noisy, clean)
+    names = [p.kind for p in noisy.config.task.phases]
+    hold, move = noisy.phase(1), noisy.phase(2)
+    windows = {"loading": (hold[0], hold[0] + LOADING_S),
+               "hold": (hold[0] + LOADING_S, hold[1]), "move": move}
+    bands = _bands(errors, windows)
+    ch, cm = clean.phase(1), clean.phase(2)
+    t, e = errors["contact"]
+    for w, (a, b) in (("loading", (ch[0], ch[0] + LOADING_S)), ("hold", (ch[0] + LOADING_S, ch[1])),
+                      ("move", cm)):
+        bands[w]["contact"] = band(t, e, a, b)
+    _, yp = _prediction_ridge(clean, ke_eff, *cm)
+    x = clean.samples["xd"][(clean.t >= cm[0]) & (clean.t < cm[1]), 0]
+    w = clean.config.bus.world
+    return {
+        "setup": {"surface": f"ridge {w.amplitude * 1e3:g} mm, wavelength {w.wavelength * 1e3:g} mm "
+                             f"(h = −gap + A sin(2πx/λ)), gap {w.gap * 1e3:g} mm",
+                  "phases": names, "fd_n": 5.0,
+                  "move_mm": 1e3 * float(abs(x[-1] - x[0])),
+                  "move_s": float(cm[1] - cm[0])},
+        "phases_s": {"noisy": noisy.phase_starts_s, "clean": clean.phase_starts_s},
+        "contact_s": noisy.phase(1)[0] - noisy.phase(0)[0],
+        "bands": bands,
+        "prediction": {"move_max_abs": number(np.max(np.abs(yp))),
+                       "model": "F/N (18) with ke_effective, driven by the ridge under xd"},
+        "ex_range_mm": [1e3 * float(np.min(noisy.samples["ex"][:, Z])),
+                        1e3 * float(np.max(noisy.samples["ex"][:, Z]))],
+        "stops": {"noisy": _stop(noisy), "clean": _stop(clean)},
+    }
+
+
+def _shade(ax: Any) -> None:
+    ax.axhspan(-PAPER_BAND, PAPER_BAND, color="grey", alpha=0.25, label="paper ±0.8 N")
+
+
+def _draw_fixed(axes: Any, noisy: Run, clean: Run, res: dict[str, Any]) -> None:
+    a, b = noisy.phase(1)
+    s = (noisy.t >= a) & (noisy.t < b)
+    t = noisy.t[s] - a
+    fd = noisy.samples["fd"][s, Z]
+    ax = axes[0, 0]
+    ax.plot(t, noisy.force[s, Z], color="C7", lw=0.4, label="measured (unfiltered)")
+    ax.plot(t, noisy.samples["wrench_filtered"][s, Z], "C0-", lw=0.8,
+            label="measured, FIR-filtered (the law's f)")
+    ax.plot(t, fd, "C3--", lw=1.0, label="desired fd = 10 − 10 cos(0.4πt)")
+    ax.set_ylabel("force (N, task frame, pressing > 0)")
+    ax.set_title("(a) tracking force (Fig. 10a; the paper's sensor frame reads it negated)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax = axes[1, 0]
+    _shade(ax)
+    ax.plot(t, noisy.samples["wrench_filtered"][s, Z] - fd, "C0-", lw=0.6,
+            label="FIR-filtered f − fd (±0.2 N noise)")
+    ca, cb = clean.phase(1)
+    cs = (clean.t >= ca) & (clean.t < cb)
+    ax.plot(clean.t[cs] - ca, clean.force[cs, Z] - clean.samples["fd"][cs, Z],
+            "C1-", lw=0.8, label="contact force − fd (noise off)")
+    ax.axvline(TRANSIENT_S, color="k", lw=0.6, ls=":", label="end of the initial transient")
+    ax.set_ylim(-1.2, 1.2)
+    ax.set_xlabel("t (s since contact)")
+    ax.set_ylabel("force error (N)")
+    ax.set_title("(b) tracking force error (Fig. 10b)")
+    ax.legend(fontsize=8, loc="lower right")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+
+
+def _draw_surface(axes: Any, noisy: Run, clean: Run, res: dict[str, Any]) -> None:
+    t0 = noisy.phase(0)[0]
+    t = noisy.t - t0
+    fd = noisy.samples["fd"][:, Z]
+    starts = [x - t0 for x in noisy.phase_starts_s]
+    ax = axes[0, 0]
+    ax.plot(t, noisy.force[:, Z], color="C7", lw=0.4, label="measured (unfiltered)")
+    ax.plot(t, noisy.samples["wrench_filtered"][:, Z], "C0-", lw=0.8, label="FIR-filtered f")
+    ax.plot(t, fd, "C3--", lw=1.0, label="desired fd")
+    ax.set_ylabel("force (N)")
+    ax.set_title("(a) force on the unknown surface (Fig. 13a)")
+    ax.legend(fontsize=8, loc="lower right")
+    ax = axes[1, 0]
+    _shade(ax)
+    on = fd != 0.0
+    ax.plot(t[on], (noisy.samples["wrench_filtered"][:, Z] - fd)[on], "C0-", lw=0.6,
+            label="FIR-filtered f − fd")
+    ct = clean.t - clean.phase(0)[0]
+    con = clean.samples["fd"][:, Z] != 0.0
+    ax.plot(ct[con], (clean.force[:, Z] - clean.samples["fd"][:, Z])[con], "C1-",
+            lw=0.8, label="contact force − fd (noise off)")
+    ax.set_ylim(-2.5, 2.5)
+    ax.set_ylabel("force error (N)")
+    ax.set_title("(b) force error, law on (Fig. 13b)")
+    ax.legend(fontsize=8, loc="lower right")
+    for ax in (axes[0, 0], axes[1, 0]):
+        for x, name in zip(starts, res["setup"]["phases"], strict=True):
+            ax.axvline(x, color="k", lw=0.5, ls=":")
+            ax.text(x, ax.get_ylim()[1], f"{name} ", va="top", ha="right", rotation=90,
+                    fontsize=7)
+        ax.set_xlabel("t (s since the task's start)")
+    # the path over the surface, along x
+    a, b = noisy.phase(2)
+    s = (noisy.t >= a) & (noisy.t < b)
+    # the start pose's tip (xd when the task starts): the surface is placed relative to it
+    first = int(np.searchsorted(noisy.t, t0))
+    x0, z0 = noisy.samples["xd"][first, 0], noisy.samples["xd"][first, Z]
+    x = (noisy.samples["xd"][s, 0] - x0) * 1e3
+    w = noisy.config.bus.world
+    xs = np.linspace(min(x.min(), 0.0), max(x.max(), 0.0), 400)
+    h = -w.gap + w.amplitude * np.sin(2.0 * math.pi * xs * 1e-3 / w.wavelength)
+    ax = axes[0, 1]
+    ax.plot(xs, h * 1e3, "k-", lw=1.0, label="surface h(x) (unknown to the law)")
+    ax.plot(x, (noisy.samples["xr"][s, Z] - z0) * 1e3, "C0-", lw=0.8,
+            label="reference path xr_z = xd_z + ex")
+    ax.plot(x, (noisy.samples["xd"][s, Z] - z0) * 1e3, "C3--", lw=0.8, label="desired xd_z")
+    ax.set_xlabel("x − x0 (mm), the move (toward the base)")
+    ax.set_ylabel("z − z0 (mm)")
+    ax.set_title("(c) path over the surface during the move")
+    ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    ax.plot(x, noisy.samples["ex"][s, Z] * 1e3, "C0-", lw=0.8)
+    ax.set_xlabel("x − x0 (mm)")
+    ax.set_ylabel("ex_z (mm)")
+    ax.set_title("(d) the admittance's correction ex = xr − xd (eq. 11)")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+
+
+def claims(r: dict[str, Any]) -> list[Claim]:
+    """Rows: the fixed-point band, the curved surface's move band, its hold, the prediction."""
+    fx, cs, fir, qu = r["fixed_point"], r["curved_surface"], r["fir"], r["position_quantum"]
+    ft = fx["bands"]["tracking"]
+    mv, hd = cs["bands"]["move"], cs["bands"]["hold"]
+    filt = (f"FIR {fir['taps']} taps {fir['cutoff_hz']:g} Hz {fir['window']} "
+            f"({fir['group_delay_ms']:g} ms delay)")
+
+    def b(x: dict[str, Any]) -> str:
+        return f"max {fmt(x['max_abs'], '.3f')} N, RMS {fmt(x['rms'], '.3f')} N"
+
+    return [
+        Claim(id="section5.fixed_point", item=6,
+              claim="fixed-point tracking of fd = −10 + 10 cos(0.4πt) with the FIR filter "
+                    "within ±0.8 N (Fig. 10)",
+              measurement=(f"full stack, {fx['setup']['periods']} periods after the first "
+                           f"{TRANSIENT_S:g} s: FIR-filtered f − fd {b(ft['filtered'])}; "
+                           f"unfiltered measurement {b(ft['unfiltered'])}; contact force with "
+                           f"the noise off {b(ft['contact'])}; initial transient peak "
+                           f"{fmt(fx['bands']['transient']['filtered']['max_abs'], '.2f')} N"),
+              holds=bool(ft["filtered"]["max_abs"] is not None
+                         and ft["filtered"]["max_abs"] <= PAPER_BAND),
+              why=(f"m 1, b 300, k 0, ki {r['gains']['ki']:g} (the paper gives no ki here), "
+                   f"{filt} in the loop, ±{r['noise_n']:g} N noise; fd read in the task frame "
+                   f"(pressing > 0) as 10 − 10 cos(0.4πt). The loop's own error is small "
+                   f"(predicted by (17): {fmt(fx['prediction']['max_abs'], '.3f')} N); the band "
+                   f"is the noise left after the FIR and its passage through the loop")),
+        Claim(id="section5.curved_surface", item=6,
+              claim="the unknown curved surface at 5 N with ki = 5 within ±0.8 N (Fig. 13)",
+              measurement=(f"the default task of `iaac run`, move {cs['setup']['move_mm']:.0f} mm "
+                           f"over the ridge in {cs['setup']['move_s']:.0f} s: FIR-filtered "
+                           f"f − fd {b(mv['filtered'])}; unfiltered {b(mv['unfiltered'])}; "
+                           f"contact force with the noise off {b(mv['contact'])}"),
+              holds=bool(mv["filtered"]["max_abs"] is not None
+                         and mv["filtered"]["max_abs"] <= PAPER_BAND),
+              why=(f"{cs['setup']['surface']}; the law never sees the surface: ex follows it "
+                   f"({cs['ex_range_mm'][0]:.1f} to {cs['ex_range_mm'][1]:.1f} mm). The ridge "
+                   f"alone costs ≈ (b/ki)·n̈ (predicted by (18): "
+                   f"{fmt(cs['prediction']['move_max_abs'], '.3f')} N)")),
+        Claim(id="section5.curved_surface_hold", item=6,
+              claim="on the surface, fixed-point constant force control first reaches a stable "
+                    "5 N before the move starts (section 5)",
+              measurement=(f"loading 0 → 5 N in {LOADING_S:g} s from contact, then held: "
+                           f"FIR-filtered f − fd {b(hd['filtered'])}; contact force (noise "
+                           f"off) {b(hd['contact'])}; loading peak "
+                           f"{fmt(cs['bands']['loading']['filtered']['max_abs'], '.2f')} N"),
+              holds=bool(hd["filtered"]["max_abs"] is not None
+                         and hd["filtered"]["max_abs"] <= PAPER_BAND),
+              why=("the integral removes the steady error (F/Fd(0) = 1); the loading peak is the "
+                   "approach's contact (the law comes on at 1 N, moving at 5 mm/s) meeting the "
+                   "quintic")),
+        Claim(id="section5.prediction", item=6,
+              claim="(derived, DESIGN §1) on the full stack the noise-free error is the analytic "
+                    "loop's: F/Fd − 1 (17) at the fixed point, F/N (18) on the ridge",
+              measurement=(f"fixed point: measured {fmt(ft['contact']['max_abs'], '.3f')} N, "
+                           f"predicted {fmt(fx['prediction']['max_abs'], '.3f')} N; ridge: "
+                           f"measured {fmt(mv['contact']['max_abs'], '.3f')} N, predicted "
+                           f"{fmt(cs['prediction']['move_max_abs'], '.3f')} N; one encoder count "
+                           f"= {fmt(qu['tip_step_um'], '.2f')} µm of tip height = "
+                           f"{fmt(qu['force_n'], '.3f')} N"),
+              holds=bool(ft["contact"]["max_abs"] <= 1.5 * fx["prediction"]["max_abs"]
+                         and mv["contact"]["max_abs"] <= 1.5 * cs["prediction"]["move_max_abs"]),
+              why=(f"the drives position in whole counts ({qu['counts_per_rev']:.0f} per "
+                   f"revolution, measured from the encoders): the contact force moves in steps of "
+                   f"up to {fmt(qu['force_n'], '.2f')} N (between two steps the error follows "
+                   f"fd's slope, a sawtooth), a quantization the linear analysis does not have; "
+                   f"the errors are {'within' if r['within_two_steps'] else 'beyond'} the "
+                   f"prediction plus two steps. The prediction uses the stiffness the arm "
+                   f"presents, {r['ke_effective']:.0f} N/m (fitted; the drives yield under load) "
+                   f"instead of the surface's {r['ke']:g} N/m")),
+    ]
+
+
+def table(r: dict[str, Any]) -> str:
+    """Markdown table: per experiment and phase, the three error signals' bands."""
+    lines = ["| experiment | phase | FIR-filtered f − fd: max / RMS (N) | unfiltered: max / RMS "
+             "(N) | contact force, noise off: max / RMS (N) |", "|---|---|---|---|---|"]
+    for exp, key in (("fixed point", "fixed_point"), ("curved surface", "curved_surface")):
+        for phase, sig in r[key]["bands"].items():
+            cells = [f"{fmt(sig[s]['max_abs'], '.3f')} / {fmt(sig[s]['rms'], '.3f')}"
+                     for s in ("filtered", "unfiltered", "contact")]
+            lines.append(f"| {exp} | {phase} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
