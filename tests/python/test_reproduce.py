@@ -17,8 +17,8 @@ import iaac
 from iaac import analysis
 from iaac.cli import SUBCOMMANDS, main
 from iaac.reproduce import PARTS, total_steps
-from iaac.reproduce import accuracy, fig5, report, section4, stability
-from iaac.reproduce._common import PENDING_DAEMON, monotone
+from iaac.reproduce import accuracy, fig5, report, section4, section5, stability
+from iaac.reproduce._common import monotone
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +70,9 @@ def test_out_must_be_a_directory(tmp_path: Path) -> None:
 
 def test_figures_are_png_files(quick: dict[str, Any]) -> None:
     figures = quick["results"]["figures"]
-    assert sorted(figures) == ["accuracy.png", "fig5.png", "section4.png", "stability.png"]
+    assert sorted(figures) == ["accuracy.png", "fig5.png", "section4.png",
+                               "section5_curved_surface.png", "section5_fixed_point.png",
+                               "stability.png"]
     for name in figures:
         assert (quick["out"] / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -103,15 +105,102 @@ def test_claim_rows(quick: dict[str, Any]) -> None:
     assert {f"fig5.{p}.{m}" for p, m, _, _ in fig5.TRENDS} <= set(ids)
 
 
-def test_section5_is_pending_without_numbers(quick: dict[str, Any]) -> None:
+def test_every_claim_has_a_measured_verdict(quick: dict[str, Any]) -> None:
     r = quick["results"]
-    assert r["section5"]["status"] == PENDING_DAEMON
-    assert all(e["measured"] is None for e in r["section5"]["experiments"])
-    rows = [c for c in r["claims"] if c["item"] == 6]
-    assert len(rows) == 2
-    assert all(c["holds"] is None and c["measurement"] == PENDING_DAEMON for c in rows)
-    # only item 6 is pending: everything else has a measured verdict
-    assert all(c["holds"] is not None for c in r["claims"] if c["item"] != 6)
+    assert all(isinstance(c["holds"], bool) for c in r["claims"])
+    rows = {c["id"] for c in r["claims"] if c["item"] == 6}
+    assert rows == {"section5.fixed_point", "section5.curved_surface",
+                    "section5.curved_surface_hold", "section5.prediction"}
+
+
+BAND = {"max_abs", "rms", "mean", "samples"}
+
+
+def test_section5_schema(quick: dict[str, Any]) -> None:
+    s5 = quick["results"]["section5"]
+    assert s5["gains"] == {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0, "u_max": 50.0,
+                           "realization": "cascade"}
+    assert s5["fir"]["kind"] == "fir" and s5["fir"]["group_delay_samples"] == 7.0
+    assert s5["fir"]["loop_delay_samples"] == 8
+    assert s5["fixed_point"]["setup"]["periods"] == section5.PERIODS_QUICK
+    for key, phases in (("fixed_point", ("transient", "tracking")),
+                        ("curved_surface", ("loading", "hold", "move"))):
+        exp = s5[key]
+        assert tuple(exp["bands"]) == phases
+        for phase in phases:
+            assert set(exp["bands"][phase]) == {"filtered", "unfiltered", "contact"}
+            for sig in exp["bands"][phase].values():
+                assert set(sig) == BAND and sig["samples"] > 500
+                assert sig["max_abs"] > 0.0 and 0.0 < sig["rms"] <= sig["max_abs"]
+        # both runs (noise on and off) ran the task to its end
+        assert all(st["kind"] == "completed" for st in exp["stops"].values())
+    assert s5["figures"] == [s5["fixed_point"]["figure"], s5["curved_surface"]["figure"]]
+
+
+def test_section5_runs_the_paper_setups(quick: dict[str, Any]) -> None:
+    s5 = quick["results"]["section5"]
+    fx, cs = s5["fixed_point"], s5["curved_surface"]
+    # the tracked part of the hold: the periods after the transient, at 1 kHz
+    n = fx["bands"]["tracking"]["filtered"]["samples"]
+    assert n == pytest.approx((section5.PERIODS_QUICK / 0.2 - section5.TRANSIENT_S) * 1e3, abs=2)
+    assert cs["setup"]["phases"] == ["approach", "hold", "move"]
+    assert cs["setup"]["move_mm"] == pytest.approx(100.0, abs=0.01)
+    assert cs["bands"]["move"]["filtered"]["samples"] > 9000
+    # the law follows the unknown ridge: ex spans its 5 mm dip
+    lo, hi = cs["ex_range_mm"]
+    assert -5.5 < lo < -4.5 and hi < 0.5
+
+
+def test_section5_bands_hold_the_papers_0_8_n(quick: dict[str, Any]) -> None:
+    s5 = quick["results"]["section5"]
+    fx, cs = s5["fixed_point"]["bands"], s5["curved_surface"]["bands"]
+    for bands, phases in ((fx, ("tracking",)), (cs, ("hold", "move"))):
+        for phase in phases:
+            for sig in ("filtered", "contact"):
+                assert bands[phase][sig]["max_abs"] <= section5.PAPER_BAND, (phase, sig)
+    # the FIR removes part of the noise: the filtered band is narrower than the raw one
+    for bands, phase in ((fx, "tracking"), (cs, "move")):
+        assert bands[phase]["filtered"]["rms"] < 0.8 * bands[phase]["unfiltered"]["rms"]
+    for cid in ("section5.fixed_point", "section5.curved_surface",
+                "section5.curved_surface_hold"):
+        assert claim(quick["results"], cid)["holds"] is True
+    # the initial transients (contact at 1 N meeting fd) are outside the band, and said so
+    assert fx["transient"]["filtered"]["max_abs"] > section5.PAPER_BAND
+    assert cs["loading"]["filtered"]["max_abs"] > section5.PAPER_BAND
+
+
+def test_section5_noise_free_error_is_the_loop_plus_the_encoder_quantum(
+        quick: dict[str, Any]) -> None:
+    s5 = quick["results"]["section5"]
+    qu = s5["position_quantum"]
+    # the drives' 2^19 counts per revolution, seen in the measured joints
+    assert qu["counts_per_rev"] == pytest.approx(2.0 ** 19, rel=1e-6)
+    assert 0.1 < qu["force_n"] < 0.25
+    # the arm yields under load: it presents less than the surface's stiffness
+    assert 0.7 * s5["ke"] < s5["ke_effective"] < s5["ke"]
+    fixed = s5["fixed_point"]["bands"]["tracking"]["contact"]["max_abs"]
+    ridge = s5["curved_surface"]["bands"]["move"]["contact"]["max_abs"]
+    pf = s5["fixed_point"]["prediction"]["max_abs"]
+    pr = s5["curved_surface"]["prediction"]["move_max_abs"]
+    # the analytic loop's share is below the measured error, the quantum accounts for the rest
+    assert pf < fixed <= pf + 2 * qu["force_n"]
+    assert pr < ridge <= pr + 2 * qu["force_n"]
+    assert s5["within_two_steps"] is True
+    assert claim(quick["results"], "section5.prediction")["holds"] is False
+
+
+def test_the_fixed_point_force_reads_as_the_paper_in_the_sensor_frame() -> None:
+    # The paper's fd = −10 + 10 cos(0.4πt) is a sensor-frame value (pressing < 0): the emulated
+    # sensor reads the negated task-frame force, so the raw z reading follows the paper's fd.
+    r = section5.run_engine(section5.without_noise(section5.fixed_point_config(1, 0.2)))
+    assert r.config.bus.world.noise == 0.0
+    a, b = r.phase(1)
+    s = (r.t >= a + section5.TRANSIENT_S) & (r.t < b)
+    tt = r.t[s] - a
+    paper = -10.0 + 10.0 * np.cos(0.4 * math.pi * tt)
+    raw = r.samples["wrench_raw"][s, 2] - r.bias[2]
+    assert np.max(np.abs(raw - paper)) < section5.PAPER_BAND
+    np.testing.assert_allclose(r.samples["fd"][s, 2], -paper, atol=1e-9)
 
 
 def test_fig5_schema(quick: dict[str, Any]) -> None:
@@ -134,7 +223,8 @@ def test_report_has_the_claims_table_first(quick: dict[str, Any]) -> None:
         assert c["claim"].replace("|", "\\|") in text
     for name in quick["results"]["figures"]:
         assert f"]({name})" in text
-    assert PENDING_DAEMON in text
+    assert "pending" not in text
+    assert "## 6. Section 5 on the full stack" in text
 
 
 # --- claims that must hold ----------------------------------------------------------------------
@@ -261,12 +351,14 @@ def test_jsonable() -> None:
 
 
 def test_part_steps_match_their_advance_calls(tmp_path: Path) -> None:
-    # the cheap parts, run directly: each calls advance exactly steps(quick) times
+    # the cheap parts, run directly: each calls advance exactly steps(quick) times (the
+    # others, and the sum, in test_progress_bar_reaches_its_total)
     for mod in (section4, accuracy):
         calls: list[str] = []
         mod.run(tmp_path, True, calls.append)
         assert len(calls) == mod.steps(True), mod.__name__
-    assert {key for key, _ in PARTS} == {"fig5", "stability", "section4", "accuracy"}
+    assert {key for key, _ in PARTS} == {"fig5", "stability", "section4", "section5",
+                                         "accuracy"}
 
 
 # --- the accuracy binding ------------------------------------------------------------------------

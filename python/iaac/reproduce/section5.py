@@ -42,10 +42,10 @@ load: fitted from the noise-free fixed-point run).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -64,11 +64,13 @@ PERIODS_FULL, PERIODS_QUICK = 10, 3
 TRANSIENT_S = 1.0
 #: Ends of the curved-surface loading (the default hold's quintic), s of the hold.
 LOADING_S = 1.0
+#: Sensor noise, uniform ±N per force channel (the section 4 noise model).
+NOISE = 0.2
 #: The force axis (z) in the six-vectors.
 Z = 2
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class Run:
     """One engine run: its configuration, the drained telemetry and what the engine reported."""
 
@@ -136,6 +138,13 @@ def fixed_point_config(periods: int, noise: float) -> config.Config:
 def curved_surface_config(noise: float) -> config.Config:
     """The embedded default task (the paper's unknown curved surface), virtual clock."""
     return config.from_dict(_base(noise))
+
+
+def without_noise(c: config.Config) -> config.Config:
+    """``c`` with the emulated sensor's noise off (nothing else changes: no re-validation
+    needed, the noise enters no check)."""
+    world = dataclasses.replace(c.bus.world, noise=0.0)
+    return dataclasses.replace(c, bus=dataclasses.replace(c.bus, world=world))
 
 
 def run_engine(c: config.Config) -> Run:
@@ -256,13 +265,14 @@ def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any
     """Both experiments, each with and without noise; draws the two figures."""
     periods = PERIODS_QUICK if quick else PERIODS_FULL
     advance(f"section 5: fixed point, {periods} periods, ±0.2 N noise (engine, virtual clock)")
-    fp_noisy = run_engine(fixed_point_config(periods, 0.2))
+    fixed_cfg, surface_cfg = fixed_point_config(periods, NOISE), curved_surface_config(NOISE)
+    fp_noisy = run_engine(fixed_cfg)
     advance("section 5: fixed point without noise")
-    fp_clean = run_engine(fixed_point_config(periods, 0.0))
+    fp_clean = run_engine(without_noise(fixed_cfg))
     advance("section 5: curved surface, ±0.2 N noise (the default task)")
-    cs_noisy = run_engine(curved_surface_config(0.2))
+    cs_noisy = run_engine(surface_cfg)
     advance("section 5: curved surface without noise")
-    cs_clean = run_engine(curved_surface_config(0.0))
+    cs_clean = run_engine(without_noise(surface_cfg))
 
     ke_eff = effective_stiffness(fp_clean)
     quantum = position_quantum(fp_clean, ke_eff)
