@@ -78,9 +78,10 @@ def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
         "",
         "## Choices the paper leaves open (DESIGN §2.9)",
         "",
-        f"- Control period T = {ch['dt'] * 1e3:g} ms (1 kHz) everywhere, with the one-sample "
-        f"measurement delay of a real loop (f(n) answers the command of n−1), ideal position "
-        f"tracking x = xr.",
+        f"- Control period T = {ch['dt'] * 1e3:g} ms (1 kHz) everywhere. The simulations "
+        f"(items 3–5, 7) have the one-sample measurement delay of a real loop (f(n) answers the "
+        f"command of n−1) and ideal position tracking x = xr; section 5 runs the engine against "
+        f"the emulated arm instead (its drives are neither rigid nor continuous).",
         f"- Section 4 surface: fixed for {ch['jump_at_s']:g} s, then "
         f"{ch['surface_amplitude_m'] * 1e3:g} mm · sin(2π · {ch['surface_frequency_hz']:g} Hz · t)"
         f" (\"±10 mm\"); contact ke = {ch['ke']:g} N/m, {ch['contact']} (the surface cannot "
@@ -183,7 +184,8 @@ def section5_text(s5: dict[str, Any]) -> list[str]:
     fir, fx, cs = s5["fir"], s5["fixed_point"], s5["curved_surface"]
     qu = s5["position_quantum"]
     return [
-        f"Every run is `iaac run`'s path without its recorder: the TOML configuration (the "
+        f"Every run is `iaac run`'s path without its supervisor (heartbeats, recorder): the "
+        f"TOML configuration (the "
         f"embedded default with a few keys changed) → {s5['stack']}, at "
         f"{s5['rate_hz']:g} Hz. Gains m = {s5['gains']['m']:g}, b = {s5['gains']['b']:g}, "
         f"k = {s5['gains']['k']:g}, ki = {s5['gains']['ki']:g} ({s5['gains']['realization']}, "
@@ -202,15 +204,15 @@ def section5_text(s5: dict[str, Any]) -> list[str]:
         f"{fx['setup']['fd_task_frame']}: pressing from 0 to 20 N, period 5 s.",
         f"- Noise uniform ±{s5['noise_n']:g} N on each force channel (seed {s5['seed']}); each "
         f"experiment also runs with the noise off, where the sensor reads the contact force "
-        f"itself (to 1 mN): that run's error is the loop's own.",
+        f"itself (to 1 mN): that run's error is the stack's own (loop, drives, encoders).",
         f"- Fixed point: {fx['setup']['surface']}, the default approach (5 mm/s, the law on at "
         f"1 N), then {fx['setup']['periods']} periods of fd holding xd. The approach meets the "
         f"surface at 1 N while fd(0) = 0: the first {fx['setup']['transient_s']:g} s of the "
         f"hold are the initial transient, left out of the band.",
         f"- Curved surface: the default task unchanged — approach, a quintic loading to "
         f"{cs['setup']['fd_n']:g} N in 1 s held 2 s, then {cs['setup']['move_mm']:.0f} mm along "
-        f"x in {cs['setup']['move_s']:.0f} s over the {cs['setup']['surface']}, which the law "
-        f"does not know.",
+        f"x in {cs['setup']['move_s']:.0f} s (quintic time law) over "
+        f"{cs['setup']['surface']}, which the law does not know.",
         f"- The emulated arm is not rigid and not continuous: the drives yield under load (the "
         f"contact stiffness it presents is {s5['ke_effective']:.0f} N/m against the surface's "
         f"{s5['ke']:g} N/m) and position in whole encoder counts ({qu['counts_per_rev']:.0f} "

@@ -359,8 +359,8 @@ def _surface_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
     x = clean.samples["xd"][(clean.t >= cm[0]) & (clean.t < cm[1]), 0]
     w = clean.config.bus.world
     return {
-        "setup": {"surface": f"ridge {w.amplitude * 1e3:g} mm, wavelength {w.wavelength * 1e3:g} mm "
-                             f"(h = −gap + A sin(2πx/λ)), gap {w.gap * 1e3:g} mm",
+        "setup": {"surface": f"a {w.amplitude * 1e3:g} mm ridge of {w.wavelength * 1e3:g} mm "
+                             f"wavelength (h = −gap + A sin(2πx/λ), gap {w.gap * 1e3:g} mm)",
                   "phases": names, "fd_n": 5.0,
                   "move_mm": 1e3 * float(abs(x[-1] - x[0])),
                   "move_s": float(cm[1] - cm[0])},
@@ -493,9 +493,10 @@ def claims(r: dict[str, Any]) -> list[Claim]:
                          and ft["filtered"]["max_abs"] <= PAPER_BAND),
               why=(f"m 1, b 300, k 0, ki {r['gains']['ki']:g} (the paper gives no ki here), "
                    f"{filt} in the loop, ±{r['noise_n']:g} N noise; fd read in the task frame "
-                   f"(pressing > 0) as 10 − 10 cos(0.4πt). The loop's own error is small "
+                   f"(pressing > 0) as 10 − 10 cos(0.4πt). The linear loop's own error is small "
                    f"(predicted by (17): {fmt(fx['prediction']['max_abs'], '.3f')} N); the band "
-                   f"is the noise left after the FIR and its passage through the loop")),
+                   f"is the drives' position quantization (the noise-free run; see the "
+                   f"prediction row) plus the noise left after the FIR")),
         Claim(id="section5.curved_surface", item=6,
               claim="the unknown curved surface at 5 N with ki = 5 within ±0.8 N (Fig. 13)",
               measurement=(f"the default task of `iaac run`, move {cs['setup']['move_mm']:.0f} mm "
@@ -505,9 +506,10 @@ def claims(r: dict[str, Any]) -> list[Claim]:
               holds=bool(mv["filtered"]["max_abs"] is not None
                          and mv["filtered"]["max_abs"] <= PAPER_BAND),
               why=(f"{cs['setup']['surface']}; the law never sees the surface: ex follows it "
-                   f"({cs['ex_range_mm'][0]:.1f} to {cs['ex_range_mm'][1]:.1f} mm). The ridge "
-                   f"alone costs ≈ (b/ki)·n̈ (predicted by (18): "
-                   f"{fmt(cs['prediction']['move_max_abs'], '.3f')} N)")),
+                   f"(ex_z from {cs['ex_range_mm'][0]:+.1f} to {cs['ex_range_mm'][1]:+.1f} mm)."
+                   f" The ridge alone costs ≈ (b/ki)·n̈ "
+                   f"(predicted by (18): {fmt(cs['prediction']['move_max_abs'], '.3f')} N); the "
+                   f"rest is the drives' quantization and the noise after the FIR")),
         Claim(id="section5.curved_surface_hold", item=6,
               claim="on the surface, fixed-point constant force control first reaches a stable "
                     "5 N before the move starts (section 5)",
