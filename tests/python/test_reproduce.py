@@ -164,9 +164,12 @@ def test_section5_bands_hold_the_papers_0_8_n(quick: dict[str, Any]) -> None:
     for cid in ("section5.fixed_point", "section5.curved_surface",
                 "section5.curved_surface_hold"):
         assert claim(quick["results"], cid)["holds"] is True
-    # the initial transients (contact at 1 N meeting fd) are outside the band, and said so
+    # the initial transients (contact at 1 N meeting fd) are outside the band, and said so;
+    # they are over well within the window left out of the fixed-point band
     assert fx["transient"]["filtered"]["max_abs"] > section5.PAPER_BAND
     assert cs["loading"]["filtered"]["max_abs"] > section5.PAPER_BAND
+    assert 0.0 < s5["fixed_point"]["settling_s"] < section5.TRANSIENT_S
+    assert 0.0 < s5["curved_surface"]["settling_s"] < section5.LOADING_S
 
 
 def test_section5_noise_free_error_is_the_loop_plus_the_encoder_quantum(

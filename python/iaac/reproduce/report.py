@@ -213,11 +213,13 @@ def section5_text(s5: dict[str, Any]) -> list[str]:
         f"{cs['setup']['fd_n']:g} N in 1 s held 2 s, then {cs['setup']['move_mm']:.0f} mm along "
         f"x in {cs['setup']['move_s']:.0f} s (quintic time law) over "
         f"{cs['setup']['surface']}, which the law does not know.",
-        f"- The emulated arm is not rigid and not continuous: the drives yield under load (the "
-        f"contact stiffness it presents is {s5['ke_effective']:.0f} N/m against the surface's "
-        f"{s5['ke']:g} N/m) and position in whole encoder counts ({qu['counts_per_rev']:.0f} "
-        f"per revolution: {qu['tip_step_um']:.2f} µm of tip height, {qu['force_n']:.3f} N of "
-        f"contact force per count of the shoulder).",
+        f"- The emulated arm is neither rigid nor continuous: the drives' position loop has no "
+        f"integral and yields under the contact torque (the contact stiffness the arm presents "
+        f"is {s5['ke_effective']:.0f} N/m against the surface's {s5['ke']:g} N/m, fitted from "
+        f"the noise-free fixed-point run), and the drives take their targets in whole encoder "
+        f"counts ({qu['counts_per_rev']:.0f} per revolution: {qu['tip_step_um']:.2f} µm of tip "
+        f"height, {qu['force_n']:.3f} N of contact force per count of the joint with the "
+        f"longest lever).",
         "",
         section5.table(s5),
         "",

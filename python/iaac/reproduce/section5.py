@@ -66,6 +66,8 @@ TRANSIENT_S = 1.0
 LOADING_S = 1.0
 #: Sensor noise, uniform ±N per force channel (the section 4 noise model).
 NOISE = 0.2
+#: How close the noise-free band must come to the analytic one for the derived claim to hold.
+PREDICTION_RTOL = 0.25
 #: The force axis (z) in the six-vectors.
 Z = 2
 
@@ -170,6 +172,16 @@ def band(t: np.ndarray, e: np.ndarray, a: float, b: float) -> dict[str, Any]:
     x = e[s]
     return {"max_abs": number(np.max(np.abs(x))), "rms": number(np.sqrt(np.mean(x * x))),
             "mean": number(np.mean(x)), "samples": int(s.sum())}
+
+
+def settling(t: np.ndarray, e: np.ndarray, a: float, b: float, within: float) -> float | None:
+    """Time from ``a`` after which |e| stays within ``within`` until ``b``, s (None: never)."""
+    s = (t >= a) & (t < b)
+    ts, out = t[s], np.abs(e[s]) > within
+    if not out.any():
+        return 0.0
+    last = int(np.flatnonzero(out)[-1])
+    return None if last == ts.size - 1 else float(ts[last + 1] - a)
 
 
 def _errors(noisy: Run, clean: Run) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -313,6 +325,10 @@ def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any
     }
 
 
+def _maybe(x: float | None) -> float | None:
+    return None if x is None else number(x)
+
+
 def _stop(r: Run) -> dict[str, Any]:
     return {"kind": r.stop.get("kind"), "message": r.stop.get("message")}
 
@@ -330,7 +346,9 @@ def _fixed_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
     pred = _prediction_fixed(clean.config, ke_eff, t, ca)
     s = (t >= ca + TRANSIENT_S) & (t < cb)
     p = clean.config.task.phases[1]
+    tf, ef = errors["filtered"]
     return {
+        "settling_s": _maybe(settling(tf, ef, a, b, PAPER_BAND)),
         "setup": {"surface": "flat, 3 mm below the probe", "fd_task_frame": "10 − 10 cos(0.4πt)",
                   "fd_paper": "−10 + 10 cos(0.4πt)", "periods": round(p.duration * FD_FREQUENCY_HZ),
                   "hold_s": p.duration, "transient_s": TRANSIENT_S},
@@ -358,7 +376,9 @@ def _surface_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
     _, yp = _prediction_ridge(clean, ke_eff, *cm)
     x = clean.samples["xd"][(clean.t >= cm[0]) & (clean.t < cm[1]), 0]
     w = clean.config.bus.world
+    tf, ef = errors["filtered"]
     return {
+        "settling_s": _maybe(settling(tf, ef, hold[0], move[1], PAPER_BAND)),
         "setup": {"surface": f"a {w.amplitude * 1e3:g} mm ridge of {w.wavelength * 1e3:g} mm "
                              f"wavelength (h = −gap + A sin(2πx/λ), gap {w.gap * 1e3:g} mm)",
                   "phases": names, "fd_n": 5.0,
@@ -469,6 +489,16 @@ def _draw_surface(axes: Any, noisy: Run, clean: Run, res: dict[str, Any]) -> Non
         ax.grid(alpha=0.3)
 
 
+def _signed(x: float) -> str:
+    """``x`` to 0.1 with its sign, a typographic minus."""
+    return f"{x:+.1f}".replace("-", "−")
+
+
+def _within(x: dict[str, Any]) -> bool:
+    """Whether a band was measured and lies within the paper's ±0.8 N."""
+    return bool(x["max_abs"] is not None and x["max_abs"] <= PAPER_BAND)
+
+
 def claims(r: dict[str, Any]) -> list[Claim]:
     """Rows: the fixed-point band, the curved surface's move band, its hold, the prediction."""
     fx, cs, fir, qu = r["fixed_point"], r["curved_surface"], r["fir"], r["position_quantum"]
@@ -488,14 +518,14 @@ def claims(r: dict[str, Any]) -> list[Claim]:
                            f"{TRANSIENT_S:g} s: FIR-filtered f − fd {b(ft['filtered'])}; "
                            f"unfiltered measurement {b(ft['unfiltered'])}; contact force with "
                            f"the noise off {b(ft['contact'])}; initial transient peak "
-                           f"{fmt(fx['bands']['transient']['filtered']['max_abs'], '.2f')} N"),
-              holds=bool(ft["filtered"]["max_abs"] is not None
-                         and ft["filtered"]["max_abs"] <= PAPER_BAND),
+                           f"{fmt(fx['bands']['transient']['filtered']['max_abs'], '.2f')} N, "
+                           f"within ±0.8 N from {fmt(fx['settling_s'], '.3f')} s after contact"),
+              holds=_within(ft["filtered"]),
               why=(f"m 1, b 300, k 0, ki {r['gains']['ki']:g} (the paper gives no ki here), "
                    f"{filt} in the loop, ±{r['noise_n']:g} N noise; fd read in the task frame "
                    f"(pressing > 0) as 10 − 10 cos(0.4πt). The linear loop's own error is small "
                    f"(predicted by (17): {fmt(fx['prediction']['max_abs'], '.3f')} N); the band "
-                   f"is the drives' position quantization (the noise-free run; see the "
+                   f"is mostly the drives' whole-count targets (the noise-free run; see the "
                    f"prediction row) plus the noise left after the FIR")),
         Claim(id="section5.curved_surface", item=6,
               claim="the unknown curved surface at 5 N with ki = 5 within ±0.8 N (Fig. 13)",
@@ -503,22 +533,23 @@ def claims(r: dict[str, Any]) -> list[Claim]:
                            f"over the ridge in {cs['setup']['move_s']:.0f} s: FIR-filtered "
                            f"f − fd {b(mv['filtered'])}; unfiltered {b(mv['unfiltered'])}; "
                            f"contact force with the noise off {b(mv['contact'])}"),
-              holds=bool(mv["filtered"]["max_abs"] is not None
-                         and mv["filtered"]["max_abs"] <= PAPER_BAND),
+              holds=_within(mv["filtered"]),
               why=(f"{cs['setup']['surface']}; the law never sees the surface: ex follows it "
-                   f"(ex_z from {cs['ex_range_mm'][0]:+.1f} to {cs['ex_range_mm'][1]:+.1f} mm)."
+                   f"(ex_z from {_signed(cs['ex_range_mm'][0])} to "
+                   f"{_signed(cs['ex_range_mm'][1])} mm)."
                    f" The ridge alone costs ≈ (b/ki)·n̈ "
                    f"(predicted by (18): {fmt(cs['prediction']['move_max_abs'], '.3f')} N); the "
-                   f"rest is the drives' quantization and the noise after the FIR")),
+                   f"rest is the drives' whole-count targets and the noise after the FIR")),
         Claim(id="section5.curved_surface_hold", item=6,
               claim="on the surface, fixed-point constant force control first reaches a stable "
                     "5 N before the move starts (section 5)",
               measurement=(f"loading 0 → 5 N in {LOADING_S:g} s from contact, then held: "
                            f"FIR-filtered f − fd {b(hd['filtered'])}; contact force (noise "
                            f"off) {b(hd['contact'])}; loading peak "
-                           f"{fmt(cs['bands']['loading']['filtered']['max_abs'], '.2f')} N"),
-              holds=bool(hd["filtered"]["max_abs"] is not None
-                         and hd["filtered"]["max_abs"] <= PAPER_BAND),
+                           f"{fmt(cs['bands']['loading']['filtered']['max_abs'], '.2f')} N, "
+                           f"within ±0.8 N from {fmt(cs['settling_s'], '.3f')} s after contact "
+                           f"to the end of the move"),
+              holds=_within(hd["filtered"]),
               why=("the integral removes the steady error (F/Fd(0) = 1); the loading peak is the "
                    "approach's contact (the law comes on at 1 N, moving at 5 mm/s) meeting the "
                    "quintic")),
@@ -531,16 +562,21 @@ def claims(r: dict[str, Any]) -> list[Claim]:
                            f"{fmt(cs['prediction']['move_max_abs'], '.3f')} N; one encoder count "
                            f"= {fmt(qu['tip_step_um'], '.2f')} µm of tip height = "
                            f"{fmt(qu['force_n'], '.3f')} N"),
-              holds=bool(ft["contact"]["max_abs"] <= 1.5 * fx["prediction"]["max_abs"]
-                         and mv["contact"]["max_abs"] <= 1.5 * cs["prediction"]["move_max_abs"]),
-              why=(f"the drives position in whole counts ({qu['counts_per_rev']:.0f} per "
-                   f"revolution, measured from the encoders): the contact force moves in steps of "
-                   f"up to {fmt(qu['force_n'], '.2f')} N (between two steps the error follows "
-                   f"fd's slope, a sawtooth), a quantization the linear analysis does not have; "
-                   f"the errors are {'within' if r['within_two_steps'] else 'beyond'} the "
-                   f"prediction plus two steps. The prediction uses the stiffness the arm "
-                   f"presents, {r['ke_effective']:.0f} N/m (fitted; the drives yield under load) "
-                   f"instead of the surface's {r['ke']:g} N/m")),
+              holds=bool(abs(ft["contact"]["max_abs"] - fx["prediction"]["max_abs"])
+                         <= PREDICTION_RTOL * fx["prediction"]["max_abs"]
+                         and abs(mv["contact"]["max_abs"] - cs["prediction"]["move_max_abs"])
+                         <= PREDICTION_RTOL * cs["prediction"]["move_max_abs"]),
+              why=(f"Criterion: both within {PREDICTION_RTOL:.0%} of the prediction. The drives "
+                   f"take their target (0x607A) in whole encoder counts "
+                   f"({qu['counts_per_rev']:.0f} per revolution, measured from the encoders): "
+                   f"the contact force moves in steps of up to {fmt(qu['force_n'], '.2f')} N "
+                   f"(between two steps the error follows fd's slope, a sawtooth), a "
+                   f"quantization the linear analysis does not have; the errors are "
+                   f"{'within' if r['within_two_steps'] else 'beyond'} the prediction plus two "
+                   f"steps. The prediction uses the stiffness the arm presents, "
+                   f"{r['ke_effective']:.0f} N/m (fitted: the drives' position loop has no "
+                   f"integral and yields under the contact torque) instead of the surface's "
+                   f"{r['ke']:g} N/m")),
     ]
 
 
