@@ -228,6 +228,12 @@ def test_report_has_the_claims_table_first(quick: dict[str, Any]) -> None:
         assert f"]({name})" in text
     assert "pending" not in text
     assert "## 6. Section 5 on the full stack" in text
+    # every numbered must-have of the issue has its row, after the claims and before section 3
+    cover = text[text.index("## The issue's must-haves"):text.index("## 3. Parameter study")]
+    assert table < text.index("## The issue's must-haves")
+    assert [int(line.split("|")[1]) for line in cover.splitlines()
+            if line.startswith("| ") and line.split("|")[1].strip().isdigit()] == list(range(1, 9))
+    assert "every one with a measured verdict" in cover
 
 
 # --- claims that must hold ----------------------------------------------------------------------

@@ -42,11 +42,69 @@ def _verdict(holds: bool | None) -> str:
     return {True: "**holds**", False: "**does not hold**", None: "not a yes/no"}[holds]
 
 
+def _row(cells: list[str]) -> str:
+    """One Markdown table row, a ``|`` inside a cell escaped."""
+    return "| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |"
+
+
 def _claims_table(claims: list[Claim]) -> str:
     lines = ["| # | paper claim | our measurement | holds | why |", "|---|---|---|---|---|"]
     for c in claims:
-        cells = [str(c.item), c.claim, c.measurement, _verdict(c.holds), c.why]
-        lines.append("| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |")
+        lines.append(_row([str(c.item), c.claim, c.measurement, _verdict(c.holds), c.why]))
+    return "\n".join(lines)
+
+
+#: Issue 5's numbered must-haves: (item, what it asks, where the report answers it).
+MUST_HAVES = (
+    (1, "`iaac reproduce [--out DIR] [--quick]` writes report.md, PNG figures and results.json; "
+        "the full run within 5 minutes, with a progress bar", "this directory"),
+    (2, "the claims table at the top: paper claim | our measurement | holds | why",
+        "the table above"),
+    (3, "Fig. 5 (a–e): step responses varying m, b, k, ki, ke over ≥ 4 values; rise, overshoot, "
+        "settling (step_info); a verdict per stated trend", "rows 3, section 3"),
+    (4, "stability: Routh (21) against the delayed discrete loop over ke at 1 ms and 0.25 ms; "
+        "the η bound (3)/(6) by simulation", "rows 4, section 4"),
+    (5, "section 4: IAAC against the traditional velocity form, continuous and literal "
+        "readings, with and without noise and filter; bands per phase against ±0.1 N and "
+        "|F/N(jω)|", "rows 5, section 5"),
+    (6, "section 5 on the full stack: fixed-point tracking with the FIR (±0.8 N), the unknown "
+        "curved surface at 5 N, ki = 5 (±0.8 N); figures as Figs. 10 and 13",
+     "rows 6, section 6"),
+    (7, "the accuracy of (14): drift of the direct form and the cascade against "
+        "extended precision, an hour at 1 kHz, k = 0, open and closed loop",
+     "rows 7, section 7"),
+    (8, "tests: the results.json schema and the claims that must hold, on a --quick run",
+     "tests/python/test_reproduce.py"),
+)
+
+
+def _coverage_table(r: dict[str, Any], claims: list[Claim]) -> str:
+    """Each must-have of issue 5, where it is answered, and what this run measured for it."""
+    def rows(item: int) -> str:
+        mine = [c for c in claims if c.item == item]
+        return (f"{len(mine)} rows: {sum(c.holds is True for c in mine)} hold, "
+                f"{sum(c.holds is False for c in mine)} do not")
+
+    s5 = r["section5"]
+    verdicts = all(c.measurement and isinstance(c.holds, bool) for c in claims)
+    measured = {
+        1: f"{r['elapsed_s']:.0f} s ({'quick' if r['quick'] else 'full'} run), "
+           f"{len(r['figures'])} PNG figures",
+        2: f"{len(claims)} rows, {'every one' if verdicts else 'not every one'} with a "
+           f"measured verdict",
+        3: f"{rows(3)}; {sum(len(v) for v in r['fig5']['cases'].values())} step responses",
+        4: f"{rows(4)}; "
+           f"{sum(len(c['discrete']) for c in r['stability']['curves'])} discrete bound curves "
+           f"over ke",
+        5: f"{rows(5)}; {len(r['section4']['runs'])} simulated runs",
+        6: f"{rows(6)}; fixed point {s5['fixed_point']['setup']['periods']} periods, move "
+           f"{s5['curved_surface']['setup']['move_mm']:.0f} mm, 4 engine runs",
+        7: f"{rows(7)}; {r['accuracy']['duration_s']:g} s at 1 kHz",
+        8: "the suite runs this command with --quick and asserts the schema and the claims",
+    }
+    lines = ["| # | must-have | answered by | this run |", "|---|---|---|---|"]
+    for item, what, where in MUST_HAVES:
+        lines.append(_row([str(item), what, where, measured[item]]))
     return "\n".join(lines)
 
 
@@ -75,6 +133,10 @@ def _markdown(r: dict[str, Any], claims: list[Claim]) -> str:
         "## Claims",
         "",
         _claims_table(claims),
+        "",
+        "## The issue's must-haves, and where this report answers them",
+        "",
+        _coverage_table(r, claims),
         "",
         "## Choices the paper leaves open (DESIGN §2.9)",
         "",
