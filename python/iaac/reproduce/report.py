@@ -258,7 +258,9 @@ def section5_text(s5: dict[str, Any]) -> list[str]:
         f"{fir['stopband_attenuation_db']:.0f} dB), linear phase: "
         f"{fir['group_delay_samples']:g} samples = {fir['group_delay_ms']:g} ms of delay; the "
         f"configuration's stability check runs the loop with {fir['loop_delay_samples']} samples "
-        f"of delay (this and the one-sample measurement delay).",
+        f"of delay (this and the one-sample measurement delay), whose largest stable ki is "
+        f"{fir['ki_bound_at_loop_delay']:.3g} at ke = {s5['ke']:g} N/m: ki = "
+        f"{s5['gains']['ki']:g} is well inside (section 4's ki = 20 with a 31-tap FIR is not).",
         f"- Sign (DESIGN §2.6): the law's f is the task-frame force, positive in compression. "
         f"The emulated sensor reads pressing as negative along its z (the flange points down), "
         f"as the paper's does; the configuration maps it to the task frame. The paper's "

@@ -258,14 +258,19 @@ def _prediction_ridge(r: Run, ke: float, a: float, b: float) -> tuple[np.ndarray
 
 def fir_description(c: config.Config) -> dict[str, Any]:
     """The FIR in the loop: design, delay, attenuation."""
-    f = c.controller.filter
+    ctl = c.controller
+    f = ctl.filter
     fir = f.build(c.cycle.rate_hz)
+    delay = ctl.loop_delay_samples(c.cycle.rate_hz)
     return {"kind": f.kind, "taps": f.taps, "cutoff_hz": f.cutoff_hz, "window": f.window,
             "group_delay_samples": f.group_delay_samples(c.cycle.rate_hz),
             "group_delay_ms": 1e3 * f.group_delay_samples(c.cycle.rate_hz) / c.cycle.rate_hz,
             "stopband_edge_hz": fir.stopband_edge_hz,
             "stopband_attenuation_db": fir.stopband_attenuation_db,
-            "loop_delay_samples": c.controller.loop_delay_samples(c.cycle.rate_hz)}
+            "loop_delay_samples": delay,
+            # the largest stable ki of the sampled loop with that delay, at the surface's ke
+            "ki_bound_at_loop_delay": analysis.discrete_ki_bound(
+                ctl.m[Z], ctl.b[Z], ctl.k[Z], c.bus.world.ke, 1.0 / c.cycle.rate_hz, delay)}
 
 
 def steps(quick: bool) -> int:
@@ -580,13 +585,23 @@ def claims(r: dict[str, Any]) -> list[Claim]:
     ]
 
 
+#: What each band's window is, for the report's table.
+WINDOWS = {
+    "transient": f"transient: the hold's first {TRANSIENT_S:g} s",
+    "tracking": "tracking: the rest of the hold",
+    "loading": f"loading: the hold's first {LOADING_S:g} s (quintic to 5 N)",
+    "hold": "hold: 5 N until the move",
+    "move": "move: 5 N over the ridge",
+}
+
+
 def table(r: dict[str, Any]) -> str:
     """Markdown table: per experiment and phase, the three error signals' bands."""
-    lines = ["| experiment | phase | FIR-filtered f − fd: max / RMS (N) | unfiltered: max / RMS "
-             "(N) | contact force, noise off: max / RMS (N) |", "|---|---|---|---|---|"]
+    lines = ["| experiment | window | FIR-filtered f − fd: max / RMS (N) | unfiltered: max / "
+             "RMS (N) | contact force, noise off: max / RMS (N) |", "|---|---|---|---|---|"]
     for exp, key in (("fixed point", "fixed_point"), ("curved surface", "curved_surface")):
         for phase, sig in r[key]["bands"].items():
             cells = [f"{fmt(sig[s]['max_abs'], '.3f')} / {fmt(sig[s]['rms'], '.3f')}"
                      for s in ("filtered", "unfiltered", "contact")]
-            lines.append(f"| {exp} | {phase} | " + " | ".join(cells) + " |")
+            lines.append(f"| {exp} | {WINDOWS[phase]} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
