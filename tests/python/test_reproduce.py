@@ -4,6 +4,7 @@ must hold, asserted on one ``--quick`` run through the command line (module fixt
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import math
@@ -14,8 +15,9 @@ import numpy as np
 import pytest
 
 import iaac
-from iaac import analysis
+from iaac import analysis, config
 from iaac.cli import SUBCOMMANDS, main
+from iaac.engine import EngineError
 from iaac.reproduce import PARTS, total_steps
 from iaac.reproduce import accuracy, fig5, report, section4, section5, stability
 from iaac.reproduce._common import monotone
@@ -192,10 +194,33 @@ def test_section5_noise_free_error_is_the_loop_plus_the_encoder_quantum(
     assert claim(quick["results"], "section5.prediction")["holds"] is False
 
 
+def test_a_stack_run_that_stops_early_is_an_error_naming_it(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    # A force limit below the fixed point's 20 N peak: the engine stops the run by a fault. The
+    # command says which run and why, writes no report and exits 3.
+    real = section5.fixed_point_config
+
+    def limited(periods: int, noise: float) -> config.Config:
+        c = real(periods, noise)
+        return c.with_overrides(safety=dataclasses.replace(
+            c.safety, force_limit=(50.0, 50.0, 12.0, 5.0, 5.0, 5.0)))
+
+    monkeypatch.setattr(section5, "fixed_point_config", limited)
+    with pytest.raises(EngineError, match=r"the fixed-point run stopped before its end \(safety"):
+        section5.run(tmp_path, True)
+    # the command, with only this part to run (the others are long and not concerned)
+    monkeypatch.setattr(iaac.reproduce, "PARTS", (("section5", section5),))
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["reproduce", "--out", str(tmp_path / "r"), "--quick"]) == 3
+    assert "the fixed-point run stopped before its end" in err.getvalue()
+    assert not (tmp_path / "r" / "report.md").exists()
+
+
 def test_the_fixed_point_force_reads_as_the_paper_in_the_sensor_frame() -> None:
     # The paper's fd = −10 + 10 cos(0.4πt) is a sensor-frame value (pressing < 0): the emulated
     # sensor reads the negated task-frame force, so the raw z reading follows the paper's fd.
-    r = section5.run_engine(section5.without_noise(section5.fixed_point_config(1, 0.2)))
+    r = section5.run_engine(section5.without_noise(section5.fixed_point_config(1, 0.2)), "test")
     assert r.config.bus.world.noise == 0.0
     a, b = r.phase(1)
     s = (r.t >= a + section5.TRANSIENT_S) & (r.t < b)

@@ -16,7 +16,12 @@ emulated arm, virtual clock) and the calculation accuracy of (14). Writes report
 table: paper claim | our measurement | holds or not | why), PNG figures and results.json into DIR.
 
 The full run takes well under five minutes; --quick shortens the long runs (for tests).
-Exit status: 0 when the report was written, 2 on bad input."""
+Exit status: 0 when the report was written, 2 on bad input, 3 when a run of the full stack
+(section 5) could not be had or stopped before its end (no report is written then)."""
+
+
+#: Exit status: a run of the full stack could not be had or stopped before its end.
+EXIT_STACK = 3
 
 
 def register(subparsers: Any) -> None:
@@ -36,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from iaac.engine import EngineError
     from iaac.reproduce import reproduce, total_steps
 
     out: Path = args.out
@@ -50,7 +56,12 @@ def run(args: argparse.Namespace) -> int:
         def advance(what: str) -> None:
             progress.update(task, advance=1, description=what)
 
-        results = reproduce(out, quick=args.quick, advance=advance)
+        try:
+            results = reproduce(out, quick=args.quick, advance=advance)
+        except EngineError as exc:
+            progress.stop()
+            print(f"iaac reproduce: {exc}; no report written", file=sys.stderr)
+            return EXIT_STACK
     claims = results["claims"]
     held = sum(c["holds"] is True for c in claims)
     failed = sum(c["holds"] is False for c in claims)

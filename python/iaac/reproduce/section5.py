@@ -109,7 +109,7 @@ class Run:
                          for q, v in zip(self.samples["q"], d, strict=True)])
 
     def phase(self, i: int) -> tuple[float, float]:
-        """Start and end (bus time, s) of task phase ``i`` (the last ends at the stop)."""
+        """Start and end (bus time, s) of task phase ``i`` (the last ends at the task's end)."""
         starts = self.phase_starts_s
         end = starts[i + 1] if i + 1 < len(starts) else float(self.stop["at_ns"]) * 1e-9
         return starts[i], end
@@ -149,19 +149,27 @@ def without_noise(c: config.Config) -> config.Config:
     return dataclasses.replace(c, bus=dataclasses.replace(c.bus, world=world))
 
 
-def run_engine(c: config.Config) -> Run:
-    """Run ``c`` on the native engine to its end; every telemetry sample, the phases, the stop."""
+def run_engine(c: config.Config, name: str) -> Run:
+    """Run ``c`` on the native engine to its end; every telemetry sample, the phases, the stop.
+
+    Raises:
+        EngineError: the engine is not available, refused to start, or the run (called ``name``
+            in the message) stopped before its task completed.
+    """
     e = engine.open_engine(c)
-    assert isinstance(e, engine.NativeEngine)
     e.start()
     chunks = []
     while not e.join(0.05):
         chunks.append(e.drain())
     chunks.append(e.drain())
-    stop = e.stop_reason()
-    report = e.report or {}
-    return Run(c, np.concatenate(chunks), [ns * 1e-9 for ns in e.status()["phase_starts_ns"]],
-               stop or {"kind": "error", "at_ns": None}, list(report.get("bias", [0.0] * 6)))
+    stop = e.stop_reason() or {}
+    starts = [ns * 1e-9 for ns in e.status()["phase_starts_ns"]]
+    if stop.get("kind") != "completed" or len(starts) != len(c.task.phases):
+        raise engine.EngineError(
+            f"section 5: the {name} run stopped before its end ({stop.get('kind')}: "
+            f"{stop.get('message')}; {len(starts)} of {len(c.task.phases)} phases begun)")
+    bias = e.report["bias"] if isinstance(e, engine.NativeEngine) and e.report else [0.0] * 6
+    return Run(c, np.concatenate(chunks), starts, stop, list(bias))
 
 
 def band(t: np.ndarray, e: np.ndarray, a: float, b: float) -> dict[str, Any]:
@@ -283,13 +291,13 @@ def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any
     periods = PERIODS_QUICK if quick else PERIODS_FULL
     advance(f"section 5: fixed point, {periods} periods, ±0.2 N noise (engine, virtual clock)")
     fixed_cfg, surface_cfg = fixed_point_config(periods, NOISE), curved_surface_config(NOISE)
-    fp_noisy = run_engine(fixed_cfg)
+    fp_noisy = run_engine(fixed_cfg, "fixed-point")
     advance("section 5: fixed point without noise")
-    fp_clean = run_engine(without_noise(fixed_cfg))
+    fp_clean = run_engine(without_noise(fixed_cfg), "noise-free fixed-point")
     advance("section 5: curved surface, ±0.2 N noise (the default task)")
-    cs_noisy = run_engine(surface_cfg)
+    cs_noisy = run_engine(surface_cfg, "curved-surface")
     advance("section 5: curved surface without noise")
-    cs_clean = run_engine(without_noise(surface_cfg))
+    cs_clean = run_engine(without_noise(surface_cfg), "noise-free curved-surface")
 
     ke_eff = effective_stiffness(fp_clean)
     quantum = position_quantum(fp_clean, ke_eff)
