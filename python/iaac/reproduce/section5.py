@@ -248,7 +248,7 @@ def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float) -> n
     return out
 
 
-def _prediction_ridge(r: Run, ke: float, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+def _prediction_ridge(r: Run, ke: float, a: float, b: float) -> np.ndarray:
     """Noise-free move-phase error predicted by (18): F/N driven by the ridge height under the
     desired path, n(t) = h(xd_x(t)) (relative to its value at the move's start)."""
     import control
@@ -260,8 +260,7 @@ def _prediction_ridge(r: Run, ke: float, a: float, b: float) -> tuple[np.ndarray
     x = r.samples["xd"][s, 0] - r.samples["xd"][s, 0][0]
     h = w.amplitude * np.sin(2.0 * math.pi * x / w.wavelength)
     sys = analysis.disturbance_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke)
-    y = control.forced_response(sys, tt, h - h[0]).outputs
-    return r.t[s], y
+    return np.asarray(control.forced_response(sys, tt, h - h[0]).outputs)
 
 
 def fir_description(c: config.Config) -> dict[str, Any]:
@@ -386,7 +385,7 @@ def _surface_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
     for w, (a, b) in (("loading", (ch[0], ch[0] + LOADING_S)), ("hold", (ch[0] + LOADING_S, ch[1])),
                       ("move", cm)):
         bands[w]["contact"] = band(t, e, a, b)
-    _, yp = _prediction_ridge(clean, ke_eff, *cm)
+    yp = _prediction_ridge(clean, ke_eff, *cm)
     x = clean.samples["xd"][(clean.t >= cm[0]) & (clean.t < cm[1]), 0]
     w = clean.config.bus.world
     tf, ef = errors["filtered"]
