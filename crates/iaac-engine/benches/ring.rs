@@ -71,6 +71,7 @@ fn safety(c: &mut Criterion) {
         bus: BusStatus::Ok,
         statuswords: [0x0237; 7],
         expect_enabled: true,
+        resetting_faults: false,
         q: [0.0, 1.047, 0.0, 1.047, 0.0, 1.047, 0.0],
         wrench_raw: [0.1, 0.0, -5.0, 0.0, 0.0, 0.0],
         wrench_fresh: true,

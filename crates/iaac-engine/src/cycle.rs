@@ -773,6 +773,7 @@ impl Controller {
             bus: inputs.bus,
             statuswords,
             expect_enabled: enabled,
+            resetting_faults: matches!(self.mode, Mode::Enabling),
             q: self.q.into(),
             wrench_raw: self.wrench_raw.into(),
             wrench_fresh: reading.new,

@@ -81,6 +81,7 @@
 //!         bus: BusStatus::Ok,
 //!         statuswords,
 //!         expect_enabled: false, // still enabling
+//!         resetting_faults: true, // a drive in fault is reset by its enabler
 //!         q: [0.0; 7],
 //!         wrench_raw: [0.0; 6],
 //!         wrench_fresh: true,

@@ -487,6 +487,9 @@ pub struct SafetyInputs {
     /// Whether the drives should be in operation enabled now (false during bring-up and after
     /// a stop has disabled them).
     pub expect_enabled: bool,
+    /// Whether the drives are being enabled now: a drive in fault then is the enabler's to reset
+    /// (CiA 402 fault reset); one that stays in fault ends in the enable time-out, not here.
+    pub resetting_faults: bool,
     /// Measured joint positions, rad.
     pub q: [f64; JOINTS],
     /// The active force source's raw reading (for NaN, range and stuck checks).
@@ -709,7 +712,7 @@ impl SafetyMonitor {
             for (j, &sw) in input.statuswords.iter().enumerate() {
                 let joint = j as u8;
                 let state = PowerState::from_statusword(sw);
-                if state.is_fault() {
+                if state.is_fault() && !input.resetting_faults {
                     consider(
                         &mut best,
                         &mut flags,
@@ -881,6 +884,7 @@ mod tests {
             bus: BusStatus::Ok,
             statuswords: [ENABLED; JOINTS],
             expect_enabled: true,
+            resetting_faults: false,
             q: [0.0, 1.047, 0.0, 1.047, 0.0, 1.047, 0.0],
             wrench_raw: [0.1 + noise, 0.0, -5.0, 0.0, 0.0, 0.0],
             wrench_fresh: true,
@@ -1011,6 +1015,18 @@ mod tests {
         // ... but the watchdog still is.
         lost.heartbeat_age_ns = 300_000_000;
         assert_eq!(stop_of(m.check(&lost)).reaction, Reaction::ControlledStop);
+    }
+
+    #[test]
+    fn a_drive_in_fault_while_enabling_is_left_to_the_fault_reset() {
+        let mut m = monitor();
+        let mut i = good(0);
+        i.statuswords[3] = 0x0218; // fault, voltage enabled, remote
+        i.expect_enabled = false;
+        i.resetting_faults = true;
+        assert_eq!(m.check(&i), Verdict::Ok);
+        i.resetting_faults = false; // once enabled (or stopping), a fault is a stop again
+        assert_eq!(stop_of(m.check(&i)).reaction, Reaction::QuickStop);
     }
 
     #[test]

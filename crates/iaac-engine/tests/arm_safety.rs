@@ -177,6 +177,25 @@ fn a_drive_fault_quick_stops_the_others() {
 }
 
 #[test]
+fn a_drive_in_fault_at_start_is_reset_and_the_task_runs() {
+    let mut sim = app_fault(3, AppFault::DriveFault { code: 0x1000 });
+    sim.faults[0].at_ns = 0; // faulted before the engine enables it
+    let (report, samples) = run(sim);
+    let stop = report.stop.unwrap();
+    assert!(matches!(stop.reason, StopReason::Completed), "{}", stop.reason);
+    let faulted = samples
+        .iter()
+        .position(|s| s.statuswords[3] & 0x4F == 0x08)
+        .expect("drive 4 is seen in fault");
+    assert!(
+        samples[faulted..]
+            .iter()
+            .any(|s| s.statuswords[3] & 0x6F == 0x27),
+        "drive 4 reaches operation enabled after its fault reset"
+    );
+}
+
+#[test]
 fn force_over_its_limit_retracts_and_stops() {
     let mut cfg = config(task());
     cfg.cycle.safety.force_limit[2] = 4.0; // the task asks for 5 N

@@ -109,6 +109,7 @@ fn clocks_stats_safety_and_enabling_do_not_allocate_per_cycle() {
         bus: BusStatus::Ok,
         statuswords: [0x0237; 7],
         expect_enabled: true,
+        resetting_faults: false,
         q: [0.0; 7],
         wrench_raw: [0.0; 6],
         wrench_fresh: true,
