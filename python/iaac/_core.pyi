@@ -323,7 +323,8 @@ class Emulator:
 #: NumPy structured dtype of one telemetry sample, built from the engine's
 #: ``TelemetrySample::LAYOUT`` (cycle, time_ns, wake_ns, busy_ns, missed, faults, q, q_cmd,
 #: wrench_raw, wrench_filtered, fd, ex, xd, xr, statuswords, force_age_ns — the age of the
-#: external force sample used in the cycle, ns, 2**64 - 1 when none or the EtherCAT sensor).
+#: external force sample used in the cycle, ns, 2**64 - 1 when none or the EtherCAT sensor —,
+#: phase — the task phase of the cycle, -1 before the task, the number of phases after it).
 TELEMETRY_DTYPE: np.dtype[np.void]
 
 class Engine:

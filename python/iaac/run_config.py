@@ -11,6 +11,8 @@ The mapping, TOML key → RunConfig key:
   ``max_cycles = ceil(duration × rate)`` (the engine shuts down cleanly at the bound, so a
   virtual-clock run stops at the same bus time as a real-time one; the supervisor also sends a
   stop at that time), 0 → ``max_cycles = null`` (the run ends with the task).
+- ``cycle.fifo_priority`` (0 → ``null``), ``cycle.cpus`` (empty → ``null``),
+  ``cycle.lock_memory`` → ``rt.*``.
 - ``bus.interface`` → ``bus``: ``"emulated"`` or ``{"interface": name}``; ``bus.pdu_timeout``
   (s, > 0) → ``pdu_timeout_ms``, 0 → absent (the engine's ¾ period).
 - ``bus.world`` → ``emulator``: ``ke`` → ``ke``, ``noise`` → ``force_noise`` (torques
@@ -55,7 +57,7 @@ from typing import Any
 
 from iaac import config as cfg
 
-__all__ = ["MAX_TELEMETRY_CAPACITY", "to_run_config", "to_run_config_json"]
+__all__ = ["MAX_TELEMETRY_CAPACITY", "check_with_engine", "to_run_config", "to_run_config_json"]
 
 #: The engine's largest telemetry ring, samples.
 MAX_TELEMETRY_CAPACITY = 1 << 22
@@ -200,9 +202,29 @@ def to_run_config(c: cfg.Config) -> dict[str, Any]:
         "telemetry_capacity": capacity,
         **({"pdu_timeout_ms": c.bus.pdu_timeout * 1e3} if c.bus.pdu_timeout > 0 else {}),
         "max_cycles": math.ceil(c.cycle.duration * rate - 1e-9) if c.cycle.duration > 0 else None,
+        "rt": {
+            "fifo_priority": c.cycle.fifo_priority or None,
+            "cpus": list(c.cycle.cpus) or None,
+            "lock_memory": c.cycle.lock_memory,
+        },
     }
 
 
 def to_run_config_json(c: cfg.Config) -> str:
     """:func:`to_run_config` as JSON text (what ``iaac._core.Engine`` takes)."""
     return json.dumps(to_run_config(c))
+
+
+def check_with_engine(c: cfg.Config) -> None:
+    """The engine's own refusals of ``c``, without starting anything: the RunConfig is built and
+    handed to the binding's validation (``iaac._core.Engine`` checks it in its constructor and
+    starts nothing until ``start()``).
+
+    Raises:
+        ConfigError: what the mapping refuses, by TOML key.
+        ValueError: what the engine refuses, by RunConfig key path (e.g. a rate whose period is
+            not a whole number of µs, which the drives' interpolation period needs).
+    """
+    from iaac import _core
+
+    _core.Engine(to_run_config_json(c))

@@ -102,6 +102,19 @@ def test_iaac_run_refuses_an_unmappable_configuration_with_exit_2(tmp_path: Path
     assert "sensor.scale[0]" in r.stderr and not tele.exists()
 
 
+def test_a_bus_that_does_not_come_up_is_one_line_and_exit_3(tmp_path: Path) -> None:
+    tele = tmp_path / "t.mcap"
+    r = iaac_run("--iface", "iaac-none0", "--clock", "realtime", "--telemetry", str(tele),
+                 "--socket", "", timeout=60)
+    assert r.returncode == 3, r.stderr
+    assert "Traceback" not in r.stderr
+    assert ("iaac run: engine: ethercat opening the network interface failed: iaac-none0: "
+            "no such network interface") in r.stderr, r.stderr
+    rec = telemetry.load(tele)  # closed, with the reason
+    assert rec.complete and rec.samples.size == 0
+    assert rec.stop is not None and "iaac-none0" in rec.stop["stop"]["message"]
+
+
 def test_commands_become_the_bindings_dicts() -> None:
     from iaac.engine import _command_dict
 
@@ -203,8 +216,8 @@ def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path:
 
 
 def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
-    # The samples carry no phase index: the adapter reads the boundaries from the telemetry.
-    # They must split the run exactly as the engine's own per-phase statistics do.
+    # The adapter reads the boundaries from the samples' phase index. They must split the run
+    # exactly as the engine's own per-phase statistics do.
     c = config.loads(config.DEFAULT_TOML.replace('clock = "realtime"', 'clock = "virtual"'))
     e = engine.open_engine(c)
     assert isinstance(e, engine.NativeEngine) and isinstance(e, engine.EngineHandle)
@@ -226,6 +239,8 @@ def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
     t = samples["time_ns"]
     assert [int(((t >= a) & (t < b)).sum()) for a, b in zip(starts, starts[1:])] == counted[:2]
     assert int((t >= starts[2]).sum()) >= counted[2]  # the move, then the stop's cycles
+    assert int((samples["phase"] == 2).sum()) == counted[2]
+    assert samples["phase"][0] == -1 and samples["phase"][-1] == 3, "after the task: 3"
 
 
 def test_a_bus_with_nothing_on_it_ends_with_exit_3_and_a_stop_record(tmp_path: Path) -> None:

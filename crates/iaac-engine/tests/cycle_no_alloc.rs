@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 use iaac_engine::bringup::{BusConfig, bring_up};
-use iaac_engine::bus::{Driver, FrameLink, LinkDriver, Transport};
+use iaac_engine::bus::{FrameLink, LinkDriver, Transport};
 use iaac_engine::cycle::{Controller, CycleInputs, ExternalInput, ForceSource, Mode};
 use iaac_engine::engine::{decode, encode, exchange};
 use iaac_engine::ring::{ForceSample, latest_slot, telemetry_ring};
@@ -115,7 +115,7 @@ fn counted_cycles(source: ForceSource) {
             ..MainDeviceConfig::default()
         },
     );
-    let mut driver = Driver::Link(LinkDriver::new(tx, rx, Box::new(Paused(make())), 50_000));
+    let mut driver = LinkDriver::new(tx, rx, Box::new(Paused(make())), 50_000);
     let (group, layout) = bring_up(&mut driver, &md, &BusConfig::default(), 1_000_000).unwrap();
     let mut ctl = Controller::new(cfg.cycle.clone(), layout.scales, cfg.task.clone()).unwrap();
     let mut stats = CycleStats::new(1_000_000);
