@@ -244,7 +244,8 @@ def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
 
 
 def test_a_bus_with_nothing_on_it_ends_with_exit_3_and_a_stop_record(tmp_path: Path) -> None:
-    # The bring-up fails inside the engine (discovery times out): a stop record, no traceback.
+    # The bring-up fails inside the engine (discovery times out): a message and a stop record,
+    # no traceback.
     from netns import multicast_namespace
 
     cfg = tmp_path / "short.toml"
@@ -256,7 +257,7 @@ def test_a_bus_with_nothing_on_it_ends_with_exit_3_and_a_stop_record(tmp_path: P
                             "--socket", ""],
                            capture_output=True, text=True, timeout=120, env=ENV, check=False)
     assert r.returncode == 3, r.stdout + r.stderr
-    assert "Traceback" not in r.stderr and "discovery failed" in r.stdout
+    assert "Traceback" not in r.stderr and "discovery failed" in r.stderr
     rec = telemetry.load(tele)
     assert rec.stop is not None and rec.stop["stop"]["kind"] == "error"
     assert "discovery failed" in rec.stop["stop"]["message"]
