@@ -96,7 +96,7 @@ def test_a_reply_timeout_maps_in_milliseconds() -> None:
      "force_sensor.max_bad_frames = -1 is invalid; allowed: an integer in [0, 1000]"),
     ('log = "auto"', 'log = "run.csv"', "force_sensor.log = 'run.csv' is invalid; allowed: "
      '"auto", "" (none) or a file ending in .asc or .blf'),
-    ("rate_hz = 1000.0", "rate_hz = 0.0", "force_sensor.rate_hz = 0 is invalid"),
+    ("rate_hz = 1000 ", "rate_hz = 0 ", "force_sensor.rate_hz = 0 is invalid"),
     ("noise = 0.2", "noise = -1", "force_sensor.noise = -1 is invalid; allowed: [0, 100]"),
     ("seed = 1 ", "seed = 1.5 ", "force_sensor.seed = 1.5 is invalid"),
     ("seed = 1 ", "sede = 1 ", "unknown key force_sensor.sede; did you mean 'seed'?"),
