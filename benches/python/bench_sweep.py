@@ -1,25 +1,32 @@
 """Throughput of ``iaac sweep`` on the paper's section 4 scenario (30 s at 1 kHz, 30 000 samples
 per simulation): serial, and on a dask LocalCluster with 2 worker processes.
 
-What is timed is the sweep's task, ``iaac.sweep.execute.run_batch`` (point generation, the Rust
-batch with its metrics, the vectorized stability prediction, the Arrow table), so the figures are
-what a sweep gets, not the bare simulator. The cluster is started and warmed up before timing.
+What is timed is the sweep itself, ``iaac.sweep.execute.run`` into a fresh output directory:
+point generation, the Rust batches with their metrics, the vectorized stability prediction, the
+Arrow tables sent back to the driver and every Parquet part written — what ``iaac sweep`` does
+before its report. The cluster is started and warmed up before timing.
 
-Usage: ``python benches/python/bench_sweep.py [--points N] [--batch B] [--repeat R] [--json F]``.
-Figures are the best of R repetitions (the machine is shared: note its load, printed here too).
-Besides wall-clock rates it reports simulations per CPU-minute (process CPU time of the batches),
-which is what "per core-minute" means on a machine whose cores are shared with other work.
+Usage: ``python benches/python/bench_sweep.py [--points N] [--batch B|auto] [--repeat R]
+[--json F] [--performance-report HTML]``. Figures are the best of R repetitions (the machine
+may be shared: its load average is printed too). Besides wall-clock rates it reports where the
+CPU went during the cluster runs — the workers' CPU (the simulations and dask's work in them)
+against the driver's (the scheduler, the client, the Parquet writes) — which is the overhead
+that decides the scaling, whatever else runs on the machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import tempfile
 import time
+from pathlib import Path
+from typing import Any
 
 from iaac import sweep
-from iaac.sweep.execute import run_batch
+from iaac.sweep.execute import choose_batch_size, prepare, run
 
 SPEC = """
 [sweep]
@@ -31,69 +38,80 @@ ki = {{ start = 1.0, stop = 200.0, num = {points}, scale = "log" }}
 """
 
 
-def timed_batch(spec: sweep.Spec, batch: int) -> tuple[int, float]:
-    """Run one batch; return its row count and the CPU time it took in its process."""
-    c = time.process_time()
-    rows = run_batch(spec, batch).num_rows
-    return rows, time.process_time() - c
+def _cpu_seconds() -> float:
+    t = os.times()
+    return t.user + t.system
 
 
-def serial(spec: sweep.Spec) -> tuple[float, float]:
-    """Simulations per wall second and per CPU second, one process."""
-    n_batches = -(-spec.n_points // spec.batch_size)
-    t, cpu = time.perf_counter(), 0.0
-    for i in range(n_batches):
-        cpu += timed_batch(spec, i)[1]
-    return spec.n_points / (time.perf_counter() - t), spec.n_points / cpu
-
-
-def cluster(spec: sweep.Spec, client: object) -> tuple[float, float]:
-    """Simulations per wall second on the client's workers (results gathered to the driver)
-    and per CPU second of the workers."""
-    n_batches = -(-spec.n_points // spec.batch_size)
-    t = time.perf_counter()
-    futures = [client.submit(timed_batch, spec, i, pure=False)  # type: ignore[attr-defined]
-               for i in range(n_batches)]
-    cpu = sum(f.result()[1] for f in futures)
-    return spec.n_points / (time.perf_counter() - t), spec.n_points / cpu
+def timed_run(spec: sweep.Spec, client: Any = None) -> tuple[float, float]:
+    """Run the whole sweep into a fresh directory; wall seconds and driver CPU seconds."""
+    with tempfile.TemporaryDirectory() as tmp:
+        prepare(spec, "", Path(tmp))
+        t, c = time.perf_counter(), _cpu_seconds()
+        stats = run(spec, Path(tmp), client=client)
+        wall, cpu = time.perf_counter() - t, _cpu_seconds() - c
+    assert stats.computed_points == spec.n_points
+    return wall, cpu
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=2000)
-    parser.add_argument("--batch", type=int, default=50)
+    parser.add_argument("--batch", default="auto",
+                        help="points per task, or auto (the sweep's choice; the default)")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--performance-report", metavar="HTML",
+                        help="write dask's performance report of the last cluster run")
     args = parser.parse_args()
-    spec = sweep.parse_spec(SPEC.format(points=args.points, batch=args.batch))
+    batch = '"auto"' if args.batch == "auto" else int(args.batch)
+    spec = sweep.parse_spec(SPEC.format(points=args.points, batch=batch))
     assert spec.template["duration"] == 30.0 and spec.axis("dt").values[0] == 1e-3
 
     load_before = os.getloadavg()
-    run_batch(spec, 0)  # warm-up: imports, first allocation
-    s_runs = [serial(spec) for _ in range(args.repeat)]
-    s, s_cpu = max(r[0] for r in s_runs), max(r[1] for r in s_runs)
+    timed_run(sweep.parse_spec(SPEC.format(points=8, batch=batch)))  # warm-up: imports
+    serial = min(timed_run(spec) for _ in range(args.repeat))
 
-    from dask.distributed import Client, LocalCluster
+    import psutil
+    from dask.distributed import Client, LocalCluster, performance_report
+
+    def worker_cpu() -> float:
+        t = psutil.Process().cpu_times()
+        return t.user + t.system
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None, silence_logs=40) as lc, Client(lc) as client:
-        client.run(lambda: __import__("iaac.sweep.execute"))
-        cluster(spec, client)  # warm-up
-        c_runs = [cluster(spec, client) for _ in range(args.repeat)]
-        c, c_cpu = max(r[0] for r in c_runs), max(r[1] for r in c_runs)
+        timed_run(sweep.parse_spec(SPEC.format(points=64, batch=batch)), client)  # warm-up
+        runs = []
+        for i in range(args.repeat):
+            report = (performance_report(filename=args.performance_report)
+                      if args.performance_report and i == args.repeat - 1
+                      else contextlib.nullcontext())
+            w0 = sum(client.run(worker_cpu).values())
+            with report:
+                wall, driver = timed_run(spec, client)
+            workers = sum(client.run(worker_cpu).values()) - w0
+            runs.append((wall, driver, workers))
+        wall, driver, workers = min(runs)
     load_after = os.getloadavg()
+    s, c = spec.n_points / serial[0], spec.n_points / wall
     result = {
         "scenario": "section4, 30 s at 1 kHz, first-order filter, noise 0.2 N",
-        "points": spec.n_points, "batch_size": spec.batch_size, "repeat": args.repeat,
+        "points": spec.n_points, "repeat": args.repeat,
+        "batch_size_serial": choose_batch_size(spec, 1),
+        "batch_size_cluster2": choose_batch_size(spec, 2),
         "serial_per_s": round(s, 1), "cluster2_per_s": round(c, 1),
         "scaling_2_workers": round(c / s, 3),
         "per_core_minute_serial_wall": round(60 * s),
-        "per_cpu_minute_serial": round(60 * s_cpu),
-        "per_cpu_minute_cluster2_workers": round(60 * c_cpu),
+        "per_cpu_minute_serial": round(60 * spec.n_points / serial[1]),
+        "cluster2_wall_s": round(wall, 3),
+        "cluster2_worker_cpu_s": round(workers, 3),
+        "cluster2_driver_cpu_s": round(driver, 3),
+        "cluster2_cpu_utilization": round((workers + driver) / (2 * wall), 3),
         "cpus": os.cpu_count(), "loadavg_before": load_before, "loadavg_after": load_after,
     }
     for k, v in result.items():
-        print(f"{k:26s} {v}")
+        print(f"{k:30s} {v}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(result, fh, indent=2)

@@ -5,6 +5,7 @@ on dask.distributed; results written batch by batch as Parquet so that a killed 
 Output layout of ``DIR``::
 
     spec.toml            the specification as given (a resumed sweep must match it)
+    batch_size           the points per batch it started with (a resume cuts the same batches)
     parts/batch-NNNNNNNN.parquet   one file per finished batch, written atomically
     results.parquet      all points, sorted by point index (written at the end)
 """
@@ -22,7 +23,6 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-from numpy.typing import NDArray
 
 from iaac.sweep.points import generate
 from iaac.sweep.predict import predict
@@ -35,12 +35,11 @@ class ResumeError(ValueError):
     """The output directory holds a different sweep."""
 
 
-def run_batch(spec: Spec, batch: int) -> pa.Table:
-    """Compute batch ``batch`` of ``spec``: its points, metrics, predictions and verdicts."""
+def run_batch(spec: Spec, start: int, stop: int) -> pa.Table:
+    """Compute points ``start`` to ``stop`` (exclusive) of ``spec``: their parameters, metrics,
+    predictions and verdicts, as one Arrow table (a few dozen columns: compact to send back)."""
     from iaac import _core
 
-    start = batch * spec.batch_size
-    stop = min(start + spec.batch_size, spec.n_points)
     cols = generate(spec, start, stop)
     inputs = {name: np.ascontiguousarray(cols[name], dtype=np.float64) for name in PARAMETERS}
     inputs["seed"] = cols["seed"]
@@ -56,6 +55,33 @@ def run_batch(spec: Spec, batch: int) -> pa.Table:
     table["disagree_discrete"] = ok & (pred["discrete_stable"] != simulated)
     table["error"] = pa.array(errors, type=pa.string())
     return pa.table(table)
+
+
+#: Simulated samples per task when the batch size is chosen (``batch_size = "auto"``): about
+#: two thirds of a second of one core at ~30 M samples/s, long against dask's few milliseconds of
+#: overhead per task (section 4 at 1 kHz: 30 000 samples per point, 666 points per task).
+TASK_SAMPLES = 20_000_000
+#: At least this many tasks per worker, so that a small sweep still keeps every worker busy to
+#: the end (with one task per worker, one slow worker would hold up the whole sweep).
+TASKS_PER_WORKER = 4
+
+
+def choose_batch_size(spec: Spec, workers: int) -> int:
+    """Points per task: ``spec.batch_size`` when given, else from the points and the workers.
+
+    The number of tasks is a multiple of ``workers`` (every worker gets as many, so none idles
+    while another finishes), at least :data:`TASKS_PER_WORKER` each, and a task simulates at most
+    about :data:`TASK_SAMPLES` samples (its cost: run length over the smallest period).
+    """
+    if spec.batch_size is not None:
+        return spec.batch_size
+    dt = spec.axis("dt")
+    smallest_dt = dt.low if dt.random else float(np.min(dt.values))
+    samples = max(1.0, spec.template["duration"] / smallest_dt)
+    cap = max(1, int(TASK_SAMPLES // samples))
+    workers = max(1, workers)
+    per_worker = max(TASKS_PER_WORKER, -(-spec.n_points // (workers * cap)))
+    return max(1, -(-spec.n_points // (workers * per_worker)))
 
 
 def _write_part(table: pa.Table, path: Path) -> None:
@@ -88,6 +114,7 @@ def prepare(spec: Spec, spec_text: str, out: Path, *, restart: bool = False) -> 
     if restart and out.exists():
         shutil.rmtree(out / "parts", ignore_errors=True)
         marker.unlink(missing_ok=True)
+        (out / _BATCH_FILE).unlink(missing_ok=True)
     (out / "parts").mkdir(parents=True, exist_ok=True)
     if marker.exists():
         if marker.read_text().strip() != spec.digest():
@@ -96,6 +123,20 @@ def prepare(spec: Spec, spec_text: str, out: Path, *, restart: bool = False) -> 
     else:
         marker.write_text(spec.digest() + "\n")
         (out / "spec.toml").write_text(spec_text)
+
+
+#: The batch size a sweep started with, kept so that a resume cuts the same batches (the part
+#: files are numbered by batch) whatever number of workers it runs on.
+_BATCH_FILE = "batch_size"
+
+
+def _batch_size(spec: Spec, out: Path, workers: int) -> int:
+    path = out / _BATCH_FILE
+    if path.exists():
+        return int(path.read_text())
+    size = choose_batch_size(spec, workers)
+    path.write_text(f"{size}\n")
+    return size
 
 
 def run(spec: Spec, out: Path, *, client: Any = None,
@@ -107,15 +148,18 @@ def run(spec: Spec, out: Path, *, client: Any = None,
     are not recomputed. Returns the counts of computed and reused points.
     """
     t0 = time.perf_counter()
-    n_batches = -(-spec.n_points // spec.batch_size)
+    workers = 1 if client is None else max(1, len(client.scheduler_info().get("workers", {})))
+    size = _batch_size(spec, out, workers)
+    n_batches = -(-spec.n_points // size)
     done = finished_batches(out) & set(range(n_batches))
+    ranges = [(i * size, min((i + 1) * size, spec.n_points)) for i in range(n_batches)]
     todo = [i for i in range(n_batches) if i not in done]
-    size = _batch_sizes(spec, n_batches)
-    reused = int(sum(int(size[i]) for i in done))
+    reused = sum(ranges[i][1] - ranges[i][0] for i in done)
     computed = 0
     if progress:
         progress(reused, spec.n_points)
-    for batch, table in _execute(spec, todo, client, max_in_flight):
+    for batch, table in _execute(spec, [(i, *ranges[i]) for i in todo], client, workers,
+                                 max_in_flight):
         _write_part(table, out / "parts" / _PART.format(batch))
         computed += int(table.num_rows)
         if progress:
@@ -123,31 +167,32 @@ def run(spec: Spec, out: Path, *, client: Any = None,
     return RunStats(spec.n_points, computed, reused, time.perf_counter() - t0)
 
 
-def _batch_sizes(spec: Spec, n_batches: int) -> NDArray[np.int64]:
-    size = np.full(n_batches, spec.batch_size, dtype=np.int64)
-    if n_batches:
-        size[-1] = spec.n_points - spec.batch_size * (n_batches - 1)
-    return size
-
-
-def _execute(spec: Spec, todo: list[int], client: Any,
+def _execute(spec: Spec, todo: list[tuple[int, int, int]], client: Any, workers: int,
              max_in_flight: int | None) -> Iterator[tuple[int, pa.Table]]:
+    """Yield ``(batch, table)`` for each ``(batch, start, stop)`` of ``todo`` as it finishes."""
     if client is None:
-        for batch in todo:
-            yield batch, run_batch(spec, batch)
+        for batch, start, stop in todo:
+            yield batch, run_batch(spec, start, stop)
         return
     from dask.distributed import as_completed
 
-    workers = max(1, len(client.scheduler_info().get("workers", {})))
-    limit = max_in_flight or 4 * workers
+    # Two tasks per worker: one running and the next already there when it ends, so a worker
+    # never waits for a round trip to the driver; more would only queue on the scheduler and
+    # hold memory (the driver submits the next batch as each result arrives).
+    limit = max_in_flight or 2 * workers
     spec_future = client.scatter(spec, broadcast=True)
     pending = iter(todo)
-    futures = {}
+    futures: dict[str, int] = {}
     ac = as_completed()
-    for batch in pending:
-        f = client.submit(run_batch, spec_future, batch, pure=False)
+
+    def submit(item: tuple[int, int, int]) -> None:
+        batch, start, stop = item
+        f = client.submit(run_batch, spec_future, start, stop, pure=False)
         futures[f.key] = batch
         ac.add(f)
+
+    for item in pending:
+        submit(item)
         if len(futures) >= limit:
             break
     for f in ac:
@@ -156,9 +201,7 @@ def _execute(spec: Spec, todo: list[int], client: Any,
         f.release()
         nxt = next(pending, None)
         if nxt is not None:
-            g = client.submit(run_batch, spec_future, nxt, pure=False)
-            futures[g.key] = nxt
-            ac.add(g)
+            submit(nxt)
         yield batch, table
 
 

@@ -114,7 +114,7 @@ class Spec:
     axes: tuple[Axis, ...]
     seed: int
     samples: int
-    batch_size: int
+    batch_size: int | None  # None: chosen when the sweep starts (execute.choose_batch_size)
     objective: str
     pareto: tuple[str, str]
     maps: tuple[MapSpec, ...]
@@ -301,7 +301,10 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
     if seed >= 2**63:
         raise _fail("sweep.seed", "is out of range; allowed: 0 to 2**63 - 1")
     samples = _integer("sweep.samples", sweep.get("samples", 1), 1)
-    batch_size = _integer("sweep.batch_size", sweep.get("batch_size", 64), 1)
+    raw_batch = sweep.get("batch_size", "auto")
+    if isinstance(raw_batch, str) and raw_batch != "auto":
+        raise _fail("sweep.batch_size", f"= {raw_batch!r}; allowed: an integer >= 1 or \"auto\"")
+    batch_size = None if raw_batch == "auto" else _integer("sweep.batch_size", raw_batch, 1)
     objective = sweep.get("objective", "hold_rms_error")
     if objective not in METRICS:
         raise _fail("sweep.objective", f"= {objective!r}; allowed: {', '.join(METRICS)}")
