@@ -69,7 +69,7 @@ def test_example_is_valid_and_documented_defaults_hold() -> None:
     assert spec.n_points == 12 * 8
     assert spec.axis("ki").values[0] == pytest.approx(2.0)
     assert spec.axis("ki").values[-1] == pytest.approx(600.0)
-    assert spec.template["duration"] == 30.0 and spec.filter["kind"] == "first_order"
+    assert spec.template["duration"] == 30.0 and spec.filter_kinds == ("first_order",)
 
 
 @pytest.mark.parametrize(("text", "key", "words"), [
@@ -277,12 +277,15 @@ def test_outputs_are_written_and_best_is_a_controller_fragment(tmp_path: Path) -
         assert (out / name).is_file(), name
     assert len(info["maps"]) == 2 and all((out / m).is_file() for m in info["maps"])
     best = tomllib.loads((out / "best.toml").read_text())["controller"]
-    assert set(best) == {"law", "m", "b", "k", "ki", "filter", "filter_cutoff_hz"}
-    assert best["law"] == "iaac"
+    assert set(best) == {"law", "axes", "m", "b", "k", "ki", "u_max", "realization", "ke",
+                         "filter"}
+    assert best["law"] == "iaac" and best["filter"] == {"kind": "first_order", "cutoff_hz": 30.0}
     t = pq.read_table(out / "results.parquet")
     stable = t.column("simulated_stable").to_numpy()
     obj = t.column("hold_rms_error").to_numpy()
-    assert best["ki"] == t.column("ki").to_numpy()[stable][np.argmin(obj[stable])]
+    # The best point is the stable one of smallest objective that `iaac run` accepts.
+    ranked = t.column("ki").to_numpy()[stable][np.argsort(obj[stable], kind="stable")]
+    assert best["ki"] == ranked[info["best"]["skipped_refused_by_run"]]
     # The Pareto front is not dominated by any stable point.
     front = pacsv.read_csv(out / "pareto.csv")
     fa, fb = (front.column(n).to_numpy() for n in spec.pareto)

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+from numpy.typing import NDArray
 
 from iaac.sweep.points import generate
 from iaac.sweep.predict import predict
@@ -38,15 +39,10 @@ class ResumeError(ValueError):
 def run_batch(spec: Spec, start: int, stop: int) -> pa.Table:
     """Compute points ``start`` to ``stop`` (exclusive) of ``spec``: their parameters, metrics,
     predictions and verdicts, as one Arrow table (a few dozen columns: compact to send back)."""
-    from iaac import _core
-
     cols = generate(spec, start, stop)
-    inputs = {name: np.ascontiguousarray(cols[name], dtype=np.float64) for name in PARAMETERS}
-    inputs["seed"] = cols["seed"]
-    metrics = _core.sweep_batch(inputs, **spec.template_kwargs())
-    errors = metrics.pop("error")
+    metrics, errors = _simulate(spec, cols)
     pred = predict(cols)
-    ok = np.array([e is None for e in errors])
+    ok = np.array([e is None for e in errors], dtype=bool)
     simulated = ~metrics["diverged"] & ok
     table: dict[str, Any] = {**cols, **metrics, **pred}
     table["simulated_stable"] = simulated
@@ -55,6 +51,31 @@ def run_batch(spec: Spec, start: int, stop: int) -> pa.Table:
     table["disagree_discrete"] = ok & (pred["discrete_stable"] != simulated)
     table["error"] = pa.array(errors, type=pa.string())
     return pa.table(table)
+
+
+def _simulate(spec: Spec, cols: dict[str, NDArray]) -> tuple[dict[str, NDArray], list[Any]]:
+    """The Rust metrics of every point of ``cols``: one ``sweep_batch`` call per filter (kind,
+    taps) present, GIL released for each, the results put back in point order."""
+    from iaac import _core
+
+    n = len(cols["point"])
+    kinds = cols["filter_kind"]
+    taps = np.where(kinds == "fir", cols["fir_taps"], 0)  # taps matter for FIR points only
+    metrics: dict[str, NDArray] = {}
+    errors: list[Any] = [None] * n
+    for kind, n_taps in sorted({(str(k), int(t)) for k, t in zip(kinds, taps, strict=True)}):
+        rows = np.flatnonzero((kinds == kind) & (taps == n_taps))
+        inputs = {name: np.ascontiguousarray(cols[name][rows], dtype=np.float64)
+                  for name in PARAMETERS}
+        inputs["seed"] = np.ascontiguousarray(cols["seed"][rows])
+        got = _core.sweep_batch(inputs, **spec.template_kwargs(kind, n_taps))
+        for i, e in zip(rows, got.pop("error"), strict=True):
+            errors[i] = e
+        for name, values in got.items():
+            if name not in metrics:
+                metrics[name] = np.empty(n, dtype=values.dtype)
+            metrics[name][rows] = values
+    return metrics, errors
 
 
 #: Simulated samples per task when the batch size is chosen (``batch_size = "auto"``): about

@@ -36,7 +36,8 @@ def point_seeds(spec: Spec, index: NDArray[np.int64], stream: int = 0) -> NDArra
 
 
 def generate(spec: Spec, start: int, stop: int) -> dict[str, NDArray]:
-    """Columns of points ``start`` to ``stop`` (exclusive): ``point``, ``seed`` and every parameter."""
+    """Columns of points ``start`` to ``stop`` (exclusive): ``point``, ``seed``, every parameter,
+    ``filter_kind`` (strings) and ``fir_taps``."""
     index = np.arange(start, stop, dtype=np.int64)
     grid_idx = np.unravel_index(index, spec.grid_shape)
     out: dict[str, NDArray] = {"point": index, "seed": point_seeds(spec, index)}
@@ -51,4 +52,7 @@ def generate(spec: Spec, start: int, stop: int) -> dict[str, NDArray]:
         else:
             assert axis.values is not None
             out[axis.name] = axis.values[idx]
+    kind_idx, taps_idx = grid_idx[len(spec.axes)], grid_idx[len(spec.axes) + 1]
+    out["filter_kind"] = np.array(spec.filter_kinds, dtype=object)[kind_idx]
+    out["fir_taps"] = np.array(spec.fir_taps, dtype=np.int64)[taps_idx]
     return out

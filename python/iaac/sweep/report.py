@@ -13,6 +13,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 from numpy.typing import NDArray
 
+from iaac.sweep.best import choose as choose_best
 from iaac.sweep.spec import MapSpec, Spec
 
 
@@ -52,42 +53,6 @@ def pareto_front(a: NDArray, b: NDArray) -> NDArray[np.int64]:
             front.append(i)
             best_b = b[i]
     return np.array(front, dtype=np.int64)
-
-
-def best_index(spec: Spec, table: pa.Table) -> int | None:
-    """Row of the simulated-stable point with the smallest objective (None if there is none)."""
-    value = _col(table, spec.objective).astype(np.float64)
-    usable = _col(table, "simulated_stable") & np.isfinite(value)
-    if not usable.any():
-        return None
-    return int(np.flatnonzero(usable)[np.argmin(value[usable])])
-
-
-def controller_fragment(spec: Spec, table: pa.Table, row: int) -> str:
-    """The gains of ``row`` as a TOML ``[controller]`` table (see docs/sweep.md)."""
-    r = {name: table.column(name)[row].as_py() for name in table.column_names}
-    lines = [
-        f"# Best point of sweep {spec.name!r}: point {r['point']}, "
-        f"{spec.objective} = {r[spec.objective]:.6g}",
-        f"# found at dt = {r['dt']:g} s, ke = {r['ke']:g} N/m, noise = {r['noise']:g} N; "
-        f"predicted pole radius {r['pole_radius']:.6f}",
-        "[controller]",
-        'law = "iaac"',
-        f"m = {r['m']!r}",
-        f"b = {r['b']!r}",
-        f"k = {r['k']!r}",
-        f"ki = {r['ki']!r}",
-    ]
-    if r["u_max"] is not None and not math.isnan(r["u_max"]):
-        lines.append(f"u_max = {r['u_max']!r}")
-    kind = spec.filter["kind"]
-    lines.append(f'filter = "{kind}"')
-    if kind != "none":
-        lines.append(f"filter_cutoff_hz = {r['filter_cutoff']!r}")
-    if kind == "fir":
-        lines.append(f"filter_taps = {spec.filter['taps']}")
-        lines.append(f'filter_window = "{spec.filter["window"]}"')
-    return "\n".join(lines) + "\n"
 
 
 def _unique(x: NDArray) -> NDArray:
@@ -248,11 +213,12 @@ def write_outputs(spec: Spec, table: pa.Table, out: Path) -> dict[str, Any]:
     if len(front):
         pareto_plot(spec, table, front, out / "pareto.png")
     info["pareto_points"] = len(front)
-    best = best_index(spec, table)
-    if best is not None:
-        (out / "best.toml").write_text(controller_fragment(spec, table, best))
+    best, text, skipped = choose_best(spec, table)
+    if best is not None and text is not None:
+        (out / "best.toml").write_text(text)
         info["best"] = {"point": int(table.column("point")[best].as_py()),
-                        spec.objective: float(table.column(spec.objective)[best].as_py())}
+                        spec.objective: float(table.column(spec.objective)[best].as_py()),
+                        "skipped_refused_by_run": skipped}
     else:
         info["best"] = None
     (out / "summary.json").write_text(json.dumps(info, indent=2) + "\n")

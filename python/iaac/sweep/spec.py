@@ -110,7 +110,7 @@ class Spec:
     name: str
     scenario: str
     template: dict[str, Any]
-    filter: dict[str, Any]
+    filter: dict[str, Any]  # window and attenuation_db, shared by every FIR point
     axes: tuple[Axis, ...]
     seed: int
     samples: int
@@ -118,12 +118,16 @@ class Spec:
     objective: str
     pareto: tuple[str, str]
     maps: tuple[MapSpec, ...]
+    filter_kinds: tuple[str, ...] = ("first_order",)  # a grid dimension (``filter.kind``)
+    fir_taps: tuple[int, ...] = (31,)  # a grid dimension (``filter.taps``, FIR points only)
     source: dict[str, Any] = field(repr=False, default_factory=dict)
 
     @property
     def grid_shape(self) -> tuple[int, ...]:
-        """Sizes of the grid axes, in :data:`PARAMETERS` order, then the samples per grid point."""
-        return (*(a.size for a in self.axes), self.samples)
+        """Sizes of the grid axes, in :data:`PARAMETERS` order, then the filter kinds, the FIR
+        tap counts and the samples per grid point."""
+        return (*(a.size for a in self.axes), len(self.filter_kinds), len(self.fir_taps),
+                self.samples)
 
     @property
     def n_points(self) -> int:
@@ -139,11 +143,11 @@ class Spec:
         data = json.dumps(self.source, sort_keys=True, default=str).encode()
         return hashlib.sha256(data).hexdigest()[:16]
 
-    def template_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of ``iaac._core.sweep_batch`` for the template and filter."""
-        f = self.filter
-        return {**self.template, "filter": f["kind"], "fir_taps": f["taps"],
-                "fir_window": f["window"], "fir_attenuation_db": f["attenuation_db"]}
+    def template_kwargs(self, filter_kind: str, fir_taps: int) -> dict[str, Any]:
+        """Keyword arguments of ``iaac._core.sweep_batch`` for the template and one filter."""
+        return {**self.template, "filter": filter_kind, "fir_taps": fir_taps,
+                "fir_window": self.filter["window"],
+                "fir_attenuation_db": self.filter["attenuation_db"]}
 
 
 def _fail(key: str, message: str) -> SpecError:
@@ -175,6 +179,26 @@ def _integer(key: str, value: Any, low: int) -> int:
     if value < low:
         raise _fail(key, f"= {value} is out of range; allowed: an integer >= {low}")
     return value
+
+
+def _grid_list(key: str, value: Any) -> list[tuple[str, Any]]:
+    """A value or a non-empty list of distinct values (a grid), each with its key."""
+    if not isinstance(value, list):
+        return [(key, value)]
+    if not value:
+        raise _fail(key, "is an empty list; give at least one value")
+    if len(set(map(repr, value))) != len(value):
+        raise _fail(key, f"= {value!r} repeats a value")
+    return [(f"{key}[{i}]", v) for i, v in enumerate(value)]
+
+
+def _choices(key: str, value: Any, allowed: tuple[str, ...]) -> list[str]:
+    out = []
+    for k, v in _grid_list(key, value):
+        if v not in allowed:
+            raise _fail(k, f"= {v!r}; allowed: {', '.join(allowed)}")
+        out.append(v)
+    return out
 
 
 _POSITIVE = ("m", "u_max", "dt", "ke", "filter_cutoff")
@@ -284,12 +308,10 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
         raise _fail("scenario.settling_threshold", "is out of range; allowed: between 0 and 1")
 
     filt = _check_keys(data.get("filter", {}), _FILTER_KEYS, "filter")
-    fspec = {"kind": filt.get("kind", "first_order"),
-             "taps": _integer("filter.taps", filt.get("taps", 31), 3),
-             "window": filt.get("window", "hamming"),
+    kinds = tuple(_choices("filter.kind", filt.get("kind", "first_order"), _FILTER_KINDS))
+    taps = tuple(_integer(key, v, 3) for key, v in _grid_list("filter.taps", filt.get("taps", 31)))
+    fspec = {"window": filt.get("window", "hamming"),
              "attenuation_db": _number("filter.attenuation_db", filt.get("attenuation_db", 60.0))}
-    if fspec["kind"] not in _FILTER_KINDS:
-        raise _fail("filter.kind", f"= {fspec['kind']!r}; allowed: {', '.join(_FILTER_KINDS)}")
     if fspec["window"] not in _WINDOWS:
         raise _fail("filter.window", f"= {fspec['window']!r}; allowed: {', '.join(_WINDOWS)}")
 
@@ -337,7 +359,8 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
 
     spec = Spec(name=name, scenario=scenario, template=template, filter=fspec, axes=axes,
                 seed=seed, samples=samples, batch_size=batch_size, objective=objective,
-                pareto=(pareto[0], pareto[1]), maps=tuple(maps), source=data)
+                pareto=(pareto[0], pareto[1]), maps=tuple(maps), filter_kinds=kinds,
+                fir_taps=taps, source=data)
     if spec.n_points > MAX_POINTS and not force:
         raise _fail("parameters", f"the sweep has {spec.n_points:.3g} points, more than "
                                   f"{MAX_POINTS:.0e}; pass --force to run it anyway")
