@@ -289,6 +289,10 @@ def sweep_batch(
     fir_attenuation_db: float = 60.0,
     divergence_force: float = 5.0,
     settling_threshold: float = 0.02,
+    fd: Profile | None = None,
+    xd: Profile | None = None,
+    surface: Profile | None = None,
+    phase_ends: Sequence[float] = (),
 ) -> dict[str, Vec | list[str | None]]: ...
 
 class Emulator:

@@ -84,6 +84,16 @@ pub struct Template {
     pub divergence_force: f64,
     /// The settling band as a fraction of the target (python-control's 2 % is 0.02), in (0, 1).
     pub settling_threshold: f64,
+    /// A task profile's scenario: fd(t), replacing the step (or quintic rise) to `force`.
+    pub fd: Option<Profile>,
+    /// A task profile's scenario: xd(t), replacing the constant `gap`.
+    pub xd: Option<Profile>,
+    /// A task profile's scenario: the surface xe(t), replacing the still-then-sinusoid surface
+    /// (the points' surface amplitude and frequency are then unused).
+    pub surface: Option<Profile>,
+    /// Ends of the task's phases, s (increasing, in (0, duration]): phase i spans
+    /// [end(i − 1), end(i)), the first from 0; each gets its error band ([`Metrics::phases`]).
+    pub phase_ends: Vec<f64>,
 }
 
 impl Template {
@@ -103,6 +113,10 @@ impl Template {
             filter: FilterKind::FirstOrder,
             divergence_force: 5.0,
             settling_threshold: 0.02,
+            fd: None,
+            xd: None,
+            surface: None,
+            phase_ends: Vec::new(),
         }
     }
 
@@ -136,6 +150,18 @@ impl Template {
                 value: thr,
                 allowed: "between 0 and 1, exclusive",
             });
+        }
+        let mut previous = 0.0;
+        for &end in &self.phase_ends {
+            let end = finite("phase_ends", end)?;
+            if !(end > previous && end <= duration) {
+                return Err(Error::OutOfRange {
+                    parameter: "phase_ends",
+                    value: end,
+                    allowed: "increasing times in (0, duration]",
+                });
+            }
+            previous = end;
         }
         if let FilterKind::Fir { taps, .. } = self.filter
             && taps < 3
@@ -182,7 +208,7 @@ pub struct Point {
 /// The metrics of one run (see the module documentation for the definitions). Times in s from
 /// the start of the run, forces in N; NaN where a metric does not exist (for example no rise
 /// time when the force never reaches 90 % of the target).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Metrics {
     /// 10–90 % rise time of f in the step window.
     pub rise_time: f64,
@@ -208,6 +234,9 @@ pub struct Metrics {
     pub final_max_error: f64,
     /// Non-finite samples, or `final_max_error` above the template's `divergence_force`.
     pub diverged: bool,
+    /// max |f − fd| and RMS(f − fd) in each phase of [`Template::phase_ends`] (NaN, NaN for a
+    /// phase shorter than a sample).
+    pub phases: Vec<(f64, f64)>,
 }
 
 /// Builds the scenario of one point.
@@ -220,23 +249,21 @@ pub fn scenario(
     fir: Option<&FirLowPass>,
 ) -> crate::Result<Scenario> {
     template.validate()?;
-    let fd = if template.load_time > 0.0 {
-        Profile::quintic(0.0, template.load_time, 0.0, template.force)?
-    } else {
-        Profile::constant(template.force)?
+    let fd = match &template.fd {
+        Some(p) => p.clone(),
+        None if template.load_time > 0.0 => {
+            Profile::quintic(0.0, template.load_time, 0.0, template.force)?
+        }
+        None => Profile::constant(template.force)?,
     };
-    let surface = Profile::piecewise([
-        (0.0, Profile::constant(0.0)?),
-        (
-            template.surface_start,
-            Profile::sinusoid(
-                0.0,
-                finite("surface_amplitude", point.surface_amplitude)?,
-                non_negative("surface_frequency", point.surface_frequency)?,
-                0.0,
-            )?,
-        ),
-    ])?;
+    let surface = match &template.surface {
+        Some(p) => p.clone(),
+        None => still_then_sinusoid(template, point)?,
+    };
+    let xd = match &template.xd {
+        Some(p) => p.clone(),
+        None => Profile::constant(template.gap)?,
+    };
     let dt = positive("dt", point.dt)?;
     let filter = match template.filter {
         FilterKind::None => FilterSpec::None,
@@ -257,8 +284,24 @@ pub fn scenario(
         .desired_force(fd)
         .noise(point.noise, point.seed)
         .filter(filter)
-        .desired_position(Profile::constant(template.gap)?)
+        .desired_position(xd)
         .build()
+}
+
+/// The section 4 surface (paper Fig. 7a): still until `surface_start`, then the point's sinusoid.
+fn still_then_sinusoid(template: &Template, point: &Point) -> crate::Result<Profile> {
+    Profile::piecewise([
+        (0.0, Profile::constant(0.0)?),
+        (
+            template.surface_start,
+            Profile::sinusoid(
+                0.0,
+                finite("surface_amplitude", point.surface_amplitude)?,
+                non_negative("surface_frequency", point.surface_frequency)?,
+                0.0,
+            )?,
+        ),
+    ])
 }
 
 /// The law of one point: the cascade realization of IAAC (saturating when `u_max` is set).
@@ -412,6 +455,17 @@ pub fn metrics(template: &Template, trace: &Trace) -> Metrics {
     let finite_run = trace.f.iter().chain(&trace.ex).all(|v| v.is_finite());
     let within = final_max_error <= template.divergence_force; // false for NaN
     let diverged = !finite_run || !within;
+    let mut phase_start = 0;
+    let phases = template
+        .phase_ends
+        .iter()
+        .map(|&end| {
+            let stop = index_at(end, dt, n).max(phase_start);
+            let b = band(&f[phase_start..stop], &fd[phase_start..stop]);
+            phase_start = stop;
+            b
+        })
+        .collect();
     Metrics {
         rise_time,
         overshoot,
@@ -425,6 +479,7 @@ pub fn metrics(template: &Template, trace: &Trace) -> Metrics {
         track_rms_error,
         final_max_error,
         diverged,
+        phases,
     }
 }
 
@@ -607,6 +662,39 @@ mod tests {
                 .to_string()
                 .contains("surface_start")
         );
+    }
+
+    #[test]
+    fn a_task_profile_replaces_the_step_and_its_phases_get_error_bands() {
+        // fd steps from 5 N to 10 N at 1 s; xd and the surface are still. Three phases.
+        let t = Template {
+            fd: Some(Profile::step(1.0, 5.0, 10.0).unwrap()),
+            xd: Some(Profile::constant(0.0).unwrap()),
+            surface: Some(Profile::constant(0.0).unwrap()),
+            phase_ends: vec![1.0, 1.5, 3.0],
+            ..step_template()
+        };
+        let mut p = point();
+        p.noise = 0.0;
+        let mut tr = Trace::default();
+        let m = run_point(&t, &p, None, &mut tr).unwrap();
+        assert_eq!(tr.fd[999], 5.0);
+        assert_eq!(tr.fd[1000], 10.0);
+        assert_eq!(m.phases.len(), 3);
+        for (i, (a, b)) in [(0, 1000), (1000, 1500), (1500, 3000)].into_iter().enumerate() {
+            let e: Vec<f64> = (a..b).map(|j| tr.f[j] - tr.fd[j]).collect();
+            let max = e.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
+            assert_eq!(m.phases[i].0, max);
+            assert!((m.phases[i].1 - rms).abs() < 1e-12);
+        }
+        // The second step of fd disturbs the second phase; the first has settled to 5 N.
+        assert!(m.phases[1].0 > 4.0 && m.phases[0].0 <= 5.0 && m.phases[2].0 < m.phases[1].0);
+        let bad = Template {
+            phase_ends: vec![1.0, 0.5],
+            ..t
+        };
+        assert!(bad.validate().unwrap_err().to_string().contains("phase_ends"));
     }
 
     proptest::proptest! {

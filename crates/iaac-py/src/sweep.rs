@@ -10,6 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::errors::{IntoPyResult, value_error};
+use crate::profile::PyProfile;
 
 /// The float columns of a batch, in the order of [`Point`]'s fields (u_max: NaN for none).
 const COLUMNS: [&str; 11] = [
@@ -57,13 +58,16 @@ fn contact(name: &str) -> PyResult<Contact> {
 ///
 /// `points` maps each of m, b, k, ki, u_max (NaN: no saturation), dt, ke, noise,
 /// surface_amplitude, surface_frequency, filter_cutoff to a float64 array and `seed` to a uint64
-/// array, all of one length.
+/// array, all of one length. A task profile's scenario gives `fd`, `xd` and/or `surface`
+/// (profiles replacing the step, the gap and the section 4 surface) and `phase_ends`; the error
+/// bands of its phases come back as `phase_max_error` and `phase_rms_error`, flat float64 arrays
+/// of n × len(phase_ends) values, point by point.
 #[pyfunction(name = "sweep_batch")]
 #[pyo3(signature = (
     points, *, duration = 30.0, force = 10.0, load_time = 0.0, hold_start = 5.0,
     surface_start = 10.0, gap = 0.0, contact = "unilateral", filter = "first_order", fir_taps = 31,
     fir_window = "hamming", fir_attenuation_db = 60.0, divergence_force = 5.0,
-    settling_threshold = 0.02,
+    settling_threshold = 0.02, fd = None, xd = None, surface = None, phase_ends = Vec::new(),
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn sweep_batch<'py>(
@@ -82,6 +86,10 @@ pub fn sweep_batch<'py>(
     fir_attenuation_db: f64,
     divergence_force: f64,
     settling_threshold: f64,
+    fd: Option<PyRef<'py, PyProfile>>,
+    xd: Option<PyRef<'py, PyProfile>>,
+    surface: Option<PyRef<'py, PyProfile>>,
+    phase_ends: Vec<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let template = Template {
         duration,
@@ -94,6 +102,10 @@ pub fn sweep_batch<'py>(
         filter: filter_kind(filter, fir_taps, fir_window, fir_attenuation_db)?,
         divergence_force,
         settling_threshold,
+        fd: fd.map(|p| p.inner.clone()),
+        xd: xd.map(|p| p.inner.clone()),
+        surface: surface.map(|p| p.inner.clone()),
+        phase_ends,
     };
     template.validate().py()?;
 
@@ -149,6 +161,7 @@ pub fn sweep_batch<'py>(
         track_rms_error: f64::NAN,
         final_max_error: f64::NAN,
         diverged: true,
+        phases: vec![(f64::NAN, f64::NAN); template.phase_ends.len()],
     };
     let metric = |f: fn(&Metrics) -> f64| -> Vec<f64> {
         results.iter().map(|r| f(r.as_ref().unwrap_or(&nan))).collect()
@@ -169,6 +182,12 @@ pub fn sweep_batch<'py>(
     ] {
         out.set_item(name, PyArray1::from_vec(py, values))?;
     }
+    let (phase_max, phase_rms): (Vec<f64>, Vec<f64>) = results
+        .iter()
+        .flat_map(|r| r.as_ref().unwrap_or(&nan).phases.iter().copied())
+        .unzip();
+    out.set_item("phase_max_error", PyArray1::from_vec(py, phase_max))?;
+    out.set_item("phase_rms_error", PyArray1::from_vec(py, phase_rms))?;
     let diverged: Vec<bool> = results.iter().map(|r| r.as_ref().map_or(true, |m| m.diverged)).collect();
     out.set_item("diverged", PyArray1::from_vec(py, diverged))?;
     let errors = PyList::empty(py);

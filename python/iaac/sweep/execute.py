@@ -71,6 +71,10 @@ def _simulate(spec: Spec, cols: dict[str, NDArray]) -> tuple[dict[str, NDArray],
         got = _core.sweep_batch(inputs, **spec.template_kwargs(kind, n_taps))
         for i, e in zip(rows, got.pop("error"), strict=True):
             errors[i] = e
+        for band in ("max", "rms"):  # the phases' bands: n × phases, point by point
+            flat = got.pop(f"phase_{band}_error").reshape(len(rows), len(spec.task.phases))
+            for j, (phase, _) in enumerate(spec.task.phases):
+                got[f"phase_{phase}_{band}_error"] = flat[:, j]
         for name, values in got.items():
             if name not in metrics:
                 metrics[name] = np.empty(n, dtype=values.dtype)

@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from iaac.sweep.task import PROFILE_KEYS, Task, TaskError, parse_task
+
 #: A sweep with more points than this is refused unless forced (``--force``).
 MAX_POINTS = 10**8
 
@@ -46,6 +48,11 @@ SCENARIOS: dict[str, dict[str, Any]] = {
     "section4": {"duration": 30.0, "force": 10.0, "load_time": 0.0, "hold_start": 5.0,
                  "surface_start": 10.0, "gap": 0.0, "contact": "unilateral",
                  "divergence_force": 5.0, "settling_threshold": 0.02},
+    # A task profile: fd(t), xd(t) and/or the surface from [scenario] (iaac.sweep.task), 10 s,
+    # still surface unless given (no track window unless surface_start is set).
+    "profile": {"duration": 10.0, "force": 10.0, "load_time": 0.0, "hold_start": 5.0,
+                "surface_start": 10.0, "gap": 0.0, "contact": "unilateral",
+                "divergence_force": 5.0, "settling_threshold": 0.02},
     # A force step on a still surface (no track window).
     "force_step": {"duration": 5.0, "force": 10.0, "load_time": 0.0, "hold_start": 2.5,
                    "surface_start": 5.0, "gap": 0.0, "contact": "unilateral",
@@ -118,6 +125,7 @@ class Spec:
     objective: str
     pareto: tuple[str, str]
     maps: tuple[MapSpec, ...]
+    task: Task = Task()
     filter_kinds: tuple[str, ...] = ("first_order",)  # a grid dimension (``filter.kind``)
     fir_taps: tuple[int, ...] = (31,)  # a grid dimension (``filter.taps``, FIR points only)
     source: dict[str, Any] = field(repr=False, default_factory=dict)
@@ -128,6 +136,11 @@ class Spec:
         tap counts and the samples per grid point."""
         return (*(a.size for a in self.axes), len(self.filter_kinds), len(self.fir_taps),
                 self.samples)
+
+    @property
+    def metrics(self) -> tuple[str, ...]:
+        """The metric columns of the results table: :data:`METRICS` and the task's phases'."""
+        return (*METRICS, *self.task.phase_metrics())
 
     @property
     def n_points(self) -> int:
@@ -145,7 +158,7 @@ class Spec:
 
     def template_kwargs(self, filter_kind: str, fir_taps: int) -> dict[str, Any]:
         """Keyword arguments of ``iaac._core.sweep_batch`` for the template and one filter."""
-        return {**self.template, "filter": filter_kind, "fir_taps": fir_taps,
+        return {**self.template, **self.task.kwargs(), "filter": filter_kind, "fir_taps": fir_taps,
                 "fir_window": self.filter["window"],
                 "fir_attenuation_db": self.filter["attenuation_db"]}
 
@@ -280,15 +293,18 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
     if scenario not in SCENARIOS:
         raise _fail("sweep.scenario", f"= {scenario!r}; allowed: {', '.join(SCENARIOS)}")
     template = dict(SCENARIOS[scenario])
-    overrides = _check_keys(data.get("scenario", {}), tuple(template), "scenario")
+    overrides = _check_keys(data.get("scenario", {}), (*template, *PROFILE_KEYS, "phases"),
+                            "scenario")
     for k, v in overrides.items():
+        if k in PROFILE_KEYS or k == "phases":
+            continue
         if k == "contact":
             if v not in ("unilateral", "bilateral"):
                 raise _fail("scenario.contact", f"= {v!r}; allowed: \"unilateral\", \"bilateral\"")
             template[k] = v
         else:
             template[k] = _number(f"scenario.{k}", v)
-    if scenario == "force_step" and "surface_start" not in overrides:
+    if scenario in ("force_step", "profile") and "surface_start" not in overrides:
         template["surface_start"] = template["duration"]  # a still surface: no track window
         if "hold_start" not in overrides:
             template["hold_start"] = 0.5 * template["duration"]
@@ -306,6 +322,13 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
         raise _fail("scenario.hold_start", "must be before scenario.surface_start")
     if not 0 < template["settling_threshold"] < 1:
         raise _fail("scenario.settling_threshold", "is out of range; allowed: between 0 and 1")
+    try:
+        task = parse_task(overrides, template["duration"])
+    except TaskError as exc:
+        raise _fail(exc.key, str(exc)) from exc
+    if scenario == "profile" and "fd" not in overrides:
+        raise _fail("scenario.fd", "is required with sweep.scenario = \"profile\" (a profile: "
+                                   "a number or { kind = ..., ... })")
 
     filt = _check_keys(data.get("filter", {}), _FILTER_KEYS, "filter")
     kinds = tuple(_choices("filter.kind", filt.get("kind", "first_order"), _FILTER_KINDS))
@@ -316,6 +339,11 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
         raise _fail("filter.window", f"= {fspec['window']!r}; allowed: {', '.join(_WINDOWS)}")
 
     params = _check_keys(data.get("parameters", {}), tuple(PARAMETERS), "parameters")
+    if "surface" in overrides:
+        for name in ("surface_amplitude", "surface_frequency"):
+            if name in params:
+                raise _fail(f"parameters.{name}", "is unused with scenario.surface (the surface "
+                                                  "profile replaces it); remove one of them")
     axes = tuple(_axis(name, params.get(name, _DEFAULTS[name]) if name != "u_max"
                        else params.get(name, "none")) for name in PARAMETERS)
 
@@ -327,14 +355,15 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
     if isinstance(raw_batch, str) and raw_batch != "auto":
         raise _fail("sweep.batch_size", f"= {raw_batch!r}; allowed: an integer >= 1 or \"auto\"")
     batch_size = None if raw_batch == "auto" else _integer("sweep.batch_size", raw_batch, 1)
+    metrics = (*METRICS, *task.phase_metrics())
     objective = sweep.get("objective", "hold_rms_error")
-    if objective not in METRICS:
-        raise _fail("sweep.objective", f"= {objective!r}; allowed: {', '.join(METRICS)}")
+    if objective not in metrics:
+        raise _fail("sweep.objective", f"= {objective!r}; allowed: {', '.join(metrics)}")
     pareto = sweep.get("pareto", ["settling_time", "track_rms_error"])
     if (not isinstance(pareto, list) or len(pareto) != 2
-            or any(p not in METRICS for p in pareto) or pareto[0] == pareto[1]):
+            or any(p not in metrics for p in pareto) or pareto[0] == pareto[1]):
         raise _fail("sweep.pareto", f"= {pareto!r}; must be two different metrics of: "
-                                    f"{', '.join(METRICS)}")
+                                    f"{', '.join(metrics)}")
     name = sweep.get("name", "sweep")
     if not isinstance(name, str) or not name:
         raise _fail("sweep.name", "must be a non-empty string")
@@ -352,14 +381,14 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
         for k in ("x", "y"):
             if raw[k] not in PARAMETERS:
                 raise _fail(f"{where}.{k}", f"= {raw[k]!r}; allowed: {', '.join(PARAMETERS)}")
-        if raw["value"] not in (*METRICS, "simulated_stable"):
+        if raw["value"] not in (*metrics, "simulated_stable"):
             raise _fail(f"{where}.value", f"= {raw['value']!r}; allowed: simulated_stable, "
-                                          f"{', '.join(METRICS)}")
+                                          f"{', '.join(metrics)}")
         maps.append(MapSpec(raw["x"], raw["y"], raw["value"]))
 
     spec = Spec(name=name, scenario=scenario, template=template, filter=fspec, axes=axes,
                 seed=seed, samples=samples, batch_size=batch_size, objective=objective,
-                pareto=(pareto[0], pareto[1]), maps=tuple(maps), filter_kinds=kinds,
+                pareto=(pareto[0], pareto[1]), maps=tuple(maps), task=task, filter_kinds=kinds,
                 fir_taps=taps, source=data)
     if spec.n_points > MAX_POINTS and not force:
         raise _fail("parameters", f"the sweep has {spec.n_points:.3g} points, more than "
