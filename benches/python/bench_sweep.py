@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from iaac import sweep
+from iaac.sweep.cluster import local_cluster
 from iaac.sweep.execute import choose_batch_size, prepare, run
 
 SPEC = """
@@ -61,6 +62,8 @@ def main() -> None:
                         help="points per task, or auto (the sweep's choice; the default)")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--dask-defaults", action="store_true",
+                        help="a stock LocalCluster instead of the sweep's (the baseline)")
     parser.add_argument("--performance-report", metavar="HTML",
                         help="write dask's performance report of the last cluster run")
     args = parser.parse_args()
@@ -79,8 +82,13 @@ def main() -> None:
         t = psutil.Process().cpu_times()
         return t.user + t.system
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=40) as lc, Client(lc) as client:
+    if args.dask_defaults:  # the baseline: dask's stock LocalCluster
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
+        client = Client(cluster)
+    else:  # what `iaac sweep` starts
+        client, cluster = local_cluster(2)
+    with cluster, client:
         timed_run(sweep.parse_spec(SPEC.format(points=64, batch=batch)), client)  # warm-up
         runs = []
         for i in range(args.repeat):
@@ -108,6 +116,7 @@ def main() -> None:
         "cluster2_worker_cpu_s": round(workers, 3),
         "cluster2_driver_cpu_s": round(driver, 3),
         "cluster2_cpu_utilization": round((workers + driver) / (2 * wall), 3),
+        "cluster": "dask defaults" if args.dask_defaults else "iaac.sweep.cluster",
         "cpus": os.cpu_count(), "loadavg_before": load_before, "loadavg_after": load_after,
     }
     for k, v in result.items():

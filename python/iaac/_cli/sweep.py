@@ -84,17 +84,16 @@ def run(args: argparse.Namespace) -> int:
 def _client(args: argparse.Namespace) -> tuple[Any, Any]:
     if args.workers == 0:
         return None, None
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
+
+    from iaac.sweep.cluster import local_cluster
 
     if args.scheduler:
         try:
             return Client(args.scheduler, timeout="30s"), None
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError(f"--scheduler {args.scheduler}: cannot connect: {exc}") from exc
-    n = args.workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
-    return Client(cluster), cluster
+    return local_cluster(args.workers or os.cpu_count() or 1)
 
 
 class _Progress:
