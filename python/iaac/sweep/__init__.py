@@ -42,11 +42,13 @@ EXAMPLE = """\
 
 [sweep]
 name = "ki-ke"             # used in titles and the best-gain comment
-scenario = "section4"      # "section4" (paper Fig. 7: 30 s, 10 N step, surface moves at 10 s)
-                           # or "force_step" (5 s on a still surface)
+scenario = "section4"      # "section4" (paper Fig. 7: 30 s, 10 N step, surface moves at 10 s),
+                           # "force_step" (5 s on a still surface) or "profile" (a task profile:
+                           # fd, xd, surface and phases in [scenario], docs/sweep.md)
 seed = 1                   # base seed; point i's noise seed is derived from (seed, i)
 samples = 1                # random draws per grid point (for parameters given as low/high)
-batch_size = 64            # points per task: each task runs them all in Rust, GIL released
+batch_size = "auto"        # points per task (each runs them all in Rust, GIL released); "auto":
+                           # chosen from the points and the workers
 objective = "hold_rms_error"                 # ranks points, minimized; the best goes to best.toml
 pareto = ["settling_time", "track_rms_error"] # two metrics, both minimized
 
@@ -60,8 +62,9 @@ contact = "unilateral"     # or "bilateral" (the paper's linear spring)
 divergence_force = 5.0     # N: |f - fd| over the last tenth of the run above this = diverged
 
 [filter]
-kind = "first_order"       # "none", "first_order" or "fir" (cutoff per point: filter_cutoff)
-taps = 31                  # fir only
+kind = "first_order"       # "none", "first_order" or "fir" (cutoff per point: filter_cutoff);
+                           # a list, e.g. ["none", "first_order", "fir"], sweeps the kind
+taps = 31                  # fir only; a list sweeps it
 window = "hamming"         # fir only: rectangular, hann, hamming, blackman, kaiser
 
 # Each parameter: a number (fixed), a list (grid values), a grid table

@@ -94,9 +94,10 @@ TASKS_PER_WORKER = 4
 def choose_batch_size(spec: Spec, workers: int) -> int:
     """Points per task: ``spec.batch_size`` when given, else from the points and the workers.
 
-    The number of tasks is a multiple of ``workers`` (every worker gets as many, so none idles
-    while another finishes), at least :data:`TASKS_PER_WORKER` each, and a task simulates at most
-    about :data:`TASK_SAMPLES` samples (its cost: run length over the smallest period).
+    The points are cut into at most k × ``workers`` batches of one size (the last one smaller),
+    so every worker gets about as many and none idles long while another finishes; k is at least
+    :data:`TASKS_PER_WORKER`, and larger when needed for a batch to simulate at most about
+    :data:`TASK_SAMPLES` samples (its cost: the run length over the smallest period).
     """
     if spec.batch_size is not None:
         return spec.batch_size
