@@ -14,7 +14,6 @@ from pathlib import Path
 
 import control
 import numpy as np
-import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
@@ -23,6 +22,7 @@ import iaac
 from iaac import _core, analysis, sweep
 from iaac.cli import main
 from iaac.sweep import points, predict
+from sweep_cases import assert_same_table, serial_and_two_workers
 
 # A small, fast sweep: 3 s runs (surface moves from 2 s), ki × ke grid, random noise level.
 SMALL = """
@@ -48,18 +48,6 @@ def _columns(n: int, **over: object) -> dict[str, np.ndarray]:
             for k, v in base.items()}
     cols["seed"] = np.arange(n, dtype=np.uint64) + 3
     return cols
-
-
-def _assert_same_table(a: pa.Table, b: pa.Table) -> None:
-    """Equal tables, bit for bit, NaN equal to NaN (pyarrow's equals says NaN != NaN)."""
-    assert a.schema == b.schema and a.num_rows == b.num_rows
-    for name in a.column_names:
-        x, y = a.column(name).to_pylist(), b.column(name).to_pylist()
-        if a.schema.field(name).type == pa.float64():
-            np.testing.assert_array_equal(np.array(x), np.array(y), err_msg=name)
-            assert np.array_equal(np.array(x).view(np.uint64), np.array(y).view(np.uint64))
-        else:
-            assert x == y, name
 
 
 # --- specification -------------------------------------------------------------------------
@@ -253,20 +241,7 @@ ke = { start = 3000.0, stop = 300000.0, num = 5, scale = "log" }
 # --- execution -------------------------------------------------------------------------------
 
 def test_two_worker_local_cluster_gives_exactly_the_serial_table(tmp_path: Path) -> None:
-    from dask.distributed import Client, LocalCluster
-
-    spec = sweep.parse_spec(SMALL)
-    serial = sweep.run_sweep(spec, tmp_path / "serial")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
-        dist = sweep.run_sweep(spec, tmp_path / "dist", client=client)
-    a = pq.read_table(tmp_path / "serial" / "results.parquet")
-    b = pq.read_table(tmp_path / "dist" / "results.parquet")
-    assert a.num_rows == spec.n_points == 12
-    _assert_same_table(a, b)
-    assert serial["computed"] == dist["computed"] == 12
-    assert (tmp_path / "dist" / "best.toml").read_text() == \
-        (tmp_path / "serial" / "best.toml").read_text()
+    serial_and_two_workers(sweep.parse_spec(SMALL), tmp_path)
 
 
 def test_outputs_are_written_and_best_is_a_controller_fragment(tmp_path: Path) -> None:
@@ -318,7 +293,7 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
     again = sweep.run_sweep(spec, tmp_path / "o")
     assert (again["reused"], again["computed"]) == (12, 0)
     sweep.run_sweep(spec, tmp_path / "clean")
-    _assert_same_table(pq.read_table(tmp_path / "o" / "results.parquet"),
+    assert_same_table(pq.read_table(tmp_path / "o" / "results.parquet"),
                        pq.read_table(tmp_path / "clean" / "results.parquet"))
 
 

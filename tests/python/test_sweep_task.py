@@ -7,12 +7,12 @@ import re
 from pathlib import Path
 
 import numpy as np
-import pyarrow.parquet as pq
 import pytest
 
 import iaac
 from iaac import sweep
 from iaac.sweep import points
+from sweep_cases import serial_and_two_workers
 
 # Load 0 → 5 N smoothly over 1 s, hold, step to 8 N at 2 s; the surface rises 1 mm/s from 2.5 s.
 TASK = """
@@ -73,27 +73,9 @@ def test_the_task_profile_drives_the_run_and_its_phases_have_error_bands() -> No
 
 def test_the_task_scenario_gives_the_same_table_serially_and_on_two_workers(
         tmp_path: Path) -> None:
-    from dask.distributed import Client, LocalCluster
-
-    spec = sweep.parse_spec(TASK)
-    serial = sweep.run_sweep(spec, tmp_path / "serial")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
-        dist = sweep.run_sweep(spec, tmp_path / "dist", client=client)
-    a = pq.read_table(tmp_path / "serial" / "results.parquet")
-    b = pq.read_table(tmp_path / "dist" / "results.parquet")
-    assert a.schema == b.schema and a.num_rows == b.num_rows == 8
-    assert "phase_slide_rms_error" in a.column_names
-    for name in a.column_names:
-        x, y = a.column(name).to_numpy(zero_copy_only=False), b.column(name).to_numpy(
-            zero_copy_only=False)
-        if x.dtype == np.float64:
-            assert np.array_equal(x.view(np.uint64), y.view(np.uint64)), name
-        else:
-            assert list(x) == list(y), name
-    assert serial["best"] == dist["best"]
-    assert (tmp_path / "dist" / "best.toml").read_text() == \
-        (tmp_path / "serial" / "best.toml").read_text()
+    _, _, table = serial_and_two_workers(sweep.parse_spec(TASK), tmp_path)
+    assert table.num_rows == 8 and "phase_slide_rms_error" in table.column_names
+    assert set(table.column("filter_kind").to_pylist()) == {"none", "first_order"}
 
 
 @pytest.mark.parametrize(("change", "key"), [
