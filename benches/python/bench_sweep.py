@@ -9,9 +9,10 @@ before its report. The cluster is started and warmed up before timing.
 Usage: ``python benches/python/bench_sweep.py [--points N] [--batch B|auto] [--repeat R]
 [--json F] [--performance-report HTML]``. Figures are the best of R repetitions (the machine
 may be shared: its load average is printed too). Besides wall-clock rates it reports where the
-CPU went during the cluster runs — the workers' CPU (the simulations and dask's work in them)
-against the driver's (the scheduler, the client, the Parquet writes) — which is the overhead
-that decides the scaling, whatever else runs on the machine.
+CPU went during the cluster runs — the workers' threads that run the batches, their other
+threads (dask's event loop, heartbeats, monitors, serialization) and the driver (the scheduler,
+the nannies, the client, the Parquet writes) — against the serial run's CPU: the overhead that
+decides the scaling, whatever else runs on the machine.
 """
 
 from __future__ import annotations
@@ -78,9 +79,18 @@ def main() -> None:
     import psutil
     from dask.distributed import Client, LocalCluster, performance_report
 
-    def worker_cpu() -> float:
-        t = psutil.Process().cpu_times()
-        return t.user + t.system
+    def worker_cpu() -> dict[int, float]:
+        """CPU seconds of each thread of a worker process (the busiest runs the batches)."""
+        return {t.id: t.user_time + t.system_time for t in psutil.Process().threads()}
+
+    def split(before: dict[str, dict[int, float]], after: dict[str, dict[int, float]]
+              ) -> tuple[float, float]:
+        """(the batch threads' CPU, every other thread's) between two worker_cpu readings."""
+        tasks = rest = 0.0
+        for w, threads in after.items():
+            delta = sorted(c - before[w].get(tid, 0.0) for tid, c in threads.items())
+            tasks, rest = tasks + delta[-1], rest + sum(delta[:-1])
+        return tasks, rest
 
     if args.dask_defaults:  # the baseline: dask's stock LocalCluster
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -95,12 +105,11 @@ def main() -> None:
             report = (performance_report(filename=args.performance_report)
                       if args.performance_report and i == args.repeat - 1
                       else contextlib.nullcontext())
-            w0 = sum(client.run(worker_cpu).values())
+            w0 = client.run(worker_cpu)
             with report:
                 wall, driver = timed_run(spec, client)
-            workers = sum(client.run(worker_cpu).values()) - w0
-            runs.append((wall, driver, workers))
-        wall, driver, workers = min(runs)
+            runs.append((wall, driver, *split(w0, client.run(worker_cpu))))
+        wall, driver, tasks, others = min(runs)
     load_after = os.getloadavg()
     s, c = spec.n_points / serial[0], spec.n_points / wall
     result = {
@@ -113,9 +122,11 @@ def main() -> None:
         "per_core_minute_serial_wall": round(60 * s),
         "per_cpu_minute_serial": round(60 * spec.n_points / serial[1]),
         "cluster2_wall_s": round(wall, 3),
-        "cluster2_worker_cpu_s": round(workers, 3),
+        "serial_cpu_s": round(serial[1], 3),
+        "cluster2_task_threads_cpu_s": round(tasks, 3),
+        "cluster2_worker_other_threads_cpu_s": round(others, 3),
         "cluster2_driver_cpu_s": round(driver, 3),
-        "cluster2_cpu_utilization": round((workers + driver) / (2 * wall), 3),
+        "cluster2_cpu_utilization": round((tasks + others + driver) / (2 * wall), 3),
         "cluster": "dask defaults" if args.dask_defaults else "iaac.sweep.cluster",
         "cpus": os.cpu_count(), "loadavg_before": load_before, "loadavg_after": load_after,
     }

@@ -8,6 +8,14 @@ between them is pure overhead on the cores the simulations need. Measured on 2 i
 every 10 ms, and every server (the scheduler, each nanny and worker) wakes every 20 ms to watch
 its event loop. Neither helps a sweep, so both are turned down here (to well under half).
 Work stealing stays on (it moves a queued batch off a slow worker).
+
+The nannies also start their workers with ``MALLOC_TRIM_THRESHOLD_=65536`` (to hand freed memory
+back to the system quickly). Setting it fixes glibc's mmap threshold at 128 KiB, so each of a
+simulation trace's eleven 240 KB arrays (30 000 samples) gets its own page-aligned mapping: the
+arrays then start at the same offset within a page, and the loop that writes all eleven at
+index n keeps evicting its own cache lines (4K aliasing). The batches ran 7–12 % slower for it
+(measured: the same Rust batch with and without the variable, one process, and in 2 processes
+at once). A sweep's memory is a trace per worker, so the sweep's workers go without it.
 """
 
 from __future__ import annotations
@@ -23,12 +31,22 @@ QUIET_CONFIG: dict[str, Any] = {
 }
 
 
+def _worker_environ() -> dict[str, Any]:
+    """dask's environment for new worker processes, without ``MALLOC_TRIM_THRESHOLD_``."""
+    import dask
+
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {})
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return env
+
+
 def local_cluster(n_workers: int) -> tuple[Any, Any]:
     """A started ``LocalCluster`` of ``n_workers`` single-threaded processes and its client."""
     import dask
     from dask.distributed import Client, LocalCluster
 
-    with dask.config.set(QUIET_CONFIG):
+    config = {**QUIET_CONFIG, "distributed.nanny.pre-spawn-environ": _worker_environ()}
+    with dask.config.set(config):
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=40)
         try:
