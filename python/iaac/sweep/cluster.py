@@ -6,8 +6,11 @@ between them is pure overhead on the cores the simulations need. Measured on 2 i
 (``benches/python/bench_sweep.py``, BENCHMARKS.md), an idle 2-worker LocalCluster takes about
 7 % of a core with the defaults: each worker's statistical profiler samples the running thread
 every 10 ms, and every server (the scheduler, each nanny and worker) wakes every 20 ms to watch
-its event loop. Neither helps a sweep, so both are turned down here (to well under half).
-Work stealing stays on (it moves a queued batch off a slow worker).
+its event loop. Neither helps a sweep, so both are turned down here; and the workers have no
+memory limit, which spares the nannies (in the driver process) polling each worker's memory ten
+times a second — a sweep worker holds one simulation trace. Idle, the cluster then takes about
+a quarter of what it does with the defaults. Work stealing stays on (it moves a queued batch off
+a slow worker).
 
 The nannies also start their workers with ``MALLOC_TRIM_THRESHOLD_=65536`` (to hand freed memory
 back to the system quickly). Setting it fixes glibc's mmap threshold at 128 KiB, so each of a
@@ -48,7 +51,7 @@ def local_cluster(n_workers: int) -> tuple[Any, Any]:
     config = {**QUIET_CONFIG, "distributed.nanny.pre-spawn-environ": _worker_environ()}
     with dask.config.set(config):
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+                               dashboard_address=None, silence_logs=40, memory_limit=0)
         try:
             client = Client(cluster)
         except BaseException:
