@@ -61,3 +61,15 @@ def test_a_resume_cuts_the_batches_the_sweep_started_with(tmp_path: Path) -> Non
     assert (again.reused_points, again.computed_points) == (8, 4)
     assert finished_batches(out) == set(range(6))
     assert (out / "batch_size").read_text().strip() == "2"
+
+
+def test_a_resume_refuses_parts_of_an_unknown_batch_size(tmp_path: Path) -> None:
+    spec = _spec(12)
+    out = tmp_path / "o"
+    prepare(spec, "", out)
+    (out / "parts" / "batch-00000000.parquet").write_bytes(b"")
+    with pytest.raises(sweep.ResumeError, match="unknown size"):
+        run(spec, out)
+    (out / "batch_size").write_text("many\n")
+    with pytest.raises(sweep.ResumeError, match="not a batch size"):
+        run(spec, out)

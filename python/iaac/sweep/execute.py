@@ -159,7 +159,16 @@ _BATCH_FILE = "batch_size"
 def _batch_size(spec: Spec, out: Path, workers: int) -> int:
     path = out / _BATCH_FILE
     if path.exists():
-        return int(path.read_text())
+        text = path.read_text().strip()
+        if not text.isdigit() or int(text) < 1:
+            raise ResumeError(f"{path} = {text!r} is not a batch size (a positive integer); "
+                              f"use --restart to discard the results in {out}")
+        return int(text)
+    if finished_batches(out) and spec.batch_size is None:
+        # Parts without the record: written before batch sizes were chosen, with another size.
+        raise ResumeError(f"{out} holds batches of an unknown size (no {_BATCH_FILE} file); "
+                          f"set sweep.batch_size to the size they were run with, or use "
+                          f"--restart to discard them")
     size = choose_batch_size(spec, workers)
     path.write_text(f"{size}\n")
     return size
