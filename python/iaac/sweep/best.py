@@ -59,6 +59,9 @@ def controller_tables(spec: Spec, r: dict[str, Any]) -> str:
     if r["filter_kind"] == "fir":
         lines.append(f"taps = {int(r['fir_taps'])}")
         lines.append(f'window = "{spec.filter["window"]}"')
+        if spec.filter["window"] == "kaiser":
+            lines.append(f"# swept with a Kaiser attenuation of {spec.filter['attenuation_db']:g} "
+                         f"dB, which is not a configuration key")
     return "\n".join(lines) + "\n"
 
 
