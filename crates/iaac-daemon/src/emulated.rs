@@ -15,7 +15,7 @@
 
 use std::sync::mpsc;
 
-use ecat_sim::bus::{Bus, Outcome};
+use ecat_sim::bus::{Bus, Observer, Outcome};
 use ecat_sim::clock::VirtualClock;
 use ecat_sim::config::{
     ClockKind, Config as SimConfig, ConfigError, EventConfig, EventKind, FaultsConfig,
@@ -24,6 +24,8 @@ use ecat_sim::config::{
 use ecat_sim::device::AlState;
 use ecat_sim::subdevice::SubDevice;
 use iaac_engine::bus::{FrameLink, Transport};
+use iaac_engine::clock::monotonic_ns;
+use iaac_engine::ring::{LatestReader, latest_slot};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ArmSpec, Clock};
@@ -168,6 +170,24 @@ pub struct EmulatedEnd {
     pub q: [f64; 7],
     /// Bus time at the end, ns.
     pub time_ns: u64,
+}
+
+/// The reading end of the emulated world's contact wrench: the noise-free wrench the F/T
+/// sensor feels (sensor frame, N and N·m), stamped on `CLOCK_MONOTONIC` when the emulator
+/// stepped. A CAN sensor emulator publishes it as its measurement.
+pub type WorldReader = LatestReader<[f64; 6]>;
+
+/// A world slot: the observer that publishes into it from the bus (install it with
+/// [`Bus::observe`]) and its reading end.
+pub fn world_slot() -> (Observer, WorldReader) {
+    let (mut w, r) = latest_slot::<[f64; 6]>();
+    // Wait-free: the world computes the wrench lazily and caches it (the sensor reads the same
+    // value), the slot write is one atomic swap.
+    let observer = move |world: &mut ecat_sim::world::World| {
+        let wrench: [f64; 6] = world.sensor_wrench().into();
+        w.publish(monotonic_ns(), wrench);
+    };
+    (Box::new(observer), r)
 }
 
 /// The emulated bus behind the engine's [`FrameLink`].
@@ -369,8 +389,8 @@ impl EmulatorConfig {
     }
 
     /// The engine's in-process transport on this emulator (the bus is built on the cycle
-    /// thread), and the receiver of its end state. Everything is validated here, before the
-    /// engine starts.
+    /// thread), the receiver of its end state and the reading end of its world's contact
+    /// wrench. Everything is validated here, before the engine starts.
     ///
     /// # Errors
     /// A refused value, by the run configuration's key.
@@ -378,12 +398,16 @@ impl EmulatorConfig {
         &self,
         arm: &ArmSpec,
         clock: Clock,
-    ) -> Result<(Transport, mpsc::Receiver<EmulatedEnd>)> {
+    ) -> Result<(Transport, mpsc::Receiver<EmulatedEnd>, WorldReader)> {
         let config = self.sim_config(arm, clock)?;
         let (tx, rx) = mpsc::channel();
+        let (observer, world_reader) = world_slot();
         let make = move || -> Box<dyn FrameLink> {
             let (bus, clock) = match config.build_bus() {
-                Ok((b, c)) => (Some(b), c),
+                Ok((mut b, c)) => {
+                    b.observe(observer);
+                    (Some(b), c)
+                }
                 Err(_) => (None, None),
             };
             Box::new(EmulatedLink {
@@ -392,6 +416,6 @@ impl EmulatorConfig {
                 end: Some(tx),
             })
         };
-        Ok((Transport::InProcess(Box::new(make)), rx))
+        Ok((Transport::InProcess(Box::new(make)), rx, world_reader))
     }
 }
