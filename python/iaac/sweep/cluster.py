@@ -16,7 +16,8 @@ The nannies also start their workers with ``MALLOC_TRIM_THRESHOLD_=65536`` (to h
 back to the system quickly). Setting it fixes glibc's mmap threshold at 128 KiB, so each of a
 simulation trace's eleven 240 KB arrays (30 000 samples) gets its own page-aligned mapping: the
 arrays then start at the same offset within a page, and the loop that writes all eleven at
-index n keeps evicting its own cache lines (4K aliasing). The batches ran 7–12 % slower for it
+index n most likely keeps evicting its own cache lines (4K aliasing; the slowdown is measured,
+this cause is inferred). The batches ran 7–12 % slower for it
 (measured: the same Rust batch with and without the variable, one process, and in 2 processes
 at once). A sweep's memory is a trace per worker, so the sweep's workers go without it.
 """
