@@ -125,11 +125,11 @@ pub fn interpolation_period(period_ns: u64) -> crate::Result<(u8, i8)> {
             return Ok(((period_ns / unit) as u8, index));
         }
     }
-    Err(Error::OutOfRange {
+    Err(Error::Core(iaac_core::Error::OutOfRange {
         parameter: "period_ns",
         value: period_ns as f64,
         allowed: "a period that 0x60C2 can express exactly (1-255 × 10^-3..10^-6 s)",
-    })
+    }))
 }
 
 /// Discovery: every SubDevice to PRE-OP.

@@ -221,11 +221,11 @@ impl DriveEnabler {
     /// [`Error::OutOfRange`] naming `timeout_cycles` if it is 0.
     pub fn new(timeout_cycles: u32) -> crate::Result<Self> {
         if timeout_cycles == 0 {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "timeout_cycles",
                 value: 0.0,
                 allowed: "at least 1 cycle",
-            });
+            }));
         }
         Ok(Self {
             goal: Goal::Disable,
@@ -496,10 +496,10 @@ mod tests {
         let e = DriveEnabler::new(0).unwrap_err();
         assert!(matches!(
             e,
-            Error::OutOfRange {
+            Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "timeout_cycles",
                 ..
-            }
+            })
         ));
     }
 

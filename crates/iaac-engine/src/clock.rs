@@ -41,11 +41,11 @@ impl Period {
     pub fn from_hz(rate_hz: f64) -> crate::Result<Self> {
         let rate_hz = crate::error::finite("rate_hz", rate_hz)?;
         if !(MIN_RATE_HZ..=MAX_RATE_HZ).contains(&rate_hz) {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "rate_hz",
                 value: rate_hz,
                 allowed: "1 to 20000 Hz",
-            });
+            }));
         }
         Ok(Self((NANOS_PER_SEC as f64 / rate_hz).round() as u64))
     }
@@ -308,20 +308,20 @@ mod tests {
             assert!(
                 matches!(
                     e,
-                    Error::OutOfRange {
+                    Error::Core(iaac_core::Error::OutOfRange {
                         parameter: "rate_hz",
                         ..
-                    }
+                    })
                 ),
                 "{e}"
             );
         }
         assert!(matches!(
             Period::from_hz(f64::NAN),
-            Err(Error::NotFinite {
+            Err(Error::Core(iaac_core::Error::NotFinite {
                 parameter: "rate_hz",
                 ..
-            })
+            }))
         ));
         assert!(Period::from_nanos(49_999).is_err());
         assert!(Period::from_nanos(NANOS_PER_SEC + 1).is_err());

@@ -360,16 +360,16 @@ impl Filter {
 
 fn positive(parameter: &'static str, v: f64) -> crate::Result<f64> {
     if !v.is_finite() {
-        Err(Error::NotFinite {
+        Err(Error::Core(iaac_core::Error::NotFinite {
             parameter,
             value: v,
-        })
+        }))
     } else if v <= 0.0 {
-        Err(Error::OutOfRange {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
             parameter,
             value: v,
             allowed: "a value > 0",
-        })
+        }))
     } else {
         Ok(v)
     }
@@ -386,32 +386,32 @@ impl CycleConfig {
             if let Some(p) = a {
                 p.validate()?;
                 if self.realization == Realization::Direct && p.u_max.is_some() {
-                    return Err(Error::Conflict {
+                    return Err(Error::Core(iaac_core::Error::Conflict {
                         parameter: "u_max",
                         other: "realization",
                         reason: "the direct form (14) cannot saturate; use the cascade",
-                    });
+                    }));
                 }
                 let _ = i;
             }
         }
         if !(self.sensor.sign == 1.0 || self.sensor.sign == -1.0) {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "sensor.sign",
                 value: self.sensor.sign,
                 allowed: "1 or -1",
-            });
+            }));
         }
         let r = self.sensor.rotation;
         if !r.iter().all(|v| v.is_finite())
             || (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-6
             || r.determinant() < 0.0
         {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "sensor.rotation",
                 value: r.determinant(),
                 allowed: "a rotation matrix (orthonormal, determinant +1)",
-            });
+            }));
         }
         for v in self.sensor.bias {
             crate::error::finite("sensor.bias", v)?;
@@ -422,39 +422,39 @@ impl CycleConfig {
         positive("stop.force_ramp_s", self.stop.force_ramp_s)?;
         positive("stop.retract_speed", self.stop.retract_speed)?;
         if !(self.stop.retract_distance.is_finite() && self.stop.retract_distance >= 0.0) {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "stop.retract_distance",
                 value: self.stop.retract_distance,
                 allowed: "a value >= 0",
-            });
+            }));
         }
         for (name, v) in [
             ("stop.drive_timeout_cycles", self.stop.drive_timeout_cycles),
             ("enable_timeout_cycles", self.enable_timeout_cycles),
         ] {
             if v == 0 {
-                return Err(Error::OutOfRange {
+                return Err(Error::Core(iaac_core::Error::OutOfRange {
                     parameter: name,
                     value: 0.0,
                     allowed: "at least 1 cycle",
-                });
+                }));
             }
         }
         self.safety.validate()?;
         match (self.force_source, self.safety.source_max_age_ns) {
             (ForceSource::External, None) => {
-                return Err(Error::Conflict {
+                return Err(Error::Core(iaac_core::Error::Conflict {
                     parameter: "safety.source_max_age_ns",
                     other: "force_source",
                     reason: "an external force source needs a maximum sample age",
-                });
+                }));
             }
             (ForceSource::EtherCat, Some(_)) => {
-                return Err(Error::Conflict {
+                return Err(Error::Core(iaac_core::Error::Conflict {
                     parameter: "safety.source_max_age_ns",
                     other: "force_source",
                     reason: "a sample age is judged only for an external force source",
-                });
+                }));
             }
             _ => {}
         }

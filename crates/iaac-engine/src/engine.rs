@@ -96,26 +96,26 @@ impl EngineConfig {
         crate::bringup::interpolation_period(self.cycle.period_ns)?;
         let rate = 1e9 / self.cycle.period_ns as f64;
         if rate > 8_000.0 + 1e-6 {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "rate_hz",
                 value: rate,
                 allowed: "1 to 8000 Hz",
-            });
+            }));
         }
         crate::error::in_range_u64("stats_every", self.stats_every, 1, u64::MAX, "at least 1")?;
         if self.bus.op_timeout_cycles == 0 {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "bus.op_timeout_cycles",
                 value: 0.0,
                 allowed: "at least 1 cycle",
-            });
+            }));
         }
         if self.cycle.force_source == ForceSource::External && self.clock == ClockMode::Virtual {
-            return Err(Error::Conflict {
+            return Err(Error::Core(iaac_core::Error::Conflict {
                 parameter: "force_source",
                 other: "clock",
                 reason: "an external source's sample age cannot be judged against virtual time",
-            });
+            }));
         }
         Ok(())
     }
@@ -211,7 +211,7 @@ impl Engine {
         config.validate()?;
         let external = config.cycle.force_source == ForceSource::External;
         if external != force.is_some() {
-            return Err(Error::Conflict {
+            return Err(Error::Core(iaac_core::Error::Conflict {
                 parameter: "force_source",
                 other: "source",
                 reason: if external {
@@ -219,7 +219,7 @@ impl Engine {
                 } else {
                     "a source slot is read only with force_source = external"
                 },
-            });
+            }));
         }
         let (tele_tx, tele_rx) = telemetry_ring(config.telemetry_capacity)?;
         let (cmd_tx, cmd_rx) = command_ring(config.command_capacity)?;

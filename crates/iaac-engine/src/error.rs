@@ -7,34 +7,6 @@ use std::fmt;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// A parameter is NaN or infinite.
-    #[error("parameter `{parameter}` must be finite, got {value}")]
-    NotFinite {
-        /// Name of the parameter, as the API spells it.
-        parameter: &'static str,
-        /// The offending value.
-        value: f64,
-    },
-    /// A parameter is outside its valid range.
-    #[error("parameter `{parameter}` = {value} is out of range; allowed: {allowed}")]
-    OutOfRange {
-        /// Name of the parameter, as the API spells it.
-        parameter: &'static str,
-        /// The offending value.
-        value: f64,
-        /// The valid range, in words (for example `1 to 99`).
-        allowed: &'static str,
-    },
-    /// Two parameters that are valid alone cannot be used together.
-    #[error("parameter `{parameter}` conflicts with `{other}`: {reason}")]
-    Conflict {
-        /// The parameter that was refused.
-        parameter: &'static str,
-        /// The parameter it conflicts with.
-        other: &'static str,
-        /// Why they cannot go together.
-        reason: &'static str,
-    },
     /// A ring between the cycle and the supervisor is full; nothing was queued.
     #[error("the {ring} ring is full ({capacity} items); nothing was queued")]
     RingFull {
@@ -131,7 +103,8 @@ pub enum Error {
         /// What happened.
         detail: String,
     },
-    /// A control-core parameter was refused (gains, filter, kinematics, profile).
+    /// A parameter was refused: non-finite, out of its range, or in conflict with another (the
+    /// control core's parameter errors, shared by the engine's own constructors).
     #[error("{0}")]
     Core(#[from] iaac_core::Error),
     /// The operating system refused a call for another reason.
@@ -173,7 +146,10 @@ pub(crate) fn finite(parameter: &'static str, value: f64) -> crate::Result<f64> 
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(Error::NotFinite { parameter, value })
+        Err(Error::Core(iaac_core::Error::NotFinite {
+            parameter,
+            value,
+        }))
     }
 }
 
@@ -183,11 +159,11 @@ pub(crate) fn positive(parameter: &'static str, value: f64) -> crate::Result<f64
     if value > 0.0 {
         Ok(value)
     } else {
-        Err(Error::OutOfRange {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
             parameter,
             value,
             allowed: "a value > 0",
-        })
+        }))
     }
 }
 
@@ -203,11 +179,11 @@ pub(crate) fn in_range_u64(
         Ok(value)
     } else {
         // Values here are counts and nanoseconds far below 2^53, so f64 shows them exactly.
-        Err(Error::OutOfRange {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
             parameter,
             value: value as f64,
             allowed,
-        })
+        }))
     }
 }
 
@@ -224,7 +200,10 @@ mod tests {
         );
         assert!(matches!(
             finite("x", f64::NAN),
-            Err(Error::NotFinite { parameter: "x", .. })
+            Err(Error::Core(iaac_core::Error::NotFinite {
+                parameter: "x",
+                ..
+            }))
         ));
         let e = in_range_u64("priority", 100, 1, 99, "1 to 99").unwrap_err();
         assert_eq!(

@@ -174,11 +174,11 @@ fn check_capacity(capacity: usize) -> crate::Result<usize> {
     if (1..=MAX_CAPACITY).contains(&capacity) {
         Ok(capacity)
     } else {
-        Err(Error::OutOfRange {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
             parameter: "capacity",
             value: capacity as f64,
             allowed: "1 to 4194304 items",
-        })
+        }))
     }
 }
 
@@ -341,30 +341,30 @@ impl Command {
             }
             Self::SetGains { axis, gains } => {
                 if axis >= 6 {
-                    return Err(Error::OutOfRange {
+                    return Err(Error::Core(iaac_core::Error::OutOfRange {
                         parameter: "axis",
                         value: f64::from(axis),
                         allowed: "0 to 5",
-                    });
+                    }));
                 }
                 positive("m", gains.m)?;
                 positive("b", gains.b)?;
                 for (name, v) in [("k", gains.k), ("ki", gains.ki)] {
                     if finite(name, v)? < 0.0 {
-                        return Err(Error::OutOfRange {
+                        return Err(Error::Core(iaac_core::Error::OutOfRange {
                             parameter: name,
                             value: v,
                             allowed: "a value >= 0",
-                        });
+                        }));
                     }
                 }
                 // Positive infinity is the documented "no saturation"; NaN and <= 0 are not.
                 if gains.u_max.is_nan() || gains.u_max <= 0.0 {
-                    return Err(Error::OutOfRange {
+                    return Err(Error::Core(iaac_core::Error::OutOfRange {
                         parameter: "u_max",
                         value: gains.u_max,
                         allowed: "a value > 0 (inf for none)",
-                    });
+                    }));
                 }
                 Ok(())
             }
@@ -558,10 +558,10 @@ mod tests {
     fn capacities_are_validated() {
         assert!(matches!(
             telemetry_ring(0),
-            Err(Error::OutOfRange {
+            Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "capacity",
                 ..
-            })
+            }))
         ));
         assert!(command_ring(MAX_CAPACITY + 1).is_err());
         let (p, _c) = telemetry_ring(16).unwrap();

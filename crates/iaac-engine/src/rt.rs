@@ -62,11 +62,11 @@ pub fn check_fifo_priority(priority: i32) -> crate::Result<i32> {
     if (MIN_FIFO_PRIORITY..=MAX_FIFO_PRIORITY).contains(&priority) {
         Ok(priority)
     } else {
-        Err(Error::OutOfRange {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
             parameter: "fifo_priority",
             value: f64::from(priority),
             allowed: "1 to 99",
-        })
+        }))
     }
 }
 
@@ -138,21 +138,21 @@ fn cpu_setsize() -> usize {
 /// none of the CPUs is online or allowed), [`Error::NotPermitted`] on `EPERM`.
 pub fn set_affinity(cpus: &[usize]) -> crate::Result<()> {
     if cpus.is_empty() {
-        return Err(Error::OutOfRange {
+        return Err(Error::Core(iaac_core::Error::OutOfRange {
             parameter: "cpus",
             value: 0.0,
             allowed: "a non-empty list of CPU numbers",
-        });
+        }));
     }
     // SAFETY: cpu_set_t is a plain bit array; all-zero is the empty set.
     let mut set: libc::cpu_set_t = unsafe { core::mem::zeroed() };
     for &cpu in cpus {
         if cpu >= cpu_setsize() {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "cpus",
                 value: cpu as f64,
                 allowed: "CPU numbers below CPU_SETSIZE (1024)",
-            });
+            }));
         }
         // SAFETY: `cpu` < CPU_SETSIZE, checked above.
         unsafe { libc::CPU_SET(cpu, &mut set) };
@@ -351,19 +351,19 @@ mod tests {
             let before = affinity().unwrap();
             assert!(matches!(
                 set_affinity(&[]),
-                Err(Error::OutOfRange {
+                Err(Error::Core(iaac_core::Error::OutOfRange {
                     parameter: "cpus",
                     ..
-                })
+                }))
             ));
             let e = set_affinity(&[5000]).unwrap_err();
             assert!(matches!(
                 e,
-                Error::OutOfRange {
+                Error::Core(iaac_core::Error::OutOfRange {
                     parameter: "cpus",
                     value: 5000.0,
                     ..
-                }
+                })
             ));
             // A CPU that exists in the mask type but not on this machine: the kernel says EINVAL.
             let e = set_affinity(&[1023]).unwrap_err();
@@ -391,10 +391,10 @@ mod tests {
             assert!(
                 matches!(
                     e,
-                    Error::OutOfRange {
+                    Error::Core(iaac_core::Error::OutOfRange {
                         parameter: "fifo_priority",
                         ..
-                    }
+                    })
                 ),
                 "{bad}: {e}"
             );
@@ -406,7 +406,10 @@ mod tests {
             lock_memory: Some(0),
             ..RtOptions::default()
         };
-        assert!(matches!(apply(&opts), Err(Error::OutOfRange { .. })));
+        assert!(matches!(
+            apply(&opts),
+            Err(Error::Core(iaac_core::Error::OutOfRange { .. }))
+        ));
     }
 
     #[test]
@@ -440,10 +443,10 @@ mod tests {
             let e = set_timer_slack_ns(0).unwrap_err();
             assert!(matches!(
                 e,
-                Error::OutOfRange {
+                Error::Core(iaac_core::Error::OutOfRange {
                     parameter: "timer_slack_ns",
                     ..
-                }
+                })
             ));
         })
         .join()

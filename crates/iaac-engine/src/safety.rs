@@ -557,22 +557,22 @@ impl SafetyConfig {
             let limit = positive(FORCE_LIMIT_NAMES[i], self.force_limit[i])?;
             let range = positive(SENSOR_RANGE_NAMES[i], self.sensor_range[i])?;
             if range < limit {
-                return Err(Error::OutOfRange {
+                return Err(Error::Core(iaac_core::Error::OutOfRange {
                     parameter: SENSOR_RANGE_NAMES[i],
                     value: range,
                     allowed: "a value >= force_limit of the same axis",
-                });
+                }));
             }
         }
         for j in 0..JOINTS {
             let lo = finite(JOINT_LOWER_NAMES[j], self.joint_lower[j])?;
             let hi = finite(JOINT_UPPER_NAMES[j], self.joint_upper[j])?;
             if hi <= lo {
-                return Err(Error::OutOfRange {
+                return Err(Error::Core(iaac_core::Error::OutOfRange {
                     parameter: JOINT_UPPER_NAMES[j],
                     value: hi,
                     allowed: "a value > joint_lower of the same joint",
-                });
+                }));
             }
         }
         if let Some(n) = self.stuck_samples {

@@ -77,16 +77,16 @@ fn check_positive(parameter: &'static str, v: f64) -> crate::Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else if !v.is_finite() {
-        Err(Error::NotFinite {
+        Err(Error::Core(iaac_core::Error::NotFinite {
             parameter,
             value: v,
-        })
+        }))
     } else {
-        Err(Error::OutOfRange {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
             parameter,
             value: v,
             allowed: "a value > 0",
-        })
+        }))
     }
 }
 
@@ -99,18 +99,18 @@ impl Task {
     /// parameter (`phases[1].duration`, …).
     pub fn new(phases: Vec<Phase>, force_axis: usize) -> crate::Result<Self> {
         if phases.is_empty() {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "phases",
                 value: 0.0,
                 allowed: "at least one phase",
-            });
+            }));
         }
         if force_axis > 2 {
-            return Err(Error::OutOfRange {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "force_axis",
                 value: force_axis as f64,
                 allowed: "0, 1 or 2 (x, y, z of the task frame)",
-            });
+            }));
         }
         let mut phases = phases;
         for p in &mut phases {
@@ -139,10 +139,10 @@ impl Task {
                     check_positive("move.duration", *duration)?;
                     for d in displacement.iter() {
                         if !d.is_finite() {
-                            return Err(Error::NotFinite {
+                            return Err(Error::Core(iaac_core::Error::NotFinite {
                                 parameter: "move.displacement",
                                 value: *d,
-                            });
+                            }));
                         }
                     }
                 }

@@ -169,7 +169,10 @@ fn an_external_force_source_needs_its_slot_and_the_real_time_clock() {
     cfg.clock = ClockMode::Virtual;
     let (transport, end) = Sim::default().transport();
     let (_w, r) = latest_slot::<ForceSample>();
-    refused(Engine::start_with_source(cfg, transport, r), "virtual clock");
+    refused(
+        Engine::start_with_source(cfg, transport, r),
+        "virtual clock",
+    );
     assert!(end.try_recv().is_err(), "the emulator was never built");
 }
 

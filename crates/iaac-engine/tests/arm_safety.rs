@@ -182,7 +182,11 @@ fn a_drive_in_fault_at_start_is_reset_and_the_task_runs() {
     sim.faults[0].at_ns = 0; // faulted before the engine enables it
     let (report, samples) = run(sim);
     let stop = report.stop.unwrap();
-    assert!(matches!(stop.reason, StopReason::Completed), "{}", stop.reason);
+    assert!(
+        matches!(stop.reason, StopReason::Completed),
+        "{}",
+        stop.reason
+    );
     let faulted = samples
         .iter()
         .position(|s| s.statuswords[3] & 0x4F == 0x08)
