@@ -14,7 +14,6 @@ from pathlib import Path
 
 import control
 import numpy as np
-import pyarrow as pa
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
@@ -23,6 +22,7 @@ import iaac
 from iaac import _core, analysis, sweep
 from iaac.cli import main
 from iaac.sweep import points, predict
+from sweep_cases import assert_same_table, serial_and_two_workers
 
 # A small, fast sweep: 3 s runs (surface moves from 2 s), ki × ke grid, random noise level.
 SMALL = """
@@ -50,18 +50,6 @@ def _columns(n: int, **over: object) -> dict[str, np.ndarray]:
     return cols
 
 
-def _assert_same_table(a: pa.Table, b: pa.Table) -> None:
-    """Equal tables, bit for bit, NaN equal to NaN (pyarrow's equals says NaN != NaN)."""
-    assert a.schema == b.schema and a.num_rows == b.num_rows
-    for name in a.column_names:
-        x, y = a.column(name).to_pylist(), b.column(name).to_pylist()
-        if a.schema.field(name).type == pa.float64():
-            np.testing.assert_array_equal(np.array(x), np.array(y), err_msg=name)
-            assert np.array_equal(np.array(x).view(np.uint64), np.array(y).view(np.uint64))
-        else:
-            assert x == y, name
-
-
 # --- specification -------------------------------------------------------------------------
 
 def test_example_is_valid_and_documented_defaults_hold() -> None:
@@ -69,7 +57,7 @@ def test_example_is_valid_and_documented_defaults_hold() -> None:
     assert spec.n_points == 12 * 8
     assert spec.axis("ki").values[0] == pytest.approx(2.0)
     assert spec.axis("ki").values[-1] == pytest.approx(600.0)
-    assert spec.template["duration"] == 30.0 and spec.filter["kind"] == "first_order"
+    assert spec.template["duration"] == 30.0 and spec.filter_kinds == ("first_order",)
 
 
 @pytest.mark.parametrize(("text", "key", "words"), [
@@ -253,20 +241,7 @@ ke = { start = 3000.0, stop = 300000.0, num = 5, scale = "log" }
 # --- execution -------------------------------------------------------------------------------
 
 def test_two_worker_local_cluster_gives_exactly_the_serial_table(tmp_path: Path) -> None:
-    from dask.distributed import Client, LocalCluster
-
-    spec = sweep.parse_spec(SMALL)
-    serial = sweep.run_sweep(spec, tmp_path / "serial")
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
-        dist = sweep.run_sweep(spec, tmp_path / "dist", client=client)
-    a = pq.read_table(tmp_path / "serial" / "results.parquet")
-    b = pq.read_table(tmp_path / "dist" / "results.parquet")
-    assert a.num_rows == spec.n_points == 12
-    _assert_same_table(a, b)
-    assert serial["computed"] == dist["computed"] == 12
-    assert (tmp_path / "dist" / "best.toml").read_text() == \
-        (tmp_path / "serial" / "best.toml").read_text()
+    serial_and_two_workers(sweep.parse_spec(SMALL), tmp_path)
 
 
 def test_outputs_are_written_and_best_is_a_controller_fragment(tmp_path: Path) -> None:
@@ -277,12 +252,15 @@ def test_outputs_are_written_and_best_is_a_controller_fragment(tmp_path: Path) -
         assert (out / name).is_file(), name
     assert len(info["maps"]) == 2 and all((out / m).is_file() for m in info["maps"])
     best = tomllib.loads((out / "best.toml").read_text())["controller"]
-    assert set(best) == {"law", "m", "b", "k", "ki", "filter", "filter_cutoff_hz"}
-    assert best["law"] == "iaac"
+    assert set(best) == {"law", "axes", "m", "b", "k", "ki", "u_max", "realization", "ke",
+                         "filter"}
+    assert best["law"] == "iaac" and best["filter"] == {"kind": "first_order", "cutoff_hz": 30.0}
     t = pq.read_table(out / "results.parquet")
     stable = t.column("simulated_stable").to_numpy()
     obj = t.column("hold_rms_error").to_numpy()
-    assert best["ki"] == t.column("ki").to_numpy()[stable][np.argmin(obj[stable])]
+    # The best point is the stable one of smallest objective that `iaac run` accepts.
+    ranked = t.column("ki").to_numpy()[stable][np.argsort(obj[stable], kind="stable")]
+    assert best["ki"] == ranked[info["best"]["skipped_refused_by_run"]]
     # The Pareto front is not dominated by any stable point.
     front = pacsv.read_csv(out / "pareto.csv")
     fa, fb = (front.column(n).to_numpy() for n in spec.pareto)
@@ -315,7 +293,7 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
     again = sweep.run_sweep(spec, tmp_path / "o")
     assert (again["reused"], again["computed"]) == (12, 0)
     sweep.run_sweep(spec, tmp_path / "clean")
-    _assert_same_table(pq.read_table(tmp_path / "o" / "results.parquet"),
+    assert_same_table(pq.read_table(tmp_path / "o" / "results.parquet"),
                        pq.read_table(tmp_path / "clean" / "results.parquet"))
 
 
