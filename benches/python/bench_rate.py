@@ -6,7 +6,8 @@ Benchmark, not a test (issue 4). In one run, against one emulator:
   end of a veth pair; ``iaac sim --iface`` serves the emulated arm at the other end, inside a
   network namespace — the real path of a network card. At 1, 4 and 8 kHz for ``--duration`` s
   each: a hold of 0 N in free space (the whole cycle runs: IAAC, inverse kinematics, CSP
-  targets, telemetry), counting overruns (cycles woken a period or more late), lost frames,
+  targets, telemetry; the law with a spring k = 1000 N/m and no integral, since in free space
+  the integral of the tare's residual bias would walk the arm away over a minute), counting overruns (cycles woken a period or more late), lost frames,
   period (min/mean/max) and wake-up jitter (p50/p99/max; |wake - deadline|).
 - **daemon, emulated**: the same on the in-process emulated arm (no network in the cycle).
 - **pysoem, veth**: a Python loop driving SOEM (pysoem) through the same veth pair against the
@@ -121,6 +122,11 @@ def _daemon_config(bus, clock: str, rate: float, duration: float, cpu: int, fifo
         # A hold of 0 N in free space: every part of the cycle runs, nothing touches the world,
         # so one measurement leaves the arm as the next one finds it.
         "task": [{"kind": "hold", "fd": 0.0, "duration": duration}],
+        # Free space has no environment to close the force loop: with k = 0 and ki > 0 the
+        # tare's residual bias (~0.01 N) is integrated twice and walks the arm into a joint
+        # limit within a minute. A spring and no integral keep it where it is; the cycle's
+        # work is the same for any gains.
+        "controller": {**config["controller"], "k": [1000.0] * 6, "ki": [0.0] * 6},
         "max_cycles": None,
         # Counted, not stopped on: the benchmark wants the count over the whole duration.
         "safety": {**config["safety"], "max_lost_frames": 1000, "stuck_samples": 0},
