@@ -380,7 +380,8 @@ class CycleConfig:
     (``realtime`` or ``virtual`` lock-step), an optional duration bound (s, 0 for none), and the
     cycle thread's real-time options: ``fifo_priority`` (SCHED_FIFO 1 to 99, 0 for the normal
     scheduler), ``cpus`` (pinned to these CPUs, empty for anywhere), ``lock_memory``
-    (``mlockall``)."""
+    (``mlockall``), ``timer_slack_ns`` (how late the kernel may wake the thread past its deadline;
+    1 by default, which needs no privilege; 0 keeps the kernel's 50 µs)."""
 
     rate_hz: float = 1000.0
     clock: Literal["realtime", "virtual"] = "realtime"
@@ -388,6 +389,7 @@ class CycleConfig:
     fifo_priority: int = 0
     cpus: tuple[int, ...] = ()
     lock_memory: bool = False
+    timer_slack_ns: int = 1
 
     @property
     def dt(self) -> float:
@@ -758,8 +760,10 @@ def _read_cycle(t: _Table) -> CycleConfig:
         raise ConfigError(t.key("cpus"), cpus, "a list of CPU numbers (empty: any CPU)")
     cpus = tuple(_integer(f"{t.key('cpus')}[{i}]", c, 0, 1023) for i, c in enumerate(cpus))
     lock = _bool(t.key("lock_memory"), t.raw("lock_memory", d.lock_memory))
+    slack = _integer(t.key("timer_slack_ns"), t.raw("timer_slack_ns", d.timer_slack_ns), 0,
+                     2**32 - 1)
     t.done()
-    return CycleConfig(rate, clock, duration, fifo, cpus, lock)  # type: ignore[arg-type]
+    return CycleConfig(rate, clock, duration, fifo, cpus, lock, slack)  # type: ignore[arg-type]
 
 
 def _read_arm(t: _Table) -> ArmConfig:

@@ -12,7 +12,7 @@ The mapping, TOML key → RunConfig key:
   virtual-clock run stops at the same bus time as a real-time one; the supervisor also sends a
   stop at that time), 0 → ``max_cycles = null`` (the run ends with the task).
 - ``cycle.fifo_priority`` (0 → ``null``), ``cycle.cpus`` (empty → ``null``),
-  ``cycle.lock_memory`` → ``rt.*``.
+  ``cycle.lock_memory``, ``cycle.timer_slack_ns`` (0 → ``null``) → ``rt.*``.
 - ``bus.interface`` → ``bus``: ``"emulated"`` or ``{"interface": name}``; ``bus.pdu_timeout``
   (s, > 0) → ``pdu_timeout_ms``, 0 → absent (the engine's ¾ period).
 - ``bus.world`` → ``emulator``: ``ke`` → ``ke``, ``noise`` → ``force_noise`` (torques
@@ -206,6 +206,7 @@ def to_run_config(c: cfg.Config) -> dict[str, Any]:
             "fifo_priority": c.cycle.fifo_priority or None,
             "cpus": list(c.cycle.cpus) or None,
             "lock_memory": c.cycle.lock_memory,
+            "timer_slack_ns": c.cycle.timer_slack_ns or None,
         },
     }
 

@@ -275,8 +275,13 @@ def test_cli_check_applies_the_engines_refusals_too(
     from iaac.run_config import to_run_config
 
     rt = to_run_config(config.load(fifo))["rt"]
-    assert rt == {"fifo_priority": 80, "cpus": [1], "lock_memory": False}
+    assert rt == {"fifo_priority": 80, "cpus": [1], "lock_memory": False, "timer_slack_ns": 1}
     capsys.readouterr()
+    # The timer slack is 1 ns unless asked otherwise (0: the kernel's 50 µs default).
+    kernel = config.loads(config.DEFAULT_TOML.replace("timer_slack_ns = 1", "timer_slack_ns = 0"))
+    assert to_run_config(kernel)["rt"]["timer_slack_ns"] is None
+    with pytest.raises(ConfigError, match=r"cycle\.timer_slack_ns"):
+        config.loads(config.DEFAULT_TOML.replace("timer_slack_ns = 1", "timer_slack_ns = -1"))
     bad = tmp_path / "cpus.toml"
     bad.write_text(config.DEFAULT_TOML.replace("cpus = []", "cpus = [1, -1]"))
     assert main(["config", "--check", str(bad)]) == 2
