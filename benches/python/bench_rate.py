@@ -2,25 +2,33 @@
 
 Benchmark, not a test (issue 4). In one run, against one emulator:
 
+- **cyclictest (the machine)**: rt-tests' cyclictest at each rate, on the masters' CPU and
+  priority, for the same duration — a thread that does nothing but sleep to absolute deadlines.
+  Its late wake-ups (a period or more, counted once per event) are the machine's floor: no
+  master that sleeps to its deadlines can overrun less.
 - **daemon, veth**: ``iaac._core.Engine`` (the engine ``iaac run`` starts) on a raw socket at one
   end of a veth pair; ``iaac sim --iface`` serves the emulated arm at the other end, inside a
   network namespace — the real path of a network card. At 1, 4 and 8 kHz for ``--duration`` s
   each: a hold of 0 N in free space (the whole cycle runs: IAAC, inverse kinematics, CSP
   targets, telemetry; the law with a spring k = 1000 N/m and no integral, since in free space
-  the integral of the tare's residual bias would walk the arm away over a minute), counting overruns (cycles woken a period or more late), lost frames,
-  period (min/mean/max) and wake-up jitter (p50/p99/max; |wake - deadline|).
+  the integral of the tare's residual bias would walk the arm away over a minute), counting
+  overruns (cycles woken a period or more late), lost frames, period (min/mean/max) and wake-up
+  jitter (p50/p99/max; |wake - deadline|).
 - **daemon, emulated**: the same on the in-process emulated arm (no network in the cycle).
 - **pysoem, veth**: a Python loop driving SOEM (pysoem) through the same veth pair against the
   same emulator: the same process-data exchange (seven CSP drives' controlword and target
   encoded, statuswords, positions and the F/T reading decoded, the working counter checked),
   sleeping to absolute deadlines like the engine. Its sustainable rate is the highest rate of
-  a ladder (250 Hz … 8 kHz) it keeps for the duration without an overrun or a lost frame.
+  a ladder (250 Hz … 8 kHz) it keeps for the duration without an overrun or a lost frame. A
+  reply not in by ¾ of the period after the cycle's deadline is lost for both masters (SOEM
+  would take it up to a scheduler tick late and count it good).
 - **free-running exchange rate** of both over veth: the daemon on its virtual clock (no
   sleeping: a cycle starts when the last ended), pysoem with no sleep.
 
 Both masters get the same real-time treatment (``--fifo`` SCHED_FIFO priority, pinned to
 ``--cpu``); the emulator server runs at FIFO priority ``--fifo - 10`` on the other CPU. Needs root
-(namespaces, raw sockets, SCHED_FIFO) and pysoem.
+(namespaces, raw sockets, SCHED_FIFO), pysoem and cyclictest (Debian package rt-tests; without it
+the floor rows are left out).
 
     python benches/python/bench_rate.py                     # 60 s per measurement
     python benches/python/bench_rate.py --duration 5 --json rate.json
@@ -137,17 +145,23 @@ def _daemon_config(bus, clock: str, rate: float, duration: float, cpu: int, fifo
 
 
 def daemon(what: str, bus, clock: str, rate: float, duration: float, cpu: int, fifo: int) -> Result:
-    """One engine run; the supervisor side drains telemetry every 20 ms as ``iaac run`` does."""
+    """One engine run; the supervisor side drains telemetry every 20 ms as ``iaac run`` does,
+    on the master's CPU (the pysoem loop has nothing else either)."""
     engine = _core.Engine(_daemon_config(bus, clock, rate, duration, cpu, fifo))
-    engine.start()
-    first = None
-    while not engine.finished:
-        time.sleep(0.02)
-        engine.drain()
-        if first is None and engine.stats()["cycles"] > 0:
-            first = (time.monotonic(), engine.stats()["cycles"])
-    end = time.monotonic()
-    report = engine.join()
+    affinity = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        engine.start()
+        first = None
+        while not engine.finished:
+            time.sleep(0.02)
+            engine.drain()
+            if first is None and engine.stats()["cycles"] > 0:
+                first = (time.monotonic(), engine.stats()["cycles"])
+        end = time.monotonic()
+        report = engine.join()
+    finally:
+        os.sched_setaffinity(0, affinity)
     s = report["stats"]
     t0, c0 = first if first is not None else (end, 0)
     wall = end - t0
@@ -207,16 +221,21 @@ class SoemMaster:
         for word in (0x06,) * 10 + (0x07,) * 10 + (0x0F,) * 10:
             self.exchange(word, 100_000)
 
-    def exchange(self, controlword: int, timeout_us: int) -> bool:
+    def exchange(self, controlword: int, timeout_us: int) -> tuple[bool, int]:
         """One cycle's process data: outputs encoded, sent, received, inputs decoded; whether
-        the working counter was the expected one."""
+        the working counter was the expected one, and when the reply was in (CLOCK_MONOTONIC ns).
+
+        SOEM's own time-out is not a bound: its receive loop sleeps in ``recv`` with a 1 µs
+        ``SO_RCVTIMEO``, which the kernel rounds up to a scheduler tick, so a reply up to a tick
+        late is taken and counted good. The caller judges the reply's time itself."""
         for drive, target in zip(self.drives, self.hold):
             drive.output = struct.pack("<Hib", controlword, target, CSP)
         self.m.send_processdata()
         ok = self.m.receive_processdata(timeout_us) == self.m.expected_wkc
+        replied = time.clock_gettime_ns(time.CLOCK_MONOTONIC)
         self.status = [struct.unpack_from("<Hi", bytes(d.input), 0) for d in self.drives]
         self.wrench = struct.unpack_from("<6i", bytes(self.sensor.input), 0)
-        return ok
+        return ok, replied
 
     def close(self) -> None:
         # Drives disabled (controlword 0: disable voltage) before INIT, as the engine leaves them.
@@ -236,9 +255,11 @@ def soem(master: SoemMaster, rate: float | None, duration: float) -> Result:
     clock = time.CLOCK_MONOTONIC
     period = int(1e9 / rate) if rate else 0
     # Reply time-out: ¾ period, as the engine's on a network card (free-running: SOEM's 2 ms).
+    # A reply counts as lost by the engine's rule: not in by ¾ of the period after the cycle's
+    # deadline (SOEM itself takes replies up to a scheduler tick late, see exchange).
     timeout_us = max(period * 3 // 4000, 1) if rate else 2000
     jitters, wakes = [], []
-    overruns = lost = cycles = 0
+    overruns = lost = late = cycles = 0
     start = time.clock_gettime_ns(clock)
     deadline, end = start + period, start + int(duration * 1e9)
     while True:
@@ -257,7 +278,10 @@ def soem(master: SoemMaster, rate: float | None, duration: float) -> Result:
         wakes.append(wake)
         if wake >= end:
             break
-        if not master.exchange(0x0F, timeout_us):
+        ok, replied = master.exchange(0x0F, timeout_us)
+        if period and ok and replied > deadline + period * 3 // 4:
+            late += 1
+        if not ok or (period and replied > deadline + period * 3 // 4):
             lost += 1
         cycles += 1
         deadline += period
@@ -271,7 +295,9 @@ def soem(master: SoemMaster, rate: float | None, duration: float) -> Result:
         period_max_us=periods[-1] / 1e3,
         jitter_p50_us=_percentile(jitters, 0.5) / 1e3 if jitters else 0.0,
         jitter_p99_us=_percentile(jitters, 0.99) / 1e3 if jitters else 0.0,
-        jitter_max_us=jitters[-1] / 1e3 if jitters else 0.0, stop="completed")
+        jitter_max_us=jitters[-1] / 1e3 if jitters else 0.0,
+        stop=f"completed; {late} of the lost came late (SOEM counted them good)" if late
+        else "completed")
 
 
 def soem_run(host: str, rate: float | None, duration: float, cpu: int, fifo: int) -> Result:
@@ -282,6 +308,36 @@ def soem_run(host: str, rate: float | None, duration: float, cpu: int, fifo: int
             return soem(master, rate, duration)
     finally:
         master.close()
+
+
+def machine_floor(rate: float, duration: float, cpu: int, fifo: int) -> Result | None:
+    """cyclictest (rt-tests), the field's measure of a machine's timer wake-up latency, at the
+    master's period, CPU and priority for the same duration: how late a thread that only
+    sleeps to absolute deadlines wakes on this machine. An overrun is counted as the engine
+    counts one, once per late wake-up event (cyclictest does not skip deadlines: after a stall
+    it wakes late a few times in a row while catching up). None without cyclictest."""
+    period_us = round(1e6 / rate)
+    try:
+        proc = subprocess.run(
+            ["cyclictest", "-q", "-m", "-t1", f"-a{cpu}", f"-p{fifo}", f"-i{period_us}",
+             f"-D{duration:g}s", "-v"], capture_output=True, text=True, check=False)
+    except FileNotFoundError:
+        return None
+    if proc.returncode != 0:
+        sys.exit(f"bench_rate: cyclictest failed: {proc.stderr.strip()}")
+    # -v: one "thread: cycle: latency (µs)" line per wake-up.
+    latencies = [int(line.rsplit(":", 1)[1]) for line in proc.stdout.splitlines()
+                 if line.count(":") == 2]
+    if not latencies:
+        sys.exit(f"bench_rate: cyclictest printed no samples: {proc.stdout[:200]!r}")
+    events = sum(1 for prev, cur in zip([0, *latencies], latencies)
+                 if cur >= period_us and prev < period_us)
+    ordered = sorted(latencies)
+    return Result(
+        what="cyclictest (the machine)", rate_hz=rate, cycles=len(latencies), wall_s=duration,
+        overruns=events, lost_frames=0, period_min_us=0.0, period_mean_us=0.0, period_max_us=0.0,
+        jitter_p50_us=_percentile(ordered, 0.5), jitter_p99_us=_percentile(ordered, 0.99),
+        jitter_max_us=float(ordered[-1]), stop="completed")
 
 
 def _table(results: list[Result]) -> str:
@@ -317,6 +373,15 @@ def main(argv: list[str] | None = None) -> int:
         results.append(r)
         print(_table([r]).splitlines()[-1], flush=True)
 
+    # The machine's own floor first, at each rate: no master can overrun less than a thread
+    # that only sleeps to its deadlines.
+    floors = [machine_floor(rate, a.duration, a.cpu, a.fifo) for rate in RATES]
+    if None in floors:
+        print("bench_rate: cyclictest not found (Debian: apt-get install rt-tests); the "
+              "machine's floor is not measured", file=sys.stderr)
+    for f in floors:
+        if f is not None:
+            done(f)
     with served_line(a.server_cpu, a.fifo - 10) as host:
         # The daemon first: after the pysoem loop a drive of the emulated arm is left in fault,
         # and the engine's safety monitor stops at the first cycle on a faulted drive.
@@ -339,6 +404,8 @@ def main(argv: list[str] | None = None) -> int:
                       default=0.0)
     free = {r.what: r.rate_hz for r in results if "free-running" in r.what}
     summary = {
+        "machine_overruns": {f"{r.rate_hz:.0f}": r.overruns for r in results
+                             if r.what.startswith("cyclictest")},
         "load_average": load,
         "duration_s": a.duration,
         "daemon_sustained_hz": daemon_rate,

@@ -21,7 +21,7 @@ use ethercrab::subdevice_group::{Op, PreOp};
 use ethercrab::{DefaultLock, MainDevice, SubDeviceGroup, SubDeviceState};
 
 use crate::Error;
-use crate::bus::{CycleOutcome, LinkDriver};
+use crate::bus::{CycleOutcome, LinkDriver, Stalled};
 use crate::pdi::{DriveLayout, Mapping, PdoEntry, Scales, SensorLayout};
 
 /// Largest number of SubDevices the engine's group holds.
@@ -106,11 +106,17 @@ fn bus_error(during: &'static str, e: ethercrab::error::Error) -> Error {
     }
 }
 
-fn stalled(state: &'static str, ms: u64) -> Error {
-    Error::StateTimeout {
-        state,
-        waited_ms: ms,
-        detail: "the step did not complete".into(),
+fn stalled(why: Stalled, state: &'static str, ms: u64) -> Error {
+    match why {
+        Stalled::Budget => Error::StateTimeout {
+            state,
+            waited_ms: ms,
+            detail: why.to_string(),
+        },
+        Stalled::FrameLost => Error::Bus {
+            during: state,
+            detail: why.to_string(),
+        },
     }
 }
 
@@ -147,7 +153,7 @@ pub fn discover(
             md.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now),
             Duration::from_millis(config.step_timeout_ms),
         )
-        .map_err(|_| stalled("PRE-OP", config.step_timeout_ms))?
+        .map_err(|why| stalled(why, "PRE-OP", config.step_timeout_ms))?
         .map_err(|e| bus_error("discovery", e))
 }
 
@@ -393,10 +399,10 @@ pub fn bring_up(
             configure_pre_op(&group, md, &drive_index, sensor_index, period_ns),
             budget,
         )
-        .map_err(|_| stalled("PRE-OP", config.step_timeout_ms))??;
+        .map_err(|why| stalled(why, "PRE-OP", config.step_timeout_ms))??;
     let group = driver
         .block_on(group.into_safe_op(md), budget)
-        .map_err(|_| stalled("SAFE-OP", config.step_timeout_ms))?
+        .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
         .map_err(|e| Error::StateTimeout {
             state: "SAFE-OP",
             waited_ms: config.step_timeout_ms,
@@ -443,7 +449,7 @@ pub fn bring_up(
     }
     let group = driver
         .block_on(group.request_into_op(md), budget)
-        .map_err(|_| stalled("OP", config.step_timeout_ms))?
+        .map_err(|why| stalled(why, "OP", config.step_timeout_ms))?
         .map_err(|e| bus_error("request OP", e))?;
     let layout = BusLayout {
         drive_index,

@@ -51,6 +51,14 @@ pub trait FrameLink {
     fn set_cyclic(&mut self, cyclic: bool) {
         let _ = cyclic;
     }
+
+    /// The engine tells the link, each real-time cycle, the instant (`CLOCK_MONOTONIC`, ns) after
+    /// which this cycle's reply is of no use: the cycle must still compute and finish before
+    /// its next deadline. A network link stops waiting then even if its cyclic time-out is
+    /// longer, so a lost reply costs its own cycle and never the next deadline too.
+    fn reply_by(&mut self, deadline_ns: u64) {
+        let _ = deadline_ns;
+    }
 }
 
 /// Builds the in-process link on the cycle thread (an emulator need not be `Send`).
@@ -78,9 +86,44 @@ impl std::fmt::Debug for Transport {
     }
 }
 
-/// A future that did not finish within its real-time budget.
+/// Why a future driven by [`LinkDriver::block_on`] did not finish.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Stalled;
+pub enum Stalled {
+    /// Its real-time budget ran out.
+    Budget,
+    /// One of its frames got no reply within the link's time-out (ethercrab times no PDU
+    /// itself here, see [`timed_by_the_link`]).
+    FrameLost,
+}
+
+impl std::fmt::Display for Stalled {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Budget => "the step did not complete",
+            Self::FrameLost => "a frame got no reply within the PDU time-out",
+        })
+    }
+}
+
+/// ethercrab's time-outs for a MainDevice driven by a [`LinkDriver`]: `timeouts` with no PDU
+/// time-out of ethercrab's own.
+///
+/// Every frame here is exchanged synchronously by the link, which waits for the reply itself
+/// (a [`crate::rawlink::RawLink`] its PDU time-out, the in-process emulator not at all), and a
+/// lost frame is reported at once (a cycle's by [`LinkDriver::cycle`], a bring-up step's by
+/// [`Stalled::FrameLost`]). ethercrab's own PDU timer would only repeat that — at a cost in the
+/// cycle: under its `std` feature every PDU timer is an `async_io::Timer`, registered with a
+/// reactor whose helper thread is woken by a system call, and whose queue, when that thread
+/// falls behind, is drained under a lock with allocation by whoever registers next. A PDU
+/// time-out too long to be an instant makes that timer one that never fires and is never
+/// registered. The state-transition, mailbox and EEPROM time-outs are kept.
+#[must_use]
+pub fn timed_by_the_link(timeouts: ethercrab::Timeouts) -> ethercrab::Timeouts {
+    ethercrab::Timeouts {
+        pdu: Duration::MAX,
+        ..timeouts
+    }
+}
 
 /// What one lock-step exchange gave.
 #[derive(Debug)]
@@ -142,6 +185,11 @@ impl<'sto> LinkDriver<'sto> {
         self.link.set_cyclic(cyclic);
     }
 
+    /// Tells the link when this cycle's reply stops being of use ([`FrameLink::reply_by`]).
+    pub fn reply_by(&mut self, deadline_ns: u64) {
+        self.link.reply_by(deadline_ns);
+    }
+
     /// Passes every sendable frame through the link. Returns (frames sent, frames answered).
     fn serve(&mut self, advance_ns: u64) -> (u32, u32) {
         let (mut sent, mut answered) = (0, 0);
@@ -181,7 +229,8 @@ impl<'sto> LinkDriver<'sto> {
     /// Polls `fut` to completion, serving frames between polls, within `budget` of real time.
     ///
     /// # Errors
-    /// [`Stalled`] when the budget ran out (the future is dropped).
+    /// [`Stalled::Budget`] when the budget ran out, [`Stalled::FrameLost`] as soon as a frame
+    /// got no reply (the future is dropped).
     pub fn block_on<F: Future>(&mut self, fut: F, budget: Duration) -> Result<F::Output, Stalled> {
         let mut fut = pin!(fut);
         let mut cx = Context::from_waker(Waker::noop());
@@ -190,7 +239,10 @@ impl<'sto> LinkDriver<'sto> {
             if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
                 return Ok(v);
             }
-            let (sent, _) = self.serve(self.frame_ns);
+            let (sent, answered) = self.serve(self.frame_ns);
+            if answered < sent {
+                return Err(Stalled::FrameLost);
+            }
             if sent == 0 {
                 // ethercrab waits on one of its timers (a state poll interval or a time-out):
                 // let real time pass, and bus time with it.
@@ -198,7 +250,7 @@ impl<'sto> LinkDriver<'sto> {
                 std::thread::yield_now();
             }
             if Instant::now() > deadline {
-                return Err(Stalled);
+                return Err(Stalled::Budget);
             }
         }
     }

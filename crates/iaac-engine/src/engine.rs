@@ -17,13 +17,16 @@
 //! encode → telemetry into the ring. The supervisor heartbeat feeds the safety monitor's watchdog.
 //! If the supervisor's handle is dropped, the engine shuts down as if told to.
 
+use std::future::Future;
+use std::pin::Pin;
+use std::task::{Context, Waker};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 
 use crate::bringup::{BusConfig, BusLayout, OpGroup, bring_up};
-use crate::bus::{CycleOutcome, FrameLink, LinkDriver, Transport};
+use crate::bus::{CycleOutcome, FrameLink, LinkDriver, Transport, timed_by_the_link};
 use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
 use crate::cycle::{
@@ -285,8 +288,30 @@ impl Engine {
     }
 }
 
+/// Starts async-io's reactor thread before the cycle thread becomes real-time.
+///
+/// ethercrab (feature `std`) times every PDU with an `async_io::Timer`, and the first timer
+/// starts the reactor's helper thread, `async-io`, which every later timer wakes — once a
+/// cycle. Started after the cycle thread took SCHED_FIFO it inherited that priority and, at the
+/// cycle's own priority, could hold the CPU when the cycle's deadline came (FIFO does not
+/// preempt an equal priority; seen with ftrace at 8 kHz: a switch to it after every exchange).
+/// Started here it runs at normal priority on the cycle's CPUs: in the cycle's idle time, woken
+/// without an inter-processor interrupt, and preempted by the cycle. Not started twice: the
+/// reactor is one per process.
+fn start_timer_reactor() {
+    let mut timer = async_io::Timer::after(Duration::from_secs(3600));
+    let mut cx = Context::from_waker(Waker::noop());
+    // Registering the timer starts the reactor; dropping it deregisters the timer.
+    let _ = Pin::new(&mut timer).poll(&mut cx);
+}
+
 fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Result<RunReport> {
     if let Some(rt) = &config.rt {
+        // The timer reactor's thread takes the cycle's CPUs but not its real-time priority.
+        if let Some(cpus) = &rt.cpus {
+            crate::rt::set_affinity(cpus)?;
+        }
+        start_timer_reactor();
         crate::rt::apply(rt)?;
     }
     let storage = PduStorage::<MAX_FRAMES, MAX_PDU_DATA>::new();
@@ -319,7 +344,7 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         dc_static_sync_iterations: 0,
         ..MainDeviceConfig::default()
     };
-    let md = MainDevice::new(pdu_loop, timeouts, md_config);
+    let md = MainDevice::new(pdu_loop, timed_by_the_link(timeouts), md_config);
     let link: Box<dyn FrameLink> = match transport {
         Transport::InProcess(make) => make(),
         Transport::RawSocket { interface } => {
@@ -403,6 +428,12 @@ fn session(
         }
         // Lock-step: the link's time moves one period per cycle (no-op on real links).
         driver.advance(period_ns);
+        if let Clock::Real(_) = clock {
+            // The reply is of use until ¾ of the period after this cycle's deadline: the last
+            // quarter is the cycle's own work after the exchange, so a lost frame costs this
+            // cycle and not the next deadline as well.
+            driver.reply_by(clock_origin_ns + tick.deadline_ns + period_ns * 3 / 4);
+        }
         inputs.bus = exchange(driver, md, &group, &layout, &mut stats);
         if inputs.bus == BusStatus::Ok {
             decode(md, &group, &layout, &mut inputs);
@@ -507,16 +538,16 @@ fn bring_down(
     let group = match driver.block_on(group.into_safe_op(md), budget) {
         Ok(Ok(g)) => g,
         Ok(Err(e)) => return fail("SAFE-OP", e.to_string()),
-        Err(_) => return fail("SAFE-OP", "stalled".into()),
+        Err(why) => return fail("SAFE-OP", why.to_string()),
     };
     let group = match driver.block_on(group.into_pre_op(md), budget) {
         Ok(Ok(g)) => g,
         Ok(Err(e)) => return fail("PRE-OP", e.to_string()),
-        Err(_) => return fail("PRE-OP", "stalled".into()),
+        Err(why) => return fail("PRE-OP", why.to_string()),
     };
     match driver.block_on(group.into_init(md), budget) {
         Ok(Ok(_)) => BusFinal::Init,
         Ok(Err(e)) => fail("INIT", e.to_string()),
-        Err(_) => fail("INIT", "stalled".into()),
+        Err(why) => fail("INIT", why.to_string()),
     }
 }

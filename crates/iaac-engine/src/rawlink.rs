@@ -22,6 +22,12 @@
 //! `ppoll(2)` until the time-out, so a slow far end does not cost a CPU that it may itself need
 //! (a 2-core machine without real-time priorities). During bring-up it sleeps at once. Nothing
 //! here allocates after [`RawLink::open`].
+//!
+//! The cyclic wait ends at the time-out or at the cycle's [`FrameLink::reply_by`] instant,
+//! whichever comes first: the time-out counts from the send, but what matters is that the cycle
+//! still finishes before its next deadline. Measured at 8 kHz over veth before this bound, each
+//! lost reply also made the cycle miss the next deadline (a 100 µs time-out after a send ~5 µs
+//! into the cycle, then ~20 µs of work: past the 125 µs period).
 
 use std::io;
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
@@ -59,6 +65,8 @@ pub struct RawLink {
     buf: [u8; MAX_FRAME],
     stale: u64,
     timed_out: u64,
+    /// [`FrameLink::reply_by`]: no cyclic reply is awaited past this instant (`u64::MAX`: none).
+    reply_by_ns: u64,
 }
 
 fn cvt(r: libc::c_int) -> io::Result<libc::c_int> {
@@ -117,6 +125,7 @@ impl RawLink {
             buf: [0; MAX_FRAME],
             stale: 0,
             timed_out: 0,
+            reply_by_ns: u64::MAX,
         })
     }
 
@@ -213,7 +222,10 @@ impl FrameLink for RawLink {
             self.timeouts.bringup
         };
         let sent_ns = monotonic_ns();
-        let deadline = sent_ns.saturating_add(timeout.as_nanos() as u64);
+        let mut deadline = sent_ns.saturating_add(timeout.as_nanos() as u64);
+        if self.cyclic {
+            deadline = deadline.min(self.reply_by_ns);
+        }
         let spin_until = if self.cyclic {
             sent_ns.saturating_add(SPIN_NS).min(deadline)
         } else {
@@ -242,6 +254,13 @@ impl FrameLink for RawLink {
 
     fn set_cyclic(&mut self, cyclic: bool) {
         self.cyclic = cyclic;
+        if !cyclic {
+            self.reply_by_ns = u64::MAX;
+        }
+    }
+
+    fn reply_by(&mut self, deadline_ns: u64) {
+        self.reply_by_ns = deadline_ns;
     }
 }
 
@@ -277,6 +296,50 @@ mod tests {
         let mut other = frame(0x0C, 7, 60);
         other[12..14].copy_from_slice(&0x0800u16.to_be_bytes());
         assert!(!answers(&sent, &other), "not EtherCAT");
+    }
+
+    /// A raw socket on `lo`, or None where raw sockets are not permitted (outside CI, where the
+    /// suite runs as root and must not skip).
+    fn on_loopback(timeouts: ReplyTimeouts) -> Option<RawLink> {
+        match RawLink::open("lo", timeouts) {
+            Ok(link) => Some(link),
+            Err(e)
+                if e.kind() == io::ErrorKind::PermissionDenied
+                    && !std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true")) =>
+            {
+                eprintln!("skipped: a raw socket needs CAP_NET_RAW ({e})");
+                None
+            }
+            Err(e) => panic!("raw socket on lo: {e}"),
+        }
+    }
+
+    #[test]
+    fn a_cyclic_wait_ends_at_the_cycles_reply_by_instant() {
+        // Nothing answers on lo (our own frame comes back with our MAC): the wait ends at the
+        // first of the time-out (5 s) and the cycle's reply-by instant (20 ms away).
+        let timeouts = ReplyTimeouts {
+            bringup: Duration::from_millis(50),
+            cyclic: Duration::from_secs(5),
+        };
+        let Some(mut link) = on_loopback(timeouts) else {
+            return;
+        };
+        link.set_cyclic(true);
+        let start = monotonic_ns();
+        link.reply_by(start + 20_000_000);
+        assert!(!link.exchange(&mut frame(0x0C, 1, 60)), "nothing answers on lo");
+        let waited = monotonic_ns() - start;
+        assert!(waited >= 20_000_000, "gave up after {waited} ns, before the bound");
+        assert!(waited < 2_000_000_000, "waited {waited} ns: the time-out, not the bound");
+        assert_eq!(link.timed_out(), 1);
+        // Out of the cyclic exchange the bound no longer applies: bring-up waits its own 50 ms
+        // even though the last reply-by instant has passed.
+        link.set_cyclic(false);
+        let start = monotonic_ns();
+        assert!(!link.exchange(&mut frame(0x0C, 2, 60)));
+        let waited = monotonic_ns() - start;
+        assert!(waited >= 50_000_000, "bring-up gave up after {waited} ns");
     }
 
     #[test]

@@ -261,3 +261,33 @@ fn a_missing_network_interface_is_a_named_bus_error() {
         other => panic!("{other}"),
     }
 }
+
+/// A line that answers nothing (a cable out): the first lost bring-up frame ends the bring-up
+/// at once with a named bus error, not after the step's 10 s budget (ethercrab times no PDU
+/// itself; the link reports the loss).
+#[test]
+fn a_line_that_answers_nothing_fails_at_the_first_lost_frame() {
+    struct Silent;
+    impl iaac_engine::bus::FrameLink for Silent {
+        fn exchange(&mut self, _frame: &mut [u8]) -> bool {
+            false
+        }
+    }
+    let transport = iaac_engine::bus::Transport::InProcess(Box::new(|| Box::new(Silent)));
+    let cfg = config(hold_task());
+    assert_eq!(cfg.bus.step_timeout_ms, 10_000);
+    let started = std::time::Instant::now();
+    let err = Engine::start(cfg, transport).unwrap().join().unwrap_err();
+    assert!(
+        started.elapsed() < std::time::Duration::from_secs(5),
+        "took {:?}",
+        started.elapsed()
+    );
+    match err {
+        Error::Bus { during, detail } => {
+            assert_eq!(during, "PRE-OP");
+            assert_eq!(detail, "a frame got no reply within the PDU time-out");
+        }
+        other => panic!("{other}"),
+    }
+}

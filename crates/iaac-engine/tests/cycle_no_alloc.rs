@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 use iaac_engine::bringup::{BusConfig, bring_up};
-use iaac_engine::bus::{FrameLink, LinkDriver, Transport};
+use iaac_engine::bus::{FrameLink, LinkDriver, Transport, timed_by_the_link};
 use iaac_engine::cycle::{Controller, CycleInputs, ExternalInput, ForceSource, Mode};
 use iaac_engine::engine::{decode, encode, exchange};
 use iaac_engine::ring::{ForceSample, latest_slot, telemetry_ring};
@@ -109,7 +109,9 @@ fn counted_cycles(source: ForceSource) {
     };
     let md = MainDevice::new(
         pdu_loop,
-        timeouts,
+        // As the engine builds it: no ethercrab PDU timer in the cycle (whose registration with
+        // async-io's reactor could allocate when the reactor's thread falls behind).
+        timed_by_the_link(timeouts),
         MainDeviceConfig {
             dc_static_sync_iterations: 0,
             ..MainDeviceConfig::default()
@@ -149,7 +151,7 @@ fn counted_cycles(source: ForceSource) {
         telemetry.push(&r.sample);
         cycle += 1;
     };
-    // Warm-up: first uses (async-io's reactor, thread-locals) happen once.
+    // Warm-up: first uses (thread-locals, lazily built tables) happen once.
     for _ in 0..50 {
         one(&mut ctl);
     }
