@@ -24,6 +24,10 @@ Benchmark, not a test (issue 4). In one run, against one emulator:
   would take it up to a scheduler tick late and count it good).
 - **free-running exchange rate** of both over veth: the daemon on its virtual clock (no
   sleeping: a cycle starts when the last ended), pysoem with no sleep.
+- **the far end's turnaround** at the wire (dumpcap on the masters' end of the pair, tshark
+  pairing each cyclic request with its reply), in short captured runs of each master: what a
+  master with no cost of its own would still wait each cycle. pysoem's free-running cycle over
+  that turnaround bounds what any master can do over pysoem's loop on this line.
 
 Both masters get the same real-time treatment (``--fifo`` SCHED_FIFO priority, pinned to
 ``--cpu``); the emulator server runs at FIFO priority ``--fifo - 10`` on the other CPU. Needs root
@@ -44,7 +48,9 @@ import os
 import signal
 import struct
 import subprocess
+import shutil
 import sys
+import tempfile
 import time
 import uuid
 from contextlib import contextmanager
@@ -146,10 +152,11 @@ def _daemon_config(bus, clock: str, rate: float, duration: float, cpu: int, fifo
 
 def daemon(what: str, bus, clock: str, rate: float, duration: float, cpu: int, fifo: int) -> Result:
     """One engine run; the supervisor side drains telemetry every 20 ms as ``iaac run`` does,
-    on the master's CPU (the pysoem loop has nothing else either)."""
+    off the cycle's CPU, where a deployment puts it (this kernel does not preempt everywhere in
+    kernel code: a normal thread sharing the cycle's CPU delays the cycle's wake-ups)."""
     engine = _core.Engine(_daemon_config(bus, clock, rate, duration, cpu, fifo))
     affinity = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {cpu})
+    os.sched_setaffinity(0, (affinity - {cpu}) or affinity)
     try:
         engine.start()
         first = None
@@ -340,6 +347,49 @@ def machine_floor(rate: float, duration: float, cpu: int, fifo: int) -> Result |
         jitter_max_us=float(ordered[-1]), stop="completed")
 
 
+@contextmanager
+def wire(iface: str, into: dict[str, dict[str, float]], key: str):
+    """dumpcap on ``iface`` for the block; afterwards the cyclic (LRW) frames' turnaround at the
+    wire — request seen, reply seen, on the master's end of the veth pair: the emulator and the
+    pair, none of the master — as ``into[key] = {frames, p50_us, p99_us}``. Left out without
+    dumpcap and tshark (Debian: tshark)."""
+    if not (shutil.which("dumpcap") and shutil.which("tshark")):
+        yield
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "wire.pcapng")
+        cap = subprocess.Popen(["dumpcap", "-q", "-i", iface, "-B", "64", "-w", path],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        # dumpcap says "File: ..." on stderr once it captures.
+        assert cap.stderr is not None
+        cap.stderr.readline()
+        try:
+            yield
+        finally:
+            cap.terminate()
+            cap.communicate(timeout=10)
+        fields = subprocess.run(
+            ["tshark", "-r", path, "-Y", "ecat", "-T", "fields", "-e", "frame.time_epoch",
+             "-e", "eth.src", "-e", "ecat.cmd", "-e", "ecat.idx"],
+            capture_output=True, text=True, check=False).stdout
+    sent: dict[str, float] = {}
+    turnaround: list[float] = []
+    for line in fields.splitlines():
+        parts = line.split("\t")
+        if len(parts) < 4 or not parts[2].startswith("0x0c"):
+            continue
+        t, src, idx = float(parts[0]), parts[1], parts[3].split(",")[0]
+        # The first SubDevice sets the locally-administered bit of the source MAC in replies.
+        if int(src[:2], 16) & 0x02 == 0:
+            sent[idx] = t
+        elif idx in sent:
+            turnaround.append((t - sent.pop(idx)) * 1e6)
+    if turnaround:
+        turnaround.sort()
+        into[key] = {"frames": len(turnaround), "p50_us": _percentile(turnaround, 0.5),
+                     "p99_us": _percentile(turnaround, 0.99)}
+
+
 def _table(results: list[Result]) -> str:
     head = (f"{'what':<28}{'rate Hz':>9}{'cycles':>9}{'overrun':>8}{'lost':>6}"
             f"{'period min/mean/max µs':>25}{'jitter p50/p99/max µs':>24}  stop")
@@ -357,6 +407,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=60.0, help="s per measurement (default 60)")
     p.add_argument("--free-duration", type=float, default=10.0,
                    help="s of each free-running measurement (default 10)")
+    p.add_argument("--wire-duration", type=float, default=3.0,
+                   help="s of each captured run measuring the far end's turnaround (default 3)")
     p.add_argument("--cpu", type=int, default=1, help="CPU of the masters (default 1)")
     p.add_argument("--server-cpu", type=int, default=0, help="CPU of the emulator (default 0)")
     p.add_argument("--fifo", type=int, default=80, help="SCHED_FIFO priority of the masters")
@@ -382,6 +434,7 @@ def main(argv: list[str] | None = None) -> int:
     for f in floors:
         if f is not None:
             done(f)
+    turnaround: dict[str, dict[str, float]] = {}
     with served_line(a.server_cpu, a.fifo - 10) as host:
         # The daemon first: after the pysoem loop a drive of the emulated arm is left in fault,
         # and the engine's safety monitor stops at the first cycle on a faulted drive.
@@ -395,6 +448,12 @@ def main(argv: list[str] | None = None) -> int:
         free = soem_run(host, None, a.free_duration, a.cpu, a.fifo)
         free.what = "pysoem, veth, free-running"
         done(free)
+        # The far end's turnaround, captured in runs of their own (a capture takes CPU from
+        # the run it watches): the daemon's frames and pysoem's, free-running.
+        with wire(host, turnaround, "daemon"):
+            daemon("", {"interface": host}, "virtual", 8000, a.wire_duration, a.cpu, a.fifo)
+        with wire(host, turnaround, "pysoem"):
+            soem_run(host, None, a.wire_duration, a.cpu, a.fifo)
     for rate in RATES:
         done(daemon("daemon, emulated in-process", "emulated", "realtime", rate, a.duration,
                     a.cpu, a.fifo))
@@ -414,7 +473,13 @@ def main(argv: list[str] | None = None) -> int:
         "daemon_free_hz": free["daemon, veth, free-running"],
         "pysoem_free_hz": free["pysoem, veth, free-running"],
         "free_ratio": free["daemon, veth, free-running"] / free["pysoem, veth, free-running"],
+        "wire_turnaround": turnaround,
     }
+    if "pysoem" in turnaround:
+        # A master with no cost of its own would still wait the far end's turnaround each
+        # cycle: the most any master can do over pysoem's free-running loop on this line.
+        summary["ratio_bound"] = (1e6 / free["pysoem, veth, free-running"]
+                                  / turnaround["pysoem"]["p50_us"])
     print()
     print(_table(results))
     print()
@@ -423,6 +488,12 @@ def main(argv: list[str] | None = None) -> int:
           f"{pysoem_rate:.0f} Hz ({ratio}); free-running exchange: daemon "
           f"{summary['daemon_free_hz']:.0f}/s, pysoem {summary['pysoem_free_hz']:.0f}/s "
           f"({summary['free_ratio']:.1f}×)")
+    for who, t in turnaround.items():
+        print(f"turnaround at the wire while {who} ran free: p50 {t['p50_us']:.1f} µs, p99 "
+              f"{t['p99_us']:.1f} µs over {t['frames']:.0f} frames")
+    if "ratio_bound" in summary:
+        print(f"bound on any master's free-running rate over pysoem's on this line: "
+              f"{summary['ratio_bound']:.1f}× (pysoem's cycle / the far end's turnaround)")
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"summary": summary, "results": [asdict(r) for r in results]}, f, indent=1)

@@ -361,8 +361,9 @@ class EmulatedWorld:
 class BusConfig:
     """Where the EtherCAT bus is: ``interface = "emulated"`` (the in-process emulated arm) or a
     network interface name (raw socket); ``pdu_timeout``: how long a frame's reply is waited
-    for, s (0: the engine's default, ¾ of the cycle period; a longer one keeps one late reply on
-    a busy machine from costing the cycles after it)."""
+    for, s (0: the engine's defaults, 30 ms during bring-up and shutdown, ¾ of the cycle period
+    in the cycle). In the cycle a reply is never awaited past ¾ of the period after the cycle's
+    deadline, whatever the time-out, so a lost frame costs its own cycle and not the next."""
 
     interface: str = "emulated"
     world: EmulatedWorld = field(default_factory=EmulatedWorld)

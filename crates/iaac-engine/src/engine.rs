@@ -290,14 +290,14 @@ impl Engine {
 
 /// Starts async-io's reactor thread before the cycle thread becomes real-time.
 ///
-/// ethercrab (feature `std`) times every PDU with an `async_io::Timer`, and the first timer
-/// starts the reactor's helper thread, `async-io`, which every later timer wakes — once a
-/// cycle. Started after the cycle thread took SCHED_FIFO it inherited that priority and, at the
-/// cycle's own priority, could hold the CPU when the cycle's deadline came (FIFO does not
-/// preempt an equal priority; seen with ftrace at 8 kHz: a switch to it after every exchange).
-/// Started here it runs at normal priority on the cycle's CPUs: in the cycle's idle time, woken
-/// without an inter-processor interrupt, and preempted by the cycle. Not started twice: the
-/// reactor is one per process.
+/// The cycle registers no timer ([`timed_by_the_link`]), but bring-up does (ethercrab's state
+/// polls and its mailbox and EEPROM time-outs, `async_io::Timer`s under its `std` feature), and
+/// the first timer starts the reactor's helper thread, `async-io`. Started from the cycle thread
+/// after it took SCHED_FIFO, that thread inherited the cycle's priority and CPUs: a second
+/// thread at the cycle's priority on its CPU, which FIFO would not preempt at a deadline (seen
+/// with ftrace at 8 kHz while PDU timers still ran in the cycle: a switch to it after every
+/// exchange). Started here it runs at normal priority on the cycle's CPUs. The reactor is one
+/// per process: a second engine finds it running.
 fn start_timer_reactor() {
     let mut timer = async_io::Timer::after(Duration::from_secs(3600));
     let mut cx = Context::from_waker(Waker::noop());
