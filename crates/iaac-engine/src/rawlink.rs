@@ -19,9 +19,11 @@
 //! In the cycle the reply is first awaited by spinning on a non-blocking receive, for at most
 //! [`SPIN_NS`] (as SOEM does for the whole wait): a reply comes within tens of µs, and a thread
 //! put to sleep adds its wake-up latency to every cycle. Past that the thread sleeps in
-//! `ppoll(2)` until the time-out, so a slow far end does not cost a CPU that it may itself need
-//! (a 2-core machine without real-time priorities). During bring-up it sleeps at once. Nothing
-//! here allocates after [`RawLink::open`].
+//! `ppoll(2)`, so a slow far end does not cost a CPU that it may itself need (a 2-core machine
+//! without real-time priorities), but only until [`SPIN_TO_DEADLINE_NS`] before the deadline:
+//! the last stretch is spun, so the wait ends at its deadline and not a wake-up latency after
+//! it. During bring-up it sleeps at once (the last stretch alike). Nothing here allocates after
+//! [`RawLink::open`].
 //!
 //! The cyclic wait ends at the time-out or at the cycle's [`FrameLink::reply_by`] instant,
 //! whichever comes first: the time-out counts from the send, but what matters is that the cycle
@@ -45,6 +47,12 @@ const FIRST_PDU_INDEX: usize = 17;
 
 /// Longest spin for a cyclic reply before the thread sleeps, ns.
 pub const SPIN_NS: u64 = 50_000;
+
+/// The last stretch of any wait is spun, not slept, ns: a thread woken from a sleep can be tens
+/// of µs late (more on a virtual machine), and a wait that overshoots its deadline makes the
+/// cycle miss the next one. Measured at 8 kHz over veth before: every lost reply slept to the
+/// bound, woke 10–30 µs after it (and now and then 850 µs), and the cycle overran.
+pub const SPIN_TO_DEADLINE_NS: u64 = 100_000;
 
 /// How long the link waits for a reply.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -139,13 +147,12 @@ impl RawLink {
         self.timed_out
     }
 
-    /// Waits until the socket is readable or `deadline_ns` (monotonic) passes; `false` on
-    /// time-out.
-    fn wait_readable(&self, deadline_ns: u64) -> bool {
+    /// Sleeps until the socket is readable or `deadline_ns` (monotonic) passes.
+    fn wait_readable(&self, deadline_ns: u64) {
         loop {
             let now = monotonic_ns();
             if now >= deadline_ns {
-                return false;
+                return;
             }
             let left = deadline_ns - now;
             let ts = libc::timespec {
@@ -160,7 +167,7 @@ impl RawLink {
             // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
             let r = unsafe { libc::ppoll(&raw mut pfd, 1, &raw const ts, std::ptr::null()) };
             if r > 0 {
-                return true;
+                return;
             }
             // r == 0: time-out (checked against the deadline above); r < 0: EINTR, retry.
         }
@@ -239,15 +246,17 @@ impl FrameLink for RawLink {
                 }
                 self.stale += 1;
             }
-            let waiting = if monotonic_ns() < spin_until {
-                std::hint::spin_loop();
-                true
-            } else {
-                self.wait_readable(deadline)
-            };
-            if !waiting {
+            let now = monotonic_ns();
+            if now >= deadline {
                 self.timed_out += 1;
                 return false;
+            }
+            if now < spin_until || deadline - now <= SPIN_TO_DEADLINE_NS {
+                std::hint::spin_loop();
+            } else {
+                // Readable or not, the loop looks again; the sleep ends early enough that a late
+                // wake-up from it does not carry the wait past its deadline.
+                self.wait_readable(deadline - SPIN_TO_DEADLINE_NS);
             }
         }
     }
