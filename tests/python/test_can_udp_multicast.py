@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from iaac import config
+from iaac.can import FRAME_ERRORS
 from netns import multicast_namespace
 
 ENV = {**os.environ, "COLUMNS": "120", "PYTHONUNBUFFERED": "1"}
@@ -86,5 +87,11 @@ def test_the_task_over_a_veth_pair_reads_the_force_over_udp_multicast(tmp_path: 
     fs = can_["force_sensor"]
     assert fs["interface"] == "udp_multicast"
     assert "emulator" not in fs, "the sensor is the other process"
-    assert fs["reader"]["bad_total"] == 0 and fs["reader"]["samples"] > 5000, fs
+    reader = fs["reader"]
+    assert reader["samples"] > 5000 and not reader["link_fault"], reader
+    # Every frame arrived intact (the codec's checks) and none twice. UDP may drop a datagram
+    # between two processes, which the reader counts as a gap or an unpaired frame: allowed, at
+    # most one per thousand samples (a clean-clone CI run once counted one bad frame in ~6000).
+    assert all(reader["bad"][k] == 0 for k in FRAME_ERRORS + ("stale",)), reader
+    assert reader["bad"]["gap"] + reader["bad"]["unpaired"] <= reader["samples"] // 1000, reader
     assert fs["age_us"]["p50"] < 5000, fs["age_us"]

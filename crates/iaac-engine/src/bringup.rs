@@ -153,7 +153,14 @@ pub fn discover(
             md.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now),
             Duration::from_millis(config.step_timeout_ms),
         )
-        .map_err(|why| stalled(why, "PRE-OP", config.step_timeout_ms))?
+        .map_err(|why| match why {
+            // A frame without a reply during discovery: nothing answers on this interface.
+            Stalled::FrameLost => Error::Bus {
+                during: "discovery",
+                detail: why.to_string(),
+            },
+            Stalled::Budget => stalled(why, "PRE-OP", config.step_timeout_ms),
+        })?
         .map_err(|e| bus_error("discovery", e))
 }
 

@@ -285,7 +285,7 @@ fn a_line_that_answers_nothing_fails_at_the_first_lost_frame() {
     );
     match err {
         Error::Bus { during, detail } => {
-            assert_eq!(during, "PRE-OP");
+            assert_eq!(during, "discovery");
             assert_eq!(detail, "a frame got no reply within the PDU time-out");
         }
         other => panic!("{other}"),
