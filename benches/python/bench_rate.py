@@ -8,8 +8,8 @@ Benchmark, not a test (issue 4). In one run, against one emulator:
   master that sleeps to its deadlines can overrun less.
 - **daemon, veth**: ``iaac._core.Engine`` (the engine ``iaac run`` starts) on a raw socket at one
   end of a veth pair; ``iaac sim --iface`` serves the emulated arm at the other end, inside a
-  network namespace — the real path of a network card. At 1, 4 and 8 kHz for ``--duration`` s
-  each: a hold of 0 N in free space (the whole cycle runs: IAAC, inverse kinematics, CSP
+  network namespace — the real path of a network card. At each rate of the ladder (250 Hz …
+  8 kHz, as pysoem's below) for ``--duration`` s each: a hold of 0 N in free space (the whole cycle runs: IAAC, inverse kinematics, CSP
   targets, telemetry; the law with a spring k = 1000 N/m and no integral, since in free space
   the integral of the tare's residual bias would walk the arm away over a minute), counting
   overruns (cycles woken a period or more late), lost frames, period (min/mean/max) and wake-up
@@ -438,7 +438,8 @@ def main(argv: list[str] | None = None) -> int:
     with served_line(a.server_cpu, a.fifo - 10) as host:
         # The daemon first: after the pysoem loop a drive of the emulated arm is left in fault,
         # and the engine's safety monitor stops at the first cycle on a faulted drive.
-        for rate in RATES:
+        # The daemon over the same ladder as pysoem, so both sustainable rates are read alike.
+        for rate in LADDER:
             done(daemon("daemon, veth", {"interface": host}, "realtime", rate, a.duration,
                         a.cpu, a.fifo))
         done(daemon("daemon, veth, free-running", {"interface": host}, "virtual", 8000,
