@@ -452,9 +452,12 @@ def main(argv: list[str] | None = None) -> int:
         # The far end's turnaround, captured in runs of their own (a capture takes CPU from
         # the run it watches): the daemon's frames and pysoem's, free-running.
         with wire(host, turnaround, "daemon"):
-            daemon("", {"interface": host}, "virtual", 8000, a.wire_duration, a.cpu, a.fifo)
+            captured = {"daemon": daemon("", {"interface": host}, "virtual", 8000,
+                                         a.wire_duration, a.cpu, a.fifo)}
         with wire(host, turnaround, "pysoem"):
-            soem_run(host, None, a.wire_duration, a.cpu, a.fifo)
+            captured["pysoem"] = soem_run(host, None, a.wire_duration, a.cpu, a.fifo)
+        for who, t in turnaround.items():
+            t["rate_hz"] = captured[who].rate_hz
     for rate in RATES:
         done(daemon("daemon, emulated in-process", "emulated", "realtime", rate, a.duration,
                     a.cpu, a.fifo))
@@ -478,9 +481,10 @@ def main(argv: list[str] | None = None) -> int:
     }
     if "pysoem" in turnaround:
         # A master with no cost of its own would still wait the far end's turnaround each
-        # cycle: the most any master can do over pysoem's free-running loop on this line.
-        summary["ratio_bound"] = (1e6 / free["pysoem, veth, free-running"]
-                                  / turnaround["pysoem"]["p50_us"])
+        # cycle: the most any master can do over pysoem's free-running loop on this line. Both
+        # figures from the same captured run (the host's load moves from minute to minute).
+        t = turnaround["pysoem"]
+        summary["ratio_bound"] = 1e6 / t["rate_hz"] / t["p50_us"]
     print()
     print(_table(results))
     print()
@@ -490,11 +494,12 @@ def main(argv: list[str] | None = None) -> int:
           f"{summary['daemon_free_hz']:.0f}/s, pysoem {summary['pysoem_free_hz']:.0f}/s "
           f"({summary['free_ratio']:.1f}×)")
     for who, t in turnaround.items():
-        print(f"turnaround at the wire while {who} ran free: p50 {t['p50_us']:.1f} µs, p99 "
-              f"{t['p99_us']:.1f} µs over {t['frames']:.0f} frames")
+        print(f"turnaround at the wire while {who} ran free ({t['rate_hz']:.0f}/s): p50 "
+              f"{t['p50_us']:.1f} µs, p99 {t['p99_us']:.1f} µs over {t['frames']:.0f} frames")
     if "ratio_bound" in summary:
         print(f"bound on any master's free-running rate over pysoem's on this line: "
-              f"{summary['ratio_bound']:.1f}× (pysoem's cycle / the far end's turnaround)")
+              f"{summary['ratio_bound']:.1f}× (pysoem's cycle / the far end's turnaround, same "
+              "captured run)")
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"summary": summary, "results": [asdict(r) for r in results]}, f, indent=1)
