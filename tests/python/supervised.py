@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -44,6 +45,16 @@ class Running:
     console: Console
 
 
+def _accepting(path: str) -> bool:
+    """Whether a server listens on the Unix socket ``path`` (a connection is accepted)."""
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        try:
+            s.connect(path)
+        except (FileNotFoundError, ConnectionRefusedError):
+            return False
+    return True
+
+
 @contextmanager
 def running(tmp_path: Path, cfg: config.Config | None = None, **fake_args: Any
             ) -> Iterator[Running]:
@@ -59,7 +70,8 @@ def running(tmp_path: Path, cfg: config.Config | None = None, **fake_args: Any
     thread = threading.Thread(target=lambda: result.append(sup.run()), daemon=True)
     thread.start()
     try:
-        wait_for(lambda: Path(sock).exists(), 30, "the API socket")
+        # The socket file exists from bind(); connections are taken from listen() on.
+        wait_for(lambda: _accepting(sock), 30, "the API socket")
         yield Running(sup, fake, sock, thread, result, console)
     finally:
         if thread.is_alive():
