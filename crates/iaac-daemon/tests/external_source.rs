@@ -107,8 +107,17 @@ fn the_cycle_regulates_the_external_force_not_the_ethercat_one() {
         .iter()
         .filter(|(x, _)| (from..to).contains(&x.time_ns))
         .collect();
-    // 500 cycles, fewer when a loaded machine made the cycle skip deadlines.
-    assert!(hold.len() > 250, "{}", hold.len());
+    // 500 cycles at 1 kHz; far fewer in a debug build on a 2-CPU machine, whose cycle (the
+    // emulated arm in-process) takes 1-2 ms and skips deadlines (seen: 239 in a clean-clone CI
+    // run, 2425 overrun events in 2825 cycles). A hundred still give the mean to well under the
+    // bands below.
+    assert!(
+        hold.len() > 100,
+        "{} cycles in the window; stats {:?}; telemetry dropped {}",
+        hold.len(),
+        done.report.stats,
+        done.report.telemetry_dropped
+    );
     let n = hold.len() as f64;
     let f = hold.iter().map(|(x, _)| x.wrench_filtered[2]).sum::<f64>() / n;
     assert!((f - 5.0).abs() < 0.25, "the law's force {f:.3} N");
