@@ -6,7 +6,6 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
-import uuid
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -47,9 +46,9 @@ def feed(reader: SensorReader, msgs) -> None:
 
 
 @pytest.fixture
-def buses() -> Iterator[tuple[can.BusABC, can.BusABC]]:
-    """Two ends of one virtual channel: (the sensor's, the reader's)."""
-    channel = f"test-{uuid.uuid4().hex}"
+def buses(request: pytest.FixtureRequest) -> Iterator[tuple[can.BusABC, can.BusABC]]:
+    """Two ends of one virtual channel, named after the test: (the sensor's, the reader's)."""
+    channel = f"test:{request.node.nodeid}"
     tx = can.Bus(interface="virtual", channel=channel)
     rx = can.Bus(interface="virtual", channel=channel)
     yield tx, rx
@@ -333,6 +332,26 @@ def test_the_log_replays_to_the_same_samples_and_bad_frames(tmp_path: Path, buse
     assert r.returncode == 0, r.stderr
     shown = [ln for ln in r.stdout.splitlines() if "ID:" in ln]
     assert len(shown) == reader.stats().frames == 400  # stale samples are sent too
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".blf"])
+def test_a_bus_whose_name_ends_in_a_large_number_is_logged_on_channel_1(tmp_path: Path,
+                                                                         suffix: str) -> None:
+    # python-can numbers the channel from the name's trailing digits; BLF keeps 16 bits of it.
+    path = tmp_path / f"traffic{suffix}"
+    sent = frames((1.0, -2.0, 5.0, 0.1, 0.0, -0.2), 0, t=1000.0)
+    log = open_log(path)
+    for m in sent:
+        m.channel = "ft-sensor-700000"
+        log.on_message_received(m)
+    log.stop()
+    assert [m.channel for m in sent] == ["ft-sensor-700000"] * len(sent)  # the reader's untouched
+    with can.LogReader(str(path)) as back:
+        got = list(back)
+    assert [(m.arbitration_id, bytes(m.data)) for m in got] == [
+        (m.arbitration_id, bytes(m.data)) for m in sent]
+    # ASC and BLF count channels from 1; python-can reads them back from 0.
+    assert {m.channel for m in got} == {0}
 
 
 def test_a_log_of_another_format_is_refused() -> None:
