@@ -342,4 +342,7 @@ def _render_force_sensor(fs: dict[str, Any], console: Console) -> None:
     errors = {k: v for k, v in (r.get("errors") or {}).items() if v}
     if errors:
         t.add_row("reader errors", ", ".join(f"{k} {v}" for k, v in errors.items()))
+    if fs.get("log_error"):
+        t.add_row("log", f"[red]{fs['log_error']}[/red] "
+                         f"({(fs.get('log_frames') or {}).get('dropped', 0)} frames not written)")
     console.print(t)

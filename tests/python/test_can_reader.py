@@ -354,6 +354,24 @@ def test_a_bus_whose_name_ends_in_a_large_number_is_logged_on_channel_1(tmp_path
     assert {m.channel for m in got} == {0}
 
 
+@pytest.mark.parametrize("suffix", [".asc", ".blf"])
+def test_a_log_on_a_full_disk_reports_it_and_the_reader_goes_on(tmp_path: Path,
+                                                                 suffix: str) -> None:
+    path = tmp_path / f"traffic{suffix}"
+    path.symlink_to("/dev/full")  # every write: ENOSPC, once the writer's buffer fills
+    reader = SensorReader(Published(), max_bad_frames=100)
+    log = open_log(path)
+    for k in range(3000):
+        for m in frames((0.0, 0.0, 5.0, 0.0, 0.0, 0.0), k % 16, t=1000.0 + k * 1e-3):
+            reader.on_message_received(m)
+            log.on_message_received(m)  # never raises
+    log.stop()
+    assert reader.stats().samples == 3000
+    assert log.error is not None and "No space left on device" in log.error
+    assert str(path) in log.error
+    assert log.written + log.dropped == 6000 and log.dropped > 0
+
+
 def test_a_log_of_another_format_is_refused() -> None:
     with pytest.raises(ValueError, match=r"suffix '.txt'; allowed: .asc, .blf"):
         open_log("x.txt")

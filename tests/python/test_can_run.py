@@ -79,6 +79,26 @@ def test_the_default_task_on_the_can_source_tracks_5_n_as_well_as_on_ethercat(
     st = replay(log, lambda *a: replayed.append(a))
     assert st.samples == reader["samples"] and st.bad_total == 0
     assert len(replayed) == reader["samples"]
+    assert fs["log_frames"] == {"written": reader["frames"], "dropped": 0}
+    assert "log_error" not in fs
+
+
+def test_a_can_log_that_cannot_be_written_is_reported_and_the_run_goes_on(tmp_path: Path) -> None:
+    full = tmp_path / "full.asc"
+    full.symlink_to("/dev/full")  # ENOSPC on every write, once the writer's buffer fills
+    r, tele, summ = iaac_run(tmp_path, "full", toml("can").replace('log = "auto"',
+                                                                   f'log = "{full}"'))
+    assert r.returncode == 0, r.stdout + r.stderr
+    fs = json.loads(summ.read_text())["force_sensor"]
+    # The sensor kept arriving: the reader took every frame, only the log stopped.
+    reader = fs["reader"]
+    assert reader["bad_total"] == 0 and not reader["link_fault"], fs
+    assert fs["age_us"]["p99"] < 50_000, fs
+    assert "No space left on device" in fs["log_error"] and str(full) in fs["log_error"]
+    frames = fs["log_frames"]
+    assert frames["dropped"] > 0 and frames["written"] + frames["dropped"] == reader["frames"]
+    assert "No space left on device" in r.stdout
+    assert telemetry.load(tele).stop is not None  # the telemetry is whole
 
 
 @pytest.mark.parametrize(("fault", "bit", "kind", "message"), [

@@ -15,7 +15,7 @@ docs/can.md documents the layout and how to use a real adapter.
 from iaac.can.codec import FRAME_ERRORS, Frame, FrameError, decode, encode, encode_sample
 from iaac.can.emulator import FAULT_KINDS, Fault, ProfileSource, SensorEmulator, WorldSource
 from iaac.can.layout import DEFAULT_BASE_ID, FrameLayout, dbc_path
-from iaac.can.log import open_log, replay
+from iaac.can.log import SensorLog, open_log, replay
 from iaac.can.reader import BAD_KINDS, ReaderStats, SensorReader, to_monotonic
 from iaac.can.source import CanForceSource, CanSourceError
 
@@ -33,6 +33,7 @@ __all__ = [
     "ProfileSource",
     "ReaderStats",
     "SensorEmulator",
+    "SensorLog",
     "SensorReader",
     "WorldSource",
     "dbc_path",

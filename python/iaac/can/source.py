@@ -31,7 +31,7 @@ import can
 
 from iaac.can.emulator import EmulatorStats, Fault, SensorEmulator, WorldSource
 from iaac.can.layout import FrameLayout
-from iaac.can.log import open_log
+from iaac.can.log import SensorLog, open_log
 from iaac.can.reader import SensorReader, Sink
 
 __all__ = ["SWITCH_INTERVAL", "CanForceSource", "CanSourceError", "open_bus"]
@@ -80,7 +80,7 @@ class CanForceSource:
         self.emulator: SensorEmulator | None = None
         self._buses: list[can.BusABC] = []
         self._notifier: can.Notifier | None = None
-        self._log_writer: can.Listener | None = None
+        self._log_writer: SensorLog | None = None
         self._switch: float | None = None  # the interval to restore
 
     def start(self) -> CanForceSource:
@@ -126,7 +126,6 @@ class CanForceSource:
             self._notifier = None
         elif self._log_writer is not None:
             self._log_writer.stop()
-        self._log_writer = None
         while self._buses:
             with contextlib.suppress(Exception):
                 self._buses.pop().shutdown()
@@ -145,6 +144,11 @@ class CanForceSource:
             "source": "can", "interface": c.interface, "channel": c.channel,
             "base_id": f"0x{c.base_id:03X}", "reader": self.reader.stats().to_dict(),
             "errors": list(self.reader.errors), "log": self.log}
+        if self._log_writer is not None:
+            w = self._log_writer
+            out["log_frames"] = {"written": w.written, "dropped": w.dropped}
+            if w.error is not None:
+                out["log_error"] = w.error
         e = self.emulator_stats()
         if e is not None:
             out["emulator"] = dict(e.__dict__)
