@@ -69,6 +69,8 @@ class PhaseError:
     samples: int
     mean: float
     rms: float
+    #: The 99th percentile of |error|: the phase's error without its single worst samples.
+    p99_abs: float
     max_abs: float
     duration: float
 
@@ -214,6 +216,7 @@ class SummaryAccumulator:
                 phases.append(PhaseError(
                     p, name, _AXES[a], n, float(e.mean()) if e.size else math.nan,
                     float(np.sqrt(np.mean(e * e))) if e.size else math.nan,
+                    float(np.percentile(np.abs(e), 99)) if e.size else math.nan,
                     float(np.abs(e).max()) if e.size else math.nan, float(span)))
         period = np.diff(wake).astype(np.float64) * 1e-3
         jitter = (wake - t).astype(np.float64) * 1e-3
@@ -285,11 +288,12 @@ def render(summary: Summary, console: Console | None = None) -> None:
 
     console = console or Console(highlight=False)
     t = Table(title="force error per phase (f − fd)", header_style="bold")
-    for col in ("phase", "axis", "samples", "duration", "mean", "RMS", "max |e|"):
+    for col in ("phase", "axis", "samples", "duration", "mean", "RMS", "p99 |e|", "max |e|"):
         t.add_column(col, justify="left" if col in ("phase", "axis") else "right")
     for p in summary.phases:
         t.add_row(f"{p.phase} {p.name}", p.axis, str(p.samples), f"{p.duration:.2f} s",
-                  _f(p.mean, "+.4f"), _f(p.rms, ".4f"), _f(p.max_abs, ".4f"))
+                  _f(p.mean, "+.4f"), _f(p.rms, ".4f"), _f(p.p99_abs, ".4f"),
+                  _f(p.max_abs, ".4f"))
     console.print(t)
     c = summary.cycles
     ct = Table(title="cycles", header_style="bold", show_header=False)

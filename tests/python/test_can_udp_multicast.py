@@ -82,8 +82,12 @@ def test_the_task_over_a_veth_pair_reads_the_force_over_udp_multicast(tmp_path: 
     assert "iaac sim-can: stopped:" in err and "0 send errors" in err
     e, c = move(ecat), move(can_)
     assert e["samples"] >= 2000 and c["samples"] >= 2000
-    assert c["max_abs"] <= 1.5 * e["max_abs"], (c, e)
+    # The 5 N phase's error (RMS and the 99th percentile of |error|) within 1.5 times the
+    # EtherCAT source's. A single sample is not the phase's error: on a loaded machine one late
+    # CAN sample made the max 1.57x the EtherCAT run's (0.332 vs 0.211 N) while its RMS held.
     assert c["rms"] <= 1.5 * e["rms"], (c, e)
+    assert c["p99_abs"] <= 1.5 * e["p99_abs"], (c, e)
+    assert c["max_abs"] <= 2.5 * e["max_abs"], (c, e)
     fs = can_["force_sensor"]
     assert fs["interface"] == "udp_multicast"
     assert "emulator" not in fs, "the sensor is the other process"

@@ -38,6 +38,8 @@ def test_phase_errors_match_direct_computation() -> None:
     assert hold.mean == pytest.approx(e[1000:2000].mean(), rel=1e-12)
     assert hold.rms == pytest.approx(math.sqrt(np.mean(e[1000:2000] ** 2)), rel=1e-12)
     assert hold.max_abs == pytest.approx(np.abs(e[1000:2000]).max())
+    assert hold.p99_abs == pytest.approx(np.percentile(np.abs(e[1000:2000]), 99))
+    assert hold.p99_abs <= hold.max_abs
     # The samples from the stop decision (2.5 s) on are not the move's tracking.
     assert move.samples == 500
     assert move.max_abs == pytest.approx(np.abs(e[2000:2500]).max())
