@@ -4,12 +4,23 @@ reference reader), round trips, and every kind of bad frame."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import cantools
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from iaac.can import FrameError, FrameLayout, codec, dbc_path, decode, encode, encode_sample
+from iaac.can import (
+    FrameError,
+    FrameLayout,
+    codec,
+    dbc_path,
+    dbc_text,
+    decode,
+    encode,
+    encode_sample,
+)
+from iaac.cli import main
 from iaac.can.layout import (
     FORCE,
     FORCE_RESOLUTION,
@@ -52,6 +63,47 @@ def test_cantools_decodes_any_valid_frame_exactly_as_the_codec(frame: int, body:
     assert list(ours.values) == [ref[n] for n in NAMES[frame]]  # exactly, not approximately
     assert (ours.counter, ours.status) == (ref["Counter"], ref["Status"])
     assert data[7] == ref["Crc"]
+
+
+@given(base_id=st.integers(0, 0x7FE), frame=st.sampled_from((FORCE, TORQUE)),
+       body=st.binary(min_size=7, max_size=7))
+def test_the_dbc_for_another_base_id_decodes_its_frames_as_the_codec(base_id: int, frame: int,
+                                                                     body: bytes) -> None:
+    layout = FrameLayout(base_id)
+    db = cantools.database.load_string(dbc_text(base_id), "dbc")
+    assert sorted(m.frame_id for m in db.messages) == list(layout.ids)
+    arbitration_id = layout.ids[frame]
+    data = with_crc(arbitration_id, body)
+    ours = decode(layout, arbitration_id, data)
+    ref = db.decode_message(arbitration_id, data, decode_choices=False)
+    assert list(ours.values) == [ref[n] for n in NAMES[frame]]
+    assert (ours.counter, ours.status, data[7]) == (ref["Counter"], ref["Status"], ref["Crc"])
+
+
+def test_the_dbc_text_for_the_default_is_the_shipped_layout_with_its_comments() -> None:
+    db = cantools.database.load_string(dbc_text(), "dbc")
+    for ours, shipped in zip(db.messages, DB.messages, strict=True):
+        assert (ours.frame_id, ours.name, ours.comment) == (shipped.frame_id, shipped.name,
+                                                            shipped.comment)
+        assert [(g.name, g.start, g.length, g.scale, g.comment) for g in ours.signals] == [
+            (g.name, g.start, g.length, g.scale, g.comment) for g in shipped.signals]
+    # The file's own comment (how the CRC is computed: DBC cannot say it otherwise) is kept.
+    shipped_comment = next(ln for ln in Path(dbc_path()).read_text().splitlines()
+                           if ln.startswith('CM_ "'))
+    assert shipped_comment in dbc_text().splitlines()
+
+
+def test_iaac_config_prints_the_dbc_for_a_base_id_and_refuses_bad_ones(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["config", "--dbc", "--base-id", "0x1B0"]) == 0
+    db = cantools.database.load_string(capsys.readouterr().out, "dbc")
+    assert {m.name: m.frame_id for m in db.messages} == {"FT_FORCE": 0x1B0, "FT_TORQUE": 0x1B1}
+    for bad, part in (("0x7FF", "base_id = 2047 is out of range; allowed: an 11-bit identifier"),
+                      ("abc", "--base-id = 'abc' is not an integer; allowed: an 11-bit")):
+        assert main(["config", "--dbc", "--base-id", bad]) == 2
+        assert part in capsys.readouterr().err
+    assert main(["config", "--default", "--base-id", "0x1B0"]) == 2
+    assert "--base-id is only allowed with --dbc" in capsys.readouterr().err
 
 
 finite = st.floats(min_value=-700.0, max_value=700.0, allow_nan=False)

@@ -13,9 +13,11 @@ Print the embedded default configuration of `iaac run` (the paper's unknown-surf
 emulated arm), or check a configuration file: every key is validated (unknown keys refused, values
 against their ranges), the gains of each force axis against the sampled loop at the configured
 rate, filter delay and stiffness estimate, and then the engine's own checks of the run it would
-start (nothing is started).
+start (nothing is started). Or print the CAN F/T sensor's DBC file for the identifiers of
+`force_sensor.base_id` (--dbc, with --base-id; docs/can.md).
 
-Exit status: 0 when the file is valid, 2 when it is not (the message names the key)."""
+Exit status: 0 when the file is valid, 2 when it is not (the message names the key) or on a bad
+argument."""
 
 
 def register(subparsers: Any) -> None:
@@ -27,6 +29,11 @@ def register(subparsers: Any) -> None:
     group.add_argument("--default", action="store_true",
                        help="print the embedded default configuration (TOML)")
     group.add_argument("--check", metavar="FILE", help="validate a configuration file")
+    group.add_argument("--dbc", action="store_true",
+                       help="print the CAN sensor's DBC file for --base-id")
+    parser.add_argument("--base-id", metavar="ID", default=None,
+                        help="with --dbc: the force frame's identifier, as force_sensor.base_id "
+                             "(default 0x1A0; torques on ID + 1)")
     parser.set_defaults(handler=run)
 
 
@@ -35,6 +42,11 @@ def run(args: argparse.Namespace) -> int:
     from iaac import config
     from iaac.run_config import check_with_engine
 
+    if args.base_id is not None and not args.dbc:
+        print("iaac config: --base-id is only allowed with --dbc", file=sys.stderr)
+        return EXIT_USAGE
+    if args.dbc:
+        return _print_dbc(args.base_id)
     if args.default:
         sys.stdout.write(config.DEFAULT_TOML)
         return EXIT_OK
@@ -53,4 +65,22 @@ def run(args: argparse.Namespace) -> int:
         for s in config.check_stability(cfg.controller, cfg.cycle.rate_hz))
     print(f"{args.check}: valid; {len(cfg.task.phases)} phases, {cfg.cycle.rate_hz:g} Hz, "
           f"bus {cfg.bus.interface}; {axes}")
+    return EXIT_OK
+
+
+def _print_dbc(base_id: str | None) -> int:
+    from iaac.can import DEFAULT_BASE_ID, dbc_text
+
+    try:
+        value = DEFAULT_BASE_ID if base_id is None else int(base_id, 0)
+    except ValueError:
+        print(f"iaac config: --base-id = {base_id!r} is not an integer; allowed: an 11-bit "
+              "identifier in [0, 0x7FE], decimal or 0x-hex", file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        text = dbc_text(value)
+    except ValueError as exc:
+        print(f"iaac config: --base-id: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    sys.stdout.write(text)
     return EXIT_OK

@@ -14,7 +14,7 @@ docs/can.md documents the layout and how to use a real adapter.
 
 from iaac.can.codec import FRAME_ERRORS, Frame, FrameError, decode, encode, encode_sample
 from iaac.can.emulator import FAULT_KINDS, Fault, ProfileSource, SensorEmulator, WorldSource
-from iaac.can.layout import DEFAULT_BASE_ID, FrameLayout, dbc_path
+from iaac.can.layout import DEFAULT_BASE_ID, FrameLayout, dbc_path, dbc_text
 from iaac.can.log import SensorLog, open_log, replay
 from iaac.can.reader import BAD_KINDS, ReaderStats, SensorReader, to_monotonic
 from iaac.can.source import CanForceSource, CanSourceError
@@ -37,6 +37,7 @@ __all__ = [
     "SensorReader",
     "WorldSource",
     "dbc_path",
+    "dbc_text",
     "decode",
     "encode",
     "encode_sample",

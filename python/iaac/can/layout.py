@@ -116,3 +116,19 @@ class FrameLayout:
 def dbc_path() -> str:
     """Path of the shipped DBC file (the default base identifier, 0x1A0)."""
     return str(resources.files("iaac.can").joinpath(DBC_FILE))
+
+
+def dbc_text(base_id: int = DEFAULT_BASE_ID) -> str:
+    """The shipped DBC file with the frames on ``base_id`` and ``base_id + 1`` (a sensor
+    configured off the default identifiers), written by cantools; comments kept.
+
+    Raises:
+        ValueError: ``base_id`` out of range (as :class:`FrameLayout`).
+    """
+    import cantools  # imported on use: the reader and codec never need it
+
+    layout = FrameLayout(base_id)
+    db = cantools.database.load_file(dbc_path())
+    for message in db.messages:
+        message.frame_id = layout.ids[FORCE if message.name == "FT_FORCE" else TORQUE]
+    return db.as_dbc_string(sort_signals=None)  # the signals in the file's order
