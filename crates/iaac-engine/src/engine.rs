@@ -308,11 +308,7 @@ fn start_timer_reactor() {
 fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Result<RunReport> {
     if let Some(rt) = &config.rt {
         // The timer reactor's thread takes the cycle's CPUs but not its real-time priority.
-        if let Some(cpus) = &rt.cpus {
-            crate::rt::set_affinity(cpus)?;
-        }
-        start_timer_reactor();
-        crate::rt::apply(rt)?;
+        crate::rt::apply_then(rt, start_timer_reactor)?;
     }
     let storage = PduStorage::<MAX_FRAMES, MAX_PDU_DATA>::new();
     let (tx, rx, pdu_loop) = storage.try_split().map_err(|()| Error::Thread {

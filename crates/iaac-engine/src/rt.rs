@@ -307,6 +307,16 @@ pub fn timer_slack_ns() -> crate::Result<u64> {
 /// The first error of [`lock_memory`], [`set_affinity`] or [`set_fifo_priority`]; the priority
 /// is validated before anything is applied.
 pub fn apply(options: &RtOptions) -> crate::Result<()> {
+    apply_then(options, || ())
+}
+
+/// [`apply`], running `placed` once the thread is placed (memory locked, on its CPUs, its timer
+/// slack set) and before it becomes real-time: a thread `placed` starts inherits the CPUs but
+/// not the priority.
+///
+/// # Errors
+/// As [`apply`]; `placed` is not run when a step before it is refused.
+pub fn apply_then(options: &RtOptions, placed: impl FnOnce()) -> crate::Result<()> {
     // Everything that can be refused without asking the kernel is refused before any change.
     if let Some(p) = options.fifo_priority {
         check_fifo_priority(p)?;
@@ -323,6 +333,7 @@ pub fn apply(options: &RtOptions) -> crate::Result<()> {
     if let Some(ns) = options.timer_slack_ns {
         set_timer_slack_ns(ns)?;
     }
+    placed();
     if let Some(p) = options.fifo_priority {
         set_fifo_priority(p)?;
     }
@@ -410,6 +421,41 @@ mod tests {
             apply(&opts),
             Err(Error::Core(iaac_core::Error::OutOfRange { .. }))
         ));
+    }
+
+    #[test]
+    fn a_thread_started_once_placed_has_the_cpus_but_not_the_priority() {
+        std::thread::spawn(|| {
+            let opts = RtOptions {
+                fifo_priority: Some(10),
+                cpus: Some(vec![0]),
+                ..RtOptions::default()
+            };
+            let mut seen = None;
+            let r = apply_then(&opts, || {
+                seen = Some(
+                    std::thread::spawn(|| (affinity().unwrap(), current_policy().unwrap()))
+                        .join()
+                        .unwrap(),
+                );
+            });
+            assert_eq!(seen, Some((vec![0], Policy::Other)));
+            match r {
+                Ok(()) => assert_eq!(current_policy().unwrap(), Policy::Fifo(10)),
+                // Without CAP_SYS_NICE the priority is refused, after `placed` ran.
+                Err(e) => assert!(matches!(e, Error::NotPermitted { .. }), "{e}"),
+            }
+            // Refused before anything is applied: `placed` is not run.
+            let bad = RtOptions {
+                fifo_priority: Some(0),
+                ..opts
+            };
+            let mut ran = false;
+            assert!(apply_then(&bad, || ran = true).is_err());
+            assert!(!ran);
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]
