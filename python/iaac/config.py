@@ -347,7 +347,8 @@ class EmulatedWorld:
     """The emulated arm's surroundings (``bus.world``): a surface under the tool, level with a
     sinusoidal ridge along x, ``h(x) = z_tip − gap + amplitude · sin(2π (x − x_tip) / wavelength)``
     where ``z_tip``, ``x_tip`` are the tool tip at the initial pose; its contact stiffness; sensor
-    noise."""
+    noise; the drives' encoder resolution, counts per revolution of the joint output (2^10 to
+    2^28; the engine reads it from the drives' 0x608F, as on real drives)."""
 
     gap: float = 0.003
     amplitude: float = 0.0
@@ -355,6 +356,7 @@ class EmulatedWorld:
     ke: float = 27_000.0
     noise: float = 0.0
     seed: int = 0
+    encoder_counts_per_rev: int = 2**19
 
 
 @dataclass(frozen=True)
@@ -737,6 +739,9 @@ def _read_bus(t: _Table) -> BusConfig:
         ke=_ranged(w.key("ke"), w.raw("ke", dw.ke), 0.0, 1e9, lo_open=True),
         noise=_ranged(w.key("noise"), w.raw("noise", dw.noise), 0.0, 100.0),
         seed=_integer(w.key("seed"), w.raw("seed", dw.seed), 0, 2**63 - 1),
+        encoder_counts_per_rev=_integer(
+            w.key("encoder_counts_per_rev"),
+            w.raw("encoder_counts_per_rev", dw.encoder_counts_per_rev), 2**10, 2**28),
     )
     w.done()
     pdu_timeout = _ranged(t.key("pdu_timeout"), t.raw("pdu_timeout", d.pdu_timeout), 0.0, 1.0)

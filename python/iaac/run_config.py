@@ -16,7 +16,8 @@ The mapping, TOML key → RunConfig key:
 - ``bus.interface`` → ``bus``: ``"emulated"`` or ``{"interface": name}``; ``bus.pdu_timeout``
   (s, > 0) → ``pdu_timeout_ms``, 0 → absent (the engine's ¾ period).
 - ``bus.world`` → ``emulator``: ``ke`` → ``ke``, ``noise`` → ``force_noise`` (torques
-  noiseless: ``torque_noise = 0``), ``seed`` → ``seed``; the surface ``h(x) = −gap + amplitude
+  noiseless: ``torque_noise = 0``), ``seed`` → ``seed``, ``encoder_counts_per_rev`` → the
+  same; the surface ``h(x) = −gap + amplitude
   sin(2π x / wavelength)`` → ``surface = {"kind": "profile", "profile": sinusoid(offset −gap,
   amplitude, frequency 1/wavelength), "direction": [1, 0]}`` (the engine's ``curved`` surface is a
   cosine, so the sine is given as a profile: the same function), or ``flat {gap}`` when the
@@ -198,6 +199,7 @@ def to_run_config(c: cfg.Config) -> dict[str, Any]:
             "force_noise": w.noise,
             "torque_noise": 0.0,
             "seed": w.seed,
+            "encoder_counts_per_rev": w.encoder_counts_per_rev,
         },
         "telemetry_capacity": capacity,
         **({"pdu_timeout_ms": c.bus.pdu_timeout * 1e3} if c.bus.pdu_timeout > 0 else {}),

@@ -80,6 +80,8 @@ def test_defaults_fill_missing_sections() -> None:
     ("cycle.clock", "wall", "cycle.clock", "'realtime'"),
     ("arm.initial_deg", [0, 60, 0, 130, 0, 60, 0], "arm.initial_deg[3]", "[-120, 120]"),
     ("arm.lower_deg", [0, 0, 0, 0, 0, 0], "arm.lower_deg", "a list of 7 numbers"),
+    ("bus.world.encoder_counts_per_rev", 1000, "bus.world.encoder_counts_per_rev",
+     "[1024, 268435456]"),
     ("sensor.sign", 2, "sensor.sign", "1 or -1"),
     ("sensor.rotation", [[1, 0, 0], [0, 1, 0], [0, 0, -1]], "sensor.rotation", "det = +1"),
     ("sensor.rotation", [[1, 0, 0], [0, 2, 0], [0, 0, 1]], "sensor.rotation", "orthonormal"),

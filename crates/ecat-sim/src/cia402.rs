@@ -11,8 +11,9 @@
 //! # The emulated joint
 //! - Harmonic reducer: 100:1 on the shoulder and elbow joints (0–3), 50:1 on the wrist (4–6), no
 //!   backlash, efficiency 1 (friction is the viscous term below).
-//! - Encoder: absolute, 2^19 = 524 288 counts per revolution of the joint *output* (12 µrad), the
-//!   unit of 0x607A/0x6064. (The paper mounts it at the motor end; the drive reports the output.)
+//! - Encoder: absolute, 2^19 = 524 288 counts per revolution of the joint *output* (12 µrad) unless
+//!   [`JointParams::counts_per_rev`] says otherwise, the unit of 0x607A/0x6064, reported in 0x608F.
+//!   (The paper mounts it at the motor end; the drive reports the output.)
 //! - Motor: rated torque 0.64 N·m (0–3) / 0.32 N·m (4–6) at the motor shaft, peak 0x6072 = 300 %
 //!   of rated, max speed 0x6080 = 3000 rpm at the motor (3.14 rad/s at 100:1, 6.28 rad/s at 50:1),
 //!   rotor inertia 2.0e-5 / 0.6e-5 kg·m².
@@ -30,8 +31,12 @@ pub const MODE_CSP: i8 = 8;
 pub const ERROR_FOLLOWING: u16 = 0x8611;
 /// Error code of a fault injected without a specific code: "generic error".
 pub const ERROR_GENERIC: u16 = 0x1000;
-/// Encoder counts per revolution of the joint output.
+/// Encoder counts per revolution of the joint output, by default.
 pub const COUNTS_PER_REV: u32 = 1 << 19;
+/// The encoder resolutions a drive accepts, counts per output revolution: from 1024 (6 mrad,
+/// coarser than any servo encoder) to 2^28 (the position range, velocities and the quick-stop
+/// deceleration in counts still fit their 32-bit objects).
+pub const COUNTS_PER_REV_RANGE: (u32, u32) = (1 << 10, 1 << 28);
 
 /// Controlword bits.
 pub mod cw {
@@ -158,6 +163,9 @@ pub struct JointParams {
     pub position_gain: f64,
     /// Velocity loop gain, 1/s (an acceleration per velocity error).
     pub velocity_gain: f64,
+    /// Encoder counts per revolution of the joint output, in [`COUNTS_PER_REV_RANGE`]; the OD
+    /// reports it as 0x608F:01 increments per 0x608F:02 motor revolutions (the gear ratio).
+    pub counts_per_rev: u32,
 }
 
 impl JointParams {
@@ -171,6 +179,7 @@ impl JointParams {
             rated_torque: 0.64,
             position_gain: 125.0,
             velocity_gain: 628.0,
+            counts_per_rev: COUNTS_PER_REV,
         }
     }
 
@@ -184,6 +193,7 @@ impl JointParams {
             rated_torque: 0.32,
             position_gain: 125.0,
             velocity_gain: 628.0,
+            counts_per_rev: COUNTS_PER_REV,
         }
     }
 
@@ -214,7 +224,20 @@ impl JointParams {
         positive("rated_torque", self.rated_torque)?;
         positive("position_gain", self.position_gain)?;
         positive("velocity_gain", self.velocity_gain)?;
+        let (lo, hi) = COUNTS_PER_REV_RANGE;
+        if !(lo..=hi).contains(&self.counts_per_rev) {
+            return Err(AppError::OutOfRange {
+                parameter: "counts_per_rev",
+                value: f64::from(self.counts_per_rev),
+                allowed: "1024 to 268435456 (2^10 to 2^28)",
+            });
+        }
         Ok(())
+    }
+
+    /// Encoder counts per radian of the joint output.
+    pub fn counts_per_rad(&self) -> f64 {
+        f64::from(self.counts_per_rev) / TAU
     }
 
     /// Inertia at the output: rotor reflected through N² plus the link.
@@ -248,18 +271,34 @@ pub struct DriveSettings {
 }
 
 impl Default for DriveSettings {
+    /// [`DriveSettings::for_encoder`] of the default encoder, [`COUNTS_PER_REV`].
     fn default() -> Self {
+        Self::for_encoder(COUNTS_PER_REV)
+    }
+}
+
+impl DriveSettings {
+    /// The drive's power-on settings for an encoder of `counts_per_rev` (in
+    /// [`COUNTS_PER_REV_RANGE`]): the same angles whatever the resolution — a following error
+    /// window of 0.06 rad (3.4°) for 10 ms, limits at ±half a turn, a 5 rev/s² quick stop and a
+    /// 1.2 mrad "target reached" window.
+    pub fn for_encoder(counts_per_rev: u32) -> Self {
+        // An angle as counts of this encoder, from its count at the default one.
+        let scaled = |at_default: u64| -> u32 {
+            let c = at_default * u64::from(counts_per_rev) / u64::from(COUNTS_PER_REV);
+            u32::try_from(c.max(1)).unwrap_or(u32::MAX)
+        };
+        let half = i32::try_from(counts_per_rev / 2).unwrap_or(i32::MAX);
         DriveSettings {
-            // 5000 counts = 0.06 rad (3.4°) at the output for 10 ms.
-            following_error_window: 5_000,
+            following_error_window: scaled(5_000),
             following_error_timeout_ms: 10,
-            position_limits: (-(COUNTS_PER_REV as i32) / 2, COUNTS_PER_REV as i32 / 2),
+            position_limits: (-half, half),
             max_motor_speed_rpm: 3000,
             max_torque_permille: 3000,
             interpolation_period: (1, -3),
             quick_stop_option: 2,
-            quick_stop_deceleration: 5 * COUNTS_PER_REV,
-            position_window: 100,
+            quick_stop_deceleration: counts_per_rev.saturating_mul(5),
+            position_window: scaled(100),
         }
     }
 }
@@ -315,7 +354,7 @@ impl Cia402Drive {
     pub fn new(params: JointParams, settings: DriveSettings, q0: f64) -> Result<Self, AppError> {
         params.validate()?;
         crate::app_error::finite("q0", q0)?;
-        let c = q0 * f64::from(COUNTS_PER_REV) / TAU;
+        let c = q0 * params.counts_per_rad();
         Ok(Cia402Drive {
             params,
             settings,
@@ -458,7 +497,7 @@ impl Cia402Drive {
                 self.following_ns = 0;
             }
             PowerState::QuickStopActive | PowerState::FaultReactionActive => {
-                self.stop_velocity = self.qd * f64::from(COUNTS_PER_REV) / TAU;
+                self.stop_velocity = self.qd * self.params.counts_per_rad();
                 self.demand = self.encoder_counts_f64();
             }
             _ => {}
@@ -545,7 +584,7 @@ impl Cia402Drive {
 
     fn encoder_counts_f64(&self) -> f64 {
         let g = self.glitch.map_or(0, |g| g.offset);
-        (self.q * f64::from(COUNTS_PER_REV) / TAU).round() + f64::from(g)
+        (self.q * self.params.counts_per_rad()).round() + f64::from(g)
     }
 
     /// Position actual value (0x6064), counts: the encoder reading.
@@ -556,7 +595,7 @@ impl Cia402Drive {
 
     /// Velocity actual value (0x606C), counts/s.
     pub fn velocity_actual(&self) -> i32 {
-        (self.qd * f64::from(COUNTS_PER_REV) / TAU).round() as i32
+        (self.qd * self.params.counts_per_rad()).round() as i32
     }
 
     /// Torque actual value (0x6077), per mille of the rated motor torque.
@@ -618,7 +657,7 @@ impl Cia402Drive {
 
     fn substep(&mut self, dt_ns: u64) {
         let dt = dt_ns as f64 * 1e-9;
-        let k = f64::from(COUNTS_PER_REV) / TAU; // counts per rad
+        let k = self.params.counts_per_rad();
         let n = self.params.gear_ratio;
         let v_max = f64::from(self.settings.max_motor_speed_rpm) * TAU / 60.0 / n; // rad/s at output
         let tau_max =
@@ -758,6 +797,49 @@ mod tests {
             *t0 += MS;
             d.advance(*t0);
         }
+    }
+
+    #[test]
+    fn a_finer_encoder_moves_the_joint_the_same_angle_in_more_counts() {
+        let angle = 0.1; // rad at the output
+        let mut moved = Vec::new();
+        for counts in [COUNTS_PER_REV, 1 << 24] {
+            let params = JointParams {
+                counts_per_rev: counts,
+                ..JointParams::of_joint(2).unwrap()
+            };
+            let mut d = Cia402Drive::new(params, DriveSettings::for_encoder(counts), 0.0).unwrap();
+            enable(&mut d);
+            let goal = (angle * params.counts_per_rad()).round() as i32;
+            let mut t = 0;
+            // A ramp well inside the speed limit, then a hold.
+            run(&mut d, &mut t, 1500, |ms| {
+                (goal as f64 * (ms as f64 / 1000.0).min(1.0)) as i32
+            });
+            assert_eq!(
+                d.error_code(),
+                0,
+                "no following error at {counts} counts/rev"
+            );
+            let reading = f64::from(d.position_actual()) / params.counts_per_rad();
+            assert!((reading - angle).abs() < 1e-4, "{counts}: {reading} rad");
+            moved.push(d.joint_position());
+        }
+        assert!((moved[0] - moved[1]).abs() < 1e-4, "{moved:?}");
+        // The windows are the same angles at any resolution.
+        let (a, b) = (
+            DriveSettings::default(),
+            DriveSettings::for_encoder(1 << 24),
+        );
+        assert_eq!(b.following_error_window, 32 * a.following_error_window);
+        assert_eq!(b.position_window, 32 * a.position_window);
+        assert_eq!(b.position_limits, (-(1 << 23), 1 << 23));
+        let coarse = JointParams {
+            counts_per_rev: 1000,
+            ..JointParams::of_joint(0).unwrap()
+        };
+        let e = Cia402Drive::new(coarse, DriveSettings::for_encoder(1000), 0.0).unwrap_err();
+        assert!(e.to_string().contains("counts_per_rev"), "{e}");
     }
 
     #[test]

@@ -29,6 +29,9 @@
 //! force_noise = 0.2
 //! seed = 1
 //!
+//! [drives]                    # the arm's seven drives
+//! encoder_counts_per_rev = 524288   # at the joint output, 2^10 to 2^28 (0x608F)
+//!
 //! [faults]
 //! seed = 1
 //! drop_rate = 0.0
@@ -45,8 +48,9 @@ use serde::Deserialize;
 
 use crate::app_error::AppError;
 use crate::bus::Bus;
+use crate::cia402::{COUNTS_PER_REV, COUNTS_PER_REV_RANGE};
 use crate::clock::{Clock, RealClock, VirtualClock};
-use crate::devices::{AppFault, arm_devices};
+use crate::devices::{AppFault, arm_devices_with_encoder};
 use crate::esc::EscConfig;
 use crate::fault::{FaultEvent, FaultKind, FaultPlan};
 use crate::ft_sensor::{FtFault, FtParams};
@@ -337,6 +341,21 @@ impl SensorConfig {
     }
 }
 
+/// The `[drives]` table: what the arm's seven drives share.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct DrivesConfig {
+    /// Encoder counts per revolution of the joint output (default 2^19 = 524 288).
+    pub encoder_counts_per_rev: Option<u32>,
+}
+
+impl DrivesConfig {
+    /// The encoder resolution, counts per output revolution (not yet validated).
+    pub fn counts_per_rev(&self) -> u32 {
+        self.encoder_counts_per_rev.unwrap_or(COUNTS_PER_REV)
+    }
+}
+
 /// The `[faults]` table.
 #[derive(Debug, Clone, PartialEq, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -455,6 +474,9 @@ pub struct Config {
     /// The arm's F/T sensor.
     #[serde(default)]
     pub sensor: SensorConfig,
+    /// The arm's drives.
+    #[serde(default)]
+    pub drives: DrivesConfig,
     /// Faults.
     #[serde(default)]
     pub faults: FaultsConfig,
@@ -469,6 +491,7 @@ impl Default for Config {
             device: vec![DeviceConfig::arm()],
             world: WorldConfig::default(),
             sensor: SensorConfig::default(),
+            drives: DrivesConfig::default(),
             faults: FaultsConfig::default(),
         }
     }
@@ -673,6 +696,14 @@ impl Config {
         if self.has_arm() {
             self.world_model()?;
             self.sensor.params().validate().map_err(sensor_error)?;
+            let counts = self.drives.counts_per_rev();
+            if !(COUNTS_PER_REV_RANGE.0..=COUNTS_PER_REV_RANGE.1).contains(&counts) {
+                return Err(invalid(
+                    "drives.encoder_counts_per_rev".into(),
+                    counts,
+                    "1024 to 268435456 (2^10 to 2^28) counts per output revolution",
+                ));
+            }
             self.arm_q0()?;
         }
         rate("drop_rate", self.faults.drop_rate)?;
@@ -812,7 +843,8 @@ impl Config {
             }
             *q = d.to_radians();
         }
-        arm_devices(q0, self.sensor.params()).map_err(|e| model("world.pose_deg", e))?;
+        arm_devices_with_encoder(q0, self.sensor.params(), self.drives.counts_per_rev())
+            .map_err(|e| model("world.pose_deg", e))?;
         Ok(q0)
     }
 
@@ -950,7 +982,8 @@ impl Config {
         for d in &self.device {
             match d.kind {
                 DeviceKind::Arm => {
-                    for dev in arm_devices(self.arm_q0()?, self.sensor.params())
+                    let (q0, ft) = (self.arm_q0()?, self.sensor.params());
+                    for dev in arm_devices_with_encoder(q0, ft, self.drives.counts_per_rev())
                         .map_err(|e| model("world.pose_deg", e))?
                     {
                         let cfg = EscConfig {

@@ -688,7 +688,7 @@ impl Drive {
             )
             .with_range(1, i64::from(u32::MAX)),
         )?;
-        // Encoder increments per motor revolutions: 2^19 counts per output turn = N motor turns.
+        // Encoder increments per motor revolutions: counts per output turn = N motor turns.
         od.insert_record(
             0x608F,
             "position encoder resolution",
@@ -700,7 +700,7 @@ impl Drive {
                     "encoder increments",
                     U32,
                     ro,
-                    i64::from(COUNTS_PER_REV),
+                    i64::from(p.counts_per_rev),
                 ),
                 Entry::new(
                     0,
@@ -929,10 +929,11 @@ impl Application for Drive {
         // A reboot: settings written by SDO, the mapping, the power state and any fault are
         // volatile; the joint stays where the brake held it (the encoder is absolute).
         let q = self.model.joint_position();
+        let params = *self.model.params();
         if let Ok(fresh) = Drive::with_params(
             self.joint,
-            *self.model.params(),
-            DriveSettings::default(),
+            params,
+            DriveSettings::for_encoder(params.counts_per_rev),
             q,
         ) {
             *self = fresh;
@@ -1334,9 +1335,26 @@ impl Application for ArmDevice {
 /// The arm's bus in line order: the seven drives (joints 0..6, at `q0`), then the F/T sensor at
 /// the end of the line.
 pub fn arm_devices(q0: [f64; 7], ft: FtParams) -> Result<Vec<ArmDevice>, AppError> {
+    arm_devices_with_encoder(q0, ft, COUNTS_PER_REV)
+}
+
+/// [`arm_devices`] with encoders of `counts_per_rev` counts per output revolution on every
+/// drive (in [`crate::cia402::COUNTS_PER_REV_RANGE`]; the drives report it in 0x608F).
+pub fn arm_devices_with_encoder(
+    q0: [f64; 7],
+    ft: FtParams,
+    counts_per_rev: u32,
+) -> Result<Vec<ArmDevice>, AppError> {
     let mut v = Vec::with_capacity(8);
     for (j, q) in q0.iter().enumerate() {
-        v.push(ArmDevice::Drive(Box::new(Drive::new(j, *q)?)));
+        let params = JointParams {
+            counts_per_rev,
+            ..JointParams::of_joint(j)?
+        };
+        let settings = DriveSettings::for_encoder(counts_per_rev);
+        v.push(ArmDevice::Drive(Box::new(Drive::with_params(
+            j, params, settings, *q,
+        )?)));
     }
     v.push(ArmDevice::Sensor(Box::new(ForceTorqueSensor::new(ft)?)));
     Ok(v)

@@ -18,8 +18,8 @@ use std::sync::mpsc;
 use ecat_sim::bus::{Bus, Observer, Outcome};
 use ecat_sim::clock::VirtualClock;
 use ecat_sim::config::{
-    ClockKind, Config as SimConfig, ConfigError, EventConfig, EventKind, FaultsConfig,
-    SensorConfig as SimSensor, SurfaceConfig, WorldConfig,
+    ClockKind, Config as SimConfig, ConfigError, DrivesConfig, EventConfig, EventKind,
+    FaultsConfig, SensorConfig as SimSensor, SurfaceConfig, WorldConfig,
 };
 use ecat_sim::device::AlState;
 use ecat_sim::subdevice::SubDevice;
@@ -134,6 +134,9 @@ pub struct EmulatorConfig {
     pub bias: [f64; 6],
     /// Seed of the sensor noise.
     pub seed: u64,
+    /// The drives' encoder counts per revolution of the joint output (2^10 to 2^28; the
+    /// engine reads it from 0x608F).
+    pub encoder_counts_per_rev: u32,
     /// Faults.
     pub faults: FaultSpec,
 }
@@ -154,6 +157,7 @@ impl Default for EmulatorConfig {
             torque_noise: 0.02,
             bias: [0.0; 6],
             seed: 1,
+            encoder_counts_per_rev: ecat_sim::cia402::COUNTS_PER_REV,
             faults: FaultSpec::default(),
         }
     }
@@ -260,6 +264,7 @@ fn run_key(sim_key: &str) -> String {
         ("world.surface", "emulator.surface"),
         ("world.", "emulator."),
         ("sensor.", "emulator."),
+        ("drives.", "emulator."),
         ("faults.", "emulator.faults."),
     ] {
         if let Some(rest) = sim_key.strip_prefix(from) {
@@ -350,6 +355,9 @@ impl EmulatorConfig {
                 bias: Some(self.bias),
                 seed: Some(self.seed),
                 ..SimSensor::default()
+            },
+            drives: DrivesConfig {
+                encoder_counts_per_rev: Some(self.encoder_counts_per_rev),
             },
             faults: FaultsConfig {
                 seed: self.faults.seed,

@@ -233,6 +233,37 @@ fn sensor_keys_reach_the_sensor() {
     assert_eq!(p.torque_noise, FtParams::default().torque_noise);
 }
 
+#[test]
+fn the_encoder_resolution_reaches_the_drives_position_actual() {
+    // Joint 1 at the paper's pose, read from the drive's TxPDO (0x6064 after the statusword).
+    let position = |toml: &str| {
+        let (mut bus, _) = Config::from_toml(toml).unwrap().build_bus().unwrap();
+        let b = inputs(&mut bus, 1);
+        i32::from_le_bytes(b[2..6].try_into().unwrap())
+    };
+    let q1 = PAPER_POSE_DEG[1].to_radians();
+    let coarse = position("");
+    let fine = position("[drives]\nencoder_counts_per_rev = 16777216\n");
+    assert_eq!(
+        coarse,
+        (q1 * f64::from(1u32 << 19) / core::f64::consts::TAU).round() as i32
+    );
+    assert_eq!(
+        fine,
+        (q1 * f64::from(1u32 << 24) / core::f64::consts::TAU).round() as i32
+    );
+    for bad in ["1000", "268435457"] {
+        let e = Config::from_toml(&format!("[drives]\nencoder_counts_per_rev = {bad}\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("drives.encoder_counts_per_rev") && e.contains(bad),
+            "{e}"
+        );
+        assert!(e.contains("1024 to 268435456"), "{e}");
+    }
+}
+
 fn brd(bus: &mut Bus) {
     let mut f = FrameBuilder::udp()
         .physical(Command::Brd, 0, 0, 0x0130, &[0; 2])
