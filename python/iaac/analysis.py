@@ -51,6 +51,7 @@ __all__ = [
     "continuous_poles",
     "continuous_stable",
     "discrete_admittance_tf",
+    "discrete_filtered_force_tf",
     "discrete_force_tf",
     "discrete_ki_bound",
     "discrete_loop_tf",
@@ -413,6 +414,43 @@ def discrete_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: fl
     dt = _positive("dt", dt)
     delay = _delay(delay)
     num, den = _discrete_char_poly(m, b, k, ki, ke, dt, delay)
+    return control.tf(num, den, dt)
+
+
+def discrete_filtered_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                               taps: Sequence[float], delay: int = 1) -> control.TransferFunction:
+    """Sampled closed loop from desired force to the *measured* force when the law acts on the
+    FIR-filtered force, as the engine does (DESIGN §2.4).
+
+    With ``L(z) = ke z^-delay H(z)`` (:func:`discrete_loop_tf`) and the filter
+    ``G(z) = Σ g_i z^-i``, the law sees ``G F`` and ``F = L (Fd − G F)``:
+    ``F/Fd = L / (1 + L G)``. Its DC gain is ``1 / G(1)``, 1 for a unity-gain filter: the
+    filtered force tracks fd, and the force before the filter leads it by about the filter's
+    group delay — the error of the contact force itself (what a noise-free run measures) is
+    therefore larger than :func:`discrete_force_tf`'s by about ``delay_g · dfd/dt``. The filter
+    is taken as the exact polynomial, not as a pure delay. With ``taps = [1]`` this is
+    :func:`discrete_force_tf`.
+
+    Args:
+        m, b, k, ki, ke, dt, delay: as in :func:`discrete_force_tf`.
+        taps: the FIR's coefficients ``g_0 … g_{N-1}`` (finite, at least one, not all zero).
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    g = np.asarray(taps, dtype=np.float64).ravel()
+    if g.size == 0 or not np.all(np.isfinite(g)) or not np.any(g):
+        raise ValueError(f"taps = {list(g)!r} is invalid; allowed: at least one finite "
+                         "coefficient, not all zero")
+    nh, dh = _discrete_admittance_coeffs(m, b, k, ki, dt)
+    # Multiplied through by z^(delay + N - 1) Dh(z): G(z) = Ng(z) / z^(N-1), Ng = g read as a
+    # polynomial in z, highest power first.
+    lift = np.concatenate([[1.0], np.zeros(g.size - 1)])
+    num = np.polymul(ke * nh, lift)
+    den = np.polyadd(np.concatenate([dh, np.zeros(delay + g.size - 1)]),
+                     np.polymul(ke * nh, g))
     return control.tf(num, den, dt)
 
 

@@ -243,6 +243,47 @@ def test_discrete_force_tf_equals_control_feedback_of_the_loop(delay: int) -> No
                                rtol=0, atol=1e-10)
 
 
+def engine_fir_taps(taps: int = 15, cutoff_hz: float = 50.0) -> np.ndarray:
+    """The engine's own FIR (the default configuration's: 15 taps, 50 Hz at 1 kHz, Hamming)."""
+    from iaac import FirFilter
+
+    return np.asarray(FirFilter(cutoff_hz, 1.0 / DT, taps, "hamming").taps)
+
+
+@pytest.mark.parametrize("delay", [0, 1, 3])
+def test_the_filtered_loop_is_control_feedback_through_the_engines_fir(delay: int) -> None:
+    taps = engine_fir_taps()
+    ours = an.discrete_filtered_force_tf(**FIG5, dt=DT, taps=taps, delay=delay)
+    fir = control.tf(taps, np.concatenate([[1.0], np.zeros(taps.size - 1)]), DT)
+    ref = control.feedback(an.discrete_loop_tf(**FIG5, dt=DT, delay=delay), fir)
+    z = np.exp(1j * 2 * math.pi * np.array([0.05, 0.2, 2.0, 20.0, 200.0]) * DT)
+    np.testing.assert_allclose(ours(z), ref(z), rtol=1e-9)
+    assert control.dcgain(ours) == pytest.approx(1.0, abs=1e-9)  # unit-gain filter
+    # Without a filter it is the plain sampled loop.
+    plain = an.discrete_filtered_force_tf(**FIG5, dt=DT, taps=[1.0], delay=delay)
+    np.testing.assert_allclose(plain(z), an.discrete_force_tf(**FIG5, dt=DT, delay=delay)(z),
+                               rtol=1e-12)
+
+
+def test_the_force_before_the_filter_leads_fd_by_the_filters_delay() -> None:
+    # The law regulates the filtered force: at a frequency well inside the loop's bandwidth the
+    # force before the filter leads fd by about the FIR's group delay (7 samples for 15 taps),
+    # which the loop without the filter does not show.
+    taps = engine_fir_taps()
+    w = 2 * math.pi * 0.2
+    z = np.exp(1j * w * DT)
+    filtered = an.discrete_filtered_force_tf(**FIG5, dt=DT, taps=taps)(z)
+    plain = an.discrete_force_tf(**FIG5, dt=DT)(z)
+    lead_s = (np.angle(filtered) - np.angle(plain)) / w
+    assert lead_s == pytest.approx(7 * DT, rel=0.05)
+
+
+@pytest.mark.parametrize("taps", [[], [0.0, 0.0], [1.0, math.nan]])
+def test_bad_filter_taps_are_refused_by_name(taps: list[float]) -> None:
+    with pytest.raises(ValueError, match=r"taps = .* is invalid; allowed: at least one finite"):
+        an.discrete_filtered_force_tf(**FIG5, dt=DT, taps=taps)
+
+
 @PROPS
 @given(m=masses, b=dampings, k=stiffnesses, ki=st.floats(0.1, 500.0), ke=contacts,
        dt=st.floats(1e-4, 2e-3), delay=st.integers(0, 2))

@@ -191,7 +191,30 @@ def test_section5_noise_free_error_is_the_loop_plus_the_encoder_quantum(
     assert pf < fixed <= pf + 2 * qu["force_n"]
     assert pr < ridge <= pr + 2 * qu["force_n"]
     assert s5["within_two_steps"] is True
-    assert claim(quick["results"], "section5.prediction")["holds"] is False
+    # The law acts on the filtered force: the contact force leads fd by the FIR's delay, which
+    # (17) leaves out; the sampled loop with the filter predicts about twice (17)'s error.
+    assert 1.8 < pf / s5["fixed_point"]["prediction"]["continuous_17_max_abs"] < 2.6
+
+
+def test_section5_on_fine_encoders_the_noise_free_error_is_the_predicted_one(
+        quick: dict[str, Any]) -> None:
+    s5 = quick["results"]["section5"]
+    fine = s5["fine_encoder"]
+    # the engine read the emulated drives' 0x608F: the measured joints step by 2^-24 turns
+    assert fine["counts_per_rev"] == pytest.approx(2.0 ** 24, rel=1e-6)
+    assert fine["force_quantum_n"] == pytest.approx(s5["position_quantum"]["force_n"] / 32,
+                                                    rel=0.05)
+    fx, cs = fine["fixed_point"], fine["curved_surface"]
+    # without the quantization the measurement is the linear loop's, to a few per cent
+    assert fx["contact"]["max_abs"] == pytest.approx(fx["prediction_max_abs"], rel=0.1)
+    assert cs["contact"]["max_abs"] == pytest.approx(cs["prediction_move_max_abs"], rel=0.1)
+    # and smaller than on the drives' encoders, by about the counts' share
+    coarse = s5["fixed_point"]["bands"]["tracking"]["contact"]["max_abs"]
+    assert fx["contact"]["max_abs"] < 0.5 * coarse
+    # the troughs, where the contact opens, are what the comparison leaves out
+    assert fx["max_abs_with_troughs"] > fx["contact"]["max_abs"]
+    assert 0.05 < fx["troughs_left_out"] < 0.25
+    assert claim(quick["results"], "section5.prediction")["holds"] is True
 
 
 def test_a_stack_run_that_stops_early_is_an_error_naming_it(

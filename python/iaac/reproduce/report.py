@@ -98,7 +98,7 @@ def _coverage_table(r: dict[str, Any], claims: list[Claim]) -> str:
            f"over ke",
         5: f"{rows(5)}; {len(r['section4']['runs'])} simulated runs",
         6: f"{rows(6)}; fixed point {s5['fixed_point']['setup']['periods']} periods, move "
-           f"{s5['curved_surface']['setup']['move_mm']:.0f} mm, 4 engine runs",
+           f"{s5['curved_surface']['setup']['move_mm']:.0f} mm, 6 engine runs",
         7: f"{rows(7)}; {r['accuracy']['duration_s']:g} s at 1 kHz",
         8: "the suite runs this command with --quick and asserts the schema and the claims",
     }
@@ -268,7 +268,10 @@ def section5_text(s5: dict[str, Any]) -> list[str]:
         f"{fx['setup']['fd_task_frame']}: pressing from 0 to 20 N, period 5 s.",
         f"- Noise uniform ±{s5['noise_n']:g} N on each force channel (seed {s5['seed']}); each "
         f"experiment also runs with the noise off, where the sensor reads the contact force "
-        f"itself (to 1 mN): that run's error is the stack's own (loop, drives, encoders).",
+        f"itself (to 1 mN): that run's error is the stack's own (loop, drives, encoders); and "
+        f"once more noise-free on drives with {s5['fine_encoder']['counts_per_rev']:.0f}-count "
+        f"encoders (`bus.world.encoder_counts_per_rev`), where the whole-count targets no "
+        f"longer show, to compare with the linear loop.",
         f"- Fixed point: {fx['setup']['surface']}, the default approach (5 mm/s, the law on at "
         f"1 N), then {fx['setup']['periods']} periods of fd holding xd. The approach meets the "
         f"surface at 1 N while fd(0) = 0: the first {fx['setup']['transient_s']:g} s of the "

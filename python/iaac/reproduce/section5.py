@@ -68,6 +68,13 @@ LOADING_S = 1.0
 NOISE = 0.2
 #: How close the noise-free band must come to the analytic one for the derived claim to hold.
 PREDICTION_RTOL = 0.25
+#: The fine encoder of the third noise-free runs, counts per output revolution (2^24: one count
+#: moves the contact force 32 times less than the drives' 2^19), so the quantization is gone.
+FINE_COUNTS_PER_REV = 2**24
+#: The fine-encoder fixed point is compared with the linear loop where fd ≥ this, N: at fd's
+#: troughs (0 N) the unilateral contact opens (the measured force stays at 0 where the linear
+#: model goes negative), which no linear analysis describes.
+IN_CONTACT_FD_N = 1.0
 #: The force axis (z) in the six-vectors.
 Z = 2
 
@@ -146,6 +153,13 @@ def without_noise(c: config.Config) -> config.Config:
     """``c`` with the emulated sensor's noise off (nothing else changes: no re-validation
     needed, the noise enters no check)."""
     world = dataclasses.replace(c.bus.world, noise=0.0)
+    return dataclasses.replace(c, bus=dataclasses.replace(c.bus, world=world))
+
+
+def with_encoder(c: config.Config, counts_per_rev: int) -> config.Config:
+    """``c`` with the emulated drives' encoders at ``counts_per_rev`` (the engine reads it
+    from the drives' 0x608F; it enters no check of the configuration)."""
+    world = dataclasses.replace(c.bus.world, encoder_counts_per_rev=counts_per_rev)
     return dataclasses.replace(c, bus=dataclasses.replace(c.bus, world=world))
 
 
@@ -232,15 +246,41 @@ def position_quantum(r: Run, ke: float) -> dict[str, float]:
             "tip_step_um": 1e6 * lever * step, "force_n": ke * lever * step}
 
 
-def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float) -> np.ndarray:
-    """Noise-free fixed-point error predicted by (17): the response of F/Fd − 1 to fd, from the
-    hold's start (fd(0) = 0 with zero slope; the contact's transient excluded)."""
+def filter_taps(c: config.Config) -> list[float]:
+    """The loop's force filter as FIR coefficients (``[1]`` without a filter).
+
+    Raises:
+        ValueError: a first-order filter (not an FIR; section 5 runs the default FIR).
+    """
+    f = c.controller.filter
+    if f.kind == "none":
+        return [1.0]
+    if f.kind != "fir":
+        raise ValueError(f"controller.filter.kind = {f.kind!r}: section 5 predicts the loop "
+                         "with an FIR or no filter")
+    return list(f.build(c.cycle.rate_hz).taps)
+
+
+def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float,
+                      continuous: bool = False) -> np.ndarray:
+    """Noise-free fixed-point error of the contact force, from the hold's start (fd(0) = 0
+    with zero slope; the contact's transient excluded): F/Fd − 1 of the sampled loop as the
+    engine closes it — (14) with the one-sample measurement delay, acting on the FIR-filtered
+    force (:func:`iaac.analysis.discrete_filtered_force_tf`), so the contact force leads fd by
+    about the filter's delay — driven by fd. ``continuous``: the paper's (17) instead, which
+    has neither the sampling nor the filter."""
     import control
 
     ctl = c.controller
-    sys = analysis.force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke) - 1
     s = t >= a
-    tt = t[s] - a
+    if continuous:
+        sys = analysis.force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke) - 1
+        tt = t[s] - a
+    else:
+        dt = 1.0 / c.cycle.rate_hz
+        sys = analysis.discrete_filtered_force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke,
+                                                  dt, filter_taps(c)) - 1
+        tt = np.arange(int(s.sum())) * dt  # the samples are on the cycle's grid
     fd = FD_OFFSET - FD_AMPLITUDE * np.cos(2.0 * math.pi * FD_FREQUENCY_HZ * tt)
     y = control.forced_response(sys, tt, fd).outputs
     out = np.full(t.shape, math.nan)
@@ -282,7 +322,7 @@ def fir_description(c: config.Config) -> dict[str, Any]:
 
 def steps(quick: bool) -> int:
     """How many times :func:`run` calls its ``advance`` (for the progress bar)."""
-    return 5
+    return 7
 
 
 def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any]:
@@ -297,11 +337,18 @@ def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any
     cs_noisy = run_engine(surface_cfg, "curved-surface")
     advance("section 5: curved surface without noise")
     cs_clean = run_engine(without_noise(surface_cfg), "noise-free curved-surface")
+    advance(f"section 5: fixed point without noise, {FINE_COUNTS_PER_REV} counts/rev encoders")
+    fp_fine = run_engine(with_encoder(without_noise(fixed_cfg), FINE_COUNTS_PER_REV),
+                         "fine-encoder fixed-point")
+    advance(f"section 5: curved surface without noise, {FINE_COUNTS_PER_REV} counts/rev encoders")
+    cs_fine = run_engine(with_encoder(without_noise(surface_cfg), FINE_COUNTS_PER_REV),
+                         "fine-encoder curved-surface")
 
     ke_eff = effective_stiffness(fp_clean)
     quantum = position_quantum(fp_clean, ke_eff)
     fixed = _fixed_results(fp_noisy, fp_clean, ke_eff)
     surface = _surface_results(cs_noisy, cs_clean, ke_eff)
+    fine = _fine_results(fp_fine, cs_fine)
     advance("section 5: figures")
     figs = [
         figure(out / "section5_fixed_point.png",
@@ -331,6 +378,7 @@ def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any
             <= fixed["prediction"]["max_abs"] + 2 * quantum["force_n"]
             and surface["bands"]["move"]["contact"]["max_abs"]
             <= surface["prediction"]["move_max_abs"] + 2 * quantum["force_n"]),
+        "fine_encoder": fine,
         "sign": "task frame, positive in compression; the paper's sensor-frame fd is negated",
         "fixed_point": fixed, "curved_surface": surface, "paper_band_n": PAPER_BAND,
         "figures": figs,
@@ -367,9 +415,40 @@ def _fixed_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
         "phases_s": {"noisy": [a, b], "clean": [ca, cb]},
         "bands": bands,
         "prediction": {"max_abs": number(np.nanmax(np.abs(pred[s]))),
-                       "model": "F/Fd − 1 (17) with ke_effective, driven by fd"},
+                       "continuous_17_max_abs": number(np.nanmax(np.abs(
+                           _prediction_fixed(clean.config, ke_eff, t, ca, continuous=True)[s]))),
+                       "model": "F/Fd − 1 of the sampled loop (14) acting on the FIR-filtered "
+                                "force, ke_effective, driven by fd"},
         "contact_lost_fraction": number(np.mean(clean.samples["wrench_filtered"][s, Z] <= 0.0)),
         "stops": {"noisy": _stop(noisy), "clean": _stop(clean)},
+    }
+
+
+def _fine_results(fixed: Run, surface: Run) -> dict[str, Any]:
+    """The noise-free runs on fine encoders: the contact-force error of the fixed point's
+    tracking and of the move, against the predictions with the same fitted stiffness."""
+    ke = effective_stiffness(fixed)
+    a, b = fixed.phase(1)
+    t = fixed.t
+    fd = fixed.samples["fd"][:, Z]
+    e = fixed.force[:, Z] - fd
+    tracking = (t >= a + TRANSIENT_S) & (t < b)
+    s = tracking & (fd >= IN_CONTACT_FD_N)
+    pred = _prediction_fixed(fixed.config, ke, t, a)
+    ma, mb = surface.phase(2)
+    ridge = band(surface.t, surface.force[:, Z] - surface.samples["fd"][:, Z], ma, mb)
+    quantum = position_quantum(fixed, ke)
+    return {
+        "counts_per_rev": quantum["counts_per_rev"], "force_quantum_n": quantum["force_n"],
+        "ke_effective": ke,
+        "fixed_point": {"contact": band(t[s], e[s], a + TRANSIENT_S, b),
+                        "prediction_max_abs": number(np.nanmax(np.abs(pred[s]))),
+                        "window": f"the tracking window where fd ≥ {IN_CONTACT_FD_N:g} N",
+                        "troughs_left_out": number(1.0 - s.sum() / tracking.sum()),
+                        "max_abs_with_troughs": number(np.max(np.abs(e[tracking])))},
+        "curved_surface": {"contact": ridge,
+                           "prediction_move_max_abs": number(np.max(np.abs(
+                               _prediction_ridge(surface, ke, ma, mb))))},
     }
 
 
@@ -514,6 +593,13 @@ def _within(x: dict[str, Any]) -> bool:
 def claims(r: dict[str, Any]) -> list[Claim]:
     """Rows: the fixed-point band, the curved surface's move band, its hold, the prediction."""
     fx, cs, fir, qu = r["fixed_point"], r["curved_surface"], r["fir"], r["position_quantum"]
+    fn = r["fine_encoder"]
+    fine_holds = bool(
+        abs(fn["fixed_point"]["contact"]["max_abs"] - fn["fixed_point"]["prediction_max_abs"])
+        <= PREDICTION_RTOL * fn["fixed_point"]["prediction_max_abs"]
+        and abs(fn["curved_surface"]["contact"]["max_abs"]
+                - fn["curved_surface"]["prediction_move_max_abs"])
+        <= PREDICTION_RTOL * fn["curved_surface"]["prediction_move_max_abs"])
     ft = fx["bands"]["tracking"]
     mv, hd = cs["bands"]["move"], cs["bands"]["hold"]
     filt = (f"FIR {fir['taps']} taps {fir['cutoff_hz']:g} Hz {fir['window']} "
@@ -536,7 +622,8 @@ def claims(r: dict[str, Any]) -> list[Claim]:
               why=(f"m 1, b 300, k 0, ki {r['gains']['ki']:g} (the paper gives no ki here), "
                    f"{filt} in the loop, ±{r['noise_n']:g} N noise; fd read in the task frame "
                    f"(pressing > 0) as 10 − 10 cos(0.4πt). The linear loop's own error is small "
-                   f"(predicted by (17): {fmt(fx['prediction']['max_abs'], '.3f')} N); the band "
+                   f"(predicted for the sampled loop with its FIR: "
+                   f"{fmt(fx['prediction']['max_abs'], '.3f')} N); the band "
                    f"is mostly the drives' whole-count targets (the noise-free run; see the "
                    f"prediction row) plus the noise left after the FIR")),
         Claim(id="section5.curved_surface", item=6,
@@ -567,28 +654,41 @@ def claims(r: dict[str, Any]) -> list[Claim]:
                    "quintic")),
         Claim(id="section5.prediction", item=6,
               claim="(derived, DESIGN §1) on the full stack the noise-free error is the analytic "
-                    "loop's: F/Fd − 1 (17) at the fixed point, F/N (18) on the ridge",
-              measurement=(f"fixed point: measured {fmt(ft['contact']['max_abs'], '.3f')} N, "
-                           f"predicted {fmt(fx['prediction']['max_abs'], '.3f')} N; ridge: "
-                           f"measured {fmt(mv['contact']['max_abs'], '.3f')} N, predicted "
-                           f"{fmt(cs['prediction']['move_max_abs'], '.3f')} N; one encoder count "
-                           f"= {fmt(qu['tip_step_um'], '.2f')} µm of tip height = "
+                    "loop's: F/Fd − 1 at the fixed point, F/N (18) on the ridge",
+              measurement=(f"noise off, encoders of {fn['counts_per_rev']:.0f} counts/rev "
+                           f"(one count = {fmt(fn['force_quantum_n'], '.4f')} N): fixed point "
+                           f"(fd ≥ {IN_CONTACT_FD_N:g} N) measured "
+                           f"{fmt(fn['fixed_point']['contact']['max_abs'], '.3f')} N, "
+                           f"predicted {fmt(fn['fixed_point']['prediction_max_abs'], '.3f')} N; "
+                           f"ridge measured {fmt(fn['curved_surface']['contact']['max_abs'], '.3f')}"
+                           f" N, predicted "
+                           f"{fmt(fn['curved_surface']['prediction_move_max_abs'], '.3f')} N. "
+                           f"With the drives' {qu['counts_per_rev']:.0f} counts/rev: fixed point "
+                           f"{fmt(ft['contact']['max_abs'], '.3f')} N, ridge "
+                           f"{fmt(mv['contact']['max_abs'], '.3f')} N; one count = "
+                           f"{fmt(qu['tip_step_um'], '.2f')} µm of tip height = "
                            f"{fmt(qu['force_n'], '.3f')} N"),
-              holds=bool(abs(ft["contact"]["max_abs"] - fx["prediction"]["max_abs"])
-                         <= PREDICTION_RTOL * fx["prediction"]["max_abs"]
-                         and abs(mv["contact"]["max_abs"] - cs["prediction"]["move_max_abs"])
-                         <= PREDICTION_RTOL * cs["prediction"]["move_max_abs"]),
-              why=(f"Criterion: both within {PREDICTION_RTOL:.0%} of the prediction. The drives "
-                   f"take their target (0x607A) in whole encoder counts "
-                   f"({qu['counts_per_rev']:.0f} per revolution, measured from the encoders): "
-                   f"the contact force moves in steps of up to {fmt(qu['force_n'], '.2f')} N "
-                   f"(between two steps the error follows fd's slope, a sawtooth), a "
-                   f"quantization the linear analysis does not have; the errors are "
-                   f"{'within' if r['within_two_steps'] else 'beyond'} the prediction plus two "
-                   f"steps. The prediction uses the stiffness the arm presents, "
-                   f"{r['ke_effective']:.0f} N/m (fitted: the drives' position loop has no "
-                   f"integral and yields under the contact torque) instead of the surface's "
-                   f"{r['ke']:g} N/m")),
+              holds=bool(fine_holds and r["within_two_steps"]),
+              why=(f"Criterion: on the fine encoders both within {PREDICTION_RTOL:.0%} of the "
+                   f"prediction, and on the drives' encoders within the prediction plus two "
+                   f"counts ({'both hold' if fine_holds and r['within_two_steps'] else 'not met'}"
+                   f"). The law acts on the FIR-filtered force, so the contact force leads fd by "
+                   f"about the filter's {fir['group_delay_ms']:g} ms: the sampled loop with the "
+                   f"filter in its feedback predicts {fmt(fx['prediction']['max_abs'], '.3f')} N "
+                   f"at the fixed point where (17), which has neither, gives "
+                   f"{fmt(fx['prediction']['continuous_17_max_abs'], '.3f')} N. The drives take "
+                   f"their target (0x607A) in whole encoder counts: the contact force moves in "
+                   f"steps of up to {fmt(qu['force_n'], '.2f')} N (between two steps the error "
+                   f"follows fd's slope, a sawtooth), a quantization the linear analysis does "
+                   f"not have, gone with the fine encoders. The predictions use the stiffness "
+                   f"the arm presents, {r['ke_effective']:.0f} N/m (fitted: the drives' position "
+                   f"loop has no integral and yields under the contact torque) instead of the "
+                   f"surface's {r['ke']:g} N/m. At fd's troughs the contact opens (the force "
+                   f"stays at 0 where the linear loop goes below): on the fine encoders the "
+                   f"error there reaches "
+                   f"{fmt(fn['fixed_point']['max_abs_with_troughs'], '.3f')} N, left out "
+                   f"(fd < {IN_CONTACT_FD_N:g} N: "
+                   f"{100 * fn['fixed_point']['troughs_left_out']:.0f} % of the samples)")),
     ]
 
 
