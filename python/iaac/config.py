@@ -463,7 +463,9 @@ class ForceSensorConfig:
     are more than ``max_bad_frames`` bad frames in a row. ``log``: the traffic in ASC or BLF
     (``"auto"``: beside the telemetry file, same name, ``.asc``; ``""``: none). With the emulated
     arm an emulated CAN sensor runs in-process: ``rate_hz``, ``noise`` (uniform, ± N on the
-    forces), ``seed``, scripted ``faults``."""
+    forces), ``seed``, scripted ``faults``. ``shared_bus``: other nodes share the bus, so the
+    bus is opened with acceptance filters for the sensor's two identifiers (in the adapter where
+    it has them, else in python-can) and their frames are neither read nor counted as bad."""
 
     source: Literal["ethercat", "can"] = "ethercat"
     interface: str = "virtual"
@@ -473,6 +475,7 @@ class ForceSensorConfig:
     max_age: float = 0.05
     max_bad_frames: int = 3
     log: str = "auto"
+    shared_bus: bool = False
     rate_hz: float = 1000.0
     noise: float = 0.0
     seed: int = 0
@@ -871,6 +874,7 @@ def _read_force_sensor(t: _Table, emulated: bool) -> ForceSensorConfig:
         max_bad_frames=_integer(t.key("max_bad_frames"),
                                 t.raw("max_bad_frames", d.max_bad_frames), 0, 1000),
         log=log,
+        shared_bus=_bool(t.key("shared_bus"), t.raw("shared_bus", d.shared_bus)),
         rate_hz=_ranged(t.key("rate_hz"), t.raw("rate_hz", d.rate_hz), 0.0, 4000.0,
                         lo_open=True),
         noise=_ranged(t.key("noise"), t.raw("noise", d.noise), 0.0, 100.0),

@@ -44,15 +44,21 @@ class CanSourceError(RuntimeError):
     """The CAN bus (or the log file) could not be opened; the message names the key."""
 
 
-def open_bus(interface: str, channel: str | int, bitrate: int) -> can.BusABC:
-    """``can.Bus(interface=..., channel=..., bitrate=...)``.
+def open_bus(interface: str, channel: str | int, bitrate: int,
+             only: tuple[int, ...] | None = None) -> can.BusABC:
+    """``can.Bus(interface=..., channel=..., bitrate=...)``; with ``only``, acceptance filters
+    for those 11-bit identifiers (python-can sets them in the adapter where it has filters and
+    applies them itself otherwise).
 
     Raises:
         CanSourceError: python-can could not open it (the interface's driver is missing, the
             channel does not exist, …), naming the interface and channel.
     """
+    filters = None if only is None else [
+        {"can_id": i, "can_mask": 0x7FF, "extended": False} for i in only]
     try:
-        return can.Bus(interface=interface, channel=channel, bitrate=bitrate)
+        return can.Bus(interface=interface, channel=channel, bitrate=bitrate,
+                       can_filters=filters)
     except (can.CanError, OSError, ImportError, ValueError) as exc:
         raise CanSourceError(
             f"force_sensor.interface = {interface!r}, channel = {channel!r}: python-can could "
@@ -91,7 +97,8 @@ class CanForceSource:
         """
         c = self.config
         try:
-            bus = open_bus(c.interface, c.channel, c.bitrate)
+            bus = open_bus(c.interface, c.channel, c.bitrate,
+                           self.layout.ids if c.shared_bus else None)
             self._buses.append(bus)
             listeners: list[can.Listener] = [self.reader]
             if self.log:
@@ -142,7 +149,8 @@ class CanForceSource:
         c = self.config
         out: dict[str, Any] = {
             "source": "can", "interface": c.interface, "channel": c.channel,
-            "base_id": f"0x{c.base_id:03X}", "reader": self.reader.stats().to_dict(),
+            "base_id": f"0x{c.base_id:03X}", "shared_bus": c.shared_bus,
+            "reader": self.reader.stats().to_dict(),
             "errors": list(self.reader.errors), "log": self.log}
         if self._log_writer is not None:
             w = self._log_writer
