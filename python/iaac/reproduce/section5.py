@@ -35,9 +35,12 @@ own ``f``, what the paper plots) ``f − fd``, its maximum and RMS; the same of 
 measurement (the task-frame force before the filter); and, from a second run of the same
 configuration with the noise off (where the sensor reads the contact force exactly), the error
 of the contact force itself. The noise-free errors are compared with the analytic responses,
-``F/Fd − 1`` (17) for the fixed point and ``F/N`` (18, typo corrected) to the ridge seen along
-the path, with the contact stiffness the emulated arm really presents (the drives yield under
-load: fitted from the noise-free fixed-point run).
+``F/Fd − 1`` of the sampled loop acting on the FIR-filtered force for the fixed point (the
+paper's (17) has neither the sampling nor the filter, and the contact force leads the filtered
+one by the filter's delay) and ``F/N`` (18, typo corrected) to the ridge seen along the path,
+with the contact stiffness the emulated arm really presents (the drives yield under load: fitted
+from the noise-free fixed-point run) — on the drives' encoders, and once more on 2^24-count
+encoders where the drives' whole-count targets no longer show.
 """
 
 from __future__ import annotations
