@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
+from rich.markup import escape
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -318,17 +319,17 @@ def render(summary: Summary, console: Console | None = None) -> None:
     if stop is None:
         console.print("stop: [bold red]none recorded[/bold red]")
     else:
-        console.print(f"stop: {stop.get('kind')} — {stop.get('message')}"
+        console.print(f"stop: {stop.get('kind')} — {escape(str(stop.get('message')))}"
                       + (f" (reaction: {stop['reaction']})" if stop.get("reaction") else ""))
     for what, path in summary.files.items():
-        console.print(f"{what}: {path}")
+        console.print(f"{what}: {escape(str(path))}")
 
 
 def _render_force_sensor(fs: dict[str, Any], console: Console) -> None:
     from rich.table import Table
 
-    t = Table(title=f"force sensor ({fs.get('source')}: {fs.get('interface')} "
-                    f"{fs.get('channel')}, {fs.get('base_id')})",
+    t = Table(title=escape(f"force sensor ({fs.get('source')}: {fs.get('interface')} "
+                           f"{fs.get('channel')}, {fs.get('base_id')})"),
               header_style="bold", show_header=False)
     t.add_column("")
     t.add_column("", justify="right")
@@ -345,8 +346,10 @@ def _render_force_sensor(fs: dict[str, Any], console: Console) -> None:
               + " µs")
     errors = {k: v for k, v in (r.get("errors") or {}).items() if v}
     if errors:
-        t.add_row("reader errors", ", ".join(f"{k} {v}" for k, v in errors.items()))
-    if fs.get("log_error"):
-        t.add_row("log", f"[red]{fs['log_error']}[/red] "
-                         f"({(fs.get('log_frames') or {}).get('dropped', 0)} frames not written)")
+        t.add_row("reader errors", escape(", ".join(f"{k} {v}" for k, v in errors.items())))
     console.print(t)
+    if fs.get("log_error"):
+        # Below the table, whole: the message holds a path and the OS's words.
+        dropped = (fs.get("log_frames") or {}).get("dropped", 0)
+        console.print(f"[red]CAN log:[/red] {escape(str(fs['log_error']))} ({dropped} frames "
+                      "not written)")

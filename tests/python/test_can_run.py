@@ -100,7 +100,7 @@ def test_a_can_log_that_cannot_be_written_is_reported_and_the_run_goes_on(tmp_pa
     assert "No space left on device" in fs["log_error"] and str(full) in fs["log_error"]
     frames = fs["log_frames"]
     assert frames["dropped"] > 0 and frames["written"] + frames["dropped"] == reader["frames"]
-    assert "No space left on device" in r.stdout
+    assert "No space left on device" in " ".join(r.stdout.split())  # however rich wraps it
     assert telemetry.load(tele).stop is not None  # the telemetry is whole
 
 

@@ -101,3 +101,24 @@ def test_summarize_a_recorded_fake_run_and_render(tmp_path: Path) -> None:
     text = console.export_text()
     assert "force error per phase" in text and "2 move" in text and "task completed" in text
     assert "jitter" in text
+
+
+def test_paths_and_messages_are_shown_as_written_not_read_as_markup() -> None:
+    # A user's file name, a stop message and an OS error may hold "[...]": rich must print
+    # them, not parse them (a stray "[/b]" raised MarkupError at the end of the run).
+    r = summary.SummaryAccumulator([2], ["hold"]).result(
+        stop={"kind": "error", "message": "a [bold]bus[/b] error", "at_ns": 0},
+        files={"telemetry": "/data/[run 1]/x.mcap"},
+        force_sensor={"source": "can", "interface": "socketcan", "channel": "can[0]",
+                      "base_id": "0x1A0", "reader": {}, "age_us": {},
+                      "log_error": "the CAN log '/data/[/red]x.asc' stopped after 3 frames: "
+                                   "[Errno 28] No space left on device",
+                      "log_frames": {"written": 3, "dropped": 5}})
+    console = Console(record=True, width=200)
+    summary.render(r, console)
+    text = console.export_text()
+    assert "a [bold]bus[/b] error" in text
+    assert "/data/[run 1]/x.mcap" in text
+    assert "socketcan can[0]" in text
+    assert ("CAN log: the CAN log '/data/[/red]x.asc' stopped after 3 frames: [Errno 28] No "
+            "space left on device (5 frames not written)") in text

@@ -279,9 +279,10 @@ impl Default for DriveSettings {
 
 impl DriveSettings {
     /// The drive's power-on settings for an encoder of `counts_per_rev` (in
-    /// [`COUNTS_PER_REV_RANGE`]): the same angles whatever the resolution — a following error
-    /// window of 0.06 rad (3.4°) for 10 ms, limits at ±half a turn, a 5 rev/s² quick stop and a
-    /// 1.2 mrad "target reached" window.
+    /// [`COUNTS_PER_REV_RANGE`]): the same angles whatever the resolution, to the nearest whole
+    /// count below — a following error window of 0.06 rad (3.4°) for 10 ms, limits at ±half a
+    /// turn, a 5 rev/s² quick stop and a 1.2 mrad "target reached" window (at least one count:
+    /// 6.1 mrad on the coarsest, 1024-count encoder).
     pub fn for_encoder(counts_per_rev: u32) -> Self {
         // An angle as counts of this encoder, from its count at the default one.
         let scaled = |at_default: u64| -> u32 {
@@ -826,7 +827,7 @@ mod tests {
             moved.push(d.joint_position());
         }
         assert!((moved[0] - moved[1]).abs() < 1e-4, "{moved:?}");
-        // The windows are the same angles at any resolution.
+        // The windows are the same angles at any resolution (exactly, on powers of two).
         let (a, b) = (
             DriveSettings::default(),
             DriveSettings::for_encoder(1 << 24),

@@ -693,17 +693,18 @@ impl Config {
                 "at most 255 SubDevices in all",
             ));
         }
+        // Checked with or without an arm: a value nothing uses is still a mistake to name.
+        let counts = self.drives.counts_per_rev();
+        if !(COUNTS_PER_REV_RANGE.0..=COUNTS_PER_REV_RANGE.1).contains(&counts) {
+            return Err(invalid(
+                "drives.encoder_counts_per_rev".into(),
+                counts,
+                "1024 to 268435456 (2^10 to 2^28) counts per output revolution",
+            ));
+        }
         if self.has_arm() {
             self.world_model()?;
             self.sensor.params().validate().map_err(sensor_error)?;
-            let counts = self.drives.counts_per_rev();
-            if !(COUNTS_PER_REV_RANGE.0..=COUNTS_PER_REV_RANGE.1).contains(&counts) {
-                return Err(invalid(
-                    "drives.encoder_counts_per_rev".into(),
-                    counts,
-                    "1024 to 268435456 (2^10 to 2^28) counts per output revolution",
-                ));
-            }
             self.arm_q0()?;
         }
         rate("drop_rate", self.faults.drop_rate)?;

@@ -311,8 +311,9 @@ pub fn apply(options: &RtOptions) -> crate::Result<()> {
 }
 
 /// [`apply`], running `placed` once the thread is placed (memory locked, on its CPUs, its timer
-/// slack set) and before it becomes real-time: a thread `placed` starts inherits the CPUs but
-/// not the priority.
+/// slack set) and before it becomes real-time: a thread `placed` starts inherits the CPUs and
+/// the timer slack, and its memory is locked too (`mlockall` is per process), but not the
+/// priority.
 ///
 /// # Errors
 /// As [`apply`]; `placed` is not run when a step before it is refused.

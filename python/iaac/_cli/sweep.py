@@ -126,9 +126,10 @@ class _Progress:
 
 def _print_summary(info: dict[str, Any], out: Path) -> None:
     from rich.console import Console
+    from rich.markup import escape
 
     c = Console(file=sys.stdout, highlight=False)
-    c.print(f"[bold]{info['name']}[/bold]: {info['points']} points "
+    c.print(f"[bold]{escape(str(info['name']))}[/bold]: {info['points']} points "
             f"({info['computed']} computed, {info['reused']} resumed) in {info['seconds']} s")
     c.print(f"simulated stable {info['simulated_stable']}, diverged {info['diverged']}, "
             f"refused {info['refused']}")
@@ -136,6 +137,6 @@ def _print_summary(info: dict[str, Any], out: Path) -> None:
             f"{info['discrete_stable']}; disagreements with the simulation: Routh "
             f"{info['disagree_routh']}, sampled loop {info['disagree_discrete']}")
     if info["best"]:
-        c.print(f"best: point {info['best']['point']} → {out / 'best.toml'}")
-    c.print(f"outputs in {out}: results.parquet, results.csv, {len(info['maps'])} maps, "
-            f"pareto.csv, summary.json")
+        c.print(f"best: point {info['best']['point']} → {escape(str(out / 'best.toml'))}")
+    c.print(f"outputs in {escape(str(out))}: results.parquet, results.csv, "
+            f"{len(info['maps'])} maps, pareto.csv, summary.json")

@@ -70,7 +70,8 @@ class SensorLog(can.Listener):
     def __init__(self, writer: can.Listener, path: str) -> None:
         self._writer: can.Listener | None = writer
         self.path = path
-        #: Frames handed to the writer.
+        #: Frames handed to the writer (those still in its buffer when it failed are lost with
+        #: it: written does not mean on disk).
         self.written = 0
         #: Frames not written after the writer failed.
         self.dropped = 0

@@ -276,18 +276,22 @@ def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float,
 
     ctl = c.controller
     s = t >= a
+    out = np.full(t.shape, math.nan)
     if continuous:
         sys = analysis.force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke) - 1
         tt = t[s] - a
-    else:
-        dt = 1.0 / c.cycle.rate_hz
-        sys = analysis.discrete_filtered_force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke,
-                                                  dt, filter_taps(c)) - 1
-        tt = np.arange(int(s.sum())) * dt  # the samples are on the cycle's grid
-    fd = FD_OFFSET - FD_AMPLITUDE * np.cos(2.0 * math.pi * FD_FREQUENCY_HZ * tt)
-    y = control.forced_response(sys, tt, fd).outputs
-    out = np.full(t.shape, math.nan)
-    out[s] = y
+        fd = FD_OFFSET - FD_AMPLITUDE * np.cos(2.0 * math.pi * FD_FREQUENCY_HZ * tt)
+        out[s] = control.forced_response(sys, tt, fd).outputs
+        return out
+    dt = 1.0 / c.cycle.rate_hz
+    sys = analysis.discrete_filtered_force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke, dt,
+                                              filter_taps(c)) - 1
+    # The sampled loop runs on the cycle's grid from the hold's start; each sample takes the
+    # grid point of its own time (a sample missing from the record leaves its point unused).
+    k = np.rint((t[s] - a) / dt).astype(np.int64)
+    grid = np.arange(int(k.max()) + 1) * dt
+    fd = FD_OFFSET - FD_AMPLITUDE * np.cos(2.0 * math.pi * FD_FREQUENCY_HZ * grid)
+    out[s] = control.forced_response(sys, grid, fd).outputs[k]
     return out
 
 
