@@ -2,11 +2,13 @@
 arm served by ``iaac sim --iface`` (ecat-sim's default line: the paper's pose, a level surface
 1 mm under the probe, real time) at the other end of a veth pair inside a network namespace.
 
-The binding test runs the engine at 500 Hz with a 50 ms reply time-out and 20 lost frames
-tolerated in a row; the ``iaac run`` test
-runs the product command at 1 kHz with the engine's default (¾ period) and 50 (real time on a
-shared 2-core machine). Needs root; skipped only
-outside CI (with CI=true it must run).
+The binding test runs the engine at 500 Hz with a 50 ms reply time-out (bring-up; in the cycle a
+reply is awaited until ¾ period after the cycle's deadline whatever the time-out) and 20 lost
+frames tolerated in a row; the ``iaac run`` test runs the product command at 1 kHz with the
+engine's defaults. Both allow up to a tenth of the frames lost in all: real time on a shared
+2-core VM whose host stalls the far end's vCPU past the reply window (BENCHMARKS.md, "The
+machine's floor"; six local runs of the binding test lost 6 to 56 frames of about 1000, a CI run
+52). Needs root; skipped only outside CI (with CI=true it must run).
 """
 
 from __future__ import annotations
@@ -101,7 +103,8 @@ def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     assert report["bus_final"]["emulator"] is None  # a network card, not the in-process arm
     assert report["contact_ns"] is not None
     cycles = report["stats"]["cycles"]
-    assert report["stats"]["lost_frames"] * 20 < cycles, report["stats"]
+    # Never 20 in a row (the run completed), at most a tenth in all (see the module's note).
+    assert report["stats"]["lost_frames"] * 10 < cycles, report["stats"]
     hold = report["phases"][1]
     assert hold["cycles"] >= 249  # 0.5 s at 500 Hz
     assert 2.0 < hold["max_force"] < 4.5, hold
