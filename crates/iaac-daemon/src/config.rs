@@ -718,6 +718,7 @@ impl RunConfig {
             bus.timeouts = Some(Timeouts {
                 state_transition,
                 pdu: Duration::from_secs_f64(ms * 1e-3),
+                eeprom: iaac_engine::bus::EEPROM_TIMEOUT,
                 ..Timeouts::default()
             });
         }

@@ -332,6 +332,7 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         },
         Transport::RawSocket { .. } => Timeouts {
             state_transition,
+            eeprom: crate::bus::EEPROM_TIMEOUT,
             ..Timeouts::default()
         },
     });
