@@ -2,13 +2,15 @@
 arm served by ``iaac sim --iface`` (ecat-sim's default line: the paper's pose, a level surface
 1 mm under the probe, real time) at the other end of a veth pair inside a network namespace.
 
-The binding test runs the engine at 500 Hz with a 50 ms reply time-out (bring-up; in the cycle a
-reply is awaited until ¾ period after the cycle's deadline whatever the time-out) and 20 lost
-frames tolerated in a row; the ``iaac run`` test runs the product command at 1 kHz with the
-engine's defaults. Both allow up to a tenth of the frames lost in all: real time on a shared
-2-core VM whose host stalls the far end's vCPU past the reply window (BENCHMARKS.md, "The
-machine's floor"; six local runs of the binding test lost 6 to 56 frames of about 1000, a CI run
-52). Needs root; skipped only outside CI (with CI=true it must run).
+Both run at 250 Hz, 20 lost frames tolerated in a row: the binding test with a 50 ms reply
+time-out (bring-up; in the cycle a reply is awaited until ¾ period after the cycle's deadline
+whatever the time-out), the ``iaac run`` test with the engine's defaults. Both allow up to a
+tenth of the frames lost in all. Real time on a shared 2-core VM whose host stalls either end
+past the reply window (BENCHMARKS.md, "The machine's floor"): at 500 Hz, 1.5 ms after the
+deadline, six local runs of the binding test lost 6 to 56 frames of about 1000 and a CI run 52,
+and at 1 kHz the ``iaac run`` test once lost 444 of 2872 while cyclictest saw 114 µs mean
+wake-up latency; 250 Hz gives the reply 3 ms. Needs root; skipped only outside CI (with CI=true
+it must run).
 """
 
 from __future__ import annotations
@@ -85,13 +87,13 @@ def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     config.update({
         "bus": {"interface": host},
         "clock": "realtime",
-        "rate_hz": 500,
+        "rate_hz": 250,
         "pdu_timeout_ms": 50,
         "safety": {"max_lost_frames": 20},
         "task": [
             {"kind": "approach", "direction": [0, 0, -1], "speed": 0.02, "contact_force": 1,
              "timeout": 1},
-            {"kind": "hold", "duration": 0.5, "fd": 3},
+            {"kind": "hold", "duration": 1.0, "fd": 3},
         ],
     })
     engine = _core.Engine(json.dumps(config))
@@ -106,8 +108,9 @@ def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     # Never 20 in a row (the run completed), at most a tenth in all (see the module's note).
     assert report["stats"]["lost_frames"] * 10 < cycles, report["stats"]
     hold = report["phases"][1]
-    assert hold["cycles"] >= 249  # 0.5 s at 500 Hz
-    assert 2.0 < hold["max_force"] < 4.5, hold
+    assert hold["cycles"] >= 249  # 1 s at 250 Hz
+    # The step from the 1 N contact to 3 N overshoots (the FIR's 28 ms delay at 250 Hz).
+    assert 2.0 < hold["max_force"] < 5.5, hold
     # The telemetry saw the drives enabled (statusword "operation enabled") and the contact.
     assert len(samples) == cycles
     assert any((s & 0x6F) == 0x27 for s in samples["statuswords"][:, 0])
@@ -119,9 +122,14 @@ def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
 
 
 def _short_task_toml() -> str:
-    """The default file at 1 kHz with a short task: approach the served line's surface (1 mm
-    under the probe), load 3 N smoothly, hold it; no move, no PNG."""
+    """The default file at 250 Hz with a short task: approach the served line's surface (1 mm
+    under the probe), load 3 N smoothly, hold it; no move, no PNG; no force filter: the
+    stability check refuses the default gains with the default FIR at 250 Hz (15 taps, 28 ms),
+    and an FIR short enough (5 taps) has no stop band below 125 Hz, which the engine refuses."""
     text = config.DEFAULT_TOML.replace("max_lost_frames = 3 ", "max_lost_frames = 20 ")
+    text = text.replace("rate_hz = 1000.0 ", "rate_hz = 250.0 ")
+    text = re.sub(r"(\[controller\.filter\][^\n]*\n)kind = \"fir\"\n(?:cutoff_hz|taps|window)"
+                  r"[^\n]*\n(?:(?:taps|window)[^\n]*\n)*", r'\1kind = "none"\n', text)
     text = text.replace("png = true", "png = false")
     phases = """
 [[task.phases]]
@@ -155,12 +163,12 @@ def test_iaac_run_runs_a_task_over_a_veth_pair(served, tmp_path: Path):
     assert s["exit_status"] == 0 and s["stop"]["kind"] == "completed", s["stop"]
     assert [p["name"] for p in s["phases"]] == ["approach", "hold"]
     hold = s["phases"][1]
-    assert hold["axis"] == "fz" and hold["samples"] >= 1500, hold  # 1.5 s at 1 kHz
+    assert hold["axis"] == "fz" and hold["samples"] >= 375, hold  # 1.5 s at 250 Hz
     # The hold's error: the loading transient from the contact, then 3 N within a band.
     assert abs(hold["mean"]) < 0.2 and hold["rms"] < 0.6, hold
     cycles = s["cycles"]
     # Lost frames: never 20 in a row (the run completed), few in all (real time, shared host).
-    assert cycles["count"] > 1500 and cycles["lost_frames"] * 10 < cycles["count"], cycles
+    assert cycles["count"] > 375 and cycles["lost_frames"] * 10 < cycles["count"], cycles
     # The telemetry, read back: every cycle, the drives enabled, 3 N reached on the sensor.
     rec = telemetry.load(tele)
     assert rec.complete and rec.samples.size == cycles["count"]

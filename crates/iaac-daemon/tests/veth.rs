@@ -154,11 +154,14 @@ fn run_served(json: &str, serve: ServeFn) -> Option<(iaac_daemon::run::Finished,
     Some((done.unwrap_or_else(|e| panic!("engine: {e}")), served))
 }
 
-/// The approach onto a level surface 2 mm under the probe, then a 3 N hold, at 500 Hz.
-const SHORT_TASK: &str = r#""clock": "realtime", "rate_hz": 500,
+/// The approach onto a level surface 2 mm under the probe, then a 3 N hold, at 250 Hz: a reply
+/// is awaited until 3 ms after the cycle's deadline, wider than most of this VM's host stalls
+/// (at 500 Hz, 1.5 ms, a noisy host lost 4 to 40 % of the frames in five runs of these tests,
+/// 0.1 to 2 % at 250 Hz in the same hour).
+const SHORT_TASK: &str = r#""clock": "realtime", "rate_hz": 250,
     "emulator": {"surface": {"kind": "flat", "gap": 0.002}},
     "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
-             {"kind": "hold", "duration": 0.5, "fd": 3}]"#;
+             {"kind": "hold", "duration": 1.0, "fd": 3}]"#;
 
 #[test]
 fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
@@ -190,14 +193,18 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
     assert!(r.contact_ns.is_some());
     let hold = r.phases[1];
     eprintln!(
-        "veth hold: {} cycles, mean {:.3} N, max |e| {:.3} N",
+        "veth hold: {} cycles, mean {:.3} N, max |e| {:.3} N, max force {:.3} N",
         hold.cycles,
         hold.mean(),
-        hold.max_abs
+        hold.max_abs,
+        hold.max_force
     );
-    assert!(hold.cycles >= 249, "{}", hold.cycles); // 0.5 s at 500 Hz
+    assert!(hold.cycles >= 249, "{}", hold.cycles); // 1 s at 250 Hz
+    // 3 N held: no steady error; the step from the 1 N contact overshoots (4.3 to 5.0 N
+    // measured: the FIR's 28 ms delay at 250 Hz).
+    assert!(hold.mean().abs() < 0.2, "{}", hold.mean());
     assert!(
-        hold.max_force > 2.0 && hold.max_force < 4.5,
+        hold.max_force > 2.0 && hold.max_force < 5.5,
         "{}",
         hold.max_force
     );
@@ -205,7 +212,7 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
 }
 
 /// The LRW frame (the cyclic exchange's command) whose reply the server holds back.
-const LATE_LRW: u64 = 300;
+const LATE_LRW: u64 = 150;
 
 #[test]
 fn one_late_reply_costs_one_cycle() {
