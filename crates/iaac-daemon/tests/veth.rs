@@ -200,11 +200,12 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
         hold.max_force
     );
     assert!(hold.cycles >= 249, "{}", hold.cycles); // 1 s at 250 Hz
-    // 3 N held: no steady error; the step from the 1 N contact overshoots (4.3 to 5.0 N
-    // measured: the FIR's 28 ms delay at 250 Hz).
+    // 3 N held: no steady error. The step from the 1 N contact overshoots (4.3 to 5.0 N
+    // measured: the FIR's 28 ms delay at 250 Hz; 5.9 N in a CI run where frames were lost at
+    // the step); bounded far below the 50 N force limit, so a runaway still fails.
     assert!(hold.mean().abs() < 0.2, "{}", hold.mean());
     assert!(
-        hold.max_force > 2.0 && hold.max_force < 5.5,
+        hold.max_force > 2.0 && hold.max_force < 8.0,
         "{}",
         hold.max_force
     );
@@ -264,7 +265,9 @@ fn one_late_reply_costs_one_cycle() {
     // The held frame is lost (its reply came two periods late); the frames after it are not
     // (over ethercrab's own raw-socket task nearly every later one was: 1253 of 1285). Other
     // replies may come late on a loaded 2-core machine (real time, debug build), each costing
-    // its cycle: measured idle, 1 lost; loaded, up to 5 (1 to 3 of them in a row).
+    // its cycle: measured idle, 1 lost; loaded, up to 5 (1 to 3 of them in a row); with the
+    // host stalling the VM, 1 to 18 of ~740 at 250 Hz. At most a tenth: ten times below the
+    // failure this test is for.
     let mut telemetry = done.telemetry;
     let mut lost = Vec::new();
     while let Some(sample) = telemetry.pop() {
@@ -275,7 +278,7 @@ fn one_late_reply_costs_one_cycle() {
     let in_a_row = lost.windows(2).filter(|w| w[0] && w[1]).count();
     assert!(n_lost >= 1, "the held reply was late");
     assert!(
-        n_lost * 50 <= lost.len(),
+        n_lost * 10 <= lost.len(),
         "{n_lost} lost in {} cycles ({in_a_row} followed by another)",
         lost.len()
     );
