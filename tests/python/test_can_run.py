@@ -128,8 +128,10 @@ def test_stale_missing_and_garbled_frames_stop_the_run_with_exit_3(
         assert reader["bad"][kind] > 3
         assert f"bad frames in a row (the last: {kind}): sensor fault" in r.stdout
         assert any(e["kind"] == "can_bad_frames" for e in rec.events)
-    # It stopped in the hold, soon after the fault, and retracted.
-    assert [p["name"] for p in rec.phases][-1] == "hold"
+    # It stopped before the move, and retracted. The fault's time counts from the emulated
+    # sensor's start, before bring-up: on an unloaded machine that is in the hold, on a host that
+    # stalls the VM (a clean-clone CI run) bring-up takes longer and it is still the approach.
+    assert [p["name"] for p in rec.phases][-1] in ("approach", "hold")
     assert rec["wrench_filtered"][-1, 2] < 0.5
 
 
