@@ -38,6 +38,23 @@ pub const COUNTS_PER_REV: u32 = 1 << 19;
 /// deceleration in counts still fit their 32-bit objects).
 pub const COUNTS_PER_REV_RANGE: (u32, u32) = (1 << 10, 1 << 28);
 
+/// Checks an encoder resolution against [`COUNTS_PER_REV_RANGE`].
+///
+/// # Errors
+/// [`AppError::OutOfRange`] naming `counts_per_rev`.
+pub fn check_counts_per_rev(counts_per_rev: u32) -> Result<(), AppError> {
+    let (lo, hi) = COUNTS_PER_REV_RANGE;
+    if (lo..=hi).contains(&counts_per_rev) {
+        Ok(())
+    } else {
+        Err(AppError::OutOfRange {
+            parameter: "counts_per_rev",
+            value: f64::from(counts_per_rev),
+            allowed: "1024 to 268435456 (2^10 to 2^28)",
+        })
+    }
+}
+
 /// Controlword bits.
 pub mod cw {
     /// Switch on.
@@ -224,15 +241,7 @@ impl JointParams {
         positive("rated_torque", self.rated_torque)?;
         positive("position_gain", self.position_gain)?;
         positive("velocity_gain", self.velocity_gain)?;
-        let (lo, hi) = COUNTS_PER_REV_RANGE;
-        if !(lo..=hi).contains(&self.counts_per_rev) {
-            return Err(AppError::OutOfRange {
-                parameter: "counts_per_rev",
-                value: f64::from(self.counts_per_rev),
-                allowed: "1024 to 268435456 (2^10 to 2^28)",
-            });
-        }
-        Ok(())
+        check_counts_per_rev(self.counts_per_rev)
     }
 
     /// Encoder counts per radian of the joint output.

@@ -48,7 +48,7 @@ use serde::Deserialize;
 
 use crate::app_error::AppError;
 use crate::bus::Bus;
-use crate::cia402::{COUNTS_PER_REV, COUNTS_PER_REV_RANGE};
+use crate::cia402::{COUNTS_PER_REV, check_counts_per_rev};
 use crate::clock::{Clock, RealClock, VirtualClock};
 use crate::devices::{AppFault, arm_devices_with_encoder};
 use crate::esc::EscConfig;
@@ -694,14 +694,8 @@ impl Config {
             ));
         }
         // Checked with or without an arm: a value nothing uses is still a mistake to name.
-        let counts = self.drives.counts_per_rev();
-        if !(COUNTS_PER_REV_RANGE.0..=COUNTS_PER_REV_RANGE.1).contains(&counts) {
-            return Err(invalid(
-                "drives.encoder_counts_per_rev".into(),
-                counts,
-                "1024 to 268435456 (2^10 to 2^28) counts per output revolution",
-            ));
-        }
+        check_counts_per_rev(self.drives.counts_per_rev())
+            .map_err(|e| model("drives.encoder_counts_per_rev", e))?;
         if self.has_arm() {
             self.world_model()?;
             self.sensor.params().validate().map_err(sensor_error)?;
