@@ -714,12 +714,9 @@ impl RunConfig {
             if ms > 1000.0 {
                 return Err(invalid("pdu_timeout_ms", ms, "up to 1000 ms"));
             }
-            let state_transition = Duration::from_millis(bus.step_timeout_ms.min(5_000));
             bus.timeouts = Some(Timeouts {
-                state_transition,
                 pdu: Duration::from_secs_f64(ms * 1e-3),
-                eeprom: iaac_engine::bus::EEPROM_TIMEOUT,
-                ..Timeouts::default()
+                ..bus.raw_socket_timeouts()
             });
         }
         let config = EngineConfig {

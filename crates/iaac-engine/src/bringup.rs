@@ -56,11 +56,36 @@ pub struct BusConfig {
     pub step_timeout_ms: u64,
     /// Cycles of valid outputs allowed for every device to reach OP.
     pub op_timeout_cycles: u32,
-    /// ethercrab's time-outs; `None` picks them by transport: ethercrab's defaults on a network
-    /// card; on an in-process link, seconds for everything that waits on a reply (a reply there is
+    /// ethercrab's time-outs; `None` picks them by transport: [`BusConfig::raw_socket_timeouts`]
+    /// on a network card; on an in-process link, seconds for everything that waits on a reply (a reply there is
     /// immediate, so a time-out only ever measures the host's scheduling, and a 10 ms EEPROM
     /// time-out flakes on a loaded 2-core machine).
     pub timeouts: Option<ethercrab::Timeouts>,
+}
+
+/// How long bring-up waits for a SubDevice's EEPROM to finish a read on a network card (ethercrab's
+/// default is 10 ms, SOEM's 20 ms). An ESC reads its I2C EEPROM in well under a millisecond, but
+/// each busy poll is a frame round trip, and a host that stalls either end of the line for
+/// longer than ethercrab's 10 ms (a loaded VM: 9.6 ms wake-up latency measured with cyclictest)
+/// failed discovery with `timeout: EEPROM`. Bring-up is not time-critical.
+pub const EEPROM_TIMEOUT: Duration = Duration::from_millis(100);
+
+impl BusConfig {
+    /// How long a state transition may take: the step budget, at most 5 s.
+    pub fn state_transition(&self) -> Duration {
+        Duration::from_millis(self.step_timeout_ms.min(5_000))
+    }
+
+    /// ethercrab's time-outs on a network card: its defaults, with state transitions within
+    /// [`BusConfig::state_transition`] and the EEPROM given [`EEPROM_TIMEOUT`]. A configured PDU
+    /// time-out replaces only the `pdu` of these.
+    pub fn raw_socket_timeouts(&self) -> ethercrab::Timeouts {
+        ethercrab::Timeouts {
+            state_transition: self.state_transition(),
+            eeprom: EEPROM_TIMEOUT,
+            ..ethercrab::Timeouts::default()
+        }
+    }
 }
 
 impl Default for BusConfig {

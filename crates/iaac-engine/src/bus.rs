@@ -105,13 +105,6 @@ impl std::fmt::Display for Stalled {
     }
 }
 
-/// How long bring-up waits for a SubDevice's EEPROM to finish a read on a network card (ethercrab's
-/// default is 10 ms, SOEM's 20 ms). An ESC reads its I2C EEPROM in well under a millisecond, but
-/// each busy poll is a frame round trip, and a host that stalls either end of the line for
-/// longer than ethercrab's 10 ms (a loaded VM: 9.6 ms wake-up latency measured with cyclictest)
-/// failed discovery with `timeout: EEPROM`. Bring-up is not time-critical.
-pub const EEPROM_TIMEOUT: Duration = Duration::from_millis(100);
-
 /// ethercrab's time-outs for a MainDevice driven by a [`LinkDriver`]: `timeouts` with no PDU
 /// time-out of ethercrab's own.
 ///

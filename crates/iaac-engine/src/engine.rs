@@ -314,7 +314,6 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
     let (tx, rx, pdu_loop) = storage.try_split().map_err(|()| Error::Thread {
         detail: "PDU storage already split".into(),
     })?;
-    let state_transition = Duration::from_millis(config.bus.step_timeout_ms.min(5_000));
     // A raw socket waits for a cyclic reply up to the configured PDU time-out, else ¾ of the
     // period (so a lost frame costs one cycle); bring-up frames up to ethercrab's PDU time-out.
     let cyclic_reply = config.bus.timeouts.map_or(
@@ -323,18 +322,14 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
     );
     let timeouts = config.bus.timeouts.unwrap_or(match transport {
         Transport::InProcess(_) => Timeouts {
-            state_transition,
+            state_transition: config.bus.state_transition(),
             pdu: Duration::from_secs(1),
             eeprom: Duration::from_secs(1),
             wait_loop_delay: Duration::ZERO,
             mailbox_echo: Duration::from_secs(1),
             mailbox_response: Duration::from_secs(5),
         },
-        Transport::RawSocket { .. } => Timeouts {
-            state_transition,
-            eeprom: crate::bus::EEPROM_TIMEOUT,
-            ..Timeouts::default()
-        },
+        Transport::RawSocket { .. } => config.bus.raw_socket_timeouts(),
     });
     // No DC: the emulated drives run on the cycle's frames (CSP with the interpolation period).
     let md_config = MainDeviceConfig {
