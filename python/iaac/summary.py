@@ -214,11 +214,13 @@ class SummaryAccumulator:
             for j, a in enumerate(self.force_axes):
                 e = error[sel, j]
                 e = e[np.isfinite(e)]
-                phases.append(PhaseError(
-                    p, name, _AXES[a], n, float(e.mean()) if e.size else math.nan,
-                    float(np.sqrt(np.mean(e * e))) if e.size else math.nan,
-                    float(np.percentile(np.abs(e), 99)) if e.size else math.nan,
-                    float(np.abs(e).max()) if e.size else math.nan, float(span)))
+                if e.size:
+                    mag = np.abs(e)
+                    stats = (float(e.mean()), float(np.sqrt(np.mean(e * e))),
+                             float(np.percentile(mag, 99)), float(mag.max()))
+                else:
+                    stats = (math.nan,) * 4
+                phases.append(PhaseError(p, name, _AXES[a], n, *stats, float(span)))
         period = np.diff(wake).astype(np.float64) * 1e-3
         jitter = (wake - t).astype(np.float64) * 1e-3
         gaps = int(np.sum(np.maximum(np.diff(cycle) - 1, 0))) if cycle.size > 1 else 0

@@ -152,18 +152,22 @@ def curved_surface_config(noise: float) -> config.Config:
     return config.from_dict(_base(noise))
 
 
+def _with_world(c: config.Config, **changes: Any) -> config.Config:
+    """``c`` with ``changes`` to its emulated world (``bus.world``)."""
+    world = dataclasses.replace(c.bus.world, **changes)
+    return dataclasses.replace(c, bus=dataclasses.replace(c.bus, world=world))
+
+
 def without_noise(c: config.Config) -> config.Config:
     """``c`` with the emulated sensor's noise off (nothing else changes: no re-validation
     needed, the noise enters no check)."""
-    world = dataclasses.replace(c.bus.world, noise=0.0)
-    return dataclasses.replace(c, bus=dataclasses.replace(c.bus, world=world))
+    return _with_world(c, noise=0.0)
 
 
 def with_encoder(c: config.Config, counts_per_rev: int) -> config.Config:
     """``c`` with the emulated drives' encoders at ``counts_per_rev`` (the engine reads it
     from the drives' 0x608F; it enters no check of the configuration)."""
-    world = dataclasses.replace(c.bus.world, encoder_counts_per_rev=counts_per_rev)
-    return dataclasses.replace(c, bus=dataclasses.replace(c.bus, world=world))
+    return _with_world(c, encoder_counts_per_rev=counts_per_rev)
 
 
 def run_engine(c: config.Config, name: str) -> Run:
@@ -277,11 +281,14 @@ def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float,
     ctl = c.controller
     s = t >= a
     out = np.full(t.shape, math.nan)
+
+    def fd(tt: np.ndarray) -> np.ndarray:
+        return FD_OFFSET - FD_AMPLITUDE * np.cos(2.0 * math.pi * FD_FREQUENCY_HZ * tt)
+
     if continuous:
         sys = analysis.force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke) - 1
         tt = t[s] - a
-        fd = FD_OFFSET - FD_AMPLITUDE * np.cos(2.0 * math.pi * FD_FREQUENCY_HZ * tt)
-        out[s] = control.forced_response(sys, tt, fd).outputs
+        out[s] = control.forced_response(sys, tt, fd(tt)).outputs
         return out
     dt = 1.0 / c.cycle.rate_hz
     sys = analysis.discrete_filtered_force_tf(ctl.m[Z], ctl.b[Z], ctl.k[Z], ctl.ki[Z], ke, dt,
@@ -290,8 +297,7 @@ def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float,
     # grid point of its own time (a sample missing from the record leaves its point unused).
     k = np.rint((t[s] - a) / dt).astype(np.int64)
     grid = np.arange(int(k.max()) + 1) * dt
-    fd = FD_OFFSET - FD_AMPLITUDE * np.cos(2.0 * math.pi * FD_FREQUENCY_HZ * grid)
-    out[s] = control.forced_response(sys, grid, fd).outputs[k]
+    out[s] = control.forced_response(sys, grid, fd(grid)).outputs[k]
     return out
 
 
@@ -433,7 +439,8 @@ def _fixed_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
 
 def _fine_results(fixed: Run, surface: Run) -> dict[str, Any]:
     """The noise-free runs on fine encoders: the contact-force error of the fixed point's
-    tracking and of the move, against the predictions with the same fitted stiffness."""
+    tracking and of the move, against the predictions with the stiffness fitted from the fine
+    fixed-point run."""
     ke = effective_stiffness(fixed)
     a, b = fixed.phase(1)
     t = fixed.t
@@ -601,12 +608,14 @@ def claims(r: dict[str, Any]) -> list[Claim]:
     """Rows: the fixed-point band, the curved surface's move band, its hold, the prediction."""
     fx, cs, fir, qu = r["fixed_point"], r["curved_surface"], r["fir"], r["position_quantum"]
     fn = r["fine_encoder"]
-    fine_holds = bool(
-        abs(fn["fixed_point"]["contact"]["max_abs"] - fn["fixed_point"]["prediction_max_abs"])
-        <= PREDICTION_RTOL * fn["fixed_point"]["prediction_max_abs"]
-        and abs(fn["curved_surface"]["contact"]["max_abs"]
-                - fn["curved_surface"]["prediction_move_max_abs"])
-        <= PREDICTION_RTOL * fn["curved_surface"]["prediction_move_max_abs"])
+
+    def near(measured: float, predicted: float) -> bool:
+        return abs(measured - predicted) <= PREDICTION_RTOL * predicted
+
+    fine_holds = (near(fn["fixed_point"]["contact"]["max_abs"],
+                       fn["fixed_point"]["prediction_max_abs"])
+                  and near(fn["curved_surface"]["contact"]["max_abs"],
+                           fn["curved_surface"]["prediction_move_max_abs"]))
     ft = fx["bands"]["tracking"]
     mv, hd = cs["bands"]["move"], cs["bands"]["hold"]
     filt = (f"FIR {fir['taps']} taps {fir['cutoff_hz']:g} Hz {fir['window']} "
