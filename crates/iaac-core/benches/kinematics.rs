@@ -9,8 +9,12 @@ use nalgebra::{Isometry3, Vector3};
 fn kinematics(c: &mut Criterion) {
     let arm = SrsArm::default();
     let q = paper_pose();
-    c.bench_function("forward (paper pose)", |b| b.iter(|| arm.forward(black_box(&q))));
-    c.bench_function("jacobian (paper pose)", |b| b.iter(|| arm.jacobian(black_box(&q))));
+    c.bench_function("forward (paper pose)", |b| {
+        b.iter(|| arm.forward(black_box(&q)))
+    });
+    c.bench_function("jacobian (paper pose)", |b| {
+        b.iter(|| arm.jacobian(black_box(&q)))
+    });
 
     // A control-cycle-sized step: the target 0.5 mm deeper along z and slightly turned,
     // solved from the previous joints.
@@ -33,7 +37,9 @@ fn kinematics(c: &mut Criterion) {
         *arm.geometry(),
         iaac_core::kinematics::JointLimits::symmetric(half).expect("valid limits"),
     );
-    let far = arm.inverse_with_arm_angle(&target, 0.5, &q).expect("reachable");
+    let far = arm
+        .inverse_with_arm_angle(&target, 0.5, &q)
+        .expect("reachable");
     c.bench_function("inverse (arm-angle search, 0.5 rad away)", |b| {
         b.iter(|| tight.inverse(black_box(&target), black_box(&far)))
     });
@@ -55,7 +61,10 @@ fn kinematics(c: &mut Criterion) {
         iaac_core::kinematics::JointLimits::symmetric(half).expect("valid limits"),
     );
     let paper = arm.forward(&q);
-    assert!(boxed.inverse(&paper, &Joints::zeros()).is_err(), "the bench target must be refused");
+    assert!(
+        boxed.inverse(&paper, &Joints::zeros()).is_err(),
+        "the bench target must be refused"
+    );
     c.bench_function("inverse (refused by the pitch bound)", |b| {
         b.iter(|| boxed.inverse(black_box(&paper), black_box(&Joints::zeros())))
     });
@@ -73,7 +82,10 @@ fn kinematics(c: &mut Criterion) {
     let mut turned = q;
     turned[0] = 90f64.to_radians();
     let side = arm.forward(&turned);
-    assert!(pinned.inverse(&side, &q).is_err(), "the bench target must be refused");
+    assert!(
+        pinned.inverse(&side, &q).is_err(),
+        "the bench target must be refused"
+    );
     c.bench_function("inverse (refused after a full scan)", |b| {
         b.iter(|| pinned.inverse(black_box(&side), black_box(&q)))
     });

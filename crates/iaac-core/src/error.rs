@@ -100,7 +100,11 @@ pub(crate) fn positive(parameter: &'static str, value: f64) -> crate::Result<f64
     if value > 0.0 {
         Ok(value)
     } else {
-        Err(Error::OutOfRange { parameter, value, allowed: "a value > 0" })
+        Err(Error::OutOfRange {
+            parameter,
+            value,
+            allowed: "a value > 0",
+        })
     }
 }
 
@@ -110,13 +114,21 @@ pub(crate) fn non_negative(parameter: &'static str, value: f64) -> crate::Result
     if value >= 0.0 {
         Ok(value)
     } else {
-        Err(Error::OutOfRange { parameter, value, allowed: "a value >= 0" })
+        Err(Error::OutOfRange {
+            parameter,
+            value,
+            allowed: "a value >= 0",
+        })
     }
 }
 
 /// Refuses an axis index outside 0..6.
 pub(crate) fn axis(axis: usize) -> crate::Result<usize> {
-    if axis < 6 { Ok(axis) } else { Err(Error::Axis { axis }) }
+    if axis < 6 {
+        Ok(axis)
+    } else {
+        Err(Error::Axis { axis })
+    }
 }
 
 #[cfg(test)]
@@ -126,9 +138,18 @@ mod tests {
     #[test]
     fn checks_name_the_parameter_and_the_range() {
         let e = positive("m", -1.0).unwrap_err();
-        assert_eq!(e.to_string(), "parameter `m` = -1 is out of range; allowed: a value > 0");
+        assert_eq!(
+            e.to_string(),
+            "parameter `m` = -1 is out of range; allowed: a value > 0"
+        );
         let e = non_negative("ki", f64::NAN).unwrap_err();
-        assert!(matches!(e, Error::NotFinite { parameter: "ki", .. }));
+        assert!(matches!(
+            e,
+            Error::NotFinite {
+                parameter: "ki",
+                ..
+            }
+        ));
         assert!(non_negative("b", 0.0).is_ok());
         assert!(axis(6).is_err());
     }

@@ -681,7 +681,10 @@ mod tests {
         assert_eq!(tr.fd[999], 5.0);
         assert_eq!(tr.fd[1000], 10.0);
         assert_eq!(m.phases.len(), 3);
-        for (i, (a, b)) in [(0, 1000), (1000, 1500), (1500, 3000)].into_iter().enumerate() {
+        for (i, (a, b)) in [(0, 1000), (1000, 1500), (1500, 3000)]
+            .into_iter()
+            .enumerate()
+        {
             let e: Vec<f64> = (a..b).map(|j| tr.f[j] - tr.fd[j]).collect();
             let max = e.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
             let rms = (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
@@ -694,7 +697,12 @@ mod tests {
             phase_ends: vec![1.0, 0.5],
             ..t
         };
-        assert!(bad.validate().unwrap_err().to_string().contains("phase_ends"));
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("phase_ends")
+        );
     }
 
     proptest::proptest! {

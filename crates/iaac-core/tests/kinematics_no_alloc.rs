@@ -52,11 +52,17 @@ fn kinematics_never_allocate() {
         * arm.forward(&q);
     let mut half = Joints::from_fn(|i, _| JointLimits::PAPER_HALF_RANGE_DEG[i].to_radians());
     half[2] = 5f64.to_radians();
-    let tight = SrsArm::new(SrsGeometry::default(), JointLimits::symmetric(half).unwrap());
+    let tight = SrsArm::new(
+        SrsGeometry::default(),
+        JointLimits::symmetric(half).unwrap(),
+    );
     let far = arm.inverse_with_arm_angle(&target, 0.5, &q).unwrap();
     let mut pinned_half = Joints::from_fn(|i, _| JointLimits::PAPER_HALF_RANGE_DEG[i].to_radians());
     pinned_half[0] = 5f64.to_radians();
-    let pinned = SrsArm::new(SrsGeometry::default(), JointLimits::symmetric(pinned_half).unwrap());
+    let pinned = SrsArm::new(
+        SrsGeometry::default(),
+        JointLimits::symmetric(pinned_half).unwrap(),
+    );
     let mut turned = q;
     turned[0] = 90f64.to_radians();
     let side = arm.forward(&turned);

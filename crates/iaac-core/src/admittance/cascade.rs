@@ -68,8 +68,12 @@ impl Cascade {
         })
     }
 
-    /// New parameters between samples, bumpless: ex, ėx and the integral z are kept (a lower
-    /// u_max clamps z into the new bound, which moves u but not ex). Refuses invalid parameters.
+    /// New parameters between samples, bumpless: ex and ėx are kept, and with integral action
+    /// (ki > 0) the integral z takes up the change of the damping and spring forces,
+    /// z += Δb·ėx + Δk·ex, so that m ëx = u − b ėx − k ex is unchanged too: a switch at
+    /// equilibrium starts no transient, and the integral then settles the new equilibrium at
+    /// its own pace (with ki = 0 there is no integral to absorb it and z is kept). A lower u_max
+    /// clamps z into the new bound, which moves u but not ex. Refuses invalid parameters.
     pub fn set_params(&mut self, params: AxisParams) -> crate::Result<()> {
         self.set_params_as(params, &PLAIN_NAMES)
     }
@@ -80,6 +84,14 @@ impl Cascade {
         names: &ParamNames,
     ) -> crate::Result<()> {
         params.validate_as(names)?;
+        if params.ki > 0.0 {
+            let (x, v) = (self.section.x(), self.section.v());
+            let absorbed = (params.b - self.params.b) * v + (params.k - self.params.k) * x;
+            if absorbed.is_finite() {
+                self.z += absorbed;
+                self.section.shift_input(absorbed);
+            }
+        }
         self.params = params;
         self.h_ki = 0.5 * self.dt * params.ki;
         self.bound = params.bound();
@@ -119,6 +131,14 @@ impl Cascade {
     /// The velocity ėx after the last sample.
     pub fn velocity(&self) -> f64 {
         self.section.v()
+    }
+
+    /// Continues from ex = `x`, ėx = `v` (back-calculation): when a limit downstream (the
+    /// engine's bound on the reference's speed and acceleration) let the output move less than
+    /// the law asked, the law carries on from where the output really is, so it never stores a
+    /// velocity the arm did not have. The integral is kept.
+    pub fn continue_from(&mut self, x: f64, v: f64) {
+        self.section.continue_from(x, v);
     }
 }
 

@@ -48,7 +48,12 @@ impl DirectForm {
         params.validate_as(names)?;
         refuse_u_max(names[4], &params)?;
         let coeffs = Coefficients::of(&params, dt)?;
-        Ok(Self { params, coeffs, weights: weights(&coeffs), history: [Split::default(); 7] })
+        Ok(Self {
+            params,
+            coeffs,
+            weights: weights(&coeffs),
+            history: [Split::default(); 7],
+        })
     }
 
     /// New parameters between samples. The histories are kept, so the output continues from
@@ -83,6 +88,16 @@ impl DirectForm {
     /// The sample period.
     pub fn dt(&self) -> f64 {
         self.coeffs.dt()
+    }
+
+    /// Continues from ex = `x` moving at ėx = `v` (back-calculation, as
+    /// [`super::Cascade::continue_from`]): the output history becomes the straight line through
+    /// x with slope v, ex(n−i) = x − (i − 1)·v·T; the ef history is kept.
+    pub fn continue_from(&mut self, x: f64, v: f64) {
+        let step = v * self.coeffs.dt();
+        for i in 0..3 {
+            self.history[4 + i] = Split::new(x - i as f64 * step);
+        }
     }
 }
 

@@ -23,7 +23,11 @@ impl Split {
     pub(crate) fn new(value: f64) -> Self {
         let c = SPLITTER * value;
         let hi = c - (c - value);
-        Self { value, hi, lo: value - hi }
+        Self {
+            value,
+            hi,
+            lo: value - hi,
+        }
     }
 }
 

@@ -73,12 +73,68 @@ impl AxisParams {
         Ok(())
     }
 
+    /// Checks that the gains lie where the sampled analysis of the loop (Tustin's map of the
+    /// admittance, the stability check with its measurement delay) describes what the law does
+    /// at the sample period `dt`. Each limit is a dimensionless product, so it holds at any rate:
+    ///
+    /// - `m` in [1e-6, 1e6]: the virtual inertia of a manipulator's admittance (kg or kg·m²);
+    /// - `k·T²/m ≤ 1`: the admittance's natural frequency √(k/m) at most 1/T. Beyond it the
+    ///   bilinear map folds the resonance onto z ≈ −1, an undamped oscillation at the Nyquist
+    ///   rate that no continuous model predicts (a huge k builds up the velocity state that way);
+    /// - `b·T/m ≤ 10`: its fastest real mode at most 10/T (Tustin puts it at z ≥ −2/3, a decaying
+    ///   alternation; beyond, the mode rings for many samples);
+    /// - `ki·T ≤ 1`: the integral's time constant at least one sample.
+    ///
+    /// These are the ranges the engine accepts (configuration and live gain changes); the law
+    /// itself runs outside them (a sweep may map where it breaks down).
+    ///
+    /// # Errors
+    /// [`Error::OutOfRange`] naming the field (with the names of [`AxisParams::validate`]).
+    pub fn check_sampled(&self, dt: f64) -> crate::Result<()> {
+        self.check_sampled_as(dt, &PLAIN_NAMES)
+    }
+
+    /// [`AxisParams::check_sampled`] with the field names of a particular axis.
+    pub(crate) fn check_sampled_as(&self, dt: f64, names: &ParamNames) -> crate::Result<()> {
+        self.validate_as(names)?;
+        let dt = check_dt(dt)?;
+        if !(1e-6..=1e6).contains(&self.m) {
+            return Err(Error::OutOfRange {
+                parameter: names[0],
+                value: self.m,
+                allowed: "1e-6 to 1e6 (kg or kg m^2)",
+            });
+        }
+        let checks = [
+            (names[2], self.k, self.k * dt * dt / self.m, 1.0, SAMPLED_K),
+            (names[1], self.b, self.b * dt / self.m, 10.0, SAMPLED_B),
+            (names[3], self.ki, self.ki * dt, 1.0, SAMPLED_KI),
+        ];
+        for (parameter, value, ratio, limit, allowed) in checks {
+            if ratio > limit {
+                return Err(Error::OutOfRange {
+                    parameter,
+                    value,
+                    allowed,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The saturation bound as a number: +∞ without saturation, so that the per-sample code runs
     /// one branch-free path (clamping to ±∞ is the identity).
     pub(crate) fn bound(&self) -> f64 {
         self.u_max.unwrap_or(f64::INFINITY)
     }
 }
+
+/// The words of [`AxisParams::check_sampled`]'s limits, as errors print them.
+const SAMPLED_K: &str = "k <= m/T^2 (natural frequency sqrt(k/m) at most 1/T, T the period)";
+/// See [`SAMPLED_K`].
+const SAMPLED_B: &str = "b <= 10 m/T (fastest mode b/m at most 10/T, T the period)";
+/// See [`SAMPLED_K`].
+const SAMPLED_KI: &str = "ki <= 1/T (integral time constant at least one period T)";
 
 /// Refuses a sample period that is not finite and strictly positive.
 pub(crate) fn check_dt(dt: f64) -> crate::Result<f64> {

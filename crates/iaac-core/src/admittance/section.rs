@@ -70,6 +70,25 @@ impl Section {
         self.p / self.h
     }
 
+    /// Position x(n−1).
+    pub(crate) fn x(&self) -> f64 {
+        self.x
+    }
+
+    /// Adds `delta` to the last input, as if the previous sample had seen it too (a change of
+    /// the law's forces taken up by its integral, which the trapezoid's u(n) + u(n−1) must
+    /// not see as a step).
+    pub(crate) fn shift_input(&mut self, delta: f64) {
+        self.u_prev += delta;
+    }
+
+    /// Continues from position `x` and velocity `v` (the last input is kept): what a limit
+    /// downstream let the output do becomes the state the next sample starts from.
+    pub(crate) fn continue_from(&mut self, x: f64, v: f64) {
+        self.x = x;
+        self.p = self.h * v;
+    }
+
     /// Back to rest.
     pub(crate) fn reset(&mut self) {
         self.x = 0.0;

@@ -131,6 +131,30 @@ impl IntegralAdmittance {
         }
     }
 
+    /// Checks one axis' new parameters as [`IntegralAdmittance::set_params`] would, and
+    /// against [`AxisParams::check_sampled`] at this law's period, without changing anything.
+    pub fn check_sampled(&self, axis: usize, params: &AxisParams) -> crate::Result<()> {
+        let axis = check_axis(axis)?;
+        params.check_sampled_as(self.dt, &AXIS_NAMES[axis])?;
+        if self.realization() == Realization::Direct {
+            super::params::refuse_u_max(AXIS_NAMES[axis][4], params)?;
+        }
+        Ok(())
+    }
+
+    /// Continues one axis from ex = `x`, ėx = `v` (back-calculation after a limit downstream:
+    /// see [`Cascade::continue_from`]); a disabled axis stays at rest.
+    pub fn continue_from(&mut self, axis: usize, x: f64, v: f64) -> crate::Result<()> {
+        let axis = check_axis(axis)?;
+        if self.enabled[axis] {
+            match &mut self.bank {
+                Bank::Cascade(axes) => axes[axis].continue_from(x, v),
+                Bank::Direct(axes) => axes[axis].continue_from(x, v),
+            }
+        }
+        Ok(())
+    }
+
     /// The parameters of one axis.
     pub fn params(&self, axis: usize) -> crate::Result<AxisParams> {
         let axis = check_axis(axis)?;

@@ -642,7 +642,10 @@ fn the_paper_parameter_switch_is_bumpless() {
         for (before, after) in [(fig5, track), (track, fig5)] {
             let mut law = IntegralAdmittance::uniform(before, 1e-3, r).unwrap();
             let d = increments_around_change(&mut law, after, ef);
-            assert!(d[3] <= d[2].max(d[4]), "{r:?}: {d:?}");
+            // The increment across the change continues the trend of its neighbours: its own
+            // change is no spike against theirs (the cascade keeps even the acceleration).
+            let trend = (d[2] - d[1]).abs().max((d[4] - d[3]).abs());
+            assert!((d[3] - d[2]).abs() <= 2.0 * trend + 1e-15, "{r:?}: {d:?}");
         }
     }
     // More damping alone: the increment across the change is no larger than without it.
@@ -853,4 +856,88 @@ fn the_integral_removes_the_steady_force_error_with_stiffness() {
         x = law.step(f - fd);
     }
     assert!((f - fd).abs() < 1e-6, "f = {f}");
+}
+
+#[test]
+fn the_sampled_range_refuses_gains_the_analysis_cannot_describe() {
+    let ok = p(1.0, 300.0, 0.0, 5.0);
+    assert!(ok.check_sampled(1e-3).is_ok());
+    assert!(ok.check_sampled(1.0 / 250.0).is_ok());
+    // A resonance above the sampling (sqrt(k/m) T = 1000): the attack's k = 1e12.
+    let e = p(1.0, 300.0, 1e12, 5.0).check_sampled(1e-3).unwrap_err();
+    assert!(matches!(e, Error::OutOfRange { parameter: "k", .. }), "{e}");
+    // At the limit itself, accepted; just past it, refused.
+    assert!(p(2.0, 300.0, 2e6, 5.0).check_sampled(1e-3).is_ok());
+    assert!(p(2.0, 300.0, 2.0001e6, 5.0).check_sampled(1e-3).is_err());
+    let e = p(1.0, 1e9, 0.0, 5.0).check_sampled(1e-3).unwrap_err();
+    assert!(matches!(e, Error::OutOfRange { parameter: "b", .. }), "{e}");
+    let e = p(1.0, 300.0, 0.0, 1e308).check_sampled(1e-3).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::OutOfRange {
+                parameter: "ki",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let e = p(1e-300, 0.0, 0.0, 0.0).check_sampled(1e-3).unwrap_err();
+    assert!(matches!(e, Error::OutOfRange { parameter: "m", .. }), "{e}");
+    // Per axis, by the axis' name, without touching the law.
+    let law = IntegralAdmittance::uniform(ok, 1e-3, Realization::Cascade).unwrap();
+    let e = law.check_sampled(2, &p(1.0, 300.0, 1e12, 5.0)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::OutOfRange {
+                parameter: "z.k",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(law.params(2).unwrap(), ok);
+}
+
+#[test]
+fn a_gain_switch_at_equilibrium_starts_no_transient() {
+    // At rest in contact: a constant integral holds ex against a spring k. Changing k and b
+    // there moves the equilibrium only through the integral, so ex does not move at the switch.
+    let ef = |_n: usize| 0.0;
+    let mut law = Cascade::new(p(1.0, 300.0, 1000.0, 5.0), 1e-3).unwrap();
+    for _ in 0..20_000 {
+        law.step(2.0);
+    }
+    // ef = 2 for 20 s: the integral has grown; hold ef = 0 until ex and ėx settle at z / k.
+    let mut x0 = 0.0;
+    for n in 0..20_000 {
+        x0 = law.step(ef(n));
+    }
+    assert!(law.velocity().abs() < 1e-9);
+    law.set_params(p(1.0, 500.0, 3000.0, 5.0)).unwrap();
+    for n in 0..1000 {
+        let x = law.step(ef(n));
+        assert!((x - x0).abs() < 1e-9, "ex moved by {} at {n}", x - x0);
+    }
+}
+
+#[test]
+fn continuing_from_a_limited_output_forgets_the_velocity_the_arm_did_not_have() {
+    for r in [Realization::Cascade, Realization::Direct] {
+        // Without integral, pushed at -30 N for 0.5 s: about 0.1 m/s, 1e-4 m per sample.
+        let mut law = IntegralAdmittance::uniform(p(1.0, 300.0, 0.0, 0.0), 1e-3, r).unwrap();
+        let mut ex = Vector6::zeros();
+        for _ in 0..500 {
+            law.step_mut(&Vector6::repeat(-30.0), &mut ex);
+        }
+        let before = ex;
+        // The output of axis 3 was held at 1 mm, at rest; the others went where the law said.
+        law.continue_from(3, 1e-3, 0.0).unwrap();
+        law.step_mut(&Vector6::repeat(-30.0), &mut ex);
+        let moved = (ex[3] - 1e-3).abs();
+        let free = (ex[2] - before[2]).abs();
+        assert!(free > 9e-5, "{r:?}: {free}");
+        assert!(moved < 0.2 * free, "{r:?}: moved {moved} vs {free}");
+    }
 }

@@ -20,8 +20,11 @@ impl SrsArm {
         let (s4, c4) = q4.sin_cos();
         let (vx, vz) = (g.d_ew * s4, g.d_se + g.d_ew * c4);
         let rho = x_sw.x.hypot(x_sw.y);
-        let (q1, horizontal) =
-            if rho > REF_EPS { (x_sw.y.atan2(x_sw.x), rho) } else { (0.0, x_sw.x) };
+        let (q1, horizontal) = if rho > REF_EPS {
+            (x_sw.y.atan2(x_sw.x), rho)
+        } else {
+            (0.0, x_sw.x)
+        };
         let q2 = horizontal.atan2(x_sw.z) - vx.atan2(vz);
         rz(q1) * ry(q2)
     }

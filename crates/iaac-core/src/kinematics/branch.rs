@@ -21,7 +21,11 @@ pub(super) struct Branch {
 }
 
 impl Branch {
-    pub(super) const ANY: Self = Self { elbow: None, shoulder: None, wrist: None };
+    pub(super) const ANY: Self = Self {
+        elbow: None,
+        shoulder: None,
+        wrist: None,
+    };
 }
 
 pub(super) const SIGNS: [f64; 2] = [1.0, -1.0];
@@ -30,7 +34,12 @@ pub(super) const SIGNS: [f64; 2] = [1.0, -1.0];
 /// branch, tracking on any branch, wrapping allowed on the current branch, on any branch.
 #[inline]
 pub(super) fn classes(own: &Branch) -> [(bool, &Branch); 4] {
-    [(true, own), (true, &Branch::ANY), (false, own), (false, &Branch::ANY)]
+    [
+        (true, own),
+        (true, &Branch::ANY),
+        (false, own),
+        (false, &Branch::ANY),
+    ]
 }
 
 impl SrsArm {
@@ -95,7 +104,10 @@ impl SrsArm {
             };
             let d = ds + dw + (q4 - current[3]) * (q4 - current[3]);
             if best.is_none_or(|(_, bd)| d < bd) {
-                best = Some((Joints::from([sh[0], sh[1], sh[2], q4, wr[0], wr[1], wr[2]]), d));
+                best = Some((
+                    Joints::from([sh[0], sh[1], sh[2], q4, wr[0], wr[1], wr[2]]),
+                    d,
+                ));
             }
         }
         best
@@ -107,6 +119,10 @@ impl SrsArm {
             let s = x.sin();
             (s.abs() > BRANCH_EPS).then_some(usize::from(s < 0.0))
         };
-        Branch { elbow: b(q[3]), shoulder: b(q[1]), wrist: b(q[5]) }
+        Branch {
+            elbow: b(q[3]),
+            shoulder: b(q[1]),
+            wrist: b(q[5]),
+        }
     }
 }

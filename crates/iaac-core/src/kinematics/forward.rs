@@ -30,14 +30,23 @@ impl SrsArm {
         let p_e = p_s + r2.column(2) * g.d_se;
         let p_w = p_e + r3.column(2) * g.d_ew;
         let p_f = p_w + r6.column(2) * g.d_wf;
-        Chain { r: [r0, r1, r2, r3, r4, r5, r6], p_s, p_e, p_w, p_f }
+        Chain {
+            r: [r0, r1, r2, r3, r4, r5, r6],
+            p_s,
+            p_e,
+            p_w,
+            p_f,
+        }
     }
 
     /// TCP rotation and position of a chain.
     #[inline]
     pub(super) fn tcp(&self, ch: &Chain) -> (Matrix3<f64>, Vector3<f64>) {
         let r7 = &ch.r[6];
-        (r7 * self.geometry.tool_r, ch.p_f + r7 * self.geometry.tool_p)
+        (
+            r7 * self.geometry.tool_r,
+            ch.p_f + r7 * self.geometry.tool_p,
+        )
     }
 
     /// Forward kinematics: the TCP pose (flange · tool) in the base frame.

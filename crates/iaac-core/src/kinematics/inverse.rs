@@ -58,7 +58,12 @@ impl SrsArm {
             }
         }
         let i = worst.0;
-        Error::JointLimits { joint: i + 1, value: worst.2, lower: lo[i], upper: hi[i] }
+        Error::JointLimits {
+            joint: i + 1,
+            value: worst.2,
+            lower: lo[i],
+            upper: hi[i],
+        }
     }
 
     fn check_current(current: &Joints) -> Result<()> {
@@ -106,9 +111,17 @@ impl SrsArm {
 
     fn solve(&self, p: &Prepared, psi: f64, current: &Joints, search: bool) -> Result<Joints> {
         let (lo, hi) = (self.limits.lower[3], self.limits.upper[3]);
-        if p.elbows.iter().all(|e| place(e.q4, current[3], lo, hi, false).is_none()) {
+        if p.elbows
+            .iter()
+            .all(|e| place(e.q4, current[3], lo, hi, false).is_none())
+        {
             let e = p.elbows[Self::branch_of(current).elbow.unwrap_or(0)].q4;
-            return Err(Error::JointLimits { joint: 4, value: e, lower: lo, upper: hi });
+            return Err(Error::JointLimits {
+                joint: 4,
+                value: e,
+                lower: lo,
+                upper: hi,
+            });
         }
         // Tracking first (no joint wraps round), then any representative within the limits;
         // the current branch first, at the requested ψ, then (when searching) at the nearest

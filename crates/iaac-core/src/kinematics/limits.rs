@@ -9,10 +9,12 @@ use crate::error::{Error, finite, positive};
 /// Slack on the joint limits for rounding: a solution this close outside is clamped in.
 pub(super) const LIMIT_TOL: f64 = 1e-10;
 
-const LOWER_NAMES: [&str; 7] =
-    ["lower[0]", "lower[1]", "lower[2]", "lower[3]", "lower[4]", "lower[5]", "lower[6]"];
-const UPPER_NAMES: [&str; 7] =
-    ["upper[0]", "upper[1]", "upper[2]", "upper[3]", "upper[4]", "upper[5]", "upper[6]"];
+const LOWER_NAMES: [&str; 7] = [
+    "lower[0]", "lower[1]", "lower[2]", "lower[3]", "lower[4]", "lower[5]", "lower[6]",
+];
+const UPPER_NAMES: [&str; 7] = [
+    "upper[0]", "upper[1]", "upper[2]", "upper[3]", "upper[4]", "upper[5]", "upper[6]",
+];
 const HALF_NAMES: [&str; 7] = [
     "half_range[0]",
     "half_range[1]",
@@ -99,8 +101,10 @@ impl JointLimits {
 impl Default for JointLimits {
     /// The documented paper arm: ±170°, ±120°, ±170°, ±120°, ±170°, ±120°, ±175°.
     fn default() -> Self {
-        Self::symmetric(Joints::from_fn(|i, _| Self::PAPER_HALF_RANGE_DEG[i].to_radians()))
-            .expect("the paper limits are valid")
+        Self::symmetric(Joints::from_fn(|i, _| {
+            Self::PAPER_HALF_RANGE_DEG[i].to_radians()
+        }))
+        .expect("the paper limits are valid")
     }
 }
 

@@ -90,6 +90,10 @@ impl SrsArm {
                 c_s,
             }
         };
-        Ok(Prepared { r_t, p_t, elbows: [elbow(1.0), elbow(-1.0)] })
+        Ok(Prepared {
+            r_t,
+            p_t,
+            elbows: [elbow(1.0), elbow(-1.0)],
+        })
     }
 }

@@ -30,13 +30,21 @@ pub(super) fn zyz(r: &Matrix3<f64>, prefer_a: f64) -> [[f64; 3]; 2] {
     let h = r[(0, 2)].hypot(r[(1, 2)]);
     let b = h.atan2(r[(2, 2)]);
     let regular = h > ZYZ_EPS;
-    let a = if regular { r[(1, 2)].atan2(r[(0, 2)]) } else { prefer_a };
+    let a = if regular {
+        r[(1, 2)].atan2(r[(0, 2)])
+    } else {
+        prefer_a
+    };
     let (sa, ca) = a.sin_cos();
     let (sb, cb) = b.sin_cos();
     let m00 = cb * (ca * r[(0, 0)] + sa * r[(1, 0)]) - sb * r[(2, 0)];
     let m10 = -sa * r[(0, 0)] + ca * r[(1, 0)];
     let c = m10.atan2(m00);
-    if regular { [[a, b, c], [a + PI, -b, c + PI]] } else { [[a, b, c], [a, -b, c]] }
+    if regular {
+        [[a, b, c], [a + PI, -b, c + PI]]
+    } else {
+        [[a, b, c], [a, -b, c]]
+    }
 }
 
 /// Angle wrapped into (−π, π].
@@ -50,7 +58,12 @@ pub(super) fn wrap(a: f64) -> f64 {
 /// where the Newton polish uses it).
 #[inline]
 pub(super) fn rotation_vector(m: &Matrix3<f64>) -> Vector3<f64> {
-    let w = 0.5 * Vector3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)]);
+    let w = 0.5
+        * Vector3::new(
+            m[(2, 1)] - m[(1, 2)],
+            m[(0, 2)] - m[(2, 0)],
+            m[(1, 0)] - m[(0, 1)],
+        );
     let s = w.norm();
     if s == 0.0 {
         return w;

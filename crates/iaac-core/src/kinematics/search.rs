@@ -66,8 +66,11 @@ fn pitch_possible(a: f64, b: f64, c: f64, lo: f64, hi: f64, sigma: f64) -> bool 
     let (x_lo, x_hi) = ((c - r).clamp(-1.0, 1.0), (c + r).clamp(-1.0, 1.0));
     // |q| available over ψ, and |q| the limits allow on this branch.
     let (have_lo, have_hi) = (x_hi.acos(), x_lo.acos());
-    let (need_lo, need_hi) =
-        if sigma > 0.0 { (lo.max(0.0), hi.min(PI)) } else { ((-hi).max(0.0), (-lo).min(PI)) };
+    let (need_lo, need_hi) = if sigma > 0.0 {
+        (lo.max(0.0), hi.min(PI))
+    } else {
+        ((-hi).max(0.0), (-lo).min(PI))
+    };
     need_lo <= need_hi + SLACK && have_lo <= need_hi + SLACK && have_hi >= need_lo - SLACK
 }
 
@@ -126,7 +129,9 @@ impl SrsArm {
                         .map(|b| m[b][mode])
                         .fold(f64::NEG_INFINITY, f64::max)
                 };
-                let v = m4[mode].min(best(&ms, only.shoulder)).min(best(&mw, only.wrist));
+                let v = m4[mode]
+                    .min(best(&ms, only.shoulder))
+                    .min(best(&mw, only.wrist));
                 out[class] = out[class].max(v);
             }
         }

@@ -24,11 +24,17 @@ fn deg(q: [f64; 7]) -> Joints {
 }
 
 fn tool() -> Isometry3<f64> {
-    Isometry3::new(Vector3::new(0.01, -0.02, 0.12), Vector3::new(0.1, -0.2, 0.3))
+    Isometry3::new(
+        Vector3::new(0.01, -0.02, 0.12),
+        Vector3::new(0.1, -0.2, 0.3),
+    )
 }
 
 fn arm_with_tool() -> SrsArm {
-    SrsArm::new(SrsGeometry::default().with_tool(tool()).unwrap(), JointLimits::default())
+    SrsArm::new(
+        SrsGeometry::default().with_tool(tool()).unwrap(),
+        JointLimits::default(),
+    )
 }
 
 /// Maps a point of [0, 1]^7 into the default limits, `margin` rad inside them.
@@ -70,11 +76,17 @@ fn paper_pose_points_the_flange_straight_down() {
     let arm = SrsArm::default();
     let f = arm.forward(&paper_pose());
     let z = f.rotation * Vector3::z();
-    assert!((z - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12, "flange z = {z}");
+    assert!(
+        (z - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12,
+        "flange z = {z}"
+    );
     // Shoulder (0, 0, 0.2) → elbow at 60° → wrist at 120° → flange down.
     let s60 = 60f64.to_radians().sin();
     let p = f.translation.vector;
-    assert!((p - Vector3::new(2.0 * 0.33 * s60, 0.0, 0.06)).norm() < 1e-12, "flange at {p}");
+    assert!(
+        (p - Vector3::new(2.0 * 0.33 * s60, 0.0, 0.06)).norm() < 1e-12,
+        "flange at {p}"
+    );
     let e = arm.elbow(&paper_pose()).coords;
     assert!((e - Vector3::new(0.33 * s60, 0.0, 0.2 + 0.165)).norm() < 1e-12);
     let w = arm.wrist_centre(&paper_pose()).coords;
@@ -104,27 +116,67 @@ fn tool_offset_is_applied_in_the_flange_frame() {
 #[test]
 fn geometry_and_limits_refuse_bad_parameters_by_name() {
     let e = SrsGeometry::new(0.2, -0.33, 0.33, 0.14).unwrap_err();
-    assert!(matches!(e, Error::OutOfRange { parameter: "shoulder_to_elbow", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            Error::OutOfRange {
+                parameter: "shoulder_to_elbow",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let e = SrsGeometry::new(0.2, 0.33, f64::NAN, 0.14).unwrap_err();
-    assert!(matches!(e, Error::NotFinite { parameter: "elbow_to_wrist", .. }));
+    assert!(matches!(
+        e,
+        Error::NotFinite {
+            parameter: "elbow_to_wrist",
+            ..
+        }
+    ));
     let e = SrsGeometry::new(-0.1, 0.33, 0.33, 0.14).unwrap_err();
-    assert!(matches!(e, Error::OutOfRange { parameter: "base_to_shoulder", .. }));
+    assert!(matches!(
+        e,
+        Error::OutOfRange {
+            parameter: "base_to_shoulder",
+            ..
+        }
+    ));
     assert!(SrsGeometry::new(0.0, 0.33, 0.33, 0.0).is_ok());
     let bad = Isometry3::from_parts(
         Translation3::new(0.0, 0.0, 0.1),
         UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(2.0, 0.0, 0.0, 0.0)),
     );
     let e = SrsGeometry::default().with_tool(bad).unwrap_err();
-    assert!(matches!(e, Error::OutOfRange { parameter: "tool.rotation", .. }));
+    assert!(matches!(
+        e,
+        Error::OutOfRange {
+            parameter: "tool.rotation",
+            ..
+        }
+    ));
     let bad = Isometry3::translation(f64::INFINITY, 0.0, 0.0);
     let e = SrsGeometry::default().with_tool(bad).unwrap_err();
-    assert!(matches!(e, Error::NotFinite { parameter: "tool.translation", .. }));
+    assert!(matches!(
+        e,
+        Error::NotFinite {
+            parameter: "tool.translation",
+            ..
+        }
+    ));
 
     let mut lo = -Joints::repeat(1.0);
     let hi = Joints::repeat(1.0);
     lo[2] = 1.0;
     let e = JointLimits::new(lo, hi).unwrap_err();
-    assert!(matches!(e, Error::Conflict { parameter: "upper[2]", other: "lower[2]", .. }));
+    assert!(matches!(
+        e,
+        Error::Conflict {
+            parameter: "upper[2]",
+            other: "lower[2]",
+            ..
+        }
+    ));
     let mut h = Joints::repeat(1.0);
     h[6] = 7.0;
     let e = JointLimits::symmetric(h).unwrap_err();
@@ -135,7 +187,10 @@ fn geometry_and_limits_refuse_bad_parameters_by_name() {
     h[6] = 0.0;
     assert!(matches!(
         JointLimits::symmetric(h).unwrap_err(),
-        Error::OutOfRange { parameter: "half_range[6]", .. }
+        Error::OutOfRange {
+            parameter: "half_range[6]",
+            ..
+        }
     ));
     let l = JointLimits::default();
     assert!((l.upper()[1] - 120f64.to_radians()).abs() < 1e-15);
@@ -207,7 +262,10 @@ fn arm_angle_rotates_the_elbow_about_the_shoulder_wrist_line() {
     let arm = SrsArm::default();
     let q0 = paper_pose();
     let target = arm.forward(&q0);
-    assert!(arm.arm_angle(&q0).abs() < 1e-12, "q3 = 0 is the reference plane");
+    assert!(
+        arm.arm_angle(&q0).abs() < 1e-12,
+        "q3 = 0 is the reference plane"
+    );
     let s = arm.shoulder().coords;
     let w = arm.wrist_centre(&q0).coords;
     let u = (w - s).normalize();
@@ -217,7 +275,10 @@ fn arm_angle_rotates_the_elbow_about_the_shoulder_wrist_line() {
         assert!((arm.arm_angle(&q) - psi).abs() < 1e-10);
         let e = arm.elbow(&q).coords - s;
         let want = Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(u), psi) * e0;
-        assert!((e - want).norm() < 1e-10, "psi {psi}: elbow {e} want {want}");
+        assert!(
+            (e - want).norm() < 1e-10,
+            "psi {psi}: elbow {e} want {want}"
+        );
         let (dp, dr) = pose_err(&arm.forward(&q), &target);
         assert!(dp < 1e-12 && dr < 1e-12);
     }
@@ -228,11 +289,19 @@ fn nearest_feasible_arm_angle_when_the_current_one_breaks_a_limit() {
     // Joint 3 limited to ±20°: at the paper pose the arm angle can only swing a little.
     let mut half = Joints::from_fn(|i, _| JointLimits::PAPER_HALF_RANGE_DEG[i].to_radians());
     half[2] = 20f64.to_radians();
-    let arm = SrsArm::new(SrsGeometry::default(), JointLimits::symmetric(half).unwrap());
+    let arm = SrsArm::new(
+        SrsGeometry::default(),
+        JointLimits::symmetric(half).unwrap(),
+    );
     let free = SrsArm::default();
     let target = free.forward(&paper_pose());
-    let start = free.inverse_with_arm_angle(&target, 1.0, &paper_pose()).unwrap();
-    assert!(start[2].abs() > half[2], "the start pose must break the joint-3 limit");
+    let start = free
+        .inverse_with_arm_angle(&target, 1.0, &paper_pose())
+        .unwrap();
+    assert!(
+        start[2].abs() > half[2],
+        "the start pose must break the joint-3 limit"
+    );
     let q = arm.inverse(&target, &start).unwrap();
     assert!(arm.limits().contains(&q));
     let psi = arm.arm_angle(&q);
@@ -240,7 +309,11 @@ fn nearest_feasible_arm_angle_when_the_current_one_breaks_a_limit() {
     assert!(dp < 1e-9 && dr < 1e-9);
     // No arm angle between the chosen one and 1.0 is feasible on the same branch, and the
     // chosen one sits on the limit boundary.
-    assert!(psi < 1.0 && (q[2].abs() - half[2]).abs() < 1e-9, "psi {psi}, q3 {}", q[2]);
+    assert!(
+        psi < 1.0 && (q[2].abs() - half[2]).abs() < 1e-9,
+        "psi {psi}, q3 {}",
+        q[2]
+    );
     for k in 1..100 {
         let p = psi + (1.0 - psi) * k as f64 / 100.0;
         if let Ok(qq) = arm.inverse_with_arm_angle(&target, p, &start) {
@@ -274,8 +347,13 @@ fn unreachable_targets_are_refused_with_typed_errors() {
     let target = arm.forward(&paper_pose());
     let e = tight.inverse(&target, &Joints::zeros()).unwrap_err();
     assert!(matches!(e, Error::JointLimits { .. }), "{e}");
-    assert!(e.to_string().starts_with("no arm angle keeps every joint within its limits"));
-    let e = tight.inverse_with_arm_angle(&target, 0.0, &Joints::zeros()).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("no arm angle keeps every joint within its limits")
+    );
+    let e = tight
+        .inverse_with_arm_angle(&target, 0.0, &Joints::zeros())
+        .unwrap_err();
     assert!(matches!(e, Error::JointLimits { .. }));
     let skewed = Isometry3::from_parts(
         Translation3::new(0.5, 0.0, 0.2),
@@ -283,22 +361,34 @@ fn unreachable_targets_are_refused_with_typed_errors() {
     );
     assert!(matches!(
         arm.inverse(&skewed, &paper_pose()),
-        Err(Error::OutOfRange { parameter: "target.rotation", .. })
+        Err(Error::OutOfRange {
+            parameter: "target.rotation",
+            ..
+        })
     ));
     let nan = Isometry3::translation(f64::NAN, 0.0, 0.5);
     assert!(matches!(
         arm.inverse(&nan, &paper_pose()),
-        Err(Error::NotFinite { parameter: "target.translation", .. })
+        Err(Error::NotFinite {
+            parameter: "target.translation",
+            ..
+        })
     ));
     let mut cur = paper_pose();
     cur[5] = f64::NAN;
     assert!(matches!(
         arm.inverse(&target, &cur),
-        Err(Error::NotFinite { parameter: "current", .. })
+        Err(Error::NotFinite {
+            parameter: "current",
+            ..
+        })
     ));
     assert!(matches!(
         arm.inverse_with_arm_angle(&target, f64::INFINITY, &paper_pose()),
-        Err(Error::NotFinite { parameter: "psi", .. })
+        Err(Error::NotFinite {
+            parameter: "psi",
+            ..
+        })
     ));
 }
 
@@ -332,7 +422,10 @@ fn singular_poses_give_finite_exact_solutions() {
 fn joints_with_a_full_turn_follow_the_current_value_across_pi() {
     let mut half = Joints::from_fn(|i, _| JointLimits::PAPER_HALF_RANGE_DEG[i].to_radians());
     half[6] = TAU;
-    let arm = SrsArm::new(SrsGeometry::default(), JointLimits::symmetric(half).unwrap());
+    let arm = SrsArm::new(
+        SrsGeometry::default(),
+        JointLimits::symmetric(half).unwrap(),
+    );
     let mut q0 = paper_pose();
     q0[6] = 3.1;
     let mut q1 = q0;

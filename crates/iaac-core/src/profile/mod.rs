@@ -10,6 +10,7 @@
 
 use crate::error::{Error, finite, non_negative};
 
+mod bounds;
 #[cfg(feature = "serde")]
 pub mod spec;
 #[cfg(feature = "serde")]
@@ -253,14 +254,7 @@ impl Profile {
     /// The value at time `t` (seconds). Never allocates; O(log segments).
     #[inline]
     pub fn eval(&self, t: f64) -> f64 {
-        let segs = &self.segments;
-        let i = if segs.len() == 1 {
-            0
-        } else {
-            segs.partition_point(|s| s.from <= t).max(1) - 1
-        };
-        let s = &segs[i];
-        s.shape.eval(t - s.origin)
+        eval_segments(&self.segments, t)
     }
 
     /// Fills `out` with the profile sampled at t = `t0` + n·`dt`, n = 0, 1, …
@@ -273,6 +267,64 @@ impl Profile {
     /// The number of analytic segments (1 for a single shape).
     pub fn segments(&self) -> usize {
         self.segments.len()
+    }
+}
+
+/// The value of the segment active at `t` (the first one also before its start).
+#[inline]
+fn eval_segments(segs: &[Segment], t: f64) -> f64 {
+    let i = if segs.len() == 1 {
+        0
+    } else {
+        segs.partition_point(|s| s.from <= t).max(1) - 1
+    };
+    let s = &segs[i];
+    s.shape.eval(t - s.origin)
+}
+
+/// The most pieces an [`InlineProfile`] holds.
+pub const INLINE_SEGMENTS: usize = 8;
+
+/// A [`Profile`] of at most [`INLINE_SEGMENTS`] pieces, held inline: `Copy` and without heap
+/// storage, so a command ring can carry it to a real-time cycle, which evaluates it every cycle
+/// and drops it without freeing anything.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InlineProfile {
+    segments: [Segment; INLINE_SEGMENTS],
+    len: u8,
+}
+
+impl InlineProfile {
+    /// The inline copy of `profile`.
+    ///
+    /// # Errors
+    /// A profile of more than [`INLINE_SEGMENTS`] pieces (after flattening).
+    pub fn new(profile: &Profile) -> crate::Result<Self> {
+        let n = profile.segments.len();
+        if n > INLINE_SEGMENTS {
+            return Err(Error::OutOfRange {
+                parameter: "pieces",
+                value: n as f64,
+                allowed: "at most 8 pieces (after flattening nested ones)",
+            });
+        }
+        let unused = Segment {
+            from: f64::INFINITY,
+            origin: 0.0,
+            shape: Shape::Constant { value: 0.0 },
+        };
+        let mut segments = [unused; INLINE_SEGMENTS];
+        segments[..n].copy_from_slice(&profile.segments);
+        Ok(Self {
+            segments,
+            len: n as u8,
+        })
+    }
+
+    /// The value at time `t`, as [`Profile::eval`]. Never allocates.
+    #[inline]
+    pub fn eval(&self, t: f64) -> f64 {
+        eval_segments(&self.segments[..usize::from(self.len)], t)
     }
 }
 
@@ -461,6 +513,23 @@ mod tests {
         for (n, v) in out.iter().enumerate() {
             assert_eq!(*v, p.eval(0.25 + n as f64 * 0.001));
         }
+    }
+
+    #[test]
+    fn an_inline_profile_evaluates_as_its_profile_and_refuses_too_many_pieces() {
+        let p = Profile::piecewise([
+            (0.0, Profile::quintic(0.0, 1.0, 0.0, 5.0).unwrap()),
+            (2.0, Profile::sinusoid(5.0, 1.0, 3.0, 0.2).unwrap()),
+        ])
+        .unwrap();
+        let inline = InlineProfile::new(&p).unwrap();
+        for n in -10..4000 {
+            let t = n as f64 * 1e-3;
+            assert_eq!(inline.eval(t), p.eval(t), "{t}");
+        }
+        let many = Profile::piecewise((0..9).map(|i| (i as f64, Profile::constant(1.0).unwrap())))
+            .unwrap();
+        assert!(InlineProfile::new(&many).is_err());
     }
 
     proptest! {
