@@ -47,7 +47,7 @@ fn sinusoid_max_abs(o: f64, amp: f64, omega: f64, phase: f64, a: f64, b: f64) ->
     if omega == 0.0 || amp == 0.0 {
         return f(0.0);
     }
-    if !(b - a < TAU / omega) {
+    if b - a >= TAU / omega {
         return o.abs() + amp.abs();
     }
     let mut best = f(a).max(f(b));
