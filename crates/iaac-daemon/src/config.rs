@@ -14,6 +14,7 @@ use iaac_engine::bringup::BusConfig;
 use iaac_engine::bus::Transport;
 use iaac_engine::cycle::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
 use iaac_engine::engine::{ClockMode, EngineConfig};
+use iaac_engine::limiter::ReferenceLimits;
 use iaac_engine::rt::{MAX_FIFO_PRIORITY, MIN_FIFO_PRIORITY, RtOptions};
 use iaac_engine::safety::SafetyConfig;
 use iaac_engine::task::{Phase, Task};
@@ -356,6 +357,17 @@ pub struct SafetySpec {
     pub sensor_range: [f64; 6],
     /// Identical fresh raw readings meaning a stuck sensor (≥ 2), 0 for no check.
     pub stuck_samples: u32,
+    /// Longest time the F/T sensor's sample counter may stand still, s (> 0), `null` for no
+    /// check: then the sensor is frozen (retract and stop).
+    pub sensor_counter_timeout: Option<f64>,
+    /// The reference's translation speed limit, m/s (> 0).
+    pub reference_speed: f64,
+    /// The reference's translation acceleration limit, m/s² (> 0).
+    pub reference_acceleration: f64,
+    /// The reference's rotation speed limit, °/s (> 0).
+    pub reference_angular_speed_deg_s: f64,
+    /// The reference's rotation acceleration limit, °/s² (> 0).
+    pub reference_angular_acceleration_deg_s2: f64,
     /// Margin inside the arm's joint limits where the joint-limit stop trips, degrees (≥ 0).
     pub joint_limit_margin_deg: f64,
     /// Longest supervisor silence, s (> 0), `null` for no watchdog. On the virtual clock this is
@@ -381,6 +393,11 @@ impl Default for SafetySpec {
             force_limit: [40.0, 40.0, 40.0, 5.0, 5.0, 5.0],
             sensor_range: [500.0, 500.0, 500.0, 50.0, 50.0, 50.0],
             stuck_samples: 50,
+            sensor_counter_timeout: Some(0.02),
+            reference_speed: 0.25,
+            reference_acceleration: 5.0,
+            reference_angular_speed_deg_s: 60.0,
+            reference_angular_acceleration_deg_s2: 1200.0,
             joint_limit_margin_deg: 0.0,
             watchdog_timeout: None,
             force_ramp_time: 0.5,
@@ -680,6 +697,20 @@ impl RunConfig {
             sensor,
             force_source,
             joint_speed_limit,
+            reference: ReferenceLimits {
+                speed: positive("safety.reference_speed", s.reference_speed)?,
+                acceleration: positive("safety.reference_acceleration", s.reference_acceleration)?,
+                angular_speed: positive(
+                    "safety.reference_angular_speed_deg_s",
+                    s.reference_angular_speed_deg_s,
+                )?
+                .to_radians(),
+                angular_acceleration: positive(
+                    "safety.reference_angular_acceleration_deg_s2",
+                    s.reference_angular_acceleration_deg_s2,
+                )?
+                .to_radians(),
+            },
             stop,
             safety,
             enable_timeout_cycles,
@@ -895,6 +926,7 @@ impl RunConfig {
 
     fn safety_config(&self) -> Result<SafetyConfig> {
         let s = &self.safety;
+        let rate = self.rate_hz;
         let mut force_limit = [0.0; 6];
         let mut sensor_range = [0.0; 6];
         for i in 0..6 {
@@ -935,6 +967,14 @@ impl RunConfig {
             force_limit,
             sensor_range,
             stuck_samples: (s.stuck_samples >= 2).then_some(s.stuck_samples),
+            sensor_counter_timeout_cycles: match s.sensor_counter_timeout {
+                None => None,
+                Some(t) => Some(
+                    (positive("safety.sensor_counter_timeout", t)? * rate)
+                        .ceil()
+                        .clamp(1.0, f64::from(u32::MAX)) as u32,
+                ),
+            },
             joint_lower,
             joint_upper,
             watchdog_ns,

@@ -4,7 +4,10 @@
 //! Per cycle: decode → safety ([`SafetyMonitor`]) → forward kinematics → wrench to the task frame
 //! (`f = sign · R_flange · R_sensor · (raw − bias)`, bias from the tare) → filter → IAAC on the
 //! selected axes (ef = f − fd, eq. (9)–(11)) → xr = xd(t) + ex → inverse kinematics from the
-//! current joint command, then joint limits and a per-joint rate limit → CSP targets.
+//! bound on the reference's speed and acceleration ([`crate::limiter`]; when it clips, the law
+//! continues from the clipped reference) → inverse kinematics from the current joint command,
+//! then joint limits and a per-joint rate limit → CSP targets. fd is clamped to the force limit
+//! whatever set it (the task, a command, a profile).
 //!
 //! # The force source ([`ForceSource`])
 //! The raw wrench comes from the EtherCAT F/T sensor's PDO, or from an external source (the CAN
@@ -42,11 +45,13 @@ use iaac_core::admittance::{AxisParams, IntegralAdmittance, Realization};
 use iaac_core::filter::{Filter6, FirFilter6, FirLowPass, FirstOrderLowPass6, Window};
 use iaac_core::kinematics::{Joints, SrsArm};
 use iaac_core::law::SixAxisLaw;
+use iaac_core::profile::InlineProfile;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::Error;
 use crate::JOINTS;
 use crate::cia402::{DriveEnabler, Goal, Progress};
+use crate::limiter::{ReferenceLimiter, ReferenceLimits};
 use crate::pdi::{DriveInputs, Scales, SensorInputs};
 use crate::ring::{Command, ForceSample, TelemetrySample};
 use crate::safety::{
@@ -170,6 +175,8 @@ pub struct CycleConfig {
     pub force_source: ForceSource,
     /// Per-joint speed limit of the command, rad/s (> 0).
     pub joint_speed_limit: [f64; JOINTS],
+    /// The bound on the reference's Cartesian speed and acceleration.
+    pub reference: ReferenceLimits,
     /// Stops.
     pub stop: StopConfig,
     /// Safety limits.
@@ -382,6 +389,12 @@ impl CycleConfig {
     /// The first refused parameter, by name.
     pub fn validate(&self) -> crate::Result<()> {
         crate::clock::Period::from_nanos(self.period_ns)?;
+        let dt = self.period_ns as f64 * 1e-9;
+        let probe = IntegralAdmittance::uniform(
+            AxisParams::new(1.0, 1.0, 0.0, 0.0)?,
+            dt,
+            self.realization,
+        )?;
         for (i, a) in self.axes.iter().enumerate() {
             if let Some(p) = a {
                 p.validate()?;
@@ -392,9 +405,11 @@ impl CycleConfig {
                         reason: "the direct form (14) cannot saturate; use the cascade",
                     }));
                 }
-                let _ = i;
+                // Only gains the sampled analysis describes (AxisParams::check_sampled).
+                probe.check_sampled(i, p)?;
             }
         }
+        self.reference.validate()?;
         if !(self.sensor.sign == 1.0 || self.sensor.sign == -1.0) {
             return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "sensor.sign",
@@ -527,6 +542,24 @@ pub struct Controller {
     now_ns: u64,
     phase_stats: [PhaseStats; MAX_PHASES],
     contact_ns: Option<u64>,
+    // The bound on the reference, and what it and the fd clamp did.
+    limiter: ReferenceLimiter,
+    limits: LimitCounts,
+    /// A profile fd(t) on one axis: (axis, profile, its time so far).
+    fd_profile: Option<(usize, InlineProfile, f64)>,
+    /// The EtherCAT sensor's counter of the last new sample.
+    sensor_counter: Option<u16>,
+}
+
+/// What the cycle's limits did so far (each also flagged in the telemetry of its cycles).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LimitCounts {
+    /// Cycles whose reference was held to its speed or acceleration limit.
+    pub reference_limited: u64,
+    /// Cycles whose desired wrench was clamped to the force limit.
+    pub fd_clamped: u64,
+    /// Gain changes refused by the cycle (outside the range of the sampled analysis).
+    pub gains_refused: u64,
 }
 
 /// What one controller step gave.
@@ -565,6 +598,7 @@ impl Controller {
         let mut drives: [DriveEnabler; JOINTS] = core::array::from_fn(|_| enabler.clone());
         drives.iter_mut().for_each(|d| d.set_goal(Goal::Enable));
         let bias = Vector6::from_column_slice(&config.sensor.bias);
+        let limiter = ReferenceLimiter::new(config.reference, dt)?;
         Ok(Self {
             dt,
             scales,
@@ -607,6 +641,10 @@ impl Controller {
             now_ns: 0,
             phase_stats: [PhaseStats::default(); MAX_PHASES],
             contact_ns: None,
+            limiter,
+            limits: LimitCounts::default(),
+            fd_profile: None,
+            sensor_counter: None,
             config,
         })
     }
@@ -647,6 +685,11 @@ impl Controller {
         &self.law
     }
 
+    /// What the reference limit and the fd clamp did so far.
+    pub const fn limit_counts(&self) -> LimitCounts {
+        self.limits
+    }
+
     /// Inverse-kinematics failures so far.
     pub const fn ik_failures(&self) -> u64 {
         self.ik_failures_total
@@ -670,7 +713,14 @@ impl Controller {
             Command::Shutdown => {
                 self.begin_stop(StopReason::Shutdown, Reaction::ControlledStop, true)
             }
-            Command::SetForce { fd } => self.fd_override = Some(fd),
+            Command::SetForce { fd } => {
+                self.fd_override = Some(fd);
+                self.fd_profile = None;
+            }
+            Command::SetForceProfile { axis, profile } => {
+                self.fd_override.get_or_insert(self.fd.into());
+                self.fd_profile = Some((usize::from(axis), profile, 0.0));
+            }
             Command::SetGains { axis, gains } => {
                 let params = AxisParams {
                     m: gains.m,
@@ -679,8 +729,14 @@ impl Controller {
                     ki: gains.ki,
                     u_max: gains.u_max.is_finite().then_some(gains.u_max),
                 };
-                // Validated by the sender; a refusal here leaves the old gains (bumpless either way).
-                let _ = self.law.set_params(usize::from(axis), params);
+                // Validated by the sender; the cycle checks again, against the range of the
+                // sampled analysis, and a refusal leaves the old gains (bumpless either way).
+                let axis = usize::from(axis);
+                let applied = self.law.check_sampled(axis, &params).is_ok()
+                    && self.law.set_params(axis, params).is_ok();
+                if !applied {
+                    self.limits.gains_refused += 1;
+                }
             }
         }
     }
@@ -777,6 +833,7 @@ impl Controller {
             q: self.q.into(),
             wrench_raw: self.wrench_raw.into(),
             wrench_fresh: reading.new,
+            sensor_counter: reading.counter,
             wrench: self.wrench.into(),
             sensor_status: reading.status,
             heartbeat_age_ns: now_ns.saturating_sub(self.last_heartbeat_ns),
@@ -809,6 +866,7 @@ impl Controller {
                         let p = tcp.translation.vector;
                         self.xd = Vector6::new(p.x, p.y, p.z, 0.0, 0.0, 0.0);
                         self.xr = self.xd;
+                        self.limiter.reset(&self.xr);
                         self.mode = Mode::Taring;
                         self.enabled_once = true;
                         self.last_heartbeat_ns = now_ns;
@@ -900,8 +958,10 @@ impl Controller {
         }
 
         // The law, on the selected axes, while force control is on and the reading is trusted.
+        let mut warnings = self.clamp_fd();
         let law_active =
             self.law_on && wrench_ok && matches!(self.mode, Mode::Running | Mode::ControlledStop);
+        let ex_before = self.ex;
         if law_active {
             let ef = self.wrench_f - self.fd;
             self.law.step_mut(&ef, &mut self.ex);
@@ -917,7 +977,15 @@ impl Controller {
             )
         };
         if tracking(self.mode) || (tracking(mode_before) && self.mode == Mode::Disabling) {
-            self.xr = self.xd + self.ex;
+            let (xr, clipped) = self.limiter.step(&(self.xd + self.ex));
+            if clipped {
+                warnings.insert(FaultFlags::REFERENCE_LIMITED);
+                self.limits.reference_limited += 1;
+                if law_active {
+                    self.continue_law_from(&xr, &ex_before);
+                }
+            }
+            self.xr = xr;
             self.track();
         }
         // Otherwise (quick stop, disabling, finished) the last command is held.
@@ -933,6 +1001,7 @@ impl Controller {
         });
 
         let mut faults = self.monitor.flags();
+        faults.insert(warnings);
         if self.stop.is_some() {
             faults.insert(FaultFlags::STOPPED);
         }
@@ -972,15 +1041,22 @@ impl Controller {
     fn read_force(&mut self, bus_fresh: bool, inputs: &CycleInputs) -> Reading {
         match self.config.force_source {
             ForceSource::EtherCat => {
+                // A sample is new when its counter moved (every good frame for a sensor that
+                // maps none): a sensor slower than the cycle repeats its sample, which is
+                // neither a new reading for the tare nor a stuck sensor.
+                let counter = inputs.sensor.counter;
+                let new = bus_fresh && (counter.is_none() || counter != self.sensor_counter);
                 if bus_fresh {
                     let w = self.scales.wrench(&inputs.sensor.counts);
                     self.wrench_raw = Vector6::from_column_slice(&w);
+                    self.sensor_counter = counter;
                 }
                 Reading {
                     available: bus_fresh,
-                    new: bus_fresh,
+                    new,
                     status: u32::from(inputs.sensor.status),
                     age_ns: None,
+                    counter,
                 }
             }
             ForceSource::External => {
@@ -1008,6 +1084,7 @@ impl Controller {
                     } else {
                         u64::MAX
                     }),
+                    counter: None,
                 }
             }
         }
@@ -1065,6 +1142,10 @@ impl Controller {
                     self.fd[i] = o[i];
                 }
             }
+            if let Some((i, profile, t)) = &mut self.fd_profile {
+                self.fd[*i] = profile.eval(*t);
+                *t += dt;
+            }
         }
         self.law_on = setpoint.admittance;
         if !setpoint.admittance {
@@ -1073,6 +1154,37 @@ impl Controller {
         if setpoint.phase < MAX_PHASES {
             let e = self.wrench_f[axis] - self.fd[axis];
             self.phase_stats[setpoint.phase].add(e, self.wrench_f[axis], self.wrench[axis]);
+        }
+    }
+
+    /// Clamps fd to the force limit, whatever set it; the warning bit when it did.
+    fn clamp_fd(&mut self) -> FaultFlags {
+        let limit = &self.config.safety.force_limit;
+        let mut clamped = false;
+        for (i, fd) in self.fd.iter_mut().enumerate() {
+            let c = fd.clamp(-limit[i], limit[i]);
+            clamped |= c != *fd;
+            *fd = c;
+        }
+        if clamped {
+            self.limits.fd_clamped += 1;
+            FaultFlags::FD_CLAMPED
+        } else {
+            FaultFlags::NONE
+        }
+    }
+
+    /// Hands the limited reference back to the law on its force axes (back-calculation): ex
+    /// becomes what the reference did, xr − xd, moving at what it moved this cycle.
+    fn continue_law_from(&mut self, xr: &Vector6, ex_before: &Vector6) {
+        for (i, a) in self.config.axes.iter().enumerate() {
+            if a.is_some() {
+                let ex = xr[i] - self.xd[i];
+                let v = (ex - ex_before[i]) / self.dt;
+                // The axis exists (0..6) and is enabled: nothing to refuse.
+                let _ = self.law.continue_from(i, ex, v);
+                self.ex[i] = ex;
+            }
         }
     }
 
@@ -1119,6 +1231,8 @@ struct Reading {
     status: u32,
     /// The external sample's age, ns (`u64::MAX`: none yet); `None` for the EtherCAT sensor.
     age_ns: Option<u64>,
+    /// The EtherCAT sensor's sample counter, when it maps one.
+    counter: Option<u16>,
 }
 
 /// The worst progress of the drives (dropped > timed out > pending > done).
@@ -1176,6 +1290,7 @@ mod tests {
             },
             force_source: ForceSource::EtherCat,
             joint_speed_limit: [1.0; JOINTS],
+            reference: ReferenceLimits::default(),
             stop: StopConfig::default(),
             safety: SafetyConfig {
                 max_lost_frames: 3,
@@ -1183,6 +1298,7 @@ mod tests {
                 force_limit: [40.0, 40.0, 40.0, 5.0, 5.0, 5.0],
                 sensor_range: [500.0, 500.0, 500.0, 50.0, 50.0, 50.0],
                 stuck_samples: None,
+                sensor_counter_timeout_cycles: None,
                 joint_lower: (*limits.lower()).into(),
                 joint_upper: (*limits.upper()).into(),
                 watchdog_ns: None,
@@ -1212,7 +1328,7 @@ mod tests {
             sensor: SensorInputs {
                 counts,
                 status: 0,
-                counter: 0,
+                counter: None,
             },
             external: ExternalInput::default(),
         }
@@ -1246,10 +1362,14 @@ mod tests {
             "{:?}",
             r.sample.wrench_filtered
         );
-        // The approach moves the reference down at 10 mm/s with the law off.
-        let z0 = r.sample.xr[2];
+        // The approach moves the reference down at 10 mm/s with the law off (after the few
+        // cycles in which the reference limit brings it up to speed at 5 m/s²).
         let mut last = r;
-        for k in 1..=100 {
+        for k in 1..=10 {
+            last = c.step((n + k) * 1_000_000, n + k, &inputs(bias));
+        }
+        let z0 = last.sample.xr[2];
+        for k in 11..=110 {
             last = c.step((n + k) * 1_000_000, n + k, &inputs(bias));
         }
         assert!(

@@ -157,6 +157,8 @@ pub struct RunReport {
     pub telemetry_dropped: u64,
     /// Inverse-kinematics failures.
     pub ik_failures: u64,
+    /// What the reference limit and the fd clamp did, and the gain changes the cycle refused.
+    pub limits: crate::cycle::LimitCounts,
     /// The working counter a healthy cycle returns.
     pub expected_wkc: u16,
     /// The interpolation period written to the drives (value, power of ten).
@@ -457,6 +459,7 @@ fn session(
         bias: ctl.bias(),
         telemetry_dropped: rings.telemetry.dropped(),
         ik_failures: ctl.ik_failures(),
+        limits: ctl.limit_counts(),
         expected_wkc: layout.expected_wkc,
         interpolation: layout.interpolation,
         bus_final,

@@ -29,6 +29,7 @@
 //!   working-counter errors) without allocation per cycle;
 //! - [`ring`]: the telemetry ring and the command ring between the cycle and the supervisor, and
 //!   the latest-value slot for a second force source;
+//! - [`limiter`]: the bound on the reference's speed and acceleration, whatever the law asks;
 //! - [`safety`]: the safety monitor as pure per-cycle logic, from the cycle's inputs to a verdict;
 //! - [`cia402`]: enabling CiA 402 drives from their statuswords (MainDevice side).
 //!
@@ -55,6 +56,7 @@
 //!     force_limit: [50.0, 50.0, 50.0, 5.0, 5.0, 5.0],
 //!     sensor_range: [500.0, 500.0, 500.0, 20.0, 20.0, 20.0],
 //!     stuck_samples: None,
+//!     sensor_counter_timeout_cycles: None,
 //!     joint_lower: [-2.8; 7],
 //!     joint_upper: [2.8; 7],
 //!     watchdog_ns: Some(200_000_000),
@@ -85,6 +87,7 @@
 //!         q: [0.0; 7],
 //!         wrench_raw: [0.0; 6],
 //!         wrench_fresh: true,
+//!         sensor_counter: None,
 //!         wrench: [0.0; 6],
 //!         sensor_status: 0,
 //!         heartbeat_age_ns: tick.deadline_ns - last_heartbeat_ns,
@@ -138,6 +141,7 @@ pub mod clock;
 pub mod cycle;
 pub mod engine;
 pub mod error;
+pub mod limiter;
 pub mod pdi;
 pub mod rawlink;
 pub mod ring;

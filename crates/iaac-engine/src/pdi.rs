@@ -242,8 +242,9 @@ pub struct SensorInputs {
     pub counts: [i32; 6],
     /// Status, 0 when valid.
     pub status: u16,
-    /// Sample counter (0 when not mapped).
-    pub counter: u16,
+    /// Sample counter (`None` when the sensor does not map one): it moves with every new
+    /// sample, which is how the cycle tells a new reading from a repeated one.
+    pub counter: Option<u16>,
 }
 
 impl SensorLayout {
@@ -252,9 +253,7 @@ impl SensorLayout {
         SensorInputs {
             counts: self.counts.map(|o| i32::from_le_bytes(read(inputs, o))),
             status: u16::from_le_bytes(read(inputs, self.status)),
-            counter: self
-                .counter
-                .map_or(0, |o| u16::from_le_bytes(read(inputs, o))),
+            counter: self.counter.map(|o| u16::from_le_bytes(read(inputs, o))),
         }
     }
 }
@@ -412,7 +411,7 @@ mod tests {
         }
         inp[26..28].copy_from_slice(&9u16.to_le_bytes());
         let s = l.decode(&inp);
-        assert_eq!((s.status, s.counter), (0, 9));
+        assert_eq!((s.status, s.counter), (0, Some(9)));
         let scales = Scales {
             counts_per_rad: [1.0; 7],
             counts_per_newton: 1000.0,

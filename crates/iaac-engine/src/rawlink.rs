@@ -337,10 +337,19 @@ mod tests {
         link.set_cyclic(true);
         let start = monotonic_ns();
         link.reply_by(start + 20_000_000);
-        assert!(!link.exchange(&mut frame(0x0C, 1, 60)), "nothing answers on lo");
+        assert!(
+            !link.exchange(&mut frame(0x0C, 1, 60)),
+            "nothing answers on lo"
+        );
         let waited = monotonic_ns() - start;
-        assert!(waited >= 20_000_000, "gave up after {waited} ns, before the bound");
-        assert!(waited < 2_000_000_000, "waited {waited} ns: the time-out, not the bound");
+        assert!(
+            waited >= 20_000_000,
+            "gave up after {waited} ns, before the bound"
+        );
+        assert!(
+            waited < 2_000_000_000,
+            "waited {waited} ns: the time-out, not the bound"
+        );
         assert_eq!(link.timed_out(), 1);
         // Out of the cyclic exchange the bound no longer applies: bring-up waits its own 50 ms
         // even though the last reply-by instant has passed.

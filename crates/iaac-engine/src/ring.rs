@@ -18,6 +18,8 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use iaac_core::profile::InlineProfile;
+
 use crate::JOINTS;
 use crate::error::Error;
 
@@ -301,6 +303,15 @@ pub enum Command {
         /// The new desired wrench.
         fd: [f64; 6],
     },
+    /// Follow the profile fd(t) on one force axis (0 = fx … 5 = tz), t from the cycle that
+    /// takes the command (paused with the task); the other axes keep their desired wrench. The
+    /// cycle evaluates it every cycle, clamped to the force limit like any fd.
+    SetForceProfile {
+        /// The axis, 0 to 5.
+        axis: u8,
+        /// The profile (validated when it was built).
+        profile: InlineProfile,
+    },
     /// Set the gains of one force axis (0 = x … 5 = rz); the cycle applies them bumplessly.
     SetGains {
         /// The axis, 0 to 5.
@@ -339,14 +350,9 @@ impl Command {
                 }
                 Ok(())
             }
+            Self::SetForceProfile { axis, .. } => check_axis(axis),
             Self::SetGains { axis, gains } => {
-                if axis >= 6 {
-                    return Err(Error::Core(iaac_core::Error::OutOfRange {
-                        parameter: "axis",
-                        value: f64::from(axis),
-                        allowed: "0 to 5",
-                    }));
-                }
+                check_axis(axis)?;
                 positive("m", gains.m)?;
                 positive("b", gains.b)?;
                 for (name, v) in [("k", gains.k), ("ki", gains.ki)] {
@@ -372,6 +378,18 @@ impl Command {
                 Ok(())
             }
         }
+    }
+}
+
+fn check_axis(axis: u8) -> crate::Result<()> {
+    if axis < 6 {
+        Ok(())
+    } else {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
+            parameter: "axis",
+            value: f64::from(axis),
+            allowed: "0 to 5",
+        }))
     }
 }
 

@@ -9,7 +9,7 @@
 //! |---|---|
 //! | frames lost / working-counter errors beyond the configured *consecutive* count | controlled stop |
 //! | a drive in fault, or one that leaves operation enabled while it should be enabled | quick stop of all drives |
-//! | sensor status error, a NaN/inf reading, over range, stuck, force over its limit, stale second source | retract and stop |
+//! | sensor status error, a NaN/inf reading, over range, stuck, a sample counter that stopped, force over its limit, stale second source | retract and stop |
 //! | following error (statusword bit 13 of an enabled drive) | controlled stop |
 //! | a joint outside its limits | controlled stop |
 //! | supervisor silent longer than the watchdog | controlled stop |
@@ -65,6 +65,13 @@ impl FaultFlags {
     pub const JOINT_LIMIT: Self = Self(1 << 11);
     /// The supervisor's heartbeat is too old.
     pub const WATCHDOG: Self = Self(1 << 12);
+    /// The force sensor's sample counter has not moved for too long.
+    pub const SENSOR_FROZEN: Self = Self(1 << 13);
+    /// Warning, not a fault: the reference was held to its speed or acceleration limit this
+    /// cycle (see [`crate::limiter`]).
+    pub const REFERENCE_LIMITED: Self = Self(1 << 14);
+    /// Warning, not a fault: the desired wrench was clamped to the force limit this cycle.
+    pub const FD_CLAMPED: Self = Self(1 << 15);
     /// A stop is latched.
     pub const STOPPED: Self = Self(1 << 31);
 
@@ -198,6 +205,13 @@ pub enum Reason {
         /// Consecutive identical fresh readings.
         samples: u32,
     },
+    /// The sensor's sample counter has not moved for too many cycles (a hung sensor).
+    SensorFrozen {
+        /// Cycles with a good frame in which the counter stayed the same.
+        cycles: u32,
+        /// The counter's value.
+        counter: u16,
+    },
     /// The second force source's newest sample is too old (or there is none).
     SourceStale {
         /// Its age, ns (`u64::MAX`: nothing was ever published).
@@ -242,6 +256,7 @@ impl Reason {
             | Self::SensorRange { .. }
             | Self::ForceLimit { .. }
             | Self::SensorStuck { .. }
+            | Self::SensorFrozen { .. }
             | Self::SourceStale { .. } => Reaction::RetractAndStop,
             Self::FramesLost { .. }
             | Self::WorkingCounter { .. }
@@ -263,6 +278,7 @@ impl Reason {
             Self::SensorRange { .. } => FaultFlags::SENSOR_RANGE,
             Self::ForceLimit { .. } => FaultFlags::FORCE_LIMIT,
             Self::SensorStuck { .. } => FaultFlags::SENSOR_STUCK,
+            Self::SensorFrozen { .. } => FaultFlags::SENSOR_FROZEN,
             Self::SourceStale { .. } => FaultFlags::SOURCE_STALE,
             Self::FollowingError { .. } => FaultFlags::FOLLOWING_ERROR,
             Self::JointLimit { .. } => FaultFlags::JOINT_LIMIT,
@@ -378,6 +394,10 @@ impl fmt::Display for Reason {
                     "force sensor stuck: identical readings for {samples} samples"
                 )
             }
+            Self::SensorFrozen { cycles, counter } => write!(
+                f,
+                "force sensor frozen: its sample counter stayed at {counter} for {cycles} cycles"
+            ),
             Self::SourceStale {
                 age_ns: u64::MAX,
                 limit_ns,
@@ -467,6 +487,10 @@ pub struct SafetyConfig {
     /// Identical fresh raw readings in a row that mean a stuck sensor (≥ 2), or `None` to not
     /// check (an emulated sensor without noise repeats itself legitimately).
     pub stuck_samples: Option<u32>,
+    /// Cycles with a good frame in which the sensor's sample counter may stay the same before
+    /// the sensor counts as frozen (≥ 1), or `None` to not check. Only a sensor that maps its
+    /// counter is checked; set it above the sensor's sample period in cycles.
+    pub sensor_counter_timeout_cycles: Option<u32>,
     /// Lower joint limits, rad.
     pub joint_lower: [f64; JOINTS],
     /// Upper joint limits, rad; each above its lower limit.
@@ -494,10 +518,13 @@ pub struct SafetyInputs {
     pub q: [f64; JOINTS],
     /// The active force source's raw reading (for NaN, range and stuck checks).
     pub wrench_raw: [f64; 6],
-    /// Whether `wrench_raw` is a new reading this cycle (always, for the EtherCAT sensor; only
-    /// when its sequence number moved, for a slower second source). Only fresh readings count
-    /// toward a stuck sensor.
+    /// Whether `wrench_raw` is a new reading this cycle (when its sample counter moved, or on
+    /// every good frame for a sensor without one). Only fresh readings count toward a stuck
+    /// sensor.
     pub wrench_fresh: bool,
+    /// The EtherCAT sensor's sample counter this cycle, when it maps one (`None` otherwise, and
+    /// for a second source, whose age is judged instead).
+    pub sensor_counter: Option<u16>,
     /// The calibrated wrench, for the force limit.
     pub wrench: [f64; 6],
     /// The active force source's status, 0 when valid.
@@ -587,6 +614,15 @@ impl SafetyConfig {
         if let Some(ns) = self.watchdog_ns {
             crate::error::in_range_u64("watchdog_ns", ns, 1, u64::MAX, "a value > 0 ns")?;
         }
+        if let Some(n) = self.sensor_counter_timeout_cycles {
+            crate::error::in_range_u64(
+                "sensor_counter_timeout_cycles",
+                u64::from(n),
+                1,
+                u64::from(u32::MAX),
+                "at least 1 cycle",
+            )?;
+        }
         if let Some(ns) = self.source_max_age_ns {
             crate::error::in_range_u64("source_max_age_ns", ns, 1, u64::MAX, "a value > 0 ns")?;
         }
@@ -604,6 +640,8 @@ pub struct SafetyMonitor {
     last_raw: [u64; 6],
     have_last_raw: bool,
     identical_in_row: u32,
+    last_counter: Option<u16>,
+    counter_unchanged: u32,
     flags: FaultFlags,
     latched: Option<Stop>,
     first: Option<Stop>,
@@ -632,6 +670,8 @@ impl SafetyMonitor {
             last_raw: [0; 6],
             have_last_raw: false,
             identical_in_row: 0,
+            last_counter: None,
+            counter_unchanged: 0,
             flags: FaultFlags::NONE,
             latched: None,
             first: None,
@@ -660,6 +700,8 @@ impl SafetyMonitor {
         self.wkc_in_row = 0;
         self.have_last_raw = false;
         self.identical_in_row = 0;
+        self.last_counter = None;
+        self.counter_unchanged = 0;
         self.flags = FaultFlags::NONE;
         self.latched = None;
         self.first = None;
@@ -797,6 +839,24 @@ impl SafetyMonitor {
                 consider(&mut best, &mut flags, r);
             }
 
+            if let Some(counter) = input.sensor_counter {
+                self.counter_unchanged = if self.last_counter == Some(counter) {
+                    self.counter_unchanged.saturating_add(1)
+                } else {
+                    0
+                };
+                self.last_counter = Some(counter);
+                if let Some(n) = cfg.sensor_counter_timeout_cycles
+                    && self.counter_unchanged >= n
+                {
+                    let r = Reason::SensorFrozen {
+                        cycles: self.counter_unchanged,
+                        counter,
+                    };
+                    consider(&mut best, &mut flags, r);
+                }
+            }
+
             // Joint limits (a NaN position fails the comparison and counts as outside).
             for j in 0..JOINTS {
                 let (q, lo, hi) = (input.q[j], cfg.joint_lower[j], cfg.joint_upper[j]);
@@ -870,6 +930,7 @@ mod tests {
             force_limit: [50.0, 50.0, 50.0, 5.0, 5.0, 5.0],
             sensor_range: [500.0, 500.0, 500.0, 20.0, 20.0, 20.0],
             stuck_samples: Some(10),
+            sensor_counter_timeout_cycles: Some(20),
             joint_lower: [-2.8; JOINTS],
             joint_upper: [2.8; JOINTS],
             watchdog_ns: Some(200_000_000),
@@ -888,6 +949,7 @@ mod tests {
             q: [0.0, 1.047, 0.0, 1.047, 0.0, 1.047, 0.0],
             wrench_raw: [0.1 + noise, 0.0, -5.0, 0.0, 0.0, 0.0],
             wrench_fresh: true,
+            sensor_counter: Some(n as u16),
             wrench: [0.1, 0.0, 5.0, 0.0, 0.0, 0.0],
             sensor_status: 0,
             heartbeat_age_ns: 1_000_000,
@@ -1144,9 +1206,63 @@ mod tests {
     }
 
     #[test]
+    fn a_frozen_sample_counter_is_a_sensor_fault_on_good_frames_only() {
+        let mut m = monitor();
+        for n in 0..50 {
+            assert!(m.check(&good(n)).is_ok());
+        }
+        // The counter stops at 49 while the readings still change (a hung sensor that repeats
+        // its last frame with new noise would be caught the same way).
+        let frozen = |n: u64| SafetyInputs {
+            sensor_counter: Some(49),
+            ..good(n)
+        };
+        for n in 50..69 {
+            assert!(m.check(&frozen(n)).is_ok(), "{n}");
+        }
+        // Lost frames in between carry no data and do not count.
+        let lost = SafetyInputs {
+            bus: BusStatus::FrameLost,
+            ..frozen(0)
+        };
+        assert!(m.check(&lost).is_ok());
+        let s = stop_of(m.check(&frozen(70)));
+        assert_eq!(
+            s.reason,
+            Reason::SensorFrozen {
+                cycles: 20,
+                counter: 49
+            }
+        );
+        assert_eq!(s.reaction, Reaction::RetractAndStop);
+        assert!(m.flags().contains(FaultFlags::SENSOR_FROZEN));
+        assert_eq!(
+            s.reason.to_string(),
+            "force sensor frozen: its sample counter stayed at 49 for 20 cycles"
+        );
+        // A sensor without a counter, or the check off: never frozen.
+        let mut m = monitor();
+        let mut c = config();
+        c.sensor_counter_timeout_cycles = None;
+        let mut off = SafetyMonitor::new(c).unwrap();
+        for n in 0..100 {
+            let no_counter = SafetyInputs {
+                sensor_counter: None,
+                ..good(n)
+            };
+            assert!(m.check(&no_counter).is_ok());
+            assert!(off.check(&frozen(n)).is_ok());
+        }
+    }
+
+    #[test]
     fn a_stuck_sensor_is_detected_on_fresh_samples_only() {
         let mut m = monitor();
-        let same = good(5);
+        // Without a sample counter (its own rule), so the identical readings alone tell.
+        let same = SafetyInputs {
+            sensor_counter: None,
+            ..good(5)
+        };
         for _ in 0..9 {
             assert!(m.check(&same).is_ok());
         }

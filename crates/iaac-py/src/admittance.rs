@@ -27,8 +27,20 @@ fn realization_name(r: Realization) -> &'static str {
 }
 
 /// Builds six parameter sets from per-axis arrays (validated by the law itself).
-pub fn axis_params(m: [f64; 6], b: [f64; 6], k: [f64; 6], ki: [f64; 6], u_max: Option<[f64; 6]>) -> [AxisParams; 6] {
-    std::array::from_fn(|i| AxisParams { m: m[i], b: b[i], k: k[i], ki: ki[i], u_max: u_max.map(|u| u[i]) })
+pub fn axis_params(
+    m: [f64; 6],
+    b: [f64; 6],
+    k: [f64; 6],
+    ki: [f64; 6],
+    u_max: Option<[f64; 6]>,
+) -> [AxisParams; 6] {
+    std::array::from_fn(|i| AxisParams {
+        m: m[i],
+        b: b[i],
+        k: k[i],
+        ki: ki[i],
+        u_max: u_max.map(|u| u[i]),
+    })
 }
 
 /// (num, den) coefficient arrays.
@@ -84,7 +96,11 @@ impl PyIntegralAdmittance {
     }
 
     /// One sample: force error (6,) → position correction ex (6,).
-    fn step<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        force_error: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let ef = vector6("force_error", force_error)?;
         let mut ex = iaac_core::Vector6::zeros();
         self.inner.step_mut(&ef, &mut ex);
@@ -92,10 +108,16 @@ impl PyIntegralAdmittance {
     }
 
     /// A whole (N, 6) force-error record → (N, 6) corrections, continuing from the current state.
-    fn filter<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn filter<'py>(
+        &mut self,
+        py: Python<'py>,
+        force_error: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let inner = &mut self.inner;
         batch6(py, "force_error", force_error, |ef, ex| {
-            inner.filter_mut(ef, ex).expect("batch6 sizes the output to the input")
+            inner
+                .filter_mut(ef, ex)
+                .expect("batch6 sizes the output to the input")
         })
     }
 
@@ -103,7 +125,10 @@ impl PyIntegralAdmittance {
     #[pyo3(signature = (axis = 0))]
     fn coefficients<'py>(&self, py: Python<'py>, axis: i64) -> PyResult<NumDen<'py>> {
         let c = self.inner.coefficients(convert::axis("axis", axis)?).py()?;
-        Ok((PyArray1::from_slice(py, &c.num()), PyArray1::from_slice(py, &c.den())))
+        Ok((
+            PyArray1::from_slice(py, &c.num()),
+            PyArray1::from_slice(py, &c.den()),
+        ))
     }
 
     /// Returns every axis to rest.
@@ -113,7 +138,9 @@ impl PyIntegralAdmittance {
 
     /// Enables or disables force control on one axis (a disabled axis yields ex = 0).
     fn set_enabled(&mut self, axis: i64, enabled: bool) -> PyResult<()> {
-        self.inner.set_enabled(convert::axis("axis", axis)?, enabled).py()
+        self.inner
+            .set_enabled(convert::axis("axis", axis)?, enabled)
+            .py()
     }
 
     #[getter]
@@ -178,7 +205,10 @@ impl PyIntegralAdmittance {
     #[getter]
     fn u_max<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         let first = self.inner.params(0).ok()?.u_max?;
-        Some(PyArray1::from_slice(py, &self.column(|p| p.u_max.unwrap_or(first))))
+        Some(PyArray1::from_slice(
+            py,
+            &self.column(|p| p.u_max.unwrap_or(first)),
+        ))
     }
 
     #[setter]
@@ -203,7 +233,13 @@ impl PyIntegralAdmittance {
         let p = self.inner.params(0).expect("axis 0");
         format!(
             "IntegralAdmittance(m={}, b={}, k={}, ki={}, dt={}, u_max={:?}, realization={:?})",
-            p.m, p.b, p.k, p.ki, self.inner.dt(), p.u_max, self.realization()
+            p.m,
+            p.b,
+            p.k,
+            p.ki,
+            self.inner.dt(),
+            p.u_max,
+            self.realization()
         )
     }
 }

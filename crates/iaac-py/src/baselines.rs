@@ -19,7 +19,9 @@ fn options(reading: &str, update: &str) -> PyResult<AdaptiveOptions> {
         other => {
             return Err(value_error(
                 "reading",
-                format!("= {other:?} is not known; allowed: \"literal\" (eqs. (2)/(5) as printed) or \"continuous\" (the limit (7))"),
+                format!(
+                    "= {other:?} is not known; allowed: \"literal\" (eqs. (2)/(5) as printed) or \"continuous\" (the limit (7))"
+                ),
             ));
         }
     };
@@ -29,7 +31,9 @@ fn options(reading: &str, update: &str) -> PyResult<AdaptiveOptions> {
         other => {
             return Err(value_error(
                 "update",
-                format!("= {other:?} is not known; allowed: \"before\" or \"after\" (Ω updated before or after its use in the sample)"),
+                format!(
+                    "= {other:?} is not known; allowed: \"before\" or \"after\" (Ω updated before or after its use in the sample)"
+                ),
             ));
         }
     };
@@ -37,14 +41,22 @@ fn options(reading: &str, update: &str) -> PyResult<AdaptiveOptions> {
 }
 
 /// The batch and single-sample paths every six-axis baseline shares.
-fn step_law<'py, L: AxisLaw>(law: &mut SixAxis<L>, py: Python<'py>, ef: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn step_law<'py, L: AxisLaw>(
+    law: &mut SixAxis<L>,
+    py: Python<'py>,
+    ef: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let ef = vector6("force_error", ef)?;
     let mut ex = Vector6::zeros();
     law.step_mut(&ef, &mut ex);
     Ok(vector6_to_py(py, &ex))
 }
 
-fn filter_law<'py, L: AxisLaw + Send>(law: &mut SixAxis<L>, py: Python<'py>, ef: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn filter_law<'py, L: AxisLaw + Send>(
+    law: &mut SixAxis<L>,
+    py: Python<'py>,
+    ef: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     batch6(py, "force_error", ef, |ef, ex| {
         for (e, x) in ef.iter().zip(ex.iter_mut()) {
             law.step_mut(e, x);
@@ -61,9 +73,20 @@ pub struct PyClassicalAdmittance {
 #[pymethods]
 impl PyClassicalAdmittance {
     #[new]
-    fn new(m: &Bound<'_, PyAny>, b: &Bound<'_, PyAny>, k: &Bound<'_, PyAny>, dt: &Bound<'_, PyAny>) -> PyResult<Self> {
-        let (m, b, k, dt) = (per_axis("m", m)?, per_axis("b", b)?, per_axis("k", k)?, scalar("dt", dt)?);
-        let inner = SixAxis::try_from_fn(|i| ClassicalAdmittance::new(m[i], b[i], k[i], dt)).py()?;
+    fn new(
+        m: &Bound<'_, PyAny>,
+        b: &Bound<'_, PyAny>,
+        k: &Bound<'_, PyAny>,
+        dt: &Bound<'_, PyAny>,
+    ) -> PyResult<Self> {
+        let (m, b, k, dt) = (
+            per_axis("m", m)?,
+            per_axis("b", b)?,
+            per_axis("k", k)?,
+            scalar("dt", dt)?,
+        );
+        let inner =
+            SixAxis::try_from_fn(|i| ClassicalAdmittance::new(m[i], b[i], k[i], dt)).py()?;
         Ok(Self { inner })
     }
 }
@@ -74,12 +97,20 @@ macro_rules! six_axis_law_methods {
         #[pymethods]
         impl $class {
             /// One sample: force error (6,) → correction (6,).
-            fn step<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            fn step<'py>(
+                &mut self,
+                py: Python<'py>,
+                force_error: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
                 step_law(&mut self.inner, py, force_error)
             }
 
             /// (N, 6) force errors → (N, 6) corrections, continuing from the current state.
-            fn filter<'py>(&mut self, py: Python<'py>, force_error: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+            fn filter<'py>(
+                &mut self,
+                py: Python<'py>,
+                force_error: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray2<f64>>> {
                 filter_law(&mut self.inner, py, force_error)
             }
 
@@ -141,7 +172,11 @@ impl Adaptive for AdaptiveVelocity {
     }
 }
 
-fn per_axis_of<'py, L: AxisLaw + Adaptive>(py: Python<'py>, law: &SixAxis<L>, f: fn(&L) -> f64) -> Bound<'py, PyArray1<f64>> {
+fn per_axis_of<'py, L: AxisLaw + Adaptive>(
+    py: Python<'py>,
+    law: &SixAxis<L>,
+    f: fn(&L) -> f64,
+) -> Bound<'py, PyArray1<f64>> {
     let v: [f64; 6] = std::array::from_fn(|i| f(law.axis(i).expect("axis in range")));
     PyArray1::from_slice(py, &v)
 }
@@ -165,9 +200,16 @@ impl PyAdaptivePosition {
         reading: &str,
         update: &str,
     ) -> PyResult<Self> {
-        let (m, b, k, eta) = (per_axis("m", m)?, per_axis("b", b)?, per_axis("k", k)?, per_axis("eta", eta)?);
+        let (m, b, k, eta) = (
+            per_axis("m", m)?,
+            per_axis("b", b)?,
+            per_axis("k", k)?,
+            per_axis("eta", eta)?,
+        );
         let (dt, opts) = (scalar("dt", dt)?, options(reading, update)?);
-        let inner = SixAxis::try_from_fn(|i| AdaptivePosition::new(m[i], b[i], k[i], eta[i], dt, opts)).py()?;
+        let inner =
+            SixAxis::try_from_fn(|i| AdaptivePosition::new(m[i], b[i], k[i], eta[i], dt, opts))
+                .py()?;
         Ok(Self { inner })
     }
 }
@@ -192,7 +234,8 @@ impl PyAdaptiveVelocity {
     ) -> PyResult<Self> {
         let (m, b, eta) = (per_axis("m", m)?, per_axis("b", b)?, per_axis("eta", eta)?);
         let (dt, opts) = (scalar("dt", dt)?, options(reading, update)?);
-        let inner = SixAxis::try_from_fn(|i| AdaptiveVelocity::new(m[i], b[i], eta[i], dt, opts)).py()?;
+        let inner =
+            SixAxis::try_from_fn(|i| AdaptiveVelocity::new(m[i], b[i], eta[i], dt, opts)).py()?;
         Ok(Self { inner })
     }
 }

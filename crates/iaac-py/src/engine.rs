@@ -9,6 +9,7 @@
 
 use std::sync::Mutex;
 
+use iaac_core::profile::InlineProfile;
 use iaac_daemon::RunConfig;
 use iaac_daemon::run::{Finished, Run, start, start_with_source};
 use iaac_engine::cycle::{ForceSource, PhaseStats, StopReason, StopRecord};
@@ -25,6 +26,7 @@ use pyo3::types::{PyByteArray, PyDict, PyList};
 
 use crate::convert::{numbers, six, stamped_wrench_to_py};
 use crate::errors::value_error;
+use crate::profile::PyProfile;
 
 enum State {
     /// Validated, not started; with the reading end of the external force slot
@@ -187,6 +189,11 @@ fn report_dict<'py>(py: Python<'py>, f: &Finished) -> PyResult<Bound<'py, PyDict
     d.set_item("bias", r.bias.to_vec())?;
     d.set_item("telemetry_dropped", r.telemetry_dropped)?;
     d.set_item("ik_failures", r.ik_failures)?;
+    let limits = PyDict::new(py);
+    limits.set_item("reference_limited_cycles", r.limits.reference_limited)?;
+    limits.set_item("fd_clamped_cycles", r.limits.fd_clamped)?;
+    limits.set_item("gains_refused", r.limits.gains_refused)?;
+    d.set_item("limits", limits)?;
     d.set_item("expected_wkc", r.expected_wkc)?;
     d.set_item("interpolation", (r.interpolation.0, r.interpolation.1))?;
     let bus = PyDict::new(py);
@@ -281,11 +288,26 @@ fn integer(parameter: &str, v: &Bound<'_, PyAny>, max: u64, allowed: &str) -> Py
     }
 }
 
+/// The `axis` of a command dict, 0 to 5.
+fn axis_of(d: &Bound<'_, PyDict>) -> PyResult<u8> {
+    let axis: i64 = d
+        .get_item("axis")?
+        .ok_or_else(|| PyValueError::new_err("command: `axis` is missing"))?
+        .extract()
+        .map_err(|_| PyValueError::new_err("command: `axis` must be an integer 0 to 5"))?;
+    if !(0..6).contains(&axis) {
+        return Err(PyValueError::new_err(format!(
+            "command: `axis` = {axis}: allowed 0 to 5"
+        )));
+    }
+    Ok(axis as u8)
+}
+
 /// A command from its dict: `{"command": name, ...fields}`; unknown keys refused.
 fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
     let name: String = d
         .get_item("command")?
-        .ok_or_else(|| PyValueError::new_err("command: `command` is missing (set_force, set_gains, start, pause, stop, heartbeat, shutdown)"))?
+        .ok_or_else(|| PyValueError::new_err("command: `command` is missing (set_force, set_force_profile, set_gains, start, pause, stop, heartbeat, shutdown)"))?
         .extract()
         .map_err(|_| PyValueError::new_err("command: `command` must be a string"))?;
     let (command, keys): (Command, &[&str]) = match name.as_str() {
@@ -295,17 +317,26 @@ fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
             },
             &["fd"],
         ),
+        "set_force_profile" => {
+            let axis = axis_of(d)?;
+            let profile = d
+                .get_item("profile")?
+                .ok_or_else(|| PyValueError::new_err("command: `profile` is missing"))?;
+            let profile = profile
+                .cast::<PyProfile>()
+                .map_err(|_| PyValueError::new_err("command: `profile` must be an iaac.Profile"))?;
+            let inline = InlineProfile::new(&profile.get().inner)
+                .map_err(|e| PyValueError::new_err(format!("command: profile: {e}")))?;
+            (
+                Command::SetForceProfile {
+                    axis,
+                    profile: inline,
+                },
+                &["axis", "profile"],
+            )
+        }
         "set_gains" => {
-            let axis: i64 = d
-                .get_item("axis")?
-                .ok_or_else(|| PyValueError::new_err("command: `axis` is missing"))?
-                .extract()
-                .map_err(|_| PyValueError::new_err("command: `axis` must be an integer 0 to 5"))?;
-            if !(0..6).contains(&axis) {
-                return Err(PyValueError::new_err(format!(
-                    "command: `axis` = {axis}: allowed 0 to 5"
-                )));
-            }
+            let axis = axis_of(d)?;
             let u_max = match d.get_item("u_max")? {
                 None => f64::INFINITY,
                 Some(v) if v.is_none() => f64::INFINITY,
@@ -313,7 +344,7 @@ fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
             };
             (
                 Command::SetGains {
-                    axis: axis as u8,
+                    axis,
                     gains: AxisGains {
                         m: number(d, "m")?,
                         b: number(d, "b")?,
@@ -340,7 +371,7 @@ fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
         }
         other => {
             return Err(PyValueError::new_err(format!(
-                "command: `command` = {other:?}: allowed set_force, set_gains, start, pause, stop, heartbeat, shutdown"
+                "command: `command` = {other:?}: allowed set_force, set_force_profile, set_gains, start, pause, stop, heartbeat, shutdown"
             )));
         }
     };

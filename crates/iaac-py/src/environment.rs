@@ -16,7 +16,9 @@ pub fn contact(name: &str) -> PyResult<Contact> {
         "bilateral" => Ok(Contact::Bilateral),
         other => Err(value_error(
             "contact",
-            format!("= {other:?} is not known; allowed: \"unilateral\" (default: the surface never pulls) or \"bilateral\" (the paper's linear spring)"),
+            format!(
+                "= {other:?} is not known; allowed: \"unilateral\" (default: the surface never pulls) or \"bilateral\" (the paper's linear spring)"
+            ),
         )),
     }
 }
@@ -33,13 +35,23 @@ impl PySpring {
     #[pyo3(signature = (ke, contact = "unilateral"))]
     fn new(ke: &Bound<'_, PyAny>, contact: &str) -> PyResult<Self> {
         let ke = Vector6::from(per_axis("ke", ke)?);
-        Ok(Self { inner: Spring6::new(ke, self::contact(contact)?).py()? })
+        Ok(Self {
+            inner: Spring6::new(ke, self::contact(contact)?).py()?,
+        })
     }
 
     /// The contact force (6,), positive in compression, for the surface at `xe` and the tool at
     /// `x` (each (6,)).
-    fn force<'py>(&self, py: Python<'py>, xe: &Bound<'py, PyAny>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        Ok(vector6_to_py(py, &self.inner.force(&vector6("xe", xe)?, &vector6("x", x)?)))
+    fn force<'py>(
+        &self,
+        py: Python<'py>,
+        xe: &Bound<'py, PyAny>,
+        x: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(vector6_to_py(
+            py,
+            &self.inner.force(&vector6("xe", xe)?, &vector6("x", x)?),
+        ))
     }
 
     /// The per-axis stiffness, N/m.
@@ -69,8 +81,15 @@ impl PyUniformNoise {
     #[pyo3(signature = (amplitude, seed = 0))]
     fn new(amplitude: &Bound<'_, PyAny>, seed: i64) -> PyResult<Self> {
         let amplitude = Vector6::from(per_axis("amplitude", amplitude)?);
-        let seed = u64::try_from(seed).map_err(|_| value_error("seed", format!("= {seed} is out of range; allowed: 0 to 2**63 - 1")))?;
-        Ok(Self { inner: UniformNoise6::new(amplitude, seed).py()? })
+        let seed = u64::try_from(seed).map_err(|_| {
+            value_error(
+                "seed",
+                format!("= {seed} is out of range; allowed: 0 to 2**63 - 1"),
+            )
+        })?;
+        Ok(Self {
+            inner: UniformNoise6::new(amplitude, seed).py()?,
+        })
     }
 
     /// The next `n` samples of all six axes, (n, 6).

@@ -19,7 +19,9 @@ pub fn value_error(parameter: &str, message: impl std::fmt::Display) -> PyErr {
 
 /// A `TypeError` naming `parameter`, with what was expected and what was given.
 pub fn type_error(parameter: &str, expected: &str, got: &str) -> PyErr {
-    PyTypeError::new_err(format!("parameter `{parameter}` must be {expected}, got {got}"))
+    PyTypeError::new_err(format!(
+        "parameter `{parameter}` must be {expected}, got {got}"
+    ))
 }
 
 /// Extension trait: `.py()?` on an iaac-core result raises the mapped Python exception.

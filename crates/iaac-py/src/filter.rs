@@ -14,14 +14,24 @@ fn window(name: &str, attenuation_db: Option<f64>) -> PyResult<Window> {
         ("hamming", None) => Window::Hamming,
         ("blackman", None) => Window::Blackman,
         ("kaiser", Some(a)) => Window::Kaiser { attenuation_db: a },
-        ("kaiser", None) => return Err(value_error("attenuation_db", "is required with window=\"kaiser\" (21 to 200 dB)")),
+        ("kaiser", None) => {
+            return Err(value_error(
+                "attenuation_db",
+                "is required with window=\"kaiser\" (21 to 200 dB)",
+            ));
+        }
         (_, Some(_)) if ["rectangular", "hann", "hamming", "blackman"].contains(&name) => {
-            return Err(value_error("attenuation_db", "applies to window=\"kaiser\" only"));
+            return Err(value_error(
+                "attenuation_db",
+                "applies to window=\"kaiser\" only",
+            ));
         }
         (other, _) => {
             return Err(value_error(
                 "window",
-                format!("= {other:?} is not known; allowed: \"hamming\" (default), \"blackman\", \"hann\", \"rectangular\", \"kaiser\""),
+                format!(
+                    "= {other:?} is not known; allowed: \"hamming\" (default), \"blackman\", \"hann\", \"rectangular\", \"kaiser\""
+                ),
             ));
         }
     })
@@ -38,7 +48,11 @@ fn window_name(w: Window) -> &'static str {
 }
 
 /// Runs a six-channel filter over (N, 6) rows with the GIL released.
-fn filter_rows<'py, F: Filter6 + Send>(f: &mut F, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn filter_rows<'py, F: Filter6 + Send>(
+    f: &mut F,
+    py: Python<'py>,
+    x: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
     batch6(py, "x", x, |input, output| {
         for (i, o) in input.iter().zip(output.iter_mut()) {
             *o = f.step(i);
@@ -52,13 +66,21 @@ macro_rules! six_channel_filter_methods {
         #[pymethods]
         impl $class {
             /// One sample on six channels: (6,) → (6,).
-            fn step<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            fn step<'py>(
+                &mut self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray1<f64>>> {
                 let x = vector6("x", x)?;
                 Ok(vector6_to_py(py, &self.state.step(&x)))
             }
 
             /// (N, 6) → (N, 6), continuing from the current state.
-            fn filter<'py>(&mut self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+            fn filter<'py>(
+                &mut self,
+                py: Python<'py>,
+                x: &Bound<'py, PyAny>,
+            ) -> PyResult<Bound<'py, PyArray2<f64>>> {
                 filter_rows(&mut self.state, py, x)
             }
 
@@ -84,11 +106,26 @@ pub struct PyFirFilter {
 impl PyFirFilter {
     #[new]
     #[pyo3(signature = (cutoff_hz, sample_rate_hz, taps, window = "hamming", attenuation_db = None))]
-    fn new(cutoff_hz: f64, sample_rate_hz: f64, taps: i64, window: &str, attenuation_db: Option<f64>) -> PyResult<Self> {
+    fn new(
+        cutoff_hz: f64,
+        sample_rate_hz: f64,
+        taps: i64,
+        window: &str,
+        attenuation_db: Option<f64>,
+    ) -> PyResult<Self> {
         if taps < 0 {
-            return Err(value_error("taps", format!("= {taps} is out of range; allowed: an integer >= 3")));
+            return Err(value_error(
+                "taps",
+                format!("= {taps} is out of range; allowed: an integer >= 3"),
+            ));
         }
-        let design = FirLowPass::design(cutoff_hz, sample_rate_hz, taps as usize, self::window(window, attenuation_db)?).py()?;
+        let design = FirLowPass::design(
+            cutoff_hz,
+            sample_rate_hz,
+            taps as usize,
+            self::window(window, attenuation_db)?,
+        )
+        .py()?;
         let state = design.filter6();
         Ok(Self { design, state })
     }
@@ -139,11 +176,17 @@ impl PyFirFilter {
     }
 
     /// |H(f)| at each frequency (Hz).
-    fn gain<'py>(&self, py: Python<'py>, freq_hz: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn gain<'py>(
+        &self,
+        py: Python<'py>,
+        freq_hz: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let f = vector("freq_hz", freq_hz)?;
-        Ok(PyArray1::from_vec(py, f.iter().map(|&f| self.design.gain_at(f)).collect()))
+        Ok(PyArray1::from_vec(
+            py,
+            f.iter().map(|&f| self.design.gain_at(f)).collect(),
+        ))
     }
-
 
     fn __repr__(&self) -> String {
         format!(
@@ -169,7 +212,11 @@ impl PyFirstOrderLowPass {
     #[new]
     fn new(cutoff_hz: f64, sample_rate_hz: f64) -> PyResult<Self> {
         let state = FirstOrderLowPass6::new(cutoff_hz, sample_rate_hz).py()?;
-        Ok(Self { cutoff_hz, sample_rate_hz, state })
+        Ok(Self {
+            cutoff_hz,
+            sample_rate_hz,
+            state,
+        })
     }
 
     #[getter]
@@ -181,5 +228,4 @@ impl PyFirstOrderLowPass {
     fn sample_rate_hz(&self) -> f64 {
         self.sample_rate_hz
     }
-
 }

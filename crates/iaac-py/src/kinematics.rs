@@ -12,7 +12,13 @@ use crate::errors::{IntoPyResult, value_error};
 fn joints(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Joints> {
     let v = vector(parameter, obj)?;
     if v.len() != 7 {
-        return Err(value_error(parameter, format!("must have shape (7,) (joint angles in rad), got ({},)", v.len())));
+        return Err(value_error(
+            parameter,
+            format!(
+                "must have shape (7,) (joint angles in rad), got ({},)",
+                v.len()
+            ),
+        ));
     }
     Ok(Joints::from_column_slice(&v))
 }
@@ -21,7 +27,10 @@ fn joints(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Joints> {
 pub fn pose(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Isometry3<f64>> {
     let (flat, rows) = convert::matrix(parameter, obj, 4)?;
     if rows != 4 {
-        return Err(value_error(parameter, format!("must be a 4×4 homogeneous transform, got ({rows}, 4)")));
+        return Err(value_error(
+            parameter,
+            format!("must be a 4×4 homogeneous transform, got ({rows}, 4)"),
+        ));
     }
     let at = |i: usize, j: usize| flat[i * 4 + j];
     if (at(3, 0), at(3, 1), at(3, 2), at(3, 3)) != (0.0, 0.0, 0.0, 1.0) {
@@ -32,11 +41,16 @@ pub fn pose(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<Isometry3<f64>>
     if err > 1e-9 || r.determinant() < 0.0 {
         return Err(value_error(
             parameter,
-            format!("rotation part must be orthonormal with determinant +1 (to 1e-9), off by {err:.3e}"),
+            format!(
+                "rotation part must be orthonormal with determinant +1 (to 1e-9), off by {err:.3e}"
+            ),
         ));
     }
     let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
-    Ok(Isometry3::from_parts(Translation3::new(at(0, 3), at(1, 3), at(2, 3)), rotation))
+    Ok(Isometry3::from_parts(
+        Translation3::new(at(0, 3), at(1, 3), at(2, 3)),
+        rotation,
+    ))
 }
 
 /// A pose as a new 4×4 homogeneous matrix.
@@ -77,26 +91,52 @@ impl PySrsArm {
         upper: Option<&Bound<'_, PyAny>>,
         tool: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let mut geometry = SrsGeometry::new(base_to_shoulder, shoulder_to_elbow, elbow_to_wrist, wrist_to_flange).py()?;
+        let mut geometry = SrsGeometry::new(
+            base_to_shoulder,
+            shoulder_to_elbow,
+            elbow_to_wrist,
+            wrist_to_flange,
+        )
+        .py()?;
         if let Some(t) = tool {
             geometry = geometry.with_tool(pose("tool", t)?).py()?;
         }
         let default = JointLimits::default();
-        let lower = lower.map(|l| joints("lower", l)).transpose()?.unwrap_or(*default.lower());
-        let upper = upper.map(|u| joints("upper", u)).transpose()?.unwrap_or(*default.upper());
+        let lower = lower
+            .map(|l| joints("lower", l))
+            .transpose()?
+            .unwrap_or(*default.lower());
+        let upper = upper
+            .map(|u| joints("upper", u))
+            .transpose()?
+            .unwrap_or(*default.upper());
         let limits = JointLimits::new(lower, upper).py()?;
-        Ok(Self { inner: SrsArm::new(geometry, limits) })
+        Ok(Self {
+            inner: SrsArm::new(geometry, limits),
+        })
     }
 
     /// Base → TCP pose (4×4) of the joint angles `q` (7,), rad.
-    fn forward<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn forward<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         Ok(pose_to_py(py, &self.inner.forward(&joints("q", q)?)))
     }
 
     /// Joint angles (7,) reaching `target` (4×4), starting from `current` (7,): keeps the current
     /// arm angle and branch when the joint limits allow. Raises ValueError when unreachable.
-    fn inverse<'py>(&self, py: Python<'py>, target: &Bound<'py, PyAny>, current: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = self.inner.inverse(&pose("target", target)?, &joints("current", current)?).py()?;
+    fn inverse<'py>(
+        &self,
+        py: Python<'py>,
+        target: &Bound<'py, PyAny>,
+        current: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = self
+            .inner
+            .inverse(&pose("target", target)?, &joints("current", current)?)
+            .py()?;
         Ok(PyArray1::from_slice(py, q.as_slice()))
     }
 
@@ -108,7 +148,10 @@ impl PySrsArm {
         psi: f64,
         current: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let q = self.inner.inverse_with_arm_angle(&pose("target", target)?, psi, &joints("current", current)?).py()?;
+        let q = self
+            .inner
+            .inverse_with_arm_angle(&pose("target", target)?, psi, &joints("current", current)?)
+            .py()?;
         Ok(PyArray1::from_slice(py, q.as_slice()))
     }
 
@@ -118,27 +161,45 @@ impl PySrsArm {
     }
 
     /// The geometric Jacobian (6, 7): rows vx, vy, vz, wx, wy, wz in the base frame.
-    fn jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let j = self.inner.jacobian(&joints("q", q)?);
         let flat: Vec<f64> = (0..42).map(|k| j[(k / 7, k % 7)]).collect();
         Ok(flat_to_py(py, flat, 7))
     }
 
     /// Position (3,) of the elbow centre.
-    fn elbow<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn elbow<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(point_to_py(py, &self.inner.elbow(&joints("q", q)?)))
     }
 
     /// Position (3,) of the wrist centre.
-    fn wrist_centre<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn wrist_centre<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(point_to_py(py, &self.inner.wrist_centre(&joints("q", q)?)))
     }
 
     /// (lower, upper) joint limits, rad.
     #[getter]
-    fn limits<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+    fn limits<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
         let l = self.inner.limits();
-        (PyArray1::from_slice(py, l.lower().as_slice()), PyArray1::from_slice(py, l.upper().as_slice()))
+        (
+            PyArray1::from_slice(py, l.lower().as_slice()),
+            PyArray1::from_slice(py, l.upper().as_slice()),
+        )
     }
 
     /// Shoulder-centre to flange length when stretched (the reach), m.
@@ -153,4 +214,3 @@ impl PySrsArm {
         PyArray1::from_slice(py, iaac_core::kinematics::paper_pose().as_slice())
     }
 }
-

@@ -22,7 +22,10 @@ fn law_type_error(law: &Bound<'_, PyAny>) -> PyErr {
     type_error(
         "law",
         "an iaac.IntegralAdmittance, ClassicalAdmittance, AdaptivePosition or AdaptiveVelocity",
-        &law.get_type().name().map(|n| n.to_string()).unwrap_or_default(),
+        &law.get_type()
+            .name()
+            .map(|n| n.to_string())
+            .unwrap_or_default(),
     )
 }
 
@@ -67,22 +70,36 @@ fn six_axis_law(law: &Bound<'_, PyAny>) -> PyResult<BoxedSixAxisLaw> {
 }
 
 fn filter_spec(filter: Option<&Bound<'_, PyAny>>) -> PyResult<FilterSpec> {
-    let Some(f) = filter.filter(|f| !f.is_none()) else { return Ok(FilterSpec::None) };
+    let Some(f) = filter.filter(|f| !f.is_none()) else {
+        return Ok(FilterSpec::None);
+    };
     if let Ok(fir) = f.cast::<PyFirFilter>() {
         return Ok(FilterSpec::Fir(fir.borrow().design.clone()));
     }
     if let Ok(lp) = f.cast::<PyFirstOrderLowPass>() {
-        return Ok(FilterSpec::FirstOrder { cutoff_hz: lp.borrow().cutoff_hz });
+        return Ok(FilterSpec::FirstOrder {
+            cutoff_hz: lp.borrow().cutoff_hz,
+        });
     }
-    Err(type_error("filter", "None, an iaac.FirFilter or an iaac.FirstOrderLowPass", &f.get_type().name()?.to_string()))
+    Err(type_error(
+        "filter",
+        "None, an iaac.FirFilter or an iaac.FirstOrderLowPass",
+        &f.get_type().name()?.to_string(),
+    ))
 }
 
 /// Steps from `duration` (s) or `steps`, never both.
 fn length(duration: Option<f64>, steps: Option<i64>) -> PyResult<Option<Length>> {
     match (duration, steps) {
-        (Some(_), Some(_)) => Err(value_error("duration", "give either `duration` or `steps`, not both")),
+        (Some(_), Some(_)) => Err(value_error(
+            "duration",
+            "give either `duration` or `steps`, not both",
+        )),
         (Some(d), None) => Ok(Some(Length::Seconds(d))),
-        (None, Some(n)) if n <= 0 => Err(value_error("steps", format!("= {n} is out of range; allowed: an integer >= 1"))),
+        (None, Some(n)) if n <= 0 => Err(value_error(
+            "steps",
+            format!("= {n} is out of range; allowed: an integer >= 1"),
+        )),
         (None, Some(n)) => Ok(Some(Length::Steps(n as usize))),
         (None, None) => Ok(None),
     }
@@ -94,7 +111,12 @@ enum Length {
 }
 
 fn seed(seed: i64) -> PyResult<u64> {
-    u64::try_from(seed).map_err(|_| value_error("seed", format!("= {seed} is out of range; allowed: 0 to 2**64 - 1")))
+    u64::try_from(seed).map_err(|_| {
+        value_error(
+            "seed",
+            format!("= {seed} is out of range; allowed: 0 to 2**64 - 1"),
+        )
+    })
 }
 
 /// Runs the section 4 loop (Fig. 6) with a fresh copy of `law` and returns its trace as a dict
@@ -159,9 +181,17 @@ pub fn simulate_py<'py>(
             let mut law = axis_law(law, axis)?;
             let trace = py.detach(|| simulate(law.as_mut(), &scenario));
             for (name, v) in [
-                ("t", trace.t), ("xe", trace.xe), ("xd", trace.xd), ("xr", trace.xr), ("x", trace.x),
-                ("f", trace.f), ("f_measured", trace.f_measured), ("f_filtered", trace.f_filtered),
-                ("fd", trace.fd), ("ef", trace.ef), ("ex", trace.ex),
+                ("t", trace.t),
+                ("xe", trace.xe),
+                ("xd", trace.xd),
+                ("xr", trace.xr),
+                ("x", trace.x),
+                ("f", trace.f),
+                ("f_measured", trace.f_measured),
+                ("f_filtered", trace.f_filtered),
+                ("fd", trace.fd),
+                ("ef", trace.ef),
+                ("ex", trace.ex),
             ] {
                 out.set_item(name, PyArray1::from_vec(py, v))?;
             }
@@ -176,7 +206,11 @@ pub fn simulate_py<'py>(
             if let Some(ke) = ke {
                 b = b.ke(Vector6::from(per_axis("ke", ke)?));
             }
-            for (name, arg) in [("surface", surface), ("desired_position", desired_position), ("desired_force", desired_force)] {
+            for (name, arg) in [
+                ("surface", surface),
+                ("desired_position", desired_position),
+                ("desired_force", desired_force),
+            ] {
                 if let Some(p) = arg {
                     for (i, prof) in profiles6(name, p)?.into_iter().enumerate() {
                         b = match name {
@@ -198,9 +232,16 @@ pub fn simulate_py<'py>(
             let trace = py.detach(|| simulate6(law.as_mut(), &scenario));
             out.set_item("t", PyArray1::from_vec(py, trace.t))?;
             for (name, v) in [
-                ("xe", trace.xe), ("xd", trace.xd), ("xr", trace.xr), ("x", trace.x), ("f", trace.f),
-                ("f_measured", trace.f_measured), ("f_filtered", trace.f_filtered), ("fd", trace.fd),
-                ("ef", trace.ef), ("ex", trace.ex),
+                ("xe", trace.xe),
+                ("xd", trace.xd),
+                ("xr", trace.xr),
+                ("x", trace.x),
+                ("f", trace.f),
+                ("f_measured", trace.f_measured),
+                ("f_filtered", trace.f_filtered),
+                ("fd", trace.fd),
+                ("ef", trace.ef),
+                ("ex", trace.ex),
             ] {
                 out.set_item(name, convert::flat_to_py(py, v, 6))?;
             }

@@ -14,7 +14,16 @@ use crate::profile::PyProfile;
 
 /// The float columns of a batch, in the order of [`Point`]'s fields (u_max: NaN for none).
 const COLUMNS: [&str; 11] = [
-    "m", "b", "k", "ki", "u_max", "dt", "ke", "noise", "surface_amplitude", "surface_frequency",
+    "m",
+    "b",
+    "k",
+    "ki",
+    "u_max",
+    "dt",
+    "ke",
+    "noise",
+    "surface_amplitude",
+    "surface_frequency",
     "filter_cutoff",
 ];
 
@@ -28,15 +37,23 @@ fn filter_kind(filter: &str, taps: i64, window: &str, attenuation_db: f64) -> Py
         other => {
             return Err(value_error(
                 "fir_window",
-                format!("= {other:?} is not known; allowed: \"rectangular\", \"hann\", \"hamming\", \"blackman\", \"kaiser\""),
+                format!(
+                    "= {other:?} is not known; allowed: \"rectangular\", \"hann\", \"hamming\", \"blackman\", \"kaiser\""
+                ),
             ));
         }
     };
     match filter {
         "none" => Ok(FilterKind::None),
         "first_order" => Ok(FilterKind::FirstOrder),
-        "fir" if taps >= 3 => Ok(FilterKind::Fir { taps: taps as usize, window }),
-        "fir" => Err(value_error("fir_taps", format!("= {taps} is out of range; allowed: an integer >= 3"))),
+        "fir" if taps >= 3 => Ok(FilterKind::Fir {
+            taps: taps as usize,
+            window,
+        }),
+        "fir" => Err(value_error(
+            "fir_taps",
+            format!("= {taps} is out of range; allowed: an integer >= 3"),
+        )),
         other => Err(value_error(
             "filter",
             format!("= {other:?} is not known; allowed: \"none\", \"first_order\", \"fir\""),
@@ -48,7 +65,10 @@ fn contact(name: &str) -> PyResult<Contact> {
     match name {
         "unilateral" => Ok(Contact::Unilateral),
         "bilateral" => Ok(Contact::Bilateral),
-        other => Err(value_error("contact", format!("= {other:?} is not known; allowed: \"unilateral\", \"bilateral\""))),
+        other => Err(value_error(
+            "contact",
+            format!("= {other:?} is not known; allowed: \"unilateral\", \"bilateral\""),
+        )),
     }
 }
 
@@ -119,13 +139,19 @@ pub fn sweep_batch<'py>(
             .map_err(|_| value_error(name, "must be a one-dimensional float64 array"))?;
         columns.push(a.as_slice()?.to_vec());
     }
-    let seed_item = points.get_item("seed")?.ok_or_else(|| value_error("points", "has no column `seed`"))?;
-    let seeds: PyReadonlyArray1<'py, u64> =
-        seed_item.extract().map_err(|_| value_error("seed", "must be a one-dimensional uint64 array"))?;
+    let seed_item = points
+        .get_item("seed")?
+        .ok_or_else(|| value_error("points", "has no column `seed`"))?;
+    let seeds: PyReadonlyArray1<'py, u64> = seed_item
+        .extract()
+        .map_err(|_| value_error("seed", "must be a one-dimensional uint64 array"))?;
     let n = seeds.len();
     for (name, c) in COLUMNS.iter().zip(&columns) {
         if c.len() != n {
-            return Err(value_error(name, format!("has {} values; the column `seed` has {n}", c.len())));
+            return Err(value_error(
+                name,
+                format!("has {} values; the column `seed` has {n}", c.len()),
+            ));
         }
     }
     let seeds = seeds.as_slice()?.to_vec();
@@ -164,7 +190,10 @@ pub fn sweep_batch<'py>(
         phases: vec![(f64::NAN, f64::NAN); template.phase_ends.len()],
     };
     let metric = |f: fn(&Metrics) -> f64| -> Vec<f64> {
-        results.iter().map(|r| f(r.as_ref().unwrap_or(&nan))).collect()
+        results
+            .iter()
+            .map(|r| f(r.as_ref().unwrap_or(&nan)))
+            .collect()
     };
     let out = PyDict::new(py);
     for (name, values) in [
@@ -188,7 +217,10 @@ pub fn sweep_batch<'py>(
         .unzip();
     out.set_item("phase_max_error", PyArray1::from_vec(py, phase_max))?;
     out.set_item("phase_rms_error", PyArray1::from_vec(py, phase_rms))?;
-    let diverged: Vec<bool> = results.iter().map(|r| r.as_ref().map_or(true, |m| m.diverged)).collect();
+    let diverged: Vec<bool> = results
+        .iter()
+        .map(|r| r.as_ref().map_or(true, |m| m.diverged))
+        .collect();
     out.set_item("diverged", PyArray1::from_vec(py, diverged))?;
     let errors = PyList::empty(py);
     for r in &results {

@@ -21,6 +21,7 @@ use iaac_engine::bringup::BusConfig;
 use iaac_engine::bus::{FrameLink, Transport};
 use iaac_engine::cycle::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
 use iaac_engine::engine::{ClockMode, EngineConfig};
+use iaac_engine::limiter::ReferenceLimits;
 use iaac_engine::safety::SafetyConfig;
 use iaac_engine::task::Task;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
@@ -264,6 +265,7 @@ pub fn safety() -> SafetyConfig {
         force_limit: [40.0, 40.0, 40.0, 5.0, 5.0, 5.0],
         sensor_range: [500.0, 500.0, 500.0, 50.0, 50.0, 50.0],
         stuck_samples: Some(50),
+        sensor_counter_timeout_cycles: Some(20),
         joint_lower: (*limits.lower()).into(),
         joint_upper: (*limits.upper()).into(),
         watchdog_ns: None,
@@ -285,6 +287,7 @@ pub fn config(task: Task) -> EngineConfig {
             sensor: SensorConfig::default(),
             force_source: ForceSource::EtherCat,
             joint_speed_limit: [1.0; 7],
+            reference: ReferenceLimits::default(),
             stop: StopConfig::default(),
             safety: safety(),
             enable_timeout_cycles: 2000,
