@@ -52,6 +52,7 @@ __all__ = [
     "continuous_stable",
     "discrete_admittance_tf",
     "discrete_filtered_force_tf",
+    "discrete_force_bandwidth_hz",
     "discrete_force_tf",
     "discrete_ki_bound",
     "discrete_loop_tf",
@@ -415,6 +416,34 @@ def discrete_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: fl
     delay = _delay(delay)
     num, den = _discrete_char_poly(m, b, k, ki, ke, dt, delay)
     return control.tf(num, den, dt)
+
+
+def discrete_force_bandwidth_hz(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                                delay: int = 1) -> float:
+    """The −3 dB bandwidth of :func:`discrete_force_tf`, Hz: the lowest frequency at which the
+    measured force follows fd with at most 1/√2 of its gain at DC — above it, the loop cannot
+    follow a force profile. Found on a grid of 2000 log-spaced frequencies from 1 mHz to the
+    Nyquist rate and refined linearly between the two around the crossing; the Nyquist rate when
+    the gain never falls that far. Parameter ranges as in :func:`discrete_force_tf`."""
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    num, den = _discrete_char_poly(m, b, k, ki, ke, dt, delay)
+    nyquist = 0.5 / dt
+    f = np.geomspace(min(1e-3, nyquist / 10.0), nyquist, 2000)
+    z = np.exp(2j * np.pi * f * dt)
+    gain = np.abs(np.polyval(num, z) / np.polyval(den, z))
+    dc = abs(np.polyval(num, 1.0) / np.polyval(den, 1.0))
+    below = np.nonzero(gain < dc / math.sqrt(2.0))[0]
+    if below.size == 0 or not math.isfinite(dc):
+        return nyquist
+    i = int(below[0])
+    if i == 0:
+        return float(f[0])
+    g0, g1, target = gain[i - 1], gain[i], dc / math.sqrt(2.0)
+    return float(f[i - 1] + (f[i] - f[i - 1]) * (g0 - target) / (g0 - g1))
 
 
 def discrete_filtered_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,

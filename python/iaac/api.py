@@ -159,24 +159,15 @@ def _set_force(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
         return {"fd": list(fd)}
     try:
         spec = cfg.parse_profile("profile", req["profile"])
+        # Within the force limit for all time (exactly, from its pieces) and no faster than
+        # the loop can follow: the same rule as a task's fd in the configuration.
+        err = cfg.profile_error("profile", spec, controller, target.rate_hz(), limit, axis)
     except cfg.ConfigError as exc:
         raise ApiError("invalid_value", str(exc)) from exc
-    # The profile must stay inside the force limit.
-    peak = _profile_peak(spec)
-    if peak > limit[axis]:
-        raise ApiError("invalid_value", f"profile reaches |fd| = {peak:g}; allowed: |fd| <= "
-                       f"{limit[axis]:g} (safety.force_limit[{axis}])")
+    if err is not None:
+        raise ApiError("invalid_value", str(err))
     target.set_force(None, spec, axis)
     return {"profile": spec.to_dict(), "axis": cfg.AXIS_NAMES[axis]}
-
-
-def _profile_peak(spec: cfg.ProfileSpec) -> float:
-    """Largest |value| of a profile over its first hour, sampled every 10 ms (a ramp that
-    leaves the limit within the hour is refused)."""
-    import numpy as np
-
-    values = spec.build().sample(0.0, 0.01, 360_000)
-    return float(np.max(np.abs(values)))
 
 
 def _set_gains(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
@@ -209,7 +200,8 @@ def _set_gains(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
         changes[k] = tuple(values)
     new = replace(controller, **changes)
     try:
-        err = cfg.stability_error(new, target.rate_hz(), prefix="")
+        err = (cfg.gain_range_error(new, target.rate_hz(), prefix="")
+               or cfg.stability_error(new, target.rate_hz(), prefix=""))
     except cfg.ConfigError as exc:
         raise ApiError("invalid_value", str(exc)) from exc
     if err is not None:

@@ -618,8 +618,11 @@ class TaskConfig:
 class SafetyConfig:
     """Safety limits: |f| limit per axis (N, N·m), sensor range (≥ the limit), consecutive lost
     frames and working-counter errors tolerated, the supervisor watchdog (s), a margin inside the
-    joint limits (deg), identical sensor readings meaning stuck (0: off), the stop's force ramp
-    (s) and retract (m, m/s)."""
+    joint limits (deg), identical sensor readings meaning stuck (0: off; by default
+    :data:`STUCK_SAMPLES`, or off for a noise-free emulated sensor, which repeats itself
+    legitimately), the longest standstill of the sensor's sample counter (s, 0: off), the bound
+    on the reference's motion (m/s, m/s², deg/s, deg/s²), the stop's force ramp (s) and retract
+    (m, m/s)."""
 
     force_limit: tuple[float, ...] = (50.0, 50.0, 50.0, 5.0, 5.0, 5.0)
     sensor_range: tuple[float, ...] = (500.0, 500.0, 500.0, 20.0, 20.0, 20.0)
@@ -627,7 +630,12 @@ class SafetyConfig:
     max_wkc_errors: int = 3
     watchdog_timeout: float = 0.5
     joint_limit_margin_deg: float = 5.0
-    stuck_samples: int = 0
+    stuck_samples: int = 100
+    sensor_counter_timeout: float = 0.02
+    reference_speed: float = 0.25
+    reference_acceleration: float = 5.0
+    reference_angular_speed_deg_s: float = 60.0
+    reference_angular_acceleration_deg_s2: float = 1200.0
     force_ramp_time: float = 0.5
     retract_distance: float = 0.01
     retract_speed: float = 0.02
@@ -1019,8 +1027,15 @@ def _read_task(t: _Table) -> TaskConfig:
     return TaskConfig(phases)
 
 
-def _read_safety(t: _Table) -> SafetyConfig:
-    d = SafetyConfig()
+#: Identical readings in a row that mean a stuck sensor, by default. A live sensor's noise
+#: changes some count every sample: the emulator's ±0.2 N (1 mN counts, ±0.02 N m on the torques)
+#: repeats all six channels with a probability near 1e-12 per sample, so 100 in a row never
+#: happens by chance (BENCHMARKS.md: 0 trips in 1e6 cycles).
+STUCK_SAMPLES = 100
+
+
+def _read_safety(t: _Table, quiet_sensor: bool) -> SafetyConfig:
+    d = SafetyConfig(stuck_samples=0 if quiet_sensor else STUCK_SAMPLES)
     limit = _per_axis(t.key("force_limit"), t.raw("force_limit", list(d.force_limit)), _positive)
     rng = _per_axis(t.key("sensor_range"), t.raw("sensor_range", list(d.sensor_range)), _positive)
     for i in range(6):
@@ -1042,6 +1057,23 @@ def _read_safety(t: _Table) -> SafetyConfig:
                                        0.0, 45.0),
         stuck_samples=_integer(t.key("stuck_samples"), t.raw("stuck_samples", d.stuck_samples),
                                0, 1_000_000),
+        sensor_counter_timeout=_ranged(t.key("sensor_counter_timeout"),
+                                       t.raw("sensor_counter_timeout", d.sensor_counter_timeout),
+                                       0.0, 10.0),
+        reference_speed=_ranged(t.key("reference_speed"),
+                                t.raw("reference_speed", d.reference_speed), 0.0, 5.0,
+                                lo_open=True),
+        reference_acceleration=_ranged(t.key("reference_acceleration"),
+                                       t.raw("reference_acceleration", d.reference_acceleration),
+                                       0.0, 100.0, lo_open=True),
+        reference_angular_speed_deg_s=_ranged(
+            t.key("reference_angular_speed_deg_s"),
+            t.raw("reference_angular_speed_deg_s", d.reference_angular_speed_deg_s), 0.0, 720.0,
+            lo_open=True),
+        reference_angular_acceleration_deg_s2=_ranged(
+            t.key("reference_angular_acceleration_deg_s2"),
+            t.raw("reference_angular_acceleration_deg_s2",
+                  d.reference_angular_acceleration_deg_s2), 0.0, 36000.0, lo_open=True),
         force_ramp_time=_positive(t.key("force_ramp_time"),
                                   t.raw("force_ramp_time", d.force_ramp_time)),
         retract_distance=_ranged(t.key("retract_distance"),
@@ -1156,6 +1188,69 @@ def check_stability(controller: ControllerConfig, rate_hz: float) -> list[AxisSt
     return out
 
 
+def gain_range_error(controller: ControllerConfig, rate_hz: float,
+                     prefix: str = "controller.") -> ConfigError | None:
+    """The error refusing gains outside the range where the sampled analysis describes the law
+    at ``rate_hz`` (the engine's own rule, ``AxisParams::check_sampled``: natural frequency and
+    fastest mode of the admittance within the sampling, m in [1e-6, 1e6]), or None. Not
+    overridden by ``allow_unstable``: the engine refuses such gains in any case."""
+    from iaac import _core
+
+    dt = 1.0 / rate_hz
+    for a in controller.axes:
+        err = _core.sampled_gain_error(controller.m[a], controller.b[a], controller.k[a],
+                                       controller.ki[a], dt)
+        if err is None:
+            continue
+        name, value, allowed = err
+        key = f"{prefix}{name}[{a}]"
+        rule = f"{allowed}; T = {dt * 1e3:g} ms at {rate_hz:g} Hz"
+        return ConfigError(key, value, rule, f"{key} = {_show(value)} is outside the range the "
+                           f"sampled analysis describes on axis {AXIS_NAMES[a]}; allowed: {rule}")
+    return None
+
+
+def force_bandwidth_hz(controller: ControllerConfig, rate_hz: float, axis: int) -> float:
+    """The force loop's −3 dB bandwidth on ``axis`` (Hz): the sampled loop with its measurement
+    and filter delay against the configured stiffness estimate ke
+    (:func:`iaac.analysis.discrete_force_bandwidth_hz`)."""
+    from iaac import analysis
+
+    c = controller
+    return analysis.discrete_force_bandwidth_hz(c.m[axis], c.b[axis], c.k[axis], c.ki[axis],
+                                                c.ke[axis], 1.0 / rate_hz,
+                                                delay=c.loop_delay_samples(rate_hz))
+
+
+def profile_error(key: str, spec: ProfileSpec, controller: ControllerConfig, rate_hz: float,
+                  force_limit: Sequence[float], axis: int,
+                  duration: float = math.inf) -> ConfigError | None:
+    """The error refusing a force profile fd(t) on ``axis`` over t in [0, ``duration``), or
+    None: its largest |value| there, computed exactly from its pieces (``Profile.max_abs``;
+    sampling misses what falls between samples), must stay within the force limit, and its
+    highest frequency within the force loop's bandwidth (:func:`force_bandwidth_hz`): the loop
+    cannot follow a faster one."""
+    profile = spec.build()
+    peak = float(profile.max_abs(0.0, duration))
+    if peak > force_limit[axis]:
+        allowed = f"|fd| <= {force_limit[axis]:g} (safety.force_limit[{axis}])"
+        return ConfigError(key, spec.to_dict(), allowed,
+                           f"{key} reaches |fd| = {peak:g}; allowed: {allowed}")
+    freq = float(profile.max_frequency_hz(0.0, duration))
+    if freq > 0.0:
+        bw = force_bandwidth_hz(controller, rate_hz, axis)
+        if freq > bw:
+            c = controller
+            allowed = (f"at most {bw:.3g} Hz, the force loop's -3 dB bandwidth on axis "
+                       f"{AXIS_NAMES[axis]} (m = {c.m[axis]:g}, b = {c.b[axis]:g}, "
+                       f"ki = {c.ki[axis]:g}, ke = {c.ke[axis]:g} N/m, {rate_hz:g} Hz, loop "
+                       f"delay {c.loop_delay_samples(rate_hz)} samples)")
+            return ConfigError(key, spec.to_dict(), allowed,
+                               f"{key} has a {freq:g} Hz component, faster than the loop can "
+                               f"follow; allowed: {allowed}")
+    return None
+
+
 def stability_error(controller: ControllerConfig, rate_hz: float,
                     prefix: str = "controller.") -> ConfigError | None:
     """The error refusing ``controller``'s gains (first unstable axis), or None when every
@@ -1207,9 +1302,31 @@ def _cross_checks(c: Config) -> None:
             raise ConfigError(f"task.phases[{i}].kind", "approach",
                               "an approach only with a translational force axis (x, y or z) "
                               "in controller.axes")
-    err = stability_error(c.controller, c.cycle.rate_hz)
+    err = (gain_range_error(c.controller, c.cycle.rate_hz)
+           or stability_error(c.controller, c.cycle.rate_hz))
     if err is not None:
         raise err
+    _check_task_forces(c)
+
+
+def _check_task_forces(c: Config) -> None:
+    """Every force the task asks for within the force limit on its axis, and every fd profile
+    one the loop can follow (:func:`profile_error`), as the control API checks a live one."""
+    translational = [a for a in c.controller.axes if a < 3]
+    if not translational:
+        return
+    axis = translational[0]
+    limit = c.safety.force_limit
+    for i, p in enumerate(c.task.phases):
+        if isinstance(p, ApproachPhase):
+            if p.contact_force > limit[axis]:
+                raise ConfigError(f"task.phases[{i}].contact_force", p.contact_force,
+                                  f"at most safety.force_limit[{axis}] = {limit[axis]:g} N")
+            continue
+        err = profile_error(f"task.phases[{i}].fd", p.fd, c.controller, c.cycle.rate_hz, limit,
+                            axis, p.duration)
+        if err is not None:
+            raise err
 
 
 _SECTIONS = ("bus", "cycle", "arm", "sensor", "force_sensor", "controller", "task", "safety",
@@ -1227,7 +1344,8 @@ def from_dict(data: Mapping[str, Any]) -> Config:
     force_sensor = _read_force_sensor(top.sub("force_sensor"), bus.emulated)
     controller = _read_controller(top.sub("controller"), cycle.rate_hz)
     task = _read_task(top.sub("task", required=True))
-    safety = _read_safety(top.sub("safety"))
+    quiet = bus.emulated and bus.world.noise == 0.0 and not force_sensor.can
+    safety = _read_safety(top.sub("safety"), quiet)
     telemetry = _read_telemetry(top.sub("telemetry"))
     api = _read_api(top.sub("api"))
     top.done()

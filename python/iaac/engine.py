@@ -45,6 +45,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FAULT_BITS",
+    "WARNING_BITS",
     "STATUS_KEYS",
     "STOP_KINDS",
     "Command",
@@ -55,6 +56,7 @@ __all__ = [
     "Heartbeat",
     "Pause",
     "SetForce",
+    "SetForceProfile",
     "SetGains",
     "Shutdown",
     "Start",
@@ -77,7 +79,11 @@ STOP_KINDS: tuple[str, ...] = (
 FAULT_BITS: dict[int, str] = {
     0: "frame_lost", 1: "wkc_error", 2: "drive_fault", 3: "drive_disabled", 4: "sensor_status",
     5: "sensor_not_finite", 6: "sensor_range", 7: "force_limit", 8: "sensor_stuck",
-    9: "source_stale", 10: "following_error", 11: "joint_limit", 12: "watchdog", 31: "stopped"}
+    9: "source_stale", 10: "following_error", 11: "joint_limit", 12: "watchdog",
+    13: "sensor_frozen", 14: "reference_limited", 15: "fd_clamped", 31: "stopped"}
+#: The bits of :data:`FAULT_BITS` that are warnings, not faults: the cycle held the reference to
+#: its speed or acceleration bound, or clamped fd to the force limit, and went on.
+WARNING_BITS: frozenset[int] = frozenset({14, 15})
 
 
 def fault_names(bits: int) -> list[str]:
@@ -120,6 +126,21 @@ class SetForce:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fd", _finite6("fd", self.fd))
+
+
+@dataclass(frozen=True)
+class SetForceProfile:
+    """Follow the profile fd(t) on one force axis (0 = fx … 5 = tz) from now on, evaluated by the
+    engine every cycle (t from the cycle that takes it, paused with the task), clamped to the
+    force limit; the other axes keep their desired wrench. ``profile`` is an ``iaac.Profile``
+    of at most 8 pieces."""
+
+    axis: int
+    profile: Any
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.axis, int) and 0 <= self.axis <= 5):
+            raise ValueError(f"axis = {self.axis!r} is out of range; allowed: 0 to 5")
 
 
 @dataclass(frozen=True)
@@ -173,7 +194,7 @@ class Shutdown:
     """Stop and leave the cycle: drives disabled, bus down."""
 
 
-Command = SetForce | SetGains | Start | Pause | Stop | Heartbeat | Shutdown
+Command = SetForce | SetForceProfile | SetGains | Start | Pause | Stop | Heartbeat | Shutdown
 
 
 @runtime_checkable
@@ -203,6 +224,8 @@ def _command_dict(command: Command) -> dict[str, Any]:
     """A command dataclass as the binding's ``{"command": name, ...}`` dict."""
     if isinstance(command, SetForce):
         return {"command": "set_force", "fd": list(command.fd)}
+    if isinstance(command, SetForceProfile):
+        return {"command": "set_force_profile", "axis": command.axis, "profile": command.profile}
     if isinstance(command, SetGains):
         d: dict[str, Any] = {"command": "set_gains", "axis": command.axis, "m": command.m,
                              "b": command.b, "k": command.k, "ki": command.ki}

@@ -40,7 +40,9 @@ The mapping, TOML key → RunConfig key:
   duration}; move {line = end − start, duration = length / speed, fd}. Profiles: a constant as a
   number, ``sinusoid.phase`` → ``phase_rad``, piecewise ``{start, profile}`` as it is.
 - ``safety.force_limit``, ``sensor_range``, ``max_lost_frames``, ``max_wkc_errors``,
-  ``joint_limit_margin_deg``, ``stuck_samples``, ``force_ramp_time``, ``retract_distance``,
+  ``joint_limit_margin_deg``, ``stuck_samples``, ``sensor_counter_timeout`` (0 → null),
+  ``reference_speed``, ``reference_acceleration``, ``reference_angular_speed_deg_s``,
+  ``reference_angular_acceleration_deg_s2``, ``force_ramp_time``, ``retract_distance``,
   ``retract_speed`` → ``safety.*``; ``safety.watchdog_timeout`` → ``safety.watchdog_timeout`` on
   the real-time clock and ``null`` on the virtual clock (there the engine's watchdog counts
   virtual time, which runs many times faster than the supervisor's wall-clock heartbeats).
@@ -187,6 +189,11 @@ def to_run_config(c: cfg.Config) -> dict[str, Any]:
             "force_limit": list(s.force_limit),
             "sensor_range": list(s.sensor_range),
             "stuck_samples": s.stuck_samples,
+            "sensor_counter_timeout": s.sensor_counter_timeout or None,
+            "reference_speed": s.reference_speed,
+            "reference_acceleration": s.reference_acceleration,
+            "reference_angular_speed_deg_s": s.reference_angular_speed_deg_s,
+            "reference_angular_acceleration_deg_s2": s.reference_angular_acceleration_deg_s2,
             "joint_limit_margin_deg": s.joint_limit_margin_deg,
             "watchdog_timeout": None if virtual else s.watchdog_timeout,
             "force_ramp_time": s.force_ramp_time,

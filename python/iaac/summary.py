@@ -58,6 +58,9 @@ _FRAME_LOST = 1 << 0
 #: ``force_age_ns`` of a cycle that used no external sample.
 _NO_AGE = 2**64 - 1
 _WKC_ERROR = 1 << 1
+#: Warning bits (FaultFlags): the reference held to its motion bound; fd clamped to the limit.
+_REFERENCE_LIMITED = 1 << 14
+_FD_CLAMPED = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -106,6 +109,10 @@ class Summary:
     exit_status: int | None = None
     #: The CAN force source's report (reader counters, ``age_us`` percentiles), else None.
     force_sensor: dict[str, Any] | None = None
+    #: Cycles in which the cycle's limits acted: ``reference_limited_cycles`` (the reference
+    #: held to its speed or acceleration bound), ``fd_clamped_cycles`` (fd clamped to the force
+    #: limit).
+    limits: dict[str, int] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
@@ -123,6 +130,7 @@ class Summary:
             "duration_s": num(self.duration),
             "files": dict(self.files),
             "exit_status": self.exit_status,
+            "limits": dict(self.limits),
         }
         if self.force_sensor is not None:
             out["force_sensor"] = num(self.force_sensor)
@@ -237,8 +245,10 @@ class SummaryAccumulator:
             jitter_max_us=float(jitter.max()) if jitter.size else math.nan,
             jitter_percentiles_us=_percentiles(jitter))
         duration = float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0
+        limits = {"reference_limited_cycles": int(np.count_nonzero(faults & _REFERENCE_LIMITED)),
+                  "fd_clamped_cycles": int(np.count_nonzero(faults & _FD_CLAMPED))}
         return Summary(tuple(phases), cycles, stop, duration, dict(files or {}), exit_status,
-                       force_sensor)
+                       force_sensor, limits)
 
 
 def _phase_names(rec: Recording) -> list[str]:
@@ -314,6 +324,12 @@ def render(summary: Summary, console: Console | None = None) -> None:
     ct.add_row("jitter " + " / ".join(c.jitter_percentiles_us) + " / max",
                " / ".join(_f(v, ".1f") for v in c.jitter_percentiles_us.values())
                + f" / {_f(c.jitter_max_us, '.1f')} µs")
+    lim = summary.limits
+    if lim:
+        # The task's own velocity steps (the stop at contact, the start of a retract) are held
+        # to the acceleration bound too: a few cycles per run are normal.
+        ct.add_row("cycles with xr held to its motion bound / fd clamped",
+                   f"{lim.get('reference_limited_cycles', 0)} / {lim.get('fd_clamped_cycles', 0)}")
     console.print(ct)
     if summary.force_sensor is not None:
         _render_force_sensor(summary.force_sensor, console)

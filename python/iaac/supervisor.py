@@ -4,8 +4,9 @@ validate the configuration (before this class: :mod:`iaac.config`) → open the 
 with ``force_sensor.source = "can"``, start the CAN source (:class:`iaac.can.CanForceSource`:
 the bus, its Notifier with the reader and the log, the emulated sensor on the emulated arm) →
 start the engine → on a thread, drain its telemetry into the MCAP writer (and the summary, the
-live status, the phase records) → on the main thread, feed the engine's watchdog with heartbeats,
-stream a force profile if one was set, watch the duration → serve the control API on its own
+live status, the phase records) → on a thread of its own, feed the engine's watchdog with
+heartbeats (nothing else runs there, so no request and no drain holds them up) → on the main
+thread, watch the signals, the duration and the engine → serve the control API on its own
 thread → on SIGINT/SIGTERM a clean stop: ``Shutdown`` to the engine, which ramps the force down,
 retracts, disables the drives and takes the bus down; the supervisor waits for it, drains the last
 samples and flushes the telemetry → the CAN source stops → the summary (table; JSON with
@@ -15,9 +16,11 @@ at all).
 
 Every call into the engine goes through one lock (the handle is used from the drain thread, the
 main thread and the API thread), and every call into the telemetry writer through another, so that
-encoding a large block of samples never holds up a heartbeat. The CAN reader's
-``publish_force`` and the emulated sensor's ``world_wrench`` bypass that lock: both are wait-free
-in the binding, and a sample must not wait behind a drain.
+encoding a large block of samples never holds up a heartbeat. The heartbeat, the CAN reader's
+``publish_force`` and the emulated sensor's ``world_wrench`` bypass that lock: the engine's
+``send`` is thread-safe and short, the other two wait-free in the binding, and neither a
+heartbeat nor a sample may wait behind a drain. A force profile set through the API is evaluated
+by the engine itself, every cycle.
 """
 
 from __future__ import annotations
@@ -103,6 +106,7 @@ class Supervisor:
         self._wlock = threading.RLock()  # telemetry writer calls (long: never under _lock)
         self._wake = threading.Event()
         self._drain_stop = threading.Event()
+        self._heartbeat_stop = threading.Event()
         self._controller = config.controller
         self._force_axes = config.controller.axes
         self._phase_names = [p.kind for p in config.task.phases]
@@ -197,8 +201,8 @@ class Supervisor:
 
     def set_force(self, fd: tuple[float, ...] | None, profile: cfg.ProfileSpec | None,
                   axis: int) -> None:
-        """A constant wrench now, or a profile on ``axis`` from now on (streamed as ``SetForce``
-        at the heartbeat period)."""
+        """A constant wrench now, or a profile on ``axis`` from now on (``SetForceProfile``:
+        the engine evaluates it every cycle)."""
         if fd is not None:
             self._send(eng.SetForce(fd))
             self._profile = None
@@ -207,10 +211,9 @@ class Supervisor:
             return
         assert profile is not None
         t0 = int(self._last_status.get("time_ns") or 0)
-        first = list(self.current_fd())
-        first[axis] = profile.eval(0.0)
-        self._send(eng.SetForce(tuple(first)))
-        self._commanded_fd = tuple(first)
+        self._send(eng.SetForceProfile(axis, profile.build()))
+        # What the engine commands from now on shows in its samples.
+        self._commanded_fd = None
         self._profile = (profile, axis, t0)
         self._event("set_force", profile=profile.to_dict(), axis=cfg.AXIS_NAMES[axis])
 
@@ -347,6 +350,9 @@ class Supervisor:
 
                     server = ControlServer(sock, self)
                     self.files["socket"] = sock
+                heartbeat = threading.Thread(target=self._heartbeat_loop, name="iaac-heartbeat",
+                                             daemon=True)
+                heartbeat.start()
                 with LiveStatus(self._force_axes, self._phase_names, self.console,
                                 self.options.live) as live:
                     drain = threading.Thread(target=self._drain_loop, args=(live,),
@@ -367,6 +373,8 @@ class Supervisor:
                             self.engine.join(self.options.stop_timeout)
                         raise
                     finally:
+                        self._heartbeat_stop.set()
+                        heartbeat.join()
                         self._drain_stop.set()
                         drain.join()
                         self._stop_can()
@@ -381,11 +389,22 @@ class Supervisor:
             if self._writer is not None and not self._writer.closed:
                 self._writer.finish(stop=None, summary=None, exit_status=None)
 
+    def _heartbeat_loop(self) -> None:
+        """Feeds the engine's watchdog every heartbeat period until the run ends; nothing else
+        runs on this thread, and it takes none of the supervisor's locks."""
+        period = self.config.api.heartbeat_period
+        seq = 0
+        while True:
+            seq += 1
+            with contextlib.suppress(eng.EngineError):
+                self.engine.send(eng.Heartbeat(seq))
+            if self._heartbeat_stop.wait(period):
+                return
+
     def _main_loop(self) -> bool:
-        """Heartbeats, signals, duration, profile; returns whether the engine finished."""
+        """Signals, duration, the CAN source; returns whether the engine finished."""
         hb = self.config.api.heartbeat_period
         duration_ns = int(self._duration() * 1e9)
-        seq = 0
         give_up_at: float | None = None
         while True:
             with self._lock:
@@ -394,9 +413,6 @@ class Supervisor:
                 return bool(self.engine.join(self.options.stop_timeout))
             if self._drain_error is not None:
                 raise self._drain_error
-            seq += 1
-            with contextlib.suppress(eng.EngineError):
-                self._send(eng.Heartbeat(seq))
             self._watch_can()
             if self._signal is not None and not self._shutdown_requested:
                 name = signal.Signals(self._signal).name
@@ -411,13 +427,6 @@ class Supervisor:
                     self._send(eng.Stop())
                 self._stop_sent = True
                 self._event("stop", source="duration")
-            if self._profile is not None and not self._stop_sent:
-                spec, axis, t0 = self._profile
-                fd = list(self.current_fd())
-                fd[axis] = spec.eval((int(st.get("time_ns") or 0) - t0) * 1e-9)
-                with contextlib.suppress(eng.EngineError):
-                    self._send(eng.SetForce(tuple(fd)))
-                    self._commanded_fd = tuple(fd)
             if self._stop_sent and give_up_at is None:
                 give_up_at = time.monotonic() + self.options.stop_timeout
             if give_up_at is not None and time.monotonic() > give_up_at:

@@ -166,6 +166,8 @@ class FakeEngine:
         x_prev_cmd = np.zeros(6)
         fd = np.zeros(6)
         fd_override: NDArray[np.float64] | None = None
+        # A profile on one axis (SetForceProfile): (axis, profile, the time it began).
+        fd_profile: tuple[int, Any, float] | None = None
         mode = "enabling"
         phase = -1
         completed = False  # the sample's phase is then len(phases), as the engine's
@@ -197,6 +199,11 @@ class FakeEngine:
                     last_beat_wall = time.monotonic()
                 elif isinstance(c, eng.SetForce):
                     fd_override = np.array(c.fd)
+                    fd_profile = None
+                elif isinstance(c, eng.SetForceProfile):
+                    if fd_override is None:
+                        fd_override = fd.copy()
+                    fd_profile = (c.axis, c.profile, t)
                 elif isinstance(c, eng.SetGains):
                     for name in ("m", "b", "k", "ki"):
                         v = getattr(self.law, name).copy()
@@ -280,6 +287,8 @@ class FakeEngine:
                         completed = True
                 if fd_override is not None and use_law:
                     fd = fd_override.copy()
+                    if fd_profile is not None:
+                        fd[fd_profile[0]] = fd_profile[1].eval(t - fd_profile[2])
             elif mode == "controlled_stop":
                 use_law = True
                 r = min((t - stop_t0) / cfg.safety.force_ramp_time, 1.0)

@@ -92,14 +92,26 @@ def test_set_force_value_reaches_the_engine(live: Running) -> None:
     wait_for(lambda: ask(live, {"cmd": "status"})["status"]["fd"]["z"] == 4.5, 10, "fd = 4.5")
 
 
-def test_set_force_profile_is_streamed(live: Running) -> None:
+def test_set_force_profile_is_evaluated_by_the_engine(live: Running) -> None:
     prof = {"kind": "sinusoid", "offset": 5.0, "amplitude": 1.0, "frequency_hz": 0.5}
     r = ask(live, {"cmd": "set_force", "profile": prof, "axis": "z"})
     assert r["ok"] and r["profile"]["kind"] == "sinusoid"
-    wait_for(lambda: len({round(c.fd[2], 6) for c in sent(live, engine.SetForce)}) > 5, 10,
-             "a varying fd")
-    values = [c.fd[2] for c in sent(live, engine.SetForce)]
-    assert all(4.0 - 1e-9 <= v <= 6.0 + 1e-9 for v in values)
+    # One command carries the whole profile; the engine evaluates it every cycle.
+    wait_for(lambda: bool(sent(live, engine.SetForceProfile)), 10, "SetForceProfile")
+    (command,) = sent(live, engine.SetForceProfile)
+    assert command.axis == 2 and command.profile.eval(0.5) == pytest.approx(6.0)
+    # The samples' fd: the hold phase's own until the engine takes the command, then the
+    # profile's, which stays within offset ± amplitude.
+    seen: list[float] = []
+
+    def varying() -> bool:
+        fd = ask(live, {"cmd": "status"})["status"].get("fd", {}).get("z")
+        if fd is not None and (seen or 4.0 - 1e-9 <= fd <= 6.0 + 1e-9):
+            seen.append(fd)
+        return len({round(v, 6) for v in seen}) > 5
+    wait_for(varying, 10, "a varying fd in the samples")
+    assert all(4.0 - 1e-9 <= v <= 6.0 + 1e-9 for v in seen), seen
+    assert not sent(live, engine.SetForce), "no fd streamed at the heartbeat period"
     assert ask(live, {"cmd": "status"})["status"]["profile_active"]
     # A constant value ends the profile.
     assert ask(live, {"cmd": "set_force", "value": 5.0})["ok"]

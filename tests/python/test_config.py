@@ -61,7 +61,10 @@ def test_default_is_the_papers_unknown_surface_task() -> None:
 
 def test_defaults_fill_missing_sections() -> None:
     cfg = config.from_dict({"task": default_dict()["task"]})
-    assert cfg.safety == config.SafetyConfig() and cfg.telemetry == config.TelemetryConfig()
+    # The emulated world's defaults are noise-free, so the stuck-sensor check is off there.
+    assert cfg.bus.world.noise == 0.0
+    assert cfg.safety == config.SafetyConfig(stuck_samples=0)
+    assert cfg.telemetry == config.TelemetryConfig()
 
 
 @pytest.mark.parametrize(("path", "value", "key", "allowed"), [

@@ -243,3 +243,28 @@ impl PyIntegralAdmittance {
         )
     }
 }
+
+/// Whether one axis' gains lie in the range the engine accepts at period `dt`
+/// (`AxisParams::check_sampled`: where the sampled analysis describes the law): `None`, or the
+/// refused parameter's name, its value and the allowed range in words.
+#[pyfunction]
+#[pyo3(signature = (m, b, k, ki, dt))]
+pub fn sampled_gain_error(
+    m: f64,
+    b: f64,
+    k: f64,
+    ki: f64,
+    dt: f64,
+) -> Option<(&'static str, f64, String)> {
+    let params = AxisParams { m, b, k, ki, u_max: None };
+    match params.check_sampled(dt) {
+        Ok(()) => None,
+        Err(iaac_core::Error::OutOfRange { parameter, value, allowed }) => {
+            Some((parameter, value, allowed.to_string()))
+        }
+        Err(iaac_core::Error::NotFinite { parameter, value }) => {
+            Some((parameter, value, "a finite number".to_string()))
+        }
+        Err(e) => Some(("dt", dt, e.to_string())),
+    }
+}

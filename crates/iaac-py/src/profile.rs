@@ -69,18 +69,19 @@ impl PyProfile {
         })
     }
 
-    /// The supremum of |value| over t >= `t0`, exact for every piece (inf for a ramp without
-    /// end): what a limit is checked against, since sampling misses what lies between samples.
-    #[pyo3(signature = (t0 = 0.0))]
-    fn max_abs(&self, t0: f64) -> f64 {
-        self.inner.max_abs_from(t0)
+    /// The supremum of |value| over t in [`t0`, `t1`), exact for every piece (inf for a ramp
+    /// without end): what a limit is checked against, since sampling misses what lies between
+    /// samples.
+    #[pyo3(signature = (t0 = 0.0, t1 = f64::INFINITY))]
+    fn max_abs(&self, t0: f64, t1: f64) -> f64 {
+        self.inner.max_abs_over(t0, t1)
     }
 
-    /// The highest frequency of the sinusoidal pieces that apply at some t >= `t0`, Hz (0 for
-    /// none).
-    #[pyo3(signature = (t0 = 0.0))]
-    fn max_frequency_hz(&self, t0: f64) -> f64 {
-        self.inner.max_frequency_hz_from(t0)
+    /// The highest frequency of the sinusoidal pieces that apply at some t in [`t0`, `t1`), Hz
+    /// (0 for none).
+    #[pyo3(signature = (t0 = 0.0, t1 = f64::INFINITY))]
+    fn max_frequency_hz(&self, t0: f64, t1: f64) -> f64 {
+        self.inner.max_frequency_hz_over(t0, t1)
     }
 
     /// The value at time `t`.

@@ -5,7 +5,7 @@
 
 use core::f64::consts::{FRAC_PI_2, PI, TAU};
 
-use super::{Profile, Shape};
+use super::{Profile, Segment, Shape};
 
 impl Shape {
     /// The supremum of |value| over local times τ in [`a`, `b`) (`b` may be +∞).
@@ -67,15 +67,14 @@ impl Profile {
     /// never ends. What a force limit must be checked against: sampling misses what lies
     /// between the samples.
     pub fn max_abs_from(&self, t0: f64) -> f64 {
-        let segs = &self.segments;
+        self.max_abs_over(t0, f64::INFINITY)
+    }
+
+    /// The supremum of |value| over t in [`t0`, `t1`) (`t1` may be +∞), exact for every shape.
+    pub fn max_abs_over(&self, t0: f64, t1: f64) -> f64 {
         let mut best: f64 = 0.0;
-        for (i, s) in segs.iter().enumerate() {
-            // The first segment also applies before its start.
-            let from = if i == 0 { t0 } else { s.from.max(t0) };
-            let to = segs.get(i + 1).map_or(f64::INFINITY, |n| n.from);
-            if from < to {
-                best = best.max(s.shape.max_abs(from - s.origin, to - s.origin));
-            }
+        for (s, from, to) in self.spans(t0, t1) {
+            best = best.max(s.shape.max_abs(from - s.origin, to - s.origin));
         }
         best
     }
@@ -83,20 +82,33 @@ impl Profile {
     /// The highest frequency of the profile's sinusoidal pieces that apply at some t ≥ `t0`
     /// (0 for a profile without one), Hz.
     pub fn max_frequency_hz_from(&self, t0: f64) -> f64 {
-        let segs = &self.segments;
+        self.max_frequency_hz_over(t0, f64::INFINITY)
+    }
+
+    /// The highest frequency of the sinusoidal pieces that apply at some t in [`t0`, `t1`), Hz.
+    pub fn max_frequency_hz_over(&self, t0: f64, t1: f64) -> f64 {
         let mut best: f64 = 0.0;
-        for (i, s) in segs.iter().enumerate() {
-            let to = segs.get(i + 1).map_or(f64::INFINITY, |n| n.from);
+        for (s, _, _) in self.spans(t0, t1) {
             if let Shape::Sinusoid {
                 amplitude, omega, ..
             } = s.shape
-                && to > t0
                 && amplitude != 0.0
             {
                 best = best.max(omega / TAU);
             }
         }
         best
+    }
+
+    /// The segments active in [`t0`, `t1`), each with the part of that span it covers (the
+    /// first segment also applies before its start).
+    fn spans(&self, t0: f64, t1: f64) -> impl Iterator<Item = (&Segment, f64, f64)> {
+        let segs = &self.segments;
+        segs.iter().enumerate().filter_map(move |(i, s)| {
+            let from = if i == 0 { t0 } else { s.from.max(t0) };
+            let to = segs.get(i + 1).map_or(f64::INFINITY, |n| n.from).min(t1);
+            (from < to).then_some((s, from, to))
+        })
     }
 }
 
@@ -136,6 +148,9 @@ mod tests {
         ])
         .unwrap();
         assert_eq!(cut.max_abs_from(0.0), 3.0);
+        // A span: the endless ramp up to 2 s only.
+        let ramp = Profile::ramp(0.0, 1.0, 0.5).unwrap();
+        assert_eq!(ramp.max_abs_over(0.0, 2.0), 2.0);
         // Nested pieces: a short burst of a sinusoid inside constants.
         let burst = Profile::piecewise([
             (0.0, Profile::constant(1.0).unwrap()),
