@@ -57,6 +57,7 @@ __all__ = [
     "SensorFault",
     "TaskConfig",
     "TelemetryConfig",
+    "UnsafeSocketError",
     "check_stability",
     "default",
     "default_socket_path",
@@ -65,6 +66,8 @@ __all__ = [
     "loads",
     "parse_gains",
     "parse_profile",
+    "trusted_uids",
+    "uid_label",
 ]
 
 #: Task-frame axis names, in the order of the six-vectors (x, y, z, rx, ry, rz).
@@ -652,24 +655,97 @@ class ApiConfig:
     heartbeat_period: float = 0.05
 
     def socket_path(self) -> str | None:
-        """The socket path to serve on, or None for no API."""
+        """The socket path to serve on, or None for no API (``"auto"``: its directory is
+        created if need be; :class:`UnsafeSocketError` when it is not safe)."""
         if self.socket == "auto":
-            return default_socket_path()
+            return default_socket_path(create=True)
         return self.socket or None
 
 
-def default_socket_path() -> str:
-    """``$XDG_RUNTIME_DIR/iaac.sock`` when that directory exists, else ``/tmp/iaac-<uid>.sock``;
-    ``$IAAC_SOCKET`` overrides both."""
+class UnsafeSocketError(OSError):
+    """A control socket, or its directory, that another user could hold: refused by ``iaac run``
+    and ``iaac ctl`` alike. The message is one line naming the path, what was found there and
+    what is required."""
+
+
+def uid_label(uid: int) -> str:
+    """``uid 1000 (alice)`` — a uid as the socket messages name it."""
+    import pwd
+
+    try:
+        return f"uid {uid} ({pwd.getpwuid(uid).pw_name})"
+    except KeyError:
+        return f"uid {uid}"
+
+
+def trusted_uids() -> tuple[int, ...]:
+    """Who may own a control socket or serve on it, for this process: itself and root."""
     import os
+
+    return tuple(dict.fromkeys((os.geteuid(), 0)))
+
+
+def default_socket_path(create: bool = False) -> str:
+    """The control socket's default path, for the daemon and ``iaac ctl`` alike (docs/api.md).
+
+    ``$IAAC_SOCKET`` if set; else ``$XDG_RUNTIME_DIR/iaac.sock`` when that is a directory owned
+    by this user and writable by nobody else; else ``iaac.sock`` in ``$TMPDIR/iaac-<uid>``
+    (``/tmp`` without TMPDIR): a directory that must be this user's, mode 0700, and no link.
+    ``create`` (the daemon) makes it so when it does not exist (``mkdir`` fails when it does:
+    nobody else's directory is ever taken over); ``iaac ctl`` only checks it.
+
+    Raises:
+        UnsafeSocketError: that directory exists and is not as required, or cannot be made.
+    """
+    import contextlib
+    import os
+    import stat
 
     env = os.environ.get("IAAC_SOCKET")
     if env:
         return env
+    uid = os.geteuid()
     run = os.environ.get("XDG_RUNTIME_DIR")
-    if run and os.path.isdir(run):
-        return os.path.join(run, "iaac.sock")
-    return f"/tmp/iaac-{os.getuid()}.sock"
+    if run:
+        try:
+            st = os.stat(run)
+        except OSError:
+            st = None
+        if (st is not None and stat.S_ISDIR(st.st_mode) and st.st_uid == uid
+                and not st.st_mode & 0o022):
+            return os.path.join(run, "iaac.sock")
+    directory = os.path.join(os.environ.get("TMPDIR") or "/tmp", f"iaac-{uid}")
+    if create:
+        try:
+            os.mkdir(directory, 0o700)
+        except FileExistsError:
+            pass
+        except OSError as exc:
+            raise UnsafeSocketError(f"{directory}: cannot create the socket directory: "
+                                    f"{exc.strerror or exc}; required: a directory owned by "
+                                    f"{uid_label(uid)} with mode 0700") from exc
+        else:
+            # The umask may have taken bits off 0700: restored without following a link (a
+            # directory replaced meanwhile fails the check below).
+            with contextlib.suppress(OSError):
+                fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+                try:
+                    os.fchmod(fd, 0o700)
+                finally:
+                    os.close(fd)
+    try:
+        st = os.lstat(directory)
+    except FileNotFoundError:
+        return os.path.join(directory, "iaac.sock")  # no daemon there (iaac ctl says so)
+    mode = stat.S_IMODE(st.st_mode)
+    if not (stat.S_ISDIR(st.st_mode) and st.st_uid == uid and mode == 0o700):
+        kind = ("a symbolic link" if stat.S_ISLNK(st.st_mode) else
+                "a directory" if stat.S_ISDIR(st.st_mode) else "not a directory")
+        raise UnsafeSocketError(
+            f"{directory} is {kind} owned by {uid_label(st.st_uid)} with mode {mode:04o}; "
+            f"required: a directory (not a link) owned by {uid_label(uid)} with mode 0700 "
+            "(remove it, or give a socket path with $IAAC_SOCKET or --socket)")
+    return os.path.join(directory, "iaac.sock")
 
 
 @dataclass(frozen=True)

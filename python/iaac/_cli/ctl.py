@@ -23,7 +23,8 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--socket", metavar="PATH",
                         help="the daemon's socket (default: $IAAC_SOCKET, else "
-                             "$XDG_RUNTIME_DIR/iaac.sock, else /tmp/iaac-<uid>.sock)")
+                             "$XDG_RUNTIME_DIR/iaac.sock, else $TMPDIR/iaac-<uid>/iaac.sock, "
+                             "TMPDIR defaulting to /tmp)")
     parser.add_argument("--timeout", type=float, default=5.0, metavar="S",
                         help="seconds to wait for the reply (default 5)")
     sub = parser.add_subparsers(dest="request", metavar="REQUEST", required=True)
@@ -99,14 +100,18 @@ def build_request(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Send the request; print the reply; 0 accepted, 1 refused, 2 no daemon."""
+    """Send the request; print the reply; 0 accepted, 1 refused, 2 no daemon (or another
+    user's socket: nothing sent)."""
     from iaac import api
-    from iaac.config import default_socket_path
+    from iaac.config import UnsafeSocketError, default_socket_path
 
     msg = build_request(args)
-    path = args.socket or default_socket_path()
     try:
+        path = args.socket or default_socket_path()
         reply = api.request(path, msg, timeout=args.timeout)
+    except UnsafeSocketError as exc:
+        print(f"iaac ctl: refusing the socket: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except OSError as exc:
         print(f"iaac ctl: no daemon answers on {path}: {exc}", file=sys.stderr)
         return EXIT_USAGE
