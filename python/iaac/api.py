@@ -7,20 +7,26 @@ same rules as the configuration file, the sampled-loop stability check included)
 is sent to the engine.
 
 - :func:`dispatch` maps one request to a reply against a :class:`ControlTarget` (the supervisor);
-- :class:`ControlServer` serves it on a socket (mode 0600) from a thread, with a clean shutdown;
-- :func:`request` is the client (``iaac ctl``).
+- :class:`ControlServer` serves it on a socket (mode 0600) from a thread, with a clean shutdown,
+  to peers of its own uid or root only (``SO_PEERCRED``; anyone else gets ``forbidden``);
+- :func:`request` is the client (``iaac ctl``): it talks only to a socket owned by, and a daemon
+  running as, its own uid or root, and retries its connection while the daemon's queue is full.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
+import random
 import socket
 import socketserver
 import stat
+import struct
 import threading
+import time
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -32,11 +38,13 @@ from iaac.engine import EngineError
 __all__ = [
     "COMMANDS",
     "ERROR_CODES",
+    "LISTEN_BACKLOG",
     "MAX_LINE",
     "ApiError",
     "ControlServer",
     "ControlTarget",
     "dispatch",
+    "peer_uid",
     "request",
 ]
 
@@ -45,9 +53,14 @@ COMMANDS: tuple[str, ...] = ("status", "set_force", "set_gains", "start", "pause
                              "shutdown")
 #: Error codes a reply may carry.
 ERROR_CODES: tuple[str, ...] = ("bad_json", "bad_request", "unknown_command", "invalid_value",
-                                "unstable_gains", "engine_error", "internal_error")
+                                "unstable_gains", "engine_error", "internal_error", "forbidden")
 #: Longest request line accepted, bytes.
 MAX_LINE = 65536
+#: Connections the kernel holds for the daemon before it accepts them (listen(2)'s backlog).
+LISTEN_BACKLOG = 128
+#: How long :func:`request` retries a refused connection while the socket file exists (a daemon
+#: between bind and listen), s: a dead daemon's socket is reported this soon.
+REFUSED_RETRY = 0.5
 
 _GAIN_KEYS = ("m", "b", "k", "ki", "u_max")
 
@@ -331,8 +344,25 @@ class _Handler(socketserver.StreamRequestHandler):
             self.server.track(self.connection, False)
 
 
+_PEERCRED = struct.Struct("3i")  # struct ucred: pid, uid, gid
+
+
+def peer_uid(sock: socket.socket) -> int:
+    """The uid of the process at the other end of a connected Unix socket (``SO_PEERCRED``: for
+    a client, the daemon's at its listen(); for the daemon, the client's at its connect())."""
+    _pid, uid, _gid = _PEERCRED.unpack(
+        sock.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, _PEERCRED.size))
+    return int(uid)
+
+
+def _allowed() -> str:
+    mine = os.geteuid()
+    return f"{cfg.uid_label(mine)} (this process)" + ("" if mine == 0 else " or uid 0 (root)")
+
+
 class _Server(socketserver.ThreadingMixIn, socketserver.UnixStreamServer):
     daemon_threads = True
+    request_queue_size = LISTEN_BACKLOG
     target: ControlTarget
     on_request: Any = None
 
@@ -350,6 +380,21 @@ class _Server(socketserver.ThreadingMixIn, socketserver.UnixStreamServer):
             os.umask(old)
         os.chmod(self.server_address, 0o600)  # type: ignore[arg-type]
 
+    def verify_request(self, request: Any, client_address: Any) -> bool:
+        """Peers of the daemon's uid or root only; anyone else gets one ``forbidden`` line (sent
+        without waiting: this is the accepting thread) and is closed."""
+        try:
+            uid = peer_uid(request)
+        except OSError:
+            return False
+        if uid in cfg.trusted_uids():
+            return True
+        reply = _error("forbidden", f"connection from {cfg.uid_label(uid)} refused; allowed: "
+                       + _allowed())
+        with contextlib.suppress(OSError):
+            request.send(_encode(reply), socket.MSG_DONTWAIT)
+        return False
+
     def track(self, conn: socket.socket, add: bool) -> None:
         with self._conns_lock:
             (self._conns.add if add else self._conns.discard)(conn)
@@ -363,26 +408,32 @@ class _Server(socketserver.ThreadingMixIn, socketserver.UnixStreamServer):
 
 
 def _clear_stale(path: str) -> None:
-    """Removes a socket file nobody serves on; refuses a live one or a non-socket."""
+    """Removes a socket file nobody serves on; refuses a live one (its queue full included), a
+    non-socket, or one that cannot be probed."""
     try:
         st = os.lstat(path)
     except FileNotFoundError:
         return
     if not stat.S_ISSOCK(st.st_mode):
-        raise OSError(f"{path} exists and is not a socket; refusing to replace it")
+        raise OSError(f"{path} exists and is not a socket; refusing to replace it (allowed: no "
+                      "file, or the socket of a daemon that has ended)")
     probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     try:
         probe.settimeout(1.0)
         probe.connect(path)
-    except (ConnectionRefusedError, FileNotFoundError):
+    except ConnectionRefusedError:
         os.unlink(path)
         return
-    except OSError:
-        os.unlink(path)
+    except FileNotFoundError:
         return
+    except OSError as exc:
+        if exc.errno != errno.EAGAIN:  # EAGAIN: a daemon whose queue is full
+            raise OSError(f"{path} exists and cannot be probed ({exc.strerror or exc}); refusing "
+                          "to replace it") from exc
     finally:
         probe.close()
-    raise OSError(f"another iaac daemon is serving on {path}")
+    raise OSError(f"another iaac daemon is serving on {path}; allowed: a path nobody serves on "
+                  "(stop that daemon, or give another --socket)")
 
 
 class ControlServer:
@@ -392,10 +443,15 @@ class ControlServer:
         path: the socket path (a stale socket there is replaced; a live one is refused).
         target: what the requests act on.
         on_request: called with (line, reply) after each request (e.g. to log it).
+        serve: answer from now on; False binds and listens only (connections wait in the
+            queue) until :meth:`serve` — the daemon binds before its bus comes up.
+
+    Raises:
+        OSError: the path is in use or cannot be bound (one line naming it).
     """
 
     def __init__(self, path: str | Path, target: ControlTarget,
-                 on_request: Any = None) -> None:
+                 on_request: Any = None, serve: bool = True) -> None:
         self.path = str(path)
         _clear_stale(self.path)
         self._server = _Server(self.path)
@@ -404,22 +460,40 @@ class ControlServer:
         try:
             self._server.server_bind()
             self._server.server_activate()
+            st = os.lstat(self.path)
+        except OSError as exc:
+            self._server.server_close()
+            raise OSError(f"cannot serve the control API on {self.path}: "
+                          f"{exc.strerror or exc}") from exc
         except BaseException:
             self._server.server_close()
             raise
-        self._thread = threading.Thread(target=self._server.serve_forever,
-                                        kwargs={"poll_interval": 0.1},
-                                        name="iaac-api", daemon=True)
-        self._thread.start()
+        self._identity = (st.st_dev, st.st_ino)
+        self._thread: threading.Thread | None = None
+        if serve:
+            self.serve()
+
+    def serve(self) -> None:
+        """Starts answering (from a thread), the connections already queued first."""
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._server.serve_forever,
+                                            kwargs={"poll_interval": 0.1},
+                                            name="iaac-api", daemon=True)
+            self._thread.start()
 
     def close(self) -> None:
-        """Stops serving, closes open connections and removes the socket file."""
-        self._server.shutdown()
+        """Stops serving, closes open connections and removes the socket file (if it is still
+        this server's)."""
+        if self._thread is not None:
+            self._server.shutdown()
         self._server.close_connections()
         self._server.server_close()
-        self._thread.join(timeout=5.0)
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
         with contextlib.suppress(FileNotFoundError):
-            os.unlink(self.path)
+            st = os.lstat(self.path)
+            if (st.st_dev, st.st_ino) == self._identity:
+                os.unlink(self.path)
 
     def __enter__(self) -> ControlServer:
         return self
@@ -428,22 +502,77 @@ class ControlServer:
         self.close()
 
 
+def _check_owner(path: str) -> None:
+    """Refuses a socket file owned by anyone but this process's uid or root."""
+    st = os.stat(path)  # FileNotFoundError: no daemon
+    if st.st_uid not in cfg.trusted_uids():
+        raise cfg.UnsafeSocketError(f"{path} is owned by {cfg.uid_label(st.st_uid)}; allowed: "
+                                    f"{_allowed()}; nothing was sent")
+
+
+def _connect(path: str, deadline: float) -> socket.socket:
+    """A connection to ``path``, retried with a short backoff while the daemon's queue is full
+    (EAGAIN), until ``deadline``, or refused while the file exists, for :data:`REFUSED_RETRY`."""
+    refused_until = min(deadline, time.monotonic() + REFUSED_RETRY)
+    delay = 0.002
+    while True:
+        s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        try:
+            s.settimeout(max(deadline - time.monotonic(), 0.001))
+            s.connect(path)
+            return s
+        except ConnectionRefusedError:
+            s.close()
+            if time.monotonic() >= refused_until or not os.path.exists(path):
+                raise
+        except OSError as exc:
+            s.close()
+            if exc.errno != errno.EAGAIN:
+                raise
+            if time.monotonic() >= deadline:
+                raise OSError(errno.EAGAIN, "its connection queue stayed full") from exc
+        except BaseException:
+            s.close()
+            raise
+        time.sleep(min(delay * random.uniform(0.5, 1.5), max(deadline - time.monotonic(), 0)))
+        delay = min(delay * 2, 0.05)
+
+
 def request(path: str | Path, message: Mapping[str, Any], timeout: float = 5.0
             ) -> dict[str, Any]:
     """Sends one request and returns the reply (the client side of ``iaac ctl``).
 
+    Before anything is sent, the socket file must be owned by this process's uid or root, and
+    so must the daemon answering on it be (``SO_PEERCRED``). ``timeout`` bounds the whole
+    exchange: the connection (retried while the daemon's queue is full) and the reply.
+
     Raises:
-        OSError: nobody serves on ``path`` (or the connection failed).
+        iaac.config.UnsafeSocketError: the socket or the daemon is another user's.
+        OSError: nobody serves on ``path`` (or the connection failed, or timed out).
     """
-    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
-        s.settimeout(timeout)
-        s.connect(str(path))
-        s.sendall(json.dumps(message, allow_nan=False).encode() + b"\n")
+    path = str(path)
+    deadline = time.monotonic() + timeout
+    data = json.dumps(message, allow_nan=False).encode() + b"\n"
+    _check_owner(path)
+    with _connect(path, deadline) as s:
+        uid = peer_uid(s)
+        if uid not in cfg.trusted_uids():
+            raise cfg.UnsafeSocketError(f"the daemon on {path} runs as {cfg.uid_label(uid)}; "
+                                        f"allowed: {_allowed()}; nothing was sent")
+        s.settimeout(max(deadline - time.monotonic(), 0.001))
+        s.sendall(data)
         buf = b""
         while not buf.endswith(b"\n"):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise TimeoutError(f"no reply within {timeout:g} s")
+            s.settimeout(remaining)
             chunk = s.recv(65536)
             if not chunk:
                 raise OSError("the daemon closed the connection without a reply")
             buf += chunk
-    reply: dict[str, Any] = json.loads(buf)
+    try:
+        reply: dict[str, Any] = json.loads(buf)
+    except ValueError as exc:
+        raise OSError(f"the reply is not JSON: {exc}") from exc
     return reply

@@ -12,8 +12,11 @@ from iaac._cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, InputError
 _DESCRIPTION = """\
 Send one request to the control API of a running `iaac run` and print the reply (JSON).
 
+Nothing is sent unless the socket (and, for the default path, its directory) is owned by your
+uid or root and the daemon answering runs as your uid or root (docs/api.md).
+
 Exit status: 0 when the daemon accepted the request, 1 when it refused it (the reply says why),
-2 on bad usage or when no daemon serves on the socket."""
+2 on bad usage, when no daemon serves on the socket, or when the socket is another user's."""
 
 
 def register(subparsers: Any) -> None:
@@ -26,7 +29,8 @@ def register(subparsers: Any) -> None:
                              "$XDG_RUNTIME_DIR/iaac.sock, else $TMPDIR/iaac-<uid>/iaac.sock, "
                              "TMPDIR defaulting to /tmp)")
     parser.add_argument("--timeout", type=float, default=5.0, metavar="S",
-                        help="seconds to wait for the reply (default 5)")
+                        help="seconds to wait in all: for the connection (retried while the "
+                             "daemon's queue is full) and the reply (default 5)")
     sub = parser.add_subparsers(dest="request", metavar="REQUEST", required=True)
     sub.add_parser("status", help="the daemon's status")
     sf = sub.add_parser("set-force", help="set the desired force (a value or a profile)")
