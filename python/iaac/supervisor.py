@@ -1,6 +1,7 @@
 """The supervisor: the lifecycle of a run around an :class:`iaac.engine.EngineHandle`.
 
-validate the configuration (before this class: :mod:`iaac.config`) → open the telemetry file →
+validate the configuration (before this class: :mod:`iaac.config`) → bind the control API's
+socket (a path in use or unsafe: exit 2 before anything else) → open the telemetry file →
 with ``force_sensor.source = "can"``, start the CAN source (:class:`iaac.can.CanForceSource`:
 the bus, its Notifier with the reader and the log, the emulated sensor on the emulated arm) →
 start the engine → on a thread, drain its telemetry into the MCAP writer (and the summary, the
@@ -10,7 +11,7 @@ thread → on SIGINT/SIGTERM a clean stop: ``Shutdown`` to the engine, which ram
 retracts, disables the drives and takes the bus down; the supervisor waits for it, drains the last
 samples and flushes the telemetry → the CAN source stops → the summary (table; JSON with
 ``--summary``; PNG beside the telemetry) → the exit status: 0 done, 3 stopped by a fault (2, bad
-configuration or usage, is decided before a supervisor exists; 1 when the engine cannot be had
+configuration or usage, is decided before the bus comes up; 1 when the engine cannot be had
 at all).
 
 Every call into the engine goes through one lock (the handle is used from the drain thread, the
@@ -136,6 +137,18 @@ class Supervisor:
         if self.options.socket is not None:
             return self.options.socket or None
         return self.config.api.socket_path()
+
+    def _bind_api(self) -> Any:
+        """The API's server, bound and listening but not answering until :meth:`run` has
+        started the engine (None: no API); OSError, one line, when its socket is taken."""
+        sock = self._socket_path()
+        if not sock:
+            return None
+        from iaac.api import ControlServer
+
+        server = ControlServer(sock, self, serve=False)
+        self.files["socket"] = sock
+        return server
 
     def _duration(self) -> float:
         d = self.options.duration
@@ -319,16 +332,22 @@ class Supervisor:
     # ---- the run -------------------------------------------------------------------------------
 
     def run(self) -> int:
-        """Runs to the end; returns the exit status (0 done, 3 fault)."""
+        """Runs to the end; returns the exit status (0 done, 2 the API socket is in use or
+        unsafe — said before anything is opened or started —, 3 fault)."""
         from iaac.status import LiveStatus
 
-        tele = self._telemetry_path()
-        if tele:
-            self._writer = TelemetryWriter(tele, flush_period=self.config.telemetry.flush_period,
-                                           config=self.config.to_dict())
-            self.files["telemetry"] = tele
-        server = None
         try:
+            server = self._bind_api()
+        except OSError as exc:
+            print(f"iaac run: {exc}", file=sys.stderr)
+            return EXIT_CONFIG
+        tele = self._telemetry_path()
+        try:
+            if tele:
+                self._writer = TelemetryWriter(
+                    tele, flush_period=self.config.telemetry.flush_period,
+                    config=self.config.to_dict())
+                self.files["telemetry"] = tele
             with self._signals():
                 if not self._start_can():
                     return EXIT_FAULT
@@ -341,12 +360,8 @@ class Supervisor:
                 except eng.EngineError as exc:
                     self._fail(f"the engine did not start: {exc}")
                     return EXIT_FAULT
-                sock = self._socket_path()
-                if sock:
-                    from iaac.api import ControlServer
-
-                    server = ControlServer(sock, self)
-                    self.files["socket"] = sock
+                if server is not None:
+                    server.serve()
                 with LiveStatus(self._force_axes, self._phase_names, self.console,
                                 self.options.live) as live:
                     drain = threading.Thread(target=self._drain_loop, args=(live,),
