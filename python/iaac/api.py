@@ -212,9 +212,11 @@ def _set_gains(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
             values[axis] = parsed[k][axis]
         changes[k] = tuple(values)
     new = replace(controller, **changes)
+    out_of_range = cfg.gain_range_error(new, target.rate_hz(), prefix="")
+    if out_of_range is not None:
+        raise ApiError("invalid_value", str(out_of_range))
     try:
-        err = (cfg.gain_range_error(new, target.rate_hz(), prefix="")
-               or cfg.stability_error(new, target.rate_hz(), prefix=""))
+        err = cfg.stability_error(new, target.rate_hz(), prefix="")
     except cfg.ConfigError as exc:
         raise ApiError("invalid_value", str(exc)) from exc
     if err is not None:

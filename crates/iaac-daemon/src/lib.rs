@@ -73,6 +73,9 @@
 //!     "max_lost_frames": 3, "max_wkc_errors": 3,
 //!     "force_limit": [40,40,40,5,5,5], "sensor_range": [500,500,500,50,50,50],
 //!     "stuck_samples": 50,          // 0: off
+//!     "sensor_counter_timeout": 0.02, // s the F/T sample counter may stand still; null: off
+//!     "reference_speed": 0.25, "reference_acceleration": 5.0,        // m/s, m/s² of xr
+//!     "reference_angular_speed_deg_s": 60.0, "reference_angular_acceleration_deg_s2": 1200.0,
 //!     "joint_limit_margin_deg": 0.0,
 //!     "watchdog_timeout": null,     // s of supervisor silence; null: none
 //!     "force_ramp_time": 0.5, "retract_distance": 0.01, "retract_speed": 0.02,

@@ -7,7 +7,7 @@
 use std::sync::mpsc;
 
 use ecat_sim::bus::{Bus, Outcome};
-use ecat_sim::clock::VirtualClock;
+use ecat_sim::clock::{Clock, VirtualClock};
 use ecat_sim::device::{AlState, Application};
 use ecat_sim::devices::{AppFault, ArmDevice, arm_devices};
 use ecat_sim::esc::EscConfig;
@@ -140,11 +140,58 @@ pub struct SimEnd {
     pub q: [f64; 7],
 }
 
+/// Points of bus time (the emulator's clock, ns) at which the cycle thread waits for the test:
+/// the link says it reached one and goes on when the test lets it, so what the test sends the
+/// engine meanwhile reaches the cycle at a known cycle — deterministic on the virtual clock.
+pub struct Rendezvous {
+    times: Vec<u64>,
+    reached: mpsc::Sender<u64>,
+    resume: mpsc::Receiver<()>,
+}
+
+/// The test's end of a [`Rendezvous`].
+pub struct RendezvousHandle {
+    reached: mpsc::Receiver<u64>,
+    resume: mpsc::Sender<()>,
+}
+
+impl RendezvousHandle {
+    /// Waits until the cycle thread is held at the next point: its bus time, or `None` when the
+    /// run ended first.
+    pub fn wait(&self) -> Option<u64> {
+        self.reached.recv().ok()
+    }
+
+    /// Lets the held cycle thread go on.
+    pub fn resume(&self) {
+        let _ = self.resume.send(());
+    }
+}
+
+/// A rendezvous at `times` (ns of bus time, increasing) and the test's handle on it.
+pub fn rendezvous(mut times: Vec<u64>) -> (Rendezvous, RendezvousHandle) {
+    times.sort_unstable();
+    let (reached_tx, reached_rx) = mpsc::channel();
+    let (resume_tx, resume_rx) = mpsc::channel();
+    (
+        Rendezvous {
+            times,
+            reached: reached_tx,
+            resume: resume_rx,
+        },
+        RendezvousHandle {
+            reached: reached_rx,
+            resume: resume_tx,
+        },
+    )
+}
+
 /// The emulated bus behind the engine's link trait.
 pub struct SimLink {
     bus: Bus,
     clock: VirtualClock,
     end: mpsc::Sender<SimEnd>,
+    rendezvous: Option<Rendezvous>,
 }
 
 impl FrameLink for SimLink {
@@ -154,6 +201,15 @@ impl FrameLink for SimLink {
     fn advance(&mut self, ns: u64) {
         self.clock.advance(ns);
         self.bus.tick();
+        if let Some(r) = &mut self.rendezvous {
+            let now = self.clock.now_ns();
+            while r.times.first().is_some_and(|t| *t <= now) {
+                r.times.remove(0);
+                if r.reached.send(now).is_err() || r.resume.recv().is_err() {
+                    r.times.clear();
+                }
+            }
+        }
     }
 }
 
@@ -181,6 +237,8 @@ pub struct Sim {
     pub without_sensor: bool,
     /// Put the sensor first (a wrong order).
     pub sensor_first: bool,
+    /// Points where the cycle thread waits for the test ([`rendezvous`]).
+    pub rendezvous: Option<Rendezvous>,
 }
 
 impl Default for Sim {
@@ -192,6 +250,7 @@ impl Default for Sim {
             faults: Vec::new(),
             without_sensor: false,
             sensor_first: false,
+            rendezvous: None,
         }
     }
 }
@@ -242,6 +301,7 @@ impl Sim {
                 bus,
                 clock,
                 end: tx,
+                rendezvous: self.rendezvous,
             })
         };
         (Transport::InProcess(Box::new(make)), rx)
