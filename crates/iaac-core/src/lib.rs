@@ -4,8 +4,9 @@
 //! the admittance law by eq. (13)/(14) of the paper in two realizations, the traditional
 //! adaptive-admittance baselines (1)–(6), FIR and first-order filters, a unilateral spring
 //! environment with surface profiles and seeded noise, kinematics of the 7-DOF SRS arm, a
-//! closed-loop simulator of the paper's section 4 loop, and an extended-precision (double-double)
-//! reference of the law that measures the float64 drift of its realizations.
+//! closed-loop simulator of the paper's section 4 loop, an extended-precision (double-double)
+//! reference of the law that measures the float64 drift of its realizations, and the stability
+//! analysis of the sampled, delayed, filtered force loop (verdict, pole radius, ki bound, b floor).
 //!
 //! Nothing here does I/O and nothing allocates per sample: every `step` works on fixed-size
 //! `nalgebra` types or scalars, with all buffers sized at construction.
@@ -20,6 +21,7 @@ pub mod kinematics;
 pub mod law;
 pub mod profile;
 pub mod sim;
+pub mod stability;
 pub mod sweep;
 
 pub use error::Error;
