@@ -273,6 +273,73 @@ def accuracy_drift(
     with ``ke``, closed through a spring with the one-sample delay (fd plus noise ±noise).
     Keys: t, direct, cascade, reference_cross, scale."""
 
+def sampled_loop_stable(
+    m: float,
+    b: float,
+    k: float,
+    ki: float,
+    ke: float,
+    dt: float,
+    delay: int = 1,
+    taps: Sequence[float] | None = None,
+    first_order_alpha: float | None = None,
+) -> bool:
+    """Whether one axis' sampled closed loop is asymptotically stable (every pole strictly inside
+    the unit circle), by the Routh–Hurwitz sign test on its bilinear image (no root finding; ki = 0
+    is not: the integrator's pole is on z = 1). The loop: the Tustin admittance (13), the spring
+    ``ke``, ``delay`` samples (0 to 32) between command and measurement, and the law acting on the
+    force through the FIR ``taps`` (newest sample first, at most 64) or the first-order low-pass
+    y(n) = y(n−1) + α (x(n) − y(n−1)), α = ``first_order_alpha`` in (0, 1] (at most one of them).
+    Raises ValueError naming the parameter."""
+
+def sampled_loop_pole_radius(
+    m: float,
+    b: float,
+    k: float,
+    ki: float,
+    ke: float,
+    dt: float,
+    delay: int = 1,
+    taps: Sequence[float] | None = None,
+    first_order_alpha: float | None = None,
+) -> float:
+    """max |z| over the poles of the loop of :func:`sampled_loop_stable`, to about 2e-13 near 1
+    (bisection on the sign test; the verdict is :func:`sampled_loop_stable`'s)."""
+
+def sampled_loop_ki_bound(
+    m: float,
+    b: float,
+    k: float,
+    ke: float,
+    dt: float,
+    delay: int = 1,
+    taps: Sequence[float] | None = None,
+    first_order_alpha: float | None = None,
+    rtol: float = 1e-9,
+) -> float:
+    """The largest ki for which the loop of :func:`sampled_loop_stable` is stable (upper end of the
+    stable interval from ki = 0+), by the scan and bisection of
+    :func:`iaac.analysis.discrete_ki_bound` on the sign test, to ``rtol`` in [1e-15, 0.1];
+    0.0 when no scanned ki is stable, inf when none destabilizes the loop."""
+
+def sampled_loop_b_floor(
+    m: float,
+    k: float,
+    ki: float,
+    ke: float,
+    dt: float,
+    b_max: float,
+    delay: int = 1,
+    taps: Sequence[float] | None = None,
+    first_order_alpha: float | None = None,
+    max_radius: float = 1.0,
+    rtol: float = 1e-9,
+) -> float | None:
+    """The smallest b <= ``b_max`` at which every pole of the loop of :func:`sampled_loop_stable`
+    lies strictly inside |z| < ``max_radius`` (in (0, 1]; below 1 is a margin): the lower end of
+    that interval reaching down from ``b_max`` (geometric scan, then bisection to ``rtol``);
+    None when ``b_max`` itself does not achieve it."""
+
 def sweep_batch(
     points: dict[str, Vec],
     *,

@@ -15,6 +15,7 @@ mod filter;
 mod kinematics;
 mod profile;
 mod sim;
+mod stability;
 mod sweep;
 
 /// The native module `iaac._core`.
@@ -34,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::simulate_py, m)?)?;
     m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
+    stability::register(m)?;
     m.add_class::<emulator::PyEmulator>()?;
     engine::register(m)?;
     Ok(())
