@@ -23,9 +23,17 @@ stability, the ki bound and the margins of the sampled loop are computed in the 
 ``_p_plane_loop``). At small dt the z-polynomial's roots crowd around z = 1 and are sensitive to
 the rounding of its coefficients (a lightly damped loop at dt = 10 µs was misjudged that way).
 
-The module is pure Python on numpy, scipy and python-control and does not use the native core, so
-that it can cross-check it. Every function validates its parameters and raises ``ValueError`` (bad
-value) or ``TypeError`` (not a real number) naming the parameter, the value and the allowed range.
+The verdict and the ki bound of the sampled loop (:func:`discrete_stable`,
+:func:`discrete_ki_bound`) come from the native core (``iaac._core.sampled_loop_stable`` and
+``sampled_loop_ki_bound``): an exact sign test, Routh–Hurwitz on the same p-plane polynomial, with
+no root computed. The ki bound takes about 0.1 ms there; its scan and bisection on numpy roots
+took 50 to 150 ms (one to eight samples of delay), and the configuration's gain check
+(:func:`iaac.config.check_stability`) runs it for every axis of every ``set-gains`` request. The
+method is documented in ``crates/iaac-core/src/stability/mod.rs``. Everything else here — transfer
+functions, poles, step metrics, margins — is pure Python on numpy, scipy and python-control,
+independent of the core, so that the tests can cross-check the two (the old numpy scan is kept as
+their reference). Every function validates its parameters and raises ``ValueError`` (bad value)
+or ``TypeError`` (not a real number) naming the parameter, the value and the allowed range.
 """
 
 from __future__ import annotations
@@ -40,6 +48,8 @@ import control
 import numpy as np
 import scipy.signal
 from numpy.typing import NDArray
+
+from iaac import _core
 
 __all__ = [
     "Analysis",
@@ -70,15 +80,6 @@ __all__ = [
 #: and the margins' crossing polynomials twice that: beyond about 30 samples python-control's
 #: polynomial method overflows. Twenty samples (20 ms at 1 kHz) covers any EtherCAT loop.
 MAX_DELAY = 20
-
-# Scan ratio of ``discrete_ki_bound``: the stable interval (0, ki*) is located on a geometric grid
-# of this ratio before bisection, so an unstable window narrower than it could be stepped over.
-_KI_SCAN_RATIO = 2.0 ** 0.125
-# The scan starts this far below the continuous Routh bound (or below 1/dt when that bound is 0).
-_KI_SCAN_START = 1e-6
-# Upper end of the scan, relative to its start; with delay >= 1 the loop always destabilizes long
-# before (as ki -> inf, ``delay`` closed-loop poles in z go to infinity).
-_KI_SCAN_SPAN = 1e15
 
 
 # Step-response horizon, in time constants of the slowest closed-loop mode (e^-10 ≈ 5e-5 of that
@@ -528,22 +529,14 @@ def discrete_poles(m: float, b: float, k: float, ki: float, ke: float, dt: float
     return _sort_discrete(_discrete_poles_unchecked(m, b, k, ki, ke, dt, delay))
 
 
-def _discrete_stable_unchecked(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                               delay: int) -> bool:
-    if ki == 0.0:
-        # The integrator's mode sits exactly on z = 1 (p = 0): not asymptotically stable.
-        return False
-    # |z| < 1 iff Re p < 0; deciding on p avoids the rounding of 1 - |z| near z = 1.
-    return bool(np.max(_discrete_p_roots(m, b, k, ki, ke, dt, delay).real) < 0.0)
-
-
 def discrete_stable(m: float, b: float, k: float, ki: float, ke: float, dt: float,
                     delay: int = 1) -> bool:
     """Whether the sampled loop with its measurement delay is stable: max |pole| < 1.
 
-    Decided on the bilinear image of the poles (``|z| < 1`` iff ``Re p < 0``, see
-    :func:`discrete_poles`). ``ki = 0`` is reported unstable: the integrator's mode is then exactly
-    on the unit circle.
+    Decided without computing a pole, by the Routh–Hurwitz sign test on the characteristic
+    polynomial in the bilinear variable p (``|z| < 1`` iff ``Re p < 0``; the polynomial of
+    :func:`discrete_poles`), in the native core (``iaac._core.sampled_loop_stable``). ``ki = 0`` is
+    reported unstable: the integrator's mode is then exactly on the unit circle.
     Parameter ranges as in :func:`discrete_force_tf`.
     """
     m, b, k = _axis(m, b, k)
@@ -551,7 +544,7 @@ def discrete_stable(m: float, b: float, k: float, ki: float, ke: float, dt: floa
     ke = _positive("ke", ke)
     dt = _positive("dt", dt)
     delay = _delay(delay)
-    return _discrete_stable_unchecked(m, b, k, ki, ke, dt, delay)
+    return _core.sampled_loop_stable(m, b, k, ki, ke, dt, delay)
 
 
 def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay: int = 1,
@@ -565,14 +558,17 @@ def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay:
     1. a geometric scan of ratio 2^(1/8) from 1e-6 times the Routh bound (21) (or 1e-6/dt when that
        bound is 0) upwards, stopping at the first unstable gain;
     2. bisection between the last stable and the first unstable gain, on the verdict of
-       :func:`discrete_stable` (max |pole| < 1, decided in the p-plane).
+       :func:`discrete_stable` (the sign test in the p-plane).
 
-    Tolerance: the returned gain is judged stable and one at most ``rtol`` (relative) above it
-    unstable, i.e. the boundary lies in ``[result, result (1 + rtol)]`` up to the rounding of the
-    computed poles (at the Fig. 5 baseline with delay 0 the result matches the Routh bound to
-    3e-11). An unstable window narrower than one scan step would go unseen. With ``delay = 0``
-    the result equals the Routh bound (Tustin maps the left half plane onto the unit disc); with
-    ``delay >= 1`` it is below it.
+    Both stages run in the native core (``iaac._core.sampled_loop_ki_bound``, well under a
+    millisecond up to ``MAX_DELAY``), each step the same arithmetic as :func:`discrete_stable`.
+
+    Tolerance: the returned gain is judged stable by :func:`discrete_stable` and one ``rtol``
+    (relative) above it unstable, i.e. the boundary lies in ``[result, result (1 + rtol)]`` up to
+    the rounding of the sign test (with delay 0, bisected to ``rtol = 1e-13``, the result matches
+    the Routh bound to 1e-12). An unstable window narrower than one scan step would go unseen.
+    With ``delay = 0`` the result equals the Routh bound (Tustin maps the left half plane onto the
+    unit disc); with ``delay >= 1`` it is below it.
 
     Args:
         m: virtual mass (kg), > 0.
@@ -595,28 +591,7 @@ def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay:
     rtol = _real("rtol", rtol)
     if not (math.isfinite(rtol) and 1e-15 <= rtol <= 0.1):
         raise ValueError(f"rtol = {rtol!r} is out of range: allowed range [1e-15, 0.1]")
-
-    def stable(ki: float) -> bool:
-        return _discrete_stable_unchecked(m, b, k, ki, ke, dt, delay)
-
-    bound = b * (k + ke) / (m * ke)
-    start = _KI_SCAN_START * (bound if bound > 0.0 else 1.0 / dt)
-    if not stable(start):
-        return 0.0
-    lo = start
-    hi = lo * _KI_SCAN_RATIO
-    while stable(hi):
-        lo = hi
-        hi = lo * _KI_SCAN_RATIO
-        if hi > start * _KI_SCAN_SPAN:
-            return math.inf
-    while hi - lo > rtol * hi:
-        mid = 0.5 * (lo + hi)
-        if stable(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return _core.sampled_loop_ki_bound(m, b, k, ke, dt, delay, rtol=rtol)
 
 
 # --------------------------------------------------------------------------------------------------

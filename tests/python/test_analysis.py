@@ -20,7 +20,14 @@ import pytest
 import scipy.signal
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from iaac import _core
 from iaac import analysis as an
+from reference import (
+    discrete_ki_bound_numpy,
+    discrete_max_real_p_numpy,
+    discrete_stable_numpy,
+    sampled_loop_stable_mp,
+)
 
 # Fig. 5 baseline of the paper.
 FIG5: dict[str, Any] = {"m": 1.0, "b": 200.0, "k": 1000.0, "ki": 5.0, "ke": 27000.0}
@@ -381,6 +388,115 @@ def test_discrete_bound_is_zero_without_damping() -> None:
     # b = 0: D(s) lacks its s² term, no ki > 0 stabilizes either loop.
     assert an.routh_bound(1.0, 0.0, 1000.0, 27000.0) == 0.0
     assert an.discrete_ki_bound(1.0, 0.0, 1000.0, 27000.0, DT) == 0.0
+
+
+# The verdict and the bound come from the native core's sign test; the numpy algorithm they replaced
+# (roots of the p-plane polynomial, scan, bisection) is the reference they must reproduce.
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(m=masses, b=dampings, k=stiffnesses, dt=st.floats(1e-5, 1e-2),
+       delay=st.integers(0, an.MAX_DELAY), crossover=st.floats(0.005, 1.5))
+def test_discrete_ki_bound_reproduces_the_numpy_scan(m: float, b: float, k: float, dt: float,
+                                                     delay: int, crossover: float) -> None:
+    # ke from the crossover ke/b in radians per (delay + 1) samples: most such loops have a
+    # bound (a contact drawn freely mostly has none: stable at no ki once ke dt (delay + 1) > b).
+    ke = crossover * b / (dt * (delay + 1))
+    ours = an.discrete_ki_bound(m, b, k, ke, dt, delay, rtol=1e-9)
+    old = discrete_ki_bound_numpy(m, b, k, ke, dt, delay, rtol=1e-9)
+    if old in (0.0, math.inf):
+        assert ours == old
+    else:
+        # Both end on a bracket [lo, lo (1 + rtol)] around the same boundary.
+        assert ours == pytest.approx(old, rel=2e-9)
+
+
+@PROPS
+@given(m=masses, b=dampings, k=stiffnesses, ke=contacts, dt=st.floats(1e-5, 1e-2),
+       delay=st.integers(0, an.MAX_DELAY), frac=st.floats(0.0, 3.0))
+def test_discrete_stable_reproduces_the_numpy_roots(m: float, b: float, k: float, ke: float,
+                                                    dt: float, delay: int, frac: float) -> None:
+    ki = frac * an.routh_bound(m, b, k, ke)
+    if ki > 0.0:
+        # Away from the boundary, where numpy's rounding of Re p could not decide.
+        assume(abs(discrete_max_real_p_numpy(m, b, k, ki, ke, dt, delay)) > 1e-12)
+    assert an.discrete_stable(m, b, k, ki, ke, dt, delay) == discrete_stable_numpy(
+        m, b, k, ki, ke, dt, delay)
+
+
+@pytest.mark.parametrize(("m", "b", "k", "ke", "dt", "delay", "taps"), [
+    (1.0, 200.0, 1000.0, 27000.0, 1e-3, 1, 0),
+    (1.0, 300.0, 0.0, 27000.0, 1e-3, 8, 0),
+    (1.0, 200.0, 1000.0, 27000.0, 1e-5, 1, 0),
+    (0.172, 5.91, 1510.0, 5060.0, 1.54e-5, 4, 0),
+    (2.0, 3000.0, 500.0, 27000.0, 1e-3, 20, 0),
+    (1.0, 1500.0, 0.0, 27000.0, 1e-3, 1, 15),
+    (1.0, 3000.0, 0.0, 27000.0, 1e-3, 1, 31),
+    (1.0, 3000.0, 0.0, 27000.0, 1.25e-4, 1, 31),
+])
+def test_the_sign_test_is_exact_to_1e11_against_60_digits(m: float, b: float, k: float, ke: float,
+                                                          dt: float, delay: int, taps: int) -> None:
+    # The float64 bound, bisected to 1e-13, against the same test in 60-digit arithmetic: the true
+    # boundary lies within 1e-11 of it (the z-domain Jury test misses by up to 1e-6 here, or fails).
+    fir = list(scipy.signal.firwin(taps, 50.0, fs=1.0 / dt)) if taps else None
+    bound = _core.sampled_loop_ki_bound(m, b, k, ke, dt, delay, taps=fir, rtol=1e-13)
+    assert 0.0 < bound < math.inf
+    assert sampled_loop_stable_mp(m, b, k, bound * (1 - 1e-11), ke, dt, delay, fir)
+    assert not sampled_loop_stable_mp(m, b, k, bound * (1 + 1e-11), ke, dt, delay, fir)
+
+
+@pytest.mark.parametrize("delay", [0, 1, 3])
+def test_the_filtered_verdict_is_that_of_the_filtered_closed_loop(delay: int) -> None:
+    # The engine's loop: FIR or first-order low-pass in the feedback path, against the poles of
+    # python-control's feedback interconnection in z (well conditioned at 1 kHz).
+    fir = list(scipy.signal.firwin(15, 50.0, fs=1000.0, window="hamming"))
+    alpha = -math.expm1(-2.0 * math.pi * 30.0 / 1000.0)
+    lowpass = control.tf([alpha, 0.0], [1.0, alpha - 1.0], DT)
+    loop = {"m": 1.0, "b": 300.0, "k": 0.0, "ke": 27000.0}
+    for ki in (1.0, 5.0, 20.0, 40.0, 80.0):
+        for feedback, kwargs in ((control.tf(fir, [1.0] + [0.0] * 14, DT), {"taps": fir}),
+                                 (lowpass, {"first_order_alpha": alpha})):
+            closed = control.feedback(an.discrete_loop_tf(**loop, ki=ki, dt=DT, delay=delay),
+                                      feedback)
+            radius = float(np.max(np.abs(closed.poles())))
+            assert abs(radius - 1.0) > 1e-6
+            args = (1.0, 300.0, 0.0, ki, 27000.0, DT, delay)
+            assert _core.sampled_loop_stable(*args, **kwargs) == (radius < 1.0), (ki, kwargs)
+            assert _core.sampled_loop_pole_radius(*args, **kwargs) == pytest.approx(radius,
+                                                                                 abs=1e-9)
+
+
+def test_the_b_floor_is_where_the_ki_bound_reaches_ki() -> None:
+    fir = list(scipy.signal.firwin(15, 50.0, fs=1000.0, window="hamming"))
+    floor = _core.sampled_loop_b_floor(1.0, 0.0, 5.0, 27000.0, DT, 5000.0, 1, taps=fir)
+    assert floor is not None and 0.0 < floor < 300.0
+    assert _core.sampled_loop_stable(1.0, floor, 0.0, 5.0, 27000.0, DT, 1, taps=fir)
+    assert not _core.sampled_loop_stable(1.0, floor * (1 - 2e-9), 0.0, 5.0, 27000.0, DT, 1,
+                                         taps=fir)
+    bound = _core.sampled_loop_ki_bound(1.0, floor, 0.0, 27000.0, DT, 1, taps=fir)
+    assert bound == pytest.approx(5.0, rel=1e-6)
+    margin = _core.sampled_loop_b_floor(1.0, 0.0, 5.0, 27000.0, DT, 5000.0, 1, taps=fir,
+                                        max_radius=0.999)
+    assert margin is not None and margin > floor
+    assert _core.sampled_loop_pole_radius(1.0, margin, 0.0, 5.0, 27000.0, DT, 1,
+                                          taps=fir) < 0.999
+    assert _core.sampled_loop_b_floor(1.0, 0.0, 0.0, 27000.0, DT, 5000.0) is None
+
+
+@pytest.mark.parametrize(("kwargs", "words"), [
+    ({"delay": -1}, "`delay` = -1"),
+    ({"delay": 33}, "`delay` = 33"),
+    ({"taps": []}, "`taps` is empty"),
+    ({"taps": [0.0, 0.0]}, "`taps`"),
+    ({"taps": [1.0], "first_order_alpha": 0.5}, "`first_order_alpha` conflicts with `taps`"),
+    ({"first_order_alpha": 1.5}, "`first_order_alpha` = 1.5"),
+    ({"dt": 0.0}, "`dt` = 0"),
+    ({"ke": math.nan}, "`ke` must be finite"),
+    ({"m": -1.0}, "`m` = -1"),
+])
+def test_the_core_refuses_bad_loops_by_name(kwargs: dict[str, Any], words: str) -> None:
+    args = {"m": 1.0, "b": 200.0, "k": 1000.0, "ki": 5.0, "ke": 27000.0, "dt": DT} | kwargs
+    with pytest.raises(ValueError, match=words.replace("(", r"\(")):
+        _core.sampled_loop_stable(**args)
 
 
 # --------------------------------------------------------------------------------------------------
