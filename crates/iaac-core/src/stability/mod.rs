@@ -38,10 +38,10 @@
 //!   [`b_floor`] assemble it in O(n) per step and bisect on the sign test; ki = 0 leaves the
 //!   integrator's pole exactly on z = 1, reported as not (asymptotically) stable.
 //!
-//! Cost (release build, criterion bench `stability`): a verdict 0.1 µs for the plain one-sample
-//! loop (degree 4), 0.35 µs with 20 samples of delay (degree 23), 1.1 µs with 20 samples and a
-//! 31-tap FIR (degree 53); a ki bound 6 µs to 0.15 ms over the same loops (up to about 190
-//! verdicts); a pole radius about 43 verdicts, each after the Möbius map.
+//! Cost (release build, criterion bench `stability`, BENCHMARKS.md): a verdict 0.12 µs for the
+//! plain one-sample loop (degree 4), 0.35 µs with 20 samples of delay (degree 23), 1.05 µs with
+//! 20 samples and a 31-tap FIR (degree 53); a ki bound 12 µs to 0.13 ms over the same loops (up
+//! to about 190 verdicts); a pole radius about 43 verdicts, each after the Möbius map.
 //!
 //! Everything here works on fixed-capacity arrays on the stack (degree at most [`MAX_DEGREE`]):
 //! no allocation, no panic, deterministic results.
