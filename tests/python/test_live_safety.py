@@ -10,12 +10,17 @@ past the control API's own checks (test_api.py), as a client that found another 
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from iaac import _core, config
+from iaac import _core, api, config
 from iaac.engine import FAULT_BITS
 from iaac.run_config import to_run_config
+from supervised import wait_for
 
 _BIT = {name: 1 << bit for bit, name in FAULT_BITS.items()}
 
@@ -118,3 +123,40 @@ def test_the_default_run_trips_neither_sensor_check():
     report, samples = _run(_default_run(), [])
     assert report["stop"]["kind"] == "completed", report["stop"]
     assert not (samples["faults"] & (_BIT["sensor_stuck"] | _BIT["sensor_frozen"])).any()
+
+
+def test_a_flood_of_valid_gain_changes_never_starves_the_watchdog(tmp_path: Path) -> None:
+    # `iaac run` in real time with its 0.5 s watchdog, the task holding 5 N for long enough;
+    # 1000 back-to-back set_gains over the control socket (each validated: ranges and the
+    # sampled loop's stability), then a shutdown. Before, each request took 0.55-0.8 s in the
+    # API thread and the heartbeat stalled behind it until the watchdog stopped the run.
+    text = config.DEFAULT_TOML.replace("duration = 2.0", "duration = 120.0", 1)
+    assert text != config.DEFAULT_TOML
+    cfg, summary, sock = tmp_path / "long.toml", tmp_path / "s.json", str(tmp_path / "api.sock")
+    cfg.write_text(text)
+    proc = subprocess.Popen([sys.executable, "-m", "iaac", "run", "--config", str(cfg),
+                             "--summary", str(summary), "--telemetry", "", "--socket", sock],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "COLUMNS": "120"})
+    try:
+        def in_hold() -> bool:
+            try:
+                return (api.request(sock, {"cmd": "status"})["status"].get("phase") or 0) >= 1
+            except OSError:
+                return False
+        wait_for(in_hold, 60, "the hold phase")
+        replies = [api.request(sock, {"cmd": "set_gains", "axis": "z",
+                                      "ki": 4.0 + (n % 3), "b": 290.0 + (n % 5)})
+                   for n in range(1000)]
+        assert all(r["ok"] for r in replies), next(r for r in replies if not r["ok"])
+        status = api.request(sock, {"cmd": "status"})["status"]
+        assert status["mode"] == "running", status
+        assert api.request(sock, {"cmd": "shutdown"})["ok"]
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    stop = json.loads(summary.read_text())["stop"]
+    assert stop["kind"] == "shutdown", (stop, err)
+    assert proc.returncode == 0, err
