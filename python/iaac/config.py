@@ -1110,6 +1110,16 @@ def _read_task(t: _Table) -> TaskConfig:
 STUCK_SAMPLES = 100
 
 
+def _stuck_samples(key: str, value: object, auto: int) -> int:
+    """``"auto"`` (the default for the sensor in use), 0 (off) or a count >= 2."""
+    if value == "auto":
+        return auto
+    n = _integer(key, value, 0, 1_000_000)
+    if n == 1:
+        raise ConfigError(key, 1, '"auto", 0 (off) or an integer >= 2')
+    return n
+
+
 def _read_safety(t: _Table, quiet_sensor: bool) -> SafetyConfig:
     d = SafetyConfig(stuck_samples=0 if quiet_sensor else STUCK_SAMPLES)
     limit = _per_axis(t.key("force_limit"), t.raw("force_limit", list(d.force_limit)), _positive)
@@ -1131,8 +1141,8 @@ def _read_safety(t: _Table, quiet_sensor: bool) -> SafetyConfig:
         joint_limit_margin_deg=_ranged(t.key("joint_limit_margin_deg"),
                                        t.raw("joint_limit_margin_deg", d.joint_limit_margin_deg),
                                        0.0, 45.0),
-        stuck_samples=_integer(t.key("stuck_samples"), t.raw("stuck_samples", d.stuck_samples),
-                               0, 1_000_000),
+        stuck_samples=_stuck_samples(t.key("stuck_samples"),
+                                     t.raw("stuck_samples", "auto"), d.stuck_samples),
         sensor_counter_timeout=_ranged(t.key("sensor_counter_timeout"),
                                        t.raw("sensor_counter_timeout", d.sensor_counter_timeout),
                                        0.0, 10.0),
@@ -1157,8 +1167,6 @@ def _read_safety(t: _Table, quiet_sensor: bool) -> SafetyConfig:
         retract_speed=_ranged(t.key("retract_speed"), t.raw("retract_speed", d.retract_speed),
                               0.0, 0.25, lo_open=True),
     )
-    if s.stuck_samples == 1:
-        raise ConfigError(t.key("stuck_samples"), 1, "0 (off) or an integer >= 2")
     t.done()
     return s
 

@@ -219,14 +219,16 @@ def test_section5_on_fine_encoders_the_noise_free_error_is_the_predicted_one(
 
 def test_a_stack_run_that_stops_early_is_an_error_naming_it(
         monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    # A force limit below the fixed point's 20 N peak: the engine stops the run by a fault. The
-    # command says which run and why, writes no report and exits 3.
+    # A force limit just above the fixed point's 20 N peak of fd (a lower one is refused by the
+    # configuration): the measured force, noise and tracking error on top, crosses it and the
+    # engine stops the run by a fault. The command says which run and why, writes no report and
+    # exits 3.
     real = section5.fixed_point_config
 
     def limited(periods: int, noise: float) -> config.Config:
         c = real(periods, noise)
         return c.with_overrides(safety=dataclasses.replace(
-            c.safety, force_limit=(50.0, 50.0, 12.0, 5.0, 5.0, 5.0)))
+            c.safety, force_limit=(50.0, 50.0, 20.2, 5.0, 5.0, 5.0)))
 
     monkeypatch.setattr(section5, "fixed_point_config", limited)
     with pytest.raises(EngineError, match=r"the fixed-point run stopped before its end \(safety"):

@@ -156,11 +156,28 @@ def test_the_default_task_runs_end_to_end_in_virtual_clock(tmp_path: Path) -> No
     assert np.max(np.abs(rec["wrench_filtered"][in_move, 2] - 5.0)) < 0.8
 
 
-def test_a_force_limit_below_the_task_force_stops_with_exit_3(tmp_path: Path) -> None:
+def test_a_task_force_above_the_force_limit_is_refused_before_anything_runs(
+        tmp_path: Path) -> None:
     cfg = tmp_path / "limited.toml"
     cfg.write_text(config.DEFAULT_TOML.replace(
         "force_limit = [50.0, 50.0, 50.0, 5.0, 5.0, 5.0]",
         "force_limit = [50.0, 50.0, 3.0, 5.0, 5.0, 5.0]"))
+    tele = tmp_path / "run.mcap"
+    r = iaac_run("--config", str(cfg), "--clock", "virtual", "--telemetry", str(tele),
+                 "--socket", "")
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and "task.phases[1].fd reaches |fd| = 5" in r.stderr
+    assert "safety.force_limit[2]" in r.stderr
+    assert not tele.exists()
+
+
+def test_a_force_limit_the_contact_crosses_stops_with_exit_3(tmp_path: Path) -> None:
+    # fd = 5 N is within the 5.25 N limit; the measured force, noise and tracking error on top,
+    # is not always.
+    cfg = tmp_path / "limited.toml"
+    cfg.write_text(config.DEFAULT_TOML.replace(
+        "force_limit = [50.0, 50.0, 50.0, 5.0, 5.0, 5.0]",
+        "force_limit = [50.0, 50.0, 5.25, 5.0, 5.0, 5.0]"))
     tele, summ = tmp_path / "run.mcap", tmp_path / "summary.json"
     r = iaac_run("--config", str(cfg), "--clock", "virtual", "--telemetry", str(tele),
                  "--summary", str(summ), "--socket", "")
@@ -169,11 +186,12 @@ def test_a_force_limit_below_the_task_force_stops_with_exit_3(tmp_path: Path) ->
     assert rec.complete and rec.stop is not None and rec.stop["exit_status"] == 3
     stop = rec.stop["stop"]
     assert stop["kind"] == "safety" and stop["reaction"] == "retract"
+    assert "force over its limit on fz" in stop["message"]
     assert (rec["faults"] & (1 << 7)).any(), "the force_limit bit"
     s = json.loads(summ.read_text())
     assert s["exit_status"] == 3 and s["stop"]["kind"] == "safety"
-    # It tripped while loading toward 5 N, near the 3 N limit.
-    assert math.isclose(float(np.max(rec["wrench_filtered"][:, 2])), 3.0, abs_tol=1.0)
+    # It tripped near the limit, not far past it.
+    assert float(np.max(rec["wrench_filtered"][:, 2])) < 5.25 + 1.0
 
 
 def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path: Path) -> None:

@@ -159,9 +159,11 @@ def _with_world(c: config.Config, **changes: Any) -> config.Config:
 
 
 def without_noise(c: config.Config) -> config.Config:
-    """``c`` with the emulated sensor's noise off (nothing else changes: no re-validation
-    needed, the noise enters no check)."""
-    return _with_world(c, noise=0.0)
+    """``c`` with the emulated sensor's noise off, and with it the stuck-sensor check, as the
+    loader's ``stuck_samples = "auto"`` does for a noise-free sensor (which repeats its reading
+    legitimately); nothing else changes."""
+    quiet = _with_world(c, noise=0.0)
+    return dataclasses.replace(quiet, safety=dataclasses.replace(quiet.safety, stuck_samples=0))
 
 
 def with_encoder(c: config.Config, counts_per_rev: int) -> config.Config:
