@@ -74,10 +74,16 @@ struct Half {
     target: Vector3<f64>,
 }
 
-/// Scales `v` down to norm `limit` when it is longer.
-fn clamp_norm(v: Vector3<f64>, limit: f64) -> Vector3<f64> {
-    let n = v.norm();
-    if n > limit { v * (limit / n) } else { v }
+/// Scales `v` down to norm `limit` when it is longer; whether it did. The usual vector is
+/// within the limit and costs no square root.
+fn clamp_norm(v: &mut Vector3<f64>, limit: f64) -> bool {
+    let n2 = v.norm_squared();
+    if n2 > limit * limit {
+        *v *= limit / n2.sqrt();
+        true
+    } else {
+        false
+    }
 }
 
 impl Half {
@@ -100,24 +106,32 @@ impl Half {
     /// The next reference toward `target`; whether it differs from the target.
     fn step(&mut self, target: Vector3<f64>, dt: f64) -> bool {
         let target_v = (target - self.target) / dt;
-        self.target = target;
         // The lag left from the last cycle, closed as fast as it can still be braked.
-        let lag = target - dt * target_v - self.x;
-        let lag_norm = lag.norm();
-        let closing = if lag_norm > 0.0 {
+        let lag = self.target - self.x;
+        self.target = target;
+        let lagging = lag != Vector3::zeros();
+        let mut wanted = target_v;
+        if lagging {
+            let lag_norm = lag.norm();
             let rate = (lag_norm / dt).min((2.0 * self.acceleration * lag_norm).sqrt());
-            lag * (rate / lag_norm)
-        } else {
-            Vector3::zeros()
-        };
-        let wanted = clamp_norm(target_v + closing, self.speed);
-        let v = self.v + clamp_norm(wanted - self.v, self.acceleration * dt);
-        let v = clamp_norm(v, self.speed);
-        let next = self.x + v * dt;
-        // Reaching the target exactly is not clipping (rounding of the sums aside).
-        let clipped = (next - target).norm() > 1e-12 * (1.0 + target.norm());
-        self.x = if clipped { next } else { target };
+            wanted += lag * (rate / lag_norm);
+        }
+        let mut limited = clamp_norm(&mut wanted, self.speed);
+        let mut dv = wanted - self.v;
+        limited |= clamp_norm(&mut dv, self.acceleration * dt);
+        let mut v = self.v + dv;
+        limited |= clamp_norm(&mut v, self.speed);
         self.v = v;
+        if !limited && !lagging {
+            // The usual cycle: the reference is the target, exactly.
+            self.x = target;
+            return false;
+        }
+        let next = self.x + v * dt;
+        // Reaching the target is not clipping (rounding of the sums aside).
+        let tolerance = 1e-12 * (1.0 + target.norm());
+        let clipped = (next - target).norm_squared() > tolerance * tolerance;
+        self.x = if clipped { next } else { target };
         clipped
     }
 }
