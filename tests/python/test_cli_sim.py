@@ -66,7 +66,7 @@ def test_configuration_errors_are_value_errors_naming_the_key(tmp_path: Path):
         Emulator(udp="127.0.0.1:0", config_text="[world]\nke = -1.0\n")
     with pytest.raises(ValueError, match=r"faults\.event\[0\]\.device"):
         Emulator(udp="127.0.0.1:0",
-                 config_text='[[faults.event]]\nkind = "drive_fault"\nat_s = 1.0\ndevice = 7\n')
+                 config_text='[[faults.event]]\nkind = "drive_fault"\nat = 1.0\ndevice = 7\n')
     with pytest.raises(ValueError, match="bogus"):
         Emulator(udp="127.0.0.1:0", config_text="bogus = 1\n")
     with pytest.raises(ValueError, match="iface"):
@@ -81,7 +81,7 @@ def test_configuration_errors_are_value_errors_naming_the_key(tmp_path: Path):
 
 def test_a_scheduled_link_down_loses_frames_then_the_line_answers(tmp_path: Path):
     config = tmp_path / "faults.toml"
-    config.write_text('[[faults.event]]\nkind = "link_down"\nat_s = 0.0\nduration_s = 0.3\n')
+    config.write_text('[[faults.event]]\nkind = "link_down"\nat = 0.0\nduration = 0.3\n')
     with Emulator(udp="127.0.0.1:0", config=str(config)) as emu:
         addr = emu.udp_address
         assert addr is not None

@@ -5,7 +5,7 @@
 //! The full reference of the keys, with units, is `docs/ecat-sim.md` at the repository root.
 //!
 //! ```toml
-//! clock = "real"              # "real" or "virtual"
+//! clock = "realtime"          # "realtime" or "virtual"
 //! eeprom_read_bytes = 8       # 4 or 8
 //!
 //! [[device]]                  # in line order; default: one `kind = "arm"`
@@ -18,12 +18,12 @@
 //! inputs = 2
 //!
 //! [world]                     # used by the arm
-//! pose_deg = [0, 60, 0, 60, 0, 60, 0]
-//! tool_length_m = 0.05
+//! initial_deg = [0, 60, 0, 60, 0, 60, 0]
+//! tool = 0.05                 # probe length along the flange z, m
 //! ke = 27000.0                # contact stiffness, N/m
-//! [world.surface]             # heights relative to the probe tip at the start pose
-//! kind = "plane"
-//! height_m = -0.001
+//! [world.surface]             # heights relative to the probe tip at the initial pose
+//! kind = "plane"              # or "ridge" {height, amplitude, wavelength}, or "profile"
+//! height = -0.001
 //!
 //! [sensor]                    # the F/T sensor (ft_sensor::FtParams)
 //! force_noise = 0.2
@@ -37,7 +37,7 @@
 //! drop_rate = 0.0
 //! [[faults.event]]
 //! kind = "drive_fault"        # see EventKind
-//! at_s = 1.0
+//! at = 1.0                    # s of bus time
 //! device = 3
 //! ```
 
@@ -102,19 +102,19 @@ impl ConfigError {
     }
 }
 
-/// Which clock the bus runs on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+/// Which clock the bus runs on (the names `iaac run`'s `cycle.clock` uses).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum ClockKind {
     /// Real time.
     #[default]
-    Real,
+    Realtime,
     /// Virtual lock-step time (advanced by the caller).
     Virtual,
 }
 
 /// Kinds of devices the configuration can place on the line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DeviceKind {
     /// The arm: the seven CiA 402 joint drives (joints 0..6) then the F/T sensor, eight
@@ -130,7 +130,7 @@ fn default_read_bytes() -> u8 {
 
 /// One `[[device]]` entry. The identity and size keys belong to `kind = "io"`; the arm's
 /// devices have fixed identities (DEVICES.md) and refuse them.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DeviceConfig {
     /// Device kind.
@@ -215,16 +215,17 @@ fn default_direction() -> [f64; 2] {
     [1.0, 0.0]
 }
 
-/// The `[world.surface]` table. Heights are relative to the probe tip at the start pose (so the
-/// default, a level plane at −1 mm, sits 1 mm under the probe), in the arm's base frame, z up.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// The `[world.surface]` table. Heights are relative to the probe tip at the initial pose (so
+/// the default, a level plane at −1 mm, sits 1 mm under the probe), in the arm's base frame,
+/// z up; `s` is the horizontal distance from `origin` along `direction`.
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SurfaceConfig {
-    /// A plane through (tip x, tip y, tip z + `height_m`) with slopes `slope_x`, `slope_y`.
+    /// A plane through (tip x, tip y, tip z + `height`) with slopes `slope_x`, `slope_y`.
     Plane {
         /// Height under the tip, m (negative: below the probe).
         #[serde(default = "default_height")]
-        height_m: f64,
+        height: f64,
         /// ∂h/∂x.
         #[serde(default)]
         slope_x: f64,
@@ -232,16 +233,32 @@ pub enum SurfaceConfig {
         #[serde(default)]
         slope_y: f64,
     },
-    /// `h = tip z + profile(s)`, `s` the distance from `origin_m` along `direction`.
+    /// A ridge `h(s) = height + amplitude · sin(2π s / wavelength)`: the paper's unknown curved
+    /// surface.
+    Ridge {
+        /// Mean height under the tip, m (negative: below the probe).
+        height: f64,
+        /// Half the peak-to-peak variation, m (≥ 0).
+        amplitude: f64,
+        /// Wavelength, m (> 0).
+        wavelength: f64,
+        /// Where s = 0, base-frame (x, y) in m; default: the tip at the initial pose.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        origin: Option<[f64; 2]>,
+        /// Horizontal direction of s (normalised; not zero).
+        #[serde(default = "default_direction")]
+        direction: [f64; 2],
+    },
+    /// `h = tip z + profile(s)`.
     Profile {
         /// The height profile: iaac-core's profile description with its axis read as distance
         /// (`frequency_hz` is cycles per metre, `at`/`t0`/`t1` are metres); heights in metres
-        /// relative to the probe tip at the start pose (a bare number is a constant height).
+        /// relative to the probe tip at the initial pose (a bare number is a constant height).
         #[serde(deserialize_with = "iaac_core::profile::spec::number_or_spec")]
         profile: ProfileSpec,
-        /// Where s = 0, base-frame (x, y) in m; default: the tip at the start pose.
-        #[serde(default)]
-        origin_m: Option<[f64; 2]>,
+        /// Where s = 0, base-frame (x, y) in m; default: the tip at the initial pose.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        origin: Option<[f64; 2]>,
         /// Horizontal direction of s (normalised; not zero).
         #[serde(default = "default_direction")]
         direction: [f64; 2],
@@ -251,7 +268,7 @@ pub enum SurfaceConfig {
 impl Default for SurfaceConfig {
     fn default() -> Self {
         SurfaceConfig::Plane {
-            height_m: default_height(),
+            height: default_height(),
             slope_x: 0.0,
             slope_y: 0.0,
         }
@@ -268,16 +285,17 @@ fn default_ke() -> f64 {
     27_000.0
 }
 
-/// The `[world]` table: the arm's start pose, its probe and the surface it touches.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// The `[world]` table: the arm's initial pose, its probe and the surface it touches.
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct WorldConfig {
-    /// Start joint positions, degrees (the paper's pose by default).
+    /// Initial joint positions, degrees (the paper's pose by default).
     #[serde(default = "default_pose")]
-    pub pose_deg: [f64; 7],
-    /// Straight probe along the flange z axis, m.
-    #[serde(default = "default_tool")]
-    pub tool_length_m: f64,
+    pub initial_deg: [f64; 7],
+    /// Straight probe along the flange z axis, m (default 0.05; `iaac run` takes its `arm.tool`,
+    /// which the engine's kinematics uses too).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tool: Option<f64>,
     /// Contact stiffness, N/m (the paper's 27000 by default).
     #[serde(default = "default_ke")]
     pub ke: f64,
@@ -286,11 +304,18 @@ pub struct WorldConfig {
     pub surface: SurfaceConfig,
 }
 
+impl WorldConfig {
+    /// The probe length, m.
+    pub fn tool(&self) -> f64 {
+        self.tool.unwrap_or_else(default_tool)
+    }
+}
+
 impl Default for WorldConfig {
     fn default() -> Self {
         WorldConfig {
-            pose_deg: default_pose(),
-            tool_length_m: default_tool(),
+            initial_deg: default_pose(),
+            tool: None,
             ke: default_ke(),
             surface: SurfaceConfig::default(),
         }
@@ -298,7 +323,7 @@ impl Default for WorldConfig {
 }
 
 /// The `[sensor]` table: the F/T sensor's [`FtParams`] (same names; defaults as there).
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct SensorConfig {
     /// Counts per N (0x2001).
@@ -342,7 +367,7 @@ impl SensorConfig {
 }
 
 /// The `[drives]` table: what the arm's seven drives share.
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct DrivesConfig {
     /// Encoder counts per revolution of the joint output (default 2^19 = 524 288).
@@ -357,7 +382,7 @@ impl DrivesConfig {
 }
 
 /// The `[faults]` table.
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct FaultsConfig {
     /// Seed.
@@ -377,20 +402,19 @@ pub struct FaultsConfig {
     pub event: Vec<EventConfig>,
 }
 
-/// Kinds of scheduled events (also what the daemon's JSON run configuration writes for the
-/// emulated arm's faults, hence `Serialize`).
+/// Kinds of scheduled events.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EventKind {
-    /// Link down for `duration_s`.
+    /// Link down for `duration`.
     LinkDown,
-    /// Device `device` without power for `duration_s` (back in INIT).
+    /// Device `device` without power for `duration` (back in INIT).
     PowerLoss,
-    /// Wrong working counters for `duration_s`.
+    /// Wrong working counters for `duration`.
     WkcError,
     /// Drive `device` faults with `code` (default 0x1000) until a fault reset.
     DriveFault,
-    /// Drive `device`'s encoder reads `offset_counts` off for `duration_s`.
+    /// Drive `device`'s encoder reads `offset_counts` off for `duration`.
     EncoderGlitch,
     /// The F/T sensor's readings freeze (`counter_frozen`: the sample counter too).
     FtStuck,
@@ -418,29 +442,29 @@ impl EventKind {
 }
 
 /// One `[[faults.event]]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EventConfig {
     /// What happens.
     pub kind: EventKind,
     /// Start, seconds of bus time.
-    pub at_s: f64,
+    pub at: f64,
     /// Duration, seconds (link_down, power_loss, wkc_error, encoder_glitch: required; F/T
     /// faults: optional, healed after it; drive_fault, ft_heal: refused).
-    #[serde(default)]
-    pub duration_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
     /// Device position in the line (power_loss, drive_fault, encoder_glitch: required; F/T
     /// faults: default the arm's sensor; link_down, wkc_error: refused).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub device: Option<usize>,
     /// drive_fault: the CiA 402 error code shown in 0x603F (default 0x1000).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub code: Option<u16>,
     /// encoder_glitch: counts added to the position reading (not 0).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub offset_counts: Option<i32>,
     /// ft_stuck: whether the sample counter stops as well (default false).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub counter_frozen: Option<bool>,
 }
 
@@ -455,18 +479,19 @@ pub enum Slot {
     Sensor,
 }
 
-/// The whole configuration.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// The whole configuration. `iaac run` reads the same type under `[bus.emulator]` (its clock
+/// and line are the run's own there: `clock` and `device` are then refused).
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
-    /// Clock.
-    #[serde(default)]
-    pub clock: ClockKind,
-    /// EEPROM read size, 4 or 8.
-    #[serde(default = "default_read_bytes")]
-    pub eeprom_read_bytes: u8,
+    /// Clock (default real time).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clock: Option<ClockKind>,
+    /// EEPROM read size, 4 or 8 (default 8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eeprom_read_bytes: Option<u8>,
     /// The line (empty in the file: the arm).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub device: Vec<DeviceConfig>,
     /// The arm's world.
     #[serde(default)]
@@ -480,21 +505,6 @@ pub struct Config {
     /// Faults.
     #[serde(default)]
     pub faults: FaultsConfig,
-}
-
-impl Default for Config {
-    /// The arm (eight SubDevices) in the default world, no faults.
-    fn default() -> Self {
-        Self {
-            clock: ClockKind::Real,
-            eeprom_read_bytes: 8,
-            device: vec![DeviceConfig::arm()],
-            world: WorldConfig::default(),
-            sensor: SensorConfig::default(),
-            drives: DrivesConfig::default(),
-            faults: FaultsConfig::default(),
-        }
-    }
 }
 
 fn invalid(key: String, value: impl core::fmt::Display, expected: &'static str) -> ConfigError {
@@ -536,6 +546,29 @@ fn sensor_error(e: AppError) -> ConfigError {
     }
 }
 
+/// A surface `h = tip z + profile(s)`, s along `direction` from `origin` (default the tip).
+fn profile_surface(
+    profile: iaac_core::profile::Profile,
+    origin: Option<[f64; 2]>,
+    direction: [f64; 2],
+    tip: nalgebra::Vector3<f64>,
+) -> Result<Box<dyn SurfaceModel>, ConfigError> {
+    let origin = origin.unwrap_or([tip.x, tip.y]);
+    if origin.iter().any(|v| !v.is_finite()) {
+        return Err(invalid(
+            "world.surface.origin".into(),
+            format!("{origin:?}"),
+            "finite coordinates",
+        ));
+    }
+    let s = ProfileSurface::new(profile, (origin[0], origin[1]), (direction[0], direction[1]))
+        .map_err(|e| model("world.surface.direction", e))?;
+    Ok(Box::new(Raised {
+        surface: s,
+        dz: tip.z,
+    }))
+}
+
 /// Lifts the surface heights by the tip's start height (keys are relative to the tip).
 #[derive(Debug)]
 struct Raised<S> {
@@ -570,12 +603,29 @@ impl Config {
 
     /// Parse and validate TOML text.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let mut c: Config = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
-        if c.device.is_empty() {
-            c.device.push(DeviceConfig::arm());
-        }
+        let c: Config = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
         c.validate()?;
         Ok(c)
+    }
+
+    /// The clock (real time unless the file says otherwise).
+    pub fn clock(&self) -> ClockKind {
+        self.clock.unwrap_or_default()
+    }
+
+    /// The EEPROM read size, bytes (8 unless the file says otherwise).
+    pub fn eeprom_read_bytes(&self) -> u8 {
+        self.eeprom_read_bytes.unwrap_or_else(default_read_bytes)
+    }
+
+    /// The devices of the line, in order: the file's `[[device]]` list, or the arm when it has
+    /// none.
+    pub fn line(&self) -> Vec<DeviceConfig> {
+        if self.device.is_empty() {
+            vec![DeviceConfig::arm()]
+        } else {
+            self.device.clone()
+        }
     }
 
     /// Read, parse and validate a file.
@@ -589,13 +639,13 @@ impl Config {
 
     /// Number of devices on the line.
     pub fn device_count(&self) -> usize {
-        self.device.iter().map(DeviceConfig::count).sum()
+        self.line().iter().map(DeviceConfig::count).sum()
     }
 
     /// What sits at each position of the line.
     pub fn layout(&self) -> Vec<Slot> {
         let mut out = Vec::new();
-        for d in &self.device {
+        for d in &self.line() {
             match d.kind {
                 DeviceKind::Arm => {
                     out.extend((0..7).map(Slot::Drive));
@@ -608,24 +658,18 @@ impl Config {
     }
 
     fn has_arm(&self) -> bool {
-        self.device.iter().any(|d| d.kind == DeviceKind::Arm)
+        self.line().iter().any(|d| d.kind == DeviceKind::Arm)
     }
 
     /// Check every value against its valid range (and build the arm's models once, so that
     /// [`Config::build_bus`] cannot fail on a validated configuration).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if self.eeprom_read_bytes != 4 && self.eeprom_read_bytes != 8 {
-            return Err(invalid(
-                "eeprom_read_bytes".into(),
-                self.eeprom_read_bytes,
-                "4 or 8",
-            ));
-        }
-        if self.device.is_empty() {
-            return Err(invalid("device".into(), "[]", "at least one [[device]]"));
+        let read = self.eeprom_read_bytes();
+        if read != 4 && read != 8 {
+            return Err(invalid("eeprom_read_bytes".into(), read, "4 or 8"));
         }
         let mut arms = 0;
-        for (i, d) in self.device.iter().enumerate() {
+        for (i, d) in self.line().iter().enumerate() {
             let k = |f: &str| format!("device[{i}].{f}");
             match d.kind {
                 DeviceKind::Arm => {
@@ -719,30 +763,30 @@ impl Config {
     ) -> Result<(), ConfigError> {
         use EventKind::*;
         let k = |f: &str| format!("faults.event[{i}].{f}");
-        if !e.at_s.is_finite() || e.at_s < 0.0 {
-            return Err(invalid(k("at_s"), e.at_s, "a finite time >= 0 s"));
+        if !e.at.is_finite() || e.at < 0.0 {
+            return Err(invalid(k("at"), e.at, "a finite time >= 0 s"));
         }
-        if let Some(d) = e.duration_s
+        if let Some(d) = e.duration
             && (!d.is_finite() || d < 0.0)
         {
-            return Err(invalid(k("duration_s"), d, "a finite duration >= 0 s"));
+            return Err(invalid(k("duration"), d, "a finite duration >= 0 s"));
         }
         let duration_rule = match e.kind {
             LinkDown | PowerLoss | WkcError | EncoderGlitch => Some(true),
             DriveFault | FtHeal => Some(false),
             FtStuck | FtNan | FtSaturated | FtOverRange => None,
         };
-        match (duration_rule, e.duration_s) {
+        match (duration_rule, e.duration) {
             (Some(true), None) => {
                 return Err(invalid(
-                    k("duration_s"),
+                    k("duration"),
                     "missing",
                     "a duration for this kind",
                 ));
             }
             (Some(false), Some(d)) => {
                 return Err(invalid(
-                    k("duration_s"),
+                    k("duration"),
                     d,
                     "absent (drive_fault latches until a fault reset; ft_heal is instant)",
                 ));
@@ -832,14 +876,14 @@ impl Config {
 
     fn arm_q0(&self) -> Result<[f64; 7], ConfigError> {
         let mut q0 = [0.0; 7];
-        for (j, (q, d)) in q0.iter_mut().zip(self.world.pose_deg).enumerate() {
+        for (j, (q, d)) in q0.iter_mut().zip(self.world.initial_deg).enumerate() {
             if !d.is_finite() {
-                return Err(invalid(format!("world.pose_deg[{j}]"), d, "a finite angle"));
+                return Err(invalid(format!("world.initial_deg[{j}]"), d, "a finite angle"));
             }
             *q = d.to_radians();
         }
         arm_devices_with_encoder(q0, self.sensor.params(), self.drives.counts_per_rev())
-            .map_err(|e| model("world.pose_deg", e))?;
+            .map_err(|e| model("world.initial_deg", e))?;
         Ok(q0)
     }
 
@@ -848,25 +892,21 @@ impl Config {
     pub fn world_model(&self) -> Result<World, ConfigError> {
         let w = &self.world;
         let mut q0 = [0.0; 7];
-        for (j, (q, d)) in q0.iter_mut().zip(w.pose_deg).enumerate() {
+        for (j, (q, d)) in q0.iter_mut().zip(w.initial_deg).enumerate() {
             if !d.is_finite() {
-                return Err(invalid(format!("world.pose_deg[{j}]"), d, "a finite angle"));
+                return Err(invalid(format!("world.initial_deg[{j}]"), d, "a finite angle"));
             }
             *q = d.to_radians();
         }
-        let arm = paper_arm(w.tool_length_m).map_err(|e| model("world.tool_length_m", e))?;
+        let arm = paper_arm(w.tool()).map_err(|e| model("world.tool", e))?;
         let tip = crate::world::ArmModel::tcp(&arm, &q0).translation.vector;
         let surface: Box<dyn SurfaceModel> = match &w.surface {
             SurfaceConfig::Plane {
-                height_m,
+                height,
                 slope_x,
                 slope_y,
             } => {
-                for (key, v) in [
-                    ("height_m", height_m),
-                    ("slope_x", slope_x),
-                    ("slope_y", slope_y),
-                ] {
+                for (key, v) in [("height", height), ("slope_x", slope_x), ("slope_y", slope_y)] {
                     if !v.is_finite() {
                         return Err(invalid(
                             format!("world.surface.{key}"),
@@ -875,32 +915,48 @@ impl Config {
                         ));
                     }
                 }
-                let z0 = tip.z + height_m - slope_x * tip.x - slope_y * tip.y;
+                let z0 = tip.z + height - slope_x * tip.x - slope_y * tip.y;
                 Box::new(Plane::new(z0, *slope_x, *slope_y).map_err(|e| model("world.surface", e))?)
+            }
+            SurfaceConfig::Ridge {
+                height,
+                amplitude,
+                wavelength,
+                origin,
+                direction,
+            } => {
+                if !(amplitude.is_finite() && *amplitude >= 0.0) {
+                    return Err(invalid(
+                        "world.surface.amplitude".into(),
+                        amplitude,
+                        "a finite height >= 0 m",
+                    ));
+                }
+                if !(wavelength.is_finite() && *wavelength > 0.0) {
+                    return Err(invalid(
+                        "world.surface.wavelength".into(),
+                        wavelength,
+                        "a finite length > 0 m",
+                    ));
+                }
+                let profile = iaac_core::profile::Profile::sinusoid(
+                    *height,
+                    *amplitude,
+                    1.0 / wavelength,
+                    0.0,
+                )
+                .map_err(|e| model("world.surface.height", e))?;
+                profile_surface(profile, *origin, *direction, tip)?
             }
             SurfaceConfig::Profile {
                 profile,
-                origin_m,
+                origin,
                 direction,
             } => {
                 let p = profile
                     .build()
                     .map_err(|e| model("world.surface.profile", e))?;
-                let origin = origin_m.unwrap_or([tip.x, tip.y]);
-                if origin.iter().any(|v| !v.is_finite()) {
-                    return Err(invalid(
-                        "world.surface.origin_m".into(),
-                        format!("{origin:?}"),
-                        "finite coordinates",
-                    ));
-                }
-                let s =
-                    ProfileSurface::new(p, (origin[0], origin[1]), (direction[0], direction[1]))
-                        .map_err(|e| model("world.surface.direction", e))?;
-                Box::new(Raised {
-                    surface: s,
-                    dz: tip.z,
-                })
+                profile_surface(p, *origin, *direction, tip)?
             }
         };
         let scene = Scene::new(Box::new(arm), surface, w.ke).map_err(|e| model("world.ke", e))?;
@@ -915,8 +971,8 @@ impl Config {
         let sensor = layout.iter().position(|&l| l == Slot::Sensor).unwrap_or(0);
         let mut events = Vec::new();
         for e in &self.faults.event {
-            let at_ns = s(e.at_s);
-            let duration_ns = s(e.duration_s.unwrap_or(0.0));
+            let at_ns = s(e.at);
+            let duration_ns = s(e.duration.unwrap_or(0.0));
             let app = |device, fault| FaultKind::App { device, fault };
             let dev = e.device.unwrap_or(sensor);
             let ft = |f| app(dev, AppFault::Sensor(f));
@@ -950,7 +1006,7 @@ impl Config {
                 duration_ns,
                 kind,
             });
-            if e.kind.is_sensor() && e.kind != EventKind::FtHeal && e.duration_s.is_some() {
+            if e.kind.is_sensor() && e.kind != EventKind::FtHeal && e.duration.is_some() {
                 events.push(FaultEvent {
                     at_ns: at_ns.saturating_add(duration_ns),
                     duration_ns: 0,
@@ -973,13 +1029,13 @@ impl Config {
     /// Only on a configuration that [`Config::validate`] refuses.
     pub fn devices(&self) -> Result<Vec<SubDevice>, ConfigError> {
         let mut out = Vec::new();
-        let read_8 = self.eeprom_read_bytes == 8;
-        for d in &self.device {
+        let read_8 = self.eeprom_read_bytes() == 8;
+        for d in &self.line() {
             match d.kind {
                 DeviceKind::Arm => {
                     let (q0, ft) = (self.arm_q0()?, self.sensor.params());
                     for dev in arm_devices_with_encoder(q0, ft, self.drives.counts_per_rev())
-                        .map_err(|e| model("world.pose_deg", e))?
+                        .map_err(|e| model("world.initial_deg", e))?
                     {
                         let cfg = EscConfig {
                             eeprom_read_8: read_8,
@@ -1024,8 +1080,8 @@ impl Config {
     /// # Errors
     /// Only on a configuration that [`Config::validate`] refuses.
     pub fn build_bus(&self) -> Result<(Bus, Option<VirtualClock>), ConfigError> {
-        let (clock, handle): (Box<dyn Clock>, _) = match self.clock {
-            ClockKind::Real => (Box::new(RealClock::new()), None),
+        let (clock, handle): (Box<dyn Clock>, _) = match self.clock() {
+            ClockKind::Realtime => (Box::new(RealClock::new()), None),
             ClockKind::Virtual => {
                 let v = VirtualClock::new();
                 (Box::new(v.clone()), Some(v))

@@ -82,11 +82,11 @@ impl Server {
         observer: Option<Observer>,
     ) -> Result<Server, StartError> {
         config.validate()?;
-        if config.clock != ClockKind::Real {
+        if config.clock() != ClockKind::Realtime {
             return Err(ConfigError::Invalid {
                 key: "clock".into(),
                 value: "\"virtual\"".into(),
-                expected: "\"real\" when serving on a socket",
+                expected: "\"realtime\" when serving on a socket",
             }
             .into());
         }

@@ -24,8 +24,8 @@ fn parses_a_full_io_file() {
         [[faults.event]]
         kind = "power_loss"
         device = 3
-        at_s = 1.5
-        duration_s = 0.25
+        at = 1.5
+        duration = 0.25
         "#,
     )
     .unwrap();
@@ -85,7 +85,7 @@ fn the_default_and_an_empty_file_are_the_arm_over_a_surface_1_mm_under_the_probe
 fn world_keys_set_the_pose_the_stiffness_and_the_surface() {
     // A plane 2 mm above the tip at the start pose: 2 mm penetration, ke·d along the normal.
     let c = Config::from_toml(
-        "[world]\nke = 10000.0\n[world.surface]\nkind = \"plane\"\nheight_m = 0.002\n",
+        "[world]\nke = 10000.0\n[world.surface]\nkind = \"plane\"\nheight = 0.002\n",
     )
     .unwrap();
     let mut w = c.world_model().unwrap();
@@ -114,7 +114,7 @@ fn world_keys_set_the_pose_the_stiffness_and_the_surface() {
         w.penetration()
     );
     // A different pose moves the arm.
-    let c = Config::from_toml("[world]\npose_deg = [0, 50, 0, 70, 0, 60, 0]\n").unwrap();
+    let c = Config::from_toml("[world]\ninitial_deg = [0, 50, 0, 70, 0, 60, 0]\n").unwrap();
     let (bus, _) = c.build_bus().unwrap();
     assert!((bus.world().joint(1) - 50f64.to_radians()).abs() < 1e-12);
 }
@@ -132,7 +132,7 @@ fn errors_name_the_key() {
         ),
         ("[faults]\ndrop_rate = 1.5\n", "faults.drop_rate"),
         (
-            "[[faults.event]]\nkind = \"power_loss\"\nat_s = 0\nduration_s = 1\n",
+            "[[faults.event]]\nkind = \"power_loss\"\nat = 0\nduration = 1\n",
             "faults.event[0].device",
         ),
         ("[[device]]\nkind = \"io\"\nbogus = 1\n", "bogus"),
@@ -147,8 +147,8 @@ fn errors_name_the_key() {
             "device[1].kind",
         ),
         ("[world]\nke = -1.0\n", "world.ke"),
-        ("[world]\ntool_length_m = -0.1\n", "world.tool_length_m"),
-        ("[world]\npose_deg = [0, 60, 0, 60, 0, 60]\n", "pose_deg"),
+        ("[world]\ntool = -0.1\n", "world.tool"),
+        ("[world]\ninitial_deg = [0, 60, 0, 60, 0, 60]\n", "initial_deg"),
         ("[world]\nwhat = 1\n", "what"),
         ("[world.surface]\nkind = \"plane\"\nslope = 1\n", "slope"),
         ("[world.surface]\nkind = \"sphere\"\n", "sphere"),
@@ -170,43 +170,43 @@ fn errors_name_the_key() {
             "sensor.force_range",
         ),
         (
-            "[[faults.event]]\nkind = \"drive_fault\"\nat_s = 1\ndevice = 7\n",
+            "[[faults.event]]\nkind = \"drive_fault\"\nat = 1\ndevice = 7\n",
             "faults.event[0].device",
         ),
         (
-            "[[faults.event]]\nkind = \"drive_fault\"\nat_s = 1\n",
+            "[[faults.event]]\nkind = \"drive_fault\"\nat = 1\n",
             "faults.event[0].device",
         ),
         (
-            "[[faults.event]]\nkind = \"drive_fault\"\nat_s = 1\ndevice = 1\nduration_s = 1\n",
-            "faults.event[0].duration_s",
+            "[[faults.event]]\nkind = \"drive_fault\"\nat = 1\ndevice = 1\nduration = 1\n",
+            "faults.event[0].duration",
         ),
         (
-            "[[faults.event]]\nkind = \"encoder_glitch\"\nat_s = 1\ndevice = 1\nduration_s = 1\n",
+            "[[faults.event]]\nkind = \"encoder_glitch\"\nat = 1\ndevice = 1\nduration = 1\n",
             "faults.event[0].offset_counts",
         ),
         (
-            "[[faults.event]]\nkind = \"ft_nan\"\nat_s = 1\ndevice = 2\n",
+            "[[faults.event]]\nkind = \"ft_nan\"\nat = 1\ndevice = 2\n",
             "faults.event[0].device",
         ),
         (
-            "[[faults.event]]\nkind = \"ft_nan\"\nat_s = 1\ncode = 5\n",
+            "[[faults.event]]\nkind = \"ft_nan\"\nat = 1\ncode = 5\n",
             "faults.event[0].code",
         ),
         (
-            "[[faults.event]]\nkind = \"ft_saturated\"\nat_s = -1\n",
-            "faults.event[0].at_s",
+            "[[faults.event]]\nkind = \"ft_saturated\"\nat = -1\n",
+            "faults.event[0].at",
         ),
         (
-            "[[faults.event]]\nkind = \"link_down\"\nat_s = 1\nduration_s = 1\ndevice = 0\n",
+            "[[faults.event]]\nkind = \"link_down\"\nat = 1\nduration = 1\ndevice = 0\n",
             "faults.event[0].device",
         ),
         (
-            "[[faults.event]]\nkind = \"link_down\"\nat_s = 1\n",
-            "faults.event[0].duration_s",
+            "[[faults.event]]\nkind = \"link_down\"\nat = 1\n",
+            "faults.event[0].duration",
         ),
         (
-            "[[device]]\nkind = \"io\"\n[[faults.event]]\nkind = \"ft_stuck\"\nat_s = 1\n",
+            "[[device]]\nkind = \"io\"\n[[faults.event]]\nkind = \"ft_stuck\"\nat = 1\n",
             "faults.event[0].device",
         ),
     ];
@@ -288,25 +288,25 @@ fn scheduled_application_faults_reach_the_drives_and_the_sensor_over_time() {
         torque_noise = 0.0
         [[faults.event]]
         kind = "drive_fault"
-        at_s = 0.010
+        at = 0.010
         device = 3
         code = 0x7500
         [[faults.event]]
         kind = "encoder_glitch"
-        at_s = 0.010
+        at = 0.010
         device = 1
         offset_counts = 500
-        duration_s = 0.005
+        duration = 0.005
         [[faults.event]]
         kind = "ft_nan"
-        at_s = 0.020
-        duration_s = 0.010
+        at = 0.020
+        duration = 0.010
         [[faults.event]]
         kind = "ft_over_range"
-        at_s = 0.040
+        at = 0.040
         [[faults.event]]
         kind = "ft_heal"
-        at_s = 0.050
+        at = 0.050
         "#,
     )
     .unwrap();
@@ -352,7 +352,7 @@ fn scheduled_application_faults_reach_the_drives_and_the_sensor_over_time() {
 #[test]
 fn a_power_loss_of_an_arm_device_brings_it_back_in_init() {
     let c = Config::from_toml(
-        "clock = \"virtual\"\n[[faults.event]]\nkind = \"power_loss\"\ndevice = 5\nat_s = 0.001\nduration_s = 0.002\n",
+        "clock = \"virtual\"\n[[faults.event]]\nkind = \"power_loss\"\ndevice = 5\nat = 0.001\nduration = 0.002\n",
     )
     .unwrap();
     let (mut bus, clock) = c.build_bus().unwrap();

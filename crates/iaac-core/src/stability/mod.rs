@@ -54,6 +54,7 @@ mod feedback;
 mod hurwitz;
 mod ki_bound;
 mod poly;
+mod response;
 mod sampled_loop;
 
 #[cfg(test)]

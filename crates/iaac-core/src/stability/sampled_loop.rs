@@ -39,6 +39,8 @@ pub struct SampledLoop {
     lead: Poly,
     /// ke h² (1 − p)ᵈ Ng(p): multiplies the admittance's numerator.
     lag: Poly,
+    /// The filter, for the loop's frequency response.
+    pub(crate) feedback: Feedback,
 }
 
 impl SampledLoop {
@@ -80,6 +82,7 @@ impl SampledLoop {
             delay,
             lead,
             lag,
+            feedback: *feedback,
         })
     }
 
