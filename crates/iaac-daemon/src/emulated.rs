@@ -259,8 +259,8 @@ impl Drop for EmulatedLink {
 /// ecat-sim's key → the run configuration's key.
 fn run_key(sim_key: &str) -> String {
     for (from, to) in [
-        ("world.pose_deg", "arm.initial_deg"),
-        ("world.tool_length_m", "arm.tool"),
+        ("world.initial_deg", "arm.initial_deg"),
+        ("world.tool", "arm.tool"),
         ("world.surface", "emulator.surface"),
         ("world.", "emulator."),
         ("sensor.", "emulator."),
@@ -307,7 +307,7 @@ impl EmulatorConfig {
                 slope_x,
                 slope_y,
             } => SurfaceConfig::Plane {
-                height_m: -finite("emulator.surface.gap", *gap)?,
+                height: -finite("emulator.surface.gap", *gap)?,
                 slope_x: *slope_x,
                 slope_y: *slope_y,
             },
@@ -328,24 +328,24 @@ impl EmulatorConfig {
                         frequency_hz: 1.0 / l,
                         phase_rad: core::f64::consts::FRAC_PI_2,
                     },
-                    origin_m: None,
+                    origin: None,
                     direction: *direction,
                 }
             }
             SurfaceSpec::Profile { profile, direction } => SurfaceConfig::Profile {
                 profile: profile.clone(),
-                origin_m: None,
+                origin: None,
                 direction: *direction,
             },
         };
         let config = SimConfig {
             clock: match clock {
-                Clock::Virtual => ClockKind::Virtual,
-                Clock::Realtime => ClockKind::Real,
+                Clock::Virtual => Some(ClockKind::Virtual),
+                Clock::Realtime => Some(ClockKind::Realtime),
             },
             world: WorldConfig {
-                pose_deg: arm.initial_deg,
-                tool_length_m: arm.tool,
+                initial_deg: arm.initial_deg,
+                tool: Some(arm.tool),
                 ke: self.ke,
                 surface,
             },
@@ -370,8 +370,8 @@ impl EmulatorConfig {
                     .iter()
                     .map(|e| EventConfig {
                         kind: e.kind,
-                        at_s: e.at_s,
-                        duration_s: e.duration_s,
+                        at: e.at_s,
+                        duration: e.duration_s,
                         device: e.device,
                         code: e.code,
                         offset_counts: e.offset_counts,
