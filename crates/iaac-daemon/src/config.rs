@@ -556,7 +556,7 @@ impl RunConfig {
                     fd: ProfileSpec::Piecewise {
                         pieces: vec![
                             PieceSpec {
-                                from: 0.0,
+                                start: 0.0,
                                 profile: ProfileSpec::Quintic {
                                     t0: 0.0,
                                     t1: 1.0,
@@ -565,7 +565,7 @@ impl RunConfig {
                                 },
                             },
                             PieceSpec {
-                                from: 1.0,
+                                start: 1.0,
                                 profile: ProfileSpec::Constant { value: 5.0 },
                             },
                         ],

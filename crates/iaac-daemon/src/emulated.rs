@@ -326,7 +326,7 @@ impl EmulatorConfig {
                         offset: -gap,
                         amplitude: a,
                         frequency_hz: 1.0 / l,
-                        phase_rad: core::f64::consts::FRAC_PI_2,
+                        phase: core::f64::consts::FRAC_PI_2,
                     },
                     origin: None,
                     direction: *direction,

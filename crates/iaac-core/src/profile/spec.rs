@@ -41,7 +41,7 @@ pub enum ProfileSpec {
         /// Slope per unit of the axis.
         slope: f64,
     },
-    /// `offset + amplitude·sin(2π·frequency_hz·t + phase_rad)`.
+    /// `offset + amplitude·sin(2π·frequency_hz·t + phase)`.
     Sinusoid {
         /// Mean value.
         offset: f64,
@@ -51,7 +51,7 @@ pub enum ProfileSpec {
         frequency_hz: f64,
         /// Phase, rad.
         #[serde(default)]
-        phase_rad: f64,
+        phase: f64,
     },
     /// A quintic (smooth) transition from `v0` at `t0` to `v1` at `t1`.
     Quintic {
@@ -75,9 +75,8 @@ pub enum ProfileSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PieceSpec {
-    /// Where the piece starts (`start` is accepted as another name).
-    #[serde(alias = "start")]
-    pub from: f64,
+    /// Where the piece starts (the first at 0).
+    pub start: f64,
     /// Its profile (a bare number is a constant).
     #[serde(deserialize_with = "number_or_spec")]
     pub profile: ProfileSpec,
@@ -98,13 +97,13 @@ impl ProfileSpec {
                 offset,
                 amplitude,
                 frequency_hz,
-                phase_rad,
-            } => Profile::sinusoid(*offset, *amplitude, *frequency_hz, *phase_rad),
+                phase,
+            } => Profile::sinusoid(*offset, *amplitude, *frequency_hz, *phase),
             Self::Quintic { t0, t1, v0, v1 } => Profile::quintic(*t0, *t1, *v0, *v1),
             Self::Piecewise { pieces } => {
                 let built = pieces
                     .iter()
-                    .map(|p| Ok((p.from, p.profile.build()?)))
+                    .map(|p| Ok((p.start, p.profile.build()?)))
                     .collect::<crate::Result<Vec<_>>>()?;
                 Profile::piecewise(built)
             }
