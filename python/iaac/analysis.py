@@ -27,8 +27,8 @@ The verdict and the ki bound of the sampled loop (:func:`discrete_stable`,
 :func:`discrete_ki_bound`) come from the native core (``iaac._core.sampled_loop_stable`` and
 ``sampled_loop_ki_bound``): an exact sign test, Routh–Hurwitz on the same p-plane polynomial, with
 no root computed. The ki bound takes about 0.1 ms there; its scan and bisection on numpy roots
-took 50 to 150 ms (one to eight samples of delay), and the configuration's gain check
-(:func:`iaac.config.check_stability`) runs it for every axis of every ``set-gains`` request. The
+took 50 to 150 ms (one to eight samples of delay); the run configuration's gain check (in Rust,
+on the same sign test) runs for every ``set-gains`` request. The
 method is documented in ``crates/iaac-core/src/stability/mod.rs``. Everything else here — transfer
 functions, poles, step metrics, margins — is pure Python on numpy, scipy and python-control,
 independent of the core, so that the tests can cross-check the two (the old numpy scan is kept as

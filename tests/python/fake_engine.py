@@ -20,8 +20,8 @@ from typing import Any
 
 import iaac
 import numpy as np
-from iaac import engine as eng
-from iaac.config import ApproachPhase, Config, HoldPhase, MovePhase
+from iaac.run import engine as eng
+from iaac.run.config import Config
 from numpy.typing import NDArray
 
 #: The engine's TelemetrySample::LAYOUT (crates/iaac-engine/src/ring.rs), as a NumPy dtype.
@@ -76,13 +76,13 @@ class FakeEngine:
         self.block = block
         self.start_error = start_error
         self.watchdog = watchdog
-        self.dt = config.cycle.dt
+        self.dt = config.dt
         c = config.controller
-        self.axis = next(a for a in c.axes if a < 3)
+        self.axis = config.force_axis
         self.law = iaac.IntegralAdmittance(list(c.m), list(c.b), list(c.k), list(c.ki), self.dt,
                                            u_max=None if all(math.isinf(u) for u in c.u_max)
                                            else list(c.u_max))
-        self.filter = c.filter.build(config.cycle.rate_hz)
+        self.filter = _filter(c.filter, config.rate_hz)
         self._lock = threading.Lock()
         self._queue: list[NDArray[np.void]] = []
         self._commands: list[eng.Command] = []
@@ -132,8 +132,10 @@ class FakeEngine:
     # ---- the cycle ----------------------------------------------------------------------------
 
     def _surface(self, x: float) -> float:
-        w = self.config.bus.world
-        return -w.gap + w.amplitude * math.sin(2.0 * math.pi * x / w.wavelength)
+        w = self.config.bus.emulator.world.surface
+        if w.kind == "plane":
+            return float(w.height)
+        return float(w.height + w.amplitude * math.sin(2.0 * math.pi * x / w.wavelength))
 
     def _run(self) -> None:
         try:
@@ -151,11 +153,13 @@ class FakeEngine:
     def _loop(self) -> None:
         cfg = self.config
         a = self.axis
-        period_ns = cfg.cycle.period_ns
-        ke = cfg.bus.world.ke
-        rng = np.random.default_rng(cfg.bus.world.seed)
-        noise = cfg.bus.world.noise
+        period_ns = cfg.period_ns
+        ke = cfg.bus.emulator.world.ke
+        sensor = cfg.bus.emulator.sensor
+        rng = np.random.default_rng(sensor.seed)
+        noise = sensor.force_noise
         phases = cfg.task.phases
+        profiles = [_profile(p.fd) if p.kind != "approach" else None for p in phases]
         limit = cfg.safety.force_limit
         watchdog_ns = int(cfg.safety.watchdog_timeout * 1e9)
         wall0 = time.monotonic()
@@ -261,7 +265,7 @@ class FakeEngine:
                 tp = t - phase_t0
                 if paused:
                     pass
-                elif isinstance(p, ApproachPhase):
+                elif p.kind == "approach":
                     xd[:3] = phase_x0[:3] + np.array(p.direction) * p.speed * tp
                     fd[:] = 0.0
                     if f[a] >= p.contact_force:
@@ -273,12 +277,15 @@ class FakeEngine:
                                         "message": f"no contact in phase {phase}"}
                 else:
                     use_law = True
-                    fd[a] = p.fd.eval(tp)
-                    if isinstance(p, MovePhase):
-                        s = min(tp / p.duration, 1.0)
+                    fd[a] = profiles[phase].eval(tp)
+                    if p.kind == "move":
+                        line = np.array(p.line.to) - np.array(p.line["from"])
+                        duration = float(np.linalg.norm(line)) / p.speed
+                        s = min(tp / duration, 1.0)
                         s5 = s * s * s * (10 - 15 * s + 6 * s * s)
-                        xd[:3] = phase_x0[:3] + np.array(p.displacement) * s5
-                    duration = p.duration if isinstance(p, (HoldPhase, MovePhase)) else 0
+                        xd[:3] = phase_x0[:3] + line * s5
+                    else:
+                        duration = p.duration
                     if tp >= duration and phase + 1 < len(phases):
                         phase, phase_t0, phase_x0 = phase + 1, t, xd.copy()
                     elif tp >= duration and pending_stop is None:
@@ -312,7 +319,7 @@ class FakeEngine:
             if mode == "finished":
                 faults |= STOPPED_BIT
             wake = t_ns + late
-            q = np.deg2rad(np.array(cfg.arm.initial_deg))
+            q = np.deg2rad(np.array(cfg.bus.emulator.world.initial_deg))
             block.append((n, t_ns, wake, 20_000, missed, faults, q, q, raw, f, fd.copy(),
                           ex.copy(), xd.copy(), xr.copy(), [0x1237] * 7 + [0],
                           NO_FORCE_AGE, len(phases) if completed else phase))
@@ -335,3 +342,20 @@ class FakeEngine:
                         time.sleep(ahead)  # the fake's cycle pacing (real time), not a test sync
             if done:
                 return
+
+
+def _profile(spec: Any) -> Any:
+    """The core profile of a phase's fd (a number or a profile table)."""
+    import json
+
+    return iaac.Profile.from_spec(json.dumps(spec.to_dict() if hasattr(spec, "to_dict")
+                                             else spec))
+
+
+def _filter(f: Any, rate_hz: float) -> Any:
+    """The core filter of ``controller.filter`` (None without one)."""
+    if f.kind == "fir":
+        return iaac.FirFilter(f.cutoff_hz, rate_hz, f.taps, f.window)
+    if f.kind == "first_order":
+        return iaac.FirstOrderLowPass(f.cutoff_hz, rate_hz)
+    return None

@@ -12,15 +12,13 @@ from pathlib import Path
 from typing import Any
 
 from fake_engine import FakeEngine
-from iaac import config, supervisor
+from iaac.run import config, supervisor
 from rich.console import Console
 
 
 def paper_config(clock: str = "virtual", **cycle: Any) -> config.Config:
-    """The embedded default on the given clock."""
-    base = config.default()
-    return base.with_overrides(cycle=config.CycleConfig(
-        cycle.get("rate_hz", 1000.0), clock, cycle.get("duration", 0.0)))  # type: ignore[arg-type]
+    """The embedded default on the given clock (and the given ``cycle`` keys)."""
+    return config.default().with_changes({"cycle": {"clock": clock, **cycle}})
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float = 30.0, what: str = "condition"

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from iaac import api, engine
+from iaac.run import api, engine
 from iaac.cli import main
 from supervised import Running, running, wait_for
 
@@ -48,15 +48,13 @@ def live(tmp_path: Path) -> Any:
 @pytest.fixture(scope="module")
 def shared(tmp_path_factory: pytest.TempPathFactory) -> Any:
     """One run for the many refused-request cases (each leaves it unchanged, which is checked)."""
-    import dataclasses
-
-    from iaac import config
     from supervised import paper_config
 
     cfg = paper_config("realtime")
     # A long hold, so the run outlasts the cases however slow the machine.
-    phases = (*cfg.task.phases[:1], config.HoldPhase(config.parse_profile("fd", 5.0), 600.0))
-    cfg = dataclasses.replace(cfg, task=config.TaskConfig(phases))
+    approach = cfg.task.phases[0].to_dict()
+    cfg = cfg.with_changes({"task": {"phases": [approach, {"kind": "hold", "duration": 600.0,
+                                                           "fd": 5.0}]}})
     with running(tmp_path_factory.mktemp("shared"), cfg) as r:
         wait_for(lambda: (ask(r, {"cmd": "status"})["status"].get("phase") or 0) >= 1, 30,
                  "contact")
@@ -126,13 +124,13 @@ def test_set_gains_validated_then_applied(live: Running) -> None:
     g = sent(live, engine.SetGains)[-1]
     assert (g.axis, g.m, g.b, g.k, g.ki) == (2, 1.0, 320.0, 0.0, 10.0)
     assert math.isinf(g.u_max) is False and g.u_max == 50.0
-    assert live.sup.controller().ki[2] == 10.0
+    assert live.sup.current_config().controller.ki[2] == 10.0
 
 
 @pytest.mark.parametrize(("msg", "code", "words"), [
     ({"cmd": "set_gains", "axis": "z", "ki": 500.0}, "unstable_gains", ["ki[2] = 500", "ki <"]),
-    ({"cmd": "set_gains", "axis": "z", "ki": -1}, "invalid_value", ["ki = -1", "[0, inf)"]),
-    ({"cmd": "set_gains", "axis": "z", "m": 0}, "invalid_value", ["m = 0", "(0, inf)"]),
+    ({"cmd": "set_gains", "axis": "z", "ki": -1}, "invalid_value", ["ki[2] = -1", "[0, inf)"]),
+    ({"cmd": "set_gains", "axis": "z", "m": 0}, "invalid_value", ["m[2] = 0", "(0, inf)"]),
     ({"cmd": "set_gains", "axis": "z", "b": "high"}, "invalid_value", ["b = 'high'"]),
     ({"cmd": "set_gains", "axis": "z", "ki": [1, 2]}, "invalid_value", ["ki"]),
     ({"cmd": "set_gains", "axis": "x", "ki": 1}, "invalid_value", ["axis = 'x'", "z"]),
@@ -181,13 +179,13 @@ def test_bad_requests_are_refused_and_change_nothing(
         shared: Running, msg: Any, code: str, words: list[str]) -> None:
     live = shared
     before = (len(live.fake.commands_seen) - len(sent(live, engine.Heartbeat)),
-              live.sup.controller(), live.sup._commanded_fd, live.sup._profile)
+              live.sup.current_config(), live.sup._commanded_fd, live.sup._profile)
     r = ask(live, msg)
     assert r["ok"] is False and r["error"]["code"] == code, r
     for w in words:
         assert w in r["error"]["message"], r
     after = (len(live.fake.commands_seen) - len(sent(live, engine.Heartbeat)),
-             live.sup.controller(), live.sup._commanded_fd, live.sup._profile)
+             live.sup.current_config(), live.sup._commanded_fd, live.sup._profile)
     assert after == before, "nothing reached the engine"
 
 
@@ -269,7 +267,7 @@ class _Recorder:
     """A ControlTarget that records every mutating call (for the property below)."""
 
     def __init__(self) -> None:
-        from iaac import config
+        from iaac.run import config
 
         self.cfg = config.default()
         self.calls: list[str] = []
@@ -277,14 +275,8 @@ class _Recorder:
     def status(self) -> dict[str, Any]:
         return {"mode": "running"}
 
-    def controller(self) -> Any:
-        return self.cfg.controller
-
-    def rate_hz(self) -> float:
-        return self.cfg.cycle.rate_hz
-
-    def force_limit(self) -> tuple[float, ...]:
-        return self.cfg.safety.force_limit
+    def current_config(self) -> Any:
+        return self.cfg
 
     def current_fd(self) -> tuple[float, ...]:
         return (0.0,) * 6

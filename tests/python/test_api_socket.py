@@ -9,7 +9,6 @@ The attacks need a second, unprivileged user: root creates it (``useradd``), and
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import pwd
@@ -28,8 +27,9 @@ from pathlib import Path
 
 import pytest
 from fake_engine import FakeEngine
-from iaac import api, config, supervisor
-from iaac.config import UnsafeSocketError, default_socket_path
+from iaac.run import api, config, supervisor
+from iaac.errors import UnsafeSocketError
+from iaac.run.sockets import default_socket_path
 from netns import unavailable
 from rich.console import Console
 from supervised import Running, paper_config, running, wait_for
@@ -124,8 +124,9 @@ def clean_env(**extra: str) -> dict[str, str]:
 def long_config() -> config.Config:
     """The paper's task with a ten-minute hold: the run outlasts any test."""
     cfg = paper_config("realtime")
-    phases = (*cfg.task.phases[:1], config.HoldPhase(config.parse_profile("fd", 5.0), 600.0))
-    return dataclasses.replace(cfg, task=config.TaskConfig(phases))
+    approach = cfg.task.phases[0].to_dict()
+    return cfg.with_changes({"task": {"phases": [approach, {"kind": "hold", "duration": 600.0,
+                                                            "fd": 5.0}]}})
 
 
 # ---- the default path --------------------------------------------------------------------------

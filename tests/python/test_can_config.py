@@ -11,7 +11,8 @@ import sys
 import textwrap
 
 import pytest
-from iaac import _core, cli, config
+from iaac import _core, cli
+from iaac.run import config
 from iaac.run_config import to_run_config, to_run_config_json
 from netns import multicast_namespace
 

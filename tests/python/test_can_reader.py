@@ -20,7 +20,7 @@ from iaac.can import (
     replay,
     to_monotonic,
 )
-from iaac.can.emulator import Fault, parse_fault
+from iaac.emulate.can import Fault, parse_fault
 from iaac.can.layout import STATUS_LINK_FAULT, STATUS_SENSOR_FAULT
 from supervised import wait_for
 

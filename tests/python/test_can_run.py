@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from iaac import config, telemetry
+from iaac.run import config, telemetry
 from iaac.can import replay
 
 ENV = {**os.environ, "COLUMNS": "120"}

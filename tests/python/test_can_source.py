@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import can
 import pytest
-from iaac import config
+from iaac.run import config
 from iaac.can import CanForceSource, FrameLayout, encode_sample
 from supervised import wait_for
 

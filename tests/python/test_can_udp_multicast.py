@@ -22,7 +22,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from iaac import config
+from iaac.run import config
 from iaac.can import FRAME_ERRORS
 from netns import multicast_namespace
 

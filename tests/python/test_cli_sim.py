@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from iaac import cli
-from iaac.emulator import Emulator, Stats
+from iaac.emulate.ethercat import Emulator, Stats
 
 BRD, AL_STATUS = 0x07, 0x0130
 

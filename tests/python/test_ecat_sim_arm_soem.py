@@ -157,7 +157,7 @@ def veth_pair():
 def test_the_in_process_handle_answers_soem_while_it_holds_the_gil(veth_pair):
     """pysoem holds the GIL through config_init and config_map: the emulator's native thread in
     the same process must answer anyway."""
-    from iaac.emulator import Emulator
+    from iaac.emulate.ethercat import Emulator
 
     host, peer = veth_pair
     with Emulator(iface=peer) as emu:

@@ -18,14 +18,14 @@ LAYOUT_FIELDS = ("cycle", "time_ns", "wake_ns", "busy_ns", "missed", "faults", "
                  "force_age_ns", "phase")
 
 
-def _config(**overrides: object) -> str:
-    c = json.loads(_core.default_run_config())
-    c.update(overrides)
-    return json.dumps(c)
+def _config(**cycle: object) -> _core.RunConfig:
+    """The embedded default on the virtual clock, with ``cycle`` keys changed."""
+    return _core.RunConfig.default().with_changes(
+        json.dumps({"cycle": {"clock": "virtual", **cycle}}))
 
 
 def test_the_default_task_runs_from_python_drained_while_it_runs():
-    engine = _core.Engine(_core.default_run_config())
+    engine = _core.Engine(_config())
     assert not engine.finished
     engine.start()
     chunks = []
@@ -74,7 +74,7 @@ def test_the_default_task_runs_from_python_drained_while_it_runs():
 
 
 def test_drain_honours_max_and_stats_count_cycles():
-    engine = _core.Engine(_config(max_cycles=1500))
+    engine = _core.Engine(_config(duration=1.5))
     engine.start()
     report = engine.join()
     assert report["stop"]["kind"] == "shutdown"
@@ -88,7 +88,8 @@ def test_drain_honours_max_and_stats_count_cycles():
 
 def test_commands_reach_the_cycle_and_a_stop_is_commanded():
     # Without autostart the engine holds after the tare until "start"; "stop" then ends it.
-    engine = _core.Engine(_config(autostart=False, max_cycles=200_000))
+    engine = _core.Engine(_core.RunConfig.default().with_changes(json.dumps(
+        {"cycle": {"clock": "virtual", "duration": 200.0}, "task": {"autostart": False}})))
     engine.start()
     engine.send({"command": "heartbeat", "seq": 1})
     engine.send({"command": "set_gains", "axis": 2, "m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0,
@@ -108,24 +109,28 @@ def test_the_telemetry_dtype_has_the_fields_of_the_layout():
     assert dt["wrench_raw"].shape == (6,)
     assert dt["statuswords"].shape == (8,) and dt["statuswords"].base == np.dtype("<u2")
     assert dt["cycle"] == np.dtype("<u8") and dt["faults"] == np.dtype("<u4")
-    engine = _core.Engine(_core.default_run_config())
+    engine = _core.Engine(_config())
     assert engine.drain().dtype == dt  # empty, before the start
     assert len(engine.drain()) == 0
 
 
-@pytest.mark.parametrize(("config", "key"), [
-    ('{"rate": 1000}', "rate"),
-    ('{"controller": {"ki": [0, 0, -1, 0, 0, 0]}}', "controller.ki[2]"),
-    ('{"controller": {"filter": {"kind": "fir", "cutoff_hz": 50, "taps": 14, "window": "hann"}}}',
+@pytest.mark.parametrize(("changes", "key"), [
+    ({"rate": 1000}, "rate"),
+    ({"controller": {"ki": [0, 0, -1, 0, 0, 0]}}, "controller.ki[2]"),
+    ({"controller": {"filter": {"kind": "fir", "cutoff_hz": 50, "taps": 14, "window": "hann"}}},
      "controller.filter.taps"),
-    ('{"emulator": {"surface": {"kind": "flat", "gap": 0.003, "tilt": 1}}}', "emulator.surface.tilt"),
-    ('{"task": []}', "task"),
-    ('{"clock": "fast"}', "clock"),
-    ('not json', "."),
+    ({"bus": {"emulator": {"world": {"surface": {"kind": "plane", "tilt": 1}}}}},
+     "bus.emulator.world.surface.tilt"),
+    ({"task": {"phases": []}}, "task.phases"),
+    ({"cycle": {"clock": "fast"}}, "cycle.clock"),
 ])
-def test_bad_configs_are_refused_by_key(config: str, key: str):
-    with pytest.raises(ValueError, match=re.escape(f"config key `{key}`")):
-        _core.Engine(config)
+def test_bad_configs_are_refused_by_key(changes: dict, key: str):
+    with pytest.raises(_core.ConfigError) as info:
+        _core.RunConfig.default().with_changes(json.dumps(changes))
+    assert info.value.key == key, str(info.value)
+    with pytest.raises(_core.ConfigError) as info:
+        _core.RunConfig.from_toml("not toml [")
+    assert info.value.key == "(file)"
 
 
 @pytest.mark.parametrize(("command", "needle"), [
@@ -139,7 +144,7 @@ def test_bad_configs_are_refused_by_key(config: str, key: str):
     ({"fd": [0] * 6}, "`command` is missing"),
 ])
 def test_bad_commands_are_refused_by_name_and_nothing_is_sent(command: dict, needle: str):
-    engine = _core.Engine(_config(max_cycles=600))
+    engine = _core.Engine(_config(duration=0.6))
     engine.start()
     with pytest.raises(ValueError) as info:
         engine.send(command)
@@ -150,7 +155,7 @@ def test_bad_commands_are_refused_by_name_and_nothing_is_sent(command: dict, nee
 
 
 def test_send_before_start_and_double_start_are_errors():
-    engine = _core.Engine(_config(max_cycles=300))
+    engine = _core.Engine(_config(duration=0.3))
     with pytest.raises(RuntimeError, match="not running"):
         engine.send({"command": "start"})
     with pytest.raises(RuntimeError, match="not started"):

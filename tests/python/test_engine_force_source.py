@@ -1,4 +1,4 @@
-"""The external force source from Python (issue 6): ``Engine.publish_force`` refuses bad
+"""The external force source from Python: ``Engine.publish_force`` refuses bad
 arguments by name; ``world_wrench`` (engine and standalone emulator) gives the emulated world's
 contact wrench, which the EtherCAT sensor reads plus its noise; samples published from a Python
 thread drive a short real-time run, and a source that falls silent stops it.
@@ -20,25 +20,32 @@ import numpy as np
 import pytest
 
 from iaac import _core
-from iaac.emulator import Emulator
+from iaac.emulate.ethercat import Emulator
 
 #: A hold of 1.5 s after contact: fd 1 → 5 N over 0.5 s, then 5 N.
 TASK = [
     {"kind": "approach", "direction": [0, 0, -1], "speed": 0.01, "contact_force": 1.0,
      "timeout": 1.0},
     {"kind": "hold", "duration": 1.5, "fd": {"kind": "piecewise", "pieces": [
-        [0.0, {"kind": "quintic", "t0": 0, "t1": 0.5, "v0": 1, "v1": 5}], [0.5, 5.0]]}},
+        {"start": 0.0, "profile": {"kind": "quintic", "t0": 0, "t1": 0.5, "v0": 1, "v1": 5}},
+        {"start": 0.5, "profile": 5.0}]}},
 ]
-#: 100 ms: a limit a Python thread keeps on a loaded 2-core machine (a CAN sensor's real limit
-#: is a few of its periods; the cycle's tests in Rust check the rule itself to the cycle).
-EXTERNAL = {"kind": "external", "max_age_s": 0.1}
+#: The force from outside (the supervisor's CAN reader), judged by its age: 100 ms, a limit a
+#: Python thread keeps on a loaded 2-core machine (a CAN sensor's real limit is a few of its
+#: periods; the cycle's tests in Rust check the rule itself to the cycle).
+EXTERNAL = {"source": "can", "max_age": 0.1}
 
 
-def _config(**overrides: Any) -> str:
-    c: dict[str, Any] = {"clock": "realtime", "task": TASK, "max_cycles": 8000,
-                         "emulator": {"surface": {"kind": "flat", "gap": 0.001}}}
-    c.update(overrides)
-    return json.dumps(c)
+def _config(force_sensor: dict[str, Any] | None = None, **changes: Any) -> _core.RunConfig:
+    c: dict[str, Any] = {
+        "cycle": {"clock": "realtime", "duration": 8.0},
+        "bus": {"emulator": {"world": {"surface": {"kind": "plane", "height": -0.001}}}},
+        "task": {"phases": TASK},
+        # No supervisor feeds the watchdog here: a minute of silence is allowed.
+        "safety": {"watchdog_timeout": 60.0}, **changes}
+    if force_sensor is not None:
+        c["force_sensor"] = force_sensor
+    return _core.RunConfig.default().with_changes(json.dumps(c))
 
 
 def _hold_tail(samples: np.ndarray, report: dict[str, Any]) -> np.ndarray:
@@ -63,14 +70,14 @@ def _hold_tail(samples: np.ndarray, report: dict[str, Any]) -> np.ndarray:
     ({"status": False}, "status"),
 ])
 def test_bad_arguments_are_refused_by_name(kwargs: dict[str, Any], name: str):
-    engine = _core.Engine(_config(force_source=EXTERNAL))
+    engine = _core.Engine(_config(EXTERNAL))
     args = {"wrench": [0.0] * 6, "stamp": time.monotonic(), "seq": 1, **kwargs}
     with pytest.raises(ValueError, match=re.escape(f"parameter `{name}`")):
         engine.publish_force(**args)
 
 
 def test_wrench_of_the_wrong_kind_is_a_type_error_and_non_finite_values_pass():
-    engine = _core.Engine(_config(force_source=EXTERNAL))
+    engine = _core.Engine(_config(EXTERNAL))
     for wrong in ("abcdef", [[0.0] * 6], None):
         with pytest.raises(TypeError, match=re.escape("parameter `wrench`")):
             engine.publish_force(wrong, time.monotonic(), 1)
@@ -88,15 +95,15 @@ def test_an_engine_on_the_ethercat_sensor_refuses_published_samples():
         engine.publish_force([0.0] * 6, time.monotonic(), 1)
 
 
-@pytest.mark.parametrize(("overrides", "key"), [
-    ({"clock": "virtual", "force_source": EXTERNAL}, "force_source.kind"),
-    ({"force_source": {"kind": "external", "max_age_s": 0}}, "force_source.max_age_s"),
-    ({"force_source": {"kind": "external"}}, "force_source"),
-    ({"force_source": {"kind": "can"}}, "force_source.kind"),
+@pytest.mark.parametrize(("changes", "key"), [
+    ({"cycle": {"clock": "virtual"}, "force_sensor": EXTERNAL}, "force_sensor.source"),
+    ({"force_sensor": {"source": "can", "max_age": 0}}, "force_sensor.max_age"),
+    ({"force_sensor": {"source": "radio"}}, "force_sensor.source"),
 ])
-def test_bad_force_sources_are_refused_by_key(overrides: dict[str, Any], key: str):
-    with pytest.raises(ValueError, match=re.escape(f"config key `{key}`")):
-        _core.Engine(_config(**overrides))
+def test_bad_force_sources_are_refused_by_key(changes: dict[str, Any], key: str):
+    with pytest.raises(_core.ConfigError) as info:
+        _core.RunConfig.default().with_changes(json.dumps(changes))
+    assert info.value.key == key, str(info.value)
 
 
 def test_world_wrench_is_the_contact_the_ethercat_sensor_reads_without_its_noise():
@@ -161,7 +168,7 @@ class _Source(threading.Thread):
 
 
 def test_samples_published_from_a_python_thread_drive_a_real_time_run():
-    engine = _core.Engine(_config(force_source=EXTERNAL))
+    engine = _core.Engine(_config(EXTERNAL))
     source = _Source(engine)
     source.start()  # publishing before the start is allowed (the slot exists already)
     engine.start()
@@ -179,7 +186,7 @@ def test_samples_published_from_a_python_thread_drive_a_real_time_run():
 
 
 def test_a_source_that_falls_silent_in_contact_retracts_and_stops():
-    engine = _core.Engine(_config(force_source=EXTERNAL))
+    engine = _core.Engine(_config(EXTERNAL))
     source = _Source(engine, silent_when=lambda fz: fz < -3.0)
     source.start()
     engine.start()

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from iaac import _core, config, telemetry
+from iaac import _core
+from iaac.run import config, telemetry
 
 IN_CI = os.environ.get("CI", "").lower() == "true"
 
@@ -83,20 +84,19 @@ def served():
 
 def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     host, proc = served
-    config = json.loads(_core.default_run_config())
-    config.update({
-        "bus": {"interface": host},
-        "clock": "realtime",
-        "rate_hz": 250,
-        "pdu_timeout_ms": 50,
-        "safety": {"max_lost_frames": 20},
-        "task": [
+    config = _core.RunConfig.default().with_changes(json.dumps({
+        "bus": {"interface": host, "pdu_timeout": 0.05},
+        "cycle": {"rate_hz": 250},
+        # The default FIR delays a 250 Hz loop 28 ms, which no ki survives: a first-order filter.
+        "controller": {"filter": {"kind": "first_order", "cutoff_hz": 30.0}},
+        "safety": {"max_lost_frames": 20, "watchdog_timeout": 60.0},
+        "task": {"phases": [
             {"kind": "approach", "direction": [0, 0, -1], "speed": 0.02, "contact_force": 1,
              "timeout": 1},
             {"kind": "hold", "duration": 1.0, "fd": 3},
-        ],
-    })
-    engine = _core.Engine(json.dumps(config))
+        ]},
+    }))
+    engine = _core.Engine(config)
     engine.start()
     report = engine.join()
     samples = engine.drain()

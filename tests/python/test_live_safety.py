@@ -17,23 +17,26 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from iaac import _core, api, config
-from iaac.engine import FAULT_BITS
-from iaac.run_config import to_run_config
+from iaac import _core
+from iaac.run import api, config
+from iaac.run.engine import FAULT_BITS
 from supervised import wait_for
 
 _BIT = {name: 1 << bit for bit, name in FAULT_BITS.items()}
 
 
-def _default_run() -> dict[str, Any]:
+def _default_run(**changes: Any) -> config.Config:
     """The embedded default task (iaac run with no arguments) on the virtual clock."""
-    cfg = config.default()
-    cfg = cfg.with_overrides(cycle=config.CycleConfig(cfg.cycle.rate_hz, "virtual"))
-    return to_run_config(cfg)
+    return config.default().with_changes({"cycle": {"clock": "virtual"}, **changes})
 
 
-def _run(rc: dict[str, Any], commands: list[dict[str, Any]]) -> tuple[dict[str, Any], Any]:
-    engine = _core.Engine(json.dumps(rc))
+def _faults(*events: dict[str, Any]) -> config.Config:
+    """The default run with scheduled faults of the emulated arm."""
+    return _default_run(bus={"emulator": {"faults": {"event": list(events)}}})
+
+
+def _run(rc: config.Config, commands: list[dict[str, Any]]) -> tuple[dict[str, Any], Any]:
+    engine = _core.Engine(rc.native)
     engine.start()
     for c in commands:
         engine.send(c)
@@ -56,10 +59,10 @@ def test_the_cycle_refuses_a_stiffness_beyond_the_sampling_and_the_reference_sta
     xr = xr[np.argmax(np.linalg.norm(xr, axis=1) > 0):]
     step = np.linalg.norm(np.diff(xr, axis=0), axis=1)
     rc = _default_run()
-    bound = rc["safety"]["reference_speed"] / rc["rate_hz"]
+    bound = rc.safety.reference_speed / rc.rate_hz
     assert step.max() <= bound * (1 + 1e-9), step.max()
     force = samples["wrench_filtered"][:, 2]
-    assert force.max() < rc["safety"]["force_limit"][2]
+    assert force.max() < rc.safety.force_limit[2]
 
 
 def test_a_profile_past_the_force_limit_is_clamped_by_the_cycle():
@@ -67,7 +70,7 @@ def test_a_profile_past_the_force_limit_is_clamped_by_the_cycle():
     # stays within the 50 N limit, and the clamp is counted and flagged.
     profile = _core.Profile.sinusoid(5.0, 100.0, 100.0)
     rc = _default_run()
-    engine = _core.Engine(json.dumps(rc))
+    engine = _core.Engine(rc.native)
     engine.start()
     chunks = []
     # Wait for the hold phase, then attack.
@@ -79,7 +82,7 @@ def test_a_profile_past_the_force_limit_is_clamped_by_the_cycle():
     engine.send({"command": "set_force_profile", "axis": 2, "profile": profile})
     report = engine.join()
     samples = np.concatenate([*chunks, engine.drain()])
-    limit = rc["safety"]["force_limit"][2]
+    limit = rc.safety.force_limit[2]
     assert np.abs(samples["fd"][:, 2]).max() <= limit
     clamped = samples["faults"] & _BIT["fd_clamped"] != 0
     assert clamped.any() and report["limits"]["fd_clamped_cycles"] == int(clamped.sum())
@@ -90,10 +93,7 @@ def test_a_profile_past_the_force_limit_is_clamped_by_the_cycle():
 def test_a_frozen_force_sensor_stops_the_default_configuration():
     # The F/T sensor hangs 5 s into the task: readings and sample counter freeze, its status
     # stays clean. The default configuration's counter timeout finds it within 20 ms.
-    rc = _default_run()
-    at = 5.0
-    rc["emulator"]["faults"] = {"event": [{"kind": "ft_stuck", "at_s": at, "device": 7,
-                                           "counter_frozen": True}]}
+    rc = _faults({"kind": "ft_stuck", "at": 5.0, "device": 7, "counter_frozen": True})
     report, samples = _run(rc, [])
     stop = report["stop"]
     assert stop["kind"] == "safety" and "force sensor frozen" in stop["message"], stop
@@ -110,9 +110,7 @@ def test_a_frozen_force_sensor_stops_the_default_configuration():
 def test_a_stuck_reading_with_a_live_counter_stops_the_default_configuration():
     # The insidious case: the counter runs on, the readings do not change. Stuck detection is on
     # by default (100 identical readings), which the emulator's noise never trips by chance.
-    rc = _default_run()
-    rc["emulator"]["faults"] = {"event": [{"kind": "ft_stuck", "at_s": 5.0, "device": 7,
-                                           "counter_frozen": False}]}
+    rc = _faults({"kind": "ft_stuck", "at": 5.0, "device": 7, "counter_frozen": False})
     report, _ = _run(rc, [])
     stop = report["stop"]
     assert stop["kind"] == "safety" and "stuck" in stop["message"], stop

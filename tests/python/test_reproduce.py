@@ -4,7 +4,6 @@ must hold, asserted on one ``--quick`` run through the command line (module fixt
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import io
 import json
 import math
@@ -15,9 +14,10 @@ import numpy as np
 import pytest
 
 import iaac
-from iaac import analysis, config
+from iaac import analysis
+from iaac.run import config
 from iaac.cli import SUBCOMMANDS, main
-from iaac.engine import EngineError
+from iaac.errors import EngineError
 from iaac.reproduce import PARTS, total_steps
 from iaac.reproduce import accuracy, fig5, report, section4, section5, stability
 from iaac.reproduce._common import monotone
@@ -227,8 +227,7 @@ def test_a_stack_run_that_stops_early_is_an_error_naming_it(
 
     def limited(periods: int, noise: float) -> config.Config:
         c = real(periods, noise)
-        return c.with_overrides(safety=dataclasses.replace(
-            c.safety, force_limit=(50.0, 50.0, 20.2, 5.0, 5.0, 5.0)))
+        return c.with_changes({"safety": {"force_limit": [50.0, 50.0, 20.2, 5.0, 5.0, 5.0]}})
 
     monkeypatch.setattr(section5, "fixed_point_config", limited)
     with pytest.raises(EngineError, match=r"the fixed-point run stopped before its end \(safety"):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from iaac import api, config, engine, telemetry
+from iaac.run import api, config, engine, telemetry
 from iaac.run_config import to_run_config, to_run_config_json
 from supervised import wait_for
 
@@ -116,7 +116,7 @@ def test_a_bus_that_does_not_come_up_is_one_line_and_exit_3(tmp_path: Path) -> N
 
 
 def test_commands_become_the_bindings_dicts() -> None:
-    from iaac.engine import _command_dict
+    from iaac.run.engine import _command_dict
 
     assert _command_dict(engine.SetForce((0, 0, 5, 0, 0, 0))) == {
         "command": "set_force", "fd": [0.0, 0.0, 5.0, 0.0, 0.0, 0.0]}

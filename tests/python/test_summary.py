@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fake_engine import SAMPLE_DTYPE, FakeEngine
-from iaac import config, summary, telemetry
+from iaac.run import config, summary, telemetry
 from rich.console import Console
 
 
@@ -76,7 +76,7 @@ def test_empty_run_has_no_phases_and_nan_free_json(tmp_path: Path) -> None:
 
 
 def test_summarize_a_recorded_fake_run_and_render(tmp_path: Path) -> None:
-    cfg = config.default().with_overrides(cycle=config.CycleConfig(1000.0, "virtual", 0.0))
+    cfg = config.default().with_changes({"cycle": {"clock": "virtual"}})
     fake = FakeEngine(cfg, watchdog=False)
     path = tmp_path / "run.mcap"
     w = telemetry.TelemetryWriter(path, config=cfg.to_dict())

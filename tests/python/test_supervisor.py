@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fake_engine import FakeEngine, Inject
-from iaac import api, engine, supervisor, telemetry
+from iaac.run import api, engine, supervisor, telemetry
 from iaac.cli import main
-from iaac.supervisor import RunOptions, Supervisor
+from iaac.run.supervisor import RunOptions, Supervisor
 from rich.console import Console
 from supervised import paper_config, running, wait_for
 
@@ -123,7 +123,7 @@ def test_a_build_without_the_engine_binding_fails_clearly_and_starts_nothing(
 
 @pytest.mark.parametrize(("argv", "named"), [
     (["--rate", "0.5"], "--rate"),
-    (["--rate", "20000"], "--rate"),
+    (["--rate", "25000"], "--rate"),
     (["--iface", "a b"], "--iface"),
     (["--duration", "-2"], "--duration"),
     (["--duration", "nan"], "--duration"),
@@ -138,7 +138,7 @@ def test_run_refuses_bad_options_with_exit_2_naming_them(
 
 def test_run_refuses_a_bad_config_file_naming_the_key(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from iaac import config
+    from iaac.run import config
 
     bad = tmp_path / "bad.toml"
     bad.write_text(config.DEFAULT_TOML.replace("ki = 5.0", "ki = 400.0"))
@@ -156,7 +156,7 @@ def test_run_options_override_the_file(tmp_path: Path) -> None:
                               telemetry="", socket="", clock="virtual")
     cfg = load_config(args)
     assert (cfg.bus.interface, cfg.cycle.duration, cfg.cycle.rate_hz) == ("eth1", 3.0, 4000.0)
-    assert cfg.telemetry.file == "" and cfg.api.socket_path() is None
+    assert cfg.telemetry.file == "" and cfg.api.socket == ""
     assert cfg.cycle.clock == "virtual"
 
 
@@ -193,7 +193,7 @@ SIGTERM_SCRIPT = textwrap.dedent("""
     sys.path.insert(0, {tests!r})
     from fake_engine import FakeEngine
     from supervised import paper_config
-    from iaac import supervisor
+    from iaac.run import supervisor
     cfg = paper_config("realtime")
     opts = supervisor.RunOptions(telemetry={tele!r}, summary={summ!r}, socket={sock!r},
                                  live=False, signals=True)
@@ -239,7 +239,7 @@ def test_a_signal_stops_cleanly_with_complete_telemetry(tmp_path: Path, signum: 
 
 
 def test_live_status_draws_on_a_terminal_and_stays_off_otherwise(tmp_path: Path) -> None:
-    from iaac.status import LiveStatus
+    from iaac.run.status import LiveStatus
 
     cfg = paper_config("virtual")
     term = Console(record=True, width=100, force_terminal=True)
@@ -257,7 +257,7 @@ def test_live_status_draws_on_a_terminal_and_stays_off_otherwise(tmp_path: Path)
 
 def test_status_table_shows_forces_errors_and_faults() -> None:
     from fake_engine import SAMPLE_DTYPE
-    from iaac.status import status_table
+    from iaac.run.status import status_table
 
     s = np.zeros(1, dtype=SAMPLE_DTYPE)[0]
     s["wrench_filtered"][2] = 5.25

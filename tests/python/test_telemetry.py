@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fake_engine import SAMPLE_DTYPE, FakeEngine
-from iaac import config, telemetry
-from iaac.telemetry import CHANNELS, TelemetryWriter
+from iaac.run import config, telemetry
+from iaac.run.telemetry import CHANNELS, TelemetryWriter
 
 
 def samples(n: int, start: int = 0, period_ns: int = 1_000_000) -> np.ndarray:
@@ -119,7 +119,7 @@ WRITER = textwrap.dedent("""
     import numpy as np
     sys.path.insert(0, {tests!r})
     from fake_engine import SAMPLE_DTYPE
-    from iaac.telemetry import TelemetryWriter
+    from iaac.run.telemetry import TelemetryWriter
     w = TelemetryWriter({path!r}, flush_period={flush!r}, config={{"kill": "test"}})
     t0 = time.monotonic()
     print("t0", t0, flush=True)
@@ -176,8 +176,7 @@ def test_a_writer_killed_with_sigkill_loses_at_most_its_last_second(
 
 
 def test_load_of_the_fake_engines_closed_loop_and_plot(tmp_path: Path) -> None:
-    cfg = config.default().with_overrides(
-        cycle=config.CycleConfig(1000.0, "virtual", 0.0))
+    cfg = config.default().with_changes({"cycle": {"clock": "virtual"}})
     fake = FakeEngine(cfg, watchdog=False)
     path = tmp_path / "run.mcap"
     w = TelemetryWriter(path, config=cfg.to_dict())

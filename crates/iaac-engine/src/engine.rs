@@ -89,6 +89,10 @@ pub struct EngineConfig {
     pub stats_every: u64,
 }
 
+/// The fastest cycle the engine runs, Hz: a handful of drives on a 100 Mbit/s line take 10 to
+/// 20 kHz (a 322-byte frame is about 26 µs on the wire).
+pub const MAX_RATE_HZ: f64 = 20_000.0;
+
 impl EngineConfig {
     /// Checks the whole configuration.
     ///
@@ -98,11 +102,11 @@ impl EngineConfig {
         self.cycle.validate()?;
         crate::bringup::interpolation_period(self.cycle.period_ns)?;
         let rate = 1e9 / self.cycle.period_ns as f64;
-        if rate > 8_000.0 + 1e-6 {
+        if rate > MAX_RATE_HZ + 1e-6 {
             return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "rate_hz",
                 value: rate,
-                allowed: "1 to 8000 Hz",
+                allowed: "1 to 20000 Hz",
             }));
         }
         crate::error::in_range_u64("stats_every", self.stats_every, 1, u64::MAX, "at least 1")?;

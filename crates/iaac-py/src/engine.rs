@@ -25,6 +25,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict, PyList};
 
 use crate::convert::{numbers, six, stamped_wrench_to_py};
+use crate::config::{PyRunConfig, config_error};
 use crate::errors::value_error;
 use crate::profile::PyProfile;
 
@@ -54,10 +55,6 @@ pub struct PyEngine {
     /// released inside, so it is never contended; the cycle reads the slot's other end
     /// wait-free and never sees this lock.
     force: Option<Mutex<LatestWriter<ForceSample>>>,
-}
-
-fn config_error(e: iaac_daemon::Error) -> PyErr {
-    PyValueError::new_err(e.to_string())
 }
 
 fn locked<'a>(m: &'a Mutex<State>) -> std::sync::MutexGuard<'a, State> {
@@ -391,12 +388,12 @@ fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
 
 #[pymethods]
 impl PyEngine {
-    /// Validates the run configuration (JSON); nothing starts yet.
+    /// The engine of a validated run configuration; nothing starts yet.
     #[new]
-    fn new(config_json: &str) -> PyResult<Self> {
-        let config = RunConfig::from_json(config_json).map_err(config_error)?;
-        // Everything the engine would refuse is refused here, by key.
-        let parts = config.engine_parts().map_err(config_error)?;
+    fn new(py: Python<'_>, config: &PyRunConfig) -> PyResult<Self> {
+        let config = config.inner.clone();
+        // Everything the engine would refuse was refused by the configuration, by key.
+        let parts = config.engine_parts().map_err(|e| config_error(py, e))?;
         // The slot exists from now on, so a sensor thread may publish before `start` (the
         // cycle judges the newest sample's age from its first cycle).
         let (force, source) = if parts.config.cycle.force_source == ForceSource::External {
@@ -598,16 +595,9 @@ impl PyEngine {
     }
 }
 
-/// The paper's default run (RunConfig::paper_default) as JSON.
-#[pyfunction]
-pub fn default_run_config() -> String {
-    RunConfig::paper_default().to_json()
-}
-
 /// Registers the engine's class and functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEngine>()?;
-    m.add_function(wrap_pyfunction!(default_run_config, m)?)?;
     m.add("TELEMETRY_DTYPE", telemetry_dtype(m.py())?)?;
     Ok(())
 }

@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 mod accuracy;
 mod admittance;
 mod baselines;
+mod config;
 mod convert;
 mod emulator;
 mod engine;
@@ -38,6 +39,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
     stability::register(m)?;
     m.add_class::<emulator::PyEmulator>()?;
+    config::register(m)?;
     engine::register(m)?;
     Ok(())
 }

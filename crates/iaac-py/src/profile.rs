@@ -69,6 +69,20 @@ impl PyProfile {
         })
     }
 
+    /// The profile a description gives, as the run configuration writes one (JSON text: a
+    /// number for a constant, or a table with a `kind`: constant {value}, step {at, before,
+    /// after}, ramp {t0, v0, slope}, sinusoid {offset, amplitude, frequency_hz, phase},
+    /// quintic {t0, t1, v0, v1}, piecewise {pieces = [{start, profile}, ...]}).
+    #[staticmethod]
+    fn from_spec(py: Python<'_>, spec: &str) -> PyResult<Self> {
+        let parsed = crate::config::parse_profile("profile", spec)
+            .map_err(|e| crate::config::config_error(py, e))?;
+        let inner = parsed
+            .build()
+            .map_err(|e| crate::config::config_error(py, iaac_daemon::config::ConfigError::new("profile", spec, e.to_string())))?;
+        Ok(Self { inner })
+    }
+
     /// The supremum of |value| over t in [`t0`, `t1`), exact for every piece (inf for a ramp
     /// without end): what a limit is checked against, since sampling misses what lies between
     /// samples.

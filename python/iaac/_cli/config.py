@@ -39,8 +39,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the default, or check ``args.check``; 0 if valid, 2 if not."""
-    from iaac import config
-    from iaac.run_config import check_with_engine
+    from iaac.errors import ConfigError
+    from iaac.run import config
 
     if args.base_id is not None and not args.dbc:
         print("iaac config: --base-id is only allowed with --dbc", file=sys.stderr)
@@ -51,21 +51,29 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(config.DEFAULT_TOML)
         return EXIT_OK
     try:
+        # The schema's every check, the engine's and the emulator's included: what passes
+        # here is what `iaac run` starts.
         cfg = config.load(args.check)
-        check_with_engine(cfg)
-    except config.ConfigError as exc:
+    except ConfigError as exc:
         print(f"iaac config: {args.check}: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except ValueError as exc:
-        print(f"iaac config: {args.check}: refused by the engine: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    axes = ", ".join(
-        f"{s.name}: ki = {s.ki:g}" + ("" if s.ki_bound != s.ki_bound else f" < {s.ki_bound:.4g}")
-        + f" (delay {s.delay} samples)" + ("" if s.stable else " UNSTABLE, allowed by override")
-        for s in config.check_stability(cfg.controller, cfg.cycle.rate_hz))
-    print(f"{args.check}: valid; {len(cfg.task.phases)} phases, {cfg.cycle.rate_hz:g} Hz, "
+    law = cfg.controller.law
+    axes = ", ".join(_axis_line(cfg, a, law) for a in cfg.force_axes)
+    print(f"{args.check}: valid; {len(cfg.task.phases)} phases, {cfg.rate_hz:g} Hz, "
           f"bus {cfg.bus.interface}; {axes}")
     return EXIT_OK
+
+
+def _axis_line(cfg: Any, axis: int, law: str) -> str:
+    from iaac.run.config import AXIS_NAMES
+
+    name = AXIS_NAMES[axis]
+    if law == "classical":
+        return f"{name}: classical admittance"
+    ki = cfg.gains(axis)["ki"]
+    bound = cfg.ki_bound(axis)
+    text = f"{name}: ki = {ki:g} < {bound:.4g}"
+    return text if ki < bound else text + " UNSTABLE, allowed by override"
 
 
 def _print_dbc(base_id: str | None) -> int:

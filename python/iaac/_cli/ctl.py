@@ -106,8 +106,9 @@ def build_request(args: argparse.Namespace) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     """Send the request; print the reply; 0 accepted, 1 refused, 2 no daemon (or another
     user's socket: nothing sent)."""
-    from iaac import api
-    from iaac.config import UnsafeSocketError, default_socket_path
+    from iaac.errors import UnsafeSocketError
+    from iaac.run import api
+    from iaac.run.sockets import default_socket_path
 
     msg = build_request(args)
     try:

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from iaac.engine import EngineError
+    from iaac.errors import EngineError
     from iaac.reproduce import reproduce, total_steps
 
     out: Path = args.out

@@ -1,4 +1,4 @@
-"""``iaac run``: run the force-control daemon (see :mod:`iaac.supervisor`)."""
+"""``iaac run``: run the force-control daemon (see :mod:`iaac.run.supervisor`)."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--duration", type=float, metavar="S",
                         help="stop after S seconds of bus time (0: when the task ends)")
     parser.add_argument("--rate", type=float, metavar="HZ",
-                        help="cycle rate, 1 to 8000 Hz (overrides cycle.rate_hz)")
+                        help="cycle rate, 1 Hz to 20 kHz (overrides cycle.rate_hz)")
     parser.add_argument("--telemetry", metavar="FILE",
                         help='MCAP telemetry file ("" for none; overrides telemetry.file)')
     parser.add_argument("--summary", metavar="FILE", help="also write the summary as JSON")
@@ -47,21 +47,10 @@ def register(subparsers: Any) -> None:
 def load_config(args: argparse.Namespace) -> Any:
     """The validated configuration: the file (or the default) with the options applied over its
     keys, validated as one. Raises :class:`InputError` naming the option or the key."""
-    import tomllib
-    from pathlib import Path
-
-    from iaac import config
+    from iaac.errors import ConfigError
+    from iaac.run import config
 
     source = args.config or "(default)"
-    try:
-        text = Path(args.config).read_text(encoding="utf-8") if args.config else (
-            config.DEFAULT_TOML)
-        data = tomllib.loads(text)
-    except OSError as exc:
-        raise InputError(f"--config = {args.config!r}: cannot read it: "
-                         f"{exc.strerror or exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{source}: invalid TOML: {exc}") from exc
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= 0):
         raise InputError(f"--duration = {args.duration:g} is out of range; allowed: >= 0 s")
     overrides = {
@@ -72,21 +61,22 @@ def load_config(args: argparse.Namespace) -> Any:
         "--telemetry": ("telemetry", "file", args.telemetry),
         "--socket": ("api", "socket", args.socket),
     }
+    changes: dict[str, dict[str, Any]] = {}
     by_key = {}
     for option, (section, key, value) in overrides.items():
         if value is not None:
-            if not isinstance(data.setdefault(section, {}), dict):
-                raise InputError(f"{source}: {section} is not a table")
-            data[section][key] = value
+            changes.setdefault(section, {})[key] = value
             by_key[f"{section}.{key}"] = (option, value)
-    from iaac.run_config import to_run_config
-
     try:
-        validated = config.from_dict(data)
-        # What the engine cannot do is refused here too, by key, before anything starts.
-        to_run_config(validated)
-        return validated
-    except config.ConfigError as exc:
+        base = config.load(args.config) if args.config else config.default()
+    except ConfigError as exc:
+        where = f"--config = {args.config!r}" if exc.key == "(file)" else source
+        raise InputError(f"{where}: {exc}") from exc
+    try:
+        # The options over the file's keys, validated as one: what the engine cannot do is
+        # refused here, by key, before anything starts.
+        return base.with_changes(changes) if changes else base
+    except ConfigError as exc:
         if exc.key in by_key:
             option, value = by_key[exc.key]
             raise InputError(f"{option} = {value!r} is invalid; allowed: {exc.allowed}") from exc
@@ -95,7 +85,7 @@ def load_config(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, then supervise the engine; the exit status."""
-    from iaac import supervisor
+    from iaac.run import supervisor
 
     cfg = load_config(args)
     options = supervisor.RunOptions(summary=args.summary)

@@ -47,7 +47,7 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until SIGINT/SIGTERM; 0 on a clean stop, 1 if serving fails."""
-    from iaac.emulator import Emulator
+    from iaac.emulate.ethercat import Emulator
 
     try:
         emu = Emulator(iface=args.iface, udp=args.udp, config=args.config, pcap=args.pcap)

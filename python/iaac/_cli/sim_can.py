@@ -1,4 +1,4 @@
-"""``iaac sim-can``: the CAN F/T sensor emulator as a command (:mod:`iaac.can.emulator`)."""
+"""``iaac sim-can``: the CAN F/T sensor emulator as a command (:mod:`iaac.emulate.can`)."""
 
 from __future__ import annotations
 
@@ -72,9 +72,11 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
     """The checked arguments (InputError naming the option otherwise)."""
     from can.interfaces import VALID_INTERFACES
 
-    from iaac import config
+    from iaac import Profile
+    from iaac._core import CAN_FRAME_BITS, CAN_MAX_LOAD
     from iaac.can import FrameLayout
-    from iaac.can.emulator import parse_fault
+    from iaac.emulate.can import parse_fault
+    from iaac.errors import ConfigError
 
     if args.interface not in VALID_INTERFACES:
         raise InputError(f"--interface = {args.interface!r} is invalid; allowed: one of "
@@ -97,7 +99,7 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
         layout = FrameLayout(args.base_id)
     except ValueError as exc:
         raise InputError(f"--base-id: {exc}") from exc
-    most = config.CAN_MAX_LOAD * args.bitrate / (2 * config.CAN_FRAME_BITS)
+    most = CAN_MAX_LOAD * args.bitrate / (2 * CAN_FRAME_BITS)
     if not (math.isfinite(args.rate) and 0 < args.rate <= most):
         raise InputError(f"--rate = {args.rate:g} is out of range; allowed: (0, {most:.0f}] Hz "
                          f"at --bitrate {args.bitrate}")
@@ -118,11 +120,12 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
     profile = None
     if not args.iface:
         try:
-            profile = config.parse_profile("--profile", json.loads(args.profile))
+            json.loads(args.profile)
+            profile = Profile.from_spec(args.profile)
         except json.JSONDecodeError as exc:
             raise InputError(f"--profile = {args.profile!r} is not JSON: {exc}") from exc
-        except config.ConfigError as exc:
-            raise InputError(str(exc)) from exc
+        except ConfigError as exc:
+            raise InputError(f"--profile: {exc}") from exc
     return {"channel": channel, "layout": layout, "faults": faults, "profile": profile}
 
 
@@ -150,13 +153,14 @@ def _on_signal(signum: int, frame: FrameType | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Emulate until SIGINT/SIGTERM or the duration; 0 on a clean stop, 1 if serving fails."""
-    from iaac.can import CanSourceError, ProfileSource, SensorEmulator, WorldSource
     from iaac.can.source import open_bus
+    from iaac.emulate.can import ProfileSource, SensorEmulator, WorldSource
+    from iaac.errors import CanSourceError
 
     s = _settings(args)
     emu = None
     if args.iface:
-        from iaac.emulator import Emulator
+        from iaac.emulate.ethercat import Emulator
 
         try:
             emu = Emulator(iface=args.iface, config=args.config)

@@ -20,12 +20,12 @@ import can
 
 from iaac.can.layout import FrameLayout
 from iaac.can.reader import ReaderStats, SensorReader, Sink
-from iaac.config import CAN_LOG_SUFFIXES
+from iaac._core import CAN_LOG_SUFFIXES
 
 __all__ = ["LOG_SUFFIXES", "SensorLog", "open_log", "replay"]
 
 #: File suffixes of the formats written (python-can picks the writer by the suffix).
-LOG_SUFFIXES: tuple[str, ...] = CAN_LOG_SUFFIXES
+LOG_SUFFIXES: tuple[str, ...] = tuple(CAN_LOG_SUFFIXES)
 
 
 def open_log(path: str | Path) -> SensorLog:
@@ -110,3 +110,14 @@ class SensorLog(can.Listener):
                 if file is not None:
                     with contextlib.suppress(Exception):
                         file.close()
+
+
+def log_path(setting: str, telemetry: str | None) -> str | None:
+    """The CAN log file of a run for ``force_sensor.log`` = ``setting`` whose telemetry file is
+    ``telemetry``: ``"auto"`` beside it with the suffix ``.asc`` (none without telemetry), ``""``
+    none, else the path given."""
+    if setting != "auto":
+        return setting or None
+    from pathlib import Path
+
+    return str(Path(telemetry).with_suffix(".asc")) if telemetry else None

@@ -29,19 +29,17 @@ from typing import Any
 
 import can
 
-from iaac.can.emulator import EmulatorStats, Fault, SensorEmulator, WorldSource
 from iaac.can.layout import FrameLayout
 from iaac.can.log import SensorLog, open_log
 from iaac.can.reader import SensorReader, Sink
+from iaac.emulate.can import EmulatorStats, Fault, SensorEmulator, WorldSource
+from iaac.errors import CanSourceError
 
 __all__ = ["SWITCH_INTERVAL", "CanForceSource", "CanSourceError", "open_bus"]
 
 #: The interpreter's thread switch interval while a CAN source runs, s.
 SWITCH_INTERVAL = 0.0005
 
-
-class CanSourceError(RuntimeError):
-    """The CAN bus (or the log file) could not be opened; the message names the key."""
 
 
 def open_bus(interface: str, channel: str | int, bitrate: int,
@@ -69,7 +67,7 @@ class CanForceSource:
     """The reader (and logger, and emulator) of one run.
 
     Args:
-        config: the run's ``force_sensor`` table (:class:`iaac.config.ForceSensorConfig`).
+        config: the run's ``force_sensor`` table (:attr:`iaac.run.config.Config.force_sensor`).
         sink: ``publish_force(wrench, stamp, seq, status)``.
         world: an object with ``world_wrench()`` (the engine on the emulated arm, the ``iaac
             sim`` emulator): an emulator sends its force; None: a real sensor on the bus.

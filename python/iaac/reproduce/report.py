@@ -270,7 +270,7 @@ def section5_text(s5: dict[str, Any]) -> list[str]:
         f"experiment also runs with the noise off, where the sensor reads the contact force "
         f"itself (to 1 mN): that run's error is the stack's own (loop, drives, encoders); and "
         f"once more noise-free on drives with {s5['fine_encoder']['counts_per_rev']:.0f}-count "
-        f"encoders (`bus.world.encoder_counts_per_rev`), where the whole-count targets no "
+        f"encoders (`bus.emulator.drives.encoder_counts_per_rev`), where the whole-count targets no "
         f"longer show, to compare with the linear loop.",
         f"- Fixed point: {fx['setup']['surface']}, the default approach (5 mm/s, the law on at "
         f"1 N), then {fx['setup']['periods']} periods of fd holding xd. The approach meets the "

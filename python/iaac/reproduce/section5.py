@@ -1,9 +1,9 @@
 """Item 6: the experiments of section 5 (Figs. 10–13) on the full stack.
 
 Each run is what ``iaac run`` does with a configuration: the TOML keys (the embedded
-``default.toml`` with a few of its keys changed) validated by :mod:`iaac.config` (the sampled-loop
-stability check included), mapped by :mod:`iaac.run_config` onto the engine's RunConfig, run by
-the Rust engine through :class:`iaac.engine.NativeEngine` (``iaac._core.Engine``) against the
+default with a few of its keys changed) validated by the run configuration (the sampled-loop
+stability check included), run by the Rust engine through
+:class:`iaac.run.engine.NativeEngine` (``iaac._core.Engine``) against the
 in-process emulated arm (ecat-sim: seven CiA 402 drives and the F/T sensor on an emulated
 EtherCAT bus, the world of the arm and a unilateral contact) on the virtual clock. Only the
 supervisor's heartbeat and MCAP recording are left out: the telemetry is drained from the
@@ -48,13 +48,14 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from iaac import analysis, config, engine
+from iaac import analysis
+from iaac.errors import EngineError
+from iaac.run import config, engine
 from iaac.reproduce._common import Advance, Claim, figure, fmt, no_progress, number
 
 #: The paper's error band for both experiments, N.
@@ -125,51 +126,45 @@ class Run:
         return starts[i], end
 
 
-def _base(noise: float) -> dict[str, Any]:
+def _base(noise: float) -> config.Config:
     """The embedded default configuration on the virtual clock with ``noise`` N sensor noise."""
-    d = tomllib.loads(config.DEFAULT_TOML)
-    d["cycle"]["clock"] = "virtual"
-    d["bus"]["world"]["noise"] = noise
-    d["telemetry"]["png"] = False
-    return d
+    return config.default().with_changes({
+        "cycle": {"clock": "virtual"},
+        "bus": {"emulator": {"sensor": {"force_noise": noise}}},
+        "telemetry": {"png": False}})
 
 
 def fixed_point_config(periods: int, noise: float) -> config.Config:
     """A flat surface, the default approach, then a hold of ``periods`` cosine periods."""
-    d = _base(noise)
-    d["bus"]["world"]["amplitude"] = 0.0
-    approach = d["task"]["phases"][0]
+    base = _base(noise)
+    height = base.bus.emulator.world.surface.height
+    approach = base.task.phases[0].to_dict()
     # 10 − 10 cos(ωt) = 10 + 10 sin(ωt − π/2)
     fd = {"kind": "sinusoid", "offset": FD_OFFSET, "amplitude": FD_AMPLITUDE,
           "frequency_hz": FD_FREQUENCY_HZ, "phase": -math.pi / 2.0}
-    d["task"]["phases"] = [approach, {"kind": "hold", "duration": periods / FD_FREQUENCY_HZ,
-                                      "fd": fd}]
-    return config.from_dict(d)
+    return base.with_changes({
+        "bus": {"emulator": {"world": {"surface": {"kind": "plane", "height": height}}}},
+        "task": {"phases": [approach, {"kind": "hold", "duration": periods / FD_FREQUENCY_HZ,
+                                       "fd": fd}]}})
 
 
 def curved_surface_config(noise: float) -> config.Config:
     """The embedded default task (the paper's unknown curved surface), virtual clock."""
-    return config.from_dict(_base(noise))
-
-
-def _with_world(c: config.Config, **changes: Any) -> config.Config:
-    """``c`` with ``changes`` to its emulated world (``bus.world``)."""
-    world = dataclasses.replace(c.bus.world, **changes)
-    return dataclasses.replace(c, bus=dataclasses.replace(c.bus, world=world))
+    return _base(noise)
 
 
 def without_noise(c: config.Config) -> config.Config:
-    """``c`` with the emulated sensor's noise off, and with it the stuck-sensor check, as the
-    loader's ``stuck_samples = "auto"`` does for a noise-free sensor (which repeats its reading
-    legitimately); nothing else changes."""
-    quiet = _with_world(c, noise=0.0)
-    return dataclasses.replace(quiet, safety=dataclasses.replace(quiet.safety, stuck_samples=0))
+    """``c`` with the emulated sensor's noise off; its stuck-sensor check then goes off too
+    (``stuck_samples = "auto"``: a noise-free sensor repeats its reading legitimately)."""
+    return c.with_changes(
+        {"bus": {"emulator": {"sensor": {"force_noise": 0.0, "torque_noise": 0.0}}}})
 
 
 def with_encoder(c: config.Config, counts_per_rev: int) -> config.Config:
     """``c`` with the emulated drives' encoders at ``counts_per_rev`` (the engine reads it
-    from the drives' 0x608F; it enters no check of the configuration)."""
-    return _with_world(c, encoder_counts_per_rev=counts_per_rev)
+    from the drives' 0x608F)."""
+    return c.with_changes({"bus": {"emulator": {"drives": {"encoder_counts_per_rev":
+                                                            counts_per_rev}}}})
 
 
 def run_engine(c: config.Config, name: str) -> Run:
@@ -188,7 +183,7 @@ def run_engine(c: config.Config, name: str) -> Run:
     stop = e.stop_reason() or {}
     starts = [ns * 1e-9 for ns in e.status()["phase_starts_ns"]]
     if stop.get("kind") != "completed" or len(starts) != len(c.task.phases):
-        raise engine.EngineError(
+        raise EngineError(
             f"section 5: the {name} run stopped before its end ({stop.get('kind')}: "
             f"{stop.get('message')}; {len(starts)} of {len(c.task.phases)} phases begun)")
     bias = e.report["bias"] if isinstance(e, engine.NativeEngine) and e.report else [0.0] * 6
@@ -267,7 +262,15 @@ def filter_taps(c: config.Config) -> list[float]:
     if f.kind != "fir":
         raise ValueError(f"controller.filter.kind = {f.kind!r}: section 5 predicts the loop "
                          "with an FIR or no filter")
-    return list(f.build(c.cycle.rate_hz).taps)
+    return list(_fir(c).taps)
+
+
+def _fir(c: config.Config) -> Any:
+    """The loop's FIR as the engine designs it."""
+    from iaac import FirFilter
+
+    f = c.controller.filter
+    return FirFilter(f.cutoff_hz, c.rate_hz, f.taps, f.window)
 
 
 def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float,
@@ -308,7 +311,7 @@ def _prediction_ridge(r: Run, ke: float, a: float, b: float) -> np.ndarray:
     desired path, n(t) = h(xd_x(t)) (relative to its value at the move's start)."""
     import control
 
-    ctl, w = r.config.controller, r.config.bus.world
+    ctl, w = r.config.controller, r.config.bus.emulator.world.surface
     s = (r.t >= a) & (r.t < b)
     tt = r.t[s] - a
     # the surface's s = 0 is the tip's x at the start pose, where the move starts
@@ -320,19 +323,19 @@ def _prediction_ridge(r: Run, ke: float, a: float, b: float) -> np.ndarray:
 
 def fir_description(c: config.Config) -> dict[str, Any]:
     """The FIR in the loop: design, delay, attenuation."""
-    ctl = c.controller
-    f = ctl.filter
-    fir = f.build(c.cycle.rate_hz)
-    delay = ctl.loop_delay_samples(c.cycle.rate_hz)
+    f = c.controller.filter
+    fir = _fir(c)
+    group = (f.taps - 1) / 2.0
+    delay = 1 + math.ceil(group - 1e-9)
     return {"kind": f.kind, "taps": f.taps, "cutoff_hz": f.cutoff_hz, "window": f.window,
-            "group_delay_samples": f.group_delay_samples(c.cycle.rate_hz),
-            "group_delay_ms": 1e3 * f.group_delay_samples(c.cycle.rate_hz) / c.cycle.rate_hz,
+            "group_delay_samples": group,
+            "group_delay_ms": 1e3 * group / c.rate_hz,
             "stopband_edge_hz": fir.stopband_edge_hz,
             "stopband_attenuation_db": fir.stopband_attenuation_db,
             "loop_delay_samples": delay,
             # the largest stable ki of the sampled loop with that delay, at the surface's ke
             "ki_bound_at_loop_delay": analysis.discrete_ki_bound(
-                ctl.m[Z], ctl.b[Z], ctl.k[Z], c.bus.world.ke, 1.0 / c.cycle.rate_hz, delay)}
+                ctl.m[Z], ctl.b[Z], ctl.k[Z], c.bus.emulator.world.ke, 1.0 / c.cycle.rate_hz, delay)}
 
 
 def steps(quick: bool) -> int:
@@ -377,14 +380,15 @@ def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any
     c = fp_noisy.config
     ctl = c.controller
     return {
-        "stack": "iaac.config → iaac.run_config → iaac.engine.NativeEngine (iaac._core.Engine) "
+        "stack": "the run configuration → iaac.run.engine.NativeEngine (iaac._core.Engine) "
                  "→ emulated EtherCAT bus (ecat-sim: 7 CiA 402 drives, F/T sensor, world), "
                  "virtual clock",
         "rate_hz": c.cycle.rate_hz,
         "gains": {"m": ctl.m[Z], "b": ctl.b[Z], "k": ctl.k[Z], "ki": ctl.ki[Z],
                   "u_max": ctl.u_max[Z], "realization": ctl.realization},
         "fir": fir_description(c),
-        "noise_n": c.bus.world.noise, "seed": c.bus.world.seed, "ke": c.bus.world.ke,
+        "noise_n": c.bus.emulator.sensor.force_noise, "seed": c.bus.emulator.sensor.seed,
+        "ke": c.bus.emulator.world.ke,
         "ke_effective": ke_eff,
         "position_quantum": quantum,
         # the noise-free errors against the loop's prediction plus two encoder steps
@@ -482,12 +486,12 @@ def _surface_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
         bands[w]["contact"] = band(t, e, a, b)
     yp = _prediction_ridge(clean, ke_eff, *cm)
     x = clean.samples["xd"][(clean.t >= cm[0]) & (clean.t < cm[1]), 0]
-    w = clean.config.bus.world
+    w = clean.config.bus.emulator.world.surface
     tf, ef = errors["filtered"]
     return {
         "settling_s": _maybe(settling(tf, ef, hold[0], move[1], PAPER_BAND)),
         "setup": {"surface": f"a {w.amplitude * 1e3:g} mm ridge of {w.wavelength * 1e3:g} mm "
-                             f"wavelength (h = −gap + A sin(2πx/λ), gap {w.gap * 1e3:g} mm)",
+                             f"wavelength (h = −gap + A sin(2πx/λ), gap {-w.height * 1e3:g} mm)",
                   "phases": names, "fd_n": 5.0,
                   "move_mm": 1e3 * float(abs(x[-1] - x[0])),
                   "move_s": float(cm[1] - cm[0])},
@@ -575,9 +579,9 @@ def _draw_surface(axes: Any, noisy: Run, clean: Run, res: dict[str, Any]) -> Non
     first = int(np.searchsorted(noisy.t, t0))
     x0, z0 = noisy.samples["xd"][first, 0], noisy.samples["xd"][first, Z]
     x = (noisy.samples["xd"][s, 0] - x0) * 1e3
-    w = noisy.config.bus.world
+    w = noisy.config.bus.emulator.world.surface
     xs = np.linspace(min(x.min(), 0.0), max(x.max(), 0.0), 400)
-    h = -w.gap + w.amplitude * np.sin(2.0 * math.pi * xs * 1e-3 / w.wavelength)
+    h = w.height + w.amplitude * np.sin(2.0 * math.pi * xs * 1e-3 / w.wavelength)
     ax = axes[0, 1]
     ax.plot(xs, h * 1e3, "k-", lw=1.0, label="surface h(x) (unknown to the law)")
     ax.plot(x, (noisy.samples["xr"][s, Z] - z0) * 1e3, "C0-", lw=0.8,

@@ -1,22 +1,20 @@
 """The best gain set of a sweep as a configuration that ``iaac run --config`` accepts.
 
-``best.toml`` starts with the point's ``[controller]`` and ``[controller.filter]`` tables in
-:mod:`iaac.config`'s schema — the part to copy into one's own configuration — followed by the
-other sections of iaac's default configuration (``iaac config --default``, the paper's
-unknown-surface task on the emulated arm) with the cycle rate set to the point's 1/dt and the
-emulated surface's stiffness and noise to the point's, so the file runs as it is. ``iaac run
---config`` needs a whole file (the ``task`` section is required), hence the rest.
+``best.toml`` holds the point's ``[controller]`` and ``[controller.filter]`` tables — the part to
+copy into one's own configuration — and the point's cycle rate (1/dt), the emulated surface's
+stiffness and the emulated sensor's noise; everything else is iaac's default (``iaac config
+--default``, the paper's unknown-surface task on the emulated arm), since a run file gives only
+what differs from it. So the file runs as it is.
 
-The run refuses gains its sampled-loop check finds unstable, and that check is more cautious
-than the sweep's simulation (it counts the filter's group delay as whole samples of pure delay),
-so the best point is the one with the smallest objective among the simulated-stable points whose
-file :mod:`iaac.config` accepts; the points it skips are counted in the summary.
+The run refuses gains its sampled-loop check finds unstable or outside the range the sampled
+analysis describes, so the best point is the one with the smallest objective among the
+simulated-stable points whose file the run configuration accepts; the points it skips are
+counted in the summary.
 """
 
 from __future__ import annotations
 
 import math
-import re
 from typing import Any
 
 import numpy as np
@@ -24,9 +22,6 @@ import pyarrow as pa
 
 from iaac.sweep.spec import Spec
 
-#: The default configuration's sections replaced by the sweep's (the controller and its filter).
-_OWN_SECTIONS = re.compile(r"^\[controller(\.[^\]]*)?\]")
-_HEADER = re.compile(r"^\[\[?([^\]]+)\]\]?")
 #: Candidates tried, best first, before giving up on finding one ``iaac run`` accepts.
 MAX_CANDIDATES = 200
 
@@ -65,39 +60,11 @@ def controller_tables(spec: Spec, r: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _set(section_text: str, key: str, value: float) -> str:
-    """``section_text`` with ``key = ...`` set to ``value`` (its comment kept)."""
-    pattern = re.compile(rf"^({re.escape(key)}\s*=\s*)[^#\n]*?(\s*(#.*)?)$", re.M)
-    text, n = pattern.subn(lambda m: f"{m.group(1)}{value!r}{m.group(2)}", section_text, count=1)
-    if n != 1:
-        raise RuntimeError(f"the default configuration has no {key} to set")
-    return text
-
-
-def _rest_of_default(r: dict[str, Any]) -> str:
-    """The default configuration without its controller sections, at the point's period,
-    stiffness and noise."""
-    from iaac import config
-
-    out = []
-    # Split the file into (header, lines) sections; the preamble has no header.
-    sections: list[tuple[str, list[str]]] = [("", [])]
-    for line in config.DEFAULT_TOML.splitlines(keepends=True):
-        m = _HEADER.match(line)
-        if m:
-            sections.append((m.group(1).strip(), [line]))
-        else:
-            sections[-1][1].append(line)
-    for name, lines in sections:
-        if name and _OWN_SECTIONS.match(f"[{name}]"):
-            continue
-        text = "".join(lines)
-        if name == "cycle":
-            text = _set(text, "rate_hz", 1.0 / r["dt"])
-        elif name == "bus.world":
-            text = _set(_set(text, "ke", r["ke"]), "noise", r["noise"])
-        out.append(text)
-    return "".join(out)
+def _point_tables(r: dict[str, Any]) -> str:
+    """The point's period, stiffness and noise over the default's."""
+    return (f"[cycle]\nrate_hz = {1.0 / r['dt']!r}\n\n"
+            f"[bus.emulator.world]\nke = {r['ke']!r}  # N/m\n\n"
+            f"[bus.emulator.sensor]\nforce_noise = {r['noise']!r}  # +/- N\n")
 
 
 def best_file(spec: Spec, r: dict[str, Any]) -> str:
@@ -106,21 +73,19 @@ def best_file(spec: Spec, r: dict[str, Any]) -> str:
             f"{spec.objective} = {r[spec.objective]:.6g}\n"
             f"# tuned at dt = {r['dt']:g} s, ke = {r['ke']:g} N/m, noise = {r['noise']:g} N; "
             f"predicted pole radius {r['pole_radius']:.6f} (one sample of delay)\n"
-            "# The gains are per axis and apply to the force axis that was swept.\n\n")
-    rest = ("\n# ---- The rest is iaac's default configuration (`iaac config --default`) at the "
-            "point's\n# period, stiffness and noise, so that `iaac run --config` runs this file "
-            "as it is;\n# replace it with your own sections. ----\n")
-    return head + controller_tables(spec, r) + rest + _rest_of_default(r)
+            "# The gains are per axis and apply to the force axis that was swept; every key not\n"
+            "# given here is iaac's default (`iaac config --default`).\n\n")
+    return head + controller_tables(spec, r) + "\n" + _point_tables(r)
 
 
 def refusal(text: str) -> str | None:
     """Why ``iaac run --config`` refuses ``text`` (the configuration error), or None."""
-    from iaac import config
-    from iaac.run_config import to_run_config
+    from iaac.errors import ConfigError
+    from iaac.run import config
 
     try:
-        to_run_config(config.loads(text))
-    except config.ConfigError as exc:
+        config.loads(text)
+    except ConfigError as exc:
         return str(exc)
     return None
 

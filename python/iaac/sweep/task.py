@@ -1,7 +1,7 @@
 """The task profile of a sweep scenario: fd(t), xd(t) and the surface xe(t) given as profiles in
 the specification, and the task's phases, each reported with its error band.
 
-The profiles use :mod:`iaac.config`'s profile tables (``iaac config --default`` shows them):
+The profiles use the run configuration's profile tables (``iaac config --default`` shows them):
 a number (a constant) or ``{ kind = "constant" | "step" | "ramp" | "sinusoid" | "quintic" |
 "piecewise", ... }`` — the kinds of ``iaac_core::profile`` — with time from the start of the run.
 ``[scenario.phases]`` maps each phase's name to its end time; phase i runs from the end of
@@ -34,8 +34,8 @@ class TaskError(ValueError):
 
 @dataclass(frozen=True)
 class Task:
-    """The profiles (``iaac.config.ProfileSpec``, by key of :data:`PROFILE_KEYS`) and the
-    phases (name, end time) of a scenario."""
+    """The profiles (built :class:`iaac.Profile` objects, by key of :data:`PROFILE_KEYS`) and
+    the phases (name, end time) of a scenario."""
 
     profiles: tuple[tuple[str, Any], ...] = ()
     phases: tuple[tuple[str, float], ...] = ()
@@ -47,7 +47,7 @@ class Task:
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``iaac._core.sweep_batch``: the built profiles, the phase ends."""
-        return {**{key: spec.build() for key, spec in self.profiles},
+        return {**dict(self.profiles),
                 "phase_ends": [end for _, end in self.phases]}
 
 
@@ -55,9 +55,13 @@ def parse_task(table: dict[str, Any], duration: float) -> Task:
     """The profiles and phases of ``[scenario]`` (``table``; other keys are ignored here).
 
     Raises:
-        TaskError: a profile :mod:`iaac.config` refuses, or a phase name or end out of range.
+        TaskError: a profile the run configuration's profile rules refuse, or a phase name or
+            end out of range.
     """
-    from iaac import config
+    import json
+
+    from iaac import Profile
+    from iaac.errors import ConfigError
 
     profiles = []
     for key in PROFILE_KEYS:
@@ -65,12 +69,10 @@ def parse_task(table: dict[str, Any], duration: float) -> Task:
             continue
         where = f"scenario.{key}"
         try:
-            spec = config.parse_profile(where, table[key])
-            spec.build()  # what the core would refuse, refused now
-        except config.ConfigError as exc:
-            raise TaskError(exc.key, f"= {exc.value!r} is invalid; allowed: {exc.allowed}") from exc
-        except ValueError as exc:
-            raise TaskError(where, f"is refused by the core: {exc}") from exc
+            spec = Profile.from_spec(json.dumps(table[key]))
+        except (TypeError, ValueError) as exc:
+            detail = exc.allowed if isinstance(exc, ConfigError) else str(exc)
+            raise TaskError(where, f"= {table[key]!r} is invalid; allowed: {detail}") from exc
         profiles.append((key, spec))
     raw = table.get("phases", {})
     if not isinstance(raw, dict):

@@ -1,6 +1,6 @@
-"""The supervisor: the lifecycle of a run around an :class:`iaac.engine.EngineHandle`.
+"""The supervisor: the lifecycle of a run around an :class:`iaac.run.engine.EngineHandle`.
 
-validate the configuration (before this class: :mod:`iaac.config`) → bind the control API's
+validate the configuration (before this class: :mod:`iaac.run.config`) → bind the control API's
 socket (a path in use or unsafe: exit 2 before anything else) → open the telemetry file →
 with ``force_sensor.source = "can"``, start the CAN source (:class:`iaac.can.CanForceSource`:
 the bus, its Notifier with the reader and the log, the emulated sensor on the emulated arm) →
@@ -39,10 +39,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from iaac import config as cfg
-from iaac import engine as eng
-from iaac.summary import Summary, SummaryAccumulator, render, write_json
-from iaac.telemetry import TelemetryWriter
+from iaac.errors import CanSourceError, EngineError, EngineUnavailable
+from iaac.run import config as cfg
+from iaac.run import engine as eng
+from iaac.run import sockets
+from iaac.run.summary import Summary, SummaryAccumulator, render, write_json
+from iaac.run.telemetry import TelemetryWriter
 
 __all__ = [
     "EXIT_CANNOT_RUN",
@@ -100,6 +102,7 @@ class Supervisor:
         from rich.console import Console
 
         self.config = config
+        self._config = config
         self.engine = engine
         self.options = options or RunOptions()
         self.console = console or Console(file=sys.stdout, highlight=False)
@@ -108,15 +111,14 @@ class Supervisor:
         self._wake = threading.Event()
         self._drain_stop = threading.Event()
         self._heartbeat_stop = threading.Event()
-        self._controller = config.controller
-        self._force_axes = config.controller.axes
+        self._force_axes = config.force_axes
         self._phase_names = [p.kind for p in config.task.phases]
         self._acc = SummaryAccumulator(self._force_axes, self._phase_names)
         self._phase_starts: list[tuple[int, int]] = []  # (start_ns, phase)
         self._last_sample: NDArray[np.void] | None = None
         self._last_status: dict[str, Any] = {}
         self._commanded_fd: tuple[float, ...] | None = None
-        self._profile: tuple[cfg.ProfileSpec, int, int] | None = None
+        self._profile: tuple[Any, int, int] | None = None
         self._signal: int | None = None
         self._shutdown_requested = False
         self._stop_sent = False
@@ -140,7 +142,7 @@ class Supervisor:
     def _socket_path(self) -> str | None:
         if self.options.socket is not None:
             return self.options.socket or None
-        return self.config.api.socket_path()
+        return sockets.socket_path(self.config.api.socket)
 
     def _bind_api(self) -> Any:
         """The API's server, bound and listening but not answering until :meth:`run` has
@@ -148,7 +150,7 @@ class Supervisor:
         sock = self._socket_path()
         if not sock:
             return None
-        from iaac.api import ControlServer
+        from iaac.run.api import ControlServer
 
         server = ControlServer(sock, self, serve=False)
         self.files["socket"] = sock
@@ -191,17 +193,9 @@ class Supervisor:
         st["samples_written"] = self._writer.samples_written if self._writer else 0
         return st
 
-    def controller(self) -> cfg.ControllerConfig:
-        """The gains in force now (the configuration's, as changed by ``set_gains``)."""
-        return self._controller
-
-    def rate_hz(self) -> float:
-        """The cycle rate."""
-        return self.config.cycle.rate_hz
-
-    def force_limit(self) -> tuple[float, ...]:
-        """The safety force limits."""
-        return self.config.safety.force_limit
+    def current_config(self) -> cfg.Config:
+        """The configuration in force now (its gains as changed by ``set_gains``)."""
+        return self._config
 
     def current_fd(self) -> tuple[float, ...]:
         """The desired wrench commanded now (the last set, else the newest sample's)."""
@@ -212,8 +206,7 @@ class Supervisor:
             return tuple(float(v) for v in sample["fd"])
         return (0.0,) * 6
 
-    def set_force(self, fd: tuple[float, ...] | None, profile: cfg.ProfileSpec | None,
-                  axis: int) -> None:
+    def set_force(self, fd: tuple[float, ...] | None, profile: Any, axis: int) -> None:
         """A constant wrench now, or a profile on ``axis`` from now on (``SetForceProfile``:
         the engine evaluates it every cycle)."""
         if fd is not None:
@@ -222,22 +215,23 @@ class Supervisor:
             self._commanded_fd = fd
             self._event("set_force", fd=list(fd))
             return
-        assert profile is not None
+        import json
+
+        from iaac import Profile
+
         t0 = int(self._last_status.get("time_ns") or 0)
-        self._send(eng.SetForceProfile(axis, profile.build()))
+        self._send(eng.SetForceProfile(axis, Profile.from_spec(json.dumps(profile))))
         # What the engine commands from now on shows in its samples.
         self._commanded_fd = None
         self._profile = (profile, axis, t0)
-        self._event("set_force", profile=profile.to_dict(), axis=cfg.AXIS_NAMES[axis])
+        self._event("set_force", profile=profile, axis=cfg.AXIS_NAMES[axis])
 
-    def set_gains(self, controller: cfg.ControllerConfig, axis: int) -> None:
-        """Sends the new gains of ``axis`` (already validated) and keeps them."""
-        c = controller
-        self._send(eng.SetGains(axis, c.m[axis], c.b[axis], c.k[axis], c.ki[axis],
-                                c.u_max[axis]))
-        self._controller = controller
-        self._event("set_gains", axis=cfg.AXIS_NAMES[axis],
-                    gains={k: getattr(c, k)[axis] for k in ("m", "b", "k", "ki", "u_max")})
+    def set_gains(self, config: cfg.Config, axis: int) -> None:
+        """Sends the new gains of ``axis`` (already validated) and keeps the configuration."""
+        g = config.gains(axis)
+        self._send(eng.SetGains(axis, g["m"], g["b"], g["k"], g["ki"], g["u_max"]))
+        self._config = config
+        self._event("set_gains", axis=cfg.AXIS_NAMES[axis], gains=g)
 
     def start(self) -> None:
         """Start or resume the task."""
@@ -337,7 +331,7 @@ class Supervisor:
     def run(self) -> int:
         """Runs to the end; returns the exit status (0 done, 2 the API socket is in use or
         unsafe — said before anything is opened or started —, 3 fault)."""
-        from iaac.status import LiveStatus
+        from iaac.run.status import LiveStatus
 
         try:
             server = self._bind_api()
@@ -360,7 +354,7 @@ class Supervisor:
                 except ValueError as exc:
                     self._fail(f"the engine refused the configuration: {exc}")
                     return EXIT_CONFIG
-                except eng.EngineError as exc:
+                except EngineError as exc:
                     self._fail(f"the engine did not start: {exc}")
                     return EXIT_FAULT
                 if server is not None:
@@ -375,7 +369,7 @@ class Supervisor:
                     drain.start()
                     try:
                         finished = self._main_loop()
-                    except eng.EngineError as exc:
+                    except EngineError as exc:
                         # The engine ended without a run (bring-up failed): nothing moved,
                         # nothing to stop; the reason goes to stderr and the telemetry file.
                         self._fail(str(exc))
@@ -411,7 +405,7 @@ class Supervisor:
         seq = 0
         while True:
             seq += 1
-            with contextlib.suppress(eng.EngineError):
+            with contextlib.suppress(EngineError):
                 self.engine.send(eng.Heartbeat(seq))
             if self._heartbeat_stop.wait(period):
                 return
@@ -434,11 +428,11 @@ class Supervisor:
                 self._event("signal", signal=name)
                 self.console.print(f"iaac run: {name}: stopping (force ramp down, retract, "
                                    "drives off, bus down)")
-                with contextlib.suppress(eng.EngineError):
+                with contextlib.suppress(EngineError):
                     self._send(eng.Shutdown())
                 self._shutdown_requested = self._stop_sent = True
             if duration_ns and not self._stop_sent and int(st.get("time_ns") or 0) >= duration_ns:
-                with contextlib.suppress(eng.EngineError):
+                with contextlib.suppress(EngineError):
                     self._send(eng.Stop())
                 self._stop_sent = True
                 self._event("stop", source="duration")
@@ -472,7 +466,7 @@ class Supervisor:
         if self._writer is not None:
             self._writer.finish(stop=stop, summary=summary.to_dict(), exit_status=status)
             if "plot" in self.files:
-                from iaac.telemetry import plot
+                from iaac.run.telemetry import plot
 
                 plot(self._writer.path, self.files["plot"])
         if self.options.summary:
@@ -486,17 +480,17 @@ class Supervisor:
         """Starts the CAN source (before the engine, so that samples flow when the cycle
         begins); False (reported) when it cannot be."""
         fs = self.config.force_sensor
-        if not fs.can:
+        if not self.config.can:
             return True
-        from iaac.can import CanForceSource, CanSourceError
+        from iaac.can import CanForceSource, log_path
 
         publish = getattr(self.engine, "publish_force", None)
         if publish is None:
             self._fail('force_sensor.source = "can" needs an engine that takes published '
                        "samples (publish_force); this one does not")
             return False
-        log = fs.log_path(self._telemetry_path())
-        world = self.engine if self.config.bus.emulated else None
+        log = log_path(fs.log, self._telemetry_path())
+        world = self.engine if self.config.emulated else None
         try:
             self._can = CanForceSource(fs, publish, world, log).start()
         except CanSourceError as exc:
@@ -538,12 +532,12 @@ def run(config: cfg.Config, options: RunOptions | None = None,
         console: Any = None) -> int:
     """Opens the engine for ``config`` and supervises it; the exit status.
 
-    ``engine_factory`` defaults to :func:`iaac.engine.open_engine` (the native engine); a missing
+    ``engine_factory`` defaults to :func:`iaac.run.engine.open_engine` (the native engine); a missing
     binding is reported and gives :data:`EXIT_CANNOT_RUN` without anything started.
     """
     try:
         engine = engine_factory(config)
-    except eng.EngineUnavailable as exc:
+    except EngineUnavailable as exc:
         print(f"iaac run: {exc}", file=sys.stderr)
         return EXIT_CANNOT_RUN
     except ValueError as exc:

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from iaac.engine import fault_names
+from iaac.run.engine import fault_names
 
 if TYPE_CHECKING:
     from rich.console import Console

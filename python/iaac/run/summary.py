@@ -1,6 +1,6 @@
 """The run summary, from the telemetry: force error per task phase, cycle statistics, the stop.
 
-:func:`summarize` takes a :class:`iaac.telemetry.Recording` (or a file path); a
+:func:`summarize` takes a :class:`iaac.run.telemetry.Recording` (or a file path); a
 :class:`SummaryAccumulator` builds the same thing block by block while a run is drained, keeping
 only the columns it needs. The result, a :class:`Summary`, renders as a rich table
 (:func:`render`) and as JSON (:meth:`Summary.to_dict`, the ``--summary FILE`` of ``iaac run``).
@@ -38,7 +38,7 @@ from rich.markup import escape
 if TYPE_CHECKING:
     from rich.console import Console
 
-    from iaac.telemetry import Recording
+    from iaac.run.telemetry import Recording
 
 __all__ = [
     "PERCENTILES",
@@ -270,7 +270,7 @@ def summarize(data: str | Path | Recording, force_axes: Sequence[int] | None = N
               stop: dict[str, Any] | None = None) -> Summary:
     """The summary of a recording (or a telemetry file). Force axes and phase names come from
     the recorded configuration unless given; the stop from the file's stop record."""
-    from iaac import telemetry
+    from iaac.run import telemetry
 
     rec = data if isinstance(data, telemetry.Recording) else telemetry.load(data)
     acc = SummaryAccumulator(_force_axes(rec) if force_axes is None else force_axes,

@@ -37,11 +37,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
+from iaac.errors import EngineError, EngineUnavailable
+
 if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
 
-    from iaac.config import Config
+    from iaac.run.config import Config
 
 __all__ = [
     "FAULT_BITS",
@@ -97,12 +99,6 @@ def is_fault(stop: dict[str, Any] | None) -> bool:
     return stop is None or stop.get("kind") not in ("completed", "commanded", "shutdown")
 
 
-class EngineError(RuntimeError):
-    """The engine refused or failed (start, a full command ring, a cycle that is gone)."""
-
-
-class EngineUnavailable(EngineError):
-    """This build of iaac has no native engine binding."""
 
 
 def _finite6(name: str, values: Sequence[float]) -> tuple[float, ...]:
@@ -250,8 +246,8 @@ class _PhaseTracker:
     writes the phase of every cycle: −1 before the task, the number of phases once it
     completed; a stop keeps the phase it interrupted)."""
 
-    def __init__(self, run: dict[str, Any]) -> None:
-        self._count = len(run["task"])
+    def __init__(self, phases: int) -> None:
+        self._count = phases
         self.phase: int | None = None
         self.starts: list[int] = []
 
@@ -274,36 +270,34 @@ class _PhaseTracker:
 class NativeEngine:
     """:class:`EngineHandle` on ``iaac._core.Engine`` (the real engine, crates/iaac-engine).
 
-    Built from a validated configuration through :func:`iaac.run_config.to_run_config`. Commands
-    become the binding's dicts; ``status()`` is made of the binding's ``stats()`` and what the
+    Built from a validated configuration (its native ``iaac._core.RunConfig``). Commands become
+    the binding's dicts; ``status()`` is made of the binding's ``stats()`` and what the
     drained telemetry showed (time, faults, the phase boundaries — see :class:`_PhaseTracker`);
     ``stop_reason()`` is the stop record of the run report (``join()`` of the binding), its kind
     one of :data:`STOP_KINDS` (anything else is ``"error"``); ``join(timeout)`` polls
     ``finished`` with a bounded wait (each wait releases the GIL), then collects the report.
 
     Raises:
-        ConfigError: (from the constructor) a value the engine cannot run, by TOML key.
-        ValueError: the engine refused the RunConfig (its key path in the message).
+        ConfigError: (from the constructor) a value the engine cannot run, by key.
     """
 
     #: Seconds between two looks at ``finished`` while joining.
     POLL_S = 0.002
 
     def __init__(self, config: Config) -> None:
-        import json
         import threading
 
         from iaac import _core
-        from iaac.run_config import to_run_config
 
         engine = getattr(_core, "Engine", None)
         if engine is None:
             raise EngineUnavailable(
                 "the engine binding is missing: this build's native module iaac._core has no "
                 "Engine, so `iaac run` cannot drive a bus; nothing was started")
-        self.run_config = to_run_config(config)
-        self._engine = engine(json.dumps(self.run_config))
-        self._tracker = _PhaseTracker(self.run_config)
+        self.config = config
+        self._phases = len(config.task.phases)
+        self._engine = engine(config.native)
+        self._tracker = _PhaseTracker(self._phases)
         self._time_ns = 0
         self._faults = 0
         self._report: dict[str, Any] | None = None
@@ -367,7 +361,7 @@ class NativeEngine:
             mode = "enabling"
         else:
             mode = "running"
-        n = len(self.run_config["task"])
+        n = self._phases
         report = self._report
         return {
             "mode": mode,
@@ -408,7 +402,7 @@ class NativeEngine:
         out = dict(stop)
         if out.get("kind") not in STOP_KINDS:
             out["kind"] = "error"
-        n = len(self.run_config["task"])
+        n = self._phases
         if isinstance(out.get("phase"), int) and out["phase"] >= n:
             out["phase"] = None
         return out

@@ -28,12 +28,12 @@ import struct
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import replace
 from pathlib import Path
 from typing import Any, Protocol
 
-from iaac import config as cfg
-from iaac.engine import EngineError
+from iaac.errors import ApiError, ConfigError, EngineError, UnsafeSocketError
+from iaac.run import config as cfg
+from iaac.run import sockets
 
 __all__ = [
     "COMMANDS",
@@ -65,13 +65,6 @@ REFUSED_RETRY = 0.5
 _GAIN_KEYS = ("m", "b", "k", "ki", "u_max")
 
 
-class ApiError(Exception):
-    """A refused request: ``code`` (one of :data:`ERROR_CODES`) and the message."""
-
-    def __init__(self, code: str, message: str) -> None:
-        self.code = code
-        super().__init__(message)
-
 
 class ControlTarget(Protocol):
     """What the API acts on (the supervisor). Methods are called only with validated values."""
@@ -79,24 +72,18 @@ class ControlTarget(Protocol):
     def status(self) -> dict[str, Any]:
         """A JSON-able status snapshot."""
 
-    def controller(self) -> cfg.ControllerConfig:
-        """The gains in force now."""
-
-    def rate_hz(self) -> float:
-        """The cycle rate."""
-
-    def force_limit(self) -> tuple[float, ...]:
-        """|fd| limits per axis (the safety force limits)."""
+    def current_config(self) -> cfg.Config:
+        """The configuration in force now (its gains as changed by ``set_gains``)."""
 
     def current_fd(self) -> tuple[float, ...]:
         """The desired wrench commanded now."""
 
-    def set_force(self, fd: tuple[float, ...] | None, profile: cfg.ProfileSpec | None,
-                  axis: int) -> None:
-        """A constant wrench, or a profile fd(t) on ``axis`` from now on."""
+    def set_force(self, fd: tuple[float, ...] | None, profile: Any, axis: int) -> None:
+        """A constant wrench, or a profile fd(t) on ``axis`` from now on (its description:
+        a number or a profile table)."""
 
-    def set_gains(self, controller: cfg.ControllerConfig, axis: int) -> None:
-        """Apply ``controller``'s gains of ``axis`` (bumpless, in the engine)."""
+    def set_gains(self, config: cfg.Config, axis: int) -> None:
+        """Apply ``config``'s gains of ``axis`` (bumpless, in the engine)."""
 
     def start(self) -> None:
         """Start or resume the task."""
@@ -141,14 +128,14 @@ def _check_keys(req: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
 
 def _set_force(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
     _check_keys(req, ("value", "profile", "axis"))
-    controller = target.controller()
-    limit = target.force_limit()
+    config = target.current_config()
+    limit = config.safety.force_limit
     has_value, has_profile = "value" in req, "profile" in req
     if has_value == has_profile:
         raise ApiError("bad_request", "set_force needs exactly one of `value` (a number, or six "
                        "for fx … tz) and `profile`")
-    first = controller.axes[0]
-    axis = first if "axis" not in req else _axis(req["axis"], controller.axes)
+    axes = config.force_axes
+    axis = axes[0] if "axis" not in req else _axis(req["axis"], axes)
     if has_value:
         value = req["value"]
         if isinstance(value, list):
@@ -170,65 +157,56 @@ def _set_force(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
                                f"|fd| <= {limit[i]:g} (safety.force_limit[{i}])")
         target.set_force(fd, None, axis)
         return {"fd": list(fd)}
+    profile = req["profile"]
     try:
-        spec = cfg.parse_profile("profile", req["profile"])
         # Within the force limit for all time (exactly, from its pieces) and no faster than
         # the loop can follow: the same rule as a task's fd in the configuration.
-        err = cfg.profile_error("profile", spec, controller, target.rate_hz(), limit, axis)
-    except cfg.ConfigError as exc:
+        config.check_profile("profile", profile, axis)
+    except ConfigError as exc:
         raise ApiError("invalid_value", str(exc)) from exc
-    if err is not None:
-        raise ApiError("invalid_value", str(err))
-    target.set_force(None, spec, axis)
-    return {"profile": spec.to_dict(), "axis": cfg.AXIS_NAMES[axis]}
+    target.set_force(None, profile, axis)
+    return {"profile": profile, "axis": cfg.AXIS_NAMES[axis]}
+
+
+def _gain_value(name: str, value: object) -> float | str:
+    """A gain as the request gives it: a finite number, or ``"inf"`` for ``u_max``."""
+    if name == "u_max" and value == "inf":
+        return "inf"
+    return _number(name, value)
 
 
 def _set_gains(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
     _check_keys(req, ("axis", *_GAIN_KEYS))
-    controller = target.controller()
+    config = target.current_config()
+    axes = config.force_axes
     if "axis" not in req:
         raise ApiError("bad_request", "set_gains needs `axis` (one of "
-                       + ", ".join(cfg.AXIS_NAMES[i] for i in controller.axes) + ")")
-    axis = _axis(req["axis"], controller.axes)
-    given = {k: req[k] for k in _GAIN_KEYS if k in req}
+                       + ", ".join(cfg.AXIS_NAMES[i] for i in axes) + ")")
+    axis = _axis(req["axis"], axes)
+    given = {k: _gain_value(k, req[k]) for k in _GAIN_KEYS if k in req}
     if not given:
         raise ApiError("bad_request", "set_gains needs at least one of " + ", ".join(_GAIN_KEYS))
-    if controller.law == "classical" and "ki" in given:
+    if config.controller.law == "classical" and "ki" in given:
         raise ApiError("invalid_value", "ki is not a gain of law = 'classical'")
-    if controller.realization == "direct" and "u_max" in given and given["u_max"] != "inf":
-        raise ApiError("invalid_value", "u_max: realization = 'direct' cannot saturate")
-    for k, v in given.items():
-        if isinstance(v, list):
-            raise ApiError("invalid_value", f"{k} = {v!r} is invalid; allowed: one number "
-                           "(set_gains sets one axis)")
-    try:
-        parsed = cfg.parse_gains("", given, controller)
-    except cfg.ConfigError as exc:
-        raise ApiError("invalid_value", str(exc)) from exc
+    controller = config.to_dict()["controller"]
     changes = {}
-    for k in _GAIN_KEYS:
-        values = list(getattr(controller, k))
-        if k in given:
-            values[axis] = parsed[k][axis]
-        changes[k] = tuple(values)
-    new = replace(controller, **changes)
-    out_of_range = cfg.gain_range_error(new, target.rate_hz(), prefix="")
-    if out_of_range is not None:
-        raise ApiError("invalid_value", str(out_of_range))
+    for name, v in given.items():
+        values = list(controller[name])
+        values[axis] = v
+        changes[name] = values
     try:
-        err = cfg.stability_error(new, target.rate_hz(), prefix="")
-    except cfg.ConfigError as exc:
-        raise ApiError("invalid_value", str(exc)) from exc
-    if err is not None:
-        raise ApiError("unstable_gains", str(err))
+        # The file's own rules: ranges, the range the sampled analysis describes, and the
+        # sampled loop's stability with the cycle's filter and delay.
+        new = config.with_changes({"controller": changes})
+    except ConfigError as exc:
+        raise ApiError("unstable_gains" if exc.unstable else "invalid_value", str(exc)) from exc
     target.set_gains(new, axis)
-    gains = {k: getattr(new, k)[axis] for k in _GAIN_KEYS}
+    gains = new.gains(axis)
     out: dict[str, Any] = {"axis": cfg.AXIS_NAMES[axis],
                            "gains": {k: ("inf" if math.isinf(v) else v) for k, v in gains.items()}}
-    if new.law == "iaac":
-        (s,) = [s for s in cfg.check_stability(new, target.rate_hz()) if s.axis == axis]
-        out["ki_bound"] = s.ki_bound
-        out["stable"] = s.stable
+    if new.controller.law == "iaac":
+        out["ki_bound"] = new.ki_bound(axis)
+        out["stable"] = True
     return out
 
 
@@ -289,7 +267,7 @@ def dispatch(line: str | bytes, target: ControlTarget) -> dict[str, Any]:
         return _error(exc.code, str(exc), rid)
     except EngineError as exc:
         return _error("engine_error", str(exc), rid)
-    except ValueError as exc:  # a command's own check (iaac.engine)
+    except ValueError as exc:  # a command's own check (iaac.run.engine)
         return _error("invalid_value", str(exc), rid)
     except Exception as exc:  # noqa: BLE001 — a reply, not a dead connection
         return _error("internal_error", f"{type(exc).__name__}: {exc}", rid)
@@ -351,7 +329,7 @@ def peer_uid(sock: socket.socket) -> int:
 
 def _allowed() -> str:
     mine = os.geteuid()
-    return f"{cfg.uid_label(mine)} (this process)" + ("" if mine == 0 else " or uid 0 (root)")
+    return f"{sockets.uid_label(mine)} (this process)" + ("" if mine == 0 else " or uid 0 (root)")
 
 
 class _Server(socketserver.ThreadingMixIn, socketserver.UnixStreamServer):
@@ -381,9 +359,9 @@ class _Server(socketserver.ThreadingMixIn, socketserver.UnixStreamServer):
             uid = peer_uid(request)
         except OSError:
             return False
-        if uid in cfg.trusted_uids():
+        if uid in sockets.trusted_uids():
             return True
-        reply = _error("forbidden", f"connection from {cfg.uid_label(uid)} refused; allowed: "
+        reply = _error("forbidden", f"connection from {sockets.uid_label(uid)} refused; allowed: "
                        + _allowed())
         with contextlib.suppress(OSError):
             request.send(_encode(reply), socket.MSG_DONTWAIT)
@@ -499,8 +477,8 @@ class ControlServer:
 def _check_owner(path: str) -> None:
     """Refuses a socket file owned by anyone but this process's uid or root."""
     st = os.stat(path)  # FileNotFoundError: no daemon
-    if st.st_uid not in cfg.trusted_uids():
-        raise cfg.UnsafeSocketError(f"{path} is owned by {cfg.uid_label(st.st_uid)}; allowed: "
+    if st.st_uid not in sockets.trusted_uids():
+        raise UnsafeSocketError(f"{path} is owned by {sockets.uid_label(st.st_uid)}; allowed: "
                                     f"{_allowed()}; nothing was sent")
 
 
@@ -541,7 +519,7 @@ def request(path: str | Path, message: Mapping[str, Any], timeout: float = 5.0
     exchange: the connection (retried while the daemon's queue is full) and the reply.
 
     Raises:
-        iaac.config.UnsafeSocketError: the socket or the daemon is another user's.
+        iaac.errors.UnsafeSocketError: the socket or the daemon is another user's.
         OSError: nobody serves on ``path`` (or the connection failed, or timed out).
     """
     path = str(path)
@@ -550,8 +528,8 @@ def request(path: str | Path, message: Mapping[str, Any], timeout: float = 5.0
     _check_owner(path)
     with _connect(path, deadline) as s:
         uid = peer_uid(s)
-        if uid not in cfg.trusted_uids():
-            raise cfg.UnsafeSocketError(f"the daemon on {path} runs as {cfg.uid_label(uid)}; "
+        if uid not in sockets.trusted_uids():
+            raise UnsafeSocketError(f"the daemon on {path} runs as {sockets.uid_label(uid)}; "
                                         f"allowed: {_allowed()}; nothing was sent")
         s.settimeout(max(deadline - time.monotonic(), 0.001))
         s.sendall(data)

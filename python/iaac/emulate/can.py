@@ -33,8 +33,8 @@ from typing import Any
 
 import can
 
+from iaac._core import CAN_FAULT_KINDS
 from iaac.can.codec import encode_sample
-from iaac.config import CAN_FAULT_KINDS
 from iaac.can.layout import COUNTER_MODULO, FrameLayout
 from iaac.can.priority import favour_this_thread
 
@@ -49,7 +49,7 @@ __all__ = [
 ]
 
 #: Kinds of injected fault (the configuration's ``force_sensor.faults`` kinds).
-FAULT_KINDS: tuple[str, ...] = CAN_FAULT_KINDS
+FAULT_KINDS: tuple[str, ...] = tuple(CAN_FAULT_KINDS)
 #: ``source() -> (time_s, wrench) | None``.
 Source = Callable[[], "tuple[float, Sequence[float]] | None"]
 

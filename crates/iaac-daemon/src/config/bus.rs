@@ -1,0 +1,70 @@
+//! `[bus]`: where the EtherCAT line is — the emulated arm in-process, or a network card — and
+//! the emulated arm's world (`[bus.emulator]`, ecat-sim's own configuration type).
+
+use serde::{Deserialize, Serialize};
+
+use super::error::{ConfigError, ConfigResult, num, ranged};
+
+/// The interface name meaning the in-process emulated arm.
+pub const EMULATED: &str = "emulated";
+
+/// Longest network interface name Linux accepts (IFNAMSIZ − 1).
+pub const MAX_INTERFACE_NAME: usize = 15;
+
+/// `[bus]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bus {
+    /// `"emulated"` or a network interface name.
+    pub interface: String,
+    /// Reply time-out of a frame, s (0: the engine's defaults).
+    pub pdu_timeout: f64,
+    /// The emulated arm: ecat-sim's configuration (the same tables `iaac sim --config` reads;
+    /// its `clock` and its line of devices are the run's own, so they are refused here).
+    pub emulator: ecat_sim::config::Config,
+}
+
+impl Bus {
+    /// Whether the bus is the in-process emulated arm.
+    pub fn emulated(&self) -> bool {
+        self.interface == EMULATED
+    }
+
+    pub(super) fn check(&self) -> ConfigResult<()> {
+        let name = &self.interface;
+        let ok = !name.is_empty()
+            && name.len() <= MAX_INTERFACE_NAME
+            && !name.contains(['/', ' ', '\t', '\n', '\0']);
+        if !ok {
+            return Err(ConfigError::new(
+                "bus.interface",
+                format!("{name:?}"),
+                format!("\"emulated\" or a network interface name of 1 to {MAX_INTERFACE_NAME} characters, no '/' or space"),
+            ));
+        }
+        ranged("bus.pdu_timeout", self.pdu_timeout, 0.0, 1.0, (false, false))?;
+        let e = &self.emulator;
+        if let Some(c) = e.clock {
+            return Err(ConfigError::new(
+                "bus.emulator.clock",
+                format!("{c:?}").to_lowercase(),
+                "absent: the emulated arm runs on cycle.clock",
+            ));
+        }
+        if !e.device.is_empty() {
+            return Err(ConfigError::new(
+                "bus.emulator.device",
+                format!("{} devices", e.device.len()),
+                "absent: the run's emulated line is the arm (seven drives and the F/T sensor)",
+            ));
+        }
+        if let Some(t) = e.world.tool {
+            return Err(ConfigError::new(
+                "bus.emulator.world.tool",
+                num(t),
+                "absent: the emulated probe is arm.tool",
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,220 @@
+//! A refused configuration: the key path, the value found (a short prefix of it) and what is
+//! allowed, with one sentence that says it all.
+
+use core::fmt::Display;
+
+/// Longest part of a value an error quotes: a 300 000-element array must not become a 6 MB line.
+const PREVIEW_CHARS: usize = 48;
+
+/// Why a run configuration was refused. Every refusal names its key path as the file writes it
+/// (`controller.ki[2]`, `task.phases[1].fd`), the value (at most a short prefix) and the allowed
+/// range or choices; `message` is the one line a user reads.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct ConfigError {
+    /// Dotted key path with indices; `(file)` when the text is not TOML at all.
+    pub key: String,
+    /// The value found, as TOML writes it (shortened), or `missing`.
+    pub value: String,
+    /// What is allowed there.
+    pub allowed: String,
+    /// The whole sentence.
+    pub message: String,
+    /// Whether the refusal is the stability check's (the gains are in range; their sampled
+    /// loop is unstable).
+    pub unstable: bool,
+}
+
+impl ConfigError {
+    /// `key = value is invalid; allowed: allowed`.
+    pub fn new(key: impl Into<String>, value: impl Display, allowed: impl Into<String>) -> Self {
+        let (key, value, allowed) = (key.into(), preview(&value.to_string()), allowed.into());
+        let message = format!("{key} = {value} is invalid; allowed: {allowed}");
+        Self {
+            key,
+            value,
+            allowed,
+            message,
+            unstable: false,
+        }
+    }
+
+    /// The same fields with a sentence of its own (which should name the key and the value).
+    pub fn with_message(
+        key: impl Into<String>,
+        value: impl Display,
+        allowed: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Self {
+            key: key.into(),
+            value: preview(&value.to_string()),
+            allowed: allowed.into(),
+            message: message.into(),
+            unstable: false,
+        }
+    }
+
+    /// The same refusal, marked as the stability check's.
+    pub fn unstable(self) -> Self {
+        Self {
+            unstable: true,
+            ..self
+        }
+    }
+}
+
+/// Result with a [`ConfigError`].
+pub type ConfigResult<T> = Result<T, ConfigError>;
+
+/// At most [`PREVIEW_CHARS`] characters of `text`, an ellipsis after a cut.
+pub fn preview(text: &str) -> String {
+    let mut chars = text.chars();
+    let head: String = chars.by_ref().take(PREVIEW_CHARS).collect();
+    if chars.next().is_some() {
+        format!("{head}…")
+    } else {
+        head
+    }
+}
+
+/// A number as messages print it: six significant digits like C's `%g` (`1e+12`, `0.005`,
+/// `3200.5`), `inf`, `-inf`, `nan`.
+pub fn num(x: f64) -> String {
+    if x.is_nan() {
+        return "nan".into();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { "inf" } else { "-inf" }.into();
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    // Six significant digits, rounded once; the exponent after rounding decides the form.
+    let sci = format!("{x:.5e}");
+    let (mantissa, exp) = sci.split_once('e').unwrap_or((&sci, "0"));
+    let exp: i32 = exp.parse().unwrap_or(0);
+    let trim = |s: &str| {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s.to_string()
+        }
+    };
+    if !(-4..6).contains(&exp) {
+        let sign = if exp < 0 { '-' } else { '+' };
+        format!("{}e{sign}{:02}", trim(mantissa), exp.abs())
+    } else {
+        trim(&format!("{x:.*}", (5 - exp).max(0) as usize))
+    }
+}
+
+/// The allowed name nearest to `given` for "did you mean": case-insensitive equality first (a
+/// user who wrote `kI` means `ki`, not `k`), then the smallest edit distance within a third of
+/// the name's length.
+pub fn nearest<'a>(given: &str, allowed: &[&'a str]) -> Option<&'a str> {
+    let lower = given.to_lowercase();
+    if let Some(a) = allowed.iter().find(|a| a.to_lowercase() == lower) {
+        return Some(a);
+    }
+    let close = allowed
+        .iter()
+        .map(|a| (edit_distance(&lower, &a.to_lowercase()), *a))
+        .filter(|(d, a)| *d <= (a.len().max(given.len()) / 3).max(1))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, a)| a);
+    // Else a name cut short or run on (`rate` for `rate_hz`).
+    close.or_else(|| {
+        allowed
+            .iter()
+            .filter(|a| {
+                let a = a.to_lowercase();
+                a.len() >= 3 && lower.len() >= 3 && (a.starts_with(&lower) || lower.starts_with(&a))
+            })
+            .min_by_key(|a| a.len().abs_diff(given.len()))
+            .copied()
+    })
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diag = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let next = (row[j + 1] + 1).min(row[j] + 1).min(diag + usize::from(ca != *cb));
+            diag = row[j + 1];
+            row[j + 1] = next;
+        }
+    }
+    row[b.len()]
+}
+
+/// Refuses a value that is not finite or outside [`lo`, `hi`] (either end open), by key.
+pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool)) -> ConfigResult<f64> {
+    let above = if open.0 { x > lo } else { x >= lo };
+    let below = if open.1 { x < hi } else { x <= hi };
+    if x.is_finite() && above && below {
+        return Ok(x);
+    }
+    let left = if open.0 { '(' } else { '[' };
+    let right = if open.1 || hi.is_infinite() { ')' } else { ']' };
+    Err(ConfigError::new(
+        key,
+        num(x),
+        format!("{left}{}, {}{right}", num(lo), num(hi)),
+    ))
+}
+
+/// Refuses a value that is not finite and > 0.
+pub fn positive(key: &str, x: f64) -> ConfigResult<f64> {
+    ranged(key, x, 0.0, f64::INFINITY, (true, true))
+}
+
+/// Refuses a whole number outside [`lo`, `hi`].
+pub fn whole(key: &str, n: u64, lo: u64, hi: u64) -> ConfigResult<u64> {
+    if (lo..=hi).contains(&n) {
+        Ok(n)
+    } else {
+        Err(ConfigError::new(key, n, format!("an integer from {lo} to {hi}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_print_as_percent_g() {
+        for (x, want) in [
+            (1e12, "1e+12"),
+            (0.005, "0.005"),
+            (3200.5, "3200.5"),
+            (27000.0, "27000"),
+            (1.0 / 3.0, "0.333333"),
+            (-2.5e-7, "-2.5e-07"),
+            (999999.5, "1e+06"),
+            (f64::INFINITY, "inf"),
+        ] {
+            assert_eq!(num(x), want, "{x}");
+        }
+    }
+
+    #[test]
+    fn a_long_value_is_quoted_by_its_prefix() {
+        let e = ConfigError::new("controller.m", "[1, 1, 1, ".repeat(10_000), "a number");
+        assert!(e.message.len() < 200, "{}", e.message);
+        assert!(e.value.ends_with('…'));
+    }
+
+    #[test]
+    fn the_nearest_name_prefers_the_same_letters_in_another_case() {
+        let gains = ["m", "b", "k", "ki", "u_max"];
+        assert_eq!(nearest("kI", &gains), Some("ki"));
+        assert_eq!(nearest("u_mx", &gains), Some("u_max"));
+        assert_eq!(nearest("durration", &["duration", "rate_hz"]), Some("duration"));
+        assert_eq!(nearest("rate", &["duration", "rate_hz"]), Some("rate_hz"));
+        assert_eq!(nearest("zzzz", &gains), None);
+    }
+}

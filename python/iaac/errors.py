@@ -1,0 +1,53 @@
+"""Every exception iaac raises on purpose, in one place. Each message is one line that names
+what was refused (the key, the argument, the path), the value and what is allowed.
+
+- :class:`ConfigError` — a refused run configuration; created in Rust (the schema's own
+  refusals) and raised from Python alike, with ``key``, ``value``, ``allowed`` and ``unstable``.
+- :class:`EngineError`, :class:`EngineUnavailable` — the engine refused or failed, or this build
+  has no engine.
+- :class:`UnsafeSocketError` — a control socket another user could hold.
+- :class:`ApiError` — a refused control request, with its reply ``code``.
+- :class:`CanSourceError` — the CAN force source could not be opened.
+
+The command line maps them to one line on stderr and an exit status (``iaac._cli.exits``).
+"""
+
+from __future__ import annotations
+
+from iaac._core import ConfigError
+
+__all__ = [
+    "ApiError",
+    "CanSourceError",
+    "ConfigError",
+    "EngineError",
+    "EngineUnavailable",
+    "UnsafeSocketError",
+]
+
+
+class EngineError(RuntimeError):
+    """The engine refused or failed (start, a full command ring, a cycle that is gone)."""
+
+
+class EngineUnavailable(EngineError):
+    """This build of iaac has no native engine binding."""
+
+
+class UnsafeSocketError(OSError):
+    """A control socket, or its directory, that another user could hold: refused by ``iaac run``
+    and ``iaac ctl`` alike. The message is one line naming the path, what was found there and
+    what is required."""
+
+
+class ApiError(Exception):
+    """A refused control request: ``code`` (one of ``iaac.run.api.ERROR_CODES``) and the
+    message."""
+
+    def __init__(self, code: str, message: str) -> None:
+        self.code = code
+        super().__init__(message)
+
+
+class CanSourceError(RuntimeError):
+    """The CAN force source could not be started (the bus, the log or the emulated sensor)."""
