@@ -12,8 +12,8 @@ import textwrap
 
 import pytest
 from iaac import _core, cli
+from iaac.errors import ConfigError
 from iaac.run import config
-from iaac.run_config import to_run_config, to_run_config_json
 from netns import multicast_namespace
 
 CAN = config.DEFAULT_TOML.replace('source = "ethercat"', 'source = "can"')
@@ -32,28 +32,33 @@ def edit(old: str, new: str) -> str:
 def test_the_default_reads_the_ethercat_sensor_and_maps_onto_the_engine() -> None:
     c = config.default()
     fs = c.force_sensor
-    assert fs.source == "ethercat" and not fs.can
+    assert fs.source == "ethercat" and not c.can
     assert (fs.interface, fs.channel, fs.bitrate, fs.base_id) == ("virtual", "iaac-ft",
                                                                   1_000_000, 0x1A0)
     assert (fs.max_age, fs.max_bad_frames, fs.log) == (0.05, 3, "auto")
     assert (fs.rate_hz, fs.noise, fs.seed, fs.faults) == (1000.0, 0.2, 1, ())
-    assert to_run_config(c)["force_source"] == {"kind": "ethercat"}
+    assert not c.can
+    with pytest.raises(ValueError, match="force_source"):
+        _core.Engine(c.native).publish_force([0.0] * 6, 0.0, 1)
 
 
 def test_the_can_source_maps_to_an_external_source_the_engine_accepts() -> None:
     c = config.loads(CAN.replace("max_age = 0.05", "max_age = 0.03"))
-    assert to_run_config(c)["force_source"] == {"kind": "external", "max_age_s": 0.03}
-    e = _core.Engine(to_run_config_json(c))
+    assert c.can and c.force_sensor.max_age == 0.03
+    e = _core.Engine(c.native)
     e.publish_force([0.0, 0.0, 1.0, 0.0, 0.0, 0.0], 0.0, 1)  # it takes published samples
 
 
 def test_the_log_goes_beside_the_telemetry_unless_named() -> None:
+    from iaac.can import log_path
+
     fs = config.loads(CAN).force_sensor
-    assert fs.log_path("out/run.mcap") == "out/run.asc"
-    assert fs.log_path(None) is None, "no telemetry file, no automatic log"
+    assert log_path(fs.log, "out/run.mcap") == "out/run.asc"
+    assert log_path(fs.log, None) is None, "no telemetry file, no automatic log"
     named = config.loads(CAN.replace('log = "auto"', 'log = "traffic.blf"')).force_sensor
-    assert named.log_path("out/run.mcap") == "traffic.blf"
-    assert config.loads(CAN.replace('log = "auto"', 'log = ""')).force_sensor.log_path("x") is None
+    assert log_path(named.log, "out/run.mcap") == "traffic.blf"
+    assert log_path(config.loads(CAN.replace('log = "auto"', 'log = ""')).force_sensor.log,
+                    "x") is None
 
 
 def test_scripted_faults_are_read() -> None:
@@ -66,65 +71,62 @@ def test_scripted_faults_are_read() -> None:
         kind = "bus_off"
         at = 4
     """))
-    assert c.force_sensor.faults == (config.SensorFault("garble", 2.5, 20),
-                                      config.SensorFault("bus_off", 4.0, 1))
+    got = [(f.kind, f.at, f.count) for f in c.force_sensor.faults]
+    assert got == [("garble", 2.5, 20), ("bus_off", 4.0, 1)]
 
 
 def test_a_reply_timeout_maps_in_milliseconds() -> None:
     c = config.loads(config.DEFAULT_TOML.replace("pdu_timeout = 0.0 ", "pdu_timeout = 0.02 "))
-    assert to_run_config(c)["pdu_timeout_ms"] == pytest.approx(20.0)
-    assert "pdu_timeout_ms" not in to_run_config(config.default())
+    assert c.bus.pdu_timeout == pytest.approx(0.02)
+    assert config.default().bus.pdu_timeout == 0.0
 
 
-@pytest.mark.parametrize(("old", "new", "message"), [
-    ('source = "can"', 'source = "cann"',
-     "force_sensor.source = 'cann' is invalid; allowed: one of 'ethercat', 'can' "
-     "(did you mean 'can'?)"),
-    ('interface = "virtual"', 'interface = "socketcann"',
-     "force_sensor.interface = 'socketcann' is invalid; allowed: one of"),
-    ('channel = "iaac-ft"', 'channel = ""', "force_sensor.channel = '' is invalid"),
-    ('channel = "iaac-ft"', "channel = -1", "force_sensor.channel = -1 is invalid"),
-    ("bitrate = 1000000", "bitrate = 2000000",
-     "force_sensor.bitrate = 2000000 is invalid; allowed: an integer in [10000, 1000000]"),
-    ("bitrate = 1000000", "bitrate = 250000",
-     "force_sensor.rate_hz = 1000 is invalid; allowed: (0, 741] Hz at bitrate = 250000"),
-    ("base_id = 0x1A0", "base_id = 0x7FF",
-     "force_sensor.base_id = 2047 is invalid; allowed: an integer in [0, 2046]"),
-    ("max_age = 0.05", "max_age = 0", "force_sensor.max_age = 0 is invalid; allowed: (0, 1]"),
-    ("max_age = 0.05", "max_age = 0.001",
-     "force_sensor.max_age = 0.001 is invalid; allowed: [0.002, 1] s: at least two periods"),
-    ("max_bad_frames = 3", "max_bad_frames = -1",
-     "force_sensor.max_bad_frames = -1 is invalid; allowed: an integer in [0, 1000]"),
-    ('log = "auto"', 'log = "run.csv"', "force_sensor.log = 'run.csv' is invalid; allowed: "
+@pytest.mark.parametrize(("old", "new", "key", "words"), [
+    ('source = "can"', 'source = "cann"', "force_sensor.source",
+     '"cann" is unknown (did you mean "can"?); allowed: one of "ethercat", "can"'),
+    ('interface = "virtual"', 'interface = "socketcann"', "force_sensor.interface",
+     "did you mean 'socketcan'?"),
+    ('channel = "iaac-ft"', 'channel = ""', "force_sensor.channel", "a non-empty name"),
+    ('channel = "iaac-ft"', "channel = -1", "force_sensor.channel", "= -1 is invalid"),
+    ("bitrate = 1000000", "bitrate = 2000000", "force_sensor.bitrate",
+     "an integer from 10000 to 1000000"),
+    ("bitrate = 1000000", "bitrate = 250000", "force_sensor.rate_hz",
+     "(0, 741] Hz at bitrate = 250000"),
+    ("base_id = 0x1A0", "base_id = 0x7FF", "force_sensor.base_id", "from 0 to 2046"),
+    ("max_age = 0.05", "max_age = 0", "force_sensor.max_age", "(0, 1]"),
+    ("max_age = 0.05", "max_age = 0.001", "force_sensor.max_age",
+     "[0.002, 1] s: at least two periods"),
+    ("max_bad_frames = 3", "max_bad_frames = -1", "force_sensor.max_bad_frames", "-1"),
+    ('log = "auto"', 'log = "run.csv"', "force_sensor.log",
      '"auto", "" (none) or a file ending in .asc or .blf'),
-    ("rate_hz = 1000 ", "rate_hz = 0 ", "force_sensor.rate_hz = 0 is invalid"),
-    ("noise = 0.2", "noise = -1", "force_sensor.noise = -1 is invalid; allowed: [0, 100]"),
-    ("seed = 1 ", "seed = 1.5 ", "force_sensor.seed = 1.5 is invalid"),
-    ("seed = 1 ", "sede = 1 ", "unknown key force_sensor.sede; did you mean 'seed'?"),
-    ("seed = 1 ", 'faults = "garble"\nseed = 1 ', "force_sensor.faults = 'garble' is invalid"),
+    ("rate_hz = 1000.0", "rate_hz = 0.0", "force_sensor.rate_hz", "(0, 4000]"),
+    ("noise = 0.2", "noise = -1", "force_sensor.noise", "[0, 100]"),
+    ("seed = 1 ", "seed = 1.5 ", "force_sensor.seed", "1.5"),
+    ("seed = 1 ", "sede = 1 ", "force_sensor.sede", "did you mean `seed`?"),
+    ("seed = 1 ", 'faults = "garble"\nseed = 1 ', "force_sensor.faults", '"garble"'),
     ("seed = 1 ", 'faults = [{kind = "garbel", at = 1}]\nseed = 1 ',
-     "force_sensor.faults[0].kind = 'garbel' is invalid; allowed: one of 'drop', 'stale', "
-     "'garble', 'bus_off' (did you mean 'garble'?)"),
-    ("seed = 1 ", 'faults = [{kind = "drop"}]\nseed = 1 ', "force_sensor.faults[0].at is missing"),
+     "force_sensor.faults[0].kind", "(did you mean \"garble\"?)"),
+    ("seed = 1 ", 'faults = [{kind = "drop"}]\nseed = 1 ', "force_sensor.faults[0].at",
+     "is missing"),
     ("seed = 1 ", 'faults = [{kind = "drop", at = 1, count = 0}]\nseed = 1 ',
-     "force_sensor.faults[0].count = 0 is invalid"),
-    ('clock = "realtime"', 'clock = "virtual"',
-     "force_sensor.source = 'can' is invalid; allowed: \"ethercat\" with cycle.clock = "
-     "\"virtual\""),
-    ('interface = "emulated"', 'interface = "eth0"',
-     "force_sensor.interface = 'virtual' is invalid; allowed: an interface that reaches the "
-     "sensor"),
+     "force_sensor.faults[0].count", "from 1 to"),
+    ('clock = "realtime"', 'clock = "virtual"', "force_sensor.source",
+     '"ethercat" with cycle.clock = "virtual"'),
+    ('interface = "emulated"', 'interface = "eth0"', "force_sensor.interface",
+     "an interface that reaches the sensor"),
 ])
-def test_bad_force_sensor_values_are_refused_by_key(old: str, new: str, message: str) -> None:
-    with pytest.raises(config.ConfigError) as err:
+def test_bad_force_sensor_values_are_refused_by_key(old: str, new: str, key: str,
+                                                    words: str) -> None:
+    with pytest.raises(ConfigError) as err:
         config.loads(edit(old, new))
-    assert message in str(err.value)
+    assert err.value.key == key, str(err.value)
+    assert words in str(err.value), str(err.value)
 
 
 def test_the_can_keys_are_checked_loosely_while_the_source_is_ethercat() -> None:
     # An EtherCAT run does not import python-can: any interface name is kept, unchecked.
     c = config.loads(config.DEFAULT_TOML.replace('interface = "virtual"', 'interface = "pcan"'))
-    assert c.force_sensor.interface == "pcan" and not c.force_sensor.can
+    assert c.force_sensor.interface == "pcan" and not c.can
 
 
 # ---- iaac sim-can ----------------------------------------------------------------------------
@@ -142,7 +144,7 @@ def test_the_can_keys_are_checked_loosely_while_the_source_is_ethercat() -> None
     (["--interface", "udp_multicast", "--fault", "garbel@1"], "--fault: kind = 'garbel'"),
     (["--interface", "udp_multicast", "--profile", "{"], "--profile = '{' is not JSON"),
     (["--interface", "udp_multicast", "--profile", '{"kind": "ramp"}'],
-     "--profile.t0 is missing"),
+     "profile.t0 is missing"),
     (["--interface", "udp_multicast", "--config", "x.toml"],
      "--config is the EtherCAT line's: allowed only with --iface"),
 ])

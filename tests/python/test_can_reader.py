@@ -13,14 +13,13 @@ import can
 import pytest
 from iaac.can import (
     FrameLayout,
-    SensorEmulator,
     SensorReader,
     encode_sample,
     open_log,
     replay,
     to_monotonic,
 )
-from iaac.emulate.can import Fault, parse_fault
+from iaac.emulate.can import Fault, SensorEmulator, parse_fault
 from iaac.can.layout import STATUS_LINK_FAULT, STATUS_SENSOR_FAULT
 from supervised import wait_for
 

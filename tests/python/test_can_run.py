@@ -138,7 +138,7 @@ def test_stale_missing_and_garbled_frames_stop_the_run_with_exit_3(
 def test_a_can_source_on_the_virtual_clock_is_refused_by_key(tmp_path: Path) -> None:
     r, tele, _ = iaac_run(tmp_path, "virtual", toml("can"), "--clock", "virtual")
     assert r.returncode == 2
-    assert "force_sensor.source = 'can' is invalid" in r.stderr and "realtime" in r.stderr
+    assert 'force_sensor.source = "can" is invalid' in r.stderr and "realtime" in r.stderr
     assert not tele.exists()
 
 

@@ -53,5 +53,5 @@ def test_a_shared_bus_reads_only_the_sensors_identifiers(shared_bus: bool) -> No
 
 def test_shared_bus_must_be_a_boolean() -> None:
     text = config.DEFAULT_TOML.replace("shared_bus = false", 'shared_bus = "yes"')
-    with pytest.raises(config.ConfigError, match=r"force_sensor.shared_bus.*true or false"):
+    with pytest.raises(config.ConfigError, match=r"force_sensor.shared_bus.*a boolean"):
         config.loads(text)

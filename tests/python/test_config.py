@@ -55,8 +55,17 @@ def test_the_printed_default_parses_to_the_built_in_one_and_holds_every_key() ->
                 out |= keys(v, prefix + k + ".")
         return out
     full = config.default().to_dict()
-    # Arrays of tables (the phases) carry their own keys; compare the tables' keys.
-    assert keys(full) == keys(written), keys(full) ^ keys(written)
+    # Arrays of tables that are empty by default (the scripted faults) are shown in a comment,
+    # so that a file can add tables to them.
+    commented = {k for k in keys(full) - keys(written) if full_value(full, k) == []}
+    assert all(f"[[{k}]]" in text for k in commented), commented
+    assert keys(full) - commented == keys(written), keys(full) ^ keys(written)
+
+
+def full_value(d: dict, dotted: str) -> object:
+    for part in dotted.split("."):
+        d = d[part]
+    return d
 
 
 @pytest.mark.parametrize(("text", "key", "allowed"), [

@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from iaac.run import api, config, engine, telemetry
-from iaac.run_config import to_run_config, to_run_config_json
 from supervised import wait_for
 
 ENV = {**os.environ, "COLUMNS": "120"}
@@ -26,80 +25,41 @@ def iaac_run(*argv: str, timeout: float = 240) -> subprocess.CompletedProcess[st
                           text=True, timeout=timeout, env=ENV, check=False)
 
 
-# ---- the mapping ---------------------------------------------------------------------------
+# ---- the configuration the engine takes ----------------------------------------------------
 
 
-def test_the_default_configuration_maps_onto_a_run_config_the_engine_accepts() -> None:
+def test_the_default_configuration_is_one_the_engine_accepts_as_it_is() -> None:
     from iaac import _core
 
     c = config.default()
-    run = to_run_config(c)
-    _core.Engine(to_run_config_json(c))  # the engine's own validation, by key path
-    assert run["rate_hz"] == 1000.0 and run["bus"] == "emulated" and run["force_axis"] == 2
-    assert run["controller"]["axes"] == ["z"] and run["controller"]["u_max"] == 50.0
-    assert run["controller"]["filter"] == {"kind": "fir", "cutoff_hz": 50.0, "taps": 15,
-                                           "window": "hamming"}
-    assert [p["kind"] for p in run["task"]] == ["approach", "hold", "move"]
-    move = run["task"][2]
-    assert move["line"] == pytest.approx([-0.1, 0.0, 0.0])
-    assert move["duration"] == pytest.approx(10.0) and move["fd"] == 5.0
-    assert run["task"][1]["fd"] == {"kind": "quintic", "t0": 0.0, "t1": 1.0, "v0": 0.0,
-                                    "v1": 5.0}
-    # The TOML's sine ridge, given as the same function (the engine's `curved` is a cosine).
-    surf = run["emulator"]["surface"]
-    assert surf["kind"] == "profile" and surf["profile"]["offset"] == -0.003
-    assert surf["profile"]["frequency_hz"] == pytest.approx(1 / 0.2)
-    assert run["safety"]["watchdog_timeout"] == 0.5  # realtime: the supervisor feeds it
-    assert run["max_cycles"] is None  # duration 0: the task's end
+    _core.Engine(c.native)  # the same validated object: nothing is translated
+    assert c.force_axis == 2 and c.gains(2)["u_max"] == 50.0
+    assert [p.kind for p in c.task.phases] == ["approach", "hold", "move"]
 
 
-def test_a_piecewise_fd_maps_onto_the_engines_profile_description() -> None:
+def test_a_piecewise_fd_and_per_axis_saturations_reach_the_engine() -> None:
     from iaac import _core
 
     toml = config.DEFAULT_TOML.replace(
         'fd = { kind = "quintic", t0 = 0.0, t1 = 1.0, v0 = 0.0, v1 = 5.0 }',
         'fd = { kind = "piecewise", pieces = [{ start = 0.0, profile = { kind = "quintic", '
         't0 = 0.0, t1 = 1.0, v0 = 0.0, v1 = 5.0 } }, { start = 1.0, profile = 5.0 }] }')
+    toml = toml.replace('axes = ["z"]', 'axes = ["x", "z"]').replace(
+        "u_max = 50.0", "u_max = [20.0, 50.0, 50.0, 50.0, 50.0, 50.0]")
     c = config.loads(toml)
-    hold = to_run_config(c)["task"][1]
-    assert hold["fd"]["pieces"][1] == {"start": 1.0, "profile": 5.0}
-    _core.Engine(to_run_config_json(c))  # the engine reads the same description
+    assert c.task.phases[1].fd.pieces[1].profile.value == 5.0
+    assert (c.gains(0)["u_max"], c.gains(2)["u_max"]) == (20.0, 50.0)
+    _core.Engine(c.native)
 
 
-def test_virtual_clock_duration_and_infinite_u_max_are_mapped() -> None:
-    c = config.loads(config.DEFAULT_TOML.replace('clock = "realtime"', 'clock = "virtual"')
-                     .replace("duration = 0.0", "duration = 1.5")
-                     .replace("u_max = 50.0", 'u_max = "inf"'))
-    run = to_run_config(c)
-    assert run["max_cycles"] == 1500 and run["controller"]["u_max"] is None
-    assert run["safety"]["watchdog_timeout"] is None, "virtual time outruns wall-clock beats"
-    assert run["telemetry_capacity"] >= 1500
-
-
-def test_a_calibration_scale_is_refused_by_key() -> None:
-    c = config.loads(config.DEFAULT_TOML.replace("scale = 1.0", "scale = 2.0"))
-    with pytest.raises(config.ConfigError) as err:
-        to_run_config(c)
-    assert err.value.key == "sensor.scale[0]"
-
-
-def test_different_u_max_on_the_controlled_axes_is_refused_by_key() -> None:
-    # The engine has one saturation for every controlled axis.
-    c = config.loads(config.DEFAULT_TOML.replace('axes = ["z"]', 'axes = ["x", "z"]')
-                     .replace("u_max = 50.0", "u_max = [20.0, 50.0, 50.0, 50.0, 50.0, 50.0]"))
-    with pytest.raises(config.ConfigError) as err:
-        to_run_config(c)
-    assert err.value.key == "controller.u_max"
-
-
-def test_iaac_run_refuses_an_unmappable_configuration_with_exit_2(tmp_path: Path) -> None:
+def test_iaac_run_refuses_a_key_the_schema_does_not_have_with_exit_2(tmp_path: Path) -> None:
     bad = tmp_path / "scaled.toml"
-    bad.write_text(config.DEFAULT_TOML.replace("scale = 1.0", "scale = 2.0"))
+    bad.write_text("[sensor]\nscale = 2.0\n")
     tele = tmp_path / "t.mcap"
     r = iaac_run("--config", str(bad), "--telemetry", str(tele), "--socket", "",
                  timeout=60)
     assert r.returncode == 2, r.stderr
-    assert "sensor.scale[0]" in r.stderr and not tele.exists()
+    assert "sensor.scale" in r.stderr and r.stderr.count("\n") == 1 and not tele.exists()
 
 
 def test_a_bus_that_does_not_come_up_is_one_line_and_exit_3(tmp_path: Path) -> None:

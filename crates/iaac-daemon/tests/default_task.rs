@@ -1,5 +1,6 @@
-//! The paper's default task (RunConfig::paper_default) on the emulated arm, virtual clock:
-//! completes, holds the 5 N band the engine's own test asserts, and leaves the bus in INIT.
+//! The embedded default task (the run configuration's default, on the virtual clock) on the
+//! emulated arm: completes, holds the 5 N band the engine's own test asserts, and leaves the bus
+//! in INIT.
 
 use ecat_sim::device::AlState;
 use iaac_daemon::RunConfig;
@@ -9,9 +10,15 @@ use iaac_engine::cycle::StopReason;
 use iaac_engine::engine::BusFinal;
 use iaac_engine::safety::Reason;
 
+/// The default with `changes` (TOML in the file's shape) and the virtual clock.
+fn config(changes: &str) -> RunConfig {
+    let table: toml::Table = format!("[cycle]\nclock = \"virtual\"\n{changes}").parse().unwrap();
+    RunConfig::default_run().with_changes(table).unwrap()
+}
+
 #[test]
 fn the_default_task_completes_in_the_5_n_band() {
-    let run = start(&RunConfig::paper_default()).unwrap();
+    let run = start(&config("")).unwrap();
     let done = run.join().unwrap();
     let r = &done.report;
     let stop = r.stop.unwrap();
@@ -46,11 +53,7 @@ fn the_default_task_completes_in_the_5_n_band() {
 
 #[test]
 fn a_scheduled_sensor_fault_from_the_config_stops_the_run() {
-    let mut c = RunConfig::paper_default();
-    c.emulator = serde_json::from_str::<iaac_daemon::emulated::EmulatorConfig>(
-        r#"{"faults": {"event": [{"kind": "ft_nan", "at_s": 1.5}]}}"#,
-    )
-    .unwrap();
+    let c = config("[[bus.emulator.faults.event]]\nkind = \"ft_nan\"\nat = 1.5\n");
     let done = start(&c).unwrap().join().unwrap();
     let stop = done.report.stop.unwrap();
     assert!(
@@ -67,11 +70,24 @@ fn a_scheduled_sensor_fault_from_the_config_stops_the_run() {
 #[test]
 fn a_flat_surface_and_the_realtime_clock_also_run() {
     // Real time on the emulator: a short hold over a flat surface 3 mm down.
-    let c = RunConfig::from_json(
-        r#"{"clock": "realtime",
-            "emulator": {"surface": {"kind": "flat", "gap": 0.003}},
-            "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
-                     {"kind": "hold", "duration": 0.3, "fd": 3}]}"#,
+    let c = RunConfig::from_toml(
+        r#"
+[safety]
+watchdog_timeout = 60.0   # no supervisor feeds it here
+[bus.emulator.world.surface]
+kind = "plane"
+height = -0.003
+[[task.phases]]
+kind = "approach"
+direction = [0, 0, -1]
+speed = 0.02
+contact_force = 1
+timeout = 1
+[[task.phases]]
+kind = "hold"
+duration = 0.3
+fd = 3
+"#,
     )
     .unwrap();
     let done = start(&c).unwrap().join().unwrap();

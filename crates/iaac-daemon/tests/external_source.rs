@@ -22,19 +22,32 @@ static REAL_TIME: Mutex<()> = Mutex::new(());
 /// for 1.5 s; the force from the external source, samples older than 100 ms a fault (a limit a
 /// test thread keeps on a loaded machine; the cycle's own tests check the rule to the cycle).
 fn config() -> RunConfig {
-    RunConfig::from_json(
-        r#"{
-        "clock": "realtime",
-        "force_source": {"kind": "external", "max_age_s": 0.1},
-        "emulator": {"surface": {"kind": "flat", "gap": 0.001}},
-        "task": [
-          {"kind": "approach", "direction": [0, 0, -1], "speed": 0.01, "contact_force": 1.0,
-           "timeout": 1.0},
-          {"kind": "hold", "duration": 1.5, "fd": {"kind": "piecewise", "pieces": [
-            [0.0, {"kind": "quintic", "t0": 0, "t1": 0.5, "v0": 1, "v1": 5}], [0.5, 5.0]]}}
-        ],
-        "max_cycles": 8000
-    }"#,
+    RunConfig::from_toml(
+        r#"
+[cycle]
+duration = 8.0
+[force_sensor]
+source = "can"            # the force from outside (Engine::publish_force), judged by its age
+max_age = 0.1
+[safety]
+watchdog_timeout = 60.0   # no supervisor feeds it here
+[bus.emulator.world.surface]
+kind = "plane"
+height = -0.001
+[[task.phases]]
+kind = "approach"
+direction = [0, 0, -1]
+speed = 0.01
+contact_force = 1.0
+timeout = 1.0
+[[task.phases]]
+kind = "hold"
+duration = 1.5
+fd = { kind = "piecewise", pieces = [
+  { start = 0.0, profile = { kind = "quintic", t0 = 0, t1 = 0.5, v0 = 1, v1 = 5 } },
+  { start = 0.5, profile = 5.0 },
+] }
+"#,
     )
     .unwrap()
 }

@@ -17,7 +17,6 @@ use std::time::Duration;
 use ecat_sim::bus::Outcome;
 use ecat_sim::link::{self, StopFlag};
 use iaac_daemon::RunConfig;
-use iaac_daemon::config::{Bus, Clock};
 use iaac_engine::cycle::StopReason;
 use iaac_engine::engine::BusFinal;
 use iaac_engine::safety::FaultFlags;
@@ -111,10 +110,10 @@ fn enter(ns: &str) -> std::io::Result<()> {
 /// What a serve loop gets: the emulated bus, its socket in the namespace, the stop flag.
 type ServeFn = fn(&mut ecat_sim::bus::Bus, &link::raw::RawSocket, &StopFlag) -> Result<u64, String>;
 
-/// Runs `json` (a RunConfig) on the host end of a fresh line while `serve` answers in the
+/// Runs `toml` (a run file) on the host end of a fresh line while `serve` answers in the
 /// namespace with the configured emulator on real time; the run and what `serve` returned.
 /// `None` when the line cannot be made here (skipped).
-fn run_served(json: &str, serve: ServeFn) -> Option<(iaac_daemon::run::Finished, u64)> {
+fn run_served(toml: &str, serve: ServeFn) -> Option<(iaac_daemon::run::Finished, u64)> {
     // One real-time run at a time: the harness runs tests in parallel, and two of these on 2
     // cores would measure each other.
     static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -124,9 +123,8 @@ fn run_served(json: &str, serve: ServeFn) -> Option<(iaac_daemon::run::Finished,
     let Ok((line, peer)) = line() else {
         return None;
     };
-    let run_cfg = RunConfig::from_json(json).unwrap();
-    let emu = run_cfg.emulator.clone();
-    let arm = run_cfg.arm.clone();
+    let run_cfg = RunConfig::from_toml(toml).unwrap();
+    let emu = run_cfg.emulator_config().unwrap();
     let stop = StopFlag::new();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let server = {
@@ -134,9 +132,7 @@ fn run_served(json: &str, serve: ServeFn) -> Option<(iaac_daemon::run::Finished,
         let ns = line.ns.clone();
         std::thread::spawn(move || -> Result<u64, String> {
             enter(&ns).map_err(|e| format!("setns: {e}"))?;
-            let (mut bus, _) = emu
-                .build_bus(&arm, Clock::Realtime)
-                .map_err(|e| e.to_string())?;
+            let (mut bus, _) = emu.build_bus().map_err(|e| e.to_string())?;
             let sock = link::raw::bind(&peer).map_err(|e| format!("bind {peer}: {e}"))?;
             let _ = ready_tx.send(());
             serve(&mut bus, &sock, &stop)
@@ -146,8 +142,11 @@ fn run_served(json: &str, serve: ServeFn) -> Option<(iaac_daemon::run::Finished,
         let e = server.join().unwrap().unwrap_err();
         panic!("the emulator did not come up: {e}");
     }
-    let mut cfg = run_cfg;
-    cfg.bus = Bus::Interface(line.host.clone());
+    let mut changes = toml::Table::new();
+    let mut bus = toml::Table::new();
+    bus.insert("interface".into(), line.host.clone().into());
+    changes.insert("bus".into(), bus.into());
+    let cfg = run_cfg.with_changes(changes).unwrap();
     let done = iaac_daemon::run::start(&cfg).unwrap().join();
     stop.stop();
     let served = server.join().unwrap().unwrap();
@@ -158,14 +157,37 @@ fn run_served(json: &str, serve: ServeFn) -> Option<(iaac_daemon::run::Finished,
 /// is awaited until 3 ms after the cycle's deadline, wider than most of this VM's host stalls
 /// (at 500 Hz, 1.5 ms, a noisy host lost 4 to 40 % of the frames in five runs of these tests,
 /// 0.1 to 2 % at 250 Hz in the same hour).
-const SHORT_TASK: &str = r#""clock": "realtime", "rate_hz": 250,
-    "emulator": {"surface": {"kind": "flat", "gap": 0.002}},
-    "task": [{"kind": "approach", "direction": [0,0,-1], "speed": 0.02, "contact_force": 1, "timeout": 1},
-             {"kind": "hold", "duration": 1.0, "fd": 3}]"#;
+fn short_task(max_lost_frames: u32) -> String {
+    format!(
+        r#"
+[cycle]
+rate_hz = 250.0
+[controller.filter]       # the default FIR delays a 250 Hz loop past any stable ki
+kind = "first_order"
+cutoff_hz = 30.0
+[safety]
+max_lost_frames = {max_lost_frames}
+watchdog_timeout = 60.0   # no supervisor feeds it here
+[bus.emulator.world.surface]
+kind = "plane"
+height = -0.002
+[[task.phases]]
+kind = "approach"
+direction = [0, 0, -1]
+speed = 0.02
+contact_force = 1
+timeout = 1
+[[task.phases]]
+kind = "hold"
+duration = 1.0
+fd = 3
+"#
+    )
+}
 
 #[test]
 fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
-    let json = format!(r#"{{{SHORT_TASK}, "safety": {{"max_lost_frames": 20}}}}"#);
+    let json = short_task(20);
     let serve: ServeFn = |bus, sock, stop| {
         let stats =
             link::raw::serve::<std::io::Sink>(bus, sock, stop, None).map_err(|e| e.to_string())?;
@@ -217,7 +239,7 @@ const LATE_LRW: u64 = 150;
 
 #[test]
 fn one_late_reply_costs_one_cycle() {
-    let json = format!(r#"{{{SHORT_TASK}, "safety": {{"max_lost_frames": 3}}}}"#);
+    let json = short_task(3);
     // The emulator served by hand: like link::raw::serve, except that the reply to LRW frame
     // number LATE_LRW is sent only when the next frame has come in, just before that frame's
     // own reply — a late reply, two periods after its frame.

@@ -157,8 +157,8 @@ fn check_axis(axis: usize) -> PyResult<()> {
 }
 
 /// A profile from JSON: a number (a constant) or a table with a `kind`.
-pub(crate) fn parse_profile(_key: &str, json: &str) -> Result<ProfileSpec, ConfigError> {
-    iaac_daemon::config::profile_from_json(json)
+pub(crate) fn parse_profile(key: &str, json: &str) -> Result<ProfileSpec, ConfigError> {
+    iaac_daemon::config::profile_from_json(json, key)
 }
 
 /// Registers the configuration's class, exception and default text.

@@ -73,13 +73,17 @@ impl PyProfile {
     /// number for a constant, or a table with a `kind`: constant {value}, step {at, before,
     /// after}, ramp {t0, v0, slope}, sinusoid {offset, amplitude, frequency_hz, phase},
     /// quintic {t0, t1, v0, v1}, piecewise {pieces = [{start, profile}, ...]}).
+    /// A refusal is a `ConfigError` whose key path starts with `key` (where the description
+    /// came from: `scenario.fd.pieces[1].start`).
     #[staticmethod]
-    fn from_spec(py: Python<'_>, spec: &str) -> PyResult<Self> {
-        let parsed = crate::config::parse_profile("profile", spec)
-            .map_err(|e| crate::config::config_error(py, e))?;
-        let inner = parsed
-            .build()
-            .map_err(|e| crate::config::config_error(py, iaac_daemon::config::ConfigError::new("profile", spec, e.to_string())))?;
+    #[pyo3(signature = (spec, key = "profile"))]
+    fn from_spec(py: Python<'_>, spec: &str, key: &str) -> PyResult<Self> {
+        let parsed =
+            crate::config::parse_profile(key, spec).map_err(|e| crate::config::config_error(py, e))?;
+        let inner = parsed.build().map_err(|e| {
+            let refusal = iaac_daemon::config::ConfigError::new(key, spec, e.to_string());
+            crate::config::config_error(py, refusal)
+        })?;
         Ok(Self { inner })
     }
 

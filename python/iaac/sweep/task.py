@@ -34,10 +34,11 @@ class TaskError(ValueError):
 
 @dataclass(frozen=True)
 class Task:
-    """The profiles (built :class:`iaac.Profile` objects, by key of :data:`PROFILE_KEYS`) and
-    the phases (name, end time) of a scenario."""
+    """The profiles (checked descriptions as JSON text, by key of :data:`PROFILE_KEYS`: text
+    travels to a sweep's workers, a built profile is native) and the phases (name, end time) of
+    a scenario."""
 
-    profiles: tuple[tuple[str, Any], ...] = ()
+    profiles: tuple[tuple[str, str], ...] = ()
     phases: tuple[tuple[str, float], ...] = ()
 
     def phase_metrics(self) -> tuple[str, ...]:
@@ -47,7 +48,9 @@ class Task:
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``iaac._core.sweep_batch``: the built profiles, the phase ends."""
-        return {**dict(self.profiles),
+        from iaac import Profile
+
+        return {**{key: Profile.from_spec(spec, f"scenario.{key}") for key, spec in self.profiles},
                 "phase_ends": [end for _, end in self.phases]}
 
 
@@ -69,10 +72,14 @@ def parse_task(table: dict[str, Any], duration: float) -> Task:
             continue
         where = f"scenario.{key}"
         try:
-            spec = Profile.from_spec(json.dumps(table[key]))
-        except (TypeError, ValueError) as exc:
-            detail = exc.allowed if isinstance(exc, ConfigError) else str(exc)
-            raise TaskError(where, f"= {table[key]!r} is invalid; allowed: {detail}") from exc
+            spec = json.dumps(table[key])
+        except TypeError as exc:  # a TOML date or time
+            raise TaskError(where, f"= {table[key]!r} is invalid; allowed: a number or a profile "
+                                   "table") from exc
+        try:
+            Profile.from_spec(spec, where)  # what the core would refuse, refused now
+        except ConfigError as exc:
+            raise TaskError(exc.key, f"= {exc.value} is invalid; allowed: {exc.allowed}") from exc
         profiles.append((key, spec))
     raw = table.get("phases", {})
     if not isinstance(raw, dict):

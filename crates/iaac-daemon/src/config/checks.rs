@@ -7,7 +7,7 @@ use iaac_core::stability::SampledLoop;
 
 use super::controller::{Filter, Law};
 use super::error::{ConfigError, ConfigResult, num};
-use super::task::build;
+use super::profile::build;
 use super::RunConfig;
 use super::value::AXIS_NAMES;
 

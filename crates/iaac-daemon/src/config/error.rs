@@ -55,6 +55,18 @@ impl ConfigError {
         }
     }
 
+    /// The same refusal with the leading key `from` read as `to`: a profile checked on its own
+    /// (as `profile`) is reported at the place it came from (`scenario.fd`).
+    pub fn rekeyed(mut self, from: &str, to: &str) -> Self {
+        if let Some(rest) = self.key.strip_prefix(from) {
+            self.key = format!("{to}{rest}");
+            if let Some(rest) = self.message.strip_prefix(from) {
+                self.message = format!("{to}{rest}");
+            }
+        }
+        self
+    }
+
     /// The same refusal, marked as the stability check's.
     pub fn unstable(self) -> Self {
         Self {
@@ -110,7 +122,7 @@ pub fn num(x: f64) -> String {
 }
 
 /// The allowed name nearest to `given` for "did you mean": case-insensitive equality first (a
-/// user who wrote `kI` means `ki`, not `k`), then the smallest edit distance within a third of
+/// user who wrote `kI` means `ki`, not `k`), then the smallest edit distance (a swap of two neighbours counts one) within a third of
 /// the name's length.
 pub fn nearest<'a>(given: &str, allowed: &[&'a str]) -> Option<&'a str> {
     let lower = given.to_lowercase();
@@ -119,7 +131,7 @@ pub fn nearest<'a>(given: &str, allowed: &[&'a str]) -> Option<&'a str> {
     }
     let close = allowed
         .iter()
-        .map(|a| (edit_distance(&lower, &a.to_lowercase()), *a))
+        .map(|a| (strsim::osa_distance(&lower, &a.to_lowercase()), *a))
         .filter(|(d, a)| *d <= (a.len().max(given.len()) / 3).max(1))
         .min_by_key(|(d, _)| *d)
         .map(|(_, a)| a);
@@ -134,21 +146,6 @@ pub fn nearest<'a>(given: &str, allowed: &[&'a str]) -> Option<&'a str> {
             .min_by_key(|a| a.len().abs_diff(given.len()))
             .copied()
     })
-}
-
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut diag = row[0];
-        row[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let next = (row[j + 1] + 1).min(row[j] + 1).min(diag + usize::from(ca != *cb));
-            diag = row[j + 1];
-            row[j + 1] = next;
-        }
-    }
-    row[b.len()]
 }
 
 /// Refuses a value that is not finite or outside [`lo`, `hi`] (either end open), by key.

@@ -74,7 +74,9 @@ pub struct ForceSensor {
     pub noise: f64,
     /// Its noise seed.
     pub seed: u64,
-    /// Its scripted faults.
+    /// Its scripted faults (none by default: the default file shows the table in a comment, so
+    /// that a file can add `[[force_sensor.faults]]` tables).
+    #[serde(default)]
     pub faults: Vec<CanFault>,
 }
 
@@ -111,10 +113,15 @@ impl ForceSensor {
         for (i, f) in self.faults.iter().enumerate() {
             let key = |k: &str| format!("force_sensor.faults[{i}].{k}");
             if !CAN_FAULT_KINDS.contains(&f.kind.as_str()) {
-                return Err(ConfigError::new(
+                let hint = super::error::nearest(&f.kind, &CAN_FAULT_KINDS)
+                    .map(|n| format!(" (did you mean {n:?}?)"))
+                    .unwrap_or_default();
+                let allowed = format!("one of {}", CAN_FAULT_KINDS.join(", "));
+                return Err(ConfigError::with_message(
                     key("kind"),
                     format!("{:?}", f.kind),
-                    format!("one of {}", CAN_FAULT_KINDS.join(", ")),
+                    &allowed,
+                    format!("{} = {:?} is unknown{hint}; allowed: {allowed}", key("kind"), f.kind),
                 ));
             }
             ranged(&key("at"), f.at, 0.0, 86_400.0, (false, false))?;

@@ -28,6 +28,7 @@ mod cycle;
 mod engine;
 mod error;
 mod force_sensor;
+mod profile;
 mod parse;
 mod safety;
 mod sensor;
@@ -86,26 +87,13 @@ pub struct RunConfig {
 }
 
 /// A force or height profile from JSON text (a number, or a table with a `kind`), refused as
-/// the file's profiles are: by key under `profile` (`profile.kind`, `profile.pieces[1].start`),
-/// with the nearest kind for a misspelt one.
+/// the file's profiles are: by key under `key` (`scenario.fd.kind`,
+/// `scenario.fd.pieces[1].start`), with the nearest kind for a misspelt one.
 ///
 /// # Errors
 /// Text that is not JSON, or a profile description the schema refuses.
-pub fn profile_from_json(json: &str) -> ConfigResult<iaac_core::profile::ProfileSpec> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct Wrapper {
-        #[serde(deserialize_with = "iaac_core::profile::spec::number_or_spec")]
-        profile: iaac_core::profile::ProfileSpec,
-    }
-    let value: toml::Value = serde_json::from_str(json).map_err(|e| {
-        ConfigError::new("profile", json, format!("JSON text ({e})"))
-    })?;
-    let mut doc = toml::Table::new();
-    doc.insert("profile".into(), value);
-    let w: Wrapper = parse::deserialize(doc)?;
-    task::build(&w.profile, "profile")?;
-    Ok(w.profile)
+pub fn profile_from_json(json: &str, key: &str) -> ConfigResult<iaac_core::profile::ProfileSpec> {
+    profile::from_json(json, key)
 }
 
 impl RunConfig {

@@ -61,7 +61,7 @@ pub(super) fn deserialize<T: DeserializeOwned>(doc: Table) -> ConfigResult<T> {
         // serde's own sentence; the parser may add where it was on a line of its own.
         let why = e.into_inner().to_string();
         let why = why.lines().next().unwrap_or_default().trim();
-        refusal(&shown, &path, why)
+        super::profile::locate(&shown, &path, refusal(&shown, &path, why))
     })
 }
 
@@ -176,7 +176,7 @@ fn join(path: &str, name: &str) -> String {
 }
 
 /// The value at a path like `controller.ki[2]` (or `task.phases[1].fd`).
-fn lookup<'a>(doc: &'a Table, path: &str) -> Option<&'a Value> {
+pub(super) fn lookup<'a>(doc: &'a Table, path: &str) -> Option<&'a Value> {
     let mut parts = path.split('.');
     let first = parts.next()?;
     let mut cur = index(doc.get(name_of(first))?, first)?;

@@ -1,7 +1,9 @@
 //! `[task]`: the phases the cycle runs — approach until contact, hold a force, move along a line
 //! while holding one — and whether it starts by itself.
 
-use iaac_core::profile::{Profile, ProfileSpec};
+use iaac_core::profile::ProfileSpec;
+
+use super::profile::build;
 use iaac_engine::task::{Phase as EnginePhase, Task};
 use serde::{Deserialize, Serialize};
 
@@ -205,10 +207,4 @@ impl TaskSpec {
         Task::new(phases, force_axis)
             .map_err(|e| ConfigError::new("task.phases", e, "a task the engine runs"))
     }
-}
-
-/// The profile a spec describes, its refusals named by `key`.
-pub(super) fn build(spec: &ProfileSpec, key: &str) -> ConfigResult<Profile> {
-    spec.build()
-        .map_err(|e| ConfigError::with_message(key, "", "a valid profile", format!("{key}: {e}")))
 }

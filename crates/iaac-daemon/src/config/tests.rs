@@ -103,3 +103,23 @@ fn the_emulated_arm_is_ecat_sims_own_configuration() {
     assert_eq!(e.key, "bus.emulator.world.initial_deg[1]");
 }
 
+
+#[test]
+fn a_refusal_inside_a_piecewise_profile_names_the_piece_and_the_parameter() {
+    let phase = "[[task.phases]]\nkind = \"hold\"\nduration = 3.0\n";
+    let kind = format!(
+        "{phase}fd = {{ kind = \"piecewise\", pieces = [{{ start = 0.0, profile = 1.0 }}, \
+         {{ start = 1.0, profile = {{ kind = \"parabola\" }} }}] }}\n"
+    );
+    assert_eq!(refused(&kind).key, "task.phases[0].fd.pieces[1].profile.kind");
+    let t1 = format!(
+        "{phase}fd = {{ kind = \"piecewise\", pieces = [{{ start = 0.0, profile = \
+         {{ kind = \"quintic\", t0 = 1.0, t1 = 0.5, v0 = 0.0, v1 = 5.0 }} }}] }}\n"
+    );
+    assert_eq!(refused(&t1).key, "task.phases[0].fd.pieces[0].profile.t1");
+    let starts = format!(
+        "{phase}fd = {{ kind = \"piecewise\", pieces = [{{ start = 0.0, profile = 1.0 }}, \
+         {{ start = 0.0, profile = 2.0 }}] }}\n"
+    );
+    assert_eq!(refused(&starts).key, "task.phases[0].fd.pieces");
+}
