@@ -1,7 +1,9 @@
 //! The reference bound's cost per cycle: one step of the limiter while the target moves within
 //! the limits (the usual cycle) and while it is held back (a jump of 38 mm).
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
 use iaac_core::Vector6;
 use iaac_engine::limiter::{ReferenceLimiter, ReferenceLimits};
 
