@@ -1,8 +1,10 @@
-//! The cycle on an external force source (issue 6), stepped with synthetic inputs on a test
+//! The cycle on an external force source, stepped with synthetic inputs on a test
 //! clock: cycle `n` wakes at `T0 + n` ms on CLOCK_MONOTONIC.
 
 use super::tests::{config, inputs, scales, task};
 use super::*;
+use crate::ring::ForceSample;
+use crate::safety::{FaultFlags, Reaction, Reason};
 
 /// CLOCK_MONOTONIC at cycle 0, ns.
 const T0: u64 = 10_000_000_000;

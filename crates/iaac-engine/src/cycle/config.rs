@@ -1,0 +1,241 @@
+//! The cycle's configuration and its checks.
+
+use iaac_core::admittance::{AxisParams, IntegralAdmittance, Realization};
+use iaac_core::filter::{FirLowPass, FirstOrderLowPass6, Window};
+use iaac_core::kinematics::SrsArm;
+use nalgebra::Matrix3;
+
+use super::force::Filter;
+use crate::Error;
+use crate::JOINTS;
+use crate::error::positive;
+use crate::limiter::ReferenceLimits;
+use crate::safety::SafetyConfig;
+
+/// The force filter between the task-frame wrench and the law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FilterConfig {
+    /// No filter.
+    None,
+    /// First-order low-pass (exponential smoothing) with this cutoff, Hz.
+    FirstOrder {
+        /// Cutoff, Hz.
+        cutoff_hz: f64,
+    },
+    /// Windowed-sinc FIR low-pass (linear phase, (taps − 1)/2 samples of delay).
+    Fir {
+        /// Cutoff, Hz.
+        cutoff_hz: f64,
+        /// Number of taps (≥ 3).
+        taps: usize,
+        /// Window.
+        window: Window,
+    },
+}
+
+/// The F/T sensor's mounting and calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorConfig {
+    /// Orientation of the sensor frame in the flange frame (columns: sensor axes).
+    pub rotation: Matrix3<f64>,
+    /// +1 or −1: multiplies the reading (a sensor that reports the force the tool exerts rather
+    /// than the one it receives).
+    pub sign: f64,
+    /// Bias subtracted from the raw reading (sensor frame, N and N·m) when no tare runs.
+    pub bias: [f64; 6],
+    /// Samples averaged for the tare at start (0: no tare, the configured bias stays).
+    pub tare_samples: u32,
+}
+
+impl Default for SensorConfig {
+    /// Sensor frame = flange frame, sign +1, no bias, tare over 200 samples.
+    fn default() -> Self {
+        Self {
+            rotation: Matrix3::identity(),
+            sign: 1.0,
+            bias: [0.0; 6],
+            tare_samples: 200,
+        }
+    }
+}
+
+/// Where the wrench of the law comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ForceSource {
+    /// The EtherCAT F/T SubDevice's process data, every cycle.
+    #[default]
+    EtherCat,
+    /// A second source (a CAN sensor read on its own thread) through the engine's latest-value slot
+    /// ([`crate::ring::latest_slot`]); its samples arrive at their own rate and are judged by
+    /// their age against [`SafetyConfig::source_max_age_ns`], which must be set.
+    External,
+}
+
+/// How stops are carried out.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StopConfig {
+    /// Time to ramp fd to 0 in a controlled stop, s (> 0).
+    pub force_ramp_s: f64,
+    /// Distance to retract along the force axis, m (≥ 0).
+    pub retract_distance: f64,
+    /// Retract speed, m/s (> 0).
+    pub retract_speed: f64,
+    /// Cycles allowed for a quick stop or a disable to complete.
+    pub drive_timeout_cycles: u32,
+}
+
+impl Default for StopConfig {
+    /// 0.5 s ramp, 10 mm retract at 20 mm/s, 1000 cycles for the drives.
+    fn default() -> Self {
+        Self {
+            force_ramp_s: 0.5,
+            retract_distance: 0.01,
+            retract_speed: 0.02,
+            drive_timeout_cycles: 1000,
+        }
+    }
+}
+
+/// The cycle's configuration.
+#[derive(Debug, Clone)]
+pub struct CycleConfig {
+    /// Cycle period, ns.
+    pub period_ns: u64,
+    /// The arm's kinematics (geometry, tool, joint limits).
+    pub arm: SrsArm,
+    /// Gains per task axis (x, y, z, rx, ry, rz); `None` keeps the axis position-controlled.
+    pub axes: [Option<AxisParams>; 6],
+    /// The law's realization (cascade by default, DESIGN §2.8).
+    pub realization: Realization,
+    /// The force filter.
+    pub filter: FilterConfig,
+    /// The sensor's mounting and calibration (applies to the external source too).
+    pub sensor: SensorConfig,
+    /// Where the wrench comes from.
+    pub force_source: ForceSource,
+    /// Per-joint speed limit of the command, rad/s (> 0).
+    pub joint_speed_limit: [f64; JOINTS],
+    /// The bound on the reference's Cartesian speed and acceleration.
+    pub reference: ReferenceLimits,
+    /// Stops.
+    pub stop: StopConfig,
+    /// Safety limits.
+    pub safety: SafetyConfig,
+    /// Cycles allowed for the drives to enable.
+    pub enable_timeout_cycles: u32,
+    /// Consecutive inverse-kinematics failures tolerated before a controlled stop.
+    pub ik_failures_tolerated: u32,
+    /// Start the task as soon as the tare is done (otherwise wait for [`crate::ring::Command::Start`]).
+    pub autostart: bool,
+}
+
+impl CycleConfig {
+    /// Checks everything that can be checked before the bus is touched.
+    ///
+    /// # Errors
+    /// The first refused parameter, by name.
+    pub fn validate(&self) -> crate::Result<()> {
+        crate::clock::Period::from_nanos(self.period_ns)?;
+        let dt = self.period_ns as f64 * 1e-9;
+        let probe = IntegralAdmittance::uniform(
+            AxisParams::new(1.0, 1.0, 0.0, 0.0)?,
+            dt,
+            self.realization,
+        )?;
+        for (i, a) in self.axes.iter().enumerate() {
+            if let Some(p) = a {
+                p.validate()?;
+                if self.realization == Realization::Direct && p.u_max.is_some() {
+                    return Err(Error::Core(iaac_core::Error::Conflict {
+                        parameter: "u_max",
+                        other: "realization",
+                        reason: "the direct form (14) cannot saturate; use the cascade",
+                    }));
+                }
+                // Only gains the sampled analysis describes (AxisParams::check_sampled).
+                probe.check_sampled(i, p)?;
+            }
+        }
+        self.reference.validate()?;
+        if !(self.sensor.sign == 1.0 || self.sensor.sign == -1.0) {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
+                parameter: "sensor.sign",
+                value: self.sensor.sign,
+                allowed: "1 or -1",
+            }));
+        }
+        let r = self.sensor.rotation;
+        if !r.iter().all(|v| v.is_finite())
+            || (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-6
+            || r.determinant() < 0.0
+        {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
+                parameter: "sensor.rotation",
+                value: r.determinant(),
+                allowed: "a rotation matrix (orthonormal, determinant +1)",
+            }));
+        }
+        for v in self.sensor.bias {
+            crate::error::finite("sensor.bias", v)?;
+        }
+        for v in self.joint_speed_limit {
+            positive("joint_speed_limit", v)?;
+        }
+        positive("stop.force_ramp_s", self.stop.force_ramp_s)?;
+        positive("stop.retract_speed", self.stop.retract_speed)?;
+        if !(self.stop.retract_distance.is_finite() && self.stop.retract_distance >= 0.0) {
+            return Err(Error::Core(iaac_core::Error::OutOfRange {
+                parameter: "stop.retract_distance",
+                value: self.stop.retract_distance,
+                allowed: "a value >= 0",
+            }));
+        }
+        for (name, v) in [
+            ("stop.drive_timeout_cycles", self.stop.drive_timeout_cycles),
+            ("enable_timeout_cycles", self.enable_timeout_cycles),
+        ] {
+            if v == 0 {
+                return Err(Error::Core(iaac_core::Error::OutOfRange {
+                    parameter: name,
+                    value: 0.0,
+                    allowed: "at least 1 cycle",
+                }));
+            }
+        }
+        self.safety.validate()?;
+        match (self.force_source, self.safety.source_max_age_ns) {
+            (ForceSource::External, None) => {
+                return Err(Error::Core(iaac_core::Error::Conflict {
+                    parameter: "safety.source_max_age_ns",
+                    other: "force_source",
+                    reason: "an external force source needs a maximum sample age",
+                }));
+            }
+            (ForceSource::EtherCat, Some(_)) => {
+                return Err(Error::Core(iaac_core::Error::Conflict {
+                    parameter: "safety.source_max_age_ns",
+                    other: "force_source",
+                    reason: "a sample age is judged only for an external force source",
+                }));
+            }
+            _ => {}
+        }
+        self.build_filter()?;
+        Ok(())
+    }
+
+    pub(super) fn build_filter(&self) -> crate::Result<Filter> {
+        let rate = 1e9 / self.period_ns as f64;
+        Ok(match self.filter {
+            FilterConfig::None => Filter::None,
+            FilterConfig::FirstOrder { cutoff_hz } => {
+                Filter::First(FirstOrderLowPass6::new(cutoff_hz, rate)?)
+            }
+            FilterConfig::Fir {
+                cutoff_hz,
+                taps,
+                window,
+            } => Filter::Fir(FirLowPass::design(cutoff_hz, rate, taps, window)?.filter6()),
+        })
+    }
+}
