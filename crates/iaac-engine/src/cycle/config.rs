@@ -1,14 +1,14 @@
 //! The cycle's configuration and its checks.
 
 use iaac_core::admittance::{AxisParams, IntegralAdmittance, Realization};
-use iaac_core::filter::{FirLowPass, FirstOrderLowPass6, Window};
+use iaac_core::filter::Window;
 use iaac_core::kinematics::SrsArm;
 use nalgebra::Matrix3;
 
 use super::force::Filter;
 use crate::Error;
 use crate::JOINTS;
-use crate::error::positive;
+use crate::error::{finite, positive};
 use crate::limiter::ReferenceLimits;
 use crate::safety::SafetyConfig;
 
@@ -125,7 +125,7 @@ pub struct CycleConfig {
     pub enable_timeout_cycles: u32,
     /// Consecutive inverse-kinematics failures tolerated before a controlled stop.
     pub ik_failures_tolerated: u32,
-    /// Start the task as soon as the tare is done (otherwise wait for [`crate::ring::Command::Start`]).
+    /// Start the task as soon as the tare is done (otherwise wait for the `Start` command).
     pub autostart: bool,
 }
 
@@ -136,6 +136,23 @@ impl CycleConfig {
     /// The first refused parameter, by name.
     pub fn validate(&self) -> crate::Result<()> {
         crate::clock::Period::from_nanos(self.period_ns)?;
+        self.validate_axes()?;
+        self.reference.validate()?;
+        self.sensor.validate()?;
+        for v in self.joint_speed_limit {
+            positive("joint_speed_limit", v)?;
+        }
+        self.stop.validate()?;
+        at_least_one_cycle("enable_timeout_cycles", self.enable_timeout_cycles)?;
+        self.safety.validate()?;
+        self.validate_source()?;
+        Filter::build(self)?;
+        Ok(())
+    }
+
+    /// Each force axis's gains: valid, saturable only in the cascade, and in the range the
+    /// sampled analysis describes (`AxisParams::check_sampled`).
+    fn validate_axes(&self) -> crate::Result<()> {
         let dt = self.period_ns as f64 * 1e-9;
         let probe = IntegralAdmittance::uniform(
             AxisParams::new(1.0, 1.0, 0.0, 0.0)?,
@@ -152,19 +169,40 @@ impl CycleConfig {
                         reason: "the direct form (14) cannot saturate; use the cascade",
                     }));
                 }
-                // Only gains the sampled analysis describes (AxisParams::check_sampled).
                 probe.check_sampled(i, p)?;
             }
         }
-        self.reference.validate()?;
-        if !(self.sensor.sign == 1.0 || self.sensor.sign == -1.0) {
+        Ok(())
+    }
+
+    /// A sample age limit exactly when the source is external.
+    fn validate_source(&self) -> crate::Result<()> {
+        let reason = match (self.force_source, self.safety.source_max_age_ns) {
+            (ForceSource::External, None) => "an external force source needs a maximum sample age",
+            (ForceSource::EtherCat, Some(_)) => {
+                "a sample age is judged only for an external force source"
+            }
+            _ => return Ok(()),
+        };
+        Err(Error::Core(iaac_core::Error::Conflict {
+            parameter: "safety.source_max_age_ns",
+            other: "force_source",
+            reason,
+        }))
+    }
+}
+
+impl SensorConfig {
+    /// Sign ±1, a rotation matrix, a finite bias.
+    fn validate(&self) -> crate::Result<()> {
+        if !(self.sign == 1.0 || self.sign == -1.0) {
             return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "sensor.sign",
-                value: self.sensor.sign,
+                value: self.sign,
                 allowed: "1 or -1",
             }));
         }
-        let r = self.sensor.rotation;
+        let r = self.rotation;
         if !r.iter().all(|v| v.is_finite())
             || (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-6
             || r.determinant() < 0.0
@@ -175,67 +213,37 @@ impl CycleConfig {
                 allowed: "a rotation matrix (orthonormal, determinant +1)",
             }));
         }
-        for v in self.sensor.bias {
-            crate::error::finite("sensor.bias", v)?;
+        for v in self.bias {
+            finite("sensor.bias", v)?;
         }
-        for v in self.joint_speed_limit {
-            positive("joint_speed_limit", v)?;
-        }
-        positive("stop.force_ramp_s", self.stop.force_ramp_s)?;
-        positive("stop.retract_speed", self.stop.retract_speed)?;
-        if !(self.stop.retract_distance.is_finite() && self.stop.retract_distance >= 0.0) {
+        Ok(())
+    }
+}
+
+impl StopConfig {
+    /// Positive ramp time and speed, a distance ≥ 0, at least a cycle for the drives.
+    fn validate(&self) -> crate::Result<()> {
+        positive("stop.force_ramp_s", self.force_ramp_s)?;
+        positive("stop.retract_speed", self.retract_speed)?;
+        if !(self.retract_distance.is_finite() && self.retract_distance >= 0.0) {
             return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "stop.retract_distance",
-                value: self.stop.retract_distance,
+                value: self.retract_distance,
                 allowed: "a value >= 0",
             }));
         }
-        for (name, v) in [
-            ("stop.drive_timeout_cycles", self.stop.drive_timeout_cycles),
-            ("enable_timeout_cycles", self.enable_timeout_cycles),
-        ] {
-            if v == 0 {
-                return Err(Error::Core(iaac_core::Error::OutOfRange {
-                    parameter: name,
-                    value: 0.0,
-                    allowed: "at least 1 cycle",
-                }));
-            }
-        }
-        self.safety.validate()?;
-        match (self.force_source, self.safety.source_max_age_ns) {
-            (ForceSource::External, None) => {
-                return Err(Error::Core(iaac_core::Error::Conflict {
-                    parameter: "safety.source_max_age_ns",
-                    other: "force_source",
-                    reason: "an external force source needs a maximum sample age",
-                }));
-            }
-            (ForceSource::EtherCat, Some(_)) => {
-                return Err(Error::Core(iaac_core::Error::Conflict {
-                    parameter: "safety.source_max_age_ns",
-                    other: "force_source",
-                    reason: "a sample age is judged only for an external force source",
-                }));
-            }
-            _ => {}
-        }
-        self.build_filter()?;
-        Ok(())
+        at_least_one_cycle("stop.drive_timeout_cycles", self.drive_timeout_cycles)
     }
+}
 
-    pub(super) fn build_filter(&self) -> crate::Result<Filter> {
-        let rate = 1e9 / self.period_ns as f64;
-        Ok(match self.filter {
-            FilterConfig::None => Filter::None,
-            FilterConfig::FirstOrder { cutoff_hz } => {
-                Filter::First(FirstOrderLowPass6::new(cutoff_hz, rate)?)
-            }
-            FilterConfig::Fir {
-                cutoff_hz,
-                taps,
-                window,
-            } => Filter::Fir(FirLowPass::design(cutoff_hz, rate, taps, window)?.filter6()),
-        })
+/// Refuses a cycle count of 0.
+fn at_least_one_cycle(parameter: &'static str, cycles: u32) -> crate::Result<()> {
+    if cycles == 0 {
+        return Err(Error::Core(iaac_core::Error::OutOfRange {
+            parameter,
+            value: 0.0,
+            allowed: "at least 1 cycle",
+        }));
     }
+    Ok(())
 }

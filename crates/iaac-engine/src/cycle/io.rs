@@ -1,10 +1,13 @@
 //! What a cycle takes (the decoded bus inputs, the external source's newest sample) and gives
 //! (the drives' outputs and the telemetry sample).
 
+use super::controller::Controller;
+use super::force::Reading;
+use super::mode::Mode;
 use crate::JOINTS;
 use crate::pdi::{DriveInputs, SensorInputs};
 use crate::ring::{ForceSample, TelemetrySample};
-use crate::safety::BusStatus;
+use crate::safety::{BusStatus, FaultFlags};
 
 /// The newest sample of an external force source as the engine hands it to the cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -48,4 +51,67 @@ pub struct StepResult {
     pub outputs: CycleOutputs,
     /// The telemetry sample (the engine adds wake and busy times).
     pub sample: TelemetrySample,
+}
+
+impl Controller {
+    /// What this cycle gives: the drives' `controlword`s and targets, and the telemetry sample
+    /// (its fault bits: the monitor's, this cycle's `warnings`, and the latched stop).
+    pub(super) fn outputs(
+        &self,
+        cycle: u64,
+        inputs: &CycleInputs,
+        controlword: [u16; JOINTS],
+        warnings: FaultFlags,
+        reading: &Reading,
+    ) -> StepResult {
+        let mut faults = self.monitor.flags();
+        faults.insert(warnings);
+        if self.stop.is_some() {
+            faults.insert(FaultFlags::STOPPED);
+        }
+        let mut statuswords = [0u16; 8];
+        for (j, d) in inputs.drives.iter().enumerate() {
+            statuswords[j] = d.statusword;
+        }
+        statuswords[JOINTS] = inputs.sensor.status;
+        let sample = TelemetrySample {
+            cycle,
+            time_ns: self.now_ns,
+            faults: faults.bits(),
+            q: self.q.into(),
+            q_cmd: self.q_cmd.into(),
+            wrench_raw: (*self.force.raw()).into(),
+            wrench_filtered: (*self.force.filtered()).into(),
+            fd: self.fd.into(),
+            ex: self.ex.into(),
+            xd: self.xd.into(),
+            xr: self.xr.into(),
+            statuswords,
+            force_age_ns: reading.age_ns.unwrap_or(u64::MAX),
+            phase: self.sample_phase,
+            ..Default::default()
+        };
+        StepResult {
+            outputs: CycleOutputs {
+                controlword,
+                target: self.targets(inputs),
+            },
+            sample,
+        }
+    }
+
+    /// CSP targets: the actual positions while enabling (and when disabling drives that never
+    /// enabled), else the joint command.
+    fn targets(&self, inputs: &CycleInputs) -> [i32; JOINTS] {
+        let mode = self.mode();
+        let follow_actual =
+            mode == Mode::Enabling || (mode == Mode::Disabling && !self.enabled_once);
+        core::array::from_fn(|j| {
+            if follow_actual {
+                inputs.drives[j].position
+            } else {
+                self.scales.joint_counts(j, self.q_cmd[j])
+            }
+        })
+    }
 }

@@ -1,33 +1,34 @@
 //! One control cycle (DESIGN §3), as a [`Controller`] that maps this cycle's decoded bus inputs
 //! to the drives' outputs and a telemetry sample. The engine thread does the exchange around it.
 //!
-//! Per cycle: decode → safety ([`crate::safety::SafetyMonitor`]) → forward kinematics → wrench to the task frame
-//! (`f = sign · R_flange · R_sensor · (raw − bias)`, bias from the tare) → filter → IAAC on the
-//! selected axes (ef = f − fd, eq. (9)–(11)) → xr = xd(t) + ex → inverse kinematics from the
-//! bound on the reference's speed and acceleration ([`crate::limiter`]; when it clips, the law
-//! continues from the clipped reference) → inverse kinematics from the current joint command,
-//! then joint limits and a per-joint rate limit → CSP targets. fd is clamped to the force limit
-//! whatever set it (the task, a command, a profile).
+//! Per cycle: decode → safety ([`crate::safety::SafetyMonitor`]) → forward kinematics → wrench to
+//! the task frame (`f = sign · R_flange · R_sensor · (raw − bias)`, bias from the tare) → filter
+//! → IAAC on the selected axes (ef = f − fd, eq. (9)–(11)) → xr = xd(t) + ex → the bound on the
+//! reference's speed and acceleration ([`crate::limiter`]; when it clips, the law continues from
+//! the clipped reference) → inverse kinematics from the current joint command, then joint limits
+//! and a per-joint rate limit → CSP targets. fd is clamped to the force limit whatever set it
+//! (the task, a command, a profile).
 //!
 //! # The force source ([`ForceSource`])
 //! The raw wrench comes from the EtherCAT F/T sensor's PDO, or from an external source (a CAN
-//! sensor read on its own thread) whose newest sample the engine reads from the latest-value slot
-//! every cycle ([`CycleInputs::external`]). An external sample is new when its counter moved; only new
-//! samples are tared and counted toward a stuck sensor, and the filter runs every cycle on the
-//! held value (a zero-order hold at the cycle rate). Its age — the cycle's wake minus the stamp
-//! of the last *new* sample, so a source repeating its counter ages too — goes to the safety
-//! monitor's stale-source rule; its status and NaN/range readings to the sensor rules. The
-//! calibration (rotation, sign, bias, tare) applies to both sources alike.
+//! sensor read on its own thread) whose newest sample the engine reads from the latest-value
+//! slot every cycle ([`CycleInputs::external`]). An external sample is new when its counter
+//! moved; only new samples are tared and counted toward a stuck sensor, and the filter runs
+//! every cycle on the held value (a zero-order hold at the cycle rate). Its age — the cycle's
+//! wake minus the stamp of the last *new* sample, so a source repeating its counter ages too —
+//! goes to the safety monitor's stale-source rule; its status and NaN/range readings to the
+//! sensor rules. The calibration (rotation, sign, bias, tare) applies to both sources alike.
 //!
 //! The inverse kinematics is seeded with the last joint *command*, not the measured joints: the
-//! measurement lags the command by the drives' interpolation and carries encoder noise (and, under
-//! fault injection, glitches), while the command is the continuous path the drives follow; the
-//! measured joints feed the forward kinematics (the flange rotation for the wrench) and safety.
+//! measurement lags the command by the drives' interpolation and carries encoder noise (and,
+//! under fault injection, glitches), while the command is the continuous path the drives follow;
+//! the measured joints feed the forward kinematics (the flange rotation for the wrench) and
+//! safety.
 //!
 //! # Lifecycle ([`Mode`])
 //! enabling (CiA 402, targets = actual positions) → taring (hold, average N raw samples) →
-//! ready (hold; waits for `Start` unless autostart) → running (the [`crate::task::TaskRunner`]) → stopping →
-//! disabling → finished. Stops:
+//! ready (hold; waits for `Start` unless autostart) → running (the [`crate::task::TaskRunner`])
+//! → stopping → disabling → finished. Stops:
 //! - **controlled stop**: hold xd, ramp fd to 0 over `force_ramp_s` with the law running (the
 //!   tool lifts off by itself: with fd = 0 a pressing force gives a retracting ex), then disable;
 //! - **retract and stop**: the law is frozen (the reading is not trusted), xr moves away from the
@@ -39,13 +40,30 @@
 //! disable timed out, which the record says) and its [`StopRecord`] kept.
 //!
 //! Nothing in [`Controller::step`] allocates, locks, logs or panics.
+//!
+//! # Layout
+//! - `config`: [`CycleConfig`] and its checks;
+//! - `io`: what a cycle takes ([`CycleInputs`]) and gives ([`StepResult`]);
+//! - `controller`: the [`Controller`]'s state, construction, reports and [`Controller::step`];
+//! - `force`: the reading, the wrench in the task frame, its filter and the tare's bias;
+//! - `mode`: the modes and the state each carries, the start-up transitions;
+//! - `setpoint`: the running task's setpoint and the fd clamp;
+//! - `reference`: the law, the limited reference and the inverse kinematics;
+//! - `stop`: the stop's decision and record, the stop modes' transitions;
+//! - `drives`: the seven CiA 402 enablers stepped together;
+//! - `command`: the supervisor's commands;
+//! - `counts`: per-phase force-error statistics and what the limits did.
 
+mod command;
 mod config;
 mod controller;
 mod counts;
+mod drives;
 mod force;
 mod io;
 mod mode;
+mod reference;
+mod setpoint;
 mod stop;
 
 pub use config::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};

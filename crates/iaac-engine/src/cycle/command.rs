@@ -1,0 +1,53 @@
+//! The supervisor's commands, as the cycle applies them at the start of a cycle.
+
+use iaac_core::admittance::AxisParams;
+
+use super::controller::Controller;
+use super::stop::StopReason;
+use crate::ring::{AxisGains, Command};
+use crate::safety::Reaction;
+
+impl Controller {
+    /// Applies a supervisor command (already validated by its sender).
+    pub fn command(&mut self, command: Command) {
+        match command {
+            Command::Heartbeat { .. } => self.last_heartbeat_ns = self.now_ns,
+            Command::Start => {
+                self.started = true;
+                self.paused = false;
+            }
+            Command::Pause => self.paused = true,
+            Command::Stop => self.begin_stop(StopReason::Commanded, Reaction::ControlledStop, true),
+            Command::Shutdown => {
+                self.begin_stop(StopReason::Shutdown, Reaction::ControlledStop, true)
+            }
+            Command::SetForce { fd } => {
+                self.fd_override = Some(fd);
+                self.fd_profile = None;
+            }
+            Command::SetForceProfile { axis, profile } => {
+                self.fd_override.get_or_insert(self.fd.into());
+                self.fd_profile = Some((usize::from(axis), profile, 0.0));
+            }
+            Command::SetGains { axis, gains } => self.set_gains(usize::from(axis), &gains),
+        }
+    }
+
+    /// New gains on one axis of the law. Validated by the sender; the cycle checks again,
+    /// against the range of the sampled analysis, and a refusal leaves the old gains (bumpless
+    /// either way) and is counted.
+    fn set_gains(&mut self, axis: usize, gains: &AxisGains) {
+        let params = AxisParams {
+            m: gains.m,
+            b: gains.b,
+            k: gains.k,
+            ki: gains.ki,
+            u_max: gains.u_max.is_finite().then_some(gains.u_max),
+        };
+        let applied = self.law.check_sampled(axis, &params).is_ok()
+            && self.law.set_params(axis, params).is_ok();
+        if !applied {
+            self.limits.gains_refused += 1;
+        }
+    }
+}
