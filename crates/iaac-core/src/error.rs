@@ -1,4 +1,6 @@
-//! The crate's error type and the parameter checks every constructor shares.
+//! The crate's error type and the parameter checks every constructor shares. The checks are
+//! public so that the crates built on this one (the engine, the vocabulary of iaac-proto) refuse a
+//! value with the same error and the same words instead of a copy of each check.
 
 /// Everything that can go wrong in iaac-core. Constructors refuse bad parameters up front, so a
 /// value of any type in this crate is always valid to `step`.
@@ -86,7 +88,10 @@ pub enum Error {
 }
 
 /// Refuses a non-finite `value`.
-pub(crate) fn finite(parameter: &'static str, value: f64) -> crate::Result<f64> {
+///
+/// # Errors
+/// [`Error::NotFinite`] naming `parameter`.
+pub fn finite(parameter: &'static str, value: f64) -> crate::Result<f64> {
     if value.is_finite() {
         Ok(value)
     } else {
@@ -95,7 +100,10 @@ pub(crate) fn finite(parameter: &'static str, value: f64) -> crate::Result<f64> 
 }
 
 /// Refuses a value that is not finite or not strictly positive.
-pub(crate) fn positive(parameter: &'static str, value: f64) -> crate::Result<f64> {
+///
+/// # Errors
+/// [`Error::NotFinite`] or [`Error::OutOfRange`] naming `parameter`.
+pub fn positive(parameter: &'static str, value: f64) -> crate::Result<f64> {
     let value = finite(parameter, value)?;
     if value > 0.0 {
         Ok(value)
@@ -109,7 +117,10 @@ pub(crate) fn positive(parameter: &'static str, value: f64) -> crate::Result<f64
 }
 
 /// Refuses a value that is not finite or negative.
-pub(crate) fn non_negative(parameter: &'static str, value: f64) -> crate::Result<f64> {
+///
+/// # Errors
+/// [`Error::NotFinite`] or [`Error::OutOfRange`] naming `parameter`.
+pub fn non_negative(parameter: &'static str, value: f64) -> crate::Result<f64> {
     let value = finite(parameter, value)?;
     if value >= 0.0 {
         Ok(value)

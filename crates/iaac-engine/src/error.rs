@@ -141,31 +141,9 @@ pub(crate) fn last_errno() -> i32 {
     std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
 }
 
-/// Refuses a non-finite `value`.
-pub(crate) fn finite(parameter: &'static str, value: f64) -> crate::Result<f64> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(Error::Core(iaac_core::Error::NotFinite {
-            parameter,
-            value,
-        }))
-    }
-}
-
-/// Refuses a value that is not finite or not strictly positive.
-pub(crate) fn positive(parameter: &'static str, value: f64) -> crate::Result<f64> {
-    let value = finite(parameter, value)?;
-    if value > 0.0 {
-        Ok(value)
-    } else {
-        Err(Error::Core(iaac_core::Error::OutOfRange {
-            parameter,
-            value,
-            allowed: "a value > 0",
-        }))
-    }
-}
+// The value checks are iaac-core's: the same refusal, the same words, with `?` lifting the core
+// error into `Error::Core` where a function returns this crate's `Result`.
+pub(crate) use iaac_core::error::{finite, positive};
 
 /// Refuses an integer outside `lo..=hi`; `allowed` spells the range for the message.
 pub(crate) fn in_range_u64(
@@ -198,8 +176,9 @@ mod tests {
             e.to_string(),
             "parameter `force_limit` = -1 is out of range; allowed: a value > 0"
         );
+        let lifted = || -> crate::Result<f64> { Ok(finite("x", f64::NAN)?) };
         assert!(matches!(
-            finite("x", f64::NAN),
+            lifted(),
             Err(Error::Core(iaac_core::Error::NotFinite {
                 parameter: "x",
                 ..
