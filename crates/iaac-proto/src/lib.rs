@@ -1,0 +1,53 @@
+//! # iaac-proto
+//!
+//! The words the iaac MainDevice (crates/iaac-engine) and the emulated SubDevices
+//! (crates/ecat-sim) share, written once:
+//!
+//! - [`cia402`]: the CiA 402 drive profile as the project uses it — the object indices
+//!   ([`cia402::object`]), cyclic synchronous position mode ([`cia402::MODE_CSP`]), the
+//!   controlword's bits and commands kept apart ([`cia402::controlword::bit`],
+//!   [`cia402::controlword::command`]), the statusword's bits ([`cia402::statusword`]), the
+//!   power state they encode ([`PowerState::from_statusword`]) and the error codes;
+//! - [`ft`]: the iaac force/torque sensor's own objects and status bits;
+//! - [`identity`]: the vendor id and product codes of the arm's devices;
+//! - [`FaultFlags`]: the fault and warning bits of a telemetry sample, with their names as a
+//!   table ([`FAULT_BITS`]) for the Python side;
+//! - [`StopKind`]: the kinds of stop a run ends with, by name ([`STOP_KINDS`]);
+//! - [`Command`] and [`AxisGains`]: what the supervisor sends the cycle, with
+//!   [`Command::check`];
+//! - [`PacketSocket`]: the `AF_PACKET` socket bound to EtherCAT on one interface, opened the
+//!   same way by the engine and by the emulator.
+//!
+//! ## Checked against the standard, not against itself
+//!
+//! The engine and the emulator used to carry a copy each of the CiA 402 words, so a wrong
+//! constant on one side showed up as the two sides disagreeing. With one copy that check is
+//! gone; it lives on as tests of this crate against the CiA 402 tables written out as literal
+//! data — the statusword patterns of every state as the standard prints them
+//! (`xxxx xxxx x01x 0111`), the command codings (`0xxx x110`), the numbered transitions — so
+//! a wrong constant fails a test written independently of its definition.
+//!
+//! ## Dependencies
+//!
+//! - **iaac-core**: [`Command::SetForceProfile`] carries an
+//!   [`iaac_core::profile::InlineProfile`], and [`Command::check`] refuses with iaac-core's
+//!   parameter checks and error. iaac-core depends on nothing in the workspace, and both the
+//!   engine and the emulator stand on it already, so this adds no edge between them: the engine
+//!   still never depends on ecat-sim.
+//! - **libc**: the calls behind [`PacketSocket`].
+
+#![deny(missing_docs)]
+
+pub mod cia402;
+mod command;
+mod fault;
+pub mod ft;
+pub mod identity;
+mod socket;
+mod stop;
+
+pub use cia402::PowerState;
+pub use command::{AxisGains, Command};
+pub use fault::{FAULT_BITS, FaultBit, FaultFlags};
+pub use socket::{ETHERTYPE_ETHERCAT, PacketSocket, Receive};
+pub use stop::{STOP_KINDS, StopKind};
