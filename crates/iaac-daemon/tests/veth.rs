@@ -20,7 +20,7 @@ use iaac_daemon::RunConfig;
 use iaac_daemon::config::{Bus, Clock};
 use iaac_engine::cycle::StopReason;
 use iaac_engine::engine::BusFinal;
-use iaac_engine::safety::FaultFlags;
+use iaac_proto::FaultFlags;
 
 fn in_ci() -> bool {
     std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true"))

@@ -34,12 +34,11 @@ pub type PreOpGroup = SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, PreOp
 /// The group in OP.
 pub type OpGroup = SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, Op>;
 
-/// Vendor id of the iaac arm's devices (ecat-sim's identities).
-pub const IAAC_VENDOR: u32 = 0x000A_1AAC;
-/// Product code of the iaac joint drive.
-pub const IAAC_DRIVE_PRODUCT: u32 = 0x0000_0402;
-/// Product code of the iaac F/T sensor.
-pub const IAAC_FT_PRODUCT: u32 = 0x0000_0006;
+/// The identities of the iaac arm's devices (the ones the emulator's devices carry):
+/// vendor id, the joint drive's and the F/T sensor's product codes.
+pub use iaac_proto::identity::{
+    DRIVE_PRODUCT as IAAC_DRIVE_PRODUCT, FT_PRODUCT as IAAC_FT_PRODUCT, VENDOR_ID as IAAC_VENDOR,
+};
 
 /// What the bus must hold.
 #[derive(Debug, Clone, Copy)]

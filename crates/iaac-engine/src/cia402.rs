@@ -1,138 +1,22 @@
-//! CiA 402 drive enabling, MainDevice side: decode a statusword into the power state, and drive
-//! the controlword through shutdown (0x06) → switch on (0x07) → enable operation (0x0F), with
-//! fault reset (a rising edge of bit 7) when the drive is in fault, quick stop (0x02) and disable
-//! (0x00), each with a per-drive timeout counted in cycles.
+//! CiA 402 drive enabling, MainDevice side: drive the controlword through shutdown (0x06) →
+//! switch on (0x07) → enable operation (0x0F), with fault reset (a rising edge of bit 7) when the
+//! drive is in fault, quick stop (0x02) and disable (0x00), each with a per-drive timeout counted
+//! in cycles.
 //!
-//! The states and transitions are those of the CiA 402 (IEC 61800-7-201) power state machine;
-//! the statusword masks below are the standard ones, so bits that do not take part in the
-//! state (voltage enabled, warning, remote, target reached, following error, …) never change the
-//! decoded state.
+//! The states, the statusword decoding and the command words are iaac-proto's
+//! ([`iaac_proto::cia402`], re-exported here), the same words the emulated drive uses.
 
-use core::fmt;
+use iaac_proto::cia402::controlword::command;
 
 use crate::error::Error;
 
-/// Controlword commands (object 0x6040).
+pub use iaac_proto::cia402::{PowerState, statusword};
+
+/// The controlword's commands under the name this module gave them before they moved to
+/// iaac-proto: `controlword::ENABLE_OPERATION` is the command word 0x000F, never a bit. New
+/// code names [`iaac_proto::cia402::controlword::command`] (or `::bit`) instead.
 pub mod controlword {
-    /// Shutdown: switch on disabled / switched on / operation enabled → ready to switch on.
-    pub const SHUTDOWN: u16 = 0x0006;
-    /// Switch on: ready to switch on → switched on.
-    pub const SWITCH_ON: u16 = 0x0007;
-    /// Disable operation: operation enabled → switched on (the same bits as switch on).
-    pub const DISABLE_OPERATION: u16 = 0x0007;
-    /// Enable operation: switched on → operation enabled.
-    pub const ENABLE_OPERATION: u16 = 0x000F;
-    /// Disable voltage: any powered state → switch on disabled.
-    pub const DISABLE_VOLTAGE: u16 = 0x0000;
-    /// Quick stop: operation enabled → quick stop active; ready/switched on → switch on disabled.
-    pub const QUICK_STOP: u16 = 0x0002;
-    /// Fault reset: acts on the rising edge of this bit (bit 7).
-    pub const FAULT_RESET: u16 = 0x0080;
-}
-
-/// Statusword bits (object 0x6041).
-pub mod statusword {
-    /// Ready to switch on.
-    pub const READY_TO_SWITCH_ON: u16 = 1 << 0;
-    /// Switched on.
-    pub const SWITCHED_ON: u16 = 1 << 1;
-    /// Operation enabled.
-    pub const OPERATION_ENABLED: u16 = 1 << 2;
-    /// Fault.
-    pub const FAULT: u16 = 1 << 3;
-    /// Voltage enabled.
-    pub const VOLTAGE_ENABLED: u16 = 1 << 4;
-    /// Quick stop (active low: 0 while a quick stop is under way).
-    pub const QUICK_STOP: u16 = 1 << 5;
-    /// Switch on disabled.
-    pub const SWITCH_ON_DISABLED: u16 = 1 << 6;
-    /// Warning.
-    pub const WARNING: u16 = 1 << 7;
-    /// Remote (the controlword is in effect).
-    pub const REMOTE: u16 = 1 << 9;
-    /// Target reached.
-    pub const TARGET_REACHED: u16 = 1 << 10;
-    /// Internal limit active.
-    pub const INTERNAL_LIMIT: u16 = 1 << 11;
-    /// In cyclic synchronous position mode: following error (bit 13).
-    pub const FOLLOWING_ERROR: u16 = 1 << 13;
-}
-
-/// The power state of a CiA 402 drive.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum PowerState {
-    /// Initializing; moves to switch on disabled by itself.
-    NotReadyToSwitchOn,
-    /// Powered down, waiting for shutdown.
-    SwitchOnDisabled,
-    /// Ready to switch on.
-    ReadyToSwitchOn,
-    /// Switched on, no torque.
-    SwitchedOn,
-    /// Enabled: follows the setpoints.
-    OperationEnabled,
-    /// Decelerating (or holding) after a quick stop.
-    QuickStopActive,
-    /// Reacting to a fault; moves to fault by itself.
-    FaultReactionActive,
-    /// Fault; needs a fault reset.
-    Fault,
-    /// A bit pattern that is no state of the machine (the statusword is kept).
-    Unknown(u16),
-}
-
-impl PowerState {
-    /// Decodes a statusword by the standard masks: `x0xx 0000` not ready to switch on,
-    /// `x1xx 0000` switch on disabled, `x01x 0001` ready to switch on, `x01x 0011` switched on,
-    /// `x01x 0111` operation enabled, `x00x 0111` quick stop active, `x0xx 1111` fault reaction
-    /// active, `x0xx 1000` fault.
-    pub const fn from_statusword(sw: u16) -> Self {
-        match (sw & 0x4F, sw & 0x6F) {
-            (0x00, _) => Self::NotReadyToSwitchOn,
-            (0x40, _) => Self::SwitchOnDisabled,
-            (_, 0x21) => Self::ReadyToSwitchOn,
-            (_, 0x23) => Self::SwitchedOn,
-            (_, 0x27) => Self::OperationEnabled,
-            (_, 0x07) => Self::QuickStopActive,
-            (0x0F, _) => Self::FaultReactionActive,
-            (0x08, _) => Self::Fault,
-            _ => Self::Unknown(sw),
-        }
-    }
-
-    /// Fault or fault reaction active.
-    pub const fn is_fault(self) -> bool {
-        matches!(self, Self::Fault | Self::FaultReactionActive)
-    }
-
-    /// The drive produces no torque in this state (nothing it could be commanded to do moves
-    /// the axis): not ready, switch on disabled, ready to switch on, switched on, fault.
-    pub const fn is_torque_off(self) -> bool {
-        matches!(
-            self,
-            Self::NotReadyToSwitchOn
-                | Self::SwitchOnDisabled
-                | Self::ReadyToSwitchOn
-                | Self::SwitchedOn
-                | Self::Fault
-        )
-    }
-}
-
-impl fmt::Display for PowerState {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::NotReadyToSwitchOn => f.write_str("not ready to switch on"),
-            Self::SwitchOnDisabled => f.write_str("switch on disabled"),
-            Self::ReadyToSwitchOn => f.write_str("ready to switch on"),
-            Self::SwitchedOn => f.write_str("switched on"),
-            Self::OperationEnabled => f.write_str("operation enabled"),
-            Self::QuickStopActive => f.write_str("quick stop active"),
-            Self::FaultReactionActive => f.write_str("fault reaction active"),
-            Self::Fault => f.write_str("fault"),
-            Self::Unknown(sw) => write!(f, "unknown state (statusword 0x{sw:04x})"),
-        }
-    }
+    pub use iaac_proto::cia402::controlword::command::*;
 }
 
 /// What the enabler is asked to bring the drive to.
@@ -232,7 +116,7 @@ impl DriveEnabler {
             timeout_cycles,
             elapsed: 0,
             reached: false,
-            last_controlword: controlword::DISABLE_VOLTAGE,
+            last_controlword: command::DISABLE_VOLTAGE,
             reset_high: 0,
             fault_resets: 0,
         })
@@ -285,23 +169,23 @@ impl DriveEnabler {
     /// The fault-reset pattern: a rising edge of bit 7, held, then dropped for a cycle so a
     /// drive that did not react gets a fresh edge.
     fn fault_reset(&mut self) -> u16 {
-        if self.last_controlword & controlword::FAULT_RESET == 0 {
+        if self.last_controlword & command::FAULT_RESET == 0 {
             self.reset_high = 1;
             self.fault_resets += 1;
-            controlword::FAULT_RESET
+            command::FAULT_RESET
         } else if self.reset_high < FAULT_RESET_HOLD_CYCLES {
             self.reset_high += 1;
-            controlword::FAULT_RESET
+            command::FAULT_RESET
         } else {
             self.reset_high = 0;
-            controlword::DISABLE_VOLTAGE
+            command::DISABLE_VOLTAGE
         }
     }
 
     /// The controlword toward `goal` from `state`.
     fn command(&mut self, state: PowerState) -> u16 {
         use PowerState as S;
-        use controlword as C;
+        use command as C;
         match self.goal {
             Goal::Enable => match state {
                 S::SwitchOnDisabled => C::SHUTDOWN,
@@ -335,7 +219,7 @@ impl DriveEnabler {
         let state = PowerState::from_statusword(statusword);
         let at_goal = Self::is_reached(self.goal, state);
         let (controlword, progress) = if self.reached && !at_goal {
-            (controlword::DISABLE_VOLTAGE, Progress::Dropped)
+            (command::DISABLE_VOLTAGE, Progress::Dropped)
         } else {
             let cw = self.command(state);
             if at_goal {
@@ -378,55 +262,12 @@ mod tests {
         (S::Fault, 0x0008),
     ];
 
-    /// Bits outside the state masks: voltage enabled, warning, remote, target reached,
-    /// internal limit, following error, manufacturer bits.
-    const OTHER_BITS: u16 = 0x10 | 0x80 | 0x100 | 0x200 | 0x400 | 0x800 | 0x1000 | 0x2000 | 0xC000;
-
-    #[test]
-    fn every_state_decodes_whatever_the_other_bits() {
-        for (state, sw) in STATES {
-            assert_eq!(S::from_statusword(sw), state, "0x{sw:04x}");
-            // The quick-stop bit is part of the mask only where the standard says so.
-            let free = if matches!(
-                state,
-                S::ReadyToSwitchOn | S::SwitchedOn | S::OperationEnabled | S::QuickStopActive
-            ) {
-                OTHER_BITS
-            } else {
-                OTHER_BITS | statusword::QUICK_STOP
-            };
-            for extra in [
-                free,
-                free & 0x00FF,
-                free & 0xFF00,
-                statusword::VOLTAGE_ENABLED,
-            ] {
-                assert_eq!(
-                    S::from_statusword(sw | (extra & free)),
-                    state,
-                    "0x{:04x}",
-                    sw | extra
-                );
-            }
-        }
-        // Patterns outside the machine.
-        assert_eq!(S::from_statusword(0x0001), S::Unknown(0x0001));
-        assert_eq!(S::from_statusword(0x0041), S::Unknown(0x0041));
-        assert_eq!(
-            S::Unknown(0x41).to_string(),
-            "unknown state (statusword 0x0041)"
-        );
-        assert_eq!(S::QuickStopActive.to_string(), "quick stop active");
-        assert!(
-            S::Fault.is_fault() && S::FaultReactionActive.is_fault() && !S::SwitchedOn.is_fault()
-        );
-        assert!(S::SwitchedOn.is_torque_off() && !S::OperationEnabled.is_torque_off());
-        assert!(!S::QuickStopActive.is_torque_off());
-    }
+    // The decoding itself (every statusword against the standard's patterns) is tested in
+    // iaac-proto; here the states are the enabler's inputs.
 
     #[test]
     fn controlword_table_for_every_state_and_goal() {
-        use controlword as C;
+        use command as C;
         let expect = |goal, state| match (goal, state) {
             (Goal::Enable, S::SwitchOnDisabled) => C::SHUTDOWN,
             (Goal::Enable, S::ReadyToSwitchOn) => C::SWITCH_ON,
@@ -531,13 +372,13 @@ mod tests {
             cws.push(e.step(0x0008).controlword);
         }
         let hold = FAULT_RESET_HOLD_CYCLES as usize;
-        assert!(cws[..hold].iter().all(|&c| c == controlword::FAULT_RESET));
+        assert!(cws[..hold].iter().all(|&c| c == command::FAULT_RESET));
         assert_eq!(
             cws[hold],
-            controlword::DISABLE_VOLTAGE,
+            command::DISABLE_VOLTAGE,
             "dropped to make a new edge"
         );
-        assert_eq!(cws[hold + 1], controlword::FAULT_RESET);
+        assert_eq!(cws[hold + 1], command::FAULT_RESET);
         assert_eq!(e.fault_resets(), 2);
     }
 
@@ -550,12 +391,12 @@ mod tests {
             let s = e.step(sw);
             assert_eq!(
                 (s.controlword, s.progress),
-                (controlword::DISABLE_VOLTAGE, Progress::Dropped)
+                (command::DISABLE_VOLTAGE, Progress::Dropped)
             );
         }
         assert_eq!(e.fault_resets(), 0);
         e.set_goal(Goal::Enable);
-        assert_eq!(e.step(0x0040).controlword, controlword::SHUTDOWN);
+        assert_eq!(e.step(0x0040).controlword, command::SHUTDOWN);
     }
 
     /// A CiA 402 drive as the standard describes its device side, with a response delay.

@@ -31,7 +31,8 @@
 //!   the latest-value slot for a second force source;
 //! - [`limiter`]: the bound on the reference's speed and acceleration, whatever the law asks;
 //! - [`safety`]: the safety monitor as pure per-cycle logic, from the cycle's inputs to a verdict;
-//! - [`cia402`]: enabling CiA 402 drives from their statuswords (MainDevice side).
+//! - [`cia402`]: enabling CiA 402 drives from their statuswords (MainDevice side), on
+//!   iaac-proto's CiA 402 words.
 //!
 //! ## How the runtime pieces fit together
 //!
@@ -133,6 +134,12 @@
 //!   socket task, not the cycle itself, answers the frames.
 //! - **iaac-core** and **nalgebra**: the law, filters, profiles and kinematics, on fixed-size
 //!   types.
+//! - **iaac-proto**: the words the engine shares with the devices — the CiA 402 objects,
+//!   command words, statusword decoding ([`cia402::PowerState`]), the fault flags
+//!   ([`safety::FaultFlags`]), the supervisor's [`ring::Command`] and the raw socket under
+//!   [`rawlink`] — written once for the engine and the emulator, re-exported where the engine's
+//!   API showed them before. It depends on iaac-core only: the engine still never depends on
+//!   ecat-sim.
 
 pub mod bringup;
 pub mod bus;

@@ -207,7 +207,7 @@ pub struct DriveInputs {
 }
 
 /// CSP mode of operation (0x6060 = 8).
-pub const MODE_CSP: i8 = 8;
+pub use iaac_proto::cia402::MODE_CSP;
 
 impl DriveLayout {
     /// Decodes a drive's inputs.

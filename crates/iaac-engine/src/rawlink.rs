@@ -32,14 +32,14 @@
 //! into the cycle, then ~20 µs of work: past the 125 µs period).
 
 use std::io;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
+use std::os::fd::AsRawFd;
 use std::time::Duration;
+
+use iaac_proto::{ETHERTYPE_ETHERCAT, PacketSocket, Receive};
 
 use crate::bus::{FrameLink, MAX_FRAME};
 use crate::clock::monotonic_ns;
 
-/// EtherCAT's EtherType.
-const ETHERTYPE_ETHERCAT: u16 = 0x88A4;
 /// Offset of the first PDU's command byte (Ethernet header 14 + EtherCAT header 2).
 const FIRST_PDU_COMMAND: usize = 16;
 /// Offset of the first PDU's index byte.
@@ -64,10 +64,11 @@ pub struct ReplyTimeouts {
     pub cyclic: Duration,
 }
 
-/// An `AF_PACKET` socket on one interface, answering frames synchronously.
+/// An `AF_PACKET` socket on one interface (iaac-proto's [`PacketSocket`], non-blocking),
+/// answering frames synchronously.
 #[derive(Debug)]
 pub struct RawLink {
-    fd: OwnedFd,
+    socket: PacketSocket,
     timeouts: ReplyTimeouts,
     cyclic: bool,
     buf: [u8; MAX_FRAME],
@@ -77,57 +78,15 @@ pub struct RawLink {
     reply_by_ns: u64,
 }
 
-fn cvt(r: libc::c_int) -> io::Result<libc::c_int> {
-    if r < 0 {
-        Err(io::Error::last_os_error())
-    } else {
-        Ok(r)
-    }
-}
-
 impl RawLink {
     /// Opens and binds a raw socket on `interface` (needs `CAP_NET_RAW`).
     ///
     /// # Errors
     /// No such interface, or the socket could not be opened or bound (permissions).
     pub fn open(interface: &str, timeouts: ReplyTimeouts) -> io::Result<Self> {
-        let name = std::ffi::CString::new(interface).map_err(|_| {
-            io::Error::new(io::ErrorKind::InvalidInput, "interface name contains NUL")
-        })?;
-        // SAFETY: if_nametoindex reads a NUL-terminated string we own.
-        let index = unsafe { libc::if_nametoindex(name.as_ptr()) };
-        if index == 0 {
-            return Err(io::Error::new(
-                io::ErrorKind::NotFound,
-                "no such network interface",
-            ));
-        }
-        let proto = ETHERTYPE_ETHERCAT.to_be();
-        // SAFETY: plain socket(2) call; the result is checked.
-        let raw = cvt(unsafe {
-            libc::socket(
-                libc::AF_PACKET,
-                libc::SOCK_RAW | libc::SOCK_NONBLOCK | libc::SOCK_CLOEXEC,
-                libc::c_int::from(proto),
-            )
-        })?;
-        // SAFETY: `raw` is a fresh descriptor we own.
-        let fd = unsafe { OwnedFd::from_raw_fd(raw) };
-        // SAFETY: sockaddr_ll is plain old data; zeroed is a valid value.
-        let mut addr: libc::sockaddr_ll = unsafe { std::mem::zeroed() };
-        addr.sll_family = libc::AF_PACKET as u16;
-        addr.sll_protocol = proto;
-        addr.sll_ifindex = index as i32;
-        // SAFETY: addr is a valid sockaddr_ll of the length passed.
-        cvt(unsafe {
-            libc::bind(
-                fd.as_raw_fd(),
-                (&raw const addr).cast(),
-                std::mem::size_of::<libc::sockaddr_ll>() as u32,
-            )
-        })?;
+        let socket = PacketSocket::open(interface, Receive::NonBlocking)?;
         Ok(Self {
-            fd,
+            socket,
             timeouts,
             cyclic: false,
             buf: [0; MAX_FRAME],
@@ -160,7 +119,7 @@ impl RawLink {
                 tv_nsec: (left % 1_000_000_000) as _,
             };
             let mut pfd = libc::pollfd {
-                fd: self.fd.as_raw_fd(),
+                fd: self.socket.as_raw_fd(),
                 events: libc::POLLIN,
                 revents: 0,
             };
@@ -174,33 +133,10 @@ impl RawLink {
     }
 
     /// Receives one incoming frame (not one we sent) into the scratch buffer; its length, or
-    /// `None` when nothing is queued.
+    /// `None` when nothing is queued. Any error counts as no reply (the frame is reported lost,
+    /// the safety monitor judges the rest).
     fn recv(&mut self) -> Option<usize> {
-        loop {
-            // SAFETY: zeroed sockaddr_ll is valid.
-            let mut from: libc::sockaddr_ll = unsafe { std::mem::zeroed() };
-            let mut len = std::mem::size_of::<libc::sockaddr_ll>() as libc::socklen_t;
-            // SAFETY: buf and from are valid for the lengths given.
-            let n = unsafe {
-                libc::recvfrom(
-                    self.fd.as_raw_fd(),
-                    self.buf.as_mut_ptr().cast(),
-                    self.buf.len(),
-                    libc::MSG_DONTWAIT,
-                    (&raw mut from).cast(),
-                    &mut len,
-                )
-            };
-            if n < 0 {
-                // EAGAIN: nothing queued; EINTR: the next poll decides; any other error counts
-                // as no reply (the frame is reported lost, the safety monitor judges the rest).
-                return None;
-            }
-            if from.sll_pkttype == libc::PACKET_OUTGOING {
-                continue;
-            }
-            return Some(n as usize);
-        }
+        self.socket.recv(&mut self.buf).ok().flatten()
     }
 }
 
@@ -218,9 +154,7 @@ fn answers(sent: &[u8], reply: &[u8]) -> bool {
 
 impl FrameLink for RawLink {
     fn exchange(&mut self, frame: &mut [u8]) -> bool {
-        // SAFETY: frame is valid for its length.
-        let n = unsafe { libc::send(self.fd.as_raw_fd(), frame.as_ptr().cast(), frame.len(), 0) };
-        if n < 0 || n as usize != frame.len() {
+        if self.socket.send(frame).ok() != Some(frame.len()) {
             return false;
         }
         let timeout = if self.cyclic {

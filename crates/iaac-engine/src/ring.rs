@@ -5,11 +5,12 @@
 //!   ring ([`telemetry_ring`]); the supervisor drains it. Overflow policy: when the supervisor
 //!   falls behind and the ring is full, the sample is dropped and counted
 //!   ([`TelemetryProducer::dropped`]); the cycle never blocks and never overwrites queued samples.
-//! - Commands: the supervisor sends [`Command`]s ([`command_ring`]); the cycle takes what is
-//!   queued at the start of each cycle. Commands are validated on the sending side, so the cycle
-//!   only ever sees well-formed ones; a full ring is an error for the sender, never a wait.
+//! - Commands: the supervisor sends [`Command`]s ([`command_ring`]; the command itself is
+//!   iaac-proto's, re-exported here); the cycle takes what is queued at the start of each
+//!   cycle. Commands are validated on the sending side, so the cycle only ever sees well-formed
+//!   ones; a full ring is an error for the sender, never a wait.
 //! - Latest value: [`latest_slot`] carries the newest sample of a second force source (the CAN
-//!   F/T sensor thread of issue 6) with its timestamp and sequence number; the cycle reads the
+//!   F/T sensor thread) with its timestamp and sequence number; the cycle reads the
 //!   newest complete sample wait-free, and judges its age.
 //!
 //! Every cycle-side operation (`push`, `try_recv`, `latest`) is wait-free: a few atomic loads and
@@ -18,10 +19,10 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use iaac_core::profile::InlineProfile;
-
 use crate::JOINTS;
 use crate::error::Error;
+
+pub use iaac_proto::{AxisGains, Command};
 
 /// Largest ring capacity accepted (2^22 items; a telemetry ring that size is ≈ 1.9 GB).
 pub const MAX_CAPACITY: usize = 1 << 22;
@@ -276,120 +277,6 @@ impl TelemetryConsumer {
     /// drained.
     pub fn is_abandoned(&self) -> bool {
         self.rx.is_abandoned()
-    }
-}
-
-/// Admittance gains of one axis, as a command carries them (eq. (9): m, b, k, ki; `u_max` the
-/// saturation of `u = ef + ki ∫ef`, eq. (10), `f64::INFINITY` for none).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AxisGains {
-    /// Virtual mass, kg (> 0).
-    pub m: f64,
-    /// Virtual damping, N·s/m (> 0).
-    pub b: f64,
-    /// Virtual stiffness, N/m (≥ 0).
-    pub k: f64,
-    /// Integral gain, 1/s (≥ 0).
-    pub ki: f64,
-    /// Saturation of the PI stage's output, N (> 0, may be infinite).
-    pub u_max: f64,
-}
-
-/// A request from the supervisor to the cycle.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Command {
-    /// Set the desired wrench `fd` (task frame, fx … tz).
-    SetForce {
-        /// The new desired wrench.
-        fd: [f64; 6],
-    },
-    /// Follow the profile fd(t) on one force axis (0 = fx … 5 = tz), t from the cycle that
-    /// takes the command (paused with the task); the other axes keep their desired wrench. The
-    /// cycle evaluates it every cycle, clamped to the force limit like any fd.
-    SetForceProfile {
-        /// The axis, 0 to 5.
-        axis: u8,
-        /// The profile (validated when it was built).
-        profile: InlineProfile,
-    },
-    /// Set the gains of one force axis (0 = x … 5 = rz); the cycle applies them bumplessly.
-    SetGains {
-        /// The axis, 0 to 5.
-        axis: u8,
-        /// The new gains.
-        gains: AxisGains,
-    },
-    /// Start (or resume) the task.
-    Start,
-    /// Pause the task: hold the current reference.
-    Pause,
-    /// Stop the task: ramp the force down and retract.
-    Stop,
-    /// The supervisor is alive (feeds the safety watchdog).
-    Heartbeat {
-        /// Sequence number, increasing.
-        seq: u64,
-    },
-    /// Stop and leave the cycle: drives disabled, bus down.
-    Shutdown,
-}
-
-impl Command {
-    /// Checks the command's values: a finite `fd`; an axis 0–5 and gains with m > 0, b > 0,
-    /// k ≥ 0, ki ≥ 0 finite and u_max > 0.
-    ///
-    /// # Errors
-    /// [`Error::NotFinite`] or [`Error::OutOfRange`] naming the field.
-    pub fn check(&self) -> crate::Result<()> {
-        use crate::error::{finite, positive};
-        match *self {
-            Self::SetForce { fd } => {
-                const NAMES: [&str; 6] = ["fd[0]", "fd[1]", "fd[2]", "fd[3]", "fd[4]", "fd[5]"];
-                for (name, v) in NAMES.iter().zip(fd) {
-                    finite(name, v)?;
-                }
-                Ok(())
-            }
-            Self::SetForceProfile { axis, .. } => check_axis(axis),
-            Self::SetGains { axis, gains } => {
-                check_axis(axis)?;
-                positive("m", gains.m)?;
-                positive("b", gains.b)?;
-                for (name, v) in [("k", gains.k), ("ki", gains.ki)] {
-                    if finite(name, v)? < 0.0 {
-                        return Err(Error::Core(iaac_core::Error::OutOfRange {
-                            parameter: name,
-                            value: v,
-                            allowed: "a value >= 0",
-                        }));
-                    }
-                }
-                // Positive infinity is the documented "no saturation"; NaN and <= 0 are not.
-                if gains.u_max.is_nan() || gains.u_max <= 0.0 {
-                    return Err(Error::Core(iaac_core::Error::OutOfRange {
-                        parameter: "u_max",
-                        value: gains.u_max,
-                        allowed: "a value > 0 (inf for none)",
-                    }));
-                }
-                Ok(())
-            }
-            Self::Start | Self::Pause | Self::Stop | Self::Heartbeat { .. } | Self::Shutdown => {
-                Ok(())
-            }
-        }
-    }
-}
-
-fn check_axis(axis: u8) -> crate::Result<()> {
-    if axis < 6 {
-        Ok(())
-    } else {
-        Err(Error::Core(iaac_core::Error::OutOfRange {
-            parameter: "axis",
-            value: f64::from(axis),
-            allowed: "0 to 5",
-        }))
     }
 }
 

@@ -3,7 +3,7 @@
 //! second force source's sample) in, a [`Verdict`] out — `Ok`, or a [`Stop`] with its
 //! [`Reason`] and the [`Reaction`] the cycle must carry out.
 //!
-//! Rules (issue 4, item 2):
+//! Rules:
 //!
 //! | condition | reaction |
 //! |---|---|
@@ -23,8 +23,9 @@
 
 use core::fmt;
 
+use iaac_proto::cia402::{PowerState, statusword};
+
 use crate::JOINTS;
-use crate::cia402::{PowerState, statusword};
 use crate::error::Error;
 
 /// Names of the six wrench components, as messages print them.
@@ -32,69 +33,11 @@ pub const AXIS_NAMES: [&str; 6] = ["fx", "fy", "fz", "tx", "ty", "tz"];
 /// Units of the six wrench components.
 const AXIS_UNITS: [&str; 6] = ["N", "N", "N", "N·m", "N·m", "N·m"];
 
-/// This cycle's fault and warning bits, recorded in every telemetry sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
-pub struct FaultFlags(pub u32);
-
-impl FaultFlags {
-    /// No bit set.
-    pub const NONE: Self = Self(0);
-    /// The frame did not come back this cycle.
-    pub const FRAME_LOST: Self = Self(1 << 0);
-    /// The working counter was not the expected one this cycle.
-    pub const WKC_ERROR: Self = Self(1 << 1);
-    /// A drive is in fault or fault reaction.
-    pub const DRIVE_FAULT: Self = Self(1 << 2);
-    /// A drive left operation enabled while it should be enabled.
-    pub const DRIVE_DISABLED: Self = Self(1 << 3);
-    /// The force sensor reports an error status.
-    pub const SENSOR_STATUS: Self = Self(1 << 4);
-    /// A wrench component is NaN or infinite.
-    pub const SENSOR_NOT_FINITE: Self = Self(1 << 5);
-    /// A wrench component is over the sensor's range.
-    pub const SENSOR_RANGE: Self = Self(1 << 6);
-    /// A wrench component is over its limit.
-    pub const FORCE_LIMIT: Self = Self(1 << 7);
-    /// The sensor has repeated the identical reading too long.
-    pub const SENSOR_STUCK: Self = Self(1 << 8);
-    /// The second force source's newest sample is too old.
-    pub const SOURCE_STALE: Self = Self(1 << 9);
-    /// A drive reports a following error.
-    pub const FOLLOWING_ERROR: Self = Self(1 << 10);
-    /// A joint is outside its limits.
-    pub const JOINT_LIMIT: Self = Self(1 << 11);
-    /// The supervisor's heartbeat is too old.
-    pub const WATCHDOG: Self = Self(1 << 12);
-    /// The force sensor's sample counter has not moved for too long.
-    pub const SENSOR_FROZEN: Self = Self(1 << 13);
-    /// Warning, not a fault: the reference was held to its speed or acceleration limit this
-    /// cycle (see [`crate::limiter`]).
-    pub const REFERENCE_LIMITED: Self = Self(1 << 14);
-    /// Warning, not a fault: the desired wrench was clamped to the force limit this cycle.
-    pub const FD_CLAMPED: Self = Self(1 << 15);
-    /// A stop is latched.
-    pub const STOPPED: Self = Self(1 << 31);
-
-    /// The raw bits.
-    pub const fn bits(self) -> u32 {
-        self.0
-    }
-
-    /// Whether every bit of `other` is set.
-    pub const fn contains(self, other: Self) -> bool {
-        self.0 & other.0 == other.0
-    }
-
-    /// Sets the bits of `other`.
-    pub const fn insert(&mut self, other: Self) {
-        self.0 |= other.0;
-    }
-
-    /// Whether no bit is set.
-    pub const fn is_empty(self) -> bool {
-        self.0 == 0
-    }
-}
+/// This cycle's fault and warning bits, recorded in every telemetry sample; iaac-proto's, with
+/// the names the supervisor reads ([`iaac_proto::FAULT_BITS`]). [`Reason::flag`] maps each stop
+/// reason to its bit; [`FaultFlags::REFERENCE_LIMITED`] is set by the reference limiter
+/// ([`crate::limiter`]).
+pub use iaac_proto::FaultFlags;
 
 /// What the bus exchange of this cycle gave.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -18,8 +18,8 @@ use iaac_core::filter::FirstOrderLowPass;
 use iaac_core::stability::{Feedback, SampledLoop};
 use iaac_engine::cycle::{FilterConfig, StopReason};
 use iaac_engine::engine::Engine;
-use iaac_engine::ring::{AxisGains, Command};
 use iaac_engine::task::Task;
+use iaac_proto::{AxisGains, Command};
 use proptest::prelude::*;
 
 const DT: f64 = 1e-3;
@@ -48,7 +48,12 @@ fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {
 
 fn accepted_gains() -> impl Strategy<Value = AxisParams> {
     let k = prop_oneof![Just(0.0), log_uniform(10.0, 1e6)];
-    (log_uniform(0.2, 5.0), log_uniform(20.0, 5000.0), k, log_uniform(0.1, 500.0))
+    (
+        log_uniform(0.2, 5.0),
+        log_uniform(20.0, 5000.0),
+        k,
+        log_uniform(0.1, 500.0),
+    )
         .prop_map(|(m, b, k, ki)| AxisParams {
             m,
             b,
@@ -56,7 +61,10 @@ fn accepted_gains() -> impl Strategy<Value = AxisParams> {
             ki,
             u_max: Some(20.0),
         })
-        .prop_filter("accepted by the configuration's and the API's checks", accepted)
+        .prop_filter(
+            "accepted by the configuration's and the API's checks",
+            accepted,
+        )
 }
 
 /// Runs the task with `changes` (bus time ns, gains) and returns (largest reference step, m;
@@ -92,7 +100,12 @@ fn run_with(changes: &[(u64, AxisParams)]) -> (f64, f64, StopReason) {
         .collect();
     let step = xr
         .windows(2)
-        .map(|w| (0..3).map(|i| (w[1][i] - w[0][i]).powi(2)).sum::<f64>().sqrt())
+        .map(|w| {
+            (0..3)
+                .map(|i| (w[1][i] - w[0][i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
         .fold(0.0, f64::max);
     let force = report
         .phases

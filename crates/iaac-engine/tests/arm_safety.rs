@@ -11,9 +11,10 @@ use iaac_core::profile::Profile;
 use iaac_engine::cia402::Progress;
 use iaac_engine::cycle::StopReason;
 use iaac_engine::engine::{BusFinal, Engine, EngineConfig, RunReport};
-use iaac_engine::ring::{Command, TelemetrySample};
-use iaac_engine::safety::{FaultFlags, Reaction, Reason};
+use iaac_engine::ring::TelemetrySample;
+use iaac_engine::safety::{Reaction, Reason};
 use iaac_engine::task::Task;
+use iaac_proto::{Command, FaultFlags};
 
 /// Bus time at which faults strike: well after contact (bring-up ≈ 0.1–0.2 s of bus time,
 /// approach 0.3 s) and while the 5 N hold is on.
