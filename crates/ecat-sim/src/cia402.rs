@@ -23,14 +23,15 @@
 //!   about 100 Hz), integrated with a semi-implicit Euler step of at most 100 µs. When the drive is
 //!   not enabled the holding brake holds the joint still.
 
+use iaac_proto::cia402::controlword::bit;
+use iaac_proto::cia402::error_code::{
+    FOLLOWING_ERROR as ERROR_FOLLOWING, GENERIC as ERROR_GENERIC,
+};
+use iaac_proto::cia402::statusword as sw;
+
 use crate::app_error::{AppError, non_negative, positive};
 
-/// Mode of operation: cyclic synchronous position.
-pub const MODE_CSP: i8 = 8;
-/// Error code 0x603F of a following error.
-pub const ERROR_FOLLOWING: u16 = 0x8611;
-/// Error code of a fault injected without a specific code: "generic error".
-pub const ERROR_GENERIC: u16 = 0x1000;
+pub use iaac_proto::cia402::{MODE_CSP, PowerState};
 /// Encoder counts per revolution of the joint output, by default.
 pub const COUNTS_PER_REV: u32 = 1 << 19;
 /// The encoder resolutions a drive accepts, counts per output revolution: from 1024 (6 mrad,
@@ -55,112 +56,16 @@ pub fn check_counts_per_rev(counts_per_rev: u32) -> Result<(), AppError> {
     }
 }
 
-/// Controlword bits.
-pub mod cw {
-    /// Switch on.
-    pub const SWITCH_ON: u16 = 1 << 0;
-    /// Enable voltage.
-    pub const ENABLE_VOLTAGE: u16 = 1 << 1;
-    /// Quick stop (active low).
-    pub const QUICK_STOP: u16 = 1 << 2;
-    /// Enable operation.
-    pub const ENABLE_OPERATION: u16 = 1 << 3;
-    /// Fault reset (rising edge).
-    pub const FAULT_RESET: u16 = 1 << 7;
-    /// The "shutdown" command (→ ready to switch on).
-    pub const SHUTDOWN: u16 = 0x0006;
-    /// The "switch on" command (→ switched on).
-    pub const SWITCH_ON_CMD: u16 = 0x0007;
-    /// The "enable operation" command (→ operation enabled).
-    pub const ENABLE_OPERATION_CMD: u16 = 0x000F;
-    /// The "quick stop" command.
-    pub const QUICK_STOP_CMD: u16 = 0x0002;
-    /// The "disable voltage" command.
-    pub const DISABLE_VOLTAGE: u16 = 0x0000;
-}
-
-/// Statusword bits.
-pub mod sw {
-    /// Ready to switch on.
-    pub const READY_TO_SWITCH_ON: u16 = 1 << 0;
-    /// Switched on.
-    pub const SWITCHED_ON: u16 = 1 << 1;
-    /// Operation enabled.
-    pub const OPERATION_ENABLED: u16 = 1 << 2;
-    /// Fault.
-    pub const FAULT: u16 = 1 << 3;
-    /// Voltage enabled.
-    pub const VOLTAGE_ENABLED: u16 = 1 << 4;
-    /// Quick stop (1 = not active).
-    pub const QUICK_STOP: u16 = 1 << 5;
-    /// Switch on disabled.
-    pub const SWITCH_ON_DISABLED: u16 = 1 << 6;
-    /// Remote: the controlword is obeyed.
-    pub const REMOTE: u16 = 1 << 9;
-    /// Target reached.
-    pub const TARGET_REACHED: u16 = 1 << 10;
-    /// Internal limit active (software position, velocity or torque limit).
-    pub const INTERNAL_LIMIT: u16 = 1 << 11;
-    /// CSP: drive follows the command value.
-    pub const FOLLOWS_COMMAND: u16 = 1 << 12;
-    /// CSP: following error.
-    pub const FOLLOWING_ERROR: u16 = 1 << 13;
-}
-
-/// The states of the CiA 402 power state machine.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PowerState {
-    /// Not ready to switch on (self test; left at once).
-    NotReadyToSwitchOn,
-    /// Switch on disabled.
-    SwitchOnDisabled,
-    /// Ready to switch on.
-    ReadyToSwitchOn,
-    /// Switched on (power stage on, no torque).
-    SwitchedOn,
-    /// Operation enabled (torque, following the commands).
-    OperationEnabled,
-    /// Quick stop active (decelerating, or stopped with torque).
-    QuickStopActive,
-    /// Fault reaction active (decelerating to a stop).
-    FaultReactionActive,
-    /// Fault (power stage off).
-    Fault,
-}
-
-impl PowerState {
-    /// The state's statusword bits (0–3, 5, 6; voltage enabled bit 4 where the power stage is on).
-    pub fn statusword_bits(self) -> u16 {
-        use sw::*;
-        match self {
-            PowerState::NotReadyToSwitchOn => 0,
-            PowerState::SwitchOnDisabled => SWITCH_ON_DISABLED,
-            PowerState::ReadyToSwitchOn => READY_TO_SWITCH_ON | QUICK_STOP | VOLTAGE_ENABLED,
-            PowerState::SwitchedOn => {
-                READY_TO_SWITCH_ON | SWITCHED_ON | QUICK_STOP | VOLTAGE_ENABLED
-            }
-            PowerState::OperationEnabled => {
-                READY_TO_SWITCH_ON | SWITCHED_ON | OPERATION_ENABLED | QUICK_STOP | VOLTAGE_ENABLED
-            }
-            PowerState::QuickStopActive => {
-                READY_TO_SWITCH_ON | SWITCHED_ON | OPERATION_ENABLED | VOLTAGE_ENABLED
-            }
-            PowerState::FaultReactionActive => {
-                READY_TO_SWITCH_ON | SWITCHED_ON | OPERATION_ENABLED | FAULT | VOLTAGE_ENABLED
-            }
-            PowerState::Fault => FAULT,
-        }
-    }
-
-    /// Whether the motor produces torque in this state.
-    pub fn torque_on(self) -> bool {
-        matches!(
-            self,
-            PowerState::OperationEnabled
-                | PowerState::QuickStopActive
-                | PowerState::FaultReactionActive
-        )
-    }
+/// The statusword bits of `state` as this drive shows them: the state's pattern, with voltage
+/// enabled wherever the power stage has its supply (ready to switch on and every state above it,
+/// and the fault reaction).
+fn state_word(state: PowerState) -> u16 {
+    use PowerState::*;
+    let powered = matches!(
+        state,
+        ReadyToSwitchOn | SwitchedOn | OperationEnabled | QuickStopActive | FaultReactionActive
+    );
+    state.state_bits() | if powered { sw::VOLTAGE_ENABLED } else { 0 }
 }
 
 /// The mechanical and electrical parameters of one joint.
@@ -439,7 +344,7 @@ impl Cia402Drive {
     /// command that implies several transitions (enable operation from ready to switch on) takes
     /// them in sequence, as the drive would within one cycle.
     pub fn set_controlword(&mut self, word: u16) {
-        let rising_reset = word & cw::FAULT_RESET != 0 && self.controlword & cw::FAULT_RESET == 0;
+        let rising_reset = word & bit::FAULT_RESET != 0 && self.controlword & bit::FAULT_RESET == 0;
         self.controlword = word;
         if rising_reset && self.state == PowerState::Fault {
             // Transition 15: the fault is acknowledged.
@@ -465,13 +370,13 @@ impl Cia402Drive {
 
     fn transition(&self, w: u16) -> PowerState {
         use PowerState::*;
-        let voltage = w & cw::ENABLE_VOLTAGE != 0;
-        let quick_stop = w & cw::QUICK_STOP == 0; // active low
-        let shutdown = voltage && !quick_stop && w & cw::SWITCH_ON == 0;
-        let switch_on = voltage && !quick_stop && w & cw::SWITCH_ON != 0;
-        let enable = switch_on && w & cw::ENABLE_OPERATION != 0;
+        let voltage = w & bit::ENABLE_VOLTAGE != 0;
+        let quick_stop = w & bit::QUICK_STOP == 0; // active low
+        let shutdown = voltage && !quick_stop && w & bit::SWITCH_ON == 0;
+        let switch_on = voltage && !quick_stop && w & bit::SWITCH_ON != 0;
+        let enable = switch_on && w & bit::ENABLE_OPERATION != 0;
         match self.state {
-            NotReadyToSwitchOn | FaultReactionActive | Fault => self.state,
+            NotReadyToSwitchOn | FaultReactionActive | Fault | Unknown(_) => self.state,
             SwitchOnDisabled if shutdown => ReadyToSwitchOn, // 2
             SwitchOnDisabled => SwitchOnDisabled,
             ReadyToSwitchOn if !voltage || quick_stop => SwitchOnDisabled, // 7
@@ -571,7 +476,7 @@ impl Cia402Drive {
             return;
         }
         self.error_code = if code == 0 { ERROR_GENERIC } else { code };
-        if self.state.torque_on() {
+        if self.state.is_torque_on() {
             self.enter(PowerState::FaultReactionActive);
         } else {
             self.state = PowerState::Fault;
@@ -623,7 +528,7 @@ impl Cia402Drive {
 
     /// The statusword (0x6041).
     pub fn statusword(&self) -> u16 {
-        let mut w = self.state.statusword_bits() | sw::REMOTE;
+        let mut w = state_word(self.state) | sw::REMOTE;
         if self.state == PowerState::OperationEnabled && self.mode_display == MODE_CSP {
             w |= sw::FOLLOWS_COMMAND;
             let err = (f64::from(self.target) - f64::from(self.position_actual())).abs();
@@ -721,7 +626,7 @@ impl Cia402Drive {
             _ => 0.0,
         };
 
-        if self.state.torque_on() {
+        if self.state.is_torque_on() {
             let tau = if tau_cmd.abs() > tau_max {
                 limited = true;
                 tau_max.copysign(tau_cmd)
@@ -780,6 +685,7 @@ impl Cia402Drive {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use iaac_proto::cia402::controlword::command;
 
     const MS: u64 = 1_000_000;
 
@@ -794,9 +700,9 @@ mod tests {
 
     fn enable(d: &mut Cia402Drive) {
         d.set_mode(MODE_CSP);
-        d.set_controlword(cw::SHUTDOWN);
-        d.set_controlword(cw::SWITCH_ON_CMD);
-        d.set_controlword(cw::ENABLE_OPERATION_CMD);
+        d.set_controlword(command::SHUTDOWN);
+        d.set_controlword(command::SWITCH_ON);
+        d.set_controlword(command::ENABLE_OPERATION);
         assert_eq!(d.state(), PowerState::OperationEnabled);
     }
 
@@ -857,35 +763,35 @@ mod tests {
         let mut d = drive(0);
         let s = |d: &Cia402Drive| d.statusword() & 0x006F;
         assert_eq!(s(&d), 0x0040, "switch on disabled");
-        d.set_controlword(cw::SHUTDOWN);
+        d.set_controlword(command::SHUTDOWN);
         assert_eq!(d.state(), PowerState::ReadyToSwitchOn);
         assert_eq!(s(&d), 0x0021);
-        d.set_controlword(cw::SWITCH_ON_CMD);
+        d.set_controlword(command::SWITCH_ON);
         assert_eq!(s(&d), 0x0023);
-        d.set_controlword(cw::ENABLE_OPERATION_CMD);
+        d.set_controlword(command::ENABLE_OPERATION);
         assert_eq!(s(&d), 0x0027);
         assert_ne!(d.statusword() & sw::REMOTE, 0);
-        d.set_controlword(cw::SWITCH_ON_CMD); // disable operation (5)
+        d.set_controlword(command::SWITCH_ON); // disable operation (5)
         assert_eq!(d.state(), PowerState::SwitchedOn);
-        d.set_controlword(cw::SHUTDOWN); // (6)
+        d.set_controlword(command::SHUTDOWN); // (6)
         assert_eq!(d.state(), PowerState::ReadyToSwitchOn);
-        d.set_controlword(cw::DISABLE_VOLTAGE); // (7)
+        d.set_controlword(command::DISABLE_VOLTAGE); // (7)
         assert_eq!(d.state(), PowerState::SwitchOnDisabled);
         // Enable operation is ignored in switch on disabled: a shutdown must come first.
-        d.set_controlword(cw::ENABLE_OPERATION_CMD);
+        d.set_controlword(command::ENABLE_OPERATION);
         assert_eq!(d.state(), PowerState::SwitchOnDisabled);
         // From ready to switch on, "enable operation" takes transitions 3 and 4.
-        d.set_controlword(cw::SHUTDOWN);
-        d.set_controlword(cw::ENABLE_OPERATION_CMD);
+        d.set_controlword(command::SHUTDOWN);
+        d.set_controlword(command::ENABLE_OPERATION);
         assert_eq!(d.state(), PowerState::OperationEnabled);
-        d.set_controlword(cw::SHUTDOWN); // (8)
+        d.set_controlword(command::SHUTDOWN); // (8)
         assert_eq!(d.state(), PowerState::ReadyToSwitchOn);
-        d.set_controlword(cw::ENABLE_OPERATION_CMD);
-        d.set_controlword(cw::DISABLE_VOLTAGE); // (9)
+        d.set_controlword(command::ENABLE_OPERATION);
+        d.set_controlword(command::DISABLE_VOLTAGE); // (9)
         assert_eq!(d.state(), PowerState::SwitchOnDisabled);
-        d.set_controlword(cw::SHUTDOWN);
-        d.set_controlword(cw::SWITCH_ON_CMD);
-        d.set_controlword(cw::QUICK_STOP_CMD); // (10)
+        d.set_controlword(command::SHUTDOWN);
+        d.set_controlword(command::SWITCH_ON);
+        d.set_controlword(command::QUICK_STOP); // (10)
         assert_eq!(d.state(), PowerState::SwitchOnDisabled);
     }
 
@@ -906,7 +812,7 @@ mod tests {
             // Move at a steady speed, then quick stop.
             run(&mut d, &mut t, 200, |ms| (ms * 100) as i32);
             assert!(d.velocity_actual() > 50_000);
-            d.set_controlword(cw::QUICK_STOP_CMD | cw::SWITCH_ON | cw::ENABLE_OPERATION);
+            d.set_controlword(command::QUICK_STOP | bit::SWITCH_ON | bit::ENABLE_OPERATION);
             assert_eq!(d.state(), PowerState::QuickStopActive);
             assert_eq!(
                 d.statusword() & 0x006F,
@@ -920,7 +826,7 @@ mod tests {
             // It stopped by ramping, not by jumping back to the (ignored) target 0.
             assert!(d.position_actual() > p0);
             if option == 6 {
-                d.set_controlword(cw::ENABLE_OPERATION_CMD); // (16)
+                d.set_controlword(command::ENABLE_OPERATION); // (16)
                 assert_eq!(d.state(), PowerState::OperationEnabled);
             }
         }
@@ -940,10 +846,10 @@ mod tests {
         assert_eq!(d.statusword() & 0x004F, 0x0008);
         assert_eq!(d.error_code(), 0x2310);
         // Commands are ignored in fault.
-        d.set_controlword(cw::ENABLE_OPERATION_CMD);
+        d.set_controlword(command::ENABLE_OPERATION);
         assert_eq!(d.state(), PowerState::Fault);
         // Bit 7 goes 0 → 1 here (0x0F → 0x8F): a rising edge.
-        d.set_controlword(cw::FAULT_RESET | cw::ENABLE_OPERATION_CMD);
+        d.set_controlword(bit::FAULT_RESET | command::ENABLE_OPERATION);
         assert_eq!(d.state(), PowerState::SwitchOnDisabled);
         assert_eq!(d.error_code(), 0);
         // Fault again while the reset bit stays high: no edge, no reset.
@@ -954,10 +860,10 @@ mod tests {
             "not enabled: straight to fault"
         );
         assert_eq!(d.error_code(), ERROR_GENERIC);
-        d.set_controlword(cw::FAULT_RESET);
+        d.set_controlword(command::FAULT_RESET);
         assert_eq!(d.state(), PowerState::Fault);
         d.set_controlword(0);
-        d.set_controlword(cw::FAULT_RESET);
+        d.set_controlword(command::FAULT_RESET);
         assert_eq!(d.state(), PowerState::SwitchOnDisabled);
     }
 
@@ -1066,7 +972,7 @@ mod tests {
         assert_ne!(d.statusword() & sw::FOLLOWING_ERROR, 0);
         run(&mut d, &mut t, 50, |_| 0);
         assert_eq!(d.state(), PowerState::Fault);
-        d.set_controlword(cw::FAULT_RESET);
+        d.set_controlword(command::FAULT_RESET);
         assert_eq!(d.statusword() & sw::FOLLOWING_ERROR, 0);
     }
 
@@ -1125,8 +1031,8 @@ mod tests {
         assert_eq!(d.mode_display(), 0);
         let mut t = 0;
         d.advance(t);
-        d.set_controlword(cw::SHUTDOWN);
-        d.set_controlword(cw::ENABLE_OPERATION_CMD);
+        d.set_controlword(command::SHUTDOWN);
+        d.set_controlword(command::ENABLE_OPERATION);
         run(&mut d, &mut t, 100, |_| 50_000);
         assert!(d.position_actual().abs() < 3, "mode 0 holds position");
         assert!(

@@ -23,10 +23,14 @@
 //! assignment object is 0x1C12): 0x6000:01..06 Fx Fy Fz Tx Ty Tz i32 counts, 0x6010 status u16,
 //! 0x6020 sample counter u16.
 
+use iaac_proto::cia402::object as obj;
+use iaac_proto::cia402::{SUPPORTED_MODES_CSP, error_code};
+use iaac_proto::ft::object as ft_obj;
 use nalgebra::Matrix6;
 
+use crate::al::code as al_code;
 use crate::app_error::AppError;
-use crate::cia402::{COUNTS_PER_REV, Cia402Drive, DriveSettings, JointParams, MODE_CSP};
+use crate::cia402::{COUNTS_PER_REV, Cia402Drive, DriveSettings, JointParams};
 use crate::coe::sdo::{Outcome, SdoServer};
 use crate::coe::{CoeHeader, CoeService};
 use crate::device::{AlState, Application};
@@ -41,14 +45,7 @@ use crate::sii::{
 };
 use crate::world::World;
 
-/// Vendor id of every emulated device ("iaac").
-pub const VENDOR_ID: u32 = 0x000A_1AAC;
-/// Product code of the joint drive.
-pub const DRIVE_PRODUCT: u32 = 0x0000_0402;
-/// Product code of the F/T sensor.
-pub const FT_PRODUCT: u32 = 0x0000_0006;
-/// Revision of both.
-pub const REVISION: u32 = 1;
+pub use iaac_proto::identity::{DRIVE_PRODUCT, FT_PRODUCT, REVISION, VENDOR_ID};
 /// Name of the joint drive.
 pub const DRIVE_NAME: &str = "IAAC-JD7 joint drive";
 /// Name of the F/T sensor.
@@ -64,41 +61,28 @@ pub const PD_FIRST_START: u16 = 0x1100;
 /// Second process-data SM start.
 pub const PD_SECOND_START: u16 = 0x1180;
 
-/// AL status code: invalid requested state change.
-pub const AL_INVALID_STATE_CHANGE: u16 = 0x0011;
-/// AL status code: bootstrap not supported.
-pub const AL_BOOTSTRAP_NOT_SUPPORTED: u16 = 0x0013;
-/// AL status code: invalid output configuration.
-pub const AL_INVALID_OUTPUT_CONFIG: u16 = 0x001D;
-/// AL status code: invalid input configuration.
-pub const AL_INVALID_INPUT_CONFIG: u16 = 0x001E;
-
-/// Error code 0x603F of a drive whose SM watchdog expired while it produced torque
-/// (CiA 402 "communication: life guard error or heartbeat error").
-pub const ERROR_COMMUNICATION: u16 = 0x8130;
-
 const DRIVE_RX: [(u16, u8, DataType); 3] = [
-    (0x6040, 0, DataType::U16),
-    (0x607A, 0, DataType::I32),
-    (0x6060, 0, DataType::I8),
+    (obj::CONTROLWORD, 0, DataType::U16),
+    (obj::TARGET_POSITION, 0, DataType::I32),
+    (obj::MODES_OF_OPERATION, 0, DataType::I8),
 ];
 const DRIVE_TX: [(u16, u8, DataType); 6] = [
-    (0x6041, 0, DataType::U16),
-    (0x6064, 0, DataType::I32),
-    (0x606C, 0, DataType::I32),
-    (0x6077, 0, DataType::I16),
-    (0x6061, 0, DataType::I8),
-    (0x603F, 0, DataType::U16),
+    (obj::STATUSWORD, 0, DataType::U16),
+    (obj::POSITION_ACTUAL_VALUE, 0, DataType::I32),
+    (obj::VELOCITY_ACTUAL_VALUE, 0, DataType::I32),
+    (obj::TORQUE_ACTUAL_VALUE, 0, DataType::I16),
+    (obj::MODES_OF_OPERATION_DISPLAY, 0, DataType::I8),
+    (obj::ERROR_CODE, 0, DataType::U16),
 ];
 const FT_TX: [(u16, u8, DataType); 8] = [
-    (0x6000, 1, DataType::I32),
-    (0x6000, 2, DataType::I32),
-    (0x6000, 3, DataType::I32),
-    (0x6000, 4, DataType::I32),
-    (0x6000, 5, DataType::I32),
-    (0x6000, 6, DataType::I32),
-    (0x6010, 0, DataType::U16),
-    (0x6020, 0, DataType::U16),
+    (ft_obj::WRENCH, 1, DataType::I32),
+    (ft_obj::WRENCH, 2, DataType::I32),
+    (ft_obj::WRENCH, 3, DataType::I32),
+    (ft_obj::WRENCH, 4, DataType::I32),
+    (ft_obj::WRENCH, 5, DataType::I32),
+    (ft_obj::WRENCH, 6, DataType::I32),
+    (ft_obj::STATUS, 0, DataType::U16),
+    (ft_obj::SAMPLE_COUNTER, 0, DataType::U16),
 ];
 
 fn bytes_of(map: &[(u16, u8, DataType)]) -> u16 {
@@ -356,13 +340,13 @@ impl CoeEndpoint {
             Some(a) => self
                 .od
                 .compile_pdo(a)
-                .map_err(|_| AL_INVALID_OUTPUT_CONFIG)?,
+                .map_err(|_| al_code::INVALID_OUTPUT_CONFIG)?,
             None => PdoImage::default(),
         };
         let inputs = self
             .od
             .compile_pdo(self.in_assign)
-            .map_err(|_| AL_INVALID_INPUT_CONFIG)?;
+            .map_err(|_| al_code::INVALID_INPUT_CONFIG)?;
         self.outputs = outputs;
         self.inputs = inputs;
         Ok(())
@@ -422,7 +406,7 @@ impl CoeEndpoint {
     fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {
         use AlState::*;
         match (from, to) {
-            (_, Bootstrap) => return Err(AL_BOOTSTRAP_NOT_SUPPORTED),
+            (_, Bootstrap) => return Err(al_code::BOOTSTRAP_NOT_SUPPORTED),
             (_, Init) => {
                 self.mailbox.reset();
                 self.sdo.reset();
@@ -432,7 +416,7 @@ impl CoeEndpoint {
                 self.sdo.reset();
             }
             (PreOp, SafeOp) => self.compile()?,
-            (Init, SafeOp | Op) | (PreOp, Op) => return Err(AL_INVALID_STATE_CHANGE),
+            (Init, SafeOp | Op) | (PreOp, Op) => return Err(al_code::INVALID_STATE_CHANGE),
             _ => {}
         }
         self.state = to;
@@ -507,28 +491,28 @@ impl Drive {
         let od = Self::dictionary(joint, &params, &settings)?;
         let slots = DriveSlots {
             error_register: od.slot(0x1001, 0)?,
-            error_code: od.slot(0x603F, 0)?,
-            controlword: od.slot(0x6040, 0)?,
-            statusword: od.slot(0x6041, 0)?,
-            quick_stop_option: od.slot(0x605A, 0)?,
-            mode: od.slot(0x6060, 0)?,
-            mode_display: od.slot(0x6061, 0)?,
-            position_demand: od.slot(0x6062, 0)?,
-            position_actual: od.slot(0x6064, 0)?,
-            following_window: od.slot(0x6065, 0)?,
-            following_timeout: od.slot(0x6066, 0)?,
-            position_window: od.slot(0x6067, 0)?,
-            velocity_actual: od.slot(0x606C, 0)?,
-            max_torque: od.slot(0x6072, 0)?,
-            torque_actual: od.slot(0x6077, 0)?,
-            target: od.slot(0x607A, 0)?,
-            limit_min: od.slot(0x607D, 1)?,
-            limit_max: od.slot(0x607D, 2)?,
-            max_speed: od.slot(0x6080, 0)?,
-            quick_stop_decel: od.slot(0x6085, 0)?,
-            interp_value: od.slot(0x60C2, 1)?,
-            interp_index: od.slot(0x60C2, 2)?,
-            following_actual: od.slot(0x60F4, 0)?,
+            error_code: od.slot(obj::ERROR_CODE, 0)?,
+            controlword: od.slot(obj::CONTROLWORD, 0)?,
+            statusword: od.slot(obj::STATUSWORD, 0)?,
+            quick_stop_option: od.slot(obj::QUICK_STOP_OPTION_CODE, 0)?,
+            mode: od.slot(obj::MODES_OF_OPERATION, 0)?,
+            mode_display: od.slot(obj::MODES_OF_OPERATION_DISPLAY, 0)?,
+            position_demand: od.slot(obj::POSITION_DEMAND_VALUE, 0)?,
+            position_actual: od.slot(obj::POSITION_ACTUAL_VALUE, 0)?,
+            following_window: od.slot(obj::FOLLOWING_ERROR_WINDOW, 0)?,
+            following_timeout: od.slot(obj::FOLLOWING_ERROR_TIME_OUT, 0)?,
+            position_window: od.slot(obj::POSITION_WINDOW, 0)?,
+            velocity_actual: od.slot(obj::VELOCITY_ACTUAL_VALUE, 0)?,
+            max_torque: od.slot(obj::MAX_TORQUE, 0)?,
+            torque_actual: od.slot(obj::TORQUE_ACTUAL_VALUE, 0)?,
+            target: od.slot(obj::TARGET_POSITION, 0)?,
+            limit_min: od.slot(obj::SOFTWARE_POSITION_LIMIT, 1)?,
+            limit_max: od.slot(obj::SOFTWARE_POSITION_LIMIT, 2)?,
+            max_speed: od.slot(obj::MAX_MOTOR_SPEED, 0)?,
+            quick_stop_decel: od.slot(obj::QUICK_STOP_DECELERATION, 0)?,
+            interp_value: od.slot(obj::INTERPOLATION_TIME_PERIOD, 1)?,
+            interp_index: od.slot(obj::INTERPOLATION_TIME_PERIOD, 2)?,
+            following_actual: od.slot(obj::FOLLOWING_ERROR_ACTUAL_VALUE, 0)?,
         };
         let ep = CoeEndpoint::new(od, Some(0x1C12), 0x1C13)?;
         let mut d = Drive {
@@ -565,12 +549,18 @@ impl Drive {
         let (ro, rw) = (Access::ReadOnly, Access::ReadWrite);
         use DataType::*;
         od.insert(Entry::new(0x2100, 0, "joint index", U8, ro, joint as i64))?;
-        od.insert(Entry::new(0x603F, 0, "error code", U16, ro, 0).mappable(PdoMapping::Tx))?;
-        od.insert(Entry::new(0x6040, 0, "controlword", U16, rw, 0).mappable(PdoMapping::Rx))?;
-        od.insert(Entry::new(0x6041, 0, "statusword", U16, ro, 0).mappable(PdoMapping::Tx))?;
+        od.insert(
+            Entry::new(obj::ERROR_CODE, 0, "error code", U16, ro, 0).mappable(PdoMapping::Tx),
+        )?;
+        od.insert(
+            Entry::new(obj::CONTROLWORD, 0, "controlword", U16, rw, 0).mappable(PdoMapping::Rx),
+        )?;
+        od.insert(
+            Entry::new(obj::STATUSWORD, 0, "statusword", U16, ro, 0).mappable(PdoMapping::Tx),
+        )?;
         od.insert(
             Entry::new(
-                0x605A,
+                obj::QUICK_STOP_OPTION_CODE,
                 0,
                 "quick stop option code",
                 I16,
@@ -580,21 +570,45 @@ impl Drive {
             .with_values(&[1, 2, 5, 6]),
         )?;
         od.insert(
-            Entry::new(0x6060, 0, "modes of operation", I8, rw, 0)
+            Entry::new(obj::MODES_OF_OPERATION, 0, "modes of operation", I8, rw, 0)
                 .mappable(PdoMapping::Rx)
                 .with_values(&[0, 8]),
         )?;
         od.insert(
-            Entry::new(0x6061, 0, "modes of operation display", I8, ro, 0).mappable(PdoMapping::Tx),
+            Entry::new(
+                obj::MODES_OF_OPERATION_DISPLAY,
+                0,
+                "modes of operation display",
+                I8,
+                ro,
+                0,
+            )
+            .mappable(PdoMapping::Tx),
         )?;
         od.insert(
-            Entry::new(0x6062, 0, "position demand value", I32, ro, 0).mappable(PdoMapping::Tx),
+            Entry::new(
+                obj::POSITION_DEMAND_VALUE,
+                0,
+                "position demand value",
+                I32,
+                ro,
+                0,
+            )
+            .mappable(PdoMapping::Tx),
         )?;
         od.insert(
-            Entry::new(0x6064, 0, "position actual value", I32, ro, 0).mappable(PdoMapping::Tx),
+            Entry::new(
+                obj::POSITION_ACTUAL_VALUE,
+                0,
+                "position actual value",
+                I32,
+                ro,
+                0,
+            )
+            .mappable(PdoMapping::Tx),
         )?;
         od.insert(Entry::new(
-            0x6065,
+            obj::FOLLOWING_ERROR_WINDOW,
             0,
             "following error window",
             U32,
@@ -602,7 +616,7 @@ impl Drive {
             i64::from(s.following_error_window),
         ))?;
         od.insert(Entry::new(
-            0x6066,
+            obj::FOLLOWING_ERROR_TIME_OUT,
             0,
             "following error time out",
             U16,
@@ -610,7 +624,7 @@ impl Drive {
             i64::from(s.following_error_timeout_ms),
         ))?;
         od.insert(Entry::new(
-            0x6067,
+            obj::POSITION_WINDOW,
             0,
             "position window",
             U32,
@@ -618,11 +632,19 @@ impl Drive {
             i64::from(s.position_window),
         ))?;
         od.insert(
-            Entry::new(0x606C, 0, "velocity actual value", I32, ro, 0).mappable(PdoMapping::Tx),
+            Entry::new(
+                obj::VELOCITY_ACTUAL_VALUE,
+                0,
+                "velocity actual value",
+                I32,
+                ro,
+                0,
+            )
+            .mappable(PdoMapping::Tx),
         )?;
         od.insert(
             Entry::new(
-                0x6072,
+                obj::MAX_TORQUE,
                 0,
                 "max torque",
                 U16,
@@ -632,7 +654,7 @@ impl Drive {
             .with_range(0, 3000),
         )?;
         od.insert(Entry::new(
-            0x6076,
+            obj::MOTOR_RATED_TORQUE,
             0,
             "motor rated torque",
             U32,
@@ -640,11 +662,22 @@ impl Drive {
             (p.rated_torque * 1000.0).round() as i64,
         ))?;
         od.insert(
-            Entry::new(0x6077, 0, "torque actual value", I16, ro, 0).mappable(PdoMapping::Tx),
+            Entry::new(
+                obj::TORQUE_ACTUAL_VALUE,
+                0,
+                "torque actual value",
+                I16,
+                ro,
+                0,
+            )
+            .mappable(PdoMapping::Tx),
         )?;
-        od.insert(Entry::new(0x607A, 0, "target position", I32, rw, 0).mappable(PdoMapping::Rx))?;
+        od.insert(
+            Entry::new(obj::TARGET_POSITION, 0, "target position", I32, rw, 0)
+                .mappable(PdoMapping::Rx),
+        )?;
         od.insert_record(
-            0x607D,
+            obj::SOFTWARE_POSITION_LIMIT,
             "software position limit",
             ro,
             vec![
@@ -668,7 +701,7 @@ impl Drive {
         )?;
         od.insert(
             Entry::new(
-                0x6080,
+                obj::MAX_MOTOR_SPEED,
                 0,
                 "max motor speed",
                 U32,
@@ -679,7 +712,7 @@ impl Drive {
         )?;
         od.insert(
             Entry::new(
-                0x6085,
+                obj::QUICK_STOP_DECELERATION,
                 0,
                 "quick stop deceleration",
                 U32,
@@ -690,7 +723,7 @@ impl Drive {
         )?;
         // Encoder increments per motor revolutions: counts per output turn = N motor turns.
         od.insert_record(
-            0x608F,
+            obj::POSITION_ENCODER_RESOLUTION,
             "position encoder resolution",
             ro,
             vec![
@@ -713,7 +746,7 @@ impl Drive {
             ],
         )?;
         od.insert_record(
-            0x6091,
+            obj::GEAR_RATIO,
             "gear ratio",
             ro,
             vec![
@@ -729,7 +762,7 @@ impl Drive {
             ],
         )?;
         od.insert_record(
-            0x60C2,
+            obj::INTERPOLATION_TIME_PERIOD,
             "interpolation time period",
             ro,
             vec![
@@ -754,16 +787,23 @@ impl Drive {
             ],
         )?;
         od.insert(
-            Entry::new(0x60F4, 0, "following error actual value", I32, ro, 0)
-                .mappable(PdoMapping::Tx),
+            Entry::new(
+                obj::FOLLOWING_ERROR_ACTUAL_VALUE,
+                0,
+                "following error actual value",
+                I32,
+                ro,
+                0,
+            )
+            .mappable(PdoMapping::Tx),
         )?;
         od.insert(Entry::new(
-            0x6502,
+            obj::SUPPORTED_DRIVE_MODES,
             0,
             "supported drive modes",
             U32,
             ro,
-            1 << (MODE_CSP - 1),
+            i64::from(SUPPORTED_MODES_CSP),
         ))?;
         Ok(od)
     }
@@ -853,8 +893,8 @@ impl Drive {
 
     /// The outputs fall to their safe values: no torque is demanded any more.
     fn safe_outputs(&mut self) {
-        if self.model.state().torque_on() {
-            self.model.inject_fault(ERROR_COMMUNICATION);
+        if self.model.state().is_torque_on() {
+            self.model.inject_fault(error_code::COMMUNICATION);
         }
         self.ep.od.set_value(self.slots.controlword, 0);
         self.model.set_controlword(0);
@@ -871,10 +911,18 @@ impl Application for Drive {
         self.push_live();
         if let Some((index, _)) = self.ep.serve(message) {
             match index {
-                0x6040 | 0x6060 | 0x607A => self.pull_commands(),
-                0x6065 | 0x6066 | 0x6067 | 0x605A | 0x6072 | 0x607D | 0x6080 | 0x6085 | 0x60C2 => {
-                    self.pull_settings()
+                obj::CONTROLWORD | obj::MODES_OF_OPERATION | obj::TARGET_POSITION => {
+                    self.pull_commands()
                 }
+                obj::FOLLOWING_ERROR_WINDOW
+                | obj::FOLLOWING_ERROR_TIME_OUT
+                | obj::POSITION_WINDOW
+                | obj::QUICK_STOP_OPTION_CODE
+                | obj::MAX_TORQUE
+                | obj::SOFTWARE_POSITION_LIMIT
+                | obj::MAX_MOTOR_SPEED
+                | obj::QUICK_STOP_DECELERATION
+                | obj::INTERPOLATION_TIME_PERIOD => self.pull_settings(),
                 _ => {}
             }
             self.push_live();
@@ -982,23 +1030,23 @@ impl ForceTorqueSensor {
         let model = FtSensorModel::new(params)?;
         let od = Self::dictionary(&params)?;
         let mut slots = FtSlots {
-            counts: [od.slot(0x6000, 1)?; 6],
-            status: od.slot(0x6010, 0)?,
-            counter: od.slot(0x6020, 0)?,
-            calibration: [od.slot(0x2000, 1)?; 36],
-            counts_per_newton: od.slot(0x2001, 0)?,
-            counts_per_newton_metre: od.slot(0x2002, 0)?,
-            bias_command: od.slot(0x2010, 0)?,
-            tare: [od.slot(0x2011, 1)?; 6],
-            tare_active: od.slot(0x2012, 0)?,
+            counts: [od.slot(ft_obj::WRENCH, 1)?; 6],
+            status: od.slot(ft_obj::STATUS, 0)?,
+            counter: od.slot(ft_obj::SAMPLE_COUNTER, 0)?,
+            calibration: [od.slot(ft_obj::CALIBRATION, 1)?; 36],
+            counts_per_newton: od.slot(ft_obj::COUNTS_PER_NEWTON, 0)?,
+            counts_per_newton_metre: od.slot(ft_obj::COUNTS_PER_NEWTON_METRE, 0)?,
+            bias_command: od.slot(ft_obj::BIAS_COMMAND, 0)?,
+            tare: [od.slot(ft_obj::TARE_VALUE, 1)?; 6],
+            tare_active: od.slot(ft_obj::TARE_ACTIVE, 0)?,
             error_register: od.slot(0x1001, 0)?,
         };
         for i in 0..6 {
-            slots.counts[i] = od.slot(0x6000, i as u8 + 1)?;
-            slots.tare[i] = od.slot(0x2011, i as u8 + 1)?;
+            slots.counts[i] = od.slot(ft_obj::WRENCH, i as u8 + 1)?;
+            slots.tare[i] = od.slot(ft_obj::TARE_VALUE, i as u8 + 1)?;
         }
         for i in 0..36 {
-            slots.calibration[i] = od.slot(0x2000, i as u8 + 1)?;
+            slots.calibration[i] = od.slot(ft_obj::CALIBRATION, i as u8 + 1)?;
         }
         let ep = CoeEndpoint::new(od, None, 0x1C12)?;
         let mut s = ForceTorqueSensor { model, ep, slots };
@@ -1027,10 +1075,15 @@ impl ForceTorqueSensor {
                 ));
             }
         }
-        od.insert_record(0x2000, "calibration matrix (row-major)", ro, cal)?;
+        od.insert_record(
+            ft_obj::CALIBRATION,
+            "calibration matrix (row-major)",
+            ro,
+            cal,
+        )?;
         od.insert(
             Entry::new(
-                0x2001,
+                ft_obj::COUNTS_PER_NEWTON,
                 0,
                 "counts per N",
                 U32,
@@ -1041,7 +1094,7 @@ impl ForceTorqueSensor {
         )?;
         od.insert(
             Entry::new(
-                0x2002,
+                ft_obj::COUNTS_PER_NEWTON_METRE,
                 0,
                 "counts per N·m",
                 U32,
@@ -1052,7 +1105,7 @@ impl ForceTorqueSensor {
         )?;
         od.insert(
             Entry::new(
-                0x2010,
+                ft_obj::BIAS_COMMAND,
                 0,
                 "bias command (1 tare, 0 clear)",
                 U8,
@@ -1061,9 +1114,9 @@ impl ForceTorqueSensor {
             )
             .with_range(0, 1),
         )?;
-        od.insert(Entry::new(0x2012, 0, "tare active", U8, ro, 0))?;
+        od.insert(Entry::new(ft_obj::TARE_ACTIVE, 0, "tare active", U8, ro, 0))?;
         od.insert_record(
-            0x2011,
+            ft_obj::TARE_VALUE,
             "tare value",
             ro,
             (0..6)
@@ -1071,29 +1124,32 @@ impl ForceTorqueSensor {
                 .collect(),
         )?;
         od.insert(Entry::real32(
-            0x2020,
+            ft_obj::FORCE_RANGE,
             0,
             "rated force range, N",
             ro,
             p.force_range as f32,
         ))?;
         od.insert(Entry::real32(
-            0x2021,
+            ft_obj::TORQUE_RANGE,
             0,
             "rated torque range, N·m",
             ro,
             p.torque_range as f32,
         ))?;
         od.insert_record(
-            0x6000,
+            ft_obj::WRENCH,
             "wrench (Fx Fy Fz Tx Ty Tz), counts",
             ro,
             (0..6)
                 .map(|_| Entry::new(0, 0, "channel", I32, ro, 0).mappable(PdoMapping::Tx))
                 .collect(),
         )?;
-        od.insert(Entry::new(0x6010, 0, "status", U16, ro, 0).mappable(PdoMapping::Tx))?;
-        od.insert(Entry::new(0x6020, 0, "sample counter", U16, ro, 0).mappable(PdoMapping::Tx))?;
+        od.insert(Entry::new(ft_obj::STATUS, 0, "status", U16, ro, 0).mappable(PdoMapping::Tx))?;
+        od.insert(
+            Entry::new(ft_obj::SAMPLE_COUNTER, 0, "sample counter", U16, ro, 0)
+                .mappable(PdoMapping::Tx),
+        )?;
         Ok(od)
     }
 
@@ -1134,7 +1190,7 @@ impl ForceTorqueSensor {
 
     fn apply_write(&mut self, index: u16) {
         match index {
-            0x2000 => {
+            ft_obj::CALIBRATION => {
                 let mut c = Matrix6::zeros();
                 for i in 0..36 {
                     c[(i / 6, i % 6)] = f64::from(self.ep.od.real32(self.slots.calibration[i]));
@@ -1149,7 +1205,7 @@ impl ForceTorqueSensor {
                     }
                 }
             }
-            0x2001 | 0x2002 => {
+            ft_obj::COUNTS_PER_NEWTON | ft_obj::COUNTS_PER_NEWTON_METRE => {
                 let n = self.ep.od.value(self.slots.counts_per_newton) as u32;
                 let nm = self.ep.od.value(self.slots.counts_per_newton_metre) as u32;
                 if self.model.set_scale(n, nm).is_err() {
@@ -1163,7 +1219,7 @@ impl ForceTorqueSensor {
                     );
                 }
             }
-            0x2010 => {
+            ft_obj::BIAS_COMMAND => {
                 if self.ep.od.value(self.slots.bias_command) == 1 {
                     self.model.tare();
                 } else {
@@ -1364,11 +1420,12 @@ pub fn arm_devices_with_encoder(
 mod tests {
     use super::*;
     use crate::cia402::PowerState;
-    use crate::cia402::cw;
     use crate::coe::abort;
     use crate::coe::sdo::client;
     use crate::mailbox::MailboxHeader;
     use crate::sii::reader;
+    use iaac_proto::cia402::controlword::command;
+    use iaac_proto::cia402::error_code;
 
     fn drive_enabled(d: &Drive) -> bool {
         d.model().state() == PowerState::OperationEnabled
@@ -1735,11 +1792,11 @@ mod tests {
         );
         assert_eq!(
             d.request_state(AlState::SafeOp, AlState::Bootstrap),
-            Err(AL_BOOTSTRAP_NOT_SUPPORTED)
+            Err(al_code::BOOTSTRAP_NOT_SUPPORTED)
         );
         assert_eq!(
             d.request_state(AlState::Init, AlState::Op),
-            Err(AL_INVALID_STATE_CHANGE)
+            Err(al_code::INVALID_STATE_CHANGE)
         );
     }
 
@@ -1784,9 +1841,17 @@ mod tests {
             (0.1 * f64::from(COUNTS_PER_REV) / std::f64::consts::TAU).round() as i32
         );
         // Outputs in SAFE-OP are not obeyed.
-        d.write_outputs(&outputs(cw::SHUTDOWN, p0, 8), AlState::SafeOp, &mut world);
+        d.write_outputs(
+            &outputs(command::SHUTDOWN, p0, 8),
+            AlState::SafeOp,
+            &mut world,
+        );
         assert_eq!(inputs(&mut d, &world).status & 0x004F, 0x0040);
-        for word in [cw::SHUTDOWN, cw::SWITCH_ON_CMD, cw::ENABLE_OPERATION_CMD] {
+        for word in [
+            command::SHUTDOWN,
+            command::SWITCH_ON,
+            command::ENABLE_OPERATION,
+        ] {
             d.write_outputs(&outputs(word, p0, 8), AlState::Op, &mut world);
             t += 1_000_000;
             d.advance(t, &mut world);
@@ -1798,7 +1863,7 @@ mod tests {
         for k in 0..1000 {
             let target = p0 + (k.min(500) * 20);
             d.write_outputs(
-                &outputs(cw::ENABLE_OPERATION_CMD, target, 8),
+                &outputs(command::ENABLE_OPERATION, target, 8),
                 AlState::Op,
                 &mut world,
             );
@@ -1822,7 +1887,7 @@ mod tests {
         let mut d = Drive::new(0, 0.0).unwrap();
         to_op(&mut d);
         d.advance(0, &mut world);
-        for word in [cw::SHUTDOWN, cw::ENABLE_OPERATION_CMD] {
+        for word in [command::SHUTDOWN, command::ENABLE_OPERATION] {
             d.write_outputs(&outputs(word, 0, 8), AlState::Op, &mut world);
         }
         assert!(drive_enabled(&d));
@@ -1830,17 +1895,25 @@ mod tests {
         d.advance(5_000_000, &mut world);
         let i = inputs(&mut d, &world);
         assert_eq!(i.status & 0x004F, 0x0008, "fault after the watchdog");
-        assert_eq!(i.error, ERROR_COMMUNICATION);
+        assert_eq!(i.error, error_code::COMMUNICATION);
         // Fault reset through the PDO: rising edge of bit 7.
         d.write_outputs(&outputs(0, 0, 8), AlState::Op, &mut world);
-        d.write_outputs(&outputs(cw::FAULT_RESET, 0, 8), AlState::Op, &mut world);
+        d.write_outputs(
+            &outputs(command::FAULT_RESET, 0, 8),
+            AlState::Op,
+            &mut world,
+        );
         assert_eq!(inputs(&mut d, &world).status & 0x004F, 0x0040);
         d.inject_fault(0x2310);
         let i = inputs(&mut d, &world);
         assert_eq!(i.error, 0x2310);
         assert_ne!(i.status & 0x0008, 0);
         // The reset bit is still high from before: no rising edge, no reset.
-        d.write_outputs(&outputs(cw::FAULT_RESET, 0, 8), AlState::Op, &mut world);
+        d.write_outputs(
+            &outputs(command::FAULT_RESET, 0, 8),
+            AlState::Op,
+            &mut world,
+        );
         assert_eq!(d.model().state(), PowerState::Fault);
         // An encoder glitch shows in position actual.
         d.inject_encoder_glitch(1000, 1_000_000);
@@ -1973,9 +2046,9 @@ mod tests {
                     d.model().target()
                 };
                 let word = match cycle {
-                    0 => cw::SHUTDOWN,
-                    1 => cw::SWITCH_ON_CMD,
-                    _ => cw::ENABLE_OPERATION_CMD,
+                    0 => command::SHUTDOWN,
+                    1 => command::SWITCH_ON,
+                    _ => command::ENABLE_OPERATION,
                 };
                 d.write_outputs(&outputs(word, p, 8), AlState::Op, &mut world);
                 d.advance(t, &mut world);
@@ -2128,9 +2201,9 @@ mod tests {
                     let ramp = (cycle.saturating_sub(100).min(400) as f64) / 400.0;
                     let q = q0[j] + if j == 3 { dq * ramp } else { 0.0 };
                     let word = match cycle {
-                        0 => cw::SHUTDOWN,
-                        1 => cw::SWITCH_ON_CMD,
-                        _ => cw::ENABLE_OPERATION_CMD,
+                        0 => command::SHUTDOWN,
+                        1 => command::SWITCH_ON,
+                        _ => command::ENABLE_OPERATION,
                     };
                     d.write_outputs(
                         &outputs(word, (q * k).round() as i32, 8),
@@ -2223,7 +2296,7 @@ mod tests {
         for d in bus.iter_mut() {
             to_op(d);
         }
-        let mut out = outputs(cw::SHUTDOWN, 0, 8);
+        let mut out = outputs(command::SHUTDOWN, 0, 8);
         let mut inp = [0u8; 28];
         let req = mbx(1, &client::upload(0x6064, 0));
         let req2 = mbx(
@@ -2234,7 +2307,7 @@ mod tests {
             for cycle in 0..200u64 {
                 for (i, dev) in bus.iter_mut().enumerate() {
                     if i < 7 {
-                        out[..2].copy_from_slice(&cw::ENABLE_OPERATION_CMD.to_le_bytes());
+                        out[..2].copy_from_slice(&command::ENABLE_OPERATION.to_le_bytes());
                         dev.write_outputs(&out, AlState::Op, &mut world);
                     }
                     dev.advance(cycle * 1_000_000, &mut world);

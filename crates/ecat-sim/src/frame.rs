@@ -10,7 +10,7 @@
 //! and tools and does allocate.
 
 /// EtherType of EtherCAT frames carried directly in Ethernet.
-pub const ETHERTYPE_ETHERCAT: u16 = 0x88A4;
+pub use iaac_proto::ETHERTYPE_ETHERCAT;
 /// EtherType of an IEEE 802.1Q VLAN tag (tolerated in front of the EtherCAT EtherType).
 pub const ETHERTYPE_VLAN: u16 = 0x8100;
 /// UDP port of EtherCAT over UDP.

@@ -15,21 +15,11 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::app_error::{AppError, non_negative, positive};
 
-/// Status word bits. A healthy sensor reports 0 (the engine treats any other value as a sensor
-/// error), so the status carries faults only; whether a tare is active is in [`FtSensorModel::tared`].
-pub mod status {
-    /// A channel is beyond the rated range (the reading is clamped to full scale).
-    pub const OVER_RANGE: u16 = 1 << 0;
-    /// The data are invalid (NaN-like pattern 0x80000000 on every channel).
-    pub const INVALID: u16 = 1 << 1;
-    /// The gauges are saturated (every channel pinned at ±0x7FFFFFFF).
-    pub const SATURATED: u16 = 1 << 2;
-    /// Summary: any fault bit above is set.
-    pub const ERROR: u16 = 1 << 15;
-}
-
-/// The NaN-like count pattern of an invalid sample.
-pub const INVALID_COUNTS: i32 = i32::MIN;
+/// The status word's bits (a healthy sensor reports 0: the engine treats any other value as a
+/// sensor error, so the status carries faults only; whether a tare is active is in
+/// [`FtSensorModel::tared`]) and the NaN-like count pattern of an invalid sample, as the engine
+/// reads them.
+pub use iaac_proto::ft::{INVALID_COUNTS, status};
 
 /// Faults the sensor can be made to show.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

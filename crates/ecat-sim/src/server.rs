@@ -49,7 +49,7 @@ pub enum StartError {
 }
 
 enum Socket {
-    Raw(link::raw::RawSocket),
+    Raw(iaac_proto::PacketSocket),
     Udp(std::net::UdpSocket),
 }
 

@@ -109,7 +109,8 @@ fn enter(ns: &str) -> std::io::Result<()> {
 }
 
 /// What a serve loop gets: the emulated bus, its socket in the namespace, the stop flag.
-type ServeFn = fn(&mut ecat_sim::bus::Bus, &link::raw::RawSocket, &StopFlag) -> Result<u64, String>;
+type ServeFn =
+    fn(&mut ecat_sim::bus::Bus, &iaac_proto::PacketSocket, &StopFlag) -> Result<u64, String>;
 
 /// Runs `json` (a RunConfig) on the host end of a fresh line while `serve` answers in the
 /// namespace with the configured emulator on real time; the run and what `serve` returned.

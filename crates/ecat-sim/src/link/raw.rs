@@ -3,134 +3,25 @@
 //! the same interface (the emulated line is the far end of the cable).
 
 use std::io;
-use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::time::Duration;
 
+use iaac_proto::{PacketSocket, Receive};
+
 use crate::bus::{Bus, Outcome};
-use crate::frame::{ETHERTYPE_ETHERCAT, MAX_FRAME_LEN};
+use crate::frame::MAX_FRAME_LEN;
 use crate::link::{LinkCounters, LinkStats, StopFlag};
 use crate::pcap::PcapWriter;
 
-/// An AF_PACKET socket for EtherCAT frames on one interface.
-#[derive(Debug)]
-pub struct RawSocket {
-    fd: OwnedFd,
-}
-
-fn cvt(r: libc::c_int) -> io::Result<libc::c_int> {
-    if r < 0 {
-        Err(io::Error::last_os_error())
-    } else {
-        Ok(r)
-    }
-}
-
-impl RawSocket {
-    /// Open and bind to `iface` (needs CAP_NET_RAW). Receives time out after `timeout` so a
-    /// serving loop can check its stop flag.
-    pub fn open(iface: &str, timeout: Duration) -> io::Result<Self> {
-        let name = std::ffi::CString::new(iface).map_err(|_| {
-            io::Error::new(io::ErrorKind::InvalidInput, "interface name contains NUL")
-        })?;
-        // SAFETY: if_nametoindex reads a NUL-terminated string we own.
-        let index = unsafe { libc::if_nametoindex(name.as_ptr()) };
-        if index == 0 {
-            return Err(io::Error::new(
-                io::ErrorKind::NotFound,
-                format!("no interface named {iface}"),
-            ));
-        }
-        let proto = ETHERTYPE_ETHERCAT.to_be();
-        // SAFETY: plain socket(2) call; the result is checked.
-        let raw = cvt(unsafe {
-            libc::socket(libc::AF_PACKET, libc::SOCK_RAW, libc::c_int::from(proto))
-        })?;
-        // SAFETY: `raw` is a fresh descriptor we own.
-        let fd = unsafe { OwnedFd::from_raw_fd(raw) };
-        // SAFETY: sockaddr_ll is plain old data; zeroed is a valid value.
-        let mut addr: libc::sockaddr_ll = unsafe { std::mem::zeroed() };
-        addr.sll_family = libc::AF_PACKET as u16;
-        addr.sll_protocol = proto;
-        addr.sll_ifindex = index as i32;
-        // SAFETY: addr is a valid sockaddr_ll of the length passed.
-        cvt(unsafe {
-            libc::bind(
-                fd.as_raw_fd(),
-                (&raw const addr).cast(),
-                std::mem::size_of::<libc::sockaddr_ll>() as u32,
-            )
-        })?;
-        let tv = libc::timeval {
-            tv_sec: timeout.as_secs() as _,
-            tv_usec: timeout.subsec_micros() as _,
-        };
-        // SAFETY: tv is a valid timeval of the length passed.
-        cvt(unsafe {
-            libc::setsockopt(
-                fd.as_raw_fd(),
-                libc::SOL_SOCKET,
-                libc::SO_RCVTIMEO,
-                (&raw const tv).cast(),
-                std::mem::size_of::<libc::timeval>() as u32,
-            )
-        })?;
-        Ok(Self { fd })
-    }
-
-    /// Receive one frame arriving on the interface (frames we sent ourselves are skipped).
-    /// `Ok(None)` on time-out.
-    pub fn recv(&self, buf: &mut [u8]) -> io::Result<Option<usize>> {
-        loop {
-            // SAFETY: zeroed sockaddr_ll is valid.
-            let mut from: libc::sockaddr_ll = unsafe { std::mem::zeroed() };
-            let mut len = std::mem::size_of::<libc::sockaddr_ll>() as libc::socklen_t;
-            // SAFETY: buf and from are valid for the lengths given.
-            let n = unsafe {
-                libc::recvfrom(
-                    self.fd.as_raw_fd(),
-                    buf.as_mut_ptr().cast(),
-                    buf.len(),
-                    0,
-                    (&raw mut from).cast(),
-                    &mut len,
-                )
-            };
-            if n < 0 {
-                let e = io::Error::last_os_error();
-                return match e.kind() {
-                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut => Ok(None),
-                    io::ErrorKind::Interrupted => Ok(None),
-                    _ => Err(e),
-                };
-            }
-            if from.sll_pkttype == libc::PACKET_OUTGOING {
-                continue;
-            }
-            return Ok(Some(n as usize));
-        }
-    }
-
-    /// Send one frame.
-    pub fn send(&self, frame: &[u8]) -> io::Result<()> {
-        // SAFETY: frame is valid for its length.
-        let n = unsafe { libc::send(self.fd.as_raw_fd(), frame.as_ptr().cast(), frame.len(), 0) };
-        if n < 0 {
-            Err(io::Error::last_os_error())
-        } else {
-            Ok(())
-        }
-    }
-}
-
-/// Open `iface` for serving (100 ms receive time-out so the loop sees its stop flag).
-pub fn bind(iface: &str) -> io::Result<RawSocket> {
-    RawSocket::open(iface, Duration::from_millis(100))
+/// Open `iface` for serving: iaac-proto's [`PacketSocket`] with a 100 ms receive time-out, so the
+/// serving loop sees its stop flag (needs `CAP_NET_RAW`).
+pub fn bind(iface: &str) -> io::Result<PacketSocket> {
+    PacketSocket::open(iface, Receive::Timeout(Duration::from_millis(100)))
 }
 
 /// Serve `bus` on `sock` until `stop` is raised, recording to `pcap` if given.
 pub fn serve<W: io::Write>(
     bus: &mut Bus,
-    sock: &RawSocket,
+    sock: &PacketSocket,
     stop: &StopFlag,
     pcap: Option<&mut PcapWriter<W>>,
 ) -> io::Result<LinkStats> {
@@ -142,7 +33,7 @@ pub fn serve<W: io::Write>(
 /// [`serve`], counting into `counters` as it goes (another thread may read them).
 pub fn serve_counted<W: io::Write>(
     bus: &mut Bus,
-    sock: &RawSocket,
+    sock: &PacketSocket,
     stop: &StopFlag,
     mut pcap: Option<&mut PcapWriter<W>>,
     counters: &LinkCounters,
