@@ -404,6 +404,15 @@ class Emulator:
 #: phase — the task phase of the cycle, -1 before the task, the number of phases after it).
 TELEMETRY_DTYPE: np.dtype[np.void]
 
+#: The engine's fault and warning bits (crates/iaac-proto ``FAULT_BITS``): bit → snake_case name.
+FAULT_BITS: dict[int, str]
+#: The bits of ``FAULT_BITS`` that are warnings (the cycle held or clamped a value and went on).
+WARNING_BITS: frozenset[int]
+#: Every kind of stop a run can end with, in order (crates/iaac-proto ``STOP_KINDS``).
+STOP_KINDS: tuple[str, ...]
+#: The kinds of ``STOP_KINDS`` that are not faults: completed, commanded, shutdown.
+CLEAN_STOP_KINDS: frozenset[str]
+
 class Engine:
     """The real-time engine of one run, configured by a ``RunConfig`` as JSON (schema: the
     iaac-daemon crate docs; every key optional, defaults = ``default_run_config()``).

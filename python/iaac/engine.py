@@ -37,6 +37,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
+from iaac import _core
+
 if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
@@ -71,19 +73,16 @@ STATUS_KEYS: tuple[str, ...] = (
     "mode", "phase", "phase_starts_ns", "time_ns", "cycles", "overruns", "lost_frames",
     "wkc_errors", "faults", "telemetry_dropped", "finished")
 
-#: Kinds of stop; the first three are not faults.
-STOP_KINDS: tuple[str, ...] = (
-    "completed", "commanded", "shutdown", "safety", "enable_timeout", "ik_failed", "task", "error")
+#: Kinds of stop; the first three are not faults. The engine's own table (crates/iaac-proto),
+#: not a copy.
+STOP_KINDS: tuple[str, ...] = _core.STOP_KINDS
 
-#: Fault and warning bits of a telemetry sample (the engine's ``FaultFlags``).
-FAULT_BITS: dict[int, str] = {
-    0: "frame_lost", 1: "wkc_error", 2: "drive_fault", 3: "drive_disabled", 4: "sensor_status",
-    5: "sensor_not_finite", 6: "sensor_range", 7: "force_limit", 8: "sensor_stuck",
-    9: "source_stale", 10: "following_error", 11: "joint_limit", 12: "watchdog",
-    13: "sensor_frozen", 14: "reference_limited", 15: "fd_clamped", 31: "stopped"}
+#: Fault and warning bits of a telemetry sample (the engine's ``FaultFlags``), bit → name, from
+#: the engine's table (crates/iaac-proto).
+FAULT_BITS: dict[int, str] = _core.FAULT_BITS
 #: The bits of :data:`FAULT_BITS` that are warnings, not faults: the cycle held the reference to
 #: its speed or acceleration bound, or clamped fd to the force limit, and went on.
-WARNING_BITS: frozenset[int] = frozenset({14, 15})
+WARNING_BITS: frozenset[int] = _core.WARNING_BITS
 
 
 def fault_names(bits: int) -> list[str]:
@@ -94,7 +93,7 @@ def fault_names(bits: int) -> list[str]:
 def is_fault(stop: dict[str, Any] | None) -> bool:
     """Whether a stop record means the run was stopped by a fault (exit status 3). A run with no
     stop record (the engine vanished) counts as one."""
-    return stop is None or stop.get("kind") not in ("completed", "commanded", "shutdown")
+    return stop is None or stop.get("kind") not in _core.CLEAN_STOP_KINDS
 
 
 class EngineError(RuntimeError):
@@ -293,7 +292,6 @@ class NativeEngine:
         import json
         import threading
 
-        from iaac import _core
         from iaac.run_config import to_run_config
 
         engine = getattr(_core, "Engine", None)

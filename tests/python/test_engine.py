@@ -113,6 +113,26 @@ def test_the_telemetry_dtype_has_the_fields_of_the_layout():
     assert len(engine.drain()) == 0
 
 
+def test_fault_bits_and_stop_kinds_are_the_engines_tables():
+    from iaac import engine
+
+    # The supervisor's numbering, written out: telemetry files on disk carry these bits.
+    assert engine.FAULT_BITS == {
+        0: "frame_lost", 1: "wkc_error", 2: "drive_fault", 3: "drive_disabled",
+        4: "sensor_status", 5: "sensor_not_finite", 6: "sensor_range", 7: "force_limit",
+        8: "sensor_stuck", 9: "source_stale", 10: "following_error", 11: "joint_limit",
+        12: "watchdog", 13: "sensor_frozen", 14: "reference_limited", 15: "fd_clamped",
+        31: "stopped"}
+    assert engine.WARNING_BITS == frozenset({14, 15})
+    assert isinstance(engine.WARNING_BITS, frozenset)
+    assert engine.STOP_KINDS == ("completed", "commanded", "shutdown", "safety",
+                                 "enable_timeout", "ik_failed", "task", "error")
+    assert engine.FAULT_BITS is _core.FAULT_BITS and engine.STOP_KINDS is _core.STOP_KINDS
+    assert engine.fault_names((1 << 7) | (1 << 31)) == ["force_limit", "stopped"]
+    assert not engine.is_fault({"kind": "shutdown"}) and engine.is_fault({"kind": "task"})
+    assert engine.is_fault(None)
+
+
 @pytest.mark.parametrize(("config", "key"), [
     ('{"rate": 1000}', "rate"),
     ('{"controller": {"ki": [0, 0, -1, 0, 0, 0]}}', "controller.ki[2]"),

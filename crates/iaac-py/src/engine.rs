@@ -15,14 +15,14 @@ use iaac_daemon::run::{Finished, Run, start, start_with_source};
 use iaac_engine::cycle::{ForceSource, PhaseStats, StopReason, StopRecord};
 use iaac_engine::engine::BusFinal;
 use iaac_engine::ring::{
-    AxisGains, Command, ForceSample, LatestReader, LatestWriter, TelemetryConsumer,
-    TelemetrySample, latest_slot,
+    ForceSample, LatestReader, LatestWriter, TelemetryConsumer, TelemetrySample, latest_slot,
 };
 use iaac_engine::safety::Reaction;
 use iaac_engine::stats::StatsSnapshot;
+use iaac_proto::{AxisGains, Command, FAULT_BITS, STOP_KINDS, StopKind};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyByteArray, PyDict, PyList};
+use pyo3::types::{PyByteArray, PyDict, PyFrozenSet, PyList, PyTuple};
 
 use crate::convert::{numbers, six, stamped_wrench_to_py};
 use crate::errors::value_error;
@@ -127,15 +127,16 @@ fn stats_dict<'py>(py: Python<'py>, s: &StatsSnapshot) -> PyResult<Bound<'py, Py
     Ok(d)
 }
 
-const fn stop_kind(r: &StopReason) -> &'static str {
+/// The kind of a stop, whose name (iaac-proto's table) the Python side reads.
+const fn stop_kind(r: &StopReason) -> StopKind {
     match r {
-        StopReason::Completed => "completed",
-        StopReason::Commanded => "commanded",
-        StopReason::Shutdown => "shutdown",
-        StopReason::Safety(_) => "safety",
-        StopReason::EnableTimeout { .. } => "enable_timeout",
-        StopReason::IkFailed { .. } => "ik_failed",
-        StopReason::Task(_) => "task",
+        StopReason::Completed => StopKind::Completed,
+        StopReason::Commanded => StopKind::Commanded,
+        StopReason::Shutdown => StopKind::Shutdown,
+        StopReason::Safety(_) => StopKind::Safety,
+        StopReason::EnableTimeout { .. } => StopKind::EnableTimeout,
+        StopReason::IkFailed { .. } => StopKind::IkFailed,
+        StopReason::Task(_) => StopKind::Task,
     }
 }
 
@@ -149,7 +150,7 @@ const fn reaction_name(r: Reaction) -> &'static str {
 
 fn stop_dict<'py>(py: Python<'py>, s: &StopRecord) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("kind", stop_kind(&s.reason))?;
+    d.set_item("kind", stop_kind(&s.reason).name())?;
     d.set_item("message", s.reason.to_string())?;
     d.set_item("reaction", reaction_name(s.reaction))?;
     d.set_item("at_ns", s.at_ns)?;
@@ -609,5 +610,32 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEngine>()?;
     m.add_function(wrap_pyfunction!(default_run_config, m)?)?;
     m.add("TELEMETRY_DTYPE", telemetry_dtype(m.py())?)?;
+    add_vocabulary(m)
+}
+
+/// The tables the supervisor would otherwise retype, from iaac-proto: `FAULT_BITS` (bit → name
+/// of every named fault and warning bit), `WARNING_BITS` (the bits that are warnings),
+/// `STOP_KINDS` (every stop kind's name, in order) and `CLEAN_STOP_KINDS` (the kinds that are
+/// not faults).
+fn add_vocabulary(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    let bits = PyDict::new(py);
+    for b in &FAULT_BITS {
+        bits.set_item(b.bit(), b.name)?;
+    }
+    m.add("FAULT_BITS", bits)?;
+    let warnings: Vec<u32> = FAULT_BITS
+        .iter()
+        .filter(|b| b.is_warning)
+        .map(|b| b.bit())
+        .collect();
+    m.add("WARNING_BITS", PyFrozenSet::new(py, &warnings)?)?;
+    m.add("STOP_KINDS", PyTuple::new(py, STOP_KINDS)?)?;
+    let clean: Vec<&str> = StopKind::ALL
+        .iter()
+        .filter(|k| !k.is_fault())
+        .map(|k| k.name())
+        .collect();
+    m.add("CLEAN_STOP_KINDS", PyFrozenSet::new(py, &clean)?)?;
     Ok(())
 }
