@@ -6,10 +6,9 @@
 //! `cargo bench -p ecat-sim --bench arm_cycle -- --warm-up-time 1 --measurement-time 2`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use ecat_sim::device::{AlState, Application};
-use ecat_sim::devices::arm_devices;
-use ecat_sim::ft_sensor::FtParams;
-use ecat_sim::world::{ArmModel, Plane, Scene, World, paper_arm};
+use ecat_sim::{
+    AlState, Application, ArmModel, FtParams, Plane, Scene, World, arm_devices, paper_arm,
+};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {

@@ -11,10 +11,9 @@
 //! `cargo bench -p ecat-sim --bench arm_turnaround -- --warm-up-time 1 --measurement-time 2`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use ecat_sim::bus::{Bus, Outcome};
 use ecat_sim::config::Config;
-use ecat_sim::device::AlState;
 use ecat_sim::frame::{Command, FrameBuilder};
+use ecat_sim::{AlState, Bus, Outcome};
 use std::hint::black_box;
 
 const OUT: [usize; 8] = [7, 7, 7, 7, 7, 7, 7, 0];
@@ -62,7 +61,7 @@ fn lrw(image: usize, controlword: u16, targets: &[i32; 7]) -> Vec<u8> {
 
 /// The default line (the arm) on a virtual clock, in OP, every drive enabled in CSP holding its
 /// position; returns the bus, its clock, the image size and the held targets.
-fn line() -> (Bus, ecat_sim::clock::VirtualClock, usize, [i32; 7]) {
+fn line() -> (Bus, ecat_sim::VirtualClock, usize, [i32; 7]) {
     let config = Config::from_toml("clock = \"virtual\"").unwrap();
     let (mut bus, clock) = config.build_bus().unwrap();
     let clock = clock.unwrap();

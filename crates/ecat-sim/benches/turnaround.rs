@@ -5,13 +5,10 @@
 //! `cargo bench -p ecat-sim --bench turnaround -- --warm-up-time 1 --measurement-time 2`
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use ecat_sim::bus::{Bus, Outcome};
-use ecat_sim::clock::VirtualClock;
-use ecat_sim::esc::EscConfig;
 use ecat_sim::frame::{Command, FrameBuilder};
-use ecat_sim::subdevice::SubDevice;
-use ecat_sim::testdev::{IoDevice, IoSpec, build_sii};
-use ecat_sim::world::World;
+use ecat_sim::{
+    Bus, EscConfig, IoDevice, IoSpec, Outcome, SubDevice, VirtualClock, World, build_sii,
+};
 use std::hint::black_box;
 
 fn send(bus: &mut Bus, cmd: Command, adp: u16, ado: u16, data: &[u8]) {
@@ -89,7 +86,7 @@ fn line() -> (Bus, usize) {
         i += s.inputs as u32;
         send(&mut bus, Command::Fpwr, st, 0x0120, &[4, 0]);
         send(&mut bus, Command::Fpwr, st, 0x0120, &[8, 0]);
-        assert_eq!(bus.devices()[k].al_state(), ecat_sim::device::AlState::Op);
+        assert_eq!(bus.devices()[k].al_state(), ecat_sim::AlState::Op);
     }
     (bus, outs + ins)
 }

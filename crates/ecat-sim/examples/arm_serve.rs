@@ -6,14 +6,11 @@
 
 use std::time::Duration;
 
-use ecat_sim::bus::Bus;
-use ecat_sim::clock::RealClock;
-use ecat_sim::devices::arm_devices;
-use ecat_sim::esc::EscConfig;
-use ecat_sim::ft_sensor::FtParams;
 use ecat_sim::link::{self, StopFlag};
-use ecat_sim::subdevice::SubDevice;
-use ecat_sim::world::{ArmModel, Plane, Scene, World, paper_arm};
+use ecat_sim::{
+    ArmModel, Bus, EscConfig, FtParams, Plane, RealClock, Scene, SubDevice, World, arm_devices,
+    paper_arm,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);

@@ -4,8 +4,8 @@
 //! [`Bus::process`] turns a frame into its reply in place.
 
 use crate::clock::Clock;
+use crate::esc::frame::{self, Command, DATAGRAM_HEADER_LEN, ECAT_HEADER_LEN, FrameError, WKC_LEN};
 use crate::fault::{Action, FaultInjector, FaultPlan};
-use crate::frame::{self, Command, DATAGRAM_HEADER_LEN, ECAT_HEADER_LEN, FrameError, WKC_LEN};
 use crate::subdevice::{DatagramHeader, SubDevice};
 use crate::world::World;
 
@@ -235,10 +235,10 @@ fn process_datagrams(dev: &mut SubDevice, body: &mut [u8], world: &mut World) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::app::AlState;
     use crate::clock::VirtualClock;
-    use crate::device::AlState;
     use crate::esc::EscConfig;
-    use crate::frame::{FrameBuilder, datagrams};
+    use crate::esc::frame::{FrameBuilder, datagrams};
     use crate::testdev::{IoDevice, IoSpec, build_sii};
 
     fn device(spec: &IoSpec, dc: bool, base: u64) -> SubDevice {

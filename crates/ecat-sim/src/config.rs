@@ -46,14 +46,14 @@ use iaac_core::kinematics::PAPER_POSE_DEG;
 use iaac_core::profile::ProfileSpec;
 use serde::Deserialize;
 
-use crate::app_error::AppError;
+use crate::arm::{AppFault, arm_devices_with_encoder};
 use crate::bus::Bus;
-use crate::cia402::{COUNTS_PER_REV, check_counts_per_rev};
 use crate::clock::{Clock, RealClock, VirtualClock};
-use crate::devices::{AppFault, arm_devices_with_encoder};
+use crate::drive::{COUNTS_PER_REV, check_counts_per_rev};
+use crate::error::AppError;
 use crate::esc::EscConfig;
 use crate::fault::{FaultEvent, FaultKind, FaultPlan};
-use crate::ft_sensor::{FtFault, FtParams};
+use crate::ft::{FtFault, FtParams};
 use crate::subdevice::SubDevice;
 use crate::testdev::{IoDevice, IoSpec, build_sii};
 use crate::world::{Plane, ProfileSurface, Scene, SurfaceModel, World, paper_arm};

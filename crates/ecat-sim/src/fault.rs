@@ -3,12 +3,12 @@
 //! losing power (the line ends before it while it is off; it comes back in INIT with station
 //! address 0, as after a real power loss). Application level: at a scheduled time an
 //! [`AppFault`] (a drive faulting, an encoder glitch, the F/T sensor stuck, NaN-like, saturated
-//! or over range, or healed) is handed to one device's [`Application::inject_fault`](crate::device::Application::inject_fault).
+//! or over range, or healed) is handed to one device's [`Application::inject_fault`](crate::app::Application::inject_fault).
 
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::devices::AppFault;
+use crate::arm::AppFault;
 
 /// A scheduled fault.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,11 +112,6 @@ impl FaultInjector {
             unpowered: vec![false; devices],
             fired,
         }
-    }
-
-    /// The plan.
-    pub fn plan(&self) -> &FaultPlan {
-        &self.plan
     }
 
     /// Decide the fate of a frame at bus time `now`. `act` receives what the line must do
@@ -236,7 +231,7 @@ mod tests {
 
     #[test]
     fn application_faults_are_delivered_once_when_due_in_plan_order() {
-        use crate::ft_sensor::FtFault;
+        use crate::ft::FtFault;
         let ev = |at_ns, device, fault| FaultEvent {
             at_ns,
             duration_ns: 0,
@@ -292,10 +287,10 @@ mod tests {
             ..FaultPlan::default()
         };
         let mut f = FaultInjector::new(plan, 1);
-        let mut p = crate::frame::FrameBuilder::udp()
-            .physical(crate::frame::Command::Brd, 0, 0, 0, &[0; 2])
+        let mut p = crate::esc::frame::FrameBuilder::udp()
+            .physical(crate::esc::frame::Command::Brd, 0, 0, 0, &[0; 2])
             .build();
         f.after(5, &mut p);
-        assert_eq!(crate::frame::datagrams(&p).next().unwrap().wkc, 1);
+        assert_eq!(crate::esc::frame::datagrams(&p).next().unwrap().wkc, 1);
     }
 }

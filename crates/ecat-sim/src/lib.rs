@@ -4,29 +4,41 @@
 //! synchronous position mode and a six-axis force/torque sensor, coupled through a simulated
 //! 7-DOF SRS arm touching a surface.
 
-pub mod al;
-pub mod app_error;
-pub mod bus;
-pub mod cia402;
-pub mod clock;
-pub mod coe;
+#![deny(missing_docs)]
+
+mod app;
+mod arm;
+mod bus;
+mod clock;
+mod coe;
 pub mod config;
-pub mod dc;
-pub mod device;
-pub mod devices;
-pub mod eeprom;
-pub mod esc;
-pub mod fault;
-pub mod fmmu;
-pub mod frame;
-pub mod ft_sensor;
+mod drive;
+mod error;
+mod esc;
+mod fault;
+mod ft;
 pub mod link;
-pub mod mailbox;
-pub mod od;
-pub mod pcap;
-pub mod server;
-pub mod sii;
-pub mod sm;
-pub mod subdevice;
-pub mod testdev;
-pub mod world;
+mod pcap;
+mod server;
+mod subdevice;
+mod testdev;
+mod world;
+
+pub use app::{AlState, Application};
+pub use arm::{
+    AppFault, ArmDevice, DRIVE_NAME, Drive, FT_NAME, ForceTorqueSensor, arm_devices,
+    arm_devices_with_encoder, drive_sii, ft_sii,
+};
+pub use bus::{Bus, HOP_NS, Observer, Outcome};
+pub use clock::{Clock, RealClock, VirtualClock};
+pub use drive::{COUNTS_PER_REV, COUNTS_PER_REV_RANGE, Cia402Drive, DriveSettings, JointParams};
+pub use error::AppError;
+pub use esc::EscConfig;
+pub use esc::frame;
+pub use fault::{FaultEvent, FaultKind, FaultPlan};
+pub use ft::{FtFault, FtParams, FtSensorModel};
+pub use pcap::PcapWriter;
+pub use server::{Endpoint, Server, StartError};
+pub use subdevice::SubDevice;
+pub use testdev::{IoDevice, IoSpec, build_sii};
+pub use world::{ArmModel, Jacobian, Plane, ProfileSurface, Scene, SurfaceModel, World, paper_arm};

@@ -5,7 +5,7 @@
 use std::io::{self, Write};
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use crate::frame::{ETH_HEADER_LEN, ETHERTYPE_ETHERCAT, MASTER_MAC};
+use crate::esc::frame::{ETH_HEADER_LEN, ETHERTYPE_ETHERCAT, MASTER_MAC};
 
 /// LINKTYPE_ETHERNET.
 pub const LINKTYPE_ETHERNET: u32 = 1;

@@ -198,7 +198,7 @@ fn serve(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::{Command, FrameBuilder, datagrams};
+    use crate::esc::frame::{Command, FrameBuilder, datagrams};
     use std::net::UdpSocket;
     use std::time::Duration;
 

@@ -4,10 +4,10 @@
 //! per device once for any read FMMU hit (+1) and once for any write FMMU hit (+1 for LWR, +2 for
 //! LRW); ARMW/FRMW: the addressed device reads (+1), every other device writes (+1).
 
-use crate::device::{AlState, Application};
+use crate::app::{AlState, Application};
+use crate::esc::fmmu::copy_bits;
+use crate::esc::frame::{Command, MAX_DATAGRAM_DATA};
 use crate::esc::{Ctx, Esc, EscConfig};
-use crate::fmmu::copy_bits;
-use crate::frame::{Command, MAX_DATAGRAM_DATA};
 use crate::world::World;
 
 /// An emulated SubDevice.

@@ -5,7 +5,7 @@
 
 use std::collections::VecDeque;
 
-use crate::device::{AlState, Application};
+use crate::app::{AlState, Application};
 use crate::world::World;
 
 /// What a reference device's SII describes.

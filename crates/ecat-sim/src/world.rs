@@ -29,7 +29,7 @@ use iaac_core::kinematics::{JointLimits, Joints, SrsArm, SrsGeometry};
 use iaac_core::profile::Profile;
 use nalgebra::{Isometry3, SMatrix, Translation3, Vector3};
 
-use crate::app_error::{AppError, positive};
+use crate::error::{AppError, positive};
 
 /// Geometric Jacobian of the TCP in the base frame, rows (vx, vy, vz, ωx, ωy, ωz).
 pub type Jacobian = SMatrix<f64, 6, 7>;
@@ -63,7 +63,7 @@ impl ArmModel for SrsArm {
 /// The paper's arm (iaac-core's default SRS geometry, 800 mm reach, default joint limits) with a
 /// straight probe of `tool_length` m along the flange z axis.
 pub fn paper_arm(tool_length: f64) -> Result<SrsArm, AppError> {
-    crate::app_error::non_negative("tool_length", tool_length)?;
+    crate::error::non_negative("tool_length", tool_length)?;
     let geometry = SrsGeometry::default().with_tool(Isometry3::from_parts(
         Translation3::new(0.0, 0.0, tool_length),
         nalgebra::UnitQuaternion::identity(),
@@ -93,9 +93,9 @@ pub struct Plane {
 impl Plane {
     /// A plane; refuses non-finite values.
     pub fn new(z0: f64, sx: f64, sy: f64) -> Result<Self, AppError> {
-        crate::app_error::finite("z0", z0)?;
-        crate::app_error::finite("sx", sx)?;
-        crate::app_error::finite("sy", sy)?;
+        crate::error::finite("z0", z0)?;
+        crate::error::finite("sx", sx)?;
+        crate::error::finite("sy", sy)?;
         Ok(Plane { z0, sx, sy })
     }
 
@@ -137,7 +137,7 @@ impl ProfileSurface {
         direction: (f64, f64),
     ) -> Result<Self, AppError> {
         for v in [origin.0, origin.1, direction.0, direction.1] {
-            crate::app_error::finite("origin/direction", v)?;
+            crate::error::finite("origin/direction", v)?;
         }
         let n = direction.0.hypot(direction.1);
         positive("|direction|", n)?;

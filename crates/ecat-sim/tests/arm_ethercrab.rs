@@ -9,14 +9,12 @@ use std::sync::OnceLock;
 use std::task::{Context, Poll, Waker};
 use std::time::{Duration, Instant};
 
-use ecat_sim::bus::{Bus, Outcome};
-use ecat_sim::clock::VirtualClock;
-use ecat_sim::devices::{self, arm_devices};
-use ecat_sim::esc::EscConfig;
-use ecat_sim::ft_sensor::FtParams;
-use ecat_sim::subdevice::SubDevice;
-use ecat_sim::world::{ArmModel, Plane, Scene, World, paper_arm};
+use ecat_sim::{
+    ArmModel, Bus, DRIVE_NAME, EscConfig, FT_NAME, FtParams, Outcome, Plane, Scene, SubDevice,
+    VirtualClock, World, arm_devices, paper_arm,
+};
 use ethercrab::{MainDevice, MainDeviceConfig, PduRx, PduStorage, PduTx, Timeouts};
+use iaac_proto::identity;
 
 const MAX_SUBDEVICES: usize = 8;
 const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
@@ -67,11 +65,11 @@ fn ethercrab_brings_the_arm_to_op_enables_csp_and_reads_the_contact() {
     }
     let arm = paper_arm(0.05).unwrap();
     let tip = arm.tcp(&q0).translation.vector;
-    let mut jac = ecat_sim::world::Jacobian::zeros();
+    let mut jac = ecat_sim::Jacobian::zeros();
     ArmModel::jacobian_mut(&arm, &q0, &mut jac);
     // The elbow move that lowers the tip by 3 mm: 2 mm into the surface.
     let dq3 = -0.003 / jac[(2, 3)];
-    let counts_per_rad = f64::from(ecat_sim::cia402::COUNTS_PER_REV) / std::f64::consts::TAU;
+    let counts_per_rad = f64::from(ecat_sim::COUNTS_PER_REV) / std::f64::consts::TAU;
     let scene = Scene::new(
         Box::new(arm),
         Box::new(Plane::level(tip.z - 0.001).unwrap()),
@@ -107,19 +105,19 @@ fn ethercrab_brings_the_arm_to_op_enables_csp_and_reads_the_contact() {
     for (i, sd) in group.iter(&maindevice).enumerate() {
         let id = sd.identity();
         let (name, product) = if i < 7 {
-            (devices::DRIVE_NAME, devices::DRIVE_PRODUCT)
+            (DRIVE_NAME, identity::DRIVE_PRODUCT)
         } else {
-            (devices::FT_NAME, devices::FT_PRODUCT)
+            (FT_NAME, identity::FT_PRODUCT)
         };
         assert_eq!(sd.name(), name);
         assert_eq!(
             (id.vendor_id, id.product_id, id.revision),
-            (devices::VENDOR_ID, product, devices::REVISION)
+            (identity::VENDOR_ID, product, identity::REVISION)
         );
     }
     let sd0 = group.iter(&maindevice).next().unwrap();
     let v: u32 = run(sd0.sdo_read(0x1018, 1), &mut bus, &mut tx, &mut rx).expect("sdo");
-    assert_eq!(v, devices::VENDOR_ID);
+    assert_eq!(v, identity::VENDOR_ID);
     let group = run(group.into_op(&maindevice), &mut bus, &mut tx, &mut rx).expect("into OP");
     // Per LRW: 3 for each drive (outputs and inputs), 1 for the sensor (inputs only).
     let expected_wkc = 7 * 3 + 1;

@@ -9,12 +9,9 @@ use std::sync::OnceLock;
 use std::task::{Context, Poll, Waker};
 use std::time::{Duration, Instant};
 
-use ecat_sim::bus::{Bus, Outcome};
-use ecat_sim::clock::VirtualClock;
-use ecat_sim::esc::EscConfig;
-use ecat_sim::subdevice::SubDevice;
-use ecat_sim::testdev::{IoDevice, IoSpec, build_sii};
-use ecat_sim::world::World;
+use ecat_sim::{
+    Bus, EscConfig, IoDevice, IoSpec, Outcome, SubDevice, VirtualClock, World, build_sii,
+};
 use ethercrab::{MainDevice, MainDeviceConfig, PduRx, PduStorage, PduTx, Timeouts};
 
 const MAX_SUBDEVICES: usize = 8;
@@ -168,7 +165,7 @@ fn ethercrab_reaches_op_and_exchanges_process_data() {
     )
     .expect("into OP");
     for d in bus.devices() {
-        assert_eq!(d.al_state(), ecat_sim::device::AlState::Op);
+        assert_eq!(d.al_state(), ecat_sim::AlState::Op);
     }
     // WKC per LRW: 3 for each device with inputs and outputs, 1 for inputs only, 2 for outputs only.
     let expected_wkc = 3 + 3 + 1 + 2;

@@ -10,13 +10,10 @@
 //! ```
 //! (`FUZZ_FRAMES=N` changes the count, `FUZZ_SEED=S` the seed.)
 
-use ecat_sim::bus::{Bus, Outcome};
-use ecat_sim::clock::VirtualClock;
-use ecat_sim::esc::EscConfig;
 use ecat_sim::frame::{Command, FrameBuilder, MAX_DATAGRAM_DATA};
-use ecat_sim::subdevice::SubDevice;
-use ecat_sim::testdev::{IoDevice, IoSpec, build_sii};
-use ecat_sim::world::World;
+use ecat_sim::{
+    Bus, EscConfig, IoDevice, IoSpec, Outcome, SubDevice, VirtualClock, World, build_sii,
+};
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 

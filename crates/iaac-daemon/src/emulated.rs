@@ -15,14 +15,11 @@
 
 use std::sync::mpsc;
 
-use ecat_sim::bus::{Bus, Observer, Outcome};
-use ecat_sim::clock::VirtualClock;
 use ecat_sim::config::{
     ClockKind, Config as SimConfig, ConfigError, DrivesConfig, EventConfig, EventKind,
     FaultsConfig, SensorConfig as SimSensor, SurfaceConfig, WorldConfig,
 };
-use ecat_sim::device::AlState;
-use ecat_sim::subdevice::SubDevice;
+use ecat_sim::{AlState, Bus, Observer, Outcome, SubDevice, VirtualClock};
 use iaac_engine::bus::{FrameLink, Transport};
 use iaac_engine::clock::monotonic_ns;
 use iaac_engine::ring::{LatestReader, latest_slot};
@@ -157,7 +154,7 @@ impl Default for EmulatorConfig {
             torque_noise: 0.02,
             bias: [0.0; 6],
             seed: 1,
-            encoder_counts_per_rev: ecat_sim::cia402::COUNTS_PER_REV,
+            encoder_counts_per_rev: ecat_sim::COUNTS_PER_REV,
             faults: FaultSpec::default(),
         }
     }
@@ -187,7 +184,7 @@ pub fn world_slot() -> (Observer, WorldReader) {
     let (mut w, r) = latest_slot::<[f64; 6]>();
     // Wait-free: the world computes the wrench lazily and caches it (the sensor reads the same
     // value), the slot write is one atomic swap.
-    let observer = move |world: &mut ecat_sim::world::World| {
+    let observer = move |world: &mut ecat_sim::World| {
         let wrench: [f64; 6] = world.sensor_wrench().into();
         w.publish(monotonic_ns(), wrench);
     };

@@ -1,7 +1,7 @@
 //! The paper's default task (RunConfig::paper_default) on the emulated arm, virtual clock:
 //! completes, holds the 5 N band the engine's own test asserts, and leaves the bus in INIT.
 
-use ecat_sim::device::AlState;
+use ecat_sim::AlState;
 use iaac_daemon::RunConfig;
 use iaac_daemon::run::start;
 use iaac_engine::cia402::Progress;

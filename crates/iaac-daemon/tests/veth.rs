@@ -14,7 +14,7 @@
 use std::process::Command;
 use std::time::Duration;
 
-use ecat_sim::bus::Outcome;
+use ecat_sim::Outcome;
 use ecat_sim::link::{self, StopFlag};
 use iaac_daemon::RunConfig;
 use iaac_daemon::config::{Bus, Clock};
@@ -109,8 +109,7 @@ fn enter(ns: &str) -> std::io::Result<()> {
 }
 
 /// What a serve loop gets: the emulated bus, its socket in the namespace, the stop flag.
-type ServeFn =
-    fn(&mut ecat_sim::bus::Bus, &iaac_proto::PacketSocket, &StopFlag) -> Result<u64, String>;
+type ServeFn = fn(&mut ecat_sim::Bus, &iaac_proto::PacketSocket, &StopFlag) -> Result<u64, String>;
 
 /// Runs `json` (a RunConfig) on the host end of a fresh line while `serve` answers in the
 /// namespace with the configured emulator on real time; the run and what `serve` returned.

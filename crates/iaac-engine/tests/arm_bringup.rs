@@ -3,7 +3,7 @@
 mod common;
 
 use common::{Sim, config, drain};
-use ecat_sim::device::AlState;
+use ecat_sim::AlState;
 use iaac_core::profile::Profile;
 use iaac_engine::Error;
 use iaac_engine::cia402::Progress;

@@ -4,9 +4,7 @@
 mod common;
 
 use common::{Scheduled, Sim, config, drain};
-use ecat_sim::devices::AppFault;
-use ecat_sim::fault::{FaultEvent, FaultKind, FaultPlan};
-use ecat_sim::ft_sensor::FtFault;
+use ecat_sim::{AppFault, FaultEvent, FaultKind, FaultPlan, FtFault};
 use iaac_core::profile::Profile;
 use iaac_engine::cia402::Progress;
 use iaac_engine::cycle::StopReason;
@@ -415,7 +413,7 @@ fn a_dropped_supervisor_handle_shuts_the_engine_down_cleanly() {
         .recv_timeout(std::time::Duration::from_secs(60))
         .expect("engine ended");
     assert!(
-        end.al.iter().all(|s| *s == ecat_sim::device::AlState::Init),
+        end.al.iter().all(|s| *s == ecat_sim::AlState::Init),
         "{:?}",
         end.al
     );

@@ -3,7 +3,7 @@
 //! a million samples of a steady 5 N contact never trip it, and a stuck sensor trips it at
 //! exactly the threshold. The monitor sees the readings as the cycle decodes them.
 
-use ecat_sim::ft_sensor::{FtFault, FtParams, FtSensorModel};
+use ecat_sim::{FtFault, FtParams, FtSensorModel};
 use iaac_core::Vector6;
 use iaac_engine::pdi::Scales;
 use iaac_engine::safety::{BusStatus, Reason, SafetyConfig, SafetyInputs, SafetyMonitor, Verdict};
@@ -62,7 +62,11 @@ fn the_default_threshold_never_trips_on_the_emulators_noise_in_a_million_samples
         run = if n > 0 && counts == last { run + 1 } else { 1 };
         longest = longest.max(run);
         last = counts;
-        assert_eq!(m.check(&inputs(&sensor, &scales)), Verdict::Ok, "sample {n}");
+        assert_eq!(
+            m.check(&inputs(&sensor, &scales)),
+            Verdict::Ok,
+            "sample {n}"
+        );
     }
     // Not even two identical readings in a row.
     assert_eq!(longest, 1);
@@ -83,11 +87,6 @@ fn the_default_threshold_never_trips_on_the_emulators_noise_in_a_million_samples
     // stuck sample.
     assert_eq!(
         tripped,
-        Some((
-            THRESHOLD - 1,
-            Reason::SensorStuck {
-                samples: THRESHOLD
-            }
-        ))
+        Some((THRESHOLD - 1, Reason::SensorStuck { samples: THRESHOLD }))
     );
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use ecat_sim::config::Config;
 use ecat_sim::link::LinkStats;
-use ecat_sim::server::{Endpoint, Server, StartError};
+use ecat_sim::{Endpoint, Server, StartError};
 use iaac_daemon::emulated::{WorldReader, world_slot};
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;

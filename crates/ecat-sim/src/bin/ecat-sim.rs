@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ecat_sim::config::Config;
-use ecat_sim::server::{Endpoint, Server, StartError};
+use ecat_sim::{Endpoint, Server, StartError};
 
 static SIGNALLED: AtomicBool = AtomicBool::new(false);
 

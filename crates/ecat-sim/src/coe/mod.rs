@@ -1,6 +1,9 @@
-//! CAN application protocol over EtherCAT (CoE, ETG.1000.6 §5.6): the CoE header and the SDO
-//! server. The object dictionary the server reads and writes is [`crate::od`].
+//! CAN application protocol over EtherCAT (CoE, ETG.1000.6 §5.6) and the mailbox it travels
+//! in: the mailbox layer ([`mailbox`]), the CoE header (here), the SDO server ([`sdo`]) with its
+//! abort codes ([`abort`]), and the object dictionary it reads and writes ([`od`]).
 
+pub mod mailbox;
+pub mod od;
 pub mod sdo;
 
 /// CoE service numbers (the top 4 bits of the 2-byte CoE header).
@@ -87,7 +90,8 @@ impl CoeHeader {
     }
 }
 
-/// SDO abort codes (ETG.1000.6 Table 41) the server sends.
+/// SDO abort codes (ETG.1000.6 Table 41) the server sends, and the neighbours it does not.
+#[allow(dead_code)]
 pub mod abort {
     /// Toggle bit not changed.
     pub const TOGGLE_BIT: u32 = 0x0503_0000;

@@ -2,12 +2,12 @@
 //! the abort codes of CiA 301 / ETG.1000.6 Table 41.
 //!
 //! The server works on the CoE part of a mailbox message (CoE header + SDO) and writes the CoE
-//! part of the reply; [`crate::mailbox`] wraps it. It holds at most one transfer in progress, as
+//! part of the reply; [`crate::coe::mailbox`] wraps it. It holds at most one transfer in progress, as
 //! an SDO server does, in buffers sized at construction.
 
 use super::{CoeHeader, CoeService, abort};
-use crate::device::AlState;
-use crate::od::ObjectDictionary;
+use crate::app::AlState;
+use crate::coe::od::ObjectDictionary;
 
 /// Bytes of CoE header + SDO header (command, index, subindex, 4 data/size bytes).
 const SDO_HEADER: usize = CoeHeader::LEN + 8;
@@ -72,6 +72,7 @@ impl SdoServer {
     }
 
     /// Whether a segmented transfer is in progress (no CoE Emergency may be queued then).
+    #[cfg(test)]
     pub fn busy(&self) -> bool {
         self.transfer != Transfer::Idle
     }
@@ -502,7 +503,7 @@ pub(crate) mod client {
 mod tests {
     use super::client::*;
     use super::*;
-    use crate::od::{Access, DataType, Entry, PdoMapping};
+    use crate::coe::od::{Access, DataType, Entry, PdoMapping};
     use proptest::prelude::*;
 
     fn od() -> ObjectDictionary {

@@ -1,6 +1,6 @@
 use super::*;
-use crate::frame::{Command, FrameBuilder};
-use crate::ft_sensor::{INVALID_COUNTS, status};
+use crate::esc::frame::{Command, FrameBuilder};
+use iaac_proto::ft::{INVALID_COUNTS, status};
 
 #[test]
 fn parses_a_full_io_file() {
@@ -61,7 +61,7 @@ fn the_default_and_an_empty_file_are_the_arm_over_a_surface_1_mm_under_the_probe
         let (mut bus, clock) = c.build_bus().unwrap();
         assert!(clock.is_none());
         assert_eq!(bus.devices().len(), 8);
-        let drive = crate::devices::drive_sii();
+        let drive = crate::arm::drive_sii();
         assert!(
             bus.devices()[..7]
                 .iter()
@@ -69,7 +69,7 @@ fn the_default_and_an_empty_file_are_the_arm_over_a_surface_1_mm_under_the_probe
         );
         assert_eq!(
             bus.devices()[7].esc().eeprom().words(),
-            crate::devices::ft_sii()
+            crate::arm::ft_sii()
         );
         // Free at the start pose; 1 mm down touches.
         assert_eq!(bus.world_mut().penetration(), 0.0);

@@ -8,7 +8,7 @@ use std::time::Duration;
 use iaac_proto::{PacketSocket, Receive};
 
 use crate::bus::{Bus, Outcome};
-use crate::frame::MAX_FRAME_LEN;
+use crate::esc::frame::MAX_FRAME_LEN;
 use crate::link::{LinkCounters, LinkStats, StopFlag};
 use crate::pcap::PcapWriter;
 

@@ -6,7 +6,7 @@ use std::net::{ToSocketAddrs, UdpSocket};
 use std::time::Duration;
 
 use crate::bus::{Bus, Outcome};
-use crate::frame::MAX_FRAME_LEN;
+use crate::esc::frame::MAX_FRAME_LEN;
 use crate::link::{LinkCounters, LinkStats, StopFlag};
 use crate::pcap::PcapWriter;
 
@@ -78,7 +78,7 @@ pub fn serve_counted<W: io::Write>(
 mod tests {
     use super::*;
     use crate::config::Config;
-    use crate::frame::{Command, FrameBuilder, datagrams};
+    use crate::esc::frame::{Command, FrameBuilder, datagrams};
 
     #[test]
     fn serves_ethercat_over_udp_until_stopped() {

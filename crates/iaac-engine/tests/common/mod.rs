@@ -6,15 +6,10 @@
 
 use std::sync::mpsc;
 
-use ecat_sim::bus::{Bus, Outcome};
-use ecat_sim::clock::{Clock, VirtualClock};
-use ecat_sim::device::{AlState, Application};
-use ecat_sim::devices::{AppFault, ArmDevice, arm_devices};
-use ecat_sim::esc::EscConfig;
-use ecat_sim::fault::FaultPlan;
-use ecat_sim::ft_sensor::FtParams;
-use ecat_sim::subdevice::SubDevice;
-use ecat_sim::world::{Plane, Scene, SurfaceModel, World, paper_arm};
+use ecat_sim::{
+    AlState, AppFault, Application, ArmDevice, Bus, Clock, EscConfig, FaultPlan, FtParams, Outcome,
+    Plane, Scene, SubDevice, SurfaceModel, VirtualClock, World, arm_devices, paper_arm,
+};
 use iaac_core::admittance::{AxisParams, Realization};
 use iaac_core::kinematics::{JointLimits, PAPER_POSE_DEG, SrsArm, SrsGeometry};
 use iaac_engine::bringup::BusConfig;

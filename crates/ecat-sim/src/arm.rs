@@ -28,21 +28,21 @@ use iaac_proto::cia402::{SUPPORTED_MODES_CSP, error_code};
 use iaac_proto::ft::object as ft_obj;
 use nalgebra::Matrix6;
 
-use crate::al::code as al_code;
-use crate::app_error::AppError;
-use crate::cia402::{COUNTS_PER_REV, Cia402Drive, DriveSettings, JointParams};
-use crate::coe::sdo::{Outcome, SdoServer};
-use crate::coe::{CoeHeader, CoeService};
-use crate::device::{AlState, Application};
-use crate::ft_sensor::{FtFault, FtParams, FtSensorModel};
-use crate::mailbox::{Accepted, Mailbox, MailboxType, error_detail};
-use crate::od::{
+use crate::app::{AlState, Application};
+use crate::coe::mailbox::{Accepted, Mailbox, MailboxType, error_detail};
+use crate::coe::od::{
     Access, DataType, Entry, ObjectDictionary, PdoImage, PdoMapping, Slot, mapping_entry,
 };
-use crate::sii::{
+use crate::coe::sdo::{Outcome, SdoServer};
+use crate::coe::{CoeHeader, CoeService};
+use crate::drive::{COUNTS_PER_REV, Cia402Drive, DriveSettings, JointParams};
+use crate::error::AppError;
+use crate::esc::al::code as al_code;
+use crate::esc::sii::{
     COE_ENABLE_PDO_ASSIGN, COE_ENABLE_PDO_CONFIG, COE_ENABLE_SDO, FmmuUsage, MBX_PROTO_COE,
     SiiImage, SiiPdo, SiiPdoEntry, SiiSyncManager, SmKind,
 };
+use crate::ft::{FtFault, FtParams, FtSensorModel};
 use crate::world::World;
 
 pub use iaac_proto::identity::{DRIVE_PRODUCT, FT_PRODUCT, REVISION, VENDOR_ID};
@@ -1184,7 +1184,7 @@ impl ForceTorqueSensor {
         od.set_value(s.tare_active, i64::from(m.tared()));
         od.set_value(
             s.error_register,
-            i64::from(m.status() & crate::ft_sensor::status::ERROR != 0),
+            i64::from(m.status() & crate::ft::status::ERROR != 0),
         );
     }
 
@@ -1395,7 +1395,7 @@ pub fn arm_devices(q0: [f64; 7], ft: FtParams) -> Result<Vec<ArmDevice>, AppErro
 }
 
 /// [`arm_devices`] with encoders of `counts_per_rev` counts per output revolution on every
-/// drive (in [`crate::cia402::COUNTS_PER_REV_RANGE`]; the drives report it in 0x608F).
+/// drive (in [`crate::drive::COUNTS_PER_REV_RANGE`]; the drives report it in 0x608F).
 pub fn arm_devices_with_encoder(
     q0: [f64; 7],
     ft: FtParams,
@@ -1419,11 +1419,11 @@ pub fn arm_devices_with_encoder(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cia402::PowerState;
     use crate::coe::abort;
+    use crate::coe::mailbox::MailboxHeader;
     use crate::coe::sdo::client;
-    use crate::mailbox::MailboxHeader;
-    use crate::sii::reader;
+    use iaac_proto::PowerState;
+    use crate::esc::sii::reader;
     use iaac_proto::cia402::controlword::command;
     use iaac_proto::cia402::error_code;
 
@@ -2005,7 +2005,7 @@ mod tests {
         s.advance(4_000_000, &mut world);
         let (ch, status, _) = read(&mut s, &world);
         assert_eq!(ch, vec![i32::MIN; 6]);
-        assert_ne!(status & crate::ft_sensor::status::INVALID, 0);
+        assert_ne!(status & crate::ft::status::INVALID, 0);
     }
 
     /// The whole bus behind the ESCs: seven drives and the sensor, joints 0..3 of a gantry test

@@ -7,9 +7,9 @@
 //! bytes and never allocate. The device models keep their live values here (the drive writes its
 //! statusword and position each cycle, reads its controlword) so SDO and PDO see one truth.
 
-use crate::app_error::AppError;
+use crate::app::AlState;
 use crate::coe::abort;
-use crate::device::AlState;
+use crate::error::AppError;
 
 /// CoE basic data types (ETG.1000.6 Table 63 codes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -6,7 +6,7 @@
 //! value is checked against what strict decoders (ethercrab) accept, so a built image never holds
 //! an undefined bit.
 
-use crate::app_error::AppError;
+use crate::error::AppError;
 
 /// Word address of the configuration-area checksum (covers words 0..=6).
 pub const CHECKSUM_WORD: usize = 0x0007;

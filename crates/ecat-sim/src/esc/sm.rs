@@ -128,15 +128,6 @@ impl SmConfig {
     }
 }
 
-/// Where the standard mailbox of a device lives (from SII words 0x0018–0x001B).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct MailboxLayout {
-    /// SM0 (MainDevice → SubDevice) start and length.
-    pub rx: (u16, u16),
-    /// SM1 (SubDevice → MainDevice) start and length.
-    pub tx: (u16, u16),
-}
-
 /// Check the mailbox SyncManagers for INIT → PRE-OP: SM0 mailbox/write and SM1 mailbox/read,
 /// enabled, at least a mailbox header long, not overlapping.
 pub fn check_mailbox(sm0: &SmConfig, sm1: &SmConfig) -> bool {

@@ -6,13 +6,26 @@
 //! Every access goes through [`Esc::read`] / [`Esc::write`], which run the register and
 //! SyncManager side effects; the datagram addressing and working counter live in
 //! [`crate::subdevice`].
+//!
+//! The ESC's parts, each in its module: [`al`] the AL state machine, [`sm`] the SyncManagers,
+//! [`fmmu`] the FMMUs, [`eeprom`] the SII EEPROM interface and [`sii`] the image it serves, [`dc`]
+//! the distributed clocks; [`frame`] the frames and datagrams on the wire.
 
-use crate::al::{self, AlMachine, Decision};
-use crate::dc::{self, Dc};
-use crate::device::{AlState, Application};
-use crate::eeprom::{self, Eeprom};
-use crate::fmmu::{FMMU_BASE, FMMU_COUNT, FMMU_STRIDE, Fmmu};
-use crate::sm::{self, Direction, Mode, SM_BASE, SM_COUNT, SM_STRIDE, SmConfig};
+pub mod al;
+pub mod dc;
+pub mod eeprom;
+pub mod fmmu;
+pub mod frame;
+pub mod sii;
+pub mod sm;
+
+use al::{AlMachine, Decision};
+use dc::Dc;
+use eeprom::Eeprom;
+use fmmu::{FMMU_BASE, FMMU_COUNT, FMMU_STRIDE, Fmmu};
+use sm::{Direction, Mode, SM_BASE, SM_COUNT, SM_STRIDE, SmConfig};
+
+use crate::app::{AlState, Application};
 use crate::world::World;
 
 /// Size of the ESC address space.

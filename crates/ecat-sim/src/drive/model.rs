@@ -4,7 +4,7 @@
 //! inertia the arm presents, the absolute encoder, the following-error fault and the software
 //! position limits.
 //!
-//! The model is independent of the object dictionary: [`crate::devices::Drive`] copies the OD
+//! The model is independent of the object dictionary: [`crate::arm::Drive`] copies the OD
 //! values in and out. Units at this interface are the drive's: positions in encoder counts at the
 //! joint output, velocities in counts/s, torque in per mille of the motor's rated torque.
 //!
@@ -29,7 +29,7 @@ use iaac_proto::cia402::error_code::{
 };
 use iaac_proto::cia402::statusword as sw;
 
-use crate::app_error::{AppError, non_negative, positive};
+use crate::error::{AppError, non_negative, positive};
 
 pub use iaac_proto::cia402::{MODE_CSP, PowerState};
 /// Encoder counts per revolution of the joint output, by default.
@@ -268,7 +268,7 @@ impl Cia402Drive {
     /// A drive of a joint at position `q0` rad, in switch on disabled, mode 0 (none).
     pub fn new(params: JointParams, settings: DriveSettings, q0: f64) -> Result<Self, AppError> {
         params.validate()?;
-        crate::app_error::finite("q0", q0)?;
+        crate::error::finite("q0", q0)?;
         let c = q0 * params.counts_per_rad();
         Ok(Cia402Drive {
             params,

@@ -102,7 +102,9 @@ impl MailboxHeader {
     }
 }
 
-/// Detail codes of a mailbox error reply (ETG.1000.4 Table 30).
+/// Detail codes of a mailbox error reply (ETG.1000.4 Table 30), the whole table: the ones the
+/// emulator never sends stay beside those it does.
+#[allow(dead_code)]
 pub mod error_detail {
     /// Syntax of the 6-byte header is wrong.
     pub const SYNTAX: u16 = 0x0001;
@@ -165,11 +167,6 @@ impl Mailbox {
             reply_counter: 0,
             last_request_counter: None,
         }
-    }
-
-    /// The size of SM1 in bytes.
-    pub fn size(&self) -> usize {
-        self.size
     }
 
     /// The most body bytes one reply can carry.
@@ -255,6 +252,7 @@ impl Mailbox {
     }
 
     /// Number of queued replies.
+    #[cfg(test)]
     pub fn queued(&self) -> usize {
         self.count
     }

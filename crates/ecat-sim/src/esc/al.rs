@@ -2,9 +2,11 @@
 //! changes the MainDevice may request through AL control (0x0120), and how the result shows in AL
 //! status (0x0130, bit 4 = error indication) and the AL status code (0x0134).
 
-use crate::device::AlState;
+use crate::app::AlState;
 
-/// AL status codes (ETG.1000.6 Table 11) used by the emulator.
+/// AL status codes (ETG.1000.6 Table 11) used by the emulator, and the neighbours it does not
+/// use.
+#[allow(dead_code)]
 pub mod code {
     /// No error.
     pub const NO_ERROR: u16 = 0x0000;

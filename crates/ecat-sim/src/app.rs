@@ -62,7 +62,7 @@ pub trait Application {
     /// An application-level fault the fault scheduler asks for (a drive faulting, an encoder
     /// glitch, the F/T sensor stuck, NaN-like, saturated or over range). Returns whether this
     /// application has such a fault; by default it has none.
-    fn inject_fault(&mut self, fault: crate::devices::AppFault) -> bool {
+    fn inject_fault(&mut self, fault: crate::arm::AppFault) -> bool {
         let _ = fault;
         false
     }

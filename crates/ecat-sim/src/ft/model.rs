@@ -4,7 +4,7 @@
 //!
 //! The sensor samples the wrench it is given (in its own frame, [Fx Fy Fz Tx Ty Tz] in N and N·m)
 //! every sample period and reports integer counts, a status word and a sample counter, the TxPDO
-//! of [`crate::devices::ForceTorqueSensor`]. Reading = C · (w + bias + noise) − tare, clamped to
+//! of [`crate::arm::ForceTorqueSensor`]. Reading = C · (w + bias + noise) − tare, clamped to
 //! the rated range; noise is uniform in ±noise per channel (the paper's section 4 noise model),
 //! drawn from a xoshiro256++ stream seeded at construction, so a run is reproducible.
 
@@ -13,7 +13,7 @@ use nalgebra::Matrix6;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::app_error::{AppError, non_negative, positive};
+use crate::error::{AppError, non_negative, positive};
 
 /// The status word's bits (a healthy sensor reports 0: the engine treats any other value as a
 /// sensor error, so the status carries faults only; whether a tare is active is in
@@ -95,7 +95,7 @@ impl FtParams {
         non_negative("force_noise", self.force_noise)?;
         non_negative("torque_noise", self.torque_noise)?;
         for b in self.bias.iter() {
-            crate::app_error::finite("bias", *b)?;
+            crate::error::finite("bias", *b)?;
         }
         positive("sample_period_ns", self.sample_period_ns as f64)?;
         // Full scale must fit the i32 counts.
@@ -167,7 +167,7 @@ impl FtSensorModel {
     /// are refused.
     pub fn set_calibration(&mut self, c: Matrix6<f64>) -> Result<(), AppError> {
         for v in c.iter() {
-            crate::app_error::finite("calibration", *v)?;
+            crate::error::finite("calibration", *v)?;
         }
         self.calibration = c;
         Ok(())

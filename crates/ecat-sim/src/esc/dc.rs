@@ -12,7 +12,8 @@ pub const SYSTEM_TIME: usize = 0x0910;
 pub const RECEIVE_TIME_ECAT: usize = 0x0918;
 /// System time offset register.
 pub const SYSTEM_TIME_OFFSET: usize = 0x0920;
-/// System time delay register.
+/// System time delay register (the MainDevice writes it; nothing here reads it back).
+#[allow(dead_code)]
 pub const SYSTEM_TIME_DELAY: usize = 0x0928;
 /// System time difference register.
 pub const SYSTEM_TIME_DIFFERENCE: usize = 0x092C;
