@@ -1,6 +1,7 @@
 //! The contract between an emulated ESC (registers, SyncManagers, FMMUs, AL state machine) and
-//! the application behind it (the drive's or the sensor's firmware): what the ESC asks of the
-//! application and when.
+//! the application behind it (the drive's or the sensor's firmware): the AL states, what the ESC
+//! asks of the application and when ([`Application`]), and the application-level faults the
+//! fault scheduler can hand it ([`AppFault`], with the sensor's [`FtFault`]).
 
 use crate::world::World;
 
@@ -62,8 +63,47 @@ pub trait Application {
     /// An application-level fault the fault scheduler asks for (a drive faulting, an encoder
     /// glitch, the F/T sensor stuck, NaN-like, saturated or over range). Returns whether this
     /// application has such a fault; by default it has none.
-    fn inject_fault(&mut self, fault: crate::arm::AppFault) -> bool {
+    fn inject_fault(&mut self, fault: AppFault) -> bool {
         let _ = fault;
         false
     }
+}
+
+/// An application-level fault the ESC side's fault scheduler can inject.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AppFault {
+    /// A drive faults with this error code (0x603F; 0 → generic 0x1000).
+    DriveFault {
+        /// The CiA 402 error code.
+        code: u16,
+    },
+    /// A drive's encoder reads `offset` counts off for `duration_ns`.
+    EncoderGlitch {
+        /// Counts added to the reading.
+        offset: i32,
+        /// How long, ns.
+        duration_ns: u64,
+    },
+    /// The F/T sensor shows this fault ([`FtFault::None`] heals it).
+    Sensor(FtFault),
+}
+
+/// Faults the sensor can be made to show.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FtFault {
+    /// Healthy.
+    None,
+    /// The readings freeze at their last value; the status stays clean. With `counter_frozen`
+    /// the sample counter stops too (a hung sensor), without it the counter keeps running (the
+    /// insidious case only a plausibility check finds).
+    Stuck {
+        /// Whether the sample counter stops as well.
+        counter_frozen: bool,
+    },
+    /// Every channel reads the NaN-like pattern 0x80000000, status [`iaac_proto::ft::status::INVALID`].
+    NanLike,
+    /// Every channel is pinned at ±0x7FFFFFFF by its sign, status [`iaac_proto::ft::status::SATURATED`].
+    Saturated,
+    /// The gauges report overload: every channel at ± full scale, status [`iaac_proto::ft::status::OVER_RANGE`].
+    OverRange,
 }

@@ -46,7 +46,8 @@ use iaac_core::kinematics::PAPER_POSE_DEG;
 use iaac_core::profile::ProfileSpec;
 use serde::Deserialize;
 
-use crate::arm::{AppFault, arm_devices_with_encoder};
+use crate::app::AppFault;
+use crate::arm::arm_devices_with_encoder;
 use crate::bus::Bus;
 use crate::clock::{Clock, RealClock, VirtualClock};
 use crate::drive::{COUNTS_PER_REV, check_counts_per_rev};

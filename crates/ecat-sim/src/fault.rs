@@ -8,7 +8,7 @@
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::arm::AppFault;
+use crate::app::AppFault;
 
 /// A scheduled fault.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -231,7 +231,7 @@ mod tests {
 
     #[test]
     fn application_faults_are_delivered_once_when_due_in_plan_order() {
-        use crate::ft::FtFault;
+        use crate::app::FtFault;
         let ev = |at_ns, device, fault| FaultEvent {
             at_ns,
             duration_ns: 0,

@@ -17,26 +17,29 @@ mod error;
 mod esc;
 mod fault;
 mod ft;
+mod layout;
 pub mod link;
 mod pcap;
 mod server;
 mod subdevice;
 mod testdev;
+#[cfg(test)]
+mod testkit;
 mod world;
 
-pub use app::{AlState, Application};
-pub use arm::{
-    AppFault, ArmDevice, DRIVE_NAME, Drive, FT_NAME, ForceTorqueSensor, arm_devices,
-    arm_devices_with_encoder, drive_sii, ft_sii,
-};
+pub use app::{AlState, AppFault, Application, FtFault};
+pub use arm::{ArmDevice, arm_devices, arm_devices_with_encoder};
 pub use bus::{Bus, HOP_NS, Observer, Outcome};
 pub use clock::{Clock, RealClock, VirtualClock};
-pub use drive::{COUNTS_PER_REV, COUNTS_PER_REV_RANGE, Cia402Drive, DriveSettings, JointParams};
+pub use drive::{
+    COUNTS_PER_REV, COUNTS_PER_REV_RANGE, Cia402Drive, DRIVE_NAME, Drive, DriveSettings,
+    JointParams, drive_sii,
+};
 pub use error::AppError;
 pub use esc::EscConfig;
 pub use esc::frame;
 pub use fault::{FaultEvent, FaultKind, FaultPlan};
-pub use ft::{FtFault, FtParams, FtSensorModel};
+pub use ft::{FT_NAME, ForceTorqueSensor, FtParams, FtSensorModel, ft_sii};
 pub use pcap::PcapWriter;
 pub use server::{Endpoint, Server, StartError};
 pub use subdevice::SubDevice;

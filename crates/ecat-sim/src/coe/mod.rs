@@ -2,7 +2,9 @@
 //! in: the mailbox layer ([`mailbox`]), the CoE header (here), the SDO server ([`sdo`]) with its
 //! abort codes ([`abort`]), and the object dictionary it reads and writes ([`od`]).
 
+pub mod endpoint;
 pub mod mailbox;
+pub mod objects;
 pub mod od;
 pub mod sdo;
 

@@ -61,16 +61,13 @@ fn the_default_and_an_empty_file_are_the_arm_over_a_surface_1_mm_under_the_probe
         let (mut bus, clock) = c.build_bus().unwrap();
         assert!(clock.is_none());
         assert_eq!(bus.devices().len(), 8);
-        let drive = crate::arm::drive_sii();
+        let drive = crate::drive::drive_sii();
         assert!(
             bus.devices()[..7]
                 .iter()
                 .all(|d| d.esc().eeprom().words() == drive)
         );
-        assert_eq!(
-            bus.devices()[7].esc().eeprom().words(),
-            crate::arm::ft_sii()
-        );
+        assert_eq!(bus.devices()[7].esc().eeprom().words(), crate::ft::ft_sii());
         // Free at the start pose; 1 mm down touches.
         assert_eq!(bus.world_mut().penetration(), 0.0);
         let tcp = bus.world().tcp().unwrap().translation.vector;

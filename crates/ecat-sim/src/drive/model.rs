@@ -4,7 +4,7 @@
 //! inertia the arm presents, the absolute encoder, the following-error fault and the software
 //! position limits.
 //!
-//! The model is independent of the object dictionary: [`crate::arm::Drive`] copies the OD
+//! The model is independent of the object dictionary: [`crate::drive::Drive`] copies the OD
 //! values in and out. Units at this interface are the drive's: positions in encoder counts at the
 //! joint output, velocities in counts/s, torque in per mille of the motor's rated torque.
 //!

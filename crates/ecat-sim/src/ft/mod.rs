@@ -1,5 +1,19 @@
 //! The six-axis force/torque sensor at the flange.
+//!
+//! - [`model`]: the sensor itself — calibration, scale, tare, seeded noise and bias, the faults
+//!   it can show — sampling the wrench it is given;
+//! - [`dictionary`]: what the MainDevice sees of it — the object dictionary, the TxPDO and the
+//!   SII image;
+//! - [`application`]: the two joined behind the ESC ([`ForceTorqueSensor`]).
 
+mod application;
+mod dictionary;
 mod model;
 
-pub use model::{FtFault, FtParams, FtSensorModel, status};
+pub use crate::app::FtFault;
+pub use application::ForceTorqueSensor;
+pub use dictionary::{FT_NAME, ft_sii};
+pub use model::{FtParams, FtSensorModel, status};
+
+#[cfg(test)]
+mod tests;

@@ -4,7 +4,7 @@
 //!
 //! The sensor samples the wrench it is given (in its own frame, [Fx Fy Fz Tx Ty Tz] in N and N·m)
 //! every sample period and reports integer counts, a status word and a sample counter, the TxPDO
-//! of [`crate::arm::ForceTorqueSensor`]. Reading = C · (w + bias + noise) − tare, clamped to
+//! of [`crate::ft::ForceTorqueSensor`]. Reading = C · (w + bias + noise) − tare, clamped to
 //! the rated range; noise is uniform in ±noise per channel (the paper's section 4 noise model),
 //! drawn from a xoshiro256++ stream seeded at construction, so a run is reproducible.
 
@@ -13,6 +13,7 @@ use nalgebra::Matrix6;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+use crate::app::FtFault;
 use crate::error::{AppError, non_negative, positive};
 
 /// The status word's bits (a healthy sensor reports 0: the engine treats any other value as a
@@ -20,26 +21,6 @@ use crate::error::{AppError, non_negative, positive};
 /// [`FtSensorModel::tared`]) and the NaN-like count pattern of an invalid sample, as the engine
 /// reads them.
 pub use iaac_proto::ft::{INVALID_COUNTS, status};
-
-/// Faults the sensor can be made to show.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FtFault {
-    /// Healthy.
-    None,
-    /// The readings freeze at their last value; the status stays clean. With `counter_frozen`
-    /// the sample counter stops too (a hung sensor), without it the counter keeps running (the
-    /// insidious case only a plausibility check finds).
-    Stuck {
-        /// Whether the sample counter stops as well.
-        counter_frozen: bool,
-    },
-    /// Every channel reads the NaN-like pattern 0x80000000, status [`status::INVALID`].
-    NanLike,
-    /// Every channel is pinned at ±0x7FFFFFFF by its sign, status [`status::SATURATED`].
-    Saturated,
-    /// The gauges report overload: every channel at ± full scale, status [`status::OVER_RANGE`].
-    OverRange,
-}
 
 /// The sensor's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
