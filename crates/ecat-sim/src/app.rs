@@ -100,10 +100,13 @@ pub enum FtFault {
         /// Whether the sample counter stops as well.
         counter_frozen: bool,
     },
-    /// Every channel reads the NaN-like pattern 0x80000000, status [`iaac_proto::ft::status::INVALID`].
+    /// Every channel reads the NaN-like pattern 0x80000000, status
+    /// [`iaac_proto::ft::status::INVALID`].
     NanLike,
-    /// Every channel is pinned at ±0x7FFFFFFF by its sign, status [`iaac_proto::ft::status::SATURATED`].
+    /// Every channel is pinned at ±0x7FFFFFFF by its sign, status
+    /// [`iaac_proto::ft::status::SATURATED`].
     Saturated,
-    /// The gauges report overload: every channel at ± full scale, status [`iaac_proto::ft::status::OVER_RANGE`].
+    /// The gauges report overload: every channel at ± full scale, status
+    /// [`iaac_proto::ft::status::OVER_RANGE`].
     OverRange,
 }

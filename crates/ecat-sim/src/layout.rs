@@ -8,7 +8,7 @@
 
 use iaac_proto::identity::{REVISION, VENDOR_ID};
 
-use crate::coe::od::DataType;
+use crate::coe::objects::PdoMap;
 use crate::esc::sii::{
     COE_ENABLE_PDO_ASSIGN, COE_ENABLE_PDO_CONFIG, COE_ENABLE_SDO, MBX_PROTO_COE, SiiImage,
     SiiPdoEntry, SiiSyncManager, SmKind,
@@ -24,9 +24,6 @@ pub const MBX_IN_START: u16 = 0x1080;
 pub const PD_FIRST_START: u16 = 0x1100;
 /// Second process-data SM start.
 pub const PD_SECOND_START: u16 = 0x1180;
-
-/// A PDO's entries: object index, subindex, type.
-pub(crate) type PdoMap = [(u16, u8, DataType)];
 
 /// Bytes of the process data `map` maps.
 pub(crate) fn bytes_of(map: &PdoMap) -> u16 {

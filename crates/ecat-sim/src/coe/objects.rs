@@ -6,7 +6,9 @@ use iaac_proto::identity::{REVISION, VENDOR_ID};
 
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, mapping_entry};
 use crate::error::AppError;
-use crate::layout::PdoMap;
+
+/// A PDO's entries: object index, subindex, type.
+pub(crate) type PdoMap = [(u16, u8, DataType)];
 
 /// The objects every device has: 0x1000, 0x1001, 0x1008, 0x1009, 0x100A, 0x1018, 0x1C00.
 pub(crate) fn communication_objects(

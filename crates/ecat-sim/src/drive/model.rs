@@ -361,8 +361,8 @@ impl Cia402Drive {
     }
 
     /// Advances the drive and its joint to `now_ns`. The dynamics run on a fixed grid of
-    /// [`SUBSTEP_NS`] steps from the first call, whatever the call pattern: a time short of the
-    /// next grid point waits for a later call, so a busy-polling link costs nothing and the
+    /// `SUBSTEP_NS` (100 µs) steps from the first call, whatever the call pattern: a time short of
+    /// the next grid point waits for a later call, so a busy-polling link costs nothing and the
     /// trajectory does not depend on how often the ESC calls.
     pub fn advance(&mut self, now_ns: u64) {
         if !self.started {
