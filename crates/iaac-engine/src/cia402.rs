@@ -102,7 +102,7 @@ impl DriveEnabler {
     /// 2 s). It starts with the goal [`Goal::Disable`].
     ///
     /// # Errors
-    /// [`Error::OutOfRange`] naming `timeout_cycles` if it is 0.
+    /// [`Error::Core`] (`OutOfRange`) naming `timeout_cycles` if it is 0.
     pub fn new(timeout_cycles: u32) -> crate::Result<Self> {
         if timeout_cycles == 0 {
             return Err(Error::Core(iaac_core::Error::OutOfRange {

@@ -158,7 +158,7 @@ const _: () = {
 /// Creates the telemetry ring with room for `capacity` samples.
 ///
 /// # Errors
-/// [`Error::OutOfRange`] naming `capacity` outside 1 to 2^22.
+/// [`Error::Core`] (`OutOfRange`) naming `capacity` outside 1 to 2^22.
 pub fn telemetry_ring(capacity: usize) -> crate::Result<(TelemetryProducer, TelemetryConsumer)> {
     let capacity = check_capacity(capacity)?;
     let (tx, rx) = rtrb::RingBuffer::new(capacity);
@@ -283,7 +283,7 @@ impl TelemetryConsumer {
 /// Creates the command ring with room for `capacity` commands.
 ///
 /// # Errors
-/// [`Error::OutOfRange`] naming `capacity` outside 1 to 2^22.
+/// [`Error::Core`] (`OutOfRange`) naming `capacity` outside 1 to 2^22.
 pub fn command_ring(capacity: usize) -> crate::Result<(CommandSender, CommandReceiver)> {
     let capacity = check_capacity(capacity)?;
     let (tx, rx) = rtrb::RingBuffer::new(capacity);

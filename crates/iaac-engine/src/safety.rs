@@ -519,7 +519,7 @@ impl SafetyConfig {
     /// Checks every limit.
     ///
     /// # Errors
-    /// [`Error::NotFinite`] or [`Error::OutOfRange`] naming the element (`force_limit[2]`,
+    /// [`Error::Core`] (`NotFinite` or `OutOfRange`) naming the element (`force_limit[2]`,
     /// `joint_upper[3]`, …), with its value and the valid range.
     pub fn validate(&self) -> crate::Result<()> {
         use crate::error::{finite, positive};
