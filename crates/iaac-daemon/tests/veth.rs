@@ -1,5 +1,5 @@
-//! Issue 4 item 7: the daemon's engine on a raw socket, over a veth pair whose other end is in a
-//! network namespace where the emulated arm (this crate's emulator, on real time) is served by
+//! The daemon's engine on a raw socket, over a veth pair whose other end is in a network
+//! namespace where the emulated arm (this crate's emulator, on real time) is served by
 //! ecat-sim's raw-socket link — the same serve loop the `ecat-sim --iface` binary runs.
 //!
 //! The engine waits for a cyclic reply its default time, ¾ of the period; 20 lost frames in a
