@@ -16,11 +16,11 @@ use iaac_proto::cia402::error_code::{
     FOLLOWING_ERROR as ERROR_FOLLOWING, GENERIC as ERROR_GENERIC,
 };
 use iaac_proto::cia402::statusword as sw;
+use iaac_proto::cia402::{MODE_CSP, PowerState};
 
 use super::params::{DriveSettings, JointParams};
 use crate::error::AppError;
 
-pub use iaac_proto::cia402::{MODE_CSP, PowerState};
 /// The statusword bits of `state` as this drive shows them: the state's pattern, with voltage
 /// enabled wherever the power stage has its supply (ready to switch on and every state above it,
 /// and the fault reaction).
