@@ -49,7 +49,7 @@ pub enum StartError {
 }
 
 enum Socket {
-    Raw(link::raw::RawSocket),
+    Raw(iaac_proto::PacketSocket),
     Udp(std::net::UdpSocket),
 }
 
@@ -198,7 +198,7 @@ fn serve(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::{Command, FrameBuilder, datagrams};
+    use crate::esc::frame::{Command, FrameBuilder, datagrams};
     use std::net::UdpSocket;
     use std::time::Duration;
 

@@ -13,11 +13,8 @@
 
 use std::sync::mpsc;
 
-use ecat_sim::bus::{Bus, Observer, Outcome};
-use ecat_sim::clock::VirtualClock;
 use ecat_sim::config::Config as SimConfig;
-use ecat_sim::device::AlState;
-use ecat_sim::subdevice::SubDevice;
+use ecat_sim::{AlState, Bus, Observer, Outcome, SubDevice, VirtualClock};
 use iaac_engine::bus::{FrameLink, Transport};
 use iaac_engine::clock::monotonic_ns;
 use iaac_engine::ring::{LatestReader, latest_slot};
@@ -46,7 +43,7 @@ pub fn world_slot() -> (Observer, WorldReader) {
     let (mut w, r) = latest_slot::<[f64; 6]>();
     // Wait-free: the world computes the wrench lazily and caches it (the sensor reads the same
     // value), the slot write is one atomic swap.
-    let observer = move |world: &mut ecat_sim::world::World| {
+    let observer = move |world: &mut ecat_sim::World| {
         let wrench: [f64; 6] = world.sensor_wrench().into();
         w.publish(monotonic_ns(), wrench);
     };

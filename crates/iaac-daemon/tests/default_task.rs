@@ -2,7 +2,7 @@
 //! emulated arm: completes, holds the 5 N band the engine's own test asserts, and leaves the bus
 //! in INIT.
 
-use ecat_sim::device::AlState;
+use ecat_sim::AlState;
 use iaac_daemon::RunConfig;
 use iaac_daemon::run::start;
 use iaac_engine::cia402::Progress;

@@ -1,5 +1,5 @@
-//! Issue 4 item 7: the daemon's engine on a raw socket, over a veth pair whose other end is in a
-//! network namespace where the emulated arm (this crate's emulator, on real time) is served by
+//! The daemon's engine on a raw socket, over a veth pair whose other end is in a network
+//! namespace where the emulated arm (this crate's emulator, on real time) is served by
 //! ecat-sim's raw-socket link — the same serve loop the `ecat-sim --iface` binary runs.
 //!
 //! The engine waits for a cyclic reply its default time, ¾ of the period; 20 lost frames in a
@@ -14,12 +14,12 @@
 use std::process::Command;
 use std::time::Duration;
 
-use ecat_sim::bus::Outcome;
+use ecat_sim::Outcome;
 use ecat_sim::link::{self, StopFlag};
 use iaac_daemon::RunConfig;
 use iaac_engine::cycle::StopReason;
 use iaac_engine::engine::BusFinal;
-use iaac_engine::safety::FaultFlags;
+use iaac_proto::FaultFlags;
 
 fn in_ci() -> bool {
     std::env::var("CI").is_ok_and(|v| v.eq_ignore_ascii_case("true"))
@@ -108,7 +108,7 @@ fn enter(ns: &str) -> std::io::Result<()> {
 }
 
 /// What a serve loop gets: the emulated bus, its socket in the namespace, the stop flag.
-type ServeFn = fn(&mut ecat_sim::bus::Bus, &link::raw::RawSocket, &StopFlag) -> Result<u64, String>;
+type ServeFn = fn(&mut ecat_sim::Bus, &iaac_proto::PacketSocket, &StopFlag) -> Result<u64, String>;
 
 /// Runs `toml` (a run file) on the host end of a fresh line while `serve` answers in the
 /// namespace with the configured emulator on real time; the run and what `serve` returned.

@@ -4,16 +4,15 @@
 mod common;
 
 use common::{Scheduled, Sim, config, drain};
-use ecat_sim::devices::AppFault;
-use ecat_sim::fault::{FaultEvent, FaultKind, FaultPlan};
-use ecat_sim::ft_sensor::FtFault;
+use ecat_sim::{AppFault, FaultEvent, FaultKind, FaultPlan, FtFault};
 use iaac_core::profile::Profile;
 use iaac_engine::cia402::Progress;
 use iaac_engine::cycle::StopReason;
 use iaac_engine::engine::{BusFinal, Engine, EngineConfig, RunReport};
-use iaac_engine::ring::{Command, TelemetrySample};
-use iaac_engine::safety::{FaultFlags, Reaction, Reason};
+use iaac_engine::ring::TelemetrySample;
+use iaac_engine::safety::{Reaction, Reason};
 use iaac_engine::task::Task;
+use iaac_proto::{Command, FaultFlags};
 
 /// Bus time at which faults strike: well after contact (bring-up ≈ 0.1–0.2 s of bus time,
 /// approach 0.3 s) and while the 5 N hold is on.
@@ -414,7 +413,7 @@ fn a_dropped_supervisor_handle_shuts_the_engine_down_cleanly() {
         .recv_timeout(std::time::Duration::from_secs(60))
         .expect("engine ended");
     assert!(
-        end.al.iter().all(|s| *s == ecat_sim::device::AlState::Init),
+        end.al.iter().all(|s| *s == ecat_sim::AlState::Init),
         "{:?}",
         end.al
     );

@@ -9,9 +9,7 @@
 mod common;
 
 use common::{Scheduled, Sim, Wave, config, drain, tip0};
-use ecat_sim::devices::AppFault;
-use ecat_sim::fault::{FaultEvent, FaultKind, FaultPlan};
-use ecat_sim::ft_sensor::FtFault;
+use ecat_sim::{AppFault, FaultEvent, FaultKind, FaultPlan, FtFault};
 use iaac_engine::cycle::FilterConfig;
 use iaac_engine::engine::{Engine, EngineConfig};
 use iaac_engine::ring::TelemetrySample;

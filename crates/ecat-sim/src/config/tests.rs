@@ -1,6 +1,6 @@
 use super::*;
-use crate::frame::{Command, FrameBuilder};
-use crate::ft_sensor::{INVALID_COUNTS, status};
+use crate::esc::frame::{Command, FrameBuilder};
+use iaac_proto::ft::{INVALID_COUNTS, status};
 
 #[test]
 fn parses_a_full_io_file() {
@@ -61,16 +61,13 @@ fn the_default_and_an_empty_file_are_the_arm_over_a_surface_1_mm_under_the_probe
         let (mut bus, clock) = c.build_bus().unwrap();
         assert!(clock.is_none());
         assert_eq!(bus.devices().len(), 8);
-        let drive = crate::devices::drive_sii();
+        let drive = crate::drive::drive_sii();
         assert!(
             bus.devices()[..7]
                 .iter()
                 .all(|d| d.esc().eeprom().words() == drive)
         );
-        assert_eq!(
-            bus.devices()[7].esc().eeprom().words(),
-            crate::devices::ft_sii()
-        );
+        assert_eq!(bus.devices()[7].esc().eeprom().words(), crate::ft::ft_sii());
         // Free at the start pose; 1 mm down touches.
         assert_eq!(bus.world_mut().penetration(), 0.0);
         let tcp = bus.world().tcp().unwrap().translation.vector;
@@ -101,8 +98,8 @@ fn world_keys_set_the_pose_the_stiffness_and_the_surface() {
         [world.surface]
         kind = "profile"
         profile = { kind = "piecewise", pieces = [
-            { from = -1.0, profile = { kind = "constant", value = -0.01 } },
-            { from = -0.001, profile = { kind = "constant", value = 0.003 } },
+            { start = -1.0, profile = { kind = "constant", value = -0.01 } },
+            { start = -0.001, profile = { kind = "constant", value = 0.003 } },
         ] }
         "#,
     )

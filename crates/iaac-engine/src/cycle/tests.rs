@@ -140,7 +140,7 @@ fn enabled_drives_go_through_the_tare_to_the_task() {
         last.outputs
             .controlword
             .iter()
-            .all(|w| *w == crate::cia402::controlword::ENABLE_OPERATION)
+            .all(|w| *w == iaac_proto::cia402::controlword::command::ENABLE_OPERATION)
     );
 }
 
@@ -206,7 +206,7 @@ fn a_more_severe_stop_escalates_and_the_first_reason_stays() {
         r.outputs
             .controlword
             .iter()
-            .all(|w| *w == crate::cia402::controlword::QUICK_STOP)
+            .all(|w| *w == iaac_proto::cia402::controlword::command::QUICK_STOP)
     );
 }
 

@@ -4,7 +4,7 @@
 //!
 //! The sensor samples the wrench it is given (in its own frame, [Fx Fy Fz Tx Ty Tz] in N and N·m)
 //! every sample period and reports integer counts, a status word and a sample counter, the TxPDO
-//! of [`crate::devices::ForceTorqueSensor`]. Reading = C · (w + bias + noise) − tare, clamped to
+//! of [`crate::ft::ForceTorqueSensor`]. Reading = C · (w + bias + noise) − tare, clamped to
 //! the rated range; noise is uniform in ±noise per channel (the paper's section 4 noise model),
 //! drawn from a xoshiro256++ stream seeded at construction, so a run is reproducible.
 
@@ -13,43 +13,14 @@ use nalgebra::Matrix6;
 use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use crate::app_error::{AppError, non_negative, positive};
+use crate::app::FtFault;
+use crate::error::{AppError, non_negative, positive};
 
-/// Status word bits. A healthy sensor reports 0 (the engine treats any other value as a sensor
-/// error), so the status carries faults only; whether a tare is active is in [`FtSensorModel::tared`].
-pub mod status {
-    /// A channel is beyond the rated range (the reading is clamped to full scale).
-    pub const OVER_RANGE: u16 = 1 << 0;
-    /// The data are invalid (NaN-like pattern 0x80000000 on every channel).
-    pub const INVALID: u16 = 1 << 1;
-    /// The gauges are saturated (every channel pinned at ±0x7FFFFFFF).
-    pub const SATURATED: u16 = 1 << 2;
-    /// Summary: any fault bit above is set.
-    pub const ERROR: u16 = 1 << 15;
-}
-
-/// The NaN-like count pattern of an invalid sample.
-pub const INVALID_COUNTS: i32 = i32::MIN;
-
-/// Faults the sensor can be made to show.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FtFault {
-    /// Healthy.
-    None,
-    /// The readings freeze at their last value; the status stays clean. With `counter_frozen`
-    /// the sample counter stops too (a hung sensor), without it the counter keeps running (the
-    /// insidious case only a plausibility check finds).
-    Stuck {
-        /// Whether the sample counter stops as well.
-        counter_frozen: bool,
-    },
-    /// Every channel reads the NaN-like pattern 0x80000000, status [`status::INVALID`].
-    NanLike,
-    /// Every channel is pinned at ±0x7FFFFFFF by its sign, status [`status::SATURATED`].
-    Saturated,
-    /// The gauges report overload: every channel at ± full scale, status [`status::OVER_RANGE`].
-    OverRange,
-}
+/// The status word's bits (a healthy sensor reports 0: the engine treats any other value as a
+/// sensor error, so the status carries faults only; whether a tare is active is in
+/// [`FtSensorModel::tared`]) and the NaN-like count pattern of an invalid sample, as the engine
+/// reads them.
+pub use iaac_proto::ft::{INVALID_COUNTS, status};
 
 /// The sensor's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,7 +76,7 @@ impl FtParams {
         non_negative("force_noise", self.force_noise)?;
         non_negative("torque_noise", self.torque_noise)?;
         for b in self.bias.iter() {
-            crate::app_error::finite("bias", *b)?;
+            crate::error::finite("bias", *b)?;
         }
         positive("sample_period_ns", self.sample_period_ns as f64)?;
         // Full scale must fit the i32 counts.
@@ -177,7 +148,7 @@ impl FtSensorModel {
     /// are refused.
     pub fn set_calibration(&mut self, c: Matrix6<f64>) -> Result<(), AppError> {
         for v in c.iter() {
-            crate::app_error::finite("calibration", *v)?;
+            crate::error::finite("calibration", *v)?;
         }
         self.calibration = c;
         Ok(())
