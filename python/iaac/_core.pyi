@@ -162,6 +162,8 @@ class ConfigError(ValueError):
     allowed: str
     unstable: bool
 
+class EngineError(RuntimeError): ...
+
 class RunConfig:
     @staticmethod
     def from_toml(text: str) -> RunConfig: ...
@@ -445,6 +447,80 @@ STOP_KINDS: tuple[str, ...]
 #: The kinds of ``STOP_KINDS`` that are not faults: completed, commanded, shutdown.
 CLEAN_STOP_KINDS: frozenset[str]
 
+class Command:
+    """A request to the control cycle (crates/iaac-proto ``Command``); build one of its kinds,
+    which checks its values (``ValueError`` naming the field)."""
+
+    @property
+    def name(self) -> str:
+        """The command's name, one of ``COMMAND_NAMES``."""
+    def __eq__(self, other: object) -> bool: ...
+
+class SetForce(Command):
+    """Set the desired wrench fd (task frame, fx … tz, N and N·m)."""
+
+    def __init__(self, fd: Sequence[float]) -> None: ...
+    @property
+    def fd(self) -> tuple[float, ...]: ...
+
+class SetForceProfile(Command):
+    """Follow fd(t) on one force axis (0 = fx … 5 = tz) from now on, at most 8 pieces."""
+
+    def __init__(self, axis: int, profile: Profile) -> None: ...
+    @property
+    def axis(self) -> int: ...
+    @property
+    def profile(self) -> Profile: ...
+
+class SetGains(Command):
+    """Set one force axis' gains (0 = x … 5 = rz); applied bumplessly."""
+
+    def __init__(
+        self, axis: int, m: float, b: float, k: float, ki: float, u_max: float | None = None
+    ) -> None: ...
+    @property
+    def axis(self) -> int: ...
+    @property
+    def m(self) -> float: ...
+    @property
+    def b(self) -> float: ...
+    @property
+    def k(self) -> float: ...
+    @property
+    def ki(self) -> float: ...
+    @property
+    def u_max(self) -> float: ...
+
+class Start(Command):
+    """Start (or resume) the task."""
+
+    def __init__(self) -> None: ...
+
+class Pause(Command):
+    """Pause the task: hold the current reference."""
+
+    def __init__(self) -> None: ...
+
+class Stop(Command):
+    """Stop the task: ramp the force down and retract."""
+
+    def __init__(self) -> None: ...
+
+class Heartbeat(Command):
+    """The supervisor is alive (feeds the engine's watchdog)."""
+
+    def __init__(self, seq: int) -> None: ...
+    @property
+    def seq(self) -> int: ...
+
+class Shutdown(Command):
+    """Stop and leave the cycle: drives disabled, bus down."""
+
+    def __init__(self) -> None: ...
+
+#: Every command kind's ``name``, in the order of crates/iaac-proto ``Command``.
+COMMAND_NAMES: tuple[str, ...]
+
 class Engine:
     """The real-time engine of one run of a validated ``RunConfig``; nothing starts until
     ``start()``."""
@@ -453,12 +529,9 @@ class Engine:
     def start(self) -> None:
         """Starts the cycle thread (bring-up, then the cycle); GIL released. ``RuntimeError`` if
         already started or the engine refuses to start."""
-    def send(self, command: dict[str, Any]) -> None:
-        """Queues a command: ``{"command": "set_force", "fd": [6 floats]}``, ``{"command":
-        "set_gains", "axis": 0-5, "m", "b", "k", "ki", "u_max": float | None}``, ``start``,
-        ``pause``, ``stop``, ``{"command": "heartbeat", "seq": int}``, ``shutdown``.
-        ``ValueError`` naming the field for a malformed one (nothing sent); ``RuntimeError`` if
-        the engine is not running or the command ring is full."""
+    def send(self, command: Command) -> None:
+        """Queues a command (each kind checked its values when it was built). ``RuntimeError``
+        if the engine is not running or the command ring is full."""
     def drain(self, max: int | None = None) -> NDArray[np.void]:
         """Up to ``max`` queued telemetry samples (all if None), oldest first, as a structured
         ``numpy.ndarray`` of ``TELEMETRY_DTYPE``; empty when none. Never blocks; works after

@@ -3,8 +3,8 @@ what was refused (the key, the argument, the path), the value and what is allowe
 
 - :class:`ConfigError` — a refused run configuration; created in Rust (the schema's own
   refusals) and raised from Python alike, with ``key``, ``value``, ``allowed`` and ``unstable``.
-- :class:`EngineError`, :class:`EngineUnavailable` — the engine refused or failed, or this build
-  has no engine.
+- :class:`EngineError` — the engine refused or failed; created in Rust, raised by the binding.
+- :class:`EngineUnavailable` — this build has no engine.
 - :class:`UnsafeSocketError` — a control socket another user could hold.
 - :class:`ApiError` — a refused control request, with its reply ``code``.
 - :class:`CanSourceError` — the CAN force source could not be opened.
@@ -14,7 +14,7 @@ The command line maps them to one line on stderr and an exit status (``iaac._cli
 
 from __future__ import annotations
 
-from iaac._core import ConfigError
+from iaac._core import ConfigError, EngineError
 
 __all__ = [
     "ApiError",
@@ -24,10 +24,6 @@ __all__ = [
     "EngineUnavailable",
     "UnsafeSocketError",
 ]
-
-
-class EngineError(RuntimeError):
-    """The engine refused or failed (start, a full command ring, a cycle that is gone)."""
 
 
 class EngineUnavailable(EngineError):

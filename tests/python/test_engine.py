@@ -91,10 +91,9 @@ def test_commands_reach_the_cycle_and_a_stop_is_commanded():
     engine = _core.Engine(_core.RunConfig.default().with_changes(json.dumps(
         {"cycle": {"clock": "virtual", "duration": 200.0}, "task": {"autostart": False}})))
     engine.start()
-    engine.send({"command": "heartbeat", "seq": 1})
-    engine.send({"command": "set_gains", "axis": 2, "m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0,
-                 "u_max": None})
-    engine.send({"command": "stop"})
+    engine.send(_core.Heartbeat(1))
+    engine.send(_core.SetGains(2, 1.0, 300.0, 0.0, 5.0))
+    engine.send(_core.Stop())
     report = engine.join()
     assert report["stop"]["kind"] == "commanded", report["stop"]
     assert report["stats"]["cycles"] < 200_000
@@ -153,31 +152,46 @@ def test_bad_configs_are_refused_by_key(changes: dict, key: str):
     assert info.value.key == "(file)"
 
 
-@pytest.mark.parametrize(("command", "needle"), [
-    ({"command": "set_force", "fd": [0, 0, float("nan"), 0, 0, 0]}, "fd[2]"),
-    ({"command": "set_force", "fd": [0, 0, 5]}, "`fd` must have 6"),
-    ({"command": "set_gains", "axis": 7, "m": 1, "b": 1, "k": 0, "ki": 0}, "`axis` = 7"),
-    ({"command": "set_gains", "axis": 2, "m": -1, "b": 1, "k": 0, "ki": 0}, "m"),
-    ({"command": "set_gains", "axis": 2, "m": 1, "b": 1, "k": 0}, "`ki` is missing"),
-    ({"command": "warp"}, '"warp"'),
-    ({"command": "stop", "now": True}, "unknown key `now`"),
-    ({"fd": [0] * 6}, "`command` is missing"),
+@pytest.mark.parametrize(("build", "error", "needle"), [
+    (lambda: _core.SetForce([0, 0, float("nan"), 0, 0, 0]), ValueError, "fd[2]"),
+    (lambda: _core.SetForce([0, 0, 5]), ValueError, "parameter `fd`: must have shape (6,)"),
+    (lambda: _core.SetForce("abcdef"), TypeError, "`fd`"),
+    (lambda: _core.SetGains(True, 1, 1, 0, 0), TypeError, "`axis`"),
+    (lambda: _core.SetGains(2, "x", 1, 0, 0), TypeError, "`m`"),
+    (lambda: _core.SetGains(7, 1, 1, 0, 0), ValueError, "`axis`"),
+    (lambda: _core.SetGains(2, -1, 1, 0, 0), ValueError, "`m`"),
+    (lambda: _core.SetGains(2, 1, 1, 0, 0, 0.0), ValueError, "`u_max`"),
+    (lambda: _core.SetGains(2, 1, 1, 0), TypeError, "ki"),
+    (lambda: _core.SetForceProfile(2, _core.Profile.piecewise(
+        [(float(i), _core.Profile.constant(1.0)) for i in range(9)])), ValueError, "8"),
+    (lambda: _core.Heartbeat(-1), ValueError, "parameter `seq`: = -1"),
 ])
-def test_bad_commands_are_refused_by_name_and_nothing_is_sent(command: dict, needle: str):
-    engine = _core.Engine(_config(duration=0.6))
-    engine.start()
-    with pytest.raises(ValueError) as info:
-        engine.send(command)
+def test_a_bad_command_cannot_be_built_so_none_is_sent(build, error, needle: str):
+    with pytest.raises(error) as info:
+        build()
     assert needle in str(info.value)
-    report = engine.join()
-    # Nothing reached the cycle: the run ended on its cycle bound, not on a command.
-    assert report["stop"]["kind"] == "shutdown"
+
+
+def test_commands_are_the_engines_own_kinds():
+    commands = [_core.SetForce([0, 0, 5, 0, 0, 0]),
+                _core.SetForceProfile(2, _core.Profile.constant(5.0)),
+                _core.SetGains(2, 1.0, 300.0, 0.0, 5.0), _core.Start(), _core.Pause(),
+                _core.Stop(), _core.Heartbeat(7), _core.Shutdown()]
+    assert tuple(c.name for c in commands) == _core.COMMAND_NAMES
+    assert all(isinstance(c, _core.Command) for c in commands)
+    g = commands[2]
+    assert (g.axis, g.m, g.b, g.k, g.ki, g.u_max) == (2, 1.0, 300.0, 0.0, 5.0, float("inf"))
+    assert commands[0].fd == (0.0, 0.0, 5.0, 0.0, 0.0, 0.0) and commands[6].seq == 7
+    assert _core.SetGains(2, 1.0, 300.0, 0.0, 5.0) == g and _core.Stop() != _core.Start()
+    engine = _core.Engine(_config(duration=0.3))
+    with pytest.raises(TypeError):
+        engine.send({"command": "start"})  # only a built command goes to the ring
 
 
 def test_send_before_start_and_double_start_are_errors():
     engine = _core.Engine(_config(duration=0.3))
     with pytest.raises(RuntimeError, match="not running"):
-        engine.send({"command": "start"})
+        engine.send(_core.Start())
     with pytest.raises(RuntimeError, match="not started"):
         engine.join()
     engine.start()

@@ -35,7 +35,7 @@ def _faults(*events: dict[str, Any]) -> config.Config:
     return _default_run(bus={"emulator": {"faults": {"event": list(events)}}})
 
 
-def _run(rc: config.Config, commands: list[dict[str, Any]]) -> tuple[dict[str, Any], Any]:
+def _run(rc: config.Config, commands: list[_core.Command]) -> tuple[dict[str, Any], Any]:
     engine = _core.Engine(rc.native)
     engine.start()
     for c in commands:
@@ -44,9 +44,8 @@ def _run(rc: config.Config, commands: list[dict[str, Any]]) -> tuple[dict[str, A
     return report, engine.drain()
 
 
-def _gains(k: float) -> dict[str, Any]:
-    return {"command": "set_gains", "axis": 2, "m": 1.0, "b": 300.0, "k": k, "ki": 5.0,
-            "u_max": 50.0}
+def _gains(k: float) -> _core.SetGains:
+    return _core.SetGains(2, 1.0, 300.0, k, 5.0, 50.0)
 
 
 def test_the_cycle_refuses_a_stiffness_beyond_the_sampling_and_the_reference_stays_bounded():
@@ -79,7 +78,7 @@ def test_a_profile_past_the_force_limit_is_clamped_by_the_cycle():
         chunks.append(chunk)
         if len(chunk) and chunk["phase"][-1] >= 1:
             break
-    engine.send({"command": "set_force_profile", "axis": 2, "profile": profile})
+    engine.send(_core.SetForceProfile(2, profile))
     report = engine.join()
     samples = np.concatenate([*chunks, engine.drain()])
     limit = rc.safety.force_limit[2]

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from iaac import _core
 from iaac.run import api, config, engine, telemetry
 from supervised import wait_for
 
@@ -75,18 +76,10 @@ def test_a_bus_that_does_not_come_up_is_one_line_and_exit_3(tmp_path: Path) -> N
     assert rec.stop is not None and "iaac-none0" in rec.stop["stop"]["message"]
 
 
-def test_commands_become_the_bindings_dicts() -> None:
-    from iaac.run.engine import _command_dict
-
-    assert _command_dict(engine.SetForce((0, 0, 5, 0, 0, 0))) == {
-        "command": "set_force", "fd": [0.0, 0.0, 5.0, 0.0, 0.0, 0.0]}
-    assert _command_dict(engine.SetGains(2, 1.0, 300.0, 0.0, 5.0)) == {
-        "command": "set_gains", "axis": 2, "m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0}
-    assert _command_dict(engine.SetGains(2, 1.0, 300.0, 0.0, 5.0, 20.0))["u_max"] == 20.0
-    assert _command_dict(engine.Heartbeat(7)) == {"command": "heartbeat", "seq": 7}
-    for cmd, name in ((engine.Start(), "start"), (engine.Pause(), "pause"),
-                      (engine.Stop(), "stop"), (engine.Shutdown(), "shutdown")):
-        assert _command_dict(cmd) == {"command": name}
+def test_the_supervisors_commands_are_the_engines() -> None:
+    # Re-exported, not re-typed: what the supervisor builds is what the ring carries.
+    assert engine.SetGains is _core.SetGains and engine.Command is _core.Command
+    assert engine.Shutdown().name == "shutdown"
 
 
 # ---- real runs -----------------------------------------------------------------------------

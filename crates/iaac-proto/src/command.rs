@@ -64,6 +64,32 @@ pub enum Command {
 }
 
 impl Command {
+    /// Every command's name, in declaration order (what [`Command::name`] returns).
+    pub const NAMES: [&'static str; 8] = [
+        "set_force",
+        "set_force_profile",
+        "set_gains",
+        "start",
+        "pause",
+        "stop",
+        "heartbeat",
+        "shutdown",
+    ];
+
+    /// The command's name, snake case (`set_gains`): how logs and the Python classes name it.
+    pub const fn name(&self) -> &'static str {
+        Self::NAMES[match self {
+            Self::SetForce { .. } => 0,
+            Self::SetForceProfile { .. } => 1,
+            Self::SetGains { .. } => 2,
+            Self::Start => 3,
+            Self::Pause => 4,
+            Self::Stop => 5,
+            Self::Heartbeat { .. } => 6,
+            Self::Shutdown => 7,
+        }]
+    }
+
     /// Checks the command's values: a finite `fd`; an axis 0–5 and gains with m > 0, b > 0,
     /// k ≥ 0, ki ≥ 0 finite and u_max > 0.
     ///

@@ -1,33 +1,13 @@
 //! `iaac._core.RunConfig`: the run configuration (crates/iaac-daemon `config`) — the one
-//! description of a run — and `iaac._core.ConfigError`, the exception every refusal of it
-//! raises, with the key, the value and what is allowed as attributes.
+//! description of a run. Every refusal raises `iaac._core.ConfigError` (crate::errors), with the
+//! key, the value and what is allowed as attributes.
 
 use iaac_core::profile::ProfileSpec;
 use iaac_daemon::config::{ConfigError, DEFAULT_TOML, RunConfig};
-use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-create_exception!(
-    _core,
-    PyConfigError,
-    PyValueError,
-    "A refused run configuration: `key` (the key path as the file writes it, e.g. \
-     `controller.ki[2]`), `value` (what was found, shortened), `allowed`, and `unstable` (the \
-     stability check's refusal of gains in range); the message says it all in one line."
-);
-
-/// The Python exception of a refusal, with its fields as attributes.
-pub fn config_error(py: Python<'_>, e: ConfigError) -> PyErr {
-    let err = PyConfigError::new_err(e.message.clone());
-    let value = err.value(py);
-    for (name, v) in [("key", &e.key), ("value", &e.value), ("allowed", &e.allowed)] {
-        // Setting an attribute on a fresh exception instance cannot fail.
-        let _ = value.setattr(name, v.as_str());
-    }
-    let _ = value.setattr("unstable", e.unstable);
-    err
-}
+pub(crate) use crate::errors::config_error;
 
 /// A validated run configuration. Build it with `from_toml`, `from_bytes`, `load` or
 /// `default`; read it as plain data with `to_json` (every key, the default's included).
@@ -164,7 +144,6 @@ pub(crate) fn parse_profile(key: &str, json: &str) -> Result<ProfileSpec, Config
 /// Registers the configuration's class, exception and default text.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRunConfig>()?;
-    m.add("ConfigError", m.py().get_type::<PyConfigError>())?;
     m.add("DEFAULT_TOML", DEFAULT_TOML)?;
     m.add("CAN_FAULT_KINDS", iaac_daemon::config::CAN_FAULT_KINDS.to_vec())?;
     m.add("CAN_LOG_SUFFIXES", iaac_daemon::config::CAN_LOG_SUFFIXES.to_vec())?;

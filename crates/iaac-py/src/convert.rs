@@ -24,6 +24,19 @@ fn is_number(obj: &Bound<'_, PyAny>) -> bool {
 
 /// A real number (int or float, not bool), finite.
 pub fn scalar(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let value = real(parameter, obj)?;
+    if !value.is_finite() {
+        return Err(value_error(
+            parameter,
+            format!("must be finite, got {value}"),
+        ));
+    }
+    Ok(value)
+}
+
+/// A real number (int or float, not bool), infinite and NaN included (the caller's rule
+/// judges them).
+pub fn real(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     if obj.is_instance_of::<PyBool>() {
         return Err(type_error(parameter, "a number", "bool"));
     }
@@ -37,13 +50,20 @@ pub fn scalar(parameter: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     } else {
         return Err(type_error(parameter, "a number", &type_name(obj)));
     };
-    if !value.is_finite() {
-        return Err(value_error(
-            parameter,
-            format!("must be finite, got {value}"),
-        ));
-    }
     Ok(value)
+}
+
+/// A whole number 0 to `max` (an int or anything with `__index__`; not a bool, not a float).
+pub fn index(parameter: &str, obj: &Bound<'_, PyAny>, max: u64) -> PyResult<u64> {
+    if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<PyFloat>() {
+        return Err(type_error(parameter, "an integer", &type_name(obj)));
+    }
+    let n: i128 = obj
+        .extract()
+        .map_err(|_| type_error(parameter, "an integer", &type_name(obj)))?;
+    u64::try_from(n).ok().filter(|n| *n <= max).ok_or_else(|| {
+        value_error(parameter, format!("= {n} is out of range; allowed: 0 to {max}"))
+    })
 }
 
 /// A number applied to all six axes, or a sequence of six numbers (x, y, z, rx, ry, rz).

@@ -9,7 +9,6 @@
 
 use std::sync::Mutex;
 
-use iaac_core::profile::InlineProfile;
 use iaac_daemon::RunConfig;
 use iaac_daemon::run::{Finished, Run, start, start_with_source};
 use iaac_engine::cycle::{ForceSource, PhaseStats, StopReason, StopRecord};
@@ -19,15 +18,14 @@ use iaac_engine::ring::{
 };
 use iaac_engine::safety::Reaction;
 use iaac_engine::stats::StatsSnapshot;
-use iaac_proto::{AxisGains, Command, FAULT_BITS, STOP_KINDS, StopKind};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use iaac_proto::{FAULT_BITS, STOP_KINDS, StopKind};
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict, PyFrozenSet, PyList, PyTuple};
 
 use crate::convert::{numbers, six, stamped_wrench_to_py};
 use crate::config::{PyRunConfig, config_error};
-use crate::errors::value_error;
-use crate::profile::PyProfile;
+use crate::errors::{engine_error, value_error};
+use crate::command::PyCommand;
 
 enum State {
     /// Validated, not started; with the reading end of the external force slot
@@ -227,34 +225,6 @@ fn report_dict<'py>(py: Python<'py>, f: &Finished) -> PyResult<Bound<'py, PyDict
     Ok(d)
 }
 
-fn float6(d: &Bound<'_, PyDict>, key: &str) -> PyResult<[f64; 6]> {
-    let v = d
-        .get_item(key)?
-        .ok_or_else(|| PyValueError::new_err(format!("command: `{key}` is missing")))?;
-    let v: Vec<f64> = v
-        .extract()
-        .map_err(|_| PyValueError::new_err(format!("command: `{key}` must be 6 numbers")))?;
-    v.try_into().map_err(|v: Vec<f64>| {
-        PyValueError::new_err(format!(
-            "command: `{key}` must have 6 numbers, got {}",
-            v.len()
-        ))
-    })
-}
-
-fn number(d: &Bound<'_, PyDict>, key: &str) -> PyResult<f64> {
-    let v = d
-        .get_item(key)?
-        .ok_or_else(|| PyValueError::new_err(format!("command: `{key}` is missing")))?;
-    if v.is_instance_of::<pyo3::types::PyBool>() {
-        return Err(PyValueError::new_err(format!(
-            "command: `{key}` must be a number"
-        )));
-    }
-    v.extract()
-        .map_err(|_| PyValueError::new_err(format!("command: `{key}` must be a number")))
-}
-
 /// A time in seconds (a finite number >= 0, not a bool) as ns.
 fn seconds_ns(parameter: &str, v: &Bound<'_, PyAny>) -> PyResult<u64> {
     let t: f64 = if v.is_instance_of::<pyo3::types::PyBool>() {
@@ -284,107 +254,6 @@ fn integer(parameter: &str, v: &Bound<'_, PyAny>, max: u64, allowed: &str) -> Py
         Ok(n) if n <= max => Ok(n),
         _ => Err(bad()),
     }
-}
-
-/// The `axis` of a command dict, 0 to 5.
-fn axis_of(d: &Bound<'_, PyDict>) -> PyResult<u8> {
-    let axis: i64 = d
-        .get_item("axis")?
-        .ok_or_else(|| PyValueError::new_err("command: `axis` is missing"))?
-        .extract()
-        .map_err(|_| PyValueError::new_err("command: `axis` must be an integer 0 to 5"))?;
-    if !(0..6).contains(&axis) {
-        return Err(PyValueError::new_err(format!(
-            "command: `axis` = {axis}: allowed 0 to 5"
-        )));
-    }
-    Ok(axis as u8)
-}
-
-/// A command from its dict: `{"command": name, ...fields}`; unknown keys refused.
-fn parse_command(d: &Bound<'_, PyDict>) -> PyResult<Command> {
-    let name: String = d
-        .get_item("command")?
-        .ok_or_else(|| PyValueError::new_err("command: `command` is missing (set_force, set_force_profile, set_gains, start, pause, stop, heartbeat, shutdown)"))?
-        .extract()
-        .map_err(|_| PyValueError::new_err("command: `command` must be a string"))?;
-    let (command, keys): (Command, &[&str]) = match name.as_str() {
-        "set_force" => (
-            Command::SetForce {
-                fd: float6(d, "fd")?,
-            },
-            &["fd"],
-        ),
-        "set_force_profile" => {
-            let axis = axis_of(d)?;
-            let profile = d
-                .get_item("profile")?
-                .ok_or_else(|| PyValueError::new_err("command: `profile` is missing"))?;
-            let profile = profile
-                .cast::<PyProfile>()
-                .map_err(|_| PyValueError::new_err("command: `profile` must be an iaac.Profile"))?;
-            let inline = InlineProfile::new(&profile.get().inner)
-                .map_err(|e| PyValueError::new_err(format!("command: profile: {e}")))?;
-            (
-                Command::SetForceProfile {
-                    axis,
-                    profile: inline,
-                },
-                &["axis", "profile"],
-            )
-        }
-        "set_gains" => {
-            let axis = axis_of(d)?;
-            let u_max = match d.get_item("u_max")? {
-                None => f64::INFINITY,
-                Some(v) if v.is_none() => f64::INFINITY,
-                Some(_) => number(d, "u_max")?,
-            };
-            (
-                Command::SetGains {
-                    axis,
-                    gains: AxisGains {
-                        m: number(d, "m")?,
-                        b: number(d, "b")?,
-                        k: number(d, "k")?,
-                        ki: number(d, "ki")?,
-                        u_max,
-                    },
-                },
-                &["axis", "m", "b", "k", "ki", "u_max"],
-            )
-        }
-        "start" => (Command::Start, &[]),
-        "pause" => (Command::Pause, &[]),
-        "stop" => (Command::Stop, &[]),
-        "shutdown" => (Command::Shutdown, &[]),
-        "heartbeat" => {
-            let seq: u64 = match d.get_item("seq")? {
-                None => 0,
-                Some(v) => v
-                    .extract()
-                    .map_err(|_| PyValueError::new_err("command: `seq` must be an integer >= 0"))?,
-            };
-            (Command::Heartbeat { seq }, &["seq"])
-        }
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "command: `command` = {other:?}: allowed set_force, set_force_profile, set_gains, start, pause, stop, heartbeat, shutdown"
-            )));
-        }
-    };
-    for k in d.keys() {
-        let k: String = k.extract()?;
-        if k != "command" && !keys.contains(&k.as_str()) {
-            return Err(PyValueError::new_err(format!(
-                "command: unknown key `{k}` for {name}"
-            )));
-        }
-    }
-    command
-        .check()
-        .map_err(|e| PyValueError::new_err(format!("command: {e}")))?;
-    Ok(command)
 }
 
 #[pymethods]
@@ -478,7 +347,7 @@ impl PyEngine {
                 State::Configured(c, s) => (c, s),
                 other => {
                     *st = other;
-                    return Err(PyRuntimeError::new_err("engine: already started"));
+                    return Err(engine_error("engine: already started"));
                 }
             }
         };
@@ -494,22 +363,22 @@ impl PyEngine {
             }
             Err(e) => {
                 *st = State::Failed;
-                Err(PyRuntimeError::new_err(e.to_string()))
+                Err(engine_error(e))
             }
         }
     }
 
-    /// Sends a command dict (`{"command": "set_force", "fd": [...]}`, …). A malformed one
-    /// raises ValueError and nothing is sent.
-    fn send(&self, command: &Bound<'_, PyDict>) -> PyResult<()> {
-        let c = parse_command(command)?;
+    /// Sends a command (an `iaac._core.Command`: `SetForce`, `SetGains`, …; each was checked
+    /// when it was built).
+    fn send(&self, command: PyRef<'_, PyCommand>) -> PyResult<()> {
+        let c = command.inner;
         let mut st = locked(&self.state);
         match &mut *st {
             State::Running(run) => run
                 .engine
                 .send(c)
-                .map_err(|e| PyRuntimeError::new_err(format!("engine: {e}"))),
-            _ => Err(PyRuntimeError::new_err("engine: not running")),
+                .map_err(|e| engine_error(format!("engine: {e}"))),
+            _ => Err(engine_error("engine: not running")),
         }
     }
 
@@ -537,9 +406,9 @@ impl PyEngine {
             State::Joined { report, .. } => report
                 .bind(py)
                 .get_item("stats")?
-                .ok_or_else(|| PyRuntimeError::new_err("report without stats"))?
+                .ok_or_else(|| engine_error("engine: report without stats"))?
                 .cast_into::<PyDict>()
-                .map_err(|e| PyRuntimeError::new_err(e.to_string())),
+                .map_err(|e| engine_error(e)),
             _ => stats_dict(py, &StatsSnapshot::default()),
         }
     }
@@ -570,7 +439,7 @@ impl PyEngine {
                     State::Running(_) | State::Busy => {}
                     State::Joined { report, .. } => return Ok(report.bind(py).clone()),
                     State::Configured(..) | State::Failed => {
-                        return Err(PyRuntimeError::new_err("engine: not started"));
+                        return Err(engine_error("engine: not started"));
                     }
                 }
             }
@@ -590,7 +459,7 @@ impl PyEngine {
             }
             Err(e) => {
                 *st = State::Failed;
-                Err(PyRuntimeError::new_err(e.to_string()))
+                Err(engine_error(e))
             }
         }
     }

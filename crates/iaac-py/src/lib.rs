@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 mod accuracy;
 mod admittance;
 mod baselines;
+mod command;
 mod config;
 mod convert;
 mod emulator;
@@ -39,7 +40,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
     stability::register(m)?;
     m.add_class::<emulator::PyEmulator>()?;
+    errors::register(m)?;
     config::register(m)?;
+    command::register(m)?;
     engine::register(m)?;
     Ok(())
 }

@@ -32,9 +32,6 @@ Contract of an :class:`EngineHandle`:
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from iaac import _core
@@ -97,96 +94,17 @@ def is_fault(stop: dict[str, Any] | None) -> bool:
     return stop is None or stop.get("kind") not in _core.CLEAN_STOP_KINDS
 
 
-def _finite6(name: str, values: Sequence[float]) -> tuple[float, ...]:
-    if len(values) != 6:
-        raise ValueError(f"{name} must have 6 components (fx, fy, fz, tx, ty, tz), "
-                         f"got {len(values)}")
-    out = []
-    for i, v in enumerate(values):
-        x = float(v)
-        if not math.isfinite(x):
-            raise ValueError(f"{name}[{i}] = {x!r} is out of range; allowed: a finite number")
-        out.append(x)
-    return tuple(out)
-
-
-@dataclass(frozen=True)
-class SetForce:
-    """Set the desired wrench fd (task frame, N and N·m)."""
-
-    fd: tuple[float, ...]
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "fd", _finite6("fd", self.fd))
-
-
-@dataclass(frozen=True)
-class SetForceProfile:
-    """Follow the profile fd(t) on one force axis (0 = fx … 5 = tz) from now on, evaluated by the
-    engine every cycle (t from the cycle that takes it, paused with the task), clamped to the
-    force limit; the other axes keep their desired wrench. ``profile`` is an ``iaac.Profile``
-    of at most 8 pieces."""
-
-    axis: int
-    profile: Any
-
-    def __post_init__(self) -> None:
-        if not (isinstance(self.axis, int) and 0 <= self.axis <= 5):
-            raise ValueError(f"axis = {self.axis!r} is out of range; allowed: 0 to 5")
-
-
-@dataclass(frozen=True)
-class SetGains:
-    """Set one force axis' gains (0 = x … 5 = rz); the engine applies them bumplessly."""
-
-    axis: int
-    m: float
-    b: float
-    k: float
-    ki: float
-    u_max: float = math.inf
-
-    def __post_init__(self) -> None:
-        if not (isinstance(self.axis, int) and 0 <= self.axis <= 5):
-            raise ValueError(f"axis = {self.axis!r} is out of range; allowed: 0 to 5")
-        for name, lo_open in (("m", True), ("b", True), ("k", False), ("ki", False)):
-            v = float(getattr(self, name))
-            if not math.isfinite(v) or v < 0.0 or (lo_open and v == 0.0):
-                allowed = "a value > 0" if lo_open else "a value >= 0"
-                raise ValueError(f"{name} = {v!r} is out of range; allowed: {allowed}")
-        if math.isnan(self.u_max) or self.u_max <= 0.0:
-            raise ValueError(f"u_max = {self.u_max!r} is out of range; allowed: a value > 0 "
-                             f"(inf for none)")
-
-
-@dataclass(frozen=True)
-class Start:
-    """Start (or resume) the task."""
-
-
-@dataclass(frozen=True)
-class Pause:
-    """Pause the task: hold the current reference."""
-
-
-@dataclass(frozen=True)
-class Stop:
-    """Stop the task: ramp the force down and retract."""
-
-
-@dataclass(frozen=True)
-class Heartbeat:
-    """The supervisor is alive (feeds the engine's watchdog)."""
-
-    seq: int
-
-
-@dataclass(frozen=True)
-class Shutdown:
-    """Stop and leave the cycle: drives disabled, bus down."""
-
-
-Command = SetForce | SetForceProfile | SetGains | Start | Pause | Stop | Heartbeat | Shutdown
+#: The engine's commands: iaac-proto's ``Command`` as native classes (each checks its values
+#: when it is built, with the engine's own rule), re-exported, not re-typed.
+Command = _core.Command
+SetForce = _core.SetForce
+SetForceProfile = _core.SetForceProfile
+SetGains = _core.SetGains
+Start = _core.Start
+Pause = _core.Pause
+Stop = _core.Stop
+Heartbeat = _core.Heartbeat
+Shutdown = _core.Shutdown
 
 
 @runtime_checkable
@@ -210,27 +128,6 @@ class EngineHandle(Protocol):
 
     def join(self, timeout: float | None = None) -> bool:
         """Wait for the cycle thread to end."""
-
-
-def _command_dict(command: Command) -> dict[str, Any]:
-    """A command dataclass as the binding's ``{"command": name, ...}`` dict."""
-    if isinstance(command, SetForce):
-        return {"command": "set_force", "fd": list(command.fd)}
-    if isinstance(command, SetForceProfile):
-        return {"command": "set_force_profile", "axis": command.axis, "profile": command.profile}
-    if isinstance(command, SetGains):
-        d: dict[str, Any] = {"command": "set_gains", "axis": command.axis, "m": command.m,
-                             "b": command.b, "k": command.k, "ki": command.ki}
-        if math.isfinite(command.u_max):
-            d["u_max"] = command.u_max
-        return d
-    if isinstance(command, Heartbeat):
-        return {"command": "heartbeat", "seq": int(command.seq)}
-    names = {Start: "start", Pause: "pause", Stop: "stop", Shutdown: "shutdown"}
-    for cls, name in names.items():
-        if isinstance(command, cls):
-            return {"command": name}
-    raise TypeError(f"not an engine command: {command!r}")
 
 
 #: The ``stopped`` fault bit (FaultFlags): the cycle is in a stop.
@@ -306,18 +203,12 @@ class NativeEngine:
 
     def start(self) -> None:
         """Start the cycle thread; :class:`EngineError` when bring-up fails."""
-        try:
-            self._engine.start()
-        except RuntimeError as exc:
-            raise EngineError(str(exc)) from exc
+        self._engine.start()
 
     def send(self, command: Command) -> None:
-        """Queue a command; ``ValueError`` for a bad value, :class:`EngineError` when the ring is
-        full or the cycle is gone."""
-        try:
-            self._engine.send(_command_dict(command))
-        except RuntimeError as exc:
-            raise EngineError(str(exc)) from exc
+        """Queue a command (its values were checked when it was built); :class:`EngineError`
+        when the ring is full or the cycle is gone."""
+        self._engine.send(command)
 
     def publish_force(self, wrench: Any, stamp: float, seq: int, status: int = 0) -> None:
         """Hand one sample of the external force source to the cycle (see
