@@ -159,9 +159,11 @@ def _with_world(c: config.Config, **changes: Any) -> config.Config:
 
 
 def without_noise(c: config.Config) -> config.Config:
-    """``c`` with the emulated sensor's noise off (nothing else changes: no re-validation
-    needed, the noise enters no check)."""
-    return _with_world(c, noise=0.0)
+    """``c`` with the emulated sensor's noise off and, as the configuration does for a
+    noise-free emulated sensor, the stuck-sensor check off (a quiet sensor repeats its
+    readings by design). Nothing else changes: the noise enters no other check."""
+    quiet = _with_world(c, noise=0.0)
+    return dataclasses.replace(quiet, safety=dataclasses.replace(c.safety, stuck_samples=0))
 
 
 def with_encoder(c: config.Config, counts_per_rev: int) -> config.Config:
