@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from fractions import Fraction
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -53,7 +54,9 @@ from iaac import _core
 
 __all__ = [
     "Analysis",
+    "CONTACT_NUMBER_RANGE",
     "Margins",
+    "OutOfRangeError",
     "SlowResponseError",
     "StepMetrics",
     "admittance_tf",
@@ -72,6 +75,7 @@ __all__ = [
     "force_tf",
     "loop_tf",
     "margins",
+    "range_error",
     "routh_bound",
     "step_metrics",
     "validate_parameters",
@@ -90,6 +94,9 @@ _STEP_SAMPLES_PER_FAST_TIME_CONSTANT = 50.0
 # python-control steps continuous responses in a Python loop: keep them short.
 _STEP_MIN_CONTINUOUS_SAMPLES = 1_000
 _STEP_MAX_CONTINUOUS_SAMPLES = 20_000
+# Widest spread of decay rates (fastest/slowest) of a continuous step response that is measured:
+# past it the matrix exponentials of the coarse grids overflow.
+_STEP_MAX_CONTINUOUS_SPAN = 1e8
 
 
 # --------------------------------------------------------------------------------------------------
@@ -752,18 +759,51 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
             fastest = float(np.max(np.abs(poles)))
         else:
             slowest = fastest = 1.0
+        if fastest > _STEP_MAX_CONTINUOUS_SPAN * slowest:
+            raise SlowResponseError(
+                f"the step response spans too many time scales to measure: its slowest pole "
+                f"decays {fastest / slowest:.3g} times slower than its fastest, more than "
+                f"{_STEP_MAX_CONTINUOUS_SPAN:.0e}")
         t_final = _STEP_HORIZON_TIME_CONSTANTS / slowest
-        n = math.ceil(t_final * fastest * _STEP_SAMPLES_PER_FAST_TIME_CONSTANT) + 1
-        n = min(max(n, _STEP_MIN_CONTINUOUS_SAMPLES), _STEP_MAX_CONTINUOUS_SAMPLES)
+        needed = math.ceil(t_final * fastest * _STEP_SAMPLES_PER_FAST_TIME_CONSTANT) + 1
         dc = _to_float(control.dcgain(tf))
-        info = control.step_info(tf, timepts=np.linspace(0.0, t_final, n),
-                                 SettlingTimeThreshold=thr)
+        t, y = _continuous_step(tf, t_final, needed)
+        info = control.step_info(y, timepts=t, final_output=dc, SettlingTimeThreshold=thr)
     return StepMetrics(
         rise_time=float(info["RiseTime"]),
         overshoot=float(info["Overshoot"]),
         settling_time=float(info["SettlingTime"]),
         steady_state_error=1.0 - dc,
     )
+
+
+def _continuous_step(tf: control.TransferFunction, t_final: float,
+                     needed: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The unit step response over ``[0, t_final]``, exact at its samples (python-control's
+    matrix exponential), ``needed`` uniform samples resolving the fastest mode.
+
+    Up to :data:`_STEP_MAX_CONTINUOUS_SAMPLES` that is one uniform grid. Beyond (python-control
+    steps it in a Python loop), grids of that many samples whose spacing grows a hundredfold
+    from one to the next, each taken where the one before ends: every instant t is sampled at
+    most t/200 apart after the first grid, so a mode still alive at t (time constant ≳ t/50)
+    is resolved too.
+    """
+    cap = _STEP_MAX_CONTINUOUS_SAMPLES
+    if needed <= cap:
+        t = np.linspace(0.0, t_final, max(needed, _STEP_MIN_CONTINUOUS_SAMPLES))
+        return t, np.asarray(control.step_response(tf, T=t).outputs, dtype=np.float64)
+    h = t_final / (needed - 1)
+    times, values, covered = [], [], -1.0
+    while covered < t_final:
+        t = np.arange(cap) * h
+        if t[-1] >= t_final:
+            t = np.linspace(0.0, t_final, max(round(t_final / h) + 1, 2))
+        y = np.asarray(control.step_response(tf, T=t).outputs, dtype=np.float64)
+        later = t > covered
+        times.append(t[later])
+        values.append(y[later])
+        covered, h = float(t[-1]), h * 100.0
+    return np.concatenate(times), np.concatenate(values)
 
 
 @dataclass(frozen=True, slots=True)
@@ -858,7 +898,12 @@ class Analysis:
     Attributes:
         m, b, k, ki, ke, dt, delay: the analyzed parameters.
         routh_bound: continuous bound on ki, eq. (21) (1/s).
-        discrete_ki_bound: bound on ki of the sampled loop with its delay (1/s).
+        discrete_ki_bound: upper end of the stable interval of ki of the sampled loop with its
+            delay (1/s): the interval from 0+ (:func:`discrete_ki_bound`), or the one that
+            holds the analyzed ki when that is stable beyond it.
+        discrete_ki_floor: lower end of that interval (1/s): 0, or, when the loop is stable at
+            the analyzed ki but not for every smaller one (a lightly damped admittance that the
+            integral action stabilizes), where its stable interval begins.
         continuous_stable: the continuous loop (17) is stable.
         discrete_stable: the sampled loop with its measurement delay is stable.
         continuous_poles: poles of (17), most critical first (1/s).
@@ -881,6 +926,7 @@ class Analysis:
     delay: int
     routh_bound: float
     discrete_ki_bound: float
+    discrete_ki_floor: float
     continuous_stable: bool
     discrete_stable: bool
     continuous_poles: tuple[complex, ...]
@@ -908,6 +954,7 @@ class Analysis:
                            "dt": self.dt, "delay": self.delay},
             "routh_bound": _json_number(self.routh_bound),
             "discrete_ki_bound": _json_number(self.discrete_ki_bound),
+            "discrete_ki_floor": self.discrete_ki_floor,
             "stable": self.stable,
             "continuous": {
                 "stable": self.continuous_stable,
@@ -926,6 +973,109 @@ class Analysis:
         }
 
 
+class OutOfRangeError(ValueError):
+    """Parameters valid one by one, together outside the range :func:`analyze` is accurate for.
+
+    The message names the parameter, its value and what is allowed (see :func:`range_error`).
+    """
+
+
+#: The range of the contact number ``ke T²/m`` that :func:`analyze` accepts: the contact's
+#: loop gain at the sampling rate (the spring's mode ``sqrt(ke/m)`` in units of ``1/T``,
+#: squared). Outside it the loop polynomials' coefficients span so many decades that float64
+#: loses the contact: below about 1e-14 scipy's transfer-function conversion takes its
+#: coefficients for zeros, above about 1e15 the sampled poles reach z = ∞ by rounding. The
+#: range keeps a hundredfold margin from both.
+CONTACT_NUMBER_RANGE = (1e-12, 1e12)
+
+
+def range_error(m: float, b: float, k: float, ki: float, ke: float, dt: float) -> str | None:
+    """Why the parameters lie outside the range :func:`analyze` is accurate for, or None.
+
+    The range is the engine's sampled range (``iaac._core.sampled_gain_error``: m from 1e-6 to
+    1e6, ``k T²/m <= 1``, ``b T/m <= 10``, ``ki T <= 1``: where the sampled analysis describes
+    the law the engine runs, so that whatever is analysed here can be run, and nothing the
+    engine refuses is called stable), and the contact number ``ke T²/m`` within
+    :data:`CONTACT_NUMBER_RANGE`. Parameters must be valid first (:func:`validate_parameters`).
+
+    Returns:
+        ``"<name> = <value> is out of the range this analysis is accurate for; allowed: …"``,
+        naming the first parameter found outside, or None inside the range.
+    """
+    refused = _core.sampled_gain_error(m, b, k, ki, dt)
+    if refused is not None:
+        name, value, allowed = refused
+        # the engine's words, and the limit they give at these m and dt
+        limit = {"b": (10.0 * m / dt, "N s/m"), "k": (m / (dt * dt), "N/m"),
+                 "ki": (1.0 / dt, "1/s")}.get(name)
+        here = f", here {name} <= {limit[0]:.6g} {limit[1]}" if limit else ""
+        return (f"{name} = {value!r} is out of the range this analysis is accurate for; "
+                f"allowed: {allowed}{here}")
+    lo, hi = CONTACT_NUMBER_RANGE
+    contact = ke * dt * dt / m
+    if not lo <= contact <= hi:
+        return (f"ke = {ke!r} is out of the range this analysis is accurate for; allowed: "
+                f"{lo:g} m/T² <= ke <= {hi:g} m/T² (the contact number ke T²/m is "
+                f"{contact:.3g}), here {lo * m / (dt * dt):.3g} to {hi * m / (dt * dt):.3g} N/m")
+    return None
+
+
+def _admittance_only_poles(m: float, b: float, k: float, ke: float, dt: float,
+                           delay: int) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    """Continuous and sampled closed-loop poles of ki = 0, the integrator cancelled.
+
+    With ki = 0 the law is the admittance ``1/(m s² + b s + k)``: H(s) = (s + 0)/(s (…)) has the
+    pole at s = 0 and the zero at s = −ki on top of each other, an exact cancellation. The loop
+    then has ``2`` (continuous) and ``2 + delay`` (sampled) poles, from the reduced p-plane
+    polynomial (see ``_p_plane_loop``).
+    """
+    cont = np.roots([m, b, k + ke]).astype(np.complex128)
+    num, den = _p_plane_loop(m, b, k, 0.0, ke, dt, delay, reduced=True)
+    p = np.roots(np.polyadd(den, num)).astype(np.complex128)
+    return _sort_continuous(cont), _sort_discrete((1.0 + p) / (1.0 - p))
+
+
+def _hurwitz(coeffs: NDArray[np.float64]) -> bool:
+    """Whether every root of the real polynomial ``coeffs`` (highest power first) has Re < 0.
+
+    The Routh array in exact rational arithmetic on the float coefficients as given: no rounding
+    enters the verdict (a zero in the first column means a root on or right of the axis, or a
+    pair symmetric about it: not strictly stable).
+    """
+    c = [Fraction(float(x)) for x in np.trim_zeros(np.asarray(coeffs, dtype=np.float64), "f")]
+    if c and c[0] < 0:
+        c = [-x for x in c]
+    rows = [c[0::2], c[1::2]]
+    while len(rows[-1]) < len(rows[-2]):
+        rows[-1].append(Fraction(0))
+    for _ in range(len(c) - 2):
+        a, b_ = rows[-2], rows[-1]
+        if b_[0] == 0:
+            return False
+        nxt = [(b_[0] * a[i + 1] - a[0] * b_[i + 1]) / b_[0] for i in range(len(a) - 1)]
+        rows.append(nxt + [Fraction(0)] * (len(b_) - len(nxt)))
+    return all(r[0] > 0 for r in rows[: len(c)])
+
+
+def _admittance_only_force_tfs(m: float, b: float, k: float, ke: float, dt: float, delay: int
+                               ) -> tuple[control.TransferFunction, control.TransferFunction]:
+    """F/Fd of ki = 0, continuous ``ke / (m s² + b s + k + ke)`` and sampled (Tustin, delay)."""
+    cont = control.tf([ke], [m, b, k + ke])
+    nh, dh = _tustin(np.array([1.0]), np.array([m, b, k]), dt)
+    den = np.polyadd(np.concatenate([dh, np.zeros(delay)]), ke * nh)
+    return cont, control.tf(ke * nh, den, dt)
+
+
+def _step_or_note(sys: control.TransferFunction, label: str,
+                  notes: list[str]) -> StepMetrics:
+    """Step metrics of a stable loop, or NaN and a note when it settles too slowly to measure."""
+    try:
+        return step_metrics(sys)
+    except SlowResponseError as exc:
+        notes.append(f"{label} step metrics not measured: {exc}")
+        return StepMetrics(math.nan, math.nan, math.nan, math.nan)
+
+
 def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
             delay: int = 1) -> Analysis:
     """Analyze one axis: Routh bound, stability and poles of the continuous and the sampled delayed
@@ -935,15 +1085,22 @@ def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
         m: virtual mass (kg), > 0.
         b: virtual damping (N s/m), >= 0.
         k: virtual stiffness (N/m), >= 0.
-        ki: integral gain (1/s), >= 0.
+        ki: integral gain (1/s), >= 0; 0 is the plain admittance (the integrator's pole and the
+            zero at −ki cancel exactly): its loops have 2 and 2 + delay poles, stable for b > 0
+            (continuous), and its force step keeps the error ``k / (k + ke)``.
         ke: contact stiffness (N/m), > 0.
         dt: control period (s), > 0.
         delay: measurement delay in samples, integer in [0, MAX_DELAY].
 
-    A stable sampled loop that settles too slowly for its step response to be simulated (more than
-    5e6 samples, see :func:`step_metrics`) gets NaN step metrics and a line in ``notes``.
+    The verdicts agree with the bounds by construction: the continuous loop is stable iff
+    ``0 < ki < routh_bound`` (21) (for ki = 0: iff b > 0), and the sampled loop's verdict and its
+    ki bound come from the same sign test (:func:`discrete_stable`, :func:`discrete_ki_bound`).
+    A stable loop that settles too slowly for its step response to be simulated (more than 5e6
+    samples, see :func:`step_metrics`) gets NaN step metrics and a line in ``notes``.
 
     Raises:
+        OutOfRangeError: (a ValueError) the parameters lie outside the range this analysis is
+            accurate for (:func:`range_error`).
         ValueError: a parameter is out of range (the message names it).
         TypeError: a parameter is not a real number (delay: not an integer).
     """
@@ -952,33 +1109,101 @@ def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
     ke = _positive("ke", ke)
     dt = _positive("dt", dt)
     delay = _delay(delay)
-    cpoles = continuous_poles(m, b, k, ki, ke)
-    dpoles = discrete_poles(m, b, k, ki, ke, dt, delay)
-    c_stable = continuous_stable(m, b, k, ki, ke)
-    d_stable = discrete_stable(m, b, k, ki, ke, dt, delay)
-    # An unstable loop has no steady state; skipping the simulation also keeps a rounding-level
-    # "stable" verdict on a marginal pole (ki = 0) from asking for an endless step response.
-    nan_step = StepMetrics(math.nan, math.nan, math.nan, math.nan)
+    refused = range_error(m, b, k, ki, ke, dt)
+    if refused is not None:
+        raise OutOfRangeError(refused)
+    # The loop depends on the gains only through b T/m, k T²/m, ki T and ke T²/m (time in
+    # periods, forces per unit mass): analysed in those numbers, nothing over- or underflows
+    # whatever the units; times are scaled back by T, frequencies by 1/T.
+    beta, kappa, iota, eps = b * dt / m, k * dt * dt / m, ki * dt, ke * dt * dt / m
+    unit = (1.0, beta, kappa, iota, eps)
     notes: list[str] = []
-    c_step = step_metrics(force_tf(m, b, k, ki, ke)) if c_stable else nan_step
-    d_step = nan_step
-    if d_stable:
-        try:
-            d_step = step_metrics(discrete_force_tf(m, b, k, ki, ke, dt, delay))
-        except SlowResponseError as exc:
-            notes.append(f"discrete step metrics not measured: {exc}")
+    if ki == 0.0:
+        cpoles, dpoles = _admittance_only_poles(1.0, beta, kappa, eps, 1.0, delay)
+        c_stable = beta > 0.0
+        radius = float(np.max(np.abs(dpoles)))
+        num, den = _p_plane_loop(1.0, beta, kappa, 0.0, eps, 1.0, delay, reduced=True)
+        d_stable = _hurwitz(np.polyadd(den, num))
+        c_tf, d_tf = _admittance_only_force_tfs(1.0, beta, kappa, eps, 1.0, delay)
+        notes.append("ki = 0: the plain admittance 1/(m s² + b s + k) (the integrator's pole at "
+                     "s = 0 cancels the zero at s = −ki)")
+    else:
+        cpoles = continuous_poles(*unit)
+        dpoles = discrete_poles(*unit, 1.0, delay)
+        c_stable = iota < routh_bound(1.0, beta, kappa, eps)
+        d_stable = discrete_stable(*unit, 1.0, delay)
+        radius = _core.sampled_loop_pole_radius(*unit, 1.0, delay)
+        c_tf, d_tf = force_tf(*unit), discrete_force_tf(*unit, 1.0, delay)
+    # The radius is resolved to about 2e-13: a pole closer to the unit circle than that is put
+    # on the side of it the exact verdict says.
+    radius = min(radius, 1.0) if d_stable else max(radius, 1.0)
+    interval = _stable_interval(beta, kappa, iota, eps, delay, d_stable)
+    if interval[0] > 0.0:
+        notes.append(f"the sampled loop is stable for ki from {interval[0] / dt:.6g} to "
+                     f"{interval[1] / dt:.6g} 1/s only: unstable below, its admittance too lightly "
+                     f"damped for the delay without the integral action")
+    # An unstable loop has no steady state: its metrics are NaN, nothing is simulated. The
+    # sampled loop's coefficients are those of the period T: only its time axis is in seconds.
+    nan_step = StepMetrics(math.nan, math.nan, math.nan, math.nan)
+    c_step = _step_or_note(c_tf, "continuous", notes) if c_stable else nan_step
+    d_tf = control.tf(_num(d_tf), _den(d_tf), dt)
+    d_step = _step_or_note(d_tf, "discrete", notes) if d_stable else nan_step
     return Analysis(
         m=m, b=b, k=k, ki=ki, ke=ke, dt=dt, delay=delay,
         routh_bound=routh_bound(m, b, k, ke),
-        discrete_ki_bound=discrete_ki_bound(m, b, k, ke, dt, delay),
+        discrete_ki_bound=interval[1] / dt,
+        discrete_ki_floor=interval[0] / dt,
         continuous_stable=c_stable,
         discrete_stable=d_stable,
-        continuous_poles=tuple(complex(p) for p in cpoles),
+        continuous_poles=tuple(complex(p) / dt for p in cpoles),
         discrete_poles=tuple(complex(p) for p in dpoles),
-        discrete_pole_radius=float(np.max(np.abs(dpoles))),
-        continuous_step=c_step,
+        discrete_pole_radius=radius,
+        continuous_step=_in_seconds(c_step, dt),
         discrete_step=d_step,
-        continuous_margins=margins(m, b, k, ki, ke),
-        discrete_margins=margins(m, b, k, ki, ke, dt, delay),
+        continuous_margins=_in_hertz(margins(*unit), dt),
+        discrete_margins=_in_hertz(margins(*unit, 1.0, delay), dt),
         notes=tuple(notes),
     )
+
+
+#: Ratio of the geometric scan of :func:`_stable_interval` (that of :func:`discrete_ki_bound`).
+_SCAN_RATIO = 2.0 ** 0.125
+
+
+def _stable_interval(beta: float, kappa: float, iota: float, eps: float, delay: int,
+                     stable: bool, rtol: float = 1e-9) -> tuple[float, float]:
+    """The stable interval of ``ki T`` of the sampled loop (in periods) that the analysis reports.
+
+    Normally that from 0+ (:func:`discrete_ki_bound`); when the loop is stable at ``iota`` above
+    it, the interval around ``iota`` instead — scanned geometrically down and up from ``iota``
+    and both ends bisected on the same sign test to ``rtol``, so that the verdict at ``iota``
+    and the reported interval never disagree.
+    """
+    bound = discrete_ki_bound(1.0, beta, kappa, eps, 1.0, delay, rtol=rtol)
+    if not stable or iota <= bound * (1.0 + rtol):
+        return 0.0, bound
+
+    def stable_at(x: float) -> bool:
+        return bool(_core.sampled_loop_stable(1.0, beta, kappa, x, eps, 1.0, delay))
+
+    def edge(inside: float, step: float) -> float:
+        outside = inside * step
+        while stable_at(outside) and 1e-300 < outside < 1e300:
+            inside, outside = outside, outside * step
+        while abs(outside - inside) > rtol * max(inside, outside):
+            mid = math.sqrt(inside * outside)
+            inside, outside = (mid, outside) if stable_at(mid) else (inside, mid)
+        return inside
+
+    return edge(iota, 1.0 / _SCAN_RATIO), edge(iota, _SCAN_RATIO)
+
+
+def _in_seconds(s: StepMetrics, dt: float) -> StepMetrics:
+    """Step metrics of the loop in periods, times scaled to seconds."""
+    return StepMetrics(s.rise_time * dt, s.overshoot, s.settling_time * dt, s.steady_state_error)
+
+
+def _in_hertz(g: Margins, dt: float) -> Margins:
+    """Margins of the loop in periods, crossover frequencies scaled to rad/s."""
+    return Margins(g.gain_margin, g.phase_margin, g.stability_margin, g.phase_crossover / dt,
+                   g.gain_crossover / dt)

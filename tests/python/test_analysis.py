@@ -680,8 +680,9 @@ def test_analyze_to_dict_is_strict_json() -> None:
     data = an.analyze(**FIG5, dt=DT).to_dict()
     text = json.dumps(data, allow_nan=False)
     back: dict[str, Any] = json.loads(text)
-    assert set(back) == {"parameters", "routh_bound", "discrete_ki_bound", "stable", "continuous",
-                         "discrete", "notes"}
+    assert set(back) == {"parameters", "routh_bound", "discrete_ki_bound", "discrete_ki_floor",
+                         "stable", "continuous", "discrete", "notes"}
+    assert back["discrete_ki_floor"] == 0.0
     assert set(back["continuous"]) == {"stable", "poles", "step", "margins"}
     assert set(back["discrete"]) == {"stable", "poles", "pole_radius", "step", "margins"}
     assert set(back["discrete"]["step"]) == {"rise_time", "overshoot", "settling_time",
@@ -702,14 +703,20 @@ def test_analyze_unstable_discrete_loop() -> None:
     assert data["discrete"]["step"]["overshoot"] is None
 
 
-def test_analyze_without_integral_action() -> None:
-    # ki = 0: the integrator's pole stays at s = 0 / z = 1, neither loop is asymptotically stable
-    # (the force would keep the steady error k/(k + ke)); margins are those of ke/(m s² + b s + k).
+def test_analyze_without_integral_action_is_the_plain_admittance() -> None:
+    # ki = 0: the integrator's pole at s = 0 cancels the zero at s = −ki; what is left is the
+    # admittance 1/(m s² + b s + k) against the spring, 2 (+ delay) poles, stable for b > 0, and
+    # its force step keeps the error k/(k + ke). Margins are those of ke/(m s² + b s + k).
     result = an.analyze(1.0, 200.0, 1000.0, 0.0, 27000.0, DT)
-    assert not result.continuous_stable and not result.discrete_stable
-    assert result.discrete_pole_radius == 1.0
-    assert math.isnan(result.continuous_step.rise_time)
+    assert result.continuous_stable and result.discrete_stable and result.stable
+    assert len(result.continuous_poles) == 2 and len(result.discrete_poles) == 3
+    np.testing.assert_allclose(sorted(np.array(result.continuous_poles).real),
+                               sorted(np.roots([1.0, 200.0, 28000.0]).real), rtol=1e-12)
+    assert result.discrete_pole_radius < 1.0
+    for step in (result.continuous_step, result.discrete_step):
+        assert step.steady_state_error == pytest.approx(1000.0 / 28000.0, rel=1e-9)
     assert result.continuous_margins.phase_margin > 0.0
+    assert "plain admittance" in result.notes[0]
     json.dumps(result.to_dict(), allow_nan=False)
 
 
@@ -719,6 +726,11 @@ def test_analyze_notes_a_step_response_too_slow_to_simulate() -> None:
     assert result.discrete_stable
     assert math.isnan(result.discrete_step.settling_time)
     assert len(result.notes) == 1 and "too slowly" in result.notes[0]
+    assert "samples of 0.0001 s" in result.notes[0]
+    # the continuous loop, a lightly damped pair (ω = 0.41 rad/s, ζ = 0.04) beside the fast
+    # pole at −3000, is measured on grids of growing spacing: settling ≈ 4/(ζ ω) ≈ 240 s
+    assert result.continuous_step.overshoot == pytest.approx(88.3, abs=0.1)
+    assert result.continuous_step.settling_time == pytest.approx(232.0, rel=0.01)
 
 
 # --------------------------------------------------------------------------------------------------

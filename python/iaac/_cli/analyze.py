@@ -18,9 +18,14 @@ Analyze one force axis of integral adaptive admittance control in contact with a
 environment: the Routh bound on ki (eq. 21), stability and poles of the continuous loop and of
 the sampled loop with its measurement delay, the unit force-step response (rise time, overshoot,
 settling time, steady-state error), gain and phase margins, and the largest stable ki of the
-sampled loop.
+sampled loop. ki = 0 is the plain admittance (the integrator cancels).
 
-Exit status: 0 when both loops are stable, 1 when either is unstable, 2 on bad input."""
+The analysis answers on the range the engine accepts (m from 1e-6 to 1e6, k T^2/m <= 1,
+b T/m <= 10, ki T <= 1, T = dt) with the contact number ke T^2/m from 1e-12 to 1e12; outside it
+the command says which parameter is out of that range and exits 2.
+
+Exit status: 0 when both loops are stable, 1 when either is unstable, 2 on bad input or input
+out of the range the analysis is accurate for."""
 
 
 def register(subparsers: Any) -> None:
@@ -55,9 +60,9 @@ def run(args: argparse.Namespace) -> int:
     params = (args.m, args.b, args.k, args.ki, args.ke, args.dt, args.delay)
     try:
         analysis.validate_parameters(*params)
-    except (TypeError, ValueError) as exc:
+        result = analysis.analyze(*params)
+    except (TypeError, ValueError) as exc:  # OutOfRangeError included
         raise InputError(str(exc)) from exc
-    result = analysis.analyze(*params)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
     else:
@@ -92,7 +97,11 @@ def _print_table(r: Analysis) -> None:
     console.print(f"[bold]IAAC axis[/bold]: m={r.m:g} b={r.b:g} k={r.k:g} ki={r.ki:g} "
                   f"ke={r.ke:g} dt={r.dt:g} delay={r.delay} (SI units)")
     console.print(f"Routh bound on ki, eq. (21):        {_num(r.routh_bound, '.6g')} 1/s")
-    console.print(f"ki bound of the sampled loop:       {_num(r.discrete_ki_bound, '.6g')} 1/s")
+    if r.discrete_ki_floor > 0.0:
+        console.print(f"stable ki of the sampled loop:      {_num(r.discrete_ki_floor, '.6g')} to "
+                      f"{_num(r.discrete_ki_bound, '.6g')} 1/s")
+    else:
+        console.print(f"ki bound of the sampled loop:       {_num(r.discrete_ki_bound, '.6g')} 1/s")
 
     table = Table(show_header=True, header_style="bold")
     table.add_column("")
