@@ -8,6 +8,7 @@ import dataclasses
 import io
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +69,29 @@ def test_out_must_be_a_directory(tmp_path: Path) -> None:
     with contextlib.redirect_stderr(err):
         assert main(["reproduce", "--out", str(f), "--quick"]) == 2
     assert "--out" in err.getvalue()
+
+
+@pytest.mark.parametrize("where", ["under_a_file", "read_only"])
+def test_out_must_be_writable(tmp_path: Path, where: str) -> None:
+    # A directory that cannot be made or written is refused before any work, in one line
+    # naming --out (root ignores permission bits, so the read-only case uses a mode only where
+    # it binds, and a path below a regular file everywhere).
+    if where == "under_a_file":
+        (tmp_path / "file").write_text("x")
+        out = tmp_path / "file" / "report"
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root writes into a read-only directory")
+        ro = tmp_path / "ro"
+        ro.mkdir(mode=0o500)
+        out = ro / "report"
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert main(["reproduce", "--out", str(out), "--quick"]) == 2
+    lines = err.getvalue().strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        f"iaac reproduce: error: --out = {str(out)!r} cannot be written")
+    assert "allowed: a directory" in lines[0]
 
 
 def test_figures_are_png_files(quick: dict[str, Any]) -> None:

@@ -16,8 +16,9 @@ emulated arm, virtual clock) and the calculation accuracy of (14). Writes report
 table: paper claim | our measurement | holds or not | why), PNG figures and results.json into DIR.
 
 The full run takes well under five minutes; --quick shortens the long runs (for tests).
-Exit status: 0 when the report was written, 2 on bad input, 3 when a run of the full stack
-(section 5) could not be had or stopped before its end (no report is written then)."""
+Exit status: 0 when the report was written, 2 on bad input (DIR not a directory that can be
+written included), 3 when a run of the full stack (section 5) could not be had or stopped before
+its end (no report is written then)."""
 
 
 #: Exit status: a run of the full stack could not be had or stopped before its end.
@@ -36,6 +37,28 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(handler=run)
 
 
+def _unwritable(out: Path, exc: OSError) -> str:
+    return (f"--out = {str(out)!r} cannot be written ({exc.strerror or exc}); allowed: a "
+            "directory to write into, or a path where one can be made")
+
+
+def _check_writable(out: Path) -> None:
+    """Make ``out`` and write a file in it before the run, so that a directory that cannot
+    be written is refused at once (exit 2) rather than after a minute of work.
+
+    Raises:
+        InputError: naming --out, its value and the reason.
+    """
+    import tempfile
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise InputError(_unwritable(out, exc)) from exc
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the reproduction with a progress bar on stderr; print where the report is."""
     from rich.console import Console
@@ -46,7 +69,9 @@ def run(args: argparse.Namespace) -> int:
 
     out: Path = args.out
     if out.exists() and not out.is_dir():
-        raise InputError(f"--out = {str(out)!r} exists and is not a directory")
+        raise InputError(f"--out = {str(out)!r} exists and is not a directory; allowed: a "
+                         "directory to write into, or a path where one can be made")
+    _check_writable(out)
     console = Console(file=sys.stderr)
     with Progress(TextColumn("[bold]reproduce[/bold]"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), TextColumn("{task.description}"),
@@ -62,6 +87,11 @@ def run(args: argparse.Namespace) -> int:
             progress.stop()
             print(f"iaac reproduce: {exc}; no report written", file=sys.stderr)
             return EXIT_STACK
+        except OSError as exc:  # the directory became unwritable (or full) during the run
+            progress.stop()
+            if exc.filename is None or not Path(exc.filename).is_relative_to(out):
+                raise
+            raise InputError(_unwritable(out, exc)) from exc
     claims = results["claims"]
     held = sum(c["holds"] is True for c in claims)
     failed = sum(c["holds"] is False for c in claims)
