@@ -65,6 +65,8 @@ __all__ = [
     "continuous_stable",
     "discrete_admittance_tf",
     "discrete_filtered_force_tf",
+    "discrete_filtered_ki_bound",
+    "discrete_filtered_pole_radius",
     "discrete_force_bandwidth_hz",
     "discrete_force_tf",
     "discrete_ki_bound",
@@ -628,6 +630,67 @@ def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay:
     if not (math.isfinite(rtol) and 1e-15 <= rtol <= 0.1):
         raise ValueError(f"rtol = {rtol!r} is out of range: allowed range [1e-15, 0.1]")
     return _core.sampled_loop_ki_bound(m, b, k, ke, dt, delay, rtol=rtol)
+
+
+def _filter_args(taps: Sequence[float] | None,
+                 first_order_alpha: float | None) -> dict[str, Any]:
+    """Validated filter arguments of the native loop functions (at most one filter)."""
+    if taps is not None and first_order_alpha is not None:
+        raise ValueError("taps and first_order_alpha: give at most one filter, got both")
+    if taps is not None:
+        g = np.asarray(taps, dtype=np.float64).ravel()
+        if g.size == 0 or not np.all(np.isfinite(g)) or not np.any(g):
+            raise ValueError(f"taps = {list(g)!r} is invalid; allowed: at least one finite "
+                             "coefficient, not all zero")
+        return {"taps": [float(x) for x in g]}
+    if first_order_alpha is not None:
+        a = _real("first_order_alpha", first_order_alpha)
+        if not 0.0 < a <= 1.0:
+            raise ValueError(f"first_order_alpha = {a!r} is out of range: allowed range (0, 1]")
+        return {"first_order_alpha": a}
+    return {}
+
+
+def discrete_filtered_pole_radius(m: float, b: float, k: float, ki: float, ke: float, dt: float,
+                                  taps: Sequence[float] | None = None,
+                                  first_order_alpha: float | None = None,
+                                  delay: int = 1) -> float:
+    """Largest pole modulus of the sampled loop with its force filter in the feedback.
+
+    The loop of :func:`discrete_filtered_force_tf`: the law acts on the filtered force, the
+    filter being the FIR ``taps`` or the first-order low-pass ``y(n) = y(n−1) + α (x(n) −
+    y(n−1))`` with ``α = first_order_alpha`` — its exact transfer function, not a pure delay
+    (a linear-phase FIR of N taps is not the delay (N − 1)/2 it has at low frequency: that
+    model is far too pessimistic). Resolved to about 2e-13 (the native bisection on the sign
+    test). Parameter ranges as in :func:`discrete_force_tf`; taps finite, not all zero, at most
+    64; α in (0, 1].
+    """
+    m, b, k = _axis(m, b, k)
+    ki = _non_negative("ki", ki)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    return _core.sampled_loop_pole_radius(m, b, k, ki, ke, dt, delay,
+                                          **_filter_args(taps, first_order_alpha))
+
+
+def discrete_filtered_ki_bound(m: float, b: float, k: float, ke: float, dt: float,
+                               taps: Sequence[float] | None = None,
+                               first_order_alpha: float | None = None, delay: int = 1,
+                               rtol: float = 1e-9) -> float:
+    """Largest stable ki of the sampled loop with its force filter in the feedback (the loop of
+    :func:`discrete_filtered_pole_radius`), by the scan and bisection of
+    :func:`discrete_ki_bound` on the same sign test. Without a filter it is
+    :func:`discrete_ki_bound`."""
+    m, b, k = _axis(m, b, k)
+    ke = _positive("ke", ke)
+    dt = _positive("dt", dt)
+    delay = _delay(delay)
+    rtol = _real("rtol", rtol)
+    if not (math.isfinite(rtol) and 1e-15 <= rtol <= 0.1):
+        raise ValueError(f"rtol = {rtol!r} is out of range: allowed range [1e-15, 0.1]")
+    return _core.sampled_loop_ki_bound(m, b, k, ke, dt, delay, rtol=rtol,
+                                       **_filter_args(taps, first_order_alpha))
 
 
 # --------------------------------------------------------------------------------------------------

@@ -291,6 +291,52 @@ def test_bad_filter_taps_are_refused_by_name(taps: list[float]) -> None:
         an.discrete_filtered_force_tf(**FIG5, dt=DT, taps=taps)
 
 
+@pytest.mark.parametrize("ki", [1.0, 4.0, 20.0])
+def test_the_filtered_pole_radius_is_that_of_the_filtered_closed_loop(ki: float) -> None:
+    # the 31-tap FIR of the paper's section 4 reading: its exact polynomial in the loop
+    import iaac
+
+    taps = list(iaac.FirFilter(20.0, 1000.0, 31).taps)
+    p = dict(m=1.0, b=300.0, k=0.0, ki=ki, ke=27000.0)
+    den = np.asarray(an.discrete_filtered_force_tf(**p, dt=DT, taps=taps).den[0][0])
+    roots = float(np.max(np.abs(np.roots(den))))
+    assert an.discrete_filtered_pole_radius(**p, dt=DT, taps=taps) == pytest.approx(roots,
+                                                                                    abs=1e-9)
+
+
+def test_the_31_tap_fir_in_the_loop_allows_ki_up_to_about_4() -> None:
+    # not the 0 of a pure delay of 16 samples: the FIR is not its low-frequency delay
+    import iaac
+
+    taps = list(iaac.FirFilter(20.0, 1000.0, 31).taps)
+    bound = an.discrete_filtered_ki_bound(1.0, 300.0, 0.0, 27000.0, DT, taps=taps)
+    assert bound == pytest.approx(4.050, abs=1e-3)
+    assert an.discrete_ki_bound(1.0, 300.0, 0.0, 27000.0, DT, 16) == 0.0
+    for ki, stable in ((0.99 * bound, True), (1.01 * bound, False)):
+        r = an.discrete_filtered_pole_radius(1.0, 300.0, 0.0, ki, 27000.0, DT, taps=taps)
+        assert (r < 1.0) is stable
+    # without a filter it is discrete_ki_bound; a first-order low-pass by its α
+    assert an.discrete_filtered_ki_bound(**{k: v for k, v in FIG5.items() if k != "ki"}, dt=DT
+                                         ) == an.discrete_ki_bound(1.0, 200.0, 1000.0, 27000.0, DT)
+    alpha = 1.0 - math.exp(-2.0 * math.pi * 20.0 / 1000.0)
+    assert an.discrete_filtered_ki_bound(1.0, 300.0, 0.0, 27000.0, DT,
+                                         first_order_alpha=alpha) == pytest.approx(64.25, abs=0.01)
+
+
+@pytest.mark.parametrize(("kwargs", "words"), [
+    ({"taps": [1.0], "first_order_alpha": 0.5}, "at most one filter"),
+    ({"taps": [0.0]}, "taps = "),
+    ({"first_order_alpha": 1.5}, "first_order_alpha = 1.5 is out of range"),
+    ({"first_order_alpha": 0.0}, "first_order_alpha = 0.0 is out of range"),
+])
+def test_the_filtered_functions_refuse_bad_filters_by_name(kwargs: dict[str, Any],
+                                                           words: str) -> None:
+    with pytest.raises(ValueError, match=words):
+        an.discrete_filtered_ki_bound(1.0, 300.0, 0.0, 27000.0, DT, **kwargs)
+    with pytest.raises(ValueError, match=words):
+        an.discrete_filtered_pole_radius(1.0, 300.0, 0.0, 5.0, 27000.0, DT, **kwargs)
+
+
 @PROPS
 @given(m=masses, b=dampings, k=stiffnesses, ki=st.floats(0.1, 500.0), ke=contacts,
        dt=st.floats(1e-4, 2e-3), delay=st.integers(0, 2))
