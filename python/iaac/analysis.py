@@ -1,7 +1,7 @@
 """Linear analysis of one IAAC force axis: transfer functions, stability, step metrics, margins.
 
 Everything here is per Cartesian axis (the six axes are independent, the gains diagonal) and follows
-the checked math of DESIGN §1, equation numbers being the paper's:
+the paper's equations (numbers as in the paper), checked by derivation:
 
 * admittance law ``H(s) = Ex/Ef = (s + ki) / (s (m s² + b s + k))`` (12);
 * spring contact ``f = ke (xe - x)`` with ideal position tracking ``x = xr`` (15) closing the loop
@@ -10,7 +10,7 @@ the checked math of DESIGN §1, equation numbers being the paper's:
   typo corrected), ``D(s) = m s³ + b s² + (k + ke) s + ki ke`` (19);
 * Routh: stable iff ``0 < ki < b (k + ke) / (m ke)`` (21).
 
-The sampled loop is the one a real controller runs (DESIGN §2.4): the admittance is discretized
+The sampled loop is the one a real controller runs: the admittance is discretized
 with the Tustin (bilinear) rule, and the force measured at sample ``n`` results from the command
 sent ``delay`` samples earlier, ``f(n) = ke (xe - xr(n - delay))``. Its loop gain is
 ``L(z) = ke z^-delay H(z)`` and its closed loop ``F/Fd = L / (1 + L)``. With ``delay = 0`` Tustin
@@ -250,7 +250,7 @@ def disturbance_tf(m: float, b: float, k: float, ki: float, ke: float) -> contro
 
     ``F/N = ke s (m s² + b s + k) / D(s)`` with ``N = xe - xd``, the offset of the environment from
     the planned path. The paper prints the numerator as ``ke s (m s² + k s + k)``; the derivation
-    from (12) and (15) gives ``m s² + b s + k`` (DESIGN §2.1), which is what this returns.
+    from (12) and (15) gives ``m s² + b s + k``, which is what this returns.
     ``F/N(0) = 0``: a constant offset is rejected. A ramp ``N = v t`` leaves a steady error
     ``v k / ki`` (0 for k = 0), a slow sinusoid of amplitude A and frequency ω ≪ ki (k = 0) about
     ``A b ω² / ki``. Parameter ranges as in :func:`force_tf`.
@@ -387,7 +387,7 @@ def discrete_admittance_tf(m: float, b: float, k: float, ki: float,
 
 def discrete_loop_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
                      delay: int = 1) -> control.TransferFunction:
-    """Sampled loop gain ``L(z) = ke z^-delay H(z)`` (negative feedback), DESIGN §2.4.
+    """Sampled loop gain ``L(z) = ke z^-delay H(z)`` (negative feedback).
 
     ``f(n) = ke (xe - xr(n - delay))``: the force read at sample n answers the command sent
     ``delay`` samples before. Parameter ranges as in :func:`discrete_force_tf`.
@@ -459,7 +459,7 @@ def discrete_force_bandwidth_hz(m: float, b: float, k: float, ki: float, ke: flo
 def discrete_filtered_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
                                taps: Sequence[float], delay: int = 1) -> control.TransferFunction:
     """Sampled closed loop from desired force to the *measured* force when the law acts on the
-    FIR-filtered force, as the engine does (DESIGN §2.4).
+    FIR-filtered force, as the engine does.
 
     With ``L(z) = ke z^-delay H(z)`` (:func:`discrete_loop_tf`) and the filter
     ``G(z) = Σ g_i z^-i``, the law sees ``G F`` and ``F = L (Fd − G F)``:

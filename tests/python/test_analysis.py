@@ -1,4 +1,5 @@
-"""Tests of iaac.analysis against the checked math of DESIGN §1 and independent references.
+"""Tests of iaac.analysis against the paper's equations (checked by derivation) and independent
+references.
 
 Independent references used here: the paper's closed-form Tustin coefficients (13) and its
 difference equation (14) simulated in a plain loop with the one-sample delay; python-control's own
@@ -136,7 +137,7 @@ def test_ramp_disturbance_is_rejected_with_k_zero_in_time() -> None:
 @given(m=masses, b=dampings, ki=st.floats(1.0, 100.0), ke=contacts, amplitude=st.floats(1e-4, 1e-2))
 def test_slow_sinusoidal_surface_error_is_a_b_w2_over_ki(m: float, b: float, ki: float, ke: float,
                                                          amplitude: float) -> None:
-    # DESIGN §1, k = 0, ω ≪ ki and ω ≪ b/m: |F| ≈ A b ω² / ki; the relative deviation is O(ω/ki).
+    # k = 0, ω ≪ ki and ω ≪ b/m: |F| ≈ A b ω² / ki; the relative deviation is O(ω/ki).
     assume(ki < b / m)  # the continuous loop must be stable for a steady sinusoid to exist
     w = 1e-3 * min(ki, b / m)
     gain = abs(at(an.disturbance_tf(m, b, 0.0, ki, ke), 1j * w))
