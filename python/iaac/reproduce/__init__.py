@@ -1,12 +1,16 @@
 """``iaac reproduce``: the paper's claims rerun with iaac, written up as a report.
 
-One module per part: :mod:`~iaac.reproduce.fig5` (item 3, the parameter study),
-:mod:`~iaac.reproduce.stability` (item 4), :mod:`~iaac.reproduce.section4` (item 5, the
-simulation), :mod:`~iaac.reproduce.section5` (item 6, the experiments on the full stack: the
-engine against the emulated arm), :mod:`~iaac.reproduce.accuracy` (item 7) and
+One module per part: :mod:`~iaac.reproduce.fig5` (the parameter study of section 3),
+:mod:`~iaac.reproduce.stability` (the bounds (21), (22), (3), (6)),
+:mod:`~iaac.reproduce.saturation` ((10)), :mod:`~iaac.reproduce.section4` (the simulation),
+:mod:`~iaac.reproduce.section5` (the experiments on the full stack: the engine against the
+emulated arm), :mod:`~iaac.reproduce.accuracy` (the calculation accuracy of (14)) and
 :mod:`~iaac.reproduce.report` (the writer).
 
-:func:`reproduce` runs them all and writes ``report.md``, PNG figures and ``results.json``.
+Each part's ``claims(results)`` is a pure function of its measured results (the JSON-ready dict
+written to results.json): a verdict is recomputed from them alone, so that a test can feed it a
+perturbed result and see it fail. :func:`reproduce` runs every part and writes ``report.md``,
+PNG figures and ``results.json``.
 """
 
 from __future__ import annotations
@@ -17,19 +21,25 @@ from pathlib import Path
 from typing import Any
 
 from iaac import __version__
-from iaac.reproduce import accuracy, fig5, report, section4, section5, stability
-from iaac.reproduce._common import Claim, no_progress
+from iaac.reproduce import accuracy, fig5, report, saturation, section4, section5, stability
+from iaac.reproduce._common import PAPER, Claim, no_progress
 
-__all__ = ["PARTS", "reproduce", "total_steps"]
+__all__ = ["PARTS", "all_claims", "reproduce", "total_steps"]
 
 #: The parts in report order: (results key, module).
-PARTS = (("fig5", fig5), ("stability", stability), ("section4", section4),
-         ("section5", section5), ("accuracy", accuracy))
+PARTS = (("fig5", fig5), ("stability", stability), ("saturation", saturation),
+         ("section4", section4), ("section5", section5), ("accuracy", accuracy))
 
 
 def total_steps(quick: bool) -> int:
     """Progress steps of a whole run (each part's ``steps`` plus one for writing the report)."""
     return sum(mod.steps(quick) for _, mod in PARTS) + 1
+
+
+def all_claims(results: dict[str, Any]) -> list[Claim]:
+    """Every claim row, from the JSON-ready results of each part, in report-section order."""
+    rows = [c for key, mod in PARTS if key in results for c in mod.claims(results[key])]
+    return sorted(rows, key=lambda c: c.section)
 
 
 def reproduce(out: Path, quick: bool = False,
@@ -44,32 +54,24 @@ def reproduce(out: Path, quick: bool = False,
         advance: called once per step with what is being done (see :func:`total_steps`).
 
     Returns:
-        The results, as written to results.json (before JSON conversion).
+        The results, as written to results.json.
     """
     start = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
-    results: dict[str, Any] = {}
-    claims: list[Claim] = []
-    for key, mod in PARTS:
-        results[key] = mod.run(out, quick, advance)
-    claims += fig5.claims(results["fig5"])
-    claims += stability.claims(results["stability"])
-    claims += section4.claims(results["section4"])
-    claims += section5.claims(results["section5"])
-    claims += accuracy.claims(results["accuracy"])
-    claims.sort(key=lambda c: c.item)
+    # JSON-ready at once: the claims are computed from exactly what results.json holds
+    results = {key: report.jsonable(mod.run(out, quick, advance)) for key, mod in PARTS}
+    claims = all_claims(results)
     advance("writing report")
     full = {
         "schema_version": report.SCHEMA_VERSION,
         "generator": "iaac reproduce",
         "iaac_version": __version__,
+        "paper": PAPER,
         "quick": quick,
         "elapsed_s": time.perf_counter() - start,
         "claims": [c.to_dict() for c in claims],
-        **{key: results[key] for key, _ in PARTS},
-        # one figure per part, or a part's list of them
-        "figures": [name for key, _ in PARTS
-                    for name in results[key].get("figures") or [results[key]["figure"]]],
+        **results,
+        "figures": [name for key, _ in PARTS for name in results[key]["figures"]],
     }
     report.write(out, full, claims)
     return full

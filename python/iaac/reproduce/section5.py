@@ -1,25 +1,27 @@
-"""Item 6: the experiments of section 5 (Figs. 10–13) on the full stack.
+"""The experiments of the paper's section 5 (Figs. 10–13) on the full stack.
 
 Each run is what ``iaac run`` does with a configuration: the TOML keys (the embedded
 ``default.toml`` with a few of its keys changed) validated by :mod:`iaac.config` (the sampled-loop
-stability check included), mapped by :mod:`iaac.run_config` onto the engine's RunConfig, run by
-the Rust engine through :class:`iaac.engine.NativeEngine` (``iaac._core.Engine``) against the
-in-process emulated arm (ecat-sim: seven CiA 402 drives and the F/T sensor on an emulated
-EtherCAT bus, the world of the arm and a unilateral contact) on the virtual clock. Only the
-supervisor's heartbeat and MCAP recording are left out: the telemetry is drained from the
-engine directly (the samples the supervisor would record).
+stability check included), mapped by :mod:`iaac.run_config` onto the engine's run
+configuration and run by the real-time engine (:class:`iaac.engine.NativeEngine`) against the
+in-process emulated arm (seven CiA 402 drives and the F/T sensor on an emulated EtherCAT bus,
+the world of the arm and a unilateral contact) on the virtual clock. Only the supervisor's
+heartbeat and recording are left out: the telemetry is drained from the engine directly (the
+samples the supervisor would record).
 
 Choices the paper leaves open, stated in the report:
 
 * the force law: the paper's m = 1, b = 300, k = 0; ki = 5 for both experiments (section 5 gives
   ki only for the curved surface; the fixed-point experiment uses the same);
-* the FIR filter in the loop: the default configuration's (15 taps, 50 Hz cutoff, Hamming, 7
-  samples of delay at 1 kHz, which the stability check adds to the loop's one-sample delay) —
-  the paper names an FIR without its design;
+* the FIR: the default configuration's (15 taps, 50 Hz cutoff, Hamming, 7 samples of delay at
+  1 kHz) — the paper names an FIR without its design. It is read two ways: in the loop (the law
+  acts on the filtered force; the stability check adds its delay), and off-line ("to filter the
+  data"): the loop runs without a filter and the FIR is applied to the recorded force afterwards
+  (aligned by its group delay, exact for a linear-phase FIR);
 * sensor noise: uniform ±0.2 N per force channel (the section 4 noise model), seed 1;
-* sign: the law's ``f`` is the task-frame force, positive in compression (DESIGN §2.6). The
-  emulated sensor, like the paper's, reads pressing as negative along its z axis (the flange
-  points down); the configuration (rotation, sign) maps it to the task frame. The paper's
+* sign: the law's ``f`` is the task-frame force, positive in compression. The emulated sensor,
+  like the paper's, reads pressing as negative along its z axis (the flange points down); the
+  configuration (rotation, sign) maps it to the task frame. The paper's
   ``fd = −10 + 10 cos(0.4πt)`` is in that sensor frame, so the task-frame ``fd`` is its negative,
   ``10 − 10 cos(0.4πt)``: pressing from 0 to 20 N with a 5 s period.
 
@@ -27,8 +29,8 @@ Fixed point: the probe approaches a flat surface 3 mm below it (5 mm/s, the law 
 then holds ``xd`` while fd follows the cosine from its start. The approach meets the surface at
 the 1 N contact threshold while fd(0) = 0: the first second of the hold is the initial
 transient, left out of the band. Curved surface: the embedded default task unchanged (approach,
-a quintic loading to 5 N held 2 s, then 100 mm along x over a 5 mm ridge of 200 mm wavelength at
-5 N).
+a quintic loading to 5 N held 2 s, then 100 mm along x over a 5 mm dip — half a sine of 200 mm
+wavelength — at 5 N; at the task's end the engine's stop ramps fd to 0 in 0.5 s and retracts).
 
 Measured per phase, on the force axis z: the error of the FIR-filtered measured force (the law's
 own ``f``, what the paper plots) ``f − fd``, its maximum and RMS; the same of the unfiltered
@@ -37,7 +39,7 @@ configuration with the noise off (where the sensor reads the contact force exact
 of the contact force itself. The noise-free errors are compared with the analytic responses,
 ``F/Fd − 1`` of the sampled loop acting on the FIR-filtered force for the fixed point (the
 paper's (17) has neither the sampling nor the filter, and the contact force leads the filtered
-one by the filter's delay) and ``F/N`` (18, typo corrected) to the ridge seen along the path,
+one by the filter's delay) and ``F/N`` (18, typo corrected) to the dip seen along the path,
 with the contact stiffness the emulated arm really presents (the drives yield under load: fitted
 from the noise-free fixed-point run) — on the drives' encoders, and once more on 2^24-count
 encoders where the drives' whole-count targets no longer show.
@@ -55,7 +57,8 @@ from typing import Any
 import numpy as np
 
 from iaac import analysis, config, engine
-from iaac.reproduce._common import Advance, Claim, figure, fmt, no_progress, number
+from iaac.reproduce._common import (STYLES, Advance, Claim, at_most, figure, fmt, legend_outside,
+                                    no_progress, number, within)
 
 #: The paper's error band for both experiments, N.
 PAPER_BAND = 0.8
@@ -125,18 +128,21 @@ class Run:
         return starts[i], end
 
 
-def _base(noise: float) -> dict[str, Any]:
-    """The embedded default configuration on the virtual clock with ``noise`` N sensor noise."""
+def _base(noise: float, in_loop_filter: bool = True) -> dict[str, Any]:
+    """The embedded default configuration on the virtual clock with ``noise`` N sensor noise
+    (and, with ``in_loop_filter`` False, no force filter in the loop)."""
     d = tomllib.loads(config.DEFAULT_TOML)
     d["cycle"]["clock"] = "virtual"
     d["bus"]["world"]["noise"] = noise
     d["telemetry"]["png"] = False
+    if not in_loop_filter:
+        d["controller"]["filter"] = {"kind": "none"}
     return d
 
 
-def fixed_point_config(periods: int, noise: float) -> config.Config:
+def fixed_point_config(periods: int, noise: float, in_loop_filter: bool = True) -> config.Config:
     """A flat surface, the default approach, then a hold of ``periods`` cosine periods."""
-    d = _base(noise)
+    d = _base(noise, in_loop_filter)
     d["bus"]["world"]["amplitude"] = 0.0
     approach = d["task"]["phases"][0]
     # 10 − 10 cos(ωt) = 10 + 10 sin(ωt − π/2)
@@ -147,9 +153,9 @@ def fixed_point_config(periods: int, noise: float) -> config.Config:
     return config.from_dict(d)
 
 
-def curved_surface_config(noise: float) -> config.Config:
+def curved_surface_config(noise: float, in_loop_filter: bool = True) -> config.Config:
     """The embedded default task (the paper's unknown curved surface), virtual clock."""
-    return config.from_dict(_base(noise))
+    return config.from_dict(_base(noise, in_loop_filter))
 
 
 def _with_world(c: config.Config, **changes: Any) -> config.Config:
@@ -303,8 +309,8 @@ def _prediction_fixed(c: config.Config, ke: float, t: np.ndarray, a: float,
     return out
 
 
-def _prediction_ridge(r: Run, ke: float, a: float, b: float) -> np.ndarray:
-    """Noise-free move-phase error predicted by (18): F/N driven by the ridge height under the
+def _prediction_dip(r: Run, ke: float, a: float, b: float) -> np.ndarray:
+    """Noise-free move-phase error predicted by (18): F/N driven by the dip's height under the
     desired path, n(t) = h(xd_x(t)) (relative to its value at the move's start)."""
     import control
 
@@ -330,73 +336,94 @@ def fir_description(c: config.Config) -> dict[str, Any]:
             "stopband_edge_hz": fir.stopband_edge_hz,
             "stopband_attenuation_db": fir.stopband_attenuation_db,
             "loop_delay_samples": delay,
-            # the largest stable ki of the sampled loop with that delay, at the surface's ke
+            # the largest stable ki at the surface's ke: the configuration's check (the filter
+            # as a pure delay), and the exact loop with the FIR in its feedback
             "ki_bound_at_loop_delay": analysis.discrete_ki_bound(
-                ctl.m[Z], ctl.b[Z], ctl.k[Z], c.bus.world.ke, 1.0 / c.cycle.rate_hz, delay)}
+                ctl.m[Z], ctl.b[Z], ctl.k[Z], c.bus.world.ke, 1.0 / c.cycle.rate_hz, delay),
+            "ki_bound_filtered": analysis.discrete_filtered_ki_bound(
+                ctl.m[Z], ctl.b[Z], ctl.k[Z], c.bus.world.ke, 1.0 / c.cycle.rate_hz,
+                taps=list(fir.taps))}
+
+
+
+
+def offline_filtered(r: Run, taps: list[float]) -> np.ndarray:
+    """The run's task-frame force z (before any filter) filtered off-line by the FIR ``taps``
+    and aligned by its group delay (exact for a linear-phase FIR): each sample's estimate of
+    the force; the last samples, with no future data, are NaN."""
+    y = np.convolve(r.force[:, Z], np.asarray(taps, dtype=float))[: r.t.size]
+    d = (len(taps) - 1) // 2
+    return np.concatenate([y[d:], np.full(d, math.nan)])
 
 
 def steps(quick: bool) -> int:
     """How many times :func:`run` calls its ``advance`` (for the progress bar)."""
-    return 7
+    return 9
+
+
+def _engine_runs(periods: int, advance: Advance) -> dict[str, Run]:
+    """Every engine run of the part, by name."""
+    fixed, surface = fixed_point_config(periods, NOISE), curved_surface_config(NOISE)
+    specs = (
+        ("fp_noisy", f"fixed point, {periods} periods, ±0.2 N noise", "fixed-point", fixed),
+        ("fp_clean", "fixed point without noise", "noise-free fixed-point", without_noise(fixed)),
+        ("cs_noisy", "curved surface, ±0.2 N noise (the default task)", "curved-surface", surface),
+        ("cs_clean", "curved surface without noise", "noise-free curved-surface",
+         without_noise(surface)),
+        ("fp_fine", f"fixed point without noise, {FINE_COUNTS_PER_REV} counts/rev encoders",
+         "fine-encoder fixed-point", with_encoder(without_noise(fixed), FINE_COUNTS_PER_REV)),
+        ("cs_fine", f"curved surface without noise, {FINE_COUNTS_PER_REV} counts/rev encoders",
+         "fine-encoder curved-surface", with_encoder(without_noise(surface), FINE_COUNTS_PER_REV)),
+        ("fp_nofilter", "fixed point, ±0.2 N noise, no filter in the loop",
+         "unfiltered fixed-point", fixed_point_config(periods, NOISE, in_loop_filter=False)),
+        ("cs_nofilter", "curved surface, ±0.2 N noise, no filter in the loop",
+         "unfiltered curved-surface", curved_surface_config(NOISE, in_loop_filter=False)),
+    )
+    runs = {}
+    for key, what, name, c in specs:
+        advance(f"section 5: {what} (engine, virtual clock)")
+        runs[key] = run_engine(c, name)
+    return runs
 
 
 def run(out: Path, quick: bool, advance: Advance = no_progress) -> dict[str, Any]:
-    """Both experiments, each with and without noise; draws the two figures."""
-    periods = PERIODS_QUICK if quick else PERIODS_FULL
-    advance(f"section 5: fixed point, {periods} periods, ±0.2 N noise (engine, virtual clock)")
-    fixed_cfg, surface_cfg = fixed_point_config(periods, NOISE), curved_surface_config(NOISE)
-    fp_noisy = run_engine(fixed_cfg, "fixed-point")
-    advance("section 5: fixed point without noise")
-    fp_clean = run_engine(without_noise(fixed_cfg), "noise-free fixed-point")
-    advance("section 5: curved surface, ±0.2 N noise (the default task)")
-    cs_noisy = run_engine(surface_cfg, "curved-surface")
-    advance("section 5: curved surface without noise")
-    cs_clean = run_engine(without_noise(surface_cfg), "noise-free curved-surface")
-    advance(f"section 5: fixed point without noise, {FINE_COUNTS_PER_REV} counts/rev encoders")
-    fp_fine = run_engine(with_encoder(without_noise(fixed_cfg), FINE_COUNTS_PER_REV),
-                         "fine-encoder fixed-point")
-    advance(f"section 5: curved surface without noise, {FINE_COUNTS_PER_REV} counts/rev encoders")
-    cs_fine = run_engine(with_encoder(without_noise(surface_cfg), FINE_COUNTS_PER_REV),
-                         "fine-encoder curved-surface")
-
-    ke_eff = effective_stiffness(fp_clean)
-    quantum = position_quantum(fp_clean, ke_eff)
-    fixed = _fixed_results(fp_noisy, fp_clean, ke_eff)
-    surface = _surface_results(cs_noisy, cs_clean, ke_eff)
-    fine = _fine_results(fp_fine, cs_fine)
+    """Both experiments, with and without noise, with the FIR in the loop and off-line; draws
+    Figs. 10, 12, 13 and the path over the surface."""
+    runs = _engine_runs(PERIODS_QUICK if quick else PERIODS_FULL, advance)
+    ke_eff = effective_stiffness(runs["fp_clean"])
+    quantum = position_quantum(runs["fp_clean"], ke_eff)
+    fixed = _fixed_results(runs["fp_noisy"], runs["fp_clean"], ke_eff)
+    surface = _surface_results(runs["cs_noisy"], runs["cs_clean"], ke_eff)
+    fine = _fine_results(runs["fp_fine"], runs["cs_fine"])
+    taps = filter_taps(runs["fp_noisy"].config)
+    offline = {"fixed_point": _offline_fixed(runs["fp_nofilter"], taps),
+               "curved_surface": _offline_surface(runs["cs_nofilter"], taps)}
     advance("section 5: figures")
     figs = [
-        figure(out / "section5_fixed_point.png",
-               lambda axes: _draw_fixed(axes, fp_noisy, fp_clean, fixed), nrows=2,
-               size=(11.0, 7.0)),
-        figure(out / "section5_curved_surface.png",
-               lambda axes: _draw_surface(axes, cs_noisy, cs_clean, surface), nrows=2, ncols=2,
-               size=(13.0, 8.0)),
+        figure(out / "fig10.png", lambda axes: _draw_fixed(axes, runs), nrows=2,
+               size=(12.0, 7.0)),
+        figure(out / "fig12.png", lambda axes: _draw_given(axes, runs["cs_noisy"]), nrows=3,
+               sharex=True, size=(10.0, 7.5)),
+        figure(out / "fig13.png", lambda axes: _draw_surface(axes, runs, surface), nrows=2,
+               sharex=True, size=(12.0, 7.0)),
+        figure(out / "section5_path.png", lambda axes: _draw_path(axes, runs["cs_noisy"]),
+               nrows=2, sharex=True, size=(10.0, 7.0)),
     ]
-    fixed["figure"], surface["figure"] = figs
-    c = fp_noisy.config
+    fixed["figure"], surface["figure"] = figs[0], figs[2]
+    c = runs["fp_noisy"].config
     ctl = c.controller
     return {
-        "stack": "iaac.config → iaac.run_config → iaac.engine.NativeEngine (iaac._core.Engine) "
-                 "→ emulated EtherCAT bus (ecat-sim: 7 CiA 402 drives, F/T sensor, world), "
-                 "virtual clock",
+        "stack": "the configuration, the real-time engine and an emulated EtherCAT bus (7 CiA "
+                 "402 drives, the F/T sensor, the arm's world) on the virtual clock",
         "rate_hz": c.cycle.rate_hz,
         "gains": {"m": ctl.m[Z], "b": ctl.b[Z], "k": ctl.k[Z], "ki": ctl.ki[Z],
                   "u_max": ctl.u_max[Z], "realization": ctl.realization},
         "fir": fir_description(c),
         "noise_n": c.bus.world.noise, "seed": c.bus.world.seed, "ke": c.bus.world.ke,
-        "ke_effective": ke_eff,
-        "position_quantum": quantum,
-        # the noise-free errors against the loop's prediction plus two encoder steps
-        "within_two_steps": bool(
-            fixed["bands"]["tracking"]["contact"]["max_abs"]
-            <= fixed["prediction"]["max_abs"] + 2 * quantum["force_n"]
-            and surface["bands"]["move"]["contact"]["max_abs"]
-            <= surface["prediction"]["move_max_abs"] + 2 * quantum["force_n"]),
-        "fine_encoder": fine,
+        "ke_effective": ke_eff, "position_quantum": quantum, "fine_encoder": fine,
         "sign": "task frame, positive in compression; the paper's sensor-frame fd is negated",
-        "fixed_point": fixed, "curved_surface": surface, "paper_band_n": PAPER_BAND,
-        "figures": figs,
+        "fixed_point": fixed, "curved_surface": surface, "offline_fir": offline,
+        "paper_band_n": PAPER_BAND, "figures": figs,
     }
 
 
@@ -452,7 +479,7 @@ def _fine_results(fixed: Run, surface: Run) -> dict[str, Any]:
     s = tracking & (fd >= IN_CONTACT_FD_N)
     pred = _prediction_fixed(fixed.config, ke, t, a)
     ma, mb = surface.phase(2)
-    ridge = band(surface.t, surface.force[:, Z] - surface.samples["fd"][:, Z], ma, mb)
+    dip = band(surface.t, surface.force[:, Z] - surface.samples["fd"][:, Z], ma, mb)
     quantum = position_quantum(fixed, ke)
     return {
         "counts_per_rev": quantum["counts_per_rev"], "force_quantum_n": quantum["force_n"],
@@ -462,9 +489,9 @@ def _fine_results(fixed: Run, surface: Run) -> dict[str, Any]:
                         "window": f"the tracking window where fd ≥ {IN_CONTACT_FD_N:g} N",
                         "troughs_left_out": number(1.0 - s.sum() / tracking.sum()),
                         "max_abs_with_troughs": number(np.max(np.abs(e[tracking])))},
-        "curved_surface": {"contact": ridge,
+        "curved_surface": {"contact": dip,
                            "prediction_move_max_abs": number(np.max(np.abs(
-                               _prediction_ridge(surface, ke, ma, mb))))},
+                               _prediction_dip(surface, ke, ma, mb))))},
     }
 
 
@@ -480,14 +507,15 @@ def _surface_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
     for w, (a, b) in (("loading", (ch[0], ch[0] + LOADING_S)), ("hold", (ch[0] + LOADING_S, ch[1])),
                       ("move", cm)):
         bands[w]["contact"] = band(t, e, a, b)
-    yp = _prediction_ridge(clean, ke_eff, *cm)
+    yp = _prediction_dip(clean, ke_eff, *cm)
     x = clean.samples["xd"][(clean.t >= cm[0]) & (clean.t < cm[1]), 0]
     w = clean.config.bus.world
     tf, ef = errors["filtered"]
     return {
         "settling_s": _maybe(settling(tf, ef, hold[0], move[1], PAPER_BAND)),
-        "setup": {"surface": f"a {w.amplitude * 1e3:g} mm ridge of {w.wavelength * 1e3:g} mm "
-                             f"wavelength (h = −gap + A sin(2πx/λ), gap {w.gap * 1e3:g} mm)",
+        "setup": {"surface": f"a {w.amplitude * 1e3:g} mm dip, half a sine of "
+                             f"{w.wavelength * 1e3:g} mm wavelength (h = −gap + A sin(2πx/λ), "
+                             f"gap {w.gap * 1e3:g} mm)",
                   "phases": names, "fd_n": 5.0,
                   "move_mm": 1e3 * float(abs(x[-1] - x[0])),
                   "move_s": float(cm[1] - cm[0])},
@@ -495,105 +523,161 @@ def _surface_results(noisy: Run, clean: Run, ke_eff: float) -> dict[str, Any]:
         "contact_s": noisy.phase(1)[0] - noisy.phase(0)[0],
         "bands": bands,
         "prediction": {"move_max_abs": number(np.max(np.abs(yp))),
-                       "model": "F/N (18) with ke_effective, driven by the ridge under xd"},
+                       "model": "F/N (18) with ke_effective, driven by the dip under xd"},
         "ex_range_mm": [1e3 * float(np.min(noisy.samples["ex"][:, Z])),
                         1e3 * float(np.max(noisy.samples["ex"][:, Z]))],
         "stops": {"noisy": _stop(noisy), "clean": _stop(clean)},
     }
 
 
+def _offline_fixed(r: Run, taps: list[float]) -> dict[str, Any]:
+    a, b = r.phase(1)
+    fd = r.samples["fd"][:, Z]
+    return {"filtered": band(r.t, offline_filtered(r, taps) - fd, a + TRANSIENT_S, b),
+            "contact_unfiltered": band(r.t, r.force[:, Z] - fd, a + TRANSIENT_S, b),
+            "stop": _stop(r)}
+
+
+def _offline_surface(r: Run, taps: list[float]) -> dict[str, Any]:
+    a, b = r.phase(2)
+    fd = r.samples["fd"][:, Z]
+    return {"filtered": band(r.t, offline_filtered(r, taps) - fd, a, b),
+            "contact_unfiltered": band(r.t, r.force[:, Z] - fd, a, b),
+            "stop": _stop(r)}
+
+
+# --------------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------------
+
+
 def _shade(ax: Any) -> None:
-    ax.axhspan(-PAPER_BAND, PAPER_BAND, color="grey", alpha=0.25, label="paper ±0.8 N")
+    ax.axhspan(-PAPER_BAND, PAPER_BAND, color="grey", alpha=0.25, label="the paper's ±0.8 N")
 
 
-def _draw_fixed(axes: Any, noisy: Run, clean: Run, res: dict[str, Any]) -> None:
+def _draw_fixed(axes: Any, runs: dict[str, Run]) -> None:
+    noisy, clean = runs["fp_noisy"], runs["fp_clean"]
     a, b = noisy.phase(1)
     s = (noisy.t >= a) & (noisy.t < b)
     t = noisy.t[s] - a
     fd = noisy.samples["fd"][s, Z]
     ax = axes[0, 0]
     ax.plot(t, noisy.force[s, Z], color="C7", lw=0.4, label="measured (unfiltered)")
-    ax.plot(t, noisy.samples["wrench_filtered"][s, Z], "C0-", lw=0.8,
+    ax.plot(t, noisy.samples["wrench_filtered"][s, Z], lw=0.8, **STYLES[0],
             label="measured, FIR-filtered (the law's f)")
-    ax.plot(t, fd, "C3--", lw=1.0, label="desired fd = 10 − 10 cos(0.4πt)")
-    ax.set_ylabel("force (N, task frame, pressing > 0)")
-    ax.set_title("(a) tracking force (Fig. 10a; the paper's sensor frame reads it negated)")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.plot(t, fd, lw=1.0, **STYLES[1] | {"color": "C3"}, label="desired fd = 10 − 10 cos(0.4πt)")
+    ax.set_ylabel("force, task frame, pressing > 0 (N)")
+    ax.set_title("(a) tracking force (the paper's sensor frame reads it negated)", fontsize=10)
     ax = axes[1, 0]
     _shade(ax)
-    ax.plot(t, noisy.samples["wrench_filtered"][s, Z] - fd, "C0-", lw=0.6,
+    ax.plot(t, noisy.samples["wrench_filtered"][s, Z] - fd, lw=0.6, **STYLES[0],
             label="FIR-filtered f − fd (±0.2 N noise)")
     ca, cb = clean.phase(1)
     cs = (clean.t >= ca) & (clean.t < cb)
-    ax.plot(clean.t[cs] - ca, clean.force[cs, Z] - clean.samples["fd"][cs, Z],
-            "C1-", lw=0.8, label="contact force − fd (noise off)")
-    ax.axvline(TRANSIENT_S, color="k", lw=0.6, ls=":", label="end of the initial transient")
-    ax.set_ylim(-1.2, 1.2)
-    ax.set_xlabel("t (s since contact)")
+    ax.plot(clean.t[cs] - ca, clean.force[cs, Z] - clean.samples["fd"][cs, Z], lw=0.8,
+            **STYLES[1], label="contact force − fd (noise off)")
+    ax.axvline(TRANSIENT_S, color="k", lw=0.8, ls=":", label="end of the initial transient")
+    ax.set_xlabel("time since contact (s)")
     ax.set_ylabel("force error (N)")
-    ax.set_title("(b) tracking force error (Fig. 10b)")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title("(b) tracking force error", fontsize=10)
     for ax in axes.flat:
         ax.grid(alpha=0.3)
+        legend_outside(ax)
 
 
-def _draw_surface(axes: Any, noisy: Run, clean: Run, res: dict[str, Any]) -> None:
+def _phase_marks(ax: Any, r: Run, t0: float, names: list[str]) -> None:
+    """The task's phases and the engine's stop (fd ramped to 0, then the retract), labelled at
+    the top of the axis, below the title."""
+    starts = [x - t0 for x in r.phase_starts_s]
+    stop = float(r.stop["at_ns"]) * 1e-9 - t0
+    ramp = r.config.safety.force_ramp_time
+    marks = list(zip(starts, names, strict=True)) + [(stop, "stop: fd → 0"),
+                                                    (stop + ramp, "retract")]
+    for x, name in marks:
+        ax.axvline(x, color="k", lw=0.6, ls=":")
+        ax.annotate(name, (x, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
+                    textcoords="offset points", va="top", ha="left", fontsize=7, rotation=90)
+
+
+def _draw_given(axes: Any, r: Run) -> None:
+    t0 = r.phase(0)[0]
+    s = r.t >= t0  # the task's samples (before it the engine brings the bus up)
+    t = r.t[s] - t0
+    xd, x0 = r.samples["xd"][s], r.samples["xd"][s][0]
+    names = [p.kind for p in r.config.task.phases]
+    for ax, letter, (y, label, unit) in zip(axes.flat, "abc", (
+            ((xd[:, 0] - x0[0]) * 1e3, "desired position xd, x − x0 (along the move)", "mm"),
+            ((xd[:, Z] - x0[Z]) * 1e3, "desired position xd, z − z0 (height)", "mm"),
+            (r.samples["fd"][s, Z], "desired force fd, z", "N")), strict=True):
+        ax.plot(t, y, lw=1.2, **STYLES[0], label=label)
+        ax.set_ylabel(f"{label.split(',')[0]} ({unit})")
+        ax.set_title(f"({letter}) {label}", fontsize=10)
+        ax.grid(alpha=0.3)
+        _phase_marks(ax, r, t0, names)
+    axes[-1, 0].set_xlabel("time since the task's start (s)")
+
+
+def _draw_surface(axes: Any, runs: dict[str, Run], res: dict[str, Any]) -> None:
+    noisy, clean = runs["cs_noisy"], runs["cs_clean"]
     t0 = noisy.phase(0)[0]
     t = noisy.t - t0
     fd = noisy.samples["fd"][:, Z]
-    starts = [x - t0 for x in noisy.phase_starts_s]
+    names = res["setup"]["phases"]
     ax = axes[0, 0]
     ax.plot(t, noisy.force[:, Z], color="C7", lw=0.4, label="measured (unfiltered)")
-    ax.plot(t, noisy.samples["wrench_filtered"][:, Z], "C0-", lw=0.8, label="FIR-filtered f")
-    ax.plot(t, fd, "C3--", lw=1.0, label="desired fd")
+    ax.plot(t, noisy.samples["wrench_filtered"][:, Z], lw=0.8, **STYLES[0], label="FIR-filtered f")
+    ax.plot(t, fd, lw=1.0, **STYLES[1] | {"color": "C3"}, label="desired fd")
     ax.set_ylabel("force (N)")
-    ax.set_title("(a) force on the unknown surface (Fig. 13a)")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title("(a) tracking force on the unknown surface", fontsize=10)
     ax = axes[1, 0]
     _shade(ax)
     on = fd != 0.0
-    ax.plot(t[on], (noisy.samples["wrench_filtered"][:, Z] - fd)[on], "C0-", lw=0.6,
+    ax.plot(t[on], (noisy.samples["wrench_filtered"][:, Z] - fd)[on], lw=0.6, **STYLES[0],
             label="FIR-filtered f − fd")
     ct = clean.t - clean.phase(0)[0]
     con = clean.samples["fd"][:, Z] != 0.0
-    ax.plot(ct[con], (clean.force[:, Z] - clean.samples["fd"][:, Z])[con], "C1-",
-            lw=0.8, label="contact force − fd (noise off)")
-    ax.set_ylim(-2.5, 2.5)
+    ax.plot(ct[con], (clean.force[:, Z] - clean.samples["fd"][:, Z])[con], lw=0.8, **STYLES[1],
+            label="contact force − fd (noise off)")
     ax.set_ylabel("force error (N)")
-    ax.set_title("(b) force error, law on (Fig. 13b)")
-    ax.legend(fontsize=8, loc="lower right")
-    for ax in (axes[0, 0], axes[1, 0]):
-        for x, name in zip(starts, res["setup"]["phases"], strict=True):
-            ax.axvline(x, color="k", lw=0.5, ls=":")
-            ax.text(x, ax.get_ylim()[1], f"{name} ", va="top", ha="right", rotation=90,
-                    fontsize=7)
-        ax.set_xlabel("t (s since the task's start)")
-    # the path over the surface, along x
-    a, b = noisy.phase(2)
-    s = (noisy.t >= a) & (noisy.t < b)
+    ax.set_title("(b) tracking force error, where fd ≠ 0", fontsize=10)
+    for ax in axes.flat:
+        _phase_marks(ax, noisy, t0, names)
+        ax.grid(alpha=0.3)
+        legend_outside(ax)
+    axes[1, 0].set_xlabel("time since the task's start (s)")
+
+
+def _draw_path(axes: Any, r: Run) -> None:
+    a, b = r.phase(2)
+    s = (r.t >= a) & (r.t < b)
     # the start pose's tip (xd when the task starts): the surface is placed relative to it
-    first = int(np.searchsorted(noisy.t, t0))
-    x0, z0 = noisy.samples["xd"][first, 0], noisy.samples["xd"][first, Z]
-    x = (noisy.samples["xd"][s, 0] - x0) * 1e3
-    w = noisy.config.bus.world
+    first = int(np.searchsorted(r.t, r.phase(0)[0]))
+    x0, z0 = r.samples["xd"][first, 0], r.samples["xd"][first, Z]
+    x = (r.samples["xd"][s, 0] - x0) * 1e3
+    w = r.config.bus.world
     xs = np.linspace(min(x.min(), 0.0), max(x.max(), 0.0), 400)
     h = -w.gap + w.amplitude * np.sin(2.0 * math.pi * xs * 1e-3 / w.wavelength)
-    ax = axes[0, 1]
-    ax.plot(xs, h * 1e3, "k-", lw=1.0, label="surface h(x) (unknown to the law)")
-    ax.plot(x, (noisy.samples["xr"][s, Z] - z0) * 1e3, "C0-", lw=0.8,
+    ax = axes[0, 0]
+    ax.plot(xs, h * 1e3, "k-", lw=1.2, label="surface h(x), a 5 mm dip (unknown to the law)")
+    ax.plot(x, (r.samples["xr"][s, Z] - z0) * 1e3, lw=1.0, **STYLES[0],
             label="reference path xr_z = xd_z + ex")
-    ax.plot(x, (noisy.samples["xd"][s, Z] - z0) * 1e3, "C3--", lw=0.8, label="desired xd_z")
-    ax.set_xlabel("x − x0 (mm), the move (toward the base)")
-    ax.set_ylabel("z − z0 (mm)")
-    ax.set_title("(c) path over the surface during the move")
-    ax.legend(fontsize=8)
-    ax = axes[1, 1]
-    ax.plot(x, noisy.samples["ex"][s, Z] * 1e3, "C0-", lw=0.8)
-    ax.set_xlabel("x − x0 (mm)")
-    ax.set_ylabel("ex_z (mm)")
-    ax.set_title("(d) the admittance's correction ex = xr − xd (eq. 11)")
+    ax.plot(x, (r.samples["xd"][s, Z] - z0) * 1e3, lw=1.0, **STYLES[1] | {"color": "C3"},
+            label="desired xd_z")
+    ax.set_ylabel("height z − z0 (mm)")
+    ax.set_title("(a) the path over the surface during the move", fontsize=10)
+    ax = axes[1, 0]
+    ax.plot(x, r.samples["ex"][s, Z] * 1e3, lw=1.0, **STYLES[0], label="ex_z")
+    ax.set_ylabel("correction ex_z (mm)")
+    ax.set_title("(b) the admittance's correction ex = xr − xd (11)", fontsize=10)
+    ax.set_xlabel("position along the move, x − x0 (mm; the move runs toward the base)")
     for ax in axes.flat:
         ax.grid(alpha=0.3)
+        legend_outside(ax)
+
+
+# --------------------------------------------------------------------------------------------------
+# Claims: pure functions of the measured results
+# --------------------------------------------------------------------------------------------------
 
 
 def _signed(x: float) -> str:
@@ -601,113 +685,142 @@ def _signed(x: float) -> str:
     return f"{x:+.1f}".replace("-", "−")
 
 
-def _within(x: dict[str, Any]) -> bool:
-    """Whether a band was measured and lies within the paper's ±0.8 N."""
-    return bool(x["max_abs"] is not None and x["max_abs"] <= PAPER_BAND)
+def _b(x: dict[str, Any]) -> str:
+    return f"max {fmt(x['max_abs'], '.3f')} N, RMS {fmt(x['rms'], '.3f')} N"
+
+
+_BAND_TOL = f"max |error| ≤ {PAPER_BAND:g} N over the window"
+
+
+def _band_claims(r: dict[str, Any]) -> list[Claim]:
+    fx, cs, fir, off = r["fixed_point"], r["curved_surface"], r["fir"], r["offline_fir"]
+    ft = fx["bands"]["tracking"]
+    mv, hd = cs["bands"]["move"], cs["bands"]["hold"]
+    filt = (f"the FIR ({fir['taps']} taps, {fir['cutoff_hz']:g} Hz, {fir['window']}, "
+            f"{fir['group_delay_ms']:g} ms delay)")
+    fixed_quote = ("“The tracking error is ±0.8N, and the tracking effect is good” (fd = −10 + "
+                   "10 cos(0.4πt), the FIR filtering the noise)")
+    surface_quote = "“In the unknown surface stage, the error is expected to be within ±0.8N”"
+    return [
+        Claim(id="section5.fixed_point", section=7, ref="§5, Fig. 10", claim=fixed_quote,
+              reading=f"the error of the filtered force the law acts on, {filt} in the loop, "
+                      f"after the first {TRANSIENT_S:g} s of contact",
+              measurement=f"{fx['setup']['periods']} periods: FIR-filtered f − fd "
+                          f"{_b(ft['filtered'])};"
+                          f" unfiltered measurement {_b(ft['unfiltered'])}; contact force with "
+                          f"the noise off {_b(ft['contact'])}; initial transient peak "
+                          f"{fmt(fx['bands']['transient']['filtered']['max_abs'], '.2f')} N",
+              tolerance=_BAND_TOL, models={"the full stack": at_most(ft["filtered"]["max_abs"],
+                                                                    PAPER_BAND)},
+              why=f"m 1, b 300, k 0, ki {r['gains']['ki']:g} (the paper gives no ki here), "
+                  f"±{r['noise_n']:g} N noise; fd read in the task frame as 10 − 10 cos(0.4πt). "
+                  "The band is mostly the drives' whole-count targets (the noise-free run) plus "
+                  "the noise the FIR leaves"),
+        Claim(id="section5.fixed_point_offline", section=7, ref="§5, Fig. 10", claim=fixed_quote,
+              reading="the FIR applied off-line to the recorded force, the loop running without "
+                      "a filter",
+              measurement=f"off-line filtered data − fd {_b(off['fixed_point']['filtered'])}; the "
+                          f"unfiltered measurement {_b(off['fixed_point']['contact_unfiltered'])}",
+              tolerance=_BAND_TOL,
+              models={"the full stack": at_most(off["fixed_point"]["filtered"]["max_abs"],
+                                                PAPER_BAND)},
+              why="without the filter's delay in the loop the law acts on the noisy force: the "
+                  "contact force carries more of the noise, the off-line FIR removes what lies "
+                  "above its cutoff from what is plotted"),
+        Claim(id="section5.curved_surface", section=7, ref="§5, Fig. 13", claim=surface_quote,
+              reading=f"the error of the filtered force during the move over the unknown "
+                      f"surface, 5 N, ki = 5, {filt} in the loop",
+              measurement=f"the default task of `iaac run`, {cs['setup']['move_mm']:.0f} mm in "
+                          f"{cs['setup']['move_s']:.0f} s: FIR-filtered f − fd "
+                          f"{_b(mv['filtered'])};"
+                          f" unfiltered {_b(mv['unfiltered'])}; contact force with the noise "
+                          f"off {_b(mv['contact'])}",
+              tolerance=_BAND_TOL, models={"the full stack": at_most(mv["filtered"]["max_abs"],
+                                                                    PAPER_BAND)},
+              why=f"{cs['setup']['surface']}; the law never sees the surface: ex follows it "
+                  f"(ex_z from {_signed(cs['ex_range_mm'][0])} to {_signed(cs['ex_range_mm'][1])} "
+                  f"mm). The dip alone costs ≈ (b/ki)·n̈ (predicted by (18): "
+                  f"{fmt(cs['prediction']['move_max_abs'], '.3f')} N)"),
+        Claim(id="section5.curved_surface_offline", section=7, ref="§5, Fig. 13",
+              claim="“in order to obtain the original signal, this paper uses a finite impulse "
+                    "response filter FIR to filter the data. In the unknown surface stage, the "
+                    "error is expected to be within ±0.8N”",
+              reading="the FIR applied off-line to the recorded force, the loop running without "
+                      "a filter, during the move",
+              measurement=f"off-line filtered data − fd {_b(off['curved_surface']['filtered'])}; "
+                          f"unfiltered {_b(off['curved_surface']['contact_unfiltered'])}",
+              tolerance=_BAND_TOL,
+              models={"the full stack": at_most(off["curved_surface"]["filtered"]["max_abs"],
+                                                PAPER_BAND)},
+              why="as for the fixed point"),
+        Claim(id="section5.curved_surface_hold", section=7, ref="§5, Fig. 12",
+              claim="“the fixed-point constant force control is used to make the robotic arm "
+                    "reach a stable constant force and then start to walk a straight line”",
+              reading="before the move, the force settles at 5 N within the paper's ±0.8 N",
+              measurement=f"loading 0 → 5 N in {LOADING_S:g} s from contact, then held: "
+                          f"FIR-filtered f − fd {_b(hd['filtered'])}; contact force (noise off) "
+                          f"{_b(hd['contact'])}; loading peak "
+                          f"{fmt(cs['bands']['loading']['filtered']['max_abs'], '.2f')} N",
+              tolerance=_BAND_TOL, models={"the full stack": at_most(hd["filtered"]["max_abs"],
+                                                                    PAPER_BAND)},
+              why="the integral removes the steady error (F/Fd(0) = 1); the loading peak is the "
+                  "approach's contact (the law comes on at 1 N, moving at 5 mm/s) meeting the "
+                  "quintic"),
+    ]
+
+
+def _prediction_claim(r: dict[str, Any]) -> Claim:
+    fx, cs, qu, fn, fir = (r["fixed_point"], r["curved_surface"], r["position_quantum"],
+                           r["fine_encoder"], r["fir"])
+    ft, mv = fx["bands"]["tracking"], cs["bands"]["move"]
+    step2 = 2 * qu["force_n"]
+    models = {
+        "fine encoders": within(fn["fixed_point"]["contact"]["max_abs"],
+                                fn["fixed_point"]["prediction_max_abs"], PREDICTION_RTOL)
+        and within(fn["curved_surface"]["contact"]["max_abs"],
+                   fn["curved_surface"]["prediction_move_max_abs"], PREDICTION_RTOL),
+        "the drives' encoders": at_most(ft["contact"]["max_abs"],
+                                        fx["prediction"]["max_abs"] + step2)
+        and at_most(mv["contact"]["max_abs"], cs["prediction"]["move_max_abs"] + step2),
+    }
+    return Claim(
+        id="section5.prediction", section=7, ref="(17), (18)",
+        claim="“The steady-state and dynamic performance of the integral adaptive admittance "
+              "control algorithm can be analyzed by the Laplace transform”",
+        reading="on the full stack, the noise-free error is the analytic loop's: F/Fd − 1 at the "
+                "fixed point (the sampled loop with its FIR), F/N (18) on the dip",
+        measurement=(f"fine encoders ({fn['counts_per_rev']:.0f} counts/rev): fixed point "
+                     f"(fd ≥ {IN_CONTACT_FD_N:g} N) "
+                     f"{fmt(fn['fixed_point']['contact']['max_abs'], '.3f')}"
+                     f" N against {fmt(fn['fixed_point']['prediction_max_abs'], '.3f')} N; dip "
+                     f"{fmt(fn['curved_surface']['contact']['max_abs'], '.3f')} N against "
+                     f"{fmt(fn['curved_surface']['prediction_move_max_abs'], '.3f')} N. "
+                     "The drives' "
+                     f"{qu['counts_per_rev']:.0f} counts/rev: fixed point "
+                     f"{fmt(ft['contact']['max_abs'], '.3f')} N, dip "
+                     f"{fmt(mv['contact']['max_abs'], '.3f')} N; one count = "
+                     f"{fmt(qu['tip_step_um'], '.2f')} µm of tip height = "
+                     f"{fmt(qu['force_n'], '.3f')} N"),
+        tolerance=f"fine encoders: within {PREDICTION_RTOL:.0%} of the prediction; the drives' "
+                  "encoders: at most the prediction plus two counts",
+        models=models,
+        why=(f"the law acts on the FIR-filtered force, so the contact force leads fd by about "
+             f"the filter's {fir['group_delay_ms']:g} ms: the sampled loop with the filter "
+             f"predicts {fmt(fx['prediction']['max_abs'], '.3f')} N at the fixed point where (17), "
+             f"which has neither, gives {fmt(fx['prediction']['continuous_17_max_abs'], '.3f')} N. "
+             f"The drives take their targets in whole encoder counts (a sawtooth of up to "
+             f"{fmt(qu['force_n'], '.2f')} N), gone with the fine encoders. The predictions use "
+             f"the stiffness the arm presents, {r['ke_effective']:.0f} N/m (the drives yield "
+             f"under load) instead of the surface's {r['ke']:g} N/m. Where fd < "
+             f"{IN_CONTACT_FD_N:g} N the contact opens "
+             f"({100 * fn['fixed_point']['troughs_left_out']:.0f} "
+             f"% of the samples, left out; the error there reaches "
+             f"{fmt(fn['fixed_point']['max_abs_with_troughs'], '.3f')} N)"))
 
 
 def claims(r: dict[str, Any]) -> list[Claim]:
-    """Rows: the fixed-point band, the curved surface's move band, its hold, the prediction."""
-    fx, cs, fir, qu = r["fixed_point"], r["curved_surface"], r["fir"], r["position_quantum"]
-    fn = r["fine_encoder"]
-
-    def near(measured: float, predicted: float) -> bool:
-        return abs(measured - predicted) <= PREDICTION_RTOL * predicted
-
-    fine_holds = (near(fn["fixed_point"]["contact"]["max_abs"],
-                       fn["fixed_point"]["prediction_max_abs"])
-                  and near(fn["curved_surface"]["contact"]["max_abs"],
-                           fn["curved_surface"]["prediction_move_max_abs"]))
-    ft = fx["bands"]["tracking"]
-    mv, hd = cs["bands"]["move"], cs["bands"]["hold"]
-    filt = (f"FIR {fir['taps']} taps {fir['cutoff_hz']:g} Hz {fir['window']} "
-            f"({fir['group_delay_ms']:g} ms delay)")
-
-    def b(x: dict[str, Any]) -> str:
-        return f"max {fmt(x['max_abs'], '.3f')} N, RMS {fmt(x['rms'], '.3f')} N"
-
-    return [
-        Claim(id="section5.fixed_point", item=6,
-              claim="fixed-point tracking of fd = −10 + 10 cos(0.4πt) with the FIR filter "
-                    "within ±0.8 N (Fig. 10)",
-              measurement=(f"full stack, {fx['setup']['periods']} periods after the first "
-                           f"{TRANSIENT_S:g} s: FIR-filtered f − fd {b(ft['filtered'])}; "
-                           f"unfiltered measurement {b(ft['unfiltered'])}; contact force with "
-                           f"the noise off {b(ft['contact'])}; initial transient peak "
-                           f"{fmt(fx['bands']['transient']['filtered']['max_abs'], '.2f')} N, "
-                           f"within ±0.8 N from {fmt(fx['settling_s'], '.3f')} s after contact"),
-              holds=_within(ft["filtered"]),
-              why=(f"m 1, b 300, k 0, ki {r['gains']['ki']:g} (the paper gives no ki here), "
-                   f"{filt} in the loop, ±{r['noise_n']:g} N noise; fd read in the task frame "
-                   f"(pressing > 0) as 10 − 10 cos(0.4πt). The linear loop's own error is small "
-                   f"(predicted for the sampled loop with its FIR: "
-                   f"{fmt(fx['prediction']['max_abs'], '.3f')} N); the band "
-                   f"is mostly the drives' whole-count targets (the noise-free run; see the "
-                   f"prediction row) plus the noise left after the FIR")),
-        Claim(id="section5.curved_surface", item=6,
-              claim="the unknown curved surface at 5 N with ki = 5 within ±0.8 N (Fig. 13)",
-              measurement=(f"the default task of `iaac run`, move {cs['setup']['move_mm']:.0f} mm "
-                           f"over the ridge in {cs['setup']['move_s']:.0f} s: FIR-filtered "
-                           f"f − fd {b(mv['filtered'])}; unfiltered {b(mv['unfiltered'])}; "
-                           f"contact force with the noise off {b(mv['contact'])}"),
-              holds=_within(mv["filtered"]),
-              why=(f"{cs['setup']['surface']}; the law never sees the surface: ex follows it "
-                   f"(ex_z from {_signed(cs['ex_range_mm'][0])} to "
-                   f"{_signed(cs['ex_range_mm'][1])} mm)."
-                   f" The ridge alone costs ≈ (b/ki)·n̈ "
-                   f"(predicted by (18): {fmt(cs['prediction']['move_max_abs'], '.3f')} N); the "
-                   f"rest is the drives' whole-count targets and the noise after the FIR")),
-        Claim(id="section5.curved_surface_hold", item=6,
-              claim="on the surface, fixed-point constant force control first reaches a stable "
-                    "5 N before the move starts (section 5)",
-              measurement=(f"loading 0 → 5 N in {LOADING_S:g} s from contact, then held: "
-                           f"FIR-filtered f − fd {b(hd['filtered'])}; contact force (noise "
-                           f"off) {b(hd['contact'])}; loading peak "
-                           f"{fmt(cs['bands']['loading']['filtered']['max_abs'], '.2f')} N, "
-                           f"within ±0.8 N from {fmt(cs['settling_s'], '.3f')} s after contact "
-                           f"to the end of the move"),
-              holds=_within(hd["filtered"]),
-              why=("the integral removes the steady error (F/Fd(0) = 1); the loading peak is the "
-                   "approach's contact (the law comes on at 1 N, moving at 5 mm/s) meeting the "
-                   "quintic")),
-        Claim(id="section5.prediction", item=6,
-              claim="(derived, DESIGN §1) on the full stack the noise-free error is the analytic "
-                    "loop's: F/Fd − 1 at the fixed point, F/N (18) on the ridge",
-              measurement=(f"noise off, encoders of {fn['counts_per_rev']:.0f} counts/rev "
-                           f"(one count = {fmt(fn['force_quantum_n'], '.4f')} N): fixed point "
-                           f"(fd ≥ {IN_CONTACT_FD_N:g} N) measured "
-                           f"{fmt(fn['fixed_point']['contact']['max_abs'], '.3f')} N, "
-                           f"predicted {fmt(fn['fixed_point']['prediction_max_abs'], '.3f')} N; "
-                           f"ridge measured {fmt(fn['curved_surface']['contact']['max_abs'], '.3f')}"
-                           f" N, predicted "
-                           f"{fmt(fn['curved_surface']['prediction_move_max_abs'], '.3f')} N. "
-                           f"With the drives' {qu['counts_per_rev']:.0f} counts/rev: fixed point "
-                           f"{fmt(ft['contact']['max_abs'], '.3f')} N, ridge "
-                           f"{fmt(mv['contact']['max_abs'], '.3f')} N; one count = "
-                           f"{fmt(qu['tip_step_um'], '.2f')} µm of tip height = "
-                           f"{fmt(qu['force_n'], '.3f')} N"),
-              holds=bool(fine_holds and r["within_two_steps"]),
-              why=(f"Criterion: on the fine encoders both within {PREDICTION_RTOL:.0%} of the "
-                   f"prediction, and on the drives' encoders within the prediction plus two "
-                   f"counts ({'both hold' if fine_holds and r['within_two_steps'] else 'not met'}"
-                   f"). The law acts on the FIR-filtered force, so the contact force leads fd by "
-                   f"about the filter's {fir['group_delay_ms']:g} ms: the sampled loop with the "
-                   f"filter in its feedback predicts {fmt(fx['prediction']['max_abs'], '.3f')} N "
-                   f"at the fixed point where (17), which has neither, gives "
-                   f"{fmt(fx['prediction']['continuous_17_max_abs'], '.3f')} N. The drives take "
-                   f"their target (0x607A) in whole encoder counts: the contact force moves in "
-                   f"steps of up to {fmt(qu['force_n'], '.2f')} N (between two steps the error "
-                   f"follows fd's slope, a sawtooth), a quantization the linear analysis does "
-                   f"not have, gone with the fine encoders. The predictions use the stiffness "
-                   f"the arm presents, {r['ke_effective']:.0f} N/m (fitted: the drives' position "
-                   f"loop has no integral and yields under the contact torque) instead of the "
-                   f"surface's {r['ke']:g} N/m. At fd's troughs the contact opens (the force "
-                   f"stays at 0 where the linear loop goes below): on the fine encoders the "
-                   f"error there reaches "
-                   f"{fmt(fn['fixed_point']['max_abs_with_troughs'], '.3f')} N, left out "
-                   f"(fd < {IN_CONTACT_FD_N:g} N: "
-                   f"{100 * fn['fixed_point']['troughs_left_out']:.0f} % of the samples)")),
-    ]
+    """Every row of the section 5 part."""
+    return _band_claims(r) + [_prediction_claim(r)]
 
 
 #: What each band's window is, for the report's table.
@@ -716,7 +829,7 @@ WINDOWS = {
     "tracking": "tracking: the rest of the hold",
     "loading": f"loading: the hold's first {LOADING_S:g} s (quintic to 5 N)",
     "hold": "hold: 5 N until the move",
-    "move": "move: 5 N over the ridge",
+    "move": "move: 5 N over the dip",
 }
 
 
@@ -729,4 +842,11 @@ def table(r: dict[str, Any]) -> str:
             cells = [f"{fmt(sig[s]['max_abs'], '.3f')} / {fmt(sig[s]['rms'], '.3f')}"
                      for s in ("filtered", "unfiltered", "contact")]
             lines.append(f"| {exp} | {WINDOWS[phase]} | " + " | ".join(cells) + " |")
+    for exp, key, phase in (("fixed point", "fixed_point", "tracking"),
+                            ("curved surface", "curved_surface", "move")):
+        o = r["offline_fir"][key]
+        lines.append(f"| {exp}, no filter in the loop | {WINDOWS[phase]} | "
+                     f"{fmt(o['filtered']['max_abs'], '.3f')} / {fmt(o['filtered']['rms'], '.3f')}"
+                     f" (FIR off-line) | {fmt(o['contact_unfiltered']['max_abs'], '.3f')} / "
+                     f"{fmt(o['contact_unfiltered']['rms'], '.3f')} | — |")
     return "\n".join(lines)
