@@ -483,9 +483,10 @@ def _band_claims(r: dict[str, Any]) -> list[Claim]:
                           f"contact force's own error in that run "
                           f"{fmt(runs['iaac_noise_unfiltered']['true']['sinusoid_band'], '.3f')} N",
               tolerance=tol, models={"the simulation": at_most(off, PAPER_BAND)},
-              why="off-line the FIR costs the loop nothing and removes most of the noise from "
-                  "what is plotted; the contact force itself still carries the noise the loop "
-                  "passed"),
+              why="off-line the FIR costs the loop nothing and removes the sensor noise from what "
+                  "is plotted (the filtered data lie within 0.03 N RMS of the contact force), "
+                  "but the contact force itself follows the noise the loop passed below its "
+                  "crossover, which no low-pass after the fact removes"),
         Claim(id="section4.band_clean", section=6, ref="§4, Fig. 9", claim=_BAND_QUOTE,
               reading="the loop's own error on the ±10 mm, 0.1 Hz surface, the noise off",
               measurement=f"{fmt(clean, '.4f')} N (20–30 s)", tolerance=tol,
@@ -585,8 +586,9 @@ def _filter_claims(r: dict[str, Any]) -> list[Claim]:
                       < f["rms_measured_vs_contact"],
                       "the FIR off-line": off["rms_estimate_vs_contact"]
                       < off["rms_measured_vs_contact"]},
-              why="uniform ±0.2 N noise has an RMS of 0.115 N; a low-pass at 20 Hz keeps about "
-                  "a sixth of its power, and the contact force moves slowly"),
+              why="uniform ±0.2 N noise has an RMS of 0.115 N, spread up to 500 Hz; a first-order "
+                  "low-pass at 20 Hz keeps about 1/16 of its power (a quarter of its RMS), and "
+                  "the contact force itself moves slowly"),
         Claim(id="section4.filter_improves", section=6, ref="§4, Fig. 6", claim=quote,
               reading="with the low-pass in the loop the contact force itself tracks better: its "
                       "error on the sinusoidal surface is smaller than without a filter",
@@ -640,8 +642,10 @@ def _sweep_claims(r: dict[str, Any]) -> list[Claim]:
                   f"{names[m]} " + ", ".join(f"{x:.2f}" for x in ratios[m]) for m in ratios),
               tolerance=f"ratio ≥ {CLEARLY:g} at every frequency",
               models={names[m]: all(x >= CLEARLY for x in ratios[m]) for m in ratios},
-              why="below the loops' bandwidth the error is A b ω²/ki: the ratio of b/ki, "
-                  "(60/0.5)/(300/20) = 8; above it both errors approach A ke"),
+              why="where ω ≪ ki the error is A b ω²/ki: the ratio of b/ki, (60/0.5)/(300/20) = 8; "
+                  "where ki ≪ ω ≪ ke/b it is A b ω: the ratio of b, 60/300 = 0.2. The "
+                  "traditional law's ki = 0.5 1/s is passed first; from about 0.7 Hz its "
+                  "smaller damper gives it the smaller error"),
         Claim(id="section4.frequency_grows", section=6, ref="§4", claim=quote,
               reading="IAAC's advantage grows with the surface's frequency (the higher the "
                       "frequency, the larger the traditional/IAAC error ratio)",
@@ -651,8 +655,8 @@ def _sweep_claims(r: dict[str, Any]) -> list[Claim]:
               models={names[m]: all(b >= a * 0.99 for a, b in zip(ratios[m], ratios[m][1:],
                                                                   strict=False))
                       and ratios[m][-1] > ratios[m][0] for m in ratios},
-              why="the advantage is largest at low frequency and shrinks once the traditional "
-                  "loop's slow integral no longer acts"),
+              why="the advantage is largest at low frequency and shrinks as the frequency passes "
+                  "the traditional law's ki = 0.5 1/s (row above)"),
     ]
 
 
