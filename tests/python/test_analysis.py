@@ -1,4 +1,5 @@
-"""Tests of iaac.analysis against the checked math of DESIGN §1 and independent references.
+"""Tests of iaac.analysis against the paper's equations (checked by derivation) and independent
+references.
 
 Independent references used here: the paper's closed-form Tustin coefficients (13) and its
 difference equation (14) simulated in a plain loop with the one-sample delay; python-control's own
@@ -136,7 +137,7 @@ def test_ramp_disturbance_is_rejected_with_k_zero_in_time() -> None:
 @given(m=masses, b=dampings, ki=st.floats(1.0, 100.0), ke=contacts, amplitude=st.floats(1e-4, 1e-2))
 def test_slow_sinusoidal_surface_error_is_a_b_w2_over_ki(m: float, b: float, ki: float, ke: float,
                                                          amplitude: float) -> None:
-    # DESIGN §1, k = 0, ω ≪ ki and ω ≪ b/m: |F| ≈ A b ω² / ki; the relative deviation is O(ω/ki).
+    # k = 0, ω ≪ ki and ω ≪ b/m: |F| ≈ A b ω² / ki; the relative deviation is O(ω/ki).
     assume(ki < b / m)  # the continuous loop must be stable for a steady sinusoid to exist
     w = 1e-3 * min(ki, b / m)
     gain = abs(at(an.disturbance_tf(m, b, 0.0, ki, ke), 1j * w))
@@ -289,6 +290,52 @@ def test_the_force_before_the_filter_leads_fd_by_the_filters_delay() -> None:
 def test_bad_filter_taps_are_refused_by_name(taps: list[float]) -> None:
     with pytest.raises(ValueError, match=r"taps = .* is invalid; allowed: at least one finite"):
         an.discrete_filtered_force_tf(**FIG5, dt=DT, taps=taps)
+
+
+@pytest.mark.parametrize("ki", [1.0, 4.0, 20.0])
+def test_the_filtered_pole_radius_is_that_of_the_filtered_closed_loop(ki: float) -> None:
+    # the 31-tap FIR of the paper's section 4 reading: its exact polynomial in the loop
+    import iaac
+
+    taps = list(iaac.FirFilter(20.0, 1000.0, 31).taps)
+    p = dict(m=1.0, b=300.0, k=0.0, ki=ki, ke=27000.0)
+    den = np.asarray(an.discrete_filtered_force_tf(**p, dt=DT, taps=taps).den[0][0])
+    roots = float(np.max(np.abs(np.roots(den))))
+    assert an.discrete_filtered_pole_radius(**p, dt=DT, taps=taps) == pytest.approx(roots,
+                                                                                    abs=1e-9)
+
+
+def test_the_31_tap_fir_in_the_loop_allows_ki_up_to_about_4() -> None:
+    # not the 0 of a pure delay of 16 samples: the FIR is not its low-frequency delay
+    import iaac
+
+    taps = list(iaac.FirFilter(20.0, 1000.0, 31).taps)
+    bound = an.discrete_filtered_ki_bound(1.0, 300.0, 0.0, 27000.0, DT, taps=taps)
+    assert bound == pytest.approx(4.050, abs=1e-3)
+    assert an.discrete_ki_bound(1.0, 300.0, 0.0, 27000.0, DT, 16) == 0.0
+    for ki, stable in ((0.99 * bound, True), (1.01 * bound, False)):
+        r = an.discrete_filtered_pole_radius(1.0, 300.0, 0.0, ki, 27000.0, DT, taps=taps)
+        assert (r < 1.0) is stable
+    # without a filter it is discrete_ki_bound; a first-order low-pass by its α
+    assert an.discrete_filtered_ki_bound(**{k: v for k, v in FIG5.items() if k != "ki"}, dt=DT
+                                         ) == an.discrete_ki_bound(1.0, 200.0, 1000.0, 27000.0, DT)
+    alpha = 1.0 - math.exp(-2.0 * math.pi * 20.0 / 1000.0)
+    assert an.discrete_filtered_ki_bound(1.0, 300.0, 0.0, 27000.0, DT,
+                                         first_order_alpha=alpha) == pytest.approx(64.25, abs=0.01)
+
+
+@pytest.mark.parametrize(("kwargs", "words"), [
+    ({"taps": [1.0], "first_order_alpha": 0.5}, "at most one filter"),
+    ({"taps": [0.0]}, "taps = "),
+    ({"first_order_alpha": 1.5}, "first_order_alpha = 1.5 is out of range"),
+    ({"first_order_alpha": 0.0}, "first_order_alpha = 0.0 is out of range"),
+])
+def test_the_filtered_functions_refuse_bad_filters_by_name(kwargs: dict[str, Any],
+                                                           words: str) -> None:
+    with pytest.raises(ValueError, match=words):
+        an.discrete_filtered_ki_bound(1.0, 300.0, 0.0, 27000.0, DT, **kwargs)
+    with pytest.raises(ValueError, match=words):
+        an.discrete_filtered_pole_radius(1.0, 300.0, 0.0, 5.0, 27000.0, DT, **kwargs)
 
 
 @PROPS
@@ -680,8 +727,9 @@ def test_analyze_to_dict_is_strict_json() -> None:
     data = an.analyze(**FIG5, dt=DT).to_dict()
     text = json.dumps(data, allow_nan=False)
     back: dict[str, Any] = json.loads(text)
-    assert set(back) == {"parameters", "routh_bound", "discrete_ki_bound", "stable", "continuous",
-                         "discrete", "notes"}
+    assert set(back) == {"parameters", "routh_bound", "discrete_ki_bound", "discrete_ki_floor",
+                         "stable", "continuous", "discrete", "notes"}
+    assert back["discrete_ki_floor"] == 0.0
     assert set(back["continuous"]) == {"stable", "poles", "step", "margins"}
     assert set(back["discrete"]) == {"stable", "poles", "pole_radius", "step", "margins"}
     assert set(back["discrete"]["step"]) == {"rise_time", "overshoot", "settling_time",
@@ -702,14 +750,20 @@ def test_analyze_unstable_discrete_loop() -> None:
     assert data["discrete"]["step"]["overshoot"] is None
 
 
-def test_analyze_without_integral_action() -> None:
-    # ki = 0: the integrator's pole stays at s = 0 / z = 1, neither loop is asymptotically stable
-    # (the force would keep the steady error k/(k + ke)); margins are those of ke/(m s² + b s + k).
+def test_analyze_without_integral_action_is_the_plain_admittance() -> None:
+    # ki = 0: the integrator's pole at s = 0 cancels the zero at s = −ki; what is left is the
+    # admittance 1/(m s² + b s + k) against the spring, 2 (+ delay) poles, stable for b > 0, and
+    # its force step keeps the error k/(k + ke). Margins are those of ke/(m s² + b s + k).
     result = an.analyze(1.0, 200.0, 1000.0, 0.0, 27000.0, DT)
-    assert not result.continuous_stable and not result.discrete_stable
-    assert result.discrete_pole_radius == 1.0
-    assert math.isnan(result.continuous_step.rise_time)
+    assert result.continuous_stable and result.discrete_stable and result.stable
+    assert len(result.continuous_poles) == 2 and len(result.discrete_poles) == 3
+    np.testing.assert_allclose(sorted(np.array(result.continuous_poles).real),
+                               sorted(np.roots([1.0, 200.0, 28000.0]).real), rtol=1e-12)
+    assert result.discrete_pole_radius < 1.0
+    for step in (result.continuous_step, result.discrete_step):
+        assert step.steady_state_error == pytest.approx(1000.0 / 28000.0, rel=1e-9)
     assert result.continuous_margins.phase_margin > 0.0
+    assert "plain admittance" in result.notes[0]
     json.dumps(result.to_dict(), allow_nan=False)
 
 
@@ -719,6 +773,11 @@ def test_analyze_notes_a_step_response_too_slow_to_simulate() -> None:
     assert result.discrete_stable
     assert math.isnan(result.discrete_step.settling_time)
     assert len(result.notes) == 1 and "too slowly" in result.notes[0]
+    assert "samples of 0.0001 s" in result.notes[0]
+    # the continuous loop, a lightly damped pair (ω = 0.41 rad/s, ζ = 0.04) beside the fast
+    # pole at −3000, is measured on grids of growing spacing: settling ≈ 4/(ζ ω) ≈ 240 s
+    assert result.continuous_step.overshoot == pytest.approx(88.3, abs=0.1)
+    assert result.continuous_step.settling_time == pytest.approx(232.0, rel=0.01)
 
 
 # --------------------------------------------------------------------------------------------------
