@@ -20,7 +20,8 @@ use crate::error::{Error, last_errno};
 pub const NANOS_PER_SEC: u64 = 1_000_000_000;
 /// Slowest supported rate, Hz.
 pub const MIN_RATE_HZ: f64 = 1.0;
-/// Fastest supported rate, Hz (a 50 µs period; the issue asks for at least 8 kHz).
+/// Fastest supported rate, Hz (a 50 µs period): a handful of drives on a 100 Mbit/s line take 10
+/// to 20 kHz (a 322-byte frame is about 26 µs on the wire).
 pub const MAX_RATE_HZ: f64 = 20_000.0;
 /// Shortest supported period, ns (`1 / MAX_RATE_HZ`).
 pub const MIN_PERIOD_NS: u64 = 50_000;

@@ -89,9 +89,7 @@ pub struct EngineConfig {
     pub stats_every: u64,
 }
 
-/// The fastest cycle the engine runs, Hz: a handful of drives on a 100 Mbit/s line take 10 to
-/// 20 kHz (a 322-byte frame is about 26 µs on the wire).
-pub const MAX_RATE_HZ: f64 = 20_000.0;
+pub use crate::clock::MAX_RATE_HZ;
 
 impl EngineConfig {
     /// Checks the whole configuration.
@@ -101,14 +99,6 @@ impl EngineConfig {
     pub fn validate(&self) -> crate::Result<()> {
         self.cycle.validate()?;
         crate::bringup::interpolation_period(self.cycle.period_ns)?;
-        let rate = 1e9 / self.cycle.period_ns as f64;
-        if rate > MAX_RATE_HZ + 1e-6 {
-            return Err(Error::Core(iaac_core::Error::OutOfRange {
-                parameter: "rate_hz",
-                value: rate,
-                allowed: "1 to 20000 Hz",
-            }));
-        }
         crate::error::in_range_u64("stats_every", self.stats_every, 1, u64::MAX, "at least 1")?;
         if self.bus.op_timeout_cycles == 0 {
             return Err(Error::Core(iaac_core::Error::OutOfRange {

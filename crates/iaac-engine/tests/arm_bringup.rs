@@ -237,11 +237,11 @@ fn brings_up_and_holds_at_8_khz() {
     assert_eq!(report.stop.unwrap().reason, StopReason::Shutdown);
     assert_eq!((report.stats.lost_frames, report.stats.wkc_errors), (0, 0));
     assert_eq!(report.bus_final, BusFinal::Init);
-    // Above 8 kHz is refused.
-    cfg.cycle.period_ns = 100_000;
+    // Above the engine's 20 kHz is refused.
+    cfg.cycle.period_ns = 40_000;
     let (transport, _) = Sim::default().transport();
     let err = Engine::start(cfg, transport).err().unwrap();
-    assert!(err.to_string().contains("rate_hz"), "{err}");
+    assert!(err.to_string().contains("period_ns"), "{err}");
 }
 
 #[test]
