@@ -127,30 +127,28 @@ def served_line(server_cpu: int, server_fifo: int):
         subprocess.run(["ip", "netns", "del", ns], capture_output=True, check=False)
 
 
-def _daemon_config(bus, clock: str, rate: float, duration: float, cpu: int, fifo: int) -> str:
-    config = json.loads(_core.default_run_config())
-    config.update({
-        "bus": bus,
-        "clock": clock,
-        "rate_hz": rate,
+def _daemon_config(interface: str, clock: str, rate: float, duration: float, cpu: int,
+                   fifo: int) -> _core.RunConfig:
+    """The default run with the benchmark's cycle, on ``interface`` ("emulated" or a network
+    interface)."""
+    return _core.RunConfig.default().with_changes(json.dumps({
+        "bus": {"interface": interface},
+        "cycle": {"rate_hz": rate, "clock": clock, "duration": duration, "fifo_priority": fifo,
+                  "cpus": [cpu], "lock_memory": True, "timer_slack_ns": 1},
         # A hold of 0 N in free space: every part of the cycle runs, nothing touches the world,
         # so one measurement leaves the arm as the next one finds it.
-        "task": [{"kind": "hold", "fd": 0.0, "duration": duration}],
+        "task": {"phases": [{"kind": "hold", "fd": 0.0, "duration": duration}]},
         # Free space has no environment to close the force loop: with k = 0 and ki > 0 the
         # tare's residual bias (~0.01 N) is integrated twice and walks the arm into a joint
         # limit within a minute. A spring and no integral keep it where it is; the cycle's
         # work is the same for any gains.
-        "controller": {**config["controller"], "k": [1000.0] * 6, "ki": [0.0] * 6},
-        "max_cycles": None,
+        "controller": {"law": "classical", "k": 1000.0},
         # Counted, not stopped on: the benchmark wants the count over the whole duration.
-        "safety": {**config["safety"], "max_lost_frames": 1000, "stuck_samples": 0},
-        "telemetry_capacity": 1 << 16,
-        "rt": {"fifo_priority": fifo, "cpus": [cpu], "lock_memory": True, "timer_slack_ns": 1},
-    })
-    return json.dumps(config)
+        "safety": {"max_lost_frames": 1000, "stuck_samples": 0},
+    }))
 
 
-def daemon(what: str, bus, clock: str, rate: float, duration: float, cpu: int, fifo: int) -> Result:
+def daemon(what: str, bus: str, clock: str, rate: float, duration: float, cpu: int, fifo: int) -> Result:
     """One engine run; the supervisor side drains telemetry every 20 ms as ``iaac run`` does,
     off the cycle's CPU, where a deployment puts it (this kernel does not preempt everywhere in
     kernel code: a normal thread sharing the cycle's CPU delays the cycle's wake-ups)."""
@@ -440,9 +438,9 @@ def main(argv: list[str] | None = None) -> int:
         # and the engine's safety monitor stops at the first cycle on a faulted drive.
         # The daemon over the same ladder as pysoem, so both sustainable rates are read alike.
         for rate in LADDER:
-            done(daemon("daemon, veth", {"interface": host}, "realtime", rate, a.duration,
+            done(daemon("daemon, veth", host, "realtime", rate, a.duration,
                         a.cpu, a.fifo))
-        done(daemon("daemon, veth, free-running", {"interface": host}, "virtual", 8000,
+        done(daemon("daemon, veth, free-running", host, "virtual", 8000,
                     a.free_duration, a.cpu, a.fifo))
         for rate in LADDER:
             done(soem_run(host, rate, a.duration, a.cpu, a.fifo))
@@ -452,7 +450,7 @@ def main(argv: list[str] | None = None) -> int:
         # The far end's turnaround, captured in runs of their own (a capture takes CPU from
         # the run it watches): the daemon's frames and pysoem's, free-running.
         with wire(host, turnaround, "daemon"):
-            captured = {"daemon": daemon("", {"interface": host}, "virtual", 8000,
+            captured = {"daemon": daemon("", host, "virtual", 8000,
                                          a.wire_duration, a.cpu, a.fifo)}
         with wire(host, turnaround, "pysoem"):
             captured["pysoem"] = soem_run(host, None, a.wire_duration, a.cpu, a.fifo)

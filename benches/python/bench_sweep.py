@@ -1,7 +1,7 @@
 """Throughput of ``iaac sweep`` on the paper's section 4 scenario (30 s at 1 kHz, 30 000 samples
 per simulation): serial, and on a dask LocalCluster with 2 worker processes.
 
-What is timed is the sweep itself, ``iaac.sweep.execute.run`` into a fresh output directory:
+What is timed is the sweep itself, ``iaac.tools.sweep.execute.run`` into a fresh output directory:
 point generation, the Rust batches with their metrics, the vectorized stability prediction, the
 Arrow tables sent back to the driver and every Parquet part written — what ``iaac sweep`` does
 before its report. The cluster is started and warmed up before timing.
@@ -26,9 +26,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from iaac import sweep
-from iaac.sweep.cluster import local_cluster
-from iaac.sweep.execute import choose_batch_size, prepare, run
+from iaac.tools import sweep
+from iaac.tools.sweep.cluster import local_cluster
+from iaac.tools.sweep.execute import choose_batch_size, prepare, run
 
 SPEC = """
 [sweep]
@@ -127,7 +127,7 @@ def main() -> None:
         "cluster2_worker_other_threads_cpu_s": round(others, 3),
         "cluster2_driver_cpu_s": round(driver, 3),
         "cluster2_cpu_utilization": round((tasks + others + driver) / (2 * wall), 3),
-        "cluster": "dask defaults" if args.dask_defaults else "iaac.sweep.cluster",
+        "cluster": "dask defaults" if args.dask_defaults else "iaac.tools.sweep.cluster",
         "cpus": os.cpu_count(), "loadavg_before": load_before, "loadavg_after": load_after,
     }
     for k, v in result.items():

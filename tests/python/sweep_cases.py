@@ -10,8 +10,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from iaac import sweep
-from iaac.sweep.cluster import local_cluster
+from iaac.tools import sweep
+from iaac.tools.sweep.cluster import local_cluster
 
 
 def assert_same_table(a: pa.Table, b: pa.Table) -> None:

@@ -22,9 +22,9 @@ from iaac import analysis
 from iaac.run import config
 from iaac.cli import SUBCOMMANDS, main
 from iaac.errors import EngineError
-from iaac.reproduce import PARTS, all_claims, total_steps
-from iaac.reproduce import accuracy, fig5, report, saturation, section4, section5, stability
-from iaac.reproduce._common import PAPER, Claim, continuous_step, step_shape, trend
+from iaac.tools.reproduce import PARTS, all_claims, total_steps
+from iaac.tools.reproduce import accuracy, fig5, report, saturation, section4, section5, stability
+from iaac.tools.reproduce._common import PAPER, Claim, continuous_step, step_shape, trend
 
 
 @pytest.fixture(scope="module")
@@ -817,7 +817,7 @@ def test_a_stack_run_that_stops_early_is_an_error_naming_it(
     with pytest.raises(EngineError, match=r"the fixed-point run stopped before its end \(safety"):
         section5.run(tmp_path, True)
     # the command, with only this part to run (the others are long and not concerned)
-    monkeypatch.setattr(iaac.reproduce, "PARTS", (("section5", section5),))
+    monkeypatch.setattr(iaac.tools.reproduce, "PARTS", (("section5", section5),))
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
         assert main(["reproduce", "--out", str(tmp_path / "r"), "--quick"]) == 3

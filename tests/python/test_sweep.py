@@ -19,9 +19,10 @@ import pyarrow.parquet as pq
 import pytest
 
 import iaac
-from iaac import _core, analysis, sweep
+from iaac import _core, analysis
+from iaac.tools import sweep
 from iaac.cli import main
-from iaac.sweep import points, predict
+from iaac.tools.sweep import points, predict
 from sweep_cases import assert_same_table, serial_and_two_workers
 
 # A small, fast sweep: 3 s runs (surface moves from 2 s), ki × ke grid, random noise level.

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from iaac import sweep
-from iaac.sweep.execute import TASK_SAMPLES, choose_batch_size, finished_batches, prepare, run
+from iaac.tools import sweep
+from iaac.tools.sweep.execute import TASK_SAMPLES, choose_batch_size, finished_batches, prepare, run
 
 SECTION4 = """
 [sweep]

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import iaac
-from iaac import sweep
-from iaac.sweep import points
+from iaac.tools import sweep
+from iaac.tools.sweep import points
 from sweep_cases import serial_and_two_workers
 
 # Load 0 → 5 N smoothly over 1 s, hold, step to 8 N at 2 s; the surface rises 1 mm/s from 2.5 s.
@@ -47,7 +47,7 @@ def test_the_task_profile_drives_the_run_and_its_phases_have_error_bands() -> No
     # Without noise (the sweep's u64 seeds do not fit iaac.simulate's), rerun one point.
     spec = sweep.parse_spec(TASK.replace("noise = { low = 0.0, high = 0.2 }", "noise = 0.0"))
     assert spec.n_points == 8
-    from iaac.sweep.execute import run_batch
+    from iaac.tools.sweep.execute import run_batch
 
     t = run_batch(spec, 0, 8)
     # Point 5: ki = 60, ke = 10 000, first-order filter. Rerun it with iaac.simulate.

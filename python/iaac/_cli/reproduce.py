@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from iaac.errors import EngineError
-    from iaac.reproduce import reproduce, total_steps
+    from iaac.tools.reproduce import reproduce, total_steps
 
     out: Path = args.out
     if out.exists() and not out.is_dir():

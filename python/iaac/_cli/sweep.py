@@ -1,4 +1,4 @@
-"""``iaac sweep``: gain sweeps and robustness maps on dask.distributed (see :mod:`iaac.sweep`)."""
+"""``iaac sweep``: gain sweeps and robustness maps on dask.distributed (see :mod:`iaac.tools.sweep`)."""
 
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the example, or validate the specification and run the sweep."""
-    from iaac import sweep
+    from iaac.tools import sweep
 
     if args.example:
         sys.stdout.write(sweep.EXAMPLE)
@@ -86,7 +86,7 @@ def _client(args: argparse.Namespace) -> tuple[Any, Any]:
         return None, None
     from dask.distributed import Client
 
-    from iaac.sweep.cluster import local_cluster
+    from iaac.tools.sweep.cluster import local_cluster
 
     if args.scheduler:
         try:

@@ -1,11 +1,11 @@
 """``iaac reproduce``: the paper's claims rerun with iaac, written up as a report.
 
-One module per part: :mod:`~iaac.reproduce.fig5` (the parameter study of section 3),
-:mod:`~iaac.reproduce.stability` (the bounds (21), (22), (3), (6)),
-:mod:`~iaac.reproduce.saturation` ((10)), :mod:`~iaac.reproduce.section4` (the simulation),
-:mod:`~iaac.reproduce.section5` (the experiments on the full stack: the engine against the
-emulated arm), :mod:`~iaac.reproduce.accuracy` (the calculation accuracy of (14)) and
-:mod:`~iaac.reproduce.report` (the writer).
+One module per part: :mod:`~iaac.tools.reproduce.fig5` (the parameter study of section 3),
+:mod:`~iaac.tools.reproduce.stability` (the bounds (21), (22), (3), (6)),
+:mod:`~iaac.tools.reproduce.saturation` ((10)), :mod:`~iaac.tools.reproduce.section4` (the simulation),
+:mod:`~iaac.tools.reproduce.section5` (the experiments on the full stack: the engine against the
+emulated arm), :mod:`~iaac.tools.reproduce.accuracy` (the calculation accuracy of (14)) and
+:mod:`~iaac.tools.reproduce.report` (the writer).
 
 Each part's ``claims(results)`` is a pure function of its measured results (the JSON-ready dict
 written to results.json): a verdict is recomputed from them alone, so that a test can feed it a
@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from iaac import __version__
-from iaac.reproduce import accuracy, fig5, report, saturation, section4, section5, stability
-from iaac.reproduce._common import PAPER, Claim, no_progress
+from iaac.tools.reproduce import accuracy, fig5, report, saturation, section4, section5, stability
+from iaac.tools.reproduce._common import PAPER, Claim, no_progress
 
 __all__ = ["PARTS", "all_claims", "reproduce", "total_steps"]
 

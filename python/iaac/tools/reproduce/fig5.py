@@ -11,7 +11,7 @@ models:
 * ``simulated``: :func:`iaac.simulate` of the same loop (bilateral spring, a 1 N step at 0).
 
 Metrics are read off the responses with their crossings interpolated between samples
-(:func:`~iaac.reproduce._common.step_shape`): rise time 10–90 %, half time (to 50 %),
+(:func:`~iaac.tools.reproduce._common.step_shape`): rise time 10–90 %, half time (to 50 %),
 overshoot, settling time 2 %. None is rounded to the sampling period, so that a trend is not
 made or broken by rounding.
 
@@ -33,7 +33,7 @@ import scipy.signal
 
 import iaac
 from iaac import analysis
-from iaac.reproduce._common import (DT, STYLES, Advance, Claim, continuous_step, figure, fmt,
+from iaac.tools.reproduce._common import (DT, STYLES, Advance, Claim, continuous_step, figure, fmt,
                                     legend_outside, no_progress, number, step_shape, trend)
 
 #: The Fig. 5 baseline (section 3).

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 import iaac
-from iaac.reproduce._common import (DT, STYLES, Advance, Claim, figure, legend_outside,
+from iaac.tools.reproduce._common import (DT, STYLES, Advance, Claim, figure, legend_outside,
                                     no_progress)
 
 GAINS = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0}

@@ -13,8 +13,8 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 from numpy.typing import NDArray
 
-from iaac.sweep.best import choose as choose_best
-from iaac.sweep.spec import MapSpec, Spec
+from iaac.tools.sweep.best import choose as choose_best
+from iaac.tools.sweep.spec import MapSpec, Spec
 
 
 def _col(table: pa.Table, name: str) -> NDArray:

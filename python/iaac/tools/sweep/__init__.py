@@ -2,13 +2,13 @@
 
 A sweep is described by a TOML specification (:data:`EXAMPLE`, ``docs/sweep.md``):
 
->>> from iaac import sweep
+>>> from iaac.tools import sweep
 >>> spec = sweep.parse_spec(sweep.EXAMPLE)  # doctest: +SKIP
 >>> info = sweep.run_sweep(spec, "out", scheduler=None)  # doctest: +SKIP
 
-Modules: :mod:`~iaac.sweep.spec` (parsing and validation), :mod:`~iaac.sweep.points`
-(deterministic point generation), :mod:`~iaac.sweep.predict` (Routh and sampled-loop stability),
-:mod:`~iaac.sweep.execute` (batches, dask, Parquet parts, resume), :mod:`~iaac.sweep.report`
+Modules: :mod:`~iaac.tools.sweep.spec` (parsing and validation), :mod:`~iaac.tools.sweep.points`
+(deterministic point generation), :mod:`~iaac.tools.sweep.predict` (Routh and sampled-loop stability),
+:mod:`~iaac.tools.sweep.execute` (batches, dask, Parquet parts, resume), :mod:`~iaac.tools.sweep.report`
 (CSV, maps, Pareto front, best gain set).
 """
 
@@ -19,8 +19,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from iaac.sweep.execute import ResumeError, RunStats, collect, prepare, run
-from iaac.sweep.spec import MAX_POINTS, Spec, SpecError, load, parse
+from iaac.tools.sweep.execute import ResumeError, RunStats, collect, prepare, run
+from iaac.tools.sweep.spec import MAX_POINTS, Spec, SpecError, load, parse
 
 __all__ = [
     "EXAMPLE",
@@ -117,7 +117,7 @@ def run_sweep(spec: Spec, out: str | Path, *, spec_text: str = "", client: Any =
     table = collect(out)
     import pyarrow.parquet as pq
 
-    from iaac.sweep.report import write_outputs
+    from iaac.tools.sweep.report import write_outputs
 
     pq.write_table(table, out / "results.parquet")
     info = write_outputs(spec, table, out)

@@ -36,7 +36,7 @@ import numpy as np
 
 import iaac
 from iaac import analysis
-from iaac.reproduce._common import (DT, STYLES, Advance, Claim, at_most, figure, fmt,
+from iaac.tools.reproduce._common import (DT, STYLES, Advance, Claim, at_most, figure, fmt,
                                     legend_outside, no_progress, number, within)
 
 KE = 27_000.0

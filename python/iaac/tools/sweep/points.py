@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from iaac.sweep.spec import PARAMETERS, Spec
+from iaac.tools.sweep.spec import PARAMETERS, Spec
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from iaac.sweep.spec import Spec
+from iaac.tools.sweep.spec import Spec
 
 #: Candidates tried, best first, before giving up on finding one ``iaac run`` accepts.
 MAX_CANDIDATES = 200

@@ -58,7 +58,7 @@ import numpy as np
 from iaac import analysis
 from iaac.errors import EngineError
 from iaac.run import config, engine
-from iaac.reproduce._common import (STYLES, Advance, Claim, at_most, figure, fmt, legend_outside,
+from iaac.tools.reproduce._common import (STYLES, Advance, Claim, at_most, figure, fmt, legend_outside,
                                     no_progress, number, within)
 
 #: The paper's error band for both experiments, N.

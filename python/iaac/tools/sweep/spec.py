@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from iaac.sweep.task import PROFILE_KEYS, Task, TaskError, parse_task
+from iaac.tools.sweep.task import PROFILE_KEYS, Task, TaskError, parse_task
 
 #: A sweep with more points than this is refused unless forced (``--force``).
 MAX_POINTS = 10**8
@@ -48,7 +48,7 @@ SCENARIOS: dict[str, dict[str, Any]] = {
     "section4": {"duration": 30.0, "force": 10.0, "load_time": 0.0, "hold_start": 5.0,
                  "surface_start": 10.0, "gap": 0.0, "contact": "unilateral",
                  "divergence_force": 5.0, "settling_threshold": 0.02},
-    # A task profile: fd(t), xd(t) and/or the surface from [scenario] (iaac.sweep.task), 10 s,
+    # A task profile: fd(t), xd(t) and/or the surface from [scenario] (iaac.tools.sweep.task), 10 s,
     # still surface unless given (no track window unless surface_start is set).
     "profile": {"duration": 10.0, "force": 10.0, "load_time": 0.0, "hold_start": 5.0,
                 "surface_start": 10.0, "gap": 0.0, "contact": "unilateral",

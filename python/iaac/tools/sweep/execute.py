@@ -25,9 +25,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
-from iaac.sweep.points import generate
-from iaac.sweep.predict import predict
-from iaac.sweep.spec import PARAMETERS, Spec
+from iaac.tools.sweep.points import generate
+from iaac.tools.sweep.predict import predict
+from iaac.tools.sweep.spec import PARAMETERS, Spec
 
 _PART = "batch-{:08d}.parquet"
 

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from iaac.reproduce import accuracy, fig5, section4, section5, stability
-from iaac.reproduce._common import PAPER, Claim, citation
+from iaac.tools.reproduce import accuracy, fig5, section4, section5, stability
+from iaac.tools.reproduce._common import PAPER, Claim, citation
 
 #: Version of the results.json layout; bump it when a key changes meaning or disappears.
 SCHEMA_VERSION = 2

@@ -31,7 +31,7 @@ import numpy as np
 
 import iaac
 from iaac import analysis
-from iaac.reproduce._common import (STYLES, Advance, Claim, figure, fmt, legend_outside,
+from iaac.tools.reproduce._common import (STYLES, Advance, Claim, figure, fmt, legend_outside,
                                     no_progress, within)
 
 #: Gain sets whose ki bound is mapped over ke: (label, m, b, k).

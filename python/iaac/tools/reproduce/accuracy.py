@@ -32,7 +32,7 @@ import scipy.integrate
 
 import iaac
 from iaac import _core
-from iaac.reproduce._common import (DT, STYLES, Advance, Claim, figure, legend_outside,
+from iaac.tools.reproduce._common import (DT, STYLES, Advance, Claim, figure, legend_outside,
                                     no_progress)
 
 PARAMS = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 20.0}
