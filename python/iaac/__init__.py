@@ -13,20 +13,26 @@ the public API:
 - :mod:`iaac.analysis` — Routh bound, transfer functions, discrete delayed poles, step metrics.
 """
 
-from iaac._core import (
-    AdaptivePosition,
-    AdaptiveVelocity,
-    ClassicalAdmittance,
-    FirFilter,
-    FirstOrderLowPass,
-    IntegralAdmittance,
-    Profile,
-    Spring,
-    SrsArm,
-    UniformNoise,
-    __version__,
-)
-from iaac.sim import SimResult, simulate
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from iaac._core import (
+        AdaptivePosition,
+        AdaptiveVelocity,
+        ClassicalAdmittance,
+        FirFilter,
+        FirstOrderLowPass,
+        IntegralAdmittance,
+        Profile,
+        Spring,
+        SrsArm,
+        UniformNoise,
+        __version__,
+    )
+    from iaac.sim import SimResult, simulate
 
 __all__ = [
     "AdaptivePosition",
@@ -43,3 +49,21 @@ __all__ = [
     "__version__",
     "simulate",
 ]
+
+# The names load on first use: the native module (and numpy with it) is not imported until a
+# name needs it, so that ``iaac run`` takes its signals over before anything slow happens.
+_HOME = {name: "iaac.sim" if name in ("SimResult", "simulate") else "iaac._core"
+         for name in __all__}
+
+
+def __getattr__(name: str) -> Any:
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module 'iaac' has no attribute {name!r}")
+    value = getattr(importlib.import_module(home), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

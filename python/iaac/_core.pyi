@@ -176,6 +176,8 @@ class RunConfig:
     def to_json(self) -> str: ...
     def force_axis(self) -> int: ...
     def stuck_samples(self) -> int: ...
+    @property
+    def longest_run_s(self) -> float: ...
     def force_bandwidth_hz(self, axis: int) -> float: ...
     def ki_bound(self, axis: int) -> float: ...
     def check_profile(
@@ -444,8 +446,11 @@ FAULT_BITS: dict[int, str]
 WARNING_BITS: frozenset[int]
 #: Every kind of stop a run can end with, in order (crates/iaac-proto ``STOP_KINDS``).
 STOP_KINDS: tuple[str, ...]
-#: The kinds of ``STOP_KINDS`` that are not faults: completed, commanded, shutdown.
+#: The kinds of ``STOP_KINDS`` that are not faults: completed and the stops on request.
 CLEAN_STOP_KINDS: frozenset[str]
+#: The kinds of ``STOP_KINDS`` that are stops on request before the task's end: commanded,
+#: shutdown, signal, duration.
+REQUESTED_STOP_KINDS: frozenset[str]
 
 class Command:
     """A request to the control cycle (crates/iaac-proto ``Command``); build one of its kinds,

@@ -8,6 +8,10 @@ what was refused (the key, the argument, the path), the value and what is allowe
 - :class:`UnsafeSocketError` — a control socket another user could hold.
 - :class:`ApiError` — a refused control request, with its reply ``code``.
 - :class:`CanSourceError` — the CAN force source could not be opened.
+- :class:`RunRefused` — ``iaac run`` refused before it opened the bus (a path that cannot be
+  written, a socket another daemon serves, an engine that refuses the configuration).
+- :class:`RunFailed` — the run could not be had, or ended without a stop the engine reported
+  (the bus did not come up, the CAN source failed); the telemetry file says so too.
 
 The command line maps them to one line on stderr and an exit status (``iaac._cli.exits``).
 """
@@ -22,6 +26,8 @@ __all__ = [
     "ConfigError",
     "EngineError",
     "EngineUnavailable",
+    "RunFailed",
+    "RunRefused",
     "UnsafeSocketError",
 ]
 
@@ -47,3 +53,13 @@ class ApiError(Exception):
 
 class CanSourceError(RuntimeError):
     """The CAN force source could not be started (the bus, the log or the emulated sensor)."""
+
+
+class RunRefused(Exception):
+    """``iaac run`` refused before it opened the bus: nothing was started, nothing moved. The
+    message is one line naming the path, key or option, the value and what is allowed."""
+
+
+class RunFailed(RuntimeError):
+    """The run could not be had (the bus did not come up, the CAN source failed) or ended
+    without a stop the engine reported; the telemetry file, when there is one, records it."""

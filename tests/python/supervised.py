@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from fake_engine import FakeEngine
+from iaac._cli.exits import for_stop
 from iaac.run import config, supervisor
 from rich.console import Console
 
@@ -39,6 +40,7 @@ class Running:
     fake: FakeEngine
     socket: str
     thread: threading.Thread
+    #: The exit status ``iaac run`` would give, once the run ended.
     result: list[int]
     console: Console
 
@@ -63,9 +65,10 @@ def running(tmp_path: Path, cfg: config.Config | None = None, **fake_args: Any
     console = Console(record=True, width=120, force_terminal=False)
     sup = supervisor.Supervisor(cfg, fake, supervisor.RunOptions(
         telemetry=str(tmp_path / "run.mcap"), summary=str(tmp_path / "summary.json"),
-        socket=sock, live=False, signals=False), console)
+        socket=sock, live=False, signals=False, exit_status=for_stop), console)
     result: list[int] = []
-    thread = threading.Thread(target=lambda: result.append(sup.run()), daemon=True)
+    thread = threading.Thread(target=lambda: result.append(int(for_stop(sup.run().stop))),
+                              daemon=True)
     thread.start()
     try:
         # The socket file exists from bind(); connections are taken from listen() on.

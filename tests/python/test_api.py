@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from iaac._cli.exits import Exit
 from iaac.run import api, engine
 from iaac.cli import main
 from supervised import Running, running, wait_for
@@ -66,7 +67,7 @@ def test_socket_is_private_and_removed_at_the_end(live: Running) -> None:
     assert stat.S_ISSOCK(mode) and stat.S_IMODE(mode) == 0o600
     assert ask(live, {"cmd": "shutdown"})["ok"]
     live.thread.join(timeout=60)
-    assert live.result == [0]
+    assert live.result == [Exit.STOPPED]
     assert not Path(live.socket).exists()
 
 
@@ -208,7 +209,7 @@ def test_pause_start_and_stop(live: Running) -> None:
              "Pause and Start")
     assert ask(live, {"cmd": "stop"})["ok"]
     live.thread.join(timeout=60)
-    assert live.result == [0]
+    assert live.result == [Exit.STOPPED]
     assert live.sup.summary is not None and live.sup.summary.stop["kind"] == "commanded"
 
 

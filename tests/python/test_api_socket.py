@@ -28,7 +28,8 @@ from pathlib import Path
 import pytest
 from fake_engine import FakeEngine
 from iaac.run import api, config, supervisor
-from iaac.errors import UnsafeSocketError
+from iaac._cli.exits import Exit
+from iaac.errors import RunRefused, UnsafeSocketError
 from iaac.run.sockets import default_socket_path
 from netns import unavailable
 from rich.console import Console
@@ -235,7 +236,7 @@ def test_a_squatted_default_socket_is_refused_by_ctl_and_run(
         started = time.monotonic()
         r = iaac("run", "--clock", "virtual", "--duration", "1", "--telemetry", str(tele),
                  "--summary", str(summary), env=env, cwd=tmp_path)
-        assert r.returncode == supervisor.EXIT_CONFIG, r
+        assert r.returncode == Exit.USAGE, r
         assert one_line(r.stderr).startswith(f"iaac run: {fallback} is a directory owned by")
         assert not tele.exists() and not summary.exists(), "nothing was opened nor started"
         assert time.monotonic() - started < 60
@@ -282,22 +283,26 @@ def _options(tmp_path: Path, socket_path: str | None) -> supervisor.RunOptions:
 
 @pytest.mark.parametrize("taken", ["a live daemon", "a file", "an unsafe directory"])
 def test_a_taken_socket_path_stops_the_run_before_the_engine_starts(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
-        taken: str) -> None:
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, taken: str) -> None:
     cfg = paper_config("virtual")
     second = FakeEngine(cfg)
     console = Console(record=True, width=120)
+
+    def refused(socket: str | None) -> str:
+        sup = supervisor.Supervisor(cfg, second, _options(tmp_path, socket), console)
+        with pytest.raises((RunRefused, UnsafeSocketError)) as info:
+            sup.run()
+        return one_line(str(info.value))
+
     if taken == "a live daemon":
         (tmp_path / "first").mkdir()
         with running(tmp_path / "first", long_config()) as first:
-            status = supervisor.Supervisor(cfg, second, _options(tmp_path, first.socket),
-                                           console).run()
+            line = refused(first.socket)
             assert api.request(first.socket, {"cmd": "status"})["ok"], "the first one goes on"
         words = f"another iaac daemon is serving on {first.socket}"
     elif taken == "a file":
         (tmp_path / "f").write_text("x")
-        status = supervisor.Supervisor(cfg, second, _options(tmp_path, str(tmp_path / "f")),
-                                       console).run()
+        line = refused(str(tmp_path / "f"))
         words = f"{tmp_path / 'f'} exists and is not a socket"
         assert (tmp_path / "f").read_text() == "x"
     else:
@@ -306,11 +311,9 @@ def test_a_taken_socket_path_stops_the_run_before_the_engine_starts(
         monkeypatch.setenv("TMPDIR", str(tmp_path))
         (tmp_path / f"iaac-{UID}").mkdir(mode=0o755)
         (tmp_path / f"iaac-{UID}").chmod(0o755)
-        status = supervisor.Supervisor(cfg, second, _options(tmp_path, None), console).run()
+        line = refused(None)
         words = f"{tmp_path / f'iaac-{UID}'} is a directory owned by uid {UID}"
-    assert status == supervisor.EXIT_CONFIG
-    line = one_line(capsys.readouterr().err)
-    assert line.startswith("iaac run: ") and words in line, line
+    assert words in line, line
     assert second._thread is None, "the engine never started"
     assert not (tmp_path / "second.mcap").exists() and not (tmp_path / "second.json").exists()
 
@@ -323,7 +326,7 @@ def test_iaac_run_on_a_live_daemons_socket_exits_2_before_the_bus_comes_up(
         tele, summary = tmp_path / "second.mcap", tmp_path / "second.json"
         r = iaac("run", "--socket", first.socket, "--clock", "virtual", "--duration", "1",
                  "--telemetry", str(tele), "--summary", str(summary), cwd=tmp_path)
-        assert r.returncode == supervisor.EXIT_CONFIG, r
+        assert r.returncode == Exit.USAGE, r
         line = one_line(r.stderr)
         assert line == (f"iaac run: another iaac daemon is serving on {first.socket}; allowed: "
                         "a path nobody serves on (stop that daemon, or give another --socket)")

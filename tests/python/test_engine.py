@@ -77,7 +77,7 @@ def test_drain_honours_max_and_stats_count_cycles():
     engine = _core.Engine(_config(duration=1.5))
     engine.start()
     report = engine.join()
-    assert report["stop"]["kind"] == "shutdown"
+    assert report["stop"]["kind"] == "duration"
     first = engine.drain(max=100)
     assert len(first) == 100
     rest = engine.drain()
@@ -126,7 +126,9 @@ def test_fault_bits_and_stop_kinds_are_the_engines_tables():
     assert engine.WARNING_BITS == frozenset({14, 15})
     assert isinstance(engine.WARNING_BITS, frozenset)
     assert engine.STOP_KINDS == ("completed", "commanded", "shutdown", "safety",
-                                 "enable_timeout", "ik_failed", "task", "error")
+                                 "enable_timeout", "ik_failed", "task", "error", "signal",
+                                 "duration")
+    assert _core.REQUESTED_STOP_KINDS == {"commanded", "shutdown", "signal", "duration"}
     assert engine.FAULT_BITS is _core.FAULT_BITS and engine.STOP_KINDS is _core.STOP_KINDS
     assert engine.fault_names((1 << 7) | (1 << 31)) == ["force_limit", "stopped"]
     assert not engine.is_fault({"kind": "shutdown"}) and engine.is_fault({"kind": "task"})

@@ -169,11 +169,11 @@ def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert proc.returncode == 0, err
+    assert proc.returncode == 4, err  # stopped on request before the task's end
     assert "SIGTERM" in out
     rec = telemetry.load(tele)
     assert rec.complete, "flushed and closed"
-    assert rec.stop is not None and rec.stop["stop"]["kind"] == "shutdown"
+    assert rec.stop is not None and rec.stop["stop"]["kind"] == "signal"
     assert any(e["kind"] == "signal" for e in rec.events)
     # Every cycle recorded: the cycle index moves by one plus the deadlines skipped before it
     # (a 2-core machine in real time skips some), never by a dropped sample.
@@ -183,7 +183,7 @@ def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path:
     assert abs(rec["fd"][-1, 2]) < 1e-9 and rec["wrench_filtered"][-1, 2] < 0.5
     assert rec["faults"][-1] & (1 << 31), "the stop is latched in the last sample"
     assert not Path(sock).exists()
-    assert json.loads(summ.read_text())["stop"]["kind"] == "shutdown"
+    assert json.loads(summ.read_text())["stop"]["kind"] == "signal"
 
 
 def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:

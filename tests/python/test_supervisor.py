@@ -17,7 +17,9 @@ import numpy as np
 import pytest
 from fake_engine import FakeEngine, Inject
 from iaac.run import api, engine, supervisor, telemetry
+from iaac._cli.exits import Exit, for_stop
 from iaac.cli import main
+from iaac.errors import RunFailed
 from iaac.run.supervisor import RunOptions, Supervisor
 from rich.console import Console
 from supervised import paper_config, running, wait_for
@@ -25,7 +27,7 @@ from supervised import paper_config, running, wait_for
 
 def options(tmp_path: Path, **kw: object) -> RunOptions:
     base = dict(telemetry=str(tmp_path / "run.mcap"), summary=str(tmp_path / "summary.json"),
-                socket="", live=False, signals=False)
+                socket="", live=False, signals=False, exit_status=for_stop)
     base.update(kw)
     return RunOptions(**base)  # type: ignore[arg-type]
 
@@ -34,15 +36,20 @@ def quiet() -> Console:
     return Console(record=True, width=120)
 
 
+def status_of(sup: Supervisor) -> int:
+    """The exit status ``iaac run`` gives for how the supervised run ended."""
+    return int(for_stop(sup.run().stop))
+
+
 def test_default_task_in_virtual_clock_completes_with_telemetry_summary_and_plot(
         tmp_path: Path) -> None:
     cfg = paper_config("virtual")
     fake = FakeEngine(cfg)
     console = quiet()
     started = time.monotonic()
-    status = Supervisor(cfg, fake, options(tmp_path), console).run()
+    status = status_of(Supervisor(cfg, fake, options(tmp_path), console))
     wall = time.monotonic() - started
-    assert status == supervisor.EXIT_DONE
+    assert status == Exit.OK
     rec = telemetry.load(tmp_path / "run.mcap")
     assert rec.complete
     assert rec.samples.size == fake.status()["cycles"], "every cycle recorded"
@@ -73,8 +80,8 @@ def test_default_task_in_virtual_clock_completes_with_telemetry_summary_and_plot
 def test_a_fault_stop_exits_3_and_is_recorded(tmp_path: Path) -> None:
     cfg = paper_config("virtual")
     fake = FakeEngine(cfg, inject=Inject(force_spike_at=5.0, force_spike=80.0))
-    status = Supervisor(cfg, fake, options(tmp_path), quiet()).run()
-    assert status == supervisor.EXIT_FAULT
+    status = status_of(Supervisor(cfg, fake, options(tmp_path), quiet()))
+    assert status == Exit.FAULT
     rec = telemetry.load(tmp_path / "run.mcap")
     assert rec.complete and rec.stop is not None
     assert rec.stop["stop"]["kind"] == "safety" and rec.stop["exit_status"] == 3
@@ -88,7 +95,7 @@ def test_lost_frames_and_overruns_reach_the_summary(tmp_path: Path) -> None:
     cfg = paper_config("virtual")
     fake = FakeEngine(cfg, inject=Inject(lost_frames=(100, 101, 5000), late_at=8.0,
                                          late_ns=1_500_000))
-    assert Supervisor(cfg, fake, options(tmp_path), quiet()).run() == 0
+    assert status_of(Supervisor(cfg, fake, options(tmp_path), quiet())) == 0
     c = json.loads((tmp_path / "summary.json").read_text())["cycles"]
     assert c["lost_frames"] == 3 and c["overruns"] > 0
     assert c["jitter_max_us"] == pytest.approx(1500.0)
@@ -98,8 +105,8 @@ def test_an_engine_that_does_not_start_exits_3_with_a_stop_record(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cfg = paper_config("virtual")
     fake = FakeEngine(cfg, start_error="bring-up: no SubDevice answered on eth9")
-    assert Supervisor(cfg, fake, options(tmp_path), quiet()).run() == supervisor.EXIT_FAULT
-    assert "no SubDevice answered" in capsys.readouterr().err
+    with pytest.raises(RunFailed, match="no SubDevice answered"):
+        Supervisor(cfg, fake, options(tmp_path), quiet()).run()
     rec = telemetry.load(tmp_path / "run.mcap")
     assert rec.complete and rec.stop["stop"]["kind"] == "error"  # type: ignore[index]
 
@@ -108,14 +115,14 @@ def test_a_build_without_the_engine_binding_fails_clearly_and_starts_nothing(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
         ) -> None:
     # The real runs are in test_run_native.py; this is the path of a native module without
-    # the binding (exit 1, nothing opened).
+    # the binding (exit 2, nothing opened).
     from iaac import _core
 
     monkeypatch.delattr(_core, "Engine")
     tele = tmp_path / "t.mcap"
     status = main(["run", "--telemetry", str(tele), "--socket", str(tmp_path / "s.sock"),
                    "--clock", "virtual"])
-    assert status == supervisor.EXIT_CANNOT_RUN
+    assert status == Exit.USAGE
     err = capsys.readouterr().err
     assert "engine binding is missing" in err
     assert not tele.exists() and not (tmp_path / "s.sock").exists()
@@ -163,9 +170,9 @@ def test_run_options_override_the_file(tmp_path: Path) -> None:
 def test_the_duration_stops_a_realtime_run(tmp_path: Path) -> None:
     cfg = paper_config("realtime", duration=0.3)
     fake = FakeEngine(cfg)
-    assert Supervisor(cfg, fake, options(tmp_path), quiet()).run() == 0
+    assert status_of(Supervisor(cfg, fake, options(tmp_path), quiet())) == Exit.STOPPED
     rec = telemetry.load(tmp_path / "run.mcap")
-    assert rec.stop["stop"]["kind"] == "commanded"  # type: ignore[index]
+    assert rec.stop["stop"]["kind"] == "duration"  # type: ignore[index]
     assert any(e["kind"] == "stop" and e["source"] == "duration" for e in rec.events)
     # Stopped at 0.3 s of bus time, then the ramp and the retract.
     assert rec.stop["stop"]["at_ns"] == pytest.approx(0.3e9, abs=0.1e9)  # type: ignore[index]
@@ -175,7 +182,7 @@ def test_heartbeats_keep_the_watchdog_fed(tmp_path: Path) -> None:
     # 1.2 s of real time with a 0.5 s watchdog: only the heartbeats keep it from tripping.
     cfg = paper_config("realtime", duration=1.2)
     fake = FakeEngine(cfg, watchdog=True)
-    assert Supervisor(cfg, fake, options(tmp_path), quiet()).run() == 0
+    assert status_of(Supervisor(cfg, fake, options(tmp_path), quiet())) == Exit.STOPPED
     assert fake.stop_reason()["kind"] == "commanded"  # type: ignore[index]
 
 
@@ -193,11 +200,12 @@ SIGTERM_SCRIPT = textwrap.dedent("""
     sys.path.insert(0, {tests!r})
     from fake_engine import FakeEngine
     from supervised import paper_config
+    from iaac._cli.exits import for_stop
     from iaac.run import supervisor
     cfg = paper_config("realtime")
     opts = supervisor.RunOptions(telemetry={tele!r}, summary={summ!r}, socket={sock!r},
-                                 live=False, signals=True)
-    sys.exit(supervisor.Supervisor(cfg, FakeEngine(cfg), opts).run())
+                                 live=False, signals=True, exit_status=for_stop)
+    sys.exit(for_stop(supervisor.Supervisor(cfg, FakeEngine(cfg), opts).run().stop))
 """)
 
 
@@ -224,18 +232,19 @@ def test_a_signal_stops_cleanly_with_complete_telemetry(tmp_path: Path, signum: 
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert proc.returncode == 0, err
+    assert proc.returncode == Exit.STOPPED, err
     assert signal.Signals(signum).name in out
     rec = telemetry.load(tele)
     assert rec.complete, "flushed and closed"
-    assert rec.stop["stop"]["kind"] == "shutdown"  # type: ignore[index]
+    assert rec.stop["stop"]["kind"] == "signal"  # type: ignore[index]
+    assert rec.stop["exit_status"] == Exit.STOPPED  # type: ignore[index]
     assert any(e["kind"] == "signal" for e in rec.events)
     np.testing.assert_array_equal(rec["cycle"], np.arange(rec.samples.size))
     # The force was ramped down and the tool retracted: the last samples press with nothing.
     assert abs(rec["fd"][-1, 2]) < 1e-9 and rec["wrench_filtered"][-1, 2] < 0.5
     assert rec["faults"][-1] & (1 << 31), "the stop is latched in the last sample"
     assert not Path(sock).exists(), "the API socket is removed"
-    assert json.loads(summ.read_text())["stop"]["kind"] == "shutdown"
+    assert json.loads(summ.read_text())["stop"]["kind"] == "signal"
 
 
 def test_live_status_draws_on_a_terminal_and_stays_off_otherwise(tmp_path: Path) -> None:
@@ -245,7 +254,7 @@ def test_live_status_draws_on_a_terminal_and_stays_off_otherwise(tmp_path: Path)
     term = Console(record=True, width=100, force_terminal=True)
     # The display is under test, not the watchdog: a loaded machine may starve the heartbeat.
     sup = Supervisor(cfg, FakeEngine(cfg, watchdog=False), options(tmp_path, live=None), term)
-    assert sup.run() == 0
+    assert status_of(sup) == Exit.OK
     text = term.export_text()
     assert "phase" in text and "fz" in text and "overruns" in text
     pipe = Console(record=True, width=100, force_terminal=False)

@@ -77,4 +77,4 @@ def test_best_toml_is_accepted_and_run_by_iaac_run(tmp_path: Path) -> None:
     run = subprocess.run([sys.executable, "-m", "iaac", "run", "--config", str(best), "--clock",
                           "virtual", "--duration", "0.5", "--telemetry", "", "--socket", ""],
                          cwd=tmp_path, capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr
+    assert run.returncode == 4, run.stderr  # stopped at the --duration, as asked

@@ -81,7 +81,8 @@ pub struct EngineConfig {
     pub telemetry_capacity: usize,
     /// Command ring capacity.
     pub command_capacity: usize,
-    /// Stop (as a shutdown) after this many cycles; `None` for no bound.
+    /// Stop after this many cycles (the run's duration: a controlled stop recorded as
+    /// [`crate::cycle::StopReason::Duration`]); `None` for no bound.
     pub max_cycles: Option<u64>,
     /// Link time per frame during bring-up, ns (a virtual-clock link advances by it).
     pub bringup_frame_ns: u64,
@@ -410,7 +411,10 @@ fn session(
             ctl.command(c);
         }
         let bound = config.max_cycles.is_some_and(|m| cycles >= m);
-        if (rings.commands.is_abandoned() || bound) && !shutdown_sent {
+        if bound && !shutdown_sent {
+            ctl.reach_duration();
+            shutdown_sent = true;
+        } else if rings.commands.is_abandoned() && !shutdown_sent {
             ctl.command(Command::Shutdown);
             shutdown_sent = true;
         }

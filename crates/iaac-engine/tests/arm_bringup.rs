@@ -46,7 +46,7 @@ fn the_arm_reaches_op_enables_tares_and_comes_down_to_init() {
     assert_eq!(report.stats.wkc_errors, 0);
     // The cycle bound ends the run as a shutdown: controlled stop, drives disabled, bus in INIT.
     let stop = report.stop.expect("a stop is recorded");
-    assert_eq!(stop.reason, StopReason::Shutdown);
+    assert_eq!(stop.reason, StopReason::Duration);
     assert_eq!(stop.reaction, Reaction::ControlledStop);
     assert_eq!(report.disable, Some(Progress::Done));
     assert_eq!(report.bus_final, BusFinal::Init);
@@ -192,7 +192,7 @@ fn runs_on_the_monotonic_clock_at_1_khz() {
     let samples = drain(&mut tele);
     let s = report.stats;
     eprintln!("{s:?} wall {wall:.3} s");
-    assert_eq!(report.stop.unwrap().reason, StopReason::Shutdown);
+    assert_eq!(report.stop.unwrap().reason, StopReason::Duration);
     assert_eq!(report.bus_final, BusFinal::Init);
     // 300 cycles, 50 ms ramp, 50 ms retract and the disable: about 400 cycles.
     assert!(s.cycles >= 400 && s.cycles < 500, "{}", s.cycles);
@@ -234,7 +234,7 @@ fn brings_up_and_holds_at_8_khz() {
         (125, -6),
         "125 µs = 125 × 10^-6 s in 0x60C2"
     );
-    assert_eq!(report.stop.unwrap().reason, StopReason::Shutdown);
+    assert_eq!(report.stop.unwrap().reason, StopReason::Duration);
     assert_eq!((report.stats.lost_frames, report.stats.wkc_errors), (0, 0));
     assert_eq!(report.bus_final, BusFinal::Init);
     // Above the engine's 20 kHz is refused.

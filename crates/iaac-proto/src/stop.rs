@@ -22,11 +22,18 @@ pub enum StopKind {
     /// The engine ended without a stop record (it failed, or vanished); the supervisor's kind
     /// for a stop it could not read.
     Error,
+    /// The supervisor's kind for a shutdown it sent because the process got SIGINT or SIGTERM
+    /// (the engine itself reports [`StopKind::Shutdown`]).
+    Signal,
+    /// The run reached its configured duration: the engine's cycle bound, or the stop the
+    /// supervisor sent at that time in real time (the engine reports that one as
+    /// [`StopKind::Commanded`], the supervisor renames it).
+    Duration,
 }
 
 impl StopKind {
     /// Every kind, in the order of [`STOP_KINDS`].
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 10] = [
         Self::Completed,
         Self::Commanded,
         Self::Shutdown,
@@ -35,6 +42,8 @@ impl StopKind {
         Self::IkFailed,
         Self::Task,
         Self::Error,
+        Self::Signal,
+        Self::Duration,
     ];
 
     /// The kind's name, in snake case.
@@ -48,6 +57,8 @@ impl StopKind {
             Self::IkFailed => "ik_failed",
             Self::Task => "task",
             Self::Error => "error",
+            Self::Signal => "signal",
+            Self::Duration => "duration",
         }
     }
 
@@ -56,10 +67,16 @@ impl StopKind {
         Self::ALL.into_iter().find(|k| k.name() == name)
     }
 
-    /// Whether a run that ended this way was stopped by a fault (the command line's exit status
-    /// 3): every kind but completed, commanded and shutdown.
+    /// Whether a run that ended this way was stopped by a fault: every kind but completed and
+    /// the stops on request.
     pub const fn is_fault(self) -> bool {
-        !matches!(self, Self::Completed | Self::Commanded | Self::Shutdown)
+        !matches!(self, Self::Completed) && !self.is_requested()
+    }
+
+    /// Whether the run was stopped on request before its task ended: a stop or shutdown
+    /// command, a signal, the configured duration.
+    pub const fn is_requested(self) -> bool {
+        matches!(self, Self::Commanded | Self::Shutdown | Self::Signal | Self::Duration)
     }
 }
 
@@ -70,10 +87,10 @@ impl fmt::Display for StopKind {
 }
 
 /// The names of [`StopKind::ALL`], in order: the table handed to Python.
-pub const STOP_KINDS: [&str; 8] = {
-    let mut names = [""; 8];
+pub const STOP_KINDS: [&str; StopKind::ALL.len()] = {
+    let mut names = [""; StopKind::ALL.len()];
     let mut i = 0;
-    while i < 8 {
+    while i < names.len() {
         names[i] = StopKind::ALL[i].name();
         i += 1;
     }
@@ -96,7 +113,9 @@ mod tests {
                 "enable_timeout",
                 "ik_failed",
                 "task",
-                "error"
+                "error",
+                "signal",
+                "duration"
             ]
         );
         for k in StopKind::ALL {
@@ -110,8 +129,12 @@ mod tests {
             [
                 &StopKind::Completed,
                 &StopKind::Commanded,
-                &StopKind::Shutdown
+                &StopKind::Shutdown,
+                &StopKind::Signal,
+                &StopKind::Duration
             ]
         );
+        let requested = StopKind::ALL.iter().filter(|k| k.is_requested()).count();
+        assert_eq!(requested, 4, "all but completed of the clean kinds");
     }
 }

@@ -77,6 +77,13 @@ impl PyRunConfig {
         self.inner.safety.stuck_samples(self.inner.noise_free_sensor())
     }
 
+    /// The longest the run can last, s: the duration or every phase at its longest, then the
+    /// stop, the enabling and the tare (what the telemetry may have to hold).
+    #[getter]
+    fn longest_run_s(&self) -> f64 {
+        self.inner.longest_run_s()
+    }
+
     /// The force loop's −3 dB bandwidth on `axis` (0 to 5), Hz.
     fn force_bandwidth_hz(&self, py: Python<'_>, axis: usize) -> PyResult<f64> {
         check_axis(axis)?;

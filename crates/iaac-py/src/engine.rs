@@ -128,6 +128,7 @@ const fn stop_kind(r: &StopReason) -> StopKind {
         StopReason::Completed => StopKind::Completed,
         StopReason::Commanded => StopKind::Commanded,
         StopReason::Shutdown => StopKind::Shutdown,
+        StopReason::Duration => StopKind::Duration,
         StopReason::Safety(_) => StopKind::Safety,
         StopReason::EnableTimeout { .. } => StopKind::EnableTimeout,
         StopReason::IkFailed { .. } => StopKind::IkFailed,
@@ -474,8 +475,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 /// The tables the supervisor would otherwise retype, from iaac-proto: `FAULT_BITS` (bit → name
 /// of every named fault and warning bit), `WARNING_BITS` (the bits that are warnings),
-/// `STOP_KINDS` (every stop kind's name, in order) and `CLEAN_STOP_KINDS` (the kinds that are
-/// not faults).
+/// `STOP_KINDS` (every stop kind's name, in order), `CLEAN_STOP_KINDS` (the kinds that are
+/// not faults) and `REQUESTED_STOP_KINDS` (the stops on request before the task's end).
 fn add_vocabulary(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     let bits = PyDict::new(py);
@@ -496,5 +497,11 @@ fn add_vocabulary(m: &Bound<'_, PyModule>) -> PyResult<()> {
         .map(|k| k.name())
         .collect();
     m.add("CLEAN_STOP_KINDS", PyFrozenSet::new(py, &clean)?)?;
+    let requested: Vec<&str> = StopKind::ALL
+        .iter()
+        .filter(|k| k.is_requested())
+        .map(|k| k.name())
+        .collect();
+    m.add("REQUESTED_STOP_KINDS", PyFrozenSet::new(py, &requested)?)?;
     Ok(())
 }

@@ -8,7 +8,7 @@ import math
 import sys
 from typing import TYPE_CHECKING, Any
 
-from iaac._cli import EXIT_FAILURE, EXIT_OK, InputError
+from iaac._cli import Exit, InputError
 
 if TYPE_CHECKING:
     from iaac.analysis import Analysis
@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
     else:
         _print_table(result)
-    return EXIT_OK if result.stable else EXIT_FAILURE
+    return Exit.OK if result.stable else Exit.NEGATIVE
 
 
 def _num(x: float, fmt: str = ".4g", scale: float = 1.0, unit: str = "") -> str:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any
 
-from iaac._cli import EXIT_OK, EXIT_USAGE
+from iaac._cli import Exit
 
 _DESCRIPTION = """\
 Print the embedded default configuration of `iaac run` (the paper's unknown-surface task on the
@@ -44,24 +44,24 @@ def run(args: argparse.Namespace) -> int:
 
     if args.base_id is not None and not args.dbc:
         print("iaac config: --base-id is only allowed with --dbc", file=sys.stderr)
-        return EXIT_USAGE
+        return Exit.USAGE
     if args.dbc:
         return _print_dbc(args.base_id)
     if args.default:
         sys.stdout.write(config.DEFAULT_TOML)
-        return EXIT_OK
+        return Exit.OK
     try:
         # The schema's every check, the engine's and the emulator's included: what passes
         # here is what `iaac run` starts.
         cfg = config.load(args.check)
     except ConfigError as exc:
         print(f"iaac config: {args.check}: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return Exit.USAGE
     law = cfg.controller.law
     axes = ", ".join(_axis_line(cfg, a, law) for a in cfg.force_axes)
     print(f"{args.check}: valid; {len(cfg.task.phases)} phases, {cfg.rate_hz:g} Hz, "
           f"bus {cfg.bus.interface}; {axes}")
-    return EXIT_OK
+    return Exit.OK
 
 
 def _axis_line(cfg: Any, axis: int, law: str) -> str:
@@ -84,11 +84,11 @@ def _print_dbc(base_id: str | None) -> int:
     except ValueError:
         print(f"iaac config: --base-id = {base_id!r} is not an integer; allowed: an 11-bit "
               "identifier in [0, 0x7FE], decimal or 0x-hex", file=sys.stderr)
-        return EXIT_USAGE
+        return Exit.USAGE
     try:
         text = dbc_text(value)
     except ValueError as exc:
         print(f"iaac config: --base-id: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return Exit.USAGE
     sys.stdout.write(text)
-    return EXIT_OK
+    return Exit.OK

@@ -7,7 +7,7 @@ import json
 import sys
 from typing import Any
 
-from iaac._cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, InputError
+from iaac._cli import Exit, InputError
 
 _DESCRIPTION = """\
 Send one request to the control API of a running `iaac run` and print the reply (JSON).
@@ -116,13 +116,13 @@ def run(args: argparse.Namespace) -> int:
         reply = api.request(path, msg, timeout=args.timeout)
     except UnsafeSocketError as exc:
         print(f"iaac ctl: refusing the socket: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return Exit.USAGE
     except OSError as exc:
         print(f"iaac ctl: no daemon answers on {path}: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return Exit.USAGE
     print(json.dumps(reply, indent=2))
     if not reply.get("ok"):
         err = reply.get("error", {})
         print(f"iaac ctl: refused ({err.get('code')}): {err.get('message')}", file=sys.stderr)
-        return EXIT_FAILURE
-    return EXIT_OK
+        return Exit.NEGATIVE
+    return Exit.OK

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from iaac._cli import EXIT_OK, InputError
+from iaac._cli import Exit, InputError
 
 _DESCRIPTION = """\
 Reproduce the paper with iaac: the parameter study of Fig. 5, the stability bounds, the
@@ -19,10 +19,6 @@ The full run takes well under five minutes; --quick shortens the long runs (for 
 Exit status: 0 when the report was written, 2 on bad input (DIR not a directory that can be
 written included), 3 when a run of the full stack (section 5) could not be had or stopped before
 its end (no report is written then)."""
-
-
-#: Exit status: a run of the full stack could not be had or stopped before its end.
-EXIT_STACK = 3
 
 
 def register(subparsers: Any) -> None:
@@ -86,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         except EngineError as exc:
             progress.stop()
             print(f"iaac reproduce: {exc}; no report written", file=sys.stderr)
-            return EXIT_STACK
+            return Exit.FAULT
         except OSError as exc:  # the directory became unwritable (or full) during the run
             progress.stop()
             if exc.filename is None or not Path(exc.filename).is_relative_to(out):
@@ -97,4 +93,4 @@ def run(args: argparse.Namespace) -> int:
     failed = sum(c["holds"] is False for c in claims)
     print(f"report: {out / 'report.md'} ({len(claims)} claims: {held} hold, {failed} do not; "
           f"{results['elapsed_s']:.0f} s)")
-    return EXIT_OK
+    return Exit.OK

@@ -16,8 +16,10 @@ while moving along a line over a curved surface), with live status on a terminal
 on a Unix socket (`iaac ctl`), telemetry to an MCAP file and a summary at the end. SIGINT or
 SIGTERM stops cleanly: force ramped down, retract, drives disabled, bus down, telemetry flushed.
 
-Exit status: 0 done, 1 the engine is not available, 2 bad configuration or usage, 3 stopped by a
-fault."""
+Exit status: 0 the task completed; 2 refused before the bus was opened (a bad option,
+configuration or path; an API socket another daemon serves); 3 stopped by a fault; 4 stopped on
+request before the task's end (SIGINT, SIGTERM, --duration, iaac ctl stop or shutdown); 70 an
+internal error (its traceback in iaac-error.log beside the telemetry)."""
 
 
 def register(subparsers: Any) -> None:
@@ -84,10 +86,24 @@ def load_config(args: argparse.Namespace) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Validate, then supervise the engine; the exit status."""
-    from iaac.run import supervisor
+    """Validate, then supervise the engine; the exit status. SIGINT and SIGTERM are latched
+    from the first line, so a signal while the configuration loads still ends in a clean stop
+    with its summary."""
+    from pathlib import Path
 
-    cfg = load_config(args)
-    options = supervisor.RunOptions(summary=args.summary)
-    return supervisor.run(cfg, options)
+    from iaac._cli.exits import for_stop
+    from iaac.run import supervisor
+    from iaac.run.signals import SignalLatch
+
+    latch = SignalLatch().install()
+    try:
+        cfg = load_config(args)
+        tele = args.telemetry if args.telemetry is not None else cfg.telemetry.file
+        if tele:
+            args.log_dir = str(Path(tele).parent)
+        options = supervisor.RunOptions(summary=args.summary, telemetry=args.telemetry,
+                                        latch=latch, exit_status=for_stop)
+        return int(for_stop(supervisor.run(cfg, options).stop))
+    finally:
+        latch.restore()
 

@@ -8,7 +8,7 @@ import sys
 from types import FrameType
 from typing import Any
 
-from iaac._cli import EXIT_FAILURE, EXIT_OK, InputError
+from iaac._cli import Exit, InputError
 
 _DESCRIPTION = """\
 Serve an emulated EtherCAT line until SIGINT or SIGTERM: by default the arm of the paper, seven
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(str(exc)) from exc
         except OSError as exc:
             print(f"iaac sim: {exc}", file=sys.stderr)
-            return EXIT_FAILURE
+            return Exit.NEGATIVE
         where = f"UDP {emu.udp_address}" if args.udp is not None else f"interface {args.iface}"
         print(f"iaac sim: {emu.devices} SubDevices on {where}", file=sys.stderr, flush=True)
         try:
@@ -72,9 +72,9 @@ def run(args: argparse.Namespace) -> int:
             stats = emu.stop()
         except OSError as exc:
             print(f"iaac sim: serving failed: {exc}", file=sys.stderr)
-            return EXIT_FAILURE
+            return Exit.NEGATIVE
     finally:
         signal.signal(signal.SIGTERM, previous)
     print(f"iaac sim: stopped: {stats.frames_in} frames in, {stats.frames_out} out, "
           f"{stats.malformed} malformed, {stats.lost} lost", file=sys.stderr, flush=True)
-    return EXIT_OK
+    return Exit.OK

@@ -11,7 +11,7 @@ import threading
 from types import FrameType
 from typing import Any
 
-from iaac._cli import EXIT_FAILURE, EXIT_OK, InputError
+from iaac._cli import Exit, InputError
 
 _DESCRIPTION = """\
 Emulate the six-axis F/T sensor on a CAN bus (python-can; docs/can.md has the frame layout):
@@ -174,14 +174,14 @@ def run(args: argparse.Namespace) -> int:
                 emu.start()
             except OSError as exc:
                 print(f"iaac sim-can: {exc}", file=sys.stderr)
-                return EXIT_FAILURE
+                return Exit.NEGATIVE
             print(f"iaac sim-can: {emu.devices} SubDevices on interface {args.iface}",
                   file=sys.stderr, flush=True)
         try:
             bus = open_bus(args.interface, s["channel"], args.bitrate)
         except CanSourceError as exc:
             print(f"iaac sim-can: {exc}", file=sys.stderr)
-            return EXIT_FAILURE
+            return Exit.NEGATIVE
         source = WorldSource(emu) if emu is not None else ProfileSource(
             s["profile"], _AXES.index(args.axis))
         sensor = SensorEmulator(bus, source, s["layout"], args.rate, args.noise, args.seed,
@@ -211,4 +211,4 @@ def run(args: argparse.Namespace) -> int:
               f"{stats.send_errors} send errors, {stats.overruns} periods skipped"
               + (f"; EtherCAT: {ecat.frames_in} frames in, {ecat.frames_out} out"
                  if ecat is not None else ""), file=sys.stderr, flush=True)
-    return EXIT_OK
+    return Exit.OK

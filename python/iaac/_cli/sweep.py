@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from iaac._cli import EXIT_OK, InputError
+from iaac._cli import Exit, InputError
 
 _DESCRIPTION = """\
 Run a gain sweep of integral adaptive admittance control through the section 4 closed loop:
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.example:
         sys.stdout.write(sweep.EXAMPLE)
-        return EXIT_OK
+        return Exit.OK
     if args.spec is None or args.out is None:
         raise InputError("give a specification and --out DIR (or --example)")
     if args.workers is not None and args.workers < 0:
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
             cluster.close()
     if not args.quiet:
         _print_summary(info, Path(args.out))
-    return EXIT_OK
+    return Exit.OK
 
 
 def _client(args: argparse.Namespace) -> tuple[Any, Any]:

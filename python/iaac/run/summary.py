@@ -113,6 +113,10 @@ class Summary:
     #: held to its speed or acceleration bound), ``fd_clamped_cycles`` (fd clamped to the force
     #: limit).
     limits: dict[str, int] = field(default_factory=dict)
+    #: What the telemetry file holds: ``file``, ``samples_written``, ``samples_unrecorded``
+    #: (drained after the recording stopped) and ``error`` (why it stopped: a full disk), else
+    #: empty.
+    telemetry: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
@@ -131,6 +135,7 @@ class Summary:
             "files": dict(self.files),
             "exit_status": self.exit_status,
             "limits": dict(self.limits),
+            "telemetry": dict(self.telemetry),
         }
         if self.force_sensor is not None:
             out["force_sensor"] = num(self.force_sensor)
@@ -199,9 +204,10 @@ class SummaryAccumulator:
 
     def result(self, stop: dict[str, Any] | None = None, files: dict[str, str] | None = None,
                exit_status: int | None = None,
-               force_sensor: dict[str, Any] | None = None) -> Summary:
+               force_sensor: dict[str, Any] | None = None,
+               telemetry: dict[str, Any] | None = None) -> Summary:
         """The summary of everything added so far (``force_sensor``: the CAN source's report,
-        carried as it is)."""
+        ``telemetry``: what the file holds, each carried as it is)."""
         cycle, t, wake = self._col("cycle"), self._col("time_ns"), self._col("wake_ns")
         missed, faults = self._col("missed"), self._col("faults")
         phase, error = self._col("phase"), self._col("error")
@@ -248,7 +254,7 @@ class SummaryAccumulator:
         limits = {"reference_limited_cycles": int(np.count_nonzero(faults & _REFERENCE_LIMITED)),
                   "fd_clamped_cycles": int(np.count_nonzero(faults & _FD_CLAMPED))}
         return Summary(tuple(phases), cycles, stop, duration, dict(files or {}), exit_status,
-                       force_sensor, limits)
+                       force_sensor, limits, dict(telemetry or {}))
 
 
 def _phase_names(rec: Recording) -> list[str]:
@@ -339,6 +345,11 @@ def render(summary: Summary, console: Console | None = None) -> None:
     else:
         console.print(f"stop: {stop.get('kind')} — {escape(str(stop.get('message')))}"
                       + (f" (reaction: {stop['reaction']})" if stop.get("reaction") else ""))
+    tele = summary.telemetry
+    if tele.get("error"):
+        console.print(f"[bold yellow]telemetry: recording stopped[/bold yellow] "
+                      f"({escape(str(tele['error']))}): {tele.get('samples_written', 0)} samples "
+                      f"written, {tele.get('samples_unrecorded', 0)} not recorded")
     for what, path in summary.files.items():
         console.print(f"{what}: {escape(str(path))}")
 

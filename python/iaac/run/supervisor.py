@@ -1,19 +1,25 @@
 """The supervisor: the lifecycle of a run around an :class:`iaac.run.engine.EngineHandle`.
 
 validate the configuration (before this class: :mod:`iaac.run.config`) → bind the control API's
-socket (a path in use or unsafe: exit 2 before anything else) → open the telemetry file →
-with ``force_sensor.source = "can"``, start the CAN source (:class:`iaac.can.CanForceSource`:
-the bus, its Notifier with the reader and the log, the emulated sensor on the emulated arm) →
-start the engine → on a thread, drain its telemetry into the MCAP writer (and the summary, the
-live status, the phase records) → on a thread of its own, feed the engine's watchdog with
-heartbeats (nothing else runs there, so no request and no drain holds them up) → on the main
-thread, watch the signals, the duration and the engine → serve the control API on its own
-thread → on SIGINT/SIGTERM a clean stop: ``Shutdown`` to the engine, which ramps the force down,
-retracts, disables the drives and takes the bus down; the supervisor waits for it, drains the last
-samples and flushes the telemetry → the CAN source stops → the summary (table; JSON with
-``--summary``; PNG beside the telemetry) → the exit status: 0 done, 3 stopped by a fault (2, bad
-configuration or usage, is decided before the bus comes up; 1 when the engine cannot be had
-at all).
+socket and check every file the run writes (:mod:`iaac.run.preflight`): a path in use, unsafe
+or not writable is :class:`~iaac.errors.RunRefused` before anything else → open the telemetry
+file → with ``force_sensor.source = "can"``, start the CAN source
+(:class:`iaac.can.CanForceSource`: the bus, its Notifier with the reader and the log, the
+emulated sensor on the emulated arm) → start the engine → on a thread, drain its telemetry into
+the MCAP writer (and the summary, the live status, the phase records) → on a thread of its own,
+feed the engine's watchdog with heartbeats (nothing else runs there, so no request and no drain
+holds them up) → on the main thread, watch the signals, the duration and the engine → serve the
+control API on its own thread → on SIGINT/SIGTERM (latched from the moment the command started:
+:mod:`iaac.run.signals`) a clean stop: ``Shutdown`` to the engine, which ramps the force down,
+retracts, disables the drives and takes the bus down; the supervisor waits for it, drains the
+last samples and flushes the telemetry → the CAN source stops → the summary (table; JSON with
+``--summary``; PNG beside the telemetry) → the :class:`Outcome`, whose stop record says how it
+ended (``completed``, a stop on request — ``signal``, ``duration``, ``commanded``,
+``shutdown`` — or a fault). The command line turns it into an exit status
+(:mod:`iaac._cli.exits`); the supervisor prints no error and picks no status.
+
+A full disk stops the recording, never the run: the control goes on to the end of the task, the
+summary counts what was not recorded and goes to stderr when its own file cannot be written.
 
 Every call into the engine goes through one lock (the handle is used from the drain thread, the
 main thread and the API thread), and every call into the telemetry writer through another, so that
@@ -34,36 +40,20 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
 
-from iaac.errors import CanSourceError, EngineError, EngineUnavailable
+from iaac.errors import CanSourceError, EngineError, RunFailed, RunRefused
 from iaac.run import config as cfg
 from iaac.run import engine as eng
-from iaac.run import sockets
+from iaac.run import preflight, sockets
+from iaac.run.signals import SignalLatch
 from iaac.run.summary import Summary, SummaryAccumulator, render, write_json
 from iaac.run.telemetry import TelemetryWriter
 
-__all__ = [
-    "EXIT_CANNOT_RUN",
-    "EXIT_CONFIG",
-    "EXIT_DONE",
-    "EXIT_FAULT",
-    "RunOptions",
-    "Supervisor",
-    "run",
-]
-
-#: Exit status: the run ended without a fault.
-EXIT_DONE = 0
-#: Exit status: the engine could not be had (no binding) — nothing moved.
-EXIT_CANNOT_RUN = 1
-#: Exit status: bad configuration or usage.
-EXIT_CONFIG = 2
-#: Exit status: stopped by a fault (or the engine failed).
-EXIT_FAULT = 3
+__all__ = ["Outcome", "RunOptions", "Supervisor", "run"]
 
 
 @dataclass(frozen=True)
@@ -74,7 +64,10 @@ class RunOptions:
     ``socket``: API socket ("" none; None: the configuration's); ``duration``: stop after this
     much bus time (s; None: the configuration's, 0 none); ``live``: live status (None: on a TTY);
     ``drain_period``: seconds between drains; ``stop_timeout``: seconds to wait for the engine
-    to finish after a stop before giving up; ``signals``: install SIGINT/SIGTERM handlers.
+    to finish after a stop before giving up; ``signals``: take SIGINT/SIGTERM over for the run
+    (``latch``: a latch the caller installed earlier, so a signal during start-up counts too);
+    ``exit_status``: how the stop record maps to the command's exit status, recorded in the
+    summary and the telemetry (None: not recorded).
     """
 
     telemetry: str | None = None
@@ -85,6 +78,18 @@ class RunOptions:
     drain_period: float = 0.02
     stop_timeout: float = 30.0
     signals: bool = True
+    latch: SignalLatch | None = None
+    exit_status: Callable[[dict[str, Any] | None], int] | None = None
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a run ended: its stop record (``kind`` one of ``iaac._core.STOP_KINDS``), the
+    summary, and the files written."""
+
+    stop: dict[str, Any]
+    summary: Summary
+    files: dict[str, str]
 
 
 class Supervisor:
@@ -119,7 +124,12 @@ class Supervisor:
         self._last_status: dict[str, Any] = {}
         self._commanded_fd: tuple[float, ...] | None = None
         self._profile: tuple[Any, int, int] | None = None
-        self._signal: int | None = None
+        self._latch = SignalLatch()
+        #: Why the supervisor asked the engine to stop (signal, duration, api), if it did.
+        self._requested: str | None = None
+        #: The telemetry's write error (a full disk): recording stopped then, the run went on.
+        self._telemetry_error: str | None = None
+        self._samples_unrecorded = 0
         self._shutdown_requested = False
         self._stop_sent = False
         self._writer: TelemetryWriter | None = None
@@ -146,13 +156,19 @@ class Supervisor:
 
     def _bind_api(self) -> Any:
         """The API's server, bound and listening but not answering until :meth:`run` has
-        started the engine (None: no API); OSError, one line, when its socket is taken."""
+        started the engine (None: no API); RunRefused (or UnsafeSocketError), one line, when
+        its socket is taken, served by another daemon, or cannot be made."""
         sock = self._socket_path()
         if not sock:
             return None
         from iaac.run.api import ControlServer
 
-        server = ControlServer(sock, self, serve=False)
+        try:
+            server = ControlServer(sock, self, serve=False)
+        except sockets.UnsafeSocketError:
+            raise
+        except OSError as exc:
+            raise RunRefused(str(exc)) from exc
         self.files["socket"] = sock
         return server
 
@@ -167,11 +183,64 @@ class Supervisor:
             self.engine.send(command)
 
     def _event(self, kind: str, **fields: Any) -> None:
+        self._record(lambda w: w.event(kind, **fields))
+
+    # ---- the telemetry file (a full disk stops the recording, never the run) ------------------
+
+    def _record(self, write: Callable[[TelemetryWriter], object]) -> bool:
+        """Calls ``write`` on the telemetry writer; False when there is none, it is closed, or
+        the recording stopped. A write error (the disk full, the file system gone) stops the
+        recording for the rest of the run — said once, counted in the summary — and the
+        control goes on."""
         w = self._writer
-        if w is not None:
-            with self._wlock:
-                if not w.closed:
-                    w.event(kind, **fields)
+        if w is None or self._telemetry_error is not None:
+            return False
+        with self._wlock:
+            if w.closed:
+                return False
+            try:
+                write(w)
+            except OSError as exc:
+                self._telemetry_error = f"{w.path}: {exc.strerror or exc}"
+                self.console.print(f"iaac run: warning: the telemetry stopped recording "
+                                   f"({self._telemetry_error}); the run goes on")
+                return False
+        return True
+
+    def _recording_summary(self) -> dict[str, Any]:
+        """What the telemetry file holds: samples written, and those the recording lost."""
+        w = self._writer
+        return {"file": self._telemetry_path(),
+                "samples_written": w.samples_written if w is not None else 0,
+                "samples_unrecorded": self._samples_unrecorded,
+                "error": self._telemetry_error}
+
+    def _close_telemetry(self, stop: dict[str, Any], summary: Summary,
+                         status: int | None) -> None:
+        done = self._record(lambda w: w.finish(stop=stop, summary=summary.to_dict(),
+                                               exit_status=status))
+        if done and "plot" in self.files:
+            from iaac.run.telemetry import plot
+
+            try:
+                plot(self._writer.path if self._writer else "", self.files["plot"])
+            except OSError as exc:
+                self.console.print(f"iaac run: warning: the plot {self.files['plot']} could "
+                                   f"not be written ({exc.strerror or exc})")
+                del self.files["plot"]
+
+    def _write_summary(self, summary: Summary) -> None:
+        """The summary JSON at ``--summary``; when it cannot be written there (the disk
+        full), on stderr instead, after one line that says so."""
+        path = self.options.summary or ""
+        try:
+            write_json(summary, path)
+        except OSError as exc:
+            import json
+
+            print(f"iaac run: the summary could not be written to {path} "
+                  f"({exc.strerror or exc}); it follows on stderr", file=sys.stderr)
+            print(json.dumps(summary.to_dict()), file=sys.stderr)
 
     # ---- ControlTarget (the API) ---------------------------------------------------------------
 
@@ -278,21 +347,16 @@ class Supervisor:
             if phase < len(self._phase_starts):
                 continue
             self._phase_starts.append((int(start), phase))
-            if self._writer is not None:
-                name = (self._phase_names[phase] if phase < len(self._phase_names)
-                        else str(phase))
-                with self._wlock:
-                    self._writer.phase(phase, name, int(start))
+            name = self._phase_names[phase] if phase < len(self._phase_names) else str(phase)
+            self._record(lambda w, p=phase, n=name, t=int(start): w.phase(p, n, t))
         if samples.size:
-            if self._writer is not None:
-                with self._wlock:
-                    self._writer.write(samples)
+            if not self._record(lambda w: w.write(samples)) and self._writer is not None:
+                self._samples_unrecorded += int(samples.size)
             self._acc.add(samples, self._phase_of(samples))
             self.samples += int(samples.size)
             self._last_sample = samples[-1].copy()
-        elif self._writer is not None:
-            with self._wlock:
-                self._writer.maybe_flush()
+        else:
+            self._record(lambda w: w.maybe_flush())
         live.update(status, self._last_sample)
         return int(samples.size)
 
@@ -310,93 +374,133 @@ class Supervisor:
 
     # ---- signals -------------------------------------------------------------------------------
 
-    def _on_signal(self, signum: int, frame: object) -> None:
-        self._signal = signum
-        self._wake.set()
-
     @contextlib.contextmanager
     def _signals(self) -> Any:
-        if not (self.options.signals and threading.current_thread() is threading.main_thread()):
-            yield
-            return
-        old = {s: signal.signal(s, self._on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        """The latch for the run: the caller's (installed before the configuration was even
+        read), else one of the run's own when ``options.signals``."""
+        latch = self.options.latch
+        own = latch is None and self.options.signals
+        self._latch = latch if latch is not None else SignalLatch()
+        if own:
+            self._latch.install()
+        self._latch.wake(self._wake)
         try:
             yield
         finally:
-            for s, h in old.items():
-                signal.signal(s, h)
+            if own:
+                self._latch.restore()
 
     # ---- the run -------------------------------------------------------------------------------
 
-    def run(self) -> int:
-        """Runs to the end; returns the exit status (0 done, 2 the API socket is in use or
-        unsafe — said before anything is opened or started —, 3 fault)."""
+    def _preflight(self) -> None:
+        """Every file the run writes can be written, and the disk holds its telemetry (a
+        warning when it may not): :class:`RunRefused` before anything is opened."""
+        tele = self._telemetry_path()
+        if tele:
+            what = "--telemetry" if self.options.telemetry is not None else "telemetry.file"
+            preflight.check_writable(what, tele)
+            if self.config.telemetry.png:
+                preflight.check_writable("telemetry.png (the plot beside the telemetry)",
+                                         Path(tele).with_suffix(".png"))
+            est = preflight.disk_estimate(tele, self.config.native.longest_run_s,
+                                          self.config.rate_hz)
+            if est.short:
+                self.console.print(
+                    f"iaac run: warning: the telemetry may need {est.needed / 1e6:.0f} MB and "
+                    f"{est.free / 1e6:.0f} MB are free where it goes ({tele}); when the disk is "
+                    "full the recording stops and the run goes on")
+        if self.options.summary:
+            preflight.check_writable("--summary", self.options.summary)
+        if self.config.can:
+            from iaac.can import log_path
+
+            log = log_path(self.config.force_sensor.log, tele)
+            if log:
+                preflight.check_writable("force_sensor.log", log)
+
+    def run(self) -> Outcome:
+        """Runs to the end and returns how it ended.
+
+        Raises:
+            RunRefused: before anything was opened — an API socket in use or unsafe, a file the
+                run would write that cannot be written, a configuration the engine refuses.
+            RunFailed: the run could not be had (the CAN source, the bus's bring-up), or a
+                signal came before the engine started; the telemetry file records it.
+        """
+        with self._signals():
+            server = self._bind_api()
+            try:
+                self._preflight()
+                self._open_telemetry()
+                return self._run_engine(server)
+            finally:
+                self._stop_can()
+                if server is not None:
+                    server.close()
+                if self._writer is not None and not self._writer.closed:
+                    with contextlib.suppress(OSError):
+                        self._writer.finish(stop=None, summary=None, exit_status=None)
+
+    def _open_telemetry(self) -> None:
+        tele = self._telemetry_path()
+        if not tele:
+            return
+        try:
+            self._writer = TelemetryWriter(tele, flush_period=self.config.telemetry.flush_period,
+                                           config=self.config.to_dict())
+        except OSError as exc:
+            raise RunRefused(f"telemetry file {tele!r} cannot be written: "
+                             f"{exc.strerror or exc}") from exc
+        self.files["telemetry"] = tele
+
+    def _run_engine(self, server: Any) -> Outcome:
         from iaac.run.status import LiveStatus
 
+        if self._latch.signum is not None:
+            self._requested = "signal"
+            return self._conclude({"kind": "signal", "reaction": None, "at_ns": None,
+                                   "phase": None, "message": f"{self._latch.name} before the "
+                                   "bus was opened: nothing was started"})
+        self._start_can()
         try:
-            server = self._bind_api()
-        except OSError as exc:
-            print(f"iaac run: {exc}", file=sys.stderr)
-            return EXIT_CONFIG
-        tele = self._telemetry_path()
-        try:
-            if tele:
-                self._writer = TelemetryWriter(
-                    tele, flush_period=self.config.telemetry.flush_period,
-                    config=self.config.to_dict())
-                self.files["telemetry"] = tele
-            with self._signals():
-                if not self._start_can():
-                    return EXIT_FAULT
-                try:
-                    with self._lock:
-                        self.engine.start()
-                except ValueError as exc:
-                    self._fail(f"the engine refused the configuration: {exc}")
-                    return EXIT_CONFIG
-                except EngineError as exc:
-                    self._fail(f"the engine did not start: {exc}")
-                    return EXIT_FAULT
-                if server is not None:
-                    server.serve()
-                heartbeat = threading.Thread(target=self._heartbeat_loop, name="iaac-heartbeat",
-                                             daemon=True)
-                heartbeat.start()
-                with LiveStatus(self._force_axes, self._phase_names, self.console,
-                                self.options.live) as live:
-                    drain = threading.Thread(target=self._drain_loop, args=(live,),
-                                             name="iaac-drain", daemon=True)
-                    drain.start()
-                    try:
-                        finished = self._main_loop()
-                    except EngineError as exc:
-                        # The engine ended without a run (bring-up failed): nothing moved,
-                        # nothing to stop; the reason goes to stderr and the telemetry file.
-                        self._fail(str(exc))
-                        return EXIT_FAULT
-                    except BaseException:
-                        # A supervisor bug must not leave the arm running: stop the engine
-                        # (its watchdog would, later) and wait for it before re-raising.
-                        with contextlib.suppress(Exception):
-                            self._send(eng.Shutdown())
-                            self.engine.join(self.options.stop_timeout)
-                        raise
-                    finally:
-                        self._heartbeat_stop.set()
-                        heartbeat.join()
-                        self._drain_stop.set()
-                        drain.join()
-                        self._stop_can()
-            if server is not None:
-                server.close()
-                server = None
-            return self._finish(finished)
-        finally:
-            self._stop_can()
-            if server is not None:
-                server.close()
-            if self._writer is not None and not self._writer.closed:
-                self._writer.finish(stop=None, summary=None, exit_status=None)
+            with self._lock:
+                self.engine.start()
+        except ValueError as exc:
+            self._fail(f"the engine refused the configuration: {exc}", refused=True)
+        except EngineError as exc:
+            self._fail(f"the engine did not start: {exc}")
+        if server is not None:
+            server.serve()
+        heartbeat = threading.Thread(target=self._heartbeat_loop, name="iaac-heartbeat",
+                                     daemon=True)
+        heartbeat.start()
+        with LiveStatus(self._force_axes, self._phase_names, self.console,
+                        self.options.live) as live:
+            drain = threading.Thread(target=self._drain_loop, args=(live,), name="iaac-drain",
+                                     daemon=True)
+            drain.start()
+            try:
+                finished = self._main_loop()
+            except EngineError as exc:
+                # The engine ended without a run (bring-up failed): nothing moved, nothing to
+                # stop; the reason goes to the telemetry file and the caller.
+                self._fail(str(exc))
+            except BaseException:
+                # A supervisor bug must not leave the arm running: stop the engine (its
+                # watchdog would, later) and wait for it before passing the error on.
+                with contextlib.suppress(Exception):
+                    self._send(eng.Shutdown())
+                    self.engine.join(self.options.stop_timeout)
+                raise
+            finally:
+                self._heartbeat_stop.set()
+                heartbeat.join()
+                self._drain_stop.set()
+                drain.join()
+                self._stop_can()
+        if server is not None:
+            server.close()
+        return self._finish(finished)
 
     def _heartbeat_loop(self) -> None:
         """Feeds the engine's watchdog every heartbeat period until the run ends; nothing else
@@ -423,19 +527,12 @@ class Supervisor:
             if self._drain_error is not None:
                 raise self._drain_error
             self._watch_can()
-            if self._signal is not None and not self._shutdown_requested:
-                name = signal.Signals(self._signal).name
-                self._event("signal", signal=name)
-                self.console.print(f"iaac run: {name}: stopping (force ramp down, retract, "
-                                   "drives off, bus down)")
-                with contextlib.suppress(EngineError):
-                    self._send(eng.Shutdown())
-                self._shutdown_requested = self._stop_sent = True
+            if self._latch.signum is not None and not self._shutdown_requested:
+                self._request_stop("signal", eng.Shutdown())
+                self.console.print(f"iaac run: {self._latch.name}: stopping (force ramp down, "
+                                   "retract, drives off, bus down)")
             if duration_ns and not self._stop_sent and int(st.get("time_ns") or 0) >= duration_ns:
-                with contextlib.suppress(EngineError):
-                    self._send(eng.Stop())
-                self._stop_sent = True
-                self._event("stop", source="duration")
+                self._request_stop("duration", eng.Stop())
             if self._stop_sent and give_up_at is None:
                 give_up_at = time.monotonic() + self.options.stop_timeout
             if give_up_at is not None and time.monotonic() > give_up_at:
@@ -443,15 +540,47 @@ class Supervisor:
             self._wake.wait(hb)
             self._wake.clear()
 
-    def _finish(self, finished: bool) -> int:
+    def _request_stop(self, why: str, command: eng.Command) -> None:
+        """Sends a stop or shutdown the supervisor decided on (``why``: signal, duration, api):
+        the stop record's kind says so at the end."""
+        with contextlib.suppress(EngineError):
+            self._send(command)
+        self._requested = why if self._requested is None else self._requested
+        self._stop_sent = True
+        if isinstance(command, eng.Shutdown):
+            self._shutdown_requested = True
+        if why == "signal":
+            self._event("signal", signal=self._latch.name)
+        else:
+            self._event("shutdown" if isinstance(command, eng.Shutdown) else "stop", source=why)
+        self._wake.set()
+
+    def _stop_record(self, finished: bool) -> dict[str, Any]:
+        """The engine's stop record, its kind made the supervisor's where the supervisor asked
+        for the stop (a signal, the duration); an engine that did not finish is an error."""
         with self._lock:
             stop = self.engine.stop_reason()
-        if not finished:
-            stop = {"kind": "error", "reaction": None, "at_ns": self._last_status.get("time_ns"),
+        if not finished or stop is None:
+            return {"kind": "error", "reaction": None, "at_ns": self._last_status.get("time_ns"),
                     "phase": self._last_status.get("phase"),
-                    "message": f"the engine did not finish within {self.options.stop_timeout:g} s "
-                               "of the stop"}
-        status = EXIT_FAULT if eng.is_fault(stop) else EXIT_DONE
+                    "message": (f"the engine did not finish within {self.options.stop_timeout:g}"
+                                " s of the stop" if not finished else
+                                "the engine ended without a stop record")}
+        stop = dict(stop)
+        if self._requested in ("signal", "duration") and stop.get("kind") in ("commanded",
+                                                                              "shutdown"):
+            stop["kind"] = self._requested
+            stop["message"] = (f"{self._latch.name}: stopped by the supervisor"
+                               if self._requested == "signal" else
+                               f"stopped at the configured duration ({self._duration():g} s)")
+        return stop
+
+    def _finish(self, finished: bool) -> Outcome:
+        return self._conclude(self._stop_record(finished))
+
+    def _conclude(self, stop: dict[str, Any]) -> Outcome:
+        """The summary of a run that ended with ``stop``: recorded, written, shown."""
+        status = self.options.exit_status(stop) if self.options.exit_status else None
         if self._writer is not None and self.config.telemetry.png and self.samples:
             self.files["plot"] = str(Path(self._writer.path).with_suffix(".png"))
         if self.options.summary:
@@ -460,45 +589,38 @@ class Supervisor:
         if self._can is not None:
             self._watch_can()
             force_sensor = {**self._can.summary(), "age_us": self._acc.force_age_us()}
-        summary = self._acc.result(stop, {k: v for k, v in self.files.items() if k != "socket"},
-                                   status, force_sensor)
+        files = {k: v for k, v in self.files.items() if k != "socket"}
+        summary = self._acc.result(stop, files, status, force_sensor,
+                                   telemetry=self._recording_summary())
         self.summary = summary
-        if self._writer is not None:
-            self._writer.finish(stop=stop, summary=summary.to_dict(), exit_status=status)
-            if "plot" in self.files:
-                from iaac.run.telemetry import plot
-
-                plot(self._writer.path, self.files["plot"])
+        self._close_telemetry(stop, summary, status)
         if self.options.summary:
-            write_json(summary, self.options.summary)
+            self._write_summary(summary)
         render(summary, self.console)
-        return status
+        return Outcome(stop, summary, files)
 
     # ---- the CAN force source ------------------------------------------------------------------
 
-    def _start_can(self) -> bool:
+    def _start_can(self) -> None:
         """Starts the CAN source (before the engine, so that samples flow when the cycle
-        begins); False (reported) when it cannot be."""
+        begins); RunFailed (recorded) when it cannot be."""
         fs = self.config.force_sensor
         if not self.config.can:
-            return True
+            return
         from iaac.can import CanForceSource, log_path
 
         publish = getattr(self.engine, "publish_force", None)
         if publish is None:
             self._fail('force_sensor.source = "can" needs an engine that takes published '
-                       "samples (publish_force); this one does not")
-            return False
+                       "samples (publish_force); this one does not", refused=True)
         log = log_path(fs.log, self._telemetry_path())
         world = self.engine if self.config.emulated else None
         try:
             self._can = CanForceSource(fs, publish, world, log).start()
         except CanSourceError as exc:
             self._fail(str(exc))
-            return False
         if log:
             self.files["can_log"] = log
-        return True
 
     def _stop_can(self) -> None:
         if self._can is not None:
@@ -520,27 +642,31 @@ class Supervisor:
                 f"iaac run: CAN force sensor: more than {self.config.force_sensor.max_bad_frames}"
                 f" bad frames in a row (the last: {st.link_fault_kind}): sensor fault")
 
-    def _fail(self, message: str) -> None:
-        print(f"iaac run: {message}", file=sys.stderr)
-        if self._writer is not None:
-            self._writer.finish(stop={"kind": "error", "message": message, "reaction": None,
-                                      "at_ns": None, "phase": None}, exit_status=None)
+    def _fail(self, message: str, refused: bool = False) -> NoReturn:
+        """Records ``message`` as the run's stop in the telemetry and raises it: RunRefused
+        when nothing was started (``refused``), else RunFailed."""
+        if self._writer is not None and not self._writer.closed:
+            with contextlib.suppress(OSError):
+                self._writer.finish(stop={"kind": "error", "message": message, "reaction": None,
+                                          "at_ns": None, "phase": None}, exit_status=None)
+        raise (RunRefused if refused else RunFailed)(message)
 
 
 def run(config: cfg.Config, options: RunOptions | None = None,
         engine_factory: Callable[[cfg.Config], eng.EngineHandle] = eng.open_engine,
-        console: Any = None) -> int:
-    """Opens the engine for ``config`` and supervises it; the exit status.
+        console: Any = None) -> Outcome:
+    """Opens the engine for ``config`` and supervises it; how the run ended.
 
-    ``engine_factory`` defaults to :func:`iaac.run.engine.open_engine` (the native engine); a missing
-    binding is reported and gives :data:`EXIT_CANNOT_RUN` without anything started.
+    ``engine_factory`` defaults to :func:`iaac.run.engine.open_engine` (the native engine).
+
+    Raises:
+        EngineUnavailable: this build has no engine; nothing was started.
+        RunRefused: the engine refuses the configuration, or (see :meth:`Supervisor.run`)
+            something the run needs is not there; nothing was started.
+        RunFailed: see :meth:`Supervisor.run`.
     """
     try:
         engine = engine_factory(config)
-    except EngineUnavailable as exc:
-        print(f"iaac run: {exc}", file=sys.stderr)
-        return EXIT_CANNOT_RUN
     except ValueError as exc:
-        print(f"iaac run: the engine refused the configuration: {exc}", file=sys.stderr)
-        return EXIT_CONFIG
+        raise RunRefused(f"the engine refused the configuration: {exc}") from exc
     return Supervisor(config, engine, options, console).run()

@@ -8,6 +8,12 @@ use crate::ring::{AxisGains, Command};
 use crate::safety::Reaction;
 
 impl Controller {
+    /// The run reached its configured duration: a controlled stop, then the retract, as for a
+    /// commanded stop, recorded as [`StopReason::Duration`].
+    pub fn reach_duration(&mut self) {
+        self.begin_stop(StopReason::Duration, Reaction::ControlledStop, true);
+    }
+
     /// Applies a supervisor command (already validated by its sender).
     pub fn command(&mut self, command: Command) {
         match command {

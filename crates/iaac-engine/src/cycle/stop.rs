@@ -19,6 +19,8 @@ pub enum StopReason {
     Commanded,
     /// The supervisor sent `Shutdown`.
     Shutdown,
+    /// The run reached its configured duration (the engine's cycle bound).
+    Duration,
     /// The safety monitor tripped.
     Safety(Reason),
     /// The drives did not enable in time (joint index of the first that did not).
@@ -41,6 +43,7 @@ impl core::fmt::Display for StopReason {
             Self::Completed => f.write_str("task completed"),
             Self::Commanded => f.write_str("stop commanded by the supervisor"),
             Self::Shutdown => f.write_str("shutdown commanded by the supervisor"),
+            Self::Duration => f.write_str("the run reached its configured duration"),
             Self::Safety(r) => write!(f, "safety: {r}"),
             Self::EnableTimeout { joint } => {
                 write!(f, "drive {} did not enable in time", joint + 1)
