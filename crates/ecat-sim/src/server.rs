@@ -154,7 +154,8 @@ impl Server {
     }
 
     /// Whether the serving thread is still running (it ends on [`Server::stop`] or an I/O
-    /// error, which `stop` then returns).
+    /// error of the socket or the pcap, which `stop` then returns; never because of what a
+    /// frame carries or where it came from, see [`crate::link`]).
     pub fn is_running(&self) -> bool {
         self.thread.as_ref().is_some_and(|t| !t.is_finished())
     }
@@ -235,7 +236,9 @@ mod tests {
                 received: 3,
                 replied: 2,
                 malformed: 1,
-                lost: 0
+                lost: 0,
+                oversized: 0,
+                send_failed: 0,
             }
         );
         assert_eq!(s.stop().unwrap(), stats, "idempotent");

@@ -39,6 +39,8 @@ fn stats_dict<'py>(py: Python<'py>, s: LinkStats) -> PyResult<Bound<'py, PyDict>
     d.set_item("frames_out", s.replied)?;
     d.set_item("malformed", s.malformed)?;
     d.set_item("lost", s.lost)?;
+    d.set_item("oversized", s.oversized)?;
+    d.set_item("send_failed", s.send_failed)?;
     Ok(d)
 }
 
@@ -139,7 +141,7 @@ impl PyEmulator {
     }
 
     /// Stop serving (within 100 ms), flush the pcap, and return the final counters. Raises
-    /// OSError if serving had ended on an I/O error. Idempotent.
+    /// OSError if serving had ended on an I/O error (of the socket or the pcap). Idempotent.
     fn stop<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let taken = self.lock().take();
         if let Some(mut server) = taken {
@@ -152,7 +154,8 @@ impl PyEmulator {
     }
 
     /// Counters so far: frames_in (requests received), frames_out (replies sent), malformed
-    /// (refused, no reply), lost (to injected faults).
+    /// (refused, no reply), lost (to injected faults), oversized (longer than an EtherCAT frame,
+    /// dropped), send_failed (replies the socket refused to send, dropped).
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let live = self.lock().as_ref().map(Server::stats);
         let s = live.unwrap_or_else(|| *self.last.lock().unwrap_or_else(|p| p.into_inner()));

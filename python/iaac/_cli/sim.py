@@ -18,6 +18,10 @@ TOML configuration: devices, world geometry, surface profile, sensor noise, faul
 Point any MainDevice (SOEM, TwinCAT, ethercrab) at the interface, or at the UDP address for
 EtherCAT over UDP (port 34980).
 
+A frame is never the end of serving: one longer than an EtherCAT frame can be (over UDP, a
+payload over 1514 bytes) is dropped, and so is a reply that cannot be sent back to its source
+(port 0, a broadcast address); both are counted in the final line.
+
 Exit status: 0 on a clean stop, 1 when serving fails (interface, socket, pcap), 2 on bad
 arguments or configuration (the message names the key)."""
 
@@ -76,5 +80,6 @@ def run(args: argparse.Namespace) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     print(f"iaac sim: stopped: {stats.frames_in} frames in, {stats.frames_out} out, "
-          f"{stats.malformed} malformed, {stats.lost} lost", file=sys.stderr, flush=True)
+          f"{stats.malformed} malformed, {stats.lost} lost, {stats.oversized} oversized, "
+          f"{stats.send_failed} send failed", file=sys.stderr, flush=True)
     return EXIT_OK

@@ -8,11 +8,15 @@ that never takes the GIL, so a MainDevice in the same process that holds the GIL
 
     with Emulator(udp="127.0.0.1:34980") as emu:
         ...                      # point a master at it
-        print(emu.stats())       # Stats(frames_in=..., frames_out=..., malformed=0, lost=0)
+        print(emu.stats())       # Stats(frames_in=..., frames_out=..., malformed=0, lost=0,
+                                 #       oversized=0, send_failed=0)
 
 Configuration errors raise :class:`ValueError` naming the key (``world.ke``,
 ``faults.event[2].device``, ...); an interface or address that cannot be opened raises
-:class:`OSError` from :meth:`Emulator.start`.
+:class:`OSError` from :meth:`Emulator.start`. Nothing a frame carries stops serving: a frame too
+long to be an EtherCAT frame, or a reply the socket cannot send back to the frame's source, is
+dropped and counted (:attr:`Stats.oversized`, :attr:`Stats.send_failed`); only the socket or
+the pcap failing ends it, and :meth:`Emulator.stop` then raises that :class:`OSError`.
 """
 
 from __future__ import annotations
@@ -41,6 +45,12 @@ class Stats(NamedTuple):
     malformed: int
     #: Frames lost to injected faults (``drop_rate``, ``link_down``).
     lost: int
+    #: Frames longer than an EtherCAT frame can be (over UDP a payload over 1514 bytes), dropped
+    #: unprocessed: no reply, not in the pcap.
+    oversized: int = 0
+    #: Replies the socket refused to send (a source no reply can reach: port 0, a broadcast
+    #: address), dropped: the frame went through the line, serving goes on.
+    send_failed: int = 0
 
 
 class Emulator:

@@ -5,7 +5,8 @@
 //! Serves the configured line (default: the arm — seven CiA 402 drives and the F/T sensor, see
 //! `ecat_sim::config` and docs/ecat-sim.md) on a raw Ethernet interface or on a UDP address until
 //! SIGINT or SIGTERM. Exit 0 on a clean stop, 2 on bad arguments or configuration, 1 on an I/O
-//! error while serving.
+//! error while serving (the socket or the pcap failing; a frame it cannot answer — too long,
+//! from a source no reply can reach — is dropped and counted in the final line).
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -98,8 +99,14 @@ fn main() -> ExitCode {
     match server.stop() {
         Ok(stats) => {
             eprintln!(
-                "ecat-sim: stopped: {} frames received, {} replied, {} malformed, {} lost",
-                stats.received, stats.replied, stats.malformed, stats.lost
+                "ecat-sim: stopped: {} frames received, {} replied, {} malformed, {} lost, \
+                 {} oversized, {} send failed",
+                stats.received,
+                stats.replied,
+                stats.malformed,
+                stats.lost,
+                stats.oversized,
+                stats.send_failed
             );
             ExitCode::SUCCESS
         }

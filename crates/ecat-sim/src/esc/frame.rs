@@ -27,6 +27,9 @@ pub const WKC_LEN: usize = 2;
 pub const MAX_DATAGRAM_DATA: usize = 0x07FF;
 /// Largest Ethernet frame without FCS (1500-byte payload).
 pub const MAX_FRAME_LEN: usize = 1514;
+/// Largest Ethernet frame without FCS carrying one VLAN tag (tolerated in front of the
+/// EtherType): [`MAX_FRAME_LEN`] + 4.
+pub const MAX_TAGGED_FRAME_LEN: usize = MAX_FRAME_LEN + 4;
 /// EtherCAT header type of a frame carrying datagrams (DLPDU).
 pub const ECAT_TYPE_DLPDU: u8 = 1;
 
@@ -150,10 +153,10 @@ pub enum FrameError {
 /// The EtherCAT payload (EtherCAT header onwards) of an Ethernet frame: its offset in `frame`.
 /// A single VLAN tag in front of the EtherType is tolerated.
 pub fn ethercat_offset(frame: &[u8]) -> Result<usize, FrameError> {
-    if frame.len() > MAX_FRAME_LEN + 4 {
+    if frame.len() > MAX_TAGGED_FRAME_LEN {
         return Err(FrameError::TooLong {
             len: frame.len(),
-            max: MAX_FRAME_LEN + 4,
+            max: MAX_TAGGED_FRAME_LEN,
         });
     }
     if frame.len() < ETH_HEADER_LEN + ECAT_HEADER_LEN {

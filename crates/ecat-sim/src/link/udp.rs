@@ -1,5 +1,10 @@
 //! EtherCAT over UDP (ETG.1000.4 §5.3, port 34980): each datagram's payload is an EtherCAT
 //! header and datagram chain; the reply goes back to the sender.
+//!
+//! A payload longer than [`MAX_PAYLOAD`] is dropped (read into a buffer one byte longer, so a
+//! longer datagram shows as filling it rather than being answered from its first bytes). A
+//! reply that cannot be sent — its source is port 0, a broadcast address, anything the socket
+//! refuses — is dropped; both are counted and serving goes on.
 
 use std::io;
 use std::net::{ToSocketAddrs, UdpSocket};
@@ -7,8 +12,13 @@ use std::time::Duration;
 
 use crate::bus::{Bus, Outcome};
 use crate::esc::frame::MAX_FRAME_LEN;
-use crate::link::{LinkCounters, LinkStats, StopFlag};
+use crate::link::{LinkCounters, LinkStats, StopFlag, context, sent};
 use crate::pcap::PcapWriter;
+
+/// The longest payload answered: an EtherCAT frame's longest, [`MAX_FRAME_LEN`] bytes
+/// (crates/ecat-sim/docs/esc.md). A longer datagram is counted in
+/// [`LinkStats::oversized`] and dropped.
+pub const MAX_PAYLOAD: usize = MAX_FRAME_LEN;
 
 /// Bind a UDP socket at `addr` for serving (100 ms receive time-out so the loop sees `stop`).
 pub fn bind(addr: impl ToSocketAddrs) -> io::Result<UdpSocket> {
@@ -37,7 +47,9 @@ pub fn serve_counted<W: io::Write>(
     mut pcap: Option<&mut PcapWriter<W>>,
     counters: &LinkCounters,
 ) -> io::Result<()> {
-    let mut buf = vec![0u8; MAX_FRAME_LEN];
+    // One byte over the limit: a datagram that fills it was longer than the limit (the rest of
+    // a datagram longer than the buffer is discarded by the kernel, unseen).
+    let mut buf = vec![0u8; MAX_PAYLOAD + 1];
     while !stop.is_stopped() {
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(x) => x,
@@ -51,25 +63,35 @@ pub fn serve_counted<W: io::Write>(
             {
                 continue;
             }
-            Err(e) => return Err(e),
+            Err(e) => return Err(context("receiving on the UDP socket")(e)),
         };
         counters.count(None);
+        if n > MAX_PAYLOAD {
+            counters.count_oversized();
+            continue;
+        }
         let payload = &mut buf[..n];
         if let Some(p) = pcap.as_deref_mut() {
-            p.write_ecat_payload(payload, false)?;
+            p.write_ecat_payload(payload, false)
+                .map_err(context("writing the pcap"))?;
         }
         let outcome = bus.process_ecat(payload);
         // Counted before the reply leaves, so a MainDevice that has its reply sees it counted.
         counters.count(Some(outcome));
         if outcome == Outcome::Reply {
-            if let Some(p) = pcap.as_deref_mut() {
-                p.write_ecat_payload(payload, true)?;
+            // Whatever the socket says to this one reply concerns this reply only (EINVAL for
+            // port 0, EACCES for a broadcast source, EHOSTUNREACH, ...): a failure of the socket
+            // itself shows on the next receive.
+            if !sent(|| socket.send_to(payload, from)) {
+                counters.count_send_failed();
+            } else if let Some(p) = pcap.as_deref_mut() {
+                p.write_ecat_payload(payload, true)
+                    .map_err(context("writing the pcap"))?;
             }
-            socket.send_to(payload, from)?;
         }
     }
     if let Some(p) = pcap {
-        p.flush()?;
+        p.flush().map_err(context("writing the pcap"))?;
     }
     Ok(())
 }
@@ -120,6 +142,7 @@ mod tests {
             (stats.received, stats.replied, stats.malformed, stats.lost),
             (5, 4, 1, 0)
         );
+        assert_eq!((stats.oversized, stats.send_failed), (0, 0));
         // Global header; per record 16 bytes + a 14-byte synthetic Ethernet header + payload:
         // 4 good requests and their 4 replies, and the 3-byte malformed request.
         assert_eq!(pcap_len, 24 + 8 * (16 + 14 + req.len()) + (16 + 14 + 3));
