@@ -96,12 +96,6 @@ class Emulator:
         seconds pass; whether it has ended. SIGINT raises :class:`KeyboardInterrupt` here."""
         return self._inner.wait(timeout)
 
-    def world_wrench(self) -> tuple[float, NDArray[np.float64]] | None:
-        """The emulated world's newest contact wrench (F/T sensor frame, N and N·m, noise-free)
-        as ``(stamp, wrench)``, stamp in s on CLOCK_MONOTONIC; None before the world first
-        stepped (what ``iaac sim-can --iface`` sends as the CAN sensor's reading)."""
-        return self._inner.world_wrench()
-
     @property
     def running(self) -> bool:
         """Whether the line is being served."""
