@@ -82,6 +82,9 @@ class _SixAxisLaw:
         """(N, 6) force errors → (N, 6) corrections, continuing from the current state."""
     def reset(self) -> None:
         """Returns every axis to rest."""
+    @property
+    def dt(self) -> float:
+        """The sample period the law was made for, s."""
 
 class ClassicalAdmittance(_SixAxisLaw):
     """Classical admittance m ëx + b ėx + k ex = ef on six axes (no integral: a steady error)."""
@@ -282,7 +285,7 @@ class SrsArm:
 def simulate(
     law: IntegralAdmittance | ClassicalAdmittance | AdaptivePosition | AdaptiveVelocity,
     *,
-    dt: float = 1e-3,
+    dt: float | None = None,
     duration: float | None = None,
     steps: int | None = None,
     ke: object = None,

@@ -37,11 +37,17 @@ class SimResult:
     ef: NDArray[np.float64]
     ex: NDArray[np.float64]
 
+    def __repr__(self) -> str:
+        n = self.t.size
+        axes = "one axis" if self.f.ndim == 1 else f"{self.f.shape[1]} axes"
+        span = f", t = {self.t[0]:g} to {self.t[-1]:g} s" if n else ""
+        return f"SimResult({n} samples, {axes}{span})"
+
 
 def simulate(
     law: Law,
     *,
-    dt: float = 1e-3,
+    dt: float | None = None,
     duration: float | None = None,
     steps: int | None = None,
     ke: float | Sequence[float] | None = None,
@@ -57,7 +63,9 @@ def simulate(
 ) -> SimResult:
     """Runs a fresh copy of ``law`` (from rest; the object itself is not touched) in the loop.
 
-    ``axis=None`` runs all six axes (per-axis ``ke``, profiles, noise: one value for all or six);
+    The loop runs at the law's own period (``dt`` may be given, and must then be the law's);
+    a ``filter`` must be designed for that rate. ``axis=None`` runs all six axes (per-axis
+    ``ke``, profiles, noise: one value for all or six);
     ``axis=i`` runs the single-axis loop with axis ``i`` of the law. ``duration`` (s) or
     ``steps`` sets the length (default 1000 samples); ``ke`` defaults to 27 000 N/m, the
     profiles to 0, the initial position to xd(0). Bad arguments raise ValueError or TypeError

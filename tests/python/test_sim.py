@@ -75,3 +75,29 @@ def test_bad_scenarios_are_refused_by_name(kwargs, exc, match):
         iaac.simulate(LAW, **kwargs)
     with pytest.raises(TypeError, match="law"):
         iaac.simulate("iaac")
+
+
+def test_the_loop_runs_at_the_laws_period_and_refuses_another() -> None:
+    law = iaac.IntegralAdmittance(1.0, 300.0, 0.0, 5.0, dt=2e-3)
+    r = iaac.simulate(law, duration=1.0, axis=2)
+    assert r.t[1] - r.t[0] == pytest.approx(2e-3) and r.t.size == 500
+    with pytest.raises(ValueError, match=r"parameter `dt`: = 0.001 differs from the law's dt"):
+        iaac.simulate(law, dt=1e-3, steps=10)
+    for baseline in (iaac.ClassicalAdmittance(1.0, 300.0, 0.0, 2e-3),
+                     iaac.AdaptiveVelocity(0.4, 60.0, 0.1, 2e-3)):
+        assert baseline.dt == 2e-3
+        assert iaac.simulate(baseline, steps=3).t[-1] == pytest.approx(4e-3)
+
+
+def test_a_filter_for_another_rate_is_refused_by_name() -> None:
+    law = iaac.IntegralAdmittance(1.0, 300.0, 0.0, 5.0, dt=1e-3)
+    for f in (iaac.FirstOrderLowPass(20.0, 4000.0), iaac.FirFilter(20.0, 500.0, 15)):
+        with pytest.raises(ValueError, match=r"parameter `filter`: sample_rate_hz = .* differs "
+                                             r"from the loop's 1000 Hz"):
+            iaac.simulate(law, steps=10, filter=f)
+    iaac.simulate(law, steps=10, filter=iaac.FirstOrderLowPass(20.0, 1000.0))
+
+
+def test_a_result_prints_in_one_short_line() -> None:
+    r = iaac.simulate(iaac.IntegralAdmittance(1.0, 300.0, 0.0, 5.0, dt=1e-3), steps=100_000)
+    assert repr(r) == "SimResult(100000 samples, 6 axes, t = 0 to 99.999 s)"

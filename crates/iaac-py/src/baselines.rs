@@ -91,7 +91,7 @@ impl PyClassicalAdmittance {
     }
 }
 
-/// step, filter and reset of a six-axis law class (its field `inner: SixAxis<_>`).
+/// step, filter, reset and dt of a six-axis law class (its field `inner: SixAxis<_>`).
 macro_rules! six_axis_law_methods {
     ($class:ty) => {
         #[pymethods]
@@ -117,6 +117,13 @@ macro_rules! six_axis_law_methods {
             /// Returns every axis to rest.
             fn reset(&mut self) {
                 self.inner.reset();
+            }
+
+            /// The sample period the law was made for, s.
+            #[getter]
+            fn dt(&self) -> f64 {
+                // Every axis has the period it was made with; axis 0 exists.
+                self.inner.axis(0).map_or(f64::NAN, |a| a.dt())
             }
         }
     };

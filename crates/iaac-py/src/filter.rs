@@ -203,7 +203,7 @@ impl PyFirFilter {
 #[pyclass(name = "FirstOrderLowPass", module = "iaac._core")]
 pub struct PyFirstOrderLowPass {
     pub(crate) cutoff_hz: f64,
-    sample_rate_hz: f64,
+    pub(crate) sample_rate_hz: f64,
     state: FirstOrderLowPass6,
 }
 

@@ -69,6 +69,60 @@ fn six_axis_law(law: &Bound<'_, PyAny>) -> PyResult<BoxedSixAxisLaw> {
     Ok(out)
 }
 
+/// The sample period a law object was made for.
+fn law_dt(law: &Bound<'_, PyAny>) -> PyResult<f64> {
+    if let Ok(l) = law.cast::<PyIntegralAdmittance>() {
+        return Ok(l.borrow().inner.dt());
+    }
+    if let Ok(l) = law.cast::<PyClassicalAdmittance>() {
+        return Ok(l.borrow().inner.axis(0).py()?.dt());
+    }
+    if let Ok(l) = law.cast::<PyAdaptivePosition>() {
+        return Ok(l.borrow().inner.axis(0).py()?.dt());
+    }
+    if let Ok(l) = law.cast::<PyAdaptiveVelocity>() {
+        return Ok(l.borrow().inner.axis(0).py()?.dt());
+    }
+    Err(law_type_error(law))
+}
+
+/// The loop's period: the law's, or `dt` when it is the law's too (a law runs at the period it
+/// was made for; a loop at another would silently change its gains).
+fn loop_dt(law: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<f64> {
+    let own = law_dt(law)?;
+    match dt {
+        Some(dt) if (dt - own).abs() > 1e-12 * own => Err(value_error(
+            "dt",
+            format!("= {dt} differs from the law's dt = {own}; allowed: the law's own period \
+                     (omit dt, or make the law with dt = {dt})"),
+        )),
+        _ => Ok(own),
+    }
+}
+
+/// The filter's sample rate must be the loop's.
+fn check_filter_rate(filter: Option<&Bound<'_, PyAny>>, dt: f64) -> PyResult<()> {
+    let Some(f) = filter.filter(|f| !f.is_none()) else {
+        return Ok(());
+    };
+    let rate = if let Ok(fir) = f.cast::<PyFirFilter>() {
+        fir.borrow().design.sample_rate_hz()
+    } else if let Ok(lp) = f.cast::<PyFirstOrderLowPass>() {
+        lp.borrow().sample_rate_hz
+    } else {
+        return Ok(()); // refused by filter_spec, by its type
+    };
+    let loop_rate = 1.0 / dt;
+    if (rate - loop_rate).abs() > 1e-9 * loop_rate {
+        return Err(value_error(
+            "filter",
+            format!("sample_rate_hz = {rate} differs from the loop's {loop_rate} Hz (1/dt); \
+                     allowed: a filter designed for the loop's rate"),
+        ));
+    }
+    Ok(())
+}
+
 fn filter_spec(filter: Option<&Bound<'_, PyAny>>) -> PyResult<FilterSpec> {
     let Some(f) = filter.filter(|f| !f.is_none()) else {
         return Ok(FilterSpec::None);
@@ -123,7 +177,7 @@ fn seed(seed: i64) -> PyResult<u64> {
 /// of arrays; with `axis` an int the single-axis loop on that axis of the law, else all six.
 #[pyfunction(name = "simulate")]
 #[pyo3(signature = (
-    law, *, dt = 1e-3, duration = None, steps = None, ke = None, contact = "unilateral",
+    law, *, dt = None, duration = None, steps = None, ke = None, contact = "unilateral",
     surface = None, desired_position = None, desired_force = None, noise = None, seed = 0,
     filter = None, initial_position = None, axis = None,
 ))]
@@ -131,7 +185,7 @@ fn seed(seed: i64) -> PyResult<u64> {
 pub fn simulate_py<'py>(
     py: Python<'py>,
     law: &Bound<'py, PyAny>,
-    dt: f64,
+    dt: Option<f64>,
     duration: Option<f64>,
     steps: Option<i64>,
     ke: Option<&Bound<'py, PyAny>>,
@@ -146,6 +200,8 @@ pub fn simulate_py<'py>(
     axis: Option<i64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let contact = crate::environment::contact(contact)?;
+    let dt = loop_dt(law, dt)?;
+    check_filter_rate(filter, dt)?;
     let filter = filter_spec(filter)?;
     let length = length(duration, steps)?;
     let seed = self::seed(seed)?;

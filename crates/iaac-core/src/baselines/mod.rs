@@ -241,6 +241,11 @@ impl AdaptivePosition {
         })
     }
 
+    /// The sample period.
+    pub fn dt(&self) -> f64 {
+        self.core.dt
+    }
+
     /// The paper's bound (3): T b / (T b + m).
     pub fn eta_bound(&self) -> f64 {
         self.core.eta_bound()
@@ -292,6 +297,11 @@ impl AdaptiveVelocity {
         Ok(Self {
             core: Adaptive::new(m, b, 0.0, b, eta, dt, options),
         })
+    }
+
+    /// The sample period.
+    pub fn dt(&self) -> f64 {
+        self.core.dt
     }
 
     /// The paper's bound (6): T b / (T b + m).
