@@ -32,6 +32,7 @@ __all__ = [
     "default",
     "load",
     "loads",
+    "loads_bytes",
 ]
 
 #: Task-frame axis names, in the order of the six-vectors (x, y, z, rx, ry, rz).
@@ -240,6 +241,11 @@ def loads(text: str) -> Config:
     return Config(NativeRunConfig.from_toml(text))
 
 
+def loads_bytes(data: bytes) -> Config:
+    """The configuration of a file's bytes (refused unless UTF-8 TOML)."""
+    return Config(NativeRunConfig.from_bytes(data))
+
+
 def load(path: str | Path) -> Config:
     """The configuration of a TOML file (its bytes must be UTF-8)."""
     try:
@@ -247,7 +253,7 @@ def load(path: str | Path) -> Config:
     except OSError as exc:
         raise config_error("(file)", str(path), "a readable file",
                            f"cannot read {path}: {exc.strerror or exc}") from None
-    return Config(NativeRunConfig.from_bytes(data))
+    return loads_bytes(data)
 
 
 def default() -> Config:
