@@ -1,6 +1,6 @@
 """Sustained rate and jitter of the daemon's cycle in real time, beside a pysoem loop.
 
-Benchmark, not a test (issue 4). In one run, against one emulator:
+Benchmark, not a test. In one run, against one emulator:
 
 - **cyclictest (the machine)**: rt-tests' cyclictest at each rate, on the masters' CPU and
   priority, for the same duration — a thread that does nothing but sleep to absolute deadlines.

@@ -60,7 +60,7 @@ def iaac_response_ref(ef: np.ndarray, m: float, b: float, k: float, ki: float, d
 
 
 def relative_error(actual: np.ndarray, reference: list) -> float:
-    """max |actual − reference| / max |reference| (the figure DESIGN.md §2.8 quotes)."""
+    """max |actual − reference| / max |reference| (the figure docs/design.md §2.8 quotes)."""
     scale = max(abs(r) for r in reference)
     worst = max(abs(_CTX.mpf(float(a)) - r) for a, r in zip(np.asarray(actual).tolist(), reference))
     return float(worst / scale) if scale else float(worst)

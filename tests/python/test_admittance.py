@@ -29,7 +29,7 @@ def single_axis(law: iaac.IntegralAdmittance, ef: np.ndarray) -> np.ndarray:
 @settings(max_examples=200, deadline=None)
 @given(m=ms, b=bs, k=ks, ki=kis, dt=dts)
 def test_coefficients_equal_scipy_bilinear(m, b, k, ki, dt):
-    """(c) eq. (13) is the Tustin map of H(s) = (s + ki)/(s(m s² + b s + k)) (DESIGN §1)."""
+    """(c) eq. (13) is the Tustin map of H(s) = (s + ki)/(s(m s² + b s + k)) (docs/design.md §1)."""
     num, den = iaac.IntegralAdmittance(m, b, k, ki, dt).coefficients()
     snum, sden, _ = scipy.signal.cont2discrete(([1.0, ki], [m, b, k, 0.0]), dt, method="bilinear")
     snum = np.ravel(snum)
@@ -106,7 +106,7 @@ def test_direct_form_is_at_least_as_accurate_as_lfilter_over_many_cases():
 @settings(max_examples=30, deadline=None)
 @given(m=ms, b=bs, k=ks, ki=kis, dt=dts, seed=st.integers(0, 2**32 - 1))
 def test_cascade_unsaturated_equals_direct_to_its_rounding(m, b, k, ki, dt, seed):
-    """(d) without saturation the two realizations are the same law (DESIGN §2.2): on six axes
+    """(d) without saturation the two realizations are the same law (docs/design.md §2.2): on six axes
     they agree to within the direct form's own rounding (measured on axis z against the exact
     law)."""
     ef = np.random.default_rng(seed).uniform(-5.0, 5.0, (1000, 6))
@@ -135,7 +135,7 @@ def test_saturation_bounds_u(u_max, ki, seed):
 
 
 def test_windup_recovers_within_bounded_time():
-    """(d) after a long saturated episode (free-space approach, DESIGN §2.3) the integrator has
+    """(d) after a long saturated episode (free-space approach, docs/design.md §2.3) the integrator has
     not wound up: once the error reverses, the correction turns around within a bounded time,
     as fast as from rest."""
     dt, ki, u_max = 1e-3, 20.0, 5.0

@@ -1,4 +1,4 @@
-"""``iaac run`` on the CAN force source (issue 6), in real time, each run a subprocess as a user
+"""``iaac run`` on the CAN force source, in real time, each run a subprocess as a user
 runs it: the embedded emulated CAN sensor on python-can's virtual bus in-process, the default
 task (its move shortened to 20 mm), against the same task on the EtherCAT sensor; stale, missing
 and garbled frames stopping the run; the CAN log replaying; configuration errors."""

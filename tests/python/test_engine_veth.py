@@ -1,4 +1,4 @@
-"""Issue 4 item 7 through the product path: ``iaac._core.Engine`` on a raw socket against the
+"""The engine on a real wire through the product path: ``iaac._core.Engine`` on a raw socket against the
 arm served by ``iaac sim --iface`` (ecat-sim's default line: the paper's pose, a level surface
 1 mm under the probe, real time) at the other end of a veth pair inside a network namespace.
 

@@ -11,14 +11,14 @@
 //! `z = h(x, y)` when it is below it: with penetration `d = h(x, y) − z_tip > 0` and the unit
 //! surface normal `n` (pointing up, out of the surface), the surface pushes the tool with
 //! `F = ke · d · n_z · n` (the penetration measured along the normal). The contact is unilateral
-//! (DESIGN §2.7): no penetration, no force — the surface never pulls.
+//! (docs/design.md §2.7): no penetration, no force — the surface never pulls.
 //!
 //! # The sensor frame
 //! The F/T sensor sits at the flange and its frame is the flange frame. It reads the wrench the
 //! environment applies to the tool, moved to the flange origin and expressed in the flange frame:
 //! `f_s = Rᵀ F`, `t_s = Rᵀ ((p_tip − p_flange) × F)`. With the flange z axis pointing at the
 //! surface (the paper's pose), pressing reads negative along the sensor z, as in the paper's
-//! experiments (DESIGN §2.6). The joints feel `τ = Jᵀ [F; 0]` (J the TCP Jacobian).
+//! experiments (docs/design.md §2.6). The joints feel `τ = Jᵀ [F; 0]` (J the TCP Jacobian).
 //!
 //! The world holds no random state: given the same joint sequence it gives the same wrenches, so
 //! the whole bus is deterministic under the sensor's noise seed.

@@ -1,9 +1,9 @@
 //! The emulated world: a spring contact and seeded sensor noise.
 //!
-//! Signs (DESIGN §2.6): the surface sits at height xe, the tool at x; the contact force is
+//! Signs (docs/design.md §2.6): the surface sits at height xe, the tool at x; the contact force is
 //! f = ke·(xe − x), positive in compression (x below xe), so a positive position correction ex
 //! raises x and relieves the force. The paper's spring is bilateral; a real surface is not — it
-//! pushes but never pulls (DESIGN §2.7) — so [`Contact::Unilateral`] is the default and
+//! pushes but never pulls (docs/design.md §2.7) — so [`Contact::Unilateral`] is the default and
 //! [`Contact::Bilateral`] exists for the paper's linear analysis, eqs. (15)–(18).
 
 use crate::Vector6;

@@ -517,7 +517,7 @@ mod tests {
 
     #[test]
     fn section4_paper_gains_track_as_predicted() {
-        // DESIGN §1: the force error on a slow sinusoidal surface is about A·b·ω²/ki
+        // docs/design.md §1: the force error on a slow sinusoidal surface is about A·b·ω²/ki
         // = 0.01 · 300 · (0.4π)² / 20 = 0.237 N for the paper's IAAC gains. The last tenth of
         // the run is the steady sinusoid (the start at 10 s is a jump in surface velocity, whose
         // transient b·A·ω ≈ 3.8 N sets the track window's maximum).
@@ -631,7 +631,7 @@ mod tests {
         assert!(m.contact_time > 0.01, "{m:?}");
         let s = run_batch(&step_template(), &[p])[0].clone().unwrap();
         assert!(m.peak_force > s.peak_force, "{m:?} {s:?}");
-        // The saturation bound limits the wound-up impact (DESIGN §2.3).
+        // The saturation bound limits the wound-up impact (docs/design.md §2.3).
         p.u_max = Some(15.0);
         let sat = run_batch(&t, &[p])[0].clone().unwrap();
         assert!(sat.peak_force < m.peak_force, "{sat:?} {m:?}");

@@ -1,4 +1,4 @@
-//! The engine on an external force source (issue 6) in real time on the emulated arm: this
+//! The engine on an external force source in real time on the emulated arm: this
 //! test is the source — it reads the emulated world's contact wrench (`Run::world_wrench`),
 //! adds a seeded noise, and publishes it at ≈ 2 kHz into the engine's slot with its
 //! CLOCK_MONOTONIC stamp and a running counter, as the CAN sensor thread does.

@@ -13,7 +13,7 @@
 //! The loop, per cycle: wait for the deadline (MonotonicClock: absolute deadlines in real time;
 //! VirtualClock: lock-step, as fast as the machine goes, the link's time advancing one period per
 //! cycle) → commands out of the ring → exchange (the outputs computed last cycle go out: the
-//! one-sample delay of DESIGN §2.4) → working-counter check → decode → [`Controller::step`] →
+//! one-sample delay of docs/design.md §2.4) → working-counter check → decode → [`Controller::step`] →
 //! encode → telemetry into the ring. The supervisor heartbeat feeds the safety monitor's watchdog.
 //! If the supervisor's handle is dropped, the engine shuts down as if told to.
 

@@ -129,7 +129,7 @@
 //! - **libc** gives `clock_gettime`/`clock_nanosleep` with `TIMER_ABSTIME`, `sched_setscheduler`,
 //!   `sched_setaffinity` and `mlockall`, which std does not expose.
 //! - **thiserror** derives the typed error, as in iaac-core.
-//! - **ethercrab** (0.7.1) is the MainDevice (DESIGN §4); **futures-lite** (already in the tree
+//! - **ethercrab** (0.7.1) is the MainDevice (docs/design.md §4); **futures-lite** (already in the tree
 //!   through ethercrab's async-io) gives the parking `block_on` the cycle thread uses when a raw
 //!   socket task, not the cycle itself, answers the frames.
 //! - **iaac-core** and **nalgebra**: the law, filters, profiles and kinematics, on fixed-size

@@ -7,7 +7,7 @@
 //! - [`Phase::Move`]: move along a straight line (quintic time law, no velocity step at either
 //!   end) while tracking fd(t).
 //!
-//! # No impact spike (DESIGN §2.3)
+//! # No impact spike (docs/design.md §2.3)
 //! With k = 0 in free space the force error is −fd, constant, and the integral of (9) winds up
 //! until contact. The approach therefore runs with the admittance *off* and fd = 0: the law is
 //! reset when contact is detected, so the first force-controlled phase starts with a zero
@@ -15,8 +15,8 @@
 //! rise at contact (ke · v per second), and u_max bounds what the integral can do after.
 //!
 //! Frames: the task frame is the arm's base frame. The force axis is one of its translation
-//! axes (z by default); a force is positive when the tool presses (f = ke (xe − x) ≥ 0, DESIGN
-//! §2.6), and a positive ex retracts along it.
+//! axes (z by default); a force is positive when the tool presses (f = ke (xe − x) ≥ 0,
+//! docs/design.md §2.6), and a positive ex retracts along it.
 
 use iaac_core::profile::Profile;
 

@@ -77,7 +77,7 @@ fn the_paper_task_holds_5_n_over_the_curved_surface_without_an_impact_spike() {
     );
     assert!(mv.cycles >= 3_999, "{}", mv.cycles);
     // Measured: max |e| 0.29 N, RMS 0.12 N. The analytic prediction for a sinusoid crossed at
-    // the peak speed v = 47 mm/s (k = 0, DESIGN §1): A b ω² / ki with ω = 2π v / λ gives
+    // the peak speed v = 47 mm/s (k = 0, docs/design.md §1): A b ω² / ki with ω = 2π v / λ gives
     // 0.002 · 300 · 1.47² / 5 = 0.26 N, plus the filtered ±0.2 N noise.
     assert!(mv.max_abs < 0.5, "move max |f - fd| {:.3} N", mv.max_abs);
     assert!(mv.rms() < 0.2, "move rms {:.3} N", mv.rms());

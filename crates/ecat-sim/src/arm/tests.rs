@@ -16,7 +16,7 @@ use crate::testkit::{Client, mbx, outputs, to_op};
 
 #[test]
 fn images_keep_to_the_bits_strict_decoders_accept() {
-    // ethercrab aborts init on undefined bits (DESIGN §4); SOEM would use complete access
+    // ethercrab aborts init on undefined bits (docs/design.md §4); SOEM would use complete access
     // if CoE details bit 0x20 were set.
     for w in [drive_sii(), ft_sii()] {
         let p = reader::parse(&w);

@@ -38,7 +38,7 @@ pub const COE_ENABLE_PDO_ASSIGN: u8 = 0x04;
 /// CoE details: PDO mapping objects are readable by SDO.
 pub const COE_ENABLE_PDO_CONFIG: u8 = 0x08;
 /// CoE details bits a builder accepts. Complete access (0x20) is deliberately excluded: SOEM
-/// would use it and the SDO server does not implement it (DESIGN §4).
+/// would use it and the SDO server does not implement it (docs/design.md §4).
 const COE_DETAILS_ALLOWED: u8 = 0x01 | 0x02 | 0x04 | 0x08 | 0x10;
 
 /// The CRC-8 of the SII configuration area: polynomial 0x07 (x⁸ + x² + x + 1), initial value 0xFF,

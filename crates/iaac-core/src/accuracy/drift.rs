@@ -121,7 +121,7 @@ fn measure(
 }
 
 /// Float64 drift of the two realizations of the law against the law in double-double: the
-/// measurement of the paper's claim that (14) "improves calculation accuracy" (DESIGN §2.8),
+/// measurement of the paper's claim that (14) "improves calculation accuracy" (docs/design.md §2.8),
 /// behind `examples/accuracy.rs` and `iaac reproduce`'s accuracy section.
 ///
 /// One run at period `dt` (s) of the unsaturated law with `params`, `round(t / dt)` samples up to

@@ -1,4 +1,4 @@
-//! Extended-precision reference of the law and the float64 drift measurement (DESIGN §2.8).
+//! Extended-precision reference of the law and the float64 drift measurement (docs/design.md §2.8).
 //!
 //! The paper claims that the fused difference equation (14) "improves calculation accuracy". In
 //! float64 the opposite holds when k = 0: (14) has a double pole at z = 1, and its rounding

@@ -18,7 +18,7 @@ use crate::AxisLaw;
 ///
 /// Kept as an option for comparison with the paper. It is fragile in float64: with k = 0 its two
 /// poles at z = 1 are perturbed by coefficient rounding and the response drifts from the exact
-/// law (DESIGN §2.8, `examples/accuracy.rs`). It cannot saturate u (eq. (10)) because u does not
+/// law (docs/design.md §2.8, `examples/accuracy.rs`). It cannot saturate u (eq. (10)) because u does not
 /// exist in it; a `u_max` is refused with [`crate::Error::Conflict`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct DirectForm {

@@ -267,7 +267,7 @@ proptest! {
 
 #[test]
 fn cascade_matches_extended_precision_over_30_s_where_direct_form_drifts() {
-    // DESIGN §2.8: k = 0 puts a double pole at z = 1; the section-4 parameters, 1 kHz.
+    // docs/design.md §2.8: k = 0 puts a double pole at z = 1; the section-4 parameters, 1 kHz.
     let (m, b, k, ki, dt) = (1.0, 300.0, 0.0, 20.0, 1e-3);
     let mut direct = DirectForm::new(p(m, b, k, ki), dt).unwrap();
     let mut cascade = Cascade::new(p(m, b, k, ki), dt).unwrap();
@@ -333,7 +333,7 @@ proptest! {
 
 #[test]
 fn recovers_at_once_after_a_windup_episode() {
-    // Free-space approach (DESIGN §2.3): constant ef for 10 s with k = 0 and a bound, then ef
+    // Free-space approach (docs/design.md §2.3): constant ef for 10 s with k = 0 and a bound, then ef
     // reverses. Without anti-windup z would hold ki·c·10 s = 1000 N and the command would keep
     // pushing for tens of seconds; with it, z ≤ u_max − c and u reverses in the first sample.
     let (c, u_max, dt) = (5.0, 8.0, 1e-3);
@@ -845,7 +845,7 @@ fn telemetry_reports_u_integral_and_saturation() {
 
 #[test]
 fn the_integral_removes_the_steady_force_error_with_stiffness() {
-    // Fig. 5 set against a spring, measured one sample late (DESIGN §2.4): F → Fd even with
+    // Fig. 5 set against a spring, measured one sample late (docs/design.md §2.4): F → Fd even with
     // k = 1000 > 0, which the classical law cannot do.
     let (ke, xe, fd) = (27_000.0, 0.01, 10.0);
     let mut law = Cascade::new(p(1.0, 200.0, 1000.0, 5.0), 1e-3).unwrap();

@@ -6,7 +6,7 @@
 //! The admittance part of every baseline is the same trapezoidal (Tustin) second-order section
 //! the IAAC cascade uses, so comparisons differ only in the force-error compensation.
 //!
-//! **Reading of (2)/(5)** (DESIGN §2.5). Eqs. (2) and (5) update Ω once per sample with no T:
+//! **Reading of (2)/(5)** (docs/design.md §2.5). Eqs. (2) and (5) update Ω once per sample with no T:
 //! Ω(i+1) = Ω(i) + η (fd(i+1) − f(i+1)) / k (or / b). Run literally, Ω is η/T times the integral
 //! of the force error, so the effective integral gain is η/T; the paper's stated bound
 //! 0 < η < T b / (T b + m) (eqs. (3), (6)) is for that reading, and at T = 1 ms, b = 60, m = 0.4

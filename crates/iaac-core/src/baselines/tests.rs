@@ -137,7 +137,7 @@ fn stable_limit(order: UpdateOrder, ke: f64) -> f64 {
 
 #[test]
 fn the_stable_limit_depends_on_the_update_order() {
-    // DESIGN §2.5, measured in the loop with a one-sample delay (m = 0.4, b = 60).
+    // docs/design.md §2.5, measured in the loop with a one-sample delay (m = 0.4, b = 60).
     let mut limits = Vec::new();
     for ke in [270.0, 2_700.0, 27_000.0] {
         let before = stable_limit(UpdateOrder::BeforeUse, ke);

@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! x(n)   = xr(n−1)                 ideal position tracking, one sample late (x(0) = x0)
-//! f(n)   = spring(xe(n), x(n))      ke·(xe − x), unilateral by default (DESIGN §2.7)
+//! f(n)   = spring(xe(n), x(n))      ke·(xe − x), unilateral by default (docs/design.md §2.7)
 //! fm(n)  = f(n) + noise(n)          uniform ±a, seeded
 //! ff(n)  = filter(fm)(n)            none, FIR or first-order
 //! ef(n)  = ff(n) − fd(n)
@@ -13,7 +13,7 @@
 //! ```
 //!
 //! The one-sample delay is the one a real loop has: the force measured at n comes from the
-//! command sent at n−1 (DESIGN §2.4). The loop, the scenario and its builder are written once,
+//! command sent at n−1 (docs/design.md §2.4). The loop, the scenario and its builder are written once,
 //! generic over the axes ([`Axes`]: one `f64` for [`Scenario`], a [`crate::Vector6`] for
 //! [`Scenario6`]); the loop is generic over the law and the filter too, so each combination is
 //! monomorphized. The trace arrays are sized once before the loop and nothing is allocated

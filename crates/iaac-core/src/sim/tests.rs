@@ -295,7 +295,7 @@ fn the_measurement_and_the_filter_are_what_the_trace_says() {
             .build()
             .unwrap();
         // A low gain: the FIR's 20-sample group delay would destabilize the loop at
-        // T·ki·ke = 0.54 (DESIGN §2.4); at 0.027 it is well damped.
+        // T·ki·ke = 0.54 (docs/design.md §2.4); at 0.027 it is well damped.
         let tr = simulate(
             &mut Integrator {
                 gain: 1e-6,

@@ -105,7 +105,7 @@ pub struct CycleConfig {
     pub arm: SrsArm,
     /// Gains per task axis (x, y, z, rx, ry, rz); `None` keeps the axis position-controlled.
     pub axes: [Option<AxisParams>; 6],
-    /// The law's realization (cascade by default, DESIGN §2.8).
+    /// The law's realization (cascade by default, docs/design.md §2.8).
     pub realization: Realization,
     /// The force filter.
     pub filter: FilterConfig,

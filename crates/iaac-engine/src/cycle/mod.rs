@@ -1,4 +1,4 @@
-//! One control cycle (DESIGN §3), as a [`Controller`] that maps this cycle's decoded bus inputs
+//! One control cycle (docs/design.md §3), as a [`Controller`] that maps this cycle's decoded bus inputs
 //! to the drives' outputs and a telemetry sample. The engine thread does the exchange around it.
 //!
 //! Per cycle: decode → safety ([`crate::safety::SafetyMonitor`]) → forward kinematics → wrench to

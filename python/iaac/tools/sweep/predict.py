@@ -1,5 +1,5 @@
 """Predicted stability of many points at once: the Routh bound (21) and the poles of the sampled
-loop with its one-sample measurement delay (DESIGN §2.4), vectorized.
+loop with its one-sample measurement delay (docs/design.md §2.4), vectorized.
 
 The poles are those of :func:`iaac.analysis.discrete_poles` with ``delay = 1``, computed the same
 way — in the bilinear variable ``p = (z - 1)/(z + 1)`` from the gains without cancellation
