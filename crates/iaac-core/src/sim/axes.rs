@@ -9,6 +9,11 @@ use crate::Vector6;
 use crate::environment::{Contact, Spring, Spring6, UniformNoise, UniformNoise6};
 use crate::profile::Profile;
 
+/// The constant 0 profile (what an axis follows where no profile is given).
+pub(super) fn zero() -> Profile {
+    Profile::constant(0.0).expect("0 is finite")
+}
+
 /// The axes of a scenario: `f64` (one axis, [`super::Scenario`]) or [`Vector6`] (six,
 /// [`super::Scenario6`]). Sealed: the simulator implements it for these two only.
 pub trait Axes: Lane {}
@@ -58,7 +63,7 @@ impl Lane for f64 {
     type Noise = UniformNoise;
 
     fn zero_profiles() -> Profile {
-        super::scenario::zero()
+        zero()
     }
     #[inline(always)]
     fn eval(profiles: &Profile, t: f64) -> f64 {
@@ -97,7 +102,7 @@ impl Lane for Vector6 {
     type Noise = UniformNoise6;
 
     fn zero_profiles() -> [Profile; 6] {
-        core::array::from_fn(|_| super::scenario::zero())
+        core::array::from_fn(|_| zero())
     }
     #[inline(always)]
     fn eval(profiles: &[Profile; 6], t: f64) -> Vector6 {

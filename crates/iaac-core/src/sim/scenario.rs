@@ -9,11 +9,6 @@ use crate::environment::{Contact, Spring, Spring6};
 use crate::error::{Error, finite, non_negative, positive};
 use crate::profile::Profile;
 
-/// The constant 0 profile.
-pub(super) fn zero() -> Profile {
-    Profile::constant(0.0).expect("0 is finite")
-}
-
 /// The number of samples: given directly, or a duration in seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Length {

@@ -2,6 +2,8 @@
 //! (unknown keys, wrong types) turned into errors that name the key, the value and what is
 //! allowed.
 
+use iaac_core::profile::{PieceSpec, ProfileSpec};
+use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use toml::{Table, Value};
 
@@ -61,7 +63,7 @@ pub(super) fn deserialize<T: DeserializeOwned>(doc: Table) -> ConfigResult<T> {
         // serde's own sentence; the parser may add where it was on a line of its own.
         let why = e.into_inner().to_string();
         let why = why.lines().next().unwrap_or_default().trim();
-        super::profile::locate(&shown, &path, refusal(&shown, &path, why))
+        locate(&shown, &path, refusal(&shown, &path, why))
     })
 }
 
@@ -176,7 +178,7 @@ fn join(path: &str, name: &str) -> String {
 }
 
 /// The value at a path like `controller.ki[2]` (or `task.phases[1].fd`).
-pub(super) fn lookup<'a>(doc: &'a Table, path: &str) -> Option<&'a Value> {
+fn lookup<'a>(doc: &'a Table, path: &str) -> Option<&'a Value> {
     let mut parts = path.split('.');
     let first = parts.next()?;
     let mut cur = index(doc.get(name_of(first))?, first)?;
@@ -201,4 +203,61 @@ fn index<'a>(mut v: &'a Value, part: &str) -> Option<&'a Value> {
 /// A value as TOML writes it, shortened.
 fn render(v: &Value) -> String {
     preview(&v.to_string())
+}
+
+// ---- refusals inside a profile: serde reads a tagged table whole, so its error stops at the
+// table; the piece or the profile that is wrong is found by reading each alone.
+
+/// Keys whose value is a profile inside a tagged table (a task phase's `fd`).
+const PROFILE_KEYS: [&str; 1] = ["fd"];
+
+/// The refusal `error` at `path` of `doc`, located further when serde stopped at a tagged
+/// table: in a profile of the table (a phase's `fd`), or in a piece of a piecewise profile (the
+/// first refused alone is where it is).
+pub(super) fn locate(doc: &Table, path: &str, error: ConfigError) -> ConfigError {
+    let Some(Value::Table(t)) = lookup(doc, path) else {
+        return error;
+    };
+    for key in PROFILE_KEYS {
+        if let Some(profile) = t.get(key) {
+            if let Err(e) = alone::<Alone>(profile) {
+                return e.rekeyed("it", &join(path, key));
+            }
+        }
+    }
+    let Some(Value::Array(pieces)) = t.get("pieces") else {
+        return error;
+    };
+    if t.get("kind").and_then(Value::as_str) != Some("piecewise") {
+        return error;
+    }
+    for (i, piece) in pieces.iter().enumerate() {
+        if let Err(e) = alone::<AlonePiece>(piece) {
+            return e.rekeyed("it", &format!("{path}.pieces[{i}]"));
+        }
+    }
+    error
+}
+
+/// Reads `value` alone, as the only key `it` of a document.
+fn alone<T: serde::de::DeserializeOwned>(value: &Value) -> ConfigResult<T> {
+    let mut doc = Table::new();
+    doc.insert("it".into(), value.clone());
+    deserialize::<T>(doc)
+}
+
+// Read only to be refused in place.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)]
+struct Alone {
+    #[serde(deserialize_with = "iaac_core::profile::spec::number_or_spec")]
+    it: ProfileSpec,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)]
+struct AlonePiece {
+    it: PieceSpec,
 }
