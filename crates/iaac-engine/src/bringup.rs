@@ -144,13 +144,23 @@ fn stalled(why: Stalled, state: &'static str, ms: u64) -> Error {
     }
 }
 
+/// The powers of ten 0x60C2 writes a period in (its index), coarsest first: 1 ms to 1 µs.
+const INTERPOLATION_INDICES: [i8; 4] = [-3, -4, -5, -6];
+
+/// Longest period 0x60C2 expresses, ns: 255 × 1 ms.
+pub const MAX_INTERPOLATION_PERIOD_NS: u64 = 255 * 1_000_000;
+
+fn interpolation_unit_ns(index: i8) -> u64 {
+    10u64.pow((9 + i32::from(index)) as u32)
+}
+
 /// The 0x60C2 encoding (value × 10^index s) of `period_ns`, the coarsest exact one.
 ///
 /// # Errors
 /// [`Error::OutOfRange`] naming `period_ns` when no value 1–255 with index −3 to −6 is exact.
 pub fn interpolation_period(period_ns: u64) -> crate::Result<(u8, i8)> {
-    for index in [-3i8, -4, -5, -6] {
-        let unit = 10u64.pow((9 + i32::from(index)) as u32);
+    for index in INTERPOLATION_INDICES {
+        let unit = interpolation_unit_ns(index);
         if period_ns.is_multiple_of(unit) && (1..=255).contains(&(period_ns / unit)) {
             return Ok(((period_ns / unit) as u8, index));
         }
@@ -160,6 +170,23 @@ pub fn interpolation_period(period_ns: u64) -> crate::Result<(u8, i8)> {
         value: period_ns as f64,
         allowed: "a period that 0x60C2 can express exactly (1-255 × 10^-3..10^-6 s)",
     }))
+}
+
+/// The periods nearest `period_ns` that 0x60C2 expresses exactly: the longest one shorter than
+/// it and the shortest one longer (`None` beyond 1 µs or 255 ms).
+pub fn nearest_interpolation_periods(period_ns: u64) -> (Option<u64>, Option<u64>) {
+    let periods = INTERPOLATION_INDICES
+        .into_iter()
+        .flat_map(|index| (1..=255u64).map(move |v| v * interpolation_unit_ns(index)));
+    let (mut shorter, mut longer) = (None, None::<u64>);
+    for p in periods {
+        if p < period_ns {
+            shorter = shorter.max(Some(p));
+        } else if p > period_ns {
+            longer = Some(longer.map_or(p, |l| l.min(p)));
+        }
+    }
+    (shorter, longer)
 }
 
 /// Discovery: every SubDevice to PRE-OP.
@@ -537,5 +564,21 @@ mod tests {
         assert_eq!(interpolation_period(125_000), Ok((125, -6)));
         let e = interpolation_period(333_333).unwrap_err();
         assert!(e.to_string().contains("period_ns"), "{e}");
+        // A whole number of microseconds is not enough: 1001 µs has no exact encoding.
+        assert!(interpolation_period(1_001_000).is_err());
+        assert!(interpolation_period(MAX_INTERPOLATION_PERIOD_NS).is_ok());
+        assert!(interpolation_period(MAX_INTERPOLATION_PERIOD_NS + 1_000_000).is_err());
+    }
+
+    #[test]
+    fn the_nearest_expressible_periods_bracket_one_that_is_not() {
+        assert_eq!(nearest_interpolation_periods(1_001_000), (Some(1_000_000), Some(1_010_000)));
+        assert_eq!(nearest_interpolation_periods(312_500), (Some(310_000), Some(320_000)));
+        assert_eq!(nearest_interpolation_periods(1_000_000_000), (Some(MAX_INTERPOLATION_PERIOD_NS), None));
+        assert_eq!(nearest_interpolation_periods(500), (None, Some(1_000)));
+        for p in [1_001_000, 312_500, 333_333] {
+            let (a, b) = nearest_interpolation_periods(p);
+            assert!(interpolation_period(a.unwrap()).is_ok() && interpolation_period(b.unwrap()).is_ok());
+        }
     }
 }

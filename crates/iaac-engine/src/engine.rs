@@ -93,13 +93,20 @@ pub struct EngineConfig {
 pub use crate::clock::MAX_RATE_HZ;
 
 impl EngineConfig {
-    /// Checks the whole configuration.
+    /// Checks the whole configuration: everything [`Engine::start`] would refuse before it
+    /// spawns the cycle thread (the cycle, the period's encoding, the rings, the real-time
+    /// options as far as they can be judged without asking the kernel), nothing started.
     ///
     /// # Errors
     /// The first refused parameter, by name.
     pub fn validate(&self) -> crate::Result<()> {
         self.cycle.validate()?;
         crate::bringup::interpolation_period(self.cycle.period_ns)?;
+        crate::ring::check_capacity(self.telemetry_capacity)?;
+        crate::ring::check_capacity(self.command_capacity)?;
+        if let Some(rt) = &self.rt {
+            rt.check()?;
+        }
         crate::error::in_range_u64("stats_every", self.stats_every, 1, u64::MAX, "at least 1")?;
         if self.bus.op_timeout_cycles == 0 {
             return Err(Error::Core(iaac_core::Error::OutOfRange {

@@ -173,7 +173,11 @@ pub fn telemetry_ring(capacity: usize) -> crate::Result<(TelemetryProducer, Tele
     ))
 }
 
-fn check_capacity(capacity: usize) -> crate::Result<usize> {
+/// Refuses a ring capacity outside 1 to [`MAX_CAPACITY`].
+///
+/// # Errors
+/// [`Error::Core`] (`OutOfRange`) naming `capacity`.
+pub fn check_capacity(capacity: usize) -> crate::Result<usize> {
     if (1..=MAX_CAPACITY).contains(&capacity) {
         Ok(capacity)
     } else {

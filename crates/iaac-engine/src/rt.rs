@@ -45,6 +45,45 @@ pub struct RtOptions {
     pub timer_slack_ns: Option<u64>,
 }
 
+impl RtOptions {
+    /// Refuses what can be refused without asking the kernel: a priority outside 1 to 99, a
+    /// timer slack outside 1 to 2^32 − 1 ns, an empty CPU list or a CPU beyond `CPU_SETSIZE`.
+    /// Whether the process may have them (privileges, online CPUs) is the kernel's to say.
+    ///
+    /// # Errors
+    /// The first refused option, by name.
+    pub fn check(&self) -> crate::Result<()> {
+        if let Some(p) = self.fifo_priority {
+            check_fifo_priority(p)?;
+        }
+        if let Some(ns) = self.timer_slack_ns {
+            check_timer_slack(ns)?;
+        }
+        if let Some(cpus) = &self.cpus {
+            check_cpus(cpus)?;
+        }
+        Ok(())
+    }
+}
+
+fn check_cpus(cpus: &[usize]) -> crate::Result<()> {
+    if cpus.is_empty() {
+        return Err(Error::Core(iaac_core::Error::OutOfRange {
+            parameter: "cpus",
+            value: 0.0,
+            allowed: "a non-empty list of CPU numbers",
+        }));
+    }
+    if let Some(&cpu) = cpus.iter().find(|&&c| c >= cpu_setsize()) {
+        return Err(Error::Core(iaac_core::Error::OutOfRange {
+            parameter: "cpus",
+            value: cpu as f64,
+            allowed: "CPU numbers below CPU_SETSIZE (1024)",
+        }));
+    }
+    Ok(())
+}
+
 /// Maps an errno from `call` to the crate's error.
 fn os_error(call: &'static str, errno: i32, hint: &'static str) -> Error {
     if errno == libc::EPERM {
@@ -137,23 +176,10 @@ fn cpu_setsize() -> usize {
 /// `CPU_SETSIZE`; [`Error::Os`] naming `sched_setaffinity` when the kernel refuses (`EINVAL`:
 /// none of the CPUs is online or allowed), [`Error::NotPermitted`] on `EPERM`.
 pub fn set_affinity(cpus: &[usize]) -> crate::Result<()> {
-    if cpus.is_empty() {
-        return Err(Error::Core(iaac_core::Error::OutOfRange {
-            parameter: "cpus",
-            value: 0.0,
-            allowed: "a non-empty list of CPU numbers",
-        }));
-    }
+    check_cpus(cpus)?;
     // SAFETY: cpu_set_t is a plain bit array; all-zero is the empty set.
     let mut set: libc::cpu_set_t = unsafe { core::mem::zeroed() };
     for &cpu in cpus {
-        if cpu >= cpu_setsize() {
-            return Err(Error::Core(iaac_core::Error::OutOfRange {
-                parameter: "cpus",
-                value: cpu as f64,
-                allowed: "CPU numbers below CPU_SETSIZE (1024)",
-            }));
-        }
         // SAFETY: `cpu` < CPU_SETSIZE, checked above.
         unsafe { libc::CPU_SET(cpu, &mut set) };
     }
@@ -319,12 +345,7 @@ pub fn apply(options: &RtOptions) -> crate::Result<()> {
 /// As [`apply`]; `placed` is not run when a step before it is refused.
 pub fn apply_then(options: &RtOptions, placed: impl FnOnce()) -> crate::Result<()> {
     // Everything that can be refused without asking the kernel is refused before any change.
-    if let Some(p) = options.fifo_priority {
-        check_fifo_priority(p)?;
-    }
-    if let Some(ns) = options.timer_slack_ns {
-        check_timer_slack(ns)?;
-    }
+    options.check()?;
     if let Some(bytes) = options.lock_memory {
         lock_memory(bytes)?;
     }
@@ -346,6 +367,27 @@ mod tests {
     use super::*;
 
     // Each test changes only a thread it spawned, so the test harness's threads are untouched.
+
+    #[test]
+    fn the_options_are_checked_without_asking_the_kernel() {
+        assert!(RtOptions::default().check().is_ok());
+        let ok = RtOptions {
+            fifo_priority: Some(80),
+            cpus: Some(vec![0, 1023]),
+            lock_memory: Some(4096),
+            timer_slack_ns: Some(1),
+        };
+        assert!(ok.check().is_ok());
+        for bad in [
+            RtOptions { fifo_priority: Some(0), ..ok.clone() },
+            RtOptions { fifo_priority: Some(100), ..ok.clone() },
+            RtOptions { cpus: Some(vec![]), ..ok.clone() },
+            RtOptions { cpus: Some(vec![1024]), ..ok.clone() },
+            RtOptions { timer_slack_ns: Some(0), ..ok.clone() },
+        ] {
+            assert!(bad.check().is_err(), "{bad:?}");
+        }
+    }
 
     #[test]
     fn affinity_to_cpu_0_reads_back() {
