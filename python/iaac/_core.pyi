@@ -177,6 +177,9 @@ class RunConfig:
     def with_changes(self, changes: str) -> RunConfig: ...
     def to_toml(self) -> str: ...
     def to_json(self) -> str: ...
+    def ranges(self) -> list[dict[str, Any]]:
+        """Every numeric range the schema's checks hold this configuration's keys to: ``key``,
+        ``low``, ``high``, ``low_open``, ``high_open``, ``integer``, first per key."""
     def force_axis(self) -> int: ...
     def stuck_samples(self) -> int: ...
     @property
@@ -531,7 +534,9 @@ COMMAND_NAMES: tuple[str, ...]
 
 class Engine:
     """The real-time engine of one run of a validated ``RunConfig``; nothing starts until
-    ``start()``."""
+    ``start()``. Construction makes every check the engine makes before it starts (its
+    configuration's validation: the cycle, the task, the period's encoding, the rings, the
+    real-time options), so it refuses what ``start()`` would for the configuration's sake."""
 
     def __init__(self, config: RunConfig) -> None: ...
     def start(self) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import functools
 import importlib
 import re
 import sys
@@ -60,6 +61,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+@functools.cache
+def _parser() -> argparse.ArgumentParser:
+    """The parser :func:`main` uses, built once per process (argparse builds its help text and
+    looks up translations for every option, which costs more than most commands it runs)."""
+    return build_parser()
+
+
 def _status(code: object) -> int:
     """Exit status of a SystemExit code (None means success, a message means failure)."""
     if code is None:
@@ -87,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit status: the subcommand's, or 2 for a usage error or invalid input (message on
         stderr). ``--help`` returns 0.
     """
-    parser = build_parser()
+    parser = _parser()
     try:
         args, extra = parser.parse_known_args(argv)
     except SystemExit as exc:  # argparse prints its message; return instead of exiting

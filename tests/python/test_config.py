@@ -69,7 +69,7 @@ def full_value(d: dict, dotted: str) -> object:
 
 
 @pytest.mark.parametrize(("text", "key", "allowed"), [
-    ("[cycle]\nrate_hz = 0.5", "cycle.rate_hz", "[1, 20000]"),
+    ("[cycle]\nrate_hz = 0.5", "cycle.rate_hz", "[3.92157, 20000]"),
     ("[controller]\nki = -1", "controller.ki[0]", "[0, inf)"),
     ("[controller]\nm = [1, 1]", "controller.m", "one number or six"),
     ("[controller]\nu_max = 0", "controller.u_max[0]", "\"inf\""),
@@ -110,9 +110,12 @@ def test_a_key_of_an_earlier_file_says_where_it_is_now() -> None:
 # ---- what `iaac config --check` accepted and the engine refused, or the reverse --------------
 
 
-def test_a_rate_needs_a_whole_number_of_microseconds_in_the_check_as_in_the_engine() -> None:
+def test_a_rate_needs_a_period_the_drives_interpolation_period_expresses() -> None:
     e = refused("[cycle]\nrate_hz = 3200")
-    assert e.key == "cycle.rate_hz" and "whole number of microseconds" in str(e)
+    assert e.key == "cycle.rate_hz" and "0x60C2" in str(e) and "3125 Hz" in str(e), str(e)
+    # A whole number of microseconds is not enough: 1001 of them are not 1 to 255 of one unit.
+    e = refused("[cycle]\nrate_hz = 999.000999000999")
+    assert e.key == "cycle.rate_hz" and "1001000 ns" in str(e), str(e)
 
 
 def test_a_window_the_engine_does_not_design_is_refused_by_its_key() -> None:
@@ -139,7 +142,7 @@ def test_a_task_force_above_the_force_limit_is_refused() -> None:
 
 def test_a_long_filter_at_a_low_rate_names_the_knob() -> None:
     e = refused("[cycle]\nrate_hz = 250")
-    assert "15-tap FIR delays the loop 28 ms" in str(e) and "use kind =" in str(e), str(e)
+    assert "15-tap FIR's 28 ms" in str(e) and "use kind =" in str(e), str(e)
 
 
 # ---- gains ------------------------------------------------------------------------------------

@@ -6,6 +6,7 @@ use iaac_core::profile::ProfileSpec;
 use iaac_daemon::config::{ConfigError, DEFAULT_TOML, RunConfig};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
 
 pub(crate) use crate::errors::config_error;
 
@@ -65,6 +66,25 @@ impl PyRunConfig {
     fn to_json(&self) -> String {
         // Serializing plain data with string keys cannot fail.
         serde_json::to_string(&self.inner).unwrap_or_default()
+    }
+
+    /// Every numeric range the schema's checks hold this configuration's keys to, as the checks
+    /// state them: a list of dicts `{key, low, high, low_open, high_open, integer}`, first per
+    /// key (`controller.m[2]`, `cycle.rate_hz`, …), the cross-section bounds as they are for
+    /// this configuration (the filter's cutoff below its rate's Nyquist frequency).
+    fn ranges<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let out = PyList::empty(py);
+        for r in self.inner.ranges() {
+            let d = PyDict::new(py);
+            d.set_item("key", r.key)?;
+            d.set_item("low", r.low)?;
+            d.set_item("high", r.high)?;
+            d.set_item("low_open", r.low_open)?;
+            d.set_item("high_open", r.high_open)?;
+            d.set_item("integer", r.integer)?;
+            out.append(d)?;
+        }
+        Ok(out)
     }
 
     /// The task's force axis (0, 1 or 2): the first translational axis of `controller.axes`.

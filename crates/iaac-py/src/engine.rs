@@ -259,7 +259,12 @@ fn integer(parameter: &str, v: &Bound<'_, PyAny>, max: u64, allowed: &str) -> Py
 
 #[pymethods]
 impl PyEngine {
-    /// The engine of a validated run configuration; nothing starts yet.
+    /// The engine of a validated run configuration; nothing starts yet (no thread, no bus).
+    /// Construction makes every check the engine makes before it starts — `EngineConfig::
+    /// validate`: the cycle's, the task's, the period's 0x60C2 encoding, the rings, the
+    /// real-time options as far as they can be judged without the kernel — so it refuses what
+    /// `start` would refuse for the configuration's sake (the schema refused all of it first,
+    /// by key).
     #[new]
     fn new(py: Python<'_>, config: &PyRunConfig) -> PyResult<Self> {
         let config = config.inner.clone();

@@ -35,7 +35,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--duration", type=float, metavar="S",
                         help="stop after S seconds of bus time (0: when the task ends)")
     parser.add_argument("--rate", type=float, metavar="HZ",
-                        help="cycle rate, 1 Hz to 20 kHz (overrides cycle.rate_hz)")
+                        help="cycle rate, 3.92 Hz (255 ms) to 20 kHz (overrides cycle.rate_hz)")
     parser.add_argument("--telemetry", metavar="FILE",
                         help='MCAP telemetry file ("" for none; overrides telemetry.file)')
     parser.add_argument("--summary", metavar="FILE", help="also write the summary as JSON")

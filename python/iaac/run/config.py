@@ -136,7 +136,7 @@ class Config:
 
     @property
     def period_ns(self) -> int:
-        """The cycle period, ns (a whole number of µs)."""
+        """The cycle period, ns (one the drives' interpolation period, 0x60C2, expresses)."""
         return round(1e9 / self.rate_hz)
 
     @property

@@ -4,7 +4,7 @@
 use iaac_core::kinematics::{JointLimits, Joints, SrsArm, SrsGeometry};
 use serde::{Deserialize, Serialize};
 
-use super::error::{ConfigError, ConfigResult, num, ranged};
+use super::error::{ConfigError, ConfigResult, num, positive_degrees, ranged};
 
 /// Joints of the arm.
 pub const JOINTS: usize = 7;
@@ -52,12 +52,10 @@ impl Arm {
                     format!("a limit above arm.lower_deg[{j}] = {}", num(lo)),
                 ));
             }
-            ranged(
+            positive_degrees(
                 &format!("arm.joint_speed_limit_deg_s[{j}]"),
                 self.joint_speed_limit_deg_s[j],
-                0.0,
                 3600.0,
-                (true, false),
             )?;
         }
         self.model().map(|_| ())

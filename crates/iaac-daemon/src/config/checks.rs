@@ -6,7 +6,7 @@ use iaac_core::admittance::AxisParams;
 use iaac_core::stability::SampledLoop;
 
 use super::controller::{Filter, Law};
-use super::error::{ConfigError, ConfigResult, num};
+use super::error::{ConfigError, ConfigResult, note, num};
 use super::profile::build;
 use super::RunConfig;
 use super::value::AXIS_NAMES;
@@ -14,6 +14,7 @@ use super::value::AXIS_NAMES;
 impl RunConfig {
     pub(super) fn check_across(&self) -> ConfigResult<()> {
         let (hb, wd) = (self.api.heartbeat_period, self.safety.watchdog_timeout);
+        note("api.heartbeat_period", 0.0, wd / 2.0, (true, false), false);
         if hb > wd / 2.0 {
             return Err(ConfigError::new(
                 "api.heartbeat_period",
@@ -99,7 +100,7 @@ impl RunConfig {
     /// # Errors
     /// A filter or a stiffness the analysis refuses.
     pub fn sampled_loop(&self, i: usize) -> ConfigResult<SampledLoop> {
-        let rate = self.cycle.rate_hz;
+        let rate = self.cycle.rate();
         let feedback = self.controller.filter.feedback(rate)?;
         SampledLoop::new(self.controller.ke.get(i), self.cycle.dt(), 1, &feedback)
             .map_err(|e| ConfigError::new(format!("controller.ke[{i}]"), num(self.controller.ke.get(i)), e.to_string()))
@@ -115,7 +116,7 @@ impl RunConfig {
                 other => return Err(ConfigError::new("controller", other, "gains the analysis describes")),
             };
             let key = format!("controller.{name}[{i}]");
-            let rule = format!("{allowed}; T = {} ms at {} Hz", num(dt * 1e3), num(self.cycle.rate_hz));
+            let rule = format!("{allowed}; T = {} ms at {} Hz", num(dt * 1e3), num(self.cycle.rate()));
             return Err(ConfigError::with_message(
                 &key,
                 num(value),
@@ -141,27 +142,29 @@ impl RunConfig {
 
     fn instability(&self, i: usize, p: &AxisParams, lp: &SampledLoop) -> ConfigError {
         let c = &self.controller;
-        let rate = self.cycle.rate_hz;
+        let rate = self.cycle.rate();
+        // The messages name the loop compactly, so that the longest numbers still fit a line.
         let filter = match c.filter {
             Filter::None {} => String::new(),
             f => format!(
-                "; the {} delays the loop {} ms more",
+                " and the {}'s {} ms",
                 filter_name(&f),
                 num(f.delay_samples(rate) / rate * 1e3)
             ),
         };
         let where_ = format!(
-            "m = {}, b = {}, k = {}, ke = {} N/m, {} Hz, one sample of measurement delay{filter}",
+            "m = {}, b = {}, k = {}, ke = {} N/m at {} Hz, one sample of delay{filter}",
             num(p.m), num(p.b), num(p.k), num(c.ke.get(i)), num(rate)
         );
         let axis = AXIS_NAMES[i];
+        let over = "controller.allow_unstable = true overrides";
         if c.law == Law::Classical {
             let key = format!("controller.b[{i}]");
             return ConfigError::with_message(
                 &key,
                 num(p.b),
                 "gains whose sampled loop is stable",
-                format!("{key} = {}: the sampled loop of axis {axis} is unstable ({where_}); raise b or lower ke's estimate; set controller.allow_unstable = true to override", num(p.b)),
+                format!("{key} = {}: the sampled loop of axis {axis} is unstable ({where_}); raise b or lower ke; {over}", num(p.b)),
             );
         }
         let key = format!("controller.ki[{i}]");
@@ -169,17 +172,17 @@ impl RunConfig {
         if p.ki == 0.0 {
             let allowed = format!("0 < ki < {} 1/s", num(bound));
             return ConfigError::with_message(&key, "0", &allowed,
-                format!("{key} = 0: without integral action the IAAC loop is not asymptotically stable (integrator on z = 1); allowed: {allowed} ({where_}); use law = \"classical\" for no integral"));
+                format!("{key} = 0: without integral action the IAAC loop does not settle (a pole at z = 1); allowed: {allowed} ({where_}); law = \"classical\" has no integral"));
         }
         if bound > 0.0 {
             let allowed = format!("ki < {} 1/s (the sampled loop's bound)", num(bound));
             return ConfigError::with_message(&key, num(p.ki), &allowed,
-                format!("{key} = {} makes the sampled loop of axis {axis} unstable; allowed: {allowed} ({where_}); set controller.allow_unstable = true to override", num(p.ki)));
+                format!("{key} = {} makes the sampled loop of axis {axis} unstable; allowed: ki < {} 1/s ({where_}); {over}", num(p.ki), num(bound)));
         }
         let hint = self.filter_hint(i, p);
         let allowed = "a loop with a stable ki: more damping b, a shorter filter or a lower ke".to_string();
         ConfigError::with_message(&key, num(p.ki), &allowed,
-            format!("{key} = {}: no ki makes the sampled loop of axis {axis} stable ({where_}){hint}; set controller.allow_unstable = true to override", num(p.ki)))
+            format!("{key} = {}: no ki makes the sampled loop of axis {axis} stable ({where_}){hint}; {over}", num(p.ki)))
     }
 
     /// Which filter knob to turn when no ki is stable: the longest FIR that is, or the
@@ -259,7 +262,7 @@ impl RunConfig {
                 let allowed = format!(
                     "at most {} Hz, the force loop's -3 dB bandwidth on axis {} (m = {}, b = {}, ki = {}, ke = {} N/m, {} Hz)",
                     num(bw), AXIS_NAMES[axis], num(c.m.get(axis)), num(c.b.get(axis)),
-                    num(c.params(axis).ki), num(c.ke.get(axis)), num(self.cycle.rate_hz));
+                    num(c.params(axis).ki), num(c.ke.get(axis)), num(self.cycle.rate()));
                 return Err(ConfigError::with_message(key, num(freq), &allowed,
                     format!("{key} has a {} Hz component, faster than the loop can follow; allowed: {allowed}", num(freq))));
             }
@@ -283,6 +286,6 @@ fn filter_name(f: &Filter) -> String {
     match f {
         Filter::None {} => "no filter".into(),
         Filter::Fir { taps, .. } => format!("{taps}-tap FIR"),
-        Filter::FirstOrder { cutoff_hz } => format!("first-order filter at {} Hz", num(*cutoff_hz)),
+        Filter::FirstOrder { cutoff_hz } => format!("{} Hz first-order filter", num(*cutoff_hz)),
     }
 }

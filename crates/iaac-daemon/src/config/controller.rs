@@ -7,7 +7,7 @@ use iaac_core::stability::Feedback;
 use iaac_engine::cycle::FilterConfig;
 use serde::{Deserialize, Serialize};
 
-use super::error::{ConfigError, ConfigResult, num, positive, ranged, whole};
+use super::error::{ConfigError, ConfigResult, note, num, positive, ranged, whole};
 use super::value::{Axis, PerAxis, PerAxisOrInf};
 
 /// Longest FIR the stability check can judge (iaac-core's `stability::MAX_TAPS`, odd).
@@ -119,9 +119,7 @@ impl Filter {
     /// # Errors
     /// A design iaac-core refuses, named by the filter's keys.
     pub fn feedback(&self, rate_hz: f64) -> ConfigResult<Feedback> {
-        let design = |e: iaac_core::Error| {
-            ConfigError::new("controller.filter", e, "a filter iaac-core can design")
-        };
+        let design = |e| self.design_error(e, rate_hz);
         match *self {
             Self::None {} => Ok(Feedback::DIRECT),
             Self::Fir {
@@ -140,6 +138,49 @@ impl Filter {
         }
     }
 
+    /// Designs the filter as the engine's cycle does at `rate_hz` (with or without the
+    /// stability check, which has its own limits).
+    fn design(&self, rate_hz: f64) -> ConfigResult<()> {
+        let design = |e| self.design_error(e, rate_hz);
+        match *self {
+            Self::None {} => Ok(()),
+            Self::Fir {
+                cutoff_hz,
+                taps,
+                window,
+            } => FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window.window())
+                .map(|_| ())
+                .map_err(design),
+            Self::FirstOrder { cutoff_hz } => {
+                FirstOrderLowPass::new(cutoff_hz, rate_hz).map(|_| ()).map_err(design)
+            }
+        }
+    }
+
+    /// iaac-core's refusal of the design, by the filter's key it names (`taps`, else the
+    /// cutoff), with its value and iaac-core's reason.
+    fn design_error(&self, e: iaac_core::Error, rate_hz: f64) -> ConfigError {
+        let (name, value) = match (&e, self) {
+            (
+                iaac_core::Error::OutOfRange { parameter: "taps", .. }
+                | iaac_core::Error::Empty { parameter: "taps" },
+                Self::Fir { taps, .. },
+            ) => ("taps", (*taps).to_string()),
+            (_, Self::Fir { cutoff_hz, .. } | Self::FirstOrder { cutoff_hz }) => {
+                ("cutoff_hz", num(*cutoff_hz))
+            }
+            _ => ("kind", "\"none\"".to_string()),
+        };
+        let key = format!("controller.filter.{name}");
+        let why = e.to_string();
+        ConfigError::with_message(
+            &key,
+            &value,
+            "a filter iaac-core can design",
+            format!("{key} = {value} gives no filter iaac-core can design at {} Hz: {why}", num(rate_hz)),
+        )
+    }
+
     fn check(&self, rate_hz: f64, unchecked: bool) -> ConfigResult<()> {
         let nyquist = rate_hz / 2.0;
         let cutoff = |c: f64| ranged("controller.filter.cutoff_hz", c, 0.0, nyquist, (true, true));
@@ -153,6 +194,7 @@ impl Filter {
             } => {
                 cutoff(cutoff_hz)?;
                 let most = if unchecked { MAX_TAPS_UNCHECKED } else { MAX_TAPS };
+                note("controller.filter.taps", 3.0, most as f64, (false, false), true);
                 if taps < 3 || taps % 2 == 0 || taps > most {
                     let why = if unchecked {
                         String::new()
@@ -167,7 +209,9 @@ impl Filter {
                 }
             }
         }
-        Ok(())
+        // The design the cycle makes, which refuses a few more (a FIR whose transition band
+        // reaches the Nyquist frequency).
+        self.design(rate_hz)
     }
 }
 
@@ -253,6 +297,7 @@ impl Controller {
             ranged(&format!("controller.k[{i}]"), self.k.get(i), 0.0, f64::INFINITY, (false, true))?;
             ranged(&format!("controller.ki[{i}]"), self.ki.get(i), 0.0, f64::INFINITY, (false, true))?;
             let u = self.u_max.get(i);
+            note(&format!("controller.u_max[{i}]"), 0.0, f64::INFINITY, (true, false), false);
             if !(u > 0.0) {
                 return Err(ConfigError::new(format!("controller.u_max[{i}]"), num(u), "a number > 0, or \"inf\""));
             }

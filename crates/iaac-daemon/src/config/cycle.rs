@@ -2,10 +2,16 @@
 
 use serde::{Deserialize, Serialize};
 
+use iaac_engine::bringup::{
+    MAX_INTERPOLATION_PERIOD_NS, interpolation_period, nearest_interpolation_periods,
+};
+use iaac_engine::rt::MAX_FIFO_PRIORITY;
+
 use super::error::{ConfigError, ConfigResult, num, ranged, whole};
 
-/// Slowest cycle rate accepted, Hz.
-pub const MIN_RATE_HZ: f64 = 1.0;
+/// Slowest cycle rate accepted, Hz: the longest period the drives' interpolation period (0x60C2)
+/// expresses, 255 ms.
+pub const MIN_RATE_HZ: f64 = 1e9 / MAX_INTERPOLATION_PERIOD_NS as f64;
 /// Fastest cycle rate accepted, Hz (the engine's).
 pub const MAX_RATE_HZ: f64 = iaac_engine::engine::MAX_RATE_HZ;
 
@@ -39,9 +45,20 @@ pub struct Cycle {
     pub timer_slack_ns: u64,
 }
 
+/// The rate of a period, as short as it can be written and still give that period.
+fn rate_of(period_ns: u64) -> String {
+    let rate = 1e9 / period_ns as f64;
+    let short = num(rate);
+    match short.parse::<f64>() {
+        Ok(r) if (1e9 / r).round() as u64 == period_ns => short,
+        _ => format!("{rate}"),
+    }
+}
+
 impl Cycle {
-    /// The period, ns. The one granularity rule: a whole number of microseconds, because the
-    /// drives take the cycle as their interpolation period (0x60C2) in µs steps.
+    /// The period, ns: the rate's, rounded to the nearest nanosecond, as the engine runs it.
+    /// The one granularity rule is the engine's: a period the drives' interpolation period
+    /// (0x60C2) expresses exactly, 1 to 255 steps of 1 ms, 100 µs, 10 µs or 1 µs.
     pub fn period_ns(&self) -> u64 {
         (1e9 / self.rate_hz).round() as u64
     }
@@ -49,6 +66,12 @@ impl Cycle {
     /// The period, s.
     pub fn dt(&self) -> f64 {
         self.period_ns() as f64 * 1e-9
+    }
+
+    /// The rate the cycle runs at, Hz: that of [`Cycle::period_ns`] (what the engine designs the
+    /// force filter for; `rate_hz` itself when its period is a whole number of nanoseconds).
+    pub fn rate(&self) -> f64 {
+        1e9 / self.period_ns() as f64
     }
 
     pub(super) fn check(&self) -> ConfigResult<()> {
@@ -59,25 +82,28 @@ impl Cycle {
             MAX_RATE_HZ,
             (false, false),
         )?;
-        let period_us = 1e6 / rate;
-        if (period_us - period_us.round()).abs() > 1e-6 {
-            let lower = (1e6 / period_us.ceil()).max(MIN_RATE_HZ);
-            let upper = (1e6 / period_us.floor()).min(MAX_RATE_HZ);
+        let period = self.period_ns();
+        if interpolation_period(period).is_err() {
+            let (shorter, longer) = nearest_interpolation_periods(period);
+            let near: Vec<String> = [longer, shorter]
+                .into_iter()
+                .flatten()
+                .map(|p| format!("{} Hz", rate_of(p)))
+                .collect();
             return Err(ConfigError::new(
                 "cycle.rate_hz",
                 num(rate),
                 format!(
-                    "a rate whose period is a whole number of microseconds (the drives' \
-                     interpolation period), e.g. {} or {} Hz",
-                    num(lower),
-                    num(upper)
+                    "a rate whose period the drives' interpolation period (0x60C2) expresses \
+                     exactly: 1 to 255 steps of 1 ms, 100 us, 10 us or 1 us (this one is {period} \
+                     ns), e.g. {}",
+                    near.join(" or ")
                 ),
             ));
         }
         ranged("cycle.duration", self.duration, 0.0, 1e6, (false, false))?;
-        if self.fifo_priority != 0 {
-            whole("cycle.fifo_priority", self.fifo_priority, 1, 99)?;
-        }
+        // 0 is the normal scheduler; 1 to 99 are SCHED_FIFO's priorities.
+        whole("cycle.fifo_priority", self.fifo_priority, 0, MAX_FIFO_PRIORITY as u64)?;
         for (i, c) in self.cpus.iter().enumerate() {
             whole(&format!("cycle.cpus[{i}]"), *c, 0, 1023)?;
         }

@@ -54,7 +54,7 @@ impl RunConfig {
         };
         let s = &self.safety;
         let stop = s.force_ramp_time + s.retract_distance / s.retract_speed;
-        task + stop + 2.0 + s.enable_timeout + self.sensor.tare_samples as f64 / self.cycle.rate_hz
+        task + stop + 2.0 + s.enable_timeout + self.sensor.tare_samples as f64 / self.cycle.rate()
     }
 
     /// The engine's configuration.
@@ -62,7 +62,7 @@ impl RunConfig {
     /// # Errors
     /// What the engine's own validation refuses.
     pub fn engine_config(&self) -> ConfigResult<EngineConfig> {
-        let rate = self.cycle.rate_hz;
+        let rate = self.cycle.rate();
         let dt = self.cycle.dt();
         let c = &self.controller;
         let mut axes = [None; 6];
@@ -135,7 +135,7 @@ impl RunConfig {
             sensor_range: s.sensor_range,
             stuck_samples: (stuck >= 2).then_some(stuck as u32),
             sensor_counter_timeout_cycles: (s.sensor_counter_timeout > 0.0).then(|| {
-                (s.sensor_counter_timeout * self.cycle.rate_hz).ceil().clamp(1.0, f64::from(u32::MAX))
+                (s.sensor_counter_timeout * self.cycle.rate()).ceil().clamp(1.0, f64::from(u32::MAX))
                     as u32
             }),
             joint_lower: self.arm.lower_rad().map(|l| l + margin),
@@ -188,7 +188,7 @@ impl RunConfig {
     pub fn telemetry_capacity(&self) -> usize {
         match self.cycle.clock {
             Clock::Virtual => {
-                let n = (self.longest_run_s() * self.cycle.rate_hz).ceil() as usize + 1024;
+                let n = (self.longest_run_s() * self.cycle.rate()).ceil() as usize + 1024;
                 n.min(MAX_CAPACITY)
             }
             Clock::Realtime => REALTIME_CAPACITY,

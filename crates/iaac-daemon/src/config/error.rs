@@ -6,6 +6,9 @@ use core::fmt::Display;
 /// Longest part of a value an error quotes: a 300 000-element array must not become a 6 MB line.
 const PREVIEW_CHARS: usize = 48;
 
+/// Longest message a refusal writes, bytes: one line a terminal shows whole.
+pub const MAX_MESSAGE: usize = 300;
+
 /// Why a run configuration was refused. Every refusal names its key path as the file writes it
 /// (`controller.ki[2]`, `task.phases[1].fd`), the value (at most a short prefix) and the allowed
 /// range or choices; `message` is the one line a user reads.
@@ -148,8 +151,58 @@ pub fn nearest<'a>(given: &str, allowed: &[&'a str]) -> Option<&'a str> {
     })
 }
 
+/// A numeric range a check holds a key to, as the check states it: what [`RunConfig::ranges`]
+/// reports, so that nothing outside the checks restates a range.
+///
+/// [`RunConfig::ranges`]: super::RunConfig::ranges
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Range {
+    /// The key path, as a refusal names it (`controller.m[2]`).
+    pub key: String,
+    /// Lower end.
+    pub low: f64,
+    /// Upper end (`inf` for none).
+    pub high: f64,
+    /// Whether the lower end itself is refused.
+    pub low_open: bool,
+    /// Whether the upper end itself is refused.
+    pub high_open: bool,
+    /// Whether the value is a whole number.
+    pub integer: bool,
+}
+
+std::thread_local! {
+    /// The ranges the checks met on this thread while [`recording`] runs.
+    static RECORDED: core::cell::RefCell<Option<Vec<Range>>> = const { core::cell::RefCell::new(None) };
+}
+
+/// Runs `f` and returns it with every range the checks it ran held a key to, in order.
+pub(super) fn recording<T>(f: impl FnOnce() -> T) -> (T, Vec<Range>) {
+    let outer = RECORDED.with(|r| r.replace(Some(Vec::new())));
+    let out = f();
+    let ranges = RECORDED.with(|r| r.replace(outer)).unwrap_or_default();
+    (out, ranges)
+}
+
+/// Notes the range of `key` for [`recording`] (nothing when not recording).
+pub(super) fn note(key: &str, low: f64, high: f64, open: (bool, bool), integer: bool) {
+    RECORDED.with(|r| {
+        if let Some(v) = r.borrow_mut().as_mut() {
+            v.push(Range {
+                key: key.to_string(),
+                low,
+                high,
+                low_open: open.0,
+                high_open: open.1,
+                integer,
+            });
+        }
+    });
+}
+
 /// Refuses a value that is not finite or outside [`lo`, `hi`] (either end open), by key.
 pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool)) -> ConfigResult<f64> {
+    note(key, lo, hi, open, false);
     let above = if open.0 { x > lo } else { x >= lo };
     let below = if open.1 { x < hi } else { x <= hi };
     if x.is_finite() && above && below {
@@ -164,6 +217,20 @@ pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool)) -> Config
     ))
 }
 
+/// Refuses an angular quantity in degrees (a speed, an acceleration) outside (0, `hi`], or so
+/// small that it is 0 in radians, the unit the engine takes it in.
+pub fn positive_degrees(key: &str, x: f64, hi: f64) -> ConfigResult<f64> {
+    ranged(key, x, 0.0, hi, (true, false))?;
+    if x.to_radians() > 0.0 {
+        return Ok(x);
+    }
+    Err(ConfigError::new(
+        key,
+        num(x),
+        format!("(0, {}], and not 0 once in radians (the engine's unit)", num(hi)),
+    ))
+}
+
 /// Refuses a value that is not finite and > 0.
 pub fn positive(key: &str, x: f64) -> ConfigResult<f64> {
     ranged(key, x, 0.0, f64::INFINITY, (true, true))
@@ -171,6 +238,7 @@ pub fn positive(key: &str, x: f64) -> ConfigResult<f64> {
 
 /// Refuses a whole number outside [`lo`, `hi`].
 pub fn whole(key: &str, n: u64, lo: u64, hi: u64) -> ConfigResult<u64> {
+    note(key, lo as f64, hi as f64, (false, false), true);
     if (lo..=hi).contains(&n) {
         Ok(n)
     } else {

@@ -46,7 +46,7 @@ pub use bus::{Bus, EMULATED, MAX_INTERFACE_NAME};
 pub use controller::{Controller, Filter, Law, MAX_TAPS, RealizationName, WindowName};
 pub use cycle::{Clock, Cycle, MAX_RATE_HZ, MIN_RATE_HZ};
 pub use engine::EngineParts;
-pub use error::{ConfigError, ConfigResult, nearest, num, preview};
+pub use error::{ConfigError, ConfigResult, MAX_MESSAGE, Range, nearest, num, preview};
 pub use force_sensor::{
     CAN_FAULT_KINDS, CAN_FRAME_BITS, CAN_LOG_SUFFIXES, CAN_MAX_LOAD, CanFault, ForceSensor, Source,
 };
@@ -162,6 +162,18 @@ impl RunConfig {
         toml::to_string(self).unwrap_or_default()
     }
 
+    /// Every numeric range the checks hold this run's keys to, as the checks state them (the
+    /// bounds of the cross-section checks as they are for this run: the filter's cutoff below
+    /// this rate's Nyquist frequency, the heartbeat within half of this watchdog), first per key,
+    /// in the order the checks meet them. Only the checks this run reaches are met (a CAN
+    /// sensor's ranges with `source = "can"`, a FIR's taps with `kind = "fir"`).
+    pub fn ranges(&self) -> Vec<Range> {
+        let (_, mut ranges) = error::recording(|| self.validate());
+        let mut seen = std::collections::HashSet::new();
+        ranges.retain(|r| seen.insert(r.key.clone()));
+        ranges
+    }
+
     /// Every check: each section's ranges, then the checks across sections, then the engine's
     /// and the emulator's own validation of what this run maps onto.
     ///
@@ -173,7 +185,7 @@ impl RunConfig {
         self.arm.check()?;
         self.sensor.check()?;
         self.force_sensor.check()?;
-        self.controller.check(self.cycle.rate_hz)?;
+        self.controller.check(self.cycle.rate())?;
         self.task.check()?;
         self.safety.check()?;
         self.telemetry.check()?;

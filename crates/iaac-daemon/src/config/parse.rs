@@ -7,7 +7,7 @@ use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use toml::{Table, Value};
 
-use super::error::{ConfigError, ConfigResult, nearest, preview};
+use super::error::{ConfigError, ConfigResult, MAX_MESSAGE, nearest, preview};
 
 /// Parses TOML text into a table.
 ///
@@ -118,12 +118,21 @@ fn unknown_field(path: &str, rest: &str) -> ConfigError {
         .map_or(hint, |(_, new)| format!(" (it is {new} now)"));
     let section = if path.is_empty() { "the file".to_string() } else { format!("[{path}]") };
     let allowed = if names.is_empty() { "no keys".to_string() } else { names.join(", ") };
-    ConfigError::with_message(
-        &key,
-        "",
-        &allowed,
-        format!("{key} is not a key of {section}{hint}; allowed: {allowed}"),
-    )
+    let head = format!("{key} is not a key of {section}{hint}; allowed: ");
+    // A large table's keys would make a long line: the message lists what fits (all of them
+    // are in `allowed`).
+    let mut listed = String::new();
+    for (n, name) in names.iter().enumerate() {
+        let sep = if n == 0 { "" } else { ", " };
+        if head.len() + listed.len() + sep.len() + name.len() + 4 > MAX_MESSAGE {
+            listed.push_str(", …");
+            break;
+        }
+        listed.push_str(sep);
+        listed.push_str(name);
+    }
+    let shown = if names.is_empty() { allowed.clone() } else { listed };
+    ConfigError::with_message(&key, "", &allowed, format!("{head}{shown}"))
 }
 
 /// Keys of earlier files that have another name now (one name per quantity).

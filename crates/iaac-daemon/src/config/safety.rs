@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::error::{ConfigError, ConfigResult, num, positive, ranged, whole};
+use super::error::{ConfigError, ConfigResult, note, num, positive, positive_degrees, ranged, whole};
 use super::value::AutoOr;
 
 /// Identical readings in a row that mean a stuck sensor, with `stuck_samples = "auto"`. A live
@@ -79,6 +79,7 @@ impl Safety {
         whole("safety.max_wkc_errors", self.max_wkc_errors, 0, 1000)?;
         ranged("safety.watchdog_timeout", self.watchdog_timeout, 0.0, 60.0, (true, false))?;
         ranged("safety.joint_limit_margin_deg", self.joint_limit_margin_deg, 0.0, 45.0, (false, false))?;
+        note("safety.stuck_samples", 0.0, 1e6, (false, false), true);
         if let AutoOr::Count(n) = self.stuck_samples
             && (n == 1 || n > 1_000_000)
         {
@@ -91,13 +92,11 @@ impl Safety {
         ranged("safety.sensor_counter_timeout", self.sensor_counter_timeout, 0.0, 10.0, (false, false))?;
         ranged("safety.reference_speed", self.reference_speed, 0.0, 5.0, (true, false))?;
         ranged("safety.reference_acceleration", self.reference_acceleration, 0.0, 100.0, (true, false))?;
-        ranged("safety.reference_angular_speed_deg_s", self.reference_angular_speed_deg_s, 0.0, 720.0, (true, false))?;
-        ranged(
+        positive_degrees("safety.reference_angular_speed_deg_s", self.reference_angular_speed_deg_s, 720.0)?;
+        positive_degrees(
             "safety.reference_angular_acceleration_deg_s2",
             self.reference_angular_acceleration_deg_s2,
-            0.0,
             36_000.0,
-            (true, false),
         )?;
         ranged("safety.force_ramp_time", self.force_ramp_time, 0.0, 60.0, (true, false))?;
         ranged("safety.retract_distance", self.retract_distance, 0.0, 0.5, (false, false))?;

@@ -7,7 +7,7 @@ use super::profile::build;
 use iaac_engine::task::{Phase as EnginePhase, Task};
 use serde::{Deserialize, Serialize};
 
-use super::error::{ConfigError, ConfigResult, ranged};
+use super::error::{ConfigError, ConfigResult, num, ranged};
 
 /// Fastest approach or move accepted, m/s.
 pub const MAX_TASK_SPEED: f64 = 0.25;
@@ -132,18 +132,30 @@ impl TaskSpec {
                     contact_force,
                     timeout,
                 } => {
-                    if !direction.iter().all(|d| d.is_finite())
-                        || direction.iter().all(|d| *d == 0.0)
-                    {
+                    // Its length as the engine normalises it: neither 0 nor infinite.
+                    let norm = direction.iter().map(|d| d * d).sum::<f64>().sqrt();
+                    if !(norm.is_finite() && norm > 0.0) {
                         return Err(ConfigError::new(
                             key("direction"),
                             format!("{direction:?}"),
-                            "a finite, non-zero vector",
+                            "a finite, non-zero vector whose length is finite and non-zero too",
                         ));
                     }
                     speed(&key("speed"), *v)?;
                     ranged(&key("contact_force"), *contact_force, 0.0, f64::INFINITY, (true, true))?;
                     ranged(&key("timeout"), *timeout, 0.0, 3600.0, (true, false))?;
+                    // The engine bounds the approach by the distance speed × timeout.
+                    if !(v * timeout > 0.0) {
+                        return Err(ConfigError::new(
+                            key("timeout"),
+                            num(*timeout),
+                            format!(
+                                "(0, 3600] s and long enough that speed × timeout, the approach's \
+                                 longest distance, is not 0 m (speed = {} m/s)",
+                                num(*v)
+                            ),
+                        ));
+                    }
                 }
                 Phase::Hold { duration, fd } => {
                     ranged(&key("duration"), *duration, 0.0, 1e6, (true, false))?;
@@ -154,8 +166,15 @@ impl TaskSpec {
                     speed: v,
                     fd,
                 } => {
-                    if !line.from.iter().chain(&line.to).all(|x| x.is_finite()) {
-                        return Err(ConfigError::new(key("line"), format!("{line:?}"), "finite points"));
+                    let ends = [("from", &line.from), ("to", &line.to)];
+                    for (end, point) in ends {
+                        if let Some(j) = point.iter().position(|x| !x.is_finite()) {
+                            return Err(ConfigError::new(
+                                key(&format!("line.{end}[{j}]")),
+                                num(point[j]),
+                                "a finite coordinate, m",
+                            ));
+                        }
                     }
                     if line.length() == 0.0 {
                         return Err(ConfigError::new(
@@ -165,6 +184,15 @@ impl TaskSpec {
                         ));
                     }
                     speed(&key("speed"), *v)?;
+                    // The engine moves by to − from over length / speed: both finite.
+                    if !(line.displacement().iter().all(|d| d.is_finite()) && p.longest().is_finite()) {
+                        return Err(ConfigError::new(
+                            format!("task.phases[{i}].line.to"),
+                            format!("{:?}", line.to),
+                            "a point whose distance from `from` (and that / speed, the move's \
+                             duration) is finite",
+                        ));
+                    }
                     build(fd, &key("fd"))?;
                 }
             }

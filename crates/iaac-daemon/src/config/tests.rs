@@ -59,19 +59,121 @@ fn wrong_types_and_values_name_the_key_the_value_and_the_range() {
     assert_eq!(e.key, "(file)");
 }
 
+/// A validated virtual-clock run changed behind the schema's back by `change`: what the
+/// engine's own validation (`engine_config`: EngineConfig::validate, the task, the arm's model)
+/// says of it, without the schema's checks.
+fn engine_refuses(change: impl FnOnce(&mut RunConfig)) -> bool {
+    let mut c = RunConfig::from_toml("[cycle]\nclock = \"virtual\"\n").unwrap();
+    change(&mut c);
+    c.engine_config().is_err()
+}
+
 #[test]
-fn the_rate_must_have_a_whole_number_of_microseconds() {
+fn the_rate_has_a_period_the_drives_interpolation_period_expresses() {
+    // 312.5 µs: not a whole number of microseconds.
     let e = refused("[cycle]\nrate_hz = 3200.0\n");
     assert_eq!(e.key, "cycle.rate_hz");
-    assert!(e.allowed.contains("whole number of microseconds"), "{}", e.message);
+    assert!(e.allowed.contains("0x60C2") && e.allowed.contains("3125 Hz"), "{}", e.message);
+    assert!(engine_refuses(|c| c.cycle.rate_hz = 3200.0));
+    // 1001 µs is a whole number of microseconds, but not 1 to 255 of one unit: the engine
+    // refused it where the check did not.
+    let e = refused("[cycle]\nrate_hz = 999.000999000999\n");
+    assert_eq!(e.key, "cycle.rate_hz");
+    assert!(e.allowed.contains("1001000 ns") && e.allowed.contains("1000 Hz"), "{}", e.message);
+    assert!(engine_refuses(|c| c.cycle.rate_hz = 1e6 / 1001.0));
+    // The slowest rate is 255 ms's, not 1 Hz (whose 1 s the drives cannot be told).
+    assert!(MIN_RATE_HZ > 3.9 && MIN_RATE_HZ < 4.0);
+    assert_eq!(refused("[cycle]\nrate_hz = 1.0\n").key, "cycle.rate_hz");
+    assert!(engine_refuses(|c| c.cycle.rate_hz = 1.0));
+    for ok in [1000.0, 3125.0, 4000.0, 8000.0] {
+        assert!(!engine_refuses(|c| c.cycle.rate_hz = ok), "{ok}");
+        RunConfig::from_toml(&format!("[cycle]\nrate_hz = {ok:?}\nclock = \"virtual\"\n[controller]\nki = 2.0\n")).unwrap();
+    }
     assert!(RunConfig::from_toml("[cycle]\nrate_hz = 20000.0\nclock = \"virtual\"\n[controller]\nb = 300.0\n").is_ok());
     assert_eq!(refused("[cycle]\nrate_hz = 25000.0\n").key, "cycle.rate_hz");
 }
 
 #[test]
+fn what_the_engine_refuses_the_schema_refuses_by_its_key() {
+    let virtual_ = "[cycle]\nclock = \"virtual\"\n";
+    let tiny = 5e-324;
+    // An angular rate that is 0 in radians, the engine's unit.
+    let e = refused(&format!("{virtual_}[safety]\nreference_angular_acceleration_deg_s2 = 5e-324\n"));
+    assert_eq!(e.key, "safety.reference_angular_acceleration_deg_s2");
+    assert!(engine_refuses(|c| c.safety.reference_angular_acceleration_deg_s2 = tiny));
+    let e = refused(&format!("{virtual_}[safety]\nreference_angular_speed_deg_s = 5e-324\n"));
+    assert_eq!(e.key, "safety.reference_angular_speed_deg_s");
+    assert!(engine_refuses(|c| c.safety.reference_angular_speed_deg_s = tiny));
+    let e = refused(&format!("{virtual_}[arm]\njoint_speed_limit_deg_s = [90, 90, 5e-324, 90, 90, 90, 90]\n"));
+    assert_eq!(e.key, "arm.joint_speed_limit_deg_s[2]");
+    assert!(engine_refuses(|c| c.arm.joint_speed_limit_deg_s[2] = tiny));
+    // An approach whose direction has no length once squared, or whose longest distance
+    // (speed × timeout) is 0 m.
+    let approach = "[[task.phases]]\nkind = \"approach\"\ncontact_force = 1.0\n";
+    let e = refused(&format!("{virtual_}{approach}direction = [0, 0, -1e-200]\nspeed = 0.01\ntimeout = 1.0\n"));
+    assert_eq!(e.key, "task.phases[0].direction");
+    let e = refused(&format!("{virtual_}{approach}direction = [0, 0, -1]\nspeed = 5e-324\ntimeout = 0.001\n"));
+    assert_eq!(e.key, "task.phases[0].timeout");
+    let set_approach = |direction: [f64; 3], speed: f64, timeout: f64| {
+        move |c: &mut RunConfig| {
+            c.task.phases[0] = Phase::Approach { direction, speed, contact_force: 1.0, timeout };
+        }
+    };
+    assert!(engine_refuses(set_approach([0.0, 0.0, -1e-200], 0.01, 1.0)));
+    assert!(engine_refuses(set_approach([0.0, 0.0, -1.0], tiny, 0.001)));
+    // A move whose length (and so its duration) overflows, or to a point that is not finite.
+    let e = refused(&format!(
+        "{virtual_}[[task.phases]]\nkind = \"move\"\nline = {{ from = [-1e308, 0, 0], to = [1e308, 0, 0] }}\nspeed = 0.01\nfd = 1.0\n"
+    ));
+    assert_eq!(e.key, "task.phases[0].line.to");
+    assert!(engine_refuses(|c| {
+        if let Phase::Move { line, .. } = &mut c.task.phases[2] {
+            *line = Line { from: [-1e308, 0.0, 0.0], to: [1e308, 0.0, 0.0] };
+        }
+    }));
+    let e = refused(&format!(
+        "{virtual_}[[task.phases]]\nkind = \"move\"\nline = {{ from = [0, 0, 0], to = [nan, 0, 0] }}\nspeed = 0.01\nfd = 1.0\n"
+    ));
+    assert_eq!(e.key, "task.phases[0].line.to[0]");
+    // A FIR whose transition band reaches the Nyquist frequency: the cycle's design refuses it,
+    // with or without the stability check.
+    for unchecked in ["false", "true"] {
+        let e = refused(&format!(
+            "{virtual_}[controller]\nallow_unstable = {unchecked}\n[controller.filter]\ncutoff_hz = 499.0\n"
+        ));
+        assert_eq!(e.key, "controller.filter.cutoff_hz", "{}", e.message);
+        assert!(e.message.contains("Nyquist"), "{}", e.message);
+    }
+    assert!(engine_refuses(|c| {
+        if let Filter::Fir { cutoff_hz, .. } = &mut c.controller.filter {
+            *cutoff_hz = 499.0;
+        }
+    }));
+}
+
+#[test]
+fn every_refusal_is_one_line_of_at_most_300_characters() {
+    for text in [
+        "[controller]\nki = [5.0, 5.0, 0.0, 5.0, 5.0, 5.0]\n",
+        "[controller]\nki = 1e6\n",
+        "[controller]\nlaw = \"classical\"\nb = 1.23456e-5\nke = 1.23456e+11\n",
+        "[cycle]\nrate_hz = 250.0\n",
+        "[safety]\nnot_a_key = 1\n",
+        "[cycle]\nrate_hz = 3.9999\n",
+    ] {
+        let e = refused(text);
+        assert!(!e.message.contains('\n') && e.message.chars().count() <= MAX_MESSAGE, "{}", e.message);
+    }
+}
+
+#[test]
 fn the_filter_the_interface_and_the_task_forces_are_checked_as_the_engine_would() {
     assert_eq!(refused("[controller.filter]\ntaps = 16\n").key, "controller.filter.taps");
-    assert_eq!(refused("[controller.filter]\nwindow = \"kaiser\"\n").key, "controller.filter.window");
+    // The engine's filters have a Kaiser window, but with an attenuation that a run file has no
+    // key for: the window is refused by its key.
+    let e = refused("[controller.filter]\nwindow = \"kaiser\"\n");
+    assert_eq!(e.key, "controller.filter.window");
+    assert!(e.allowed.contains("\"hamming\"") && !e.allowed.contains("kaiser"), "{}", e.message);
     let e = refused("[bus]\ninterface = \"an-interface-name-of-20\"\n");
     assert_eq!(e.key, "bus.interface");
     let e = refused("[[task.phases]]\nkind = \"hold\"\nduration = 1.0\nfd = 80.0\n");
@@ -83,7 +185,7 @@ fn the_filter_the_interface_and_the_task_forces_are_checked_as_the_engine_would(
 fn a_long_fir_at_a_low_rate_says_which_knob_to_turn() {
     let e = refused("[cycle]\nrate_hz = 250.0\n");
     assert_eq!(e.key, "controller.ki[2]");
-    assert!(e.message.contains("15-tap FIR delays the loop 28 ms"), "{}", e.message);
+    assert!(e.message.contains("15-tap FIR's 28 ms"), "{}", e.message);
     assert!(e.message.contains("use kind = "), "{}", e.message);
 }
 
