@@ -446,6 +446,8 @@ APPROACH = '[[task.phases]]\nkind = "approach"\ncontact_force = 1.0\n'
     ("[cycle]\nrate_hz = 1.0", "cycle.rate_hz"),
     # The engine's filters have a Kaiser window, but a run file has no key for its attenuation.
     ('[controller.filter]\nwindow = "kaiser"', "controller.filter.window"),
+    # A table where a name belongs: refused as "controller.filter" = "x" before.
+    ('[controller.filter]\nwindow = { x = "hamming" }', "controller.filter.window"),
     # An even FIR.
     ("[controller.filter]\ntaps = 16", "controller.filter.taps"),
     # A FIR whose transition band reaches the Nyquist frequency, which the cycle's design

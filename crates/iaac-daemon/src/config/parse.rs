@@ -80,11 +80,20 @@ fn refusal(doc: &Table, path: &str, why: &str) -> ConfigError {
     }
     if let Some(rest) = why.strip_prefix("unknown variant `") {
         let (given, expected) = split_expected(rest);
+        let allowed = format!("one of {}", quoted(&expected));
+        // A table where a name belongs: serde reads its key as the name.
+        if let Some((key, table)) = table_for_name(doc, &path, &given) {
+            return ConfigError::with_message(
+                &key,
+                &table,
+                &allowed,
+                format!("{key} = {table} is a table, not a name; allowed: {allowed}"),
+            );
+        }
         let key = variant_key(doc, &path, &given);
         let hint = nearest(&given, &expected.iter().map(String::as_str).collect::<Vec<_>>())
             .map(|n| format!(" (did you mean {n:?}?)"))
             .unwrap_or_default();
-        let allowed = format!("one of {}", quoted(&expected));
         return ConfigError::with_message(
             &key,
             format!("{given:?}"),
@@ -176,6 +185,19 @@ fn variant_key(doc: &Table, path: &str, given: &str) -> String {
         }
         _ => path.to_string(),
     }
+}
+
+/// Where a table stands for a name (`window = { x = 1 }`, read by serde as the name `x`): the
+/// path itself, or its key whose value is a table with a key `given` (inside a tagged table
+/// serde reports the table), with that table as TOML writes it.
+fn table_for_name(doc: &Table, path: &str, given: &str) -> Option<(String, String)> {
+    let holds = |v: &Value| v.as_table().is_some_and(|t| t.contains_key(given));
+    let v = lookup(doc, path)?;
+    if holds(v) && v.as_table().is_some_and(|t| !t.contains_key("kind")) {
+        return Some((path.to_string(), render(v)));
+    }
+    let (k, inner) = v.as_table()?.iter().find(|(_, inner)| holds(inner))?;
+    Some((join(path, k), render(inner)))
 }
 
 fn quoted(names: &[String]) -> String {

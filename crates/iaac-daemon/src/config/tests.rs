@@ -174,6 +174,12 @@ fn the_filter_the_interface_and_the_task_forces_are_checked_as_the_engine_would(
     let e = refused("[controller.filter]\nwindow = \"kaiser\"\n");
     assert_eq!(e.key, "controller.filter.window");
     assert!(e.allowed.contains("\"hamming\"") && !e.allowed.contains("kaiser"), "{}", e.message);
+    // A table where a name belongs (serde reads its key as the name) is refused by its key, in
+    // a tagged table too.
+    let e = refused("[controller.filter]\nwindow = { x = \"hamming\" }\n");
+    assert_eq!(e.key, "controller.filter.window", "{}", e.message);
+    assert!(e.message.contains("a table, not a name"), "{}", e.message);
+    assert_eq!(refused("[controller]\nlaw = { x = 1 }\n").key, "controller.law");
     let e = refused("[bus]\ninterface = \"an-interface-name-of-20\"\n");
     assert_eq!(e.key, "bus.interface");
     let e = refused("[[task.phases]]\nkind = \"hold\"\nduration = 1.0\nfd = 80.0\n");
