@@ -13,7 +13,13 @@ values are drawn near its boundaries and beyond — the default, scaled (×0, ×
 (``RunConfig.ranges()``, produced by the checks themselves, nothing re-typed here) and just
 outside them, wrong types, NaN and infinities written as TOML's ``nan`` and ``inf``, integers
 beyond 64 bits — one to four keys at once. Every refusal must name a key path of the file (or
-``(file)``) in a one-line message of at most 300 characters.
+``(file)``), and not a table where one of its keys is wrong, in a one-line message of at most
+300 characters.
+
+The schema's validation ends with the engine's own (``engine_config``), so that nothing it lets
+through is refused later; a refusal that only the engine's validation makes is keyed
+``(engine)``, which is no key of the file: such a file is one the schema's checks accepted and
+the engine refused — a disagreement, printed with the file and both verdicts like any other.
 """
 
 from __future__ import annotations
@@ -381,7 +387,7 @@ def test_config_check_accepts_exactly_what_the_engine_accepts(tmp_path: Path) ->
     accepted = sum(seen.values())
     print(f"{len(seen)} distinct files ({accepted} accepted, {len(seen) - accepted} refused) "
           f"in {elapsed:.1f} s; {len(findings)} findings")
-    for f in findings[:40]:
+    for f in findings:
         print(f)
     assert not findings, f"{len(findings)} disagreements or malformed refusals (printed above)"
     assert len(seen) >= EXAMPLES, f"only {len(seen)} distinct files"
