@@ -241,12 +241,12 @@ def test_an_internal_error_is_one_line_and_a_logged_traceback(
 
 def test_an_interrupt_of_another_command_is_a_stop_on_request(
         capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
-    from iaac._cli import analyze
+    from iaac import analysis
 
-    def interrupted(args: object) -> int:
+    def interrupted(*args: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(analyze, "run", interrupted)
+    monkeypatch.setattr(analysis, "analyze", interrupted)
     assert main(["analyze", "--m", "1", "--b", "300", "--k", "0", "--ki", "5", "--ke", "27000",
                  "--dt", "1e-3"]) == Exit.STOPPED
     assert one_line(capsys.readouterr().err) == "iaac analyze: interrupted"
