@@ -118,9 +118,12 @@ def test_a_rate_needs_a_period_the_drives_interpolation_period_expresses() -> No
     assert e.key == "cycle.rate_hz" and "1001000 ns" in str(e), str(e)
 
 
-def test_a_window_the_engine_does_not_design_is_refused_by_its_key() -> None:
-    e = refused('[controller.filter]\nwindow = "kaiser"')
-    assert e.key == "controller.filter.window", str(e)
+def test_the_kaiser_window_takes_its_attenuation_and_a_window_unknown_is_refused() -> None:
+    c = config.loads('[controller.filter]\nwindow = "kaiser"\nattenuation_db = 80.0')
+    assert (c.controller.filter.window, c.controller.filter.attenuation_db) == ("kaiser", 80.0)
+    assert refused('[controller.filter]\nwindow = "kaiser"\nattenuation_db = 300').key == (
+        "controller.filter.attenuation_db")
+    assert refused('[controller.filter]\nwindow = "parzen"').key == "controller.filter.window"
 
 
 def test_an_even_number_of_taps_is_refused() -> None:

@@ -370,7 +370,7 @@ def test_config_check_accepts_exactly_what_the_engine_accepts(tmp_path: Path) ->
 
     # Drawn files repeat (a value equal to the default, the same change twice): more draws than
     # distinct files are needed.
-    @settings(max_examples=int(EXAMPLES * 1.6), deadline=None, database=None,
+    @settings(max_examples=int(EXAMPLES * 1.8), deadline=None, database=None, derandomize=True,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
     @given(files)
     def property_(text: str) -> None:
@@ -450,8 +450,11 @@ APPROACH = '[[task.phases]]\nkind = "approach"\ncontact_force = 1.0\n'
     ("[cycle]\nrate_hz = 999.000999000999", "cycle.rate_hz"),
     # Below the slowest rate the drives can be told (255 ms).
     ("[cycle]\nrate_hz = 1.0", "cycle.rate_hz"),
-    # The engine's filters have a Kaiser window, but a run file has no key for its attenuation.
-    ('[controller.filter]\nwindow = "kaiser"', "controller.filter.window"),
+    # A Kaiser window's attenuation outside what the core designs.
+    ('[controller.filter]\nwindow = "kaiser"\nattenuation_db = 10.0',
+     "controller.filter.attenuation_db"),
+    # A window nobody designs.
+    ('[controller.filter]\nwindow = "parzen"', "controller.filter.window"),
     # A table where a name belongs: refused as "controller.filter" = "x" before.
     ('[controller.filter]\nwindow = { x = "hamming" }', "controller.filter.window"),
     # An even FIR.

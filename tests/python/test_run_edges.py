@@ -131,7 +131,7 @@ def tiny_disk(path: Path, size: str) -> Iterator[Path]:
 
 
 def test_a_disk_that_fills_stops_the_recording_not_the_run(tmp_path: Path) -> None:
-    with tiny_disk(tmp_path / "disk", "256k") as disk:
+    with tiny_disk(tmp_path / "disk", "1m") as disk:
         summary = tmp_path / "s.json"
         r = iaac_run("--clock", "virtual", "--socket", "", "--telemetry", str(disk / "t.mcap"),
                      "--summary", str(summary))

@@ -201,6 +201,9 @@ class Supervisor:
             try:
                 write(w)
             except OSError as exc:
+                # What the writer held unflushed is lost with the recording.
+                self._samples_unrecorded += w.samples_pending
+                w.samples_pending = 0
                 self._telemetry_error = f"{w.path}: {exc.strerror or exc}"
                 self.console.print(f"iaac run: warning: the telemetry stopped recording "
                                    f"({self._telemetry_error}); the run goes on")
@@ -350,8 +353,11 @@ class Supervisor:
             name = self._phase_names[phase] if phase < len(self._phase_names) else str(phase)
             self._record(lambda w, p=phase, n=name, t=int(start): w.phase(p, n, t))
         if samples.size:
-            if not self._record(lambda w: w.write(samples)) and self._writer is not None:
+            w = self._writer
+            if w is not None and (self._telemetry_error is not None or w.closed):
                 self._samples_unrecorded += int(samples.size)
+            else:  # the writer counts the block: written once flushed, else unrecorded
+                self._record(lambda w: w.write(samples))
             self._acc.add(samples, self._phase_of(samples))
             self.samples += int(samples.size)
             self._last_sample = samples[-1].copy()
@@ -590,6 +596,7 @@ class Supervisor:
             self._watch_can()
             force_sensor = {**self._can.summary(), "age_us": self._acc.force_age_us()}
         files = {k: v for k, v in self.files.items() if k != "socket"}
+        self._record(lambda w: w.flush())  # the samples on the OS before they are counted
         summary = self._acc.result(stop, files, status, force_sensor,
                                    telemetry=self._recording_summary())
         self.summary = summary

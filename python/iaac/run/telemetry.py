@@ -16,9 +16,11 @@ The schema of the sample carries its NumPy dtype (``x-numpy-dtype``), so :func:`
 the exact structured array.
 
 Crash safety: the file is written without chunks (each message goes to the file as its own
-record) and the file is flushed to the OS at least every ``flush_period`` (≤ 1 s), so a writer
-killed with SIGKILL leaves a file whose every complete record is readable: it loses at most the
-samples of its last flush period (plus what the engine had not handed over yet). Chunking with
+record) and the file is flushed to the OS at least every ``flush_period`` (≤ 1 s) of wall time
+and of bus time alike (a virtual clock runs ahead of the wall), so a writer killed with SIGKILL
+leaves a file whose every complete record is readable: it loses at most the samples of its last
+flush period (plus what the engine had not handed over yet). ``samples_written`` counts the
+samples a flush handed to the OS, ``samples_pending`` those accepted since. Chunking with
 zstd would make the file ~10× smaller, but the mcap writer closes a chunk only when it is full,
 and a chunk that is not closed is lost whole. :func:`load` reads a complete file and a truncated
 one alike (``Recording.complete`` says which).
@@ -152,7 +154,10 @@ class TelemetryWriter:
         self._seq = 0
         self._last_ns = 0
         self._last_flush = clock()
+        self._flushed_ns = 0
         self.samples_written = 0
+        self.samples_pending = 0
+        self._unflushed = 0  # of the pending samples, those in the file's buffer
         self.closed = False
         if config is not None:
             self._message("config", 0, {"config": config})
@@ -179,8 +184,9 @@ class TelemetryWriter:
         self._names = tuple(dtype.names or ())
 
     def write(self, samples: NDArray[np.void]) -> int:
-        """Records a block of samples (a structured array, the same dtype every call); flushes
-        when the flush period has passed. Returns how many were written."""
+        """Records a block of samples (a structured array, the same dtype every call), flushing
+        within it each time a flush period of its bus time has passed (a virtual clock drains
+        long blocks at once). Returns how many were written."""
         if self.closed:
             raise ValueError("the telemetry writer is closed")
         if samples.size:
@@ -188,24 +194,37 @@ class TelemetryWriter:
                 self._register_samples(samples.dtype)
             elif samples.dtype != self._dtype:
                 raise ValueError(f"sample dtype changed from {self._dtype} to {samples.dtype}")
-            cid = self._channels["telemetry"]
-            names = self._names
-            add = self._writer.add_message
-            # Column by column: a structured row's tolist() leaves vector fields as arrays.
-            columns = [samples[name].tolist() for name in names]
-            for row in zip(*columns, strict=True):
-                rec = dict(zip(names, row, strict=True))
-                t = self._t0 + int(rec["time_ns"])
-                self._seq += 1
-                try:
-                    data = json.dumps(rec, separators=(",", ":"), allow_nan=False).encode()
-                except ValueError:  # a NaN reading (a faulty sensor) is data too
-                    data = _dumps(rec)
-                add(cid, log_time=t, publish_time=t, data=data, sequence=self._seq)
-            self._last_ns = int(samples["time_ns"][-1])
-            self.samples_written += int(samples.size)
-        self.maybe_flush()
+            # Pending from here: a write error below loses the block's rest with the unflushed.
+            self.samples_pending += int(samples.size)
+            period_ns = int(self.flush_period * 1e9)
+            t = samples["time_ns"]
+            cuts = np.arange(int(t[0]) + period_ns, int(t[-1]) + 1, period_ns)
+            bounds = [0, *np.searchsorted(t, cuts).tolist(), int(samples.size)]
+            for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+                if hi > lo:
+                    self._write_rows(samples[lo:hi])
+                    self.maybe_flush()
+        else:
+            self.maybe_flush()
         return int(samples.size)
+
+    def _write_rows(self, samples: NDArray[np.void]) -> None:
+        cid = self._channels["telemetry"]
+        names = self._names
+        add = self._writer.add_message
+        # Column by column: a structured row's tolist() leaves vector fields as arrays.
+        columns = [samples[name].tolist() for name in names]
+        for row in zip(*columns, strict=True):
+            rec = dict(zip(names, row, strict=True))
+            t = self._t0 + int(rec["time_ns"])
+            self._seq += 1
+            try:
+                data = json.dumps(rec, separators=(",", ":"), allow_nan=False).encode()
+            except ValueError:  # a NaN reading (a faulty sensor) is data too
+                data = _dumps(rec)
+            add(cid, log_time=t, publish_time=t, data=data, sequence=self._seq)
+        self._last_ns = int(samples["time_ns"][-1])
+        self._unflushed += int(samples.size)
 
     def phase(self, phase: int, name: str, start_ns: int) -> None:
         """Records that task phase ``phase`` (``name``) began at bus time ``start_ns``."""
@@ -218,8 +237,10 @@ class TelemetryWriter:
         self._message("event", at, {"kind": kind, "at_ns": at, **fields})
 
     def maybe_flush(self) -> bool:
-        """Flushes if the flush period has passed since the last flush; returns whether."""
-        if self._clock() - self._last_flush >= self.flush_period:
+        """Flushes if the flush period has passed since the last flush, on the wall clock or in
+        bus time; returns whether."""
+        bus_elapsed = (self._last_ns - self._flushed_ns) * 1e-9
+        if bus_elapsed >= self.flush_period or self._clock() - self._last_flush >= self.flush_period:
             self.flush()
             return True
         return False
@@ -228,6 +249,10 @@ class TelemetryWriter:
         """Hands everything written so far to the OS (it survives the process being killed)."""
         self._file.flush()
         self._last_flush = self._clock()
+        self._flushed_ns = self._last_ns
+        self.samples_written += self._unflushed
+        self.samples_pending -= self._unflushed
+        self._unflushed = 0
 
     def finish(self, stop: Mapping[str, Any] | None = None,
                summary: Mapping[str, Any] | None = None, exit_status: int | None = None) -> None:
@@ -236,9 +261,10 @@ class TelemetryWriter:
             return
         self._message("stop", self._last_ns, {"stop": stop, "summary": summary,
                                               "exit_status": exit_status,
-                                              "samples": self.samples_written})
+                                              "samples": self.samples_written
+                                              + self.samples_pending})
         self._writer.finish()
-        self._file.flush()
+        self.flush()
         self._file.close()
         self.closed = True
 

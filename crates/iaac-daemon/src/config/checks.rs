@@ -188,7 +188,7 @@ impl RunConfig {
     /// Which filter knob to turn when no ki is stable: the longest FIR that is, or the
     /// first-order filter at the same cutoff.
     fn filter_hint(&self, i: usize, p: &AxisParams) -> String {
-        let Filter::Fir { cutoff_hz, taps, window } = self.controller.filter else {
+        let Filter::Fir { cutoff_hz, taps, window, attenuation_db } = self.controller.filter else {
             return String::new();
         };
         let mut other = self.clone();
@@ -199,7 +199,7 @@ impl RunConfig {
         if let Some(t) = (3..taps)
             .rev()
             .filter(|t| t % 2 == 1)
-            .find(|&t| stable(Filter::Fir { cutoff_hz, taps: t, window }))
+            .find(|&t| stable(Filter::Fir { cutoff_hz, taps: t, window, attenuation_db }))
         {
             return format!("; use controller.filter.taps <= {t} or kind = \"first_order\"");
         }

@@ -47,17 +47,28 @@ pub enum WindowName {
     Hamming,
     /// Blackman.
     Blackman,
+    /// Kaiser, shaped for `attenuation_db`.
+    Kaiser,
 }
 
 impl WindowName {
-    fn window(self) -> Window {
+    /// The core's window; `attenuation_db` shapes the Kaiser window only.
+    fn window(self, attenuation_db: f64) -> Window {
         match self {
             Self::Rectangular => Window::Rectangular,
             Self::Hann => Window::Hann,
             Self::Hamming => Window::Hamming,
             Self::Blackman => Window::Blackman,
+            Self::Kaiser => Window::Kaiser { attenuation_db },
         }
     }
+}
+
+/// The Kaiser window's stop-band attenuation when the file gives none, dB.
+pub const DEFAULT_KAISER_ATTENUATION_DB: f64 = 60.0;
+
+fn default_attenuation() -> f64 {
+    DEFAULT_KAISER_ATTENUATION_DB
 }
 
 /// `[controller.filter]`: the force filter between the wrench and the law.
@@ -74,6 +85,10 @@ pub enum Filter {
         taps: u64,
         /// Window.
         window: WindowName,
+        /// The stop-band attenuation a Kaiser window is shaped for, dB (21 to 200; the other
+        /// windows have their own).
+        #[serde(default = "default_attenuation")]
+        attenuation_db: f64,
     },
     /// First-order low-pass y += α (x − y).
     FirstOrder {
@@ -104,10 +119,11 @@ impl Filter {
                 cutoff_hz,
                 taps,
                 window,
+                attenuation_db,
             } => FilterConfig::Fir {
                 cutoff_hz,
                 taps: taps as usize,
-                window: window.window(),
+                window: window.window(attenuation_db),
             },
             Self::FirstOrder { cutoff_hz } => FilterConfig::FirstOrder { cutoff_hz },
         }
@@ -126,8 +142,10 @@ impl Filter {
                 cutoff_hz,
                 taps,
                 window,
+                attenuation_db,
             } => {
-                let fir = FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window.window())
+                let window = window.window(attenuation_db);
+                let fir = FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window)
                     .map_err(design)?;
                 Feedback::fir(fir.taps()).map_err(design)
             }
@@ -148,7 +166,8 @@ impl Filter {
                 cutoff_hz,
                 taps,
                 window,
-            } => FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window.window())
+                attenuation_db,
+            } => FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window.window(attenuation_db))
                 .map(|_| ())
                 .map_err(design),
             Self::FirstOrder { cutoff_hz } => {
@@ -190,9 +209,13 @@ impl Filter {
                 cutoff(cutoff_hz)?;
             }
             Self::Fir {
-                cutoff_hz, taps, ..
+                cutoff_hz,
+                taps,
+                attenuation_db,
+                ..
             } => {
                 cutoff(cutoff_hz)?;
+                ranged("controller.filter.attenuation_db", attenuation_db, 21.0, 200.0, (false, false))?;
                 let most = if unchecked { MAX_TAPS_UNCHECKED } else { MAX_TAPS };
                 note("controller.filter.taps", 3.0, most as f64, (false, false), true);
                 if taps < 3 || taps % 2 == 0 || taps > most {

@@ -43,7 +43,9 @@ use serde::{Deserialize, Serialize};
 
 pub use arm::{Arm, JOINTS};
 pub use bus::{Bus, EMULATED, MAX_INTERFACE_NAME};
-pub use controller::{Controller, Filter, Law, MAX_TAPS, RealizationName, WindowName};
+pub use controller::{
+    Controller, DEFAULT_KAISER_ATTENUATION_DB, Filter, Law, MAX_TAPS, RealizationName, WindowName,
+};
 pub use cycle::{Clock, Cycle, MAX_RATE_HZ, MIN_RATE_HZ};
 pub use engine::EngineParts;
 pub use error::{ConfigError, ConfigResult, MAX_MESSAGE, Range, nearest, num, preview};

@@ -169,11 +169,13 @@ fn every_refusal_is_one_line_of_at_most_300_characters() {
 #[test]
 fn the_filter_the_interface_and_the_task_forces_are_checked_as_the_engine_would() {
     assert_eq!(refused("[controller.filter]\ntaps = 16\n").key, "controller.filter.taps");
-    // The engine's filters have a Kaiser window, but with an attenuation that a run file has no
-    // key for: the window is refused by its key.
-    let e = refused("[controller.filter]\nwindow = \"kaiser\"\n");
-    assert_eq!(e.key, "controller.filter.window");
-    assert!(e.allowed.contains("\"hamming\"") && !e.allowed.contains("kaiser"), "{}", e.message);
+    // The Kaiser window is shaped by its attenuation, a key of its own, held to what the core
+    // designs.
+    let kaiser = RunConfig::from_toml("[controller.filter]\nwindow = \"kaiser\"\n").unwrap();
+    assert!(matches!(kaiser.controller.filter, Filter::Fir { attenuation_db, .. }
+                     if attenuation_db == DEFAULT_KAISER_ATTENUATION_DB));
+    let e = refused("[controller.filter]\nwindow = \"kaiser\"\nattenuation_db = 10.0\n");
+    assert_eq!(e.key, "controller.filter.attenuation_db");
     // A table where a name belongs (serde reads its key as the name) is refused by its key, in
     // a tagged table too.
     let e = refused("[controller.filter]\nwindow = { x = \"hamming\" }\n");

@@ -55,8 +55,7 @@ def controller_tables(spec: Spec, r: dict[str, Any]) -> str:
         lines.append(f"taps = {int(r['fir_taps'])}")
         lines.append(f'window = "{spec.filter["window"]}"')
         if spec.filter["window"] == "kaiser":
-            lines.append(f"# swept with a Kaiser attenuation of {spec.filter['attenuation_db']:g} "
-                         f"dB, which is not a configuration key")
+            lines.append(f"attenuation_db = {float(spec.filter['attenuation_db'])!r}")
     return "\n".join(lines) + "\n"
 
 
