@@ -30,7 +30,8 @@ use crate::bus::{CycleOutcome, FrameLink, LinkDriver, Transport, timed_by_the_li
 use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
 use crate::cycle::{
-    Controller, CycleConfig, CycleInputs, ExternalInput, ForceSource, PhaseStats, StopRecord,
+    Controller, CycleConfig, CycleInputs, CycleState, ExternalInput, ForceSource, PhaseStats,
+    StopRecord,
 };
 use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::ring::{
@@ -167,6 +168,7 @@ pub struct Engine {
     commands: CommandSender,
     telemetry: TelemetryConsumer,
     stats: LatestReader<StatsSnapshot>,
+    state: LatestReader<CycleState>,
     thread: Option<JoinHandle<crate::Result<RunReport>>>,
 }
 
@@ -174,6 +176,7 @@ struct Rings {
     telemetry: TelemetryProducer,
     commands: CommandReceiver,
     stats: LatestWriter<StatsSnapshot>,
+    state: LatestWriter<CycleState>,
     force: Option<LatestReader<ForceSample>>,
 }
 
@@ -224,10 +227,12 @@ impl Engine {
         let (tele_tx, tele_rx) = telemetry_ring(config.telemetry_capacity)?;
         let (cmd_tx, cmd_rx) = command_ring(config.command_capacity)?;
         let (stats_w, stats_r) = latest_slot::<StatsSnapshot>();
+        let (state_w, state_r) = latest_slot::<CycleState>();
         let rings = Rings {
             telemetry: tele_tx,
             commands: cmd_rx,
             stats: stats_w,
+            state: state_w,
             force,
         };
         let thread = std::thread::Builder::new()
@@ -240,6 +245,7 @@ impl Engine {
             commands: cmd_tx,
             telemetry: tele_rx,
             stats: stats_r,
+            state: state_r,
             thread: Some(thread),
         })
     }
@@ -261,6 +267,12 @@ impl Engine {
     /// The newest published statistics.
     pub fn stats(&mut self) -> StatsSnapshot {
         self.stats.latest().value
+    }
+
+    /// Where the cycle stands (mode, pause, phase progress), as of its newest cycle: published
+    /// every cycle, wait-free on both sides (the default before the first cycle).
+    pub fn state(&mut self) -> CycleState {
+        self.state.latest().value
     }
 
     /// Whether the cycle thread has ended.
@@ -437,6 +449,7 @@ fn session(
         sample.missed = tick.missed.min(u64::from(u32::MAX)) as u32;
         sample.busy_ns = monotonic_ns().saturating_sub(t0);
         rings.telemetry.push(&sample);
+        rings.state.publish(now, ctl.state());
         cycles += 1;
         if cycles.is_multiple_of(config.stats_every) {
             rings.stats.publish(now, stats.snapshot());

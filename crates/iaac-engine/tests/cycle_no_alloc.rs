@@ -18,7 +18,8 @@ use iaac_engine::bringup::{BusConfig, bring_up};
 use iaac_engine::bus::{FrameLink, LinkDriver, Transport, timed_by_the_link};
 use iaac_engine::cycle::{Controller, CycleInputs, ExternalInput, ForceSource, Mode};
 use iaac_engine::engine::{decode, encode, exchange};
-use iaac_engine::ring::{ForceSample, latest_slot, telemetry_ring};
+use iaac_core::profile::{InlineProfile, Profile};
+use iaac_engine::ring::{AxisGains, Command, ForceSample, latest_slot, telemetry_ring};
 use iaac_engine::safety::BusStatus;
 use iaac_engine::stats::CycleStats;
 use iaac_engine::task::Task;
@@ -155,8 +156,27 @@ fn counted_cycles(source: ForceSource) {
     for _ in 0..50 {
         one(&mut ctl);
     }
+    // Live commands during the counted cycles: their transitions (fd's ramp, a profile blended
+    // in, the gains moving) run every cycle after them, and the state is read every cycle.
+    let profile = InlineProfile::new(&Profile::sinusoid(5.0, 1.0, 0.5, 0.0).unwrap()).unwrap();
+    let gains = AxisGains {
+        m: 1.0,
+        b: 300.0,
+        k: 0.0,
+        ki: 20.0,
+        u_max: 50.0,
+    };
     let before = ALLOCATIONS.with(Cell::get);
-    for _ in 0..2500 {
+    for i in 0..2500 {
+        match i {
+            1200 => ctl.command(Command::SetForce {
+                fd: [0.0, 0.0, 6.0, 0.0, 0.0, 0.0],
+            }),
+            1300 => ctl.command(Command::SetGains { axis: 2, gains }),
+            1900 => ctl.command(Command::SetForceProfile { axis: 2, profile }),
+            _ => {}
+        }
+        std::hint::black_box(ctl.state());
         one(&mut ctl);
     }
     let made = ALLOCATIONS.with(Cell::get) - before;

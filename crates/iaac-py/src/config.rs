@@ -77,6 +77,12 @@ impl PyRunConfig {
         self.inner.safety.stuck_samples(self.inner.noise_free_sensor())
     }
 
+    /// The ramp time of a live command in force, s: `api.command_ramp_time`, `"auto"` resolved
+    /// (the task's loading time, else `safety.force_ramp_time`).
+    fn command_ramp_time(&self) -> f64 {
+        self.inner.command_ramp_time()
+    }
+
     /// The longest the run can last, s: the duration or every phase at its longest, then the
     /// stop, the enabling and the tare (what the telemetry may have to hold).
     #[getter]

@@ -11,7 +11,7 @@ use std::sync::Mutex;
 
 use iaac_daemon::RunConfig;
 use iaac_daemon::run::{Finished, Run, start, start_with_source};
-use iaac_engine::cycle::{ForceSource, PhaseStats, StopReason, StopRecord};
+use iaac_engine::cycle::{CycleState, ForceSource, Mode, PhaseStats, StopReason, StopRecord};
 use iaac_engine::engine::BusFinal;
 use iaac_engine::ring::{
     ForceSample, LatestReader, LatestWriter, TelemetryConsumer, TelemetrySample, latest_slot,
@@ -397,6 +397,38 @@ impl PyEngine {
         };
         drop(st);
         samples_to_array(py, &samples)
+    }
+
+    /// Where the cycle stands as of its newest cycle: `time_ns` (its bus time), `mode` (the
+    /// engine's mode, snake case),
+    /// `paused`, `phase` (as the telemetry's), `phase_elapsed_s` (the task's time in it),
+    /// `phase_duration_s` (None for an approach or outside the task) and `ramp_remaining_s`
+    /// (until the live commands' transitions end). Once the cycle ended, `mode` is
+    /// `finished`.
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mut st = locked(&self.state);
+        let s = match &mut *st {
+            State::Running(run) => run.engine.state(),
+            State::Joined { .. } | State::Failed => CycleState {
+                mode: Mode::Finished,
+                phase: -1,
+                ..CycleState::default()
+            },
+            _ => CycleState {
+                phase: -1,
+                ..CycleState::default()
+            },
+        };
+        drop(st);
+        let d = PyDict::new(py);
+        d.set_item("time_ns", s.time_ns)?;
+        d.set_item("mode", s.mode.name())?;
+        d.set_item("paused", s.paused)?;
+        d.set_item("phase", s.phase)?;
+        d.set_item("phase_elapsed_s", s.phase_elapsed_s)?;
+        d.set_item("phase_duration_s", s.phase_duration_s)?;
+        d.set_item("ramp_remaining_s", s.ramp_remaining_s)?;
+        Ok(d)
     }
 
     /// The newest cycle statistics.

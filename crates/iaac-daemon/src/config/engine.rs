@@ -103,6 +103,7 @@ impl RunConfig {
             enable_timeout_cycles: (self.safety.enable_timeout / dt).ceil().max(1.0) as u32,
             ik_failures_tolerated: self.safety.ik_failures_tolerated as u32,
             autostart: self.task.autostart,
+            command_ramp_s: self.command_ramp_time(),
         };
         let config = EngineConfig {
             cycle,

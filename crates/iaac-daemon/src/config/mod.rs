@@ -52,7 +52,7 @@ pub use force_sensor::{
 };
 pub use safety::{STUCK_SAMPLES, Safety};
 pub use sensor::Sensor;
-pub use services::{Api, MAX_FLUSH_PERIOD, Telemetry};
+pub use services::{Api, AutoSeconds, MAX_COMMAND_RAMP_TIME, MAX_FLUSH_PERIOD, Telemetry};
 pub use task::{Line, MAX_TASK_SPEED, Phase, TaskSpec};
 pub use value::{AXIS_NAMES, AutoOr, Axis, Channel, PerAxis, PerAxisOrInf};
 
@@ -149,6 +149,18 @@ impl RunConfig {
         let run: Self = parse::deserialize(doc)?;
         run.validate()?;
         Ok(run)
+    }
+
+    /// The ramp time of a live command in force, s: `api.command_ramp_time`, `"auto"` resolved
+    /// (the task's loading time, else `safety.force_ramp_time`).
+    pub fn command_ramp_time(&self) -> f64 {
+        match self.api.command_ramp_time {
+            AutoSeconds::Seconds(t) => t,
+            AutoSeconds::Auto => self
+                .task
+                .loading_time()
+                .unwrap_or(self.safety.force_ramp_time),
+        }
     }
 
     /// The whole run as a TOML table (every key, the default's included).

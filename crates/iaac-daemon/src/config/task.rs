@@ -172,6 +172,21 @@ impl TaskSpec {
         Ok(())
     }
 
+    /// How long the task takes to load its force, s: the first force phase's fd when it is a
+    /// quintic (its `t1 − t0`; the default task's 0 → 5 N over 1 s), or the first piece of a
+    /// piecewise one that is; `None` when the task loads no other way it says.
+    pub fn loading_time(&self) -> Option<f64> {
+        fn quintic(fd: &ProfileSpec) -> Option<f64> {
+            match fd {
+                ProfileSpec::Quintic { t0, t1, .. } => Some(t1 - t0),
+                ProfileSpec::Piecewise { pieces } => pieces.first().and_then(|p| quintic(&p.profile)),
+                _ => None,
+            }
+        }
+        let (fd, _) = self.phases.iter().find_map(Phase::force)?;
+        quintic(fd).filter(|t| t.is_finite() && *t > 0.0)
+    }
+
     /// The engine's task with force axis `force_axis` (0, 1 or 2).
     ///
     /// # Errors

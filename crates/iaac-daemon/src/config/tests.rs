@@ -123,3 +123,25 @@ fn a_refusal_inside_a_piecewise_profile_names_the_piece_and_the_parameter() {
     );
     assert_eq!(refused(&starts).key, "task.phases[0].fd.pieces");
 }
+
+#[test]
+fn the_command_ramp_time_is_the_tasks_loading_time_or_the_files() {
+    let d = RunConfig::default_run();
+    assert_eq!(d.api.command_ramp_time, AutoSeconds::Auto);
+    // The default task loads 0 -> 5 N with a quintic over 1 s.
+    assert_eq!(d.command_ramp_time(), 1.0);
+    assert_eq!(d.engine_config().unwrap().cycle.command_ramp_s, 1.0);
+    let c = RunConfig::from_toml("[api]\ncommand_ramp_time = 0.25\n").unwrap();
+    assert_eq!(c.command_ramp_time(), 0.25);
+    assert_eq!(RunConfig::from_toml(&c.to_toml()).unwrap(), c);
+    // A task that loads no other way than a constant: the stop's own fd ramp time.
+    let c = RunConfig::from_toml(
+        "[[task.phases]]\nkind = \"hold\"\nduration = 1.0\nfd = 5.0\n[safety]\nforce_ramp_time = 0.7\n",
+    )
+    .unwrap();
+    assert_eq!(c.command_ramp_time(), 0.7);
+    for bad in ["0", "-1", "61", "\"fast\"", "nan"] {
+        let e = refused(&format!("[api]\ncommand_ramp_time = {bad}\n"));
+        assert!(e.to_string().contains("api.command_ramp_time"), "{bad}: {e}");
+    }
+}

@@ -27,21 +27,25 @@ impl Controller {
             Command::Shutdown => {
                 self.begin_stop(StopReason::Shutdown, Reaction::ControlledStop, true)
             }
+            // Both move fd from the value in force along a ramp ([`super::ramp`]).
             Command::SetForce { fd } => {
                 self.fd_override = Some(fd);
                 self.fd_profile = None;
+                self.start_fd_ramp();
             }
             Command::SetForceProfile { axis, profile } => {
                 self.fd_override.get_or_insert(self.fd.into());
                 self.fd_profile = Some((usize::from(axis), profile, 0.0));
+                self.start_fd_ramp();
             }
             Command::SetGains { axis, gains } => self.set_gains(usize::from(axis), &gains),
         }
     }
 
     /// New gains on one axis of the law. Validated by the sender; the cycle checks again,
-    /// against the range of the sampled analysis, and a refusal leaves the old gains (bumpless
-    /// either way) and is counted.
+    /// against the range of the sampled analysis, and a refusal leaves the old gains and is
+    /// counted. Accepted gains come into force along a transition ([`super::ramp`]), each
+    /// cycle's set bumplessly.
     fn set_gains(&mut self, axis: usize, gains: &AxisGains) {
         let params = AxisParams {
             m: gains.m,
@@ -50,9 +54,9 @@ impl Controller {
             ki: gains.ki,
             u_max: gains.u_max.is_finite().then_some(gains.u_max),
         };
-        let applied = self.law.check_sampled(axis, &params).is_ok()
-            && self.law.set_params(axis, params).is_ok();
-        if !applied {
+        if self.law.check_sampled(axis, &params).is_ok() {
+            self.start_gain_ramp(axis, params);
+        } else {
             self.limits.gains_refused += 1;
         }
     }

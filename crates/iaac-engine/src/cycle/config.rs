@@ -127,6 +127,11 @@ pub struct CycleConfig {
     pub ik_failures_tolerated: u32,
     /// Start the task as soon as the tare is done (otherwise wait for the `Start` command).
     pub autostart: bool,
+    /// How long a live command takes to come into force, s (> 0): a `SetForce` moves fd from
+    /// the value in force to the new one along a quintic over this time (a `SetForceProfile`
+    /// is blended in over it), and a `SetGains` moves the gains the same way
+    /// ([`super::ramp`]).
+    pub command_ramp_s: f64,
 }
 
 impl CycleConfig {
@@ -143,6 +148,7 @@ impl CycleConfig {
             positive("joint_speed_limit", v)?;
         }
         self.stop.validate()?;
+        positive("command_ramp_s", self.command_ramp_s)?;
         at_least_one_cycle("enable_timeout_cycles", self.enable_timeout_cycles)?;
         self.safety.validate()?;
         self.validate_source()?;

@@ -10,8 +10,9 @@ use nalgebra::UnitQuaternion;
 use super::drives::Drives;
 use super::force::{Force, Reading};
 use super::mode::{Mode, State};
+use super::ramp::{FdRamp, GainRamp};
 use super::{
-    CycleConfig, CycleInputs, LimitCounts, MAX_PHASES, PhaseStats, StepResult, StopReason,
+    CycleConfig, CycleInputs, CycleState, LimitCounts, MAX_PHASES, PhaseStats, StepResult, StopReason,
     StopRecord,
 };
 use crate::JOINTS;
@@ -19,7 +20,7 @@ use crate::cia402::Progress;
 use crate::limiter::ReferenceLimiter;
 use crate::pdi::Scales;
 use crate::safety::{BusStatus, SafetyInputs, SafetyMonitor, Verdict};
-use crate::task::{Task, TaskRunner};
+use crate::task::{Phase, Task, TaskRunner};
 
 /// The per-cycle controller. Build it after bring-up (it needs the scales read by SDO).
 pub struct Controller {
@@ -55,6 +56,10 @@ pub struct Controller {
     pub(super) fd_override: Option<[f64; 6]>,
     /// A profile fd(t) on one axis: (axis, profile, its time so far).
     pub(super) fd_profile: Option<(usize, InlineProfile, f64)>,
+    /// fd's transition to the supervisor's value or profile, while one runs.
+    pub(super) fd_ramp: Option<FdRamp>,
+    /// Each axis' transition to new gains, while one runs.
+    pub(super) gain_ramps: [Option<GainRamp>; 6],
     /// The setpoint asks for force control.
     pub(super) law_on: bool,
     /// The bound on the reference.
@@ -105,6 +110,8 @@ impl Controller {
             fd: Vector6::zeros(),
             fd_override: None,
             fd_profile: None,
+            fd_ramp: None,
+            gain_ramps: [None; 6],
             law_on: false,
             limiter: ReferenceLimiter::new(config.reference, dt)?,
             ik_failures: 0,
@@ -171,6 +178,29 @@ impl Controller {
         self.mode() == Mode::Finished
     }
 
+    /// Where the cycle stands: mode, pause, the phase and how far into it (the status).
+    pub fn state(&self) -> CycleState {
+        let phases = self.task.task().phases();
+        let phase = usize::try_from(self.sample_phase).ok().filter(|p| *p < phases.len());
+        let duration = phase.and_then(|p| match phases[p] {
+            Phase::Approach { .. } => None,
+            Phase::Hold { duration, .. } | Phase::Move { duration, .. } => Some(duration),
+        });
+        CycleState {
+            time_ns: self.now_ns,
+            mode: self.mode(),
+            paused: self.paused,
+            phase: self.sample_phase,
+            phase_elapsed_s: if phase.is_some() {
+                self.task.phase_time()
+            } else {
+                0.0
+            },
+            phase_duration_s: duration,
+            ramp_remaining_s: self.ramp_remaining_s(),
+        }
+    }
+
     /// One cycle at bus time `now_ns`, from `inputs` to the outputs and a telemetry sample.
     pub fn step(&mut self, now_ns: u64, cycle: u64, inputs: &CycleInputs) -> StepResult {
         self.now_ns = now_ns;
@@ -195,6 +225,7 @@ impl Controller {
         let before = self.mode();
         self.advance_mode(&drives, &reading, &flange);
         let mut warnings = self.clamp_fd();
+        self.step_gain_ramps();
         let law_ran = self.step_law(wrench_ok);
         warnings.insert(self.update_reference(before, law_ran));
         self.outputs(cycle, inputs, drives.controlword, warnings, &reading)

@@ -115,3 +115,25 @@ impl Controller {
         })
     }
 }
+
+/// Where the cycle stands, for the supervisor's status: published by the engine every cycle
+/// (a latest-value slot, [`crate::engine::Engine::state`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CycleState {
+    /// The cycle's bus time, ns (as the telemetry's `time_ns`).
+    pub time_ns: u64,
+    /// The mode.
+    pub mode: Mode,
+    /// The task is paused (`Pause` given and no `Start` since): its time stands still.
+    pub paused: bool,
+    /// The task's phase as the telemetry's `phase` (−1 before the task, the number of phases
+    /// once it completed).
+    pub phase: i64,
+    /// Time into the running phase, s (the task's time: it stands still while paused).
+    pub phase_elapsed_s: f64,
+    /// The running phase's length, s; `None` for an approach (it ends at contact) and
+    /// outside the task.
+    pub phase_duration_s: Option<f64>,
+    /// Seconds until the live commands' transitions in progress end (0: none).
+    pub ramp_remaining_s: f64,
+}

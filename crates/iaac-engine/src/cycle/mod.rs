@@ -52,6 +52,8 @@
 //! - `stop`: the stop's decision and record, the stop modes' transitions;
 //! - `drives`: the seven CiA 402 enablers stepped together;
 //! - `command`: the supervisor's commands;
+//! - `ramp`: how a live command comes into force — fd and the gains along a smooth transition
+//!   over `command_ramp_s`, never a step;
 //! - `counts`: per-phase force-error statistics and what the limits did.
 
 mod command;
@@ -62,6 +64,7 @@ mod drives;
 mod force;
 mod io;
 mod mode;
+mod ramp;
 mod reference;
 mod setpoint;
 mod stop;
@@ -69,8 +72,9 @@ mod stop;
 pub use config::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
 pub use controller::Controller;
 pub use counts::{LimitCounts, MAX_PHASES, PhaseStats};
-pub use io::{CycleInputs, CycleOutputs, ExternalInput, StepResult};
+pub use io::{CycleInputs, CycleOutputs, CycleState, ExternalInput, StepResult};
 pub use mode::Mode;
+pub use ramp::S_MAX;
 pub use stop::{StopReason, StopRecord};
 
 #[cfg(test)]

@@ -13,9 +13,10 @@ use crate::cia402::Progress;
 use crate::safety::Reaction;
 
 /// Where the cycle stands (the kind of its mode, without the mode's state).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Mode {
     /// Enabling the drives.
+    #[default]
     Enabling,
     /// Averaging the tare.
     Taring,
@@ -36,6 +37,21 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The mode's name, snake case (`controlled_stop`): how the status names it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Enabling => "enabling",
+            Self::Taring => "taring",
+            Self::Ready => "ready",
+            Self::Running => "running",
+            Self::ControlledStop => "controlled_stop",
+            Self::Retracting => "retracting",
+            Self::QuickStopping => "quick_stopping",
+            Self::Disabling => "disabling",
+            Self::Finished => "finished",
+        }
+    }
+
     /// The drives are expected in operation enabled.
     pub(super) const fn drives_enabled(self) -> bool {
         matches!(

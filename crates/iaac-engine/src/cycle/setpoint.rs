@@ -1,5 +1,5 @@
 //! The running task's setpoint each cycle: xd and fd (the supervisor's force or profile in place
-//! of the task's on the law's axes), the law on or off, the per-phase statistics; and the clamp
+//! of the task's on the law's axes, reached along a ramp: [`super::ramp`]), the law on or off, the per-phase statistics; and the clamp
 //! of fd to the force limit, whatever set it.
 
 use iaac_core::Vector6;
@@ -52,15 +52,18 @@ impl Controller {
         self.fd = Vector6::zeros();
         self.fd[axis] = setpoint.fd;
         if let (Some(o), true) = (self.fd_override, setpoint.admittance) {
+            let mut target: [f64; 6] = self.fd.into();
             for (i, a) in self.config.axes.iter().enumerate() {
                 if a.is_some() {
-                    self.fd[i] = o[i];
+                    target[i] = o[i];
                 }
             }
             if let Some((i, profile, t)) = &mut self.fd_profile {
-                self.fd[*i] = profile.eval(*t);
+                target[*i] = profile.eval(*t);
                 *t += dt;
             }
+            // From the fd in force when the command came to what it asks, smoothly.
+            self.fd = self.ramped_fd(target).into();
         }
         self.law_on = setpoint.admittance;
         if !setpoint.admittance {

@@ -64,6 +64,7 @@ pub(super) fn config() -> CycleConfig {
         enable_timeout_cycles: 100,
         ik_failures_tolerated: 5,
         autostart: true,
+        command_ramp_s: 0.5,
     }
 }
 

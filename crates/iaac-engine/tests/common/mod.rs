@@ -348,6 +348,7 @@ pub fn config(task: Task) -> EngineConfig {
             enable_timeout_cycles: 2000,
             ik_failures_tolerated: 10,
             autostart: true,
+            command_ramp_s: 0.5,
         },
         task,
         bus: BusConfig::default(),
