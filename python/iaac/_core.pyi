@@ -176,6 +176,7 @@ class RunConfig:
     def to_json(self) -> str: ...
     def force_axis(self) -> int: ...
     def stuck_samples(self) -> int: ...
+    def command_ramp_time(self) -> float: ...
     @property
     def longest_run_s(self) -> float: ...
     def force_bandwidth_hz(self, axis: int) -> float: ...
@@ -557,6 +558,12 @@ class Engine:
         """The emulated world's newest contact wrench (F/T sensor frame, N and N·m,
         noise-free) as ``(stamp, wrench)`` with ``stamp`` in seconds on CLOCK_MONOTONIC; None on
         a network interface, before the emulator first stepped, and after ``join()``."""
+    def state(self) -> dict[str, Any]:
+        """Where the cycle stands as of its newest cycle: time_ns (its bus time), mode (the
+        engine's, snake case),
+        paused, phase (as the telemetry's), phase_elapsed_s (the task's time in it),
+        phase_duration_s (None for an approach or outside the task), ramp_remaining_s (until
+        the live commands' transitions end); mode ``finished`` once the cycle ended."""
     def stats(self) -> dict[str, float | int]:
         """The newest cycle statistics: nominal_period_ns, cycles, period_min/mean/max_ns,
         jitter_p50/p99/p999/max_ns, jitter_overflow, missed_deadlines, overrun_events,

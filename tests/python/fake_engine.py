@@ -88,7 +88,8 @@ class FakeEngine:
         self._commands: list[eng.Command] = []
         self._status: dict[str, Any] = {k: None for k in eng.STATUS_KEYS}
         self._status.update(mode="enabling", cycles=0, overruns=0, lost_frames=0, wkc_errors=0,
-                            faults=0, telemetry_dropped=0, finished=False, time_ns=0)
+                            faults=0, telemetry_dropped=0, finished=False, time_ns=0,
+                            paused=False, ramp_remaining=0.0)
         self._stop: dict[str, Any] | None = None
         self._thread: threading.Thread | None = None
         self._done = threading.Event()
@@ -331,8 +332,21 @@ class FakeEngine:
                 block = []
                 with self._lock:
                     self._queue.append(arr)
+                    in_task = 0 <= phase < len(phases) and not completed
+                    elapsed = t - phase_t0 if in_task else None
+                    length = None
+                    if in_task and phases[phase].kind == "hold":
+                        length = phases[phase].duration
+                    elif in_task and phases[phase].kind == "move":
+                        p = phases[phase]
+                        length = float(np.linalg.norm(np.array(p.line.to)
+                                                      - np.array(p.line["from"]))) / p.speed
                     self._status.update(
-                        mode=mode, phase=phase if phase >= 0 else None,
+                        mode="paused" if mode == "running" and paused else mode,
+                        paused=paused, phase_elapsed=elapsed, phase_duration=length,
+                        phase_progress=(eng.phase_progress(elapsed, length)
+                                        if elapsed is not None else None),
+                        phase=phase if phase >= 0 else None,
                         phase_starts_ns=list(starts),
                         time_ns=t_ns, cycles=n, overruns=overruns, lost_frames=lost,
                         faults=faults)

@@ -168,6 +168,12 @@ class Config:
         """The stuck-sensor threshold in effect (0: off; ``"auto"`` resolved)."""
         return int(self.native.stuck_samples())
 
+    @property
+    def command_ramp_time(self) -> float:
+        """How long a live ``set_force`` or ``set_gains`` takes to come into force, s
+        (``api.command_ramp_time``, ``"auto"`` resolved by the schema)."""
+        return float(self.native.command_ramp_time())
+
     def gains(self, axis: int) -> dict[str, float]:
         """The gains of ``axis``: m, b, k, ki (0 for the classical law) and u_max (inf: none)."""
         c = self._data["controller"]

@@ -19,11 +19,16 @@ Contract of an :class:`EngineHandle`:
   ``wrench_filtered``, ``fd``, ``ex``, ``xd``, ``xr``, ``statuswords``, ``phase``; more are
   carried along).
   An empty array when nothing is queued; never blocks.
-- ``status()`` a snapshot dict (keys in :data:`STATUS_KEYS`: ``mode``, ``phase`` (index or
-  None), ``phase_starts_ns`` (the bus time each phase so far began, in order: a phase shorter
-  than the supervisor's polling period is still recorded exactly), ``time_ns``, ``cycles``,
-  ``overruns``, ``lost_frames``, ``wkc_errors``, ``faults`` (bits), ``telemetry_dropped``,
-  ``finished``).
+- ``status()`` a snapshot dict (keys in :data:`STATUS_KEYS`: ``mode`` (the engine's:
+  ``enabling``, ``taring``, ``ready``, ``running``, ``paused`` — running with the task paused —,
+  ``controlled_stop``, ``retracting``, ``quick_stopping``, ``disabling``, ``finished``),
+  ``paused``, ``phase`` (index or None), ``phase_elapsed`` (s into it, the task's time, which
+  stands still while paused), ``phase_duration`` (s; None for an approach, which ends at
+  contact), ``phase_progress`` (elapsed / duration, or None), ``phase_starts_ns`` (the bus time
+  each phase so far began, in order: a phase shorter than the supervisor's polling period is
+  still recorded exactly), ``ramp_remaining`` (s until a live command's transition ends),
+  ``time_ns``, ``cycles``, ``overruns``, ``lost_frames``, ``wkc_errors``, ``faults`` (bits),
+  ``telemetry_dropped``, ``finished``).
 - ``stop_reason()`` None while running, then a dict: ``kind`` (one of :data:`STOP_KINDS`),
   ``message``, ``reaction`` (``"controlled"``, ``"retract"``, ``"quick_stop"`` or None),
   ``at_ns``, ``phase``.
@@ -68,8 +73,16 @@ __all__ = [
 
 #: Keys of an :meth:`EngineHandle.status` snapshot.
 STATUS_KEYS: tuple[str, ...] = (
-    "mode", "phase", "phase_starts_ns", "time_ns", "cycles", "overruns", "lost_frames",
+    "mode", "paused", "phase", "phase_elapsed", "phase_duration", "phase_progress",
+    "phase_starts_ns", "ramp_remaining", "time_ns", "cycles", "overruns", "lost_frames",
     "wkc_errors", "faults", "telemetry_dropped", "finished")
+
+
+def phase_progress(elapsed: float, duration: float | None) -> float | None:
+    """How far into its phase the task is, 0 to 1 (None for a phase without a length)."""
+    if duration is None or duration <= 0:
+        return None
+    return min(max(elapsed / duration, 0.0), 1.0)
 
 #: Kinds of stop; the first three are not faults. The engine's own table (crates/iaac-proto),
 #: not a copy.
@@ -128,10 +141,6 @@ class EngineHandle(Protocol):
 
     def join(self, timeout: float | None = None) -> bool:
         """Wait for the cycle thread to end."""
-
-
-#: The ``stopped`` fault bit (FaultFlags): the cycle is in a stop.
-_STOPPED_BIT = 1 << 31
 
 
 class _PhaseTracker:
@@ -231,27 +240,35 @@ class NativeEngine:
         return samples
 
     def status(self) -> dict[str, Any]:
-        """A snapshot (keys :data:`STATUS_KEYS`)."""
+        """A snapshot (keys :data:`STATUS_KEYS`): the mode, the pause and the phase's progress
+        from the engine's own state (published every cycle), the rest from its statistics and
+        the drained telemetry."""
         stats = self._engine.stats()
+        state = self._engine.state()
         finished = bool(self._engine.finished)
         with self._lock:
-            phase = self._tracker.phase
             starts = list(self._tracker.starts)
             time_ns, faults = self._time_ns, self._faults
-        if finished:
-            mode = "finished"
-        elif faults & _STOPPED_BIT:
-            mode = "stopping"
-        elif phase is None:
-            mode = "enabling"
-        else:
-            mode = "running"
+        paused = bool(state["paused"])
+        mode = "finished" if finished else str(state["mode"])
+        if mode == "running" and paused:
+            mode = "paused"
         n = self._phases
+        phase = int(state["phase"])
+        in_task = 0 <= phase < n
+        elapsed = float(state["phase_elapsed_s"]) if in_task else None
+        duration = state["phase_duration_s"] if in_task else None
         report = self._report
         return {
             "mode": mode,
-            "phase": phase if phase is not None and phase < n else None,
+            "paused": paused,
+            "phase": phase if in_task else None,
+            "phase_elapsed": elapsed,
+            "phase_duration": duration,
+            "phase_progress": (phase_progress(elapsed, duration)
+                               if elapsed is not None else None),
             "phase_starts_ns": starts,
+            "ramp_remaining": float(state["ramp_remaining_s"]),
             "time_ns": time_ns,
             "cycles": int(stats["cycles"]),
             "overruns": int(stats["overrun_events"]),
