@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 from iaac import _core
+from iaac._cli.exits import Exit
 from iaac.run import api, config
 from iaac.run.engine import FAULT_BITS
 from supervised import wait_for
@@ -156,4 +157,4 @@ def test_a_flood_of_valid_gain_changes_never_starves_the_watchdog(tmp_path: Path
             proc.communicate()
     stop = json.loads(summary.read_text())["stop"]
     assert stop["kind"] == "shutdown", (stop, err)
-    assert proc.returncode == 0, err
+    assert proc.returncode == Exit.STOPPED, err  # stopped on request (iaac._cli.exits)

@@ -164,7 +164,9 @@ class Supervisor:
         from iaac.run.api import ControlServer
 
         try:
-            server = ControlServer(sock, self, serve=False)
+            # Off the cycle's reserved CPUs, at the normal scheduler's priority.
+            server = ControlServer(sock, self, serve=False,
+                                   avoid_cpus=tuple(int(c) for c in self.config.cycle.cpus))
         except sockets.UnsafeSocketError:
             raise
         except OSError as exc:
