@@ -204,7 +204,14 @@ def test_malformed_lines_get_replies_and_the_connection_goes_on(live: Running) -
 
 def test_pause_start_and_stop(live: Running) -> None:
     assert ask(live, {"cmd": "pause"})["ok"]
+    # The status says so, with the phase and how far into it the task is.
+    wait_for(lambda: ask(live, {"cmd": "status"})["status"]["paused"], 10, "paused")
+    st = ask(live, {"cmd": "status"})["status"]
+    assert st["mode"] == "paused" and st["phase_name"] in ("hold", "move"), st
+    assert st["phase_elapsed"] >= 0 and 0 <= st["phase_progress"] <= 1, st
     assert ask(live, {"cmd": "start"})["ok"]
+    wait_for(lambda: ask(live, {"cmd": "status"})["status"]["mode"] == "running", 10,
+             "running again")
     wait_for(lambda: bool(sent(live, engine.Start)) and bool(sent(live, engine.Pause)), 10,
              "Pause and Start")
     assert ask(live, {"cmd": "stop"})["ok"]
