@@ -266,9 +266,26 @@ fn gains_set_by_command_reach_the_law() {
         ki: 3.0,
         u_max: f64::INFINITY,
     };
+    let before = c.law().params(2).unwrap();
     c.command(Command::SetGains { axis: 2, gains });
+    // Along a transition over command_ramp_s (0.5 s: 500 cycles), never a step.
+    assert_eq!(c.law().params(2).unwrap(), before, "not at once");
+    let cycles = (c.config.command_ramp_s / c.dt).round() as u64;
+    for n in 0..cycles {
+        c.step(n * 1_000_000, n, &inputs([0; 6]));
+        let p = c.law().params(2).unwrap();
+        if n == cycles / 2 - 1 {
+            // Halfway in time, halfway on the line (the quintic is symmetric).
+            assert!((p.m - 1.5).abs() < 1e-9 && (p.b - 275.0).abs() < 1e-6, "{p:?}");
+            assert!(p.u_max.is_some_and(|u| (u - 40.0).abs() < 1e-6), "1/u halfway: {p:?}");
+        }
+        if n + 1 < cycles {
+            assert!(c.state().ramp_remaining_s > 0.0);
+        }
+    }
     let p = c.law().params(2).unwrap();
     assert_eq!((p.m, p.b, p.k, p.ki, p.u_max), (2.0, 250.0, 0.0, 3.0, None));
+    assert_eq!(c.state().ramp_remaining_s, 0.0);
 }
 
 #[test]
