@@ -157,4 +157,4 @@ def test_a_flood_of_valid_gain_changes_never_starves_the_watchdog(tmp_path: Path
             proc.communicate()
     stop = json.loads(summary.read_text())["stop"]
     assert stop["kind"] == "shutdown", (stop, err)
-    assert proc.returncode == Exit.STOPPED, err
+    assert proc.returncode == Exit.STOPPED, err  # stopped on request (iaac._cli.exits)
