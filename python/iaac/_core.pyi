@@ -560,13 +560,16 @@ class Engine:
     def stats(self) -> dict[str, float | int]:
         """The newest cycle statistics: nominal_period_ns, cycles, period_min/mean/max_ns,
         jitter_p50/p99/p999/max_ns, jitter_overflow, missed_deadlines, overrun_events,
-        lost_frames, wkc_errors."""
+        stall_max_ns (the longest the cycle thread stood still beyond one period), lost_frames
+        (no reply ever came), late_replies (a reply came after its cycle's deadline),
+        late_max_ns, wkc_errors."""
     @property
     def finished(self) -> bool:
         """Whether the cycle thread has ended."""
     def join(self) -> dict[str, Any]:
         """Waits for the cycle thread (GIL released; other threads may drain meanwhile) and
-        returns the run report: ``stop`` {kind, message, reaction, at_ns, phase} or None,
+        returns the run report: ``stop`` {kind, message, reaction, at_ns, phase, stall_ns (how
+        long the cycle thread stood still just before a fault stop, else None)} or None,
         ``disable``, ``stats``, ``phases`` [{cycles, mean, rms, max_abs, max_force,
         max_force_raw}], ``contact_ns``, ``bias``, ``telemetry_dropped``, ``ik_failures``,
         ``expected_wkc``, ``interpolation``, ``bus_final`` {state, failed, detail, emulator}."""

@@ -122,7 +122,7 @@ def test_fault_bits_and_stop_kinds_are_the_engines_tables():
         4: "sensor_status", 5: "sensor_not_finite", 6: "sensor_range", 7: "force_limit",
         8: "sensor_stuck", 9: "source_stale", 10: "following_error", 11: "joint_limit",
         12: "watchdog", 13: "sensor_frozen", 14: "reference_limited", 15: "fd_clamped",
-        31: "stopped"}
+        16: "reply_late", 31: "stopped"}
     assert engine.WARNING_BITS == frozenset({14, 15})
     assert isinstance(engine.WARNING_BITS, frozenset)
     assert engine.STOP_KINDS == ("completed", "commanded", "shutdown", "safety",

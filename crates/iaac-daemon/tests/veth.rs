@@ -6,7 +6,9 @@
 //! row are tolerated, so a descheduled emulator thread on a loaded 2-core machine costs frames,
 //! not the run. The second test holds back one reply until the next frame arrives: that late
 //! reply must cost one cycle, not the rest of the run (as it did over ethercrab's own raw-socket
-//! task, which stopped at the first reply it could not match: 1253 of 1285 cycles lost).
+//! task, which stopped at the first reply it could not match: 1253 of 1285 cycles lost), and
+//! the link must count it late, not lost. The third holds back four in a row: the run stops, and
+//! its stop says the replies came late (a host stall), not that frames were lost.
 //!
 //! Needs root (network namespaces, raw sockets). Skipped when not root, unless `CI=true`, where
 //! it must run.
@@ -19,6 +21,7 @@ use ecat_sim::link::{self, StopFlag};
 use iaac_daemon::RunConfig;
 use iaac_engine::cycle::StopReason;
 use iaac_engine::engine::BusFinal;
+use iaac_engine::safety::Reason;
 use iaac_proto::FaultFlags;
 
 fn in_ci() -> bool {
@@ -237,42 +240,51 @@ fn the_engine_runs_the_arm_over_a_veth_pair_on_a_raw_socket() {
 /// The LRW frame (the cyclic exchange's command) whose reply the server holds back.
 const LATE_LRW: u64 = 150;
 
+/// Serves like link::raw::serve, except that the replies to LRW frames `first` to
+/// `first + count - 1` are each sent only when the next frame has come in, just before that
+/// frame's own reply (or held in turn) — late replies, each a period or two after its frame.
+/// Returns how many replies went out late.
+fn serve_late(
+    bus: &mut ecat_sim::Bus,
+    sock: &iaac_proto::PacketSocket,
+    stop: &StopFlag,
+    first: u64,
+    count: u64,
+) -> Result<u64, String> {
+    let mut buf = vec![0u8; 2048];
+    let (mut lrw, mut held, mut late) = (0u64, None::<Vec<u8>>, 0u64);
+    while !stop.is_stopped() {
+        let Some(n) = sock.recv(&mut buf).map_err(|e| e.to_string())? else {
+            continue;
+        };
+        let frame = &mut buf[..n];
+        if frame.len() < 18 || frame[6] & 0x02 != 0 {
+            continue; // a reply seen on the wire, not a request
+        }
+        let is_lrw = frame[16] == 0x0C;
+        if bus.process(frame) != Outcome::Reply {
+            continue;
+        }
+        if let Some(old) = held.take() {
+            sock.send(&old).map_err(|e| e.to_string())?;
+            late += 1;
+        }
+        if is_lrw {
+            lrw += 1;
+            if (first..first + count).contains(&lrw) {
+                held = Some(frame.to_vec());
+                continue;
+            }
+        }
+        sock.send(frame).map_err(|e| e.to_string())?;
+    }
+    Ok(late)
+}
+
 #[test]
 fn one_late_reply_costs_one_cycle() {
     let json = short_task(3);
-    // The emulator served by hand: like link::raw::serve, except that the reply to LRW frame
-    // number LATE_LRW is sent only when the next frame has come in, just before that frame's
-    // own reply — a late reply, two periods after its frame.
-    let serve: ServeFn = |bus, sock, stop| {
-        let mut buf = vec![0u8; 2048];
-        let (mut lrw, mut held, mut late) = (0u64, None::<Vec<u8>>, 0u64);
-        while !stop.is_stopped() {
-            let Some(n) = sock.recv(&mut buf).map_err(|e| e.to_string())? else {
-                continue;
-            };
-            let frame = &mut buf[..n];
-            if frame.len() < 18 || frame[6] & 0x02 != 0 {
-                continue; // a reply seen on the wire, not a request
-            }
-            let is_lrw = frame[16] == 0x0C;
-            if bus.process(frame) != Outcome::Reply {
-                continue;
-            }
-            if let Some(old) = held.take() {
-                sock.send(&old).map_err(|e| e.to_string())?;
-                late += 1;
-            }
-            if is_lrw {
-                lrw += 1;
-                if lrw == LATE_LRW {
-                    held = Some(frame.to_vec());
-                    continue;
-                }
-            }
-            sock.send(frame).map_err(|e| e.to_string())?;
-        }
-        Ok(late)
-    };
+    let serve: ServeFn = |bus, sock, stop| serve_late(bus, sock, stop, LATE_LRW, 1);
     let Some((done, late)) = run_served(&json, serve) else {
         return;
     };
@@ -284,6 +296,8 @@ fn one_late_reply_costs_one_cycle() {
     );
     assert_eq!(late, 1, "the run ended before the held reply went out");
     assert_eq!(s.reason, StopReason::Completed, "{}", s.reason);
+    // The link saw the held reply come: late, not lost.
+    assert!(r.stats.late_replies >= 1, "{:?}", r.stats);
     // The held frame is lost (its reply came two periods late); the frames after it are not
     // (over ethercrab's own raw-socket task nearly every later one was: 1253 of 1285). Other
     // replies may come late on a loaded 2-core machine (real time, debug build), each costing
@@ -291,10 +305,12 @@ fn one_late_reply_costs_one_cycle() {
     // host stalling the VM, 1 to 18 of ~740 at 250 Hz. At most a tenth: ten times below the
     // failure this test is for.
     let mut telemetry = done.telemetry;
-    let mut lost = Vec::new();
+    let (mut lost, mut late_seen) = (Vec::new(), 0);
     while let Some(sample) = telemetry.pop() {
         lost.push(sample.faults & FaultFlags::FRAME_LOST.bits() != 0);
+        late_seen += usize::from(sample.faults & FaultFlags::REPLY_LATE.bits() != 0);
     }
+    assert!(late_seen >= 1, "a cycle flags the late reply");
     assert_eq!(lost.len() as u64, r.stats.cycles, "every cycle's sample");
     let n_lost = lost.iter().filter(|l| **l).count();
     let in_a_row = lost.windows(2).filter(|w| w[0] && w[1]).count();
@@ -305,4 +321,47 @@ fn one_late_reply_costs_one_cycle() {
         lost.len()
     );
     assert!(r.stats.cycles > LATE_LRW, "{}", r.stats.cycles);
+}
+
+#[test]
+fn replies_late_in_a_row_stop_the_run_as_late_not_lost() {
+    // Four replies in a row come a period late (a far end that stalled): more than the three
+    // missing replies tolerated, so the run stops — and says the replies were late.
+    let json = short_task(3);
+    let serve: ServeFn = |bus, sock, stop| serve_late(bus, sock, stop, LATE_LRW, 4);
+    let Some((done, late)) = run_served(&json, serve) else {
+        return;
+    };
+    let r = &done.report;
+    let s = r.stop.unwrap();
+    let message = s.to_string();
+    eprintln!(
+        "late replies in a row: {} cycles, {} lost frames, {} late replies ({} sent late); \
+         stop: {message}",
+        r.stats.cycles, r.stats.lost_frames, r.stats.late_replies, late
+    );
+    // Measured with the machine loaded (load average 6 on 2 cores): replies a fraction of a
+    // millisecond late in 102 of 278 cycles besides the four held back, none lost — what the
+    // engine counted as lost frames before it told the two apart. The run may stop on such a
+    // run of late replies before the held ones: its stop says the same.
+    match s.reason {
+        StopReason::Safety(Reason::FramesLost {
+            consecutive,
+            late,
+            last_late_ns,
+            ..
+        }) => {
+            assert!(consecutive >= 4, "{message}");
+            assert_eq!(late, consecutive, "{message}");
+            assert!(last_late_ns > 0, "{message}");
+        }
+        other => panic!("{other}"),
+    }
+    assert!(
+        message.contains(" replies in a row came late (the last ")
+            && message.contains(" ms after its deadline): host stalls, not a lost link"),
+        "{message}"
+    );
+    assert!(r.stats.late_replies >= 4, "{:?}", r.stats);
+    assert_eq!(r.bus_final, BusFinal::Init);
 }

@@ -81,6 +81,7 @@ fn safety(c: &mut Criterion) {
         sensor_status: 0,
         heartbeat_age_ns: 1_000_000,
         source_age_ns: Some(1_000_000),
+        late_replies: Default::default(),
     };
     let mut n = 0u64;
     c.bench_function("safety check per cycle (all rules, all ok)", |b| {

@@ -59,6 +59,35 @@ pub trait FrameLink {
     fn reply_by(&mut self, deadline_ns: u64) {
         let _ = deadline_ns;
     }
+
+    /// The replies that arrived after the link had given their frame up (a frame reported lost
+    /// whose reply came later: late, not lost), since the last call. A link whose exchange
+    /// cannot be late (in-process, virtual time) has none, the default.
+    fn take_late_replies(&mut self) -> LateReplies {
+        LateReplies::default()
+    }
+}
+
+/// Replies a link saw after their frame's wait had ended ([`FrameLink::take_late_replies`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LateReplies {
+    /// How many.
+    pub count: u32,
+    /// How long after its wait ended the last of them was seen, ns (0 when `count` is 0).
+    pub last_after_ns: u64,
+    /// The longest any of them came after its wait ended, ns.
+    pub max_after_ns: u64,
+}
+
+impl LateReplies {
+    /// Adds `other`'s (a later batch): the counts add up, its last one is the last.
+    pub fn add(&mut self, other: Self) {
+        if other.count > 0 {
+            self.count = self.count.saturating_add(other.count);
+            self.last_after_ns = other.last_after_ns;
+            self.max_after_ns = self.max_after_ns.max(other.max_after_ns);
+        }
+    }
 }
 
 /// Builds the in-process link on the cycle thread (an emulator need not be `Send`).
@@ -188,6 +217,11 @@ impl<'sto> LinkDriver<'sto> {
     /// Tells the link when this cycle's reply stops being of use ([`FrameLink::reply_by`]).
     pub fn reply_by(&mut self, deadline_ns: u64) {
         self.link.reply_by(deadline_ns);
+    }
+
+    /// The late replies the link saw since the last call ([`FrameLink::take_late_replies`]).
+    pub fn take_late_replies(&mut self) -> LateReplies {
+        self.link.take_late_replies()
     }
 
     /// Passes every sendable frame through the link. Returns (frames sent, frames answered).

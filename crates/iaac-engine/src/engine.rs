@@ -391,12 +391,20 @@ fn session(
     let mut start_ns = None;
     let mut shutdown_sent = false;
     let mut cycles = 0u64;
+    let mut last_wake_ns = None;
     loop {
         let tick = clock.wait();
         let t0 = monotonic_ns();
         stats.record(&tick);
         let start = *start_ns.get_or_insert(tick.deadline_ns);
         let now = tick.deadline_ns - start;
+        // A wake-to-wake interval far beyond the period: the thread stood still (a host stall).
+        if let Some(last) = last_wake_ns.replace(tick.wake_ns) {
+            let beyond = tick.wake_ns.saturating_sub(last).saturating_sub(period_ns);
+            if beyond > period_ns * crate::cycle::STALL_MIN_PERIODS {
+                ctl.note_stall(now, beyond);
+            }
+        }
         if let Some(force) = &mut rings.force {
             let s = force.latest();
             inputs.external = ExternalInput {
@@ -418,8 +426,9 @@ fn session(
             ctl.command(Command::Shutdown);
             shutdown_sent = true;
         }
-        // Lock-step: the link's time moves one period per cycle (no-op on real links).
-        driver.advance(period_ns);
+        // Lock-step: the link's time moves with the cycle's, one period per cycle and the
+        // deadlines missed too (no-op on real links).
+        driver.advance(period_ns.saturating_mul(1 + tick.missed));
         if let Clock::Real(_) = clock {
             // The reply is of use until ¾ of the period after this cycle's deadline: the last
             // quarter is the cycle's own work after the exchange, so a lost frame costs this
@@ -427,6 +436,8 @@ fn session(
             driver.reply_by(clock_origin_ns + tick.deadline_ns + period_ns * 3 / 4);
         }
         inputs.bus = exchange(driver, md, &group, &layout, &mut stats);
+        inputs.late_replies = driver.take_late_replies();
+        stats.record_late_replies(inputs.late_replies.count, inputs.late_replies.max_after_ns);
         if inputs.bus == BusStatus::Ok {
             decode(md, &group, &layout, &mut inputs);
         }

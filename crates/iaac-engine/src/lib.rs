@@ -93,6 +93,7 @@
 //!         sensor_status: 0,
 //!         heartbeat_age_ns: tick.deadline_ns - last_heartbeat_ns,
 //!         source_age_ns: None,
+//!         late_replies: Default::default(),
 //!     });
 //!     assert_eq!(verdict, Verdict::Ok);
 //!     telemetry.push(&TelemetrySample {

@@ -11,7 +11,17 @@
 //! Here a reply is taken only if it answers the frame just sent (same length, same first PDU
 //! command and index — ethercrab gives every PDU a fresh index); anything else on the wire (a
 //! late reply to an earlier frame, another protocol's traffic the filter let through) is
-//! dropped and counted in [`RawLink::stale`]. So a late reply costs its own cycle only.
+//! dropped. So a late reply costs its own cycle only.
+//!
+//! # Late, not lost
+//! A cyclic frame whose reply did not come by the end of its wait is reported lost to its cycle
+//! — but the link remembers it (the last [`GIVEN_UP`] such frames). A reply that shows up later
+//! answering one of them (same length, command and index) is a *late* reply: counted in
+//! [`RawLink::late`] and handed to the engine by [`FrameLink::take_late_replies`] with how long
+//! after the end of its wait it was seen, so a host stall (replies late) is told from a lost
+//! link (no replies at all). Anything else received is counted in [`RawLink::stale`]. Frames
+//! are received before each send as well, so a late reply is seen at the start of the next
+//! exchange at the latest, not only after the next frame went out.
 //!
 //! Exchanging synchronously on the cycle thread also takes the helper thread, its async
 //! reactor and a cross-thread wake-up per frame out of the cycle's latency.
@@ -37,7 +47,7 @@ use std::time::Duration;
 
 use iaac_proto::{ETHERTYPE_ETHERCAT, PacketSocket, Receive};
 
-use crate::bus::{FrameLink, MAX_FRAME};
+use crate::bus::{FrameLink, LateReplies, MAX_FRAME};
 use crate::clock::monotonic_ns;
 
 /// Offset of the first PDU's command byte (Ethernet header 14 + EtherCAT header 2).
@@ -53,6 +63,59 @@ pub const SPIN_NS: u64 = 50_000;
 /// cycle miss the next one. Measured at 8 kHz over veth before: every lost reply slept to the
 /// bound, woke 10–30 µs after it (and now and then 850 µs), and the cycle overran.
 pub const SPIN_TO_DEADLINE_NS: u64 = 100_000;
+
+/// Cyclic frames given up (no reply by the end of their wait) that the link remembers, so a
+/// reply arriving later is recognised as late. ethercrab's PDU index is one byte: a remembered
+/// frame older than [`GIVEN_UP_MAX_AGE`] exchanges is forgotten before its index comes round.
+pub const GIVEN_UP: usize = 16;
+/// Exchanges after which a given-up frame is forgotten (a reply later than this is stale).
+pub const GIVEN_UP_MAX_AGE: u64 = 64;
+
+/// What identifies the reply to a frame: its length, our source MAC (a reply carries another)
+/// and its first PDU's command and index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FrameKey {
+    len: usize,
+    source: [u8; 6],
+    command: u8,
+    index: u8,
+}
+
+impl FrameKey {
+    /// The key of a frame we send (`None` for one too short to carry a PDU).
+    fn of(frame: &[u8]) -> Option<Self> {
+        (frame.len() > FIRST_PDU_INDEX).then(|| {
+            let mut source = [0; 6];
+            source.copy_from_slice(&frame[6..12]);
+            Self {
+                len: frame.len(),
+                source,
+                command: frame[FIRST_PDU_COMMAND],
+                index: frame[FIRST_PDU_INDEX],
+            }
+        })
+    }
+
+    /// Whether `reply` answers the frame: same length, EtherCAT, another source MAC (the first
+    /// SubDevice sets the locally-administered bit; an unchanged one is our own frame looped
+    /// back, as on `lo` or a switch mirroring it), same first PDU command and index.
+    fn answered_by(&self, reply: &[u8]) -> bool {
+        reply.len() == self.len
+            && reply.len() > FIRST_PDU_INDEX
+            && reply[6..12] != self.source
+            && reply[12..14] == ETHERTYPE_ETHERCAT.to_be_bytes()
+            && reply[FIRST_PDU_COMMAND] == self.command
+            && reply[FIRST_PDU_INDEX] == self.index
+    }
+}
+
+/// A cyclic frame given up: its key, the exchange it was sent in and when its wait ended.
+#[derive(Debug, Clone, Copy)]
+struct GivenUp {
+    key: FrameKey,
+    exchange: u64,
+    ended_ns: u64,
+}
 
 /// How long the link waits for a reply.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -74,8 +137,16 @@ pub struct RawLink {
     buf: [u8; MAX_FRAME],
     stale: u64,
     timed_out: u64,
+    late: u64,
     /// [`FrameLink::reply_by`]: no cyclic reply is awaited past this instant (`u64::MAX`: none).
     reply_by_ns: u64,
+    /// Cyclic frames given up, oldest overwritten first.
+    given_up: [Option<GivenUp>; GIVEN_UP],
+    given_up_next: usize,
+    /// Cyclic exchanges so far.
+    exchanges: u64,
+    /// Late replies not yet taken by the engine.
+    pending_late: LateReplies,
 }
 
 impl RawLink {
@@ -92,13 +163,60 @@ impl RawLink {
             buf: [0; MAX_FRAME],
             stale: 0,
             timed_out: 0,
+            late: 0,
             reply_by_ns: u64::MAX,
+            given_up: [None; GIVEN_UP],
+            given_up_next: 0,
+            exchanges: 0,
+            pending_late: LateReplies::default(),
         })
     }
 
-    /// Frames received that answered no frame in flight (late replies), so far.
+    /// Frames received that answered neither the frame in flight nor a remembered given-up one
+    /// (a reply later than [`GIVEN_UP_MAX_AGE`] exchanges, another sender's traffic), so far.
     pub const fn stale(&self) -> u64 {
         self.stale
+    }
+
+    /// Replies that answered a cyclic frame after its wait had ended (late, not lost), so far.
+    pub const fn late(&self) -> u64 {
+        self.late
+    }
+
+    /// Remembers a cyclic frame given up at `ended_ns`.
+    fn give_up(&mut self, key: FrameKey, ended_ns: u64) {
+        self.given_up[self.given_up_next] = Some(GivenUp {
+            key,
+            exchange: self.exchanges,
+            ended_ns,
+        });
+        self.given_up_next = (self.given_up_next + 1) % GIVEN_UP;
+    }
+
+    /// Files a received frame (in the scratch buffer, `len` bytes) that did not answer the
+    /// frame in flight: a late reply to a remembered given-up frame, or stale.
+    fn file_unmatched(&mut self, len: usize) {
+        let now = monotonic_ns();
+        let (exchanges, buf) = (self.exchanges, &self.buf[..len]);
+        let hit = self.given_up.iter_mut().find(|g| {
+            g.is_some_and(|g| {
+                exchanges.saturating_sub(g.exchange) <= GIVEN_UP_MAX_AGE && g.key.answered_by(buf)
+            })
+        });
+        match hit {
+            Some(slot) => {
+                let ended_ns = slot.map_or(now, |g| g.ended_ns);
+                *slot = None;
+                self.late += 1;
+                let after = now.saturating_sub(ended_ns);
+                self.pending_late.add(LateReplies {
+                    count: 1,
+                    last_after_ns: after,
+                    max_after_ns: after,
+                });
+            }
+            None => self.stale += 1,
+        }
     }
 
     /// Frames whose reply did not come within the time-out, so far.
@@ -140,20 +258,20 @@ impl RawLink {
     }
 }
 
-/// Whether `reply` answers `sent`: same length, EtherCAT, another source MAC (the first
-/// SubDevice sets the locally-administered bit; an unchanged one is our own frame looped back,
-/// as on `lo` or a switch mirroring it), same first PDU command and index.
+/// Whether `reply` answers `sent` ([`FrameKey::answered_by`]).
 fn answers(sent: &[u8], reply: &[u8]) -> bool {
-    reply.len() == sent.len()
-        && reply.len() > FIRST_PDU_INDEX
-        && reply[6..12] != sent[6..12]
-        && reply[12..14] == ETHERTYPE_ETHERCAT.to_be_bytes()
-        && reply[FIRST_PDU_COMMAND] == sent[FIRST_PDU_COMMAND]
-        && reply[FIRST_PDU_INDEX] == sent[FIRST_PDU_INDEX]
+    FrameKey::of(sent).is_some_and(|k| k.answered_by(reply))
 }
 
 impl FrameLink for RawLink {
     fn exchange(&mut self, frame: &mut [u8]) -> bool {
+        // What came since the last exchange: late replies are seen now, not after this send.
+        while let Some(len) = self.recv() {
+            self.file_unmatched(len);
+        }
+        if self.cyclic {
+            self.exchanges += 1;
+        }
         if self.socket.send(frame).ok() != Some(frame.len()) {
             return false;
         }
@@ -178,11 +296,16 @@ impl FrameLink for RawLink {
                     frame.copy_from_slice(&self.buf[..len]);
                     return true;
                 }
-                self.stale += 1;
+                self.file_unmatched(len);
             }
             let now = monotonic_ns();
             if now >= deadline {
                 self.timed_out += 1;
+                if self.cyclic
+                    && let Some(key) = FrameKey::of(frame)
+                {
+                    self.give_up(key, now);
+                }
                 return false;
             }
             if now < spin_until || deadline - now <= SPIN_TO_DEADLINE_NS {
@@ -200,10 +323,16 @@ impl FrameLink for RawLink {
         if !cyclic {
             self.reply_by_ns = u64::MAX;
         }
+        // Late replies are the cycle's: neither bring-up's frames nor the way down's count.
+        self.given_up = [None; GIVEN_UP];
     }
 
     fn reply_by(&mut self, deadline_ns: u64) {
         self.reply_by_ns = deadline_ns;
+    }
+
+    fn take_late_replies(&mut self) -> LateReplies {
+        core::mem::take(&mut self.pending_late)
     }
 }
 
@@ -292,6 +421,53 @@ mod tests {
         assert!(!link.exchange(&mut frame(0x0C, 2, 60)));
         let waited = monotonic_ns() - start;
         assert!(waited >= 50_000_000, "bring-up gave up after {waited} ns");
+    }
+
+    #[test]
+    fn a_reply_after_its_wait_is_counted_late_not_lost() {
+        let timeouts = ReplyTimeouts {
+            bringup: Duration::from_millis(50),
+            cyclic: Duration::from_millis(5),
+        };
+        let Some(mut link) = on_loopback(timeouts) else {
+            return;
+        };
+        let far_end = PacketSocket::open("lo", Receive::NonBlocking).unwrap();
+        link.set_cyclic(true);
+        // Frame 41 gets no reply within its 5 ms: lost, as far as its cycle knows.
+        let mut sent = frame(0x0C, 41, 60);
+        assert!(!link.exchange(&mut sent));
+        // Its reply comes 2 ms later (the far end marks the source MAC).
+        std::thread::sleep(Duration::from_millis(2));
+        let mut reply = sent.clone();
+        reply[6] |= 0x02;
+        far_end.send(&reply).unwrap();
+        // Another sender's frame, or a reply to a frame never sent: stale, not late.
+        let mut other = frame(0x0C, 77, 60);
+        other[6] |= 0x02;
+        far_end.send(&other).unwrap();
+        std::thread::sleep(Duration::from_millis(1));
+        // The next exchange sees both before it sends (nothing answers frame 42 either).
+        assert!(!link.exchange(&mut frame(0x0C, 42, 60)));
+        let late = link.take_late_replies();
+        assert_eq!(late.count, 1, "{late:?}");
+        assert!(
+            (2_000_000..1_000_000_000).contains(&late.last_after_ns),
+            "{late:?}"
+        );
+        assert_eq!(late.max_after_ns, late.last_after_ns);
+        assert_eq!(link.late(), 1);
+        assert!(link.stale() >= 1, "the unknown reply is stale");
+        assert_eq!(
+            link.take_late_replies(),
+            LateReplies::default(),
+            "taken once"
+        );
+        // The same reply again (a duplicate) answers nothing remembered any more.
+        far_end.send(&reply).unwrap();
+        std::thread::sleep(Duration::from_millis(1));
+        assert!(!link.exchange(&mut frame(0x0C, 43, 60)));
+        assert_eq!(link.take_late_replies().count, 0);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //!
 //! | condition | reaction |
 //! |---|---|
-//! | frames lost / working-counter errors beyond the configured *consecutive* count | controlled stop |
+//! | replies missing (lost or late) / working-counter errors beyond the configured *consecutive* count | controlled stop |
 //! | a drive in fault, or one that leaves operation enabled while it should be enabled | quick stop of all drives |
 //! | sensor status error, a NaN/inf reading, over range, stuck, a sample counter that stopped, force over its limit, stale second source | retract and stop |
 //! | following error (statusword bit 13 of an enabled drive) | controlled stop |
@@ -16,6 +16,17 @@
 //!
 //! A cycle whose frame was lost or came back with a wrong working counter carries stale data,
 //! so only the bus count, the watchdog and the second source's age are judged in it.
+//!
+//! # Late, not lost
+//! A frame without a reply by its cycle's deadline counts toward `max_lost_frames` whether its
+//! reply never comes or comes late: either way the cycle ran without fresh data, and the arm
+//! moved on the last good one. A network link tells the two apart afterwards (a late reply shows
+//! up later with the old frame's index, [`SafetyInputs::late_replies`]), so the stop says which:
+//! "4 frames lost in a row" (no reply came: the link, the far end) or "4 replies in a row came
+//! late (the last 2.3 ms after its deadline): host stalls, not a lost link". A late reply is
+//! seen in a later cycle than its frame's, so the reason of a stop is amended with the late
+//! replies that still come for the frames of its run (until the first good reply after it: a
+//! link delivers in order), and the stop record says what was known at the end of the run.
 //!
 //! Stops latch: once a stop is decided, every later verdict is a stop until [`SafetyMonitor::reset`].
 //! A later, more severe condition escalates the reaction (controlled stop < retract and stop <
@@ -26,6 +37,7 @@ use core::fmt;
 use iaac_proto::cia402::{PowerState, statusword};
 
 use crate::JOINTS;
+use crate::bus::LateReplies;
 use crate::error::Error;
 
 /// Names of the six wrench components, as messages print them.
@@ -77,16 +89,21 @@ impl fmt::Display for Reaction {
     }
 }
 
-/// Why the monitor stopped the cycle. Joints are the 0-based index into `q`; messages print
-/// them as on the arm, 1 to 7, with the index beside.
+/// Why the monitor stopped the cycle. Joints are the 0-based index into `q`; messages name them
+/// as the configuration does, "joint 1" to "joint 7", and give joint angles in degrees (the
+/// configuration's `arm.lower_deg`/`upper_deg`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Reason {
-    /// Too many frames lost in a row.
+    /// Too many frames in a row without a reply by their cycle's deadline (lost, or late).
     FramesLost {
-        /// Consecutive lost frames.
+        /// Consecutive frames without a reply in time.
         consecutive: u32,
         /// How many were tolerated.
         tolerated: u32,
+        /// Of them, how many replies came late (seen afterwards); the rest never came.
+        late: u32,
+        /// How long after its deadline the last late reply was seen, ns (0 without one).
+        last_late_ns: u64,
     },
     /// Too many working-counter errors in a row.
     WorkingCounter {
@@ -169,7 +186,8 @@ pub enum Reason {
         /// Its statusword.
         statusword: u16,
     },
-    /// A joint is outside its limits (or its position is not a number).
+    /// A joint is outside its limits (or its position is not a number). Messages print the
+    /// angles in degrees.
     JointLimit {
         /// Joint index.
         joint: u8,
@@ -254,12 +272,22 @@ impl fmt::Display for Ms {
     }
 }
 
-/// Prints a joint index as "joint 4 (q[3])".
-struct Joint(u8);
+/// Prints a joint index (0-based, into `q`) as the configuration names the joint: "joint 4" for
+/// index 3 (the fourth entry of `arm.lower_deg`).
+pub struct Joint(pub u8);
 
 impl fmt::Display for Joint {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "joint {} (q[{}])", u16::from(self.0) + 1, self.0)
+        write!(f, "joint {}", u16::from(self.0) + 1)
+    }
+}
+
+/// Prints an angle given in rad in degrees, as the configuration writes joint angles.
+struct Deg(f64);
+
+impl fmt::Display for Deg {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", Num(self.0.to_degrees(), 2))
     }
 }
 
@@ -277,12 +305,37 @@ impl fmt::Display for Reason {
             Self::FramesLost {
                 consecutive,
                 tolerated,
+                late: 0,
+                ..
             } => {
                 write!(
                     f,
                     "{consecutive} frames lost in a row (tolerated: {tolerated})"
                 )
             }
+            Self::FramesLost {
+                consecutive,
+                tolerated,
+                late,
+                last_late_ns,
+            } if late >= consecutive => write!(
+                f,
+                "{consecutive} replies in a row came late (the last {} after its deadline): \
+                 host stalls, not a lost link (tolerated: {tolerated})",
+                Ms(last_late_ns)
+            ),
+            Self::FramesLost {
+                consecutive,
+                tolerated,
+                late,
+                last_late_ns,
+            } => write!(
+                f,
+                "{consecutive} frames in a row without a reply in time: {late} replies came late \
+                 (the last {} after its deadline), {} never came (tolerated: {tolerated})",
+                Ms(last_late_ns),
+                consecutive - late
+            ),
             Self::WorkingCounter {
                 consecutive,
                 tolerated,
@@ -369,11 +422,11 @@ impl fmt::Display for Reason {
                 upper,
             } => write!(
                 f,
-                "{} at {} rad, outside its limits [{}, {}] rad",
+                "{} at {} deg, outside its limits [{}, {}] deg",
                 Joint(joint),
-                Num(value, 4),
-                Num(lower, 4),
-                Num(upper, 4)
+                Deg(value),
+                Deg(lower),
+                Deg(upper)
             ),
             Self::Watchdog { age_ns, limit_ns } => write!(
                 f,
@@ -419,7 +472,8 @@ impl Verdict {
 /// Limits and tolerances of the monitor. Validate with [`SafetyMonitor::new`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SafetyConfig {
-    /// Consecutive lost frames tolerated (0: the first lost frame stops).
+    /// Consecutive frames without a reply by their cycle's deadline tolerated, lost or late
+    /// alike (0: the first stops). A late reply counts: its cycle ran without fresh data.
     pub max_lost_frames: u32,
     /// Consecutive working-counter errors tolerated.
     pub max_wkc_errors: u32,
@@ -477,6 +531,9 @@ pub struct SafetyInputs {
     /// Age of the second force source's newest sample, ns (`u64::MAX` if there is none yet),
     /// or `None` when no second source is in use.
     pub source_age_ns: Option<u64>,
+    /// Replies to earlier cycles' frames that the link saw this cycle after their deadline
+    /// (none on an in-process link): the frames counted lost were late.
+    pub late_replies: LateReplies,
 }
 
 /// Parameter names per axis and per joint, so errors name the exact element.
@@ -578,7 +635,13 @@ impl SafetyConfig {
 #[derive(Debug, Clone)]
 pub struct SafetyMonitor {
     config: SafetyConfig,
+    /// Cycles in a row without a reply in time.
     lost_in_row: u32,
+    /// Of them, the replies seen late so far, and how late the last was.
+    late_in_row: u32,
+    last_late_ns: u64,
+    /// A frames-lost stop is latched and late replies to its run's frames may still come.
+    amending: bool,
     wkc_in_row: u32,
     last_raw: [u64; 6],
     have_last_raw: bool,
@@ -609,6 +672,9 @@ impl SafetyMonitor {
         Ok(Self {
             config,
             lost_in_row: 0,
+            late_in_row: 0,
+            last_late_ns: 0,
+            amending: false,
             wkc_in_row: 0,
             last_raw: [0; 6],
             have_last_raw: false,
@@ -640,6 +706,9 @@ impl SafetyMonitor {
     /// Clears a latched stop and every counter (after the cause was dealt with).
     pub fn reset(&mut self) {
         self.lost_in_row = 0;
+        self.late_in_row = 0;
+        self.last_late_ns = 0;
+        self.amending = false;
         self.wkc_in_row = 0;
         self.have_last_raw = false;
         self.identical_in_row = 0;
@@ -652,15 +721,35 @@ impl SafetyMonitor {
 
     /// Judges one cycle.
     pub fn check(&mut self, input: &SafetyInputs) -> Verdict {
-        let cfg = &self.config;
         let mut flags = FaultFlags::NONE;
         let mut best: Option<Reason> = None;
 
+        // Late replies answer frames of the run of missed replies (or of the one that just ended):
+        // the link delivers in order, so they come before any later frame's reply.
+        let late = input.late_replies;
+        if late.count > 0 {
+            flags.insert(FaultFlags::REPLY_LATE);
+            self.last_late_ns = late.last_after_ns;
+            self.late_in_row = self
+                .late_in_row
+                .saturating_add(late.count)
+                .min(self.lost_in_row);
+            if self.amending {
+                self.amend_frames_lost(late);
+            }
+        }
+        if input.bus == BusStatus::Ok {
+            // A good reply: whatever comes late from now on is not the stop's run's.
+            self.amending = false;
+        }
+
+        let cfg = &self.config;
         // The bus. Data of a cycle without a good frame is stale: judge only what does not
         // come over the bus.
         let data_valid = match input.bus {
             BusStatus::Ok => {
                 self.lost_in_row = 0;
+                self.late_in_row = 0;
                 self.wkc_in_row = 0;
                 true
             }
@@ -671,6 +760,12 @@ impl SafetyMonitor {
                     let r = Reason::FramesLost {
                         consecutive: self.lost_in_row,
                         tolerated: cfg.max_lost_frames,
+                        late: self.late_in_row,
+                        last_late_ns: if self.late_in_row > 0 {
+                            self.last_late_ns
+                        } else {
+                            0
+                        },
                     };
                     consider(&mut best, &mut flags, r);
                 }
@@ -842,6 +937,7 @@ impl SafetyMonitor {
             };
             if self.first.is_none() {
                 self.first = Some(stop);
+                self.amending = matches!(reason, Reason::FramesLost { .. });
             }
             match self.latched {
                 Some(l) if l.reaction >= stop.reaction => {}
@@ -855,6 +951,26 @@ impl SafetyMonitor {
         match self.latched {
             Some(stop) => Verdict::Stop(stop),
             None => Verdict::Ok,
+        }
+    }
+
+    /// Adds late replies to a latched frames-lost reason (at most one per frame of its run).
+    fn amend_frames_lost(&mut self, replies: LateReplies) {
+        for stop in [self.first.as_mut(), self.latched.as_mut()]
+            .into_iter()
+            .flatten()
+        {
+            if let Reason::FramesLost {
+                consecutive,
+                late,
+                last_late_ns,
+                ..
+            } = &mut stop.reason
+                && *late < *consecutive
+            {
+                *late = late.saturating_add(replies.count).min(*consecutive);
+                *last_late_ns = replies.last_after_ns;
+            }
         }
     }
 }
@@ -897,6 +1013,7 @@ mod tests {
             sensor_status: 0,
             heartbeat_age_ns: 1_000_000,
             source_age_ns: None,
+            late_replies: LateReplies::default(),
         }
     }
 
@@ -972,7 +1089,9 @@ mod tests {
             s.reason,
             Reason::FramesLost {
                 consecutive: 4,
-                tolerated: 3
+                tolerated: 3,
+                late: 0,
+                last_late_ns: 0,
             }
         );
         assert_eq!(
@@ -984,6 +1103,98 @@ mod tests {
         assert!(m.flags().contains(FaultFlags::STOPPED));
         m.reset();
         assert!(m.check(&good(3)).is_ok());
+    }
+
+    #[test]
+    fn late_replies_count_as_missing_and_the_stop_says_they_were_late() {
+        let lost = SafetyInputs {
+            bus: BusStatus::FrameLost,
+            ..good(0)
+        };
+        fn late(after_ns: u64) -> SafetyInputs {
+            SafetyInputs {
+                bus: BusStatus::FrameLost,
+                late_replies: LateReplies {
+                    count: 1,
+                    last_after_ns: after_ns,
+                    max_after_ns: after_ns,
+                },
+                ..good(0)
+            }
+        }
+        // A host stall: every frame's reply comes, one cycle late (seen in the next cycle).
+        let mut m = monitor();
+        assert!(m.check(&lost).is_ok());
+        for _ in 0..2 {
+            assert!(
+                m.check(&late(800_000)).is_ok(),
+                "late replies count as missing"
+            );
+            assert!(m.flags().contains(FaultFlags::REPLY_LATE));
+            assert!(m.flags().contains(FaultFlags::FRAME_LOST));
+        }
+        let s = stop_of(m.check(&late(1_500_000)));
+        assert_eq!(s.reaction, Reaction::ControlledStop);
+        // At the decision the fourth frame's reply cannot have come yet.
+        assert_eq!(
+            s.reason.to_string(),
+            "4 frames in a row without a reply in time: 3 replies came late (the last 1.5 ms \
+             after its deadline), 1 never came (tolerated: 3)"
+        );
+        // It comes in the next cycle, before that cycle's own reply: the stop is amended.
+        let after = SafetyInputs {
+            bus: BusStatus::Ok,
+            ..late(2_300_000)
+        };
+        let s = stop_of(m.check(&after));
+        assert_eq!(
+            s.reason,
+            Reason::FramesLost {
+                consecutive: 4,
+                tolerated: 3,
+                late: 4,
+                last_late_ns: 2_300_000
+            }
+        );
+        assert_eq!(
+            s.reason.to_string(),
+            "4 replies in a row came late (the last 2.3 ms after its deadline): host stalls, not \
+             a lost link (tolerated: 3)"
+        );
+        assert_eq!(m.first_stop().map(|f| f.reason), Some(s.reason));
+        // After a good reply, late replies are another run's: the record stays.
+        assert_eq!(stop_of(m.check(&late(9_000_000))).reason, s.reason);
+
+        // Lost, not late: nothing ever comes.
+        let mut m = monitor();
+        for _ in 0..3 {
+            assert!(m.check(&lost).is_ok());
+            assert!(!m.flags().contains(FaultFlags::REPLY_LATE));
+        }
+        let s = stop_of(m.check(&lost));
+        assert_eq!(
+            s.reason.to_string(),
+            "4 frames lost in a row (tolerated: 3)"
+        );
+        assert_eq!(stop_of(m.check(&good(1))).reason, s.reason);
+        // A late reply to a run below the tolerance is forgotten with the run.
+        let mut m = monitor();
+        assert!(m.check(&lost).is_ok());
+        assert!(
+            m.check(&SafetyInputs {
+                bus: BusStatus::Ok,
+                ..late(500_000)
+            })
+            .is_ok()
+        );
+        for _ in 0..3 {
+            assert!(m.check(&lost).is_ok());
+        }
+        let s = stop_of(m.check(&lost));
+        assert_eq!(
+            s.reason.to_string(),
+            "4 frames lost in a row (tolerated: 3)"
+        );
     }
 
     #[test]
@@ -1050,7 +1261,7 @@ mod tests {
         );
         assert_eq!(
             s.reason.to_string(),
-            "drive of joint 4 (q[3]) in fault (statusword 0x0218)"
+            "drive of joint 4 in fault (statusword 0x0218)"
         );
         let mut m = monitor();
         i.statuswords[3] = 0x021F; // fault reaction active
@@ -1068,7 +1279,7 @@ mod tests {
         );
         assert_eq!(
             s.reason.to_string(),
-            "drive of joint 7 (q[6]) left operation enabled: switch on disabled (statusword 0x0250)"
+            "drive of joint 7 left operation enabled: switch on disabled (statusword 0x0250)"
         );
         i.expect_enabled = false;
         assert!(
@@ -1244,7 +1455,7 @@ mod tests {
         );
         assert_eq!(
             s.reason.to_string(),
-            "following error on joint 2 (q[1]) (statusword 0x2237)"
+            "following error on joint 2 (statusword 0x2237)"
         );
         // Bit 13 of a drive that is not enabled means nothing.
         i.statuswords[1] = 0x2250;
@@ -1257,7 +1468,7 @@ mod tests {
         assert_eq!(s.reaction, Reaction::ControlledStop);
         assert_eq!(
             s.reason.to_string(),
-            "joint 5 (q[4]) at 2.9000 rad, outside its limits [-2.8000, 2.8000] rad"
+            "joint 5 at 166.16 deg, outside its limits [-160.43, 160.43] deg"
         );
         i.q[4] = f64::NAN;
         assert_eq!(

@@ -1,6 +1,12 @@
 //! Cycle statistics, kept by the cycle without allocation: count, period min/mean/max, a
-//! fixed-bin wake-up jitter histogram with percentiles, overruns, lost frames and working-counter
-//! errors, and a `Copy` [`StatsSnapshot`] for the supervisor.
+//! fixed-bin wake-up jitter histogram with percentiles, overruns, the longest stall of the cycle
+//! thread, lost frames, late replies and working-counter errors, and a `Copy` [`StatsSnapshot`]
+//! for the supervisor.
+//!
+//! A frame without a reply by its cycle's deadline is counted when it happens; if its reply
+//! shows up later (a network link tells, [`crate::bus::FrameLink::take_late_replies`]) it is a
+//! late reply, not a lost frame: [`StatsSnapshot::lost_frames`] counts the frames whose reply
+//! never came (so far), [`StatsSnapshot::late_replies`] the others.
 //!
 //! Recording a cycle is O(1) (a handful of integer updates). Percentiles walk the histogram, so
 //! [`CycleStats::snapshot`] is O(bins) ≈ 1000 additions: take it at the publishing rate (say
@@ -111,7 +117,10 @@ pub struct CycleStats {
     jitter: JitterHistogram,
     missed_deadlines: u64,
     overrun_events: u64,
-    lost_frames: u64,
+    stall_max_ns: u64,
+    unanswered: u64,
+    late_replies: u64,
+    late_max_ns: u64,
     wkc_errors: u64,
 }
 
@@ -143,8 +152,16 @@ pub struct StatsSnapshot {
     pub missed_deadlines: u64,
     /// Cycles that found their deadline already passed (each may have missed several).
     pub overrun_events: u64,
-    /// Frames that did not come back.
+    /// Longest time the cycle thread stood still beyond one period (wake-to-wake interval less
+    /// the period), ns: a host stall.
+    pub stall_max_ns: u64,
+    /// Frames whose reply never came (so far: a reply seen later makes it a late one).
     pub lost_frames: u64,
+    /// Replies that came after their cycle's reply deadline and were discarded: the frame was
+    /// not lost, the cycle ran without fresh data all the same.
+    pub late_replies: u64,
+    /// The longest a late reply came after its deadline, ns.
+    pub late_max_ns: u64,
     /// Frames that came back with a wrong working counter.
     pub wkc_errors: u64,
 }
@@ -163,7 +180,10 @@ impl CycleStats {
             jitter: JitterHistogram::new(),
             missed_deadlines: 0,
             overrun_events: 0,
-            lost_frames: 0,
+            stall_max_ns: 0,
+            unanswered: 0,
+            late_replies: 0,
+            late_max_ns: 0,
             wkc_errors: 0,
         }
     }
@@ -178,6 +198,9 @@ impl CycleStats {
             self.period_max_ns = self.period_max_ns.max(period);
             self.period_sum_ns = self.period_sum_ns.saturating_add(period);
             self.periods += 1;
+            self.stall_max_ns = self
+                .stall_max_ns
+                .max(period.saturating_sub(self.nominal_period_ns));
         }
         self.last_wake_ns = Some(tick.wake_ns);
         self.jitter.record(tick.jitter_ns());
@@ -187,10 +210,18 @@ impl CycleStats {
         }
     }
 
-    /// Counts a frame that did not come back.
+    /// Counts a frame that did not come back by its cycle's reply deadline.
     #[inline]
     pub fn record_lost_frame(&mut self) {
-        self.lost_frames += 1;
+        self.unanswered += 1;
+    }
+
+    /// Counts `count` replies that came late, the latest of them `max_after_ns` after its
+    /// deadline.
+    #[inline]
+    pub fn record_late_replies(&mut self, count: u32, max_after_ns: u64) {
+        self.late_replies += u64::from(count);
+        self.late_max_ns = self.late_max_ns.max(max_after_ns);
     }
 
     /// Counts a frame whose working counter was not the expected one.
@@ -239,7 +270,10 @@ impl CycleStats {
             jitter_overflow: self.jitter.overflow(),
             missed_deadlines: self.missed_deadlines,
             overrun_events: self.overrun_events,
-            lost_frames: self.lost_frames,
+            stall_max_ns: self.stall_max_ns,
+            lost_frames: self.unanswered.saturating_sub(self.late_replies),
+            late_replies: self.late_replies,
+            late_max_ns: self.late_max_ns,
             wkc_errors: self.wkc_errors,
         }
     }
@@ -280,6 +314,9 @@ mod tests {
         s.record(&tick(2, 1_000_000, 2_000, 0)); // period 997 µs
         s.record(&tick(5, 1_000_000, 1_500_000, 2)); // 2 missed; period 4.498 ms; jitter 1.5 ms
         s.record_lost_frame();
+        s.record_lost_frame();
+        s.record_lost_frame();
+        s.record_late_replies(2, 2_300_000); // two of the three replies came, late
         s.record_wkc_error();
         s.record_wkc_error();
         let snap = s.snapshot();
@@ -289,6 +326,9 @@ mod tests {
         assert_eq!(snap.period_mean_ns, (997_000.0 + 4_498_000.0) / 2.0);
         assert_eq!((snap.missed_deadlines, snap.overrun_events), (2, 1));
         assert_eq!((snap.lost_frames, snap.wkc_errors), (1, 2));
+        assert_eq!((snap.late_replies, snap.late_max_ns), (2, 2_300_000));
+        // The 4.498 ms between the second and third wakes: 3.498 ms beyond the period.
+        assert_eq!(snap.stall_max_ns, 3_498_000);
         assert_eq!(snap.jitter_max_ns, 1_500_000);
         assert_eq!(snap.jitter_overflow, 1);
         // Nearest rank over {2 µs, 5 µs, 1.5 ms}: median in the [5, 6) µs bin.

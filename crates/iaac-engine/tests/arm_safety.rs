@@ -6,6 +6,7 @@ mod common;
 use common::{Scheduled, Sim, config, drain};
 use ecat_sim::{AppFault, FaultEvent, FaultKind, FaultPlan, FtFault};
 use iaac_core::profile::Profile;
+use iaac_engine::bus::{FrameLink, Transport};
 use iaac_engine::cia402::Progress;
 use iaac_engine::cycle::StopReason;
 use iaac_engine::engine::{BusFinal, Engine, EngineConfig, RunReport};
@@ -91,9 +92,17 @@ fn frames_lost_beyond_the_tolerated_count_give_a_controlled_stop() {
         stop.reason,
         StopReason::Safety(Reason::FramesLost {
             consecutive: 4,
-            tolerated: 3
+            tolerated: 3,
+            late: 0,
+            last_late_ns: 0,
         })
     );
+    // An in-process link has no lateness: the frames were lost, and the stop says so.
+    assert_eq!(
+        stop.to_string(),
+        "safety: 4 frames lost in a row (tolerated: 3)"
+    );
+    assert_eq!((report.stats.late_replies, stop.stall_ns), (0, None));
     assert_eq!(stop.reaction, Reaction::ControlledStop);
     assert!(
         report.stats.lost_frames >= 4,
@@ -160,6 +169,12 @@ fn a_drive_fault_quick_stops_the_others() {
         other => panic!("{other}"),
     }
     assert_eq!(stop.reaction, Reaction::QuickStop);
+    let message = stop.to_string();
+    assert!(
+        message.starts_with("safety: drive of joint 4 in fault (statusword 0x"),
+        "{message}"
+    );
+    assert_eq!(stop.stall_ns, None, "no stall on a virtual clock");
     // The other six went through quick stop active (0x07 under mask 0x6F) and ended without
     // torque; none is left in operation enabled.
     let i = stop_index(&samples);
@@ -389,8 +404,86 @@ fn a_joint_past_its_limit_gives_a_controlled_stop() {
         }
         other => panic!("{other}"),
     }
-    assert_eq!(report.stop.unwrap().reaction, Reaction::ControlledStop);
+    let stop = report.stop.unwrap();
+    assert_eq!(stop.reaction, Reaction::ControlledStop);
+    // As the configuration writes it: joint 2, degrees (60° ± 0.057°).
+    let message = stop.to_string();
+    assert!(
+        message.starts_with("safety: joint 2 at ")
+            && message.ends_with(" deg, outside its limits [59.94, 60.06] deg"),
+        "{message}"
+    );
     assert_eq!(report.bus_final, BusFinal::Init);
+}
+
+/// The emulated link with a host stall: the exchange once bus time reaches `at_ns` takes
+/// `stall` of real time, as if the host had not run the cycle thread meanwhile.
+struct Stalling {
+    inner: Box<dyn FrameLink>,
+    now_ns: u64,
+    at_ns: u64,
+    stall: std::time::Duration,
+    stalled: bool,
+}
+
+impl FrameLink for Stalling {
+    fn exchange(&mut self, frame: &mut [u8]) -> bool {
+        if !self.stalled && self.now_ns >= self.at_ns {
+            self.stalled = true;
+            std::thread::sleep(self.stall);
+        }
+        self.inner.exchange(frame)
+    }
+    fn advance(&mut self, ns: u64) {
+        self.now_ns += ns;
+        self.inner.advance(ns);
+    }
+}
+
+#[test]
+fn a_fault_after_a_host_stall_says_the_cycle_thread_stalled() {
+    // On real time, the cycle thread stands still for 114 ms in one exchange: the clock skips
+    // the deadlines it missed and the emulated bus's time moves on with them, so the drives go
+    // 115 ms without a frame — past their SM watchdog (100 ms), which faults them.
+    let mut cfg = config(task());
+    cfg.clock = iaac_engine::engine::ClockMode::RealTime;
+    let (transport, _end) = Sim::default().transport();
+    let Transport::InProcess(make) = transport else {
+        unreachable!()
+    };
+    let stalling = move || -> Box<dyn FrameLink> {
+        Box::new(Stalling {
+            inner: make(),
+            now_ns: 0,
+            at_ns: FAULT_AT,
+            stall: std::time::Duration::from_millis(114),
+            stalled: false,
+        })
+    };
+    let engine = Engine::start(cfg, Transport::InProcess(Box::new(stalling))).unwrap();
+    let (report, _) = engine.join().unwrap();
+    let stop = report.stop.unwrap();
+    let stall = stop.stall_ns.expect("the stall is recorded with the stop");
+    assert!(
+        (113_000_000..1_000_000_000).contains(&stall),
+        "stall of {stall} ns"
+    );
+    // Measured: "safety: drive of joint 1 in fault (statusword 0x021f): the cycle thread
+    // stalled 114 ms before the drive faulted" (the field's 0x0208 once the fault reaction ends).
+    let message = stop.to_string();
+    assert!(
+        matches!(stop.reason, StopReason::Safety(Reason::DriveFault { .. })),
+        "{message}"
+    );
+    assert!(
+        message.ends_with(&format!(
+            ": the cycle thread stalled {} ms before the drive faulted",
+            (stall as f64 / 1e6).round()
+        )),
+        "{message}"
+    );
+    assert_eq!(stop.reaction, Reaction::QuickStop);
+    assert!(report.stats.stall_max_ns >= stall, "{:?}", report.stats);
 }
 
 #[test]

@@ -119,6 +119,7 @@ fn clocks_stats_safety_and_enabling_do_not_allocate_per_cycle() {
         sensor_status: 0,
         heartbeat_age_ns: 0,
         source_age_ns: Some(0),
+        late_replies: Default::default(),
     };
     let mut drives: [DriveEnabler; 7] = std::array::from_fn(|_| DriveEnabler::new(100).unwrap());
     for d in &mut drives {

@@ -41,6 +41,7 @@ fn inputs(sensor: &FtSensorModel, scales: &Scales) -> SafetyInputs {
         sensor_status: u32::from(sensor.status()),
         heartbeat_age_ns: 0,
         source_age_ns: None,
+        late_replies: Default::default(),
     }
 }
 

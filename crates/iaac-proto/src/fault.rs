@@ -8,7 +8,8 @@ pub struct FaultFlags(pub u32);
 impl FaultFlags {
     /// No bit set.
     pub const NONE: Self = Self(0);
-    /// The frame did not come back this cycle.
+    /// This cycle's frame got no reply by the cycle's reply deadline: lost, or its reply comes
+    /// late ([`FaultFlags::REPLY_LATE`] in the cycle that sees it).
     pub const FRAME_LOST: Self = Self(1 << 0);
     /// The working counter was not the expected one this cycle.
     pub const WKC_ERROR: Self = Self(1 << 1);
@@ -41,6 +42,10 @@ impl FaultFlags {
     pub const REFERENCE_LIMITED: Self = Self(1 << 14);
     /// Warning, not a fault: the desired wrench was clamped to the force limit this cycle.
     pub const FD_CLAMPED: Self = Self(1 << 15);
+    /// A reply to an earlier cycle's frame arrived after that cycle's reply deadline (and was
+    /// discarded) this cycle: the frame was not lost, its reply was late (a host or far-end
+    /// stall). Only a network link sees it; an in-process link has no lateness.
+    pub const REPLY_LATE: Self = Self(1 << 16);
     /// A stop is latched.
     pub const STOPPED: Self = Self(1 << 31);
 
@@ -95,7 +100,7 @@ impl FaultBit {
 }
 
 /// Every named bit of [`FaultFlags`], lowest first: the table handed to Python.
-pub const FAULT_BITS: [FaultBit; 17] = {
+pub const FAULT_BITS: [FaultBit; 18] = {
     const fn b(flag: FaultFlags, name: &'static str, is_warning: bool) -> FaultBit {
         FaultBit {
             flag,
@@ -121,6 +126,7 @@ pub const FAULT_BITS: [FaultBit; 17] = {
         b(F::SENSOR_FROZEN, "sensor_frozen", false),
         b(F::REFERENCE_LIMITED, "reference_limited", true),
         b(F::FD_CLAMPED, "fd_clamped", true),
+        b(F::REPLY_LATE, "reply_late", false),
         b(F::STOPPED, "stopped", false),
     ]
 };
@@ -132,7 +138,7 @@ mod tests {
     #[test]
     fn the_table_is_the_bits_the_supervisor_knows() {
         // The supervisor's bit numbering, written out (the telemetry files on disk use it).
-        let expected: [(u32, &str); 17] = [
+        let expected: [(u32, &str); 18] = [
             (0, "frame_lost"),
             (1, "wkc_error"),
             (2, "drive_fault"),
@@ -149,6 +155,7 @@ mod tests {
             (13, "sensor_frozen"),
             (14, "reference_limited"),
             (15, "fd_clamped"),
+            (16, "reply_late"),
             (31, "stopped"),
         ];
         for (b, (bit, name)) in FAULT_BITS.iter().zip(expected) {
@@ -160,7 +167,7 @@ mod tests {
             assert_eq!(acc & b.flag.bits(), 0, "{} twice", b.name);
             acc | b.flag.bits()
         });
-        assert_eq!(all, 0x8000_FFFF);
+        assert_eq!(all, 0x8001_FFFF);
         let warnings = FAULT_BITS
             .iter()
             .filter(|b| b.is_warning)

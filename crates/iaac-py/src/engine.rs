@@ -117,7 +117,10 @@ fn stats_dict<'py>(py: Python<'py>, s: &StatsSnapshot) -> PyResult<Bound<'py, Py
     d.set_item("jitter_overflow", s.jitter_overflow)?;
     d.set_item("missed_deadlines", s.missed_deadlines)?;
     d.set_item("overrun_events", s.overrun_events)?;
+    d.set_item("stall_max_ns", s.stall_max_ns)?;
     d.set_item("lost_frames", s.lost_frames)?;
+    d.set_item("late_replies", s.late_replies)?;
+    d.set_item("late_max_ns", s.late_max_ns)?;
     d.set_item("wkc_errors", s.wkc_errors)?;
     Ok(d)
 }
@@ -147,10 +150,11 @@ const fn reaction_name(r: Reaction) -> &'static str {
 fn stop_dict<'py>(py: Python<'py>, s: &StopRecord) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("kind", stop_kind(&s.reason).name())?;
-    d.set_item("message", s.reason.to_string())?;
+    d.set_item("message", s.to_string())?;
     d.set_item("reaction", reaction_name(s.reaction))?;
     d.set_item("at_ns", s.at_ns)?;
     d.set_item("phase", s.phase)?;
+    d.set_item("stall_ns", s.stall_ns)?;
     Ok(d)
 }
 

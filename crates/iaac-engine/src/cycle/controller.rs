@@ -18,7 +18,7 @@ use crate::JOINTS;
 use crate::cia402::Progress;
 use crate::limiter::ReferenceLimiter;
 use crate::pdi::Scales;
-use crate::safety::{BusStatus, SafetyInputs, SafetyMonitor, Verdict};
+use crate::safety::{BusStatus, Reason, SafetyInputs, SafetyMonitor, Verdict};
 use crate::task::{Task, TaskRunner};
 
 /// The per-cycle controller. Build it after bring-up (it needs the scales read by SDO).
@@ -67,6 +67,8 @@ pub struct Controller {
     /// How the final disable went.
     pub(super) disable: Option<Progress>,
     pub(super) last_heartbeat_ns: u64,
+    /// The last stall of the cycle thread: (bus time it ended, its length beyond one period), ns.
+    pub(super) last_stall: Option<(u64, u64)>,
     /// This cycle's bus time.
     pub(super) now_ns: u64,
     pub(super) phase_stats: [PhaseStats; MAX_PHASES],
@@ -112,6 +114,7 @@ impl Controller {
             stop: None,
             disable: None,
             last_heartbeat_ns: 0,
+            last_stall: None,
             now_ns: 0,
             phase_stats: [PhaseStats::default(); MAX_PHASES],
             contact_ns: None,
@@ -190,7 +193,7 @@ impl Controller {
             .to_rotation_matrix();
         let wrench_ok = self.force.calibrate(&reading, &flange);
         let statuswords = core::array::from_fn(|j| inputs.drives[j].statusword);
-        self.check_safety(inputs.bus, statuswords, &reading);
+        self.check_safety(inputs, statuswords, &reading);
         let drives = self.drives.step(&statuswords);
         let before = self.mode();
         self.advance_mode(&drives, &reading, &flange);
@@ -201,10 +204,16 @@ impl Controller {
     }
 
     /// The safety monitor's verdict on this cycle; a stop when it says so.
-    fn check_safety(&mut self, bus: BusStatus, statuswords: [u16; JOINTS], reading: &Reading) {
+    fn check_safety(
+        &mut self,
+        inputs: &CycleInputs,
+        statuswords: [u16; JOINTS],
+        reading: &Reading,
+    ) {
         let mode = self.mode();
+        let late_replies = inputs.late_replies;
         let verdict = self.monitor.check(&SafetyInputs {
-            bus,
+            bus: inputs.bus,
             statuswords,
             expect_enabled: mode.drives_enabled(),
             resetting_faults: mode == Mode::Enabling,
@@ -216,9 +225,17 @@ impl Controller {
             sensor_status: reading.status,
             heartbeat_age_ns: self.now_ns.saturating_sub(self.last_heartbeat_ns),
             source_age_ns: reading.age_ns,
+            late_replies,
         });
         if let Verdict::Stop(s) = verdict {
             self.begin_stop(StopReason::Safety(s.reason), s.reaction, false);
+        }
+        // The monitor amends a frames-lost reason with the late replies that came after it.
+        if let (Some(first), Some(record)) = (self.monitor.first_stop(), &mut self.stop)
+            && let (Reason::FramesLost { .. }, StopReason::Safety(r @ Reason::FramesLost { .. })) =
+                (first.reason, &mut record.reason)
+        {
+            *r = first.reason;
         }
     }
 

@@ -5,6 +5,7 @@ use super::controller::Controller;
 use super::force::Reading;
 use super::mode::Mode;
 use crate::JOINTS;
+use crate::bus::LateReplies;
 use crate::pdi::{DriveInputs, SensorInputs};
 use crate::ring::{ForceSample, TelemetrySample};
 use crate::safety::{BusStatus, FaultFlags};
@@ -33,6 +34,8 @@ pub struct CycleInputs {
     pub sensor: SensorInputs,
     /// The external force source's newest sample (read only with [`super::ForceSource::External`]).
     pub external: ExternalInput,
+    /// Replies to earlier cycles' frames the link saw late during this exchange.
+    pub late_replies: LateReplies,
 }
 
 /// One cycle's outputs to the drives.

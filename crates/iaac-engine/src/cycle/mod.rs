@@ -71,7 +71,7 @@ pub use controller::Controller;
 pub use counts::{LimitCounts, MAX_PHASES, PhaseStats};
 pub use io::{CycleInputs, CycleOutputs, ExternalInput, StepResult};
 pub use mode::Mode;
-pub use stop::{StopReason, StopRecord};
+pub use stop::{STALL_MIN_PERIODS, STALL_WINDOW_NS, StopReason, StopRecord};
 
 #[cfg(test)]
 mod external_tests;

@@ -1,5 +1,14 @@
 //! Why and how the cycle stops: the record of a stop, its decision (a more severe stop overrides
 //! a milder one in progress), and the transitions of the stop modes down to disabled drives.
+//!
+//! # A stop after a stall
+//! When the cycle thread stood still (its wake-to-wake interval more than [`STALL_MIN_PERIODS`]
+//! periods over one period: the host did not run it) and a fault stops the run within
+//! [`STALL_WINDOW_NS`] of bus time after, the record keeps the stall ([`StopRecord::stall_ns`])
+//! and its message says so: "drive of joint 1 in fault (statusword 0x0208): the cycle thread
+//! stalled 114 ms before the drive faulted". The drives saw no new target for that long (their
+//! SM watchdog, a following error, a target that jumped); the fault is the host's, not the
+//! drive's.
 
 use iaac_core::Vector6;
 
@@ -7,8 +16,14 @@ use super::controller::Controller;
 use super::drives::DriveStep;
 use super::mode::{Mode, State};
 use crate::cia402::{Goal, Progress};
-use crate::safety::{Reaction, Reason};
+use crate::safety::{Joint, Reaction, Reason};
 use crate::task::TaskFailure;
+
+/// A wake-to-wake interval longer than one period by more than this many periods is a stall of
+/// the cycle thread.
+pub const STALL_MIN_PERIODS: u64 = 10;
+/// A fault stop this long (bus time, ns) after a stall ended is recorded with it.
+pub const STALL_WINDOW_NS: u64 = 250_000_000;
 
 /// Why the cycle stopped.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,7 +61,7 @@ impl core::fmt::Display for StopReason {
             Self::Duration => f.write_str("the run reached its configured duration"),
             Self::Safety(r) => write!(f, "safety: {r}"),
             Self::EnableTimeout { joint } => {
-                write!(f, "drive {} did not enable in time", joint + 1)
+                write!(f, "drive of {} did not enable in time", Joint(*joint))
             }
             Self::IkFailed { cycles } => {
                 write!(f, "inverse kinematics failed {cycles} cycles in a row")
@@ -69,6 +84,50 @@ pub struct StopRecord {
     pub at_ns: u64,
     /// Task phase active then (the number of phases if none).
     pub phase: usize,
+    /// How long the cycle thread had stood still (beyond one period) shortly before a fault
+    /// stop, ns ([`STALL_WINDOW_NS`]); `None` without such a stall.
+    pub stall_ns: Option<u64>,
+}
+
+impl StopReason {
+    /// Whether the run was stopped by a fault (not by its end or on request).
+    pub const fn is_fault(&self) -> bool {
+        !matches!(
+            self,
+            Self::Completed | Self::Commanded | Self::Shutdown | Self::Duration
+        )
+    }
+
+    /// What happened, as "the cycle thread stalled … before ___" ends.
+    const fn event(&self) -> &'static str {
+        match self {
+            Self::Safety(Reason::DriveFault { .. }) => "the drive faulted",
+            Self::Safety(Reason::DriveDisabled { .. }) => "the drive left operation enabled",
+            Self::Safety(Reason::FollowingError { .. }) => "the following error",
+            Self::Safety(Reason::FramesLost { .. }) => "the replies went missing",
+            Self::Safety(Reason::WorkingCounter { .. }) => "the working-counter errors",
+            Self::Safety(Reason::JointLimit { .. }) => "the joint left its limits",
+            Self::IkFailed { .. } => "inverse kinematics failed",
+            _ => "this stop",
+        }
+    }
+}
+
+/// The stop's message: the reason, and the stall before it if there was one.
+impl core::fmt::Display for StopRecord {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}", self.reason)?;
+        if let Some(ns) = self.stall_ns {
+            let ms = ns as f64 / 1e6;
+            let digits = if ms >= 10.0 { 0 } else { 1 };
+            write!(
+                f,
+                ": the cycle thread stalled {ms:.digits$} ms before {}",
+                self.reason.event()
+            )?;
+        }
+        Ok(())
+    }
 }
 
 impl Controller {
@@ -87,13 +146,18 @@ impl Controller {
         {
             return;
         }
-        // Keep the first reason; escalate the reaction.
+        // Keep the first reason (and its stall); escalate the reaction.
+        let stall_ns = match self.stop {
+            Some(s) => s.stall_ns,
+            None => self.stall_before(&reason),
+        };
         let reason = self.stop.map_or(reason, |s| s.reason);
         self.stop = Some(StopRecord {
             reason,
             reaction,
             at_ns: self.now_ns,
             phase: self.task.phase(),
+            stall_ns,
         });
         // Before the drives are enabled there is nothing to move: disable at once.
         if self.mode() == Mode::Enabling {
@@ -114,6 +178,19 @@ impl Controller {
                 self.drives.set_goal(Goal::QuickStop);
             }
         }
+    }
+
+    /// The cycle thread stood still for `stall_ns` (beyond one period) until bus time `now_ns`:
+    /// a fault stop soon after is recorded with it.
+    pub fn note_stall(&mut self, now_ns: u64, stall_ns: u64) {
+        self.last_stall = Some((now_ns, stall_ns));
+    }
+
+    /// The stall a fault stop decided now follows, if any.
+    fn stall_before(&self, reason: &StopReason) -> Option<u64> {
+        let (ended_ns, stall_ns) = self.last_stall?;
+        (reason.is_fault() && self.now_ns.saturating_sub(ended_ns) <= STALL_WINDOW_NS)
+            .then_some(stall_ns)
     }
 
     fn enter_disabling(&mut self) {

@@ -88,6 +88,7 @@ pub(super) fn inputs(counts: [i32; 6]) -> CycleInputs {
             counter: None,
         },
         external: ExternalInput::default(),
+        late_replies: Default::default(),
     }
 }
 
