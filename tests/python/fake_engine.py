@@ -52,9 +52,11 @@ class Inject:
     force_spike: float = 0.0
     #: Report lost frames at these cycles.
     lost_frames: tuple[int, ...] = ()
-    #: Make every cycle this late (ns) from this time on (an overrun when > the period).
+    #: Make every cycle this late (ns) from this time on (an overrun when > the period) ...
     late_at: float | None = None
     late_ns: int = 0
+    #: ... for this many cycles (None: to the end).
+    late_cycles: int | None = None
 
 
 class FakeEngine:
@@ -87,8 +89,9 @@ class FakeEngine:
         self._queue: list[NDArray[np.void]] = []
         self._commands: list[eng.Command] = []
         self._status: dict[str, Any] = {k: None for k in eng.STATUS_KEYS}
-        self._status.update(mode="enabling", cycles=0, overruns=0, lost_frames=0, wkc_errors=0,
-                            faults=0, telemetry_dropped=0, finished=False, time_ns=0)
+        self._status.update(mode="enabling", cycles=0, overruns=0, missed_deadlines=0,
+                            lost_frames=0, late_replies=0, wkc_errors=0, faults=0,
+                            telemetry_dropped=0, finished=False, time_ns=0)
         self._stop: dict[str, Any] | None = None
         self._thread: threading.Thread | None = None
         self._done = threading.Event()
@@ -186,14 +189,20 @@ class FakeEngine:
         starts: list[int] = []
         n = 0
         overruns = 0
+        missed_total = 0
+        late_left = self.inject.late_cycles
         lost = 0
         while True:
             t_ns = n * period_ns
             t = t_ns * 1e-9
             late = self.inject.late_ns if (self.inject.late_at is not None
-                                           and t >= self.inject.late_at) else 0
+                                           and t >= self.inject.late_at
+                                           and (late_left is None or late_left > 0)) else 0
+            if late and late_left is not None:
+                late_left -= 1
             missed = int(late // period_ns)
             overruns += missed > 0
+            missed_total += missed
             with self._lock:
                 cmds, self._commands = self._commands, []
             faults = 0
@@ -334,8 +343,8 @@ class FakeEngine:
                     self._status.update(
                         mode=mode, phase=phase if phase >= 0 else None,
                         phase_starts_ns=list(starts),
-                        time_ns=t_ns, cycles=n, overruns=overruns, lost_frames=lost,
-                        faults=faults)
+                        time_ns=t_ns, cycles=n, overruns=overruns,
+                        missed_deadlines=missed_total, lost_frames=lost, faults=faults)
                 if self.pace:
                     ahead = wall0 + n * self.dt - time.monotonic()
                     if ahead > 0:

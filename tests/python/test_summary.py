@@ -50,14 +50,15 @@ def test_cycle_statistics() -> None:
     s = block(1000)
     s["wake_ns"][500] += 2_500_000  # woke 2.5 ms late: an overrun, 2 deadlines missed
     s["missed"][500] = 2
-    s["faults"][[10, 11, 12]] = 1  # lost frames
+    s["faults"][[10, 11, 12]] = 1  # no reply in time ...
+    s["faults"][[11, 12]] |= 1 << 16  # ... of which the replies of two came late
     s["faults"][20] = 2  # a WKC error
     s = np.delete(s, [700, 701])  # two samples dropped
     acc = summary.SummaryAccumulator([2], ["hold"])
     acc.add(s, np.zeros(s.size, dtype=np.int64))
     c = acc.result().cycles
     assert (c.count, c.gaps, c.overruns, c.missed_deadlines) == (998, 2, 1, 2)
-    assert (c.lost_frames, c.wkc_errors) == (3, 1)
+    assert (c.lost_frames, c.late_replies, c.wkc_errors) == (1, 2, 1)
     assert c.jitter_percentiles_us["p50"] == pytest.approx(10.0)
     assert c.jitter_max_us == pytest.approx(2510.0)
     assert c.period_percentiles_us["p50"] == pytest.approx(1000.0)

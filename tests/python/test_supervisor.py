@@ -101,6 +101,47 @@ def test_lost_frames_and_overruns_reach_the_summary(tmp_path: Path) -> None:
     assert c["jitter_max_us"] == pytest.approx(1500.0)
 
 
+@pytest.mark.parametrize(("late_cycles", "warned"), [(5, False), (40, True)])
+def test_the_summary_warns_when_more_than_a_thousandth_of_the_deadlines_were_missed(
+        tmp_path: Path, late_cycles: int, warned: bool) -> None:
+    # 1.5 ms late at 1 kHz: one deadline missed per late cycle, in a run of ~13 000 cycles —
+    # 5 missed is 0.04 %, 40 is 0.3 %.
+    cfg = paper_config("virtual")
+    fake = FakeEngine(cfg, inject=Inject(late_at=8.0, late_ns=1_500_000, late_cycles=late_cycles))
+    console = quiet()
+    assert status_of(Supervisor(cfg, fake, options(tmp_path), console)) == Exit.OK
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    c = summary["cycles"]
+    assert c["missed_deadlines"] == late_cycles and c["count"] > 10_000
+    text = " ".join(console.export_text().split())
+    if warned:
+        [w] = summary["warnings"]
+        assert w.startswith(f"missed {late_cycles} of {c['count'] + late_cycles} deadlines (")
+        assert "isolate a CPU" in w and "SCHED_FIFO" in w and "cyclictest" in w
+        assert 'see README, "On a real network card"' in w
+        assert "warning: missed" in text and "On a real network card" in text
+    else:
+        assert summary["warnings"] == []
+        assert "warning" not in text and "On a real network card" not in text
+
+
+def test_the_live_status_warns_above_a_thousandth_of_the_deadlines_missed() -> None:
+    from iaac.run.status import status_table
+
+    def shown(missed: int) -> str:
+        c = Console(record=True, width=300)
+        c.print(status_table({"mode": "running", "phase": 0, "time_ns": 1, "cycles": 10_000,
+                              "missed_deadlines": missed, "late_replies": 2}, None, [2],
+                             ["hold"]))
+        return c.export_text()
+
+    assert "late replies 2" in shown(0)
+    assert "warning" not in shown(10), "0.1 % is not more than 0.1 %"
+    text = shown(11)
+    assert "warning" in text and "missed 11 of 10011 deadlines" in text
+    assert "On a real network card" in text
+
+
 def test_an_engine_that_does_not_start_exits_3_with_a_stop_record(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cfg = paper_config("virtual")

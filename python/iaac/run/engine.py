@@ -22,11 +22,13 @@ Contract of an :class:`EngineHandle`:
 - ``status()`` a snapshot dict (keys in :data:`STATUS_KEYS`: ``mode``, ``phase`` (index or
   None), ``phase_starts_ns`` (the bus time each phase so far began, in order: a phase shorter
   than the supervisor's polling period is still recorded exactly), ``time_ns``, ``cycles``,
-  ``overruns``, ``lost_frames``, ``wkc_errors``, ``faults`` (bits), ``telemetry_dropped``,
+  ``overruns``, ``missed_deadlines``, ``lost_frames`` (no reply ever came), ``late_replies`` (a
+  reply came after its cycle's deadline), ``wkc_errors``, ``faults`` (bits), ``telemetry_dropped``,
   ``finished``).
 - ``stop_reason()`` None while running, then a dict: ``kind`` (one of :data:`STOP_KINDS`),
   ``message``, ``reaction`` (``"controlled"``, ``"retract"``, ``"quick_stop"`` or None),
-  ``at_ns``, ``phase``.
+  ``at_ns``, ``phase``, and from the native engine ``stall_ns`` (how long the cycle thread
+  stood still just before a fault stop, else None).
 - ``join(timeout)`` waits for the cycle thread to end (True) or the timeout (False).
 """
 
@@ -68,8 +70,8 @@ __all__ = [
 
 #: Keys of an :meth:`EngineHandle.status` snapshot.
 STATUS_KEYS: tuple[str, ...] = (
-    "mode", "phase", "phase_starts_ns", "time_ns", "cycles", "overruns", "lost_frames",
-    "wkc_errors", "faults", "telemetry_dropped", "finished")
+    "mode", "phase", "phase_starts_ns", "time_ns", "cycles", "overruns", "missed_deadlines",
+    "lost_frames", "late_replies", "wkc_errors", "faults", "telemetry_dropped", "finished")
 
 #: Kinds of stop; the first three are not faults. The engine's own table (crates/iaac-proto),
 #: not a copy.
@@ -255,7 +257,9 @@ class NativeEngine:
             "time_ns": time_ns,
             "cycles": int(stats["cycles"]),
             "overruns": int(stats["overrun_events"]),
+            "missed_deadlines": int(stats["missed_deadlines"]),
             "lost_frames": int(stats["lost_frames"]),
+            "late_replies": int(stats["late_replies"]),
             "wkc_errors": int(stats["wkc_errors"]),
             "faults": faults,
             "telemetry_dropped": int(report["telemetry_dropped"]) if report else 0,

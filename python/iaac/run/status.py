@@ -10,8 +10,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
+from rich.markup import escape
 
 from iaac.run.engine import fault_names
+from iaac.run.summary import deadline_warning
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -45,7 +47,11 @@ def status_table(status: dict[str, Any], sample: NDArray[np.void] | None,
             t.add_row(_AXES[a], f"{f:+8.3f}  fd {fd:+8.3f}  error {f - fd:+8.4f}")
     t.add_row("cycles", f"{status.get('cycles', 0)}  overruns {status.get('overruns', 0)}  "
                         f"lost frames {status.get('lost_frames', 0)}  "
+                        f"late replies {status.get('late_replies') or 0}  "
                         f"WKC errors {status.get('wkc_errors', 0)}")
+    warning = deadline_warning(status.get("missed_deadlines") or 0, status.get("cycles") or 0)
+    if warning is not None:
+        t.add_row("warning", f"[bold yellow]{escape(warning)}[/bold yellow]")
     faults = int(status.get("faults") or 0)
     names = [n for n in fault_names(faults) if n != "stopped"]
     t.add_row("faults", "[bold red]" + ", ".join(names) + "[/bold red]" if names else "none")

@@ -13,8 +13,13 @@ Definitions (per sample, on the force axes, filtered force ``f`` against ``fd``)
   on (the ramp-down and retract) belong to no phase;
 - cycles: count (samples recorded), gaps (cycle numbers missing from the record: samples dropped
   or lost before the file), overruns (cycles that woke after one or more deadlines had passed,
-  ``missed > 0``) and missed deadlines (their sum), lost frames and working-counter errors (cycles
-  with those fault bits);
+  ``missed > 0``) and missed deadlines (their sum), late replies (cycles with the ``reply_late``
+  bit: a reply to an earlier frame came after its deadline), lost frames (cycles with
+  ``frame_lost``, no reply in time, less the late replies: no reply ever came) and
+  working-counter errors (cycles with that bit);
+- warnings: more than :data:`MISSED_DEADLINES_WARN` of the deadlines missed (missed deadlines
+  over the deadlines that passed, cycles run plus missed), with the real-time advice of the
+  README's "On a real network card" (:func:`deadline_warning`, which the live status shows too);
 - period: differences of consecutive wake times (ns), its percentiles; jitter: wake time minus
   deadline (``wake_ns − time_ns``, the cycle's lateness), its percentiles;
 - force sensor (a run on the CAN source, :mod:`iaac.can`): the reader's frames and bad frames by
@@ -41,11 +46,13 @@ if TYPE_CHECKING:
     from iaac.run.telemetry import Recording
 
 __all__ = [
+    "MISSED_DEADLINES_WARN",
     "PERCENTILES",
     "CycleStats",
     "PhaseError",
     "Summary",
     "SummaryAccumulator",
+    "deadline_warning",
     "render",
     "summarize",
     "write_json",
@@ -58,6 +65,22 @@ _FRAME_LOST = 1 << 0
 #: ``force_age_ns`` of a cycle that used no external sample.
 _NO_AGE = 2**64 - 1
 _WKC_ERROR = 1 << 1
+_REPLY_LATE = 1 << 16
+#: Above this fraction of the deadlines missed, the summary and the live status warn.
+MISSED_DEADLINES_WARN = 0.001
+
+
+def deadline_warning(missed: int, cycles: int) -> str | None:
+    """The warning for a run that missed ``missed`` deadlines while running ``cycles`` cycles,
+    or None when at most :data:`MISSED_DEADLINES_WARN` of the deadlines (cycles + missed) were
+    missed."""
+    missed, cycles = int(missed or 0), int(cycles or 0)
+    deadlines = cycles + missed
+    if deadlines == 0 or missed <= MISSED_DEADLINES_WARN * deadlines:
+        return None
+    return (f"missed {missed} of {deadlines} deadlines ({100.0 * missed / deadlines:.2g} %): the "
+            'host did not run the cycle in time; see README, "On a real network card" (isolate '
+            "a CPU, SCHED_FIFO, cyclictest)")
 #: Warning bits (FaultFlags): the reference held to its motion bound; fd clamped to the limit.
 _REFERENCE_LIMITED = 1 << 14
 _FD_CLAMPED = 1 << 15
@@ -88,6 +111,7 @@ class CycleStats:
     overruns: int
     missed_deadlines: int
     lost_frames: int
+    late_replies: int
     wkc_errors: int
     period_mean_us: float
     period_min_us: float
@@ -117,6 +141,8 @@ class Summary:
     #: (drained after the recording stopped) and ``error`` (why it stopped: a full disk), else
     #: empty.
     telemetry: dict[str, Any] = field(default_factory=dict)
+    #: What the run should not have done though it went on (:func:`deadline_warning`).
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
@@ -136,6 +162,7 @@ class Summary:
             "exit_status": self.exit_status,
             "limits": dict(self.limits),
             "telemetry": dict(self.telemetry),
+            "warnings": list(self.warnings),
         }
         if self.force_sensor is not None:
             out["force_sensor"] = num(self.force_sensor)
@@ -238,11 +265,13 @@ class SummaryAccumulator:
         period = np.diff(wake).astype(np.float64) * 1e-3
         jitter = (wake - t).astype(np.float64) * 1e-3
         gaps = int(np.sum(np.maximum(np.diff(cycle) - 1, 0))) if cycle.size > 1 else 0
+        late = int(np.count_nonzero(faults & _REPLY_LATE))
         cycles = CycleStats(
             count=int(cycle.size), gaps=gaps,
             overruns=int(np.count_nonzero(missed > 0)),
             missed_deadlines=int(missed.sum()),
-            lost_frames=int(np.count_nonzero(faults & _FRAME_LOST)),
+            lost_frames=max(int(np.count_nonzero(faults & _FRAME_LOST)) - late, 0),
+            late_replies=late,
             wkc_errors=int(np.count_nonzero(faults & _WKC_ERROR)),
             period_mean_us=float(period.mean()) if period.size else math.nan,
             period_min_us=float(period.min()) if period.size else math.nan,
@@ -253,8 +282,10 @@ class SummaryAccumulator:
         duration = float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0
         limits = {"reference_limited_cycles": int(np.count_nonzero(faults & _REFERENCE_LIMITED)),
                   "fd_clamped_cycles": int(np.count_nonzero(faults & _FD_CLAMPED))}
+        warning = deadline_warning(cycles.missed_deadlines, cycles.count)
         return Summary(tuple(phases), cycles, stop, duration, dict(files or {}), exit_status,
-                       force_sensor, limits, dict(telemetry or {}))
+                       force_sensor, limits, dict(telemetry or {}),
+                       () if warning is None else (warning,))
 
 
 def _phase_names(rec: Recording) -> list[str]:
@@ -320,7 +351,8 @@ def render(summary: Summary, console: Console | None = None) -> None:
     ct.add_column("", justify="right")
     ct.add_row("cycles", f"{c.count} ({summary.duration:.3f} s)")
     ct.add_row("overruns (missed deadlines)", f"{c.overruns} ({c.missed_deadlines})")
-    ct.add_row("lost frames / WKC errors", f"{c.lost_frames} / {c.wkc_errors}")
+    ct.add_row("lost frames / late replies / WKC errors",
+               f"{c.lost_frames} / {c.late_replies} / {c.wkc_errors}")
     ct.add_row("samples missing from the record", str(c.gaps))
     ct.add_row("period mean [min, max]",
                f"{_f(c.period_mean_us, '.2f')} µs [{_f(c.period_min_us, '.1f')}, "
@@ -337,6 +369,8 @@ def render(summary: Summary, console: Console | None = None) -> None:
         ct.add_row("cycles with xr held to its motion bound / fd clamped",
                    f"{lim.get('reference_limited_cycles', 0)} / {lim.get('fd_clamped_cycles', 0)}")
     console.print(ct)
+    for w in summary.warnings:
+        console.print(f"[bold yellow]warning:[/bold yellow] {escape(w)}")
     if summary.force_sensor is not None:
         _render_force_sensor(summary.force_sensor, console)
     stop = summary.stop
