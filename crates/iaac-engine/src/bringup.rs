@@ -192,7 +192,7 @@ pub fn discover(
 fn role_name(joint: Option<usize>) -> String {
     joint.map_or_else(
         || "force/torque sensor".into(),
-        |j| format!("drive {}", j + 1),
+        |j| format!("drive of joint {}", j + 1),
     )
 }
 

@@ -42,7 +42,7 @@ pub enum Error {
         position: usize,
         /// Its name from the SII.
         name: String,
-        /// What it should have been (`drive 3`, `force/torque sensor`).
+        /// What it should have been (`drive of joint 3`, `force/torque sensor`).
         role: String,
         /// Vendor id read.
         vendor: u32,
@@ -56,7 +56,7 @@ pub enum Error {
     /// An SDO transfer to a SubDevice failed (abort or mailbox error).
     #[error("sdo {access} {index:#06x}:{sub} on {device} failed: {detail}")]
     Sdo {
-        /// The device (`drive 3`, `force/torque sensor`).
+        /// The device (`drive of joint 3`, `force/torque sensor`).
         device: String,
         /// `read` or `write`.
         access: &'static str,
@@ -144,6 +144,25 @@ pub(crate) fn last_errno() -> i32 {
 // The value checks are iaac-core's: the same refusal, the same words, with `?` lifting the core
 // error into `Error::Core` where a function returns this crate's `Result`.
 pub(crate) use iaac_core::error::{finite, positive};
+
+/// Refuses a value that is not finite or not > 0; `allowed` says so with the unit
+/// (`"a value > 0 m/s"`).
+pub(crate) fn positive_in(
+    parameter: &'static str,
+    value: f64,
+    allowed: &'static str,
+) -> crate::Result<f64> {
+    let value = finite(parameter, value)?;
+    if value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
+            parameter,
+            value,
+            allowed,
+        }))
+    }
+}
 
 /// Refuses an integer outside `lo..=hi`; `allowed` spells the range for the message.
 pub(crate) fn in_range_u64(

@@ -52,11 +52,23 @@ impl ReferenceLimits {
     /// # Errors
     /// A limit that is not finite or not > 0.
     pub fn validate(&self) -> crate::Result<()> {
-        use crate::error::positive;
-        positive("reference.speed", self.speed)?;
-        positive("reference.angular_speed", self.angular_speed)?;
-        positive("reference.acceleration", self.acceleration)?;
-        positive("reference.angular_acceleration", self.angular_acceleration)?;
+        use crate::error::positive_in;
+        positive_in("reference.speed", self.speed, "a value > 0 m/s")?;
+        positive_in(
+            "reference.angular_speed",
+            self.angular_speed,
+            "a value > 0 rad/s",
+        )?;
+        positive_in(
+            "reference.acceleration",
+            self.acceleration,
+            "a value > 0 m/s²",
+        )?;
+        positive_in(
+            "reference.angular_acceleration",
+            self.angular_acceleration,
+            "a value > 0 rad/s²",
+        )?;
         Ok(())
     }
 }

@@ -73,21 +73,9 @@ pub struct Task {
     force_axis: usize,
 }
 
-fn check_positive(parameter: &'static str, v: f64) -> crate::Result<f64> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else if !v.is_finite() {
-        Err(Error::Core(iaac_core::Error::NotFinite {
-            parameter,
-            value: v,
-        }))
-    } else {
-        Err(Error::Core(iaac_core::Error::OutOfRange {
-            parameter,
-            value: v,
-            allowed: "a value > 0",
-        }))
-    }
+/// Refuses a value that is not finite or not > 0; `allowed` names the unit.
+fn check_positive(parameter: &'static str, v: f64, allowed: &'static str) -> crate::Result<f64> {
+    crate::error::positive_in(parameter, v, allowed)
 }
 
 impl Task {
@@ -121,22 +109,22 @@ impl Task {
                     contact_force,
                     max_distance,
                 } => {
-                    check_positive("approach.speed", *speed)?;
-                    check_positive("approach.contact_force", *contact_force)?;
-                    check_positive("approach.max_distance", *max_distance)?;
+                    check_positive("approach.speed", *speed, "a value > 0 m/s")?;
+                    check_positive("approach.contact_force", *contact_force, "a value > 0 N")?;
+                    check_positive("approach.max_distance", *max_distance, "a value > 0 m")?;
                     let n = direction.iter().map(|d| d * d).sum::<f64>().sqrt();
-                    check_positive("approach.direction (norm)", n)?;
+                    check_positive("approach.direction (norm)", n, "a non-zero vector")?;
                     direction.iter_mut().for_each(|d| *d /= n);
                 }
                 Phase::Hold { duration, .. } => {
-                    check_positive("hold.duration", *duration)?;
+                    check_positive("hold.duration", *duration, "a value > 0 s")?;
                 }
                 Phase::Move {
                     displacement,
                     duration,
                     ..
                 } => {
-                    check_positive("move.duration", *duration)?;
+                    check_positive("move.duration", *duration, "a value > 0 s")?;
                     for d in displacement.iter() {
                         if !d.is_finite() {
                             return Err(Error::Core(iaac_core::Error::NotFinite {

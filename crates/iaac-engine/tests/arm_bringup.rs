@@ -123,7 +123,7 @@ fn a_sensor_where_a_drive_belongs_is_refused_by_identity() {
             ..
         } => {
             assert_eq!((position, product, expected_product), (0, 0x6, 0x402));
-            assert_eq!(role, "drive 1");
+            assert_eq!(role, "drive of joint 1");
         }
         other => panic!("{other}"),
     }

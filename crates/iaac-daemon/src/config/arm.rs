@@ -39,12 +39,12 @@ impl Arm {
             ("arm.elbow_to_wrist", self.elbow_to_wrist),
             ("arm.wrist_to_flange", self.wrist_to_flange),
         ] {
-            ranged(key, v, 0.0, 2.0, (true, false))?;
+            ranged(key, v, 0.0, 2.0, (true, false), "m")?;
         }
-        ranged("arm.tool", self.tool, 0.0, 1.0, (false, false))?;
+        ranged("arm.tool", self.tool, 0.0, 1.0, (false, false), "m")?;
         for j in 0..JOINTS {
-            let lo = ranged(&format!("arm.lower_deg[{j}]"), self.lower_deg[j], -360.0, 360.0, (false, false))?;
-            let hi = ranged(&format!("arm.upper_deg[{j}]"), self.upper_deg[j], -360.0, 360.0, (false, false))?;
+            let lo = ranged(&format!("arm.lower_deg[{j}]"), self.lower_deg[j], -360.0, 360.0, (false, false), "deg")?;
+            let hi = ranged(&format!("arm.upper_deg[{j}]"), self.upper_deg[j], -360.0, 360.0, (false, false), "deg")?;
             if hi <= lo {
                 return Err(ConfigError::new(
                     format!("arm.upper_deg[{j}]"),
@@ -58,6 +58,7 @@ impl Arm {
                 0.0,
                 3600.0,
                 (true, false),
+                "deg/s",
             )?;
         }
         self.model().map(|_| ())

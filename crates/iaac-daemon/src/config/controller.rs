@@ -142,7 +142,7 @@ impl Filter {
 
     fn check(&self, rate_hz: f64, unchecked: bool) -> ConfigResult<()> {
         let nyquist = rate_hz / 2.0;
-        let cutoff = |c: f64| ranged("controller.filter.cutoff_hz", c, 0.0, nyquist, (true, true));
+        let cutoff = |c: f64| ranged("controller.filter.cutoff_hz", c, 0.0, nyquist, (true, true), "Hz");
         match *self {
             Self::None {} => {}
             Self::FirstOrder { cutoff_hz } => {
@@ -248,15 +248,15 @@ impl Controller {
             }
         }
         for i in 0..6 {
-            positive(&format!("controller.m[{i}]"), self.m.get(i))?;
-            positive(&format!("controller.b[{i}]"), self.b.get(i))?;
-            ranged(&format!("controller.k[{i}]"), self.k.get(i), 0.0, f64::INFINITY, (false, true))?;
-            ranged(&format!("controller.ki[{i}]"), self.ki.get(i), 0.0, f64::INFINITY, (false, true))?;
+            positive(&format!("controller.m[{i}]"), self.m.get(i), "")?;
+            positive(&format!("controller.b[{i}]"), self.b.get(i), "")?;
+            ranged(&format!("controller.k[{i}]"), self.k.get(i), 0.0, f64::INFINITY, (false, true), "")?;
+            ranged(&format!("controller.ki[{i}]"), self.ki.get(i), 0.0, f64::INFINITY, (false, true), "")?;
             let u = self.u_max.get(i);
             if !(u > 0.0) {
                 return Err(ConfigError::new(format!("controller.u_max[{i}]"), num(u), "a number > 0, or \"inf\""));
             }
-            positive(&format!("controller.ke[{i}]"), self.ke.get(i))?;
+            positive(&format!("controller.ke[{i}]"), self.ke.get(i), "N/m")?;
         }
         if self.realization == RealizationName::Direct
             && let Some(i) = (0..6).find(|&i| self.u_max.get(i).is_finite())

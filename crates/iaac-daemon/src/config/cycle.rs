@@ -58,6 +58,7 @@ impl Cycle {
             MIN_RATE_HZ,
             MAX_RATE_HZ,
             (false, false),
+            "Hz",
         )?;
         let period_us = 1e6 / rate;
         if (period_us - period_us.round()).abs() > 1e-6 {
@@ -74,7 +75,7 @@ impl Cycle {
                 ),
             ));
         }
-        ranged("cycle.duration", self.duration, 0.0, 1e6, (false, false))?;
+        ranged("cycle.duration", self.duration, 0.0, 1e6, (false, false), "s")?;
         if self.fifo_priority != 0 {
             whole("cycle.fifo_priority", self.fifo_priority, 1, 99)?;
         }

@@ -148,8 +148,9 @@ pub fn nearest<'a>(given: &str, allowed: &[&'a str]) -> Option<&'a str> {
     })
 }
 
-/// Refuses a value that is not finite or outside [`lo`, `hi`] (either end open), by key.
-pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool)) -> ConfigResult<f64> {
+/// Refuses a value that is not finite or outside [`lo`, `hi`] (either end open), by key; the
+/// range is given in the key's `unit` as the file writes it (`"m/s"`, `"deg"`; `""` for none).
+pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool), unit: &str) -> ConfigResult<f64> {
     let above = if open.0 { x > lo } else { x >= lo };
     let below = if open.1 { x < hi } else { x <= hi };
     if x.is_finite() && above && below {
@@ -157,16 +158,17 @@ pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool)) -> Config
     }
     let left = if open.0 { '(' } else { '[' };
     let right = if open.1 || hi.is_infinite() { ')' } else { ']' };
+    let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
     Err(ConfigError::new(
         key,
         num(x),
-        format!("{left}{}, {}{right}", num(lo), num(hi)),
+        format!("{left}{}, {}{right}{unit}", num(lo), num(hi)),
     ))
 }
 
-/// Refuses a value that is not finite and > 0.
-pub fn positive(key: &str, x: f64) -> ConfigResult<f64> {
-    ranged(key, x, 0.0, f64::INFINITY, (true, true))
+/// Refuses a value that is not finite and > 0 (in `unit`, as [`ranged`]).
+pub fn positive(key: &str, x: f64, unit: &str) -> ConfigResult<f64> {
+    ranged(key, x, 0.0, f64::INFINITY, (true, true), unit)
 }
 
 /// Refuses a whole number outside [`lo`, `hi`].

@@ -27,7 +27,7 @@ pub struct Telemetry {
 
 impl Telemetry {
     pub(super) fn check(&self) -> ConfigResult<()> {
-        ranged("telemetry.flush_period", self.flush_period, 0.01, MAX_FLUSH_PERIOD, (false, false))?;
+        ranged("telemetry.flush_period", self.flush_period, 0.01, MAX_FLUSH_PERIOD, (false, false), "s")?;
         Ok(())
     }
 }
@@ -51,7 +51,7 @@ impl Api {
                 "a path of at most 107 bytes (the AF_UNIX limit)",
             ));
         }
-        ranged("api.heartbeat_period", self.heartbeat_period, 0.001, 10.0, (false, false))?;
+        ranged("api.heartbeat_period", self.heartbeat_period, 0.001, 10.0, (false, false), "s")?;
         Ok(())
     }
 }

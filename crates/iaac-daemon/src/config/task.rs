@@ -111,7 +111,7 @@ pub struct TaskSpec {
 }
 
 fn speed(key: &str, v: f64) -> ConfigResult<f64> {
-    ranged(key, v, 0.0, MAX_TASK_SPEED, (true, false))
+    ranged(key, v, 0.0, MAX_TASK_SPEED, (true, false), "m/s")
 }
 
 impl TaskSpec {
@@ -142,11 +142,11 @@ impl TaskSpec {
                         ));
                     }
                     speed(&key("speed"), *v)?;
-                    ranged(&key("contact_force"), *contact_force, 0.0, f64::INFINITY, (true, true))?;
-                    ranged(&key("timeout"), *timeout, 0.0, 3600.0, (true, false))?;
+                    ranged(&key("contact_force"), *contact_force, 0.0, f64::INFINITY, (true, true), "N")?;
+                    ranged(&key("timeout"), *timeout, 0.0, 3600.0, (true, false), "s")?;
                 }
                 Phase::Hold { duration, fd } => {
-                    ranged(&key("duration"), *duration, 0.0, 1e6, (true, false))?;
+                    ranged(&key("duration"), *duration, 0.0, 1e6, (true, false), "s")?;
                     build(fd, &key("fd"))?;
                 }
                 Phase::Move {

@@ -60,6 +60,26 @@ fn wrong_types_and_values_name_the_key_the_value_and_the_range() {
 }
 
 #[test]
+fn ranges_are_given_in_the_units_the_file_writes() {
+    for (text, message) in [
+        ("[safety]\nretract_speed = 1\n", "safety.retract_speed = 1 is invalid; allowed: (0, 0.25] m/s"),
+        (
+            "[arm]\njoint_speed_limit_deg_s = [90, 90, 90, 90, 90, 0, 90]\n",
+            "arm.joint_speed_limit_deg_s[5] = 0 is invalid; allowed: (0, 3600] deg/s",
+        ),
+        ("[safety]\nforce_limit = [50, 50, -1, 5, 5, 5]\n", "safety.force_limit[2] = -1 is invalid; allowed: (0, inf) N"),
+        ("[safety]\nforce_limit = [50, 50, 50, 5, 0, 5]\n", "safety.force_limit[4] = 0 is invalid; allowed: (0, inf) N·m"),
+        ("[safety]\njoint_limit_margin_deg = 50\n", "safety.joint_limit_margin_deg = 50 is invalid; allowed: [0, 45] deg"),
+        ("[cycle]\nrate_hz = 0.5\n", "cycle.rate_hz = 0.5 is invalid; allowed: [1, 20000] Hz"),
+    ] {
+        assert_eq!(refused(text).message, message);
+    }
+    // Joints as the file counts them: joint 2 is the second entry, arm.lower_deg[1].
+    let e = refused("[bus.emulator.world]\ninitial_deg = [0, 150, 0, 60, 0, 60, 0]\n");
+    assert!(e.message.ends_with("[-120, 120] deg (arm.lower_deg, arm.upper_deg of joint 2)"), "{}", e.message);
+}
+
+#[test]
 fn the_rate_must_have_a_whole_number_of_microseconds() {
     let e = refused("[cycle]\nrate_hz = 3200.0\n");
     assert_eq!(e.key, "cycle.rate_hz");

@@ -8,7 +8,7 @@ use nalgebra::Matrix3;
 use super::force::Filter;
 use crate::Error;
 use crate::JOINTS;
-use crate::error::{finite, positive};
+use crate::error::finite;
 use crate::limiter::ReferenceLimits;
 use crate::safety::SafetyConfig;
 
@@ -140,7 +140,7 @@ impl CycleConfig {
         self.reference.validate()?;
         self.sensor.validate()?;
         for v in self.joint_speed_limit {
-            positive("joint_speed_limit", v)?;
+            crate::error::positive_in("joint_speed_limit", v, "a value > 0 rad/s")?;
         }
         self.stop.validate()?;
         at_least_one_cycle("enable_timeout_cycles", self.enable_timeout_cycles)?;
@@ -223,13 +223,14 @@ impl SensorConfig {
 impl StopConfig {
     /// Positive ramp time and speed, a distance ≥ 0, at least a cycle for the drives.
     fn validate(&self) -> crate::Result<()> {
-        positive("stop.force_ramp_s", self.force_ramp_s)?;
-        positive("stop.retract_speed", self.retract_speed)?;
+        use crate::error::positive_in;
+        positive_in("stop.force_ramp_s", self.force_ramp_s, "a value > 0 s")?;
+        positive_in("stop.retract_speed", self.retract_speed, "a value > 0 m/s")?;
         if !(self.retract_distance.is_finite() && self.retract_distance >= 0.0) {
             return Err(Error::Core(iaac_core::Error::OutOfRange {
                 parameter: "stop.retract_distance",
                 value: self.retract_distance,
-                allowed: "a value >= 0",
+                allowed: "a value >= 0 m",
             }));
         }
         at_least_one_cycle("stop.drive_timeout_cycles", self.drive_timeout_cycles)

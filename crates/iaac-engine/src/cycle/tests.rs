@@ -275,11 +275,17 @@ fn gains_set_by_command_reach_the_law() {
 fn configuration_errors_name_the_parameter() {
     let mut cfg = config();
     cfg.joint_speed_limit[4] = 0.0;
+    assert_eq!(
+        cfg.validate().unwrap_err().to_string(),
+        "parameter `joint_speed_limit` = 0 is out of range; allowed: a value > 0 rad/s"
+    );
+    let mut cfg = config();
+    cfg.stop.retract_speed = -0.01;
     assert!(
         cfg.validate()
             .unwrap_err()
             .to_string()
-            .contains("joint_speed_limit")
+            .ends_with("allowed: a value > 0 m/s")
     );
     let mut cfg = config();
     cfg.sensor.rotation[(0, 0)] = 2.0;
