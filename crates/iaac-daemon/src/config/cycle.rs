@@ -81,6 +81,7 @@ impl Cycle {
             MIN_RATE_HZ,
             MAX_RATE_HZ,
             (false, false),
+            "Hz",
         )?;
         let period = self.period_ns();
         if interpolation_period(period).is_err() {
@@ -101,7 +102,7 @@ impl Cycle {
                 ),
             ));
         }
-        ranged("cycle.duration", self.duration, 0.0, 1e6, (false, false))?;
+        ranged("cycle.duration", self.duration, 0.0, 1e6, (false, false), "s")?;
         // 0 is the normal scheduler; 1 to 99 are SCHED_FIFO's priorities.
         whole("cycle.fifo_priority", self.fifo_priority, 0, MAX_FIFO_PRIORITY as u64)?;
         for (i, c) in self.cpus.iter().enumerate() {

@@ -201,7 +201,9 @@ pub(super) fn note(key: &str, low: f64, high: f64, open: (bool, bool), integer: 
 }
 
 /// Refuses a value that is not finite or outside [`lo`, `hi`] (either end open), by key.
-pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool)) -> ConfigResult<f64> {
+/// The range is given in the key's `unit` as the file writes it (`"m/s"`, `"deg"`; `""` for
+/// none).
+pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool), unit: &str) -> ConfigResult<f64> {
     note(key, lo, hi, open, false);
     let above = if open.0 { x > lo } else { x >= lo };
     let below = if open.1 { x < hi } else { x <= hi };
@@ -210,30 +212,31 @@ pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool)) -> Config
     }
     let left = if open.0 { '(' } else { '[' };
     let right = if open.1 || hi.is_infinite() { ')' } else { ']' };
+    let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
     Err(ConfigError::new(
         key,
         num(x),
-        format!("{left}{}, {}{right}", num(lo), num(hi)),
+        format!("{left}{}, {}{right}{unit}", num(lo), num(hi)),
     ))
 }
 
-/// Refuses an angular quantity in degrees (a speed, an acceleration) outside (0, `hi`], or so
-/// small that it is 0 in radians, the unit the engine takes it in.
-pub fn positive_degrees(key: &str, x: f64, hi: f64) -> ConfigResult<f64> {
-    ranged(key, x, 0.0, hi, (true, false))?;
+/// Refuses an angular quantity in degrees (a speed, an acceleration: `unit`) outside (0, `hi`],
+/// or so small that it is 0 in radians, the unit the engine takes it in.
+pub fn positive_degrees(key: &str, x: f64, hi: f64, unit: &str) -> ConfigResult<f64> {
+    ranged(key, x, 0.0, hi, (true, false), unit)?;
     if x.to_radians() > 0.0 {
         return Ok(x);
     }
     Err(ConfigError::new(
         key,
         num(x),
-        format!("(0, {}], and not 0 once in radians (the engine's unit)", num(hi)),
+        format!("(0, {}] {unit}, and not 0 once in radians (the engine's unit)", num(hi)),
     ))
 }
 
-/// Refuses a value that is not finite and > 0.
-pub fn positive(key: &str, x: f64) -> ConfigResult<f64> {
-    ranged(key, x, 0.0, f64::INFINITY, (true, true))
+/// Refuses a value that is not finite and > 0 (in `unit`, as [`ranged`]).
+pub fn positive(key: &str, x: f64, unit: &str) -> ConfigResult<f64> {
+    ranged(key, x, 0.0, f64::INFINITY, (true, true), unit)
 }
 
 /// Refuses a whole number outside [`lo`, `hi`].

@@ -75,7 +75,7 @@ pub use counts::{LimitCounts, MAX_PHASES, PhaseStats};
 pub use io::{CycleInputs, CycleOutputs, CycleState, ExternalInput, StepResult};
 pub use mode::Mode;
 pub use ramp::S_MAX;
-pub use stop::{StopReason, StopRecord};
+pub use stop::{STALL_MIN_PERIODS, STALL_WINDOW_NS, StopReason, StopRecord};
 
 #[cfg(test)]
 mod external_tests;
