@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import gc
 import io
 import json
 import math
@@ -425,10 +426,10 @@ def _threads() -> list[str]:
     '[controller.filter]\nkind = "first_order"\ncutoff_hz = 30.0\n',
 ])
 def test_constructing_the_engine_starts_no_bus_and_no_thread(text: str) -> None:
+    gc.collect()  # engines an earlier test left for the collector join their threads now
     before = _threads()
     engine = _core.Engine(_core.RunConfig.from_toml('[cycle]\nclock = "virtual"\n' + text))
-    assert _threads() == before
-    assert "iaac-cycle" not in _threads()
+    assert _threads() == before, "no thread started (not the cycle's, not the bus's)"
     assert not engine.finished
     assert engine.stats()["cycles"] == 0 and len(engine.drain()) == 0
     with pytest.raises(RuntimeError, match="not running"):
