@@ -46,15 +46,22 @@
 //! - `io`: what a cycle takes ([`CycleInputs`]) and gives ([`StepResult`]);
 //! - `controller`: the [`Controller`]'s state, construction, reports and [`Controller::step`];
 //! - `force`: the reading, the wrench in the task frame, its filter and the tare's bias;
-//! - `mode`: the modes and the state each carries, the start-up transitions;
+//! - `mode`: the modes and the state each carries (types);
+//! - `startup`: the start-up modes' transitions (enabling → taring → ready → running);
 //! - `setpoint`: the running task's setpoint and the fd clamp;
 //! - `reference`: the law, the limited reference and the inverse kinematics;
-//! - `stop`: the stop's decision and record, the stop modes' transitions;
+//! - `stop`: why a run stopped, its reason and record (types);
+//! - `stopping`: the stop's decision and the stop modes' transitions;
 //! - `drives`: the seven CiA 402 enablers stepped together;
 //! - `command`: the supervisor's commands;
 //! - `ramp`: how a live command comes into force — fd and the gains along a smooth transition
-//!   over `command_ramp_s`, never a step;
+//!   over `command_ramp_s`, never a step (the transitions' state); `ramping`: the cycle
+//!   stepping them;
 //! - `counts`: per-phase force-error statistics and what the limits did.
+//!
+//! The facets of the controller (`startup`, `stopping`, `ramping`, `setpoint`, `reference`) are
+//! `impl Controller` blocks that take the types they step from the type-only modules, so no
+//! module imports one that imports it back.
 
 mod command;
 mod config;
@@ -65,9 +72,12 @@ mod force;
 mod io;
 mod mode;
 mod ramp;
+mod ramping;
 mod reference;
 mod setpoint;
+mod startup;
 mod stop;
+mod stopping;
 
 pub use config::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
 pub use controller::Controller;
