@@ -7,6 +7,7 @@ empty file, a directory in place of the file."""
 
 from __future__ import annotations
 
+import gc
 import random
 import re
 from collections.abc import Iterator
@@ -110,6 +111,13 @@ def test_hundreds_of_mutated_files_through_iaac_run_end_in_a_status(
             assert len(lines[0]) <= MAX_LINE + 100, lines[0][:MAX_LINE]
         seen[status] = seen.get(status, 0) + 1
     assert seen.get(Exit.USAGE, 0) > RUN_FILES // 2, seen
+    # Every run returned with its engine ended: no accepted file makes a stop that never ends.
+    gc.collect()
+    assert "iaac-cycle" not in _threads()
+
+
+def _threads() -> list[str]:
+    return [Path(t, "comm").read_text().strip() for t in Path("/proc/self/task").iterdir()]
 
 
 def test_a_directory_or_a_missing_file_is_refused_naming_the_option(

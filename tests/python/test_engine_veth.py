@@ -130,7 +130,7 @@ def _short_task_toml() -> str:
     text = config.DEFAULT_TOML.replace("max_lost_frames = 3 ", "max_lost_frames = 20 ")
     text = text.replace("rate_hz = 1000.0 ", "rate_hz = 250.0 ")
     text = re.sub(r"(\[controller\.filter\][^\n]*\n)kind = \"fir\"\n(?:cutoff_hz|taps|window)"
-                  r"[^\n]*\n(?:(?:taps|window)[^\n]*\n)*", r'\1kind = "none"\n', text)
+                  r"[^\n]*\n(?:(?:taps|window|attenuation_db)[^\n]*\n)*", r'\1kind = "none"\n', text)
     text = text.replace("png = true", "png = false")
     phases = """
 [[task.phases]]

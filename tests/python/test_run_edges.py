@@ -19,6 +19,7 @@ from iaac._cli.exits import EXIT_TABLE, Exit
 from iaac.cli import main
 from iaac.run import engine, telemetry
 from netns import unavailable
+from supervised import wait_for
 
 ENV = {**os.environ, "COLUMNS": "120"}
 
@@ -182,6 +183,17 @@ def _assert_clean_signal_stop(proc: subprocess.Popen[str], tele: Path, summary: 
         assert rec["faults"][-1] & (1 << 31)
 
 
+def _catches(pid: int, signum: int) -> bool:
+    """Whether process ``pid`` has a handler for ``signum`` (its SigCgt mask)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    mask = next(int(line.split()[1], 16) for line in status.splitlines()
+                if line.startswith("SigCgt:"))
+    return bool(mask >> (signum - 1) & 1)
+
+
 def _daemon(tmp_path: Path, *argv: str) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [sys.executable, "-m", "iaac", "run", "--socket", "", "--telemetry",
@@ -211,8 +223,13 @@ def test_a_signal_while_the_configuration_loads_is_a_clean_stop_before_the_bus(
 def test_a_signal_during_bring_up_enabling_or_the_run_is_a_clean_stop(
         tmp_path: Path, after_s: float) -> None:
     proc = _daemon(tmp_path)
+    # Nothing catches a signal before the interpreter runs iaac's first line (a loaded host
+    # may take longer than 0.5 s to get there): from the latch on, whatever the signal meets.
+    started = time.monotonic()
+    wait_for(lambda: _catches(proc.pid, signal.SIGTERM) or proc.poll() is not None, 60,
+             "the daemon's signal latch")
     with contextlib.suppress(subprocess.TimeoutExpired):
-        proc.wait(after_s)  # the stimulus: a signal this long after the start, whatever it met
+        proc.wait(max(0.0, after_s - (time.monotonic() - started)))  # the stimulus's time
     proc.send_signal(signal.SIGTERM)
     _assert_clean_signal_stop(proc, tmp_path / "t.mcap", tmp_path / "s.json")
 

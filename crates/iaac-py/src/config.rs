@@ -110,6 +110,13 @@ impl PyRunConfig {
         self.inner.longest_run_s()
     }
 
+    /// The longest a stop takes once decided, s (the force ramp, the retract, the drives'
+    /// timeouts): what the supervisor waits for before it calls the engine stuck.
+    #[getter]
+    fn longest_stop_s(&self) -> f64 {
+        self.inner.longest_stop_s()
+    }
+
     /// The force loop's −3 dB bandwidth on `axis` (0 to 5), Hz.
     fn force_bandwidth_hz(&self, py: Python<'_>, axis: usize) -> PyResult<f64> {
         check_axis(axis)?;

@@ -56,6 +56,10 @@ from iaac.run.telemetry import TelemetryWriter
 __all__ = ["Outcome", "RunOptions", "Supervisor", "run"]
 
 
+#: Seconds a stop may overrun the configuration's longest before the engine is called stuck.
+STOP_MARGIN_S = 10.0
+
+
 @dataclass(frozen=True)
 class RunOptions:
     """How the supervisor runs (what ``iaac run``'s options give, over the configuration).
@@ -64,7 +68,8 @@ class RunOptions:
     ``socket``: API socket ("" none; None: the configuration's); ``duration``: stop after this
     much bus time (s; None: the configuration's, 0 none); ``live``: live status (None: on a TTY);
     ``drain_period``: seconds between drains; ``stop_timeout``: seconds to wait for the engine
-    to finish after a stop before giving up; ``signals``: take SIGINT/SIGTERM over for the run
+    to finish after a stop before giving up (None: the configuration's longest stop — force
+    ramp, retract, the drives' timeouts — plus :data:`STOP_MARGIN_S`); ``signals``: take SIGINT/SIGTERM over for the run
     (``latch``: a latch the caller installed earlier, so a signal during start-up counts too);
     ``exit_status``: how the stop record maps to the command's exit status, recorded in the
     summary and the telemetry (None: not recorded).
@@ -76,7 +81,7 @@ class RunOptions:
     duration: float | None = None
     live: bool | None = None
     drain_period: float = 0.02
-    stop_timeout: float = 30.0
+    stop_timeout: float | None = None
     signals: bool = True
     latch: SignalLatch | None = None
     exit_status: Callable[[dict[str, Any] | None], int] | None = None
@@ -110,6 +115,9 @@ class Supervisor:
         self._config = config
         self.engine = engine
         self.options = options or RunOptions()
+        self._stop_timeout = (config.native.longest_stop_s + STOP_MARGIN_S
+                              if self.options.stop_timeout is None
+                              else self.options.stop_timeout)
         self.console = console or Console(file=sys.stdout, highlight=False)
         self._lock = threading.RLock()  # engine calls
         self._wlock = threading.RLock()  # telemetry writer calls (long: never under _lock)
@@ -498,7 +506,7 @@ class Supervisor:
                 # watchdog would, later) and wait for it before passing the error on.
                 with contextlib.suppress(Exception):
                     self._send(eng.Shutdown())
-                    self.engine.join(self.options.stop_timeout)
+                    self.engine.join(self._stop_timeout)
                 raise
             finally:
                 self._heartbeat_stop.set()
@@ -531,7 +539,7 @@ class Supervisor:
             with self._lock:
                 st = self.engine.status()
             if st.get("finished"):
-                return bool(self.engine.join(self.options.stop_timeout))
+                return bool(self.engine.join(self._stop_timeout))
             if self._drain_error is not None:
                 raise self._drain_error
             self._watch_can()
@@ -542,7 +550,7 @@ class Supervisor:
             if duration_ns and not self._stop_sent and int(st.get("time_ns") or 0) >= duration_ns:
                 self._request_stop("duration", eng.Stop())
             if self._stop_sent and give_up_at is None:
-                give_up_at = time.monotonic() + self.options.stop_timeout
+                give_up_at = time.monotonic() + self._stop_timeout
             if give_up_at is not None and time.monotonic() > give_up_at:
                 return False
             self._wake.wait(hb)
@@ -571,7 +579,7 @@ class Supervisor:
         if not finished or stop is None:
             return {"kind": "error", "reaction": None, "at_ns": self._last_status.get("time_ns"),
                     "phase": self._last_status.get("phase"),
-                    "message": (f"the engine did not finish within {self.options.stop_timeout:g}"
+                    "message": (f"the engine did not finish within {self._stop_timeout:g}"
                                 " s of the stop" if not finished else
                                 "the engine ended without a stop record")}
         stop = dict(stop)

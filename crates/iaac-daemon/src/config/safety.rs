@@ -1,6 +1,7 @@
 //! `[safety]`: the limits the cycle's safety monitor and its bounds hold, and how a stop is
 //! carried out.
 
+use iaac_engine::cycle::MAX_RETRACT_S;
 use serde::{Deserialize, Serialize};
 
 use super::error::{ConfigError, ConfigResult, note, num, positive, positive_degrees, ranged, whole};
@@ -64,6 +65,11 @@ impl Safety {
         }
     }
 
+    /// How long the retract of a stop takes, s: its distance at its speed.
+    pub fn retract_time(&self) -> f64 {
+        self.retract_distance / self.retract_speed
+    }
+
     pub(super) fn check(&self) -> ConfigResult<()> {
         for i in 0..6 {
             let unit = if i < 3 { "N" } else { "N·m" };
@@ -104,6 +110,18 @@ impl Safety {
         ranged("safety.force_ramp_time", self.force_ramp_time, 0.0, 60.0, (true, false), "s")?;
         ranged("safety.retract_distance", self.retract_distance, 0.0, 0.5, (false, false), "m")?;
         ranged("safety.retract_speed", self.retract_speed, 0.0, 0.25, (true, false), "m/s")?;
+        if self.retract_time() > MAX_RETRACT_S {
+            return Err(ConfigError::new(
+                "safety.retract_speed",
+                num(self.retract_speed),
+                format!(
+                    "(0, 0.25] m/s, and fast enough to retract safety.retract_distance = {} m \
+                     within {} s",
+                    num(self.retract_distance),
+                    num(MAX_RETRACT_S)
+                ),
+            ));
+        }
         ranged("safety.enable_timeout", self.enable_timeout, 0.0, 60.0, (true, false), "s")?;
         whole("safety.ik_failures_tolerated", self.ik_failures_tolerated, 0, 1_000_000)?;
         Ok(())

@@ -275,3 +275,14 @@ fn the_command_ramp_time_is_the_tasks_loading_time_or_the_files() {
         assert!(e.to_string().contains("api.command_ramp_time"), "{bad}: {e}");
     }
 }
+
+#[test]
+fn a_retract_too_slow_to_end_is_refused_by_its_speed() {
+    // 10 mm at 2e-14 m/s would take 5e11 s: a stop that never ends.
+    let e = refused("[safety]\nretract_speed = 2e-14\n");
+    assert_eq!(e.key, "safety.retract_speed");
+    assert!(e.allowed.contains("within 60 s"), "{}", e.message);
+    assert!(engine_refuses(|c| c.safety.retract_speed = 2e-14));
+    // 0.5 m at 0.01 m/s is 50 s: accepted.
+    assert!(RunConfig::from_toml("[safety]\nretract_distance = 0.5\nretract_speed = 0.01\n").is_ok());
+}

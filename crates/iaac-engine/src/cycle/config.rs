@@ -84,6 +84,10 @@ pub struct StopConfig {
     pub drive_timeout_cycles: u32,
 }
 
+/// The longest a retract may take (distance over speed), s: a stop that ends, on any
+/// configuration, in a time the supervisor can wait for.
+pub const MAX_RETRACT_S: f64 = 60.0;
+
 impl Default for StopConfig {
     /// 0.5 s ramp, 10 mm retract at 20 mm/s, 1000 cycles for the drives.
     fn default() -> Self {
@@ -237,6 +241,14 @@ impl StopConfig {
                 parameter: "stop.retract_distance",
                 value: self.retract_distance,
                 allowed: "a value >= 0 m",
+            }));
+        }
+        let retract_s = self.retract_distance / self.retract_speed;
+        if retract_s > MAX_RETRACT_S {
+            return Err(Error::Core(iaac_core::Error::Conflict {
+                parameter: "stop.retract_speed",
+                other: "stop.retract_distance",
+                reason: "the retract would take longer than 60 s (MAX_RETRACT_S)",
             }));
         }
         at_least_one_cycle("stop.drive_timeout_cycles", self.drive_timeout_cycles)

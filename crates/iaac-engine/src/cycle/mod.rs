@@ -79,7 +79,7 @@ mod startup;
 mod stop;
 mod stopping;
 
-pub use config::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
+pub use config::{CycleConfig, FilterConfig, ForceSource, MAX_RETRACT_S, SensorConfig, StopConfig};
 pub use controller::Controller;
 pub use counts::{LimitCounts, MAX_PHASES, PhaseStats};
 pub use io::{CycleInputs, CycleOutputs, CycleState, ExternalInput, StepResult};
