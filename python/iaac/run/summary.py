@@ -181,7 +181,8 @@ class SummaryAccumulator:
         c["error"].append(np.asarray(f - fd, dtype=np.float64))
         if "force_age_ns" in (samples.dtype.names or ()):
             age = np.asarray(samples["force_age_ns"])
-            c["age"].append(age[age != _NO_AGE].astype(np.float64))
+            age = age[age != _NO_AGE].astype(np.float64)  # the engine's "none"
+            c["age"].append(age[np.isfinite(age)])  # a recording's (NaN)
 
     def force_age_us(self) -> dict[str, float]:
         """Percentiles (p50, p99) and max of the external force sample's age at use, µs."""

@@ -212,7 +212,8 @@ class Supervisor:
         w = self._writer
         return {"file": self._telemetry_path(),
                 "samples_written": w.samples_written if w is not None else 0,
-                "samples_unrecorded": self._samples_unrecorded,
+                "samples_unrecorded": self._samples_unrecorded + (
+                    w.samples_lost if w is not None else 0),
                 "error": self._telemetry_error}
 
     def _close_telemetry(self, stop: dict[str, Any], summary: Summary,

@@ -1,104 +1,97 @@
-"""Telemetry: every cycle's sample recorded to an MCAP file, read back, and plotted.
+"""Telemetry: every cycle's sample recorded to an MCAP file, read back, recovered, plotted.
 
-:class:`TelemetryWriter` writes what the supervisor drains from the engine. The file opens in the
-mcap readers and in Foxglove: JSON messages (``message_encoding = "json"``) with a JSON Schema
-each (``schema encoding = "jsonschema"``). Channels:
+:class:`TelemetryWriter` writes what the supervisor drains from the engine, through the Foxglove
+SDK's MCAP writer (``foxglove-sdk``): chunked, each chunk zstd-compressed and followed by its
+message indexes, and at the end a summary section with statistics, chunk indexes and the schemas.
+The schema of every topic is in :mod:`iaac.run.schemas` (docs/telemetry.md lists them):
 
-- ``/iaac/telemetry``: one message per cycle, the sample's fields (``time_ns``, ``q``,
-  ``wrench_filtered``, ``fd``, …, ``phase``: the task phase index of the cycle), log time = the run's start (Unix ns) + the sample's bus time;
+- ``/iaac/telemetry``: one message per cycle (protobuf ``iaac.TelemetrySample``), log time =
+  the run's start (Unix ns) + the sample's bus time;
 - ``/iaac/config``: the run's configuration, once, first;
-- ``/iaac/phase``: a task phase began (``phase``, ``name``, ``start_ns`` in bus time);
-- ``/iaac/event``: what the supervisor did (API commands, signals), with a ``kind``;
-- ``/iaac/stop``: the stop/summary record, last (``stop`` = the engine's stop reason, ``summary``,
-  ``exit_status``).
+- ``/robot_description``: the arm's URDF (:func:`iaac.run.scene.urdf`), once;
+- ``/tf``: the arm's link frames (``foxglove.FrameTransforms``) from the measured joints, and
+  ``/iaac/scene``: the measured and desired force at the tool tip (``foxglove.SceneUpdate``),
+  both at ``scene_rate_hz`` (50 Hz);
+- ``/iaac/surface``: the surface where the run knows it (the emulated world), once;
+- ``/iaac/phase``: a task phase began; ``/iaac/event``: what the supervisor did (API commands,
+  signals); ``/iaac/stop``: the stop/summary record, last.
 
-The schema of the sample carries its NumPy dtype (``x-numpy-dtype``), so :func:`load` rebuilds
-the exact structured array.
+Crash safety: a chunk is closed and handed to the OS (with its message indexes) every
+``flush_period`` (≤ 1 s), so a chunk never spans more than one flush period, and a writer killed
+with SIGKILL leaves a file whose every closed chunk is readable: it loses at most the samples of
+its last flush period (plus what the engine had not handed over yet). :func:`load` reads such a
+file as it is; :func:`recover` (``iaac telemetry recover FILE``) rewrites it as a complete,
+indexed one.
 
-Crash safety: the file is written without chunks (each message goes to the file as its own
-record) and the file is flushed to the OS at least every ``flush_period`` (≤ 1 s), so a writer
-killed with SIGKILL leaves a file whose every complete record is readable: it loses at most the
-samples of its last flush period (plus what the engine had not handed over yet). Chunking with
-zstd would make the file ~10× smaller, but the mcap writer closes a chunk only when it is full,
-and a chunk that is not closed is lost whole. :func:`load` reads a complete file and a truncated
-one alike (``Recording.complete`` says which).
+A write error (the disk full) is raised as :class:`OSError` from the call that met it; the
+samples of the chunk that could not be written are counted in :attr:`TelemetryWriter.samples_lost`.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from iaac.run import scene, schemas
+
 __all__ = [
     "CHANNELS",
+    "LiveSink",
     "Recording",
+    "RecoverError",
     "TelemetryWriter",
     "load",
     "plot",
-    "sample_schema",
+    "recover",
 ]
 
 #: Topic of each channel.
 CHANNELS: dict[str, str] = {
     "telemetry": "/iaac/telemetry",
     "config": "/iaac/config",
+    "robot_description": "/robot_description",
+    "tf": "/tf",
+    "scene": "/iaac/scene",
+    "surface": "/iaac/surface",
     "phase": "/iaac/phase",
     "event": "/iaac/event",
     "stop": "/iaac/stop",
 }
 
-_JSON_TYPES = {"u": "integer", "i": "integer", "f": "number", "b": "boolean"}
+#: Schema name of each JSON channel (Foxglove recognises the foxglove.* ones by name).
+_SCHEMA_NAMES: dict[str, str] = {
+    "config": "iaac.RunConfig", "robot_description": "std_msgs/String",
+    "tf": "foxglove.FrameTransforms", "scene": "foxglove.SceneUpdate",
+    "surface": "foxglove.SceneUpdate", "phase": "iaac.Phase", "event": "iaac.Event",
+    "stop": "iaac.Stop",
+}
 
-_OBJECT_SCHEMA = json.dumps({"type": "object"}).encode()
-
-
-def _dtype_fields(dtype: np.dtype[Any]) -> list[tuple[str, str, int]]:
-    """``(name, element type string, count)`` per field of a structured dtype."""
-    out = []
-    for name in dtype.names or ():
-        sub = dtype.fields[name][0]  # type: ignore[index]
-        base, shape = (sub.base, sub.shape) if sub.shape else (sub, ())
-        count = int(np.prod(shape)) if shape else 1
-        if len(shape) > 1:
-            raise ValueError(f"field {name!r} has shape {shape}; only scalars and vectors")
-        out.append((name, base.str, count if shape else 0))
-    return out
+_NONE_U64 = 2**64 - 1
 
 
-def sample_schema(dtype: np.dtype[Any]) -> dict[str, Any]:
-    """The JSON Schema of one sample of the structured ``dtype`` (with ``x-numpy-dtype``: the
-    ``[name, type, count]`` triples, count 0 for a scalar)."""
-    props: dict[str, Any] = {}
-    for name, typ, count in _dtype_fields(dtype):
-        item = {"type": _JSON_TYPES[np.dtype(typ).kind]}
-        props[name] = item if count == 0 else {
-            "type": "array", "items": item, "minItems": count, "maxItems": count}
-    return {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "iaac.TelemetrySample",
-        "description": "One control cycle of the iaac engine (task-frame vectors x, y, z, rx, "
-                       "ry, rz; forces fx … tz; SI units; times in ns of bus time).",
-        "type": "object",
-        "properties": props,
-        "required": list(props),
-        "x-numpy-dtype": [list(f) for f in _dtype_fields(dtype)],
-    }
+class LiveSink(Protocol):
+    """Where the writer hands every message too (the live server, :mod:`iaac.run.live`)."""
+
+    def advertise(self, key: str, topic: str, encoding: str, schema_name: str,
+                  schema_encoding: str, schema: bytes) -> None: ...
+
+    def publish(self, key: str, messages: list[tuple[int, bytes]]) -> None: ...
 
 
 def _jsonable(x: Any) -> Any:
-    """Plain JSON data; non-finite floats as the strings "nan", "inf", "-inf"."""
+    """Plain JSON data; a non-finite float as null (a number that is not one)."""
     if isinstance(x, float):
-        if math.isfinite(x):
-            return x
-        return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+        return x if math.isfinite(x) else None
     if isinstance(x, Mapping):
         return {str(k): _jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
@@ -114,133 +107,277 @@ def _dumps(obj: Any) -> bytes:
     return json.dumps(_jsonable(obj), separators=(",", ":"), allow_nan=False).encode()
 
 
+class _File:
+    """The file under the SDK's writer: remembers the first OS error, so that the caller gets
+    it (the SDK reports a failed write as its own error, without the errno)."""
+
+    def __init__(self, f: IO[bytes]) -> None:
+        self._f = f
+        self.error: OSError | None = None
+
+    def write(self, data: bytes) -> int:
+        if self.error is not None:
+            raise self.error
+        try:
+            return self._f.write(data)
+        except OSError as exc:
+            self.error = exc
+            raise
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return self._f.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self._f.tell()
+
+    def flush(self) -> None:
+        if self.error is not None:
+            raise self.error
+        try:
+            self._f.flush()
+        except OSError as exc:
+            self.error = exc
+            raise
+
+    def close(self) -> None:
+        try:
+            self._f.close()
+        except OSError as exc:
+            self.error = self.error or exc
+
+
 class TelemetryWriter:
     """Writes a run's telemetry to an MCAP file (see the module docs for the channels).
 
     Args:
-        path: the file (created or replaced).
-        flush_period: seconds between flushes to the OS, in (0, 1].
-        config: the run's configuration, recorded first (any JSON-able mapping).
+        path: the file (created or replaced); None: no file (messages go to ``live`` only).
+        flush_period: seconds between chunks handed to the OS, in (0, 1].
+        config: the run's configuration, recorded first (its ``arm`` and emulated world give
+            the URDF, the frames and the surface).
         clock: monotonic seconds for the flush schedule (injectable for tests).
         start_unix_ns: Unix time of bus time 0, for the log times (default: now).
+        live: a :class:`LiveSink` that gets every message as well.
+        scene_rate_hz: rate of ``/tf`` and ``/iaac/scene``, Hz (at most one per sample).
     """
 
-    def __init__(self, path: str | Path, *, flush_period: float = 0.5,
+    def __init__(self, path: str | Path | None, *, flush_period: float = 0.5,
                  config: Mapping[str, Any] | None = None,
                  clock: Callable[[], float] = time.monotonic,
-                 start_unix_ns: int | None = None) -> None:
-        from mcap.writer import CompressionType, Writer
-
+                 start_unix_ns: int | None = None, live: LiveSink | None = None,
+                 scene_rate_hz: float = 50.0) -> None:
         if not (isinstance(flush_period, (int, float)) and 0.0 < flush_period <= 1.0):
             raise ValueError(f"flush_period = {flush_period!r} is out of range; allowed: (0, 1] s")
-        self.path = Path(path)
+        if not (isinstance(scene_rate_hz, (int, float)) and 0.0 < scene_rate_hz <= 1000.0):
+            raise ValueError(f"scene_rate_hz = {scene_rate_hz!r} is out of range; allowed: "
+                             "(0, 1000] Hz")
+        self.path = Path(path) if path is not None else None
         self.flush_period = float(flush_period)
         self._clock = clock
         self._t0 = time.time_ns() if start_unix_ns is None else int(start_unix_ns)
-        # A large buffer: the flush schedule, not the buffer size, decides when data reaches the OS.
-        self._file: IO[bytes] = open(self.path, "wb", buffering=1 << 20)  # noqa: SIM115
-        self._writer = Writer(self._file, use_chunking=False, compression=CompressionType.NONE)
-        self._writer.start(profile="", library="iaac")
-        self._channels: dict[str, int] = {}
-        for key in ("config", "phase", "event", "stop"):
-            sid = self._writer.register_schema(name=f"iaac.{key}", encoding="jsonschema",
-                                               data=_OBJECT_SCHEMA)
-            self._channels[key] = self._writer.register_channel(
-                topic=CHANNELS[key], message_encoding="json", schema_id=sid)
-        self._dtype: np.dtype[Any] | None = None
-        self._names: tuple[str, ...] = ()
-        self._seq = 0
+        self._config = dict(config) if config is not None else None
+        self._arm = dict((config or {}).get("arm") or {})
+        self._live = live
+        self._scene_ns = int(round(1e9 / scene_rate_hz))
+        self._scene_bucket = -1
+        self._codec = schemas.SampleCodec()
+        self._file: _File | None = None
+        self._mcap: Any = None
+        self._channels: dict[str, Any] = {}
         self._last_ns = 0
         self._last_flush = clock()
+        #: Samples in chunks handed to the OS.
         self.samples_written = 0
+        #: Samples of chunks that could not be written (a write error).
+        self.samples_lost = 0
+        self._pending = 0
         self.closed = False
-        if config is not None:
-            self._message("config", 0, {"config": config})
+        self._open()
+        if self._config is not None:
+            self._message("config", 0, {"config": self._config})
+            self._message("robot_description", 0, {"data": scene.urdf(self._arm)})
+            surface = scene.surface_update(self._config, self._t0)
+            if surface is not None:
+                self._message("surface", 0, surface)
         self.flush()
 
-    def _log_time(self, bus_ns: int) -> int:
-        return self._t0 + int(bus_ns)
+    # ---- the file ------------------------------------------------------------------------------
+
+    def _open(self) -> None:
+        js = schemas.json_schemas(self._config)
+        specs: dict[str, tuple[str, str, str, bytes]] = {
+            "telemetry": ("protobuf", schemas.SAMPLE_SCHEMA_NAME, "protobuf",
+                          schemas.sample_descriptor())}
+        for key, name in _SCHEMA_NAMES.items():
+            specs[key] = ("json", name, "jsonschema", json.dumps(js[key]).encode())
+        if self._live is not None:
+            for key, (enc, name, senc, data) in specs.items():
+                self._live.advertise(key, CHANNELS[key], enc, name, senc, data)
+        if self.path is None:
+            return
+        import foxglove
+        from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+
+        self._file = _File(open(self.path, "wb"))  # noqa: SIM115 — closed in finish()
+        # Held for the writer's life: a context that is collected closes its channels.
+        self._ctx = ctx = foxglove.Context()
+        opts = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="",
+                                # A chunk ends at the flush period, not at a size.
+                                chunk_size=64 << 20,
+                                # In this thread: no compression thread against the cycle's.
+                                compression_threads=0)
+        try:
+            self._mcap = foxglove.open_mcap(self._file, context=ctx, writer_options=opts)
+        except Exception as exc:
+            self._raise_write_error(exc)
+        for key, (enc, name, senc, data) in specs.items():
+            self._channels[key] = foxglove.Channel(
+                CHANNELS[key], schema=foxglove.Schema(name=name, encoding=senc, data=data),
+                message_encoding=enc, context=ctx)
+
+    def _raise_write_error(self, exc: BaseException) -> None:
+        err = self._file.error if self._file is not None else None
+        if err is not None:
+            raise err from exc
+        if isinstance(exc, OSError):
+            raise exc
+        raise OSError(f"the MCAP writer failed: {exc}") from exc
+
+    def _log(self, key: str, messages: list[tuple[int, bytes]]) -> None:
+        if self._live is not None:
+            self._live.publish(key, messages)
+        ch = self._channels.get(key)
+        if ch is None:
+            return
+        log = ch.log
+        try:
+            for t, data in messages:
+                log(data, log_time=t)
+        except Exception as exc:
+            self._raise_write_error(exc)
+        if self._file is not None and self._file.error is not None:
+            raise self._file.error
 
     def _message(self, key: str, bus_ns: int, payload: Mapping[str, Any]) -> None:
-        self._seq += 1
-        t = self._log_time(bus_ns)
-        self._writer.add_message(self._channels[key], log_time=t, publish_time=t,
-                                 data=_dumps(payload), sequence=self._seq)
+        self._log(key, [(self._t0 + int(bus_ns), _dumps(payload))])
 
-    def _register_samples(self, dtype: np.dtype[Any]) -> None:
-        if "time_ns" not in (dtype.names or ()):
-            raise ValueError("a telemetry sample needs a time_ns field")
-        schema = _dumps(sample_schema(dtype))
-        sid = self._writer.register_schema(name="iaac.TelemetrySample", encoding="jsonschema",
-                                           data=schema)
-        self._channels["telemetry"] = self._writer.register_channel(
-            topic=CHANNELS["telemetry"], message_encoding="json", schema_id=sid)
-        self._dtype = dtype
-        self._names = tuple(dtype.names or ())
+    # ---- samples -------------------------------------------------------------------------------
 
     def write(self, samples: NDArray[np.void]) -> int:
-        """Records a block of samples (a structured array, the same dtype every call); flushes
-        when the flush period has passed. Returns how many were written."""
+        """Records a block of engine samples (with the engine's fields); hands the chunk to
+        the OS when the flush period has passed. Returns how many were written."""
         if self.closed:
             raise ValueError("the telemetry writer is closed")
-        if samples.size:
-            if self._dtype is None:
-                self._register_samples(samples.dtype)
-            elif samples.dtype != self._dtype:
-                raise ValueError(f"sample dtype changed from {self._dtype} to {samples.dtype}")
-            cid = self._channels["telemetry"]
-            names = self._names
-            add = self._writer.add_message
-            # Column by column: a structured row's tolist() leaves vector fields as arrays.
-            columns = [samples[name].tolist() for name in names]
-            for row in zip(*columns, strict=True):
-                rec = dict(zip(names, row, strict=True))
-                t = self._t0 + int(rec["time_ns"])
-                self._seq += 1
-                try:
-                    data = json.dumps(rec, separators=(",", ":"), allow_nan=False).encode()
-                except ValueError:  # a NaN reading (a faulty sensor) is data too
-                    data = _dumps(rec)
-                add(cid, log_time=t, publish_time=t, data=data, sequence=self._seq)
+        n = int(samples.size)
+        if n:
+            missing = [f.name for f in schemas.SAMPLE_FIELDS
+                       if f.name not in (samples.dtype.names or ())]
+            if missing:
+                raise ValueError(f"a telemetry sample needs the engine's fields; missing: "
+                                 f"{', '.join(missing)}")
+            times = (self._t0 + samples["time_ns"].astype(np.int64)).tolist()
+            try:
+                self._log("telemetry", list(zip(times, self._codec.encode(samples),
+                                                strict=True)))
+                self._pending += n
+                self._scene(samples, times)
+                self.maybe_flush()
+            except OSError:
+                self._lose(exclude=n)
+                raise
             self._last_ns = int(samples["time_ns"][-1])
-            self.samples_written += int(samples.size)
-        self.maybe_flush()
-        return int(samples.size)
+        else:
+            self.maybe_flush()
+        return n
+
+    def _scene(self, samples: NDArray[np.void], times: list[int]) -> None:
+        """``/tf`` and ``/iaac/scene`` for the first sample of every scene period."""
+        bucket = samples["time_ns"].astype(np.int64) // self._scene_ns
+        first = np.flatnonzero(np.diff(bucket, prepend=self._scene_bucket) != 0)
+        self._scene_bucket = int(bucket[-1])
+        if first.size == 0:
+            return
+        picked = samples[first]
+        at = [times[i] for i in first.tolist()]
+        self._log("tf", [(t, _dumps(m)) for t, m in
+                         zip(at, scene.frame_transforms(self._arm, picked["q"], at),
+                             strict=True)])
+        self._log("scene", [(t, _dumps(m)) for t, m in
+                            zip(at, scene.wrench_update(self._arm, picked, at), strict=True)])
+
+    def _lose(self, exclude: int = 0) -> None:
+        """The pending chunk could not be written: its samples are lost (``exclude``: those of
+        the block being written, which the caller counts)."""
+        self.samples_lost += max(self._pending - exclude, 0)
+        self._pending = 0
 
     def phase(self, phase: int, name: str, start_ns: int) -> None:
         """Records that task phase ``phase`` (``name``) began at bus time ``start_ns``."""
-        self._message("phase", start_ns, {"phase": int(phase), "name": name,
-                                          "start_ns": int(start_ns)})
+        self._guarded(lambda: self._message("phase", start_ns, {
+            "phase": int(phase), "name": name, "start_ns": int(start_ns)}))
 
     def event(self, kind: str, bus_ns: int | None = None, **fields: Any) -> None:
-        """Records a supervisor event (``kind`` and any JSON-able fields)."""
+        """Records a supervisor event (``kind`` and its fields: see the event schema)."""
         at = self._last_ns if bus_ns is None else int(bus_ns)
-        self._message("event", at, {"kind": kind, "at_ns": at, **fields})
+        self._guarded(lambda: self._message("event", at, {"kind": kind, "at_ns": at,
+                                                          **fields}))
+
+    def _guarded(self, write: Callable[[], None]) -> None:
+        if self.closed:
+            raise ValueError("the telemetry writer is closed")
+        try:
+            write()
+        except OSError:
+            self._lose()
+            raise
 
     def maybe_flush(self) -> bool:
-        """Flushes if the flush period has passed since the last flush; returns whether."""
+        """Closes the chunk if the flush period has passed since the last; returns whether."""
         if self._clock() - self._last_flush >= self.flush_period:
             self.flush()
             return True
         return False
 
     def flush(self) -> None:
-        """Hands everything written so far to the OS (it survives the process being killed)."""
-        self._file.flush()
+        """Closes the chunk in progress and hands it, with its message indexes, to the OS (it
+        survives the process being killed)."""
         self._last_flush = self._clock()
+        if self._mcap is None:
+            self.samples_written += self._pending
+            self._pending = 0
+            return
+        try:
+            self._mcap.flush()
+        except Exception as exc:
+            self._lose()
+            self._raise_write_error(exc)
+        self.samples_written += self._pending
+        self._pending = 0
 
     def finish(self, stop: Mapping[str, Any] | None = None,
                summary: Mapping[str, Any] | None = None, exit_status: int | None = None) -> None:
         """Writes the stop/summary record, the MCAP summary section, and closes the file."""
         if self.closed:
             return
-        self._message("stop", self._last_ns, {"stop": stop, "summary": summary,
-                                              "exit_status": exit_status,
-                                              "samples": self.samples_written})
-        self._writer.finish()
-        self._file.flush()
-        self._file.close()
         self.closed = True
+        try:
+            self._message("stop", self._last_ns, {
+                "stop": stop, "summary": summary, "exit_status": exit_status,
+                "samples": self.samples_written + self._pending})
+            if self._mcap is not None:
+                try:
+                    self._mcap.close()
+                except Exception as exc:
+                    self._raise_write_error(exc)
+            self.samples_written += self._pending
+            self._pending = 0
+        except OSError:
+            self._lose()
+            raise
+        finally:
+            if self._file is not None:
+                self._file.close()
+        if self._file is not None and self._file.error is not None:
+            raise self._file.error
 
     def __enter__(self) -> TelemetryWriter:
         return self
@@ -254,21 +391,15 @@ class TelemetryWriter:
 # --------------------------------------------------------------------------------------------------
 
 
-def _unjson(x: Any) -> Any:
-    if isinstance(x, str) and x in ("nan", "inf", "-inf"):
-        return float(x)
-    if isinstance(x, list):
-        return [_unjson(v) for v in x]
-    return x
-
-
 @dataclass
 class Recording:
     """A telemetry file read back.
 
-    ``samples`` is the structured array of every sample (the engine's dtype); ``recording[name]``
-    is one field's column (``(N,)`` or ``(N, k)``). ``complete`` is False for a file cut short
-    (a killed writer): then ``stop`` is None.
+    ``samples`` is the structured array of every sample (the engine's fields; ``force_age_ns``
+    in float64 ns, NaN for a cycle that used no external sample); ``recording[name]`` is one
+    field's column (``(N,)`` or ``(N, k)``). ``complete`` is False for a file cut short (a
+    killed writer): then ``stop`` is None; ``recovered`` says the file went through
+    :func:`recover`.
     """
 
     samples: NDArray[np.void]
@@ -277,6 +408,10 @@ class Recording:
     events: list[dict[str, Any]] = field(default_factory=list)
     stop: dict[str, Any] | None = None
     complete: bool = False
+    urdf: str | None = None
+    recovered: bool = False
+    #: Messages per topic.
+    counts: dict[str, int] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> NDArray[Any]:
         return self.samples[name]
@@ -307,10 +442,15 @@ class Recording:
         return out
 
 
+class RecoverError(ValueError):
+    """A file that is not an MCAP telemetry file (one line naming it and what was found)."""
+
+
 def _records(path: Path) -> Iterator[tuple[str, Any]]:
-    """``(kind, record)`` of every complete record; ("truncated", None) if the file is cut."""
-    from mcap.exceptions import EndOfFile, McapError
-    from mcap.records import Channel, Footer, Message, Schema
+    """``(kind, record)`` of every complete record (chunks opened); ("truncated", None) if the
+    file is cut short."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Footer, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
 
     with open(path, "rb") as f:
@@ -323,36 +463,69 @@ def _records(path: Path) -> Iterator[tuple[str, Any]]:
                     yield "channel", rec
                 elif isinstance(rec, Message):
                     yield "message", rec
+                elif isinstance(rec, Metadata):
+                    yield "metadata", rec
                 elif isinstance(rec, Footer):
                     yield "footer", rec
-        except (EndOfFile, McapError, EOFError):
-            yield "truncated", None
+        except (McapError, EOFError, ValueError, OSError) as exc:
+            # A record cut by the kill (EndOfFile), or a chunk whose compressed bytes did not
+            # all reach the disk.
+            yield "truncated", exc
+
+
+def _json_samples(layout: list[list[Any]], rows: list[dict[str, Any]]) -> NDArray[np.void]:
+    """Samples of an older recording (JSON messages with an ``x-numpy-dtype`` schema)."""
+    dtype = np.dtype([(n, t) if c == 0 else (n, t, (c,)) for n, t, c in layout])
+    samples = np.zeros(len(rows), dtype=dtype)
+    for name, typ, count in layout:
+        if not rows:
+            break
+        col = [r[name] for r in rows]
+        col = [[math.nan if v is None else float(v) if isinstance(v, str) else v for v in c]
+               if isinstance(c, list) else (math.nan if c is None else
+                                            float(c) if isinstance(c, str) else c) for c in col]
+        values = np.asarray(col, dtype=typ)
+        samples[name] = values.reshape((len(rows),) + ((count,) if count else ()))
+    return samples
 
 
 def load(path: str | Path) -> Recording:
     """Reads a telemetry file with the mcap library's stream reader, tolerating a file cut short
-    by a killed writer (every complete record is kept)."""
+    by a killed writer (every closed chunk is kept)."""
     path = Path(path)
-    schemas: dict[int, Any] = {}
-    topics: dict[int, str] = {}
-    sample_schema_of: dict[int, dict[str, Any]] = {}
+    schemas_by_id: dict[int, Any] = {}
+    channels: dict[int, Any] = {}
+    proto: list[bytes] = []
     rows: list[dict[str, Any]] = []
-    rec = Recording(samples=np.zeros(0))
-    complete = False
+    layout: list[list[Any]] | None = None
+    rec = Recording(samples=np.zeros(0, dtype=schemas.SampleCodec().dtype))
+    footer = False
     for kind, r in _records(path):
         if kind == "schema":
-            schemas[r.id] = r
+            schemas_by_id[r.id] = r
         elif kind == "channel":
-            topics[r.id] = r.topic
-            if r.topic == CHANNELS["telemetry"]:
-                sample_schema_of[r.id] = json.loads(schemas[r.schema_id].data)
+            channels[r.id] = r
+        elif kind == "metadata" and r.name == "iaac.recovered":
+            rec.recovered = True
         elif kind == "message":
-            topic = topics.get(r.channel_id)
-            payload = json.loads(r.data)
+            ch = channels.get(r.channel_id)
+            if ch is None:
+                continue
+            topic = ch.topic
+            rec.counts[topic] = rec.counts.get(topic, 0) + 1
             if topic == CHANNELS["telemetry"]:
-                rows.append(payload)
-            elif topic == CHANNELS["config"]:
+                if ch.message_encoding == "protobuf":
+                    proto.append(r.data)
+                else:
+                    if layout is None:
+                        layout = json.loads(schemas_by_id[ch.schema_id].data)["x-numpy-dtype"]
+                    rows.append(json.loads(r.data))
+                continue
+            payload = json.loads(r.data)
+            if topic == CHANNELS["config"]:
                 rec.config = payload.get("config")
+            elif topic == CHANNELS["robot_description"]:
+                rec.urdf = payload.get("data")
             elif topic == CHANNELS["phase"]:
                 rec.phases.append(payload)
             elif topic == CHANNELS["event"]:
@@ -360,77 +533,111 @@ def load(path: str | Path) -> Recording:
             elif topic == CHANNELS["stop"]:
                 rec.stop = payload
         elif kind == "footer":
-            complete = True
-    rec.complete = complete
-    if sample_schema_of:
-        layout = next(iter(sample_schema_of.values()))["x-numpy-dtype"]
-        dtype = np.dtype([(n, t) if c == 0 else (n, t, (c,)) for n, t, c in layout])
-        samples = np.zeros(len(rows), dtype=dtype)
-        shape = (len(rows),)
-        for name, typ, count in layout:
-            if not rows:
-                break
-            col = [r[name] for r in rows]
-            try:
-                values = np.asarray(col, dtype=typ)
-            except (ValueError, TypeError):  # "nan"/"inf" strings of a non-finite reading
-                values = np.asarray([_unjson(v) for v in col], dtype=typ)
-            samples[name] = values.reshape(shape + ((count,) if count else ()))
-        rec.samples = samples
+            footer = True
+    rec.complete = footer and rec.stop is not None
+    if proto:
+        rec.samples = schemas.SampleCodec().decode(proto)
+    elif layout is not None:
+        rec.samples = _json_samples(layout, rows)
     return rec
 
 
 # --------------------------------------------------------------------------------------------------
-# Plot
+# Recovering a file cut short
 # --------------------------------------------------------------------------------------------------
 
 
-def _force_axis(rec: Recording) -> int:
+@dataclass(frozen=True)
+class Recovered:
+    """What :func:`recover` wrote."""
+
+    path: Path
+    messages: int
+    samples: int
+    #: Bus time of the last sample kept, s (None: no sample).
+    last_s: float | None
+    #: The file was already complete (nothing was lost; it was rewritten as it was).
+    was_complete: bool
+
+
+def recover(path: str | Path, out: str | Path | None = None) -> Recovered:
+    """Rewrites a telemetry file that was cut short (a killed writer) as a complete, indexed
+    MCAP file with every message of its closed chunks, in their order, with their log times and
+    sequence numbers: chunked and zstd-compressed, message indexes, a summary with statistics,
+    and a metadata record ``iaac.recovered``. ``out`` None: in place (through a temporary file
+    beside it, renamed over it).
+
+    Raises:
+        RecoverError: ``path`` is not an MCAP file (its first bytes are not MCAP's magic).
+        OSError: it cannot be read, or ``out`` cannot be written.
+    """
+    from mcap.writer import CompressionType, Writer
+
+    src = Path(path)
+    with open(src, "rb") as f:
+        magic = f.read(8)
+    if magic != b"\x89MCAP0\r\n":
+        raise RecoverError(f"{str(src)!r} is not an MCAP file (it starts with {magic[:8]!r}); "
+                           "allowed: a telemetry file of `iaac run`")
+    dest = Path(out) if out is not None else src
+    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent or ".")
+    messages = samples = 0
+    last_ns: int | None = None
+    complete = False
     try:
-        axes = rec.config["controller"]["axes"]  # type: ignore[index]
-        return int(axes[0])
-    except (TypeError, KeyError, IndexError, ValueError):
-        return 2
+        with os.fdopen(fd, "wb") as f:
+            w = Writer(f, compression=CompressionType.ZSTD)
+            w.start(profile="", library="iaac telemetry recover")
+            schema_ids: dict[int, int] = {}
+            channel_ids: dict[int, int] = {}
+            tele_channels: set[int] = set()
+            for kind, r in _records(src):
+                if kind == "schema":
+                    if r.id not in schema_ids:
+                        schema_ids[r.id] = w.register_schema(r.name, r.encoding, r.data)
+                elif kind == "channel":
+                    if r.id not in channel_ids:
+                        channel_ids[r.id] = w.register_channel(
+                            r.topic, r.message_encoding, schema_ids.get(r.schema_id, 0),
+                            dict(r.metadata))
+                        if r.topic == CHANNELS["telemetry"]:
+                            tele_channels.add(r.id)
+                elif kind == "message" and r.channel_id in channel_ids:
+                    w.add_message(channel_ids[r.channel_id], r.log_time, r.data,
+                                  r.publish_time, r.sequence)
+                    messages += 1
+                    if r.channel_id in tele_channels:
+                        samples += 1
+                        last_ns = r.log_time
+                elif kind == "footer":
+                    complete = True
+            w.add_metadata("iaac.recovered", {
+                "from": str(src), "messages": str(messages),
+                "complete_before": "true" if complete else "false"})
+            w.finish()
+        os.replace(tmp, dest)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    last_s = None
+    if last_ns is not None:
+        rec_first = _first_log_time(dest)
+        last_s = (last_ns - rec_first) * 1e-9 if rec_first is not None else None
+    return Recovered(dest, messages, samples, last_s, complete)
+
+
+def _first_log_time(path: Path) -> int | None:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    if summary is None or summary.statistics is None:
+        return None
+    return int(summary.statistics.message_start_time)
 
 
 def plot(data: str | Path | Recording, png: str | Path, axis: int | None = None) -> Path:
-    """Force tracking and force error of a run, as a PNG (matplotlib, Agg).
+    """The run's plot as a PNG (see :func:`iaac.run.plot.plot`)."""
+    from iaac.run.plot import plot as _plot
 
-    Top: the desired force fd, the filtered force f and the raw reading on the force axis (the
-    first of ``controller.axes`` in the recorded configuration unless ``axis`` is given), with the
-    phase starts marked; bottom: the error f − fd. Returns the PNG's path.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    rec = data if isinstance(data, Recording) else load(data)
-    if rec.samples.size == 0:
-        raise ValueError("the recording has no samples to plot")
-    a = _force_axis(rec) if axis is None else axis
-    name = ("fx", "fy", "fz", "tx", "ty", "tz")[a]
-    t = rec["time_ns"].astype(np.float64) * 1e-9
-    f = rec["wrench_filtered"][:, a]
-    fd = rec["fd"][:, a]
-    fig = Figure(figsize=(10, 6), constrained_layout=True)
-    top, bottom = fig.subplots(2, 1, sharex=True)
-    if "wrench_raw" in rec.fields:
-        top.plot(t, rec["wrench_raw"][:, a], color="0.75", lw=0.5, label="raw reading")
-    top.plot(t, f, lw=1.0, label=f"{name} (filtered)")
-    top.plot(t, fd, "--", lw=1.0, label=f"{name}d (desired)")
-    top.set_ylabel("force (N)")
-    top.legend(loc="best")
-    bottom.plot(t, f - fd, lw=0.8, color="C3")
-    bottom.axhline(0.0, color="0.5", lw=0.5)
-    bottom.set_ylabel("error f − fd (N)")
-    bottom.set_xlabel("time (s)")
-    for ph in rec.phases:
-        for ax in (top, bottom):
-            ax.axvline(ph["start_ns"] * 1e-9, color="0.6", lw=0.5, ls=":")
-        top.annotate(ph.get("name", str(ph["phase"])), (ph["start_ns"] * 1e-9, 1.0),
-                     xycoords=("data", "axes fraction"), fontsize=8, va="top")
-    top.set_title("force tracking")
-    out = Path(png)
-    fig.savefig(out, dpi=100)
-    return out
+    return _plot(data, png, axis=axis)
