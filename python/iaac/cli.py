@@ -22,8 +22,8 @@ from iaac._cli import Exit, InputError
 from iaac._cli.exits import internal_error, status_of_error
 
 #: Subcommand modules under ``iaac._cli``, in the order ``iaac --help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("run", "config", "ctl", "analyze", "sim", "sim-can", "reproduce",
-                               "sweep")
+SUBCOMMANDS: tuple[str, ...] = ("run", "config", "ctl", "plot", "telemetry", "urdf", "analyze",
+                               "sim", "sim-can", "reproduce", "sweep")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -29,6 +29,7 @@ __all__ = [
     "link_poses",
     "surface_height",
     "surface_update",
+    "tool_tips",
     "urdf",
     "wrench_update",
 ]
@@ -156,6 +157,20 @@ def link_poses(arm: Mapping[str, Any], q: NDArray[np.float64]
     return rot, pos
 
 
+def tool_tips(arm: Mapping[str, Any], q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The tool tip's position (N, 3), m, for joints ``q`` ((N, 7) rad): ``iaac.SrsArm``'s
+    forward kinematics (the engine's), one call per row."""
+    from iaac import SrsArm
+
+    a = _arm(arm)
+    tool = np.eye(4)
+    tool[2, 3] = a["tool"]
+    model = SrsArm(a["base_to_shoulder"], a["shoulder_to_elbow"], a["elbow_to_wrist"],
+                   a["wrist_to_flange"], tool=tool)
+    rows = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    return np.array([model.forward(r)[:3, 3] for r in rows]).reshape(-1, 3)
+
+
 def _time(ns: int) -> dict[str, int]:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
@@ -168,8 +183,8 @@ def _r(x: float, digits: int) -> float:
 def frame_transforms(arm: Mapping[str, Any], q: NDArray[np.float64],
                      log_times: Sequence[int]) -> list[dict[str, Any]]:
     """A ``foxglove.FrameTransforms`` message per row of ``q`` ((N, 7) rad) at Unix times
-    ``log_times`` (ns): one transform per URDF joint, parent → child (rotations rounded to
-    1e-12, far below what a pose shows)."""
+    ``log_times`` (ns): one transform per URDF joint, parent → child (the quaternions rounded
+    to 1e-9: the tip moves less than 2e-8 m for it)."""
     quat = _joint_quaternions(np.atleast_2d(q))
     org = _origins(arm)
     out = []
@@ -179,7 +194,7 @@ def frame_transforms(arm: Mapping[str, Any], q: NDArray[np.float64],
         for k in range(9):
             x, y, z = org[k]
             if k < 7:
-                qx, qy, qz, qw = (_r(v, 12) for v in quat[i, k])
+                qx, qy, qz, qw = (_r(v, 9) for v in quat[i, k])
             else:
                 qx, qy, qz, qw = 0.0, 0.0, 0.0, 1.0
             tfs.append({"timestamp": stamp, "parent_frame_id": LINKS[k],
@@ -219,21 +234,22 @@ def _arrow(tail: NDArray[np.float64], force: NDArray[np.float64],
     qx, qy, qz, qw = _arrow_quaternion(force)
     length = float(np.linalg.norm(force)) * FORCE_SCALE
     head = min(0.012, length * 0.4)
-    return {"pose": {"position": {k: _r(v, 7) for k, v in zip("xyz", tail, strict=True)},
-                     "orientation": {"x": _r(qx, 7), "y": _r(qy, 7), "z": _r(qz, 7),
-                                     "w": _r(qw, 7)}},
-            "shaft_length": _r(max(length - head, 0.0), 7), "shaft_diameter": 0.004,
-            "head_length": _r(head, 7), "head_diameter": 0.01, "color": color}
+    # A drawing: 10 µm and 1e-5 of a turn are below what it shows.
+    return {"pose": {"position": {k: _r(v, 5) for k, v in zip("xyz", tail, strict=True)},
+                     "orientation": {"x": _r(qx, 5), "y": _r(qy, 5), "z": _r(qz, 5),
+                                     "w": _r(qw, 5)}},
+            "shaft_length": _r(max(length - head, 0.0), 5), "shaft_diameter": 0.004,
+            "head_length": _r(head, 5), "head_diameter": 0.01, "color": color}
 
 
 def wrench_update(arm: Mapping[str, Any], samples: NDArray[np.void],
                   log_times: Sequence[int]) -> list[dict[str, Any]]:
     """A ``foxglove.SceneUpdate`` per sample: the measured force f (blue) and the desired fd
     (orange) as arrows at the tool tip, task frame (``base_link``), :data:`FORCE_SCALE` m/N."""
-    _, pos = link_poses(arm, samples["q"])
+    tips = tool_tips(arm, samples["q"])
     out = []
     for i, t in enumerate(log_times):
-        tip = pos[i, -1]
+        tip = tips[i]
         f = np.asarray(samples["wrench_filtered"][i, :3], dtype=np.float64)
         fd = np.asarray(samples["fd"][i, :3], dtype=np.float64)
         f = np.where(np.isfinite(f), f, 0.0)

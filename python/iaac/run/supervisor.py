@@ -67,7 +67,8 @@ class RunOptions:
     to finish after a stop before giving up; ``signals``: take SIGINT/SIGTERM over for the run
     (``latch``: a latch the caller installed earlier, so a signal during start-up counts too);
     ``exit_status``: how the stop record maps to the command's exit status, recorded in the
-    summary and the telemetry (None: not recorded).
+    summary and the telemetry (None: not recorded); ``foxglove``: serve the live view
+    (:mod:`iaac.run.live`) on this address (``HOST:PORT``; None: no live view).
     """
 
     telemetry: str | None = None
@@ -80,6 +81,7 @@ class RunOptions:
     signals: bool = True
     latch: SignalLatch | None = None
     exit_status: Callable[[dict[str, Any] | None], int] | None = None
+    foxglove: str | None = None
 
 
 @dataclass(frozen=True)
@@ -133,6 +135,7 @@ class Supervisor:
         self._shutdown_requested = False
         self._stop_sent = False
         self._writer: TelemetryWriter | None = None
+        self._live: Any = None  # iaac.run.live.LiveServer with options.foxglove
         self._drain_error: BaseException | None = None
         self._can: Any = None  # iaac.can.CanForceSource with force_sensor.source = "can"
         self._can_bad_seen = 0
@@ -210,11 +213,14 @@ class Supervisor:
     def _recording_summary(self) -> dict[str, Any]:
         """What the telemetry file holds: samples written, and those the recording lost."""
         w = self._writer
-        return {"file": self._telemetry_path(),
-                "samples_written": w.samples_written if w is not None else 0,
-                "samples_unrecorded": self._samples_unrecorded + (
-                    w.samples_lost if w is not None else 0),
-                "error": self._telemetry_error}
+        out = {"file": self._telemetry_path(),
+               "samples_written": w.samples_written if w is not None and w.path else 0,
+               "samples_unrecorded": self._samples_unrecorded + (
+                   w.samples_lost if w is not None else 0),
+               "error": self._telemetry_error}
+        if self._live is not None:
+            out["live"] = self._live.stats()
+        return out
 
     def _close_telemetry(self, stop: dict[str, Any], summary: Summary,
                          status: int | None) -> None:
@@ -432,27 +438,50 @@ class Supervisor:
             server = self._bind_api()
             try:
                 self._preflight()
+                self._start_live()
                 self._open_telemetry()
                 return self._run_engine(server)
             finally:
                 self._stop_can()
                 if server is not None:
                     server.close()
+                self._stop_live()
                 if self._writer is not None and not self._writer.closed:
                     with contextlib.suppress(OSError):
                         self._writer.finish(stop=None, summary=None, exit_status=None)
 
     def _open_telemetry(self) -> None:
         tele = self._telemetry_path()
-        if not tele:
+        if not tele and self._live is None:
             return
         try:
-            self._writer = TelemetryWriter(tele, flush_period=self.config.telemetry.flush_period,
-                                           config=self.config.to_dict())
+            self._writer = TelemetryWriter(tele or None,
+                                           flush_period=self.config.telemetry.flush_period,
+                                           config=self.config.to_dict(), live=self._live)
         except OSError as exc:
             raise RunRefused(f"telemetry file {tele!r} cannot be written: "
                              f"{exc.strerror or exc}") from exc
-        self.files["telemetry"] = tele
+        if tele:
+            self.files["telemetry"] = tele
+
+    # ---- the live view (iaac run --foxglove) ---------------------------------------------------
+
+    def _start_live(self) -> None:
+        """Binds the live view's server before the bus opens: RunRefused when it cannot."""
+        if self.options.foxglove is None:
+            return
+        from iaac.run.live import LiveServer, parse_address
+
+        try:
+            host, port = parse_address(self.options.foxglove)
+            self._live = LiveServer(host, port).start()
+        except (ValueError, OSError) as exc:
+            raise RunRefused(str(exc)) from exc
+        self.console.print(f"iaac run: live view on {self._live.address} (Foxglove WebSocket)")
+
+    def _stop_live(self) -> None:
+        if self._live is not None:
+            self._live.close()
 
     def _run_engine(self, server: Any) -> Outcome:
         from iaac.run.status import LiveStatus
@@ -582,7 +611,8 @@ class Supervisor:
     def _conclude(self, stop: dict[str, Any]) -> Outcome:
         """The summary of a run that ended with ``stop``: recorded, written, shown."""
         status = self.options.exit_status(stop) if self.options.exit_status else None
-        if self._writer is not None and self.config.telemetry.png and self.samples:
+        if self._writer is not None and self._writer.path is not None and \
+                self.config.telemetry.png and self.samples:
             self.files["plot"] = str(Path(self._writer.path).with_suffix(".png"))
         if self.options.summary:
             self.files["summary"] = self.options.summary

@@ -11,7 +11,7 @@ The schema of every topic is in :mod:`iaac.run.schemas` (docs/telemetry.md lists
 - ``/robot_description``: the arm's URDF (:func:`iaac.run.scene.urdf`), once;
 - ``/tf``: the arm's link frames (``foxglove.FrameTransforms``) from the measured joints, and
   ``/iaac/scene``: the measured and desired force at the tool tip (``foxglove.SceneUpdate``),
-  both at ``scene_rate_hz`` (50 Hz);
+  both at ``scene_rate_hz`` (30 Hz: smooth in the 3D panel, ~4 B a sample);
 - ``/iaac/surface``: the surface where the run knows it (the emulated world), once;
 - ``/iaac/phase``: a task phase began; ``/iaac/event``: what the supervisor did (API commands,
   signals); ``/iaac/stop``: the stop/summary record, last.
@@ -104,7 +104,10 @@ def _jsonable(x: Any) -> Any:
 
 
 def _dumps(obj: Any) -> bytes:
-    return json.dumps(_jsonable(obj), separators=(",", ":"), allow_nan=False).encode()
+    try:  # plain finite data (the scene's messages): no walk
+        return json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
+    except (TypeError, ValueError):
+        return json.dumps(_jsonable(obj), separators=(",", ":"), allow_nan=False).encode()
 
 
 class _File:
@@ -158,13 +161,14 @@ class TelemetryWriter:
         start_unix_ns: Unix time of bus time 0, for the log times (default: now).
         live: a :class:`LiveSink` that gets every message as well.
         scene_rate_hz: rate of ``/tf`` and ``/iaac/scene``, Hz (at most one per sample).
+        compression_level: zstd's level for the chunks (1 to 19).
     """
 
     def __init__(self, path: str | Path | None, *, flush_period: float = 0.5,
                  config: Mapping[str, Any] | None = None,
                  clock: Callable[[], float] = time.monotonic,
                  start_unix_ns: int | None = None, live: LiveSink | None = None,
-                 scene_rate_hz: float = 50.0) -> None:
+                 scene_rate_hz: float = 30.0, compression_level: int = 5) -> None:
         if not (isinstance(flush_period, (int, float)) and 0.0 < flush_period <= 1.0):
             raise ValueError(f"flush_period = {flush_period!r} is out of range; allowed: (0, 1] s")
         if not (isinstance(scene_rate_hz, (int, float)) and 0.0 < scene_rate_hz <= 1000.0):
@@ -177,6 +181,10 @@ class TelemetryWriter:
         self._config = dict(config) if config is not None else None
         self._arm = dict((config or {}).get("arm") or {})
         self._live = live
+        if not (isinstance(compression_level, int) and 1 <= compression_level <= 19):
+            raise ValueError(f"compression_level = {compression_level!r} is out of range; "
+                             "allowed: 1 to 19")
+        self._level = compression_level
         self._scene_ns = int(round(1e9 / scene_rate_hz))
         self._scene_bucket = -1
         self._codec = schemas.SampleCodec()
@@ -185,6 +193,8 @@ class TelemetryWriter:
         self._channels: dict[str, Any] = {}
         self._last_ns = 0
         self._last_flush = clock()
+        self._flush_ns = int(round(self.flush_period * 1e9))
+        self._chunk_ns: int | None = None  # bus time of the chunk's first sample
         #: Samples in chunks handed to the OS.
         self.samples_written = 0
         #: Samples of chunks that could not be written (a write error).
@@ -222,7 +232,7 @@ class TelemetryWriter:
         self._ctx = ctx = foxglove.Context()
         opts = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="",
                                 # A chunk ends at the flush period, not at a size.
-                                chunk_size=64 << 20,
+                                chunk_size=64 << 20, compression_level=self._level,
                                 # In this thread: no compression thread against the cycle's.
                                 compression_threads=0)
         try:
@@ -274,20 +284,34 @@ class TelemetryWriter:
             if missing:
                 raise ValueError(f"a telemetry sample needs the engine's fields; missing: "
                                  f"{', '.join(missing)}")
-            times = (self._t0 + samples["time_ns"].astype(np.int64)).tolist()
+            bus = samples["time_ns"].astype(np.int64)
             try:
-                self._log("telemetry", list(zip(times, self._codec.encode(samples),
-                                                strict=True)))
-                self._pending += n
-                self._scene(samples, times)
+                # A chunk spans at most one flush period of bus time too (a virtual clock runs
+                # faster than the wall clock).
+                start = 0
+                while start < n:
+                    if self._chunk_ns is None:
+                        self._chunk_ns = int(bus[start])
+                    end = int(np.searchsorted(bus, self._chunk_ns + self._flush_ns, "left"))
+                    if end <= start:  # the chunk in progress is one flush period long
+                        self.flush()
+                        continue
+                    self._write_block(samples[start:end], bus[start:end])
+                    start = end
                 self.maybe_flush()
             except OSError:
                 self._lose(exclude=n)
                 raise
-            self._last_ns = int(samples["time_ns"][-1])
+            self._last_ns = int(bus[-1])
         else:
             self.maybe_flush()
         return n
+
+    def _write_block(self, samples: NDArray[np.void], bus: NDArray[np.int64]) -> None:
+        times = (self._t0 + bus).tolist()
+        self._log("telemetry", list(zip(times, self._codec.encode(samples), strict=True)))
+        self._pending += int(samples.size)
+        self._scene(samples, times)
 
     def _scene(self, samples: NDArray[np.void], times: list[int]) -> None:
         """``/tf`` and ``/iaac/scene`` for the first sample of every scene period."""
@@ -311,8 +335,11 @@ class TelemetryWriter:
         self._pending = 0
 
     def phase(self, phase: int, name: str, start_ns: int) -> None:
-        """Records that task phase ``phase`` (``name``) began at bus time ``start_ns``."""
-        self._guarded(lambda: self._message("phase", start_ns, {
+        """Records that task phase ``phase`` (``name``) began at bus time ``start_ns`` (the
+        message's log time is the newest sample's, when the supervisor saw it: a chunk holds
+        one flush period)."""
+        at = max(self._last_ns, int(start_ns))
+        self._guarded(lambda: self._message("phase", at, {
             "phase": int(phase), "name": name, "start_ns": int(start_ns)}))
 
     def event(self, kind: str, bus_ns: int | None = None, **fields: Any) -> None:
@@ -341,6 +368,7 @@ class TelemetryWriter:
         """Closes the chunk in progress and hands it, with its message indexes, to the OS (it
         survives the process being killed)."""
         self._last_flush = self._clock()
+        self._chunk_ns = None
         if self._mcap is None:
             self.samples_written += self._pending
             self._pending = 0
