@@ -177,8 +177,12 @@ class RunConfig:
     def with_changes(self, changes: str) -> RunConfig: ...
     def to_toml(self) -> str: ...
     def to_json(self) -> str: ...
+    def ranges(self) -> list[dict[str, Any]]:
+        """Every numeric range the schema's checks hold this configuration's keys to: ``key``,
+        ``low``, ``high``, ``low_open``, ``high_open``, ``integer``, first per key."""
     def force_axis(self) -> int: ...
     def stuck_samples(self) -> int: ...
+    def command_ramp_time(self) -> float: ...
     @property
     def longest_run_s(self) -> float: ...
     def force_bandwidth_hz(self, axis: int) -> float: ...
@@ -531,7 +535,9 @@ COMMAND_NAMES: tuple[str, ...]
 
 class Engine:
     """The real-time engine of one run of a validated ``RunConfig``; nothing starts until
-    ``start()``."""
+    ``start()``. Construction makes every check the engine makes before it starts (its
+    configuration's validation: the cycle, the task, the period's encoding, the rings, the
+    real-time options), so it refuses what ``start()`` would for the configuration's sake."""
 
     def __init__(self, config: RunConfig) -> None: ...
     def start(self) -> None:
@@ -560,16 +566,25 @@ class Engine:
         """The emulated world's newest contact wrench (F/T sensor frame, N and N·m,
         noise-free) as ``(stamp, wrench)`` with ``stamp`` in seconds on CLOCK_MONOTONIC; None on
         a network interface, before the emulator first stepped, and after ``join()``."""
+    def state(self) -> dict[str, Any]:
+        """Where the cycle stands as of its newest cycle: time_ns (its bus time), mode (the
+        engine's, snake case),
+        paused, phase (as the telemetry's), phase_elapsed_s (the task's time in it),
+        phase_duration_s (None for an approach or outside the task), ramp_remaining_s (until
+        the live commands' transitions end); mode ``finished`` once the cycle ended."""
     def stats(self) -> dict[str, float | int]:
         """The newest cycle statistics: nominal_period_ns, cycles, period_min/mean/max_ns,
         jitter_p50/p99/p999/max_ns, jitter_overflow, missed_deadlines, overrun_events,
-        lost_frames, wkc_errors."""
+        stall_max_ns (the longest the cycle thread stood still beyond one period), lost_frames
+        (no reply ever came), late_replies (a reply came after its cycle's deadline),
+        late_max_ns, wkc_errors."""
     @property
     def finished(self) -> bool:
         """Whether the cycle thread has ended."""
     def join(self) -> dict[str, Any]:
         """Waits for the cycle thread (GIL released; other threads may drain meanwhile) and
-        returns the run report: ``stop`` {kind, message, reaction, at_ns, phase} or None,
+        returns the run report: ``stop`` {kind, message, reaction, at_ns, phase, stall_ns (how
+        long the cycle thread stood still just before a fault stop, else None)} or None,
         ``disable``, ``stats``, ``phases`` [{cycles, mean, rms, max_abs, max_force,
         max_force_raw}], ``contact_ns``, ``bias``, ``telemetry_dropped``, ``ik_failures``,
         ``expected_wkc``, ``interpolation``, ``bus_final`` {state, failed, detail, emulator}."""

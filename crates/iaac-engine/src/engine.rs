@@ -30,7 +30,8 @@ use crate::bus::{CycleOutcome, FrameLink, LinkDriver, Transport, timed_by_the_li
 use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
 use crate::cycle::{
-    Controller, CycleConfig, CycleInputs, ExternalInput, ForceSource, PhaseStats, StopRecord,
+    Controller, CycleConfig, CycleInputs, CycleState, ExternalInput, ForceSource, PhaseStats,
+    StopRecord,
 };
 use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::ring::{
@@ -93,13 +94,20 @@ pub struct EngineConfig {
 pub use crate::clock::MAX_RATE_HZ;
 
 impl EngineConfig {
-    /// Checks the whole configuration.
+    /// Checks the whole configuration: everything [`Engine::start`] would refuse before it
+    /// spawns the cycle thread (the cycle, the period's encoding, the rings, the real-time
+    /// options as far as they can be judged without asking the kernel), nothing started.
     ///
     /// # Errors
     /// The first refused parameter, by name.
     pub fn validate(&self) -> crate::Result<()> {
         self.cycle.validate()?;
         crate::bringup::interpolation_period(self.cycle.period_ns)?;
+        crate::ring::check_capacity(self.telemetry_capacity)?;
+        crate::ring::check_capacity(self.command_capacity)?;
+        if let Some(rt) = &self.rt {
+            rt.check()?;
+        }
         crate::error::in_range_u64("stats_every", self.stats_every, 1, u64::MAX, "at least 1")?;
         if self.bus.op_timeout_cycles == 0 {
             return Err(Error::Core(iaac_core::Error::OutOfRange {
@@ -167,6 +175,7 @@ pub struct Engine {
     commands: CommandSender,
     telemetry: TelemetryConsumer,
     stats: LatestReader<StatsSnapshot>,
+    state: LatestReader<CycleState>,
     thread: Option<JoinHandle<crate::Result<RunReport>>>,
 }
 
@@ -174,6 +183,7 @@ struct Rings {
     telemetry: TelemetryProducer,
     commands: CommandReceiver,
     stats: LatestWriter<StatsSnapshot>,
+    state: LatestWriter<CycleState>,
     force: Option<LatestReader<ForceSample>>,
 }
 
@@ -224,10 +234,12 @@ impl Engine {
         let (tele_tx, tele_rx) = telemetry_ring(config.telemetry_capacity)?;
         let (cmd_tx, cmd_rx) = command_ring(config.command_capacity)?;
         let (stats_w, stats_r) = latest_slot::<StatsSnapshot>();
+        let (state_w, state_r) = latest_slot::<CycleState>();
         let rings = Rings {
             telemetry: tele_tx,
             commands: cmd_rx,
             stats: stats_w,
+            state: state_w,
             force,
         };
         let thread = std::thread::Builder::new()
@@ -240,6 +252,7 @@ impl Engine {
             commands: cmd_tx,
             telemetry: tele_rx,
             stats: stats_r,
+            state: state_r,
             thread: Some(thread),
         })
     }
@@ -261,6 +274,12 @@ impl Engine {
     /// The newest published statistics.
     pub fn stats(&mut self) -> StatsSnapshot {
         self.stats.latest().value
+    }
+
+    /// Where the cycle stands (mode, pause, phase progress), as of its newest cycle: published
+    /// every cycle, wait-free on both sides (the default before the first cycle).
+    pub fn state(&mut self) -> CycleState {
+        self.state.latest().value
     }
 
     /// Whether the cycle thread has ended.
@@ -391,12 +410,20 @@ fn session(
     let mut start_ns = None;
     let mut shutdown_sent = false;
     let mut cycles = 0u64;
+    let mut last_wake_ns = None;
     loop {
         let tick = clock.wait();
         let t0 = monotonic_ns();
         stats.record(&tick);
         let start = *start_ns.get_or_insert(tick.deadline_ns);
         let now = tick.deadline_ns - start;
+        // A wake-to-wake interval far beyond the period: the thread stood still (a host stall).
+        if let Some(last) = last_wake_ns.replace(tick.wake_ns) {
+            let beyond = tick.wake_ns.saturating_sub(last).saturating_sub(period_ns);
+            if beyond > period_ns * crate::cycle::STALL_MIN_PERIODS {
+                ctl.note_stall(now, beyond);
+            }
+        }
         if let Some(force) = &mut rings.force {
             let s = force.latest();
             inputs.external = ExternalInput {
@@ -418,8 +445,9 @@ fn session(
             ctl.command(Command::Shutdown);
             shutdown_sent = true;
         }
-        // Lock-step: the link's time moves one period per cycle (no-op on real links).
-        driver.advance(period_ns);
+        // Lock-step: the link's time moves with the cycle's, one period per cycle and the
+        // deadlines missed too (no-op on real links).
+        driver.advance(period_ns.saturating_mul(1 + tick.missed));
         if let Clock::Real(_) = clock {
             // The reply is of use until ¾ of the period after this cycle's deadline: the last
             // quarter is the cycle's own work after the exchange, so a lost frame costs this
@@ -427,6 +455,8 @@ fn session(
             driver.reply_by(clock_origin_ns + tick.deadline_ns + period_ns * 3 / 4);
         }
         inputs.bus = exchange(driver, md, &group, &layout, &mut stats);
+        inputs.late_replies = driver.take_late_replies();
+        stats.record_late_replies(inputs.late_replies.count, inputs.late_replies.max_after_ns);
         if inputs.bus == BusStatus::Ok {
             decode(md, &group, &layout, &mut inputs);
         }
@@ -437,6 +467,7 @@ fn session(
         sample.missed = tick.missed.min(u64::from(u32::MAX)) as u32;
         sample.busy_ns = monotonic_ns().saturating_sub(t0);
         rings.telemetry.push(&sample);
+        rings.state.publish(now, ctl.state());
         cycles += 1;
         if cycles.is_multiple_of(config.stats_every) {
             rings.stats.publish(now, stats.snapshot());

@@ -6,6 +6,7 @@ use iaac_core::profile::ProfileSpec;
 use iaac_daemon::config::{ConfigError, DEFAULT_TOML, RunConfig};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
 
 pub(crate) use crate::errors::config_error;
 
@@ -67,6 +68,25 @@ impl PyRunConfig {
         serde_json::to_string(&self.inner).unwrap_or_default()
     }
 
+    /// Every numeric range the schema's checks hold this configuration's keys to, as the checks
+    /// state them: a list of dicts `{key, low, high, low_open, high_open, integer}`, first per
+    /// key (`controller.m[2]`, `cycle.rate_hz`, …), the cross-section bounds as they are for
+    /// this configuration (the filter's cutoff below its rate's Nyquist frequency).
+    fn ranges<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let out = PyList::empty(py);
+        for r in self.inner.ranges() {
+            let d = PyDict::new(py);
+            d.set_item("key", r.key)?;
+            d.set_item("low", r.low)?;
+            d.set_item("high", r.high)?;
+            d.set_item("low_open", r.low_open)?;
+            d.set_item("high_open", r.high_open)?;
+            d.set_item("integer", r.integer)?;
+            out.append(d)?;
+        }
+        Ok(out)
+    }
+
     /// The task's force axis (0, 1 or 2): the first translational axis of `controller.axes`.
     fn force_axis(&self, py: Python<'_>) -> PyResult<usize> {
         self.inner.force_axis().map_err(|e| config_error(py, e))
@@ -75,6 +95,12 @@ impl PyRunConfig {
     /// The stuck-sensor threshold in effect (0: off): `stuck_samples = "auto"` resolved.
     fn stuck_samples(&self) -> u64 {
         self.inner.safety.stuck_samples(self.inner.noise_free_sensor())
+    }
+
+    /// The ramp time of a live command in force, s: `api.command_ramp_time`, `"auto"` resolved
+    /// (the task's loading time, else `safety.force_ramp_time`).
+    fn command_ramp_time(&self) -> f64 {
+        self.inner.command_ramp_time()
     }
 
     /// The longest the run can last, s: the duration or every phase at its longest, then the

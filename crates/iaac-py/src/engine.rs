@@ -11,7 +11,7 @@ use std::sync::Mutex;
 
 use iaac_daemon::RunConfig;
 use iaac_daemon::run::{Finished, Run, start, start_with_source};
-use iaac_engine::cycle::{ForceSource, PhaseStats, StopReason, StopRecord};
+use iaac_engine::cycle::{CycleState, ForceSource, Mode, PhaseStats, StopReason, StopRecord};
 use iaac_engine::engine::BusFinal;
 use iaac_engine::ring::{
     ForceSample, LatestReader, LatestWriter, TelemetryConsumer, TelemetrySample, latest_slot,
@@ -117,7 +117,10 @@ fn stats_dict<'py>(py: Python<'py>, s: &StatsSnapshot) -> PyResult<Bound<'py, Py
     d.set_item("jitter_overflow", s.jitter_overflow)?;
     d.set_item("missed_deadlines", s.missed_deadlines)?;
     d.set_item("overrun_events", s.overrun_events)?;
+    d.set_item("stall_max_ns", s.stall_max_ns)?;
     d.set_item("lost_frames", s.lost_frames)?;
+    d.set_item("late_replies", s.late_replies)?;
+    d.set_item("late_max_ns", s.late_max_ns)?;
     d.set_item("wkc_errors", s.wkc_errors)?;
     Ok(d)
 }
@@ -147,10 +150,11 @@ const fn reaction_name(r: Reaction) -> &'static str {
 fn stop_dict<'py>(py: Python<'py>, s: &StopRecord) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("kind", stop_kind(&s.reason).name())?;
-    d.set_item("message", s.reason.to_string())?;
+    d.set_item("message", s.to_string())?;
     d.set_item("reaction", reaction_name(s.reaction))?;
     d.set_item("at_ns", s.at_ns)?;
     d.set_item("phase", s.phase)?;
+    d.set_item("stall_ns", s.stall_ns)?;
     Ok(d)
 }
 
@@ -259,7 +263,12 @@ fn integer(parameter: &str, v: &Bound<'_, PyAny>, max: u64, allowed: &str) -> Py
 
 #[pymethods]
 impl PyEngine {
-    /// The engine of a validated run configuration; nothing starts yet.
+    /// The engine of a validated run configuration; nothing starts yet (no thread, no bus).
+    /// Construction makes every check the engine makes before it starts — `EngineConfig::
+    /// validate`: the cycle's, the task's, the period's 0x60C2 encoding, the rings, the
+    /// real-time options as far as they can be judged without the kernel — so it refuses what
+    /// `start` would refuse for the configuration's sake (the schema refused all of it first,
+    /// by key).
     #[new]
     fn new(py: Python<'_>, config: &PyRunConfig) -> PyResult<Self> {
         let config = config.inner.clone();
@@ -397,6 +406,38 @@ impl PyEngine {
         };
         drop(st);
         samples_to_array(py, &samples)
+    }
+
+    /// Where the cycle stands as of its newest cycle: `time_ns` (its bus time), `mode` (the
+    /// engine's mode, snake case),
+    /// `paused`, `phase` (as the telemetry's), `phase_elapsed_s` (the task's time in it),
+    /// `phase_duration_s` (None for an approach or outside the task) and `ramp_remaining_s`
+    /// (until the live commands' transitions end). Once the cycle ended, `mode` is
+    /// `finished`.
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let mut st = locked(&self.state);
+        let s = match &mut *st {
+            State::Running(run) => run.engine.state(),
+            State::Joined { .. } | State::Failed => CycleState {
+                mode: Mode::Finished,
+                phase: -1,
+                ..CycleState::default()
+            },
+            _ => CycleState {
+                phase: -1,
+                ..CycleState::default()
+            },
+        };
+        drop(st);
+        let d = PyDict::new(py);
+        d.set_item("time_ns", s.time_ns)?;
+        d.set_item("mode", s.mode.name())?;
+        d.set_item("paused", s.paused)?;
+        d.set_item("phase", s.phase)?;
+        d.set_item("phase_elapsed_s", s.phase_elapsed_s)?;
+        d.set_item("phase_duration_s", s.phase_duration_s)?;
+        d.set_item("ramp_remaining_s", s.ramp_remaining_s)?;
+        Ok(d)
     }
 
     /// The newest cycle statistics.

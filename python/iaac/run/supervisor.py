@@ -167,7 +167,9 @@ class Supervisor:
         from iaac.run.api import ControlServer
 
         try:
-            server = ControlServer(sock, self, serve=False)
+            # Off the cycle's reserved CPUs, at the normal scheduler's priority.
+            server = ControlServer(sock, self, serve=False,
+                                   avoid_cpus=tuple(int(c) for c in self.config.cycle.cpus))
         except sockets.UnsafeSocketError:
             raise
         except OSError as exc:
@@ -204,6 +206,9 @@ class Supervisor:
             try:
                 write(w)
             except OSError as exc:
+                # What the writer held unflushed is lost with the recording.
+                self._samples_unrecorded += w.samples_pending
+                w.samples_pending = 0
                 self._telemetry_error = f"{w.path}: {exc.strerror or exc}"
                 self.console.print(f"iaac run: warning: the telemetry stopped recording "
                                    f"({self._telemetry_error}); the run goes on")
@@ -215,8 +220,7 @@ class Supervisor:
         w = self._writer
         out = {"file": self._telemetry_path(),
                "samples_written": w.samples_written if w is not None and w.path else 0,
-               "samples_unrecorded": self._samples_unrecorded + (
-                   w.samples_lost if w is not None else 0),
+               "samples_unrecorded": self._samples_unrecorded,
                "error": self._telemetry_error}
         if self._live is not None:
             out["live"] = self._live.stats()
@@ -357,8 +361,11 @@ class Supervisor:
             name = self._phase_names[phase] if phase < len(self._phase_names) else str(phase)
             self._record(lambda w, p=phase, n=name, t=int(start): w.phase(p, n, t))
         if samples.size:
-            if not self._record(lambda w: w.write(samples)) and self._writer is not None:
+            w = self._writer
+            if w is not None and (self._telemetry_error is not None or w.closed):
                 self._samples_unrecorded += int(samples.size)
+            else:  # the writer counts the block: written once flushed, else unrecorded
+                self._record(lambda w: w.write(samples))
             self._acc.add(samples, self._phase_of(samples))
             self.samples += int(samples.size)
             self._last_sample = samples[-1].copy()
@@ -621,6 +628,7 @@ class Supervisor:
             self._watch_can()
             force_sensor = {**self._can.summary(), "age_us": self._acc.force_age_us()}
         files = {k: v for k, v in self.files.items() if k != "socket"}
+        self._record(lambda w: w.flush())  # the samples on the OS before they are counted
         summary = self._acc.result(stop, files, status, force_sensor,
                                    telemetry=self._recording_summary())
         self.summary = summary

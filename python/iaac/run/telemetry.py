@@ -23,8 +23,10 @@ its last flush period (plus what the engine had not handed over yet). :func:`loa
 file as it is; :func:`recover` (``iaac telemetry recover FILE``) rewrites it as a complete,
 indexed one.
 
-A write error (the disk full) is raised as :class:`OSError` from the call that met it; the
-samples of the chunk that could not be written are counted in :attr:`TelemetryWriter.samples_lost`.
+``TelemetryWriter.samples_written`` counts the samples of the chunks a flush handed to the OS,
+``samples_pending`` those accepted since (always: accepted = written + pending). A write error
+(the disk full) is raised as :class:`OSError` from the call that met it; the samples it cost are
+those still pending then (the supervisor counts them as unrecorded).
 """
 
 from __future__ import annotations
@@ -195,11 +197,11 @@ class TelemetryWriter:
         self._last_flush = clock()
         self._flush_ns = int(round(self.flush_period * 1e9))
         self._chunk_ns: int | None = None  # bus time of the chunk's first sample
-        #: Samples in chunks handed to the OS.
+        #: Samples of the chunks a flush handed to the OS.
         self.samples_written = 0
-        #: Samples of chunks that could not be written (a write error).
-        self.samples_lost = 0
-        self._pending = 0
+        #: Samples accepted since the last flush (lost with the chunk if a write fails).
+        self.samples_pending = 0
+        self._in_chunk = 0  # of the pending samples, those in the chunk in progress
         self.closed = False
         self._open()
         if self._config is not None:
@@ -285,23 +287,22 @@ class TelemetryWriter:
                 raise ValueError(f"a telemetry sample needs the engine's fields; missing: "
                                  f"{', '.join(missing)}")
             bus = samples["time_ns"].astype(np.int64)
-            try:
-                # A chunk spans at most one flush period of bus time too (a virtual clock runs
-                # faster than the wall clock).
-                start = 0
-                while start < n:
-                    if self._chunk_ns is None:
-                        self._chunk_ns = int(bus[start])
-                    end = int(np.searchsorted(bus, self._chunk_ns + self._flush_ns, "left"))
-                    if end <= start:  # the chunk in progress is one flush period long
-                        self.flush()
-                        continue
-                    self._write_block(samples[start:end], bus[start:end])
-                    start = end
-                self.maybe_flush()
-            except OSError:
-                self._lose(exclude=n)
-                raise
+            # Pending from here: a write error below leaves the block's rest pending, lost
+            # with the chunk in progress.
+            self.samples_pending += n
+            # A chunk spans at most one flush period of bus time too (a virtual clock runs
+            # faster than the wall clock, and drains a long block at once).
+            start = 0
+            while start < n:
+                if self._chunk_ns is None:
+                    self._chunk_ns = int(bus[start])
+                end = int(np.searchsorted(bus, self._chunk_ns + self._flush_ns, "left"))
+                if end <= start:  # the chunk in progress is one flush period long
+                    self.flush()
+                    continue
+                self._write_block(samples[start:end], bus[start:end])
+                start = end
+            self.maybe_flush()
             self._last_ns = int(bus[-1])
         else:
             self.maybe_flush()
@@ -310,7 +311,7 @@ class TelemetryWriter:
     def _write_block(self, samples: NDArray[np.void], bus: NDArray[np.int64]) -> None:
         times = (self._t0 + bus).tolist()
         self._log("telemetry", list(zip(times, self._codec.encode(samples), strict=True)))
-        self._pending += int(samples.size)
+        self._in_chunk += int(samples.size)
         self._scene(samples, times)
 
     def _scene(self, samples: NDArray[np.void], times: list[int]) -> None:
@@ -327,12 +328,6 @@ class TelemetryWriter:
                              strict=True)])
         self._log("scene", [(t, _dumps(m)) for t, m in
                             zip(at, scene.wrench_update(self._arm, picked, at), strict=True)])
-
-    def _lose(self, exclude: int = 0) -> None:
-        """The pending chunk could not be written: its samples are lost (``exclude``: those of
-        the block being written, which the caller counts)."""
-        self.samples_lost += max(self._pending - exclude, 0)
-        self._pending = 0
 
     def phase(self, phase: int, name: str, start_ns: int) -> None:
         """Records that task phase ``phase`` (``name``) began at bus time ``start_ns`` (the
@@ -351,11 +346,7 @@ class TelemetryWriter:
     def _guarded(self, write: Callable[[], None]) -> None:
         if self.closed:
             raise ValueError("the telemetry writer is closed")
-        try:
-            write()
-        except OSError:
-            self._lose()
-            raise
+        write()
 
     def maybe_flush(self) -> bool:
         """Closes the chunk if the flush period has passed since the last; returns whether."""
@@ -369,17 +360,14 @@ class TelemetryWriter:
         survives the process being killed)."""
         self._last_flush = self._clock()
         self._chunk_ns = None
-        if self._mcap is None:
-            self.samples_written += self._pending
-            self._pending = 0
-            return
-        try:
-            self._mcap.flush()
-        except Exception as exc:
-            self._lose()
-            self._raise_write_error(exc)
-        self.samples_written += self._pending
-        self._pending = 0
+        if self._mcap is not None:
+            try:
+                self._mcap.flush()
+            except Exception as exc:  # the chunk stays pending: lost with the file's end
+                self._raise_write_error(exc)
+        self.samples_written += self._in_chunk
+        self.samples_pending -= self._in_chunk
+        self._in_chunk = 0
 
     def finish(self, stop: Mapping[str, Any] | None = None,
                summary: Mapping[str, Any] | None = None, exit_status: int | None = None) -> None:
@@ -390,17 +378,15 @@ class TelemetryWriter:
         try:
             self._message("stop", self._last_ns, {
                 "stop": stop, "summary": summary, "exit_status": exit_status,
-                "samples": self.samples_written + self._pending})
+                "samples": self.samples_written + self.samples_pending})
             if self._mcap is not None:
                 try:
                     self._mcap.close()
                 except Exception as exc:
                     self._raise_write_error(exc)
-            self.samples_written += self._pending
-            self._pending = 0
-        except OSError:
-            self._lose()
-            raise
+            self.samples_written += self._in_chunk
+            self.samples_pending -= self._in_chunk
+            self._in_chunk = 0
         finally:
             if self._file is not None:
                 self._file.close()

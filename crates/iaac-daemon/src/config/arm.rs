@@ -4,7 +4,7 @@
 use iaac_core::kinematics::{JointLimits, Joints, SrsArm, SrsGeometry};
 use serde::{Deserialize, Serialize};
 
-use super::error::{ConfigError, ConfigResult, num, ranged};
+use super::error::{ConfigError, ConfigResult, num, positive_degrees, ranged};
 
 /// Joints of the arm.
 pub const JOINTS: usize = 7;
@@ -39,12 +39,12 @@ impl Arm {
             ("arm.elbow_to_wrist", self.elbow_to_wrist),
             ("arm.wrist_to_flange", self.wrist_to_flange),
         ] {
-            ranged(key, v, 0.0, 2.0, (true, false))?;
+            ranged(key, v, 0.0, 2.0, (true, false), "m")?;
         }
-        ranged("arm.tool", self.tool, 0.0, 1.0, (false, false))?;
+        ranged("arm.tool", self.tool, 0.0, 1.0, (false, false), "m")?;
         for j in 0..JOINTS {
-            let lo = ranged(&format!("arm.lower_deg[{j}]"), self.lower_deg[j], -360.0, 360.0, (false, false))?;
-            let hi = ranged(&format!("arm.upper_deg[{j}]"), self.upper_deg[j], -360.0, 360.0, (false, false))?;
+            let lo = ranged(&format!("arm.lower_deg[{j}]"), self.lower_deg[j], -360.0, 360.0, (false, false), "deg")?;
+            let hi = ranged(&format!("arm.upper_deg[{j}]"), self.upper_deg[j], -360.0, 360.0, (false, false), "deg")?;
             if hi <= lo {
                 return Err(ConfigError::new(
                     format!("arm.upper_deg[{j}]"),
@@ -52,12 +52,11 @@ impl Arm {
                     format!("a limit above arm.lower_deg[{j}] = {}", num(lo)),
                 ));
             }
-            ranged(
+            positive_degrees(
                 &format!("arm.joint_speed_limit_deg_s[{j}]"),
                 self.joint_speed_limit_deg_s[j],
-                0.0,
                 3600.0,
-                (true, false),
+                "deg/s",
             )?;
         }
         self.model().map(|_| ())

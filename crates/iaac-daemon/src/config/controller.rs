@@ -7,7 +7,7 @@ use iaac_core::stability::Feedback;
 use iaac_engine::cycle::FilterConfig;
 use serde::{Deserialize, Serialize};
 
-use super::error::{ConfigError, ConfigResult, num, positive, ranged, whole};
+use super::error::{ConfigError, ConfigResult, note, num, positive, ranged, whole};
 use super::value::{Axis, PerAxis, PerAxisOrInf};
 
 /// Longest FIR the stability check can judge (iaac-core's `stability::MAX_TAPS`, odd).
@@ -47,17 +47,28 @@ pub enum WindowName {
     Hamming,
     /// Blackman.
     Blackman,
+    /// Kaiser, shaped for `attenuation_db`.
+    Kaiser,
 }
 
 impl WindowName {
-    fn window(self) -> Window {
+    /// The core's window; `attenuation_db` shapes the Kaiser window only.
+    fn window(self, attenuation_db: f64) -> Window {
         match self {
             Self::Rectangular => Window::Rectangular,
             Self::Hann => Window::Hann,
             Self::Hamming => Window::Hamming,
             Self::Blackman => Window::Blackman,
+            Self::Kaiser => Window::Kaiser { attenuation_db },
         }
     }
+}
+
+/// The Kaiser window's stop-band attenuation when the file gives none, dB.
+pub const DEFAULT_KAISER_ATTENUATION_DB: f64 = 60.0;
+
+fn default_attenuation() -> f64 {
+    DEFAULT_KAISER_ATTENUATION_DB
 }
 
 /// `[controller.filter]`: the force filter between the wrench and the law.
@@ -74,6 +85,10 @@ pub enum Filter {
         taps: u64,
         /// Window.
         window: WindowName,
+        /// The stop-band attenuation a Kaiser window is shaped for, dB (21 to 200; the other
+        /// windows have their own).
+        #[serde(default = "default_attenuation")]
+        attenuation_db: f64,
     },
     /// First-order low-pass y += α (x − y).
     FirstOrder {
@@ -104,10 +119,11 @@ impl Filter {
                 cutoff_hz,
                 taps,
                 window,
+                attenuation_db,
             } => FilterConfig::Fir {
                 cutoff_hz,
                 taps: taps as usize,
-                window: window.window(),
+                window: window.window(attenuation_db),
             },
             Self::FirstOrder { cutoff_hz } => FilterConfig::FirstOrder { cutoff_hz },
         }
@@ -119,17 +135,17 @@ impl Filter {
     /// # Errors
     /// A design iaac-core refuses, named by the filter's keys.
     pub fn feedback(&self, rate_hz: f64) -> ConfigResult<Feedback> {
-        let design = |e: iaac_core::Error| {
-            ConfigError::new("controller.filter", e, "a filter iaac-core can design")
-        };
+        let design = |e| self.design_error(e, rate_hz);
         match *self {
             Self::None {} => Ok(Feedback::DIRECT),
             Self::Fir {
                 cutoff_hz,
                 taps,
                 window,
+                attenuation_db,
             } => {
-                let fir = FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window.window())
+                let window = window.window(attenuation_db);
+                let fir = FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window)
                     .map_err(design)?;
                 Feedback::fir(fir.taps()).map_err(design)
             }
@@ -140,19 +156,68 @@ impl Filter {
         }
     }
 
+    /// Designs the filter as the engine's cycle does at `rate_hz` (with or without the
+    /// stability check, which has its own limits).
+    fn design(&self, rate_hz: f64) -> ConfigResult<()> {
+        let design = |e| self.design_error(e, rate_hz);
+        match *self {
+            Self::None {} => Ok(()),
+            Self::Fir {
+                cutoff_hz,
+                taps,
+                window,
+                attenuation_db,
+            } => FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window.window(attenuation_db))
+                .map(|_| ())
+                .map_err(design),
+            Self::FirstOrder { cutoff_hz } => {
+                FirstOrderLowPass::new(cutoff_hz, rate_hz).map(|_| ()).map_err(design)
+            }
+        }
+    }
+
+    /// iaac-core's refusal of the design, by the filter's key it names (`taps`, else the
+    /// cutoff), with its value and iaac-core's reason.
+    fn design_error(&self, e: iaac_core::Error, rate_hz: f64) -> ConfigError {
+        let (name, value) = match (&e, self) {
+            (
+                iaac_core::Error::OutOfRange { parameter: "taps", .. }
+                | iaac_core::Error::Empty { parameter: "taps" },
+                Self::Fir { taps, .. },
+            ) => ("taps", (*taps).to_string()),
+            (_, Self::Fir { cutoff_hz, .. } | Self::FirstOrder { cutoff_hz }) => {
+                ("cutoff_hz", num(*cutoff_hz))
+            }
+            _ => ("kind", "\"none\"".to_string()),
+        };
+        let key = format!("controller.filter.{name}");
+        let why = e.to_string();
+        ConfigError::with_message(
+            &key,
+            &value,
+            "a filter iaac-core can design",
+            format!("{key} = {value} gives no filter iaac-core can design at {} Hz: {why}", num(rate_hz)),
+        )
+    }
+
     fn check(&self, rate_hz: f64, unchecked: bool) -> ConfigResult<()> {
         let nyquist = rate_hz / 2.0;
-        let cutoff = |c: f64| ranged("controller.filter.cutoff_hz", c, 0.0, nyquist, (true, true));
+        let cutoff = |c: f64| ranged("controller.filter.cutoff_hz", c, 0.0, nyquist, (true, true), "Hz");
         match *self {
             Self::None {} => {}
             Self::FirstOrder { cutoff_hz } => {
                 cutoff(cutoff_hz)?;
             }
             Self::Fir {
-                cutoff_hz, taps, ..
+                cutoff_hz,
+                taps,
+                attenuation_db,
+                ..
             } => {
                 cutoff(cutoff_hz)?;
+                ranged("controller.filter.attenuation_db", attenuation_db, 21.0, 200.0, (false, false), "dB")?;
                 let most = if unchecked { MAX_TAPS_UNCHECKED } else { MAX_TAPS };
+                note("controller.filter.taps", 3.0, most as f64, (false, false), true);
                 if taps < 3 || taps % 2 == 0 || taps > most {
                     let why = if unchecked {
                         String::new()
@@ -167,7 +232,9 @@ impl Filter {
                 }
             }
         }
-        Ok(())
+        // The design the cycle makes, which refuses a few more (a FIR whose transition band
+        // reaches the Nyquist frequency).
+        self.design(rate_hz)
     }
 }
 
@@ -248,15 +315,16 @@ impl Controller {
             }
         }
         for i in 0..6 {
-            positive(&format!("controller.m[{i}]"), self.m.get(i))?;
-            positive(&format!("controller.b[{i}]"), self.b.get(i))?;
-            ranged(&format!("controller.k[{i}]"), self.k.get(i), 0.0, f64::INFINITY, (false, true))?;
-            ranged(&format!("controller.ki[{i}]"), self.ki.get(i), 0.0, f64::INFINITY, (false, true))?;
+            positive(&format!("controller.m[{i}]"), self.m.get(i), "")?;
+            positive(&format!("controller.b[{i}]"), self.b.get(i), "")?;
+            ranged(&format!("controller.k[{i}]"), self.k.get(i), 0.0, f64::INFINITY, (false, true), "")?;
+            ranged(&format!("controller.ki[{i}]"), self.ki.get(i), 0.0, f64::INFINITY, (false, true), "")?;
             let u = self.u_max.get(i);
+            note(&format!("controller.u_max[{i}]"), 0.0, f64::INFINITY, (true, false), false);
             if !(u > 0.0) {
                 return Err(ConfigError::new(format!("controller.u_max[{i}]"), num(u), "a number > 0, or \"inf\""));
             }
-            positive(&format!("controller.ke[{i}]"), self.ke.get(i))?;
+            positive(&format!("controller.ke[{i}]"), self.ke.get(i), "N/m")?;
         }
         if self.realization == RealizationName::Direct
             && let Some(i) = (0..6).find(|&i| self.u_max.get(i).is_finite())

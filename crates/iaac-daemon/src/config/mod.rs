@@ -43,16 +43,18 @@ use serde::{Deserialize, Serialize};
 
 pub use arm::{Arm, JOINTS};
 pub use bus::{Bus, EMULATED, MAX_INTERFACE_NAME};
-pub use controller::{Controller, Filter, Law, MAX_TAPS, RealizationName, WindowName};
+pub use controller::{
+    Controller, DEFAULT_KAISER_ATTENUATION_DB, Filter, Law, MAX_TAPS, RealizationName, WindowName,
+};
 pub use cycle::{Clock, Cycle, MAX_RATE_HZ, MIN_RATE_HZ};
 pub use engine::EngineParts;
-pub use error::{ConfigError, ConfigResult, nearest, num, preview};
+pub use error::{ConfigError, ConfigResult, MAX_MESSAGE, Range, nearest, num, preview};
 pub use force_sensor::{
     CAN_FAULT_KINDS, CAN_FRAME_BITS, CAN_LOG_SUFFIXES, CAN_MAX_LOAD, CanFault, ForceSensor, Source,
 };
 pub use safety::{STUCK_SAMPLES, Safety};
 pub use sensor::Sensor;
-pub use services::{Api, MAX_FLUSH_PERIOD, Telemetry};
+pub use services::{Api, AutoSeconds, MAX_COMMAND_RAMP_TIME, MAX_FLUSH_PERIOD, Telemetry};
 pub use task::{Line, MAX_TASK_SPEED, Phase, TaskSpec};
 pub use value::{AXIS_NAMES, AutoOr, Axis, Channel, PerAxis, PerAxisOrInf};
 
@@ -151,6 +153,18 @@ impl RunConfig {
         Ok(run)
     }
 
+    /// The ramp time of a live command in force, s: `api.command_ramp_time`, `"auto"` resolved
+    /// (the task's loading time, else `safety.force_ramp_time`).
+    pub fn command_ramp_time(&self) -> f64 {
+        match self.api.command_ramp_time {
+            AutoSeconds::Seconds(t) => t,
+            AutoSeconds::Auto => self
+                .task
+                .loading_time()
+                .unwrap_or(self.safety.force_ramp_time),
+        }
+    }
+
     /// The whole run as a TOML table (every key, the default's included).
     pub fn to_table(&self) -> toml::Table {
         // Serializing plain data with string keys into a table cannot fail.
@@ -160,6 +174,18 @@ impl RunConfig {
     /// The whole run as TOML text (without the default's comments).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Every numeric range the checks hold this run's keys to, as the checks state them (the
+    /// bounds of the cross-section checks as they are for this run: the filter's cutoff below
+    /// this rate's Nyquist frequency, the heartbeat within half of this watchdog), first per key,
+    /// in the order the checks meet them. Only the checks this run reaches are met (a CAN
+    /// sensor's ranges with `source = "can"`, a FIR's taps with `kind = "fir"`).
+    pub fn ranges(&self) -> Vec<Range> {
+        let (_, mut ranges) = error::recording(|| self.validate());
+        let mut seen = std::collections::HashSet::new();
+        ranges.retain(|r| seen.insert(r.key.clone()));
+        ranges
     }
 
     /// Every check: each section's ranges, then the checks across sections, then the engine's
@@ -173,7 +199,7 @@ impl RunConfig {
         self.arm.check()?;
         self.sensor.check()?;
         self.force_sensor.check()?;
-        self.controller.check(self.cycle.rate_hz)?;
+        self.controller.check(self.cycle.rate())?;
         self.task.check()?;
         self.safety.check()?;
         self.telemetry.check()?;

@@ -7,7 +7,7 @@ use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use toml::{Table, Value};
 
-use super::error::{ConfigError, ConfigResult, nearest, preview};
+use super::error::{ConfigError, ConfigResult, MAX_MESSAGE, nearest, preview};
 
 /// Parses TOML text into a table.
 ///
@@ -80,11 +80,20 @@ fn refusal(doc: &Table, path: &str, why: &str) -> ConfigError {
     }
     if let Some(rest) = why.strip_prefix("unknown variant `") {
         let (given, expected) = split_expected(rest);
+        let allowed = format!("one of {}", quoted(&expected));
+        // A table where a name belongs: serde reads its key as the name.
+        if let Some((key, table)) = table_for_name(doc, &path, &given) {
+            return ConfigError::with_message(
+                &key,
+                &table,
+                &allowed,
+                format!("{key} = {table} is a table, not a name; allowed: {allowed}"),
+            );
+        }
         let key = variant_key(doc, &path, &given);
         let hint = nearest(&given, &expected.iter().map(String::as_str).collect::<Vec<_>>())
             .map(|n| format!(" (did you mean {n:?}?)"))
             .unwrap_or_default();
-        let allowed = format!("one of {}", quoted(&expected));
         return ConfigError::with_message(
             &key,
             format!("{given:?}"),
@@ -118,12 +127,21 @@ fn unknown_field(path: &str, rest: &str) -> ConfigError {
         .map_or(hint, |(_, new)| format!(" (it is {new} now)"));
     let section = if path.is_empty() { "the file".to_string() } else { format!("[{path}]") };
     let allowed = if names.is_empty() { "no keys".to_string() } else { names.join(", ") };
-    ConfigError::with_message(
-        &key,
-        "",
-        &allowed,
-        format!("{key} is not a key of {section}{hint}; allowed: {allowed}"),
-    )
+    let head = format!("{key} is not a key of {section}{hint}; allowed: ");
+    // A large table's keys would make a long line: the message lists what fits (all of them
+    // are in `allowed`).
+    let mut listed = String::new();
+    for (n, name) in names.iter().enumerate() {
+        let sep = if n == 0 { "" } else { ", " };
+        if head.len() + listed.len() + sep.len() + name.len() + 4 > MAX_MESSAGE {
+            listed.push_str(", …");
+            break;
+        }
+        listed.push_str(sep);
+        listed.push_str(name);
+    }
+    let shown = if names.is_empty() { allowed.clone() } else { listed };
+    ConfigError::with_message(&key, "", &allowed, format!("{head}{shown}"))
 }
 
 /// Keys of earlier files that have another name now (one name per quantity).
@@ -167,6 +185,19 @@ fn variant_key(doc: &Table, path: &str, given: &str) -> String {
         }
         _ => path.to_string(),
     }
+}
+
+/// Where a table stands for a name (`window = { x = 1 }`, read by serde as the name `x`): the
+/// path itself, or its key whose value is a table with a key `given` (inside a tagged table
+/// serde reports the table), with that table as TOML writes it.
+fn table_for_name(doc: &Table, path: &str, given: &str) -> Option<(String, String)> {
+    let holds = |v: &Value| v.as_table().is_some_and(|t| t.contains_key(given));
+    let v = lookup(doc, path)?;
+    if holds(v) && v.as_table().is_some_and(|t| !t.contains_key("kind")) {
+        return Some((path.to_string(), render(v)));
+    }
+    let (k, inner) = v.as_table()?.iter().find(|(_, inner)| holds(inner))?;
+    Some((join(path, k), render(inner)))
 }
 
 fn quoted(names: &[String]) -> String {

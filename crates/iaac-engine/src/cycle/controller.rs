@@ -10,16 +10,17 @@ use nalgebra::UnitQuaternion;
 use super::drives::Drives;
 use super::force::{Force, Reading};
 use super::mode::{Mode, State};
+use super::ramp::{FdRamp, GainRamp};
 use super::{
-    CycleConfig, CycleInputs, LimitCounts, MAX_PHASES, PhaseStats, StepResult, StopReason,
+    CycleConfig, CycleInputs, CycleState, LimitCounts, MAX_PHASES, PhaseStats, StepResult, StopReason,
     StopRecord,
 };
 use crate::JOINTS;
 use crate::cia402::Progress;
 use crate::limiter::ReferenceLimiter;
 use crate::pdi::Scales;
-use crate::safety::{BusStatus, SafetyInputs, SafetyMonitor, Verdict};
-use crate::task::{Task, TaskRunner};
+use crate::safety::{BusStatus, Reason, SafetyInputs, SafetyMonitor, Verdict};
+use crate::task::{Phase, Task, TaskRunner};
 
 /// The per-cycle controller. Build it after bring-up (it needs the scales read by SDO).
 pub struct Controller {
@@ -55,6 +56,10 @@ pub struct Controller {
     pub(super) fd_override: Option<[f64; 6]>,
     /// A profile fd(t) on one axis: (axis, profile, its time so far).
     pub(super) fd_profile: Option<(usize, InlineProfile, f64)>,
+    /// fd's transition to the supervisor's value or profile, while one runs.
+    pub(super) fd_ramp: Option<FdRamp>,
+    /// Each axis' transition to new gains, while one runs.
+    pub(super) gain_ramps: [Option<GainRamp>; 6],
     /// The setpoint asks for force control.
     pub(super) law_on: bool,
     /// The bound on the reference.
@@ -67,6 +72,8 @@ pub struct Controller {
     /// How the final disable went.
     pub(super) disable: Option<Progress>,
     pub(super) last_heartbeat_ns: u64,
+    /// The last stall of the cycle thread: (bus time it ended, its length beyond one period), ns.
+    pub(super) last_stall: Option<(u64, u64)>,
     /// This cycle's bus time.
     pub(super) now_ns: u64,
     pub(super) phase_stats: [PhaseStats; MAX_PHASES],
@@ -105,6 +112,8 @@ impl Controller {
             fd: Vector6::zeros(),
             fd_override: None,
             fd_profile: None,
+            fd_ramp: None,
+            gain_ramps: [None; 6],
             law_on: false,
             limiter: ReferenceLimiter::new(config.reference, dt)?,
             ik_failures: 0,
@@ -112,6 +121,7 @@ impl Controller {
             stop: None,
             disable: None,
             last_heartbeat_ns: 0,
+            last_stall: None,
             now_ns: 0,
             phase_stats: [PhaseStats::default(); MAX_PHASES],
             contact_ns: None,
@@ -171,6 +181,29 @@ impl Controller {
         self.mode() == Mode::Finished
     }
 
+    /// Where the cycle stands: mode, pause, the phase and how far into it (the status).
+    pub fn state(&self) -> CycleState {
+        let phases = self.task.task().phases();
+        let phase = usize::try_from(self.sample_phase).ok().filter(|p| *p < phases.len());
+        let duration = phase.and_then(|p| match phases[p] {
+            Phase::Approach { .. } => None,
+            Phase::Hold { duration, .. } | Phase::Move { duration, .. } => Some(duration),
+        });
+        CycleState {
+            time_ns: self.now_ns,
+            mode: self.mode(),
+            paused: self.paused,
+            phase: self.sample_phase,
+            phase_elapsed_s: if phase.is_some() {
+                self.task.phase_time()
+            } else {
+                0.0
+            },
+            phase_duration_s: duration,
+            ramp_remaining_s: self.ramp_remaining_s(),
+        }
+    }
+
     /// One cycle at bus time `now_ns`, from `inputs` to the outputs and a telemetry sample.
     pub fn step(&mut self, now_ns: u64, cycle: u64, inputs: &CycleInputs) -> StepResult {
         self.now_ns = now_ns;
@@ -190,21 +223,28 @@ impl Controller {
             .to_rotation_matrix();
         let wrench_ok = self.force.calibrate(&reading, &flange);
         let statuswords = core::array::from_fn(|j| inputs.drives[j].statusword);
-        self.check_safety(inputs.bus, statuswords, &reading);
+        self.check_safety(inputs, statuswords, &reading);
         let drives = self.drives.step(&statuswords);
         let before = self.mode();
         self.advance_mode(&drives, &reading, &flange);
         let mut warnings = self.clamp_fd();
+        self.step_gain_ramps();
         let law_ran = self.step_law(wrench_ok);
         warnings.insert(self.update_reference(before, law_ran));
         self.outputs(cycle, inputs, drives.controlword, warnings, &reading)
     }
 
     /// The safety monitor's verdict on this cycle; a stop when it says so.
-    fn check_safety(&mut self, bus: BusStatus, statuswords: [u16; JOINTS], reading: &Reading) {
+    fn check_safety(
+        &mut self,
+        inputs: &CycleInputs,
+        statuswords: [u16; JOINTS],
+        reading: &Reading,
+    ) {
         let mode = self.mode();
+        let late_replies = inputs.late_replies;
         let verdict = self.monitor.check(&SafetyInputs {
-            bus,
+            bus: inputs.bus,
             statuswords,
             expect_enabled: mode.drives_enabled(),
             resetting_faults: mode == Mode::Enabling,
@@ -216,9 +256,17 @@ impl Controller {
             sensor_status: reading.status,
             heartbeat_age_ns: self.now_ns.saturating_sub(self.last_heartbeat_ns),
             source_age_ns: reading.age_ns,
+            late_replies,
         });
         if let Verdict::Stop(s) = verdict {
             self.begin_stop(StopReason::Safety(s.reason), s.reaction, false);
+        }
+        // The monitor amends a frames-lost reason with the late replies that came after it.
+        if let (Some(first), Some(record)) = (self.monitor.first_stop(), &mut self.stop)
+            && let (Reason::FramesLost { .. }, StopReason::Safety(r @ Reason::FramesLost { .. })) =
+                (first.reason, &mut record.reason)
+        {
+            *r = first.reason;
         }
     }
 
