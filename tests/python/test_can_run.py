@@ -72,7 +72,7 @@ def test_the_default_task_on_the_can_source_tracks_5_n_as_well_as_on_ethercat(
     assert 0 < age["p50"] < 5000 and age["p99"] < 50_000, age
     assert "force sensor (can: virtual iaac-ft, 0x1A0)" in r_c.stdout
     rec = telemetry.load(tele)
-    used = rec["force_age_ns"] != np.iinfo(np.uint64).max
+    used = np.isfinite(rec["force_age_ns"])  # a cycle without one has none (NaN)
     assert used.all(), "every cycle used a CAN sample"
     assert float(np.median(rec["force_age_ns"])) * 1e-3 == pytest.approx(age["p50"], rel=0.05)
     log = Path(can_["files"]["can_log"])

@@ -1,8 +1,10 @@
-"""Tests of iaac.telemetry: MCAP files written from engine samples and read back with the mcap
-library (the seeking reader and the stream reader), a writer killed with SIGKILL, the plot."""
+"""Tests of iaac.run.telemetry: MCAP files written from engine samples through the Foxglove SDK
+and read back with the mcap library (the indexed reader: summary, statistics, time ranges; the
+stream reader), a writer killed with SIGKILL and its file recovered, the schemas, the plot."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -15,8 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fake_engine import SAMPLE_DTYPE, FakeEngine
-from iaac.run import config, telemetry
+from iaac.run import config, schemas, telemetry
 from iaac.run.telemetry import CHANNELS, TelemetryWriter
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
 
 
 def samples(n: int, start: int = 0, period_ns: int = 1_000_000) -> np.ndarray:
@@ -28,9 +32,14 @@ def samples(n: int, start: int = 0, period_ns: int = 1_000_000) -> np.ndarray:
     s["wrench_filtered"][:, 2] = np.sin(s["cycle"] * 1e-3)
     s["fd"][:, 2] = 5.0
     s["statuswords"] = 0x1237
-    s["force_age_ns"] = 2**64 - 1  # no external sample: the largest integer round-trips
+    s["force_age_ns"] = 2**64 - 1  # the engine's "no external sample"
     s["force_age_ns"][1::2] = s["cycle"][1::2] * 1000
     return s
+
+
+def summary_of(path: Path):  # type: ignore[no-untyped-def]
+    with open(path, "rb") as f:
+        return make_reader(f).get_summary()
 
 
 def test_round_trip_keeps_every_field_bit_exact(tmp_path: Path) -> None:
@@ -45,73 +54,126 @@ def test_round_trip_keeps_every_field_bit_exact(tmp_path: Path) -> None:
         w.write(data[:1000])
         w.phase(1, "hold", 1_200_000_000)
         w.write(data[1000:])
-        w.event("api", command="set_force", value=3.0)
+        w.event("set_force", fd=[0.0, 0.0, 3.0, 0.0, 0.0, 0.0])
     rec = telemetry.load(path)
     assert rec.complete and rec.fields == SAMPLE_DTYPE.names
-    assert rec.samples.dtype == SAMPLE_DTYPE
     for name in SAMPLE_DTYPE.names:
+        if name == "force_age_ns":
+            continue
         np.testing.assert_array_equal(rec[name], data[name], err_msg=name)
+    assert np.signbit(rec["ex"][3, 1]), "-0.0 stays -0.0"
+    # No sentinel: a cycle without an external force sample has no age (NaN when read back).
+    age = rec["force_age_ns"]
+    assert np.isnan(age[0::2]).all()
+    np.testing.assert_array_equal(age[1::2], data["force_age_ns"][1::2].astype(float))
     assert rec.config == json.loads(json.dumps(cfg))
+    assert rec.urdf is not None and rec.urdf.startswith("<?xml")
     assert [p["name"] for p in rec.phases] == ["approach", "hold"]
-    assert rec.events[0]["command"] == "set_force"
+    assert rec.events[0]["fd"][2] == 3.0
     assert rec.stop is not None and rec.stop["samples"] == 2500
-    # The phase index is the samples' own field; a recording without it (an older file) gets it
-    # from the phase records.
     np.testing.assert_array_equal(rec.phase_index(), data["phase"])
-    rec.samples = rec.samples[[n for n in SAMPLE_DTYPE.names if n != "phase"]]
-    ph = rec.phase_index()
-    assert (ph[:1200] == 0).all() and (ph[1200:] == 1).all()
     arrays = rec.as_arrays()
     assert arrays["time"][1] == pytest.approx(1e-3) and arrays["q"].shape == (2500, 7)
 
 
-def test_the_file_has_schemas_and_an_index_for_other_readers(tmp_path: Path) -> None:
-    from mcap.reader import make_reader
-
+def test_the_file_is_chunked_compressed_indexed_with_statistics(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
-    with TelemetryWriter(path, config={"a": 1}, start_unix_ns=10**18) as w:
-        w.write(samples(300))
+    now = [0.0]
+    t0 = 10**18
+    with TelemetryWriter(path, config=config.default().to_dict(), start_unix_ns=t0,
+                         clock=lambda: now[0], flush_period=0.5) as w:
+        for k in range(150):  # 3 s at 1 kHz in blocks of 20, the wall clock in step
+            w.write(samples(20, 20 * k))
+            now[0] += 0.02
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        assert summary is not None
+        assert summary is not None and summary.statistics is not None
         topics = {c.topic: c for c in summary.channels.values()}
-        assert set(topics) == set(CHANNELS.values())
+        assert set(topics) == set(CHANNELS.values()) - {CHANNELS["phase"], CHANNELS["event"]}
         tele = topics[CHANNELS["telemetry"]]
-        assert tele.message_encoding == "json"
+        assert tele.message_encoding == "protobuf"
         schema = summary.schemas[tele.schema_id]
-        assert schema.encoding == "jsonschema"
-        js = json.loads(schema.data)
-        assert js["properties"]["q"] == {"type": "array", "items": {"type": "number"},
-                                         "minItems": 7, "maxItems": 7}
-        assert js["properties"]["cycle"] == {"type": "integer"}
-        assert summary.statistics.channel_message_counts[tele.id] == 300
-        msgs = [(m.log_time, json.loads(m.data)) for _, ch, m in reader.iter_messages(
-            topics=[CHANNELS["telemetry"]])]
-    assert len(msgs) == 300
-    assert msgs[5][0] == 10**18 + 5_000_000 and msgs[5][1]["time_ns"] == 5_000_000
-    assert set(msgs[0][1]) == set(js["required"])
+        assert (schema.name, schema.encoding) == ("iaac.TelemetrySample", "protobuf")
+        stats = summary.statistics
+        assert stats.channel_message_counts[tele.id] == 3000
+        assert stats.message_start_time == t0 and stats.message_end_time == t0 + 2_999_000_000
+        assert stats.chunk_count == len(summary.chunk_indexes) >= 6
+        for ci in summary.chunk_indexes:
+            assert ci.compression == "zstd"
+            assert ci.compressed_size < ci.uncompressed_size
+            assert ci.message_end_time - ci.message_start_time < 500_000_000, "one flush period"
+            assert ci.message_index_offsets, "message indexes follow every chunk"
+        # A time-range read returns exactly the samples of that range.
+        got = [json.loads(json.dumps(m.log_time)) for _, _, m in reader.iter_messages(
+            topics=[CHANNELS["telemetry"]], starting_at=t0 + 1_250_000_000,
+            ending_before=t0 + 1_750_000_000)]
+        assert got == list(range(t0 + 1_250_000_000, t0 + 1_750_000_000, 1_000_000))
+        codec = schemas.SampleCodec()
+        part = codec.decode([m.data for _, _, m in reader.iter_messages(
+            topics=[CHANNELS["telemetry"]], starting_at=t0 + 2_000_000_000,
+            ending_before=t0 + 2_010_000_000)])
+        np.testing.assert_array_equal(part["cycle"], np.arange(2000, 2010))
+        tf = [m for _, _, m in reader.iter_messages(topics=[CHANNELS["tf"]])]
+        assert 85 <= len(tf) <= 95, "30 Hz for 3 s"
 
 
 def test_flushes_follow_the_flush_period(tmp_path: Path) -> None:
     now = [0.0]
     path = tmp_path / "run.mcap"
     w = TelemetryWriter(path, flush_period=0.5, clock=lambda: now[0])
-    size0 = path.stat().st_size
     w.write(samples(10))
-    assert path.stat().st_size == size0, "not flushed before the period"
+    assert telemetry.load(path).samples.size == 0, "not on disk before the period"
+    assert (w.samples_written, w.samples_pending) == (0, 10)
     now[0] = 0.5
     w.write(samples(10, 10))
-    assert path.stat().st_size > size0
-    # Nothing new to write, but time has passed: an empty block still flushes on schedule.
-    w._file.write(b"")
+    assert telemetry.load(path).samples.size == 20, "on disk once the period passed"
+    assert (w.samples_written, w.samples_pending) == (20, 0)
     now[0] = 1.0
     assert w.maybe_flush()
+    # Bus time too: a block of 1.2 s of samples is cut into chunks of at most 0.5 s, each
+    # handed to the OS as it closes.
+    w.write(samples(1200, 20))
+    assert (w.samples_written, w.samples_pending) == (20 + 1000, 200)
+    assert telemetry.load(path).samples.size == 1020
     w.finish()
-    with pytest.raises(ValueError):
+    assert (w.samples_written, w.samples_pending) == (1220, 0)
+    with pytest.raises(ValueError, match="flush_period"):
         TelemetryWriter(tmp_path / "x.mcap", flush_period=1.5)
     with pytest.raises(ValueError, match="closed"):
         w.write(samples(1))
+    with TelemetryWriter(tmp_path / "y.mcap") as y, \
+            pytest.raises(ValueError, match="missing: wake_ns, busy_ns"):
+        y.write(samples(3)[["cycle", "time_ns"]])
+
+
+def test_a_write_error_is_raised_and_the_pending_samples_are_what_it_cost(
+        tmp_path: Path) -> None:
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    full = tmp_path / "full.mcap"
+    full.symlink_to("/dev/full")
+    with pytest.raises(OSError, match="No space left"):
+        TelemetryWriter(full)
+    # A disk that fills mid-run: what was flushed stays written, the chunk in progress is lost.
+    now = [0.0]
+    path = tmp_path / "run.mcap"
+    w = TelemetryWriter(path, clock=lambda: now[0])
+    w.write(samples(300))
+    now[0] = 0.5
+    w.write(samples(100, 300))
+    assert (w.samples_written, w.samples_pending) == (400, 0)
+    w.write(samples(50, 400))
+    w._file._f.close()  # the file's descriptor from here on: a full disk
+    w._file._f = open("/dev/full", "wb")  # noqa: SIM115 — closed by finish
+    now[0] = 1.0
+    with pytest.raises(OSError, match="No space left"):
+        w.write(samples(50, 450))
+    assert (w.samples_written, w.samples_pending) == (400, 100)
+    with pytest.raises(OSError, match="No space left"):
+        w.finish()
+    assert w.closed and w.samples_written == 400
+    assert telemetry.load(path).samples.size == 400, "the flushed chunks are kept"
 
 
 WRITER = textwrap.dedent("""
@@ -134,6 +196,7 @@ WRITER = textwrap.dedent("""
         s["cycle"] = np.arange(n, n + 10)
         s["time_ns"] = s["cycle"] * 1_000_000
         s["fd"][:, 2] = 5.0
+        s["force_age_ns"] = 2**64 - 1
         w.write(s)
         n += 10
         if n == 2000:
@@ -142,7 +205,7 @@ WRITER = textwrap.dedent("""
 
 
 @pytest.mark.parametrize("flush", [0.5, 1.0])
-def test_a_writer_killed_with_sigkill_loses_at_most_its_last_second(
+def test_a_writer_killed_with_sigkill_loses_at_most_its_last_flush_period_and_recovers(
         tmp_path: Path, flush: float) -> None:
     path = tmp_path / "killed.mcap"
     script = WRITER.format(tests=str(Path(__file__).parent), path=str(path), flush=flush)
@@ -162,6 +225,10 @@ def test_a_writer_killed_with_sigkill_loses_at_most_its_last_second(
         if proc.stdout is not None:
             proc.stdout.close()
     assert proc.returncode == -signal.SIGKILL
+    # A killed writer leaves no summary (the indexed reader finds none, or the chunk the kill
+    # cut in its place): `recover` below is what makes the file whole.
+    with contextlib.suppress(McapError):
+        assert summary_of(path) is None
     rec = telemetry.load(path)
     assert not rec.complete and rec.stop is None
     assert rec.config == {"kill": "test"}
@@ -169,10 +236,43 @@ def test_a_writer_killed_with_sigkill_loses_at_most_its_last_second(
     assert n > 0
     np.testing.assert_array_equal(rec["cycle"], np.arange(n), "contiguous, none torn")
     assert (rec["fd"][:, 2] == 5.0).all()
-    # The samples the child had produced by the kill vs what the file kept: at most 1 s lost.
+    # The samples the child had produced by the kill vs what the file kept: at most one flush
+    # period lost (plus the scheduling of a loaded machine: one block).
     produced_s = kill_at - t0
     kept_s = (rec["time_ns"][-1] + 1_000_000) * 1e-9
-    assert produced_s - kept_s <= 1.0, (produced_s, kept_s)
+    assert produced_s - kept_s <= flush + 0.05, (produced_s, kept_s)
+
+    # iaac telemetry recover: a valid indexed file with everything up to the last flush.
+    out = tmp_path / "recovered.mcap"
+    r = subprocess.run([sys.executable, "-m", "iaac", "telemetry", "recover", str(path),
+                        "--out", str(out)], capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    assert f"{n} samples" in r.stdout and "recovered" in r.stdout
+    summary = summary_of(out)
+    assert summary is not None and summary.statistics is not None
+    tele = next(c for c in summary.channels.values() if c.topic == CHANNELS["telemetry"])
+    assert summary.statistics.channel_message_counts[tele.id] == n
+    assert all(ci.compression == "zstd" and ci.message_index_offsets
+               for ci in summary.chunk_indexes)
+    again = telemetry.load(out)
+    assert again.recovered and again.samples.size == n
+    np.testing.assert_array_equal(again["cycle"], rec["cycle"])
+    assert again.config == {"kill": "test"}
+    # In place, the default.
+    r = subprocess.run([sys.executable, "-m", "iaac", "telemetry", "recover", str(path)],
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 0 and summary_of(path) is not None
+
+
+def test_recover_refuses_what_is_not_a_telemetry_file(tmp_path: Path) -> None:
+    from iaac.cli import main
+
+    text = tmp_path / "notes.txt"
+    text.write_text("not mcap\n")
+    for argv in (["telemetry", "recover", str(text)],
+                 ["telemetry", "recover", str(tmp_path / "missing.mcap")],
+                 ["telemetry", "recover", str(tmp_path)]):
+        assert main(argv) == 2
 
 
 def test_load_of_the_fake_engines_closed_loop_and_plot(tmp_path: Path) -> None:

@@ -46,8 +46,9 @@ def check_writable(what: str, path: str | Path) -> Path:
 
 
 def telemetry_bytes_per_sample(dtype_itemsize: int) -> float:
-    """Bytes one telemetry sample takes in the MCAP file, measured: a block of zero samples
-    written by the telemetry writer to a temporary file, divided by its count."""
+    """Bytes one telemetry sample takes in the MCAP file at most, measured: a block of samples
+    of random numbers (what compresses least) written by the telemetry writer to a temporary
+    file, divided by its count."""
     import numpy as np
 
     from iaac import _core
@@ -55,6 +56,12 @@ def telemetry_bytes_per_sample(dtype_itemsize: int) -> float:
 
     n = 4096
     samples = np.zeros(n, dtype=_core.TELEMETRY_DTYPE)
+    rng = np.random.default_rng(0)
+    for name in samples.dtype.names or ():
+        if samples[name].dtype.kind == "f":
+            samples[name] = rng.standard_normal(samples[name].shape)
+    samples["cycle"] = np.arange(n)
+    samples["time_ns"] = samples["cycle"] * 1_000_000
     with tempfile.TemporaryDirectory(prefix="iaac-measure-") as d:
         path = Path(d) / "probe.mcap"
         empty_path = Path(d) / "empty.mcap"

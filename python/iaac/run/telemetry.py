@@ -120,29 +120,27 @@ class _File:
         self._f = f
         self.error: OSError | None = None
 
-    def write(self, data: bytes) -> int:
+    def _call(self, op: Callable[[], Any]) -> Any:
         if self.error is not None:
             raise self.error
         try:
-            return self._f.write(data)
+            return op()
         except OSError as exc:
             self.error = exc
             raise
+
+    def write(self, data: bytes) -> int:
+        return int(self._call(lambda: self._f.write(data)))
 
     def seek(self, offset: int, whence: int = 0) -> int:
-        return self._f.seek(offset, whence)
+        # A buffered file's seek writes its buffer out first: a full disk fails here too.
+        return int(self._call(lambda: self._f.seek(offset, whence)))
 
     def tell(self) -> int:
-        return self._f.tell()
+        return int(self._call(self._f.tell))
 
     def flush(self) -> None:
-        if self.error is not None:
-            raise self.error
-        try:
-            self._f.flush()
-        except OSError as exc:
-            self.error = exc
-            raise
+        self._call(self._f.flush)
 
     def close(self) -> None:
         try:
@@ -203,14 +201,20 @@ class TelemetryWriter:
         self.samples_pending = 0
         self._in_chunk = 0  # of the pending samples, those in the chunk in progress
         self.closed = False
-        self._open()
-        if self._config is not None:
-            self._message("config", 0, {"config": self._config})
-            self._message("robot_description", 0, {"data": scene.urdf(self._arm)})
-            surface = scene.surface_update(self._config, self._t0)
-            if surface is not None:
-                self._message("surface", 0, surface)
-        self.flush()
+        try:
+            self._open()
+            if self._config is not None:
+                self._message("config", 0, {"config": self._config})
+                self._message("robot_description", 0, {"data": scene.urdf(self._arm)})
+                surface = scene.surface_update(self._config, self._t0)
+                if surface is not None:
+                    self._message("surface", 0, surface)
+            self.flush()
+        except BaseException:
+            self.closed = True
+            if self._file is not None:
+                self._file.close()
+            raise
 
     # ---- the file ------------------------------------------------------------------------------
 
