@@ -43,7 +43,8 @@ def register(subparsers: Any) -> None:
                         help='control API socket ("" for none; overrides api.socket)')
     parser.add_argument("--clock", choices=("realtime", "virtual"),
                         help="cycle clock (overrides cycle.clock)")
-    parser.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="ADDR",
+    parser.add_argument("--live", nargs="?", const="127.0.0.1:8765", metavar="ADDR",
+                        dest="live_view",
                         help="serve the live view to Foxglove (WebSocket, foxglove.websocket.v1) "
                              "on ADDR, HOST:PORT (default 127.0.0.1:8765; docs/telemetry.md)")
     parser.set_defaults(handler=run)
@@ -104,16 +105,16 @@ def run(args: argparse.Namespace) -> int:
         tele = args.telemetry if args.telemetry is not None else cfg.telemetry.file
         if tele:
             args.log_dir = str(Path(tele).parent)
-        if args.foxglove is not None:
+        if args.live_view is not None:
             from iaac.run.live import parse_address
 
             try:
-                parse_address(args.foxglove)
+                parse_address(args.live_view)
             except ValueError as exc:
                 raise InputError(str(exc)) from exc
         options = supervisor.RunOptions(summary=args.summary, telemetry=args.telemetry,
                                         latch=latch, exit_status=for_stop,
-                                        foxglove=args.foxglove)
+                                        live_view=args.live_view)
         return int(for_stop(supervisor.run(cfg, options).stop))
     finally:
         latch.restore()

@@ -1,5 +1,5 @@
 """The live view of a run: the Foxglove WebSocket protocol (``foxglove.websocket.v1``) served
-by ``iaac run --foxglove [ADDR]`` (localhost by default), with the recording's channels.
+by ``iaac run --live [ADDR]`` (localhost by default), with the recording's channels.
 
 The telemetry writer hands every message to :meth:`LiveServer.publish` as it records it; the
 server sends them to the clients that subscribed. What a browser does not need at the cycle's
@@ -53,13 +53,13 @@ def parse_address(text: str) -> tuple[str, int]:
     if raw.startswith("["):  # [::1]:8765
         end = raw.find("]")
         if end < 0:
-            raise ValueError(f"--foxglove = {text!r} is not an address; allowed: HOST:PORT, "
+            raise ValueError(f"--live = {text!r} is not an address; allowed: HOST:PORT, "
                              ":PORT or PORT (e.g. 127.0.0.1:8765)")
         host = raw[1:end]
         rest = raw[end + 1:]
         if rest:
             if not rest.startswith(":"):
-                raise ValueError(f"--foxglove = {text!r} is not an address; allowed: "
+                raise ValueError(f"--live = {text!r} is not an address; allowed: "
                                  "HOST:PORT, :PORT or PORT")
             port_text = rest[1:]
     elif raw.isdigit():
@@ -70,7 +70,7 @@ def parse_address(text: str) -> tuple[str, int]:
     elif raw:
         host = raw
     if not port_text.isdigit() or not 0 <= int(port_text) <= 65535:
-        raise ValueError(f"--foxglove = {text!r}: port {port_text!r} is out of range; allowed: "
+        raise ValueError(f"--live = {text!r}: port {port_text!r} is out of range; allowed: "
                          "0 to 65535 (0: any free port)")
     return host, int(port_text)
 
@@ -208,7 +208,7 @@ class LiveServer:
         if failure:
             self._thread.join(5.0)
             exc = failure[0]
-            raise OSError(f"--foxglove = {self.host}:{self.port} cannot be served: "
+            raise OSError(f"--live = {self.host}:{self.port} cannot be served: "
                           f"{getattr(exc, 'strerror', None) or exc}") from exc
         return self
 

@@ -67,7 +67,7 @@ class RunOptions:
     to finish after a stop before giving up; ``signals``: take SIGINT/SIGTERM over for the run
     (``latch``: a latch the caller installed earlier, so a signal during start-up counts too);
     ``exit_status``: how the stop record maps to the command's exit status, recorded in the
-    summary and the telemetry (None: not recorded); ``foxglove``: serve the live view
+    summary and the telemetry (None: not recorded); ``live_view``: serve the live view
     (:mod:`iaac.run.live`) on this address (``HOST:PORT``; None: no live view).
     """
 
@@ -81,7 +81,7 @@ class RunOptions:
     signals: bool = True
     latch: SignalLatch | None = None
     exit_status: Callable[[dict[str, Any] | None], int] | None = None
-    foxglove: str | None = None
+    live_view: str | None = None
 
 
 @dataclass(frozen=True)
@@ -135,7 +135,7 @@ class Supervisor:
         self._shutdown_requested = False
         self._stop_sent = False
         self._writer: TelemetryWriter | None = None
-        self._live: Any = None  # iaac.run.live.LiveServer with options.foxglove
+        self._live: Any = None  # iaac.run.live.LiveServer with options.live_view
         self._drain_error: BaseException | None = None
         self._can: Any = None  # iaac.can.CanForceSource with force_sensor.source = "can"
         self._can_bad_seen = 0
@@ -471,16 +471,16 @@ class Supervisor:
         if tele:
             self.files["telemetry"] = tele
 
-    # ---- the live view (iaac run --foxglove) ---------------------------------------------------
+    # ---- the live view (iaac run --live) ------------------------------------------------------
 
     def _start_live(self) -> None:
         """Binds the live view's server before the bus opens: RunRefused when it cannot."""
-        if self.options.foxglove is None:
+        if self.options.live_view is None:
             return
         from iaac.run.live import LiveServer, parse_address
 
         try:
-            host, port = parse_address(self.options.foxglove)
+            host, port = parse_address(self.options.live_view)
             self._live = LiveServer(host, port).start()
         except (ValueError, OSError) as exc:
             raise RunRefused(str(exc)) from exc
