@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -293,3 +294,60 @@ def test_load_of_the_fake_engines_closed_loop_and_plot(tmp_path: Path) -> None:
         empty = tmp_path / "empty.mcap"
         TelemetryWriter(empty).finish()
         telemetry.plot(empty, tmp_path / "empty.png")
+
+
+def test_every_message_of_a_default_run_is_valid_against_its_schema(tmp_path: Path) -> None:
+    """A whole default run (the virtual clock): every JSON message validated against its
+    channel's JSON Schema by jsonschema, every sample parsed by protobuf's runtime from the
+    file's descriptor, and every field described with its units; the file holds at most
+    150 B per sample."""
+    import jsonschema
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    path = tmp_path / "run.mcap"
+    r = subprocess.run([sys.executable, "-m", "iaac", "run", "--clock", "virtual", "--socket",
+                        "", "--telemetry", str(path)], capture_output=True, text=True,
+                       check=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    counts: dict[str, int] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        validators: dict[int, jsonschema.protocols.Validator] = {}
+        proto: dict[int, type] = {}
+        for cid, ch in summary.channels.items():
+            schema = summary.schemas[ch.schema_id]
+            if schema.encoding == "jsonschema":
+                js = json.loads(schema.data)
+                jsonschema.Draft202012Validator.check_schema(js)
+                validators[cid] = jsonschema.Draft202012Validator(js)
+            else:
+                assert (schema.encoding, ch.message_encoding) == ("protobuf", "protobuf")
+                fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+                pool = descriptor_pool.DescriptorPool()
+                for fd in fds.file:
+                    pool.Add(fd)
+                proto[cid] = message_factory.GetMessageClass(
+                    pool.FindMessageTypeByName(schema.name))
+        for _, ch, m in reader.iter_messages():
+            counts[ch.topic] = counts.get(ch.topic, 0) + 1
+            if ch.id in validators:
+                validators[ch.id].validate(json.loads(m.data))
+            else:
+                msg = proto[ch.id].FromString(m.data)
+                assert m.log_time - summary.statistics.message_start_time == msg.time_ns
+        assert set(counts) == set(CHANNELS.values()) - {CHANNELS["event"]}
+        assert counts[CHANNELS["stop"]] == 1 and counts[CHANNELS["config"]] == 1
+        n = counts[CHANNELS["telemetry"]]
+        assert summary.statistics.channel_message_counts == {
+            cid: counts[ch.topic] for cid, ch in summary.channels.items()
+            if ch.topic in counts}
+    # Units in the descriptions: every leaf of the sample and of the event/stop records.
+    for fld in schemas.SAMPLE_FIELDS:
+        assert re.search(r"\b(ns|rad|N|m|count|bit mask|16-bit|index)\b", fld.description), fld
+    js = schemas.json_schemas(config.default().to_dict())
+    for key in ("phase", "event", "stop", "config"):
+        assert all("description" in p for p in js[key]["properties"].values()), key
+    bytes_per_sample = path.stat().st_size / n
+    assert bytes_per_sample <= 150, bytes_per_sample

@@ -95,12 +95,13 @@ def run(args: argparse.Namespace) -> int:
     with its summary."""
     from pathlib import Path
 
-    from iaac._cli.exits import for_stop
-    from iaac.run import supervisor
     from iaac.run.signals import SignalLatch
 
-    latch = SignalLatch().install()
+    latch = SignalLatch().install()  # before the heavier imports: a signal meets the latch
     try:
+        from iaac._cli.exits import for_stop
+        from iaac.run import supervisor
+
         cfg = load_config(args)
         tele = args.telemetry if args.telemetry is not None else cfg.telemetry.file
         if tele:

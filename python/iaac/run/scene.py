@@ -16,7 +16,6 @@ import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,6 +62,8 @@ def urdf(arm: Mapping[str, Any], name: str = "iaac_srs_arm") -> str:
     """The URDF of the SRS arm of an ``[arm]`` table (lengths in m, limits in deg and deg/s as
     the configuration gives them; the URDF has rad and rad/s). Visuals are plain cylinders and
     spheres along the links."""
+    from xml.sax.saxutils import quoteattr  # imports urllib: only when a URDF is made
+
     a = _arm(arm)
     org = _origins(a)
     lines = ['<?xml version="1.0"?>',
