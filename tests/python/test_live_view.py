@@ -102,6 +102,7 @@ def test_a_foxglove_client_gets_the_recordings_channels_and_values(tmp_path: Pat
         i = index[msg.cycle]
         assert t == T0 + int(rec["time_ns"][i])
         assert msg.time_ns == rec["time_ns"][i] and msg.wake_ns == rec["wake_ns"][i]
+        assert msg.jitter_ns == 1234, "wake − deadline, for the layout's jitter plot"
         assert list(msg.q) == rec["q"][i].tolist()
         assert list(msg.wrench_filtered) == rec["wrench_filtered"][i].tolist()
         if np.isnan(rec["force_age_ns"][i]):

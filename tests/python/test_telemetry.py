@@ -351,3 +351,37 @@ def test_every_message_of_a_default_run_is_valid_against_its_schema(tmp_path: Pa
         assert all("description" in p for p in js[key]["properties"].values()), key
     bytes_per_sample = path.stat().st_size / n
     assert bytes_per_sample <= 150, bytes_per_sample
+
+
+def test_the_shipped_foxglove_layout_names_what_the_recording_has() -> None:
+    """docs/foxglove-layout.json: every plotted message path is a field of the sample's
+    schema (with its index in range), every 3D topic a recorded channel, the arm's URDF layer
+    reads /robot_description."""
+    layout = json.loads((Path(__file__).parents[2] / "docs" / "foxglove-layout.json")
+                        .read_text(encoding="utf-8"))
+    panels = layout["configById"]
+
+    def leaves(node: object) -> list[str]:
+        if isinstance(node, str):
+            return [node]
+        assert isinstance(node, dict)
+        return leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
+    fields = {f.name: f.count for f in schemas.SAMPLE_FIELDS + schemas.DERIVED_FIELDS}
+    plotted = set()
+    for key, panel in panels.items():
+        if key.startswith("Plot!"):
+            for p in panel["paths"]:
+                m = re.fullmatch(r"(/[\w/]+)\.(\w+)(?:\[(\d+)\])?", p["value"])
+                assert m, p["value"]
+                topic, name, index = m.groups()
+                assert topic == CHANNELS["telemetry"] and name in fields, p["value"]
+                assert (index is None) == (fields[name] == 0), p["value"]
+                assert index is None or int(index) < fields[name], p["value"]
+                plotted.add(name)
+    assert {"wrench_filtered", "fd", "ex", "xr", "jitter_ns"} <= plotted
+    three_d = panels["3D!arm"]
+    assert set(three_d["topics"]) <= set(CHANNELS.values())
+    urdf_layers = [la for la in three_d["layers"].values() if la["layerId"] == "foxglove.Urdf"]
+    assert [la["topic"] for la in urdf_layers] == [CHANNELS["robot_description"]]

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "DERIVED_FIELDS",
     "SAMPLE_FIELDS",
     "SAMPLE_SCHEMA_NAME",
     "SampleCodec",
@@ -102,6 +103,14 @@ SAMPLE_FIELDS: tuple[SampleField, ...] = (
                 "keeps the phase it interrupted."),
 )
 
+#: Fields the writer derives for the viewers (a plot of a message path cannot subtract two
+#: fields); numbered after the engine's, not read back into :class:`~iaac.run.telemetry.Recording`.
+DERIVED_FIELDS: tuple[SampleField, ...] = (
+    SampleField("jitter_ns", "<i8", 0, "sfixed64",
+                "The cycle's lateness wake_ns − time_ns, ns (its jitter; derived by the writer "
+                "for plots)."),
+)
+
 #: The field with no value on some cycles (optional in the schema; the engine's ``u64::MAX``).
 _OPTIONAL = "force_age_ns"
 _NONE_U64 = np.uint64(2**64 - 1)
@@ -139,7 +148,7 @@ def sample_descriptor() -> bytes:
     loc.add(path=[4, 0], span=[0, 0, 0], leading_comments=(
         " One control cycle of the iaac engine (crates/iaac-engine/src/ring.rs). SI units; "
         "times in ns of bus time.\n"))
-    for i, f in enumerate(SAMPLE_FIELDS):
+    for i, f in enumerate(SAMPLE_FIELDS + DERIVED_FIELDS):
         fld = msg.field.add(name=f.name, number=i + 1, type=types[f.proto], json_name=f.name)
         if f.count:
             fld.label = d.FieldDescriptorProto.LABEL_REPEATED
@@ -165,9 +174,10 @@ class SampleCodec:
     def __init__(self) -> None:
         wire: list[tuple[Any, ...]] = []
         self._tags: list[tuple[str, bytes]] = []
-        order = [f for f in SAMPLE_FIELDS if f.name != _OPTIONAL] + [
-            f for f in SAMPLE_FIELDS if f.name == _OPTIONAL]
-        number = {f.name: i + 1 for i, f in enumerate(SAMPLE_FIELDS)}
+        every = SAMPLE_FIELDS + DERIVED_FIELDS
+        order = [f for f in every if f.name != _OPTIONAL] + [
+            f for f in every if f.name == _OPTIONAL]
+        number = {f.name: i + 1 for i, f in enumerate(every)}
         for f in order:
             wd = _WIRE_DTYPES[f.proto]
             if f.count:
@@ -209,6 +219,8 @@ class SampleCodec:
                     has = np.zeros(n, dtype=bool)
             else:
                 wire[f.name] = samples[f.name]
+        wire["jitter_ns"] = (samples["wake_ns"].astype(np.int64)
+                             - samples["time_ns"].astype(np.int64))
         raw = wire.tobytes()
         size, short = self.size, self.size - self._optional_size
         return [raw[i * size:i * size + (size if h else short)]
