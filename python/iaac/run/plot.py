@@ -23,9 +23,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from iaac.run.telemetry import Recording
 
-__all__ = ["phase_spans", "plot"]
+__all__ = ["figure", "phase_spans", "plot"]
 
 _AXES = ("x", "y", "z", "rx", "ry", "rz")
 _FORCES = ("fx", "fy", "fz", "tx", "ty", "tz")
@@ -105,9 +107,14 @@ def plot(data: str | Path | Recording, png: str | Path, axis: int | None = None)
     ``axis``: the force axis (0–5; default: the first of the recorded ``controller.axes``).
     Raises ValueError when the recording has no samples.
     """
-    import matplotlib
+    out = Path(png)
+    figure(data, axis).savefig(out, dpi=100)
+    return out
 
-    matplotlib.use("Agg", force=False)
+
+def figure(data: str | Path | Recording, axis: int | None = None) -> Figure:
+    """The run's plot as a matplotlib Figure (what :func:`plot` saves); the phase strip is its
+    first axes, the phase labels its texts."""
     from matplotlib.figure import Figure
 
     from iaac.run import scene
@@ -195,6 +202,4 @@ def plot(data: str | Path | Recording, png: str | Path, axis: int | None = None)
                   borderaxespad=0.0)
         if ax is not timing:
             ax.tick_params(labelbottom=False)
-    out = Path(png)
-    fig.savefig(out, dpi=100)
-    return out
+    return fig

@@ -79,6 +79,8 @@ _SCHEMA_NAMES: dict[str, str] = {
 }
 
 _NONE_U64 = 2**64 - 1
+#: The first 8 bytes of an MCAP file.
+_MAGIC = b"\x89MCAP0\r\n"
 
 
 class LiveSink(Protocol):
@@ -511,6 +513,10 @@ def load(path: str | Path) -> Recording:
     """Reads a telemetry file with the mcap library's stream reader, tolerating a file cut short
     by a killed writer (every closed chunk is kept)."""
     path = Path(path)
+    with open(path, "rb") as f:
+        magic = f.read(8)
+    if magic != _MAGIC:
+        raise ValueError(f"not an MCAP file (it starts with {magic!r})")
     schemas_by_id: dict[int, Any] = {}
     channels: dict[int, Any] = {}
     proto: list[bytes] = []
@@ -594,7 +600,7 @@ def recover(path: str | Path, out: str | Path | None = None) -> Recovered:
     src = Path(path)
     with open(src, "rb") as f:
         magic = f.read(8)
-    if magic != b"\x89MCAP0\r\n":
+    if magic != _MAGIC:
         raise RecoverError(f"{str(src)!r} is not an MCAP file (it starts with {magic[:8]!r}); "
                            "allowed: a telemetry file of `iaac run`")
     dest = Path(out) if out is not None else src
