@@ -42,8 +42,12 @@ NO_AGE = np.iinfo(np.uint64).max
 
 def baseline_module(rev: str) -> ModuleType:
     """The previous telemetry module, from git at ``rev``."""
-    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:python/iaac/run/telemetry.py"],
-                         capture_output=True, text=True, check=True).stdout
+    src = subprocess.run(
+        ["git", "-C", str(ROOT), "show", f"{rev}:python/iaac/run/telemetry.py"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     path = Path(tempfile.mkdtemp(prefix="iaac-bench-")) / "telemetry_json.py"
     path.write_text(src, encoding="utf-8")
     spec = importlib.util.spec_from_file_location("telemetry_json", path)
@@ -58,11 +62,26 @@ def run_samples(tmp: Path) -> tuple[NDArray[np.void], dict[str, Any]]:
     """The engine samples of a default run (its recording read back, force_age_ns as the
     engine gives it: u64, its maximum for none)."""
     path = tmp / "source.mcap"
-    subprocess.run([sys.executable, "-m", "iaac", "run", "--clock", "virtual", "--socket", "",
-                    "--telemetry", str(path)], check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--clock",
+            "virtual",
+            "--socket",
+            "",
+            "--telemetry",
+            str(path),
+        ],
+        check=True,
+        capture_output=True,
+    )
     rec = telemetry.load(path)
-    engine_dtype = np.dtype([(n, "<u8" if n == "force_age_ns" else rec.samples.dtype[n])
-                             for n in rec.fields])
+    engine_dtype = np.dtype(
+        [(n, "<u8" if n == "force_age_ns" else rec.samples.dtype[n]) for n in rec.fields]
+    )
     out = np.zeros(rec.samples.size, dtype=engine_dtype)
     for n in rec.fields:
         if n == "force_age_ns":
@@ -79,21 +98,26 @@ def measure(make: Any, samples: NDArray[np.void], block: int, path: Path) -> dic
     c0 = time.process_time()
     w = make(path)
     for k in range(0, samples.size, block):
-        w.write(samples[k:k + block])
+        w.write(samples[k : k + block])
     w.finish(stop={"kind": "completed", "message": "bench"}, summary=None, exit_status=0)
     cpu = time.process_time() - c0
     wall = time.perf_counter() - t0
     size = path.stat().st_size
-    return {"bytes_per_sample": size / samples.size, "cpu_us_per_sample": cpu / samples.size * 1e6,
-            "wall_s": wall, "file_bytes": float(size)}
+    return {
+        "bytes_per_sample": size / samples.size,
+        "cpu_us_per_sample": cpu / samples.size * 1e6,
+        "wall_s": wall,
+        "file_bytes": float(size),
+    }
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs of each writer (best CPU kept)")
     ap.add_argument("--block", type=int, default=20, help="samples per write call")
-    ap.add_argument("--baseline-rev", default="c989fa5",
-                    help="git revision holding the previous JSON writer")
+    ap.add_argument(
+        "--baseline-rev", default="c989fa5", help="git revision holding the previous JSON writer"
+    )
     ap.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     args = ap.parse_args()
     old = baseline_module(args.baseline_rev)
@@ -103,30 +127,40 @@ def main() -> int:
         t0 = 1_700_000_000_000_000_000
         writers = {
             "mcap (SDK)": lambda p: telemetry.TelemetryWriter(
-                p, config=cfg, start_unix_ns=t0, clock=lambda: 0.0),
+                p, config=cfg, start_unix_ns=t0, clock=lambda: 0.0
+            ),
             "json (previous)": lambda p: old.TelemetryWriter(
-                p, config=cfg, start_unix_ns=t0, clock=lambda: 0.0),
+                p, config=cfg, start_unix_ns=t0, clock=lambda: 0.0
+            ),
         }
         results: dict[str, dict[str, float]] = {}
         for name, make in writers.items():
-            runs = [measure(make, samples, args.block, tmp / f"{i}.mcap")
-                    for i in range(args.repeat)]
+            runs = [
+                measure(make, samples, args.block, tmp / f"{i}.mcap") for i in range(args.repeat)
+            ]
             best = min(runs, key=lambda r: r["cpu_us_per_sample"])
             results[name] = best
     load = os.getloadavg()
-    print(f"{samples.size} samples of a default run ({samples.size / 1000:.1f} s at 1 kHz), "
-          f"blocks of {args.block}, best of {args.repeat}; load average "
-          f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} CPUs")
+    print(
+        f"{samples.size} samples of a default run ({samples.size / 1000:.1f} s at 1 kHz), "
+        f"blocks of {args.block}, best of {args.repeat}; load average "
+        f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} CPUs"
+    )
     print(f"{'writer':<18}{'B/sample':>10}{'CPU µs/sample':>15}{'wall s':>9}{'MB/hour':>10}")
     for name, r in results.items():
-        print(f"{name:<18}{r['bytes_per_sample']:>10.1f}{r['cpu_us_per_sample']:>15.1f}"
-              f"{r['wall_s']:>9.2f}{r['bytes_per_sample'] * 3.6e6 / 1e6:>10.0f}")
+        print(
+            f"{name:<18}{r['bytes_per_sample']:>10.1f}{r['cpu_us_per_sample']:>15.1f}"
+            f"{r['wall_s']:>9.2f}{r['bytes_per_sample'] * 3.6e6 / 1e6:>10.0f}"
+        )
     new, prev = results["mcap (SDK)"], results["json (previous)"]
-    print(f"previous / this: size {prev['bytes_per_sample'] / new['bytes_per_sample']:.1f}×, "
-          f"CPU {prev['cpu_us_per_sample'] / new['cpu_us_per_sample']:.2f}×")
+    print(
+        f"previous / this: size {prev['bytes_per_sample'] / new['bytes_per_sample']:.1f}×, "
+        f"CPU {prev['cpu_us_per_sample'] / new['cpu_us_per_sample']:.2f}×"
+    )
     if args.json:
-        Path(args.json).write_text(json.dumps({"samples": int(samples.size), "load": load,
-                                               "results": results}, indent=2))
+        Path(args.json).write_text(
+            json.dumps({"samples": int(samples.size), "load": load, "results": results}, indent=2)
+        )
     return 0
 
 

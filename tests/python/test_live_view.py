@@ -17,12 +17,13 @@ from typing import Any
 import jsonschema
 import numpy as np
 import pytest
-from fake_engine import SAMPLE_DTYPE
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from websockets.sync.client import connect
+
+from fake_engine import SAMPLE_DTYPE
 from iaac.run import config, live, telemetry
 from iaac.run.live import SUBPROTOCOL, LiveServer
 from iaac.run.telemetry import CHANNELS, TelemetryWriter
-from websockets.sync.client import connect
 
 T0 = 1_700_000_000_000_000_000
 
@@ -54,8 +55,11 @@ def test_a_foxglove_client_gets_the_recordings_channels_and_values(tmp_path: Pat
     server = LiveServer("127.0.0.1", 0).start()
     try:
         w = TelemetryWriter(path, config=cfg, start_unix_ns=T0, live=server)
-        with connect(server.address, subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
-                     open_timeout=10) as ws:
+        with connect(
+            server.address,
+            subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
+            open_timeout=10,
+        ) as ws:
             assert ws.subprotocol == SUBPROTOCOL
             info = json.loads(ws.recv(timeout=10))
             assert info["op"] == "serverInfo"
@@ -64,8 +68,16 @@ def test_a_foxglove_client_gets_the_recordings_channels_and_values(tmp_path: Pat
             by_topic = {c["topic"]: c for c in adv["channels"]}
             assert set(by_topic) == set(CHANNELS.values())
             subs = {i + 1: c for i, c in enumerate(adv["channels"])}
-            ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                {"id": sid, "channelId": c["id"]} for sid, c in subs.items()]}))
+            ws.send(
+                json.dumps(
+                    {
+                        "op": "subscribe",
+                        "subscriptions": [
+                            {"id": sid, "channelId": c["id"]} for sid, c in subs.items()
+                        ],
+                    }
+                )
+            )
             got: dict[str, list[tuple[int, bytes]]] = {c["topic"]: [] for c in subs.values()}
 
             def receive_until(done: Any) -> None:
@@ -82,11 +94,10 @@ def test_a_foxglove_client_gets_the_recordings_channels_and_values(tmp_path: Pat
             receive_until(lambda: got[CHANNELS["config"]])
             data = samples(2000)
             for k in range(0, 2000, 20):  # blocks as the supervisor drains them
-                w.write(data[k:k + 20])
+                w.write(data[k : k + 20])
             w.finish(stop={"kind": "completed", "message": "the task completed"})
             # 2 s at the live rate of 100 Hz, /tf and /iaac/scene at 30 Hz; the stop record.
-            receive_until(lambda: len(got[CHANNELS["telemetry"]]) == 200
-                          and got[CHANNELS["stop"]])
+            receive_until(lambda: len(got[CHANNELS["telemetry"]]) == 200 and got[CHANNELS["stop"]])
     finally:
         server.close()
     assert server.stats()["dropped"] == 0
@@ -126,15 +137,17 @@ def test_a_foxglove_client_gets_the_recordings_channels_and_values(tmp_path: Pat
     from mcap.reader import make_reader
 
     with open(path, "rb") as f:
-        recorded_tf = {m.log_time: m.data for _, _, m in
-                       make_reader(f).iter_messages(topics=[CHANNELS["tf"]])}
+        recorded_tf = {
+            m.log_time: m.data for _, _, m in make_reader(f).iter_messages(topics=[CHANNELS["tf"]])
+        }
     assert {t: p for t, p in tf} == recorded_tf
 
 
 def test_a_slow_client_loses_its_oldest_messages_counted_and_publish_never_waits() -> None:
     server = LiveServer("127.0.0.1", 0, backlog=5)  # not started: the dispatch done by hand
-    server.advertise("telemetry", CHANNELS["telemetry"], "protobuf", "iaac.TelemetrySample",
-                     "protobuf", b"")
+    server.advertise(
+        "telemetry", CHANNELS["telemetry"], "protobuf", "iaac.TelemetrySample", "protobuf", b""
+    )
     client = live._Client(ws=None, backlog=5)
     client.subs = {1: 7}
     server._clients.add(client)
@@ -146,15 +159,34 @@ def test_a_slow_client_loses_its_oldest_messages_counted_and_publish_never_waits
     assert server.stats()["dropped"] == 15
 
 
-@pytest.mark.parametrize("addr, said", [
-    ("localhost:99999", "port '99999' is out of range"),
-    ("[::1", "is not an address"),
-    ("host:port", "port 'port' is out of range"),
-])
+@pytest.mark.parametrize(
+    "addr, said",
+    [
+        ("localhost:99999", "port '99999' is out of range"),
+        ("[::1", "is not an address"),
+        ("host:port", "port 'port' is out of range"),
+    ],
+)
 def test_a_bad_live_address_is_a_one_line_refusal(addr: str, said: str) -> None:
-    r = subprocess.run([sys.executable, "-m", "iaac", "run", "--clock", "virtual", "--socket",
-                        "", "--telemetry", "", "--live", addr],
-                       capture_output=True, text=True, check=False)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--clock",
+            "virtual",
+            "--socket",
+            "",
+            "--telemetry",
+            "",
+            "--live",
+            addr,
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and said in lines[0] and "--live" in lines[0], r.stderr

@@ -10,11 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
 from fake_engine import SAMPLE_DTYPE
 from iaac.cli import main
 from iaac.run import config, plot, telemetry
 from iaac.run.telemetry import TelemetryWriter
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 
 def recording(path: Path, phases: list[tuple[int, int]]) -> Path:
@@ -38,13 +39,16 @@ def recording(path: Path, phases: list[tuple[int, int]]) -> Path:
     return path
 
 
-def test_iaac_plot_writes_the_runs_plot_with_labels_that_do_not_overlap(
-        tmp_path: Path) -> None:
+def test_iaac_plot_writes_the_runs_plot_with_labels_that_do_not_overlap(tmp_path: Path) -> None:
     # Two phases of 10 ms between long ones: their labels would sit on each other in one row.
     src = recording(tmp_path / "run.mcap", [(-1, 300), (0, 2000), (1, 10), (2, 10), (3, 400)])
     out = tmp_path / "again.png"
-    r = subprocess.run([sys.executable, "-m", "iaac", "plot", str(src), "--out", str(out)],
-                       capture_output=True, text=True, check=False)
+    r = subprocess.run(
+        [sys.executable, "-m", "iaac", "plot", str(src), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr
     assert out.read_bytes()[:4] == b"\x89PNG"
     assert r.stdout.startswith(f"{out}: 2720 samples")
@@ -57,30 +61,40 @@ def test_iaac_plot_writes_the_runs_plot_with_labels_that_do_not_overlap(
     assert labels == ["0 approach", "1 hold", "2 move", "done"]
     boxes = [t.get_window_extent(renderer) for t in strip.texts]
     for i, a in enumerate(boxes):
-        for b in boxes[i + 1:]:
+        for b in boxes[i + 1 :]:
             assert not a.overlaps(b), "phase labels overlap"
     # The panels a user reads: f against fd, the error, ex, the position with the surface,
     # the timing; every legend right of its panel, off the data.
     assert [ax.get_ylabel() for ax in (force, err, off, pos, timing)] == [
-        "force (N)", "error (N)", "ex (mm)", "z (mm)", "cycle (µs)"]
+        "force (N)",
+        "error (N)",
+        "ex (mm)",
+        "z (mm)",
+        "cycle (µs)",
+    ]
     names = {line.get_label() for line in pos.get_lines()}
     assert {"xr z", "xd z", "tool tip (measured q)", "surface under the tip"} <= names
     assert {line.get_label() for line in force.get_lines()} == {
-        "fzd (desired)", "fz (filtered, task frame)"}
+        "fzd (desired)",
+        "fz (filtered, task frame)",
+    }
     for ax in (force, err, off, pos, timing):
         legend = ax.get_legend()
         assert legend is not None
         assert legend.get_window_extent(renderer).x0 >= ax.get_window_extent(renderer).x1
 
 
-@pytest.mark.parametrize("content, said", [
-    (b"not an mcap file\n", "is not a telemetry recording"),
-    (b"\x89MCAP0\r\n" + bytes(range(256)) * 4, "has no telemetry samples"),
-    (None, "cannot be read"),
-])
+@pytest.mark.parametrize(
+    "content, said",
+    [
+        (b"not an mcap file\n", "is not a telemetry recording"),
+        (b"\x89MCAP0\r\n" + bytes(range(256)) * 4, "has no telemetry samples"),
+        (None, "cannot be read"),
+    ],
+)
 def test_iaac_plot_refuses_what_is_not_a_recording_in_one_line(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], content: bytes | None,
-        said: str) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], content: bytes | None, said: str
+) -> None:
     src = tmp_path / "bad.mcap"
     if content is not None:
         src.write_bytes(content)
@@ -91,7 +105,8 @@ def test_iaac_plot_refuses_what_is_not_a_recording_in_one_line(
 
 
 def test_iaac_plot_refuses_an_out_it_cannot_write_in_one_line(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     src = recording(tmp_path / "run.mcap", [(0, 200)])
     out = tmp_path / "no-such-dir" / "p.png"
     assert main(["plot", str(src), "--out", str(out)]) == 2

@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+
 from fake_engine import SAMPLE_DTYPE, FakeEngine
 from iaac.run import config, schemas, telemetry
 from iaac.run.telemetry import CHANNELS, TelemetryWriter
-from mcap.exceptions import McapError
-from mcap.reader import make_reader
 
 
 def samples(n: int, start: int = 0, period_ns: int = 1_000_000) -> np.ndarray:
@@ -81,8 +82,13 @@ def test_the_file_is_chunked_compressed_indexed_with_statistics(tmp_path: Path) 
     path = tmp_path / "run.mcap"
     now = [0.0]
     t0 = 10**18
-    with TelemetryWriter(path, config=config.default().to_dict(), start_unix_ns=t0,
-                         clock=lambda: now[0], flush_period=0.5) as w:
+    with TelemetryWriter(
+        path,
+        config=config.default().to_dict(),
+        start_unix_ns=t0,
+        clock=lambda: now[0],
+        flush_period=0.5,
+    ) as w:
         for k in range(150):  # 3 s at 1 kHz in blocks of 20, the wall clock in step
             w.write(samples(20, 20 * k))
             now[0] += 0.02
@@ -106,14 +112,26 @@ def test_the_file_is_chunked_compressed_indexed_with_statistics(tmp_path: Path) 
             assert ci.message_end_time - ci.message_start_time < 500_000_000, "one flush period"
             assert ci.message_index_offsets, "message indexes follow every chunk"
         # A time-range read returns exactly the samples of that range.
-        got = [json.loads(json.dumps(m.log_time)) for _, _, m in reader.iter_messages(
-            topics=[CHANNELS["telemetry"]], starting_at=t0 + 1_250_000_000,
-            ending_before=t0 + 1_750_000_000)]
+        got = [
+            json.loads(json.dumps(m.log_time))
+            for _, _, m in reader.iter_messages(
+                topics=[CHANNELS["telemetry"]],
+                starting_at=t0 + 1_250_000_000,
+                ending_before=t0 + 1_750_000_000,
+            )
+        ]
         assert got == list(range(t0 + 1_250_000_000, t0 + 1_750_000_000, 1_000_000))
         codec = schemas.SampleCodec()
-        part = codec.decode([m.data for _, _, m in reader.iter_messages(
-            topics=[CHANNELS["telemetry"]], starting_at=t0 + 2_000_000_000,
-            ending_before=t0 + 2_010_000_000)])
+        part = codec.decode(
+            [
+                m.data
+                for _, _, m in reader.iter_messages(
+                    topics=[CHANNELS["telemetry"]],
+                    starting_at=t0 + 2_000_000_000,
+                    ending_before=t0 + 2_010_000_000,
+                )
+            ]
+        )
         np.testing.assert_array_equal(part["cycle"], np.arange(2000, 2010))
         tf = [m for _, _, m in reader.iter_messages(topics=[CHANNELS["tf"]])]
         assert 85 <= len(tf) <= 95, "30 Hz for 3 s"
@@ -143,13 +161,14 @@ def test_flushes_follow_the_flush_period(tmp_path: Path) -> None:
         TelemetryWriter(tmp_path / "x.mcap", flush_period=1.5)
     with pytest.raises(ValueError, match="closed"):
         w.write(samples(1))
-    with TelemetryWriter(tmp_path / "y.mcap") as y, \
-            pytest.raises(ValueError, match="missing: wake_ns, busy_ns"):
+    with (
+        TelemetryWriter(tmp_path / "y.mcap") as y,
+        pytest.raises(ValueError, match="missing: wake_ns, busy_ns"),
+    ):
         y.write(samples(3)[["cycle", "time_ns"]])
 
 
-def test_a_write_error_is_raised_and_the_pending_samples_are_what_it_cost(
-        tmp_path: Path) -> None:
+def test_a_write_error_is_raised_and_the_pending_samples_are_what_it_cost(tmp_path: Path) -> None:
     if not Path("/dev/full").exists():
         pytest.skip("no /dev/full")
     full = tmp_path / "full.mcap"
@@ -207,7 +226,8 @@ WRITER = textwrap.dedent("""
 
 @pytest.mark.parametrize("flush", [0.5, 1.0])
 def test_a_writer_killed_with_sigkill_loses_at_most_its_last_flush_period_and_recovers(
-        tmp_path: Path, flush: float) -> None:
+    tmp_path: Path, flush: float
+) -> None:
     path = tmp_path / "killed.mcap"
     script = WRITER.format(tests=str(Path(__file__).parent), path=str(path), flush=flush)
     proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
@@ -245,23 +265,32 @@ def test_a_writer_killed_with_sigkill_loses_at_most_its_last_flush_period_and_re
 
     # iaac telemetry recover: a valid indexed file with everything up to the last flush.
     out = tmp_path / "recovered.mcap"
-    r = subprocess.run([sys.executable, "-m", "iaac", "telemetry", "recover", str(path),
-                        "--out", str(out)], capture_output=True, text=True, check=False)
+    r = subprocess.run(
+        [sys.executable, "-m", "iaac", "telemetry", "recover", str(path), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr
     assert f"{n} samples" in r.stdout and "recovered" in r.stdout
     summary = summary_of(out)
     assert summary is not None and summary.statistics is not None
     tele = next(c for c in summary.channels.values() if c.topic == CHANNELS["telemetry"])
     assert summary.statistics.channel_message_counts[tele.id] == n
-    assert all(ci.compression == "zstd" and ci.message_index_offsets
-               for ci in summary.chunk_indexes)
+    assert all(
+        ci.compression == "zstd" and ci.message_index_offsets for ci in summary.chunk_indexes
+    )
     again = telemetry.load(out)
     assert again.recovered and again.samples.size == n
     np.testing.assert_array_equal(again["cycle"], rec["cycle"])
     assert again.config == {"kill": "test"}
     # In place, the default.
-    r = subprocess.run([sys.executable, "-m", "iaac", "telemetry", "recover", str(path)],
-                       capture_output=True, text=True, check=False)
+    r = subprocess.run(
+        [sys.executable, "-m", "iaac", "telemetry", "recover", str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert r.returncode == 0 and summary_of(path) is not None
 
 
@@ -270,9 +299,11 @@ def test_recover_refuses_what_is_not_a_telemetry_file(tmp_path: Path) -> None:
 
     text = tmp_path / "notes.txt"
     text.write_text("not mcap\n")
-    for argv in (["telemetry", "recover", str(text)],
-                 ["telemetry", "recover", str(tmp_path / "missing.mcap")],
-                 ["telemetry", "recover", str(tmp_path)]):
+    for argv in (
+        ["telemetry", "recover", str(text)],
+        ["telemetry", "recover", str(tmp_path / "missing.mcap")],
+        ["telemetry", "recover", str(tmp_path)],
+    ):
         assert main(argv) == 2
 
 
@@ -305,9 +336,23 @@ def test_every_message_of_a_default_run_is_valid_against_its_schema(tmp_path: Pa
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
     path = tmp_path / "run.mcap"
-    r = subprocess.run([sys.executable, "-m", "iaac", "run", "--clock", "virtual", "--socket",
-                        "", "--telemetry", str(path)], capture_output=True, text=True,
-                       check=False)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--clock",
+            "virtual",
+            "--socket",
+            "",
+            "--telemetry",
+            str(path),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     counts: dict[str, int] = {}
     with open(path, "rb") as f:
@@ -329,7 +374,8 @@ def test_every_message_of_a_default_run_is_valid_against_its_schema(tmp_path: Pa
                 for fd in fds.file:
                     pool.Add(fd)
                 proto[cid] = message_factory.GetMessageClass(
-                    pool.FindMessageTypeByName(schema.name))
+                    pool.FindMessageTypeByName(schema.name)
+                )
         for _, ch, m in reader.iter_messages():
             counts[ch.topic] = counts.get(ch.topic, 0) + 1
             if ch.id in validators:
@@ -341,8 +387,8 @@ def test_every_message_of_a_default_run_is_valid_against_its_schema(tmp_path: Pa
         assert counts[CHANNELS["stop"]] == 1 and counts[CHANNELS["config"]] == 1
         n = counts[CHANNELS["telemetry"]]
         assert summary.statistics.channel_message_counts == {
-            cid: counts[ch.topic] for cid, ch in summary.channels.items()
-            if ch.topic in counts}
+            cid: counts[ch.topic] for cid, ch in summary.channels.items() if ch.topic in counts
+        }
     # Units in the descriptions: every leaf of the sample and of the event/stop records.
     for fld in schemas.SAMPLE_FIELDS:
         assert re.search(r"\b(ns|rad|N|m|count|bit mask|16-bit|index)\b", fld.description), fld
@@ -357,8 +403,9 @@ def test_the_shipped_foxglove_layout_names_what_the_recording_has() -> None:
     """docs/foxglove-layout.json: every plotted message path is a field of the sample's
     schema (with its index in range), every 3D topic a recorded channel, the arm's URDF layer
     reads /robot_description."""
-    layout = json.loads((Path(__file__).parents[2] / "docs" / "foxglove-layout.json")
-                        .read_text(encoding="utf-8"))
+    layout = json.loads(
+        (Path(__file__).parents[2] / "docs" / "foxglove-layout.json").read_text(encoding="utf-8")
+    )
     panels = layout["configById"]
 
     def leaves(node: object) -> list[str]:

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+
 from iaac import SrsArm
 from iaac.run import config, scene
 
@@ -20,8 +21,13 @@ ikpy_chain = pytest.importorskip("ikpy.chain")
 def _arm_model(arm: dict[str, Any]) -> SrsArm:
     tool = np.eye(4)
     tool[2, 3] = arm["tool"]
-    return SrsArm(arm["base_to_shoulder"], arm["shoulder_to_elbow"], arm["elbow_to_wrist"],
-                  arm["wrist_to_flange"], tool=tool)
+    return SrsArm(
+        arm["base_to_shoulder"],
+        arm["shoulder_to_elbow"],
+        arm["elbow_to_wrist"],
+        arm["wrist_to_flange"],
+        tool=tool,
+    )
 
 
 def _chain(path: Path) -> Any:
@@ -29,18 +35,31 @@ def _chain(path: Path) -> Any:
         # ikpy warns about the fixed links it is told to keep inactive.
         warnings.simplefilter("ignore")
         return ikpy_chain.Chain.from_urdf_file(
-            str(path), base_elements=["base_link"],
-            active_links_mask=[False] + [True] * 7 + [False, False])
+            str(path),
+            base_elements=["base_link"],
+            active_links_mask=[False] + [True] * 7 + [False, False],
+        )
 
 
-@pytest.mark.parametrize("arm", [
-    config.default().to_dict()["arm"],
-    # Another arm: every length changed (the URDF follows [arm], not the paper's numbers).
-    {**config.default().to_dict()["arm"], "base_to_shoulder": 0.31, "shoulder_to_elbow": 0.42,
-     "elbow_to_wrist": 0.27, "wrist_to_flange": 0.09, "tool": 0.12},
-], ids=["default", "other-lengths"])
-def test_ikpys_forward_kinematics_of_the_urdf_equals_srsarms(tmp_path: Path,
-                                                            arm: dict[str, Any]) -> None:
+@pytest.mark.parametrize(
+    "arm",
+    [
+        config.default().to_dict()["arm"],
+        # Another arm: every length changed (the URDF follows [arm], not the paper's numbers).
+        {
+            **config.default().to_dict()["arm"],
+            "base_to_shoulder": 0.31,
+            "shoulder_to_elbow": 0.42,
+            "elbow_to_wrist": 0.27,
+            "wrist_to_flange": 0.09,
+            "tool": 0.12,
+        },
+    ],
+    ids=["default", "other-lengths"],
+)
+def test_ikpys_forward_kinematics_of_the_urdf_equals_srsarms(
+    tmp_path: Path, arm: dict[str, Any]
+) -> None:
     path = tmp_path / "arm.urdf"
     path.write_text(scene.urdf(arm))
     chain = _chain(path)
@@ -76,14 +95,19 @@ def test_the_link_frames_recorded_are_the_urdfs(tmp_path: Path) -> None:
 
 
 def test_iaac_urdf_prints_the_configured_arm_and_refuses_a_bad_config(tmp_path: Path) -> None:
-    r = subprocess.run([sys.executable, "-m", "iaac", "urdf"], capture_output=True, text=True,
-                       check=False)
+    r = subprocess.run(
+        [sys.executable, "-m", "iaac", "urdf"], capture_output=True, text=True, check=False
+    )
     assert r.returncode == 0, r.stderr
     assert r.stdout == scene.urdf(config.default().to_dict()["arm"])
     bad = tmp_path / "bad.toml"
     bad.write_text("[arm]\nshoulder_to_elbow = -1.0\n")
-    r = subprocess.run([sys.executable, "-m", "iaac", "urdf", "--config", str(bad)],
-                       capture_output=True, text=True, check=False)
+    r = subprocess.run(
+        [sys.executable, "-m", "iaac", "urdf", "--config", str(bad)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "shoulder_to_elbow" in lines[0], r.stderr

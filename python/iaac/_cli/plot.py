@@ -22,14 +22,20 @@ that cannot be written."""
 def register(subparsers: Any) -> None:
     """Add the ``plot`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "plot", help="plot a telemetry recording as a PNG", description=_DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        "plot",
+        help="plot a telemetry recording as a PNG",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("file", metavar="FILE", help="an MCAP telemetry file of `iaac run`")
-    parser.add_argument("--out", metavar="PNG",
-                        help="the PNG to write (default: FILE with the suffix .png)")
-    parser.add_argument("--axis", choices=("x", "y", "z", "rx", "ry", "rz"),
-                        help="the force axis to plot (default: the recorded controller.axes' "
-                             "first)")
+    parser.add_argument(
+        "--out", metavar="PNG", help="the PNG to write (default: FILE with the suffix .png)"
+    )
+    parser.add_argument(
+        "--axis",
+        choices=("x", "y", "z", "rx", "ry", "rz"),
+        help="the force axis to plot (default: the recorded controller.axes' first)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -45,17 +51,19 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise InputError(f"FILE = {str(src)!r} cannot be read ({exc.strerror or exc})") from exc
     except ValueError as exc:
-        raise InputError(f"FILE = {str(src)!r} is not a telemetry recording of `iaac run` "
-                         f"({exc})") from exc
+        raise InputError(
+            f"FILE = {str(src)!r} is not a telemetry recording of `iaac run` ({exc})"
+        ) from exc
     if rec.samples.size == 0:
-        raise InputError(f"FILE = {str(src)!r} has no telemetry samples to plot; allowed: a "
-                         "recording with /iaac/telemetry messages")
+        raise InputError(
+            f"FILE = {str(src)!r} has no telemetry samples to plot; allowed: a "
+            "recording with /iaac/telemetry messages"
+        )
     axis = None if args.axis is None else ("x", "y", "z", "rx", "ry", "rz").index(args.axis)
     try:
         plot(rec, out, axis=axis)
     except OSError as exc:
-        raise InputError(f"--out = {str(out)!r} cannot be written ({exc.strerror or exc})"
-                         ) from exc
+        raise InputError(f"--out = {str(out)!r} cannot be written ({exc.strerror or exc})") from exc
     note = "" if rec.complete else " (the recording was cut short)"
     print(f"{out}: {rec.samples.size} samples, {rec['time_ns'][-1] * 1e-9:.2f} s{note}")
     return Exit.OK

@@ -28,12 +28,18 @@ written."""
 def register(subparsers: Any) -> None:
     """Add the ``telemetry`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "telemetry", help="recover a killed run's telemetry file", description=_DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        "telemetry",
+        help="recover a killed run's telemetry file",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
-    rec = sub.add_parser("recover", help="rewrite a file cut short as a complete, indexed one",
-                         description=_DESCRIPTION,
-                         formatter_class=argparse.RawDescriptionHelpFormatter)
+    rec = sub.add_parser(
+        "recover",
+        help="rewrite a file cut short as a complete, indexed one",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     rec.add_argument("file", metavar="FILE", help="the telemetry file")
     rec.add_argument("--out", metavar="FILE", help="write here instead of replacing FILE")
     rec.set_defaults(handler=recover)
@@ -57,6 +63,8 @@ def recover(args: argparse.Namespace) -> int:
         raise InputError(f"{where}: {exc.strerror or exc}") from exc
     upto = "" if done.last_s is None else f", samples up to {done.last_s:.3f} s"
     state = "was already complete" if done.was_complete else "recovered"
-    print(f"{done.path}: {state}: {done.messages} messages, {done.samples} samples{upto}; "
-          "indexed, with a summary")
+    print(
+        f"{done.path}: {state}: {done.messages} messages, {done.samples} samples{upto}; "
+        "indexed, with a summary"
+    )
     return Exit.OK

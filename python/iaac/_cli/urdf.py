@@ -23,10 +23,14 @@ key)."""
 def register(subparsers: Any) -> None:
     """Add the ``urdf`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "urdf", help="print the URDF of the configured arm", description=_DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--config", metavar="FILE",
-                        help="run configuration (TOML; default: the embedded one)")
+        "urdf",
+        help="print the URDF of the configured arm",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--config", metavar="FILE", help="run configuration (TOML; default: the embedded one)"
+    )
     parser.set_defaults(handler=run)
 
 

@@ -53,14 +53,17 @@ def parse_address(text: str) -> tuple[str, int]:
     if raw.startswith("["):  # [::1]:8765
         end = raw.find("]")
         if end < 0:
-            raise ValueError(f"--live = {text!r} is not an address; allowed: HOST:PORT, "
-                             ":PORT or PORT (e.g. 127.0.0.1:8765)")
+            raise ValueError(
+                f"--live = {text!r} is not an address; allowed: HOST:PORT, "
+                ":PORT or PORT (e.g. 127.0.0.1:8765)"
+            )
         host = raw[1:end]
-        rest = raw[end + 1:]
+        rest = raw[end + 1 :]
         if rest:
             if not rest.startswith(":"):
-                raise ValueError(f"--live = {text!r} is not an address; allowed: "
-                                 "HOST:PORT, :PORT or PORT")
+                raise ValueError(
+                    f"--live = {text!r} is not an address; allowed: HOST:PORT, :PORT or PORT"
+                )
             port_text = rest[1:]
     elif raw.isdigit():
         port_text = raw
@@ -70,8 +73,10 @@ def parse_address(text: str) -> tuple[str, int]:
     elif raw:
         host = raw
     if not port_text.isdigit() or not 0 <= int(port_text) <= 65535:
-        raise ValueError(f"--live = {text!r}: port {port_text!r} is out of range; allowed: "
-                         "0 to 65535 (0: any free port)")
+        raise ValueError(
+            f"--live = {text!r}: port {port_text!r} is out of range; allowed: "
+            "0 to 65535 (0: any free port)"
+        )
     return host, int(port_text)
 
 
@@ -115,9 +120,15 @@ class LiveServer:
         inbox: messages waiting for the server's thread before new ones are dropped.
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, *,
-                 rates_hz: dict[str, float] | None = None, backlog: int = 2048,
-                 inbox: int = 100_000) -> None:
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_PORT,
+        *,
+        rates_hz: dict[str, float] | None = None,
+        backlog: int = 2048,
+        inbox: int = 100_000,
+    ) -> None:
         self.host = host
         self.port = port
         self._rates = dict(DEFAULT_RATES_HZ if rates_hz is None else rates_hz)
@@ -132,6 +143,7 @@ class LiveServer:
         self._server: Any = None
         self._wake_pending = False
         self._stopping: asyncio.Event | None = None
+        self._tasks: set[asyncio.Future[Any]] = set()  # sends in flight (held till done)
         #: Messages dropped before a client's queue (the server's thread behind).
         self.inbox_dropped = 0
         self._dropped_gone = 0  # drops of clients that left
@@ -141,18 +153,35 @@ class LiveServer:
 
     # ---- the writer's side (any thread, never waits) -------------------------------------------
 
-    def advertise(self, key: str, topic: str, encoding: str, schema_name: str,
-                  schema_encoding: str, schema: bytes) -> None:
+    def advertise(
+        self,
+        key: str,
+        topic: str,
+        encoding: str,
+        schema_name: str,
+        schema_encoding: str,
+        schema: bytes,
+    ) -> None:
         """Registers a channel (before :meth:`start` or while serving)."""
-        text = (base64.b64encode(schema).decode() if schema_encoding == "protobuf"
-                else schema.decode())
+        text = (
+            base64.b64encode(schema).decode() if schema_encoding == "protobuf" else schema.decode()
+        )
         with self._lock:
             cid = len(self._channels) + 1
             rate = self._rates.get(key)
-            ch = _Channel(cid, key, {"id": cid, "topic": topic, "encoding": encoding,
-                                     "schemaName": schema_name, "schema": text,
-                                     "schemaEncoding": schema_encoding},
-                          period_ns=int(round(1e9 / rate)) if rate else 0)
+            ch = _Channel(
+                cid,
+                key,
+                {
+                    "id": cid,
+                    "topic": topic,
+                    "encoding": encoding,
+                    "schemaName": schema_name,
+                    "schema": text,
+                    "schemaEncoding": schema_encoding,
+                },
+                period_ns=round(1e9 / rate) if rate else 0,
+            )
             self._channels[key] = ch
         if self._loop is not None:
             self._loop.call_soon_threadsafe(self._advertise_all, [ch])
@@ -208,8 +237,10 @@ class LiveServer:
         if failure:
             self._thread.join(5.0)
             exc = failure[0]
-            raise OSError(f"--live = {self.host}:{self.port} cannot be served: "
-                          f"{getattr(exc, 'strerror', None) or exc}") from exc
+            raise OSError(
+                f"--live = {self.host}:{self.port} cannot be served: "
+                f"{getattr(exc, 'strerror', None) or exc}"
+            ) from exc
         return self
 
     async def _serve(self, started: threading.Event, failure: list[BaseException]) -> None:
@@ -217,9 +248,14 @@ class LiveServer:
 
         self._stopping = asyncio.Event()
         try:
-            server = await serve(self._handler, self.host, self.port,
-                                 subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
-                                 max_size=1 << 20, compression=None)
+            server = await serve(
+                self._handler,
+                self.host,
+                self.port,
+                subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
+                max_size=1 << 20,
+                compression=None,
+            )
         except OSError as exc:
             failure.append(exc)
             started.set()
@@ -258,10 +294,14 @@ class LiveServer:
         with self._lock:
             clients = list(self._clients)
         dropped = self._dropped_gone + sum(c.dropped for c in clients)
-        return {"address": self.address, "clients": self.clients_served,
-                "connected": len(clients), "published": self.published,
-                "sent": self._sent_gone + sum(c.sent for c in clients),
-                "dropped": dropped + self.inbox_dropped}
+        return {
+            "address": self.address,
+            "clients": self.clients_served,
+            "connected": len(clients),
+            "published": self.published,
+            "sent": self._sent_gone + sum(c.sent for c in clients),
+            "dropped": dropped + self.inbox_dropped,
+        }
 
     # ---- the server's thread -------------------------------------------------------------------
 
@@ -283,17 +323,38 @@ class LiveServer:
         for c in clients:
             if c.dropped and now - c._told > 1.0:
                 c._told = now
-                with contextlib.suppress(Exception):
-                    asyncio.ensure_future(c.ws.send(json.dumps({
-                        "op": "status", "level": 1, "id": "iaac-dropped",
-                        "message": f"{c.dropped} messages dropped: this client is slower than "
-                                   "the run (the run goes on)"})))
+                self._spawn(
+                    c,
+                    json.dumps(
+                        {
+                            "op": "status",
+                            "level": 1,
+                            "id": "iaac-dropped",
+                            "message": f"{c.dropped} messages dropped: this client is slower than "
+                            "the run (the run goes on)",
+                        }
+                    ),
+                )
 
     def _advertise_all(self, channels: list[_Channel]) -> None:
         msg = json.dumps({"op": "advertise", "channels": [c.info for c in channels]})
         for c in list(self._clients):
-            with contextlib.suppress(Exception):
-                asyncio.ensure_future(c.ws.send(msg))
+            self._spawn(c, msg)
+
+    def _spawn(self, c: _Client, text: str) -> None:
+        """Sends ``text`` to ``c`` in a task of the loop, held until it is done (a client
+        gone meanwhile fails it, which ends nothing else)."""
+        try:
+            task = asyncio.ensure_future(c.ws.send(text))
+        except Exception:  # noqa: BLE001 — a client without a connection any more
+            return
+        self._tasks.add(task)
+        task.add_done_callback(self._sent_or_failed)
+
+    def _sent_or_failed(self, task: asyncio.Future[Any]) -> None:
+        self._tasks.discard(task)
+        if not task.cancelled():
+            task.exception()  # retrieved: a client gone mid-send is not an error of the run
 
     async def _sender(self, c: _Client) -> None:
         while True:
@@ -312,11 +373,19 @@ class LiveServer:
         self.clients_served += 1
         sender = asyncio.ensure_future(self._sender(c))
         try:
-            await ws.send(json.dumps({"op": "serverInfo", "name": "iaac run",
-                                      "capabilities": [], "supportedEncodings": [],
-                                      "metadata": {}, "sessionId": str(time.time_ns())}))
-            await ws.send(json.dumps({"op": "advertise",
-                                      "channels": [ch.info for ch in channels]}))
+            await ws.send(
+                json.dumps(
+                    {
+                        "op": "serverInfo",
+                        "name": "iaac run",
+                        "capabilities": [],
+                        "supportedEncodings": [],
+                        "metadata": {},
+                        "sessionId": str(time.time_ns()),
+                    }
+                )
+            )
+            await ws.send(json.dumps({"op": "advertise", "channels": [ch.info for ch in channels]}))
             async for raw in ws:
                 if isinstance(raw, (bytes, bytearray)):
                     continue  # no client-published channels

@@ -17,7 +17,7 @@ it is another frame and another signal than the filtered task-frame f.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,8 +54,9 @@ def phase_spans(rec: Recording) -> list[tuple[float, float, str]]:
     try:
         names = [p["kind"] for p in rec.config["task"]["phases"]]  # type: ignore[index]
     except (TypeError, KeyError):
-        names = [p.get("name", str(p["phase"])) for p in sorted(rec.phases,
-                                                               key=lambda p: p["phase"])]
+        names = [
+            p.get("name", str(p["phase"])) for p in sorted(rec.phases, key=lambda p: p["phase"])
+        ]
     edges = np.flatnonzero(np.diff(ph) != 0) + 1
     starts = np.concatenate(([0], edges))
     ends = np.concatenate((edges, [ph.size]))
@@ -66,13 +67,13 @@ def phase_spans(rec: Recording) -> list[tuple[float, float, str]]:
         if p < 0:
             continue
         label = names[p] if p < len(names) else "done"
-        out.append((float(t[s]), float(t[e - 1]) + dt, f"{p} {label}" if p < len(names)
-                    else label))
+        out.append((float(t[s]), float(t[e - 1]) + dt, f"{p} {label}" if p < len(names) else label))
     return out
 
 
-def _label_rows(spans: list[tuple[float, float, str]], t0: float, t1: float,
-                width_in: float) -> list[int]:
+def _label_rows(
+    spans: list[tuple[float, float, str]], t0: float, t1: float, width_in: float
+) -> list[int]:
     """A row for every label so that none overlaps the one before it in its row."""
     per_s = width_in * 72.0 / max(t1 - t0, 1e-9)  # points per second
     rows: list[float] = []  # the right end (s) of the last label in each row
@@ -147,12 +148,18 @@ def figure(data: str | Path | Recording, axis: int | None = None) -> Figure:
         for ax in axes:
             ax.axvspan(s, e, color=shade, lw=0, zorder=0)
         strip.axvspan(s, e, color=shade, lw=0)
-        strip.text(0.5 * (s + e), (nrows - row - 0.5) / nrows, text, ha="center", va="center",
-                   fontsize=8, transform=strip.get_xaxis_transform())
+        strip.text(
+            0.5 * (s + e),
+            (nrows - row - 0.5) / nrows,
+            text,
+            ha="center",
+            va="center",
+            fontsize=8,
+            transform=strip.get_xaxis_transform(),
+        )
     strip.set_ylim(0, 1)
     strip.set_yticks([])
-    strip.set_title(f"run of {t1 - t0:.2f} s — force axis {_AXES[a]} (task frame)",
-                    fontsize=10)
+    strip.set_title(f"run of {t1 - t0:.2f} s — force axis {_AXES[a]} (task frame)", fontsize=10)
     strip.tick_params(labelbottom=False)
 
     force.plot(t, fd, "--", lw=1.2, color="C1", label=f"{fname}d (desired)")
@@ -175,12 +182,18 @@ def figure(data: str | Path | Recording, axis: int | None = None) -> Figure:
     posax.plot(t, xd, ":", lw=1.0, color="0.3", label=f"xd {_AXES[a]}")
     tip = _tip_positions(rec) if lin else None
     if tip is not None:
-        posax.plot(t, tip[:, a] * pos_scale, lw=0.6, color="C0", alpha=0.7,
-                   label="tool tip (measured q)")
+        posax.plot(
+            t, tip[:, a] * pos_scale, lw=0.6, color="C0", alpha=0.7, label="tool tip (measured q)"
+        )
         height = scene.surface_height(rec.config) if a == 2 else None
         if height is not None:
-            posax.plot(t, height(tip[:, 0], tip[:, 1]) * pos_scale, lw=1.4, color="saddlebrown",
-                       label="surface under the tip")
+            posax.plot(
+                t,
+                height(tip[:, 0], tip[:, 1]) * pos_scale,
+                lw=1.4,
+                color="saddlebrown",
+                label="surface under the tip",
+            )
     posax.set_ylabel(f"{_AXES[a]} ({pos_unit})")
 
     late = (rec["wake_ns"].astype(np.int64) - rec["time_ns"].astype(np.int64)) * 1e-3
@@ -189,8 +202,7 @@ def figure(data: str | Path | Recording, axis: int | None = None) -> Figure:
     timing.plot(t, busy, lw=0.5, color="C7", label="work (wake → sample)")
     over = np.flatnonzero(rec["missed"] > 0) if "missed" in rec.fields else np.zeros(0, int)
     if over.size:
-        timing.plot(t[over], late[over], "v", color="red", ms=4,
-                    label=f"overruns ({over.size})")
+        timing.plot(t[over], late[over], "v", color="red", ms=4, label=f"overruns ({over.size})")
     timing.set_yscale("symlog", linthresh=10.0)
     timing.set_ylabel("cycle (µs)")
     timing.set_xlabel("bus time (s)")
@@ -198,8 +210,13 @@ def figure(data: str | Path | Recording, axis: int | None = None) -> Figure:
     for ax in axes:
         ax.grid(True, lw=0.3, alpha=0.6)
         ax.margins(x=0)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, frameon=False,
-                  borderaxespad=0.0)
+        ax.legend(
+            loc="upper left",
+            bbox_to_anchor=(1.005, 1.0),
+            fontsize=8,
+            frameon=False,
+            borderaxespad=0.0,
+        )
         if ax is not timing:
             ax.tick_params(labelbottom=False)
     return fig

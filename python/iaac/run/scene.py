@@ -34,27 +34,56 @@ __all__ = [
 ]
 
 #: The links, base to tip.
-LINKS: tuple[str, ...] = ("base_link", "link1", "link2", "link3", "link4", "link5", "link6",
-                          "link7", "flange", "tool")
+LINKS: tuple[str, ...] = (
+    "base_link",
+    "link1",
+    "link2",
+    "link3",
+    "link4",
+    "link5",
+    "link6",
+    "link7",
+    "flange",
+    "tool",
+)
 #: Each revolute joint's axis (joints 1 … 7).
 JOINT_AXES: tuple[str, ...] = ("z", "y", "z", "y", "z", "y", "z")
 #: Arrow length per newton, m/N (5 N: 5 cm).
 FORCE_SCALE = 0.01
 
-_PAPER = {"base_to_shoulder": 0.20, "shoulder_to_elbow": 0.33, "elbow_to_wrist": 0.33,
-          "wrist_to_flange": 0.14, "tool": 0.05}
+_PAPER = {
+    "base_to_shoulder": 0.20,
+    "shoulder_to_elbow": 0.33,
+    "elbow_to_wrist": 0.33,
+    "wrist_to_flange": 0.14,
+    "tool": 0.05,
+}
 
 
 def _arm(arm: Mapping[str, Any]) -> dict[str, Any]:
-    return {**_PAPER, "lower_deg": [-180.0] * 7, "upper_deg": [180.0] * 7,
-            "joint_speed_limit_deg_s": [90.0] * 7, **dict(arm)}
+    return {
+        **_PAPER,
+        "lower_deg": [-180.0] * 7,
+        "upper_deg": [180.0] * 7,
+        "joint_speed_limit_deg_s": [90.0] * 7,
+        **dict(arm),
+    }
 
 
 def _origins(arm: Mapping[str, Any]) -> list[tuple[float, float, float]]:
     """The origin of each joint (1 … 7, then flange and tool) in its parent link, m."""
     a = _arm(arm)
-    z = [a["base_to_shoulder"], 0.0, 0.0, a["shoulder_to_elbow"], a["elbow_to_wrist"], 0.0, 0.0,
-         a["wrist_to_flange"], a["tool"]]
+    z = [
+        a["base_to_shoulder"],
+        0.0,
+        0.0,
+        a["shoulder_to_elbow"],
+        a["elbow_to_wrist"],
+        0.0,
+        0.0,
+        a["wrist_to_flange"],
+        a["tool"],
+    ]
     return [(0.0, 0.0, float(v)) for v in z]
 
 
@@ -66,32 +95,40 @@ def urdf(arm: Mapping[str, Any], name: str = "iaac_srs_arm") -> str:
 
     a = _arm(arm)
     org = _origins(a)
-    lines = ['<?xml version="1.0"?>',
-             f"<!-- The SRS arm of iaac's [arm] (base_to_shoulder {a['base_to_shoulder']:g}, "
-             f"shoulder_to_elbow {a['shoulder_to_elbow']:g}, elbow_to_wrist "
-             f"{a['elbow_to_wrist']:g}, wrist_to_flange {a['wrist_to_flange']:g}, tool "
-             f"{a['tool']:g} m): `iaac urdf`. -->",
-             f"<robot name={quoteattr(name)}>",
-             '  <material name="arm"><color rgba="0.75 0.75 0.78 1"/></material>',
-             '  <material name="joint"><color rgba="0.25 0.35 0.55 1"/></material>',
-             '  <material name="probe"><color rgba="0.85 0.45 0.1 1"/></material>']
+    lines = [
+        '<?xml version="1.0"?>',
+        f"<!-- The SRS arm of iaac's [arm] (base_to_shoulder {a['base_to_shoulder']:g}, "
+        f"shoulder_to_elbow {a['shoulder_to_elbow']:g}, elbow_to_wrist "
+        f"{a['elbow_to_wrist']:g}, wrist_to_flange {a['wrist_to_flange']:g}, tool "
+        f"{a['tool']:g} m): `iaac urdf`. -->",
+        f"<robot name={quoteattr(name)}>",
+        '  <material name="arm"><color rgba="0.75 0.75 0.78 1"/></material>',
+        '  <material name="joint"><color rgba="0.25 0.35 0.55 1"/></material>',
+        '  <material name="probe"><color rgba="0.85 0.45 0.1 1"/></material>',
+    ]
 
     def cylinder(length: float, radius: float, material: str = "arm") -> str:
         if length <= 0.0:
             return ""
-        return (f'    <visual><origin xyz="0 0 {length / 2!r}" rpy="0 0 0"/><geometry>'
-                f'<cylinder radius="{radius!r}" length="{length!r}"/></geometry>'
-                f'<material name="{material}"/></visual>')
+        return (
+            f'    <visual><origin xyz="0 0 {length / 2!r}" rpy="0 0 0"/><geometry>'
+            f'<cylinder radius="{radius!r}" length="{length!r}"/></geometry>'
+            f'<material name="{material}"/></visual>'
+        )
 
     def sphere(radius: float) -> str:
-        return (f'    <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius='
-                f'"{radius!r}"/></geometry><material name="joint"/></visual>')
+        return (
+            f'    <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius='
+            f'"{radius!r}"/></geometry><material name="joint"/></visual>'
+        )
 
     visuals = {
         "base_link": cylinder(a["base_to_shoulder"], 0.06),
-        "link1": sphere(0.055), "link3": cylinder(a["shoulder_to_elbow"], 0.04),
+        "link1": sphere(0.055),
+        "link3": cylinder(a["shoulder_to_elbow"], 0.04),
         "link4": sphere(0.045) + cylinder(a["elbow_to_wrist"], 0.035),
-        "link5": sphere(0.04), "link7": cylinder(a["wrist_to_flange"], 0.03),
+        "link5": sphere(0.04),
+        "link7": cylinder(a["wrist_to_flange"], 0.03),
         "flange": cylinder(a["tool"], 0.005, "probe"),
     }
     for link in LINKS:
@@ -102,17 +139,21 @@ def urdf(arm: Mapping[str, Any], name: str = "iaac_srs_arm") -> str:
         axis = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}[JOINT_AXES[j]]
         lo, hi = math.radians(a["lower_deg"][j]), math.radians(a["upper_deg"][j])
         vel = math.radians(a["joint_speed_limit_deg_s"][j])
-        lines += [f'  <joint name="joint{j + 1}" type="revolute">',
-                  f'    <parent link="{LINKS[j]}"/><child link="{LINKS[j + 1]}"/>',
-                  f'    <origin xyz="{x!r} {y!r} {z!r}" rpy="0 0 0"/><axis xyz="{axis}"/>',
-                  f'    <limit lower="{lo!r}" upper="{hi!r}" velocity="{vel!r}" effort="0"/>',
-                  "  </joint>"]
+        lines += [
+            f'  <joint name="joint{j + 1}" type="revolute">',
+            f'    <parent link="{LINKS[j]}"/><child link="{LINKS[j + 1]}"/>',
+            f'    <origin xyz="{x!r} {y!r} {z!r}" rpy="0 0 0"/><axis xyz="{axis}"/>',
+            f'    <limit lower="{lo!r}" upper="{hi!r}" velocity="{vel!r}" effort="0"/>',
+            "  </joint>",
+        ]
     for j, (parent, child) in enumerate((("link7", "flange"), ("flange", "tool")), start=7):
         x, y, z = org[j]
-        lines += [f'  <joint name="{child}_joint" type="fixed">',
-                  f'    <parent link="{parent}"/><child link="{child}"/>',
-                  f'    <origin xyz="{x!r} {y!r} {z!r}" rpy="0 0 0"/>',
-                  "  </joint>"]
+        lines += [
+            f'  <joint name="{child}_joint" type="fixed">',
+            f'    <parent link="{parent}"/><child link="{child}"/>',
+            f'    <origin xyz="{x!r} {y!r} {z!r}" rpy="0 0 0"/>',
+            "  </joint>",
+        ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 
@@ -138,8 +179,9 @@ def _rot(axis: str, angle: NDArray[np.float64]) -> NDArray[np.float64]:
     return r
 
 
-def link_poses(arm: Mapping[str, Any], q: NDArray[np.float64]
-               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def link_poses(
+    arm: Mapping[str, Any], q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Every link's pose in the base frame for joints ``q`` ((N, 7) rad): rotations
     (N, 10, 3, 3) and positions (N, 10, 3) m, in :data:`LINKS` order (the tool last)."""
     q = np.atleast_2d(np.asarray(q, dtype=np.float64))
@@ -166,8 +208,13 @@ def tool_tips(arm: Mapping[str, Any], q: NDArray[np.float64]) -> NDArray[np.floa
     a = _arm(arm)
     tool = np.eye(4)
     tool[2, 3] = a["tool"]
-    model = SrsArm(a["base_to_shoulder"], a["shoulder_to_elbow"], a["elbow_to_wrist"],
-                   a["wrist_to_flange"], tool=tool)
+    model = SrsArm(
+        a["base_to_shoulder"],
+        a["shoulder_to_elbow"],
+        a["elbow_to_wrist"],
+        a["wrist_to_flange"],
+        tool=tool,
+    )
     rows = np.atleast_2d(np.asarray(q, dtype=np.float64))
     return np.array([model.forward(r)[:3, 3] for r in rows]).reshape(-1, 3)
 
@@ -181,8 +228,9 @@ def _r(x: float, digits: int) -> float:
     return 0.0 if v == 0.0 else v
 
 
-def frame_transforms(arm: Mapping[str, Any], q: NDArray[np.float64],
-                     log_times: Sequence[int]) -> list[dict[str, Any]]:
+def frame_transforms(
+    arm: Mapping[str, Any], q: NDArray[np.float64], log_times: Sequence[int]
+) -> list[dict[str, Any]]:
     """A ``foxglove.FrameTransforms`` message per row of ``q`` ((N, 7) rad) at Unix times
     ``log_times`` (ns): one transform per URDF joint, parent → child (the quaternions rounded
     to 1e-9: the tip moves less than 2e-8 m for it)."""
@@ -198,10 +246,15 @@ def frame_transforms(arm: Mapping[str, Any], q: NDArray[np.float64],
                 qx, qy, qz, qw = (_r(v, 9) for v in quat[i, k])
             else:
                 qx, qy, qz, qw = 0.0, 0.0, 0.0, 1.0
-            tfs.append({"timestamp": stamp, "parent_frame_id": LINKS[k],
-                        "child_frame_id": LINKS[k + 1],
-                        "translation": {"x": x, "y": y, "z": z},
-                        "rotation": {"x": qx, "y": qy, "z": qz, "w": qw}})
+            tfs.append(
+                {
+                    "timestamp": stamp,
+                    "parent_frame_id": LINKS[k],
+                    "child_frame_id": LINKS[k + 1],
+                    "translation": {"x": x, "y": y, "z": z},
+                    "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
+                }
+            )
         out.append({"transforms": tfs})
     return out
 
@@ -220,31 +273,47 @@ def _arrow_quaternion(v: NDArray[np.float64]) -> tuple[float, float, float, floa
     return (x, y / m, z / m, w / m)
 
 
-_EMPTY = {"cubes": [], "spheres": [], "cylinders": [], "texts": [], "models": []}
+_EMPTY: dict[str, list[Any]] = {
+    "cubes": [],
+    "spheres": [],
+    "cylinders": [],
+    "texts": [],
+    "models": [],
+}
 _DURATION0 = {"sec": 0, "nsec": 0}
-_ORIGIN = {"position": {"x": 0.0, "y": 0.0, "z": 0.0},
-           "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+_ORIGIN = {
+    "position": {"x": 0.0, "y": 0.0, "z": 0.0},
+    "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+}
 
 
 def _color(r: float, g: float, b: float, a: float = 1.0) -> dict[str, float]:
     return {"r": r, "g": g, "b": b, "a": a}
 
 
-def _arrow(tail: NDArray[np.float64], force: NDArray[np.float64],
-           color: dict[str, float]) -> dict[str, Any]:
+def _arrow(
+    tail: NDArray[np.float64], force: NDArray[np.float64], color: dict[str, float]
+) -> dict[str, Any]:
     qx, qy, qz, qw = _arrow_quaternion(force)
     length = float(np.linalg.norm(force)) * FORCE_SCALE
     head = min(0.012, length * 0.4)
     # A drawing: 10 µm and 1e-5 of a turn are below what it shows.
-    return {"pose": {"position": {k: _r(v, 5) for k, v in zip("xyz", tail, strict=True)},
-                     "orientation": {"x": _r(qx, 5), "y": _r(qy, 5), "z": _r(qz, 5),
-                                     "w": _r(qw, 5)}},
-            "shaft_length": _r(max(length - head, 0.0), 5), "shaft_diameter": 0.004,
-            "head_length": _r(head, 5), "head_diameter": 0.01, "color": color}
+    return {
+        "pose": {
+            "position": {k: _r(v, 5) for k, v in zip("xyz", tail, strict=True)},
+            "orientation": {"x": _r(qx, 5), "y": _r(qy, 5), "z": _r(qz, 5), "w": _r(qw, 5)},
+        },
+        "shaft_length": _r(max(length - head, 0.0), 5),
+        "shaft_diameter": 0.004,
+        "head_length": _r(head, 5),
+        "head_diameter": 0.01,
+        "color": color,
+    }
 
 
-def wrench_update(arm: Mapping[str, Any], samples: NDArray[np.void],
-                  log_times: Sequence[int]) -> list[dict[str, Any]]:
+def wrench_update(
+    arm: Mapping[str, Any], samples: NDArray[np.void], log_times: Sequence[int]
+) -> list[dict[str, Any]]:
     """A ``foxglove.SceneUpdate`` per sample: the measured force f (blue) and the desired fd
     (orange) as arrows at the tool tip, task frame (``base_link``), :data:`FORCE_SCALE` m/N."""
     tips = tool_tips(arm, samples["q"])
@@ -254,14 +323,27 @@ def wrench_update(arm: Mapping[str, Any], samples: NDArray[np.void],
         f = np.asarray(samples["wrench_filtered"][i, :3], dtype=np.float64)
         fd = np.asarray(samples["fd"][i, :3], dtype=np.float64)
         f = np.where(np.isfinite(f), f, 0.0)
-        entity = {"timestamp": _time(int(t)), "frame_id": "base_link", "id": "wrench",
-                  "lifetime": _DURATION0, "frame_locked": False,
-                  "metadata": [{"key": "arrows", "value": "f measured (blue), fd desired "
-                                                          "(orange), at the tool tip"},
-                               {"key": "scale_m_per_N", "value": f"{FORCE_SCALE:g}"}],
-                  "arrows": [_arrow(tip, f, _color(0.12, 0.47, 0.71)),
-                             _arrow(tip, fd, _color(1.0, 0.5, 0.05, 0.8))],
-                  "lines": [], "triangles": [], **_EMPTY}
+        entity = {
+            "timestamp": _time(int(t)),
+            "frame_id": "base_link",
+            "id": "wrench",
+            "lifetime": _DURATION0,
+            "frame_locked": False,
+            "metadata": [
+                {
+                    "key": "arrows",
+                    "value": "f measured (blue), fd desired (orange), at the tool tip",
+                },
+                {"key": "scale_m_per_N", "value": f"{FORCE_SCALE:g}"},
+            ],
+            "arrows": [
+                _arrow(tip, f, _color(0.12, 0.47, 0.71)),
+                _arrow(tip, fd, _color(1.0, 0.5, 0.05, 0.8)),
+            ],
+            "lines": [],
+            "triangles": [],
+            **_EMPTY,
+        }
         out.append({"deletions": [], "entities": [entity]})
     return out
 
@@ -276,12 +358,13 @@ def _initial_tip(config: Mapping[str, Any]) -> NDArray[np.float64]:
     q0 = np.radians(np.asarray(world["initial_deg"], dtype=np.float64))
     tool = config.get("arm", {}).get("tool", _PAPER["tool"])
     _, pos = link_poses({**_PAPER, "tool": tool}, q0[None, :])
-    return pos[0, -1]
+    tip: NDArray[np.float64] = pos[0, -1]
+    return tip
 
 
-def surface_height(config: Mapping[str, Any] | None
-                   ) -> Callable[[NDArray[np.float64], NDArray[np.float64]],
-                                 NDArray[np.float64]] | None:
+def surface_height(
+    config: Mapping[str, Any] | None,
+) -> Callable[[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]] | None:
     """The surface's height z(x, y) (m, base frame) where the run knows it — the emulated
     world's ``[bus.emulator.world.surface]`` — else None (a real arm's surface is unknown)."""
     try:
@@ -301,7 +384,10 @@ def surface_height(config: Mapping[str, Any] | None
     d = d / np.linalg.norm(d)
 
     def along(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
-        return (np.asarray(x) - origin[0]) * d[0] + (np.asarray(y) - origin[1]) * d[1]
+        out: NDArray[np.float64] = (np.asarray(x) - origin[0]) * d[0] + (
+            np.asarray(y) - origin[1]
+        ) * d[1]
+        return out
 
     if kind == "ridge":
         h, amp, wl = float(surf["height"]), float(surf["amplitude"]), float(surf["wavelength"])
@@ -310,16 +396,22 @@ def surface_height(config: Mapping[str, Any] | None
         from iaac import Profile
 
         spec = surf["profile"]
-        prof = (Profile.constant(float(spec)) if isinstance(spec, (int, float))
-                else Profile.from_spec(json.dumps(spec)))
+        prof = (
+            Profile.constant(float(spec))
+            if isinstance(spec, (int, float))
+            else Profile.from_spec(json.dumps(spec))
+        )
         evaluate = np.vectorize(prof.eval, otypes=[np.float64])
         return lambda x, y: tip[2] + evaluate(along(x, y))
     return None
 
 
-def surface_update(config: Mapping[str, Any] | None, log_time: int,
-                   half_size: tuple[float, float] = (0.15, 0.05),
-                   steps: tuple[int, int] = (60, 5)) -> dict[str, Any] | None:
+def surface_update(
+    config: Mapping[str, Any] | None,
+    log_time: int,
+    half_size: tuple[float, float] = (0.15, 0.05),
+    steps: tuple[int, int] = (60, 5),
+) -> dict[str, Any] | None:
     """A ``foxglove.SceneUpdate`` with the known surface as triangles over a patch around the
     probe's start (``half_size`` m in x and y), None when the surface is not known."""
     height = surface_height(config)
@@ -337,18 +429,42 @@ def surface_update(config: Mapping[str, Any] | None, log_time: int,
     points = []
     for i in range(steps[0]):
         for j in range(steps[1]):
-            points += [p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j), p(i + 1, j + 1),
-                       p(i, j + 1)]
+            points += [p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j), p(i + 1, j + 1), p(i, j + 1)]
     profile = [p(i, steps[1] // 2) for i in range(steps[0] + 1)]
-    entity = {"timestamp": _time(int(log_time)), "frame_id": "base_link", "id": "surface",
-              "lifetime": _DURATION0, "frame_locked": False,
-              "metadata": [{"key": "surface", "value": str(
-                  config["bus"]["emulator"]["world"]["surface"].get("kind"))}],
-              "arrows": [],
-              "lines": [{"type": 0, "pose": _ORIGIN, "thickness": 0.002,
-                         "scale_invariant": False, "points": profile,
-                         "color": _color(0.2, 0.2, 0.2), "colors": [], "indices": []}],
-              "triangles": [{"pose": _ORIGIN, "points": points,
-                             "color": _color(0.55, 0.7, 0.55, 0.6), "colors": [],
-                             "indices": []}], **_EMPTY}
+    entity = {
+        "timestamp": _time(int(log_time)),
+        "frame_id": "base_link",
+        "id": "surface",
+        "lifetime": _DURATION0,
+        "frame_locked": False,
+        "metadata": [
+            {
+                "key": "surface",
+                "value": str(config["bus"]["emulator"]["world"]["surface"].get("kind")),
+            }
+        ],
+        "arrows": [],
+        "lines": [
+            {
+                "type": 0,
+                "pose": _ORIGIN,
+                "thickness": 0.002,
+                "scale_invariant": False,
+                "points": profile,
+                "color": _color(0.2, 0.2, 0.2),
+                "colors": [],
+                "indices": [],
+            }
+        ],
+        "triangles": [
+            {
+                "pose": _ORIGIN,
+                "points": points,
+                "color": _color(0.55, 0.7, 0.55, 0.6),
+                "colors": [],
+                "indices": [],
+            }
+        ],
+        **_EMPTY,
+    }
     return {"deletions": [], "entities": [entity]}

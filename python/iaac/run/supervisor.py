@@ -230,11 +230,12 @@ class Supervisor:
                          status: int | None) -> None:
         done = self._record(lambda w: w.finish(stop=stop, summary=summary.to_dict(),
                                                exit_status=status))
-        if done and "plot" in self.files:
+        path = self._writer.path if self._writer is not None else None
+        if done and "plot" in self.files and path is not None:
             from iaac.run.telemetry import plot
 
             try:
-                plot(self._writer.path if self._writer else "", self.files["plot"])
+                plot(path, self.files["plot"])
             except OSError as exc:
                 self.console.print(f"iaac run: warning: the plot {self.files['plot']} could "
                                    f"not be written ({exc.strerror or exc})")

@@ -72,9 +72,13 @@ CHANNELS: dict[str, str] = {
 
 #: Schema name of each JSON channel (Foxglove recognises the foxglove.* ones by name).
 _SCHEMA_NAMES: dict[str, str] = {
-    "config": "iaac.RunConfig", "robot_description": "std_msgs/String",
-    "tf": "foxglove.FrameTransforms", "scene": "foxglove.SceneUpdate",
-    "surface": "foxglove.SceneUpdate", "phase": "iaac.Phase", "event": "iaac.Event",
+    "config": "iaac.RunConfig",
+    "robot_description": "std_msgs/String",
+    "tf": "foxglove.FrameTransforms",
+    "scene": "foxglove.SceneUpdate",
+    "surface": "foxglove.SceneUpdate",
+    "phase": "iaac.Phase",
+    "event": "iaac.Event",
     "stop": "iaac.Stop",
 }
 
@@ -86,8 +90,15 @@ _MAGIC = b"\x89MCAP0\r\n"
 class LiveSink(Protocol):
     """Where the writer hands every message too (the live server, :mod:`iaac.run.live`)."""
 
-    def advertise(self, key: str, topic: str, encoding: str, schema_name: str,
-                  schema_encoding: str, schema: bytes) -> None: ...
+    def advertise(
+        self,
+        key: str,
+        topic: str,
+        encoding: str,
+        schema_name: str,
+        schema_encoding: str,
+        schema: bytes,
+    ) -> None: ...
 
     def publish(self, key: str, messages: list[tuple[int, bytes]]) -> None: ...
 
@@ -131,7 +142,7 @@ class _File:
             self.error = exc
             raise
 
-    def write(self, data: bytes) -> int:
+    def write(self, data: bytes | bytearray) -> int:
         return int(self._call(lambda: self._f.write(data)))
 
     def seek(self, offset: int, whence: int = 0) -> int:
@@ -166,16 +177,24 @@ class TelemetryWriter:
         compression_level: zstd's level for the chunks (1 to 19).
     """
 
-    def __init__(self, path: str | Path | None, *, flush_period: float = 0.5,
-                 config: Mapping[str, Any] | None = None,
-                 clock: Callable[[], float] = time.monotonic,
-                 start_unix_ns: int | None = None, live: LiveSink | None = None,
-                 scene_rate_hz: float = 30.0, compression_level: int = 5) -> None:
+    def __init__(
+        self,
+        path: str | Path | None,
+        *,
+        flush_period: float = 0.5,
+        config: Mapping[str, Any] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        start_unix_ns: int | None = None,
+        live: LiveSink | None = None,
+        scene_rate_hz: float = 30.0,
+        compression_level: int = 5,
+    ) -> None:
         if not (isinstance(flush_period, (int, float)) and 0.0 < flush_period <= 1.0):
             raise ValueError(f"flush_period = {flush_period!r} is out of range; allowed: (0, 1] s")
         if not (isinstance(scene_rate_hz, (int, float)) and 0.0 < scene_rate_hz <= 1000.0):
-            raise ValueError(f"scene_rate_hz = {scene_rate_hz!r} is out of range; allowed: "
-                             "(0, 1000] Hz")
+            raise ValueError(
+                f"scene_rate_hz = {scene_rate_hz!r} is out of range; allowed: (0, 1000] Hz"
+            )
         self.path = Path(path) if path is not None else None
         self.flush_period = float(flush_period)
         self._clock = clock
@@ -184,10 +203,11 @@ class TelemetryWriter:
         self._arm = dict((config or {}).get("arm") or {})
         self._live = live
         if not (isinstance(compression_level, int) and 1 <= compression_level <= 19):
-            raise ValueError(f"compression_level = {compression_level!r} is out of range; "
-                             "allowed: 1 to 19")
+            raise ValueError(
+                f"compression_level = {compression_level!r} is out of range; allowed: 1 to 19"
+            )
         self._level = compression_level
-        self._scene_ns = int(round(1e9 / scene_rate_hz))
+        self._scene_ns = round(1e9 / scene_rate_hz)
         self._scene_bucket = -1
         self._codec = schemas.SampleCodec()
         self._file: _File | None = None
@@ -195,7 +215,7 @@ class TelemetryWriter:
         self._channels: dict[str, Any] = {}
         self._last_ns = 0
         self._last_flush = clock()
-        self._flush_ns = int(round(self.flush_period * 1e9))
+        self._flush_ns = round(self.flush_period * 1e9)
         self._chunk_ns: int | None = None  # bus time of the chunk's first sample
         #: Samples of the chunks a flush handed to the OS.
         self.samples_written = 0
@@ -223,8 +243,13 @@ class TelemetryWriter:
     def _open(self) -> None:
         js = schemas.json_schemas(self._config)
         specs: dict[str, tuple[str, str, str, bytes]] = {
-            "telemetry": ("protobuf", schemas.SAMPLE_SCHEMA_NAME, "protobuf",
-                          schemas.sample_descriptor())}
+            "telemetry": (
+                "protobuf",
+                schemas.SAMPLE_SCHEMA_NAME,
+                "protobuf",
+                schemas.sample_descriptor(),
+            )
+        }
         for key, name in _SCHEMA_NAMES.items():
             specs[key] = ("json", name, "jsonschema", json.dumps(js[key]).encode())
         if self._live is not None:
@@ -238,19 +263,26 @@ class TelemetryWriter:
         self._file = _File(open(self.path, "wb"))  # noqa: SIM115 — closed in finish()
         # Held for the writer's life: a context that is collected closes its channels.
         self._ctx = ctx = foxglove.Context()
-        opts = MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="",
-                                # A chunk ends at the flush period, not at a size.
-                                chunk_size=64 << 20, compression_level=self._level,
-                                # In this thread: no compression thread against the cycle's.
-                                compression_threads=0)
+        opts = MCAPWriteOptions(
+            compression=MCAPCompression.Zstd,
+            profile="",
+            # A chunk ends at the flush period, not at a size.
+            chunk_size=64 << 20,
+            compression_level=self._level,
+            # In this thread: no compression thread against the cycle's.
+            compression_threads=0,
+        )
         try:
             self._mcap = foxglove.open_mcap(self._file, context=ctx, writer_options=opts)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 — the SDK's errors (RuntimeError), the file's
             self._raise_write_error(exc)
         for key, (enc, name, senc, data) in specs.items():
             self._channels[key] = foxglove.Channel(
-                CHANNELS[key], schema=foxglove.Schema(name=name, encoding=senc, data=data),
-                message_encoding=enc, context=ctx)
+                CHANNELS[key],
+                schema=foxglove.Schema(name=name, encoding=senc, data=data),
+                message_encoding=enc,
+                context=ctx,
+            )
 
     def _raise_write_error(self, exc: BaseException) -> None:
         err = self._file.error if self._file is not None else None
@@ -270,7 +302,7 @@ class TelemetryWriter:
         try:
             for t, data in messages:
                 log(data, log_time=t)
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 — the SDK's errors (RuntimeError), the file's
             self._raise_write_error(exc)
         if self._file is not None and self._file.error is not None:
             raise self._file.error
@@ -287,11 +319,13 @@ class TelemetryWriter:
             raise ValueError("the telemetry writer is closed")
         n = int(samples.size)
         if n:
-            missing = [f.name for f in schemas.SAMPLE_FIELDS
-                       if f.name not in (samples.dtype.names or ())]
+            missing = [
+                f.name for f in schemas.SAMPLE_FIELDS if f.name not in (samples.dtype.names or ())
+            ]
             if missing:
-                raise ValueError(f"a telemetry sample needs the engine's fields; missing: "
-                                 f"{', '.join(missing)}")
+                raise ValueError(
+                    f"a telemetry sample needs the engine's fields; missing: {', '.join(missing)}"
+                )
             bus = samples["time_ns"].astype(np.int64)
             # Pending from here: a write error below leaves the block's rest pending, lost
             # with the chunk in progress.
@@ -329,25 +363,36 @@ class TelemetryWriter:
             return
         picked = samples[first]
         at = [times[i] for i in first.tolist()]
-        self._log("tf", [(t, _dumps(m)) for t, m in
-                         zip(at, scene.frame_transforms(self._arm, picked["q"], at),
-                             strict=True)])
-        self._log("scene", [(t, _dumps(m)) for t, m in
-                            zip(at, scene.wrench_update(self._arm, picked, at), strict=True)])
+        self._log(
+            "tf",
+            [
+                (t, _dumps(m))
+                for t, m in zip(at, scene.frame_transforms(self._arm, picked["q"], at), strict=True)
+            ],
+        )
+        self._log(
+            "scene",
+            [
+                (t, _dumps(m))
+                for t, m in zip(at, scene.wrench_update(self._arm, picked, at), strict=True)
+            ],
+        )
 
     def phase(self, phase: int, name: str, start_ns: int) -> None:
         """Records that task phase ``phase`` (``name``) began at bus time ``start_ns`` (the
         message's log time is the newest sample's, when the supervisor saw it: a chunk holds
         one flush period)."""
         at = max(self._last_ns, int(start_ns))
-        self._guarded(lambda: self._message("phase", at, {
-            "phase": int(phase), "name": name, "start_ns": int(start_ns)}))
+        self._guarded(
+            lambda: self._message(
+                "phase", at, {"phase": int(phase), "name": name, "start_ns": int(start_ns)}
+            )
+        )
 
     def event(self, kind: str, bus_ns: int | None = None, **fields: Any) -> None:
         """Records a supervisor event (``kind`` and its fields: see the event schema)."""
         at = self._last_ns if bus_ns is None else int(bus_ns)
-        self._guarded(lambda: self._message("event", at, {"kind": kind, "at_ns": at,
-                                                          **fields}))
+        self._guarded(lambda: self._message("event", at, {"kind": kind, "at_ns": at, **fields}))
 
     def _guarded(self, write: Callable[[], None]) -> None:
         if self.closed:
@@ -369,26 +414,38 @@ class TelemetryWriter:
         if self._mcap is not None:
             try:
                 self._mcap.flush()
-            except Exception as exc:  # the chunk stays pending: lost with the file's end
+            # The chunk stays pending, lost with the file's end.
+            except Exception as exc:  # noqa: BLE001 — the SDK's errors (RuntimeError), the file's
                 self._raise_write_error(exc)
         self.samples_written += self._in_chunk
         self.samples_pending -= self._in_chunk
         self._in_chunk = 0
 
-    def finish(self, stop: Mapping[str, Any] | None = None,
-               summary: Mapping[str, Any] | None = None, exit_status: int | None = None) -> None:
+    def finish(
+        self,
+        stop: Mapping[str, Any] | None = None,
+        summary: Mapping[str, Any] | None = None,
+        exit_status: int | None = None,
+    ) -> None:
         """Writes the stop/summary record, the MCAP summary section, and closes the file."""
         if self.closed:
             return
         self.closed = True
         try:
-            self._message("stop", self._last_ns, {
-                "stop": stop, "summary": summary, "exit_status": exit_status,
-                "samples": self.samples_written + self.samples_pending})
+            self._message(
+                "stop",
+                self._last_ns,
+                {
+                    "stop": stop,
+                    "summary": summary,
+                    "exit_status": exit_status,
+                    "samples": self.samples_written + self.samples_pending,
+                },
+            )
             if self._mcap is not None:
                 try:
                     self._mcap.close()
-                except Exception as exc:
+                except Exception as exc:  # noqa: BLE001 — the SDK's errors (RuntimeError), the file's
                     self._raise_write_error(exc)
             self.samples_written += self._in_chunk
             self.samples_pending -= self._in_chunk
@@ -501,9 +558,12 @@ def _json_samples(layout: list[list[Any]], rows: list[dict[str, Any]]) -> NDArra
         if not rows:
             break
         col = [r[name] for r in rows]
-        col = [[math.nan if v is None else float(v) if isinstance(v, str) else v for v in c]
-               if isinstance(c, list) else (math.nan if c is None else
-                                            float(c) if isinstance(c, str) else c) for c in col]
+        col = [
+            [math.nan if v is None else float(v) if isinstance(v, str) else v for v in c]
+            if isinstance(c, list)
+            else (math.nan if c is None else float(c) if isinstance(c, str) else c)
+            for c in col
+        ]
         values = np.asarray(col, dtype=typ)
         samples[name] = values.reshape((len(rows),) + ((count,) if count else ()))
     return samples
@@ -601,8 +661,10 @@ def recover(path: str | Path, out: str | Path | None = None) -> Recovered:
     with open(src, "rb") as f:
         magic = f.read(8)
     if magic != _MAGIC:
-        raise RecoverError(f"{str(src)!r} is not an MCAP file (it starts with {magic[:8]!r}); "
-                           "allowed: a telemetry file of `iaac run`")
+        raise RecoverError(
+            f"{str(src)!r} is not an MCAP file (it starts with {magic[:8]!r}); "
+            "allowed: a telemetry file of `iaac run`"
+        )
     dest = Path(out) if out is not None else src
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent or ".")
     messages = samples = 0
@@ -622,22 +684,31 @@ def recover(path: str | Path, out: str | Path | None = None) -> Recovered:
                 elif kind == "channel":
                     if r.id not in channel_ids:
                         channel_ids[r.id] = w.register_channel(
-                            r.topic, r.message_encoding, schema_ids.get(r.schema_id, 0),
-                            dict(r.metadata))
+                            r.topic,
+                            r.message_encoding,
+                            schema_ids.get(r.schema_id, 0),
+                            dict(r.metadata),
+                        )
                         if r.topic == CHANNELS["telemetry"]:
                             tele_channels.add(r.id)
                 elif kind == "message" and r.channel_id in channel_ids:
-                    w.add_message(channel_ids[r.channel_id], r.log_time, r.data,
-                                  r.publish_time, r.sequence)
+                    w.add_message(
+                        channel_ids[r.channel_id], r.log_time, r.data, r.publish_time, r.sequence
+                    )
                     messages += 1
                     if r.channel_id in tele_channels:
                         samples += 1
                         last_ns = r.log_time
                 elif kind == "footer":
                     complete = True
-            w.add_metadata("iaac.recovered", {
-                "from": str(src), "messages": str(messages),
-                "complete_before": "true" if complete else "false"})
+            w.add_metadata(
+                "iaac.recovered",
+                {
+                    "from": str(src),
+                    "messages": str(messages),
+                    "complete_before": "true" if complete else "false",
+                },
+            )
             w.finish()
         os.replace(tmp, dest)
     except BaseException:
