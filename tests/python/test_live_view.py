@@ -190,3 +190,37 @@ def test_a_bad_live_address_is_a_one_line_refusal(addr: str, said: str) -> None:
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and said in lines[0] and "--live" in lines[0], r.stderr
+
+
+def test_iaac_run_live_serves_while_it_runs_and_counts_in_the_summary(tmp_path: Path) -> None:
+    tele, summary = tmp_path / "t.mcap", tmp_path / "s.json"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--clock",
+            "virtual",
+            "--socket",
+            "",
+            "--telemetry",
+            str(tele),
+            "--summary",
+            str(summary),
+            "--live",
+            "127.0.0.1:0",
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "live view on ws://127.0.0.1:" in r.stdout
+    s = json.loads(summary.read_text())
+    lv = s["telemetry"]["live"]
+    assert lv["address"].startswith("ws://127.0.0.1:") and not lv["address"].endswith(":0")
+    assert lv["published"] > 0 and lv["dropped"] == 0 and lv["clients"] == 0
+    # The recording is the same as without the live view.
+    assert s["telemetry"]["samples_written"] == s["cycles"]["count"]
+    assert telemetry.load(tele).complete
