@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from mcap.reader import make_reader
 
 from fake_engine import SAMPLE_DTYPE
 from iaac.cli import main
@@ -34,7 +35,7 @@ def recording(path: Path, phases: list[tuple[int, int]]) -> Path:
     s["xr"][:, 2] = 0.06
     s["xd"][:, 2] = 0.06
     s["force_age_ns"] = 2**64 - 1
-    with TelemetryWriter(path, config=config.default().to_dict()) as w:
+    with TelemetryWriter(path, config=config.default().to_dict(), start_unix_ns=10**18) as w:
         w.write(s)
     return path
 
@@ -112,3 +113,25 @@ def test_iaac_plot_refuses_an_out_it_cannot_write_in_one_line(
     assert main(["plot", str(src), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"--out = {str(out)!r} cannot be written" in err[0], err
+
+
+def test_a_damaged_chunk_is_a_one_line_refusal_not_a_traceback(tmp_path: Path) -> None:
+    src = recording(tmp_path / "run.mcap", [(0, 3000)])
+    with open(src, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    chunk = summary.chunk_indexes[3]  # of six, 0.5 s each
+    data = bytearray(src.read_bytes())
+    at = chunk.chunk_start_offset + chunk.chunk_length // 2
+    data[at : at + 64] = bytes(64)  # a damaged sector inside the fourth chunk's zstd data
+    src.write_bytes(bytes(data))
+    r = subprocess.run(
+        [sys.executable, "-m", "iaac", "plot", str(src)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"FILE = {str(src)!r}" in lines[0], r.stderr
+    assert "not in this writer's layout" in lines[0]

@@ -524,11 +524,12 @@ class RecoverError(ValueError):
 
 
 def _records(path: Path) -> Iterator[tuple[str, Any]]:
-    """``(kind, record)`` of every complete record (chunks opened); ("truncated", None) if the
-    file is cut short."""
+    """``(kind, record)`` of every complete record (chunks opened); ("truncated", the error)
+    where the file is cut short or damaged, last."""
     from mcap.exceptions import McapError
     from mcap.records import Channel, Footer, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
+    from zstandard import ZstdError
 
     with open(path, "rb") as f:
         reader = StreamReader(f)
@@ -544,9 +545,10 @@ def _records(path: Path) -> Iterator[tuple[str, Any]]:
                     yield "metadata", rec
                 elif isinstance(rec, Footer):
                     yield "footer", rec
-        except (McapError, EOFError, ValueError, OSError) as exc:
-            # A record cut by the kill (EndOfFile), or a chunk whose compressed bytes did not
-            # all reach the disk.
+        except (McapError, EOFError, ValueError, OSError, ZstdError, RuntimeError) as exc:
+            # A record cut by the kill (EndOfFile), a chunk whose compressed bytes did not all
+            # reach the disk, or bytes damaged since (zstd's or lz4's decompression fails, the
+            # CRC does not match): what came before is kept.
             yield "truncated", exc
 
 
