@@ -43,6 +43,10 @@ def register(subparsers: Any) -> None:
                         help='control API socket ("" for none; overrides api.socket)')
     parser.add_argument("--clock", choices=("realtime", "virtual"),
                         help="cycle clock (overrides cycle.clock)")
+    parser.add_argument("--live", nargs="?", const="127.0.0.1:8765", metavar="ADDR",
+                        dest="live_view",
+                        help="serve the live view to Foxglove (WebSocket, foxglove.websocket.v1) "
+                             "on ADDR, HOST:PORT (default 127.0.0.1:8765; docs/telemetry.md)")
     parser.set_defaults(handler=run)
 
 
@@ -91,18 +95,27 @@ def run(args: argparse.Namespace) -> int:
     with its summary."""
     from pathlib import Path
 
-    from iaac._cli.exits import for_stop
-    from iaac.run import supervisor
     from iaac.run.signals import SignalLatch
 
-    latch = SignalLatch().install()
+    latch = SignalLatch().install()  # before the heavier imports: a signal meets the latch
     try:
+        from iaac._cli.exits import for_stop
+        from iaac.run import supervisor
+
         cfg = load_config(args)
         tele = args.telemetry if args.telemetry is not None else cfg.telemetry.file
         if tele:
             args.log_dir = str(Path(tele).parent)
+        if args.live_view is not None:
+            from iaac.run.live import parse_address
+
+            try:
+                parse_address(args.live_view)
+            except ValueError as exc:
+                raise InputError(str(exc)) from exc
         options = supervisor.RunOptions(summary=args.summary, telemetry=args.telemetry,
-                                        latch=latch, exit_status=for_stop)
+                                        latch=latch, exit_status=for_stop,
+                                        live_view=args.live_view)
         return int(for_stop(supervisor.run(cfg, options).stop))
     finally:
         latch.restore()
