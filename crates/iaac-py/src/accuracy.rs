@@ -23,6 +23,7 @@ use crate::errors::{IntoPyResult, value_error};
 /// `scale`, max |ref| in m. The run is released from the GIL.
 #[pyfunction(name = "accuracy_drift")]
 #[pyo3(signature = (*, m, b, k, ki, dt, checkpoints, seed = 0x1AAC, noise = 1.0, ke = None, fd = 5.0))]
+// One parameter per argument of the Python signature above.
 #[allow(clippy::too_many_arguments)]
 pub fn accuracy_drift<'py>(
     py: Python<'py>,

@@ -450,7 +450,7 @@ impl PyEngine {
                 .get_item("stats")?
                 .ok_or_else(|| engine_error("engine: report without stats"))?
                 .cast_into::<PyDict>()
-                .map_err(|e| engine_error(e)),
+                .map_err(engine_error),
             _ => stats_dict(py, &StatsSnapshot::default()),
         }
     }

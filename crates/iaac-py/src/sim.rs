@@ -181,6 +181,7 @@ fn seed(seed: i64) -> PyResult<u64> {
     surface = None, desired_position = None, desired_force = None, noise = None, seed = 0,
     filter = None, initial_position = None, axis = None,
 ))]
+// One parameter per argument of the Python signature above.
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_py<'py>(
     py: Python<'py>,

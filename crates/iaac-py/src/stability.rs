@@ -49,6 +49,7 @@ fn sampled_loop(
 /// y(n) = y(n−1) + α (x(n) − y(n−1)) with α = `first_order_alpha`, or unfiltered.
 #[pyfunction(name = "sampled_loop_stable")]
 #[pyo3(signature = (m, b, k, ki, ke, dt, delay = 1, taps = None, first_order_alpha = None))]
+// One parameter per argument of the Python signature above.
 #[allow(clippy::too_many_arguments)]
 pub fn stable(
     m: f64,
@@ -69,6 +70,7 @@ pub fn stable(
 /// `sampled_loop_stable`), to about 2e-13 near 1, by bisection on the sign test.
 #[pyfunction(name = "sampled_loop_pole_radius")]
 #[pyo3(signature = (m, b, k, ki, ke, dt, delay = 1, taps = None, first_order_alpha = None))]
+// One parameter per argument of the Python signature above.
 #[allow(clippy::too_many_arguments)]
 pub fn pole_radius(
     m: f64,
@@ -91,6 +93,7 @@ pub fn pole_radius(
 /// none destabilizes it.
 #[pyfunction(name = "sampled_loop_ki_bound")]
 #[pyo3(signature = (m, b, k, ke, dt, delay = 1, taps = None, first_order_alpha = None, rtol = DEFAULT_RTOL))]
+// One parameter per argument of the Python signature above.
 #[allow(clippy::too_many_arguments)]
 pub fn ki_bound(
     py: Python<'_>,
@@ -113,6 +116,7 @@ pub fn ki_bound(
 /// down from `b_max` and bisection to `rtol`; None when `b_max` does not achieve it.
 #[pyfunction(name = "sampled_loop_b_floor")]
 #[pyo3(signature = (m, k, ki, ke, dt, b_max, delay = 1, taps = None, first_order_alpha = None, max_radius = 1.0, rtol = DEFAULT_RTOL))]
+// One parameter per argument of the Python signature above.
 #[allow(clippy::too_many_arguments)]
 pub fn b_floor(
     py: Python<'_>,

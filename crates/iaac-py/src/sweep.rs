@@ -89,6 +89,7 @@ fn contact(name: &str) -> PyResult<Contact> {
     fir_window = "hamming", fir_attenuation_db = 60.0, divergence_force = 5.0,
     settling_threshold = 0.02, fd = None, xd = None, surface = None, phase_ends = Vec::new(),
 ))]
+// One parameter per argument of the Python signature above.
 #[allow(clippy::too_many_arguments)]
 pub fn sweep_batch<'py>(
     py: Python<'py>,

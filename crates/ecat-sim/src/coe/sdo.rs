@@ -122,6 +122,8 @@ impl SdoServer {
         }
     }
 
+    // The server's state, the request's header fields and both buffers, as the other handlers
+    // take them; a struct for this one handler would only rename them.
     #[allow(clippy::too_many_arguments)]
     fn download_initiate(
         &mut self,

@@ -22,11 +22,13 @@ fn rel(a: f64, b: f64) -> f64 {
 
 // ---------------------------------------------------------------- coefficients (13)
 
+/// ((m, b, k, ki, dt), numerator, denominator) of one law's discrete transfer function.
+type CoefficientCase = ((f64, f64, f64, f64, f64), [f64; 4], [f64; 4]);
+
 #[test]
 fn coefficients_match_scipy_cont2discrete_bilinear() {
     // scipy 1.17.1: cont2discrete(([1, ki], [m, b, k, 0]), dt, method="bilinear").
-    #[allow(clippy::type_complexity)]
-    let cases: [((f64, f64, f64, f64, f64), [f64; 4], [f64; 4]); 4] = [
+    let cases: [CoefficientCase; 4] = [
         (
             (1.0, 200.0, 1000.0, 5.0, 1e-3),
             [
@@ -114,8 +116,7 @@ fn coefficients_match_scipy_cont2discrete_bilinear() {
 #[test]
 fn coefficients_are_the_exact_rational_values_rounded() {
     // (13) evaluated in exact rational arithmetic (Python fractions) from the float64 inputs.
-    #[allow(clippy::type_complexity)]
-    let cases: [((f64, f64, f64, f64, f64), [f64; 4], [f64; 4]); 4] = [
+    let cases: [CoefficientCase; 4] = [
         (
             (1.0, 200.0, 1000.0, 5.0, 1e-3),
             [

@@ -2,6 +2,7 @@
 //! engine's `FrameLink`, on ecat-sim's virtual clock, with application faults scheduled in bus
 //! time. (The engine itself never depends on ecat-sim; only its tests do.)
 
+// Each test binary compiles this module and uses only part of it.
 #![allow(dead_code)]
 
 use std::sync::mpsc;
