@@ -1,16 +1,65 @@
 """Type stubs of the private native module ``iaac._core``. Use the public API in ``iaac``."""
 
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Any, Literal, Self, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import disjoint_base
 
 __version__: str
+__all__ = [
+    "CAN_FAULT_KINDS",
+    "CAN_FRAME_BITS",
+    "CAN_LOG_SUFFIXES",
+    "CAN_MAX_LOAD",
+    "CLEAN_STOP_KINDS",
+    "COMMAND_NAMES",
+    "DEFAULT_TOML",
+    "FAULT_BITS",
+    "STOP_KINDS",
+    "TELEMETRY_DTYPE",
+    "WARNING_BITS",
+    "AdaptivePosition",
+    "AdaptiveVelocity",
+    "ClassicalAdmittance",
+    "Command",
+    "ConfigError",
+    "Emulator",
+    "Engine",
+    "EngineError",
+    "FirFilter",
+    "FirstOrderLowPass",
+    "Heartbeat",
+    "IntegralAdmittance",
+    "Pause",
+    "Profile",
+    "RunConfig",
+    "SetForce",
+    "SetForceProfile",
+    "SetGains",
+    "Shutdown",
+    "Spring",
+    "SrsArm",
+    "Start",
+    "Stop",
+    "UniformNoise",
+    "__version__",
+    "accuracy_drift",
+    "sampled_gain_error",
+    "sampled_loop_b_floor",
+    "sampled_loop_ki_bound",
+    "sampled_loop_pole_radius",
+    "sampled_loop_stable",
+    "simulate",
+    "sweep_batch",
+]
 
-PerAxis = float | Sequence[float] | NDArray[np.float64]
-Vec = NDArray[np.float64]
+# Aliases of this stub only (the module has no such names).
+_PerAxis = float | Sequence[float] | NDArray[np.float64]
+_Vec = NDArray[np.float64]
 
+@final
 class IntegralAdmittance:
     """Integral adaptive admittance control on six axes (x, y, z, rx, ry, rz), eq. (9)–(14).
 
@@ -21,22 +70,22 @@ class IntegralAdmittance:
     Raises ValueError/TypeError naming the parameter for any invalid value.
     """
 
-    def __init__(
-        self,
-        m: PerAxis,
-        b: PerAxis,
-        k: PerAxis,
-        ki: PerAxis,
+    def __new__(
+        cls,
+        m: _PerAxis,
+        b: _PerAxis,
+        k: _PerAxis,
+        ki: _PerAxis,
         dt: float,
-        u_max: PerAxis | None = None,
+        u_max: _PerAxis | None = None,
         realization: Literal["cascade", "direct"] = "cascade",
-    ) -> None: ...
-    def step(self, force_error: ArrayLike) -> Vec:
+    ) -> Self: ...
+    def step(self, force_error: ArrayLike) -> _Vec:
         """One sample: the force error (6,) → the position correction ex (6,)."""
-    def filter(self, force_error: ArrayLike) -> Vec:
+    def filter(self, force_error: ArrayLike) -> _Vec:
         """A whole (N, 6) force-error record → (N, 6) corrections, continuing from the current
         state (the GIL is released while it runs)."""
-    def coefficients(self, axis: int = 0) -> tuple[Vec, Vec]:
+    def coefficients(self, axis: int = 0) -> tuple[_Vec, _Vec]:
         """(num, den) of eq. (13) for one axis, four each, normalized so that den[0] = 1."""
     def reset(self) -> None:
         """Returns every axis to rest."""
@@ -49,36 +98,36 @@ class IntegralAdmittance:
     @property
     def realization(self) -> Literal["cascade", "direct"]: ...
     @property
-    def m(self) -> Vec: ...
+    def m(self) -> _Vec: ...
     @m.setter
-    def m(self, value: PerAxis) -> None: ...
+    def m(self, value: _PerAxis) -> None: ...
     @property
-    def b(self) -> Vec: ...
+    def b(self) -> _Vec: ...
     @b.setter
-    def b(self, value: PerAxis) -> None: ...
+    def b(self, value: _PerAxis) -> None: ...
     @property
-    def k(self) -> Vec: ...
+    def k(self) -> _Vec: ...
     @k.setter
-    def k(self, value: PerAxis) -> None: ...
+    def k(self, value: _PerAxis) -> None: ...
     @property
-    def ki(self) -> Vec: ...
+    def ki(self) -> _Vec: ...
     @ki.setter
-    def ki(self, value: PerAxis) -> None: ...
+    def ki(self, value: _PerAxis) -> None: ...
     @property
-    def u_max(self) -> Vec | None: ...
+    def u_max(self) -> _Vec | None: ...
     @u_max.setter
-    def u_max(self, value: PerAxis | None) -> None: ...
+    def u_max(self, value: _PerAxis | None) -> None: ...
     @property
-    def u(self) -> Vec | None:
+    def u(self) -> _Vec | None:
         """The admittance input u after saturation at the last step (cascade only)."""
     @property
     def saturated(self) -> list[bool]:
         """Which axes were saturated at the last step."""
 
 class _SixAxisLaw:
-    def step(self, force_error: ArrayLike) -> Vec:
+    def step(self, force_error: ArrayLike) -> _Vec:
         """One sample: force error (6,) → correction (6,)."""
-    def filter(self, force_error: ArrayLike) -> Vec:
+    def filter(self, force_error: ArrayLike) -> _Vec:
         """(N, 6) force errors → (N, 6) corrections, continuing from the current state."""
     def reset(self) -> None:
         """Returns every axis to rest."""
@@ -86,19 +135,21 @@ class _SixAxisLaw:
     def dt(self) -> float:
         """The sample period the law was made for, s."""
 
+@final
 class ClassicalAdmittance(_SixAxisLaw):
     """Classical admittance m ëx + b ėx + k ex = ef on six axes (no integral: a steady error)."""
 
-    def __init__(self, m: PerAxis, b: PerAxis, k: PerAxis, dt: float) -> None: ...
+    def __new__(cls, m: _PerAxis, b: _PerAxis, k: _PerAxis, dt: float) -> Self: ...
 
 class _Adaptive(_SixAxisLaw):
     @property
-    def eta_bound(self) -> Vec:
+    def eta_bound(self) -> _Vec:
         """The paper's stated bound on η per axis, T b / (T b + m), eq. (3)/(6)."""
     @property
-    def omega(self) -> Vec:
+    def omega(self) -> _Vec:
         """The compensation term Ω per axis."""
 
+@final
 class AdaptivePosition(_Adaptive):
     """Traditional adaptive admittance, Ω in the position term, eqs. (1)–(2) (k > 0).
 
@@ -106,30 +157,32 @@ class AdaptivePosition(_Adaptive):
     limit (7), an integral gain of η. ``update``: Ω updated ``"before"`` or ``"after"`` its use.
     """
 
-    def __init__(
-        self,
-        m: PerAxis,
-        b: PerAxis,
-        k: PerAxis,
-        eta: PerAxis,
+    def __new__(
+        cls,
+        m: _PerAxis,
+        b: _PerAxis,
+        k: _PerAxis,
+        eta: _PerAxis,
         dt: float,
         reading: Literal["literal", "continuous"] = "literal",
         update: Literal["before", "after"] = "before",
-    ) -> None: ...
+    ) -> Self: ...
 
+@final
 class AdaptiveVelocity(_Adaptive):
     """Traditional adaptive admittance, Ω in the velocity term, eqs. (4)–(5) (b > 0)."""
 
-    def __init__(
-        self,
-        m: PerAxis,
-        b: PerAxis,
-        eta: PerAxis,
+    def __new__(
+        cls,
+        m: _PerAxis,
+        b: _PerAxis,
+        eta: _PerAxis,
         dt: float,
         reading: Literal["literal", "continuous"] = "literal",
         update: Literal["before", "after"] = "before",
-    ) -> None: ...
+    ) -> Self: ...
 
+@final
 class Profile:
     """A function of time for xd(t), fd(t) or the surface height xe(t)."""
 
@@ -151,7 +204,7 @@ class Profile:
     def max_frequency_hz(self, t0: float = 0.0, t1: float = ...) -> float: ...
     def eval(self, t: float) -> float: ...
     def __call__(self, t: float) -> float: ...
-    def sample(self, t0: float, dt: float, n: int) -> Vec: ...
+    def sample(self, t0: float, dt: float, n: int) -> _Vec: ...
 
 DEFAULT_TOML: str
 CAN_FAULT_KINDS: list[str]
@@ -167,6 +220,7 @@ class ConfigError(ValueError):
 
 class EngineError(RuntimeError): ...
 
+@final
 class RunConfig:
     @staticmethod
     def from_toml(text: str) -> RunConfig: ...
@@ -197,19 +251,20 @@ def sampled_gain_error(
     m: float, b: float, k: float, ki: float, dt: float
 ) -> tuple[str, float, str] | None: ...
 
+@final
 class FirFilter:
     """A windowed-sinc FIR low-pass on six channels: unit DC gain, linear phase."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         cutoff_hz: float,
         sample_rate_hz: float,
         taps: int,
         window: Literal["hamming", "blackman", "hann", "rectangular", "kaiser"] = "hamming",
         attenuation_db: float | None = None,
-    ) -> None: ...
+    ) -> Self: ...
     @property
-    def taps(self) -> Vec: ...
+    def taps(self) -> _Vec: ...
     @property
     def cutoff_hz(self) -> float: ...
     @property
@@ -224,69 +279,74 @@ class FirFilter:
     def transition_width_hz(self) -> float: ...
     @property
     def group_delay_samples(self) -> float: ...
-    def gain(self, freq_hz: ArrayLike) -> Vec: ...
-    def step(self, x: ArrayLike) -> Vec: ...
-    def filter(self, x: ArrayLike) -> Vec: ...
+    def gain(self, freq_hz: ArrayLike) -> _Vec: ...
+    def step(self, x: ArrayLike) -> _Vec: ...
+    def filter(self, x: ArrayLike) -> _Vec: ...
     def reset(self) -> None: ...
 
+@final
 class FirstOrderLowPass:
     """y += α(x − y), α = 1 − exp(−2π fc/fs), on six channels."""
 
-    def __init__(self, cutoff_hz: float, sample_rate_hz: float) -> None: ...
+    def __new__(cls, cutoff_hz: float, sample_rate_hz: float) -> Self: ...
     @property
     def cutoff_hz(self) -> float: ...
     @property
     def sample_rate_hz(self) -> float: ...
-    def step(self, x: ArrayLike) -> Vec: ...
-    def filter(self, x: ArrayLike) -> Vec: ...
+    def step(self, x: ArrayLike) -> _Vec: ...
+    def filter(self, x: ArrayLike) -> _Vec: ...
     def reset(self) -> None: ...
 
+@final
 class Spring:
     """Six springs f = ke·max(0, xe − x) (unilateral) or ke·(xe − x) (bilateral), eq. (15)."""
 
-    def __init__(self, ke: PerAxis, contact: Literal["unilateral", "bilateral"] = "unilateral") -> None: ...
-    def force(self, xe: ArrayLike, x: ArrayLike) -> Vec:
+    def __new__(cls, ke: _PerAxis, contact: Literal["unilateral", "bilateral"] = "unilateral") -> Self: ...
+    def force(self, xe: ArrayLike, x: ArrayLike) -> _Vec:
         """The contact force (6,), positive in compression."""
     @property
-    def ke(self) -> Vec: ...
+    def ke(self) -> _Vec: ...
     @property
     def contact(self) -> str: ...
 
+@final
 class UniformNoise:
     """Uniform noise on [−a, a) per axis, deterministic for a seed."""
 
-    def __init__(self, amplitude: PerAxis, seed: int = 0) -> None: ...
-    def sample(self, n: int) -> Vec:
+    def __new__(cls, amplitude: _PerAxis, seed: int = 0) -> Self: ...
+    def sample(self, n: int) -> _Vec:
         """The next n samples of all six axes, (n, 6)."""
     @property
-    def amplitude(self) -> Vec: ...
+    def amplitude(self) -> _Vec: ...
 
+@final
 class SrsArm:
     """Kinematics of the 7-DOF SRS arm; poses are 4×4 homogeneous matrices, joints (7,) rad."""
 
-    def __init__(
-        self,
-        base_to_shoulder: float = 0.20,
-        shoulder_to_elbow: float = 0.33,
-        elbow_to_wrist: float = 0.33,
-        wrist_to_flange: float = 0.14,
+    # The defaults are the paper's arm (m): 0.20, 0.33, 0.33, 0.14.
+    def __new__(
+        cls,
+        base_to_shoulder: float = ...,
+        shoulder_to_elbow: float = ...,
+        elbow_to_wrist: float = ...,
+        wrist_to_flange: float = ...,
         lower: ArrayLike | None = None,
         upper: ArrayLike | None = None,
         tool: ArrayLike | None = None,
-    ) -> None: ...
-    def forward(self, q: ArrayLike) -> Vec: ...
-    def inverse(self, target: ArrayLike, current: ArrayLike) -> Vec: ...
-    def inverse_with_arm_angle(self, target: ArrayLike, psi: float, current: ArrayLike) -> Vec: ...
+    ) -> Self: ...
+    def forward(self, q: ArrayLike) -> _Vec: ...
+    def inverse(self, target: ArrayLike, current: ArrayLike) -> _Vec: ...
+    def inverse_with_arm_angle(self, target: ArrayLike, psi: float, current: ArrayLike) -> _Vec: ...
     def arm_angle(self, q: ArrayLike) -> float: ...
-    def jacobian(self, q: ArrayLike) -> Vec: ...
-    def elbow(self, q: ArrayLike) -> Vec: ...
-    def wrist_centre(self, q: ArrayLike) -> Vec: ...
+    def jacobian(self, q: ArrayLike) -> _Vec: ...
+    def elbow(self, q: ArrayLike) -> _Vec: ...
+    def wrist_centre(self, q: ArrayLike) -> _Vec: ...
     @property
-    def limits(self) -> tuple[Vec, Vec]: ...
+    def limits(self) -> tuple[_Vec, _Vec]: ...
     @property
     def reach(self) -> float: ...
     @staticmethod
-    def paper_pose() -> Vec: ...
+    def paper_pose() -> _Vec: ...
 
 def simulate(
     law: IntegralAdmittance | ClassicalAdmittance | AdaptivePosition | AdaptiveVelocity,
@@ -304,7 +364,7 @@ def simulate(
     filter: FirFilter | FirstOrderLowPass | None = None,
     initial_position: object = None,
     axis: int | None = None,
-) -> dict[str, Vec]: ...
+) -> dict[str, _Vec]: ...
 
 def accuracy_drift(
     *,
@@ -366,7 +426,7 @@ def sampled_loop_ki_bound(
     delay: int = 1,
     taps: Sequence[float] | None = None,
     first_order_alpha: float | None = None,
-    rtol: float = 1e-9,
+    rtol: float = ...,  # 1e-9
 ) -> float:
     """The largest ki for which the loop of :func:`sampled_loop_stable` is stable (upper end of the
     stable interval from ki = 0+), by the scan and bisection of
@@ -384,7 +444,7 @@ def sampled_loop_b_floor(
     taps: Sequence[float] | None = None,
     first_order_alpha: float | None = None,
     max_radius: float = 1.0,
-    rtol: float = 1e-9,
+    rtol: float = ...,  # 1e-9
 ) -> float | None:
     """The smallest b <= ``b_max`` at which every pole of the loop of :func:`sampled_loop_stable`
     lies strictly inside |z| < ``max_radius`` (in (0, 1]; below 1 is a margin): the lower end of
@@ -392,7 +452,7 @@ def sampled_loop_b_floor(
     None when ``b_max`` itself does not achieve it."""
 
 def sweep_batch(
-    points: dict[str, Vec],
+    points: dict[str, _Vec],
     *,
     duration: float = 30.0,
     force: float = 10.0,
@@ -410,21 +470,22 @@ def sweep_batch(
     fd: Profile | None = None,
     xd: Profile | None = None,
     surface: Profile | None = None,
-    phase_ends: Sequence[float] = (),
-) -> dict[str, Vec | list[str | None]]: ...
+    phase_ends: Sequence[float] = ...,  # none
+) -> dict[str, _Vec | list[str | None]]: ...
 
+@final
 class Emulator:
     """The ecat-sim EtherCAT emulator (default: the arm, 7 CiA 402 drives + F/T sensor)."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         *,
         iface: str | None = None,
         udp: str | None = None,
         config: str | None = None,
         config_text: str | None = None,
         pcap: str | None = None,
-    ) -> None: ...
+    ) -> Self: ...
     def start(self) -> None: ...
     def stop(self) -> dict[str, int]: ...
     def stats(self) -> dict[str, int]: ...
@@ -461,6 +522,7 @@ CLEAN_STOP_KINDS: frozenset[str]
 #: shutdown, signal, duration.
 REQUESTED_STOP_KINDS: frozenset[str]
 
+@disjoint_base
 class Command:
     """A request to the control cycle (crates/iaac-proto ``Command``); build one of its kinds,
     which checks its values (``ValueError`` naming the field)."""
@@ -468,30 +530,33 @@ class Command:
     @property
     def name(self) -> str:
         """The command's name, one of ``COMMAND_NAMES``."""
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, other: object, /) -> bool: ...
 
+@final
 class SetForce(Command):
     """Set the desired wrench fd (task frame, fx … tz, N and N·m)."""
 
-    def __init__(self, fd: Sequence[float]) -> None: ...
+    def __new__(cls, fd: Sequence[float]) -> Self: ...
     @property
     def fd(self) -> tuple[float, ...]: ...
 
+@final
 class SetForceProfile(Command):
     """Follow fd(t) on one force axis (0 = fx … 5 = tz) from now on, at most 8 pieces."""
 
-    def __init__(self, axis: int, profile: Profile) -> None: ...
+    def __new__(cls, axis: int, profile: Profile) -> Self: ...
     @property
     def axis(self) -> int: ...
     @property
     def profile(self) -> Profile: ...
 
+@final
 class SetGains(Command):
     """Set one force axis' gains (0 = x … 5 = rz); applied bumplessly."""
 
-    def __init__(
-        self, axis: int, m: float, b: float, k: float, ki: float, u_max: float | None = None
-    ) -> None: ...
+    def __new__(
+        cls, axis: int, m: float, b: float, k: float, ki: float, u_max: float | None = None
+    ) -> Self: ...
     @property
     def axis(self) -> int: ...
     @property
@@ -505,43 +570,49 @@ class SetGains(Command):
     @property
     def u_max(self) -> float: ...
 
+@final
 class Start(Command):
     """Start (or resume) the task."""
 
-    def __init__(self) -> None: ...
+    def __new__(cls) -> Self: ...
 
+@final
 class Pause(Command):
     """Pause the task: hold the current reference."""
 
-    def __init__(self) -> None: ...
+    def __new__(cls) -> Self: ...
 
+@final
 class Stop(Command):
     """Stop the task: ramp the force down and retract."""
 
-    def __init__(self) -> None: ...
+    def __new__(cls) -> Self: ...
 
+@final
 class Heartbeat(Command):
     """The supervisor is alive (feeds the engine's watchdog)."""
 
-    def __init__(self, seq: int) -> None: ...
+    def __new__(cls, seq: int) -> Self: ...
     @property
     def seq(self) -> int: ...
 
+@final
 class Shutdown(Command):
     """Stop and leave the cycle: drives disabled, bus down."""
 
-    def __init__(self) -> None: ...
+    def __new__(cls) -> Self: ...
 
 #: Every command kind's ``name``, in the order of crates/iaac-proto ``Command``.
 COMMAND_NAMES: tuple[str, ...]
 
+@final
 class Engine:
     """The real-time engine of one run of a validated ``RunConfig``; nothing starts until
     ``start()``. Construction makes every check the engine makes before it starts (its
     configuration's validation: the cycle, the task, the period's encoding, the rings, the
     real-time options), so it refuses what ``start()`` would for the configuration's sake."""
 
-    def __init__(self, config: RunConfig) -> None: ...
+    def __new__(cls, config: RunConfig) -> Self: ...
     def start(self) -> None:
         """Starts the cycle thread (bring-up, then the cycle); GIL released. ``RuntimeError`` if
         already started or the engine refuses to start."""
@@ -553,7 +624,7 @@ class Engine:
         ``numpy.ndarray`` of ``TELEMETRY_DTYPE``; empty when none. Never blocks; works after
         ``join()`` for what was left."""
     def publish_force(
-        self, wrench: ArrayLike, stamp: float, seq: int, status: int = 0
+        self, wrench: ArrayLike, stamp: float, seq: int, status: int | None = None
     ) -> None:
         """Publishes a sample of the external force source (``force_source = {"kind":
         "external", "max_age_s": …}``): ``wrench`` 6 numbers, N and N·m, sensor frame (NaN/inf
