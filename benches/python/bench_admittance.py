@@ -3,7 +3,8 @@
 Baselines, on the same (N, 6) force-error data and the same law (eq. (14), Fig. 5 parameters):
 
 * ``scipy.signal.lfilter`` — the same third-order direct form, one call per axis;
-* a pure-Python per-sample loop of eq. (14) over six axes (run on a slice and scaled, as it is slow).
+* a pure-Python per-sample loop of eq. (14) over six axes (run on a slice and scaled, as it is
+  slow).
 
 Usage: ``python benches/python/bench_admittance.py [--samples N] [--repeat R] [--json FILE]``.
 Each figure is the best of R repetitions (the machine is shared and noisy; the best is the least
@@ -74,16 +75,17 @@ def main(argv: list[str] | None = None) -> int:
         law = iaac.IntegralAdmittance(M, B, K, KI, DT, realization=realization)
         num, den = law.coefficients(0)
 
-        def run_iaac() -> None:
+        def run_iaac(law: iaac.IntegralAdmittance = law) -> None:
             law.reset()
             law.filter(ef)
 
-        def run_lfilter() -> None:
-            for j in range(6):
-                scipy.signal.lfilter(num, den, ef[:, j])
-
         t_iaac = best_of(args.repeat, run_iaac)
         results[realization] = t_iaac
+
+    def run_lfilter() -> None:
+        for j in range(6):
+            scipy.signal.lfilter(num, den, ef[:, j])
+
     t_lfilter = best_of(args.repeat, run_lfilter)
     py_slice = ef[: args.python_samples]
     t_python = best_of(max(1, args.repeat // 3), lambda: python_loop(py_slice, num, den))

@@ -99,8 +99,9 @@ def run_supervised(cfg: config.Config, tmp: Path) -> np.ndarray:
 
     tele = tmp / "bench.mcap"
     cfg = cfg.with_overrides(telemetry=config.TelemetryConfig(file=str(tele), png=False))
-    status = supervisor.run(cfg, supervisor.RunOptions(socket="", live=False, signals=False),
-                            console=Console(file=open("/dev/null", "w")))  # noqa: SIM115
+    with open("/dev/null", "w") as devnull:
+        status = supervisor.run(cfg, supervisor.RunOptions(socket="", live=False, signals=False),
+                                console=Console(file=devnull))
     if status != 0:
         sys.exit(f"iaac run exited {status}")
     return telemetry.load(tele).samples

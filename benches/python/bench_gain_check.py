@@ -28,7 +28,7 @@ from iaac.errors import ConfigError
 from iaac.run import config
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tests" / "python"))
-from reference import discrete_ki_bound_numpy  # noqa: E402
+from reference import discrete_ki_bound_numpy
 
 TARGET_MS = 10.0
 

@@ -9,11 +9,12 @@ Benchmark, not a test. In one run, against one emulator:
 - **daemon, veth**: ``iaac._core.Engine`` (the engine ``iaac run`` starts) on a raw socket at one
   end of a veth pair; ``iaac sim --iface`` serves the emulated arm at the other end, inside a
   network namespace — the real path of a network card. At each rate of the ladder (250 Hz …
-  8 kHz, as pysoem's below) for ``--duration`` s each: a hold of 0 N in free space (the whole cycle runs: IAAC, inverse kinematics, CSP
-  targets, telemetry; the law with a spring k = 1000 N/m and no integral, since in free space
-  the integral of the tare's residual bias would walk the arm away over a minute), counting
-  overruns (cycles woken a period or more late), lost frames, period (min/mean/max) and wake-up
-  jitter (p50/p99/max; |wake - deadline|).
+  8 kHz, as pysoem's below) for ``--duration`` s each: a hold of 0 N in free space (the whole
+  cycle runs: IAAC, inverse kinematics, CSP targets, telemetry; the law with a spring
+  k = 1000 N/m and no integral, since in free space the integral of the tare's residual bias
+  would walk the arm away over a minute), counting overruns (cycles woken a period or more
+  late), lost frames, period (min/mean/max) and wake-up jitter (p50/p99/max;
+  |wake - deadline|).
 - **daemon, emulated**: the same on the in-process emulated arm (no network in the cycle).
 - **pysoem, veth**: a Python loop driving SOEM (pysoem) through the same veth pair against the
   same emulator: the same process-data exchange (seven CSP drives' controlword and target
@@ -43,12 +44,13 @@ Prints a table; ``--json FILE`` also writes every number.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
+import shutil
 import signal
 import struct
 import subprocess
-import shutil
 import sys
 import tempfile
 import time
@@ -135,8 +137,8 @@ def _daemon_config(interface: str, clock: str, rate: float, duration: float, cpu
         "bus": {"interface": interface},
         "cycle": {"rate_hz": rate, "clock": clock, "duration": duration, "fifo_priority": fifo,
                   "cpus": [cpu], "lock_memory": True, "timer_slack_ns": 1},
-        # A hold of 0 N in free space: every part of the cycle runs, nothing touches the world,
-        # so one measurement leaves the arm as the next one finds it.
+        # A hold of 0 N in free space: every part of the cycle runs, nothing touches the
+        # world, so one measurement leaves the arm as the next one finds it.
         "task": {"phases": [{"kind": "hold", "fd": 0.0, "duration": duration}]},
         # Free space has no environment to close the force loop: with k = 0 and ki > 0 the
         # tare's residual bias (~0.01 N) is integrated twice and walks the arm into a joint
@@ -233,7 +235,7 @@ class SoemMaster:
         SOEM's own time-out is not a bound: its receive loop sleeps in ``recv`` with a 1 µs
         ``SO_RCVTIMEO``, which the kernel rounds up to a scheduler tick, so a reply up to a tick
         late is taken and counted good. The caller judges the reply's time itself."""
-        for drive, target in zip(self.drives, self.hold):
+        for drive, target in zip(self.drives, self.hold, strict=True):
             drive.output = struct.pack("<Hib", controlword, target, CSP)
         self.m.send_processdata()
         ok = self.m.receive_processdata(timeout_us) == self.m.expected_wkc
@@ -291,7 +293,7 @@ def soem(master: SoemMaster, rate: float | None, duration: float) -> Result:
         cycles += 1
         deadline += period
     wall = (wakes[-1] - start) / 1e9
-    periods = sorted(b - a for a, b in zip(wakes, wakes[1:])) or [0]
+    periods = sorted(b - a for a, b in itertools.pairwise(wakes)) or [0]
     jitters.sort()
     return Result(
         what="pysoem, veth", rate_hz=rate if rate else cycles / wall, cycles=cycles, wall_s=wall,
@@ -335,7 +337,7 @@ def machine_floor(rate: float, duration: float, cpu: int, fifo: int) -> Result |
                  if line.count(":") == 2]
     if not latencies:
         sys.exit(f"bench_rate: cyclictest printed no samples: {proc.stdout[:200]!r}")
-    events = sum(1 for prev, cur in zip([0, *latencies], latencies)
+    events = sum(1 for prev, cur in zip([0, *latencies], latencies, strict=False)
                  if cur >= period_us and prev < period_us)
     ordered = sorted(latencies)
     return Result(

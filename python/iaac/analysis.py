@@ -40,9 +40,9 @@ from __future__ import annotations
 
 import math
 import numbers
-from fractions import Fraction
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from fractions import Fraction
 from typing import Any
 
 import control
@@ -53,8 +53,8 @@ from numpy.typing import NDArray
 from iaac import _core
 
 __all__ = [
-    "Analysis",
     "CONTACT_NUMBER_RANGE",
+    "Analysis",
     "Margins",
     "OutOfRangeError",
     "SlowResponseError",

@@ -111,7 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return Exit.STOPPED
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 — mapped to an exit status or an internal error
         status = status_of_error(exc)
         if status is None:
             return internal_error(prog, exc, getattr(args, "log_dir", None))

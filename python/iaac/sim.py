@@ -10,15 +10,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal, Union
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from iaac import _core
 
-Law = Union[_core.IntegralAdmittance, _core.ClassicalAdmittance, _core.AdaptivePosition, _core.AdaptiveVelocity]
-ProfileLike = Union[float, _core.Profile]
+Law = (
+    _core.IntegralAdmittance
+    | _core.ClassicalAdmittance
+    | _core.AdaptivePosition
+    | _core.AdaptiveVelocity
+)
+ProfileLike = float | _core.Profile
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from hypothesis import settings  # noqa: E402
+from hypothesis import settings
 
 # Fixed examples: every run of the suite draws the same hypothesis cases (reproducible in CI);
 # widen the search locally with `--hypothesis-profile=explore`.

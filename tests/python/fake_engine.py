@@ -18,11 +18,12 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import iaac
 import numpy as np
+from numpy.typing import NDArray
+
+import iaac
 from iaac.run import engine as eng
 from iaac.run.config import Config
-from numpy.typing import NDArray
 
 #: The engine's TelemetrySample::LAYOUT (crates/iaac-engine/src/ring.rs), as a NumPy dtype.
 SAMPLE_DTYPE = np.dtype([
@@ -144,7 +145,7 @@ class FakeEngine:
     def _run(self) -> None:
         try:
             self._loop()
-        except Exception as exc:  # pragma: no cover - a bug in the fake shows in the test
+        except Exception as exc:  # noqa: BLE001  # pragma: no cover - a bug in the fake shows in the test
             with self._lock:
                 self._stop = {"kind": "error", "message": repr(exc), "reaction": None,
                               "at_ns": self._status["time_ns"], "phase": None}

@@ -13,6 +13,7 @@ prints them as JSON when its standard input closes.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
@@ -69,10 +70,9 @@ def ask(path: str) -> None:
     with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
         s.settimeout(10)
         s.connect(path)
-        try:
+        # A refusing daemon may have closed already; its reply is still there.
+        with contextlib.suppress(BrokenPipeError, ConnectionResetError):
             s.sendall(b'{"cmd": "status"}\n')
-        except (BrokenPipeError, ConnectionResetError):
-            pass  # a refusing daemon may have closed already; its reply is still there
         buf = b""
         while not buf.endswith(b"\n"):
             chunk = s.recv(65536)

@@ -62,7 +62,7 @@ def iaac_response_ref(ef: np.ndarray, m: float, b: float, k: float, ki: float, d
 def relative_error(actual: np.ndarray, reference: list) -> float:
     """max |actual − reference| / max |reference| (the figure docs/design.md §2.8 quotes)."""
     scale = max(abs(r) for r in reference)
-    worst = max(abs(_CTX.mpf(float(a)) - r) for a, r in zip(np.asarray(actual).tolist(), reference))
+    worst = max(abs(_CTX.mpf(float(a)) - r) for a, r in zip(np.asarray(actual).tolist(), reference, strict=True))
     return float(worst / scale) if scale else float(worst)
 
 
@@ -177,7 +177,7 @@ def _mp_polyadd(a: list, b: list) -> list:
     n = max(len(a), len(b))
     a = [_WIDE.mpf(0)] * (n - len(a)) + list(a)
     b = [_WIDE.mpf(0)] * (n - len(b)) + list(b)
-    return [x + y for x, y in zip(a, b)]
+    return [x + y for x, y in zip(a, b, strict=True)]
 
 
 def sampled_loop_stable_mp(m: float, b: float, k: float, ki: float, ke: float, dt: float,

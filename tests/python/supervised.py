@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import threading
 import time
@@ -11,10 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rich.console import Console
+
 from fake_engine import FakeEngine
 from iaac._cli.exits import for_stop
 from iaac.run import config, supervisor
-from rich.console import Console
 
 
 def paper_config(clock: str = "virtual", **cycle: Any) -> config.Config:
@@ -76,8 +78,6 @@ def running(tmp_path: Path, cfg: config.Config | None = None, **fake_args: Any
         yield Running(sup, fake, sock, thread, result, console)
     finally:
         if thread.is_alive():
-            try:
+            with contextlib.suppress(Exception):  # it may have ended meanwhile
                 sup.shutdown()
-            except Exception:  # noqa: BLE001, S110 — it may have ended meanwhile
-                pass
             thread.join(timeout=60)

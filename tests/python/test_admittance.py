@@ -9,7 +9,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import iaac
-from reference import coefficients_ref, filter_response_ref, iaac_response_ref, relative_error, to_float
+from reference import (
+    coefficients_ref,
+    filter_response_ref,
+    iaac_response_ref,
+    relative_error,
+    to_float,
+)
 
 # Parameter ranges a user of the paper's law meets: m in kg, b in N·s/m, k in N/m, ki in 1/s.
 ms = st.floats(0.05, 20.0)
@@ -106,8 +112,8 @@ def test_direct_form_is_at_least_as_accurate_as_lfilter_over_many_cases():
 @settings(max_examples=30, deadline=None)
 @given(m=ms, b=bs, k=ks, ki=kis, dt=dts, seed=st.integers(0, 2**32 - 1))
 def test_cascade_unsaturated_equals_direct_to_its_rounding(m, b, k, ki, dt, seed):
-    """(d) without saturation the two realizations are the same law (docs/design.md §2.2): on six axes
-    they agree to within the direct form's own rounding (measured on axis z against the exact
+    """(d) without saturation the two realizations are the same law (docs/design.md §2.2): on six
+    axes they agree to within the direct form's own rounding (measured on axis z against the exact
     law)."""
     ef = np.random.default_rng(seed).uniform(-5.0, 5.0, (1000, 6))
     cascade = iaac.IntegralAdmittance(m, b, k, ki, dt).filter(ef)
@@ -135,8 +141,8 @@ def test_saturation_bounds_u(u_max, ki, seed):
 
 
 def test_windup_recovers_within_bounded_time():
-    """(d) after a long saturated episode (free-space approach, docs/design.md §2.3) the integrator has
-    not wound up: once the error reverses, the correction turns around within a bounded time,
+    """(d) after a long saturated episode (free-space approach, docs/design.md §2.3) the integrator
+    has not wound up: once the error reverses, the correction turns around within a bounded time,
     as fast as from rest."""
     dt, ki, u_max = 1e-3, 20.0, 5.0
 

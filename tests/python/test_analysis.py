@@ -21,6 +21,7 @@ import pytest
 import scipy.signal
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+
 from iaac import _core
 from iaac import analysis as an
 from reference import (

@@ -12,9 +12,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 from iaac._cli.exits import Exit
-from iaac.run import api, engine
 from iaac.cli import main
+from iaac.run import api, engine
 from supervised import Running, running, wait_for
 
 

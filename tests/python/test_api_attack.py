@@ -5,8 +5,8 @@ flood, 200 concurrent connections, connections beyond the limit, a line never fi
 client that never reads — a few hundred requests in all, under a minute.
 
 Required, and checked: no crash (the run goes on, then ends by the `shutdown` sent at the end,
-exit status 4, no traceback on its stderr), no hang, no reply missing, every refusal a reason naming its
-field, and `status` answered within 100 ms (its p99, over a persistent connection and over one
+exit status 4, no traceback on its stderr), no hang, no reply missing, every refusal a reason naming
+its field, and `status` answered within 100 ms (its p99, over a persistent connection and over one
 connection per request as `iaac ctl` makes) while the attack runs. The real numbers are printed
 (`pytest -s`); BENCHMARKS.md has the cycle's overruns under the same attack, which need root
 and a CPU of the cycle's own (benches/python/bench_api_attack.py).
@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
 from iaac._cli.exits import Exit
 from iaac.run import api, config
 from supervised import wait_for

@@ -26,14 +26,15 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+from rich.console import Console
+
 from fake_engine import FakeEngine
-from iaac.run import api, config, supervisor
 from iaac._cli.exits import Exit
 from iaac.errors import RunRefused, UnsafeSocketError
+from iaac.run import api, config, supervisor
 from iaac.run.sockets import default_socket_path
 from netns import unavailable
-from rich.console import Console
-from supervised import Running, paper_config, running, wait_for
+from supervised import paper_config, running, wait_for
 
 PEER = str(Path(__file__).with_name("peer.py"))
 PEER_USER = "iaac-test-peer"
@@ -87,7 +88,7 @@ def owned_dir(path: Path, uid: int, gid: int, mode: int = 0o700) -> Path:
 @contextmanager
 def squatter(user: tuple[int, int], log: Path, *paths: Path) -> Iterator[None]:
     """The other user serving on ``paths`` as a fake daemon, recording in ``log`` what it gets."""
-    proc = subprocess.Popen([sys.executable, PEER, "--as", "%d:%d" % user, "squat", str(log),
+    proc = subprocess.Popen([sys.executable, PEER, "--as", f"{user[0]}:{user[1]}", "squat", str(log),
                              *map(str, paths)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=log.parent)
     try:
@@ -265,7 +266,7 @@ def test_a_peer_of_another_uid_is_forbidden(other_user: tuple[int, int], shared:
         # Reachable by anyone, so that only the credential check stands in the way.
         d.chmod(0o755)
         os.chmod(r.socket, 0o666)
-        p = subprocess.run([sys.executable, PEER, "--as", "%d:%d" % other_user, "ask", r.socket],
+        p = subprocess.run([sys.executable, PEER, "--as", f"{other_user[0]}:{other_user[1]}", "ask", r.socket],
                            check=False, capture_output=True, text=True, timeout=60, cwd=shared)
         assert p.returncode == 0, p
         reply = json.loads(p.stdout)

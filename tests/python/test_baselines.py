@@ -22,7 +22,8 @@ def test_stated_bound_of_the_paper_fig8_set():
 
 
 def test_literal_eta_above_the_bound_diverges_and_the_continuous_reading_converges():
-    """docs/design.md §2.5: Fig. 8's η = 0.5 run literally (no T in (5)) is an integral gain of η/T."""
+    """docs/design.md §2.5: Fig. 8's η = 0.5 run literally (no T in (5)) is an integral gain of
+    η/T."""
     literal = final_error(iaac.AdaptiveVelocity(0.4, 60.0, 0.5, 1e-3, reading="literal"), 1.0)
     assert not np.all(np.isfinite(literal)) or np.max(np.abs(literal[-100:])) > 1e3
     cont = final_error(iaac.AdaptiveVelocity(0.4, 60.0, 0.5, 1e-3, reading="continuous"), 40.0)

@@ -10,6 +10,7 @@ import cantools
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from iaac.can import (
     FrameError,
     FrameLayout,
@@ -20,7 +21,6 @@ from iaac.can import (
     encode,
     encode_sample,
 )
-from iaac.cli import main
 from iaac.can.layout import (
     FORCE,
     FORCE_RESOLUTION,
@@ -28,6 +28,7 @@ from iaac.can.layout import (
     TORQUE,
     TORQUE_RESOLUTION,
 )
+from iaac.cli import main
 
 LAYOUT = FrameLayout()
 DB = cantools.database.load_file(dbc_path())

@@ -11,6 +11,7 @@ import sys
 import textwrap
 
 import pytest
+
 from iaac import _core, cli
 from iaac.errors import ConfigError
 from iaac.run import config

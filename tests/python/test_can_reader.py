@@ -11,6 +11,7 @@ from pathlib import Path
 
 import can
 import pytest
+
 from iaac.can import (
     FrameLayout,
     SensorReader,
@@ -19,8 +20,8 @@ from iaac.can import (
     replay,
     to_monotonic,
 )
-from iaac.emulate.can import Fault, SensorEmulator, parse_fault
 from iaac.can.layout import STATUS_LINK_FAULT, STATUS_SENSOR_FAULT
+from iaac.emulate.can import Fault, SensorEmulator, parse_fault
 from supervised import wait_for
 
 LAYOUT = FrameLayout()

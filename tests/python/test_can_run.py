@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from iaac.run import config, telemetry
+
 from iaac.can import replay
+from iaac.run import config, telemetry
 
 ENV = {**os.environ, "COLUMNS": "120"}
 SENSOR_STATUS, SOURCE_STALE = 1 << 4, 1 << 9

@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import can
 import pytest
-from iaac.run import config
+
 from iaac.can import CanForceSource, FrameLayout, encode_sample
+from iaac.run import config
 from supervised import wait_for
 
 

@@ -22,8 +22,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from iaac.run import config
 from iaac.can import FRAME_ERRORS
+from iaac.run import config
 from netns import multicast_namespace
 
 ENV = {**os.environ, "COLUMNS": "120", "PYTHONUNBUFFERED": "1"}
@@ -96,6 +96,6 @@ def test_the_task_over_a_veth_pair_reads_the_force_over_udp_multicast(tmp_path: 
     # Every frame arrived intact (the codec's checks) and none twice. UDP may drop a datagram
     # between two processes, which the reader counts as a gap or an unpaired frame: allowed, at
     # most one per thousand samples (a clean-clone CI run once counted one bad frame in ~6000).
-    assert all(reader["bad"][k] == 0 for k in FRAME_ERRORS + ("stale",)), reader
+    assert all(reader["bad"][k] == 0 for k in (*FRAME_ERRORS, "stale")), reader
     assert reader["bad"]["gap"] + reader["bad"]["unpaired"] <= reader["samples"] // 1000, reader
     assert fs["age_us"]["p50"] < 5000, fs["age_us"]

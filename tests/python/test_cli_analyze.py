@@ -15,6 +15,7 @@ from typing import Any
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from iaac import _core, analysis
 from iaac.cli import SUBCOMMANDS, build_parser, main
 

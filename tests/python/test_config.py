@@ -11,6 +11,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+
 from iaac import _core
 from iaac.cli import main
 from iaac.errors import ConfigError

@@ -14,6 +14,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
 from iaac._cli.exits import Exit
 from iaac.cli import main
 from iaac.errors import ConfigError

@@ -43,6 +43,7 @@ from typing import Any
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from iaac import _core
 from iaac.cli import main
 
@@ -145,9 +146,7 @@ def change(user: dict[str, Any], path: PathT, value: Any) -> None:
         if isinstance(nxt, str) and not isinstance(node, dict):
             return
     last, value = path[-1], copy.deepcopy(value)
-    if isinstance(node, list) and isinstance(last, int) and last < len(node):
-        node[last] = value
-    elif isinstance(node, dict) and isinstance(last, str):
+    if (isinstance(node, list) and isinstance(last, int) and last < len(node)) or (isinstance(node, dict) and isinstance(last, str)):
         node[last] = value
 
 
@@ -190,9 +189,9 @@ def numbers(path: PathT, v: float | int) -> list[Any]:
     out += SPECIAL
     if isinstance(v, int):
         # An integer key: the same values as integers (where whole), the floats are wrong types.
-        ints = {int(round(y)) for y in out if isinstance(y, float) and math.isfinite(y)
+        ints = {round(y) for y in out if isinstance(y, float) and math.isfinite(y)
                 and abs(y) < 2**70}
-        out += sorted(ints) + [v - 1, v + 1]
+        out += [*sorted(ints), v - 1, v + 1]
     elif x.is_integer() and abs(x) < 2**53:
         out.append(int(x))  # an integer where a float is expected
     out += HUGE
@@ -210,13 +209,12 @@ def candidates(path: PathT, v: Any) -> list[Any]:
     if isinstance(v, (int, float)):
         return numbers(path, v) + wrong_types(v)
     if isinstance(v, str):
-        return ([v, "", "x" * 15, "x" * 16, "x" * 20, "a/b", "a b", v.upper(), v + "x",
-                 v[:-1]] + learned_choices(path) + [1, 1.5, True, [v], {"x": v}])
+        return ([v, "", "x" * 15, "x" * 16, "x" * 20, "a/b", "a b", v.upper(), v + "x", v[:-1], *learned_choices(path), 1, 1.5, True, [v], {"x": v}])
     if isinstance(v, list):
         shapes: list[Any] = [v, v[:-1], [*v, v[-1]] if v else [0.0], [], [v], ["text"] * len(v)]
         if v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
             shapes += [v[0], [math.nan, *v[1:]], [*v[:-1], math.inf]]
-        return shapes + ["text", 1.0, {"x": 1}]
+        return [*shapes, "text", 1.0, {"x": 1}]
     if isinstance(v, dict):
         return [{}, "text", 1.0, [], [v], True]
     raise TypeError(v)

@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from netns import local_veth, namespaced_veth, tshark_lines
 
 pysoem = pytest.importorskip("pysoem")

@@ -18,6 +18,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+
 from netns import ecat_sim_binary, namespaced_veth, tshark_lines, unavailable
 
 pysoem = pytest.importorskip("pysoem")

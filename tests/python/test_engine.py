@@ -5,7 +5,6 @@ telemetry dtype against the engine's layout."""
 from __future__ import annotations
 
 import json
-import re
 import threading
 
 import numpy as np
@@ -123,12 +122,12 @@ def test_fault_bits_and_stop_kinds_are_the_engines_tables():
         8: "sensor_stuck", 9: "source_stale", 10: "following_error", 11: "joint_limit",
         12: "watchdog", 13: "sensor_frozen", 14: "reference_limited", 15: "fd_clamped",
         16: "reply_late", 31: "stopped"}
-    assert engine.WARNING_BITS == frozenset({14, 15})
+    assert frozenset({14, 15}) == engine.WARNING_BITS
     assert isinstance(engine.WARNING_BITS, frozenset)
     assert engine.STOP_KINDS == ("completed", "commanded", "shutdown", "safety",
                                  "enable_timeout", "ik_failed", "task", "error", "signal",
                                  "duration")
-    assert _core.REQUESTED_STOP_KINDS == {"commanded", "shutdown", "signal", "duration"}
+    assert {"commanded", "shutdown", "signal", "duration"} == _core.REQUESTED_STOP_KINDS
     assert engine.FAULT_BITS is _core.FAULT_BITS and engine.STOP_KINDS is _core.STOP_KINDS
     assert engine.fault_names((1 << 7) | (1 << 31)) == ["force_limit", "stopped"]
     assert not engine.is_fault({"kind": "shutdown"}) and engine.is_fault({"kind": "task"})

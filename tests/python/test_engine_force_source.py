@@ -129,8 +129,8 @@ def test_world_wrench_is_the_contact_the_ethercat_sensor_reads_without_its_noise
     s, z = np.concatenate(chunks), np.concatenate(world)
     tail = _hold_tail(s, report)
     assert tail.sum() > 250
-    # Pressing with 5 N reads −5 N on the sensor's z (docs/design.md §2.6); the sensor adds ±0.2 N of
-    # uniform noise (mean 0), the world has none.
+    # Pressing with 5 N reads −5 N on the sensor's z (docs/design.md §2.6); the sensor adds ±0.2 N
+    # of uniform noise (mean 0), the world has none.
     raw, true = s["wrench_raw"][tail, 2].mean(), z[tail].mean()
     assert true == pytest.approx(-5.0, abs=0.3)
     assert raw - true == pytest.approx(0.0, abs=0.05), (raw, true)

@@ -1,5 +1,5 @@
-"""The engine on a real wire through the product path: ``iaac._core.Engine`` on a raw socket against the
-arm served by ``iaac sim --iface`` (ecat-sim's default line: the paper's pose, a level surface
+"""The engine on a real wire through the product path: ``iaac._core.Engine`` on a raw socket against
+the arm served by ``iaac sim --iface`` (ecat-sim's default line: the paper's pose, a level surface
 1 mm under the probe, real time) at the other end of a veth pair inside a network namespace.
 
 Both run at 250 Hz, 20 lost frames tolerated in a row: the binding test with a 50 ms reply
@@ -87,7 +87,8 @@ def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     config = _core.RunConfig.default().with_changes(json.dumps({
         "bus": {"interface": host, "pdu_timeout": 0.05},
         "cycle": {"rate_hz": 250},
-        # The default FIR delays a 250 Hz loop 28 ms, which no ki survives: a first-order filter.
+        # The default FIR delays a 250 Hz loop 28 ms, which no ki survives: a first-order
+        # filter.
         "controller": {"filter": {"kind": "first_order", "cutoff_hz": 30.0}},
         "safety": {"max_lost_frames": 20, "watchdog_timeout": 60.0},
         "task": {"phases": [

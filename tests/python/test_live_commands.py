@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+
 from iaac import _core
 from iaac.run import config
 from iaac.run.engine import NativeEngine
@@ -95,7 +96,7 @@ def test_a_profile_is_blended_in_and_then_followed() -> None:
     assert np.abs(np.diff(fd)).max() <= bound * (1 + 1e-9)
     # After the ramp, the profile itself: within offset ± amplitude, and varying.
     late = fd[int(1.5 / dt):]
-    assert late.size > 1000 and 9.0 - 1e-9 <= late.min() and late.max() <= 11.0 + 1e-9
+    assert late.size > 1000 and late.min() >= 9.0 - 1e-9 and late.max() <= 11.0 + 1e-9
     assert late.max() - late.min() > 1.5
 
 

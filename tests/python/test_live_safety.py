@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from iaac import _core
 from iaac._cli.exits import Exit
 from iaac.run import api, config
@@ -150,7 +151,7 @@ def test_a_flood_of_valid_gain_changes_never_starves_the_watchdog(tmp_path: Path
         status = api.request(sock, {"cmd": "status"})["status"]
         assert status["mode"] == "running", status
         assert api.request(sock, {"cmd": "shutdown"})["ok"]
-        out, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -10,8 +10,8 @@ import io
 import json
 import math
 import os
-from pathlib import Path
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,11 +19,21 @@ import pytest
 
 import iaac
 from iaac import analysis
-from iaac.run import config
 from iaac.cli import SUBCOMMANDS, main
 from iaac.errors import EngineError
-from iaac.tools.reproduce import PARTS, all_claims, total_steps
-from iaac.tools.reproduce import accuracy, fig5, report, saturation, section4, section5, stability
+from iaac.run import config
+from iaac.tools.reproduce import (
+    PARTS,
+    accuracy,
+    all_claims,
+    fig5,
+    report,
+    saturation,
+    section4,
+    section5,
+    stability,
+    total_steps,
+)
 from iaac.tools.reproduce._common import PAPER, Claim, continuous_step, step_shape, trend
 
 
@@ -489,7 +499,7 @@ def test_the_ki_of_least_iae_is_the_papers_5_at_the_fig5_gains(quick: dict[str, 
 
 def test_the_fir_in_the_loop_allows_ki_up_to_about_4(quick: dict[str, Any]) -> None:
     s4 = quick["results"]["section4"]
-    fir = [f for f in s4["filters"] if f["filter"] == "FIR 31 taps 20 Hz"][0]
+    fir = next(f for f in s4["filters"] if f["filter"] == "FIR 31 taps 20 Hz")
     assert fir["ki_bound"] == pytest.approx(4.05, abs=0.01)
     assert fir["ki_bound_pure_delay"] == 0.0  # the pure-delay model: far too pessimistic
     taps = list(iaac.FirFilter(20.0, 1000.0, 31).taps)

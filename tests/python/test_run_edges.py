@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
 from iaac._cli.exits import EXIT_TABLE, Exit
 from iaac.cli import main
 from iaac.run import engine, telemetry

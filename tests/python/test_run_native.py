@@ -4,8 +4,8 @@ during a real-time run. Each run is a subprocess, as a user runs it."""
 
 from __future__ import annotations
 
+import itertools
 import json
-import math
 import os
 import signal
 import subprocess
@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
+
 from iaac import _core
 from iaac.run import api, config, engine, telemetry
 from supervised import wait_for
@@ -208,7 +208,7 @@ def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
     counted = [p["cycles"] for p in e.report["phases"]]
     assert len(starts) == 3
     t = samples["time_ns"]
-    assert [int(((t >= a) & (t < b)).sum()) for a, b in zip(starts, starts[1:])] == counted[:2]
+    assert [int(((t >= a) & (t < b)).sum()) for a, b in itertools.pairwise(starts)] == counted[:2]
     assert int((t >= starts[2]).sum()) >= counted[2]  # the move, then the stop's cycles
     assert int((samples["phase"] == 2).sum()) == counted[2]
     assert samples["phase"][0] == -1 and samples["phase"][-1] == 3, "after the task: 3"

@@ -39,7 +39,7 @@ def test_six_axes_equal_six_single_axis_runs():
     law = iaac.IntegralAdmittance([1, 1, 1, 2, 2, 2], [300, 200, 100, 50, 40, 30], 0.0, [20, 10, 5, 2, 1, 0.5], 1e-3)
     six = iaac.simulate(law, steps=500, desired_force=[1, 2, 3, 0.1, 0.2, 0.3], ke=[27e3, 1e4, 5e3, 100, 50, 20], contact="bilateral")
     assert six.f.shape == (500, 6) and six.t.shape == (500,)
-    for axis, (fd, ke) in enumerate(zip([1, 2, 3, 0.1, 0.2, 0.3], [27e3, 1e4, 5e3, 100, 50, 20])):
+    for axis, (fd, ke) in enumerate(zip([1, 2, 3, 0.1, 0.2, 0.3], [27e3, 1e4, 5e3, 100, 50, 20], strict=True)):
         one = iaac.simulate(law, steps=500, desired_force=fd, ke=ke, contact="bilateral", axis=axis)
         np.testing.assert_array_equal(six.f[:, axis], one.f)
 

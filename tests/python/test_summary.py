@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rich.console import Console
+
 from fake_engine import SAMPLE_DTYPE, FakeEngine
 from iaac.run import config, summary, telemetry
-from rich.console import Console
 
 
 def block(n: int, period_ns: int = 1_000_000) -> np.ndarray:

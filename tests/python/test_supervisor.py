@@ -15,14 +15,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rich.console import Console
+
 from fake_engine import FakeEngine, Inject
-from iaac.run import api, engine, supervisor, telemetry
 from iaac._cli.exits import Exit, for_stop
 from iaac.cli import main
 from iaac.errors import RunFailed
+from iaac.run import api, engine, telemetry
 from iaac.run.supervisor import RunOptions, Supervisor
-from rich.console import Console
-from supervised import paper_config, running, wait_for
+from supervised import paper_config, wait_for
 
 
 def options(tmp_path: Path, **kw: object) -> RunOptions:

@@ -20,8 +20,8 @@ import pytest
 
 import iaac
 from iaac import _core, analysis
-from iaac.tools import sweep
 from iaac.cli import main
+from iaac.tools import sweep
 from iaac.tools.sweep import points, predict
 from sweep_cases import assert_same_table, serial_and_two_workers
 

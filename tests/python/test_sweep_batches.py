@@ -1,4 +1,5 @@
-"""How ``iaac sweep`` cuts its points into dask tasks: the automatic batch size, kept for resumes."""
+"""How ``iaac sweep`` cuts its points into dask tasks: the automatic batch size, kept for
+resumes."""
 
 from __future__ import annotations
 
@@ -40,7 +41,7 @@ def test_the_automatic_batch_size_balances_the_workers_and_caps_a_task(
 def test_a_given_batch_size_is_kept_and_a_bad_one_is_refused_naming_the_key() -> None:
     assert choose_batch_size(_spec(100, "7"), 2) == 7
     for bad in ('"big"', "0", "2.5"):
-        with pytest.raises(sweep.SpecError, match="`sweep.batch_size`"):
+        with pytest.raises(sweep.SpecError, match=r"`sweep\.batch_size`"):
             _spec(100, bad)
 
 

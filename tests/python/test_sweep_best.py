@@ -13,8 +13,8 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from iaac.tools import sweep
 from iaac.cli import main
+from iaac.tools import sweep
 
 # 2 s runs over ki and the three filter kinds (a 7-tap FIR: 3 samples of delay).
 FILTERS = """

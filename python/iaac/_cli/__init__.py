@@ -2,8 +2,9 @@
 
 A subcommand module exposes ``register(subparsers)``, which adds its parser and binds its handler
 with ``parser.set_defaults(handler=...)``. A handler takes the parsed ``argparse.Namespace`` and
-returns the exit status (:class:`iaac._cli.exits.Exit`); it raises :class:`InputError` for input that argparse accepted but the
-command rejects. Heavy imports belong inside the handler, so that ``iaac --help`` stays fast.
+returns the exit status (:class:`iaac._cli.exits.Exit`); it raises :class:`InputError` for input
+that argparse accepted but the command rejects. Heavy imports belong inside the handler, so that
+``iaac --help`` stays fast.
 """
 
 from __future__ import annotations

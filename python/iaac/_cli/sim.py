@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import sys
 from types import FrameType
@@ -68,10 +69,8 @@ def run(args: argparse.Namespace) -> int:
             return Exit.NEGATIVE
         where = f"UDP {emu.udp_address}" if args.udp is not None else f"interface {args.iface}"
         print(f"iaac sim: {emu.devices} SubDevices on {where}", file=sys.stderr, flush=True)
-        try:
+        with contextlib.suppress(KeyboardInterrupt, _Terminated):
             emu.wait()
-        except (KeyboardInterrupt, _Terminated):
-            pass
         try:
             stats = emu.stop()
         except OSError as exc:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import signal
@@ -192,10 +193,8 @@ def run(args: argparse.Namespace) -> int:
         threading.Thread(target=_stdin_commands, args=(sensor,), daemon=True,
                          name="iaac-sim-can-stdin").start()
         done = threading.Event()
-        try:
+        with contextlib.suppress(_Stop):
             done.wait(args.duration if args.duration > 0 else None)
-        except _Stop:
-            pass
     except _Stop:
         pass
     finally:

@@ -1,4 +1,7 @@
-"""``iaac sweep``: gain sweeps and robustness maps on dask.distributed (see :mod:`iaac.tools.sweep`)."""
+"""``iaac sweep``: gain sweeps and robustness maps on dask.distributed.
+
+See :mod:`iaac.tools.sweep`.
+"""
 
 from __future__ import annotations
 
@@ -106,8 +109,7 @@ class _Progress:
 
     def __enter__(self) -> _Progress:
         if not self.quiet:
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress,
-                                       TimeRemainingColumn)
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
             self.bar = Progress("[progress.description]{task.description}", BarColumn(),
                                 MofNCompleteColumn(), TimeRemainingColumn(),
                                 transient=False)

@@ -18,9 +18,9 @@ from pathlib import Path
 
 import can
 
+from iaac._core import CAN_LOG_SUFFIXES
 from iaac.can.layout import FrameLayout
 from iaac.can.reader import ReaderStats, SensorReader, Sink
-from iaac._core import CAN_LOG_SUFFIXES
 
 __all__ = ["LOG_SUFFIXES", "SensorLog", "open_log", "replay"]
 

@@ -163,7 +163,7 @@ class SensorReader(can.Listener):
         try:
             with self._lock:
                 self._note(kind, exc)
-        except Exception:  # noqa: BLE001, S110 — the last resort must not raise either
+        except Exception:  # noqa: BLE001 — the last resort must not raise either
             pass
 
     def _note(self, kind: str, exc: BaseException) -> None:

@@ -286,7 +286,7 @@ def _number(field: str, value: object) -> float:
 
 
 def _check_keys(req: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
-    extra = sorted((str(k) for k in set(req) - set(allowed) - {"cmd", "id"}))
+    extra = sorted(str(k) for k in set(req) - set(allowed) - {"cmd", "id"})
     if extra:
         raise ApiError("bad_request", f"unknown field {shown(extra[0], 24)} for "
                        f"{shown(req['cmd'], 24)}; allowed: " + ", ".join(allowed or ("none",)))

@@ -28,8 +28,8 @@ Contract of an :class:`EngineHandle`:
   each phase so far began, in order: a phase shorter than the supervisor's polling period is
   still recorded exactly), ``ramp_remaining`` (s until a live command's transition ends),
   ``time_ns``, ``cycles``, ``overruns``, ``missed_deadlines``, ``lost_frames`` (no reply ever
-  came), ``late_replies`` (a reply came after its cycle's deadline), ``wkc_errors``, ``faults`` (bits),
-  ``telemetry_dropped``, ``finished``).
+  came), ``late_replies`` (a reply came after its cycle's deadline), ``wkc_errors``, ``faults``
+  (bits), ``telemetry_dropped``, ``finished``).
 - ``stop_reason()`` None while running, then a dict: ``kind`` (one of :data:`STOP_KINDS`),
   ``message``, ``reaction`` (``"controlled"``, ``"retract"``, ``"quick_stop"`` or None),
   ``at_ns``, ``phase``, and from the native engine ``stall_ns`` (how long the cycle thread
@@ -52,15 +52,15 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FAULT_BITS",
-    "WARNING_BITS",
     "STATUS_KEYS",
     "STOP_KINDS",
+    "WARNING_BITS",
     "Command",
     "EngineError",
     "EngineHandle",
     "EngineUnavailable",
-    "NativeEngine",
     "Heartbeat",
+    "NativeEngine",
     "Pause",
     "SetForce",
     "SetForceProfile",

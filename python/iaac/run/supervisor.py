@@ -33,7 +33,6 @@ by the engine itself, every cycle.
 from __future__ import annotations
 
 import contextlib
-import signal
 import sys
 import threading
 import time

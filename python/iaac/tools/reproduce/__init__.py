@@ -2,10 +2,10 @@
 
 One module per part: :mod:`~iaac.tools.reproduce.fig5` (the parameter study of section 3),
 :mod:`~iaac.tools.reproduce.stability` (the bounds (21), (22), (3), (6)),
-:mod:`~iaac.tools.reproduce.saturation` ((10)), :mod:`~iaac.tools.reproduce.section4` (the simulation),
-:mod:`~iaac.tools.reproduce.section5` (the experiments on the full stack: the engine against the
-emulated arm), :mod:`~iaac.tools.reproduce.accuracy` (the calculation accuracy of (14)) and
-:mod:`~iaac.tools.reproduce.report` (the writer).
+:mod:`~iaac.tools.reproduce.saturation` ((10)), :mod:`~iaac.tools.reproduce.section4` (the
+simulation), :mod:`~iaac.tools.reproduce.section5` (the experiments on the full stack: the engine
+against the emulated arm), :mod:`~iaac.tools.reproduce.accuracy` (the calculation accuracy of
+(14)) and :mod:`~iaac.tools.reproduce.report` (the writer).
 
 Each part's ``claims(results)`` is a pure function of its measured results (the JSON-ready dict
 written to results.json): a verdict is recomputed from them alone, so that a test can feed it a

@@ -32,8 +32,15 @@ import scipy.integrate
 
 import iaac
 from iaac import _core
-from iaac.tools.reproduce._common import (DT, STYLES, Advance, Claim, figure, legend_outside,
-                                    no_progress)
+from iaac.tools.reproduce._common import (
+    DT,
+    STYLES,
+    Advance,
+    Claim,
+    figure,
+    legend_outside,
+    no_progress,
+)
 
 PARAMS = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 20.0}
 KE = 27_000.0
@@ -186,7 +193,8 @@ def claims(r: dict[str, Any]) -> list[Claim]:
         tolerance=f"smaller at every period; order at least {r['order_margin']:g} above the "
                   "iteration's (log–log fit)",
         models=models,
-        why="the trapezoidal rule is second order (error ∝ T²), the Euler iteration first (∝ T)")]
+        why="the trapezoidal rule is second order (error ∝ T²), the Euler iteration first "
+            "(∝ T)")]
     for name, c in r["cases"].items():
         d, k = c["direct"][-1], c["cascade"][-1]
         closed = name == "closed_loop"
@@ -205,8 +213,8 @@ def claims(r: dict[str, Any]) -> list[Claim]:
             why=("closed through the spring the double pole moves inside the unit circle and "
                  f"the rounding no longer accumulates ({d / k:.0f}× the cascade's drift)"
                  if closed else
-                 "with k = 0, (14) has a double pole at z = 1: its rounding errors are summed "
-                 "twice and grow without bound, while the cascade's integrator and "
+                 "with k = 0, (14) has a double pole at z = 1: its rounding errors are "
+                 "summed twice and grow without bound, while the cascade's integrator and "
                  "second-order section each keep them bounded")))
     return out
 

@@ -33,8 +33,20 @@ import scipy.signal
 
 import iaac
 from iaac import analysis
-from iaac.tools.reproduce._common import (DT, STYLES, Advance, Claim, continuous_step, figure, fmt,
-                                    legend_outside, no_progress, number, step_shape, trend)
+from iaac.tools.reproduce._common import (
+    DT,
+    STYLES,
+    Advance,
+    Claim,
+    continuous_step,
+    figure,
+    fmt,
+    legend_outside,
+    no_progress,
+    number,
+    step_shape,
+    trend,
+)
 
 #: The Fig. 5 baseline (section 3).
 BASELINE: dict[str, float] = {"m": 1.0, "b": 200.0, "k": 1000.0, "ki": 5.0, "ke": 27_000.0}
@@ -336,7 +348,7 @@ def k0_claims(r: dict[str, Any]) -> list[Claim]:
     """The three readings of "k = 0 gives a better dynamic response"."""
     quote = ("“in the constant force control, if the admittance stiffness parameter is set to "
              "k = 0, the dynamic response performance will be better”")
-    k0 = [c for c in r["cases"]["k"] if c["value"] == 0.0][0]
+    k0 = next(c for c in r["cases"]["k"] if c["value"] == 0.0)
     others = [c for c in r["cases"]["k"] if c["value"] > 0.0]
     rows = []
     for metric, reading in (("rise_time", "k = 0 gives the shortest rise time of the k sweep "
@@ -358,7 +370,7 @@ def k0_claims(r: dict[str, Any]) -> list[Claim]:
                  "late" if metric == "settling_time" else
                  "every step of k slows the rise a little (rows above)")))
     ramp = r["ramp"]["cases"]
-    zero = [c for c in ramp if c["k"] == 0.0][0]
+    zero = next(c for c in ramp if c["k"] == 0.0)
     rest = [c for c in ramp if c["k"] > 0.0]
     models = {
         "(18), final value": zero["predicted"] <= NO_ERROR_N
@@ -408,8 +420,8 @@ def ki_range_claims(r: dict[str, Any]) -> list[Claim]:
                           f"(neighbours {grid[1] / grid[0] - 1:.0%} apart)",
                 models={MODEL_NAMES[m]: lo <= best[m] <= hi for m in best},
                 why=("small ki leaves a slow integrator tail, large ki overshoots; where the "
-                     "balance falls depends on the gains: with k = 0 and b = 300 the tail has no "
-                     "share k/(k + ke) to close and a larger ki pays")))
+                     "balance falls depends on the gains: with k = 0 and b = 300 the tail has "
+                     "no share k/(k + ke) to close and a larger ki pays")))
     return rows
 
 

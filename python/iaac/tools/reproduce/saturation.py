@@ -22,8 +22,15 @@ from typing import Any
 import numpy as np
 
 import iaac
-from iaac.tools.reproduce._common import (DT, STYLES, Advance, Claim, figure, legend_outside,
-                                    no_progress)
+from iaac.tools.reproduce._common import (
+    DT,
+    STYLES,
+    Advance,
+    Claim,
+    figure,
+    legend_outside,
+    no_progress,
+)
 
 GAINS = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0}
 U_MAX, FORCE, GAP, KE, DURATION = 10.0, 5.0, 0.03, 27_000.0, 1.5

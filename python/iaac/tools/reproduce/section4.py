@@ -36,8 +36,19 @@ import numpy as np
 
 import iaac
 from iaac import analysis
-from iaac.tools.reproduce._common import (DT, STYLES, Advance, Claim, at_most, figure, fmt,
-                                    legend_outside, no_progress, number, within)
+from iaac.tools.reproduce._common import (
+    DT,
+    STYLES,
+    Advance,
+    Claim,
+    at_most,
+    figure,
+    fmt,
+    legend_outside,
+    no_progress,
+    number,
+    within,
+)
 
 KE = 27_000.0
 AMPLITUDE = 0.01
@@ -321,10 +332,10 @@ def runs_label(key: str, stable_cutoff_hz: float = 100.0) -> str:
         "iaac_fir31_ki1": f"IAAC with ki = {FIR_STABLE_KI:g}, ±0.2 N noise, FIR {FIR_TAPS} taps "
                           "in the loop",
         "traditional_continuous_clean": "traditional (7), no noise",
-        "traditional_continuous_noise_filtered":
-            f"traditional (7), ±0.2 N noise, low-pass {CHOSEN_CUTOFF_HZ:g} Hz",
-        "traditional_continuous_noise_stable_filter":
-            f"traditional (7), ±0.2 N noise, low-pass {stable_cutoff_hz:g} Hz",
+        "traditional_continuous_noise_filtered": (
+            f"traditional (7), ±0.2 N noise, low-pass {CHOSEN_CUTOFF_HZ:g} Hz"),
+        "traditional_continuous_noise_stable_filter": (
+            f"traditional (7), ±0.2 N noise, low-pass {stable_cutoff_hz:g} Hz"),
         "traditional_literal_clean": "traditional (5) literal, η = 0.5, no noise",
     }[key]
 
@@ -392,10 +403,11 @@ def _draw_tracking(axes: Any, tr: dict[str, iaac.SimResult], which: str) -> None
 
 def _draw_fig9(axes: Any, tr: dict[str, iaac.SimResult], estimate: np.ndarray) -> None:
     noisy, raw = tr["iaac_noise_filtered"], tr["iaac_noise_unfiltered"]
-    _draw_rows(axes, _tracking_rows(tr["iaac_clean"]) + [
+    _draw_rows(axes, [
+        *_tracking_rows(tr["iaac_clean"]),
         ("force error (N)", f"±0.2 N noise, low-pass {CHOSEN_CUTOFF_HZ:g} Hz in the loop",
          [(noisy.t, noisy.f - noisy.fd, STYLES[0], "contact force − fd")], True),
-        ("force error (N)", f"±0.2 N noise, no filter in the loop, FIR off-line",
+        ("force error (N)", "±0.2 N noise, no filter in the loop, FIR off-line",
          [(raw.t, estimate - raw.fd, STYLES[1], f"FIR {FIR_TAPS} taps on the data − fd"),
           (raw.t, raw.f - raw.fd, STYLES[3] | {"color": "C7"}, "contact force − fd")], True)])
 
@@ -568,7 +580,7 @@ def _filter_claims(r: dict[str, Any]) -> list[Claim]:
     runs, off = r["runs"], r["offline_fir"]
     f = runs["iaac_noise_filtered"]
     unf, fil = runs["iaac_noise_unfiltered"]["true"], f["true"]
-    fir = [x for x in r["filters"] if x["filter"] == f"FIR {FIR_TAPS} taps {FIR_CUTOFF_HZ:g} Hz"][0]
+    fir = next(x for x in r["filters"] if x["filter"] == f"FIR {FIR_TAPS} taps {FIR_CUTOFF_HZ:g} Hz")
     ki1 = runs["iaac_fir31_ki1"]["true"]["sinusoid_band"]
     quote = "“the noise-contaminated data is restored through a low-pass filter”"
     return [

@@ -58,8 +58,18 @@ import numpy as np
 from iaac import analysis
 from iaac.errors import EngineError
 from iaac.run import config, engine
-from iaac.tools.reproduce._common import (STYLES, Advance, Claim, at_most, figure, fmt, legend_outside,
-                                    no_progress, number, within)
+from iaac.tools.reproduce._common import (
+    STYLES,
+    Advance,
+    Claim,
+    at_most,
+    figure,
+    fmt,
+    legend_outside,
+    no_progress,
+    number,
+    within,
+)
 
 #: The paper's error band for both experiments, N.
 PAPER_BAND = 0.8
@@ -597,8 +607,7 @@ def _phase_marks(ax: Any, r: Run, t0: float, names: list[str]) -> None:
     starts = [x - t0 for x in r.phase_starts_s]
     stop = float(r.stop["at_ns"]) * 1e-9 - t0
     ramp = r.config.safety.force_ramp_time
-    marks = list(zip(starts, names, strict=True)) + [(stop, "stop: fd → 0"),
-                                                    (stop + ramp, "retract")]
+    marks = [*zip(starts, names, strict=True), (stop, "stop: fd → 0"), (stop + ramp, "retract")]
     for x, name in marks:
         ax.axvline(x, color="k", lw=0.6, ls=":")
         ax.annotate(name, (x, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
@@ -826,7 +835,7 @@ def _prediction_claim(r: dict[str, Any]) -> Claim:
 
 def claims(r: dict[str, Any]) -> list[Claim]:
     """Every row of the section 5 part."""
-    return _band_claims(r) + [_prediction_claim(r)]
+    return [*_band_claims(r), _prediction_claim(r)]
 
 
 #: What each band's window is, for the report's table.

@@ -31,8 +31,16 @@ import numpy as np
 
 import iaac
 from iaac import analysis
-from iaac.tools.reproduce._common import (STYLES, Advance, Claim, figure, fmt, legend_outside,
-                                    no_progress, within)
+from iaac.tools.reproduce._common import (
+    STYLES,
+    Advance,
+    Claim,
+    figure,
+    fmt,
+    legend_outside,
+    no_progress,
+    within,
+)
 
 #: Gain sets whose ki bound is mapped over ke: (label, m, b, k).
 GAIN_SETS: tuple[tuple[str, float, float, float], ...] = (
@@ -295,8 +303,8 @@ def _routh_claims(r: dict[str, Any]) -> list[Claim]:
                     f"(b/m = {c0['b'] / c0['m']:g}); Tustin loop without delay: "
                     f"{c0['delay0_at_27000']:.6g} 1/s",
         tolerance=f"relative {ROUTH_RTOL:g} (the bisection's resolution)",
-        models={"the Tustin loop without delay": within(c["delay0_at_27000"], c["routh_at_27000"],
-                                                       ROUTH_RTOL) for c in r["curves"][:1]},
+        models={"the Tustin loop without delay": within(c0["delay0_at_27000"],
+                                                        c0["routh_at_27000"], ROUTH_RTOL)},
         why="Routh on D(s) (19) is exact; the bilinear map preserves it")]
     parts, models = [], {}
     for dt in r["curves"][0]["discrete"]:
@@ -317,8 +325,8 @@ def _routh_claims(r: dict[str, Any]) -> list[Claim]:
                                         if lost else ""),
         tolerance=f"the sampled bound at least (21) (1 − {ROUTH_RTOL:g}) at every ke",
         models=models,
-        why="(21) is necessary, not sufficient, for a sampled loop with a measurement delay: the "
-            "delay costs phase, most at a stiff contact"))
+        why="(21) is necessary, not sufficient, for a sampled loop with a measurement delay: "
+            "the delay costs phase, most at a stiff contact"))
     paper = r["paper_gains"]
     rows.append(Claim(
         id="stability.paper_gains", section=4, ref="(21), §3–5",
@@ -348,8 +356,8 @@ def _eta_claims(r: dict[str, Any]) -> list[Claim]:
         rows.append(Claim(
             id=f"stability.eta_{form}", section=4, ref=eq,
             claim=f"“0 < η < Tb/(Tb + m)” {eq} = {stated:.4g} for the {cases[0]['label']} form",
-            reading="η just below the stated bound is stable, the law read literally (Ω once per "
-                    "sample, no T), closed through ke = 1 and 27 kN/m with the one-sample delay, "
+            reading="η just below the stated bound is stable, the law read literally (Ω once "
+                    "per sample, no T), closed through ke = 1 and 27 kN/m with the one-sample delay, "
                     "Ω updated before or after its use — for each discretization of the "
                     "admittance",
             measurement=f"largest stable η: {meas}",

@@ -6,10 +6,10 @@ A sweep is described by a TOML specification (:data:`EXAMPLE`, ``docs/sweep.md``
 >>> spec = sweep.parse_spec(sweep.EXAMPLE)  # doctest: +SKIP
 >>> info = sweep.run_sweep(spec, "out", scheduler=None)  # doctest: +SKIP
 
-Modules: :mod:`~iaac.tools.sweep.spec` (parsing and validation), :mod:`~iaac.tools.sweep.points`
-(deterministic point generation), :mod:`~iaac.tools.sweep.predict` (Routh and sampled-loop stability),
-:mod:`~iaac.tools.sweep.execute` (batches, dask, Parquet parts, resume), :mod:`~iaac.tools.sweep.report`
-(CSV, maps, Pareto front, best gain set).
+Modules: :mod:`~iaac.tools.sweep.spec` (parsing and validation),
+:mod:`~iaac.tools.sweep.points` (deterministic point generation), :mod:`~iaac.tools.sweep.predict`
+(Routh and sampled-loop stability), :mod:`~iaac.tools.sweep.execute` (batches, dask, Parquet
+parts, resume), :mod:`~iaac.tools.sweep.report` (CSV, maps, Pareto front, best gain set).
 """
 
 from __future__ import annotations

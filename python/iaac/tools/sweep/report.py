@@ -97,7 +97,7 @@ def heatmap(spec: Spec, table: pa.Table, m: MapSpec, path: Path) -> bool:
     fig.colorbar(mesh, ax=ax, label=("fraction stable (simulated)"
                                      if m.value == "simulated_stable"
                                      else f"{m.value} (stable points; grey: none)"))
-    for axis_name, setter, values in ((m.x, ax.set_xscale, xs), (m.y, ax.set_yscale, ys)):
+    for setter, values in ((ax.set_xscale, xs), (ax.set_yscale, ys)):
         if values[0] > 0 and values[-1] / values[0] > 20:
             setter("log")
     _boundaries(spec, ax, m, xs, ys)

@@ -125,7 +125,7 @@ class Spec:
     objective: str
     pareto: tuple[str, str]
     maps: tuple[MapSpec, ...]
-    task: Task = Task()
+    task: Task = field(default_factory=Task)
     filter_kinds: tuple[str, ...] = ("first_order",)  # a grid dimension (``filter.kind``)
     fir_taps: tuple[int, ...] = (31,)  # a grid dimension (``filter.taps``, FIR points only)
     source: dict[str, Any] = field(repr=False, default_factory=dict)
