@@ -858,7 +858,7 @@ def _continuous_step(tf: control.TransferFunction, t_final: float,
     h = t_final / (needed - 1)
     times, values, covered = [], [], -1.0
     while covered < t_final:
-        t = np.arange(cap) * h
+        t = np.arange(cap, dtype=np.float64) * h
         if t[-1] >= t_final:
             t = np.linspace(0.0, t_final, max(round(t_final / h) + 1, 2))
         y = np.asarray(control.step_response(tf, T=t).outputs, dtype=np.float64)
@@ -1098,7 +1098,7 @@ def _admittance_only_poles(m: float, b: float, k: float, ke: float, dt: float,
     return _sort_continuous(cont), _sort_discrete((1.0 + p) / (1.0 - p))
 
 
-def _hurwitz(coeffs: NDArray[np.float64]) -> bool:
+def _hurwitz(coeffs: NDArray[np.floating[Any]]) -> bool:
     """Whether every root of the real polynomial ``coeffs`` (highest power first) has Re < 0.
 
     The Routh array in exact rational arithmetic on the float coefficients as given: no rounding

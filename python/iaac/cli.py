@@ -77,6 +77,7 @@ def _status(code: object) -> int:
 
 def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> int:
     """Refuses the first argument the subcommand does not know, with its nearest option."""
+    # argparse keeps its subparsers in a private, optional attribute, set by add_subparsers.
     sub = next(a for a in parser._subparsers._group_actions  # type: ignore[union-attr]
                if isinstance(a, argparse._SubParsersAction)).choices[command]
     options = [o for a in sub._actions for o in a.option_strings]

@@ -105,13 +105,13 @@ def build_request(args: argparse.Namespace) -> dict[str, Any]:
     argument, for anything the request could not carry)."""
     r = args.request
     if r == "raw":
-        msg = _json("raw", args.json)
-        if not isinstance(msg, dict):
+        raw: object = _json("raw", args.json)
+        if not isinstance(raw, dict):
             from iaac.run.api import shown
 
             raise InputError(f"raw = {shown(args.json)} is not a JSON object; allowed: an "
                              'object with a "cmd", e.g. \'{"cmd": "status"}\'')
-        return msg
+        return raw
     if r == "set-force":
         msg: dict[str, Any] = {"cmd": "set_force"}
         if args.profile is not None:

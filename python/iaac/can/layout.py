@@ -129,6 +129,7 @@ def dbc_text(base_id: int = DEFAULT_BASE_ID) -> str:
 
     layout = FrameLayout(base_id)
     db = cantools.database.load_file(dbc_path())
+    assert isinstance(db, cantools.database.can.Database)  # a .dbc file is a CAN database
     for message in db.messages:
         message.frame_id = layout.ids[FORCE if message.name == "FT_FORCE" else TORQUE]
     return db.as_dbc_string(sort_signals=None)  # the signals in the file's order

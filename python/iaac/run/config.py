@@ -99,7 +99,8 @@ class Section:
 
     def to_dict(self) -> dict[str, Any]:
         """The table as plain data (a copy)."""
-        return json.loads(json.dumps(self._data))
+        data: dict[str, Any] = json.loads(json.dumps(self._data))
+        return data
 
 
 class Config:
@@ -157,12 +158,14 @@ class Config:
     @property
     def emulated(self) -> bool:
         """Whether the bus is the in-process emulated arm."""
-        return self._data["bus"]["interface"] == "emulated"
+        interface: str = self._data["bus"]["interface"]
+        return interface == "emulated"
 
     @property
     def can(self) -> bool:
         """Whether the force comes over CAN."""
-        return self._data["force_sensor"]["source"] == "can"
+        source: str = self._data["force_sensor"]["source"]
+        return source == "can"
 
     @property
     def stuck_samples(self) -> int:
@@ -207,7 +210,8 @@ class Config:
 
     def to_dict(self) -> dict[str, Any]:
         """Every key as plain data (JSON types; ``"inf"`` for no saturation)."""
-        return json.loads(json.dumps(self._data))
+        data: dict[str, Any] = json.loads(json.dumps(self._data))
+        return data
 
     def to_toml(self) -> str:
         """Every key as TOML text."""

@@ -191,7 +191,7 @@ class NativeEngine:
     def __init__(self, config: Config) -> None:
         import threading
 
-        engine = getattr(_core, "Engine", None)
+        engine: type[_core.Engine] | None = getattr(_core, "Engine", None)
         if engine is None:
             raise EngineUnavailable(
                 "the engine binding is missing: this build's native module iaac._core has no "

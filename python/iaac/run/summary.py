@@ -291,6 +291,7 @@ class SummaryAccumulator:
 
 def _phase_names(rec: Recording) -> list[str]:
     try:
+        # rec.config None (a file without one) raises the TypeError caught below.
         return [str(p["kind"]) for p in rec.config["task"]["phases"]]  # type: ignore[index]
     except (TypeError, KeyError):
         return [p.get("name", str(p["phase"])) for p in sorted(rec.phases,
@@ -299,6 +300,7 @@ def _phase_names(rec: Recording) -> list[str]:
 
 def _force_axes(rec: Recording) -> list[int]:
     try:
+        # rec.config None (a file without one) raises the TypeError caught below.
         return [int(a) for a in rec.config["controller"]["axes"]]  # type: ignore[index]
     except (TypeError, KeyError, ValueError):
         return [2]

@@ -33,6 +33,7 @@ by the engine itself, every cycle.
 from __future__ import annotations
 
 import contextlib
+import functools
 import sys
 import threading
 import time
@@ -367,7 +368,8 @@ class Supervisor:
                 continue
             self._phase_starts.append((int(start), phase))
             name = self._phase_names[phase] if phase < len(self._phase_names) else str(phase)
-            self._record(lambda w, p=phase, n=name, t=int(start): w.phase(p, n, t))
+            self._record(functools.partial(TelemetryWriter.phase, phase=phase, name=name,
+                                           start_ns=int(start)))
         if samples.size:
             w = self._writer
             if w is not None and (self._telemetry_error is not None or w.closed):

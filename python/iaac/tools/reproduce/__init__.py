@@ -18,7 +18,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from iaac import __version__
 from iaac.tools.reproduce import accuracy, fig5, report, saturation, section4, section5, stability
@@ -26,8 +26,20 @@ from iaac.tools.reproduce._common import PAPER, Claim, no_progress
 
 __all__ = ["PARTS", "all_claims", "reproduce", "total_steps"]
 
+
+class Part(Protocol):
+    """What each part's module provides."""
+
+    def steps(self, quick: bool) -> int: ...
+
+    def run(self, out: Path, quick: bool,
+            advance: Callable[[str], None] = ...) -> dict[str, Any]: ...
+
+    def claims(self, r: dict[str, Any]) -> list[Claim]: ...
+
+
 #: The parts in report order: (results key, module).
-PARTS = (("fig5", fig5), ("stability", stability), ("saturation", saturation),
+PARTS: tuple[tuple[str, Part], ...] = (("fig5", fig5), ("stability", stability), ("saturation", saturation),
          ("section4", section4), ("section5", section5), ("accuracy", accuracy))
 
 

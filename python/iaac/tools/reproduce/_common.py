@@ -7,7 +7,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -29,6 +29,15 @@ DT = 1e-3
 
 #: Called by a part after each unit of work, with a short description of what it is doing.
 Advance = Callable[[str], None]
+
+
+class Gains(TypedDict):
+    """One axis's gains of the law, as the bindings take them by keyword."""
+
+    m: float
+    b: float
+    k: float
+    ki: float
 
 
 def no_progress(_: str) -> None:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import scipy.integrate
@@ -37,12 +37,13 @@ from iaac.tools.reproduce._common import (
     STYLES,
     Advance,
     Claim,
+    Gains,
     figure,
     legend_outside,
     no_progress,
 )
 
-PARAMS = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 20.0}
+PARAMS: Gains = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 20.0}
 KE = 27_000.0
 CHECKPOINTS_FULL = (4.0, 30.0, 300.0, 3600.0)
 CHECKPOINTS_QUICK = (4.0, 30.0, 120.0)
@@ -88,7 +89,7 @@ def euler_iteration(ef: np.ndarray, dt: float) -> np.ndarray:
     return out
 
 
-def tustin(ef: np.ndarray, dt: float, realization: str) -> np.ndarray:
+def tustin(ef: np.ndarray, dt: float, realization: Literal["cascade", "direct"]) -> np.ndarray:
     """The law by the Tustin transformation, ``"direct"`` (14) or ``"cascade"``."""
     law = iaac.IntegralAdmittance(**PARAMS, dt=dt, realization=realization)
     e6 = np.zeros((ef.size, 6))

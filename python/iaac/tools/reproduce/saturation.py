@@ -27,12 +27,13 @@ from iaac.tools.reproduce._common import (
     STYLES,
     Advance,
     Claim,
+    Gains,
     figure,
     legend_outside,
     no_progress,
 )
 
-GAINS = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0}
+GAINS: Gains = {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0}
 U_MAX, FORCE, GAP, KE, DURATION = 10.0, 5.0, 0.03, 27_000.0, 1.5
 #: The approach speed may exceed uM/b by this fraction (the Tustin section's one-sample lag).
 SPEED_RTOL = 1e-3

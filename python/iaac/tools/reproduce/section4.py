@@ -29,8 +29,9 @@ better": when the frequency is high.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -101,7 +102,7 @@ def iaac_law(ki: float = IAAC["ki"]) -> iaac.IntegralAdmittance:
     return iaac.IntegralAdmittance(IAAC["m"], IAAC["b"], IAAC["k"], ki, DT)
 
 
-def traditional_law(reading: str) -> iaac.AdaptiveVelocity:
+def traditional_law(reading: Literal["literal", "continuous"]) -> iaac.AdaptiveVelocity:
     """The Fig. 8 velocity form, literal (5) or its continuous limit (7)."""
     return iaac.AdaptiveVelocity(TRADITIONAL["m"], TRADITIONAL["b"], TRADITIONAL["eta"], DT,
                                  reading=reading)
@@ -130,7 +131,7 @@ def _filter_row(name: str, f: iaac.FirFilter | iaac.FirstOrderLowPass) -> dict[s
     tk = dict(m=TRADITIONAL["m"], b=TRADITIONAL["b"], k=0.0, ki=TRADITIONAL["eta"])
     kw: dict[str, Any] = ({"first_order_alpha": _alpha(f)} if isinstance(f, iaac.FirstOrderLowPass)
                           else {"taps": list(f.taps)})
-    row = {"filter": name, "cutoff_hz": f.cutoff_hz,
+    row: dict[str, Any] = {"filter": name, "cutoff_hz": f.cutoff_hz,
            "iaac_pole_radius": loop_pole_radius(**IAAC, ke=KE, dt=DT, filt=f),
            "traditional_pole_radius": loop_pole_radius(**tk, ke=KE, dt=DT, filt=f),
            "ki_bound": analysis.discrete_filtered_ki_bound(IAAC["m"], IAAC["b"], IAAC["k"], KE,
@@ -222,9 +223,11 @@ def _run_summary(r: iaac.SimResult) -> dict[str, Any]:
 def _frequency_sweep() -> list[dict[str, Any]]:
     """Steady error band per surface frequency, both laws, simulated and predicted."""
     rows = []
-    laws = {"iaac": (iaac_law, IAAC["m"], IAAC["b"], IAAC["ki"]),
-            "traditional": (lambda: traditional_law("continuous"), TRADITIONAL["m"],
-                            TRADITIONAL["b"], TRADITIONAL["eta"])}
+    laws: dict[str, tuple[Callable[[], iaac.IntegralAdmittance | iaac.AdaptiveVelocity],
+                          float, float, float]] = {
+        "iaac": (iaac_law, IAAC["m"], IAAC["b"], IAAC["ki"]),
+        "traditional": (lambda: traditional_law("continuous"), TRADITIONAL["m"],
+                        TRADITIONAL["b"], TRADITIONAL["eta"])}
     for hz in SWEEP_HZ:
         row: dict[str, Any] = {"hz": hz}
         seconds = SWEEP_SETTLE_S + 1.0 / hz

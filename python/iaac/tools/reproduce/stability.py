@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -64,7 +64,8 @@ ETA_CASES: tuple[tuple[str, str, float, float, float], ...] = (
 )
 ETA_KE: tuple[float, ...] = (1_000.0, 27_000.0)
 DISCRETIZATIONS = {"tustin": "Tustin admittance", "euler": "semi-implicit Euler admittance"}
-UPDATES = ("before", "after")
+Update = Literal["before", "after"]
+UPDATES: tuple[Update, ...] = ("before", "after")
 _ETA_SECONDS = 8.0
 _ETA_DT = 1e-3
 #: "More stable": a stable range wider by more than this fraction.
@@ -151,7 +152,7 @@ def eta_limit(m: float, b: float, k: float, ke: float, dt: float, disc: str, upd
 # --------------------------------------------------------------------------------------------------
 
 
-def _law(form: str, m: float, b: float, k: float, eta: float, update: str) -> Any:
+def _law(form: str, m: float, b: float, k: float, eta: float, update: Update) -> Any:
     if form == "velocity":
         return iaac.AdaptiveVelocity(m, b, eta, _ETA_DT, reading="literal", update=update)
     return iaac.AdaptivePosition(m, b, k, eta, _ETA_DT, reading="literal", update=update)
@@ -170,7 +171,7 @@ def diverges(law: Any, ke: float, seconds: float = _ETA_SECONDS, dt: float = _ET
     return bool(late > mid and late > 1e-9)
 
 
-def largest_stable_eta(form: str, m: float, b: float, k: float, ke: float, update: str,
+def largest_stable_eta(form: str, m: float, b: float, k: float, ke: float, update: Update,
                        iterations: int) -> tuple[float, float]:
     """Bisection bracket (stable, diverging) of η in (0, 1) on :func:`diverges`."""
     lo, hi = 0.0, 1.0

@@ -53,7 +53,8 @@ def run_batch(spec: Spec, start: int, stop: int) -> pa.Table:
     return pa.table(table)
 
 
-def _simulate(spec: Spec, cols: dict[str, NDArray]) -> tuple[dict[str, NDArray], list[Any]]:
+def _simulate(spec: Spec, cols: dict[str, NDArray[Any]]
+              ) -> tuple[dict[str, NDArray[Any]], list[Any]]:
     """The Rust metrics of every point of ``cols``: one ``sweep_batch`` call per filter (kind,
     taps) present, GIL released for each, the results put back in point order."""
     from iaac import _core
@@ -61,7 +62,7 @@ def _simulate(spec: Spec, cols: dict[str, NDArray]) -> tuple[dict[str, NDArray],
     n = len(cols["point"])
     kinds = cols["filter_kind"]
     taps = np.where(kinds == "fir", cols["fir_taps"], 0)  # taps matter for FIR points only
-    metrics: dict[str, NDArray] = {}
+    metrics: dict[str, NDArray[Any]] = {}
     errors: list[Any] = [None] * n
     for kind, n_taps in sorted({(str(k), int(t)) for k, t in zip(kinds, taps, strict=True)}):
         rows = np.flatnonzero((kinds == kind) & (taps == n_taps))
@@ -72,10 +73,13 @@ def _simulate(spec: Spec, cols: dict[str, NDArray]) -> tuple[dict[str, NDArray],
         for i, e in zip(rows, got.pop("error"), strict=True):
             errors[i] = e
         for band in ("max", "rms"):  # the phases' bands: n × phases, point by point
-            flat = got.pop(f"phase_{band}_error").reshape(len(rows), len(spec.task.phases))
+            band_error = got.pop(f"phase_{band}_error")
+            assert isinstance(band_error, np.ndarray)  # of the values only "error" is a list
+            flat = band_error.reshape(len(rows), len(spec.task.phases))
             for j, (phase, _) in enumerate(spec.task.phases):
                 got[f"phase_{phase}_{band}_error"] = flat[:, j]
         for name, values in got.items():
+            assert isinstance(values, np.ndarray)  # "error" was taken out above
             if name not in metrics:
                 metrics[name] = np.empty(n, dtype=values.dtype)
             metrics[name][rows] = values
@@ -102,7 +106,11 @@ def choose_batch_size(spec: Spec, workers: int) -> int:
     if spec.batch_size is not None:
         return spec.batch_size
     dt = spec.axis("dt")
-    smallest_dt = dt.low if dt.random else float(np.min(dt.values))
+    if dt.random:
+        smallest_dt = dt.low
+    else:
+        assert dt.values is not None  # a grid axis has its values
+        smallest_dt = float(np.min(dt.values))
     samples = max(1.0, spec.template["duration"] / smallest_dt)
     cap = max(1, int(TASK_SAMPLES // samples))
     workers = max(1, workers)

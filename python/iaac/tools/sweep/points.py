@@ -9,6 +9,8 @@ what makes a distributed run equal a serial one and a resumed run equal an unint
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -35,12 +37,12 @@ def point_seeds(spec: Spec, index: NDArray[np.int64], stream: int = 0) -> NDArra
     return splitmix64(key)
 
 
-def generate(spec: Spec, start: int, stop: int) -> dict[str, NDArray]:
+def generate(spec: Spec, start: int, stop: int) -> dict[str, NDArray[Any]]:
     """Columns of points ``start`` to ``stop`` (exclusive): ``point``, ``seed``, every parameter,
     ``filter_kind`` (strings) and ``fir_taps``."""
     index = np.arange(start, stop, dtype=np.int64)
     grid_idx = np.unravel_index(index, spec.grid_shape)
-    out: dict[str, NDArray] = {"point": index, "seed": point_seeds(spec, index)}
+    out: dict[str, NDArray[Any]] = {"point": index, "seed": point_seeds(spec, index)}
     for j, (axis, idx) in enumerate(zip(spec.axes, grid_idx, strict=False)):
         if axis.random:
             u = (point_seeds(spec, index, 1 + j) >> np.uint64(11)).astype(np.float64) * 2.0**-53

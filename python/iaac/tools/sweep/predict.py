@@ -9,17 +9,21 @@ instead of one ``np.roots`` per point. The tests check both agree.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
+Column = NDArray[np.float64]
 
-def routh_bound(m: NDArray, b: NDArray, k: NDArray, ke: NDArray) -> NDArray[np.float64]:
+
+def routh_bound(m: Column, b: Column, k: Column, ke: Column) -> Column:
     """``b (k + ke) / (m ke)``, eq. (21): the continuous loop is stable iff 0 < ki < this."""
     return b * (k + ke) / (m * ke)
 
 
-def discrete_pole_radius(m: NDArray, b: NDArray, k: NDArray, ki: NDArray, ke: NDArray,
-                         dt: NDArray) -> NDArray[np.float64]:
+def discrete_pole_radius(m: Column, b: Column, k: Column, ki: Column, ke: Column,
+                         dt: Column) -> Column:
     """Largest |z| of the sampled closed loop with one sample of delay, per point.
 
     The characteristic polynomial in p (h = dt/2) is
@@ -41,12 +45,12 @@ def discrete_pole_radius(m: NDArray, b: NDArray, k: NDArray, ki: NDArray, ke: ND
     comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
     p = np.linalg.eigvals(comp)
     z = (1.0 + p) / (1.0 - p)
-    radius = np.max(np.abs(z), axis=1)
+    radius: Column = np.max(np.abs(z), axis=1)
     # ki = 0 puts the integrator's pole exactly on z = 1 (p = 0): not asymptotically stable.
     return np.where(ki == 0.0, np.maximum(radius, 1.0), radius)
 
 
-def predict(cols: dict[str, NDArray]) -> dict[str, NDArray]:
+def predict(cols: dict[str, Column]) -> dict[str, NDArray[Any]]:
     """The predicted columns of a batch: ``routh_bound``, ``routh_stable``, ``pole_radius``,
     ``stability_margin`` (1 − max |z|, > 0 when the sampled loop is stable) and
     ``discrete_stable``."""

@@ -17,8 +17,9 @@ from iaac.tools.sweep.best import choose as choose_best
 from iaac.tools.sweep.spec import MapSpec, Spec
 
 
-def _col(table: pa.Table, name: str) -> NDArray:
-    return table.column(name).to_numpy(zero_copy_only=False)
+def _col(table: pa.Table, name: str) -> NDArray[Any]:
+    column: NDArray[Any] = table.column(name).to_numpy(zero_copy_only=False)
+    return column
 
 
 def write_csv(table: pa.Table, path: Path) -> None:
@@ -42,7 +43,7 @@ def summary(spec: Spec, table: pa.Table) -> dict[str, Any]:
     }
 
 
-def pareto_front(a: NDArray, b: NDArray) -> NDArray[np.int64]:
+def pareto_front(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.int64]:
     """Indices of the points not dominated in (a, b), both minimized, NaN excluded; by a."""
     idx = np.flatnonzero(np.isfinite(a) & np.isfinite(b))
     order = idx[np.lexsort((b[idx], a[idx]))]
@@ -55,7 +56,7 @@ def pareto_front(a: NDArray, b: NDArray) -> NDArray[np.int64]:
     return np.array(front, dtype=np.int64)
 
 
-def _unique(x: NDArray) -> NDArray:
+def _unique(x: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.unique(x[np.isfinite(x)])
 
 
@@ -110,7 +111,7 @@ def heatmap(spec: Spec, table: pa.Table, m: MapSpec, path: Path) -> bool:
     return True
 
 
-def _edges(v: NDArray) -> NDArray:
+def _edges(v: NDArray[np.float64]) -> NDArray[np.float64]:
     if len(v) == 1:
         return np.array([v[0] - 0.5, v[0] + 0.5])
     if v[0] > 0 and v[-1] / v[0] > 20:
@@ -121,7 +122,8 @@ def _edges(v: NDArray) -> NDArray:
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
-def _boundaries(spec: Spec, ax: Any, m: MapSpec, xs: NDArray, ys: NDArray) -> None:
+def _boundaries(spec: Spec, ax: Any, m: MapSpec, xs: NDArray[np.float64],
+                ys: NDArray[np.float64]) -> None:
     if "ki" not in (m.x, m.y):
         return
     other = m.x if m.y == "ki" else m.y
