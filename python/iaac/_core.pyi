@@ -17,6 +17,7 @@ __all__ = [
     "COMMAND_NAMES",
     "DEFAULT_TOML",
     "FAULT_BITS",
+    "REQUESTED_STOP_KINDS",
     "STOP_KINDS",
     "TELEMETRY_DTYPE",
     "WARNING_BITS",
