@@ -250,10 +250,10 @@ pub(super) fn locate(doc: &Table, path: &str, error: ConfigError) -> ConfigError
         return error;
     };
     for key in PROFILE_KEYS {
-        if let Some(profile) = t.get(key) {
-            if let Err(e) = alone::<Alone>(profile) {
-                return e.rekeyed("it", &join(path, key));
-            }
+        if let Some(profile) = t.get(key)
+            && let Err(e) = alone::<Alone>(profile)
+        {
+            return e.rekeyed("it", &join(path, key));
         }
     }
     let Some(Value::Array(pieces)) = t.get("pieces") else {
@@ -286,6 +286,7 @@ struct Alone {
     it: ProfileSpec,
 }
 
+// Read only to be refused in place, as Alone.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(dead_code)]

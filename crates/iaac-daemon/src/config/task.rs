@@ -145,7 +145,8 @@ impl TaskSpec {
                     ranged(&key("contact_force"), *contact_force, 0.0, f64::INFINITY, (true, true), "N")?;
                     ranged(&key("timeout"), *timeout, 0.0, 3600.0, (true, false), "s")?;
                     // The engine bounds the approach by the distance speed × timeout.
-                    if !(v * timeout > 0.0) {
+                    let reach = v * timeout;
+                    if reach.is_nan() || reach <= 0.0 {
                         return Err(ConfigError::new(
                             key("timeout"),
                             num(*timeout),

@@ -102,7 +102,7 @@ fn the_rate_has_a_period_the_drives_interpolation_period_expresses() {
     assert!(e.allowed.contains("1001000 ns") && e.allowed.contains("1000 Hz"), "{}", e.message);
     assert!(engine_refuses(|c| c.cycle.rate_hz = 1e6 / 1001.0));
     // The slowest rate is 255 ms's, not 1 Hz (whose 1 s the drives cannot be told).
-    assert!(MIN_RATE_HZ > 3.9 && MIN_RATE_HZ < 4.0);
+    const { assert!(MIN_RATE_HZ > 3.9 && MIN_RATE_HZ < 4.0) };
     assert_eq!(refused("[cycle]\nrate_hz = 1.0\n").key, "cycle.rate_hz");
     assert!(engine_refuses(|c| c.cycle.rate_hz = 1.0));
     for ok in [1000.0, 3125.0, 4000.0, 8000.0] {
