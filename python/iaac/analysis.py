@@ -746,7 +746,8 @@ def _siso_lti(name: str, sys: object) -> control.TransferFunction:
 
 
 class SlowResponseError(ValueError):
-    """A stable system settles too slowly for its step response to be simulated and measured."""
+    """A stable system settles too slowly for its step response to be simulated and measured,
+    or its simulation is too ill-conditioned to be trusted (it overflows, or never rises)."""
 
 
 def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
@@ -830,8 +831,19 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
         t_final = _STEP_HORIZON_TIME_CONSTANTS / slowest
         needed = math.ceil(t_final * fastest * _STEP_SAMPLES_PER_FAST_TIME_CONSTANT) + 1
         dc = _to_float(control.dcgain(tf))
-        t, y = _continuous_step(tf, t_final, needed)
-        info = control.step_info(y, timepts=t, final_output=dc, SettlingTimeThreshold=thr)
+        try:
+            with np.errstate(over="raise", invalid="raise"):
+                t, y = _continuous_step(tf, t_final, needed)
+        except FloatingPointError as exc:
+            raise SlowResponseError(
+                f"the simulated step response overflows ({exc}): the loop's realization is "
+                "too ill-conditioned to simulate") from exc
+        try:
+            info = control.step_info(y, timepts=t, final_output=dc, SettlingTimeThreshold=thr)
+        except IndexError as exc:  # python-control finds no rise: y never nears dc
+            raise SlowResponseError(
+                f"the step response does not rise toward its final value {dc:.3g} within "
+                f"{t_final:.3g} s of simulation") from exc
     return StepMetrics(
         rise_time=float(info["RiseTime"]),
         overshoot=float(info["Overshoot"]),

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from iaac import _core, analysis
@@ -269,6 +269,9 @@ def test_analyze_is_total_and_consistent(m: float, b: float, k: float, ki: float
        beta=st.floats(-14.0, 1.0), kappa=st.one_of(st.just(None), st.floats(-26.0, 0.0)),
        iota=st.one_of(st.just(None), st.floats(-26.0, 0.0)), eps=st.floats(-12.0, 12.0),
        delay=st.integers(0, 20))
+# Loops whose continuous step python-control cannot simulate: it never rises, or it overflows.
+@example(m=1.0, dt=1.0, beta=-6.375, kappa=-11.0, iota=-12.0, eps=-12.0, delay=0)
+@example(m=55.31613391835108, dt=1.0, beta=-6.0, kappa=None, iota=-12.5, eps=-9.5, delay=0)
 def test_inside_the_range_every_loop_gets_a_consistent_answer(
         m: float, dt: float, beta: float, kappa: float | None, iota: float | None, eps: float,
         delay: int) -> None:
