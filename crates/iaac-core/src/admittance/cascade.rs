@@ -26,23 +26,23 @@ use crate::AxisLaw;
 /// reverses as soon as ef does (no windup delay, no impact spike from a wound-up integrator).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cascade {
-    params: AxisParams,
-    dt: f64,
+    pub(super) params: AxisParams,
+    pub(super) dt: f64,
     /// (T/2)·ki: the trapezoid's weight of one sample of ef.
-    h_ki: f64,
+    pub(super) h_ki: f64,
     /// Saturation bound, +∞ without saturation.
-    bound: f64,
+    pub(super) bound: f64,
     /// Whether a bound is set (skips the anti-windup logic when not).
-    limited: bool,
-    section: Section,
+    pub(super) limited: bool,
+    pub(super) section: Section,
     /// Integral state z(n−1) = ki ∫ ef.
-    z: f64,
+    pub(super) z: f64,
     /// Half-trapezoid (T/2)·ki·ef(n−1) of the previous sample, with the ki of that sample.
-    half_prev: f64,
+    pub(super) half_prev: f64,
     /// Last (saturated) input of the admittance.
-    u: f64,
+    pub(super) u: f64,
     /// Whether the last u was clipped.
-    saturated: bool,
+    pub(super) saturated: bool,
 }
 
 impl Cascade {
@@ -154,6 +154,33 @@ fn clip(u: f64, bound: f64) -> f64 {
     }
 }
 
+/// The integral, the input and whether u_max was active, for a sample whose trial step (z_try,
+/// u_try = ef + z_try) left the bound: shared by [`Cascade`] and the lanes of
+/// [`super::lanes::CascadeLanes`], so both round alike.
+///
+/// Conditional integration: a step that would drive u past the bound integrates only up to the
+/// bound (z = ±u_max − ef) and never unwinds z on account of a large ef alone.
+#[inline(always)]
+pub(super) fn saturate(
+    ef: f64,
+    z_old: f64,
+    z_try: f64,
+    u_try: f64,
+    bound: f64,
+) -> (f64, f64, bool) {
+    let (z, winds) = if u_try > bound && z_try > z_old {
+        (z_old.max(bound - ef), true)
+    } else if u_try < -bound && z_try < z_old {
+        (z_old.min(-bound - ef), true)
+    } else {
+        (z_try, false)
+    };
+    let z_lim = clip(z, bound);
+    let u_raw = ef + z_lim;
+    let u = clip(u_raw, bound);
+    (z_lim, u, winds || z_lim != z || u != u_raw)
+}
+
 impl AxisLaw for Cascade {
     #[inline(always)]
     fn step(&mut self, ef: f64) -> f64 {
@@ -176,21 +203,10 @@ impl AxisLaw for Cascade {
             self.saturated = false;
             return self.section.step(u_try);
         }
-        // Conditional integration: a step that would drive u past the bound integrates only up
-        // to the bound (z = ±u_max − ef) and never unwinds z on account of a large ef alone.
-        let (z, winds) = if u_try > bound && z_try > z_old {
-            (z_old.max(bound - ef), true)
-        } else if u_try < -bound && z_try < z_old {
-            (z_old.min(-bound - ef), true)
-        } else {
-            (z_try, false)
-        };
-        let z_lim = clip(z, bound);
-        let u_raw = ef + z_lim;
-        let u = clip(u_raw, bound);
-        self.z = z_lim;
+        let (z, u, saturated) = saturate(ef, z_old, z_try, u_try, bound);
+        self.z = z;
         self.u = u;
-        self.saturated = winds || z_lim != z || u != u_raw;
+        self.saturated = saturated;
         self.section.step(u)
     }
 

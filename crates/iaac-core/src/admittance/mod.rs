@@ -15,6 +15,7 @@ mod cascade;
 mod coefficients;
 mod direct;
 mod dot2;
+mod lanes;
 mod params;
 mod section;
 mod six;
@@ -28,6 +29,7 @@ pub use direct::DirectForm;
 pub use params::AxisParams;
 pub use six::{IntegralAdmittance, Realization};
 
+pub(crate) use lanes::CascadeLanes;
 pub(crate) use params::check_dt;
 pub(crate) use section::Section;
 pub(crate) use six::try_array;

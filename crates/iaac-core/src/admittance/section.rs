@@ -9,19 +9,19 @@
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Section {
     /// Half period h = T/2.
-    h: f64,
+    pub(super) h: f64,
     /// Pole of p: (m − h b − h² k) / (m + h b + h² k).
-    a_p: f64,
+    pub(super) a_p: f64,
     /// Gain of the input sum: h² / (m + h b + h² k).
-    g_u: f64,
+    pub(super) g_u: f64,
     /// Gain of the position: 2 h² k / (m + h b + h² k).
-    g_x: f64,
+    pub(super) g_x: f64,
     /// Position state x(n−1).
-    x: f64,
+    pub(super) x: f64,
     /// Scaled velocity state p(n−1) = h ẋ(n−1).
-    p: f64,
+    pub(super) p: f64,
     /// Input u(n−1).
-    u_prev: f64,
+    pub(super) u_prev: f64,
 }
 
 impl Section {

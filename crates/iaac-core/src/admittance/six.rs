@@ -3,6 +3,7 @@
 use super::cascade::Cascade;
 use super::coefficients::Coefficients;
 use super::direct::DirectForm;
+use super::lanes::CascadeLanes;
 use super::params::{AxisParams, ParamNames, check_dt};
 use crate::error::{Error, axis as check_axis};
 use crate::{AxisLaw, SixAxisLaw, Vector6};
@@ -33,7 +34,9 @@ const AXIS_NAMES: [ParamNames; 6] = [
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 enum Bank {
-    Cascade([Cascade; 6]),
+    /// The six cascades in lanes (structure of arrays), stepped together: the per-sample path
+    /// is packed SIMD across the axes, bit for bit the six scalar cascades.
+    Cascade(CascadeLanes<6>),
     Direct([DirectForm; 6]),
 }
 
@@ -55,9 +58,9 @@ impl IntegralAdmittance {
     pub fn new(params: [AxisParams; 6], dt: f64, realization: Realization) -> crate::Result<Self> {
         let dt = check_dt(dt)?;
         let bank = match realization {
-            Realization::Cascade => Bank::Cascade(try_array(|i| {
+            Realization::Cascade => Bank::Cascade(CascadeLanes::from_axes(try_array(|i| {
                 Cascade::new_as(params[i], dt, &AXIS_NAMES[i])
-            })?),
+            })?)),
             Realization::Direct => Bank::Direct(try_array(|i| {
                 DirectForm::new_as(params[i], dt, &AXIS_NAMES[i])
             })?),
@@ -78,7 +81,7 @@ impl IntegralAdmittance {
     #[inline]
     pub fn step_mut(&mut self, ef: &Vector6, ex: &mut Vector6) {
         match &mut self.bank {
-            Bank::Cascade(axes) => step_bank(axes, &self.enabled, ef, ex),
+            Bank::Cascade(lanes) => step_lanes(lanes, &self.enabled, ef, ex),
             Bank::Direct(axes) => step_bank(axes, &self.enabled, ef, ex),
         }
     }
@@ -93,8 +96,25 @@ impl IntegralAdmittance {
                 got: ex.len(),
             });
         }
-        for (e, x) in ef.iter().zip(ex.iter_mut()) {
-            self.step_mut(e, x);
+        // One match for the whole record, so the loop body is the bare step.
+        let enabled = &self.enabled;
+        match &mut self.bank {
+            Bank::Cascade(lanes) if *enabled == [true; 6] => {
+                // Every axis enabled (the usual case): the whole record in one loop whose
+                // state stays in registers. A `Vector6` holds its column as `[[f64; 6]; 1]`.
+                let rows = ef.iter().zip(ex.iter_mut());
+                lanes.filter(rows.map(|(e, x)| (&e.data.0[0], &mut x.data.0[0])));
+            }
+            Bank::Cascade(lanes) => {
+                for (e, x) in ef.iter().zip(ex.iter_mut()) {
+                    step_lanes(lanes, enabled, e, x);
+                }
+            }
+            Bank::Direct(axes) => {
+                for (e, x) in ef.iter().zip(ex.iter_mut()) {
+                    step_bank(axes, enabled, e, x);
+                }
+            }
         }
         Ok(())
     }
@@ -105,7 +125,7 @@ impl IntegralAdmittance {
         let axis = check_axis(axis)?;
         if !enabled {
             match &mut self.bank {
-                Bank::Cascade(axes) => axes[axis].reset(),
+                Bank::Cascade(lanes) => lanes.with(axis, AxisLaw::reset),
                 Bank::Direct(axes) => axes[axis].reset(),
             }
         }
@@ -126,7 +146,10 @@ impl IntegralAdmittance {
         let axis = check_axis(axis)?;
         let names = &AXIS_NAMES[axis];
         match &mut self.bank {
-            Bank::Cascade(axes) => axes[axis].set_params_as(params, names),
+            Bank::Cascade(lanes) => {
+                // On refusal the lane is put back unchanged (set_params_as checks first).
+                lanes.with(axis, |c| c.set_params_as(params, names))
+            }
             Bank::Direct(axes) => axes[axis].set_params_as(params, names),
         }
     }
@@ -148,7 +171,7 @@ impl IntegralAdmittance {
         let axis = check_axis(axis)?;
         if self.enabled[axis] {
             match &mut self.bank {
-                Bank::Cascade(axes) => axes[axis].continue_from(x, v),
+                Bank::Cascade(lanes) => lanes.with(axis, |c| c.continue_from(x, v)),
                 Bank::Direct(axes) => axes[axis].continue_from(x, v),
             }
         }
@@ -159,7 +182,7 @@ impl IntegralAdmittance {
     pub fn params(&self, axis: usize) -> crate::Result<AxisParams> {
         let axis = check_axis(axis)?;
         Ok(match &self.bank {
-            Bank::Cascade(axes) => axes[axis].params(),
+            Bank::Cascade(lanes) => lanes.get(axis).params(),
             Bank::Direct(axes) => axes[axis].params(),
         })
     }
@@ -186,7 +209,7 @@ impl IntegralAdmittance {
     /// form has no such signal).
     pub fn u(&self) -> Option<Vector6> {
         match &self.bank {
-            Bank::Cascade(axes) => Some(Vector6::from_fn(|i, _| axes[i].u())),
+            Bank::Cascade(lanes) => Some(Vector6::from_fn(|i, _| lanes.get(i).u())),
             Bank::Direct(_) => None,
         }
     }
@@ -194,7 +217,7 @@ impl IntegralAdmittance {
     /// Per axis, the integral state z = ki ∫ ef (cascade only).
     pub fn integral(&self) -> Option<Vector6> {
         match &self.bank {
-            Bank::Cascade(axes) => Some(Vector6::from_fn(|i, _| axes[i].integral())),
+            Bank::Cascade(lanes) => Some(Vector6::from_fn(|i, _| lanes.get(i).integral())),
             Bank::Direct(_) => None,
         }
     }
@@ -202,7 +225,7 @@ impl IntegralAdmittance {
     /// Per axis, whether the last sample was clipped by u_max (always false for the direct form).
     pub fn saturated(&self) -> [bool; 6] {
         match &self.bank {
-            Bank::Cascade(axes) => core::array::from_fn(|i| axes[i].saturated()),
+            Bank::Cascade(lanes) => core::array::from_fn(|i| lanes.get(i).saturated()),
             Bank::Direct(_) => [false; 6],
         }
     }
@@ -219,7 +242,7 @@ impl SixAxisLaw for IntegralAdmittance {
     /// All axes back to rest; which axes are enabled is kept.
     fn reset(&mut self) {
         match &mut self.bank {
-            Bank::Cascade(axes) => axes.iter_mut().for_each(AxisLaw::reset),
+            Bank::Cascade(lanes) => lanes.reset(),
             Bank::Direct(axes) => axes.iter_mut().for_each(AxisLaw::reset),
         }
     }
@@ -229,6 +252,24 @@ impl SixAxisLaw for IntegralAdmittance {
 fn step_bank<L: AxisLaw>(axes: &mut [L; 6], enabled: &[bool; 6], ef: &Vector6, ex: &mut Vector6) {
     for i in 0..6 {
         ex[i] = if enabled[i] { axes[i].step(ef[i]) } else { 0.0 };
+    }
+}
+
+/// The cascade bank's sample. A disabled axis is stepped with ef = 0 from rest, which keeps it
+/// exactly at rest (every product and sum of the step is then +0), and writes 0; with every axis
+/// enabled (the usual case) there is nothing to mask.
+#[inline(always)]
+fn step_lanes(lanes: &mut CascadeLanes<6>, enabled: &[bool; 6], ef: &Vector6, ex: &mut Vector6) {
+    let ef = &ef.data.0[0];
+    let ex = &mut ex.data.0[0];
+    if *enabled == [true; 6] {
+        *ex = lanes.step(ef);
+        return;
+    }
+    let input: [f64; 6] = core::array::from_fn(|i| if enabled[i] { ef[i] } else { 0.0 });
+    let out = lanes.step(&input);
+    for i in 0..6 {
+        ex[i] = if enabled[i] { out[i] } else { 0.0 };
     }
 }
 

@@ -941,3 +941,171 @@ fn continuing_from_a_limited_output_forgets_the_velocity_the_arm_did_not_have() 
         assert!(moved < 0.2 * free, "{r:?}: moved {moved} vs {free}");
     }
 }
+
+// ---------------------------------------------------------------- the six axes in lanes
+
+/// The reference of the six-axis cascade: six lone cascades side by side, a disabled axis reset
+/// and not stepped (what the bank did before its axes were put in lanes).
+struct SixScalar {
+    axes: Vec<Cascade>,
+    enabled: [bool; 6],
+}
+
+impl SixScalar {
+    fn step(&mut self, ef: &Vector6) -> Vector6 {
+        Vector6::from_fn(|i, _| {
+            if self.enabled[i] {
+                self.axes[i].step(ef[i])
+            } else {
+                0.0
+            }
+        })
+    }
+}
+
+/// One operation of a random session of the six-axis law.
+#[derive(Debug, Clone)]
+enum Op {
+    Step([f64; 6]),
+    Params(usize, AxisParams),
+    Enable(usize, bool),
+    Continue(usize, f64, f64),
+    Reset,
+}
+
+fn axis_params_strategy() -> impl Strategy<Value = AxisParams> {
+    (
+        0.01..5.0f64,
+        0.0..400.0f64,
+        prop_oneof![Just(0.0), 0.0..2000.0f64],
+        prop_oneof![Just(0.0), 0.0..200.0f64],
+        prop_oneof![Just(None), (0.5..30.0f64).prop_map(Some)],
+    )
+        .prop_map(|(m, b, k, ki, u_max)| AxisParams { m, b, k, ki, u_max })
+}
+
+fn op_strategy() -> impl Strategy<Value = Op> {
+    let big = -60.0..60.0f64;
+    prop_oneof![
+        12 => proptest::array::uniform6(big).prop_map(Op::Step),
+        1 => (0..6usize, axis_params_strategy()).prop_map(|(i, p)| Op::Params(i, p)),
+        1 => (0..6usize, proptest::bool::ANY).prop_map(|(i, e)| Op::Enable(i, e)),
+        1 => (0..6usize, -0.01..0.01f64, -0.1..0.1f64).prop_map(|(i, x, v)| Op::Continue(i, x, v)),
+        1 => Just(Op::Reset),
+    ]
+}
+
+fn assert_same(law: &IntegralAdmittance, reference: &SixScalar, ex: &Vector6, want: &Vector6) {
+    for i in 0..6 {
+        assert_eq!(ex[i].to_bits(), want[i].to_bits(), "ex, axis {i}");
+        let c = &reference.axes[i];
+        assert_eq!(
+            law.u().unwrap()[i].to_bits(),
+            c.u().to_bits(),
+            "u, axis {i}"
+        );
+        assert_eq!(
+            law.integral().unwrap()[i].to_bits(),
+            c.integral().to_bits(),
+            "integral, axis {i}"
+        );
+        assert_eq!(law.saturated()[i], c.saturated(), "saturated, axis {i}");
+        assert_eq!(law.params(i).unwrap(), c.params());
+    }
+}
+
+/// A fixed seed and no persisted failures: the same cases on every run.
+fn lanes_config() -> ProptestConfig {
+    ProptestConfig {
+        cases: 64,
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x1a4e_5006),
+        ..ProptestConfig::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(lanes_config())]
+    /// The cascade bank in lanes is, bit for bit, six lone cascades: outputs, u, the integral
+    /// and the saturation flags, through saturation, parameter changes (refused ones too),
+    /// disabled axes, continuing from a limited output and resets; `step`, `step_mut` and
+    /// `filter_mut` alike.
+    #[test]
+    fn the_lanes_are_six_scalar_cascades_bit_for_bit(
+        params in proptest::array::uniform6(axis_params_strategy()),
+        ops in proptest::collection::vec(op_strategy(), 1..400),
+    ) {
+        let mut law = IntegralAdmittance::new(params, 1e-3, Realization::Cascade).unwrap();
+        let mut reference = SixScalar {
+            axes: params.iter().map(|&q| Cascade::new(q, 1e-3).unwrap()).collect(),
+            enabled: [true; 6],
+        };
+        for op in ops {
+            match op {
+                Op::Step(e) => {
+                    let ef = Vector6::from(e);
+                    let want = reference.step(&ef);
+                    // filter_mut on a copy gives the same sample as step.
+                    let mut copy = law.clone();
+                    let mut out = [Vector6::zeros()];
+                    copy.filter_mut(&[ef], &mut out).unwrap();
+                    let ex = law.step(&ef);
+                    prop_assert_eq!(copy, law.clone());
+                    prop_assert_eq!(out[0], ex);
+                    assert_same(&law, &reference, &ex, &want);
+                }
+                Op::Params(i, q) => {
+                    let a = law.set_params(i, q).is_ok();
+                    let b = reference.axes[i].set_params(q).is_ok();
+                    prop_assert_eq!(a, b);
+                }
+                Op::Enable(i, on) => {
+                    law.set_enabled(i, on).unwrap();
+                    if !on {
+                        reference.axes[i].reset();
+                    }
+                    reference.enabled[i] = on;
+                }
+                Op::Continue(i, x, v) => {
+                    law.continue_from(i, x, v).unwrap();
+                    if reference.enabled[i] {
+                        reference.axes[i].continue_from(x, v);
+                    }
+                }
+                Op::Reset => {
+                    law.reset();
+                    reference.axes.iter_mut().for_each(AxisLaw::reset);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_lanes_pass_nan_and_infinity_as_the_scalar_cascade_does() {
+    let mut params = six_params();
+    params[1].u_max = Some(5.0);
+    params[4].u_max = Some(0.5);
+    let mut law = IntegralAdmittance::new(params, 1e-3, Realization::Cascade).unwrap();
+    let mut reference = SixScalar {
+        axes: params
+            .iter()
+            .map(|&q| Cascade::new(q, 1e-3).unwrap())
+            .collect(),
+        enabled: [true; 6],
+    };
+    for n in 0..50 {
+        let mut ef = signal(n);
+        if n % 7 == 3 {
+            ef[1] = f64::NAN;
+            ef[2] = f64::INFINITY;
+        }
+        if n % 11 == 5 {
+            ef[4] = f64::NEG_INFINITY;
+            ef[0] = f64::NAN;
+        }
+        let want = reference.step(&ef);
+        let ex = law.step(&ef);
+        assert_same(&law, &reference, &ex, &want);
+    }
+}
