@@ -3,13 +3,19 @@
 //!
 //! The law is a bench-local integral + first-order admittance (the IAAC law lives in
 //! `admittance`, written in parallel): a handful of flops per sample, as IAAC's cascade is.
-use criterion::{Criterion, criterion_group, criterion_main};
+//!
+//! The `sweep_section4` group runs a sweep's batch of the section 4 scenario with the IAAC
+//! cascade (`sweep::run_batch`, points in lanes) and, as its baseline in the same run, the same
+//! points one at a time through `sweep::run_point` (the one-point simulator); both give the same
+//! metrics bit for bit. Throughput is in points (simulations).
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use iaac_core::environment::Contact;
 use iaac_core::filter::{FirLowPass, Window};
 use iaac_core::profile::Profile;
 use iaac_core::sim::{
     FilterSpec, Scenario, Scenario6, Trace, Trace6, simulate_into, simulate6_into,
 };
+use iaac_core::sweep::{self, Point, Template};
 use iaac_core::{AxisLaw, SixAxisLaw, Vector6};
 use std::hint::black_box;
 
@@ -115,5 +121,45 @@ fn sim(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, sim);
+/// Eight points of a gain sweep around the paper's gains (Fig. 7's environment, 0.2 N noise,
+/// the first-order filter of `Template::section4`), each with its own seed.
+fn sweep_points() -> Vec<Point> {
+    (0..8)
+        .map(|i| Point {
+            m: 1.0,
+            b: 200.0 + 25.0 * i as f64,
+            k: 0.0,
+            ki: 10.0 + 5.0 * i as f64,
+            u_max: None,
+            dt: 1e-3,
+            ke: 27_000.0,
+            noise: 0.2,
+            surface_amplitude: 0.01,
+            surface_frequency: 0.2,
+            filter_cutoff_hz: 30.0,
+            seed: i,
+        })
+        .collect()
+}
+
+fn sweep(c: &mut Criterion) {
+    let t = Template::section4();
+    let points = sweep_points();
+    let mut g = c.benchmark_group("sweep_section4");
+    g.throughput(Throughput::Elements(points.len() as u64));
+    g.bench_function("run_batch_lanes", |b| {
+        b.iter(|| black_box(sweep::run_batch(&t, black_box(&points))))
+    });
+    let mut trace = Trace::default();
+    g.bench_function("run_point_each", |b| {
+        b.iter(|| {
+            for p in black_box(&points) {
+                black_box(sweep::run_point(&t, p, None, &mut trace).unwrap());
+            }
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, sim, sweep);
 criterion_main!(benches);

@@ -37,11 +37,12 @@
 //! bound — it bounces off the surface into a limit cycle — so divergence is judged by the size
 //! of the error left at the end, not by overflow.
 
-use crate::admittance::{AxisParams, Cascade};
+use crate::admittance::{AxisParams, Cascade, CascadeLanes};
 use crate::environment::Contact;
 use crate::error::{Error, finite, non_negative, positive};
 use crate::filter::{FirLowPass, Window};
 use crate::profile::Profile;
+use crate::sim::lanes::{LaneTrace, lane_compatible, simulate_lanes};
 use crate::sim::{FilterSpec, Scenario, Trace, simulate_into};
 
 /// The force filter kind shared by a sweep; the cutoff is per point ([`Point::filter_cutoff_hz`]).
@@ -332,11 +333,102 @@ pub fn run_point(
     Ok(metrics(template, trace))
 }
 
-/// Runs every point of a batch, in order, through `template`; one result per point (a point with
-/// an invalid value gives its error and does not stop the batch). One trace is allocated for the
-/// batch and FIR designs are kept per (dt, cutoff), so a batch of one period and cutoff designs
+/// How many points [`run_batch`] simulates side by side, one per lane.
+pub const LANES: usize = 4;
+
+/// Runs every point of a batch through `template`; one result per point, in order (a point with
+/// an invalid value gives its error and does not stop the batch).
+///
+/// Points whose scenarios share their clock and references (the same dt, and with the template's
+/// surface, the same surface amplitude and frequency) and a filter that is none or first-order
+/// run [`LANES`] at a time in lanes ([`crate::sim::lanes`]): each point's metrics are exactly
+/// those of [`run_point`] (the same arithmetic on every lane, bit for bit). Any other point (a
+/// FIR, or one with no partner) runs alone through [`run_point`]: one trace is allocated for
+/// those and FIR designs are kept per (dt, cutoff), so a batch of one period and cutoff designs
 /// its filter once.
 pub fn run_batch(template: &Template, points: &[Point]) -> Vec<crate::Result<Metrics>> {
+    let mut results: Vec<Option<crate::Result<Metrics>>> = points.iter().map(|_| None).collect();
+    if !matches!(template.filter, FilterKind::Fir { .. }) {
+        run_lanes(template, points, &mut results);
+    }
+    let mut alone: Vec<usize> = Vec::new();
+    for (i, r) in results.iter().enumerate() {
+        if r.is_none() {
+            alone.push(i);
+        }
+    }
+    let alone_points: Vec<Point> = alone.iter().map(|&i| points[i]).collect();
+    for (i, r) in alone.into_iter().zip(run_alone(template, &alone_points)) {
+        results[i] = Some(r);
+    }
+    results
+        .into_iter()
+        .map(|r| r.expect("every point was run"))
+        .collect()
+}
+
+/// The points that can share lanes, [`LANES`] at a time, into `results`; the others are left
+/// `None` (an invalid point, one of a FIR template, the last ones of a group short of a full
+/// set of lanes).
+fn run_lanes(
+    template: &Template,
+    points: &[Point],
+    results: &mut [Option<crate::Result<Metrics>>],
+) {
+    // Groups of points whose scenarios are lane-compatible with the group's first.
+    let mut groups: Vec<Vec<(usize, Scenario, Cascade)>> = Vec::new();
+    let mut trace = LaneTrace::<LANES>::default();
+    for (i, p) in points.iter().enumerate() {
+        let (Ok(s), Ok(c)) = (scenario(template, p, None), law(p)) else {
+            continue;
+        };
+        let g = match groups.iter().position(|g| lane_compatible(&g[0].1, &s)) {
+            Some(g) => g,
+            None => {
+                groups.push(Vec::with_capacity(LANES));
+                groups.len() - 1
+            }
+        };
+        groups[g].push((i, s, c));
+        if groups[g].len() == LANES {
+            let group = groups.swap_remove(g);
+            run_group(template, group, &mut trace, results);
+        }
+    }
+    // A group of two or more: padded with copies of its last point, whose results are dropped.
+    for group in groups.into_iter().filter(|g| g.len() >= 2) {
+        run_group(template, group, &mut trace, results);
+    }
+}
+
+/// One lane run of up to [`LANES`] compatible points (padded to [`LANES`] with the last).
+fn run_group(
+    template: &Template,
+    mut group: Vec<(usize, Scenario, Cascade)>,
+    trace: &mut LaneTrace<LANES>,
+    results: &mut [Option<crate::Result<Metrics>>],
+) {
+    let used = group.len();
+    while group.len() < LANES {
+        let last = group[used - 1].clone();
+        group.push(last);
+    }
+    let mut law = CascadeLanes::from_axes(core::array::from_fn(|l| group[l].2.clone()));
+    let scenarios: [&Scenario; LANES] = core::array::from_fn(|l| &group[l].1);
+    simulate_lanes(&mut law, scenarios, trace);
+    for (l, (i, _, _)) in group.iter().take(used).enumerate() {
+        results[*i] = Some(Ok(metrics_of(
+            template,
+            &trace.t,
+            &trace.f[l],
+            &trace.fd,
+            &trace.ex[l],
+        )));
+    }
+}
+
+/// Runs each point alone through [`run_point`], in order (one trace, FIR designs kept).
+fn run_alone(template: &Template, points: &[Point]) -> Vec<crate::Result<Metrics>> {
     let mut trace = Trace::default();
     let mut designs: Vec<(u64, u64, FirLowPass)> = Vec::new();
     points
@@ -390,19 +482,22 @@ fn band(f: &[f64], fd: &[f64]) -> (f64, f64) {
 
 /// The metrics of a finished trace of `template`.
 pub fn metrics(template: &Template, trace: &Trace) -> Metrics {
-    let n = trace.len();
+    metrics_of(template, &trace.t, &trace.f, &trace.fd, &trace.ex)
+}
+
+/// The metrics from the arrays they read: the times, f, fd and ex of a run (of one length).
+fn metrics_of(template: &Template, times: &[f64], f: &[f64], fd: &[f64], ex: &[f64]) -> Metrics {
+    let n = times.len();
     let dt = if n > 1 {
-        trace.t[1] - trace.t[0]
+        times[1] - times[0]
     } else {
         template.duration
     };
     let target = template.force;
-    let f = &trace.f;
-    let fd = &trace.fd;
     let step_end = index_at(template.surface_start, dt, n).max(1);
     let hold_start = index_at(template.hold_start, dt, n).min(step_end - 1);
     let y = &f[..step_end];
-    let t = &trace.t[..step_end];
+    let t = &times[..step_end];
 
     // python-control step_info, with final value `target` > 0 (so sgnInf = +1), in one pass:
     // first sample at or above 10 % and 90 %, last sample outside the settling band, peak.
@@ -445,14 +540,14 @@ pub fn metrics(template: &Template, trace: &Trace) -> Metrics {
     let contact_time = f
         .iter()
         .position(|&v| v > 0.0)
-        .map_or(f64::NAN, |i| trace.t[i]);
+        .map_or(f64::NAN, |i| times[i]);
 
     let (hold_max_error, hold_rms_error) =
         band(&f[hold_start..step_end], &fd[hold_start..step_end]);
     let (track_max_error, track_rms_error) = band(&f[step_end..], &fd[step_end..]);
     let last = n - (n / 10).max(1);
     let (final_max_error, _) = band(&f[last..], &fd[last..]);
-    let finite_run = trace.f.iter().chain(&trace.ex).all(|v| v.is_finite());
+    let finite_run = f.iter().chain(ex).all(|v| v.is_finite());
     let within = final_max_error <= template.divergence_force; // false for NaN
     let diverged = !finite_run || !within;
     let mut phase_start = 0;
@@ -703,6 +798,127 @@ mod tests {
                 .to_string()
                 .contains("phase_ends")
         );
+    }
+
+    /// Every field of the metrics as bits (NaN compares equal to itself).
+    fn metric_bits(m: &Metrics) -> (Vec<u64>, bool) {
+        let mut v = [
+            m.rise_time,
+            m.overshoot,
+            m.settling_time,
+            m.steady_state_error,
+            m.peak_force,
+            m.contact_time,
+            m.hold_max_error,
+            m.hold_rms_error,
+            m.track_max_error,
+            m.track_rms_error,
+            m.final_max_error,
+        ]
+        .map(f64::to_bits)
+        .to_vec();
+        v.extend(
+            m.phases
+                .iter()
+                .flat_map(|&(a, b)| [a.to_bits(), b.to_bits()]),
+        );
+        (v, m.diverged)
+    }
+
+    /// `run_batch` against `run_point` on each point alone: the same result, bit for bit.
+    fn assert_batch_is_points(t: &Template, points: &[Point]) {
+        let batch = run_batch(t, points);
+        assert_eq!(batch.len(), points.len());
+        let mut tr = Trace::default();
+        for (i, (p, b)) in points.iter().zip(&batch).enumerate() {
+            match (run_point(t, p, None, &mut tr), b) {
+                (Ok(a), Ok(b)) => assert_eq!(metric_bits(&a), metric_bits(b), "point {i}: {p:?}"),
+                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                (a, b) => panic!("point {i}: alone {a:?}, in the batch {b:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_mixed_batch_runs_in_lanes_and_alone_with_the_results_of_single_runs() {
+        // Eleven points: two periods, two surfaces, an invalid point, saturation, a point
+        // alone in its group; lanes of 4 and padded groups and lone runs in one batch.
+        let t = Template {
+            duration: 1.5,
+            hold_start: 0.5,
+            surface_start: 1.0,
+            phase_ends: vec![0.3, 1.2],
+            ..Template::section4()
+        };
+        let mut pts = vec![point(); 11];
+        for (i, p) in pts.iter_mut().enumerate() {
+            p.seed = i as u64;
+            p.ki = 5.0 + 40.0 * i as f64;
+            p.filter_cutoff_hz = 10.0 + 5.0 * i as f64;
+        }
+        pts[2].dt = 5e-4;
+        pts[5].dt = 5e-4;
+        pts[6].surface_frequency = 1.0;
+        pts[7].ke = -1.0; // invalid
+        pts[8].u_max = Some(11.0);
+        pts[9].noise = 0.0;
+        pts[10].dt = 2e-3; // alone
+        assert_batch_is_points(&t, &pts);
+        let none = Template {
+            filter: FilterKind::None,
+            gap: 0.001,
+            ..t
+        };
+        assert_batch_is_points(&none, &pts);
+    }
+
+    /// A fixed seed and no persisted failures: the same cases on every run.
+    fn lanes_config() -> proptest::prelude::ProptestConfig {
+        proptest::prelude::ProptestConfig {
+            cases: 32,
+            failure_persistence: None,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(0x5ec4_0004),
+            ..proptest::prelude::ProptestConfig::default()
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(lanes_config())]
+        /// Points run in lanes give the one-point simulator's metrics bit for bit: random
+        /// gains (unstable ones, saturating ones), contact stiffness, noise and cutoffs, on
+        /// either contact, with a gap or without, with no filter or a first-order one.
+        #[test]
+        fn lanes_give_the_metrics_of_single_runs_bit_for_bit(
+            gains in proptest::collection::vec(
+                (0.1..5.0f64, 0.0..500.0f64, 0.0..2000.0f64, 0.0..800.0f64,
+                 proptest::option::of(1.0..40.0f64)),
+                1..11),
+            envs in proptest::collection::vec(
+                (1e3..2e5f64, 0.0..0.5f64, 0u64..1000, 1.0..200.0f64), 11),
+            gap in proptest::prop_oneof![proptest::strategy::Just(0.0), 0.0..0.002f64],
+            bilateral in proptest::bool::ANY,
+            filtered in proptest::bool::ANY,
+        ) {
+            let t = Template {
+                duration: 0.8,
+                hold_start: 0.3,
+                surface_start: 0.5,
+                gap,
+                contact: if bilateral { Contact::Bilateral } else { Contact::Unilateral },
+                filter: if filtered { FilterKind::FirstOrder } else { FilterKind::None },
+                ..Template::section4()
+            };
+            let pts: Vec<Point> = gains
+                .iter()
+                .zip(&envs)
+                .map(|(&(m, b, k, ki, u_max), &(ke, noise, seed, cutoff))| Point {
+                    m, b, k, ki, u_max, ke, noise, seed, filter_cutoff_hz: cutoff,
+                    surface_frequency: 2.0,
+                    ..point()
+                })
+                .collect();
+            assert_batch_is_points(&t, &pts);
+        }
     }
 
     proptest::proptest! {

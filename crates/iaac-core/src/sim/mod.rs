@@ -56,6 +56,7 @@
 
 mod axes;
 mod filter;
+pub(crate) mod lanes;
 mod run;
 mod scenario;
 mod trace;
