@@ -562,8 +562,12 @@ fn profile_surface(
             "finite coordinates",
         ));
     }
-    let s = ProfileSurface::new(profile, (origin[0], origin[1]), (direction[0], direction[1]))
-        .map_err(|e| model("world.surface.direction", e))?;
+    let s = ProfileSurface::new(
+        profile,
+        (origin[0], origin[1]),
+        (direction[0], direction[1]),
+    )
+    .map_err(|e| model("world.surface.direction", e))?;
     Ok(Box::new(Raised {
         surface: s,
         dz: tip.z,
@@ -879,7 +883,11 @@ impl Config {
         let mut q0 = [0.0; 7];
         for (j, (q, d)) in q0.iter_mut().zip(self.world.initial_deg).enumerate() {
             if !d.is_finite() {
-                return Err(invalid(format!("world.initial_deg[{j}]"), d, "a finite angle"));
+                return Err(invalid(
+                    format!("world.initial_deg[{j}]"),
+                    d,
+                    "a finite angle",
+                ));
             }
             *q = d.to_radians();
         }
@@ -895,7 +903,11 @@ impl Config {
         let mut q0 = [0.0; 7];
         for (j, (q, d)) in q0.iter_mut().zip(w.initial_deg).enumerate() {
             if !d.is_finite() {
-                return Err(invalid(format!("world.initial_deg[{j}]"), d, "a finite angle"));
+                return Err(invalid(
+                    format!("world.initial_deg[{j}]"),
+                    d,
+                    "a finite angle",
+                ));
             }
             *q = d.to_radians();
         }
@@ -907,7 +919,11 @@ impl Config {
                 slope_x,
                 slope_y,
             } => {
-                for (key, v) in [("height", height), ("slope_x", slope_x), ("slope_y", slope_y)] {
+                for (key, v) in [
+                    ("height", height),
+                    ("slope_x", slope_x),
+                    ("slope_y", slope_y),
+                ] {
                     if !v.is_finite() {
                         return Err(invalid(
                             format!("world.surface.{key}"),

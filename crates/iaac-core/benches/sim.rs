@@ -121,15 +121,15 @@ fn sim(c: &mut Criterion) {
     g.finish();
 }
 
-/// Eight points of a gain sweep around the paper's gains (Fig. 7's environment, 0.2 N noise,
+/// 32 points of a gain sweep around the paper's gains (Fig. 7's environment, 0.2 N noise,
 /// the first-order filter of `Template::section4`), each with its own seed.
 fn sweep_points() -> Vec<Point> {
-    (0..8)
+    (0..32)
         .map(|i| Point {
             m: 1.0,
-            b: 200.0 + 25.0 * i as f64,
+            b: 200.0 + 25.0 * (i % 8) as f64,
             k: 0.0,
-            ki: 10.0 + 5.0 * i as f64,
+            ki: 10.0 + 5.0 * (i / 8) as f64,
             u_max: None,
             dt: 1e-3,
             ke: 27_000.0,

@@ -334,7 +334,7 @@ pub fn run_point(
 }
 
 /// How many points [`run_batch`] simulates side by side, one per lane.
-pub const LANES: usize = 4;
+pub const LANES: usize = 8;
 
 /// Runs every point of a batch through `template`; one result per point, in order (a point with
 /// an invalid value gives its error and does not stop the batch).
