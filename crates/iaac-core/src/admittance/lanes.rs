@@ -178,26 +178,30 @@ fn step<const N: usize>(k: &Constants<N>, s: &mut State<N>, ef: &[f64; N]) -> [f
     // Stage 1 and the trial of stage 2 on every lane: z(n) = z(n−1) + T/2 (ki ef(n) +
     // ki ef(n−1)), u = ef + z (see `Cascade`).
     let z_old = s.z;
-    let mut inside = true;
+    let mut inside = [0u64; N];
     for i in 0..N {
         let half = k.h_ki[i] * ef[i];
-        let z_try = z_old[i] + (half + s.half_prev[i]);
-        let u_try = ef[i] + z_try;
-        s.half_prev[i] = half;
-        s.z[i] = z_try;
-        s.u[i] = u_try;
-        // Without a bound (+∞) a lane is inside unless u or z is NaN; the per-lane path
-        // below then does what the scalar one does.
-        let b = k.bound[i];
-        inside &= (u_try.abs() <= b) & (z_try.abs() <= b);
+        let z = z_old[i] + (half + s.half_prev[i]);
+        let u = ef[i] + z;
+        (s.half_prev[i], s.z[i], s.u[i]) = (half, z, u);
+        // Inside the bound: |u| ≤ u_max and |z| ≤ u_max, tested as max(|u|, |z|) ≤ u_max with
+        // a max that keeps the NaN of |z| (a select, one packed max), as a mask of all ones.
+        // That is the scalar test on a bounded lane: there u = ef + z is NaN only when z is
+        // (ef NaN makes z NaN) or when ef and z are infinities of opposite signs (|z| = ∞ is
+        // then outside). A lane without a bound (+∞) may go either way: the per-lane path
+        // below does for it what this path does.
+        let (au, az) = (u.abs(), z.abs());
+        inside[i] = u64::from((if au > az { au } else { az }) <= k.bound[i]).wrapping_neg();
     }
-    if inside {
+    if inside.iter().fold(u64::MAX, |a, &m| a & m) == u64::MAX {
         // The usual case: the linear law on every lane, no branch per lane.
         s.saturated = [false; N];
     } else {
-        (s.z, s.u, s.saturated) = limit(k, ef, &z_old, &s.z, &s.u);
+        // By value, so the state is not borrowed here and can stay in registers in a loop.
+        (s.z, s.u, s.saturated) = limit(k, *ef, z_old, s.z, s.u);
     }
-    // Stage 3, the section on every lane (`Section::step`).
+    // Stage 3, the section on every lane (`Section::step`): p(n) = a_p p(n−1) + g_u (u(n) +
+    // u(n−1)) − g_x x(n−1), x(n) = x(n−1) + (p(n−1) + p(n)).
     let mut ex = [0.0; N];
     for i in 0..N {
         let (p, x, u) = (s.p[i], s.x[i], s.u[i]);
@@ -217,12 +221,12 @@ fn step<const N: usize>(k: &Constants<N>, s: &mut State<N>, ef: &[f64; N]) -> [f
 #[allow(clippy::type_complexity)]
 fn limit<const N: usize>(
     k: &Constants<N>,
-    ef: &[f64; N],
-    z_old: &[f64; N],
-    z_try: &[f64; N],
-    u_try: &[f64; N],
+    ef: [f64; N],
+    z_old: [f64; N],
+    z_try: [f64; N],
+    u_try: [f64; N],
 ) -> ([f64; N], [f64; N], [bool; N]) {
-    let (mut z, mut u, mut saturated) = (*z_try, *u_try, [false; N]);
+    let (mut z, mut u, mut saturated) = (z_try, u_try, [false; N]);
     for i in 0..N {
         let b = k.bound[i];
         // A lane without a bound is never saturated; one inside its bound keeps the trial.
