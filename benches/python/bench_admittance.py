@@ -2,25 +2,27 @@
 
 Baselines, on the same (N, 6) force-error data and the same law (eq. (14), Fig. 5 parameters):
 
-* ``scipy.signal.lfilter`` — the same third-order direct form, one call per axis;
+* ``scipy.signal.lfilter`` — the same third-order direct form, either one call per axis or one
+  call on the whole (N, 6) array along axis 0, whichever is faster in the run (the baseline);
 * a pure-Python per-sample loop of eq. (14) over six axes (run on a slice and scaled, as it is slow).
 
 Usage: ``python benches/python/bench_admittance.py [--samples N] [--repeat R] [--json FILE]``.
 Each figure is the best of R repetitions (the machine is shared and noisy; the best is the least
-disturbed). Ratios are computed from figures taken in the same run.
+disturbed). Ratios are computed from figures taken in the same run; the load average before and
+after is in the report. Target: the cascade ≥ 3× the faster lfilter.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
+import iaac
 import numpy as np
 import scipy.signal
-
-import iaac
 
 M, B, K, KI, DT = 1.0, 200.0, 1000.0, 5.0, 1e-3
 
@@ -67,24 +69,32 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=str, default=None)
     args = parser.parse_args(argv)
 
+    load_before = os.getloadavg()
     rng = np.random.default_rng(0)
     ef = rng.uniform(-1.0, 1.0, size=(args.samples, 6))
     results = {}
     for realization in ("cascade", "direct"):
         law = iaac.IntegralAdmittance(M, B, K, KI, DT, realization=realization)
-        num, den = law.coefficients(0)
 
-        def run_iaac() -> None:
+        def run_iaac(law: iaac.IntegralAdmittance = law) -> None:
             law.reset()
             law.filter(ef)
 
-        def run_lfilter() -> None:
-            for j in range(6):
-                scipy.signal.lfilter(num, den, ef[:, j])
-
         t_iaac = best_of(args.repeat, run_iaac)
         results[realization] = t_iaac
-    t_lfilter = best_of(args.repeat, run_lfilter)
+    # Eq. (13)'s coefficients, the same for both realizations.
+    num, den = iaac.IntegralAdmittance(M, B, K, KI, DT).coefficients(0)
+
+    def run_lfilter() -> None:
+        for j in range(6):
+            scipy.signal.lfilter(num, den, ef[:, j])
+
+    def run_lfilter_2d() -> None:
+        scipy.signal.lfilter(num, den, ef, axis=0)
+
+    t_lfilter_axes = best_of(args.repeat, run_lfilter)
+    t_lfilter_2d = best_of(args.repeat, run_lfilter_2d)
+    t_lfilter = min(t_lfilter_axes, t_lfilter_2d)
     py_slice = ef[: args.python_samples]
     t_python = best_of(max(1, args.repeat // 3), lambda: python_loop(py_slice, num, den))
     t_python *= args.samples / args.python_samples
@@ -92,10 +102,15 @@ def main(argv: list[str] | None = None) -> int:
     n6 = args.samples * 6
     report = {
         "samples": args.samples,
+        "load_average_before": load_before,
+        "load_average_after": os.getloadavg(),
+        "lfilter_baseline": "per axis" if t_lfilter_axes <= t_lfilter_2d else "axis=0",
         "axis_samples_per_s": {
             "iaac_cascade": n6 / results["cascade"],
             "iaac_direct": n6 / results["direct"],
             "scipy_lfilter": n6 / t_lfilter,
+            "scipy_lfilter_per_axis": n6 / t_lfilter_axes,
+            "scipy_lfilter_axis0": n6 / t_lfilter_2d,
             "python_loop": n6 / t_python,
         },
         "ratio_cascade_over_lfilter": t_lfilter / results["cascade"],

@@ -222,3 +222,33 @@ def test_bad_batches_are_refused(data, match):
         law.filter(data)
     with pytest.raises(ValueError, match="force_error"):
         law.step([1.0, 2.0])
+
+
+@pytest.mark.parametrize("cls", ["IntegralAdmittance", "ClassicalAdmittance", "FirstOrderLowPass"])
+def test_a_refused_batch_leaves_the_state_as_it_was(cls):
+    """A batch is checked and run block by block: a non-finite element in a late block refuses
+    the whole batch, names its element and leaves the law (or filter) where it was."""
+    if cls == "IntegralAdmittance":
+        law = iaac.IntegralAdmittance(1.0, 300.0, 0.0, 20.0, 1e-3)
+    elif cls == "ClassicalAdmittance":
+        law = iaac.ClassicalAdmittance(1.0, 300.0, 1000.0, 1e-3)
+    else:
+        law = iaac.FirstOrderLowPass(30.0, 1000.0)
+    rng = np.random.default_rng(5)
+    warm = rng.uniform(-1.0, 1.0, (100, 6))
+    law.filter(warm)
+    data = rng.uniform(-1.0, 1.0, (20_000, 6))
+    data[13_000, 2] = float("inf")
+    with pytest.raises(ValueError, match=r"\[13000, 2\].*finite"):
+        law.filter(data)
+    data[13_000, 2] = 0.0
+    fresh = law.filter(data)
+    # The same as a law that never saw the refused batch.
+    if cls == "IntegralAdmittance":
+        other = iaac.IntegralAdmittance(1.0, 300.0, 0.0, 20.0, 1e-3)
+    elif cls == "ClassicalAdmittance":
+        other = iaac.ClassicalAdmittance(1.0, 300.0, 1000.0, 1e-3)
+    else:
+        other = iaac.FirstOrderLowPass(30.0, 1000.0)
+    other.filter(warm)
+    np.testing.assert_array_equal(fresh, other.filter(data))

@@ -113,12 +113,16 @@ impl PyIntegralAdmittance {
         py: Python<'py>,
         force_error: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let inner = &mut self.inner;
-        batch6(py, "force_error", force_error, |ef, ex| {
-            inner
-                .filter_mut(ef, ex)
-                .expect("batch6 sizes the output to the input")
-        })
+        batch6(
+            py,
+            "force_error",
+            force_error,
+            &mut self.inner,
+            |law, ef, ex| {
+                law.filter_mut(ef, ex)
+                    .expect("batch6 sizes the output to the input")
+            },
+        )
     }
 
     /// (num, den) of eq. (13) for one axis, normalized so that den[0] = 1.

@@ -52,12 +52,12 @@ fn step_law<'py, L: AxisLaw>(
     Ok(vector6_to_py(py, &ex))
 }
 
-fn filter_law<'py, L: AxisLaw + Send>(
+fn filter_law<'py, L: AxisLaw + Clone + Send>(
     law: &mut SixAxis<L>,
     py: Python<'py>,
     ef: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    batch6(py, "force_error", ef, |ef, ex| {
+    batch6(py, "force_error", ef, law, |law, ef, ex| {
         for (e, x) in ef.iter().zip(ex.iter_mut()) {
             law.step_mut(e, x);
         }

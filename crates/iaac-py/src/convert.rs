@@ -192,17 +192,44 @@ pub fn axis(parameter: &str, axis: i64) -> PyResult<usize> {
     }
 }
 
-/// Runs a batch over an (N, 6) array-like of finite numbers: `run(input_rows, output_rows)` gets
-/// the input viewed as N six-vectors (without a copy when it is already a C-contiguous float64
-/// array) and a fresh (N, 6) output to fill, with the GIL released. Returns the output array.
-pub fn batch6<'py, F>(
+/// Rows checked and run at a time by [`batch6`]: 4096 rows are 192 KiB, so a block is still in
+/// the cache when it is run after its check (the input is read from memory once).
+const BLOCK_ROWS: usize = 4096;
+
+/// Whether every value is finite, in one branch-free pass that vectorizes: 0·v is ±0 for a
+/// finite v and NaN for an infinity or NaN, and a sum with a NaN is NaN (eight sums side by
+/// side, so the additions do not wait on one another).
+fn all_finite(values: &[f64]) -> bool {
+    let mut sums = [0.0f64; 8];
+    let chunks = values.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for j in 0..8 {
+            sums[j] += c[j] * 0.0;
+        }
+    }
+    for v in rest {
+        sums[0] += v * 0.0;
+    }
+    sums.iter().sum::<f64>() == 0.0
+}
+
+/// Runs a batch over an (N, 6) array-like of finite numbers: `run(state, input_rows,
+/// output_rows)` gets the input viewed as six-vectors (without a copy when it is already a
+/// C-contiguous float64 array) and the matching rows of a fresh (N, 6) output to fill, block by
+/// block in order, with the GIL released. Each block is checked before it is run; at the first
+/// element that is not finite, `state` is put back as it was before the call and the refusal
+/// names the element. Returns the output array.
+pub fn batch6<'py, S, F>(
     py: Python<'py>,
     parameter: &str,
     obj: &Bound<'py, PyAny>,
-    run: F,
+    state: &mut S,
+    mut run: F,
 ) -> PyResult<Bound<'py, numpy::PyArray2<f64>>>
 where
-    F: FnOnce(&[iaac_core::Vector6], &mut [iaac_core::Vector6]) + Send,
+    S: Clone + Send,
+    F: FnMut(&mut S, &[iaac_core::Vector6], &mut [iaac_core::Vector6]) + Send,
 {
     let array: PyArrayLike2<'_, f64, AllowTypeChange> = obj.extract().map_err(|_| {
         type_error(
@@ -227,24 +254,38 @@ where
             &copied
         }
     };
-    if let Some(k) = flat.iter().position(|v| !v.is_finite()) {
-        return Err(value_error(
-            parameter,
-            format!(
-                "element [{}, {}] must be finite, got {}",
-                k / 6,
-                k % 6,
-                flat[k]
-            ),
-        ));
-    }
-    let out = numpy::PyArray2::<f64>::zeros(py, [n, 6], false);
-    {
+    // SAFETY: the array is left uninitialized (no pass to zero it): every element is written
+    // below before it is returned (`run` fills every row it is given, every block is run), and
+    // on a refusal it is dropped unread.
+    let out = unsafe { numpy::PyArray2::<f64>::new(py, [n, 6], false) };
+    let refused = {
         // SAFETY: `out` was just created here and is not shared with anyone else yet.
         let out_flat = unsafe { out.as_slice_mut() }.expect("a new array is contiguous");
         let input: &[iaac_core::Vector6] = bytemuck::cast_slice(flat);
         let output: &mut [iaac_core::Vector6] = bytemuck::cast_slice_mut(out_flat);
-        py.detach(|| run(input, output));
+        py.detach(|| {
+            let saved = state.clone();
+            let blocks = input.chunks(BLOCK_ROWS).zip(output.chunks_mut(BLOCK_ROWS));
+            for (b, (i, o)) in blocks.enumerate() {
+                let values: &[f64] = bytemuck::cast_slice(i);
+                if !all_finite(values) {
+                    *state = saved;
+                    let k = values
+                        .iter()
+                        .position(|v| !v.is_finite())
+                        .expect("one is not");
+                    return Some((b * BLOCK_ROWS * 6 + k, values[k]));
+                }
+                run(state, i, o);
+            }
+            None
+        })
+    };
+    if let Some((k, value)) = refused {
+        return Err(value_error(
+            parameter,
+            format!("element [{}, {}] must be finite, got {value}", k / 6, k % 6),
+        ));
     }
     Ok(out)
 }

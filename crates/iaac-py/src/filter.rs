@@ -48,12 +48,12 @@ fn window_name(w: Window) -> &'static str {
 }
 
 /// Runs a six-channel filter over (N, 6) rows with the GIL released.
-fn filter_rows<'py, F: Filter6 + Send>(
+fn filter_rows<'py, F: Filter6 + Clone + Send>(
     f: &mut F,
     py: Python<'py>,
     x: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    batch6(py, "x", x, |input, output| {
+    batch6(py, "x", x, f, |f, input, output| {
         for (i, o) in input.iter().zip(output.iter_mut()) {
             *o = f.step(i);
         }
