@@ -42,7 +42,7 @@ use crate::environment::Contact;
 use crate::error::{Error, finite, non_negative, positive};
 use crate::filter::{FirLowPass, Window};
 use crate::profile::Profile;
-use crate::sim::lanes::{LaneTrace, lane_compatible, simulate_lanes};
+use crate::sim::lanes::{LaneTrace, References, lane_compatible, simulate_lanes};
 use crate::sim::{FilterSpec, Scenario, Trace, simulate_into};
 
 /// The force filter kind shared by a sweep; the cutoff is per point ([`Point::filter_cutoff_hz`]).
@@ -377,7 +377,7 @@ fn run_lanes(
 ) {
     // Groups of points whose scenarios are lane-compatible with the group's first.
     let mut groups: Vec<Vec<(usize, Scenario, Cascade)>> = Vec::new();
-    let mut trace = LaneTrace::<LANES>::default();
+    let mut run = LaneRun::default();
     for (i, p) in points.iter().enumerate() {
         let (Ok(s), Ok(c)) = (scenario(template, p, None), law(p)) else {
             continue;
@@ -392,20 +392,29 @@ fn run_lanes(
         groups[g].push((i, s, c));
         if groups[g].len() == LANES {
             let group = groups.swap_remove(g);
-            run_group(template, group, &mut trace, results);
+            run_group(template, group, &mut run, results);
         }
     }
     // A group of two or more: padded with copies of its last point, whose results are dropped.
     for group in groups.into_iter().filter(|g| g.len() >= 2) {
-        run_group(template, group, &mut trace, results);
+        run_group(template, group, &mut run, results);
     }
+}
+
+/// What the lane runs of a batch reuse: the arrays, and the last references sampled with the
+/// scenario they were sampled for.
+#[derive(Default)]
+struct LaneRun {
+    trace: LaneTrace<LANES>,
+    refs: References,
+    refs_of: Option<Scenario>,
 }
 
 /// One lane run of up to [`LANES`] compatible points (padded to [`LANES`] with the last).
 fn run_group(
     template: &Template,
     mut group: Vec<(usize, Scenario, Cascade)>,
-    trace: &mut LaneTrace<LANES>,
+    run: &mut LaneRun,
     results: &mut [Option<crate::Result<Metrics>>],
 ) {
     let used = group.len();
@@ -415,13 +424,22 @@ fn run_group(
     }
     let mut law = CascadeLanes::from_axes(core::array::from_fn(|l| group[l].2.clone()));
     let scenarios: [&Scenario; LANES] = core::array::from_fn(|l| &group[l].1);
-    simulate_lanes(&mut law, scenarios, trace);
+    if !run
+        .refs_of
+        .as_ref()
+        .is_some_and(|s| lane_compatible(s, scenarios[0]))
+    {
+        run.refs.sample(scenarios[0]);
+        run.refs_of = Some(scenarios[0].clone());
+    }
+    let (trace, refs) = (&mut run.trace, &run.refs);
+    simulate_lanes(&mut law, scenarios, refs, trace);
     for (l, (i, _, _)) in group.iter().take(used).enumerate() {
         results[*i] = Some(Ok(metrics_of(
             template,
-            &trace.t,
+            &refs.t,
             &trace.f[l],
-            &trace.fd,
+            &refs.fd,
             &trace.ex[l],
         )));
     }

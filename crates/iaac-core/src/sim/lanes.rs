@@ -7,8 +7,9 @@
 //! same types ([`crate::environment::Spring`], [`crate::environment::UniformNoise`],
 //! [`FirstOrderLowPass`], and the cascade in [`CascadeLanes`], bit for bit a lone
 //! [`crate::admittance::Cascade`]), so every lane's f and ex are those of the one-point
-//! simulator. What is shared is computed once per sample: the time and the three references.
-//! Only what a sweep's metrics read is kept: t and fd (shared), f and ex per lane.
+//! simulator. What is shared is computed once ([`References`]): the time and the three
+//! references, sampled once for every lane run on them. Only what a sweep's metrics read is
+//! kept: t and fd (shared), f and ex per lane.
 
 // A lane's index runs over several arrays at once: index loops are the clear form here.
 #![allow(clippy::needless_range_loop)]
@@ -19,13 +20,43 @@ use crate::admittance::CascadeLanes;
 use crate::environment::UniformNoise;
 use crate::filter::{Filter, FirstOrderLowPass};
 
-/// The arrays a lane run keeps, reused from one run to the next.
-#[derive(Debug, Clone)]
-pub(crate) struct LaneTrace<const L: usize> {
+/// The references of a scenario sampled at t = nT, shared by every lane run of scenarios
+/// [`lane_compatible`] with it (a sweep's batch evaluates its profiles once).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct References {
     /// Time t = nT, s.
     pub(crate) t: Vec<f64>,
-    /// Desired force fd(n), the same on every lane.
+    /// Surface height xe(n).
+    xe: Vec<f64>,
+    /// Desired position xd(n).
+    xd: Vec<f64>,
+    /// Desired force fd(n).
     pub(crate) fd: Vec<f64>,
+}
+
+impl References {
+    /// Samples `s`'s references into these arrays (reused).
+    pub(crate) fn sample(&mut self, s: &Scenario) {
+        let n = s.steps;
+        for v in [&mut self.t, &mut self.xe, &mut self.xd, &mut self.fd] {
+            v.clear();
+            v.reserve_exact(n);
+        }
+        for i in 0..n {
+            // As the one-point loop computes them.
+            let time = i as f64 * s.dt;
+            let (surface, desired, force_desired) = s.references(time);
+            self.t.push(time);
+            self.xe.push(surface);
+            self.xd.push(desired);
+            self.fd.push(force_desired);
+        }
+    }
+}
+
+/// The arrays a lane run writes, reused from one run to the next.
+#[derive(Debug, Clone)]
+pub(crate) struct LaneTrace<const L: usize> {
     /// True contact force f(n) per lane.
     pub(crate) f: [Vec<f64>; L],
     /// The law's output ex(n) per lane.
@@ -35,8 +66,6 @@ pub(crate) struct LaneTrace<const L: usize> {
 impl<const L: usize> Default for LaneTrace<L> {
     fn default() -> Self {
         Self {
-            t: Vec::new(),
-            fd: Vec::new(),
             f: core::array::from_fn(|_| Vec::new()),
             ex: core::array::from_fn(|_| Vec::new()),
         }
@@ -68,13 +97,15 @@ pub(crate) fn lane_compatible(a: &Scenario, b: &Scenario) -> bool {
         && a.fd == b.fd
 }
 
-/// Runs lane i's scenario `scenarios[i]` with lane i of `law` (reset first), into `trace`.
+/// Runs lane i's scenario `scenarios[i]` with lane i of `law` (reset first), into `trace`;
+/// `refs` are the first scenario's references ([`References::sample`]).
 ///
 /// # Panics
-/// If the scenarios are not [`lane_compatible`] with the first.
+/// If the scenarios are not [`lane_compatible`] with the first, or `refs` are not as long.
 pub(crate) fn simulate_lanes<const L: usize>(
     law: &mut CascadeLanes<L>,
     scenarios: [&Scenario; L],
+    refs: &References,
     trace: &mut LaneTrace<L>,
 ) {
     let first = scenarios[0];
@@ -82,6 +113,7 @@ pub(crate) fn simulate_lanes<const L: usize>(
         scenarios.iter().all(|s| lane_compatible(first, s)),
         "the scenarios of a lane run share their clock, references and filter kind"
     );
+    assert_eq!(refs.t.len(), first.steps, "the references of the scenarios");
     law.reset();
     let mut step = |e: &[f64; L]| law.step(e);
     match &first.filter {
@@ -94,27 +126,24 @@ pub(crate) fn simulate_lanes<const L: usize>(
                     .expect("validated when the scenario was built")
             });
             let filter = |m: &[f64; L]| core::array::from_fn(|i| filters[i].step(m[i]));
-            run_loop(scenarios, trace, filter, &mut step);
+            run_loop(scenarios, refs, trace, filter, &mut step);
         }
-        _ => run_loop(scenarios, trace, |m| *m, &mut step),
+        _ => run_loop(scenarios, refs, trace, |m| *m, &mut step),
     }
 }
 
-/// [`super::run`]'s loop, lane by lane, the references once per sample.
+/// [`super::run`]'s loop, lane by lane, on the sampled references.
 #[inline(always)]
 fn run_loop<const L: usize>(
     scenarios: [&Scenario; L],
+    refs: &References,
     tr: &mut LaneTrace<L>,
     mut filter: impl FnMut(&[f64; L]) -> [f64; L],
     mut law: impl FnMut(&[f64; L]) -> [f64; L],
 ) {
     let s = scenarios[0];
     let n = s.steps;
-    for v in [&mut tr.t, &mut tr.fd]
-        .into_iter()
-        .chain(&mut tr.f)
-        .chain(&mut tr.ex)
-    {
+    for v in tr.f.iter_mut().chain(&mut tr.ex) {
         v.clear();
         v.reserve_exact(n);
     }
@@ -122,16 +151,13 @@ fn run_loop<const L: usize>(
     let mut noise =
         scenarios.map(|s| UniformNoise::new(s.noise_amplitude, s.seed).expect("validated"));
     let mut position = [s.x0; L];
-    for i in 0..n {
-        let time = i as f64 * s.dt;
-        let (surface, desired, force_desired) = s.references(time);
+    let references = refs.xe.iter().zip(&refs.xd).zip(&refs.fd).take(n);
+    for ((&surface, &desired), &force_desired) in references {
         let force: [f64; L] = core::array::from_fn(|l| springs[l].force(surface, position[l]));
         let measured: [f64; L] = core::array::from_fn(|l| force[l] + noise[l].sample());
         let filtered = filter(&measured);
         let error: [f64; L] = core::array::from_fn(|l| filtered[l] - force_desired);
         let correction = law(&error);
-        tr.t.push(time);
-        tr.fd.push(force_desired);
         for l in 0..L {
             tr.f[l].push(force[l]);
             tr.ex[l].push(correction[l]);
@@ -202,13 +228,15 @@ mod tests {
             });
             let mut law = CascadeLanes::from_axes(cascades.clone());
             let mut lanes = LaneTrace::<4>::default();
-            simulate_lanes(&mut law, scenarios.each_ref(), &mut lanes);
+            let mut refs = References::default();
+            refs.sample(&scenarios[0]);
+            simulate_lanes(&mut law, scenarios.each_ref(), &refs, &mut lanes);
             let mut trace = Trace::default();
             for l in 0..4 {
                 simulate_into(&mut cascades[l], &scenarios[l], &mut trace);
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&lanes.t), bits(&trace.t));
-                assert_eq!(bits(&lanes.fd), bits(&trace.fd));
+                assert_eq!(bits(&refs.t), bits(&trace.t));
+                assert_eq!(bits(&refs.fd), bits(&trace.fd));
                 assert_eq!(bits(&lanes.f[l]), bits(&trace.f), "f, lane {l}");
                 assert_eq!(bits(&lanes.ex[l]), bits(&trace.ex), "ex, lane {l}");
             }
