@@ -113,12 +113,16 @@ impl PyIntegralAdmittance {
         py: Python<'py>,
         force_error: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let inner = &mut self.inner;
-        batch6(py, "force_error", force_error, |ef, ex| {
-            inner
-                .filter_mut(ef, ex)
-                .expect("batch6 sizes the output to the input")
-        })
+        batch6(
+            py,
+            "force_error",
+            force_error,
+            &mut self.inner,
+            |law, ef, ex| {
+                law.filter_mut(ef, ex)
+                    .expect("batch6 sizes the output to the input")
+            },
+        )
     }
 
     /// (num, den) of eq. (13) for one axis, normalized so that den[0] = 1.
@@ -256,12 +260,20 @@ pub fn sampled_gain_error(
     ki: f64,
     dt: f64,
 ) -> Option<(&'static str, f64, String)> {
-    let params = AxisParams { m, b, k, ki, u_max: None };
+    let params = AxisParams {
+        m,
+        b,
+        k,
+        ki,
+        u_max: None,
+    };
     match params.check_sampled(dt) {
         Ok(()) => None,
-        Err(iaac_core::Error::OutOfRange { parameter, value, allowed }) => {
-            Some((parameter, value, allowed.to_string()))
-        }
+        Err(iaac_core::Error::OutOfRange {
+            parameter,
+            value,
+            allowed,
+        }) => Some((parameter, value, allowed.to_string())),
         Err(iaac_core::Error::NotFinite { parameter, value }) => {
             Some((parameter, value, "a finite number".to_string()))
         }
