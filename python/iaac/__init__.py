@@ -9,6 +9,7 @@ the public API:
 - :class:`FirFilter`, :class:`FirstOrderLowPass` — force filters;
 - :class:`Profile` — xd(t), fd(t) and surface profiles; :class:`SrsArm` — 7-DOF kinematics;
 - :class:`Spring`, :class:`UniformNoise` — the environment of eq. (15) and the sensor noise;
+- :class:`StiffnessEstimator` — the online estimate of the contact stiffness ke;
 - :func:`simulate` — the section 4 closed loop, returning a :class:`SimResult`;
 - :mod:`iaac.analysis` — Routh bound, transfer functions, discrete delayed poles, step metrics.
 """
@@ -29,6 +30,7 @@ if TYPE_CHECKING:
         Profile,
         Spring,
         SrsArm,
+        StiffnessEstimator,
         UniformNoise,
         __version__,
     )
@@ -45,6 +47,7 @@ __all__ = [
     "SimResult",
     "Spring",
     "SrsArm",
+    "StiffnessEstimator",
     "UniformNoise",
     "__version__",
     "simulate",

@@ -1,7 +1,7 @@
 """Type stubs of the private native module ``iaac._core``. Use the public API in ``iaac``."""
 
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -238,6 +238,27 @@ class FirstOrderLowPass:
     def step(self, x: ArrayLike) -> Vec: ...
     def filter(self, x: ArrayLike) -> Vec: ...
     def reset(self) -> None: ...
+
+class StiffnessEstimate(TypedDict):
+    ke: float
+    sigma: float
+    samples: float
+    confident: bool
+    upper: float
+
+class StiffnessEstimator:
+    """Least squares with forgetting on f = c0 + c1 t − ke x in contact, sampled only while the
+    force changes (docs/design.md §2.10)."""
+
+    def __init__(self, dt: float, *, memory_s: float | None = None,
+                 contact_force: float | None = None, min_excitation: float | None = None,
+                 excitation_window_s: float | None = None, min_samples: float | None = None,
+                 max_relative_sigma: float | None = None,
+                 confidence_z: float | None = None) -> None: ...
+    def update(self, x: float, f: float) -> bool: ...
+    def update_many(self, x: np.ndarray, f: np.ndarray) -> int: ...
+    def reset(self) -> None: ...
+    def estimate(self) -> StiffnessEstimate | None: ...
 
 class Spring:
     """Six springs f = ke·max(0, xe − x) (unilateral) or ke·(xe − x) (bilateral), eq. (15)."""

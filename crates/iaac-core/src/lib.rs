@@ -16,6 +16,7 @@ pub mod admittance;
 pub mod baselines;
 pub mod environment;
 pub mod error;
+pub mod estimator;
 pub mod filter;
 pub mod kinematics;
 pub mod law;

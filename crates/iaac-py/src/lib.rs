@@ -13,6 +13,7 @@ mod emulator;
 mod engine;
 mod environment;
 mod errors;
+mod estimator;
 mod filter;
 mod kinematics;
 mod profile;
@@ -31,6 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<kinematics::PySrsArm>()?;
     m.add_class::<filter::PyFirFilter>()?;
     m.add_class::<filter::PyFirstOrderLowPass>()?;
+    m.add_class::<estimator::PyStiffnessEstimator>()?;
     m.add_class::<profile::PyProfile>()?;
     m.add_class::<environment::PySpring>()?;
     m.add_class::<environment::PyUniformNoise>()?;
