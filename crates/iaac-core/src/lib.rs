@@ -18,6 +18,7 @@ pub mod environment;
 pub mod error;
 pub mod estimator;
 pub mod filter;
+pub mod guard;
 pub mod kinematics;
 pub mod law;
 pub mod profile;
