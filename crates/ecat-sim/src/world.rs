@@ -172,6 +172,9 @@ pub struct Scene {
     arm: Box<dyn ArmModel>,
     surface: Box<dyn SurfaceModel>,
     spring: Spring,
+    /// Where the tip's x is below `.0`, this spring instead (a surface whose stiffness changes
+    /// along the way).
+    step: Option<(f64, Spring)>,
 }
 
 impl Scene {
@@ -187,6 +190,16 @@ impl Scene {
             arm,
             surface,
             spring,
+            step: None,
+        })
+    }
+
+    /// The same scene with stiffness `ke` N/m (> 0) where the tip's base-frame x is below `x`.
+    pub fn with_stiffness_below_x(self, x: f64, ke: f64) -> Result<Self, AppError> {
+        positive("ke", ke)?;
+        Ok(Scene {
+            step: Some((x, Spring::new(ke, Contact::Unilateral)?)),
+            ..self
         })
     }
 
@@ -261,7 +274,11 @@ impl World {
         let n = Vector3::new(-gx, -gy, 1.0).normalize();
         // The unilateral spring gives ke·max(0, h − z): no force unless the tip is inside. The
         // penetration along the normal is d·n_z, and the push is along the normal.
-        let push = scene.spring.force(h, tip.z);
+        let spring = match &scene.step {
+            Some((x, s)) if tip.x < *x => s,
+            _ => &scene.spring,
+        };
+        let push = spring.force(h, tip.z);
         let f = if push.is_finite() && n.iter().all(|c| c.is_finite()) {
             n * (push * n.z)
         } else {

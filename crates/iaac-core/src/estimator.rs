@@ -1,31 +1,35 @@
 //! Online estimation of the contact stiffness ke along one force axis (docs/design.md §2.10).
 //!
-//! # Method: exponentially weighted least squares on the spring (15), with a drift term
+//! # Method: exponentially weighted least squares on the spring (15), with a slope term
 //!
 //! In contact the spring (15) gives f = ke (xe − x): the force is affine in the measured tip
-//! position x, with the surface's position xe unknown and, in a move over a curved surface,
-//! changing. Each sample in contact is taken as
+//! position x, with the surface's height xe unknown and, in a move over a curved surface,
+//! changing with the tool's lateral position s. Each sample in contact is taken as
 //!
 //! ```text
-//! f(n) = c0 + c1 (t(n) − t_now) − ke x(n) + e(n)
+//! f(n) = c0 + c1 (s(n) − s_now) − ke x(n) + e(n)
 //! ```
 //!
-//! — an offset c0 = ke xe and a linear drift c1 of it over the memory (a surface passing under
-//! the tool at a bounded rate), fitted by least squares weighted with forgetting λ =
-//! exp(−T / memory). The fit keeps its sufficient statistics (a 3 × 3 information matrix and a
-//! 3-vector) instead of a covariance matrix updated by the RLS recursion: the same estimate, but
-//! rounding cannot make the information indefinite, and the drift regressor's time origin moves
-//! with `t_now` by an exact congruence (shift) of the statistics. Solving the 3 × 3 system is a
-//! Cholesky factorization on the stack, once per sample.
+//! — an offset c0 = ke xe and the surface's local slope c1 = ke dxe/ds, fitted by least squares
+//! weighted with forgetting λ = exp(−T / memory). s is the distance the tool has travelled
+//! along the surface (the cycle passes the path length of the desired pose across the force
+//! axis; a simulation whose surface is given in time passes a time times a speed). While the
+//! tool does not travel the slope regressor is zero and the fit is the plain one of f on x: a
+//! drift in *time* would be collinear with a loading ramp, where f and x are both nearly linear
+//! in t. The fit keeps its sufficient statistics (a 3 × 3 information matrix and a 3-vector)
+//! instead of a covariance matrix updated by the RLS recursion: the same estimate, but rounding
+//! cannot make the information indefinite, and the slope regressor's origin moves with `s_now`
+//! by an exact congruence (shift) of the statistics. Solving the 3 × 3 system is a Cholesky
+//! factorization on the stack, once per sample taken.
 //!
 //! - **Why least squares on levels, not increments.** The force read at n answers the command
 //!   sent before it (docs/design.md §2.4): x(n) is set by the noise of earlier samples only, so
 //!   white measurement noise e(n) is uncorrelated with the regressor and the fit is unbiased in
 //!   closed loop. Regressing Δf on Δx would correlate them.
-//! - **Why a drift term.** Over a ridge the tool follows the surface at constant force: x moves
+//! - **Why a slope term.** Over a ridge the tool follows the surface at constant force: x moves
 //!   by millimetres while f does not, which a fit of f on x alone would read as ke ≈ 0. With the
-//!   drift term that motion is explained by xe; ke is carried by the motion that is not linear
-//!   in time (the loading, a change of fd, the loop's own response to the noise).
+//!   slope term that motion is explained by xe; ke is carried by the motion that is not linear
+//!   in s (the loading, a change of fd, the loop's own response to the noise).
 //! - **The excitation check.** ke is the ratio of a change of force to the change of
 //!   penetration that made it; the position alone cannot tell penetration from the surface
 //!   moving under the tool. While the force holds still (the arm at rest, or a move at constant
@@ -50,6 +54,11 @@ use crate::error::{Error, finite, positive};
 /// The position scale of the regressor, m: the fit works on x / X_SCALE so that its
 /// information matrix is of order 1 for penetrations of tens of micrometres.
 const X_SCALE: f64 = 1e-4;
+/// The travel scale of the slope regressor, m.
+const S_SCALE: f64 = 0.01;
+/// The prior precision on the slope (relative to one sample's), which keeps the fit determined
+/// while the tool does not travel (the slope is then 0 and plays no part).
+const SLOPE_PRIOR: f64 = 1e-9;
 
 /// How the estimator takes its samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -160,7 +169,7 @@ pub struct StiffnessEstimator {
     lambda: f64,
     /// The smoothing factor of the excitation's short-time mean.
     beta: f64,
-    /// Weighted information Σ λ^(n−i) φ φᵀ, φ = [1, (t − t_now)/memory, −(x − x_ref)/X_SCALE].
+    /// Weighted information Σ λ^(n−i) φ φᵀ, φ = [1, (s − s_now)/S_SCALE, −(x − x_ref)/X_SCALE].
     info: Matrix3<f64>,
     /// Σ λ^(n−i) φ f.
     moment: Vector3<f64>,
@@ -170,6 +179,8 @@ pub struct StiffnessEstimator {
     weight: f64,
     /// The position origin (the first sample in contact), m.
     x_ref: Option<f64>,
+    /// The travel at the last sample taken.
+    s_last: Option<f64>,
     /// Short-time mean and variance of f (the excitation check).
     f_mean: f64,
     f_var: f64,
@@ -197,6 +208,7 @@ impl StiffnessEstimator {
             ff: 0.0,
             weight: 0.0,
             x_ref: None,
+            s_last: None,
             f_mean: 0.0,
             f_var: 0.0,
             seen: 0,
@@ -221,6 +233,7 @@ impl StiffnessEstimator {
             ff: 0.0,
             weight: 0.0,
             x_ref: None,
+            s_last: None,
             f_mean: 0.0,
             f_var: 0.0,
             seen: 0,
@@ -235,10 +248,11 @@ impl StiffnessEstimator {
     }
 
     /// One sample: the measured tip position `x` along the axis (m; positive retracts, so that
-    /// the force grows as x falls) and the measured force `f` (N, positive in compression).
-    /// Returns whether the sample was taken (in contact, excited, finite).
-    pub fn update(&mut self, x: f64, f: f64) -> bool {
-        if !(x.is_finite() && f.is_finite()) || f < self.config.contact_force {
+    /// the force grows as x falls), the measured force `f` (N, positive in compression) and the
+    /// tool's travel along the surface `s` (m, see the module docs). Returns whether the sample
+    /// was taken (in contact, excited, finite).
+    pub fn update(&mut self, x: f64, f: f64, s: f64) -> bool {
+        if !(x.is_finite() && f.is_finite() && s.is_finite()) || f < self.config.contact_force {
             return false;
         }
         let x_ref = *self.x_ref.get_or_insert(x);
@@ -263,9 +277,10 @@ impl StiffnessEstimator {
             self.keep_only_stiffness();
         }
         self.idle = 0;
-        // Age the statistics by one sample (the drift regressor's origin moves to now, an exact
-        // congruence φ' = A φ), then add this sample.
-        let step = self.config.dt / self.config.memory_s;
+        // Age the statistics by one sample (the slope regressor's origin moves to this sample's
+        // travel, an exact congruence φ' = A φ), then add this sample.
+        let step = (s - *self.s_last.get_or_insert(s)) / S_SCALE;
+        self.s_last = Some(s);
         let a = Matrix3::new(1.0, 0.0, 0.0, -step, 1.0, 0.0, 0.0, 0.0, 1.0);
         let l = self.lambda;
         self.info = (a * self.info * a.transpose()) * l;
@@ -289,7 +304,9 @@ impl StiffnessEstimator {
         let Some(e) = self.estimate else {
             return;
         };
-        let Some(chol) = self.info.cholesky() else {
+        let mut info = self.info;
+        info[(1, 1)] += SLOPE_PRIOR * self.weight;
+        let Some(chol) = info.cholesky() else {
             return;
         };
         let inverse = chol.inverse();
@@ -310,7 +327,9 @@ impl StiffnessEstimator {
         if self.weight <= 3.0 {
             return None;
         }
-        let chol = self.info.cholesky()?;
+        let mut info = self.info;
+        info[(1, 1)] += SLOPE_PRIOR * self.weight;
+        let chol = info.cholesky()?;
         let theta = chol.solve(&self.moment);
         let inverse = chol.inverse();
         let residual = (self.ff - theta.dot(&self.moment)).max(0.0);

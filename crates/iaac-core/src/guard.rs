@@ -11,9 +11,10 @@
 //! 2. some ki is stable at the configured b: ki lowered to `fraction` × ki*(b)
 //!    ([`Verdict::LowerKi`]);
 //! 3. no ki ≥ 0 is stable at the configured b (a stiff surface behind a delayed, filtered
-//!    loop): b raised to the least value ≤ the ceiling at which the configured ki has the margin
-//!    ([`SampledLoop::b_floor`] at ki / fraction), or, when even the ceiling does not give it,
-//!    b at the ceiling and ki lowered to the margin there ([`Verdict::RaiseB`]);
+//!    loop): b raised, within the ceiling, to the least value at which the configured ki has the
+//!    margin ([`SampledLoop::b_floor`] at ki / fraction) divided by `fraction` — the same margin
+//!    in b — or, when even the ceiling does not give it, b at the ceiling and ki lowered to the
+//!    margin there ([`Verdict::RaiseB`]);
 //! 4. no gain set within those ranges is stable ([`Verdict::Unstable`]): the cycle stops.
 //!
 //! Only b rises and only ki falls; m, k and u_max stay. The ceiling is `b_ratio` × the configured
@@ -111,7 +112,14 @@ pub fn judge(
     let ceiling = (b_ratio * b).min(10.0 * m / lp.dt()).max(b);
     if ceiling > b {
         if let Some(floor) = lp.b_floor(m, k, probe(ceiling), 1.0, ceiling, RTOL)? {
-            return Ok(Verdict::RaiseB(with(floor.max(b), ki)));
+            // The same margin in b: the loop stays stable with b down to `fraction` of it.
+            let margin = (floor / fraction).clamp(b, ceiling);
+            let raised = if lp.is_stable(&with(margin, probe(margin)))? {
+                margin
+            } else {
+                floor.max(b)
+            };
+            return Ok(Verdict::RaiseB(with(raised, ki)));
         }
         let bound = ki_bound(ceiling)?;
         if bound > 0.0 {

@@ -28,7 +28,8 @@ fn run(ke: f64, surface: Profile, seed: u64, ki: f64) -> (f64, f64, usize) {
     let mut est = StiffnessEstimator::new(EstimatorConfig::new(DT)).unwrap();
     let (mut worst, mut confident) = (0.0_f64, 0);
     for n in 0..trace.len() {
-        est.update(trace.x[n], trace.f_measured[n]);
+        // The surface is given in time: as if passed at 10 mm/s.
+        est.update(trace.x[n], trace.f_measured[n], 0.01 * trace.t[n]);
         if let Some(e) = est.estimate()
             && e.confident
             && trace.t[n] > 1.0

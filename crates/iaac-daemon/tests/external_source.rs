@@ -31,6 +31,8 @@ source = "can"            # the force from outside (Engine::publish_force), judg
 max_age = 0.1
 [safety]
 watchdog_timeout = 60.0   # no supervisor feeds it here
+[guard]
+enabled = false           # the source reads twice the force: a surface twice as stiff to the guard
 [bus.emulator.world.surface]
 kind = "plane"
 height = -0.001

@@ -162,6 +162,10 @@ pub struct RunReport {
     pub ik_failures: u64,
     /// What the reference limit and the fd clamp did, and the gain changes the cycle refused.
     pub limits: crate::cycle::LimitCounts,
+    /// The gain guard's changes (the first [`crate::cycle::MAX_GUARD_EVENTS`]), in order.
+    pub guard_events: Vec<crate::cycle::GuardEvent>,
+    /// How many changes the guard made in all.
+    pub guard_event_count: u32,
     /// The working counter a healthy cycle returns.
     pub expected_wkc: u16,
     /// The interpolation period written to the drives (value, power of ten).
@@ -489,6 +493,8 @@ fn session(
         telemetry_dropped: rings.telemetry.dropped(),
         ik_failures: ctl.ik_failures(),
         limits: ctl.limit_counts(),
+        guard_events: ctl.guard_events().collect(),
+        guard_event_count: ctl.guard_event_count(),
         expected_wkc: layout.expected_wkc,
         interpolation: layout.interpolation,
         bus_final,

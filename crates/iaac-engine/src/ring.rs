@@ -27,7 +27,7 @@ pub use iaac_proto::{AxisGains, Command};
 /// Largest ring capacity accepted (2^22 items; a telemetry ring that size is ≈ 1.9 GB).
 pub const MAX_CAPACITY: usize = 1 << 22;
 
-/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (472 bytes), so the
+/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (720 bytes), so the
 /// supervisor can view a block of samples as a NumPy structured array with the same field
 /// order. Cartesian vectors are in the task frame, ordered x, y, z, rx, ry, rz (forces fx … tz).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -69,6 +69,23 @@ pub struct TelemetrySample {
     /// Task phase of the cycle: −1 before the task started, then the running phase's index; the
     /// number of phases once the task completed; a stop keeps the phase it interrupted.
     pub phase: i64,
+    /// The contact stiffness estimated on each guarded axis, N/m (NaN: no estimate yet, or the
+    /// axis is not guarded; docs/design.md §2.10).
+    pub ke_estimate: [f64; 6],
+    /// Its standard deviation, N/m (NaN as `ke_estimate`).
+    pub ke_sigma: [f64; 6],
+    /// The damping b in force on each axis this cycle (the law's; placeholder on axes without
+    /// force control).
+    pub gains_b: [f64; 6],
+    /// The integral gain ki in force on each axis this cycle.
+    pub gains_ki: [f64; 6],
+    /// The oscillation detector's band RMS of the force error on each guarded axis, N (0
+    /// elsewhere).
+    pub oscillation_rms: [f64; 6],
+    /// The gain guard's changes so far.
+    pub guard_events: u32,
+    /// Bit i: the estimate on axis i is confident.
+    pub ke_confident: u32,
 }
 
 /// One field of [`TelemetrySample`] as a NumPy structured dtype describes it.
@@ -90,7 +107,7 @@ impl TelemetrySample {
 
     /// The field layout, in order, so the bindings build the NumPy dtype from the struct
     /// itself instead of a second hand-kept copy. Offsets come from `offset_of!`.
-    pub const LAYOUT: [FieldLayout; 17] = {
+    pub const LAYOUT: [FieldLayout; 24] = {
         use core::mem::offset_of;
         macro_rules! f {
             ($name:ident, $dtype:literal, $count:expr) => {
@@ -120,6 +137,13 @@ impl TelemetrySample {
             f!(statuswords, "<u2", 8),
             f!(force_age_ns, "<u8", 1),
             f!(phase, "<i8", 1),
+            f!(ke_estimate, "<f8", 6),
+            f!(ke_sigma, "<f8", 6),
+            f!(gains_b, "<f8", 6),
+            f!(gains_ki, "<f8", 6),
+            f!(oscillation_rms, "<f8", 6),
+            f!(guard_events, "<u4", 1),
+            f!(ke_confident, "<u4", 1),
         ]
     };
 

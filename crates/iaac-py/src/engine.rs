@@ -22,10 +22,10 @@ use iaac_proto::{FAULT_BITS, STOP_KINDS, StopKind};
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict, PyFrozenSet, PyList, PyTuple};
 
-use crate::convert::{numbers, six, stamped_wrench_to_py};
-use crate::config::{PyRunConfig, config_error};
-use crate::errors::{engine_error, value_error};
 use crate::command::PyCommand;
+use crate::config::{PyRunConfig, config_error};
+use crate::convert::{numbers, six, stamped_wrench_to_py};
+use crate::errors::{engine_error, value_error};
 
 enum State {
     /// Validated, not started; with the reading end of the external force slot
@@ -136,6 +136,8 @@ const fn stop_kind(r: &StopReason) -> StopKind {
         StopReason::EnableTimeout { .. } => StopKind::EnableTimeout,
         StopReason::IkFailed { .. } => StopKind::IkFailed,
         StopReason::Task(_) => StopKind::Task,
+        // The guard's stops protect the arm from the surface: safety stops, named by their message.
+        StopReason::NoStableGains { .. } | StopReason::Oscillation { .. } => StopKind::Safety,
     }
 }
 
@@ -195,6 +197,20 @@ fn report_dict<'py>(py: Python<'py>, f: &Finished) -> PyResult<Bound<'py, PyDict
     limits.set_item("fd_clamped_cycles", r.limits.fd_clamped)?;
     limits.set_item("gains_refused", r.limits.gains_refused)?;
     d.set_item("limits", limits)?;
+    let guard = PyList::empty(py);
+    for e in &r.guard_events {
+        let g = PyDict::new(py);
+        g.set_item("time_s", e.at_ns as f64 * 1e-9)?;
+        g.set_item("axis", e.axis)?;
+        g.set_item("action", e.action.name())?;
+        g.set_item("ke", e.ke)?;
+        g.set_item("b", e.b)?;
+        g.set_item("ki", e.ki)?;
+        g.set_item("oscillation_rms", e.oscillation_rms)?;
+        guard.append(g)?;
+    }
+    d.set_item("guard_events", guard)?;
+    d.set_item("guard_event_count", r.guard_event_count)?;
     d.set_item("expected_wkc", r.expected_wkc)?;
     d.set_item("interpolation", (r.interpolation.0, r.interpolation.1))?;
     let bus = PyDict::new(py);

@@ -7,8 +7,8 @@ use pyo3::prelude::*;
 
 use crate::errors::{IntoPyResult, value_error};
 
-/// Least squares with forgetting on the spring f = c0 + c1 t − ke x in contact, sampled only
-/// while the force changes (docs/design.md §2.10).
+/// Least squares with forgetting on the spring f = c0 + c1 s − ke x in contact (s: the tool's
+/// travel along the surface), sampled only while the force changes (docs/design.md §2.10).
 #[pyclass(name = "StiffnessEstimator", module = "iaac._core")]
 pub struct PyStiffnessEstimator {
     inner: StiffnessEstimator,
@@ -47,28 +47,37 @@ impl PyStiffnessEstimator {
         })
     }
 
-    /// One sample: tip position x (m, positive retracts) and force f (N, positive in
-    /// compression). Returns whether it was taken.
-    fn update(&mut self, x: f64, f: f64) -> bool {
-        self.inner.update(x, f)
+    /// One sample: tip position x (m, positive retracts), force f (N, positive in compression)
+    /// and the travel along the surface s (m). Returns whether it was taken.
+    #[pyo3(signature = (x, f, s = 0.0))]
+    fn update(&mut self, x: f64, f: f64, s: f64) -> bool {
+        self.inner.update(x, f, s)
     }
 
-    /// Every sample of two equal-length arrays; the number taken.
+    /// Every sample of equal-length arrays (s: None for a tool that does not travel); the
+    /// number taken.
+    #[pyo3(signature = (x, f, s = None))]
     fn update_many(
         &mut self,
         x: PyReadonlyArray1<'_, f64>,
         f: PyReadonlyArray1<'_, f64>,
+        s: Option<PyReadonlyArray1<'_, f64>>,
     ) -> PyResult<usize> {
         let (x, f) = (x.as_slice()?, f.as_slice()?);
-        if x.len() != f.len() {
-            return Err(value_error(
-                "f",
-                format!("has {} samples; x has {}", f.len(), x.len()),
-            ));
+        let s = match &s {
+            Some(s) => Some(s.as_slice()?),
+            None => None,
+        };
+        for (name, len) in [("f", f.len()), ("s", s.map_or(x.len(), <[f64]>::len))] {
+            if len != x.len() {
+                return Err(value_error(
+                    name,
+                    format!("has {len} samples; x has {}", x.len()),
+                ));
+            }
         }
-        Ok(x.iter()
-            .zip(f)
-            .filter(|(x, f)| self.inner.update(**x, **f))
+        Ok((0..x.len())
+            .filter(|&n| self.inner.update(x[n], f[n], s.map_or(0.0, |s| s[n])))
             .count())
     }
 

@@ -143,6 +143,10 @@ class Summary:
     telemetry: dict[str, Any] = field(default_factory=dict)
     #: What the run should not have done though it went on (:func:`deadline_warning`).
     warnings: tuple[str, ...] = ()
+    #: The gain guard (docs/design.md §2.10): ``count`` (its changes, from the telemetry), and
+    #: ``events`` (the engine's report: time_s, axis, action, ke, b, ki, oscillation_rms) when
+    #: the run's report is at hand; the last ``ke_estimate`` per force axis (N/m, None if none).
+    guard: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
@@ -163,6 +167,8 @@ class Summary:
             "limits": dict(self.limits),
             "telemetry": dict(self.telemetry),
             "warnings": list(self.warnings),
+            "guard": {k: ([num(e) for e in v] if isinstance(v, list) else num(v))
+                      for k, v in self.guard.items()},
         }
         if self.force_sensor is not None:
             out["force_sensor"] = num(self.force_sensor)
@@ -193,7 +199,7 @@ class SummaryAccumulator:
         self.phase_names = list(phase_names)
         self._cols: dict[str, list[NDArray[Any]]] = {
             k: [] for k in ("cycle", "time_ns", "wake_ns", "missed", "faults", "phase",
-                            "error", "age")}
+                            "error", "age", "guard_events", "ke")}
 
     def add(self, samples: NDArray[np.void], phase: NDArray[np.int64]) -> None:
         """Adds a block; ``phase`` is each sample's phase index (−1 before the first)."""
@@ -206,7 +212,12 @@ class SummaryAccumulator:
         f = samples["wrench_filtered"][:, self.force_axes]
         fd = samples["fd"][:, self.force_axes]
         c["error"].append(np.asarray(f - fd, dtype=np.float64))
-        if "force_age_ns" in (samples.dtype.names or ()):
+        names = samples.dtype.names or ()
+        if "guard_events" in names:
+            c["guard_events"].append(np.asarray(samples["guard_events"]).astype(np.int64))
+            c["ke"].append(np.asarray(samples["ke_estimate"][-1:, self.force_axes],
+                                      dtype=np.float64))
+        if "force_age_ns" in names:
             age = np.asarray(samples["force_age_ns"])
             c["age"].append(age[age != _NO_AGE].astype(np.float64))
 
@@ -232,9 +243,11 @@ class SummaryAccumulator:
     def result(self, stop: dict[str, Any] | None = None, files: dict[str, str] | None = None,
                exit_status: int | None = None,
                force_sensor: dict[str, Any] | None = None,
-               telemetry: dict[str, Any] | None = None) -> Summary:
+               telemetry: dict[str, Any] | None = None,
+               guard_events: Sequence[dict[str, Any]] | None = None) -> Summary:
         """The summary of everything added so far (``force_sensor``: the CAN source's report,
-        ``telemetry``: what the file holds, each carried as it is)."""
+        ``telemetry``: what the file holds, each carried as it is; ``guard_events``: the
+        engine report's list of the guard's changes)."""
         cycle, t, wake = self._col("cycle"), self._col("time_ns"), self._col("wake_ns")
         missed, faults = self._col("missed"), self._col("faults")
         phase, error = self._col("phase"), self._col("error")
@@ -283,9 +296,18 @@ class SummaryAccumulator:
         limits = {"reference_limited_cycles": int(np.count_nonzero(faults & _REFERENCE_LIMITED)),
                   "fd_clamped_cycles": int(np.count_nonzero(faults & _FD_CLAMPED))}
         warning = deadline_warning(cycles.missed_deadlines, cycles.count)
+        guard: dict[str, Any] = {}
+        counts = self._col("guard_events")
+        if counts.size:
+            ke = self._cols["ke"][-1][-1] if self._cols["ke"] else []
+            guard = {"count": int(counts.max()),
+                     "ke_estimate": {_AXES[a]: float(v) for a, v in zip(self.force_axes, ke,
+                                                                          strict=True)}}
+        if guard_events is not None:
+            guard["events"] = [dict(e) for e in guard_events]
         return Summary(tuple(phases), cycles, stop, duration, dict(files or {}), exit_status,
                        force_sensor, limits, dict(telemetry or {}),
-                       () if warning is None else (warning,))
+                       () if warning is None else (warning,), guard)
 
 
 def _phase_names(rec: Recording) -> list[str]:
@@ -369,6 +391,11 @@ def render(summary: Summary, console: Console | None = None) -> None:
         ct.add_row("cycles with xr held to its motion bound / fd clamped",
                    f"{lim.get('reference_limited_cycles', 0)} / {lim.get('fd_clamped_cycles', 0)}")
     console.print(ct)
+    for e in summary.guard.get("events", []):
+        console.print(f"guard: {e['time_s']:.3f} s axis {_AXES[int(e['axis'])]} {e['action']} "
+                      f"(ke ≤ {e['ke']:.0f} N/m): b {e['b']:.4g}, ki {e['ki']:.4g}")
+    if summary.guard.get("count", 0) > len(summary.guard.get("events", [])):
+        console.print(f"guard: {summary.guard['count']} changes in all")
     for w in summary.warnings:
         console.print(f"[bold yellow]warning:[/bold yellow] {escape(w)}")
     if summary.force_sensor is not None:

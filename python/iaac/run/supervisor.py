@@ -33,7 +33,6 @@ by the engine itself, every cycle.
 from __future__ import annotations
 
 import contextlib
-import signal
 import sys
 import threading
 import time
@@ -599,8 +598,11 @@ class Supervisor:
             force_sensor = {**self._can.summary(), "age_us": self._acc.force_age_us()}
         files = {k: v for k, v in self.files.items() if k != "socket"}
         self._record(lambda w: w.flush())  # the samples on the OS before they are counted
+        report = getattr(self.engine, "report", None)
+        guard_events = report.get("guard_events") if isinstance(report, dict) else None
         summary = self._acc.result(stop, files, status, force_sensor,
-                                   telemetry=self._recording_summary())
+                                   telemetry=self._recording_summary(),
+                                   guard_events=guard_events)
         self.summary = summary
         self._close_telemetry(stop, summary, status)
         if self.options.summary:

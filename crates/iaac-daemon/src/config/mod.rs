@@ -15,6 +15,7 @@
 //!
 //! Sections: [`Bus`] (with the emulated arm, ecat-sim's own [`ecat_sim::config::Config`]),
 //! [`Cycle`], [`Arm`], [`Sensor`], [`ForceSensor`], [`Controller`], [`TaskSpec`], [`Safety`],
+//! [`Guard`],
 //! [`Telemetry`], [`Api`]. The last three and the CAN half of `[force_sensor]` are the Python
 //! supervisor's, declared here so that one parser judges the whole file.
 //!
@@ -28,8 +29,9 @@ mod cycle;
 mod engine;
 mod error;
 mod force_sensor;
-mod profile;
+mod guard;
 mod parse;
+mod profile;
 mod safety;
 mod sensor;
 mod services;
@@ -52,6 +54,7 @@ pub use error::{ConfigError, ConfigResult, MAX_MESSAGE, Range, nearest, num, pre
 pub use force_sensor::{
     CAN_FAULT_KINDS, CAN_FRAME_BITS, CAN_LOG_SUFFIXES, CAN_MAX_LOAD, CanFault, ForceSensor, Source,
 };
+pub use guard::Guard;
 pub use safety::{STUCK_SAMPLES, Safety};
 pub use sensor::Sensor;
 pub use services::{Api, AutoSeconds, MAX_COMMAND_RAMP_TIME, MAX_FLUSH_PERIOD, Telemetry};
@@ -82,6 +85,8 @@ pub struct RunConfig {
     pub task: TaskSpec,
     /// Safety limits and stops.
     pub safety: Safety,
+    /// The stiffness estimate and the gain guard.
+    pub guard: Guard,
     /// The supervisor's telemetry file.
     pub telemetry: Telemetry,
     /// The supervisor's control socket and heartbeat.
@@ -121,7 +126,11 @@ impl RunConfig {
         let text = core::str::from_utf8(bytes).map_err(|e| {
             ConfigError::new(
                 "(file)",
-                format!("a byte 0x{:02x} at offset {}", bytes[e.valid_up_to()], e.valid_up_to()),
+                format!(
+                    "a byte 0x{:02x} at offset {}",
+                    bytes[e.valid_up_to()],
+                    e.valid_up_to()
+                ),
                 "UTF-8 text (TOML)",
             )
         })?;
@@ -202,6 +211,7 @@ impl RunConfig {
         self.controller.check(self.cycle.rate())?;
         self.task.check()?;
         self.safety.check()?;
+        self.guard.check()?;
         self.telemetry.check()?;
         self.api.check()?;
         self.check_across()?;

@@ -56,6 +56,7 @@ impl Controller {
         };
         if self.law.check_sampled(axis, &params).is_ok() {
             self.start_gain_ramp(axis, params);
+            self.guard.configure(axis, params);
         } else {
             self.limits.gains_refused += 1;
         }

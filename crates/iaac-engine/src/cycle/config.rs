@@ -132,6 +132,8 @@ pub struct CycleConfig {
     /// is blended in over it), and a `SetGains` moves the gains the same way
     /// ([`super::ramp`]).
     pub command_ramp_s: f64,
+    /// The gain guard against a surface stiffer than the gains allow ([`super::guard`]).
+    pub guard: super::GuardConfig,
 }
 
 impl CycleConfig {
@@ -153,6 +155,7 @@ impl CycleConfig {
         self.safety.validate()?;
         self.validate_source()?;
         Filter::build(self)?;
+        self.guard.validate()?;
         Ok(())
     }
 

@@ -8,12 +8,13 @@ use iaac_core::profile::InlineProfile;
 use nalgebra::UnitQuaternion;
 
 use super::drives::Drives;
-use super::force::{Force, Reading};
+use super::force::{Force, Reading, feedback};
+use super::guard::Guard;
 use super::mode::{Mode, State};
 use super::ramp::{FdRamp, GainRamp};
 use super::{
-    CycleConfig, CycleInputs, CycleState, LimitCounts, MAX_PHASES, PhaseStats, StepResult, StopReason,
-    StopRecord,
+    CycleConfig, CycleInputs, CycleState, LimitCounts, MAX_PHASES, PhaseStats, StepResult,
+    StopReason, StopRecord,
 };
 use crate::JOINTS;
 use crate::cia402::Progress;
@@ -80,6 +81,8 @@ pub struct Controller {
     pub(super) contact_ns: Option<u64>,
     /// What the reference limit, the fd clamp and the gain check did.
     pub(super) limits: LimitCounts,
+    /// The stiffness estimate and the gain guard.
+    pub(super) guard: Guard,
 }
 
 impl Controller {
@@ -95,6 +98,7 @@ impl Controller {
             scales,
             task: TaskRunner::new(task, [0.0; 3]),
             law: law(&config, dt)?,
+            guard: Guard::new(config.guard, &config.axes, feedback(&config)?, dt)?,
             force: Force::new(&config)?,
             monitor: SafetyMonitor::new(config.safety.clone())?,
             drives: Drives::enabling(config.enable_timeout_cycles)?,
@@ -171,6 +175,16 @@ impl Controller {
         self.limits
     }
 
+    /// The guard's changes so far (the first [`super::MAX_GUARD_EVENTS`]), in order.
+    pub fn guard_events(&self) -> impl Iterator<Item = super::GuardEvent> + '_ {
+        self.guard.events()
+    }
+
+    /// How many changes the guard made (kept or not).
+    pub const fn guard_event_count(&self) -> u32 {
+        self.guard.count()
+    }
+
     /// Inverse-kinematics failures so far.
     pub const fn ik_failures(&self) -> u64 {
         self.ik_failures_total
@@ -184,7 +198,9 @@ impl Controller {
     /// Where the cycle stands: mode, pause, the phase and how far into it (the status).
     pub fn state(&self) -> CycleState {
         let phases = self.task.task().phases();
-        let phase = usize::try_from(self.sample_phase).ok().filter(|p| *p < phases.len());
+        let phase = usize::try_from(self.sample_phase)
+            .ok()
+            .filter(|p| *p < phases.len());
         let duration = phase.and_then(|p| match phases[p] {
             Phase::Approach { .. } => None,
             Phase::Hold { duration, .. } | Phase::Move { duration, .. } => Some(duration),
@@ -228,6 +244,7 @@ impl Controller {
         let before = self.mode();
         self.advance_mode(&drives, &reading, &flange);
         let mut warnings = self.clamp_fd();
+        self.step_guard();
         self.step_gain_ramps();
         let law_ran = self.step_law(wrench_ok);
         warnings.insert(self.update_reference(before, law_ran));

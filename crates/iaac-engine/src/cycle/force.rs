@@ -2,7 +2,8 @@
 //! (`f = sign · R_flange · R_sensor · (raw − bias)`), its filter, and the bias the tare sets.
 
 use iaac_core::Vector6;
-use iaac_core::filter::{Filter6, FirFilter6, FirLowPass, FirstOrderLowPass6};
+use iaac_core::filter::{Filter6, FirFilter6, FirLowPass, FirstOrderLowPass, FirstOrderLowPass6};
+use iaac_core::stability::Feedback;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::{CycleConfig, CycleInputs, FilterConfig, ForceSource};
@@ -50,6 +51,26 @@ impl Filter {
             Self::Fir(f) => f.reset_to(x),
         }
     }
+}
+
+/// The cycle's force filter as the stability analysis puts it in the loop's feedback (the
+/// designed taps or the smoothing factor: exactly what [`Filter::build`] runs).
+///
+/// # Errors
+/// A design the filter or the analysis refuses.
+pub(super) fn feedback(config: &CycleConfig) -> crate::Result<Feedback> {
+    let rate = 1e9 / config.period_ns as f64;
+    Ok(match config.filter {
+        FilterConfig::None => Feedback::DIRECT,
+        FilterConfig::FirstOrder { cutoff_hz } => {
+            Feedback::first_order(FirstOrderLowPass::new(cutoff_hz, rate)?.alpha())?
+        }
+        FilterConfig::Fir {
+            cutoff_hz,
+            taps,
+            window,
+        } => Feedback::fir(FirLowPass::design(cutoff_hz, rate, taps, window)?.taps())?,
+    })
 }
 
 /// This cycle's raw reading, as [`Force::read`] took it.

@@ -72,6 +72,7 @@ impl Controller {
         if self.stop.is_some() {
             faults.insert(FaultFlags::STOPPED);
         }
+        let estimates = self.guard.estimates();
         let mut statuswords = [0u16; 8];
         for (j, d) in inputs.drives.iter().enumerate() {
             statuswords[j] = d.statusword;
@@ -92,6 +93,17 @@ impl Controller {
             statuswords,
             force_age_ns: reading.age_ns.unwrap_or(u64::MAX),
             phase: self.sample_phase,
+            ke_estimate: estimates.map(|e| e.map_or(f64::NAN, |e| e.ke)),
+            ke_sigma: estimates.map(|e| e.map_or(f64::NAN, |e| e.sigma)),
+            gains_b: core::array::from_fn(|i| self.law.params(i).map_or(f64::NAN, |p| p.b)),
+            gains_ki: core::array::from_fn(|i| self.law.params(i).map_or(f64::NAN, |p| p.ki)),
+            oscillation_rms: self.guard.oscillation_rms(),
+            guard_events: self.guard.count(),
+            ke_confident: estimates
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| e.is_some_and(|e| e.confident))
+                .fold(0, |bits, (i, _)| bits | 1 << i),
             ..Default::default()
         };
         StepResult {

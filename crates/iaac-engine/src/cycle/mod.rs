@@ -54,7 +54,8 @@
 //! - `command`: the supervisor's commands;
 //! - `ramp`: how a live command comes into force — fd and the gains along a smooth transition
 //!   over `command_ramp_s`, never a step;
-//! - `counts`: per-phase force-error statistics and what the limits did.
+//! - `counts`: per-phase force-error statistics and what the limits did;
+//! - `guard`: the stiffness estimate and the gain guard (docs/design.md §2.10).
 
 mod command;
 mod config;
@@ -62,6 +63,7 @@ mod controller;
 mod counts;
 mod drives;
 mod force;
+mod guard;
 mod io;
 mod mode;
 mod ramp;
@@ -72,6 +74,7 @@ mod stop;
 pub use config::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
 pub use controller::Controller;
 pub use counts::{LimitCounts, MAX_PHASES, PhaseStats};
+pub use guard::{GuardAction, GuardConfig, GuardEvent, MAX_GUARD_EVENTS};
 pub use io::{CycleInputs, CycleOutputs, CycleState, ExternalInput, StepResult};
 pub use mode::Mode;
 pub use ramp::S_MAX;

@@ -39,6 +39,8 @@ pub(super) struct GainRamp {
     pub(super) from: AxisParams,
     pub(super) to: AxisParams,
     pub(super) t: f64,
+    /// How long it takes, s (`command_ramp_s` for a command, the guard's own for the guard's).
+    pub(super) duration: f64,
 }
 
 /// 1/u_max (0 for none), the coordinate in which the saturation moves.
@@ -96,22 +98,31 @@ impl Controller {
 
     /// Starts one axis' transition from the gains in force now to `to` (already checked).
     pub(super) fn start_gain_ramp(&mut self, axis: usize, to: AxisParams) {
+        self.start_gain_ramp_over(axis, to, self.config.command_ramp_s);
+    }
+
+    /// Starts one axis' transition from the gains in force now to `to` over `duration` s.
+    pub(super) fn start_gain_ramp_over(&mut self, axis: usize, to: AxisParams, duration: f64) {
         let Ok(from) = self.law.params(axis) else {
             return;
         };
-        self.gain_ramps[axis] = Some(GainRamp { from, to, t: 0.0 });
+        self.gain_ramps[axis] = Some(GainRamp {
+            from,
+            to,
+            t: 0.0,
+            duration,
+        });
     }
 
     /// Moves every gain transition one cycle on (before the law steps): the gains of this
     /// cycle set bumplessly; the last cycle's are exactly the commanded ones.
     pub(super) fn step_gain_ramps(&mut self) {
-        let ramp_s = self.config.command_ramp_s;
         for axis in 0..6 {
             let Some(r) = &mut self.gain_ramps[axis] else {
                 continue;
             };
             r.t += self.dt;
-            let s = smooth(r.t / ramp_s);
+            let s = smooth(r.t / r.duration);
             let params = r.at(s);
             if s >= 1.0 {
                 self.gain_ramps[axis] = None;
@@ -132,7 +143,7 @@ impl Controller {
         self.gain_ramps
             .iter()
             .flatten()
-            .map(|r| ramp_s - r.t)
+            .map(|r| r.duration - r.t)
             .fold(fd, f64::max)
             .max(0.0)
     }
@@ -144,12 +155,18 @@ mod tests {
 
     #[test]
     fn the_quintic_is_smooth_and_its_slope_bounded() {
-        assert_eq!((smooth(-1.0), smooth(0.0), smooth(1.0), smooth(2.0)), (0.0, 0.0, 1.0, 1.0));
+        assert_eq!(
+            (smooth(-1.0), smooth(0.0), smooth(1.0), smooth(2.0)),
+            (0.0, 0.0, 1.0, 1.0)
+        );
         let n = 10_000;
         let steepest = (0..n)
             .map(|i| (smooth((i + 1) as f64 / n as f64) - smooth(i as f64 / n as f64)) * n as f64)
             .fold(0.0, f64::max);
-        assert!((steepest - S_MAX).abs() < 1e-3 && steepest <= S_MAX, "{steepest}");
+        assert!(
+            (steepest - S_MAX).abs() < 1e-3 && steepest <= S_MAX,
+            "{steepest}"
+        );
     }
 
     #[test]
@@ -159,13 +176,23 @@ mod tests {
             .unwrap()
             .with_u_max(50.0)
             .unwrap();
-        let r = GainRamp { from: a, to: b, t: 0.0 };
+        let r = GainRamp {
+            from: a,
+            to: b,
+            t: 0.0,
+            duration: 1.0,
+        };
         assert_eq!(r.at(0.0).u_max, None);
         let mid = r.at(0.5);
         assert_eq!((mid.m, mid.b, mid.k, mid.ki), (1.5, 200.0, 5.0, 15.0));
         assert_eq!(mid.u_max, Some(100.0), "1/u halfway between 0 and 1/50");
         assert_eq!(r.at(1.0), b);
-        let back = GainRamp { from: b, to: a, t: 0.0 };
+        let back = GainRamp {
+            from: b,
+            to: a,
+            t: 0.0,
+            duration: 1.0,
+        };
         assert_eq!(back.at(1.0).u_max, None);
         assert_eq!(back.at(0.5).u_max, Some(100.0));
     }

@@ -50,6 +50,21 @@ pub enum StopReason {
     },
     /// The task could not go on.
     Task(TaskFailure),
+    /// The gain guard found no stable gain set within its ranges against the estimated
+    /// stiffness ([`super::guard`]).
+    NoStableGains {
+        /// The task axis.
+        axis: u8,
+        /// The stiffness judged against (the estimate's upper confidence bound), N/m.
+        ke: f64,
+    },
+    /// The force error kept oscillating after the guard halved ki.
+    Oscillation {
+        /// The task axis.
+        axis: u8,
+        /// The band RMS of the force error, N.
+        rms: f64,
+    },
 }
 
 impl core::fmt::Display for StopReason {
@@ -69,8 +84,28 @@ impl core::fmt::Display for StopReason {
             Self::Task(TaskFailure::NoContact { phase, distance }) => {
                 write!(f, "no contact in phase {phase} after {distance:.4} m")
             }
+            Self::NoStableGains { axis, ke } => write!(
+                f,
+                "gain guard: no stable gains on axis {} within the guard's ranges for a contact \
+                 stiffness up to {ke:.0} N/m",
+                axis_name(*axis)
+            ),
+            Self::Oscillation { axis, rms } => write!(
+                f,
+                "gain guard: the force on axis {} kept oscillating ({rms:.2} N RMS) after ki was \
+                 halved",
+                axis_name(*axis)
+            ),
         }
     }
+}
+
+/// A task axis' name (x, y, z, rx, ry, rz).
+fn axis_name(axis: u8) -> &'static str {
+    ["x", "y", "z", "rx", "ry", "rz"]
+        .get(usize::from(axis))
+        .copied()
+        .unwrap_or("?")
 }
 
 /// A stop as it was decided.

@@ -8,13 +8,16 @@ use std::sync::mpsc;
 
 use ecat_sim::{
     AlState, AppFault, Application, ArmDevice, Bus, Clock, EscConfig, FaultPlan, FtParams, Outcome,
-    Plane, Scene, SubDevice, SurfaceModel, VirtualClock, World, arm_devices, paper_arm,
+    Plane, Scene, SubDevice, SurfaceModel, VirtualClock, World, arm_devices,
+    arm_devices_with_encoder, paper_arm,
 };
 use iaac_core::admittance::{AxisParams, Realization};
 use iaac_core::kinematics::{JointLimits, PAPER_POSE_DEG, SrsArm, SrsGeometry};
 use iaac_engine::bringup::BusConfig;
 use iaac_engine::bus::{FrameLink, Transport};
-use iaac_engine::cycle::{CycleConfig, FilterConfig, ForceSource, SensorConfig, StopConfig};
+use iaac_engine::cycle::{
+    CycleConfig, FilterConfig, ForceSource, GuardConfig, SensorConfig, StopConfig,
+};
 use iaac_engine::engine::{ClockMode, EngineConfig};
 use iaac_engine::limiter::ReferenceLimits;
 use iaac_engine::safety::SafetyConfig;
@@ -234,6 +237,12 @@ pub struct Sim {
     pub sensor_first: bool,
     /// Points where the cycle thread waits for the test ([`rendezvous`]).
     pub rendezvous: Option<Rendezvous>,
+    /// The contact stiffness, N/m.
+    pub ke: f64,
+    /// Where the tip's base-frame x is below the first value, the stiffness is the second.
+    pub stiffness_step: Option<(f64, f64)>,
+    /// Encoder counts per joint-output turn (`None`: the drives' default).
+    pub counts_per_rev: Option<u32>,
 }
 
 impl Default for Sim {
@@ -246,6 +255,9 @@ impl Default for Sim {
             without_sensor: false,
             sensor_first: false,
             rendezvous: None,
+            ke: KE,
+            stiffness_step: None,
+            counts_per_rev: None,
         }
     }
 }
@@ -257,13 +269,18 @@ impl Sim {
         let (tx, rx) = mpsc::channel();
         let make = move || -> Box<dyn FrameLink> {
             let q0 = q0();
-            let scene = Scene::new(Box::new(paper_arm(TOOL).unwrap()), self.surface, KE).unwrap();
+            let mut scene =
+                Scene::new(Box::new(paper_arm(TOOL).unwrap()), self.surface, self.ke).unwrap();
+            if let Some((x, ke)) = self.stiffness_step {
+                scene = scene.with_stiffness_below_x(x, ke).unwrap();
+            }
             let world = World::new(scene, q0);
-            let mut devices: Vec<(usize, ArmDevice)> = arm_devices(q0, self.ft)
-                .unwrap()
-                .into_iter()
-                .enumerate()
-                .collect();
+            let devices = match self.counts_per_rev {
+                Some(c) => arm_devices_with_encoder(q0, self.ft, c),
+                None => arm_devices(q0, self.ft),
+            };
+            let mut devices: Vec<(usize, ArmDevice)> =
+                devices.unwrap().into_iter().enumerate().collect();
             if self.without_sensor {
                 devices.pop();
             }
@@ -349,6 +366,7 @@ pub fn config(task: Task) -> EngineConfig {
             ik_failures_tolerated: 10,
             autostart: true,
             command_ramp_s: 0.5,
+            guard: GuardConfig::off(),
         },
         task,
         bus: BusConfig::default(),

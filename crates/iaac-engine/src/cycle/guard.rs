@@ -1,0 +1,511 @@
+//! The gain guard in the cycle (docs/design.md §2.10): the contact stiffness estimated online on
+//! each translational force axis ([`iaac_core::estimator`]), the gains judged against the
+//! estimate's upper confidence bound at a low rate ([`iaac_core::guard::judge`]: the sampled
+//! loop with the one-sample delay and the cycle's force filter), and an oscillation detector on
+//! the force error.
+//!
+//! - Every `check_period_s` of bus time, per guarded axis with a confident estimate: the
+//!   verdict's gains become the target (ki lowered to `fraction` of the sampled bound, or b raised
+//!   within `b_ratio` × the configured b), reached along the quintic of [`super::ramp`] over
+//!   `ramp_s` — bumpless, never a step. A verdict of no stable gain set is a controlled stop.
+//!   When the estimate later allows more (a softer surface), the target moves back towards the
+//!   configured gains, never beyond them.
+//! - The oscillation detector: the unfiltered force error band-passed between 5 Hz and 0.4 × the
+//!   cycle rate (two first-order low-passes, their difference), its mean square over 50 ms; above
+//!   `oscillation_rms` for 0.2 s, or above four times it at all (a bouncing contact), it halves
+//!   ki (within the same target, so along a ramp); if the oscillation
+//!   is still there `oscillation_persist_s` after the halving, a controlled stop.
+//! - Every change is a [`GuardEvent`], kept (the first [`MAX_GUARD_EVENTS`]) for the run's report
+//!   and counted in the telemetry; the estimate and its σ are in every sample.
+//!
+//! The cost: the estimator's 3 × 3 update every cycle; one sign test per axis per check while the
+//! gains keep their margin, a search (a ki bound, about 190 sign tests, or a b floor) only when
+//! they do not. Nothing allocates, locks or logs.
+
+use iaac_core::admittance::AxisParams;
+use iaac_core::estimator::{EstimatorConfig, StiffnessEstimate, StiffnessEstimator};
+use iaac_core::guard::{Verdict, judge};
+use iaac_core::stability::{Feedback, SampledLoop};
+
+use super::controller::Controller;
+use super::stop::StopReason;
+use crate::safety::Reaction;
+
+/// Guard events kept for the report (later ones are counted, not kept).
+pub const MAX_GUARD_EVENTS: usize = 32;
+
+/// The lower edge of the oscillation detector's band, Hz.
+const BAND_LOW_HZ: f64 = 5.0;
+/// Its upper edge, as a fraction of the cycle rate.
+const BAND_HIGH_OF_RATE: f64 = 0.4;
+/// Its averaging window, s.
+const BAND_WINDOW_S: f64 = 0.05;
+/// A relative change of b or ki below this is no change of target.
+const SAME: f64 = 1e-3;
+/// A target less aggressive than the present one by less than this (relative) waits: the
+/// estimate converging on a stiffer surface moves the gains in steps, not every check.
+const CALMER_STEP: f64 = 0.02;
+/// How long the band RMS must stay above `oscillation_rms` to be an oscillation, s: the burst of
+/// a contact's first touch decays within it, a sustained oscillation does not.
+const OSCILLATION_SUSTAIN_S: f64 = 0.2;
+/// A band RMS this many times `oscillation_rms` is an oscillation at once (a contact that
+/// bounces: each impact's burst decays before it has lasted the sustain time). The first touch
+/// of a stable loop stays below it (measured on the default loop at 10 mm/s: 1.1 N against 2 N).
+const OSCILLATION_BURST: f64 = 4.0;
+/// A target less aggressive than the present one is taken at once; a more aggressive one (back
+/// towards the configured gains) only when it differs by more than this (relative), so that an
+/// estimate fluctuating within its confidence does not move the gains to and fro.
+const RESTORE_HYSTERESIS: f64 = 0.1;
+
+/// The guard's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuardConfig {
+    /// The guard runs.
+    pub enabled: bool,
+    /// ki is held to at most this fraction of the sampled bound, in (0, 1].
+    pub fraction: f64,
+    /// b may rise to this multiple of the configured b (≥ 1).
+    pub b_ratio: f64,
+    /// How often the gains are judged, s of bus time.
+    pub check_period_s: f64,
+    /// How long a change of the guard's takes to come into force, s.
+    pub ramp_s: f64,
+    /// RMS of the band-passed force error that is an oscillation, N.
+    pub oscillation_rms: f64,
+    /// How long an oscillation may persist after a halving of ki before the stop, s.
+    pub oscillation_persist_s: f64,
+}
+
+impl GuardConfig {
+    /// The guard off (every other field is then not used).
+    pub const fn off() -> Self {
+        Self {
+            enabled: false,
+            fraction: 0.5,
+            b_ratio: 1.0,
+            check_period_s: 0.01,
+            ramp_s: 0.05,
+            oscillation_rms: 1.0,
+            oscillation_persist_s: 0.5,
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// The first out of range, by name.
+    pub fn validate(&self) -> crate::Result<()> {
+        use crate::error::positive_in;
+        iaac_core::guard::check_limits(self.fraction, self.b_ratio).map_err(|e| match e {
+            iaac_core::Error::OutOfRange {
+                parameter: "fraction",
+                value,
+                allowed,
+            } => iaac_core::Error::OutOfRange {
+                parameter: "guard.fraction",
+                value,
+                allowed,
+            },
+            iaac_core::Error::OutOfRange { value, allowed, .. } => iaac_core::Error::OutOfRange {
+                parameter: "guard.b_ratio",
+                value,
+                allowed,
+            },
+            other => other,
+        })?;
+        positive_in("guard.check_period_s", self.check_period_s, "a value > 0 s")?;
+        positive_in("guard.ramp_s", self.ramp_s, "a value > 0 s")?;
+        positive_in(
+            "guard.oscillation_rms",
+            self.oscillation_rms,
+            "a value > 0 N",
+        )?;
+        positive_in(
+            "guard.oscillation_persist_s",
+            self.oscillation_persist_s,
+            "a value > 0 s",
+        )?;
+        Ok(())
+    }
+}
+
+/// What the guard did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GuardAction {
+    /// ki lowered to the margin.
+    LowerKi,
+    /// b raised (and ki held to the margin there).
+    RaiseB,
+    /// The gains moved back towards the configured ones.
+    Restore,
+    /// ki halved on an oscillation.
+    HalveKi,
+    /// No stable gain set: a controlled stop.
+    Stop,
+    /// The oscillation persisted after a halving: a controlled stop.
+    OscillationStop,
+}
+
+impl GuardAction {
+    /// Its name in the report.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::LowerKi => "lower_ki",
+            Self::RaiseB => "raise_b",
+            Self::Restore => "restore",
+            Self::HalveKi => "halve_ki",
+            Self::Stop => "stop",
+            Self::OscillationStop => "oscillation_stop",
+        }
+    }
+}
+
+/// One change the guard made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuardEvent {
+    /// Bus time, ns.
+    pub at_ns: u64,
+    /// The task axis.
+    pub axis: u8,
+    /// What it did.
+    pub action: GuardAction,
+    /// The stiffness it judged against (the upper confidence bound), N/m; NaN for an oscillation
+    /// without a confident estimate.
+    pub ke: f64,
+    /// The gains it set out to reach (the configured ones for a stop).
+    pub b: f64,
+    /// ki of that target.
+    pub ki: f64,
+    /// The band RMS of the force error then, N.
+    pub oscillation_rms: f64,
+}
+
+/// The band-passed force error's mean square.
+#[derive(Debug, Clone, Copy)]
+struct Oscillation {
+    a_low: f64,
+    a_high: f64,
+    a_ms: f64,
+    low: f64,
+    high: f64,
+    ms: f64,
+    primed: bool,
+}
+
+impl Oscillation {
+    fn new(rate_hz: f64) -> Self {
+        let alpha = |hz: f64| 1.0 - (-core::f64::consts::TAU * hz / rate_hz).exp();
+        Self {
+            a_low: alpha(BAND_LOW_HZ),
+            a_high: alpha(BAND_HIGH_OF_RATE * rate_hz),
+            a_ms: 1.0 - (-1.0 / (BAND_WINDOW_S * rate_hz)).exp(),
+            low: 0.0,
+            high: 0.0,
+            ms: 0.0,
+            primed: false,
+        }
+    }
+
+    fn step(&mut self, e: f64) -> f64 {
+        if !self.primed {
+            (self.low, self.high, self.primed) = (e, e, true);
+        }
+        self.low += self.a_low * (e - self.low);
+        self.high += self.a_high * (e - self.high);
+        let band = self.high - self.low;
+        self.ms += self.a_ms * (band * band - self.ms);
+        self.ms.sqrt()
+    }
+
+    fn restart(&mut self) {
+        self.ms = 0.0;
+    }
+}
+
+/// One guarded axis.
+#[derive(Debug, Clone, Copy)]
+struct AxisGuard {
+    estimator: StiffnessEstimator,
+    /// The gains the configuration or the last `SetGains` asked for.
+    configured: AxisParams,
+    /// The guard's target (the configured gains while it has nothing to say).
+    target: AxisParams,
+    /// ki halvings on oscillations so far.
+    halvings: i32,
+    oscillation: Oscillation,
+    rms: f64,
+    /// Since when the band RMS has been above the threshold, ns.
+    above_since_ns: Option<u64>,
+    /// Bus time of the last halving (or of a later calmer change while it persisted).
+    halved_ns: Option<u64>,
+}
+
+/// The guard of every force axis.
+pub(super) struct Guard {
+    config: GuardConfig,
+    feedback: Feedback,
+    axes: [Option<AxisGuard>; 6],
+    next_check_ns: u64,
+    /// The desired pose's path length across each axis (the travel along the surface), m, and
+    /// the desired translation it was last measured at.
+    travel: [f64; 3],
+    last_xd: Option<[f64; 3]>,
+    events: [Option<GuardEvent>; MAX_GUARD_EVENTS],
+    count: u32,
+}
+
+impl Guard {
+    /// The guard of the translational force axes of `axes` (the rotational ones unguarded: the
+    /// estimator models a translational spring), at `dt` with the cycle's filter `feedback`.
+    pub(super) fn new(
+        config: GuardConfig,
+        axes: &[Option<AxisParams>; 6],
+        feedback: Feedback,
+        dt: f64,
+    ) -> crate::Result<Self> {
+        config.validate()?;
+        let estimator = StiffnessEstimator::new(EstimatorConfig::new(dt))?;
+        let oscillation = Oscillation::new(1.0 / dt);
+        let guarded = core::array::from_fn(|i| match axes[i] {
+            Some(p) if config.enabled && i < 3 => Some(AxisGuard {
+                estimator,
+                configured: p,
+                target: p,
+                halvings: 0,
+                oscillation,
+                rms: 0.0,
+                above_since_ns: None,
+                halved_ns: None,
+            }),
+            _ => None,
+        });
+        Ok(Self {
+            config,
+            feedback,
+            axes: guarded,
+            next_check_ns: 0,
+            travel: [0.0; 3],
+            last_xd: None,
+            events: [None; MAX_GUARD_EVENTS],
+            count: 0,
+        })
+    }
+
+    /// The estimate on each axis (`None`: none, or unguarded).
+    pub(super) fn estimates(&self) -> [Option<StiffnessEstimate>; 6] {
+        core::array::from_fn(|i| self.axes[i].and_then(|a| a.estimator.estimate()))
+    }
+
+    /// The oscillation detector's band RMS on each axis (0 where unguarded).
+    pub(super) fn oscillation_rms(&self) -> [f64; 6] {
+        core::array::from_fn(|i| self.axes[i].map_or(0.0, |a| a.rms))
+    }
+
+    /// Events so far (kept and not).
+    pub(super) const fn count(&self) -> u32 {
+        self.count
+    }
+
+    /// The kept events, in order.
+    pub(super) fn events(&self) -> impl Iterator<Item = GuardEvent> + '_ {
+        self.events.iter().flatten().copied()
+    }
+
+    /// New configured gains on `axis` (a `SetGains`): the guard judges them afresh.
+    pub(super) fn configure(&mut self, axis: usize, gains: AxisParams) {
+        if let Some(a) = self.axes.get_mut(axis).and_then(Option::as_mut) {
+            a.configured = gains;
+            a.target = gains;
+            a.halvings = 0;
+            a.halved_ns = None;
+        }
+    }
+
+    fn record(&mut self, event: GuardEvent) {
+        if let Some(slot) = self.events.get_mut(self.count as usize) {
+            *slot = Some(event);
+        }
+        self.count = self.count.saturating_add(1);
+    }
+}
+
+/// Whether two gain sets are the same target (b and ki within [`SAME`]).
+fn same(a: &AxisParams, b: &AxisParams) -> bool {
+    let close = |x: f64, y: f64| (x - y).abs() <= SAME * x.abs().max(y.abs());
+    close(a.b, b.b) && close(a.ki, b.ki)
+}
+
+impl Controller {
+    /// The guard's cycle: the estimators and oscillation detectors fed with this cycle's
+    /// measured tip position and force error (while the law runs), and at the check rate the
+    /// gains judged. Before the law steps.
+    pub(super) fn step_guard(&mut self) {
+        if !(self.law_on && self.mode().force_controlled()) {
+            return;
+        }
+        if self.guard.axes.iter().all(Option::is_none) {
+            return;
+        }
+        let tip = self.config.arm.forward(&self.q).translation.vector;
+        let force = *self.force.task();
+        let now = self.now_ns;
+        let xd = [self.xd[0], self.xd[1], self.xd[2]];
+        let last = *self.guard.last_xd.get_or_insert(xd);
+        self.guard.last_xd = Some(xd);
+        for i in 0..3 {
+            let d: f64 = (0..3)
+                .filter(|&j| j != i)
+                .map(|j| (xd[j] - last[j]).powi(2))
+                .sum();
+            self.guard.travel[i] += d.sqrt();
+        }
+        let threshold = self.guard.config.oscillation_rms;
+        let mut stop = None;
+        for i in 0..3 {
+            let Some(a) = &mut self.guard.axes[i] else {
+                continue;
+            };
+            a.estimator.update(tip[i], force[i], self.guard.travel[i]);
+            a.rms = a.oscillation.step(force[i] - self.fd[i]);
+            let above = a.rms > threshold;
+            if !above {
+                a.above_since_ns = None;
+            }
+            let since = *a.above_since_ns.get_or_insert(now);
+            let sustained = above && now - since >= (OSCILLATION_SUSTAIN_S * 1e9) as u64;
+            if sustained || a.rms > OSCILLATION_BURST * threshold {
+                let persist = (self.guard.config.oscillation_persist_s * 1e9) as u64;
+                match a.halved_ns {
+                    Some(t) if now.saturating_sub(t) >= persist => {
+                        stop = Some((i, GuardAction::OscillationStop));
+                    }
+                    Some(_) => {}
+                    None => {
+                        a.halvings += 1;
+                        a.halved_ns = Some(now);
+                        a.above_since_ns = None;
+                        a.oscillation.restart();
+                        self.retarget(i, GuardAction::HalveKi);
+                    }
+                }
+            } else if let (false, Some(t)) = (above, a.halved_ns) {
+                // Quiet for the persistence time after a halving: a later oscillation may
+                // halve again.
+                let persist = (self.guard.config.oscillation_persist_s * 1e9) as u64;
+                if now.saturating_sub(t) >= persist {
+                    a.halved_ns = None;
+                }
+            }
+        }
+        if let Some((axis, action)) = stop {
+            self.guard_stop(axis, action, f64::NAN);
+            return;
+        }
+        if now >= self.guard.next_check_ns {
+            self.guard.next_check_ns = now + (self.guard.config.check_period_s * 1e9) as u64;
+            for i in 0..3 {
+                if self.guard.axes[i].is_some() {
+                    self.retarget(i, GuardAction::Restore);
+                }
+            }
+        }
+    }
+
+    /// Judges axis `axis` against its estimate's upper bound and moves towards the target if it
+    /// changed; `why` names an oscillation's halving (otherwise the change is named by what it
+    /// does).
+    fn retarget(&mut self, axis: usize, why: GuardAction) {
+        let Some(a) = self.guard.axes[axis] else {
+            return;
+        };
+        let config = self.guard.config;
+        let confident = a.estimator.estimate().filter(|e| e.confident);
+        let ke = confident.map_or(f64::NAN, |e| e.upper);
+        let mut target = match confident {
+            Some(e) => {
+                let Ok(lp) = SampledLoop::new(e.upper, self.dt, 1, &self.guard.feedback) else {
+                    return;
+                };
+                match judge(&lp, &a.configured, config.fraction, config.b_ratio) {
+                    Ok(v @ (Verdict::Keep | Verdict::LowerKi(_) | Verdict::RaiseB(_))) => {
+                        v.gains(&a.configured).unwrap_or(a.configured)
+                    }
+                    Ok(Verdict::Unstable) => {
+                        self.guard_stop(axis, GuardAction::Stop, ke);
+                        return;
+                    }
+                    Err(_) => return,
+                }
+            }
+            // Without a confident estimate only the oscillation's halvings apply, on top of
+            // what the guard last set.
+            None => a.target,
+        };
+        target.ki = target.ki.min(a.configured.ki * 0.5_f64.powi(a.halvings));
+        let calmer = target.b > a.target.b * (1.0 + CALMER_STEP)
+            || target.ki < a.target.ki * (1.0 - CALMER_STEP);
+        let bolder = target.b < a.target.b * (1.0 - RESTORE_HYSTERESIS)
+            || target.ki > a.target.ki * (1.0 + RESTORE_HYSTERESIS)
+            || (same(&target, &a.configured) && !same(&a.target, &a.configured));
+        if why != GuardAction::HalveKi && !calmer && !bolder {
+            return;
+        }
+        let action = if why == GuardAction::HalveKi {
+            why
+        } else if target.b > a.target.b * (1.0 + SAME) {
+            GuardAction::RaiseB
+        } else if target.ki < a.target.ki * (1.0 - SAME) {
+            GuardAction::LowerKi
+        } else {
+            GuardAction::Restore
+        };
+        if let Some(g) = &mut self.guard.axes[axis] {
+            g.target = target;
+            // A new remedy for an oscillation in progress: it has its persistence time to work.
+            if calmer && g.halved_ns.is_some() {
+                g.halved_ns = Some(self.now_ns);
+            }
+        }
+        let rms = a.rms;
+        self.guard.record(GuardEvent {
+            at_ns: self.now_ns,
+            axis: axis as u8,
+            action,
+            ke,
+            b: target.b,
+            ki: target.ki,
+            oscillation_rms: rms,
+        });
+        self.start_gain_ramp_over(axis, target, config.ramp_s);
+    }
+
+    /// A controlled stop by the guard (then the retract), recorded as an event.
+    fn guard_stop(&mut self, axis: usize, action: GuardAction, ke: f64) {
+        if self.stop.is_some() {
+            return;
+        }
+        let Some(a) = self.guard.axes[axis] else {
+            return;
+        };
+        self.guard.record(GuardEvent {
+            at_ns: self.now_ns,
+            axis: axis as u8,
+            action,
+            ke,
+            b: a.configured.b,
+            ki: a.configured.ki,
+            oscillation_rms: a.rms,
+        });
+        let reason = match action {
+            GuardAction::OscillationStop => StopReason::Oscillation {
+                axis: axis as u8,
+                rms: a.rms,
+            },
+            _ => StopReason::NoStableGains {
+                axis: axis as u8,
+                ke,
+            },
+        };
+        self.begin_stop(reason, Reaction::ControlledStop, true);
+    }
+}
