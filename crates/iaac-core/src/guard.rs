@@ -209,7 +209,8 @@ mod tests {
         })]
 
         /// Never more aggressive than configured; a configuration stable on the true surface
-        /// stays stable there (the guard judging at the true stiffness or above it).
+        /// stays stable there, along the ramp too (the guard judging at the true stiffness or
+        /// above it).
         #[test]
         fn the_guard_never_adds_aggression_nor_destabilizes(
             m in log_uniform(0.2, 5.0),
@@ -232,7 +233,18 @@ mod tests {
                 prop_assert!(q.check_sampled(DT).is_ok(), "{q:?}");
                 prop_assert!(guarded.is_stable(&q).unwrap(), "{verdict:?} unstable at the bound");
                 if truth.is_stable(&p).unwrap() {
-                    prop_assert!(truth.is_stable(&q).unwrap(), "{verdict:?} destabilized {p:?}");
+                    // The target and the gains along the cycle's ramp to it (a straight line).
+                    for s in [0.25, 0.5, 0.75, 1.0] {
+                        let on = AxisParams {
+                            b: p.b + s * (q.b - p.b),
+                            ki: p.ki + s * (q.ki - p.ki),
+                            ..p
+                        };
+                        prop_assert!(
+                            truth.is_stable(&on).unwrap(),
+                            "{verdict:?} destabilized {p:?} at {s} of the way"
+                        );
+                    }
                 }
             }
         }

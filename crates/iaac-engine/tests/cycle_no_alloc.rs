@@ -16,7 +16,11 @@ use std::time::Duration;
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 use iaac_engine::bringup::{BusConfig, bring_up};
 use iaac_engine::bus::{FrameLink, LinkDriver, Transport, timed_by_the_link};
-use iaac_engine::cycle::{Controller, CycleInputs, ExternalInput, ForceSource, Mode};
+use iaac_core::filter::Window;
+use iaac_engine::cycle::{
+    Controller, CycleInputs, ExternalInput, FilterConfig, ForceSource, GuardAction, GuardConfig,
+    Mode,
+};
 use iaac_engine::engine::{decode, encode, exchange};
 use iaac_core::profile::{InlineProfile, Profile};
 use iaac_engine::ring::{AxisGains, Command, ForceSample, latest_slot, telemetry_ring};
@@ -79,26 +83,53 @@ impl FrameLink for Paused {
 
 #[test]
 fn the_cycle_does_not_allocate() {
-    counted_cycles(ForceSource::EtherCat);
+    counted_cycles(ForceSource::EtherCat, false);
+}
+
+/// The same with the gain guard on, on a surface ten times stiffer than the gains were made
+/// for: the estimate, the judgements, the searches for a lower ki or a higher b and their ramps
+/// all run within the counted cycles.
+#[test]
+fn the_cycle_with_the_guard_acting_does_not_allocate() {
+    counted_cycles(ForceSource::EtherCat, true);
 }
 
 /// The same with the force from an external source: the slot's read every cycle (and, on the
 /// source's side, its publication — wait-free too) included in the count.
 #[test]
 fn the_cycle_on_an_external_source_does_not_allocate() {
-    counted_cycles(ForceSource::External);
+    counted_cycles(ForceSource::External, false);
 }
 
 /// 2500 counted cycles through contact and the force-controlled hold on `source`; the
 /// external source publishes what the EtherCAT sensor read, so both runs make contact.
-fn counted_cycles(source: ForceSource) {
+fn counted_cycles(source: ForceSource, guard: bool) {
     let mut cfg = common::config(Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap());
     cfg.cycle.force_source = source;
+    let mut sim = common::Sim::default();
+    if guard {
+        cfg.cycle.filter = FilterConfig::Fir {
+            cutoff_hz: 50.0,
+            taps: 15,
+            window: Window::Hamming,
+        };
+        cfg.cycle.guard = GuardConfig {
+            enabled: true,
+            fraction: 0.5,
+            b_ratio: 10.0,
+            check_period_s: 0.01,
+            ramp_s: 0.05,
+            oscillation_rms: 0.5,
+            oscillation_persist_s: 0.5,
+        };
+        sim.ke = 270_000.0;
+        sim.counts_per_rev = Some(1 << 24);
+    }
     if source == ForceSource::External {
         cfg.cycle.safety.source_max_age_ns = Some(5_000_000);
     }
     let (mut publish, mut slot) = latest_slot::<ForceSample>();
-    let (Transport::InProcess(make), _end) = common::Sim::default().transport() else {
+    let (Transport::InProcess(make), _end) = sim.transport() else {
         unreachable!()
     };
     let storage = PduStorage::<16, { PduStorage::element_size(1100) }>::new();
@@ -188,6 +219,13 @@ fn counted_cycles(source: ForceSource) {
         "contact made within the counted cycles"
     );
     assert!(ctl.stop_record().is_none(), "{:?}", ctl.stop_record());
+    if guard {
+        let events: Vec<_> = ctl.guard_events().map(|e| e.action).collect();
+        assert!(
+            events.contains(&GuardAction::RaiseB),
+            "the guard acted within the counted cycles: {events:?}"
+        );
+    }
     assert!(drain.len() >= 2500);
     drain.pop();
 }

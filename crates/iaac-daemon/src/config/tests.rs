@@ -275,3 +275,29 @@ fn the_command_ramp_time_is_the_tasks_loading_time_or_the_files() {
         assert!(e.to_string().contains("api.command_ramp_time"), "{bad}: {e}");
     }
 }
+
+#[test]
+fn the_guard_is_on_by_default_and_its_keys_are_refused_by_name() {
+    let d = RunConfig::default_run();
+    let g = d.engine_config().unwrap().cycle.guard;
+    assert!(g.enabled);
+    assert_eq!((g.fraction, g.b_ratio, g.check_period_s, g.ramp_s), (0.5, 10.0, 0.01, 0.05));
+    assert_eq!((g.oscillation_rms, g.oscillation_persist_s), (0.5, 0.5));
+    let off = RunConfig::from_toml("[guard]\nenabled = false\n").unwrap();
+    assert!(!off.engine_config().unwrap().cycle.guard.enabled);
+    for (key, value, allowed) in [
+        ("fraction", "0.0", "(0, 1]"),
+        ("fraction", "1.5", "(0, 1]"),
+        ("max_damping_ratio", "0.5", "[1, 100]"),
+        ("check_period", "0.0", "[0.001, 1] s"),
+        ("ramp_time", "11.0", "[0.001, 10] s"),
+        ("oscillation_rms", "-1.0", "N"),
+        ("oscillation_persist", "0.0", "[0.01, 10] s"),
+    ] {
+        let e = refused(&format!("[guard]\n{key} = {value}\n")).to_string();
+        assert!(e.starts_with(&format!("guard.{key} = ")), "{e}");
+        assert!(e.contains(allowed) && !e.contains('\n'), "{e}");
+    }
+    let e = refused("[guard]\nfractoin = 0.4\n").to_string();
+    assert!(e.contains("fraction"), "{e}");
+}
