@@ -97,7 +97,7 @@ def test_out_must_be_writable(tmp_path: Path, where: str) -> None:
 EXPECTED_FIGURES = ["fig5.png", "fig5_k0.png", "fig5_ki.png", "stability.png", "eta.png",
                     "saturation.png", "fig7.png", "fig8.png", "fig9.png", "section4_unstable.png",
                     "section4_frequency.png", "fig10.png", "fig12.png", "fig13.png",
-                    "section5_path.png", "accuracy.png"]
+                    "section5_path.png", "accuracy.png", "guard.png"]
 
 
 def test_figures_are_png_files(quick: dict[str, Any]) -> None:
@@ -693,7 +693,21 @@ def test_part_steps_match_their_advance_calls(tmp_path: Path) -> None:
         mod.run(tmp_path, True, calls.append)
         assert len(calls) == mod.steps(True), mod.__name__
     assert [key for key, _ in PARTS] == ["fig5", "stability", "saturation", "section4",
-                                         "section5", "accuracy"]
+                                         "section5", "accuracy", "guard"]
+
+
+def test_the_guard_rows_with_and_without(quick: dict[str, Any]) -> None:
+    g = quick["results"]["guard"]
+    assert g["figures"] == ["guard.png"]
+    assert "force over its limit" in g["without"]["stop"]["message"]
+    # With the guard: no force-limit stop, the peak force far below the limit.
+    assert "force over its limit" not in g["with"]["stop"]["message"], g["with"]["stop"]
+    assert g["with"]["peak_force_n"] < 25.0
+    assert g["with"]["guard_events"] and g["with"]["final_ki"] < g["gains"]["ki"]
+    assert abs(g["with"]["ke_estimate"] - g["surface_ke"]) <= 0.1 * g["surface_ke"]
+    report_md = (quick["out"] / "report.md").read_text()
+    assert "## 9. An unknown stiffness: the gain guard" in report_md
+    assert "IAAC with the guard" in report_md and "IAAC without the guard" in report_md
 
 
 BAND = {"max_abs", "rms", "mean", "samples"}

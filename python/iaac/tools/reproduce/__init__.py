@@ -4,7 +4,9 @@ One module per part: :mod:`~iaac.tools.reproduce.fig5` (the parameter study of s
 :mod:`~iaac.tools.reproduce.stability` (the bounds (21), (22), (3), (6)),
 :mod:`~iaac.tools.reproduce.saturation` ((10)), :mod:`~iaac.tools.reproduce.section4` (the simulation),
 :mod:`~iaac.tools.reproduce.section5` (the experiments on the full stack: the engine against the
-emulated arm), :mod:`~iaac.tools.reproduce.accuracy` (the calculation accuracy of (14)) and
+emulated arm), :mod:`~iaac.tools.reproduce.accuracy` (the calculation accuracy of (14)),
+:mod:`~iaac.tools.reproduce.guard` (beyond the paper: a surface stiffer than configured, with and
+without the gain guard) and
 :mod:`~iaac.tools.reproduce.report` (the writer).
 
 Each part's ``claims(results)`` is a pure function of its measured results (the JSON-ready dict
@@ -21,14 +23,24 @@ from pathlib import Path
 from typing import Any
 
 from iaac import __version__
-from iaac.tools.reproduce import accuracy, fig5, report, saturation, section4, section5, stability
+from iaac.tools.reproduce import (
+    accuracy,
+    fig5,
+    guard,
+    report,
+    saturation,
+    section4,
+    section5,
+    stability,
+)
 from iaac.tools.reproduce._common import PAPER, Claim, no_progress
 
 __all__ = ["PARTS", "all_claims", "reproduce", "total_steps"]
 
 #: The parts in report order: (results key, module).
 PARTS = (("fig5", fig5), ("stability", stability), ("saturation", saturation),
-         ("section4", section4), ("section5", section5), ("accuracy", accuracy))
+         ("section4", section4), ("section5", section5), ("accuracy", accuracy),
+         ("guard", guard))
 
 
 def total_steps(quick: bool) -> int:

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from iaac.tools.reproduce import accuracy, fig5, section4, section5, stability
+from iaac.tools.reproduce import accuracy, fig5, guard, section4, section5, stability
 from iaac.tools.reproduce._common import PAPER, Claim, citation
 
 #: Version of the results.json layout; bump it when a key changes meaning or disappears.
@@ -18,7 +18,7 @@ SCHEMA_VERSION = 2
 #: Top-level keys of results.json (tests check them).
 RESULT_KEYS = ("schema_version", "generator", "iaac_version", "paper", "quick", "elapsed_s",
                "claims", "fig5", "stability", "saturation", "section4", "section5", "accuracy",
-               "figures")
+               "guard", "figures")
 
 
 def jsonable(x: Any) -> Any:
@@ -292,6 +292,30 @@ def _accuracy_section(acc: dict[str, Any]) -> list[str]:
     ]
 
 
+def _guard_section(g: dict[str, Any]) -> list[str]:
+    gains = g["gains"]
+    return [
+        "## 9. An unknown stiffness: the gain guard (beyond the paper)",
+        "",
+        f"The paper's premise is an unknown surface, yet its bound (21) depends on ke. Configured "
+        f"for {g['configured_ke']:g} N/m (m {gains['m']:g}, b {gains['b']:g}, k 0, ki "
+        f"{gains['ki']:.1f} = {gains['ki_of_bound']:g} × the sampled bound there, no force "
+        f"filter; the configuration's check accepts it), the default task runs on a "
+        f"{g['surface_ke']:g} N/m surface ({g['encoder_counts_per_rev']} counts/rev encoders, "
+        "±0.2 N noise, virtual clock), without and with the gain guard (the stiffness estimated "
+        "online, the gains judged against its upper confidence bound by the sampled-loop "
+        "analysis, an oscillation detector). The loading starts from the contact force in the first two "
+        "rows; the third keeps the default task's loading from 0 N, whose lift-off after contact "
+        "brings the tool back under the integral's windup onto the stiff surface, which no gain "
+        "change prevents.",
+        "",
+        *_figure(g["figures"][0], "A surface ten times stiffer than configured: the force "
+                 "without and with the guard, the guard's ki, the estimate with ±3σ."),
+        guard.table(g),
+        "",
+    ]
+
+
 def markdown(r: dict[str, Any], claims: list[Claim]) -> str:
     """The whole report."""
     held = sum(c.holds for c in claims)
@@ -320,6 +344,7 @@ def markdown(r: dict[str, Any], claims: list[Claim]) -> str:
         *_section4_section(r["section4"]),
         *_section5_section(r["section5"]),
         *_accuracy_section(r["accuracy"]),
+        *(_guard_section(r["guard"]) if "guard" in r else []),
     ]
     return "\n".join(parts)
 
