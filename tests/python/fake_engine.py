@@ -32,8 +32,11 @@ SAMPLE_DTYPE = np.dtype([
     ("wrench_raw", "<f8", (6,)), ("wrench_filtered", "<f8", (6,)), ("fd", "<f8", (6,)),
     ("ex", "<f8", (6,)), ("xd", "<f8", (6,)), ("xr", "<f8", (6,)),
     ("statuswords", "<u2", (8,)), ("force_age_ns", "<u8"), ("phase", "<i8"),
+    ("ke_estimate", "<f8", (6,)), ("ke_sigma", "<f8", (6,)), ("gains_b", "<f8", (6,)),
+    ("gains_ki", "<f8", (6,)), ("oscillation_rms", "<f8", (6,)), ("guard_events", "<u4"),
+    ("ke_confident", "<u4"),
 ])
-assert SAMPLE_DTYPE.itemsize == 472, "the engine's sample is 472 bytes"
+assert SAMPLE_DTYPE.itemsize == 720, "the engine's sample is 720 bytes"
 
 #: force_age_ns of a sample without an external force source (the EtherCAT sensor).
 NO_FORCE_AGE = 2**64 - 1
@@ -332,7 +335,10 @@ class FakeEngine:
             q = np.deg2rad(np.array(cfg.bus.emulator.world.initial_deg))
             block.append((n, t_ns, wake, 20_000, missed, faults, q, q, raw, f, fd.copy(),
                           ex.copy(), xd.copy(), xr.copy(), [0x1237] * 7 + [0],
-                          NO_FORCE_AGE, len(phases) if completed else phase))
+                          NO_FORCE_AGE, len(phases) if completed else phase,
+                          # No estimate and no guard in the double: the gains in force.
+                          [math.nan] * 6, [math.nan] * 6, list(self.law.b), list(self.law.ki),
+                          [0.0] * 6, 0, 0))
             x_prev_cmd = xr.copy()
             n += 1
             done = mode == "finished"

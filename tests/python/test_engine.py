@@ -15,7 +15,8 @@ from iaac import _core
 
 LAYOUT_FIELDS = ("cycle", "time_ns", "wake_ns", "busy_ns", "missed", "faults", "q", "q_cmd",
                  "wrench_raw", "wrench_filtered", "fd", "ex", "xd", "xr", "statuswords",
-                 "force_age_ns", "phase")
+                 "force_age_ns", "phase", "ke_estimate", "ke_sigma", "gains_b", "gains_ki",
+                 "oscillation_rms", "guard_events", "ke_confident")
 
 
 def _config(**cycle: object) -> _core.RunConfig:
@@ -102,7 +103,7 @@ def test_commands_reach_the_cycle_and_a_stop_is_commanded():
 def test_the_telemetry_dtype_has_the_fields_of_the_layout():
     dt = _core.TELEMETRY_DTYPE
     assert dt.names == LAYOUT_FIELDS
-    assert dt.itemsize == 472
+    assert dt.itemsize == 720
     assert dt["force_age_ns"] == np.dtype("<u8") and dt["phase"] == np.dtype("<i8")
     assert dt["q"].shape == (7,) and dt["q"].base == np.dtype("<f8")
     assert dt["wrench_raw"].shape == (6,)

@@ -459,7 +459,7 @@ mod tests {
 
     #[test]
     fn telemetry_sample_has_no_padding_and_a_fixed_layout() {
-        assert_eq!(size_of::<TelemetrySample>(), 472);
+        assert_eq!(size_of::<TelemetrySample>(), 720);
         assert_eq!(offset_of!(TelemetrySample, missed), 32);
         assert_eq!(offset_of!(TelemetrySample, faults), 36);
         assert_eq!(offset_of!(TelemetrySample, q), 40);
@@ -469,6 +469,13 @@ mod tests {
         assert_eq!(offset_of!(TelemetrySample, statuswords), 440);
         assert_eq!(offset_of!(TelemetrySample, force_age_ns), 456);
         assert_eq!(offset_of!(TelemetrySample, phase), 464);
+        assert_eq!(offset_of!(TelemetrySample, ke_estimate), 472);
+        assert_eq!(offset_of!(TelemetrySample, ke_sigma), 520);
+        assert_eq!(offset_of!(TelemetrySample, gains_b), 568);
+        assert_eq!(offset_of!(TelemetrySample, gains_ki), 616);
+        assert_eq!(offset_of!(TelemetrySample, oscillation_rms), 664);
+        assert_eq!(offset_of!(TelemetrySample, guard_events), 712);
+        assert_eq!(offset_of!(TelemetrySample, ke_confident), 716);
         // The descriptor is contiguous and in order: each field starts where the last ended.
         let mut end = 0;
         for f in TelemetrySample::LAYOUT {
