@@ -115,3 +115,28 @@ def test_a_bad_guard_key_is_one_line_naming_key_value_and_range(tmp_path: Path) 
     assert "\n" not in line and "guard.fraction = 1.5" in line and "(0, 1]" in line, (
         line
     )
+
+
+def test_a_live_set_gains_beyond_the_margin_is_held_to_it() -> None:
+    from iaac import _core
+    from iaac.run import config
+
+    rc = config.default().with_changes({"cycle": {"clock": "virtual"}})
+    e = _core.Engine(rc.native)
+    e.start()
+    sent = False
+    chunks = []
+    while not e.finished:
+        chunks.append(e.drain())
+        st = e.state()
+        if not sent and st["phase"] == 2:
+            # ki 5 -> 40: stable (the bound is 52 1/s at 27 kN/m) but beyond half of it.
+            e.send(_core.SetGains(2, 1.0, 300.0, 0.0, 40.0, 50.0))
+            sent = True
+    report = e.join()
+    samples = np.concatenate([*chunks, e.drain()])
+    assert sent and report["stop"]["kind"] == "completed", report["stop"]
+    actions = [g["action"] for g in report["guard_events"]]
+    assert "lower_ki" in actions, report["guard_events"]
+    # Half the bound at the estimate's upper confidence bound (the estimate near 27 kN/m).
+    assert 20.0 < samples["gains_ki"][-1, 2] < 30.0, samples["gains_ki"][-1, 2]

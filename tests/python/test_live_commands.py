@@ -102,7 +102,9 @@ def test_a_profile_is_blended_in_and_then_followed() -> None:
 @pytest.mark.parametrize(("phase", "elapsed", "what"), [(1, 0.3, "loading"), (1, 1.3, "hold")])
 def test_set_gains_comes_in_along_a_transition_without_a_force_step(
         phase: int, elapsed: float, what: str) -> None:
-    rc = _config()
+    # The gain guard off: ki 40 is above its margin (half the bound), which it would hold ki to
+    # within a check period, ending the command's transition (tests/python/test_guard.py).
+    rc = _config().with_changes({"guard": {"enabled": False}})
     ramp, dt = rc.command_ramp_time, rc.dt
     # ki 5 -> 40 (stable: the bound is 52 1/s at b = 300).
     command = _core.SetGains(2, 1.0, 300.0, 0.0, 40.0, 50.0)
