@@ -1,7 +1,7 @@
 """Type stubs of the private native module ``iaac._core``. Use the public API in ``iaac``."""
 
 from collections.abc import Sequence
-from typing import Any, Literal, Self, final
+from typing import Any, Literal, Self, TypedDict, final
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -297,6 +297,27 @@ class FirstOrderLowPass:
     def step(self, x: ArrayLike) -> _Vec: ...
     def filter(self, x: ArrayLike) -> _Vec: ...
     def reset(self) -> None: ...
+
+class StiffnessEstimate(TypedDict):
+    ke: float
+    sigma: float
+    samples: float
+    confident: bool
+    upper: float
+
+class StiffnessEstimator:
+    """Least squares with forgetting on f = c0 + c1 s − ke x in contact (s: the tool's travel
+    along the surface), sampled only while the force changes (docs/design.md §2.10)."""
+
+    def __init__(self, dt: float, *, memory_s: float | None = None,
+                 contact_force: float | None = None, min_excitation: float | None = None,
+                 excitation_window_s: float | None = None, min_samples: float | None = None,
+                 max_relative_sigma: float | None = None,
+                 confidence_z: float | None = None) -> None: ...
+    def update(self, x: float, f: float, s: float = 0.0) -> bool: ...
+    def update_many(self, x: np.ndarray, f: np.ndarray, s: np.ndarray | None = None) -> int: ...
+    def reset(self) -> None: ...
+    def estimate(self) -> StiffnessEstimate | None: ...
 
 @final
 class Spring:

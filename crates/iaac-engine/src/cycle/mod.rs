@@ -57,11 +57,12 @@
 //! - `ramp`: how a live command comes into force — fd and the gains along a smooth transition
 //!   over `command_ramp_s`, never a step (the transitions' state); `ramping`: the cycle
 //!   stepping them;
-//! - `counts`: per-phase force-error statistics and what the limits did.
+//! - `counts`: per-phase force-error statistics and what the limits did;
+//! - `guard`: the stiffness estimate and the gain guard (docs/design.md §2.10).
 //!
-//! The facets of the controller (`startup`, `stopping`, `ramping`, `setpoint`, `reference`) are
-//! `impl Controller` blocks that take the types they step from the type-only modules, so no
-//! module imports one that imports it back.
+//! The facets of the controller (`startup`, `stopping`, `ramping`, `setpoint`, `reference`,
+//! `guard`) are `impl Controller` blocks that take the types they step from the type-only
+//! modules, so no module imports one that imports it back.
 
 mod command;
 mod config;
@@ -69,6 +70,7 @@ mod controller;
 mod counts;
 mod drives;
 mod force;
+mod guard;
 mod io;
 mod mode;
 mod ramp;
@@ -82,6 +84,7 @@ mod stopping;
 pub use config::{CycleConfig, FilterConfig, ForceSource, MAX_RETRACT_S, SensorConfig, StopConfig};
 pub use controller::Controller;
 pub use counts::{LimitCounts, MAX_PHASES, PhaseStats};
+pub use guard::{GuardAction, GuardConfig, GuardEvent, MAX_GUARD_EVENTS};
 pub use io::{CycleInputs, CycleOutputs, CycleState, ExternalInput, StepResult};
 pub use mode::Mode;
 pub use ramp::S_MAX;

@@ -38,6 +38,8 @@ pub(super) struct GainRamp {
     pub(super) from: AxisParams,
     pub(super) to: AxisParams,
     pub(super) t: f64,
+    /// How long it takes, s (`command_ramp_s` for a command, the guard's own for the guard's).
+    pub(super) duration: f64,
 }
 
 /// 1/u_max (0 for none), the coordinate in which the saturation moves.
@@ -100,6 +102,7 @@ mod tests {
             from: a,
             to: b,
             t: 0.0,
+            duration: 1.0,
         };
         assert_eq!(r.at(0.0).u_max, None);
         let mid = r.at(0.5);
@@ -110,6 +113,7 @@ mod tests {
             from: b,
             to: a,
             t: 0.0,
+            duration: 1.0,
         };
         assert_eq!(back.at(1.0).u_max, None);
         assert_eq!(back.at(0.5).u_max, Some(100.0));

@@ -32,22 +32,31 @@ impl Controller {
 
     /// Starts one axis' transition from the gains in force now to `to` (already checked).
     pub(super) fn start_gain_ramp(&mut self, axis: usize, to: AxisParams) {
+        self.start_gain_ramp_over(axis, to, self.config.command_ramp_s);
+    }
+
+    /// Starts one axis' transition from the gains in force now to `to` over `duration` s.
+    pub(super) fn start_gain_ramp_over(&mut self, axis: usize, to: AxisParams, duration: f64) {
         let Ok(from) = self.law.params(axis) else {
             return;
         };
-        self.gain_ramps[axis] = Some(GainRamp { from, to, t: 0.0 });
+        self.gain_ramps[axis] = Some(GainRamp {
+            from,
+            to,
+            t: 0.0,
+            duration,
+        });
     }
 
     /// Moves every gain transition one cycle on (before the law steps): the gains of this
     /// cycle set bumplessly; the last cycle's are exactly the commanded ones.
     pub(super) fn step_gain_ramps(&mut self) {
-        let ramp_s = self.config.command_ramp_s;
         for axis in 0..6 {
             let Some(r) = &mut self.gain_ramps[axis] else {
                 continue;
             };
             r.t += self.dt;
-            let s = smooth(r.t / ramp_s);
+            let s = smooth(r.t / r.duration);
             let params = r.at(s);
             if s >= 1.0 {
                 self.gain_ramps[axis] = None;
@@ -68,7 +77,7 @@ impl Controller {
         self.gain_ramps
             .iter()
             .flatten()
-            .map(|r| ramp_s - r.t)
+            .map(|r| r.duration - r.t)
             .fold(fd, f64::max)
             .max(0.0)
     }

@@ -65,6 +65,7 @@ pub(super) fn config() -> CycleConfig {
         ik_failures_tolerated: 5,
         autostart: true,
         command_ramp_s: 0.5,
+        guard: super::GuardConfig::off(),
     }
 }
 
