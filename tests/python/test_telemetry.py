@@ -391,7 +391,7 @@ def test_every_message_of_a_default_run_is_valid_against_its_schema(tmp_path: Pa
         }
     # Units in the descriptions: every leaf of the sample and of the event/stop records.
     for fld in schemas.SAMPLE_FIELDS:
-        assert re.search(r"\b(ns|rad|N|m|count|bit mask|16-bit|index)\b", fld.description), fld
+        assert re.search(r"\b(ns|rad|N|m|1/s|count|bit mask|16-bit|index)\b", fld.description), fld
     js = schemas.json_schemas(config.default().to_dict())
     for key in ("phase", "event", "stop", "config"):
         assert all("description" in p for p in js[key]["properties"].values()), key

@@ -70,7 +70,8 @@ pub struct TelemetrySample {
     /// number of phases once the task completed; a stop keeps the phase it interrupted.
     pub phase: i64,
     /// The contact stiffness estimated on each guarded axis, N/m (NaN: no estimate yet, or the
-    /// axis is not guarded; docs/design.md §2.10).
+    /// axis is not guarded; docs/design.md §2.10), as of the guard's last check (it and the
+    /// band RMS are held between checks).
     pub ke_estimate: [f64; 6],
     /// Its standard deviation, N/m (NaN as `ke_estimate`).
     pub ke_sigma: [f64; 6],

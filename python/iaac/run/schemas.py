@@ -172,6 +172,33 @@ SAMPLE_FIELDS: tuple[SampleField, ...] = (
         "index (see /iaac/phase); the number of phases once the task completed; a stop "
         "keeps the phase it interrupted.",
     ),
+    SampleField(
+        "ke_estimate",
+        "<f8",
+        6,
+        "double",
+        "The contact stiffness estimated on each guarded axis, N/m (NaN: no estimate yet, "
+        "or the axis is not guarded); " + _TASK + "; as of the gain guard's last check "
+        "(every guard.check_period), held between checks.",
+    ),
+    SampleField("ke_sigma", "<f8", 6, "double",
+                "The estimate's standard deviation, N/m (NaN as ke_estimate)."),
+    SampleField("gains_b", "<f8", 6, "double",
+                "The damping b in force on each axis this cycle, N·s/m (the law's)."),
+    SampleField("gains_ki", "<f8", 6, "double",
+                "The integral gain ki in force on each axis this cycle, 1/s."),
+    SampleField(
+        "oscillation_rms",
+        "<f8",
+        6,
+        "double",
+        "The gain guard's oscillation detector: the force error's band RMS on each guarded "
+        "axis, N (0 elsewhere), as of the guard's last check.",
+    ),
+    SampleField("guard_events", "<u4", 0, "fixed32",
+                "The gain guard's changes so far this run (count)."),
+    SampleField("ke_confident", "<u4", 0, "fixed32",
+                "Bit i set: the stiffness estimate on axis i is confident (bit mask)."),
 )
 
 #: Fields the writer derives for the viewers (a plot of a message path cannot subtract two

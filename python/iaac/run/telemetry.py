@@ -187,7 +187,7 @@ class TelemetryWriter:
         start_unix_ns: int | None = None,
         live: LiveSink | None = None,
         scene_rate_hz: float = 30.0,
-        compression_level: int = 5,
+        compression_level: int = 9,
     ) -> None:
         if not (isinstance(flush_period, (int, float)) and 0.0 < flush_period <= 1.0):
             raise ValueError(f"flush_period = {flush_period!r} is out of range; allowed: (0, 1] s")

@@ -252,6 +252,18 @@ pub(super) struct Guard {
     last_xd: Option<[f64; 3]>,
     events: [Option<GuardEvent>; MAX_GUARD_EVENTS],
     count: u32,
+    /// What the telemetry shows: the estimates and the band RMS as of the last check, held
+    /// between checks (the guard acts on nothing finer, and a value held compresses to nothing).
+    shown: Shown,
+}
+
+/// The guard's state as of its last check, for the telemetry sample.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Shown {
+    /// The estimate on each axis (`None`: none yet, or unguarded).
+    pub(super) estimates: [Option<StiffnessEstimate>; 6],
+    /// The oscillation detector's band RMS on each axis (0 where unguarded).
+    pub(super) rms: [f64; 6],
 }
 
 impl Guard {
@@ -288,7 +300,16 @@ impl Guard {
             last_xd: None,
             events: [None; MAX_GUARD_EVENTS],
             count: 0,
+            shown: Shown {
+                estimates: [None; 6],
+                rms: [0.0; 6],
+            },
         })
+    }
+
+    /// The estimates and band RMS as of the last check (what the telemetry records).
+    pub(super) const fn shown(&self) -> &Shown {
+        &self.shown
     }
 
     /// The estimate on each axis (`None`: none, or unguarded).
@@ -403,6 +424,10 @@ impl Controller {
         }
         if now >= self.guard.next_check_ns {
             self.guard.next_check_ns = now + (self.guard.config.check_period_s * 1e9) as u64;
+            self.guard.shown = Shown {
+                estimates: self.guard.estimates(),
+                rms: self.guard.oscillation_rms(),
+            };
             for i in 0..3 {
                 if self.guard.axes[i].is_some() {
                     self.retarget(i, GuardAction::Restore);

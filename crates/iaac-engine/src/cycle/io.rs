@@ -72,7 +72,9 @@ impl Controller {
         if self.stop.is_some() {
             faults.insert(FaultFlags::STOPPED);
         }
-        let estimates = self.guard.estimates();
+        // The guard's state as of its last check, held between checks.
+        let shown = *self.guard.shown();
+        let estimates = shown.estimates;
         let mut statuswords = [0u16; 8];
         for (j, d) in inputs.drives.iter().enumerate() {
             statuswords[j] = d.statusword;
@@ -97,7 +99,7 @@ impl Controller {
             ke_sigma: estimates.map(|e| e.map_or(f64::NAN, |e| e.sigma)),
             gains_b: core::array::from_fn(|i| self.law.params(i).map_or(f64::NAN, |p| p.b)),
             gains_ki: core::array::from_fn(|i| self.law.params(i).map_or(f64::NAN, |p| p.ki)),
-            oscillation_rms: self.guard.oscillation_rms(),
+            oscillation_rms: shown.rms,
             guard_events: self.guard.count(),
             ke_confident: estimates
                 .iter()
