@@ -16,7 +16,11 @@
 //!   ki (within the same target, so along a ramp); if the oscillation
 //!   is still there `oscillation_persist_s` after the halving, a controlled stop.
 //! - Every change is a [`GuardEvent`], kept (the first [`MAX_GUARD_EVENTS`]) for the run's report
-//!   and counted in the telemetry; the estimate and its σ are in every sample.
+//!   and counted in the telemetry; the estimate and its σ are in every sample, as of the last
+//!   check.
+//!
+//! This module holds the guard's state and its pieces; the cycle steps it in
+//! [`super::guarding`].
 //!
 //! The cost: the estimator's 3 × 3 update every cycle; one sign test per axis per check while the
 //! gains keep their margin, a search (a ki bound, about 190 sign tests, or a b floor) only when
@@ -24,38 +28,33 @@
 
 use iaac_core::admittance::AxisParams;
 use iaac_core::estimator::{EstimatorConfig, StiffnessEstimate, StiffnessEstimator};
-use iaac_core::guard::{Verdict, judge};
-use iaac_core::stability::{Feedback, SampledLoop};
-
-use super::controller::Controller;
-use super::stop::StopReason;
-use crate::safety::Reaction;
+use iaac_core::stability::Feedback;
 
 /// Guard events kept for the report (later ones are counted, not kept).
 pub const MAX_GUARD_EVENTS: usize = 32;
 
 /// The lower edge of the oscillation detector's band, Hz.
-const BAND_LOW_HZ: f64 = 5.0;
+pub(super) const BAND_LOW_HZ: f64 = 5.0;
 /// Its upper edge, as a fraction of the cycle rate.
-const BAND_HIGH_OF_RATE: f64 = 0.4;
+pub(super) const BAND_HIGH_OF_RATE: f64 = 0.4;
 /// Its averaging window, s.
-const BAND_WINDOW_S: f64 = 0.05;
+pub(super) const BAND_WINDOW_S: f64 = 0.05;
 /// A relative change of b or ki below this is no change of target.
-const SAME: f64 = 1e-3;
+pub(super) const SAME: f64 = 1e-3;
 /// A target less aggressive than the present one by less than this (relative) waits: the
 /// estimate converging on a stiffer surface moves the gains in steps, not every check.
-const CALMER_STEP: f64 = 0.02;
+pub(super) const CALMER_STEP: f64 = 0.02;
 /// How long the band RMS must stay above `oscillation_rms` to be an oscillation, s: the burst of
 /// a contact's first touch decays within it, a sustained oscillation does not.
-const OSCILLATION_SUSTAIN_S: f64 = 0.2;
+pub(super) const OSCILLATION_SUSTAIN_S: f64 = 0.2;
 /// A band RMS this many times `oscillation_rms` is an oscillation at once (a contact that
 /// bounces: each impact's burst decays before it has lasted the sustain time). The first touch
 /// of a stable loop stays below it (measured on the default loop at 10 mm/s: 1.1 N against 2 N).
-const OSCILLATION_BURST: f64 = 4.0;
+pub(super) const OSCILLATION_BURST: f64 = 4.0;
 /// A target less aggressive than the present one is taken at once; a more aggressive one (back
 /// towards the configured gains) only when it differs by more than this (relative), so that an
 /// estimate fluctuating within its confidence does not move the gains to and fro.
-const RESTORE_HYSTERESIS: f64 = 0.1;
+pub(super) const RESTORE_HYSTERESIS: f64 = 0.1;
 
 /// The guard's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -182,14 +181,14 @@ pub struct GuardEvent {
 
 /// The band-passed force error's mean square.
 #[derive(Debug, Clone, Copy)]
-struct Oscillation {
-    a_low: f64,
-    a_high: f64,
-    a_ms: f64,
-    low: f64,
-    high: f64,
-    ms: f64,
-    primed: bool,
+pub(super) struct Oscillation {
+    pub(super) a_low: f64,
+    pub(super) a_high: f64,
+    pub(super) a_ms: f64,
+    pub(super) low: f64,
+    pub(super) high: f64,
+    pub(super) ms: f64,
+    pub(super) primed: bool,
 }
 
 impl Oscillation {
@@ -206,7 +205,7 @@ impl Oscillation {
         }
     }
 
-    fn step(&mut self, e: f64) -> f64 {
+    pub(super) fn step(&mut self, e: f64) -> f64 {
         if !self.primed {
             (self.low, self.high, self.primed) = (e, e, true);
         }
@@ -217,44 +216,44 @@ impl Oscillation {
         self.ms.sqrt()
     }
 
-    fn restart(&mut self) {
+    pub(super) fn restart(&mut self) {
         self.ms = 0.0;
     }
 }
 
 /// One guarded axis.
 #[derive(Debug, Clone, Copy)]
-struct AxisGuard {
-    estimator: StiffnessEstimator,
+pub(super) struct AxisGuard {
+    pub(super) estimator: StiffnessEstimator,
     /// The gains the configuration or the last `SetGains` asked for.
-    configured: AxisParams,
+    pub(super) configured: AxisParams,
     /// The guard's target (the configured gains while it has nothing to say).
-    target: AxisParams,
+    pub(super) target: AxisParams,
     /// ki halvings on oscillations so far.
-    halvings: i32,
-    oscillation: Oscillation,
-    rms: f64,
+    pub(super) halvings: i32,
+    pub(super) oscillation: Oscillation,
+    pub(super) rms: f64,
     /// Since when the band RMS has been above the threshold, ns.
-    above_since_ns: Option<u64>,
+    pub(super) above_since_ns: Option<u64>,
     /// Bus time of the last halving (or of a later calmer change while it persisted).
-    halved_ns: Option<u64>,
+    pub(super) halved_ns: Option<u64>,
 }
 
 /// The guard of every force axis.
 pub(super) struct Guard {
-    config: GuardConfig,
-    feedback: Feedback,
-    axes: [Option<AxisGuard>; 6],
-    next_check_ns: u64,
+    pub(super) config: GuardConfig,
+    pub(super) feedback: Feedback,
+    pub(super) axes: [Option<AxisGuard>; 6],
+    pub(super) next_check_ns: u64,
     /// The desired pose's path length across each axis (the travel along the surface), m, and
     /// the desired translation it was last measured at.
-    travel: [f64; 3],
-    last_xd: Option<[f64; 3]>,
-    events: [Option<GuardEvent>; MAX_GUARD_EVENTS],
-    count: u32,
+    pub(super) travel: [f64; 3],
+    pub(super) last_xd: Option<[f64; 3]>,
+    pub(super) events: [Option<GuardEvent>; MAX_GUARD_EVENTS],
+    pub(super) count: u32,
     /// What the telemetry shows: the estimates and the band RMS as of the last check, held
     /// between checks (the guard acts on nothing finer, and a value held compresses to nothing).
-    shown: Shown,
+    pub(super) shown: Shown,
 }
 
 /// The guard's state as of its last check, for the telemetry sample.
@@ -342,7 +341,7 @@ impl Guard {
         }
     }
 
-    fn record(&mut self, event: GuardEvent) {
+    pub(super) fn record(&mut self, event: GuardEvent) {
         if let Some(slot) = self.events.get_mut(self.count as usize) {
             *slot = Some(event);
         }
@@ -351,186 +350,7 @@ impl Guard {
 }
 
 /// Whether two gain sets are the same target (b and ki within [`SAME`]).
-fn same(a: &AxisParams, b: &AxisParams) -> bool {
+pub(super) fn same(a: &AxisParams, b: &AxisParams) -> bool {
     let close = |x: f64, y: f64| (x - y).abs() <= SAME * x.abs().max(y.abs());
     close(a.b, b.b) && close(a.ki, b.ki)
-}
-
-impl Controller {
-    /// The guard's cycle: the estimators and oscillation detectors fed with this cycle's
-    /// measured tip position and force error (while the law runs), and at the check rate the
-    /// gains judged. Before the law steps.
-    pub(super) fn step_guard(&mut self) {
-        if !(self.law_on && self.mode().force_controlled()) {
-            return;
-        }
-        if self.guard.axes.iter().all(Option::is_none) {
-            return;
-        }
-        let tip = self.config.arm.forward(&self.q).translation.vector;
-        let force = *self.force.task();
-        let now = self.now_ns;
-        let xd = [self.xd[0], self.xd[1], self.xd[2]];
-        let last = *self.guard.last_xd.get_or_insert(xd);
-        self.guard.last_xd = Some(xd);
-        for i in 0..3 {
-            let d: f64 = (0..3)
-                .filter(|&j| j != i)
-                .map(|j| (xd[j] - last[j]).powi(2))
-                .sum();
-            self.guard.travel[i] += d.sqrt();
-        }
-        let threshold = self.guard.config.oscillation_rms;
-        let mut stop = None;
-        for i in 0..3 {
-            let Some(a) = &mut self.guard.axes[i] else {
-                continue;
-            };
-            a.estimator.update(tip[i], force[i], self.guard.travel[i]);
-            a.rms = a.oscillation.step(force[i] - self.fd[i]);
-            let above = a.rms > threshold;
-            if !above {
-                a.above_since_ns = None;
-            }
-            let since = *a.above_since_ns.get_or_insert(now);
-            let sustained = above && now - since >= (OSCILLATION_SUSTAIN_S * 1e9) as u64;
-            if sustained || a.rms > OSCILLATION_BURST * threshold {
-                let persist = (self.guard.config.oscillation_persist_s * 1e9) as u64;
-                match a.halved_ns {
-                    Some(t) if now.saturating_sub(t) >= persist => {
-                        stop = Some((i, GuardAction::OscillationStop));
-                    }
-                    Some(_) => {}
-                    None => {
-                        a.halvings += 1;
-                        a.halved_ns = Some(now);
-                        a.above_since_ns = None;
-                        a.oscillation.restart();
-                        self.retarget(i, GuardAction::HalveKi);
-                    }
-                }
-            } else if let (false, Some(t)) = (above, a.halved_ns) {
-                // Quiet for the persistence time after a halving: a later oscillation may
-                // halve again.
-                let persist = (self.guard.config.oscillation_persist_s * 1e9) as u64;
-                if now.saturating_sub(t) >= persist {
-                    a.halved_ns = None;
-                }
-            }
-        }
-        if let Some((axis, action)) = stop {
-            self.guard_stop(axis, action, f64::NAN);
-            return;
-        }
-        if now >= self.guard.next_check_ns {
-            self.guard.next_check_ns = now + (self.guard.config.check_period_s * 1e9) as u64;
-            self.guard.shown = Shown {
-                estimates: self.guard.estimates(),
-                rms: self.guard.oscillation_rms(),
-            };
-            for i in 0..3 {
-                if self.guard.axes[i].is_some() {
-                    self.retarget(i, GuardAction::Restore);
-                }
-            }
-        }
-    }
-
-    /// Judges axis `axis` against its estimate's upper bound and moves towards the target if it
-    /// changed; `why` names an oscillation's halving (otherwise the change is named by what it
-    /// does).
-    fn retarget(&mut self, axis: usize, why: GuardAction) {
-        let Some(a) = self.guard.axes[axis] else {
-            return;
-        };
-        let config = self.guard.config;
-        let confident = a.estimator.estimate().filter(|e| e.confident);
-        let ke = confident.map_or(f64::NAN, |e| e.upper);
-        let mut target = match confident {
-            Some(e) => {
-                let Ok(lp) = SampledLoop::new(e.upper, self.dt, 1, &self.guard.feedback) else {
-                    return;
-                };
-                match judge(&lp, &a.configured, config.fraction, config.b_ratio) {
-                    Ok(v @ (Verdict::Keep | Verdict::LowerKi(_) | Verdict::RaiseB(_))) => {
-                        v.gains(&a.configured).unwrap_or(a.configured)
-                    }
-                    Ok(Verdict::Unstable) => {
-                        self.guard_stop(axis, GuardAction::Stop, ke);
-                        return;
-                    }
-                    Err(_) => return,
-                }
-            }
-            // Without a confident estimate only the oscillation's halvings apply, on top of
-            // what the guard last set.
-            None => a.target,
-        };
-        target.ki = target.ki.min(a.configured.ki * 0.5_f64.powi(a.halvings));
-        let calmer = target.b > a.target.b * (1.0 + CALMER_STEP)
-            || target.ki < a.target.ki * (1.0 - CALMER_STEP);
-        let bolder = target.b < a.target.b * (1.0 - RESTORE_HYSTERESIS)
-            || target.ki > a.target.ki * (1.0 + RESTORE_HYSTERESIS)
-            || (same(&target, &a.configured) && !same(&a.target, &a.configured));
-        if why != GuardAction::HalveKi && !calmer && !bolder {
-            return;
-        }
-        let action = if why == GuardAction::HalveKi {
-            why
-        } else if target.b > a.target.b * (1.0 + SAME) {
-            GuardAction::RaiseB
-        } else if target.ki < a.target.ki * (1.0 - SAME) {
-            GuardAction::LowerKi
-        } else {
-            GuardAction::Restore
-        };
-        if let Some(g) = &mut self.guard.axes[axis] {
-            g.target = target;
-            // A new remedy for an oscillation in progress: it has its persistence time to work.
-            if calmer && g.halved_ns.is_some() {
-                g.halved_ns = Some(self.now_ns);
-            }
-        }
-        let rms = a.rms;
-        self.guard.record(GuardEvent {
-            at_ns: self.now_ns,
-            axis: axis as u8,
-            action,
-            ke,
-            b: target.b,
-            ki: target.ki,
-            oscillation_rms: rms,
-        });
-        self.start_gain_ramp_over(axis, target, config.ramp_s);
-    }
-
-    /// A controlled stop by the guard (then the retract), recorded as an event.
-    fn guard_stop(&mut self, axis: usize, action: GuardAction, ke: f64) {
-        if self.stop.is_some() {
-            return;
-        }
-        let Some(a) = self.guard.axes[axis] else {
-            return;
-        };
-        self.guard.record(GuardEvent {
-            at_ns: self.now_ns,
-            axis: axis as u8,
-            action,
-            ke,
-            b: a.configured.b,
-            ki: a.configured.ki,
-            oscillation_rms: a.rms,
-        });
-        let reason = match action {
-            GuardAction::OscillationStop => StopReason::Oscillation {
-                axis: axis as u8,
-                rms: a.rms,
-            },
-            _ => StopReason::NoStableGains {
-                axis: axis as u8,
-                ke,
-            },
-        };
-        self.begin_stop(reason, Reaction::ControlledStop, true);
-    }
 }

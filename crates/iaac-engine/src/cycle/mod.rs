@@ -71,6 +71,7 @@ mod counts;
 mod drives;
 mod force;
 mod guard;
+mod guarding;
 mod io;
 mod mode;
 mod ramp;
