@@ -68,8 +68,9 @@ class FakeEngine:
 
     ``pace``: run cycles in real time (sleeping to each block of deadlines) instead of lock-step;
     a virtual-clock run is as fast as it goes. ``autostart``: start the task without a Start.
-    ``watchdog``: stop when no heartbeat came for the watchdog time (wall clock); off for tests
-    that drive the fake without a supervisor.
+    ``watchdog``: stop when no heartbeat came for the watchdog time (wall clock) on the real-time
+    clock, as the engine does (a virtual clock has none); off for tests that drive the fake
+    without a supervisor.
     """
 
     def __init__(self, config: Config, *, inject: Inject | None = None, pace: bool | None = None,
@@ -81,7 +82,7 @@ class FakeEngine:
         self.autostart = autostart
         self.block = block
         self.start_error = start_error
-        self.watchdog = watchdog
+        self.watchdog = watchdog and config.cycle.clock == "realtime"
         self.dt = config.dt
         c = config.controller
         self.axis = config.force_axis

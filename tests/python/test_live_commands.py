@@ -24,8 +24,14 @@ S_MAX = 15 / 8
 
 
 def _config(ramp: Any = "auto") -> config.Config:
-    return config.default().with_changes({"cycle": {"clock": "virtual"},
-                                          "api": {"command_ramp_time": ramp}})
+    """The default task on the virtual clock, its hold 20 s instead of 2: the engine runs far
+    ahead of the wall clock, and the test's polling must find the hold 1.3 s in on a loaded
+    host (its loading, 1 s, and so the "auto" ramp are unchanged)."""
+    default = config.default()
+    phases = [p.to_dict() for p in default.task.phases]
+    phases[1]["duration"] = 20.0
+    return default.with_changes({"cycle": {"clock": "virtual"},
+                                 "api": {"command_ramp_time": ramp}, "task": {"phases": phases}})
 
 
 def _run(rc: config.Config, command: _core.Command, phase: int, elapsed: float
@@ -158,8 +164,9 @@ def test_status_says_paused_and_how_far_into_its_phase_the_task_is() -> None:
 
     st = until(lambda s: s["phase"] == 1 and s["phase_elapsed"] >= 0.5, "the hold")
     assert st["mode"] == "running" and st["paused"] is False
-    assert st["phase_duration"] == 2.0
-    assert st["phase_progress"] == pytest.approx(st["phase_elapsed"] / 2.0)
+    hold = rc.task.phases[1].duration
+    assert st["phase_duration"] == hold
+    assert st["phase_progress"] == pytest.approx(st["phase_elapsed"] / hold)
     engine.send(_core.Pause())
     st = until(lambda s: s["paused"], "the pause")
     assert st["mode"] == "paused" and st["phase"] == 1
@@ -167,7 +174,7 @@ def test_status_says_paused_and_how_far_into_its_phase_the_task_is() -> None:
     later = until(lambda s: s["time_ns"] > st["time_ns"] + 200_000_000, "200 ms paused")
     assert later["mode"] == "paused"
     assert later["phase_elapsed"] == st["phase_elapsed"] and later["phase"] == 1
-    assert 0.25 < later["phase_progress"] < 1.0
+    assert 0.5 / hold <= later["phase_progress"] < 1.0
     engine.send(_core.Start())
     resumed = until(lambda s: not s["paused"] and s["phase_elapsed"] > later["phase_elapsed"],
                     "the task going on")

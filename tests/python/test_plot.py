@@ -116,6 +116,10 @@ def test_iaac_plot_refuses_an_out_it_cannot_write_in_one_line(
 
 
 def test_a_damaged_chunk_is_a_one_line_refusal_not_a_traceback(tmp_path: Path) -> None:
+    """A damaged sector inside a chunk's zstd data: zstd either refuses the chunk (the reading
+    ends there: the plot of what came before, said to be cut short) or decompresses damaged
+    bytes (the sample's layout check refuses the file in one line naming FILE). Which one
+    depends on where in zstd's stream the damage falls; neither is a traceback."""
     src = recording(tmp_path / "run.mcap", [(0, 3000)])
     with open(src, "rb") as f:
         summary = make_reader(f).get_summary()
@@ -131,6 +135,12 @@ def test_a_damaged_chunk_is_a_one_line_refusal_not_a_traceback(tmp_path: Path) -
         text=True,
         check=False,
     )
+    assert "Traceback" not in r.stdout + r.stderr
+    if r.returncode == 0:
+        assert "(the recording was cut short)" in r.stdout, r.stdout
+        kept = int(r.stdout.split(": ", 1)[1].split(" samples", 1)[0])
+        assert 0 < kept <= 1500, "what came before the damaged chunk, no more"
+        return
     assert r.returncode == 2, r.stdout + r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and f"FILE = {str(src)!r}" in lines[0], r.stderr
