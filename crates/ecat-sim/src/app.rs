@@ -67,6 +67,51 @@ pub trait Application {
         let _ = fault;
         false
     }
+
+    /// PRE-OP → SAFE-OP: the MainDevice's DC sync setup (the ESC's sync unit registers); return
+    /// `Err(al_status_code)` to refuse it (0x0030 invalid DC SYNC configuration, 0x0035 DC
+    /// invalid sync cycle time, …). By default an application runs free and accepts any setup
+    /// that leaves SYNC0 off.
+    fn check_sync(&mut self, setup: &SyncSetup) -> Result<(), u16> {
+        if setup.cyclic && setup.sync0 {
+            Err(iaac_proto::ethercat::al_status::INVALID_DC_SYNC_CONFIG)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// SYNC0 edges: `count` of them (one, unless the device was not advanced for a while), the
+    /// last at bus time `bus_ns`, `cycle_ns` apart. The ESC has advanced the application to the
+    /// first edge. Return `Err(al_status_code)` when the application must leave OP (0x002C fatal
+    /// sync error: too many edges passed without new outputs). By default nothing happens.
+    fn sync0(
+        &mut self,
+        bus_ns: u64,
+        count: u64,
+        cycle_ns: u64,
+        world: &mut World,
+    ) -> Result<(), u16> {
+        let _ = (bus_ns, count, cycle_ns, world);
+        Ok(())
+    }
+}
+
+/// The DC sync setup an ESC's sync unit holds (0x0980, 0x0981, 0x09A0, 0x09A4), as the
+/// application sees it when the MainDevice asks for SAFE-OP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SyncSetup {
+    /// 0x0980 bit 0: the PDI drives the cyclic unit (not the MainDevice).
+    pub pdi_controlled: bool,
+    /// 0x0981 bit 0: cyclic operation enabled.
+    pub cyclic: bool,
+    /// 0x0981 bit 1: SYNC0 activated.
+    pub sync0: bool,
+    /// 0x0981 bit 2: SYNC1 activated.
+    pub sync1: bool,
+    /// 0x09A0, ns.
+    pub sync0_cycle_ns: u32,
+    /// 0x09A4, ns.
+    pub sync1_cycle_ns: u32,
 }
 
 /// An application-level fault the ESC side's fault scheduler can inject.

@@ -5,6 +5,7 @@
 use crate::app::{AlState, AppFault, Application};
 use crate::drive::{COUNTS_PER_REV, Drive, DriveSettings, JointParams, drive_sii};
 use crate::error::AppError;
+use crate::esc::EscConfig;
 use crate::ft::{ForceTorqueSensor, FtParams, ft_sii};
 use crate::world::World;
 
@@ -80,6 +81,19 @@ impl Application for ArmDevice {
     }
     fn inject_fault(&mut self, fault: AppFault) -> bool {
         self.app_mut().inject_fault(fault)
+    }
+}
+
+/// The ESC of the arm's device at line position `pos` with SII `sii`: distributed clocks
+/// advertised, its local clock started at its own offset and running at its own small
+/// oscillator error (−3 to +3 ppm, by position), so offset, delay and drift compensation all
+/// have work to do.
+pub fn arm_esc_config(sii: Vec<u16>, pos: u64) -> EscConfig {
+    EscConfig {
+        dc: true,
+        dc_local_base_ns: 1_000_003 * pos + 17,
+        dc_drift_ppb: ((pos * 5) % 7) as i64 * 1_000 - 3_000,
+        ..EscConfig::new(sii)
     }
 }
 

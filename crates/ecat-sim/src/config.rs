@@ -47,7 +47,7 @@ use iaac_core::profile::ProfileSpec;
 use serde::Deserialize;
 
 use crate::app::AppFault;
-use crate::arm::arm_devices_with_encoder;
+use crate::arm::{arm_devices_with_encoder, arm_esc_config};
 use crate::bus::Bus;
 use crate::clock::{Clock, RealClock, VirtualClock};
 use crate::drive::{COUNTS_PER_REV, check_counts_per_rev};
@@ -562,8 +562,12 @@ fn profile_surface(
             "finite coordinates",
         ));
     }
-    let s = ProfileSurface::new(profile, (origin[0], origin[1]), (direction[0], direction[1]))
-        .map_err(|e| model("world.surface.direction", e))?;
+    let s = ProfileSurface::new(
+        profile,
+        (origin[0], origin[1]),
+        (direction[0], direction[1]),
+    )
+    .map_err(|e| model("world.surface.direction", e))?;
     Ok(Box::new(Raised {
         surface: s,
         dz: tip.z,
@@ -879,7 +883,11 @@ impl Config {
         let mut q0 = [0.0; 7];
         for (j, (q, d)) in q0.iter_mut().zip(self.world.initial_deg).enumerate() {
             if !d.is_finite() {
-                return Err(invalid(format!("world.initial_deg[{j}]"), d, "a finite angle"));
+                return Err(invalid(
+                    format!("world.initial_deg[{j}]"),
+                    d,
+                    "a finite angle",
+                ));
             }
             *q = d.to_radians();
         }
@@ -895,7 +903,11 @@ impl Config {
         let mut q0 = [0.0; 7];
         for (j, (q, d)) in q0.iter_mut().zip(w.initial_deg).enumerate() {
             if !d.is_finite() {
-                return Err(invalid(format!("world.initial_deg[{j}]"), d, "a finite angle"));
+                return Err(invalid(
+                    format!("world.initial_deg[{j}]"),
+                    d,
+                    "a finite angle",
+                ));
             }
             *q = d.to_radians();
         }
@@ -907,7 +919,11 @@ impl Config {
                 slope_x,
                 slope_y,
             } => {
-                for (key, v) in [("height", height), ("slope_x", slope_x), ("slope_y", slope_y)] {
+                for (key, v) in [
+                    ("height", height),
+                    ("slope_x", slope_x),
+                    ("slope_y", slope_y),
+                ] {
                     if !v.is_finite() {
                         return Err(invalid(
                             format!("world.surface.{key}"),
@@ -1038,9 +1054,10 @@ impl Config {
                     for dev in arm_devices_with_encoder(q0, ft, self.drives.counts_per_rev())
                         .map_err(|e| model("world.initial_deg", e))?
                     {
+                        let pos = out.len() as u64;
                         let cfg = EscConfig {
                             eeprom_read_8: read_8,
-                            ..EscConfig::new(dev.sii())
+                            ..arm_esc_config(dev.sii(), pos)
                         };
                         out.push(SubDevice::new(cfg, Box::new(dev)));
                     }
@@ -1067,6 +1084,7 @@ impl Config {
                             eeprom_read_8: read_8,
                             dc: d.dc.unwrap_or(false),
                             dc_local_base_ns: 1_000_003 * pos,
+                            dc_drift_ppb: 0,
                         };
                         out.push(SubDevice::new(cfg, Box::new(IoDevice::new(&spec))));
                     }

@@ -65,8 +65,8 @@ mod testdev;
 mod testkit;
 mod world;
 
-pub use app::{AlState, AppFault, Application, FtFault};
-pub use arm::{ArmDevice, arm_devices, arm_devices_with_encoder};
+pub use app::{AlState, AppFault, Application, FtFault, SyncSetup};
+pub use arm::{ArmDevice, arm_devices, arm_devices_with_encoder, arm_esc_config};
 pub use bus::{Bus, HOP_NS, Observer, Outcome};
 pub use clock::{Clock, RealClock, VirtualClock};
 pub use drive::{

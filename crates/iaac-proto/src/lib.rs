@@ -8,6 +8,8 @@
 //!   controlword's bits and commands kept apart ([`cia402::controlword::bit`],
 //!   [`cia402::controlword::command`]), the statusword's bits ([`cia402::statusword`]), the
 //!   power state they encode ([`PowerState::from_statusword`]) and the error codes;
+//! - [`ethercat`]: the AL status codes and the ETG.1020 synchronisation objects (0x1C32,
+//!   0x1C33, 0x10F1) with their subindices and sync types;
 //! - [`ft`]: the iaac force/torque sensor's own objects and status bits;
 //! - [`identity`]: the vendor id and product codes of the arm's devices;
 //! - [`FaultFlags`]: the fault and warning bits of a telemetry sample, with their names as a
@@ -40,6 +42,7 @@
 
 pub mod cia402;
 mod command;
+pub mod ethercat;
 mod fault;
 pub mod ft;
 pub mod identity;

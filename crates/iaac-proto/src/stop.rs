@@ -76,7 +76,10 @@ impl StopKind {
     /// Whether the run was stopped on request before its task ended: a stop or shutdown
     /// command, a signal, the configured duration.
     pub const fn is_requested(self) -> bool {
-        matches!(self, Self::Commanded | Self::Shutdown | Self::Signal | Self::Duration)
+        matches!(
+            self,
+            Self::Commanded | Self::Shutdown | Self::Signal | Self::Duration
+        )
     }
 }
 

@@ -145,7 +145,10 @@ fn errors_name_the_key() {
         ),
         ("[world]\nke = -1.0\n", "world.ke"),
         ("[world]\ntool = -0.1\n", "world.tool"),
-        ("[world]\ninitial_deg = [0, 60, 0, 60, 0, 60]\n", "initial_deg"),
+        (
+            "[world]\ninitial_deg = [0, 60, 0, 60, 0, 60]\n",
+            "initial_deg",
+        ),
         ("[world]\nwhat = 1\n", "what"),
         ("[world.surface]\nkind = \"plane\"\nslope = 1\n", "slope"),
         ("[world.surface]\nkind = \"sphere\"\n", "sphere"),

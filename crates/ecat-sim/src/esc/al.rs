@@ -4,31 +4,8 @@
 
 use crate::app::AlState;
 
-/// AL status codes (ETG.1000.6 Table 11) used by the emulator, and the neighbours it does not
-/// use.
-#[allow(dead_code)]
-pub mod code {
-    /// No error.
-    pub const NO_ERROR: u16 = 0x0000;
-    /// Unspecified error.
-    pub const UNSPECIFIED: u16 = 0x0001;
-    /// Invalid requested state change.
-    pub const INVALID_STATE_CHANGE: u16 = 0x0011;
-    /// Unknown requested state.
-    pub const UNKNOWN_STATE: u16 = 0x0012;
-    /// Bootstrap not supported.
-    pub const BOOTSTRAP_NOT_SUPPORTED: u16 = 0x0013;
-    /// Invalid mailbox configuration (in INIT → PRE-OP).
-    pub const INVALID_MAILBOX_CONFIG: u16 = 0x0016;
-    /// Invalid sync manager configuration.
-    pub const INVALID_SM_CONFIG: u16 = 0x0017;
-    /// Sync manager watchdog.
-    pub const SM_WATCHDOG: u16 = 0x001B;
-    /// Invalid output configuration.
-    pub const INVALID_OUTPUT_CONFIG: u16 = 0x001D;
-    /// Invalid input configuration.
-    pub const INVALID_INPUT_CONFIG: u16 = 0x001E;
-}
+/// AL status codes (ETG.1000.6 Table 11), defined once in crates/iaac-proto.
+pub use iaac_proto::ethercat::al_status as code;
 
 /// AL status bit 4: the state shown is the result of an error (acknowledge through 0x0120 bit 4).
 pub const AL_ERROR_FLAG: u8 = 0x10;

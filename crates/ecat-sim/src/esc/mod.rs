@@ -21,11 +21,12 @@ pub mod sm;
 
 use al::{AlMachine, Decision};
 use dc::Dc;
+use dc::sync::{self as dc_sync, MAX_EDGES_PER_ADVANCE, SyncUnit};
 use eeprom::Eeprom;
 use fmmu::{FMMU_BASE, FMMU_COUNT, FMMU_STRIDE, Fmmu};
 use sm::{Direction, Mode, SM_BASE, SM_COUNT, SM_STRIDE, SmConfig};
 
-use crate::app::{AlState, Application};
+use crate::app::{AlState, Application, SyncSetup};
 use crate::world::World;
 
 /// Size of the ESC address space.
@@ -68,6 +69,8 @@ pub struct EscConfig {
     pub dc: bool,
     /// Offset of the device's local DC clock from the bus clock.
     pub dc_local_base_ns: u64,
+    /// Oscillator error of the device's local DC clock, parts per billion (positive: fast).
+    pub dc_drift_ppb: i64,
 }
 
 impl EscConfig {
@@ -78,6 +81,7 @@ impl EscConfig {
             eeprom_read_8: true,
             dc: false,
             dc_local_base_ns: 0,
+            dc_drift_ppb: 0,
         }
     }
 }
@@ -110,6 +114,7 @@ pub struct Esc {
     al: AlMachine,
     eeprom: Eeprom,
     dc: Dc,
+    sync: SyncUnit,
     sms: [SmConfig; SM_COUNT],
     fmmus: [Fmmu; FMMU_COUNT],
     tx: TxMailbox,
@@ -149,7 +154,8 @@ fn writable(addr: usize) -> bool {
         0x0110..=0x0111 => false,
         0x0130..=0x0135 => false,
         0x0440..=0x0441 => false,
-        0x0918..=0x091F | 0x092C..=0x092F => false,
+        0x0918..=0x091F | 0x092C..=0x092F | 0x0932..=0x0933 => false,
+        0x0982..=0x0985 | 0x098E..=0x098F | 0x0998..=0x099F => false,
         a if (SM_BASE..SM_BASE + SM_COUNT * SM_STRIDE).contains(&a) => {
             let off = (a - SM_BASE) % SM_STRIDE;
             off != 5 && off != 7
@@ -166,10 +172,7 @@ impl Esc {
     /// An ESC at power-on (INIT, station address 0, registers at their reset values).
     pub fn new(config: EscConfig) -> Self {
         let eeprom = Eeprom::new(config.eeprom.clone(), config.eeprom_read_8);
-        let dc = Dc {
-            local_base_ns: config.dc_local_base_ns,
-            correction_ns: 0,
-        };
+        let dc = Dc::new(config.dc_local_base_ns, config.dc_drift_ppb);
         let mut esc = Self {
             mem: vec![0u8; MEM_SIZE]
                 .into_boxed_slice()
@@ -179,6 +182,7 @@ impl Esc {
             al: AlMachine::default(),
             eeprom,
             dc,
+            sync: SyncUnit::default(),
             sms: [SmConfig::default(); SM_COUNT],
             fmmus: [Fmmu::default(); FMMU_COUNT],
             tx: TxMailbox::default(),
@@ -218,7 +222,11 @@ impl Esc {
         self.mem[STATION_ALIAS..STATION_ALIAS + 2].copy_from_slice(&alias.to_le_bytes());
         self.has_mailbox = self.eeprom.word(0x19) != 0 && self.eeprom.word(0x19) != 0xFFFF;
         self.al = AlMachine::default();
-        self.dc.correction_ns = 0;
+        self.dc.reset_loop();
+        self.sync = SyncUnit::default();
+        if self.config.dc {
+            dc::reset_registers(&mut self.mem[..]);
+        }
         self.sms = [SmConfig::default(); SM_COUNT];
         self.fmmus = [Fmmu::default(); FMMU_COUNT];
         self.tx = TxMailbox::default();
@@ -303,6 +311,16 @@ impl Esc {
         &self.dc
     }
 
+    /// The DC sync unit.
+    pub fn sync_unit(&self) -> &SyncUnit {
+        &self.sync
+    }
+
+    /// The system time (0x0910) now.
+    pub fn system_time(&self) -> u64 {
+        self.dc.system_time(&self.mem[..], self.now_local)
+    }
+
     /// Local time of this device for bus time `bus_ns`.
     pub fn local_time(&self, bus_ns: u64) -> u64 {
         self.dc.local(bus_ns)
@@ -381,6 +399,14 @@ impl Esc {
             }
         }
         out[..len].copy_from_slice(&self.mem[addr..addr + len]);
+        if self.config.dc && overlaps(addr, len, dc_sync::SYNC0_STATUS, dc_sync::SYNC1_STATUS + 1) {
+            // Acknowledge mode (pulse length 0): reading the status clears it.
+            for a in dc_sync::SYNC0_STATUS..=dc_sync::SYNC1_STATUS {
+                if overlaps(addr, len, a, a + 1) {
+                    self.mem[a] = 0;
+                }
+            }
+        }
         for n in 0..SM_COUNT {
             let s = self.sms[n];
             if s.mode() == Mode::Mailbox
@@ -427,8 +453,14 @@ impl Esc {
         if addr >= PROCESS_RAM {
             self.mem[addr..addr + len].copy_from_slice(&data[..len]);
         } else {
+            let start_locked = self.sync.active();
             for (k, &b) in data[..len].iter().enumerate() {
-                if writable(addr + k) {
+                let a = addr + k;
+                let locked = start_locked
+                    && (dc_sync::START_TIME_CYCLIC_OPERATION
+                        ..dc_sync::START_TIME_CYCLIC_OPERATION + 8)
+                        .contains(&a);
+                if writable(a) && !locked {
                     self.mem[addr + k] = b;
                 }
             }
@@ -515,6 +547,18 @@ impl Esc {
                 self.dc
                     .system_time_written(&mut self.mem[..], self.now_local, n);
             }
+            if overlaps(
+                addr,
+                len,
+                dc::SPEED_COUNTER_START,
+                dc::SPEED_COUNTER_START + 2,
+            ) {
+                self.dc.speed_counter_written(&mut self.mem[..]);
+            }
+            if overlaps(addr, len, dc_sync::ACTIVATION, dc_sync::ACTIVATION + 1) {
+                let now = self.system_time();
+                self.sync.activation_written(&mut self.mem[..], now);
+            }
         }
     }
 
@@ -576,9 +620,50 @@ impl Esc {
                     .map_err(|_| al::code::INVALID_OUTPUT_CONFIG)?;
                 sm::check_process_data(&self.sms, Direction::Read, ins)
                     .map_err(|_| al::code::INVALID_INPUT_CONFIG)?;
-                Ok(())
+                ctx.app.check_sync(&self.sync_setup())
             }
             _ => Ok(()),
+        }
+    }
+
+    /// The sync unit's setup as the application checks it (nothing active without DC).
+    fn sync_setup(&self) -> SyncSetup {
+        if self.config.dc {
+            SyncUnit::setup(&self.mem[..])
+        } else {
+            SyncSetup::default()
+        }
+    }
+
+    /// The SYNC0 edges the system time has passed by bus time `bus_ns`, handed to the
+    /// application one by one (each at its own bus time, the application advanced to it first),
+    /// or as one lump after a long gap. An application's refusal drops the device to SAFE-OP
+    /// with its code.
+    fn sync_edges(&mut self, bus_ns: u64, ctx: &mut Ctx<'_>) {
+        let system_now = self.system_time();
+        let Some(e) = self.sync.due(&mut self.mem[..], system_now) else {
+            return;
+        };
+        let at = |k: u64| {
+            let t = e.first.saturating_add(k.saturating_mul(e.cycle));
+            self.dc.bus_time_of(t, bus_ns, system_now)
+        };
+        let mut result = Ok(());
+        if e.count <= MAX_EDGES_PER_ADVANCE {
+            for k in 0..e.count {
+                let t = at(k);
+                ctx.app.advance(t, ctx.world);
+                result = result.and(ctx.app.sync0(t, 1, e.cycle, ctx.world));
+            }
+        } else {
+            ctx.app.advance(at(0), ctx.world);
+            result = ctx.app.sync0(at(e.count - 1), e.count, e.cycle, ctx.world);
+        }
+        if let Err(code) = result
+            && matches!(self.al.state, AlState::SafeOp | AlState::Op)
+        {
+            self.al.fall(AlState::SafeOp, code);
+            self.update_al_regs();
         }
     }
 
@@ -607,6 +692,9 @@ impl Esc {
     pub fn advance(&mut self, bus_ns: u64, ctx: &mut Ctx<'_>) {
         let local = self.dc.local(bus_ns);
         self.now_local = local;
+        if self.config.dc && self.sync.active() {
+            self.sync_edges(bus_ns, ctx);
+        }
         ctx.app.advance(bus_ns, ctx.world);
         let Some(period) = sm::watchdog_period_ns(
             u16_at(&self.mem[..], WATCHDOG_DIVIDER),
