@@ -2,7 +2,7 @@
 //! end of the line, all sharing one [`World`] — the drives move its joints, the sensor reads the
 //! contact wrench they cause.
 
-use crate::app::{AlState, AppFault, Application};
+use crate::app::{AlState, AppFault, Application, SyncSetup};
 use crate::drive::{COUNTS_PER_REV, Drive, DriveSettings, JointParams, drive_sii};
 use crate::error::AppError;
 use crate::esc::EscConfig;
@@ -81,6 +81,18 @@ impl Application for ArmDevice {
     }
     fn inject_fault(&mut self, fault: AppFault) -> bool {
         self.app_mut().inject_fault(fault)
+    }
+    fn check_sync(&mut self, setup: &SyncSetup) -> Result<(), u16> {
+        self.app_mut().check_sync(setup)
+    }
+    fn sync0(
+        &mut self,
+        bus_ns: u64,
+        count: u64,
+        cycle_ns: u64,
+        world: &mut World,
+    ) -> Result<(), u16> {
+        self.app_mut().sync0(bus_ns, count, cycle_ns, world)
     }
 }
 

@@ -77,5 +77,6 @@ pub(crate) fn base_image(product: u32, name: &str) -> SiiImage {
         fmmus: Vec::new(),
         tx_pdos: Vec::new(),
         rx_pdos: Vec::new(),
+        dc_modes: Vec::new(),
     }
 }

@@ -12,7 +12,9 @@ use iaac_engine::safety::Reason;
 
 /// The default with `changes` (TOML in the file's shape) and the virtual clock.
 fn config(changes: &str) -> RunConfig {
-    let table: toml::Table = format!("[cycle]\nclock = \"virtual\"\n{changes}").parse().unwrap();
+    let table: toml::Table = format!("[cycle]\nclock = \"virtual\"\n{changes}")
+        .parse()
+        .unwrap();
     RunConfig::default_run().with_changes(table).unwrap()
 }
 

@@ -572,13 +572,25 @@ mod tests {
 
     #[test]
     fn the_nearest_expressible_periods_bracket_one_that_is_not() {
-        assert_eq!(nearest_interpolation_periods(1_001_000), (Some(1_000_000), Some(1_010_000)));
-        assert_eq!(nearest_interpolation_periods(312_500), (Some(310_000), Some(320_000)));
-        assert_eq!(nearest_interpolation_periods(1_000_000_000), (Some(MAX_INTERPOLATION_PERIOD_NS), None));
+        assert_eq!(
+            nearest_interpolation_periods(1_001_000),
+            (Some(1_000_000), Some(1_010_000))
+        );
+        assert_eq!(
+            nearest_interpolation_periods(312_500),
+            (Some(310_000), Some(320_000))
+        );
+        assert_eq!(
+            nearest_interpolation_periods(1_000_000_000),
+            (Some(MAX_INTERPOLATION_PERIOD_NS), None)
+        );
         assert_eq!(nearest_interpolation_periods(500), (None, Some(1_000)));
         for p in [1_001_000, 312_500, 333_333] {
             let (a, b) = nearest_interpolation_periods(p);
-            assert!(interpolation_period(a.unwrap()).is_ok() && interpolation_period(b.unwrap()).is_ok());
+            assert!(
+                interpolation_period(a.unwrap()).is_ok()
+                    && interpolation_period(b.unwrap()).is_ok()
+            );
         }
     }
 }

@@ -379,11 +379,26 @@ mod tests {
         };
         assert!(ok.check().is_ok());
         for bad in [
-            RtOptions { fifo_priority: Some(0), ..ok.clone() },
-            RtOptions { fifo_priority: Some(100), ..ok.clone() },
-            RtOptions { cpus: Some(vec![]), ..ok.clone() },
-            RtOptions { cpus: Some(vec![1024]), ..ok.clone() },
-            RtOptions { timer_slack_ns: Some(0), ..ok.clone() },
+            RtOptions {
+                fifo_priority: Some(0),
+                ..ok.clone()
+            },
+            RtOptions {
+                fifo_priority: Some(100),
+                ..ok.clone()
+            },
+            RtOptions {
+                cpus: Some(vec![]),
+                ..ok.clone()
+            },
+            RtOptions {
+                cpus: Some(vec![1024]),
+                ..ok.clone()
+            },
+            RtOptions {
+                timer_slack_ns: Some(0),
+                ..ok.clone()
+            },
         ] {
             assert!(bad.check().is_err(), "{bad:?}");
         }

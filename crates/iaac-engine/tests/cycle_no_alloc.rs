@@ -14,11 +14,11 @@ use std::cell::Cell;
 use std::time::Duration;
 
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
+use iaac_core::profile::{InlineProfile, Profile};
 use iaac_engine::bringup::{BusConfig, bring_up};
 use iaac_engine::bus::{FrameLink, LinkDriver, Transport, timed_by_the_link};
 use iaac_engine::cycle::{Controller, CycleInputs, ExternalInput, ForceSource, Mode};
 use iaac_engine::engine::{decode, encode, exchange};
-use iaac_core::profile::{InlineProfile, Profile};
 use iaac_engine::ring::{AxisGains, Command, ForceSample, latest_slot, telemetry_ring};
 use iaac_engine::safety::BusStatus;
 use iaac_engine::stats::CycleStats;

@@ -59,6 +59,10 @@ pub mod al_status {
     }
 }
 
+/// The AssignActivate word of DC-synchronous operation with SYNC0 (the ESI's `<AssignActivate>`,
+/// written to 0x0980/0x0981: cyclic unit enabled, SYNC0 active).
+pub const ASSIGN_ACTIVATE_SYNC0: u16 = 0x0300;
+
 /// Sync manager 2 (outputs) parameter object.
 pub const SM_OUTPUT_PARAMETER: u16 = 0x1C32;
 /// Sync manager 3 (inputs) parameter object.

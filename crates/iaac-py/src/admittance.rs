@@ -256,12 +256,20 @@ pub fn sampled_gain_error(
     ki: f64,
     dt: f64,
 ) -> Option<(&'static str, f64, String)> {
-    let params = AxisParams { m, b, k, ki, u_max: None };
+    let params = AxisParams {
+        m,
+        b,
+        k,
+        ki,
+        u_max: None,
+    };
     match params.check_sampled(dt) {
         Ok(()) => None,
-        Err(iaac_core::Error::OutOfRange { parameter, value, allowed }) => {
-            Some((parameter, value, allowed.to_string()))
-        }
+        Err(iaac_core::Error::OutOfRange {
+            parameter,
+            value,
+            allowed,
+        }) => Some((parameter, value, allowed.to_string())),
         Err(iaac_core::Error::NotFinite { parameter, value }) => {
             Some((parameter, value, "a finite number".to_string()))
         }

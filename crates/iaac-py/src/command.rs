@@ -82,11 +82,23 @@ pub struct PySetForceProfile {
 #[pymethods]
 impl PySetForceProfile {
     #[new]
-    fn new(axis: &Bound<'_, PyAny>, profile: Bound<'_, PyProfile>) -> PyResult<PyClassInitializer<Self>> {
+    fn new(
+        axis: &Bound<'_, PyAny>,
+        profile: Bound<'_, PyProfile>,
+    ) -> PyResult<PyClassInitializer<Self>> {
         let inline = InlineProfile::new(&profile.get().inner).py()?;
         let axis = axis_index(axis)?;
-        let command = Command::SetForceProfile { axis, profile: inline };
-        checked(Self { axis, profile: profile.unbind() }, command)
+        let command = Command::SetForceProfile {
+            axis,
+            profile: inline,
+        };
+        checked(
+            Self {
+                axis,
+                profile: profile.unbind(),
+            },
+            command,
+        )
     }
 }
 
@@ -125,7 +137,17 @@ impl PySetGains {
         let (m, b, k, ki) = (m?, b?, k?, ki?);
         let u_max = u_max.map_or(Ok(f64::INFINITY), |v| real("u_max", v))?;
         let gains = AxisGains { m, b, k, ki, u_max };
-        checked(Self { axis, m, b, k, ki, u_max }, Command::SetGains { axis, gains })
+        checked(
+            Self {
+                axis,
+                m,
+                b,
+                k,
+                ki,
+                u_max,
+            },
+            Command::SetGains { axis, gains },
+        )
     }
 }
 
@@ -164,9 +186,24 @@ macro_rules! bare_command {
 }
 
 bare_command!(PyStart, "Start", Start, "Start (or resume) the task.");
-bare_command!(PyPause, "Pause", Pause, "Pause the task: hold the current reference.");
-bare_command!(PyStop, "Stop", Stop, "Stop the task: ramp the force down and retract.");
-bare_command!(PyShutdown, "Shutdown", Shutdown, "Stop and leave the cycle: drives disabled, bus down.");
+bare_command!(
+    PyPause,
+    "Pause",
+    Pause,
+    "Pause the task: hold the current reference."
+);
+bare_command!(
+    PyStop,
+    "Stop",
+    Stop,
+    "Stop the task: ramp the force down and retract."
+);
+bare_command!(
+    PyShutdown,
+    "Shutdown",
+    Shutdown,
+    "Stop and leave the cycle: drives disabled, bus down."
+);
 
 /// Registers the command classes and `COMMAND_NAMES` (every kind's `name`).
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

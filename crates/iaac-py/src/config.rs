@@ -22,7 +22,11 @@ fn table_from_json(py: Python<'_>, json: &str) -> PyResult<toml::Table> {
     serde_json::from_str::<toml::Table>(json).map_err(|e| {
         config_error(
             py,
-            ConfigError::new("(changes)", json, format!("a table of the file's keys ({e})")),
+            ConfigError::new(
+                "(changes)",
+                json,
+                format!("a table of the file's keys ({e})"),
+            ),
         )
     })
 }
@@ -32,14 +36,18 @@ impl PyRunConfig {
     /// The configuration of TOML text, merged over the embedded default and validated.
     #[staticmethod]
     fn from_toml(py: Python<'_>, text: &str) -> PyResult<Self> {
-        let inner = py.detach(|| RunConfig::from_toml(text)).map_err(|e| config_error(py, e))?;
+        let inner = py
+            .detach(|| RunConfig::from_toml(text))
+            .map_err(|e| config_error(py, e))?;
         Ok(Self { inner })
     }
 
     /// As `from_toml`, from a file's bytes (refusing text that is not UTF-8).
     #[staticmethod]
     fn from_bytes(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
-        let inner = py.detach(|| RunConfig::from_bytes(data)).map_err(|e| config_error(py, e))?;
+        let inner = py
+            .detach(|| RunConfig::from_bytes(data))
+            .map_err(|e| config_error(py, e))?;
         Ok(Self { inner })
     }
 
@@ -53,7 +61,10 @@ impl PyRunConfig {
     /// e.g. `{"cycle": {"clock": "virtual"}}` — validated again.
     fn with_changes(&self, py: Python<'_>, changes: &str) -> PyResult<Self> {
         let table = table_from_json(py, changes)?;
-        let inner = self.inner.with_changes(table).map_err(|e| config_error(py, e))?;
+        let inner = self
+            .inner
+            .with_changes(table)
+            .map_err(|e| config_error(py, e))?;
         Ok(Self { inner })
     }
 
@@ -94,7 +105,9 @@ impl PyRunConfig {
 
     /// The stuck-sensor threshold in effect (0: off): `stuck_samples = "auto"` resolved.
     fn stuck_samples(&self) -> u64 {
-        self.inner.safety.stuck_samples(self.inner.noise_free_sensor())
+        self.inner
+            .safety
+            .stuck_samples(self.inner.noise_free_sensor())
     }
 
     /// The ramp time of a live command in force, s: `api.command_ramp_time`, `"auto"` resolved
@@ -113,7 +126,9 @@ impl PyRunConfig {
     /// The force loop's −3 dB bandwidth on `axis` (0 to 5), Hz.
     fn force_bandwidth_hz(&self, py: Python<'_>, axis: usize) -> PyResult<f64> {
         check_axis(axis)?;
-        self.inner.force_bandwidth_hz(axis).map_err(|e| config_error(py, e))
+        self.inner
+            .force_bandwidth_hz(axis)
+            .map_err(|e| config_error(py, e))
     }
 
     /// The largest stable ki of `axis`' sampled loop (the cycle's filter and one sample of
@@ -121,7 +136,10 @@ impl PyRunConfig {
     fn ki_bound(&self, py: Python<'_>, axis: usize) -> PyResult<f64> {
         check_axis(axis)?;
         let p = self.inner.controller.params(axis);
-        let lp = self.inner.sampled_loop(axis).map_err(|e| config_error(py, e))?;
+        let lp = self
+            .inner
+            .sampled_loop(axis)
+            .map_err(|e| config_error(py, e))?;
         lp.ki_bound(p.m, p.b, p.k, 1e-9)
             .map_err(|e| PyValueError::new_err(e.to_string()))
     }
@@ -165,7 +183,9 @@ fn check_axis(axis: usize) -> PyResult<()> {
     if axis < 6 {
         Ok(())
     } else {
-        Err(PyValueError::new_err(format!("axis = {axis} is out of range; allowed: 0 to 5")))
+        Err(PyValueError::new_err(format!(
+            "axis = {axis} is out of range; allowed: 0 to 5"
+        )))
     }
 }
 
@@ -178,8 +198,14 @@ pub(crate) fn parse_profile(key: &str, json: &str) -> Result<ProfileSpec, Config
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRunConfig>()?;
     m.add("DEFAULT_TOML", DEFAULT_TOML)?;
-    m.add("CAN_FAULT_KINDS", iaac_daemon::config::CAN_FAULT_KINDS.to_vec())?;
-    m.add("CAN_LOG_SUFFIXES", iaac_daemon::config::CAN_LOG_SUFFIXES.to_vec())?;
+    m.add(
+        "CAN_FAULT_KINDS",
+        iaac_daemon::config::CAN_FAULT_KINDS.to_vec(),
+    )?;
+    m.add(
+        "CAN_LOG_SUFFIXES",
+        iaac_daemon::config::CAN_LOG_SUFFIXES.to_vec(),
+    )?;
     m.add("CAN_MAX_LOAD", iaac_daemon::config::CAN_MAX_LOAD)?;
     m.add("CAN_FRAME_BITS", iaac_daemon::config::CAN_FRAME_BITS)?;
     Ok(())

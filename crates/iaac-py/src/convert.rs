@@ -62,7 +62,10 @@ pub fn index(parameter: &str, obj: &Bound<'_, PyAny>, max: u64) -> PyResult<u64>
         .extract()
         .map_err(|_| type_error(parameter, "an integer", &type_name(obj)))?;
     u64::try_from(n).ok().filter(|n| *n <= max).ok_or_else(|| {
-        value_error(parameter, format!("= {n} is out of range; allowed: 0 to {max}"))
+        value_error(
+            parameter,
+            format!("= {n} is out of range; allowed: 0 to {max}"),
+        )
     })
 }
 

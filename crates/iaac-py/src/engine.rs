@@ -22,10 +22,10 @@ use iaac_proto::{FAULT_BITS, STOP_KINDS, StopKind};
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict, PyFrozenSet, PyList, PyTuple};
 
-use crate::convert::{numbers, six, stamped_wrench_to_py};
-use crate::config::{PyRunConfig, config_error};
-use crate::errors::{engine_error, value_error};
 use crate::command::PyCommand;
+use crate::config::{PyRunConfig, config_error};
+use crate::convert::{numbers, six, stamped_wrench_to_py};
+use crate::errors::{engine_error, value_error};
 
 enum State {
     /// Validated, not started; with the reading end of the external force slot

@@ -34,7 +34,11 @@ create_exception!(
 pub fn config_error(py: Python<'_>, e: RunConfigError) -> PyErr {
     let err = ConfigError::new_err(e.message.clone());
     let value = err.value(py);
-    for (name, v) in [("key", &e.key), ("value", &e.value), ("allowed", &e.allowed)] {
+    for (name, v) in [
+        ("key", &e.key),
+        ("value", &e.value),
+        ("allowed", &e.allowed),
+    ] {
         // Setting an attribute on a fresh exception instance cannot fail.
         let _ = value.setattr(name, v.as_str());
     }

@@ -78,8 +78,8 @@ impl PyProfile {
     #[staticmethod]
     #[pyo3(signature = (spec, key = "profile"))]
     fn from_spec(py: Python<'_>, spec: &str, key: &str) -> PyResult<Self> {
-        let parsed =
-            crate::config::parse_profile(key, spec).map_err(|e| crate::config::config_error(py, e))?;
+        let parsed = crate::config::parse_profile(key, spec)
+            .map_err(|e| crate::config::config_error(py, e))?;
         let inner = parsed.build().map_err(|e| {
             let refusal = iaac_daemon::config::ConfigError::new(key, spec, e.to_string());
             crate::config::config_error(py, refusal)

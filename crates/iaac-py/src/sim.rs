@@ -93,8 +93,10 @@ fn loop_dt(law: &Bound<'_, PyAny>, dt: Option<f64>) -> PyResult<f64> {
     match dt {
         Some(dt) if (dt - own).abs() > 1e-12 * own => Err(value_error(
             "dt",
-            format!("= {dt} differs from the law's dt = {own}; allowed: the law's own period \
-                     (omit dt, or make the law with dt = {dt})"),
+            format!(
+                "= {dt} differs from the law's dt = {own}; allowed: the law's own period \
+                     (omit dt, or make the law with dt = {dt})"
+            ),
         )),
         _ => Ok(own),
     }
@@ -116,8 +118,10 @@ fn check_filter_rate(filter: Option<&Bound<'_, PyAny>>, dt: f64) -> PyResult<()>
     if (rate - loop_rate).abs() > 1e-9 * loop_rate {
         return Err(value_error(
             "filter",
-            format!("sample_rate_hz = {rate} differs from the loop's {loop_rate} Hz (1/dt); \
-                     allowed: a filter designed for the loop's rate"),
+            format!(
+                "sample_rate_hz = {rate} differs from the loop's {loop_rate} Hz (1/dt); \
+                     allowed: a filter designed for the loop's rate"
+            ),
         ));
     }
     Ok(())

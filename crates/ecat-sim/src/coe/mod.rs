@@ -1,6 +1,7 @@
 //! CAN application protocol over EtherCAT (CoE, ETG.1000.6 §5.6) and the mailbox it travels
 //! in: the mailbox layer ([`mailbox`]), the CoE header (here), the SDO server ([`sdo`]) with its
-//! abort codes ([`abort`]), and the object dictionary it reads and writes ([`od`]).
+//! abort codes ([`abort`]), the object dictionary it reads and writes ([`od`]), and the
+//! synchronisation objects 0x1C32/0x1C33 with the sync mode they select ([`sync`]).
 
 pub mod abort;
 pub mod endpoint;
@@ -8,6 +9,7 @@ pub mod mailbox;
 pub mod objects;
 pub mod od;
 pub mod sdo;
+pub mod sync;
 
 /// CoE service numbers (the top 4 bits of the 2-byte CoE header).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,15 +1,18 @@
 //! A joint drive as the application behind its ESC: the [`Cia402Drive`] model on one side, the
 //! CoE endpoint (dictionary, SDO server, mailbox, PDO images) on the other, the values copied
-//! between them, safe outputs on the SM watchdog, and the fault hooks.
+//! between them, safe outputs on the SM watchdog, the synchronisation (free run, or DC with
+//! the target applied at SYNC0 and the inputs sampled at SYNC0 plus the input shift:
+//! crates/ecat-sim/src/coe/sync), and the fault hooks.
 
 use iaac_proto::cia402::error_code;
 use iaac_proto::cia402::object;
 
 use super::dictionary::{DriveSlots, dictionary};
 use super::{Cia402Drive, DriveSettings, JointParams};
-use crate::app::{AlState, AppFault, Application};
+use crate::app::{AlState, AppFault, Application, SyncSetup};
 use crate::coe::endpoint::CoeEndpoint;
-use crate::coe::od::ObjectDictionary;
+use crate::coe::od::{MAX_PDO_BYTES, ObjectDictionary};
+use crate::coe::sync::{Action, Sync};
 use crate::error::AppError;
 use crate::layout::MAILBOX_SIZE;
 use crate::world::World;
@@ -21,6 +24,12 @@ pub struct Drive {
     model: Cia402Drive,
     ep: CoeEndpoint,
     slots: DriveSlots,
+    sync: Sync,
+    /// Outputs received in DC mode, waiting for SYNC0.
+    pending: Box<[u8; MAX_PDO_BYTES]>,
+    /// Inputs sampled at the last SYNC0 plus the input shift (DC mode).
+    latched: Box<[u8; MAX_PDO_BYTES]>,
+    latched_valid: bool,
 }
 
 impl Drive {
@@ -52,12 +61,17 @@ impl Drive {
         let model = Cia402Drive::new(params, settings, q0)?;
         let od = dictionary(joint, &params, &settings)?;
         let slots = DriveSlots::find(&od)?;
+        let sync = Sync::new(&od)?;
         let ep = CoeEndpoint::new(od, Some(0x1C12), 0x1C13, MAILBOX_SIZE)?;
         let mut d = Drive {
             joint,
             model,
             ep,
             slots,
+            sync,
+            pending: Box::new([0; MAX_PDO_BYTES]),
+            latched: Box::new([0; MAX_PDO_BYTES]),
+            latched_valid: false,
         };
         d.ep.od
             .set_value(d.slots.target, i64::from(d.model.position_actual()));
@@ -84,6 +98,43 @@ impl Drive {
     /// The AL state the application is in.
     pub fn al_state(&self) -> AlState {
         self.ep.state
+    }
+
+    /// The synchronisation in force (sync type, sync error counter).
+    pub fn sync(&self) -> &Sync {
+        &self.sync
+    }
+
+    /// The model and the joint it moves, advanced to bus time `now_ns`.
+    fn step_to(&mut self, now_ns: u64, world: &mut World) {
+        self.model
+            .set_external_torque(world.joint_torque(self.joint));
+        self.model.advance(now_ns);
+        world.set_joint(self.joint, self.model.joint_position());
+    }
+
+    /// The outputs that waited for SYNC0 take effect.
+    fn apply_pending(&mut self) {
+        if self.ep.state != AlState::Op {
+            return;
+        }
+        let n = self.ep.outputs.len().min(MAX_PDO_BYTES);
+        self.ep.outputs.unpack(&mut self.ep.od, &self.pending[..n]);
+        self.pull_commands();
+    }
+
+    /// The inputs are sampled (DC mode).
+    fn latch_inputs(&mut self) {
+        self.push_live();
+        let n = self.ep.inputs.len().min(MAX_PDO_BYTES);
+        self.ep.inputs.pack(&self.ep.od, &mut self.latched[..n]);
+        self.latched_valid = true;
+    }
+
+    /// Leaving the process-data states, or falling out of them: nothing waits for SYNC0.
+    fn leave_cycle(&mut self) {
+        self.sync.leave();
+        self.latched_valid = false;
     }
 
     /// Fault hook: the drive faults with `code` in 0x603F (0 → generic 0x1000).
@@ -167,7 +218,8 @@ impl Application for Drive {
 
     fn mailbox_write(&mut self, message: &[u8], _world: &mut World) {
         self.push_live();
-        if let Some((index, _)) = self.ep.serve(message) {
+        if let Some((index, sub)) = self.ep.serve(message) {
+            self.sync.written(index, sub);
             match index {
                 object::CONTROLWORD | object::MODES_OF_OPERATION | object::TARGET_POSITION => {
                     self.pull_commands()
@@ -201,12 +253,21 @@ impl Application for Drive {
             && matches!(from, AlState::SafeOp | AlState::Op)
         {
             // Leaving the process-data states: the outputs are no longer valid.
+            self.leave_cycle();
             self.safe_outputs();
         }
         Ok(())
     }
 
     fn write_outputs(&mut self, outputs: &[u8], state: AlState, _world: &mut World) {
+        if self.sync.is_dc() {
+            // They take effect at the next SYNC0 (in OP); in SAFE-OP they count as the
+            // MainDevice keeping up.
+            let n = outputs.len().min(MAX_PDO_BYTES);
+            self.pending[..n].copy_from_slice(&outputs[..n]);
+            self.sync.outputs_written();
+            return;
+        }
         // In SAFE-OP the outputs are not valid yet (ETG.1000.6: outputs in a safe state).
         if state != AlState::Op {
             return;
@@ -216,6 +277,11 @@ impl Application for Drive {
     }
 
     fn read_inputs(&mut self, inputs: &mut [u8], _world: &World) {
+        if self.sync.is_dc() && self.latched_valid {
+            let n = inputs.len().min(MAX_PDO_BYTES);
+            inputs[..n].copy_from_slice(&self.latched[..n]);
+            return;
+        }
         self.push_live();
         self.ep.inputs.pack(&self.ep.od, inputs);
     }
@@ -225,10 +291,37 @@ impl Application for Drive {
     }
 
     fn advance(&mut self, now_ns: u64, world: &mut World) {
-        self.model
-            .set_external_torque(world.joint_torque(self.joint));
-        self.model.advance(now_ns);
-        world.set_joint(self.joint, self.model.joint_position());
+        while let Some((t, action)) = self.sync.next_due(now_ns) {
+            self.step_to(t, world);
+            match action {
+                Action::ApplyOutputs => self.apply_pending(),
+                Action::LatchInputs => self.latch_inputs(),
+            }
+        }
+        self.step_to(now_ns, world);
+    }
+
+    fn check_sync(&mut self, setup: &SyncSetup) -> Result<(), u16> {
+        self.sync.check(&mut self.ep.od, setup)
+    }
+
+    fn sync0(
+        &mut self,
+        bus_ns: u64,
+        count: u64,
+        _cycle_ns: u64,
+        world: &mut World,
+    ) -> Result<(), u16> {
+        let r = self.sync.edges(&mut self.ep.od, bus_ns, count);
+        if r.is_err() {
+            // A fatal sync error: out of OP, the outputs to their safe values.
+            self.leave_cycle();
+            self.ep.state = AlState::SafeOp;
+            self.safe_outputs();
+        }
+        // An output shift of 0 or an input shift of 0 takes effect at the edge itself.
+        self.advance(bus_ns, world);
+        r
     }
 
     fn power_on(&mut self) {

@@ -15,9 +15,11 @@ use iaac_proto::identity::DRIVE_PRODUCT;
 use super::{DriveSettings, JointParams};
 use crate::coe::objects::{assignment_object, communication_objects, mapping_object};
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, Slot};
+use crate::coe::sync;
 use crate::error::AppError;
-use crate::esc::sii::{FmmuUsage, SiiPdo, SiiSyncManager, SmKind};
+use crate::esc::sii::{FmmuUsage, SiiDcMode, SiiPdo, SiiSyncManager, SmKind};
 use crate::layout::{PD_FIRST_START, PD_SECOND_START, base_image, bytes_of, sii_entries};
+use iaac_proto::ethercat::ASSIGN_ACTIVATE_SYNC0;
 
 /// Name of the joint drive.
 pub const DRIVE_NAME: &str = "IAAC-JD7 joint drive";
@@ -37,6 +39,27 @@ const DRIVE_TX: [(u16, u8, DataType); 6] = [
     (object::MODES_OF_OPERATION_DISPLAY, 0, DataType::I8),
     (object::ERROR_CODE, 0, DataType::U16),
 ];
+/// The drive's DC op-modes (SII category 60, the ESI's `<Dc>`): free run, and DC-synchronous
+/// with SYNC0 at the MainDevice's cycle.
+pub fn dc_modes() -> Vec<SiiDcMode> {
+    vec![
+        SiiDcMode {
+            name: "FreeRun".into(),
+            description: "free run (no DC)".into(),
+            assign_activate: 0,
+            cycle_time_sync0: 0,
+            shift_time_sync0: 0,
+        },
+        SiiDcMode {
+            name: "DC".into(),
+            description: "DC-synchronous: target on SYNC0".into(),
+            assign_activate: ASSIGN_ACTIVATE_SYNC0,
+            cycle_time_sync0: 0,
+            shift_time_sync0: 0,
+        },
+    ]
+}
+
 /// The SII image every drive carries (the same for all seven: SOEM caches SII by identity;
 /// a drive's joint index is in object 0x2100).
 pub fn drive_sii() -> Vec<u16> {
@@ -66,6 +89,7 @@ pub fn drive_sii() -> Vec<u16> {
         sm: 3,
         entries: sii_entries(&DRIVE_TX),
     }];
+    i.dc_modes = dc_modes();
     // The image is a constant of the build: a failure is a programming error caught by tests.
     i.build().expect("the drive SII image is valid")
 }
@@ -90,6 +114,7 @@ pub(super) fn dictionary(
     mapping_object(&mut od, 0x1A00, "TxPDO 1 mapping", &DRIVE_TX)?;
     assignment_object(&mut od, 0x1C12, 0x1600)?;
     assignment_object(&mut od, 0x1C13, 0x1A00)?;
+    sync::insert_objects(&mut od, true)?;
     let (ro, rw) = (Access::ReadOnly, Access::ReadWrite);
     use DataType::*;
     od.insert(Entry::new(0x2100, 0, "joint index", U8, ro, joint as i64))?;

@@ -346,3 +346,148 @@ fn watchdog_and_fault_hooks_stop_the_drive_with_codes() {
     d.request_state(AlState::Op, AlState::PreOp).unwrap();
     assert_eq!(d.model().controlword(), 0);
 }
+
+/// A drive brought to OP in DC mode (SYNC0 every `cycle` ns, input shift `in_shift` ns).
+fn dc_drive(cycle: u32, in_shift: u32) -> (Drive, World) {
+    use iaac_proto::ethercat::{SM_INPUT_PARAMETER, sm_parameter};
+    let mut world = World::default();
+    let mut d = Drive::new(2, 0.0).unwrap();
+    d.request_state(AlState::Init, AlState::PreOp).unwrap();
+    let mut c = Client { counter: 0 };
+    c.write(
+        &mut d,
+        &mut world,
+        SM_INPUT_PARAMETER,
+        sm_parameter::SHIFT_TIME,
+        &in_shift.to_le_bytes(),
+    )
+    .unwrap();
+    let setup = crate::app::SyncSetup {
+        cyclic: true,
+        sync0: true,
+        sync0_cycle_ns: cycle,
+        ..Default::default()
+    };
+    d.check_sync(&setup).unwrap();
+    d.request_state(AlState::PreOp, AlState::SafeOp).unwrap();
+    d.request_state(AlState::SafeOp, AlState::Op).unwrap();
+    assert!(d.sync().is_dc());
+    (d, world)
+}
+
+#[test]
+fn in_dc_mode_the_target_takes_effect_at_sync0_not_at_the_frame() {
+    let (mut d, mut world) = dc_drive(1_000_000, 0);
+    let p0 = d.model().position_actual();
+    // SYNC0 at every whole millisecond; the frame arrives 400 µs before it.
+    let mut t = 0u64;
+    for word in [
+        command::SHUTDOWN,
+        command::SWITCH_ON,
+        command::ENABLE_OPERATION,
+    ] {
+        d.advance(t + 600_000, &mut world);
+        d.write_outputs(&outputs(word, p0, 8), AlState::Op, &mut world);
+        t += 1_000_000;
+        d.advance(t, &mut world);
+        d.sync0(t, 1, 1_000_000, &mut world).unwrap();
+    }
+    assert!(drive_enabled(&d));
+    let target = p0 + 5_000;
+    d.advance(t + 600_000, &mut world);
+    d.write_outputs(
+        &outputs(command::ENABLE_OPERATION, target, 8),
+        AlState::Op,
+        &mut world,
+    );
+    d.advance(t + 999_999, &mut world);
+    assert_eq!(d.model().target(), p0, "not at frame arrival");
+    t += 1_000_000;
+    d.advance(t, &mut world);
+    d.sync0(t, 1, 1_000_000, &mut world).unwrap();
+    assert_eq!(d.model().target(), target, "at the SYNC0 edge");
+}
+
+#[test]
+fn in_dc_mode_inputs_are_the_sample_at_sync0_plus_the_input_shift() {
+    let (mut d, mut world) = dc_drive(1_000_000, 250_000);
+    let p0 = d.model().position_actual();
+    let mut t = 0u64;
+    let mut step = |d: &mut Drive, world: &mut World, word: u16, target: i32| {
+        d.write_outputs(&outputs(word, target, 8), AlState::Op, world);
+        t += 1_000_000;
+        d.advance(t, world);
+        d.sync0(t, 1, 1_000_000, world).unwrap();
+        t
+    };
+    for word in [
+        command::SHUTDOWN,
+        command::SWITCH_ON,
+        command::ENABLE_OPERATION,
+    ] {
+        step(&mut d, &mut world, word, p0);
+    }
+    for k in 1..=50 {
+        step(&mut d, &mut world, command::ENABLE_OPERATION, p0 + 200 * k);
+    }
+    let edge = t;
+    d.advance(edge + 250_000, &mut world);
+    let at_sample = d.model().position_actual();
+    d.advance(edge + 900_000, &mut world);
+    assert_ne!(d.model().position_actual(), at_sample, "still moving");
+    assert_eq!(
+        inputs(&mut d, &world).position,
+        at_sample,
+        "the latched sample"
+    );
+}
+
+#[test]
+fn sync0_edges_without_new_outputs_are_a_fatal_sync_error_and_stop_the_drive() {
+    use iaac_proto::ethercat::{SM_OUTPUT_PARAMETER, al_status, sm_parameter};
+    let (mut d, mut world) = dc_drive(1_000_000, 0);
+    let p0 = d.model().position_actual();
+    let mut t = 0u64;
+    for word in [
+        command::SHUTDOWN,
+        command::SWITCH_ON,
+        command::ENABLE_OPERATION,
+    ] {
+        d.write_outputs(&outputs(word, p0, 8), AlState::Op, &mut world);
+        t += 1_000_000;
+        d.advance(t, &mut world);
+        d.sync0(t, 1, 1_000_000, &mut world).unwrap();
+    }
+    assert!(drive_enabled(&d));
+    let mut result = Ok(());
+    let mut edges = 0;
+    while result.is_ok() && edges < 10 {
+        t += 1_000_000;
+        d.advance(t, &mut world);
+        result = d.sync0(t, 1, 1_000_000, &mut world);
+        edges += 1;
+    }
+    assert_eq!(result, Err(al_status::FATAL_SYNC_ERROR));
+    assert_eq!(edges, 6, "3 × 6 = 18 > 15");
+    let mut c = Client { counter: 1 }; // the set-up's client used 1
+    let missed = c
+        .read(
+            &mut d,
+            &mut world,
+            SM_OUTPUT_PARAMETER,
+            sm_parameter::SM_EVENT_MISSED,
+        )
+        .unwrap();
+    assert_eq!(missed, 6u16.to_le_bytes());
+    let err = c
+        .read(
+            &mut d,
+            &mut world,
+            SM_OUTPUT_PARAMETER,
+            sm_parameter::SYNC_ERROR,
+        )
+        .unwrap();
+    assert_eq!(err, [1]);
+    assert!(!drive_enabled(&d), "outputs fell to their safe values");
+    assert_eq!(d.al_state(), AlState::SafeOp);
+}

@@ -27,6 +27,26 @@ pub const CAT_TXPDO: u16 = 50;
 pub const CAT_RXPDO: u16 = 51;
 /// End-of-categories marker.
 pub const CAT_END: u16 = 0xFFFF;
+/// Category: distributed clocks (the DC op-modes, ETG.2010 Table "DC").
+pub const CAT_DC: u16 = 60;
+/// Bytes of one DC op-mode entry in category 60.
+pub const DC_ENTRY_LEN: usize = 24;
+
+/// One DC op-mode of category 60 (and of the ESI's `<Dc><OpMode>`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SiiDcMode {
+    /// Name (a string of the Strings category; the ESI's `<Name>`).
+    pub name: String,
+    /// Description (the ESI's `<Desc>`).
+    pub description: String,
+    /// The AssignActivate word the MainDevice writes to 0x0980 (0x0300: cyclic unit and
+    /// SYNC0).
+    pub assign_activate: u16,
+    /// SYNC0 cycle, ns (0: the MainDevice's cycle).
+    pub cycle_time_sync0: u32,
+    /// SYNC0 shift, ns.
+    pub shift_time_sync0: u32,
+}
 
 /// Mailbox protocol bit of CoE in header word 0x001C.
 pub const MBX_PROTO_COE: u16 = 0x0004;
@@ -186,6 +206,8 @@ pub struct SiiImage {
     pub tx_pdos: Vec<SiiPdo>,
     /// RxPDOs (outputs), category 51.
     pub rx_pdos: Vec<SiiPdo>,
+    /// DC op-modes, category 60 (none: no category).
+    pub dc_modes: Vec<SiiDcMode>,
 }
 
 impl SiiImage {
@@ -258,9 +280,22 @@ impl SiiImage {
         w[0x003F] = 1;
         w[CHECKSUM_WORD] = u16::from(crc8(&words_to_bytes(&w[..CHECKSUM_WORD])));
 
-        // Strings (10): count, then length-prefixed ASCII strings. Index 1 = name, 2 = group.
-        let mut strings = vec![2u8];
-        for s in [&self.name, &self.group] {
+        // Strings (10): count, then length-prefixed ASCII strings. Index 1 = name, 2 = group,
+        // then each DC op-mode's name and description.
+        let mut texts: Vec<&str> = vec![&self.name, &self.group];
+        for m in &self.dc_modes {
+            texts.push(&m.name);
+            texts.push(&m.description);
+        }
+        if texts.len() > 255 || texts.iter().any(|t| t.len() > 255 || !t.is_ascii()) {
+            return Err(AppError::OutOfRange {
+                parameter: "dc_modes",
+                value: texts.len() as f64,
+                allowed: "at most 126 op-modes, each name ASCII of at most 255 bytes",
+            });
+        }
+        let mut strings = vec![texts.len() as u8];
+        for s in &texts {
             strings.push(s.len() as u8);
             strings.extend_from_slice(s.as_bytes());
         }
@@ -315,6 +350,21 @@ impl SiiImage {
                 }
             }
             push_category(&mut w, cat, &data);
+        }
+        if !self.dc_modes.is_empty() {
+            let mut dc = Vec::with_capacity(DC_ENTRY_LEN * self.dc_modes.len());
+            for (k, m) in self.dc_modes.iter().enumerate() {
+                dc.extend_from_slice(&m.cycle_time_sync0.to_le_bytes());
+                dc.extend_from_slice(&m.shift_time_sync0.to_le_bytes());
+                dc.extend_from_slice(&0u32.to_le_bytes()); // shift time SYNC1
+                dc.extend_from_slice(&0i16.to_le_bytes()); // SYNC1 cycle factor
+                dc.extend_from_slice(&m.assign_activate.to_le_bytes());
+                dc.extend_from_slice(&1i16.to_le_bytes()); // SYNC0 cycle factor
+                dc.push((3 + 2 * k) as u8); // name string
+                dc.push((4 + 2 * k) as u8); // description string
+                dc.extend_from_slice(&[0; 4]);
+            }
+            push_category(&mut w, CAT_DC, &dc);
         }
         w.push(CAT_END);
 
@@ -384,6 +434,8 @@ pub(crate) mod reader {
         pub rx: Vec<PdoBack>,
         pub categories: Vec<u16>,
         pub ended: bool,
+        /// (AssignActivate, cycle, shift, name, description)
+        pub dc: Vec<(u16, u32, u32, String, String)>,
     }
 
     fn pdos(d: &[u8]) -> Vec<PdoBack> {
@@ -455,6 +507,20 @@ pub(crate) mod reader {
                 }
                 CAT_TXPDO => p.tx = pdos(data),
                 CAT_RXPDO => p.rx = pdos(data),
+                CAT_DC => {
+                    for c in data.chunks_exact(DC_ENTRY_LEN) {
+                        let u32_of =
+                            |i: usize| u32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+                        let text = |i: u8| p.strings[usize::from(i) - 1].clone();
+                        p.dc.push((
+                            u16::from_le_bytes([c[14], c[15]]),
+                            u32_of(0),
+                            u32_of(4),
+                            text(c[18]),
+                            text(c[19]),
+                        ));
+                    }
+                }
                 _ => {}
             }
             at += 2 + len;

@@ -43,8 +43,22 @@ impl Arm {
         }
         ranged("arm.tool", self.tool, 0.0, 1.0, (false, false), "m")?;
         for j in 0..JOINTS {
-            let lo = ranged(&format!("arm.lower_deg[{j}]"), self.lower_deg[j], -360.0, 360.0, (false, false), "deg")?;
-            let hi = ranged(&format!("arm.upper_deg[{j}]"), self.upper_deg[j], -360.0, 360.0, (false, false), "deg")?;
+            let lo = ranged(
+                &format!("arm.lower_deg[{j}]"),
+                self.lower_deg[j],
+                -360.0,
+                360.0,
+                (false, false),
+                "deg",
+            )?;
+            let hi = ranged(
+                &format!("arm.upper_deg[{j}]"),
+                self.upper_deg[j],
+                -360.0,
+                360.0,
+                (false, false),
+                "deg",
+            )?;
             if hi <= lo {
                 return Err(ConfigError::new(
                     format!("arm.upper_deg[{j}]"),

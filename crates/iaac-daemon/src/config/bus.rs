@@ -39,10 +39,19 @@ impl Bus {
             return Err(ConfigError::new(
                 "bus.interface",
                 format!("{name:?}"),
-                format!("\"emulated\" or a network interface name of 1 to {MAX_INTERFACE_NAME} characters, no '/' or space"),
+                format!(
+                    "\"emulated\" or a network interface name of 1 to {MAX_INTERFACE_NAME} characters, no '/' or space"
+                ),
             ));
         }
-        ranged("bus.pdu_timeout", self.pdu_timeout, 0.0, 1.0, (false, false), "s")?;
+        ranged(
+            "bus.pdu_timeout",
+            self.pdu_timeout,
+            0.0,
+            1.0,
+            (false, false),
+            "s",
+        )?;
         let e = &self.emulator;
         if let Some(c) = e.clock {
             return Err(ConfigError::new(

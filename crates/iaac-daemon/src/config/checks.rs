@@ -5,10 +5,10 @@
 use iaac_core::admittance::AxisParams;
 use iaac_core::stability::SampledLoop;
 
+use super::RunConfig;
 use super::controller::{Filter, Law};
 use super::error::{ConfigError, ConfigResult, note, num};
 use super::profile::build;
-use super::RunConfig;
 use super::value::AXIS_NAMES;
 
 impl RunConfig {
@@ -19,7 +19,11 @@ impl RunConfig {
             return Err(ConfigError::new(
                 "api.heartbeat_period",
                 num(hb),
-                format!("(0, {}] s: at most half of safety.watchdog_timeout = {} s", num(wd / 2.0), num(wd)),
+                format!(
+                    "(0, {}] s: at most half of safety.watchdog_timeout = {} s",
+                    num(wd / 2.0),
+                    num(wd)
+                ),
             ));
         }
         self.check_force_sensor()?;
@@ -66,12 +70,21 @@ impl RunConfig {
     fn check_emulator(&self) -> ConfigResult<()> {
         let w = &self.bus.emulator.world;
         for j in 0..7 {
-            let (lo, hi, q) = (self.arm.lower_deg[j], self.arm.upper_deg[j], w.initial_deg[j]);
+            let (lo, hi, q) = (
+                self.arm.lower_deg[j],
+                self.arm.upper_deg[j],
+                w.initial_deg[j],
+            );
             if !(q >= lo && q <= hi) {
                 return Err(ConfigError::new(
                     format!("bus.emulator.world.initial_deg[{j}]"),
                     num(q),
-                    format!("[{}, {}] deg (arm.lower_deg, arm.upper_deg of joint {})", num(lo), num(hi), j + 1),
+                    format!(
+                        "[{}, {}] deg (arm.lower_deg, arm.upper_deg of joint {})",
+                        num(lo),
+                        num(hi),
+                        j + 1
+                    ),
                 ));
             }
         }
@@ -86,8 +99,11 @@ impl RunConfig {
                 return Err(ConfigError::new(
                     "safety.joint_limit_margin_deg",
                     num(m),
-                    format!("less than half of every joint's range (joint {} spans {} deg)", j + 1,
-                            num(self.arm.upper_deg[j] - self.arm.lower_deg[j])),
+                    format!(
+                        "less than half of every joint's range (joint {} spans {} deg)",
+                        j + 1,
+                        num(self.arm.upper_deg[j] - self.arm.lower_deg[j])
+                    ),
                 ));
             }
         }
@@ -102,8 +118,13 @@ impl RunConfig {
     pub fn sampled_loop(&self, i: usize) -> ConfigResult<SampledLoop> {
         let rate = self.cycle.rate();
         let feedback = self.controller.filter.feedback(rate)?;
-        SampledLoop::new(self.controller.ke.get(i), self.cycle.dt(), 1, &feedback)
-            .map_err(|e| ConfigError::new(format!("controller.ke[{i}]"), num(self.controller.ke.get(i)), e.to_string()))
+        SampledLoop::new(self.controller.ke.get(i), self.cycle.dt(), 1, &feedback).map_err(|e| {
+            ConfigError::new(
+                format!("controller.ke[{i}]"),
+                num(self.controller.ke.get(i)),
+                e.to_string(),
+            )
+        })
     }
 
     fn check_gains(&self, i: usize) -> ConfigResult<()> {
@@ -112,17 +133,34 @@ impl RunConfig {
         let dt = self.cycle.dt();
         if let Err(e) = p.check_sampled(dt) {
             let (name, value, allowed) = match e {
-                iaac_core::Error::OutOfRange { parameter, value, allowed } => (parameter, value, allowed),
-                other => return Err(ConfigError::new("controller", other, "gains the analysis describes")),
+                iaac_core::Error::OutOfRange {
+                    parameter,
+                    value,
+                    allowed,
+                } => (parameter, value, allowed),
+                other => {
+                    return Err(ConfigError::new(
+                        "controller",
+                        other,
+                        "gains the analysis describes",
+                    ));
+                }
             };
             let key = format!("controller.{name}[{i}]");
-            let rule = format!("{allowed}; T = {} ms at {} Hz", num(dt * 1e3), num(self.cycle.rate()));
+            let rule = format!(
+                "{allowed}; T = {} ms at {} Hz",
+                num(dt * 1e3),
+                num(self.cycle.rate())
+            );
             return Err(ConfigError::with_message(
                 &key,
                 num(value),
                 &rule,
-                format!("{key} = {} is outside the range the sampled analysis describes on axis {}; allowed: {rule}",
-                        num(value), AXIS_NAMES[i]),
+                format!(
+                    "{key} = {} is outside the range the sampled analysis describes on axis {}; allowed: {rule}",
+                    num(value),
+                    AXIS_NAMES[i]
+                ),
             ));
         }
         if c.allow_unstable {
@@ -154,7 +192,11 @@ impl RunConfig {
         };
         let where_ = format!(
             "m = {}, b = {}, k = {}, ke = {} N/m at {} Hz, one sample of delay{filter}",
-            num(p.m), num(p.b), num(p.k), num(c.ke.get(i)), num(rate)
+            num(p.m),
+            num(p.b),
+            num(p.k),
+            num(c.ke.get(i)),
+            num(rate)
         );
         let axis = AXIS_NAMES[i];
         let over = "controller.allow_unstable = true overrides";
@@ -164,47 +206,88 @@ impl RunConfig {
                 &key,
                 num(p.b),
                 "gains whose sampled loop is stable",
-                format!("{key} = {}: the sampled loop of axis {axis} is unstable ({where_}); raise b or lower ke; {over}", num(p.b)),
+                format!(
+                    "{key} = {}: the sampled loop of axis {axis} is unstable ({where_}); raise b or lower ke; {over}",
+                    num(p.b)
+                ),
             );
         }
         let key = format!("controller.ki[{i}]");
         let bound = lp.ki_bound(p.m, p.b, p.k, 1e-9).unwrap_or(0.0);
         if p.ki == 0.0 {
             let allowed = format!("0 < ki < {} 1/s", num(bound));
-            return ConfigError::with_message(&key, "0", &allowed,
-                format!("{key} = 0: without integral action the IAAC loop does not settle (a pole at z = 1); allowed: {allowed} ({where_}); law = \"classical\" has no integral"));
+            return ConfigError::with_message(
+                &key,
+                "0",
+                &allowed,
+                format!(
+                    "{key} = 0: without integral action the IAAC loop does not settle (a pole at z = 1); allowed: {allowed} ({where_}); law = \"classical\" has no integral"
+                ),
+            );
         }
         if bound > 0.0 {
             let allowed = format!("ki < {} 1/s (the sampled loop's bound)", num(bound));
-            return ConfigError::with_message(&key, num(p.ki), &allowed,
-                format!("{key} = {} makes the sampled loop of axis {axis} unstable; allowed: ki < {} 1/s ({where_}); {over}", num(p.ki), num(bound)));
+            return ConfigError::with_message(
+                &key,
+                num(p.ki),
+                &allowed,
+                format!(
+                    "{key} = {} makes the sampled loop of axis {axis} unstable; allowed: ki < {} 1/s ({where_}); {over}",
+                    num(p.ki),
+                    num(bound)
+                ),
+            );
         }
         let hint = self.filter_hint(i, p);
-        let allowed = "a loop with a stable ki: more damping b, a shorter filter or a lower ke".to_string();
-        ConfigError::with_message(&key, num(p.ki), &allowed,
-            format!("{key} = {}: no ki makes the sampled loop of axis {axis} stable ({where_}){hint}; {over}", num(p.ki)))
+        let allowed =
+            "a loop with a stable ki: more damping b, a shorter filter or a lower ke".to_string();
+        ConfigError::with_message(
+            &key,
+            num(p.ki),
+            &allowed,
+            format!(
+                "{key} = {}: no ki makes the sampled loop of axis {axis} stable ({where_}){hint}; {over}",
+                num(p.ki)
+            ),
+        )
     }
 
     /// Which filter knob to turn when no ki is stable: the longest FIR that is, or the
     /// first-order filter at the same cutoff.
     fn filter_hint(&self, i: usize, p: &AxisParams) -> String {
-        let Filter::Fir { cutoff_hz, taps, window, attenuation_db } = self.controller.filter else {
+        let Filter::Fir {
+            cutoff_hz,
+            taps,
+            window,
+            attenuation_db,
+        } = self.controller.filter
+        else {
             return String::new();
         };
         let mut other = self.clone();
         let mut stable = |f: Filter| {
             other.controller.filter = f;
-            other.sampled_loop(i).ok().and_then(|lp| lp.is_stable(p).ok()) == Some(true)
+            other
+                .sampled_loop(i)
+                .ok()
+                .and_then(|lp| lp.is_stable(p).ok())
+                == Some(true)
         };
-        if let Some(t) = (3..taps)
-            .rev()
-            .filter(|t| t % 2 == 1)
-            .find(|&t| stable(Filter::Fir { cutoff_hz, taps: t, window, attenuation_db }))
-        {
+        if let Some(t) = (3..taps).rev().filter(|t| t % 2 == 1).find(|&t| {
+            stable(Filter::Fir {
+                cutoff_hz,
+                taps: t,
+                window,
+                attenuation_db,
+            })
+        }) {
             return format!("; use controller.filter.taps <= {t} or kind = \"first_order\"");
         }
         if stable(Filter::FirstOrder { cutoff_hz }) {
-            return format!("; use kind = \"first_order\" (cutoff_hz = {}) or raise b", num(cutoff_hz));
+            return format!(
+                "; use kind = \"first_order\" (cutoff_hz = {}) or raise b",
+                num(cutoff_hz)
+            );
         }
         if stable(Filter::None {}) {
             return "; use kind = \"none\" or raise b".into();
@@ -251,8 +334,12 @@ impl RunConfig {
         let peak = profile.max_abs_over(0.0, duration);
         if peak > limit {
             let allowed = format!("|fd| <= {} (safety.force_limit[{axis}])", num(limit));
-            return Err(ConfigError::with_message(key, num(peak), &allowed,
-                format!("{key} reaches |fd| = {}; allowed: {allowed}", num(peak))));
+            return Err(ConfigError::with_message(
+                key,
+                num(peak),
+                &allowed,
+                format!("{key} reaches |fd| = {}; allowed: {allowed}", num(peak)),
+            ));
         }
         let freq = profile.max_frequency_hz_over(0.0, duration);
         if freq > 0.0 {
@@ -261,10 +348,23 @@ impl RunConfig {
                 let c = &self.controller;
                 let allowed = format!(
                     "at most {} Hz, the force loop's -3 dB bandwidth on axis {} (m = {}, b = {}, ki = {}, ke = {} N/m, {} Hz)",
-                    num(bw), AXIS_NAMES[axis], num(c.m.get(axis)), num(c.b.get(axis)),
-                    num(c.params(axis).ki), num(c.ke.get(axis)), num(self.cycle.rate()));
-                return Err(ConfigError::with_message(key, num(freq), &allowed,
-                    format!("{key} has a {} Hz component, faster than the loop can follow; allowed: {allowed}", num(freq))));
+                    num(bw),
+                    AXIS_NAMES[axis],
+                    num(c.m.get(axis)),
+                    num(c.b.get(axis)),
+                    num(c.params(axis).ki),
+                    num(c.ke.get(axis)),
+                    num(self.cycle.rate())
+                );
+                return Err(ConfigError::with_message(
+                    key,
+                    num(freq),
+                    &allowed,
+                    format!(
+                        "{key} has a {} Hz component, faster than the loop can follow; allowed: {allowed}",
+                        num(freq)
+                    ),
+                ));
             }
         }
         Ok(())

@@ -167,12 +167,17 @@ impl Filter {
                 taps,
                 window,
                 attenuation_db,
-            } => FirLowPass::design(cutoff_hz, rate_hz, taps as usize, window.window(attenuation_db))
+            } => FirLowPass::design(
+                cutoff_hz,
+                rate_hz,
+                taps as usize,
+                window.window(attenuation_db),
+            )
+            .map(|_| ())
+            .map_err(design),
+            Self::FirstOrder { cutoff_hz } => FirstOrderLowPass::new(cutoff_hz, rate_hz)
                 .map(|_| ())
                 .map_err(design),
-            Self::FirstOrder { cutoff_hz } => {
-                FirstOrderLowPass::new(cutoff_hz, rate_hz).map(|_| ()).map_err(design)
-            }
         }
     }
 
@@ -181,7 +186,9 @@ impl Filter {
     fn design_error(&self, e: iaac_core::Error, rate_hz: f64) -> ConfigError {
         let (name, value) = match (&e, self) {
             (
-                iaac_core::Error::OutOfRange { parameter: "taps", .. }
+                iaac_core::Error::OutOfRange {
+                    parameter: "taps", ..
+                }
                 | iaac_core::Error::Empty { parameter: "taps" },
                 Self::Fir { taps, .. },
             ) => ("taps", (*taps).to_string()),
@@ -196,13 +203,25 @@ impl Filter {
             &key,
             &value,
             "a filter iaac-core can design",
-            format!("{key} = {value} gives no filter iaac-core can design at {} Hz: {why}", num(rate_hz)),
+            format!(
+                "{key} = {value} gives no filter iaac-core can design at {} Hz: {why}",
+                num(rate_hz)
+            ),
         )
     }
 
     fn check(&self, rate_hz: f64, unchecked: bool) -> ConfigResult<()> {
         let nyquist = rate_hz / 2.0;
-        let cutoff = |c: f64| ranged("controller.filter.cutoff_hz", c, 0.0, nyquist, (true, true), "Hz");
+        let cutoff = |c: f64| {
+            ranged(
+                "controller.filter.cutoff_hz",
+                c,
+                0.0,
+                nyquist,
+                (true, true),
+                "Hz",
+            )
+        };
         match *self {
             Self::None {} => {}
             Self::FirstOrder { cutoff_hz } => {
@@ -215,9 +234,26 @@ impl Filter {
                 ..
             } => {
                 cutoff(cutoff_hz)?;
-                ranged("controller.filter.attenuation_db", attenuation_db, 21.0, 200.0, (false, false), "dB")?;
-                let most = if unchecked { MAX_TAPS_UNCHECKED } else { MAX_TAPS };
-                note("controller.filter.taps", 3.0, most as f64, (false, false), true);
+                ranged(
+                    "controller.filter.attenuation_db",
+                    attenuation_db,
+                    21.0,
+                    200.0,
+                    (false, false),
+                    "dB",
+                )?;
+                let most = if unchecked {
+                    MAX_TAPS_UNCHECKED
+                } else {
+                    MAX_TAPS
+                };
+                note(
+                    "controller.filter.taps",
+                    3.0,
+                    most as f64,
+                    (false, false),
+                    true,
+                );
                 if taps < 3 || taps % 2 == 0 || taps > most {
                     let why = if unchecked {
                         String::new()
@@ -317,12 +353,36 @@ impl Controller {
         for i in 0..6 {
             positive(&format!("controller.m[{i}]"), self.m.get(i), "")?;
             positive(&format!("controller.b[{i}]"), self.b.get(i), "")?;
-            ranged(&format!("controller.k[{i}]"), self.k.get(i), 0.0, f64::INFINITY, (false, true), "")?;
-            ranged(&format!("controller.ki[{i}]"), self.ki.get(i), 0.0, f64::INFINITY, (false, true), "")?;
+            ranged(
+                &format!("controller.k[{i}]"),
+                self.k.get(i),
+                0.0,
+                f64::INFINITY,
+                (false, true),
+                "",
+            )?;
+            ranged(
+                &format!("controller.ki[{i}]"),
+                self.ki.get(i),
+                0.0,
+                f64::INFINITY,
+                (false, true),
+                "",
+            )?;
             let u = self.u_max.get(i);
-            note(&format!("controller.u_max[{i}]"), 0.0, f64::INFINITY, (true, false), false);
+            note(
+                &format!("controller.u_max[{i}]"),
+                0.0,
+                f64::INFINITY,
+                (true, false),
+                false,
+            );
             if !(u > 0.0) {
-                return Err(ConfigError::new(format!("controller.u_max[{i}]"), num(u), "a number > 0, or \"inf\""));
+                return Err(ConfigError::new(
+                    format!("controller.u_max[{i}]"),
+                    num(u),
+                    "a number > 0, or \"inf\"",
+                ));
             }
             positive(&format!("controller.ke[{i}]"), self.ke.get(i), "N/m")?;
         }

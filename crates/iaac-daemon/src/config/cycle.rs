@@ -102,9 +102,21 @@ impl Cycle {
                 ),
             ));
         }
-        ranged("cycle.duration", self.duration, 0.0, 1e6, (false, false), "s")?;
+        ranged(
+            "cycle.duration",
+            self.duration,
+            0.0,
+            1e6,
+            (false, false),
+            "s",
+        )?;
         // 0 is the normal scheduler; 1 to 99 are SCHED_FIFO's priorities.
-        whole("cycle.fifo_priority", self.fifo_priority, 0, MAX_FIFO_PRIORITY as u64)?;
+        whole(
+            "cycle.fifo_priority",
+            self.fifo_priority,
+            0,
+            MAX_FIFO_PRIORITY as u64,
+        )?;
         for (i, c) in self.cpus.iter().enumerate() {
             whole(&format!("cycle.cpus[{i}]"), *c, 0, 1023)?;
         }

@@ -13,9 +13,9 @@ use iaac_engine::ring::MAX_CAPACITY;
 use iaac_engine::rt::RtOptions;
 use iaac_engine::safety::SafetyConfig;
 
+use super::RunConfig;
 use super::cycle::Clock;
 use super::error::{ConfigError, ConfigResult};
-use super::RunConfig;
 use crate::emulated::{EmulatedEnd, WorldReader};
 
 /// Stack the cycle thread prefaults when memory is locked (far more than one cycle touches).
@@ -40,7 +40,12 @@ pub struct EngineParts {
 }
 
 fn engine_error(e: iaac_engine::Error) -> ConfigError {
-    ConfigError::with_message("(engine)", "", "what the engine accepts", format!("the engine refused the configuration: {e}"))
+    ConfigError::with_message(
+        "(engine)",
+        "",
+        "what the engine accepts",
+        format!("the engine refused the configuration: {e}"),
+    )
 }
 
 impl RunConfig {
@@ -50,7 +55,11 @@ impl RunConfig {
         let task = if self.cycle.duration > 0.0 {
             self.cycle.duration
         } else {
-            self.task.phases.iter().map(super::task::Phase::longest).sum()
+            self.task
+                .phases
+                .iter()
+                .map(super::task::Phase::longest)
+                .sum()
         };
         let s = &self.safety;
         let stop = s.force_ramp_time + s.retract_distance / s.retract_speed;
@@ -91,7 +100,10 @@ impl RunConfig {
                 speed: self.safety.reference_speed,
                 acceleration: self.safety.reference_acceleration,
                 angular_speed: self.safety.reference_angular_speed_deg_s.to_radians(),
-                angular_acceleration: self.safety.reference_angular_acceleration_deg_s2.to_radians(),
+                angular_acceleration: self
+                    .safety
+                    .reference_angular_acceleration_deg_s2
+                    .to_radians(),
             },
             stop: StopConfig {
                 force_ramp_s: self.safety.force_ramp_time,
@@ -136,8 +148,9 @@ impl RunConfig {
             sensor_range: s.sensor_range,
             stuck_samples: (stuck >= 2).then_some(stuck as u32),
             sensor_counter_timeout_cycles: (s.sensor_counter_timeout > 0.0).then(|| {
-                (s.sensor_counter_timeout * self.cycle.rate()).ceil().clamp(1.0, f64::from(u32::MAX))
-                    as u32
+                (s.sensor_counter_timeout * self.cycle.rate())
+                    .ceil()
+                    .clamp(1.0, f64::from(u32::MAX)) as u32
             }),
             joint_lower: self.arm.lower_rad().map(|l| l + margin),
             joint_upper: self.arm.upper_rad().map(|u| u - margin),
@@ -252,9 +265,11 @@ fn sim_error(e: &ecat_sim::config::ConfigError) -> ConfigError {
         }
     };
     match e {
-        ecat_sim::config::ConfigError::Invalid { key: k, value, expected } => {
-            ConfigError::new(key(k), value, *expected)
-        }
+        ecat_sim::config::ConfigError::Invalid {
+            key: k,
+            value,
+            expected,
+        } => ConfigError::new(key(k), value, *expected),
         ecat_sim::config::ConfigError::Model { key: k, message } => ConfigError::with_message(
             key(k),
             "",

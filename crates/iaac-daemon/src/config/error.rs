@@ -203,7 +203,14 @@ pub(super) fn note(key: &str, low: f64, high: f64, open: (bool, bool), integer: 
 /// Refuses a value that is not finite or outside [`lo`, `hi`] (either end open), by key.
 /// The range is given in the key's `unit` as the file writes it (`"m/s"`, `"deg"`; `""` for
 /// none).
-pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool), unit: &str) -> ConfigResult<f64> {
+pub fn ranged(
+    key: &str,
+    x: f64,
+    lo: f64,
+    hi: f64,
+    open: (bool, bool),
+    unit: &str,
+) -> ConfigResult<f64> {
     note(key, lo, hi, open, false);
     let above = if open.0 { x > lo } else { x >= lo };
     let below = if open.1 { x < hi } else { x <= hi };
@@ -212,7 +219,11 @@ pub fn ranged(key: &str, x: f64, lo: f64, hi: f64, open: (bool, bool), unit: &st
     }
     let left = if open.0 { '(' } else { '[' };
     let right = if open.1 || hi.is_infinite() { ')' } else { ']' };
-    let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
     Err(ConfigError::new(
         key,
         num(x),
@@ -230,7 +241,10 @@ pub fn positive_degrees(key: &str, x: f64, hi: f64, unit: &str) -> ConfigResult<
     Err(ConfigError::new(
         key,
         num(x),
-        format!("(0, {}] {unit}, and not 0 once in radians (the engine's unit)", num(hi)),
+        format!(
+            "(0, {}] {unit}, and not 0 once in radians (the engine's unit)",
+            num(hi)
+        ),
     ))
 }
 
@@ -245,7 +259,11 @@ pub fn whole(key: &str, n: u64, lo: u64, hi: u64) -> ConfigResult<u64> {
     if (lo..=hi).contains(&n) {
         Ok(n)
     } else {
-        Err(ConfigError::new(key, n, format!("an integer from {lo} to {hi}")))
+        Err(ConfigError::new(
+            key,
+            n,
+            format!("an integer from {lo} to {hi}"),
+        ))
     }
 }
 
@@ -281,7 +299,10 @@ mod tests {
         let gains = ["m", "b", "k", "ki", "u_max"];
         assert_eq!(nearest("kI", &gains), Some("ki"));
         assert_eq!(nearest("u_mx", &gains), Some("u_max"));
-        assert_eq!(nearest("durration", &["duration", "rate_hz"]), Some("duration"));
+        assert_eq!(
+            nearest("durration", &["duration", "rate_hz"]),
+            Some("duration")
+        );
         assert_eq!(nearest("rate", &["duration", "rate_hz"]), Some("rate_hz"));
         assert_eq!(nearest("zzzz", &gains), None);
     }

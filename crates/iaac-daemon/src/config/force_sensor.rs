@@ -98,7 +98,14 @@ impl ForceSensor {
         }
         whole("force_sensor.bitrate", self.bitrate, 10_000, 1_000_000)?;
         whole("force_sensor.base_id", self.base_id, 0, 0x7FE)?;
-        ranged("force_sensor.max_age", self.max_age, 0.0, 1.0, (true, false), "s")?;
+        ranged(
+            "force_sensor.max_age",
+            self.max_age,
+            0.0,
+            1.0,
+            (true, false),
+            "s",
+        )?;
         whole("force_sensor.max_bad_frames", self.max_bad_frames, 0, 1000)?;
         let log = self.log.to_lowercase();
         if !(log == "auto" || log.is_empty() || CAN_LOG_SUFFIXES.iter().any(|s| log.ends_with(s))) {
@@ -108,8 +115,22 @@ impl ForceSensor {
                 "\"auto\", \"\" (none) or a file ending in .asc or .blf (python-can's ASC or BLF)",
             ));
         }
-        ranged("force_sensor.rate_hz", self.rate_hz, 0.0, 4000.0, (true, false), "Hz")?;
-        ranged("force_sensor.noise", self.noise, 0.0, 100.0, (false, false), "N")?;
+        ranged(
+            "force_sensor.rate_hz",
+            self.rate_hz,
+            0.0,
+            4000.0,
+            (true, false),
+            "Hz",
+        )?;
+        ranged(
+            "force_sensor.noise",
+            self.noise,
+            0.0,
+            100.0,
+            (false, false),
+            "N",
+        )?;
         for (i, f) in self.faults.iter().enumerate() {
             let key = |k: &str| format!("force_sensor.faults[{i}].{k}");
             if !CAN_FAULT_KINDS.contains(&f.kind.as_str()) {
@@ -121,7 +142,11 @@ impl ForceSensor {
                     key("kind"),
                     format!("{:?}", f.kind),
                     &allowed,
-                    format!("{} = {:?} is unknown{hint}; allowed: {allowed}", key("kind"), f.kind),
+                    format!(
+                        "{} = {:?} is unknown{hint}; allowed: {allowed}",
+                        key("kind"),
+                        f.kind
+                    ),
                 ));
             }
             ranged(&key("at"), f.at, 0.0, 86_400.0, (false, false), "s")?;

@@ -28,8 +28,8 @@ mod cycle;
 mod engine;
 mod error;
 mod force_sensor;
-mod profile;
 mod parse;
+mod profile;
 mod safety;
 mod sensor;
 mod services;
@@ -121,7 +121,11 @@ impl RunConfig {
         let text = core::str::from_utf8(bytes).map_err(|e| {
             ConfigError::new(
                 "(file)",
-                format!("a byte 0x{:02x} at offset {}", bytes[e.valid_up_to()], e.valid_up_to()),
+                format!(
+                    "a byte 0x{:02x} at offset {}",
+                    bytes[e.valid_up_to()],
+                    e.valid_up_to()
+                ),
                 "UTF-8 text (TOML)",
             )
         })?;

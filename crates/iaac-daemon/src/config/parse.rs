@@ -69,7 +69,11 @@ pub(super) fn deserialize<T: DeserializeOwned>(doc: Table) -> ConfigResult<T> {
 
 /// serde's message as one of ours.
 fn refusal(doc: &Table, path: &str, why: &str) -> ConfigError {
-    let path = if path == "." { String::new() } else { path.to_string() };
+    let path = if path == "." {
+        String::new()
+    } else {
+        path.to_string()
+    };
     if let Some(rest) = why.strip_prefix("unknown field `") {
         return unknown_field(&path, rest);
     }
@@ -91,9 +95,12 @@ fn refusal(doc: &Table, path: &str, why: &str) -> ConfigError {
             );
         }
         let key = variant_key(doc, &path, &given);
-        let hint = nearest(&given, &expected.iter().map(String::as_str).collect::<Vec<_>>())
-            .map(|n| format!(" (did you mean {n:?}?)"))
-            .unwrap_or_default();
+        let hint = nearest(
+            &given,
+            &expected.iter().map(String::as_str).collect::<Vec<_>>(),
+        )
+        .map(|n| format!(" (did you mean {n:?}?)"))
+        .unwrap_or_default();
         return ConfigError::with_message(
             &key,
             format!("{given:?}"),
@@ -105,7 +112,11 @@ fn refusal(doc: &Table, path: &str, why: &str) -> ConfigError {
     let allowed = why
         .rsplit_once(", expected ")
         .map_or(why.to_string(), |(_, e)| e.to_string());
-    ConfigError::new(if path.is_empty() { "(file)" } else { &path }, value, allowed)
+    ConfigError::new(
+        if path.is_empty() { "(file)" } else { &path },
+        value,
+        allowed,
+    )
 }
 
 fn unknown_field(path: &str, rest: &str) -> ConfigError {
@@ -125,8 +136,16 @@ fn unknown_field(path: &str, rest: &str) -> ConfigError {
         .iter()
         .find(|(old, _)| *old == key)
         .map_or(hint, |(_, new)| format!(" (it is {new} now)"));
-    let section = if path.is_empty() { "the file".to_string() } else { format!("[{path}]") };
-    let allowed = if names.is_empty() { "no keys".to_string() } else { names.join(", ") };
+    let section = if path.is_empty() {
+        "the file".to_string()
+    } else {
+        format!("[{path}]")
+    };
+    let allowed = if names.is_empty() {
+        "no keys".to_string()
+    } else {
+        names.join(", ")
+    };
     let head = format!("{key} is not a key of {section}{hint}; allowed: ");
     // A large table's keys would make a long line: the message lists what fits (all of them
     // are in `allowed`).
@@ -140,15 +159,25 @@ fn unknown_field(path: &str, rest: &str) -> ConfigError {
         listed.push_str(sep);
         listed.push_str(name);
     }
-    let shown = if names.is_empty() { allowed.clone() } else { listed };
+    let shown = if names.is_empty() {
+        allowed.clone()
+    } else {
+        listed
+    };
     ConfigError::with_message(&key, "", &allowed, format!("{head}{shown}"))
 }
 
 /// Keys of earlier files that have another name now (one name per quantity).
 const MOVED: [(&str, &str); 4] = [
     ("arm.initial_deg", "bus.emulator.world.initial_deg"),
-    ("bus.world", "bus.emulator (ecat-sim's tables: world, sensor, drives, faults)"),
-    ("sensor.scale", "the sensor's own calibration (the engine has no scale: remove it)"),
+    (
+        "bus.world",
+        "bus.emulator (ecat-sim's tables: world, sensor, drives, faults)",
+    ),
+    (
+        "sensor.scale",
+        "the sensor's own calibration (the engine has no scale: remove it)",
+    ),
     ("controller.filter.phase_rad", "phase"),
 ];
 
@@ -201,11 +230,19 @@ fn table_for_name(doc: &Table, path: &str, given: &str) -> Option<(String, Strin
 }
 
 fn quoted(names: &[String]) -> String {
-    names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")
+    names
+        .iter()
+        .map(|n| format!("{n:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn join(path: &str, name: &str) -> String {
-    if path.is_empty() { name.to_string() } else { format!("{path}.{name}") }
+    if path.is_empty() {
+        name.to_string()
+    } else {
+        format!("{path}.{name}")
+    }
 }
 
 /// The value at a path like `controller.ki[2]` (or `task.phases[1].fd`).

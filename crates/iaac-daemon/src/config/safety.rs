@@ -3,7 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::error::{ConfigError, ConfigResult, note, num, positive, positive_degrees, ranged, whole};
+use super::error::{
+    ConfigError, ConfigResult, note, num, positive, positive_degrees, ranged, whole,
+};
 use super::value::AutoOr;
 
 /// Identical readings in a row that mean a stuck sensor, with `stuck_samples = "auto"`. A live
@@ -67,8 +69,16 @@ impl Safety {
     pub(super) fn check(&self) -> ConfigResult<()> {
         for i in 0..6 {
             let unit = if i < 3 { "N" } else { "N·m" };
-            let limit = positive(&format!("safety.force_limit[{i}]"), self.force_limit[i], unit)?;
-            let range = positive(&format!("safety.sensor_range[{i}]"), self.sensor_range[i], unit)?;
+            let limit = positive(
+                &format!("safety.force_limit[{i}]"),
+                self.force_limit[i],
+                unit,
+            )?;
+            let range = positive(
+                &format!("safety.sensor_range[{i}]"),
+                self.sensor_range[i],
+                unit,
+            )?;
             if range < limit {
                 return Err(ConfigError::new(
                     format!("safety.sensor_range[{i}]"),
@@ -79,8 +89,22 @@ impl Safety {
         }
         whole("safety.max_lost_frames", self.max_lost_frames, 0, 1000)?;
         whole("safety.max_wkc_errors", self.max_wkc_errors, 0, 1000)?;
-        ranged("safety.watchdog_timeout", self.watchdog_timeout, 0.0, 60.0, (true, false), "s")?;
-        ranged("safety.joint_limit_margin_deg", self.joint_limit_margin_deg, 0.0, 45.0, (false, false), "deg")?;
+        ranged(
+            "safety.watchdog_timeout",
+            self.watchdog_timeout,
+            0.0,
+            60.0,
+            (true, false),
+            "s",
+        )?;
+        ranged(
+            "safety.joint_limit_margin_deg",
+            self.joint_limit_margin_deg,
+            0.0,
+            45.0,
+            (false, false),
+            "deg",
+        )?;
         note("safety.stuck_samples", 0.0, 1e6, (false, false), true);
         if let AutoOr::Count(n) = self.stuck_samples
             && (n == 1 || n > 1_000_000)
@@ -91,21 +115,80 @@ impl Safety {
                 "\"auto\", 0 (off) or an integer from 2 to 1000000",
             ));
         }
-        ranged("safety.sensor_counter_timeout", self.sensor_counter_timeout, 0.0, 10.0, (false, false), "s")?;
-        ranged("safety.reference_speed", self.reference_speed, 0.0, 5.0, (true, false), "m/s")?;
-        ranged("safety.reference_acceleration", self.reference_acceleration, 0.0, 100.0, (true, false), "m/s²")?;
-        positive_degrees("safety.reference_angular_speed_deg_s", self.reference_angular_speed_deg_s, 720.0, "deg/s")?;
+        ranged(
+            "safety.sensor_counter_timeout",
+            self.sensor_counter_timeout,
+            0.0,
+            10.0,
+            (false, false),
+            "s",
+        )?;
+        ranged(
+            "safety.reference_speed",
+            self.reference_speed,
+            0.0,
+            5.0,
+            (true, false),
+            "m/s",
+        )?;
+        ranged(
+            "safety.reference_acceleration",
+            self.reference_acceleration,
+            0.0,
+            100.0,
+            (true, false),
+            "m/s²",
+        )?;
+        positive_degrees(
+            "safety.reference_angular_speed_deg_s",
+            self.reference_angular_speed_deg_s,
+            720.0,
+            "deg/s",
+        )?;
         positive_degrees(
             "safety.reference_angular_acceleration_deg_s2",
             self.reference_angular_acceleration_deg_s2,
             36_000.0,
             "deg/s²",
         )?;
-        ranged("safety.force_ramp_time", self.force_ramp_time, 0.0, 60.0, (true, false), "s")?;
-        ranged("safety.retract_distance", self.retract_distance, 0.0, 0.5, (false, false), "m")?;
-        ranged("safety.retract_speed", self.retract_speed, 0.0, 0.25, (true, false), "m/s")?;
-        ranged("safety.enable_timeout", self.enable_timeout, 0.0, 60.0, (true, false), "s")?;
-        whole("safety.ik_failures_tolerated", self.ik_failures_tolerated, 0, 1_000_000)?;
+        ranged(
+            "safety.force_ramp_time",
+            self.force_ramp_time,
+            0.0,
+            60.0,
+            (true, false),
+            "s",
+        )?;
+        ranged(
+            "safety.retract_distance",
+            self.retract_distance,
+            0.0,
+            0.5,
+            (false, false),
+            "m",
+        )?;
+        ranged(
+            "safety.retract_speed",
+            self.retract_speed,
+            0.0,
+            0.25,
+            (true, false),
+            "m/s",
+        )?;
+        ranged(
+            "safety.enable_timeout",
+            self.enable_timeout,
+            0.0,
+            60.0,
+            (true, false),
+            "s",
+        )?;
+        whole(
+            "safety.ik_failures_tolerated",
+            self.ik_failures_tolerated,
+            0,
+            1_000_000,
+        )?;
         Ok(())
     }
 }

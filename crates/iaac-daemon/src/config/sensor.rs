@@ -51,7 +51,11 @@ impl Sensor {
         }
         for (i, b) in self.bias.0.iter().enumerate() {
             if !b.is_finite() {
-                return Err(ConfigError::new(format!("sensor.bias[{i}]"), num(*b), "a finite number"));
+                return Err(ConfigError::new(
+                    format!("sensor.bias[{i}]"),
+                    num(*b),
+                    "a finite number",
+                ));
             }
         }
         whole("sensor.tare_samples", self.tare_samples, 0, 1_000_000)?;

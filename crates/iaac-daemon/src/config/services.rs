@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use std::fmt;
 
-use serde::de::{self, Deserializer, Visitor};
 use serde::Serializer;
+use serde::de::{self, Deserializer, Visitor};
 
 use super::error::{ConfigError, ConfigResult, ranged};
 
@@ -32,7 +32,14 @@ pub struct Telemetry {
 
 impl Telemetry {
     pub(super) fn check(&self) -> ConfigResult<()> {
-        ranged("telemetry.flush_period", self.flush_period, 0.01, MAX_FLUSH_PERIOD, (false, false), "s")?;
+        ranged(
+            "telemetry.flush_period",
+            self.flush_period,
+            0.01,
+            MAX_FLUSH_PERIOD,
+            (false, false),
+            "s",
+        )?;
         Ok(())
     }
 }
@@ -110,9 +117,23 @@ impl Api {
                 "a path of at most 107 bytes (the AF_UNIX limit)",
             ));
         }
-        ranged("api.heartbeat_period", self.heartbeat_period, 0.001, 10.0, (false, false), "s")?;
+        ranged(
+            "api.heartbeat_period",
+            self.heartbeat_period,
+            0.001,
+            10.0,
+            (false, false),
+            "s",
+        )?;
         if let AutoSeconds::Seconds(t) = self.command_ramp_time {
-            ranged("api.command_ramp_time", t, 0.0, MAX_COMMAND_RAMP_TIME, (true, false), "s")?;
+            ranged(
+                "api.command_ramp_time",
+                t,
+                0.0,
+                MAX_COMMAND_RAMP_TIME,
+                (true, false),
+                "s",
+            )?;
         }
         Ok(())
     }

@@ -31,7 +31,11 @@ impl Line {
 
     /// Its length, m.
     pub fn length(&self) -> f64 {
-        self.displacement().iter().map(|d| d * d).sum::<f64>().sqrt()
+        self.displacement()
+            .iter()
+            .map(|d| d * d)
+            .sum::<f64>()
+            .sqrt()
     }
 }
 
@@ -142,7 +146,14 @@ impl TaskSpec {
                         ));
                     }
                     speed(&key("speed"), *v)?;
-                    ranged(&key("contact_force"), *contact_force, 0.0, f64::INFINITY, (true, true), "N")?;
+                    ranged(
+                        &key("contact_force"),
+                        *contact_force,
+                        0.0,
+                        f64::INFINITY,
+                        (true, true),
+                        "N",
+                    )?;
                     ranged(&key("timeout"), *timeout, 0.0, 3600.0, (true, false), "s")?;
                     // The engine bounds the approach by the distance speed × timeout.
                     if !(v * timeout > 0.0) {
@@ -161,11 +172,7 @@ impl TaskSpec {
                     ranged(&key("duration"), *duration, 0.0, 1e6, (true, false), "s")?;
                     build(fd, &key("fd"))?;
                 }
-                Phase::Move {
-                    line,
-                    speed: v,
-                    fd,
-                } => {
+                Phase::Move { line, speed: v, fd } => {
                     let ends = [("from", &line.from), ("to", &line.to)];
                     for (end, point) in ends {
                         if let Some(j) = point.iter().position(|x| !x.is_finite()) {
@@ -185,7 +192,9 @@ impl TaskSpec {
                     }
                     speed(&key("speed"), *v)?;
                     // The engine moves by to − from over length / speed: both finite.
-                    if !(line.displacement().iter().all(|d| d.is_finite()) && p.longest().is_finite()) {
+                    if !(line.displacement().iter().all(|d| d.is_finite())
+                        && p.longest().is_finite())
+                    {
                         return Err(ConfigError::new(
                             format!("task.phases[{i}].line.to"),
                             format!("{:?}", line.to),
@@ -207,7 +216,9 @@ impl TaskSpec {
         fn quintic(fd: &ProfileSpec) -> Option<f64> {
             match fd {
                 ProfileSpec::Quintic { t0, t1, .. } => Some(t1 - t0),
-                ProfileSpec::Piecewise { pieces } => pieces.first().and_then(|p| quintic(&p.profile)),
+                ProfileSpec::Piecewise { pieces } => {
+                    pieces.first().and_then(|p| quintic(&p.profile))
+                }
                 _ => None,
             }
         }

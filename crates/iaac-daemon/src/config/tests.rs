@@ -32,7 +32,9 @@ fn a_file_gives_only_what_differs_and_a_new_kind_replaces_a_table() {
     assert_eq!(c.cycle.rate_hz, 1000.0);
     assert_eq!(c.controller.filter, Filter::FirstOrder { cutoff_hz: 30.0 });
     let c = RunConfig::from_toml("[controller.filter]\ncutoff_hz = 40.0\n").unwrap();
-    assert!(matches!(c.controller.filter, Filter::Fir { cutoff_hz, taps: 15, .. } if cutoff_hz == 40.0));
+    assert!(
+        matches!(c.controller.filter, Filter::Fir { cutoff_hz, taps: 15, .. } if cutoff_hz == 40.0)
+    );
 }
 
 #[test]
@@ -50,7 +52,11 @@ fn unknown_keys_are_refused_with_the_nearest_name() {
 fn wrong_types_and_values_name_the_key_the_value_and_the_range() {
     let e = refused("[controller]\nb = \"high\"\n");
     assert_eq!(e.key, "controller.b");
-    assert!(e.message.contains("\"high\"") && e.message.contains("one number or six"), "{}", e.message);
+    assert!(
+        e.message.contains("\"high\"") && e.message.contains("one number or six"),
+        "{}",
+        e.message
+    );
     let e = refused("[controller]\nki = -1\n");
     assert_eq!(e.key, "controller.ki[0]");
     let e = refused("[safety]\nforce_limit = [50, 50, -1, 5, 5, 5]\n");
@@ -71,21 +77,41 @@ fn engine_refuses(change: impl FnOnce(&mut RunConfig)) -> bool {
 #[test]
 fn ranges_are_given_in_the_units_the_file_writes() {
     for (text, message) in [
-        ("[safety]\nretract_speed = 1\n", "safety.retract_speed = 1 is invalid; allowed: (0, 0.25] m/s"),
+        (
+            "[safety]\nretract_speed = 1\n",
+            "safety.retract_speed = 1 is invalid; allowed: (0, 0.25] m/s",
+        ),
         (
             "[arm]\njoint_speed_limit_deg_s = [90, 90, 90, 90, 90, 0, 90]\n",
             "arm.joint_speed_limit_deg_s[5] = 0 is invalid; allowed: (0, 3600] deg/s",
         ),
-        ("[safety]\nforce_limit = [50, 50, -1, 5, 5, 5]\n", "safety.force_limit[2] = -1 is invalid; allowed: (0, inf) N"),
-        ("[safety]\nforce_limit = [50, 50, 50, 5, 0, 5]\n", "safety.force_limit[4] = 0 is invalid; allowed: (0, inf) N·m"),
-        ("[safety]\njoint_limit_margin_deg = 50\n", "safety.joint_limit_margin_deg = 50 is invalid; allowed: [0, 45] deg"),
-        ("[cycle]\nrate_hz = 0.5\n", "cycle.rate_hz = 0.5 is invalid; allowed: [3.92157, 20000] Hz"),
+        (
+            "[safety]\nforce_limit = [50, 50, -1, 5, 5, 5]\n",
+            "safety.force_limit[2] = -1 is invalid; allowed: (0, inf) N",
+        ),
+        (
+            "[safety]\nforce_limit = [50, 50, 50, 5, 0, 5]\n",
+            "safety.force_limit[4] = 0 is invalid; allowed: (0, inf) N·m",
+        ),
+        (
+            "[safety]\njoint_limit_margin_deg = 50\n",
+            "safety.joint_limit_margin_deg = 50 is invalid; allowed: [0, 45] deg",
+        ),
+        (
+            "[cycle]\nrate_hz = 0.5\n",
+            "cycle.rate_hz = 0.5 is invalid; allowed: [3.92157, 20000] Hz",
+        ),
     ] {
         assert_eq!(refused(text).message, message);
     }
     // Joints as the file counts them: joint 2 is the second entry, arm.lower_deg[1].
     let e = refused("[bus.emulator.world]\ninitial_deg = [0, 150, 0, 60, 0, 60, 0]\n");
-    assert!(e.message.ends_with("[-120, 120] deg (arm.lower_deg, arm.upper_deg of joint 2)"), "{}", e.message);
+    assert!(
+        e.message
+            .ends_with("[-120, 120] deg (arm.lower_deg, arm.upper_deg of joint 2)"),
+        "{}",
+        e.message
+    );
 }
 
 #[test]
@@ -93,13 +119,21 @@ fn the_rate_has_a_period_the_drives_interpolation_period_expresses() {
     // 312.5 µs: not a whole number of microseconds.
     let e = refused("[cycle]\nrate_hz = 3200.0\n");
     assert_eq!(e.key, "cycle.rate_hz");
-    assert!(e.allowed.contains("0x60C2") && e.allowed.contains("3125 Hz"), "{}", e.message);
+    assert!(
+        e.allowed.contains("0x60C2") && e.allowed.contains("3125 Hz"),
+        "{}",
+        e.message
+    );
     assert!(engine_refuses(|c| c.cycle.rate_hz = 3200.0));
     // 1001 µs is a whole number of microseconds, but not 1 to 255 of one unit: the engine
     // refused it where the check did not.
     let e = refused("[cycle]\nrate_hz = 999.000999000999\n");
     assert_eq!(e.key, "cycle.rate_hz");
-    assert!(e.allowed.contains("1001000 ns") && e.allowed.contains("1000 Hz"), "{}", e.message);
+    assert!(
+        e.allowed.contains("1001000 ns") && e.allowed.contains("1000 Hz"),
+        "{}",
+        e.message
+    );
     assert!(engine_refuses(|c| c.cycle.rate_hz = 1e6 / 1001.0));
     // The slowest rate is 255 ms's, not 1 Hz (whose 1 s the drives cannot be told).
     assert!(MIN_RATE_HZ > 3.9 && MIN_RATE_HZ < 4.0);
@@ -107,9 +141,17 @@ fn the_rate_has_a_period_the_drives_interpolation_period_expresses() {
     assert!(engine_refuses(|c| c.cycle.rate_hz = 1.0));
     for ok in [1000.0, 3125.0, 4000.0, 8000.0] {
         assert!(!engine_refuses(|c| c.cycle.rate_hz = ok), "{ok}");
-        RunConfig::from_toml(&format!("[cycle]\nrate_hz = {ok:?}\nclock = \"virtual\"\n[controller]\nki = 2.0\n")).unwrap();
+        RunConfig::from_toml(&format!(
+            "[cycle]\nrate_hz = {ok:?}\nclock = \"virtual\"\n[controller]\nki = 2.0\n"
+        ))
+        .unwrap();
     }
-    assert!(RunConfig::from_toml("[cycle]\nrate_hz = 20000.0\nclock = \"virtual\"\n[controller]\nb = 300.0\n").is_ok());
+    assert!(
+        RunConfig::from_toml(
+            "[cycle]\nrate_hz = 20000.0\nclock = \"virtual\"\n[controller]\nb = 300.0\n"
+        )
+        .is_ok()
+    );
     assert_eq!(refused("[cycle]\nrate_hz = 25000.0\n").key, "cycle.rate_hz");
 }
 
@@ -118,25 +160,45 @@ fn what_the_engine_refuses_the_schema_refuses_by_its_key() {
     let virtual_ = "[cycle]\nclock = \"virtual\"\n";
     let tiny = 5e-324;
     // An angular rate that is 0 in radians, the engine's unit.
-    let e = refused(&format!("{virtual_}[safety]\nreference_angular_acceleration_deg_s2 = 5e-324\n"));
+    let e = refused(&format!(
+        "{virtual_}[safety]\nreference_angular_acceleration_deg_s2 = 5e-324\n"
+    ));
     assert_eq!(e.key, "safety.reference_angular_acceleration_deg_s2");
-    assert!(engine_refuses(|c| c.safety.reference_angular_acceleration_deg_s2 = tiny));
-    let e = refused(&format!("{virtual_}[safety]\nreference_angular_speed_deg_s = 5e-324\n"));
+    assert!(engine_refuses(|c| c
+        .safety
+        .reference_angular_acceleration_deg_s2 =
+        tiny));
+    let e = refused(&format!(
+        "{virtual_}[safety]\nreference_angular_speed_deg_s = 5e-324\n"
+    ));
     assert_eq!(e.key, "safety.reference_angular_speed_deg_s");
-    assert!(engine_refuses(|c| c.safety.reference_angular_speed_deg_s = tiny));
-    let e = refused(&format!("{virtual_}[arm]\njoint_speed_limit_deg_s = [90, 90, 5e-324, 90, 90, 90, 90]\n"));
+    assert!(engine_refuses(
+        |c| c.safety.reference_angular_speed_deg_s = tiny
+    ));
+    let e = refused(&format!(
+        "{virtual_}[arm]\njoint_speed_limit_deg_s = [90, 90, 5e-324, 90, 90, 90, 90]\n"
+    ));
     assert_eq!(e.key, "arm.joint_speed_limit_deg_s[2]");
     assert!(engine_refuses(|c| c.arm.joint_speed_limit_deg_s[2] = tiny));
     // An approach whose direction has no length once squared, or whose longest distance
     // (speed × timeout) is 0 m.
     let approach = "[[task.phases]]\nkind = \"approach\"\ncontact_force = 1.0\n";
-    let e = refused(&format!("{virtual_}{approach}direction = [0, 0, -1e-200]\nspeed = 0.01\ntimeout = 1.0\n"));
+    let e = refused(&format!(
+        "{virtual_}{approach}direction = [0, 0, -1e-200]\nspeed = 0.01\ntimeout = 1.0\n"
+    ));
     assert_eq!(e.key, "task.phases[0].direction");
-    let e = refused(&format!("{virtual_}{approach}direction = [0, 0, -1]\nspeed = 5e-324\ntimeout = 0.001\n"));
+    let e = refused(&format!(
+        "{virtual_}{approach}direction = [0, 0, -1]\nspeed = 5e-324\ntimeout = 0.001\n"
+    ));
     assert_eq!(e.key, "task.phases[0].timeout");
     let set_approach = |direction: [f64; 3], speed: f64, timeout: f64| {
         move |c: &mut RunConfig| {
-            c.task.phases[0] = Phase::Approach { direction, speed, contact_force: 1.0, timeout };
+            c.task.phases[0] = Phase::Approach {
+                direction,
+                speed,
+                contact_force: 1.0,
+                timeout,
+            };
         }
     };
     assert!(engine_refuses(set_approach([0.0, 0.0, -1e-200], 0.01, 1.0)));
@@ -148,7 +210,10 @@ fn what_the_engine_refuses_the_schema_refuses_by_its_key() {
     assert_eq!(e.key, "task.phases[0].line.to");
     assert!(engine_refuses(|c| {
         if let Phase::Move { line, .. } = &mut c.task.phases[2] {
-            *line = Line { from: [-1e308, 0.0, 0.0], to: [1e308, 0.0, 0.0] };
+            *line = Line {
+                from: [-1e308, 0.0, 0.0],
+                to: [1e308, 0.0, 0.0],
+            };
         }
     }));
     let e = refused(&format!(
@@ -182,18 +247,27 @@ fn every_refusal_is_one_line_of_at_most_300_characters() {
         "[cycle]\nrate_hz = 3.9999\n",
     ] {
         let e = refused(text);
-        assert!(!e.message.contains('\n') && e.message.chars().count() <= MAX_MESSAGE, "{}", e.message);
+        assert!(
+            !e.message.contains('\n') && e.message.chars().count() <= MAX_MESSAGE,
+            "{}",
+            e.message
+        );
     }
 }
 
 #[test]
 fn the_filter_the_interface_and_the_task_forces_are_checked_as_the_engine_would() {
-    assert_eq!(refused("[controller.filter]\ntaps = 16\n").key, "controller.filter.taps");
+    assert_eq!(
+        refused("[controller.filter]\ntaps = 16\n").key,
+        "controller.filter.taps"
+    );
     // The Kaiser window is shaped by its attenuation, a key of its own, held to what the core
     // designs.
     let kaiser = RunConfig::from_toml("[controller.filter]\nwindow = \"kaiser\"\n").unwrap();
-    assert!(matches!(kaiser.controller.filter, Filter::Fir { attenuation_db, .. }
-                     if attenuation_db == DEFAULT_KAISER_ATTENUATION_DB));
+    assert!(
+        matches!(kaiser.controller.filter, Filter::Fir { attenuation_db, .. }
+                     if attenuation_db == DEFAULT_KAISER_ATTENUATION_DB)
+    );
     let e = refused("[controller.filter]\nwindow = \"kaiser\"\nattenuation_db = 10.0\n");
     assert_eq!(e.key, "controller.filter.attenuation_db");
     // A table where a name belongs (serde reads its key as the name) is refused by its key, in
@@ -201,7 +275,10 @@ fn the_filter_the_interface_and_the_task_forces_are_checked_as_the_engine_would(
     let e = refused("[controller.filter]\nwindow = { x = \"hamming\" }\n");
     assert_eq!(e.key, "controller.filter.window", "{}", e.message);
     assert!(e.message.contains("a table, not a name"), "{}", e.message);
-    assert_eq!(refused("[controller]\nlaw = { x = 1 }\n").key, "controller.law");
+    assert_eq!(
+        refused("[controller]\nlaw = { x = 1 }\n").key,
+        "controller.law"
+    );
     let e = refused("[bus]\ninterface = \"an-interface-name-of-20\"\n");
     assert_eq!(e.key, "bus.interface");
     let e = refused("[[task.phases]]\nkind = \"hold\"\nduration = 1.0\nfd = 80.0\n");
@@ -227,12 +304,17 @@ fn the_emulated_arm_is_ecat_sims_own_configuration() {
     assert_eq!(c.safety.stuck_samples(c.noise_free_sensor()), 0);
     let sim = c.emulator_config().unwrap();
     assert_eq!(sim.world.tool, Some(c.arm.tool));
-    assert_eq!(refused("[bus.emulator]\nclock = \"virtual\"\n").key, "bus.emulator.clock");
-    assert_eq!(refused("[bus.emulator.world]\ntool = 0.1\n").key, "bus.emulator.world.tool");
+    assert_eq!(
+        refused("[bus.emulator]\nclock = \"virtual\"\n").key,
+        "bus.emulator.clock"
+    );
+    assert_eq!(
+        refused("[bus.emulator.world]\ntool = 0.1\n").key,
+        "bus.emulator.world.tool"
+    );
     let e = refused("[bus.emulator.world]\ninitial_deg = [0, 150, 0, 60, 0, 60, 0]\n");
     assert_eq!(e.key, "bus.emulator.world.initial_deg[1]");
 }
-
 
 #[test]
 fn a_refusal_inside_a_piecewise_profile_names_the_piece_and_the_parameter() {
@@ -241,7 +323,10 @@ fn a_refusal_inside_a_piecewise_profile_names_the_piece_and_the_parameter() {
         "{phase}fd = {{ kind = \"piecewise\", pieces = [{{ start = 0.0, profile = 1.0 }}, \
          {{ start = 1.0, profile = {{ kind = \"parabola\" }} }}] }}\n"
     );
-    assert_eq!(refused(&kind).key, "task.phases[0].fd.pieces[1].profile.kind");
+    assert_eq!(
+        refused(&kind).key,
+        "task.phases[0].fd.pieces[1].profile.kind"
+    );
     let t1 = format!(
         "{phase}fd = {{ kind = \"piecewise\", pieces = [{{ start = 0.0, profile = \
          {{ kind = \"quintic\", t0 = 1.0, t1 = 0.5, v0 = 0.0, v1 = 5.0 }} }}] }}\n"
@@ -272,6 +357,9 @@ fn the_command_ramp_time_is_the_tasks_loading_time_or_the_files() {
     assert_eq!(c.command_ramp_time(), 0.7);
     for bad in ["0", "-1", "61", "\"fast\"", "nan"] {
         let e = refused(&format!("[api]\ncommand_ramp_time = {bad}\n"));
-        assert!(e.to_string().contains("api.command_ramp_time"), "{bad}: {e}");
+        assert!(
+            e.to_string().contains("api.command_ramp_time"),
+            "{bad}: {e}"
+        );
     }
 }

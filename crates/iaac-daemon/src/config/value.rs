@@ -126,7 +126,11 @@ struct NumberVisitor<const INF: bool>;
 impl<'de, const INF: bool> Visitor<'de> for NumberVisitor<INF> {
     type Value = Number<INF>;
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(if INF { "a number or \"inf\"" } else { "a number" })
+        f.write_str(if INF {
+            "a number or \"inf\""
+        } else {
+            "a number"
+        })
     }
     fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
         Ok(Number(v))
@@ -240,10 +244,13 @@ mod tests {
         let t: T = toml::from_str("b = 300\nu = \"inf\"").unwrap();
         assert_eq!(t.b.0, [300.0; 6]);
         assert!(t.u.0.iter().all(|v| v.is_infinite()));
-        let t: T = toml::from_str("b = [1, 2, 3, 4, 5, 6.5]\nu = [1, \"inf\", 1, 1, 1, 1]").unwrap();
+        let t: T =
+            toml::from_str("b = [1, 2, 3, 4, 5, 6.5]\nu = [1, \"inf\", 1, 1, 1, 1]").unwrap();
         assert_eq!(t.b.0[5], 6.5);
         assert!(t.u.0[1].is_infinite());
-        let e = toml::from_str::<T>("b = [1, 2, 3]\nu = 1").unwrap_err().to_string();
+        let e = toml::from_str::<T>("b = [1, 2, 3]\nu = 1")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("one number or six"), "{e}");
         assert!(toml::from_str::<T>("b = \"inf\"\nu = 1").is_err());
     }

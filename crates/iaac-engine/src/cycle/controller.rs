@@ -12,8 +12,8 @@ use super::force::{Force, Reading};
 use super::mode::{Mode, State};
 use super::ramp::{FdRamp, GainRamp};
 use super::{
-    CycleConfig, CycleInputs, CycleState, LimitCounts, MAX_PHASES, PhaseStats, StepResult, StopReason,
-    StopRecord,
+    CycleConfig, CycleInputs, CycleState, LimitCounts, MAX_PHASES, PhaseStats, StepResult,
+    StopReason, StopRecord,
 };
 use crate::JOINTS;
 use crate::cia402::Progress;
@@ -184,7 +184,9 @@ impl Controller {
     /// Where the cycle stands: mode, pause, the phase and how far into it (the status).
     pub fn state(&self) -> CycleState {
         let phases = self.task.task().phases();
-        let phase = usize::try_from(self.sample_phase).ok().filter(|p| *p < phases.len());
+        let phase = usize::try_from(self.sample_phase)
+            .ok()
+            .filter(|p| *p < phases.len());
         let duration = phase.and_then(|p| match phases[p] {
             Phase::Approach { .. } => None,
             Phase::Hold { duration, .. } | Phase::Move { duration, .. } => Some(duration),

@@ -144,12 +144,18 @@ mod tests {
 
     #[test]
     fn the_quintic_is_smooth_and_its_slope_bounded() {
-        assert_eq!((smooth(-1.0), smooth(0.0), smooth(1.0), smooth(2.0)), (0.0, 0.0, 1.0, 1.0));
+        assert_eq!(
+            (smooth(-1.0), smooth(0.0), smooth(1.0), smooth(2.0)),
+            (0.0, 0.0, 1.0, 1.0)
+        );
         let n = 10_000;
         let steepest = (0..n)
             .map(|i| (smooth((i + 1) as f64 / n as f64) - smooth(i as f64 / n as f64)) * n as f64)
             .fold(0.0, f64::max);
-        assert!((steepest - S_MAX).abs() < 1e-3 && steepest <= S_MAX, "{steepest}");
+        assert!(
+            (steepest - S_MAX).abs() < 1e-3 && steepest <= S_MAX,
+            "{steepest}"
+        );
     }
 
     #[test]
@@ -159,13 +165,21 @@ mod tests {
             .unwrap()
             .with_u_max(50.0)
             .unwrap();
-        let r = GainRamp { from: a, to: b, t: 0.0 };
+        let r = GainRamp {
+            from: a,
+            to: b,
+            t: 0.0,
+        };
         assert_eq!(r.at(0.0).u_max, None);
         let mid = r.at(0.5);
         assert_eq!((mid.m, mid.b, mid.k, mid.ki), (1.5, 200.0, 5.0, 15.0));
         assert_eq!(mid.u_max, Some(100.0), "1/u halfway between 0 and 1/50");
         assert_eq!(r.at(1.0), b);
-        let back = GainRamp { from: b, to: a, t: 0.0 };
+        let back = GainRamp {
+            from: b,
+            to: a,
+            t: 0.0,
+        };
         assert_eq!(back.at(1.0).u_max, None);
         assert_eq!(back.at(0.5).u_max, Some(100.0));
     }

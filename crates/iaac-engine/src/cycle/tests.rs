@@ -277,8 +277,14 @@ fn gains_set_by_command_reach_the_law() {
         let p = c.law().params(2).unwrap();
         if n == cycles / 2 - 1 {
             // Halfway in time, halfway on the line (the quintic is symmetric).
-            assert!((p.m - 1.5).abs() < 1e-9 && (p.b - 275.0).abs() < 1e-6, "{p:?}");
-            assert!(p.u_max.is_some_and(|u| (u - 40.0).abs() < 1e-6), "1/u halfway: {p:?}");
+            assert!(
+                (p.m - 1.5).abs() < 1e-9 && (p.b - 275.0).abs() < 1e-6,
+                "{p:?}"
+            );
+            assert!(
+                p.u_max.is_some_and(|u| (u - 40.0).abs() < 1e-6),
+                "1/u halfway: {p:?}"
+            );
         }
         if n + 1 < cycles {
             assert!(c.state().ramp_remaining_s > 0.0);

@@ -8,7 +8,7 @@ use std::sync::mpsc;
 
 use ecat_sim::{
     AlState, AppFault, Application, ArmDevice, Bus, Clock, EscConfig, FaultPlan, FtParams, Outcome,
-    Plane, Scene, SubDevice, SurfaceModel, VirtualClock, World, arm_devices, paper_arm,
+    Plane, Scene, SubDevice, SurfaceModel, SyncSetup, VirtualClock, World, arm_devices, paper_arm,
 };
 use iaac_core::admittance::{AxisParams, Realization};
 use iaac_core::kinematics::{JointLimits, PAPER_POSE_DEG, SrsArm, SrsGeometry};
@@ -121,6 +121,18 @@ impl Application for Faulty {
     }
     fn power_on(&mut self) {
         self.inner.power_on()
+    }
+    fn check_sync(&mut self, setup: &SyncSetup) -> Result<(), u16> {
+        self.inner.check_sync(setup)
+    }
+    fn sync0(
+        &mut self,
+        bus_ns: u64,
+        count: u64,
+        cycle_ns: u64,
+        world: &mut World,
+    ) -> Result<(), u16> {
+        self.inner.sync0(bus_ns, count, cycle_ns, world)
     }
 }
 

@@ -76,6 +76,7 @@ fn image() -> SiiImage {
                 },
             ],
         }],
+        dc_modes: Vec::new(),
     }
 }
 
@@ -197,4 +198,27 @@ fn refusals_name_the_parameter() {
             ..
         })
     ));
+}
+
+#[test]
+fn the_dc_category_carries_the_op_modes_with_their_names() {
+    let mut i = image();
+    i.dc_modes = vec![SiiDcMode {
+        name: "DC".into(),
+        description: "DC-synchronous".into(),
+        assign_activate: 0x0300,
+        cycle_time_sync0: 0,
+        shift_time_sync0: 250_000,
+    }];
+    let p = reader::parse(&i.build().unwrap());
+    assert!(p.categories.contains(&CAT_DC));
+    assert_eq!(
+        p.dc,
+        vec![(0x0300, 0, 250_000, "DC".into(), "DC-synchronous".into())]
+    );
+    let plain = reader::parse(&image().build().unwrap());
+    assert!(
+        !plain.categories.contains(&CAT_DC),
+        "no op-modes, no category"
+    );
 }
