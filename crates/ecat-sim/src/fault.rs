@@ -9,6 +9,7 @@ use rand_core::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::app::AppFault;
+use crate::esc::frame::Command;
 
 /// A scheduled fault.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,7 +72,8 @@ pub struct FaultPlan {
     pub drop_rate: f64,
     /// Probability a returned frame has one bit flipped in a datagram's data.
     pub corrupt_rate: f64,
-    /// Probability a returned frame's first working counter is off by one.
+    /// Probability a returned frame's process-data working counter (its first logical
+    /// datagram's, else its first datagram's) is off by one.
     pub wkc_error_rate: f64,
     /// Scheduled events.
     pub events: Vec<FaultEvent>,
@@ -173,13 +175,31 @@ impl FaultInjector {
     }
 }
 
+/// The working counter a WKC fault corrupts: the first process-data (logical: LRD, LWR, LRW)
+/// datagram's — the one a MainDevice checks — or, in a frame without one, the first datagram's.
 fn first_wkc_offset(payload: &[u8]) -> Option<usize> {
-    if payload.len() < 14 {
-        return None;
+    let mut at = 2;
+    let mut first = None;
+    while at + 10 <= payload.len() {
+        let len = usize::from(u16::from_le_bytes([payload[at + 6], payload[at + 7]]) & 0x07FF);
+        let wkc = at + 10 + len;
+        if wkc + 2 > payload.len() {
+            break;
+        }
+        let logical = matches!(
+            Command::from_u8(payload[at]),
+            Some(Command::Lrd | Command::Lwr | Command::Lrw)
+        );
+        if logical {
+            return Some(wkc);
+        }
+        first.get_or_insert(wkc);
+        if payload[at + 7] & 0x80 == 0 {
+            break;
+        }
+        at = wkc + 2;
     }
-    let len = usize::from(u16::from_le_bytes([payload[8], payload[9]]) & 0x07FF);
-    let at = 2 + 10 + len;
-    (at + 2 <= payload.len()).then_some(at)
+    first
 }
 
 #[cfg(test)]

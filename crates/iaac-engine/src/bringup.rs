@@ -9,19 +9,32 @@
 //!    PDO mapping is read back from every device (0x1C12/0x1C13, then 0x16xx/0x1Axx — the same
 //!    objects ethercrab reads to lay the image out), and so are the scales: position counts per
 //!    output turn from 0x608F and 0x6091, the sensor's counts per N and per N·m from 0x2001/0x2002.
-//! 4. SAFE-OP (ethercrab maps the process image), checked against the mapping read in 3.
-//! 5. OP with `request_into_op` and a `tx_rx` loop sending valid outputs (controlword 0, target
+//! 4. Distributed clocks ([`SyncMode::Dc`], the default): every drive must support DC (else a
+//!    refusal naming it); SYNC0 on every drive (`set_dc_sync`), then with the process image mapped
+//!    `configure_dc_sync` (SYNC0 every period, starting [`DC_START_DELAY_PERIODS`] periods on,
+//!    the exchange the configured shift after each edge). The drives select DC mode from their
+//!    sync unit; 0x1C32:01 read back must say so (the classic "CSP does not move" of a drive left
+//!    in free run).
+//! 5. SAFE-OP (ethercrab maps the process image), checked against the mapping read in 3.
+//! 6. OP with `request_into_op` and a `tx_rx` loop sending valid outputs (controlword 0, target
 //!    = actual position, CSP) until every device reports OP (drives refuse OP on invalid outputs).
 //!
 //! Every failure is a typed [`Error`] naming the device and the value.
 
 use std::time::Duration;
 
-use ethercrab::subdevice_group::{Op, PreOp};
-use ethercrab::{DefaultLock, MainDevice, SubDeviceGroup, SubDeviceState};
+use ethercrab::subdevice_group::{CycleInfo, DcConfiguration, HasDc, NoDc, Op, PreOp, SafeOp};
+use ethercrab::{
+    DcSync, DefaultLock, MainDevice, RegisterAddress, SubDeviceGroup, SubDevicePdi, SubDeviceRef,
+    SubDeviceState,
+};
+use iaac_proto::ethercat::{
+    ERROR_SETTINGS, SM_OUTPUT_PARAMETER, error_settings, sm_parameter, sync_type,
+};
 
 use crate::Error;
 use crate::bus::{CycleOutcome, LinkDriver, Stalled};
+pub use crate::dc::SyncMode;
 use crate::pdi::{DriveLayout, Mapping, PdoEntry, Scales, SensorLayout};
 
 /// Largest number of SubDevices the engine's group holds.
@@ -31,8 +44,84 @@ pub const PDI_LEN: usize = 512;
 
 /// The group in PRE-OP, as discovery leaves it.
 pub type PreOpGroup = SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, PreOp>;
-/// The group in OP.
-pub type OpGroup = SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, Op>;
+/// The group in OP, free-running.
+pub type FreeRunGroup = SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, Op, NoDc>;
+/// The group in OP, DC-synchronous.
+pub type DcGroup = SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, Op, HasDc>;
+/// One SubDevice of the group in OP, with its process image.
+pub type OpSubDevice<'md, 'g> = SubDeviceRef<'md, SubDevicePdi<'g, PDI_LEN, DefaultLock>>;
+
+/// SYNC0 starts this many periods after `configure_dc_sync` read the system time (time for
+/// the remaining configuration frames), at least [`DC_START_DELAY_MIN_NS`].
+pub const DC_START_DELAY_PERIODS: u64 = 20;
+/// The shortest delay before the first SYNC0, ns.
+pub const DC_START_DELAY_MIN_NS: u64 = 10_000_000;
+/// FRMWs of ethercrab's static drift compensation at discovery when DC is used.
+pub const DC_STATIC_SYNC_ITERATIONS: u32 = 2_000;
+
+/// The group in OP, in either sync mode.
+pub enum OpGroup {
+    /// Free run.
+    FreeRun(FreeRunGroup),
+    /// DC-synchronous.
+    Dc(DcGroup),
+}
+
+/// One exchange's result: the working counter, whether every device is in OP, and in DC mode
+/// the reference clock's system time as the frame passed it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Exchanged {
+    /// The LRW's working counter.
+    pub working_counter: u16,
+    /// Every device reported OP.
+    pub all_op: bool,
+    /// DC system time of the reference clock (DC mode only).
+    pub dc_system_time: Option<u64>,
+}
+
+impl OpGroup {
+    /// The sync mode.
+    pub fn sync(&self) -> SyncMode {
+        match self {
+            OpGroup::FreeRun(_) => SyncMode::FreeRun,
+            OpGroup::Dc(_) => SyncMode::Dc,
+        }
+    }
+
+    /// The SubDevice at group index `index`.
+    pub fn subdevice<'md, 'g>(
+        &'g self,
+        md: &'md MainDevice<'md>,
+        index: usize,
+    ) -> Result<OpSubDevice<'md, 'g>, ethercrab::error::Error> {
+        match self {
+            OpGroup::FreeRun(g) => g.subdevice(md, index),
+            OpGroup::Dc(g) => g.subdevice(md, index),
+        }
+    }
+
+    /// One process-data exchange (`tx_rx`, or `tx_rx_dc` with the system time in DC mode).
+    pub async fn exchange(
+        &self,
+        md: &MainDevice<'_>,
+    ) -> Result<Exchanged, ethercrab::error::Error> {
+        match self {
+            OpGroup::FreeRun(g) => g.tx_rx(md).await.map(|r| Exchanged {
+                working_counter: r.working_counter,
+                all_op: r.all_op(),
+                dc_system_time: None,
+            }),
+            OpGroup::Dc(g) => g.tx_rx_dc(md).await.map(|r| {
+                let CycleInfo { dc_system_time, .. } = r.extra;
+                Exchanged {
+                    working_counter: r.working_counter,
+                    all_op: r.all_op(),
+                    dc_system_time: Some(dc_system_time),
+                }
+            }),
+        }
+    }
+}
 
 /// The identities of the iaac arm's devices (the ones the emulator's devices carry):
 /// vendor id, the joint drive's and the F/T sensor's product codes.
@@ -60,7 +149,22 @@ pub struct BusConfig {
     /// immediate, so a time-out only ever measures the host's scheduling, and a 10 ms EEPROM
     /// time-out flakes on a loaded 2-core machine).
     pub timeouts: Option<ethercrab::Timeouts>,
+    /// How the drives are synchronised.
+    pub sync: SyncMode,
+    /// DC mode: where the exchange reaches the drives, as a fraction of the period after a
+    /// SYNC0 edge (so `1 − dc_shift` of a period before the edge that applies it), 0.05 to 0.95.
+    pub dc_shift: f64,
+    /// DC mode: the sync error counter limit written to every drive (0x10F1:02).
+    pub sync_error_limit: u16,
+    /// Whether the DC system time starts from the host's `CLOCK_MONOTONIC` (a network card),
+    /// or from 0 with the link's own time (an in-process link, whose time the engine advances:
+    /// a run on it stays deterministic).
+    pub host_epoch: bool,
 }
+
+/// The default [`BusConfig::dc_shift`]: the exchange a quarter period after SYNC0, so a
+/// wake-up may come up to three quarters of a period late before the drives miss its data.
+pub const DEFAULT_DC_SHIFT: f64 = 0.25;
 
 /// How long bring-up waits for a SubDevice's EEPROM to finish a read on a network card (ethercrab's
 /// default is 10 ms, SOEM's 20 ms). An ESC reads its I2C EEPROM in well under a millisecond, but
@@ -99,6 +203,10 @@ impl Default for BusConfig {
             step_timeout_ms: 10_000,
             op_timeout_cycles: 5_000,
             timeouts: None,
+            sync: SyncMode::Dc,
+            dc_shift: DEFAULT_DC_SHIFT,
+            sync_error_limit: DEFAULT_SYNC_ERROR_LIMIT,
+            host_epoch: true,
         }
     }
 }
@@ -121,6 +229,25 @@ pub struct BusLayout {
     pub expected_wkc: u16,
     /// The interpolation period written to 0x60C2 (value, power of ten).
     pub interpolation: (u8, i8),
+    /// DC mode: the exchange's shift after SYNC0, ns, and the largest |system time difference|
+    /// (0x092C) of the drives once in OP, ns.
+    pub dc: Option<DcBringUp>,
+}
+
+/// What bring-up left the distributed clocks at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DcBringUp {
+    /// The exchange's place after SYNC0, ns.
+    pub shift_ns: u64,
+    /// Largest |0x092C| of the drives after reaching OP, ns.
+    pub difference_max_ns: u64,
+}
+
+/// The value of a system time difference register (0x092C: bit 31 set when the local copy is
+/// ahead, the magnitude in bits 0–30), ns.
+pub fn system_time_difference_ns(raw: u32) -> i64 {
+    let mag = i64::from(raw & 0x7FFF_FFFF);
+    if raw & 0x8000_0000 != 0 { -mag } else { mag }
 }
 
 fn bus_error(during: &'static str, e: ethercrab::error::Error) -> Error {
@@ -198,7 +325,11 @@ pub fn discover(
     md: &MainDevice<'_>,
     config: &BusConfig,
 ) -> crate::Result<PreOpGroup> {
-    let now = crate::clock::monotonic_ns;
+    let now = if config.host_epoch {
+        crate::clock::monotonic_ns
+    } else {
+        link_epoch
+    };
     driver
         .block_on(
             md.init_single_group::<MAX_SUBDEVICES, PDI_LEN>(now),
@@ -213,6 +344,11 @@ pub fn discover(
             Stalled::Budget => stalled(why, "PRE-OP", config.step_timeout_ms),
         })?
         .map_err(|e| bus_error("discovery", e))
+}
+
+/// The DC epoch of an in-process link: its time starts at 0 with the emulator's.
+fn link_epoch() -> u64 {
+    0
 }
 
 /// The role a device must have, for messages.
@@ -437,9 +573,9 @@ pub async fn configure_pre_op(
     })
 }
 
-/// Brings the bus from discovery to OP (steps 1–5 of the module docs). `period_ns` is the
-/// cycle period (written as the interpolation period; each OP-wait cycle advances the link's
-/// time by it).
+/// Brings the bus from discovery to OP (steps 1–6 of the module docs). `period_ns` is the
+/// cycle period (written as the interpolation period, SYNC0's period in DC mode; each OP-wait
+/// cycle advances the link's time by it).
 ///
 /// # Errors
 /// Any of the typed bring-up errors; the bus is left where it stopped (the caller drops it).
@@ -450,7 +586,7 @@ pub fn bring_up(
     period_ns: u64,
 ) -> crate::Result<(OpGroup, BusLayout)> {
     let budget = Duration::from_millis(config.step_timeout_ms);
-    let group = discover(driver, md, config)?;
+    let mut group = discover(driver, md, config)?;
     let (drive_index, sensor_index) = check_identities(&group, md, config)?;
     let info = driver
         .block_on(
@@ -458,14 +594,193 @@ pub fn bring_up(
             budget,
         )
         .map_err(|why| stalled(why, "PRE-OP", config.step_timeout_ms))??;
-    let group = driver
-        .block_on(group.into_safe_op(md), budget)
-        .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
-        .map_err(|e| Error::StateTimeout {
-            state: "SAFE-OP",
-            waited_ms: config.step_timeout_ms,
-            detail: e.to_string(),
-        })?;
+    let safe_op = |e: ethercrab::error::Error| Error::StateTimeout {
+        state: "SAFE-OP",
+        waited_ms: config.step_timeout_ms,
+        detail: e.to_string(),
+    };
+    let at = Placement {
+        drive_index,
+        sensor_index,
+        period_ns,
+    };
+    match config.sync {
+        SyncMode::FreeRun => {
+            let group = driver
+                .block_on(group.into_safe_op(md), budget)
+                .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
+                .map_err(safe_op)?;
+            let (group, layout) = into_op(driver, md, config, group, &at, info)?;
+            Ok((OpGroup::FreeRun(group), layout))
+        }
+        SyncMode::Dc => {
+            for (i, mut sd) in group.iter_mut(md).enumerate() {
+                let Some(j) = drive_index.iter().position(|&d| d == i) else {
+                    continue;
+                };
+                if !sd.dc_support().any() {
+                    return Err(Error::BadDeviceValue {
+                        device: format!("{} (`{}`)", role_name(Some(j)), sd.name()),
+                        what: "distributed clocks support (ESC register 0x0008)".into(),
+                        value: 0,
+                        allowed: "a drive with DC for bus.sync = \"dc\"; set bus.sync = \"free_run\" to run without",
+                    });
+                }
+                sd.set_dc_sync(DcSync::Sync0);
+            }
+            driver
+                .block_on(
+                    set_sync_error_limit(&group, md, &drive_index, config.sync_error_limit),
+                    budget,
+                )
+                .map_err(|why| stalled(why, "PRE-OP", config.step_timeout_ms))??;
+            let group = driver
+                .block_on(group.into_pre_op_pdi(md), budget)
+                .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
+                .map_err(safe_op)?;
+            let shift_ns = dc_shift_ns(config.dc_shift, period_ns);
+            let dc = DcConfiguration {
+                start_delay: Duration::from_nanos(
+                    (period_ns * DC_START_DELAY_PERIODS).max(DC_START_DELAY_MIN_NS),
+                ),
+                sync0_period: Duration::from_nanos(period_ns),
+                sync0_shift: Duration::from_nanos(shift_ns),
+            };
+            let group = driver
+                .block_on(group.configure_dc_sync(md, dc), budget)
+                .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
+                .map_err(|e| bus_error("configuring distributed clocks", e))?;
+            let group = driver
+                .block_on(group.into_safe_op(md), budget)
+                .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
+                .map_err(safe_op)?;
+            driver
+                .block_on(check_dc_mode(&group, md, &drive_index), budget)
+                .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))??;
+            let (group, mut layout) = into_op(driver, md, config, group, &at, info)?;
+            let difference_max_ns = driver
+                .block_on(drive_differences(&group, md, &drive_index), budget)
+                .map_err(|why| stalled(why, "OP", config.step_timeout_ms))??;
+            layout.dc = Some(DcBringUp {
+                shift_ns,
+                difference_max_ns,
+            });
+            Ok((OpGroup::Dc(group), layout))
+        }
+    }
+}
+
+/// The sync error counter limit the engine writes to the drives (0x10F1:02) unless told
+/// otherwise: the largest. Their counter (+3 per SYNC0 without new outputs, −1 per good one)
+/// then trips only after some 20 000 lost edges net; stalls are judged as in free run, by the
+/// SM watchdog (100 ms) and the engine's own safety, and a loaded host that misses a third of
+/// its deadlines does not fault the drives. A smaller [`BusConfig::sync_error_limit`] makes
+/// them strict.
+pub const DEFAULT_SYNC_ERROR_LIMIT: u16 = u16::MAX;
+
+/// Writes `limit` to every drive's 0x10F1:02 (a drive without the object keeps its own).
+async fn set_sync_error_limit(
+    group: &PreOpGroup,
+    md: &MainDevice<'_>,
+    drive_index: &[usize; crate::JOINTS],
+    limit: u16,
+) -> crate::Result<()> {
+    for (j, &i) in drive_index.iter().enumerate() {
+        let sd = group.subdevice(md, i).map_err(|e| bus_error("pre-op", e))?;
+        match sd
+            .sdo_write(
+                ERROR_SETTINGS,
+                error_settings::SYNC_ERROR_COUNTER_LIMIT,
+                limit,
+            )
+            .await
+        {
+            Ok(()) | Err(ethercrab::error::Error::Mailbox(_)) => {}
+            Err(e) => {
+                return Err(Error::Sdo {
+                    device: role_name(Some(j)),
+                    access: "write",
+                    index: ERROR_SETTINGS,
+                    sub: error_settings::SYNC_ERROR_COUNTER_LIMIT,
+                    detail: e.to_string(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The exchange's shift after SYNC0 for a shift of `fraction` of the period, ns.
+pub fn dc_shift_ns(fraction: f64, period_ns: u64) -> u64 {
+    (fraction * period_ns as f64).round() as u64
+}
+
+/// Where the devices sit and the period (what the last steps of bring-up need).
+struct Placement {
+    drive_index: [usize; crate::JOINTS],
+    sensor_index: usize,
+    period_ns: u64,
+}
+
+/// Every drive reports DC mode in 0x1C32:01 (a drive without the object is taken at its sync
+/// unit's word).
+async fn check_dc_mode(
+    group: &SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, SafeOp, HasDc>,
+    md: &MainDevice<'_>,
+    drive_index: &[usize; crate::JOINTS],
+) -> crate::Result<()> {
+    for (j, &i) in drive_index.iter().enumerate() {
+        let sd = group
+            .subdevice(md, i)
+            .map_err(|e| bus_error("safe-op", e))?;
+        if let Ok(t) = sd
+            .sdo_read::<u16>(SM_OUTPUT_PARAMETER, sm_parameter::SYNC_TYPE)
+            .await
+            && t != sync_type::DC_SYNC0
+        {
+            return Err(Error::BadDeviceValue {
+                device: role_name(Some(j)),
+                what: "sync type 0x1C32:01 after DC set-up".into(),
+                value: i64::from(t),
+                allowed: "2 (DC SYNC0): the drive ignored its sync unit",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The largest |system time difference| (0x092C) of the drives, ns.
+async fn drive_differences(
+    group: &DcGroup,
+    md: &MainDevice<'_>,
+    drive_index: &[usize; crate::JOINTS],
+) -> crate::Result<u64> {
+    let mut worst = 0u64;
+    for &i in drive_index {
+        let sd = group.subdevice(md, i).map_err(|e| bus_error("OP", e))?;
+        let raw = sd
+            .register_read::<u32>(RegisterAddress::DcSystemTimeDifference)
+            .await
+            .map_err(|e| bus_error("reading the DC system time difference", e))?;
+        worst = worst.max(system_time_difference_ns(raw).unsigned_abs());
+    }
+    Ok(worst)
+}
+
+/// SAFE-OP → OP (steps 5 and 6 of the module docs), in either sync mode.
+fn into_op<DC>(
+    driver: &mut LinkDriver<'_>,
+    md: &MainDevice<'_>,
+    config: &BusConfig,
+    group: SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, SafeOp, DC>,
+    at: &Placement,
+    info: PreOpInfo,
+) -> crate::Result<(
+    SubDeviceGroup<MAX_SUBDEVICES, PDI_LEN, DefaultLock, Op, DC>,
+    BusLayout,
+)> {
+    let budget = Duration::from_millis(config.step_timeout_ms);
+    let (drive_index, sensor_index, period_ns) = (at.drive_index, at.sensor_index, at.period_ns);
     // The image ethercrab laid out must be the one the mapping describes.
     let mut expected_wkc = 0u16;
     for (j, &i) in drive_index.iter().enumerate() {
@@ -517,6 +832,7 @@ pub fn bring_up(
         scales: info.scales,
         expected_wkc,
         interpolation: info.interpolation,
+        dc: None,
     };
     // Valid outputs until all are in OP: drives disabled, target = actual position.
     let mut last = String::from("no reply");

@@ -186,6 +186,13 @@ impl MonotonicClock {
         self.start_ns
     }
 
+    /// Moves every deadline from the next on by `ns` (negative: earlier) — the phase of the
+    /// cycle, locked onto another clock (the DC system time, [`crate::dc::DcLock`]); ticks keep
+    /// their times relative to the moved start.
+    pub fn slew(&mut self, ns: i64) {
+        self.start_ns = self.start_ns.saturating_add_signed(ns);
+    }
+
     /// Sleeps until the absolute `CLOCK_MONOTONIC` instant `abs_ns`, resuming after signals.
     fn sleep_until(abs_ns: u64) {
         let ts = libc::timespec {

@@ -25,7 +25,9 @@ use std::time::Duration;
 
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 
-use crate::bringup::{BusConfig, BusLayout, OpGroup, bring_up};
+use crate::bringup::{
+    BusConfig, BusLayout, DC_STATIC_SYNC_ITERATIONS, OpGroup, SyncMode, bring_up,
+};
 use crate::bus::{CycleOutcome, FrameLink, LinkDriver, Transport, timed_by_the_link};
 use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
@@ -33,6 +35,7 @@ use crate::cycle::{
     Controller, CycleConfig, CycleInputs, CycleState, ExternalInput, ForceSource, PhaseStats,
     StopRecord,
 };
+use crate::dc::DcLock;
 use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::ring::{
     Command, CommandReceiver, CommandSender, ForceSample, LatestReader, LatestWriter,
@@ -166,6 +169,11 @@ pub struct RunReport {
     pub expected_wkc: u16,
     /// The interpolation period written to the drives (value, power of ten).
     pub interpolation: (u8, i8),
+    /// How the drives were synchronised.
+    pub sync: SyncMode,
+    /// DC mode: the exchange's shift after SYNC0 and the drives' system time difference at
+    /// bring-up (the cycle's deviation and the frames after SYNC0 are in `stats`).
+    pub dc: Option<crate::bringup::DcBringUp>,
     /// How the bus was left.
     pub bus_final: BusFinal,
 }
@@ -347,12 +355,21 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         },
         Transport::RawSocket { .. } => config.bus.raw_socket_timeouts(),
     });
-    // No DC: the emulated drives run on the cycle's frames (CSP with the interpolation period).
+    // Free run: the drives run on the cycle's frames (CSP with the interpolation period), no
+    // drift compensation; DC: ethercrab's static drift compensation at discovery.
     let md_config = MainDeviceConfig {
-        dc_static_sync_iterations: 0,
+        dc_static_sync_iterations: match config.bus.sync {
+            SyncMode::Dc => DC_STATIC_SYNC_ITERATIONS,
+            SyncMode::FreeRun => 0,
+        },
         ..MainDeviceConfig::default()
     };
     let md = MainDevice::new(pdu_loop, timed_by_the_link(timeouts), md_config);
+    // A network card's line runs on its own time: the lock moves the wake-ups. An in-process
+    // link's time is what the engine advances: the lock moves that instead.
+    let slew_wakeups = matches!(transport, Transport::RawSocket { .. });
+    let mut config = config;
+    config.bus.host_epoch = slew_wakeups;
     let link: Box<dyn FrameLink> = match transport {
         Transport::InProcess(make) => make(),
         Transport::RawSocket { interface } => {
@@ -367,7 +384,7 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         }
     };
     let mut driver = LinkDriver::new(tx, rx, link, config.bringup_frame_ns);
-    session(&mut driver, &md, config, rings)
+    session(&mut driver, &md, config, rings, slew_wakeups)
 }
 
 enum Clock {
@@ -382,6 +399,14 @@ impl Clock {
             Self::Virtual(c) => c.wait(),
         }
     }
+
+    /// Moves the next deadlines (the DC lock); a virtual clock's deadlines stay, its link's
+    /// time takes the correction instead.
+    fn slew(&mut self, ns: i64) {
+        if let Self::Real(c) = self {
+            c.slew(ns);
+        }
+    }
 }
 
 fn session(
@@ -389,6 +414,7 @@ fn session(
     md: &MainDevice<'_>,
     config: EngineConfig,
     mut rings: Rings,
+    slew_wakeups: bool,
 ) -> crate::Result<RunReport> {
     let period = Period::from_nanos(config.cycle.period_ns)?;
     let period_ns = period.as_nanos();
@@ -411,6 +437,8 @@ fn session(
     let mut shutdown_sent = false;
     let mut cycles = 0u64;
     let mut last_wake_ns = None;
+    let mut dc_lock = layout.dc.map(|d| DcLock::new(period_ns, d.shift_ns));
+    let mut dc_adjust = 0i64;
     loop {
         let tick = clock.wait();
         let t0 = monotonic_ns();
@@ -447,14 +475,36 @@ fn session(
         }
         // Lock-step: the link's time moves with the cycle's, one period per cycle and the
         // deadlines missed too (no-op on real links).
-        driver.advance(period_ns.saturating_mul(1 + tick.missed));
+        // In DC mode the lock's correction moves this cycle's exchange onto its place after
+        // SYNC0: on the link's time (in-process; a network card's link ignores it) or on the
+        // wake-ups (a network card).
+        driver.advance(
+            period_ns
+                .saturating_mul(1 + tick.missed)
+                .saturating_add_signed(dc_adjust),
+        );
         if let Clock::Real(_) = clock {
             // The reply is of use until ¾ of the period after this cycle's deadline: the last
             // quarter is the cycle's own work after the exchange, so a lost frame costs this
             // cycle and not the next deadline as well.
             driver.reply_by(clock_origin_ns + tick.deadline_ns + period_ns * 3 / 4);
         }
-        inputs.bus = exchange(driver, md, &group, &layout, &mut stats);
+        let mut dc_time = None;
+        inputs.bus = exchange(driver, md, &group, &layout, &mut stats, &mut dc_time);
+        let dc_offset = match (&mut dc_lock, dc_time) {
+            (Some(lock), Some(t)) => {
+                dc_adjust = lock.update(t, tick.missed);
+                if slew_wakeups {
+                    clock.slew(dc_adjust);
+                }
+                stats.record_dc(lock.offset_max_ns(), lock.frames_after_sync0());
+                lock.offset_ns()
+            }
+            _ => {
+                dc_adjust = 0;
+                0
+            }
+        };
         inputs.late_replies = driver.take_late_replies();
         stats.record_late_replies(inputs.late_replies.count, inputs.late_replies.max_after_ns);
         if inputs.bus == BusStatus::Ok {
@@ -466,6 +516,7 @@ fn session(
         sample.wake_ns = tick.wake_ns.saturating_sub(start);
         sample.missed = tick.missed.min(u64::from(u32::MAX)) as u32;
         sample.busy_ns = monotonic_ns().saturating_sub(t0);
+        sample.dc_offset_ns = dc_offset;
         rings.telemetry.push(&sample);
         rings.state.publish(now, ctl.state());
         cycles += 1;
@@ -478,7 +529,11 @@ fn session(
     }
     rings.stats.publish(0, stats.snapshot());
     driver.set_cyclic(false);
-    let bus_final = bring_down(driver, md, group, &config.bus);
+    let group_sync = group.sync();
+    let bus_final = match group {
+        OpGroup::FreeRun(g) => bring_down(driver, md, g, &config.bus),
+        OpGroup::Dc(g) => bring_down(driver, md, g, &config.bus),
+    };
     Ok(RunReport {
         stop: ctl.stop_record(),
         disable: ctl.disable_result(),
@@ -491,20 +546,28 @@ fn session(
         limits: ctl.limit_counts(),
         expected_wkc: layout.expected_wkc,
         interpolation: layout.interpolation,
+        sync: group_sync,
+        dc: layout.dc,
         bus_final,
     })
 }
 
 /// One exchange and its working-counter check (a lost frame or a wrong working counter is
-/// counted in `stats`). Allocation-free on an in-process link.
+/// counted in `stats`); in DC mode `dc_time` gets the reference clock's system time as the
+/// frame passed it. Allocation-free on an in-process link.
 pub fn exchange(
     driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
     group: &OpGroup,
     layout: &BusLayout,
     stats: &mut CycleStats,
+    dc_time: &mut Option<u64>,
 ) -> BusStatus {
-    match driver.cycle(group.tx_rx(md)) {
+    let out = driver.cycle(group.exchange(md));
+    if let CycleOutcome::Done(Ok(r)) = &out {
+        *dc_time = r.dc_system_time;
+    }
+    match out {
         CycleOutcome::Done(Ok(r)) if r.working_counter == layout.expected_wkc => BusStatus::Ok,
         CycleOutcome::Done(Ok(r)) => {
             stats.record_wkc_error();
@@ -551,10 +614,16 @@ pub fn encode(
 }
 
 /// OP → SAFE-OP → PRE-OP → INIT, each within the bus step budget.
-fn bring_down(
+fn bring_down<DC>(
     driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
-    group: OpGroup,
+    group: ethercrab::SubDeviceGroup<
+        { crate::bringup::MAX_SUBDEVICES },
+        { crate::bringup::PDI_LEN },
+        ethercrab::DefaultLock,
+        ethercrab::subdevice_group::Op,
+        DC,
+    >,
     bus: &BusConfig,
 ) -> BusFinal {
     let budget = Duration::from_millis(bus.step_timeout_ms);

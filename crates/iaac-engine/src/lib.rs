@@ -147,6 +147,7 @@ pub mod bus;
 pub mod cia402;
 pub mod clock;
 pub mod cycle;
+pub mod dc;
 pub mod engine;
 pub mod error;
 pub mod limiter;

@@ -27,7 +27,7 @@ pub use iaac_proto::{AxisGains, Command};
 /// Largest ring capacity accepted (2^22 items; a telemetry ring that size is ≈ 1.9 GB).
 pub const MAX_CAPACITY: usize = 1 << 22;
 
-/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (472 bytes), so the
+/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (480 bytes), so the
 /// supervisor can view a block of samples as a NumPy structured array with the same field
 /// order. Cartesian vectors are in the task frame, ordered x, y, z, rx, ry, rz (forces fx … tz).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -69,6 +69,9 @@ pub struct TelemetrySample {
     /// Task phase of the cycle: −1 before the task started, then the running phase's index; the
     /// number of phases once the task completed; a stop keeps the phase it interrupted.
     pub phase: i64,
+    /// DC mode: where this cycle's frame passed the reference clock, against its place after
+    /// SYNC0 (`bus.dc_shift`), ns — positive late; 0 in free run ([`crate::dc::DcLock`]).
+    pub dc_offset_ns: i64,
 }
 
 /// One field of [`TelemetrySample`] as a NumPy structured dtype describes it.
@@ -90,7 +93,7 @@ impl TelemetrySample {
 
     /// The field layout, in order, so the bindings build the NumPy dtype from the struct
     /// itself instead of a second hand-kept copy. Offsets come from `offset_of!`.
-    pub const LAYOUT: [FieldLayout; 17] = {
+    pub const LAYOUT: [FieldLayout; 18] = {
         use core::mem::offset_of;
         macro_rules! f {
             ($name:ident, $dtype:literal, $count:expr) => {
@@ -120,6 +123,7 @@ impl TelemetrySample {
             f!(statuswords, "<u2", 8),
             f!(force_age_ns, "<u8", 1),
             f!(phase, "<i8", 1),
+            f!(dc_offset_ns, "<i8", 1),
         ]
     };
 
@@ -435,7 +439,7 @@ mod tests {
 
     #[test]
     fn telemetry_sample_has_no_padding_and_a_fixed_layout() {
-        assert_eq!(size_of::<TelemetrySample>(), 472);
+        assert_eq!(size_of::<TelemetrySample>(), 480);
         assert_eq!(offset_of!(TelemetrySample, missed), 32);
         assert_eq!(offset_of!(TelemetrySample, faults), 36);
         assert_eq!(offset_of!(TelemetrySample, q), 40);
@@ -445,6 +449,7 @@ mod tests {
         assert_eq!(offset_of!(TelemetrySample, statuswords), 440);
         assert_eq!(offset_of!(TelemetrySample, force_age_ns), 456);
         assert_eq!(offset_of!(TelemetrySample, phase), 464);
+        assert_eq!(offset_of!(TelemetrySample, dc_offset_ns), 472);
         // The descriptor is contiguous and in order: each field starts where the last ended.
         let mut end = 0;
         for f in TelemetrySample::LAYOUT {

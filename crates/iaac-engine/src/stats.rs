@@ -122,6 +122,8 @@ pub struct CycleStats {
     late_replies: u64,
     late_max_ns: u64,
     wkc_errors: u64,
+    dc_offset_max_ns: u64,
+    frames_after_sync0: u64,
 }
 
 /// A point-in-time summary of [`CycleStats`], small and `Copy`, for the supervisor.
@@ -164,6 +166,13 @@ pub struct StatsSnapshot {
     pub late_max_ns: u64,
     /// Frames that came back with a wrong working counter.
     pub wkc_errors: u64,
+    /// DC mode: the largest deviation of a frame from its place after SYNC0 once the lock
+    /// settled, ns ([`crate::dc::DcLock`]); 0 in free run.
+    pub dc_offset_max_ns: u64,
+    /// DC mode: frames that reached the drives after the SYNC0 edge they were meant for (the
+    /// drives ran that edge on the previous data) — apart from late wake-ups, which skip a
+    /// deadline and are counted in `missed_deadlines`.
+    pub frames_after_sync0: u64,
 }
 
 impl CycleStats {
@@ -185,6 +194,8 @@ impl CycleStats {
             late_replies: 0,
             late_max_ns: 0,
             wkc_errors: 0,
+            dc_offset_max_ns: 0,
+            frames_after_sync0: 0,
         }
     }
 
@@ -222,6 +233,13 @@ impl CycleStats {
     pub fn record_late_replies(&mut self, count: u32, max_after_ns: u64) {
         self.late_replies += u64::from(count);
         self.late_max_ns = self.late_max_ns.max(max_after_ns);
+    }
+
+    /// The DC lock's statistics so far (its largest deviation, its frames after SYNC0).
+    #[inline]
+    pub fn record_dc(&mut self, offset_max_ns: u64, frames_after_sync0: u64) {
+        self.dc_offset_max_ns = offset_max_ns;
+        self.frames_after_sync0 = frames_after_sync0;
     }
 
     /// Counts a frame whose working counter was not the expected one.
@@ -275,6 +293,8 @@ impl CycleStats {
             late_replies: self.late_replies,
             late_max_ns: self.late_max_ns,
             wkc_errors: self.wkc_errors,
+            dc_offset_max_ns: self.dc_offset_max_ns,
+            frames_after_sync0: self.frames_after_sync0,
         }
     }
 }

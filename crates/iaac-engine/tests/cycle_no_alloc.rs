@@ -15,9 +15,10 @@ use std::time::Duration;
 
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 use iaac_core::profile::{InlineProfile, Profile};
-use iaac_engine::bringup::{BusConfig, bring_up};
+use iaac_engine::bringup::{BusConfig, SyncMode, bring_up};
 use iaac_engine::bus::{FrameLink, LinkDriver, Transport, timed_by_the_link};
 use iaac_engine::cycle::{Controller, CycleInputs, ExternalInput, ForceSource, Mode};
+use iaac_engine::dc::DcLock;
 use iaac_engine::engine::{decode, encode, exchange};
 use iaac_engine::ring::{AxisGains, Command, ForceSample, latest_slot, telemetry_ring};
 use iaac_engine::safety::BusStatus;
@@ -125,10 +126,18 @@ fn counted_cycles(source: ForceSource) {
     let (mut telemetry, mut drain) = telemetry_ring(1 << 14).unwrap();
     let mut inputs = CycleInputs::default();
     let mut cycle = 0u64;
+    // DC-synchronous (the default): the lock's update is part of the counted cycle.
+    assert_eq!(group.sync(), SyncMode::Dc);
+    let mut lock = layout.dc.map(|d| DcLock::new(1_000_000, d.shift_ns));
+    let mut adjust = 0i64;
     let mut one = |ctl: &mut Controller| {
-        driver.advance(1_000_000);
-        inputs.bus = exchange(&mut driver, &md, &group, &layout, &mut stats);
+        driver.advance(1_000_000u64.saturating_add_signed(adjust));
+        let mut dc_time = None;
+        inputs.bus = exchange(&mut driver, &md, &group, &layout, &mut stats, &mut dc_time);
         assert_eq!(inputs.bus, BusStatus::Ok);
+        if let (Some(l), Some(t)) = (&mut lock, dc_time) {
+            adjust = l.update(t, 0);
+        }
         decode(&md, &group, &layout, &mut inputs);
         // CLOCK_MONOTONIC of this cycle's wake, on a test clock starting at 1 s.
         let wake_ns = 1_000_000_000 + cycle * 1_000_000;

@@ -7,8 +7,9 @@
 use std::sync::mpsc;
 
 use ecat_sim::{
-    AlState, AppFault, Application, ArmDevice, Bus, Clock, EscConfig, FaultPlan, FtParams, Outcome,
-    Plane, Scene, SubDevice, SurfaceModel, SyncSetup, VirtualClock, World, arm_devices, paper_arm,
+    AlState, AppFault, Application, ArmDevice, Bus, Clock, FaultPlan, FtParams, Outcome, Plane,
+    Scene, SubDevice, SurfaceModel, SyncSetup, VirtualClock, World, arm_devices, arm_esc_config,
+    paper_arm,
 };
 use iaac_core::admittance::{AxisParams, Realization};
 use iaac_core::kinematics::{JointLimits, PAPER_POSE_DEG, SrsArm, SrsGeometry};
@@ -294,7 +295,7 @@ impl Sim {
                         .collect();
                     pending.sort_by_key(|p| p.0);
                     SubDevice::new(
-                        EscConfig::new(d.sii()),
+                        arm_esc_config(d.sii(), position as u64),
                         Box::new(Faulty { inner: d, pending }),
                     )
                 })
