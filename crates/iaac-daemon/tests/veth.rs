@@ -244,6 +244,23 @@ const LATE_LRW: u64 = 150;
 /// `first + count - 1` are each sent only when the next frame has come in, just before that
 /// frame's own reply (or held in turn) — late replies, each a period or two after its frame.
 /// Returns how many replies went out late.
+/// Whether an Ethernet frame's EtherCAT datagrams include an LRW (the cycle's process data; in
+/// DC mode it follows the FRMW of the system time).
+fn carries_lrw(frame: &[u8]) -> bool {
+    let mut at = 16;
+    while at + 10 <= frame.len() {
+        if frame[at] == 0x0C {
+            return true;
+        }
+        let word = u16::from_le_bytes([frame[at + 6], frame[at + 7]]);
+        if word & 0x8000 == 0 {
+            return false;
+        }
+        at += 10 + usize::from(word & 0x07FF) + 2;
+    }
+    false
+}
+
 fn serve_late(
     bus: &mut ecat_sim::Bus,
     sock: &iaac_proto::PacketSocket,
@@ -261,7 +278,7 @@ fn serve_late(
         if frame.len() < 18 || frame[6] & 0x02 != 0 {
             continue; // a reply seen on the wire, not a request
         }
-        let is_lrw = frame[16] == 0x0C;
+        let is_lrw = carries_lrw(frame);
         if bus.process(frame) != Outcome::Reply {
             continue;
         }

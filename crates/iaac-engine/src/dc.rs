@@ -82,12 +82,15 @@ impl DcLock {
         d
     }
 
-    /// The frame of this cycle passed the reference clock at `system_time`; `skipped` deadlines
-    /// were skipped just before it (their edges had no frame anyway). Returns the correction of
-    /// the next wake-up, ns (negative: earlier).
-    pub fn update(&mut self, system_time: u64, skipped: u64) -> i64 {
-        let d = self.deviation(system_time);
-        self.offset = d;
+    /// The frame of this cycle passed the reference clock at `system_time`, the cycle having
+    /// woken `late_ns` after its deadline; `skipped` deadlines were skipped just before it (their
+    /// edges had no frame anyway). Returns the correction of the next wake-up, ns (negative:
+    /// earlier). The frame's own deviation (late wake-up included) is what the drives saw and
+    /// what the statistics keep; the lock steers the deadlines, so it leaves the wake-up's
+    /// lateness out and does not chase the host's jitter.
+    pub fn update(&mut self, system_time: u64, late_ns: u64, skipped: u64) -> i64 {
+        self.offset = self.deviation(system_time);
+        let d = self.deviation(system_time.saturating_sub(late_ns));
         // The edge this frame's outputs take effect at: the first one after it passed.
         let edge = system_time / self.period + 1;
         if let Some(prev) = self.target_edge
@@ -104,7 +107,7 @@ impl DcLock {
             return -d;
         }
         if self.updates > SETTLE_CYCLES {
-            self.offset_max = self.offset_max.max(d.unsigned_abs());
+            self.offset_max = self.offset_max.max(self.offset.unsigned_abs());
         }
         self.integral =
             (self.integral + d).clamp(-(self.period as i64) * KI_DIV, self.period as i64 * KI_DIV);
@@ -144,7 +147,7 @@ mod tests {
             let at = host as u64 + late(k);
             let at = i128::from(at);
             let system = (i128::from(start) + at + at * i128::from(ppb) / 1_000_000_000) as u64;
-            adj = lock.update(system, 0);
+            adj = lock.update(system, 0, 0);
         }
         lock
     }
@@ -165,6 +168,29 @@ mod tests {
         let lock = simulate(0, 5_000_000, 1_000, |k| if k == 500 { 700_000 } else { 0 });
         assert_eq!(lock.frames_after_sync0(), 1);
         assert!(lock.offset_max_ns() >= 299_999);
+    }
+
+    #[test]
+    fn a_late_wake_up_shows_in_the_deviation_but_does_not_move_the_lock() {
+        let period = 1_000_000u64;
+        let mut lock = DcLock::new(period, period / 4);
+        let mut adj = 0;
+        for k in 1..200u64 {
+            // The deadline grid sits on the plan; cycle 150 wakes 400 µs late.
+            let late = if k == 150 { 400_000 } else { 0 };
+            let system = k * period + period / 4 + late;
+            adj = lock.update(system, late, 0);
+            if k == 150 {
+                assert_eq!(lock.offset_ns(), 400_000, "the frame was late");
+                assert_eq!(adj, 0, "the grid was not");
+            }
+        }
+        assert_eq!(adj, 0);
+        assert_eq!(
+            lock.frames_after_sync0(),
+            0,
+            "400 µs late is still before the edge"
+        );
     }
 
     #[test]

@@ -365,11 +365,12 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         ..MainDeviceConfig::default()
     };
     let md = MainDevice::new(pdu_loop, timed_by_the_link(timeouts), md_config);
-    // A network card's line runs on its own time: the lock moves the wake-ups. An in-process
-    // link's time is what the engine advances: the lock moves that instead.
-    let slew_wakeups = matches!(transport, Transport::RawSocket { .. });
+    // On real time the line runs on its own clock (a network card, or the emulator on its real
+    // clock): the DC lock moves the wake-ups. A link on virtual time is where the engine
+    // advances it: the lock moves that time too (see `session`).
+    let slew_wakeups = config.clock == ClockMode::RealTime;
     let mut config = config;
-    config.bus.host_epoch = slew_wakeups;
+    config.bus.host_epoch = matches!(transport, Transport::RawSocket { .. });
     let link: Box<dyn FrameLink> = match transport {
         Transport::InProcess(make) => make(),
         Transport::RawSocket { interface } => {
@@ -491,9 +492,13 @@ fn session(
         }
         let mut dc_time = None;
         inputs.bus = exchange(driver, md, &group, &layout, &mut stats, &mut dc_time);
+        let mut after_sync0 = false;
         let dc_offset = match (&mut dc_lock, dc_time) {
             (Some(lock), Some(t)) => {
-                dc_adjust = lock.update(t, tick.missed);
+                let before = lock.frames_after_sync0();
+                let late = tick.wake_ns.saturating_sub(tick.deadline_ns);
+                dc_adjust = lock.update(t, late, tick.missed);
+                after_sync0 = lock.frames_after_sync0() > before;
                 if slew_wakeups {
                     clock.slew(dc_adjust);
                 }
@@ -517,6 +522,9 @@ fn session(
         sample.missed = tick.missed.min(u64::from(u32::MAX)) as u32;
         sample.busy_ns = monotonic_ns().saturating_sub(t0);
         sample.dc_offset_ns = dc_offset;
+        if after_sync0 {
+            sample.faults |= iaac_proto::FaultFlags::AFTER_SYNC0.bits();
+        }
         rings.telemetry.push(&sample);
         rings.state.publish(now, ctl.state());
         cycles += 1;

@@ -136,7 +136,7 @@ fn counted_cycles(source: ForceSource) {
         inputs.bus = exchange(&mut driver, &md, &group, &layout, &mut stats, &mut dc_time);
         assert_eq!(inputs.bus, BusStatus::Ok);
         if let (Some(l), Some(t)) = (&mut lock, dc_time) {
-            adjust = l.update(t, 0);
+            adjust = l.update(t, 0, 0);
         }
         decode(&md, &group, &layout, &mut inputs);
         // CLOCK_MONOTONIC of this cycle's wake, on a test clock starting at 1 s.

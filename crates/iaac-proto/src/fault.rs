@@ -46,6 +46,10 @@ impl FaultFlags {
     /// discarded) this cycle: the frame was not lost, its reply was late (a host or far-end
     /// stall). Only a network link sees it; an in-process link has no lateness.
     pub const REPLY_LATE: Self = Self(1 << 16);
+    /// DC mode: this cycle's frame reached the drives after the SYNC0 edge it was meant for —
+    /// they ran that edge on the previous data (a late wake-up that skipped a deadline is not
+    /// this: it is counted as a missed deadline).
+    pub const AFTER_SYNC0: Self = Self(1 << 17);
     /// A stop is latched.
     pub const STOPPED: Self = Self(1 << 31);
 
@@ -100,7 +104,7 @@ impl FaultBit {
 }
 
 /// Every named bit of [`FaultFlags`], lowest first: the table handed to Python.
-pub const FAULT_BITS: [FaultBit; 18] = {
+pub const FAULT_BITS: [FaultBit; 19] = {
     const fn b(flag: FaultFlags, name: &'static str, is_warning: bool) -> FaultBit {
         FaultBit {
             flag,
@@ -127,6 +131,7 @@ pub const FAULT_BITS: [FaultBit; 18] = {
         b(F::REFERENCE_LIMITED, "reference_limited", true),
         b(F::FD_CLAMPED, "fd_clamped", true),
         b(F::REPLY_LATE, "reply_late", false),
+        b(F::AFTER_SYNC0, "after_sync0", false),
         b(F::STOPPED, "stopped", false),
     ]
 };
@@ -138,7 +143,7 @@ mod tests {
     #[test]
     fn the_table_is_the_bits_the_supervisor_knows() {
         // The supervisor's bit numbering, written out (the telemetry files on disk use it).
-        let expected: [(u32, &str); 18] = [
+        let expected: [(u32, &str); 19] = [
             (0, "frame_lost"),
             (1, "wkc_error"),
             (2, "drive_fault"),
@@ -156,6 +161,7 @@ mod tests {
             (14, "reference_limited"),
             (15, "fd_clamped"),
             (16, "reply_late"),
+            (17, "after_sync0"),
             (31, "stopped"),
         ];
         for (b, (bit, name)) in FAULT_BITS.iter().zip(expected) {
@@ -167,7 +173,7 @@ mod tests {
             assert_eq!(acc & b.flag.bits(), 0, "{} twice", b.name);
             acc | b.flag.bits()
         });
-        assert_eq!(all, 0x8001_FFFF);
+        assert_eq!(all, 0x8003_FFFF);
         let warnings = FAULT_BITS
             .iter()
             .filter(|b| b.is_warning)

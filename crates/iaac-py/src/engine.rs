@@ -122,6 +122,8 @@ fn stats_dict<'py>(py: Python<'py>, s: &StatsSnapshot) -> PyResult<Bound<'py, Py
     d.set_item("late_replies", s.late_replies)?;
     d.set_item("late_max_ns", s.late_max_ns)?;
     d.set_item("wkc_errors", s.wkc_errors)?;
+    d.set_item("dc_offset_max_ns", s.dc_offset_max_ns)?;
+    d.set_item("frames_after_sync0", s.frames_after_sync0)?;
     Ok(d)
 }
 
@@ -197,6 +199,16 @@ fn report_dict<'py>(py: Python<'py>, f: &Finished) -> PyResult<Bound<'py, PyDict
     d.set_item("limits", limits)?;
     d.set_item("expected_wkc", r.expected_wkc)?;
     d.set_item("interpolation", (r.interpolation.0, r.interpolation.1))?;
+    d.set_item("sync", r.sync.name())?;
+    match &r.dc {
+        Some(dc) => {
+            let x = PyDict::new(py);
+            x.set_item("shift_ns", dc.shift_ns)?;
+            x.set_item("difference_max_ns", dc.difference_max_ns)?;
+            d.set_item("dc", x)?;
+        }
+        None => d.set_item("dc", py.None())?,
+    }
     let bus = PyDict::new(py);
     match &r.bus_final {
         BusFinal::Init => {

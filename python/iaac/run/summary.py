@@ -66,6 +66,10 @@ _FRAME_LOST = 1 << 0
 _NO_AGE = 2**64 - 1
 _WKC_ERROR = 1 << 1
 _REPLY_LATE = 1 << 16
+_AFTER_SYNC0 = 1 << 17
+#: Cycles at the start of a DC run that the deviation's maximum leaves out (the lock settling,
+#: crates/iaac-engine/src/dc.rs ``SETTLE_CYCLES``).
+DC_SETTLE_CYCLES = 64
 #: Above this fraction of the deadlines missed, the summary and the live status warn.
 MISSED_DEADLINES_WARN = 0.001
 
@@ -119,6 +123,12 @@ class CycleStats:
     period_percentiles_us: dict[str, float]
     jitter_max_us: float
     jitter_percentiles_us: dict[str, float]
+    #: ``bus.sync`` of the run (``"dc"`` or ``"free_run"``), None when unknown.
+    sync: str | None = None
+    #: DC: the largest deviation of a frame from its place after SYNC0 once the lock settled.
+    dc_offset_max_us: float = math.nan
+    #: DC: frames that reached the drives after the SYNC0 edge they were meant for.
+    frames_after_sync0: int = 0
 
 
 @dataclass(frozen=True)
@@ -188,12 +198,14 @@ class SummaryAccumulator:
         phase_names: names of the task phases, by index.
     """
 
-    def __init__(self, force_axes: Sequence[int], phase_names: Sequence[str]) -> None:
+    def __init__(self, force_axes: Sequence[int], phase_names: Sequence[str],
+                 sync: str | None = None) -> None:
         self.force_axes = tuple(int(a) for a in force_axes)
         self.phase_names = list(phase_names)
+        self.sync = sync
         self._cols: dict[str, list[NDArray[Any]]] = {
             k: [] for k in ("cycle", "time_ns", "wake_ns", "missed", "faults", "phase",
-                            "error", "age")}
+                            "error", "age", "dc")}
 
     def add(self, samples: NDArray[np.void], phase: NDArray[np.int64]) -> None:
         """Adds a block; ``phase`` is each sample's phase index (−1 before the first)."""
@@ -209,6 +221,8 @@ class SummaryAccumulator:
         if "force_age_ns" in (samples.dtype.names or ()):
             age = np.asarray(samples["force_age_ns"])
             c["age"].append(age[age != _NO_AGE].astype(np.float64))
+        if "dc_offset_ns" in (samples.dtype.names or ()):
+            c["dc"].append(np.asarray(samples["dc_offset_ns"]).astype(np.int64))
 
     def force_age_us(self) -> dict[str, float]:
         """Percentiles (p50, p99) and max of the external force sample's age at use, µs."""
@@ -266,6 +280,9 @@ class SummaryAccumulator:
         jitter = (wake - t).astype(np.float64) * 1e-3
         gaps = int(np.sum(np.maximum(np.diff(cycle) - 1, 0))) if cycle.size > 1 else 0
         late = int(np.count_nonzero(faults & _REPLY_LATE))
+        dc = self._col("dc")
+        settled = dc[DC_SETTLE_CYCLES:] if self.sync == "dc" else dc[:0]
+        dc_max = float(np.abs(settled).max()) * 1e-3 if settled.size else math.nan
         cycles = CycleStats(
             count=int(cycle.size), gaps=gaps,
             overruns=int(np.count_nonzero(missed > 0)),
@@ -278,7 +295,9 @@ class SummaryAccumulator:
             period_max_us=float(period.max()) if period.size else math.nan,
             period_percentiles_us=_percentiles(period),
             jitter_max_us=float(jitter.max()) if jitter.size else math.nan,
-            jitter_percentiles_us=_percentiles(jitter))
+            jitter_percentiles_us=_percentiles(jitter),
+            sync=self.sync, dc_offset_max_us=dc_max,
+            frames_after_sync0=int(np.count_nonzero(faults & _AFTER_SYNC0)))
         duration = float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0
         limits = {"reference_limited_cycles": int(np.count_nonzero(faults & _REFERENCE_LIMITED)),
                   "fd_clamped_cycles": int(np.count_nonzero(faults & _FD_CLAMPED))}
@@ -296,6 +315,13 @@ def _phase_names(rec: Recording) -> list[str]:
                                                                key=lambda r: r["phase"])]
 
 
+def _sync(rec: Recording) -> str | None:
+    try:
+        return str(rec.config["bus"]["sync"])  # type: ignore[index]
+    except (TypeError, KeyError):
+        return None
+
+
 def _force_axes(rec: Recording) -> list[int]:
     try:
         return [int(a) for a in rec.config["controller"]["axes"]]  # type: ignore[index]
@@ -311,7 +337,7 @@ def summarize(data: str | Path | Recording, force_axes: Sequence[int] | None = N
 
     rec = data if isinstance(data, telemetry.Recording) else telemetry.load(data)
     acc = SummaryAccumulator(_force_axes(rec) if force_axes is None else force_axes,
-                             _phase_names(rec))
+                             _phase_names(rec), _sync(rec))
     acc.add(rec.samples, rec.phase_index())
     if stop is None and rec.stop is not None:
         stop = rec.stop.get("stop")
@@ -354,6 +380,11 @@ def render(summary: Summary, console: Console | None = None) -> None:
     ct.add_row("lost frames / late replies / WKC errors",
                f"{c.lost_frames} / {c.late_replies} / {c.wkc_errors}")
     ct.add_row("samples missing from the record", str(c.gaps))
+    if c.sync is not None:
+        ct.add_row("sync", "DC (SYNC0 every cycle)" if c.sync == "dc" else "free run")
+    if c.sync == "dc":
+        ct.add_row("DC: deviation from the place after SYNC0, max / frames after SYNC0",
+                   f"{_f(c.dc_offset_max_us, '.2f')} µs / {c.frames_after_sync0}")
     ct.add_row("period mean [min, max]",
                f"{_f(c.period_mean_us, '.2f')} µs [{_f(c.period_min_us, '.1f')}, "
                f"{_f(c.period_max_us, '.1f')}]")

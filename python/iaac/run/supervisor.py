@@ -118,7 +118,7 @@ class Supervisor:
         self._heartbeat_stop = threading.Event()
         self._force_axes = config.force_axes
         self._phase_names = [p.kind for p in config.task.phases]
-        self._acc = SummaryAccumulator(self._force_axes, self._phase_names)
+        self._acc = SummaryAccumulator(self._force_axes, self._phase_names, config.bus.sync)
         self._phase_starts: list[tuple[int, int]] = []  # (start_ns, phase)
         self._last_sample: NDArray[np.void] | None = None
         self._last_status: dict[str, Any] = {}

@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use iaac_engine::bringup::SyncMode;
+
 use super::error::{ConfigError, ConfigResult, num, ranged};
 
 /// The interface name meaning the in-process emulated arm.
@@ -19,12 +21,29 @@ pub struct Bus {
     pub interface: String,
     /// Reply time-out of a frame, s (0: the engine's defaults).
     pub pdu_timeout: f64,
+    /// How the drives are synchronised: `"dc"` (distributed clocks, SYNC0 every cycle) or
+    /// `"free_run"`.
+    pub sync: String,
+    /// DC: where the exchange reaches the drives, as a fraction of the period after SYNC0.
+    pub dc_shift: f64,
     /// The emulated arm: ecat-sim's configuration (the same tables `iaac sim --config` reads;
     /// its `clock` and its line of devices are the run's own, so they are refused here).
     pub emulator: ecat_sim::config::Config,
 }
 
+/// The values of `bus.sync`.
+pub const SYNC_MODES: [(&str, SyncMode); 2] =
+    [("dc", SyncMode::Dc), ("free_run", SyncMode::FreeRun)];
+
 impl Bus {
+    /// The sync mode `bus.sync` names (checked by [`Bus::check`]).
+    pub fn sync_mode(&self) -> SyncMode {
+        SYNC_MODES
+            .iter()
+            .find(|(n, _)| *n == self.sync)
+            .map_or(SyncMode::Dc, |(_, m)| *m)
+    }
+
     /// Whether the bus is the in-process emulated arm.
     pub fn emulated(&self) -> bool {
         self.interface == EMULATED
@@ -51,6 +70,21 @@ impl Bus {
             1.0,
             (false, false),
             "s",
+        )?;
+        if !SYNC_MODES.iter().any(|(n, _)| *n == self.sync) {
+            return Err(ConfigError::new(
+                "bus.sync",
+                format!("{:?}", self.sync),
+                "\"dc\" (distributed clocks) or \"free_run\"",
+            ));
+        }
+        ranged(
+            "bus.dc_shift",
+            self.dc_shift,
+            0.05,
+            0.95,
+            (false, false),
+            "of the period",
         )?;
         let e = &self.emulator;
         if let Some(c) = e.clock {

@@ -176,7 +176,11 @@ impl RunConfig {
     }
 
     fn bus_config(&self) -> BusConfig {
-        let mut bus = BusConfig::default();
+        let mut bus = BusConfig {
+            sync: self.bus.sync_mode(),
+            dc_shift: self.bus.dc_shift,
+            ..BusConfig::default()
+        };
         if self.bus.pdu_timeout > 0.0 {
             bus.timeouts = Some(Timeouts {
                 pdu: Duration::from_secs_f64(self.bus.pdu_timeout),
