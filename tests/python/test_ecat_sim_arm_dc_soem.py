@@ -16,8 +16,8 @@ import struct
 import time
 
 import pytest
-from test_ecat_sim_arm_soem import COUNTS_PER_RAD, _Served
 from netns import namespaced_veth
+from test_ecat_sim_arm_soem import COUNTS_PER_RAD, _Served
 
 pysoem = pytest.importorskip("pysoem")
 
@@ -74,8 +74,8 @@ def test_soem_runs_the_arm_dc_synchronous_and_the_drives_follow_csp(served):
             s.config_func = setup
         assert m.config_map() == 7 * (7 + 15) + 28
         assert m.state_check(pysoem.SAFEOP_STATE, 50_000) == pysoem.SAFEOP_STATE
-        u16 = lambda s, i, sub: struct.unpack("<H", s.sdo_read(i, sub))[0]  # noqa: E731
-        u32 = lambda s, i, sub: struct.unpack("<I", s.sdo_read(i, sub))[0]  # noqa: E731
+        u16 = lambda s, i, sub: struct.unpack("<H", s.sdo_read(i, sub))[0]
+        u32 = lambda s, i, sub: struct.unpack("<I", s.sdo_read(i, sub))[0]
         for s in m.slaves[:7]:
             assert u16(s, 0x1C32, 1) == 2, "sync type: DC SYNC0"
             assert u32(s, 0x1C32, 2) == CYCLE_NS
@@ -118,9 +118,13 @@ def test_soem_runs_the_arm_dc_synchronous_and_the_drives_follow_csp(served):
         m.read_state()
         assert [s.state for s in m.slaves] == [pysoem.OP_STATE] * 8
         for s in m.slaves[:7]:
-            assert struct.unpack_from("<H", bytes(s.input), 0)[0] & 0x6F == 0x27, "enabled"
+            assert struct.unpack_from("<H", bytes(s.input), 0)[0] & 0x6F == 0x27, (
+                "enabled"
+            )
         moved = struct.unpack_from("<i", bytes(m.slaves[3].input), 2)[0] - hold[3]
-        assert abs(moved - round(0.01 * COUNTS_PER_RAD)) < 200, f"the elbow followed: {moved}"
+        assert abs(moved - round(0.01 * COUNTS_PER_RAD)) < 200, (
+            f"the elbow followed: {moved}"
+        )
         diffs = [_difference_ns(s._fprd(0x092C, 4)) for s in m.slaves]
         assert max(abs(d) for d in diffs) < MAX_DIFFERENCE_NS, diffs
         print(f"0x092C of the eight devices in OP, ns: {diffs}")
