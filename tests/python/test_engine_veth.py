@@ -110,8 +110,9 @@ def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     hold = report["phases"][1]
     assert hold["cycles"] >= 249  # 1 s at 250 Hz
     # The step from the 1 N contact to 3 N overshoots (the FIR's 28 ms delay at 250 Hz; more
-    # when frames are lost at the step): bounded far below the 50 N force limit.
-    assert 2.0 < hold["max_force"] < 8.0, hold
+    # when frames are lost at the step; DC-synchronous drives add up to a period: targets wait
+    # for SYNC0, inputs are sampled at it): bounded far below the 50 N force limit.
+    assert 2.0 < hold["max_force"] < 10.0, hold
     # The telemetry saw the drives enabled (statusword "operation enabled") and the contact.
     assert len(samples) == cycles
     assert any((s & 0x6F) == 0x27 for s in samples["statuswords"][:, 0])
@@ -130,7 +131,8 @@ def _short_task_toml() -> str:
     text = config.DEFAULT_TOML.replace("max_lost_frames = 3 ", "max_lost_frames = 20 ")
     text = text.replace("rate_hz = 1000.0 ", "rate_hz = 250.0 ")
     text = re.sub(r"(\[controller\.filter\][^\n]*\n)kind = \"fir\"\n(?:cutoff_hz|taps|window)"
-                  r"[^\n]*\n(?:(?:taps|window)[^\n]*\n)*", r'\1kind = "none"\n', text)
+                  r"[^\n]*\n(?:(?:taps|window|attenuation_db)[^\n]*\n)*", r'\1kind = "none"\n',
+                  text)
     text = text.replace("png = true", "png = false")
     phases = """
 [[task.phases]]
