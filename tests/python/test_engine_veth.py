@@ -170,6 +170,8 @@ def test_iaac_run_runs_a_task_over_a_veth_pair(served, tmp_path: Path):
     # The hold's error: the loading transient from the contact, then 3 N within a band.
     assert abs(hold["mean"]) < 0.2 and hold["rms"] < 0.6, hold
     cycles = s["cycles"]
+    # DC-synchronous, the default: the lock's deviation was measured.
+    assert cycles["sync"] == "dc" and cycles["dc_offset_max_us"] is not None, cycles
     # Lost frames: never 20 in a row (the run completed), few in all (real time, shared host).
     assert cycles["count"] > 375 and cycles["lost_frames"] * 10 < cycles["count"], cycles
     # The telemetry, read back: every cycle, the drives enabled, 3 N reached on the sensor.
