@@ -171,6 +171,10 @@ pub struct RunReport {
     pub interpolation: (u8, i8),
     /// How the drives were synchronised.
     pub sync: SyncMode,
+    /// The devices that had left their state with an error when the cycle ended (AL status bit
+    /// 4), with their AL status code — e.g. a drive's fatal sync error (0x002C) or SM watchdog
+    /// (0x001B). Read after the cycle, before the bus goes down.
+    pub al_errors: Vec<AlError>,
     /// DC mode: the exchange's shift after SYNC0 and the drives' system time difference at
     /// bring-up (the cycle's deviation and the frames after SYNC0 are in `stats`).
     pub dc: Option<crate::bringup::DcBringUp>,
@@ -538,6 +542,10 @@ fn session(
     rings.stats.publish(0, stats.snapshot());
     driver.set_cyclic(false);
     let group_sync = group.sync();
+    let al_errors = match &group {
+        OpGroup::FreeRun(g) => read_al_errors(driver, md, g, &config.bus),
+        OpGroup::Dc(g) => read_al_errors(driver, md, g, &config.bus),
+    };
     let bus_final = match group {
         OpGroup::FreeRun(g) => bring_down(driver, md, g, &config.bus),
         OpGroup::Dc(g) => bring_down(driver, md, g, &config.bus),
@@ -556,6 +564,7 @@ fn session(
         interpolation: layout.interpolation,
         sync: group_sync,
         dc: layout.dc,
+        al_errors,
         bus_final,
     })
 }
@@ -619,6 +628,61 @@ pub fn encode(
             );
         }
     }
+}
+
+/// A device in an error state, read back after the cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AlError {
+    /// Line position, 0-based.
+    pub position: usize,
+    /// The AL state it shows (1 INIT, 2 PRE-OP, 4 SAFE-OP, 8 OP).
+    pub state: u8,
+    /// AL status code (0x0134), ETG.1000.6's (`iaac_proto::ethercat::al_status`).
+    pub code: u16,
+}
+
+/// Every device's AL status (0x0130) and code (0x0134), for those with the error flag set; a
+/// device that does not answer is left out (the bring-down reports the bus).
+fn read_al_errors<DC>(
+    driver: &mut LinkDriver<'_>,
+    md: &MainDevice<'_>,
+    group: &ethercrab::SubDeviceGroup<
+        { crate::bringup::MAX_SUBDEVICES },
+        { crate::bringup::PDI_LEN },
+        ethercrab::DefaultLock,
+        ethercrab::subdevice_group::Op,
+        DC,
+    >,
+    bus: &BusConfig,
+) -> Vec<AlError> {
+    let read = async {
+        let mut out = Vec::new();
+        for (position, sd) in group.iter(md).enumerate() {
+            let Ok(status) = sd
+                .register_read::<u16>(ethercrab::RegisterAddress::AlStatus)
+                .await
+            else {
+                continue;
+            };
+            if status & 0x0010 == 0 {
+                continue;
+            }
+            if let Ok(code) = sd
+                .register_read::<u16>(ethercrab::RegisterAddress::AlStatusCode)
+                .await
+            {
+                out.push(AlError {
+                    position,
+                    state: (status & 0x0F) as u8,
+                    code,
+                });
+            }
+        }
+        out
+    };
+    driver
+        .block_on(read, Duration::from_millis(bus.step_timeout_ms))
+        .unwrap_or_default()
 }
 
 /// OP → SAFE-OP → PRE-OP → INIT, each within the bus step budget.

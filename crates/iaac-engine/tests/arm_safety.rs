@@ -511,3 +511,43 @@ fn a_dropped_supervisor_handle_shuts_the_engine_down_cleanly() {
         end.al
     );
 }
+
+#[test]
+fn sync0_edges_without_new_data_past_the_drives_limit_stop_the_run_with_their_fatal_sync_error() {
+    // DC-synchronous, the drives told to give up after two SYNC0 edges without new outputs
+    // (0x10F1:02 = 6: +3 each): the link goes down for 3 ms, within the engine's own tolerance
+    // of lost frames, but past the drives'. They drop to SAFE-OP with AL status 0x002C, their
+    // outputs safe (an enabled drive faults), and the engine stops on the drive fault; the
+    // devices' AL errors are read back after the cycle.
+    let mut cfg = config(task());
+    cfg.bus.sync_error_limit = 6;
+    let (report, samples) = run_with(cfg, link_fault(FaultKind::LinkDown, 3_000_000));
+    assert_eq!(report.sync, iaac_engine::bringup::SyncMode::Dc);
+    let stop = report.stop.unwrap();
+    assert!(
+        matches!(stop.reason, StopReason::Safety(Reason::DriveFault { .. })),
+        "{}",
+        stop.reason
+    );
+    eprintln!("{stop}; AL errors {:?}", report.al_errors);
+    let drives: Vec<_> = report.al_errors.iter().filter(|e| e.position < 7).collect();
+    assert_eq!(drives.len(), 7, "{:?}", report.al_errors);
+    for e in drives {
+        assert_eq!(
+            (e.state, e.code),
+            (4, iaac_proto::ethercat::al_status::FATAL_SYNC_ERROR),
+            "{e:?}"
+        );
+    }
+    assert!(
+        report.al_errors.iter().all(|e| e.position < 7),
+        "the sensor runs free: {:?}",
+        report.al_errors
+    );
+    assert!(
+        samples
+            .iter()
+            .all(|s| s.dc_offset_ns.abs() < 1_000 || s.time_ns < 100_000_000)
+    );
+    assert_eq!(report.bus_final, BusFinal::Init);
+}

@@ -200,6 +200,16 @@ fn report_dict<'py>(py: Python<'py>, f: &Finished) -> PyResult<Bound<'py, PyDict
     d.set_item("expected_wkc", r.expected_wkc)?;
     d.set_item("interpolation", (r.interpolation.0, r.interpolation.1))?;
     d.set_item("sync", r.sync.name())?;
+    let al = PyList::empty(py);
+    for e in &r.al_errors {
+        let x = PyDict::new(py);
+        x.set_item("position", e.position)?;
+        x.set_item("state", e.state)?;
+        x.set_item("code", e.code)?;
+        x.set_item("text", iaac_proto::ethercat::al_status::describe(e.code))?;
+        al.append(x)?;
+    }
+    d.set_item("al_errors", al)?;
     match &r.dc {
         Some(dc) => {
             let x = PyDict::new(py);

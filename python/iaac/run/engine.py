@@ -306,6 +306,8 @@ class NativeEngine:
             return {"kind": "error", "message": "the engine ended without a stop record",
                     "reaction": None, "at_ns": None, "phase": None}
         out = dict(stop)
+        # The devices left in an error state (AL status code read after the cycle).
+        out["al_errors"] = [dict(e) for e in self._report.get("al_errors") or []]
         if out.get("kind") not in STOP_KINDS:
             out["kind"] = "error"
         n = self._phases

@@ -410,6 +410,11 @@ def render(summary: Summary, console: Console | None = None) -> None:
     else:
         console.print(f"stop: {stop.get('kind')} — {escape(str(stop.get('message')))}"
                       + (f" (reaction: {stop['reaction']})" if stop.get("reaction") else ""))
+        states = {1: "INIT", 2: "PRE-OP", 3: "BOOT", 4: "SAFE-OP", 8: "OP"}
+        for e in stop.get("al_errors") or []:
+            console.print(f"bus: device {e.get('position')} in "
+                          f"{states.get(e.get('state'), e.get('state'))} with AL status "
+                          f"{int(e.get('code', 0)):#06x} ({escape(str(e.get('text')))})")
     tele = summary.telemetry
     if tele.get("error"):
         console.print(f"[bold yellow]telemetry: recording stopped[/bold yellow] "
