@@ -432,10 +432,6 @@ fn session(
     };
     // Ticks are relative to the clock's start; an external sample is stamped on
     // CLOCK_MONOTONIC (an external source runs on the real-time clock only, see validate).
-    let clock_origin_ns = match &clock {
-        Clock::Real(c) => c.start_monotonic_ns(),
-        Clock::Virtual(_) => 0,
-    };
     let mut stats = CycleStats::new(period_ns);
     let mut inputs = CycleInputs::default();
     let mut start_ns = None;
@@ -447,6 +443,11 @@ fn session(
     loop {
         let tick = clock.wait();
         let t0 = monotonic_ns();
+        // The clock's start on CLOCK_MONOTONIC, as of this tick (the DC lock moves it).
+        let clock_origin_ns = match &clock {
+            Clock::Real(c) => c.start_monotonic_ns(),
+            Clock::Virtual(_) => 0,
+        };
         stats.record(&tick);
         let start = *start_ns.get_or_insert(tick.deadline_ns);
         let now = tick.deadline_ns - start;
