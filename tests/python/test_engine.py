@@ -15,7 +15,7 @@ from iaac import _core
 
 LAYOUT_FIELDS = ("cycle", "time_ns", "wake_ns", "busy_ns", "missed", "faults", "q", "q_cmd",
                  "wrench_raw", "wrench_filtered", "fd", "ex", "xd", "xr", "statuswords",
-                 "force_age_ns", "phase")
+                 "force_age_ns", "phase", "dc_offset_ns")
 
 
 def _config(**cycle: object) -> _core.RunConfig:
@@ -102,7 +102,8 @@ def test_commands_reach_the_cycle_and_a_stop_is_commanded():
 def test_the_telemetry_dtype_has_the_fields_of_the_layout():
     dt = _core.TELEMETRY_DTYPE
     assert dt.names == LAYOUT_FIELDS
-    assert dt.itemsize == 472
+    assert dt.itemsize == 480
+    assert dt["dc_offset_ns"] == np.dtype("<i8")
     assert dt["force_age_ns"] == np.dtype("<u8") and dt["phase"] == np.dtype("<i8")
     assert dt["q"].shape == (7,) and dt["q"].base == np.dtype("<f8")
     assert dt["wrench_raw"].shape == (6,)
@@ -122,7 +123,7 @@ def test_fault_bits_and_stop_kinds_are_the_engines_tables():
         4: "sensor_status", 5: "sensor_not_finite", 6: "sensor_range", 7: "force_limit",
         8: "sensor_stuck", 9: "source_stale", 10: "following_error", 11: "joint_limit",
         12: "watchdog", 13: "sensor_frozen", 14: "reference_limited", 15: "fd_clamped",
-        16: "reply_late", 31: "stopped"}
+        16: "reply_late", 17: "after_sync0", 31: "stopped"}
     assert engine.WARNING_BITS == frozenset({14, 15})
     assert isinstance(engine.WARNING_BITS, frozenset)
     assert engine.STOP_KINDS == ("completed", "commanded", "shutdown", "safety",

@@ -23,7 +23,11 @@ S_MAX = 15 / 8
 
 
 def _config(ramp: Any = "auto") -> config.Config:
+    # Free run: the bounds below (and the stability bound of the gains sent) are the loop's
+    # without the period DC-synchronous drives add (targets at SYNC0), which the sampled-loop
+    # stability check does not model yet.
     return config.default().with_changes({"cycle": {"clock": "virtual"},
+                                          "bus": {"sync": "free_run"},
                                           "api": {"command_ramp_time": ramp}})
 
 

@@ -202,8 +202,10 @@ def test_the_adapter_finds_the_phase_boundaries_the_engine_counted() -> None:
     assert st["finished"] and st["mode"] == "finished" and set(st) == set(engine.STATUS_KEYS)
     assert st["cycles"] == samples.size and st["telemetry_dropped"] == 0
     stop = e.stop_reason()
-    # The report's stop record, its phase (3: after the last one) given as None.
-    assert stop == {**e.report["stop"], "phase": None} and stop["kind"] == "completed"
+    # The report's stop record, its phase (3: after the last one) given as None, with the
+    # devices left in an error state (none).
+    assert stop == {**e.report["stop"], "phase": None, "al_errors": []}
+    assert stop["kind"] == "completed"
     starts = st["phase_starts_ns"]
     counted = [p["cycles"] for p in e.report["phases"]]
     assert len(starts) == 3
