@@ -111,8 +111,9 @@ def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     hold = report["phases"][1]
     assert hold["cycles"] >= 249  # 1 s at 250 Hz
     # The step from the 1 N contact to 3 N overshoots (the FIR's 28 ms delay at 250 Hz; more
-    # when frames are lost at the step): bounded far below the 50 N force limit.
-    assert 2.0 < hold["max_force"] < 8.0, hold
+    # when frames are lost at the step; DC-synchronous drives add up to a period: targets wait
+    # for SYNC0, inputs are sampled at it): bounded far below the 50 N force limit.
+    assert 2.0 < hold["max_force"] < 10.0, hold
     # The telemetry saw the drives enabled (statusword "operation enabled") and the contact.
     assert len(samples) == cycles
     assert any((s & 0x6F) == 0x27 for s in samples["statuswords"][:, 0])
@@ -169,6 +170,8 @@ def test_iaac_run_runs_a_task_over_a_veth_pair(served, tmp_path: Path):
     # The hold's error: the loading transient from the contact, then 3 N within a band.
     assert abs(hold["mean"]) < 0.2 and hold["rms"] < 0.6, hold
     cycles = s["cycles"]
+    # DC-synchronous, the default: the lock's deviation was measured.
+    assert cycles["sync"] == "dc" and cycles["dc_offset_max_us"] is not None, cycles
     # Lost frames: never 20 in a row (the run completed), few in all (real time, shared host).
     assert cycles["count"] > 375 and cycles["lost_frames"] * 10 < cycles["count"], cycles
     # The telemetry, read back: every cycle, the drives enabled, 3 N reached on the sensor.

@@ -27,11 +27,14 @@ def _config(ramp: Any = "auto") -> config.Config:
     """The default task on the virtual clock, its hold 20 s instead of 2: the engine runs far
     ahead of the wall clock, and the test's polling must find the hold 1.3 s in on a loaded
     host (its loading, 1 s, and so the "auto" ramp are unchanged)."""
+    # Free run: the bounds below (and the stability bound of the gains sent) are the loop's
+    # without the period DC-synchronous drives add (targets at SYNC0).
     default = config.default()
     phases = [p.to_dict() for p in default.task.phases]
     phases[1]["duration"] = 20.0
     return default.with_changes({"cycle": {"clock": "virtual"},
-                                 "api": {"command_ramp_time": ramp}, "task": {"phases": phases}})
+                                 "bus": {"sync": "free_run"}, "api": {"command_ramp_time": ramp},
+                                 "task": {"phases": phases}})
 
 
 def _run(rc: config.Config, command: _core.Command, phase: int, elapsed: float

@@ -47,7 +47,7 @@ use iaac_core::profile::ProfileSpec;
 use serde::Deserialize;
 
 use crate::app::AppFault;
-use crate::arm::arm_devices_with_encoder;
+use crate::arm::{arm_devices_with_encoder, arm_esc_config};
 use crate::bus::Bus;
 use crate::clock::{Clock, RealClock, VirtualClock};
 use crate::drive::{COUNTS_PER_REV, check_counts_per_rev};
@@ -1054,9 +1054,10 @@ impl Config {
                     for dev in arm_devices_with_encoder(q0, ft, self.drives.counts_per_rev())
                         .map_err(|e| model("world.initial_deg", e))?
                     {
+                        let pos = out.len() as u64;
                         let cfg = EscConfig {
                             eeprom_read_8: read_8,
-                            ..EscConfig::new(dev.sii())
+                            ..arm_esc_config(dev.sii(), pos)
                         };
                         out.push(SubDevice::new(cfg, Box::new(dev)));
                     }
@@ -1083,6 +1084,7 @@ impl Config {
                             eeprom_read_8: read_8,
                             dc: d.dc.unwrap_or(false),
                             dc_local_base_ns: 1_000_003 * pos,
+                            dc_drift_ppb: 0,
                         };
                         out.push(SubDevice::new(cfg, Box::new(IoDevice::new(&spec))));
                     }

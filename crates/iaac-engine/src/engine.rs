@@ -25,7 +25,9 @@ use std::time::Duration;
 
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, Timeouts};
 
-use crate::bringup::{BusConfig, BusLayout, OpGroup, bring_up};
+use crate::bringup::{
+    BusConfig, BusLayout, DC_STATIC_SYNC_ITERATIONS, OpGroup, SyncMode, bring_up,
+};
 use crate::bus::{CycleOutcome, FrameLink, LinkDriver, Transport, timed_by_the_link};
 use crate::cia402::Progress;
 use crate::clock::{CycleClock, MonotonicClock, Period, VirtualClock, monotonic_ns};
@@ -33,6 +35,7 @@ use crate::cycle::{
     Controller, CycleConfig, CycleInputs, CycleState, ExternalInput, ForceSource, PhaseStats,
     StopRecord,
 };
+use crate::dc::DcLock;
 use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::ring::{
     Command, CommandReceiver, CommandSender, ForceSample, LatestReader, LatestWriter,
@@ -170,6 +173,15 @@ pub struct RunReport {
     pub expected_wkc: u16,
     /// The interpolation period written to the drives (value, power of ten).
     pub interpolation: (u8, i8),
+    /// How the drives were synchronised.
+    pub sync: SyncMode,
+    /// The devices that had left their state with an error when the cycle ended (AL status bit
+    /// 4), with their AL status code — e.g. a drive's fatal sync error (0x002C) or SM watchdog
+    /// (0x001B). Read after the cycle, before the bus goes down.
+    pub al_errors: Vec<AlError>,
+    /// DC mode: the exchange's shift after SYNC0 and the drives' system time difference at
+    /// bring-up (the cycle's deviation and the frames after SYNC0 are in `stats`).
+    pub dc: Option<crate::bringup::DcBringUp>,
     /// How the bus was left.
     pub bus_final: BusFinal,
 }
@@ -351,12 +363,22 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         },
         Transport::RawSocket { .. } => config.bus.raw_socket_timeouts(),
     });
-    // No DC: the emulated drives run on the cycle's frames (CSP with the interpolation period).
+    // Free run: the drives run on the cycle's frames (CSP with the interpolation period), no
+    // drift compensation; DC: ethercrab's static drift compensation at discovery.
     let md_config = MainDeviceConfig {
-        dc_static_sync_iterations: 0,
+        dc_static_sync_iterations: match config.bus.sync {
+            SyncMode::Dc => DC_STATIC_SYNC_ITERATIONS,
+            SyncMode::FreeRun => 0,
+        },
         ..MainDeviceConfig::default()
     };
     let md = MainDevice::new(pdu_loop, timed_by_the_link(timeouts), md_config);
+    // On real time the line runs on its own clock (a network card, or the emulator on its real
+    // clock): the DC lock moves the wake-ups. A link on virtual time is where the engine
+    // advances it: the lock moves that time too (see `session`).
+    let slew_wakeups = config.clock == ClockMode::RealTime;
+    let mut config = config;
+    config.bus.host_epoch = matches!(transport, Transport::RawSocket { .. });
     let link: Box<dyn FrameLink> = match transport {
         Transport::InProcess(make) => make(),
         Transport::RawSocket { interface } => {
@@ -371,7 +393,7 @@ fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Resul
         }
     };
     let mut driver = LinkDriver::new(tx, rx, link, config.bringup_frame_ns);
-    session(&mut driver, &md, config, rings)
+    session(&mut driver, &md, config, rings, slew_wakeups)
 }
 
 enum Clock {
@@ -386,6 +408,14 @@ impl Clock {
             Self::Virtual(c) => c.wait(),
         }
     }
+
+    /// Moves the next deadlines (the DC lock); a virtual clock's deadlines stay, its link's
+    /// time takes the correction instead.
+    fn slew(&mut self, ns: i64) {
+        if let Self::Real(c) = self {
+            c.slew(ns);
+        }
+    }
 }
 
 fn session(
@@ -393,6 +423,7 @@ fn session(
     md: &MainDevice<'_>,
     config: EngineConfig,
     mut rings: Rings,
+    slew_wakeups: bool,
 ) -> crate::Result<RunReport> {
     let period = Period::from_nanos(config.cycle.period_ns)?;
     let period_ns = period.as_nanos();
@@ -405,19 +436,22 @@ fn session(
     };
     // Ticks are relative to the clock's start; an external sample is stamped on
     // CLOCK_MONOTONIC (an external source runs on the real-time clock only, see validate).
-    let clock_origin_ns = match &clock {
-        Clock::Real(c) => c.start_monotonic_ns(),
-        Clock::Virtual(_) => 0,
-    };
     let mut stats = CycleStats::new(period_ns);
     let mut inputs = CycleInputs::default();
     let mut start_ns = None;
     let mut shutdown_sent = false;
     let mut cycles = 0u64;
     let mut last_wake_ns = None;
+    let mut dc_lock = layout.dc.map(|d| DcLock::new(period_ns, d.shift_ns));
+    let mut dc_adjust = 0i64;
     loop {
         let tick = clock.wait();
         let t0 = monotonic_ns();
+        // The clock's start on CLOCK_MONOTONIC, as of this tick (the DC lock moves it).
+        let clock_origin_ns = match &clock {
+            Clock::Real(c) => c.start_monotonic_ns(),
+            Clock::Virtual(_) => 0,
+        };
         stats.record(&tick);
         let start = *start_ns.get_or_insert(tick.deadline_ns);
         let now = tick.deadline_ns - start;
@@ -451,14 +485,40 @@ fn session(
         }
         // Lock-step: the link's time moves with the cycle's, one period per cycle and the
         // deadlines missed too (no-op on real links).
-        driver.advance(period_ns.saturating_mul(1 + tick.missed));
+        // In DC mode the lock's correction moves this cycle's exchange onto its place after
+        // SYNC0: on the link's time (in-process; a network card's link ignores it) or on the
+        // wake-ups (a network card).
+        driver.advance(
+            period_ns
+                .saturating_mul(1 + tick.missed)
+                .saturating_add_signed(dc_adjust),
+        );
         if let Clock::Real(_) = clock {
             // The reply is of use until ¾ of the period after this cycle's deadline: the last
             // quarter is the cycle's own work after the exchange, so a lost frame costs this
             // cycle and not the next deadline as well.
             driver.reply_by(clock_origin_ns + tick.deadline_ns + period_ns * 3 / 4);
         }
-        inputs.bus = exchange(driver, md, &group, &layout, &mut stats);
+        let mut dc_time = None;
+        inputs.bus = exchange(driver, md, &group, &layout, &mut stats, &mut dc_time);
+        let mut after_sync0 = false;
+        let dc_offset = match (&mut dc_lock, dc_time) {
+            (Some(lock), Some(t)) => {
+                let before = lock.frames_after_sync0();
+                let late = tick.wake_ns.saturating_sub(tick.deadline_ns);
+                dc_adjust = lock.update(t, late, tick.missed);
+                after_sync0 = lock.frames_after_sync0() > before;
+                if slew_wakeups {
+                    clock.slew(dc_adjust);
+                }
+                stats.record_dc(lock.offset_max_ns(), lock.frames_after_sync0());
+                lock.offset_ns()
+            }
+            _ => {
+                dc_adjust = 0;
+                0
+            }
+        };
         inputs.late_replies = driver.take_late_replies();
         stats.record_late_replies(inputs.late_replies.count, inputs.late_replies.max_after_ns);
         if inputs.bus == BusStatus::Ok {
@@ -470,6 +530,10 @@ fn session(
         sample.wake_ns = tick.wake_ns.saturating_sub(start);
         sample.missed = tick.missed.min(u64::from(u32::MAX)) as u32;
         sample.busy_ns = monotonic_ns().saturating_sub(t0);
+        sample.dc_offset_ns = dc_offset;
+        if after_sync0 {
+            sample.faults |= iaac_proto::FaultFlags::AFTER_SYNC0.bits();
+        }
         rings.telemetry.push(&sample);
         rings.state.publish(now, ctl.state());
         cycles += 1;
@@ -482,7 +546,15 @@ fn session(
     }
     rings.stats.publish(0, stats.snapshot());
     driver.set_cyclic(false);
-    let bus_final = bring_down(driver, md, group, &config.bus);
+    let group_sync = group.sync();
+    let al_errors = match &group {
+        OpGroup::FreeRun(g) => read_al_errors(driver, md, g, &config.bus),
+        OpGroup::Dc(g) => read_al_errors(driver, md, g, &config.bus),
+    };
+    let bus_final = match group {
+        OpGroup::FreeRun(g) => bring_down(driver, md, g, &config.bus),
+        OpGroup::Dc(g) => bring_down(driver, md, g, &config.bus),
+    };
     Ok(RunReport {
         stop: ctl.stop_record(),
         disable: ctl.disable_result(),
@@ -497,20 +569,29 @@ fn session(
         guard_event_count: ctl.guard_event_count(),
         expected_wkc: layout.expected_wkc,
         interpolation: layout.interpolation,
+        sync: group_sync,
+        dc: layout.dc,
+        al_errors,
         bus_final,
     })
 }
 
 /// One exchange and its working-counter check (a lost frame or a wrong working counter is
-/// counted in `stats`). Allocation-free on an in-process link.
+/// counted in `stats`); in DC mode `dc_time` gets the reference clock's system time as the
+/// frame passed it. Allocation-free on an in-process link.
 pub fn exchange(
     driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
     group: &OpGroup,
     layout: &BusLayout,
     stats: &mut CycleStats,
+    dc_time: &mut Option<u64>,
 ) -> BusStatus {
-    match driver.cycle(group.tx_rx(md)) {
+    let out = driver.cycle(group.exchange(md));
+    if let CycleOutcome::Done(Ok(r)) = &out {
+        *dc_time = r.dc_system_time;
+    }
+    match out {
         CycleOutcome::Done(Ok(r)) if r.working_counter == layout.expected_wkc => BusStatus::Ok,
         CycleOutcome::Done(Ok(r)) => {
             stats.record_wkc_error();
@@ -556,11 +637,72 @@ pub fn encode(
     }
 }
 
-/// OP → SAFE-OP → PRE-OP → INIT, each within the bus step budget.
-fn bring_down(
+/// A device in an error state, read back after the cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AlError {
+    /// Line position, 0-based.
+    pub position: usize,
+    /// The AL state it shows (1 INIT, 2 PRE-OP, 4 SAFE-OP, 8 OP).
+    pub state: u8,
+    /// AL status code (0x0134), ETG.1000.6's (`iaac_proto::ethercat::al_status`).
+    pub code: u16,
+}
+
+/// Every device's AL status (0x0130) and code (0x0134), for those with the error flag set; a
+/// device that does not answer is left out (the bring-down reports the bus).
+fn read_al_errors<DC>(
     driver: &mut LinkDriver<'_>,
     md: &MainDevice<'_>,
-    group: OpGroup,
+    group: &ethercrab::SubDeviceGroup<
+        { crate::bringup::MAX_SUBDEVICES },
+        { crate::bringup::PDI_LEN },
+        ethercrab::DefaultLock,
+        ethercrab::subdevice_group::Op,
+        DC,
+    >,
+    bus: &BusConfig,
+) -> Vec<AlError> {
+    let read = async {
+        let mut out = Vec::new();
+        for (position, sd) in group.iter(md).enumerate() {
+            let Ok(status) = sd
+                .register_read::<u16>(ethercrab::RegisterAddress::AlStatus)
+                .await
+            else {
+                continue;
+            };
+            if status & 0x0010 == 0 {
+                continue;
+            }
+            if let Ok(code) = sd
+                .register_read::<u16>(ethercrab::RegisterAddress::AlStatusCode)
+                .await
+            {
+                out.push(AlError {
+                    position,
+                    state: (status & 0x0F) as u8,
+                    code,
+                });
+            }
+        }
+        out
+    };
+    driver
+        .block_on(read, Duration::from_millis(bus.step_timeout_ms))
+        .unwrap_or_default()
+}
+
+/// OP → SAFE-OP → PRE-OP → INIT, each within the bus step budget.
+fn bring_down<DC>(
+    driver: &mut LinkDriver<'_>,
+    md: &MainDevice<'_>,
+    group: ethercrab::SubDeviceGroup<
+        { crate::bringup::MAX_SUBDEVICES },
+        { crate::bringup::PDI_LEN },
+        ethercrab::DefaultLock,
+        ethercrab::subdevice_group::Op,
+        DC,
+    >,
     bus: &BusConfig,
 ) -> BusFinal {
     let budget = Duration::from_millis(bus.step_timeout_ms);

@@ -27,7 +27,7 @@ pub use iaac_proto::{AxisGains, Command};
 /// Largest ring capacity accepted (2^22 items; a telemetry ring that size is ≈ 1.9 GB).
 pub const MAX_CAPACITY: usize = 1 << 22;
 
-/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (720 bytes), so the
+/// One cycle's telemetry. A plain `#[repr(C)]` struct without padding (728 bytes), so the
 /// supervisor can view a block of samples as a NumPy structured array with the same field
 /// order. Cartesian vectors are in the task frame, ordered x, y, z, rx, ry, rz (forces fx … tz).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -87,6 +87,9 @@ pub struct TelemetrySample {
     pub guard_events: u32,
     /// Bit i: the estimate on axis i is confident.
     pub ke_confident: u32,
+    /// DC mode: where this cycle's frame passed the reference clock, against its place after
+    /// SYNC0 (`bus.dc_shift`), ns — positive late; 0 in free run ([`crate::dc::DcLock`]).
+    pub dc_offset_ns: i64,
 }
 
 /// One field of [`TelemetrySample`] as a NumPy structured dtype describes it.
@@ -108,7 +111,7 @@ impl TelemetrySample {
 
     /// The field layout, in order, so the bindings build the NumPy dtype from the struct
     /// itself instead of a second hand-kept copy. Offsets come from `offset_of!`.
-    pub const LAYOUT: [FieldLayout; 24] = {
+    pub const LAYOUT: [FieldLayout; 25] = {
         use core::mem::offset_of;
         macro_rules! f {
             ($name:ident, $dtype:literal, $count:expr) => {
@@ -145,6 +148,7 @@ impl TelemetrySample {
             f!(oscillation_rms, "<f8", 6),
             f!(guard_events, "<u4", 1),
             f!(ke_confident, "<u4", 1),
+            f!(dc_offset_ns, "<i8", 1),
         ]
     };
 
@@ -460,7 +464,7 @@ mod tests {
 
     #[test]
     fn telemetry_sample_has_no_padding_and_a_fixed_layout() {
-        assert_eq!(size_of::<TelemetrySample>(), 720);
+        assert_eq!(size_of::<TelemetrySample>(), 728);
         assert_eq!(offset_of!(TelemetrySample, missed), 32);
         assert_eq!(offset_of!(TelemetrySample, faults), 36);
         assert_eq!(offset_of!(TelemetrySample, q), 40);
@@ -477,6 +481,7 @@ mod tests {
         assert_eq!(offset_of!(TelemetrySample, oscillation_rms), 664);
         assert_eq!(offset_of!(TelemetrySample, guard_events), 712);
         assert_eq!(offset_of!(TelemetrySample, ke_confident), 716);
+        assert_eq!(offset_of!(TelemetrySample, dc_offset_ns), 720);
         // The descriptor is contiguous and in order: each field starts where the last ended.
         let mut end = 0;
         for f in TelemetrySample::LAYOUT {

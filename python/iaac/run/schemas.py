@@ -199,6 +199,14 @@ SAMPLE_FIELDS: tuple[SampleField, ...] = (
                 "The gain guard's changes so far this run (count)."),
     SampleField("ke_confident", "<u4", 0, "fixed32",
                 "Bit i set: the stiffness estimate on axis i is confident (bit mask)."),
+    SampleField(
+        "dc_offset_ns",
+        "<i8",
+        0,
+        "sfixed64",
+        "DC-synchronous bus: where this cycle's frame passed the reference clock against its "
+        "place after SYNC0 (bus.dc_shift), ns, positive late; 0 in free run.",
+    ),
 )
 
 #: Fields the writer derives for the viewers (a plot of a message path cannot subtract two

@@ -8,9 +8,9 @@
 use std::sync::mpsc;
 
 use ecat_sim::{
-    AlState, AppFault, Application, ArmDevice, Bus, Clock, EscConfig, FaultPlan, FtParams, Outcome,
-    Plane, Scene, SubDevice, SurfaceModel, VirtualClock, World, arm_devices,
-    arm_devices_with_encoder, paper_arm,
+    AlState, AppFault, Application, ArmDevice, Bus, Clock, FaultPlan, FtParams, Outcome,
+    Plane, Scene, SubDevice, SurfaceModel, SyncSetup, VirtualClock, World, arm_devices,
+    arm_devices_with_encoder, arm_esc_config, paper_arm,
 };
 use iaac_core::admittance::{AxisParams, Realization};
 use iaac_core::kinematics::{JointLimits, PAPER_POSE_DEG, SrsArm, SrsGeometry};
@@ -125,6 +125,18 @@ impl Application for Faulty {
     }
     fn power_on(&mut self) {
         self.inner.power_on()
+    }
+    fn check_sync(&mut self, setup: &SyncSetup) -> Result<(), u16> {
+        self.inner.check_sync(setup)
+    }
+    fn sync0(
+        &mut self,
+        bus_ns: u64,
+        count: u64,
+        cycle_ns: u64,
+        world: &mut World,
+    ) -> Result<(), u16> {
+        self.inner.sync0(bus_ns, count, cycle_ns, world)
     }
 }
 
@@ -300,7 +312,7 @@ impl Sim {
                         .collect();
                     pending.sort_by_key(|p| p.0);
                     SubDevice::new(
-                        EscConfig::new(d.sii()),
+                        arm_esc_config(d.sii(), position as u64),
                         Box::new(Faulty { inner: d, pending }),
                     )
                 })
