@@ -21,6 +21,16 @@ pub enum SyncMode {
 }
 
 impl SyncMode {
+    /// Samples of delay between a measurement and the target computed from it taking effect,
+    /// as the sampled-loop analysis counts them: one in free run; DC-synchronous, the drives
+    /// take the target at the next SYNC0 and sample at SYNC0, one period more.
+    pub const fn loop_delay_samples(self) -> usize {
+        match self {
+            SyncMode::Dc => 2,
+            SyncMode::FreeRun => 1,
+        }
+    }
+
     /// The configuration's name (`"dc"`, `"free_run"`).
     pub fn name(self) -> &'static str {
         match self {

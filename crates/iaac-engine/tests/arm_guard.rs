@@ -28,6 +28,7 @@ fn guard_on() -> GuardConfig {
         ramp_s: 0.05,
         oscillation_rms: 0.5,
         oscillation_persist_s: 0.5,
+        loop_delay: 1,
     }
 }
 

@@ -122,6 +122,7 @@ fn counted_cycles(source: ForceSource, guard: bool) {
             ramp_s: 0.05,
             oscillation_rms: 0.5,
             oscillation_persist_s: 0.5,
+            loop_delay: 1,
         };
         sim.ke = 270_000.0;
         sim.counts_per_rev = Some(1 << 24);

@@ -110,15 +110,21 @@ impl RunConfig {
         Ok(())
     }
 
-    /// The sampled force loop of axis `i` as the cycle runs it: the one-sample measurement
-    /// delay and the force filter in the feedback, against `controller.ke`.
+    /// Samples of delay in the force loop: one, and one more DC-synchronous
+    /// ([`iaac_engine::dc::SyncMode::loop_delay_samples`]).
+    pub fn loop_delay(&self) -> usize {
+        self.bus.sync_mode().loop_delay_samples()
+    }
+
+    /// The sampled force loop of axis `i` as the cycle runs it: the measurement delay
+    /// ([`Self::loop_delay`]) and the force filter in the feedback, against `controller.ke`.
     ///
     /// # Errors
     /// A filter or a stiffness the analysis refuses.
     pub fn sampled_loop(&self, i: usize) -> ConfigResult<SampledLoop> {
         let rate = self.cycle.rate();
         let feedback = self.controller.filter.feedback(rate)?;
-        SampledLoop::new(self.controller.ke.get(i), self.cycle.dt(), 1, &feedback).map_err(|e| {
+        SampledLoop::new(self.controller.ke.get(i), self.cycle.dt(), self.loop_delay(), &feedback).map_err(|e| {
             ConfigError::new(
                 format!("controller.ke[{i}]"),
                 num(self.controller.ke.get(i)),
@@ -191,12 +197,15 @@ impl RunConfig {
             ),
         };
         let where_ = format!(
-            "m = {}, b = {}, k = {}, ke = {} N/m at {} Hz, one sample of delay{filter}",
+            "m = {}, b = {}, k = {}, ke = {} N/m at {} Hz, {}{filter}",
             num(p.m),
             num(p.b),
             num(p.k),
             num(c.ke.get(i)),
-            num(rate)
+            num(rate),
+            if self.loop_delay() == 1 { "one sample of delay".to_string() } else {
+                format!("{} samples of delay (DC-synchronous drives)", self.loop_delay())
+            }
         );
         let axis = AXIS_NAMES[i];
         let over = "controller.allow_unstable = true overrides";

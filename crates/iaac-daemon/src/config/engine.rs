@@ -123,7 +123,7 @@ impl RunConfig {
             ik_failures_tolerated: self.safety.ik_failures_tolerated as u32,
             autostart: self.task.autostart,
             command_ramp_s: self.command_ramp_time(),
-            guard: self.guard.engine(),
+            guard: self.guard.engine(self.bus.sync_mode().loop_delay_samples()),
         };
         let config = EngineConfig {
             cycle,

@@ -66,8 +66,8 @@ impl Guard {
         Ok(())
     }
 
-    /// The engine's guard.
-    pub fn engine(&self) -> GuardConfig {
+    /// The engine's guard, judging a loop with `loop_delay` samples of delay.
+    pub fn engine(&self, loop_delay: usize) -> GuardConfig {
         GuardConfig {
             enabled: self.enabled,
             fraction: self.fraction,
@@ -76,6 +76,7 @@ impl Guard {
             ramp_s: self.ramp_time,
             oscillation_rms: self.oscillation_rms,
             oscillation_persist_s: self.oscillation_persist,
+            loop_delay,
         }
     }
 }

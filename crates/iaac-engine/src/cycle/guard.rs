@@ -73,6 +73,9 @@ pub struct GuardConfig {
     pub oscillation_rms: f64,
     /// How long an oscillation may persist after a halving of ki before the stop, s.
     pub oscillation_persist_s: f64,
+    /// Samples of delay in the loop the guard judges: the measurement's one, and one more
+    /// when the drives are DC-synchronous ([`crate::dc::SyncMode::loop_delay_samples`]).
+    pub loop_delay: usize,
 }
 
 impl GuardConfig {
@@ -86,6 +89,7 @@ impl GuardConfig {
             ramp_s: 0.05,
             oscillation_rms: 1.0,
             oscillation_persist_s: 0.5,
+            loop_delay: 1,
         }
     }
 

@@ -105,7 +105,7 @@ impl Controller {
         let ke = confident.map_or(f64::NAN, |e| e.upper);
         let mut target = match confident {
             Some(e) => {
-                let Ok(lp) = SampledLoop::new(e.upper, self.dt, 1, &self.guard.feedback) else {
+                let Ok(lp) = SampledLoop::new(e.upper, self.dt, config.loop_delay, &self.guard.feedback) else {
                     return;
                 };
                 match judge(&lp, &a.configured, config.fraction, config.b_ratio) {
