@@ -124,7 +124,13 @@ impl RunConfig {
     pub fn sampled_loop(&self, i: usize) -> ConfigResult<SampledLoop> {
         let rate = self.cycle.rate();
         let feedback = self.controller.filter.feedback(rate)?;
-        SampledLoop::new(self.controller.ke.get(i), self.cycle.dt(), self.loop_delay(), &feedback).map_err(|e| {
+        SampledLoop::new(
+            self.controller.ke.get(i),
+            self.cycle.dt(),
+            self.loop_delay(),
+            &feedback,
+        )
+        .map_err(|e| {
             ConfigError::new(
                 format!("controller.ke[{i}]"),
                 num(self.controller.ke.get(i)),
@@ -203,8 +209,13 @@ impl RunConfig {
             num(p.k),
             num(c.ke.get(i)),
             num(rate),
-            if self.loop_delay() == 1 { "one sample of delay".to_string() } else {
-                format!("{} samples of delay (DC-synchronous drives)", self.loop_delay())
+            if self.loop_delay() == 1 {
+                "one sample of delay".to_string()
+            } else {
+                format!(
+                    "{} samples of delay (DC-synchronous drives)",
+                    self.loop_delay()
+                )
             }
         );
         let axis = AXIS_NAMES[i];

@@ -370,9 +370,19 @@ impl Controller {
                 "",
             )?;
             let u = self.u_max.get(i);
-            note(&format!("controller.u_max[{i}]"), 0.0, f64::INFINITY, (true, false), false);
+            note(
+                &format!("controller.u_max[{i}]"),
+                0.0,
+                f64::INFINITY,
+                (true, false),
+                false,
+            );
             if u.is_nan() || u <= 0.0 {
-                return Err(ConfigError::new(format!("controller.u_max[{i}]"), num(u), "a number > 0, or \"inf\""));
+                return Err(ConfigError::new(
+                    format!("controller.u_max[{i}]"),
+                    num(u),
+                    "a number > 0, or \"inf\"",
+                ));
             }
             positive(&format!("controller.ke[{i}]"), self.ke.get(i), "N/m")?;
         }

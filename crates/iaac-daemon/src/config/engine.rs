@@ -62,14 +62,17 @@ impl RunConfig {
                 .sum()
         };
         let s = &self.safety;
-        task + self.longest_stop_s() + s.enable_timeout + self.sensor.tare_samples as f64 / self.cycle.rate()
+        task + self.longest_stop_s()
+            + s.enable_timeout
+            + self.sensor.tare_samples as f64 / self.cycle.rate()
     }
 
     /// The longest a stop takes once decided, s: the force ramp, the retract (at most
     /// [`iaac_engine::cycle::MAX_RETRACT_S`]), and the drives' timeouts for a quick stop and the
     /// disable. What a supervisor waits for before it calls the engine stuck.
     pub fn longest_stop_s(&self) -> f64 {
-        let drives = 2.0 * f64::from(StopConfig::default().drive_timeout_cycles) / self.cycle.rate();
+        let drives =
+            2.0 * f64::from(StopConfig::default().drive_timeout_cycles) / self.cycle.rate();
         self.safety.force_ramp_time + self.safety.retract_time() + drives
     }
 

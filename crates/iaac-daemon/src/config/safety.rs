@@ -157,9 +157,30 @@ impl Safety {
             36_000.0,
             "deg/s²",
         )?;
-        ranged("safety.force_ramp_time", self.force_ramp_time, 0.0, 60.0, (true, false), "s")?;
-        ranged("safety.retract_distance", self.retract_distance, 0.0, 0.5, (false, false), "m")?;
-        ranged("safety.retract_speed", self.retract_speed, 0.0, 0.25, (true, false), "m/s")?;
+        ranged(
+            "safety.force_ramp_time",
+            self.force_ramp_time,
+            0.0,
+            60.0,
+            (true, false),
+            "s",
+        )?;
+        ranged(
+            "safety.retract_distance",
+            self.retract_distance,
+            0.0,
+            0.5,
+            (false, false),
+            "m",
+        )?;
+        ranged(
+            "safety.retract_speed",
+            self.retract_speed,
+            0.0,
+            0.25,
+            (true, false),
+            "m/s",
+        )?;
         if self.retract_time() > MAX_RETRACT_S {
             return Err(ConfigError::new(
                 "safety.retract_speed",
@@ -172,8 +193,20 @@ impl Safety {
                 ),
             ));
         }
-        ranged("safety.enable_timeout", self.enable_timeout, 0.0, 60.0, (true, false), "s")?;
-        whole("safety.ik_failures_tolerated", self.ik_failures_tolerated, 0, 1_000_000)?;
+        ranged(
+            "safety.enable_timeout",
+            self.enable_timeout,
+            0.0,
+            60.0,
+            (true, false),
+            "s",
+        )?;
+        whole(
+            "safety.ik_failures_tolerated",
+            self.ik_failures_tolerated,
+            0,
+            1_000_000,
+        )?;
         Ok(())
     }
 }

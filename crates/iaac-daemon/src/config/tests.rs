@@ -372,7 +372,9 @@ fn a_retract_too_slow_to_end_is_refused_by_its_speed() {
     assert!(e.allowed.contains("within 60 s"), "{}", e.message);
     assert!(engine_refuses(|c| c.safety.retract_speed = 2e-14));
     // 0.5 m at 0.01 m/s is 50 s: accepted.
-    assert!(RunConfig::from_toml("[safety]\nretract_distance = 0.5\nretract_speed = 0.01\n").is_ok());
+    assert!(
+        RunConfig::from_toml("[safety]\nretract_distance = 0.5\nretract_speed = 0.01\n").is_ok()
+    );
 }
 
 #[test]
@@ -380,7 +382,10 @@ fn the_guard_is_on_by_default_and_its_keys_are_refused_by_name() {
     let d = RunConfig::default_run();
     let g = d.engine_config().unwrap().cycle.guard;
     assert!(g.enabled);
-    assert_eq!((g.fraction, g.b_ratio, g.check_period_s, g.ramp_s), (0.5, 10.0, 0.01, 0.05));
+    assert_eq!(
+        (g.fraction, g.b_ratio, g.check_period_s, g.ramp_s),
+        (0.5, 10.0, 0.01, 0.05)
+    );
     assert_eq!((g.oscillation_rms, g.oscillation_persist_s), (0.5, 0.5));
     let off = RunConfig::from_toml("[guard]\nenabled = false\n").unwrap();
     assert!(!off.engine_config().unwrap().cycle.guard.enabled);

@@ -7,8 +7,8 @@ use iaac_core::stability::SampledLoop;
 
 use super::controller::Controller;
 use super::guard::{
-    CALMER_STEP, GuardAction, SAME, GuardEvent, OSCILLATION_BURST, OSCILLATION_SUSTAIN_S,
-    RESTORE_HYSTERESIS, Shown, same,
+    CALMER_STEP, GuardAction, GuardEvent, OSCILLATION_BURST, OSCILLATION_SUSTAIN_S,
+    RESTORE_HYSTERESIS, SAME, Shown, same,
 };
 use super::stop::StopReason;
 use crate::safety::Reaction;
@@ -105,7 +105,9 @@ impl Controller {
         let ke = confident.map_or(f64::NAN, |e| e.upper);
         let mut target = match confident {
             Some(e) => {
-                let Ok(lp) = SampledLoop::new(e.upper, self.dt, config.loop_delay, &self.guard.feedback) else {
+                let Ok(lp) =
+                    SampledLoop::new(e.upper, self.dt, config.loop_delay, &self.guard.feedback)
+                else {
                     return;
                 };
                 match judge(&lp, &a.configured, config.fraction, config.b_ratio) {

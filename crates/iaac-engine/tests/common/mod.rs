@@ -8,8 +8,8 @@
 use std::sync::mpsc;
 
 use ecat_sim::{
-    AlState, AppFault, Application, ArmDevice, Bus, Clock, FaultPlan, FtParams, Outcome,
-    Plane, Scene, SubDevice, SurfaceModel, SyncSetup, VirtualClock, World, arm_devices,
+    AlState, AppFault, Application, ArmDevice, Bus, Clock, FaultPlan, FtParams, Outcome, Plane,
+    Scene, SubDevice, SurfaceModel, SyncSetup, VirtualClock, World, arm_devices,
     arm_devices_with_encoder, arm_esc_config, paper_arm,
 };
 use iaac_core::admittance::{AxisParams, Realization};
