@@ -45,7 +45,15 @@ def python_loop(ef: np.ndarray, num: np.ndarray, den: np.ndarray) -> np.ndarray:
         o = out[i]
         for j in range(6):
             e0 = row[j]
-            y = b0 * e0 + b1 * e1[j] + b2 * e2[j] + b3 * e3[j] - a1 * y1[j] - a2 * y2[j] - a3 * y3[j]
+            y = (
+                b0 * e0
+                + b1 * e1[j]
+                + b2 * e2[j]
+                + b3 * e3[j]
+                - a1 * y1[j]
+                - a2 * y2[j]
+                - a3 * y3[j]
+            )
             e3[j], e2[j], e1[j] = e2[j], e1[j], e0
             y3[j], y2[j], y1[j] = y2[j], y1[j], y
             o[j] = y

@@ -64,13 +64,20 @@ def _replies(s: socket.socket, n: int) -> int:
     return n - buf.count(b"\n")
 
 
-_LINES = [b'{"cmd": "status"', b"\xff\xfe", b"[]", b'{"cmd": 1}',
-          b"[" * 2000 + b"]" * 2000, b'{"a":' * 3000 + b"1" + b"}" * 3000,
-          b'{"cmd": "set_force", "value": ' + b"9" * 400 + b"}",
-          b'{"cmd": "set_force", "value": 1e400}', b'{"cmd": "set_force", "value": NaN}',
-          b'{"cmd": "set_gains", "axis": "z", "b": 1e308}',
-          b'{"cmd": "set_gains", "axis": "z", "ki": Infinity}',
-          b'{"cmd": "status", "id": NaN}']
+_LINES = [
+    b'{"cmd": "status"',
+    b"\xff\xfe",
+    b"[]",
+    b'{"cmd": 1}',
+    b"[" * 2000 + b"]" * 2000,
+    b'{"a":' * 3000 + b"1" + b"}" * 3000,
+    b'{"cmd": "set_force", "value": ' + b"9" * 400 + b"}",
+    b'{"cmd": "set_force", "value": 1e400}',
+    b'{"cmd": "set_force", "value": NaN}',
+    b'{"cmd": "set_gains", "axis": "z", "b": 1e308}',
+    b'{"cmd": "set_gains", "axis": "z", "ki": Infinity}',
+    b'{"cmd": "status", "id": NaN}',
+]
 
 
 class _Attack:
@@ -81,8 +88,10 @@ class _Attack:
         self.sent = 0
         self.missing = 0
         self._stop = threading.Event()
-        self._threads = [threading.Thread(target=f, daemon=True)
-                         for f in (self._malformed, self._floods, self._crowds, self._stallers)]
+        self._threads = [
+            threading.Thread(target=f, daemon=True)
+            for f in (self._malformed, self._floods, self._crowds, self._stallers)
+        ]
 
     def __enter__(self) -> _Attack:
         for t in self._threads:
@@ -166,12 +175,20 @@ def _window(path: str, seconds: float, attack: bool) -> dict[str, Any]:
     a1 = _status(path)
     cycles = a1["cycles"] - a0["cycles"]
     overruns = a1["overruns"] - a0["overruns"]
-    return {"cycles": cycles, "overruns": overruns,
-            "overrun_rate": overruns / cycles if cycles else None,
-            "status_ms": {"polls": len(lat), "median": statistics.median(lat),
-                          "p99": _pct(lat, 0.99), "max": max(lat)},
-            "requests": sent, "replies_missing": missing,
-            "load": os.getloadavg()}
+    return {
+        "cycles": cycles,
+        "overruns": overruns,
+        "overrun_rate": overruns / cycles if cycles else None,
+        "status_ms": {
+            "polls": len(lat),
+            "median": statistics.median(lat),
+            "p99": _pct(lat, 0.99),
+            "max": max(lat),
+        },
+        "requests": sent,
+        "replies_missing": missing,
+        "load": os.getloadavg(),
+    }
 
 
 def run(seconds: float, rt: bool) -> dict[str, Any]:
@@ -180,14 +197,32 @@ def run(seconds: float, rt: bool) -> dict[str, Any]:
     text = config.DEFAULT_TOML.replace("duration = 2.0", "duration = 3600.0", 1)
     if rt:
         cpu = max(os.sched_getaffinity(0))
-        text = (text.replace("fifo_priority = 0 ", "fifo_priority = 80", 1)
-                .replace("cpus = []", f"cpus = [{cpu}]", 1)
-                .replace("lock_memory = false", "lock_memory = true", 1))
+        text = (
+            text.replace("fifo_priority = 0 ", "fifo_priority = 80", 1)
+            .replace("cpus = []", f"cpus = [{cpu}]", 1)
+            .replace("lock_memory = false", "lock_memory = true", 1)
+        )
     cfg.write_text(text)
-    proc = subprocess.Popen([sys.executable, "-m", "iaac", "run", "--config", str(cfg),
-                             "--summary", str(summary), "--telemetry", "", "--socket", sock],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "COLUMNS": "120"})
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--config",
+            str(cfg),
+            "--summary",
+            str(summary),
+            "--telemetry",
+            "",
+            "--socket",
+            sock,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "COLUMNS": "120"},
+    )
     try:
         deadline = time.monotonic() + 60
         while True:
@@ -208,10 +243,16 @@ def run(seconds: float, rt: bool) -> dict[str, Any]:
             proc.kill()
             proc.communicate()
     s = json.loads(summary.read_text())
-    return {"rt": rt, "seconds": seconds, "quiet": quiet, "attack": attack,
-            "stop": s["stop"]["kind"], "exit": proc.returncode,
-            "traceback_in_stderr": "Traceback" in err,
-            "cycle": s.get("cycle")}
+    return {
+        "rt": rt,
+        "seconds": seconds,
+        "quiet": quiet,
+        "attack": attack,
+        "stop": s["stop"]["kind"],
+        "exit": proc.returncode,
+        "traceback_in_stderr": "Traceback" in err,
+        "cycle": s.get("cycle"),
+    }
 
 
 def main() -> None:

@@ -56,10 +56,26 @@ def run(requests: int) -> dict[str, Any]:
     tmp = Path(tempfile.mkdtemp(prefix="iaac-flood-"))
     cfg, summary, sock = tmp / "long.toml", tmp / "s.json", str(tmp / "api.sock")
     cfg.write_text(config.DEFAULT_TOML.replace("duration = 2.0", "duration = 600.0", 1))
-    proc = subprocess.Popen([sys.executable, "-m", "iaac", "run", "--config", str(cfg),
-                             "--summary", str(summary), "--telemetry", "", "--socket", sock],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "COLUMNS": "120"})
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--config",
+            str(cfg),
+            "--summary",
+            str(summary),
+            "--telemetry",
+            "",
+            "--socket",
+            sock,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "COLUMNS": "120"},
+    )
     try:
         _wait_for_hold(sock, proc)
         done = threading.Event()
@@ -78,8 +94,9 @@ def run(requests: int) -> dict[str, Any]:
         t0 = time.perf_counter()
         for n in range(requests):
             t = time.perf_counter()
-            r = api.request(sock, {"cmd": "set_gains", "axis": "z", "ki": 4.0 + n % 3,
-                                   "b": 290.0 + n % 5})
+            r = api.request(
+                sock, {"cmd": "set_gains", "axis": "z", "ki": 4.0 + n % 3, "b": 290.0 + n % 5}
+            )
             gains_ms.append((time.perf_counter() - t) * 1e3)
             refused += not r["ok"]
         wall = time.perf_counter() - t0
@@ -92,10 +109,18 @@ def run(requests: int) -> dict[str, Any]:
             proc.kill()
             proc.communicate()
     stop = json.loads(summary.read_text())["stop"]
-    return {"requests": requests, "refused": refused, "per_second": requests / wall,
-            "set_gains": _stats(gains_ms), "status_during_flood": _stats(status_ms),
-            "status_polls": len(status_ms), "stop": stop["kind"], "stop_message": stop["message"],
-            "exit_status": proc.returncode, "load_average": os.getloadavg()}
+    return {
+        "requests": requests,
+        "refused": refused,
+        "per_second": requests / wall,
+        "set_gains": _stats(gains_ms),
+        "status_during_flood": _stats(status_ms),
+        "status_polls": len(status_ms),
+        "stop": stop["kind"],
+        "stop_message": stop["message"],
+        "exit_status": proc.returncode,
+        "load_average": os.getloadavg(),
+    }
 
 
 def main() -> None:

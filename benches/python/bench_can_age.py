@@ -37,7 +37,8 @@ NO_AGE = np.iinfo(np.uint64).max
 
 def can_config(move_mm: float) -> config.Config:
     text = config.DEFAULT_TOML.replace('source = "ethercat"', 'source = "can"').replace(
-        "to = [-0.1, 0.0, 0.0] }", f"to = [{-move_mm * 1e-3!r}, 0.0, 0.0] }}")
+        "to = [-0.1, 0.0, 0.0] }", f"to = [{-move_mm * 1e-3!r}, 0.0, 0.0] }}"
+    )
     return config.loads(text)
 
 
@@ -69,8 +70,9 @@ def run_engine(cfg: config.Config, direct: bool) -> np.ndarray:
     if direct:
         reader = SensorReader(e.publish_force, max_bad_frames=fs.max_bad_frames)
         bus = DirectBus(reader)
-        source = SensorEmulator(bus, WorldSource(e), rate_hz=fs.rate_hz, noise=fs.noise,
-                                seed=fs.seed).start()
+        source = SensorEmulator(
+            bus, WorldSource(e), rate_hz=fs.rate_hz, noise=fs.noise, seed=fs.seed
+        ).start()
 
         def stop() -> None:
             source.stop()
@@ -100,8 +102,11 @@ def run_supervised(cfg: config.Config, tmp: Path) -> np.ndarray:
     tele = tmp / "bench.mcap"
     cfg = cfg.with_overrides(telemetry=config.TelemetryConfig(file=str(tele), png=False))
     with open("/dev/null", "w") as devnull:
-        status = supervisor.run(cfg, supervisor.RunOptions(socket="", live=False, signals=False),
-                                console=Console(file=devnull))
+        status = supervisor.run(
+            cfg,
+            supervisor.RunOptions(socket="", live=False, signals=False),
+            console=Console(file=devnull),
+        )
     if status != 0:
         sys.exit(f"iaac run exited {status}")
     return telemetry.load(tele).samples
@@ -120,17 +125,28 @@ def main() -> None:
     rows["direct"] = ages_us(run_engine(cfg, direct=True))
     base = {p: float(np.percentile(rows["direct"], p)) for p in (50, 99)}
     out = {}
-    print(f"sample age at use, µs ({cfg.cycle.rate_hz:g} Hz cycle, {cfg.force_sensor.rate_hz:g} "
-          "Hz sensor)")
-    print(f"{'set-up':<12} {'samples':>8} {'p50':>8} {'p99':>8} {'max':>8} {'p50/base':>9} "
-          f"{'p99/base':>9}")
+    print(
+        f"sample age at use, µs ({cfg.cycle.rate_hz:g} Hz cycle, {cfg.force_sensor.rate_hz:g} "
+        "Hz sensor)"
+    )
+    print(
+        f"{'set-up':<12} {'samples':>8} {'p50':>8} {'p99':>8} {'max':>8} {'p50/base':>9} "
+        f"{'p99/base':>9}"
+    )
     for name, a in rows.items():
         p50, p99 = float(np.percentile(a, 50)), float(np.percentile(a, 99))
-        out[name] = {"samples": int(a.size), "p50_us": p50, "p99_us": p99,
-                     "max_us": float(a.max()), "p50_ratio": p50 / base[50],
-                     "p99_ratio": p99 / base[99]}
-        print(f"{name:<12} {a.size:>8} {p50:>8.0f} {p99:>8.0f} {a.max():>8.0f} "
-              f"{p50 / base[50]:>9.2f} {p99 / base[99]:>9.2f}")
+        out[name] = {
+            "samples": int(a.size),
+            "p50_us": p50,
+            "p99_us": p99,
+            "max_us": float(a.max()),
+            "p50_ratio": p50 / base[50],
+            "p99_ratio": p99 / base[99],
+        }
+        print(
+            f"{name:<12} {a.size:>8} {p50:>8.0f} {p99:>8.0f} {a.max():>8.0f} "
+            f"{p50 / base[50]:>9.2f} {p99 / base[99]:>9.2f}"
+        )
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
 

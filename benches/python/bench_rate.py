@@ -109,9 +109,28 @@ def served_line(server_cpu: int, server_fifo: int):
         _ip("link", "set", host, "up")
         _ip("-n", ns, "link", "set", peer, "up")
         proc = subprocess.Popen(
-            ["ip", "netns", "exec", ns, "taskset", "-c", str(server_cpu), "chrt", "-f",
-             str(server_fifo), sys.executable, "-m", "iaac", "sim", "--iface", peer],
-            stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+            [
+                "ip",
+                "netns",
+                "exec",
+                ns,
+                "taskset",
+                "-c",
+                str(server_cpu),
+                "chrt",
+                "-f",
+                str(server_fifo),
+                sys.executable,
+                "-m",
+                "iaac",
+                "sim",
+                "--iface",
+                peer,
+            ],
+            stderr=subprocess.PIPE,
+            text=True,
+            env=dict(os.environ, PYTHONUNBUFFERED="1"),
+        )
         assert proc.stderr is not None
         first = proc.stderr.readline()
         if "SubDevices on interface" not in first:
@@ -129,28 +148,42 @@ def served_line(server_cpu: int, server_fifo: int):
         subprocess.run(["ip", "netns", "del", ns], capture_output=True, check=False)
 
 
-def _daemon_config(interface: str, clock: str, rate: float, duration: float, cpu: int,
-                   fifo: int) -> _core.RunConfig:
+def _daemon_config(
+    interface: str, clock: str, rate: float, duration: float, cpu: int, fifo: int
+) -> _core.RunConfig:
     """The default run with the benchmark's cycle, on ``interface`` ("emulated" or a network
     interface)."""
-    return _core.RunConfig.default().with_changes(json.dumps({
-        "bus": {"interface": interface},
-        "cycle": {"rate_hz": rate, "clock": clock, "duration": duration, "fifo_priority": fifo,
-                  "cpus": [cpu], "lock_memory": True, "timer_slack_ns": 1},
-        # A hold of 0 N in free space: every part of the cycle runs, nothing touches the
-        # world, so one measurement leaves the arm as the next one finds it.
-        "task": {"phases": [{"kind": "hold", "fd": 0.0, "duration": duration}]},
-        # Free space has no environment to close the force loop: with k = 0 and ki > 0 the
-        # tare's residual bias (~0.01 N) is integrated twice and walks the arm into a joint
-        # limit within a minute. A spring and no integral keep it where it is; the cycle's
-        # work is the same for any gains.
-        "controller": {"law": "classical", "k": 1000.0},
-        # Counted, not stopped on: the benchmark wants the count over the whole duration.
-        "safety": {"max_lost_frames": 1000, "stuck_samples": 0},
-    }))
+    return _core.RunConfig.default().with_changes(
+        json.dumps(
+            {
+                "bus": {"interface": interface},
+                "cycle": {
+                    "rate_hz": rate,
+                    "clock": clock,
+                    "duration": duration,
+                    "fifo_priority": fifo,
+                    "cpus": [cpu],
+                    "lock_memory": True,
+                    "timer_slack_ns": 1,
+                },
+                # A hold of 0 N in free space: every part of the cycle runs, nothing touches the
+                # world, so one measurement leaves the arm as the next one finds it.
+                "task": {"phases": [{"kind": "hold", "fd": 0.0, "duration": duration}]},
+                # Free space has no environment to close the force loop: with k = 0 and ki > 0 the
+                # tare's residual bias (~0.01 N) is integrated twice and walks the arm into a joint
+                # limit within a minute. A spring and no integral keep it where it is; the cycle's
+                # work is the same for any gains.
+                "controller": {"law": "classical", "k": 1000.0},
+                # Counted, not stopped on: the benchmark wants the count over the whole duration.
+                "safety": {"max_lost_frames": 1000, "stuck_samples": 0},
+            }
+        )
+    )
 
 
-def daemon(what: str, bus: str, clock: str, rate: float, duration: float, cpu: int, fifo: int) -> Result:
+def daemon(
+    what: str, bus: str, clock: str, rate: float, duration: float, cpu: int, fifo: int
+) -> Result:
     """One engine run; the supervisor side drains telemetry every 20 ms as ``iaac run`` does,
     off the cycle's CPU, where a deployment puts it (this kernel does not preempt everywhere in
     kernel code: a normal thread sharing the cycle's CPU delays the cycle's wake-ups)."""
@@ -173,17 +206,26 @@ def daemon(what: str, bus: str, clock: str, rate: float, duration: float, cpu: i
     t0, c0 = first if first is not None else (end, 0)
     wall = end - t0
     return Result(
-        what=what, rate_hz=(s["cycles"] - c0) / wall if clock == "virtual" else rate,
-        cycles=s["cycles"], wall_s=wall,
+        what=what,
+        rate_hz=(s["cycles"] - c0) / wall if clock == "virtual" else rate,
+        cycles=s["cycles"],
+        wall_s=wall,
         overruns=s["overrun_events"] if clock == "realtime" else 0,
         lost_frames=s["lost_frames"],
-        period_min_us=s["period_min_ns"] / 1e3, period_mean_us=s["period_mean_ns"] / 1e3,
+        period_min_us=s["period_min_ns"] / 1e3,
+        period_mean_us=s["period_mean_ns"] / 1e3,
         period_max_us=s["period_max_ns"] / 1e3,
-        jitter_p50_us=s["jitter_p50_ns"] / 1e3, jitter_p99_us=s["jitter_p99_ns"] / 1e3,
+        jitter_p50_us=s["jitter_p50_ns"] / 1e3,
+        jitter_p99_us=s["jitter_p99_ns"] / 1e3,
         jitter_max_us=s["jitter_max_ns"] / 1e3,
-        stop=(f"{report['stop']['kind']}: {report['stop']['message']}" if report["stop"]
-              and report["stop"]["kind"] != "completed" else
-              report["stop"]["kind"] if report["stop"] else "none"))
+        stop=(
+            f"{report['stop']['kind']}: {report['stop']['message']}"
+            if report["stop"] and report["stop"]["kind"] != "completed"
+            else report["stop"]["kind"]
+            if report["stop"]
+            else "none"
+        ),
+    )
 
 
 @contextmanager
@@ -296,15 +338,22 @@ def soem(master: SoemMaster, rate: float | None, duration: float) -> Result:
     periods = sorted(b - a for a, b in itertools.pairwise(wakes)) or [0]
     jitters.sort()
     return Result(
-        what="pysoem, veth", rate_hz=rate if rate else cycles / wall, cycles=cycles, wall_s=wall,
-        overruns=overruns, lost_frames=lost,
-        period_min_us=periods[0] / 1e3, period_mean_us=sum(periods) / len(periods) / 1e3,
+        what="pysoem, veth",
+        rate_hz=rate if rate else cycles / wall,
+        cycles=cycles,
+        wall_s=wall,
+        overruns=overruns,
+        lost_frames=lost,
+        period_min_us=periods[0] / 1e3,
+        period_mean_us=sum(periods) / len(periods) / 1e3,
         period_max_us=periods[-1] / 1e3,
         jitter_p50_us=_percentile(jitters, 0.5) / 1e3 if jitters else 0.0,
         jitter_p99_us=_percentile(jitters, 0.99) / 1e3 if jitters else 0.0,
         jitter_max_us=jitters[-1] / 1e3 if jitters else 0.0,
-        stop=f"completed; {late} of the lost came late (SOEM counted them good)" if late
-        else "completed")
+        stop=f"completed; {late} of the lost came late (SOEM counted them good)"
+        if late
+        else "completed",
+    )
 
 
 def soem_run(host: str, rate: float | None, duration: float, cpu: int, fifo: int) -> Result:
@@ -326,25 +375,52 @@ def machine_floor(rate: float, duration: float, cpu: int, fifo: int) -> Result |
     period_us = round(1e6 / rate)
     try:
         proc = subprocess.run(
-            ["cyclictest", "-q", "-m", "-t1", f"-a{cpu}", f"-p{fifo}", f"-i{period_us}",
-             f"-D{duration:g}s", "-v"], capture_output=True, text=True, check=False)
+            [
+                "cyclictest",
+                "-q",
+                "-m",
+                "-t1",
+                f"-a{cpu}",
+                f"-p{fifo}",
+                f"-i{period_us}",
+                f"-D{duration:g}s",
+                "-v",
+            ],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
     except FileNotFoundError:
         return None
     if proc.returncode != 0:
         sys.exit(f"bench_rate: cyclictest failed: {proc.stderr.strip()}")
     # -v: one "thread: cycle: latency (µs)" line per wake-up.
-    latencies = [int(line.rsplit(":", 1)[1]) for line in proc.stdout.splitlines()
-                 if line.count(":") == 2]
+    latencies = [
+        int(line.rsplit(":", 1)[1]) for line in proc.stdout.splitlines() if line.count(":") == 2
+    ]
     if not latencies:
         sys.exit(f"bench_rate: cyclictest printed no samples: {proc.stdout[:200]!r}")
-    events = sum(1 for prev, cur in zip([0, *latencies], latencies, strict=False)
-                 if cur >= period_us and prev < period_us)
+    events = sum(
+        1
+        for prev, cur in zip([0, *latencies], latencies, strict=False)
+        if cur >= period_us and prev < period_us
+    )
     ordered = sorted(latencies)
     return Result(
-        what="cyclictest (the machine)", rate_hz=rate, cycles=len(latencies), wall_s=duration,
-        overruns=events, lost_frames=0, period_min_us=0.0, period_mean_us=0.0, period_max_us=0.0,
-        jitter_p50_us=_percentile(ordered, 0.5), jitter_p99_us=_percentile(ordered, 0.99),
-        jitter_max_us=float(ordered[-1]), stop="completed")
+        what="cyclictest (the machine)",
+        rate_hz=rate,
+        cycles=len(latencies),
+        wall_s=duration,
+        overruns=events,
+        lost_frames=0,
+        period_min_us=0.0,
+        period_mean_us=0.0,
+        period_max_us=0.0,
+        jitter_p50_us=_percentile(ordered, 0.5),
+        jitter_p99_us=_percentile(ordered, 0.99),
+        jitter_max_us=float(ordered[-1]),
+        stop="completed",
+    )
 
 
 @contextmanager
@@ -358,8 +434,12 @@ def wire(iface: str, into: dict[str, dict[str, float]], key: str):
         return
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "wire.pcapng")
-        cap = subprocess.Popen(["dumpcap", "-q", "-i", iface, "-B", "64", "-w", path],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        cap = subprocess.Popen(
+            ["dumpcap", "-q", "-i", iface, "-B", "64", "-w", path],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         # dumpcap says "File: ..." on stderr once it captures.
         assert cap.stderr is not None
         cap.stderr.readline()
@@ -369,9 +449,27 @@ def wire(iface: str, into: dict[str, dict[str, float]], key: str):
             cap.terminate()
             cap.communicate(timeout=10)
         fields = subprocess.run(
-            ["tshark", "-r", path, "-Y", "ecat", "-T", "fields", "-e", "frame.time_epoch",
-             "-e", "eth.src", "-e", "ecat.cmd", "-e", "ecat.idx"],
-            capture_output=True, text=True, check=False).stdout
+            [
+                "tshark",
+                "-r",
+                path,
+                "-Y",
+                "ecat",
+                "-T",
+                "fields",
+                "-e",
+                "frame.time_epoch",
+                "-e",
+                "eth.src",
+                "-e",
+                "ecat.cmd",
+                "-e",
+                "ecat.idx",
+            ],
+            capture_output=True,
+            text=True,
+            check=False,
+        ).stdout
     sent: dict[str, float] = {}
     turnaround: list[float] = []
     for line in fields.splitlines():
@@ -386,29 +484,44 @@ def wire(iface: str, into: dict[str, dict[str, float]], key: str):
             turnaround.append((t - sent.pop(idx)) * 1e6)
     if turnaround:
         turnaround.sort()
-        into[key] = {"frames": len(turnaround), "p50_us": _percentile(turnaround, 0.5),
-                     "p99_us": _percentile(turnaround, 0.99)}
+        into[key] = {
+            "frames": len(turnaround),
+            "p50_us": _percentile(turnaround, 0.5),
+            "p99_us": _percentile(turnaround, 0.99),
+        }
 
 
 def _table(results: list[Result]) -> str:
-    head = (f"{'what':<28}{'rate Hz':>9}{'cycles':>9}{'overrun':>8}{'lost':>6}"
-            f"{'period min/mean/max µs':>25}{'jitter p50/p99/max µs':>24}  stop")
+    head = (
+        f"{'what':<28}{'rate Hz':>9}{'cycles':>9}{'overrun':>8}{'lost':>6}"
+        f"{'period min/mean/max µs':>25}{'jitter p50/p99/max µs':>24}  stop"
+    )
     rows = [head, "-" * len(head)]
     for r in results:
         period = f"{r.period_min_us:.0f}/{r.period_mean_us:.1f}/{r.period_max_us:.0f}"
         jitter = f"{r.jitter_p50_us:.0f}/{r.jitter_p99_us:.0f}/{r.jitter_max_us:.0f}"
-        rows.append(f"{r.what:<28}{r.rate_hz:>9.0f}{r.cycles:>9}{r.overruns:>8}{r.lost_frames:>6}"
-                    f"{period:>25}{jitter:>24}  {r.stop}")
+        rows.append(
+            f"{r.what:<28}{r.rate_hz:>9.0f}{r.cycles:>9}{r.overruns:>8}{r.lost_frames:>6}"
+            f"{period:>25}{jitter:>24}  {r.stop}"
+        )
     return "\n".join(rows)
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--duration", type=float, default=60.0, help="s per measurement (default 60)")
-    p.add_argument("--free-duration", type=float, default=10.0,
-                   help="s of each free-running measurement (default 10)")
-    p.add_argument("--wire-duration", type=float, default=3.0,
-                   help="s of each captured run measuring the far end's turnaround (default 3)")
+    p.add_argument(
+        "--free-duration",
+        type=float,
+        default=10.0,
+        help="s of each free-running measurement (default 10)",
+    )
+    p.add_argument(
+        "--wire-duration",
+        type=float,
+        default=3.0,
+        help="s of each captured run measuring the far end's turnaround (default 3)",
+    )
     p.add_argument("--cpu", type=int, default=1, help="CPU of the masters (default 1)")
     p.add_argument("--server-cpu", type=int, default=0, help="CPU of the emulator (default 0)")
     p.add_argument("--fifo", type=int, default=80, help="SCHED_FIFO priority of the masters")
@@ -417,8 +530,11 @@ def main(argv: list[str] | None = None) -> int:
     if os.geteuid() != 0:
         sys.exit("bench_rate: needs root (network namespaces, raw sockets, SCHED_FIFO)")
     load = os.getloadavg()
-    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} CPUs; "
-          f"{a.duration:g} s per measurement", flush=True)
+    print(
+        f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} CPUs; "
+        f"{a.duration:g} s per measurement",
+        flush=True,
+    )
     results: list[Result] = []
 
     def done(r: Result) -> None:
@@ -429,8 +545,11 @@ def main(argv: list[str] | None = None) -> int:
     # that only sleeps to its deadlines.
     floors = [machine_floor(rate, a.duration, a.cpu, a.fifo) for rate in RATES]
     if None in floors:
-        print("bench_rate: cyclictest not found (Debian: apt-get install rt-tests); the "
-              "machine's floor is not measured", file=sys.stderr)
+        print(
+            "bench_rate: cyclictest not found (Debian: apt-get install rt-tests); the "
+            "machine's floor is not measured",
+            file=sys.stderr,
+        )
     for f in floors:
         if f is not None:
             done(f)
@@ -440,10 +559,12 @@ def main(argv: list[str] | None = None) -> int:
         # and the engine's safety monitor stops at the first cycle on a faulted drive.
         # The daemon over the same ladder as pysoem, so both sustainable rates are read alike.
         for rate in LADDER:
-            done(daemon("daemon, veth", host, "realtime", rate, a.duration,
-                        a.cpu, a.fifo))
-        done(daemon("daemon, veth, free-running", host, "virtual", 8000,
-                    a.free_duration, a.cpu, a.fifo))
+            done(daemon("daemon, veth", host, "realtime", rate, a.duration, a.cpu, a.fifo))
+        done(
+            daemon(
+                "daemon, veth, free-running", host, "virtual", 8000, a.free_duration, a.cpu, a.fifo
+            )
+        )
         for rate in LADDER:
             done(soem_run(host, rate, a.duration, a.cpu, a.fifo))
         free = soem_run(host, None, a.free_duration, a.cpu, a.fifo)
@@ -452,23 +573,33 @@ def main(argv: list[str] | None = None) -> int:
         # The far end's turnaround, captured in runs of their own (a capture takes CPU from
         # the run it watches): the daemon's frames and pysoem's, free-running.
         with wire(host, turnaround, "daemon"):
-            captured = {"daemon": daemon("", host, "virtual", 8000,
-                                         a.wire_duration, a.cpu, a.fifo)}
+            captured = {"daemon": daemon("", host, "virtual", 8000, a.wire_duration, a.cpu, a.fifo)}
         with wire(host, turnaround, "pysoem"):
             captured["pysoem"] = soem_run(host, None, a.wire_duration, a.cpu, a.fifo)
         for who, t in turnaround.items():
             t["rate_hz"] = captured[who].rate_hz
     for rate in RATES:
-        done(daemon("daemon, emulated in-process", "emulated", "realtime", rate, a.duration,
-                    a.cpu, a.fifo))
+        done(
+            daemon(
+                "daemon, emulated in-process",
+                "emulated",
+                "realtime",
+                rate,
+                a.duration,
+                a.cpu,
+                a.fifo,
+            )
+        )
     sustained = [r.rate_hz for r in results if r.what == "pysoem, veth" and r.clean]
     pysoem_rate = max(sustained, default=0.0)
-    daemon_rate = max((r.rate_hz for r in results if r.what == "daemon, veth" and r.clean),
-                      default=0.0)
+    daemon_rate = max(
+        (r.rate_hz for r in results if r.what == "daemon, veth" and r.clean), default=0.0
+    )
     free = {r.what: r.rate_hz for r in results if "free-running" in r.what}
     summary = {
-        "machine_overruns": {f"{r.rate_hz:.0f}": r.overruns for r in results
-                             if r.what.startswith("cyclictest")},
+        "machine_overruns": {
+            f"{r.rate_hz:.0f}": r.overruns for r in results if r.what.startswith("cyclictest")
+        },
         "load_average": load,
         "duration_s": a.duration,
         "daemon_sustained_hz": daemon_rate,
@@ -489,17 +620,23 @@ def main(argv: list[str] | None = None) -> int:
     print(_table(results))
     print()
     ratio = f"{summary['sustained_ratio']:.1f}×" if summary["sustained_ratio"] else "n/a"
-    print(f"sustained without overrun or loss over veth: daemon {daemon_rate:.0f} Hz, pysoem "
-          f"{pysoem_rate:.0f} Hz ({ratio}); free-running exchange: daemon "
-          f"{summary['daemon_free_hz']:.0f}/s, pysoem {summary['pysoem_free_hz']:.0f}/s "
-          f"({summary['free_ratio']:.1f}×)")
+    print(
+        f"sustained without overrun or loss over veth: daemon {daemon_rate:.0f} Hz, pysoem "
+        f"{pysoem_rate:.0f} Hz ({ratio}); free-running exchange: daemon "
+        f"{summary['daemon_free_hz']:.0f}/s, pysoem {summary['pysoem_free_hz']:.0f}/s "
+        f"({summary['free_ratio']:.1f}×)"
+    )
     for who, t in turnaround.items():
-        print(f"turnaround at the wire while {who} ran free ({t['rate_hz']:.0f}/s): p50 "
-              f"{t['p50_us']:.1f} µs, p99 {t['p99_us']:.1f} µs over {t['frames']:.0f} frames")
+        print(
+            f"turnaround at the wire while {who} ran free ({t['rate_hz']:.0f}/s): p50 "
+            f"{t['p50_us']:.1f} µs, p99 {t['p99_us']:.1f} µs over {t['frames']:.0f} frames"
+        )
     if "ratio_bound" in summary:
-        print(f"bound on any master's free-running rate over pysoem's on this line: "
-              f"{summary['ratio_bound']:.1f}× (pysoem's cycle / the far end's turnaround, same "
-              "captured run)")
+        print(
+            f"bound on any master's free-running rate over pysoem's on this line: "
+            f"{summary['ratio_bound']:.1f}× (pysoem's cycle / the far end's turnaround, same "
+            "captured run)"
+        )
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"summary": summary, "results": [asdict(r) for r in results]}, f, indent=1)

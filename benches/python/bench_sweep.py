@@ -59,14 +59,21 @@ def timed_run(spec: sweep.Spec, client: Any = None) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=2000)
-    parser.add_argument("--batch", default="auto",
-                        help="points per task, or auto (the sweep's choice; the default)")
+    parser.add_argument(
+        "--batch", default="auto", help="points per task, or auto (the sweep's choice; the default)"
+    )
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--json", metavar="FILE")
-    parser.add_argument("--dask-defaults", action="store_true",
-                        help="a stock LocalCluster instead of the sweep's (the baseline)")
-    parser.add_argument("--performance-report", metavar="HTML",
-                        help="write dask's performance report of the last cluster run")
+    parser.add_argument(
+        "--dask-defaults",
+        action="store_true",
+        help="a stock LocalCluster instead of the sweep's (the baseline)",
+    )
+    parser.add_argument(
+        "--performance-report",
+        metavar="HTML",
+        help="write dask's performance report of the last cluster run",
+    )
     args = parser.parse_args()
     batch = '"auto"' if args.batch == "auto" else int(args.batch)
     spec = sweep.parse_spec(SPEC.format(points=args.points, batch=batch))
@@ -83,8 +90,9 @@ def main() -> None:
         """CPU seconds of each thread of a worker process (the busiest runs the batches)."""
         return {t.id: t.user_time + t.system_time for t in psutil.Process().threads()}
 
-    def split(before: dict[str, dict[int, float]], after: dict[str, dict[int, float]]
-              ) -> tuple[float, float]:
+    def split(
+        before: dict[str, dict[int, float]], after: dict[str, dict[int, float]]
+    ) -> tuple[float, float]:
         """(the batch threads' CPU, every other thread's) between two worker_cpu readings."""
         tasks = rest = 0.0
         for w, threads in after.items():
@@ -93,8 +101,13 @@ def main() -> None:
         return tasks, rest
 
     if args.dask_defaults:  # the baseline: dask's stock LocalCluster
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+        cluster = LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=40,
+        )
         client = Client(cluster)
     else:  # what `iaac sweep` starts
         client, cluster = local_cluster(2)
@@ -102,9 +115,11 @@ def main() -> None:
         timed_run(sweep.parse_spec(SPEC.format(points=64, batch=batch)), client)  # warm-up
         runs = []
         for i in range(args.repeat):
-            report = (performance_report(filename=args.performance_report)
-                      if args.performance_report and i == args.repeat - 1
-                      else contextlib.nullcontext())
+            report = (
+                performance_report(filename=args.performance_report)
+                if args.performance_report and i == args.repeat - 1
+                else contextlib.nullcontext()
+            )
             w0 = client.run(worker_cpu)
             with report:
                 wall, driver = timed_run(spec, client)
@@ -114,10 +129,12 @@ def main() -> None:
     s, c = spec.n_points / serial[0], spec.n_points / wall
     result = {
         "scenario": "section4, 30 s at 1 kHz, first-order filter, noise 0.2 N",
-        "points": spec.n_points, "repeat": args.repeat,
+        "points": spec.n_points,
+        "repeat": args.repeat,
         "batch_size_serial": choose_batch_size(spec, 1),
         "batch_size_cluster2": choose_batch_size(spec, 2),
-        "serial_per_s": round(s, 1), "cluster2_per_s": round(c, 1),
+        "serial_per_s": round(s, 1),
+        "cluster2_per_s": round(c, 1),
         "scaling_2_workers": round(c / s, 3),
         "per_core_minute_serial_wall": round(60 * s),
         "per_cpu_minute_serial": round(60 * spec.n_points / serial[1]),
@@ -128,7 +145,9 @@ def main() -> None:
         "cluster2_driver_cpu_s": round(driver, 3),
         "cluster2_cpu_utilization": round((tasks + others + driver) / (2 * wall), 3),
         "cluster": "dask defaults" if args.dask_defaults else "iaac.tools.sweep.cluster",
-        "cpus": os.cpu_count(), "loadavg_before": load_before, "loadavg_after": load_after,
+        "cpus": os.cpu_count(),
+        "loadavg_before": load_before,
+        "loadavg_after": load_after,
     }
     for k, v in result.items():
         print(f"{k:30s} {v}")

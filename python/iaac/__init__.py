@@ -55,8 +55,9 @@ __all__ = [
 
 # The names load on first use: the native module (and numpy with it) is not imported until a
 # name needs it, so that ``iaac run`` takes its signals over before anything slow happens.
-_HOME = {name: "iaac.sim" if name in ("SimResult", "simulate") else "iaac._core"
-         for name in __all__}
+_HOME = {
+    name: "iaac.sim" if name in ("SimResult", "simulate") else "iaac._core" for name in __all__
+}
 
 
 def __getattr__(name: str) -> Any:

@@ -194,7 +194,9 @@ class Profile:
     @staticmethod
     def ramp(t0: float, v0: float, slope: float) -> Profile: ...
     @staticmethod
-    def sinusoid(offset: float, amplitude: float, frequency_hz: float, phase: float = 0.0) -> Profile: ...
+    def sinusoid(
+        offset: float, amplitude: float, frequency_hz: float, phase: float = 0.0
+    ) -> Profile: ...
     @staticmethod
     def quintic(t0: float, t1: float, v0: float, v1: float) -> Profile: ...
     @staticmethod
@@ -309,11 +311,18 @@ class StiffnessEstimator:
     """Least squares with forgetting on f = c0 + c1 s − ke x in contact (s: the tool's travel
     along the surface), sampled only while the force changes (docs/design.md §2.10)."""
 
-    def __init__(self, dt: float, *, memory_s: float | None = None,
-                 contact_force: float | None = None, min_excitation: float | None = None,
-                 excitation_window_s: float | None = None, min_samples: float | None = None,
-                 max_relative_sigma: float | None = None,
-                 confidence_z: float | None = None) -> None: ...
+    def __init__(
+        self,
+        dt: float,
+        *,
+        memory_s: float | None = None,
+        contact_force: float | None = None,
+        min_excitation: float | None = None,
+        excitation_window_s: float | None = None,
+        min_samples: float | None = None,
+        max_relative_sigma: float | None = None,
+        confidence_z: float | None = None,
+    ) -> None: ...
     def update(self, x: float, f: float, s: float = 0.0) -> bool: ...
     def update_many(self, x: np.ndarray, f: np.ndarray, s: np.ndarray | None = None) -> int: ...
     def reset(self) -> None: ...
@@ -323,7 +332,9 @@ class StiffnessEstimator:
 class Spring:
     """Six springs f = ke·max(0, xe − x) (unilateral) or ke·(xe − x) (bilateral), eq. (15)."""
 
-    def __new__(cls, ke: _PerAxis, contact: Literal["unilateral", "bilateral"] = "unilateral") -> Self: ...
+    def __new__(
+        cls, ke: _PerAxis, contact: Literal["unilateral", "bilateral"] = "unilateral"
+    ) -> Self: ...
     def force(self, xe: ArrayLike, x: ArrayLike) -> _Vec:
         """The contact force (6,), positive in compression."""
     @property
@@ -387,7 +398,6 @@ def simulate(
     initial_position: object = None,
     axis: int | None = None,
 ) -> dict[str, _Vec]: ...
-
 def accuracy_drift(
     *,
     m: float,
@@ -523,6 +533,7 @@ class Emulator:
         ``stop()``)."""
     @property
     def devices(self) -> int: ...
+
 # --- the engine (crates/iaac-py/src/engine.rs) ---------------------------------------------------
 
 #: NumPy structured dtype of one telemetry sample, built from the engine's
@@ -683,4 +694,3 @@ class Engine:
         ``disable``, ``stats``, ``phases`` [{cycles, mean, rms, max_abs, max_force,
         max_force_raw}], ``contact_ns``, ``bias``, ``telemetry_dropped``, ``ik_failures``,
         ``expected_wkc``, ``interpolation``, ``bus_final`` {state, failed, detail, emulator}."""
-

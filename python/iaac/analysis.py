@@ -110,8 +110,9 @@ def _real(name: str, value: object) -> float:
     """Return ``value`` as a float, or raise TypeError when it is not a real number."""
     # bool is an int subclass; a flag passed as a gain is a bug, not a 0/1 gain.
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number, got {value!r} "
-                        f"of type {type(value).__name__}")
+        raise TypeError(
+            f"{name} must be a real number, got {value!r} of type {type(value).__name__}"
+        )
     return float(value)
 
 
@@ -119,8 +120,9 @@ def _positive(name: str, value: object) -> float:
     """Validate a parameter whose allowed range is (0, inf)."""
     x = _real(name, value)
     if not (math.isfinite(x) and x > 0.0):
-        raise ValueError(f"{name} = {x!r} is out of range: {name} must be finite and > 0, "
-                         f"allowed range (0, inf)")
+        raise ValueError(
+            f"{name} = {x!r} is out of range: {name} must be finite and > 0, allowed range (0, inf)"
+        )
     return x
 
 
@@ -128,20 +130,26 @@ def _non_negative(name: str, value: object) -> float:
     """Validate a parameter whose allowed range is [0, inf)."""
     x = _real(name, value)
     if not (math.isfinite(x) and x >= 0.0):
-        raise ValueError(f"{name} = {x!r} is out of range: {name} must be finite and >= 0, "
-                         f"allowed range [0, inf)")
+        raise ValueError(
+            f"{name} = {x!r} is out of range: {name} must be finite and >= 0, "
+            f"allowed range [0, inf)"
+        )
     return x
 
 
 def _delay(value: object) -> int:
     """Validate the measurement delay, an integer number of samples in [0, MAX_DELAY]."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"delay must be an integer number of samples, got {value!r} "
-                        f"of type {type(value).__name__}")
+        raise TypeError(
+            f"delay must be an integer number of samples, got {value!r} "
+            f"of type {type(value).__name__}"
+        )
     d = int(value)
     if not 0 <= d <= MAX_DELAY:
-        raise ValueError(f"delay = {value!r} is out of range: delay must be an integer in "
-                         f"[0, {MAX_DELAY}] samples")
+        raise ValueError(
+            f"delay = {value!r} is out of range: delay must be an integer in "
+            f"[0, {MAX_DELAY}] samples"
+        )
     return d
 
 
@@ -150,8 +158,9 @@ def _axis(m: object, b: object, k: object) -> tuple[float, float, float]:
     return _positive("m", m), _non_negative("b", b), _non_negative("k", k)
 
 
-def validate_parameters(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                        delay: int = 1) -> None:
+def validate_parameters(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int = 1
+) -> None:
     """Check the parameters of :func:`analyze` without analyzing.
 
     Raises:
@@ -308,8 +317,9 @@ def _den(sys: control.TransferFunction) -> NDArray[np.float64]:
     return np.atleast_1d(np.asarray(sys.den[0][0], dtype=np.float64))
 
 
-def _tustin(num_s: NDArray[np.float64], den_s: NDArray[np.float64],
-            dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _tustin(
+    num_s: NDArray[np.float64], den_s: NDArray[np.float64], dt: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Tustin discretization by exact substitution ``s = (2/dt) (z - 1)/(z + 1)``.
 
     Returns ``(num_z, den_z)`` with ``den_z[0] = 1``. Each power ``s^i`` of an order-n rational
@@ -344,14 +354,16 @@ def _tustin(num_s: NDArray[np.float64], den_s: NDArray[np.float64],
     return num_z / den_z[0], den_z / den_z[0]
 
 
-def _discrete_admittance_coeffs(m: float, b: float, k: float, ki: float,
-                                dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _discrete_admittance_coeffs(
+    m: float, b: float, k: float, ki: float, dt: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Tustin coefficients of H(z), unvalidated (callers validate)."""
     return _tustin(np.array([1.0, ki]), np.array([m, b, k, 0.0]), dt)
 
 
-def _discrete_char_poly(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                        delay: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _discrete_char_poly(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Numerator ``ke Nh(z)`` and characteristic polynomial ``z^delay Dh(z) + ke Nh(z)``.
 
     ``H(z) = Nh/Dh``; the closed loop ``F/Fd = ke z^-d H / (1 + ke z^-d H)`` multiplied through by
@@ -363,8 +375,9 @@ def _discrete_char_poly(m: float, b: float, k: float, ki: float, ke: float, dt: 
     return num, den
 
 
-def discrete_admittance_tf(m: float, b: float, k: float, ki: float,
-                           dt: float) -> control.TransferFunction:
+def discrete_admittance_tf(
+    m: float, b: float, k: float, ki: float, dt: float
+) -> control.TransferFunction:
     """The controller ``H(z)``: Tustin discretization of (12) with period dt, eqs. (13)-(14).
 
     Equal to the paper's ``T²/2 · (b0 z³ + b1 z² + b2 z + b3) / (a0 z³ + a1 z² + a2 z + a3)`` (13)
@@ -385,8 +398,9 @@ def discrete_admittance_tf(m: float, b: float, k: float, ki: float,
     return control.tf(nh, dh, dt)
 
 
-def discrete_loop_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                     delay: int = 1) -> control.TransferFunction:
+def discrete_loop_tf(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int = 1
+) -> control.TransferFunction:
     """Sampled loop gain ``L(z) = ke z^-delay H(z)`` (negative feedback).
 
     ``f(n) = ke (xe - xr(n - delay))``: the force read at sample n answers the command sent
@@ -401,8 +415,9 @@ def discrete_loop_tf(m: float, b: float, k: float, ki: float, ke: float, dt: flo
     return control.tf(ke * nh, np.concatenate([dh, np.zeros(delay)]), dt)
 
 
-def discrete_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                      delay: int = 1) -> control.TransferFunction:
+def discrete_force_tf(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int = 1
+) -> control.TransferFunction:
     """Sampled closed loop from desired to measured force, with the measurement delay.
 
     ``F/Fd = ke Nh(z) / (z^delay Dh(z) + ke Nh(z))`` where ``H(z) = Nh/Dh`` is the Tustin admittance
@@ -428,8 +443,9 @@ def discrete_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: fl
     return control.tf(num, den, dt)
 
 
-def discrete_force_bandwidth_hz(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                                delay: int = 1) -> float:
+def discrete_force_bandwidth_hz(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int = 1
+) -> float:
     """The −3 dB bandwidth of :func:`discrete_force_tf`, Hz: the lowest frequency at which the
     measured force follows fd with at most 1/√2 of its gain at DC — above it, the loop cannot
     follow a force profile. Found on a grid of 2000 log-spaced frequencies from 1 mHz to the
@@ -456,8 +472,16 @@ def discrete_force_bandwidth_hz(m: float, b: float, k: float, ki: float, ke: flo
     return float(f[i - 1] + (f[i] - f[i - 1]) * (g0 - target) / (g0 - g1))
 
 
-def discrete_filtered_force_tf(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                               taps: Sequence[float], delay: int = 1) -> control.TransferFunction:
+def discrete_filtered_force_tf(
+    m: float,
+    b: float,
+    k: float,
+    ki: float,
+    ke: float,
+    dt: float,
+    taps: Sequence[float],
+    delay: int = 1,
+) -> control.TransferFunction:
     """Sampled closed loop from desired force to the *measured* force when the law acts on the
     FIR-filtered force, as the engine does.
 
@@ -481,15 +505,15 @@ def discrete_filtered_force_tf(m: float, b: float, k: float, ki: float, ke: floa
     delay = _delay(delay)
     g = np.asarray(taps, dtype=np.float64).ravel()
     if g.size == 0 or not np.all(np.isfinite(g)) or not np.any(g):
-        raise ValueError(f"taps = {list(g)!r} is invalid; allowed: at least one finite "
-                         "coefficient, not all zero")
+        raise ValueError(
+            f"taps = {list(g)!r} is invalid; allowed: at least one finite coefficient, not all zero"
+        )
     nh, dh = _discrete_admittance_coeffs(m, b, k, ki, dt)
     # Multiplied through by z^(delay + N - 1) Dh(z): G(z) = Ng(z) / z^(N-1), Ng = g read as a
     # polynomial in z, highest power first.
     lift = np.concatenate([[1.0], np.zeros(g.size - 1)])
     num = np.polymul(ke * nh, lift)
-    den = np.polyadd(np.concatenate([dh, np.zeros(delay + g.size - 1)]),
-                     np.polymul(ke * nh, g))
+    den = np.polyadd(np.concatenate([dh, np.zeros(delay + g.size - 1)]), np.polymul(ke * nh, g))
     return control.tf(num, den, dt)
 
 
@@ -498,8 +522,9 @@ def _sort_discrete(poles: NDArray[np.complex128]) -> NDArray[np.complex128]:
     return poles[np.lexsort((-poles.imag, -np.abs(poles)))]
 
 
-def _p_plane_loop(m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int,
-                  reduced: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _p_plane_loop(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int, reduced: bool = False
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The sampled loop gain ``ke z^-delay H(z)`` in the bilinear variable ``p = (z - 1)/(z + 1)``.
 
     Tustin is the substitution ``s = p / h`` with ``h = dt/2``, and ``z^-1 = (1 - p)/(1 + p)``, so
@@ -531,8 +556,9 @@ def _p_plane_loop(m: float, b: float, k: float, ki: float, ke: float, dt: float,
     return num, den
 
 
-def _discrete_p_roots(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                      delay: int) -> NDArray[np.complex128]:
+def _discrete_p_roots(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int
+) -> NDArray[np.complex128]:
     """Closed-loop poles in the p-plane (``3 + delay`` of them), see :func:`_p_plane_loop`."""
     num, den = _p_plane_loop(m, b, k, ki, ke, dt, delay)
     roots = np.roots(np.polyadd(den, num)).astype(np.complex128)
@@ -540,14 +566,16 @@ def _discrete_p_roots(m: float, b: float, k: float, ki: float, ke: float, dt: fl
     return np.concatenate([roots, np.zeros(3 + delay - roots.size, dtype=np.complex128)])
 
 
-def _discrete_poles_unchecked(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                              delay: int) -> NDArray[np.complex128]:
+def _discrete_poles_unchecked(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int
+) -> NDArray[np.complex128]:
     p = _discrete_p_roots(m, b, k, ki, ke, dt, delay)
     return (1.0 + p) / (1.0 - p)
 
 
-def discrete_poles(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                   delay: int = 1) -> NDArray[np.complex128]:
+def discrete_poles(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int = 1
+) -> NDArray[np.complex128]:
     """Poles of the sampled closed loop, the roots of ``z^delay Dh(z) + ke Nh(z)``.
 
     They are computed in the bilinear variable ``p = (z - 1)/(z + 1)`` and mapped back with
@@ -567,8 +595,9 @@ def discrete_poles(m: float, b: float, k: float, ki: float, ke: float, dt: float
     return _sort_discrete(_discrete_poles_unchecked(m, b, k, ki, ke, dt, delay))
 
 
-def discrete_stable(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                    delay: int = 1) -> bool:
+def discrete_stable(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int = 1
+) -> bool:
     """Whether the sampled loop with its measurement delay is stable: max |pole| < 1.
 
     Decided without computing a pole, by the Routh–Hurwitz sign test on the characteristic
@@ -585,8 +614,9 @@ def discrete_stable(m: float, b: float, k: float, ki: float, ke: float, dt: floa
     return _core.sampled_loop_stable(m, b, k, ki, ke, dt, delay)
 
 
-def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay: int = 1,
-                      rtol: float = 1e-9) -> float:
+def discrete_ki_bound(
+    m: float, b: float, k: float, ke: float, dt: float, delay: int = 1, rtol: float = 1e-9
+) -> float:
     """Largest integral gain for which the sampled, delayed loop is stable.
 
     The result is the upper end ``ki*`` of the stable interval ``(0, ki*)`` that starts at
@@ -632,16 +662,17 @@ def discrete_ki_bound(m: float, b: float, k: float, ke: float, dt: float, delay:
     return _core.sampled_loop_ki_bound(m, b, k, ke, dt, delay, rtol=rtol)
 
 
-def _filter_args(taps: Sequence[float] | None,
-                 first_order_alpha: float | None) -> dict[str, Any]:
+def _filter_args(taps: Sequence[float] | None, first_order_alpha: float | None) -> dict[str, Any]:
     """Validated filter arguments of the native loop functions (at most one filter)."""
     if taps is not None and first_order_alpha is not None:
         raise ValueError("taps and first_order_alpha: give at most one filter, got both")
     if taps is not None:
         g = np.asarray(taps, dtype=np.float64).ravel()
         if g.size == 0 or not np.all(np.isfinite(g)) or not np.any(g):
-            raise ValueError(f"taps = {list(g)!r} is invalid; allowed: at least one finite "
-                             "coefficient, not all zero")
+            raise ValueError(
+                f"taps = {list(g)!r} is invalid; allowed: at least one finite "
+                "coefficient, not all zero"
+            )
         return {"taps": [float(x) for x in g]}
     if first_order_alpha is not None:
         a = _real("first_order_alpha", first_order_alpha)
@@ -651,10 +682,17 @@ def _filter_args(taps: Sequence[float] | None,
     return {}
 
 
-def discrete_filtered_pole_radius(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                                  taps: Sequence[float] | None = None,
-                                  first_order_alpha: float | None = None,
-                                  delay: int = 1) -> float:
+def discrete_filtered_pole_radius(
+    m: float,
+    b: float,
+    k: float,
+    ki: float,
+    ke: float,
+    dt: float,
+    taps: Sequence[float] | None = None,
+    first_order_alpha: float | None = None,
+    delay: int = 1,
+) -> float:
     """Largest pole modulus of the sampled loop with its force filter in the feedback.
 
     The loop of :func:`discrete_filtered_force_tf`: the law acts on the filtered force, the
@@ -670,14 +708,22 @@ def discrete_filtered_pole_radius(m: float, b: float, k: float, ki: float, ke: f
     ke = _positive("ke", ke)
     dt = _positive("dt", dt)
     delay = _delay(delay)
-    return _core.sampled_loop_pole_radius(m, b, k, ki, ke, dt, delay,
-                                          **_filter_args(taps, first_order_alpha))
+    return _core.sampled_loop_pole_radius(
+        m, b, k, ki, ke, dt, delay, **_filter_args(taps, first_order_alpha)
+    )
 
 
-def discrete_filtered_ki_bound(m: float, b: float, k: float, ke: float, dt: float,
-                               taps: Sequence[float] | None = None,
-                               first_order_alpha: float | None = None, delay: int = 1,
-                               rtol: float = 1e-9) -> float:
+def discrete_filtered_ki_bound(
+    m: float,
+    b: float,
+    k: float,
+    ke: float,
+    dt: float,
+    taps: Sequence[float] | None = None,
+    first_order_alpha: float | None = None,
+    delay: int = 1,
+    rtol: float = 1e-9,
+) -> float:
     """Largest stable ki of the sampled loop with its force filter in the feedback (the loop of
     :func:`discrete_filtered_pole_radius`), by the scan and bisection of
     :func:`discrete_ki_bound` on the same sign test. Without a filter it is
@@ -689,8 +735,9 @@ def discrete_filtered_ki_bound(m: float, b: float, k: float, ke: float, dt: floa
     rtol = _real("rtol", rtol)
     if not (math.isfinite(rtol) and 1e-15 <= rtol <= 0.1):
         raise ValueError(f"rtol = {rtol!r} is out of range: allowed range [1e-15, 0.1]")
-    return _core.sampled_loop_ki_bound(m, b, k, ke, dt, delay, rtol=rtol,
-                                       **_filter_args(taps, first_order_alpha))
+    return _core.sampled_loop_ki_bound(
+        m, b, k, ke, dt, delay, rtol=rtol, **_filter_args(taps, first_order_alpha)
+    )
 
 
 # --------------------------------------------------------------------------------------------------
@@ -737,11 +784,15 @@ class StepMetrics:
 
 def _siso_lti(name: str, sys: object) -> control.TransferFunction:
     if not isinstance(sys, (control.TransferFunction, control.StateSpace)):
-        raise TypeError(f"{name} must be a control.TransferFunction or control.StateSpace, "
-                        f"got {type(sys).__name__}")
+        raise TypeError(
+            f"{name} must be a control.TransferFunction or control.StateSpace, "
+            f"got {type(sys).__name__}"
+        )
     if not sys.issiso():
-        raise ValueError(f"{name} must be single-input single-output, got "
-                         f"{sys.ninputs} inputs and {sys.noutputs} outputs")
+        raise ValueError(
+            f"{name} must be single-input single-output, got "
+            f"{sys.ninputs} inputs and {sys.noutputs} outputs"
+        )
     return control.tf(sys) if isinstance(sys, control.StateSpace) else sys
 
 
@@ -750,9 +801,12 @@ class SlowResponseError(ValueError):
     or its simulation is too ill-conditioned to be trusted (it overflows, or never rises)."""
 
 
-def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
-                 settling_threshold: float = 0.02,
-                 max_samples: int = 5_000_000) -> StepMetrics:
+def step_metrics(
+    sys: control.TransferFunction | control.StateSpace,
+    *,
+    settling_threshold: float = 0.02,
+    max_samples: int = 5_000_000,
+) -> StepMetrics:
     """Rise time, overshoot, settling time and steady-state error of the unit step response.
 
     Works for continuous and discrete systems; the metrics come from ``control.step_info``, the
@@ -783,11 +837,14 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
     tf = _siso_lti("sys", sys)
     thr = _real("settling_threshold", settling_threshold)
     if not (0.0 < thr < 1.0):
-        raise ValueError(f"settling_threshold = {settling_threshold!r} is out of range: "
-                         f"allowed range (0, 1)")
+        raise ValueError(
+            f"settling_threshold = {settling_threshold!r} is out of range: allowed range (0, 1)"
+        )
     if isinstance(max_samples, bool) or not isinstance(max_samples, numbers.Integral):
-        raise TypeError(f"max_samples must be an integer, got {max_samples!r} "
-                        f"of type {type(max_samples).__name__}")
+        raise TypeError(
+            f"max_samples must be an integer, got {max_samples!r} "
+            f"of type {type(max_samples).__name__}"
+        )
     if max_samples < 100:
         raise ValueError(f"max_samples = {max_samples!r} is out of range: allowed range >= 100")
 
@@ -807,14 +864,16 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
             raise SlowResponseError(
                 f"the step response settles too slowly to measure: the slowest pole (time "
                 f"constant {1.0 / slowest:.3g} s) needs {n} samples of {dt:g} s, more than "
-                f"max_samples = {max_samples}")
+                f"max_samples = {max_samples}"
+            )
         # lfilter reads coefficients as powers of z^-1: pad the numerator to the denominator's
         # length so that a relative degree r keeps its r-sample delay.
         padded = np.concatenate([np.zeros(den.size - num.size), num])
         response = scipy.signal.lfilter(padded, den, np.ones(n))
         dc = _to_float(control.dcgain(tf))
-        info = control.step_info(response, timepts=np.arange(n) * dt, final_output=dc,
-                                 SettlingTimeThreshold=thr)
+        info = control.step_info(
+            response, timepts=np.arange(n) * dt, final_output=dc, SettlingTimeThreshold=thr
+        )
     else:
         if poles.size and np.max(poles.real) >= 0.0:
             return StepMetrics(nan, nan, nan, nan)
@@ -827,7 +886,8 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
             raise SlowResponseError(
                 f"the step response spans too many time scales to measure: its slowest pole "
                 f"decays {fastest / slowest:.3g} times slower than its fastest, more than "
-                f"{_STEP_MAX_CONTINUOUS_SPAN:.0e}")
+                f"{_STEP_MAX_CONTINUOUS_SPAN:.0e}"
+            )
         t_final = _STEP_HORIZON_TIME_CONSTANTS / slowest
         needed = math.ceil(t_final * fastest * _STEP_SAMPLES_PER_FAST_TIME_CONSTANT) + 1
         dc = _to_float(control.dcgain(tf))
@@ -837,13 +897,15 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
         except FloatingPointError as exc:
             raise SlowResponseError(
                 f"the simulated step response overflows ({exc}): the loop's realization is "
-                "too ill-conditioned to simulate") from exc
+                "too ill-conditioned to simulate"
+            ) from exc
         try:
             info = control.step_info(y, timepts=t, final_output=dc, SettlingTimeThreshold=thr)
         except IndexError as exc:  # python-control finds no rise: y never nears dc
             raise SlowResponseError(
                 f"the step response does not rise toward its final value {dc:.3g} within "
-                f"{t_final:.3g} s of simulation") from exc
+                f"{t_final:.3g} s of simulation"
+            ) from exc
     return StepMetrics(
         rise_time=float(info["RiseTime"]),
         overshoot=float(info["Overshoot"]),
@@ -852,8 +914,9 @@ def step_metrics(sys: control.TransferFunction | control.StateSpace, *,
     )
 
 
-def _continuous_step(tf: control.TransferFunction, t_final: float,
-                     needed: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _continuous_step(
+    tf: control.TransferFunction, t_final: float, needed: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The unit step response over ``[0, t_final]``, exact at its samples (python-control's
     matrix exponential), ``needed`` uniform samples resolving the fastest mode.
 
@@ -908,12 +971,18 @@ class Margins:
 
 def _margins_of(result: Sequence[Any]) -> Margins:
     gm, pm, sm, wpc, wgc, _ = (float(np.asarray(x).real) for x in result)
-    return Margins(gain_margin=gm, phase_margin=pm, stability_margin=sm,
-                   phase_crossover=wpc, gain_crossover=wgc)
+    return Margins(
+        gain_margin=gm,
+        phase_margin=pm,
+        stability_margin=sm,
+        phase_crossover=wpc,
+        gain_crossover=wgc,
+    )
 
 
-def margins(m: float, b: float, k: float, ki: float, ke: float, dt: float | None = None,
-            delay: int = 1) -> Margins:
+def margins(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float | None = None, delay: int = 1
+) -> Margins:
     """Gain and phase margins of the loop gain, continuous or sampled with delay.
 
     With ``dt = None`` the continuous loop ``L(s) = ke H(s)`` goes to ``control.stability_margins``
@@ -1025,8 +1094,15 @@ class Analysis:
         margins) become None.
         """
         return {
-            "parameters": {"m": self.m, "b": self.b, "k": self.k, "ki": self.ki, "ke": self.ke,
-                           "dt": self.dt, "delay": self.delay},
+            "parameters": {
+                "m": self.m,
+                "b": self.b,
+                "k": self.k,
+                "ki": self.ki,
+                "ke": self.ke,
+                "dt": self.dt,
+                "delay": self.delay,
+            },
             "routh_bound": _json_number(self.routh_bound),
             "discrete_ki_bound": _json_number(self.discrete_ki_bound),
             "discrete_ki_floor": self.discrete_ki_floor,
@@ -1081,22 +1157,30 @@ def range_error(m: float, b: float, k: float, ki: float, ke: float, dt: float) -
     if refused is not None:
         name, value, allowed = refused
         # the engine's words, and the limit they give at these m and dt
-        limit = {"b": (10.0 * m / dt, "N s/m"), "k": (m / (dt * dt), "N/m"),
-                 "ki": (1.0 / dt, "1/s")}.get(name)
+        limit = {
+            "b": (10.0 * m / dt, "N s/m"),
+            "k": (m / (dt * dt), "N/m"),
+            "ki": (1.0 / dt, "1/s"),
+        }.get(name)
         here = f", here {name} <= {limit[0]:.6g} {limit[1]}" if limit else ""
-        return (f"{name} = {value!r} is out of the range this analysis is accurate for; "
-                f"allowed: {allowed}{here}")
+        return (
+            f"{name} = {value!r} is out of the range this analysis is accurate for; "
+            f"allowed: {allowed}{here}"
+        )
     lo, hi = CONTACT_NUMBER_RANGE
     contact = ke * dt * dt / m
     if not lo <= contact <= hi:
-        return (f"ke = {ke!r} is out of the range this analysis is accurate for; allowed: "
-                f"{lo:g} m/T² <= ke <= {hi:g} m/T² (the contact number ke T²/m is "
-                f"{contact:.3g}), here {lo * m / (dt * dt):.3g} to {hi * m / (dt * dt):.3g} N/m")
+        return (
+            f"ke = {ke!r} is out of the range this analysis is accurate for; allowed: "
+            f"{lo:g} m/T² <= ke <= {hi:g} m/T² (the contact number ke T²/m is "
+            f"{contact:.3g}), here {lo * m / (dt * dt):.3g} to {hi * m / (dt * dt):.3g} N/m"
+        )
     return None
 
 
-def _admittance_only_poles(m: float, b: float, k: float, ke: float, dt: float,
-                           delay: int) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+def _admittance_only_poles(
+    m: float, b: float, k: float, ke: float, dt: float, delay: int
+) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
     """Continuous and sampled closed-loop poles of ki = 0, the integrator cancelled.
 
     With ki = 0 the law is the admittance ``1/(m s² + b s + k)``: H(s) = (s + 0)/(s (…)) has the
@@ -1132,8 +1216,9 @@ def _hurwitz(coeffs: NDArray[np.floating[Any]]) -> bool:
     return all(r[0] > 0 for r in rows[: len(c)])
 
 
-def _admittance_only_force_tfs(m: float, b: float, k: float, ke: float, dt: float, delay: int
-                               ) -> tuple[control.TransferFunction, control.TransferFunction]:
+def _admittance_only_force_tfs(
+    m: float, b: float, k: float, ke: float, dt: float, delay: int
+) -> tuple[control.TransferFunction, control.TransferFunction]:
     """F/Fd of ki = 0, continuous ``ke / (m s² + b s + k + ke)`` and sampled (Tustin, delay)."""
     cont = control.tf([ke], [m, b, k + ke])
     nh, dh = _tustin(np.array([1.0]), np.array([m, b, k]), dt)
@@ -1141,8 +1226,7 @@ def _admittance_only_force_tfs(m: float, b: float, k: float, ke: float, dt: floa
     return cont, control.tf(ke * nh, den, dt)
 
 
-def _step_or_note(sys: control.TransferFunction, label: str,
-                  notes: list[str]) -> StepMetrics:
+def _step_or_note(sys: control.TransferFunction, label: str, notes: list[str]) -> StepMetrics:
     """Step metrics of a stable loop, or NaN and a note when it settles too slowly to measure."""
     try:
         return step_metrics(sys)
@@ -1151,8 +1235,9 @@ def _step_or_note(sys: control.TransferFunction, label: str,
         return StepMetrics(math.nan, math.nan, math.nan, math.nan)
 
 
-def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-            delay: int = 1) -> Analysis:
+def analyze(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int = 1
+) -> Analysis:
     """Analyze one axis: Routh bound, stability and poles of the continuous and the sampled delayed
     loop, unit force-step metrics, margins and the sampled loop's ki bound.
 
@@ -1200,8 +1285,10 @@ def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
         num, den = _p_plane_loop(1.0, beta, kappa, 0.0, eps, 1.0, delay, reduced=True)
         d_stable = _hurwitz(np.polyadd(den, num))
         c_tf, d_tf = _admittance_only_force_tfs(1.0, beta, kappa, eps, 1.0, delay)
-        notes.append("ki = 0: the plain admittance 1/(m s² + b s + k) (the integrator's pole at "
-                     "s = 0 cancels the zero at s = −ki)")
+        notes.append(
+            "ki = 0: the plain admittance 1/(m s² + b s + k) (the integrator's pole at "
+            "s = 0 cancels the zero at s = −ki)"
+        )
     else:
         cpoles = continuous_poles(*unit)
         dpoles = discrete_poles(*unit, 1.0, delay)
@@ -1214,9 +1301,11 @@ def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
     radius = min(radius, 1.0) if d_stable else max(radius, 1.0)
     interval = _stable_interval(beta, kappa, iota, eps, delay, d_stable)
     if interval[0] > 0.0:
-        notes.append(f"the sampled loop is stable for ki from {interval[0] / dt:.6g} to "
-                     f"{interval[1] / dt:.6g} 1/s only: unstable below, its admittance too lightly "
-                     f"damped for the delay without the integral action")
+        notes.append(
+            f"the sampled loop is stable for ki from {interval[0] / dt:.6g} to "
+            f"{interval[1] / dt:.6g} 1/s only: unstable below, its admittance too lightly "
+            f"damped for the delay without the integral action"
+        )
     # An unstable loop has no steady state: its metrics are NaN, nothing is simulated. The
     # sampled loop's coefficients are those of the period T: only its time axis is in seconds.
     nan_step = StepMetrics(math.nan, math.nan, math.nan, math.nan)
@@ -1224,7 +1313,13 @@ def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
     d_tf = control.tf(_num(d_tf), _den(d_tf), dt)
     d_step = _step_or_note(d_tf, "discrete", notes) if d_stable else nan_step
     return Analysis(
-        m=m, b=b, k=k, ki=ki, ke=ke, dt=dt, delay=delay,
+        m=m,
+        b=b,
+        k=k,
+        ki=ki,
+        ke=ke,
+        dt=dt,
+        delay=delay,
         routh_bound=routh_bound(m, b, k, ke),
         discrete_ki_bound=interval[1] / dt,
         discrete_ki_floor=interval[0] / dt,
@@ -1242,11 +1337,12 @@ def analyze(m: float, b: float, k: float, ki: float, ke: float, dt: float,
 
 
 #: Ratio of the geometric scan of :func:`_stable_interval` (that of :func:`discrete_ki_bound`).
-_SCAN_RATIO = 2.0 ** 0.125
+_SCAN_RATIO = 2.0**0.125
 
 
-def _stable_interval(beta: float, kappa: float, iota: float, eps: float, delay: int,
-                     stable: bool, rtol: float = 1e-9) -> tuple[float, float]:
+def _stable_interval(
+    beta: float, kappa: float, iota: float, eps: float, delay: int, stable: bool, rtol: float = 1e-9
+) -> tuple[float, float]:
     """The stable interval of ``ki T`` of the sampled loop (in periods) that the analysis reports.
 
     Normally that from 0+ (:func:`discrete_ki_bound`); when the loop is stable at ``iota`` above
@@ -1280,5 +1376,10 @@ def _in_seconds(s: StepMetrics, dt: float) -> StepMetrics:
 
 def _in_hertz(g: Margins, dt: float) -> Margins:
     """Margins of the loop in periods, crossover frequencies scaled to rad/s."""
-    return Margins(g.gain_margin, g.phase_margin, g.stability_margin, g.phase_crossover / dt,
-                   g.gain_crossover / dt)
+    return Margins(
+        g.gain_margin,
+        g.phase_margin,
+        g.stability_margin,
+        g.phase_crossover / dt,
+        g.gain_crossover / dt,
+    )

@@ -23,8 +23,19 @@ from iaac._cli import Exit, InputError
 from iaac._cli.exits import internal_error, status_of_error
 
 #: Subcommand modules under ``iaac._cli``, in the order ``iaac --help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("run", "config", "ctl", "plot", "telemetry", "urdf", "analyze",
-                               "sim", "sim-can", "reproduce", "sweep")
+SUBCOMMANDS: tuple[str, ...] = (
+    "run",
+    "config",
+    "ctl",
+    "plot",
+    "telemetry",
+    "urdf",
+    "analyze",
+    "sim",
+    "sim-can",
+    "reproduce",
+    "sweep",
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -53,7 +64,8 @@ def _version() -> str:
 def build_parser() -> argparse.ArgumentParser:
     """The ``iaac`` argument parser with every subcommand of :data:`SUBCOMMANDS` registered."""
     parser = _Parser(
-        prog="iaac", description="Integral adaptive admittance force control for EtherCAT arms.")
+        prog="iaac", description="Integral adaptive admittance force control for EtherCAT arms."
+    )
     parser.add_argument("--version", action="version", version=f"iaac {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in SUBCOMMANDS:
@@ -78,8 +90,11 @@ def _status(code: object) -> int:
 def _unrecognized(parser: argparse.ArgumentParser, command: str, extra: list[str]) -> int:
     """Refuses the first argument the subcommand does not know, with its nearest option."""
     # argparse keeps its subparsers in a private, optional attribute, set by add_subparsers.
-    sub = next(a for a in parser._subparsers._group_actions  # type: ignore[union-attr]
-               if isinstance(a, argparse._SubParsersAction)).choices[command]
+    sub = next(
+        a
+        for a in parser._subparsers._group_actions  # type: ignore[union-attr]
+        if isinstance(a, argparse._SubParsersAction)
+    ).choices[command]
     options = [o for a in sub._actions for o in a.option_strings]
     word = extra[0]
     close = difflib.get_close_matches(word.split("=", 1)[0], options, n=1)

@@ -26,17 +26,34 @@ from iaac.run import engine as eng
 from iaac.run.config import Config
 
 #: The engine's TelemetrySample::LAYOUT (crates/iaac-engine/src/ring.rs), as a NumPy dtype.
-SAMPLE_DTYPE = np.dtype([
-    ("cycle", "<u8"), ("time_ns", "<u8"), ("wake_ns", "<u8"), ("busy_ns", "<u8"),
-    ("missed", "<u4"), ("faults", "<u4"),
-    ("q", "<f8", (7,)), ("q_cmd", "<f8", (7,)),
-    ("wrench_raw", "<f8", (6,)), ("wrench_filtered", "<f8", (6,)), ("fd", "<f8", (6,)),
-    ("ex", "<f8", (6,)), ("xd", "<f8", (6,)), ("xr", "<f8", (6,)),
-    ("statuswords", "<u2", (8,)), ("force_age_ns", "<u8"), ("phase", "<i8"),
-    ("ke_estimate", "<f8", (6,)), ("ke_sigma", "<f8", (6,)), ("gains_b", "<f8", (6,)),
-    ("gains_ki", "<f8", (6,)), ("oscillation_rms", "<f8", (6,)), ("guard_events", "<u4"),
-    ("ke_confident", "<u4"),
-])
+SAMPLE_DTYPE = np.dtype(
+    [
+        ("cycle", "<u8"),
+        ("time_ns", "<u8"),
+        ("wake_ns", "<u8"),
+        ("busy_ns", "<u8"),
+        ("missed", "<u4"),
+        ("faults", "<u4"),
+        ("q", "<f8", (7,)),
+        ("q_cmd", "<f8", (7,)),
+        ("wrench_raw", "<f8", (6,)),
+        ("wrench_filtered", "<f8", (6,)),
+        ("fd", "<f8", (6,)),
+        ("ex", "<f8", (6,)),
+        ("xd", "<f8", (6,)),
+        ("xr", "<f8", (6,)),
+        ("statuswords", "<u2", (8,)),
+        ("force_age_ns", "<u8"),
+        ("phase", "<i8"),
+        ("ke_estimate", "<f8", (6,)),
+        ("ke_sigma", "<f8", (6,)),
+        ("gains_b", "<f8", (6,)),
+        ("gains_ki", "<f8", (6,)),
+        ("oscillation_rms", "<f8", (6,)),
+        ("guard_events", "<u4"),
+        ("ke_confident", "<u4"),
+    ]
+)
 assert SAMPLE_DTYPE.itemsize == 720, "the engine's sample is 720 bytes"
 
 #: force_age_ns of a sample without an external force source (the EtherCAT sensor).
@@ -73,9 +90,17 @@ class FakeEngine:
     without a supervisor.
     """
 
-    def __init__(self, config: Config, *, inject: Inject | None = None, pace: bool | None = None,
-                 autostart: bool = True, block: int = 10, start_error: str | None = None,
-                 watchdog: bool = True) -> None:
+    def __init__(
+        self,
+        config: Config,
+        *,
+        inject: Inject | None = None,
+        pace: bool | None = None,
+        autostart: bool = True,
+        block: int = 10,
+        start_error: str | None = None,
+        watchdog: bool = True,
+    ) -> None:
         self.config = config
         self.inject = inject or Inject()
         self.pace = config.cycle.clock == "realtime" if pace is None else pace
@@ -86,18 +111,34 @@ class FakeEngine:
         self.dt = config.dt
         c = config.controller
         self.axis = config.force_axis
-        self.law = iaac.IntegralAdmittance(list(c.m), list(c.b), list(c.k), list(c.ki), self.dt,
-                                           u_max=None if all(math.isinf(u) for u in c.u_max)
-                                           else list(c.u_max))
+        self.law = iaac.IntegralAdmittance(
+            list(c.m),
+            list(c.b),
+            list(c.k),
+            list(c.ki),
+            self.dt,
+            u_max=None if all(math.isinf(u) for u in c.u_max) else list(c.u_max),
+        )
         self.filter = _filter(c.filter, config.rate_hz)
         self._lock = threading.Lock()
         self._queue: list[NDArray[np.void]] = []
         self._commands: list[eng.Command] = []
         self._status: dict[str, Any] = {k: None for k in eng.STATUS_KEYS}
-        self._status.update(mode="enabling", cycles=0, overruns=0, missed_deadlines=0,
-                            lost_frames=0, late_replies=0, wkc_errors=0, faults=0,
-                            telemetry_dropped=0, finished=False, time_ns=0, paused=False,
-                            ramp_remaining=0.0)
+        self._status.update(
+            mode="enabling",
+            cycles=0,
+            overruns=0,
+            missed_deadlines=0,
+            lost_frames=0,
+            late_replies=0,
+            wkc_errors=0,
+            faults=0,
+            telemetry_dropped=0,
+            finished=False,
+            time_ns=0,
+            paused=False,
+            ramp_remaining=0.0,
+        )
         self._stop: dict[str, Any] | None = None
         self._thread: threading.Thread | None = None
         self._done = threading.Event()
@@ -151,8 +192,13 @@ class FakeEngine:
             self._loop()
         except Exception as exc:  # noqa: BLE001  # pragma: no cover - a bug in the fake shows in the test
             with self._lock:
-                self._stop = {"kind": "error", "message": repr(exc), "reaction": None,
-                              "at_ns": self._status["time_ns"], "phase": None}
+                self._stop = {
+                    "kind": "error",
+                    "message": repr(exc),
+                    "reaction": None,
+                    "at_ns": self._status["time_ns"],
+                    "phase": None,
+                }
         finally:
             with self._lock:
                 self._status["finished"] = True
@@ -201,9 +247,15 @@ class FakeEngine:
         while True:
             t_ns = n * period_ns
             t = t_ns * 1e-9
-            late = self.inject.late_ns if (self.inject.late_at is not None
-                                           and t >= self.inject.late_at
-                                           and (late_left is None or late_left > 0)) else 0
+            late = (
+                self.inject.late_ns
+                if (
+                    self.inject.late_at is not None
+                    and t >= self.inject.late_at
+                    and (late_left is None or late_left > 0)
+                )
+                else 0
+            )
             if late and late_left is not None:
                 late_left -= 1
             missed = int(late // period_ns)
@@ -236,8 +288,11 @@ class FakeEngine:
                     paused = True
                 elif isinstance(c, (eng.Stop, eng.Shutdown)) and pending_stop is None:
                     kind = "commanded" if isinstance(c, eng.Stop) else "shutdown"
-                    pending_stop = {"kind": kind, "message": f"{kind} by the supervisor",
-                                    "reaction": "controlled"}
+                    pending_stop = {
+                        "kind": kind,
+                        "message": f"{kind} by the supervisor",
+                        "reaction": "controlled",
+                    }
             # The tool is where the last command put it (the one-sample delay).
             height = self._surface(x_prev_cmd[0])
             f_true = max(ke * (height - x_prev_cmd[a]), 0.0)
@@ -253,17 +308,26 @@ class FakeEngine:
             if pending_stop is None and mode not in ("enabling", "finished"):
                 if abs(raw[a]) > limit[a]:
                     faults |= FORCE_LIMIT_BIT
-                    pending_stop = {"kind": "safety", "reaction": "retract",
-                                    "message": f"force {('fx', 'fy', 'fz')[a]} = {raw[a]:.1f} N "
-                                               f"over its limit {limit[a]:g} N"}
+                    pending_stop = {
+                        "kind": "safety",
+                        "reaction": "retract",
+                        "message": f"force {('fx', 'fy', 'fz')[a]} = {raw[a]:.1f} N "
+                        f"over its limit {limit[a]:g} N",
+                    }
                 elif self.watchdog and (time.monotonic() - last_beat_wall) * 1e9 > watchdog_ns:
                     faults |= WATCHDOG_BIT
-                    pending_stop = {"kind": "safety", "reaction": "controlled",
-                                    "message": "safety: supervisor heartbeat too old"}
+                    pending_stop = {
+                        "kind": "safety",
+                        "reaction": "controlled",
+                        "message": "safety: supervisor heartbeat too old",
+                    }
             if pending_stop is not None and mode in ("enabling", "ready", "running"):
                 with self._lock:
-                    self._stop = {**pending_stop, "at_ns": t_ns,
-                                  "phase": phase if phase >= 0 else None}
+                    self._stop = {
+                        **pending_stop,
+                        "at_ns": t_ns,
+                        "phase": phase if phase >= 0 else None,
+                    }
                 stop_t0 = t
                 stop_ramp_from = fd.copy()
                 mode = "retracting" if pending_stop["reaction"] == "retract" else "controlled_stop"
@@ -288,8 +352,11 @@ class FakeEngine:
                         ex[:] = 0.0
                         phase, phase_t0, phase_x0 = phase + 1, t, xd.copy()
                     elif tp > p.timeout:
-                        pending_stop = {"kind": "task", "reaction": "controlled",
-                                        "message": f"no contact in phase {phase}"}
+                        pending_stop = {
+                            "kind": "task",
+                            "reaction": "controlled",
+                            "message": f"no contact in phase {phase}",
+                        }
                 else:
                     use_law = True
                     fd[a] = profiles[phase].eval(tp)
@@ -304,8 +371,11 @@ class FakeEngine:
                     if tp >= duration and phase + 1 < len(phases):
                         phase, phase_t0, phase_x0 = phase + 1, t, xd.copy()
                     elif tp >= duration and pending_stop is None:
-                        pending_stop = {"kind": "completed", "message": "task completed",
-                                        "reaction": "controlled"}
+                        pending_stop = {
+                            "kind": "completed",
+                            "message": "task completed",
+                            "reaction": "controlled",
+                        }
                         completed = True
                 if fd_override is not None and use_law:
                     fd = fd_override.copy()
@@ -335,12 +405,35 @@ class FakeEngine:
                 faults |= STOPPED_BIT
             wake = t_ns + late
             q = np.deg2rad(np.array(cfg.bus.emulator.world.initial_deg))
-            block.append((n, t_ns, wake, 20_000, missed, faults, q, q, raw, f, fd.copy(),
-                          ex.copy(), xd.copy(), xr.copy(), [0x1237] * 7 + [0],
-                          NO_FORCE_AGE, len(phases) if completed else phase,
-                          # No estimate and no guard in the double: the gains in force.
-                          [math.nan] * 6, [math.nan] * 6, list(self.law.b), list(self.law.ki),
-                          [0.0] * 6, 0, 0))
+            block.append(
+                (
+                    n,
+                    t_ns,
+                    wake,
+                    20_000,
+                    missed,
+                    faults,
+                    q,
+                    q,
+                    raw,
+                    f,
+                    fd.copy(),
+                    ex.copy(),
+                    xd.copy(),
+                    xr.copy(),
+                    [0x1237] * 7 + [0],
+                    NO_FORCE_AGE,
+                    len(phases) if completed else phase,
+                    # No estimate and no guard in the double: the gains in force.
+                    [math.nan] * 6,
+                    [math.nan] * 6,
+                    list(self.law.b),
+                    list(self.law.ki),
+                    [0.0] * 6,
+                    0,
+                    0,
+                )
+            )
             x_prev_cmd = xr.copy()
             n += 1
             done = mode == "finished"
@@ -356,17 +449,27 @@ class FakeEngine:
                         length = phases[phase].duration
                     elif in_task and phases[phase].kind == "move":
                         p = phases[phase]
-                        length = float(np.linalg.norm(np.array(p.line.to)
-                                                      - np.array(p.line["from"]))) / p.speed
+                        length = (
+                            float(np.linalg.norm(np.array(p.line.to) - np.array(p.line["from"])))
+                            / p.speed
+                        )
                     self._status.update(
                         mode="paused" if mode == "running" and paused else mode,
-                        paused=paused, phase_elapsed=elapsed, phase_duration=length,
-                        phase_progress=(eng.phase_progress(elapsed, length)
-                                        if elapsed is not None else None),
+                        paused=paused,
+                        phase_elapsed=elapsed,
+                        phase_duration=length,
+                        phase_progress=(
+                            eng.phase_progress(elapsed, length) if elapsed is not None else None
+                        ),
                         phase=phase if phase >= 0 else None,
                         phase_starts_ns=list(starts),
-                        time_ns=t_ns, cycles=n, overruns=overruns,
-                        missed_deadlines=missed_total, lost_frames=lost, faults=faults)
+                        time_ns=t_ns,
+                        cycles=n,
+                        overruns=overruns,
+                        missed_deadlines=missed_total,
+                        lost_frames=lost,
+                        faults=faults,
+                    )
                 if self.pace:
                     ahead = wall0 + n * self.dt - time.monotonic()
                     if ahead > 0:
@@ -379,8 +482,7 @@ def _profile(spec: Any) -> Any:
     """The core profile of a phase's fd (a number or a profile table)."""
     import json
 
-    return iaac.Profile.from_spec(json.dumps(spec.to_dict() if hasattr(spec, "to_dict")
-                                             else spec))
+    return iaac.Profile.from_spec(json.dumps(spec.to_dict() if hasattr(spec, "to_dict") else spec))
 
 
 def _filter(f: Any, rate_hz: float) -> Any:

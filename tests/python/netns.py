@@ -59,18 +59,22 @@ def _new_namespace(prefix: str) -> tuple[str, str]:
 
 
 @contextmanager
-def namespaced_veth(ns_prefix: str, host_prefix: str, peer_prefix: str) -> Iterator[tuple[str, str, str]]:
+def namespaced_veth(
+    ns_prefix: str, host_prefix: str, peer_prefix: str
+) -> Iterator[tuple[str, str, str]]:
     """A new namespace holding one end of a new veth pair, both ends up; yields (namespace, host
     end, namespaced end) and deletes both on exit. Names get a random tag so runs don't collide."""
     ns, tag = _new_namespace(ns_prefix)
     host, peer = f"{host_prefix}{tag}", f"{peer_prefix}{tag}"
     try:
-        _run_all((
-            ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
-            ("ip", "link", "set", peer, "netns", ns),
-            ("ip", "link", "set", host, "up"),
-            ("ip", "netns", "exec", ns, "ip", "link", "set", peer, "up"),
-        ))
+        _run_all(
+            (
+                ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
+                ("ip", "link", "set", peer, "netns", ns),
+                ("ip", "link", "set", host, "up"),
+                ("ip", "netns", "exec", ns, "ip", "link", "set", peer, "up"),
+            )
+        )
         yield ns, host, peer
     finally:
         run("ip", "link", "del", host)
@@ -84,11 +88,13 @@ def local_veth(host_prefix: str, peer_prefix: str) -> Iterator[tuple[str, str]]:
     tag = uuid.uuid4().hex[:6]
     host, peer = f"{host_prefix}{tag}", f"{peer_prefix}{tag}"
     try:
-        _run_all((
-            ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
-            ("ip", "link", "set", host, "up"),
-            ("ip", "link", "set", peer, "up"),
-        ))
+        _run_all(
+            (
+                ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
+                ("ip", "link", "set", host, "up"),
+                ("ip", "link", "set", peer, "up"),
+            )
+        )
         yield host, peer
     finally:
         run("ip", "link", "del", host)
@@ -102,15 +108,17 @@ def multicast_namespace(ns_prefix: str, veth_prefix: str) -> Iterator[tuple[str,
     ns, tag = _new_namespace(ns_prefix)
     a, b = f"{veth_prefix}a{tag}", f"{veth_prefix}b{tag}"
     try:
-        _run_all((
-            ("ip", "netns", "exec", ns, "ip", "link", "set", "lo", "up"),
-            ("ip", "netns", "exec", ns, "ip", "route", "add", "224.0.0.0/4", "dev", "lo"),
-            ("ip", "link", "add", a, "type", "veth", "peer", "name", b),
-            ("ip", "link", "set", a, "netns", ns),
-            ("ip", "link", "set", b, "netns", ns),
-            ("ip", "netns", "exec", ns, "ip", "link", "set", a, "up"),
-            ("ip", "netns", "exec", ns, "ip", "link", "set", b, "up"),
-        ))
+        _run_all(
+            (
+                ("ip", "netns", "exec", ns, "ip", "link", "set", "lo", "up"),
+                ("ip", "netns", "exec", ns, "ip", "route", "add", "224.0.0.0/4", "dev", "lo"),
+                ("ip", "link", "add", a, "type", "veth", "peer", "name", b),
+                ("ip", "link", "set", a, "netns", ns),
+                ("ip", "link", "set", b, "netns", ns),
+                ("ip", "netns", "exec", ns, "ip", "link", "set", a, "up"),
+                ("ip", "netns", "exec", ns, "ip", "link", "set", b, "up"),
+            )
+        )
         yield ns, a, b
     finally:
         run("ip", "netns", "del", ns)  # the veth pair goes with it
@@ -133,7 +141,11 @@ def ecat_sim_binary() -> Path:
     )
     for line in build.stdout.splitlines():
         msg = json.loads(line)
-        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and msg["target"]["name"] == "ecat-sim":
+        if (
+            msg.get("reason") == "compiler-artifact"
+            and msg.get("executable")
+            and msg["target"]["name"] == "ecat-sim"
+        ):
             return Path(msg["executable"])
     raise AssertionError("cargo did not report the ecat-sim executable")
 

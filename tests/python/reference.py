@@ -36,7 +36,9 @@ def coefficients_mp(m: float, b: float, k: float, ki: float, dt: float) -> tuple
     return [gain * v for v in b_], [v / a_[0] for v in a_]
 
 
-def coefficients_ref(m: float, b: float, k: float, ki: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def coefficients_ref(
+    m: float, b: float, k: float, ki: float, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (13) computed in 40 digits and rounded once to float64."""
     num, den = coefficients_mp(m, b, k, ki, dt)
     return np.array([float(v) for v in num]), np.array([float(v) for v in den])
@@ -62,7 +64,10 @@ def iaac_response_ref(ef: np.ndarray, m: float, b: float, k: float, ki: float, d
 def relative_error(actual: np.ndarray, reference: list) -> float:
     """max |actual − reference| / max |reference| (the figure docs/design.md §2.8 quotes)."""
     scale = max(abs(r) for r in reference)
-    worst = max(abs(_CTX.mpf(float(a)) - r) for a, r in zip(np.asarray(actual).tolist(), reference, strict=True))
+    worst = max(
+        abs(_CTX.mpf(float(a)) - r)
+        for a, r in zip(np.asarray(actual).tolist(), reference, strict=True)
+    )
     return float(worst / scale) if scale else float(worst)
 
 
@@ -82,7 +87,9 @@ def filter_response_ref(ef: np.ndarray, num: np.ndarray, den: np.ndarray) -> lis
     out = []
     for v in np.asarray(ef, dtype=float).tolist():
         e0 = _CTX.mpf(v)
-        y = (b[0] * e0 + b[1] * e1 + b[2] * e2 + b[3] * e3 - a[1] * y1 - a[2] * y2 - a[3] * y3) / a[0]
+        y = (b[0] * e0 + b[1] * e1 + b[2] * e2 + b[3] * e3 - a[1] * y1 - a[2] * y2 - a[3] * y3) / a[
+            0
+        ]
         e3, e2, e1 = e2, e1, e0
         y3, y2, y1 = y2, y1, y
         out.append(y)
@@ -95,13 +102,14 @@ def filter_response_ref(ef: np.ndarray, num: np.ndarray, den: np.ndarray) -> lis
 # geometric scan and a bisection on "max Re p < 0".
 # --------------------------------------------------------------------------------------------------
 
-_KI_SCAN_RATIO = 2.0 ** 0.125
+_KI_SCAN_RATIO = 2.0**0.125
 _KI_SCAN_START = 1e-6
 _KI_SCAN_SPAN = 1e15
 
 
-def _p_plane_char_poly(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                       delay: int) -> np.ndarray:
+def _p_plane_char_poly(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int
+) -> np.ndarray:
     """``(1 + p)^d p (m p² + b h p + k h²) + ke h² (1 − p)^d (p + ki h)``, h = dt/2, highest
     power first."""
     h = 0.5 * dt
@@ -115,22 +123,25 @@ def _p_plane_char_poly(m: float, b: float, k: float, ki: float, ke: float, dt: f
     return np.polyadd(den, num)
 
 
-def discrete_stable_numpy(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                          delay: int) -> bool:
+def discrete_stable_numpy(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int
+) -> bool:
     """The old verdict: every root of the p-plane polynomial (numpy.roots) has Re p < 0."""
     if ki == 0.0:
         return False
     return bool(np.max(np.roots(_p_plane_char_poly(m, b, k, ki, ke, dt, delay)).real) < 0.0)
 
 
-def discrete_max_real_p_numpy(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                              delay: int) -> float:
+def discrete_max_real_p_numpy(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int
+) -> float:
     """max Re p over the roots of the p-plane polynomial (how far the old verdict was from 0)."""
     return float(np.max(np.roots(_p_plane_char_poly(m, b, k, ki, ke, dt, delay)).real))
 
 
-def discrete_ki_bound_numpy(m: float, b: float, k: float, ke: float, dt: float, delay: int = 1,
-                            rtol: float = 1e-9) -> float:
+def discrete_ki_bound_numpy(
+    m: float, b: float, k: float, ke: float, dt: float, delay: int = 1, rtol: float = 1e-9
+) -> float:
     """The old ``discrete_ki_bound``: scan of ratio 2^(1/8) from 1e-6 × the Routh bound, then
     bisection, each step :func:`discrete_stable_numpy`."""
 
@@ -180,8 +191,16 @@ def _mp_polyadd(a: list, b: list) -> list:
     return [x + y for x, y in zip(a, b, strict=True)]
 
 
-def sampled_loop_stable_mp(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                           delay: int, taps: list[float] | None = None) -> bool:
+def sampled_loop_stable_mp(
+    m: float,
+    b: float,
+    k: float,
+    ki: float,
+    ke: float,
+    dt: float,
+    delay: int,
+    taps: list[float] | None = None,
+) -> bool:
     """Routh–Hurwitz in 60 digits on the p-plane polynomial of the FIR-filtered loop, formed
     exactly from the float64 inputs: ``(1 + p)^(d + N − 1) p (m p² + b h p + k h²)
     + ke h² (1 − p)^d Σ g_i (1 − p)^i (1 + p)^(N − 1 − i) (p + ki h)``, highest power first."""
@@ -205,8 +224,10 @@ def sampled_loop_stable_mp(m: float, b: float, k: float, ki: float, ke: float, d
     lag = ng
     for _ in range(delay):
         lag = _mp_polymul(lag, minus)
-    c = _mp_polyadd(_mp_polymul(lead, [m, b * h, k * h * h, _WIDE.mpf(0)]),
-                    [ke * h * h * v for v in _mp_polymul(lag, [one, ki * h])])
+    c = _mp_polyadd(
+        _mp_polymul(lead, [m, b * h, k * h * h, _WIDE.mpf(0)]),
+        [ke * h * h * v for v in _mp_polymul(lag, [one, ki * h])],
+    )
     if c[0] < 0:
         c = [-v for v in c]
     if not all(v > 0 for v in c):
@@ -214,8 +235,10 @@ def sampled_loop_stable_mp(m: float, b: float, k: float, ki: float, ke: float, d
     upper, lower = c[0::2], c[1::2]
     for _ in range(len(c) - 2):
         ratio = upper[0] / lower[0]
-        new = [upper[j + 1] - ratio * (lower[j + 1] if j + 1 < len(lower) else 0)
-               for j in range(len(upper) - 1)]
+        new = [
+            upper[j + 1] - ratio * (lower[j + 1] if j + 1 < len(lower) else 0)
+            for j in range(len(upper) - 1)
+        ]
         if not new[0] > 0:
             return False
         upper, lower = lower, new

@@ -24,8 +24,7 @@ def paper_config(clock: str = "virtual", **cycle: Any) -> config.Config:
     return config.default().with_changes({"cycle": {"clock": clock, **cycle}})
 
 
-def wait_for(predicate: Callable[[], bool], timeout: float = 30.0, what: str = "condition"
-             ) -> None:
+def wait_for(predicate: Callable[[], bool], timeout: float = 30.0, what: str = "condition") -> None:
     """Polls ``predicate`` until true, with a bounded timeout (not a sleep standing in for a
     synchronisation: it returns as soon as the condition holds)."""
     deadline = time.monotonic() + timeout
@@ -58,19 +57,31 @@ def _accepting(path: str) -> bool:
 
 
 @contextmanager
-def running(tmp_path: Path, cfg: config.Config | None = None, **fake_args: Any
-            ) -> Iterator[Running]:
+def running(
+    tmp_path: Path, cfg: config.Config | None = None, **fake_args: Any
+) -> Iterator[Running]:
     """A supervisor on a real-time paced fake engine, on a thread, serving the API."""
     cfg = cfg or paper_config("realtime")
     fake = FakeEngine(cfg, **fake_args)
     sock = str(tmp_path / "api.sock")
     console = Console(record=True, width=120, force_terminal=False)
-    sup = supervisor.Supervisor(cfg, fake, supervisor.RunOptions(
-        telemetry=str(tmp_path / "run.mcap"), summary=str(tmp_path / "summary.json"),
-        socket=sock, live=False, signals=False, exit_status=for_stop), console)
+    sup = supervisor.Supervisor(
+        cfg,
+        fake,
+        supervisor.RunOptions(
+            telemetry=str(tmp_path / "run.mcap"),
+            summary=str(tmp_path / "summary.json"),
+            socket=sock,
+            live=False,
+            signals=False,
+            exit_status=for_stop,
+        ),
+        console,
+    )
     result: list[int] = []
-    thread = threading.Thread(target=lambda: result.append(int(for_stop(sup.run().stop))),
-                              daemon=True)
+    thread = threading.Thread(
+        target=lambda: result.append(int(for_stop(sup.run().stop))), daemon=True
+    )
     thread.start()
     try:
         # The socket file exists from bind(); connections are taken from listen() on.

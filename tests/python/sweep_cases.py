@@ -38,6 +38,7 @@ def serial_and_two_workers(spec: sweep.Spec, tmp_path: Path) -> tuple[Any, Any, 
     assert a.num_rows == spec.n_points
     assert serial["computed"] == dist["computed"] == spec.n_points
     assert serial["best"] == dist["best"]
-    assert (tmp_path / "dist" / "best.toml").read_text() == \
-        (tmp_path / "serial" / "best.toml").read_text()
+    assert (tmp_path / "dist" / "best.toml").read_text() == (
+        tmp_path / "serial" / "best.toml"
+    ).read_text()
     return serial, dist, a

@@ -44,12 +44,19 @@ stiffnesses = st.floats(0.0, 1e4)
 contacts = st.floats(100.0, 1e6)
 
 
-def paper_coefficients(m: float, b: float, k: float, ki: float,
-                       t: float) -> tuple[np.ndarray, np.ndarray]:
+def paper_coefficients(
+    m: float, b: float, k: float, ki: float, t: float
+) -> tuple[np.ndarray, np.ndarray]:
     """H(z) = T²/2 (b0 z³ + ... + b3) / (a0 z³ + ... + a3), eq. (13), normalized to a0 = 1."""
     bb = np.array([2 + t * ki, 2 + 3 * t * ki, 3 * t * ki - 2, t * ki - 2])
-    aa = np.array([4 * m + 2 * b * t + k * t * t, -12 * m - 2 * b * t + k * t * t,
-                   12 * m - 2 * b * t - k * t * t, -4 * m + 2 * b * t - k * t * t])
+    aa = np.array(
+        [
+            4 * m + 2 * b * t + k * t * t,
+            -12 * m - 2 * b * t + k * t * t,
+            12 * m - 2 * b * t - k * t * t,
+            -4 * m + 2 * b * t - k * t * t,
+        ]
+    )
     return t * t / 2 * bb / aa[0], aa / aa[0]
 
 
@@ -87,10 +94,17 @@ def test_admittance_tf_is_eq_12() -> None:
 
 
 @PROPS
-@given(m=masses, b=dampings, k=stiffnesses, ki=st.floats(0.01, 100.0), ke=contacts,
-       w=st.floats(1e-2, 1e4))
-def test_closed_loops_follow_from_the_loop_gain(m: float, b: float, k: float, ki: float,
-                                                ke: float, w: float) -> None:
+@given(
+    m=masses,
+    b=dampings,
+    k=stiffnesses,
+    ki=st.floats(0.01, 100.0),
+    ke=contacts,
+    w=st.floats(1e-2, 1e4),
+)
+def test_closed_loops_follow_from_the_loop_gain(
+    m: float, b: float, k: float, ki: float, ke: float, w: float
+) -> None:
     # F = ke (N - ex), ex = H (F - Fd)  ⇒  F/Fd = L/(1+L), F/N = ke/(1+L), L = ke H. The second
     # identity is what fixes the typo of (18): its numerator must be ke s (m s² + b s + k).
     s = 1j * w
@@ -107,17 +121,25 @@ def test_disturbance_numerator_is_the_corrected_eq_18() -> None:
 
 @PROPS
 @given(m=masses, b=dampings, k=stiffnesses, ki=st.floats(0.01, 1000.0), ke=contacts)
-def test_force_step_has_no_steady_error_and_offsets_are_rejected(m: float, b: float, k: float,
-                                                                 ki: float, ke: float) -> None:
+def test_force_step_has_no_steady_error_and_offsets_are_rejected(
+    m: float, b: float, k: float, ki: float, ke: float
+) -> None:
     assert float(control.dcgain(an.force_tf(m, b, k, ki, ke))) == pytest.approx(1.0, abs=1e-12)
     assert float(control.dcgain(an.disturbance_tf(m, b, k, ki, ke))) == 0.0
 
 
 @PROPS
-@given(m=masses, b=dampings, k=stiffnesses, ki=st.floats(0.01, 1000.0), ke=contacts,
-       v=st.floats(-1.0, 1.0))
-def test_ramp_disturbance_leaves_v_k_over_ki(m: float, b: float, k: float, ki: float, ke: float,
-                                            v: float) -> None:
+@given(
+    m=masses,
+    b=dampings,
+    k=stiffnesses,
+    ki=st.floats(0.01, 1000.0),
+    ke=contacts,
+    v=st.floats(-1.0, 1.0),
+)
+def test_ramp_disturbance_leaves_v_k_over_ki(
+    m: float, b: float, k: float, ki: float, ke: float, v: float
+) -> None:
     # Final value of F for N = v t: lim s→0 s · F/N · v/s² = v · (F/N)/s at 0 = v k / ki.
     gn = an.disturbance_tf(m, b, k, ki, ke)
     per_s = control.tf(np.asarray(gn.num[0][0])[:-1], gn.den[0][0])  # (F/N)/s: drop the s
@@ -136,8 +158,9 @@ def test_ramp_disturbance_is_rejected_with_k_zero_in_time() -> None:
 
 @PROPS
 @given(m=masses, b=dampings, ki=st.floats(1.0, 100.0), ke=contacts, amplitude=st.floats(1e-4, 1e-2))
-def test_slow_sinusoidal_surface_error_is_a_b_w2_over_ki(m: float, b: float, ki: float, ke: float,
-                                                         amplitude: float) -> None:
+def test_slow_sinusoidal_surface_error_is_a_b_w2_over_ki(
+    m: float, b: float, ki: float, ke: float, amplitude: float
+) -> None:
     # k = 0, ω ≪ ki and ω ≪ b/m: |F| ≈ A b ω² / ki; the relative deviation is O(ω/ki).
     assume(ki < b / m)  # the continuous loop must be stable for a steady sinusoid to exist
     w = 1e-3 * min(ki, b / m)
@@ -153,8 +176,9 @@ def test_sinusoid_prediction_for_the_section4_gains() -> None:
 
 @PROPS
 @given(m=masses, b=dampings, k=stiffnesses, ke=contacts)
-def test_routh_bound_separates_stable_from_unstable(m: float, b: float, k: float,
-                                                    ke: float) -> None:
+def test_routh_bound_separates_stable_from_unstable(
+    m: float, b: float, k: float, ke: float
+) -> None:
     bound = an.routh_bound(m, b, k, ke)
     assert an.continuous_stable(m, b, k, bound * (1 - 1e-3), ke)
     assert not an.continuous_stable(m, b, k, bound * (1 + 1e-3), ke)
@@ -182,8 +206,7 @@ def test_continuous_poles_are_roots_of_d_and_sorted_most_critical_first() -> Non
 
 
 @PROPS
-@given(m=masses, b=dampings, k=stiffnesses, ki=st.floats(0.0, 1000.0),
-       dt=st.floats(1e-5, 1e-2))
+@given(m=masses, b=dampings, k=stiffnesses, ki=st.floats(0.0, 1000.0), dt=st.floats(1e-5, 1e-2))
 def test_tustin_admittance_is_eq_13(m: float, b: float, k: float, ki: float, dt: float) -> None:
     num, den = coeffs(an.discrete_admittance_tf(m, b, k, ki, dt))
     pnum, pden = paper_coefficients(m, b, k, ki, dt)
@@ -204,15 +227,22 @@ def test_tustin_admittance_matches_control_sample_system() -> None:
     assert ours.dt == DT
 
 
-def simulate_eq14_loop(m: float, b: float, k: float, ki: float, ke: float, t: float,
-                       n: int) -> np.ndarray:
+def simulate_eq14_loop(
+    m: float, b: float, k: float, ki: float, ke: float, t: float, n: int
+) -> np.ndarray:
     """Force of the real loop for a unit force step: (14) in a plain loop, f(n) = -ke ex(n-1).
 
     xd = xe = 0, so the force is ke (xe - xr(n-1)) = -ke ex(n-1) (a positive ex retracts).
     """
     bb = np.array([2 + t * ki, 2 + 3 * t * ki, 3 * t * ki - 2, t * ki - 2])
-    aa = np.array([4 * m + 2 * b * t + k * t * t, -12 * m - 2 * b * t + k * t * t,
-                   12 * m - 2 * b * t - k * t * t, -4 * m + 2 * b * t - k * t * t])
+    aa = np.array(
+        [
+            4 * m + 2 * b * t + k * t * t,
+            -12 * m - 2 * b * t + k * t * t,
+            12 * m - 2 * b * t - k * t * t,
+            -4 * m + 2 * b * t - k * t * t,
+        ]
+    )
     ef = np.zeros(n + 3)
     ex = np.zeros(n + 3)
     f = np.zeros(n)
@@ -220,13 +250,16 @@ def simulate_eq14_loop(m: float, b: float, k: float, ki: float, ke: float, t: fl
         j = i + 3  # three zero samples of history before the step
         f[i] = -ke * ex[j - 1]
         ef[j] = f[i] - 1.0
-        ex[j] = (t * t / (2 * aa[0]) * (bb @ ef[j - 3:j + 1][::-1])
-                 - (aa[1:] @ ex[j - 3:j][::-1]) / aa[0])
+        ex[j] = (
+            t * t / (2 * aa[0]) * (bb @ ef[j - 3 : j + 1][::-1])
+            - (aa[1:] @ ex[j - 3 : j][::-1]) / aa[0]
+        )
     return f
 
 
-@pytest.mark.parametrize("params", [FIG5, {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 20.0,
-                                          "ke": 27000.0}])
+@pytest.mark.parametrize(
+    "params", [FIG5, {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 20.0, "ke": 27000.0}]
+)
 def test_discrete_force_tf_is_the_delayed_eq14_loop(params: dict[str, float]) -> None:
     n = 400
     f = simulate_eq14_loop(**params, t=DT, n=n)
@@ -248,8 +281,9 @@ def test_discrete_force_tf_equals_control_feedback_of_the_loop(delay: int) -> No
     assert poles.size == 3 + delay
     assert list(np.abs(poles)) == sorted(np.abs(poles), reverse=True)
     # computed in the p-plane, they are the roots of the z-domain denominator
-    np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(np.roots(den)),
-                               rtol=0, atol=1e-10)
+    np.testing.assert_allclose(
+        np.sort_complex(poles), np.sort_complex(np.roots(den)), rtol=0, atol=1e-10
+    )
 
 
 def engine_fir_taps(taps: int = 15, cutoff_hz: float = 50.0) -> np.ndarray:
@@ -270,8 +304,9 @@ def test_the_filtered_loop_is_control_feedback_through_the_engines_fir(delay: in
     assert control.dcgain(ours) == pytest.approx(1.0, abs=1e-9)  # unit-gain filter
     # Without a filter it is the plain sampled loop.
     plain = an.discrete_filtered_force_tf(**FIG5, dt=DT, taps=[1.0], delay=delay)
-    np.testing.assert_allclose(plain(z), an.discrete_force_tf(**FIG5, dt=DT, delay=delay)(z),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        plain(z), an.discrete_force_tf(**FIG5, dt=DT, delay=delay)(z), rtol=1e-12
+    )
 
 
 def test_the_force_before_the_filter_leads_fd_by_the_filters_delay() -> None:
@@ -302,8 +337,7 @@ def test_the_filtered_pole_radius_is_that_of_the_filtered_closed_loop(ki: float)
     p = dict(m=1.0, b=300.0, k=0.0, ki=ki, ke=27000.0)
     den = np.asarray(an.discrete_filtered_force_tf(**p, dt=DT, taps=taps).den[0][0])
     roots = float(np.max(np.abs(np.roots(den))))
-    assert an.discrete_filtered_pole_radius(**p, dt=DT, taps=taps) == pytest.approx(roots,
-                                                                                    abs=1e-9)
+    assert an.discrete_filtered_pole_radius(**p, dt=DT, taps=taps) == pytest.approx(roots, abs=1e-9)
 
 
 def test_the_31_tap_fir_in_the_loop_allows_ki_up_to_about_4() -> None:
@@ -318,21 +352,27 @@ def test_the_31_tap_fir_in_the_loop_allows_ki_up_to_about_4() -> None:
         r = an.discrete_filtered_pole_radius(1.0, 300.0, 0.0, ki, 27000.0, DT, taps=taps)
         assert (r < 1.0) is stable
     # without a filter it is discrete_ki_bound; a first-order low-pass by its α
-    assert an.discrete_filtered_ki_bound(**{k: v for k, v in FIG5.items() if k != "ki"}, dt=DT
-                                         ) == an.discrete_ki_bound(1.0, 200.0, 1000.0, 27000.0, DT)
+    assert an.discrete_filtered_ki_bound(
+        **{k: v for k, v in FIG5.items() if k != "ki"}, dt=DT
+    ) == an.discrete_ki_bound(1.0, 200.0, 1000.0, 27000.0, DT)
     alpha = 1.0 - math.exp(-2.0 * math.pi * 20.0 / 1000.0)
-    assert an.discrete_filtered_ki_bound(1.0, 300.0, 0.0, 27000.0, DT,
-                                         first_order_alpha=alpha) == pytest.approx(64.25, abs=0.01)
+    assert an.discrete_filtered_ki_bound(
+        1.0, 300.0, 0.0, 27000.0, DT, first_order_alpha=alpha
+    ) == pytest.approx(64.25, abs=0.01)
 
 
-@pytest.mark.parametrize(("kwargs", "words"), [
-    ({"taps": [1.0], "first_order_alpha": 0.5}, "at most one filter"),
-    ({"taps": [0.0]}, "taps = "),
-    ({"first_order_alpha": 1.5}, "first_order_alpha = 1.5 is out of range"),
-    ({"first_order_alpha": 0.0}, "first_order_alpha = 0.0 is out of range"),
-])
-def test_the_filtered_functions_refuse_bad_filters_by_name(kwargs: dict[str, Any],
-                                                           words: str) -> None:
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"taps": [1.0], "first_order_alpha": 0.5}, "at most one filter"),
+        ({"taps": [0.0]}, "taps = "),
+        ({"first_order_alpha": 1.5}, "first_order_alpha = 1.5 is out of range"),
+        ({"first_order_alpha": 0.0}, "first_order_alpha = 0.0 is out of range"),
+    ],
+)
+def test_the_filtered_functions_refuse_bad_filters_by_name(
+    kwargs: dict[str, Any], words: str
+) -> None:
     with pytest.raises(ValueError, match=words):
         an.discrete_filtered_ki_bound(1.0, 300.0, 0.0, 27000.0, DT, **kwargs)
     with pytest.raises(ValueError, match=words):
@@ -340,10 +380,18 @@ def test_the_filtered_functions_refuse_bad_filters_by_name(kwargs: dict[str, Any
 
 
 @PROPS
-@given(m=masses, b=dampings, k=stiffnesses, ki=st.floats(0.1, 500.0), ke=contacts,
-       dt=st.floats(1e-4, 2e-3), delay=st.integers(0, 2))
-def test_discrete_dc_gain_is_one(m: float, b: float, k: float, ki: float, ke: float, dt: float,
-                                 delay: int) -> None:
+@given(
+    m=masses,
+    b=dampings,
+    k=stiffnesses,
+    ki=st.floats(0.1, 500.0),
+    ke=contacts,
+    dt=st.floats(1e-4, 2e-3),
+    delay=st.integers(0, 2),
+)
+def test_discrete_dc_gain_is_one(
+    m: float, b: float, k: float, ki: float, ke: float, dt: float, delay: int
+) -> None:
     sys = an.discrete_force_tf(m, b, k, ki, ke, dt, delay)
     num, den = coeffs(sys)
     # Structurally 1: H has its integrator pole at z = 1, so den(1) = ke Nh(1) = num(1). In
@@ -355,8 +403,9 @@ def test_discrete_dc_gain_is_one(m: float, b: float, k: float, ki: float, ke: fl
 
 
 def test_discrete_dc_gain_of_the_fig5_baseline() -> None:
-    assert float(control.dcgain(an.discrete_force_tf(**FIG5, dt=DT))) == pytest.approx(1.0,
-                                                                                        abs=1e-11)
+    assert float(control.dcgain(an.discrete_force_tf(**FIG5, dt=DT))) == pytest.approx(
+        1.0, abs=1e-11
+    )
 
 
 def bound_fraction() -> st.SearchStrategy[float]:
@@ -365,10 +414,17 @@ def bound_fraction() -> st.SearchStrategy[float]:
 
 
 @PROPS
-@given(m=masses, b=dampings, k=stiffnesses, ke=contacts, frac=bound_fraction(),
-       dt=st.floats(1e-5, 1e-1))
-def test_tustin_without_delay_preserves_stability(m: float, b: float, k: float, ke: float,
-                                                  frac: float, dt: float) -> None:
+@given(
+    m=masses,
+    b=dampings,
+    k=stiffnesses,
+    ke=contacts,
+    frac=bound_fraction(),
+    dt=st.floats(1e-5, 1e-1),
+)
+def test_tustin_without_delay_preserves_stability(
+    m: float, b: float, k: float, ke: float, frac: float, dt: float
+) -> None:
     # The bilinear map sends the left half plane onto the unit disc: with delay 0 the sampled loop
     # is the exact image of the continuous one, at any period.
     ki = frac * an.routh_bound(m, b, k, ke)
@@ -378,7 +434,8 @@ def test_tustin_without_delay_preserves_stability(m: float, b: float, k: float, 
 @PROPS
 @given(m=masses, b=dampings, k=stiffnesses, ke=contacts, frac=bound_fraction())
 def test_stable_delayed_loop_implies_stable_continuous_loop_at_small_dt(
-        m: float, b: float, k: float, ke: float, frac: float) -> None:
+    m: float, b: float, k: float, ke: float, frac: float
+) -> None:
     ki = frac * an.routh_bound(m, b, k, ke)
     fastest = float(np.max(np.abs(an.continuous_poles(m, b, k, ki, ke))))
     dt = 1e-3 / fastest
@@ -413,8 +470,9 @@ def test_discrete_bound_falls_with_delay_and_equals_routh_without() -> None:
 
 @PROPS
 @given(m=masses, b=dampings, k=stiffnesses, ke=contacts, dt=st.floats(1e-4, 2e-3))
-def test_discrete_bound_is_a_stability_boundary(m: float, b: float, k: float, ke: float,
-                                                dt: float) -> None:
+def test_discrete_bound_is_a_stability_boundary(
+    m: float, b: float, k: float, ke: float, dt: float
+) -> None:
     bound = an.discrete_ki_bound(m, b, k, ke, dt, rtol=1e-9)
     assume(0.0 < bound < math.inf)
     assert an.discrete_stable(m, b, k, bound, ke, dt)
@@ -441,11 +499,19 @@ def test_discrete_bound_is_zero_without_damping() -> None:
 # The verdict and the bound come from the native core's sign test; the numpy algorithm they replaced
 # (roots of the p-plane polynomial, scan, bisection) is the reference they must reproduce.
 
+
 @settings(max_examples=80, deadline=None, derandomize=True)
-@given(m=masses, b=dampings, k=stiffnesses, dt=st.floats(1e-5, 1e-2),
-       delay=st.integers(0, an.MAX_DELAY), crossover=st.floats(0.005, 1.5))
-def test_discrete_ki_bound_reproduces_the_numpy_scan(m: float, b: float, k: float, dt: float,
-                                                     delay: int, crossover: float) -> None:
+@given(
+    m=masses,
+    b=dampings,
+    k=stiffnesses,
+    dt=st.floats(1e-5, 1e-2),
+    delay=st.integers(0, an.MAX_DELAY),
+    crossover=st.floats(0.005, 1.5),
+)
+def test_discrete_ki_bound_reproduces_the_numpy_scan(
+    m: float, b: float, k: float, dt: float, delay: int, crossover: float
+) -> None:
     # ke from the crossover ke/b in radians per (delay + 1) samples: most such loops have a
     # bound (a contact drawn freely mostly has none: stable at no ki once ke dt (delay + 1) > b).
     ke = crossover * b / (dt * (delay + 1))
@@ -459,30 +525,43 @@ def test_discrete_ki_bound_reproduces_the_numpy_scan(m: float, b: float, k: floa
 
 
 @PROPS
-@given(m=masses, b=dampings, k=stiffnesses, ke=contacts, dt=st.floats(1e-5, 1e-2),
-       delay=st.integers(0, an.MAX_DELAY), frac=st.floats(0.0, 3.0))
-def test_discrete_stable_reproduces_the_numpy_roots(m: float, b: float, k: float, ke: float,
-                                                    dt: float, delay: int, frac: float) -> None:
+@given(
+    m=masses,
+    b=dampings,
+    k=stiffnesses,
+    ke=contacts,
+    dt=st.floats(1e-5, 1e-2),
+    delay=st.integers(0, an.MAX_DELAY),
+    frac=st.floats(0.0, 3.0),
+)
+def test_discrete_stable_reproduces_the_numpy_roots(
+    m: float, b: float, k: float, ke: float, dt: float, delay: int, frac: float
+) -> None:
     ki = frac * an.routh_bound(m, b, k, ke)
     if ki > 0.0:
         # Away from the boundary, where numpy's rounding of Re p could not decide.
         assume(abs(discrete_max_real_p_numpy(m, b, k, ki, ke, dt, delay)) > 1e-12)
     assert an.discrete_stable(m, b, k, ki, ke, dt, delay) == discrete_stable_numpy(
-        m, b, k, ki, ke, dt, delay)
+        m, b, k, ki, ke, dt, delay
+    )
 
 
-@pytest.mark.parametrize(("m", "b", "k", "ke", "dt", "delay", "taps"), [
-    (1.0, 200.0, 1000.0, 27000.0, 1e-3, 1, 0),
-    (1.0, 300.0, 0.0, 27000.0, 1e-3, 8, 0),
-    (1.0, 200.0, 1000.0, 27000.0, 1e-5, 1, 0),
-    (0.172, 5.91, 1510.0, 5060.0, 1.54e-5, 4, 0),
-    (2.0, 3000.0, 500.0, 27000.0, 1e-3, 20, 0),
-    (1.0, 1500.0, 0.0, 27000.0, 1e-3, 1, 15),
-    (1.0, 3000.0, 0.0, 27000.0, 1e-3, 1, 31),
-    (1.0, 3000.0, 0.0, 27000.0, 1.25e-4, 1, 31),
-])
-def test_the_sign_test_is_exact_to_1e11_against_60_digits(m: float, b: float, k: float, ke: float,
-                                                          dt: float, delay: int, taps: int) -> None:
+@pytest.mark.parametrize(
+    ("m", "b", "k", "ke", "dt", "delay", "taps"),
+    [
+        (1.0, 200.0, 1000.0, 27000.0, 1e-3, 1, 0),
+        (1.0, 300.0, 0.0, 27000.0, 1e-3, 8, 0),
+        (1.0, 200.0, 1000.0, 27000.0, 1e-5, 1, 0),
+        (0.172, 5.91, 1510.0, 5060.0, 1.54e-5, 4, 0),
+        (2.0, 3000.0, 500.0, 27000.0, 1e-3, 20, 0),
+        (1.0, 1500.0, 0.0, 27000.0, 1e-3, 1, 15),
+        (1.0, 3000.0, 0.0, 27000.0, 1e-3, 1, 31),
+        (1.0, 3000.0, 0.0, 27000.0, 1.25e-4, 1, 31),
+    ],
+)
+def test_the_sign_test_is_exact_to_1e11_against_60_digits(
+    m: float, b: float, k: float, ke: float, dt: float, delay: int, taps: int
+) -> None:
     # The float64 bound, bisected to 1e-13, against the same test in 60-digit arithmetic: the true
     # boundary lies within 1e-11 of it (the z-domain Jury test misses by up to 1e-6 here, or fails).
     fir = list(scipy.signal.firwin(taps, 50.0, fs=1.0 / dt)) if taps else None
@@ -501,16 +580,20 @@ def test_the_filtered_verdict_is_that_of_the_filtered_closed_loop(delay: int) ->
     lowpass = control.tf([alpha, 0.0], [1.0, alpha - 1.0], DT)
     loop = {"m": 1.0, "b": 300.0, "k": 0.0, "ke": 27000.0}
     for ki in (1.0, 5.0, 20.0, 40.0, 80.0):
-        for feedback, kwargs in ((control.tf(fir, [1.0] + [0.0] * 14, DT), {"taps": fir}),
-                                 (lowpass, {"first_order_alpha": alpha})):
-            closed = control.feedback(an.discrete_loop_tf(**loop, ki=ki, dt=DT, delay=delay),
-                                      feedback)
+        for feedback, kwargs in (
+            (control.tf(fir, [1.0] + [0.0] * 14, DT), {"taps": fir}),
+            (lowpass, {"first_order_alpha": alpha}),
+        ):
+            closed = control.feedback(
+                an.discrete_loop_tf(**loop, ki=ki, dt=DT, delay=delay), feedback
+            )
             radius = float(np.max(np.abs(closed.poles())))
             assert abs(radius - 1.0) > 1e-6
             args = (1.0, 300.0, 0.0, ki, 27000.0, DT, delay)
             assert _core.sampled_loop_stable(*args, **kwargs) == (radius < 1.0), (ki, kwargs)
-            assert _core.sampled_loop_pole_radius(*args, **kwargs) == pytest.approx(radius,
-                                                                                 abs=1e-9)
+            assert _core.sampled_loop_pole_radius(*args, **kwargs) == pytest.approx(
+                radius, abs=1e-9
+            )
 
 
 def test_the_b_floor_is_where_the_ki_bound_reaches_ki() -> None:
@@ -518,29 +601,33 @@ def test_the_b_floor_is_where_the_ki_bound_reaches_ki() -> None:
     floor = _core.sampled_loop_b_floor(1.0, 0.0, 5.0, 27000.0, DT, 5000.0, 1, taps=fir)
     assert floor is not None and 0.0 < floor < 300.0
     assert _core.sampled_loop_stable(1.0, floor, 0.0, 5.0, 27000.0, DT, 1, taps=fir)
-    assert not _core.sampled_loop_stable(1.0, floor * (1 - 2e-9), 0.0, 5.0, 27000.0, DT, 1,
-                                         taps=fir)
+    assert not _core.sampled_loop_stable(
+        1.0, floor * (1 - 2e-9), 0.0, 5.0, 27000.0, DT, 1, taps=fir
+    )
     bound = _core.sampled_loop_ki_bound(1.0, floor, 0.0, 27000.0, DT, 1, taps=fir)
     assert bound == pytest.approx(5.0, rel=1e-6)
-    margin = _core.sampled_loop_b_floor(1.0, 0.0, 5.0, 27000.0, DT, 5000.0, 1, taps=fir,
-                                        max_radius=0.999)
+    margin = _core.sampled_loop_b_floor(
+        1.0, 0.0, 5.0, 27000.0, DT, 5000.0, 1, taps=fir, max_radius=0.999
+    )
     assert margin is not None and margin > floor
-    assert _core.sampled_loop_pole_radius(1.0, margin, 0.0, 5.0, 27000.0, DT, 1,
-                                          taps=fir) < 0.999
+    assert _core.sampled_loop_pole_radius(1.0, margin, 0.0, 5.0, 27000.0, DT, 1, taps=fir) < 0.999
     assert _core.sampled_loop_b_floor(1.0, 0.0, 0.0, 27000.0, DT, 5000.0) is None
 
 
-@pytest.mark.parametrize(("kwargs", "words"), [
-    ({"delay": -1}, "`delay` = -1"),
-    ({"delay": 33}, "`delay` = 33"),
-    ({"taps": []}, "`taps` is empty"),
-    ({"taps": [0.0, 0.0]}, "`taps`"),
-    ({"taps": [1.0], "first_order_alpha": 0.5}, "`first_order_alpha` conflicts with `taps`"),
-    ({"first_order_alpha": 1.5}, "`first_order_alpha` = 1.5"),
-    ({"dt": 0.0}, "`dt` = 0"),
-    ({"ke": math.nan}, "`ke` must be finite"),
-    ({"m": -1.0}, "`m` = -1"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"delay": -1}, "`delay` = -1"),
+        ({"delay": 33}, "`delay` = 33"),
+        ({"taps": []}, "`taps` is empty"),
+        ({"taps": [0.0, 0.0]}, "`taps`"),
+        ({"taps": [1.0], "first_order_alpha": 0.5}, "`first_order_alpha` conflicts with `taps`"),
+        ({"first_order_alpha": 1.5}, "`first_order_alpha` = 1.5"),
+        ({"dt": 0.0}, "`dt` = 0"),
+        ({"ke": math.nan}, "`ke` must be finite"),
+        ({"m": -1.0}, "`m` = -1"),
+    ],
+)
 def test_the_core_refuses_bad_loops_by_name(kwargs: dict[str, Any], words: str) -> None:
     args = {"m": 1.0, "b": 200.0, "k": 1000.0, "ki": 5.0, "ke": 27000.0, "dt": DT} | kwargs
     with pytest.raises(ValueError, match=words.replace("(", r"\(")):
@@ -599,8 +686,10 @@ def test_fig5_trends_of_the_paper() -> None:
 
 
 def test_unstable_system_has_nan_metrics() -> None:
-    for sys in (an.force_tf(1, 200, 1000, 300, 27000),
-                an.discrete_force_tf(1, 200, 1000, 160, 27000, DT)):
+    for sys in (
+        an.force_tf(1, 200, 1000, 300, 27000),
+        an.discrete_force_tf(1, 200, 1000, 160, 27000, DT),
+    ):
         metrics = an.step_metrics(sys)
         assert all(math.isnan(x) for x in dataclasses.astuple(metrics))
 
@@ -636,9 +725,9 @@ def test_step_metrics_validates_its_arguments() -> None:
 
 @PROPS
 @given(m=masses, b=dampings, k=st.floats(1.0, 1e4), ke=contacts, excess=st.floats(0.05, 10.0))
-def test_continuous_gain_margin_is_the_critical_contact_stiffness(m: float, b: float, k: float,
-                                                                  ke: float,
-                                                                  excess: float) -> None:
+def test_continuous_gain_margin_is_the_critical_contact_stiffness(
+    m: float, b: float, k: float, ke: float, excess: float
+) -> None:
     # Scaling L by g is scaling ke. Routh: unstable iff ke (m ki - b) > b k, so for m ki > b the
     # critical stiffness is b k / (m ki - b) and the gain margin is that over ke.
     ki = b / m * (1 + excess)
@@ -648,9 +737,9 @@ def test_continuous_gain_margin_is_the_critical_contact_stiffness(m: float, b: f
 
 @PROPS
 @given(m=masses, b=dampings, k=stiffnesses, ke=contacts, frac=st.floats(0.01, 0.99))
-def test_continuous_gain_margin_is_infinite_when_ki_below_b_over_m(m: float, b: float, k: float,
-                                                                   ke: float,
-                                                                   frac: float) -> None:
+def test_continuous_gain_margin_is_infinite_when_ki_below_b_over_m(
+    m: float, b: float, k: float, ke: float, frac: float
+) -> None:
     margins = an.margins(m, b, k, frac * b / m, ke)
     assert margins.gain_margin == math.inf
     assert math.isnan(margins.phase_crossover)
@@ -658,11 +747,18 @@ def test_continuous_gain_margin_is_infinite_when_ki_below_b_over_m(m: float, b: 
 
 
 @PROPS
-@given(m=masses, b=dampings, k=stiffnesses, ke=st.floats(1e3, 1e5), frac=st.floats(0.05, 0.9),
-       dt=st.floats(2e-4, 2e-3), delay=st.integers(1, 2))
-def test_discrete_margins_put_a_pole_on_the_unit_circle(m: float, b: float, k: float, ke: float,
-                                                        frac: float, dt: float,
-                                                        delay: int) -> None:
+@given(
+    m=masses,
+    b=dampings,
+    k=stiffnesses,
+    ke=st.floats(1e3, 1e5),
+    frac=st.floats(0.05, 0.9),
+    dt=st.floats(2e-4, 2e-3),
+    delay=st.integers(1, 2),
+)
+def test_discrete_margins_put_a_pole_on_the_unit_circle(
+    m: float, b: float, k: float, ke: float, frac: float, dt: float, delay: int
+) -> None:
     bound = an.discrete_ki_bound(m, b, k, ke, dt, delay)
     assume(0.0 < bound < math.inf)
     ki = frac * bound
@@ -678,8 +774,11 @@ def test_discrete_margins_put_a_pole_on_the_unit_circle(m: float, b: float, k: f
     # ke e^{-jωd·dt} H(s) at the Tustin image s = j (2/dt) tan(ω dt/2) of the frequency: the
     # z-coefficients of discrete_loop_tf lose up to ~1e-9 here (ω dt down to 1e-3).
     w = margins.gain_crossover
-    loop = (ke * np.exp(-1j * w * dt * delay)
-            * at(an.admittance_tf(m, b, k, ki), 2j / dt * np.tan(w * dt / 2)))
+    loop = (
+        ke
+        * np.exp(-1j * w * dt * delay)
+        * at(an.admittance_tf(m, b, k, ki), 2j / dt * np.tan(w * dt / 2))
+    )
     assert abs(loop) == pytest.approx(1.0, rel=1e-9)
     assert np.degrees(np.angle(loop)) + 180.0 == pytest.approx(margins.phase_margin, abs=1e-6)
 
@@ -728,13 +827,25 @@ def test_analyze_to_dict_is_strict_json() -> None:
     data = an.analyze(**FIG5, dt=DT).to_dict()
     text = json.dumps(data, allow_nan=False)
     back: dict[str, Any] = json.loads(text)
-    assert set(back) == {"parameters", "routh_bound", "discrete_ki_bound", "discrete_ki_floor",
-                         "stable", "continuous", "discrete", "notes"}
+    assert set(back) == {
+        "parameters",
+        "routh_bound",
+        "discrete_ki_bound",
+        "discrete_ki_floor",
+        "stable",
+        "continuous",
+        "discrete",
+        "notes",
+    }
     assert back["discrete_ki_floor"] == 0.0
     assert set(back["continuous"]) == {"stable", "poles", "step", "margins"}
     assert set(back["discrete"]) == {"stable", "poles", "pole_radius", "step", "margins"}
-    assert set(back["discrete"]["step"]) == {"rise_time", "overshoot", "settling_time",
-                                             "steady_state_error"}
+    assert set(back["discrete"]["step"]) == {
+        "rise_time",
+        "overshoot",
+        "settling_time",
+        "steady_state_error",
+    }
     assert back["continuous"]["margins"]["gain_margin"] is None  # infinite
     assert back["parameters"] == {**FIG5, "dt": DT, "delay": 1}
     assert len(back["discrete"]["poles"]) == 4 and len(back["discrete"]["poles"][0]) == 2
@@ -758,8 +869,11 @@ def test_analyze_without_integral_action_is_the_plain_admittance() -> None:
     result = an.analyze(1.0, 200.0, 1000.0, 0.0, 27000.0, DT)
     assert result.continuous_stable and result.discrete_stable and result.stable
     assert len(result.continuous_poles) == 2 and len(result.discrete_poles) == 3
-    np.testing.assert_allclose(sorted(np.array(result.continuous_poles).real),
-                               sorted(np.roots([1.0, 200.0, 28000.0]).real), rtol=1e-12)
+    np.testing.assert_allclose(
+        sorted(np.array(result.continuous_poles).real),
+        sorted(np.roots([1.0, 200.0, 28000.0]).real),
+        rtol=1e-12,
+    )
     assert result.discrete_pole_radius < 1.0
     for step in (result.continuous_step, result.discrete_step):
         assert step.steady_state_error == pytest.approx(1000.0 / 28000.0, rel=1e-9)
@@ -787,13 +901,21 @@ def test_analyze_notes_a_step_response_too_slow_to_simulate() -> None:
 
 GOOD = {"m": 1.0, "b": 200.0, "k": 1000.0, "ki": 5.0, "ke": 27000.0, "dt": 1e-3}
 BAD: list[tuple[str, float, str]] = [
-    ("m", 0.0, "(0, inf)"), ("m", -1.0, "(0, inf)"), ("m", math.nan, "(0, inf)"),
+    ("m", 0.0, "(0, inf)"),
+    ("m", -1.0, "(0, inf)"),
+    ("m", math.nan, "(0, inf)"),
     ("m", math.inf, "(0, inf)"),
-    ("b", -1.0, "[0, inf)"), ("b", math.nan, "[0, inf)"),
-    ("k", -0.5, "[0, inf)"), ("k", math.inf, "[0, inf)"),
-    ("ki", -2.0, "[0, inf)"), ("ki", -math.inf, "[0, inf)"),
-    ("ke", 0.0, "(0, inf)"), ("ke", -27000.0, "(0, inf)"),
-    ("dt", 0.0, "(0, inf)"), ("dt", -1e-3, "(0, inf)"), ("dt", math.nan, "(0, inf)"),
+    ("b", -1.0, "[0, inf)"),
+    ("b", math.nan, "[0, inf)"),
+    ("k", -0.5, "[0, inf)"),
+    ("k", math.inf, "[0, inf)"),
+    ("ki", -2.0, "[0, inf)"),
+    ("ki", -math.inf, "[0, inf)"),
+    ("ke", 0.0, "(0, inf)"),
+    ("ke", -27000.0, "(0, inf)"),
+    ("dt", 0.0, "(0, inf)"),
+    ("dt", -1e-3, "(0, inf)"),
+    ("dt", math.nan, "(0, inf)"),
 ]
 
 FUNCTIONS: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
@@ -816,13 +938,18 @@ FUNCTIONS: dict[str, tuple[Callable[..., Any], tuple[str, ...]]] = {
 
 
 def cases() -> list[tuple[str, str, float, str]]:
-    return [(fn, name, value, rng) for fn, (_, params) in FUNCTIONS.items()
-            for name, value, rng in BAD if name in params]
+    return [
+        (fn, name, value, rng)
+        for fn, (_, params) in FUNCTIONS.items()
+        for name, value, rng in BAD
+        if name in params
+    ]
 
 
 @pytest.mark.parametrize(("fn", "name", "value", "rng"), cases())
-def test_bad_values_are_rejected_naming_parameter_value_and_range(fn: str, name: str,
-                                                                  value: float, rng: str) -> None:
+def test_bad_values_are_rejected_naming_parameter_value_and_range(
+    fn: str, name: str, value: float, rng: str
+) -> None:
     func, params = FUNCTIONS[fn]
     kwargs = {p: GOOD[p] for p in params}
     kwargs[name] = value
@@ -849,13 +976,15 @@ def test_longest_delay_is_analyzed_consistently() -> None:
     assert len(result.discrete_poles) == 3 + an.MAX_DELAY
     assert not result.discrete_stable  # 20 ms of delay: gain margin 0.54
     assert result.discrete_margins.gain_margin == pytest.approx(0.5416, abs=1e-4)
-    poles = an.discrete_poles(1.0, 300.0, 0.0, 20.0, 27000.0 * result.discrete_margins.gain_margin,
-                              DT, an.MAX_DELAY)
+    poles = an.discrete_poles(
+        1.0, 300.0, 0.0, 20.0, 27000.0 * result.discrete_margins.gain_margin, DT, an.MAX_DELAY
+    )
     assert np.max(np.abs(poles)) == pytest.approx(1.0, abs=1e-9)
 
 
-@pytest.mark.parametrize(("delay", "error"), [(-1, ValueError), (21, ValueError),
-                                              (1.0, TypeError), (True, TypeError)])
+@pytest.mark.parametrize(
+    ("delay", "error"), [(-1, ValueError), (21, ValueError), (1.0, TypeError), (True, TypeError)]
+)
 def test_delay_must_be_a_sample_count(delay: object, error: type[Exception]) -> None:
     with pytest.raises(error, match=r"^delay"):
         an.discrete_poles(**FIG5, dt=DT, delay=delay)  # type: ignore[arg-type]

@@ -42,8 +42,9 @@ def raw_exchange(path: str, payload: bytes) -> list[dict[str, Any]]:
 @pytest.fixture
 def live(tmp_path: Path) -> Any:
     with running(tmp_path) as r:
-        wait_for(lambda: (ask(r, {"cmd": "status"})["status"].get("phase") or 0) >= 1, 30,
-                 "contact")
+        wait_for(
+            lambda: (ask(r, {"cmd": "status"})["status"].get("phase") or 0) >= 1, 30, "contact"
+        )
         yield r
 
 
@@ -55,11 +56,13 @@ def shared(tmp_path_factory: pytest.TempPathFactory) -> Any:
     cfg = paper_config("realtime")
     # A long hold, so the run outlasts the cases however slow the machine.
     approach = cfg.task.phases[0].to_dict()
-    cfg = cfg.with_changes({"task": {"phases": [approach, {"kind": "hold", "duration": 600.0,
-                                                           "fd": 5.0}]}})
+    cfg = cfg.with_changes(
+        {"task": {"phases": [approach, {"kind": "hold", "duration": 600.0, "fd": 5.0}]}}
+    )
     with running(tmp_path_factory.mktemp("shared"), cfg) as r:
-        wait_for(lambda: (ask(r, {"cmd": "status"})["status"].get("phase") or 0) >= 1, 30,
-                 "contact")
+        wait_for(
+            lambda: (ask(r, {"cmd": "status"})["status"].get("phase") or 0) >= 1, 30, "contact"
+        )
         yield r
 
 
@@ -109,6 +112,7 @@ def test_set_force_profile_is_evaluated_by_the_engine(live: Running) -> None:
         if fd is not None and (seen or 4.0 - 1e-9 <= fd <= 6.0 + 1e-9):
             seen.append(fd)
         return len({round(v, 6) for v in seen}) > 5
+
     wait_for(varying, 10, "a varying fd in the samples")
     assert all(4.0 - 1e-9 <= v <= 6.0 + 1e-9 for v in seen), seen
     assert not sent(live, engine.SetForce), "no fd streamed at the heartbeat period"
@@ -129,71 +133,126 @@ def test_set_gains_validated_then_applied(live: Running) -> None:
     assert live.sup.current_config().controller.ki[2] == 10.0
 
 
-@pytest.mark.parametrize(("msg", "code", "words"), [
-    ({"cmd": "set_gains", "axis": "z", "ki": 500.0}, "unstable_gains", ["ki[2] = 500", "ki <"]),
-    ({"cmd": "set_gains", "axis": "z", "ki": -1}, "invalid_value", ["ki[2] = -1", "[0, inf)"]),
-    ({"cmd": "set_gains", "axis": "z", "m": 0}, "invalid_value", ["m[2] = 0", "(0, inf)"]),
-    ({"cmd": "set_gains", "axis": "z", "b": "high"}, "invalid_value", ["b = 'high'"]),
-    ({"cmd": "set_gains", "axis": "z", "ki": [1, 2]}, "invalid_value", ["ki"]),
-    ({"cmd": "set_gains", "axis": "x", "ki": 1}, "invalid_value", ["axis = 'x'", "z"]),
-    ({"cmd": "set_gains", "axis": "q", "ki": 1}, "invalid_value", ["axis = 'q'"]),
-    ({"cmd": "set_gains", "ki": 1}, "bad_request", ["axis"]),
-    ({"cmd": "set_gains", "axis": "z"}, "bad_request", ["at least one"]),
-    ({"cmd": "set_gains", "axis": "z", "kii": 1}, "bad_request", ["'kii'"]),
-    ({"cmd": "set_force", "value": 100.0}, "invalid_value", ["value = 100", "force_limit[2]"]),
-    ({"cmd": "set_force", "value": [0, 0, 1, 0, 0, 9]}, "invalid_value", ["value[5] = 9"]),
-    ({"cmd": "set_force", "value": [0, 0, 1]}, "invalid_value", ["3 components"]),
-    ({"cmd": "set_force", "value": True}, "invalid_value", ["value = True"]),
-    ({"cmd": "set_force"}, "bad_request", ["exactly one"]),
-    ({"cmd": "set_force", "value": 1, "profile": 1}, "bad_request", ["exactly one"]),
-    ({"cmd": "set_force", "profile": {"kind": "ramp", "t0": 0, "v0": 5, "slope": 1}},
-     "invalid_value", ["profile reaches"]),
-    ({"cmd": "set_force", "profile": {"kind": "sinus"}}, "invalid_value", ["profile.kind"]),
-    # Attacks that were accepted: a stiffness far above the sampling (the reference then jumped
-    # 38 mm in one cycle), a damping no sampled analysis describes, and force profiles that
-    # sampling every 10 ms found harmless (a 100 Hz sinusoid is 5 N at every sample).
-    ({"cmd": "set_gains", "axis": "z", "k": 1e12}, "invalid_value",
-     ["k[2] = 1e+12", "k <= m/T^2", "T = 1 ms"]),
-    ({"cmd": "set_gains", "axis": "z", "k": 1e10}, "invalid_value", ["k[2] = 1e+10"]),
-    ({"cmd": "set_gains", "axis": "z", "k": 1e20}, "invalid_value", ["k[2] = 1e+20"]),
-    ({"cmd": "set_gains", "axis": "z", "b": 1e9}, "invalid_value", ["b[2] = 1e+09", "b <= 10 m/T"]),
-    ({"cmd": "set_force", "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 100,
-                                      "frequency_hz": 100}},
-     "invalid_value", ["reaches |fd| = 105", "force_limit[2]"]),
-    ({"cmd": "set_force", "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 400,
-                                      "frequency_hz": 100}},
-     "invalid_value", ["reaches |fd| = 405"]),
-    ({"cmd": "set_force", "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 40,
-                                      "frequency_hz": 100}},
-     "invalid_value", ["100 Hz component", "faster than the loop can follow", "bandwidth"]),
-    ({"cmd": "set_force", "profile": {"kind": "piecewise", "pieces": [
-        {"start": 0, "profile": 5},
-        {"start": 2, "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 60,
-                                 "frequency_hz": 50}},
-        {"start": 2.02, "profile": 5}]}},
-     "invalid_value", ["reaches |fd| = 65"]),
-    ({"cmd": "statuss"}, "unknown_command", ["did you mean 'status'"]),
-    ({"cmd": "start", "now": True}, "bad_request", ["'now'"]),
-    ({"nocmd": 1}, "bad_request", ["cmd is missing"]),
-    ([1, 2], "bad_request", ["JSON object"]),
-])
+@pytest.mark.parametrize(
+    ("msg", "code", "words"),
+    [
+        ({"cmd": "set_gains", "axis": "z", "ki": 500.0}, "unstable_gains", ["ki[2] = 500", "ki <"]),
+        ({"cmd": "set_gains", "axis": "z", "ki": -1}, "invalid_value", ["ki[2] = -1", "[0, inf)"]),
+        ({"cmd": "set_gains", "axis": "z", "m": 0}, "invalid_value", ["m[2] = 0", "(0, inf)"]),
+        ({"cmd": "set_gains", "axis": "z", "b": "high"}, "invalid_value", ["b = 'high'"]),
+        ({"cmd": "set_gains", "axis": "z", "ki": [1, 2]}, "invalid_value", ["ki"]),
+        ({"cmd": "set_gains", "axis": "x", "ki": 1}, "invalid_value", ["axis = 'x'", "z"]),
+        ({"cmd": "set_gains", "axis": "q", "ki": 1}, "invalid_value", ["axis = 'q'"]),
+        ({"cmd": "set_gains", "ki": 1}, "bad_request", ["axis"]),
+        ({"cmd": "set_gains", "axis": "z"}, "bad_request", ["at least one"]),
+        ({"cmd": "set_gains", "axis": "z", "kii": 1}, "bad_request", ["'kii'"]),
+        ({"cmd": "set_force", "value": 100.0}, "invalid_value", ["value = 100", "force_limit[2]"]),
+        ({"cmd": "set_force", "value": [0, 0, 1, 0, 0, 9]}, "invalid_value", ["value[5] = 9"]),
+        ({"cmd": "set_force", "value": [0, 0, 1]}, "invalid_value", ["3 components"]),
+        ({"cmd": "set_force", "value": True}, "invalid_value", ["value = True"]),
+        ({"cmd": "set_force"}, "bad_request", ["exactly one"]),
+        ({"cmd": "set_force", "value": 1, "profile": 1}, "bad_request", ["exactly one"]),
+        (
+            {"cmd": "set_force", "profile": {"kind": "ramp", "t0": 0, "v0": 5, "slope": 1}},
+            "invalid_value",
+            ["profile reaches"],
+        ),
+        ({"cmd": "set_force", "profile": {"kind": "sinus"}}, "invalid_value", ["profile.kind"]),
+        # Attacks that were accepted: a stiffness far above the sampling (the reference then jumped
+        # 38 mm in one cycle), a damping no sampled analysis describes, and force profiles that
+        # sampling every 10 ms found harmless (a 100 Hz sinusoid is 5 N at every sample).
+        (
+            {"cmd": "set_gains", "axis": "z", "k": 1e12},
+            "invalid_value",
+            ["k[2] = 1e+12", "k <= m/T^2", "T = 1 ms"],
+        ),
+        ({"cmd": "set_gains", "axis": "z", "k": 1e10}, "invalid_value", ["k[2] = 1e+10"]),
+        ({"cmd": "set_gains", "axis": "z", "k": 1e20}, "invalid_value", ["k[2] = 1e+20"]),
+        (
+            {"cmd": "set_gains", "axis": "z", "b": 1e9},
+            "invalid_value",
+            ["b[2] = 1e+09", "b <= 10 m/T"],
+        ),
+        (
+            {
+                "cmd": "set_force",
+                "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 100, "frequency_hz": 100},
+            },
+            "invalid_value",
+            ["reaches |fd| = 105", "force_limit[2]"],
+        ),
+        (
+            {
+                "cmd": "set_force",
+                "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 400, "frequency_hz": 100},
+            },
+            "invalid_value",
+            ["reaches |fd| = 405"],
+        ),
+        (
+            {
+                "cmd": "set_force",
+                "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 40, "frequency_hz": 100},
+            },
+            "invalid_value",
+            ["100 Hz component", "faster than the loop can follow", "bandwidth"],
+        ),
+        (
+            {
+                "cmd": "set_force",
+                "profile": {
+                    "kind": "piecewise",
+                    "pieces": [
+                        {"start": 0, "profile": 5},
+                        {
+                            "start": 2,
+                            "profile": {
+                                "kind": "sinusoid",
+                                "offset": 5,
+                                "amplitude": 60,
+                                "frequency_hz": 50,
+                            },
+                        },
+                        {"start": 2.02, "profile": 5},
+                    ],
+                },
+            },
+            "invalid_value",
+            ["reaches |fd| = 65"],
+        ),
+        ({"cmd": "statuss"}, "unknown_command", ["did you mean 'status'"]),
+        ({"cmd": "start", "now": True}, "bad_request", ["'now'"]),
+        ({"nocmd": 1}, "bad_request", ["cmd is missing"]),
+        ([1, 2], "bad_request", ["JSON object"]),
+    ],
+)
 def test_bad_requests_are_refused_and_change_nothing(
-        shared: Running, msg: Any, code: str, words: list[str]) -> None:
+    shared: Running, msg: Any, code: str, words: list[str]
+) -> None:
     live = shared
-    before = (len(live.fake.commands_seen) - len(sent(live, engine.Heartbeat)),
-              live.sup.current_config(), live.sup._commanded_fd, live.sup._profile)
+    before = (
+        len(live.fake.commands_seen) - len(sent(live, engine.Heartbeat)),
+        live.sup.current_config(),
+        live.sup._commanded_fd,
+        live.sup._profile,
+    )
     r = ask(live, msg)
     assert r["ok"] is False and r["error"]["code"] == code, r
     for w in words:
         assert w in r["error"]["message"], r
-    after = (len(live.fake.commands_seen) - len(sent(live, engine.Heartbeat)),
-             live.sup.current_config(), live.sup._commanded_fd, live.sup._profile)
+    after = (
+        len(live.fake.commands_seen) - len(sent(live, engine.Heartbeat)),
+        live.sup.current_config(),
+        live.sup._commanded_fd,
+        live.sup._profile,
+    )
     assert after == before, "nothing reached the engine"
 
 
 def test_malformed_lines_get_replies_and_the_connection_goes_on(live: Running) -> None:
-    replies = raw_exchange(live.socket, b'{"cmd": "status"\n\n[]\n{"cmd": "status", "id": "a"}\n'
-                                        b'\xff\xfe\n')
+    replies = raw_exchange(
+        live.socket, b'{"cmd": "status"\n\n[]\n{"cmd": "status", "id": "a"}\n\xff\xfe\n'
+    )
     assert [r["ok"] for r in replies] == [False, False, True, False]
     assert replies[0]["error"]["code"] == "bad_json"
     assert replies[2]["id"] == "a"
@@ -211,10 +270,14 @@ def test_pause_start_and_stop(live: Running) -> None:
     assert st["mode"] == "paused" and st["phase_name"] in ("hold", "move"), st
     assert st["phase_elapsed"] >= 0 and 0 <= st["phase_progress"] <= 1, st
     assert ask(live, {"cmd": "start"})["ok"]
-    wait_for(lambda: ask(live, {"cmd": "status"})["status"]["mode"] == "running", 10,
-             "running again")
-    wait_for(lambda: bool(sent(live, engine.Start)) and bool(sent(live, engine.Pause)), 10,
-             "Pause and Start")
+    wait_for(
+        lambda: ask(live, {"cmd": "status"})["status"]["mode"] == "running", 10, "running again"
+    )
+    wait_for(
+        lambda: bool(sent(live, engine.Start)) and bool(sent(live, engine.Pause)),
+        10,
+        "Pause and Start",
+    )
     assert ask(live, {"cmd": "stop"})["ok"]
     live.thread.join(timeout=60)
     assert live.result == [Exit.STOPPED]
@@ -299,16 +362,24 @@ class _Recorder:
 def _requests() -> Any:
     import hypothesis.strategies as st
 
-    scalars = (st.none() | st.booleans() | st.integers()
-               | st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=8))
-    values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=7)
-                          | st.dictionaries(st.text(max_size=6), inner, max_size=5),
-                          max_leaves=12)
-    fields = st.sampled_from(["value", "profile", "axis", "m", "b", "k", "ki", "u_max", "id",
-                              "x"])
-    return st.tuples(st.sampled_from([*api.COMMANDS, "nope"]),
-                     st.dictionaries(fields, values, max_size=4)).map(
-        lambda t: {**t[1], "cmd": t[0]})
+    scalars = (
+        st.none()
+        | st.booleans()
+        | st.integers()
+        | st.floats(allow_nan=False, allow_infinity=False)
+        | st.text(max_size=8)
+    )
+    values = st.recursive(
+        scalars,
+        lambda inner: (
+            st.lists(inner, max_size=7) | st.dictionaries(st.text(max_size=6), inner, max_size=5)
+        ),
+        max_leaves=12,
+    )
+    fields = st.sampled_from(["value", "profile", "axis", "m", "b", "k", "ki", "u_max", "id", "x"])
+    return st.tuples(
+        st.sampled_from([*api.COMMANDS, "nope"]), st.dictionaries(fields, values, max_size=4)
+    ).map(lambda t: {**t[1], "cmd": t[0]})
 
 
 def test_dispatch_never_raises_and_refusals_touch_nothing() -> None:

@@ -59,46 +59,81 @@ CASES: list[tuple[str | bytes, str, list[str]]] = [
     ('{"cmd": "x' + "y" * 5000 + '"}', "unknown_command", ["cmd = ", "characters"]),
     ('{"cmd": "status", "id": NaN}', "invalid_value", ["id = NaN", "finite"]),
     ('{"cmd": "status", "id": Infinity}', "invalid_value", ["id = Infinity"]),
-    ('{"cmd": "status", "id": ' + "[" * 40 + "1" + "]" * 40 + "}", "bad_request",
-     ["32 levels"]),
+    ('{"cmd": "status", "id": ' + "[" * 40 + "1" + "]" * 40 + "}", "bad_request", ["32 levels"]),
     (_deep(50), "bad_request", ["32 levels"]),
     (_deep(400), "bad_request", ["32 levels"]),
     (_deep(1000), "bad_request", ["32 levels"]),
     (_deep(30000), "bad_request", ["32 levels"]),
     ('{"a":' * 5000 + "1" + "}" * 5000, "bad_request", ["32 levels"]),
-    (json.dumps({"cmd": "set_force", "profile": _deep_profile(250)}), "bad_request",
-     ["32 levels"]),
-    ('{"cmd": "set_force", "value": ' + "9" * 400 + "}", "invalid_value",
-     ["value = 9999", "400 characters", "±1.8e308"]),
+    (json.dumps({"cmd": "set_force", "profile": _deep_profile(250)}), "bad_request", ["32 levels"]),
+    (
+        '{"cmd": "set_force", "value": ' + "9" * 400 + "}",
+        "invalid_value",
+        ["value = 9999", "400 characters", "±1.8e308"],
+    ),
     ('{"cmd": "set_force", "value": -' + "9" * 400 + "}", "invalid_value", ["value = -999"]),
     ('{"cmd": "set_force", "value": 1e400}', "invalid_value", ["value = 1e400", "finite"]),
     ('{"cmd": "set_force", "value": NaN}', "invalid_value", ["value = NaN"]),
     ('{"cmd": "set_force", "value": -Infinity}', "invalid_value", ["value = -Infinity"]),
-    ('{"cmd": "set_force", "value": [0, 0, NaN, 0, 0, 0]}', "invalid_value",
-     ["value[2] = NaN"]),
-    ('{"cmd": "set_force", "value": 1e308}', "invalid_value", ["value = 1e+308",
-                                                               "force_limit[2]"]),
+    ('{"cmd": "set_force", "value": [0, 0, NaN, 0, 0, 0]}', "invalid_value", ["value[2] = NaN"]),
+    ('{"cmd": "set_force", "value": 1e308}', "invalid_value", ["value = 1e+308", "force_limit[2]"]),
     ('{"cmd": "set_force", "value": "6"}', "invalid_value", ["value = '6'", "a number"]),
-    ('{"cmd": "set_force", "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 1e400, '
-     '"frequency_hz": 1}}', "invalid_value", ["profile.amplitude = 1e400"]),
-    ('{"cmd": "set_force", "profile": {"kind": "piecewise", "pieces": [{"start": 0, '
-     '"profile": NaN}]}}', "invalid_value", ["profile.pieces[0].profile = NaN"]),
-    ('{"cmd": "set_force", "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 1, '
-     '"frequency_hz": 1e308}}', "invalid_value", ["profile"]),
-    ('{"cmd": "set_force", "profile": {"kind": "quintic", "t0": 0, "t1": 1e308, "v0": 0, '
-     '"v1": 1e308}}', "invalid_value", ["profile"]),
-    ('{"cmd": "set_force", "value": 1, "' + "k" * 3000 + '": 1}', "bad_request",
-     ["unknown field", "characters"]),
-    ('{"cmd": "set_force", "value": 1, "axis": "' + "z" * 3000 + '"}', "invalid_value",
-     ["axis = 'zzz", "characters"]),
-    *[(json.dumps({"cmd": "set_gains", "axis": "z", name: 1e308}), "invalid_value",
-       [f"{name}[2] = 1e+308" if name != "u_max" else "u_max"]) for name in
-      ("m", "b", "k", "ki")],
-    *[('{"cmd": "set_gains", "axis": "z", "' + name + '": ' + bad + "}", "invalid_value",
-       [f"{name} = {bad}"]) for name in ("m", "b", "k", "ki", "u_max")
-      for bad in ("NaN", "Infinity", "1e400")],
-    ('{"cmd": "set_gains", "axis": "z", "ki": ' + "1" * 400 + "}", "invalid_value",
-     ["ki = 1111", "400 characters"]),
+    (
+        '{"cmd": "set_force", "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 1e400, '
+        '"frequency_hz": 1}}',
+        "invalid_value",
+        ["profile.amplitude = 1e400"],
+    ),
+    (
+        '{"cmd": "set_force", "profile": {"kind": "piecewise", "pieces": [{"start": 0, '
+        '"profile": NaN}]}}',
+        "invalid_value",
+        ["profile.pieces[0].profile = NaN"],
+    ),
+    (
+        '{"cmd": "set_force", "profile": {"kind": "sinusoid", "offset": 5, "amplitude": 1, '
+        '"frequency_hz": 1e308}}',
+        "invalid_value",
+        ["profile"],
+    ),
+    (
+        '{"cmd": "set_force", "profile": {"kind": "quintic", "t0": 0, "t1": 1e308, "v0": 0, '
+        '"v1": 1e308}}',
+        "invalid_value",
+        ["profile"],
+    ),
+    (
+        '{"cmd": "set_force", "value": 1, "' + "k" * 3000 + '": 1}',
+        "bad_request",
+        ["unknown field", "characters"],
+    ),
+    (
+        '{"cmd": "set_force", "value": 1, "axis": "' + "z" * 3000 + '"}',
+        "invalid_value",
+        ["axis = 'zzz", "characters"],
+    ),
+    *[
+        (
+            json.dumps({"cmd": "set_gains", "axis": "z", name: 1e308}),
+            "invalid_value",
+            [f"{name}[2] = 1e+308" if name != "u_max" else "u_max"],
+        )
+        for name in ("m", "b", "k", "ki")
+    ],
+    *[
+        (
+            '{"cmd": "set_gains", "axis": "z", "' + name + '": ' + bad + "}",
+            "invalid_value",
+            [f"{name} = {bad}"],
+        )
+        for name in ("m", "b", "k", "ki", "u_max")
+        for bad in ("NaN", "Infinity", "1e400")
+    ],
+    (
+        '{"cmd": "set_gains", "axis": "z", "ki": ' + "1" * 400 + "}",
+        "invalid_value",
+        ["ki = 1111", "400 characters"],
+    ),
     ('{"cmd": "set_gains", "axis": "z", "b": -1e-300}', "invalid_value", ["b[2]"]),
     ('{"cmd": "set_gains", "axis": "z", "u_max": "-inf"}', "invalid_value", ["u_max"]),
     ('{"cmd": "set_gains", "axis": "z", "m": true}', "invalid_value", ["m = True"]),
@@ -160,8 +195,10 @@ class _Prober:
         self.busy = 0
         self.failures: list[str] = []
         self._stop = threading.Event()
-        self._threads = [threading.Thread(target=self._keep, daemon=True),
-                         threading.Thread(target=self._fresh, daemon=True)]
+        self._threads = [
+            threading.Thread(target=self._keep, daemon=True),
+            threading.Thread(target=self._fresh, daemon=True),
+        ]
 
     def __enter__(self) -> _Prober:
         for t in self._threads:
@@ -215,11 +252,28 @@ def daemon(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Any,
     assert text != config.DEFAULT_TOML
     cfg, summary, sock = tmp / "long.toml", tmp / "s.json", str(tmp / "api.sock")
     cfg.write_text(text)
-    proc = subprocess.Popen([sys.executable, "-m", "iaac", "run", "--config", str(cfg),
-                             "--summary", str(summary), "--telemetry", "", "--socket", sock],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "COLUMNS": "120"})
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--config",
+            str(cfg),
+            "--summary",
+            str(summary),
+            "--telemetry",
+            "",
+            "--socket",
+            sock,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "COLUMNS": "120"},
+    )
     try:
+
         def in_hold() -> bool:
             if proc.poll() is not None:
                 raise AssertionError(f"iaac run ended: {proc.communicate()}")
@@ -227,6 +281,7 @@ def daemon(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Any,
                 return (api.request(sock, {"cmd": "status"})["status"].get("phase") or 0) >= 1
             except OSError:
                 return False
+
         wait_for(in_hold, 60, "the hold phase")
         yield sock, proc, summary
     finally:
@@ -259,15 +314,20 @@ def test_a_hostile_client_gets_a_reason_for_everything(daemon: tuple[str, Any, P
             assert "\n" not in msg and len(msg) < 600, msg
         # The same cases pipelined on one connection: one reply each, in order.
         with _connect(sock) as s:
-            s.sendall(b"".join((c[0] if isinstance(c[0], bytes) else c[0].encode()) + b"\n"
-                               for c in CASES))
+            s.sendall(
+                b"".join(
+                    (c[0] if isinstance(c[0], bytes) else c[0].encode()) + b"\n" for c in CASES
+                )
+            )
             replies = _read_lines(s, len(CASES))
             requests += len(CASES)
         assert [r["error"]["code"] for r in replies] == [c[1] for c in CASES]
         # A 10 MB line: refused naming the limit; the connection goes on after it.
         with _connect(sock, timeout=30) as s:
-            s.sendall(b'{"cmd": "status", "pad": "' + b"x" * 10_000_000 + b'"}\n'
-                      b'{"cmd": "status", "id": 2}\n')
+            s.sendall(
+                b'{"cmd": "status", "pad": "' + b"x" * 10_000_000 + b'"}\n'
+                b'{"cmd": "status", "id": 2}\n'
+            )
             big, after = _read_lines(s, 2)
             requests += 2
         assert big["error"]["code"] == "bad_request" and "65536 bytes" in big["error"]["message"]
@@ -330,12 +390,14 @@ def test_a_hostile_client_gets_a_reason_for_everything(daemon: tuple[str, Any, P
     assert final["ok"] and final["status"]["mode"] == "running", final
     assert not probe.failures, probe.failures[:5]
     kept, fresh = probe.kept, probe.fresh
-    print(f"\nattack: {requests} requests in {elapsed:.1f} s ({probe.busy} one-connection "
-          "polls refused busy while every connection was taken); status over a kept connection: "
-          f"{len(kept)} polls, median {statistics.median(kept) * 1e3:.2f} ms, p99 "
-          f"{_p99(kept) * 1e3:.2f} ms, max {max(kept) * 1e3:.2f} ms; one connection each: "
-          f"{len(fresh)} polls, median {statistics.median(fresh) * 1e3:.2f} ms, p99 "
-          f"{_p99(fresh) * 1e3:.2f} ms, max {max(fresh) * 1e3:.2f} ms")
+    print(
+        f"\nattack: {requests} requests in {elapsed:.1f} s ({probe.busy} one-connection "
+        "polls refused busy while every connection was taken); status over a kept connection: "
+        f"{len(kept)} polls, median {statistics.median(kept) * 1e3:.2f} ms, p99 "
+        f"{_p99(kept) * 1e3:.2f} ms, max {max(kept) * 1e3:.2f} ms; one connection each: "
+        f"{len(fresh)} polls, median {statistics.median(fresh) * 1e3:.2f} ms, p99 "
+        f"{_p99(fresh) * 1e3:.2f} ms, max {max(fresh) * 1e3:.2f} ms"
+    )
     assert elapsed < 60, elapsed
     assert _p99(kept) < STATUS_P99 and _p99(fresh) < STATUS_P99, (_p99(kept), _p99(fresh))
     assert api.request(sock, {"cmd": "shutdown"})["ok"]
@@ -348,32 +410,38 @@ def test_a_hostile_client_gets_a_reason_for_everything(daemon: tuple[str, Any, P
 
 # ---- the same bounds without a daemon: the client's arguments, the server's own limits -------
 
-@pytest.mark.parametrize(("args", "words"), [
-    (["set-force", "nan"], ["value = 'nan'", "finite"]),
-    (["set-force", "inf"], ["value = 'inf'"]),
-    (["set-force", "1e400"], ["value = '1e400'"]),
-    (["set-force", "six"], ["value = 'six'", "not a number"]),
-    (["set-force", "0", "0", "nan", "0", "0", "0"], ["value[2] = 'nan'"]),
-    (["set-gains", "--axis", "z", "--ki", "nan"], ["--ki = 'nan'"]),
-    (["set-gains", "--axis", "z", "--b", "1e400"], ["--b = '1e400'"]),
-    (["set-gains", "--axis", "z", "--u-max", "1e400"], ["--u-max = '1e400'", "inf for none"]),
-    (["set-gains", "--axis", "z", "--u-max", "nan"], ["--u-max = 'nan'"]),
-    (["raw", '{"cmd": "status", "id": NaN}'], ["id = NaN"]),
-    (["raw", '{"cmd": "set_force", "value": 1e400}'], ["value = 1e400"]),
-    (["raw", "[" * 5000 + "]" * 5000], ["raw nests", "32 levels"]),
-    (["raw", '{"cmd": "status", "pad": "' + "x" * 70000 + '"}'], ["raw is 70", "65536 bytes"]),
-    (["raw", "nope"], ["raw is not JSON"]),
-    (["raw", "[1]"], ["raw = '[1]' is not a JSON object"]),
-    (["set-force", "--profile", json.dumps(_deep_profile(250))], ["--profile nests"]),
-    (["set-force", "--profile", '{"kind": "constant", "value": NaN}'],
-     ["--profile", "value = NaN"]),
-    (["--timeout", "nan", "status"], ["--timeout = 'nan'"]),
-    (["--timeout", "0", "status"], ["--timeout = 0", "(0, 3600]"]),
-    (["--timeout", "1e400", "status"], ["--timeout = '1e400'"]),
-])
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["set-force", "nan"], ["value = 'nan'", "finite"]),
+        (["set-force", "inf"], ["value = 'inf'"]),
+        (["set-force", "1e400"], ["value = '1e400'"]),
+        (["set-force", "six"], ["value = 'six'", "not a number"]),
+        (["set-force", "0", "0", "nan", "0", "0", "0"], ["value[2] = 'nan'"]),
+        (["set-gains", "--axis", "z", "--ki", "nan"], ["--ki = 'nan'"]),
+        (["set-gains", "--axis", "z", "--b", "1e400"], ["--b = '1e400'"]),
+        (["set-gains", "--axis", "z", "--u-max", "1e400"], ["--u-max = '1e400'", "inf for none"]),
+        (["set-gains", "--axis", "z", "--u-max", "nan"], ["--u-max = 'nan'"]),
+        (["raw", '{"cmd": "status", "id": NaN}'], ["id = NaN"]),
+        (["raw", '{"cmd": "set_force", "value": 1e400}'], ["value = 1e400"]),
+        (["raw", "[" * 5000 + "]" * 5000], ["raw nests", "32 levels"]),
+        (["raw", '{"cmd": "status", "pad": "' + "x" * 70000 + '"}'], ["raw is 70", "65536 bytes"]),
+        (["raw", "nope"], ["raw is not JSON"]),
+        (["raw", "[1]"], ["raw = '[1]' is not a JSON object"]),
+        (["set-force", "--profile", json.dumps(_deep_profile(250))], ["--profile nests"]),
+        (
+            ["set-force", "--profile", '{"kind": "constant", "value": NaN}'],
+            ["--profile", "value = NaN"],
+        ),
+        (["--timeout", "nan", "status"], ["--timeout = 'nan'"]),
+        (["--timeout", "0", "status"], ["--timeout = 0", "(0, 3600]"]),
+        (["--timeout", "1e400", "status"], ["--timeout = '1e400'"]),
+    ],
+)
 def test_ctl_refuses_a_bad_argument_in_one_line(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str],
-        words: list[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], words: list[str]
+) -> None:
     from iaac.cli import main
 
     status = main(["ctl", "--socket", str(tmp_path / "none.sock"), *args])
@@ -387,7 +455,8 @@ def test_ctl_refuses_a_bad_argument_in_one_line(
 
 
 def test_ctl_refuses_a_socket_path_the_system_cannot_take(
-        capsys: pytest.CaptureFixture[str]) -> None:
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     from iaac.cli import main
 
     assert main(["ctl", "--socket", "/tmp/a\0b", "status"]) == Exit.USAGE
@@ -422,8 +491,7 @@ def test_connections_beyond_the_limit_are_refused_with_a_reason(tmp_path: Path) 
 
 
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="needs two CPUs")
-def test_the_api_thread_runs_off_the_cycles_cpus_and_below_its_priority(
-        tmp_path: Path) -> None:
+def test_the_api_thread_runs_off_the_cycles_cpus_and_below_its_priority(tmp_path: Path) -> None:
     cpus = sorted(os.sched_getaffinity(0))
     reserved = cpus[-1:]
     # Were this thread real-time (a daemon started under chrt), the server's would inherit it.
@@ -433,8 +501,11 @@ def test_the_api_thread_runs_off_the_cycles_cpus_and_below_its_priority(
     except PermissionError:
         fifo = False
     try:
-        server = api.ControlServer(str(tmp_path / "s.sock"), _Target(),  # type: ignore[arg-type]
-                                   avoid_cpus=reserved)
+        server = api.ControlServer(
+            str(tmp_path / "s.sock"),
+            _Target(),  # type: ignore[arg-type]
+            avoid_cpus=reserved,
+        )
     finally:
         if fifo:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))

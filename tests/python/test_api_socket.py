@@ -43,6 +43,7 @@ UID = os.geteuid()
 
 # ---- helpers -------------------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def other_user() -> tuple[int, int]:
     """(uid, gid) of an unprivileged user other than this one, created if need be (and kept: a
@@ -55,9 +56,20 @@ def other_user() -> tuple[int, int]:
         useradd = shutil.which("useradd")
         if useradd is None:
             unavailable("useradd is not installed")
-        r = subprocess.run([useradd, "--system", "--user-group", "--no-create-home",
-                            "--shell", "/usr/sbin/nologin", PEER_USER],
-                           check=False, capture_output=True, text=True)
+        r = subprocess.run(
+            [
+                useradd,
+                "--system",
+                "--user-group",
+                "--no-create-home",
+                "--shell",
+                "/usr/sbin/nologin",
+                PEER_USER,
+            ],
+            check=False,
+            capture_output=True,
+            text=True,
+        )
         try:
             pw = pwd.getpwnam(PEER_USER)
         except KeyError:
@@ -88,9 +100,13 @@ def owned_dir(path: Path, uid: int, gid: int, mode: int = 0o700) -> Path:
 @contextmanager
 def squatter(user: tuple[int, int], log: Path, *paths: Path) -> Iterator[None]:
     """The other user serving on ``paths`` as a fake daemon, recording in ``log`` what it gets."""
-    proc = subprocess.Popen([sys.executable, PEER, "--as", f"{user[0]}:{user[1]}", "squat", str(log),
-                             *map(str, paths)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, cwd=log.parent)
+    proc = subprocess.Popen(
+        [sys.executable, PEER, "--as", f"{user[0]}:{user[1]}", "squat", str(log), *map(str, paths)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=log.parent,
+    )
     try:
         assert proc.stdout is not None
         if proc.stdout.readline().strip() != "ready":
@@ -103,10 +119,18 @@ def squatter(user: tuple[int, int], log: Path, *paths: Path) -> Iterator[None]:
         proc.communicate()
 
 
-def iaac(*args: str, env: dict[str, str] | None = None, cwd: Path | None = None,
-         timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "iaac", *args], env=env, cwd=cwd, check=False,
-                          capture_output=True, text=True, timeout=timeout)
+def iaac(
+    *args: str, env: dict[str, str] | None = None, cwd: Path | None = None, timeout: float = 120
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "iaac", *args],
+        env=env,
+        cwd=cwd,
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def one_line(err: str) -> str:
@@ -117,8 +141,9 @@ def one_line(err: str) -> str:
 
 
 def clean_env(**extra: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("IAAC_SOCKET", "XDG_RUNTIME_DIR", "TMPDIR")}
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("IAAC_SOCKET", "XDG_RUNTIME_DIR", "TMPDIR")
+    }
     env.update(extra)
     return env
 
@@ -127,8 +152,9 @@ def long_config() -> config.Config:
     """The paper's task with a ten-minute hold: the run outlasts any test."""
     cfg = paper_config("realtime")
     approach = cfg.task.phases[0].to_dict()
-    return cfg.with_changes({"task": {"phases": [approach, {"kind": "hold", "duration": 600.0,
-                                                            "fd": 5.0}]}})
+    return cfg.with_changes(
+        {"task": {"phases": [approach, {"kind": "hold", "duration": 600.0, "fd": 5.0}]}}
+    )
 
 
 # ---- the default path --------------------------------------------------------------------------
@@ -157,8 +183,9 @@ def test_the_default_directory_is_created_private_even_under_a_wide_umask(no_env
     assert default_socket_path(create=True) == default_socket_path() == str(d / "iaac.sock")
 
 
-@pytest.mark.parametrize("kind", ["mode 0755", "mode 0711", "a symbolic link", "a file",
-                                  "another owner"])
+@pytest.mark.parametrize(
+    "kind", ["mode 0755", "mode 0711", "a symbolic link", "a file", "another owner"]
+)
 def test_an_unsafe_default_directory_is_refused(no_env: Path, kind: str) -> None:
     d = no_env / f"iaac-{UID}"
     if kind.startswith("mode"):
@@ -186,8 +213,9 @@ def test_an_unsafe_default_directory_is_refused(no_env: Path, kind: str) -> None
         assert "owned by uid 54321 with mode 0700" in message
 
 
-def test_xdg_runtime_dir_only_when_it_is_private(no_env: Path,
-                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+def test_xdg_runtime_dir_only_when_it_is_private(
+    no_env: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     fallback = str(no_env / f"iaac-{UID}" / "iaac.sock")
     xdg = no_env / "run-user"
     monkeypatch.setenv("XDG_RUNTIME_DIR", str(xdg))
@@ -212,7 +240,8 @@ def test_xdg_runtime_dir_only_when_it_is_private(no_env: Path,
 
 
 def test_a_squatted_default_socket_is_refused_by_ctl_and_run(
-        other_user: tuple[int, int], shared: Path, tmp_path: Path) -> None:
+    other_user: tuple[int, int], shared: Path, tmp_path: Path
+) -> None:
     """The other user holds both places root's default path could be: a runtime directory of its
     own that root's environment names (as sudo leaves it), and ``$TMPDIR/iaac-0`` made first.
     Root's ``iaac ctl`` sends nothing; root's ``iaac run`` refuses before its engine starts."""
@@ -235,8 +264,19 @@ def test_a_squatted_default_socket_is_refused_by_ctl_and_run(
 
         tele, summary = tmp_path / "run.mcap", tmp_path / "summary.json"
         started = time.monotonic()
-        r = iaac("run", "--clock", "virtual", "--duration", "1", "--telemetry", str(tele),
-                 "--summary", str(summary), env=env, cwd=tmp_path)
+        r = iaac(
+            "run",
+            "--clock",
+            "virtual",
+            "--duration",
+            "1",
+            "--telemetry",
+            str(tele),
+            "--summary",
+            str(summary),
+            env=env,
+            cwd=tmp_path,
+        )
         assert r.returncode == Exit.USAGE, r
         assert one_line(r.stderr).startswith(f"iaac run: {fallback} is a directory owned by")
         assert not tele.exists() and not summary.exists(), "nothing was opened nor started"
@@ -245,7 +285,8 @@ def test_a_squatted_default_socket_is_refused_by_ctl_and_run(
 
 
 def test_the_client_checks_who_serves_on_the_socket(
-        other_user: tuple[int, int], shared: Path) -> None:
+    other_user: tuple[int, int], shared: Path
+) -> None:
     """A socket file that looks right (root's) with another user listening behind it: the
     client's SO_PEERCRED check refuses before sending anything."""
     uid, gid = other_user
@@ -266,8 +307,14 @@ def test_a_peer_of_another_uid_is_forbidden(other_user: tuple[int, int], shared:
         # Reachable by anyone, so that only the credential check stands in the way.
         d.chmod(0o755)
         os.chmod(r.socket, 0o666)
-        p = subprocess.run([sys.executable, PEER, "--as", f"{other_user[0]}:{other_user[1]}", "ask", r.socket],
-                           check=False, capture_output=True, text=True, timeout=60, cwd=shared)
+        p = subprocess.run(
+            [sys.executable, PEER, "--as", f"{other_user[0]}:{other_user[1]}", "ask", r.socket],
+            check=False,
+            capture_output=True,
+            text=True,
+            timeout=60,
+            cwd=shared,
+        )
         assert p.returncode == 0, p
         reply = json.loads(p.stdout)
         assert reply["ok"] is False and reply["error"]["code"] == "forbidden", reply
@@ -277,14 +324,19 @@ def test_a_peer_of_another_uid_is_forbidden(other_user: tuple[int, int], shared:
 
 
 def _options(tmp_path: Path, socket_path: str | None) -> supervisor.RunOptions:
-    return supervisor.RunOptions(telemetry=str(tmp_path / "second.mcap"),
-                                 summary=str(tmp_path / "second.json"), socket=socket_path,
-                                 live=False, signals=False)
+    return supervisor.RunOptions(
+        telemetry=str(tmp_path / "second.mcap"),
+        summary=str(tmp_path / "second.json"),
+        socket=socket_path,
+        live=False,
+        signals=False,
+    )
 
 
 @pytest.mark.parametrize("taken", ["a live daemon", "a file", "an unsafe directory"])
 def test_a_taken_socket_path_stops_the_run_before_the_engine_starts(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, taken: str) -> None:
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, taken: str
+) -> None:
     cfg = paper_config("virtual")
     second = FakeEngine(cfg)
     console = Console(record=True, width=120)
@@ -319,26 +371,43 @@ def test_a_taken_socket_path_stops_the_run_before_the_engine_starts(
     assert not (tmp_path / "second.mcap").exists() and not (tmp_path / "second.json").exists()
 
 
-def test_iaac_run_on_a_live_daemons_socket_exits_2_before_the_bus_comes_up(
-        tmp_path: Path) -> None:
+def test_iaac_run_on_a_live_daemons_socket_exits_2_before_the_bus_comes_up(tmp_path: Path) -> None:
     d = tmp_path / "first"
     d.mkdir()
     with running(d, long_config()) as first:
         tele, summary = tmp_path / "second.mcap", tmp_path / "second.json"
-        r = iaac("run", "--socket", first.socket, "--clock", "virtual", "--duration", "1",
-                 "--telemetry", str(tele), "--summary", str(summary), cwd=tmp_path)
+        r = iaac(
+            "run",
+            "--socket",
+            first.socket,
+            "--clock",
+            "virtual",
+            "--duration",
+            "1",
+            "--telemetry",
+            str(tele),
+            "--summary",
+            str(summary),
+            cwd=tmp_path,
+        )
         assert r.returncode == Exit.USAGE, r
         line = one_line(r.stderr)
-        assert line == (f"iaac run: another iaac daemon is serving on {first.socket}; allowed: "
-                        "a path nobody serves on (stop that daemon, or give another --socket)")
+        assert line == (
+            f"iaac run: another iaac daemon is serving on {first.socket}; allowed: "
+            "a path nobody serves on (stop that daemon, or give another --socket)"
+        )
         assert not tele.exists() and not summary.exists(), "its engine never started"
         assert api.request(first.socket, {"cmd": "status"})["ok"], "the first daemon goes on"
 
 
 def test_ctl_is_answered_while_40_clients_poll(tmp_path: Path) -> None:
     with running(tmp_path, long_config()) as r:
-        poller = subprocess.Popen([sys.executable, PEER, "poll", r.socket, "40"],
-                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        poller = subprocess.Popen(
+            [sys.executable, PEER, "poll", r.socket, "40"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         try:
             assert poller.stdout is not None and poller.stdout.readline().strip() == "ready"
 
@@ -372,8 +441,9 @@ def test_a_bound_server_answers_its_queue_once_it_serves(tmp_path: Path) -> None
     server = api.ControlServer(path, _Target(), serve=False)  # type: ignore[arg-type]
     try:
         replies: list[dict[str, object]] = []
-        early = threading.Thread(target=lambda: replies.append(
-            api.request(path, {"cmd": "status"}, timeout=30)))
+        early = threading.Thread(
+            target=lambda: replies.append(api.request(path, {"cmd": "status"}, timeout=30))
+        )
         early.start()
         wait_for(lambda: early.is_alive(), 5, "the early client")
         assert not replies

@@ -66,10 +66,14 @@ def test_cantools_decodes_any_valid_frame_exactly_as_the_codec(frame: int, body:
     assert data[7] == ref["Crc"]
 
 
-@given(base_id=st.integers(0, 0x7FE), frame=st.sampled_from((FORCE, TORQUE)),
-       body=st.binary(min_size=7, max_size=7))
-def test_the_dbc_for_another_base_id_decodes_its_frames_as_the_codec(base_id: int, frame: int,
-                                                                     body: bytes) -> None:
+@given(
+    base_id=st.integers(0, 0x7FE),
+    frame=st.sampled_from((FORCE, TORQUE)),
+    body=st.binary(min_size=7, max_size=7),
+)
+def test_the_dbc_for_another_base_id_decodes_its_frames_as_the_codec(
+    base_id: int, frame: int, body: bytes
+) -> None:
     layout = FrameLayout(base_id)
     db = cantools.database.load_string(dbc_text(base_id), "dbc")
     assert sorted(m.frame_id for m in db.messages) == list(layout.ids)
@@ -84,23 +88,31 @@ def test_the_dbc_for_another_base_id_decodes_its_frames_as_the_codec(base_id: in
 def test_the_dbc_text_for_the_default_is_the_shipped_layout_with_its_comments() -> None:
     db = cantools.database.load_string(dbc_text(), "dbc")
     for ours, shipped in zip(db.messages, DB.messages, strict=True):
-        assert (ours.frame_id, ours.name, ours.comment) == (shipped.frame_id, shipped.name,
-                                                            shipped.comment)
+        assert (ours.frame_id, ours.name, ours.comment) == (
+            shipped.frame_id,
+            shipped.name,
+            shipped.comment,
+        )
         assert [(g.name, g.start, g.length, g.scale, g.comment) for g in ours.signals] == [
-            (g.name, g.start, g.length, g.scale, g.comment) for g in shipped.signals]
+            (g.name, g.start, g.length, g.scale, g.comment) for g in shipped.signals
+        ]
     # The file's own comment (how the CRC is computed: DBC cannot say it otherwise) is kept.
-    shipped_comment = next(ln for ln in Path(dbc_path()).read_text().splitlines()
-                           if ln.startswith('CM_ "'))
+    shipped_comment = next(
+        ln for ln in Path(dbc_path()).read_text().splitlines() if ln.startswith('CM_ "')
+    )
     assert shipped_comment in dbc_text().splitlines()
 
 
 def test_iaac_config_prints_the_dbc_for_a_base_id_and_refuses_bad_ones(
-        capsys: pytest.CaptureFixture[str]) -> None:
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     assert main(["config", "--dbc", "--base-id", "0x1B0"]) == 0
     db = cantools.database.load_string(capsys.readouterr().out, "dbc")
     assert {m.name: m.frame_id for m in db.messages} == {"FT_FORCE": 0x1B0, "FT_TORQUE": 0x1B1}
-    for bad, part in (("0x7FF", "base_id = 2047 is out of range; allowed: an 11-bit identifier"),
-                      ("abc", "--base-id = 'abc' is not an integer; allowed: an 11-bit")):
+    for bad, part in (
+        ("0x7FF", "base_id = 2047 is out of range; allowed: an 11-bit identifier"),
+        ("abc", "--base-id = 'abc' is not an integer; allowed: an 11-bit"),
+    ):
         assert main(["config", "--dbc", "--base-id", bad]) == 2
         assert part in capsys.readouterr().err
     assert main(["config", "--default", "--base-id", "0x1B0"]) == 2
@@ -110,15 +122,19 @@ def test_iaac_config_prints_the_dbc_for_a_base_id_and_refuses_bad_ones(
 finite = st.floats(min_value=-700.0, max_value=700.0, allow_nan=False)
 
 
-@given(wrench=st.lists(finite, min_size=6, max_size=6), counter=st.integers(0, 15),
-       status=st.integers(0, 3))
-def test_an_encoded_sample_decodes_to_the_nearest_count(wrench: list[float], counter: int,
-                                                        status: int) -> None:
+@given(
+    wrench=st.lists(finite, min_size=6, max_size=6),
+    counter=st.integers(0, 15),
+    status=st.integers(0, 3),
+)
+def test_an_encoded_sample_decodes_to_the_nearest_count(
+    wrench: list[float], counter: int, status: int
+) -> None:
     frames = encode_sample(LAYOUT, wrench, counter, status)
     for frame, data in zip((FORCE, TORQUE), frames, strict=True):
         got = decode(LAYOUT, LAYOUT.ids[frame], data)
         res = LAYOUT.resolution(frame)
-        values = wrench[3 * frame: 3 * frame + 3]
+        values = wrench[3 * frame : 3 * frame + 3]
         clipped = any(abs(round(v / res)) > 32767 for v in values)
         assert got.counter == counter
         assert got.status == status | (STATUS_OVERRANGE if clipped else 0)
@@ -151,17 +167,22 @@ def test_a_frame_on_the_other_identifier_fails_its_crc() -> None:
     assert err.value.kind == "bad_crc"
 
 
-@pytest.mark.parametrize(("kwargs", "kind", "text"), [
-    ({"arbitration_id": 0x1A0, "data": b"\x00" * 7}, "wrong_length", "7 data bytes"),
-    ({"arbitration_id": 0x1A1, "data": b"\x00" * 9}, "wrong_length", "allowed: 8"),
-    ({"arbitration_id": 0x123, "data": b"\x00" * 8}, "unknown_id", "0x123"),
-    ({"arbitration_id": 0x1A0, "data": b"\x00" * 8, "is_extended_id": True}, "unknown_id",
-     "extended"),
-    ({"arbitration_id": 0x1A0, "data": b"", "is_remote_frame": True}, "not_data", "remote"),
-    ({"arbitration_id": 0, "data": b"", "is_error_frame": True}, "not_data", "error frame"),
-])
-def test_bad_frames_are_refused_by_kind_with_a_message(kwargs: dict, kind: str,
-                                                       text: str) -> None:
+@pytest.mark.parametrize(
+    ("kwargs", "kind", "text"),
+    [
+        ({"arbitration_id": 0x1A0, "data": b"\x00" * 7}, "wrong_length", "7 data bytes"),
+        ({"arbitration_id": 0x1A1, "data": b"\x00" * 9}, "wrong_length", "allowed: 8"),
+        ({"arbitration_id": 0x123, "data": b"\x00" * 8}, "unknown_id", "0x123"),
+        (
+            {"arbitration_id": 0x1A0, "data": b"\x00" * 8, "is_extended_id": True},
+            "unknown_id",
+            "extended",
+        ),
+        ({"arbitration_id": 0x1A0, "data": b"", "is_remote_frame": True}, "not_data", "remote"),
+        ({"arbitration_id": 0, "data": b"", "is_error_frame": True}, "not_data", "error frame"),
+    ],
+)
+def test_bad_frames_are_refused_by_kind_with_a_message(kwargs: dict, kind: str, text: str) -> None:
     with pytest.raises(FrameError) as err:
         decode(LAYOUT, **kwargs)
     assert err.value.kind == kind and text in str(err.value)

@@ -36,8 +36,10 @@ class Published(list):
 
 def frames(wrench, counter, status=0, t=None, base=LAYOUT) -> list[can.Message]:
     stamp = time.time() if t is None else t
-    return [can.Message(timestamp=stamp, arbitration_id=i, data=d, is_extended_id=False)
-            for i, d in zip(base.ids, encode_sample(base, wrench, counter, status), strict=True)]
+    return [
+        can.Message(timestamp=stamp, arbitration_id=i, data=d, is_extended_id=False)
+        for i, d in zip(base.ids, encode_sample(base, wrench, counter, status), strict=True)
+    ]
 
 
 def feed(reader: SensorReader, msgs) -> None:
@@ -118,15 +120,22 @@ def test_bad_frames_in_a_row_reset_on_a_good_sample() -> None:
     assert st.bad["bad_crc"] == 60 and not st.link_fault and st.samples == 20
 
 
-@pytest.mark.parametrize(("msgs", "kind"), [
-    ([can.Message(arbitration_id=0x1A0, data=b"\x00" * 7, is_extended_id=False)],
-     "wrong_length"),
-    ([can.Message(arbitration_id=0x555, data=b"\x00" * 8, is_extended_id=False)], "unknown_id"),
-    ([can.Message(arbitration_id=0x1A0, data=b"\x01" * 8, is_extended_id=False)], "bad_crc"),
-    ([can.Message(arbitration_id=0x1A0, is_remote_frame=True, is_extended_id=False)],
-     "not_data"),
-    ([can.Message(is_error_frame=True)], "not_data"),
-])
+@pytest.mark.parametrize(
+    ("msgs", "kind"),
+    [
+        (
+            [can.Message(arbitration_id=0x1A0, data=b"\x00" * 7, is_extended_id=False)],
+            "wrong_length",
+        ),
+        ([can.Message(arbitration_id=0x555, data=b"\x00" * 8, is_extended_id=False)], "unknown_id"),
+        ([can.Message(arbitration_id=0x1A0, data=b"\x01" * 8, is_extended_id=False)], "bad_crc"),
+        (
+            [can.Message(arbitration_id=0x1A0, is_remote_frame=True, is_extended_id=False)],
+            "not_data",
+        ),
+        ([can.Message(is_error_frame=True)], "not_data"),
+    ],
+)
 def test_each_kind_of_bad_frame_is_counted_and_persisting_trips(msgs, kind: str) -> None:
     out = Published()
     reader = SensorReader(out, max_bad_frames=2)
@@ -233,12 +242,15 @@ def test_before_the_world_exists_the_emulated_sensor_reads_zero(buses) -> None:
     assert out[0][0] == (0.0,) * 6
 
 
-@pytest.mark.parametrize(("kind", "count", "bad"), [
-    ("stale", 5, {"stale": 5}),
-    ("garble", 4, {"bad_crc": 4, "gap": 2}),  # two whole samples lost to their CRCs
-    ("drop", 1, {"unpaired": 1, "gap": 1}),  # the force frame gone: its torques unpaired
-    ("drop", 6, {"gap": 3}),
-])
+@pytest.mark.parametrize(
+    ("kind", "count", "bad"),
+    [
+        ("stale", 5, {"stale": 5}),
+        ("garble", 4, {"bad_crc": 4, "gap": 2}),  # two whole samples lost to their CRCs
+        ("drop", 1, {"unpaired": 1, "gap": 1}),  # the force frame gone: its torques unpaired
+        ("drop", 6, {"gap": 3}),
+    ],
+)
 def test_injected_faults_arrive_as_the_bad_frames_they_are(buses, kind, count, bad) -> None:
     tx, rx = buses
     out = Published()
@@ -277,12 +289,19 @@ def test_scripted_faults_fire_at_their_time_on_the_emulators_thread(buses) -> No
     out = Published()
     reader = SensorReader(out, max_bad_frames=1000)
     notifier = can.Notifier(rx, [reader], timeout=0.05)
-    emu = SensorEmulator(tx, world((0.0,) * 6), rate_hz=500.0,
-                         faults=[Fault("stale", 0.1, 20), Fault("garble", 0.2, 6)])
+    emu = SensorEmulator(
+        tx,
+        world((0.0,) * 6),
+        rate_hz=500.0,
+        faults=[Fault("stale", 0.1, 20), Fault("garble", 0.2, 6)],
+    )
     try:
         emu.start()
-        wait_for(lambda: reader.stats().bad["bad_crc"] == 6 and reader.stats().samples > 120,
-                 20, "both faults, then good samples again")
+        wait_for(
+            lambda: reader.stats().bad["bad_crc"] == 6 and reader.stats().samples > 120,
+            20,
+            "both faults, then good samples again",
+        )
     finally:
         emu.stop()
         notifier.stop()
@@ -293,9 +312,14 @@ def test_scripted_faults_fire_at_their_time_on_the_emulators_thread(buses) -> No
 def test_fault_specs_are_checked_by_part() -> None:
     assert parse_fault("garble@2.5:20") == Fault("garble", 2.5, 20)
     assert parse_fault("bus_off@3") == Fault("bus_off", 3.0, 1)
-    for text, part in (("garble", "KIND@AT"), ("garbel@1", "kind = 'garbel'"),
-                       ("drop@x", "AT = 'x'"), ("drop@1:y", "COUNT = 'y'"),
-                       ("drop@-1", "at = -1"), ("drop@1:0", "count = 0")):
+    for text, part in (
+        ("garble", "KIND@AT"),
+        ("garbel@1", "kind = 'garbel'"),
+        ("drop@x", "AT = 'x'"),
+        ("drop@1:y", "COUNT = 'y'"),
+        ("drop@-1", "at = -1"),
+        ("drop@1:0", "count = 0"),
+    ):
         with pytest.raises(ValueError, match=part.replace("(", r"\(")):
             parse_fault(text)
 
@@ -304,8 +328,9 @@ def test_fault_specs_are_checked_by_part() -> None:
 
 
 @pytest.mark.parametrize("suffix", [".asc", ".blf"])
-def test_the_log_replays_to_the_same_samples_and_bad_frames(tmp_path: Path, buses,
-                                                            suffix: str) -> None:
+def test_the_log_replays_to_the_same_samples_and_bad_frames(
+    tmp_path: Path, buses, suffix: str
+) -> None:
     tx, rx = buses
     path = tmp_path / f"traffic{suffix}"
     live = Published()
@@ -326,17 +351,33 @@ def test_the_log_replays_to_the_same_samples_and_bad_frames(tmp_path: Path, buse
     assert [p[0] for p in again] == [p[0] for p in live]
     assert [p[2] for p in again] == [p[2] for p in live]
     # python-can's own player reads it back, frame by frame.
-    r = subprocess.run([sys.executable, "-m", "can.player", "-i", "virtual", "-c", "replay",
-                        "--ignore-timestamps", "-vvv", str(path)],
-                       capture_output=True, text=True, timeout=120, check=False)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "can.player",
+            "-i",
+            "virtual",
+            "-c",
+            "replay",
+            "--ignore-timestamps",
+            "-vvv",
+            str(path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert r.returncode == 0, r.stderr
     shown = [ln for ln in r.stdout.splitlines() if "ID:" in ln]
     assert len(shown) == reader.stats().frames == 400  # stale samples are sent too
 
 
 @pytest.mark.parametrize("suffix", [".asc", ".blf"])
-def test_a_bus_whose_name_ends_in_a_large_number_is_logged_on_channel_1(tmp_path: Path,
-                                                                         suffix: str) -> None:
+def test_a_bus_whose_name_ends_in_a_large_number_is_logged_on_channel_1(
+    tmp_path: Path, suffix: str
+) -> None:
     # python-can numbers the channel from the name's trailing digits; BLF keeps 16 bits of it.
     path = tmp_path / f"traffic{suffix}"
     sent = frames((1.0, -2.0, 5.0, 0.1, 0.0, -0.2), 0, t=1000.0)
@@ -349,14 +390,16 @@ def test_a_bus_whose_name_ends_in_a_large_number_is_logged_on_channel_1(tmp_path
     with can.LogReader(str(path)) as back:
         got = list(back)
     assert [(m.arbitration_id, bytes(m.data)) for m in got] == [
-        (m.arbitration_id, bytes(m.data)) for m in sent]
+        (m.arbitration_id, bytes(m.data)) for m in sent
+    ]
     # ASC and BLF count channels from 1; python-can reads them back from 0.
     assert {m.channel for m in got} == {0}
 
 
 @pytest.mark.parametrize("suffix", [".asc", ".blf"])
-def test_a_log_on_a_full_disk_reports_it_and_the_reader_goes_on(tmp_path: Path,
-                                                                 suffix: str) -> None:
+def test_a_log_on_a_full_disk_reports_it_and_the_reader_goes_on(
+    tmp_path: Path, suffix: str
+) -> None:
     path = tmp_path / f"traffic{suffix}"
     path.symlink_to("/dev/full")  # every write: ENOSPC, once the writer's buffer fills
     reader = SensorReader(Published(), max_bad_frames=100)
@@ -375,7 +418,6 @@ def test_a_log_on_a_full_disk_reports_it_and_the_reader_goes_on(tmp_path: Path,
 def test_a_log_of_another_format_is_refused() -> None:
     with pytest.raises(ValueError, match=r"suffix '.txt'; allowed: .asc, .blf"):
         open_log("x.txt")
-
 
 
 def test_the_can_threads_priority_is_raised_where_allowed() -> None:

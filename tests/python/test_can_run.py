@@ -19,23 +19,44 @@ from iaac.run import config, telemetry
 
 ENV = {**os.environ, "COLUMNS": "120"}
 SENSOR_STATUS, SOURCE_STALE = 1 << 4, 1 << 9
-MOVE = ("line = { from = [0.0, 0.0, 0.0], to = [-0.1, 0.0, 0.0] }",
-        "line = { from = [0.0, 0.0, 0.0], to = [-0.02, 0.0, 0.0] }")
+MOVE = (
+    "line = { from = [0.0, 0.0, 0.0], to = [-0.1, 0.0, 0.0] }",
+    "line = { from = [0.0, 0.0, 0.0], to = [-0.02, 0.0, 0.0] }",
+)
 
 
 def toml(source: str, extra: str = "") -> str:
-    text = config.DEFAULT_TOML.replace(*MOVE).replace('source = "ethercat"',
-                                                      f'source = "{source}"')
+    text = config.DEFAULT_TOML.replace(*MOVE).replace('source = "ethercat"', f'source = "{source}"')
     return text + extra
 
 
-def iaac_run(tmp: Path, name: str, text: str, *argv: str,
-             timeout: float = 120) -> tuple[subprocess.CompletedProcess[str], Path, Path]:
+def iaac_run(
+    tmp: Path, name: str, text: str, *argv: str, timeout: float = 120
+) -> tuple[subprocess.CompletedProcess[str], Path, Path]:
     cfg, tele, summ = tmp / f"{name}.toml", tmp / f"{name}.mcap", tmp / f"{name}.json"
     cfg.write_text(text)
-    r = subprocess.run([sys.executable, "-m", "iaac", "run", "--config", str(cfg), "--telemetry",
-                        str(tele), "--summary", str(summ), "--socket", "", *argv],
-                       capture_output=True, text=True, timeout=timeout, env=ENV, check=False)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--config",
+            str(cfg),
+            "--telemetry",
+            str(tele),
+            "--summary",
+            str(summ),
+            "--socket",
+            "",
+            *argv,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENV,
+        check=False,
+    )
     return r, tele, summ
 
 
@@ -45,7 +66,8 @@ def move_error(summary: dict) -> dict:
 
 
 def test_the_default_task_on_the_can_source_tracks_5_n_as_well_as_on_ethercat(
-        tmp_path: Path) -> None:
+    tmp_path: Path,
+) -> None:
     r_e, _, s_e = iaac_run(tmp_path, "ethercat", toml("ethercat"))
     assert r_e.returncode == 0, r_e.stdout + r_e.stderr
     r_c, tele, s_c = iaac_run(tmp_path, "can", toml("can"))
@@ -90,8 +112,9 @@ def test_the_default_task_on_the_can_source_tracks_5_n_as_well_as_on_ethercat(
 def test_a_can_log_that_cannot_be_written_is_reported_and_the_run_goes_on(tmp_path: Path) -> None:
     full = tmp_path / "full.asc"
     full.symlink_to("/dev/full")  # ENOSPC on every write, once the writer's buffer fills
-    r, tele, summ = iaac_run(tmp_path, "full", toml("can").replace('log = "auto"',
-                                                                   f'log = "{full}"'))
+    r, tele, summ = iaac_run(
+        tmp_path, "full", toml("can").replace('log = "auto"', f'log = "{full}"')
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     fs = json.loads(summ.read_text())["force_sensor"]
     # The sensor kept arriving: the reader took every frame, only the log stopped.
@@ -105,13 +128,17 @@ def test_a_can_log_that_cannot_be_written_is_reported_and_the_run_goes_on(tmp_pa
     assert telemetry.load(tele).stop is not None  # the telemetry is whole
 
 
-@pytest.mark.parametrize(("fault", "bit", "kind", "message"), [
-    ("stale", SENSOR_STATUS, "stale", "force sensor reports an error (status 0x100)"),
-    ("garble", SENSOR_STATUS, "bad_crc", "force sensor reports an error (status 0x100)"),
-    ("drop", SOURCE_STALE, None, "second force source stale"),
-])
+@pytest.mark.parametrize(
+    ("fault", "bit", "kind", "message"),
+    [
+        ("stale", SENSOR_STATUS, "stale", "force sensor reports an error (status 0x100)"),
+        ("garble", SENSOR_STATUS, "bad_crc", "force sensor reports an error (status 0x100)"),
+        ("drop", SOURCE_STALE, None, "second force source stale"),
+    ],
+)
 def test_stale_missing_and_garbled_frames_stop_the_run_with_exit_3(
-        tmp_path: Path, fault: str, bit: int, kind: str | None, message: str) -> None:
+    tmp_path: Path, fault: str, bit: int, kind: str | None, message: str
+) -> None:
     # During the hold (the load toward 5 N): 200 samples stale, 200 frames lost, 20 garbled.
     count = 20 if fault == "garble" else 200
     extra = f'\n[[force_sensor.faults]]\nkind = "{fault}"\nat = 1.5\ncount = {count}\n'
@@ -144,8 +171,11 @@ def test_a_can_source_on_the_virtual_clock_is_refused_by_key(tmp_path: Path) -> 
 
 
 def test_a_can_bus_that_cannot_be_opened_stops_before_anything_moves(tmp_path: Path) -> None:
-    text = toml("can").replace('interface = "virtual"', 'interface = "socketcan"').replace(
-        'channel = "iaac-ft"', 'channel = "nocan0"')
+    text = (
+        toml("can")
+        .replace('interface = "virtual"', 'interface = "socketcan"')
+        .replace('channel = "iaac-ft"', 'channel = "nocan0"')
+    )
     r, tele, _ = iaac_run(tmp_path, "nobus", text)
     assert r.returncode == 3, r.stdout + r.stderr
     assert "force_sensor.interface = 'socketcan', channel = 'nocan0'" in r.stderr
@@ -154,17 +184,19 @@ def test_a_can_bus_that_cannot_be_opened_stops_before_anything_moves(tmp_path: P
     assert rec.stop["stop"]["kind"] == "error"
 
 
-@pytest.mark.parametrize(("replace", "key"), [
-    (('interface = "virtual"', 'interface = "socketcann"'), "force_sensor.interface"),
-    (("bitrate = 1000000", "bitrate = 250000"), "force_sensor.rate_hz"),
-    (('log = "auto"', 'log = "traffic.txt"'), "force_sensor.log"),
-    (("base_id = 0x1A0", "base_id = 0x7FF"), "force_sensor.base_id"),
-    (("max_age = 0.05", "max_age = 0.001"), "force_sensor.max_age"),
-])
+@pytest.mark.parametrize(
+    ("replace", "key"),
+    [
+        (('interface = "virtual"', 'interface = "socketcann"'), "force_sensor.interface"),
+        (("bitrate = 1000000", "bitrate = 250000"), "force_sensor.rate_hz"),
+        (('log = "auto"', 'log = "traffic.txt"'), "force_sensor.log"),
+        (("base_id = 0x1A0", "base_id = 0x7FF"), "force_sensor.base_id"),
+        (("max_age = 0.05", "max_age = 0.001"), "force_sensor.max_age"),
+    ],
+)
 def test_bad_force_sensor_keys_exit_2_naming_the_key(tmp_path: Path, replace, key: str) -> None:
     text = toml("can").replace(*replace)
     assert text != toml("can")
     r, tele, _ = iaac_run(tmp_path, "bad", text)
     assert r.returncode == 2 and key in r.stderr, r.stderr
     assert not tele.exists()
-

@@ -13,9 +13,11 @@ from supervised import wait_for
 
 
 def can_config(shared_bus: bool, channel: str) -> config.ForceSensorConfig:
-    text = (config.DEFAULT_TOML.replace('source = "ethercat"', 'source = "can"')
-            .replace('channel = "iaac-ft"', f'channel = "{channel}"')
-            .replace("shared_bus = false", f"shared_bus = {str(shared_bus).lower()}"))
+    text = (
+        config.DEFAULT_TOML.replace('source = "ethercat"', 'source = "can"')
+        .replace('channel = "iaac-ft"', f'channel = "{channel}"')
+        .replace("shared_bus = false", f"shared_bus = {str(shared_bus).lower()}")
+    )
     return config.loads(text).force_sensor
 
 
@@ -32,8 +34,7 @@ def test_a_shared_bus_reads_only_the_sensors_identifiers(shared_bus: bool) -> No
         # and an extended one on the sensor's own number.
         node.send(can.Message(arbitration_id=0x123, data=b"\x01\x02", is_extended_id=False))
         node.send(can.Message(arbitration_id=fs.base_id, data=bytes(8), is_extended_id=True))
-        for i, data in zip(layout.ids, encode_sample(layout, (0, 0, 5, 0, 0, 0), 1),
-                           strict=True):
+        for i, data in zip(layout.ids, encode_sample(layout, (0, 0, 5, 0, 0, 0), 1), strict=True):
             node.send(can.Message(arbitration_id=i, data=data, is_extended_id=False))
         wait_for(lambda: len(published) == 1, what="the sample")
         if not shared_bus:

@@ -27,29 +27,58 @@ from iaac.run import config
 from netns import multicast_namespace
 
 ENV = {**os.environ, "COLUMNS": "120", "PYTHONUNBUFFERED": "1"}
-MOVE = ("line = { from = [0.0, 0.0, 0.0], to = [-0.1, 0.0, 0.0] }",
-        "line = { from = [0.0, 0.0, 0.0], to = [-0.02, 0.0, 0.0] }")
+MOVE = (
+    "line = { from = [0.0, 0.0, 0.0], to = [-0.1, 0.0, 0.0] }",
+    "line = { from = [0.0, 0.0, 0.0], to = [-0.02, 0.0, 0.0] }",
+)
 
 
 def run_toml(source: str) -> str:
-    text = (config.DEFAULT_TOML.replace(*MOVE)
-            .replace("pdu_timeout = 0.0 ", "pdu_timeout = 0.05 ")
-            .replace("max_lost_frames = 3 ", "max_lost_frames = 20 ")
-            .replace("max_age = 0.05", "max_age = 0.2"))
+    text = (
+        config.DEFAULT_TOML.replace(*MOVE)
+        .replace("pdu_timeout = 0.0 ", "pdu_timeout = 0.05 ")
+        .replace("max_lost_frames = 3 ", "max_lost_frames = 20 ")
+        .replace("max_age = 0.05", "max_age = 0.2")
+    )
     if source == "can":
-        text = (text.replace('source = "ethercat"', 'source = "can"')
-                .replace('interface = "virtual"', 'interface = "udp_multicast"')
-                .replace('channel = "iaac-ft"', 'channel = "239.74.163.2"'))
+        text = (
+            text.replace('source = "ethercat"', 'source = "can"')
+            .replace('interface = "virtual"', 'interface = "udp_multicast"')
+            .replace('channel = "iaac-ft"', 'channel = "239.74.163.2"')
+        )
     return text
 
 
 def iaac_run(ns: str, iface: str, tmp: Path, source: str) -> dict:
     cfg, summ = tmp / f"{source}.toml", tmp / f"{source}.json"
     cfg.write_text(run_toml(source))
-    r = subprocess.run(["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "run",
-                        "--iface", iface, "--config", str(cfg), "--telemetry",
-                        str(tmp / f"{source}.mcap"), "--summary", str(summ), "--socket", ""],
-                       capture_output=True, text=True, timeout=120, env=ENV, check=False)
+    r = subprocess.run(
+        [
+            "ip",
+            "netns",
+            "exec",
+            ns,
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--iface",
+            iface,
+            "--config",
+            str(cfg),
+            "--telemetry",
+            str(tmp / f"{source}.mcap"),
+            "--summary",
+            str(summ),
+            "--socket",
+            "",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=ENV,
+        check=False,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     return json.loads(summ.read_text())
 
@@ -62,9 +91,25 @@ def move(summary: dict) -> dict:
 def test_the_task_over_a_veth_pair_reads_the_force_over_udp_multicast(tmp_path: Path) -> None:
     with multicast_namespace("iacan", "ic") as (ns, engine_end, emulator_end):
         sim = subprocess.Popen(
-            ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim-can", "--iface",
-             emulator_end, "--interface", "udp_multicast"],
-            stdin=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
+            [
+                "ip",
+                "netns",
+                "exec",
+                ns,
+                sys.executable,
+                "-m",
+                "iaac",
+                "sim-can",
+                "--iface",
+                emulator_end,
+                "--interface",
+                "udp_multicast",
+            ],
+            stdin=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
         try:
             assert sim.stderr is not None
             lines = [sim.stderr.readline(), sim.stderr.readline()]

@@ -23,7 +23,9 @@ BRD, AL_STATUS = 0x07, 0x0130
 
 def _brd(register: int, index: int = 1, length: int = 2) -> bytes:
     """One BRD datagram in an EtherCAT-over-UDP payload."""
-    datagram = struct.pack("<BBIHH", BRD, index, register << 16, length, 0) + bytes(length) + b"\0\0"
+    datagram = (
+        struct.pack("<BBIHH", BRD, index, register << 16, length, 0) + bytes(length) + b"\0\0"
+    )
     return struct.pack("<H", len(datagram) | 0x1000) + datagram
 
 
@@ -35,7 +37,7 @@ def _exchange(addr: str, payload: bytes) -> tuple[int, bytes]:
         s.sendto(payload, (host, int(port)))
         reply, _ = s.recvfrom(1600)
     length = struct.unpack_from("<H", reply, 8)[0] & 0x7FF
-    data = reply[12:12 + length]
+    data = reply[12 : 12 + length]
     return struct.unpack_from("<H", reply, 12 + length)[0], data
 
 
@@ -65,8 +67,10 @@ def test_configuration_errors_are_value_errors_naming_the_key(tmp_path: Path):
     with pytest.raises(ValueError, match=r"world\.ke"):
         Emulator(udp="127.0.0.1:0", config_text="[world]\nke = -1.0\n")
     with pytest.raises(ValueError, match=r"faults\.event\[0\]\.device"):
-        Emulator(udp="127.0.0.1:0",
-                 config_text='[[faults.event]]\nkind = "drive_fault"\nat = 1.0\ndevice = 7\n')
+        Emulator(
+            udp="127.0.0.1:0",
+            config_text='[[faults.event]]\nkind = "drive_fault"\nat = 1.0\ndevice = 7\n',
+        )
     with pytest.raises(ValueError, match="bogus"):
         Emulator(udp="127.0.0.1:0", config_text="bogus = 1\n")
     with pytest.raises(ValueError, match="iface"):
@@ -112,8 +116,12 @@ def test_cli_exits_2_on_bad_arguments_and_configs_naming_the_key(tmp_path: Path,
 def test_cli_serves_udp_until_a_signal_and_exits_0(tmp_path: Path, sig: int):
     pcap = tmp_path / "sim.pcap"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "iaac", "sim", "--udp", "127.0.0.1:0",
-                             "--pcap", str(pcap)], stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "iaac", "sim", "--udp", "127.0.0.1:0", "--pcap", str(pcap)],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         assert proc.stderr is not None
         first = proc.stderr.readline()

@@ -66,7 +66,15 @@ def test_fig5_baseline_step_settles_as_the_analysis_predicts():
     """The simulated step and python-control's step_info of the discrete delayed loop agree."""
     m, b, k, ki, ke, dt = 1.0, 200.0, 1000.0, 5.0, 27_000.0, 1e-3
     metrics = analysis.step_metrics(analysis.discrete_force_tf(m, b, k, ki, ke, dt))
-    r = iaac.simulate(iaac.IntegralAdmittance(m, b, k, ki, dt), dt=dt, duration=5.0, ke=ke, contact="bilateral", desired_force=1.0, axis=2)
+    r = iaac.simulate(
+        iaac.IntegralAdmittance(m, b, k, ki, dt),
+        dt=dt,
+        duration=5.0,
+        ke=ke,
+        contact="bilateral",
+        desired_force=1.0,
+        axis=2,
+    )
     overshoot = (np.max(r.f) - 1.0) * 100
     assert abs(overshoot - metrics.overshoot) < 0.5
     assert abs(r.f[-1] - 1.0) < 1e-3

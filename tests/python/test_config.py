@@ -55,6 +55,7 @@ def test_the_printed_default_parses_to_the_built_in_one_and_holds_every_key() ->
             if isinstance(v, dict):
                 out |= keys(v, prefix + k + ".")
         return out
+
     full = config.default().to_dict()
     # Arrays of tables that are empty by default (the scripted faults) are shown in a comment,
     # so that a file can add tables to them.
@@ -69,35 +70,53 @@ def full_value(d: dict, dotted: str) -> object:
     return d
 
 
-@pytest.mark.parametrize(("text", "key", "allowed"), [
-    ("[cycle]\nrate_hz = 0.5", "cycle.rate_hz", "[3.92157, 20000]"),
-    ("[controller]\nki = -1", "controller.ki[0]", "[0, inf)"),
-    ("[controller]\nm = [1, 1]", "controller.m", "one number or six"),
-    ("[controller]\nu_max = 0", "controller.u_max[0]", "\"inf\""),
-    ('[controller]\nlaw = "pid"', "controller.law", '"iaac", "classical"'),
-    ('[controller]\naxes = ["q"]', "controller.axes[0]", '"x"'),
-    ("[sensor]\nsign = 2", "sensor.sign", "1 or -1"),
-    ("[sensor]\nrotation = [[2, 0, 0], [0, 1, 0], [0, 0, 1]]", "sensor.rotation", "orthonormal"),
-    ("[safety]\nsensor_range = [1, 1, 1, 1, 1, 1]", "safety.sensor_range[0]", "force_limit[0]"),
-    ("[safety]\nstuck_samples = 1", "safety.stuck_samples", '"auto", 0 (off)'),
-    ("[telemetry]\nflush_period = 5", "telemetry.flush_period", "[0.01, 0.9]"),
-    ("[api]\nheartbeat_period = 0.4", "api.heartbeat_period", "half of safety.watchdog_timeout"),
-    ("[bus.emulator.world]\ninitial_deg = [0, 150, 0, 60, 0, 60, 0]",
-     "bus.emulator.world.initial_deg[1]", "[-120, 120] deg"),
-])
-def test_bad_values_are_refused_naming_key_value_and_range(text: str, key: str,
-                                                           allowed: str) -> None:
+@pytest.mark.parametrize(
+    ("text", "key", "allowed"),
+    [
+        ("[cycle]\nrate_hz = 0.5", "cycle.rate_hz", "[3.92157, 20000]"),
+        ("[controller]\nki = -1", "controller.ki[0]", "[0, inf)"),
+        ("[controller]\nm = [1, 1]", "controller.m", "one number or six"),
+        ("[controller]\nu_max = 0", "controller.u_max[0]", '"inf"'),
+        ('[controller]\nlaw = "pid"', "controller.law", '"iaac", "classical"'),
+        ('[controller]\naxes = ["q"]', "controller.axes[0]", '"x"'),
+        ("[sensor]\nsign = 2", "sensor.sign", "1 or -1"),
+        (
+            "[sensor]\nrotation = [[2, 0, 0], [0, 1, 0], [0, 0, 1]]",
+            "sensor.rotation",
+            "orthonormal",
+        ),
+        ("[safety]\nsensor_range = [1, 1, 1, 1, 1, 1]", "safety.sensor_range[0]", "force_limit[0]"),
+        ("[safety]\nstuck_samples = 1", "safety.stuck_samples", '"auto", 0 (off)'),
+        ("[telemetry]\nflush_period = 5", "telemetry.flush_period", "[0.01, 0.9]"),
+        (
+            "[api]\nheartbeat_period = 0.4",
+            "api.heartbeat_period",
+            "half of safety.watchdog_timeout",
+        ),
+        (
+            "[bus.emulator.world]\ninitial_deg = [0, 150, 0, 60, 0, 60, 0]",
+            "bus.emulator.world.initial_deg[1]",
+            "[-120, 120] deg",
+        ),
+    ],
+)
+def test_bad_values_are_refused_naming_key_value_and_range(
+    text: str, key: str, allowed: str
+) -> None:
     e = refused(text)
     assert e.key == key, str(e)
     assert allowed in e.allowed or allowed in str(e), str(e)
     assert "\n" not in str(e)
 
 
-@pytest.mark.parametrize(("text", "key", "suggestion"), [
-    ("[controller]\nkI = 5", "controller.kI", "`ki`"),
-    ("[cycle]\nrate = 1000", "cycle.rate", "`rate_hz`"),
-    ("[controler]\nki = 5", "controler", "`controller`"),
-])
+@pytest.mark.parametrize(
+    ("text", "key", "suggestion"),
+    [
+        ("[controller]\nkI = 5", "controller.kI", "`ki`"),
+        ("[cycle]\nrate = 1000", "cycle.rate", "`rate_hz`"),
+        ("[controler]\nki = 5", "controler", "`controller`"),
+    ],
+)
 def test_unknown_keys_are_refused_with_a_suggestion(text: str, key: str, suggestion: str) -> None:
     e = refused(text)
     assert e.key == key and f"did you mean {suggestion}" in str(e), str(e)
@@ -123,7 +142,8 @@ def test_the_kaiser_window_takes_its_attenuation_and_a_window_unknown_is_refused
     c = config.loads('[controller.filter]\nwindow = "kaiser"\nattenuation_db = 80.0')
     assert (c.controller.filter.window, c.controller.filter.attenuation_db) == ("kaiser", 80.0)
     assert refused('[controller.filter]\nwindow = "kaiser"\nattenuation_db = 300').key == (
-        "controller.filter.attenuation_db")
+        "controller.filter.attenuation_db"
+    )
     assert refused('[controller.filter]\nwindow = "parzen"').key == "controller.filter.window"
 
 
@@ -139,8 +159,10 @@ def test_an_interface_name_longer_than_linux_allows_is_refused() -> None:
 def test_a_task_force_above_the_force_limit_is_refused() -> None:
     e = refused('[[task.phases]]\nkind = "hold"\nduration = 2.0\nfd = 80.0')
     assert e.key == "task.phases[0].fd" and "reaches |fd| = 80" in str(e), str(e)
-    e = refused('[[task.phases]]\nkind = "approach"\ndirection = [0, 0, -1]\nspeed = 0.01\n'
-                'contact_force = 60.0\ntimeout = 1.0')
+    e = refused(
+        '[[task.phases]]\nkind = "approach"\ndirection = [0, 0, -1]\nspeed = 0.01\n'
+        "contact_force = 60.0\ntimeout = 1.0"
+    )
     assert e.key == "task.phases[0].contact_force"
 
 
@@ -167,9 +189,10 @@ def test_unstable_gains_are_refused_with_the_bound_unless_overridden() -> None:
     import iaac
 
     taps = iaac.FirFilter(f.cutoff_hz, c.rate_hz, f.taps, f.window).taps
-    assert bound == pytest.approx(_core.sampled_loop_ki_bound(1.0, 300.0, 0.0, 27000.0, 1e-3,
-                                                              delay=1, taps=list(taps)),
-                                  rel=1e-9)
+    assert bound == pytest.approx(
+        _core.sampled_loop_ki_bound(1.0, 300.0, 0.0, 27000.0, 1e-3, delay=1, taps=list(taps)),
+        rel=1e-9,
+    )
     assert analysis.discrete_stable(1.0, 300.0, 0.0, 5.0, 27000.0, 1e-3) is True
 
 
@@ -199,8 +222,9 @@ def test_direct_realization_cannot_saturate() -> None:
 
 def test_sections_read_as_attributes_and_the_document_round_trips() -> None:
     c = config.default()
-    assert c.controller.m == (1.0,) * 6 and math.isinf(config.loads(
-        '[controller]\nu_max = "inf"').controller.u_max[2])
+    assert c.controller.m == (1.0,) * 6 and math.isinf(
+        config.loads('[controller]\nu_max = "inf"').controller.u_max[2]
+    )
     with pytest.raises(AttributeError, match="has no key 'nope'"):
         _ = c.controller.nope
     d = c.to_dict()
@@ -221,13 +245,13 @@ def test_files_that_are_not_toml_or_not_utf8_or_missing(tmp_path: Path) -> None:
 
 def test_a_can_interface_python_can_does_not_know_is_refused() -> None:
     with pytest.raises(ConfigError) as info:
-        config.loads('[force_sensor]\nsource = "can"\ninterface = "socketcann"\n'
-                     'channel = "can0"')
+        config.loads('[force_sensor]\nsource = "can"\ninterface = "socketcann"\nchannel = "can0"')
     assert info.value.key == "force_sensor.interface" and "socketcan" in str(info.value)
 
 
 def test_cli_prints_the_default_and_checks_files(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["config", "--default"]) == 0
     assert capsys.readouterr().out == config.DEFAULT_TOML
     good = tmp_path / "good.toml"

@@ -27,8 +27,24 @@ RUN_FILES = 240
 MAX_LINE = 600
 
 _VALUE = re.compile(r"^(\s*[A-Za-z_][\w-]*\s*=\s*)(.+?)(\s*(#.*)?)$")
-_FLIPS = ['"text"', "true", "-1", "0", "1e308", "-1e308", "nan", "inf", "[]", "[1, 2]", "{}",
-          '{ kind = "none" }', "[[1.0]]", "18446744073709551617", '""', "1979-05-27T07:32:00Z"]
+_FLIPS = [
+    '"text"',
+    "true",
+    "-1",
+    "0",
+    "1e308",
+    "-1e308",
+    "nan",
+    "inf",
+    "[]",
+    "[1, 2]",
+    "{}",
+    '{ kind = "none" }',
+    "[[1.0]]",
+    "18446744073709551617",
+    '""',
+    "1979-05-27T07:32:00Z",
+]
 
 
 def _mutate(text: str, rng: random.Random) -> bytes:
@@ -57,8 +73,11 @@ def _mutate(text: str, rng: random.Random) -> bytes:
         m = _VALUE.match(lines[i])
         if m:
             n = rng.choice([1000, 100_000, 300_000])
-            value = ("[" + ", ".join(["1.0"] * n) + "]" if rng.random() < 0.5
-                     else "[" * (n // 100) + "]" * (n // 100))
+            value = (
+                "[" + ", ".join(["1.0"] * n) + "]"
+                if rng.random() < 0.5
+                else "[" * (n // 100) + "]" * (n // 100)
+            )
             lines[i] = m.group(1) + value
     data = "\n".join(lines).encode()
     if kind == 7:  # bytes flipped
@@ -96,13 +115,27 @@ def test_thousands_of_mutated_files_are_loaded_or_refused_by_key() -> None:
 
 
 def test_hundreds_of_mutated_files_through_iaac_run_end_in_a_status(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     seen: dict[int, int] = {}
     path = tmp_path / "c.toml"
     for data in corpus(RUN_FILES, SEED + 1):
         path.write_bytes(data)
-        status = main(["run", "--config", str(path), "--clock", "virtual", "--duration", "0.2",
-                       "--telemetry", "", "--socket", ""])
+        status = main(
+            [
+                "run",
+                "--config",
+                str(path),
+                "--clock",
+                "virtual",
+                "--duration",
+                "0.2",
+                "--telemetry",
+                "",
+                "--socket",
+                "",
+            ]
+        )
         out, err = capsys.readouterr()
         assert "Traceback" not in out + err
         assert status in (Exit.OK, Exit.USAGE, Exit.FAULT, Exit.STOPPED), (status, err)
@@ -122,7 +155,8 @@ def _threads() -> list[str]:
 
 
 def test_a_directory_or_a_missing_file_is_refused_naming_the_option(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     for where in (tmp_path, tmp_path / "missing.toml"):
         assert main(["run", "--config", str(where), "--clock", "virtual"]) == Exit.USAGE
         line = capsys.readouterr().err.strip()

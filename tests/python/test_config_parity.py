@@ -65,6 +65,7 @@ PathT = tuple[str | int, ...]
 
 # ---- files from the schema's keys ------------------------------------------------------------
 
+
 def key_of(path: PathT) -> str:
     """`("controller", "m", 2)` → `controller.m[2]`, as refusals name keys."""
     out = ""
@@ -146,7 +147,9 @@ def change(user: dict[str, Any], path: PathT, value: Any) -> None:
         if isinstance(nxt, str) and not isinstance(node, dict):
             return
     last, value = path[-1], copy.deepcopy(value)
-    if (isinstance(node, list) and isinstance(last, int) and last < len(node)) or (isinstance(node, dict) and isinstance(last, str)):
+    if (isinstance(node, list) and isinstance(last, int) and last < len(node)) or (
+        isinstance(node, dict) and isinstance(last, str)
+    ):
         node[last] = value
 
 
@@ -182,15 +185,23 @@ def numbers(path: PathT, v: float | int) -> list[Any]:
     if r is not None:
         for end, outward in ((r["low"], -math.inf), (r["high"], math.inf)):
             if math.isfinite(end):
-                out += [end, math.nextafter(end, outward), math.nextafter(end, -outward),
-                        end * (1 + 1e-9), end * (1 - 1e-9), end - 1, end + 1]
+                out += [
+                    end,
+                    math.nextafter(end, outward),
+                    math.nextafter(end, -outward),
+                    end * (1 + 1e-9),
+                    end * (1 - 1e-9),
+                    end - 1,
+                    end + 1,
+                ]
         if math.isfinite(r["low"]) and math.isfinite(r["high"]):
             out.append((r["low"] + r["high"]) / 2)
     out += SPECIAL
     if isinstance(v, int):
         # An integer key: the same values as integers (where whole), the floats are wrong types.
-        ints = {round(y) for y in out if isinstance(y, float) and math.isfinite(y)
-                and abs(y) < 2**70}
+        ints = {
+            round(y) for y in out if isinstance(y, float) and math.isfinite(y) and abs(y) < 2**70
+        }
         out += [*sorted(ints), v - 1, v + 1]
     elif x.is_integer() and abs(x) < 2**53:
         out.append(int(x))  # an integer where a float is expected
@@ -209,7 +220,24 @@ def candidates(path: PathT, v: Any) -> list[Any]:
     if isinstance(v, (int, float)):
         return numbers(path, v) + wrong_types(v)
     if isinstance(v, str):
-        return ([v, "", "x" * 15, "x" * 16, "x" * 20, "a/b", "a b", v.upper(), v + "x", v[:-1], *learned_choices(path), 1, 1.5, True, [v], {"x": v}])
+        return [
+            v,
+            "",
+            "x" * 15,
+            "x" * 16,
+            "x" * 20,
+            "a/b",
+            "a b",
+            v.upper(),
+            v + "x",
+            v[:-1],
+            *learned_choices(path),
+            1,
+            1.5,
+            True,
+            [v],
+            {"x": v},
+        ]
     if isinstance(v, list):
         shapes: list[Any] = [v, v[:-1], [*v, v[-1]] if v else [0.0], [], [v], ["text"] * len(v)]
         if v and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
@@ -233,17 +261,23 @@ def picked(picks: list[tuple[int, int]]) -> str:
     # Hypothesis favours small numbers: spread them over the keys and the values, so that 0, 1,
     # 2 are not always the first few (the whole [bus] table, the default value).
     leaves = [LEAVES[(i * 40503) % len(LEAVES)] for i, _ in picks]
-    return file_of([(path, values[(j * 40503) % len(values)])
-                    for (path, values), (_, j) in zip(leaves, picks, strict=True)])
+    return file_of(
+        [
+            (path, values[(j * 40503) % len(values)])
+            for (path, values), (_, j) in zip(leaves, picks, strict=True)
+        ]
+    )
 
 
 # One to four keys changed at once, each to one of its values (drawn by index: hypothesis shows
 # a failing file as a few numbers, and draws them fast).
-files = st.lists(st.tuples(st.integers(0, 1 << 16), st.integers(0, 1 << 16)),
-                 min_size=1, max_size=4).map(picked)
+files = st.lists(
+    st.tuples(st.integers(0, 1 << 16), st.integers(0, 1 << 16)), min_size=1, max_size=4
+).map(picked)
 
 
 # ---- the two verdicts ------------------------------------------------------------------------
+
 
 def check_verdict(path: Path) -> tuple[int, str]:
     """`iaac config --check path` in-process: its exit status and what it wrote to stderr."""
@@ -285,9 +319,12 @@ def is_key_path(key: str, user: dict[str, Any]) -> bool:
         if not found:
             return n > 0 and not indices and any(isinstance(x, dict) for x in nodes)
         for i in indices:
-            found = [x[i] if isinstance(x, list) else x for x in found
-                     if (isinstance(x, list) and i < len(x))
-                     or (isinstance(x, (int, float, str)) and i < 6)]
+            found = [
+                x[i] if isinstance(x, list) else x
+                for x in found
+                if (isinstance(x, list) and i < len(x))
+                or (isinstance(x, (int, float, str)) and i < 6)
+            ]
             if not found:
                 return False
         nodes = found
@@ -299,6 +336,7 @@ def names_a_table(key: str, user: dict[str, Any], value: str) -> bool:
     which of its keys is wrong. Except a tagged table (one with a `kind`: a filter, a surface,
     a phase, a profile) refused with the table as its value: serde reads a tagged table whole,
     so that a wrong type inside one is refused at the table (with the type expected)."""
+
     def at(doc: Any) -> Any:
         node = doc
         for part in key.split("."):
@@ -311,6 +349,7 @@ def names_a_table(key: str, user: dict[str, Any], value: str) -> bool:
                     return None
                 node = node[int(i)]
         return node
+
     mine, default = at(user), at(DEFAULT)
     tagged = any(isinstance(t, dict) and "kind" in t for t in (mine, default))
     # A force profile is a value in its own right (a number or a table): its peak or its
@@ -358,8 +397,10 @@ def judge(text: str, path: Path) -> tuple[bool, list[str]]:
             problems.append("the check and the engine give different refusals")
     if not problems:
         return status == 0, []
-    return status == 0, [f"{'; '.join(problems)}\n--- file ---\n{text}--- iaac config --check {check}\n"
-            f"--- engine {engine}\n"]
+    return status == 0, [
+        f"{'; '.join(problems)}\n--- file ---\n{text}--- iaac config --check {check}\n"
+        f"--- engine {engine}\n"
+    ]
 
 
 def test_config_check_accepts_exactly_what_the_engine_accepts(tmp_path: Path) -> None:
@@ -369,8 +410,13 @@ def test_config_check_accepts_exactly_what_the_engine_accepts(tmp_path: Path) ->
 
     # Drawn files repeat (a value equal to the default, the same change twice): more draws than
     # distinct files are needed.
-    @settings(max_examples=int(EXAMPLES * 1.8), deadline=None, database=None, derandomize=True,
-              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @settings(
+        max_examples=int(EXAMPLES * 1.8),
+        deadline=None,
+        database=None,
+        derandomize=True,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
     @given(files)
     def property_(text: str) -> None:
         if text in seen:
@@ -384,8 +430,10 @@ def test_config_check_accepts_exactly_what_the_engine_accepts(tmp_path: Path) ->
     property_()
     elapsed = time.perf_counter() - started
     accepted = sum(seen.values())
-    print(f"{len(seen)} distinct files ({accepted} accepted, {len(seen) - accepted} refused) "
-          f"in {elapsed:.1f} s; {len(findings)} findings")
+    print(
+        f"{len(seen)} distinct files ({accepted} accepted, {len(seen) - accepted} refused) "
+        f"in {elapsed:.1f} s; {len(findings)} findings"
+    )
     for f in findings:
         print(f)
     assert not findings, f"{len(findings)} disagreements or malformed refusals (printed above)"
@@ -401,8 +449,12 @@ def test_config_check_accepts_exactly_what_the_engine_accepts(tmp_path: Path) ->
         files_.append(f)
 
     def real(f: Path) -> tuple[int, str]:
-        p = subprocess.run([sys.executable, "-m", "iaac", "config", "--check", str(f)],
-                           capture_output=True, text=True, timeout=120)
+        p = subprocess.run(
+            [sys.executable, "-m", "iaac", "config", "--check", str(f)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         return p.returncode, p.stderr
 
     with ThreadPoolExecutor(max_workers=3) as pool:
@@ -414,15 +466,19 @@ def test_config_check_accepts_exactly_what_the_engine_accepts(tmp_path: Path) ->
 
 # ---- constructing the engine starts nothing --------------------------------------------------
 
+
 def _threads() -> list[str]:
     return sorted(Path(t, "comm").read_text().strip() for t in Path("/proc/self/task").iterdir())
 
 
-@pytest.mark.parametrize("text", [
-    "",
-    '[bus]\ninterface = "eth-nonexistent"\n',
-    '[controller.filter]\nkind = "first_order"\ncutoff_hz = 30.0\n',
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        '[bus]\ninterface = "eth-nonexistent"\n',
+        '[controller.filter]\nkind = "first_order"\ncutoff_hz = 30.0\n',
+    ],
+)
 def test_constructing_the_engine_starts_no_bus_and_no_thread(text: str) -> None:
     gc.collect()  # engines an earlier test left for the collector join their threads now
     before = _threads()
@@ -441,52 +497,78 @@ def test_constructing_the_engine_starts_no_bus_and_no_thread(text: str) -> None:
 APPROACH = '[[task.phases]]\nkind = "approach"\ncontact_force = 1.0\n'
 
 
-@pytest.mark.parametrize(("text", "key"), [
-    # Not a whole number of microseconds (312.5 µs).
-    ("[cycle]\nrate_hz = 3200", "cycle.rate_hz"),
-    # A whole number of microseconds, but not 1 to 255 of one unit (1001 µs): the check accepted
-    # it and only the engine's own validation refused it, under "(engine)".
-    ("[cycle]\nrate_hz = 999.000999000999", "cycle.rate_hz"),
-    # Below the slowest rate the drives can be told (255 ms).
-    ("[cycle]\nrate_hz = 1.0", "cycle.rate_hz"),
-    # A Kaiser window's attenuation outside what the core designs.
-    ('[controller.filter]\nwindow = "kaiser"\nattenuation_db = 10.0',
-     "controller.filter.attenuation_db"),
-    # A window nobody designs.
-    ('[controller.filter]\nwindow = "parzen"', "controller.filter.window"),
-    # A table where a name belongs: refused as "controller.filter" = "x" before.
-    ('[controller.filter]\nwindow = { x = "hamming" }', "controller.filter.window"),
-    # An even FIR.
-    ("[controller.filter]\ntaps = 16", "controller.filter.taps"),
-    # A FIR whose transition band reaches the Nyquist frequency, which the cycle's design
-    # refuses: refused as the table "controller.filter" before, and with allow_unstable (no
-    # stability check, so no design) only by the engine, as "(engine)".
-    ("[controller.filter]\ncutoff_hz = 499.0", "controller.filter.cutoff_hz"),
-    ("[controller]\nallow_unstable = true\n[controller.filter]\ncutoff_hz = 499.0",
-     "controller.filter.cutoff_hz"),
-    # Longer than a Linux interface name (15 characters).
-    ('[bus]\ninterface = "abcdefghijklmnopqrst"', "bus.interface"),
-    # A hold above the force limit (50 N).
-    ('[[task.phases]]\nkind = "hold"\nduration = 2.0\nfd = 80.0', "task.phases[0].fd"),
-    # Angular rates that are 0 in radians, the engine's unit ("(engine)" before).
-    ("[safety]\nreference_angular_acceleration_deg_s2 = 5e-324",
-     "safety.reference_angular_acceleration_deg_s2"),
-    ("[safety]\nreference_angular_speed_deg_s = 5e-324", "safety.reference_angular_speed_deg_s"),
-    ("[arm]\njoint_speed_limit_deg_s = [90, 90, 5e-324, 90, 90, 90, 90]",
-     "arm.joint_speed_limit_deg_s[2]"),
-    # Approaches and moves the engine's task refuses ("task.phases" with its message before).
-    (APPROACH + "direction = [0, 0, -1e-200]\nspeed = 0.01\ntimeout = 1.0",
-     "task.phases[0].direction"),
-    (APPROACH + "direction = [0, 0, -1]\nspeed = 5e-324\ntimeout = 0.001", "task.phases[0].timeout"),
-    ('[[task.phases]]\nkind = "move"\nline = { from = [-1e308, 0, 0], to = [1e308, 0, 0] }\n'
-     "speed = 0.01\nfd = 1.0", "task.phases[0].line.to"),
-    ('[[task.phases]]\nkind = "move"\nline = { from = [0, 0, 0], to = [nan, 0, 0] }\n'
-     "speed = 0.01\nfd = 1.0", "task.phases[0].line.to[0]"),
-    # A refusal of 304 characters before.
-    ("[controller]\nki = [5.0, 5.0, 0.0, 5.0, 5.0, 5.0]", "controller.ki[2]"),
-])
+@pytest.mark.parametrize(
+    ("text", "key"),
+    [
+        # Not a whole number of microseconds (312.5 µs).
+        ("[cycle]\nrate_hz = 3200", "cycle.rate_hz"),
+        # A whole number of microseconds, but not 1 to 255 of one unit (1001 µs): the check accepted
+        # it and only the engine's own validation refused it, under "(engine)".
+        ("[cycle]\nrate_hz = 999.000999000999", "cycle.rate_hz"),
+        # Below the slowest rate the drives can be told (255 ms).
+        ("[cycle]\nrate_hz = 1.0", "cycle.rate_hz"),
+        # A Kaiser window's attenuation outside what the core designs.
+        (
+            '[controller.filter]\nwindow = "kaiser"\nattenuation_db = 10.0',
+            "controller.filter.attenuation_db",
+        ),
+        # A window nobody designs.
+        ('[controller.filter]\nwindow = "parzen"', "controller.filter.window"),
+        # A table where a name belongs: refused as "controller.filter" = "x" before.
+        ('[controller.filter]\nwindow = { x = "hamming" }', "controller.filter.window"),
+        # An even FIR.
+        ("[controller.filter]\ntaps = 16", "controller.filter.taps"),
+        # A FIR whose transition band reaches the Nyquist frequency, which the cycle's design
+        # refuses: refused as the table "controller.filter" before, and with allow_unstable (no
+        # stability check, so no design) only by the engine, as "(engine)".
+        ("[controller.filter]\ncutoff_hz = 499.0", "controller.filter.cutoff_hz"),
+        (
+            "[controller]\nallow_unstable = true\n[controller.filter]\ncutoff_hz = 499.0",
+            "controller.filter.cutoff_hz",
+        ),
+        # Longer than a Linux interface name (15 characters).
+        ('[bus]\ninterface = "abcdefghijklmnopqrst"', "bus.interface"),
+        # A hold above the force limit (50 N).
+        ('[[task.phases]]\nkind = "hold"\nduration = 2.0\nfd = 80.0', "task.phases[0].fd"),
+        # Angular rates that are 0 in radians, the engine's unit ("(engine)" before).
+        (
+            "[safety]\nreference_angular_acceleration_deg_s2 = 5e-324",
+            "safety.reference_angular_acceleration_deg_s2",
+        ),
+        (
+            "[safety]\nreference_angular_speed_deg_s = 5e-324",
+            "safety.reference_angular_speed_deg_s",
+        ),
+        (
+            "[arm]\njoint_speed_limit_deg_s = [90, 90, 5e-324, 90, 90, 90, 90]",
+            "arm.joint_speed_limit_deg_s[2]",
+        ),
+        # Approaches and moves the engine's task refuses ("task.phases" with its message before).
+        (
+            APPROACH + "direction = [0, 0, -1e-200]\nspeed = 0.01\ntimeout = 1.0",
+            "task.phases[0].direction",
+        ),
+        (
+            APPROACH + "direction = [0, 0, -1]\nspeed = 5e-324\ntimeout = 0.001",
+            "task.phases[0].timeout",
+        ),
+        (
+            '[[task.phases]]\nkind = "move"\nline = { from = [-1e308, 0, 0], to = [1e308, 0, 0] }\n'
+            "speed = 0.01\nfd = 1.0",
+            "task.phases[0].line.to",
+        ),
+        (
+            '[[task.phases]]\nkind = "move"\nline = { from = [0, 0, 0], to = [nan, 0, 0] }\n'
+            "speed = 0.01\nfd = 1.0",
+            "task.phases[0].line.to[0]",
+        ),
+        # A refusal of 304 characters before.
+        ("[controller]\nki = [5.0, 5.0, 0.0, 5.0, 5.0, 5.0]", "controller.ki[2]"),
+    ],
+)
 def test_past_disagreements_are_refused_alike_by_their_key(
-        text: str, key: str, tmp_path: Path) -> None:
+    text: str, key: str, tmp_path: Path
+) -> None:
     text = '[cycle]\nclock = "virtual"\n' + text.replace("[cycle]\n", "") + "\n"
     path = tmp_path / "run.toml"
     accepted, findings = judge(text, path)
@@ -503,7 +585,9 @@ def test_rates_the_engine_runs_both_accept(rate: float, tmp_path: Path) -> None:
     """Periods 0x60C2 expresses, the slowest (255 ms) and the fastest (50 µs) included;
     999.999999 Hz is a period of 1 ms to the nearest nanosecond, which is what the engine runs.
     Gains the sampled analysis describes at every one of them, without a filter."""
-    text = (f'[cycle]\nclock = "virtual"\nrate_hz = {rate!r}\n[controller]\nm = 100.0\n'
-            'ki = 0.1\nallow_unstable = true\n[controller.filter]\nkind = "none"\n')
+    text = (
+        f'[cycle]\nclock = "virtual"\nrate_hz = {rate!r}\n[controller]\nm = 100.0\n'
+        'ki = 0.1\nallow_unstable = true\n[controller.filter]\nkind = "none"\n'
+    )
     accepted, findings = judge(text, tmp_path / "run.toml")
     assert accepted and not findings, "\n".join(findings)

@@ -118,13 +118,9 @@ def test_soem_runs_the_arm_dc_synchronous_and_the_drives_follow_csp(served):
         m.read_state()
         assert [s.state for s in m.slaves] == [pysoem.OP_STATE] * 8
         for s in m.slaves[:7]:
-            assert struct.unpack_from("<H", bytes(s.input), 0)[0] & 0x6F == 0x27, (
-                "enabled"
-            )
+            assert struct.unpack_from("<H", bytes(s.input), 0)[0] & 0x6F == 0x27, "enabled"
         moved = struct.unpack_from("<i", bytes(m.slaves[3].input), 2)[0] - hold[3]
-        assert abs(moved - round(0.01 * COUNTS_PER_RAD)) < 200, (
-            f"the elbow followed: {moved}"
-        )
+        assert abs(moved - round(0.01 * COUNTS_PER_RAD)) < 200, f"the elbow followed: {moved}"
         diffs = [_difference_ns(s._fprd(0x092C, 4)) for s in m.slaves]
         assert max(abs(d) for d in diffs) < MAX_DIFFERENCE_NS, diffs
         print(f"0x092C of the eight devices in OP, ns: {diffs}")

@@ -39,8 +39,24 @@ class _Served:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         self.pcap = pcap
         self.proc = subprocess.Popen(
-            ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim", "--iface", peer,
-             "--pcap", str(pcap)], stderr=subprocess.PIPE, text=True, env=env)
+            [
+                "ip",
+                "netns",
+                "exec",
+                ns,
+                sys.executable,
+                "-m",
+                "iaac",
+                "sim",
+                "--iface",
+                peer,
+                "--pcap",
+                str(pcap),
+            ],
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
         assert self.proc.stderr is not None
         # Announced once the socket is bound: from here on no frame is missed.
         first = self.proc.stderr.readline()
@@ -69,14 +85,18 @@ def served(tmp_path_factory):
                 server.proc.communicate(timeout=10)
 
 
-def test_soem_brings_the_arm_to_op_cycles_enables_csp_reads_the_contact_and_the_pcap_decodes(served):
+def test_soem_brings_the_arm_to_op_cycles_enables_csp_reads_the_contact_and_the_pcap_decodes(
+    served,
+):
     host, server = served
     m = pysoem.Master()
     m.open(host)
     try:
         assert m.config_init() == 8
         for i, s in enumerate(m.slaves):
-            want = ("IAAC-JD7 joint drive", DRIVE) if i < 7 else ("IAAC-FT6 force/torque sensor", FT)
+            want = (
+                ("IAAC-JD7 joint drive", DRIVE) if i < 7 else ("IAAC-FT6 force/torque sensor", FT)
+            )
             assert (s.name, s.man, s.id, s.rev) == (want[0], VENDOR, want[1], 1)
         # The mapping comes by CoE: 7 + 15 bytes per drive, 28 input bytes for the sensor.
         assert m.config_map() == 7 * (7 + 15) + 28
@@ -88,7 +108,9 @@ def test_soem_brings_the_arm_to_op_cycles_enables_csp_reads_the_contact_and_the_
         assert u32(m.slaves[0], 0x1000, 0) & 0xFFFF == 402, "device type: CiA 402"
         assert u32(m.slaves[3], 0x6091, 1) == 100, "elbow 100:1"
         assert u32(m.slaves[5], 0x6091, 1) == 50, "wrist 50:1"
-        assert struct.unpack("<H", m.slaves[2].sdo_read(0x6041, 0))[0] & 0x4F == 0x40, "switch on disabled"
+        assert struct.unpack("<H", m.slaves[2].sdo_read(0x6041, 0))[0] & 0x4F == 0x40, (
+            "switch on disabled"
+        )
         assert m.slaves[7].sdo_read(0x1008, 0) == b"IAAC-FT6 force/torque sensor"
         with pytest.raises(pysoem.SdoError):
             m.slaves[0].sdo_read(0x1234, 0)
@@ -126,12 +148,16 @@ def test_soem_brings_the_arm_to_op_cycles_enables_csp_reads_the_contact_and_the_
         assert m.expected_wkc == 7 * 3 + 1
         assert bad == [], bad[:10]
         for s in m.slaves[:7]:
-            assert struct.unpack_from("<H", bytes(s.input), 0)[0] & 0x6F == 0x27, "operation enabled"
+            assert struct.unpack_from("<H", bytes(s.input), 0)[0] & 0x6F == 0x27, (
+                "operation enabled"
+            )
         # The same by SDO, in OP beside the cyclic exchange.
         assert struct.unpack("<b", m.slaves[3].sdo_read(0x6061, 0))[0] == 8, "CSP displayed"
         assert struct.unpack("<H", m.slaves[3].sdo_read(0x6041, 0))[0] & 0x6F == 0x27
         moved = struct.unpack_from("<i", bytes(m.slaves[3].input), 2)[0] - hold[3]
-        assert abs(moved - round(0.01 * COUNTS_PER_RAD)) < 200, f"the elbow followed in CSP: {moved}"
+        assert abs(moved - round(0.01 * COUNTS_PER_RAD)) < 200, (
+            f"the elbow followed in CSP: {moved}"
+        )
         assert abs(fz[50]) <= 200, "free space: noise only (±0.2 N = ±200 counts)"
         assert fz[-1] < -30_000, f"pressing reads negative along the sensor z: {fz[-1]}"
         m.state = pysoem.INIT_STATE

@@ -34,7 +34,19 @@ def veth():
 class Emulator:
     def __init__(self, ns: str, iface: str, config: Path, pcap: Path) -> None:
         self.proc = subprocess.Popen(
-            ["ip", "netns", "exec", ns, str(ecat_sim_binary()), "--iface", iface, "--config", str(config), "--pcap", str(pcap)],
+            [
+                "ip",
+                "netns",
+                "exec",
+                ns,
+                str(ecat_sim_binary()),
+                "--iface",
+                iface,
+                "--config",
+                str(config),
+                "--pcap",
+                str(pcap),
+            ],
             stderr=subprocess.PIPE,
             text=True,
         )
@@ -137,7 +149,9 @@ def test_soem_finds_maps_reaches_op_and_cycles(veth, tmp_path):
 def test_soem_sdo_upload_and_abort_over_the_mailbox(veth, tmp_path):
     ns, host, peer = veth
     cfg = tmp_path / "mbx.toml"
-    cfg.write_text('[[device]]\nkind = "io"\nname = "IO MBX"\noutputs = 2\ninputs = 2\nmailbox = 128\n')
+    cfg.write_text(
+        '[[device]]\nkind = "io"\nname = "IO MBX"\noutputs = 2\ninputs = 2\nmailbox = 128\n'
+    )
     emu = Emulator(ns, peer, cfg, tmp_path / "mbx.pcap")
     master = pysoem.Master()
     try:
@@ -159,8 +173,10 @@ def test_soem_sdo_upload_and_abort_over_the_mailbox(veth, tmp_path):
 
 def _tshark_problems(pcap: Path) -> tuple[int, int]:
     """(frames tshark decodes as EtherCAT, frames flagged malformed or with expert errors)."""
+
     def count(filt: str) -> int:
         return len(tshark_lines(pcap, "-Y", filt))
+
     return count("ecat"), count("_ws.malformed || _ws.expert.severity >= error")
 
 

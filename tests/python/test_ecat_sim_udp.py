@@ -68,7 +68,7 @@ def _valid(p: bytes) -> bool:
     declared = header & 0x7FF
     if header >> 12 != 1 or declared > len(p) - 2:
         return False
-    body, offset = p[2:2 + declared], 0
+    body, offset = p[2 : 2 + declared], 0
     while True:
         if offset + 12 > len(body):
             return False
@@ -128,9 +128,19 @@ class _Forger:
 
     def send(self, src: Address, dst: Address, payload: bytes) -> None:
         """No UDP checksum (IPv4 allows it); the kernel fills the IP checksum and id."""
-        ip = struct.pack("!BBHHHBBH4s4s", 0x45, 0, 28 + len(payload), 0, 0, 64,
-                         socket.IPPROTO_UDP, 0, socket.inet_aton(src[0]),
-                         socket.inet_aton(dst[0]))
+        ip = struct.pack(
+            "!BBHHHBBH4s4s",
+            0x45,
+            0,
+            28 + len(payload),
+            0,
+            0,
+            64,
+            socket.IPPROTO_UDP,
+            0,
+            socket.inet_aton(src[0]),
+            socket.inet_aton(dst[0]),
+        )
         udp = struct.pack("!HHHH", src[1], dst[1], 8 + len(payload), 0)
         assert self.sock.sendto(ip + udp + payload, (dst[0], 0)) == 28 + len(payload)
 
@@ -180,9 +190,14 @@ def test_datagrams_longer_than_an_ethercat_frame_are_dropped_and_counted():
         finally:
             p.close()
         want = 2 + 2 * len(sizes)
-        assert _received(emu, want) == Stats(frames_in=want, frames_out=2 + len(sizes),
-                                             malformed=0, lost=0, oversized=len(sizes),
-                                             send_failed=0)
+        assert _received(emu, want) == Stats(
+            frames_in=want,
+            frames_out=2 + len(sizes),
+            malformed=0,
+            lost=0,
+            oversized=len(sizes),
+            send_failed=0,
+        )
         assert emu.running
     assert emu.stop().oversized == len(sizes)
 
@@ -191,8 +206,12 @@ def test_iaac_sim_serves_on_past_unreachable_sources_and_oversized_datagrams():
     forger = _Forger()
     sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "iaac", "sim", "--udp", "127.0.0.1:0"],
-                            stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "iaac", "sim", "--udp", "127.0.0.1:0"],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     p = None
     try:
         sink.bind(("127.0.0.1", 0))
@@ -223,21 +242,31 @@ def test_iaac_sim_serves_on_past_unreachable_sources_and_oversized_datagrams():
         forger.close()
     assert proc.returncode == 0, rest
     n = len(bad)
-    assert (f"{1 + 2 * n + 3} frames in, {n + 2} out, 0 malformed, 0 lost, 2 oversized, "
-            f"{n} send failed") in rest, rest
+    assert (
+        f"{1 + 2 * n + 3} frames in, {n + 2} out, 0 malformed, 0 lost, 2 oversized, {n} send failed"
+    ) in rest, rest
 
 
 def _read_frame(rng: random.Random) -> bytes:
     """One to three read datagrams (reads leave the probe's answer as it is)."""
-    return _frame(*((rng.choice((BRD, APRD, FPRD, LRD)), rng.randrange(256),
-                     rng.getrandbits(32), bytes(rng.randrange(64)))
-                    for _ in range(rng.randint(1, 3))))
+    return _frame(
+        *(
+            (
+                rng.choice((BRD, APRD, FPRD, LRD)),
+                rng.randrange(256),
+                rng.getrandbits(32),
+                bytes(rng.randrange(64)),
+            )
+            for _ in range(rng.randint(1, 3))
+        )
+    )
 
 
 def _random_len(rng: random.Random, most: int) -> int:
     if rng.randrange(8) == 0:
-        return min(most, rng.choice((0, 1, 2, 13, 14, MAX_PAYLOAD - 1, MAX_PAYLOAD,
-                                     MAX_PAYLOAD + 1)))
+        return min(
+            most, rng.choice((0, 1, 2, 13, 14, MAX_PAYLOAD - 1, MAX_PAYLOAD, MAX_PAYLOAD + 1))
+        )
     return rng.randint(0, most)
 
 
@@ -251,15 +280,18 @@ def _fuzz_payload(rng: random.Random) -> bytes:
     if kind == 2:  # trailing bytes, up to and past the limit
         return d.ljust(_random_len(rng, MAX_PAYLOAD + 64), bytes([rng.randrange(256)]))
     if kind == 3:  # cut short
-        return d[:rng.randrange(len(d))]
+        return d[: rng.randrange(len(d))]
     if kind == 4:  # bits flipped (a write may come out of it: the probe reads a read-only register)
         b = bytearray(d)
         for _ in range(rng.randint(1, 3)):
             b[rng.randrange(len(b))] ^= 1 << rng.randrange(8)
         return bytes(b)
     # Oversized: padded past the limit, now and then to the most UDP carries.
-    size = (MAX_UDP - rng.randrange(64) if rng.randrange(16) == 0
-            else MAX_PAYLOAD + 1 + rng.randrange(3000))
+    size = (
+        MAX_UDP - rng.randrange(64)
+        if rng.randrange(16) == 0
+        else MAX_PAYLOAD + 1 + rng.randrange(3000)
+    )
     return d.ljust(size, b"\0")
 
 
@@ -303,8 +335,9 @@ def test_a_seeded_udp_fuzz_with_odd_sources_never_stops_serving():
                             forger.send(rng.choice(bad), addr, d)
                         elif source == 1:
                             # Anywhere in 127/8 on the fuzz socket's port: nobody else's.
-                            forger.send((f"127.{rng.randrange(256)}.{rng.randrange(256)}.1",
-                                         sink), addr, d)
+                            forger.send(
+                                (f"127.{rng.randrange(256)}.{rng.randrange(256)}.1", sink), addr, d
+                            )
                         else:
                             fuzz.sendto(d, addr)
                         sent += 1
@@ -320,9 +353,15 @@ def test_a_seeded_udp_fuzz_with_odd_sources_never_stops_serving():
     finally:
         fuzz.close()
         forger.close()
-    print(f"{sent} fuzzed datagrams and {p.sent} probes in {time.monotonic() - start:.2f} s: "
-          f"{stats}")
-    assert stats == Stats(frames_in=sent + p.sent, frames_out=fates["frames_out"] + p.sent,
-                          malformed=fates["malformed"], lost=0, oversized=fates["oversized"],
-                          send_failed=fates["send_failed"])
+    print(
+        f"{sent} fuzzed datagrams and {p.sent} probes in {time.monotonic() - start:.2f} s: {stats}"
+    )
+    assert stats == Stats(
+        frames_in=sent + p.sent,
+        frames_out=fates["frames_out"] + p.sent,
+        malformed=fates["malformed"],
+        lost=0,
+        oversized=fates["oversized"],
+        send_failed=fates["send_failed"],
+    )
     assert min(fates["oversized"], fates["malformed"], fates["send_failed"]) > 0, fates

@@ -12,16 +12,40 @@ import pytest
 
 from iaac import _core
 
-LAYOUT_FIELDS = ("cycle", "time_ns", "wake_ns", "busy_ns", "missed", "faults", "q", "q_cmd",
-                 "wrench_raw", "wrench_filtered", "fd", "ex", "xd", "xr", "statuswords",
-                 "force_age_ns", "phase", "ke_estimate", "ke_sigma", "gains_b", "gains_ki",
-                 "oscillation_rms", "guard_events", "ke_confident", "dc_offset_ns")
+LAYOUT_FIELDS = (
+    "cycle",
+    "time_ns",
+    "wake_ns",
+    "busy_ns",
+    "missed",
+    "faults",
+    "q",
+    "q_cmd",
+    "wrench_raw",
+    "wrench_filtered",
+    "fd",
+    "ex",
+    "xd",
+    "xr",
+    "statuswords",
+    "force_age_ns",
+    "phase",
+    "ke_estimate",
+    "ke_sigma",
+    "gains_b",
+    "gains_ki",
+    "oscillation_rms",
+    "guard_events",
+    "ke_confident",
+    "dc_offset_ns",
+)
 
 
 def _config(**cycle: object) -> _core.RunConfig:
     """The embedded default on the virtual clock, with ``cycle`` keys changed."""
     return _core.RunConfig.default().with_changes(
-        json.dumps({"cycle": {"clock": "virtual", **cycle}}))
+        json.dumps({"cycle": {"clock": "virtual", **cycle}})
+    )
 
 
 def test_the_default_task_runs_from_python_drained_while_it_runs():
@@ -88,8 +112,13 @@ def test_drain_honours_max_and_stats_count_cycles():
 
 def test_commands_reach_the_cycle_and_a_stop_is_commanded():
     # Without autostart the engine holds after the tare until "start"; "stop" then ends it.
-    engine = _core.Engine(_core.RunConfig.default().with_changes(json.dumps(
-        {"cycle": {"clock": "virtual", "duration": 200.0}, "task": {"autostart": False}})))
+    engine = _core.Engine(
+        _core.RunConfig.default().with_changes(
+            json.dumps(
+                {"cycle": {"clock": "virtual", "duration": 200.0}, "task": {"autostart": False}}
+            )
+        )
+    )
     engine.start()
     engine.send(_core.Heartbeat(1))
     engine.send(_core.SetGains(2, 1.0, 300.0, 0.0, 5.0))
@@ -119,16 +148,40 @@ def test_fault_bits_and_stop_kinds_are_the_engines_tables():
 
     # The supervisor's numbering, written out: telemetry files on disk carry these bits.
     assert engine.FAULT_BITS == {
-        0: "frame_lost", 1: "wkc_error", 2: "drive_fault", 3: "drive_disabled",
-        4: "sensor_status", 5: "sensor_not_finite", 6: "sensor_range", 7: "force_limit",
-        8: "sensor_stuck", 9: "source_stale", 10: "following_error", 11: "joint_limit",
-        12: "watchdog", 13: "sensor_frozen", 14: "reference_limited", 15: "fd_clamped",
-        16: "reply_late", 17: "after_sync0", 31: "stopped"}
+        0: "frame_lost",
+        1: "wkc_error",
+        2: "drive_fault",
+        3: "drive_disabled",
+        4: "sensor_status",
+        5: "sensor_not_finite",
+        6: "sensor_range",
+        7: "force_limit",
+        8: "sensor_stuck",
+        9: "source_stale",
+        10: "following_error",
+        11: "joint_limit",
+        12: "watchdog",
+        13: "sensor_frozen",
+        14: "reference_limited",
+        15: "fd_clamped",
+        16: "reply_late",
+        17: "after_sync0",
+        31: "stopped",
+    }
     assert engine.WARNING_BITS == frozenset({14, 15})
     assert isinstance(engine.WARNING_BITS, frozenset)
-    assert engine.STOP_KINDS == ("completed", "commanded", "shutdown", "safety",
-                                 "enable_timeout", "ik_failed", "task", "error", "signal",
-                                 "duration")
+    assert engine.STOP_KINDS == (
+        "completed",
+        "commanded",
+        "shutdown",
+        "safety",
+        "enable_timeout",
+        "ik_failed",
+        "task",
+        "error",
+        "signal",
+        "duration",
+    )
     assert {"commanded", "shutdown", "signal", "duration"} == _core.REQUESTED_STOP_KINDS
     assert engine.FAULT_BITS is _core.FAULT_BITS and engine.STOP_KINDS is _core.STOP_KINDS
     assert engine.fault_names((1 << 7) | (1 << 31)) == ["force_limit", "stopped"]
@@ -136,16 +189,27 @@ def test_fault_bits_and_stop_kinds_are_the_engines_tables():
     assert engine.is_fault(None)
 
 
-@pytest.mark.parametrize(("changes", "key"), [
-    ({"rate": 1000}, "rate"),
-    ({"controller": {"ki": [0, 0, -1, 0, 0, 0]}}, "controller.ki[2]"),
-    ({"controller": {"filter": {"kind": "fir", "cutoff_hz": 50, "taps": 14, "window": "hann"}}},
-     "controller.filter.taps"),
-    ({"bus": {"emulator": {"world": {"surface": {"kind": "plane", "tilt": 1}}}}},
-     "bus.emulator.world.surface.tilt"),
-    ({"task": {"phases": []}}, "task.phases"),
-    ({"cycle": {"clock": "fast"}}, "cycle.clock"),
-])
+@pytest.mark.parametrize(
+    ("changes", "key"),
+    [
+        ({"rate": 1000}, "rate"),
+        ({"controller": {"ki": [0, 0, -1, 0, 0, 0]}}, "controller.ki[2]"),
+        (
+            {
+                "controller": {
+                    "filter": {"kind": "fir", "cutoff_hz": 50, "taps": 14, "window": "hann"}
+                }
+            },
+            "controller.filter.taps",
+        ),
+        (
+            {"bus": {"emulator": {"world": {"surface": {"kind": "plane", "tilt": 1}}}}},
+            "bus.emulator.world.surface.tilt",
+        ),
+        ({"task": {"phases": []}}, "task.phases"),
+        ({"cycle": {"clock": "fast"}}, "cycle.clock"),
+    ],
+)
 def test_bad_configs_are_refused_by_key(changes: dict, key: str):
     with pytest.raises(_core.ConfigError) as info:
         _core.RunConfig.default().with_changes(json.dumps(changes))
@@ -155,20 +219,31 @@ def test_bad_configs_are_refused_by_key(changes: dict, key: str):
     assert info.value.key == "(file)"
 
 
-@pytest.mark.parametrize(("build", "error", "needle"), [
-    (lambda: _core.SetForce([0, 0, float("nan"), 0, 0, 0]), ValueError, "fd[2]"),
-    (lambda: _core.SetForce([0, 0, 5]), ValueError, "parameter `fd`: must have shape (6,)"),
-    (lambda: _core.SetForce("abcdef"), TypeError, "`fd`"),
-    (lambda: _core.SetGains(True, 1, 1, 0, 0), TypeError, "`axis`"),
-    (lambda: _core.SetGains(2, "x", 1, 0, 0), TypeError, "`m`"),
-    (lambda: _core.SetGains(7, 1, 1, 0, 0), ValueError, "`axis`"),
-    (lambda: _core.SetGains(2, -1, 1, 0, 0), ValueError, "`m`"),
-    (lambda: _core.SetGains(2, 1, 1, 0, 0, 0.0), ValueError, "`u_max`"),
-    (lambda: _core.SetGains(2, 1, 1, 0), TypeError, "ki"),
-    (lambda: _core.SetForceProfile(2, _core.Profile.piecewise(
-        [(float(i), _core.Profile.constant(1.0)) for i in range(9)])), ValueError, "8"),
-    (lambda: _core.Heartbeat(-1), ValueError, "parameter `seq`: = -1"),
-])
+@pytest.mark.parametrize(
+    ("build", "error", "needle"),
+    [
+        (lambda: _core.SetForce([0, 0, float("nan"), 0, 0, 0]), ValueError, "fd[2]"),
+        (lambda: _core.SetForce([0, 0, 5]), ValueError, "parameter `fd`: must have shape (6,)"),
+        (lambda: _core.SetForce("abcdef"), TypeError, "`fd`"),
+        (lambda: _core.SetGains(True, 1, 1, 0, 0), TypeError, "`axis`"),
+        (lambda: _core.SetGains(2, "x", 1, 0, 0), TypeError, "`m`"),
+        (lambda: _core.SetGains(7, 1, 1, 0, 0), ValueError, "`axis`"),
+        (lambda: _core.SetGains(2, -1, 1, 0, 0), ValueError, "`m`"),
+        (lambda: _core.SetGains(2, 1, 1, 0, 0, 0.0), ValueError, "`u_max`"),
+        (lambda: _core.SetGains(2, 1, 1, 0), TypeError, "ki"),
+        (
+            lambda: _core.SetForceProfile(
+                2,
+                _core.Profile.piecewise(
+                    [(float(i), _core.Profile.constant(1.0)) for i in range(9)]
+                ),
+            ),
+            ValueError,
+            "8",
+        ),
+        (lambda: _core.Heartbeat(-1), ValueError, "parameter `seq`: = -1"),
+    ],
+)
 def test_a_bad_command_cannot_be_built_so_none_is_sent(build, error, needle: str):
     with pytest.raises(error) as info:
         build()
@@ -176,10 +251,16 @@ def test_a_bad_command_cannot_be_built_so_none_is_sent(build, error, needle: str
 
 
 def test_commands_are_the_engines_own_kinds():
-    commands = [_core.SetForce([0, 0, 5, 0, 0, 0]),
-                _core.SetForceProfile(2, _core.Profile.constant(5.0)),
-                _core.SetGains(2, 1.0, 300.0, 0.0, 5.0), _core.Start(), _core.Pause(),
-                _core.Stop(), _core.Heartbeat(7), _core.Shutdown()]
+    commands = [
+        _core.SetForce([0, 0, 5, 0, 0, 0]),
+        _core.SetForceProfile(2, _core.Profile.constant(5.0)),
+        _core.SetGains(2, 1.0, 300.0, 0.0, 5.0),
+        _core.Start(),
+        _core.Pause(),
+        _core.Stop(),
+        _core.Heartbeat(7),
+        _core.Shutdown(),
+    ]
     assert tuple(c.name for c in commands) == _core.COMMAND_NAMES
     assert all(isinstance(c, _core.Command) for c in commands)
     g = commands[2]

@@ -24,11 +24,27 @@ from iaac.emulate.ethercat import Emulator
 
 #: A hold of 1.5 s after contact: fd 1 → 5 N over 0.5 s, then 5 N.
 TASK = [
-    {"kind": "approach", "direction": [0, 0, -1], "speed": 0.01, "contact_force": 1.0,
-     "timeout": 1.0},
-    {"kind": "hold", "duration": 1.5, "fd": {"kind": "piecewise", "pieces": [
-        {"start": 0.0, "profile": {"kind": "quintic", "t0": 0, "t1": 0.5, "v0": 1, "v1": 5}},
-        {"start": 0.5, "profile": 5.0}]}},
+    {
+        "kind": "approach",
+        "direction": [0, 0, -1],
+        "speed": 0.01,
+        "contact_force": 1.0,
+        "timeout": 1.0,
+    },
+    {
+        "kind": "hold",
+        "duration": 1.5,
+        "fd": {
+            "kind": "piecewise",
+            "pieces": [
+                {
+                    "start": 0.0,
+                    "profile": {"kind": "quintic", "t0": 0, "t1": 0.5, "v0": 1, "v1": 5},
+                },
+                {"start": 0.5, "profile": 5.0},
+            ],
+        },
+    },
 ]
 #: The force from outside (the supervisor's CAN reader), judged by its age: 100 ms, a limit a
 #: Python thread keeps on a loaded 2-core machine (a CAN sensor's real limit is a few of its
@@ -42,7 +58,9 @@ def _config(force_sensor: dict[str, Any] | None = None, **changes: Any) -> _core
         "bus": {"emulator": {"world": {"surface": {"kind": "plane", "height": -0.001}}}},
         "task": {"phases": TASK},
         # No supervisor feeds the watchdog here: a minute of silence is allowed.
-        "safety": {"watchdog_timeout": 60.0}, **changes}
+        "safety": {"watchdog_timeout": 60.0},
+        **changes,
+    }
     if force_sensor is not None:
         c["force_sensor"] = force_sensor
     return _core.RunConfig.default().with_changes(json.dumps(c))
@@ -56,19 +74,22 @@ def _hold_tail(samples: np.ndarray, report: dict[str, Any]) -> np.ndarray:
     return (t >= contact + 1_000_000_000) & (t < contact + 1_500_000_000)
 
 
-@pytest.mark.parametrize(("kwargs", "name"), [
-    ({"wrench": [0.0] * 5}, "wrench"),
-    ({"stamp": -1.0}, "stamp"),
-    ({"stamp": math.nan}, "stamp"),
-    ({"stamp": "now"}, "stamp"),
-    ({"stamp": True}, "stamp"),
-    ({"seq": -1}, "seq"),
-    ({"seq": 1.5}, "seq"),
-    ({"seq": 2**64}, "seq"),
-    ({"status": -1}, "status"),
-    ({"status": 2**32}, "status"),
-    ({"status": False}, "status"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"wrench": [0.0] * 5}, "wrench"),
+        ({"stamp": -1.0}, "stamp"),
+        ({"stamp": math.nan}, "stamp"),
+        ({"stamp": "now"}, "stamp"),
+        ({"stamp": True}, "stamp"),
+        ({"seq": -1}, "seq"),
+        ({"seq": 1.5}, "seq"),
+        ({"seq": 2**64}, "seq"),
+        ({"status": -1}, "status"),
+        ({"status": 2**32}, "status"),
+        ({"status": False}, "status"),
+    ],
+)
 def test_bad_arguments_are_refused_by_name(kwargs: dict[str, Any], name: str):
     engine = _core.Engine(_config(EXTERNAL))
     args = {"wrench": [0.0] * 6, "stamp": time.monotonic(), "seq": 1, **kwargs}
@@ -85,8 +106,9 @@ def test_wrench_of_the_wrong_kind_is_a_type_error_and_non_finite_values_pass():
     engine.publish_force([math.nan, math.inf, 0, 0, 0, 0], time.monotonic(), 2, 0)
     engine.publish_force(np.zeros(6), time.monotonic(), 2**64 - 1, status=2**32 - 1)
     # A counter and status taken out of a NumPy array are integers too.
-    engine.publish_force((0, 0, -1, 0, 0, 0), np.float64(time.monotonic()), np.uint8(255),
-                         np.int64(0))
+    engine.publish_force(
+        (0, 0, -1, 0, 0, 0), np.float64(time.monotonic()), np.uint8(255), np.int64(0)
+    )
 
 
 def test_an_engine_on_the_ethercat_sensor_refuses_published_samples():
@@ -95,11 +117,14 @@ def test_an_engine_on_the_ethercat_sensor_refuses_published_samples():
         engine.publish_force([0.0] * 6, time.monotonic(), 1)
 
 
-@pytest.mark.parametrize(("changes", "key"), [
-    ({"cycle": {"clock": "virtual"}, "force_sensor": EXTERNAL}, "force_sensor.source"),
-    ({"force_sensor": {"source": "can", "max_age": 0}}, "force_sensor.max_age"),
-    ({"force_sensor": {"source": "radio"}}, "force_sensor.source"),
-])
+@pytest.mark.parametrize(
+    ("changes", "key"),
+    [
+        ({"cycle": {"clock": "virtual"}, "force_sensor": EXTERNAL}, "force_sensor.source"),
+        ({"force_sensor": {"source": "can", "max_age": 0}}, "force_sensor.max_age"),
+        ({"force_sensor": {"source": "radio"}}, "force_sensor.source"),
+    ],
+)
 def test_bad_force_sources_are_refused_by_key(changes: dict[str, Any], key: str):
     with pytest.raises(_core.ConfigError) as info:
         _core.RunConfig.default().with_changes(json.dumps(changes))

@@ -69,7 +69,10 @@ def served():
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         proc = subprocess.Popen(
             ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim", "--iface", peer],
-            stderr=subprocess.PIPE, text=True, env=env)
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
         assert proc.stderr is not None
         first = proc.stderr.readline()  # announced once the socket is bound
         assert f"8 SubDevices on interface {peer}" in first, first + proc.stderr.read()
@@ -84,19 +87,30 @@ def served():
 
 def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
     host, proc = served
-    config = _core.RunConfig.default().with_changes(json.dumps({
-        "bus": {"interface": host, "pdu_timeout": 0.05},
-        "cycle": {"rate_hz": 250},
-        # The default FIR delays a 250 Hz loop 28 ms, which no ki survives: a first-order
-        # filter.
-        "controller": {"filter": {"kind": "first_order", "cutoff_hz": 30.0}},
-        "safety": {"max_lost_frames": 20, "watchdog_timeout": 60.0},
-        "task": {"phases": [
-            {"kind": "approach", "direction": [0, 0, -1], "speed": 0.02, "contact_force": 1,
-             "timeout": 1},
-            {"kind": "hold", "duration": 1.0, "fd": 3},
-        ]},
-    }))
+    config = _core.RunConfig.default().with_changes(
+        json.dumps(
+            {
+                "bus": {"interface": host, "pdu_timeout": 0.05},
+                "cycle": {"rate_hz": 250},
+                # The default FIR delays a 250 Hz loop 28 ms, which no ki survives: a first-order
+                # filter.
+                "controller": {"filter": {"kind": "first_order", "cutoff_hz": 30.0}},
+                "safety": {"max_lost_frames": 20, "watchdog_timeout": 60.0},
+                "task": {
+                    "phases": [
+                        {
+                            "kind": "approach",
+                            "direction": [0, 0, -1],
+                            "speed": 0.02,
+                            "contact_force": 1,
+                            "timeout": 1,
+                        },
+                        {"kind": "hold", "duration": 1.0, "fd": 3},
+                    ]
+                },
+            }
+        )
+    )
     engine = _core.Engine(config)
     engine.start()
     report = engine.join()
@@ -131,8 +145,12 @@ def _short_task_toml() -> str:
     and an FIR short enough (5 taps) has no stop band below 125 Hz, which the engine refuses."""
     text = config.DEFAULT_TOML.replace("max_lost_frames = 3 ", "max_lost_frames = 20 ")
     text = text.replace("rate_hz = 1000.0 ", "rate_hz = 250.0 ")
-    text = re.sub(r"(\[controller\.filter\][^\n]*\n)kind = \"fir\"\n(?:cutoff_hz|taps|window)"
-                  r"[^\n]*\n(?:(?:taps|window|attenuation_db)[^\n]*\n)*", r'\1kind = "none"\n', text)
+    text = re.sub(
+        r"(\[controller\.filter\][^\n]*\n)kind = \"fir\"\n(?:cutoff_hz|taps|window)"
+        r"[^\n]*\n(?:(?:taps|window|attenuation_db)[^\n]*\n)*",
+        r'\1kind = "none"\n',
+        text,
+    )
     text = text.replace("png = true", "png = false")
     phases = """
 [[task.phases]]
@@ -147,8 +165,9 @@ kind = "hold"
 duration = 1.5
 fd = { kind = "quintic", t0 = 0.0, t1 = 0.5, v0 = 1.0, v1 = 3.0 }
 """
-    text = re.sub(r"\[\[task\.phases\]\].*?(?=\n\[safety\])", phases.strip() + "\n",
-                  text, flags=re.S)
+    text = re.sub(
+        r"\[\[task\.phases\]\].*?(?=\n\[safety\])", phases.strip() + "\n", text, flags=re.S
+    )
     config.loads(text)  # valid before it is used
     return text
 
@@ -158,9 +177,29 @@ def test_iaac_run_runs_a_task_over_a_veth_pair(served, tmp_path: Path):
     cfg, tele, summ = tmp_path / "veth.toml", tmp_path / "veth.mcap", tmp_path / "veth.json"
     cfg.write_text(_short_task_toml())  # the bus comes from --iface
     r = subprocess.run(
-        [sys.executable, "-m", "iaac", "run", "--config", str(cfg), "--iface", host,
-         "--clock", "realtime", "--telemetry", str(tele), "--summary", str(summ), "--socket", ""],
-        capture_output=True, text=True, timeout=120, check=False)
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--config",
+            str(cfg),
+            "--iface",
+            host,
+            "--clock",
+            "realtime",
+            "--telemetry",
+            str(tele),
+            "--summary",
+            str(summ),
+            "--socket",
+            "",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     s = json.loads(summ.read_text()) if summ.exists() else None
     assert r.returncode == 0, (s or {}).get("stop", r.stdout + r.stderr)
     assert s["exit_status"] == 0 and s["stop"]["kind"] == "completed", s["stop"]

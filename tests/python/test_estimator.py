@@ -30,9 +30,7 @@ def test_nothing_is_learnt_out_of_contact_or_at_rest() -> None:
     est = iaac.StiffnessEstimator(1e-3)
     rng = np.random.default_rng(1)
     assert not any(est.update(0.0, 0.5 + 0.2 * rng.uniform(-1, 1)) for _ in range(1000))
-    assert not any(
-        est.update(-1e-4, 5.0 + 0.2 * rng.uniform(-1, 1)) for _ in range(1000)
-    )
+    assert not any(est.update(-1e-4, 5.0 + 0.2 * rng.uniform(-1, 1)) for _ in range(1000))
     assert est.estimate() is None
 
 

@@ -64,7 +64,10 @@ def test_kaiser_trades_length_for_attenuation():
     assert hi.stopband_attenuation_db > lo.stopband_attenuation_db + 20
     assert hi.stopband_attenuation_db > 75.0
     freqs = np.linspace(hi.stopband_edge_hz, 500.0, 1000)
-    assert 20 * np.log10(np.max(response(hi.taps, freqs, 1000.0))) <= -hi.stopband_attenuation_db + 1e-3
+    assert (
+        20 * np.log10(np.max(response(hi.taps, freqs, 1000.0)))
+        <= -hi.stopband_attenuation_db + 1e-3
+    )
 
 
 def test_first_order_low_pass_matches_its_closed_form():

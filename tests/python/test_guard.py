@@ -89,9 +89,7 @@ def test_the_default_run_makes_no_change_and_records_the_estimate(
         "oscillation_rms",
         "guard_events",
     } <= set(rec.samples.dtype.names or ())
-    assert np.all(rec["gains_ki"][:, 2] == 5.0) and np.all(
-        rec["gains_b"][:, 2] == 300.0
-    )
+    assert np.all(rec["gains_ki"][:, 2] == 5.0) and np.all(rec["gains_b"][:, 2] == 300.0)
 
 
 def test_on_a_stiffer_surface_the_guard_acts_and_says_so(tmp_path: Path) -> None:
@@ -112,9 +110,7 @@ def test_a_bad_guard_key_is_one_line_naming_key_value_and_range(tmp_path: Path) 
     r = iaac("config", "--check", str(cfg))
     assert r.returncode == 2
     line = r.stderr.strip()
-    assert "\n" not in line and "guard.fraction = 1.5" in line and "(0, 1]" in line, (
-        line
-    )
+    assert "\n" not in line and "guard.fraction = 1.5" in line and "(0, 1]" in line, line
 
 
 def test_a_live_set_gains_beyond_the_margin_is_held_to_it() -> None:

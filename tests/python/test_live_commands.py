@@ -32,13 +32,19 @@ def _config(ramp: Any = "auto") -> config.Config:
     default = config.default()
     phases = [p.to_dict() for p in default.task.phases]
     phases[1]["duration"] = 20.0
-    return default.with_changes({"cycle": {"clock": "virtual"},
-                                 "bus": {"sync": "free_run"}, "api": {"command_ramp_time": ramp},
-                                 "task": {"phases": phases}})
+    return default.with_changes(
+        {
+            "cycle": {"clock": "virtual"},
+            "bus": {"sync": "free_run"},
+            "api": {"command_ramp_time": ramp},
+            "task": {"phases": phases},
+        }
+    )
 
 
-def _run(rc: config.Config, command: _core.Command, phase: int, elapsed: float
-         ) -> tuple[dict[str, Any], Any, int]:
+def _run(
+    rc: config.Config, command: _core.Command, phase: int, elapsed: float
+) -> tuple[dict[str, Any], Any, int]:
     """The default task with ``command`` sent once the engine's state shows ``elapsed`` s into
     ``phase``; the report, every sample, and the bus time the command was sent at."""
     e = _core.Engine(rc.native)
@@ -80,13 +86,14 @@ def test_set_force_ramps_fd_instead_of_stepping_it(phase: int, elapsed: float, w
     assert step <= bound * (1 + 1e-9), (what, step, bound)
     assert fd[-1] == pytest.approx(6.0), "the new value is reached"
     error = np.abs(f - fd).max()
-    print(f"\nset_force 6 N during the {what}: max |dfd| {step:.5f} N per cycle "
-          f"(bound {bound:.5f}), max |f - fd| {error:.3f} N")
+    print(
+        f"\nset_force 6 N during the {what}: max |dfd| {step:.5f} N per cycle "
+        f"(bound {bound:.5f}), max |f - fd| {error:.3f} N"
+    )
     assert error < 0.6, (what, error)
 
     # The same command as a step (a 1 ms ramp): the bound and the error bound both catch it.
-    report, samples, sent = _run(_config(0.001), _core.SetForce([0, 0, 6, 0, 0, 0]), phase,
-                                 elapsed)
+    report, samples, sent = _run(_config(0.001), _core.SetForce([0, 0, 6, 0, 0, 0]), phase, elapsed)
     w = _window(samples, sent, report)
     fd, f = w["fd"][:, 2], w["wrench_filtered"][:, 2]
     assert np.abs(np.diff(fd)).max() > 50 * bound
@@ -104,14 +111,15 @@ def test_a_profile_is_blended_in_and_then_followed() -> None:
     bound = S_MAX * 6.0 * dt / ramp + 2 * np.pi * 0.5 * 1.0 * dt
     assert np.abs(np.diff(fd)).max() <= bound * (1 + 1e-9)
     # After the ramp, the profile itself: within offset ± amplitude, and varying.
-    late = fd[int(1.5 / dt):]
+    late = fd[int(1.5 / dt) :]
     assert late.size > 1000 and late.min() >= 9.0 - 1e-9 and late.max() <= 11.0 + 1e-9
     assert late.max() - late.min() > 1.5
 
 
 @pytest.mark.parametrize(("phase", "elapsed", "what"), [(1, 0.3, "loading"), (1, 1.3, "hold")])
 def test_set_gains_comes_in_along_a_transition_without_a_force_step(
-        phase: int, elapsed: float, what: str) -> None:
+    phase: int, elapsed: float, what: str
+) -> None:
     # The gain guard off: ki 40 is above its margin (half the bound), which it would hold ki to
     # within a check period, ending the command's transition (tests/python/test_guard.py).
     rc = _config().with_changes({"guard": {"enabled": False}})
@@ -147,8 +155,10 @@ def test_set_gains_comes_in_along_a_transition_without_a_force_step(
     assert np.abs(np.diff(fd)).max() <= S_MAX * 5.0 * dt / 1.0 * (1 + 1e-9)
     df = np.abs(np.diff(f)).max()
     error = np.abs(f - fd).max()
-    print(f"\nset_gains ki 5 -> 40 during the {what}: max |df| {df:.4f} N per cycle, "
-          f"max |f - fd| {error:.3f} N")
+    print(
+        f"\nset_gains ki 5 -> 40 during the {what}: max |df| {df:.4f} N per cycle, "
+        f"max |f - fd| {error:.3f} N"
+    )
     assert df < 0.15 and error < 1.0, (what, df, error)
 
 
@@ -179,8 +189,10 @@ def test_status_says_paused_and_how_far_into_its_phase_the_task_is() -> None:
     assert later["phase_elapsed"] == st["phase_elapsed"] and later["phase"] == 1
     assert 0.5 / hold <= later["phase_progress"] < 1.0
     engine.send(_core.Start())
-    resumed = until(lambda s: not s["paused"] and s["phase_elapsed"] > later["phase_elapsed"],
-                    "the task going on")
+    resumed = until(
+        lambda s: not s["paused"] and s["phase_elapsed"] > later["phase_elapsed"],
+        "the task going on",
+    )
     assert resumed["mode"] == "running"
     approach = rc.task.phases[0]
     assert approach.kind == "approach"

@@ -57,7 +57,7 @@ def test_the_cycle_refuses_a_stiffness_beyond_the_sampling_and_the_reference_sta
     assert report["stop"]["kind"] == "completed", report["stop"]
     # From the cycle the reference is first set (at the pose the drives enabled at) on.
     xr = samples["xr"][:, :3]
-    xr = xr[np.argmax(np.linalg.norm(xr, axis=1) > 0):]
+    xr = xr[np.argmax(np.linalg.norm(xr, axis=1) > 0) :]
     step = np.linalg.norm(np.diff(xr, axis=0), axis=1)
     rc = _default_run()
     bound = rc.safety.reference_speed / rc.rate_hz
@@ -102,8 +102,11 @@ def test_a_frozen_force_sensor_stops_the_default_configuration():
     # Found within the timeout (20 ms, 20 cycles) of the last reading that changed.
     raw = samples["wrench_raw"]
     changed = np.nonzero(np.any(np.diff(raw, axis=0) != 0, axis=1))[0]
-    frozen_at = int(samples["time_ns"][changed[changed < np.searchsorted(
-        samples["time_ns"], stop["at_ns"])][-1] + 1])
+    frozen_at = int(
+        samples["time_ns"][
+            changed[changed < np.searchsorted(samples["time_ns"], stop["at_ns"])][-1] + 1
+        ]
+    )
     assert 0 < stop["at_ns"] - frozen_at <= 21_000_000, stop["at_ns"] - frozen_at
     assert (samples["faults"] & _BIT["sensor_frozen"]).any()
 
@@ -133,20 +136,41 @@ def test_a_flood_of_valid_gain_changes_never_starves_the_watchdog(tmp_path: Path
     assert text != config.DEFAULT_TOML
     cfg, summary, sock = tmp_path / "long.toml", tmp_path / "s.json", str(tmp_path / "api.sock")
     cfg.write_text(text)
-    proc = subprocess.Popen([sys.executable, "-m", "iaac", "run", "--config", str(cfg),
-                             "--summary", str(summary), "--telemetry", "", "--socket", sock],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "COLUMNS": "120"})
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--config",
+            str(cfg),
+            "--summary",
+            str(summary),
+            "--telemetry",
+            "",
+            "--socket",
+            sock,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "COLUMNS": "120"},
+    )
     try:
+
         def in_hold() -> bool:
             try:
                 return (api.request(sock, {"cmd": "status"})["status"].get("phase") or 0) >= 1
             except OSError:
                 return False
+
         wait_for(in_hold, 60, "the hold phase")
-        replies = [api.request(sock, {"cmd": "set_gains", "axis": "z",
-                                      "ki": 4.0 + (n % 3), "b": 290.0 + (n % 5)})
-                   for n in range(1000)]
+        replies = [
+            api.request(
+                sock, {"cmd": "set_gains", "axis": "z", "ki": 4.0 + (n % 3), "b": 290.0 + (n % 5)}
+            )
+            for n in range(1000)
+        ]
         assert all(r["ok"] for r in replies), next(r for r in replies if not r["ok"])
         status = api.request(sock, {"cmd": "status"})["status"]
         assert status["mode"] == "running", status

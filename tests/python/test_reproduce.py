@@ -49,8 +49,13 @@ def quick(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     def no_constants(name: str) -> None:
         raise AssertionError(f"results.json holds the non-JSON constant {name}")
 
-    return {"out": out, "status": status, "stderr": err.getvalue(), "stdout": std.getvalue(),
-            "results": json.loads(text, parse_constant=no_constants)}
+    return {
+        "out": out,
+        "status": status,
+        "stderr": err.getvalue(),
+        "stdout": std.getvalue(),
+        "results": json.loads(text, parse_constant=no_constants),
+    }
 
 
 # --- the command and its files ----------------------------------------------------------------
@@ -98,16 +103,30 @@ def test_out_must_be_writable(tmp_path: Path, where: str) -> None:
         assert main(["reproduce", "--out", str(out), "--quick"]) == 2
     lines = err.getvalue().strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(
-        f"iaac reproduce: error: --out = {str(out)!r} cannot be written")
+        f"iaac reproduce: error: --out = {str(out)!r} cannot be written"
+    )
     assert "allowed: a directory" in lines[0]
 
 
-
-
-EXPECTED_FIGURES = ["fig5.png", "fig5_k0.png", "fig5_ki.png", "stability.png", "eta.png",
-                    "saturation.png", "fig7.png", "fig8.png", "fig9.png", "section4_unstable.png",
-                    "section4_frequency.png", "fig10.png", "fig12.png", "fig13.png",
-                    "section5_path.png", "accuracy.png", "guard.png"]
+EXPECTED_FIGURES = [
+    "fig5.png",
+    "fig5_k0.png",
+    "fig5_ki.png",
+    "stability.png",
+    "eta.png",
+    "saturation.png",
+    "fig7.png",
+    "fig8.png",
+    "fig9.png",
+    "section4_unstable.png",
+    "section4_frequency.png",
+    "fig10.png",
+    "fig12.png",
+    "fig13.png",
+    "section5_path.png",
+    "accuracy.png",
+    "guard.png",
+]
 
 
 def test_figures_are_png_files(quick: dict[str, Any]) -> None:
@@ -135,8 +154,19 @@ def test_claim_rows(quick: dict[str, Any]) -> None:
     ids = [c["id"] for c in claims]
     assert len(ids) == len(set(ids))
     for c in claims:
-        assert set(c) == {"id", "section", "ref", "claim", "reading", "measurement", "tolerance",
-                          "models", "holds", "verdict", "why"}
+        assert set(c) == {
+            "id",
+            "section",
+            "ref",
+            "claim",
+            "reading",
+            "measurement",
+            "tolerance",
+            "models",
+            "holds",
+            "verdict",
+            "why",
+        }
         assert c["claim"] and c["reading"] and c["measurement"] and c["tolerance"]
         assert c["models"] and all(isinstance(v, bool) for v in c["models"].values())
         # the verdict is computed from every model the row names
@@ -155,8 +185,16 @@ def test_the_claims_are_recomputed_from_the_results_alone(quick: dict[str, Any])
 
 def test_verdict_words() -> None:
     def row(models: dict[str, bool]) -> Claim:
-        return Claim(id="x", section=3, ref="(1)", claim="c", reading="r", measurement="m",
-                     tolerance="t", models=models)
+        return Claim(
+            id="x",
+            section=3,
+            ref="(1)",
+            claim="c",
+            reading="r",
+            measurement="m",
+            tolerance="t",
+            models=models,
+        )
 
     assert row({"a": True, "b": True}).verdict() == "holds"
     assert row({"a": False, "b": False}).verdict() == "does not hold"
@@ -172,8 +210,13 @@ def test_fig5_schema(quick: dict[str, Any]) -> None:
         assert [c["value"] for c in f["cases"][name]] == list(values)
         for c in f["cases"][name]:
             for method in fig5.METHODS:
-                assert set(c[method]) == {"rise_time", "half_time", "overshoot",
-                                          "settling_time", "steady_state_error"}
+                assert set(c[method]) == {
+                    "rise_time",
+                    "half_time",
+                    "overshoot",
+                    "settling_time",
+                    "steady_state_error",
+                }
 
 
 # --- the report -----------------------------------------------------------------------------------
@@ -198,8 +241,20 @@ def test_report_cites_the_paper_and_has_the_claims_table_first(quick: dict[str, 
 
 def test_report_says_nothing_about_how_the_project_is_organised(quick: dict[str, Any]) -> None:
     text = report_text(quick).lower()
-    for word in ("issue", "must-have", "must have", "design.md", "design §", "ecat-sim",
-                 "iaac-core", "iaac-py", "iaac-engine", "_core", "crate", "item "):
+    for word in (
+        "issue",
+        "must-have",
+        "must have",
+        "design.md",
+        "design §",
+        "ecat-sim",
+        "iaac-core",
+        "iaac-py",
+        "iaac-engine",
+        "_core",
+        "crate",
+        "item ",
+    ):
         assert word not in text, word
 
 
@@ -216,30 +271,54 @@ def test_every_paper_figure_has_its_figure_and_caption(quick: dict[str, Any], nu
 
 #: Every row's verdict on the quick run, per model (the claims table of the report).
 EXPECTED = {
-    "fig5.m.overshoot": True, "fig5.m.rise_time": False, "fig5.m.half_time": True,
+    "fig5.m.overshoot": True,
+    "fig5.m.rise_time": False,
+    "fig5.m.half_time": True,
     "fig5.b.overshoot": {"(17)": False, "the sampled loop": True, "the simulation": True},
-    "fig5.b.rise_time": True, "fig5.b.half_time": True, "fig5.k.rise_time": True,
-    "fig5.k.half_time": True, "fig5.ki.overshoot": True, "fig5.ke.rise_time": True,
-    "fig5.ke.half_time": True, "fig5.ke.overshoot": True,
-    "fig5.k0.rise_time": True, "fig5.k0.settling_time": False, "fig5.k0.ramp": True,
-    "fig5.ki_range.iae.fig5": True, "fig5.ki_range.settling.fig5": True,
+    "fig5.b.rise_time": True,
+    "fig5.b.half_time": True,
+    "fig5.k.rise_time": True,
+    "fig5.k.half_time": True,
+    "fig5.ki.overshoot": True,
+    "fig5.ke.rise_time": True,
+    "fig5.ke.half_time": True,
+    "fig5.ke.overshoot": True,
+    "fig5.k0.rise_time": True,
+    "fig5.k0.settling_time": False,
+    "fig5.k0.ramp": True,
+    "fig5.ki_range.iae.fig5": True,
+    "fig5.ki_range.settling.fig5": True,
     "fig5.ki_range.iae.section45": False,
     "fig5.ki_range.settling.section45": {"(17)": True, "the sampled loop": False},
-    "stability.routh": True, "stability.routh_sampled": False, "stability.paper_gains": True,
+    "stability.routh": True,
+    "stability.routh_sampled": False,
+    "stability.paper_gains": True,
     "stability.eta_velocity": {"Tustin admittance": False, "semi-implicit Euler admittance": True},
     "stability.eta_position": {"Tustin admittance": False, "semi-implicit Euler admittance": True},
-    "stability.fig8_literal": False, "stability.wider_stated": True,
+    "stability.fig8_literal": False,
+    "stability.wider_stated": True,
     "stability.wider_sampled": False,
     "saturation.approach_speed": True,
-    "section4.band": False, "section4.band_offline": False, "section4.band_clean": True,
-    "section4.prediction": True, "section4.no_steady_error": True, "section4.recovery": True,
-    "section4.traditional_slow": True, "section4.filter_restores": True,
-    "section4.filter_improves": False, "section4.fir_in_loop": False,
-    "section4.frequency_better": False, "section4.frequency_grows": False,
-    "section5.fixed_point": True, "section5.fixed_point_offline": True,
-    "section5.curved_surface": True, "section5.curved_surface_offline": True,
-    "section5.curved_surface_hold": True, "section5.prediction": True,
-    "accuracy.discretization": True, "accuracy.float64_drift.open_loop": False,
+    "section4.band": False,
+    "section4.band_offline": False,
+    "section4.band_clean": True,
+    "section4.prediction": True,
+    "section4.no_steady_error": True,
+    "section4.recovery": True,
+    "section4.traditional_slow": True,
+    "section4.filter_restores": True,
+    "section4.filter_improves": False,
+    "section4.fir_in_loop": False,
+    "section4.frequency_better": False,
+    "section4.frequency_grows": False,
+    "section5.fixed_point": True,
+    "section5.fixed_point_offline": True,
+    "section5.curved_surface": True,
+    "section5.curved_surface_offline": True,
+    "section5.curved_surface_hold": True,
+    "section5.prediction": True,
+    "accuracy.discretization": True,
+    "accuracy.float64_drift.open_loop": False,
     "accuracy.float64_drift.closed_loop": True,
 }
 
@@ -270,6 +349,7 @@ def _series(name: str, metric: str, values: list[float]) -> Mutation:
         for case, v in zip(r["cases"][name], values, strict=True):
             for method in fig5.METHODS:
                 case[method][metric] = v
+
     return mutate
 
 
@@ -278,7 +358,9 @@ def _k0(metric: str, fastest: bool) -> Mutation:
         for case in r["cases"]["k"]:
             for method in fig5.METHODS:
                 case[method][metric] = (1.0 if case["value"] == 0.0 else 2.0) * (
-                    1.0 if fastest else -1.0) + 10.0
+                    1.0 if fastest else -1.0
+                ) + 10.0
+
     return mutate
 
 
@@ -288,28 +370,33 @@ def _ki_best(key: str, metric: str, ki: float) -> Mutation:
         (s,) = [x for x in r["ki_range"]["sets"] if x["key"] == key]
         for model in ("continuous", "discrete"):
             s[f"{metric}_{model}"] = [abs(math.log(g / ki)) + 1.0 for g in grid]
+
     return mutate
 
 
 def _set(path: str, value: Any) -> Mutation:
     """Set ``value`` at a dotted path (integers index lists)."""
+
     def mutate(r: dict[str, Any]) -> None:
         *keys, last = [int(k) if k.isdigit() else k for k in path.split(".")]
         node = r
         for k in keys:
             node = node[k]
         node[last] = value(node[last]) if callable(value) else value
+
     return mutate
 
 
 def _each(path: str, key: str, value: Any) -> Mutation:
     """Set ``value`` at ``key`` of every dict in the list at ``path``."""
+
     def mutate(r: dict[str, Any]) -> None:
         node = r
         for k in path.split("."):
             node = node[k]
         for item in node:
             item[key] = value(item[key]) if callable(value) else value
+
     return mutate
 
 
@@ -317,8 +404,11 @@ def _eta_limits(form: str, tustin: float, euler: float) -> Mutation:
     def mutate(r: dict[str, Any]) -> None:
         for e in r["eta"]:
             if e["form"] == form:
-                e["limit"] = {"tustin": tustin * e["stated_bound"],
-                              "euler": euler * e["stated_bound"]}
+                e["limit"] = {
+                    "tustin": tustin * e["stated_bound"],
+                    "euler": euler * e["stated_bound"],
+                }
+
     return mutate
 
 
@@ -327,6 +417,7 @@ def _sweep(factor: Callable[[int], float]) -> Mutation:
         for i, s in enumerate(r["sweep"]):
             for m in ("predicted", "simulated"):
                 s["traditional"][m] = s["iaac"][m] * factor(i)
+
     return mutate
 
 
@@ -334,6 +425,7 @@ def _both(*mutations: Mutation) -> Mutation:
     def mutate(r: dict[str, Any]) -> None:
         for m in mutations:
             m(r)
+
     return mutate
 
 
@@ -345,8 +437,11 @@ def _trend_cases() -> dict[str, tuple[str, Mutation, Mutation]]:
     cases = {}
     for name, metric, increasing, *_ in fig5.TRENDS:
         good, bad = (UP, DOWN) if increasing else (DOWN, UP)
-        cases[f"fig5.{name}.{metric}"] = ("fig5", _series(name, metric, bad),
-                                          _series(name, metric, good))
+        cases[f"fig5.{name}.{metric}"] = (
+            "fig5",
+            _series(name, metric, bad),
+            _series(name, metric, good),
+        )
     return cases
 
 
@@ -355,77 +450,153 @@ TURN: dict[str, tuple[str, Mutation, Mutation]] = {
     **_trend_cases(),
     "fig5.k0.rise_time": ("fig5", _k0("rise_time", False), _k0("rise_time", True)),
     "fig5.k0.settling_time": ("fig5", _k0("settling_time", False), _k0("settling_time", True)),
-    "fig5.k0.ramp": ("fig5", _set("ramp.cases.0.simulated", 0.01),
-                     _set("ramp.cases.0.simulated", 0.0)),
-    **{f"fig5.ki_range.{metric}.{key}": ("fig5", _ki_best(key, metric, 40.0),
-                                         _ki_best(key, metric, 4.0))
-       for metric in ("iae", "settling") for key in ("fig5", "section45")},
-    "stability.routh": ("stability", _set("curves.0.delay0_at_27000", lambda x: 1.01 * x),
-                        _set("curves.0.delay0_at_27000", lambda x: x)),
+    "fig5.k0.ramp": (
+        "fig5",
+        _set("ramp.cases.0.simulated", 0.01),
+        _set("ramp.cases.0.simulated", 0.0),
+    ),
+    **{
+        f"fig5.ki_range.{metric}.{key}": (
+            "fig5",
+            _ki_best(key, metric, 40.0),
+            _ki_best(key, metric, 4.0),
+        )
+        for metric in ("iae", "settling")
+        for key in ("fig5", "section45")
+    },
+    "stability.routh": (
+        "stability",
+        _set("curves.0.delay0_at_27000", lambda x: 1.01 * x),
+        _set("curves.0.delay0_at_27000", lambda x: x),
+    ),
     "stability.routh_sampled": (
-        "stability", lambda r: r["curves"][0]["discrete"]["0.001"].__setitem__(0, 1.0),
-        lambda r: [c["discrete"].update({dt: list(c["routh"]) for dt in c["discrete"]})
-                   for c in r["curves"]]),
-    "stability.paper_gains": ("stability", _set("paper_gains.1.sampled", 10.0),
-                              _set("paper_gains.1.sampled", 1e3)),
-    "stability.eta_velocity": ("stability", _eta_limits("velocity", 0.5, 0.5),
-                               _eta_limits("velocity", 1.5, 1.5)),
-    "stability.eta_position": ("stability", _eta_limits("position", 0.5, 0.5),
-                               _eta_limits("position", 1.5, 1.5)),
-    "stability.fig8_literal": ("stability", _set("fig8_eta_0_5_literal_diverges.after", True),
-                               _set("fig8_eta_0_5_literal_diverges",
-                                    {"before": False, "after": False})),
-    "stability.wider_stated": ("stability", _set("wider.stated_ki", 1.05),
-                               _set("wider.stated_ki", 150.0)),
-    "stability.wider_sampled": ("stability", _set("wider.iaac_ki", 78.0),
-                                _set("wider.iaac_ki", 1000.0)),
-    "saturation.approach_speed": ("saturation",
-                                  _set("runs.saturated.max_approach_speed", lambda x: 2 * x),
-                                  _set("runs.saturated.max_approach_speed", 0.01)),
-    "section4.band": ("section4", _set("runs.iaac_noise_filtered.true.sinusoid_band", 0.2),
-                      _set("runs.iaac_noise_filtered.true.sinusoid_band", 0.05)),
-    "section4.band_offline": ("section4", _set("offline_fir.phases.sinusoid_band", 0.2),
-                              _set("offline_fir.phases.sinusoid_band", 0.05)),
-    "section4.band_clean": ("section4", _set("runs.iaac_clean.true.sinusoid_band", 0.2),
-                            _set("runs.iaac_clean.true.sinusoid_band", 0.05)),
-    "section4.prediction": ("section4", _set("prediction.iaac", lambda x: 1.5 * x),
-                            _set("prediction.iaac", lambda x: x)),
-    "section4.no_steady_error": ("section4", _set("runs.iaac_clean.true.fixed_band", 0.01),
-                                 _set("runs.iaac_clean.true.fixed_band", 1e-4)),
-    "section4.recovery": ("section4",
-                          _set("runs.iaac_clean.true.recovery_settling_to_paper_band", None),
-                          _set("runs.iaac_clean.true.recovery_settling_to_paper_band", 0.1)),
+        "stability",
+        lambda r: r["curves"][0]["discrete"]["0.001"].__setitem__(0, 1.0),
+        lambda r: [
+            c["discrete"].update({dt: list(c["routh"]) for dt in c["discrete"]})
+            for c in r["curves"]
+        ],
+    ),
+    "stability.paper_gains": (
+        "stability",
+        _set("paper_gains.1.sampled", 10.0),
+        _set("paper_gains.1.sampled", 1e3),
+    ),
+    "stability.eta_velocity": (
+        "stability",
+        _eta_limits("velocity", 0.5, 0.5),
+        _eta_limits("velocity", 1.5, 1.5),
+    ),
+    "stability.eta_position": (
+        "stability",
+        _eta_limits("position", 0.5, 0.5),
+        _eta_limits("position", 1.5, 1.5),
+    ),
+    "stability.fig8_literal": (
+        "stability",
+        _set("fig8_eta_0_5_literal_diverges.after", True),
+        _set("fig8_eta_0_5_literal_diverges", {"before": False, "after": False}),
+    ),
+    "stability.wider_stated": (
+        "stability",
+        _set("wider.stated_ki", 1.05),
+        _set("wider.stated_ki", 150.0),
+    ),
+    "stability.wider_sampled": (
+        "stability",
+        _set("wider.iaac_ki", 78.0),
+        _set("wider.iaac_ki", 1000.0),
+    ),
+    "saturation.approach_speed": (
+        "saturation",
+        _set("runs.saturated.max_approach_speed", lambda x: 2 * x),
+        _set("runs.saturated.max_approach_speed", 0.01),
+    ),
+    "section4.band": (
+        "section4",
+        _set("runs.iaac_noise_filtered.true.sinusoid_band", 0.2),
+        _set("runs.iaac_noise_filtered.true.sinusoid_band", 0.05),
+    ),
+    "section4.band_offline": (
+        "section4",
+        _set("offline_fir.phases.sinusoid_band", 0.2),
+        _set("offline_fir.phases.sinusoid_band", 0.05),
+    ),
+    "section4.band_clean": (
+        "section4",
+        _set("runs.iaac_clean.true.sinusoid_band", 0.2),
+        _set("runs.iaac_clean.true.sinusoid_band", 0.05),
+    ),
+    "section4.prediction": (
+        "section4",
+        _set("prediction.iaac", lambda x: 1.5 * x),
+        _set("prediction.iaac", lambda x: x),
+    ),
+    "section4.no_steady_error": (
+        "section4",
+        _set("runs.iaac_clean.true.fixed_band", 0.01),
+        _set("runs.iaac_clean.true.fixed_band", 1e-4),
+    ),
+    "section4.recovery": (
+        "section4",
+        _set("runs.iaac_clean.true.recovery_settling_to_paper_band", None),
+        _set("runs.iaac_clean.true.recovery_settling_to_paper_band", 0.1),
+    ),
     "section4.traditional_slow": (
-        "section4", _set("runs.traditional_continuous_clean.true.sinusoid_band", 0.06),
-        _set("runs.traditional_continuous_clean.true.sinusoid_band", 1.0)),
-    "section4.filter_restores": ("section4",
-                                 _set("offline_fir.rms_estimate_vs_contact", 1.0),
-                                 _set("offline_fir.rms_estimate_vs_contact", 0.01)),
-    "section4.filter_improves": ("section4",
-                                 _set("runs.iaac_noise_filtered.true.sinusoid_band", 0.2),
-                                 _set("runs.iaac_noise_filtered.true.sinusoid_band", 0.05)),
+        "section4",
+        _set("runs.traditional_continuous_clean.true.sinusoid_band", 0.06),
+        _set("runs.traditional_continuous_clean.true.sinusoid_band", 1.0),
+    ),
+    "section4.filter_restores": (
+        "section4",
+        _set("offline_fir.rms_estimate_vs_contact", 1.0),
+        _set("offline_fir.rms_estimate_vs_contact", 0.01),
+    ),
+    "section4.filter_improves": (
+        "section4",
+        _set("runs.iaac_noise_filtered.true.sinusoid_band", 0.2),
+        _set("runs.iaac_noise_filtered.true.sinusoid_band", 0.05),
+    ),
     "section4.fir_in_loop": (
-        "section4", _each("filters", "iaac_pole_radius", 1.01),
-        _both(_each("filters", "iaac_pole_radius", 0.99),
-              _set("runs.iaac_noise_fir31.true.sinusoid_band", 0.5))),
+        "section4",
+        _each("filters", "iaac_pole_radius", 1.01),
+        _both(
+            _each("filters", "iaac_pole_radius", 0.99),
+            _set("runs.iaac_noise_fir31.true.sinusoid_band", 0.5),
+        ),
+    ),
     "section4.frequency_better": ("section4", _sweep(lambda i: 1.5), _sweep(lambda i: 3.0)),
     "section4.frequency_grows": ("section4", _sweep(lambda i: 6.0 - i), _sweep(lambda i: 2.0 + i)),
-    **{f"section5.{name}": ("section5", _set(f"{path}.max_abs", 1.0), _set(f"{path}.max_abs", 0.1))
-       for name, path in (("fixed_point", "fixed_point.bands.tracking.filtered"),
-                          ("curved_surface", "curved_surface.bands.move.filtered"),
-                          ("curved_surface_hold", "curved_surface.bands.hold.filtered"),
-                          ("fixed_point_offline", "offline_fir.fixed_point.filtered"),
-                          ("curved_surface_offline", "offline_fir.curved_surface.filtered"))},
-    "section5.prediction": ("section5",
-                            _set("fine_encoder.fixed_point.contact.max_abs", lambda x: 2 * x),
-                            _set("fine_encoder.fixed_point.contact.max_abs", lambda x: x)),
-    "accuracy.discretization": ("accuracy", _each("discretization.rows", "euler", 1e-9),
-                                _each("discretization.rows", "euler", lambda x: x)),
+    **{
+        f"section5.{name}": ("section5", _set(f"{path}.max_abs", 1.0), _set(f"{path}.max_abs", 0.1))
+        for name, path in (
+            ("fixed_point", "fixed_point.bands.tracking.filtered"),
+            ("curved_surface", "curved_surface.bands.move.filtered"),
+            ("curved_surface_hold", "curved_surface.bands.hold.filtered"),
+            ("fixed_point_offline", "offline_fir.fixed_point.filtered"),
+            ("curved_surface_offline", "offline_fir.curved_surface.filtered"),
+        )
+    },
+    "section5.prediction": (
+        "section5",
+        _set("fine_encoder.fixed_point.contact.max_abs", lambda x: 2 * x),
+        _set("fine_encoder.fixed_point.contact.max_abs", lambda x: x),
+    ),
+    "accuracy.discretization": (
+        "accuracy",
+        _each("discretization.rows", "euler", 1e-9),
+        _each("discretization.rows", "euler", lambda x: x),
+    ),
     "accuracy.float64_drift.open_loop": (
-        "accuracy", _set("cases.open_loop.direct", [1e-6]),
-        lambda r: r["cases"]["open_loop"].update(direct=list(r["cases"]["open_loop"]["cascade"]))),
-    "accuracy.float64_drift.closed_loop": ("accuracy", _set("cases.closed_loop.direct", [1e-6]),
-                                           _set("cases.closed_loop.direct", [1e-13])),
+        "accuracy",
+        _set("cases.open_loop.direct", [1e-6]),
+        lambda r: r["cases"]["open_loop"].update(direct=list(r["cases"]["open_loop"]["cascade"])),
+    ),
+    "accuracy.float64_drift.closed_loop": (
+        "accuracy",
+        _set("cases.closed_loop.direct", [1e-6]),
+        _set("cases.closed_loop.direct", [1e-13]),
+    ),
 }
 
 PART_OF = dict(PARTS)
@@ -444,8 +615,7 @@ def _verdict_after(quick: dict[str, Any], cid: str, mutate: Mutation) -> bool:
 
 
 @pytest.mark.parametrize("cid", sorted(TURN))
-def test_every_row_reports_does_not_hold_for_a_false_case(quick: dict[str, Any],
-                                                         cid: str) -> None:
+def test_every_row_reports_does_not_hold_for_a_false_case(quick: dict[str, Any], cid: str) -> None:
     assert _verdict_after(quick, cid, TURN[cid][1]) is False
 
 
@@ -463,8 +633,10 @@ def test_rise_times_are_not_rounded_and_m_does_not_slow_the_rise(quick: dict[str
     # (17)'s rise times, to 0.01 ms: not monotone below m ≈ 1
     assert rise == pytest.approx([13.457, 11.480, 11.193, 12.724, 15.698], abs=0.01)
     # the sampled loop's are interpolated between samples, not whole milliseconds
-    assert any(abs(c["discrete"]["rise_time"] * 1e3 - round(c["discrete"]["rise_time"] * 1e3))
-               > 0.05 for c in cases)
+    assert any(
+        abs(c["discrete"]["rise_time"] * 1e3 - round(c["discrete"]["rise_time"] * 1e3)) > 0.05
+        for c in cases
+    )
     row = claim(quick["results"], "fig5.m.rise_time")
     assert row["models"] == {"(17)": False, "the sampled loop": False, "the simulation": False}
     assert claim(quick["results"], "fig5.m.half_time")["holds"] is True
@@ -474,8 +646,10 @@ def test_b_overshoot_fails_in_17_and_says_so(quick: dict[str, Any]) -> None:
     cases = quick["results"]["fig5"]["cases"]["b"]
     os17 = [c["continuous"]["overshoot"] for c in cases]
     assert os17[-2] == pytest.approx(1.724, abs=0.01) and os17[-1] == pytest.approx(2.725, abs=0.01)
-    assert "holds in the sampled loop, the simulation, not in (17)" in claim(
-        quick["results"], "fig5.b.overshoot")["verdict"]
+    assert (
+        "holds in the sampled loop, the simulation, not in (17)"
+        in claim(quick["results"], "fig5.b.overshoot")["verdict"]
+    )
 
 
 def test_k_zero_rises_fastest_settles_slowest_and_rejects_a_ramp(quick: dict[str, Any]) -> None:
@@ -503,8 +677,9 @@ def test_the_fir_in_the_loop_allows_ki_up_to_about_4(quick: dict[str, Any]) -> N
     assert fir["ki_bound"] == pytest.approx(4.05, abs=0.01)
     assert fir["ki_bound_pure_delay"] == 0.0  # the pure-delay model: far too pessimistic
     taps = list(iaac.FirFilter(20.0, 1000.0, 31).taps)
-    assert analysis.discrete_filtered_pole_radius(1.0, 300.0, 0.0, 1.0, 27_000.0, 1e-3,
-                                                  taps=taps) == pytest.approx(0.99899, abs=1e-5)
+    assert analysis.discrete_filtered_pole_radius(
+        1.0, 300.0, 0.0, 1.0, 27_000.0, 1e-3, taps=taps
+    ) == pytest.approx(0.99899, abs=1e-5)
     # with ki = 1 the FIR loop converges: its error is the surface's A b ω²/ki plus noise
     runs = s4["runs"]
     assert runs["iaac_fir31_ki1"]["true"]["sinusoid_band"] < 2.0
@@ -535,7 +710,7 @@ def test_eta_limit_of_the_euler_loop_by_hand() -> None:
         omega = v = x = 0.0
         errors = []
         for _ in range(20_000):
-            ef = -ke * x - 1.0          # f − fd: f = ke (0 − x(n−1)), fd = 1 N
+            ef = -ke * x - 1.0  # f − fd: f = ke (0 − x(n−1)), fd = 1 N
             omega -= eta * ef / b
             v += dt * (ef - b * omega - b * v) / m
             x += dt * v
@@ -585,8 +760,9 @@ def test_the_exact_response_is_exact() -> None:
 
     w = 2 * math.pi * accuracy.INPUT_HZ
     t = np.linspace(0.0, 1.0, 1001)
-    r, p, _ = scipy.signal.residue(np.polymul([1.0, 20.0], [w]),
-                                   np.polymul([1.0, 300.0, 0.0, 0.0], [1.0, 0.0, w * w]))
+    r, p, _ = scipy.signal.residue(
+        np.polymul([1.0, 20.0], [w]), np.polymul([1.0, 300.0, 0.0, 0.0], [1.0, 0.0, w * w])
+    )
     # poles: 0 (double), ±jω, −300
     order0 = [i for i, x in enumerate(p) if abs(x) < 1e-9]
     closed = np.zeros_like(t, dtype=complex)
@@ -633,7 +809,7 @@ def test_eta_bisection_brackets_the_boundary() -> None:
     law = lambda eta: iaac.AdaptiveVelocity(0.4, 60.0, eta, 1e-3, reading="literal")  # noqa: E731
     assert not stability.diverges(law(lo), 27_000.0)
     assert stability.diverges(law(hi), 27_000.0)
-    assert hi - lo == pytest.approx(2.0 ** -6)
+    assert hi - lo == pytest.approx(2.0**-6)
 
 
 def test_simulation_matches_the_delayed_discrete_analysis(quick: dict[str, Any]) -> None:
@@ -683,15 +859,22 @@ def test_continuous_step_from_residues_is_python_controls() -> None:
 
     g = analysis.force_tf(1.0, 200.0, 1000.0, 5.0, 27_000.0)
     t = np.linspace(0.0, 0.5, 5001)
-    np.testing.assert_allclose(continuous_step(g.num[0][0], g.den[0][0], t),
-                               control.step_response(g, T=t).outputs, atol=1e-12)
+    np.testing.assert_allclose(
+        continuous_step(g.num[0][0], g.den[0][0], t),
+        control.step_response(g, T=t).outputs,
+        atol=1e-12,
+    )
     with pytest.raises(ValueError, match="repeated"):
         continuous_step([1.0], [1.0, 2.0, 1.0], t)
 
 
 def test_jsonable() -> None:
-    data = {"a": np.float64(math.nan), "b": (1, np.int64(2)), "c": np.array([1.5, math.inf]),
-            "d": np.bool_(True)}
+    data = {
+        "a": np.float64(math.nan),
+        "b": (1, np.int64(2)),
+        "c": np.array([1.5, math.inf]),
+        "d": np.bool_(True),
+    }
     assert report.jsonable(data) == {"a": None, "b": [1, 2], "c": [1.5, None], "d": True}
 
 
@@ -702,8 +885,15 @@ def test_part_steps_match_their_advance_calls(tmp_path: Path) -> None:
         calls: list[str] = []
         mod.run(tmp_path, True, calls.append)
         assert len(calls) == mod.steps(True), mod.__name__
-    assert [key for key, _ in PARTS] == ["fig5", "stability", "saturation", "section4",
-                                         "section5", "accuracy", "guard"]
+    assert [key for key, _ in PARTS] == [
+        "fig5",
+        "stability",
+        "saturation",
+        "section4",
+        "section5",
+        "accuracy",
+        "guard",
+    ]
 
 
 def test_the_guard_rows_with_and_without(quick: dict[str, Any]) -> None:
@@ -725,13 +915,21 @@ BAND = {"max_abs", "rms", "mean", "samples"}
 
 def test_section5_schema(quick: dict[str, Any]) -> None:
     s5 = quick["results"]["section5"]
-    assert s5["gains"] == {"m": 1.0, "b": 300.0, "k": 0.0, "ki": 5.0, "u_max": 50.0,
-                           "realization": "cascade"}
+    assert s5["gains"] == {
+        "m": 1.0,
+        "b": 300.0,
+        "k": 0.0,
+        "ki": 5.0,
+        "u_max": 50.0,
+        "realization": "cascade",
+    }
     assert s5["fir"]["kind"] == "fir" and s5["fir"]["group_delay_samples"] == 7.0
     assert s5["fir"]["loop_delay_samples"] == 8
     assert s5["fixed_point"]["setup"]["periods"] == section5.PERIODS_QUICK
-    for key, phases in (("fixed_point", ("transient", "tracking")),
-                        ("curved_surface", ("loading", "hold", "move"))):
+    for key, phases in (
+        ("fixed_point", ("transient", "tracking")),
+        ("curved_surface", ("loading", "hold", "move")),
+    ):
         exp = s5[key]
         assert tuple(exp["bands"]) == phases
         for phase in phases:
@@ -742,8 +940,10 @@ def test_section5_schema(quick: dict[str, Any]) -> None:
         # both runs (noise on and off) ran the task to its end
         assert all(st["kind"] == "completed" for st in exp["stops"].values())
     assert s5["figures"] == ["fig10.png", "fig12.png", "fig13.png", "section5_path.png"]
-    assert (s5["fixed_point"]["figure"], s5["curved_surface"]["figure"]) == ("fig10.png",
-                                                                            "fig13.png")
+    assert (s5["fixed_point"]["figure"], s5["curved_surface"]["figure"]) == (
+        "fig10.png",
+        "fig13.png",
+    )
 
 
 def test_section5_runs_the_paper_setups(quick: dict[str, Any]) -> None:
@@ -770,9 +970,13 @@ def test_section5_bands_hold_the_papers_0_8_n(quick: dict[str, Any]) -> None:
     # the FIR removes part of the noise: the filtered band is narrower than the raw one
     for bands, phase in ((fx, "tracking"), (cs, "move")):
         assert bands[phase]["filtered"]["rms"] < 0.8 * bands[phase]["unfiltered"]["rms"]
-    for cid in ("section5.fixed_point", "section5.curved_surface",
-                "section5.curved_surface_hold", "section5.fixed_point_offline",
-                "section5.curved_surface_offline"):
+    for cid in (
+        "section5.fixed_point",
+        "section5.curved_surface",
+        "section5.curved_surface_hold",
+        "section5.fixed_point_offline",
+        "section5.curved_surface_offline",
+    ):
         assert claim(quick["results"], cid)["holds"] is True
     # the initial transients (contact at 1 N meeting fd) are outside the band, and said so;
     # they are over well within the window left out of the fixed-point band
@@ -783,11 +987,12 @@ def test_section5_bands_hold_the_papers_0_8_n(quick: dict[str, Any]) -> None:
 
 
 def test_section5_noise_free_error_is_the_loop_plus_the_encoder_quantum(
-        quick: dict[str, Any]) -> None:
+    quick: dict[str, Any],
+) -> None:
     s5 = quick["results"]["section5"]
     qu = s5["position_quantum"]
     # the drives' 2^19 counts per revolution, seen in the measured joints
-    assert qu["counts_per_rev"] == pytest.approx(2.0 ** 19, rel=1e-6)
+    assert qu["counts_per_rev"] == pytest.approx(2.0**19, rel=1e-6)
     assert 0.1 < qu["force_n"] < 0.25
     # the arm yields under load: it presents less than the surface's stiffness
     assert 0.7 * s5["ke"] < s5["ke_effective"] < s5["ke"]
@@ -805,13 +1010,15 @@ def test_section5_noise_free_error_is_the_loop_plus_the_encoder_quantum(
 
 
 def test_section5_on_fine_encoders_the_noise_free_error_is_the_predicted_one(
-        quick: dict[str, Any]) -> None:
+    quick: dict[str, Any],
+) -> None:
     s5 = quick["results"]["section5"]
     fine = s5["fine_encoder"]
     # the engine read the emulated drives' 0x608F: the measured joints step by 2^-24 turns
-    assert fine["counts_per_rev"] == pytest.approx(2.0 ** 24, rel=1e-6)
-    assert fine["force_quantum_n"] == pytest.approx(s5["position_quantum"]["force_n"] / 32,
-                                                    rel=0.05)
+    assert fine["counts_per_rev"] == pytest.approx(2.0**24, rel=1e-6)
+    assert fine["force_quantum_n"] == pytest.approx(
+        s5["position_quantum"]["force_n"] / 32, rel=0.05
+    )
     fx, cs = fine["fixed_point"], fine["curved_surface"]
     # without the quantization the measurement is the linear loop's, to a few per cent
     assert fx["contact"]["max_abs"] == pytest.approx(fx["prediction_max_abs"], rel=0.1)
@@ -826,7 +1033,8 @@ def test_section5_on_fine_encoders_the_noise_free_error_is_the_predicted_one(
 
 
 def test_a_stack_run_that_stops_early_is_an_error_naming_it(
-        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     # A force limit just above the fixed point's 20 N peak of fd (a lower one is refused by the
     # configuration): the measured force, noise and tracking error on top, crosses it and the
     # engine stops the run by a fault. The command says which run and why, writes no report and
@@ -884,15 +1092,18 @@ def test_accuracy_drift_closed_loop_is_bounded() -> None:
     assert r["direct"][1] < 1e-11 and max(r["cascade"]) < 1e-14
 
 
-@pytest.mark.parametrize("bad", [
-    {"checkpoints": []},
-    {"checkpoints": [2.0, 1.0]},
-    {"checkpoints": [math.nan]},
-    {"checkpoints": [1.0], "noise": -1.0},
-    {"checkpoints": [1.0], "ke": 0.0},
-    {"checkpoints": [1.0], "fd": math.inf},
-    {"checkpoints": [1.0], "m": 0.0},
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"checkpoints": []},
+        {"checkpoints": [2.0, 1.0]},
+        {"checkpoints": [math.nan]},
+        {"checkpoints": [1.0], "noise": -1.0},
+        {"checkpoints": [1.0], "ke": 0.0},
+        {"checkpoints": [1.0], "fd": math.inf},
+        {"checkpoints": [1.0], "m": 0.0},
+    ],
+)
 def test_accuracy_drift_rejects_bad_input(bad: dict[str, Any]) -> None:
     with pytest.raises(ValueError):
         iaac._core.accuracy_drift(**{**SECTION4, **bad})

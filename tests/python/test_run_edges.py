@@ -25,10 +25,18 @@ from supervised import wait_for
 ENV = {**os.environ, "COLUMNS": "120"}
 
 
-def iaac_run(*argv: str, cwd: Path | None = None,
-             timeout: float = 240) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "iaac", "run", *argv], capture_output=True,
-                          text=True, timeout=timeout, env=ENV, cwd=cwd, check=False)
+def iaac_run(
+    *argv: str, cwd: Path | None = None, timeout: float = 240
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "iaac", "run", *argv],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENV,
+        cwd=cwd,
+        check=False,
+    )
 
 
 def one_line(err: str) -> str:
@@ -59,19 +67,32 @@ def _virtual(tmp_path: Path, *argv: str) -> list[str]:
 # ---- files that cannot be written: refused before the bus --------------------------------
 
 
-@pytest.mark.parametrize(("where", "option", "words"), [
-    ("missing/t.mcap", "--telemetry", "does not exist"),
-    ("a_dir", "--telemetry", "is a directory"),
-    ("missing/s.json", "--summary", "does not exist"),
-    ("a_dir", "--summary", "is a directory"),
-])
+@pytest.mark.parametrize(
+    ("where", "option", "words"),
+    [
+        ("missing/t.mcap", "--telemetry", "does not exist"),
+        ("a_dir", "--telemetry", "is a directory"),
+        ("missing/s.json", "--summary", "does not exist"),
+        ("a_dir", "--summary", "is a directory"),
+    ],
+)
 def test_an_output_path_that_cannot_be_written_is_refused_before_the_bus(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], engine_starts: list[int],
-        where: str, option: str, words: str) -> None:
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    engine_starts: list[int],
+    where: str,
+    option: str,
+    words: str,
+) -> None:
     (tmp_path / "a_dir").mkdir()
     other = "--summary" if option == "--telemetry" else "--telemetry"
-    argv = _virtual(tmp_path, option, str(tmp_path / where),
-                    other, str(tmp_path / ("s.json" if other == "--summary" else "t.mcap")))
+    argv = _virtual(
+        tmp_path,
+        option,
+        str(tmp_path / where),
+        other,
+        str(tmp_path / ("s.json" if other == "--summary" else "t.mcap")),
+    )
     assert main(argv) == Exit.USAGE
     line = one_line(capsys.readouterr().err)
     assert line.startswith(f"iaac run: {option} = ") and words in line, line
@@ -80,13 +101,18 @@ def test_an_output_path_that_cannot_be_written_is_refused_before_the_bus(
 
 
 def test_a_directory_that_cannot_be_written_is_refused_before_the_bus(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], engine_starts: list[int]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], engine_starts: list[int]
+) -> None:
     locked = tmp_path / "ro"
     locked.mkdir()
     if os.geteuid() == 0:
         # root writes through permission bits: a read-only mount is what stops it.
-        r = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(locked)],
-                           capture_output=True, text=True, check=False)
+        r = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(locked)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
         if r.returncode != 0:
             unavailable(f"cannot mount a read-only tmpfs: {r.stderr.strip()}")
     else:
@@ -104,9 +130,17 @@ def test_a_directory_that_cannot_be_written_is_refused_before_the_bus(
 
 
 def test_a_socket_in_a_missing_directory_is_refused_before_the_bus(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], engine_starts: list[int]) -> None:
-    argv = ["run", "--clock", "virtual", "--telemetry", str(tmp_path / "t.mcap"),
-            "--socket", str(tmp_path / "missing" / "api.sock")]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], engine_starts: list[int]
+) -> None:
+    argv = [
+        "run",
+        "--clock",
+        "virtual",
+        "--telemetry",
+        str(tmp_path / "t.mcap"),
+        "--socket",
+        str(tmp_path / "missing" / "api.sock"),
+    ]
     assert main(argv) == Exit.USAGE
     line = one_line(capsys.readouterr().err)
     assert str(tmp_path / "missing" / "api.sock") in line, line
@@ -122,8 +156,12 @@ def tiny_disk(path: Path, size: str) -> Iterator[Path]:
     path.mkdir()
     if os.geteuid() != 0:
         unavailable("not root: cannot mount a small tmpfs")
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
-                       capture_output=True, text=True, check=False)
+    r = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     if r.returncode != 0:
         unavailable(f"cannot mount a tmpfs: {r.stderr.strip()}")
     try:
@@ -135,8 +173,16 @@ def tiny_disk(path: Path, size: str) -> Iterator[Path]:
 def test_a_disk_that_fills_stops_the_recording_not_the_run(tmp_path: Path) -> None:
     with tiny_disk(tmp_path / "disk", "1m") as disk:
         summary = tmp_path / "s.json"
-        r = iaac_run("--clock", "virtual", "--socket", "", "--telemetry", str(disk / "t.mcap"),
-                     "--summary", str(summary))
+        r = iaac_run(
+            "--clock",
+            "virtual",
+            "--socket",
+            "",
+            "--telemetry",
+            str(disk / "t.mcap"),
+            "--summary",
+            str(summary),
+        )
         assert r.returncode == Exit.OK, r.stdout + r.stderr
         assert "Traceback" not in r.stdout + r.stderr
         assert "the telemetry stopped recording" in r.stdout
@@ -152,8 +198,16 @@ def test_a_disk_that_fills_stops_the_recording_not_the_run(tmp_path: Path) -> No
 def test_a_summary_that_cannot_be_written_goes_to_stderr(tmp_path: Path) -> None:
     if not Path("/dev/full").exists():
         unavailable("no /dev/full")
-    r = iaac_run("--clock", "virtual", "--socket", "", "--telemetry", str(tmp_path / "t.mcap"),
-                 "--summary", "/dev/full")
+    r = iaac_run(
+        "--clock",
+        "virtual",
+        "--socket",
+        "",
+        "--telemetry",
+        str(tmp_path / "t.mcap"),
+        "--summary",
+        "/dev/full",
+    )
     assert r.returncode == Exit.OK, r.stderr
     lines = r.stderr.strip().splitlines()
     assert lines[0].startswith("iaac run: the summary could not be written to /dev/full")
@@ -190,20 +244,37 @@ def _catches(pid: int, signum: int) -> bool:
         status = Path(f"/proc/{pid}/status").read_text()
     except OSError:
         return False
-    mask = next(int(line.split()[1], 16) for line in status.splitlines()
-                if line.startswith("SigCgt:"))
+    mask = next(
+        int(line.split()[1], 16) for line in status.splitlines() if line.startswith("SigCgt:")
+    )
     return bool(mask >> (signum - 1) & 1)
 
 
 def _daemon(tmp_path: Path, *argv: str) -> subprocess.Popen[str]:
     return subprocess.Popen(
-        [sys.executable, "-m", "iaac", "run", "--socket", "", "--telemetry",
-         str(tmp_path / "t.mcap"), "--summary", str(tmp_path / "s.json"), *argv],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--socket",
+            "",
+            "--telemetry",
+            str(tmp_path / "t.mcap"),
+            "--summary",
+            str(tmp_path / "s.json"),
+            *argv,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
 
 
 def test_a_signal_while_the_configuration_loads_is_a_clean_stop_before_the_bus(
-        tmp_path: Path) -> None:
+    tmp_path: Path,
+) -> None:
     from iaac.run import config
 
     fifo = tmp_path / "config.toml"
@@ -222,13 +293,17 @@ def test_a_signal_while_the_configuration_loads_is_a_clean_stop_before_the_bus(
 
 @pytest.mark.parametrize("after_s", [0.5, 1.0, 2.0])
 def test_a_signal_during_bring_up_enabling_or_the_run_is_a_clean_stop(
-        tmp_path: Path, after_s: float) -> None:
+    tmp_path: Path, after_s: float
+) -> None:
     proc = _daemon(tmp_path)
     # Nothing catches a signal before the interpreter runs iaac's first line (a loaded host
     # may take longer than 0.5 s to get there): from the latch on, whatever the signal meets.
     started = time.monotonic()
-    wait_for(lambda: _catches(proc.pid, signal.SIGTERM) or proc.poll() is not None, 60,
-             "the daemon's signal latch")
+    wait_for(
+        lambda: _catches(proc.pid, signal.SIGTERM) or proc.poll() is not None,
+        60,
+        "the daemon's signal latch",
+    )
     with contextlib.suppress(subprocess.TimeoutExpired):
         proc.wait(max(0.0, after_s - (time.monotonic() - started)))  # the stimulus's time
     proc.send_signal(signal.SIGTERM)
@@ -239,8 +314,8 @@ def test_a_signal_during_bring_up_enabling_or_the_run_is_a_clean_stop(
 
 
 def test_an_internal_error_is_one_line_and_a_logged_traceback(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str],
-        monkeypatch: pytest.MonkeyPatch) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     from iaac.run import supervisor
 
     def broken(*args: object, **kwargs: object) -> None:
@@ -251,22 +326,42 @@ def test_an_internal_error_is_one_line_and_a_logged_traceback(
     assert main(argv) == Exit.INTERNAL
     line = one_line(capsys.readouterr().err)
     log = tmp_path / "iaac-error.log"
-    assert line == (f"iaac run: internal error: ZeroDivisionError: a bug; the traceback is in "
-                    f"{log}")
+    assert line == (
+        f"iaac run: internal error: ZeroDivisionError: a bug; the traceback is in {log}"
+    )
     text = log.read_text()
     assert "Traceback (most recent call last)" in text and "ZeroDivisionError: a bug" in text
 
 
 def test_an_interrupt_of_another_command_is_a_stop_on_request(
-        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     from iaac import analysis
 
     def interrupted(*args: object) -> None:
         raise KeyboardInterrupt
 
     monkeypatch.setattr(analysis, "analyze", interrupted)
-    assert main(["analyze", "--m", "1", "--b", "300", "--k", "0", "--ki", "5", "--ke", "27000",
-                 "--dt", "1e-3"]) == Exit.STOPPED
+    assert (
+        main(
+            [
+                "analyze",
+                "--m",
+                "1",
+                "--b",
+                "300",
+                "--k",
+                "0",
+                "--ki",
+                "5",
+                "--ke",
+                "27000",
+                "--dt",
+                "1e-3",
+            ]
+        )
+        == Exit.STOPPED
+    )
     assert one_line(capsys.readouterr().err) == "iaac analyze: interrupted"
 
 
@@ -280,7 +375,8 @@ def test_the_readme_documents_every_exit_status_as_the_table_has_it() -> None:
 
 
 def test_the_flags_are_suggested_and_the_version_is_told(
-        capsys: pytest.CaptureFixture[str]) -> None:
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     assert main(["run", "--durration", "3"]) == Exit.USAGE
     assert "did you mean --duration?" in capsys.readouterr().err
     assert main(["runn"]) == Exit.USAGE
@@ -291,12 +387,30 @@ def test_the_flags_are_suggested_and_the_version_is_told(
 
 def test_the_statuses_are_told_apart_by_the_stop(tmp_path: Path) -> None:
     started = time.monotonic()
-    done = iaac_run("--clock", "virtual", "--socket", "", "--telemetry", "",
-                    "--summary", str(tmp_path / "done.json"))
+    done = iaac_run(
+        "--clock",
+        "virtual",
+        "--socket",
+        "",
+        "--telemetry",
+        "",
+        "--summary",
+        str(tmp_path / "done.json"),
+    )
     assert done.returncode == Exit.OK, done.stderr
     assert json.loads((tmp_path / "done.json").read_text())["stop"]["kind"] == "completed"
-    short = iaac_run("--clock", "virtual", "--socket", "", "--telemetry", "", "--duration", "1",
-                     "--summary", str(tmp_path / "short.json"))
+    short = iaac_run(
+        "--clock",
+        "virtual",
+        "--socket",
+        "",
+        "--telemetry",
+        "",
+        "--duration",
+        "1",
+        "--summary",
+        str(tmp_path / "short.json"),
+    )
     assert short.returncode == Exit.STOPPED, short.stderr
     assert json.loads((tmp_path / "short.json").read_text())["stop"]["kind"] == "duration"
     assert time.monotonic() - started < 240

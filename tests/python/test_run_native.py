@@ -22,8 +22,14 @@ ENV = {**os.environ, "COLUMNS": "120"}
 
 
 def iaac_run(*argv: str, timeout: float = 240) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "iaac", "run", *argv], capture_output=True,
-                          text=True, timeout=timeout, env=ENV, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "iaac", "run", *argv],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=ENV,
+        check=False,
+    )
 
 
 # ---- the configuration the engine takes ----------------------------------------------------
@@ -44,9 +50,11 @@ def test_a_piecewise_fd_and_per_axis_saturations_reach_the_engine() -> None:
     toml = config.DEFAULT_TOML.replace(
         'fd = { kind = "quintic", t0 = 0.0, t1 = 1.0, v0 = 0.0, v1 = 5.0 }',
         'fd = { kind = "piecewise", pieces = [{ start = 0.0, profile = { kind = "quintic", '
-        't0 = 0.0, t1 = 1.0, v0 = 0.0, v1 = 5.0 } }, { start = 1.0, profile = 5.0 }] }')
+        "t0 = 0.0, t1 = 1.0, v0 = 0.0, v1 = 5.0 } }, { start = 1.0, profile = 5.0 }] }",
+    )
     toml = toml.replace('axes = ["z"]', 'axes = ["x", "z"]').replace(
-        "u_max = 50.0", "u_max = [20.0, 50.0, 50.0, 50.0, 50.0, 50.0]")
+        "u_max = 50.0", "u_max = [20.0, 50.0, 50.0, 50.0, 50.0, 50.0]"
+    )
     c = config.loads(toml)
     assert c.task.phases[1].fd.pieces[1].profile.value == 5.0
     assert (c.gains(0)["u_max"], c.gains(2)["u_max"]) == (20.0, 50.0)
@@ -57,20 +65,30 @@ def test_iaac_run_refuses_a_key_the_schema_does_not_have_with_exit_2(tmp_path: P
     bad = tmp_path / "scaled.toml"
     bad.write_text("[sensor]\nscale = 2.0\n")
     tele = tmp_path / "t.mcap"
-    r = iaac_run("--config", str(bad), "--telemetry", str(tele), "--socket", "",
-                 timeout=60)
+    r = iaac_run("--config", str(bad), "--telemetry", str(tele), "--socket", "", timeout=60)
     assert r.returncode == 2, r.stderr
     assert "sensor.scale" in r.stderr and r.stderr.count("\n") == 1 and not tele.exists()
 
 
 def test_a_bus_that_does_not_come_up_is_one_line_and_exit_3(tmp_path: Path) -> None:
     tele = tmp_path / "t.mcap"
-    r = iaac_run("--iface", "iaac-none0", "--clock", "realtime", "--telemetry", str(tele),
-                 "--socket", "", timeout=60)
+    r = iaac_run(
+        "--iface",
+        "iaac-none0",
+        "--clock",
+        "realtime",
+        "--telemetry",
+        str(tele),
+        "--socket",
+        "",
+        timeout=60,
+    )
     assert r.returncode == 3, r.stderr
     assert "Traceback" not in r.stderr
-    assert ("iaac run: engine: ethercat opening the network interface failed: iaac-none0: "
-            "no such network interface") in r.stderr, r.stderr
+    assert (
+        "iaac run: engine: ethercat opening the network interface failed: iaac-none0: "
+        "no such network interface"
+    ) in r.stderr, r.stderr
     rec = telemetry.load(tele)  # closed, with the reason
     assert rec.complete and rec.samples.size == 0
     assert rec.stop is not None and "iaac-none0" in rec.stop["stop"]["message"]
@@ -87,8 +105,18 @@ def test_the_supervisors_commands_are_the_engines() -> None:
 
 def test_the_default_task_runs_end_to_end_in_virtual_clock(tmp_path: Path) -> None:
     tele, summ = tmp_path / "run.mcap", tmp_path / "summary.json"
-    r = iaac_run("--clock", "virtual", "--duration", "0", "--telemetry", str(tele),
-                 "--summary", str(summ), "--socket", "")
+    r = iaac_run(
+        "--clock",
+        "virtual",
+        "--duration",
+        "0",
+        "--telemetry",
+        str(tele),
+        "--summary",
+        str(summ),
+        "--socket",
+        "",
+    )
     assert r.returncode == 0, r.stderr
     assert "task completed" in r.stdout
     rec = telemetry.load(tele)
@@ -109,15 +137,18 @@ def test_the_default_task_runs_end_to_end_in_virtual_clock(tmp_path: Path) -> No
     assert np.max(np.abs(rec["wrench_filtered"][in_move, 2] - 5.0)) < 0.8
 
 
-def test_a_task_force_above_the_force_limit_is_refused_before_anything_runs(
-        tmp_path: Path) -> None:
+def test_a_task_force_above_the_force_limit_is_refused_before_anything_runs(tmp_path: Path) -> None:
     cfg = tmp_path / "limited.toml"
-    cfg.write_text(config.DEFAULT_TOML.replace(
-        "force_limit = [50.0, 50.0, 50.0, 5.0, 5.0, 5.0]",
-        "force_limit = [50.0, 50.0, 3.0, 5.0, 5.0, 5.0]"))
+    cfg.write_text(
+        config.DEFAULT_TOML.replace(
+            "force_limit = [50.0, 50.0, 50.0, 5.0, 5.0, 5.0]",
+            "force_limit = [50.0, 50.0, 3.0, 5.0, 5.0, 5.0]",
+        )
+    )
     tele = tmp_path / "run.mcap"
-    r = iaac_run("--config", str(cfg), "--clock", "virtual", "--telemetry", str(tele),
-                 "--socket", "")
+    r = iaac_run(
+        "--config", str(cfg), "--clock", "virtual", "--telemetry", str(tele), "--socket", ""
+    )
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and "task.phases[1].fd reaches |fd| = 5" in r.stderr
     assert "safety.force_limit[2]" in r.stderr
@@ -128,12 +159,25 @@ def test_a_force_limit_the_contact_crosses_stops_with_exit_3(tmp_path: Path) -> 
     # fd = 5 N is within the 5.25 N limit; the measured force, noise and tracking error on top,
     # is not always.
     cfg = tmp_path / "limited.toml"
-    cfg.write_text(config.DEFAULT_TOML.replace(
-        "force_limit = [50.0, 50.0, 50.0, 5.0, 5.0, 5.0]",
-        "force_limit = [50.0, 50.0, 5.25, 5.0, 5.0, 5.0]"))
+    cfg.write_text(
+        config.DEFAULT_TOML.replace(
+            "force_limit = [50.0, 50.0, 50.0, 5.0, 5.0, 5.0]",
+            "force_limit = [50.0, 50.0, 5.25, 5.0, 5.0, 5.0]",
+        )
+    )
     tele, summ = tmp_path / "run.mcap", tmp_path / "summary.json"
-    r = iaac_run("--config", str(cfg), "--clock", "virtual", "--telemetry", str(tele),
-                 "--summary", str(summ), "--socket", "")
+    r = iaac_run(
+        "--config",
+        str(cfg),
+        "--clock",
+        "virtual",
+        "--telemetry",
+        str(tele),
+        "--summary",
+        str(summ),
+        "--socket",
+        "",
+    )
     assert r.returncode == 3, r.stderr
     rec = telemetry.load(tele)
     assert rec.complete and rec.stop is not None and rec.stop["exit_status"] == 3
@@ -150,10 +194,27 @@ def test_a_force_limit_the_contact_crosses_stops_with_exit_3(tmp_path: Path) -> 
 def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path: Path) -> None:
     tele, summ, sock = tmp_path / "run.mcap", tmp_path / "s.json", str(tmp_path / "api.sock")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "iaac", "run", "--clock", "realtime", "--telemetry", str(tele),
-         "--summary", str(summ), "--socket", sock],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--clock",
+            "realtime",
+            "--telemetry",
+            str(tele),
+            "--summary",
+            str(summ),
+            "--socket",
+            sock,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     try:
+
         def in_contact() -> bool:
             if proc.poll() is not None:
                 raise AssertionError(proc.communicate())
@@ -162,6 +223,7 @@ def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path:
             except OSError:
                 return False
             return (st.get("phase") or 0) >= 1
+
         wait_for(in_contact, 60, "contact")
         os.kill(proc.pid, signal.SIGTERM)
         out, err = proc.communicate(timeout=60)
@@ -177,8 +239,9 @@ def test_sigterm_during_a_realtime_run_exits_0_with_complete_telemetry(tmp_path:
     assert any(e["kind"] == "signal" for e in rec.events)
     # Every cycle recorded: the cycle index moves by one plus the deadlines skipped before it
     # (a 2-core machine in real time skips some), never by a dropped sample.
-    np.testing.assert_array_equal(np.diff(rec["cycle"].astype(np.int64)),
-                                  1 + rec["missed"][1:].astype(np.int64))
+    np.testing.assert_array_equal(
+        np.diff(rec["cycle"].astype(np.int64)), 1 + rec["missed"][1:].astype(np.int64)
+    )
     # Ramped down and retracted: the last samples ask for nothing and press with nothing.
     assert abs(rec["fd"][-1, 2]) < 1e-9 and rec["wrench_filtered"][-1, 2] < 0.5
     assert rec["faults"][-1] & (1 << 31), "the stop is latched in the last sample"
@@ -225,10 +288,31 @@ def test_a_bus_with_nothing_on_it_ends_with_exit_3_and_a_stop_record(tmp_path: P
     cfg.write_text(config.DEFAULT_TOML.replace("pdu_timeout = 0.0 ", "pdu_timeout = 0.005 "))
     tele = tmp_path / "run.mcap"
     with multicast_namespace("iaempty", "ie") as (ns, end, _):
-        r = subprocess.run(["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "run",
-                            "--iface", end, "--config", str(cfg), "--telemetry", str(tele),
-                            "--socket", ""],
-                           capture_output=True, text=True, timeout=120, env=ENV, check=False)
+        r = subprocess.run(
+            [
+                "ip",
+                "netns",
+                "exec",
+                ns,
+                sys.executable,
+                "-m",
+                "iaac",
+                "run",
+                "--iface",
+                end,
+                "--config",
+                str(cfg),
+                "--telemetry",
+                str(tele),
+                "--socket",
+                "",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=ENV,
+            check=False,
+        )
     assert r.returncode == 3, r.stdout + r.stderr
     assert "Traceback" not in r.stderr and "discovery failed" in r.stderr
     rec = telemetry.load(tele)

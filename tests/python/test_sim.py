@@ -36,10 +36,20 @@ def test_same_seed_same_trace_other_seed_other_noise():
 
 
 def test_six_axes_equal_six_single_axis_runs():
-    law = iaac.IntegralAdmittance([1, 1, 1, 2, 2, 2], [300, 200, 100, 50, 40, 30], 0.0, [20, 10, 5, 2, 1, 0.5], 1e-3)
-    six = iaac.simulate(law, steps=500, desired_force=[1, 2, 3, 0.1, 0.2, 0.3], ke=[27e3, 1e4, 5e3, 100, 50, 20], contact="bilateral")
+    law = iaac.IntegralAdmittance(
+        [1, 1, 1, 2, 2, 2], [300, 200, 100, 50, 40, 30], 0.0, [20, 10, 5, 2, 1, 0.5], 1e-3
+    )
+    six = iaac.simulate(
+        law,
+        steps=500,
+        desired_force=[1, 2, 3, 0.1, 0.2, 0.3],
+        ke=[27e3, 1e4, 5e3, 100, 50, 20],
+        contact="bilateral",
+    )
     assert six.f.shape == (500, 6) and six.t.shape == (500,)
-    for axis, (fd, ke) in enumerate(zip([1, 2, 3, 0.1, 0.2, 0.3], [27e3, 1e4, 5e3, 100, 50, 20], strict=True)):
+    for axis, (fd, ke) in enumerate(
+        zip([1, 2, 3, 0.1, 0.2, 0.3], [27e3, 1e4, 5e3, 100, 50, 20], strict=True)
+    ):
         one = iaac.simulate(law, steps=500, desired_force=fd, ke=ke, contact="bilateral", axis=axis)
         np.testing.assert_array_equal(six.f[:, axis], one.f)
 
@@ -83,8 +93,10 @@ def test_the_loop_runs_at_the_laws_period_and_refuses_another() -> None:
     assert r.t[1] - r.t[0] == pytest.approx(2e-3) and r.t.size == 500
     with pytest.raises(ValueError, match=r"parameter `dt`: = 0.001 differs from the law's dt"):
         iaac.simulate(law, dt=1e-3, steps=10)
-    for baseline in (iaac.ClassicalAdmittance(1.0, 300.0, 0.0, 2e-3),
-                     iaac.AdaptiveVelocity(0.4, 60.0, 0.1, 2e-3)):
+    for baseline in (
+        iaac.ClassicalAdmittance(1.0, 300.0, 0.0, 2e-3),
+        iaac.AdaptiveVelocity(0.4, 60.0, 0.1, 2e-3),
+    ):
         assert baseline.dt == 2e-3
         assert iaac.simulate(baseline, steps=3).t[-1] == pytest.approx(4e-3)
 
@@ -92,8 +104,11 @@ def test_the_loop_runs_at_the_laws_period_and_refuses_another() -> None:
 def test_a_filter_for_another_rate_is_refused_by_name() -> None:
     law = iaac.IntegralAdmittance(1.0, 300.0, 0.0, 5.0, dt=1e-3)
     for f in (iaac.FirstOrderLowPass(20.0, 4000.0), iaac.FirFilter(20.0, 500.0, 15)):
-        with pytest.raises(ValueError, match=r"parameter `filter`: sample_rate_hz = .* differs "
-                                             r"from the loop's 1000 Hz"):
+        with pytest.raises(
+            ValueError,
+            match=r"parameter `filter`: sample_rate_hz = .* differs "
+            r"from the loop's 1000 Hz",
+        ):
             iaac.simulate(law, steps=10, filter=f)
     iaac.simulate(law, steps=10, filter=iaac.FirstOrderLowPass(20.0, 1000.0))
 

@@ -111,27 +111,45 @@ def test_paths_and_messages_are_shown_as_written_not_read_as_markup() -> None:
     r = summary.SummaryAccumulator([2], ["hold"]).result(
         stop={"kind": "error", "message": "a [bold]bus[/b] error", "at_ns": 0},
         files={"telemetry": "/data/[run 1]/x.mcap"},
-        force_sensor={"source": "can", "interface": "socketcan", "channel": "can[0]",
-                      "base_id": "0x1A0", "reader": {}, "age_us": {},
-                      "log_error": "the CAN log '/data/[/red]x.asc' stopped after 3 frames: "
-                                   "[Errno 28] No space left on device",
-                      "log_frames": {"written": 3, "dropped": 5}})
+        force_sensor={
+            "source": "can",
+            "interface": "socketcan",
+            "channel": "can[0]",
+            "base_id": "0x1A0",
+            "reader": {},
+            "age_us": {},
+            "log_error": "the CAN log '/data/[/red]x.asc' stopped after 3 frames: "
+            "[Errno 28] No space left on device",
+            "log_frames": {"written": 3, "dropped": 5},
+        },
+    )
     console = Console(record=True, width=200)
     summary.render(r, console)
     text = console.export_text()
     assert "a [bold]bus[/b] error" in text
     assert "/data/[run 1]/x.mcap" in text
     assert "socketcan can[0]" in text
-    assert ("CAN log: the CAN log '/data/[/red]x.asc' stopped after 3 frames: [Errno 28] No "
-            "space left on device (5 frames not written)") in text
+    assert (
+        "CAN log: the CAN log '/data/[/red]x.asc' stopped after 3 frames: [Errno 28] No "
+        "space left on device (5 frames not written)"
+    ) in text
 
 
 def test_a_dc_run_shows_its_sync_the_deviation_and_the_devices_left_in_error() -> None:
     acc = summary.SummaryAccumulator([2], ["hold"], sync="dc")
     n = 200
-    dtype = np.dtype([("cycle", "<u8"), ("time_ns", "<u8"), ("wake_ns", "<u8"), ("missed", "<u4"),
-                      ("faults", "<u4"), ("wrench_filtered", "<f8", 6), ("fd", "<f8", 6),
-                      ("dc_offset_ns", "<i8")])
+    dtype = np.dtype(
+        [
+            ("cycle", "<u8"),
+            ("time_ns", "<u8"),
+            ("wake_ns", "<u8"),
+            ("missed", "<u4"),
+            ("faults", "<u4"),
+            ("wrench_filtered", "<f8", 6),
+            ("fd", "<f8", 6),
+            ("dc_offset_ns", "<i8"),
+        ]
+    )
     s = np.zeros(n, dtype=dtype)
     s["cycle"] = np.arange(n)
     s["time_ns"] = s["wake_ns"] = np.arange(n) * 1_000_000
@@ -139,8 +157,12 @@ def test_a_dc_run_shows_its_sync_the_deviation_and_the_devices_left_in_error() -
     s["dc_offset_ns"][150] = -2_500
     s["faults"][150] = 1 << 17  # after_sync0
     acc.add(s, np.zeros(n, dtype=np.int64))
-    stop = {"kind": "safety", "message": "drive of joint 1 in fault", "at_ns": 0,
-            "al_errors": [{"position": 0, "state": 4, "code": 0x2C, "text": "fatal sync error"}]}
+    stop = {
+        "kind": "safety",
+        "message": "drive of joint 1 in fault",
+        "at_ns": 0,
+        "al_errors": [{"position": 0, "state": 4, "code": 0x2C, "text": "fatal sync error"}],
+    }
     r = acc.result(stop=stop)
     c = r.cycles
     assert (c.sync, c.frames_after_sync0) == ("dc", 1)

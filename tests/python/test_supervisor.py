@@ -27,8 +27,14 @@ from supervised import paper_config, wait_for
 
 
 def options(tmp_path: Path, **kw: object) -> RunOptions:
-    base = dict(telemetry=str(tmp_path / "run.mcap"), summary=str(tmp_path / "summary.json"),
-                socket="", live=False, signals=False, exit_status=for_stop)
+    base = dict(
+        telemetry=str(tmp_path / "run.mcap"),
+        summary=str(tmp_path / "summary.json"),
+        socket="",
+        live=False,
+        signals=False,
+        exit_status=for_stop,
+    )
     base.update(kw)
     return RunOptions(**base)  # type: ignore[arg-type]
 
@@ -43,7 +49,8 @@ def status_of(sup: Supervisor) -> int:
 
 
 def test_default_task_in_virtual_clock_completes_with_telemetry_summary_and_plot(
-        tmp_path: Path) -> None:
+    tmp_path: Path,
+) -> None:
     cfg = paper_config("virtual")
     fake = FakeEngine(cfg)
     console = quiet()
@@ -94,8 +101,9 @@ def test_a_fault_stop_exits_3_and_is_recorded(tmp_path: Path) -> None:
 
 def test_lost_frames_and_overruns_reach_the_summary(tmp_path: Path) -> None:
     cfg = paper_config("virtual")
-    fake = FakeEngine(cfg, inject=Inject(lost_frames=(100, 101, 5000), late_at=8.0,
-                                         late_ns=1_500_000))
+    fake = FakeEngine(
+        cfg, inject=Inject(lost_frames=(100, 101, 5000), late_at=8.0, late_ns=1_500_000)
+    )
     assert status_of(Supervisor(cfg, fake, options(tmp_path), quiet())) == 0
     c = json.loads((tmp_path / "summary.json").read_text())["cycles"]
     assert c["lost_frames"] == 3 and c["overruns"] > 0
@@ -104,7 +112,8 @@ def test_lost_frames_and_overruns_reach_the_summary(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("late_cycles", "warned"), [(5, False), (40, True)])
 def test_the_summary_warns_when_more_than_a_thousandth_of_the_deadlines_were_missed(
-        tmp_path: Path, late_cycles: int, warned: bool) -> None:
+    tmp_path: Path, late_cycles: int, warned: bool
+) -> None:
     # 1.5 ms late at 1 kHz: one deadline missed per late cycle, in a run of ~13 000 cycles —
     # 5 missed is 0.04 %, 40 is 0.3 %.
     cfg = paper_config("virtual")
@@ -131,9 +140,21 @@ def test_the_live_status_warns_above_a_thousandth_of_the_deadlines_missed() -> N
 
     def shown(missed: int) -> str:
         c = Console(record=True, width=300)
-        c.print(status_table({"mode": "running", "phase": 0, "time_ns": 1, "cycles": 10_000,
-                              "missed_deadlines": missed, "late_replies": 2}, None, [2],
-                             ["hold"]))
+        c.print(
+            status_table(
+                {
+                    "mode": "running",
+                    "phase": 0,
+                    "time_ns": 1,
+                    "cycles": 10_000,
+                    "missed_deadlines": missed,
+                    "late_replies": 2,
+                },
+                None,
+                [2],
+                ["hold"],
+            )
+        )
         return c.export_text()
 
     assert "late replies 2" in shown(0)
@@ -144,7 +165,8 @@ def test_the_live_status_warns_above_a_thousandth_of_the_deadlines_missed() -> N
 
 
 def test_an_engine_that_does_not_start_exits_3_with_a_stop_record(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     cfg = paper_config("virtual")
     fake = FakeEngine(cfg, start_error="bring-up: no SubDevice answered on eth9")
     with pytest.raises(RunFailed, match="no SubDevice answered"):
@@ -154,39 +176,53 @@ def test_an_engine_that_does_not_start_exits_3_with_a_stop_record(
 
 
 def test_a_build_without_the_engine_binding_fails_clearly_and_starts_nothing(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
-        ) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     # The real runs are in test_run_native.py; this is the path of a native module without
     # the binding (exit 2, nothing opened).
     from iaac import _core
 
     monkeypatch.delattr(_core, "Engine")
     tele = tmp_path / "t.mcap"
-    status = main(["run", "--telemetry", str(tele), "--socket", str(tmp_path / "s.sock"),
-                   "--clock", "virtual"])
+    status = main(
+        [
+            "run",
+            "--telemetry",
+            str(tele),
+            "--socket",
+            str(tmp_path / "s.sock"),
+            "--clock",
+            "virtual",
+        ]
+    )
     assert status == Exit.USAGE
     err = capsys.readouterr().err
     assert "engine binding is missing" in err
     assert not tele.exists() and not (tmp_path / "s.sock").exists()
 
 
-@pytest.mark.parametrize(("argv", "named"), [
-    (["--rate", "0.5"], "--rate"),
-    (["--rate", "25000"], "--rate"),
-    (["--iface", "a b"], "--iface"),
-    (["--duration", "-2"], "--duration"),
-    (["--duration", "nan"], "--duration"),
-    (["--config", "/nonexistent.toml"], "--config"),
-    (["--socket", "/" + "x" * 200], "--socket"),
-])
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["--rate", "0.5"], "--rate"),
+        (["--rate", "25000"], "--rate"),
+        (["--iface", "a b"], "--iface"),
+        (["--duration", "-2"], "--duration"),
+        (["--duration", "nan"], "--duration"),
+        (["--config", "/nonexistent.toml"], "--config"),
+        (["--socket", "/" + "x" * 200], "--socket"),
+    ],
+)
 def test_run_refuses_bad_options_with_exit_2_naming_them(
-        argv: list[str], named: str, capsys: pytest.CaptureFixture[str]) -> None:
+    argv: list[str], named: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["run", *argv]) == 2
     assert named in capsys.readouterr().err
 
 
 def test_run_refuses_a_bad_config_file_naming_the_key(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from iaac.run import config
 
     bad = tmp_path / "bad.toml"
@@ -201,8 +237,15 @@ def test_run_options_override_the_file(tmp_path: Path) -> None:
 
     from iaac._cli.run import load_config
 
-    args = argparse.Namespace(config=None, iface="eth1", duration=3.0, rate=4000.0,
-                              telemetry="", socket="", clock="virtual")
+    args = argparse.Namespace(
+        config=None,
+        iface="eth1",
+        duration=3.0,
+        rate=4000.0,
+        telemetry="",
+        socket="",
+        clock="virtual",
+    )
     cfg = load_config(args)
     assert (cfg.bus.interface, cfg.cycle.duration, cfg.cycle.rate_hz) == ("eth1", 3.0, 4000.0)
     assert cfg.telemetry.file == "" and cfg.api.socket == ""
@@ -254,11 +297,14 @@ SIGTERM_SCRIPT = textwrap.dedent("""
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_stops_cleanly_with_complete_telemetry(tmp_path: Path, signum: int) -> None:
     tele, summ, sock = tmp_path / "run.mcap", tmp_path / "s.json", str(tmp_path / "api.sock")
-    script = SIGTERM_SCRIPT.format(tests=str(Path(__file__).parent), tele=str(tele),
-                                   summ=str(summ), sock=sock)
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    script = SIGTERM_SCRIPT.format(
+        tests=str(Path(__file__).parent), tele=str(tele), summ=str(summ), sock=sock
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     try:
+
         def in_contact() -> bool:
             if proc.poll() is not None:
                 raise AssertionError(proc.communicate())
@@ -267,6 +313,7 @@ def test_a_signal_stops_cleanly_with_complete_telemetry(tmp_path: Path, signum: 
             except OSError:
                 return False
             return (st.get("phase") or 0) >= 1
+
         wait_for(in_contact, 60, "contact")
         os.kill(proc.pid, signum)
         out, err = proc.communicate(timeout=60)
@@ -314,9 +361,21 @@ def test_status_table_shows_forces_errors_and_faults() -> None:
     s["wrench_filtered"][2] = 5.25
     s["fd"][2] = 5.0
     c = Console(record=True, width=100)
-    c.print(status_table({"mode": "running", "phase": 2, "time_ns": 3_500_000_000,
-                          "cycles": 3500, "overruns": 1, "faults": (1 << 0) | (1 << 7)},
-                         s, [2], ["approach", "hold", "move"]))
+    c.print(
+        status_table(
+            {
+                "mode": "running",
+                "phase": 2,
+                "time_ns": 3_500_000_000,
+                "cycles": 3500,
+                "overruns": 1,
+                "faults": (1 << 0) | (1 << 7),
+            },
+            s,
+            [2],
+            ["approach", "hold", "move"],
+        )
+    )
     text = c.export_text()
     assert "2 move" in text and "3.500 s" in text and "+0.2500" in text
     assert "frame_lost, force_limit" in text
@@ -326,10 +385,12 @@ def test_a_supervisor_killed_with_sigkill_loses_at_most_its_last_second(tmp_path
     import time
 
     tele, summ, sock = tmp_path / "run.mcap", tmp_path / "s.json", str(tmp_path / "api.sock")
-    script = SIGTERM_SCRIPT.format(tests=str(Path(__file__).parent), tele=str(tele),
-                                   summ=str(summ), sock=sock)
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    script = SIGTERM_SCRIPT.format(
+        tests=str(Path(__file__).parent), tele=str(tele), summ=str(summ), sock=sock
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
     try:
         last: dict[str, object] = {}
 
@@ -341,6 +402,7 @@ def test_a_supervisor_killed_with_sigkill_loses_at_most_its_last_second(tmp_path
             except OSError:
                 return False
             return int(last.get("time_ns") or 0) >= 2_500_000_000
+
         wait_for(long_enough, 60, "2.5 s of run")
         asked = time.monotonic()
         st = api.request(sock, {"cmd": "status"}, timeout=2)["status"]

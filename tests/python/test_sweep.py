@@ -42,16 +42,29 @@ noise = { low = 0.0, high = 0.3 }
 
 
 def _columns(n: int, **over: object) -> dict[str, np.ndarray]:
-    base = dict(m=1.0, b=300.0, k=0.0, ki=20.0, u_max=math.nan, dt=1e-3, ke=27000.0, noise=0.2,
-                surface_amplitude=0.01, surface_frequency=0.2, filter_cutoff=30.0)
+    base = dict(
+        m=1.0,
+        b=300.0,
+        k=0.0,
+        ki=20.0,
+        u_max=math.nan,
+        dt=1e-3,
+        ke=27000.0,
+        noise=0.2,
+        surface_amplitude=0.01,
+        surface_frequency=0.2,
+        filter_cutoff=30.0,
+    )
     base.update(over)  # type: ignore[arg-type]
-    cols = {k: np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)).copy()
-            for k, v in base.items()}
+    cols = {
+        k: np.broadcast_to(np.asarray(v, dtype=np.float64), (n,)).copy() for k, v in base.items()
+    }
     cols["seed"] = np.arange(n, dtype=np.uint64) + 3
     return cols
 
 
 # --- specification -------------------------------------------------------------------------
+
 
 def test_example_is_valid_and_documented_defaults_hold() -> None:
     spec = sweep.parse_spec(sweep.EXAMPLE)
@@ -61,29 +74,39 @@ def test_example_is_valid_and_documented_defaults_hold() -> None:
     assert spec.template["duration"] == 30.0 and spec.filter_kinds == ("first_order",)
 
 
-@pytest.mark.parametrize(("text", "key", "words"), [
-    ("[parameters]\nkii = 1.0", "parameters.kii", "unknown key"),
-    ("[sweeep]\nname = 'x'", "sweeep", "unknown key"),
-    ("[sweep]\nseeed = 1", "sweep.seeed", "unknown key"),
-    ("[parameters]\nki = { start = 1, stop = 2, num = 3, step = 1 }", "parameters.ki.step",
-     "unknown key"),
-    ("[parameters]\nki = []", "parameters.ki", "empty list"),
-    ("[parameters]\nki = { start = 10, stop = 1, num = 4 }", "parameters.ki", "inverted"),
-    ("[parameters]\nki = { start = 1, stop = 1, num = 4 }", "parameters.ki", "empty or inverted"),
-    ("[parameters]\nki = { start = 1, stop = 10, num = 0 }", "parameters.ki.num", ">= 1"),
-    ("[parameters]\nke = { low = 5e4, high = 1e4 }", "parameters.ke", "inverted"),
-    ("[parameters]\nki = nan", "parameters.ki", "finite"),
-    ("[parameters]\nke = [1e4, inf]", "parameters.ke[1]", "finite"),
-    ("[scenario]\nduration = inf", "scenario.duration", "finite"),
-    ("[parameters]\nm = 0.0", "parameters.m", "> 0"),
-    ("[parameters]\nki = -1.0", "parameters.ki", ">= 0"),
-    ("[parameters]\nu_max = 'nope'", "parameters.u_max", "number"),
-    ("[sweep]\nobjective = 'speed'", "sweep.objective", "allowed"),
-    ("[sweep]\npareto = ['overshoot']", "sweep.pareto", "two different"),
-    ("[scenario]\nsurface_start = 40.0", "scenario.surface_start", "duration"),
-    ("[filter]\nkind = 'kalman'", "filter.kind", "allowed"),
-    ("[[maps]]\nx = 'ke'\ny = 'kj'\nvalue = 'overshoot'", "maps[0].y", "allowed"),
-])
+@pytest.mark.parametrize(
+    ("text", "key", "words"),
+    [
+        ("[parameters]\nkii = 1.0", "parameters.kii", "unknown key"),
+        ("[sweeep]\nname = 'x'", "sweeep", "unknown key"),
+        ("[sweep]\nseeed = 1", "sweep.seeed", "unknown key"),
+        (
+            "[parameters]\nki = { start = 1, stop = 2, num = 3, step = 1 }",
+            "parameters.ki.step",
+            "unknown key",
+        ),
+        ("[parameters]\nki = []", "parameters.ki", "empty list"),
+        ("[parameters]\nki = { start = 10, stop = 1, num = 4 }", "parameters.ki", "inverted"),
+        (
+            "[parameters]\nki = { start = 1, stop = 1, num = 4 }",
+            "parameters.ki",
+            "empty or inverted",
+        ),
+        ("[parameters]\nki = { start = 1, stop = 10, num = 0 }", "parameters.ki.num", ">= 1"),
+        ("[parameters]\nke = { low = 5e4, high = 1e4 }", "parameters.ke", "inverted"),
+        ("[parameters]\nki = nan", "parameters.ki", "finite"),
+        ("[parameters]\nke = [1e4, inf]", "parameters.ke[1]", "finite"),
+        ("[scenario]\nduration = inf", "scenario.duration", "finite"),
+        ("[parameters]\nm = 0.0", "parameters.m", "> 0"),
+        ("[parameters]\nki = -1.0", "parameters.ki", ">= 0"),
+        ("[parameters]\nu_max = 'nope'", "parameters.u_max", "number"),
+        ("[sweep]\nobjective = 'speed'", "sweep.objective", "allowed"),
+        ("[sweep]\npareto = ['overshoot']", "sweep.pareto", "two different"),
+        ("[scenario]\nsurface_start = 40.0", "scenario.surface_start", "duration"),
+        ("[filter]\nkind = 'kalman'", "filter.kind", "allowed"),
+        ("[[maps]]\nx = 'ke'\ny = 'kj'\nvalue = 'overshoot'", "maps[0].y", "allowed"),
+    ],
+)
 def test_bad_specifications_are_refused_naming_the_key(text: str, key: str, words: str) -> None:
     with pytest.raises(sweep.SpecError) as info:
         sweep.parse_spec(text)
@@ -92,16 +115,19 @@ def test_bad_specifications_are_refused_naming_the_key(text: str, key: str, word
 
 
 def test_more_than_1e8_points_needs_force() -> None:
-    text = ("[parameters]\nki = { start = 1, stop = 100, num = 1000 }\n"
-            "ke = { start = 1e3, stop = 1e5, num = 1000 }\nb = [100.0, 200.0, 300.0]\n"
-            "[sweep]\nsamples = 34\n")
+    text = (
+        "[parameters]\nki = { start = 1, stop = 100, num = 1000 }\n"
+        "ke = { start = 1e3, stop = 1e5, num = 1000 }\nb = [100.0, 200.0, 300.0]\n"
+        "[sweep]\nsamples = 34\n"
+    )
     with pytest.raises(sweep.SpecError, match=r"`parameters`.*more than 1e\+08.*--force"):
         sweep.parse_spec(text)
     assert sweep.parse_spec(text, force=True).n_points == 1000 * 1000 * 3 * 34
 
 
-def test_cli_refuses_a_bad_spec_before_running(tmp_path: Path,
-                                               capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_refuses_a_bad_spec_before_running(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     spec = tmp_path / "bad.toml"
     spec.write_text("[parameters]\nki = { start = 9, stop = 3, num = 2 }\n")
     out = tmp_path / "out"
@@ -110,11 +136,14 @@ def test_cli_refuses_a_bad_spec_before_running(tmp_path: Path,
     assert not out.exists()
 
 
-def test_cli_refuses_a_huge_sweep_without_force(tmp_path: Path,
-                                                capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_refuses_a_huge_sweep_without_force(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     spec = tmp_path / "huge.toml"
-    spec.write_text("[parameters]\nki = { start = 1, stop = 100, num = 20000 }\n"
-                    "ke = { start = 1e3, stop = 1e5, num = 20000 }\n")
+    spec.write_text(
+        "[parameters]\nki = { start = 1, stop = 100, num = 20000 }\n"
+        "ke = { start = 1e3, stop = 1e5, num = 20000 }\n"
+    )
     assert main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
     err = capsys.readouterr().err
     assert "`parameters`" in err and "4e+08 points" in err and "--force" in err
@@ -129,6 +158,7 @@ def test_cli_example_prints_a_spec_that_parses(capsys: pytest.CaptureFixture[str
 
 
 # --- points --------------------------------------------------------------------------------
+
 
 def test_points_depend_on_the_index_only() -> None:
     spec = sweep.parse_spec(SMALL)
@@ -147,18 +177,36 @@ def test_points_depend_on_the_index_only() -> None:
 
 # --- metrics against python-control ---------------------------------------------------------
 
+
 @pytest.mark.parametrize("ki", [5.0, 20.0, 120.0])
 def test_step_metrics_equal_python_controls_step_info_on_the_same_trace(ki: float) -> None:
-    kw = dict(duration=2.0, force=10.0, hold_start=1.0, surface_start=2.0, contact="bilateral",
-              filter="none")
+    kw = dict(
+        duration=2.0,
+        force=10.0,
+        hold_start=1.0,
+        surface_start=2.0,
+        contact="bilateral",
+        filter="none",
+    )
     cols = _columns(1, ki=ki, noise=0.1, b=250.0, m=1.5, k=200.0)
     got = _core.sweep_batch(cols, **kw)
     assert got["error"] == [None]
     law = iaac.IntegralAdmittance(m=1.5, b=250.0, k=200.0, ki=ki, dt=1e-3)
-    surface = iaac.Profile.piecewise([(0.0, iaac.Profile.constant(0.0)),
-                                      (2.0, iaac.Profile.sinusoid(0.0, 0.01, 0.2))])
-    r = iaac.simulate(law, dt=1e-3, duration=2.0, ke=27000.0, contact="bilateral",
-                      surface=surface, desired_force=10.0, noise=0.1, seed=3, axis=0)
+    surface = iaac.Profile.piecewise(
+        [(0.0, iaac.Profile.constant(0.0)), (2.0, iaac.Profile.sinusoid(0.0, 0.01, 0.2))]
+    )
+    r = iaac.simulate(
+        law,
+        dt=1e-3,
+        duration=2.0,
+        ke=27000.0,
+        contact="bilateral",
+        surface=surface,
+        desired_force=10.0,
+        noise=0.1,
+        seed=3,
+        axis=0,
+    )
     info = control.step_info(r.f, timepts=r.t, final_output=10.0, SettlingTimeThreshold=0.02)
     assert got["rise_time"][0] == pytest.approx(info["RiseTime"], abs=1e-12)
     assert got["settling_time"][0] == pytest.approx(info["SettlingTime"], abs=1e-12)
@@ -185,6 +233,7 @@ def test_refused_points_carry_their_message_and_nan_metrics() -> None:
 
 # --- predictions -----------------------------------------------------------------------------
 
+
 def test_vectorized_poles_equal_the_analysis() -> None:
     rng = np.random.default_rng(5)
     n = 60
@@ -199,11 +248,13 @@ def test_vectorized_poles_equal_the_analysis() -> None:
         assert radius[i] == pytest.approx(ref, rel=1e-12)
         assert (radius[i] < 1.0) == analysis.discrete_stable(*args)
         assert predict.routh_bound(m[i], b[i], k[i], ke[i]) == pytest.approx(
-            analysis.routh_bound(m[i], b[i], k[i], ke[i]))
+            analysis.routh_bound(m[i], b[i], k[i], ke[i])
+        )
 
 
 def test_simulated_stability_agrees_with_the_analysis_away_from_the_boundary(
-        tmp_path: Path) -> None:
+    tmp_path: Path,
+) -> None:
     # The linear loop the analysis models: bilateral spring, no filter, no noise, a force step.
     text = """
 [sweep]
@@ -241,6 +292,7 @@ ke = { start = 3000.0, stop = 300000.0, num = 5, scale = "log" }
 
 # --- execution -------------------------------------------------------------------------------
 
+
 def test_two_worker_local_cluster_gives_exactly_the_serial_table(tmp_path: Path) -> None:
     serial_and_two_workers(sweep.parse_spec(SMALL), tmp_path)
 
@@ -253,8 +305,7 @@ def test_outputs_are_written_and_best_is_a_controller_fragment(tmp_path: Path) -
         assert (out / name).is_file(), name
     assert len(info["maps"]) == 2 and all((out / m).is_file() for m in info["maps"])
     best = tomllib.loads((out / "best.toml").read_text())["controller"]
-    assert set(best) == {"law", "axes", "m", "b", "k", "ki", "u_max", "realization", "ke",
-                         "filter"}
+    assert set(best) == {"law", "axes", "m", "b", "k", "ki", "u_max", "realization", "ke", "filter"}
     assert best["law"] == "iaac" and best["filter"] == {"kind": "first_order", "cutoff_hz": 30.0}
     t = pq.read_table(out / "results.parquet")
     stable = t.column("simulated_stable").to_numpy()
@@ -294,22 +345,40 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path: Path) -> None:
     again = sweep.run_sweep(spec, tmp_path / "o")
     assert (again["reused"], again["computed"]) == (12, 0)
     sweep.run_sweep(spec, tmp_path / "clean")
-    assert_same_table(pq.read_table(tmp_path / "o" / "results.parquet"),
-                       pq.read_table(tmp_path / "clean" / "results.parquet"))
+    assert_same_table(
+        pq.read_table(tmp_path / "o" / "results.parquet"),
+        pq.read_table(tmp_path / "clean" / "results.parquet"),
+    )
 
 
 def test_a_killed_cli_sweep_resumes_without_recomputing_finished_points(tmp_path: Path) -> None:
     # 400 points of 10 000 samples, 4 per batch: long enough to be killed midway.
-    text = SMALL.replace("batch_size = 5", "batch_size = 4").replace(
-        "num = 6", "num = 100").replace("[parameters]", "[parameters]\ndt = 0.0003")
+    text = (
+        SMALL.replace("batch_size = 5", "batch_size = 4")
+        .replace("num = 6", "num = 100")
+        .replace("[parameters]", "[parameters]\ndt = 0.0003")
+    )
     spec_path = tmp_path / "s.toml"
     spec_path.write_text(text)
     out = tmp_path / "o"
     log = tmp_path / "stderr.txt"
     with open(log, "wb") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "iaac", "sweep", str(spec_path), "--out",
-                                 str(out), "--workers", "0", "--quiet"],
-                                stdout=subprocess.DEVNULL, stderr=err)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "iaac",
+                "sweep",
+                str(spec_path),
+                "--out",
+                str(out),
+                "--workers",
+                "0",
+                "--quiet",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+        )
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:

@@ -22,14 +22,18 @@ def _spec(n: int, batch: str = '"auto"') -> sweep.Spec:
     return sweep.parse_spec(SECTION4.format(n=n, batch=batch))
 
 
-@pytest.mark.parametrize(("n", "workers", "size"), [
-    (2000, 2, 250),        # 4 batches per worker
-    (2000, 1, 500),
-    (7, 2, 1),             # tiny: one point per batch
-    (10**6, 2, 666),       # capped: 30 000 samples a point, 2·10⁷ a batch
-])
+@pytest.mark.parametrize(
+    ("n", "workers", "size"),
+    [
+        (2000, 2, 250),  # 4 batches per worker
+        (2000, 1, 500),
+        (7, 2, 1),  # tiny: one point per batch
+        (10**6, 2, 666),  # capped: 30 000 samples a point, 2·10⁷ a batch
+    ],
+)
 def test_the_automatic_batch_size_balances_the_workers_and_caps_a_task(
-        n: int, workers: int, size: int) -> None:
+    n: int, workers: int, size: int
+) -> None:
     spec = _spec(n)
     got = choose_batch_size(spec, workers)
     assert got == size
@@ -46,8 +50,9 @@ def test_a_given_batch_size_is_kept_and_a_bad_one_is_refused_naming_the_key() ->
 
 
 def test_a_resume_cuts_the_batches_the_sweep_started_with(tmp_path: Path) -> None:
-    spec = sweep.parse_spec(SECTION4.format(n=12, batch='"auto"') +
-                            "[scenario]\nduration = 1.0\nsurface_start = 0.5\n")
+    spec = sweep.parse_spec(
+        SECTION4.format(n=12, batch='"auto"') + "[scenario]\nduration = 1.0\nsurface_start = 0.5\n"
+    )
     out = tmp_path / "o"
     prepare(spec, "", out)
     # A sweep started on 2 workers (which choose 2 points a batch), then resumed serially (which

@@ -35,8 +35,7 @@ noise = 0.0                # the seeds (from the point index) then do not matter
 """
 
 
-def test_the_filter_kind_is_a_sweep_dimension_equal_to_one_kind_swept_alone(
-        tmp_path: Path) -> None:
+def test_the_filter_kind_is_a_sweep_dimension_equal_to_one_kind_swept_alone(tmp_path: Path) -> None:
     spec = sweep.parse_spec(FILTERS)
     assert spec.n_points == 6
     sweep.run_sweep(spec, tmp_path / "all")
@@ -49,18 +48,21 @@ def test_the_filter_kind_is_a_sweep_dimension_equal_to_one_kind_swept_alone(
         alone = pq.read_table(tmp_path / kind / "results.parquet")
         rows = [i for i, k in enumerate(t.column("filter_kind").to_pylist()) if k == kind]
         for name in ("ki", *sweep.spec.METRICS, "pole_radius", "simulated_stable"):
-            np.testing.assert_array_equal(t.column(name).to_numpy()[rows],
-                                          alone.column(name).to_numpy(), err_msg=name)
+            np.testing.assert_array_equal(
+                t.column(name).to_numpy()[rows], alone.column(name).to_numpy(), err_msg=name
+            )
     # The filters change the response: the FIR's delay and the low-pass's lag differ.
     over = t.column("overshoot").to_numpy()
     assert len(set(np.round(over[:3], 9))) == 3
 
 
 def test_bad_filter_dimensions_are_refused_naming_the_key() -> None:
-    for text, key in (('[filter]\nkind = []', "filter.kind"),
-                      ('[filter]\nkind = ["fir", "kalman"]', "filter.kind[1]"),
-                      ('[filter]\nkind = ["fir", "fir"]', "filter.kind"),
-                      ('[filter]\ntaps = [7, 2]', "filter.taps[1]")):
+    for text, key in (
+        ("[filter]\nkind = []", "filter.kind"),
+        ('[filter]\nkind = ["fir", "kalman"]', "filter.kind[1]"),
+        ('[filter]\nkind = ["fir", "fir"]', "filter.kind"),
+        ("[filter]\ntaps = [7, 2]", "filter.taps[1]"),
+    ):
         with pytest.raises(sweep.SpecError, match=re.escape(f"`{key}`")):
             sweep.parse_spec(text)
 
@@ -74,7 +76,26 @@ def test_best_toml_is_accepted_and_run_by_iaac_run(tmp_path: Path) -> None:
     assert controller["ki"] == t.column("ki")[row].as_py()
     assert controller["filter"]["kind"] == t.column("filter_kind")[row].as_py()
     assert main(["config", "--check", str(best)]) == 0
-    run = subprocess.run([sys.executable, "-m", "iaac", "run", "--config", str(best), "--clock",
-                          "virtual", "--duration", "0.5", "--telemetry", "", "--socket", ""],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "iaac",
+            "run",
+            "--config",
+            str(best),
+            "--clock",
+            "virtual",
+            "--duration",
+            "0.5",
+            "--telemetry",
+            "",
+            "--socket",
+            "",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 4, run.stderr  # stopped at the --duration, as asked

@@ -45,13 +45,39 @@ def cluster(tmp_path: Path) -> Iterator[str]:
     procs: list[subprocess.Popen[bytes]] = []
     logs = []
     try:
-        for i, cmd in enumerate([
-                [*dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                 "--no-dashboard"],
-                [*dask, "worker", address, "--nthreads", "1", "--nworkers", "1",
-                 "--no-dashboard", "--host", "127.0.0.1", "--name", "w0"],
-                [*dask, "worker", address, "--nthreads", "1", "--nworkers", "1",
-                 "--no-dashboard", "--host", "127.0.0.1", "--name", "w1"]]):
+        for i, cmd in enumerate(
+            [
+                [*dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                [
+                    *dask,
+                    "worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--nworkers",
+                    "1",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                    "--name",
+                    "w0",
+                ],
+                [
+                    *dask,
+                    "worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--nworkers",
+                    "1",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                    "--name",
+                    "w1",
+                ],
+            ]
+        ):
             log = open(tmp_path / f"dask-{i}.log", "wb")  # noqa: SIM115 - closed below
             logs.append(log)
             procs.append(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT))
@@ -80,10 +106,16 @@ def cluster(tmp_path: Path) -> Iterator[str]:
 def test_scheduler_sweep_equals_the_serial_one(cluster: str, tmp_path: Path) -> None:
     spec = tmp_path / "s.toml"
     spec.write_text(SPEC)
-    assert main(["sweep", str(spec), "--out", str(tmp_path / "serial"), "--workers", "0",
-                 "--quiet"]) == 0
-    assert main(["sweep", str(spec), "--out", str(tmp_path / "dist"), "--scheduler", cluster,
-                 "--quiet"]) == 0
+    assert (
+        main(["sweep", str(spec), "--out", str(tmp_path / "serial"), "--workers", "0", "--quiet"])
+        == 0
+    )
+    assert (
+        main(
+            ["sweep", str(spec), "--out", str(tmp_path / "dist"), "--scheduler", cluster, "--quiet"]
+        )
+        == 0
+    )
     a = pq.read_table(tmp_path / "serial" / "results.parquet")
     b = pq.read_table(tmp_path / "dist" / "results.parquet")
     assert a.num_rows == b.num_rows == 8
@@ -94,5 +126,6 @@ def test_scheduler_sweep_equals_the_serial_one(cluster: str, tmp_path: Path) -> 
             assert np.array_equal(np.array(x), np.array(y), equal_nan=True), name
         else:
             assert x == y, name
-    assert (tmp_path / "dist" / "best.toml").read_text() == \
-        (tmp_path / "serial" / "best.toml").read_text()
+    assert (tmp_path / "dist" / "best.toml").read_text() == (
+        tmp_path / "serial" / "best.toml"
+    ).read_text()

@@ -31,25 +31,48 @@ out of the range the analysis is accurate for."""
 def register(subparsers: Any) -> None:
     """Add the ``analyze`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "analyze", help="stability and step response of one IAAC axis",
-        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "analyze",
+        help="stability and step response of one IAAC axis",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     gains = parser.add_argument_group("axis parameters")
-    gains.add_argument("--m", type=float, required=True, metavar="KG",
-                       help="virtual mass (kg), > 0")
-    gains.add_argument("--b", type=float, required=True, metavar="NS_PER_M",
-                       help="virtual damping (N s/m), >= 0")
-    gains.add_argument("--k", type=float, required=True, metavar="N_PER_M",
-                       help="virtual stiffness (N/m), >= 0")
-    gains.add_argument("--ki", type=float, required=True, metavar="PER_S",
-                       help="integral gain of the force error (1/s), >= 0")
-    gains.add_argument("--ke", type=float, required=True, metavar="N_PER_M",
-                       help="contact stiffness of environment and arm (N/m), > 0")
-    gains.add_argument("--dt", type=float, required=True, metavar="S",
-                       help="control period (s), > 0")
-    gains.add_argument("--delay", type=int, default=1, metavar="SAMPLES",
-                       help="measurement delay of the sampled loop in samples (default: 1)")
-    parser.add_argument("--json", action="store_true",
-                        help="print the analysis as JSON instead of a table")
+    gains.add_argument(
+        "--m", type=float, required=True, metavar="KG", help="virtual mass (kg), > 0"
+    )
+    gains.add_argument(
+        "--b", type=float, required=True, metavar="NS_PER_M", help="virtual damping (N s/m), >= 0"
+    )
+    gains.add_argument(
+        "--k", type=float, required=True, metavar="N_PER_M", help="virtual stiffness (N/m), >= 0"
+    )
+    gains.add_argument(
+        "--ki",
+        type=float,
+        required=True,
+        metavar="PER_S",
+        help="integral gain of the force error (1/s), >= 0",
+    )
+    gains.add_argument(
+        "--ke",
+        type=float,
+        required=True,
+        metavar="N_PER_M",
+        help="contact stiffness of environment and arm (N/m), > 0",
+    )
+    gains.add_argument(
+        "--dt", type=float, required=True, metavar="S", help="control period (s), > 0"
+    )
+    gains.add_argument(
+        "--delay",
+        type=int,
+        default=1,
+        metavar="SAMPLES",
+        help="measurement delay of the sampled loop in samples (default: 1)",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print the analysis as JSON instead of a table"
+    )
     parser.set_defaults(handler=run)
 
 
@@ -94,12 +117,16 @@ def _print_table(r: Analysis) -> None:
     from rich.table import Table
 
     console = Console(file=sys.stdout, highlight=False)
-    console.print(f"[bold]IAAC axis[/bold]: m={r.m:g} b={r.b:g} k={r.k:g} ki={r.ki:g} "
-                  f"ke={r.ke:g} dt={r.dt:g} delay={r.delay} (SI units)")
+    console.print(
+        f"[bold]IAAC axis[/bold]: m={r.m:g} b={r.b:g} k={r.k:g} ki={r.ki:g} "
+        f"ke={r.ke:g} dt={r.dt:g} delay={r.delay} (SI units)"
+    )
     console.print(f"Routh bound on ki, eq. (21):        {_num(r.routh_bound, '.6g')} 1/s")
     if r.discrete_ki_floor > 0.0:
-        console.print(f"stable ki of the sampled loop:      {_num(r.discrete_ki_floor, '.6g')} to "
-                      f"{_num(r.discrete_ki_bound, '.6g')} 1/s")
+        console.print(
+            f"stable ki of the sampled loop:      {_num(r.discrete_ki_floor, '.6g')} to "
+            f"{_num(r.discrete_ki_bound, '.6g')} 1/s"
+        )
     else:
         console.print(f"ki bound of the sampled loop:       {_num(r.discrete_ki_bound, '.6g')} 1/s")
 
@@ -108,27 +135,40 @@ def _print_table(r: Analysis) -> None:
     table.add_column("continuous")
     table.add_column(f"sampled, delay {r.delay}")
     table.add_row("stable", _yes_no(r.continuous_stable), _yes_no(r.discrete_stable))
-    table.add_row("poles",
-                  "\n".join(_pole(p, ".5g") for p in r.continuous_poles),
-                  "\n".join(_pole(p, ".6f") for p in r.discrete_poles))
+    table.add_row(
+        "poles",
+        "\n".join(_pole(p, ".5g") for p in r.continuous_poles),
+        "\n".join(_pole(p, ".6f") for p in r.discrete_poles),
+    )
     table.add_row("max |pole|", "—", _num(r.discrete_pole_radius, ".6f"))
     for label, attr, scale, unit, fmt in (
-            ("rise time (10–90 %)", "rise_time", 1e3, " ms", ".4g"),
-            ("overshoot", "overshoot", 1.0, " %", ".4g"),
-            ("settling time (2 %)", "settling_time", 1e3, " ms", ".4g"),
-            ("steady-state error", "steady_state_error", 1.0, "", ".3g")):
-        table.add_row(label, _num(getattr(r.continuous_step, attr), fmt, scale, unit),
-                      _num(getattr(r.discrete_step, attr), fmt, scale, unit))
-    table.add_row("gain margin", _num(r.continuous_margins.gain_margin),
-                  _num(r.discrete_margins.gain_margin))
-    table.add_row("phase margin", _num(r.continuous_margins.phase_margin, ".4g", unit="°"),
-                  _num(r.discrete_margins.phase_margin, ".4g", unit="°"))
+        ("rise time (10–90 %)", "rise_time", 1e3, " ms", ".4g"),
+        ("overshoot", "overshoot", 1.0, " %", ".4g"),
+        ("settling time (2 %)", "settling_time", 1e3, " ms", ".4g"),
+        ("steady-state error", "steady_state_error", 1.0, "", ".3g"),
+    ):
+        table.add_row(
+            label,
+            _num(getattr(r.continuous_step, attr), fmt, scale, unit),
+            _num(getattr(r.discrete_step, attr), fmt, scale, unit),
+        )
+    table.add_row(
+        "gain margin", _num(r.continuous_margins.gain_margin), _num(r.discrete_margins.gain_margin)
+    )
+    table.add_row(
+        "phase margin",
+        _num(r.continuous_margins.phase_margin, ".4g", unit="°"),
+        _num(r.discrete_margins.phase_margin, ".4g", unit="°"),
+    )
     console.print(table)
     for note in r.notes:
         console.print(f"note: {note}")
     if r.stable:
         console.print("[green]both loops are stable[/green]")
     else:
-        which = [name for name, ok in (("continuous", r.continuous_stable),
-                                       ("sampled", r.discrete_stable)) if not ok]
+        which = [
+            name
+            for name, ok in (("continuous", r.continuous_stable), ("sampled", r.discrete_stable))
+            if not ok
+        ]
         console.print(f"[bold red]unstable: {' and '.join(which)} loop[/bold red]")

@@ -23,17 +23,26 @@ argument."""
 def register(subparsers: Any) -> None:
     """Add the ``config`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "config", help="print the default configuration or check a file",
-        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "config",
+        help="print the default configuration or check a file",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     group = parser.add_mutually_exclusive_group(required=True)
-    group.add_argument("--default", action="store_true",
-                       help="print the embedded default configuration (TOML)")
+    group.add_argument(
+        "--default", action="store_true", help="print the embedded default configuration (TOML)"
+    )
     group.add_argument("--check", metavar="FILE", help="validate a configuration file")
-    group.add_argument("--dbc", action="store_true",
-                       help="print the CAN sensor's DBC file for --base-id")
-    parser.add_argument("--base-id", metavar="ID", default=None,
-                        help="with --dbc: the force frame's identifier, as force_sensor.base_id "
-                             "(default 0x1A0; torques on ID + 1)")
+    group.add_argument(
+        "--dbc", action="store_true", help="print the CAN sensor's DBC file for --base-id"
+    )
+    parser.add_argument(
+        "--base-id",
+        metavar="ID",
+        default=None,
+        help="with --dbc: the force frame's identifier, as force_sensor.base_id "
+        "(default 0x1A0; torques on ID + 1)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -59,8 +68,10 @@ def run(args: argparse.Namespace) -> int:
         return Exit.USAGE
     law = cfg.controller.law
     axes = ", ".join(_axis_line(cfg, a, law) for a in cfg.force_axes)
-    print(f"{args.check}: valid; {len(cfg.task.phases)} phases, {cfg.rate_hz:g} Hz, "
-          f"bus {cfg.bus.interface}; {axes}")
+    print(
+        f"{args.check}: valid; {len(cfg.task.phases)} phases, {cfg.rate_hz:g} Hz, "
+        f"bus {cfg.bus.interface}; {axes}"
+    )
     return Exit.OK
 
 
@@ -82,8 +93,11 @@ def _print_dbc(base_id: str | None) -> int:
     try:
         value = DEFAULT_BASE_ID if base_id is None else int(base_id, 0)
     except ValueError:
-        print(f"iaac config: --base-id = {base_id!r} is not an integer; allowed: an 11-bit "
-              "identifier in [0, 0x7FE], decimal or 0x-hex", file=sys.stderr)
+        print(
+            f"iaac config: --base-id = {base_id!r} is not an integer; allowed: an 11-bit "
+            "identifier in [0, 0x7FE], decimal or 0x-hex",
+            file=sys.stderr,
+        )
         return Exit.USAGE
     try:
         text = dbc_text(value)

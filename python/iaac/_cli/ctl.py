@@ -30,33 +30,49 @@ MAX_TIMEOUT = 3600.0
 def register(subparsers: Any) -> None:
     """Add the ``ctl`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "ctl", help="send a request to a running daemon", description=_DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--socket", metavar="PATH",
-                        help="the daemon's socket (default: $IAAC_SOCKET, else "
-                             "$XDG_RUNTIME_DIR/iaac.sock, else $TMPDIR/iaac-<uid>/iaac.sock, "
-                             "TMPDIR defaulting to /tmp)")
-    parser.add_argument("--timeout", default="5", metavar="S",
-                        help="seconds to wait in all: for the connection (retried while the "
-                             "daemon's queue is full) and the reply (default 5, at most 3600)")
+        "ctl",
+        help="send a request to a running daemon",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--socket",
+        metavar="PATH",
+        help="the daemon's socket (default: $IAAC_SOCKET, else "
+        "$XDG_RUNTIME_DIR/iaac.sock, else $TMPDIR/iaac-<uid>/iaac.sock, "
+        "TMPDIR defaulting to /tmp)",
+    )
+    parser.add_argument(
+        "--timeout",
+        default="5",
+        metavar="S",
+        help="seconds to wait in all: for the connection (retried while the "
+        "daemon's queue is full) and the reply (default 5, at most 3600)",
+    )
     sub = parser.add_subparsers(dest="request", metavar="REQUEST", required=True)
     sub.add_parser("status", help="the daemon's status")
     sf = sub.add_parser("set-force", help="set the desired force (a value or a profile)")
-    sf.add_argument("value", nargs="*",
-                    help="one value (N, on --axis) or six (fx fy fz tx ty tz)")
-    sf.add_argument("--axis", help="force axis of a single value or a profile "
-                                   "(default: the first force axis)")
-    sf.add_argument("--profile", metavar="JSON",
-                    help='a profile, e.g. \'{"kind": "sinusoid", "offset": 5, "amplitude": 2, '
-                         '"frequency_hz": 0.2}\'')
+    sf.add_argument("value", nargs="*", help="one value (N, on --axis) or six (fx fy fz tx ty tz)")
+    sf.add_argument(
+        "--axis", help="force axis of a single value or a profile (default: the first force axis)"
+    )
+    sf.add_argument(
+        "--profile",
+        metavar="JSON",
+        help='a profile, e.g. \'{"kind": "sinusoid", "offset": 5, "amplitude": 2, '
+        '"frequency_hz": 0.2}\'',
+    )
     sg = sub.add_parser("set-gains", help="set one force axis' gains (validated, bumpless)")
     sg.add_argument("--axis", required=True, help="the force axis (x, y, z, rx, ry, rz)")
     for name, unit in (("m", "kg"), ("b", "N s/m"), ("k", "N/m"), ("ki", "1/s")):
         sg.add_argument(f"--{name}", help=f"{name} ({unit})")
     sg.add_argument("--u-max", dest="u_max", help='saturation (N), or "inf"')
-    for name, text in (("start", "start or resume the task"), ("pause", "pause the task"),
-                       ("stop", "stop the task (ramp the force down, retract)"),
-                       ("shutdown", "stop and shut the daemon down")):
+    for name, text in (
+        ("start", "start or resume the task"),
+        ("pause", "pause the task"),
+        ("stop", "stop the task (ramp the force down, retract)"),
+        ("shutdown", "stop and shut the daemon down"),
+    ):
         sub.add_parser(name, help=text)
     raw = sub.add_parser("raw", help="send a JSON request as given")
     raw.add_argument("json", help='e.g. \'{"cmd": "status"}\'')
@@ -70,11 +86,14 @@ def _number(argument: str, text: str) -> float:
     try:
         x = float(text)
     except ValueError:
-        raise InputError(f"{argument} = {shown(text)} is not a number; allowed: a finite "
-                         "number") from None
+        raise InputError(
+            f"{argument} = {shown(text)} is not a number; allowed: a finite number"
+        ) from None
     if not math.isfinite(x):
-        raise InputError(f"{argument} = {shown(text)} is not a finite number; allowed: a "
-                         "finite number within ±1.8e308 (no nan, inf)")
+        raise InputError(
+            f"{argument} = {shown(text)} is not a finite number; allowed: a "
+            "finite number within ±1.8e308 (no nan, inf)"
+        )
     return x
 
 
@@ -95,8 +114,9 @@ def timeout_of(args: argparse.Namespace) -> float:
     """``--timeout``: a finite number of seconds, > 0 and at most :data:`MAX_TIMEOUT`."""
     t = _number("--timeout", str(args.timeout))
     if not 0 < t <= MAX_TIMEOUT:
-        raise InputError(f"--timeout = {args.timeout} is out of range; allowed: (0, "
-                         f"{MAX_TIMEOUT:g}] s")
+        raise InputError(
+            f"--timeout = {args.timeout} is out of range; allowed: (0, {MAX_TIMEOUT:g}] s"
+        )
     return t
 
 
@@ -109,8 +129,10 @@ def build_request(args: argparse.Namespace) -> dict[str, Any]:
         if not isinstance(raw, dict):
             from iaac.run.api import shown
 
-            raise InputError(f"raw = {shown(args.json)} is not a JSON object; allowed: an "
-                             'object with a "cmd", e.g. \'{"cmd": "status"}\'')
+            raise InputError(
+                f"raw = {shown(args.json)} is not a JSON object; allowed: an "
+                'object with a "cmd", e.g. \'{"cmd": "status"}\''
+            )
         return raw
     if r == "set-force":
         msg: dict[str, Any] = {"cmd": "set_force"}
@@ -143,8 +165,10 @@ def build_request(args: argparse.Namespace) -> dict[str, Any]:
                 try:
                     msg["u_max"] = _number("--u-max", args.u_max)
                 except InputError:
-                    raise InputError(f"--u-max = {shown(args.u_max)} is invalid; allowed: a "
-                                     "finite number, or inf for none") from None
+                    raise InputError(
+                        f"--u-max = {shown(args.u_max)} is invalid; allowed: a "
+                        "finite number, or inf for none"
+                    ) from None
         return msg
     return {"cmd": r}
 
@@ -169,8 +193,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"iaac ctl: no daemon answers on {api.shown(path, 120)}: {exc}", file=sys.stderr)
         return Exit.USAGE
     except ValueError as exc:  # a path the system cannot take (a NUL byte in it)
-        raise InputError(f"--socket = {api.shown(path)} is not a usable path ({exc}); "
-                         "allowed: a file system path") from None
+        raise InputError(
+            f"--socket = {api.shown(path)} is not a usable path ({exc}); "
+            "allowed: a file system path"
+        ) from None
     print(json.dumps(reply, indent=2))
     if not reply.get("ok"):
         err = reply.get("error", {})

@@ -29,21 +29,21 @@ class Exit(enum.IntEnum):
 _MEANINGS: dict[Exit, str] = {
     Exit.OK: "the task completed, or the command did what was asked",
     Exit.NEGATIVE: "the command ran and its answer is no: `analyze` found a loop unstable, the "
-                   "daemon refused `iaac ctl`'s request, `sim`/`sim-can` could not go on serving",
+    "daemon refused `iaac ctl`'s request, `sim`/`sim-can` could not go on serving",
     Exit.USAGE: "refused before anything moved: a bad option, configuration, path or "
-                "environment (the bus was not opened)",
+    "environment (the bus was not opened)",
     Exit.FAULT: "stopped by a fault — the bus, a device, the safety monitor, the task (the "
-                "summary's `stop` says which) — or a run that could not be had",
+    "summary's `stop` says which) — or a run that could not be had",
     Exit.STOPPED: "stopped on request before the task's end: SIGINT or SIGTERM, `--duration`, "
-                  "`iaac ctl stop` or `shutdown` (the summary's `stop.kind`: signal, duration, "
-                  "commanded, shutdown)",
-    Exit.INTERNAL: "an internal error: one line on stderr, the traceback in the log file it "
-                   "names",
+    "`iaac ctl stop` or `shutdown` (the summary's `stop.kind`: signal, duration, "
+    "commanded, shutdown)",
+    Exit.INTERNAL: "an internal error: one line on stderr, the traceback in the log file it names",
 }
 
 #: (status, name, meaning) for every status, in order: what README documents.
 EXIT_TABLE: tuple[tuple[int, str, str], ...] = tuple(
-    (int(e), e.name.lower(), _MEANINGS[e]) for e in Exit)
+    (int(e), e.name.lower(), _MEANINGS[e]) for e in Exit
+)
 
 
 def for_stop(stop: dict[str, Any] | None) -> Exit:
@@ -63,8 +63,10 @@ def status_of_error(exc: BaseException) -> Exit | None:
     """The status of an error iaac raises on purpose (None: not one of them)."""
     from iaac import errors
 
-    if isinstance(exc, (errors.ConfigError, errors.RunRefused, errors.UnsafeSocketError,
-                        errors.EngineUnavailable)):
+    if isinstance(
+        exc,
+        (errors.ConfigError, errors.RunRefused, errors.UnsafeSocketError, errors.EngineUnavailable),
+    ):
         return Exit.USAGE
     if isinstance(exc, (errors.RunFailed, errors.EngineError, errors.CanSourceError)):
         return Exit.FAULT

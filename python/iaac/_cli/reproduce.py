@@ -24,18 +24,31 @@ its end (no report is written then)."""
 def register(subparsers: Any) -> None:
     """Add the ``reproduce`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "reproduce", help="rerun the paper's claims, write a report",
-        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=Path, default=Path("reproduction"), metavar="DIR",
-                        help="output directory (default: ./reproduction)")
-    parser.add_argument("--quick", action="store_true",
-                        help="shorter runs (accuracy over 120 s, coarser grids, 3 fixed-point periods)")
+        "reproduce",
+        help="rerun the paper's claims, write a report",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("reproduction"),
+        metavar="DIR",
+        help="output directory (default: ./reproduction)",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="shorter runs (accuracy over 120 s, coarser grids, 3 fixed-point periods)",
+    )
     parser.set_defaults(handler=run)
 
 
 def _unwritable(out: Path, exc: OSError) -> str:
-    return (f"--out = {str(out)!r} cannot be written ({exc.strerror or exc}); allowed: a "
-            "directory to write into, or a path where one can be made")
+    return (
+        f"--out = {str(out)!r} cannot be written ({exc.strerror or exc}); allowed: a "
+        "directory to write into, or a path where one can be made"
+    )
 
 
 def _check_writable(out: Path) -> None:
@@ -65,13 +78,21 @@ def run(args: argparse.Namespace) -> int:
 
     out: Path = args.out
     if out.exists() and not out.is_dir():
-        raise InputError(f"--out = {str(out)!r} exists and is not a directory; allowed: a "
-                         "directory to write into, or a path where one can be made")
+        raise InputError(
+            f"--out = {str(out)!r} exists and is not a directory; allowed: a "
+            "directory to write into, or a path where one can be made"
+        )
     _check_writable(out)
     console = Console(file=sys.stderr)
-    with Progress(TextColumn("[bold]reproduce[/bold]"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), TextColumn("{task.description}"),
-                  console=console, transient=False) as progress:
+    with Progress(
+        TextColumn("[bold]reproduce[/bold]"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("{task.description}"),
+        console=console,
+        transient=False,
+    ) as progress:
         task = progress.add_task("starting", total=total_steps(args.quick))
 
         def advance(what: str) -> None:
@@ -91,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
     claims = results["claims"]
     held = sum(c["holds"] is True for c in claims)
     failed = sum(c["holds"] is False for c in claims)
-    print(f"report: {out / 'report.md'} ({len(claims)} claims: {held} hold, {failed} do not; "
-          f"{results['elapsed_s']:.0f} s)")
+    print(
+        f"report: {out / 'report.md'} ({len(claims)} claims: {held} hold, {failed} do not; "
+        f"{results['elapsed_s']:.0f} s)"
+    )
     return Exit.OK

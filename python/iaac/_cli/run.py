@@ -25,28 +25,54 @@ internal error (its traceback in iaac-error.log beside the telemetry)."""
 def register(subparsers: Any) -> None:
     """Add the ``run`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "run", help="run the force-control daemon", description=_DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--config", metavar="FILE",
-                        help="configuration file (TOML; default: the embedded one, "
-                             "`iaac config --default`)")
-    parser.add_argument("--iface", metavar="IFACE",
-                        help='bus: "emulated" or a network interface (overrides bus.interface)')
-    parser.add_argument("--duration", type=float, metavar="S",
-                        help="stop after S seconds of bus time (0: when the task ends)")
-    parser.add_argument("--rate", type=float, metavar="HZ",
-                        help="cycle rate, 3.92 Hz (255 ms) to 20 kHz (overrides cycle.rate_hz)")
-    parser.add_argument("--telemetry", metavar="FILE",
-                        help='MCAP telemetry file ("" for none; overrides telemetry.file)')
+        "run",
+        help="run the force-control daemon",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--config",
+        metavar="FILE",
+        help="configuration file (TOML; default: the embedded one, `iaac config --default`)",
+    )
+    parser.add_argument(
+        "--iface",
+        metavar="IFACE",
+        help='bus: "emulated" or a network interface (overrides bus.interface)',
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="stop after S seconds of bus time (0: when the task ends)",
+    )
+    parser.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="cycle rate, 3.92 Hz (255 ms) to 20 kHz (overrides cycle.rate_hz)",
+    )
+    parser.add_argument(
+        "--telemetry",
+        metavar="FILE",
+        help='MCAP telemetry file ("" for none; overrides telemetry.file)',
+    )
     parser.add_argument("--summary", metavar="FILE", help="also write the summary as JSON")
-    parser.add_argument("--socket", metavar="PATH",
-                        help='control API socket ("" for none; overrides api.socket)')
-    parser.add_argument("--clock", choices=("realtime", "virtual"),
-                        help="cycle clock (overrides cycle.clock)")
-    parser.add_argument("--live", nargs="?", const="127.0.0.1:8765", metavar="ADDR",
-                        dest="live_view",
-                        help="serve the live view to Foxglove (WebSocket, foxglove.websocket.v1) "
-                             "on ADDR, HOST:PORT (default 127.0.0.1:8765; docs/telemetry.md)")
+    parser.add_argument(
+        "--socket", metavar="PATH", help='control API socket ("" for none; overrides api.socket)'
+    )
+    parser.add_argument(
+        "--clock", choices=("realtime", "virtual"), help="cycle clock (overrides cycle.clock)"
+    )
+    parser.add_argument(
+        "--live",
+        nargs="?",
+        const="127.0.0.1:8765",
+        metavar="ADDR",
+        dest="live_view",
+        help="serve the live view to Foxglove (WebSocket, foxglove.websocket.v1) "
+        "on ADDR, HOST:PORT (default 127.0.0.1:8765; docs/telemetry.md)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -113,10 +139,13 @@ def run(args: argparse.Namespace) -> int:
                 parse_address(args.live_view)
             except ValueError as exc:
                 raise InputError(str(exc)) from exc
-        options = supervisor.RunOptions(summary=args.summary, telemetry=args.telemetry,
-                                        latch=latch, exit_status=for_stop,
-                                        live_view=args.live_view)
+        options = supervisor.RunOptions(
+            summary=args.summary,
+            telemetry=args.telemetry,
+            latch=latch,
+            exit_status=for_stop,
+            live_view=args.live_view,
+        )
         return int(for_stop(supervisor.run(cfg, options).stop))
     finally:
         latch.restore()
-

@@ -34,13 +34,18 @@ class _Terminated(Exception):
 def register(subparsers: Any) -> None:
     """Add the ``sim`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "sim", help="serve the emulated arm on an interface or UDP",
-        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "sim",
+        help="serve the emulated arm on an interface or UDP",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     where = parser.add_mutually_exclusive_group(required=True)
-    where.add_argument("--iface", metavar="IFACE",
-                       help="serve raw Ethernet on this interface (needs CAP_NET_RAW)")
-    where.add_argument("--udp", metavar="ADDR",
-                       help="serve EtherCAT over UDP on HOST:PORT (port 0 picks one)")
+    where.add_argument(
+        "--iface", metavar="IFACE", help="serve raw Ethernet on this interface (needs CAP_NET_RAW)"
+    )
+    where.add_argument(
+        "--udp", metavar="ADDR", help="serve EtherCAT over UDP on HOST:PORT (port 0 picks one)"
+    )
     parser.add_argument("--config", metavar="FILE", help="TOML configuration (default: the arm)")
     parser.add_argument("--pcap", metavar="FILE", help="record every frame in and out")
     parser.set_defaults(handler=run)
@@ -78,7 +83,11 @@ def run(args: argparse.Namespace) -> int:
             return Exit.NEGATIVE
     finally:
         signal.signal(signal.SIGTERM, previous)
-    print(f"iaac sim: stopped: {stats.frames_in} frames in, {stats.frames_out} out, "
-          f"{stats.malformed} malformed, {stats.lost} lost, {stats.oversized} oversized, "
-          f"{stats.send_failed} send failed", file=sys.stderr, flush=True)
+    print(
+        f"iaac sim: stopped: {stats.frames_in} frames in, {stats.frames_out} out, "
+        f"{stats.malformed} malformed, {stats.lost} lost, {stats.oversized} oversized, "
+        f"{stats.send_failed} send failed",
+        file=sys.stderr,
+        flush=True,
+    )
     return Exit.OK

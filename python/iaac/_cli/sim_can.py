@@ -37,35 +37,66 @@ class _Stop(Exception):
 def register(subparsers: Any) -> None:
     """Add the ``sim-can`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "sim-can", help="emulate the CAN F/T sensor (and optionally serve the arm)",
-        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--interface", required=True,
-                        help='python-can interface: "udp_multicast", "socketcan", "pcan", …')
-    parser.add_argument("--channel",
-                        help="its channel (can0, PCAN_USBBUS1, …; udp_multicast: the group, "
-                             "default python-can's 239.74.163.2)")
+        "sim-can",
+        help="emulate the CAN F/T sensor (and optionally serve the arm)",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "--interface",
+        required=True,
+        help='python-can interface: "udp_multicast", "socketcan", "pcan", …',
+    )
+    parser.add_argument(
+        "--channel",
+        help="its channel (can0, PCAN_USBBUS1, …; udp_multicast: the group, "
+        "default python-can's 239.74.163.2)",
+    )
     parser.add_argument("--bitrate", type=int, default=1_000_000, help="bit/s (default 1000000)")
-    parser.add_argument("--base-id", type=lambda s: int(s, 0), default=0x1A0,
-                        help="the force frame's identifier; torques on BASE_ID + 1 "
-                             "(default 0x1A0)")
+    parser.add_argument(
+        "--base-id",
+        type=lambda s: int(s, 0),
+        default=0x1A0,
+        help="the force frame's identifier; torques on BASE_ID + 1 (default 0x1A0)",
+    )
     parser.add_argument("--rate", type=float, default=1000.0, help="samples/s (default 1000)")
-    parser.add_argument("--noise", type=float, default=0.2,
-                        help="uniform noise on the forces, ± N (default 0.2)")
+    parser.add_argument(
+        "--noise", type=float, default=0.2, help="uniform noise on the forces, ± N (default 0.2)"
+    )
     parser.add_argument("--seed", type=int, default=1, help="of the noise (default 1)")
-    parser.add_argument("--fault", action="append", default=[], metavar="KIND@AT[:COUNT]",
-                        help="drop/garble COUNT frames, stale COUNT samples, or bus_off, at AT s")
-    parser.add_argument("--iface", metavar="IFACE",
-                        help="also serve the emulated arm over EtherCAT on this interface "
-                             "(raw Ethernet, needs CAP_NET_RAW) and send its contact force")
-    parser.add_argument("--config", metavar="FILE",
-                        help="with --iface: the EtherCAT line's TOML (docs/ecat-sim.md)")
-    parser.add_argument("--profile", default=_DEFAULT_PROFILE, metavar="JSON",
-                        help="without --iface: the force profile, JSON as in the TOML "
-                             f"(default {_DEFAULT_PROFILE})")
-    parser.add_argument("--axis", choices=_AXES, default="fz",
-                        help="the profile's channel (default fz)")
-    parser.add_argument("--duration", type=float, default=0.0, metavar="S",
-                        help="stop after S seconds (0: on SIGINT/SIGTERM)")
+    parser.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="KIND@AT[:COUNT]",
+        help="drop/garble COUNT frames, stale COUNT samples, or bus_off, at AT s",
+    )
+    parser.add_argument(
+        "--iface",
+        metavar="IFACE",
+        help="also serve the emulated arm over EtherCAT on this interface "
+        "(raw Ethernet, needs CAP_NET_RAW) and send its contact force",
+    )
+    parser.add_argument(
+        "--config", metavar="FILE", help="with --iface: the EtherCAT line's TOML (docs/ecat-sim.md)"
+    )
+    parser.add_argument(
+        "--profile",
+        default=_DEFAULT_PROFILE,
+        metavar="JSON",
+        help="without --iface: the force profile, JSON as in the TOML "
+        f"(default {_DEFAULT_PROFILE})",
+    )
+    parser.add_argument(
+        "--axis", choices=_AXES, default="fz", help="the profile's channel (default fz)"
+    )
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="stop after S seconds (0: on SIGINT/SIGTERM)",
+    )
     parser.set_defaults(handler=run)
 
 
@@ -80,12 +111,16 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
     from iaac.errors import ConfigError
 
     if args.interface not in VALID_INTERFACES:
-        raise InputError(f"--interface = {args.interface!r} is invalid; allowed: one of "
-                         + ", ".join(sorted(VALID_INTERFACES)))
+        raise InputError(
+            f"--interface = {args.interface!r} is invalid; allowed: one of "
+            + ", ".join(sorted(VALID_INTERFACES))
+        )
     if args.interface == "virtual":
-        raise InputError("--interface = 'virtual' is invalid here; allowed: an interface that "
-                         "reaches another process (udp_multicast, socketcan on a vcan, …): "
-                         "python-can's virtual bus exists only inside one process")
+        raise InputError(
+            "--interface = 'virtual' is invalid here; allowed: an interface that "
+            "reaches another process (udp_multicast, socketcan on a vcan, …): "
+            "python-can's virtual bus exists only inside one process"
+        )
     channel = args.channel
     if channel is None:
         if args.interface != "udp_multicast":
@@ -94,16 +129,20 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
 
         channel = UdpMulticastBus.DEFAULT_GROUP_IPv4
     if not 10_000 <= args.bitrate <= 1_000_000:
-        raise InputError(f"--bitrate = {args.bitrate} is out of range; allowed: 10000 to "
-                         "1000000 bit/s (classic CAN)")
+        raise InputError(
+            f"--bitrate = {args.bitrate} is out of range; allowed: 10000 to "
+            "1000000 bit/s (classic CAN)"
+        )
     try:
         layout = FrameLayout(args.base_id)
     except ValueError as exc:
         raise InputError(f"--base-id: {exc}") from exc
     most = CAN_MAX_LOAD * args.bitrate / (2 * CAN_FRAME_BITS)
     if not (math.isfinite(args.rate) and 0 < args.rate <= most):
-        raise InputError(f"--rate = {args.rate:g} is out of range; allowed: (0, {most:.0f}] Hz "
-                         f"at --bitrate {args.bitrate}")
+        raise InputError(
+            f"--rate = {args.rate:g} is out of range; allowed: (0, {most:.0f}] Hz "
+            f"at --bitrate {args.bitrate}"
+        )
     if not (math.isfinite(args.noise) and 0 <= args.noise <= 100):
         raise InputError(f"--noise = {args.noise:g} is out of range; allowed: 0 to 100 N")
     if not (math.isfinite(args.duration) and args.duration >= 0):
@@ -142,8 +181,12 @@ def _stdin_commands(sensor: Any) -> None:
             else:
                 sensor.inject(words[0], int(words[1]) if len(words) > 1 else 1)
         except (ValueError, IndexError) as exc:
-            print(f"iaac sim-can: {line.strip()!r}: {exc}; allowed: drop N, stale N, garble N, "
-                  "bus_off, recover", file=sys.stderr, flush=True)
+            print(
+                f"iaac sim-can: {line.strip()!r}: {exc}; allowed: drop N, stale N, garble N, "
+                "bus_off, recover",
+                file=sys.stderr,
+                flush=True,
+            )
             continue
         print(f"iaac sim-can: {line.strip()}", file=sys.stderr, flush=True)
 
@@ -176,22 +219,33 @@ def run(args: argparse.Namespace) -> int:
             except OSError as exc:
                 print(f"iaac sim-can: {exc}", file=sys.stderr)
                 return Exit.NEGATIVE
-            print(f"iaac sim-can: {emu.devices} SubDevices on interface {args.iface}",
-                  file=sys.stderr, flush=True)
+            print(
+                f"iaac sim-can: {emu.devices} SubDevices on interface {args.iface}",
+                file=sys.stderr,
+                flush=True,
+            )
         try:
             bus = open_bus(args.interface, s["channel"], args.bitrate)
         except CanSourceError as exc:
             print(f"iaac sim-can: {exc}", file=sys.stderr)
             return Exit.NEGATIVE
-        source = WorldSource(emu) if emu is not None else ProfileSource(
-            s["profile"], _AXES.index(args.axis))
-        sensor = SensorEmulator(bus, source, s["layout"], args.rate, args.noise, args.seed,
-                                s["faults"]).start()
+        source = (
+            WorldSource(emu)
+            if emu is not None
+            else ProfileSource(s["profile"], _AXES.index(args.axis))
+        )
+        sensor = SensorEmulator(
+            bus, source, s["layout"], args.rate, args.noise, args.seed, s["faults"]
+        ).start()
         ids = "/".join(f"0x{i:03X}" for i in s["layout"].ids)
-        print(f"iaac sim-can: sending {ids} at {args.rate:g} Hz on {args.interface} "
-              f"{s['channel']}", file=sys.stderr, flush=True)
-        threading.Thread(target=_stdin_commands, args=(sensor,), daemon=True,
-                         name="iaac-sim-can-stdin").start()
+        print(
+            f"iaac sim-can: sending {ids} at {args.rate:g} Hz on {args.interface} {s['channel']}",
+            file=sys.stderr,
+            flush=True,
+        )
+        threading.Thread(
+            target=_stdin_commands, args=(sensor,), daemon=True, name="iaac-sim-can-stdin"
+        ).start()
         done = threading.Event()
         with contextlib.suppress(_Stop):
             done.wait(args.duration if args.duration > 0 else None)
@@ -205,9 +259,16 @@ def run(args: argparse.Namespace) -> int:
             bus.shutdown()
         ecat = emu.stop() if emu is not None else None
     if stats is not None:
-        print(f"iaac sim-can: stopped: {stats.samples} samples, {stats.frames_sent} frames "
-              f"sent, {stats.dropped} dropped, {stats.stale} stale, {stats.garbled} garbled, "
-              f"{stats.send_errors} send errors, {stats.overruns} periods skipped"
-              + (f"; EtherCAT: {ecat.frames_in} frames in, {ecat.frames_out} out"
-                 if ecat is not None else ""), file=sys.stderr, flush=True)
+        print(
+            f"iaac sim-can: stopped: {stats.samples} samples, {stats.frames_sent} frames "
+            f"sent, {stats.dropped} dropped, {stats.stale} stale, {stats.garbled} garbled, "
+            f"{stats.send_errors} send errors, {stats.overruns} periods skipped"
+            + (
+                f"; EtherCAT: {ecat.frames_in} frames in, {ecat.frames_out} out"
+                if ecat is not None
+                else ""
+            ),
+            file=sys.stderr,
+            flush=True,
+        )
     return Exit.OK

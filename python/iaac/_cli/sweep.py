@@ -27,22 +27,32 @@ Exit status: 0 when the sweep finished, 2 on a bad specification or command line
 def register(subparsers: Any) -> None:
     """Add the ``sweep`` subcommand to an ``argparse`` subparsers object."""
     parser = subparsers.add_parser(
-        "sweep", help="gain sweeps and robustness maps (dask)", description=_DESCRIPTION,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        "sweep",
+        help="gain sweeps and robustness maps (dask)",
+        description=_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("spec", nargs="?", metavar="SPEC", help="the sweep specification (TOML)")
-    parser.add_argument("--example", action="store_true",
-                        help="print a commented example specification and exit")
+    parser.add_argument(
+        "--example", action="store_true", help="print a commented example specification and exit"
+    )
     parser.add_argument("--out", metavar="DIR", help="output directory (resumed if it exists)")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on an existing dask cluster, e.g. tcp://host:8786")
-    where.add_argument("--workers", type=int, metavar="N",
-                       help="LocalCluster workers (default: one per core); 0 runs serially "
-                            "in this process")
-    parser.add_argument("--force", action="store_true",
-                        help="run a sweep of more than 10^8 points")
-    parser.add_argument("--restart", action="store_true",
-                        help="discard the results in DIR instead of resuming")
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on an existing dask cluster, e.g. tcp://host:8786",
+    )
+    where.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="LocalCluster workers (default: one per core); 0 runs serially in this process",
+    )
+    parser.add_argument("--force", action="store_true", help="run a sweep of more than 10^8 points")
+    parser.add_argument(
+        "--restart", action="store_true", help="discard the results in DIR instead of resuming"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary table")
     parser.set_defaults(handler=run)
 
@@ -70,8 +80,14 @@ def run(args: argparse.Namespace) -> int:
     client, cluster = _client(args)
     try:
         with _Progress(args.quiet, spec.n_points) as progress:
-            info = sweep.run_sweep(spec, args.out, spec_text=text, client=client,
-                                   restart=args.restart, progress=progress)
+            info = sweep.run_sweep(
+                spec,
+                args.out,
+                spec_text=text,
+                client=client,
+                restart=args.restart,
+                progress=progress,
+            )
     except sweep.ResumeError as exc:
         raise InputError(str(exc)) from exc
     finally:
@@ -110,9 +126,14 @@ class _Progress:
     def __enter__(self) -> _Progress:
         if not self.quiet:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-            self.bar = Progress("[progress.description]{task.description}", BarColumn(),
-                                MofNCompleteColumn(), TimeRemainingColumn(),
-                                transient=False)
+
+            self.bar = Progress(
+                "[progress.description]{task.description}",
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeRemainingColumn(),
+                transient=False,
+            )
             self.bar.start()
             self.task = self.bar.add_task("points", total=self.total)
         return self
@@ -131,14 +152,22 @@ def _print_summary(info: dict[str, Any], out: Path) -> None:
     from rich.markup import escape
 
     c = Console(file=sys.stdout, highlight=False)
-    c.print(f"[bold]{escape(str(info['name']))}[/bold]: {info['points']} points "
-            f"({info['computed']} computed, {info['reused']} resumed) in {info['seconds']} s")
-    c.print(f"simulated stable {info['simulated_stable']}, diverged {info['diverged']}, "
-            f"refused {info['refused']}")
-    c.print(f"predicted stable: Routh {info['routh_stable']}, sampled loop "
-            f"{info['discrete_stable']}; disagreements with the simulation: Routh "
-            f"{info['disagree_routh']}, sampled loop {info['disagree_discrete']}")
+    c.print(
+        f"[bold]{escape(str(info['name']))}[/bold]: {info['points']} points "
+        f"({info['computed']} computed, {info['reused']} resumed) in {info['seconds']} s"
+    )
+    c.print(
+        f"simulated stable {info['simulated_stable']}, diverged {info['diverged']}, "
+        f"refused {info['refused']}"
+    )
+    c.print(
+        f"predicted stable: Routh {info['routh_stable']}, sampled loop "
+        f"{info['discrete_stable']}; disagreements with the simulation: Routh "
+        f"{info['disagree_routh']}, sampled loop {info['disagree_discrete']}"
+    )
     if info["best"]:
         c.print(f"best: point {info['best']['point']} → {escape(str(out / 'best.toml'))}")
-    c.print(f"outputs in {escape(str(out))}: results.parquet, results.csv, "
-            f"{len(info['maps'])} maps, pareto.csv, summary.json")
+    c.print(
+        f"outputs in {escape(str(out))}: results.parquet, results.csv, "
+        f"{len(info['maps'])} maps, pareto.csv, summary.json"
+    )

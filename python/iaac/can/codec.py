@@ -63,8 +63,9 @@ def crc(arbitration_id: int, body: bytes) -> int:
     return crc8.sae_j1850(arbitration_id.to_bytes(2, "little") + body)
 
 
-def encode(layout: FrameLayout, frame: int, values: Sequence[float], counter: int,
-           status: int = 0) -> bytes:
+def encode(
+    layout: FrameLayout, frame: int, values: Sequence[float], counter: int, status: int = 0
+) -> bytes:
     """The 8 data bytes of ``frame`` (FORCE or TORQUE) carrying ``values`` (3, in N or N·m).
 
     A value beyond the range is sent clipped, with :data:`STATUS_OVERRANGE` set.
@@ -76,11 +77,13 @@ def encode(layout: FrameLayout, frame: int, values: Sequence[float], counter: in
     if frame not in (FORCE, TORQUE):
         raise ValueError(f"frame = {frame!r} is invalid; allowed: FORCE (0) or TORQUE (1)")
     if len(values) != 3:
-        raise ValueError(f"values must have 3 channels ({', '.join(_CHANNELS[frame])}), "
-                         f"got {len(values)}")
+        raise ValueError(
+            f"values must have 3 channels ({', '.join(_CHANNELS[frame])}), got {len(values)}"
+        )
     if not (isinstance(counter, int) and 0 <= counter < COUNTER_MODULO):
-        raise ValueError(f"counter = {counter!r} is out of range; allowed: 0 to "
-                         f"{COUNTER_MODULO - 1}")
+        raise ValueError(
+            f"counter = {counter!r} is out of range; allowed: 0 to {COUNTER_MODULO - 1}"
+        )
     if not (isinstance(status, int) and 0 <= status <= 0xF):
         raise ValueError(f"status = {status!r} is out of range; allowed: 0 to 15 (4 bits)")
     res = layout.resolution(frame)
@@ -98,19 +101,29 @@ def encode(layout: FrameLayout, frame: int, values: Sequence[float], counter: in
     return body + bytes((crc(layout.ids[frame], body),))
 
 
-def encode_sample(layout: FrameLayout, wrench: Sequence[float], counter: int,
-                  status: int = 0) -> tuple[bytes, bytes]:
+def encode_sample(
+    layout: FrameLayout, wrench: Sequence[float], counter: int, status: int = 0
+) -> tuple[bytes, bytes]:
     """The force frame's and the torque frame's data for one wrench (Fx … Tz)."""
     if len(wrench) != 6:
-        raise ValueError(f"wrench must have 6 components (fx, fy, fz, tx, ty, tz), "
-                         f"got {len(wrench)}")
-    return (encode(layout, FORCE, wrench[:3], counter, status),
-            encode(layout, TORQUE, wrench[3:], counter, status))
+        raise ValueError(
+            f"wrench must have 6 components (fx, fy, fz, tx, ty, tz), got {len(wrench)}"
+        )
+    return (
+        encode(layout, FORCE, wrench[:3], counter, status),
+        encode(layout, TORQUE, wrench[3:], counter, status),
+    )
 
 
-def decode(layout: FrameLayout, arbitration_id: int, data: bytes | bytearray, *,
-           is_extended_id: bool = False, is_remote_frame: bool = False,
-           is_error_frame: bool = False) -> Frame:
+def decode(
+    layout: FrameLayout,
+    arbitration_id: int,
+    data: bytes | bytearray,
+    *,
+    is_extended_id: bool = False,
+    is_remote_frame: bool = False,
+    is_error_frame: bool = False,
+) -> Frame:
     """The :class:`Frame` a received CAN frame carries.
 
     Raises:
@@ -123,16 +136,23 @@ def decode(layout: FrameLayout, arbitration_id: int, data: bytes | bytearray, *,
     frame = None if is_extended_id else layout.frame_of(arbitration_id)
     if frame is None:
         width = 8 if is_extended_id else 3
-        raise FrameError("unknown_id", f"identifier 0x{arbitration_id:0{width}X}"
-                         f"{' (extended)' if is_extended_id else ''} is not the sensor's; "
-                         f"allowed: 0x{layout.ids[0]:03X} or 0x{layout.ids[1]:03X}")
+        raise FrameError(
+            "unknown_id",
+            f"identifier 0x{arbitration_id:0{width}X}"
+            f"{' (extended)' if is_extended_id else ''} is not the sensor's; "
+            f"allowed: 0x{layout.ids[0]:03X} or 0x{layout.ids[1]:03X}",
+        )
     if len(data) != DLC:
-        raise FrameError("wrong_length", f"0x{arbitration_id:03X} has {len(data)} data bytes; "
-                         f"allowed: {DLC}")
+        raise FrameError(
+            "wrong_length", f"0x{arbitration_id:03X} has {len(data)} data bytes; allowed: {DLC}"
+        )
     body = bytes(data[:7])
     if crc(arbitration_id, body) != data[7]:
-        raise FrameError("bad_crc", f"0x{arbitration_id:03X}: CRC 0x{data[7]:02X} does not "
-                         f"match the payload (0x{crc(arbitration_id, body):02X})")
+        raise FrameError(
+            "bad_crc",
+            f"0x{arbitration_id:03X}: CRC 0x{data[7]:02X} does not "
+            f"match the payload (0x{crc(arbitration_id, body):02X})",
+        )
     a, b, c, cs = _BODY.unpack(body)
     res = layout.resolution(frame)
     return Frame(frame, (a * res, b * res, c * res), cs & 0xF, cs >> 4)

@@ -92,10 +92,15 @@ class FrameLayout:
     base_id: int = DEFAULT_BASE_ID
 
     def __post_init__(self) -> None:
-        if (isinstance(self.base_id, bool) or not isinstance(self.base_id, int)
-                or not 0 <= self.base_id <= 0x7FE):
-            raise ValueError(f"base_id = {self.base_id!r} is out of range; allowed: an 11-bit "
-                             "identifier in [0, 0x7FE] (the torque frame is base_id + 1)")
+        if (
+            isinstance(self.base_id, bool)
+            or not isinstance(self.base_id, int)
+            or not 0 <= self.base_id <= 0x7FE
+        ):
+            raise ValueError(
+                f"base_id = {self.base_id!r} is out of range; allowed: an 11-bit "
+                "identifier in [0, 0x7FE] (the torque frame is base_id + 1)"
+            )
 
     @property
     def ids(self) -> tuple[int, int]:

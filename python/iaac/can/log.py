@@ -38,13 +38,15 @@ def open_log(path: str | Path) -> SensorLog:
     """
     suffix = Path(path).suffix.lower()
     if suffix not in LOG_SUFFIXES:
-        raise ValueError(f"log = {str(path)!r} has suffix {suffix!r}; allowed: "
-                         + ", ".join(LOG_SUFFIXES))
+        raise ValueError(
+            f"log = {str(path)!r} has suffix {suffix!r}; allowed: " + ", ".join(LOG_SUFFIXES)
+        )
     return SensorLog(can.Logger(str(path)), str(path))
 
 
-def replay(path: str | Path, sink: Sink, layout: FrameLayout | None = None,
-           max_bad_frames: int = 3) -> ReaderStats:
+def replay(
+    path: str | Path, sink: Sink, layout: FrameLayout | None = None, max_bad_frames: int = 3
+) -> ReaderStats:
     """Feeds every frame of the log, in order, to a new :class:`SensorReader` on ``sink``
     (stamps: the log's own times, s); the reader's counters at the end."""
     reader = SensorReader(sink, layout, max_bad_frames, clock=float)

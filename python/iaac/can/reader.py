@@ -87,9 +87,15 @@ class ReaderStats:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (the summary's ``force_sensor.reader``)."""
-        return {"frames": self.frames, "samples": self.samples, "bad": dict(self.bad),
-                "bad_total": self.bad_total, "errors": dict(self.errors),
-                "link_fault": self.link_fault, "link_fault_kind": self.link_fault_kind}
+        return {
+            "frames": self.frames,
+            "samples": self.samples,
+            "bad": dict(self.bad),
+            "bad_total": self.bad_total,
+            "errors": dict(self.errors),
+            "link_fault": self.link_fault,
+            "link_fault_kind": self.link_fault_kind,
+        }
 
 
 class SensorReader(can.Listener):
@@ -105,9 +111,14 @@ class SensorReader(can.Listener):
             Notifier's; :func:`iaac.can.priority.favour_this_thread`).
     """
 
-    def __init__(self, sink: Sink, layout: FrameLayout | None = None, max_bad_frames: int = 3,
-                 clock: Callable[[float], float] = to_monotonic,
-                 favour_thread: bool = False) -> None:
+    def __init__(
+        self,
+        sink: Sink,
+        layout: FrameLayout | None = None,
+        max_bad_frames: int = 3,
+        clock: Callable[[float], float] = to_monotonic,
+        favour_thread: bool = False,
+    ) -> None:
         self._sink = sink
         self.layout = layout or FrameLayout()
         self.max_bad_frames = int(max_bad_frames)
@@ -154,8 +165,15 @@ class SensorReader(can.Listener):
         """A snapshot of the counters."""
         with self._lock:
             s = self._stats
-            return ReaderStats(s.frames, s.samples, dict(s.bad), dict(s.errors), s.link_fault,
-                               s.link_fault_kind, s.last_latency)
+            return ReaderStats(
+                s.frames,
+                s.samples,
+                dict(s.bad),
+                dict(s.errors),
+                s.link_fault,
+                s.link_fault_kind,
+                s.last_latency,
+            )
 
     # ---- the work (under the lock) ---------------------------------------------------------
 
@@ -179,14 +197,20 @@ class SensorReader(can.Listener):
             self._stats.link_fault_kind = kind
             # Publish the fault now: the sensor may never send a good frame again.
             self._seq += 1
-            self._publish(self._last_wrench, time.monotonic() if stamp is None else stamp,
-                          self._last_status)
+            self._publish(
+                self._last_wrench, time.monotonic() if stamp is None else stamp, self._last_status
+            )
 
     def _frame(self, msg: can.Message) -> None:
         try:
-            frame = decode(self.layout, msg.arbitration_id, msg.data,
-                           is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
-                           is_error_frame=msg.is_error_frame)
+            frame = decode(
+                self.layout,
+                msg.arbitration_id,
+                msg.data,
+                is_extended_id=msg.is_extended_id,
+                is_remote_frame=msg.is_remote_frame,
+                is_error_frame=msg.is_error_frame,
+            )
         except FrameError as exc:
             self._bad(exc.kind, self._clock(msg.timestamp))
             return
@@ -201,8 +225,11 @@ class SensorReader(can.Listener):
             self._bad("unpaired", stamp, 1 if pending is None else 2)
             return
         force, stamp = pending
-        step = 1 if self._last_counter is None else (frame.counter - self._last_counter) % (
-            COUNTER_MODULO)
+        step = (
+            1
+            if self._last_counter is None
+            else (frame.counter - self._last_counter) % (COUNTER_MODULO)
+        )
         if step == 0:
             self._bad("stale", stamp)
             return

@@ -41,9 +41,9 @@ __all__ = ["SWITCH_INTERVAL", "CanForceSource", "CanSourceError", "open_bus"]
 SWITCH_INTERVAL = 0.0005
 
 
-
-def open_bus(interface: str, channel: str | int, bitrate: int,
-             only: tuple[int, ...] | None = None) -> can.BusABC:
+def open_bus(
+    interface: str, channel: str | int, bitrate: int, only: tuple[int, ...] | None = None
+) -> can.BusABC:
     """``can.Bus(interface=..., channel=..., bitrate=...)``; with ``only``, acceptance filters
     for those 11-bit identifiers (python-can sets them in the adapter where it has filters and
     applies them itself otherwise).
@@ -52,15 +52,18 @@ def open_bus(interface: str, channel: str | int, bitrate: int,
         CanSourceError: python-can could not open it (the interface's driver is missing, the
             channel does not exist, …), naming the interface and channel.
     """
-    filters = None if only is None else [
-        {"can_id": i, "can_mask": 0x7FF, "extended": False} for i in only]
+    filters = (
+        None
+        if only is None
+        else [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in only]
+    )
     try:
-        return can.Bus(interface=interface, channel=channel, bitrate=bitrate,
-                       can_filters=filters)
+        return can.Bus(interface=interface, channel=channel, bitrate=bitrate, can_filters=filters)
     except (can.CanError, OSError, ImportError, ValueError) as exc:
         raise CanSourceError(
             f"force_sensor.interface = {interface!r}, channel = {channel!r}: python-can could "
-            f"not open the bus: {exc}") from exc
+            f"not open the bus: {exc}"
+        ) from exc
 
 
 class CanForceSource:
@@ -74,8 +77,9 @@ class CanForceSource:
         log: the ASC/BLF file to record the traffic in (None: none).
     """
 
-    def __init__(self, config: Any, sink: Sink, world: Any | None = None,
-                 log: str | None = None) -> None:
+    def __init__(
+        self, config: Any, sink: Sink, world: Any | None = None, log: str | None = None
+    ) -> None:
         self.config = config
         self.layout = FrameLayout(config.base_id)
         self.reader = SensorReader(sink, self.layout, config.max_bad_frames, favour_thread=True)
@@ -95,8 +99,9 @@ class CanForceSource:
         """
         c = self.config
         try:
-            bus = open_bus(c.interface, c.channel, c.bitrate,
-                           self.layout.ids if c.shared_bus else None)
+            bus = open_bus(
+                c.interface, c.channel, c.bitrate, self.layout.ids if c.shared_bus else None
+            )
             self._buses.append(bus)
             listeners: list[can.Listener] = [self.reader]
             if self.log:
@@ -109,8 +114,15 @@ class CanForceSource:
                 sensor_bus = open_bus(c.interface, c.channel, c.bitrate)
                 self._buses.append(sensor_bus)
                 faults = [Fault(f.kind, f.at, f.count) for f in c.faults]
-                self.emulator = SensorEmulator(sensor_bus, WorldSource(self._world), self.layout,
-                                               c.rate_hz, c.noise, c.seed, faults)
+                self.emulator = SensorEmulator(
+                    sensor_bus,
+                    WorldSource(self._world),
+                    self.layout,
+                    c.rate_hz,
+                    c.noise,
+                    c.seed,
+                    faults,
+                )
             self._switch = sys.getswitchinterval()
             sys.setswitchinterval(min(self._switch, SWITCH_INTERVAL))
             # Listeners in this order: the sample is published before the frame is logged.
@@ -146,10 +158,15 @@ class CanForceSource:
         """What the run's CAN side did (the summary's ``force_sensor``, less the ages)."""
         c = self.config
         out: dict[str, Any] = {
-            "source": "can", "interface": c.interface, "channel": c.channel,
-            "base_id": f"0x{c.base_id:03X}", "shared_bus": c.shared_bus,
+            "source": "can",
+            "interface": c.interface,
+            "channel": c.channel,
+            "base_id": f"0x{c.base_id:03X}",
+            "shared_bus": c.shared_bus,
             "reader": self.reader.stats().to_dict(),
-            "errors": list(self.reader.errors), "log": self.log}
+            "errors": list(self.reader.errors),
+            "log": self.log,
+        }
         if self._log_writer is not None:
             w = self._log_writer
             out["log_frames"] = {"written": w.written, "dropped": w.dropped}

@@ -65,14 +65,20 @@ class Fault:
 
     def __post_init__(self) -> None:
         if self.kind not in FAULT_KINDS:
-            raise ValueError(f"kind = {self.kind!r} is invalid; allowed: one of "
-                             + ", ".join(repr(k) for k in FAULT_KINDS))
+            raise ValueError(
+                f"kind = {self.kind!r} is invalid; allowed: one of "
+                + ", ".join(repr(k) for k in FAULT_KINDS)
+            )
         if not (math.isfinite(self.at) and self.at >= 0.0):
             raise ValueError(f"at = {self.at!r} is out of range; allowed: >= 0 s")
-        if isinstance(self.count, bool) or not isinstance(self.count, int) or not (
-                1 <= self.count <= 10_000_000):
-            raise ValueError(f"count = {self.count!r} is out of range; allowed: an integer "
-                             "in [1, 10000000]")
+        if (
+            isinstance(self.count, bool)
+            or not isinstance(self.count, int)
+            or not (1 <= self.count <= 10_000_000)
+        ):
+            raise ValueError(
+                f"count = {self.count!r} is out of range; allowed: an integer in [1, 10000000]"
+            )
 
 
 def parse_fault(text: str) -> Fault:
@@ -83,8 +89,11 @@ def parse_fault(text: str) -> Fault:
     """
     kind, sep, rest = text.partition("@")
     if not sep:
-        raise ValueError(f"{text!r} is invalid; allowed: KIND@AT[:COUNT], KIND one of "
-                         + ", ".join(FAULT_KINDS) + " (e.g. garble@2.5:20)")
+        raise ValueError(
+            f"{text!r} is invalid; allowed: KIND@AT[:COUNT], KIND one of "
+            + ", ".join(FAULT_KINDS)
+            + " (e.g. garble@2.5:20)"
+        )
     at_s, _, count_s = rest.partition(":")
     try:
         at = float(at_s)
@@ -161,9 +170,16 @@ class SensorEmulator:
         faults: scripted faults.
     """
 
-    def __init__(self, bus: can.BusABC, source: Source, layout: FrameLayout | None = None,
-                 rate_hz: float = 1000.0, noise: float = 0.0, seed: int = 0,
-                 faults: Sequence[Fault] = ()) -> None:
+    def __init__(
+        self,
+        bus: can.BusABC,
+        source: Source,
+        layout: FrameLayout | None = None,
+        rate_hz: float = 1000.0,
+        noise: float = 0.0,
+        seed: int = 0,
+        faults: Sequence[Fault] = (),
+    ) -> None:
         if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= 10_000.0):
             raise ValueError(f"rate_hz = {rate_hz!r} is out of range; allowed: (0, 10000] Hz")
         if not (math.isfinite(noise) and noise >= 0.0):

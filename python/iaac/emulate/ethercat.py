@@ -75,8 +75,12 @@ class Emulator:
         pcap: str | None = None,
     ) -> None:
         self._inner = _core.Emulator(
-            iface=iface, udp=udp, config=None if config is None else str(config),
-            config_text=config_text, pcap=None if pcap is None else str(pcap))
+            iface=iface,
+            udp=udp,
+            config=None if config is None else str(config),
+            config_text=config_text,
+            pcap=None if pcap is None else str(pcap),
+        )
 
     def start(self) -> Emulator:
         """Bind the endpoint and start serving; returns self."""
@@ -122,6 +126,10 @@ class Emulator:
     def __enter__(self) -> Emulator:
         return self.start()
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.stop()

@@ -75,12 +75,28 @@ __all__ = [
 ]
 
 #: Commands of the protocol.
-COMMANDS: tuple[str, ...] = ("status", "set_force", "set_gains", "start", "pause", "stop",
-                             "shutdown")
+COMMANDS: tuple[str, ...] = (
+    "status",
+    "set_force",
+    "set_gains",
+    "start",
+    "pause",
+    "stop",
+    "shutdown",
+)
 #: Error codes a reply may carry.
-ERROR_CODES: tuple[str, ...] = ("bad_json", "bad_request", "unknown_command", "invalid_value",
-                                "unstable_gains", "engine_error", "internal_error", "forbidden",
-                                "busy", "timeout")
+ERROR_CODES: tuple[str, ...] = (
+    "bad_json",
+    "bad_request",
+    "unknown_command",
+    "invalid_value",
+    "unstable_gains",
+    "engine_error",
+    "internal_error",
+    "forbidden",
+    "busy",
+    "timeout",
+)
 #: Longest request line accepted, bytes.
 MAX_LINE = 65536
 #: Deepest nesting of arrays and objects in a request (the request object is level 1; a
@@ -110,6 +126,7 @@ _GAIN_KEYS = ("m", "b", "k", "ki", "u_max")
 
 
 # ---- values as messages show them, and JSON as the API reads it ------------------------------
+
 
 def shown(value: object, limit: int = SHOWN) -> str:
     """A value as a message quotes it: its repr (its text as the request wrote it, for a
@@ -187,12 +204,18 @@ def check_json(value: object, where: str = "") -> None:
         path, v = stack.pop()
         name = path or "the request"
         if isinstance(v, float) and not math.isfinite(v):
-            raise ApiError("invalid_value", f"{name} = {shown(v)} is not a finite number; "
-                           f"allowed: finite numbers within ±1.8e308 (JSON has no NaN or "
-                           f"Infinity)")
+            raise ApiError(
+                "invalid_value",
+                f"{name} = {shown(v)} is not a finite number; "
+                f"allowed: finite numbers within ±1.8e308 (JSON has no NaN or "
+                f"Infinity)",
+            )
         if isinstance(v, int) and not isinstance(v, bool) and abs(v) >= 1 << 1024:
-            raise ApiError("invalid_value", f"{name} = {shown(v)} is out of range; allowed: "
-                           "a number within ±1.8e308 (a double)")
+            raise ApiError(
+                "invalid_value",
+                f"{name} = {shown(v)} is out of range; allowed: "
+                "a number within ±1.8e308 (a double)",
+            )
         if isinstance(v, dict):
             stack.extend((_path(path, k), x) for k, x in reversed(list(v.items())))
         elif isinstance(v, list):
@@ -207,23 +230,33 @@ def parse_json(line: bytes | str, what: str = "the request") -> Any:
     naming ``what``."""
     size = len(line.encode("utf-8", "surrogatepass") if isinstance(line, str) else line)
     if size > MAX_LINE:
-        raise ApiError("bad_request", f"{what} is {size} bytes long; allowed: at most "
-                       f"{MAX_LINE} bytes on one line")
+        raise ApiError(
+            "bad_request",
+            f"{what} is {size} bytes long; allowed: at most {MAX_LINE} bytes on one line",
+        )
     if nesting_depth(line) > MAX_DEPTH:
-        raise ApiError("bad_request", f"{what} nests arrays and objects more than {MAX_DEPTH} "
-                       f"levels deep; allowed: at most {MAX_DEPTH}")
+        raise ApiError(
+            "bad_request",
+            f"{what} nests arrays and objects more than {MAX_DEPTH} "
+            f"levels deep; allowed: at most {MAX_DEPTH}",
+        )
     try:
         value = json.loads(line, parse_float=_parse_float, parse_constant=_NotFinite)
     except UnicodeDecodeError as exc:
-        raise ApiError("bad_json", f"{what} is not UTF-8 text (byte {exc.start}); allowed: "
-                       "one JSON object per line") from None
+        raise ApiError(
+            "bad_json",
+            f"{what} is not UTF-8 text (byte {exc.start}); allowed: one JSON object per line",
+        ) from None
     except RecursionError:  # not expected below MAX_DEPTH; a refusal all the same
-        raise ApiError("bad_request", f"{what} nests too deeply to parse; allowed: at most "
-                       f"{MAX_DEPTH} levels") from None
+        raise ApiError(
+            "bad_request", f"{what} nests too deeply to parse; allowed: at most {MAX_DEPTH} levels"
+        ) from None
     except ValueError as exc:
         text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ApiError("bad_json", f"{what} is not JSON ({shown(text, 120)}); allowed: one "
-                       "JSON object per line") from None
+        raise ApiError(
+            "bad_json",
+            f"{what} is not JSON ({shown(text, 120)}); allowed: one JSON object per line",
+        ) from None
     check_json(value)
     return value
 
@@ -262,34 +295,44 @@ class ControlTarget(Protocol):
 
 def _axis(value: object, force_axes: tuple[int, ...], field: str = "axis") -> int:
     if not isinstance(value, str) or value not in cfg.AXIS_NAMES:
-        raise ApiError("invalid_value", f"{field} = {shown(value)} is invalid; allowed: one of "
-                       + ", ".join(cfg.AXIS_NAMES))
+        raise ApiError(
+            "invalid_value",
+            f"{field} = {shown(value)} is invalid; allowed: one of " + ", ".join(cfg.AXIS_NAMES),
+        )
     a = cfg.AXIS_NAMES.index(value)
     if a not in force_axes:
-        raise ApiError("invalid_value", f"{field} = {shown(value)} is not a force-controlled "
-                       "axis; allowed: " + ", ".join(cfg.AXIS_NAMES[i] for i in force_axes))
+        raise ApiError(
+            "invalid_value",
+            f"{field} = {shown(value)} is not a force-controlled "
+            "axis; allowed: " + ", ".join(cfg.AXIS_NAMES[i] for i in force_axes),
+        )
     return a
 
 
 def _number(field: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ApiError("invalid_value", f"{field} = {shown(value)} is invalid; allowed: a "
-                       "number")
+        raise ApiError("invalid_value", f"{field} = {shown(value)} is invalid; allowed: a number")
     try:
         x = float(value)
     except OverflowError:
         x = math.inf
     if not math.isfinite(x):
-        raise ApiError("invalid_value", f"{field} = {shown(value)} is not a finite number; "
-                       "allowed: a finite number within ±1.8e308")
+        raise ApiError(
+            "invalid_value",
+            f"{field} = {shown(value)} is not a finite number; "
+            "allowed: a finite number within ±1.8e308",
+        )
     return x
 
 
 def _check_keys(req: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
     extra = sorted(str(k) for k in set(req) - set(allowed) - {"cmd", "id"})
     if extra:
-        raise ApiError("bad_request", f"unknown field {shown(extra[0], 24)} for "
-                       f"{shown(req['cmd'], 24)}; allowed: " + ", ".join(allowed or ("none",)))
+        raise ApiError(
+            "bad_request",
+            f"unknown field {shown(extra[0], 24)} for "
+            f"{shown(req['cmd'], 24)}; allowed: " + ", ".join(allowed or ("none",)),
+        )
 
 
 def _set_force(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
@@ -298,8 +341,10 @@ def _set_force(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
     limit = config.safety.force_limit
     has_value, has_profile = "value" in req, "profile" in req
     if has_value == has_profile:
-        raise ApiError("bad_request", "set_force needs exactly one of `value` (a number, or six "
-                       "for fx … tz) and `profile`")
+        raise ApiError(
+            "bad_request",
+            "set_force needs exactly one of `value` (a number, or six for fx … tz) and `profile`",
+        )
     axes = config.force_axes
     axis = axes[0] if "axis" not in req else _axis(req["axis"], axes)
     if has_value:
@@ -308,8 +353,11 @@ def _set_force(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
             if "axis" in req:
                 raise ApiError("bad_request", "`axis` goes with a single `value`, not six")
             if len(value) != 6:
-                raise ApiError("invalid_value", f"value = {shown(value)} has {len(value)} "
-                               "components; allowed: a number or six (fx, fy, fz, tx, ty, tz)")
+                raise ApiError(
+                    "invalid_value",
+                    f"value = {shown(value)} has {len(value)} "
+                    "components; allowed: a number or six (fx, fy, fz, tx, ty, tz)",
+                )
             fd = tuple(_number(f"value[{i}]", v) for i, v in enumerate(value))
         else:
             v = _number("value", value)
@@ -319,8 +367,11 @@ def _set_force(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
         for i, v in enumerate(fd):
             if abs(v) > limit[i]:
                 field = "value" if not isinstance(value, list) else f"value[{i}]"
-                raise ApiError("invalid_value", f"{field} = {v:g} is out of range; allowed: "
-                               f"|fd| <= {limit[i]:g} (safety.force_limit[{i}])")
+                raise ApiError(
+                    "invalid_value",
+                    f"{field} = {v:g} is out of range; allowed: "
+                    f"|fd| <= {limit[i]:g} (safety.force_limit[{i}])",
+                )
         target.set_force(fd, None, axis)
         return {"fd": list(fd)}
     profile = req["profile"]
@@ -346,8 +397,10 @@ def _set_gains(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
     config = target.current_config()
     axes = config.force_axes
     if "axis" not in req:
-        raise ApiError("bad_request", "set_gains needs `axis` (one of "
-                       + ", ".join(cfg.AXIS_NAMES[i] for i in axes) + ")")
+        raise ApiError(
+            "bad_request",
+            "set_gains needs `axis` (one of " + ", ".join(cfg.AXIS_NAMES[i] for i in axes) + ")",
+        )
     axis = _axis(req["axis"], axes)
     given = {k: _gain_value(k, req[k]) for k in _GAIN_KEYS if k in req}
     if not given:
@@ -365,13 +418,16 @@ def _set_gains(req: Mapping[str, Any], target: ControlTarget) -> dict[str, Any]:
         # sampled loop's stability with the cycle's filter and delay.
         new = config.with_changes({"controller": changes})
     except ConfigError as exc:
-        raise ApiError("unstable_gains" if getattr(exc, "unstable", False) else "invalid_value",
-                       _one_line(exc)) from exc
+        raise ApiError(
+            "unstable_gains" if getattr(exc, "unstable", False) else "invalid_value", _one_line(exc)
+        ) from exc
     _check_transition(config, new, axis)
     target.set_gains(new, axis)
     gains = new.gains(axis)
-    out: dict[str, Any] = {"axis": cfg.AXIS_NAMES[axis],
-                           "gains": {k: ("inf" if math.isinf(v) else v) for k, v in gains.items()}}
+    out: dict[str, Any] = {
+        "axis": cfg.AXIS_NAMES[axis],
+        "gains": {k: ("inf" if math.isinf(v) else v) for k, v in gains.items()},
+    }
     if new.controller.law == "iaac":
         out["ki_bound"] = new.ki_bound(axis)
         out["stable"] = True
@@ -402,11 +458,14 @@ def _check_transition(old: cfg.Config, new: cfg.Config, axis: int) -> None:
         try:
             new.with_changes({"controller": changes})
         except ConfigError as exc:
-            raise ApiError("unstable_gains", f"set_gains: the transition from the gains in "
-                           f"force ({', '.join(f'{n} = {a[n]:g}' for n in moving)}) passes an "
-                           f"unstable loop {s:.0%} of the way ({_one_line(exc, 200)}); "
-                           "allowed: a change whose every intermediate set is stable (make it "
-                           "in smaller steps)") from exc
+            raise ApiError(
+                "unstable_gains",
+                f"set_gains: the transition from the gains in "
+                f"force ({', '.join(f'{n} = {a[n]:g}' for n in moving)}) passes an "
+                f"unstable loop {s:.0%} of the way ({_one_line(exc, 200)}); "
+                "allowed: a change whose every intermediate set is stable (make it "
+                "in smaller steps)",
+            ) from exc
 
 
 def _simple(name: str) -> Any:
@@ -414,6 +473,7 @@ def _simple(name: str) -> Any:
         _check_keys(req, ())
         getattr(target, name)()
         return {}
+
     return run
 
 
@@ -454,8 +514,10 @@ def dispatch(line: str | bytes, target: ControlTarget) -> dict[str, Any]:
     except ApiError as exc:
         return _error(exc.code, str(exc))
     if not isinstance(req, dict):
-        return _error("bad_request", f"the request = {shown(req)} is not an object; allowed: a "
-                      "JSON object with a `cmd`")
+        return _error(
+            "bad_request",
+            f"the request = {shown(req)} is not an object; allowed: a JSON object with a `cmd`",
+        )
     rid = req.get("id")
     cmd = req.get("cmd")
     if not isinstance(cmd, str):
@@ -467,8 +529,11 @@ def dispatch(line: str | bytes, target: ControlTarget) -> dict[str, Any]:
 
         near = difflib.get_close_matches(cmd[:64], COMMANDS, n=1)
         hint = f" (did you mean {near[0]!r}?)" if near else ""
-        return _error("unknown_command", f"cmd = {shown(cmd)} is unknown{hint}; allowed: "
-                      + ", ".join(COMMANDS), rid)
+        return _error(
+            "unknown_command",
+            f"cmd = {shown(cmd)} is unknown{hint}; allowed: " + ", ".join(COMMANDS),
+            rid,
+        )
     try:
         body = handler(req, target)
     except ApiError as exc:
@@ -494,12 +559,17 @@ def _encode(reply: Mapping[str, Any]) -> bytes:
         if isinstance(x, (list, tuple)):
             return [fix(v) for v in x]
         return x
+
     try:
         return json.dumps(fix(reply), allow_nan=False).encode() + b"\n"
     except (TypeError, ValueError, RecursionError) as exc:
         rid = reply.get("id") if isinstance(reply.get("id"), (str, int, type(None))) else None
-        return json.dumps(_error("internal_error", f"the reply could not be encoded: "
-                                 f"{_one_line(exc)}", rid)).encode() + b"\n"
+        return (
+            json.dumps(
+                _error("internal_error", f"the reply could not be encoded: {_one_line(exc)}", rid)
+            ).encode()
+            + b"\n"
+        )
 
 
 _PEERCRED = struct.Struct("3i")  # struct ucred: pid, uid, gid
@@ -509,7 +579,8 @@ def peer_uid(sock: socket.socket) -> int:
     """The uid of the process at the other end of a connected Unix socket (``SO_PEERCRED``: for
     a client, the daemon's at its listen(); for the daemon, the client's at its connect())."""
     _pid, uid, _gid = _PEERCRED.unpack(
-        sock.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, _PEERCRED.size))
+        sock.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, _PEERCRED.size)
+    )
     return int(uid)
 
 
@@ -522,8 +593,18 @@ class _Conn:
     """One client connection of the server: what it sent that was not answered yet, the
     replies it has not read, and when its current line began."""
 
-    __slots__ = ("closing", "discarded", "discarding", "eof", "inbuf", "line_since", "mask",
-                 "outbuf", "sock", "stalled_since")
+    __slots__ = (
+        "closing",
+        "discarded",
+        "discarding",
+        "eof",
+        "inbuf",
+        "line_since",
+        "mask",
+        "outbuf",
+        "sock",
+        "stalled_since",
+    )
 
     def __init__(self, sock: socket.socket) -> None:
         self.sock = sock
@@ -541,8 +622,11 @@ class _Conn:
         return not self.discarding and (b"\n" in self.inbuf or (self.eof and bool(self.inbuf)))
 
     def wants_read(self) -> bool:
-        return (not (self.eof or self.closing) and len(self.outbuf) < MAX_PENDING_OUTPUT
-                and len(self.inbuf) <= 2 * MAX_LINE)
+        return (
+            not (self.eof or self.closing)
+            and len(self.outbuf) < MAX_PENDING_OUTPUT
+            and len(self.inbuf) <= 2 * MAX_LINE
+        )
 
 
 def thread_policy(avoid_cpus: Iterable[int]) -> str | None:
@@ -556,8 +640,10 @@ def thread_policy(avoid_cpus: Iterable[int]) -> str | None:
         allowed = os.sched_getaffinity(0)
         others = allowed - avoid
         if not others:
-            note = (f"the control API runs on CPUs {sorted(allowed)}, all reserved for the "
-                    "cycle (cycle.cpus): it competes with the cycle there")
+            note = (
+                f"the control API runs on CPUs {sorted(allowed)}, all reserved for the "
+                "cycle (cycle.cpus): it competes with the cycle there"
+            )
         elif others != allowed:
             os.sched_setaffinity(0, others)
     if hasattr(os, "sched_getscheduler"):
@@ -570,8 +656,14 @@ def thread_policy(avoid_cpus: Iterable[int]) -> str | None:
 class _Server:
     """The listening socket and the loop that serves every connection from one thread."""
 
-    def __init__(self, path: str, target: ControlTarget, on_request: Any,
-                 max_connections: int, avoid_cpus: tuple[int, ...]) -> None:
+    def __init__(
+        self,
+        path: str,
+        target: ControlTarget,
+        on_request: Any,
+        max_connections: int,
+        avoid_cpus: tuple[int, ...],
+    ) -> None:
         self.path = path
         self.target = target
         self.on_request = on_request
@@ -687,15 +779,21 @@ class _Server:
         try:
             uid = peer_uid(sock)
         except OSError:
-            return _error("forbidden", "the connection's credentials cannot be read; allowed: "
-                          + _allowed())
+            return _error(
+                "forbidden", "the connection's credentials cannot be read; allowed: " + _allowed()
+            )
         if uid not in sockets.trusted_uids():
-            return _error("forbidden", f"connection from {sockets.uid_label(uid)} refused; "
-                          "allowed: " + _allowed())
+            return _error(
+                "forbidden",
+                f"connection from {sockets.uid_label(uid)} refused; allowed: " + _allowed(),
+            )
         if len(self.conns) >= self.max_connections:
             self.refused_busy += 1
-            return _error("busy", f"connections = {len(self.conns)} open is the most served at "
-                          f"once; allowed: at most {self.max_connections} (close one, or retry)")
+            return _error(
+                "busy",
+                f"connections = {len(self.conns)} open is the most served at "
+                f"once; allowed: at most {self.max_connections} (close one, or retry)",
+            )
         return None
 
     def _read(self, conn: _Conn, now: float) -> None:
@@ -719,7 +817,7 @@ class _Server:
                     conn.closing = True
                 return
             conn.discarding = False
-            data = data[nl + 1:]
+            data = data[nl + 1 :]
             if not data:
                 return
         if not conn.inbuf or conn.inbuf.endswith(b"\n"):
@@ -738,17 +836,23 @@ class _Server:
         conn.inbuf = bytearray()
         conn.discarding, conn.discarded = True, tail
         conn.line_since = now
-        self._reply(conn, _error("bad_request", f"the request = {shown(head.decode('utf-8', 'replace'))} "
-                                 f"is longer than {MAX_LINE} bytes without a newline; allowed: "
-                                 f"at most {MAX_LINE} bytes on one line (the rest of this line "
-                                 "is dropped)"))
+        self._reply(
+            conn,
+            _error(
+                "bad_request",
+                f"the request = {shown(head.decode('utf-8', 'replace'))} "
+                f"is longer than {MAX_LINE} bytes without a newline; allowed: "
+                f"at most {MAX_LINE} bytes on one line (the rest of this line "
+                "is dropped)",
+            ),
+        )
 
     def _answer_one(self, conn: _Conn, now: float) -> None:
         nl = conn.inbuf.find(b"\n")
         if nl < 0:  # the last line of a client that shut its side
             line, conn.inbuf = bytes(conn.inbuf), bytearray()
         else:
-            line, conn.inbuf = bytes(conn.inbuf[:nl + 1]), conn.inbuf[nl + 1:]
+            line, conn.inbuf = bytes(conn.inbuf[: nl + 1]), conn.inbuf[nl + 1 :]
         if conn.inbuf:
             conn.line_since = now
             self._check_length(conn, now)
@@ -784,12 +888,14 @@ class _Server:
         end: closing and written, or shut by the client and answered."""
         if conn.sock.fileno() < 0:
             return
-        if (conn.closing and not conn.outbuf) or (conn.eof and not conn.has_line()
-                                                  and not conn.outbuf):
+        if (conn.closing and not conn.outbuf) or (
+            conn.eof and not conn.has_line() and not conn.outbuf
+        ):
             self._close(sel, conn)
             return
         mask = (selectors.EVENT_READ if conn.wants_read() else 0) | (
-            selectors.EVENT_WRITE if conn.outbuf else 0)
+            selectors.EVENT_WRITE if conn.outbuf else 0
+        )
         if mask == conn.mask:
             return
         if conn.mask and mask:
@@ -820,13 +926,22 @@ class _Server:
             if conn.outbuf and now - conn.stalled_since > WRITE_TIMEOUT:
                 conn.outbuf = bytearray()
                 conn.closing = True
-            elif (not conn.closing and (conn.discarding or (conn.inbuf and not conn.has_line()))
-                  and now - conn.line_since > LINE_TIMEOUT):
+            elif (
+                not conn.closing
+                and (conn.discarding or (conn.inbuf and not conn.has_line()))
+                and now - conn.line_since > LINE_TIMEOUT
+            ):
                 conn.inbuf = bytearray()
                 conn.closing = True
-                self._reply(conn, _error("timeout", f"the request line was not finished within "
-                                         f"{LINE_TIMEOUT:g} s; allowed: a whole line within "
-                                         f"{LINE_TIMEOUT:g} s of its first byte"))
+                self._reply(
+                    conn,
+                    _error(
+                        "timeout",
+                        f"the request line was not finished within "
+                        f"{LINE_TIMEOUT:g} s; allowed: a whole line within "
+                        f"{LINE_TIMEOUT:g} s of its first byte",
+                    ),
+                )
             self._update(sel, conn)
 
 
@@ -838,8 +953,10 @@ def _clear_stale(path: str) -> None:
     except FileNotFoundError:
         return
     if not stat.S_ISSOCK(st.st_mode):
-        raise OSError(f"{path} exists and is not a socket; refusing to replace it (allowed: no "
-                      "file, or the socket of a daemon that has ended)")
+        raise OSError(
+            f"{path} exists and is not a socket; refusing to replace it (allowed: no "
+            "file, or the socket of a daemon that has ended)"
+        )
     probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     try:
         probe.settimeout(1.0)
@@ -851,12 +968,16 @@ def _clear_stale(path: str) -> None:
         return
     except OSError as exc:
         if exc.errno != errno.EAGAIN:  # EAGAIN: a daemon whose queue is full
-            raise OSError(f"{path} exists and cannot be probed ({exc.strerror or exc}); refusing "
-                          "to replace it") from exc
+            raise OSError(
+                f"{path} exists and cannot be probed ({exc.strerror or exc}); refusing "
+                "to replace it"
+            ) from exc
     finally:
         probe.close()
-    raise OSError(f"another iaac daemon is serving on {path}; allowed: a path nobody serves on "
-                  "(stop that daemon, or give another --socket)")
+    raise OSError(
+        f"another iaac daemon is serving on {path}; allowed: a path nobody serves on "
+        "(stop that daemon, or give another --socket)"
+    )
 
 
 class ControlServer:
@@ -876,21 +997,28 @@ class ControlServer:
         OSError: the path is in use or cannot be bound (one line naming it).
     """
 
-    def __init__(self, path: str | Path, target: ControlTarget,
-                 on_request: Any = None, serve: bool = True,
-                 max_connections: int = MAX_CONNECTIONS,
-                 avoid_cpus: Iterable[int] = ()) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        target: ControlTarget,
+        on_request: Any = None,
+        serve: bool = True,
+        max_connections: int = MAX_CONNECTIONS,
+        avoid_cpus: Iterable[int] = (),
+    ) -> None:
         self.path = str(path)
         _clear_stale(self.path)
         try:
-            self._server = _Server(self.path, target, on_request, max_connections,
-                                   tuple(avoid_cpus))
+            self._server = _Server(
+                self.path, target, on_request, max_connections, tuple(avoid_cpus)
+            )
             st = os.lstat(self.path)
         except OSError as exc:
             with contextlib.suppress(AttributeError):
                 self._server.close_sockets()
-            raise OSError(f"cannot serve the control API on {self.path}: "
-                          f"{exc.strerror or exc}") from exc
+            raise OSError(
+                f"cannot serve the control API on {self.path}: {exc.strerror or exc}"
+            ) from exc
         self._identity = (st.st_dev, st.st_ino)
         self._thread: threading.Thread | None = None
         if serve:
@@ -919,8 +1047,9 @@ class ControlServer:
     def serve(self) -> None:
         """Starts answering (from a thread), the connections already queued first."""
         if self._thread is None:
-            self._thread = threading.Thread(target=self._server.serve_forever, name="iaac-api",
-                                            daemon=True)
+            self._thread = threading.Thread(
+                target=self._server.serve_forever, name="iaac-api", daemon=True
+            )
             self._thread.start()
 
     def close(self) -> None:
@@ -946,8 +1075,10 @@ def _check_owner(path: str) -> None:
     """Refuses a socket file owned by anyone but this process's uid or root."""
     st = os.stat(path)  # FileNotFoundError: no daemon
     if st.st_uid not in sockets.trusted_uids():
-        raise UnsafeSocketError(f"{path} is owned by {sockets.uid_label(st.st_uid)}; allowed: "
-                                    f"{_allowed()}; nothing was sent")
+        raise UnsafeSocketError(
+            f"{path} is owned by {sockets.uid_label(st.st_uid)}; allowed: "
+            f"{_allowed()}; nothing was sent"
+        )
 
 
 def _connect(path: str, deadline: float) -> socket.socket:
@@ -978,8 +1109,7 @@ def _connect(path: str, deadline: float) -> socket.socket:
         delay = min(delay * 2, 0.05)
 
 
-def request(path: str | Path, message: Mapping[str, Any], timeout: float = 5.0
-            ) -> dict[str, Any]:
+def request(path: str | Path, message: Mapping[str, Any], timeout: float = 5.0) -> dict[str, Any]:
     """Sends one request and returns the reply (the client side of ``iaac ctl``).
 
     Before anything is sent, the socket file must be owned by this process's uid or root, and
@@ -997,8 +1127,10 @@ def request(path: str | Path, message: Mapping[str, Any], timeout: float = 5.0
     with _connect(path, deadline) as s:
         uid = peer_uid(s)
         if uid not in sockets.trusted_uids():
-            raise UnsafeSocketError(f"the daemon on {path} runs as {sockets.uid_label(uid)}; "
-                                        f"allowed: {_allowed()}; nothing was sent")
+            raise UnsafeSocketError(
+                f"the daemon on {path} runs as {sockets.uid_label(uid)}; "
+                f"allowed: {_allowed()}; nothing was sent"
+            )
         s.settimeout(max(deadline - time.monotonic(), 0.001))
         s.sendall(data)
         buf = b""

@@ -39,8 +39,7 @@ __all__ = [
 AXIS_NAMES: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
 
 
-def config_error(key: str, value: object, allowed: str, message: str | None = None
-                 ) -> ConfigError:
+def config_error(key: str, value: object, allowed: str, message: str | None = None) -> ConfigError:
     """A :class:`ConfigError` raised from Python (what only Python checks), shaped as the Rust
     ones: ``key``, ``value``, ``allowed`` and the one-line message."""
     shown = str(value) if len(str(value)) <= 48 else str(value)[:48] + "…"
@@ -183,8 +182,13 @@ class Config:
         c = self._data["controller"]
         ki = 0.0 if c["law"] == "classical" else float(c["ki"][axis])
         u = c["u_max"][axis]
-        return {"m": float(c["m"][axis]), "b": float(c["b"][axis]), "k": float(c["k"][axis]),
-                "ki": ki, "u_max": math.inf if u == "inf" else float(u)}
+        return {
+            "m": float(c["m"][axis]),
+            "b": float(c["b"][axis]),
+            "k": float(c["k"][axis]),
+            "ki": ki,
+            "u_max": math.inf if u == "inf" else float(u),
+        }
 
     def ki_bound(self, axis: int) -> float:
         """The largest stable ki of ``axis``' sampled loop, 1/s."""
@@ -194,8 +198,9 @@ class Config:
         """The force loop's −3 dB bandwidth on ``axis``, Hz."""
         return float(self.native.force_bandwidth_hz(axis))
 
-    def check_profile(self, key: str, profile: object, axis: int,
-                      duration: float = math.inf) -> None:
+    def check_profile(
+        self, key: str, profile: object, axis: int, duration: float = math.inf
+    ) -> None:
         """Refuses a force profile on ``axis`` (a number or a profile table) by ``key``: its
         exact largest |fd| within the force limit, its frequencies within the loop's bandwidth
         (raises :class:`ConfigError`)."""
@@ -222,8 +227,9 @@ def _json(key: str, value: object) -> str:
     try:
         return json.dumps(value, allow_nan=False)
     except (TypeError, ValueError) as exc:
-        raise config_error(key, repr(value), "JSON data (numbers, strings, lists, tables)",
-                           f"{key}: {exc}") from None
+        raise config_error(
+            key, repr(value), "JSON data (numbers, strings, lists, tables)", f"{key}: {exc}"
+        ) from None
 
 
 def _check_python_side(native: NativeRunConfig) -> None:
@@ -240,10 +246,13 @@ def _check_python_side(native: NativeRunConfig) -> None:
 
         near = difflib.get_close_matches(fs["interface"], names, n=1)
         hint = f" (did you mean {near[0]!r}?)" if near else ""
-        raise config_error("force_sensor.interface", repr(fs["interface"]),
-                           "one of python-can's interfaces: " + ", ".join(names),
-                           f"force_sensor.interface = {fs['interface']!r} is not a python-can "
-                           f"interface{hint}; allowed: " + ", ".join(names))
+        raise config_error(
+            "force_sensor.interface",
+            repr(fs["interface"]),
+            "one of python-can's interfaces: " + ", ".join(names),
+            f"force_sensor.interface = {fs['interface']!r} is not a python-can "
+            f"interface{hint}; allowed: " + ", ".join(names),
+        )
 
 
 def loads(text: str) -> Config:
@@ -261,8 +270,9 @@ def load(path: str | Path) -> Config:
     try:
         data = Path(path).read_bytes()
     except OSError as exc:
-        raise config_error("(file)", str(path), "a readable file",
-                           f"cannot read {path}: {exc.strerror or exc}") from None
+        raise config_error(
+            "(file)", str(path), "a readable file", f"cannot read {path}: {exc.strerror or exc}"
+        ) from None
     return loads_bytes(data)
 
 

@@ -75,9 +75,25 @@ __all__ = [
 
 #: Keys of an :meth:`EngineHandle.status` snapshot.
 STATUS_KEYS: tuple[str, ...] = (
-    "mode", "paused", "phase", "phase_elapsed", "phase_duration", "phase_progress",
-    "phase_starts_ns", "ramp_remaining", "time_ns", "cycles", "overruns", "missed_deadlines",
-    "lost_frames", "late_replies", "wkc_errors", "faults", "telemetry_dropped", "finished")
+    "mode",
+    "paused",
+    "phase",
+    "phase_elapsed",
+    "phase_duration",
+    "phase_progress",
+    "phase_starts_ns",
+    "ramp_remaining",
+    "time_ns",
+    "cycles",
+    "overruns",
+    "missed_deadlines",
+    "lost_frames",
+    "late_replies",
+    "wkc_errors",
+    "faults",
+    "telemetry_dropped",
+    "finished",
+)
 
 
 def phase_progress(elapsed: float, duration: float | None) -> float | None:
@@ -85,6 +101,7 @@ def phase_progress(elapsed: float, duration: float | None) -> float | None:
     if duration is None or duration <= 0:
         return None
     return min(max(elapsed / duration, 0.0), 1.0)
+
 
 #: Kinds of stop; the first three are not faults. The engine's own table (crates/iaac-proto),
 #: not a copy.
@@ -195,7 +212,8 @@ class NativeEngine:
         if engine is None:
             raise EngineUnavailable(
                 "the engine binding is missing: this build's native module iaac._core has no "
-                "Engine, so `iaac run` cannot drive a bus; nothing was started")
+                "Engine, so `iaac run` cannot drive a bus; nothing was started"
+            )
         self.config = config
         self._phases = len(config.task.phases)
         self._engine = engine(config.native)
@@ -267,8 +285,7 @@ class NativeEngine:
             "phase": phase if in_task else None,
             "phase_elapsed": elapsed,
             "phase_duration": duration,
-            "phase_progress": (phase_progress(elapsed, duration)
-                               if elapsed is not None else None),
+            "phase_progress": (phase_progress(elapsed, duration) if elapsed is not None else None),
             "phase_starts_ns": starts,
             "ramp_remaining": float(state["ramp_remaining_s"]),
             "time_ns": time_ns,
@@ -303,8 +320,13 @@ class NativeEngine:
         assert self._report is not None
         stop = self._report.get("stop")
         if stop is None:
-            return {"kind": "error", "message": "the engine ended without a stop record",
-                    "reaction": None, "at_ns": None, "phase": None}
+            return {
+                "kind": "error",
+                "message": "the engine ended without a stop record",
+                "reaction": None,
+                "at_ns": None,
+                "phase": None,
+            }
         out = dict(stop)
         # The devices left in an error state (AL status code read after the cycle).
         out["al_errors"] = [dict(e) for e in self._report.get("al_errors") or []]

@@ -28,8 +28,10 @@ def check_writable(what: str, path: str | Path) -> Path:
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         missing = "does not exist" if not parent.exists() else "is not a directory"
-        raise RunRefused(f"{what} = {str(p)!r}: its directory {str(parent)!r} {missing}; "
-                         "allowed: a path in an existing directory")
+        raise RunRefused(
+            f"{what} = {str(p)!r}: its directory {str(parent)!r} {missing}; "
+            "allowed: a path in an existing directory"
+        )
     try:
         if p.exists():
             # Opened for appending, as the write will find it (a device, a read-only mount).
@@ -40,8 +42,9 @@ def check_writable(what: str, path: str | Path) -> Path:
                 pass
     except OSError as exc:
         where = "it" if p.exists() else "its directory"
-        raise RunRefused(f"{what} = {str(p)!r}: {where} cannot be written "
-                         f"({exc.strerror or exc})") from exc
+        raise RunRefused(
+            f"{what} = {str(p)!r}: {where} cannot be written ({exc.strerror or exc})"
+        ) from exc
     return p
 
 
@@ -95,5 +98,6 @@ def disk_estimate(path: str | Path, longest_run_s: float, rate_hz: float) -> Dis
 
     per_sample = telemetry_bytes_per_sample(_core.TELEMETRY_DTYPE.itemsize)
     st = os.statvfs(Path(path).parent if str(Path(path).parent) else ".")
-    return DiskEstimate(needed=int(per_sample * longest_run_s * rate_hz),
-                        free=int(st.f_bavail * st.f_frsize))
+    return DiskEstimate(
+        needed=int(per_sample * longest_run_s * rate_hz), free=int(st.f_bavail * st.f_frsize)
+    )

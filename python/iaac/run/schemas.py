@@ -181,12 +181,27 @@ SAMPLE_FIELDS: tuple[SampleField, ...] = (
         "or the axis is not guarded); " + _TASK + "; as of the gain guard's last check "
         "(every guard.check_period), held between checks.",
     ),
-    SampleField("ke_sigma", "<f8", 6, "double",
-                "The estimate's standard deviation, N/m (NaN as ke_estimate)."),
-    SampleField("gains_b", "<f8", 6, "double",
-                "The damping b in force on each axis this cycle, N·s/m (the law's)."),
-    SampleField("gains_ki", "<f8", 6, "double",
-                "The integral gain ki in force on each axis this cycle, 1/s."),
+    SampleField(
+        "ke_sigma",
+        "<f8",
+        6,
+        "double",
+        "The estimate's standard deviation, N/m (NaN as ke_estimate).",
+    ),
+    SampleField(
+        "gains_b",
+        "<f8",
+        6,
+        "double",
+        "The damping b in force on each axis this cycle, N·s/m (the law's).",
+    ),
+    SampleField(
+        "gains_ki",
+        "<f8",
+        6,
+        "double",
+        "The integral gain ki in force on each axis this cycle, 1/s.",
+    ),
     SampleField(
         "oscillation_rms",
         "<f8",
@@ -195,10 +210,16 @@ SAMPLE_FIELDS: tuple[SampleField, ...] = (
         "The gain guard's oscillation detector: the force error's band RMS on each guarded "
         "axis, N (0 elsewhere), as of the guard's last check.",
     ),
-    SampleField("guard_events", "<u4", 0, "fixed32",
-                "The gain guard's changes so far this run (count)."),
-    SampleField("ke_confident", "<u4", 0, "fixed32",
-                "Bit i set: the stiffness estimate on axis i is confident (bit mask)."),
+    SampleField(
+        "guard_events", "<u4", 0, "fixed32", "The gain guard's changes so far this run (count)."
+    ),
+    SampleField(
+        "ke_confident",
+        "<u4",
+        0,
+        "fixed32",
+        "Bit i set: the stiffness estimate on axis i is confident (bit mask).",
+    ),
     SampleField(
         "dc_offset_ns",
         "<i8",

@@ -17,7 +17,6 @@ def socket_path(setting: str) -> str | None:
     return setting or None
 
 
-
 def uid_label(uid: int) -> str:
     """``uid 1000 (alice)`` — a uid as the socket messages name it."""
     import pwd
@@ -61,8 +60,12 @@ def default_socket_path(create: bool = False) -> str:
             st = os.stat(run)
         except OSError:
             st = None
-        if (st is not None and stat.S_ISDIR(st.st_mode) and st.st_uid == uid
-                and not st.st_mode & 0o022):
+        if (
+            st is not None
+            and stat.S_ISDIR(st.st_mode)
+            and st.st_uid == uid
+            and not st.st_mode & 0o022
+        ):
             return os.path.join(run, "iaac.sock")
     directory = os.path.join(os.environ.get("TMPDIR") or "/tmp", f"iaac-{uid}")
     if create:
@@ -71,9 +74,11 @@ def default_socket_path(create: bool = False) -> str:
         except FileExistsError:
             pass
         except OSError as exc:
-            raise UnsafeSocketError(f"{directory}: cannot create the socket directory: "
-                                    f"{exc.strerror or exc}; required: a directory owned by "
-                                    f"{uid_label(uid)} with mode 0700") from exc
+            raise UnsafeSocketError(
+                f"{directory}: cannot create the socket directory: "
+                f"{exc.strerror or exc}; required: a directory owned by "
+                f"{uid_label(uid)} with mode 0700"
+            ) from exc
         else:
             # The umask may have taken bits off 0700: restored without following a link (a
             # directory replaced meanwhile fails the check below).
@@ -89,10 +94,16 @@ def default_socket_path(create: bool = False) -> str:
         return os.path.join(directory, "iaac.sock")  # no daemon there (iaac ctl says so)
     mode = stat.S_IMODE(st.st_mode)
     if not (stat.S_ISDIR(st.st_mode) and st.st_uid == uid and mode == 0o700):
-        kind = ("a symbolic link" if stat.S_ISLNK(st.st_mode) else
-                "a directory" if stat.S_ISDIR(st.st_mode) else "not a directory")
+        kind = (
+            "a symbolic link"
+            if stat.S_ISLNK(st.st_mode)
+            else "a directory"
+            if stat.S_ISDIR(st.st_mode)
+            else "not a directory"
+        )
         raise UnsafeSocketError(
             f"{directory} is {kind} owned by {uid_label(st.st_uid)} with mode {mode:04o}; "
             f"required: a directory (not a link) owned by {uid_label(uid)} with mode 0700 "
-            "(remove it, or give a socket path with $IAAC_SOCKET or --socket)")
+            "(remove it, or give a socket path with $IAAC_SOCKET or --socket)"
+        )
     return os.path.join(directory, "iaac.sock")

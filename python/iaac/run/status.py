@@ -25,8 +25,12 @@ __all__ = ["LiveStatus", "status_table"]
 _AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
 
 
-def status_table(status: dict[str, Any], sample: NDArray[np.void] | None,
-                 force_axes: Sequence[int], phase_names: Sequence[str]) -> Table:
+def status_table(
+    status: dict[str, Any],
+    sample: NDArray[np.void] | None,
+    force_axes: Sequence[int],
+    phase_names: Sequence[str],
+) -> Table:
     """The status panel: a two-column table from a status snapshot and the newest sample."""
     from rich.table import Table
 
@@ -34,8 +38,7 @@ def status_table(status: dict[str, Any], sample: NDArray[np.void] | None,
     t.add_column(style="bold")
     t.add_column()
     phase = status.get("phase")
-    pname = (phase_names[phase] if phase is not None and 0 <= phase < len(phase_names)
-             else "—")
+    pname = phase_names[phase] if phase is not None and 0 <= phase < len(phase_names) else "—"
     t.add_row("mode", str(status.get("mode", "—")))
     t.add_row("phase", f"{phase} {pname}" if phase is not None else "—")
     time_ns = status.get("time_ns") or 0
@@ -45,10 +48,13 @@ def status_table(status: dict[str, Any], sample: NDArray[np.void] | None,
             f = float(sample["wrench_filtered"][a])
             fd = float(sample["fd"][a])
             t.add_row(_AXES[a], f"{f:+8.3f}  fd {fd:+8.3f}  error {f - fd:+8.4f}")
-    t.add_row("cycles", f"{status.get('cycles', 0)}  overruns {status.get('overruns', 0)}  "
-                        f"lost frames {status.get('lost_frames', 0)}  "
-                        f"late replies {status.get('late_replies') or 0}  "
-                        f"WKC errors {status.get('wkc_errors', 0)}")
+    t.add_row(
+        "cycles",
+        f"{status.get('cycles', 0)}  overruns {status.get('overruns', 0)}  "
+        f"lost frames {status.get('lost_frames', 0)}  "
+        f"late replies {status.get('late_replies') or 0}  "
+        f"WKC errors {status.get('wkc_errors', 0)}",
+    )
     warning = deadline_warning(status.get("missed_deadlines") or 0, status.get("cycles") or 0)
     if warning is not None:
         t.add_row("warning", f"[bold yellow]{escape(warning)}[/bold yellow]")
@@ -68,8 +74,13 @@ class LiveStatus:
         enabled: force on or off (default: on iff the console is a terminal).
     """
 
-    def __init__(self, force_axes: Sequence[int], phase_names: Sequence[str],
-                 console: Console | None = None, enabled: bool | None = None) -> None:
+    def __init__(
+        self,
+        force_axes: Sequence[int],
+        phase_names: Sequence[str],
+        console: Console | None = None,
+        enabled: bool | None = None,
+    ) -> None:
         from rich.console import Console
 
         self.console = console or Console(file=sys.stdout)
@@ -83,8 +94,9 @@ class LiveStatus:
         if self.enabled:
             from rich.live import Live
 
-            self._live = Live(console=self.console, refresh_per_second=10, transient=False,
-                              auto_refresh=False)
+            self._live = Live(
+                console=self.console, refresh_per_second=10, transient=False, auto_refresh=False
+            )
             self._live.__enter__()
         return self
 
@@ -92,8 +104,9 @@ class LiveStatus:
         """Redraws with a status snapshot and the newest sample (None: none yet)."""
         if self._live is None:
             return
-        self._live.update(status_table(status, sample, self.force_axes, self.phase_names),
-                          refresh=True)
+        self._live.update(
+            status_table(status, sample, self.force_axes, self.phase_names), refresh=True
+        )
         self.updates += 1
 
     def __exit__(self, *exc: object) -> None:

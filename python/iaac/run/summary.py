@@ -82,9 +82,13 @@ def deadline_warning(missed: int, cycles: int) -> str | None:
     deadlines = cycles + missed
     if deadlines == 0 or missed <= MISSED_DEADLINES_WARN * deadlines:
         return None
-    return (f"missed {missed} of {deadlines} deadlines ({100.0 * missed / deadlines:.2g} %): the "
-            'host did not run the cycle in time; see README, "On a real network card" (isolate '
-            "a CPU, SCHED_FIFO, cyclictest)")
+    return (
+        f"missed {missed} of {deadlines} deadlines ({100.0 * missed / deadlines:.2g} %): the "
+        'host did not run the cycle in time; see README, "On a real network card" (isolate '
+        "a CPU, SCHED_FIFO, cyclictest)"
+    )
+
+
 #: Warning bits (FaultFlags): the reference held to its motion bound; fd clamped to the limit.
 _REFERENCE_LIMITED = 1 << 14
 _FD_CLAMPED = 1 << 15
@@ -160,6 +164,7 @@ class Summary:
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
+
         def num(x: Any) -> Any:
             if isinstance(x, float) and not math.isfinite(x):
                 return None
@@ -177,8 +182,10 @@ class Summary:
             "limits": dict(self.limits),
             "telemetry": dict(self.telemetry),
             "warnings": list(self.warnings),
-            "guard": {k: ([num(e) for e in v] if isinstance(v, list) else num(v))
-                      for k, v in self.guard.items()},
+            "guard": {
+                k: ([num(e) for e in v] if isinstance(v, list) else num(v))
+                for k, v in self.guard.items()
+            },
         }
         if self.force_sensor is not None:
             out["force_sensor"] = num(self.force_sensor)
@@ -204,14 +211,28 @@ class SummaryAccumulator:
         phase_names: names of the task phases, by index.
     """
 
-    def __init__(self, force_axes: Sequence[int], phase_names: Sequence[str],
-                 sync: str | None = None) -> None:
+    def __init__(
+        self, force_axes: Sequence[int], phase_names: Sequence[str], sync: str | None = None
+    ) -> None:
         self.force_axes = tuple(int(a) for a in force_axes)
         self.phase_names = list(phase_names)
         self.sync = sync
         self._cols: dict[str, list[NDArray[Any]]] = {
-            k: [] for k in ("cycle", "time_ns", "wake_ns", "missed", "faults", "phase",
-                            "error", "age", "guard_events", "ke", "dc")}
+            k: []
+            for k in (
+                "cycle",
+                "time_ns",
+                "wake_ns",
+                "missed",
+                "faults",
+                "phase",
+                "error",
+                "age",
+                "guard_events",
+                "ke",
+                "dc",
+            )
+        }
 
     def add(self, samples: NDArray[np.void], phase: NDArray[np.int64]) -> None:
         """Adds a block; ``phase`` is each sample's phase index (−1 before the first)."""
@@ -227,8 +248,9 @@ class SummaryAccumulator:
         names = samples.dtype.names or ()
         if "guard_events" in names:
             c["guard_events"].append(np.asarray(samples["guard_events"]).astype(np.int64))
-            c["ke"].append(np.asarray(samples["ke_estimate"][-1:, self.force_axes],
-                                      dtype=np.float64))
+            c["ke"].append(
+                np.asarray(samples["ke_estimate"][-1:, self.force_axes], dtype=np.float64)
+            )
         if "force_age_ns" in names:
             age = np.asarray(samples["force_age_ns"])
             age = age[age != _NO_AGE].astype(np.float64)  # the engine's "none"
@@ -242,24 +264,31 @@ class SummaryAccumulator:
         age = np.concatenate(parts) * 1e-3 if parts else np.zeros(0)
         pct = {_pct_key(p): math.nan for p in (50.0, 99.0)}
         if age.size:
-            pct = {_pct_key(p): float(v) for p, v in zip((50.0, 99.0),
-                                                          np.percentile(age, (50.0, 99.0)),
-                                                          strict=True)}
-        return {**pct, "max": float(age.max()) if age.size else math.nan,
-                "samples": int(age.size)}
+            pct = {
+                _pct_key(p): float(v)
+                for p, v in zip((50.0, 99.0), np.percentile(age, (50.0, 99.0)), strict=True)
+            }
+        return {**pct, "max": float(age.max()) if age.size else math.nan, "samples": int(age.size)}
 
     def _col(self, name: str) -> NDArray[Any]:
         parts = self._cols[name]
         if not parts:
-            return np.zeros((0, len(self.force_axes))) if name == "error" else np.zeros(
-                0, dtype=np.int64)
+            return (
+                np.zeros((0, len(self.force_axes)))
+                if name == "error"
+                else np.zeros(0, dtype=np.int64)
+            )
         return np.concatenate(parts)
 
-    def result(self, stop: dict[str, Any] | None = None, files: dict[str, str] | None = None,
-               exit_status: int | None = None,
-               force_sensor: dict[str, Any] | None = None,
-               telemetry: dict[str, Any] | None = None,
-               guard_events: Sequence[dict[str, Any]] | None = None) -> Summary:
+    def result(
+        self,
+        stop: dict[str, Any] | None = None,
+        files: dict[str, str] | None = None,
+        exit_status: int | None = None,
+        force_sensor: dict[str, Any] | None = None,
+        telemetry: dict[str, Any] | None = None,
+        guard_events: Sequence[dict[str, Any]] | None = None,
+    ) -> Summary:
         """The summary of everything added so far (``force_sensor``: the CAN source's report,
         ``telemetry``: what the file holds, each carried as it is; ``guard_events``: the
         engine report's list of the guard's changes)."""
@@ -285,8 +314,12 @@ class SummaryAccumulator:
                 e = e[np.isfinite(e)]
                 if e.size:
                     mag = np.abs(e)
-                    stats = (float(e.mean()), float(np.sqrt(np.mean(e * e))),
-                             float(np.percentile(mag, 99)), float(mag.max()))
+                    stats = (
+                        float(e.mean()),
+                        float(np.sqrt(np.mean(e * e))),
+                        float(np.percentile(mag, 99)),
+                        float(mag.max()),
+                    )
                 else:
                     stats = (math.nan,) * 4
                 phases.append(PhaseError(p, name, _AXES[a], n, *stats, float(span)))
@@ -298,7 +331,8 @@ class SummaryAccumulator:
         settled = dc[DC_SETTLE_CYCLES:] if self.sync == "dc" else dc[:0]
         dc_max = float(np.abs(settled).max()) * 1e-3 if settled.size else math.nan
         cycles = CycleStats(
-            count=int(cycle.size), gaps=gaps,
+            count=int(cycle.size),
+            gaps=gaps,
             overruns=int(np.count_nonzero(missed > 0)),
             missed_deadlines=int(missed.sum()),
             lost_frames=max(int(np.count_nonzero(faults & _FRAME_LOST)) - late, 0),
@@ -310,24 +344,41 @@ class SummaryAccumulator:
             period_percentiles_us=_percentiles(period),
             jitter_max_us=float(jitter.max()) if jitter.size else math.nan,
             jitter_percentiles_us=_percentiles(jitter),
-            sync=self.sync, dc_offset_max_us=dc_max,
-            frames_after_sync0=int(np.count_nonzero(faults & _AFTER_SYNC0)))
+            sync=self.sync,
+            dc_offset_max_us=dc_max,
+            frames_after_sync0=int(np.count_nonzero(faults & _AFTER_SYNC0)),
+        )
         duration = float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0
-        limits = {"reference_limited_cycles": int(np.count_nonzero(faults & _REFERENCE_LIMITED)),
-                  "fd_clamped_cycles": int(np.count_nonzero(faults & _FD_CLAMPED))}
+        limits = {
+            "reference_limited_cycles": int(np.count_nonzero(faults & _REFERENCE_LIMITED)),
+            "fd_clamped_cycles": int(np.count_nonzero(faults & _FD_CLAMPED)),
+        }
         warning = deadline_warning(cycles.missed_deadlines, cycles.count)
         guard: dict[str, Any] = {}
         counts = self._col("guard_events")
         if counts.size:
             ke = self._cols["ke"][-1][-1] if self._cols["ke"] else []
-            guard = {"count": int(counts.max()),
-                     "ke_estimate": {_AXES[a]: float(v) for a, v in zip(self.force_axes, ke,
-                                                                          strict=True)}}
+            guard = {
+                "count": int(counts.max()),
+                "ke_estimate": {
+                    _AXES[a]: float(v) for a, v in zip(self.force_axes, ke, strict=True)
+                },
+            }
         if guard_events is not None:
             guard["events"] = [dict(e) for e in guard_events]
-        return Summary(tuple(phases), cycles, stop, duration, dict(files or {}), exit_status,
-                       force_sensor, limits, dict(telemetry or {}),
-                       () if warning is None else (warning,), guard)
+        return Summary(
+            tuple(phases),
+            cycles,
+            stop,
+            duration,
+            dict(files or {}),
+            exit_status,
+            force_sensor,
+            limits,
+            dict(telemetry or {}),
+            () if warning is None else (warning,),
+            guard,
+        )
 
 
 def _phase_names(rec: Recording) -> list[str]:
@@ -335,8 +386,9 @@ def _phase_names(rec: Recording) -> list[str]:
         # rec.config None (a file without one) raises the TypeError caught below.
         return [str(p["kind"]) for p in rec.config["task"]["phases"]]  # type: ignore[index]
     except (TypeError, KeyError):
-        return [p.get("name", str(p["phase"])) for p in sorted(rec.phases,
-                                                               key=lambda r: r["phase"])]
+        return [
+            p.get("name", str(p["phase"])) for p in sorted(rec.phases, key=lambda r: r["phase"])
+        ]
 
 
 def _sync(rec: Recording) -> str | None:
@@ -354,15 +406,19 @@ def _force_axes(rec: Recording) -> list[int]:
         return [2]
 
 
-def summarize(data: str | Path | Recording, force_axes: Sequence[int] | None = None,
-              stop: dict[str, Any] | None = None) -> Summary:
+def summarize(
+    data: str | Path | Recording,
+    force_axes: Sequence[int] | None = None,
+    stop: dict[str, Any] | None = None,
+) -> Summary:
     """The summary of a recording (or a telemetry file). Force axes and phase names come from
     the recorded configuration unless given; the stop from the file's stop record."""
     from iaac.run import telemetry
 
     rec = data if isinstance(data, telemetry.Recording) else telemetry.load(data)
-    acc = SummaryAccumulator(_force_axes(rec) if force_axes is None else force_axes,
-                             _phase_names(rec), _sync(rec))
+    acc = SummaryAccumulator(
+        _force_axes(rec) if force_axes is None else force_axes, _phase_names(rec), _sync(rec)
+    )
     acc.add(rec.samples, rec.phase_index())
     if stop is None and rec.stop is not None:
         stop = rec.stop.get("stop")
@@ -373,8 +429,9 @@ def summarize(data: str | Path | Recording, force_axes: Sequence[int] | None = N
 def write_json(summary: Summary, path: str | Path) -> Path:
     """Writes the summary as JSON (indented) and returns the path."""
     out = Path(path)
-    out.write_text(json.dumps(summary.to_dict(), indent=2, allow_nan=False) + "\n",
-                   encoding="utf-8")
+    out.write_text(
+        json.dumps(summary.to_dict(), indent=2, allow_nan=False) + "\n", encoding="utf-8"
+    )
     return out
 
 
@@ -392,9 +449,16 @@ def render(summary: Summary, console: Console | None = None) -> None:
     for col in ("phase", "axis", "samples", "duration", "mean", "RMS", "p99 |e|", "max |e|"):
         t.add_column(col, justify="left" if col in ("phase", "axis") else "right")
     for p in summary.phases:
-        t.add_row(f"{p.phase} {p.name}", p.axis, str(p.samples), f"{p.duration:.2f} s",
-                  _f(p.mean, "+.4f"), _f(p.rms, ".4f"), _f(p.p99_abs, ".4f"),
-                  _f(p.max_abs, ".4f"))
+        t.add_row(
+            f"{p.phase} {p.name}",
+            p.axis,
+            str(p.samples),
+            f"{p.duration:.2f} s",
+            _f(p.mean, "+.4f"),
+            _f(p.rms, ".4f"),
+            _f(p.p99_abs, ".4f"),
+            _f(p.max_abs, ".4f"),
+        )
     console.print(t)
     c = summary.cycles
     ct = Table(title="cycles", header_style="bold", show_header=False)
@@ -402,32 +466,46 @@ def render(summary: Summary, console: Console | None = None) -> None:
     ct.add_column("", justify="right")
     ct.add_row("cycles", f"{c.count} ({summary.duration:.3f} s)")
     ct.add_row("overruns (missed deadlines)", f"{c.overruns} ({c.missed_deadlines})")
-    ct.add_row("lost frames / late replies / WKC errors",
-               f"{c.lost_frames} / {c.late_replies} / {c.wkc_errors}")
+    ct.add_row(
+        "lost frames / late replies / WKC errors",
+        f"{c.lost_frames} / {c.late_replies} / {c.wkc_errors}",
+    )
     ct.add_row("samples missing from the record", str(c.gaps))
     if c.sync is not None:
         ct.add_row("sync", "DC (SYNC0 every cycle)" if c.sync == "dc" else "free run")
     if c.sync == "dc":
-        ct.add_row("DC: deviation from the place after SYNC0, max / frames after SYNC0",
-                   f"{_f(c.dc_offset_max_us, '.2f')} µs / {c.frames_after_sync0}")
-    ct.add_row("period mean [min, max]",
-               f"{_f(c.period_mean_us, '.2f')} µs [{_f(c.period_min_us, '.1f')}, "
-               f"{_f(c.period_max_us, '.1f')}]")
-    ct.add_row("period " + " / ".join(c.period_percentiles_us),
-               " / ".join(_f(v, ".1f") for v in c.period_percentiles_us.values()) + " µs")
-    ct.add_row("jitter " + " / ".join(c.jitter_percentiles_us) + " / max",
-               " / ".join(_f(v, ".1f") for v in c.jitter_percentiles_us.values())
-               + f" / {_f(c.jitter_max_us, '.1f')} µs")
+        ct.add_row(
+            "DC: deviation from the place after SYNC0, max / frames after SYNC0",
+            f"{_f(c.dc_offset_max_us, '.2f')} µs / {c.frames_after_sync0}",
+        )
+    ct.add_row(
+        "period mean [min, max]",
+        f"{_f(c.period_mean_us, '.2f')} µs [{_f(c.period_min_us, '.1f')}, "
+        f"{_f(c.period_max_us, '.1f')}]",
+    )
+    ct.add_row(
+        "period " + " / ".join(c.period_percentiles_us),
+        " / ".join(_f(v, ".1f") for v in c.period_percentiles_us.values()) + " µs",
+    )
+    ct.add_row(
+        "jitter " + " / ".join(c.jitter_percentiles_us) + " / max",
+        " / ".join(_f(v, ".1f") for v in c.jitter_percentiles_us.values())
+        + f" / {_f(c.jitter_max_us, '.1f')} µs",
+    )
     lim = summary.limits
     if lim:
         # The task's own velocity steps (the stop at contact, the start of a retract) are held
         # to the acceleration bound too: a few cycles per run are normal.
-        ct.add_row("cycles with xr held to its motion bound / fd clamped",
-                   f"{lim.get('reference_limited_cycles', 0)} / {lim.get('fd_clamped_cycles', 0)}")
+        ct.add_row(
+            "cycles with xr held to its motion bound / fd clamped",
+            f"{lim.get('reference_limited_cycles', 0)} / {lim.get('fd_clamped_cycles', 0)}",
+        )
     console.print(ct)
     for e in summary.guard.get("events", []):
-        console.print(f"guard: {e['time_s']:.3f} s axis {_AXES[int(e['axis'])]} {e['action']} "
-                      f"(ke ≤ {e['ke']:.0f} N/m): b {e['b']:.4g}, ki {e['ki']:.4g}")
+        console.print(
+            f"guard: {e['time_s']:.3f} s axis {_AXES[int(e['axis'])]} {e['action']} "
+            f"(ke ≤ {e['ke']:.0f} N/m): b {e['b']:.4g}, ki {e['ki']:.4g}"
+        )
     if summary.guard.get("count", 0) > len(summary.guard.get("events", [])):
         console.print(f"guard: {summary.guard['count']} changes in all")
     for w in summary.warnings:
@@ -438,18 +516,24 @@ def render(summary: Summary, console: Console | None = None) -> None:
     if stop is None:
         console.print("stop: [bold red]none recorded[/bold red]")
     else:
-        console.print(f"stop: {stop.get('kind')} — {escape(str(stop.get('message')))}"
-                      + (f" (reaction: {stop['reaction']})" if stop.get("reaction") else ""))
+        console.print(
+            f"stop: {stop.get('kind')} — {escape(str(stop.get('message')))}"
+            + (f" (reaction: {stop['reaction']})" if stop.get("reaction") else "")
+        )
         states = {1: "INIT", 2: "PRE-OP", 3: "BOOT", 4: "SAFE-OP", 8: "OP"}
         for e in stop.get("al_errors") or []:
-            console.print(f"bus: device {e.get('position')} in "
-                          f"{states.get(e.get('state'), e.get('state'))} with AL status "
-                          f"{int(e.get('code', 0)):#06x} ({escape(str(e.get('text')))})")
+            console.print(
+                f"bus: device {e.get('position')} in "
+                f"{states.get(e.get('state'), e.get('state'))} with AL status "
+                f"{int(e.get('code', 0)):#06x} ({escape(str(e.get('text')))})"
+            )
     tele = summary.telemetry
     if tele.get("error"):
-        console.print(f"[bold yellow]telemetry: recording stopped[/bold yellow] "
-                      f"({escape(str(tele['error']))}): {tele.get('samples_written', 0)} samples "
-                      f"written, {tele.get('samples_unrecorded', 0)} not recorded")
+        console.print(
+            f"[bold yellow]telemetry: recording stopped[/bold yellow] "
+            f"({escape(str(tele['error']))}): {tele.get('samples_written', 0)} samples "
+            f"written, {tele.get('samples_unrecorded', 0)} not recorded"
+        )
     for what, path in summary.files.items():
         console.print(f"{what}: {escape(str(path))}")
 
@@ -457,22 +541,31 @@ def render(summary: Summary, console: Console | None = None) -> None:
 def _render_force_sensor(fs: dict[str, Any], console: Console) -> None:
     from rich.table import Table
 
-    t = Table(title=escape(f"force sensor ({fs.get('source')}: {fs.get('interface')} "
-                           f"{fs.get('channel')}, {fs.get('base_id')})"),
-              header_style="bold", show_header=False)
+    t = Table(
+        title=escape(
+            f"force sensor ({fs.get('source')}: {fs.get('interface')} "
+            f"{fs.get('channel')}, {fs.get('base_id')})"
+        ),
+        header_style="bold",
+        show_header=False,
+    )
     t.add_column("")
     t.add_column("", justify="right")
     r = fs.get("reader") or {}
     t.add_row("frames / samples", f"{r.get('frames', 0)} / {r.get('samples', 0)}")
     bad = {k: v for k, v in (r.get("bad") or {}).items() if v}
-    t.add_row("bad frames", f"{r.get('bad_total', 0)}"
-              + (" (" + ", ".join(f"{k} {v}" for k, v in bad.items()) + ")" if bad else ""))
+    t.add_row(
+        "bad frames",
+        f"{r.get('bad_total', 0)}"
+        + (" (" + ", ".join(f"{k} {v}" for k, v in bad.items()) + ")" if bad else ""),
+    )
     if r.get("link_fault"):
         t.add_row("link fault", f"latched ({r.get('link_fault_kind')})")
     age = fs.get("age_us") or {}
-    t.add_row("sample age at use p50 / p99 / max",
-              " / ".join(_f(float(age.get(k, math.nan)), ".0f") for k in ("p50", "p99", "max"))
-              + " µs")
+    t.add_row(
+        "sample age at use p50 / p99 / max",
+        " / ".join(_f(float(age.get(k, math.nan)), ".0f") for k in ("p50", "p99", "max")) + " µs",
+    )
     errors = {k: v for k, v in (r.get("errors") or {}).items() if v}
     if errors:
         t.add_row("reader errors", escape(", ".join(f"{k} {v}" for k, v in errors.items())))
@@ -480,5 +573,6 @@ def _render_force_sensor(fs: dict[str, Any], console: Console) -> None:
     if fs.get("log_error"):
         # Below the table, whole: the message holds a path and the OS's words.
         dropped = (fs.get("log_frames") or {}).get("dropped", 0)
-        console.print(f"[red]CAN log:[/red] {escape(str(fs['log_error']))} ({dropped} frames "
-                      "not written)")
+        console.print(
+            f"[red]CAN log:[/red] {escape(str(fs['log_error']))} ({dropped} frames not written)"
+        )

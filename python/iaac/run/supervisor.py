@@ -109,17 +109,24 @@ class Supervisor:
         console: where the summary (and the live status) go.
     """
 
-    def __init__(self, config: cfg.Config, engine: eng.EngineHandle,
-                 options: RunOptions | None = None, console: Any = None) -> None:
+    def __init__(
+        self,
+        config: cfg.Config,
+        engine: eng.EngineHandle,
+        options: RunOptions | None = None,
+        console: Any = None,
+    ) -> None:
         from rich.console import Console
 
         self.config = config
         self._config = config
         self.engine = engine
         self.options = options or RunOptions()
-        self._stop_timeout = (config.native.longest_stop_s + STOP_MARGIN_S
-                              if self.options.stop_timeout is None
-                              else self.options.stop_timeout)
+        self._stop_timeout = (
+            config.native.longest_stop_s + STOP_MARGIN_S
+            if self.options.stop_timeout is None
+            else self.options.stop_timeout
+        )
         self.console = console or Console(file=sys.stdout, highlight=False)
         self._lock = threading.RLock()  # engine calls
         self._wlock = threading.RLock()  # telemetry writer calls (long: never under _lock)
@@ -176,8 +183,9 @@ class Supervisor:
 
         try:
             # Off the cycle's reserved CPUs, at the normal scheduler's priority.
-            server = ControlServer(sock, self, serve=False,
-                                   avoid_cpus=tuple(int(c) for c in self.config.cycle.cpus))
+            server = ControlServer(
+                sock, self, serve=False, avoid_cpus=tuple(int(c) for c in self.config.cycle.cpus)
+            )
         except sockets.UnsafeSocketError:
             raise
         except OSError as exc:
@@ -218,26 +226,30 @@ class Supervisor:
                 self._samples_unrecorded += w.samples_pending
                 w.samples_pending = 0
                 self._telemetry_error = f"{w.path}: {exc.strerror or exc}"
-                self.console.print(f"iaac run: warning: the telemetry stopped recording "
-                                   f"({self._telemetry_error}); the run goes on")
+                self.console.print(
+                    f"iaac run: warning: the telemetry stopped recording "
+                    f"({self._telemetry_error}); the run goes on"
+                )
                 return False
         return True
 
     def _recording_summary(self) -> dict[str, Any]:
         """What the telemetry file holds: samples written, and those the recording lost."""
         w = self._writer
-        out = {"file": self._telemetry_path(),
-               "samples_written": w.samples_written if w is not None and w.path else 0,
-               "samples_unrecorded": self._samples_unrecorded,
-               "error": self._telemetry_error}
+        out = {
+            "file": self._telemetry_path(),
+            "samples_written": w.samples_written if w is not None and w.path else 0,
+            "samples_unrecorded": self._samples_unrecorded,
+            "error": self._telemetry_error,
+        }
         if self._live is not None:
             out["live"] = self._live.stats()
         return out
 
-    def _close_telemetry(self, stop: dict[str, Any], summary: Summary,
-                         status: int | None) -> None:
-        done = self._record(lambda w: w.finish(stop=stop, summary=summary.to_dict(),
-                                               exit_status=status))
+    def _close_telemetry(self, stop: dict[str, Any], summary: Summary, status: int | None) -> None:
+        done = self._record(
+            lambda w: w.finish(stop=stop, summary=summary.to_dict(), exit_status=status)
+        )
         path = self._writer.path if self._writer is not None else None
         if done and "plot" in self.files and path is not None:
             from iaac.run.telemetry import plot
@@ -245,8 +257,10 @@ class Supervisor:
             try:
                 plot(path, self.files["plot"])
             except OSError as exc:
-                self.console.print(f"iaac run: warning: the plot {self.files['plot']} could "
-                                   f"not be written ({exc.strerror or exc})")
+                self.console.print(
+                    f"iaac run: warning: the plot {self.files['plot']} could "
+                    f"not be written ({exc.strerror or exc})"
+                )
                 del self.files["plot"]
 
     def _write_summary(self, summary: Summary) -> None:
@@ -258,8 +272,11 @@ class Supervisor:
         except OSError as exc:
             import json
 
-            print(f"iaac run: the summary could not be written to {path} "
-                  f"({exc.strerror or exc}); it follows on stderr", file=sys.stderr)
+            print(
+                f"iaac run: the summary could not be written to {path} "
+                f"({exc.strerror or exc}); it follows on stderr",
+                file=sys.stderr,
+            )
             print(json.dumps(summary.to_dict()), file=sys.stderr)
 
     # ---- ControlTarget (the API) ---------------------------------------------------------------
@@ -270,12 +287,16 @@ class Supervisor:
             st = dict(self.engine.status())
             sample = self._last_sample
         phase = st.get("phase")
-        st["phase_name"] = (self._phase_names[phase] if isinstance(phase, int)
-                            and 0 <= phase < len(self._phase_names) else None)
+        st["phase_name"] = (
+            self._phase_names[phase]
+            if isinstance(phase, int) and 0 <= phase < len(self._phase_names)
+            else None
+        )
         st["fault_names"] = eng.fault_names(int(st.get("faults") or 0))
         if sample is not None:
-            st["force"] = {cfg.AXIS_NAMES[a]: float(sample["wrench_filtered"][a])
-                           for a in self._force_axes}
+            st["force"] = {
+                cfg.AXIS_NAMES[a]: float(sample["wrench_filtered"][a]) for a in self._force_axes
+            }
             st["fd"] = {cfg.AXIS_NAMES[a]: float(sample["fd"][a]) for a in self._force_axes}
         st["profile_active"] = self._profile is not None
         st["telemetry"] = self._telemetry_path()
@@ -368,8 +389,11 @@ class Supervisor:
                 continue
             self._phase_starts.append((int(start), phase))
             name = self._phase_names[phase] if phase < len(self._phase_names) else str(phase)
-            self._record(functools.partial(TelemetryWriter.phase, phase=phase, name=name,
-                                           start_ns=int(start)))
+            self._record(
+                functools.partial(
+                    TelemetryWriter.phase, phase=phase, name=name, start_ns=int(start)
+                )
+            )
         if samples.size:
             w = self._writer
             if w is not None and (self._telemetry_error is not None or w.closed):
@@ -424,15 +448,18 @@ class Supervisor:
             what = "--telemetry" if self.options.telemetry is not None else "telemetry.file"
             preflight.check_writable(what, tele)
             if self.config.telemetry.png:
-                preflight.check_writable("telemetry.png (the plot beside the telemetry)",
-                                         Path(tele).with_suffix(".png"))
-            est = preflight.disk_estimate(tele, self.config.native.longest_run_s,
-                                          self.config.rate_hz)
+                preflight.check_writable(
+                    "telemetry.png (the plot beside the telemetry)", Path(tele).with_suffix(".png")
+                )
+            est = preflight.disk_estimate(
+                tele, self.config.native.longest_run_s, self.config.rate_hz
+            )
             if est.short:
                 self.console.print(
                     f"iaac run: warning: the telemetry may need {est.needed / 1e6:.0f} MB and "
                     f"{est.free / 1e6:.0f} MB are free where it goes ({tele}); when the disk is "
-                    "full the recording stops and the run goes on")
+                    "full the recording stops and the run goes on"
+                )
         if self.options.summary:
             preflight.check_writable("--summary", self.options.summary)
         if self.config.can:
@@ -472,12 +499,16 @@ class Supervisor:
         if not tele and self._live is None:
             return
         try:
-            self._writer = TelemetryWriter(tele or None,
-                                           flush_period=self.config.telemetry.flush_period,
-                                           config=self.config.to_dict(), live=self._live)
+            self._writer = TelemetryWriter(
+                tele or None,
+                flush_period=self.config.telemetry.flush_period,
+                config=self.config.to_dict(),
+                live=self._live,
+            )
         except OSError as exc:
-            raise RunRefused(f"telemetry file {tele!r} cannot be written: "
-                             f"{exc.strerror or exc}") from exc
+            raise RunRefused(
+                f"telemetry file {tele!r} cannot be written: {exc.strerror or exc}"
+            ) from exc
         if tele:
             self.files["telemetry"] = tele
 
@@ -505,9 +536,15 @@ class Supervisor:
 
         if self._latch.signum is not None:
             self._requested = "signal"
-            return self._conclude({"kind": "signal", "reaction": None, "at_ns": None,
-                                   "phase": None, "message": f"{self._latch.name} before the "
-                                   "bus was opened: nothing was started"})
+            return self._conclude(
+                {
+                    "kind": "signal",
+                    "reaction": None,
+                    "at_ns": None,
+                    "phase": None,
+                    "message": f"{self._latch.name} before the bus was opened: nothing was started",
+                }
+            )
         self._start_can()
         try:
             with self._lock:
@@ -518,13 +555,16 @@ class Supervisor:
             self._fail(f"the engine did not start: {exc}")
         if server is not None:
             server.serve()
-        heartbeat = threading.Thread(target=self._heartbeat_loop, name="iaac-heartbeat",
-                                     daemon=True)
+        heartbeat = threading.Thread(
+            target=self._heartbeat_loop, name="iaac-heartbeat", daemon=True
+        )
         heartbeat.start()
-        with LiveStatus(self._force_axes, self._phase_names, self.console,
-                        self.options.live) as live:
-            drain = threading.Thread(target=self._drain_loop, args=(live,), name="iaac-drain",
-                                     daemon=True)
+        with LiveStatus(
+            self._force_axes, self._phase_names, self.console, self.options.live
+        ) as live:
+            drain = threading.Thread(
+                target=self._drain_loop, args=(live,), name="iaac-drain", daemon=True
+            )
             drain.start()
             try:
                 finished = self._main_loop()
@@ -576,8 +616,10 @@ class Supervisor:
             self._watch_can()
             if self._latch.signum is not None and not self._shutdown_requested:
                 self._request_stop("signal", eng.Shutdown())
-                self.console.print(f"iaac run: {self._latch.name}: stopping (force ramp down, "
-                                   "retract, drives off, bus down)")
+                self.console.print(
+                    f"iaac run: {self._latch.name}: stopping (force ramp down, "
+                    "retract, drives off, bus down)"
+                )
             if duration_ns and not self._stop_sent and int(st.get("time_ns") or 0) >= duration_ns:
                 self._request_stop("duration", eng.Stop())
             if self._stop_sent and give_up_at is None:
@@ -608,18 +650,28 @@ class Supervisor:
         with self._lock:
             stop = self.engine.stop_reason()
         if not finished or stop is None:
-            return {"kind": "error", "reaction": None, "at_ns": self._last_status.get("time_ns"),
-                    "phase": self._last_status.get("phase"),
-                    "message": (f"the engine did not finish within {self._stop_timeout:g}"
-                                " s of the stop" if not finished else
-                                "the engine ended without a stop record")}
+            return {
+                "kind": "error",
+                "reaction": None,
+                "at_ns": self._last_status.get("time_ns"),
+                "phase": self._last_status.get("phase"),
+                "message": (
+                    f"the engine did not finish within {self._stop_timeout:g} s of the stop"
+                    if not finished
+                    else "the engine ended without a stop record"
+                ),
+            }
         stop = dict(stop)
-        if self._requested in ("signal", "duration") and stop.get("kind") in ("commanded",
-                                                                              "shutdown"):
+        if self._requested in ("signal", "duration") and stop.get("kind") in (
+            "commanded",
+            "shutdown",
+        ):
             stop["kind"] = self._requested
-            stop["message"] = (f"{self._latch.name}: stopped by the supervisor"
-                               if self._requested == "signal" else
-                               f"stopped at the configured duration ({self._duration():g} s)")
+            stop["message"] = (
+                f"{self._latch.name}: stopped by the supervisor"
+                if self._requested == "signal"
+                else f"stopped at the configured duration ({self._duration():g} s)"
+            )
         return stop
 
     def _finish(self, finished: bool) -> Outcome:
@@ -628,8 +680,12 @@ class Supervisor:
     def _conclude(self, stop: dict[str, Any]) -> Outcome:
         """The summary of a run that ended with ``stop``: recorded, written, shown."""
         status = self.options.exit_status(stop) if self.options.exit_status else None
-        if self._writer is not None and self._writer.path is not None and \
-                self.config.telemetry.png and self.samples:
+        if (
+            self._writer is not None
+            and self._writer.path is not None
+            and self.config.telemetry.png
+            and self.samples
+        ):
             self.files["plot"] = str(Path(self._writer.path).with_suffix(".png"))
         if self.options.summary:
             self.files["summary"] = self.options.summary
@@ -641,9 +697,14 @@ class Supervisor:
         self._record(lambda w: w.flush())  # the samples on the OS before they are counted
         report = getattr(self.engine, "report", None)
         guard_events = report.get("guard_events") if isinstance(report, dict) else None
-        summary = self._acc.result(stop, files, status, force_sensor,
-                                   telemetry=self._recording_summary(),
-                                   guard_events=guard_events)
+        summary = self._acc.result(
+            stop,
+            files,
+            status,
+            force_sensor,
+            telemetry=self._recording_summary(),
+            guard_events=guard_events,
+        )
         self.summary = summary
         self._close_telemetry(stop, summary, status)
         if self.options.summary:
@@ -663,8 +724,11 @@ class Supervisor:
 
         publish = getattr(self.engine, "publish_force", None)
         if publish is None:
-            self._fail('force_sensor.source = "can" needs an engine that takes published '
-                       "samples (publish_force); this one does not", refused=True)
+            self._fail(
+                'force_sensor.source = "can" needs an engine that takes published '
+                "samples (publish_force); this one does not",
+                refused=True,
+            )
         log = log_path(fs.log, self._telemetry_path())
         world = self.engine if self.config.emulated else None
         try:
@@ -686,27 +750,43 @@ class Supervisor:
         st = self._can.reader.stats()
         if st.bad_total != self._can_bad_seen:
             self._can_bad_seen = st.bad_total
-            self._event("can_bad_frames", bad={k: v for k, v in st.bad.items() if v},
-                        frames=st.frames, link_fault=st.link_fault)
+            self._event(
+                "can_bad_frames",
+                bad={k: v for k, v in st.bad.items() if v},
+                frames=st.frames,
+                link_fault=st.link_fault,
+            )
         if st.link_fault and not self._can_fault_told:
             self._can_fault_told = True
             self.console.print(
                 f"iaac run: CAN force sensor: more than {self.config.force_sensor.max_bad_frames}"
-                f" bad frames in a row (the last: {st.link_fault_kind}): sensor fault")
+                f" bad frames in a row (the last: {st.link_fault_kind}): sensor fault"
+            )
 
     def _fail(self, message: str, refused: bool = False) -> NoReturn:
         """Records ``message`` as the run's stop in the telemetry and raises it: RunRefused
         when nothing was started (``refused``), else RunFailed."""
         if self._writer is not None and not self._writer.closed:
             with contextlib.suppress(OSError):
-                self._writer.finish(stop={"kind": "error", "message": message, "reaction": None,
-                                          "at_ns": None, "phase": None}, exit_status=None)
+                self._writer.finish(
+                    stop={
+                        "kind": "error",
+                        "message": message,
+                        "reaction": None,
+                        "at_ns": None,
+                        "phase": None,
+                    },
+                    exit_status=None,
+                )
         raise (RunRefused if refused else RunFailed)(message)
 
 
-def run(config: cfg.Config, options: RunOptions | None = None,
-        engine_factory: Callable[[cfg.Config], eng.EngineHandle] = eng.open_engine,
-        console: Any = None) -> Outcome:
+def run(
+    config: cfg.Config,
+    options: RunOptions | None = None,
+    engine_factory: Callable[[cfg.Config], eng.EngineHandle] = eng.open_engine,
+    console: Any = None,
+) -> Outcome:
     """Opens the engine for ``config`` and supervises it; how the run ended.
 
     ``engine_factory`` defaults to :func:`iaac.run.engine.open_engine` (the native engine).

@@ -43,16 +43,23 @@ class Part(Protocol):
 
     def steps(self, quick: bool) -> int: ...
 
-    def run(self, out: Path, quick: bool,
-            advance: Callable[[str], None] = ...) -> dict[str, Any]: ...
+    def run(
+        self, out: Path, quick: bool, advance: Callable[[str], None] = ...
+    ) -> dict[str, Any]: ...
 
     def claims(self, r: dict[str, Any]) -> list[Claim]: ...
 
 
 #: The parts in report order: (results key, module).
 PARTS: tuple[tuple[str, Part], ...] = (
-    ("fig5", fig5), ("stability", stability), ("saturation", saturation),
-    ("section4", section4), ("section5", section5), ("accuracy", accuracy), ("guard", guard))
+    ("fig5", fig5),
+    ("stability", stability),
+    ("saturation", saturation),
+    ("section4", section4),
+    ("section5", section5),
+    ("accuracy", accuracy),
+    ("guard", guard),
+)
 
 
 def total_steps(quick: bool) -> int:
@@ -66,8 +73,9 @@ def all_claims(results: dict[str, Any]) -> list[Claim]:
     return sorted(rows, key=lambda c: c.section)
 
 
-def reproduce(out: Path, quick: bool = False,
-              advance: Callable[[str], None] = no_progress) -> dict[str, Any]:
+def reproduce(
+    out: Path, quick: bool = False, advance: Callable[[str], None] = no_progress
+) -> dict[str, Any]:
     """Run every part, write ``out/report.md``, ``out/results.json`` and the figures.
 
     Args:

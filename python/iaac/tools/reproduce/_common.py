@@ -15,7 +15,7 @@ import numpy as np
 PAPER = {
     "authors": "Zhiwei Wu, Yongting Chen, Wenfu Xu",
     "title": "A Light Space Manipulator with High Load-to-Weight Ratio: System Development and "
-             "Compliance Control",
+    "Compliance Control",
     "journal": "Space: Science & Technology",
     "volume": "2021",
     "article": "9760520",
@@ -67,8 +67,10 @@ def fmt(x: float | None, spec: str = ".3g", unit: str = "") -> str:
 def citation() -> str:
     """The paper's full reference, one line of Markdown."""
     p = PAPER
-    return (f"{p['authors']}, \"{p['title']}\", *{p['journal']}*, vol. {p['volume']}, article "
-            f"{p['article']} ({p['year']}), doi:[{p['doi']}](https://doi.org/{p['doi']})")
+    return (
+        f'{p["authors"]}, "{p["title"]}", *{p["journal"]}*, vol. {p["volume"]}, article '
+        f"{p['article']} ({p['year']}), doi:[{p['doi']}](https://doi.org/{p['doi']})"
+    )
 
 
 # --------------------------------------------------------------------------------------------------
@@ -128,10 +130,19 @@ class Claim:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
-        return {"id": self.id, "section": self.section, "ref": self.ref, "claim": self.claim,
-                "reading": self.reading, "measurement": self.measurement,
-                "tolerance": self.tolerance, "models": {k: bool(v) for k, v in self.models.items()},
-                "holds": self.holds, "verdict": self.verdict(), "why": self.why}
+        return {
+            "id": self.id,
+            "section": self.section,
+            "ref": self.ref,
+            "claim": self.claim,
+            "reading": self.reading,
+            "measurement": self.measurement,
+            "tolerance": self.tolerance,
+            "models": {k: bool(v) for k, v in self.models.items()},
+            "holds": self.holds,
+            "verdict": self.verdict(),
+            "why": self.why,
+        }
 
 
 def trend(values: Sequence[float | None], increasing: bool, rtol: float) -> bool:
@@ -191,15 +202,18 @@ def settling(t: np.ndarray, y: np.ndarray, final: float, band: float) -> float:
     return float(t[i] + (t[i + 1] - t[i]) * (edge - y[i]) / (y[i + 1] - y[i]))
 
 
-def step_shape(t: np.ndarray, y: np.ndarray, final: float = 1.0,
-               band: float = 0.02) -> dict[str, float]:
+def step_shape(
+    t: np.ndarray, y: np.ndarray, final: float = 1.0, band: float = 0.02
+) -> dict[str, float]:
     """Rise time (10–90 %), half time (to 50 %), overshoot (%) and settling time (``band``) of
     a step response sampled at ``t``; crossings interpolated linearly between samples, so that
     a metric is not rounded to the sampling period."""
-    return {"rise_time": crossing(t, y, 0.9 * final) - crossing(t, y, 0.1 * final),
-            "half_time": crossing(t, y, 0.5 * final),
-            "overshoot": max(0.0, 100.0 * (float(np.max(y)) - final) / final),
-            "settling_time": settling(t, y, final, band)}
+    return {
+        "rise_time": crossing(t, y, 0.9 * final) - crossing(t, y, 0.1 * final),
+        "half_time": crossing(t, y, 0.5 * final),
+        "overshoot": max(0.0, 100.0 * (float(np.max(y)) - final) / final),
+        "settling_time": settling(t, y, final, band),
+    }
 
 
 def continuous_step(num: Sequence[float], den: Sequence[float], t: np.ndarray) -> np.ndarray:
@@ -214,8 +228,9 @@ def continuous_step(num: Sequence[float], den: Sequence[float], t: np.ndarray) -
     """
     n, d = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
     p = np.roots(d)
-    gap = min((abs(a - b) / max(abs(a), abs(b)) for i, a in enumerate(p) for b in p[i + 1:]),
-              default=1.0)
+    gap = min(
+        (abs(a - b) / max(abs(a), abs(b)) for i, a in enumerate(p) for b in p[i + 1 :]), default=1.0
+    )
     if gap < 1e-6 or np.any(p == 0):
         raise ValueError("continuous_step: repeated or zero poles")
     r = np.polyval(n, p) / (p * np.polyval(np.polyder(d), p))
@@ -232,8 +247,11 @@ def continuous_step(num: Sequence[float], den: Sequence[float], t: np.ndarray) -
 
 #: Distinguishable traces: colour and line style together (readable without colour too).
 STYLES: tuple[dict[str, Any], ...] = (
-    {"color": "C0", "ls": "-"}, {"color": "C1", "ls": "--"}, {"color": "C2", "ls": "-."},
-    {"color": "C3", "ls": ":"}, {"color": "C4", "ls": (0, (5, 1, 1, 1, 1, 1))},
+    {"color": "C0", "ls": "-"},
+    {"color": "C1", "ls": "--"},
+    {"color": "C2", "ls": "-."},
+    {"color": "C3", "ls": ":"},
+    {"color": "C4", "ls": (0, (5, 1, 1, 1, 1, 1))},
     {"color": "C5", "ls": (0, (8, 2))},
 )
 
@@ -243,8 +261,15 @@ def legend_outside(ax: Any, **kw: Any) -> None:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=8, **kw)
 
 
-def figure(path: Path, draw: Callable[[Any], None], *, nrows: int = 1, ncols: int = 1,
-           size: tuple[float, float] = (8.0, 4.5), sharex: bool = False) -> str:
+def figure(
+    path: Path,
+    draw: Callable[[Any], None],
+    *,
+    nrows: int = 1,
+    ncols: int = 1,
+    size: tuple[float, float] = (8.0, 4.5),
+    sharex: bool = False,
+) -> str:
     """Draw a figure with ``draw(axes)`` and save it as PNG (Agg backend); returns the file name.
 
     Saved with a tight bounding box, so that legends placed outside the axes are kept.

@@ -126,12 +126,8 @@ def _result(r: dict[str, Any]) -> dict[str, Any]:
     return {
         "stop": {"kind": r["stop"].get("kind"), "message": r["stop"].get("message")},
         "peak_force_n": number(float(np.max(f))),
-        "move_max_abs_n": number(float(np.max(np.abs(e[tracking]))))
-        if tracking.any()
-        else None,
-        "move_rms_n": number(float(np.sqrt(np.mean(e[tracking] ** 2))))
-        if tracking.any()
-        else None,
+        "move_max_abs_n": number(float(np.max(np.abs(e[tracking])))) if tracking.any() else None,
+        "move_rms_n": number(float(np.sqrt(np.mean(e[tracking] ** 2)))) if tracking.any() else None,
         "move_completed": bool(r["stop"].get("kind") == "completed"),
         "guard_events": [
             {k: (number(v) if isinstance(v, float) else v) for k, v in ev.items()}
@@ -175,17 +171,14 @@ def _draw(grid: Any, runs: dict[str, dict[str, Any]]) -> None:
     ):
         s = runs[key]["samples"]
         t = s["time_ns"] * 1e-9
-        axes[0].plot(
-            t, s["wrench_filtered"][:, Z], label=f"f, {key} the guard", **style
-        )
+        axes[0].plot(t, s["wrench_filtered"][:, Z], label=f"f, {key} the guard", **style)
     s = runs["with"]["samples"]
     t = s["time_ns"] * 1e-9
     axes[0].plot(t, s["fd"][:, Z], "k--", lw=0.8, label="fd")
     axes[0].set_ylabel("force (N)")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[0].set_title(
-        f"configured for {CONFIGURED_KE / 1e3:g} kN/m, surface "
-        f"{SURFACE_KE / 1e3:g} kN/m",
+        f"configured for {CONFIGURED_KE / 1e3:g} kN/m, surface {SURFACE_KE / 1e3:g} kN/m",
         fontsize=10,
     )
     axes[1].plot(t, s["gains_ki"][:, Z], color="tab:blue", lw=1.0, label="ki (1/s)")
@@ -193,13 +186,9 @@ def _draw(grid: Any, runs: dict[str, dict[str, Any]]) -> None:
     axes[1].legend(loc="upper right", fontsize=8)
     est, sig = s["ke_estimate"][:, Z] * 1e-3, s["ke_sigma"][:, Z] * 1e-3
     axes[2].plot(t, est, color="tab:blue", lw=1.0, label="estimate")
-    axes[2].fill_between(
-        t, est - 3 * sig, est + 3 * sig, color="tab:blue", alpha=0.2, label="±3σ"
-    )
+    axes[2].fill_between(t, est - 3 * sig, est + 3 * sig, color="tab:blue", alpha=0.2, label="±3σ")
     axes[2].axhline(SURFACE_KE * 1e-3, color="k", lw=0.8, ls="--", label="surface")
-    axes[2].axhline(
-        CONFIGURED_KE * 1e-3, color="gray", lw=0.8, ls=":", label="configured"
-    )
+    axes[2].axhline(CONFIGURED_KE * 1e-3, color="gray", lw=0.8, ls=":", label="configured")
     axes[2].set_ylabel("ke (kN/m)")
     axes[2].set_xlabel("bus time (s)")
     axes[2].legend(loc="lower right", fontsize=8)
@@ -219,9 +208,7 @@ def table(r: dict[str, Any]) -> str:
     lines = [header, "|---|---|---|---|---|---|---|"]
     for key, _, _ in RUNS:
         x = r[key]
-        events = ", ".join(
-            f"{e['action']} at {e['time_s']:.2f} s" for e in x["guard_events"]
-        )
+        events = ", ".join(f"{e['action']} at {e['time_s']:.2f} s" for e in x["guard_events"])
         lines.append(
             f"| {LABELS[key]} | {x['stop']['kind']}: {x['stop']['message']} | "
             f"{fmt(x['peak_force_n'], '.1f')} | {fmt(x['move_max_abs_n'], '.2f')} / "

@@ -16,9 +16,23 @@ from iaac.tools.reproduce._common import PAPER, Claim, citation
 SCHEMA_VERSION = 2
 
 #: Top-level keys of results.json (tests check them).
-RESULT_KEYS = ("schema_version", "generator", "iaac_version", "paper", "quick", "elapsed_s",
-               "claims", "fig5", "stability", "saturation", "section4", "section5", "accuracy",
-               "guard", "figures")
+RESULT_KEYS = (
+    "schema_version",
+    "generator",
+    "iaac_version",
+    "paper",
+    "quick",
+    "elapsed_s",
+    "claims",
+    "fig5",
+    "stability",
+    "saturation",
+    "section4",
+    "section5",
+    "accuracy",
+    "guard",
+    "figures",
+)
 
 
 def jsonable(x: Any) -> Any:
@@ -46,18 +60,33 @@ def _row(cells: list[str]) -> str:
 
 def claims_table(claims: list[Claim]) -> str:
     """The claims table: one row per claim, its verdict in bold."""
-    lines = ["| § | the paper | it says | read as | measured | tolerance | verdict | why |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| § | the paper | it says | read as | measured | tolerance | verdict | why |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for c in claims:
-        lines.append(_row([f"{c.section} `{c.id}`", c.ref, c.claim, c.reading, c.measurement,
-                           c.tolerance, f"**{c.verdict()}**", c.why]))
+        lines.append(
+            _row(
+                [
+                    f"{c.section} `{c.id}`",
+                    c.ref,
+                    c.claim,
+                    c.reading,
+                    c.measurement,
+                    c.tolerance,
+                    f"**{c.verdict()}**",
+                    c.why,
+                ]
+            )
+        )
     return "\n".join(lines)
 
 
 def write(out: Path, results: dict[str, Any], claims: list[Claim]) -> None:
     """Write ``out/results.json`` and ``out/report.md``."""
     (out / "results.json").write_text(
-        json.dumps(jsonable(results), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+        json.dumps(jsonable(results), indent=2, allow_nan=False) + "\n", encoding="utf-8"
+    )
     (out / "report.md").write_text(markdown(results, claims), encoding="utf-8")
 
 
@@ -80,11 +109,11 @@ def _choices(r: dict[str, Any]) -> list[str]:
         "in (17), in the sampled loop and in a simulation of it.",
         f"- Section 4 surface: fixed for {ch['jump_at_s']:g} s, then "
         f"{ch['surface_amplitude_m'] * 1e3:g} mm · sin(2π · {ch['surface_frequency_hz']:g} Hz · t)"
-        f" (\"±10 mm\"); contact ke = {ch['ke']:g} N/m, {ch['contact']} (the surface cannot "
+        f' ("±10 mm"); contact ke = {ch["ke"]:g} N/m, {ch["contact"]} (the surface cannot '
         f"pull). Force: {ch['force_profile']}. Noise uniform ±{ch['noise_n']:g} N on the "
         f"measured force (seed {ch['seed']}); filter in the loop: {ch['filter']} (the "
         f"{ch['fir']} allows ki up to about 4 only in the loop); the FIR off-line is the other "
-        "reading of \"to filter the data\".",
+        'reading of "to filter the data".',
         "- The traditional law of Fig. 8 is run in the continuous-limit reading (7) (an integral "
         "gain η); read literally (5) it diverges (this report's section 4).",
         f"- Section 5: ki = {s5['gains']['ki']:g} for both experiments (the paper gives ki only "
@@ -106,20 +135,29 @@ def _fig5_section(f5: dict[str, Any]) -> list[str]:
         "exact from its residues; the sampled loop at 1 kHz with the one-sample delay; the "
         "simulation of that loop (which equals it to rounding).",
         "",
-        *_figure(f5["figures"][0], "Reproduces the paper's Fig. 5 (a)–(e). Left: (17), as the "
-                 "paper's figure; right: the sampled loop at 1 kHz with the one-sample delay. "
-                 "What differs: the paper does not give its curves' values (these are chosen "
-                 "around the baseline), and the sampled loop, which the paper does not show, "
-                 "overshoots more."),
+        *_figure(
+            f5["figures"][0],
+            "Reproduces the paper's Fig. 5 (a)–(e). Left: (17), as the "
+            "paper's figure; right: the sampled loop at 1 kHz with the one-sample delay. "
+            "What differs: the paper does not give its curves' values (these are chosen "
+            "around the baseline), and the sampled loop, which the paper does not show, "
+            "overshoots more.",
+        ),
         fig5.table(f5),
         "",
-        *_figure(f5["figures"][1], "The advice \"k = 0 gives a better dynamic response\" "
-                 "(section 3 of the paper; no figure of its own). (a) k = 0 rises fastest but "
-                 "settles slowest; (b) on a surface moving at constant speed only k = 0 leaves "
-                 "no steady force error (v k/ki from (18))."),
-        *_figure(f5["figures"][2], "The advice \"ki from 1 to 10\" (no figure in the paper): "
-                 "IAE and settling time of the unit force step over ki, at the Fig. 5 gains and "
-                 "at those of sections 4–5; the grey band is 1 to 10."),
+        *_figure(
+            f5["figures"][1],
+            'The advice "k = 0 gives a better dynamic response" '
+            "(section 3 of the paper; no figure of its own). (a) k = 0 rises fastest but "
+            "settles slowest; (b) on a surface moving at constant speed only k = 0 leaves "
+            "no steady force error (v k/ki from (18)).",
+        ),
+        *_figure(
+            f5["figures"][2],
+            'The advice "ki from 1 to 10" (no figure in the paper): '
+            "IAE and settling time of the unit force step over ki, at the Fig. 5 gains and "
+            "at those of sections 4–5; the grey band is 1 to 10.",
+        ),
     ]
 
 
@@ -131,9 +169,12 @@ def _stability_section(st: dict[str, Any]) -> list[str]:
         "one-sample delay, over ke, at T = 1 ms and 0.25 ms. Where a curve stops, no ki > 0 is "
         "stable: the admittance itself cannot hold that contact with the delay.",
         "",
-        *_figure(st["figures"][0], "The ki bounds (no figure in the paper): (21) and the sampled "
-                 "loop's, over the contact stiffness; the dotted line is the paper's "
-                 "ke = 27 kN/m."),
+        *_figure(
+            st["figures"][0],
+            "The ki bounds (no figure in the paper): (21) and the sampled "
+            "loop's, over the contact stiffness; the dotted line is the paper's "
+            "ke = 27 kN/m.",
+        ),
         "The traditional laws read literally (Ω updated once per sample, no T): the largest "
         "stable η of the loop closed through ke with the one-sample delay, for the admittance "
         "discretized by the Tustin section (as run here) and by semi-implicit Euler, Ω updated "
@@ -141,9 +182,12 @@ def _stability_section(st: dict[str, Any]) -> list[str]:
         "Tustin, on simulated divergence of a 1 N step (a growing force error envelope over "
         f"{st['eta_criterion_seconds']:g} s).",
         "",
-        *_figure(st["figures"][1], "The η bounds (3) and (6) (no figure in the paper): the "
-                 "stated bound T b/(T b + m) has no ke in it; the true limit falls with ke and "
-                 "depends on the discretization and the update order."),
+        *_figure(
+            st["figures"][1],
+            "The η bounds (3) and (6) (no figure in the paper): the "
+            "stated bound T b/(T b + m) has no ke in it; the true limit falls with ke and "
+            "depends on the discretization and the update order.",
+        ),
         stability.table(st),
         "",
     ]
@@ -159,9 +203,12 @@ def _saturation_section(sa: dict[str, Any]) -> list[str]:
         "the integral winds up on ef = −fd; (10) caps what the admittance sees, and with it the "
         "approach speed at uM/b.",
         "",
-        *_figure(sa["figures"][0], "The saturation function of the paper's Fig. 3 and (10), "
-                 "exercised (no figure in the paper): (a) travel, (b) approach speed against "
-                 "uM/b, (c) contact force, (d) the admittance input u after (10)."),
+        *_figure(
+            sa["figures"][0],
+            "The saturation function of the paper's Fig. 3 and (10), "
+            "exercised (no figure in the paper): (a) travel, (b) approach speed against "
+            "uM/b, (c) contact force, (d) the admittance input u after (10).",
+        ),
     ]
 
 
@@ -176,25 +223,40 @@ def _section4_section(s4: dict[str, Any]) -> list[str]:
         "until |e| stays within 110 % of its steady band, and within ±0.1 N), sinusoidal "
         "surface 20–30 s (steady band).",
         "",
-        *_figure(f[0], "Reproduces the paper's Fig. 7: (a) the environment, (b) the desired "
-                 "force. What differs: the paper gives neither the sinusoid's frequency nor the "
-                 "force level; 0.1 Hz and 5 N are chosen."),
-        *_figure(f[1], "Reproduces the paper's Fig. 8: the traditional velocity form "
-                 "(m 0.4, b 60, k 0, η 0.5), no noise. What differs: η is read as the "
-                 "continuous limit (7), an integral gain of η; read literally (5) the law "
-                 "diverges (the figure of the loops that do not work, below). Right: 20–30 s."),
-        *_figure(f[2], "Reproduces the paper's Fig. 9: IAAC (m 1, b 300, k 0, ki 20). (a)–(b) "
-                 "no noise; (c) ±0.2 N noise with the 20 Hz low-pass in the loop; (d) the same "
-                 "noise, no filter in the loop, the FIR applied off-line to the data. Right: "
-                 "20–30 s, where the ±0.1 N of the paper is measured. What differs: the paper "
-                 "shows one noisy run without saying where its filter acts; both readings are "
-                 "shown, and the noise-free loop."),
-        *_figure(f[3], "The loops that do not work (no figure in the paper): the literal "
-                 "traditional law, the 31-tap FIR in the loop of ki = 20 (and ki = 1, which it "
-                 "allows), the traditional law with a 20 Hz low-pass in its loop."),
-        *_figure(f[4], "The surface's frequency, swept (the paper's \"when the frequency of "
-                 "environmental position changes is high\"; no figure in the paper): steady "
-                 "error of both laws on a ±10 mm sinusoid, bilateral contact."),
+        *_figure(
+            f[0],
+            "Reproduces the paper's Fig. 7: (a) the environment, (b) the desired "
+            "force. What differs: the paper gives neither the sinusoid's frequency nor the "
+            "force level; 0.1 Hz and 5 N are chosen.",
+        ),
+        *_figure(
+            f[1],
+            "Reproduces the paper's Fig. 8: the traditional velocity form "
+            "(m 0.4, b 60, k 0, η 0.5), no noise. What differs: η is read as the "
+            "continuous limit (7), an integral gain of η; read literally (5) the law "
+            "diverges (the figure of the loops that do not work, below). Right: 20–30 s.",
+        ),
+        *_figure(
+            f[2],
+            "Reproduces the paper's Fig. 9: IAAC (m 1, b 300, k 0, ki 20). (a)–(b) "
+            "no noise; (c) ±0.2 N noise with the 20 Hz low-pass in the loop; (d) the same "
+            "noise, no filter in the loop, the FIR applied off-line to the data. Right: "
+            "20–30 s, where the ±0.1 N of the paper is measured. What differs: the paper "
+            "shows one noisy run without saying where its filter acts; both readings are "
+            "shown, and the noise-free loop.",
+        ),
+        *_figure(
+            f[3],
+            "The loops that do not work (no figure in the paper): the literal "
+            "traditional law, the 31-tap FIR in the loop of ki = 20 (and ki = 1, which it "
+            "allows), the traditional law with a 20 Hz low-pass in its loop.",
+        ),
+        *_figure(
+            f[4],
+            "The surface's frequency, swept (the paper's \"when the frequency of "
+            'environmental position changes is high"; no figure in the paper): steady '
+            "error of both laws on a ±10 mm sinusoid, bilateral contact.",
+        ),
         "Filters in the loop, on the exact sampled loop with the filter's transfer function "
         "in its feedback (pole radius < 1 is stable), and the ki a pure-delay model of each FIR "
         "would allow:",
@@ -257,19 +319,31 @@ def _section5_section(s5: dict[str, Any]) -> list[str]:
         "",
         section5.table(s5),
         "",
-        *_figure(f[0], "Reproduces the paper's Fig. 10: (a) tracking force, (b) tracking force "
-                 "error. What differs: forces in the task frame (pressing > 0; the paper's "
-                 "sensor frame reads them negated), an emulated arm, and the noise-free run "
-                 "beside the noisy one."),
-        *_figure(f[1], "Reproduces the paper's Fig. 12: the given desired position (a, b) and "
-                 "desired force (c) of the curved-surface experiment. What differs: the path "
-                 "is the default task's 100 mm straight line; the paper does not give its "
-                 "length or speed."),
-        *_figure(f[2], "Reproduces the paper's Fig. 13: (a) tracking force, (b) tracking force "
-                 "error on the unknown surface. What differs: an emulated 5 mm dip rather than "
-                 "the 3D-printed surface, the task's phases and the stop marked."),
-        *_figure(f[3], "The path over the surface during the move (no figure in the paper): the "
-                 "law corrects xd by ex to follow the dip it does not know."),
+        *_figure(
+            f[0],
+            "Reproduces the paper's Fig. 10: (a) tracking force, (b) tracking force "
+            "error. What differs: forces in the task frame (pressing > 0; the paper's "
+            "sensor frame reads them negated), an emulated arm, and the noise-free run "
+            "beside the noisy one.",
+        ),
+        *_figure(
+            f[1],
+            "Reproduces the paper's Fig. 12: the given desired position (a, b) and "
+            "desired force (c) of the curved-surface experiment. What differs: the path "
+            "is the default task's 100 mm straight line; the paper does not give its "
+            "length or speed.",
+        ),
+        *_figure(
+            f[2],
+            "Reproduces the paper's Fig. 13: (a) tracking force, (b) tracking force "
+            "error on the unknown surface. What differs: an emulated 5 mm dip rather than "
+            "the 3D-printed surface, the task's phases and the stop marked.",
+        ),
+        *_figure(
+            f[3],
+            "The path over the surface during the move (no figure in the paper): the "
+            "law corrects xd by ex to follow the dip it does not know.",
+        ),
     ]
 
 
@@ -284,9 +358,12 @@ def _accuracy_section(acc: dict[str, Any]) -> list[str]:
         f"loop: spring ke = {acc['ke_closed_loop']:g} N/m, one-sample delay, fd = 5 N, ±1 N noise "
         "on the measured force, the reference running the same loop in double-double.",
         "",
-        *_figure(acc["figures"][0], "The accuracy of (14) (no figure in the paper): (a) the "
-                 "discretization error against the period, Tustin against an Euler iteration; "
-                 "(b)–(c) float64 rounding drift of (14) verbatim and of the cascade."),
+        *_figure(
+            acc["figures"][0],
+            "The accuracy of (14) (no figure in the paper): (a) the "
+            "discretization error against the period, Tustin against an Euler iteration; "
+            "(b)–(c) float64 rounding drift of (14) verbatim and of the cascade.",
+        ),
         accuracy.table(acc),
         "",
     ]
@@ -309,8 +386,11 @@ def _guard_section(g: dict[str, Any]) -> list[str]:
         "brings the tool back under the integral's windup onto the stiff surface, which no gain "
         "change prevents.",
         "",
-        *_figure(g["figures"][0], "A surface ten times stiffer than configured: the force "
-                 "without and with the guard, the guard's ki, the estimate with ±3σ."),
+        *_figure(
+            g["figures"][0],
+            "A surface ten times stiffer than configured: the force "
+            "without and with the guard, the guard's ki, the estimate with ±3σ.",
+        ),
         guard.table(g),
         "",
     ]
@@ -349,5 +429,12 @@ def markdown(r: dict[str, Any], claims: list[Claim]) -> str:
     return "\n".join(parts)
 
 
-__all__ = ["PAPER", "RESULT_KEYS", "SCHEMA_VERSION", "claims_table", "jsonable", "markdown",
-           "write"]
+__all__ = [
+    "PAPER",
+    "RESULT_KEYS",
+    "SCHEMA_VERSION",
+    "claims_table",
+    "jsonable",
+    "markdown",
+    "write",
+]

@@ -104,9 +104,15 @@ def parse_spec(text: str, *, force: bool = False) -> Spec:
     return parse(data, force=force)
 
 
-def run_sweep(spec: Spec, out: str | Path, *, spec_text: str = "", client: Any = None,
-              restart: bool = False,
-              progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+def run_sweep(
+    spec: Spec,
+    out: str | Path,
+    *,
+    spec_text: str = "",
+    client: Any = None,
+    restart: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
     """Run (or resume) ``spec`` into ``out`` and write every output; return the summary.
 
     ``client``: a ``dask.distributed.Client``, or None to run serially in this process.
@@ -121,8 +127,10 @@ def run_sweep(spec: Spec, out: str | Path, *, spec_text: str = "", client: Any =
 
     pq.write_table(table, out / "results.parquet")
     info = write_outputs(spec, table, out)
-    info.update(computed=stats.computed_points, reused=stats.reused_points,
-                seconds=round(stats.seconds, 3))
+    info.update(
+        computed=stats.computed_points, reused=stats.reused_points, seconds=round(stats.seconds, 3)
+    )
     import json
+
     (out / "summary.json").write_text(json.dumps(info, indent=2) + "\n")
     return info

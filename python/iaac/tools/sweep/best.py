@@ -61,19 +61,23 @@ def controller_tables(spec: Spec, r: dict[str, Any]) -> str:
 
 def _point_tables(r: dict[str, Any]) -> str:
     """The point's period, stiffness and noise over the default's."""
-    return (f"[cycle]\nrate_hz = {1.0 / r['dt']!r}\n\n"
-            f"[bus.emulator.world]\nke = {r['ke']!r}  # N/m\n\n"
-            f"[bus.emulator.sensor]\nforce_noise = {r['noise']!r}  # +/- N\n")
+    return (
+        f"[cycle]\nrate_hz = {1.0 / r['dt']!r}\n\n"
+        f"[bus.emulator.world]\nke = {r['ke']!r}  # N/m\n\n"
+        f"[bus.emulator.sensor]\nforce_noise = {r['noise']!r}  # +/- N\n"
+    )
 
 
 def best_file(spec: Spec, r: dict[str, Any]) -> str:
     """The whole ``best.toml`` of point ``r`` (a row of the results table as a dict)."""
-    head = (f"# Best point of sweep {spec.name!r}: point {r['point']}, "
-            f"{spec.objective} = {r[spec.objective]:.6g}\n"
-            f"# tuned at dt = {r['dt']:g} s, ke = {r['ke']:g} N/m, noise = {r['noise']:g} N; "
-            f"predicted pole radius {r['pole_radius']:.6f} (one sample of delay)\n"
-            "# The gains are per axis and apply to the force axis that was swept; every key not\n"
-            "# given here is iaac's default (`iaac config --default`).\n\n")
+    head = (
+        f"# Best point of sweep {spec.name!r}: point {r['point']}, "
+        f"{spec.objective} = {r[spec.objective]:.6g}\n"
+        f"# tuned at dt = {r['dt']:g} s, ke = {r['ke']:g} N/m, noise = {r['noise']:g} N; "
+        f"predicted pole radius {r['pole_radius']:.6f} (one sample of delay)\n"
+        "# The gains are per axis and apply to the force axis that was swept; every key not\n"
+        "# given here is iaac's default (`iaac config --default`).\n\n"
+    )
     return head + controller_tables(spec, r) + "\n" + _point_tables(r)
 
 
@@ -97,8 +101,7 @@ def choose(spec: Spec, table: pa.Table) -> tuple[int | None, str | None, int]:
     the refusal written in its file's header.
     """
     value = table.column(spec.objective).to_numpy(zero_copy_only=False).astype(np.float64)
-    usable = (table.column("simulated_stable").to_numpy(zero_copy_only=False)
-              & np.isfinite(value))
+    usable = table.column("simulated_stable").to_numpy(zero_copy_only=False) & np.isfinite(value)
     rows = np.flatnonzero(usable)
     if not len(rows):
         return None, None, 0
@@ -113,6 +116,8 @@ def choose(spec: Spec, table: pa.Table) -> tuple[int | None, str | None, int]:
             return int(row), text, n
         if n == 0:
             first_text, first_reason = text, reason
-    note = (f"# NOTE: `iaac run` refuses this file, and the next {MAX_CANDIDATES - 1} best "
-            f"points too:\n# {first_reason}\n")
+    note = (
+        f"# NOTE: `iaac run` refuses this file, and the next {MAX_CANDIDATES - 1} best "
+        f"points too:\n# {first_reason}\n"
+    )
     return int(order[0]), note + first_text, len(order[:MAX_CANDIDATES])

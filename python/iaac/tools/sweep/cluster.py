@@ -51,8 +51,14 @@ def local_cluster(n_workers: int) -> tuple[Any, Any]:
 
     config = {**QUIET_CONFIG, "distributed.nanny.pre-spawn-environ": _worker_environ()}
     with dask.config.set(config):
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40, memory_limit=0)
+        cluster = LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=40,
+            memory_limit=0,
+        )
         try:
             client = Client(cluster)
         except BaseException:

@@ -53,8 +53,9 @@ def run_batch(spec: Spec, start: int, stop: int) -> pa.Table:
     return pa.table(table)
 
 
-def _simulate(spec: Spec, cols: dict[str, NDArray[Any]]
-              ) -> tuple[dict[str, NDArray[Any]], list[Any]]:
+def _simulate(
+    spec: Spec, cols: dict[str, NDArray[Any]]
+) -> tuple[dict[str, NDArray[Any]], list[Any]]:
     """The Rust metrics of every point of ``cols``: one ``sweep_batch`` call per filter (kind,
     taps) present, GIL released for each, the results put back in point order."""
     from iaac import _core
@@ -66,8 +67,9 @@ def _simulate(spec: Spec, cols: dict[str, NDArray[Any]]
     errors: list[Any] = [None] * n
     for kind, n_taps in sorted({(str(k), int(t)) for k, t in zip(kinds, taps, strict=True)}):
         rows = np.flatnonzero((kinds == kind) & (taps == n_taps))
-        inputs = {name: np.ascontiguousarray(cols[name][rows], dtype=np.float64)
-                  for name in PARAMETERS}
+        inputs = {
+            name: np.ascontiguousarray(cols[name][rows], dtype=np.float64) for name in PARAMETERS
+        }
         inputs["seed"] = np.ascontiguousarray(cols["seed"][rows])
         got = _core.sweep_batch(inputs, **spec.template_kwargs(kind, n_taps))
         for i, e in zip(rows, got.pop("error"), strict=True):
@@ -152,8 +154,10 @@ def prepare(spec: Spec, spec_text: str, out: Path, *, restart: bool = False) -> 
     (out / "parts").mkdir(parents=True, exist_ok=True)
     if marker.exists():
         if marker.read_text().strip() != spec.digest():
-            raise ResumeError(f"{out} holds results of a different specification; use another "
-                              f"--out directory or --restart to discard them")
+            raise ResumeError(
+                f"{out} holds results of a different specification; use another "
+                f"--out directory or --restart to discard them"
+            )
     else:
         marker.write_text(spec.digest() + "\n")
         (out / "spec.toml").write_text(spec_text)
@@ -169,22 +173,31 @@ def _batch_size(spec: Spec, out: Path, workers: int) -> int:
     if path.exists():
         text = path.read_text().strip()
         if not text.isdigit() or int(text) < 1:
-            raise ResumeError(f"{path} = {text!r} is not a batch size (a positive integer); "
-                              f"use --restart to discard the results in {out}")
+            raise ResumeError(
+                f"{path} = {text!r} is not a batch size (a positive integer); "
+                f"use --restart to discard the results in {out}"
+            )
         return int(text)
     if finished_batches(out) and spec.batch_size is None:
         # Parts without the record: written before batch sizes were chosen, with another size.
-        raise ResumeError(f"{out} holds batches of an unknown size (no {_BATCH_FILE} file); "
-                          f"set sweep.batch_size to the size they were run with, or use "
-                          f"--restart to discard them")
+        raise ResumeError(
+            f"{out} holds batches of an unknown size (no {_BATCH_FILE} file); "
+            f"set sweep.batch_size to the size they were run with, or use "
+            f"--restart to discard them"
+        )
     size = choose_batch_size(spec, workers)
     path.write_text(f"{size}\n")
     return size
 
 
-def run(spec: Spec, out: Path, *, client: Any = None,
-        progress: Callable[[int, int], None] | None = None,
-        max_in_flight: int | None = None) -> RunStats:
+def run(
+    spec: Spec,
+    out: Path,
+    *,
+    client: Any = None,
+    progress: Callable[[int, int], None] | None = None,
+    max_in_flight: int | None = None,
+) -> RunStats:
     """Run every batch of ``spec`` not yet in ``out/parts``, serially or on a dask ``client``.
 
     ``progress(done_points, total_points)`` is called after each batch. Batches already written
@@ -201,8 +214,9 @@ def run(spec: Spec, out: Path, *, client: Any = None,
     computed = 0
     if progress:
         progress(reused, spec.n_points)
-    for batch, table in _execute(spec, [(i, *ranges[i]) for i in todo], client, workers,
-                                 max_in_flight):
+    for batch, table in _execute(
+        spec, [(i, *ranges[i]) for i in todo], client, workers, max_in_flight
+    ):
         _write_part(table, out / "parts" / _PART.format(batch))
         computed += int(table.num_rows)
         if progress:
@@ -210,8 +224,13 @@ def run(spec: Spec, out: Path, *, client: Any = None,
     return RunStats(spec.n_points, computed, reused, time.perf_counter() - t0)
 
 
-def _execute(spec: Spec, todo: list[tuple[int, int, int]], client: Any, workers: int,
-             max_in_flight: int | None) -> Iterator[tuple[int, pa.Table]]:
+def _execute(
+    spec: Spec,
+    todo: list[tuple[int, int, int]],
+    client: Any,
+    workers: int,
+    max_in_flight: int | None,
+) -> Iterator[tuple[int, pa.Table]]:
     """Yield ``(batch, table)`` for each ``(batch, start, stop)`` of ``todo`` as it finishes."""
     if client is None:
         for batch, start, stop in todo:

@@ -32,8 +32,9 @@ def point_seeds(spec: Spec, index: NDArray[np.int64], stream: int = 0) -> NDArra
     """The seed of each point for one ``stream`` (0: the noise; 1 + j: random parameter j)."""
     base = splitmix64(np.array([spec.seed], dtype=np.uint64))[0]
     with np.errstate(over="ignore"):
-        key = (index.astype(np.uint64) * np.uint64(2 * len(PARAMETERS) + 3)
-               + np.uint64(stream)) ^ base
+        key = (
+            index.astype(np.uint64) * np.uint64(2 * len(PARAMETERS) + 3) + np.uint64(stream)
+        ) ^ base
     return splitmix64(key)
 
 

@@ -22,8 +22,9 @@ def routh_bound(m: Column, b: Column, k: Column, ke: Column) -> Column:
     return b * (k + ke) / (m * ke)
 
 
-def discrete_pole_radius(m: Column, b: Column, k: Column, ki: Column, ke: Column,
-                         dt: Column) -> Column:
+def discrete_pole_radius(
+    m: Column, b: Column, k: Column, ki: Column, ke: Column, dt: Column
+) -> Column:
     """Largest |z| of the sampled closed loop with one sample of delay, per point.
 
     The characteristic polynomial in p (h = dt/2) is
@@ -55,8 +56,9 @@ def predict(cols: dict[str, Column]) -> dict[str, NDArray[Any]]:
     ``stability_margin`` (1 − max |z|, > 0 when the sampled loop is stable) and
     ``discrete_stable``."""
     bound = routh_bound(cols["m"], cols["b"], cols["k"], cols["ke"])
-    radius = discrete_pole_radius(cols["m"], cols["b"], cols["k"], cols["ki"], cols["ke"],
-                                  cols["dt"])
+    radius = discrete_pole_radius(
+        cols["m"], cols["b"], cols["k"], cols["ki"], cols["ke"], cols["dt"]
+    )
     return {
         "routh_bound": bound,
         "routh_stable": (cols["ki"] > 0) & (cols["ki"] < bound),

@@ -65,6 +65,7 @@ def heatmap(spec: Spec, table: pa.Table, m: MapSpec, path: Path) -> bool:
     ki-axis map with fixed m, b, k, dt, draw the Routh bound (21) and the discrete delayed
     boundary (iaac.analysis.discrete_ki_bound) over it. False when an axis has < 2 values."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -88,16 +89,32 @@ def heatmap(spec: Spec, table: pa.Table, m: MapSpec, path: Path) -> bool:
     ax.set_facecolor("0.85")
     norm = None
     finite = grid[np.isfinite(grid)]
-    if m.value != "simulated_stable" and finite.size and finite.min() > 0 \
-            and finite.max() / finite.min() > 100:
+    if (
+        m.value != "simulated_stable"
+        and finite.size
+        and finite.min() > 0
+        and finite.max() / finite.min() > 100
+    ):
         from matplotlib.colors import LogNorm
+
         norm = LogNorm(finite.min(), finite.max())
-    mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(grid), shading="flat",
-                         norm=norm,
-                         cmap="RdYlGn" if m.value == "simulated_stable" else "viridis")
-    fig.colorbar(mesh, ax=ax, label=("fraction stable (simulated)"
-                                     if m.value == "simulated_stable"
-                                     else f"{m.value} (stable points; grey: none)"))
+    mesh = ax.pcolormesh(
+        _edges(xs),
+        _edges(ys),
+        np.ma.masked_invalid(grid),
+        shading="flat",
+        norm=norm,
+        cmap="RdYlGn" if m.value == "simulated_stable" else "viridis",
+    )
+    fig.colorbar(
+        mesh,
+        ax=ax,
+        label=(
+            "fraction stable (simulated)"
+            if m.value == "simulated_stable"
+            else f"{m.value} (stable points; grey: none)"
+        ),
+    )
     for setter, values in ((ax.set_xscale, xs), (ax.set_yscale, ys)):
         if values[0] > 0 and values[-1] / values[0] > 20:
             setter("log")
@@ -122,8 +139,9 @@ def _edges(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
-def _boundaries(spec: Spec, ax: Any, m: MapSpec, xs: NDArray[np.float64],
-                ys: NDArray[np.float64]) -> None:
+def _boundaries(
+    spec: Spec, ax: Any, m: MapSpec, xs: NDArray[np.float64], ys: NDArray[np.float64]
+) -> None:
     if "ki" not in (m.x, m.y):
         return
     other = m.x if m.y == "ki" else m.y
@@ -148,8 +166,10 @@ def _boundaries(spec: Spec, ax: Any, m: MapSpec, xs: NDArray[np.float64],
         args = (p["m"], p["b"], p["k"], p["ke"])
         routh.append(analysis.routh_bound(*args))
         discrete.append(_ki_bound(*args, p["dt"]))
-    for values, style, label in ((routh, "C1--", "Routh bound (21)"),
-                                 (discrete, "k-", "sampled loop, 1-sample delay")):
+    for values, style, label in (
+        (routh, "C1--", "Routh bound (21)"),
+        (discrete, "k-", "sampled loop, 1-sample delay"),
+    ):
         if m.y == "ki":
             ax.plot(grid, values, style, lw=1.6, label=label)
         else:
@@ -173,14 +193,17 @@ def default_maps(spec: Spec) -> list[MapSpec]:
     if "ki" in swept and "ke" in swept:
         return [MapSpec("ke", "ki", "simulated_stable"), MapSpec("ke", "ki", spec.objective)]
     if len(swept) >= 2:
-        return [MapSpec(swept[0], swept[1], "simulated_stable"),
-                MapSpec(swept[0], swept[1], spec.objective)]
+        return [
+            MapSpec(swept[0], swept[1], "simulated_stable"),
+            MapSpec(swept[0], swept[1], spec.objective),
+        ]
     return []
 
 
 def pareto_plot(spec: Spec, table: pa.Table, front: NDArray[np.int64], path: Path) -> None:
     """Scatter of the two Pareto objectives with the front highlighted."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -218,9 +241,11 @@ def write_outputs(spec: Spec, table: pa.Table, out: Path) -> dict[str, Any]:
     best, text, skipped = choose_best(spec, table)
     if best is not None and text is not None:
         (out / "best.toml").write_text(text)
-        info["best"] = {"point": int(table.column("point")[best].as_py()),
-                        spec.objective: float(table.column(spec.objective)[best].as_py()),
-                        "skipped_refused_by_run": skipped}
+        info["best"] = {
+            "point": int(table.column("point")[best].as_py()),
+            spec.objective: float(table.column(spec.objective)[best].as_py()),
+            "skipped_refused_by_run": skipped,
+        }
     else:
         info["best"] = None
     (out / "summary.json").write_text(json.dumps(info, indent=2) + "\n")

@@ -28,7 +28,7 @@ PARAMETERS: dict[str, str] = {
     "b": ">= 0",
     "k": ">= 0",
     "ki": ">= 0",
-    "u_max": "> 0, or \"none\"",
+    "u_max": '> 0, or "none"',
     "dt": "> 0",
     "ke": "> 0",
     "noise": ">= 0",
@@ -38,31 +38,72 @@ PARAMETERS: dict[str, str] = {
 }
 
 _DEFAULTS: dict[str, float] = {
-    "m": 1.0, "b": 300.0, "k": 0.0, "ki": 20.0, "u_max": math.nan, "dt": 1e-3, "ke": 27_000.0,
-    "noise": 0.2, "surface_amplitude": 0.01, "surface_frequency": 0.2, "filter_cutoff": 30.0,
+    "m": 1.0,
+    "b": 300.0,
+    "k": 0.0,
+    "ki": 20.0,
+    "u_max": math.nan,
+    "dt": 1e-3,
+    "ke": 27_000.0,
+    "noise": 0.2,
+    "surface_amplitude": 0.01,
+    "surface_frequency": 0.2,
+    "filter_cutoff": 30.0,
 }
 
 #: The scenarios and their template defaults (see iaac_core::sweep::Template).
 SCENARIOS: dict[str, dict[str, Any]] = {
     # The paper's section 4 (Fig. 7): 30 s, a 10 N step, the surface moves from 10 s on.
-    "section4": {"duration": 30.0, "force": 10.0, "load_time": 0.0, "hold_start": 5.0,
-                 "surface_start": 10.0, "gap": 0.0, "contact": "unilateral",
-                 "divergence_force": 5.0, "settling_threshold": 0.02},
+    "section4": {
+        "duration": 30.0,
+        "force": 10.0,
+        "load_time": 0.0,
+        "hold_start": 5.0,
+        "surface_start": 10.0,
+        "gap": 0.0,
+        "contact": "unilateral",
+        "divergence_force": 5.0,
+        "settling_threshold": 0.02,
+    },
     # A task profile: fd(t), xd(t) and/or the surface from [scenario] (iaac.tools.sweep.task), 10 s,
     # still surface unless given (no track window unless surface_start is set).
-    "profile": {"duration": 10.0, "force": 10.0, "load_time": 0.0, "hold_start": 5.0,
-                "surface_start": 10.0, "gap": 0.0, "contact": "unilateral",
-                "divergence_force": 5.0, "settling_threshold": 0.02},
+    "profile": {
+        "duration": 10.0,
+        "force": 10.0,
+        "load_time": 0.0,
+        "hold_start": 5.0,
+        "surface_start": 10.0,
+        "gap": 0.0,
+        "contact": "unilateral",
+        "divergence_force": 5.0,
+        "settling_threshold": 0.02,
+    },
     # A force step on a still surface (no track window).
-    "force_step": {"duration": 5.0, "force": 10.0, "load_time": 0.0, "hold_start": 2.5,
-                   "surface_start": 5.0, "gap": 0.0, "contact": "unilateral",
-                   "divergence_force": 5.0, "settling_threshold": 0.02},
+    "force_step": {
+        "duration": 5.0,
+        "force": 10.0,
+        "load_time": 0.0,
+        "hold_start": 2.5,
+        "surface_start": 5.0,
+        "gap": 0.0,
+        "contact": "unilateral",
+        "divergence_force": 5.0,
+        "settling_threshold": 0.02,
+    },
 }
 
 #: Metrics of the results table that can be an objective (all minimized).
 METRICS: tuple[str, ...] = (
-    "rise_time", "overshoot", "settling_time", "steady_state_error", "peak_force",
-    "contact_time", "hold_max_error", "hold_rms_error", "track_max_error", "track_rms_error",
+    "rise_time",
+    "overshoot",
+    "settling_time",
+    "steady_state_error",
+    "peak_force",
+    "contact_time",
+    "hold_max_error",
+    "hold_rms_error",
+    "track_max_error",
+    "track_rms_error",
     "final_max_error",
 )
 
@@ -134,8 +175,12 @@ class Spec:
     def grid_shape(self) -> tuple[int, ...]:
         """Sizes of the grid axes, in :data:`PARAMETERS` order, then the filter kinds, the FIR
         tap counts and the samples per grid point."""
-        return (*(a.size for a in self.axes), len(self.filter_kinds), len(self.fir_taps),
-                self.samples)
+        return (
+            *(a.size for a in self.axes),
+            len(self.filter_kinds),
+            len(self.fir_taps),
+            self.samples,
+        )
 
     @property
     def metrics(self) -> tuple[str, ...]:
@@ -158,9 +203,14 @@ class Spec:
 
     def template_kwargs(self, filter_kind: str, fir_taps: int) -> dict[str, Any]:
         """Keyword arguments of ``iaac._core.sweep_batch`` for the template and one filter."""
-        return {**self.template, **self.task.kwargs(), "filter": filter_kind, "fir_taps": fir_taps,
-                "fir_window": self.filter["window"],
-                "fir_attenuation_db": self.filter["attenuation_db"]}
+        return {
+            **self.template,
+            **self.task.kwargs(),
+            "filter": filter_kind,
+            "fir_taps": fir_taps,
+            "fir_window": self.filter["window"],
+            "fir_attenuation_db": self.filter["attenuation_db"],
+        }
 
 
 def _fail(key: str, message: str) -> SpecError:
@@ -236,13 +286,17 @@ def _axis(name: str, raw: Any) -> Axis:
     if isinstance(raw, list):
         if not raw:
             raise _fail(key, "is an empty list; give at least one value")
-        return Axis(name, values=np.array([_value(f"{key}[{i}]", name, v)
-                                           for i, v in enumerate(raw)], dtype=np.float64))
+        return Axis(
+            name,
+            values=np.array(
+                [_value(f"{key}[{i}]", name, v) for i, v in enumerate(raw)], dtype=np.float64
+            ),
+        )
     if isinstance(raw, dict):
         log = False
         if "scale" in raw:
             if raw["scale"] not in ("linear", "log"):
-                raise _fail(f"{key}.scale", f"= {raw['scale']!r}; allowed: \"linear\", \"log\"")
+                raise _fail(f"{key}.scale", f'= {raw["scale"]!r}; allowed: "linear", "log"')
             log = raw["scale"] == "log"
         if "random" in raw or "low" in raw or "high" in raw:
             _check_keys(raw, _RANDOM_KEYS, key)
@@ -254,22 +308,29 @@ def _axis(name: str, raw: Any) -> Axis:
             low = _value(f"{key}.low", name, raw["low"])
             high = _value(f"{key}.high", name, raw["high"])
             if not low < high:
-                raise _fail(key, f"is an empty or inverted range: low = {low!r} must be below "
-                                 f"high = {high!r}")
+                raise _fail(
+                    key,
+                    f"is an empty or inverted range: low = {low!r} must be below high = {high!r}",
+                )
             if log and low <= 0:
                 raise _fail(f"{key}.low", f"= {low!r}; a log range needs low > 0")
             return Axis(name, low=low, high=high, log=log)
         _check_keys(raw, _GRID_KEYS, key)
         for k in ("start", "stop", "num"):
             if k not in raw:
-                raise _fail(f"{key}.{k}", "is required for a grid (or give low/high for a "
-                                          "random range, or a list of values)")
+                raise _fail(
+                    f"{key}.{k}",
+                    "is required for a grid (or give low/high for a "
+                    "random range, or a list of values)",
+                )
         start = _value(f"{key}.start", name, raw["start"])
         stop = _value(f"{key}.stop", name, raw["stop"])
         num = _integer(f"{key}.num", raw["num"], 1)
         if num > 1 and not start < stop:
-            raise _fail(key, f"is an empty or inverted range: start = {start!r} must be below "
-                             f"stop = {stop!r}")
+            raise _fail(
+                key,
+                f"is an empty or inverted range: start = {start!r} must be below stop = {stop!r}",
+            )
         if log:
             if start <= 0:
                 raise _fail(f"{key}.start", f"= {start!r}; a log grid needs start > 0")
@@ -293,14 +354,15 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
     if scenario not in SCENARIOS:
         raise _fail("sweep.scenario", f"= {scenario!r}; allowed: {', '.join(SCENARIOS)}")
     template = dict(SCENARIOS[scenario])
-    overrides = _check_keys(data.get("scenario", {}), (*template, *PROFILE_KEYS, "phases"),
-                            "scenario")
+    overrides = _check_keys(
+        data.get("scenario", {}), (*template, *PROFILE_KEYS, "phases"), "scenario"
+    )
     for k, v in overrides.items():
         if k in PROFILE_KEYS or k == "phases":
             continue
         if k == "contact":
             if v not in ("unilateral", "bilateral"):
-                raise _fail("scenario.contact", f"= {v!r}; allowed: \"unilateral\", \"bilateral\"")
+                raise _fail("scenario.contact", f'= {v!r}; allowed: "unilateral", "bilateral"')
             template[k] = v
         else:
             template[k] = _number(f"scenario.{k}", v)
@@ -327,14 +389,19 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
     except TaskError as exc:
         raise _fail(exc.key, str(exc)) from exc
     if scenario == "profile" and "fd" not in overrides:
-        raise _fail("scenario.fd", "is required with sweep.scenario = \"profile\" (a profile: "
-                                   "a number or { kind = ..., ... })")
+        raise _fail(
+            "scenario.fd",
+            'is required with sweep.scenario = "profile" (a profile: '
+            "a number or { kind = ..., ... })",
+        )
 
     filt = _check_keys(data.get("filter", {}), _FILTER_KEYS, "filter")
     kinds = tuple(_choices("filter.kind", filt.get("kind", "first_order"), _FILTER_KINDS))
     taps = tuple(_integer(key, v, 3) for key, v in _grid_list("filter.taps", filt.get("taps", 31)))
-    fspec = {"window": filt.get("window", "hamming"),
-             "attenuation_db": _number("filter.attenuation_db", filt.get("attenuation_db", 60.0))}
+    fspec = {
+        "window": filt.get("window", "hamming"),
+        "attenuation_db": _number("filter.attenuation_db", filt.get("attenuation_db", 60.0)),
+    }
     if fspec["window"] not in _WINDOWS:
         raise _fail("filter.window", f"= {fspec['window']!r}; allowed: {', '.join(_WINDOWS)}")
 
@@ -342,10 +409,17 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
     if "surface" in overrides:
         for name in ("surface_amplitude", "surface_frequency"):
             if name in params:
-                raise _fail(f"parameters.{name}", "is unused with scenario.surface (the surface "
-                                                  "profile replaces it); remove one of them")
-    axes = tuple(_axis(name, params.get(name, _DEFAULTS[name]) if name != "u_max"
-                       else params.get(name, "none")) for name in PARAMETERS)
+                raise _fail(
+                    f"parameters.{name}",
+                    "is unused with scenario.surface (the surface "
+                    "profile replaces it); remove one of them",
+                )
+    axes = tuple(
+        _axis(
+            name, params.get(name, _DEFAULTS[name]) if name != "u_max" else params.get(name, "none")
+        )
+        for name in PARAMETERS
+    )
 
     seed = _integer("sweep.seed", sweep.get("seed", 0), 0)
     if seed >= 2**63:
@@ -353,17 +427,22 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
     samples = _integer("sweep.samples", sweep.get("samples", 1), 1)
     raw_batch = sweep.get("batch_size", "auto")
     if isinstance(raw_batch, str) and raw_batch != "auto":
-        raise _fail("sweep.batch_size", f"= {raw_batch!r}; allowed: an integer >= 1 or \"auto\"")
+        raise _fail("sweep.batch_size", f'= {raw_batch!r}; allowed: an integer >= 1 or "auto"')
     batch_size = None if raw_batch == "auto" else _integer("sweep.batch_size", raw_batch, 1)
     metrics = (*METRICS, *task.phase_metrics())
     objective = sweep.get("objective", "hold_rms_error")
     if objective not in metrics:
         raise _fail("sweep.objective", f"= {objective!r}; allowed: {', '.join(metrics)}")
     pareto = sweep.get("pareto", ["settling_time", "track_rms_error"])
-    if (not isinstance(pareto, list) or len(pareto) != 2
-            or any(p not in metrics for p in pareto) or pareto[0] == pareto[1]):
-        raise _fail("sweep.pareto", f"= {pareto!r}; must be two different metrics of: "
-                                    f"{', '.join(metrics)}")
+    if (
+        not isinstance(pareto, list)
+        or len(pareto) != 2
+        or any(p not in metrics for p in pareto)
+        or pareto[0] == pareto[1]
+    ):
+        raise _fail(
+            "sweep.pareto", f"= {pareto!r}; must be two different metrics of: {', '.join(metrics)}"
+        )
     name = sweep.get("name", "sweep")
     if not isinstance(name, str) or not name:
         raise _fail("sweep.name", "must be a non-empty string")
@@ -382,17 +461,35 @@ def parse(data: dict[str, Any], *, force: bool = False) -> Spec:
             if raw[k] not in PARAMETERS:
                 raise _fail(f"{where}.{k}", f"= {raw[k]!r}; allowed: {', '.join(PARAMETERS)}")
         if raw["value"] not in (*metrics, "simulated_stable"):
-            raise _fail(f"{where}.value", f"= {raw['value']!r}; allowed: simulated_stable, "
-                                          f"{', '.join(metrics)}")
+            raise _fail(
+                f"{where}.value",
+                f"= {raw['value']!r}; allowed: simulated_stable, {', '.join(metrics)}",
+            )
         maps.append(MapSpec(raw["x"], raw["y"], raw["value"]))
 
-    spec = Spec(name=name, scenario=scenario, template=template, filter=fspec, axes=axes,
-                seed=seed, samples=samples, batch_size=batch_size, objective=objective,
-                pareto=(pareto[0], pareto[1]), maps=tuple(maps), task=task, filter_kinds=kinds,
-                fir_taps=taps, source=data)
+    spec = Spec(
+        name=name,
+        scenario=scenario,
+        template=template,
+        filter=fspec,
+        axes=axes,
+        seed=seed,
+        samples=samples,
+        batch_size=batch_size,
+        objective=objective,
+        pareto=(pareto[0], pareto[1]),
+        maps=tuple(maps),
+        task=task,
+        filter_kinds=kinds,
+        fir_taps=taps,
+        source=data,
+    )
     if spec.n_points > MAX_POINTS and not force:
-        raise _fail("parameters", f"the sweep has {spec.n_points:.3g} points, more than "
-                                  f"{MAX_POINTS:.0e}; pass --force to run it anyway")
+        raise _fail(
+            "parameters",
+            f"the sweep has {spec.n_points:.3g} points, more than "
+            f"{MAX_POINTS:.0e}; pass --force to run it anyway",
+        )
     return spec
 
 

@@ -43,15 +43,18 @@ class Task:
 
     def phase_metrics(self) -> tuple[str, ...]:
         """The columns the phases add to the results table."""
-        return tuple(f"phase_{name}_{band}_error" for name, _ in self.phases
-                     for band in ("max", "rms"))
+        return tuple(
+            f"phase_{name}_{band}_error" for name, _ in self.phases for band in ("max", "rms")
+        )
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments of ``iaac._core.sweep_batch``: the built profiles, the phase ends."""
         from iaac import Profile
 
-        return {**{key: Profile.from_spec(spec, f"scenario.{key}") for key, spec in self.profiles},
-                "phase_ends": [end for _, end in self.phases]}
+        return {
+            **{key: Profile.from_spec(spec, f"scenario.{key}") for key, spec in self.profiles},
+            "phase_ends": [end for _, end in self.phases],
+        }
 
 
 def parse_task(table: dict[str, Any], duration: float) -> Task:
@@ -74,8 +77,9 @@ def parse_task(table: dict[str, Any], duration: float) -> Task:
         try:
             spec = json.dumps(table[key])
         except TypeError as exc:  # a TOML date or time
-            raise TaskError(where, f"= {table[key]!r} is invalid; allowed: a number or a profile "
-                                   "table") from exc
+            raise TaskError(
+                where, f"= {table[key]!r} is invalid; allowed: a number or a profile table"
+            ) from exc
         try:
             Profile.from_spec(spec, where)  # what the core would refuse, refused now
         except ConfigError as exc:
@@ -89,14 +93,20 @@ def parse_task(table: dict[str, Any], duration: float) -> Task:
     for name, end in raw.items():
         where = f"scenario.phases.{name}"
         if not _PHASE_NAME.match(name):
-            raise TaskError(where, "is not a valid phase name; allowed: lowercase letters, digits "
-                                   "and _, starting with a letter")
+            raise TaskError(
+                where,
+                "is not a valid phase name; allowed: lowercase letters, digits "
+                "and _, starting with a letter",
+            )
         if isinstance(end, bool) or not isinstance(end, (int, float)):
             raise TaskError(where, f"must be a number (the phase's end time, s), got {end!r}")
         if not previous < end <= duration:
-            raise TaskError(where, f"= {end!r} is out of range; allowed: after the previous phase's "
-                                   f"end ({previous:g} s) and at most scenario.duration = "
-                                   f"{duration:g} s")
+            raise TaskError(
+                where,
+                f"= {end!r} is out of range; allowed: after the previous phase's "
+                f"end ({previous:g} s) and at most scenario.duration = "
+                f"{duration:g} s",
+            )
         phases.append((name, float(end)))
         previous = float(end)
     return Task(tuple(profiles), tuple(phases))
