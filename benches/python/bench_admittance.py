@@ -4,7 +4,8 @@ Baselines, on the same (N, 6) force-error data and the same law (eq. (14), Fig. 
 
 * ``scipy.signal.lfilter`` — the same third-order direct form, either one call per axis or one
   call on the whole (N, 6) array along axis 0, whichever is faster in the run (the baseline);
-* a pure-Python per-sample loop of eq. (14) over six axes (run on a slice and scaled, as it is slow).
+* a pure-Python per-sample loop of eq. (14) over six axes (run on a slice and scaled, as it is
+  slow).
 
 Usage: ``python benches/python/bench_admittance.py [--samples N] [--repeat R] [--json FILE]``.
 Each figure is the best of R repetitions (the machine is shared and noisy; the best is the least
@@ -20,9 +21,10 @@ import os
 import sys
 import time
 
-import iaac
 import numpy as np
 import scipy.signal
+
+import iaac
 
 M, B, K, KI, DT = 1.0, 200.0, 1000.0, 5.0, 1e-3
 

@@ -43,6 +43,7 @@ __all__ = [
     "Spring",
     "SrsArm",
     "Start",
+    "StiffnessEstimator",
     "Stop",
     "UniformNoise",
     "__version__",
@@ -300,19 +301,20 @@ class FirstOrderLowPass:
     def filter(self, x: ArrayLike) -> _Vec: ...
     def reset(self) -> None: ...
 
-class StiffnessEstimate(TypedDict):
+class _StiffnessEstimate(TypedDict):
     ke: float
     sigma: float
     samples: float
     confident: bool
     upper: float
 
+@final
 class StiffnessEstimator:
     """Least squares with forgetting on f = c0 + c1 s − ke x in contact (s: the tool's travel
     along the surface), sampled only while the force changes (docs/design.md §2.10)."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         dt: float,
         *,
         memory_s: float | None = None,
@@ -322,11 +324,11 @@ class StiffnessEstimator:
         min_samples: float | None = None,
         max_relative_sigma: float | None = None,
         confidence_z: float | None = None,
-    ) -> None: ...
+    ) -> Self: ...
     def update(self, x: float, f: float, s: float = 0.0) -> bool: ...
     def update_many(self, x: np.ndarray, f: np.ndarray, s: np.ndarray | None = None) -> int: ...
     def reset(self) -> None: ...
-    def estimate(self) -> StiffnessEstimate | None: ...
+    def estimate(self) -> _StiffnessEstimate | None: ...
 
 @final
 class Spring:

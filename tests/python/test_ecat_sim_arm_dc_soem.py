@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import struct
 import time
+from typing import Any
 
 import pytest
+
 from netns import namespaced_veth
 from test_ecat_sim_arm_soem import COUNTS_PER_RAD, _Served
 
@@ -74,8 +76,13 @@ def test_soem_runs_the_arm_dc_synchronous_and_the_drives_follow_csp(served):
             s.config_func = setup
         assert m.config_map() == 7 * (7 + 15) + 28
         assert m.state_check(pysoem.SAFEOP_STATE, 50_000) == pysoem.SAFEOP_STATE
-        u16 = lambda s, i, sub: struct.unpack("<H", s.sdo_read(i, sub))[0]
-        u32 = lambda s, i, sub: struct.unpack("<I", s.sdo_read(i, sub))[0]
+
+        def u16(s: Any, i: int, sub: int) -> int:
+            return int(struct.unpack("<H", s.sdo_read(i, sub))[0])
+
+        def u32(s: Any, i: int, sub: int) -> int:
+            return int(struct.unpack("<I", s.sdo_read(i, sub))[0])
+
         for s in m.slaves[:7]:
             assert u16(s, 0x1C32, 1) == 2, "sync type: DC SYNC0"
             assert u32(s, 0x1C32, 2) == CYCLE_NS

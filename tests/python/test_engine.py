@@ -168,7 +168,7 @@ def test_fault_bits_and_stop_kinds_are_the_engines_tables():
         17: "after_sync0",
         31: "stopped",
     }
-    assert engine.WARNING_BITS == frozenset({14, 15})
+    assert frozenset({14, 15}) == engine.WARNING_BITS
     assert isinstance(engine.WARNING_BITS, frozenset)
     assert engine.STOP_KINDS == (
         "completed",

@@ -1,8 +1,9 @@
 """The stiffness estimator through the bindings: in the section 4 loop with ±0.2 N noise."""
 
-import iaac
 import numpy as np
 import pytest
+
+import iaac
 
 
 def test_the_estimate_in_the_simulated_loop() -> None:

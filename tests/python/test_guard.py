@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
 from iaac.run import telemetry
 
 ENV = {**os.environ, "COLUMNS": "120"}

@@ -69,7 +69,8 @@ class RunOptions:
     much bus time (s; None: the configuration's, 0 none); ``live``: live status (None: on a TTY);
     ``drain_period``: seconds between drains; ``stop_timeout``: seconds to wait for the engine
     to finish after a stop before giving up (None: the configuration's longest stop — force
-    ramp, retract, the drives' timeouts — plus :data:`STOP_MARGIN_S`); ``signals``: take SIGINT/SIGTERM over for the run
+    ramp, retract, the drives' timeouts — plus :data:`STOP_MARGIN_S`); ``signals``: take
+    SIGINT/SIGTERM over for the run
     (``latch``: a latch the caller installed earlier, so a signal during start-up counts too);
     ``exit_status``: how the stop record maps to the command's exit status, recorded in the
     summary and the telemetry (None: not recorded); ``live_view``: serve the live view

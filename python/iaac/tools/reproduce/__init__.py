@@ -2,7 +2,8 @@
 
 One module per part: :mod:`~iaac.tools.reproduce.fig5` (the parameter study of section 3),
 :mod:`~iaac.tools.reproduce.stability` (the bounds (21), (22), (3), (6)),
-:mod:`~iaac.tools.reproduce.saturation` ((10)), :mod:`~iaac.tools.reproduce.section4` (the simulation),
+:mod:`~iaac.tools.reproduce.saturation` ((10)), :mod:`~iaac.tools.reproduce.section4` (the
+simulation),
 :mod:`~iaac.tools.reproduce.section5` (the experiments on the full stack: the engine against the
 emulated arm), :mod:`~iaac.tools.reproduce.accuracy` (the calculation accuracy of (14)),
 :mod:`~iaac.tools.reproduce.guard` (beyond the paper: a surface stiffer than configured, with and

@@ -381,7 +381,8 @@ def _guard_section(g: dict[str, Any]) -> list[str]:
         f"{g['surface_ke']:g} N/m surface ({g['encoder_counts_per_rev']} counts/rev encoders, "
         "±0.2 N noise, virtual clock), without and with the gain guard (the stiffness estimated "
         "online, the gains judged against its upper confidence bound by the sampled-loop "
-        "analysis, an oscillation detector). The loading starts from the contact force in the first two "
+        "analysis, an oscillation detector). The loading starts from the contact force in the "
+        "first two "
         "rows; the third keeps the default task's loading from 0 N, whose lift-off after contact "
         "brings the tool back under the integral's windup onto the stiff surface, which no gain "
         "change prevents.",
