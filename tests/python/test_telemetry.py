@@ -22,6 +22,7 @@ from mcap.reader import make_reader
 
 from fake_engine import SAMPLE_DTYPE, FakeEngine
 from iaac.run import config, schemas, telemetry
+from iaac.run.plot import plot
 from iaac.run.telemetry import CHANNELS, TelemetryWriter
 
 
@@ -318,13 +319,13 @@ def test_load_of_the_fake_engines_closed_loop_and_plot(tmp_path: Path) -> None:
     w.finish(stop=fake.stop_reason())
     rec = telemetry.load(path)
     assert rec.stop is not None and rec.stop["stop"]["kind"] == "completed"
-    png = telemetry.plot(rec, tmp_path / "run.png")
+    png = plot(rec, tmp_path / "run.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert png.stat().st_size > 10_000
     with pytest.raises(ValueError, match="no samples"):
         empty = tmp_path / "empty.mcap"
         TelemetryWriter(empty).finish()
-        telemetry.plot(empty, tmp_path / "empty.png")
+        plot(empty, tmp_path / "empty.png")
 
 
 def test_every_message_of_a_default_run_is_valid_against_its_schema(tmp_path: Path) -> None:

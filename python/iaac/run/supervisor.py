@@ -253,7 +253,7 @@ class Supervisor:
         )
         path = self._writer.path if self._writer is not None else None
         if done and "plot" in self.files and path is not None:
-            from iaac.run.telemetry import plot
+            from iaac.run.plot import plot
 
             try:
                 plot(path, self.files["plot"])

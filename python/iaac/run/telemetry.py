@@ -1,4 +1,4 @@
-"""Telemetry: every cycle's sample recorded to an MCAP file, read back, recovered, plotted.
+"""Telemetry: every cycle's sample recorded to an MCAP file, read back and recovered.
 
 :class:`TelemetryWriter` writes what the supervisor drains from the engine, through the Foxglove
 SDK's MCAP writer (``foxglove-sdk``): chunked, each chunk zstd-compressed and followed by its
@@ -53,7 +53,6 @@ __all__ = [
     "RecoverError",
     "TelemetryWriter",
     "load",
-    "plot",
     "recover",
 ]
 
@@ -731,10 +730,3 @@ def _first_log_time(path: Path) -> int | None:
     if summary is None or summary.statistics is None:
         return None
     return int(summary.statistics.message_start_time)
-
-
-def plot(data: str | Path | Recording, png: str | Path, axis: int | None = None) -> Path:
-    """The run's plot as a PNG (see :func:`iaac.run.plot.plot`)."""
-    from iaac.run.plot import plot as _plot
-
-    return _plot(data, png, axis=axis)
