@@ -22,39 +22,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 import iaac
+from iaac import _core
 from iaac.run import engine as eng
 from iaac.run.config import Config
 
-#: The engine's TelemetrySample::LAYOUT (crates/iaac-engine/src/ring.rs), as a NumPy dtype.
-SAMPLE_DTYPE = np.dtype(
-    [
-        ("cycle", "<u8"),
-        ("time_ns", "<u8"),
-        ("wake_ns", "<u8"),
-        ("busy_ns", "<u8"),
-        ("missed", "<u4"),
-        ("faults", "<u4"),
-        ("q", "<f8", (7,)),
-        ("q_cmd", "<f8", (7,)),
-        ("wrench_raw", "<f8", (6,)),
-        ("wrench_filtered", "<f8", (6,)),
-        ("fd", "<f8", (6,)),
-        ("ex", "<f8", (6,)),
-        ("xd", "<f8", (6,)),
-        ("xr", "<f8", (6,)),
-        ("statuswords", "<u2", (8,)),
-        ("force_age_ns", "<u8"),
-        ("phase", "<i8"),
-        ("ke_estimate", "<f8", (6,)),
-        ("ke_sigma", "<f8", (6,)),
-        ("gains_b", "<f8", (6,)),
-        ("gains_ki", "<f8", (6,)),
-        ("oscillation_rms", "<f8", (6,)),
-        ("guard_events", "<u4"),
-        ("ke_confident", "<u4"),
-    ]
-)
-assert SAMPLE_DTYPE.itemsize == 720, "the engine's sample is 720 bytes"
+#: The engine's TelemetrySample::LAYOUT (crates/iaac-engine/src/ring.rs), as the binding exports
+#: it: the fake's samples have exactly the engine's fields.
+SAMPLE_DTYPE: np.dtype[np.void] = np.dtype(_core.TELEMETRY_DTYPE)
 
 #: force_age_ns of a sample without an external force source (the EtherCAT sensor).
 NO_FORCE_AGE = 2**64 - 1
@@ -432,6 +406,7 @@ class FakeEngine:
                     [0.0] * 6,
                     0,
                     0,
+                    0,  # dc_offset_ns: the double's drives run free
                 )
             )
             x_prev_cmd = xr.copy()
