@@ -37,7 +37,9 @@ fn task() -> Task {
     Task::paper_surface(5.0, 0.01, -0.1, 4.0).unwrap()
 }
 
-fn run(cfg: EngineConfig, sim: Sim) -> (RunReport, Vec<TelemetrySample>) {
+fn run(mut cfg: EngineConfig, sim: Sim) -> (RunReport, Vec<TelemetrySample>) {
+    // The guard judges the loop the bus makes: DC-synchronous drives add a sample.
+    cfg.cycle.guard.loop_delay = cfg.bus.sync.loop_delay_samples();
     let (transport, _end) = sim.transport();
     let engine = Engine::start(cfg, transport).unwrap();
     let (report, mut tele) = engine.join().unwrap();
@@ -64,9 +66,11 @@ fn describe(r: &RunReport) -> String {
 /// (a): m = 1, b = 1000, no filter, 2^24-count encoders; ki at 0.9 × the sampled bound for the
 /// configured 27 kN/m, on a 270 kN/m surface.
 fn case_a(guard: GuardConfig) -> (RunReport, Vec<TelemetrySample>) {
-    let soft = SampledLoop::new(CONFIGURED, DT, 1, &Feedback::DIRECT).unwrap();
+    // The loop the bus makes (DC-synchronous drives add a sample to the measurement's one).
+    let delay = config(task()).bus.sync.loop_delay_samples();
+    let soft = SampledLoop::new(CONFIGURED, DT, delay, &Feedback::DIRECT).unwrap();
     let ki = 0.9 * soft.ki_bound(1.0, 1000.0, 0.0, 1e-9).unwrap();
-    let stiff = SampledLoop::new(STIFF, DT, 1, &Feedback::DIRECT).unwrap();
+    let stiff = SampledLoop::new(STIFF, DT, delay, &Feedback::DIRECT).unwrap();
     let gains = AxisParams::new(1.0, 1000.0, 0.0, ki).unwrap();
     assert!(
         !stiff.is_stable(&gains).unwrap(),
