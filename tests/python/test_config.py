@@ -189,8 +189,10 @@ def test_unstable_gains_are_refused_with_the_bound_unless_overridden() -> None:
     import iaac
 
     taps = iaac.FirFilter(f.cutoff_hz, c.rate_hz, f.taps, f.window).taps
+    # The measurement's sample, and one more with DC-synchronous drives (the default bus).
+    delay = {"dc": 2, "free_run": 1}[c.bus.sync]
     assert bound == pytest.approx(
-        _core.sampled_loop_ki_bound(1.0, 300.0, 0.0, 27000.0, 1e-3, delay=1, taps=list(taps)),
+        _core.sampled_loop_ki_bound(1.0, 300.0, 0.0, 27000.0, 1e-3, delay=delay, taps=list(taps)),
         rel=1e-9,
     )
     assert analysis.discrete_stable(1.0, 300.0, 0.0, 5.0, 27000.0, 1e-3) is True

@@ -16,6 +16,8 @@ from iaac.run import telemetry
 ENV = {**os.environ, "COLUMNS": "120"}
 
 #: The reproduction's stiff case: configured for 27 kN/m, run on 270 kN/m.
+# ki: 0.9 × the sampled bound for the configured 27 kN/m (324.7 1/s: the DC-synchronous loop,
+# two samples of delay), on a surface ten times stiffer.
 STIFF = """
 [bus.emulator.world]
 ke = 270000.0
@@ -24,7 +26,7 @@ encoder_counts_per_rev = 16777216
 [controller]
 m = 1.0
 b = 1000.0
-ki = 429.5
+ki = 292.0
 filter = { kind = "none" }
 [[task.phases]]
 kind = "approach"
@@ -97,7 +99,7 @@ def test_on_a_stiffer_surface_the_guard_acts_and_says_so(tmp_path: Path) -> None
     s, _ = run(tmp_path, STIFF)
     events = s["guard"]["events"]  # type: ignore[index]
     assert events and {"time_s", "axis", "action", "ke", "b", "ki"} <= set(events[0])
-    assert all(e["ki"] <= 429.5 and e["b"] >= 1000.0 for e in events)
+    assert all(e["ki"] <= 292.0 and e["b"] >= 1000.0 for e in events)
     assert "force over its limit" not in s["stop"]["message"], s["stop"]  # type: ignore[index]
     # Switched off, the same run trips the force limit.
     off, _ = run(tmp_path, STIFF + "[guard]\nenabled = false\n")

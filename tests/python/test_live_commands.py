@@ -97,7 +97,7 @@ def test_set_force_ramps_fd_instead_of_stepping_it(phase: int, elapsed: float, w
     w = _window(samples, sent, report)
     fd, f = w["fd"][:, 2], w["wrench_filtered"][:, 2]
     assert np.abs(np.diff(fd)).max() > 50 * bound
-    assert np.abs(f - fd).max() > 0.9
+    assert np.abs(f - fd).max() > 0.8, "the step's force error, beyond the ramp's bound (0.6)"
 
 
 def test_a_profile_is_blended_in_and_then_followed() -> None:

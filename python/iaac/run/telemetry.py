@@ -125,34 +125,50 @@ def _dumps(obj: Any) -> bytes:
 
 
 class _File:
-    """The file under the SDK's writer: remembers the first OS error, so that the caller gets
-    it (the SDK reports a failed write as its own error, without the errno)."""
+    """The file under the SDK's writer: remembers the first OS error for the caller (the SDK
+    would report a failed write as its own error, without the errno, and print it on every
+    message logged after). From the first error on, the file takes nothing more — it ends
+    where the disk filled — and every call succeeds for the SDK; the writer raises the error
+    after each call into the SDK."""
 
     def __init__(self, f: IO[bytes]) -> None:
         self._f = f
         self.error: OSError | None = None
+        self._at = 0  # the position the SDK believes in, once the file takes nothing more
 
-    def _call(self, op: Callable[[], Any]) -> Any:
-        if self.error is not None:
-            raise self.error
-        try:
-            return op()
-        except OSError as exc:
-            self.error = exc
-            raise
+    def _call(self, op: Callable[[], Any], instead: Any) -> Any:
+        if self.error is None:
+            try:
+                return op()
+            except OSError as exc:
+                self.error = exc
+        return instead
 
     def write(self, data: bytes | bytearray) -> int:
-        return int(self._call(lambda: self._f.write(data)))
+        written = int(self._call(lambda: self._f.write(data), len(data)))
+        if self.error is not None:
+            self._at += len(data)
+        return written
 
     def seek(self, offset: int, whence: int = 0) -> int:
         # A buffered file's seek writes its buffer out first: a full disk fails here too.
-        return int(self._call(lambda: self._f.seek(offset, whence)))
+        if self.error is None:
+            at = self._call(lambda: self._f.seek(offset, whence), None)
+            if at is not None:
+                self._at = int(at)
+                return self._at
+        self._at = offset if whence == 0 else self._at + offset
+        return self._at
 
     def tell(self) -> int:
-        return int(self._call(self._f.tell))
+        if self.error is None:
+            at = self._call(self._f.tell, None)
+            if at is not None:
+                self._at = int(at)
+        return self._at
 
     def flush(self) -> None:
-        self._call(self._f.flush)
+        self._call(self._f.flush, None)
 
     def close(self) -> None:
         try:
@@ -416,6 +432,8 @@ class TelemetryWriter:
             # The chunk stays pending, lost with the file's end.
             except Exception as exc:  # noqa: BLE001 — the SDK's errors (RuntimeError), the file's
                 self._raise_write_error(exc)
+        if self._file is not None and self._file.error is not None:
+            raise self._file.error  # the chunk stays pending, lost with the file's end
         self.samples_written += self._in_chunk
         self.samples_pending -= self._in_chunk
         self._in_chunk = 0
@@ -446,6 +464,8 @@ class TelemetryWriter:
                     self._mcap.close()
                 except Exception as exc:  # noqa: BLE001 — the SDK's errors (RuntimeError), the file's
                     self._raise_write_error(exc)
+            if self._file is not None and self._file.error is not None:
+                raise self._file.error
             self.samples_written += self._in_chunk
             self.samples_pending -= self._in_chunk
             self._in_chunk = 0

@@ -7,7 +7,8 @@ guess (``controller.ke``). Both runs are the embedded default task (approach, sm
 5 N, the 100 mm move over the ridge) on the full stack (the engine against the emulated arm,
 virtual clock, ±0.2 N sensor noise), configured for 27 kN/m while the surface is 270 kN/m:
 
-* gains m = 1, b = 1000, k = 0, no force filter, ki = 0.9 × the sampled bound for 27 kN/m —
+* gains m = 1, b = 1000, k = 0, no force filter, ki = 0.9 × the sampled bound for 27 kN/m (the
+  bus's loop: two samples of delay DC-synchronous) —
   accepted by the configuration's check, unstable on the real surface;
 * 2^24-count encoders (at 270 kN/m one count of the default 2^19 is several newtons, below what
   the estimate resolves);
@@ -25,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from iaac import analysis
 from iaac.run import config, engine
 from iaac.tools.reproduce._common import (
     Advance,
@@ -47,8 +47,12 @@ Z = 2
 
 
 def ki() -> float:
-    """ki: 0.9 × the sampled bound (one sample of delay, no filter) at the configured ke."""
-    return KI_OF_BOUND * analysis.discrete_ki_bound(M, B, 0.0, CONFIGURED_KE, 1e-3)
+    """ki: 0.9 × the sampled bound (no filter) at the configured ke, on the loop the default
+    bus makes (the run configuration's own bound: its delay is the bus's sync mode's)."""
+    loop = config.default().with_changes(
+        {"controller": {"m": M, "b": B, "k": 0.0, "ke": CONFIGURED_KE, "filter": {"kind": "none"}}}
+    )
+    return KI_OF_BOUND * loop.ki_bound(Z)
 
 
 def run_config(guard: bool, load_from_contact: bool = True) -> config.Config:
