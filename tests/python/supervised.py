@@ -1,9 +1,12 @@
-"""Helpers for tests that run the supervisor against the fake engine."""
+"""Helpers for tests that run the supervisor against the fake engine, or a whole `iaac run`."""
 
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -16,7 +19,7 @@ from rich.console import Console
 
 from fake_engine import FakeEngine
 from iaac._cli.exits import for_stop
-from iaac.run import config, supervisor
+from iaac.run import api, config, supervisor
 
 
 def paper_config(clock: str = "virtual", **cycle: Any) -> config.Config:
@@ -92,3 +95,37 @@ def running(
             with contextlib.suppress(Exception):  # it may have ended meanwhile
                 sup.shutdown()
             thread.join(timeout=60)
+
+
+def spawn_daemon(directory: Path, hold_s: float) -> tuple[subprocess.Popen[str], str, Path]:
+    """`iaac run` of the default task in real time, its hold ``hold_s`` long, serving the
+    control API on a socket in ``directory`` (its summary there too, no telemetry); returns the
+    process, the socket and the summary's path."""
+    text = config.DEFAULT_TOML.replace("duration = 2.0", f"duration = {hold_s!r}", 1)
+    assert text != config.DEFAULT_TOML
+    cfg, summary, sock = directory / "long.toml", directory / "s.json", str(directory / "api.sock")
+    cfg.write_text(text)
+    argv = ["run", "--config", str(cfg), "--summary", str(summary), "--telemetry", ""]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "iaac", *argv, "--socket", sock],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "COLUMNS": "120"},
+    )
+    return proc, sock, summary
+
+
+def wait_for_hold(proc: subprocess.Popen[str], sock: str, timeout: float = 60.0) -> None:
+    """Waits until the daemon's status shows the hold phase (phase 1 or later); a daemon that
+    ended first fails with what it printed."""
+
+    def in_hold() -> bool:
+        if proc.poll() is not None:
+            raise AssertionError(f"iaac run ended: {proc.communicate()}")
+        try:
+            return (api.request(sock, {"cmd": "status"})["status"].get("phase") or 0) >= 1
+        except OSError:
+            return False
+
+    wait_for(in_hold, timeout, "the hold phase")

@@ -19,8 +19,6 @@ import json
 import os
 import socket
 import statistics
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -30,8 +28,8 @@ from typing import Any
 import pytest
 
 from iaac._cli.exits import Exit
-from iaac.run import api, config
-from supervised import wait_for
+from iaac.run import api
+from supervised import spawn_daemon, wait_for, wait_for_hold
 
 #: The status latency the API must keep during the attack, s (its p99).
 STATUS_P99 = 0.100
@@ -248,41 +246,9 @@ def _p99(xs: list[float]) -> float:
 @pytest.fixture(scope="module")
 def daemon(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Any, Path]]:
     tmp = tmp_path_factory.mktemp("attack")
-    text = config.DEFAULT_TOML.replace("duration = 2.0", "duration = 600.0", 1)
-    assert text != config.DEFAULT_TOML
-    cfg, summary, sock = tmp / "long.toml", tmp / "s.json", str(tmp / "api.sock")
-    cfg.write_text(text)
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "iaac",
-            "run",
-            "--config",
-            str(cfg),
-            "--summary",
-            str(summary),
-            "--telemetry",
-            "",
-            "--socket",
-            sock,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "COLUMNS": "120"},
-    )
+    proc, sock, summary = spawn_daemon(tmp, 600.0)
     try:
-
-        def in_hold() -> bool:
-            if proc.poll() is not None:
-                raise AssertionError(f"iaac run ended: {proc.communicate()}")
-            try:
-                return (api.request(sock, {"cmd": "status"})["status"].get("phase") or 0) >= 1
-            except OSError:
-                return False
-
-        wait_for(in_hold, 60, "the hold phase")
+        wait_for_hold(proc, sock)
         yield sock, proc, summary
     finally:
         if proc.poll() is None:

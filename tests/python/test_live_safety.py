@@ -10,9 +10,6 @@ past the control API's own checks (test_api.py), as a client that found another 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +19,7 @@ from iaac import _core
 from iaac._cli.exits import Exit
 from iaac.run import api, config
 from iaac.run.engine import FAULT_BITS
-from supervised import wait_for
+from supervised import spawn_daemon, wait_for_hold
 
 _BIT = {name: 1 << bit for bit, name in FAULT_BITS.items()}
 
@@ -132,39 +129,9 @@ def test_a_flood_of_valid_gain_changes_never_starves_the_watchdog(tmp_path: Path
     # 1000 back-to-back set_gains over the control socket (each validated: ranges and the
     # sampled loop's stability), then a shutdown. Before, each request took 0.55-0.8 s in the
     # API thread and the heartbeat stalled behind it until the watchdog stopped the run.
-    text = config.DEFAULT_TOML.replace("duration = 2.0", "duration = 120.0", 1)
-    assert text != config.DEFAULT_TOML
-    cfg, summary, sock = tmp_path / "long.toml", tmp_path / "s.json", str(tmp_path / "api.sock")
-    cfg.write_text(text)
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "iaac",
-            "run",
-            "--config",
-            str(cfg),
-            "--summary",
-            str(summary),
-            "--telemetry",
-            "",
-            "--socket",
-            sock,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "COLUMNS": "120"},
-    )
+    proc, sock, summary = spawn_daemon(tmp_path, 120.0)
     try:
-
-        def in_hold() -> bool:
-            try:
-                return (api.request(sock, {"cmd": "status"})["status"].get("phase") or 0) >= 1
-            except OSError:
-                return False
-
-        wait_for(in_hold, 60, "the hold phase")
+        wait_for_hold(proc, sock)
         replies = [
             api.request(
                 sock, {"cmd": "set_gains", "axis": "z", "ki": 4.0 + (n % 3), "b": 290.0 + (n % 5)}
