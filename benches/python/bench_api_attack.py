@@ -24,14 +24,12 @@ import json
 import os
 import socket
 import statistics
-import subprocess
-import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
 from typing import Any
 
+import daemon_run
 from iaac.run import api, config
 
 
@@ -192,8 +190,6 @@ def _window(path: str, seconds: float, attack: bool) -> dict[str, Any]:
 
 
 def run(seconds: float, rt: bool) -> dict[str, Any]:
-    tmp = Path(tempfile.mkdtemp(prefix="iaac-attack-"))
-    cfg, summary, sock = tmp / "long.toml", tmp / "s.json", str(tmp / "api.sock")
     text = config.DEFAULT_TOML.replace("duration = 2.0", "duration = 3600.0", 1)
     if rt:
         cpu = max(os.sched_getaffinity(0))
@@ -202,38 +198,9 @@ def run(seconds: float, rt: bool) -> dict[str, Any]:
             .replace("cpus = []", f"cpus = [{cpu}]", 1)
             .replace("lock_memory = false", "lock_memory = true", 1)
         )
-    cfg.write_text(text)
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "iaac",
-            "run",
-            "--config",
-            str(cfg),
-            "--summary",
-            str(summary),
-            "--telemetry",
-            "",
-            "--socket",
-            sock,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "COLUMNS": "120"},
-    )
+    proc, sock, summary = daemon_run.spawn(text, "iaac-attack-")
     try:
-        deadline = time.monotonic() + 60
-        while True:
-            if proc.poll() is not None:
-                raise SystemExit(f"iaac run ended early: {proc.communicate()}")
-            with contextlib.suppress(OSError):
-                if (_status(sock).get("phase") or 0) >= 1:
-                    break
-            if time.monotonic() > deadline:
-                raise SystemExit("no hold phase within 60 s")
-            threading.Event().wait(0.05)
+        daemon_run.wait_for_hold(sock, proc)
         quiet = _window(sock, seconds, attack=False)
         attack = _window(sock, seconds, attack=True)
         api.request(sock, {"cmd": "shutdown"})

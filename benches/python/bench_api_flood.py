@@ -17,15 +17,13 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
-import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
 from typing import Any
 
-from iaac import api, config
+import daemon_run
+from iaac.run import api, config
 
 
 def _pct(values: list[float], q: float) -> float:
@@ -37,47 +35,11 @@ def _stats(ms: list[float]) -> dict[str, float]:
     return {"median_ms": statistics.median(ms), "p99_ms": _pct(ms, 0.99), "max_ms": max(ms)}
 
 
-def _wait_for_hold(sock: str, proc: subprocess.Popen[str], timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    tick = threading.Event()
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            raise SystemExit(f"iaac run ended early: {proc.communicate()}")
-        try:
-            if (api.request(sock, {"cmd": "status"})["status"].get("phase") or 0) >= 1:
-                return
-        except OSError:
-            pass
-        tick.wait(0.05)
-    raise SystemExit("no hold phase within 60 s")
-
-
 def run(requests: int) -> dict[str, Any]:
-    tmp = Path(tempfile.mkdtemp(prefix="iaac-flood-"))
-    cfg, summary, sock = tmp / "long.toml", tmp / "s.json", str(tmp / "api.sock")
-    cfg.write_text(config.DEFAULT_TOML.replace("duration = 2.0", "duration = 600.0", 1))
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "iaac",
-            "run",
-            "--config",
-            str(cfg),
-            "--summary",
-            str(summary),
-            "--telemetry",
-            "",
-            "--socket",
-            sock,
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "COLUMNS": "120"},
-    )
+    text = config.DEFAULT_TOML.replace("duration = 2.0", "duration = 600.0", 1)
+    proc, sock, summary = daemon_run.spawn(text, "iaac-flood-")
     try:
-        _wait_for_hold(sock, proc)
+        daemon_run.wait_for_hold(sock, proc)
         done = threading.Event()
         status_ms: list[float] = []
 
