@@ -5,64 +5,20 @@
 //! enable sequence and a CSP move followed, no SYNC0 passing without new outputs — and when the
 //! MainDevice stops, the drives' fatal sync error (AL status 0x002C).
 
-use std::future::Future;
-use std::pin::pin;
-use std::sync::OnceLock;
-use std::task::{Context, Poll, Waker};
-use std::time::{Duration, Instant};
+mod common;
 
+use std::time::Duration;
+
+use common::{MAX_SUBDEVICES, PDI_LEN, PDU_STORAGE, now_ns, run};
 use ecat_sim::{
-    ArmModel, Bus, FtParams, Outcome, Plane, Scene, SubDevice, VirtualClock, World, arm_devices,
+    ArmModel, Bus, FtParams, Plane, Scene, SubDevice, VirtualClock, World, arm_devices,
     arm_esc_config, paper_arm,
 };
 use ethercrab::subdevice_group::{CycleInfo, DcConfiguration};
-use ethercrab::{
-    DcSync, MainDevice, MainDeviceConfig, PduRx, PduStorage, PduTx, RegisterAddress, Timeouts,
-    TxRxResponse,
-};
+use ethercrab::{DcSync, MainDevice, MainDeviceConfig, RegisterAddress, Timeouts, TxRxResponse};
 use iaac_proto::ethercat::{SM_OUTPUT_PARAMETER, al_status, sm_parameter, sync_type};
 
-const MAX_SUBDEVICES: usize = 8;
-const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
-const MAX_FRAMES: usize = 16;
-const PDI_LEN: usize = 256;
 const CYCLE: Duration = Duration::from_millis(1);
-
-static PDU_STORAGE: PduStorage<MAX_FRAMES, MAX_PDU_DATA> = PduStorage::new();
-
-fn now_ns() -> u64 {
-    static START: OnceLock<Instant> = OnceLock::new();
-    START.get_or_init(Instant::now).elapsed().as_nanos() as u64
-}
-
-fn run<F: Future>(fut: F, bus: &mut Bus, tx: &mut PduTx<'_>, rx: &mut PduRx<'_>) -> F::Output {
-    let mut fut = pin!(fut);
-    let mut cx = Context::from_waker(Waker::noop());
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let mut buf = Vec::with_capacity(1600);
-    loop {
-        if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
-            return v;
-        }
-        while let Some(frame) = tx.next_sendable_frame() {
-            buf.clear();
-            frame
-                .send_blocking(|bytes| {
-                    buf.extend_from_slice(bytes);
-                    Ok(bytes.len())
-                })
-                .expect("send");
-            if bus.process(&mut buf) == Outcome::Reply {
-                rx.receive_frame(&buf).expect("receive");
-            }
-        }
-        bus.tick();
-        assert!(
-            Instant::now() < deadline,
-            "ethercrab did not finish in 60 s"
-        );
-    }
-}
 
 fn difference_ns(raw: u32) -> i64 {
     let mag = i64::from(raw & 0x7FFF_FFFF);

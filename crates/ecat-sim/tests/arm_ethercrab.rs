@@ -3,59 +3,15 @@
 //! the PDO mapping read by CoE SDO uploads, an SDO read, OP, the CiA 402 enable sequence through
 //! the controlword, CSP motion of the elbow into the surface, and the F/T reading of the contact.
 
-use std::future::Future;
-use std::pin::pin;
-use std::sync::OnceLock;
-use std::task::{Context, Poll, Waker};
-use std::time::{Duration, Instant};
+mod common;
 
+use common::{MAX_SUBDEVICES, PDI_LEN, PDU_STORAGE, now_ns, run};
 use ecat_sim::{
-    ArmModel, Bus, DRIVE_NAME, EscConfig, FT_NAME, FtParams, Outcome, Plane, Scene, SubDevice,
-    VirtualClock, World, arm_devices, paper_arm,
+    ArmModel, Bus, DRIVE_NAME, EscConfig, FT_NAME, FtParams, Plane, Scene, SubDevice, VirtualClock,
+    World, arm_devices, paper_arm,
 };
-use ethercrab::{MainDevice, MainDeviceConfig, PduRx, PduStorage, PduTx, Timeouts};
+use ethercrab::{MainDevice, MainDeviceConfig, Timeouts};
 use iaac_proto::identity;
-
-const MAX_SUBDEVICES: usize = 8;
-const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
-const MAX_FRAMES: usize = 16;
-const PDI_LEN: usize = 256;
-
-static PDU_STORAGE: PduStorage<MAX_FRAMES, MAX_PDU_DATA> = PduStorage::new();
-
-fn now_ns() -> u64 {
-    static START: OnceLock<Instant> = OnceLock::new();
-    START.get_or_init(Instant::now).elapsed().as_nanos() as u64
-}
-
-fn run<F: Future>(fut: F, bus: &mut Bus, tx: &mut PduTx<'_>, rx: &mut PduRx<'_>) -> F::Output {
-    let mut fut = pin!(fut);
-    let mut cx = Context::from_waker(Waker::noop());
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let mut buf = Vec::with_capacity(1600);
-    loop {
-        if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
-            return v;
-        }
-        while let Some(frame) = tx.next_sendable_frame() {
-            buf.clear();
-            frame
-                .send_blocking(|bytes| {
-                    buf.extend_from_slice(bytes);
-                    Ok(bytes.len())
-                })
-                .expect("send");
-            if bus.process(&mut buf) == Outcome::Reply {
-                rx.receive_frame(&buf).expect("receive");
-            }
-        }
-        bus.tick();
-        assert!(
-            Instant::now() < deadline,
-            "ethercrab did not finish within 60 s"
-        );
-    }
-}
 
 #[test]
 fn ethercrab_brings_the_arm_to_op_enables_csp_and_reads_the_contact() {
