@@ -21,6 +21,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from fake_engine import SAMPLE_DTYPE, FakeEngine
+from iaac import _core
 from iaac.run import config, schemas, telemetry
 from iaac.run.plot import plot
 from iaac.run.telemetry import CHANNELS, TelemetryWriter
@@ -433,3 +434,14 @@ def test_the_shipped_foxglove_layout_names_what_the_recording_has() -> None:
     assert set(three_d["topics"]) <= set(CHANNELS.values())
     urdf_layers = [la for la in three_d["layers"].values() if la["layerId"] == "foxglove.Urdf"]
     assert [la["topic"] for la in urdf_layers] == [CHANNELS["robot_description"]]
+
+
+def test_the_sample_schema_is_the_engines_layout_field_for_field() -> None:
+    """The schema's fields (their descriptions and protobuf types written beside them) name
+    exactly the engine's sample fields, in its order, with its element types and counts."""
+    engine = np.dtype(_core.TELEMETRY_DTYPE)
+    names = engine.names or ()
+    assert [f.name for f in schemas.SAMPLE_FIELDS] == list(names)
+    for f in schemas.SAMPLE_FIELDS:
+        base, shape = engine.fields[f.name][0].base, engine.fields[f.name][0].shape
+        assert (base.str, shape[0] if shape else 0) == (f.dtype, f.count), f
