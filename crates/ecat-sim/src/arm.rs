@@ -138,4 +138,6 @@ pub fn arm_devices_with_encoder(
 }
 
 #[cfg(test)]
+mod emergency_tests;
+#[cfg(test)]
 mod tests;

@@ -42,7 +42,9 @@ impl Client {
         self.counter
     }
 
-    /// One SDO exchange through the Application interface; the CoE part of the reply.
+    /// One SDO exchange through the Application interface; the CoE part of the reply. CoE
+    /// emergencies queued ahead of it are passed over, as a MainDevice's mailbox read sets them
+    /// aside (SOEM's does).
     pub(crate) fn exchange(
         &mut self,
         app: &mut dyn Application,
@@ -51,8 +53,13 @@ impl Client {
     ) -> Vec<u8> {
         let c = self.next();
         app.mailbox_write(&mbx(c, req), world);
-        let r = app.next_mailbox_reply().expect("a reply").to_vec();
-        app.mailbox_reply_taken();
+        let r = loop {
+            let r = app.next_mailbox_reply().expect("a reply").to_vec();
+            app.mailbox_reply_taken();
+            if !(r[5] & 0x0F == MailboxType::CoE.code() && r[7] >> 4 == 1) {
+                break r;
+            }
+        };
         let h = MailboxHeader::parse(&r).unwrap();
         assert_eq!(h.kind, MailboxType::CoE);
         assert!(r.len() <= usize::from(MAILBOX_SIZE));

@@ -42,3 +42,12 @@ pub mod status {
 
 /// The NaN-like count pattern of an invalid sample (0x80000000).
 pub const INVALID_COUNTS: i32 = i32::MIN;
+
+/// The CiA 301 emergency error codes the sensor sends ([`crate::emergency`]).
+pub mod error_code {
+    /// Device hardware, sensor overload: a channel beyond its rated range (its status shows
+    /// [`super::status::OVER_RANGE`]).
+    pub const OVERLOAD: u16 = 0x5530;
+    /// Generic error: another fault bit of the status (invalid data, saturated gauges).
+    pub const GENERIC: u16 = 0x1000;
+}

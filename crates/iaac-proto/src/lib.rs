@@ -10,6 +10,9 @@
 //!   power state they encode ([`PowerState::from_statusword`]) and the error codes;
 //! - [`ethercat`]: the AL status codes and the ETG.1020 synchronisation objects (0x1C32,
 //!   0x1C33, 0x10F1) with their subindices and sync types;
+//! - [`emergency`]: the CoE emergency message (ETG.1000.6 §5.6.4) — the CiA 301 error code,
+//!   the error register 0x1001 and five manufacturer bytes — as the devices send it and the
+//!   engine reads it, with the CiA 301 meaning of a code;
 //! - [`ft`]: the iaac force/torque sensor's own objects and status bits;
 //! - [`identity`]: the vendor id and product codes of the arm's devices;
 //! - [`FaultFlags`]: the fault and warning bits of a telemetry sample, with their names as a
@@ -42,6 +45,7 @@
 
 pub mod cia402;
 mod command;
+pub mod emergency;
 pub mod ethercat;
 mod fault;
 pub mod ft;

@@ -3,6 +3,7 @@
 //! the PDO images compiled from the mapping (kept in step with SDO writes to it).
 
 use crate::app::AlState;
+use crate::coe::emergency::EmergencyState;
 use crate::coe::mailbox::{Accepted, Mailbox, MailboxType, error_detail};
 use crate::coe::od::{ObjectDictionary, PdoImage};
 use crate::coe::sdo::{Outcome, SdoServer};
@@ -23,6 +24,8 @@ pub(crate) struct CoeEndpoint {
     /// Assignment objects of the outputs SM (if any) and the inputs SM.
     out_assign: Option<u16>,
     in_assign: u16,
+    /// The fault last reported by emergency, and the emergencies the queue had no room for.
+    pub(crate) emergency: EmergencyState,
 }
 
 impl CoeEndpoint {
@@ -53,6 +56,7 @@ impl CoeEndpoint {
             inputs: PdoImage::default(),
             out_assign,
             in_assign,
+            emergency: EmergencyState::default(),
         };
         ep.compile().map_err(|code| AppError::OutOfRange {
             parameter: "pdo mapping",

@@ -252,7 +252,6 @@ impl Mailbox {
     }
 
     /// Number of queued replies.
-    #[cfg(test)]
     pub fn queued(&self) -> usize {
         self.count
     }

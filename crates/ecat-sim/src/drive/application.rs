@@ -2,14 +2,17 @@
 //! CoE endpoint (dictionary, SDO server, mailbox, PDO images) on the other, the values copied
 //! between them, safe outputs on the SM watchdog, the synchronisation (free run, or DC with
 //! the target applied at SYNC0 and the inputs sampled at SYNC0 plus the input shift:
-//! crates/ecat-sim/src/coe/sync), and the fault hooks.
+//! crates/ecat-sim/src/coe/sync), the fault hooks, and an emergency whenever 0x603F changes
+//! (crates/ecat-sim/src/coe/emergency.rs).
 
 use iaac_proto::cia402::error_code;
 use iaac_proto::cia402::object;
+use iaac_proto::emergency::error_register;
 
 use super::dictionary::{DriveSlots, dictionary};
 use super::{Cia402Drive, DriveSettings, JointParams};
 use crate::app::{AlState, AppFault, Application, SyncSetup};
+use crate::coe::emergency::EmergencyState;
 use crate::coe::endpoint::CoeEndpoint;
 use crate::coe::od::{MAX_PDO_BYTES, ObjectDictionary};
 use crate::coe::sync::{Action, Sync};
@@ -100,6 +103,11 @@ impl Drive {
         self.ep.state
     }
 
+    /// What the device has reported by emergency (the last code, sent, dropped).
+    pub fn emergencies(&self) -> EmergencyState {
+        self.ep.emergency
+    }
+
     /// The synchronisation in force (sync type, sync error counter).
     pub fn sync(&self) -> &Sync {
         &self.sync
@@ -141,6 +149,17 @@ impl Drive {
     pub fn inject_fault(&mut self, code: u16) {
         self.model.inject_fault(code);
         self.push_live();
+        self.report_fault();
+    }
+
+    /// An emergency when 0x603F differs from what was last reported: the code, and as the
+    /// manufacturer bytes the position actual value 0x6064 (i32, counts, little-endian) and the
+    /// joint number.
+    fn report_fault(&mut self) {
+        let m = &self.model;
+        let p = m.position_actual().to_le_bytes();
+        let data = [p[0], p[1], p[2], p[3], self.joint as u8];
+        self.ep.report_fault(m.error_code(), data);
     }
 
     /// Fault hook: the encoder reads `offset` counts off for `duration_ns`.
@@ -154,7 +173,7 @@ impl Drive {
         let (od, s, m) = (&mut self.ep.od, &self.slots, &self.model);
         od.set_value(s.statusword, i64::from(m.statusword()));
         od.set_value(s.error_code, i64::from(m.error_code()));
-        od.set_value(s.error_register, i64::from(m.error_code() != 0));
+        od.set_value(s.error_register, i64::from(error_register(m.error_code())));
         od.set_value(s.mode_display, i64::from(m.mode_display()));
         od.set_value(s.position_actual, i64::from(m.position_actual()));
         od.set_value(s.position_demand, i64::from(m.position_demand()));
@@ -208,6 +227,7 @@ impl Drive {
         self.ep.od.set_value(self.slots.controlword, 0);
         self.model.set_controlword(0);
         self.push_live();
+        self.report_fault();
     }
 }
 
@@ -237,6 +257,8 @@ impl Application for Drive {
             }
             self.push_live();
         }
+        // After the reply: an emergency its request caused comes behind it.
+        self.report_fault();
     }
 
     fn next_mailbox_reply(&self) -> Option<&[u8]> {
@@ -274,6 +296,7 @@ impl Application for Drive {
         }
         self.ep.outputs.unpack(&mut self.ep.od, outputs);
         self.pull_commands();
+        self.report_fault();
     }
 
     fn read_inputs(&mut self, inputs: &mut [u8], _world: &World) {
@@ -299,6 +322,7 @@ impl Application for Drive {
             }
         }
         self.step_to(now_ns, world);
+        self.report_fault();
     }
 
     fn check_sync(&mut self, setup: &SyncSetup) -> Result<(), u16> {

@@ -696,6 +696,8 @@ impl Esc {
             self.sync_edges(bus_ns, ctx);
         }
         ctx.app.advance(bus_ns, ctx.world);
+        // What the application queued on its own (an emergency) reaches a free SM1.
+        self.load_reply(ctx);
         let Some(period) = sm::watchdog_period_ns(
             u16_at(&self.mem[..], WATCHDOG_DIVIDER),
             u16_at(&self.mem[..], WATCHDOG_TIME_PD),
@@ -717,6 +719,7 @@ impl Esc {
             self.mem[WATCHDOG_COUNTER_PD] = self.mem[WATCHDOG_COUNTER_PD].saturating_add(1);
             self.al.fall(AlState::SafeOp, al::code::SM_WATCHDOG);
             self.update_al_regs();
+            self.load_reply(ctx);
         }
     }
 }

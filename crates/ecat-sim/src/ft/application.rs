@@ -1,13 +1,15 @@
 //! The F/T sensor as the application behind its ESC: the [`FtSensorModel`] sampling the world's
 //! contact wrench, the CoE endpoint in front of it, SDO writes to calibration, scale and tare
-//! applied to the model, and the fault hook.
+//! applied to the model, the fault hook, and an emergency whenever the status word's fault
+//! changes (crates/ecat-sim/src/coe/emergency.rs).
 
-use iaac_proto::ft::object;
+use iaac_proto::ft::{error_code, object};
 use nalgebra::Matrix6;
 
 use super::dictionary::{FtSlots, dictionary};
 use super::{FtParams, FtSensorModel, status};
 use crate::app::{AlState, AppFault, Application, FtFault};
+use crate::coe::emergency::EmergencyState;
 use crate::coe::endpoint::CoeEndpoint;
 use crate::coe::od::ObjectDictionary;
 use crate::error::AppError;
@@ -44,6 +46,11 @@ impl ForceTorqueSensor {
         &self.ep.od
     }
 
+    /// What the device has reported by emergency (the last code, sent, dropped).
+    pub fn emergencies(&self) -> EmergencyState {
+        self.ep.emergency
+    }
+
     /// The AL state the application is in.
     pub fn al_state(&self) -> AlState {
         self.ep.state
@@ -52,6 +59,24 @@ impl ForceTorqueSensor {
     /// Fault hook: stuck, NaN-like, saturated, over range, or healed with [`FtFault::None`].
     pub fn inject(&mut self, fault: FtFault) {
         self.model.inject(fault);
+        self.report_fault();
+    }
+
+    /// An emergency when the status word's fault differs from what was last reported: 0x5530
+    /// for a channel over range, 0x1000 for another fault bit, 0x0000 when healthy; as the
+    /// manufacturer bytes the status 0x6010 and the sample counter 0x6020 (u16 each,
+    /// little-endian) and 0.
+    fn report_fault(&mut self) {
+        let status = self.model.status();
+        let code = if status & status::OVER_RANGE != 0 {
+            error_code::OVERLOAD
+        } else if status & status::ERROR != 0 {
+            error_code::GENERIC
+        } else {
+            0
+        };
+        let (s, c) = (status.to_le_bytes(), self.model.counter().to_le_bytes());
+        self.ep.report_fault(code, [s[0], s[1], c[0], c[1], 0]);
     }
 
     fn push_live(&mut self) {
@@ -120,6 +145,7 @@ impl Application for ForceTorqueSensor {
         if let Some((index, _)) = self.ep.serve(message) {
             self.apply_write(index);
         }
+        self.report_fault();
     }
 
     fn next_mailbox_reply(&self) -> Option<&[u8]> {
@@ -153,6 +179,7 @@ impl Application for ForceTorqueSensor {
             let w = world.sensor_wrench();
             self.model.advance(now_ns, &w);
         }
+        self.report_fault();
     }
 
     fn power_on(&mut self) {

@@ -22,9 +22,9 @@ pub const SUPPORTED_MODES_CSP: u32 = 1 << (MODE_CSP as u32 - 1);
 pub mod error_code {
     /// Generic error: a fault without a more specific code.
     pub const GENERIC: u16 = 0x1000;
-    /// Communication: life guard or heartbeat error (the SM watchdog expired while the drive
-    /// produced torque).
-    pub const COMMUNICATION: u16 = 0x8130;
+    /// Communication (CiA 402-2's 0x7500): the SM watchdog expired, or a fatal sync error
+    /// took the drive out of OP, while it produced torque.
+    pub const COMMUNICATION: u16 = 0x7500;
     /// Following error.
     pub const FOLLOWING_ERROR: u16 = 0x8611;
 }
