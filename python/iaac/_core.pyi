@@ -695,4 +695,7 @@ class Engine:
         long the cycle thread stood still just before a fault stop, else None)} or None,
         ``disable``, ``stats``, ``phases`` [{cycles, mean, rms, max_abs, max_force,
         max_force_raw}], ``contact_ns``, ``bias``, ``telemetry_dropped``, ``ik_failures``,
-        ``expected_wkc``, ``interpolation``, ``bus_final`` {state, failed, detail, emulator}."""
+        ``expected_wkc``, ``interpolation``, ``emergencies`` [{position, device, at_ns, code,
+        register, data (the five manufacturer bytes), meaning (CiA 301)}] (the CoE emergencies
+        the devices sent, the first 64), ``emergency_count``, ``bus_final`` {state, failed,
+        detail, emulator}."""

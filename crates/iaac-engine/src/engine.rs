@@ -14,7 +14,8 @@
 //! VirtualClock: lock-step, as fast as the machine goes, the link's time advancing one period per
 //! cycle) → commands out of the ring → exchange (the outputs computed last cycle go out: the
 //! one-sample delay of docs/design.md §2.4) → working-counter check → decode → [`Controller::step`] →
-//! encode → telemetry into the ring. The supervisor heartbeat feeds the safety monitor's watchdog.
+//! encode → telemetry into the ring → one step of the mailbox poll ([`crate::emergency`], after
+//! the cycle's work). The supervisor heartbeat feeds the safety monitor's watchdog.
 //! If the supervisor's handle is dropped, the engine shuts down as if told to.
 
 use std::future::Future;
@@ -36,6 +37,7 @@ use crate::cycle::{
     StopRecord,
 };
 use crate::dc::DcLock;
+use crate::emergency::{EmergencyEvent, MailboxPoll};
 use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::ring::{
     Command, CommandReceiver, CommandSender, ForceSample, LatestReader, LatestWriter,
@@ -182,6 +184,11 @@ pub struct RunReport {
     /// DC mode: the exchange's shift after SYNC0 and the drives' system time difference at
     /// bring-up (the cycle's deviation and the frames after SYNC0 are in `stats`).
     pub dc: Option<crate::bringup::DcBringUp>,
+    /// The CoE emergencies the devices sent in OP (the first
+    /// [`crate::emergency::MAX_EMERGENCY_EVENTS`]), in the order the mailbox poll read them.
+    pub emergencies: Vec<EmergencyEvent>,
+    /// How many emergencies were read in all.
+    pub emergency_count: u32,
     /// How the bus was left.
     pub bus_final: BusFinal,
 }
@@ -429,6 +436,11 @@ fn session(
     let period_ns = period.as_nanos();
     let (group, layout) = bring_up(driver, md, &config.bus, period_ns)?;
     let mut ctl = Controller::new(config.cycle.clone(), layout.scales, config.task.clone())?;
+    let budget = Duration::from_millis(config.bus.step_timeout_ms);
+    let mut poll = MailboxPoll::new(
+        crate::emergency::mailboxes(driver, md, &group, &layout, budget),
+        period_ns,
+    );
     driver.set_cyclic(true);
     let mut clock = match config.clock {
         ClockMode::RealTime => Clock::Real(MonotonicClock::new(period)?),
@@ -444,6 +456,7 @@ fn session(
     let mut last_wake_ns = None;
     let mut dc_lock = layout.dc.map(|d| DcLock::new(period_ns, d.shift_ns));
     let mut dc_adjust = 0i64;
+    let mut last_now: u64;
     loop {
         let tick = clock.wait();
         let t0 = monotonic_ns();
@@ -455,6 +468,7 @@ fn session(
         stats.record(&tick);
         let start = *start_ns.get_or_insert(tick.deadline_ns);
         let now = tick.deadline_ns - start;
+        last_now = now;
         // A wake-to-wake interval far beyond the period: the thread stood still (a host stall).
         if let Some(last) = last_wake_ns.replace(tick.wake_ns) {
             let beyond = tick.wake_ns.saturating_sub(last).saturating_sub(period_ns);
@@ -536,6 +550,7 @@ fn session(
         }
         rings.telemetry.push(&sample);
         rings.state.publish(now, ctl.state());
+        poll.poll(driver, md, tick.cycle, now);
         cycles += 1;
         if cycles.is_multiple_of(config.stats_every) {
             rings.stats.publish(now, stats.snapshot());
@@ -546,6 +561,7 @@ fn session(
     }
     rings.stats.publish(0, stats.snapshot());
     driver.set_cyclic(false);
+    poll.sweep(driver, md, last_now);
     let group_sync = group.sync();
     let al_errors = match &group {
         OpGroup::FreeRun(g) => read_al_errors(driver, md, g, &config.bus),
@@ -572,6 +588,8 @@ fn session(
         sync: group_sync,
         dc: layout.dc,
         al_errors,
+        emergencies: poll.events().to_vec(),
+        emergency_count: poll.count(),
         bus_final,
     })
 }

@@ -16,6 +16,8 @@
 //! - [`cycle`]: one control cycle as a [`cycle::Controller`] — safety, kinematics, wrench to the
 //!   task frame, filter, IAAC, inverse kinematics with limits, CSP targets, telemetry, and the
 //!   stop reactions;
+//! - [`emergency`]: the devices' CoE emergencies, read by a mailbox poll beside the cycle and
+//!   recorded with their device and bus time in the run's report;
 //! - [`engine`]: [`engine::Engine`], the thread that owns it all, with its configuration and
 //!   [`engine::RunReport`].
 //!
@@ -148,6 +150,7 @@ pub mod cia402;
 pub mod clock;
 pub mod cycle;
 pub mod dc;
+pub mod emergency;
 pub mod engine;
 pub mod error;
 pub mod limiter;

@@ -1,5 +1,5 @@
 //! EtherCAT words the MainDevice and the SubDevices share, in ETG's names: the AL status codes
-//! (ETG.1000.6 Table 11) and the synchronisation objects of ETG.1020 — the sync manager
+//! (ETG.1000.6 Table 11), the SyncManager registers the mailbox poll reads (ETG.1000.4 §6.7) and the synchronisation objects of ETG.1020 — the sync manager
 //! parameter objects 0x1C32 (outputs) and 0x1C33 (inputs) with their subindices and sync
 //! types, and the error settings 0x10F1.
 
@@ -56,6 +56,30 @@ pub mod al_status {
             DC_INVALID_SYNC_CYCLE_TIME => "DC invalid sync cycle time",
             _ => "unknown",
         }
+    }
+}
+
+/// The SyncManager registers (ETG.1000.4 §6.7): eight channels of eight bytes from 0x0800.
+pub mod sync_manager {
+    /// The first channel's registers (SM0).
+    pub const BASE: u16 = 0x0800;
+    /// Bytes per channel.
+    pub const STRIDE: u16 = 8;
+    /// Offset of the status byte in a channel.
+    pub const STATUS_OFFSET: u16 = 5;
+    /// Status bit 3: the mailbox is full (for SM1: a message waits for the MainDevice).
+    pub const STATUS_MAILBOX_FULL: u8 = 0x08;
+    /// The channel of the mailbox the SubDevice writes (mailbox out, read by the MainDevice).
+    pub const MAILBOX_OUT: u16 = 1;
+
+    /// The address of channel `n`'s first register (physical start address, u16; length at +2).
+    pub const fn channel(n: u16) -> u16 {
+        BASE + n * STRIDE
+    }
+
+    /// The address of channel `n`'s status byte.
+    pub const fn status(n: u16) -> u16 {
+        channel(n) + STATUS_OFFSET
     }
 }
 

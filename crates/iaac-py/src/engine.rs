@@ -173,6 +173,23 @@ fn phase_dict<'py>(py: Python<'py>, p: &PhaseStats) -> PyResult<Bound<'py, PyDic
     Ok(d)
 }
 
+/// One CoE emergency of the report: where, when, what, and the CiA 301 meaning of its code.
+fn emergency_dict<'py>(
+    py: Python<'py>,
+    e: &iaac_engine::emergency::EmergencyEvent,
+) -> PyResult<Bound<'py, PyDict>> {
+    let x = PyDict::new(py);
+    x.set_item("position", e.position)?;
+    x.set_item("device", e.device.to_string())?;
+    x.set_item("at_ns", e.at_ns)?;
+    x.set_item("code", e.emergency.code)?;
+    x.set_item("register", e.emergency.register)?;
+    // As numbers (a list), not bytes: the summary is JSON.
+    x.set_item("data", e.emergency.data.map(u32::from).to_vec())?;
+    x.set_item("meaning", e.emergency.meaning())?;
+    Ok(x)
+}
+
 fn report_dict<'py>(py: Python<'py>, f: &Finished) -> PyResult<Bound<'py, PyDict>> {
     let r = &f.report;
     let d = PyDict::new(py);
@@ -226,6 +243,12 @@ fn report_dict<'py>(py: Python<'py>, f: &Finished) -> PyResult<Bound<'py, PyDict
         al.append(x)?;
     }
     d.set_item("al_errors", al)?;
+    let emergencies = PyList::empty(py);
+    for e in &r.emergencies {
+        emergencies.append(emergency_dict(py, e)?)?;
+    }
+    d.set_item("emergencies", emergencies)?;
+    d.set_item("emergency_count", r.emergency_count)?;
     match &r.dc {
         Some(dc) => {
             let x = PyDict::new(py);

@@ -695,10 +695,11 @@ def _event_schema() -> dict[str, Any]:
                 "shutdown",
                 "signal",
                 "can_bad_frames",
+                "emergency",
             ],
             "description": "What happened: a control API command (set_force, set_gains, "
-            "start, pause, stop, shutdown), a signal, or bad CAN frames "
-            "counted.",
+            "start, pause, stop, shutdown), a signal, bad CAN frames "
+            "counted, or a device's CoE emergency (ETG.1000.6 §5.6.4).",
         },
         "at_ns": _int("When, ns of bus time (the newest sample's time when it was recorded)."),
         "fd": _vec(6, f"The constant desired wrench set, {_TASK}; {_WRENCH}."),
@@ -725,6 +726,18 @@ def _event_schema() -> dict[str, Any]:
         },
         "frames": _int("CAN frames received, count."),
         "link_fault": {"type": "boolean", "description": "Whether the CAN link is a fault."},
+        "position": _int("The emergency's device: its position in the line, 0-based."),
+        "device": _str("The emergency's device: 'drive of joint N' or 'F/T sensor'."),
+        "code": _int("The emergency's CiA 301 error code (0: the error is reset)."),
+        "register": _int("The error register 0x1001 the emergency carried."),
+        "data": {
+            "type": "array",
+            "items": {"type": "integer", "minimum": 0, "maximum": 255},
+            "minItems": 5,
+            "maxItems": 5,
+            "description": "The emergency's five manufacturer bytes (crates/ecat-sim/DEVICES.md).",
+        },
+        "meaning": _str("The CiA 301 meaning of the emergency's code."),
     }
     return {
         "$schema": _DRAFT,
@@ -766,7 +779,7 @@ def _stop_schema() -> dict[str, Any]:
         "description": "The run's summary as `iaac run --summary` writes it "
         "(iaac.run.summary: phases with force error mean/RMS/max in N, "
         "cycles, period and jitter in ns, duration_s in s, files, "
-        "limits, telemetry); null when the run could not be had.",
+        "limits, telemetry, emergencies); null when the run could not be had.",
         "properties": {
             "phases": {
                 "type": "array",

@@ -161,6 +161,10 @@ class Summary:
     #: ``events`` (the engine's report: time_s, axis, action, ke, b, ki, oscillation_rms) when
     #: the run's report is at hand; the last ``ke_estimate`` per force axis (N/m, None if none).
     guard: dict[str, Any] = field(default_factory=dict)
+    #: The CoE emergencies the devices sent (the engine's report): ``count`` and ``events``
+    #: [{position, device, at_ns, code, register, data, meaning}], empty when the report is not
+    #: at hand.
+    emergencies: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
@@ -186,6 +190,7 @@ class Summary:
                 k: ([num(e) for e in v] if isinstance(v, list) else num(v))
                 for k, v in self.guard.items()
             },
+            "emergencies": dict(self.emergencies),
         }
         if self.force_sensor is not None:
             out["force_sensor"] = num(self.force_sensor)
@@ -288,10 +293,13 @@ class SummaryAccumulator:
         force_sensor: dict[str, Any] | None = None,
         telemetry: dict[str, Any] | None = None,
         guard_events: Sequence[dict[str, Any]] | None = None,
+        emergencies: Sequence[dict[str, Any]] | None = None,
+        emergency_count: int | None = None,
     ) -> Summary:
         """The summary of everything added so far (``force_sensor``: the CAN source's report,
         ``telemetry``: what the file holds, each carried as it is; ``guard_events``: the
-        engine report's list of the guard's changes)."""
+        engine report's list of the guard's changes; ``emergencies``, ``emergency_count``: its
+        CoE emergencies)."""
         cycle, t, wake = self._col("cycle"), self._col("time_ns"), self._col("wake_ns")
         missed, faults = self._col("missed"), self._col("faults")
         phase, error = self._col("phase"), self._col("error")
@@ -378,7 +386,16 @@ class SummaryAccumulator:
             dict(telemetry or {}),
             () if warning is None else (warning,),
             guard,
+            _emergencies(emergencies, emergency_count),
         )
+
+
+def _emergencies(events: Sequence[dict[str, Any]] | None, count: int | None) -> dict[str, Any]:
+    """The report's emergencies as the summary carries them (empty without a report)."""
+    if events is None:
+        return {}
+    kept = [dict(e, data=list(e.get("data", []))) for e in events]
+    return {"count": len(kept) if count is None else int(count), "events": kept}
 
 
 def _phase_names(rec: Recording) -> list[str]:
@@ -437,6 +454,17 @@ def write_json(summary: Summary, path: str | Path) -> Path:
 
 def _f(x: float, fmt: str = ".3f") -> str:
     return "—" if not math.isfinite(x) else f"{x:{fmt}}"
+
+
+def emergency_line(e: dict[str, Any]) -> str:
+    """One emergency as the summary prints it: when, which device, the code with its CiA 301
+    meaning, the error register and the five bytes."""
+    data = " ".join(f"{int(b):02x}" for b in e.get("data", []))
+    return escape(
+        f"emergency: {int(e['at_ns']) * 1e-9:.3f} s {e['device']} (position {e['position']}): "
+        f"{int(e['code']):#06x} {e['meaning']} (register {int(e['register']):#04x}, "
+        f"data {data})"
+    )
 
 
 def render(summary: Summary, console: Console | None = None) -> None:
@@ -508,6 +536,10 @@ def render(summary: Summary, console: Console | None = None) -> None:
         )
     if summary.guard.get("count", 0) > len(summary.guard.get("events", [])):
         console.print(f"guard: {summary.guard['count']} changes in all")
+    for e in summary.emergencies.get("events", []):
+        console.print(emergency_line(e))
+    if summary.emergencies.get("count", 0) > len(summary.emergencies.get("events", [])):
+        console.print(f"emergency: {summary.emergencies['count']} in all")
     for w in summary.warnings:
         console.print(f"[bold yellow]warning:[/bold yellow] {escape(w)}")
     if summary.force_sensor is not None:

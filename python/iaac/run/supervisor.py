@@ -698,6 +698,10 @@ class Supervisor:
         self._record(lambda w: w.flush())  # the samples on the OS before they are counted
         report = getattr(self.engine, "report", None)
         guard_events = report.get("guard_events") if isinstance(report, dict) else None
+        emergencies = report.get("emergencies") if isinstance(report, dict) else None
+        for e in emergencies or []:
+            # The devices' emergencies join the telemetry's events at their bus time.
+            self._record(functools.partial(_record_emergency, e))
         summary = self._acc.result(
             stop,
             files,
@@ -705,6 +709,8 @@ class Supervisor:
             force_sensor,
             telemetry=self._recording_summary(),
             guard_events=guard_events,
+            emergencies=emergencies,
+            emergency_count=report.get("emergency_count") if isinstance(report, dict) else None,
         )
         self.summary = summary
         self._close_telemetry(stop, summary, status)
@@ -780,6 +786,11 @@ class Supervisor:
                     exit_status=None,
                 )
         raise (RunRefused if refused else RunFailed)(message)
+
+
+def _record_emergency(e: dict[str, Any], w: TelemetryWriter) -> None:
+    """One emergency of the engine's report as a telemetry event at its bus time."""
+    w.event("emergency", e["at_ns"], **{k: v for k, v in e.items() if k != "at_ns"})
 
 
 def run(

@@ -7,14 +7,16 @@
 //! ECAT; bit 6 watchdog enable), 5 status (bit 3 mailbox full), 6 activate (bit 0 enable, bit 1
 //! repeat request), 7 PDI control (bit 1 repeat acknowledge).
 
+use iaac_proto::ethercat::sync_manager;
+
 /// Base register of SyncManager 0.
-pub const SM_BASE: usize = 0x0800;
+pub const SM_BASE: usize = sync_manager::BASE as usize;
 /// Register bytes per SyncManager.
-pub const SM_STRIDE: usize = 8;
+pub const SM_STRIDE: usize = sync_manager::STRIDE as usize;
 /// SyncManagers the emulated ESC has.
 pub const SM_COUNT: usize = 8;
 /// Status bit: mailbox full.
-pub const STATUS_MAILBOX_FULL: u8 = 0x08;
+pub const STATUS_MAILBOX_FULL: u8 = sync_manager::STATUS_MAILBOX_FULL;
 /// Activate bit: enable.
 pub const ACTIVATE_ENABLE: u8 = 0x01;
 /// Activate bit: repeat request (toggled by the MainDevice).
