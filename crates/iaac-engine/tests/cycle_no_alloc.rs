@@ -2,7 +2,8 @@
 //! source: ethercrab's `tx_rx` through the lock-step link
 //! driver, the working-counter check, decode, the controller (safety, kinematics, filter, IAAC,
 //! inverse kinematics, task), encode and the telemetry push — from enabling through tare,
-//! approach, contact and the force-controlled hold.
+//! approach, contact and the force-controlled hold; and the mailbox poll beside it, reading the
+//! emergencies of a drive that faults.
 //!
 //! A counting global allocator tallies allocations of the calling thread; the emulator behind
 //! the link is not the engine, so counting pauses while a frame is inside it.
@@ -23,6 +24,7 @@ use iaac_engine::cycle::{
     Mode,
 };
 use iaac_engine::dc::DcLock;
+use iaac_engine::emergency::{MailboxPoll, mailboxes};
 use iaac_engine::engine::{decode, encode, exchange};
 use iaac_engine::ring::{AxisGains, Command, ForceSample, latest_slot, telemetry_ring};
 use iaac_engine::safety::BusStatus;
@@ -238,4 +240,56 @@ fn counted_cycles(source: ForceSource, guard: bool) {
     }
     assert!(drain.len() >= 2500);
     drain.pop();
+}
+
+#[test]
+fn the_mailbox_poll_does_not_allocate_when_it_reads_emergencies() {
+    // The elbow drive faults 0.5 s of bus time in (bring-up takes about 0.15 s of it), then is
+    // reset by the engine's enabler: an emergency each way, read within the counted cycles.
+    let cfg = common::config(Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap());
+    let sim = common::Sim {
+        faults: vec![common::Scheduled {
+            device: 3,
+            at_ns: 500_000_000,
+            fault: ecat_sim::AppFault::DriveFault { code: 0x8611 },
+        }],
+        ..common::Sim::default()
+    };
+    let (Transport::InProcess(make), _end) = sim.transport() else {
+        unreachable!()
+    };
+    let storage = PduStorage::<16, { PduStorage::element_size(1100) }>::new();
+    let (tx, rx, pdu_loop) = storage.try_split().unwrap();
+    let md = MainDevice::new(
+        pdu_loop,
+        timed_by_the_link(Timeouts::default()),
+        MainDeviceConfig {
+            dc_static_sync_iterations: 0,
+            ..MainDeviceConfig::default()
+        },
+    );
+    let mut driver = LinkDriver::new(tx, rx, Box::new(Paused(make())), 50_000);
+    let (group, layout) = bring_up(&mut driver, &md, &BusConfig::default(), 1_000_000).unwrap();
+    let found = mailboxes(&mut driver, &md, &group, &layout, Duration::from_secs(1));
+    assert_eq!(found.len(), 8, "every device's mailbox out");
+    let mut poll = MailboxPoll::new(found, 1_000_000);
+    let mut ctl = Controller::new(cfg.cycle.clone(), layout.scales, cfg.task.clone()).unwrap();
+    let mut stats = CycleStats::new(1_000_000);
+    let mut inputs = CycleInputs::default();
+    let mut in_poll = 0;
+    for cycle in 0..1500u64 {
+        driver.advance(1_000_000);
+        let mut dc_time = None;
+        inputs.bus = exchange(&mut driver, &md, &group, &layout, &mut stats, &mut dc_time);
+        decode(&md, &group, &layout, &mut inputs);
+        let r = ctl.step(cycle * 1_000_000, cycle, &inputs);
+        encode(&md, &group, &layout, &r.outputs);
+        let before = ALLOCATIONS.with(Cell::get);
+        poll.poll(&mut driver, &md, cycle, cycle * 1_000_000);
+        in_poll += ALLOCATIONS.with(Cell::get) - before;
+    }
+    assert_eq!(in_poll, 0, "allocations in the poll");
+    let codes: Vec<u16> = poll.events().iter().map(|e| e.emergency.code).collect();
+    assert_eq!(codes.first(), Some(&0x8611), "{codes:?}");
+    assert!(poll.events().iter().all(|e| e.position == 3));
 }
