@@ -12,6 +12,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import jsonschema
+from mcap.reader import make_reader
+
 from iaac.run import config, telemetry
 
 FAULT = """
@@ -56,3 +59,11 @@ def test_a_following_error_emergency_is_in_the_summary_and_the_telemetry(tmp_pat
         k: e[k] for k in ("position", "code", "register", "data", "meaning")
     }
     assert rec.stop is not None and rec.stop["summary"]["emergencies"] == s["emergencies"]
+    # Each emergency event is valid against the event channel's schema in the file.
+    with open(tele, "rb") as f:
+        checked = 0
+        for schema, _, m in make_reader(f).iter_messages(topics=[telemetry.CHANNELS["event"]]):
+            assert schema is not None
+            jsonschema.Draft202012Validator(json.loads(schema.data)).validate(json.loads(m.data))
+            checked += 1
+    assert checked == len(events)
