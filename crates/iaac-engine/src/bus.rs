@@ -28,6 +28,8 @@ use std::time::{Duration, Instant};
 
 use ethercrab::{PduRx, PduTx};
 
+use crate::emergency::aside::{SetAside, set_aside};
+
 /// Largest Ethernet frame the driver passes through (standard MTU plus header, no FCS).
 pub const MAX_FRAME: usize = 1536;
 
@@ -169,6 +171,10 @@ pub struct LinkDriver<'sto> {
     rx: PduRx<'sto>,
     link: Box<dyn FrameLink>,
     buf: [u8; MAX_FRAME],
+    /// The re-reads of [`crate::emergency::aside`] during bring-up.
+    scratch: [u8; MAX_FRAME],
+    /// The emergencies set aside during bring-up, in order.
+    set_aside: Vec<SetAside>,
     frame_ns: u64,
     frames: u64,
     lost: u64,
@@ -183,6 +189,8 @@ impl<'sto> LinkDriver<'sto> {
             rx,
             link,
             buf: [0; MAX_FRAME],
+            scratch: [0; MAX_FRAME],
+            set_aside: Vec::new(),
             frame_ns,
             frames: 0,
             lost: 0,
@@ -224,8 +232,16 @@ impl<'sto> LinkDriver<'sto> {
         self.link.take_late_replies()
     }
 
-    /// Passes every sendable frame through the link. Returns (frames sent, frames answered).
-    fn serve(&mut self, advance_ns: u64) -> (u32, u32) {
+    /// The emergencies [`block_on`](Self::block_on) set aside so far (station address, what it
+    /// said), taken out.
+    pub fn take_set_aside(&mut self) -> Vec<SetAside> {
+        std::mem::take(&mut self.set_aside)
+    }
+
+    /// Passes every sendable frame through the link; with `aside` (bring-up), the emergencies in
+    /// its answer are set aside ([`crate::emergency::aside`]). Returns (frames sent, frames
+    /// answered).
+    fn serve(&mut self, advance_ns: u64, aside: bool) -> (u32, u32) {
         let (mut sent, mut answered) = (0, 0);
         while let Some(frame) = self.tx.next_sendable_frame() {
             let buf = &mut self.buf;
@@ -247,11 +263,17 @@ impl<'sto> LinkDriver<'sto> {
                 self.link.advance(advance_ns);
             }
             // The frame is marked sent now; only now may its reply be handed over.
-            if ok
-                && len > 0
-                && self.link.exchange(&mut self.buf[..len])
-                && self.rx.receive_frame(&self.buf[..len]).is_ok()
-            {
+            let answered_by_link = ok && len > 0 && self.link.exchange(&mut self.buf[..len]);
+            if answered_by_link && aside {
+                let link = &mut self.link;
+                set_aside(
+                    &mut self.buf[..len],
+                    &mut self.scratch,
+                    &mut |f| link.exchange(f),
+                    &mut self.set_aside,
+                );
+            }
+            if answered_by_link && self.rx.receive_frame(&self.buf[..len]).is_ok() {
                 answered += 1;
             } else {
                 self.lost += 1;
@@ -273,7 +295,7 @@ impl<'sto> LinkDriver<'sto> {
             if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
                 return Ok(v);
             }
-            let (sent, answered) = self.serve(self.frame_ns);
+            let (sent, answered) = self.serve(self.frame_ns, true);
             if answered < sent {
                 return Err(Stalled::FrameLost);
             }
@@ -298,7 +320,7 @@ impl<'sto> LinkDriver<'sto> {
             if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
                 return CycleOutcome::Done(v);
             }
-            let (sent, answered) = self.serve(0);
+            let (sent, answered) = self.serve(0, false);
             if sent == 0 || answered < sent {
                 // Nothing left to send and not complete, or a reply missing: the frame is lost
                 // for this cycle. Dropping the future releases its frame slot.

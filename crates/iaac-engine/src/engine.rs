@@ -184,8 +184,9 @@ pub struct RunReport {
     /// DC mode: the exchange's shift after SYNC0 and the drives' system time difference at
     /// bring-up (the cycle's deviation and the frames after SYNC0 are in `stats`).
     pub dc: Option<crate::bringup::DcBringUp>,
-    /// The CoE emergencies the devices sent in OP (the first
-    /// [`crate::emergency::MAX_EMERGENCY_EVENTS`]), in the order the mailbox poll read them.
+    /// The CoE emergencies the devices sent (the first
+    /// [`crate::emergency::MAX_EMERGENCY_EVENTS`]): those set aside during bring-up (bus time
+    /// 0), then those the mailbox poll read, in order.
     pub emergencies: Vec<EmergencyEvent>,
     /// How many emergencies were read in all.
     pub emergency_count: u32,
@@ -441,6 +442,7 @@ fn session(
         crate::emergency::mailboxes(driver, md, &group, &layout, budget),
         period_ns,
     );
+    poll.note_set_aside(&driver.take_set_aside());
     driver.set_cyclic(true);
     let mut clock = match config.clock {
         ClockMode::RealTime => Clock::Real(MonotonicClock::new(period)?),

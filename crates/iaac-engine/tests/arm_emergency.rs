@@ -1,7 +1,8 @@
 //! CoE emergencies end to end on the virtual clock: a fault injected into an emulated device
 //! reaches the run's report as an emergency event (device, code, register, bytes, bus time),
 //! read by the engine's mailbox poll beside the cycle; the stop itself still comes from the
-//! statusword or the sensor's status.
+//! statusword or the sensor's status. An emergency queued ahead of an SDO reply in PRE-OP is
+//! set aside before ethercrab takes it for the reply.
 
 mod common;
 
@@ -79,4 +80,30 @@ fn the_sensor_overload_is_an_0x5530_emergency_and_a_quiet_run_has_none() {
         },
     );
     assert!(quiet.emergencies.is_empty(), "{:?}", quiet.emergencies);
+}
+
+#[test]
+fn an_emergency_ahead_of_an_sdo_reply_in_pre_op_is_set_aside_and_bring_up_goes_on() {
+    // The sensor's overload (0x5530 decodes as an SDO download: ethercrab 0.7.1 would assert)
+    // and a drive's following error (it would fail the SDO), each queued as the device's first
+    // SDO request of bring-up arrives, ahead of the reply.
+    let sim = Sim {
+        at_first_request: vec![
+            (7, AppFault::Sensor(FtFault::OverRange)),
+            (2, AppFault::DriveFault { code: 0x8611 }),
+        ],
+        ..Sim::default()
+    };
+    let (transport, _end) = sim.transport();
+    let mut cfg = config(Task::paper_surface(5.0, 0.01, -0.02, 1.0).unwrap());
+    cfg.max_cycles = Some(100);
+    let report = Engine::start(cfg, transport).unwrap().join().unwrap().0;
+    let at_bring_up: Vec<(usize, u16, u64)> = report
+        .emergencies
+        .iter()
+        .filter(|e| e.emergency.code != 0)
+        .map(|e| (e.position, e.emergency.code, e.at_ns))
+        .collect();
+    assert_eq!(at_bring_up, [(2, 0x8611, 0), (7, 0x5530, 0)]);
+    assert_eq!(report.bus_final, BusFinal::Init);
 }

@@ -86,6 +86,9 @@ pub struct Scheduled {
 struct Faulty {
     inner: ArmDevice,
     pending: Vec<(u64, AppFault)>,
+    /// Injected as the first mailbox request arrives, before it is served: the emergency is
+    /// queued ahead of the reply, where a MainDevice reads it in place of the reply.
+    at_first_request: Option<AppFault>,
 }
 
 impl Application for Faulty {
@@ -93,6 +96,9 @@ impl Application for Faulty {
         self.inner.process_data_len()
     }
     fn mailbox_write(&mut self, message: &[u8], world: &mut World) {
+        if let Some(fault) = self.at_first_request.take() {
+            self.inner.inject(fault);
+        }
         self.inner.mailbox_write(message, world)
     }
     fn next_mailbox_reply(&self) -> Option<&[u8]> {
@@ -244,6 +250,8 @@ pub struct Sim {
     pub plan: Option<FaultPlan>,
     /// Application faults.
     pub faults: Vec<Scheduled>,
+    /// Application faults injected as a device's first mailbox request arrives (device, fault).
+    pub at_first_request: Vec<(usize, AppFault)>,
     /// Drop the sensor from the line (a wrong bus).
     pub without_sensor: bool,
     /// Put the sensor first (a wrong order).
@@ -265,6 +273,7 @@ impl Default for Sim {
             ft: FtParams::default(),
             plan: None,
             faults: Vec::new(),
+            at_first_request: Vec::new(),
             without_sensor: false,
             sensor_first: false,
             rendezvous: None,
@@ -313,7 +322,15 @@ impl Sim {
                     pending.sort_by_key(|p| p.0);
                     SubDevice::new(
                         arm_esc_config(d.sii(), position as u64),
-                        Box::new(Faulty { inner: d, pending }),
+                        Box::new(Faulty {
+                            inner: d,
+                            pending,
+                            at_first_request: self
+                                .at_first_request
+                                .iter()
+                                .find(|f| f.0 == position)
+                                .map(|f| f.1),
+                        }),
                     )
                 })
                 .collect();

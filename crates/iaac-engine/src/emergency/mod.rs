@@ -19,8 +19,13 @@
 //! cycle's own ([`LinkDriver::cycle`]); a lost one is simply read again at the next visit.
 //! Nothing here allocates (the events' list is reserved before the cycle), locks or logs.
 //!
+//! During bring-up ethercrab reads SM1 itself, in its SDO transfers; the emergencies it would
+//! take for a reply are set aside on the way ([`aside`]) and recorded at bus time 0.
+//!
 //! The reaction stays where it was: a drive in fault stops the arm through its statusword
 //! (crates/iaac-engine/src/safety.rs); an emergency is a record, never a stop.
+
+pub mod aside;
 
 use ethercrab::{Command, MainDevice};
 use iaac_proto::emergency::{COE_SERVICE, Emergency};
@@ -146,6 +151,22 @@ impl MailboxPoll {
                 }
             }
             None => {}
+        }
+    }
+
+    /// The emergencies set aside during bring-up ([`aside`]), recorded at bus time 0 (before
+    /// the first cycle) in the order they came; a station not in the poll is left out.
+    pub fn note_set_aside(&mut self, found: &[aside::SetAside]) {
+        for (station, emergency) in found {
+            if let Some(dev) = self.devices.iter().find(|d| d.address == *station) {
+                let event = EmergencyEvent {
+                    position: dev.position,
+                    device: dev.device,
+                    at_ns: 0,
+                    emergency: *emergency,
+                };
+                self.record(event);
+            }
         }
     }
 
