@@ -227,3 +227,54 @@ def test_iaac_run_runs_a_task_over_a_veth_pair(served, tmp_path: Path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
+
+
+def _hold_config(host: str, rate: float) -> _core.RunConfig:
+    """A 0.2 s hold of 0 N in free space at ``rate`` (a spring, no integral: nothing moves)."""
+    return _core.RunConfig.default().with_changes(
+        json.dumps(
+            {
+                "bus": {"interface": host},
+                "cycle": {"rate_hz": rate},
+                "controller": {"law": "classical", "k": 1000.0, "filter": {"kind": "none"}},
+                "safety": {"max_lost_frames": 20, "watchdog_timeout": 60.0},
+                "task": {"phases": [{"kind": "hold", "fd": 0.0, "duration": 0.2}]},
+            }
+        )
+    )
+
+
+def test_masters_at_other_rates_bring_the_arm_up_and_a_refusal_names_the_drive_and_its_code(
+    served,
+):
+    """A drive keeps what a MainDevice wrote into 0x1C32 (a real drive does too), but its own
+    settling of the cycle time at SAFE-OP binds no later MainDevice: the arm comes up DC at
+    250 Hz, then at 500 Hz. A cycle time a MainDevice did write (here pysoem, 4 ms, as a
+    configuration tool might leave it) makes the drive refuse another SYNC0 cycle with AL
+    status 0x0035, and the engine's error names the drive and the code rather than a time-out."""
+    import pysoem
+
+    host, proc = served
+    for rate in (250.0, 500.0):
+        engine = _core.Engine(_hold_config(host, rate))
+        engine.start()
+        report = engine.join()
+        assert report["stop"]["kind"] in ("completed", "duration"), (rate, report["stop"])
+    master = pysoem.Master()
+    master.open(host)
+    try:
+        assert master.config_init() == 8
+        master.slaves[0].sdo_write(0x1C32, 2, (4_000_000).to_bytes(4, "little"))
+    finally:
+        master.close()
+    engine = _core.Engine(_hold_config(host, 500.0))
+    engine.start()
+    with pytest.raises(_core.EngineError) as refused:
+        engine.join()
+    message = str(refused.value)
+    assert "SAFE-OP" in message and "drive of joint 1" in message, message
+    assert "AL status code 0x0035 (DC invalid sync cycle time)" in message, message
+    assert "drive of joint 2" not in message, message
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err

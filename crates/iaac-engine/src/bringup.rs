@@ -36,6 +36,7 @@ use crate::Error;
 use crate::bus::{CycleOutcome, LinkDriver, Stalled};
 pub use crate::dc::SyncMode;
 use crate::pdi::{DriveLayout, Mapping, PdoEntry, Scales, SensorLayout};
+use crate::refusal::Roster;
 
 /// Largest number of SubDevices the engine's group holds.
 pub const MAX_SUBDEVICES: usize = 16;
@@ -594,10 +595,19 @@ pub fn bring_up(
             budget,
         )
         .map_err(|why| stalled(why, "PRE-OP", config.step_timeout_ms))??;
-    let safe_op = |e: ethercrab::error::Error| Error::StateTimeout {
+    let roster = Roster::new(&group, md, |i| {
+        role_name(drive_index.iter().position(|&d| d == i))
+    });
+    // A state not reached: the devices that refused it, by their AL status codes, else
+    // ethercrab's error.
+    let safe_op = |driver: &mut LinkDriver<'_>, e: ethercrab::error::Error| Error::StateTimeout {
         state: "SAFE-OP",
         waited_ms: config.step_timeout_ms,
-        detail: e.to_string(),
+        detail: driver
+            .block_on(roster.refusals(md), budget)
+            .ok()
+            .flatten()
+            .unwrap_or_else(|| e.to_string()),
     };
     let at = Placement {
         drive_index,
@@ -609,7 +619,7 @@ pub fn bring_up(
             let group = driver
                 .block_on(group.into_safe_op(md), budget)
                 .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
-                .map_err(safe_op)?;
+                .map_err(|e| safe_op(driver, e))?;
             let (group, layout) = into_op(driver, md, config, group, &at, info)?;
             Ok((OpGroup::FreeRun(group), layout))
         }
@@ -637,7 +647,7 @@ pub fn bring_up(
             let group = driver
                 .block_on(group.into_pre_op_pdi(md), budget)
                 .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
-                .map_err(safe_op)?;
+                .map_err(|e| safe_op(driver, e))?;
             let shift_ns = dc_shift_ns(config.dc_shift, period_ns);
             let dc = DcConfiguration {
                 start_delay: Duration::from_nanos(
@@ -653,7 +663,7 @@ pub fn bring_up(
             let group = driver
                 .block_on(group.into_safe_op(md), budget)
                 .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))?
-                .map_err(safe_op)?;
+                .map_err(|e| safe_op(driver, e))?;
             driver
                 .block_on(check_dc_mode(&group, md, &drive_index), budget)
                 .map_err(|why| stalled(why, "SAFE-OP", config.step_timeout_ms))??;

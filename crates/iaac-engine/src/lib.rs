@@ -153,6 +153,7 @@ pub mod error;
 pub mod limiter;
 pub mod pdi;
 pub mod rawlink;
+mod refusal;
 pub mod ring;
 pub mod rt;
 pub mod safety;

@@ -166,6 +166,11 @@ pub struct Sync {
     limit: Slot,
     /// 0x1C32:01 (or 0x1C33:01 on an input-only device) was written by SDO.
     explicit: bool,
+    /// 0x1C32:02 and 0x1C33:02 (outputs, inputs) were written by SDO: the MainDevice's cycle
+    /// time, which SYNC0's must then equal. The device's own settling of those objects at
+    /// SAFE-OP does not count, so a later MainDevice may run at another cycle without writing
+    /// them.
+    cycle_written: [bool; 2],
     mode: u16,
     armed: bool,
     fresh: bool,
@@ -199,6 +204,7 @@ impl Sync {
             inputs: side(od, SM_INPUT_PARAMETER)?,
             limit: od.slot(ERROR_SETTINGS, error_settings::SYNC_ERROR_COUNTER_LIMIT)?,
             explicit: false,
+            cycle_written: [false; 2],
             mode: sync_type::FREE_RUN,
             armed: false,
             fresh: false,
@@ -222,6 +228,13 @@ impl Sync {
         };
         if index == main && subindex == sub::SYNC_TYPE {
             self.explicit = true;
+        }
+        if subindex == sub::CYCLE_TIME {
+            match index {
+                SM_OUTPUT_PARAMETER => self.cycle_written[0] = true,
+                SM_INPUT_PARAMETER => self.cycle_written[1] = true,
+                _ => {}
+            }
         }
     }
 
@@ -270,8 +283,13 @@ impl Sync {
             if cycle == 0 {
                 return Err(al_status::INVALID_DC_SYNC_CONFIG);
             }
-            for s in sides.iter().flatten() {
-                let written = od.value(s.cycle) as u32;
+            for (s, written_by_sdo) in sides.iter().zip(self.cycle_written) {
+                let Some(s) = s else { continue };
+                let written = if written_by_sdo {
+                    od.value(s.cycle) as u32
+                } else {
+                    0
+                };
                 if cycle < od.value(s.min_cycle) as u32 || (written != 0 && written != cycle) {
                     let n = od.value(s.too_small);
                     od.set_value(s.too_small, (n + 1).min(i64::from(u16::MAX)));

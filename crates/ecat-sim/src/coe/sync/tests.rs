@@ -82,6 +82,32 @@ fn left_alone_the_mode_follows_the_sync_unit() {
 }
 
 #[test]
+fn a_later_bring_up_may_run_another_cycle_unless_the_cycle_time_was_written() {
+    let mut od = od();
+    let mut s = Sync::new(&od).unwrap();
+    // The device settles 0x1C32:02 at the first cycle; a second MainDevice (or the same one
+    // at another rate) that writes nothing runs its own.
+    s.check(&mut od, &dc(250_000)).unwrap();
+    s.leave();
+    s.check(&mut od, &dc(125_000)).unwrap();
+    assert_eq!(value(&od, OUT, sub::CYCLE_TIME), 125_000);
+    // A cycle time the MainDevice wrote holds SYNC0 to it.
+    write(
+        &mut od,
+        &mut s,
+        OUT,
+        sub::CYCLE_TIME,
+        &1_000_000u32.to_le_bytes(),
+    );
+    s.leave();
+    assert_eq!(
+        s.check(&mut od, &dc(125_000)),
+        Err(al_status::DC_INVALID_SYNC_CYCLE_TIME)
+    );
+    s.check(&mut od, &dc(1_000_000)).unwrap();
+}
+
+#[test]
 fn bad_dc_setups_are_refused_with_the_standard_codes() {
     // DC asked for, SYNC0 off.
     let mut od = od();
