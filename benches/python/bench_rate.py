@@ -21,7 +21,9 @@ Benchmark, not a test. In one run, against one emulator, at each rate of the lad
 Each daemon run is a hold of 0 N in free space (the whole cycle runs: IAAC, inverse kinematics,
 CSP targets, telemetry; the law with a spring k = 1000 N/m and no integral, since in free space
 the integral of the tare's residual bias would walk the arm away over a minute). Every master
-runs at SCHED_FIFO ``--fifo``, pinned to ``--cpu``, memory locked.
+runs at SCHED_FIFO ``--fifo``, pinned to ``--cpu``, memory locked; and the daemon once more
+in-process at ``--default-scheduler-rates`` without any of that (``iaac run``'s defaults), to
+show what the real-time options buy.
 
 The verdicts, per rate: the **floor ratio** = the master's late fraction / the machine's (the
 machine's counted as at least one event in the run, so that a clean floor does not divide by
@@ -64,26 +66,24 @@ from soem_cycle import python_loop, soem_master
 # interpolation period (0x60C2) must be: the rung is 62 µs.
 LADDER = (1000, 4000, 8000, 10000, 16129, 20000)
 PYTHON_LADDER = (250, 500, 1000, 2000, 4000, 8000)
+DEFAULT_SCHEDULER_RATES = (1000, 8000)
 
 
 def ratio_target(rate: float) -> float:
     return 1.0 if rate <= 10_000 else 1.5
 
 
-def _daemon_config(interface: str, rate: float, duration: float, cpu: int, fifo: int) -> str:
-    """The default run with the benchmark's cycle, on ``interface``, as RunConfig changes."""
+def _daemon_config(interface: str, rate: float, duration: float, cpu: int | None, fifo: int) -> str:
+    """The default run with the benchmark's cycle, on ``interface``, as RunConfig changes; with
+    ``fifo`` 0 the cycle's real-time options are the defaults (normal scheduler, no pinning, no
+    memory lock), as ``iaac run`` starts without them."""
+    cycle: dict[str, object] = {"rate_hz": rate, "clock": "realtime", "duration": duration}
+    if fifo:
+        cycle |= {"fifo_priority": fifo, "cpus": [cpu], "lock_memory": True, "timer_slack_ns": 1}
     return json.dumps(
         {
             "bus": {"interface": interface},
-            "cycle": {
-                "rate_hz": rate,
-                "clock": "realtime",
-                "duration": duration,
-                "fifo_priority": fifo,
-                "cpus": [cpu],
-                "lock_memory": True,
-                "timer_slack_ns": 1,
-            },
+            "cycle": cycle,
             # A hold of 0 N in free space: every part of the cycle runs, nothing touches the
             # world, so one measurement leaves the arm as the next one finds it.
             "task": {"phases": [{"kind": "hold", "fd": 0.0, "duration": duration}]},
@@ -109,13 +109,13 @@ def _stop(report: dict) -> str:
     return f"{stop['kind']}: {stop['message']}"
 
 
-def daemon(what: str, bus: str, rate: float, duration: float, cpu: int, fifo: int) -> Result:
+def daemon(what: str, bus: str, rate: float, duration: float, cpu: int | None, fifo: int) -> Result:
     """One engine run; this thread feeds the watchdog and drains the telemetry every 20 ms as
     ``iaac run``'s supervisor does, off the cycle's CPU, where a deployment puts it."""
     config = _core.RunConfig.default().with_changes(_daemon_config(bus, rate, duration, cpu, fifo))
     engine = _core.Engine(config)
     affinity = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, (affinity - {cpu}) or affinity)
+    os.sched_setaffinity(0, (affinity - {cpu}) if cpu is not None else affinity)
     busy: list[np.ndarray] = []
     try:
         engine.start()
@@ -223,6 +223,13 @@ def main(argv: list[str] | None = None) -> int:
         help="the daemon's ladder, Hz, comma-separated (default: %(default)s)",
     )
     p.add_argument("--no-python", action="store_true", help="leave the Python cycle's ladder out")
+    p.add_argument(
+        "--default-scheduler-rates",
+        type=lambda t: tuple(int(r) for r in t.split(",") if r),
+        default=DEFAULT_SCHEDULER_RATES,
+        help="rates the daemon also runs in-process with the defaults: no FIFO, no pinning, "
+        "no memory lock (default: %(default)s; '' for none)",
+    )
     a = p.parse_args(argv)
     if os.geteuid() != 0:
         sys.exit("bench_rate: needs root (network namespaces, raw sockets, SCHED_FIFO)")
@@ -262,6 +269,12 @@ def main(argv: list[str] | None = None) -> int:
                 daemon("daemon, emulated in-process", "emulated", rate, a.duration, a.cpu, a.fifo),
             )
             measure(floor, daemon("daemon, veth", host, rate, a.duration, a.cpu, a.fifo))
+        # What a user gets without the real-time options (the floor is the FIFO one: what the
+        # machine could give).
+        for rate in a.default_scheduler_rates:
+            floor = floors.get(rate) or floor_at(rate)
+            what = "daemon, in-process, no FIFO"
+            measure(floor, daemon(what, "emulated", rate, a.duration, None, 0))
         # The Python cycle last: after pysoem a drive of the emulated arm is left in fault, and
         # the engine's safety monitor stops at the first cycle on a faulted drive.
         for rate in () if a.no_python else PYTHON_LADDER:
