@@ -14,7 +14,8 @@
 //! VirtualClock: lock-step, as fast as the machine goes, the link's time advancing one period per
 //! cycle) → commands out of the ring → exchange (the outputs computed last cycle go out: the
 //! one-sample delay of docs/design.md §2.4) → working-counter check → decode → [`Controller::step`] →
-//! encode → telemetry into the ring. The supervisor heartbeat feeds the safety monitor's watchdog.
+//! encode → telemetry into the ring. Each stage of that work is timed on `CLOCK_MONOTONIC` into
+//! the statistics ([`crate::stage`]); the whole work is the sample's `busy_ns`. The supervisor heartbeat feeds the safety monitor's watchdog.
 //! If the supervisor's handle is dropped, the engine shuts down as if told to.
 
 use std::future::Future;
@@ -43,6 +44,7 @@ use crate::ring::{
 };
 use crate::rt::RtOptions;
 use crate::safety::BusStatus;
+use crate::stage::{Stage, StageLaps};
 use crate::stats::{CycleStats, StatsSnapshot};
 use crate::task::Task;
 use crate::{Error, JOINTS};
@@ -437,6 +439,7 @@ fn session(
     // Ticks are relative to the clock's start; an external sample is stamped on
     // CLOCK_MONOTONIC (an external source runs on the real-time clock only, see validate).
     let mut stats = CycleStats::new(period_ns);
+    let mut laps = StageLaps::new();
     let mut inputs = CycleInputs::default();
     let mut start_ns = None;
     let mut shutdown_sent = false;
@@ -446,7 +449,7 @@ fn session(
     let mut dc_adjust = 0i64;
     loop {
         let tick = clock.wait();
-        let t0 = monotonic_ns();
+        laps.start(monotonic_ns());
         // The clock's start on CLOCK_MONOTONIC, as of this tick (the DC lock moves it).
         let clock_origin_ns = match &clock {
             Clock::Real(c) => c.start_monotonic_ns(),
@@ -500,7 +503,9 @@ fn session(
             driver.reply_by(clock_origin_ns + tick.deadline_ns + period_ns * 3 / 4);
         }
         let mut dc_time = None;
+        laps.mark();
         inputs.bus = exchange(driver, md, &group, &layout, &mut stats, &mut dc_time);
+        laps.lap(Stage::Exchange);
         let mut after_sync0 = false;
         let dc_offset = match (&mut dc_lock, dc_time) {
             (Some(lock), Some(t)) => {
@@ -521,15 +526,19 @@ fn session(
         };
         inputs.late_replies = driver.take_late_replies();
         stats.record_late_replies(inputs.late_replies.count, inputs.late_replies.max_after_ns);
+        laps.mark();
         if inputs.bus == BusStatus::Ok {
             decode(md, &group, &layout, &mut inputs);
         }
-        let result = ctl.step(now, tick.cycle, &inputs);
+        laps.lap(Stage::Decode);
+        let result = ctl.step_timed(now, tick.cycle, &inputs, &mut laps);
         encode(md, &group, &layout, &result.outputs);
+        laps.lap(Stage::Encode);
+        stats.record_stages(&laps);
         let mut sample = result.sample;
         sample.wake_ns = tick.wake_ns.saturating_sub(start);
         sample.missed = tick.missed.min(u64::from(u32::MAX)) as u32;
-        sample.busy_ns = monotonic_ns().saturating_sub(t0);
+        sample.busy_ns = laps.work_ns();
         sample.dc_offset_ns = dc_offset;
         if after_sync0 {
             sample.faults |= iaac_proto::FaultFlags::AFTER_SYNC0.bits();

@@ -27,6 +27,10 @@
 //!   thread;
 //! - [`stats`]: cycle statistics (period, jitter histogram, percentiles, overruns, lost frames,
 //!   working-counter errors) without allocation per cycle;
+//! - [`stage`]: the time of each stage of the cycle's work (exchange, decode, kinematics,
+//!   filter, safety, setpoint, law, encode) and of the whole work, per cycle into fixed-bin
+//!   statistics;
+//! - [`histogram`]: the fixed-bin histogram with percentiles both keep;
 //! - [`ring`]: the telemetry ring and the command ring between the cycle and the supervisor, and
 //!   the latest-value slot for a second force source;
 //! - [`limiter`]: the bound on the reference's speed and acceleration, whatever the law asks;
@@ -150,12 +154,14 @@ pub mod cycle;
 pub mod dc;
 pub mod engine;
 pub mod error;
+pub mod histogram;
 pub mod limiter;
 pub mod pdi;
 pub mod rawlink;
 pub mod ring;
 pub mod rt;
 pub mod safety;
+pub mod stage;
 pub mod stats;
 pub mod task;
 

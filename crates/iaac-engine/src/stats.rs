@@ -8,102 +8,18 @@
 //! late reply, not a lost frame: [`StatsSnapshot::lost_frames`] counts the frames whose reply
 //! never came (so far), [`StatsSnapshot::late_replies`] the others.
 //!
-//! Recording a cycle is O(1) (a handful of integer updates). Percentiles walk the histogram, so
-//! [`CycleStats::snapshot`] is O(bins) ≈ 1000 additions: take it at the publishing rate (say
-//! every 100 ms), not necessarily every cycle.
+//! The time each stage of the cycle's work took is kept beside them ([`crate::stage`]).
+//!
+//! Recording a cycle is O(1) (a handful of integer updates). Percentiles walk the histograms
+//! (at most ≈ 1000 additions each, [`crate::histogram`]): take [`CycleStats::snapshot`] at the
+//! publishing rate (say every 10 ms), not necessarily every cycle.
 
 use crate::clock::Tick;
+use crate::histogram::Histogram;
+use crate::stage::{StageLaps, StageSnapshot, StageStats};
 
 /// Width of one jitter bin, ns (1 µs).
 pub const JITTER_BIN_NS: u64 = 1_000;
-/// Number of regular jitter bins; they cover 0 to 1 ms, and one overflow bin holds the rest.
-pub const JITTER_BINS: usize = 1_000;
-
-/// Histogram of `|wake − deadline|` in 1 µs bins from 0 to 1 ms, plus an overflow bin, with the
-/// exact maximum beside it.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct JitterHistogram {
-    /// `bins[i]` counts samples in `[i µs, (i+1) µs)`; `bins[JITTER_BINS]` counts ≥ 1 ms.
-    bins: [u64; JITTER_BINS + 1],
-    count: u64,
-    max_ns: u64,
-}
-
-impl Default for JitterHistogram {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl JitterHistogram {
-    /// An empty histogram.
-    pub const fn new() -> Self {
-        Self {
-            bins: [0; JITTER_BINS + 1],
-            count: 0,
-            max_ns: 0,
-        }
-    }
-
-    /// Adds one sample, ns.
-    #[inline]
-    pub fn record(&mut self, jitter_ns: u64) {
-        let bin = ((jitter_ns / JITTER_BIN_NS) as usize).min(JITTER_BINS);
-        self.bins[bin] += 1;
-        self.count += 1;
-        self.max_ns = self.max_ns.max(jitter_ns);
-    }
-
-    /// Number of samples.
-    pub const fn count(&self) -> u64 {
-        self.count
-    }
-
-    /// The largest sample, ns (0 when empty).
-    pub const fn max_ns(&self) -> u64 {
-        self.max_ns
-    }
-
-    /// Samples at 1 ms or more.
-    pub const fn overflow(&self) -> u64 {
-        self.bins[JITTER_BINS]
-    }
-
-    /// The counts per bin; index `JITTER_BINS` is the overflow bin.
-    pub const fn bins(&self) -> &[u64; JITTER_BINS + 1] {
-        &self.bins
-    }
-
-    /// The `q`-quantile (`q` in 0..=1, clamped) by nearest rank, ns, or `None` when empty or
-    /// `q` is NaN.
-    ///
-    /// The histogram knows a sample only to its bin, so this returns the bin's upper edge,
-    /// capped at the exact maximum: an upper bound at most 1 µs above the true quantile below
-    /// 1 ms, the maximum itself in the overflow bin. It is monotone in `q` and
-    /// `quantile_ns(1.0) == max_ns()`.
-    pub fn quantile_ns(&self, q: f64) -> Option<u64> {
-        if self.count == 0 || q.is_nan() {
-            return None;
-        }
-        let q = q.clamp(0.0, 1.0);
-        // Nearest rank: the smallest sample with at least ceil(q·n) samples at or below it.
-        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
-        let mut seen = 0u64;
-        for (i, &n) in self.bins.iter().enumerate() {
-            seen += n;
-            if seen >= rank {
-                let edge = if i == JITTER_BINS {
-                    u64::MAX
-                } else {
-                    (i as u64 + 1) * JITTER_BIN_NS
-                };
-                return Some(edge.min(self.max_ns));
-            }
-        }
-        Some(self.max_ns)
-    }
-}
-
 /// Statistics of a run of cycles.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct CycleStats {
@@ -114,7 +30,7 @@ pub struct CycleStats {
     period_max_ns: u64,
     period_sum_ns: u64,
     periods: u64,
-    jitter: JitterHistogram,
+    jitter: Histogram,
     missed_deadlines: u64,
     overrun_events: u64,
     stall_max_ns: u64,
@@ -124,6 +40,7 @@ pub struct CycleStats {
     wkc_errors: u64,
     dc_offset_max_ns: u64,
     frames_after_sync0: u64,
+    stages: StageStats,
 }
 
 /// A point-in-time summary of [`CycleStats`], small and `Copy`, for the supervisor.
@@ -140,7 +57,7 @@ pub struct StatsSnapshot {
     pub period_mean_ns: f64,
     /// Longest wake-to-wake interval, ns (0 before two cycles).
     pub period_max_ns: u64,
-    /// Median wake-up jitter, ns (bin upper edge; see [`JitterHistogram::quantile_ns`]).
+    /// Median wake-up jitter, ns (bin upper edge; see [`Histogram::quantile_ns`]).
     pub jitter_p50_ns: u64,
     /// 99th percentile of the jitter, ns.
     pub jitter_p99_ns: u64,
@@ -173,11 +90,13 @@ pub struct StatsSnapshot {
     /// drives ran that edge on the previous data) — apart from late wake-ups, which skip a
     /// deadline and are counted in `missed_deadlines`.
     pub frames_after_sync0: u64,
+    /// Each stage of the cycle's work, and the whole work: count, min, mean, percentiles, max.
+    pub stages: StageSnapshot,
 }
 
 impl CycleStats {
     /// Empty statistics for a clock of `nominal_period_ns`.
-    pub const fn new(nominal_period_ns: u64) -> Self {
+    pub fn new(nominal_period_ns: u64) -> Self {
         Self {
             nominal_period_ns,
             cycles: 0,
@@ -186,7 +105,7 @@ impl CycleStats {
             period_max_ns: 0,
             period_sum_ns: 0,
             periods: 0,
-            jitter: JitterHistogram::new(),
+            jitter: Histogram::new(JITTER_BIN_NS),
             missed_deadlines: 0,
             overrun_events: 0,
             stall_max_ns: 0,
@@ -196,6 +115,7 @@ impl CycleStats {
             wkc_errors: 0,
             dc_offset_max_ns: 0,
             frames_after_sync0: 0,
+            stages: StageStats::new(nominal_period_ns),
         }
     }
 
@@ -242,6 +162,12 @@ impl CycleStats {
         self.frames_after_sync0 = frames_after_sync0;
     }
 
+    /// Records the time of each stage of this cycle's work, and the work's ([`crate::stage`]).
+    #[inline]
+    pub fn record_stages(&mut self, laps: &StageLaps) {
+        self.stages.record(laps);
+    }
+
     /// Counts a frame whose working counter was not the expected one.
     #[inline]
     pub fn record_wkc_error(&mut self) {
@@ -253,8 +179,13 @@ impl CycleStats {
         self.cycles
     }
 
+    /// The stages' statistics.
+    pub const fn stages(&self) -> &StageStats {
+        &self.stages
+    }
+
     /// The jitter histogram.
-    pub const fn jitter(&self) -> &JitterHistogram {
+    pub const fn jitter(&self) -> &Histogram {
         &self.jitter
     }
 
@@ -274,16 +205,19 @@ impl CycleStats {
                 self.period_max_ns,
             )
         };
-        let q = |p| self.jitter.quantile_ns(p).unwrap_or(0);
+        let [p50, p99, p999] = self
+            .jitter
+            .quantiles_ns([0.5, 0.99, 0.999])
+            .map(Option::unwrap_or_default);
         StatsSnapshot {
             nominal_period_ns: self.nominal_period_ns,
             cycles: self.cycles,
             period_min_ns: min,
             period_mean_ns: mean,
             period_max_ns: max,
-            jitter_p50_ns: q(0.5),
-            jitter_p99_ns: q(0.99),
-            jitter_p999_ns: q(0.999),
+            jitter_p50_ns: p50,
+            jitter_p99_ns: p99,
+            jitter_p999_ns: p999,
             jitter_max_ns: self.jitter.max_ns(),
             jitter_overflow: self.jitter.overflow(),
             missed_deadlines: self.missed_deadlines,
@@ -295,6 +229,7 @@ impl CycleStats {
             wkc_errors: self.wkc_errors,
             dc_offset_max_ns: self.dc_offset_max_ns,
             frames_after_sync0: self.frames_after_sync0,
+            stages: self.stages.snapshot(),
         }
     }
 }
@@ -303,7 +238,6 @@ impl CycleStats {
 mod tests {
     use super::*;
     use crate::clock::{CycleClock, Period, VirtualClock};
-    use proptest::prelude::*;
 
     fn tick(cycle: u64, period: u64, jitter: u64, missed: u64) -> Tick {
         Tick {
@@ -321,10 +255,12 @@ mod tests {
             s,
             StatsSnapshot {
                 nominal_period_ns: 1_000_000,
+                stages: StageStats::new(1_000_000).snapshot(),
                 ..Default::default()
             }
         );
-        assert_eq!(JitterHistogram::new().quantile_ns(0.5), None);
+        assert_eq!(s.stages.bin_ns, 1_000);
+        assert_eq!(Histogram::new(JITTER_BIN_NS).quantile_ns(0.5), None);
     }
 
     #[test]
@@ -377,51 +313,5 @@ mod tests {
             ),
             (0, 0, 0)
         );
-    }
-
-    #[test]
-    fn percentiles_of_a_known_distribution() {
-        let mut h = JitterHistogram::new();
-        // 1000 samples: 0.5 µs, 1.5 µs, ..., 999.5 µs — one per bin.
-        for i in 0..1000u64 {
-            h.record(i * 1000 + 500);
-        }
-        assert_eq!(h.quantile_ns(0.5), Some(500_000)); // 500th sample, bin 499 → edge 500 µs
-        assert_eq!(h.quantile_ns(0.99), Some(990_000));
-        assert_eq!(h.quantile_ns(0.999), Some(999_000));
-        assert_eq!(h.quantile_ns(1.0), Some(999_500)); // capped at the exact maximum
-        assert_eq!(h.quantile_ns(0.0), Some(1_000)); // smallest sample's bin
-    }
-
-    proptest! {
-        #[test]
-        fn percentiles_are_monotone_bounded_and_tight(
-            samples in prop::collection::vec(0u64..2_000_000, 1..400),
-            qs in prop::collection::vec(0.0f64..=1.0, 2..10),
-        ) {
-            let mut h = JitterHistogram::new();
-            for &x in &samples { h.record(x); }
-            let mut sorted = samples.clone();
-            sorted.sort_unstable();
-            let mut qs = qs;
-            qs.sort_by(f64::total_cmp);
-            let mut last = 0;
-            for &q in &qs {
-                let p = h.quantile_ns(q).unwrap();
-                prop_assert!(p >= last, "not monotone at q = {}", q);
-                last = p;
-                prop_assert!(p <= h.max_ns());
-                // Exact nearest-rank quantile.
-                let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
-                let exact = sorted[rank - 1];
-                prop_assert!(p >= exact, "p {} below the exact {}", p, exact);
-                if exact < 1_000_000 {
-                    prop_assert!(p - exact <= JITTER_BIN_NS, "p {} too far above {}", p, exact);
-                }
-            }
-            prop_assert_eq!(h.quantile_ns(1.0), Some(*sorted.last().unwrap()));
-            prop_assert_eq!(h.count(), samples.len() as u64);
-            prop_assert_eq!(h.bins().iter().sum::<u64>(), samples.len() as u64);
-        }
     }
 }

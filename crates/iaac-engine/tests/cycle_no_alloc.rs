@@ -1,7 +1,7 @@
 //! The control cycle makes no heap allocation, on the EtherCAT sensor and on an external force
 //! source: ethercrab's `tx_rx` through the lock-step link
 //! driver, the working-counter check, decode, the controller (safety, kinematics, filter, IAAC,
-//! inverse kinematics, task), encode and the telemetry push — from enabling through tare,
+//! inverse kinematics, task), encode, each stage's timing and the telemetry push — from enabling through tare,
 //! approach, contact and the force-controlled hold.
 //!
 //! A counting global allocator tallies allocations of the calling thread; the emulator behind
@@ -18,6 +18,7 @@ use iaac_core::filter::Window;
 use iaac_core::profile::{InlineProfile, Profile};
 use iaac_engine::bringup::{BusConfig, SyncMode, bring_up};
 use iaac_engine::bus::{FrameLink, LinkDriver, Transport, timed_by_the_link};
+use iaac_engine::clock::monotonic_ns;
 use iaac_engine::cycle::{
     Controller, CycleInputs, ExternalInput, FilterConfig, ForceSource, GuardAction, GuardConfig,
     Mode,
@@ -26,6 +27,7 @@ use iaac_engine::dc::DcLock;
 use iaac_engine::engine::{decode, encode, exchange};
 use iaac_engine::ring::{AxisGains, Command, ForceSample, latest_slot, telemetry_ring};
 use iaac_engine::safety::BusStatus;
+use iaac_engine::stage::{Stage, StageLaps};
 use iaac_engine::stats::CycleStats;
 use iaac_engine::task::Task;
 
@@ -155,6 +157,7 @@ fn counted_cycles(source: ForceSource, guard: bool) {
     let (group, layout) = bring_up(&mut driver, &md, &BusConfig::default(), 1_000_000).unwrap();
     let mut ctl = Controller::new(cfg.cycle.clone(), layout.scales, cfg.task.clone()).unwrap();
     let mut stats = CycleStats::new(1_000_000);
+    let mut laps = StageLaps::new();
     let (mut telemetry, mut drain) = telemetry_ring(1 << 14).unwrap();
     let mut inputs = CycleInputs::default();
     let mut cycle = 0u64;
@@ -163,14 +166,18 @@ fn counted_cycles(source: ForceSource, guard: bool) {
     let mut lock = layout.dc.map(|d| DcLock::new(1_000_000, d.shift_ns));
     let mut adjust = 0i64;
     let mut one = |ctl: &mut Controller| {
+        laps.start(monotonic_ns());
         driver.advance(1_000_000u64.saturating_add_signed(adjust));
         let mut dc_time = None;
         inputs.bus = exchange(&mut driver, &md, &group, &layout, &mut stats, &mut dc_time);
+        laps.lap(Stage::Exchange);
         assert_eq!(inputs.bus, BusStatus::Ok);
         if let (Some(l), Some(t)) = (&mut lock, dc_time) {
             adjust = l.update(t, 0, 0);
         }
+        laps.mark();
         decode(&md, &group, &layout, &mut inputs);
+        laps.lap(Stage::Decode);
         // CLOCK_MONOTONIC of this cycle's wake, on a test clock starting at 1 s.
         let wake_ns = 1_000_000_000 + cycle * 1_000_000;
         publish.publish(
@@ -188,8 +195,14 @@ fn counted_cycles(source: ForceSource, guard: bool) {
             wake_ns,
             sample: s.value,
         };
-        let r = ctl.step(cycle * 1_000_000, cycle, &inputs);
+        let r = ctl.step_timed(cycle * 1_000_000, cycle, &inputs, &mut laps);
         encode(&md, &group, &layout, &r.outputs);
+        laps.lap(Stage::Encode);
+        stats.record_stages(&laps);
+        if cycle.is_multiple_of(10) {
+            // The engine publishes its statistics every few cycles.
+            std::hint::black_box(stats.snapshot());
+        }
         telemetry.push(&r.sample);
         cycle += 1;
     };

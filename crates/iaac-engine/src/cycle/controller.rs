@@ -21,6 +21,7 @@ use crate::cia402::Progress;
 use crate::limiter::ReferenceLimiter;
 use crate::pdi::Scales;
 use crate::safety::{BusStatus, Reason, SafetyInputs, SafetyMonitor, Verdict};
+use crate::stage::{Stage, StageLaps};
 use crate::task::{Phase, Task, TaskRunner};
 
 /// The per-cycle controller. Build it after bring-up (it needs the scales read by SDO).
@@ -222,6 +223,19 @@ impl Controller {
 
     /// One cycle at bus time `now_ns`, from `inputs` to the outputs and a telemetry sample.
     pub fn step(&mut self, now_ns: u64, cycle: u64, inputs: &CycleInputs) -> StepResult {
+        self.step_timed(now_ns, cycle, inputs, &mut StageLaps::new())
+    }
+
+    /// [`Controller::step`], with each stage's time added to `laps` ([`crate::stage`]): from a
+    /// boundary marked here to the last stage's end.
+    pub fn step_timed(
+        &mut self,
+        now_ns: u64,
+        cycle: u64,
+        inputs: &CycleInputs,
+        laps: &mut StageLaps,
+    ) -> StepResult {
+        laps.mark();
         self.now_ns = now_ns;
         let fresh = inputs.bus == BusStatus::Ok;
         if fresh {
@@ -230,6 +244,7 @@ impl Controller {
             }
         }
         let reading = self.force.read(fresh, inputs, &self.scales);
+        laps.lap(Stage::Decode);
         // Forward kinematics of the measured joints: the flange rotation for the wrench.
         let flange = self
             .config
@@ -237,18 +252,27 @@ impl Controller {
             .flange(&self.q)
             .rotation
             .to_rotation_matrix();
+        laps.lap(Stage::Kinematics);
         let wrench_ok = self.force.calibrate(&reading, &flange);
+        laps.lap(Stage::Filter);
         let statuswords = core::array::from_fn(|j| inputs.drives[j].statusword);
         self.check_safety(inputs, statuswords, &reading);
+        laps.lap(Stage::Safety);
         let drives = self.drives.step(&statuswords);
         let before = self.mode();
         self.advance_mode(&drives, &reading, &flange);
         let mut warnings = self.clamp_fd();
+        laps.lap(Stage::Setpoint);
         self.step_guard();
+        laps.lap(Stage::Safety);
         self.step_gain_ramps();
+        laps.lap(Stage::Setpoint);
         let law_ran = self.step_law(wrench_ok);
-        warnings.insert(self.update_reference(before, law_ran));
-        self.outputs(cycle, inputs, drives.controlword, warnings, &reading)
+        laps.lap(Stage::Law);
+        warnings.insert(self.update_reference(before, law_ran, laps));
+        let result = self.outputs(cycle, inputs, drives.controlword, warnings, &reading);
+        laps.lap(Stage::Encode);
+        result
     }
 
     /// The safety monitor's verdict on this cycle; a stop when it says so.
