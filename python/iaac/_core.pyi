@@ -15,6 +15,7 @@ __all__ = [
     "CAN_MAX_LOAD",
     "CLEAN_STOP_KINDS",
     "COMMAND_NAMES",
+    "CYCLE_STAGES",
     "DEFAULT_TOML",
     "FAULT_BITS",
     "REQUESTED_STOP_KINDS",
@@ -549,6 +550,9 @@ TELEMETRY_DTYPE: np.dtype[np.void]
 FAULT_BITS: dict[int, str]
 #: The bits of ``FAULT_BITS`` that are warnings (the cycle held or clamped a value and went on).
 WARNING_BITS: frozenset[int]
+#: The stages of the engine's cycle, in the order a cycle runs them (crates/iaac-engine
+#: ``stage::Stage``): the keys of the statistics' ``stages``.
+CYCLE_STAGES: tuple[str, ...]
 #: Every kind of stop a run can end with, in order (crates/iaac-proto ``STOP_KINDS``).
 STOP_KINDS: tuple[str, ...]
 #: The kinds of ``STOP_KINDS`` that are not faults: completed and the stops on request.
@@ -680,12 +684,15 @@ class Engine:
         paused, phase (as the telemetry's), phase_elapsed_s (the task's time in it),
         phase_duration_s (None for an approach or outside the task), ramp_remaining_s (until
         the live commands' transitions end); mode ``finished`` once the cycle ended."""
-    def stats(self) -> dict[str, float | int]:
+    def stats(self) -> dict[str, Any]:
         """The newest cycle statistics: nominal_period_ns, cycles, period_min/mean/max_ns,
         jitter_p50/p99/p999/max_ns, jitter_overflow, missed_deadlines, overrun_events,
         stall_max_ns (the longest the cycle thread stood still beyond one period), lost_frames
         (no reply ever came), late_replies (a reply came after its cycle's deadline),
-        late_max_ns, wkc_errors."""
+        late_max_ns, wkc_errors, dc_offset_max_ns, frames_after_sync0; the cycle's timing:
+        ``stages`` (each of :data:`CYCLE_STAGES` → {count, min_ns, mean_ns, p50_ns, p99_ns,
+        p999_ns, max_ns}), ``work`` (the same of the whole work, wake-up to encoded outputs)
+        and ``stage_bin_ns`` (the percentiles' resolution)."""
     @property
     def finished(self) -> bool:
         """Whether the cycle thread has ended."""

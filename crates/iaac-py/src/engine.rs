@@ -17,6 +17,7 @@ use iaac_engine::ring::{
     ForceSample, LatestReader, LatestWriter, TelemetryConsumer, TelemetrySample, latest_slot,
 };
 use iaac_engine::safety::Reaction;
+use iaac_engine::stage::{Stage, TimingSnapshot};
 use iaac_engine::stats::StatsSnapshot;
 use iaac_proto::{FAULT_BITS, STOP_KINDS, StopKind};
 use pyo3::prelude::*;
@@ -124,6 +125,26 @@ fn stats_dict<'py>(py: Python<'py>, s: &StatsSnapshot) -> PyResult<Bound<'py, Py
     d.set_item("wkc_errors", s.wkc_errors)?;
     d.set_item("dc_offset_max_ns", s.dc_offset_max_ns)?;
     d.set_item("frames_after_sync0", s.frames_after_sync0)?;
+    d.set_item("stage_bin_ns", s.stages.bin_ns)?;
+    let stages = PyDict::new(py);
+    for stage in Stage::ALL {
+        stages.set_item(stage.name(), timing_dict(py, s.stages.stage(stage))?)?;
+    }
+    d.set_item("stages", stages)?;
+    d.set_item("work", timing_dict(py, &s.stages.work)?)?;
+    Ok(d)
+}
+
+/// One stage's (or the whole work's) times, ns.
+fn timing_dict<'py>(py: Python<'py>, t: &TimingSnapshot) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("count", t.count)?;
+    d.set_item("min_ns", t.min_ns)?;
+    d.set_item("mean_ns", t.mean_ns)?;
+    d.set_item("p50_ns", t.p50_ns)?;
+    d.set_item("p99_ns", t.p99_ns)?;
+    d.set_item("p999_ns", t.p999_ns)?;
+    d.set_item("max_ns", t.max_ns)?;
     Ok(d)
 }
 
@@ -549,6 +570,10 @@ impl PyEngine {
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEngine>()?;
     m.add("TELEMETRY_DTYPE", telemetry_dtype(m.py())?)?;
+    m.add(
+        "CYCLE_STAGES",
+        PyTuple::new(m.py(), Stage::ALL.map(Stage::name))?,
+    )?;
     add_vocabulary(m)
 }
 

@@ -778,6 +778,13 @@ def _stop_schema() -> dict[str, Any]:
             },
             "duration_s": {"type": ["number", "null"], "description": "Bus time, s."},
             "telemetry": {"type": "object", "description": "Samples written, unrecorded, live."},
+            "stages": {
+                "type": "object",
+                "description": "The cycle's stage timing (iaac.run.stages): period_us, "
+                "resolution_us, rows per stage then the work (stage, count, p50_us, p99_us, "
+                "p999_us, max_us, mean_us, p999_of_period); absent when the engine's report "
+                "was not at hand.",
+            },
         },
     }
     return {

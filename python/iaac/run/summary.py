@@ -24,7 +24,9 @@ Definitions (per sample, on the force axes, filtered force ``f`` against ``fd``)
   deadline (``wake_ns − time_ns``, the cycle's lateness), its percentiles;
 - force sensor (a run on the CAN source, :mod:`iaac.can`): the reader's frames and bad frames by
   kind, and the age of the sample each cycle used (``force_age_ns``: frame timestamp to the
-  cycle), its percentiles.
+  cycle), its percentiles;
+- stages (from the engine's statistics, when its report is at hand): each stage of the cycle's
+  work, and the whole work, in µs and as a share of the period (:mod:`iaac.run.stages`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 from rich.markup import escape
+
+from iaac.run.stages import render_stages, stage_table
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -161,6 +165,8 @@ class Summary:
     #: ``events`` (the engine's report: time_s, axis, action, ke, b, ki, oscillation_rms) when
     #: the run's report is at hand; the last ``ke_estimate`` per force axis (N/m, None if none).
     guard: dict[str, Any] = field(default_factory=dict)
+    #: The cycle's stage timing (:func:`iaac.run.stages.stage_table`), empty when unknown.
+    stages: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
@@ -189,6 +195,8 @@ class Summary:
         }
         if self.force_sensor is not None:
             out["force_sensor"] = num(self.force_sensor)
+        if self.stages:
+            out["stages"] = self.stages
         return out
 
 
@@ -288,10 +296,12 @@ class SummaryAccumulator:
         force_sensor: dict[str, Any] | None = None,
         telemetry: dict[str, Any] | None = None,
         guard_events: Sequence[dict[str, Any]] | None = None,
+        engine_stats: dict[str, Any] | None = None,
     ) -> Summary:
         """The summary of everything added so far (``force_sensor``: the CAN source's report,
         ``telemetry``: what the file holds, each carried as it is; ``guard_events``: the
-        engine report's list of the guard's changes)."""
+        engine report's list of the guard's changes; ``engine_stats``: its statistics, whose
+        stage timing the summary shows)."""
         cycle, t, wake = self._col("cycle"), self._col("time_ns"), self._col("wake_ns")
         missed, faults = self._col("missed"), self._col("faults")
         phase, error = self._col("phase"), self._col("error")
@@ -378,6 +388,7 @@ class SummaryAccumulator:
             dict(telemetry or {}),
             () if warning is None else (warning,),
             guard,
+            stage_table(engine_stats),
         )
 
 
@@ -501,6 +512,7 @@ def render(summary: Summary, console: Console | None = None) -> None:
             f"{lim.get('reference_limited_cycles', 0)} / {lim.get('fd_clamped_cycles', 0)}",
         )
     console.print(ct)
+    render_stages(summary.stages, console)
     for e in summary.guard.get("events", []):
         console.print(
             f"guard: {e['time_s']:.3f} s axis {_AXES[int(e['axis'])]} {e['action']} "

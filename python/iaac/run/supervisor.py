@@ -698,6 +698,7 @@ class Supervisor:
         self._record(lambda w: w.flush())  # the samples on the OS before they are counted
         report = getattr(self.engine, "report", None)
         guard_events = report.get("guard_events") if isinstance(report, dict) else None
+        engine_stats = report.get("stats") if isinstance(report, dict) else None
         summary = self._acc.result(
             stop,
             files,
@@ -705,6 +706,7 @@ class Supervisor:
             force_sensor,
             telemetry=self._recording_summary(),
             guard_events=guard_events,
+            engine_stats=engine_stats,
         )
         self.summary = summary
         self._close_telemetry(stop, summary, status)
