@@ -505,7 +505,6 @@ fn session(
         let mut dc_time = None;
         laps.mark();
         inputs.bus = exchange(driver, md, &group, &layout, &mut stats, &mut dc_time);
-        laps.lap(Stage::Exchange);
         let mut after_sync0 = false;
         let dc_offset = match (&mut dc_lock, dc_time) {
             (Some(lock), Some(t)) => {
@@ -526,7 +525,7 @@ fn session(
         };
         inputs.late_replies = driver.take_late_replies();
         stats.record_late_replies(inputs.late_replies.count, inputs.late_replies.max_after_ns);
-        laps.mark();
+        laps.lap(Stage::Exchange);
         if inputs.bus == BusStatus::Ok {
             decode(md, &group, &layout, &mut inputs);
         }

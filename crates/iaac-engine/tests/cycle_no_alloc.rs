@@ -170,12 +170,11 @@ fn counted_cycles(source: ForceSource, guard: bool) {
         driver.advance(1_000_000u64.saturating_add_signed(adjust));
         let mut dc_time = None;
         inputs.bus = exchange(&mut driver, &md, &group, &layout, &mut stats, &mut dc_time);
-        laps.lap(Stage::Exchange);
         assert_eq!(inputs.bus, BusStatus::Ok);
         if let (Some(l), Some(t)) = (&mut lock, dc_time) {
             adjust = l.update(t, 0, 0);
         }
-        laps.mark();
+        laps.lap(Stage::Exchange);
         decode(&md, &group, &layout, &mut inputs);
         laps.lap(Stage::Decode);
         // CLOCK_MONOTONIC of this cycle's wake, on a test clock starting at 1 s.

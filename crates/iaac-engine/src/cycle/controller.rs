@@ -226,8 +226,10 @@ impl Controller {
         self.step_timed(now_ns, cycle, inputs, &mut StageLaps::new())
     }
 
-    /// [`Controller::step`], with each stage's time added to `laps` ([`crate::stage`]): from a
-    /// boundary marked here to the last stage's end.
+    /// [`Controller::step`], with each stage's time added to `laps` ([`crate::stage`]): from the
+    /// caller's last boundary (the decode of the process data) on. The encode stage is left
+    /// open: the caller's [`StageLaps::lap`] after encoding the outputs into the process data
+    /// closes it.
     pub fn step_timed(
         &mut self,
         now_ns: u64,
@@ -235,7 +237,6 @@ impl Controller {
         inputs: &CycleInputs,
         laps: &mut StageLaps,
     ) -> StepResult {
-        laps.mark();
         self.now_ns = now_ns;
         let fresh = inputs.bus == BusStatus::Ok;
         if fresh {
@@ -266,13 +267,11 @@ impl Controller {
         self.step_guard();
         laps.lap(Stage::Safety);
         self.step_gain_ramps();
-        laps.lap(Stage::Setpoint);
         let law_ran = self.step_law(wrench_ok);
         laps.lap(Stage::Law);
-        warnings.insert(self.update_reference(before, law_ran, laps));
-        let result = self.outputs(cycle, inputs, drives.controlword, warnings, &reading);
-        laps.lap(Stage::Encode);
-        result
+        warnings.insert(self.update_reference(before, law_ran));
+        laps.lap(Stage::Kinematics);
+        self.outputs(cycle, inputs, drives.controlword, warnings, &reading)
     }
 
     /// The safety monitor's verdict on this cycle; a stop when it says so.

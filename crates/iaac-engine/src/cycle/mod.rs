@@ -39,7 +39,9 @@
 //! stop overrides a milder one in progress. Every stop ends with the drives disabled (or their
 //! disable timed out, which the record says) and its [`StopRecord`] kept.
 //!
-//! Nothing in [`Controller::step`] allocates, locks, logs or panics.
+//! Nothing in [`Controller::step`] allocates, locks, logs or panics. [`Controller::step_timed`]
+//! is the same step with each of its stages timed ([`crate::stage`]: decode, kinematics, filter,
+//! safety, setpoint, law, encode), as the engine runs it.
 //!
 //! # Layout
 //! - `config`: [`CycleConfig`] and its checks;

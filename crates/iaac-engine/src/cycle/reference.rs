@@ -12,7 +12,6 @@ use super::mode::Mode;
 use super::stop::StopReason;
 use crate::JOINTS;
 use crate::safety::{FaultFlags, Reaction};
-use crate::stage::{Stage, StageLaps};
 
 impl Controller {
     /// The law's step, while force control is on and the reading is trusted (`wrench_ok`):
@@ -31,17 +30,14 @@ impl Controller {
     /// (`before`: the mode at the start of the cycle — a mode left in this cycle for disabling
     /// still gets this cycle's reference, the last retract step); otherwise (quick stop,
     /// disabling, finished) the last command is held. `law_ran`: ex before the law's step, if it
-    /// ran. The warning bit when the reference was limited. The bound's time goes to the
-    /// setpoint's stage in `laps`, the inverse kinematics' to the kinematics'.
+    /// ran. The warning bit when the reference was limited.
     pub(super) fn update_reference(
         &mut self,
         before: Mode,
         law_ran: Option<Vector6>,
-        laps: &mut StageLaps,
     ) -> FaultFlags {
         let now = self.mode();
         if !(now.tracking() || (before.tracking() && now == Mode::Disabling)) {
-            laps.lap(Stage::Setpoint);
             return FaultFlags::NONE;
         }
         let (xr, clipped) = self.limiter.step(&(self.xd + self.ex));
@@ -54,9 +50,7 @@ impl Controller {
             }
         }
         self.xr = xr;
-        laps.lap(Stage::Setpoint);
         self.track();
-        laps.lap(Stage::Kinematics);
         warnings
     }
 

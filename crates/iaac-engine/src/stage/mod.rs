@@ -7,8 +7,8 @@
 //! fixed-bin histogram ([`StageStats`], the jitter's [`crate::histogram::Histogram`]). Every
 //! stage is recorded once per cycle, 0 when it did not run (the law in the approach, the decode
 //! after a lost frame), so each stage's count is the cycles' count and the stages of a cycle
-//! sum to no more than its work: what lies between them (the engine's bookkeeping — the
-//! clock's statistics, the commands, the DC lock) belongs to no stage.
+//! sum to no more than its work: what lies before the exchange (the engine's bookkeeping — the
+//! clock's statistics, the commands) belongs to no stage.
 //!
 //! Nothing here allocates, locks or logs: a cycle's laps are an array on the stack, its record
 //! an integer division and four updates per stage.
@@ -28,23 +28,25 @@ pub use stats::{StageSnapshot, StageStats, TimingSnapshot};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stage {
     /// The bus exchange: the frame out and its reply back (ethercrab's `tx_rx`), with the
-    /// working-counter check.
+    /// working-counter check, the DC lock's update and the late replies' count.
     Exchange,
     /// Reading the inputs: the process data decoded (ETG.1000.6 §5.4, the PDO mapping's
     /// offsets), the joints' counts to radians and the sensor's to N and N·m.
     Decode,
-    /// Forward kinematics of the measured joints (the flange's rotation for the wrench) and the
-    /// inverse kinematics of the reference with the joint limits.
+    /// Forward kinematics of the measured joints (the flange's rotation for the wrench); the
+    /// reference's bound in speed and acceleration, its inverse kinematics and the joint and
+    /// rate limits.
     Kinematics,
     /// The wrench to the task frame and its FIR filter.
     Filter,
     /// The safety monitor's checks, and the gain guard's estimators, detectors and (at its
     /// check rate) its judgement of the gains.
     Safety,
-    /// The CiA 402 enablers, the mode's transitions, the task's setpoint, fd's clamp and the
-    /// live commands' ramps, and the bound on the reference.
+    /// The CiA 402 enablers, the mode's transitions, the task's setpoint and fd (its ramp to a
+    /// live command, its clamp).
     Setpoint,
-    /// The law: one IAAC step on the force-controlled axes (eq. (9)–(11)).
+    /// The law: the gains' ramps to a live command and one IAAC step on the force-controlled
+    /// axes (eq. (9)–(11)).
     Law,
     /// Writing the outputs: the joint command to counts, the telemetry sample, and the process
     /// data encoded.
