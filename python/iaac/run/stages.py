@@ -9,8 +9,10 @@ summary without the engine's report (an offline summary of a recording) has none
 period; last the whole cycle's work (wake-up to encoded outputs, the telemetry's ``busy_ns``).
 
 The percentiles are upper bin edges, known to ``resolution_us`` (a thousandth of the period);
-count, mean and max are exact. The stages of a cycle sum to no more than its work: what lies
-between them is the engine's bookkeeping.
+count, mean and max are exact. The bins cover one period: a percentile beyond it lies in the
+overflow bin and is the maximum in the JSON (an upper bound), ``> period`` in the table. The
+stages of a cycle sum to no more than its work: the rest is the engine's bookkeeping before the
+exchange.
 """
 
 from __future__ import annotations
@@ -61,6 +63,12 @@ def stage_table(stats: Mapping[str, Any] | None) -> dict[str, Any]:
     }
 
 
+def _percentile(us: float, period_us: float) -> str:
+    """A percentile as the table prints it: beyond the period it lies in the histogram's
+    overflow bin, known only to be more than the period (its value is the exact maximum)."""
+    return f"> {period_us:.2f}" if period_us > 0 and us > period_us else f"{us:.2f}"
+
+
 def render_stages(table: Mapping[str, Any], console: Console) -> None:
     """Prints the ``stages`` block as a table (nothing when it is empty)."""
     from rich.table import Table
@@ -75,13 +83,15 @@ def render_stages(table: Mapping[str, Any], console: Console) -> None:
     for col in ("stage", "p50", "p99", "p99.9", "max", "p99.9 / period"):
         t.add_column(col, justify="left" if col == "stage" else "right")
     rows = table["rows"]
+    period = float(table["period_us"])
     for i, r in enumerate(rows):
         share = r["p999_of_period"]
-        cells = [f"{r[k]:.2f}" for k in ("p50_us", "p99_us", "p999_us", "max_us")]
+        cells = [_percentile(r[k], period) for k in ("p50_us", "p99_us", "p999_us")]
         t.add_row(
             escape(r["stage"]),
             *cells,
-            "—" if share is None else f"{100.0 * share:.1f} %",
+            f"{r['max_us']:.2f}",
+            "—" if share is None else ("> 100 %" if share > 1.0 else f"{100.0 * share:.1f} %"),
             style="bold" if r["stage"] == WORK else None,
             end_section=i == len(rows) - 2,  # a line above the whole work
         )
