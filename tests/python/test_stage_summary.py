@@ -69,3 +69,43 @@ def test_a_summary_without_the_engines_report_has_no_stage_table() -> None:
     console = Console(record=True, width=120)
     render(s, console)
     assert "cycle stages" not in console.export_text()
+
+
+def _timing(p50_ns: int, p999_ns: int, max_ns: int) -> dict[str, float]:
+    return {
+        "count": 1000,
+        "min_ns": 100,
+        "mean_ns": float(p50_ns),
+        "p50_ns": p50_ns,
+        "p99_ns": p50_ns,
+        "p999_ns": p999_ns,
+        "max_ns": max_ns,
+    }
+
+
+def test_a_percentile_beyond_the_period_is_printed_as_more_than_the_period() -> None:
+    # 20 kHz: the histograms cover one 50 µs period; a p99.9 in the overflow bin comes as the
+    # exact maximum (an upper bound), which the table prints as "> 50.00", not as 8 ms.
+    stats = {
+        "nominal_period_ns": 50_000,
+        "stage_bin_ns": 50,
+        "stages": {name: _timing(200, 1_200, 4_000) for name in _core.CYCLE_STAGES},
+        "work": _timing(7_650, 8_094_700, 8_094_700),
+    }
+    s = SummaryAccumulator([2], ["hold"]).result(engine_stats=stats)
+    rows = s.to_dict()["stages"]["rows"]
+    assert [r["stage"] for r in rows] == [*_core.CYCLE_STAGES, stages.WORK]
+    assert rows[-1]["p999_us"] == 8094.7 and rows[0]["p999_of_period"] == 0.024
+    console = Console(record=True, width=120)
+    render(s, console)
+    text = console.export_text()
+    work = next(line for line in text.splitlines() if line.startswith(f"│ {stages.WORK} "))
+    assert [c.strip() for c in work.split("│")[1:-1]] == [
+        "work",
+        "7.65",
+        "7.65",
+        "> 50.00",
+        "8094.70",
+        "> 100 %",
+    ]
+    assert "│ law " in text and "2.4 %" in text
