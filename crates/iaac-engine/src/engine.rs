@@ -15,8 +15,9 @@
 //! cycle) → commands out of the ring → exchange (the outputs computed last cycle go out: the
 //! one-sample delay of docs/design.md §2.4) → working-counter check → decode → [`Controller::step`] →
 //! encode → telemetry into the ring. Each stage of that work is timed on `CLOCK_MONOTONIC` into
-//! the statistics ([`crate::stage`]); the whole work is the sample's `busy_ns`. The supervisor heartbeat feeds the safety monitor's watchdog.
-//! If the supervisor's handle is dropped, the engine shuts down as if told to.
+//! the statistics ([`crate::stage`]); the whole work is the sample's `busy_ns`. The supervisor
+//! heartbeat feeds the safety monitor's watchdog. If the supervisor's handle is dropped, the
+//! engine shuts down as if told to.
 
 use std::future::Future;
 use std::pin::Pin;
