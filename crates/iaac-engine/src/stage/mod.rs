@@ -5,10 +5,11 @@
 //! cycle marks each boundary on `CLOCK_MONOTONIC` ([`StageLaps`], one clock read per boundary,
 //! a vDSO call) and at its end records every stage's time — and the whole work's — into a
 //! fixed-bin histogram ([`StageStats`], the jitter's [`crate::histogram::Histogram`]). Every
-//! stage is recorded once per cycle, 0 when it did not run (the law in the approach, the decode
-//! after a lost frame), so each stage's count is the cycles' count and the stages of a cycle
-//! sum to no more than its work: what lies before the exchange (the engine's bookkeeping — the
-//! clock's statistics, the commands) belongs to no stage.
+//! stage is recorded once per cycle however little it had to do (the law in the approach is a
+//! check that returns at once, the decode after a lost frame reads nothing), so each stage's
+//! count is the cycles' count and the stages of a cycle sum to no more than its work: what lies
+//! before the exchange (the engine's bookkeeping — the clock's statistics, the commands) belongs
+//! to no stage.
 //!
 //! Nothing here allocates, locks or logs: a cycle's laps are an array on the stack, its record
 //! an integer division and four updates per stage.
