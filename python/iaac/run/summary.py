@@ -388,7 +388,7 @@ class SummaryAccumulator:
             dict(telemetry or {}),
             () if warning is None else (warning,),
             guard,
-            stage_table(engine_stats),
+            stages=stage_table(engine_stats),
         )
 
 
