@@ -691,8 +691,9 @@ class Engine:
         (no reply ever came), late_replies (a reply came after its cycle's deadline),
         late_max_ns, wkc_errors, dc_offset_max_ns, frames_after_sync0; the cycle's timing:
         ``stages`` (each of :data:`CYCLE_STAGES` → {count, min_ns, mean_ns, p50_ns, p99_ns,
-        p999_ns, max_ns}), ``work`` (the same of the whole work, wake-up to encoded outputs)
-        and ``stage_bin_ns`` (the percentiles' resolution)."""
+        p999_ns, max_ns}), ``work`` (the same of the whole work, wake-up to encoded outputs),
+        ``compute`` (the work without the exchange) and ``stage_bin_ns`` (the percentiles'
+        resolution)."""
     @property
     def finished(self) -> bool:
         """Whether the cycle thread has ended."""

@@ -36,7 +36,11 @@ def test_a_run_prints_and_records_the_stage_table_with_every_stage(tmp_path: Pat
     assert r.returncode == 4, r.stderr  # stopped at the duration
     table = json.loads(summ.read_text())["stages"]
     rows = {row["stage"]: row for row in table["rows"]}
-    assert [row["stage"] for row in table["rows"]] == [*_core.CYCLE_STAGES, stages.WORK]
+    assert [row["stage"] for row in table["rows"]] == [
+        *_core.CYCLE_STAGES,
+        stages.WORK,
+        stages.COMPUTE,
+    ]
     # 20 kHz: a 50 µs period, percentiles to a thousandth of it.
     assert (table["period_us"], table["resolution_us"]) == (50.0, 0.05)
     rec = telemetry.load(tele)
@@ -49,6 +53,12 @@ def test_a_run_prints_and_records_the_stage_table_with_every_stage(tmp_path: Pat
     # A cycle's stages fit in its work, so do their means.
     mean_sum = sum(rows[s]["mean_us"] for s in _core.CYCLE_STAGES)
     assert mean_sum <= rows[stages.WORK]["mean_us"] + 1e-3 * len(rows)  # rounded to the ns
+    # The compute time is the work without the exchange, cycle by cycle: so are their means.
+    compute = rows[stages.COMPUTE]
+    assert compute["max_us"] <= rows[stages.WORK]["max_us"]
+    assert compute["mean_us"] == pytest.approx(
+        rows[stages.WORK]["mean_us"] - rows["exchange"]["mean_us"], abs=1e-2
+    )
     # The work is the telemetry's busy_ns.
     assert rows[stages.WORK]["max_us"] == pytest.approx(rec["busy_ns"].max() * 1e-3, abs=1e-3)
     # The MCAP's stop record carries the same table.
@@ -59,7 +69,7 @@ def test_a_run_prints_and_records_the_stage_table_with_every_stage(tmp_path: Pat
     lines = [line for line in out.splitlines() if line.startswith("│")]
     printed = [line.split("│")[1].strip() for line in lines]
     at = printed.index(_core.CYCLE_STAGES[0])
-    assert printed[at : at + len(rows)] == [*_core.CYCLE_STAGES, stages.WORK]
+    assert printed[at : at + len(rows)] == [*_core.CYCLE_STAGES, stages.WORK, stages.COMPUTE]
     assert all(line.rstrip(" │").endswith("%") for line in lines[at : at + len(rows)])
 
 

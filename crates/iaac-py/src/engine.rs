@@ -132,6 +132,7 @@ fn stats_dict<'py>(py: Python<'py>, s: &StatsSnapshot) -> PyResult<Bound<'py, Py
     }
     d.set_item("stages", stages)?;
     d.set_item("work", timing_dict(py, &s.stages.work)?)?;
+    d.set_item("compute", timing_dict(py, &s.stages.compute)?)?;
     Ok(d)
 }
 

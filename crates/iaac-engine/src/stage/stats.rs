@@ -53,6 +53,9 @@ pub struct StageSnapshot {
     pub stages: [TimingSnapshot; STAGES],
     /// The whole cycle's work, wake-up to encoded outputs (the telemetry's `busy_ns`).
     pub work: TimingSnapshot,
+    /// The work without the exchange: what the cycle computes, the wait for the bus left out
+    /// (on a network card the exchange is mostly the line's turnaround).
+    pub compute: TimingSnapshot,
 }
 
 impl StageSnapshot {
@@ -67,6 +70,7 @@ impl StageSnapshot {
 pub struct StageStats {
     stages: [Histogram; STAGES],
     work: Histogram,
+    compute: Histogram,
 }
 
 impl StageStats {
@@ -78,6 +82,7 @@ impl StageStats {
         Self {
             stages: core::array::from_fn(|_| Histogram::new(bin_ns)),
             work: Histogram::new(bin_ns),
+            compute: Histogram::new(bin_ns),
         }
     }
 
@@ -96,6 +101,8 @@ impl StageStats {
             h.record(ns);
         }
         self.work.record(work_ns);
+        self.compute
+            .record(work_ns.saturating_sub(stage_ns[Stage::Exchange as usize]));
     }
 
     /// The histogram of `stage`.
@@ -114,6 +121,7 @@ impl StageStats {
             bin_ns: self.work.bin_ns(),
             stages: core::array::from_fn(|i| TimingSnapshot::of(&self.stages[i])),
             work: TimingSnapshot::of(&self.work),
+            compute: TimingSnapshot::of(&self.compute),
         }
     }
 }
@@ -175,6 +183,19 @@ mod tests {
         assert_eq!((idle.count, idle.max_ns, idle.p999_ns), (1000, 0, 0));
         assert!(snap.stages.iter().all(|t| t.count == 1000));
         assert_eq!((snap.work.min_ns, snap.work.max_ns), (2_025, 51_975));
+    }
+
+    #[test]
+    fn the_compute_time_is_the_work_without_the_exchange() {
+        let mut s = StageStats::new(1_000_000);
+        for i in 0..100u64 {
+            let mut ns = [0; STAGES];
+            ns[Stage::Exchange as usize] = 30_000 + i * 1_000;
+            ns[Stage::Law as usize] = 2_000;
+            s.record_ns(&ns, ns[Stage::Exchange as usize] + 5_000 + i * 10);
+        }
+        let c = s.snapshot().compute;
+        assert_eq!((c.count, c.min_ns, c.max_ns), (100, 5_000, 5_990));
     }
 
     #[test]
