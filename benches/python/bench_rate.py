@@ -59,7 +59,7 @@ from iaac import _core
 from python_cycle import check_against_core
 from rate_floor import machine_floor
 from rate_line import served_line
-from rate_result import Result, quantiles_us
+from rate_result import Result
 from soem_cycle import python_loop, soem_master
 
 # 16 kHz's period (62.5 µs) is not a whole number of microseconds, which the drives'
@@ -116,7 +116,6 @@ def daemon(what: str, bus: str, rate: float, duration: float, cpu: int | None, f
     engine = _core.Engine(config)
     affinity = os.sched_getaffinity(0)
     os.sched_setaffinity(0, (affinity - {cpu}) if cpu is not None else affinity)
-    busy: list[np.ndarray] = []
     try:
         engine.start()
         beats = 0
@@ -126,13 +125,14 @@ def daemon(what: str, bus: str, rate: float, duration: float, cpu: int | None, f
             beats += 1
             with contextlib.suppress(_core.EngineError):
                 engine.send(_core.Heartbeat(beats))
-            busy.append(engine.drain()["busy_ns"].copy())
+            engine.drain()
         report = engine.join()
-        busy.append(engine.drain()["busy_ns"].copy())
     finally:
         os.sched_setaffinity(0, affinity)
     s = report["stats"]
-    w50, w99, w999, wmax = quantiles_us(np.concatenate(busy))
+    # The cycle's own work: the engine's stage timing of the work without the exchange.
+    compute = s["compute"]
+    w50, w99, w999, wmax = (compute[k] / 1e3 for k in ("p50_ns", "p99_ns", "p999_ns", "max_ns"))
     return Result(
         what=what,
         rate_hz=rate,
@@ -146,7 +146,7 @@ def daemon(what: str, bus: str, rate: float, duration: float, cpu: int | None, f
         work_p99_us=w99,
         work_p999_us=w999,
         work_max_us=wmax,
-        busy_p99_us=w99,
+        busy_p99_us=s["work"]["p99_ns"] / 1e3,
         stop=_stop(report),
     )
 
