@@ -702,6 +702,7 @@ class Supervisor:
         for e in emergencies or []:
             # The devices' emergencies join the telemetry's events at their bus time.
             self._record(functools.partial(_record_emergency, e))
+        engine_stats = report.get("stats") if isinstance(report, dict) else None
         summary = self._acc.result(
             stop,
             files,
@@ -711,6 +712,7 @@ class Supervisor:
             guard_events=guard_events,
             emergencies=emergencies,
             emergency_count=report.get("emergency_count") if isinstance(report, dict) else None,
+            engine_stats=engine_stats,
         )
         self.summary = summary
         self._close_telemetry(stop, summary, status)
