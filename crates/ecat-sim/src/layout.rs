@@ -10,8 +10,8 @@ use iaac_proto::identity::{REVISION, VENDOR_ID};
 
 use crate::coe::objects::PdoMap;
 use crate::esc::sii::{
-    COE_ENABLE_PDO_ASSIGN, COE_ENABLE_PDO_CONFIG, COE_ENABLE_SDO, MBX_PROTO_COE, SiiImage,
-    SiiPdoEntry, SiiSyncManager, SmKind,
+    COE_ENABLE_PDO_ASSIGN, COE_ENABLE_PDO_CONFIG, COE_ENABLE_SDO, COE_ENABLE_SDO_INFO,
+    MBX_PROTO_COE, SiiImage, SiiPdoEntry, SiiSyncManager, SmKind,
 };
 
 /// Mailbox size, both directions, bytes.
@@ -59,7 +59,7 @@ fn mbx_sms() -> Vec<SiiSyncManager> {
 }
 
 /// The SII image of an iaac device of `product` named `name`, without process data: its
-/// identity, CoE with PDO assignment and configuration, the mailbox SMs.
+/// identity, CoE with SDO Information, PDO assignment and configuration, the mailbox SMs.
 pub(crate) fn base_image(product: u32, name: &str) -> SiiImage {
     SiiImage {
         vendor_id: VENDOR_ID,
@@ -72,7 +72,10 @@ pub(crate) fn base_image(product: u32, name: &str) -> SiiImage {
         eeprom_kbit: 16,
         name: name.into(),
         group: "IAAC".into(),
-        coe_details: COE_ENABLE_SDO | COE_ENABLE_PDO_ASSIGN | COE_ENABLE_PDO_CONFIG,
+        coe_details: COE_ENABLE_SDO
+            | COE_ENABLE_SDO_INFO
+            | COE_ENABLE_PDO_ASSIGN
+            | COE_ENABLE_PDO_CONFIG,
         sync_managers: mbx_sms(),
         fmmus: Vec::new(),
         tx_pdos: Vec::new(),

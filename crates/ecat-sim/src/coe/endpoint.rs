@@ -3,6 +3,7 @@
 //! the PDO images compiled from the mapping (kept in step with SDO writes to it).
 
 use crate::app::AlState;
+use crate::coe::info::InfoServer;
 use crate::coe::mailbox::{Accepted, Mailbox, MailboxType, error_detail};
 use crate::coe::od::{ObjectDictionary, PdoImage};
 use crate::coe::sdo::{Outcome, SdoServer};
@@ -15,6 +16,7 @@ use crate::esc::al::code as al_code;
 pub(crate) struct CoeEndpoint {
     pub(crate) od: ObjectDictionary,
     sdo: SdoServer,
+    info: InfoServer,
     pub(crate) mailbox: Mailbox,
     scratch: Vec<u8>,
     pub(crate) state: AlState,
@@ -44,6 +46,7 @@ impl CoeEndpoint {
             .max()
             .unwrap_or(4);
         let mut ep = CoeEndpoint {
+            info: InfoServer::new(&od),
             od,
             sdo: SdoServer::new(largest.max(64)),
             mailbox: Mailbox::new(usize::from(mailbox_size)),
@@ -95,6 +98,13 @@ impl CoeEndpoint {
                 self.mailbox.push_error(error_detail::SIZE_TOO_SHORT);
                 return None;
             }
+            Some(h) if h.service == CoeService::SdoInformation => {
+                match self.info.request(&self.od, body) {
+                    Ok(()) => self.push_info_fragments(),
+                    Err(detail) => _ = self.mailbox.push_error(detail),
+                }
+                return None;
+            }
             Some(h) if h.service != CoeService::SdoRequest => {
                 self.mailbox.push_error(error_detail::SERVICE_NOT_SUPPORTED);
                 return None;
@@ -130,6 +140,26 @@ impl CoeEndpoint {
         written
     }
 
+    /// Queues the pending SDO Information fragments while the mailbox has room.
+    fn push_info_fragments(&mut self) {
+        while self.info.pending() {
+            let info = &mut self.info;
+            if !self
+                .mailbox
+                .push_with(MailboxType::CoE, |b| info.next_fragment(b))
+            {
+                break;
+            }
+        }
+    }
+
+    /// The oldest reply has been read out of SM1: drops it and queues the next SDO Information
+    /// fragment, if one waits.
+    pub(crate) fn reply_taken(&mut self) {
+        self.mailbox.pop();
+        self.push_info_fragments();
+    }
+
     /// The AL state machine as the application sees it.
     pub(crate) fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {
         use AlState::*;
@@ -138,10 +168,12 @@ impl CoeEndpoint {
             (_, Init) => {
                 self.mailbox.reset();
                 self.sdo.reset();
+                self.info.reset();
             }
             (Init, PreOp) => {
                 self.mailbox.reset();
                 self.sdo.reset();
+                self.info.reset();
             }
             (PreOp, SafeOp) => self.compile()?,
             (Init, SafeOp | Op) | (PreOp, Op) => return Err(al_code::INVALID_STATE_CHANGE),

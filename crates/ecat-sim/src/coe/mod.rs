@@ -1,10 +1,12 @@
 //! CAN application protocol over EtherCAT (CoE, ETG.1000.6 §5.6) and the mailbox it travels
 //! in: the mailbox layer ([`mailbox`]), the CoE header (here), the SDO server ([`sdo`]) with its
 //! abort codes ([`abort`]), the object dictionary it reads and writes ([`od`]), and the
-//! synchronisation objects 0x1C32/0x1C33 with the sync mode they select ([`sync`]).
+//! synchronisation objects 0x1C32/0x1C33 with the sync mode they select ([`sync`]), and SDO
+//! Information describing the dictionary ([`info`]).
 
 pub mod abort;
 pub mod endpoint;
+pub mod info;
 pub mod mailbox;
 pub mod objects;
 pub mod od;

@@ -7,6 +7,11 @@ use iaac_proto::identity::{REVISION, VENDOR_ID};
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, mapping_entry};
 use crate::error::AppError;
 
+/// The CiA 301 structure type of the PDO mapping objects (DEFSTRUCT PDO_MAPPING).
+pub const PDO_MAPPING_TYPE: u16 = 0x0021;
+/// The CiA 301 structure type of the identity object 0x1018 (DEFSTRUCT IDENTITY).
+pub const IDENTITY_TYPE: u16 = 0x0023;
+
 /// A PDO's entries: object index, subindex, type.
 pub(crate) type PdoMap = [(u16, u8, DataType)];
 
@@ -46,6 +51,7 @@ pub(crate) fn communication_objects(
     od.insert_record(
         0x1018,
         "identity",
+        IDENTITY_TYPE,
         ro,
         vec![
             Entry::new(0, 0, "vendor id", DataType::U32, ro, i64::from(VENDOR_ID)),
@@ -55,7 +61,7 @@ pub(crate) fn communication_objects(
         ],
     )?;
     // SM communication types; subindex 0 > 2 (SOEM reads the process-data SMs from it).
-    od.insert_record(
+    od.insert_array(
         0x1C00,
         "sync manager communication type",
         ro,
@@ -91,7 +97,7 @@ pub(crate) fn mapping_object(
     while subs.len() < 8 {
         subs.push(Entry::new(0, 0, "mapping entry", DataType::U32, rw, 0));
     }
-    od.insert_record(index, name, rw, subs)?;
+    od.insert_record(index, name, PDO_MAPPING_TYPE, rw, subs)?;
     let s0 = od.slot(index, 0)?;
     od.set_value(s0, map.len() as i64);
     Ok(())
@@ -104,7 +110,7 @@ pub(crate) fn assignment_object(
     pdo: u16,
 ) -> Result<(), AppError> {
     let rw = Access::ReadWritePreOp;
-    od.insert_record(
+    od.insert_array(
         index,
         "sync manager PDO assignment",
         rw,

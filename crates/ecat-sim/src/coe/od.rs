@@ -60,6 +60,29 @@ impl DataType {
         }
     }
 
+    /// Length in bits as SDO Information and the ESI give it (BOOLEAN is one bit).
+    pub fn bit_len(self) -> u16 {
+        match self {
+            DataType::Bool => 1,
+            t => 8 * t.size() as u16,
+        }
+    }
+
+    /// The ESI name of the type (ETG.2000 `<DataType>`: `UINT`, `DINT`, `STRING(20)`, …).
+    pub fn esi_name(self) -> String {
+        match self {
+            DataType::Bool => "BOOL".into(),
+            DataType::I8 => "SINT".into(),
+            DataType::I16 => "INT".into(),
+            DataType::I32 => "DINT".into(),
+            DataType::U8 => "USINT".into(),
+            DataType::U16 => "UINT".into(),
+            DataType::U32 => "UDINT".into(),
+            DataType::F32 => "REAL".into(),
+            DataType::String(n) => format!("STRING({n})"),
+        }
+    }
+
     fn signed(self) -> bool {
         matches!(self, DataType::I8 | DataType::I16 | DataType::I32)
     }
@@ -78,6 +101,19 @@ pub enum Access {
     WriteOnly,
 }
 
+impl Access {
+    /// The object access word of SDO Information (ETG.1000.6 §5.6.3.5, Get Entry Description):
+    /// bits 0..2 readable in PRE-OP, SAFE-OP, OP; bits 3..5 writable in those states.
+    pub fn rights(self) -> u16 {
+        match self {
+            Access::ReadOnly => 0x0007,
+            Access::ReadWrite => 0x003F,
+            Access::ReadWritePreOp => 0x000F,
+            Access::WriteOnly => 0x0038,
+        }
+    }
+}
+
 /// Whether an entry can be mapped into a PDO, and in which direction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PdoMapping {
@@ -87,6 +123,54 @@ pub enum PdoMapping {
     Rx,
     /// Mappable into a TxPDO (SubDevice → MainDevice).
     Tx,
+}
+
+impl PdoMapping {
+    /// The mappable bits of the SDO Information access word: 0x40 RxPDO, 0x80 TxPDO.
+    pub fn rights(self) -> u16 {
+        match self {
+            PdoMapping::No => 0,
+            PdoMapping::Rx => 0x0040,
+            PdoMapping::Tx => 0x0080,
+        }
+    }
+}
+
+/// The object code of an object (ETG.1000.6 §5.6.3.3, Get Object Description).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectCode {
+    /// A single value (7).
+    Var,
+    /// Subentries of one type (8).
+    Array,
+    /// Subentries of their own types (9).
+    Record,
+}
+
+impl ObjectCode {
+    /// The code on the wire.
+    pub fn code(self) -> u8 {
+        match self {
+            ObjectCode::Var => 7,
+            ObjectCode::Array => 8,
+            ObjectCode::Record => 9,
+        }
+    }
+}
+
+/// An object of the dictionary: what SDO Information's object description and the ESI's
+/// `<Object>` tell about it beside its entries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Object {
+    /// Object index.
+    pub index: u16,
+    /// Name of the object (a VAR's is its entry's).
+    pub name: &'static str,
+    /// VAR, ARRAY or RECORD.
+    pub code: ObjectCode,
+    /// The data type code of a RECORD: a CiA 301 structure (0x0021 PDO mapping, 0x0023
+    /// identity) or 0 for a structure of the device's own. VARs and ARRAYs take their entries'.
+    pub record_type: u16,
 }
 
 /// One entry (object index and subindex) of the dictionary.
@@ -108,6 +192,9 @@ pub struct Entry {
     pub range: Option<(i64, i64)>,
     /// The only values an SDO write may store, if restricted (e.g. the supported modes).
     pub allowed: Option<&'static [i64]>,
+    /// Unit of the value (ETG.1000.6 §5.6.3.5 unit type, coded as in [`crate::coe::info::unit`]);
+    /// 0 when the value has none.
+    pub unit: u32,
     data: Box<[u8]>,
     len: usize,
 }
@@ -134,6 +221,7 @@ impl Entry {
             pdo: PdoMapping::No,
             range: None,
             allowed: None,
+            unit: 0,
             data: bytes[..size.min(8)].to_vec().into_boxed_slice(),
             len: size,
         }
@@ -150,6 +238,7 @@ impl Entry {
             pdo: PdoMapping::No,
             range: None,
             allowed: None,
+            unit: 0,
             data: value.as_bytes().to_vec().into_boxed_slice(),
             len: value.len(),
         }
@@ -183,6 +272,17 @@ impl Entry {
     pub fn with_values(mut self, allowed: &'static [i64]) -> Self {
         self.allowed = Some(allowed);
         self
+    }
+
+    /// Gives the value a unit (a code of [`crate::coe::info::unit`]).
+    pub fn with_unit(mut self, unit: u32) -> Self {
+        self.unit = unit;
+        self
+    }
+
+    /// The SDO Information access word: access rights and PDO mappability.
+    pub fn rights(&self) -> u16 {
+        self.access.rights() | self.pdo.rights()
     }
 
     /// The current bytes (little-endian).
@@ -262,10 +362,15 @@ pub const MAX_PDO_BYTES: usize = 64;
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ObjectDictionary {
     entries: Vec<Entry>,
+    /// The objects, sorted by index.
+    objects: Vec<Object>,
     /// Which direction each PDO assignment object (0x1C10 + SM index) carries; by default
     /// 0x1C12 the RxPDOs and 0x1C13 the TxPDOs, as for a device with SM2 outputs, SM3 inputs.
     assignments: Vec<(u16, PdoMapping)>,
 }
+
+/// The name of subindex 0 of an ARRAY or RECORD (CiA 301 §7.4.3).
+pub const SUB0_NAME: &str = "highest sub-index supported";
 
 /// The result of an SDO-side lookup that failed, as an abort code.
 pub type AbortCode = u32;
@@ -295,8 +400,56 @@ impl ObjectDictionary {
         }
     }
 
+    /// Declares object `index` with its name and code before its entries are inserted; refuses
+    /// a second declaration. Entries of an undeclared index make it a VAR named after its entry.
+    pub fn declare(
+        &mut self,
+        index: u16,
+        name: &'static str,
+        code: ObjectCode,
+        record_type: u16,
+    ) -> Result<(), AppError> {
+        match self.objects.binary_search_by_key(&index, |o| o.index) {
+            Ok(_) => Err(AppError::DuplicateObject { index, sub: 0 }),
+            Err(at) => {
+                let object = Object {
+                    index,
+                    name,
+                    code,
+                    record_type,
+                };
+                self.objects.insert(at, object);
+                Ok(())
+            }
+        }
+    }
+
+    /// All objects in index order.
+    pub fn objects(&self) -> &[Object] {
+        &self.objects
+    }
+
+    /// The object at `index`.
+    pub fn object(&self, index: u16) -> Option<&Object> {
+        let at = self
+            .objects
+            .binary_search_by_key(&index, |o| o.index)
+            .ok()?;
+        Some(&self.objects[at])
+    }
+
+    /// The entries of object `index`, in subindex order.
+    pub fn entries_of(&self, index: u16) -> &[Entry] {
+        let start = self.entries.partition_point(|e| e.index < index);
+        let end = self.entries.partition_point(|e| e.index <= index);
+        &self.entries[start..end]
+    }
+
     /// Adds an entry; refuses a duplicate (index, subindex).
     pub fn insert(&mut self, entry: Entry) -> Result<(), AppError> {
+        if self.object(entry.index).is_none() {
+            self.declare(entry.index, entry.name, ObjectCode::Var, 0)?;
+        }
         match self
             .entries
             .binary_search_by_key(&(entry.index, entry.sub), |e| (e.index, e.sub))
@@ -312,17 +465,43 @@ impl ObjectDictionary {
         }
     }
 
-    /// Adds a RECORD/ARRAY object: subindex 0 (UNSIGNED8, the number of subentries, read-only
-    /// unless `sub0_access` says otherwise) and the given subentries numbered from 1.
+    /// Adds a RECORD object of structure type `record_type` (see [`Object::record_type`]):
+    /// subindex 0 (UNSIGNED8, the number of subentries, read-only unless `sub0_access` says
+    /// otherwise) and the given subentries numbered from 1.
     pub fn insert_record(
+        &mut self,
+        index: u16,
+        name: &'static str,
+        record_type: u16,
+        sub0_access: Access,
+        subs: Vec<Entry>,
+    ) -> Result<(), AppError> {
+        self.declare(index, name, ObjectCode::Record, record_type)?;
+        self.insert_subentries(index, sub0_access, subs)
+    }
+
+    /// Adds an ARRAY object (subentries of one type), laid out as [`Self::insert_record`].
+    pub fn insert_array(
         &mut self,
         index: u16,
         name: &'static str,
         sub0_access: Access,
         subs: Vec<Entry>,
     ) -> Result<(), AppError> {
+        self.declare(index, name, ObjectCode::Array, 0)?;
+        self.insert_subentries(index, sub0_access, subs)
+    }
+
+    fn insert_subentries(
+        &mut self,
+        index: u16,
+        sub0_access: Access,
+        subs: Vec<Entry>,
+    ) -> Result<(), AppError> {
         let n = subs.len() as i64;
-        self.insert(Entry::new(index, 0, name, DataType::U8, sub0_access, n).with_range(0, n))?;
+        self.insert(
+            Entry::new(index, 0, SUB0_NAME, DataType::U8, sub0_access, n).with_range(0, n),
+        )?;
         for (i, mut e) in subs.into_iter().enumerate() {
             e.index = index;
             e.sub = (i + 1) as u8;

@@ -244,7 +244,7 @@ impl Application for Drive {
     }
 
     fn mailbox_reply_taken(&mut self) {
-        self.ep.mailbox.pop();
+        self.ep.reply_taken();
     }
 
     fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {

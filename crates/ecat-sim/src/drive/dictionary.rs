@@ -13,6 +13,7 @@ use iaac_proto::cia402::object;
 use iaac_proto::identity::DRIVE_PRODUCT;
 
 use super::{DriveSettings, JointParams};
+use crate::coe::info::unit;
 use crate::coe::objects::{assignment_object, communication_objects, mapping_object};
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, Slot};
 use crate::coe::sync;
@@ -191,14 +192,17 @@ pub(super) fn dictionary(
         rw,
         i64::from(s.following_error_window),
     ))?;
-    od.insert(Entry::new(
-        object::FOLLOWING_ERROR_TIME_OUT,
-        0,
-        "following error time out",
-        U16,
-        rw,
-        i64::from(s.following_error_timeout_ms),
-    ))?;
+    od.insert(
+        Entry::new(
+            object::FOLLOWING_ERROR_TIME_OUT,
+            0,
+            "following error time out",
+            U16,
+            rw,
+            i64::from(s.following_error_timeout_ms),
+        )
+        .with_unit(unit::MILLISECOND),
+    )?;
     od.insert(Entry::new(
         object::POSITION_WINDOW,
         0,
@@ -252,7 +256,7 @@ pub(super) fn dictionary(
         Entry::new(object::TARGET_POSITION, 0, "target position", I32, rw, 0)
             .mappable(PdoMapping::Rx),
     )?;
-    od.insert_record(
+    od.insert_array(
         object::SOFTWARE_POSITION_LIMIT,
         "software position limit",
         ro,
@@ -298,7 +302,7 @@ pub(super) fn dictionary(
         .with_range(1, i64::from(u32::MAX)),
     )?;
     // Encoder increments per motor revolutions: counts per output turn = N motor turns.
-    od.insert_record(
+    od.insert_array(
         object::POSITION_ENCODER_RESOLUTION,
         "position encoder resolution",
         ro,
@@ -321,7 +325,7 @@ pub(super) fn dictionary(
             ),
         ],
     )?;
-    od.insert_record(
+    od.insert_array(
         object::GEAR_RATIO,
         "gear ratio",
         ro,
@@ -340,6 +344,7 @@ pub(super) fn dictionary(
     od.insert_record(
         object::INTERPOLATION_TIME_PERIOD,
         "interpolation time period",
+        0,
         ro,
         vec![
             Entry::new(

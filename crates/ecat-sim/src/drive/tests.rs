@@ -144,7 +144,7 @@ fn masters_read_identity_sm_types_and_mapping_by_expedited_sdo() {
 fn non_coe_and_non_sdo_messages_get_mailbox_errors() {
     let mut world = World::default();
     let mut d = Drive::new(0, 0.0).unwrap();
-    let mut m = mbx(1, &[0, 0x80, 0, 0]); // CoE SDO information
+    let mut m = mbx(1, &[0, 0x60, 0, 0]); // CoE TxPDO remote request
     d.mailbox_write(&m, &mut world);
     let r = d.next_mailbox_reply().unwrap();
     assert_eq!(MailboxHeader::parse(r).unwrap().kind, MailboxType::Error);

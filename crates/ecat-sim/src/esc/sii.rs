@@ -53,6 +53,8 @@ pub const MBX_PROTO_COE: u16 = 0x0004;
 
 /// CoE details of the General category: SDO enabled.
 pub const COE_ENABLE_SDO: u8 = 0x01;
+/// CoE details: SDO Information (CoE service 8) served.
+pub const COE_ENABLE_SDO_INFO: u8 = 0x02;
 /// CoE details: PDO assignment objects are writable/readable by SDO.
 pub const COE_ENABLE_PDO_ASSIGN: u8 = 0x04;
 /// CoE details: PDO mapping objects are readable by SDO.

@@ -127,7 +127,7 @@ impl Application for ForceTorqueSensor {
     }
 
     fn mailbox_reply_taken(&mut self) {
-        self.ep.mailbox.pop();
+        self.ep.reply_taken();
     }
 
     fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {

@@ -11,6 +11,7 @@ use iaac_proto::ft::object;
 use iaac_proto::identity::FT_PRODUCT;
 
 use super::FtParams;
+use crate::coe::info::unit;
 use crate::coe::objects::{assignment_object, communication_objects, mapping_object};
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, Slot};
 use crate::error::AppError;
@@ -72,7 +73,7 @@ pub(super) fn dictionary(p: &FtParams) -> Result<ObjectDictionary, AppError> {
             ));
         }
     }
-    od.insert_record(
+    od.insert_array(
         object::CALIBRATION,
         "calibration matrix (row-major)",
         ro,
@@ -93,7 +94,7 @@ pub(super) fn dictionary(p: &FtParams) -> Result<ObjectDictionary, AppError> {
         Entry::new(
             object::COUNTS_PER_NEWTON_METRE,
             0,
-            "counts per N·m",
+            "counts per Nm",
             U32,
             rw,
             i64::from(p.counts_per_newton_metre),
@@ -112,7 +113,7 @@ pub(super) fn dictionary(p: &FtParams) -> Result<ObjectDictionary, AppError> {
         .with_range(0, 1),
     )?;
     od.insert(Entry::new(object::TARE_ACTIVE, 0, "tare active", U8, ro, 0))?;
-    od.insert_record(
+    od.insert_array(
         object::TARE_VALUE,
         "tare value",
         ro,
@@ -120,21 +121,24 @@ pub(super) fn dictionary(p: &FtParams) -> Result<ObjectDictionary, AppError> {
             .map(|_| Entry::real32(0, 0, "tare", ro, 0.0))
             .collect(),
     )?;
-    od.insert(Entry::real32(
-        object::FORCE_RANGE,
-        0,
-        "rated force range, N",
-        ro,
-        p.force_range as f32,
-    ))?;
+    od.insert(
+        Entry::real32(
+            object::FORCE_RANGE,
+            0,
+            "rated force range, N",
+            ro,
+            p.force_range as f32,
+        )
+        .with_unit(unit::NEWTON),
+    )?;
     od.insert(Entry::real32(
         object::TORQUE_RANGE,
         0,
-        "rated torque range, N·m",
+        "rated torque range, Nm",
         ro,
         p.torque_range as f32,
     ))?;
-    od.insert_record(
+    od.insert_array(
         object::WRENCH,
         "wrench (Fx Fy Fz Tx Ty Tz), counts",
         ro,

@@ -65,6 +65,7 @@ fn od() -> ObjectDictionary {
     od.insert_record(
         0x1600,
         "rxpdo",
+        0,
         Access::ReadWritePreOp,
         vec![
             Entry::new(
@@ -90,6 +91,7 @@ fn od() -> ObjectDictionary {
     od.insert_record(
         0x1A00,
         "txpdo",
+        0,
         Access::ReadWritePreOp,
         vec![
             Entry::new(
@@ -111,7 +113,7 @@ fn od() -> ObjectDictionary {
         ],
     )
     .unwrap();
-    od.insert_record(
+    od.insert_array(
         0x1C12,
         "rx assign",
         Access::ReadWritePreOp,
@@ -125,7 +127,7 @@ fn od() -> ObjectDictionary {
         )],
     )
     .unwrap();
-    od.insert_record(
+    od.insert_array(
         0x1C13,
         "tx assign",
         Access::ReadWritePreOp,

@@ -18,7 +18,8 @@ use iaac_proto::ethercat::{
 };
 
 use crate::app::SyncSetup;
-use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, Slot};
+use crate::coe::info::unit;
+use crate::coe::od::{Access, DataType, Entry, ObjectCode, ObjectDictionary, SUB0_NAME, Slot};
 use crate::error::AppError;
 
 /// The shortest SYNC0 cycle the devices accept, ns (20 kHz).
@@ -68,10 +69,11 @@ pub fn insert_objects(od: &mut ObjectDictionary, outputs: bool) -> Result<(), Ap
         }
         let (ro, pre) = (Access::ReadOnly, Access::ReadWritePreOp);
         use DataType::*;
+        od.declare(index, name, ObjectCode::Record, 0)?;
         od.insert(Entry::new(
             index,
             0,
-            name,
+            SUB0_NAME,
             U8,
             ro,
             i64::from(sub::SYNC_ERROR),
@@ -118,14 +120,28 @@ pub fn insert_objects(od: &mut ObjectDictionary, outputs: bool) -> Result<(), Ap
             ),
             Entry::new(index, sub::SYNC_ERROR, "sync error", Bool, ro, 0),
         ];
+        let in_ns = [
+            sub::CYCLE_TIME,
+            sub::SHIFT_TIME,
+            sub::MIN_CYCLE_TIME,
+            sub::CALC_AND_COPY_TIME,
+            sub::DELAY_TIME,
+            sub::SYNC0_CYCLE_TIME,
+        ];
         for e in entries {
+            let e = if in_ns.contains(&e.sub) {
+                e.with_unit(unit::NANOSECOND)
+            } else {
+                e
+            };
             od.insert(e)?;
         }
     }
+    od.declare(ERROR_SETTINGS, "error settings", ObjectCode::Record, 0)?;
     od.insert(Entry::new(
         ERROR_SETTINGS,
         0,
-        "error settings",
+        SUB0_NAME,
         DataType::U8,
         Access::ReadOnly,
         i64::from(error_settings::SYNC_ERROR_COUNTER_LIMIT),
