@@ -9,9 +9,10 @@
 use iaac_proto::identity::{REVISION, VENDOR_ID};
 
 use crate::coe::objects::PdoMap;
+use crate::coe::od::ObjectDictionary;
 use crate::esc::sii::{
     COE_ENABLE_PDO_ASSIGN, COE_ENABLE_PDO_CONFIG, COE_ENABLE_SDO, COE_ENABLE_SDO_INFO,
-    MBX_PROTO_COE, SiiImage, SiiPdoEntry, SiiSyncManager, SmKind,
+    MBX_PROTO_COE, SiiImage, SiiPdo, SiiPdoEntry, SiiSyncManager, SmKind,
 };
 
 /// Mailbox size, both directions, bytes.
@@ -30,16 +31,31 @@ pub(crate) fn bytes_of(map: &PdoMap) -> u16 {
     map.iter().map(|(_, _, t)| t.size() as u16).sum()
 }
 
-/// The SII PDO entries describing `map`.
-pub(crate) fn sii_entries(map: &PdoMap) -> Vec<SiiPdoEntry> {
+/// The SII PDO entries describing `map`, named as `od` names the mapped entries.
+fn sii_entries(map: &PdoMap, od: &ObjectDictionary) -> Vec<SiiPdoEntry> {
     map.iter()
         .map(|&(index, sub, t)| SiiPdoEntry {
             index,
             sub,
             data_type: t.code() as u8,
             bits: (8 * t.size()) as u8,
+            name: od
+                .slot(index, sub)
+                .map_or("", |s| od.entry(s).name)
+                .to_owned(),
         })
         .collect()
+}
+
+/// The SII PDO `index` on SM `sm` describing `map`, named as `od` names the mapping object and
+/// the mapped entries.
+pub(crate) fn sii_pdo(index: u16, sm: u8, map: &PdoMap, od: &ObjectDictionary) -> SiiPdo {
+    SiiPdo {
+        index,
+        sm,
+        name: od.object(index).map_or("", |o| o.name).to_owned(),
+        entries: sii_entries(map, od),
+    }
 }
 
 /// The two mailbox SyncManagers.

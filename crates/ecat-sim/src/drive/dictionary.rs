@@ -18,8 +18,8 @@ use crate::coe::objects::{assignment_object, communication_objects, mapping_obje
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, Slot};
 use crate::coe::sync;
 use crate::error::AppError;
-use crate::esc::sii::{FmmuUsage, SiiDcMode, SiiPdo, SiiSyncManager, SmKind};
-use crate::layout::{PD_FIRST_START, PD_SECOND_START, base_image, bytes_of, sii_entries};
+use crate::esc::sii::{FmmuUsage, SiiDcMode, SiiImage, SiiSyncManager, SmKind};
+use crate::layout::{PD_FIRST_START, PD_SECOND_START, base_image, bytes_of, sii_pdo};
 use iaac_proto::ethercat::ASSIGN_ACTIVATE_SYNC0;
 
 /// Name of the joint drive.
@@ -64,6 +64,14 @@ pub fn dc_modes() -> Vec<SiiDcMode> {
 /// The SII image every drive carries (the same for all seven: SOEM caches SII by identity;
 /// a drive's joint index is in object 0x2100).
 pub fn drive_sii() -> Vec<u16> {
+    // The image is a constant of the build: a failure is a programming error caught by tests.
+    drive_sii_image()
+        .build()
+        .expect("the drive SII image is valid")
+}
+
+/// The contents of the drive's SII image (what [`drive_sii`] builds and the ESI describes).
+pub(crate) fn drive_sii_image() -> SiiImage {
     let mut i = base_image(DRIVE_PRODUCT, DRIVE_NAME);
     i.sync_managers.push(SiiSyncManager {
         start: PD_FIRST_START,
@@ -80,19 +88,14 @@ pub fn drive_sii() -> Vec<u16> {
         FmmuUsage::Inputs,
         FmmuUsage::SyncManagerStatus,
     ];
-    i.rx_pdos = vec![SiiPdo {
-        index: 0x1600,
-        sm: 2,
-        entries: sii_entries(&DRIVE_RX),
-    }];
-    i.tx_pdos = vec![SiiPdo {
-        index: 0x1A00,
-        sm: 3,
-        entries: sii_entries(&DRIVE_TX),
-    }];
+    // The PDOs are named from the dictionary (names do not depend on the joint's parameters).
+    let od = JointParams::of_joint(0)
+        .and_then(|p| dictionary(0, &p, &DriveSettings::default()))
+        .expect("the drive dictionary is valid");
+    i.rx_pdos = vec![sii_pdo(0x1600, 2, &DRIVE_RX, &od)];
+    i.tx_pdos = vec![sii_pdo(0x1A00, 3, &DRIVE_TX, &od)];
     i.dc_modes = dc_modes();
-    // The image is a constant of the build: a failure is a programming error caught by tests.
-    i.build().expect("the drive SII image is valid")
+    i
 }
 
 /// The drive's object dictionary: the communication objects, its PDO mapping and assignment,

@@ -48,6 +48,18 @@ fn drive_sii_is_identical_for_all_joints_and_parses_back() {
             assert_eq!(raw, mapping_entry(e.0, e.1, e.2));
         }
     }
+    // Its PDOs and their entries are named by string index as the dictionary names them.
+    let od = d.od();
+    let names = |pdo: &reader::PdoBack| {
+        let entries = pdo.2.iter();
+        let entries = entries.map(|e| od.entry(od.slot(e.0, e.1).unwrap()).name.to_owned());
+        (od.object(pdo.0).unwrap().name.to_owned(), entries.collect())
+    };
+    assert_eq!(p.pdo_names, vec![names(&p.tx[0]), names(&p.rx[0])]);
+    assert_eq!(
+        p.pdo_names[1].1,
+        ["controlword", "target position", "modes of operation"]
+    );
     assert_eq!(drive_sii(), w);
 }
 

@@ -151,7 +151,7 @@ impl FmmuUsage {
 }
 
 /// One entry of a PDO in categories 50/51.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SiiPdoEntry {
     /// Object index of the mapped object.
     pub index: u16,
@@ -161,6 +161,8 @@ pub struct SiiPdoEntry {
     pub data_type: u8,
     /// Length in bits.
     pub bits: u8,
+    /// Name (a string of the Strings category; the mapped entry's name in the dictionary).
+    pub name: String,
 }
 
 /// One PDO of categories 50/51.
@@ -170,6 +172,8 @@ pub struct SiiPdo {
     pub index: u16,
     /// The SyncManager it is assigned to.
     pub sm: u8,
+    /// Name (a string of the Strings category; the mapping object's name).
+    pub name: String,
     /// Its entries in image order.
     pub entries: Vec<SiiPdoEntry>,
 }
@@ -289,11 +293,26 @@ impl SiiImage {
             texts.push(&m.name);
             texts.push(&m.description);
         }
+        // Then the PDOs' and their entries' names, each text once (ETG.2010: categories 50/51
+        // point at them by string index).
+        for pdo in self.tx_pdos.iter().chain(&self.rx_pdos) {
+            for name in std::iter::once(&pdo.name).chain(pdo.entries.iter().map(|e| &e.name)) {
+                if !name.is_empty() && !texts.contains(&name.as_str()) {
+                    texts.push(name);
+                }
+            }
+        }
+        let string_index = |s: &str| -> u8 {
+            texts
+                .iter()
+                .position(|t| !s.is_empty() && *t == s)
+                .map_or(0, |i| (i + 1) as u8)
+        };
         if texts.len() > 255 || texts.iter().any(|t| t.len() > 255 || !t.is_ascii()) {
             return Err(AppError::OutOfRange {
                 parameter: "dc_modes",
                 value: texts.len() as f64,
-                allowed: "at most 126 op-modes, each name ASCII of at most 255 bytes",
+                allowed: "at most 255 strings (names, op-modes, PDO names), each ASCII of at most 255 bytes",
             });
         }
         let mut strings = vec![texts.len() as u8];
@@ -340,12 +359,12 @@ impl SiiImage {
                 data.push(pdo.entries.len() as u8);
                 data.push(pdo.sm);
                 data.push(0); // DC sync
-                data.push(0); // name string: none
+                data.push(string_index(&pdo.name));
                 data.extend_from_slice(&0x0001u16.to_le_bytes()); // PDO_MANDATORY
                 for e in &pdo.entries {
                     data.extend_from_slice(&e.index.to_le_bytes());
                     data.push(e.sub);
-                    data.push(0); // name string
+                    data.push(string_index(&e.name));
                     data.push(e.data_type);
                     data.push(e.bits);
                     data.extend_from_slice(&0u16.to_le_bytes());
@@ -436,6 +455,8 @@ pub(crate) mod reader {
         pub rx: Vec<PdoBack>,
         pub categories: Vec<u16>,
         pub ended: bool,
+        /// Names of the PDOs and their entries through the string indices: (PDO, entries).
+        pub pdo_names: Vec<(String, Vec<String>)>,
         /// (AssignActivate, cycle, shift, name, description)
         pub dc: Vec<(u16, u32, u32, String, String)>,
     }
@@ -454,6 +475,23 @@ pub(crate) mod reader {
                 i += 8;
             }
             out.push((index, sm, entries));
+        }
+        out
+    }
+
+    fn pdo_names(d: &[u8], strings: &[String]) -> Vec<(String, Vec<String>)> {
+        let text = |i: u8| match i {
+            0 => String::new(),
+            i => strings[usize::from(i) - 1].clone(),
+        };
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i + 8 <= d.len() {
+            let (n, name) = (usize::from(d[i + 2]), text(d[i + 5]));
+            i += 8;
+            let entries = (0..n).map(|k| text(d[i + 8 * k + 3])).collect();
+            i += 8 * n;
+            out.push((name, entries));
         }
         out
     }
@@ -507,8 +545,15 @@ pub(crate) mod reader {
                         ));
                     }
                 }
-                CAT_TXPDO => p.tx = pdos(data),
-                CAT_RXPDO => p.rx = pdos(data),
+                CAT_TXPDO | CAT_RXPDO => {
+                    let names = pdo_names(data, &p.strings);
+                    p.pdo_names.extend(names);
+                    if kind == CAT_TXPDO {
+                        p.tx = pdos(data);
+                    } else {
+                        p.rx = pdos(data);
+                    }
+                }
                 CAT_DC => {
                     for c in data.chunks_exact(DC_ENTRY_LEN) {
                         let u32_of =

@@ -15,8 +15,8 @@ use crate::coe::info::unit;
 use crate::coe::objects::{assignment_object, communication_objects, mapping_object};
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, Slot};
 use crate::error::AppError;
-use crate::esc::sii::{FmmuUsage, SiiPdo, SiiSyncManager, SmKind};
-use crate::layout::{PD_FIRST_START, base_image, bytes_of, sii_entries};
+use crate::esc::sii::{FmmuUsage, SiiImage, SiiSyncManager, SmKind};
+use crate::layout::{PD_FIRST_START, base_image, bytes_of, sii_pdo};
 
 /// Name of the F/T sensor.
 pub const FT_NAME: &str = "IAAC-FT6 force/torque sensor";
@@ -35,6 +35,11 @@ const FT_TX: [(u16, u8, DataType); 8] = [
 
 /// The SII image of the F/T sensor.
 pub fn ft_sii() -> Vec<u16> {
+    ft_sii_image().build().expect("the F/T SII image is valid")
+}
+
+/// The contents of the sensor's SII image (what [`ft_sii`] builds and the ESI describes).
+pub(crate) fn ft_sii_image() -> SiiImage {
     let mut i = base_image(FT_PRODUCT, FT_NAME);
     i.sync_managers.push(SiiSyncManager {
         start: PD_FIRST_START,
@@ -42,12 +47,9 @@ pub fn ft_sii() -> Vec<u16> {
         kind: SmKind::Inputs,
     });
     i.fmmus = vec![FmmuUsage::Inputs, FmmuUsage::SyncManagerStatus];
-    i.tx_pdos = vec![SiiPdo {
-        index: 0x1A00,
-        sm: 2,
-        entries: sii_entries(&FT_TX),
-    }];
-    i.build().expect("the F/T SII image is valid")
+    let od = dictionary(&FtParams::default()).expect("the F/T dictionary is valid");
+    i.tx_pdos = vec![sii_pdo(0x1A00, 2, &FT_TX, &od)];
+    i
 }
 
 /// The sensor's object dictionary: the communication objects, its TxPDO mapping and

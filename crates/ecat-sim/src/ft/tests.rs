@@ -22,6 +22,15 @@ fn ft_sii_has_no_outputs_sm_and_parses_back() {
     assert_eq!(p.fmmu[..2], [2, 3]);
     let s = ForceTorqueSensor::new(FtParams::default()).unwrap();
     assert_eq!(s.process_data_len(), (0, 28));
+    let mut entries = vec!["channel"; 6];
+    entries.extend(["status", "sample counter"]);
+    assert_eq!(
+        p.pdo_names,
+        vec![(
+            "TxPDO 1 mapping".to_owned(),
+            entries.iter().map(|e| e.to_string()).collect()
+        )]
+    );
 }
 
 #[test]

@@ -43,36 +43,42 @@ fn image() -> SiiImage {
         tx_pdos: vec![SiiPdo {
             index: 0x1A00,
             sm: 3,
+            name: "TxPDO 1".into(),
             entries: vec![
                 SiiPdoEntry {
                     index: 0x6041,
                     sub: 0,
                     data_type: 6,
                     bits: 16,
+                    name: "statusword".into(),
                 },
                 SiiPdoEntry {
                     index: 0x6064,
                     sub: 0,
                     data_type: 4,
                     bits: 32,
+                    name: "position actual value".into(),
                 },
             ],
         }],
         rx_pdos: vec![SiiPdo {
             index: 0x1600,
             sm: 2,
+            name: "RxPDO 1".into(),
             entries: vec![
                 SiiPdoEntry {
                     index: 0x6040,
                     sub: 0,
                     data_type: 6,
                     bits: 16,
+                    name: "controlword".into(),
                 },
                 SiiPdoEntry {
                     index: 0x607A,
                     sub: 0,
                     data_type: 4,
                     bits: 32,
+                    name: "target position".into(),
                 },
             ],
         }],
@@ -123,9 +129,26 @@ fn image_parses_back_with_valid_checksum_and_categories() {
             CAT_RXPDO
         ]
     );
+    // Name and group first, then the PDOs' and their entries' names, each once.
+    let strings = [
+        "IAAC-JD7 joint drive",
+        "IAAC",
+        "TxPDO 1",
+        "statusword",
+        "position actual value",
+        "RxPDO 1",
+        "controlword",
+        "target position",
+    ];
+    assert_eq!(p.strings, strings);
+    let names =
+        |pdo: &str, entries: [&str; 2]| (pdo.to_owned(), entries.map(String::from).to_vec());
     assert_eq!(
-        p.strings,
-        vec!["IAAC-JD7 joint drive".to_string(), "IAAC".to_string()]
+        p.pdo_names,
+        vec![
+            names("TxPDO 1", ["statusword", "position actual value"]),
+            names("RxPDO 1", ["controlword", "target position"]),
+        ]
     );
     assert_eq!(p.general.len(), 32);
     // Order and name index both name string 1; CoE details without complete access.
