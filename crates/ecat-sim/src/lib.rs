@@ -19,10 +19,13 @@
 //! - `app.rs`: what an ESC asks of the application behind it ([`Application`]), the AL states,
 //!   and the application faults the scheduler hands it ([`AppFault`], [`FtFault`]);
 //! - `coe/`: the mailbox, the CoE header, the SDO server and its abort codes, the object
-//!   dictionary, the CoE endpoint of an application and the CiA 301 objects every device has;
+//!   dictionary, SDO Information (`info`), the CoE endpoint of an application and the CiA 301
+//!   objects every device has;
 //! - `layout.rs`: the SM layout and SII template both iaac devices share;
 //! - `drive/` and `ft/`: the joint drive ([`Drive`]) and the F/T sensor ([`ForceTorqueSensor`]),
 //!   each as its model, its dictionary (objects, PDOs, SII) and the application joining them;
+//! - [`describe`]: the arm's device types as configuration tools see them (identity, SII,
+//!   dictionary listing), from which [`esi`] writes the ESI file (ETG.2000);
 //! - `arm.rs`: the line of eight sharing the world ([`ArmDevice`], [`arm_devices`]);
 //! - `world.rs`: the simulated arm, the surface and the contact wrench;
 //! - `subdevice.rs` (an ESC with its application: datagram addressing, working counter),
@@ -39,7 +42,7 @@
 //! other (tests/layering.rs checks it from the source):
 //!
 //! `error`, `clock`, `world` → `app` → `esc` → `coe` → `layout` → (`testkit`, the unit tests'
-//! helpers) → `drive` → `ft` → `arm` → `subdevice` → `fault` → `testdev` → `bus` → `config` →
+//! helpers) → `drive` → `ft` → `describe` → `esi` → `arm` → `subdevice` → `fault` → `testdev` → `bus` → `config` →
 //! `pcap` → `link` → `server`.
 
 #![deny(missing_docs)]
@@ -50,9 +53,11 @@ mod bus;
 mod clock;
 mod coe;
 pub mod config;
+pub mod describe;
 mod drive;
 mod error;
 mod esc;
+pub mod esi;
 mod fault;
 mod ft;
 mod layout;

@@ -88,3 +88,26 @@ fn serves_udp_and_stops_on_sigterm() {
     assert_eq!(len, 24 + 20 * (16 + 14 + req.len()));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn esi_writes_the_file_or_exits_2_with_one_line_for_a_bad_directory() {
+    let dir = std::env::temp_dir().join(format!("ecat-sim-esi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new(BIN).arg("--esi").arg(&dir).output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let xml = std::fs::read_to_string(dir.join(ecat_sim::esi::ESI_FILE_NAME)).unwrap();
+    assert!(xml.contains("<EtherCATInfo"));
+    for bad in [dir.join("missing"), dir.join(ecat_sim::esi::ESI_FILE_NAME)] {
+        let out = Command::new(BIN).arg("--esi").arg(&bad).output().unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(&bad.display().to_string()), "{err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

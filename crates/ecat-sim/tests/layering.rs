@@ -7,7 +7,7 @@ use std::fs;
 use std::path::Path;
 
 /// The order of lib.rs, lowest first.
-const ORDER: [&str; 19] = [
+const ORDER: [&str; 21] = [
     "error",
     "clock",
     "world",
@@ -18,6 +18,8 @@ const ORDER: [&str; 19] = [
     "testkit",
     "drive",
     "ft",
+    "describe",
+    "esi",
     "arm",
     "subdevice",
     "fault",

@@ -1,6 +1,10 @@
 //! Standalone EtherCAT SubDevice emulator.
 //!
 //! `ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE]`
+//! `ecat-sim --esi DIR`
+//!
+//! With `--esi DIR` it writes the arm's devices' ESI file (ETG.2000, `DIR/IAAC-arm.xml`) and
+//! exits: 0 when written, 2 with a one-line error for a missing, non-directory or unwritable DIR.
 //!
 //! Serves the configured line (default: the arm — seven CiA 402 drives and the F/T sensor, see
 //! `ecat_sim::config` and docs/ecat-sim.md) on a raw Ethernet interface or on a UDP address until
@@ -20,7 +24,13 @@ extern "C" fn on_signal(_sig: libc::c_int) {
     SIGNALLED.store(true, Ordering::SeqCst);
 }
 
-const USAGE: &str = "usage: ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE]";
+const USAGE: &str =
+    "usage: ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE] | --esi DIR";
+
+enum Command {
+    Serve(Args),
+    Esi(String),
+}
 
 struct Args {
     link: Endpoint,
@@ -28,9 +38,9 @@ struct Args {
     pcap: Option<String>,
 }
 
-fn parse_args() -> Result<Args, String> {
+fn parse_args() -> Result<Command, String> {
     let mut it = std::env::args().skip(1);
-    let (mut link, mut config, mut pcap) = (None, None, None);
+    let (mut link, mut config, mut pcap, mut esi) = (None, None, None, None);
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
             it.next()
@@ -41,17 +51,39 @@ fn parse_args() -> Result<Args, String> {
             "--udp" => link = Some(Endpoint::Udp(val("--udp")?)),
             "--config" => config = Some(val("--config")?),
             "--pcap" => pcap = Some(val("--pcap")?),
+            "--esi" => esi = Some(val("--esi")?),
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
         }
     }
+    if let Some(dir) = esi {
+        if link.is_some() || config.is_some() || pcap.is_some() {
+            return Err(format!("--esi takes no other option\n{USAGE}"));
+        }
+        return Ok(Command::Esi(dir));
+    }
     let link = link.ok_or_else(|| format!("one of --iface or --udp is required\n{USAGE}"))?;
-    Ok(Args { link, config, pcap })
+    Ok(Command::Serve(Args { link, config, pcap }))
+}
+
+/// `--esi DIR`: writes the ESI file and says where.
+fn write_esi(dir: &str) -> ExitCode {
+    match ecat_sim::esi::write_esi(std::path::Path::new(dir)) {
+        Ok(path) => {
+            eprintln!("ecat-sim: ESI written to {}", path.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("ecat-sim: {e}");
+            ExitCode::from(2)
+        }
+    }
 }
 
 fn main() -> ExitCode {
     let args = match parse_args() {
-        Ok(a) => a,
+        Ok(Command::Serve(a)) => a,
+        Ok(Command::Esi(dir)) => return write_esi(&dir),
         Err(e) => {
             eprintln!("{e}");
             return ExitCode::from(2);

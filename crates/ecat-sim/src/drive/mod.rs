@@ -13,6 +13,7 @@ mod model;
 mod params;
 
 pub use application::Drive;
+pub(crate) use dictionary::drive_sii_image;
 pub use dictionary::{DRIVE_NAME, drive_sii};
 pub use model::Cia402Drive;
 pub use params::{

@@ -12,6 +12,7 @@ mod model;
 
 pub use crate::app::FtFault;
 pub use application::ForceTorqueSensor;
+pub(crate) use dictionary::ft_sii_image;
 pub use dictionary::{FT_NAME, ft_sii};
 pub use model::{FtParams, FtSensorModel, status};
 

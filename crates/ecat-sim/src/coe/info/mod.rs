@@ -17,6 +17,7 @@ pub mod unit;
 
 #[cfg(test)]
 use reply::{VALUE_INFO_UNIT, list_type};
+pub use reply::{max_subindex, object_data_type};
 
 use crate::coe::od::{AbortCode, ObjectDictionary};
 use crate::coe::{CoeHeader, CoeService, abort};
