@@ -48,6 +48,7 @@ __all__ = [
     "UniformNoise",
     "__version__",
     "accuracy_drift",
+    "emulator_dictionaries",
     "sampled_gain_error",
     "sampled_loop_b_floor",
     "sampled_loop_ki_bound",
@@ -55,6 +56,7 @@ __all__ = [
     "sampled_loop_stable",
     "simulate",
     "sweep_batch",
+    "write_esi",
 ]
 
 # Aliases of this stub only (the module has no such names).
@@ -535,6 +537,17 @@ class Emulator:
         ``stop()``)."""
     @property
     def devices(self) -> int: ...
+
+def emulator_dictionaries() -> dict[
+    int, list[tuple[int, str, int, int, list[tuple[int, str, int, int, int]]]]
+]:
+    """The object dictionary of each device type of the emulated arm, by product code: objects
+    ``(index, name, data_type, object_code, entries)``, entries ``(subindex, name, data_type,
+    bit_length, access)`` — what SDO Information serves (ecat-sim's ``describe``)."""
+
+def write_esi(directory: str) -> str:
+    """Write the emulated arm's ESI file (ETG.2000) into ``directory``; returns its path.
+    ValueError (one line) for a missing, non-directory or unwritable ``directory``."""
 
 # --- the engine (crates/iaac-py/src/engine.rs) ---------------------------------------------------
 

@@ -9,6 +9,7 @@ mod baselines;
 mod command;
 mod config;
 mod convert;
+mod describe;
 mod emulator;
 mod engine;
 mod environment;
@@ -42,6 +43,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
     stability::register(m)?;
     m.add_class::<emulator::PyEmulator>()?;
+    m.add_function(wrap_pyfunction!(describe::emulator_dictionaries, m)?)?;
+    m.add_function(wrap_pyfunction!(describe::write_esi, m)?)?;
     errors::register(m)?;
     config::register(m)?;
     command::register(m)?;

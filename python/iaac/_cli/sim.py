@@ -23,8 +23,12 @@ A frame is never the end of serving: one longer than an EtherCAT frame can be (o
 payload over 1514 bytes) is dropped, and so is a reply that cannot be sent back to its source
 (port 0, a broadcast address); both are counted in the final line.
 
-Exit status: 0 on a clean stop, 1 when serving fails (interface, socket, pcap), 2 on bad
-arguments or configuration (the message names the key)."""
+With --esi DIR it serves nothing: it writes the arm's devices' ESI file (ETG.2000 EtherCATInfo,
+DIR/IAAC-arm.xml) for configuration tools, generated from the dictionaries and SII images the
+devices serve, and exits.
+
+Exit status: 0 on a clean stop (or the ESI written), 1 when serving fails (interface, socket,
+pcap), 2 on bad arguments or configuration (the message names the key)."""
 
 
 class _Terminated(Exception):
@@ -46,6 +50,9 @@ def register(subparsers: Any) -> None:
     where.add_argument(
         "--udp", metavar="ADDR", help="serve EtherCAT over UDP on HOST:PORT (port 0 picks one)"
     )
+    where.add_argument(
+        "--esi", metavar="DIR", help="write the arm's ESI file (ETG.2000) into DIR and exit"
+    )
     parser.add_argument("--config", metavar="FILE", help="TOML configuration (default: the arm)")
     parser.add_argument("--pcap", metavar="FILE", help="record every frame in and out")
     parser.set_defaults(handler=run)
@@ -57,8 +64,15 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until SIGINT/SIGTERM; 0 on a clean stop, 1 if serving fails."""
-    from iaac.emulate.ethercat import Emulator
+    from iaac.emulate.ethercat import Emulator, write_esi
 
+    if args.esi is not None:
+        try:
+            path = write_esi(args.esi)
+        except ValueError as exc:
+            raise InputError(str(exc)) from exc
+        print(f"iaac sim: ESI written to {path}", file=sys.stderr)
+        return Exit.OK
     try:
         emu = Emulator(iface=args.iface, udp=args.udp, config=args.config, pcap=args.pcap)
     except ValueError as exc:

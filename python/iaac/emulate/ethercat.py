@@ -21,6 +21,7 @@ the pcap failing ends it, and :meth:`Emulator.stop` then raises that :class:`OSE
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -133,3 +134,23 @@ class Emulator:
         tb: TracebackType | None,
     ) -> None:
         self.stop()
+
+
+#: One object of a device's dictionary: ``(index, name, data_type, object_code, entries)``, each
+#: entry ``(subindex, name, data_type, bit_length, access)``.
+ObjectListing = tuple[int, str, int, int, list[tuple[int, str, int, int, int]]]
+
+
+def dictionaries() -> dict[int, list[ObjectListing]]:
+    """The object dictionary of each device type of the emulated arm, by product code: what the
+    devices serve by SDO Information and the ESI file lists."""
+    return _core.emulator_dictionaries()
+
+
+def write_esi(directory: str | Path) -> Path:
+    """Write the emulated arm's ESI file (ETG.2000) into ``directory``; returns its path.
+
+    Raises :class:`ValueError` (one line naming the directory) when it does not exist, is not a
+    directory or cannot be written.
+    """
+    return Path(_core.write_esi(str(directory)))
