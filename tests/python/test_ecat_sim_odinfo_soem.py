@@ -6,7 +6,9 @@ Description) and must find exactly the objects, names, data types, entries and a
 dictionary source holds (``iaac.emulate.ethercat.dictionaries()``, generated from the devices,
 not a copy). ``iaac sim --esi DIR`` writes the ESI file, parsed with lxml: its identities and
 PDOs are those the SII (read over the wire, word by word) and SDO uploads report, and its
-dictionary is the SDO Information listing. Needs root for the namespace; skipped outside CI.
+dictionary (names, types, bit sizes, access and PDO flags) is the SDO Information listing. No
+package ships ETG.2000's XSD, so the file's structure is checked element by element. Needs root
+for the namespace; skipped outside CI.
 """
 
 from __future__ import annotations
@@ -170,6 +172,35 @@ def _sii_pdos(
     return pdos
 
 
+#: ETG.2000's names of the CoE basic types (ETG.1000.6 Table 63 codes).
+ESI_TYPES = {
+    1: "BOOL",
+    2: "SINT",
+    3: "INT",
+    4: "DINT",
+    5: "USINT",
+    6: "UINT",
+    7: "UDINT",
+    8: "REAL",
+}
+
+
+def _esi_type(code: int, bits: int) -> str:
+    return ESI_TYPES.get(code) or f"STRING({bits // 8})"
+
+
+def _esi_flags(access: int) -> tuple[str, str | None, str | None]:
+    """The ESI's (Access, WriteRestrictions, PdoMapping) of an SDO Information access word."""
+    read, write = access & 0x07, access & 0x38
+    text = "ro" if not write else ("rw" if read else "wo")
+    return text, "PreOp" if write == 0x08 else None, {0x40: "R", 0x80: "T"}.get(access & 0xC0)
+
+
+def _flags_of(item) -> tuple[str, str | None, str | None]:
+    access = item.find("Flags/Access")
+    return access.text, access.get("WriteRestrictions"), item.findtext("Flags/PdoMapping")
+
+
 def _hex(text: str) -> int:
     assert text.startswith("#x"), text
     return int(text[2:], 16)
@@ -251,11 +282,17 @@ def test_the_esi_file_is_the_sii_the_sdo_uploads_and_the_sdo_information_listing
         objects = d.findall("Profile/Dictionary/Objects/Object")
         assert [_hex(o.findtext("Index")) for o in objects] == sorted(info)
         types = {t.findtext("Name"): t for t in d.findall("Profile/Dictionary/DataTypes/DataType")}
+        var_bits = {o.index: (o.bit_length, o.entries) for o in s.od if o.object_code == 7}
         for o in objects:
-            name, _, code, entries = info[_hex(o.findtext("Index"))]
+            index = _hex(o.findtext("Index"))
+            name, data_type, code, entries = info[index]
             assert o.findtext("Name")[:SOEM_MAXNAME] == name
             if code == 7:
-                assert o.findtext("Type") in types, o.findtext("Type")
+                bits = int(o.findtext("BitSize"))
+                assert bits == var_bits[index][0]
+                assert (
+                    o.findtext("Type") == _esi_type(data_type, bits) and o.findtext("Type") in types
+                )
                 continue
             subs = types[o.findtext("Type")].findall("SubItem")
             got = {
@@ -266,6 +303,11 @@ def test_the_esi_file_is_the_sii_the_sdo_uploads_and_the_sdo_information_listing
                 for x in subs
             }
             assert got == {k: (v[0], v[2]) for k, v in entries.items()}
+            for x in subs:
+                _, sub_type, bits, access = entries[int(x.findtext("SubIdx"))]
+                assert x.findtext("Type") == _esi_type(sub_type, bits)
+                assert _flags_of(x) == _esi_flags(access), (hex(index), x.findtext("SubIdx"))
+        _drain_errors(s)
     assert [dc.findtext("AssignActivate") for dc in by_product[0x402].findall("Dc/OpMode")] == [
         "#x0000",
         "#x0300",
