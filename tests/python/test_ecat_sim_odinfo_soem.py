@@ -17,6 +17,7 @@ import os
 import struct
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -314,9 +315,10 @@ def test_the_esi_file_is_the_sii_the_sdo_uploads_and_the_sdo_information_listing
     ]
 
 
-@pytest.mark.parametrize("kind", ["missing", "file"])
+@pytest.mark.parametrize("kind", ["missing", "file", "unwritable"])
 def test_esi_into_a_bad_directory_is_one_line_and_exit_2(tmp_path, kind):
-    target = tmp_path / "nope" if kind == "missing" else tmp_path / "file"
+    targets = {"missing": tmp_path / "nope", "file": tmp_path / "file", "unwritable": Path("/proc")}
+    target = targets[kind]
     if kind == "file":
         target.write_text("")
     run = subprocess.run(

@@ -32,4 +32,8 @@ fn a_bad_directory_is_refused_in_one_line_naming_it() {
     let e = write_esi(&file).unwrap_err().to_string();
     assert!(e.contains("is not a directory"), "{e}");
     assert!(!e.contains('\n'));
+    // A directory no file can be created in (even by root): procfs.
+    let e = write_esi(Path::new("/proc")).unwrap_err().to_string();
+    assert!(e.starts_with("esi: /proc: cannot be written ("), "{e}");
+    assert!(!e.contains('\n'));
 }
