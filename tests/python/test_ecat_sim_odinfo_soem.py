@@ -7,21 +7,24 @@ dictionary source holds (``iaac.emulate.ethercat.dictionaries()``, generated fro
 not a copy). ``iaac sim --esi DIR`` writes the ESI file, parsed with lxml: its identities and
 PDOs are those the SII (read over the wire, word by word) and SDO uploads report, and its
 dictionary (names, types, bit sizes, access and PDO flags) is the SDO Information listing. No
-package ships ETG.2000's XSD, so the file's structure is checked element by element. Needs root
-for the namespace; skipped outside CI.
+package ships ETG.2000's XSD, so the file's structure is checked element by element. Last,
+Wireshark's EtherCAT dissector (tshark) decodes every SDO Information message of the recorded
+exchange without one malformed frame. Needs root for the namespace; skipped outside CI.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import struct
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
-from netns import namespaced_veth
+from netns import namespaced_veth, tshark_lines
 
 pysoem = pytest.importorskip("pysoem")
 etree = pytest.importorskip("lxml.etree")
@@ -38,10 +41,12 @@ def _text(v: bytes | str) -> str:
 
 @pytest.fixture(scope="module")
 def bus(tmp_path_factory):
-    """The arm served by ``iaac sim`` in a namespace, brought to PRE-OP by pysoem."""
+    """The arm served by ``iaac sim --pcap`` in a namespace, brought to PRE-OP by pysoem."""
     with namespaced_veth("ecod", "eom", "eos") as (ns, host, peer):
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        pcap = tmp_path_factory.mktemp("odinfo") / "odinfo.pcap"
         cmd = ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim", "--iface", peer]
+        cmd += ["--pcap", str(pcap)]
         proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=env)
         assert proc.stderr is not None
         try:
@@ -51,7 +56,7 @@ def bus(tmp_path_factory):
             m.open(host)
             try:
                 assert m.config_init() == 8
-                yield m
+                yield SimpleNamespace(master=m, proc=proc, pcap=pcap)
             finally:
                 m.close()
         finally:
@@ -100,7 +105,7 @@ def _source(product: int) -> dict[int, tuple[str, int, int, dict[int, tuple[str,
 
 def test_sdo_information_lists_every_object_of_every_device_as_the_source_holds(bus):
     seen = {}
-    for s in bus.slaves:
+    for s in bus.master.slaves:
         listing = _sdo_info(s)
         assert listing == _source(s.id), f"{s.name}"
         seen[s.id] = listing
@@ -254,11 +259,11 @@ def test_the_esi_file_is_the_sii_the_sdo_uploads_and_the_sdo_information_listing
     assert run.returncode == 0, run.stderr
     root = etree.parse(str(tmp_path / "IAAC-arm.xml")).getroot()
     assert root.tag == "EtherCATInfo"
-    assert _hex(root.findtext("Vendor/Id")) == bus.slaves[0].man
+    assert _hex(root.findtext("Vendor/Id")) == bus.master.slaves[0].man
     devices = root.findall("Descriptions/Devices/Device")
     by_product = {_hex(d.find("Type").get("ProductCode")): d for d in devices}
     assert sorted(by_product) == [0x6, 0x402]
-    for s in (bus.slaves[0], bus.slaves[7]):
+    for s in (bus.master.slaves[0], bus.master.slaves[7]):
         d = by_product[s.id]
         assert (_hex(d.find("Type").get("RevisionNo")), d.findtext("Name")) == (s.rev, s.name)
         assert d.findtext("GroupType") == root.findtext("Descriptions/Groups/Group/Type")
@@ -313,6 +318,20 @@ def test_the_esi_file_is_the_sii_the_sdo_uploads_and_the_sdo_information_listing
         "#x0000",
         "#x0300",
     ]
+
+
+def test_wiresharks_dissector_decodes_every_sdo_information_message(bus):
+    """Runs last on the bus: stops ``iaac sim`` and reads its pcap with tshark."""
+    bus.proc.send_signal(signal.SIGINT)
+    _, err = bus.proc.communicate(timeout=10)
+    assert bus.proc.returncode == 0, err
+    assert tshark_lines(bus.pcap, "-Y", "_ws.malformed || _ws.expert.severity >= error") == []
+    fields = ["-T", "fields", "-e", "ecat_mailbox.coe.sdoinfoopcode"]
+    opcodes = {int(o, 0) & 0x7F for o in tshark_lines(bus.pcap, "-Y", "ecat_mailbox.coe", *fields)}
+    # Requests 1, 3, 5 and their responses 2, 4, 6; 7 the error request for 0x1C32's gaps.
+    assert opcodes >= {1, 2, 3, 4, 5, 6, 7}, opcodes
+    names = tshark_lines(bus.pcap, "-T", "fields", "-e", "ecat_mailbox.coe.sdoinfoname")
+    assert any("statusword" in n for n in names) and any("sample counter" in n for n in names)
 
 
 @pytest.mark.parametrize("kind", ["missing", "file", "unwritable"])
