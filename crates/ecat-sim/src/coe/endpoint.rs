@@ -111,6 +111,9 @@ impl CoeEndpoint {
             }
             Some(_) => {}
         }
+        // An SDO request ends what is left of an SDO Information reply (its queued fragments
+        // still go out first).
+        self.info.reset();
         let room = self.mailbox.max_body();
         let outcome = self
             .sdo
@@ -140,16 +143,13 @@ impl CoeEndpoint {
         written
     }
 
-    /// Queues the pending SDO Information fragments while the mailbox has room.
+    /// Queues the next SDO Information fragment when nothing else waits in the mailbox: one
+    /// fragment at a time, so the queue keeps room for other replies.
     fn push_info_fragments(&mut self) {
-        while self.info.pending() {
+        if self.info.pending() && self.mailbox.front().is_none() {
             let info = &mut self.info;
-            if !self
-                .mailbox
-                .push_with(MailboxType::CoE, |b| info.next_fragment(b))
-            {
-                break;
-            }
+            self.mailbox
+                .push_with(MailboxType::CoE, |b| info.next_fragment(b));
         }
     }
 

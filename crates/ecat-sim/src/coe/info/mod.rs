@@ -6,8 +6,9 @@
 //!
 //! A reply longer than the mailbox goes out in fragments: each carries the "incomplete" bit
 //! (0x80 of the opcode) and the number of fragments still to come, the first one the start of
-//! the payload. The MainDevice reads them one after the other without a new request; a new
-//! request drops what is left of the previous reply. The payload buffer is sized once from the
+//! the payload. The MainDevice reads them one after the other without a new request; each is
+//! queued once the mailbox is empty, so other replies (an SDO response, an emergency) are never
+//! crowded out; a new request drops what is left of the previous reply. The payload buffer is sized once from the
 //! dictionary: serving never allocates.
 
 mod reply;

@@ -211,24 +211,31 @@ fn a_reply_longer_than_the_mailbox_goes_out_in_counted_fragments() {
     assert_eq!((out[2], &out[HEADER_LEN + 6..n]), (0x84, &b"ou"[..]));
 }
 
-#[test]
-fn an_endpoint_streams_fragments_as_the_mailbox_is_read() {
-    let od = dictionary();
-    let all: Vec<u16> = od.objects().iter().map(|o| o.index).collect();
-    // The smallest mailbox (16 bytes): 10 body bytes, 4 of payload per fragment.
-    let mut ep = CoeEndpoint::new(od, Some(0x1C12), 0x1C13, 16).unwrap();
-    let body = request(opcode::OD_LIST_REQ, &list_type::ALL.to_le_bytes());
+fn message(counter: u8, body: &[u8]) -> Vec<u8> {
     let mut msg = MailboxHeader {
         length: body.len() as u16,
         address: 0,
         channel: 0,
         priority: 0,
         kind: MailboxType::CoE,
-        counter: 1,
+        counter,
     }
     .to_bytes()
     .to_vec();
-    msg.extend_from_slice(&body);
+    msg.extend_from_slice(body);
+    msg
+}
+
+#[test]
+fn an_endpoint_streams_fragments_as_the_mailbox_is_read() {
+    let od = dictionary();
+    let all: Vec<u16> = od.objects().iter().map(|o| o.index).collect();
+    // The smallest mailbox (16 bytes): 10 body bytes, 4 of payload per fragment.
+    let mut ep = CoeEndpoint::new(od, Some(0x1C12), 0x1C13, 16).unwrap();
+    let msg = message(
+        1,
+        &request(opcode::OD_LIST_REQ, &list_type::ALL.to_le_bytes()),
+    );
     assert_eq!(ep.serve(&msg), None);
     let mut payload = Vec::new();
     let mut replies = 0;
@@ -239,7 +246,31 @@ fn an_endpoint_streams_fragments_as_the_mailbox_is_read() {
         replies += 1;
         ep.reply_taken();
     }
+    // More fragments than the mailbox queue holds: each is queued as the previous one is read.
     assert_eq!(replies, (2 + 2 * all.len()).div_ceil(4));
     assert!(replies > crate::coe::mailbox::QUEUE_DEPTH);
     assert_eq!(words(&payload)[1..], all[..]);
+}
+
+#[test]
+fn an_sdo_request_ends_the_rest_of_a_fragmented_reply() {
+    let od = dictionary();
+    let mut ep = CoeEndpoint::new(od, Some(0x1C12), 0x1C13, 16).unwrap();
+    ep.serve(&message(
+        1,
+        &request(opcode::OD_LIST_REQ, &list_type::ALL.to_le_bytes()),
+    ));
+    // An expedited upload of 0x1000:00 while fragments wait.
+    let upload = [0x00, 0x20, 0x40, 0x00, 0x10, 0x00, 0, 0, 0, 0];
+    ep.serve(&message(2, &upload));
+    let mut services = Vec::new();
+    while let Some(r) = ep.mailbox.front() {
+        services.push(CoeHeader::parse(&r[MailboxHeader::LEN..]).unwrap().service);
+        ep.reply_taken();
+    }
+    // The one fragment queued (fragments go one at a time), the SDO response, no more fragments.
+    assert_eq!(
+        services,
+        [CoeService::SdoInformation, CoeService::SdoResponse]
+    );
 }
