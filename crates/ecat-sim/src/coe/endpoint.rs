@@ -111,8 +111,8 @@ impl CoeEndpoint {
             }
             Some(_) => {}
         }
-        // An SDO request ends what is left of an SDO Information reply (its queued fragments
-        // still go out first).
+        // An SDO request ends what is left of an SDO Information reply (a fragment already
+        // queued still goes out first).
         self.info.reset();
         let room = self.mailbox.max_body();
         let outcome = self
