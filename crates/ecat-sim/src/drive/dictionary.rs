@@ -13,12 +13,13 @@ use iaac_proto::cia402::object;
 use iaac_proto::identity::DRIVE_PRODUCT;
 
 use super::{DriveSettings, JointParams};
+use crate::coe::info::unit;
 use crate::coe::objects::{assignment_object, communication_objects, mapping_object};
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, Slot};
 use crate::coe::sync;
 use crate::error::AppError;
-use crate::esc::sii::{FmmuUsage, SiiDcMode, SiiPdo, SiiSyncManager, SmKind};
-use crate::layout::{PD_FIRST_START, PD_SECOND_START, base_image, bytes_of, sii_entries};
+use crate::esc::sii::{FmmuUsage, SiiDcMode, SiiImage, SiiSyncManager, SmKind};
+use crate::layout::{PD_FIRST_START, PD_SECOND_START, base_image, bytes_of, sii_pdo};
 use iaac_proto::ethercat::ASSIGN_ACTIVATE_SYNC0;
 
 /// Name of the joint drive.
@@ -63,6 +64,14 @@ pub fn dc_modes() -> Vec<SiiDcMode> {
 /// The SII image every drive carries (the same for all seven: SOEM caches SII by identity;
 /// a drive's joint index is in object 0x2100).
 pub fn drive_sii() -> Vec<u16> {
+    // The image is a constant of the build: a failure is a programming error caught by tests.
+    drive_sii_image()
+        .build()
+        .expect("the drive SII image is valid")
+}
+
+/// The contents of the drive's SII image (what [`drive_sii`] builds and the ESI describes).
+pub(crate) fn drive_sii_image() -> SiiImage {
     let mut i = base_image(DRIVE_PRODUCT, DRIVE_NAME);
     i.sync_managers.push(SiiSyncManager {
         start: PD_FIRST_START,
@@ -79,19 +88,14 @@ pub fn drive_sii() -> Vec<u16> {
         FmmuUsage::Inputs,
         FmmuUsage::SyncManagerStatus,
     ];
-    i.rx_pdos = vec![SiiPdo {
-        index: 0x1600,
-        sm: 2,
-        entries: sii_entries(&DRIVE_RX),
-    }];
-    i.tx_pdos = vec![SiiPdo {
-        index: 0x1A00,
-        sm: 3,
-        entries: sii_entries(&DRIVE_TX),
-    }];
+    // The PDOs are named from the dictionary (names do not depend on the joint's parameters).
+    let od = JointParams::of_joint(0)
+        .and_then(|p| dictionary(0, &p, &DriveSettings::default()))
+        .expect("the drive dictionary is valid");
+    i.rx_pdos = vec![sii_pdo(0x1600, 2, &DRIVE_RX, &od)];
+    i.tx_pdos = vec![sii_pdo(0x1A00, 3, &DRIVE_TX, &od)];
     i.dc_modes = dc_modes();
-    // The image is a constant of the build: a failure is a programming error caught by tests.
-    i.build().expect("the drive SII image is valid")
+    i
 }
 
 /// The drive's object dictionary: the communication objects, its PDO mapping and assignment,
@@ -191,14 +195,17 @@ pub(super) fn dictionary(
         rw,
         i64::from(s.following_error_window),
     ))?;
-    od.insert(Entry::new(
-        object::FOLLOWING_ERROR_TIME_OUT,
-        0,
-        "following error time out",
-        U16,
-        rw,
-        i64::from(s.following_error_timeout_ms),
-    ))?;
+    od.insert(
+        Entry::new(
+            object::FOLLOWING_ERROR_TIME_OUT,
+            0,
+            "following error time out",
+            U16,
+            rw,
+            i64::from(s.following_error_timeout_ms),
+        )
+        .with_unit(unit::MILLISECOND),
+    )?;
     od.insert(Entry::new(
         object::POSITION_WINDOW,
         0,
@@ -252,7 +259,7 @@ pub(super) fn dictionary(
         Entry::new(object::TARGET_POSITION, 0, "target position", I32, rw, 0)
             .mappable(PdoMapping::Rx),
     )?;
-    od.insert_record(
+    od.insert_array(
         object::SOFTWARE_POSITION_LIMIT,
         "software position limit",
         ro,
@@ -298,7 +305,7 @@ pub(super) fn dictionary(
         .with_range(1, i64::from(u32::MAX)),
     )?;
     // Encoder increments per motor revolutions: counts per output turn = N motor turns.
-    od.insert_record(
+    od.insert_array(
         object::POSITION_ENCODER_RESOLUTION,
         "position encoder resolution",
         ro,
@@ -321,7 +328,7 @@ pub(super) fn dictionary(
             ),
         ],
     )?;
-    od.insert_record(
+    od.insert_array(
         object::GEAR_RATIO,
         "gear ratio",
         ro,
@@ -340,6 +347,7 @@ pub(super) fn dictionary(
     od.insert_record(
         object::INTERPOLATION_TIME_PERIOD,
         "interpolation time period",
+        0,
         ro,
         vec![
             Entry::new(

@@ -11,11 +11,12 @@ use iaac_proto::ft::object;
 use iaac_proto::identity::FT_PRODUCT;
 
 use super::FtParams;
+use crate::coe::info::unit;
 use crate::coe::objects::{assignment_object, communication_objects, mapping_object};
 use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, PdoMapping, Slot};
 use crate::error::AppError;
-use crate::esc::sii::{FmmuUsage, SiiPdo, SiiSyncManager, SmKind};
-use crate::layout::{PD_FIRST_START, base_image, bytes_of, sii_entries};
+use crate::esc::sii::{FmmuUsage, SiiImage, SiiSyncManager, SmKind};
+use crate::layout::{PD_FIRST_START, base_image, bytes_of, sii_pdo};
 
 /// Name of the F/T sensor.
 pub const FT_NAME: &str = "IAAC-FT6 force/torque sensor";
@@ -34,6 +35,11 @@ const FT_TX: [(u16, u8, DataType); 8] = [
 
 /// The SII image of the F/T sensor.
 pub fn ft_sii() -> Vec<u16> {
+    ft_sii_image().build().expect("the F/T SII image is valid")
+}
+
+/// The contents of the sensor's SII image (what [`ft_sii`] builds and the ESI describes).
+pub(crate) fn ft_sii_image() -> SiiImage {
     let mut i = base_image(FT_PRODUCT, FT_NAME);
     i.sync_managers.push(SiiSyncManager {
         start: PD_FIRST_START,
@@ -41,12 +47,9 @@ pub fn ft_sii() -> Vec<u16> {
         kind: SmKind::Inputs,
     });
     i.fmmus = vec![FmmuUsage::Inputs, FmmuUsage::SyncManagerStatus];
-    i.tx_pdos = vec![SiiPdo {
-        index: 0x1A00,
-        sm: 2,
-        entries: sii_entries(&FT_TX),
-    }];
-    i.build().expect("the F/T SII image is valid")
+    let od = dictionary(&FtParams::default()).expect("the F/T dictionary is valid");
+    i.tx_pdos = vec![sii_pdo(0x1A00, 2, &FT_TX, &od)];
+    i
 }
 
 /// The sensor's object dictionary: the communication objects, its TxPDO mapping and
@@ -72,7 +75,7 @@ pub(super) fn dictionary(p: &FtParams) -> Result<ObjectDictionary, AppError> {
             ));
         }
     }
-    od.insert_record(
+    od.insert_array(
         object::CALIBRATION,
         "calibration matrix (row-major)",
         ro,
@@ -93,7 +96,7 @@ pub(super) fn dictionary(p: &FtParams) -> Result<ObjectDictionary, AppError> {
         Entry::new(
             object::COUNTS_PER_NEWTON_METRE,
             0,
-            "counts per N·m",
+            "counts per Nm",
             U32,
             rw,
             i64::from(p.counts_per_newton_metre),
@@ -112,7 +115,7 @@ pub(super) fn dictionary(p: &FtParams) -> Result<ObjectDictionary, AppError> {
         .with_range(0, 1),
     )?;
     od.insert(Entry::new(object::TARE_ACTIVE, 0, "tare active", U8, ro, 0))?;
-    od.insert_record(
+    od.insert_array(
         object::TARE_VALUE,
         "tare value",
         ro,
@@ -120,21 +123,24 @@ pub(super) fn dictionary(p: &FtParams) -> Result<ObjectDictionary, AppError> {
             .map(|_| Entry::real32(0, 0, "tare", ro, 0.0))
             .collect(),
     )?;
-    od.insert(Entry::real32(
-        object::FORCE_RANGE,
-        0,
-        "rated force range, N",
-        ro,
-        p.force_range as f32,
-    ))?;
+    od.insert(
+        Entry::real32(
+            object::FORCE_RANGE,
+            0,
+            "rated force range, N",
+            ro,
+            p.force_range as f32,
+        )
+        .with_unit(unit::NEWTON),
+    )?;
     od.insert(Entry::real32(
         object::TORQUE_RANGE,
         0,
-        "rated torque range, N·m",
+        "rated torque range, Nm",
         ro,
         p.torque_range as f32,
     ))?;
-    od.insert_record(
+    od.insert_array(
         object::WRENCH,
         "wrench (Fx Fy Fz Tx Ty Tz), counts",
         ro,
