@@ -4,6 +4,7 @@
 
 use crate::app::AlState;
 use crate::coe::emergency::EmergencyState;
+use crate::coe::info::InfoServer;
 use crate::coe::mailbox::{Accepted, Mailbox, MailboxType, error_detail};
 use crate::coe::od::{ObjectDictionary, PdoImage};
 use crate::coe::sdo::{Outcome, SdoServer};
@@ -16,6 +17,7 @@ use crate::esc::al::code as al_code;
 pub(crate) struct CoeEndpoint {
     pub(crate) od: ObjectDictionary,
     sdo: SdoServer,
+    info: InfoServer,
     pub(crate) mailbox: Mailbox,
     scratch: Vec<u8>,
     pub(crate) state: AlState,
@@ -47,6 +49,7 @@ impl CoeEndpoint {
             .max()
             .unwrap_or(4);
         let mut ep = CoeEndpoint {
+            info: InfoServer::new(&od),
             od,
             sdo: SdoServer::new(largest.max(64)),
             mailbox: Mailbox::new(usize::from(mailbox_size)),
@@ -99,12 +102,22 @@ impl CoeEndpoint {
                 self.mailbox.push_error(error_detail::SIZE_TOO_SHORT);
                 return None;
             }
+            Some(h) if h.service == CoeService::SdoInformation => {
+                match self.info.request(&self.od, body) {
+                    Ok(()) => self.push_info_fragments(),
+                    Err(detail) => _ = self.mailbox.push_error(detail),
+                }
+                return None;
+            }
             Some(h) if h.service != CoeService::SdoRequest => {
                 self.mailbox.push_error(error_detail::SERVICE_NOT_SUPPORTED);
                 return None;
             }
             Some(_) => {}
         }
+        // An SDO request ends what is left of an SDO Information reply (a fragment already
+        // queued still goes out first).
+        self.info.reset();
         let room = self.mailbox.max_body();
         let outcome = self
             .sdo
@@ -134,6 +147,23 @@ impl CoeEndpoint {
         written
     }
 
+    /// Queues the next SDO Information fragment when nothing else waits in the mailbox: one
+    /// fragment at a time, so the queue keeps room for other replies.
+    fn push_info_fragments(&mut self) {
+        if self.info.pending() && self.mailbox.front().is_none() {
+            let info = &mut self.info;
+            self.mailbox
+                .push_with(MailboxType::CoE, |b| info.next_fragment(b));
+        }
+    }
+
+    /// The oldest reply has been read out of SM1: drops it and queues the next SDO Information
+    /// fragment, if one waits.
+    pub(crate) fn reply_taken(&mut self) {
+        self.mailbox.pop();
+        self.push_info_fragments();
+    }
+
     /// The AL state machine as the application sees it.
     pub(crate) fn request_state(&mut self, from: AlState, to: AlState) -> Result<(), u16> {
         use AlState::*;
@@ -142,10 +172,12 @@ impl CoeEndpoint {
             (_, Init) => {
                 self.mailbox.reset();
                 self.sdo.reset();
+                self.info.reset();
             }
             (Init, PreOp) => {
                 self.mailbox.reset();
                 self.sdo.reset();
+                self.info.reset();
             }
             (PreOp, SafeOp) => self.compile()?,
             (Init, SafeOp | Op) | (PreOp, Op) => return Err(al_code::INVALID_STATE_CHANGE),

@@ -48,6 +48,18 @@ fn drive_sii_is_identical_for_all_joints_and_parses_back() {
             assert_eq!(raw, mapping_entry(e.0, e.1, e.2));
         }
     }
+    // Its PDOs and their entries are named by string index as the dictionary names them.
+    let od = d.od();
+    let names = |pdo: &reader::PdoBack| {
+        let entries = pdo.2.iter();
+        let entries = entries.map(|e| od.entry(od.slot(e.0, e.1).unwrap()).name.to_owned());
+        (od.object(pdo.0).unwrap().name.to_owned(), entries.collect())
+    };
+    assert_eq!(p.pdo_names, vec![names(&p.tx[0]), names(&p.rx[0])]);
+    assert_eq!(
+        p.pdo_names[1].1,
+        ["controlword", "target position", "modes of operation"]
+    );
     assert_eq!(drive_sii(), w);
 }
 
@@ -144,7 +156,7 @@ fn masters_read_identity_sm_types_and_mapping_by_expedited_sdo() {
 fn non_coe_and_non_sdo_messages_get_mailbox_errors() {
     let mut world = World::default();
     let mut d = Drive::new(0, 0.0).unwrap();
-    let mut m = mbx(1, &[0, 0x80, 0, 0]); // CoE SDO information
+    let mut m = mbx(1, &[0, 0x60, 0, 0]); // CoE TxPDO remote request
     d.mailbox_write(&m, &mut world);
     let r = d.next_mailbox_reply().unwrap();
     assert_eq!(MailboxHeader::parse(r).unwrap().kind, MailboxType::Error);
