@@ -24,6 +24,10 @@ const DATAGRAM_HEADER: usize = 10;
 const FPRD: u8 = 0x04;
 /// An area shorter than this is a register, not a mailbox.
 const MIN_MAILBOX: usize = 16;
+/// Where an ESC's process memory starts (ETG.1000.4 §6.1): a mailbox lies at or above it, the
+/// registers below (the DC receive times at 0x0900 are 16 bytes of timestamps that may happen
+/// to read as a CoE header).
+const PROCESS_MEMORY: u16 = 0x1000;
 /// Reads of one area at most (the devices' mailbox queue depth).
 const MAX_REREADS: usize = 4;
 
@@ -48,9 +52,11 @@ pub fn set_aside(
             return;
         }
         let count = u16::from_le_bytes([frame[wkc], frame[wkc + 1]]);
+        let offset = u16::from_le_bytes([frame[at + 4], frame[at + 5]]);
         if frame[at] == FPRD
             && count == 1
             && len >= MIN_MAILBOX
+            && offset >= PROCESS_MEMORY
             && let Some(e) = parse(&frame[data..wkc])
         {
             let station = u16::from_le_bytes([frame[at + 2], frame[at + 3]]);

@@ -110,9 +110,15 @@ fn other_reads_pass_as_they_are() {
     let mut scratch = [0u8; 1536];
     let mut found = Vec::new();
     let mut never = |_: &mut [u8]| -> bool { panic!("no re-read") };
+    // A register read whose bytes happen to look like an emergency: the DC receive times
+    // (0x0900, 16 bytes of timestamps) are below the process memory, never a mailbox.
+    let mut timestamps = frame(0x1001, &emergency(0x8611), 1, false);
+    let ado = ETHERNET_HEADER + ECAT_HEADER + 4;
+    timestamps[ado..ado + 2].copy_from_slice(&0x0900u16.to_le_bytes());
     for mut f in [
         frame(0x1001, &sdo_reply(), 1, true),
         frame(0x1001, &emergency(0x8611), 0, false), // an empty mailbox: nothing was read
+        timestamps,
     ] {
         let before = f.clone();
         set_aside(&mut f, &mut scratch, &mut never, &mut found);
