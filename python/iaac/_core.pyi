@@ -17,6 +17,8 @@ __all__ = [
     "COMMAND_NAMES",
     "DEFAULT_TOML",
     "FAULT_BITS",
+    "MAX_FIFO_PRIORITY",
+    "MIN_FIFO_PRIORITY",
     "REQUESTED_STOP_KINDS",
     "STOP_KINDS",
     "TELEMETRY_DTYPE",
@@ -35,6 +37,7 @@ __all__ = [
     "IntegralAdmittance",
     "Pause",
     "Profile",
+    "RealtimeRefused",
     "RunConfig",
     "SetForce",
     "SetForceProfile",
@@ -507,6 +510,17 @@ def sweep_batch(
     phase_ends: Sequence[float] = ...,  # none
 ) -> dict[str, _Vec | list[str | None]]: ...
 
+#: The range of a SCHED_FIFO priority (crates/iaac-proto ``rt``): ``Emulator(fifo_priority=)``,
+#: ``iaac sim --fifo``, the engine's ``cycle.fifo_priority``.
+MIN_FIFO_PRIORITY: int
+MAX_FIFO_PRIORITY: int
+
+class RealtimeRefused(OSError):
+    """The kernel refused a real-time option of the emulator's serving thread, before any socket
+    was opened; ``option`` is ``"fifo"`` or ``"cpu"``."""
+
+    option: str
+
 @final
 class Emulator:
     """The ecat-sim EtherCAT emulator (default: the arm, 7 CiA 402 drives + F/T sensor)."""
@@ -519,6 +533,8 @@ class Emulator:
         config: str | None = None,
         config_text: str | None = None,
         pcap: str | None = None,
+        fifo_priority: int | None = None,
+        cpu: int | None = None,
     ) -> Self: ...
     def start(self) -> None: ...
     def stop(self) -> dict[str, int]: ...

@@ -6,6 +6,8 @@ test_ecat_sim_arm_soem.py)."""
 from __future__ import annotations
 
 import os
+import resource
+import shutil
 import signal
 import socket
 import struct
@@ -139,3 +141,54 @@ def test_cli_serves_udp_until_a_signal_and_exits_0(tmp_path: Path, sig: int):
     assert "3 frames in, 3 out, 0 malformed, 0 lost" in rest, rest
     # pcap: 24-byte global header, then per frame 16 + 14 (synthetic Ethernet header) + payload.
     assert pcap.stat().st_size == 24 + 6 * (16 + 14 + len(_brd(AL_STATUS)))
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "says"),
+    [
+        ("--fifo", "0", "--fifo '0': a SCHED_FIFO priority is an integer from 1 to 99"),
+        ("--fifo", "100", "--fifo '100': a SCHED_FIFO priority is an integer from 1 to 99"),
+        ("--fifo", "fast", "--fifo 'fast': a SCHED_FIFO priority is an integer from 1 to 99"),
+        ("--cpu", "4096", "--cpu '4096': allowed: a CPU this process may run on ("),
+        ("--cpu", "one", "--cpu 'one': allowed: a CPU this process may run on ("),
+    ],
+)
+def test_cli_refuses_bad_real_time_options_in_one_line(option, value, says, capsys):
+    assert cli.main(["sim", "--udp", "127.0.0.1:0", option, value]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"iaac sim: error: {says}"), err
+    assert len(err.splitlines()) == 1, err
+
+
+def test_the_handle_refuses_an_out_of_range_priority_naming_it():
+    from iaac import _core
+
+    assert (_core.MIN_FIFO_PRIORITY, _core.MAX_FIFO_PRIORITY) == (1, 99)
+    with pytest.raises(ValueError, match=r"`fifo_priority` = 0 .*allowed: 1 to 99"):
+        Emulator(udp="127.0.0.1:0", fifo_priority=0)
+    with pytest.raises(ValueError, match=r"`cpus` = 5000"):
+        Emulator(udp="127.0.0.1:0", cpu=5000)
+
+
+def _without_sys_nice() -> list[str]:
+    """A command prefix under which SCHED_FIFO is refused: root drops CAP_SYS_NICE from its
+    bounding set (setpriv); anyone else has no such capability to begin with."""
+    if os.geteuid() != 0:
+        return []
+    if shutil.which("setpriv") is None:
+        pytest.skip("setpriv (util-linux) is not installed")
+    return ["setpriv", "--bounding-set=-sys_nice"]
+
+
+def test_cli_without_the_privilege_exits_2_before_serving_naming_the_option():
+    if os.geteuid() != 0 and resource.getrlimit(resource.RLIMIT_RTPRIO)[0] >= 50:
+        pytest.skip("RLIMIT_RTPRIO grants SCHED_FIFO 50 here")
+    cmd = [*_without_sys_nice(), sys.executable, "-m", "iaac", "sim", "--udp", "127.0.0.1:0"]
+    r = subprocess.run([*cmd, "--fifo", "50"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.splitlines()
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("iaac sim: error: --fifo 50: pthread_setschedparam not permitted"), (
+        r.stderr
+    )
+    assert "CAP_SYS_NICE" in lines[0] and "RLIMIT_RTPRIO" in lines[0], r.stderr

@@ -79,7 +79,7 @@ pub use esc::frame;
 pub use fault::{FaultEvent, FaultKind, FaultPlan};
 pub use ft::{FT_NAME, ForceTorqueSensor, FtParams, FtSensorModel, ft_sii};
 pub use pcap::PcapWriter;
-pub use server::{Endpoint, Server, StartError};
+pub use server::{Endpoint, ServeOptions, Server, StartError, refused_option, serving_rt};
 pub use subdevice::SubDevice;
 pub use testdev::{IoDevice, IoSpec, build_sii};
 pub use world::{ArmModel, Jacobian, Plane, ProfileSurface, Scene, SurfaceModel, World, paper_arm};

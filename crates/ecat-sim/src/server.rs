@@ -1,19 +1,22 @@
 //! A configured line served on a socket from its own native thread: what the standalone binary
-//! and the Python binding (`iaac sim`) run. The socket is bound and the pcap file created by
-//! [`Server::start`] on the caller's thread, so every error surfaces there; the bus itself is
-//! built on the serving thread (applications need not be `Send`) and never leaves it.
+//! and the Python binding (`iaac sim`) run. The pcap file is created on the caller's thread;
+//! the serving thread applies its real-time options (`iaac sim --fifo`, the engine's own
+//! [`iaac_proto::rt`]), then binds the socket and reports back before [`Server::start`]
+//! returns, so every error surfaces there; the bus itself is built on the serving thread
+//! (applications need not be `Send`) and never leaves it.
 
 use std::fs::File;
 use std::io::{self, BufWriter};
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, mpsc};
 use std::thread::JoinHandle;
 
 use crate::bus::Observer;
 use crate::config::{ClockKind, Config, ConfigError};
 use crate::link::{self, LinkCounters, LinkStats, StopFlag};
 use crate::pcap::PcapWriter;
+use iaac_proto::rt::RtOptions;
 
 /// Where to serve.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -38,6 +41,10 @@ pub enum StartError {
         /// The OS error.
         source: io::Error,
     },
+    /// The kernel refused a real-time option of the serving thread (a priority without
+    /// `CAP_SYS_NICE`, a CPU that is not online), or one was out of range; nothing was opened.
+    #[error("cannot set up the serving thread: {0}")]
+    Rt(iaac_proto::rt::Error),
     /// The pcap file could not be created.
     #[error("pcap file {path}: {source}")]
     Pcap {
@@ -53,6 +60,50 @@ enum Socket {
     Udp(std::net::UdpSocket),
 }
 
+/// How a line is served, beyond where: all optional, the default asks for nothing.
+#[derive(Default)]
+pub struct ServeOptions {
+    /// Record every frame in and out to this pcap file.
+    pub pcap: Option<PathBuf>,
+    /// Installed on the bus ([`crate::bus::Bus::observe`]).
+    pub observer: Option<Observer>,
+    /// Real-time setup of the serving thread (`SCHED_FIFO`, CPUs, `mlockall`), applied on it
+    /// before the socket is opened, so a refusal touches no network.
+    pub rt: Option<RtOptions>,
+}
+
+/// Stack pre-faulted when the serving thread runs real-time (far more than one frame touches).
+const PREFAULT_STACK: usize = 256 * 1024;
+
+/// The serving thread's real-time setup as `--fifo PRIO` and `--cpu N` ask for it (the binary
+/// and `iaac sim`): `SCHED_FIFO` at PRIO with the process's memory locked, pinned to CPU N; None
+/// when neither is given.
+pub fn serving_rt(fifo_priority: Option<i32>, cpu: Option<usize>) -> Option<RtOptions> {
+    (fifo_priority.is_some() || cpu.is_some()).then(|| RtOptions {
+        fifo_priority,
+        cpus: cpu.map(|c| vec![c]),
+        lock_memory: fifo_priority.map(|_| PREFAULT_STACK),
+        timer_slack_ns: None,
+    })
+}
+
+/// Which of [`serving_rt`]'s two options a refusal belongs to: `"cpu"` for the affinity,
+/// `"fifo"` for the priority and the memory lock.
+pub fn refused_option(error: &iaac_proto::rt::Error) -> &'static str {
+    use iaac_proto::rt::Error;
+    match error {
+        Error::Os { call, .. } | Error::NotPermitted { call, .. }
+            if *call == "sched_setaffinity" =>
+        {
+            "cpu"
+        }
+        Error::Core(iaac_core::Error::OutOfRange {
+            parameter: "cpus", ..
+        }) => "cpu",
+        _ => "fifo",
+    }
+}
+
 /// A line being served on a native thread.
 #[derive(Debug)]
 pub struct Server {
@@ -63,6 +114,9 @@ pub struct Server {
     devices: usize,
 }
 
+/// What the serving thread reports once it is set up: the bound UDP address, or why not.
+type Ready = Result<Option<SocketAddr>, StartError>;
+
 impl Server {
     /// Validate `config`, bind `endpoint`, create `pcap` if given, and start serving. The
     /// configuration must use the real clock (a virtual one has nobody to advance it here).
@@ -71,7 +125,11 @@ impl Server {
         endpoint: &Endpoint,
         pcap: Option<PathBuf>,
     ) -> Result<Server, StartError> {
-        Self::start_observed(config, endpoint, pcap, None)
+        let options = ServeOptions {
+            pcap,
+            ..ServeOptions::default()
+        };
+        Self::start_with(config, endpoint, options)
     }
 
     /// As [`Server::start`], with `observer` installed on the bus ([`crate::bus::Bus::observe`]).
@@ -81,53 +139,70 @@ impl Server {
         pcap: Option<PathBuf>,
         observer: Option<Observer>,
     ) -> Result<Server, StartError> {
-        config.validate()?;
-        if config.clock() != ClockKind::Realtime {
-            return Err(ConfigError::Invalid {
-                key: "clock".into(),
-                value: "\"virtual\"".into(),
-                expected: "\"realtime\" when serving on a socket",
-            }
-            .into());
+        let options = ServeOptions {
+            pcap,
+            observer,
+            rt: None,
+        };
+        Self::start_with(config, endpoint, options)
+    }
+
+    /// As [`Server::start`], with every [`ServeOptions`]. The serving thread is set up in the
+    /// order real-time options → socket → bus, and this returns once it is serving or with
+    /// the first refusal: a real-time option out of range before any thread starts, one the
+    /// kernel refuses ([`StartError::Rt`]) before the socket is opened.
+    pub fn start_with(
+        config: Config,
+        endpoint: &Endpoint,
+        options: ServeOptions,
+    ) -> Result<Server, StartError> {
+        check_config(&config)?;
+        let ServeOptions { pcap, observer, rt } = options;
+        if let Some(rt) = &rt {
+            rt.check().map_err(StartError::Rt)?;
         }
-        let bind_err = |source| StartError::Bind {
-            endpoint: match endpoint {
-                Endpoint::Iface(i) => format!("interface {i}"),
-                Endpoint::Udp(a) => format!("UDP {a}"),
-            },
-            source,
-        };
-        let socket = match endpoint {
-            Endpoint::Iface(i) => Socket::Raw(link::raw::bind(i).map_err(bind_err)?),
-            Endpoint::Udp(a) => Socket::Udp(link::udp::bind(a.as_str()).map_err(bind_err)?),
-        };
-        let udp_addr = match &socket {
-            Socket::Udp(s) => Some(s.local_addr().map_err(bind_err)?),
-            Socket::Raw(_) => None,
-        };
-        let pcap = match pcap {
-            Some(path) => Some(
-                File::create(&path)
-                    .and_then(|f| PcapWriter::new(BufWriter::new(f)))
-                    .map_err(|source| StartError::Pcap {
-                        path: path.display().to_string(),
-                        source,
-                    })?,
-            ),
-            None => None,
-        };
+        let pcap = pcap.map(create_pcap).transpose()?;
         let stop = StopFlag::new();
         let counters = Arc::new(LinkCounters::new());
         let devices = config.device_count();
+        let (ready_tx, ready_rx) = mpsc::sync_channel::<Ready>(1);
         let thread = {
-            let (stop, counters) = (stop.clone(), Arc::clone(&counters));
+            let (stop, counters, endpoint) =
+                (stop.clone(), Arc::clone(&counters), endpoint.clone());
             std::thread::Builder::new()
                 .name("ecat-sim".into())
-                .spawn(move || serve(config, socket, pcap, &stop, &counters, observer))
+                .spawn(move || {
+                    let socket = match set_up(rt.as_ref(), &endpoint) {
+                        Ok((socket, addr)) => {
+                            let _ = ready_tx.send(Ok(addr));
+                            socket
+                        }
+                        Err(e) => {
+                            let _ = ready_tx.send(Err(e));
+                            return Ok(());
+                        }
+                    };
+                    serve(config, socket, pcap, &stop, &counters, observer)
+                })
                 .map_err(|source| StartError::Bind {
                     endpoint: "a serving thread".into(),
                     source,
                 })?
+        };
+        // The thread always reports before it serves or ends; a closed channel is a panic.
+        let udp_addr = match ready_rx.recv() {
+            Ok(Ok(addr)) => addr,
+            Ok(Err(e)) => {
+                let _ = thread.join();
+                return Err(e);
+            }
+            Err(_) => {
+                let _ = thread.join();
+                return Err(StartError::Bind {
+                    endpoint: "a serving thread".into(),
+                    source: io::Error::other("the serving thread panicked while setting up"),
+                });
+            }
         };
         Ok(Server {
             stop,
@@ -176,6 +251,55 @@ impl Drop for Server {
     fn drop(&mut self) {
         let _ = self.stop();
     }
+}
+
+fn check_config(config: &Config) -> Result<(), StartError> {
+    config.validate()?;
+    if config.clock() != ClockKind::Realtime {
+        return Err(ConfigError::Invalid {
+            key: "clock".into(),
+            value: "\"virtual\"".into(),
+            expected: "\"realtime\" when serving on a socket",
+        }
+        .into());
+    }
+    Ok(())
+}
+
+fn create_pcap(path: PathBuf) -> Result<PcapWriter<BufWriter<File>>, StartError> {
+    File::create(&path)
+        .and_then(|f| PcapWriter::new(BufWriter::new(f)))
+        .map_err(|source| StartError::Pcap {
+            path: path.display().to_string(),
+            source,
+        })
+}
+
+/// On the serving thread: the real-time options first (nothing on the network yet), then the
+/// socket, with its bound address when it is UDP.
+fn set_up(
+    rt: Option<&RtOptions>,
+    endpoint: &Endpoint,
+) -> Result<(Socket, Option<SocketAddr>), StartError> {
+    if let Some(rt) = rt {
+        iaac_proto::rt::apply(rt).map_err(StartError::Rt)?;
+    }
+    let bind_err = |source| StartError::Bind {
+        endpoint: match endpoint {
+            Endpoint::Iface(i) => format!("interface {i}"),
+            Endpoint::Udp(a) => format!("UDP {a}"),
+        },
+        source,
+    };
+    let socket = match endpoint {
+        Endpoint::Iface(i) => Socket::Raw(link::raw::bind(i).map_err(bind_err)?),
+        Endpoint::Udp(a) => Socket::Udp(link::udp::bind(a.as_str()).map_err(bind_err)?),
+    };
+    let addr = match &socket {
+        Socket::Udp(s) => Some(s.local_addr().map_err(bind_err)?),
+        Socket::Raw(_) => None,
+    };
+    Ok((socket, addr))
 }
 
 fn serve(
@@ -263,5 +387,74 @@ mod tests {
         )
         .unwrap_err();
         assert!(matches!(e, StartError::Pcap { .. }), "{e}");
+    }
+
+    fn start_rt(rt: RtOptions, endpoint: &Endpoint) -> Result<Server, StartError> {
+        let options = ServeOptions {
+            rt: Some(rt),
+            ..ServeOptions::default()
+        };
+        Server::start_with(Config::default(), endpoint, options)
+    }
+
+    #[test]
+    fn real_time_options_are_refused_before_the_socket_is_opened() {
+        // An interface that does not exist: a refusal that names it would mean the socket
+        // was tried first.
+        let nowhere = Endpoint::Iface("no-such-if0".into());
+        let e = start_rt(
+            RtOptions {
+                fifo_priority: Some(100),
+                ..RtOptions::default()
+            },
+            &nowhere,
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("`fifo_priority` = 100") && e.to_string().contains("1 to 99"),
+            "{e}"
+        );
+        // CPU 1023 fits a cpu_set_t but is not online: the kernel's EINVAL, on the thread.
+        let e = start_rt(
+            RtOptions {
+                cpus: Some(vec![1023]),
+                ..RtOptions::default()
+            },
+            &nowhere,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                StartError::Rt(iaac_proto::rt::Error::Os {
+                    call: "sched_setaffinity",
+                    errno: libc::EINVAL
+                })
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_serving_thread_is_pinned_and_serves() {
+        let udp = Endpoint::Udp("127.0.0.1:0".into());
+        let pinned = RtOptions {
+            cpus: Some(vec![0]),
+            ..RtOptions::default()
+        };
+        let mut s = start_rt(pinned, &udp).unwrap();
+        assert!(s.is_running());
+        let client = UdpSocket::bind("127.0.0.1:0").unwrap();
+        client
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let req = FrameBuilder::udp()
+            .physical(Command::Brd, 4, 0, 0x0130, &[0; 2])
+            .build();
+        client.send_to(&req, s.udp_addr().unwrap()).unwrap();
+        let mut buf = [0u8; 1600];
+        let (n, _) = client.recv_from(&mut buf).unwrap();
+        assert_eq!(datagrams(&buf[..n]).next().unwrap().wkc, 8);
+        assert_eq!(s.stop().unwrap().replied, 1);
     }
 }

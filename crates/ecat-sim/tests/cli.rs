@@ -45,6 +45,86 @@ fn bad_arguments_and_configs_exit_2_with_a_message() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("world.ke"));
 }
 
+/// The binary's exit status and stderr for `args`, served on UDP.
+fn refusal(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(BIN)
+        .args(["--udp", "127.0.0.1:0"])
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn bad_real_time_options_exit_2_in_one_line_naming_the_option() {
+    for (args, says) in [
+        (
+            &["--fifo", "0"][..],
+            "--fifo \"0\": a SCHED_FIFO priority is an integer from 1 to 99",
+        ),
+        (
+            &["--fifo", "100"],
+            "--fifo \"100\": a SCHED_FIFO priority is an integer from 1 to 99",
+        ),
+        (
+            &["--fifo", "high"],
+            "--fifo \"high\": a SCHED_FIFO priority is an integer from 1 to 99",
+        ),
+        (
+            &["--cpu", "4096"],
+            "--cpu \"4096\": allowed: a CPU this process may run on (",
+        ),
+        (
+            &["--cpu", "-1"],
+            "--cpu \"-1\": allowed: a CPU this process may run on (",
+        ),
+    ] {
+        let (code, err) = refusal(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(
+            err.starts_with(&format!("ecat-sim: {says}")),
+            "{args:?}: {err}"
+        );
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_refused_priority_exits_2_naming_the_option_and_the_privilege() {
+    // Without CAP_SYS_NICE (root's dropped from the bounding set, so the exec'd binary lacks
+    // it) and RLIMIT_RTPRIO 0, the kernel refuses SCHED_FIFO; without root there is nothing to
+    // drop, and RLIMIT_RTPRIO decides alone.
+    // SAFETY: geteuid(2) has no preconditions and cannot fail.
+    let (code, err) = if unsafe { libc::geteuid() } == 0 {
+        let out = Command::new("setpriv")
+            .args(["--bounding-set=-sys_nice", BIN, "--udp", "127.0.0.1:0"])
+            .args(["--fifo", "50"])
+            .output();
+        match out {
+            Ok(o) => (
+                o.status.code(),
+                String::from_utf8_lossy(&o.stderr).into_owned(),
+            ),
+            Err(e) => return eprintln!("setpriv unavailable ({e}): not checked"),
+        }
+    } else {
+        refusal(&["--fifo", "50"])
+    };
+    if code == Some(0) || err.contains("SubDevices on") {
+        return eprintln!("this process may use SCHED_FIFO 50 (RLIMIT_RTPRIO): not checked");
+    }
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.starts_with("ecat-sim: --fifo 50: pthread_setschedparam not permitted")
+            && err.contains("CAP_SYS_NICE"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
 #[test]
 fn serves_udp_and_stops_on_sigterm() {
     let dir = std::env::temp_dir().join(format!("ecat-sim-udp-{}", std::process::id()));

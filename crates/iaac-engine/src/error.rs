@@ -1,7 +1,5 @@
 //! The crate's error type and the parameter checks its constructors share.
 
-use std::fmt;
-
 /// Everything that can go wrong in iaac-engine. Constructors refuse bad parameters up front;
 /// operating-system calls that are refused come back with the call's name and its `errno`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -117,28 +115,24 @@ pub enum Error {
     },
 }
 
-/// Renders an errno as the system's message, without allocating a `String` in the error value.
-struct OsText(i32);
+// The errno's text and the last errno are the real-time setup's, which owns the same two
+// variants ([`iaac_proto::rt::Error`]); a refusal there becomes the same refusal here.
+use iaac_proto::rt::OsText;
+pub(crate) use iaac_proto::rt::last_errno;
 
-impl fmt::Display for OsText {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        // std's message ends with " (os error N)"; we print the errno ourselves.
-        let text = std::io::Error::from_raw_os_error(self.0).to_string();
-        let text = text.split(" (os error").next().unwrap_or(&text);
-        let mut chars = text.chars();
-        // Lowercase the first letter so the message reads as one sentence with our prefix.
-        if let Some(first) = chars.next() {
-            for c in first.to_lowercase() {
-                fmt::Write::write_char(f, c)?;
-            }
+impl From<iaac_proto::rt::Error> for Error {
+    fn from(e: iaac_proto::rt::Error) -> Self {
+        use iaac_proto::rt::Error as Rt;
+        match e {
+            Rt::Core(c) => Error::Core(c),
+            Rt::NotPermitted { call, errno, hint } => Error::NotPermitted { call, errno, hint },
+            Rt::Os { call, errno } => Error::Os { call, errno },
+            // rt::Error is non-exhaustive; a new refusal still reads as the OS's.
+            _ => Error::Thread {
+                detail: e.to_string(),
+            },
         }
-        f.write_str(chars.as_str())
     }
-}
-
-/// The `errno` of the last failed call on this thread.
-pub(crate) fn last_errno() -> i32 {
-    std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
 }
 
 // The value checks are iaac-core's: the same refusal, the same words, with `?` lifting the core

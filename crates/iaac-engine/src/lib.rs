@@ -24,7 +24,7 @@
 //! - [`clock`]: the cycle clock — real time on `CLOCK_MONOTONIC`, sleeping to absolute deadlines,
 //!   with overrun detection, and a virtual lock-step clock for deterministic runs;
 //! - [`rt`]: `SCHED_FIFO` priority, CPU affinity, timer slack and `mlockall` for the calling
-//!   thread;
+//!   thread (iaac-proto's, which the emulator's serving thread uses too);
 //! - [`stats`]: cycle statistics (period, jitter histogram, percentiles, overruns, lost frames,
 //!   working-counter errors) without allocation per cycle;
 //! - [`ring`]: the telemetry ring and the command ring between the cycle and the supervisor, and
@@ -154,7 +154,9 @@ pub mod limiter;
 pub mod pdi;
 pub mod rawlink;
 pub mod ring;
-pub mod rt;
+/// Real-time setup of the calling thread, shared with the emulator's serving thread (it lives in
+/// iaac-proto, which both crates stand on).
+pub use iaac_proto::rt;
 pub mod safety;
 pub mod stats;
 pub mod task;

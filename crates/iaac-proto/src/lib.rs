@@ -18,7 +18,9 @@
 //! - [`Command`] and [`AxisGains`]: what the supervisor sends the cycle, with
 //!   [`Command::check`];
 //! - [`PacketSocket`]: the `AF_PACKET` socket bound to EtherCAT on one interface, opened the
-//!   same way by the engine and by the emulator.
+//!   same way by the engine and by the emulator;
+//! - [`rt`]: `SCHED_FIFO` priority, CPU affinity, timer slack and `mlockall` for the calling
+//!   thread — the engine's cycle thread and the emulator's serving thread, set up alike.
 //!
 //! ## Checked against the standard, not against itself
 //!
@@ -36,7 +38,8 @@
 //!   parameter checks and error. iaac-core depends on nothing in the workspace, and both the
 //!   engine and the emulator stand on it already, so this adds no edge between them: the engine
 //!   still never depends on ecat-sim.
-//! - **libc**: the calls behind [`PacketSocket`].
+//! - **libc**: the calls behind [`PacketSocket`] and [`rt`].
+//! - **thiserror**: [`rt::Error`]'s messages, as the other crates write theirs.
 
 #![deny(missing_docs)]
 
@@ -46,6 +49,7 @@ pub mod ethercat;
 mod fault;
 pub mod ft;
 pub mod identity;
+pub mod rt;
 mod socket;
 mod stop;
 

@@ -8,14 +8,15 @@ use std::time::{Duration, Instant};
 
 use ecat_sim::config::Config;
 use ecat_sim::link::LinkStats;
-use ecat_sim::{Endpoint, Server, StartError};
+use ecat_sim::{Endpoint, ServeOptions, Server, StartError, refused_option, serving_rt};
 use iaac_daemon::emulated::{WorldReader, world_slot};
+use iaac_proto::rt::RtOptions;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::stamped_wrench_to_py;
-use crate::errors::value_error;
+use crate::errors::{realtime_refused, value_error};
 
 /// How often a blocked `wait` re-takes the GIL to let Python handle signals.
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
@@ -26,6 +27,8 @@ pub struct PyEmulator {
     config: Config,
     endpoint: Endpoint,
     pcap: Option<String>,
+    /// The serving thread's real-time setup (`fifo_priority`, `cpu`), checked at construction.
+    rt: Option<RtOptions>,
     server: Mutex<Option<Server>>,
     /// Counters of the last stopped run (a stopped server is dropped).
     last: Mutex<LinkStats>,
@@ -62,16 +65,29 @@ impl PyEmulator {
 #[pymethods]
 impl PyEmulator {
     /// Validate the configuration (`config`: a TOML file path, or `config_text`: TOML text;
-    /// neither: the arm) and remember the endpoint (exactly one of `iface`, `udp`).
+    /// neither: the arm) and the real-time options (`fifo_priority` 1–99: the serving thread at
+    /// SCHED_FIFO with memory locked; `cpu`: pinned to it), and remember the endpoint (exactly
+    /// one of `iface`, `udp`).
     #[new]
-    #[pyo3(signature = (*, iface = None, udp = None, config = None, config_text = None, pcap = None))]
+    #[pyo3(signature = (
+        *, iface = None, udp = None, config = None, config_text = None, pcap = None,
+        fifo_priority = None, cpu = None
+    ))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         iface: Option<String>,
         udp: Option<String>,
         config: Option<String>,
         config_text: Option<String>,
         pcap: Option<String>,
+        fifo_priority: Option<i32>,
+        cpu: Option<usize>,
     ) -> PyResult<Self> {
+        let rt = serving_rt(fifo_priority, cpu);
+        if let Some(rt) = &rt {
+            rt.check()
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        }
         let endpoint = match (iface, udp) {
             (Some(i), None) => Endpoint::Iface(i),
             (None, Some(u)) => Endpoint::Udp(u),
@@ -97,6 +113,7 @@ impl PyEmulator {
             config,
             endpoint,
             pcap,
+            rt,
             server: Mutex::new(None),
             last: Mutex::new(LinkStats::default()),
             world: Mutex::new(None),
@@ -104,24 +121,27 @@ impl PyEmulator {
     }
 
     /// Bind the endpoint and start serving on a native thread. Raises ValueError for a
-    /// configuration the server refuses (naming the key), OSError when the socket or the pcap
-    /// file cannot be opened, RuntimeError when already running.
-    fn start(&self) -> PyResult<()> {
+    /// configuration the server refuses (naming the key), RealtimeRefused when the kernel
+    /// refuses a real-time option (before the socket is opened), OSError when the socket or the
+    /// pcap file cannot be opened, RuntimeError when already running.
+    fn start(&self, py: Python<'_>) -> PyResult<()> {
         let mut guard = self.lock();
         if guard.as_ref().is_some_and(Server::is_running) {
             return Err(PyRuntimeError::new_err("the emulator is already running"));
         }
         let (observer, world) = world_slot();
-        let server = Server::start_observed(
-            self.config.clone(),
-            &self.endpoint,
-            self.pcap.clone().map(Into::into),
-            Some(observer),
-        )
-        .map_err(|e| match e {
-            StartError::Config(c) => config_error(c),
-            other => PyOSError::new_err(other.to_string()),
-        })?;
+        let options = ServeOptions {
+            pcap: self.pcap.clone().map(Into::into),
+            observer: Some(observer),
+            rt: self.rt.clone(),
+        };
+        let server = Server::start_with(self.config.clone(), &self.endpoint, options).map_err(
+            |e| match e {
+                StartError::Config(c) => config_error(c),
+                StartError::Rt(r) => realtime_refused(py, refused_option(&r), r),
+                other => PyOSError::new_err(other.to_string()),
+            },
+        )?;
         *guard = Some(server);
         *self.world.lock().unwrap_or_else(|p| p.into_inner()) = Some(world);
         Ok(())
@@ -212,4 +232,11 @@ impl PyEmulator {
     fn devices(&self) -> usize {
         self.config.device_count()
     }
+}
+
+/// Registers the class and the range of its `fifo_priority` (iaac-proto's, the engine's too).
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyEmulator>()?;
+    m.add("MIN_FIFO_PRIORITY", iaac_proto::rt::MIN_FIFO_PRIORITY)?;
+    m.add("MAX_FIFO_PRIORITY", iaac_proto::rt::MAX_FIFO_PRIORITY)
 }

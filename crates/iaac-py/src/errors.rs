@@ -8,7 +8,7 @@
 //! allowed as attributes); an engine that refuses or fails is [`EngineError`].
 
 use iaac_daemon::config::ConfigError as RunConfigError;
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::{PyErr, create_exception};
 
@@ -29,6 +29,24 @@ create_exception!(
      enable, a command while it is not running or with the command ring full, a cycle that is \
      gone. The message is one line."
 );
+
+create_exception!(
+    _core,
+    RealtimeRefused,
+    PyOSError,
+    "The kernel refused a real-time option of the emulator's serving thread (SCHED_FIFO without \
+     CAP_SYS_NICE or an RLIMIT_RTPRIO, mlockall without CAP_IPC_LOCK, a CPU that is not online) \
+     before any socket was opened. `option` is the option it belongs to (`fifo` or `cpu`); the \
+     message names the call, the errno and what grants it, in one line."
+);
+
+/// A [`RealtimeRefused`] for `option`, with its message.
+pub fn realtime_refused(py: Python<'_>, option: &str, message: impl std::fmt::Display) -> PyErr {
+    let err = RealtimeRefused::new_err(message.to_string());
+    // Setting an attribute on a fresh exception instance cannot fail.
+    let _ = err.value(py).setattr("option", option);
+    err
+}
 
 /// The Python exception of a configuration refusal, with its fields as attributes.
 pub fn config_error(py: Python<'_>, e: RunConfigError) -> PyErr {
@@ -54,7 +72,8 @@ pub fn engine_error(message: impl std::fmt::Display) -> PyErr {
 /// Registers the exceptions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
-    m.add("EngineError", m.py().get_type::<EngineError>())
+    m.add("EngineError", m.py().get_type::<EngineError>())?;
+    m.add("RealtimeRefused", m.py().get_type::<RealtimeRefused>())
 }
 
 /// Converts an iaac-core error into the Python exception a caller expects.

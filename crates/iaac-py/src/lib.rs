@@ -41,7 +41,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(accuracy::accuracy_drift, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_batch, m)?)?;
     stability::register(m)?;
-    m.add_class::<emulator::PyEmulator>()?;
+    emulator::register(m)?;
     errors::register(m)?;
     config::register(m)?;
     command::register(m)?;

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
 from types import FrameType
@@ -23,8 +24,13 @@ A frame is never the end of serving: one longer than an EtherCAT frame can be (o
 payload over 1514 bytes) is dropped, and so is a reply that cannot be sent back to its source
 (port 0, a broadcast address); both are counted in the final line.
 
+--fifo PRIO runs the serving thread at SCHED_FIFO priority PRIO (1-99) with the process's
+memory locked (mlockall), --cpu N pins it to CPU N: a real-time master can then be tested
+against the emulator on a busy host. Both need privileges (root, or CAP_SYS_NICE and
+CAP_IPC_LOCK); a refusal ends the command before the network is touched.
+
 Exit status: 0 on a clean stop, 1 when serving fails (interface, socket, pcap), 2 on bad
-arguments or configuration (the message names the key)."""
+arguments or configuration (the message names the key) or a real-time option refused."""
 
 
 class _Terminated(Exception):
@@ -48,7 +54,45 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--config", metavar="FILE", help="TOML configuration (default: the arm)")
     parser.add_argument("--pcap", metavar="FILE", help="record every frame in and out")
+    parser.add_argument(
+        "--fifo",
+        metavar="PRIO",
+        help="serve at SCHED_FIFO priority PRIO (1-99), memory locked (needs CAP_SYS_NICE)",
+    )
+    parser.add_argument("--cpu", metavar="N", help="pin the serving thread to CPU N")
     parser.set_defaults(handler=run)
+
+
+def _fifo_priority(text: str | None) -> int | None:
+    """``--fifo``'s priority, refused in one line outside the kernel's range."""
+    from iaac import _core
+
+    if text is None:
+        return None
+    low, high = _core.MIN_FIFO_PRIORITY, _core.MAX_FIFO_PRIORITY
+    try:
+        priority = int(text)
+    except ValueError:
+        priority = low - 1
+    if not low <= priority <= high:
+        allowed = f"a SCHED_FIFO priority is an integer from {low} to {high}"
+        raise InputError(f"--fifo {text!r}: {allowed}")
+    return priority
+
+
+def _cpu(text: str | None) -> int | None:
+    """``--cpu``'s CPU, refused in one line unless this process may run on it."""
+    if text is None:
+        return None
+    allowed = sorted(os.sched_getaffinity(0))
+    try:
+        cpu = int(text)
+    except ValueError:
+        cpu = -1
+    if cpu not in allowed:
+        listed = ", ".join(map(str, allowed))
+        raise InputError(f"--cpu {text!r}: allowed: a CPU this process may run on ({listed})")
+    return cpu
 
 
 def _on_sigterm(signum: int, frame: FrameType | None) -> None:
@@ -57,10 +101,19 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until SIGINT/SIGTERM; 0 on a clean stop, 1 if serving fails."""
+    from iaac import _core
     from iaac.emulate.ethercat import Emulator
 
+    fifo, cpu = _fifo_priority(args.fifo), _cpu(args.cpu)
     try:
-        emu = Emulator(iface=args.iface, udp=args.udp, config=args.config, pcap=args.pcap)
+        emu = Emulator(
+            iface=args.iface,
+            udp=args.udp,
+            config=args.config,
+            pcap=args.pcap,
+            fifo_priority=fifo,
+            cpu=cpu,
+        )
     except ValueError as exc:
         raise InputError(str(exc)) from exc
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
@@ -69,6 +122,9 @@ def run(args: argparse.Namespace) -> int:
             emu.start()
         except ValueError as exc:
             raise InputError(str(exc)) from exc
+        except _core.RealtimeRefused as exc:
+            value = cpu if exc.option == "cpu" else fifo
+            raise InputError(f"--{exc.option} {value}: {exc}") from exc
         except OSError as exc:
             print(f"iaac sim: {exc}", file=sys.stderr)
             return Exit.NEGATIVE

@@ -61,8 +61,15 @@ class Emulator:
         udp: serve EtherCAT over UDP on ``host:port`` (port 0 picks a free one).
         config: path of a TOML configuration; ``config_text``: the TOML itself; neither: the arm.
         pcap: record every frame in and out to this pcap file.
+        fifo_priority: run the serving thread at SCHED_FIFO with this priority
+            (:data:`iaac._core.MIN_FIFO_PRIORITY` to :data:`iaac._core.MAX_FIFO_PRIORITY`) and
+            the process's memory locked (``mlockall``), so a real-time master can be tested
+            against it on a busy host.
+        cpu: pin the serving thread to this CPU.
 
-    Exactly one of ``iface`` and ``udp``. The configuration is validated here.
+    Exactly one of ``iface`` and ``udp``. The configuration and the real-time options' ranges
+    are validated here; whether the kernel grants them at :meth:`start`, before any socket is
+    opened (:class:`iaac._core.RealtimeRefused`, an :class:`OSError`, when not).
     """
 
     def __init__(
@@ -73,6 +80,8 @@ class Emulator:
         config: str | None = None,
         config_text: str | None = None,
         pcap: str | None = None,
+        fifo_priority: int | None = None,
+        cpu: int | None = None,
     ) -> None:
         self._inner = _core.Emulator(
             iface=iface,
@@ -80,6 +89,8 @@ class Emulator:
             config=None if config is None else str(config),
             config_text=config_text,
             pcap=None if pcap is None else str(pcap),
+            fifo_priority=fifo_priority,
+            cpu=cpu,
         )
 
     def start(self) -> Emulator:

@@ -1,18 +1,22 @@
 //! Standalone EtherCAT SubDevice emulator.
 //!
-//! `ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE]`
+//! `ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE] [--fifo PRIO] [--cpu N]`
 //!
 //! Serves the configured line (default: the arm — seven CiA 402 drives and the F/T sensor, see
 //! `ecat_sim::config` and docs/ecat-sim.md) on a raw Ethernet interface or on a UDP address until
-//! SIGINT or SIGTERM. Exit 0 on a clean stop, 2 on bad arguments or configuration, 1 on an I/O
-//! error while serving (the socket or the pcap failing; a frame it cannot answer — too long,
-//! from a source no reply can reach — is dropped and counted in the final line).
+//! SIGINT or SIGTERM. `--fifo PRIO` runs the serving thread at `SCHED_FIFO` PRIO (1–99) with the
+//! process's memory locked, `--cpu N` pins it to CPU N (the engine's own real-time setup,
+//! `iaac_proto::rt`). Exit 0 on a clean stop, 2 on bad arguments or configuration or a real-time
+//! option the kernel refuses (before the network is touched), 1 on an I/O error while serving
+//! (the socket or the pcap failing; a frame it cannot answer — too long, from a source no reply
+//! can reach — is dropped and counted in the final line).
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ecat_sim::config::Config;
-use ecat_sim::{Endpoint, Server, StartError};
+use ecat_sim::{Endpoint, ServeOptions, Server, StartError, refused_option, serving_rt};
+use iaac_proto::rt::{self, MAX_FIFO_PRIORITY, MIN_FIFO_PRIORITY};
 
 static SIGNALLED: AtomicBool = AtomicBool::new(false);
 
@@ -20,17 +24,47 @@ extern "C" fn on_signal(_sig: libc::c_int) {
     SIGNALLED.store(true, Ordering::SeqCst);
 }
 
-const USAGE: &str = "usage: ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE]";
+const USAGE: &str = "usage: ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE] \
+                     [--fifo PRIO] [--cpu N]";
 
 struct Args {
     link: Endpoint,
     config: Option<String>,
     pcap: Option<String>,
+    fifo: Option<i32>,
+    cpu: Option<usize>,
+}
+
+fn parse_fifo(text: &str) -> Result<i32, String> {
+    text.parse::<i32>()
+        .ok()
+        .filter(|p| (MIN_FIFO_PRIORITY..=MAX_FIFO_PRIORITY).contains(p))
+        .ok_or_else(|| {
+            format!(
+                "ecat-sim: --fifo {text:?}: a SCHED_FIFO priority is an integer from \
+                 {MIN_FIFO_PRIORITY} to {MAX_FIFO_PRIORITY}"
+            )
+        })
+}
+
+fn parse_cpu(text: &str) -> Result<usize, String> {
+    let allowed = rt::affinity().unwrap_or_default();
+    let list = allowed
+        .iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(", ");
+    text.parse::<usize>()
+        .ok()
+        .filter(|c| allowed.contains(c))
+        .ok_or_else(|| {
+            format!("ecat-sim: --cpu {text:?}: allowed: a CPU this process may run on ({list})")
+        })
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
-    let (mut link, mut config, mut pcap) = (None, None, None);
+    let (mut link, mut config, mut pcap, mut fifo, mut cpu) = (None, None, None, None, None);
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
             it.next()
@@ -41,12 +75,20 @@ fn parse_args() -> Result<Args, String> {
             "--udp" => link = Some(Endpoint::Udp(val("--udp")?)),
             "--config" => config = Some(val("--config")?),
             "--pcap" => pcap = Some(val("--pcap")?),
+            "--fifo" => fifo = Some(parse_fifo(&val("--fifo")?)?),
+            "--cpu" => cpu = Some(parse_cpu(&val("--cpu")?)?),
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
         }
     }
     let link = link.ok_or_else(|| format!("one of --iface or --udp is required\n{USAGE}"))?;
-    Ok(Args { link, config, pcap })
+    Ok(Args {
+        link,
+        config,
+        pcap,
+        fifo,
+        cpu,
+    })
 }
 
 fn main() -> ExitCode {
@@ -72,10 +114,23 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
         libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
     }
-    let mut server = match Server::start(config, &args.link, args.pcap.map(Into::into)) {
+    let options = ServeOptions {
+        pcap: args.pcap.clone().map(Into::into),
+        observer: None,
+        rt: serving_rt(args.fifo, args.cpu),
+    };
+    let mut server = match Server::start_with(config, &args.link, options) {
         Ok(s) => s,
         Err(e @ StartError::Config(_)) => {
             eprintln!("ecat-sim: {e}");
+            return ExitCode::from(2);
+        }
+        Err(StartError::Rt(e)) => {
+            let option = match refused_option(&e) {
+                "cpu" => format!("--cpu {}", args.cpu.unwrap_or_default()),
+                _ => format!("--fifo {}", args.fifo.unwrap_or_default()),
+            };
+            eprintln!("ecat-sim: {option}: {e}");
             return ExitCode::from(2);
         }
         Err(e) => {

@@ -1,11 +1,19 @@
 //! Real-time setup of the calling thread: `SCHED_FIFO` priority, CPU affinity, locked memory.
 //!
-//! All of this is optional and called once, before the cycle starts, from the thread that will
+//! Shared by the two ends of the cable: the engine's cycle thread (crates/iaac-engine) and the
+//! emulator's serving thread (crates/ecat-sim, `iaac sim --fifo`), so both are set up by the
+//! same calls with the same checks and the same refusals.
+//!
+//! All of this is optional and called once, before the loop starts, from the thread that will
 //! run it. Every refusal by the kernel comes back as a typed error with the call's name and
 //! `errno` — [`Error::NotPermitted`] with a hint about the missing privilege when it is `EPERM` —
 //! never as a panic, so a supervisor can report it and decide to run without.
 
-use crate::error::{Error, last_errno};
+mod error;
+#[cfg(test)]
+mod tests;
+
+pub use error::{Error, OsText, Result, last_errno};
 
 /// Lowest `SCHED_FIFO` priority accepted.
 pub const MIN_FIFO_PRIORITY: i32 = 1;
@@ -52,7 +60,7 @@ impl RtOptions {
     ///
     /// # Errors
     /// The first refused option, by name.
-    pub fn check(&self) -> crate::Result<()> {
+    pub fn check(&self) -> Result<()> {
         if let Some(p) = self.fifo_priority {
             check_fifo_priority(p)?;
         }
@@ -66,7 +74,7 @@ impl RtOptions {
     }
 }
 
-fn check_cpus(cpus: &[usize]) -> crate::Result<()> {
+fn check_cpus(cpus: &[usize]) -> Result<()> {
     if cpus.is_empty() {
         return Err(Error::Core(iaac_core::Error::OutOfRange {
             parameter: "cpus",
@@ -97,7 +105,7 @@ fn os_error(call: &'static str, errno: i32, hint: &'static str) -> Error {
 ///
 /// # Errors
 /// [`Error::OutOfRange`] naming `fifo_priority` outside 1 to 99.
-pub fn check_fifo_priority(priority: i32) -> crate::Result<i32> {
+pub fn check_fifo_priority(priority: i32) -> Result<i32> {
     if (MIN_FIFO_PRIORITY..=MAX_FIFO_PRIORITY).contains(&priority) {
         Ok(priority)
     } else {
@@ -114,7 +122,7 @@ pub fn check_fifo_priority(priority: i32) -> crate::Result<i32> {
 /// # Errors
 /// [`Error::OutOfRange`] for a priority outside 1 to 99 (checked before any system call);
 /// [`Error::NotPermitted`] naming `pthread_setschedparam` when the process lacks the privilege.
-pub fn set_fifo_priority(priority: i32) -> crate::Result<()> {
+pub fn set_fifo_priority(priority: i32) -> Result<()> {
     let priority = check_fifo_priority(priority)?;
     set_policy(libc::SCHED_FIFO, priority)
 }
@@ -123,11 +131,11 @@ pub fn set_fifo_priority(priority: i32) -> crate::Result<()> {
 ///
 /// # Errors
 /// [`Error::Os`] naming `pthread_setschedparam` if the kernel refuses.
-pub fn set_normal_scheduling() -> crate::Result<()> {
+pub fn set_normal_scheduling() -> Result<()> {
     set_policy(libc::SCHED_OTHER, 0)
 }
 
-fn set_policy(policy: libc::c_int, priority: i32) -> crate::Result<()> {
+fn set_policy(policy: libc::c_int, priority: i32) -> Result<()> {
     let param = libc::sched_param {
         sched_priority: priority,
     };
@@ -145,7 +153,7 @@ fn set_policy(policy: libc::c_int, priority: i32) -> crate::Result<()> {
 ///
 /// # Errors
 /// [`Error::Os`] naming `pthread_getschedparam` if the kernel refuses.
-pub fn current_policy() -> crate::Result<Policy> {
+pub fn current_policy() -> Result<Policy> {
     let mut policy: libc::c_int = 0;
     let mut param = libc::sched_param { sched_priority: 0 };
     // SAFETY: both out-pointers are valid and writable.
@@ -175,7 +183,7 @@ fn cpu_setsize() -> usize {
 /// [`Error::OutOfRange`] naming `cpus` when the list is empty or names a CPU beyond
 /// `CPU_SETSIZE`; [`Error::Os`] naming `sched_setaffinity` when the kernel refuses (`EINVAL`:
 /// none of the CPUs is online or allowed), [`Error::NotPermitted`] on `EPERM`.
-pub fn set_affinity(cpus: &[usize]) -> crate::Result<()> {
+pub fn set_affinity(cpus: &[usize]) -> Result<()> {
     check_cpus(cpus)?;
     // SAFETY: cpu_set_t is a plain bit array; all-zero is the empty set.
     let mut set: libc::cpu_set_t = unsafe { core::mem::zeroed() };
@@ -196,7 +204,7 @@ pub fn set_affinity(cpus: &[usize]) -> crate::Result<()> {
 ///
 /// # Errors
 /// [`Error::Os`] naming `sched_getaffinity` if the kernel refuses.
-pub fn affinity() -> crate::Result<Vec<usize>> {
+pub fn affinity() -> Result<Vec<usize>> {
     // SAFETY: all-zero is a valid (empty) cpu_set_t.
     let mut set: libc::cpu_set_t = unsafe { core::mem::zeroed() };
     // SAFETY: pid 0 is the calling thread; `set` is writable and of the size passed.
@@ -221,7 +229,7 @@ pub fn affinity() -> crate::Result<Vec<usize>> {
 /// # Errors
 /// [`Error::NotPermitted`] naming `mlockall` for `EPERM` and for `ENOMEM` (the process is over
 /// its `RLIMIT_MEMLOCK`, which is a missing privilege too); [`Error::Os`] for anything else.
-pub fn lock_memory(prefault_stack: usize) -> crate::Result<()> {
+pub fn lock_memory(prefault_stack: usize) -> Result<()> {
     // SAFETY: plain system call with flag arguments.
     if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
         let errno = last_errno();
@@ -264,7 +272,7 @@ fn prefault(bytes: usize) {
 ///
 /// # Errors
 /// [`Error::Os`] naming `munlockall` if the kernel refuses.
-pub fn unlock_memory() -> crate::Result<()> {
+pub fn unlock_memory() -> Result<()> {
     // SAFETY: plain system call.
     if unsafe { libc::munlockall() } == 0 {
         Ok(())
@@ -284,7 +292,7 @@ pub fn unlock_memory() -> crate::Result<()> {
 /// # Errors
 /// [`Error::OutOfRange`] naming `timer_slack_ns` for 0 (which would mean "back to the default");
 /// [`Error::Os`] naming `prctl` if the kernel refuses.
-pub fn set_timer_slack_ns(ns: u64) -> crate::Result<()> {
+pub fn set_timer_slack_ns(ns: u64) -> Result<()> {
     check_timer_slack(ns)?;
     // SAFETY: PR_SET_TIMERSLACK takes the slack as an unsigned long; the rest are unused.
     let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, ns as libc::c_ulong, 0, 0, 0) };
@@ -298,21 +306,24 @@ pub fn set_timer_slack_ns(ns: u64) -> crate::Result<()> {
     }
 }
 
-fn check_timer_slack(ns: u64) -> crate::Result<u64> {
-    crate::error::in_range_u64(
-        "timer_slack_ns",
-        ns,
-        1,
-        u64::from(u32::MAX),
-        "1 to 4294967295 ns",
-    )
+fn check_timer_slack(ns: u64) -> Result<u64> {
+    if (1..=u64::from(u32::MAX)).contains(&ns) {
+        Ok(ns)
+    } else {
+        Err(Error::Core(iaac_core::Error::OutOfRange {
+            parameter: "timer_slack_ns",
+            // Far below 2^53 or refused as a whole: f64 shows the value well enough.
+            value: ns as f64,
+            allowed: "1 to 4294967295 ns",
+        }))
+    }
 }
 
 /// The calling thread's timer slack, ns.
 ///
 /// # Errors
 /// [`Error::Os`] naming `prctl` if the kernel refuses.
-pub fn timer_slack_ns() -> crate::Result<u64> {
+pub fn timer_slack_ns() -> Result<u64> {
     // SAFETY: PR_GET_TIMERSLACK takes no arguments and returns the slack.
     let rc = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK, 0, 0, 0, 0) };
     if rc >= 0 {
@@ -332,7 +343,7 @@ pub fn timer_slack_ns() -> crate::Result<u64> {
 /// # Errors
 /// The first error of [`lock_memory`], [`set_affinity`] or [`set_fifo_priority`]; the priority
 /// is validated before anything is applied.
-pub fn apply(options: &RtOptions) -> crate::Result<()> {
+pub fn apply(options: &RtOptions) -> Result<()> {
     apply_then(options, || ())
 }
 
@@ -343,7 +354,7 @@ pub fn apply(options: &RtOptions) -> crate::Result<()> {
 ///
 /// # Errors
 /// As [`apply`]; `placed` is not run when a step before it is refused.
-pub fn apply_then(options: &RtOptions, placed: impl FnOnce()) -> crate::Result<()> {
+pub fn apply_then(options: &RtOptions, placed: impl FnOnce()) -> Result<()> {
     // Everything that can be refused without asking the kernel is refused before any change.
     options.check()?;
     if let Some(bytes) = options.lock_memory {
@@ -360,230 +371,4 @@ pub fn apply_then(options: &RtOptions, placed: impl FnOnce()) -> crate::Result<(
         set_fifo_priority(p)?;
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    // Each test changes only a thread it spawned, so the test harness's threads are untouched.
-
-    #[test]
-    fn the_options_are_checked_without_asking_the_kernel() {
-        assert!(RtOptions::default().check().is_ok());
-        let ok = RtOptions {
-            fifo_priority: Some(80),
-            cpus: Some(vec![0, 1023]),
-            lock_memory: Some(4096),
-            timer_slack_ns: Some(1),
-        };
-        assert!(ok.check().is_ok());
-        for bad in [
-            RtOptions {
-                fifo_priority: Some(0),
-                ..ok.clone()
-            },
-            RtOptions {
-                fifo_priority: Some(100),
-                ..ok.clone()
-            },
-            RtOptions {
-                cpus: Some(vec![]),
-                ..ok.clone()
-            },
-            RtOptions {
-                cpus: Some(vec![1024]),
-                ..ok.clone()
-            },
-            RtOptions {
-                timer_slack_ns: Some(0),
-                ..ok.clone()
-            },
-        ] {
-            assert!(bad.check().is_err(), "{bad:?}");
-        }
-    }
-
-    #[test]
-    fn affinity_to_cpu_0_reads_back() {
-        std::thread::spawn(|| {
-            set_affinity(&[0]).unwrap();
-            assert_eq!(affinity().unwrap(), vec![0]);
-        })
-        .join()
-        .unwrap();
-    }
-
-    #[test]
-    fn bad_cpu_lists_are_refused_by_name() {
-        std::thread::spawn(|| {
-            let before = affinity().unwrap();
-            assert!(matches!(
-                set_affinity(&[]),
-                Err(Error::Core(iaac_core::Error::OutOfRange {
-                    parameter: "cpus",
-                    ..
-                }))
-            ));
-            let e = set_affinity(&[5000]).unwrap_err();
-            assert!(matches!(
-                e,
-                Error::Core(iaac_core::Error::OutOfRange {
-                    parameter: "cpus",
-                    value: 5000.0,
-                    ..
-                })
-            ));
-            // A CPU that exists in the mask type but not on this machine: the kernel says EINVAL.
-            let e = set_affinity(&[1023]).unwrap_err();
-            assert_eq!(
-                e,
-                Error::Os {
-                    call: "sched_setaffinity",
-                    errno: libc::EINVAL
-                }
-            );
-            assert_eq!(
-                affinity().unwrap(),
-                before,
-                "a refused call changes nothing"
-            );
-        })
-        .join()
-        .unwrap();
-    }
-
-    #[test]
-    fn priorities_0_and_100_are_refused_before_any_system_call() {
-        for bad in [0, 100, -1] {
-            let e = set_fifo_priority(bad).unwrap_err();
-            assert!(
-                matches!(
-                    e,
-                    Error::Core(iaac_core::Error::OutOfRange {
-                        parameter: "fifo_priority",
-                        ..
-                    })
-                ),
-                "{bad}: {e}"
-            );
-            assert!(e.to_string().contains("allowed: 1 to 99"));
-        }
-        // `apply` validates before touching anything, so no memory gets locked here.
-        let opts = RtOptions {
-            fifo_priority: Some(0),
-            lock_memory: Some(0),
-            ..RtOptions::default()
-        };
-        assert!(matches!(
-            apply(&opts),
-            Err(Error::Core(iaac_core::Error::OutOfRange { .. }))
-        ));
-    }
-
-    #[test]
-    fn a_thread_started_once_placed_has_the_cpus_but_not_the_priority() {
-        std::thread::spawn(|| {
-            let opts = RtOptions {
-                fifo_priority: Some(10),
-                cpus: Some(vec![0]),
-                ..RtOptions::default()
-            };
-            let mut seen = None;
-            let r = apply_then(&opts, || {
-                seen = Some(
-                    std::thread::spawn(|| (affinity().unwrap(), current_policy().unwrap()))
-                        .join()
-                        .unwrap(),
-                );
-            });
-            assert_eq!(seen, Some((vec![0], Policy::Other)));
-            match r {
-                Ok(()) => assert_eq!(current_policy().unwrap(), Policy::Fifo(10)),
-                // Without CAP_SYS_NICE the priority is refused, after `placed` ran.
-                Err(e) => assert!(matches!(e, Error::NotPermitted { .. }), "{e}"),
-            }
-            // Refused before anything is applied: `placed` is not run.
-            let bad = RtOptions {
-                fifo_priority: Some(0),
-                ..opts
-            };
-            let mut ran = false;
-            assert!(apply_then(&bad, || ran = true).is_err());
-            assert!(!ran);
-        })
-        .join()
-        .unwrap();
-    }
-
-    #[test]
-    fn fifo_priority_is_applied_or_refused_with_errno() {
-        std::thread::spawn(|| {
-            match set_fifo_priority(10) {
-                Ok(()) => {
-                    assert_eq!(current_policy().unwrap(), Policy::Fifo(10));
-                    set_normal_scheduling().unwrap();
-                    assert_eq!(current_policy().unwrap(), Policy::Other);
-                }
-                // Without CAP_SYS_NICE: a named refusal carrying EPERM, never a panic.
-                Err(Error::NotPermitted { call, errno, .. }) => {
-                    assert_eq!((call, errno), ("pthread_setschedparam", libc::EPERM));
-                    assert_eq!(current_policy().unwrap(), Policy::Other);
-                }
-                Err(e) => panic!("unexpected error {e}"),
-            }
-        })
-        .join()
-        .unwrap();
-    }
-
-    #[test]
-    fn timer_slack_is_set_and_read_back() {
-        std::thread::spawn(|| {
-            set_timer_slack_ns(1).unwrap();
-            assert_eq!(timer_slack_ns().unwrap(), 1);
-            set_timer_slack_ns(50_000).unwrap();
-            assert_eq!(timer_slack_ns().unwrap(), 50_000);
-            let e = set_timer_slack_ns(0).unwrap_err();
-            assert!(matches!(
-                e,
-                Error::Core(iaac_core::Error::OutOfRange {
-                    parameter: "timer_slack_ns",
-                    ..
-                })
-            ));
-        })
-        .join()
-        .unwrap();
-    }
-
-    #[test]
-    fn eperm_maps_to_not_permitted_and_others_to_os() {
-        assert!(matches!(
-            os_error("x", libc::EPERM, "h"),
-            Error::NotPermitted {
-                call: "x",
-                errno: 1,
-                hint: "h"
-            }
-        ));
-        assert_eq!(
-            os_error("x", libc::EINVAL, "h"),
-            Error::Os {
-                call: "x",
-                errno: libc::EINVAL
-            }
-        );
-    }
-
-    #[test]
-    fn memory_lock_succeeds_or_names_the_refusal() {
-        match lock_memory(64 * 1024) {
-            Ok(()) => unlock_memory().unwrap(),
-            Err(Error::NotPermitted {
-                call: "mlockall", ..
-            }) => {}
-            Err(e) => panic!("unexpected error {e}"),
-        }
-    }
 }
