@@ -104,3 +104,50 @@ fd = 3
     assert!(done.report.contact_ns.is_some());
     assert!(hold.cycles >= 299);
 }
+
+/// The default task with the link down for 3 ms at 1.5 s: within the engine's tolerance of
+/// lost frames, and (at the default cycle rate) a few SYNC0 edges without new outputs.
+const OUTAGE: &str =
+    "[[bus.emulator.faults.event]]\nkind = \"link_down\"\nat = 1.5\nduration = 0.003\n";
+
+#[test]
+fn a_small_sync_error_limit_from_the_config_stops_the_drives_with_0x002c_and_the_run_in_order() {
+    // 0x10F1:02 = 6: the drives give up after two edges without new outputs (+3 each).
+    let c = config(&format!("[bus]\nsync_error_limit = 6\n{OUTAGE}"));
+    assert_eq!(c.engine_config().unwrap().bus.sync_error_limit, 6);
+    let done = start(&c).unwrap().join().unwrap();
+    let r = &done.report;
+    let stop = r.stop.unwrap();
+    assert!(
+        matches!(stop.reason, StopReason::Safety(Reason::DriveFault { .. })),
+        "{}",
+        stop.reason
+    );
+    let drives: Vec<_> = r.al_errors.iter().filter(|e| e.position < 7).collect();
+    assert_eq!(drives.len(), 7, "{:?}", r.al_errors);
+    for e in drives {
+        assert_eq!(
+            (e.state, e.code),
+            (4, iaac_proto::ethercat::al_status::FATAL_SYNC_ERROR),
+            "SAFE-OP with 0x002C: {e:?}"
+        );
+    }
+    // The controlled stop: the drives disabled, the bus brought down to INIT.
+    assert_eq!(r.bus_final, BusFinal::Init);
+    let emu = done.emulator.as_ref().expect("emulator end state");
+    assert!(emu.al.iter().all(|s| *s == AlState::Init), "{:?}", emu.al);
+}
+
+#[test]
+fn with_the_default_sync_error_limit_the_same_outage_does_not_stop_the_drives() {
+    let c = config(OUTAGE);
+    assert_eq!(
+        c.engine_config().unwrap().bus.sync_error_limit,
+        iaac_daemon::config::DEFAULT_SYNC_ERROR_LIMIT
+    );
+    let done = start(&c).unwrap().join().unwrap();
+    let r = &done.report;
+    assert_eq!(r.stop.unwrap().reason, StopReason::Completed);
+    assert!(r.al_errors.is_empty(), "{:?}", r.al_errors);
+    assert!(r.stats.lost_frames > 0, "the outage happened");
+}

@@ -3,9 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use iaac_engine::bringup::DEFAULT_SYNC_ERROR_LIMIT;
 use iaac_engine::bringup::SyncMode;
 
-use super::error::{ConfigError, ConfigResult, num, ranged};
+use super::error::{ConfigError, ConfigResult, num, ranged, whole};
 
 /// The interface name meaning the in-process emulated arm.
 pub const EMULATED: &str = "emulated";
@@ -26,6 +27,11 @@ pub struct Bus {
     pub sync: String,
     /// DC: where the exchange reaches the drives, as a fraction of the period after SYNC0.
     pub dc_shift: f64,
+    /// DC: the sync error counter limit written to every drive (0x10F1:02, ETG.1020 error settings):
+    /// each SYNC0 edge without new outputs adds 3 to the drive's counter, each good one takes
+    /// 1 off, and a counter past the limit is a fatal sync error (AL status 0x002C). 1 to 65535;
+    /// the default is the largest ([`DEFAULT_SYNC_ERROR_LIMIT`]).
+    pub sync_error_limit: u64,
     /// The emulated arm: ecat-sim's configuration (the same tables `iaac sim --config` reads;
     /// its `clock` and its line of devices are the run's own, so they are refused here).
     pub emulator: ecat_sim::config::Config,
@@ -85,6 +91,14 @@ impl Bus {
             0.95,
             (false, false),
             "of the period",
+        )?;
+        // An UNSIGNED16 object; 0 would leave no room for a single missed edge (and some drives
+        // read it as "monitoring off"), so the smallest limit is 1.
+        whole(
+            "bus.sync_error_limit",
+            self.sync_error_limit,
+            1,
+            u64::from(u16::MAX),
         )?;
         let e = &self.emulator;
         if let Some(c) = e.clock {

@@ -190,6 +190,8 @@ impl RunConfig {
         let mut bus = BusConfig {
             sync: self.bus.sync_mode(),
             dc_shift: self.bus.dc_shift,
+            // Checked to 1..=65535 by Bus::check; saturating keeps an unchecked value in range.
+            sync_error_limit: u16::try_from(self.bus.sync_error_limit).unwrap_or(u16::MAX),
             ..BusConfig::default()
         };
         if self.bus.pdu_timeout > 0.0 {

@@ -44,7 +44,7 @@ mod tests;
 use serde::{Deserialize, Serialize};
 
 pub use arm::{Arm, JOINTS};
-pub use bus::{Bus, EMULATED, MAX_INTERFACE_NAME};
+pub use bus::{Bus, DEFAULT_SYNC_ERROR_LIMIT, EMULATED, MAX_INTERFACE_NAME};
 pub use controller::{
     Controller, DEFAULT_KAISER_ATTENUATION_DB, Filter, Law, MAX_TAPS, RealizationName, WindowName,
 };

@@ -405,3 +405,26 @@ fn the_guard_is_on_by_default_and_its_keys_are_refused_by_name() {
     let e = refused("[guard]\nfractoin = 0.4\n").to_string();
     assert!(e.contains("fraction"), "{e}");
 }
+
+#[test]
+fn the_sync_error_limit_defaults_to_the_engines_and_is_refused_outside_1_to_65535() {
+    let d = RunConfig::default_run();
+    assert_eq!(
+        d.engine_config().unwrap().bus.sync_error_limit,
+        iaac_engine::bringup::DEFAULT_SYNC_ERROR_LIMIT,
+        "default.toml writes the engine's default"
+    );
+    let c = RunConfig::from_toml("[bus]\nsync_error_limit = 6\n").unwrap();
+    assert_eq!(c.engine_config().unwrap().bus.sync_error_limit, 6);
+    for bad in ["0", "65536", "-1"] {
+        let e = refused(&format!("[bus]\nsync_error_limit = {bad}\n"));
+        assert_eq!(e.key, "bus.sync_error_limit", "{}", e.message);
+        if bad != "-1" {
+            assert!(
+                e.message.contains("an integer from 1 to 65535"),
+                "{}",
+                e.message
+            );
+        }
+    }
+}
