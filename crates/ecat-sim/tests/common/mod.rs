@@ -24,6 +24,18 @@ pub fn now_ns() -> u64 {
 }
 
 pub fn run<F: Future>(fut: F, bus: &mut Bus, tx: &mut PduTx<'_>, rx: &mut PduRx<'_>) -> F::Output {
+    run_observed(fut, bus, tx, rx, |_| ())
+}
+
+/// As [`run`], with `sent` shown every frame as ethercrab sent it, before the bus processes it
+/// (the benches capture the cyclic frame this way).
+pub fn run_observed<F: Future>(
+    fut: F,
+    bus: &mut Bus,
+    tx: &mut PduTx<'_>,
+    rx: &mut PduRx<'_>,
+    mut sent: impl FnMut(&[u8]),
+) -> F::Output {
     let mut fut = pin!(fut);
     let mut cx = Context::from_waker(Waker::noop());
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -40,6 +52,7 @@ pub fn run<F: Future>(fut: F, bus: &mut Bus, tx: &mut PduTx<'_>, rx: &mut PduRx<
                     Ok(bytes.len())
                 })
                 .expect("send");
+            sent(&buf);
             if bus.process(&mut buf) == Outcome::Reply {
                 rx.receive_frame(&buf).expect("receive");
             }
