@@ -20,7 +20,14 @@
 //! Only b rises and only ki falls; m, k and u_max stay. The ceiling is `b_ratio` × the configured
 //! b, held within the range the sampled analysis describes (b T/m ≤ 10,
 //! [`AxisParams::check_sampled`]). Cost: one sign test when the gains keep their margin; a ki
-//! bound (about 190 sign tests) or a b floor (about 100) otherwise — nothing allocated.
+//! bound (about 190 sign tests) or a b floor (about 100) otherwise, up to some 480 in all —
+//! nothing allocated. [`Judgement`] makes the same search in steps of a bounded number of sign
+//! tests, for a real-time cycle that cannot pay a whole search at once (BENCHMARKS.md: 67 µs at
+//! 20 kHz with the default filter, more than the 50 µs period).
+
+mod judgement;
+
+pub use judgement::Judgement;
 
 use crate::admittance::AxisParams;
 use crate::error::{Error, finite};
@@ -87,46 +94,12 @@ pub fn judge(
     fraction: f64,
     b_ratio: f64,
 ) -> crate::Result<Verdict> {
-    configured.validate()?;
-    check_limits(fraction, b_ratio)?;
-    let AxisParams { m, b, k, ki, .. } = *configured;
-    let with = |b: f64, ki: f64| AxisParams {
-        b,
-        ki,
-        ..*configured
-    };
-    // The gain whose stability means the margin: ki / fraction (a small probe for ki = 0, whose
-    // own integrator pole sits on z = 1).
-    let ki_bound = |b: f64| lp.ki_bound(m, b, k, RTOL);
-    let probe = |b: f64| {
-        let routh = b * (k + lp.ke()) / (m * lp.ke());
-        (ki / fraction).max(1e-6 * if routh > 0.0 { routh } else { 1.0 / lp.dt() })
-    };
-    if lp.is_stable(&with(b, probe(b)))? {
-        return Ok(Verdict::Keep);
-    }
-    let bound = ki_bound(b)?;
-    if bound > 0.0 {
-        return Ok(Verdict::LowerKi(with(b, (fraction * bound).min(ki))));
-    }
-    let ceiling = (b_ratio * b).min(10.0 * m / lp.dt()).max(b);
-    if ceiling > b {
-        if let Some(floor) = lp.b_floor(m, k, probe(ceiling), 1.0, ceiling, RTOL)? {
-            // The same margin in b: the loop stays stable with b down to `fraction` of it.
-            let margin = (floor / fraction).clamp(b, ceiling);
-            let raised = if lp.is_stable(&with(margin, probe(margin)))? {
-                margin
-            } else {
-                floor.max(b)
-            };
-            return Ok(Verdict::RaiseB(with(raised, ki)));
-        }
-        let bound = ki_bound(ceiling)?;
-        if bound > 0.0 {
-            return Ok(Verdict::RaiseB(with(ceiling, (fraction * bound).min(ki))));
+    let mut judgement = Judgement::new(lp, configured, fraction, b_ratio)?;
+    loop {
+        if let (_, Some(verdict)) = judgement.step(lp, usize::MAX) {
+            return verdict;
         }
     }
-    Ok(Verdict::Unstable)
 }
 
 /// Whether `gains` are at most as aggressive as `configured`: the same m, k and saturation, ki

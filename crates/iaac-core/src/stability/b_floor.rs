@@ -31,6 +31,57 @@ impl SampledLoop {
         b_max: f64,
         rtol: f64,
     ) -> crate::Result<Option<f64>> {
+        let mut search = BFloorSearch::new(m, k, ki, max_radius, b_max, rtol)?;
+        loop {
+            if let Some(floor) = search.step(self) {
+                return Ok(floor);
+            }
+        }
+    }
+}
+
+/// [`SampledLoop::b_floor`] as a resumable search: each [`BFloorSearch::step`] makes at most one
+/// sign test, so a real-time caller can spread the ~100 tests over cycles; run to its end it is
+/// `b_floor` itself (which is this loop), step for step the same arithmetic.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BFloorSearch {
+    m: f64,
+    k: f64,
+    ki: f64,
+    alpha: f64,
+    b_max: f64,
+    rtol: f64,
+    lo: f64,
+    hi: f64,
+    phase: BPhase,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BPhase {
+    /// `b_max` is yet to be tested.
+    Ceiling,
+    /// Scanning down: `hi` passes, `hi / ratio` next.
+    Scan,
+    /// The scan reached its end: b = 0 next.
+    Zero,
+    /// Bisecting between failing `lo` and passing `hi`.
+    Bisect,
+}
+
+impl BFloorSearch {
+    /// The search for the loop with m, k, ki, the radius `max_radius`, from `b_max` down, to the
+    /// relative tolerance `rtol`.
+    ///
+    /// # Errors
+    /// As [`SampledLoop::b_floor`].
+    pub fn new(
+        m: f64,
+        k: f64,
+        ki: f64,
+        max_radius: f64,
+        b_max: f64,
+        rtol: f64,
+    ) -> crate::Result<Self> {
         let m = positive("m", m)?;
         let k = non_negative("k", k)?;
         let ki = non_negative("ki", ki)?;
@@ -44,41 +95,82 @@ impl SampledLoop {
         }
         let b_max = positive("b_max", b_max)?;
         let rtol = check_rtol(rtol)?;
-        let alpha = circle_parameter(max_radius);
-        let passes = |b: f64| is_inside_circle(self.polynomial(m, b, k, ki).coefficients(), alpha);
-        if !passes(b_max) {
-            return Ok(None);
-        }
-        let mut hi = b_max;
-        let mut lo;
-        loop {
-            lo = hi / SCAN_RATIO;
-            if lo < SCAN_START * b_max {
-                if passes(0.0) {
-                    return Ok(Some(0.0));
+        Ok(Self {
+            m,
+            k,
+            ki,
+            alpha: circle_parameter(max_radius),
+            b_max,
+            rtol,
+            lo: 0.0,
+            hi: b_max,
+            phase: BPhase::Ceiling,
+        })
+    }
+
+    /// One sign test on `lp` (the loop the search was made for); the floor (or `None`: not even
+    /// `b_max`) once it is found.
+    pub fn step(&mut self, lp: &SampledLoop) -> Option<Option<f64>> {
+        let passes = |b: f64| {
+            is_inside_circle(
+                lp.polynomial(self.m, b, self.k, self.ki).coefficients(),
+                self.alpha,
+            )
+        };
+        match self.phase {
+            BPhase::Ceiling => {
+                if !passes(self.b_max) {
+                    return Some(None);
                 }
-                lo = 0.0;
-                break;
+                self.phase = BPhase::Scan;
+                self.scan_next()
             }
-            if !passes(lo) {
-                break;
+            BPhase::Scan => {
+                if passes(self.lo) {
+                    self.hi = self.lo;
+                    return self.scan_next();
+                }
+                self.phase = BPhase::Bisect;
+                self.bisected()
             }
-            hi = lo;
+            BPhase::Zero => {
+                if passes(0.0) {
+                    return Some(Some(0.0));
+                }
+                self.lo = 0.0;
+                self.phase = BPhase::Bisect;
+                self.bisected()
+            }
+            BPhase::Bisect => {
+                let mid = 0.5 * (self.lo + self.hi);
+                if passes(mid) {
+                    self.hi = mid;
+                } else {
+                    self.lo = mid;
+                }
+                self.bisected()
+            }
         }
-        while hi - lo > rtol * hi {
-            let mid = 0.5 * (lo + hi);
-            // From lo = 0 the ends could meet in the subnormals before they are rtol apart (a pole
-            // on the circle at b = 0 that moves inside for any b > 0): stop where no double is
-            // left between them.
-            if mid <= lo || mid >= hi {
-                break;
-            }
-            if passes(mid) {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
+    }
+
+    /// The scan's next b below `hi`, or b = 0 once it is below its end; no test.
+    fn scan_next(&mut self) -> Option<Option<f64>> {
+        self.lo = self.hi / SCAN_RATIO;
+        if self.lo < SCAN_START * self.b_max {
+            self.phase = BPhase::Zero;
         }
-        Ok(Some(hi))
+        None
+    }
+
+    /// The floor when the bisection has closed in (or can split no further), without a test.
+    fn bisected(&self) -> Option<Option<f64>> {
+        let (lo, hi) = (self.lo, self.hi);
+        let mid = 0.5 * (lo + hi);
+        // As `while hi - lo > rtol * hi { if mid <= lo || mid >= hi { break } ... }`.
+        let open = matches!(
+            (hi - lo).partial_cmp(&(self.rtol * hi)),
+            Some(core::cmp::Ordering::Greater)
+        );
+        (!open || mid <= lo || mid >= hi).then_some(Some(hi))
     }
 }

@@ -18,6 +18,8 @@ use super::poly::Poly;
 /// makes the exact zero of a pole at the origin (ki = 0, the integrator on z = 1) an explicit
 /// "no" rather than a rounding-level first-column entry.
 pub(crate) fn is_hurwitz(c: &[f64]) -> bool {
+    #[cfg(test)]
+    sign_tests::count();
     let n = match c.len() {
         0 => return false,
         len => len - 1,
@@ -138,5 +140,25 @@ mod tests {
             );
         }
         assert_eq!(circle_radius(circle_parameter(0.7)), 0.7);
+    }
+}
+
+/// The sign tests made on this thread, counted for the tests of the resumable searches (which
+/// promise a bound on the tests per step).
+#[cfg(test)]
+pub(crate) mod sign_tests {
+    use std::cell::Cell;
+
+    thread_local! {
+        static MADE: Cell<usize> = const { Cell::new(0) };
+    }
+
+    pub(crate) fn count() {
+        MADE.with(|m| m.set(m.get() + 1));
+    }
+
+    /// Sign tests made on this thread so far.
+    pub(crate) fn made() -> usize {
+        MADE.with(Cell::get)
     }
 }

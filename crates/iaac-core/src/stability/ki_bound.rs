@@ -38,33 +38,103 @@ impl SampledLoop {
     /// # Errors
     /// `m` not > 0, `b` or `k` not ≥ 0 (or not finite), `rtol` outside [1e-15, 0.1].
     pub fn ki_bound(&self, m: f64, b: f64, k: f64, rtol: f64) -> crate::Result<f64> {
+        let mut search = KiBoundSearch::new(self, m, b, k, rtol)?;
+        loop {
+            if let Some(bound) = search.step(self) {
+                return Ok(bound);
+            }
+        }
+    }
+}
+
+/// [`SampledLoop::ki_bound`] as a resumable search: each [`KiBoundSearch::step`] makes at most
+/// one sign test, so a real-time caller can spread the ~190 tests over cycles; run to its end it
+/// is `ki_bound` itself (which is this loop), step for step the same arithmetic.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KiBoundSearch {
+    m: f64,
+    b: f64,
+    k: f64,
+    rtol: f64,
+    start: f64,
+    lo: f64,
+    hi: f64,
+    phase: KiPhase,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum KiPhase {
+    /// The scan's first gain is yet to be tested.
+    Start,
+    /// Scanning up: `lo` stable, `hi` next.
+    Scan,
+    /// Bisecting between stable `lo` and unstable `hi`.
+    Bisect,
+}
+
+impl KiBoundSearch {
+    /// The search for the loop `lp` with m, b, k to the relative tolerance `rtol`.
+    ///
+    /// # Errors
+    /// As [`SampledLoop::ki_bound`].
+    pub fn new(lp: &SampledLoop, m: f64, b: f64, k: f64, rtol: f64) -> crate::Result<Self> {
         let m = positive("m", m)?;
         let b = non_negative("b", b)?;
         let k = non_negative("k", k)?;
         let rtol = check_rtol(rtol)?;
-        let stable = |ki: f64| is_hurwitz(self.polynomial(m, b, k, ki).coefficients());
-        let routh = b * (k + self.ke()) / (m * self.ke());
-        let start = SCAN_START * if routh > 0.0 { routh } else { 1.0 / self.dt() };
-        if !stable(start) {
-            return Ok(0.0);
-        }
-        let mut lo = start;
-        let mut hi = lo * SCAN_RATIO;
-        while stable(hi) {
-            lo = hi;
-            hi = lo * SCAN_RATIO;
-            if hi > start * SCAN_SPAN {
-                return Ok(f64::INFINITY);
+        let routh = b * (k + lp.ke()) / (m * lp.ke());
+        let start = SCAN_START * if routh > 0.0 { routh } else { 1.0 / lp.dt() };
+        Ok(Self {
+            m,
+            b,
+            k,
+            rtol,
+            start,
+            lo: start,
+            hi: start,
+            phase: KiPhase::Start,
+        })
+    }
+
+    /// One sign test on `lp` (the loop the search was made for); the bound once it is found.
+    pub fn step(&mut self, lp: &SampledLoop) -> Option<f64> {
+        let stable = |ki: f64| is_hurwitz(lp.polynomial(self.m, self.b, self.k, ki).coefficients());
+        match self.phase {
+            KiPhase::Start => {
+                if !stable(self.start) {
+                    return Some(0.0);
+                }
+                self.hi = self.lo * SCAN_RATIO;
+                self.phase = KiPhase::Scan;
+                None
+            }
+            KiPhase::Scan => {
+                if stable(self.hi) {
+                    self.lo = self.hi;
+                    self.hi = self.lo * SCAN_RATIO;
+                    return (self.hi > self.start * SCAN_SPAN).then_some(f64::INFINITY);
+                }
+                self.phase = KiPhase::Bisect;
+                self.bisected()
+            }
+            KiPhase::Bisect => {
+                let mid = 0.5 * (self.lo + self.hi);
+                if stable(mid) {
+                    self.lo = mid;
+                } else {
+                    self.hi = mid;
+                }
+                self.bisected()
             }
         }
-        while hi - lo > rtol * hi {
-            let mid = 0.5 * (lo + hi);
-            if stable(mid) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
+    }
+
+    /// The bound when the bisection has closed in, without a test.
+    fn bisected(&self) -> Option<f64> {
+        // As `while hi - lo > rtol * hi`: anything but "greater" (NaN included) ends it.
+        match (self.hi - self.lo).partial_cmp(&(self.rtol * self.hi)) {
+            Some(core::cmp::Ordering::Greater) => None,
+            _ => Some(self.lo),
         }
-        Ok(lo)
     }
 }

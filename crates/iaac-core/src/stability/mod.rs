@@ -60,7 +60,11 @@ mod sampled_loop;
 #[cfg(test)]
 mod tests;
 
+pub use b_floor::BFloorSearch;
 pub use feedback::Feedback;
+#[cfg(test)]
+pub(crate) use hurwitz::sign_tests;
+pub use ki_bound::KiBoundSearch;
 pub use sampled_loop::SampledLoop;
 
 use crate::error::{Error, finite};

@@ -24,11 +24,14 @@
 //!
 //! The cost: the estimator's 3 × 3 update every cycle; one sign test per axis per check while the
 //! gains keep their margin, a search (a ki bound, about 190 sign tests, or a b floor) only when
-//! they do not. Nothing allocates, locks or logs.
+//! they do not — spread over cycles at a fixed number of sign tests per cycle
+//! ([`super::guard_search`]), so no cycle pays a whole search. Nothing allocates, locks or logs.
 
 use iaac_core::admittance::AxisParams;
 use iaac_core::estimator::{EstimatorConfig, StiffnessEstimate, StiffnessEstimator};
 use iaac_core::stability::Feedback;
+
+use super::guard_search::{Searches, sign_tests_per_cycle};
 
 /// Guard events kept for the report (later ones are counted, not kept).
 pub const MAX_GUARD_EVENTS: usize = 32;
@@ -258,6 +261,9 @@ pub(super) struct Guard {
     /// What the telemetry shows: the estimates and the band RMS as of the last check, held
     /// between checks (the guard acts on nothing finer, and a value held compresses to nothing).
     pub(super) shown: Shown,
+    /// The judgements in progress, and the sign tests they may make per cycle.
+    pub(super) searches: Searches,
+    pub(super) tests_per_cycle: usize,
 }
 
 /// The guard's state as of its last check, for the telemetry sample.
@@ -307,6 +313,8 @@ impl Guard {
                 estimates: [None; 6],
                 rms: [0.0; 6],
             },
+            searches: Searches::default(),
+            tests_per_cycle: sign_tests_per_cycle(dt),
         })
     }
 
@@ -337,6 +345,8 @@ impl Guard {
 
     /// New configured gains on `axis` (a `SetGains`): the guard judges them afresh.
     pub(super) fn configure(&mut self, axis: usize, gains: AxisParams) {
+        // A judgement of the old gains says nothing about the new ones.
+        self.searches.cancel(axis);
         if let Some(a) = self.axes.get_mut(axis).and_then(Option::as_mut) {
             a.configured = gains;
             a.target = gains;

@@ -2,7 +2,8 @@
 //! oscillation detectors fed every cycle, the gains judged at the check rate, and the guard's
 //! stops; what the guard holds and decides is in [`super::guard`].
 
-use iaac_core::guard::{Verdict, judge};
+use iaac_core::admittance::AxisParams;
+use iaac_core::guard::Verdict;
 use iaac_core::stability::SampledLoop;
 
 use super::controller::Controller;
@@ -39,6 +40,7 @@ impl Controller {
         }
         let threshold = self.guard.config.oscillation_rms;
         let mut stop = None;
+        let mut halved = [None; 3];
         for i in 0..3 {
             let Some(a) = &mut self.guard.axes[i] else {
                 continue;
@@ -63,7 +65,9 @@ impl Controller {
                         a.halved_ns = Some(now);
                         a.above_since_ns = None;
                         a.oscillation.restart();
-                        self.retarget(i, GuardAction::HalveKi);
+                        let ke = a.estimator.estimate().filter(|e| e.confident);
+                        let (target, ke) = (a.target, ke.map_or(f64::NAN, |e| e.upper));
+                        halved[i] = Some((target, ke));
                     }
                 }
             } else if let (false, Some(t)) = (above, a.halved_ns) {
@@ -79,6 +83,12 @@ impl Controller {
             self.guard_stop(axis, action, f64::NAN);
             return;
         }
+        // A halving acts at once, on what the guard last set (the next check judges afresh).
+        for (axis, h) in halved.into_iter().enumerate() {
+            if let Some((target, ke)) = h {
+                self.settle(axis, GuardAction::HalveKi, target, ke);
+            }
+        }
         if now >= self.guard.next_check_ns {
             self.guard.next_check_ns = now + (self.guard.config.check_period_s * 1e9) as u64;
             self.guard.shown = Shown {
@@ -86,45 +96,59 @@ impl Controller {
                 rms: self.guard.oscillation_rms(),
             };
             for i in 0..3 {
-                if self.guard.axes[i].is_some() {
-                    self.retarget(i, GuardAction::Restore);
+                self.check_axis(i);
+            }
+        }
+        self.advance_judgements();
+    }
+
+    /// A check of axis `axis`: against its estimate's upper bound when the estimate is
+    /// confident (a judgement started, unless the last one still runs), else only the
+    /// oscillation's halvings on top of what the guard last set.
+    fn check_axis(&mut self, axis: usize) {
+        let Some(a) = self.guard.axes[axis] else {
+            return;
+        };
+        match a.estimator.estimate().filter(|e| e.confident) {
+            Some(e) => {
+                self.guard.searches.start(axis, e.upper, a.configured);
+            }
+            None => self.settle(axis, GuardAction::Restore, a.target, f64::NAN),
+        }
+    }
+
+    /// This cycle's share of the judgements in progress, and what the finished ones say.
+    fn advance_judgements(&mut self) {
+        let guard = &mut self.guard;
+        let (feedback, delay, dt) = (&guard.feedback, guard.config.loop_delay, self.dt);
+        let build = |ke: f64| SampledLoop::new(ke, dt, delay, feedback);
+        let (fraction, b_ratio) = (guard.config.fraction, guard.config.b_ratio);
+        let budget = guard.tests_per_cycle;
+        let (_, finished) = guard.searches.advance(budget, build, fraction, b_ratio);
+        for (axis, done) in finished.into_iter().enumerate() {
+            let (Some((ke, verdict)), Some(a)) = (done, self.guard.axes[axis]) else {
+                continue;
+            };
+            match verdict {
+                Ok(Verdict::Unstable) => self.guard_stop(axis, GuardAction::Stop, ke),
+                Ok(v) => {
+                    let gains = v.gains(&a.configured).unwrap_or(a.configured);
+                    self.settle(axis, GuardAction::Restore, gains, ke);
                 }
+                // A loop or gains that cannot be judged: the axis keeps what it has.
+                Err(_) => {}
             }
         }
     }
 
-    /// Judges axis `axis` against its estimate's upper bound and moves towards the target if it
-    /// changed; `why` names an oscillation's halving (otherwise the change is named by what it
-    /// does).
-    fn retarget(&mut self, axis: usize, why: GuardAction) {
+    /// Moves axis `axis` towards `target` (a verdict's gains, judged against `ke`, or what the
+    /// guard last set) with the oscillation's halvings applied, if that changes the target; `why`
+    /// names an oscillation's halving (otherwise the change is named by what it does).
+    fn settle(&mut self, axis: usize, why: GuardAction, mut target: AxisParams, ke: f64) {
         let Some(a) = self.guard.axes[axis] else {
             return;
         };
         let config = self.guard.config;
-        let confident = a.estimator.estimate().filter(|e| e.confident);
-        let ke = confident.map_or(f64::NAN, |e| e.upper);
-        let mut target = match confident {
-            Some(e) => {
-                let Ok(lp) =
-                    SampledLoop::new(e.upper, self.dt, config.loop_delay, &self.guard.feedback)
-                else {
-                    return;
-                };
-                match judge(&lp, &a.configured, config.fraction, config.b_ratio) {
-                    Ok(v @ (Verdict::Keep | Verdict::LowerKi(_) | Verdict::RaiseB(_))) => {
-                        v.gains(&a.configured).unwrap_or(a.configured)
-                    }
-                    Ok(Verdict::Unstable) => {
-                        self.guard_stop(axis, GuardAction::Stop, ke);
-                        return;
-                    }
-                    Err(_) => return,
-                }
-            }
-            // Without a confident estimate only the oscillation's halvings apply, on top of
-            // what the guard last set.
-            None => a.target,
-        };
         target.ki = target.ki.min(a.configured.ki * 0.5_f64.powi(a.halvings));
         let calmer = target.b > a.target.b * (1.0 + CALMER_STEP)
             || target.ki < a.target.ki * (1.0 - CALMER_STEP);

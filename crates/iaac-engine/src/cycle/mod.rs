@@ -71,6 +71,7 @@ mod counts;
 mod drives;
 mod force;
 mod guard;
+mod guard_search;
 mod guarding;
 mod io;
 mod mode;
@@ -86,6 +87,7 @@ pub use config::{CycleConfig, FilterConfig, ForceSource, MAX_RETRACT_S, SensorCo
 pub use controller::Controller;
 pub use counts::{LimitCounts, MAX_PHASES, PhaseStats};
 pub use guard::{GuardAction, GuardConfig, GuardEvent, MAX_GUARD_EVENTS};
+pub use guard_search::{SIGN_TESTS_PER_50_US, sign_tests_per_cycle};
 pub use io::{CycleInputs, CycleOutputs, CycleState, ExternalInput, StepResult};
 pub use mode::Mode;
 pub use ramp::S_MAX;
