@@ -5,6 +5,8 @@ what was refused (the key, the argument, the path), the value and what is allowe
   refusals) and raised from Python alike, with ``key``, ``value``, ``allowed`` and ``unstable``.
 - :class:`EngineError` — the engine refused or failed; created in Rust, raised by the binding.
 - :class:`EngineUnavailable` — this build has no engine.
+- :class:`RealtimeRefused` — the kernel refused a real-time option of the emulator's serving
+  thread (``iaac sim --fifo``/``--cpu``), with ``option``; created in Rust, an :class:`OSError`.
 - :class:`UnsafeSocketError` — a control socket another user could hold.
 - :class:`ApiError` — a refused control request, with its reply ``code``.
 - :class:`CanSourceError` — the CAN force source could not be opened.
@@ -18,7 +20,7 @@ The command line maps them to one line on stderr and an exit status (``iaac._cli
 
 from __future__ import annotations
 
-from iaac._core import ConfigError, EngineError
+from iaac._core import ConfigError, EngineError, RealtimeRefused
 
 __all__ = [
     "ApiError",
@@ -26,6 +28,7 @@ __all__ = [
     "ConfigError",
     "EngineError",
     "EngineUnavailable",
+    "RealtimeRefused",
     "RunFailed",
     "RunRefused",
     "UnsafeSocketError",

@@ -22,7 +22,7 @@
 //! [`AxisParams::check_sampled`]). Cost: one sign test when the gains keep their margin; a ki
 //! bound (about 190 sign tests) or a b floor (about 100) otherwise, up to some 480 in all —
 //! nothing allocated. [`Judgement`] makes the same search in steps of a bounded number of sign
-//! tests, for a real-time cycle that cannot pay a whole search at once (BENCHMARKS.md: 67 µs at
+//! tests, for a real-time cycle that cannot pay a whole search at once (BENCHMARKS.md: 71 µs at
 //! 20 kHz with the default filter, more than the 50 µs period).
 
 mod judgement;

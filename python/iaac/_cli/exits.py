@@ -65,7 +65,13 @@ def status_of_error(exc: BaseException) -> Exit | None:
 
     if isinstance(
         exc,
-        (errors.ConfigError, errors.RunRefused, errors.UnsafeSocketError, errors.EngineUnavailable),
+        (
+            errors.ConfigError,
+            errors.RunRefused,
+            errors.UnsafeSocketError,
+            errors.EngineUnavailable,
+            errors.RealtimeRefused,
+        ),
     ):
         return Exit.USAGE
     if isinstance(exc, (errors.RunFailed, errors.EngineError, errors.CanSourceError)):

@@ -101,8 +101,8 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until SIGINT/SIGTERM; 0 on a clean stop, 1 if serving fails."""
-    from iaac import _core
     from iaac.emulate.ethercat import Emulator
+    from iaac.errors import RealtimeRefused
 
     fifo, cpu = _fifo_priority(args.fifo), _cpu(args.cpu)
     try:
@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
             emu.start()
         except ValueError as exc:
             raise InputError(str(exc)) from exc
-        except _core.RealtimeRefused as exc:
+        except RealtimeRefused as exc:
             value = cpu if exc.option == "cpu" else fifo
             raise InputError(f"--{exc.option} {value}: {exc}") from exc
         except OSError as exc:

@@ -69,7 +69,7 @@ class Emulator:
 
     Exactly one of ``iface`` and ``udp``. The configuration and the real-time options' ranges
     are validated here; whether the kernel grants them at :meth:`start`, before any socket is
-    opened (:class:`iaac._core.RealtimeRefused`, an :class:`OSError`, when not).
+    opened (:class:`iaac.errors.RealtimeRefused`, an :class:`OSError`, when not).
     """
 
     def __init__(

@@ -1,7 +1,8 @@
 //! The gain guard's judgements spread over cycles: a judgement of an axis's gains
-//! ([`iaac_core::guard::Judgement`]) can take some 480 sign tests when the margin is lost on a
-//! stiff surface — 67 µs with the default 15-tap filter at 20 kHz, 210 µs with 63 taps
-//! (BENCHMARKS.md), more than a 50 µs period — so the cycle gives the guard a fixed number of
+//! ([`iaac_core::guard::Judgement`]) can take up to some 480 sign tests when the margin is lost
+//! on a stiff surface, and the ki bound's search alone took 71 µs with the default 15-tap filter
+//! at 20 kHz, 254 µs with 63 taps (BENCHMARKS.md), more than a 50 µs period — so the cycle gives
+//! the guard a fixed number of
 //! sign tests per cycle ([`sign_tests_per_cycle`]) and the judgements resume where they stopped.
 //! The verdict is the one-shot search's exactly (the same steps, tested); it arrives a few
 //! cycles later at the highest rates. Nothing allocates.
