@@ -112,7 +112,8 @@ const OUTAGE: &str =
 
 #[test]
 fn a_small_sync_error_limit_from_the_config_stops_the_drives_with_0x002c_and_the_run_in_order() {
-    // 0x10F1:02 = 6: the drives give up after two edges without new outputs (+3 each).
+    // 0x10F1:02 = 6: the drives give up on the third edge in a row without new outputs (+3
+    // each: 9 > 6).
     let c = config(&format!("[bus]\nsync_error_limit = 6\n{OUTAGE}"));
     assert_eq!(c.engine_config().unwrap().bus.sync_error_limit, 6);
     let done = start(&c).unwrap().join().unwrap();

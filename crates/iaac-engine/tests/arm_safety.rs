@@ -514,7 +514,7 @@ fn a_dropped_supervisor_handle_shuts_the_engine_down_cleanly() {
 
 #[test]
 fn sync0_edges_without_new_data_past_the_drives_limit_stop_the_run_with_their_fatal_sync_error() {
-    // DC-synchronous, the drives told to give up after two SYNC0 edges without new outputs
+    // DC-synchronous, the drives told to give up on the third SYNC0 edge without new outputs
     // (0x10F1:02 = 6: +3 each): the link goes down for 3 ms, within the engine's own tolerance
     // of lost frames, but past the drives'. They drop to SAFE-OP with AL status 0x002C, their
     // outputs safe (an enabled drive faults), and the engine stops on the drive fault; the
