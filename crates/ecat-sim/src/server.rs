@@ -1,9 +1,9 @@
 //! A configured line served on a socket from its own native thread: what the standalone binary
-//! and the Python binding (`iaac sim`) run. The pcap file is created on the caller's thread;
-//! the serving thread applies its real-time options (`iaac sim --fifo`, the engine's own
-//! [`iaac_proto::rt`]), then binds the socket and reports back before [`Server::start`]
-//! returns, so every error surfaces there; the bus itself is built on the serving thread
-//! (applications need not be `Send`) and never leaves it.
+//! and the Python binding (`iaac sim`) run. The serving thread applies its real-time options
+//! (`iaac sim --fifo`, the engine's own [`iaac_proto::rt`]), then binds the socket, creates the
+//! pcap file and reports back before [`Server::start`] returns, so every error surfaces there;
+//! the bus itself is built on the serving thread (applications need not be `Send`) and never
+//! leaves it.
 
 use std::fs::File;
 use std::io::{self, BufWriter};
@@ -161,7 +161,6 @@ impl Server {
         if let Some(rt) = &rt {
             rt.check().map_err(StartError::Rt)?;
         }
-        let pcap = pcap.map(create_pcap).transpose()?;
         let stop = StopFlag::new();
         let counters = Arc::new(LinkCounters::new());
         let devices = config.device_count();
@@ -172,10 +171,10 @@ impl Server {
             std::thread::Builder::new()
                 .name("ecat-sim".into())
                 .spawn(move || {
-                    let socket = match set_up(rt.as_ref(), &endpoint) {
-                        Ok((socket, addr)) => {
+                    let (socket, pcap) = match set_up(rt.as_ref(), &endpoint, pcap) {
+                        Ok((socket, addr, pcap)) => {
                             let _ = ready_tx.send(Ok(addr));
-                            socket
+                            (socket, pcap)
                         }
                         Err(e) => {
                             let _ = ready_tx.send(Err(e));
@@ -275,12 +274,20 @@ fn create_pcap(path: PathBuf) -> Result<PcapWriter<BufWriter<File>>, StartError>
         })
 }
 
+/// The serving thread set up: its socket, the bound address when it is UDP, the pcap file.
+type SetUp = (
+    Socket,
+    Option<SocketAddr>,
+    Option<PcapWriter<BufWriter<File>>>,
+);
+
 /// On the serving thread: the real-time options first (nothing on the network yet), then the
-/// socket, with its bound address when it is UDP.
+/// socket, then the pcap file (so a refusal leaves no file behind).
 fn set_up(
     rt: Option<&RtOptions>,
     endpoint: &Endpoint,
-) -> Result<(Socket, Option<SocketAddr>), StartError> {
+    pcap: Option<PathBuf>,
+) -> Result<SetUp, StartError> {
     if let Some(rt) = rt {
         iaac_proto::rt::apply(rt).map_err(StartError::Rt)?;
     }
@@ -299,7 +306,7 @@ fn set_up(
         Socket::Udp(s) => Some(s.local_addr().map_err(bind_err)?),
         Socket::Raw(_) => None,
     };
-    Ok((socket, addr))
+    Ok((socket, addr, pcap.map(create_pcap).transpose()?))
 }
 
 fn serve(
