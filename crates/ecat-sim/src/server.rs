@@ -421,15 +421,19 @@ mod tests {
             e.to_string().contains("`fifo_priority` = 100") && e.to_string().contains("1 to 99"),
             "{e}"
         );
-        // CPU 1023 fits a cpu_set_t but is not online: the kernel's EINVAL, on the thread.
-        let e = start_rt(
-            RtOptions {
+        // CPU 1023 fits a cpu_set_t but is not online: the kernel's EINVAL, on the thread,
+        // before the socket and the pcap file.
+        let pcap = std::env::temp_dir().join(format!("ecat-sim-rt-{}.pcap", std::process::id()));
+        let options = ServeOptions {
+            pcap: Some(pcap.clone()),
+            rt: Some(RtOptions {
                 cpus: Some(vec![1023]),
                 ..RtOptions::default()
-            },
-            &nowhere,
-        )
-        .unwrap_err();
+            }),
+            ..ServeOptions::default()
+        };
+        let e = Server::start_with(Config::default(), &nowhere, options).unwrap_err();
+        assert!(!pcap.exists(), "no capture left behind");
         assert!(
             matches!(
                 e,
