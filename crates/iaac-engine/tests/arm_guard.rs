@@ -7,6 +7,7 @@ mod common;
 use common::{Sim, Wave, config, drain, paper_gains, tip0};
 use iaac_core::admittance::AxisParams;
 use iaac_core::filter::{FirLowPass, Window};
+use iaac_core::guard::{Verdict, judge};
 use iaac_core::stability::{Feedback, SampledLoop};
 use iaac_engine::cycle::{FilterConfig, GuardAction, GuardConfig, StopReason};
 use iaac_engine::engine::{Engine, EngineConfig, RunReport};
@@ -63,15 +64,20 @@ fn describe(r: &RunReport) -> String {
     )
 }
 
-/// (a): m = 1, b = 1000, no filter, 2^24-count encoders; ki at 0.9 × the sampled bound for the
-/// configured 27 kN/m, on a 270 kN/m surface.
-fn case_a(guard: GuardConfig) -> (RunReport, Vec<TelemetrySample>) {
-    // The loop the bus makes (DC-synchronous drives add a sample to the measurement's one).
+/// Case (a)'s gains: m = 1, b = 1000, ki at 0.9 × the sampled bound for the configured
+/// 27 kN/m, in the loop the bus makes (DC-synchronous drives add a sample to the measurement's).
+fn case_a_gains() -> Option<AxisParams> {
     let delay = config(task()).bus.sync.loop_delay_samples();
-    let soft = SampledLoop::new(CONFIGURED, DT, delay, &Feedback::DIRECT).unwrap();
-    let ki = 0.9 * soft.ki_bound(1.0, 1000.0, 0.0, 1e-9).unwrap();
+    let soft = SampledLoop::new(CONFIGURED, DT, delay, &Feedback::DIRECT).ok()?;
+    let ki = 0.9 * soft.ki_bound(1.0, 1000.0, 0.0, 1e-9).ok()?;
+    AxisParams::new(1.0, 1000.0, 0.0, ki).ok()
+}
+
+/// (a): case (a)'s gains, no filter, 2^24-count encoders, on a 270 kN/m surface.
+fn case_a(guard: GuardConfig) -> (RunReport, Vec<TelemetrySample>) {
+    let delay = config(task()).bus.sync.loop_delay_samples();
     let stiff = SampledLoop::new(STIFF, DT, delay, &Feedback::DIRECT).unwrap();
-    let gains = AxisParams::new(1.0, 1000.0, 0.0, ki).unwrap();
+    let gains = case_a_gains().unwrap();
     assert!(
         !stiff.is_stable(&gains).unwrap(),
         "unstable on the stiff surface"
@@ -116,6 +122,16 @@ fn a_with_the_guard_the_run_completes_within_2_n() {
         .iter()
         .find(|e| e.action == GuardAction::LowerKi);
     assert!(lowered.is_some(), "{}", describe(&r));
+    // The search the cycle spread over its cycles found what the one-shot search finds at the
+    // stiffness it judged.
+    let e = lowered.unwrap();
+    let delay = config(task()).bus.sync.loop_delay_samples();
+    let at = SampledLoop::new(e.ke, DT, delay, &Feedback::DIRECT).unwrap();
+    let configured = case_a_gains().unwrap();
+    let Verdict::LowerKi(q) = judge(&at, &configured, 0.5, 10.0).unwrap() else {
+        panic!("the one-shot search lowers ki too: {}", describe(&r))
+    };
+    assert_eq!((e.b, e.ki), (q.b, q.ki), "{}", describe(&r));
     let worst = r.phases[2].max_abs;
     eprintln!(
         "move phase: max |f - fd| = {worst:.3} N, rms {:.3} N",
