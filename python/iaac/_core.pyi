@@ -15,6 +15,7 @@ __all__ = [
     "CAN_MAX_LOAD",
     "CLEAN_STOP_KINDS",
     "COMMAND_NAMES",
+    "CYCLE_STAGES",
     "DEFAULT_TOML",
     "FAULT_BITS",
     "MAX_FIFO_PRIORITY",
@@ -51,6 +52,7 @@ __all__ = [
     "UniformNoise",
     "__version__",
     "accuracy_drift",
+    "emulator_dictionaries",
     "sampled_gain_error",
     "sampled_loop_b_floor",
     "sampled_loop_ki_bound",
@@ -58,6 +60,7 @@ __all__ = [
     "sampled_loop_stable",
     "simulate",
     "sweep_batch",
+    "write_esi",
 ]
 
 # Aliases of this stub only (the module has no such names).
@@ -552,6 +555,17 @@ class Emulator:
     @property
     def devices(self) -> int: ...
 
+def emulator_dictionaries() -> dict[
+    int, list[tuple[int, str, int, int, list[tuple[int, str, int, int, int]]]]
+]:
+    """The object dictionary of each device type of the emulated arm, by product code: objects
+    ``(index, name, data_type, object_code, entries)``, entries ``(subindex, name, data_type,
+    bit_length, access)`` — what SDO Information serves (ecat-sim's ``describe``)."""
+
+def write_esi(directory: str) -> str:
+    """Write the emulated arm's ESI file (ETG.2000) into ``directory``; returns its path.
+    ValueError (one line) for a missing, non-directory or unwritable ``directory``."""
+
 # --- the engine (crates/iaac-py/src/engine.rs) ---------------------------------------------------
 
 #: NumPy structured dtype of one telemetry sample, built from the engine's
@@ -565,6 +579,9 @@ TELEMETRY_DTYPE: np.dtype[np.void]
 FAULT_BITS: dict[int, str]
 #: The bits of ``FAULT_BITS`` that are warnings (the cycle held or clamped a value and went on).
 WARNING_BITS: frozenset[int]
+#: The stages of the engine's cycle, in the order a cycle runs them (crates/iaac-engine
+#: ``stage::Stage``): the keys of the statistics' ``stages``.
+CYCLE_STAGES: tuple[str, ...]
 #: Every kind of stop a run can end with, in order (crates/iaac-proto ``STOP_KINDS``).
 STOP_KINDS: tuple[str, ...]
 #: The kinds of ``STOP_KINDS`` that are not faults: completed and the stops on request.
@@ -696,12 +713,16 @@ class Engine:
         paused, phase (as the telemetry's), phase_elapsed_s (the task's time in it),
         phase_duration_s (None for an approach or outside the task), ramp_remaining_s (until
         the live commands' transitions end); mode ``finished`` once the cycle ended."""
-    def stats(self) -> dict[str, float | int]:
+    def stats(self) -> dict[str, Any]:
         """The newest cycle statistics: nominal_period_ns, cycles, period_min/mean/max_ns,
         jitter_p50/p99/p999/max_ns, jitter_overflow, missed_deadlines, overrun_events,
         stall_max_ns (the longest the cycle thread stood still beyond one period), lost_frames
         (no reply ever came), late_replies (a reply came after its cycle's deadline),
-        late_max_ns, wkc_errors."""
+        late_max_ns, wkc_errors, dc_offset_max_ns, frames_after_sync0; the cycle's timing:
+        ``stages`` (each of :data:`CYCLE_STAGES` → {count, min_ns, mean_ns, p50_ns, p99_ns,
+        p999_ns, max_ns}), ``work`` (the same of the whole work, wake-up to encoded outputs),
+        ``compute`` (the work without the exchange) and ``stage_bin_ns`` (the percentiles'
+        resolution)."""
     @property
     def finished(self) -> bool:
         """Whether the cycle thread has ended."""
@@ -711,4 +732,7 @@ class Engine:
         long the cycle thread stood still just before a fault stop, else None)} or None,
         ``disable``, ``stats``, ``phases`` [{cycles, mean, rms, max_abs, max_force,
         max_force_raw}], ``contact_ns``, ``bias``, ``telemetry_dropped``, ``ik_failures``,
-        ``expected_wkc``, ``interpolation``, ``bus_final`` {state, failed, detail, emulator}."""
+        ``expected_wkc``, ``interpolation``, ``emergencies`` [{position, device, at_ns, code,
+        register, data (the five manufacturer bytes), meaning (CiA 301)}] (the CoE emergencies
+        the devices sent, the first 64), ``emergency_count``, ``bus_final`` {state, failed,
+        detail, emulator}."""

@@ -14,8 +14,11 @@
 //! VirtualClock: lock-step, as fast as the machine goes, the link's time advancing one period per
 //! cycle) → commands out of the ring → exchange (the outputs computed last cycle go out: the
 //! one-sample delay of docs/design.md §2.4) → working-counter check → decode → [`Controller::step`] →
-//! encode → telemetry into the ring. The supervisor heartbeat feeds the safety monitor's watchdog.
-//! If the supervisor's handle is dropped, the engine shuts down as if told to.
+//! encode → telemetry into the ring → one step of the mailbox poll ([`crate::emergency`], after
+//! the cycle's work). Each stage of that work is timed on `CLOCK_MONOTONIC` into the statistics
+//! ([`crate::stage`]); the whole work is the sample's `busy_ns`. The supervisor heartbeat feeds
+//! the safety monitor's watchdog. If the supervisor's handle is dropped, the engine shuts down
+//! as if told to.
 
 use std::future::Future;
 use std::pin::Pin;
@@ -36,6 +39,7 @@ use crate::cycle::{
     StopRecord,
 };
 use crate::dc::DcLock;
+use crate::emergency::{EmergencyEvent, MailboxPoll};
 use crate::rawlink::{RawLink, ReplyTimeouts};
 use crate::ring::{
     Command, CommandReceiver, CommandSender, ForceSample, LatestReader, LatestWriter,
@@ -43,6 +47,7 @@ use crate::ring::{
 };
 use crate::rt::RtOptions;
 use crate::safety::BusStatus;
+use crate::stage::{Stage, StageLaps};
 use crate::stats::{CycleStats, StatsSnapshot};
 use crate::task::Task;
 use crate::{Error, JOINTS};
@@ -182,6 +187,12 @@ pub struct RunReport {
     /// DC mode: the exchange's shift after SYNC0 and the drives' system time difference at
     /// bring-up (the cycle's deviation and the frames after SYNC0 are in `stats`).
     pub dc: Option<crate::bringup::DcBringUp>,
+    /// The CoE emergencies the devices sent (the first
+    /// [`crate::emergency::MAX_EMERGENCY_EVENTS`]): those set aside during bring-up (bus time
+    /// 0), then those the mailbox poll read, in order.
+    pub emergencies: Vec<EmergencyEvent>,
+    /// How many emergencies were read in all.
+    pub emergency_count: u32,
     /// How the bus was left.
     pub bus_final: BusFinal,
 }
@@ -429,6 +440,12 @@ fn session(
     let period_ns = period.as_nanos();
     let (group, layout) = bring_up(driver, md, &config.bus, period_ns)?;
     let mut ctl = Controller::new(config.cycle.clone(), layout.scales, config.task.clone())?;
+    let budget = Duration::from_millis(config.bus.step_timeout_ms);
+    let mut poll = MailboxPoll::new(
+        crate::emergency::mailboxes(driver, md, &group, &layout, budget),
+        period_ns,
+    );
+    poll.note_set_aside(&driver.take_set_aside());
     driver.set_cyclic(true);
     let mut clock = match config.clock {
         ClockMode::RealTime => Clock::Real(MonotonicClock::new(period)?),
@@ -437,6 +454,7 @@ fn session(
     // Ticks are relative to the clock's start; an external sample is stamped on
     // CLOCK_MONOTONIC (an external source runs on the real-time clock only, see validate).
     let mut stats = CycleStats::new(period_ns);
+    let mut laps = StageLaps::new();
     let mut inputs = CycleInputs::default();
     let mut start_ns = None;
     let mut shutdown_sent = false;
@@ -444,9 +462,10 @@ fn session(
     let mut last_wake_ns = None;
     let mut dc_lock = layout.dc.map(|d| DcLock::new(period_ns, d.shift_ns));
     let mut dc_adjust = 0i64;
+    let mut last_now: u64;
     loop {
         let tick = clock.wait();
-        let t0 = monotonic_ns();
+        laps.start(monotonic_ns());
         // The clock's start on CLOCK_MONOTONIC, as of this tick (the DC lock moves it).
         let clock_origin_ns = match &clock {
             Clock::Real(c) => c.start_monotonic_ns(),
@@ -455,6 +474,7 @@ fn session(
         stats.record(&tick);
         let start = *start_ns.get_or_insert(tick.deadline_ns);
         let now = tick.deadline_ns - start;
+        last_now = now;
         // A wake-to-wake interval far beyond the period: the thread stood still (a host stall).
         if let Some(last) = last_wake_ns.replace(tick.wake_ns) {
             let beyond = tick.wake_ns.saturating_sub(last).saturating_sub(period_ns);
@@ -500,6 +520,7 @@ fn session(
             driver.reply_by(clock_origin_ns + tick.deadline_ns + period_ns * 3 / 4);
         }
         let mut dc_time = None;
+        laps.mark();
         inputs.bus = exchange(driver, md, &group, &layout, &mut stats, &mut dc_time);
         let mut after_sync0 = false;
         let dc_offset = match (&mut dc_lock, dc_time) {
@@ -521,21 +542,26 @@ fn session(
         };
         inputs.late_replies = driver.take_late_replies();
         stats.record_late_replies(inputs.late_replies.count, inputs.late_replies.max_after_ns);
+        laps.lap(Stage::Exchange);
         if inputs.bus == BusStatus::Ok {
             decode(md, &group, &layout, &mut inputs);
         }
-        let result = ctl.step(now, tick.cycle, &inputs);
+        laps.lap(Stage::Decode);
+        let result = ctl.step_timed(now, tick.cycle, &inputs, &mut laps);
         encode(md, &group, &layout, &result.outputs);
+        laps.lap(Stage::Encode);
+        stats.record_stages(&laps);
         let mut sample = result.sample;
         sample.wake_ns = tick.wake_ns.saturating_sub(start);
         sample.missed = tick.missed.min(u64::from(u32::MAX)) as u32;
-        sample.busy_ns = monotonic_ns().saturating_sub(t0);
+        sample.busy_ns = laps.work_ns();
         sample.dc_offset_ns = dc_offset;
         if after_sync0 {
             sample.faults |= iaac_proto::FaultFlags::AFTER_SYNC0.bits();
         }
         rings.telemetry.push(&sample);
         rings.state.publish(now, ctl.state());
+        poll.poll(driver, md, tick.cycle, now);
         cycles += 1;
         if cycles.is_multiple_of(config.stats_every) {
             rings.stats.publish(now, stats.snapshot());
@@ -546,6 +572,7 @@ fn session(
     }
     rings.stats.publish(0, stats.snapshot());
     driver.set_cyclic(false);
+    poll.sweep(driver, md, last_now);
     let group_sync = group.sync();
     let al_errors = match &group {
         OpGroup::FreeRun(g) => read_al_errors(driver, md, g, &config.bus),
@@ -572,6 +599,8 @@ fn session(
         sync: group_sync,
         dc: layout.dc,
         al_errors,
+        emergencies: poll.events().to_vec(),
+        emergency_count: poll.count(),
         bus_final,
     })
 }

@@ -16,6 +16,8 @@
 //! - [`cycle`]: one control cycle as a [`cycle::Controller`] — safety, kinematics, wrench to the
 //!   task frame, filter, IAAC, inverse kinematics with limits, CSP targets, telemetry, and the
 //!   stop reactions;
+//! - [`emergency`]: the devices' CoE emergencies, read by a mailbox poll beside the cycle and
+//!   recorded with their device and bus time in the run's report;
 //! - [`engine`]: [`engine::Engine`], the thread that owns it all, with its configuration and
 //!   [`engine::RunReport`].
 //!
@@ -27,6 +29,10 @@
 //!   thread (iaac-proto's, which the emulator's serving thread uses too);
 //! - [`stats`]: cycle statistics (period, jitter histogram, percentiles, overruns, lost frames,
 //!   working-counter errors) without allocation per cycle;
+//! - [`stage`]: the time of each stage of the cycle's work (exchange, decode, kinematics,
+//!   filter, safety, setpoint, law, encode) and of the whole work, per cycle into fixed-bin
+//!   statistics;
+//! - [`histogram`]: the fixed-bin histogram with percentiles both keep;
 //! - [`ring`]: the telemetry ring and the command ring between the cycle and the supervisor, and
 //!   the latest-value slot for a second force source;
 //! - [`limiter`]: the bound on the reference's speed and acceleration, whatever the law asks;
@@ -148,16 +154,20 @@ pub mod cia402;
 pub mod clock;
 pub mod cycle;
 pub mod dc;
+pub mod emergency;
 pub mod engine;
 pub mod error;
+pub mod histogram;
 pub mod limiter;
 pub mod pdi;
 pub mod rawlink;
+mod refusal;
 pub mod ring;
 /// Real-time setup of the calling thread, shared with the emulator's serving thread (it lives in
 /// iaac-proto, which both crates stand on).
 pub use iaac_proto::rt;
 pub mod safety;
+pub mod stage;
 pub mod stats;
 pub mod task;
 

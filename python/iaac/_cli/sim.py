@@ -29,8 +29,13 @@ memory locked (mlockall), --cpu N pins it to CPU N: a real-time master can then 
 against the emulator on a busy host. Both need privileges (root, or CAP_SYS_NICE and
 CAP_IPC_LOCK); a refusal ends the command before the network is touched.
 
-Exit status: 0 on a clean stop, 1 when serving fails (interface, socket, pcap), 2 on bad
-arguments or configuration (the message names the key) or a real-time option refused."""
+With --esi DIR it serves nothing: it writes the arm's devices' ESI file (ETG.2000 EtherCATInfo,
+DIR/IAAC-arm.xml) for configuration tools, generated from the dictionaries and SII images the
+devices serve, and exits.
+
+Exit status: 0 on a clean stop (or the ESI written), 1 when serving fails (interface, socket,
+pcap), 2 on bad arguments or configuration (the message names the key) or a real-time option
+refused."""
 
 
 class _Terminated(Exception):
@@ -51,6 +56,9 @@ def register(subparsers: Any) -> None:
     )
     where.add_argument(
         "--udp", metavar="ADDR", help="serve EtherCAT over UDP on HOST:PORT (port 0 picks one)"
+    )
+    where.add_argument(
+        "--esi", metavar="DIR", help="write the arm's ESI file (ETG.2000) into DIR and exit"
     )
     parser.add_argument("--config", metavar="FILE", help="TOML configuration (default: the arm)")
     parser.add_argument("--pcap", metavar="FILE", help="record every frame in and out")
@@ -101,9 +109,16 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until SIGINT/SIGTERM; 0 on a clean stop, 1 if serving fails."""
-    from iaac.emulate.ethercat import Emulator
+    from iaac.emulate.ethercat import Emulator, write_esi
     from iaac.errors import RealtimeRefused
 
+    if args.esi is not None:
+        try:
+            path = write_esi(args.esi)
+        except ValueError as exc:
+            raise InputError(str(exc)) from exc
+        print(f"iaac sim: ESI written to {path}", file=sys.stderr)
+        return Exit.OK
     fifo, cpu = _fifo_priority(args.fifo), _cpu(args.cpu)
     try:
         emu = Emulator(

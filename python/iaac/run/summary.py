@@ -24,7 +24,11 @@ Definitions (per sample, on the force axes, filtered force ``f`` against ``fd``)
   deadline (``wake_ns − time_ns``, the cycle's lateness), its percentiles;
 - force sensor (a run on the CAN source, :mod:`iaac.can`): the reader's frames and bad frames by
   kind, and the age of the sample each cycle used (``force_age_ns``: frame timestamp to the
-  cycle), its percentiles.
+  cycle), its percentiles;
+- stages (from the engine's statistics, when its report is at hand): each stage of the cycle's
+  work, and the whole work, in µs and as a share of the period (:mod:`iaac.run.stages`);
+- emergencies (from the engine's report): the devices' CoE emergencies, each with its bus time,
+  device, CiA 301 code and meaning, error register and manufacturer bytes.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 from rich.markup import escape
+
+from iaac.run.stages import render_stages, stage_table
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -161,6 +167,12 @@ class Summary:
     #: ``events`` (the engine's report: time_s, axis, action, ke, b, ki, oscillation_rms) when
     #: the run's report is at hand; the last ``ke_estimate`` per force axis (N/m, None if none).
     guard: dict[str, Any] = field(default_factory=dict)
+    #: The CoE emergencies the devices sent (the engine's report): ``count`` and ``events``
+    #: [{position, device, at_ns, code, register, data, meaning}], empty when the report is not
+    #: at hand.
+    emergencies: dict[str, Any] = field(default_factory=dict)
+    #: The cycle's stage timing (:func:`iaac.run.stages.stage_table`), empty when unknown.
+    stages: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """The summary as JSON data (NaN → None)."""
@@ -186,9 +198,12 @@ class Summary:
                 k: ([num(e) for e in v] if isinstance(v, list) else num(v))
                 for k, v in self.guard.items()
             },
+            "emergencies": dict(self.emergencies),
         }
         if self.force_sensor is not None:
             out["force_sensor"] = num(self.force_sensor)
+        if self.stages:
+            out["stages"] = self.stages
         return out
 
 
@@ -288,10 +303,15 @@ class SummaryAccumulator:
         force_sensor: dict[str, Any] | None = None,
         telemetry: dict[str, Any] | None = None,
         guard_events: Sequence[dict[str, Any]] | None = None,
+        emergencies: Sequence[dict[str, Any]] | None = None,
+        emergency_count: int | None = None,
+        engine_stats: dict[str, Any] | None = None,
     ) -> Summary:
         """The summary of everything added so far (``force_sensor``: the CAN source's report,
         ``telemetry``: what the file holds, each carried as it is; ``guard_events``: the
-        engine report's list of the guard's changes)."""
+        engine report's list of the guard's changes; ``emergencies``, ``emergency_count``: its
+        CoE emergencies; ``engine_stats``: its statistics, whose stage timing the summary
+        shows)."""
         cycle, t, wake = self._col("cycle"), self._col("time_ns"), self._col("wake_ns")
         missed, faults = self._col("missed"), self._col("faults")
         phase, error = self._col("phase"), self._col("error")
@@ -378,7 +398,17 @@ class SummaryAccumulator:
             dict(telemetry or {}),
             () if warning is None else (warning,),
             guard,
+            _emergencies(emergencies, emergency_count),
+            stages=stage_table(engine_stats),
         )
+
+
+def _emergencies(events: Sequence[dict[str, Any]] | None, count: int | None) -> dict[str, Any]:
+    """The report's emergencies as the summary carries them (empty without a report)."""
+    if events is None:
+        return {}
+    kept = [dict(e, data=list(e.get("data", []))) for e in events]
+    return {"count": len(kept) if count is None else int(count), "events": kept}
 
 
 def _phase_names(rec: Recording) -> list[str]:
@@ -437,6 +467,17 @@ def write_json(summary: Summary, path: str | Path) -> Path:
 
 def _f(x: float, fmt: str = ".3f") -> str:
     return "—" if not math.isfinite(x) else f"{x:{fmt}}"
+
+
+def emergency_line(e: dict[str, Any]) -> str:
+    """One emergency as the summary prints it: when, which device, the code with its CiA 301
+    meaning, the error register and the five bytes."""
+    data = " ".join(f"{int(b):02x}" for b in e.get("data", []))
+    return escape(
+        f"emergency: {int(e['at_ns']) * 1e-9:.3f} s {e['device']} (position {e['position']}): "
+        f"{int(e['code']):#06x} {e['meaning']} (register {int(e['register']):#04x}, "
+        f"data {data})"
+    )
 
 
 def render(summary: Summary, console: Console | None = None) -> None:
@@ -501,6 +542,7 @@ def render(summary: Summary, console: Console | None = None) -> None:
             f"{lim.get('reference_limited_cycles', 0)} / {lim.get('fd_clamped_cycles', 0)}",
         )
     console.print(ct)
+    render_stages(summary.stages, console)
     for e in summary.guard.get("events", []):
         console.print(
             f"guard: {e['time_s']:.3f} s axis {_AXES[int(e['axis'])]} {e['action']} "
@@ -508,6 +550,10 @@ def render(summary: Summary, console: Console | None = None) -> None:
         )
     if summary.guard.get("count", 0) > len(summary.guard.get("events", [])):
         console.print(f"guard: {summary.guard['count']} changes in all")
+    for e in summary.emergencies.get("events", []):
+        console.print(emergency_line(e))
+    if summary.emergencies.get("count", 0) > len(summary.emergencies.get("events", [])):
+        console.print(f"emergency: {summary.emergencies['count']} in all")
     for w in summary.warnings:
         console.print(f"[bold yellow]warning:[/bold yellow] {escape(w)}")
     if summary.force_sensor is not None:

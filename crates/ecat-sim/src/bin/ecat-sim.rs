@@ -1,6 +1,10 @@
 //! Standalone EtherCAT SubDevice emulator.
 //!
 //! `ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE] [--fifo PRIO] [--cpu N]`
+//! `ecat-sim --esi DIR`
+//!
+//! With `--esi DIR` it writes the arm's devices' ESI file (ETG.2000, `DIR/IAAC-arm.xml`) and
+//! exits: 0 when written, 2 with a one-line error for a missing, non-directory or unwritable DIR.
 //!
 //! Serves the configured line (default: the arm — seven CiA 402 drives and the F/T sensor, see
 //! `ecat_sim::config` and docs/ecat-sim.md) on a raw Ethernet interface or on a UDP address until
@@ -25,7 +29,12 @@ extern "C" fn on_signal(_sig: libc::c_int) {
 }
 
 const USAGE: &str = "usage: ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE] \
-                     [--fifo PRIO] [--cpu N]";
+                     [--fifo PRIO] [--cpu N] | --esi DIR";
+
+enum Command {
+    Serve(Args),
+    Esi(String),
+}
 
 struct Args {
     link: Endpoint,
@@ -62,9 +71,10 @@ fn parse_cpu(text: &str) -> Result<usize, String> {
         })
 }
 
-fn parse_args() -> Result<Args, String> {
+fn parse_args() -> Result<Command, String> {
     let mut it = std::env::args().skip(1);
-    let (mut link, mut config, mut pcap, mut fifo, mut cpu) = (None, None, None, None, None);
+    let (mut link, mut config, mut pcap, mut esi) = (None, None, None, None);
+    let (mut fifo, mut cpu) = (None, None);
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
             it.next()
@@ -77,23 +87,45 @@ fn parse_args() -> Result<Args, String> {
             "--pcap" => pcap = Some(val("--pcap")?),
             "--fifo" => fifo = Some(parse_fifo(&val("--fifo")?)?),
             "--cpu" => cpu = Some(parse_cpu(&val("--cpu")?)?),
+            "--esi" => esi = Some(val("--esi")?),
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
         }
     }
+    if let Some(dir) = esi {
+        if link.is_some() || config.is_some() || pcap.is_some() || fifo.is_some() || cpu.is_some() {
+            return Err(format!("--esi takes no other option\n{USAGE}"));
+        }
+        return Ok(Command::Esi(dir));
+    }
     let link = link.ok_or_else(|| format!("one of --iface or --udp is required\n{USAGE}"))?;
-    Ok(Args {
+    Ok(Command::Serve(Args {
         link,
         config,
         pcap,
         fifo,
         cpu,
-    })
+    }))
+}
+
+/// `--esi DIR`: writes the ESI file and says where.
+fn write_esi(dir: &str) -> ExitCode {
+    match ecat_sim::esi::write_esi(std::path::Path::new(dir)) {
+        Ok(path) => {
+            eprintln!("ecat-sim: ESI written to {}", path.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("ecat-sim: {e}");
+            ExitCode::from(2)
+        }
+    }
 }
 
 fn main() -> ExitCode {
     let args = match parse_args() {
-        Ok(a) => a,
+        Ok(Command::Serve(a)) => a,
+        Ok(Command::Esi(dir)) => return write_esi(&dir),
         Err(e) => {
             eprintln!("{e}");
             return ExitCode::from(2);

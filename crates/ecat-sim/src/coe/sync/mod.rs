@@ -18,7 +18,8 @@ use iaac_proto::ethercat::{
 };
 
 use crate::app::SyncSetup;
-use crate::coe::od::{Access, DataType, Entry, ObjectDictionary, Slot};
+use crate::coe::info::unit;
+use crate::coe::od::{Access, DataType, Entry, ObjectCode, ObjectDictionary, SUB0_NAME, Slot};
 use crate::error::AppError;
 
 /// The shortest SYNC0 cycle the devices accept, ns (20 kHz).
@@ -68,10 +69,11 @@ pub fn insert_objects(od: &mut ObjectDictionary, outputs: bool) -> Result<(), Ap
         }
         let (ro, pre) = (Access::ReadOnly, Access::ReadWritePreOp);
         use DataType::*;
+        od.declare(index, name, ObjectCode::Record, 0)?;
         od.insert(Entry::new(
             index,
             0,
-            name,
+            SUB0_NAME,
             U8,
             ro,
             i64::from(sub::SYNC_ERROR),
@@ -118,14 +120,28 @@ pub fn insert_objects(od: &mut ObjectDictionary, outputs: bool) -> Result<(), Ap
             ),
             Entry::new(index, sub::SYNC_ERROR, "sync error", Bool, ro, 0),
         ];
+        let in_ns = [
+            sub::CYCLE_TIME,
+            sub::SHIFT_TIME,
+            sub::MIN_CYCLE_TIME,
+            sub::CALC_AND_COPY_TIME,
+            sub::DELAY_TIME,
+            sub::SYNC0_CYCLE_TIME,
+        ];
         for e in entries {
+            let e = if in_ns.contains(&e.sub) {
+                e.with_unit(unit::NANOSECOND)
+            } else {
+                e
+            };
             od.insert(e)?;
         }
     }
+    od.declare(ERROR_SETTINGS, "error settings", ObjectCode::Record, 0)?;
     od.insert(Entry::new(
         ERROR_SETTINGS,
         0,
-        "error settings",
+        SUB0_NAME,
         DataType::U8,
         Access::ReadOnly,
         i64::from(error_settings::SYNC_ERROR_COUNTER_LIMIT),
@@ -166,6 +182,11 @@ pub struct Sync {
     limit: Slot,
     /// 0x1C32:01 (or 0x1C33:01 on an input-only device) was written by SDO.
     explicit: bool,
+    /// 0x1C32:02 and 0x1C33:02 (outputs, inputs) were written by SDO: the MainDevice's cycle
+    /// time, which SYNC0's must then equal. The device's own settling of those objects at
+    /// SAFE-OP does not count, so a later MainDevice may run at another cycle without writing
+    /// them.
+    cycle_written: [bool; 2],
     mode: u16,
     armed: bool,
     fresh: bool,
@@ -199,6 +220,7 @@ impl Sync {
             inputs: side(od, SM_INPUT_PARAMETER)?,
             limit: od.slot(ERROR_SETTINGS, error_settings::SYNC_ERROR_COUNTER_LIMIT)?,
             explicit: false,
+            cycle_written: [false; 2],
             mode: sync_type::FREE_RUN,
             armed: false,
             fresh: false,
@@ -222,6 +244,13 @@ impl Sync {
         };
         if index == main && subindex == sub::SYNC_TYPE {
             self.explicit = true;
+        }
+        if subindex == sub::CYCLE_TIME {
+            match index {
+                SM_OUTPUT_PARAMETER => self.cycle_written[0] = true,
+                SM_INPUT_PARAMETER => self.cycle_written[1] = true,
+                _ => {}
+            }
         }
     }
 
@@ -270,8 +299,13 @@ impl Sync {
             if cycle == 0 {
                 return Err(al_status::INVALID_DC_SYNC_CONFIG);
             }
-            for s in sides.iter().flatten() {
-                let written = od.value(s.cycle) as u32;
+            for (s, written_by_sdo) in sides.iter().zip(self.cycle_written) {
+                let Some(s) = s else { continue };
+                let written = if written_by_sdo {
+                    od.value(s.cycle) as u32
+                } else {
+                    0
+                };
                 if cycle < od.value(s.min_cycle) as u32 || (written != 0 && written != cycle) {
                     let n = od.value(s.too_small);
                     od.set_value(s.too_small, (n + 1).min(i64::from(u16::MAX)));
