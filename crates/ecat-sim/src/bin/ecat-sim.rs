@@ -1,6 +1,6 @@
 //! Standalone EtherCAT SubDevice emulator.
 //!
-//! `ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE]`
+//! `ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE] [--fifo PRIO] [--cpu N]`
 //! `ecat-sim --esi DIR`
 //!
 //! With `--esi DIR` it writes the arm's devices' ESI file (ETG.2000, `DIR/IAAC-arm.xml`) and
@@ -8,15 +8,19 @@
 //!
 //! Serves the configured line (default: the arm — seven CiA 402 drives and the F/T sensor, see
 //! `ecat_sim::config` and docs/ecat-sim.md) on a raw Ethernet interface or on a UDP address until
-//! SIGINT or SIGTERM. Exit 0 on a clean stop, 2 on bad arguments or configuration, 1 on an I/O
-//! error while serving (the socket or the pcap failing; a frame it cannot answer — too long,
-//! from a source no reply can reach — is dropped and counted in the final line).
+//! SIGINT or SIGTERM. `--fifo PRIO` runs the serving thread at `SCHED_FIFO` PRIO (1–99) with the
+//! process's memory locked, `--cpu N` pins it to CPU N (the engine's own real-time setup,
+//! `iaac_proto::rt`). Exit 0 on a clean stop, 2 on bad arguments or configuration or a real-time
+//! option the kernel refuses (before the network is touched), 1 on an I/O error while serving
+//! (the socket or the pcap failing; a frame it cannot answer — too long, from a source no reply
+//! can reach — is dropped and counted in the final line).
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use ecat_sim::config::Config;
-use ecat_sim::{Endpoint, Server, StartError};
+use ecat_sim::{Endpoint, ServeOptions, Server, StartError, refused_option, serving_rt};
+use iaac_proto::rt::{self, MAX_FIFO_PRIORITY, MIN_FIFO_PRIORITY};
 
 static SIGNALLED: AtomicBool = AtomicBool::new(false);
 
@@ -24,8 +28,8 @@ extern "C" fn on_signal(_sig: libc::c_int) {
     SIGNALLED.store(true, Ordering::SeqCst);
 }
 
-const USAGE: &str =
-    "usage: ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE] | --esi DIR";
+const USAGE: &str = "usage: ecat-sim (--iface IFACE | --udp ADDR) [--config FILE] [--pcap FILE] \
+                     [--fifo PRIO] [--cpu N] | --esi DIR";
 
 enum Command {
     Serve(Args),
@@ -36,11 +40,41 @@ struct Args {
     link: Endpoint,
     config: Option<String>,
     pcap: Option<String>,
+    fifo: Option<i32>,
+    cpu: Option<usize>,
+}
+
+fn parse_fifo(text: &str) -> Result<i32, String> {
+    text.parse::<i32>()
+        .ok()
+        .filter(|p| (MIN_FIFO_PRIORITY..=MAX_FIFO_PRIORITY).contains(p))
+        .ok_or_else(|| {
+            format!(
+                "ecat-sim: --fifo {text:?}: a SCHED_FIFO priority is an integer from \
+                 {MIN_FIFO_PRIORITY} to {MAX_FIFO_PRIORITY}"
+            )
+        })
+}
+
+fn parse_cpu(text: &str) -> Result<usize, String> {
+    let allowed = rt::affinity().unwrap_or_default();
+    let list = allowed
+        .iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(", ");
+    text.parse::<usize>()
+        .ok()
+        .filter(|c| allowed.contains(c))
+        .ok_or_else(|| {
+            format!("ecat-sim: --cpu {text:?}: allowed: a CPU this process may run on ({list})")
+        })
 }
 
 fn parse_args() -> Result<Command, String> {
     let mut it = std::env::args().skip(1);
     let (mut link, mut config, mut pcap, mut esi) = (None, None, None, None);
+    let (mut fifo, mut cpu) = (None, None);
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
             it.next()
@@ -51,19 +85,27 @@ fn parse_args() -> Result<Command, String> {
             "--udp" => link = Some(Endpoint::Udp(val("--udp")?)),
             "--config" => config = Some(val("--config")?),
             "--pcap" => pcap = Some(val("--pcap")?),
+            "--fifo" => fifo = Some(parse_fifo(&val("--fifo")?)?),
+            "--cpu" => cpu = Some(parse_cpu(&val("--cpu")?)?),
             "--esi" => esi = Some(val("--esi")?),
             "-h" | "--help" => return Err(USAGE.to_owned()),
             other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
         }
     }
     if let Some(dir) = esi {
-        if link.is_some() || config.is_some() || pcap.is_some() {
+        if link.is_some() || config.is_some() || pcap.is_some() || fifo.is_some() || cpu.is_some() {
             return Err(format!("--esi takes no other option\n{USAGE}"));
         }
         return Ok(Command::Esi(dir));
     }
     let link = link.ok_or_else(|| format!("one of --iface or --udp is required\n{USAGE}"))?;
-    Ok(Command::Serve(Args { link, config, pcap }))
+    Ok(Command::Serve(Args {
+        link,
+        config,
+        pcap,
+        fifo,
+        cpu,
+    }))
 }
 
 /// `--esi DIR`: writes the ESI file and says where.
@@ -104,10 +146,23 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
         libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
     }
-    let mut server = match Server::start(config, &args.link, args.pcap.map(Into::into)) {
+    let options = ServeOptions {
+        pcap: args.pcap.clone().map(Into::into),
+        observer: None,
+        rt: serving_rt(args.fifo, args.cpu),
+    };
+    let mut server = match Server::start_with(config, &args.link, options) {
         Ok(s) => s,
         Err(e @ StartError::Config(_)) => {
             eprintln!("ecat-sim: {e}");
+            return ExitCode::from(2);
+        }
+        Err(StartError::Rt(e)) => {
+            let option = match refused_option(&e) {
+                "cpu" => format!("--cpu {}", args.cpu.unwrap_or_default()),
+                _ => format!("--fifo {}", args.fifo.unwrap_or_default()),
+            };
+            eprintln!("ecat-sim: {option}: {e}");
             return ExitCode::from(2);
         }
         Err(e) => {
