@@ -18,7 +18,11 @@ def machine_floor(rate: float, duration: float, cpu: int, fifo: int) -> Result |
     argv = ["cyclictest", "-q", "-m", "-t1", f"-a{cpu}", f"-p{fifo}", f"-i{period_us}"]
     try:
         proc = subprocess.run(
-            [*argv, f"-D{duration:g}s", "-v"], capture_output=True, text=True, check=False
+            # cyclictest's -D takes whole seconds (a fraction makes it run for ever).
+            [*argv, f"-D{max(1, round(duration))}", "-v"],
+            capture_output=True,
+            text=True,
+            check=False,
         )
     except FileNotFoundError:
         return None

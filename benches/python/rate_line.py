@@ -1,6 +1,6 @@
 """The wire the rate benchmark measures over: a network namespace holding one end of a veth pair,
-``iaac sim --iface`` serving the emulated arm there (pinned to its own CPU at SCHED_FIFO), the
-other end left to the master on the host."""
+``iaac sim --iface --fifo --cpu`` serving the emulated arm there (its serving thread pinned to
+its own CPU at SCHED_FIFO, memory locked), the other end left to the master on the host."""
 
 from __future__ import annotations
 
@@ -31,10 +31,9 @@ def served_line(server_cpu: int, server_fifo: int) -> Iterator[str]:
         _ip("link", "set", peer, "netns", ns)
         _ip("link", "set", host, "up")
         _ip("-n", ns, "link", "set", peer, "up")
-        argv = ["ip", "netns", "exec", ns, "taskset", "-c", str(server_cpu)]
-        argv += ["chrt", "-f", str(server_fifo), sys.executable, "-m", "iaac", "sim"]
+        argv = ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim", "--iface", peer]
         proc = subprocess.Popen(
-            [*argv, "--iface", peer],
+            [*argv, "--fifo", str(server_fifo), "--cpu", str(server_cpu)],
             stderr=subprocess.PIPE,
             text=True,
             env=dict(os.environ, PYTHONUNBUFFERED="1"),
