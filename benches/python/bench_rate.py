@@ -300,7 +300,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _highest(rows: list[dict], what: str) -> float:
-    return max((r["rate_hz"] for r in rows if r["what"] == what and r["sustained"]), default=0.0)
+    """The highest rung ``what`` sustains with every rung below it sustained too (a rung that
+    passes above one that failed is the floor's noise, not a rate the master keeps)."""
+    highest = 0.0
+    for r in sorted((r for r in rows if r["what"] == what), key=lambda r: r["rate_hz"]):
+        if not r["sustained"]:
+            break
+        highest = r["rate_hz"]
+    return highest
 
 
 def _summary(results: list[Result], rows: list[dict], load: tuple, duration: float) -> dict:

@@ -103,3 +103,14 @@ def test_the_ten_times_verdict(rate_ratio: float, work_ratio: float, word: str):
     }
     last = list(bench_rate._verdict_lines(summary))[-1]
     assert last.endswith(f"the 10× target {word}"), last
+
+
+def test_the_highest_sustained_rate_stops_at_the_first_rung_that_failed():
+    rows = [
+        {"what": "daemon, veth", "rate_hz": 1000, "sustained": True},
+        {"what": "daemon, veth", "rate_hz": 4000, "sustained": False},
+        {"what": "daemon, veth", "rate_hz": 10000, "sustained": True},
+        {"what": "other", "rate_hz": 20000, "sustained": True},
+    ]
+    assert bench_rate._highest(rows, "daemon, veth") == 1000
+    assert bench_rate._highest(rows, "nobody") == 0.0

@@ -339,8 +339,8 @@ impl Engine {
 /// after it took SCHED_FIFO, that thread inherited the cycle's priority and CPUs: a second
 /// thread at the cycle's priority on its CPU, which FIFO would not preempt at a deadline (seen
 /// with ftrace at 8 kHz while PDU timers still ran in the cycle: a switch to it after every
-/// exchange). Started here it runs at normal priority on the cycle's CPUs. The reactor is one
-/// per process: a second engine finds it running.
+/// exchange). It is started at normal priority and, see [`start_timer_reactor_off`], off the
+/// cycle's CPUs. The reactor is one per process: a second engine finds it running.
 fn start_timer_reactor() {
     let mut timer = async_io::Timer::after(Duration::from_secs(3600));
     let mut cx = Context::from_waker(Waker::noop());
@@ -348,10 +348,29 @@ fn start_timer_reactor() {
     let _ = Pin::new(&mut timer).poll(&mut cx);
 }
 
+/// Starts the timer reactor ([`start_timer_reactor`]) from this thread standing on the CPUs
+/// other than `cycle_cpus`, so the reactor's thread, which inherits them, never runs on the
+/// cycle's: a normal thread there can delay the cycle's wake-ups (this kernel does not preempt
+/// everywhere in kernel code), which is why README asks for the cycle's CPU to be isolated. On
+/// the cycle's CPUs only when they are all the process may use.
+fn start_timer_reactor_off(cycle_cpus: Option<&[usize]>) -> crate::Result<()> {
+    if let Some(cycle) = cycle_cpus {
+        let others: Vec<usize> = crate::rt::affinity()?
+            .into_iter()
+            .filter(|c| !cycle.contains(c))
+            .collect();
+        if !others.is_empty() {
+            crate::rt::set_affinity(&others)?;
+        }
+    }
+    start_timer_reactor();
+    Ok(())
+}
+
 fn run(config: EngineConfig, transport: Transport, rings: Rings) -> crate::Result<RunReport> {
     if let Some(rt) = &config.rt {
-        // The timer reactor's thread takes the cycle's CPUs but not its real-time priority.
-        crate::rt::apply_then(rt, start_timer_reactor)?;
+        start_timer_reactor_off(rt.cpus.as_deref())?;
+        crate::rt::apply(rt)?;
     }
     let storage = PduStorage::<MAX_FRAMES, MAX_PDU_DATA>::new();
     let (tx, rx, pdu_loop) = storage.try_split().map_err(|()| Error::Thread {
