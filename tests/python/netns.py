@@ -9,11 +9,14 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
+import sys
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -157,3 +160,44 @@ def tshark_lines(pcap: Path, *args: str) -> list[str]:
         unavailable("tshark is not installed (apt-get install tshark)")
     r = subprocess.run([tshark, "-r", str(pcap), *args], check=True, capture_output=True, text=True)
     return [ln for ln in r.stdout.splitlines() if ln.strip()]
+
+
+@contextmanager
+def served_arm(ns: str, peer: str, *options: str) -> Iterator[subprocess.Popen[str]]:
+    """``iaac sim --iface PEER [options]`` inside namespace ``ns``, announced on its stderr;
+    yields the process (``ip netns exec`` execs the command, so its pid is the interpreter's).
+    On a normal exit it is stopped with SIGINT and must end cleanly; on an error it is killed."""
+    cmd = ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim", "--iface", peer]
+    proc = subprocess.Popen(
+        [*cmd, *options],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, PYTHONUNBUFFERED="1"),
+    )
+    try:
+        assert proc.stderr is not None
+        first = proc.stderr.readline()
+        assert f"8 SubDevices on interface {peer}" in first, first + proc.stderr.read()
+        yield proc
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=10)
+        assert proc.returncode == 0, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=10)
+
+
+def soem_into_op(m: Any, pysoem: Any) -> None:
+    """A pysoem master in SAFE-OP brought to OP, exchanging process data until every
+    SubDevice reports it (the drives refuse OP before valid outputs came)."""
+    assert m.state_check(pysoem.SAFEOP_STATE, 50_000) == pysoem.SAFEOP_STATE
+    m.send_processdata()
+    m.receive_processdata(100_000)
+    m.state = pysoem.OP_STATE
+    m.write_state()
+    for _ in range(400):
+        m.send_processdata()
+        m.receive_processdata(100_000)
+        if m.state_check(pysoem.OP_STATE, 1000) == pysoem.OP_STATE:
+            break

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from netns import local_veth, namespaced_veth, tshark_lines
+from netns import local_veth, namespaced_veth, soem_into_op, tshark_lines
 
 pysoem = pytest.importorskip("pysoem")
 
@@ -114,16 +114,7 @@ def test_soem_brings_the_arm_to_op_cycles_enables_csp_reads_the_contact_and_the_
         assert m.slaves[7].sdo_read(0x1008, 0) == b"IAAC-FT6 force/torque sensor"
         with pytest.raises(pysoem.SdoError):
             m.slaves[0].sdo_read(0x1234, 0)
-        assert m.state_check(pysoem.SAFEOP_STATE, 50_000) == pysoem.SAFEOP_STATE
-        m.send_processdata()
-        m.receive_processdata(100_000)
-        m.state = pysoem.OP_STATE
-        m.write_state()
-        for _ in range(400):
-            m.send_processdata()
-            m.receive_processdata(100_000)
-            if m.state_check(pysoem.OP_STATE, 1000) == pysoem.OP_STATE:
-                break
+        soem_into_op(m, pysoem)
         m.read_state()
         assert [s.state for s in m.slaves] == [pysoem.OP_STATE] * 8
 

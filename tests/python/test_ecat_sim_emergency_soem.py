@@ -13,17 +13,13 @@ by SDO (0x6040: 0, then bit 7) gets its SDO reply first, then the "error reset" 
 
 from __future__ import annotations
 
-import os
-import signal
 import struct
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
-from netns import namespaced_veth
+from netns import namespaced_veth, served_arm
 
 pysoem = pytest.importorskip("pysoem")
 
@@ -42,26 +38,11 @@ def served(tmp_path: Path):
     """The arm with the scripted fault, served in a namespace; yields the host interface."""
     config = tmp_path / "fault.toml"
     config.write_text(CONFIG)
-    with namespaced_veth("ecemcy", "eem", "ees") as (ns, host, peer):
-        cmd = ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim"]
-        proc = subprocess.Popen(
-            [*cmd, "--iface", peer, "--config", str(config)],
-            stderr=subprocess.PIPE,
-            text=True,
-            env=dict(os.environ, PYTHONUNBUFFERED="1"),
-        )
-        try:
-            assert proc.stderr is not None
-            first = proc.stderr.readline()
-            assert f"8 SubDevices on interface {peer}" in first, first + proc.stderr.read()
-            yield host
-            proc.send_signal(signal.SIGINT)
-            _, err = proc.communicate(timeout=10)
-            assert proc.returncode == 0, err
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.communicate(timeout=10)
+    with (
+        namespaced_veth("ecemcy", "eem", "ees") as (ns, host, peer),
+        served_arm(ns, peer, "--config", str(config)),
+    ):
+        yield host
 
 
 def _next_emergency(slave, received: list, within_s: float):

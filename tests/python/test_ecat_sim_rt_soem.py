@@ -12,13 +12,11 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from netns import namespaced_veth, unavailable
+from netns import namespaced_veth, served_arm, soem_into_op, unavailable
 
 pysoem = pytest.importorskip("pysoem")
 
@@ -44,23 +42,11 @@ def served():
     """``iaac sim --iface PEER --fifo 50 --cpu 1`` in a namespace: (host end, process)."""
     if os.cpu_count() is None or CPU not in os.sched_getaffinity(0):
         unavailable(f"CPU {CPU} is not available to this process")
-    with namespaced_veth("ecrt", "ert", "ers") as (ns, host, peer):
-        cmd = [sys.executable, "-m", "iaac", "sim", "--iface", peer]
-        proc = subprocess.Popen(
-            ["ip", "netns", "exec", ns, *cmd, "--fifo", str(PRIORITY), "--cpu", str(CPU)],
-            stderr=subprocess.PIPE,
-            text=True,
-            env=dict(os.environ, PYTHONUNBUFFERED="1"),
-        )
-        try:
-            assert proc.stderr is not None
-            first = proc.stderr.readline()
-            assert f"8 SubDevices on interface {peer}" in first, first + proc.stderr.read()
-            yield host, proc
-        finally:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                proc.communicate(timeout=10)
+    with (
+        namespaced_veth("ecrt", "ert", "ers") as (ns, host, peer),
+        served_arm(ns, peer, "--fifo", str(PRIORITY), "--cpu", str(CPU)) as proc,
+    ):
+        yield host, proc
 
 
 def test_the_serving_thread_runs_sched_fifo_on_its_cpu_and_serves_soem(served):
@@ -82,16 +68,7 @@ def test_the_serving_thread_runs_sched_fifo_on_its_cpu_and_serves_soem(served):
     try:
         assert m.config_init() == 8
         assert m.config_map() == 7 * (7 + 15) + 28
-        assert m.state_check(pysoem.SAFEOP_STATE, 50_000) == pysoem.SAFEOP_STATE
-        m.send_processdata()
-        m.receive_processdata(100_000)
-        m.state = pysoem.OP_STATE
-        m.write_state()
-        for _ in range(400):
-            m.send_processdata()
-            m.receive_processdata(100_000)
-            if m.state_check(pysoem.OP_STATE, 1000) == pysoem.OP_STATE:
-                break
+        soem_into_op(m, pysoem)
         wkcs = []
         for _ in range(1000):
             m.send_processdata()
