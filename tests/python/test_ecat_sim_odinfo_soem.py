@@ -346,3 +346,16 @@ def test_esi_into_a_bad_directory_is_one_line_and_exit_2(tmp_path, kind):
     assert run.returncode == 2
     assert len(run.stderr.strip().splitlines()) == 1, run.stderr
     assert str(target) in run.stderr and "Traceback" not in run.stderr
+
+
+def test_esi_with_an_option_for_serving_is_refused_in_one_line(tmp_path):
+    run = subprocess.run(
+        [sys.executable, "-m", "iaac", "sim", "--esi", str(tmp_path), "--fifo", "50"],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 2
+    assert run.stderr.strip().splitlines() == [
+        "iaac sim: error: --esi takes no other option, got --fifo; allowed: --esi DIR alone"
+    ], run.stderr
+    assert not list(tmp_path.iterdir()), "nothing written"

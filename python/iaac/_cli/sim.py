@@ -31,7 +31,7 @@ CAP_IPC_LOCK); a refusal ends the command before the network is touched.
 
 With --esi DIR it serves nothing: it writes the arm's devices' ESI file (ETG.2000 EtherCATInfo,
 DIR/IAAC-arm.xml) for configuration tools, generated from the dictionaries and SII images the
-devices serve, and exits.
+devices serve, and exits; it takes no other option.
 
 Exit status: 0 on a clean stop (or the ESI written), 1 when serving fails (interface, socket,
 pcap), 2 on bad arguments or configuration (the message names the key) or a real-time option
@@ -113,6 +113,13 @@ def run(args: argparse.Namespace) -> int:
     from iaac.errors import RealtimeRefused
 
     if args.esi is not None:
+        # The file describes the arm's devices as they are built, whatever would serve them:
+        # an option for serving given with it is refused, not ignored (as the binary does).
+        given = [f"--{o}" for o in ("config", "pcap", "fifo", "cpu") if getattr(args, o)]
+        if given:
+            raise InputError(
+                f"--esi takes no other option, got {' '.join(given)}; allowed: --esi DIR alone"
+            )
         try:
             path = write_esi(args.esi)
         except ValueError as exc:
