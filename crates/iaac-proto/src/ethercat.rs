@@ -59,6 +59,63 @@ pub mod al_status {
     }
 }
 
+/// Where an ESC's process memory starts (ETG.1000.4 §6.1): the registers lie below, the
+/// SyncManagers' buffers (mailboxes, process data) at or above.
+pub const PROCESS_MEMORY: u16 = 0x1000;
+
+/// The frame's layout on the wire (ETG.1000.4 §5): the Ethernet II header, the EtherCAT header
+/// and the datagrams, each a header, its data and a working counter.
+pub mod frame {
+    /// Length of the Ethernet II header (destination, source, EtherType).
+    pub const ETH_HEADER_LEN: usize = 14;
+    /// Length of the EtherCAT header.
+    pub const ECAT_HEADER_LEN: usize = 2;
+    /// Length of a datagram header.
+    pub const DATAGRAM_HEADER_LEN: usize = 10;
+    /// Length of the working counter that trails each datagram.
+    pub const WKC_LEN: usize = 2;
+    /// Largest data length a datagram header can express (11 bits).
+    pub const MAX_DATAGRAM_DATA: usize = 0x07FF;
+    /// The datagram length word's "more datagrams follow" bit.
+    pub const MORE_FOLLOWS: u16 = 0x8000;
+    /// EtherCAT header type of a frame carrying datagrams (DLPDU).
+    pub const ECAT_TYPE_DLPDU: u8 = 1;
+}
+
+/// The datagram commands' codes (ETG.1000.4 Table 13).
+pub mod command {
+    /// No operation.
+    pub const NOP: u8 = 0;
+    /// Auto-increment physical read.
+    pub const APRD: u8 = 1;
+    /// Auto-increment physical write.
+    pub const APWR: u8 = 2;
+    /// Auto-increment physical read-write.
+    pub const APRW: u8 = 3;
+    /// Configured-address physical read.
+    pub const FPRD: u8 = 4;
+    /// Configured-address physical write.
+    pub const FPWR: u8 = 5;
+    /// Configured-address physical read-write.
+    pub const FPRW: u8 = 6;
+    /// Broadcast read.
+    pub const BRD: u8 = 7;
+    /// Broadcast write.
+    pub const BWR: u8 = 8;
+    /// Broadcast read-write.
+    pub const BRW: u8 = 9;
+    /// Logical read.
+    pub const LRD: u8 = 10;
+    /// Logical write.
+    pub const LWR: u8 = 11;
+    /// Logical read-write.
+    pub const LRW: u8 = 12;
+    /// Auto-increment read, multiple write.
+    pub const ARMW: u8 = 13;
+    /// Configured-address read, multiple write.
+    pub const FRMW: u8 = 14;
+}
+
 /// The SyncManager registers (ETG.1000.4 §6.7): eight channels of eight bytes from 0x0800.
 pub mod sync_manager {
     /// The first channel's registers (SM0).

@@ -15,58 +15,51 @@ pub use iaac_proto::ETHERTYPE_ETHERCAT;
 pub const ETHERTYPE_VLAN: u16 = 0x8100;
 /// UDP port of EtherCAT over UDP.
 pub const UDP_PORT: u16 = 34980;
-/// Length of the Ethernet II header (destination, source, EtherType).
-pub const ETH_HEADER_LEN: usize = 14;
-/// Length of the EtherCAT header.
-pub const ECAT_HEADER_LEN: usize = 2;
-/// Length of a datagram header.
-pub const DATAGRAM_HEADER_LEN: usize = 10;
-/// Length of the working counter that trails each datagram.
-pub const WKC_LEN: usize = 2;
-/// Largest data length a datagram header can express (11 bits).
-pub const MAX_DATAGRAM_DATA: usize = 0x07FF;
+use iaac_proto::ethercat::command as code;
+pub use iaac_proto::ethercat::frame::{
+    DATAGRAM_HEADER_LEN, ECAT_HEADER_LEN, ECAT_TYPE_DLPDU, ETH_HEADER_LEN, MAX_DATAGRAM_DATA,
+    WKC_LEN,
+};
 /// Largest Ethernet frame without FCS (1500-byte payload).
 pub const MAX_FRAME_LEN: usize = 1514;
 /// Largest Ethernet frame without FCS carrying one VLAN tag (tolerated in front of the
 /// EtherType): [`MAX_FRAME_LEN`] + 4.
 pub const MAX_TAGGED_FRAME_LEN: usize = MAX_FRAME_LEN + 4;
-/// EtherCAT header type of a frame carrying datagrams (DLPDU).
-pub const ECAT_TYPE_DLPDU: u8 = 1;
 
 /// The EtherCAT datagram commands (ETG.1000.4 Table 13).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u8)]
 pub enum Command {
     /// No operation.
-    Nop = 0,
+    Nop = code::NOP,
     /// Auto-increment physical read.
-    Aprd = 1,
+    Aprd = code::APRD,
     /// Auto-increment physical write.
-    Apwr = 2,
+    Apwr = code::APWR,
     /// Auto-increment physical read-write.
-    Aprw = 3,
+    Aprw = code::APRW,
     /// Configured-address physical read.
-    Fprd = 4,
+    Fprd = code::FPRD,
     /// Configured-address physical write.
-    Fpwr = 5,
+    Fpwr = code::FPWR,
     /// Configured-address physical read-write.
-    Fprw = 6,
+    Fprw = code::FPRW,
     /// Broadcast read.
-    Brd = 7,
+    Brd = code::BRD,
     /// Broadcast write.
-    Bwr = 8,
+    Bwr = code::BWR,
     /// Broadcast read-write.
-    Brw = 9,
+    Brw = code::BRW,
     /// Logical read.
-    Lrd = 10,
+    Lrd = code::LRD,
     /// Logical write.
-    Lwr = 11,
+    Lwr = code::LWR,
     /// Logical read-write.
-    Lrw = 12,
+    Lrw = code::LRW,
     /// Auto-increment read, multiple write.
-    Armw = 13,
+    Armw = code::ARMW,
     /// Configured-address read, multiple write.
-    Frmw = 14,
+    Frmw = code::FRMW,
 }
 
 impl Command {
@@ -74,21 +67,21 @@ impl Command {
     pub fn from_u8(code: u8) -> Option<Self> {
         use Command::*;
         Some(match code {
-            0 => Nop,
-            1 => Aprd,
-            2 => Apwr,
-            3 => Aprw,
-            4 => Fprd,
-            5 => Fpwr,
-            6 => Fprw,
-            7 => Brd,
-            8 => Bwr,
-            9 => Brw,
-            10 => Lrd,
-            11 => Lwr,
-            12 => Lrw,
-            13 => Armw,
-            14 => Frmw,
+            code::NOP => Nop,
+            code::APRD => Aprd,
+            code::APWR => Apwr,
+            code::APRW => Aprw,
+            code::FPRD => Fprd,
+            code::FPWR => Fpwr,
+            code::FPRW => Fprw,
+            code::BRD => Brd,
+            code::BWR => Bwr,
+            code::BRW => Brw,
+            code::LRD => Lrd,
+            code::LWR => Lwr,
+            code::LRW => Lrw,
+            code::ARMW => Armw,
+            code::FRMW => Frmw,
             _ => return None,
         })
     }

@@ -32,7 +32,7 @@ use crate::world::World;
 /// Size of the ESC address space.
 pub const MEM_SIZE: usize = 0x1_0000;
 /// First address of process RAM.
-pub const PROCESS_RAM: usize = 0x1000;
+pub const PROCESS_RAM: usize = iaac_proto::ethercat::PROCESS_MEMORY as usize;
 /// Station address register.
 pub const STATION_ADDRESS: usize = 0x0010;
 /// Station alias register.

@@ -11,23 +11,17 @@
 //! frames never pass here.
 
 use iaac_proto::emergency::Emergency;
+use iaac_proto::ethercat::PROCESS_MEMORY;
+use iaac_proto::ethercat::command::FPRD;
+use iaac_proto::ethercat::frame::{
+    DATAGRAM_HEADER_LEN as DATAGRAM_HEADER, ECAT_HEADER_LEN as ECAT_HEADER, ECAT_TYPE_DLPDU,
+    ETH_HEADER_LEN as ETHERNET_HEADER, MAX_DATAGRAM_DATA, MORE_FOLLOWS, WKC_LEN,
+};
 
 use super::parse;
 
-/// Ethernet header before the EtherCAT header, bytes.
-const ETHERNET_HEADER: usize = 14;
-/// The EtherCAT header (length and type), bytes.
-const ECAT_HEADER: usize = 2;
-/// A datagram's header before its data, bytes.
-const DATAGRAM_HEADER: usize = 10;
-/// The FPRD command code (ETG.1000.4 Table 13).
-const FPRD: u8 = 0x04;
 /// An area shorter than this is a register, not a mailbox.
 const MIN_MAILBOX: usize = 16;
-/// Where an ESC's process memory starts (ETG.1000.4 §6.1): a mailbox lies at or above it, the
-/// registers below (the DC receive times at 0x0900 are 16 bytes of timestamps that may happen
-/// to read as a CoE header).
-const PROCESS_MEMORY: u16 = 0x1000;
 /// Reads of one area at most (the devices' mailbox queue depth).
 const MAX_REREADS: usize = 4;
 
@@ -43,15 +37,17 @@ pub fn set_aside(
     found: &mut Vec<SetAside>,
 ) {
     let mut at = ETHERNET_HEADER + ECAT_HEADER;
-    while at + DATAGRAM_HEADER + 2 <= frame.len() {
+    while at + DATAGRAM_HEADER + WKC_LEN <= frame.len() {
         let flags = u16::from_le_bytes([frame[at + 6], frame[at + 7]]);
-        let len = usize::from(flags & 0x07FF);
+        let len = usize::from(flags) & MAX_DATAGRAM_DATA;
         let data = at + DATAGRAM_HEADER;
         let wkc = data + len;
-        if wkc + 2 > frame.len() {
+        if wkc + WKC_LEN > frame.len() {
             return;
         }
         let count = u16::from_le_bytes([frame[wkc], frame[wkc + 1]]);
+        // A mailbox lies in the process memory; the registers below it are never one (the DC
+        // receive times at 0x0900 are 16 bytes of timestamps that may read as a CoE header).
         let offset = u16::from_le_bytes([frame[at + 4], frame[at + 5]]);
         if frame[at] == FPRD
             && count == 1
@@ -63,10 +59,10 @@ pub fn set_aside(
             found.push((station, e));
             reread(frame, at, len, scratch, exchange, found, station);
         }
-        if flags & 0x8000 == 0 {
+        if flags & MORE_FOLLOWS == 0 {
             return;
         }
-        at = wkc + 2;
+        at = wkc + WKC_LEN;
     }
 }
 
@@ -83,7 +79,7 @@ fn reread(
     station: u16,
 ) {
     let data = at + DATAGRAM_HEADER;
-    let n = ETHERNET_HEADER + ECAT_HEADER + DATAGRAM_HEADER + len + 2;
+    let n = ETHERNET_HEADER + ECAT_HEADER + DATAGRAM_HEADER + len + WKC_LEN;
     for _ in 0..MAX_REREADS {
         if n > scratch.len() {
             break;
@@ -91,8 +87,8 @@ fn reread(
         let read = &mut scratch[..n];
         read[..ETHERNET_HEADER].copy_from_slice(&frame[..ETHERNET_HEADER]);
         // EtherCAT header: the length of one datagram, type 1 (EtherCAT commands).
-        let ecat = (DATAGRAM_HEADER + len + 2) as u16 | (1 << 12);
-        read[ETHERNET_HEADER..ETHERNET_HEADER + 2].copy_from_slice(&ecat.to_le_bytes());
+        let ecat = (DATAGRAM_HEADER + len + WKC_LEN) as u16 | u16::from(ECAT_TYPE_DLPDU) << 12;
+        read[ETHERNET_HEADER..ETHERNET_HEADER + ECAT_HEADER].copy_from_slice(&ecat.to_le_bytes());
         let d = ETHERNET_HEADER + ECAT_HEADER;
         read[d..d + DATAGRAM_HEADER].copy_from_slice(&frame[at..data]);
         read[d + 7] &= 0x7F; // the only datagram: no "more" bit
@@ -112,7 +108,7 @@ fn reread(
             }
         }
     }
-    frame[data + len..data + len + 2].copy_from_slice(&0u16.to_le_bytes());
+    frame[data + len..data + len + WKC_LEN].copy_from_slice(&0u16.to_le_bytes());
 }
 
 #[cfg(test)]
