@@ -3,34 +3,22 @@
 //! cyclic process data with the expected working counter and the devices' echo of the outputs,
 //! then the SM watchdog, all on the virtual lock-step clock (50 µs of bus time per frame).
 
+mod common;
+
 use std::future::Future;
-use std::pin::pin;
-use std::sync::OnceLock;
-use std::task::{Context, Poll, Waker};
-use std::time::{Duration, Instant};
 
-use ecat_sim::{
-    Bus, EscConfig, IoDevice, IoSpec, Outcome, SubDevice, VirtualClock, World, build_sii,
-};
-use ethercrab::{MainDevice, MainDeviceConfig, PduRx, PduStorage, PduTx, Timeouts};
+use common::{MAX_SUBDEVICES, PDU_STORAGE, now_ns, run_observed};
+use ecat_sim::{Bus, EscConfig, IoDevice, IoSpec, SubDevice, VirtualClock, World, build_sii};
+use ethercrab::{MainDevice, MainDeviceConfig, PduRx, PduTx, Timeouts};
 
-const MAX_SUBDEVICES: usize = 8;
-const MAX_PDU_DATA: usize = PduStorage::element_size(1100);
-const MAX_FRAMES: usize = 16;
+/// The IO devices' process image is small.
 const PDI_LEN: usize = 64;
-
-static PDU_STORAGE: PduStorage<MAX_FRAMES, MAX_PDU_DATA> = PduStorage::new();
-
-fn now_ns() -> u64 {
-    static START: OnceLock<Instant> = OnceLock::new();
-    START.get_or_init(Instant::now).elapsed().as_nanos() as u64
-}
 
 /// Bus time that passes per frame served: the bus runs on the virtual lock-step clock.
 const FRAME_NS: u64 = 50_000;
 
-/// Poll `fut` to completion, serving every frame ethercrab puts out through `bus` in between
-/// (the reply goes to `rx` after `send_blocking` has returned, as the PDU loop requires).
+/// Poll `fut` to completion through `bus` ([`common::run_observed`]), each frame counted in
+/// `frames` and moving the virtual clock on by [`FRAME_NS`] before the bus processes it.
 fn run<F: Future>(
     fut: F,
     clock: &VirtualClock,
@@ -39,33 +27,10 @@ fn run<F: Future>(
     rx: &mut PduRx<'_>,
     frames: &mut u64,
 ) -> F::Output {
-    let mut fut = pin!(fut);
-    let mut cx = Context::from_waker(Waker::noop());
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let mut buf = Vec::with_capacity(1600);
-    loop {
-        if let Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
-            return v;
-        }
-        while let Some(frame) = tx.next_sendable_frame() {
-            buf.clear();
-            frame
-                .send_blocking(|bytes| {
-                    buf.extend_from_slice(bytes);
-                    Ok(bytes.len())
-                })
-                .expect("send");
-            *frames += 1;
-            clock.advance(FRAME_NS);
-            if bus.process(&mut buf) == Outcome::Reply {
-                rx.receive_frame(&buf).expect("receive");
-            }
-        }
-        assert!(
-            Instant::now() < deadline,
-            "ethercrab did not finish within 60 s"
-        );
-    }
+    run_observed(fut, bus, tx, rx, |_| {
+        *frames += 1;
+        clock.advance(FRAME_NS);
+    })
 }
 
 fn specs() -> Vec<(IoSpec, bool)> {

@@ -2,6 +2,9 @@
 //! a clock for it, and the loop that carries its frames to the in-process bus until its future
 //! completes.
 
+// Each test binary that includes this module uses a part of it.
+#![allow(dead_code)]
+
 use std::future::Future;
 use std::pin::pin;
 use std::sync::OnceLock;
