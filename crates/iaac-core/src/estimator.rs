@@ -199,10 +199,18 @@ impl StiffnessEstimator {
     /// As [`EstimatorConfig::validate`].
     pub fn new(config: EstimatorConfig) -> crate::Result<Self> {
         config.validate()?;
-        Ok(Self {
-            lambda: (-config.dt / config.memory_s).exp(),
-            beta: 1.0 - (-config.dt / config.excitation_window_s).exp(),
+        let lambda = (-config.dt / config.memory_s).exp();
+        let beta = 1.0 - (-config.dt / config.excitation_window_s).exp();
+        Ok(Self::learnt_nothing(config, lambda, beta))
+    }
+
+    /// The estimator of a validated `config` and its forgetting and excitation weights, with
+    /// nothing learnt.
+    fn learnt_nothing(config: EstimatorConfig, lambda: f64, beta: f64) -> Self {
+        Self {
             config,
+            lambda,
+            beta,
             info: Matrix3::zeros(),
             moment: Vector3::zeros(),
             ff: 0.0,
@@ -214,7 +222,7 @@ impl StiffnessEstimator {
             seen: 0,
             idle: 0,
             estimate: None,
-        })
+        }
     }
 
     /// The configuration.
@@ -224,22 +232,7 @@ impl StiffnessEstimator {
 
     /// Forgets everything (a new contact).
     pub fn reset(&mut self) {
-        *self = Self {
-            config: self.config,
-            lambda: self.lambda,
-            beta: self.beta,
-            info: Matrix3::zeros(),
-            moment: Vector3::zeros(),
-            ff: 0.0,
-            weight: 0.0,
-            x_ref: None,
-            s_last: None,
-            f_mean: 0.0,
-            f_var: 0.0,
-            seen: 0,
-            idle: 0,
-            estimate: None,
-        };
+        *self = Self::learnt_nothing(self.config, self.lambda, self.beta);
     }
 
     /// The last estimate (`None` until the fit is determined).
