@@ -166,7 +166,8 @@ def tshark_lines(pcap: Path, *args: str) -> list[str]:
 def served_arm(ns: str, peer: str, *options: str) -> Iterator[subprocess.Popen[str]]:
     """``iaac sim --iface PEER [options]`` inside namespace ``ns``, announced on its stderr;
     yields the process (``ip netns exec`` execs the command, so its pid is the interpreter's).
-    On a normal exit it is stopped with SIGINT and must end cleanly; on an error it is killed."""
+    On a normal exit it is stopped with SIGINT (unless the test stopped it) and must have ended
+    cleanly; on an error it is killed."""
     cmd = ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim", "--iface", peer]
     proc = subprocess.Popen(
         [*cmd, *options],
@@ -179,9 +180,12 @@ def served_arm(ns: str, peer: str, *options: str) -> Iterator[subprocess.Popen[s
         first = proc.stderr.readline()
         assert f"8 SubDevices on interface {peer}" in first, first + proc.stderr.read()
         yield proc
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=10)
-        assert proc.returncode == 0, err
+        # The test may have stopped it itself (and read what it said).
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=10)
+            assert proc.returncode == 0, err
+        assert proc.returncode == 0, f"iaac sim exited {proc.returncode}"
     finally:
         if proc.poll() is None:
             proc.kill()

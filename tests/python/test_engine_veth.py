@@ -16,13 +16,10 @@ it must run).
 from __future__ import annotations
 
 import json
-import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
-import uuid
 from pathlib import Path
 
 import numpy as np
@@ -30,59 +27,17 @@ import pytest
 
 from iaac import _core
 from iaac.run import config, telemetry
-
-IN_CI = os.environ.get("CI", "").lower() == "true"
-
-
-def _unavailable(reason: str) -> None:
-    if IN_CI:
-        pytest.fail(f"CI=true but {reason}")
-    pytest.skip(reason)
-
-
-def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(args, check=False, capture_output=True, text=True)
+from netns import namespaced_veth, served_arm
 
 
 @pytest.fixture
 def served():
     """``iaac sim --iface PEER`` in a namespace; yields (host interface, process)."""
-    if os.geteuid() != 0:
-        _unavailable("not root: cannot create network namespaces")
-    if shutil.which("ip") is None:
-        _unavailable("iproute2 (ip) is not installed")
-    tag = uuid.uuid4().hex[:6]
-    ns, host, peer = f"iaeng{tag}", f"ieh{tag}", f"iep{tag}"
-    if _run("ip", "netns", "add", ns).returncode != 0:
-        _unavailable("ip netns add failed")
-    proc = None
-    try:
-        for cmd in (
-            ("ip", "link", "add", host, "type", "veth", "peer", "name", peer),
-            ("ip", "link", "set", peer, "netns", ns),
-            ("ip", "link", "set", host, "up"),
-            ("ip", "netns", "exec", ns, "ip", "link", "set", peer, "up"),
-        ):
-            r = _run(*cmd)
-            if r.returncode != 0:
-                _unavailable(f"{' '.join(cmd)} failed: {r.stderr.strip()}")
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        proc = subprocess.Popen(
-            ["ip", "netns", "exec", ns, sys.executable, "-m", "iaac", "sim", "--iface", peer],
-            stderr=subprocess.PIPE,
-            text=True,
-            env=env,
-        )
-        assert proc.stderr is not None
-        first = proc.stderr.readline()  # announced once the socket is bound
-        assert f"8 SubDevices on interface {peer}" in first, first + proc.stderr.read()
+    with (
+        namespaced_veth("iaeng", "ieh", "iep") as (ns, host, peer),
+        served_arm(ns, peer) as proc,
+    ):
         yield host, proc
-    finally:
-        if proc is not None and proc.poll() is None:
-            proc.kill()
-            proc.communicate(timeout=10)
-        _run("ip", "link", "del", host)
-        _run("ip", "netns", "del", ns)
 
 
 def test_the_engine_runs_the_served_arm_over_a_veth_pair(served):
